@@ -1,0 +1,50 @@
+cmake_minimum_required(VERSION 3.25)
+project(hsusim VERSION 0.1.0 LANGUAGES C)
+
+# Layers, enforced by link targets (docs: STYLE.md):
+#   core/   hsusim_core   numerics only: libm, SUNDIALS, LAPACK(E), cminpack; no I/O, JSON, SQL, HTTP
+#   api/    hsusim_api    job documents <-> core (jansson), field tables, presets, CLI logic
+#   server/ hsusim_srv    HTTP (libmicrohttpd), SQLite store, queue, workers
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(HSUSIM_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(HSUSIM_TSAN "Build everything with ThreadSanitizer" OFF)
+
+add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
+add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)
+if(HSUSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(HSUSIM_TSAN)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+pkg_check_modules(MHD REQUIRED IMPORTED_TARGET libmicrohttpd)
+pkg_check_modules(SQLITE REQUIRED IMPORTED_TARGET sqlite3)
+pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
+pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
+pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+find_library(SUNDIALS_CVODE sundials_cvode REQUIRED)
+find_library(SUNDIALS_NVEC sundials_nvecserial REQUIRED)
+find_library(SUNDIALS_LSDENSE sundials_sunlinsoldense REQUIRED)
+find_library(SUNDIALS_MATDENSE sundials_sunmatrixdense REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(core)
+add_subdirectory(api)
+add_subdirectory(server)
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

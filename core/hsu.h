@@ -1,0 +1,211 @@
+/*
+ * hsu.h - the hydro-gas suspension unit (HSU) model of MODEL.md sections 1 and 3.
+ *
+ * Signs: z (rod) positive = compression; x (floating piston) positive = gas compressed;
+ * F positive when the unit resists compression. State y = (x, dx/dt, p1, p2).
+ *
+ *   dp = p2 - p1,  q = n_o*Cd*Ao*sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4)
+ *   dp2/dt = beta_eff(p2)/Vu*(Ap*dz/dt - q/s - Af*dx/dt),  Vu = V2 - Ap*z + Af*x
+ *   dp1/dt = beta_eff(p1)/Vl*(q*s - (Ap - Ar)*dz/dt),       Vl = V1 + (Ap - Ar)*z
+ *   s = exp((G(p2) - G(p1))/2)
+ *   mf*d2x/dt2 = (p2 - pg)*Af - mf*g - ff*dx/dt,  pg = P0*(V0/(V0 - Af*x))^n
+ *   F = p2*Ap - p1*(Ap - Ar) - p_amb*Ar + Cv*dz/dt + mp*d2z/dt2
+ *
+ * Reentrant: no globals; every run owns its SUNContext. No I/O: errors come back in a
+ * struct hsu_err (SUNDIALS messages are routed there, never to stderr).
+ * Lifetimes: arrays given to the core are borrowed for the duration of the call; arrays in
+ * results are owned by the result and released by its _free function.
+ */
+#ifndef HSU_H
+#define HSU_H
+
+#include <stdatomic.h>
+#include <stddef.h>
+
+#include "hsu_err.h"
+
+/* Unit parameters: MODEL.md 1.5. Field names are the API's field names. */
+struct hsu_params {
+  double orifice_area;             /* Ao, m^2, > 0 */
+  int orifice_count;               /* n_o, orifices in parallel, >= 1 */
+  double discharge_coefficient;    /* Cd, -, > 0 */
+  double oil_density;              /* rho, kg/m^3, > 0 */
+  double bulk_modulus;             /* beta, Pa, > 0 */
+  double piston_area;              /* Ap, m^2, > rod_area */
+  double rod_area;                 /* Ar, m^2, > 0 */
+  double floating_piston_area;     /* Af, m^2, > 0 */
+  double piston_mass;              /* mp, kg, >= 0 */
+  double floating_piston_mass;     /* mf, kg, > 0 */
+  double piston_friction;          /* Cv, N s/m, >= 0 */
+  double floating_piston_friction; /* ff, N s/m, >= 0 */
+  double gas_precharge_pressure;   /* P0, Pa, > 0 */
+  double gas_volume;               /* V0, m^3, > 0 */
+  double polytropic_index;         /* n, -, >= 1 */
+  double upper_chamber_volume;     /* V2, m^3, > 0 */
+  double lower_chamber_volume;     /* V1, m^3, > 0 */
+  double transition_pressure;      /* pt, Pa, > 0 */
+  double entrained_air;            /* alpha, -, in [0, 0.5) ; 0 = the paper's constant beta */
+  double ambient_pressure;         /* p_amb, Pa, >= 0 */
+  double gravity;                  /* g, m/s^2, >= 0 */
+};
+
+/* Checks every parameter (finite, in range, geometry consistent). On failure fills err with
+ * HSU_E_INVALID, field "/<name>" and the limit, and returns -1. */
+int hsu_params_check(const struct hsu_params *p, struct hsu_err *err);
+
+/* ---- the unit as a component (used by the stand-alone runs and the vehicle's `hsu` stations) */
+
+/* Initial state for a rod starting at z0 (MODEL 1.3): x = Ar/Af*z0, v = 0,
+ * p1 = p2 = pg(x) + mf*g/Af. */
+void hsu_unit_initial_state(const struct hsu_params *p, double z0, double y[4]);
+
+/* Right-hand side at rod position z, velocity zd: fills ydot[4] and, if force is not NULL,
+ * the rod force WITHOUT the mp*d2z/dt2 term. Pure: no allocation.
+ * Returns 0; 1 (recoverable: CVODE may retry with a smaller step) for a state outside the
+ * model's domain (a volume <= 0, with entrained air a pressure <= 0, a non-finite value). */
+int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y[4],
+                 double ydot[4], double *force);
+
+/* Analytic Jacobian at the same point: J[i][j] = d ydot_i / d y_j; dz[i] = d ydot_i / dz;
+ * dzd[i] = d ydot_i / d zd; dF[j] = d force / d y_j; dF_dz, dF_dzd likewise (any output
+ * pointer may be NULL). */
+void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
+                  double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                  double *dF_dzd);
+
+/* The three volumes whose zero is stroke_exceeded: g[0] = Vu (upper), g[1] = Vl (lower),
+ * g[2] = V0 - Af*x (gas). */
+void hsu_unit_volumes(const struct hsu_params *p, double z, const double y[4], double g[3]);
+
+/* Gas pressure pg(x). */
+double hsu_gas_pressure(const struct hsu_params *p, double x);
+
+/* ---- rod excitations (MODEL 1.6) */
+
+enum hsu_excitation_type { HSU_EXC_SINE, HSU_EXC_SAMPLES };
+
+struct hsu_excitation {
+  int type;            /* enum hsu_excitation_type */
+  double amplitude;    /* sine: A, m, > 0 */
+  double frequency;    /* sine: f, Hz, > 0; samples: optional (0 = analyse the whole record) */
+  int cycles;          /* sine (and samples with a frequency): cycles simulated / analysed */
+  int settle_cycles;   /* cycles not analysed (start-up transient), 0 <= settle < cycles */
+  const double *t;     /* samples: times, s, strictly increasing, borrowed */
+  const double *z;     /* samples: rod displacement, m, borrowed */
+  size_t n;            /* samples: count, >= 4 */
+};
+
+/* ---- run control: cancellation, progress, tolerances */
+
+struct hsu_control {
+  atomic_int *cancel;  /* if not NULL and nonzero: stop within one solver step (HSU_E_CANCELLED) */
+  void (*progress)(void *ud, double fraction); /* called with 0..1 as the run advances; may be NULL */
+  void *progress_ud;
+  double rtol;         /* relative tolerance; 0 = default 1e-8 */
+  double atol_scale;   /* multiplies the default absolute tolerances; 0 = 1 */
+  double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
+};
+
+/* ---- results */
+
+/* MODEL 1.7. For a samples run without a frequency the per-cycle metrics (mid-stroke forces,
+ * spring/damping split, energy, equivalent damping and stiffness) are not defined:
+ * has_cycle_metrics is 0 and those fields are 0 (the API writes them as null). */
+struct hsu_summary {
+  double compression_force_max;        /* N */
+  double rebound_force_min;            /* N */
+  double mid_stroke_force_compression; /* N */
+  double mid_stroke_force_rebound;     /* N */
+  double spring_force_mid;             /* N */
+  double damping_force_mid;            /* N */
+  double dissipated_energy_per_cycle;  /* J */
+  double equivalent_damping;           /* N s/m */
+  double equivalent_stiffness;         /* N/m */
+  double min_pressure;                 /* Pa, lowest of p1, p2 over the analysed samples */
+  int has_cycle_metrics;               /* 1 if the fields above that need whole cycles are set */
+  int has_mid_compression;             /* 1 if an upward zero crossing was found */
+  int has_mid_rebound;                 /* 1 if a downward zero crossing was found */
+};
+
+/* Output series: one value per output sample (MODEL 1.6), solver solution at that time. */
+struct hsu_series {
+  size_t n;
+  double *t, *z, *velocity, *force, *p1, *p2, *pg, *x; /* s, m, m/s, N, Pa, Pa, Pa, m */
+  size_t analysed_first, analysed_last; /* indices of the analysed window, both included */
+};
+
+struct hsu_solver_stats {
+  long steps, rhs_evaluations, jacobian_evaluations, linear_setups, error_test_failures,
+      nonlinear_iterations, nonlinear_failures, root_evaluations;
+};
+
+struct hsu_result {
+  struct hsu_summary summary;
+  struct hsu_series series;   /* always filled (the API decides whether to publish it) */
+  struct hsu_solver_stats solver;
+};
+
+/* Runs the unit under an excitation. samples_per_cycle: output samples per period for a sine
+ * (and a samples record with a frequency); a samples record without a frequency is output at
+ * its own times. On success returns 0 and fills *out (release with hsu_result_free).
+ * On failure returns -1, fills err (HSU_E_INVALID for bad params/excitation, HSU_E_STROKE with
+ * time and chamber, HSU_E_PRESSURE, HSU_E_SOLVER, HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM)
+ * and leaves *out empty. */
+int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int samples_per_cycle,
+            const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err);
+
+/* Releases the arrays of a result; NULL-safe; leaves *r zeroed. */
+void hsu_result_free(struct hsu_result *r);
+
+/* ---- sweep (MODEL 1.8): amplitudes x frequencies, amplitude-major order
+ * (case i = ia*nf + jf). One failing case does not stop the others: its err is filled. */
+struct hsu_sweep_case {
+  double amplitude, frequency;
+  int status;                 /* 0 ok, -1 failed (see err) */
+  struct hsu_err err;
+  struct hsu_result result;
+};
+
+/* Runs the sweep; cases[] (na*nf entries, caller-allocated) is filled. The excitation
+ * template supplies cycles and settle_cycles. Progress is reported over the whole sweep.
+ * Returns 0 if it ran (even when some cases failed), -1 for invalid arguments or
+ * cancellation (err filled). Free each case's result with hsu_result_free. */
+int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
+              const double *frequencies, size_t nf, int cycles, int settle_cycles,
+              int samples_per_cycle, const struct hsu_control *ctl,
+              struct hsu_sweep_case *cases, struct hsu_err *err);
+
+/* ---- force-displacement fit (MODEL 1.9) */
+
+#define HSU_FIT_MAX_DEGREE 8
+
+struct hsu_fit {
+  int degree;
+  double a[HSU_FIT_MAX_DEGREE + 1];   /* ascending coefficients, F = sum a_k z^k */
+  double r2;                          /* coefficient of determination */
+  double rms_residual;                /* N */
+};
+
+/* Least squares polynomial of degree 1..HSU_FIT_MAX_DEGREE of f against z (n points,
+ * n > degree, z not constant, all finite). Solved by LAPACK (QR) on scaled z.
+ * Returns 0, or -1 with err (field "/data/z" etc.). */
+int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct hsu_fit *out,
+                 struct hsu_err *err);
+
+/* ---- natural cubic spline (samples excitation; also used by the ride road profile) */
+
+struct hsu_spline {
+  size_t n;
+  double *x, *y, *m; /* knots, values, second derivatives (owned) */
+};
+
+/* Builds a natural cubic spline through (x[i], y[i]); x strictly increasing, n >= 2.
+ * Returns 0 or -1 with err. Release with hsu_spline_free. */
+int hsu_spline_init(struct hsu_spline *s, const double *x, const double *y, size_t n,
+                    struct hsu_err *err);
+/* Value, first and second derivative at t (any of the outputs may be NULL); outside the
+ * knots the end cubic is extended linearly (value and slope), curvature 0. */
+void hsu_spline_eval(const struct hsu_spline *s, double t, double *y, double *dy, double *d2y);
+void hsu_spline_free(struct hsu_spline *s);
+
+#endif

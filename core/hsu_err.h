@@ -1,0 +1,48 @@
+/*
+ * hsu_err.h - the error type shared by every layer of hsusim.
+ *
+ * Functions return 0 on success and -1 on failure (or a pointer / NULL) and, on failure,
+ * fill an optional caller-owned struct hsu_err (it may be NULL). `field` is a JSON Pointer
+ * relative to the object the function was given (for example "/orifice_area"); callers
+ * that know where that object sits in a job document prefix it with hsu_err_prefix()
+ * ("/inputs/unit/orifice_area"). The code maps to an HTTP status and to the machine-readable
+ * `error` member of a problem document in one table, in api/ (api_err_status()).
+ */
+#ifndef HSU_ERR_H
+#define HSU_ERR_H
+
+enum hsu_err_code {
+  HSU_OK = 0,
+  HSU_E_INVALID,   /* invalid input or parameter: `field` names it            -> 400 */
+  HSU_E_LIMIT,     /* input over a size limit (series length, array length)  -> 400/413 */
+  HSU_E_STROKE,    /* stroke_exceeded: a chamber or gas volume ran out; time, chamber, station */
+  HSU_E_PRESSURE,  /* invalid_pressure: a pressure reached <= 0 with entrained air */
+  HSU_E_SOLVER,    /* solver_failure: CVODE (or another solver) gave up      */
+  HSU_E_CANCELLED, /* cancelled: the run's cancel flag was raised            */
+  HSU_E_TIMEOUT,   /* timeout: the run passed its deadline                   */
+  HSU_E_NOMEM,     /* out of memory                                          */
+  HSU_E_INTERNAL   /* a bug or an unexpected library failure                 */
+};
+
+struct hsu_err {
+  int code;          /* enum hsu_err_code */
+  char field[96];    /* JSON Pointer of the offending input, "" if none */
+  char text[200];    /* human-readable message, one sentence */
+  double time;       /* HSU_E_STROKE / HSU_E_PRESSURE / HSU_E_SOLVER: simulated time, s */
+  char chamber[8];   /* HSU_E_STROKE: "upper", "lower" or "gas"; "" otherwise */
+  int station;       /* in a vehicle: 1-based station, 0 if none */
+};
+
+/* Fills err (if not NULL): code, field (may be NULL), printf-style text. Returns -1 so that
+ * callers can write `return hsu_err_set(err, ...);`. time/chamber/station are cleared. */
+int hsu_err_set(struct hsu_err *err, int code, const char *field, const char *fmt, ...)
+    __attribute__((format(printf, 4, 5)));
+
+/* Prepends prefix (a JSON Pointer such as "/inputs/unit") to err->field. NULL-safe. */
+void hsu_err_prefix(struct hsu_err *err, const char *prefix);
+
+/* The machine-readable name of a code: "invalid_input", "limit_exceeded", "stroke_exceeded",
+ * "invalid_pressure", "solver_failure", "cancelled", "timeout", "out_of_memory", "internal". */
+const char *hsu_err_name(int code);
+
+#endif

@@ -1,0 +1,26 @@
+#!/bin/sh
+# Installs the Debian packages hsusim needs to build and test, skipping what is present.
+# Usage: deploy/install-deps.sh [build|test|all]   (default: all)
+# Each package and why it is here is listed in README.md ("Dependencies").
+set -eu
+what=${1:-all}
+build_pkgs="build-essential cmake pkg-config libsundials-dev libjansson-dev libsqlite3-dev
+  libmicrohttpd-dev libcmocka-dev liblapacke-dev liblapack-dev zlib1g-dev libcminpack-dev sqlite3 curl"
+test_pkgs="valgrind python3-jsonschema python3-yaml clang libclang-rt-14-dev"
+case "$what" in
+  build) pkgs=$build_pkgs ;;
+  test|all) pkgs="$build_pkgs $test_pkgs" ;;
+  *) echo "usage: $0 [build|test|all]" >&2; exit 2 ;;
+esac
+missing=""
+for p in $pkgs; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+[ -z "$missing" ] && exit 0
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps: missing packages:$missing (run as root, or install them)" >&2
+  exit 1
+fi
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq --no-install-recommends $missing

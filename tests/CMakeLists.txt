@@ -1,0 +1,39 @@
+# Tests, registered by file name so that nobody edits this file to add one:
+#   test_core_*.c  cmocka/plain main linked against hsusim_core
+#   test_api_*.c   linked against hsusim_api (and so core)
+#   test_srv_*.c   linked against hsusim_srv
+#   it_*.sh        end-to-end scripts: run as `bash it_X.sh BIN_DIR SOURCE_DIR WORK_DIR`
+#   it_*.py        end-to-end scripts: run as `/usr/bin/python3 it_X.py BIN_DIR SOURCE_DIR WORK_DIR`
+# A file named *_slow.* gets the label "slow" (skipped in the sanitizer pass of `make test`).
+foreach(layer core api srv)
+  file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_${layer}_*.c)
+  foreach(src ${t})
+    get_filename_component(name ${src} NAME_WE)
+    if(layer STREQUAL "srv" AND NOT TARGET hsusim_srv)
+      continue()
+    endif()
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE hsusim_${layer} PkgConfig::CMOCKA)
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+    add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    if(name MATCHES "_slow$")
+      set_tests_properties(${name} PROPERTIES LABELS slow)
+    endif()
+  endforeach()
+endforeach()
+file(GLOB scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/it_*.sh ${CMAKE_CURRENT_SOURCE_DIR}/it_*.py)
+foreach(src ${scripts})
+  get_filename_component(name ${src} NAME_WE)
+  get_filename_component(ext ${src} EXT)
+  if(ext STREQUAL ".sh")
+    set(interp bash)
+  else()
+    set(interp /usr/bin/python3)
+  endif()
+  add_test(NAME ${name} COMMAND ${interp} ${src} ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR}
+    ${CMAKE_BINARY_DIR}/tests/work_${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+  if(name MATCHES "_slow$")
+    set_tests_properties(${name} PROPERTIES LABELS slow)
+  endif()
+endforeach()
