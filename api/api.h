@@ -1,0 +1,114 @@
+/*
+ * api.h - job documents to core runs and back (API.md), shared by the CLI and the server.
+ *
+ * A job document is {"process": ID, "inputs": {...}}. Inputs are resolved (presets, stored
+ * parameter sets, overrides, defaults) and validated against the field tables of api/, which
+ * also generate the JSON Schemas the server publishes. A job stores its resolved inputs, so
+ * executing resolved inputs again gives the same result byte for byte.
+ *
+ * Ownership: functions returning json_t * return a NEW reference unless said otherwise;
+ * json_t * arguments are borrowed (never decref'd) unless the comment says "steals".
+ */
+#ifndef API_H
+#define API_H
+
+#include <jansson.h>
+#include <stdatomic.h>
+#include <stddef.h>
+
+#include "hsu_err.h"
+
+/* ---- environment: how `{"parameter_set": "<id>"}` references are resolved */
+
+/* Returns a new reference to the stored set {"kind": ..., "values": {...resolved...}} or NULL
+ * with err filled (HSU_E_INVALID, "no such parameter set"). Provided by the server's store;
+ * the CLI has none (then a parameter_set reference is an error naming the field). */
+typedef json_t *(*api_lookup_fn)(void *ud, const char *id, struct hsu_err *err);
+
+struct api_env {
+  api_lookup_fn lookup; /* may be NULL */
+  void *lookup_ud;
+};
+
+/* ---- run control */
+
+struct api_control {
+  atomic_int *cancel;                          /* nonzero: stop within one solver step */
+  void (*progress)(void *ud, double percent);  /* 0..100; may be NULL */
+  void *progress_ud;
+  double deadline;                             /* CLOCK_MONOTONIC s; 0 = none */
+};
+
+/* ---- processes */
+
+/* NULL-terminated list of process ids, in API.md's order. Static storage. */
+const char *const *api_process_ids(void);
+int api_process_known(const char *id);
+
+/* OGC process summaries: [{"id","title","description","version","jobControlOptions",
+ * "outputTransmission","links":[]}]. */
+json_t *api_process_list(void);
+
+/* OGC process description of one process, with "inputs" (each with its JSON Schema,
+ * generated from the field tables) and "outputs". NULL if the process is unknown. */
+json_t *api_process_description(const char *id);
+
+/* ---- inputs */
+
+/* Validates and resolves a process's inputs. Returns the resolved inputs (every default and
+ * preset applied, no "preset"/"parameter_set" left), or NULL with *errors set to a new array
+ * of {"pointer": "/inputs/...", "message": "..."} (every offending field, not just the first). */
+json_t *api_inputs_resolve(const char *process, const json_t *inputs, const struct api_env *env,
+                           json_t **errors);
+
+/* Resolves a parameter set's values for storage. kind: "hsu_unit", "vehicle", "road",
+ * "rig_data". Pointers in *errors are relative to "/values". */
+json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
+                                  const struct api_env *env, json_t **errors);
+
+/* Presets: {"hsu_unit": {"paper-test-unit": {...}, ...}, "vehicle": {...}, "road": {...}}. */
+json_t *api_presets(void);
+
+/* ---- execution */
+
+/* Runs a job on resolved inputs. Returns the result document (API.md "Result documents"),
+ * or NULL with err filled (stroke_exceeded with time/chamber/station, ...). */
+json_t *api_execute(const char *process, const json_t *resolved, const struct api_control *ctl,
+                    struct hsu_err *err);
+
+/* Processes made of independent cases (hsu-sweep, ride-frequency-response, ride-compare) can
+ * be spread over workers. api_case_count returns the number of cases (0: not splittable).
+ * api_execute_case runs case i and returns its partial result (or NULL with err; for a sweep a
+ * failing case is NOT an error: its partial result carries the error). api_merge_cases steals
+ * `parts` (an array of the partial results in case order) and returns the same document that
+ * api_execute would have returned. api_execute itself is implemented on these three, so both
+ * paths give identical results. */
+size_t api_case_count(const char *process, const json_t *resolved);
+json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
+                         const struct api_control *ctl, struct hsu_err *err);
+json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *parts,
+                        struct hsu_err *err);
+
+/* ---- documents out */
+
+/* HTTP status for an error code (the one table: invalid 400, limit 413/400, run failures 422,
+ * internal 500, ...). */
+int api_err_status(int code);
+
+/* RFC 9457 problem document for a failed run: {"type","title","status","detail","error",
+ * and where set "time","chamber","station","field"}. */
+json_t *api_problem_from_err(const struct hsu_err *err);
+
+/* Problem document for invalid inputs: status 400, "errors": steals `errors`. */
+json_t *api_problem_invalid(json_t *errors);
+
+/* The result's table as CSV (series, or the sweep/compare/frequency-response table). Returns
+ * malloc'd NUL-terminated text (caller frees) and its length in *len, or NULL if the result has
+ * no table. */
+char *api_result_to_csv(const char *process, const json_t *result, size_t *len);
+
+/* JSON text of a document as both doors write it: compact, sorted as built, 17 significant
+ * digits for reals (JSON_REAL_PRECISION(17)). Caller frees. */
+char *api_dumps(const json_t *doc);
+
+#endif
