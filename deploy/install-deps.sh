@@ -6,7 +6,7 @@ set -eu
 what=${1:-all}
 build_pkgs="build-essential cmake pkg-config libsundials-dev libjansson-dev libsqlite3-dev
   libmicrohttpd-dev libcmocka-dev liblapacke-dev liblapack-dev zlib1g-dev libcminpack-dev sqlite3 curl"
-test_pkgs="valgrind python3-jsonschema python3-yaml clang libclang-rt-14-dev"
+test_pkgs="valgrind python3-jsonschema python3-yaml clang libclang-rt-14-dev wrk"
 case "$what" in
   build) pkgs=$build_pkgs ;;
   test|all) pkgs="$build_pkgs $test_pkgs" ;;
