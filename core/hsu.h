@@ -101,8 +101,10 @@ struct hsu_control {
   atomic_int *cancel;  /* if not NULL and nonzero: stop within one solver step (HSU_E_CANCELLED) */
   void (*progress)(void *ud, double fraction); /* called with 0..1 as the run advances; may be NULL */
   void *progress_ud;
-  double rtol;         /* relative tolerance; 0 = default 1e-8 */
-  double atol_scale;   /* multiplies the default absolute tolerances; 0 = 1 */
+  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = default (hsu_run: 1e-6,
+                          chosen by the tolerance test, tests/test_core_hsu_physics.c (c)) */
+  double atol_scale;   /* multiplies the default absolute tolerances (hsu_run: 1e-10 m for x,
+                          1e-7 m/s for dx/dt, 1 Pa for p1, p2); 0 = 1 */
   double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
 };
 
@@ -125,6 +127,10 @@ struct hsu_summary {
   int has_cycle_metrics;               /* 1 if the fields above that need whole cycles are set */
   int has_mid_compression;             /* 1 if an upward zero crossing was found */
   int has_mid_rebound;                 /* 1 if a downward zero crossing was found */
+  int has_compression_branch;          /* 1 if some analysed sample has dz/dt > 0 (else
+                                          compression_force_max is 0) */
+  int has_rebound_branch;              /* 1 if some analysed sample has dz/dt < 0 (else
+                                          rebound_force_min is 0) */
 };
 
 /* Output series: one value per output sample (MODEL 1.6), solver solution at that time. */
@@ -145,12 +151,27 @@ struct hsu_result {
   struct hsu_solver_stats solver;
 };
 
+/* Size limits (a run's memory is 8 doubles per output sample: 64 MB at the limit). */
+#define HSU_MAX_SAMPLES 1000000    /* output samples of a run, and samples of a record */
+#define HSU_MAX_SWEEP_CASES 10000  /* cases of a sweep */
+
 /* Runs the unit under an excitation. samples_per_cycle: output samples per period for a sine
  * (and a samples record with a frequency); a samples record without a frequency is output at
  * its own times. On success returns 0 and fills *out (release with hsu_result_free).
  * On failure returns -1, fills err (HSU_E_INVALID for bad params/excitation, HSU_E_STROKE with
  * time and chamber, HSU_E_PRESSURE, HSU_E_SOLVER, HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM)
- * and leaves *out empty. */
+ * and leaves *out empty.
+ * Error fields are JSON Pointers relative to the job's `inputs` object: "/unit/<name>" (as
+ * hsu_params_check, prefixed), "/excitation/amplitude", "/excitation/frequency",
+ * "/excitation/cycles", "/excitation/settle_cycles", "/excitation/t/<i>", "/excitation/z/<i>",
+ * "/samples_per_cycle" (HSU_E_LIMIT: more than HSU_MAX_SAMPLES output samples).
+ * Sine: output at t_k = k/(f*spc), k = 0..cycles*spc; analysed k = settle*spc..cycles*spc.
+ * Samples with a frequency f: output at t_k = t[0] + k/(f*spc) (the spline resampled), cycles
+ * = exc->cycles if > 0, else the whole cycles the record holds; analysed as a sine with A =
+ * half the range of z over the analysed samples. Samples without a frequency: output at the
+ * record's own times, everything analysed, no cycle metrics.
+ * The initial volumes at z(t0) must be positive: else HSU_E_INVALID naming the chamber's
+ * volume parameter ("/unit/lower_chamber_volume" ...). */
 int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int samples_per_cycle,
             const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err);
 
@@ -169,7 +190,9 @@ struct hsu_sweep_case {
 /* Runs the sweep; cases[] (na*nf entries, caller-allocated) is filled. The excitation
  * template supplies cycles and settle_cycles. Progress is reported over the whole sweep.
  * Returns 0 if it ran (even when some cases failed), -1 for invalid arguments or
- * cancellation (err filled). Free each case's result with hsu_result_free. */
+ * cancellation (err filled). Free each case's result with hsu_result_free (on -1 the results
+ * are already freed). Error fields: "/unit/<name>", "/amplitudes/<i>", "/frequencies/<j>",
+ * "/cycles", "/settle_cycles", "/samples_per_cycle". */
 int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
               const double *frequencies, size_t nf, int cycles, int settle_cycles,
               int samples_per_cycle, const struct hsu_control *ctl,

@@ -1,0 +1,40 @@
+/*
+ * hsu_internal.h - helpers shared by the core's hsu_*.c files (not a public interface).
+ *
+ * hsu_model_eval() is hsu_unit_rhs() with the reason a state is outside the model's domain,
+ * so that the run can name the error (stroke_exceeded / invalid_pressure / solver_failure).
+ */
+#ifndef HSU_INTERNAL_H
+#define HSU_INTERNAL_H
+
+#include "hsu.h"
+
+/* Why a state is outside the model's domain (hsu_model_eval's *why). */
+enum hsu_domain {
+  HSU_DOM_OK = 0,
+  HSU_DOM_UPPER,    /* Vu <= 0 */
+  HSU_DOM_LOWER,    /* Vl <= 0 */
+  HSU_DOM_GAS,      /* V0 - Af*x <= 0 */
+  HSU_DOM_PRESSURE, /* entrained air: p1 or p2 <= 0 */
+  HSU_DOM_NONFINITE /* a non-finite state or derivative */
+};
+
+#define HSU_PA_ATM 101325.0 /* Pa, the atmospheric pressure of MODEL 1.2b */
+
+/* Same as hsu_unit_rhs(); *why (not NULL) receives the domain verdict. */
+int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
+                   double ydot[4], double *force, int *why);
+
+/* Effective bulk modulus beta_eff(p) (Pa), its derivative d beta_eff/dp (-) and the density
+ * function G(p) (-) of MODEL 1.2b; with alpha = 0: beta, 0, p/beta. */
+void hsu_oil(const struct hsu_params *p, double pr, double *beta_eff, double *dbeta_dp,
+             double *G);
+
+/* Steady-state metrics of MODEL 1.7 over the analysed window of a series.
+ * amp: amplitude A (m) for the cycle metrics; omega: 2 pi f (rad/s); spc: samples per cycle;
+ * with_cycles: 0 for a record analysed without a frequency (then only the branch extremes and
+ * min_pressure are set); vel_scale: the |dz/dt| scale (m/s) of the branch threshold. */
+void hsu_metrics(const struct hsu_series *s, double amp, double omega, int spc, int with_cycles,
+                 double vel_scale, struct hsu_summary *out);
+
+#endif

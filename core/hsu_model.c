@@ -1,0 +1,316 @@
+/*
+ * hsu_model.c - the hydro-gas suspension unit as a component: parameter check, initial state,
+ * right-hand side, analytic Jacobian, volumes (MODEL.md 1.1-1.3, 1.2b).
+ *
+ * State y = (x, v = dx/dt, p1, p2); rod position z and velocity zd are prescribed.
+ *
+ *   Vu = V2 - Ap*z + Af*x                Vl = V1 + (Ap - Ar)*z           Vg = V0 - Af*x
+ *   dp = p2 - p1,  q = K*dp/(dp^2 + pt^2)^(1/4),  K = n_o*Cd*Ao*sqrt(2/rho)
+ *   s  = exp((G(p2) - G(p1))/2)          (mass-conserving continuity, MODEL 1.2 fix)
+ *   dx/dt  = v
+ *   dv/dt  = ((p2 - pg)*Af - mf*g - ff*v)/mf,        pg = P0*(V0/Vg)^n
+ *   dp1/dt = be(p1)/Vl*(q*s - (Ap - Ar)*zd)
+ *   dp2/dt = be(p2)/Vu*(Ap*zd - q/s - Af*v)
+ *   F      = p2*Ap - p1*(Ap - Ar) - p_amb*Ar + Cv*zd       (+ mp*d2z/dt2, added by the run)
+ *
+ * Oil (MODEL 1.2b), a = alpha*pa:
+ *   alpha = 0:  be = beta,  G = p/beta
+ *   alpha > 0:  be = beta*(1 + a/p)/(1 + a*beta/p^2) = beta*p*(p + a)/(p^2 + a*beta)
+ *               G  = (p + beta*ln p - (a + beta)*ln(p + a))/beta,   dG/dp = 1/be
+ *
+ * Jacobian pieces: dq/d(dp) = K*(dp^2/2 + pt^2)/(dp^2 + pt^2)^(5/4);
+ * ds/dp2 = s/(2 be2), ds/dp1 = -s/(2 be1);
+ * d be/dp = beta*a*(2*beta*p - p^2 + a*beta)/(p^2 + a*beta)^2;  dpg/dx = n*pg*Af/Vg.
+ *
+ * Everything here is pure: no allocation, no globals.
+ */
+#include "hsu_internal.h"
+
+#include <math.h>
+#include <stddef.h>
+
+/* ---- parameter table: one row per double field, the limits the header documents */
+
+enum bound { B_NONE, B_GT, B_GE, B_LT };
+
+struct field_rule {
+  const char *name;  /* API field name == JSON Pointer token */
+  size_t offset;     /* offsetof(struct hsu_params, ...) */
+  int lo_kind;       /* B_GT (> lo), B_GE (>= lo) */
+  double lo;
+  int hi_kind;       /* B_NONE or B_LT (< hi) */
+  double hi;
+  const char *unit;  /* for the message */
+};
+
+#define RULE(f, lk, l, hk, h, u) {#f, offsetof(struct hsu_params, f), lk, l, hk, h, u}
+
+static const struct field_rule rules[] = {
+    RULE(orifice_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
+    RULE(discharge_coefficient, B_GT, 0.0, B_NONE, 0.0, ""),
+    RULE(oil_density, B_GT, 0.0, B_NONE, 0.0, "kg/m^3"),
+    RULE(bulk_modulus, B_GT, 0.0, B_NONE, 0.0, "Pa"),
+    RULE(piston_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
+    RULE(rod_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
+    RULE(floating_piston_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
+    RULE(piston_mass, B_GE, 0.0, B_NONE, 0.0, "kg"),
+    RULE(floating_piston_mass, B_GT, 0.0, B_NONE, 0.0, "kg"),
+    RULE(piston_friction, B_GE, 0.0, B_NONE, 0.0, "N s/m"),
+    RULE(floating_piston_friction, B_GE, 0.0, B_NONE, 0.0, "N s/m"),
+    RULE(gas_precharge_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
+    RULE(gas_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
+    RULE(polytropic_index, B_GE, 1.0, B_NONE, 0.0, ""),
+    RULE(upper_chamber_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
+    RULE(lower_chamber_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
+    RULE(transition_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
+    /* alpha < 0.5: beyond half the volume as free air the oil model is meaningless */
+    RULE(entrained_air, B_GE, 0.0, B_LT, 0.5, ""),
+    RULE(ambient_pressure, B_GE, 0.0, B_NONE, 0.0, "Pa"),
+    RULE(gravity, B_GE, 0.0, B_NONE, 0.0, "m/s^2"),
+};
+
+/* orifice_count: an integer; 1e6 orifices is far beyond any unit and keeps K finite */
+#define HSU_MAX_ORIFICES 1000000
+
+int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
+{
+  if (!p)
+    return hsu_err_set(err, HSU_E_INVALID, "", "unit parameters missing");
+  for (size_t i = 0; i < sizeof rules / sizeof rules[0]; i++) {
+    const struct field_rule *r = &rules[i];
+    double v = *(const double *)((const char *)p + r->offset);
+    char ptr[64];
+    ptr[0] = '/';
+    size_t k = 0;
+    while (r->name[k] && k + 2 < sizeof ptr) {
+      ptr[k + 1] = r->name[k];
+      k++;
+    }
+    ptr[k + 1] = '\0';
+    if (!isfinite(v))
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s must be a finite number", r->name);
+    if (r->lo_kind == B_GT && !(v > r->lo))
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be > %g", r->name, v, r->unit,
+                         r->lo);
+    if (r->lo_kind == B_GE && !(v >= r->lo))
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be >= %g", r->name, v,
+                         r->unit, r->lo);
+    if (r->hi_kind == B_LT && !(v < r->hi))
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be < %g", r->name, v, r->unit,
+                         r->hi);
+  }
+  if (p->orifice_count < 1 || p->orifice_count > HSU_MAX_ORIFICES)
+    return hsu_err_set(err, HSU_E_INVALID, "/orifice_count",
+                       "orifice_count = %d must be in [1, %d]", p->orifice_count,
+                       HSU_MAX_ORIFICES);
+  if (!(p->piston_area > p->rod_area))
+    return hsu_err_set(err, HSU_E_INVALID, "/rod_area",
+                       "rod_area = %g m^2 must be < piston_area = %g m^2", p->rod_area,
+                       p->piston_area);
+  /* The derived quantities must be representable: K, the charge pressure plus the floating
+   * piston's weight, and the gas stiffness. */
+  double K = p->orifice_count * p->discharge_coefficient * p->orifice_area *
+             sqrt(2.0 / p->oil_density);
+  if (!isfinite(K) || !(K > 0.0))
+    return hsu_err_set(err, HSU_E_INVALID, "/orifice_area",
+                       "orifice flow coefficient n_o*Cd*Ao*sqrt(2/rho) = %g is not a positive "
+                       "finite number",
+                       K);
+  double p0 = p->gas_precharge_pressure + p->floating_piston_mass * p->gravity /
+                                              p->floating_piston_area;
+  if (!isfinite(p0))
+    return hsu_err_set(err, HSU_E_INVALID, "/floating_piston_mass",
+                       "initial pressure P0 + mf*g/Af = %g Pa is not finite", p0);
+  return 0;
+}
+
+/* ---- oil and gas */
+
+void hsu_oil(const struct hsu_params *p, double pr, double *beta_eff, double *dbeta_dp,
+             double *G)
+{
+  double beta = p->bulk_modulus;
+  double alpha = p->entrained_air;
+  if (alpha == 0.0) {
+    if (beta_eff)
+      *beta_eff = beta;
+    if (dbeta_dp)
+      *dbeta_dp = 0.0;
+    if (G)
+      *G = pr / beta;
+    return;
+  }
+  double a = alpha * HSU_PA_ATM;
+  double den = pr * pr + a * beta;
+  if (beta_eff)
+    *beta_eff = beta * pr * (pr + a) / den;
+  if (dbeta_dp)
+    *dbeta_dp = beta * a * (2.0 * beta * pr - pr * pr + a * beta) / (den * den);
+  if (G)
+    *G = (pr + beta * log(pr) - (a + beta) * log(pr + a)) / beta;
+}
+
+double hsu_gas_pressure(const struct hsu_params *p, double x)
+{
+  double vg = p->gas_volume - p->floating_piston_area * x;
+  return p->gas_precharge_pressure * pow(p->gas_volume / vg, p->polytropic_index);
+}
+
+void hsu_unit_initial_state(const struct hsu_params *p, double z0, double y[4])
+{
+  double x0 = p->rod_area / p->floating_piston_area * z0;
+  double pr = hsu_gas_pressure(p, x0) + p->floating_piston_mass * p->gravity /
+                                            p->floating_piston_area;
+  y[0] = x0;
+  y[1] = 0.0;
+  y[2] = pr;
+  y[3] = pr;
+}
+
+void hsu_unit_volumes(const struct hsu_params *p, double z, const double y[4], double g[3])
+{
+  g[0] = p->upper_chamber_volume - p->piston_area * z + p->floating_piston_area * y[0];
+  g[1] = p->lower_chamber_volume + (p->piston_area - p->rod_area) * z;
+  g[2] = p->gas_volume - p->floating_piston_area * y[0];
+}
+
+/* Orifice law: q and dq/d(dp). */
+static void orifice(const struct hsu_params *p, double dp, double *q, double *dqd)
+{
+  double K = p->orifice_count * p->discharge_coefficient * p->orifice_area *
+             sqrt(2.0 / p->oil_density);
+  double pt = p->transition_pressure;
+  double D = dp * dp + pt * pt;
+  double r4 = sqrt(sqrt(D)); /* D^(1/4) */
+  *q = K * dp / r4;
+  if (dqd)
+    *dqd = K * (0.5 * dp * dp + pt * pt) / (D * r4);
+}
+
+int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
+                   double ydot[4], double *force, int *why)
+{
+  int w = HSU_DOM_OK;
+  double x = y[0], v = y[1], p1 = y[2], p2 = y[3];
+  double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
+  double vol[3];
+  if (!isfinite(x) || !isfinite(v) || !isfinite(p1) || !isfinite(p2) || !isfinite(z) ||
+      !isfinite(zd)) {
+    w = HSU_DOM_NONFINITE;
+    goto bad;
+  }
+  hsu_unit_volumes(p, z, y, vol);
+  if (!(vol[0] > 0.0)) {
+    w = HSU_DOM_UPPER;
+    goto bad;
+  }
+  if (!(vol[1] > 0.0)) {
+    w = HSU_DOM_LOWER;
+    goto bad;
+  }
+  if (!(vol[2] > 0.0)) {
+    w = HSU_DOM_GAS;
+    goto bad;
+  }
+  if (p->entrained_air > 0.0 && (!(p1 > 0.0) || !(p2 > 0.0))) {
+    w = HSU_DOM_PRESSURE;
+    goto bad;
+  }
+  double be1, be2, G1, G2, q;
+  hsu_oil(p, p1, &be1, NULL, &G1);
+  hsu_oil(p, p2, &be2, NULL, &G2);
+  double s = exp(0.5 * (G2 - G1));
+  orifice(p, p2 - p1, &q, NULL);
+  double pg = p->gas_precharge_pressure * pow(p->gas_volume / vol[2], p->polytropic_index);
+  double mf = p->floating_piston_mass;
+  ydot[0] = v;
+  ydot[1] = ((p2 - pg) * Af - mf * p->gravity - p->floating_piston_friction * v) / mf;
+  ydot[2] = be1 / vol[1] * (q * s - (Ap - Ar) * zd);
+  ydot[3] = be2 / vol[0] * (Ap * zd - q / s - Af * v);
+  double F = p2 * Ap - p1 * (Ap - Ar) - p->ambient_pressure * Ar + p->piston_friction * zd;
+  if (force)
+    *force = F;
+  for (int i = 0; i < 4; i++)
+    if (!isfinite(ydot[i])) {
+      w = HSU_DOM_NONFINITE;
+      goto bad;
+    }
+  if (!isfinite(F)) {
+    w = HSU_DOM_NONFINITE;
+    goto bad;
+  }
+  if (why)
+    *why = HSU_DOM_OK;
+  return 0;
+bad:
+  if (why)
+    *why = w;
+  return 1;
+}
+
+int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y[4],
+                 double ydot[4], double *force)
+{
+  return hsu_model_eval(p, z, zd, y, ydot, force, NULL);
+}
+
+void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
+                  double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                  double *dF_dzd)
+{
+  double x = y[0], p1 = y[2], p2 = y[3];
+  (void)x;
+  double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
+  double mf = p->floating_piston_mass;
+  double vol[3];
+  hsu_unit_volumes(p, z, y, vol);
+  double Vu = vol[0], Vl = vol[1], Vg = vol[2];
+  double be1, be2, dbe1, dbe2, G1, G2, q, qd;
+  hsu_oil(p, p1, &be1, &dbe1, &G1);
+  hsu_oil(p, p2, &be2, &dbe2, &G2);
+  double s = exp(0.5 * (G2 - G1));
+  orifice(p, p2 - p1, &q, &qd);
+  double pg = p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
+  double dpg_dx = p->polytropic_index * pg * Af / Vg;
+  double M1 = q * s - (Ap - Ar) * zd;      /* lower chamber net inflow */
+  double M2 = Ap * zd - q / s - Af * y[1]; /* upper chamber net inflow */
+  if (J) {
+    for (int i = 0; i < 4; i++)
+      for (int j = 0; j < 4; j++)
+        J[i][j] = 0.0;
+    J[0][1] = 1.0;
+    J[1][0] = -Af * dpg_dx / mf;
+    J[1][1] = -p->floating_piston_friction / mf;
+    J[1][3] = Af / mf;
+    /* dp1/dt = be1/Vl*M1; dM1/dp1 = -qd*s - q*s/(2 be1); dM1/dp2 = qd*s + q*s/(2 be2) */
+    J[2][2] = dbe1 / Vl * M1 + be1 / Vl * (-qd * s - q * s / (2.0 * be1));
+    J[2][3] = be1 / Vl * (qd * s + q * s / (2.0 * be2));
+    /* dp2/dt = be2/Vu*M2; dM2/dp1 = qd/s - q/(2 s be1); dM2/dp2 = -qd/s + q/(2 s be2) */
+    J[3][0] = -be2 / (Vu * Vu) * Af * M2;
+    J[3][1] = -be2 / Vu * Af;
+    J[3][2] = be2 / Vu * (qd / s - q / (2.0 * s * be1));
+    J[3][3] = dbe2 / Vu * M2 + be2 / Vu * (-qd / s + q / (2.0 * s * be2));
+  }
+  if (dz) {
+    dz[0] = 0.0;
+    dz[1] = 0.0;
+    dz[2] = -be1 / (Vl * Vl) * (Ap - Ar) * M1;
+    dz[3] = be2 / (Vu * Vu) * Ap * M2;
+  }
+  if (dzd) {
+    dzd[0] = 0.0;
+    dzd[1] = 0.0;
+    dzd[2] = -be1 / Vl * (Ap - Ar);
+    dzd[3] = be2 / Vu * Ap;
+  }
+  if (dF) {
+    dF[0] = 0.0;
+    dF[1] = 0.0;
+    dF[2] = -(Ap - Ar);
+    dF[3] = Ap;
+  }
+  if (dF_dz)
+    *dF_dz = 0.0;
+  if (dF_dzd)
+    *dF_dzd = p->piston_friction;
+}
