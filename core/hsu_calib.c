@@ -1,0 +1,559 @@
+/*
+ * hsu_calib.c - unit parameters fitted to rig records by bounded nonlinear least squares
+ * (cminpack's Levenberg-Marquardt lmder), with standard errors and correlations from the
+ * Jacobian at the solution. Definitions: hsu_calib.h.
+ *
+ * Residuals: e_i = Fm_i(p) - Fx_i over the analysed samples of every record (N), Fm from
+ * hsu_run with the record's z(t). Bounds: p_j = P_j(w_j) with
+ *   w in [0, 1]:  P(w) = exp(ln lo + w (ln hi - ln lo))   if lo > 0  (log scale: orifice areas
+ *                 of 1e-6 m^2 and bulk moduli of 1e9 Pa get steps of the same size)
+ *                 P(w) = lo + w (hi - lo)                 otherwise
+ *   w = (1 + sin u)/2, u unconstrained (lmder's variables).
+ * Jacobian for lmder: forward differences in w (step HSU_CALIB_DW toward the interior),
+ * de/du = de/dw * cos(u)/2. Covariance at the solution: central differences in w,
+ * J_p = J_w / (dP/dw); with D = diag(column norms of J_p) and the SVD J_p D^-1 = U S V^T,
+ *   C = sigma^2 D^-1 V S^-2 V^T D^-1,   sigma^2 = SSR / (m - p),
+ * standard error sqrt(C_jj), correlation C_jk / sqrt(C_jj C_kk) (from the pseudo-inverse over
+ * the singular values above 1e-10 * s_max when the Jacobian is rank deficient).
+ * A model run that fails at a trial point (stroke_exceeded, invalid_pressure, solver_failure,
+ * an invalid parameter combination) returns residuals of 10 times the largest measured force,
+ * so the trust region shrinks away from it; cancellation and deadlines stop the fit.
+ */
+#include "hsu_calib.h"
+
+#include <cminpack.h>
+#include <lapacke.h>
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- the free-able parameters: every double field of struct hsu_params */
+
+static const struct {
+  const char *name;
+  size_t offset;
+} param_table[] = {
+    {"orifice_area", offsetof(struct hsu_params, orifice_area)},
+    {"discharge_coefficient", offsetof(struct hsu_params, discharge_coefficient)},
+    {"oil_density", offsetof(struct hsu_params, oil_density)},
+    {"bulk_modulus", offsetof(struct hsu_params, bulk_modulus)},
+    {"piston_area", offsetof(struct hsu_params, piston_area)},
+    {"rod_area", offsetof(struct hsu_params, rod_area)},
+    {"floating_piston_area", offsetof(struct hsu_params, floating_piston_area)},
+    {"piston_mass", offsetof(struct hsu_params, piston_mass)},
+    {"floating_piston_mass", offsetof(struct hsu_params, floating_piston_mass)},
+    {"piston_friction", offsetof(struct hsu_params, piston_friction)},
+    {"floating_piston_friction", offsetof(struct hsu_params, floating_piston_friction)},
+    {"gas_precharge_pressure", offsetof(struct hsu_params, gas_precharge_pressure)},
+    {"gas_volume", offsetof(struct hsu_params, gas_volume)},
+    {"polytropic_index", offsetof(struct hsu_params, polytropic_index)},
+    {"upper_chamber_volume", offsetof(struct hsu_params, upper_chamber_volume)},
+    {"lower_chamber_volume", offsetof(struct hsu_params, lower_chamber_volume)},
+    {"transition_pressure", offsetof(struct hsu_params, transition_pressure)},
+    {"entrained_air", offsetof(struct hsu_params, entrained_air)},
+    {"ambient_pressure", offsetof(struct hsu_params, ambient_pressure)},
+    {"gravity", offsetof(struct hsu_params, gravity)},
+};
+#define N_PARAMS ((int)(sizeof param_table / sizeof param_table[0]))
+
+int hsu_param_index(const char *name)
+{
+  if (!name)
+    return -1;
+  for (int i = 0; i < N_PARAMS; i++)
+    if (!strcmp(param_table[i].name, name))
+      return i;
+  return -1;
+}
+
+const char *hsu_param_name(int index)
+{
+  return index >= 0 && index < N_PARAMS ? param_table[index].name : NULL;
+}
+
+double *hsu_param_ref(struct hsu_params *p, int index)
+{
+  if (!p || index < 0 || index >= N_PARAMS)
+    return NULL;
+  return (double *)((char *)p + param_table[index].offset);
+}
+
+/* ---- the fit context */
+
+struct fit {
+  struct hsu_params cur;               /* parameters of the current evaluation */
+  const struct hsu_calib_free *fr;
+  size_t p;
+  int logscale[HSU_CALIB_MAX_FREE];
+  double a[HSU_CALIB_MAX_FREE], b[HSU_CALIB_MAX_FREE]; /* P(w) = a + w*b (or exp of it) */
+  const struct hsu_record *recs;
+  size_t nrec;
+  size_t *first, *end;                 /* analysed window per record */
+  size_t m;                            /* residuals */
+  double *fbuf;                        /* model force scratch, longest record */
+  double *w, *wt;                      /* current and trial w (p each) */
+  double *rt;                          /* trial residuals (m) */
+  double penalty;                      /* N, residual of a failed trial run */
+  const struct hsu_control *ctl;
+  struct hsu_control sub;              /* ctl without progress */
+  int evaluations;
+  long runs;
+  double expected;                     /* evaluations expected, for the progress fraction */
+  int njev, max_iter, hit_limit;
+  int fatal;                           /* a cancel / timeout / allocation failure stopped it */
+  struct hsu_err ferr;                 /* its error, or the last failed run's */
+};
+
+static double w_to_p(const struct fit *f, size_t j, double w)
+{
+  if (w < 0)
+    w = 0;
+  if (w > 1)
+    w = 1;
+  double v = f->a[j] + w * f->b[j];
+  return f->logscale[j] ? exp(v) : v;
+}
+
+static double p_to_w(const struct fit *f, size_t j, double p)
+{
+  double v = f->logscale[j] ? log(p) : p;
+  return (v - f->a[j]) / f->b[j];
+}
+
+/* dP/dw at w. */
+static double dp_dw(const struct fit *f, size_t j, double w)
+{
+  return f->logscale[j] ? w_to_p(f, j, w) * f->b[j] : f->b[j];
+}
+
+static int is_run_failure(int code)
+{
+  return code == HSU_E_STROKE || code == HSU_E_PRESSURE || code == HSU_E_SOLVER ||
+         code == HSU_E_INVALID;
+}
+
+/* Residuals at w into r (m values). Returns 0, 1 if a model run failed (r untouched), -1 if
+ * the fit must stop (f->fatal set). */
+static int residuals(struct fit *f, const double *w, double *r)
+{
+  if (f->ctl && f->ctl->cancel && atomic_load(f->ctl->cancel)) {
+    hsu_err_set(&f->ferr, HSU_E_CANCELLED, NULL, "the calibration was cancelled");
+    f->fatal = 1;
+    return -1;
+  }
+  for (size_t j = 0; j < f->p; j++)
+    *hsu_param_ref(&f->cur, f->fr[j].param) = w_to_p(f, j, w[j]);
+  f->evaluations++;
+  size_t off = 0;
+  for (size_t k = 0; k < f->nrec; k++) {
+    const struct hsu_record *rec = &f->recs[k];
+    struct hsu_err e;
+    f->runs++;
+    if (hsu_record_model(&f->cur, rec, &f->sub, f->fbuf, NULL, NULL, &e)) {
+      f->ferr = e;
+      hsu_record_err(&f->ferr, k, f->nrec);
+      if (is_run_failure(e.code))
+        return 1;
+      f->fatal = 1;
+      return -1;
+    }
+    for (size_t i = f->first[k]; i < f->end[k]; i++)
+      r[off++] = f->fbuf[i] - rec->force[i];
+  }
+  if (f->ctl && f->ctl->progress) {
+    double fr = (double)f->evaluations / f->expected;
+    f->ctl->progress(f->ctl->progress_ud, fr < 0.99 ? fr : 0.99);
+  }
+  return 0;
+}
+
+/* Derivative of the residuals with respect to w_j at w (base residuals r0), one-sided toward
+ * the interior (or the other side if that run fails), or central if `central` and both sides
+ * are inside [0, 1]. Column into col (m). Returns 0, or -1 (f->ferr set). */
+static int dr_dw(struct fit *f, const double *w, const double *r0, size_t j, int central,
+                 double *col)
+{
+  const double h = HSU_CALIB_DW;
+  memcpy(f->wt, w, f->p * sizeof *w);
+  int up_ok = w[j] + h <= 1.0, down_ok = w[j] - h >= 0.0;
+  if (central && up_ok && down_ok) {
+    f->wt[j] = w[j] + h;
+    int rc = residuals(f, f->wt, col);
+    if (rc == 0) {
+      f->wt[j] = w[j] - h;
+      rc = residuals(f, f->wt, f->rt);
+      if (rc == 0) {
+        for (size_t i = 0; i < f->m; i++)
+          col[i] = (col[i] - f->rt[i]) / (2 * h);
+        return 0;
+      }
+    }
+    if (rc < 0)
+      return -1;
+  }
+  double step = up_ok ? h : -h;
+  for (int attempt = 0; attempt < 2; attempt++, step = -step) {
+    if ((step > 0 && !up_ok) || (step < 0 && !down_ok))
+      continue;
+    f->wt[j] = w[j] + step;
+    int rc = residuals(f, f->wt, col);
+    if (rc < 0)
+      return -1;
+    if (rc == 0) {
+      for (size_t i = 0; i < f->m; i++)
+        col[i] = (col[i] - r0[i]) / step;
+      return 0;
+    }
+  }
+  char tmp[sizeof f->ferr.text];
+  snprintf(tmp, sizeof tmp, "the model fails on both sides of %s = %.6g: %.120s",
+           hsu_param_name(f->fr[j].param), w_to_p(f, j, w[j]), f->ferr.text);
+  memcpy(f->ferr.text, tmp, sizeof tmp);
+  return -1;
+}
+
+/* lmder's callback: x = u. */
+static int lm_fcn(void *pv, int m, int n, const double *x, double *fvec, double *fjac,
+                  int ldfjac, int iflag)
+{
+  struct fit *f = pv;
+  (void)m;
+  for (int j = 0; j < n; j++)
+    f->w[j] = 0.5 * (1.0 + sin(x[j]));
+  if (iflag == 1) {
+    int rc = residuals(f, f->w, fvec);
+    if (rc < 0)
+      return -1;
+    if (rc > 0)
+      for (size_t i = 0; i < f->m; i++)
+        fvec[i] = f->penalty;
+    return 0;
+  }
+  if (iflag == 2) {
+    if (f->njev >= f->max_iter) {
+      f->hit_limit = 1;
+      return -2;
+    }
+    f->njev++;
+    for (int j = 0; j < n; j++) {
+      double *col = fjac + (size_t)j * (size_t)ldfjac;
+      if (dr_dw(f, f->w, fvec, (size_t)j, 0, col)) {
+        f->fatal = 1;
+        return -1;
+      }
+      double s = 0.5 * cos(x[j]);
+      for (size_t i = 0; i < f->m; i++)
+        col[i] *= s;
+    }
+  }
+  return 0;
+}
+
+static const char *lm_info_text(int info)
+{
+  switch (info) {
+  case 1: return "converged: relative reduction of the sum of squares below ftol";
+  case 2: return "converged: relative change of the parameters below xtol";
+  case 3: return "converged: sum of squares and parameters within ftol and xtol";
+  case 4: return "converged: residuals orthogonal to the Jacobian columns";
+  case 5: return "stopped: function evaluation limit reached";
+  case 6: return "stopped: ftol too small, no further reduction possible";
+  case 7: return "stopped: xtol too small, no further improvement possible";
+  case 8: return "stopped: gtol too small";
+  default: return "stopped";
+  }
+}
+
+/* Covariance from the central-difference Jacobian at w (residuals r0). */
+static int covariance(struct fit *f, const double *w, const double *r0, double ssr,
+                      struct hsu_calib_result *out, struct hsu_err *err)
+{
+  size_t m = f->m, p = f->p;
+  int rc = -1;
+  double *J = malloc(m * p * sizeof *J); /* column-major m x p */
+  double *A = malloc(m * p * sizeof *A); /* row-major copy for LAPACKE */
+  double s[HSU_CALIB_MAX_FREE], c[HSU_CALIB_MAX_FREE];
+  double vt[HSU_CALIB_MAX_FREE * HSU_CALIB_MAX_FREE], superb[HSU_CALIB_MAX_FREE];
+  double cs[HSU_CALIB_MAX_FREE * HSU_CALIB_MAX_FREE];
+  if (!J || !A) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the covariance");
+    goto cleanup;
+  }
+  for (size_t j = 0; j < p; j++) {
+    double *col = J + j * m;
+    if (dr_dw(f, w, r0, j, 1, col)) {
+      *err = f->ferr;
+      goto cleanup;
+    }
+    double g = dp_dw(f, j, w[j]), norm = 0;
+    for (size_t i = 0; i < m; i++) {
+      col[i] /= g;
+      norm += col[i] * col[i];
+    }
+    c[j] = sqrt(norm);
+  }
+  int zero_col = 0;
+  for (size_t j = 0; j < p; j++)
+    if (!(c[j] > 0))
+      zero_col = 1;
+  for (size_t i = 0; i < m; i++)
+    for (size_t j = 0; j < p; j++)
+      A[i * p + j] = c[j] > 0 ? J[j * m + i] / c[j] : 0.0;
+  lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)m, (lapack_int)p, A,
+                                   (lapack_int)p, s, NULL, 1, vt, (lapack_int)p, superb);
+  if (info != 0) {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "SVD of the Jacobian failed (LAPACK info %d)",
+                (int)info);
+    goto cleanup;
+  }
+  int rank = 0;
+  for (size_t k = 0; k < p; k++)
+    if (s[k] > 1e-10 * s[0])
+      rank++;
+  out->rank = rank;
+  out->condition = rank == (int)p ? s[0] / s[p - 1] : INFINITY;
+  /* cs = V S^-2 V^T (scaled coordinates), rows of vt are the right singular vectors */
+  for (size_t j = 0; j < p; j++)
+    for (size_t k = 0; k < p; k++) {
+      double sum = 0;
+      for (int q = 0; q < rank; q++)
+        sum += vt[(size_t)q * p + j] * vt[(size_t)q * p + k] / (s[q] * s[q]);
+      cs[j * p + k] = sum;
+    }
+  double sigma2 = ssr / (double)(m - p);
+  out->sigma = sqrt(sigma2);
+  out->has_errors = rank == (int)p && !zero_col;
+  for (size_t j = 0; j < p; j++) {
+    out->standard_error[j] = out->has_errors ? sqrt(sigma2 * cs[j * p + j]) / c[j] : NAN;
+    for (size_t k = 0; k < p; k++) {
+      double d = sqrt(cs[j * p + j] * cs[k * p + k]);
+      out->correlation[j * p + k] = d > 0 ? cs[j * p + k] / d : (j == k ? 1.0 : 0.0);
+    }
+  }
+  rc = 0;
+cleanup:
+  free(J);
+  free(A);
+  return rc;
+}
+
+int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
+                  size_t nfree, const struct hsu_record *recs, size_t nrec,
+                  const struct hsu_calib_options *opt, const struct hsu_control *ctl,
+                  struct hsu_calib_result *out, struct hsu_err *err)
+{
+  if (!out)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_calibrate: no output");
+  memset(out, 0, sizeof *out);
+  if (!start || !recs || nrec == 0)
+    return hsu_err_set(err, HSU_E_INVALID, "/records", "at least one record is needed");
+  if (nfree == 0 || !free_params)
+    return hsu_err_set(err, HSU_E_INVALID, "/free", "at least one free parameter is needed");
+  if (nfree > HSU_CALIB_MAX_FREE)
+    return hsu_err_set(err, HSU_E_LIMIT, "/free", "%zu free parameters; at most %d", nfree,
+                       HSU_CALIB_MAX_FREE);
+  if (hsu_params_check(start, err)) {
+    hsu_err_prefix(err, "/unit");
+    return -1;
+  }
+  struct fit f;
+  memset(&f, 0, sizeof f);
+  f.cur = *start;
+  f.fr = free_params;
+  f.p = nfree;
+  f.recs = recs;
+  f.nrec = nrec;
+  f.ctl = ctl;
+  if (ctl)
+    f.sub = *ctl;
+  f.sub.progress = NULL;
+  f.sub.progress_ud = NULL;
+  f.max_iter = opt && opt->max_iterations > 0 ? opt->max_iterations : 50;
+  double ftol = opt && opt->ftol > 0 ? opt->ftol : 1e-8;
+  double xtol = opt && opt->xtol > 0 ? opt->xtol : 1e-6;
+
+  /* free parameters and bounds */
+  for (size_t j = 0; j < nfree; j++) {
+    const struct hsu_calib_free *q = &free_params[j];
+    const char *name = hsu_param_name(q->param);
+    char field[64];
+    snprintf(field, sizeof field, "/free/%s", name ? name : "?");
+    if (!name)
+      return hsu_err_set(err, HSU_E_INVALID, "/free",
+                         "free parameter %zu is not a real-valued unit parameter", j);
+    for (size_t k = 0; k < j; k++)
+      if (free_params[k].param == q->param)
+        return hsu_err_set(err, HSU_E_INVALID, field, "%s is listed twice", name);
+    if (!isfinite(q->lower) || !isfinite(q->upper) || !(q->lower < q->upper))
+      return hsu_err_set(err, HSU_E_INVALID, field,
+                         "bounds [%.6g, %.6g] must be finite with lower < upper", q->lower,
+                         q->upper);
+    double v = *hsu_param_ref(&f.cur, q->param);
+    if (!(v > q->lower && v < q->upper))
+      return hsu_err_set(err, HSU_E_INVALID, field,
+                         "the starting value %.6g of %s must lie strictly inside its bounds "
+                         "[%.6g, %.6g]",
+                         v, name, q->lower, q->upper);
+    for (int side = 0; side < 2; side++) {
+      struct hsu_params t = *start;
+      *hsu_param_ref(&t, q->param) = side ? q->upper : q->lower;
+      struct hsu_err e;
+      if (hsu_params_check(&t, &e))
+        return hsu_err_set(err, HSU_E_INVALID, field, "%s bound %.6g is not a valid value: %s",
+                           side ? "upper" : "lower", side ? q->upper : q->lower, e.text);
+    }
+    f.logscale[j] = q->lower > 0;
+    f.a[j] = f.logscale[j] ? log(q->lower) : q->lower;
+    f.b[j] = (f.logscale[j] ? log(q->upper) : q->upper) - f.a[j];
+    out->start[j] = v;
+  }
+  out->nfree = nfree;
+
+  /* records: checks, windows, residual count */
+  int rc = -1;
+  double *u = NULL, *fvec = NULL, *fjac = NULL, *qtf = NULL, *wa1 = NULL, *wa2 = NULL,
+         *wa3 = NULL, *wa4 = NULL, *diag = NULL;
+  int *ipvt = NULL;
+  struct hsu_validation v0, v1;
+  memset(&v0, 0, sizeof v0);
+  memset(&v1, 0, sizeof v1);
+  f.first = calloc(nrec, sizeof *f.first);
+  f.end = calloc(nrec, sizeof *f.end);
+  if (!f.first || !f.end)
+    goto nomem;
+  size_t nmax = 0;
+  double fabsmax = 0;
+  for (size_t k = 0; k < nrec; k++) {
+    if (hsu_record_window(&recs[k], &f.first[k], &f.end[k], err)) {
+      char pre[32];
+      snprintf(pre, sizeof pre, "/records/%zu", k);
+      hsu_err_prefix(err, pre);
+      goto cleanup;
+    }
+    f.m += f.end[k] - f.first[k];
+    if (recs[k].n > nmax)
+      nmax = recs[k].n;
+    for (size_t i = f.first[k]; i < f.end[k]; i++)
+      fabsmax = fmax(fabsmax, fabs(recs[k].force[i]));
+  }
+  if (f.m <= nfree) {
+    hsu_err_set(err, HSU_E_INVALID, "/records",
+                "%zu analysed samples cannot determine %zu free parameters", f.m, nfree);
+    goto cleanup;
+  }
+  if (f.m > (size_t)0x7fffffff) {
+    hsu_err_set(err, HSU_E_LIMIT, "/records", "too many analysed samples (%zu)", f.m);
+    goto cleanup;
+  }
+  f.penalty = 10.0 * fabsmax;
+  out->residuals = f.m;
+
+  /* before */
+  if (hsu_validate(start, recs, nrec, &f.sub, &v0, err)) {
+    if (err && err->field[0] == '/' && err->field[1] >= '0' && err->field[1] <= '9') {
+      char tmp[sizeof err->field];
+      snprintf(tmp, sizeof tmp, "/records%.80s", err->field);
+      memcpy(err->field, tmp, sizeof tmp);
+    }
+    goto cleanup;
+  }
+  out->before = v0.overall;
+  f.runs += (long)nrec;
+
+  int m = (int)f.m, n = (int)nfree;
+  f.fbuf = malloc(nmax * sizeof *f.fbuf);
+  f.w = malloc(nfree * sizeof *f.w);
+  f.wt = malloc(nfree * sizeof *f.wt);
+  f.rt = malloc(f.m * sizeof *f.rt);
+  u = malloc(nfree * sizeof *u);
+  diag = malloc(nfree * sizeof *diag);
+  qtf = malloc(nfree * sizeof *qtf);
+  wa1 = malloc(nfree * sizeof *wa1);
+  wa2 = malloc(nfree * sizeof *wa2);
+  wa3 = malloc(nfree * sizeof *wa3);
+  ipvt = malloc(nfree * sizeof *ipvt);
+  fvec = malloc(f.m * sizeof *fvec);
+  wa4 = malloc(f.m * sizeof *wa4);
+  fjac = malloc(f.m * nfree * sizeof *fjac);
+  if (!f.fbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 || !wa3 ||
+      !ipvt || !fvec || !wa4 || !fjac)
+    goto nomem;
+  for (size_t j = 0; j < nfree; j++) {
+    double w0 = p_to_w(&f, j, out->start[j]);
+    u[j] = asin(2.0 * w0 - 1.0);
+  }
+  f.expected = (double)(f.max_iter < 15 ? f.max_iter : 15) * (double)(nfree + 1) + 2.0 * nfree;
+  int nfev = 0, njev = 0;
+  int info = lmder(lm_fcn, &f, m, n, u, fvec, fjac, m, ftol, xtol, 0.0, 10 * f.max_iter + 10,
+                   diag, 1, 1.0, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
+  if (f.fatal) {
+    if (err)
+      *err = f.ferr;
+    goto cleanup;
+  }
+  if (info == 0) {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "lmder rejected its arguments");
+    goto cleanup;
+  }
+  out->info = info;
+  out->iteration_limit = f.hit_limit;
+  out->termination = f.hit_limit ? "stopped: max_iterations reached" : lm_info_text(info);
+  out->iterations = f.njev;
+
+  /* the solution: lmder keeps x and fvec of the best point */
+  double ssr = 0;
+  for (size_t j = 0; j < nfree; j++) {
+    f.w[j] = 0.5 * (1.0 + sin(u[j]));
+    out->value[j] = w_to_p(&f, j, f.w[j]);
+    out->at_bound[j] = f.w[j] < HSU_CALIB_DW || f.w[j] > 1.0 - HSU_CALIB_DW;
+  }
+  int rr = residuals(&f, f.w, fvec);
+  if (rr != 0) {
+    if (err)
+      *err = f.ferr;
+    goto cleanup;
+  }
+  for (size_t i = 0; i < f.m; i++)
+    ssr += fvec[i] * fvec[i];
+  double wsol[HSU_CALIB_MAX_FREE];
+  memcpy(wsol, f.w, nfree * sizeof *wsol);
+  if (covariance(&f, wsol, fvec, ssr, out, err))
+    goto cleanup;
+  out->fitted = *start;
+  for (size_t j = 0; j < nfree; j++)
+    *hsu_param_ref(&out->fitted, free_params[j].param) = out->value[j];
+  if (hsu_validate(&out->fitted, recs, nrec, &f.sub, &v1, err))
+    goto cleanup;
+  f.runs += (long)nrec;
+  out->after = v1.overall;
+  out->evaluations = f.evaluations;
+  out->model_runs = f.runs;
+  if (ctl && ctl->progress)
+    ctl->progress(ctl->progress_ud, 1.0);
+  rc = 0;
+  goto cleanup;
+nomem:
+  hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the calibration");
+cleanup:
+  hsu_validation_free(&v0);
+  hsu_validation_free(&v1);
+  free(f.first);
+  free(f.end);
+  free(f.fbuf);
+  free(f.w);
+  free(f.wt);
+  free(f.rt);
+  free(u);
+  free(diag);
+  free(qtf);
+  free(wa1);
+  free(wa2);
+  free(wa3);
+  free(ipvt);
+  free(fvec);
+  free(wa4);
+  free(fjac);
+  return rc;
+}
