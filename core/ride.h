@@ -242,7 +242,7 @@ double ride_weighting_magnitude(int weighting, double freq);
 
 struct ride_run_options {
   double duration;        /* s, > 0 */
-  double output_rate;     /* Hz, > 200 (the Wk/We filters), default 1000 */
+  double output_rate;     /* Hz, 200..1e6 (the Wk/We band edge is 100 Hz), default 1000 */
   double analysis_start;  /* s, 0 <= analysis_start < duration */
   int series;             /* 1 = fill result->series (bounded by RIDE_MAX_SERIES_SAMPLES) */
 };

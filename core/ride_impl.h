@@ -1,0 +1,88 @@
+/*
+ * ride_impl.h - private interface between the ride core's files (not for the api layer).
+ *
+ * The model struct holds a validated vehicle in the form the right-hand side needs:
+ * per-station arrays expanded, static loads, the automatic charge written into each
+ * station's unit parameters. State layout (neq = 2*ndof + 4*n for hsu, 2*ndof otherwise):
+ *   y[0..ndof-1]        positions  [zb, th, zw_1..zw_n]         (m, rad, m)
+ *   y[ndof..2ndof-1]    velocities of the same                  (m/s, rad/s, m/s)
+ *   y[2ndof + 4i + j]   hsu station i's unit state (x, dx/dt, p1, p2)
+ */
+#ifndef RIDE_IMPL_H
+#define RIDE_IMPL_H
+
+#include "ride.h"
+
+struct ride_model {
+  int n;                               /* stations */
+  int ndof;                            /* n + 2 */
+  int neq;                             /* state length */
+  int type;                            /* enum ride_suspension_type */
+  int unilateral;                      /* contact clipping */
+  double mb, jy, mw, kw, cw, g, seat;  /* kg, kg m^2, kg, N/m, N s/m, m/s^2, m */
+  double l[RIDE_MAX_STATIONS];         /* m */
+  double k[RIDE_MAX_STATIONS];         /* torsion_bar: N/m */
+  double c[RIDE_MAX_STATIONS];         /* torsion_bar, hsu_polynomial: N s/m */
+  double r[RIDE_MAX_STATIONS];         /* motion ratio */
+  double W[RIDE_MAX_STATIONS];         /* static loads, N */
+  double P0[RIDE_MAX_STATIONS];        /* hsu: automatic charge, Pa */
+  int npoly;                           /* hsu_polynomial: coefficient count */
+  double poly[RIDE_MAX_POLY_DEGREE + 1];
+  struct hsu_params unit[RIDE_MAX_STATIONS]; /* hsu: per-station unit (charge applied) */
+  double y_static[RIDE_MAX_STATIONS][4];     /* hsu: unit state at the static equilibrium */
+  const struct ride_road_eval *road;   /* borrowed; NULL = flat */
+};
+
+/* Per-evaluation outputs of the right-hand side (any pointer may be NULL). */
+struct ride_rhs_out {
+  double d[RIDE_MAX_STATIONS];        /* deflection, m */
+  double dF[RIDE_MAX_STATIONS];       /* suspension force change, N */
+  double T[RIDE_MAX_STATIONS];        /* track force change, unclipped, N */
+  double track[RIDE_MAX_STATIONS];    /* total track force as applied (clipped if unilateral), N */
+  double track_raw[RIDE_MAX_STATIONS];/* total unclipped, N */
+  double zr[RIDE_MAX_STATIONS];       /* road, m */
+};
+
+/* Validates v and fills m (road borrowed, may be NULL). Returns 0 or -1 (fields relative to
+ * the vehicle). */
+int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
+                    const struct ride_road_eval *road, struct hsu_err *err);
+
+/* Initial (static equilibrium) state, y[neq]. */
+void ride_model_initial(const struct ride_model *m, double *y);
+
+/* ydot = f(t, y). Returns 0, or 1 (recoverable) for a unit state outside its domain. */
+int ride_model_rhs(const struct ride_model *m, double t, const double *y, double *ydot,
+                   struct ride_rhs_out *o);
+
+/* Dense Jacobian df/dy, column-major with leading dimension ld (J[col*ld + row]),
+ * zeroed by the caller. */
+void ride_model_jac(const struct ride_model *m, double t, const double *y, double *J,
+                    int ld);
+
+/* Volumes of every hsu station (3 per station, hsu_unit_volumes order). */
+void ride_model_volumes(const struct ride_model *m, const double *y, double *g);
+
+/* Times in (0, t_end) where a wheel's road input has a kink or a jump (the road start,
+ * bump edges, profile ends, sine_time start per wheel), sorted, unique; at most max.
+ * The integrator restarts at each. Returns the count. */
+int ride_road_breakpoints(const struct ride_road_eval *e, const double *positions, int n,
+                          double t_end, double *bp, int max);
+
+/* Called at every output sample with the state, its derivative (from the equations) and the
+ * RHS outputs. Returns 0, or -1 to stop (out of memory). */
+typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, const double *ydot,
+                              const struct ride_rhs_out *o);
+
+/* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c).
+ * Returns 0 or -1 with err (stroke, pressure, solver, cancel, timeout, nomem). */
+int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
+                   const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
+                   struct hsu_solver_stats *st, struct hsu_err *err);
+
+/* Linear(ised) mechanical matrices, row-major ndof x ndof (ride_modes.c): M diagonal;
+ * K, C from the stations (torsion_bar k, c; hsu_polynomial r^2 P'(0), c; hsu the quasi-static
+ * r^2 Ar dp/dz of MODEL 3 and r^2 Cv) and the track spring kw, cw. */
+void ride_model_matrices(const struct ride_model *m, double *M, double *K, double *C);
+
+#endif

@@ -1,0 +1,333 @@
+/*
+ * ride_road.c - road inputs (MODEL 2.4, 3).
+ *
+ * Wheel i is at x_i(t) = v*t + (l_i - l_1) (station 1 leads); zr(x) = 0 for x < 0.
+ *   sine       zr = A sin(2 pi x/lambda)
+ *   sine_time  zr_i = A sin(2 pi f (t - tau_i)) for t >= tau_i, tau_i = (l_1 - l_i)/v
+ *              (in_phase: tau_i = 0)
+ *   bump       zr = h/2 (1 - cos(2 pi (x - x0)/L)) for x0 <= x <= x0 + L
+ *   iso8608    zr = w(x) sum_k a_k cos(2 pi n_k x + phi_k),  a_k = sqrt(2 Gd(n_k) dn),
+ *              n_k = n_min + (k - 1/2) dn, dn = (n_max - n_min)/N, Gd(n) = gd0 (n/0.1)^-2,
+ *              phi_k = 2 pi (u_k >> 11) 2^-53 with u_k the k-th splitmix64 output (k 1-based),
+ *              w(x) = (1 - cos(pi x/fade_in))/2 for x < fade_in, 1 beyond
+ *   profile    linear interpolation of (x_j, z_j), zero outside [x_0, x_{n-1}]
+ *   flat       zr = 0
+ * Road velocities dzr/dt = v dzr/dx are analytic (needed by the track damping cw).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ride_impl.h"
+
+struct ride_road_eval {
+  struct ride_road r;  /* copy; profile arrays borrowed */
+  int nh;              /* iso8608 harmonics */
+  double *amp;         /* a_k, m */
+  double *wn;          /* 2 pi n_k, rad/m */
+  double *ph;          /* phi_k, rad */
+};
+
+uint64_t ride_splitmix64(uint64_t *state)
+{
+  uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+int ride_iso8608_gd0(char road_class, double *gd0)
+{
+  char c = road_class;
+  if (c >= 'a' && c <= 'h')
+    c = (char)(c - 'a' + 'A');
+  if (c < 'A' || c > 'H')
+    return -1;
+  *gd0 = 16e-6 * pow(4.0, c - 'A');
+  return 0;
+}
+
+void ride_road_defaults(struct ride_road *r, int type)
+{
+  memset(r, 0, sizeof *r);
+  r->type = type;
+  r->seed = 0;
+  r->harmonics = 200;
+  r->n_min = 0.011;
+  r->n_max = 2.83;
+  r->fade_in = 5.0;
+  r->x0 = 0.0;
+  r->in_phase = 0;
+}
+
+static int bad(struct hsu_err *err, const char *field, const char *limit, double x)
+{
+  return hsu_err_set(err, HSU_E_INVALID, field, "%s must be %s (got %g)", field + 1, limit, x);
+}
+
+#define POS(f, x) \
+  if (!isfinite(x) || (x) <= 0.0) \
+  return bad(err, f, "finite and > 0", x)
+#define NONNEG(f, x) \
+  if (!isfinite(x) || (x) < 0.0) \
+  return bad(err, f, "finite and >= 0", x)
+
+int ride_road_check(const struct ride_road *r, struct hsu_err *err)
+{
+  if (!r)
+    return hsu_err_set(err, HSU_E_INVALID, "", "no road");
+  switch (r->type) {
+  case RIDE_ROAD_SINE:
+    POS("/speed", r->speed);
+    POS("/amplitude", r->amplitude);
+    POS("/wavelength", r->wavelength);
+    break;
+  case RIDE_ROAD_SINE_TIME:
+    if (r->in_phase) {
+      NONNEG("/speed", r->speed);
+    } else {
+      POS("/speed", r->speed);
+    }
+    POS("/amplitude", r->amplitude);
+    POS("/frequency", r->frequency);
+    break;
+  case RIDE_ROAD_BUMP:
+    POS("/speed", r->speed);
+    if (!isfinite(r->height) || r->height == 0.0)
+      return bad(err, "/height", "finite and nonzero", r->height);
+    POS("/length", r->length);
+    NONNEG("/x0", r->x0);
+    break;
+  case RIDE_ROAD_ISO8608:
+    POS("/speed", r->speed);
+    POS("/gd0", r->gd0);
+    if (r->harmonics < 1 || r->harmonics > RIDE_MAX_HARMONICS)
+      return hsu_err_set(err, HSU_E_INVALID, "/harmonics", "harmonics must be 1..%d (got %d)",
+                         RIDE_MAX_HARMONICS, r->harmonics);
+    POS("/n_min", r->n_min);
+    if (!isfinite(r->n_max) || !(r->n_max > r->n_min))
+      return hsu_err_set(err, HSU_E_INVALID, "/n_max", "n_max must be finite and > n_min = %g (got %g)",
+                         r->n_min, r->n_max);
+    NONNEG("/fade_in", r->fade_in);
+    break;
+  case RIDE_ROAD_PROFILE:
+    POS("/speed", r->speed);
+    if (r->n < 2 || r->n > RIDE_MAX_PROFILE_POINTS)
+      return hsu_err_set(err, HSU_E_INVALID, "/x", "a profile needs 2 to %d points (got %zu)",
+                         RIDE_MAX_PROFILE_POINTS, r->n);
+    if (!r->x || !r->z)
+      return hsu_err_set(err, HSU_E_INVALID, r->x ? "/z" : "/x", "profile arrays missing");
+    for (size_t j = 0; j < r->n; j++) {
+      char f[48];
+      if (!isfinite(r->x[j])) {
+        snprintf(f, sizeof f, "/x/%zu", j);
+        return hsu_err_set(err, HSU_E_INVALID, f, "x[%zu] must be finite", j);
+      }
+      if (!isfinite(r->z[j])) {
+        snprintf(f, sizeof f, "/z/%zu", j);
+        return hsu_err_set(err, HSU_E_INVALID, f, "z[%zu] must be finite", j);
+      }
+      if (j > 0 && !(r->x[j] > r->x[j - 1])) {
+        snprintf(f, sizeof f, "/x/%zu", j);
+        return hsu_err_set(err, HSU_E_INVALID, f,
+                           "profile x must increase strictly: x[%zu] = %g <= x[%zu] = %g", j,
+                           r->x[j], j - 1, r->x[j - 1]);
+      }
+    }
+    break;
+  case RIDE_ROAD_FLAT:
+    NONNEG("/speed", r->speed);
+    break;
+  default:
+    return hsu_err_set(err, HSU_E_INVALID, "/type",
+                       "road type must be sine, sine_time, bump, iso8608, profile or flat");
+  }
+  return 0;
+}
+
+void ride_road_eval_free(struct ride_road_eval *e)
+{
+  if (!e)
+    return;
+  free(e->amp);
+  free(e->wn);
+  free(e->ph);
+  free(e);
+}
+
+int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
+                       struct hsu_err *err)
+{
+  *out = NULL;
+  if (ride_road_check(r, err))
+    return -1;
+  struct ride_road_eval *e = calloc(1, sizeof *e);
+  if (!e)
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  e->r = *r;
+  if (r->type == RIDE_ROAD_ISO8608) {
+    size_t N = (size_t)r->harmonics;
+    e->nh = r->harmonics;
+    e->amp = malloc(N * sizeof(double));
+    e->wn = malloc(N * sizeof(double));
+    e->ph = malloc(N * sizeof(double));
+    if (!e->amp || !e->wn || !e->ph) {
+      ride_road_eval_free(e);
+      return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    }
+    double dn = (r->n_max - r->n_min) / (double)N;
+    uint64_t state = r->seed;
+    for (size_t k = 1; k <= N; k++) {
+      double nk = r->n_min + ((double)k - 0.5) * dn;
+      double gd = r->gd0 * pow(nk / 0.1, -2.0);
+      uint64_t u = ride_splitmix64(&state);
+      e->amp[k - 1] = sqrt(2.0 * gd * dn);
+      e->wn[k - 1] = 2.0 * M_PI * nk;
+      e->ph[k - 1] = 2.0 * M_PI * (double)(u >> 11) * 0x1.0p-53;
+    }
+  }
+  *out = e;
+  return 0;
+}
+
+void ride_road_height(const struct ride_road_eval *e, double x, double *zr, double *dzr_dx)
+{
+  double h = 0.0, s = 0.0;
+  const struct ride_road *r = &e->r;
+  if (x >= 0.0) {
+    switch (r->type) {
+    case RIDE_ROAD_SINE: {
+      double w = 2.0 * M_PI / r->wavelength;
+      h = r->amplitude * sin(w * x);
+      s = r->amplitude * w * cos(w * x);
+    } break;
+    case RIDE_ROAD_BUMP:
+      if (x >= r->x0 && x <= r->x0 + r->length) {
+        double w = 2.0 * M_PI / r->length;
+        h = 0.5 * r->height * (1.0 - cos(w * (x - r->x0)));
+        s = 0.5 * r->height * w * sin(w * (x - r->x0));
+      }
+      break;
+    case RIDE_ROAD_ISO8608: {
+      double S = 0.0, dS = 0.0;
+      for (int k = 0; k < e->nh; k++) {
+        double arg = e->wn[k] * x + e->ph[k];
+        double sn = sin(arg), cs = cos(arg); /* one sincos call at -O2 */
+        S += e->amp[k] * cs;
+        dS -= e->amp[k] * e->wn[k] * sn;
+      }
+      if (x < r->fade_in) {
+        double a = M_PI / r->fade_in;
+        double w = 0.5 * (1.0 - cos(a * x));
+        double dw = 0.5 * a * sin(a * x);
+        h = w * S;
+        s = dw * S + w * dS;
+      } else {
+        h = S;
+        s = dS;
+      }
+    } break;
+    case RIDE_ROAD_PROFILE: {
+      const double *X = r->x, *Z = r->z;
+      size_t n = r->n;
+      if (x >= X[0] && x <= X[n - 1]) {
+        size_t lo = 0, hi = n - 1; /* X[lo] <= x < X[hi] or x == X[n-1] */
+        while (hi - lo > 1) {
+          size_t mid = lo + (hi - lo) / 2;
+          if (X[mid] <= x)
+            lo = mid;
+          else
+            hi = mid;
+        }
+        s = (Z[hi] - Z[lo]) / (X[hi] - X[lo]);
+        h = Z[lo] + s * (x - X[lo]);
+      }
+    } break;
+    default:
+      break;
+    }
+  }
+  if (zr)
+    *zr = h;
+  if (dzr_dx)
+    *dzr_dx = s;
+}
+
+void ride_road_inputs(const struct ride_road_eval *e, const double *positions, int n, double t,
+                      double *zr, double *dzr_dt)
+{
+  const struct ride_road *r = &e->r;
+  for (int i = 0; i < n; i++) {
+    double h = 0.0, hd = 0.0;
+    if (r->type == RIDE_ROAD_SINE_TIME) {
+      double tau = r->in_phase ? 0.0 : (positions[0] - positions[i]) / r->speed;
+      if (t >= tau) {
+        double w = 2.0 * M_PI * r->frequency;
+        h = r->amplitude * sin(w * (t - tau));
+        hd = r->amplitude * w * cos(w * (t - tau));
+      }
+    } else if (r->type != RIDE_ROAD_FLAT) {
+      double s;
+      ride_road_height(e, r->speed * t + (positions[i] - positions[0]), &h, &s);
+      hd = r->speed * s;
+    }
+    if (zr)
+      zr[i] = h;
+    if (dzr_dt)
+      dzr_dt[i] = hd;
+  }
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+int ride_road_breakpoints(const struct ride_road_eval *e, const double *positions, int n,
+                          double t_end, double *bp, int max)
+{
+  const struct ride_road *r = &e->r;
+  int nb = 0;
+  double xs[2];
+  int nx = 0;
+  switch (r->type) {
+  case RIDE_ROAD_SINE:
+  case RIDE_ROAD_ISO8608:
+    xs[nx++] = 0.0;
+    break;
+  case RIDE_ROAD_BUMP:
+    xs[nx++] = r->x0;
+    xs[nx++] = r->x0 + r->length;
+    break;
+  case RIDE_ROAD_PROFILE:
+    xs[nx++] = r->x[0] > 0.0 ? r->x[0] : 0.0;
+    xs[nx++] = r->x[r->n - 1];
+    break;
+  case RIDE_ROAD_SINE_TIME:
+    if (!r->in_phase)
+      for (int i = 0; i < n && nb < max; i++) {
+        double tau = (positions[0] - positions[i]) / r->speed;
+        if (tau > 0.0 && tau < t_end)
+          bp[nb++] = tau;
+      }
+    break;
+  default:
+    break;
+  }
+  for (int j = 0; j < nx; j++)
+    for (int i = 0; i < n && nb < max; i++) {
+      if (r->speed <= 0.0)
+        break;
+      double t = (xs[j] - (positions[i] - positions[0])) / r->speed;
+      if (t > 0.0 && t < t_end)
+        bp[nb++] = t;
+    }
+  qsort(bp, (size_t)nb, sizeof *bp, cmp_double);
+  int m = 0;
+  for (int j = 0; j < nb; j++)
+    if (m == 0 || bp[j] > bp[m - 1] * (1.0 + 1e-12) + 1e-12)
+      bp[m++] = bp[j];
+  return m;
+}

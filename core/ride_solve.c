@@ -1,0 +1,317 @@
+/*
+ * ride_solve.c - time integration of the half-vehicle (ride_model.c) with CVODE.
+ *
+ * BDF with a dense direct linear solver and the analytic Jacobian of ride_model_jac. Output
+ * samples t_k = k/rate: CVODE runs in normal mode to each t_k and returns its solution there
+ * (its own interpolating polynomial of the current order, accurate to the tolerances); the
+ * step size is bounded by 10 sample intervals so that no road feature between samples is
+ * stepped over. At every road breakpoint (a wheel reaching the road start, a bump edge, a
+ * profile end, a sine_time wheel starting) the integration stops exactly there and restarts
+ * (CVodeReInit), so the kink in the input does not pollute the multistep history.
+ * For hsu stations the chamber and gas volumes are root functions (stroke_exceeded, MODEL 3).
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include "ride_impl.h"
+
+#define RIDE_MAX_BREAKPOINTS (4 * RIDE_MAX_STATIONS)
+
+struct solve_ud {
+  const struct ride_model *m;
+  char msg[160]; /* last SUNDIALS message */
+};
+
+static int f_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
+{
+  const struct solve_ud *u = ud;
+  return ride_model_rhs(u->m, t, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL);
+}
+
+static int f_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
+                 N_Vector t2, N_Vector t3)
+{
+  const struct solve_ud *u = ud;
+  SUNMatZero(J);
+  ride_model_jac(u->m, t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J),
+                 (int)SUNDenseMatrix_Rows(J));
+  return 0;
+}
+
+static int f_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
+{
+  const struct solve_ud *u = ud;
+  ride_model_volumes(u->m, N_VGetArrayPointer(y), g);
+  return 0;
+}
+
+static void f_err(int code, const char *module, const char *function, char *msg, void *ud)
+{
+  struct solve_ud *u = ud;
+  snprintf(u->msg, sizeof u->msg, "%s: %s", function ? function : "cvode", msg ? msg : "");
+}
+
+static double now_monotonic(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void add_stats(void *mem, struct hsu_solver_stats *st)
+{
+  long v;
+  if (CVodeGetNumSteps(mem, &v) == CV_SUCCESS)
+    st->steps += v;
+  if (CVodeGetNumRhsEvals(mem, &v) == CV_SUCCESS)
+    st->rhs_evaluations += v;
+  if (CVodeGetNumJacEvals(mem, &v) == CV_SUCCESS)
+    st->jacobian_evaluations += v;
+  if (CVodeGetNumLinSolvSetups(mem, &v) == CV_SUCCESS)
+    st->linear_setups += v;
+  if (CVodeGetNumErrTestFails(mem, &v) == CV_SUCCESS)
+    st->error_test_failures += v;
+  if (CVodeGetNumNonlinSolvIters(mem, &v) == CV_SUCCESS)
+    st->nonlinear_iterations += v;
+  if (CVodeGetNumNonlinSolvConvFails(mem, &v) == CV_SUCCESS)
+    st->nonlinear_failures += v;
+  if (CVodeGetNumGEvals(mem, &v) == CV_SUCCESS)
+    st->root_evaluations += v;
+}
+
+static const char *const chamber_names[3] = {"upper", "lower", "gas"};
+
+/* After a failure, names the volume that ran out (if one did) at state y. */
+static int stroke_from_state(const struct ride_model *m, const double *y, double t,
+                             struct hsu_err *err)
+{
+  if (m->type != RIDE_SUSP_HSU)
+    return 0;
+  double g[3 * RIDE_MAX_STATIONS];
+  ride_model_volumes(m, y, g);
+  for (int i = 0; i < m->n; i++)
+    for (int c = 0; c < 3; c++) {
+      /* a volume below 0.1 % of its static value counts as used up */
+      double ref = c == 0 ? m->unit[i].upper_chamber_volume
+                 : c == 1 ? m->unit[i].lower_chamber_volume
+                          : m->unit[i].gas_volume;
+      if (g[3 * i + c] <= 1e-3 * ref) {
+        hsu_err_set(err, HSU_E_STROKE, "", "stroke exceeded at station %d: %s volume used up at t = %g s",
+                    i + 1, chamber_names[c], t);
+        if (err) {
+          err->time = t;
+          err->station = i + 1;
+          snprintf(err->chamber, sizeof err->chamber, "%s", chamber_names[c]);
+        }
+        return -1;
+      }
+    }
+  return 0;
+}
+
+int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
+                   const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
+                   struct hsu_solver_stats *st, struct hsu_err *err)
+{
+  int ret = -1, flag;
+  SUNContext sctx = NULL;
+  N_Vector y = NULL, atol = NULL;
+  SUNMatrix A = NULL;
+  SUNLinearSolver LS = NULL;
+  void *mem = NULL;
+  double *ydot = NULL;
+  struct solve_ud u = {.m = m};
+  memset(st, 0, sizeof *st);
+  const int neq = m->neq, nd = m->ndof;
+  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : 1e-8;
+  double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : 1.0;
+  double t_end = (double)(nsamples - 1) / rate;
+  double bp[RIDE_MAX_BREAKPOINTS];
+  int nbp = m->road ? ride_road_breakpoints(m->road, m->l, m->n, t_end, bp, RIDE_MAX_BREAKPOINTS)
+                    : 0;
+  int ib = 0;
+  double t_last_progress = -1.0;
+
+  if (SUNContext_Create(NULL, &sctx)) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the SUNDIALS context");
+    goto cleanup;
+  }
+  y = N_VNew_Serial(neq, sctx);
+  atol = N_VNew_Serial(neq, sctx);
+  ydot = malloc(sizeof(double) * (size_t)neq);
+  if (!y || !atol || !ydot) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    goto cleanup;
+  }
+  double *yv = N_VGetArrayPointer(y), *av = N_VGetArrayPointer(atol);
+  ride_model_initial(m, yv);
+  for (int j = 0; j < nd; j++) {
+    av[j] = 1e-10 * ascale;      /* m, rad */
+    av[nd + j] = 1e-8 * ascale;  /* m/s, rad/s */
+  }
+  for (int i = 0; i < (m->type == RIDE_SUSP_HSU ? m->n : 0); i++) {
+    double *a = av + 2 * nd + 4 * i;
+    a[0] = 1e-10 * ascale;                /* x, m */
+    a[1] = 1e-8 * ascale;                 /* dx/dt, m/s */
+    a[2] = a[3] = 1e-8 * m->P0[i] * ascale; /* p1, p2, Pa */
+  }
+  mem = CVodeCreate(CV_BDF, sctx);
+  if (!mem) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the CVODE solver");
+    goto cleanup;
+  }
+  A = SUNDenseMatrix(neq, neq, sctx);
+  LS = A ? SUNLinSol_Dense(y, A, sctx) : NULL;
+  if (!A || !LS) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the dense linear solver");
+    goto cleanup;
+  }
+  if ((flag = CVodeSetErrHandlerFn(mem, f_err, &u)) != CV_SUCCESS ||
+      (flag = CVodeInit(mem, f_rhs, 0.0, y)) != CV_SUCCESS ||
+      (flag = CVodeSVtolerances(mem, rtol, atol)) != CV_SUCCESS ||
+      (flag = CVodeSetUserData(mem, &u)) != CV_SUCCESS ||
+      (flag = CVodeSetLinearSolver(mem, LS, A)) != CV_SUCCESS ||
+      (flag = CVodeSetJacFn(mem, f_jac)) != CV_SUCCESS ||
+      (flag = CVodeSetMaxNumSteps(mem, 200000)) != CV_SUCCESS ||
+      (flag = CVodeSetMaxStep(mem, 10.0 / rate)) != CV_SUCCESS ||
+      (flag = CVodeSetStopTime(mem, nbp > 0 ? bp[0] : t_end)) != CV_SUCCESS) {
+    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
+    goto cleanup;
+  }
+  if (m->type == RIDE_SUSP_HSU) {
+    int dir[3 * RIDE_MAX_STATIONS];
+    for (int j = 0; j < 3 * m->n; j++)
+      dir[j] = -1;
+    if ((flag = CVodeRootInit(mem, 3 * m->n, f_root)) != CV_SUCCESS ||
+        (flag = CVodeSetRootDirection(mem, dir)) != CV_SUCCESS) {
+      hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE root setup failed (%d): %s", flag, u.msg);
+      goto cleanup;
+    }
+  }
+
+  for (size_t k = 0; k < nsamples; k++) {
+    double tk = (double)k / rate;
+    if (k > 0) {
+      for (;;) {
+        sunrealtype tret;
+        flag = CVode(mem, tk, y, &tret, CV_NORMAL);
+        if (flag == CV_SUCCESS)
+          break;
+        if (flag == CV_TSTOP_RETURN) {
+          if (ib < nbp && tret >= bp[ib] * (1.0 - 1e-15)) {
+            /* at a breakpoint: restart the multistep method there */
+            add_stats(mem, st);
+            if ((flag = CVodeReInit(mem, tret, y)) != CV_SUCCESS ||
+                (flag = CVodeSetStopTime(mem, ib + 1 < nbp ? bp[ib + 1] : t_end)) != CV_SUCCESS) {
+              hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE restart failed (%d): %s", flag, u.msg);
+              goto cleanup_stats;
+            }
+            ib++;
+            if (tret >= tk * (1.0 - 1e-15))
+              break;
+            continue;
+          }
+          break; /* t_end */
+        }
+        if (flag == CV_ROOT_RETURN) {
+          int rf[3 * RIDE_MAX_STATIONS] = {0};
+          if (CVodeGetRootInfo(mem, rf) != CV_SUCCESS) {
+            hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE root info failed");
+            goto cleanup_stats;
+          }
+          for (int j = 0; j < 3 * m->n; j++)
+            if (rf[j]) {
+              hsu_err_set(err, HSU_E_STROKE, "",
+                          "stroke exceeded at station %d: %s volume used up at t = %g s",
+                          j / 3 + 1, chamber_names[j % 3], tret);
+              if (err) {
+                err->time = tret;
+                err->station = j / 3 + 1;
+                snprintf(err->chamber, sizeof err->chamber, "%s", chamber_names[j % 3]);
+              }
+              goto cleanup_stats;
+            }
+          continue; /* a root of no interest (cannot happen with direction -1) */
+        }
+        /* failure: a volume that ran out is a stroke error, anything else a solver error */
+        {
+          sunrealtype tc = tk;
+          CVodeGetCurrentTime(mem, &tc);
+          if (stroke_from_state(m, yv, tc, err))
+            goto cleanup_stats;
+          int any_p = 0;
+          for (int i = 0; m->type == RIDE_SUSP_HSU && i < m->n; i++)
+            if (m->unit[i].entrained_air > 0.0 &&
+                (yv[2 * nd + 4 * i + 2] <= 0.0 || yv[2 * nd + 4 * i + 3] <= 0.0))
+              any_p = i + 1;
+          if (any_p) {
+            hsu_err_set(err, HSU_E_PRESSURE, "",
+                        "a chamber pressure of station %d reached zero at t = %g s", any_p, tc);
+            if (err) {
+              err->time = tc;
+              err->station = any_p;
+            }
+          } else {
+            hsu_err_set(err, HSU_E_SOLVER, "", "CVODE failed at t = %g s (%d): %s", tc, flag,
+                        u.msg);
+            if (err)
+              err->time = tc;
+          }
+          goto cleanup_stats;
+        }
+      }
+    }
+    struct ride_rhs_out o;
+    if (ride_model_rhs(m, tk, yv, ydot, &o) != 0) {
+      if (!stroke_from_state(m, yv, tk, err)) {
+        hsu_err_set(err, HSU_E_SOLVER, "", "state outside the model's domain at t = %g s", tk);
+        if (err)
+          err->time = tk;
+      }
+      goto cleanup_stats;
+    }
+    if (sample(ud, k, tk, yv, ydot, &o)) {
+      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      goto cleanup_stats;
+    }
+    if (ctl) {
+      if (ctl->cancel && atomic_load(ctl->cancel)) {
+        hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", tk);
+        goto cleanup_stats;
+      }
+      if ((k & 63) == 0 && ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
+        hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tk);
+        goto cleanup_stats;
+      }
+      if (ctl->progress && nsamples > 1) {
+        double fr = (double)k / (double)(nsamples - 1);
+        if (fr - t_last_progress >= 0.01 || k + 1 == nsamples) {
+          ctl->progress(ctl->progress_ud, fr);
+          t_last_progress = fr;
+        }
+      }
+    }
+  }
+  ret = 0;
+cleanup_stats:
+  add_stats(mem, st);
+cleanup:
+  CVodeFree(&mem);
+  SUNLinSolFree(LS);
+  SUNMatDestroy(A);
+  N_VDestroy(y);
+  N_VDestroy(atol);
+  free(ydot);
+  if (sctx)
+    SUNContext_Free(&sctx);
+  return ret;
+}
