@@ -49,6 +49,9 @@ struct hsu_params {
   double gravity;                  /* g, m/s^2, >= 0 */
 };
 
+/* Fills *p with the preset `paper-test-unit` of MODEL 1.5 (entrained_air 0). */
+void hsu_params_paper_test_unit(struct hsu_params *p);
+
 /* Checks every parameter (finite, in range, geometry consistent). On failure fills err with
  * HSU_E_INVALID, field "/<name>" and the limit, and returns -1. */
 int hsu_params_check(const struct hsu_params *p, struct hsu_err *err);
@@ -101,7 +104,7 @@ struct hsu_control {
   atomic_int *cancel;  /* if not NULL and nonzero: stop within one solver step (HSU_E_CANCELLED) */
   void (*progress)(void *ud, double fraction); /* called with 0..1 as the run advances; may be NULL */
   void *progress_ud;
-  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = default (hsu_run: 1e-6,
+  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = default (hsu_run: 1e-4,
                           chosen by the tolerance test, tests/test_core_hsu_physics.c (c)) */
   double atol_scale;   /* multiplies the default absolute tolerances (hsu_run: 1e-10 m for x,
                           1e-7 m/s for dx/dt, 1 Pa for p1, p2); 0 = 1 */

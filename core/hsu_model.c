@@ -314,3 +314,28 @@ void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double 
   if (dF_dzd)
     *dF_dzd = p->piston_friction;
 }
+
+void hsu_params_paper_test_unit(struct hsu_params *p)
+{
+  p->orifice_area = 2.009e-6;
+  p->orifice_count = 2;
+  p->discharge_coefficient = 0.65;
+  p->oil_density = 850.0;
+  p->bulk_modulus = 1.3e9;
+  p->piston_area = 1.0178e-3;
+  p->rod_area = 9.5e-5;
+  p->floating_piston_area = 9.621e-4;
+  p->piston_mass = 0.05;
+  p->floating_piston_mass = 0.055;
+  p->piston_friction = 0.25;
+  p->floating_piston_friction = 0.3;
+  p->gas_precharge_pressure = 2.0e6;
+  p->gas_volume = 20.4e-5;
+  p->polytropic_index = 1.35;
+  p->upper_chamber_volume = 1.8e-4;
+  p->lower_chamber_volume = 1.5e-4;
+  p->transition_pressure = 1.0e4;
+  p->entrained_air = 0.0;
+  p->ambient_pressure = 0.0;
+  p->gravity = 9.81;
+}

@@ -38,7 +38,7 @@
 
 #define HSU_VOL_EPS 1e-9        /* root threshold, fraction of the charge volume */
 #define HSU_MAX_STEPS_PER_OUTPUT 20000 /* more between two outputs: the solver is stuck */
-#define HSU_DEFAULT_RTOL 1e-6   /* justified by tests/test_core_hsu_physics.c (c) */
+#define HSU_DEFAULT_RTOL 1e-4   /* justified by tests/test_core_hsu_physics.c (c) */
 #define HSU_ATOL_X 1e-10        /* m */
 #define HSU_ATOL_V 1e-7         /* m/s */
 #define HSU_ATOL_P 1.0          /* Pa */
@@ -493,6 +493,12 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   }
   CVCHECK(CVodeSetNoInactiveRootWarn(mem));
   CVCHECK(CVodeSetMaxNumSteps(mem, HSU_MAX_STEPS_PER_OUTPUT));
+  /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil is a lightly
+   * damped oscillator (about 1.7 kHz, damping ratio ~3e-4 from ff with the paper's unit),
+   * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
+   * (rtol 1e-4) order 2 takes 678k steps, order 5 with stability-limit detection 796k,
+   * plain order 5 more than 1.2M. */
+  CVCHECK(CVodeSetMaxOrd(mem, 2));
 
   /* ---- record one output sample */
 #define RECORD(k, tt, yv)                                                                   \
