@@ -1,0 +1,13 @@
+# schema/: numbered SQL migrations (NNN_name.sql), compiled into hsusim_srv as C strings.
+# The generated file defines `const struct store_migration store_migrations[]` (version, name,
+# sql) in ascending order and `const int store_migration_count`; server/store.c applies every
+# migration whose number is above PRAGMA user_version.
+file(GLOB schema_sql CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/[0-9][0-9][0-9]_*.sql)
+list(SORT schema_sql)
+set(schema_c ${CMAKE_CURRENT_BINARY_DIR}/schema_sql.c)
+add_custom_command(OUTPUT ${schema_c}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${schema_c} "-DSQL_FILES=${schema_sql}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
+  DEPENDS ${schema_sql} ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
+  COMMENT "Embedding SQL migrations")
+target_sources(hsusim_srv PRIVATE ${schema_c})

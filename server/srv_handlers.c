@@ -1,0 +1,1096 @@
+/*
+ * srv_handlers.c - the endpoints of API.md ("HTTP resources"): landing page, conformance,
+ * processes, execution (sync and async), jobs, results, dismissal, parameter sets, probes and
+ * metrics. Shapes follow OGC API - Processes - Part 1 (statusInfo, jobList, processList,
+ * exception); every error is an RFC 9457 problem document.
+ */
+#include "srv.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+
+#define OGC_EXC "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
+#define OGC_REL "http://www.opengis.net/def/rel/ogc/1.0/"
+#define OGC_CONF "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
+
+/* Limits of the execution body's own members (the inputs have api/'s limits). */
+#define MAX_TAGS 16    /* tags per job */
+#define MAX_TAG_LEN 64 /* bytes per tag */
+#define MAX_PRIORITY 100
+#define LIST_DEFAULT 50 /* jobs per page */
+#define LIST_MAX 1000
+
+static json_t *link_new(const char *href, const char *rel, const char *type, const char *title)
+{
+  json_t *l = json_pack("{s:s, s:s}", "href", href, "rel", rel);
+  if (type)
+    json_object_set_new(l, "type", json_string(type));
+  if (title)
+    json_object_set_new(l, "title", json_string(title));
+  return l;
+}
+
+/* ---- landing, conformance, processes */
+
+enum MHD_Result srv_h_landing(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  const char *f = srv_query(r, "f");
+  int html = f ? !strcmp(f, "html") : srv_accepts(r, "text/html", 0);
+  if (html && s->static_real[0])
+    return srv_static(r, s->static_real, "/index.html");
+  json_t *links = json_array();
+  json_array_append_new(links, link_new("/", "self", "application/json", "this document"));
+  json_array_append_new(links, link_new("/conformance", OGC_REL "conformance",
+                                        "application/json", "conformance classes"));
+  json_array_append_new(links, link_new("/processes", OGC_REL "processes", "application/json",
+                                        "processes"));
+  json_array_append_new(links, link_new("/jobs", OGC_REL "job-list", "application/json",
+                                        "jobs"));
+  json_array_append_new(links, link_new("/parameter-sets", "parameter-sets",
+                                        "application/json", "stored parameter sets and presets"));
+  json_array_append_new(links, link_new("/metrics", "metrics", "text/plain",
+                                        "Prometheus metrics"));
+  if (s->static_real[0])
+    json_array_append_new(links, link_new("/?f=html", "alternate", "text/html", "dashboard"));
+  return srv_reply_json(r, 200,
+                        json_pack("{s:s, s:s, s:o}", "title", "hsusim",
+                                  "description",
+                                  "Hydro-gas suspension unit and tracked-vehicle ride "
+                                  "simulation (OGC API - Processes)",
+                                  "links", links));
+}
+
+enum MHD_Result srv_h_conformance(struct srv_req *r)
+{
+  return srv_reply_json(
+      r, 200,
+      json_pack("{s:[s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
+                OGC_CONF "job-list", OGC_CONF "dismiss", OGC_CONF "ogc-process-description"));
+}
+
+enum MHD_Result srv_h_processes(struct srv_req *r)
+{
+  json_t *list = api_process_list();
+  if (!list)
+    return srv_reply_problem(r, 500, "internal", "Internal error", "no process list");
+  size_t i;
+  json_t *p;
+  json_array_foreach(list, i, p)
+  {
+    const char *id = json_string_value(json_object_get(p, "id"));
+    json_t *links = json_object_get(p, "links");
+    if (!json_is_array(links)) {
+      links = json_array();
+      json_object_set_new(p, "links", links);
+    }
+    if (id && json_array_size(links) == 0) {
+      char href[160];
+      snprintf(href, sizeof href, "/processes/%s", id);
+      json_array_append_new(links, link_new(href, "self", "application/json",
+                                            "process description"));
+    }
+  }
+  return srv_reply_json(r, 200,
+                        json_pack("{s:o, s:[o]}", "processes", list, "links",
+                                  link_new("/processes", "self", "application/json", NULL)));
+}
+
+static enum MHD_Result no_such_process(struct srv_req *r, const char *id)
+{
+  char detail[200];
+  snprintf(detail, sizeof detail, "there is no process \"%.120s\"", id);
+  return srv_reply_problem(r, 404, OGC_EXC "no-such-process", "No such process", detail);
+}
+
+enum MHD_Result srv_h_process(struct srv_req *r)
+{
+  const char *id = r->params[0];
+  json_t *d = api_process_known(id) ? api_process_description(id) : NULL;
+  if (!d)
+    return no_such_process(r, id);
+  char href[160], exec[180];
+  snprintf(href, sizeof href, "/processes/%s", id);
+  snprintf(exec, sizeof exec, "/processes/%s/execution", id);
+  json_t *links = json_object_get(d, "links");
+  if (!json_is_array(links)) {
+    links = json_array();
+    json_object_set_new(d, "links", links);
+  }
+  json_array_append_new(links, link_new(href, "self", "application/json", NULL));
+  json_array_append_new(links, link_new(exec, OGC_REL "execute", "application/json",
+                                        "execute (POST)"));
+  return srv_reply_json(r, 200, d);
+}
+
+/* ---- job status documents */
+
+json_t *srv_status_doc(const struct store_job *j)
+{
+  char t[32], href[64], res[80], csv[96];
+  json_t *d = json_object();
+  json_object_set_new(d, "jobID", json_string(j->id));
+  json_object_set_new(d, "processID", json_string(j->process));
+  json_object_set_new(d, "type", json_string("process"));
+  json_object_set_new(d, "status", json_string(store_status_name(j->status)));
+  json_object_set_new(d, "message", json_string(j->message ? j->message : ""));
+  srv_time_format(j->created, t);
+  json_object_set_new(d, "created", json_string(t));
+  if (j->started) {
+    srv_time_format(j->started, t);
+    json_object_set_new(d, "started", json_string(t));
+  }
+  if (j->finished) {
+    srv_time_format(j->finished, t);
+    json_object_set_new(d, "finished", json_string(t));
+  }
+  srv_time_format(j->updated, t);
+  json_object_set_new(d, "updated", json_string(t));
+  json_object_set_new(d, "progress", json_integer(j->progress));
+  json_t *tags = j->tags ? json_loads(j->tags, 0, NULL) : NULL;
+  json_object_set_new(d, "tags", tags ? tags : json_array());
+  json_object_set_new(d, "priority", json_integer(j->priority));
+  json_object_set_new(d, "attempts", json_integer(j->attempts));
+  snprintf(href, sizeof href, "/jobs/%s", j->id);
+  json_t *links = json_array();
+  json_array_append_new(links, link_new(href, "self", "application/json", "job status"));
+  if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
+    snprintf(res, sizeof res, "/jobs/%s/results", j->id);
+    json_array_append_new(links, link_new(res, OGC_REL "results", "application/json",
+                                          j->status == STORE_FAILED ? "problem document"
+                                                                    : "results"));
+    if (j->status == STORE_SUCCESSFUL) {
+      snprintf(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
+      json_array_append_new(links, link_new(csv, "alternate", "text/csv", "results as CSV"));
+    }
+  }
+  json_object_set_new(d, "links", links);
+  return d;
+}
+
+static enum MHD_Result no_such_job(struct srv_req *r, const char *id)
+{
+  char detail[200];
+  snprintf(detail, sizeof detail, "there is no job \"%.120s\"", id);
+  return srv_reply_problem(r, 404, OGC_EXC "no-such-job", "No such job", detail);
+}
+
+static enum MHD_Result db_problem(struct srv_req *r, const struct hsu_err *e)
+{
+  srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "rid", r->rid, "error", e->text);
+  return srv_reply_problem(r, 503, "store-unavailable", "Service unavailable",
+                           "the job store cannot be used right now");
+}
+
+/* Status reply with Location (201 for a new job, 200 otherwise). */
+static enum MHD_Result status_reply(struct srv_req *r, int status, const struct store_job *j,
+                                    const char *pref_applied)
+{
+  struct MHD_Response *resp = srv_json_response(srv_status_doc(j), "application/json");
+  if (!resp)
+    return MHD_NO;
+  if (status == 201) {
+    char loc[64];
+    snprintf(loc, sizeof loc, "/jobs/%s", j->id);
+    MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
+  }
+  if (pref_applied)
+    MHD_add_response_header(resp, "Preference-Applied", pref_applied);
+  return srv_queue(r, status, resp);
+}
+
+/* ---- execution */
+
+struct prefer {
+  int async;    /* respond-async */
+  double wait;  /* wait=N, s; -1 if absent */
+};
+
+static enum MHD_Result prefer_cb(void *cls, enum MHD_ValueKind kind, const char *key,
+                                 const char *value)
+{
+  struct prefer *p = cls;
+  if (!key || strcasecmp(key, "Prefer") != 0 || !value)
+    return MHD_YES;
+  const char *v = value;
+  while (*v) {
+    while (*v == ' ' || *v == ',' || *v == '\t')
+      v++;
+    size_t n = strcspn(v, ",;");
+    if (n >= 13 && !strncasecmp(v, "respond-async", 13))
+      p->async = 1;
+    else if (n > 5 && !strncasecmp(v, "wait=", 5)) {
+      char *end = NULL;
+      double w = strtod(v + 5, &end);
+      if (end != v + 5 && isfinite(w) && w >= 0)
+        p->wait = w;
+    }
+    v += n;
+    while (*v && *v != ',')
+      v++; /* skip parameters of the preference */
+  }
+  return MHD_YES;
+}
+
+static void add_error(json_t *errors, const char *pointer, const char *message)
+{
+  json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", pointer, "message", message));
+}
+
+/* Parses a JSON request body: 0 with *doc set, or replies 400 and returns -1. */
+static int parse_body(struct srv_req *r, json_t **doc, enum MHD_Result *ret)
+{
+  json_error_t jerr;
+  *doc = NULL;
+  json_t *d = r->body_len ? json_loadb(r->body, r->body_len, JSON_REJECT_DUPLICATES, &jerr)
+                          : NULL;
+  if (!d) {
+    char detail[300];
+    if (!r->body_len)
+      snprintf(detail, sizeof detail, "the request body is empty; a JSON object is expected");
+    else
+      snprintf(detail, sizeof detail, "malformed JSON at line %d, column %d: %s", jerr.line,
+               jerr.column, jerr.text);
+    json_t *p = srv_problem(400, "invalid-json", "Malformed JSON", detail);
+    json_t *errors = json_array();
+    add_error(errors, "", detail);
+    json_object_set_new(p, "errors", errors);
+    *ret = srv_reply_problem_doc(r, 400, p);
+    return -1;
+  }
+  if (!json_is_object(d)) {
+    json_decref(d);
+    json_t *p = srv_problem(400, "invalid-body", "Invalid request body",
+                            "the request body must be a JSON object");
+    json_t *errors = json_array();
+    add_error(errors, "", "the request body must be a JSON object");
+    json_object_set_new(p, "errors", errors);
+    *ret = srv_reply_problem_doc(r, 400, p);
+    return -1;
+  }
+  *doc = d;
+  return 0;
+}
+
+static enum MHD_Result invalid(struct srv_req *r, json_t *errors)
+{
+  json_t *p = api_problem_invalid(errors);
+  if (!p)
+    return srv_reply_problem(r, 500, "internal", "Internal error", "cannot report the errors");
+  json_int_t st = json_integer_value(json_object_get(p, "status"));
+  return srv_reply_problem_doc(r, st >= 400 && st < 500 ? (int)st : 400, p);
+}
+
+/* Checks the execution body's own members; appends errors. */
+static void check_exec_body(const json_t *body, json_t *errors, const json_t **inputs,
+                            const json_t **tags, int *priority)
+{
+  const char *key;
+  json_t *v;
+  char ptr[128];
+  *inputs = NULL;
+  *tags = NULL;
+  *priority = 0;
+  json_object_foreach((json_t *)body, key, v)
+  {
+    if (!strcmp(key, "inputs")) {
+      if (!json_is_object(v))
+        add_error(errors, "/inputs", "inputs must be an object");
+      else
+        *inputs = v;
+    } else if (!strcmp(key, "tags")) {
+      if (!json_is_array(v) || json_array_size(v) > MAX_TAGS) {
+        snprintf(ptr, sizeof ptr, "tags must be an array of at most %d strings", MAX_TAGS);
+        add_error(errors, "/tags", ptr);
+        continue;
+      }
+      size_t i;
+      json_t *t;
+      json_array_foreach(v, i, t)
+      {
+        size_t n = json_is_string(t) ? json_string_length(t) : 0;
+        if (n == 0 || n > MAX_TAG_LEN || memchr(json_string_value(t), 0, n)) {
+          char p2[32], msg[96];
+          snprintf(p2, sizeof p2, "/tags/%zu", i);
+          snprintf(msg, sizeof msg, "a tag is a string of 1 to %d bytes", MAX_TAG_LEN);
+          add_error(errors, p2, msg);
+        }
+      }
+      *tags = v;
+    } else if (!strcmp(key, "priority")) {
+      json_int_t p = json_integer_value(v);
+      if (!json_is_integer(v) || p < -MAX_PRIORITY || p > MAX_PRIORITY) {
+        snprintf(ptr, sizeof ptr, "priority must be an integer in [%d, %d]", -MAX_PRIORITY,
+                 MAX_PRIORITY);
+        add_error(errors, "/priority", ptr);
+      } else {
+        *priority = (int)p;
+      }
+    } else if (!strcmp(key, "outputs") || !strcmp(key, "subscriber")) {
+      /* OGC execute members: every output is returned; callbacks are not offered. */
+    } else if (!strcmp(key, "response")) {
+      const char *m = json_string_value(v);
+      if (!m || (strcmp(m, "raw") && strcmp(m, "document")))
+        add_error(errors, "/response", "response must be \"raw\" or \"document\"");
+    } else {
+      char p2[160];
+      snprintf(p2, sizeof p2, "/%.140s", key);
+      add_error(errors, p2,
+                "unknown member (allowed: inputs, tags, priority, outputs, response)");
+    }
+  }
+}
+
+enum MHD_Result srv_h_execute(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  const char *process = r->params[0];
+  if (!api_process_known(process))
+    return no_such_process(r, process);
+  if (atomic_load(&s->draining))
+    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
+                             "the server is shutting down");
+  json_t *body = NULL;
+  enum MHD_Result ret;
+  if (parse_body(r, &body, &ret) != 0)
+    return ret;
+  json_t *errors = json_array();
+  const json_t *inputs, *tags;
+  int priority;
+  check_exec_body(body, errors, &inputs, &tags, &priority);
+  json_t *empty = json_object();
+  json_t *resolved = NULL;
+  if (json_array_size(errors) == 0) {
+    json_t *ierr = NULL;
+    resolved = api_inputs_resolve(process, inputs ? inputs : empty, &s->env, &ierr);
+    if (!resolved) {
+      if (json_is_array(ierr))
+        json_array_extend(errors, ierr);
+      if (json_array_size(errors) == 0)
+        add_error(errors, "/inputs", "the inputs are invalid");
+    }
+    json_decref(ierr);
+  }
+  json_decref(empty);
+  if (!resolved) {
+    json_decref(body);
+    return invalid(r, errors);
+  }
+  json_decref(errors);
+
+  struct prefer pref = {0, -1};
+  MHD_get_connection_values(r->conn, MHD_HEADER_KIND, prefer_cb, &pref);
+
+  /* Reserve a place in the queue. */
+  long q = atomic_fetch_add(&s->queued, 1) + 1;
+  if (q > s->cfg.queue_capacity) {
+    atomic_fetch_sub(&s->queued, 1);
+    json_decref(resolved);
+    json_decref(body);
+    char detail[160];
+    snprintf(detail, sizeof detail, "the queue holds its capacity of %ld jobs; retry later",
+             s->cfg.queue_capacity);
+    return srv_reply_problem(r, 503, "queue-full", "Service unavailable", detail);
+  }
+
+  struct store_job j;
+  memset(&j, 0, sizeof j);
+  srv_uuid(j.id);
+  snprintf(j.process, sizeof j.process, "%.63s", process);
+  memcpy(r->job_id, j.id, sizeof r->job_id);
+  j.status = STORE_ACCEPTED;
+  j.created = j.updated = srv_now_ms();
+  j.priority = priority;
+  j.message = (char *)"queued";
+  char *inputs_text = api_dumps(resolved);
+  char *tags_text = json_dumps(tags ? tags : json_array(), JSON_COMPACT);
+  j.tags = tags_text;
+  json_decref(resolved);
+
+  int sync = !pref.async;
+  if (sync) {
+    double w = s->cfg.sync_wait;
+    if (pref.wait >= 0 && pref.wait < w)
+      w = pref.wait;
+    memcpy(r->waiter.id, j.id, sizeof r->waiter.id);
+    r->waiter.conn = r->conn;
+    r->waiter.deadline = srv_mono() + w;
+    srv_wait_add(s, &r->waiter);
+  }
+  struct hsu_err e = {0};
+  int rc = inputs_text ? store_job_insert(s->st, j.id, process, inputs_text, tags, priority,
+                                          j.created, &e)
+                       : hsu_err_set(&e, HSU_E_NOMEM, NULL, "out of memory");
+  free(inputs_text);
+  json_decref(body);
+  if (rc != 0) {
+    atomic_fetch_sub(&s->queued, 1);
+    if (sync)
+      srv_wait_remove(s, &r->waiter);
+    free(tags_text);
+    return db_problem(r, &e);
+  }
+  srv_pool_notify(s);
+  srv_log(SRV_DEBUG, "job accepted", "{s:s, s:s, s:s, s:b}", "rid", r->rid, "job", j.id,
+          "process", process, "sync", sync);
+  if (!sync) {
+    ret = status_reply(r, 201, &j, "respond-async");
+    free(tags_text);
+    return ret;
+  }
+  free(tags_text);
+  if (srv_wait_suspend(s, &r->waiter)) {
+    r->suspended = 1;
+    return MHD_YES;
+  }
+  return srv_h_execute_resumed(r);
+}
+
+static int accepts_gzip(struct srv_req *r)
+{
+  const char *h = srv_header(r, MHD_HTTP_HEADER_ACCEPT_ENCODING);
+  if (!h)
+    return 0;
+  const char *p = h;
+  while (*p) {
+    while (*p == ' ' || *p == ',')
+      p++;
+    size_t n = strcspn(p, ",;");
+    int is_gz = (n == 4 && !strncasecmp(p, "gzip", 4)) || (n == 6 && !strncasecmp(p, "x-gzip", 6));
+    p += n;
+    double q = 1;
+    while (*p == ';') {
+      p++;
+      while (*p == ' ')
+        p++;
+      if ((p[0] == 'q' || p[0] == 'Q') && p[1] == '=')
+        q = strtod(p + 2, NULL);
+      p += strcspn(p, ",;");
+    }
+    if (is_gz)
+      return q > 0;
+  }
+  return 0;
+}
+
+/* The stored result of a successful job as JSON: gzip bytes as stored, or inflated. */
+static struct MHD_Response *result_response(struct srv_req *r, struct store_result *res,
+                                            int *ok)
+{
+  *ok = 0;
+  struct MHD_Response *resp = NULL;
+  char etag[48];
+  if (accepts_gzip(r)) {
+    resp = MHD_create_response_from_buffer_with_free_callback(res->gz_len, res->gz, free);
+    if (!resp)
+      return NULL;
+    res->gz = NULL;
+    MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
+    snprintf(etag, sizeof etag, "\"%s-gz\"", res->etag);
+  } else {
+    size_t n = 0;
+    char *text = srv_gunzip(res->gz, res->gz_len, res->raw_len, &n);
+    if (!text)
+      return NULL;
+    resp = MHD_create_response_from_buffer_with_free_callback(n, text, free);
+    if (!resp) {
+      free(text);
+      return NULL;
+    }
+    snprintf(etag, sizeof etag, "\"%s\"", res->etag);
+  }
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
+  *ok = 1;
+  return resp;
+}
+
+static enum MHD_Result problem_text_reply(struct srv_req *r, const char *text, int fallback)
+{
+  json_t *doc = text ? json_loads(text, 0, NULL) : NULL;
+  if (!doc)
+    return srv_reply_problem(r, fallback, "run-failed", "The run failed", "the job failed");
+  json_int_t st = json_integer_value(json_object_get(doc, "status"));
+  return srv_reply_problem_doc(r, st >= 400 && st < 600 ? (int)st : fallback, doc);
+}
+
+enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  struct store_job j;
+  struct hsu_err e = {0};
+  int rc = store_job_get(s->st, r->waiter.id, &j, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, r->waiter.id);
+  enum MHD_Result ret;
+  if (j.status == STORE_SUCCESSFUL || j.status == STORE_FAILED) {
+    struct store_result res;
+    rc = store_result_get(s->st, j.id, &res, &e);
+    if (rc != 0) {
+      store_job_clear(&j);
+      return rc < 0 ? db_problem(r, &e) : no_such_job(r, r->waiter.id);
+    }
+    if (res.status == STORE_SUCCESSFUL && res.gz) {
+      int ok;
+      struct MHD_Response *resp = result_response(r, &res, &ok);
+      if (resp) {
+        char loc[64];
+        snprintf(loc, sizeof loc, "/jobs/%s", j.id);
+        MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
+        ret = srv_queue(r, 200, resp);
+      } else {
+        ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");
+      }
+    } else if (res.status == STORE_FAILED) {
+      /* A failed synchronous run answers with its problem document (422 for run failures). */
+      ret = problem_text_reply(r, res.problem, 422);
+    } else {
+      ret = status_reply(r, 201, &j, NULL);
+    }
+    store_result_clear(&res);
+  } else {
+    ret = status_reply(r, 201, &j, NULL); /* still running, or dismissed: as if async */
+  }
+  store_job_clear(&j);
+  return ret;
+}
+
+/* ---- jobs */
+
+struct list_ctx {
+  json_t *jobs;
+  int64_t last;
+};
+
+static int list_cb(void *ud, const struct store_job *j)
+{
+  struct list_ctx *c = ud;
+  c->last = j->seq;
+  return json_array_append_new(c->jobs, srv_status_doc(j));
+}
+
+/* Appends "&name=value" (percent-encoded) to a link. */
+static void qs_add(char *buf, size_t n, const char *name, const char *value)
+{
+  static const char hex[] = "0123456789ABCDEF";
+  size_t k = strlen(buf);
+  k += (size_t)snprintf(buf + k, k < n ? n - k : 0, "%s%s=", strchr(buf, '?') ? "&" : "?", name);
+  for (const unsigned char *p = (const unsigned char *)value; *p && k + 4 < n; p++) {
+    if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+        *p == '-' || *p == '_' || *p == '.' || *p == '~') {
+      buf[k++] = (char)*p;
+    } else {
+      buf[k++] = '%';
+      buf[k++] = hex[*p >> 4];
+      buf[k++] = hex[*p & 15];
+    }
+  }
+  if (k < n)
+    buf[k] = 0;
+}
+
+static enum MHD_Result bad_param(struct srv_req *r, const char *name, const char *msg)
+{
+  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
+  json_object_set_new(p, "errors",
+                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
+  return srv_reply_problem_doc(r, 400, p);
+}
+
+enum MHD_Result srv_h_jobs(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  const char *st = srv_query(r, "status");
+  const char *process = srv_query(r, "process");
+  if (!process)
+    process = srv_query(r, "processID");
+  const char *tag = srv_query(r, "tag");
+  const char *lim = srv_query(r, "limit");
+  const char *before = srv_query(r, "before");
+  int status = -1;
+  if (st && (status = store_status_parse(st)) < 0)
+    return bad_param(r, "status",
+                     "status must be accepted, running, successful, failed or dismissed");
+  if (process && !api_process_known(process))
+    return bad_param(r, "process", "no such process");
+  long limit = LIST_DEFAULT;
+  if (lim) {
+    char *end = NULL;
+    limit = strtol(lim, &end, 10);
+    if (!*lim || *end || limit < 1 || limit > LIST_MAX) {
+      char msg[80];
+      snprintf(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
+      return bad_param(r, "limit", msg);
+    }
+  }
+  long long bseq = 0;
+  if (before) {
+    char *end = NULL;
+    bseq = strtoll(before, &end, 10);
+    if (!*before || *end || bseq < 1)
+      return bad_param(r, "before", "before must be the cursor of a `next` link");
+  }
+  struct list_ctx c = {json_array(), 0};
+  int more = 0;
+  struct hsu_err e = {0};
+  if (store_job_list(s->st, status, process, tag, bseq, (int)limit, list_cb, &c, &more, &e) !=
+      0) {
+    json_decref(c.jobs);
+    return db_problem(r, &e);
+  }
+  char self[1024] = "/jobs", next[1024];
+  if (st)
+    qs_add(self, sizeof self, "status", st);
+  if (process)
+    qs_add(self, sizeof self, "process", process);
+  if (tag)
+    qs_add(self, sizeof self, "tag", tag);
+  char lbuf[24];
+  snprintf(lbuf, sizeof lbuf, "%ld", limit);
+  qs_add(self, sizeof self, "limit", lbuf);
+  memcpy(next, self, sizeof next);
+  if (before)
+    qs_add(self, sizeof self, "before", before);
+  json_t *links = json_array();
+  json_array_append_new(links, link_new(self, "self", "application/json", NULL));
+  if (more) {
+    char cur[24];
+    snprintf(cur, sizeof cur, "%lld", (long long)c.last);
+    qs_add(next, sizeof next, "before", cur);
+    json_array_append_new(links, link_new(next, "next", "application/json", "next page"));
+  }
+  return srv_reply_json(r, 200, json_pack("{s:o, s:o}", "jobs", c.jobs, "links", links));
+}
+
+enum MHD_Result srv_h_job(struct srv_req *r)
+{
+  struct store_job j;
+  struct hsu_err e = {0};
+  int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, r->params[0]);
+  memcpy(r->job_id, j.id, sizeof r->job_id);
+  enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
+  store_job_clear(&j);
+  return ret;
+}
+
+enum MHD_Result srv_h_dismiss(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  const char *id = r->params[0];
+  int prev = -1;
+  struct hsu_err e = {0};
+  int rc = store_job_dismiss(s->st, id, srv_now_ms(), &prev, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, id);
+  snprintf(r->job_id, sizeof r->job_id, "%.39s", id);
+  if (prev == STORE_ACCEPTED)
+    atomic_fetch_sub(&s->queued, 1);
+  if (prev == STORE_RUNNING)
+    srv_pool_cancel(s, id);
+  if (prev != STORE_DISMISSED)
+    srv_wait_notify(s, id);
+  srv_log(SRV_INFO, "job dismissed", "{s:s, s:s, s:s}", "rid", r->rid, "job", id, "was",
+          store_status_name(prev));
+  struct store_job j;
+  rc = store_job_get(s->st, id, &j, &e);
+  if (rc != 0)
+    return rc < 0 ? db_problem(r, &e) : no_such_job(r, id);
+  enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
+  store_job_clear(&j);
+  return ret;
+}
+
+static int etag_matches(struct srv_req *r, const char *etag)
+{
+  const char *h = srv_header(r, MHD_HTTP_HEADER_IF_NONE_MATCH);
+  if (!h)
+    return 0;
+  if (!strcmp(h, "*"))
+    return 1;
+  /* Weak comparison (RFC 9110 13.1.2): W/ prefixes and the -gz coding suffix are ignored. */
+  size_t el = strlen(etag);
+  for (const char *p = strstr(h, etag); p; p = strstr(p + 1, etag)) {
+    char after = p[el];
+    if (p > h && p[-1] == '"' && (after == '"' || !strncmp(p + el, "-gz\"", 4)))
+      return 1;
+  }
+  return 0;
+}
+
+enum MHD_Result srv_h_results(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  const char *id = r->params[0];
+  struct store_result res;
+  struct hsu_err e = {0};
+  int rc = store_result_get(s->st, id, &res, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, id);
+  snprintf(r->job_id, sizeof r->job_id, "%.39s", id);
+  enum MHD_Result ret;
+  if (res.status == STORE_FAILED) {
+    ret = problem_text_reply(r, res.problem, 422);
+    goto out;
+  }
+  if (res.status != STORE_SUCCESSFUL || !res.gz) {
+    char detail[160];
+    snprintf(detail, sizeof detail, "the job is %s: %s", store_status_name(res.status),
+             res.status == STORE_DISMISSED ? "it was dismissed and has no result"
+                                           : "its result is not ready yet");
+    ret = srv_reply_problem(r, 404, OGC_EXC "result-not-ready", "Result not ready", detail);
+    goto out;
+  }
+  const char *fmt = srv_query(r, "format");
+  if (!fmt)
+    fmt = srv_query(r, "f");
+  int csv = 0;
+  if (fmt) {
+    if (!strcmp(fmt, "csv"))
+      csv = 1;
+    else if (strcmp(fmt, "json")) {
+      ret = bad_param(r, "format", "format must be json or csv");
+      goto out;
+    }
+  } else {
+    csv = srv_accepts(r, "text/csv", 0) && !srv_accepts(r, "application/json", 0);
+  }
+  char tag[48];
+  snprintf(tag, sizeof tag, csv ? "%s-csv" : "%s", res.etag);
+  if (etag_matches(r, tag)) {
+    struct MHD_Response *resp =
+        MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
+    char quoted[56];
+    snprintf(quoted, sizeof quoted, "\"%s\"", tag);
+    MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, quoted);
+    MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
+    ret = srv_queue(r, 304, resp);
+    goto out;
+  }
+  if (!csv) {
+    int ok;
+    struct MHD_Response *resp = result_response(r, &res, &ok);
+    ret = resp ? srv_queue(r, 200, resp)
+               : srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");
+    goto out;
+  }
+  size_t n = 0, clen = 0;
+  char *text = srv_gunzip(res.gz, res.gz_len, res.raw_len, &n);
+  json_t *doc = text ? json_loadb(text, n, 0, NULL) : NULL;
+  free(text);
+  char *table = doc ? api_result_to_csv(res.process, doc, &clen) : NULL;
+  json_decref(doc);
+  if (!table) {
+    ret = srv_reply_problem(r, 406, "no-table", "Not acceptable",
+                            "this result has no table to give as CSV; ask for JSON");
+    goto out;
+  }
+  struct MHD_Response *resp;
+  char etag[64];
+  if (accepts_gzip(r)) {
+    size_t gl = 0;
+    void *gz = srv_gzip(table, clen, &gl);
+    free(table);
+    if (!gz) {
+      ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot compress");
+      goto out;
+    }
+    resp = MHD_create_response_from_buffer_with_free_callback(gl, gz, free);
+    MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
+    snprintf(etag, sizeof etag, "\"%s-gz\"", tag);
+  } else {
+    resp = MHD_create_response_from_buffer_with_free_callback(clen, table, free);
+    snprintf(etag, sizeof etag, "\"%s\"", tag);
+  }
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "text/csv; charset=utf-8");
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
+  ret = srv_queue(r, 200, resp);
+out:
+  store_result_clear(&res);
+  return ret;
+}
+
+/* ---- parameter sets */
+
+#define MAX_PSET_NAME 128 /* bytes */
+
+json_t *srv_pset_lookup(void *ud, const char *id, struct hsu_err *err)
+{
+  struct srv *s = ud;
+  int found = 0;
+  json_t *p = store_pset_get(s->st, id, &found);
+  if (!p) {
+    hsu_err_set(err, found < 0 ? HSU_E_INTERNAL : HSU_E_INVALID, NULL,
+                found < 0 ? "the parameter set store is unavailable"
+                          : "no such parameter set \"%.60s\"",
+                id);
+    return NULL;
+  }
+  json_t *out = json_pack("{s:O, s:O}", "kind", json_object_get(p, "kind"), "values",
+                          json_object_get(p, "values"));
+  json_decref(p);
+  return out;
+}
+
+/* Publishes a stored set: created as RFC 3339, a self link. Steals p. */
+static json_t *pset_doc(json_t *p, int read_only)
+{
+  char t[32], href[200];
+  json_int_t ms = json_integer_value(json_object_get(p, "created"));
+  if (!read_only) {
+    srv_time_format(ms, t);
+    json_object_set_new(p, "created", json_string(t));
+  }
+  json_object_set_new(p, "read_only", json_boolean(read_only));
+  snprintf(href, sizeof href, "/parameter-sets/%s",
+           json_string_value(json_object_get(p, "id")));
+  json_object_set_new(p, "links", json_pack("[o]", link_new(href, "self", "application/json",
+                                                            NULL)));
+  return p;
+}
+
+/* A preset published as a read-only parameter set, or NULL. */
+static json_t *preset_doc(const char *want_id, const char *want_kind, json_t *out_list)
+{
+  json_t *presets = api_presets();
+  json_t *found = NULL;
+  const char *kind;
+  json_t *byname;
+  json_object_foreach(presets, kind, byname)
+  {
+    if (want_kind && strcmp(kind, want_kind))
+      continue;
+    const char *name;
+    json_t *vals;
+    json_object_foreach(byname, name, vals)
+    {
+      if (want_id && strcmp(name, want_id))
+        continue;
+      json_t *d = pset_doc(json_pack("{s:s, s:s, s:s, s:O}", "id", name, "kind", kind, "name",
+                                     name, "values", vals),
+                           1);
+      if (out_list)
+        json_array_append_new(out_list, d);
+      else if (!found)
+        found = d;
+      else
+        json_decref(d);
+    }
+  }
+  json_decref(presets);
+  return found;
+}
+
+enum MHD_Result srv_h_psets(struct srv_req *r)
+{
+  const char *kind = srv_query(r, "kind");
+  json_t *stored = store_pset_list(r->srv->st);
+  if (!stored) {
+    struct hsu_err e;
+    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "cannot list parameter sets");
+    return db_problem(r, &e);
+  }
+  json_t *list = json_array();
+  size_t i;
+  json_t *p;
+  json_array_foreach(stored, i, p)
+  {
+    if (kind && strcmp(json_string_value(json_object_get(p, "kind")), kind))
+      continue;
+    json_array_append_new(list, pset_doc(json_incref(p), 0));
+  }
+  json_decref(stored);
+  preset_doc(NULL, kind, list);
+  return srv_reply_json(r, 200,
+                        json_pack("{s:o, s:[o]}", "parameter_sets", list, "links",
+                                  link_new("/parameter-sets", "self", "application/json",
+                                           NULL)));
+}
+
+enum MHD_Result srv_h_pset_create(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  json_t *body = NULL;
+  enum MHD_Result ret;
+  if (parse_body(r, &body, &ret) != 0)
+    return ret;
+  json_t *errors = json_array();
+  const char *key;
+  json_t *v;
+  const char *kind = NULL, *name = NULL;
+  const json_t *values = NULL;
+  json_object_foreach(body, key, v)
+  {
+    if (!strcmp(key, "kind")) {
+      if (!(kind = json_string_value(v)))
+        add_error(errors, "/kind", "kind must be a string: hsu_unit, vehicle, road or rig_data");
+    } else if (!strcmp(key, "name")) {
+      name = json_string_value(v);
+      if (!name || !*name || json_string_length(v) > MAX_PSET_NAME) {
+        add_error(errors, "/name", "name must be a string of 1 to 128 bytes");
+        name = NULL;
+      }
+    } else if (!strcmp(key, "values")) {
+      if (!json_is_object(v))
+        add_error(errors, "/values", "values must be an object");
+      else
+        values = v;
+    } else {
+      char p2[160];
+      snprintf(p2, sizeof p2, "/%.140s", key);
+      add_error(errors, p2, "unknown member (allowed: kind, name, values)");
+    }
+  }
+  if (!json_object_get(body, "kind"))
+    add_error(errors, "/kind", "kind is required: hsu_unit, vehicle, road or rig_data");
+  if (!json_object_get(body, "name"))
+    add_error(errors, "/name", "name is required");
+  if (!json_object_get(body, "values"))
+    add_error(errors, "/values", "values is required");
+  json_t *resolved = NULL;
+  if (json_array_size(errors) == 0) {
+    json_t *verr = NULL;
+    resolved = api_parameter_set_resolve(kind, values, &s->env, &verr);
+    if (!resolved) {
+      size_t i;
+      json_t *e;
+      json_array_foreach(verr, i, e)
+      {
+        const char *ptr = json_string_value(json_object_get(e, "pointer"));
+        char full[256];
+        snprintf(full, sizeof full, "/values%s", ptr ? ptr : "");
+        json_object_set_new(e, "pointer", json_string(full));
+        json_array_append(errors, e);
+      }
+      if (json_array_size(errors) == 0)
+        add_error(errors, "/values", "the values are invalid");
+    }
+    json_decref(verr);
+  }
+  if (!resolved) {
+    json_decref(body);
+    return invalid(r, errors);
+  }
+  json_decref(errors);
+  char id[24] = "ps-";
+  srv_rand_hex(id + 3, 16);
+  char *vtext = api_dumps(resolved);
+  int64_t now = srv_now_ms();
+  struct hsu_err e = {0};
+  int rc = vtext ? store_pset_insert(s->st, id, kind, name, vtext, now, &e)
+                 : hsu_err_set(&e, HSU_E_NOMEM, NULL, "out of memory");
+  free(vtext);
+  if (rc != 0) {
+    json_decref(resolved);
+    json_decref(body);
+    return db_problem(r, &e);
+  }
+  json_t *doc = pset_doc(json_pack("{s:s, s:s, s:s, s:o, s:I}", "id", id, "kind", kind, "name",
+                                   name, "values", resolved, "created", (json_int_t)now),
+                         0);
+  json_decref(body);
+  struct MHD_Response *resp = srv_json_response(doc, "application/json");
+  if (!resp)
+    return MHD_NO;
+  char loc[64];
+  snprintf(loc, sizeof loc, "/parameter-sets/%s", id);
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
+  return srv_queue(r, 201, resp);
+}
+
+static enum MHD_Result no_such_pset(struct srv_req *r, const char *id)
+{
+  char detail[200];
+  snprintf(detail, sizeof detail, "there is no parameter set \"%.120s\"", id);
+  return srv_reply_problem(r, 404, "no-such-parameter-set", "No such parameter set", detail);
+}
+
+enum MHD_Result srv_h_pset(struct srv_req *r)
+{
+  int found = 0;
+  json_t *p = store_pset_get(r->srv->st, r->params[0], &found);
+  if (p)
+    return srv_reply_json(r, 200, pset_doc(p, 0));
+  if (found < 0) {
+    struct hsu_err e;
+    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "cannot read parameter set");
+    return db_problem(r, &e);
+  }
+  json_t *pre = preset_doc(r->params[0], NULL, NULL);
+  if (pre)
+    return srv_reply_json(r, 200, pre);
+  return no_such_pset(r, r->params[0]);
+}
+
+enum MHD_Result srv_h_pset_delete(struct srv_req *r)
+{
+  json_t *pre = preset_doc(r->params[0], NULL, NULL);
+  if (pre) {
+    json_decref(pre);
+    return srv_reply_problem(r, 403, "preset-read-only", "Forbidden",
+                             "presets are read-only and cannot be deleted");
+  }
+  struct hsu_err e = {0};
+  int rc = store_pset_delete(r->srv->st, r->params[0], &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_pset(r, r->params[0]);
+  struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
+  if (!resp)
+    return MHD_NO;
+  return srv_queue(r, 204, resp);
+}
+
+/* ---- probes and metrics */
+
+enum MHD_Result srv_h_healthz(struct srv_req *r)
+{
+  return srv_reply_json(r, 200, json_pack("{s:s}", "status", "ok"));
+}
+
+enum MHD_Result srv_h_readyz(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  int db = store_ping(s->st) == 0;
+  int alive = srv_pool_alive(s), want = srv_pool_size(s);
+  int draining = atomic_load(&s->draining);
+  if (db && alive == want && !draining)
+    return srv_reply_json(r, 200,
+                          json_pack("{s:s, s:i, s:i, s:I}", "status", "ready", "workers", alive,
+                                    "busy", srv_pool_busy(s), "queued",
+                                    (json_int_t)atomic_load(&s->queued)));
+  char detail[160];
+  snprintf(detail, sizeof detail, "database %s, %d of %d workers alive%s",
+           db ? "reachable" : "unreachable", alive, want, draining ? ", shutting down" : "");
+  return srv_reply_problem(r, 503, "not-ready", "Not ready", detail);
+}
+
+enum MHD_Result srv_h_metrics(struct srv_req *r)
+{
+  size_t n = 0;
+  char *text = srv_metrics_render(r->srv, &n);
+  if (!text)
+    return srv_reply_problem(r, 500, "internal", "Internal error", "cannot render metrics");
+  struct MHD_Response *resp = MHD_create_response_from_buffer_with_free_callback(n, text, free);
+  if (!resp) {
+    free(text);
+    return MHD_NO;
+  }
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE,
+                          "text/plain; version=0.0.4; charset=utf-8");
+  return srv_queue(r, 200, resp);
+}

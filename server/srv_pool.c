@@ -1,0 +1,609 @@
+/*
+ * srv_pool.c - the worker pool, the registry of running jobs, and synchronous waiters.
+ *
+ * A worker loops over, in this order:
+ *   1. a sweep whose taken cases are all done and that is complete, failed or cancelled:
+ *      it merges the parts (api_merge_cases) and finishes the job;
+ *   2. an untaken case of a running sweep (api_execute_case), so a sweep's cases spread over
+ *      every idle worker;
+ *   3. a new job claimed from the store (priority, then age). A splittable job
+ *      (api_case_count > 0) becomes a sweep in the registry; another job runs here at once
+ *      (api_execute);
+ *   4. otherwise it sleeps on the pool's condition variable (woken by new jobs, by sweeps and by
+ *      dismissals; also every second, as a safety net).
+ * Each running job has an atomic cancel flag: 1 = dismissed (the store already says so),
+ * 2 = shutdown (the job goes back to the queue without counting the attempt). The api checks
+ * it within one solver step.
+ *
+ * Waiters: a synchronous execution registers a waiter before its job is stored, then suspends
+ * its connection unless the job has already finished. Finishing a job (or a dismissal) resumes
+ * its waiters; the waiter thread resumes those whose deadline passed, and runs a passive WAL
+ * checkpoint every second.
+ */
+#include "srv.h"
+
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+/* Progress is written to the store at most this often per job (s): enough for a dashboard
+ * polling every second, cheap for the single writer. */
+#define PROGRESS_INTERVAL 0.25
+
+struct task {
+  int64_t seq;
+  char id[40];
+  char process[64];
+  json_t *inputs;       /* resolved inputs */
+  atomic_int cancel;    /* 0 run, 1 dismissed, 2 shutdown */
+  double deadline;      /* CLOCK_MONOTONIC s, 0 = none */
+  double t0;            /* CLOCK_MONOTONIC s at claim */
+  int attempts;
+  size_t ncases;        /* 0: one api_execute run */
+  size_t next;          /* next case to hand out */
+  size_t ndone;         /* cases finished */
+  json_t *parts;        /* ncases partial results (null until done) */
+  int failed;           /* a case failed: err holds why */
+  int finalizing;       /* a worker is finishing the job */
+  struct hsu_err err;
+  int prog_last;        /* percent last written */
+  double prog_t;        /* CLOCK_MONOTONIC s of the last write */
+  struct srv *srv;
+  struct task *next_task;
+};
+
+struct srv_pool {
+  pthread_mutex_t lock; /* guards tasks, stop, the task fields marked for sweeps */
+  pthread_cond_t cond;
+  pthread_t *threads;
+  int n, started;
+  struct task *tasks;
+  int stop;
+  atomic_int busy, alive;
+  pthread_mutex_t wlock; /* guards waiters, wstop */
+  pthread_cond_t wcond;
+  struct srv_waiter *waiters;
+  pthread_t wthread;
+  int wthread_started, wstop;
+};
+
+/* ---- finishing a job */
+
+static void task_free(struct task *t)
+{
+  if (!t)
+    return;
+  json_decref(t->inputs);
+  json_decref(t->parts);
+  free(t);
+}
+
+static void registry_remove(struct srv_pool *p, struct task *t)
+{
+  pthread_mutex_lock(&p->lock);
+  for (struct task **pp = &p->tasks; *pp; pp = &(*pp)->next_task)
+    if (*pp == t) {
+      *pp = t->next_task;
+      break;
+    }
+  pthread_mutex_unlock(&p->lock);
+}
+
+static void write_progress(struct task *t, int percent, int force)
+{
+  double now = srv_mono();
+  if (percent == t->prog_last || (!force && now - t->prog_t < PROGRESS_INTERVAL))
+    return;
+  t->prog_last = percent;
+  t->prog_t = now;
+  store_job_progress(t->srv->st, t->seq, percent, srv_now_ms());
+}
+
+static void progress_cb(void *ud, double percent)
+{
+  struct task *t = ud;
+  if (!(percent >= 0))
+    percent = 0;
+  if (percent > 99)
+    percent = 99; /* 100 is written with the result */
+  write_progress(t, (int)percent, 0);
+}
+
+/* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
+static void finish(struct srv *s, struct task *t, json_t *result, const struct hsu_err *err)
+{
+  int cancel = atomic_load(&t->cancel);
+  double dur = srv_mono() - t->t0;
+  int64_t now = srv_now_ms();
+  struct hsu_err serr = {0};
+  const char *what = "";
+  if (cancel == 2) {
+    if (store_job_requeue(s->st, t->seq, now, &serr) == 1)
+      atomic_fetch_add(&s->queued, 1);
+    what = "requeued";
+  } else if (cancel == 1) {
+    srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
+    what = "dismissed";
+  } else if (result) {
+    char *text = api_dumps(result);
+    size_t len = text ? strlen(text) : 0, gzlen = 0;
+    void *gz = text ? srv_gzip(text, len, &gzlen) : NULL;
+    char etag[17] = "";
+    if (text)
+      srv_hash_hex(text, len, etag);
+    int rc = gz ? store_job_succeed(s->st, t->seq, gz, gzlen, len, etag, now, &serr) : -1;
+    if (!gz)
+      hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
+    srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
+    what = rc == 1 ? "successful" : rc == 0 ? "dismissed" : "store-error";
+    free(text);
+    free(gz);
+  } else {
+    json_t *prob = api_problem_from_err(err);
+    char *ptext = prob ? api_dumps(prob) : NULL;
+    int rc = store_job_fail(s->st, t->seq, ptext ? ptext : "{}", err->text, now, &serr);
+    srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
+    what = rc >= 0 ? "failed" : "store-error";
+    free(ptext);
+    json_decref(prob);
+  }
+  json_decref(result);
+  if (serr.code)
+    srv_log(SRV_ERROR, "job store write failed", "{s:s, s:s}", "job", t->id, "error", serr.text);
+  srv_log(SRV_INFO, "job finished", "{s:s, s:s, s:s, s:f, s:i, s:s}", "job", t->id, "process",
+          t->process, "outcome", what, "seconds", dur, "attempts", t->attempts, "error",
+          result || cancel ? "" : hsu_err_name(err->code));
+  registry_remove(s->pool, t);
+  srv_wait_notify(s, t->id);
+  task_free(t);
+}
+
+static void run_single(struct srv *s, struct task *t)
+{
+  struct api_control ctl = {&t->cancel, progress_cb, t, t->deadline};
+  struct hsu_err err = {0};
+  json_t *res = api_execute(t->process, t->inputs, &ctl, &err);
+  if (!res && !err.code)
+    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "the run returned no result and no error");
+  finish(s, t, res, &err);
+}
+
+static void run_case(struct srv *s, struct task *t, size_t i)
+{
+  struct api_control ctl = {&t->cancel, NULL, NULL, t->deadline};
+  struct hsu_err err = {0};
+  json_t *res = api_execute_case(t->process, t->inputs, i, &ctl, &err);
+  struct srv_pool *p = s->pool;
+  pthread_mutex_lock(&p->lock);
+  if (res) {
+    json_array_set_new(t->parts, i, res);
+  } else if (!t->failed) {
+    t->failed = 1;
+    t->err = err;
+    if (!t->err.code)
+      hsu_err_set(&t->err, HSU_E_INTERNAL, NULL, "case %zu returned no result", i);
+  }
+  t->ndone++;
+  int pct = (int)(99.0 * (double)t->ndone / (double)t->ncases);
+  int wake = t->ndone == t->next;
+  pthread_mutex_unlock(&p->lock);
+  write_progress(t, pct, 0);
+  if (wake)
+    pthread_cond_broadcast(&p->cond);
+}
+
+static void finalize_sweep(struct srv *s, struct task *t)
+{
+  json_t *res = NULL;
+  struct hsu_err err = t->err;
+  if (!t->failed && !atomic_load(&t->cancel)) {
+    json_t *parts = t->parts;
+    t->parts = NULL;
+    res = api_merge_cases(t->process, t->inputs, parts, &err);
+    if (!res && !err.code)
+      hsu_err_set(&err, HSU_E_INTERNAL, NULL, "merging the cases failed");
+  }
+  finish(s, t, res, &err);
+}
+
+/* ---- the worker */
+
+static struct task *task_from_claim(struct srv *s, struct store_claim *c)
+{
+  struct task *t = calloc(1, sizeof *t);
+  if (!t)
+    return NULL;
+  t->srv = s;
+  t->seq = c->seq;
+  memcpy(t->id, c->id, sizeof t->id);
+  memcpy(t->process, c->process, sizeof t->process);
+  t->attempts = c->attempts;
+  t->t0 = srv_mono();
+  t->deadline = s->cfg.job_timeout > 0 ? t->t0 + s->cfg.job_timeout : 0;
+  t->prog_last = 0;
+  t->prog_t = t->t0;
+  json_error_t jerr;
+  t->inputs = json_loads(c->inputs, JSON_REJECT_DUPLICATES, &jerr);
+  return t;
+}
+
+static void *worker_main(void *arg)
+{
+  struct srv *s = arg;
+  struct srv_pool *p = s->pool;
+  atomic_fetch_add(&p->alive, 1);
+  pthread_mutex_lock(&p->lock);
+  while (!p->stop) {
+    /* 1 and 2: sweeps */
+    struct task *fin = NULL, *take = NULL;
+    size_t ci = 0;
+    for (struct task *t = p->tasks; t; t = t->next_task) {
+      if (!t->ncases || t->finalizing)
+        continue;
+      int stopped = t->failed || atomic_load(&t->cancel);
+      if (t->ndone == t->next && (t->next == t->ncases || stopped)) {
+        fin = t;
+        break;
+      }
+      if (!take && !stopped && t->next < t->ncases)
+        take = t;
+    }
+    if (fin) {
+      fin->finalizing = 1;
+      atomic_fetch_add(&p->busy, 1);
+      pthread_mutex_unlock(&p->lock);
+      finalize_sweep(s, fin);
+      atomic_fetch_sub(&p->busy, 1);
+      pthread_mutex_lock(&p->lock);
+      continue;
+    }
+    if (take) {
+      ci = take->next++;
+      atomic_fetch_add(&p->busy, 1);
+      pthread_mutex_unlock(&p->lock);
+      run_case(s, take, ci);
+      atomic_fetch_sub(&p->busy, 1);
+      pthread_mutex_lock(&p->lock);
+      continue;
+    }
+    /* 3: a new job */
+    if (!atomic_load(&s->draining) && atomic_load(&s->queued) > 0) {
+      atomic_fetch_add(&p->busy, 1);
+      pthread_mutex_unlock(&p->lock);
+      struct store_claim c;
+      struct hsu_err err = {0};
+      int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
+      struct task *t = NULL;
+      if (rc == 1) {
+        atomic_fetch_sub(&s->queued, 1);
+        t = task_from_claim(s, &c);
+        if (t && !t->inputs) {
+          struct hsu_err e;
+          hsu_err_set(&e, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+          pthread_mutex_lock(&p->lock);
+          t->next_task = p->tasks;
+          p->tasks = t;
+          pthread_mutex_unlock(&p->lock);
+          finish(s, t, NULL, &e);
+          t = NULL;
+        } else if (t) {
+          size_t n = api_case_count(t->process, t->inputs);
+          if (n > 0) {
+            t->ncases = n;
+            t->parts = json_array();
+            for (size_t i = 0; t->parts && i < n; i++)
+              json_array_append_new(t->parts, json_null());
+          }
+          srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process",
+                  t->process, "attempt", t->attempts, "cases", (json_int_t)n);
+        }
+      } else if (rc < 0) {
+        srv_log(SRV_ERROR, "claim failed", "{s:s}", "error", err.text);
+      }
+      store_claim_clear(&c);
+      pthread_mutex_lock(&p->lock);
+      if (t) {
+        t->next_task = p->tasks;
+        p->tasks = t;
+        pthread_mutex_unlock(&p->lock);
+        /* A dismissal between the claim and the registration found no task to cancel. */
+        struct store_job cur;
+        if (store_job_get(s->st, t->id, &cur, NULL) == 0) {
+          if (cur.status == STORE_DISMISSED)
+            atomic_store(&t->cancel, 1);
+          store_job_clear(&cur);
+        }
+        pthread_mutex_lock(&p->lock);
+        if (t->ncases) {
+          atomic_fetch_sub(&p->busy, 1);
+          pthread_cond_broadcast(&p->cond);
+          continue;
+        }
+        pthread_mutex_unlock(&p->lock);
+        run_single(s, t);
+        atomic_fetch_sub(&p->busy, 1);
+        pthread_mutex_lock(&p->lock);
+        continue;
+      }
+      atomic_fetch_sub(&p->busy, 1);
+      if (rc == 0)
+        atomic_store(&s->queued, 0); /* the store has none: resynchronise the counter */
+      if (rc < 0) {
+        /* store trouble: back off a little instead of spinning */
+        pthread_mutex_unlock(&p->lock);
+        usleep(100000);
+        pthread_mutex_lock(&p->lock);
+      }
+      if (rc != 0)
+        continue;
+    }
+    /* 4: sleep */
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    ts.tv_sec += 1;
+    pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+  }
+  pthread_mutex_unlock(&p->lock);
+  atomic_fetch_sub(&p->alive, 1);
+  return NULL;
+}
+
+/* ---- waiters */
+
+static void *waiter_main(void *arg)
+{
+  struct srv *s = arg;
+  struct srv_pool *p = s->pool;
+  double last_ckpt = srv_mono();
+  pthread_mutex_lock(&p->wlock);
+  while (!p->wstop) {
+    double now = srv_mono(), next = now + 1.0;
+    for (struct srv_waiter **pp = &p->waiters; *pp;) {
+      struct srv_waiter *w = *pp;
+      if (w->deadline <= now) {
+        *pp = w->next;
+        w->next = NULL;
+        w->done = 2;
+        if (w->suspended)
+          MHD_resume_connection(w->conn);
+        continue;
+      }
+      if (w->deadline < next)
+        next = w->deadline;
+      pp = &w->next;
+    }
+    if (now - last_ckpt >= 1.0) {
+      pthread_mutex_unlock(&p->wlock);
+      store_checkpoint(s->st, 0);
+      last_ckpt = srv_mono();
+      pthread_mutex_lock(&p->wlock);
+      continue;
+    }
+    struct timespec ts;
+    clock_gettime(CLOCK_REALTIME, &ts);
+    double d = next - now;
+    if (d < 0.001)
+      d = 0.001;
+    long long ns = ts.tv_nsec + (long long)(d * 1e9);
+    ts.tv_sec += (time_t)(ns / 1000000000LL);
+    ts.tv_nsec = (long)(ns % 1000000000LL);
+    pthread_cond_timedwait(&p->wcond, &p->wlock, &ts);
+  }
+  pthread_mutex_unlock(&p->wlock);
+  return NULL;
+}
+
+void srv_wait_add(struct srv *s, struct srv_waiter *w)
+{
+  struct srv_pool *p = s->pool;
+  pthread_mutex_lock(&p->wlock);
+  w->done = 0;
+  w->suspended = 0;
+  w->next = p->waiters;
+  p->waiters = w;
+  pthread_cond_signal(&p->wcond);
+  pthread_mutex_unlock(&p->wlock);
+}
+
+int srv_wait_suspend(struct srv *s, struct srv_waiter *w)
+{
+  struct srv_pool *p = s->pool;
+  pthread_mutex_lock(&p->wlock);
+  int r = 0;
+  if (!w->done) {
+    MHD_suspend_connection(w->conn);
+    w->suspended = 1;
+    r = 1;
+  }
+  pthread_mutex_unlock(&p->wlock);
+  return r;
+}
+
+void srv_wait_remove(struct srv *s, struct srv_waiter *w)
+{
+  struct srv_pool *p = s->pool;
+  if (!p)
+    return;
+  pthread_mutex_lock(&p->wlock);
+  for (struct srv_waiter **pp = &p->waiters; *pp; pp = &(*pp)->next)
+    if (*pp == w) {
+      *pp = w->next;
+      break;
+    }
+  pthread_mutex_unlock(&p->wlock);
+}
+
+void srv_wait_notify(struct srv *s, const char *id)
+{
+  struct srv_pool *p = s->pool;
+  pthread_mutex_lock(&p->wlock);
+  for (struct srv_waiter **pp = &p->waiters; *pp;) {
+    struct srv_waiter *w = *pp;
+    if (strcmp(w->id, id) == 0) {
+      *pp = w->next;
+      w->next = NULL;
+      w->done = 1;
+      if (w->suspended)
+        MHD_resume_connection(w->conn);
+      continue;
+    }
+    pp = &w->next;
+  }
+  pthread_mutex_unlock(&p->wlock);
+}
+
+/* Resumes every waiter (shutdown): they answer with the job's current status. */
+static void wait_release_all(struct srv_pool *p)
+{
+  pthread_mutex_lock(&p->wlock);
+  while (p->waiters) {
+    struct srv_waiter *w = p->waiters;
+    p->waiters = w->next;
+    w->next = NULL;
+    w->done = 2;
+    if (w->suspended)
+      MHD_resume_connection(w->conn);
+  }
+  pthread_mutex_unlock(&p->wlock);
+}
+
+/* ---- lifecycle */
+
+int srv_pool_start(struct srv *s, struct hsu_err *err)
+{
+  struct srv_pool *p = calloc(1, sizeof *p);
+  if (!p)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  pthread_mutex_init(&p->lock, NULL);
+  pthread_cond_init(&p->cond, NULL);
+  pthread_mutex_init(&p->wlock, NULL);
+  pthread_cond_init(&p->wcond, NULL);
+  s->pool = p;
+  p->n = s->cfg.workers;
+  p->threads = calloc((size_t)p->n, sizeof *p->threads);
+  if (!p->threads)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  if (pthread_create(&p->wthread, NULL, waiter_main, s) != 0)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the waiter thread");
+  p->wthread_started = 1;
+  for (int i = 0; i < p->n; i++) {
+    if (pthread_create(&p->threads[i], NULL, worker_main, s) != 0)
+      return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start worker %d", i);
+    p->started++;
+  }
+  return 0;
+}
+
+void srv_pool_notify(struct srv *s)
+{
+  if (s->pool)
+    pthread_cond_signal(&s->pool->cond);
+}
+
+int srv_pool_cancel(struct srv *s, const char *id)
+{
+  struct srv_pool *p = s->pool;
+  int found = 0;
+  pthread_mutex_lock(&p->lock);
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    if (strcmp(t->id, id) == 0) {
+      int zero = 0;
+      atomic_compare_exchange_strong(&t->cancel, &zero, 1);
+      found = 1;
+    }
+  pthread_mutex_unlock(&p->lock);
+  if (found)
+    pthread_cond_broadcast(&p->cond);
+  return found;
+}
+
+int srv_pool_alive(struct srv *s)
+{
+  return s->pool ? atomic_load(&s->pool->alive) : 0;
+}
+
+int srv_pool_busy(struct srv *s)
+{
+  return s->pool ? atomic_load(&s->pool->busy) : 0;
+}
+
+int srv_pool_size(struct srv *s)
+{
+  return s->pool ? s->pool->n : 0;
+}
+
+static int tasks_left(struct srv_pool *p)
+{
+  pthread_mutex_lock(&p->lock);
+  int n = 0;
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    n++;
+  pthread_mutex_unlock(&p->lock);
+  return n;
+}
+
+void srv_pool_stop(struct srv *s, double grace)
+{
+  struct srv_pool *p = s->pool;
+  if (!p)
+    return;
+  double end = srv_mono() + grace;
+  pthread_cond_broadcast(&p->cond);
+  while ((tasks_left(p) > 0 || atomic_load(&p->busy) > 0) && srv_mono() < end)
+    usleep(20000);
+  int left = tasks_left(p);
+  if (left) {
+    srv_log(SRV_WARN, "grace period over: re-queuing running jobs", "{s:i}", "jobs", left);
+    pthread_mutex_lock(&p->lock);
+    for (struct task *t = p->tasks; t; t = t->next_task) {
+      int zero = 0;
+      atomic_compare_exchange_strong(&t->cancel, &zero, 2);
+    }
+    pthread_mutex_unlock(&p->lock);
+    pthread_cond_broadcast(&p->cond);
+  }
+  pthread_mutex_lock(&p->lock);
+  p->stop = 1;
+  pthread_cond_broadcast(&p->cond);
+  pthread_mutex_unlock(&p->lock);
+  for (int i = 0; i < p->started; i++)
+    pthread_join(p->threads[i], NULL);
+  p->started = 0;
+  /* Sweeps cancelled with no case running were not finished by any worker: requeue them. */
+  for (;;) {
+    pthread_mutex_lock(&p->lock);
+    struct task *t = p->tasks;
+    pthread_mutex_unlock(&p->lock);
+    if (!t)
+      break;
+    atomic_store(&t->cancel, 2);
+    finish(s, t, NULL, &t->err);
+  }
+  wait_release_all(p);
+}
+
+void srv_pool_free(struct srv *s)
+{
+  struct srv_pool *p = s->pool;
+  if (!p)
+    return;
+  if (p->started)
+    srv_pool_stop(s, 0);
+  if (p->wthread_started) {
+    pthread_mutex_lock(&p->wlock);
+    p->wstop = 1;
+    pthread_cond_signal(&p->wcond);
+    pthread_mutex_unlock(&p->wlock);
+    pthread_join(p->wthread, NULL);
+  }
+  wait_release_all(p);
+  pthread_mutex_destroy(&p->lock);
+  pthread_cond_destroy(&p->cond);
+  pthread_mutex_destroy(&p->wlock);
+  pthread_cond_destroy(&p->wcond);
+  free(p->threads);
+  free(p);
+  s->pool = NULL;
+}

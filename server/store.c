@@ -1,0 +1,949 @@
+/*
+ * store.c - the SQLite job store (see store.h for the concurrency design).
+ *
+ * Connections: one writer (mutex, BEGIN IMMEDIATE ... COMMIT, wal_autocheckpoint off so that
+ * no request thread ever runs a checkpoint), a pool of readers (WAL snapshots, never blocked
+ * by the writer) and a checkpoint connection used by store_checkpoint(). Statements are cached
+ * per connection (prepared once with SQLITE_PREPARE_PERSISTENT, reset after each use).
+ */
+#include "store.h"
+
+#include <pthread.h>
+#include <sqlite3.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* ---- statements */
+
+enum {
+  /* readers */
+  Q_JOB_GET,
+  Q_JOB_LIST,
+  Q_RESULT_GET,
+  Q_INPUTS_GET,
+  Q_COUNTS,
+  Q_PSET_GET,
+  Q_PSET_LIST,
+  Q_PING,
+  /* writer */
+  W_JOB_INSERT,
+  W_TAG_INSERT,
+  W_CLAIM,
+  W_PROGRESS,
+  W_SUCCEED,
+  W_FAIL,
+  W_REQUEUE,
+  W_STATUS_GET,
+  W_DISMISS,
+  W_PSET_INSERT,
+  W_PSET_DELETE,
+  W_BEGIN,
+  W_COMMIT,
+  W_ROLLBACK,
+  Q_COUNT
+};
+
+#define JOB_COLS                                                                               \
+  "seq, id, process, status, created, coalesce(started, 0), coalesce(finished, 0), updated, "  \
+  "progress, attempts, priority, message, tags, coalesce(etag, '')"
+
+static const char *const sql_text[Q_COUNT] = {
+    [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1",
+    /* status ?1, process ?2, tag ?3 (NULL = any), seq < ?4, limit ?5 */
+    [Q_JOB_LIST] = "SELECT " JOB_COLS " FROM jobs WHERE seq < ?4"
+                   " AND (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR process = ?2)"
+                   " AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"
+                   " ORDER BY seq DESC LIMIT ?5",
+    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
+                     "process FROM jobs WHERE id = ?1",
+    [Q_INPUTS_GET] = "SELECT inputs FROM jobs WHERE id = ?1",
+    [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
+    [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = ?1",
+    [Q_PSET_LIST] = "SELECT id, kind, name, vals, created FROM parameter_sets ORDER BY seq",
+    [Q_PING] = "SELECT 1",
+    [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
+                     "updated, message) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, 'queued')",
+    [W_TAG_INSERT] = "INSERT OR IGNORE INTO job_tags (tag, seq) VALUES (?1, ?2)",
+    [W_CLAIM] = "UPDATE jobs SET status = 'running', started = ?1, updated = ?1, progress = 0, "
+                "attempts = attempts + 1, message = 'running' WHERE seq = (SELECT seq FROM jobs "
+                "WHERE status = 'accepted' ORDER BY priority DESC, seq LIMIT 1) "
+                "RETURNING seq, id, process, inputs, attempts",
+    [W_PROGRESS] = "UPDATE jobs SET progress = ?2, updated = ?3 WHERE seq = ?1 AND status = "
+                   "'running' AND progress <> ?2",
+    [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = ?2, "
+                  "updated = ?2, result = ?3, result_len = ?4, etag = ?5, error = NULL, "
+                  "message = 'done' WHERE seq = ?1 AND status = 'running'",
+    [W_FAIL] = "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, error = ?3, "
+               "message = ?4, result = NULL WHERE seq = ?1 AND status = 'running'",
+    [W_REQUEUE] = "UPDATE jobs SET status = 'accepted', updated = ?2, progress = 0, "
+                  "attempts = max(attempts - 1, 0), message = 'queued' "
+                  "WHERE seq = ?1 AND status = 'running'",
+    [W_STATUS_GET] = "SELECT status FROM jobs WHERE id = ?1",
+    [W_DISMISS] = "UPDATE jobs SET status = 'dismissed', updated = ?2, "
+                  "finished = coalesce(finished, ?2), result = NULL, result_len = NULL, "
+                  "etag = NULL, error = NULL, message = 'dismissed' WHERE id = ?1",
+    [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
+                      "VALUES (?1, ?2, ?3, ?4, ?5)",
+    [W_PSET_DELETE] = "DELETE FROM parameter_sets WHERE id = ?1",
+    [W_BEGIN] = "BEGIN IMMEDIATE",
+    [W_COMMIT] = "COMMIT",
+    [W_ROLLBACK] = "ROLLBACK",
+};
+
+struct conn {
+  sqlite3 *db;
+  sqlite3_stmt *stmt[Q_COUNT]; /* prepared on first use */
+  struct conn *next;           /* free list of the reader pool */
+};
+
+struct store {
+  char *path;
+  int sync_full;
+  pthread_mutex_t wlock; /* guards writer */
+  struct conn writer;
+  pthread_mutex_t plock; /* guards pool and ckpt */
+  struct conn *pool;     /* idle readers */
+  sqlite3 *ckpt;         /* checkpoint connection */
+};
+
+static const char *const status_names[STORE_NSTATUS] = {"accepted", "running", "successful",
+                                                        "failed", "dismissed"};
+
+const char *store_status_name(int status)
+{
+  return status >= 0 && status < STORE_NSTATUS ? status_names[status] : "unknown";
+}
+
+int store_status_parse(const char *name)
+{
+  for (int i = 0; name && i < STORE_NSTATUS; i++)
+    if (strcmp(name, status_names[i]) == 0)
+      return i;
+  return -1;
+}
+
+static int db_err(struct hsu_err *err, sqlite3 *db, const char *what)
+{
+  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: %s: %s", what,
+                     db ? sqlite3_errmsg(db) : "no connection");
+}
+
+/* Opens one connection with the pragmas every connection needs. */
+static int conn_open(sqlite3 **out, const char *path, int sync_full, struct hsu_err *err)
+{
+  sqlite3 *db = NULL;
+  int rc = sqlite3_open_v2(path, &db,
+                           SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, NULL);
+  if (rc != SQLITE_OK) {
+    db_err(err, db, "open");
+    sqlite3_close(db);
+    return -1;
+  }
+  /* The writer is this process's only writer: a busy timeout would only matter against another
+   * process holding the file, and then failing fast (503) beats blocking a request thread. */
+  sqlite3_busy_timeout(db, 0);
+  char pragmas[160];
+  snprintf(pragmas, sizeof pragmas,
+           "PRAGMA foreign_keys=ON; PRAGMA synchronous=%s; PRAGMA wal_autocheckpoint=0;"
+           " PRAGMA cache_size=-2000;",
+           sync_full ? "FULL" : "NORMAL");
+  if (sqlite3_exec(db, pragmas, NULL, NULL, NULL) != SQLITE_OK) {
+    db_err(err, db, "pragmas");
+    sqlite3_close(db);
+    return -1;
+  }
+  *out = db;
+  return 0;
+}
+
+static void conn_close(struct conn *c)
+{
+  for (int i = 0; i < Q_COUNT; i++)
+    sqlite3_finalize(c->stmt[i]);
+  sqlite3_close(c->db);
+  memset(c, 0, sizeof *c);
+}
+
+/* The cached statement q of c, reset and unbound; NULL (err filled) if it cannot be prepared. */
+static sqlite3_stmt *stmt(struct conn *c, int q, struct hsu_err *err)
+{
+  if (!c->stmt[q]) {
+    if (sqlite3_prepare_v3(c->db, sql_text[q], -1, SQLITE_PREPARE_PERSISTENT, &c->stmt[q],
+                           NULL) != SQLITE_OK) {
+      db_err(err, c->db, "prepare");
+      return NULL;
+    }
+  }
+  return c->stmt[q];
+}
+
+static void done(sqlite3_stmt *s)
+{
+  if (s) {
+    sqlite3_reset(s);
+    sqlite3_clear_bindings(s);
+  }
+}
+
+static struct conn *reader_get(struct store *st)
+{
+  pthread_mutex_lock(&st->plock);
+  struct conn *c = st->pool;
+  if (c)
+    st->pool = c->next;
+  pthread_mutex_unlock(&st->plock);
+  if (c)
+    return c;
+  c = calloc(1, sizeof *c);
+  if (!c)
+    return NULL;
+  if (conn_open(&c->db, st->path, st->sync_full, NULL) != 0) {
+    free(c);
+    return NULL;
+  }
+  sqlite3_exec(c->db, "PRAGMA query_only=ON", NULL, NULL, NULL);
+  return c;
+}
+
+static void reader_put(struct store *st, struct conn *c)
+{
+  if (!c)
+    return;
+  pthread_mutex_lock(&st->plock);
+  c->next = st->pool;
+  st->pool = c;
+  pthread_mutex_unlock(&st->plock);
+}
+
+/* ---- writer transactions */
+
+static int wbegin(struct store *st, struct hsu_err *err)
+{
+  pthread_mutex_lock(&st->wlock);
+  sqlite3_stmt *s = stmt(&st->writer, W_BEGIN, err);
+  if (!s || sqlite3_step(s) != SQLITE_DONE) {
+    if (s)
+      db_err(err, st->writer.db, "begin");
+    done(s);
+    pthread_mutex_unlock(&st->wlock);
+    return -1;
+  }
+  done(s);
+  return 0;
+}
+
+/* Commits (ok) or rolls back, and releases the writer. Returns 0 if committed. */
+static int wend(struct store *st, int ok, struct hsu_err *err)
+{
+  int rc = -1;
+  sqlite3_stmt *s = stmt(&st->writer, ok ? W_COMMIT : W_ROLLBACK, err);
+  if (s && sqlite3_step(s) == SQLITE_DONE)
+    rc = ok ? 0 : -1;
+  else if (ok)
+    db_err(err, st->writer.db, "commit");
+  done(s);
+  if (rc != 0 && ok && sqlite3_get_autocommit(st->writer.db) == 0)
+    sqlite3_exec(st->writer.db, "ROLLBACK", NULL, NULL, NULL);
+  pthread_mutex_unlock(&st->wlock);
+  return rc;
+}
+
+/* ---- open / close */
+
+static int migrate(sqlite3 *db, struct hsu_err *err)
+{
+  sqlite3_stmt *s = NULL;
+  int have = 0;
+  if (sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &s, NULL) != SQLITE_OK)
+    return db_err(err, db, "user_version");
+  if (sqlite3_step(s) == SQLITE_ROW)
+    have = sqlite3_column_int(s, 0);
+  sqlite3_finalize(s);
+  for (int i = 0; i < store_migration_count; i++) {
+    const struct store_migration *m = &store_migrations[i];
+    if (m->version <= have)
+      continue;
+    char setv[64];
+    snprintf(setv, sizeof setv, "PRAGMA user_version=%d", m->version);
+    if (sqlite3_exec(db, "BEGIN IMMEDIATE", NULL, NULL, NULL) != SQLITE_OK)
+      return db_err(err, db, m->name);
+    if (sqlite3_exec(db, m->sql, NULL, NULL, NULL) != SQLITE_OK ||
+        sqlite3_exec(db, setv, NULL, NULL, NULL) != SQLITE_OK) {
+      db_err(err, db, m->name);
+      sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
+      return -1;
+    }
+    if (sqlite3_exec(db, "COMMIT", NULL, NULL, NULL) != SQLITE_OK)
+      return db_err(err, db, m->name);
+    have = m->version;
+  }
+  return 0;
+}
+
+int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
+{
+  *out = NULL;
+  struct store *st = calloc(1, sizeof *st);
+  if (!st)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  st->path = strdup(path);
+  st->sync_full = sync_full;
+  pthread_mutex_init(&st->wlock, NULL);
+  pthread_mutex_init(&st->plock, NULL);
+  if (!st->path || conn_open(&st->writer.db, path, sync_full, err) != 0)
+    goto fail;
+  char *mode = NULL;
+  sqlite3_stmt *s = NULL;
+  if (sqlite3_prepare_v2(st->writer.db, "PRAGMA journal_mode=WAL", -1, &s, NULL) == SQLITE_OK &&
+      sqlite3_step(s) == SQLITE_ROW)
+    mode = strdup((const char *)sqlite3_column_text(s, 0));
+  sqlite3_finalize(s);
+  if (!mode || strcmp(mode, "wal") != 0) {
+    free(mode);
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database %s: cannot switch to WAL mode", path);
+    goto fail;
+  }
+  free(mode);
+  if (migrate(st->writer.db, err) != 0)
+    goto fail;
+  if (conn_open(&st->ckpt, path, sync_full, err) != 0)
+    goto fail;
+  *out = st;
+  return 0;
+fail:
+  store_close(st);
+  return -1;
+}
+
+void store_close(struct store *st)
+{
+  if (!st)
+    return;
+  while (st->pool) {
+    struct conn *c = st->pool;
+    st->pool = c->next;
+    conn_close(c);
+    free(c);
+  }
+  if (st->ckpt)
+    sqlite3_close(st->ckpt);
+  if (st->writer.db) {
+    sqlite3_wal_checkpoint_v2(st->writer.db, NULL, SQLITE_CHECKPOINT_TRUNCATE, NULL, NULL);
+    conn_close(&st->writer);
+  }
+  pthread_mutex_destroy(&st->wlock);
+  pthread_mutex_destroy(&st->plock);
+  free(st->path);
+  free(st);
+}
+
+int store_checkpoint(struct store *st, int truncate)
+{
+  pthread_mutex_lock(&st->plock);
+  int rc = sqlite3_wal_checkpoint_v2(st->ckpt, NULL,
+                                     truncate ? SQLITE_CHECKPOINT_TRUNCATE
+                                              : SQLITE_CHECKPOINT_PASSIVE,
+                                     NULL, NULL);
+  pthread_mutex_unlock(&st->plock);
+  return rc == SQLITE_OK ? 0 : -1;
+}
+
+int store_ping(struct store *st)
+{
+  struct conn *c = reader_get(st);
+  if (!c)
+    return -1;
+  sqlite3_stmt *s = stmt(c, Q_PING, NULL);
+  int rc = s && sqlite3_step(s) == SQLITE_ROW ? 0 : -1;
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
+int store_schema_version(struct store *st)
+{
+  int v = -1;
+  pthread_mutex_lock(&st->wlock);
+  sqlite3_stmt *s = NULL;
+  if (sqlite3_prepare_v2(st->writer.db, "PRAGMA user_version", -1, &s, NULL) == SQLITE_OK &&
+      sqlite3_step(s) == SQLITE_ROW)
+    v = sqlite3_column_int(s, 0);
+  sqlite3_finalize(s);
+  pthread_mutex_unlock(&st->wlock);
+  return v;
+}
+
+/* ---- jobs */
+
+static char *dup_col(sqlite3_stmt *s, int i)
+{
+  const unsigned char *t = sqlite3_column_text(s, i);
+  return t ? strdup((const char *)t) : NULL;
+}
+
+static void copy_col(char *dst, size_t n, sqlite3_stmt *s, int i)
+{
+  const unsigned char *t = sqlite3_column_text(s, i);
+  snprintf(dst, n, "%s", t ? (const char *)t : "");
+}
+
+static void job_from_row(sqlite3_stmt *s, struct store_job *j)
+{
+  memset(j, 0, sizeof *j);
+  j->seq = sqlite3_column_int64(s, 0);
+  copy_col(j->id, sizeof j->id, s, 1);
+  copy_col(j->process, sizeof j->process, s, 2);
+  j->status = store_status_parse((const char *)sqlite3_column_text(s, 3));
+  j->created = sqlite3_column_int64(s, 4);
+  j->started = sqlite3_column_int64(s, 5);
+  j->finished = sqlite3_column_int64(s, 6);
+  j->updated = sqlite3_column_int64(s, 7);
+  j->progress = sqlite3_column_int(s, 8);
+  j->attempts = sqlite3_column_int(s, 9);
+  j->priority = sqlite3_column_int(s, 10);
+  j->message = dup_col(s, 11);
+  j->tags = dup_col(s, 12);
+  copy_col(j->etag, sizeof j->etag, s, 13);
+}
+
+void store_job_clear(struct store_job *job)
+{
+  if (!job)
+    return;
+  free(job->message);
+  free(job->tags);
+  job->message = job->tags = NULL;
+}
+
+void store_claim_clear(struct store_claim *c)
+{
+  if (!c)
+    return;
+  free(c->inputs);
+  c->inputs = NULL;
+}
+
+int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
+                  struct hsu_err *err)
+{
+  *requeued = *failed = 0;
+  if (wbegin(st, err) != 0)
+    return -1;
+  sqlite3 *db = st->writer.db;
+  int ok = 1;
+  sqlite3_stmt *f = NULL, *r = NULL;
+  char problem[512];
+  snprintf(problem, sizeof problem,
+           "{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\","
+           "\"status\":500,\"error\":\"abandoned\",\"detail\":\"the server stopped while the "
+           "job was running, %d times (the maximum of attempts)\"}",
+           max_attempts);
+  if (sqlite3_prepare_v2(db,
+                         "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, "
+                         "error = ?3, message = 'abandoned after ' || attempts || ' attempts: "
+                         "the server stopped while the job was running' "
+                         "WHERE status = 'running' AND attempts >= ?1",
+                         -1, &f, NULL) != SQLITE_OK ||
+      sqlite3_prepare_v2(db,
+                         "UPDATE jobs SET status = 'accepted', progress = 0, updated = ?1, "
+                         "message = 'queued again after a server restart' "
+                         "WHERE status = 'running'",
+                         -1, &r, NULL) != SQLITE_OK) {
+    db_err(err, db, "recover");
+    ok = 0;
+    goto out;
+  }
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  int64_t now = (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+  sqlite3_bind_int(f, 1, max_attempts);
+  sqlite3_bind_int64(f, 2, now);
+  sqlite3_bind_text(f, 3, problem, -1, SQLITE_STATIC);
+  if (sqlite3_step(f) != SQLITE_DONE) {
+    db_err(err, db, "recover");
+    ok = 0;
+    goto out;
+  }
+  *failed = sqlite3_changes(db);
+  sqlite3_bind_int64(r, 1, now);
+  if (sqlite3_step(r) != SQLITE_DONE) {
+    db_err(err, db, "recover");
+    ok = 0;
+    goto out;
+  }
+  *requeued = sqlite3_changes(db);
+out:
+  sqlite3_finalize(f);
+  sqlite3_finalize(r);
+  return wend(st, ok, err);
+}
+
+int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
+                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+{
+  char *tags_text = json_dumps(tags ? tags : json_array(), JSON_COMPACT);
+  if (!tags_text)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  if (wbegin(st, err) != 0) {
+    free(tags_text);
+    return -1;
+  }
+  int ok = 0;
+  sqlite3_stmt *s = stmt(&st->writer, W_JOB_INSERT, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 2, process, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 3, inputs, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 4, tags_text, -1, SQLITE_STATIC);
+  sqlite3_bind_int(s, 5, priority);
+  sqlite3_bind_int64(s, 6, now);
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    db_err(err, st->writer.db, "insert job");
+    goto out;
+  }
+  done(s);
+  s = NULL;
+  int64_t seq = sqlite3_last_insert_rowid(st->writer.db);
+  size_t i;
+  json_t *t;
+  json_array_foreach(tags, i, t)
+  {
+    s = stmt(&st->writer, W_TAG_INSERT, err);
+    if (!s)
+      goto out;
+    sqlite3_bind_text(s, 1, json_string_value(t), -1, SQLITE_STATIC);
+    sqlite3_bind_int64(s, 2, seq);
+    if (sqlite3_step(s) != SQLITE_DONE) {
+      db_err(err, st->writer.db, "insert tag");
+      goto out;
+    }
+    done(s);
+    s = NULL;
+  }
+  ok = 1;
+out:
+  done(s);
+  int rc = wend(st, ok, err);
+  free(tags_text);
+  return rc;
+}
+
+int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
+{
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_JOB_GET, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_ROW) {
+    job_from_row(s, out);
+    rc = 0;
+  } else if (r == SQLITE_DONE) {
+    rc = 1;
+  } else {
+    db_err(err, c->db, "get job");
+  }
+out:
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
+int store_job_list(struct store *st, int status, const char *process, const char *tag,
+                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
+                   struct hsu_err *err)
+{
+  *more = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_JOB_LIST, err);
+  if (!s)
+    goto out;
+  if (status >= 0)
+    sqlite3_bind_text(s, 1, store_status_name(status), -1, SQLITE_STATIC);
+  if (process)
+    sqlite3_bind_text(s, 2, process, -1, SQLITE_STATIC);
+  if (tag)
+    sqlite3_bind_text(s, 3, tag, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 4, before > 0 ? before : INT64_MAX);
+  sqlite3_bind_int(s, 5, limit + 1);
+  int n = 0, r;
+  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+    if (n == limit) {
+      *more = 1;
+      break;
+    }
+    struct store_job j;
+    job_from_row(s, &j);
+    int cb = fn(ud, &j);
+    store_job_clear(&j);
+    if (cb != 0) {
+      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      goto out;
+    }
+    n++;
+  }
+  if (r != SQLITE_ROW && r != SQLITE_DONE) {
+    db_err(err, c->db, "list jobs");
+    goto out;
+  }
+  rc = 0;
+out:
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
+int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err)
+{
+  memset(out, 0, sizeof *out);
+  if (wbegin(st, err) != 0)
+    return -1;
+  int rc = -1;
+  sqlite3_stmt *s = stmt(&st->writer, W_CLAIM, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_int64(s, 1, now);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_ROW) {
+    out->seq = sqlite3_column_int64(s, 0);
+    copy_col(out->id, sizeof out->id, s, 1);
+    copy_col(out->process, sizeof out->process, s, 2);
+    out->inputs = dup_col(s, 3);
+    out->attempts = sqlite3_column_int(s, 4);
+    rc = out->inputs ? 1 : -1;
+    r = sqlite3_step(s); /* runs the statement to completion */
+  } else if (r == SQLITE_DONE) {
+    rc = 0;
+  }
+  if (r != SQLITE_DONE) {
+    db_err(err, st->writer.db, "claim");
+    rc = -1;
+  }
+out:
+  done(s);
+  if (wend(st, rc >= 0, err) != 0) {
+    store_claim_clear(out);
+    return -1;
+  }
+  return rc;
+}
+
+/* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
+static int wexec(struct store *st, int q, void (*bind)(sqlite3_stmt *, const void *),
+                 const void *args, struct hsu_err *err)
+{
+  if (wbegin(st, err) != 0)
+    return -1;
+  int changes = -1;
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (s) {
+    bind(s, args);
+    if (sqlite3_step(s) == SQLITE_DONE)
+      changes = sqlite3_changes(st->writer.db);
+    else
+      db_err(err, st->writer.db, "write");
+  }
+  done(s);
+  if (wend(st, changes >= 0, err) != 0)
+    return -1;
+  return changes;
+}
+
+struct args {
+  int64_t seq, now;
+  int64_t n;
+  const char *a, *b, *c;
+  const void *blob;
+  size_t blob_len;
+};
+
+static void bind_progress(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->n);
+  sqlite3_bind_int64(s, 3, a->now);
+}
+
+int store_job_progress(struct store *st, int64_t seq, int percent, int64_t now)
+{
+  struct args a = {.seq = seq, .now = now, .n = percent};
+  return wexec(st, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
+}
+
+static void bind_succeed(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->now);
+  sqlite3_bind_blob64(s, 3, a->blob, a->blob_len, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 4, a->n);
+  sqlite3_bind_text(s, 5, a->a, -1, SQLITE_STATIC);
+}
+
+int store_job_succeed(struct store *st, int64_t seq, const void *gz, size_t gz_len,
+                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .now = now, .blob = gz, .blob_len = gz_len,
+                   .n = (int64_t)raw_len, .a = etag};
+  return wexec(st, W_SUCCEED, bind_succeed, &a, err);
+}
+
+static void bind_fail(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->now);
+  sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 4, a->b, -1, SQLITE_STATIC);
+}
+
+int store_job_fail(struct store *st, int64_t seq, const char *problem, const char *message,
+                   int64_t now, struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .now = now, .a = problem, .b = message};
+  return wexec(st, W_FAIL, bind_fail, &a, err);
+}
+
+static void bind_requeue(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->now);
+}
+
+int store_job_requeue(struct store *st, int64_t seq, int64_t now, struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .now = now};
+  return wexec(st, W_REQUEUE, bind_requeue, &a, err);
+}
+
+int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
+                      struct hsu_err *err)
+{
+  if (wbegin(st, err) != 0)
+    return -1;
+  int rc = -1;
+  sqlite3_stmt *s = stmt(&st->writer, W_STATUS_GET, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_DONE) {
+    rc = 1;
+    goto out;
+  }
+  if (r != SQLITE_ROW) {
+    db_err(err, st->writer.db, "dismiss");
+    goto out;
+  }
+  *prev = store_status_parse((const char *)sqlite3_column_text(s, 0));
+  done(s);
+  s = NULL;
+  if (*prev == STORE_DISMISSED) {
+    rc = 0;
+    goto out;
+  }
+  s = stmt(&st->writer, W_DISMISS, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 2, now);
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    db_err(err, st->writer.db, "dismiss");
+    goto out;
+  }
+  rc = 0;
+out:
+  done(s);
+  if (wend(st, rc >= 0, err) != 0)
+    return -1;
+  return rc;
+}
+
+void store_result_clear(struct store_result *r)
+{
+  if (!r)
+    return;
+  free(r->gz);
+  free(r->problem);
+  r->gz = NULL;
+  r->problem = NULL;
+}
+
+int store_result_get(struct store *st, const char *id, struct store_result *out,
+                     struct hsu_err *err)
+{
+  memset(out, 0, sizeof *out);
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_RESULT_GET, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_DONE) {
+    rc = 1;
+    goto out;
+  }
+  if (r != SQLITE_ROW) {
+    db_err(err, c->db, "get result");
+    goto out;
+  }
+  out->status = store_status_parse((const char *)sqlite3_column_text(s, 0));
+  const void *blob = sqlite3_column_blob(s, 1);
+  int n = sqlite3_column_bytes(s, 1);
+  if (blob && n > 0) {
+    out->gz = malloc((size_t)n);
+    if (!out->gz) {
+      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      goto out;
+    }
+    memcpy(out->gz, blob, (size_t)n);
+    out->gz_len = (size_t)n;
+  }
+  out->raw_len = (size_t)sqlite3_column_int64(s, 2);
+  copy_col(out->etag, sizeof out->etag, s, 3);
+  out->problem = dup_col(s, 4);
+  copy_col(out->process, sizeof out->process, s, 5);
+  rc = 0;
+out:
+  done(s);
+  reader_put(st, c);
+  if (rc < 0)
+    store_result_clear(out);
+  return rc;
+}
+
+char *store_job_inputs(struct store *st, const char *id)
+{
+  struct conn *c = reader_get(st);
+  if (!c)
+    return NULL;
+  char *text = NULL;
+  sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, NULL);
+  if (s) {
+    sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+    if (sqlite3_step(s) == SQLITE_ROW)
+      text = dup_col(s, 0);
+  }
+  done(s);
+  reader_put(st, c);
+  return text;
+}
+
+int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])
+{
+  memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
+  struct conn *c = reader_get(st);
+  if (!c)
+    return -1;
+  int rc = -1, r;
+  sqlite3_stmt *s = stmt(c, Q_COUNTS, NULL);
+  if (!s)
+    goto out;
+  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+    int k = store_status_parse((const char *)sqlite3_column_text(s, 0));
+    if (k >= 0)
+      counts[k] = sqlite3_column_int64(s, 1);
+  }
+  rc = r == SQLITE_DONE ? 0 : -1;
+out:
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
+/* ---- parameter sets */
+
+static void bind_pset(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_text(s, 1, (const char *)a->blob, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 2, a->a, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 3, a->b, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 4, a->c, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 5, a->now);
+}
+
+int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
+                      const char *values, int64_t now, struct hsu_err *err)
+{
+  struct args a = {.blob = id, .a = kind, .b = name, .c = values, .now = now};
+  return wexec(st, W_PSET_INSERT, bind_pset, &a, err) == 1 ? 0 : -1;
+}
+
+static json_t *pset_from_row(sqlite3_stmt *s)
+{
+  json_t *vals = json_loads((const char *)sqlite3_column_text(s, 3), 0, NULL);
+  return json_pack("{s:s, s:s, s:s, s:o, s:I}", "id", sqlite3_column_text(s, 0), "kind",
+                   sqlite3_column_text(s, 1), "name", sqlite3_column_text(s, 2), "values",
+                   vals ? vals : json_null(), "created",
+                   (json_int_t)sqlite3_column_int64(s, 4));
+}
+
+json_t *store_pset_get(struct store *st, const char *id, int *found)
+{
+  *found = -1;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return NULL;
+  json_t *out = NULL;
+  sqlite3_stmt *s = stmt(c, Q_PSET_GET, NULL);
+  if (s) {
+    sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+    int r = sqlite3_step(s);
+    if (r == SQLITE_ROW) {
+      out = pset_from_row(s);
+      *found = out ? 1 : -1;
+    } else if (r == SQLITE_DONE) {
+      *found = 0;
+    }
+  }
+  done(s);
+  reader_put(st, c);
+  return out;
+}
+
+json_t *store_pset_list(struct store *st)
+{
+  struct conn *c = reader_get(st);
+  if (!c)
+    return NULL;
+  json_t *arr = json_array();
+  sqlite3_stmt *s = stmt(c, Q_PSET_LIST, NULL);
+  int r = SQLITE_ERROR;
+  if (s && arr)
+    while ((r = sqlite3_step(s)) == SQLITE_ROW)
+      json_array_append_new(arr, pset_from_row(s));
+  if (r != SQLITE_DONE) {
+    json_decref(arr);
+    arr = NULL;
+  }
+  done(s);
+  reader_put(st, c);
+  return arr;
+}
+
+static void bind_id(sqlite3_stmt *s, const void *p)
+{
+  sqlite3_bind_text(s, 1, (const char *)p, -1, SQLITE_STATIC);
+}
+
+int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
+{
+  int n = wexec(st, W_PSET_DELETE, bind_id, id, err);
+  return n < 0 ? -1 : n == 0 ? 1 : 0;
+}

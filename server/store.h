@@ -1,0 +1,151 @@
+/*
+ * store.h - hsusimd's job store on SQLite (schema/NNN_name.sql).
+ *
+ * One write connection, used under a mutex for short BEGIN IMMEDIATE transactions (the only
+ * writer of the file, so no thread ever waits on SQLite's busy timeout: writers queue on the
+ * mutex for the few microseconds a transaction takes); a pool of read connections in WAL mode,
+ * borrowed per call, so readers never wait for the writer. Every statement is prepared once per
+ * connection and reset after use; values are always bound, never spliced into SQL.
+ *
+ * Times are milliseconds since the Unix epoch (UTC). Results are stored as gzip (RFC 1952) of
+ * the JSON text, so a client that accepts gzip gets the stored bytes unchanged.
+ *
+ * Thread safety: every function may be called from any thread once store_open has returned.
+ * Returns: 0 on success, -1 on failure with err filled; lookups return 1 for "not found".
+ */
+#ifndef STORE_H
+#define STORE_H
+
+#include <jansson.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include "hsu_err.h"
+
+/* One embedded migration (generated from schema/NNN_name.sql by schema/embed_sql.cmake). */
+struct store_migration {
+  int version;      /* NNN of the file name */
+  const char *name; /* file name */
+  const char *sql;  /* the file's text */
+};
+extern const struct store_migration store_migrations[];
+extern const int store_migration_count;
+
+struct store;
+
+/* Job states, as stored and as published (OGC statusCode). */
+enum store_status {
+  STORE_ACCEPTED = 0,
+  STORE_RUNNING,
+  STORE_SUCCESSFUL,
+  STORE_FAILED,
+  STORE_DISMISSED,
+  STORE_NSTATUS
+};
+const char *store_status_name(int status);
+int store_status_parse(const char *name); /* -1 if unknown */
+
+/* A job's status row (no inputs, no result). Strings are owned by the struct. */
+struct store_job {
+  int64_t seq;       /* submission order */
+  char id[40];       /* jobID */
+  char process[64];  /* process id */
+  int status;        /* enum store_status */
+  int64_t created;   /* ms since epoch */
+  int64_t started;   /* ms since epoch, 0 = never */
+  int64_t finished;  /* ms since epoch, 0 = not finished */
+  int64_t updated;   /* ms since epoch */
+  int progress;      /* percent 0..100 */
+  int attempts;      /* starts so far */
+  int priority;      /* higher first */
+  char *message;     /* may be NULL */
+  char *tags;        /* JSON array text */
+  char etag[40];     /* "" unless a result is stored */
+};
+void store_job_clear(struct store_job *job);
+
+/* A job claimed by a worker. */
+struct store_claim {
+  int64_t seq;
+  char id[40];
+  char process[64];
+  char *inputs;   /* resolved inputs, JSON text, malloc'd (caller frees) */
+  int attempts;   /* including this start */
+};
+
+/* Opens (creating if needed) the database at path, applies pending migrations, sets WAL.
+ * sync_full: PRAGMA synchronous=FULL (else NORMAL, still safe against a process crash). */
+int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
+/* Checkpoints the WAL (TRUNCATE) and closes every connection. NULL-safe. */
+void store_close(struct store *st);
+/* Passive WAL checkpoint from a separate connection (never blocks writers for long). */
+int store_checkpoint(struct store *st, int truncate);
+/* SELECT 1 through a read connection: the readiness probe. */
+int store_ping(struct store *st);
+int store_schema_version(struct store *st);
+
+/* Start-up recovery: jobs left `running` by a crash are re-queued, or failed when their
+ * attempts reached max_attempts (with the reason in message and a problem document). */
+int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
+                  struct hsu_err *err);
+
+/* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed). */
+int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
+                     const json_t *tags, int priority, int64_t now, struct hsu_err *err);
+/* 0 found (out filled, clear it), 1 not found, -1 error. */
+int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
+
+/* Newest first, seq < before (0: from the newest). Filters may be NULL / -1. Calls fn for each
+ * of at most limit rows; *more is set when another row follows. */
+typedef int (*store_job_fn)(void *ud, const struct store_job *job);
+int store_job_list(struct store *st, int status, const char *process, const char *tag,
+                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
+                   struct hsu_err *err);
+
+/* Claims the queued job of highest priority, then oldest: 1 claimed, 0 none, -1 error. */
+int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
+void store_claim_clear(struct store_claim *c);
+int store_job_progress(struct store *st, int64_t seq, int percent, int64_t now);
+/* Finishing a running job; return 1 if the job was still running (row changed), 0 if it had
+ * been dismissed meanwhile (nothing written), -1 on error. gz: gzip bytes of the JSON text. */
+int store_job_succeed(struct store *st, int64_t seq, const void *gz, size_t gz_len,
+                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
+int store_job_fail(struct store *st, int64_t seq, const char *problem, const char *message,
+                   int64_t now, struct hsu_err *err);
+/* Puts a running job back in the queue without counting this start (graceful shutdown). */
+int store_job_requeue(struct store *st, int64_t seq, int64_t now, struct hsu_err *err);
+/* Dismisses a job: 0 done (*prev = its status before), 1 not found, -1 error. A finished
+ * job's result and error are deleted. */
+int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
+                      struct hsu_err *err);
+
+/* A stored result or error. The strings / bytes are malloc'd (caller frees). */
+struct store_result {
+  int status;       /* enum store_status */
+  void *gz;         /* successful: gzip bytes */
+  size_t gz_len;
+  size_t raw_len;   /* bytes once inflated */
+  char etag[40];
+  char *problem;    /* failed: problem document JSON text */
+  char process[64];
+};
+void store_result_clear(struct store_result *r);
+int store_result_get(struct store *st, const char *id, struct store_result *out,
+                     struct hsu_err *err);
+/* A job's resolved inputs (malloc'd JSON text) or NULL (not found or error). */
+char *store_job_inputs(struct store *st, const char *id);
+
+/* Number of jobs per status (counts[STORE_NSTATUS]) and per process/status for metrics. */
+int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
+
+/* Parameter sets. */
+int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
+                      const char *values, int64_t now, struct hsu_err *err);
+/* Returns a new {"id","kind","name","values","created"(ms)} or NULL with *found = 0/-1. */
+json_t *store_pset_get(struct store *st, const char *id, int *found);
+/* New array of the same objects, oldest first. */
+json_t *store_pset_list(struct store *st);
+/* 0 deleted, 1 not found, -1 error. */
+int store_pset_delete(struct store *st, const char *id, struct hsu_err *err);
+
+#endif
