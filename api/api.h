@@ -53,6 +53,18 @@ json_t *api_process_list(void);
  * generated from the field tables) and "outputs". NULL if the process is unknown. */
 json_t *api_process_description(const char *id);
 
+/* JSON Schema of a process's whole inputs object, generated from the same field tables.
+ * dialect API_SCHEMA_OGC: OGC API - Processes' schema dialect (OpenAPI 3.0 style, boolean
+ * exclusiveMinimum; what api_process_description publishes per input); API_SCHEMA_2020_12:
+ * JSON Schema draft 2020-12 (with "$schema"). NULL if the process is unknown. */
+#define API_SCHEMA_OGC 0
+#define API_SCHEMA_2020_12 1
+json_t *api_input_schema(const char *process, int dialect);
+
+/* Markdown tables of every parameter object's fields and every process's inputs (the
+ * documentation's field tables). Caller frees. */
+char *api_fields_markdown_all(void);
+
 /* ---- inputs */
 
 /* Validates and resolves a process's inputs. Returns the resolved inputs (every default and

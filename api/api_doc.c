@@ -1,0 +1,110 @@
+/*
+ * api_doc.c - documents out: RFC 9457 problem documents, the one error-code -> HTTP status
+ * table, and the JSON text both doors write (api_dumps).
+ *
+ * Problem type URIs are URNs "urn:hsusim:problem:<error>" with <error> the machine-readable
+ * name of hsu_err_name() (stroke_exceeded, invalid_pressure, solver_failure, cancelled,
+ * timeout, invalid_input, limit_exceeded, out_of_memory, internal).
+ */
+#include "api_internal.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The one table: error code -> HTTP status and problem title. */
+static const struct {
+  int code;
+  int status;
+  const char *title;
+} err_table[] = {
+    {HSU_E_INVALID, 400, "Invalid input"},
+    {HSU_E_LIMIT, 400, "Input over a size limit"},
+    {HSU_E_STROKE, 422, "Stroke exceeded"},
+    {HSU_E_PRESSURE, 422, "Invalid pressure"},
+    {HSU_E_SOLVER, 422, "Solver failure"},
+    {HSU_E_CANCELLED, 422, "Run cancelled"},
+    {HSU_E_TIMEOUT, 422, "Run timed out"},
+    {HSU_E_NOMEM, 503, "Out of memory"},
+    {HSU_E_INTERNAL, 500, "Internal error"},
+};
+
+int api_err_status(int code)
+{
+  for (size_t i = 0; i < sizeof err_table / sizeof err_table[0]; i++)
+    if (err_table[i].code == code)
+      return err_table[i].status;
+  return 500;
+}
+
+static const char *err_title(int code)
+{
+  for (size_t i = 0; i < sizeof err_table / sizeof err_table[0]; i++)
+    if (err_table[i].code == code)
+      return err_table[i].title;
+  return "Internal error";
+}
+
+static json_t *problem(int code, const char *detail)
+{
+  char type[80];
+  snprintf(type, sizeof type, "urn:hsusim:problem:%s", hsu_err_name(code));
+  return json_pack("{s:s, s:s, s:i, s:s, s:s}", "type", type, "title", err_title(code),
+                   "status", api_err_status(code), "detail", detail, "error",
+                   hsu_err_name(code));
+}
+
+json_t *api_problem_from_err(const struct hsu_err *err)
+{
+  struct hsu_err none = {.code = HSU_E_INTERNAL};
+  if (!err || err->code == HSU_OK) {
+    snprintf(none.text, sizeof none.text, "the run failed without an error description");
+    err = &none;
+  }
+  char detail[360];
+  if (err->field[0])
+    snprintf(detail, sizeof detail, "%s: %s", err->field, err->text);
+  else
+    snprintf(detail, sizeof detail, "%s", err->text);
+  json_t *p = problem(err->code, detail);
+  if (!p)
+    return NULL;
+  if (err->code == HSU_E_STROKE || err->code == HSU_E_PRESSURE || err->code == HSU_E_SOLVER)
+    json_object_set_new(p, "time", api_real(err->time));
+  if (err->chamber[0])
+    json_object_set_new(p, "chamber", json_string(err->chamber));
+  if (err->station > 0)
+    json_object_set_new(p, "station", json_integer(err->station));
+  if (err->field[0])
+    json_object_set_new(p, "field", json_string(err->field));
+  return p;
+}
+
+json_t *api_problem_invalid(json_t *errors)
+{
+  if (!json_is_array(errors)) {
+    json_decref(errors);
+    errors = json_array();
+  }
+  size_t n = json_array_size(errors);
+  char detail[400];
+  const json_t *e0 = json_array_get(errors, 0);
+  if (n == 0)
+    snprintf(detail, sizeof detail, "the inputs are invalid");
+  else
+    snprintf(detail, sizeof detail, "%zu invalid input%s; first: %s: %s", n, n == 1 ? "" : "s",
+             json_string_value(json_object_get(e0, "pointer")),
+             json_string_value(json_object_get(e0, "message")));
+  json_t *p = problem(HSU_E_INVALID, detail);
+  if (!p) {
+    json_decref(errors);
+    return NULL;
+  }
+  json_object_set_new(p, "errors", errors);
+  return p;
+}
+
+char *api_dumps(const json_t *doc)
+{
+  return json_dumps(doc, JSON_COMPACT | JSON_REAL_PRECISION(17) | JSON_ENCODE_ANY);
+}

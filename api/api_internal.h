@@ -1,0 +1,218 @@
+/*
+ * api_internal.h - the field-table machinery and the process table behind api.h (private to
+ * api/; the CLI and the server use api.h only).
+ *
+ * One table per parameter object (struct api_object: its fields, or its variants, each a
+ * NULL-terminated array of struct api_field) is the single statement of every input fact:
+ * name, type, unit, description, default, limits. From it come
+ *   - resolution: presets / parameter sets / overrides / defaults (api_resolve_object),
+ *   - strict validation: unknown field, wrong type, out of range, array length (same walk),
+ *   - the preset listing (presets are input documents resolved through the same tables),
+ *   - the JSON Schemas of the process descriptions (api_schema_object),
+ *   - the markdown field tables of docs/parts/api-cli.md (`hsusim fields`).
+ *
+ * Adding a process: write its input table (a struct api_object whose fields are the process
+ * inputs) and a `const struct api_process api_proc_<name>` (run functions) in a file of its
+ * own, declare it below and add it to the list in api_proc.c (API.md's order). Nothing else.
+ */
+#ifndef API_INTERNAL_H
+#define API_INTERNAL_H
+
+#include <jansson.h>
+#include <stddef.h>
+
+#include "api.h"
+#include "hsu.h"
+#include "hsu_err.h"
+#include "ride.h"
+
+/* ---- field tables */
+
+enum api_ftype {
+  API_F_NUMBER,       /* JSON number, stored as a real */
+  API_F_INTEGER,      /* JSON integer */
+  API_F_BOOLEAN,
+  API_F_ENUM,         /* string, one of `enums` */
+  API_F_STRING,       /* free string (names), 1..max_items characters */
+  API_F_ARRAY,        /* array of numbers, min_items..max_items, each in [min, max] */
+  API_F_STATION,      /* one number for every station or one per station (same limits) */
+  API_F_OBJECT,       /* nested parameter object described by `obj` */
+  API_F_OBJECT_ARRAY  /* array of objects described by `obj` (ride-compare's vehicles) */
+};
+
+/* flags */
+#define API_REQ 0x01u      /* required (when the object has no preset / parameter set base) */
+#define API_OPT 0x02u      /* optional without a default: absent stays absent */
+#define API_MINX 0x04u     /* min is exclusive */
+#define API_MAXX 0x08u     /* max is exclusive */
+#define API_INCR 0x10u     /* ARRAY: strictly increasing */
+#define API_ALWAYS 0x20u   /* with API_REQ: required even when the object starts from a base
+                              (the schema lists it in "required" unconditionally) */
+
+struct api_object;
+
+struct api_field {
+  const char *name;            /* the API name (MODEL.md's table names) */
+  enum api_ftype type;
+  const char *unit;            /* SI unit ("m^2", "N s/m", "-" for dimensionless); NULL: none */
+  const char *desc;            /* one sentence */
+  const char *def;             /* default as JSON text (numbers, arrays, strings, objects) */
+  unsigned flags;              /* API_REQ, API_OPT, API_MINX, API_MAXX, API_INCR */
+  double min, max;             /* NUMBER/INTEGER/ARRAY/STATION element limits */
+  size_t min_items, max_items; /* ARRAY/STATION/OBJECT_ARRAY lengths; STRING length */
+  const char *const *enums;    /* ENUM: NULL-terminated */
+  const struct api_object *obj;/* OBJECT, OBJECT_ARRAY */
+};
+
+struct api_ctx;
+
+/* Cross-field check of a resolved object: appends errors (pointers under ptr) with
+ * api_ctx_error. Called only when the object's own fields resolved without error. */
+typedef void (*api_check_fn)(json_t *resolved, const char *ptr, struct api_ctx *ctx);
+
+struct api_variant {
+  const char *type;               /* value of the "type" member */
+  const char *desc;
+  const struct api_field *fields; /* NULL-terminated (name == NULL) */
+  api_check_fn check;             /* may be NULL */
+};
+
+struct api_object {
+  const char *name;               /* "unit", "excitation", ... (documentation, schema title) */
+  const char *kind;               /* preset / parameter-set kind ("hsu_unit", "vehicle", ...);
+                                     NULL: neither `preset` nor `parameter_set` is accepted */
+  const char *desc;
+  const struct api_field *fields; /* plain object: NULL-terminated; NULL for a variant object */
+  const struct api_variant *variants; /* variant object: NULL-terminated (type == NULL) */
+  const char *default_preset;     /* used when the object is absent; NULL: none */
+  api_check_fn check;             /* may be NULL */
+};
+
+/* Resolution context: the environment and the growing error array. */
+struct api_ctx {
+  const struct api_env *env;
+  json_t *errors;                 /* array of {"pointer", "message"} */
+  int depth;                      /* preset / parameter-set nesting guard */
+};
+
+void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* Resolves `in` (borrowed, may be NULL: absent) against table o, starting from `base`
+ * (borrowed resolved value inherited from an enclosing preset, may be NULL). Returns a new
+ * resolved object, or NULL with errors appended to ctx (pointers under ptr). An absent object
+ * without base or default preset returns NULL without an error (the caller decides). */
+json_t *api_resolve_object(const struct api_object *o, const json_t *in, const json_t *base,
+                           const char *ptr, struct api_ctx *ctx);
+
+/* JSON Schema of an object. dialect: API_SCHEMA_OGC or API_SCHEMA_2020_12 (api.h). */
+json_t *api_schema_object(const struct api_object *o, int dialect);
+
+/* Markdown table(s) of an object's fields (one per variant), appended to a growing buffer. */
+struct api_buf {
+  char *p;
+  size_t len, cap;
+  int failed; /* allocation failure */
+};
+void api_buf_printf(struct api_buf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void api_fields_markdown(const struct api_object *o, struct api_buf *b);
+
+/* Field lookup in a table (NULL if unknown). */
+const struct api_field *api_field_find(const struct api_field *fields, const char *name);
+const struct api_variant *api_variant_find(const struct api_object *o, const char *type);
+
+/* ---- presets (api_tables.c) */
+
+struct api_preset {
+  const char *kind;   /* "hsu_unit", "vehicle", "suspension" */
+  const char *name;
+  const char *desc;
+  const char *json;   /* the preset as an input document (may itself start from a preset) */
+};
+extern const struct api_preset api_preset_table[]; /* terminated by kind == NULL */
+const struct api_preset *api_preset_find(const char *kind, const char *name);
+
+/* The parameter-set kinds: kind -> table (terminated by kind == NULL). */
+struct api_kind {
+  const char *kind;
+  const struct api_object *obj;
+};
+extern const struct api_kind api_kind_table[];
+
+/* Shared object tables (api_tables.c). */
+extern const struct api_object api_obj_unit, api_obj_excitation, api_obj_vehicle,
+    api_obj_suspension, api_obj_road, api_obj_compare_vehicle;
+
+/* Limits not owned by the core headers. */
+#define API_MAX_HSU_SAMPLES 1000000   /* output samples of one HSU run (cycles*spc + 1) */
+#define API_MAX_HSU_RECORD 1000000    /* samples excitation / fit data points */
+#define API_MAX_SWEEP_VALUES 100      /* amplitudes, frequencies of a sweep */
+#define API_MAX_COMPARE_VEHICLES 16
+
+/* ---- processes */
+
+struct api_process {
+  const char *id;
+  const char *title;
+  const char *description;
+  const struct api_object *inputs;      /* the process inputs as one object table */
+  const char *outputs_description;      /* the result document, one paragraph */
+  /* Unsplit run (NULL when the process is made of cases). */
+  json_t *(*run)(const json_t *resolved, const struct api_control *ctl, struct hsu_err *err);
+  /* Case-split run (all three NULL when `run` is set). */
+  size_t (*case_count)(const json_t *resolved);
+  json_t *(*run_case)(const json_t *resolved, size_t i, const struct api_control *ctl,
+                      struct hsu_err *err);
+  json_t *(*merge)(const json_t *resolved, json_t *parts, struct hsu_err *err); /* borrows parts */
+  /* CSV of a result: fills b; returns 0, or -1 if the result has no table. May be NULL. */
+  int (*csv)(const json_t *result, struct api_buf *b);
+};
+
+extern const struct api_process api_proc_hsu_sine, api_proc_hsu_sweep, api_proc_hsu_fit,
+    api_proc_ride, api_proc_ride_compare, api_proc_ride_frequency_response, api_proc_ride_modes;
+
+const struct api_process *api_process_find(const char *id);
+
+/* ---- helpers shared by the process files (api_util.c) */
+
+/* Number / integer / boolean / string member of a resolved object. A missing member is a
+ * bug in the tables (the resolver always fills it): these then return 0 / "" and set *bad. */
+double api_num(const json_t *o, const char *name, int *bad);
+long long api_int(const json_t *o, const char *name, int *bad);
+int api_bool(const json_t *o, const char *name, int *bad);
+const char *api_str(const json_t *o, const char *name, int *bad);
+/* Number array member copied into a new malloc'd array (*n its length); NULL + *bad if absent
+ * or on allocation failure (then *bad = 2). */
+double *api_num_array(const json_t *o, const char *name, size_t *n, int *bad);
+
+/* json_real that never produces NaN/inf in a document: non-finite -> null. New reference. */
+json_t *api_real(double v);
+/* Array of reals from a C array (new reference). */
+json_t *api_real_array(const double *v, size_t n);
+/* json_object_set_new that records failures in *bad. */
+void api_set(json_t *o, const char *key, json_t *v, int *bad);
+
+/* HSU unit parameters from a resolved unit object. Returns 0 or -1 with err (internal). */
+int api_unit_to_params(const json_t *unit, struct hsu_params *p, struct hsu_err *err);
+
+/* Core vehicle / road from resolved objects (api_ride.c). Profile arrays of the road are
+ * malloc'd into *xbuf, *zbuf (caller frees; NULL for other roads). Return 0 or -1 (err). */
+int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err *err);
+int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, double **zbuf,
+                     struct hsu_err *err);
+
+/* hsu_control from api_control; progress is mapped onto [lo, hi] percent. */
+struct api_progress_map {
+  const struct api_control *ctl;
+  double lo, hi;
+};
+void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map,
+                     struct hsu_control *hc);
+
+/* The solver statistics object. */
+json_t *api_solver_json(const struct hsu_solver_stats *s);
+
+/* CSV helpers: a number (%.17g, empty for null / missing), a JSON value cell. */
+void api_csv_value(struct api_buf *b, const json_t *v);
+
+#endif

@@ -1,0 +1,1044 @@
+/*
+ * api_ride.c - the ride processes (MODEL 2): ride (one vehicle over one road), ride-compare
+ * (several vehicles over the same road, one case per vehicle), ride-frequency-response (one
+ * case per frequency; plus the exact frequency-domain response for an all-torsion_bar
+ * vehicle), ride-modes. Input tables, conversion to core/ride.h, result documents (API.md
+ * field names) and their CSV tables.
+ *
+ * Signs (MODEL 2.1): x forward, z up; zb body bounce (up +), th pitch (nose up +), station
+ * positions l_i forward of the CG, deflection d_i = zw_i - (zb + l_i th) (compression +).
+ */
+#include "api_internal.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *const ride_summary_names[] = {
+    "body_displacement_rms",   "body_displacement_peak",   "body_acceleration_rms",
+    "body_acceleration_peak",  "pitch_angle_rms",          "pitch_angle_peak",
+    "pitch_acceleration_rms",  "pitch_acceleration_peak",  "seat_acceleration_rms",
+    "seat_acceleration_peak",  "seat_acceleration_wk_rms", "seat_vdv",
+    "seat_absorbed_power",     "pitch_acceleration_we_rms", "liftoff_count",
+    NULL};
+static const char *const ride_summary_units[] = {
+    "m", "m", "m/s^2", "m/s^2", "rad", "rad", "rad/s^2", "rad/s^2", "m/s^2", "m/s^2", "m/s^2",
+    "m/s^1.75", "W", "rad/s^2", "-"};
+
+static const char *const station_names[] = {"deflection_min", "deflection_max",
+                                            "track_force_min", "liftoff_count", "static_load",
+                                            "charge_pressure", NULL};
+static const char *const station_units[] = {"m", "m", "N", "-", "N", "Pa"};
+
+/* series: body columns, then per-station columns (arrays of arrays, station-major) */
+static const char *const body_series[] = {"t",
+                                          "zb",
+                                          "th",
+                                          "zb_velocity",
+                                          "th_velocity",
+                                          "zb_acceleration",
+                                          "th_acceleration",
+                                          "seat_acceleration",
+                                          "seat_acceleration_wk",
+                                          NULL};
+static const char *const body_series_units[] = {"s",       "m",       "rad",   "m/s",  "rad/s",
+                                                "m/s^2",   "rad/s^2", "m/s^2", "m/s^2"};
+static const char *const station_series[] = {"zw", "zr", "deflection", "force", "track_force",
+                                             NULL};
+static const char *const station_series_units[] = {"m", "m", "m", "N", "N"};
+
+static json_t *ride_units(void)
+{
+  json_t *u = json_object();
+  json_t *s = json_object(), *st = json_object(), *se = json_object();
+  for (int i = 0; ride_summary_names[i]; i++)
+    json_object_set_new(s, ride_summary_names[i], json_string(ride_summary_units[i]));
+  for (int i = 0; station_names[i]; i++)
+    json_object_set_new(st, station_names[i], json_string(station_units[i]));
+  for (int i = 0; body_series[i]; i++)
+    json_object_set_new(se, body_series[i], json_string(body_series_units[i]));
+  for (int i = 0; station_series[i]; i++)
+    json_object_set_new(se, station_series[i], json_string(station_series_units[i]));
+  json_object_set_new(u, "summary", s);
+  json_object_set_new(u, "stations", st);
+  json_object_set_new(u, "series", se);
+  return u;
+}
+
+static json_t *ride_conventions(void)
+{
+  return json_pack(
+      "{s:s, s:s, s:s, s:s, s:s, s:s}", "axes", "x forward, z up; station 1 leads (front)",
+      "zb", "body bounce at the CG, up +, from the static equilibrium", "th",
+      "body pitch, nose up +", "deflection",
+      "suspension deflection d_i = zw_i - (zb + l_i th), compression +", "force",
+      "dF_i: suspension force minus its static value, pushing the body up and the wheel down",
+      "track_force", "total track force mw g + W_i + T_i, below zero the wheel has lifted");
+}
+
+/* ---- conversion to the core */
+
+static int station_values(const json_t *o, const char *name, double *dst, int *count, int *bad)
+{
+  const json_t *v = json_object_get(o, name);
+  *count = 0;
+  if (!v)
+    return 0;
+  if (json_is_number(v)) {
+    dst[0] = json_number_value(v);
+    *count = 1;
+    return 0;
+  }
+  if (!json_is_array(v) || json_array_size(v) > RIDE_MAX_STATIONS) {
+    *bad = 1;
+    return -1;
+  }
+  for (size_t i = 0; i < json_array_size(v); i++)
+    dst[i] = json_number_value(json_array_get(v, i));
+  *count = (int)json_array_size(v);
+  return 0;
+}
+
+int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err *err)
+{
+  int bad = 0;
+  memset(rv, 0, sizeof *rv);
+  rv->body_mass = api_num(v, "body_mass", &bad);
+  rv->body_pitch_inertia = api_num(v, "body_pitch_inertia", &bad);
+  rv->wheel_mass = api_num(v, "wheel_mass", &bad);
+  rv->wheel_stiffness = api_num(v, "wheel_stiffness", &bad);
+  rv->wheel_damping = api_num(v, "wheel_damping", &bad);
+  rv->seat_position = api_num(v, "seat_position", &bad);
+  rv->gravity = api_num(v, "gravity", &bad);
+  rv->contact = strcmp(api_str(v, "contact", &bad), "unilateral") == 0
+                    ? RIDE_CONTACT_UNILATERAL
+                    : RIDE_CONTACT_BILATERAL;
+  const json_t *pos = json_object_get(v, "station_positions");
+  if (!json_is_array(pos) || json_array_size(pos) < RIDE_MIN_STATIONS ||
+      json_array_size(pos) > RIDE_MAX_STATIONS)
+    bad = 1;
+  else {
+    rv->n_stations = (int)json_array_size(pos);
+    for (int i = 0; i < rv->n_stations; i++)
+      rv->station_positions[i] = json_number_value(json_array_get(pos, (size_t)i));
+  }
+  const json_t *s = json_object_get(v, "suspension");
+  struct ride_suspension *rs = &rv->suspension;
+  const char *type = api_str(s, "type", &bad);
+  if (strcmp(type, "torsion_bar") == 0) {
+    rs->type = RIDE_SUSP_TORSION_BAR;
+    station_values(s, "stiffness", rs->stiffness, &rs->n_stiffness, &bad);
+    station_values(s, "damping", rs->damping, &rs->n_damping, &bad);
+  } else if (strcmp(type, "hsu_polynomial") == 0) {
+    rs->type = RIDE_SUSP_HSU_POLYNOMIAL;
+    const json_t *c = json_object_get(s, "coefficients");
+    if (!json_is_array(c) || json_array_size(c) > RIDE_MAX_POLY_DEGREE + 1)
+      bad = 1;
+    else {
+      rs->n_coefficients = (int)json_array_size(c);
+      for (int i = 0; i < rs->n_coefficients; i++)
+        rs->coefficients[i] = json_number_value(json_array_get(c, (size_t)i));
+    }
+    station_values(s, "motion_ratio", rs->motion_ratio, &rs->n_motion_ratio, &bad);
+    station_values(s, "damping", rs->damping, &rs->n_damping, &bad);
+  } else if (strcmp(type, "hsu") == 0) {
+    rs->type = RIDE_SUSP_HSU;
+    station_values(s, "motion_ratio", rs->motion_ratio, &rs->n_motion_ratio, &bad);
+    rs->charge = RIDE_CHARGE_AUTO;
+    if (!bad && api_unit_to_params(json_object_get(s, "unit"), &rs->unit, err) < 0)
+      return -1;
+  } else {
+    bad = 1;
+  }
+  if (bad)
+    return hsu_err_set(err, HSU_E_INTERNAL, "", "vehicle object is not resolved");
+  return 0;
+}
+
+int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, double **zbuf,
+                     struct hsu_err *err)
+{
+  int bad = 0;
+  *xbuf = *zbuf = NULL;
+  const char *type = api_str(r, "type", &bad);
+  static const char *const types[] = {"sine", "sine_time", "bump", "iso8608", "profile", "flat"};
+  int t = -1;
+  for (int i = 0; i < 6; i++)
+    if (strcmp(type, types[i]) == 0)
+      t = i;
+  if (t < 0)
+    return hsu_err_set(err, HSU_E_INTERNAL, "/road", "road object is not resolved");
+  ride_road_defaults(rr, t);
+  const json_t *speed = json_object_get(r, "speed");
+  rr->speed = speed ? json_number_value(speed) : 0;
+  switch (t) {
+  case RIDE_ROAD_SINE:
+    rr->amplitude = api_num(r, "amplitude", &bad);
+    rr->wavelength = api_num(r, "wavelength", &bad);
+    break;
+  case RIDE_ROAD_SINE_TIME:
+    rr->amplitude = api_num(r, "amplitude", &bad);
+    rr->frequency = api_num(r, "frequency", &bad);
+    rr->in_phase = api_bool(r, "in_phase", &bad);
+    break;
+  case RIDE_ROAD_BUMP:
+    rr->height = api_num(r, "height", &bad);
+    rr->length = api_num(r, "length", &bad);
+    rr->x0 = api_num(r, "x0", &bad);
+    break;
+  case RIDE_ROAD_ISO8608: {
+    const json_t *c = json_object_get(r, "class");
+    if (c) {
+      if (ride_iso8608_gd0(json_string_value(c)[0], &rr->gd0) < 0)
+        bad = 1;
+    } else {
+      rr->gd0 = api_num(r, "gd0", &bad);
+    }
+    rr->seed = (uint64_t)api_int(r, "seed", &bad);
+    rr->harmonics = (int)api_int(r, "harmonics", &bad);
+    rr->n_min = api_num(r, "n_min", &bad);
+    rr->n_max = api_num(r, "n_max", &bad);
+    rr->fade_in = api_num(r, "fade_in", &bad);
+    break;
+  }
+  case RIDE_ROAD_PROFILE: {
+    size_t nx = 0, nz = 0;
+    *xbuf = api_num_array(r, "x", &nx, &bad);
+    *zbuf = api_num_array(r, "z", &nz, &bad);
+    if (nx != nz)
+      bad = 1;
+    rr->x = *xbuf;
+    rr->z = *zbuf;
+    rr->n = nx;
+    break;
+  }
+  default: break;
+  }
+  if (bad) {
+    free(*xbuf);
+    free(*zbuf);
+    *xbuf = *zbuf = NULL;
+    return hsu_err_set(err, bad == 2 ? HSU_E_NOMEM : HSU_E_INTERNAL, "/road",
+                       bad == 2 ? "out of memory" : "road object is not resolved");
+  }
+  return 0;
+}
+
+/* ---- checks shared by ride and ride-compare */
+
+static void run_window_check(json_t *r, const char *ptr, struct api_ctx *ctx, int series)
+{
+  double d = json_number_value(json_object_get(r, "duration"));
+  double rate = json_number_value(json_object_get(r, "output_rate"));
+  double a = json_number_value(json_object_get(r, "analysis_start"));
+  char p[160];
+  if (!(a < d)) {
+    snprintf(p, sizeof p, "%s/analysis_start", ptr);
+    api_ctx_error(ctx, p, "analysis_start (%.9g s) must be below duration (%.9g s)", a, d);
+  }
+  double n = round(d * rate) + 1;
+  snprintf(p, sizeof p, "%s/duration", ptr);
+  if (n > RIDE_MAX_SAMPLES)
+    api_ctx_error(ctx, p, "duration x output_rate gives %.0f samples, over the limit of %d",
+                  n, RIDE_MAX_SAMPLES);
+  else if (series && n > RIDE_MAX_SERIES_SAMPLES)
+    api_ctx_error(ctx, p, "a series of %.0f samples is over the limit of %d per document; "
+                  "shorten duration, lower output_rate, or series false", n,
+                  RIDE_MAX_SERIES_SAMPLES);
+}
+
+static void road_core_check(json_t *r, const char *ptr, struct api_ctx *ctx)
+{
+  struct ride_road rr;
+  double *xb = NULL, *zb = NULL;
+  struct hsu_err err = {0};
+  const json_t *road = json_object_get(r, "road");
+  if (!road)
+    return;
+  if (api_road_to_core(road, &rr, &xb, &zb, &err) < 0 || ride_road_check(&rr, &err) < 0) {
+    char p[200];
+    snprintf(p, sizeof p, "%s/road%s", ptr, err.field);
+    api_ctx_error(ctx, p, "%s", err.text);
+  }
+  free(xb);
+  free(zb);
+}
+
+#define RIDE_WINDOW_FIELDS                                                                    \
+  {.name = "road", .type = API_F_OBJECT, .obj = &api_obj_road, .desc = "The road.",            \
+   .flags = API_REQ},                                                                          \
+      {.name = "duration", .type = API_F_NUMBER, .unit = "s", .desc = "Simulated time.",       \
+       .def = "10", .flags = API_MINX, .min = 0, .max = 1e5},                                  \
+      {.name = "output_rate", .type = API_F_NUMBER, .unit = "Hz",                              \
+       .desc = "Output sample rate (the Wk/We filters need > 200 Hz).", .def = "1000",         \
+       .flags = API_MINX, .min = 200, .max = 1e5},                                             \
+      {.name = "analysis_start", .type = API_F_NUMBER, .unit = "s",                            \
+       .desc = "Start of the metrics window.", .def = "0", .min = 0, .max = 1e5}
+
+/* ---- ride */
+
+static void ride_check(json_t *r, const char *ptr, struct api_ctx *ctx)
+{
+  run_window_check(r, ptr, ctx, json_is_true(json_object_get(r, "series")));
+  road_core_check(r, ptr, ctx);
+}
+
+static const struct api_field ride_fields[] = {
+    {.name = "vehicle", .type = API_F_OBJECT, .obj = &api_obj_vehicle,
+     .desc = "The vehicle (absent: preset bmp1)."},
+    RIDE_WINDOW_FIELDS,
+    {.name = "series", .type = API_F_BOOLEAN, .desc = "Include the time series.",
+     .def = "false"},
+    {.name = NULL}};
+
+static const struct api_object ride_inputs = {
+    .name = "ride inputs",
+    .desc = "Inputs of ride.",
+    .fields = ride_fields,
+    .check = ride_check,
+};
+
+static json_t *ride_summary_json(const struct ride_summary *s)
+{
+  const double v[] = {s->body_displacement_rms,   s->body_displacement_peak,
+                      s->body_acceleration_rms,   s->body_acceleration_peak,
+                      s->pitch_angle_rms,         s->pitch_angle_peak,
+                      s->pitch_acceleration_rms,  s->pitch_acceleration_peak,
+                      s->seat_acceleration_rms,   s->seat_acceleration_peak,
+                      s->seat_acceleration_wk_rms, s->seat_vdv,
+                      s->seat_absorbed_power,     s->pitch_acceleration_we_rms};
+  json_t *o = json_object();
+  int bad = !o;
+  for (int i = 0; !bad && i < 14; i++)
+    api_set(o, ride_summary_names[i], api_real(v[i]), &bad);
+  api_set(o, "liftoff_count", json_integer(s->liftoff_count), &bad);
+  if (bad) {
+    json_decref(o);
+    return NULL;
+  }
+  return o;
+}
+
+static json_t *stations_json(const struct ride_result *res)
+{
+  json_t *a = json_array();
+  for (int i = 0; a && i < res->n_stations; i++) {
+    const struct ride_station_summary *s = &res->stations[i];
+    json_t *o = json_pack("{s:o, s:o, s:o, s:i, s:o, s:o}", "deflection_min",
+                          api_real(s->deflection_min), "deflection_max",
+                          api_real(s->deflection_max), "track_force_min",
+                          api_real(s->track_force_min), "liftoff_count", s->liftoff_count,
+                          "static_load", api_real(s->static_load), "charge_pressure",
+                          api_real(s->charge_pressure));
+    if (!o || json_array_append_new(a, o) < 0) {
+      json_decref(a);
+      return NULL;
+    }
+  }
+  return a;
+}
+
+static json_t *ride_series_json(const struct ride_series *s)
+{
+  const double *body[] = {s->t,
+                          s->zb,
+                          s->th,
+                          s->zb_velocity,
+                          s->th_velocity,
+                          s->zb_acceleration,
+                          s->th_acceleration,
+                          s->seat_acceleration,
+                          s->seat_acceleration_wk};
+  const double *sta[] = {s->zw, s->zr, s->deflection, s->force, s->track_force};
+  json_t *o = json_object();
+  int bad = !o;
+  for (int i = 0; !bad && body_series[i]; i++)
+    api_set(o, body_series[i], api_real_array(body[i], s->n), &bad);
+  for (int j = 0; !bad && station_series[j]; j++) {
+    json_t *a = json_array();
+    for (int i = 0; a && i < s->n_stations; i++)
+      if (json_array_append_new(a, api_real_array(sta[j] + (size_t)i * s->n, s->n)) < 0)
+        bad = 1;
+    api_set(o, station_series[j], a, &bad);
+  }
+  api_set(o, "analysis_first", json_integer((json_int_t)s->analysis_first), &bad);
+  if (bad) {
+    json_decref(o);
+    return NULL;
+  }
+  return o;
+}
+
+/* Runs one vehicle (resolved) over the road of r. ptr: the vehicle's input pointer. */
+static int ride_one(const json_t *r, const json_t *vehicle, const char *vptr, int series,
+                    const struct api_control *ctl, struct ride_result *res, struct hsu_err *err)
+{
+  struct ride_vehicle rv;
+  struct ride_road rr;
+  double *xb = NULL, *zb = NULL;
+  int bad = 0, rc = -1;
+  struct ride_run_options opt = {0};
+  opt.duration = api_num(r, "duration", &bad);
+  opt.output_rate = api_num(r, "output_rate", &bad);
+  opt.analysis_start = api_num(r, "analysis_start", &bad);
+  opt.series = series;
+  if (bad)
+    return hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+  if (api_vehicle_to_core(vehicle, &rv, err) < 0)
+    return -1;
+  if (api_road_to_core(json_object_get(r, "road"), &rr, &xb, &zb, err) < 0)
+    return -1;
+  struct api_progress_map map = {.lo = 0, .hi = 100};
+  struct hsu_control hc;
+  api_hsu_control(ctl, &map, &hc);
+  memset(res, 0, sizeof *res);
+  if (ride_run(&rv, &rr, &opt, &hc, res, err) < 0) {
+    /* the core names "/vehicle/...", "/road/...", "/duration"...; a compare vehicle sits at
+     * "/vehicles/<k>" */
+    if (strcmp(vptr, "/vehicle") != 0 && strncmp(err->field, "/vehicle", 8) == 0 &&
+        (err->field[8] == '/' || err->field[8] == '\0')) {
+      char rest[96];
+      snprintf(rest, sizeof rest, "%s", err->field + 8);
+      snprintf(err->field, sizeof err->field, "%s%s", vptr, rest);
+    }
+    hsu_err_prefix(err, "/inputs");
+    goto cleanup;
+  }
+  rc = 0;
+cleanup:
+  free(xb);
+  free(zb);
+  return rc;
+}
+
+static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+{
+  int bad = 0;
+  int series = api_bool(r, "series", &bad);
+  struct ride_result res = {0};
+  if (bad) {
+    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    return NULL;
+  }
+  if (ride_one(r, json_object_get(r, "vehicle"), "/vehicle", series, ctl, &res, err) < 0)
+    return NULL;
+  json_t *doc = json_object();
+  bad = !doc;
+  if (!bad) {
+    api_set(doc, "summary", ride_summary_json(&res.summary), &bad);
+    api_set(doc, "stations", stations_json(&res), &bad);
+    if (series)
+      api_set(doc, "series", ride_series_json(&res.series), &bad);
+    api_set(doc, "solver", api_solver_json(&res.solver), &bad);
+    api_set(doc, "units", ride_units(), &bad);
+    api_set(doc, "conventions", ride_conventions(), &bad);
+  }
+  ride_result_free(&res);
+  if (bad) {
+    json_decref(doc);
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    return NULL;
+  }
+  return doc;
+}
+
+static void summary_header(struct api_buf *b)
+{
+  for (int i = 0; ride_summary_names[i]; i++)
+    api_buf_printf(b, "%s%s", i ? "," : "", ride_summary_names[i]);
+}
+
+static void summary_row(struct api_buf *b, const json_t *s)
+{
+  for (int i = 0; ride_summary_names[i]; i++) {
+    if (i)
+      api_buf_printf(b, ",");
+    api_csv_value(b, json_object_get(s, ride_summary_names[i]));
+  }
+}
+
+static int ride_csv(const json_t *result, struct api_buf *b)
+{
+  const json_t *s = json_object_get(result, "series");
+  if (!s) {
+    const json_t *sum = json_object_get(result, "summary");
+    if (!sum)
+      return -1;
+    summary_header(b);
+    api_buf_printf(b, "\n");
+    summary_row(b, sum);
+    api_buf_printf(b, "\n");
+    return 0;
+  }
+  size_t ns = json_array_size(json_object_get(s, "zw"));
+  for (int i = 0; body_series[i]; i++)
+    api_buf_printf(b, "%s%s", i ? "," : "", body_series[i]);
+  for (int j = 0; station_series[j]; j++)
+    for (size_t i = 0; i < ns; i++)
+      api_buf_printf(b, ",%s_%zu", station_series[j], i + 1);
+  api_buf_printf(b, "\n");
+  size_t n = json_array_size(json_object_get(s, "t"));
+  for (size_t k = 0; k < n; k++) {
+    for (int i = 0; body_series[i]; i++) {
+      if (i)
+        api_buf_printf(b, ",");
+      api_csv_value(b, json_array_get(json_object_get(s, body_series[i]), k));
+    }
+    for (int j = 0; station_series[j]; j++)
+      for (size_t i = 0; i < ns; i++) {
+        api_buf_printf(b, ",");
+        api_csv_value(b, json_array_get(json_array_get(json_object_get(s, station_series[j]), i),
+                                        k));
+      }
+    api_buf_printf(b, "\n");
+  }
+  return 0;
+}
+
+const struct api_process api_proc_ride = {
+    .id = "ride",
+    .title = "Half-vehicle ride",
+    .description = "One 8-DOF half vehicle over one road (MODEL 2): ride metrics (ISO 2631-1 "
+                   "Wk/We, VDV, absorbed power), per-station deflection and track force.",
+    .inputs = &ride_inputs,
+    .outputs_description =
+        "{\"summary\": {body_displacement_rms, body_displacement_peak, body_acceleration_rms, "
+        "body_acceleration_peak, pitch_angle_rms, pitch_angle_peak, pitch_acceleration_rms, "
+        "pitch_acceleration_peak, seat_acceleration_rms, seat_acceleration_peak, "
+        "seat_acceleration_wk_rms, seat_vdv, seat_absorbed_power, pitch_acceleration_we_rms, "
+        "liftoff_count}, \"stations\": [{deflection_min, deflection_max, track_force_min, "
+        "liftoff_count, static_load, charge_pressure}], \"series\" (with series: true), "
+        "\"solver\", \"units\", \"conventions\"}",
+    .run = ride_run_doc,
+    .csv = ride_csv,
+};
+
+/* ---- ride-compare */
+
+static void compare_check(json_t *r, const char *ptr, struct api_ctx *ctx)
+{
+  run_window_check(r, ptr, ctx, 0);
+  road_core_check(r, ptr, ctx);
+  const json_t *vs = json_object_get(r, "vehicles");
+  for (size_t i = 0; i < json_array_size(vs); i++)
+    for (size_t j = 0; j < i; j++)
+      if (strcmp(json_string_value(json_object_get(json_array_get(vs, i), "name")),
+                 json_string_value(json_object_get(json_array_get(vs, j), "name"))) == 0) {
+        char p[160];
+        snprintf(p, sizeof p, "%s/vehicles/%zu/name", ptr, i);
+        api_ctx_error(ctx, p, "name \"%s\" is also vehicle %zu's: names must be unique",
+                      json_string_value(json_object_get(json_array_get(vs, i), "name")), j);
+      }
+}
+
+static const struct api_field compare_fields[] = {
+    {.name = "vehicles", .type = API_F_OBJECT_ARRAY, .obj = &api_obj_compare_vehicle,
+     .desc = "The vehicles, each {name, ...vehicle fields or preset}.", .flags = API_REQ,
+     .min_items = 1, .max_items = API_MAX_COMPARE_VEHICLES},
+    RIDE_WINDOW_FIELDS,
+    {.name = NULL}};
+
+static const struct api_object compare_inputs = {
+    .name = "ride-compare inputs",
+    .desc = "Inputs of ride-compare.",
+    .fields = compare_fields,
+    .check = compare_check,
+};
+
+static size_t compare_count(const json_t *r)
+{
+  return json_array_size(json_object_get(r, "vehicles"));
+}
+
+static json_t *compare_case(const json_t *r, size_t i, const struct api_control *ctl,
+                            struct hsu_err *err)
+{
+  const json_t *v = json_array_get(json_object_get(r, "vehicles"), i);
+  const char *name = json_string_value(json_object_get(v, "name"));
+  if (!v || !name) {
+    hsu_err_set(err, HSU_E_INTERNAL, "/inputs/vehicles", "inputs are not resolved");
+    return NULL;
+  }
+  char vptr[64];
+  snprintf(vptr, sizeof vptr, "/vehicles/%zu", i);
+  struct ride_result res = {0};
+  struct hsu_err cerr = {0};
+  int bad = 0;
+  json_t *part = json_object();
+  if (!part) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return NULL;
+  }
+  api_set(part, "name", json_string(name), &bad);
+  if (ride_one(r, v, vptr, 0, ctl, &res, &cerr) < 0) {
+    if (cerr.code == HSU_E_CANCELLED || cerr.code == HSU_E_TIMEOUT ||
+        cerr.code == HSU_E_NOMEM || cerr.code == HSU_E_INTERNAL) {
+      *err = cerr;
+      json_decref(part);
+      return NULL;
+    }
+    api_set(part, "error", api_problem_from_err(&cerr), &bad);
+  } else {
+    api_set(part, "summary", ride_summary_json(&res.summary), &bad);
+    api_set(part, "stations", stations_json(&res), &bad);
+    api_set(part, "solver", api_solver_json(&res.solver), &bad);
+  }
+  ride_result_free(&res);
+  if (bad) {
+    json_decref(part);
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    return NULL;
+  }
+  return part;
+}
+
+static json_t *compare_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+{
+  int bad = 0;
+  size_t failed = 0, i;
+  json_t *p;
+  json_array_foreach(parts, i, p) failed += json_object_get(p, "error") != NULL;
+  json_t *doc = json_object();
+  if (!doc) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return NULL;
+  }
+  api_set(doc, "results", json_deep_copy(parts), &bad);
+  api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
+  api_set(doc, "units", ride_units(), &bad);
+  api_set(doc, "conventions", ride_conventions(), &bad);
+  if (bad) {
+    json_decref(doc);
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    return NULL;
+  }
+  return doc;
+}
+
+static int compare_csv(const json_t *result, struct api_buf *b)
+{
+  const json_t *rs = json_object_get(result, "results");
+  if (!json_is_array(rs))
+    return -1;
+  api_buf_printf(b, "name,");
+  summary_header(b);
+  api_buf_printf(b, ",error\n");
+  size_t i;
+  const json_t *c;
+  json_array_foreach(rs, i, c)
+  {
+    api_csv_value(b, json_object_get(c, "name"));
+    api_buf_printf(b, ",");
+    summary_row(b, json_object_get(c, "summary"));
+    api_buf_printf(b, ",");
+    const json_t *e = json_object_get(c, "error");
+    if (e)
+      api_csv_value(b, json_object_get(e, "error"));
+    api_buf_printf(b, "\n");
+  }
+  return 0;
+}
+
+const struct api_process api_proc_ride_compare = {
+    .id = "ride-compare",
+    .title = "Vehicles compared over one road",
+    .description = "Several vehicles over the same road, side by side (one case per vehicle; "
+                   "a vehicle whose run fails carries its problem document).",
+    .inputs = &compare_inputs,
+    .outputs_description = "{\"results\": [{\"name\", \"summary\" | \"error\", \"stations\", "
+                           "\"solver\"}], \"failed_cases\", \"units\", \"conventions\"}",
+    .case_count = compare_count,
+    .run_case = compare_case,
+    .merge = compare_merge,
+    .csv = compare_csv,
+};
+
+/* ---- ride-frequency-response */
+
+static void fr_check(json_t *r, const char *ptr, struct api_ctx *ctx)
+{
+  char p[160];
+  if (!json_is_true(json_object_get(r, "in_phase")) && !json_object_get(r, "speed")) {
+    snprintf(p, sizeof p, "%s/speed", ptr);
+    api_ctx_error(ctx, p, "speed is required unless in_phase is true");
+  }
+  json_int_t c = json_integer_value(json_object_get(r, "cycles"));
+  json_int_t ac = json_integer_value(json_object_get(r, "analysis_cycles"));
+  if (c < ac + 1) {
+    snprintf(p, sizeof p, "%s/cycles", ptr);
+    api_ctx_error(ctx, p, "cycles (%lld) must be at least analysis_cycles + 1 (%lld)",
+                  (long long)c, (long long)(ac + 1));
+  }
+  double st = json_number_value(json_object_get(r, "settle_time"));
+  double spc = (double)json_integer_value(json_object_get(r, "samples_per_cycle"));
+  const json_t *fs = json_object_get(r, "frequencies");
+  for (size_t i = 0; i < json_array_size(fs); i++) {
+    double f = json_number_value(json_array_get(fs, i));
+    double periods = fmax((double)c, ceil(st * f) + (double)ac);
+    if (periods * spc + 1 > RIDE_MAX_SAMPLES) {
+      snprintf(p, sizeof p, "%s/frequencies/%zu", ptr, i);
+      api_ctx_error(ctx, p, "at %.9g Hz the run needs %.0f periods x %.0f samples, over the "
+                    "limit of %d samples", f, periods, spc, RIDE_MAX_SAMPLES);
+      break;
+    }
+  }
+}
+
+static const struct api_field fr_fields[] = {
+    {.name = "vehicle", .type = API_F_OBJECT, .obj = &api_obj_vehicle,
+     .desc = "The vehicle (absent: preset bmp1)."},
+    {.name = "frequencies", .type = API_F_ARRAY, .unit = "Hz", .desc = "Frequencies.",
+     .def = "[0.5, 1, 1.5, 2, 3, 4, 6, 8, 10]", .flags = API_MINX, .min = 0, .max = 1000,
+     .min_items = 1, .max_items = RIDE_MAX_FREQUENCIES},
+    {.name = "amplitude", .type = API_F_NUMBER, .unit = "m", .desc = "Road amplitude A.",
+     .def = "0.01", .flags = API_MINX, .min = 0, .max = 1},
+    {.name = "speed", .type = API_F_NUMBER, .unit = "m/s",
+     .desc = "Vehicle speed (station delays tau_i = (l_1 - l_i)/v); required unless in_phase.",
+     .flags = API_OPT | API_MINX, .min = 0, .max = 1000},
+    {.name = "in_phase", .type = API_F_BOOLEAN, .desc = "true: pure heave input (tau_i = 0).",
+     .def = "false"},
+    {.name = "cycles", .type = API_F_INTEGER, .unit = "-", .desc = "Minimum periods simulated.",
+     .def = "20", .min = 2, .max = 100000},
+    {.name = "settle_time", .type = API_F_NUMBER, .unit = "s",
+     .desc = "Start-up transient to outlast: periods = max(cycles, ceil(settle_time f) + "
+             "analysis_cycles).",
+     .def = "10", .min = 0, .max = 1e4},
+    {.name = "analysis_cycles", .type = API_F_INTEGER, .unit = "-",
+     .desc = "Last periods reduced by the DFT.", .def = "5", .min = 1, .max = 10000},
+    {.name = "samples_per_cycle", .type = API_F_INTEGER, .unit = "-",
+     .desc = "Samples per period.", .def = "200", .min = 8, .max = 100000},
+    {.name = NULL}};
+
+static const struct api_object fr_inputs = {
+    .name = "ride-frequency-response inputs",
+    .desc = "Inputs of ride-frequency-response.",
+    .fields = fr_fields,
+    .check = fr_check,
+};
+
+static int fr_options(const json_t *r, struct ride_fr_options *o)
+{
+  int bad = 0;
+  ride_fr_defaults(o);
+  o->amplitude = api_num(r, "amplitude", &bad);
+  const json_t *sp = json_object_get(r, "speed");
+  o->speed = sp ? json_number_value(sp) : 0;
+  o->in_phase = api_bool(r, "in_phase", &bad);
+  o->cycles = (int)api_int(r, "cycles", &bad);
+  o->settle_time = api_num(r, "settle_time", &bad);
+  o->analysis_cycles = (int)api_int(r, "analysis_cycles", &bad);
+  o->samples_per_cycle = (int)api_int(r, "samples_per_cycle", &bad);
+  return bad ? -1 : 0;
+}
+
+static size_t fr_count(const json_t *r)
+{
+  return json_array_size(json_object_get(r, "frequencies"));
+}
+
+static json_t *fr_point_json(const struct ride_fr_point *p, int with_solver)
+{
+  json_t *o = json_pack("{s:o, s:o, s:o, s:o, s:o, s:o, s:o}", "frequency", api_real(p->frequency),
+                        "body_bounce", api_real(p->body_bounce), "pitch", api_real(p->pitch),
+                        "body_acceleration", api_real(p->body_acceleration), "pitch_acceleration",
+                        api_real(p->pitch_acceleration), "body_bounce_phase",
+                        api_real(p->body_bounce_phase), "pitch_phase", api_real(p->pitch_phase));
+  if (o && with_solver) {
+    json_object_set_new(o, "periods", json_integer(p->periods));
+    json_object_set_new(o, "solver", api_solver_json(&p->solver));
+  }
+  return o;
+}
+
+static json_t *fr_case(const json_t *r, size_t i, const struct api_control *ctl,
+                       struct hsu_err *err)
+{
+  struct ride_vehicle rv;
+  struct ride_fr_options o;
+  struct ride_fr_point pt;
+  const json_t *f = json_array_get(json_object_get(r, "frequencies"), i);
+  if (!f || fr_options(r, &o) < 0) {
+    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    return NULL;
+  }
+  if (api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0)
+    return NULL;
+  struct api_progress_map map = {.lo = 0, .hi = 100};
+  struct hsu_control hc;
+  api_hsu_control(ctl, &map, &hc);
+  memset(&pt, 0, sizeof pt);
+  if (ride_frequency_response_point(&rv, &o, json_number_value(f), &hc, &pt, err) < 0) {
+    if (strcmp(err->field, "/frequencies") == 0) {
+      char p[96];
+      snprintf(p, sizeof p, "/frequencies/%zu", i);
+      snprintf(err->field, sizeof err->field, "%s", p);
+    }
+    hsu_err_prefix(err, "/inputs");
+    return NULL;
+  }
+  json_t *part = fr_point_json(&pt, 1);
+  if (!part)
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  return part;
+}
+
+static const char *const fr_names[] = {"body_bounce", "pitch", "body_acceleration",
+                                       "pitch_acceleration", "body_bounce_phase", "pitch_phase",
+                                       NULL};
+
+/* {"frequencies": [...], "body_bounce": [...], ...} from an array of point objects. */
+static json_t *fr_columns(const json_t *points, int with_solver, int *bad)
+{
+  json_t *doc = json_object();
+  if (!doc) {
+    *bad = 1;
+    return NULL;
+  }
+  json_t *fq = json_array();
+  api_set(doc, "frequencies", fq, bad);
+  for (int k = 0; fr_names[k]; k++)
+    api_set(doc, fr_names[k], json_array(), bad);
+  json_t *periods = with_solver ? json_array() : NULL;
+  json_t *solver = with_solver ? json_array() : NULL;
+  if (with_solver) {
+    api_set(doc, "periods", periods, bad);
+    api_set(doc, "solver", solver, bad);
+  }
+  if (*bad)
+    return doc;
+  size_t i;
+  const json_t *p;
+  json_array_foreach(points, i, p)
+  {
+    json_array_append(fq, json_object_get(p, "frequency"));
+    for (int k = 0; fr_names[k]; k++)
+      json_array_append(json_object_get(doc, fr_names[k]), json_object_get(p, fr_names[k]));
+    if (with_solver) {
+      json_array_append(periods, json_object_get(p, "periods"));
+      json_array_append(solver, json_object_get(p, "solver"));
+    }
+  }
+  return doc;
+}
+
+static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+{
+  int bad = 0;
+  struct ride_vehicle rv;
+  struct ride_fr_options o;
+  double *fs = NULL;
+  struct ride_fr_point *ex = NULL;
+  json_t *doc = NULL;
+  if (fr_options(r, &o) < 0 || api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0) {
+    if (err->code == HSU_OK)
+      hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    return NULL;
+  }
+  doc = fr_columns(parts, 1, &bad);
+  if (!bad && ride_vehicle_is_linear(&rv)) {
+    size_t nf = 0;
+    fs = api_num_array(r, "frequencies", &nf, &bad);
+    ex = fs ? calloc(nf, sizeof *ex) : NULL;
+    if (!ex)
+      bad = 1;
+    else if (ride_frequency_response_exact(&rv, &o, fs, nf, ex, err) < 0) {
+      hsu_err_prefix(err, "/inputs");
+      json_decref(doc);
+      doc = NULL;
+      goto cleanup;
+    } else {
+      json_t *pts = json_array();
+      for (size_t i = 0; pts && i < nf; i++)
+        json_array_append_new(pts, fr_point_json(&ex[i], 0));
+      api_set(doc, "exact", fr_columns(pts, 0, &bad), &bad);
+      json_decref(pts);
+    }
+  }
+  if (!bad) {
+    api_set(doc, "units",
+            json_pack("{s:s, s:s, s:s, s:s, s:s, s:s, s:s}", "frequencies", "Hz", "body_bounce",
+                      "m/m", "pitch", "rad/m", "body_acceleration", "(m/s^2)/m",
+                      "pitch_acceleration", "(rad/s^2)/m", "body_bounce_phase", "rad",
+                      "pitch_phase", "rad"),
+            &bad);
+    api_set(doc, "conventions",
+            json_pack("{s:s, s:s}", "amplitudes",
+                      "steady-state amplitude per unit road amplitude (single-frequency DFT over "
+                      "the last analysis_cycles periods)",
+                      "phases", "relative to the road at station 1, sin(omega t)"),
+            &bad);
+  }
+  if (bad) {
+    json_decref(doc);
+    doc = NULL;
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+  }
+cleanup:
+  free(fs);
+  free(ex);
+  return doc;
+}
+
+static int fr_csv(const json_t *result, struct api_buf *b)
+{
+  const json_t *fq = json_object_get(result, "frequencies");
+  if (!json_is_array(fq))
+    return -1;
+  const json_t *ex = json_object_get(result, "exact");
+  api_buf_printf(b, "frequency");
+  for (int k = 0; fr_names[k]; k++)
+    api_buf_printf(b, ",%s", fr_names[k]);
+  if (ex)
+    for (int k = 0; fr_names[k]; k++)
+      api_buf_printf(b, ",exact_%s", fr_names[k]);
+  api_buf_printf(b, "\n");
+  for (size_t i = 0; i < json_array_size(fq); i++) {
+    api_csv_value(b, json_array_get(fq, i));
+    for (int k = 0; fr_names[k]; k++) {
+      api_buf_printf(b, ",");
+      api_csv_value(b, json_array_get(json_object_get(result, fr_names[k]), i));
+    }
+    if (ex)
+      for (int k = 0; fr_names[k]; k++) {
+        api_buf_printf(b, ",");
+        api_csv_value(b, json_array_get(json_object_get(ex, fr_names[k]), i));
+      }
+    api_buf_printf(b, "\n");
+  }
+  return 0;
+}
+
+const struct api_process api_proc_ride_frequency_response = {
+    .id = "ride-frequency-response",
+    .title = "Vehicle frequency response",
+    .description = "Body response per unit road amplitude at each frequency (MODEL 2.7), from "
+                   "time-domain runs (one case per frequency); plus the exact frequency-domain "
+                   "response (\"exact\") for an all-torsion_bar, bilateral vehicle.",
+    .inputs = &fr_inputs,
+    .outputs_description = "{\"frequencies\": [], \"body_bounce\": [], \"pitch\": [], "
+                           "\"body_acceleration\": [], \"pitch_acceleration\": [], phases, "
+                           "\"periods\", \"solver\", \"exact\" (linear vehicles), \"units\"}",
+    .case_count = fr_count,
+    .run_case = fr_case,
+    .merge = fr_merge,
+    .csv = fr_csv,
+};
+
+/* ---- ride-modes */
+
+static const struct api_field modes_fields[] = {
+    {.name = "vehicle", .type = API_F_OBJECT, .obj = &api_obj_vehicle,
+     .desc = "The vehicle (absent: preset bmp1)."},
+    {.name = NULL}};
+
+static const struct api_object modes_inputs = {
+    .name = "ride-modes inputs",
+    .desc = "Inputs of ride-modes.",
+    .fields = modes_fields,
+};
+
+static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+{
+  struct ride_vehicle rv;
+  struct ride_modes *m = calloc(1, sizeof *m);
+  json_t *doc = NULL;
+  int bad = 0;
+  if (!m) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return NULL;
+  }
+  if (api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0)
+    goto cleanup;
+  if (ride_modes(&rv, m, err) < 0) {
+    if (strncmp(err->field, "/vehicle", 8) != 0 && err->field[0])
+      hsu_err_prefix(err, "/vehicle");
+    hsu_err_prefix(err, "/inputs");
+    goto cleanup;
+  }
+  doc = json_object();
+  bad = !doc;
+  json_t *modes = json_array();
+  api_set(doc, "modes", modes, &bad);
+  for (int i = 0; !bad && i < m->n_dof; i++) {
+    const struct ride_mode *md = &m->modes[i];
+    json_t *o = json_pack("{s:o, s:o, s:o, s:o, s:b, s:o}", "frequency", api_real(md->frequency),
+                          "damped_frequency", api_real(md->damped_frequency), "damping_ratio",
+                          api_real(md->damping_ratio), "shape",
+                          api_real_array(md->shape, (size_t)m->n_dof), "repeated", md->repeated,
+                          "mac", api_real(md->mac));
+    if (!o || json_array_append_new(modes, o) < 0)
+      bad = 1;
+  }
+  json_t *dof = json_pack("[s,s]", "zb", "th");
+  for (int i = 0; dof && i < m->n_dof - 2; i++) {
+    char n[16];
+    snprintf(n, sizeof n, "zw_%d", i + 1);
+    json_array_append_new(dof, json_string(n));
+  }
+  api_set(doc, "dof", dof, &bad);
+  api_set(doc, "units",
+          json_pack("{s:s, s:s, s:s, s:s}", "frequency", "Hz", "damped_frequency", "Hz",
+                    "damping_ratio", "-", "shape", "m for zb and zw_i, rad for th; largest-"
+                    "magnitude entry +1"),
+          &bad);
+  api_set(doc, "conventions",
+          json_pack("{s:s, s:s}", "repeated",
+                    "true: another undamped frequency within 1e-9 relative; the shape is one "
+                    "basis vector of the eigenspace",
+                    "damping", "hsu vehicles: linearised at the static state; the orifice "
+                    "damping then depends on transition_pressure (MODEL 2.7)"),
+          &bad);
+  if (bad) {
+    json_decref(doc);
+    doc = NULL;
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+  }
+cleanup:
+  free(m);
+  return doc;
+}
+
+static int modes_csv(const json_t *result, struct api_buf *b)
+{
+  const json_t *modes = json_object_get(result, "modes");
+  const json_t *dof = json_object_get(result, "dof");
+  if (!json_is_array(modes))
+    return -1;
+  api_buf_printf(b, "mode,frequency,damped_frequency,damping_ratio,repeated");
+  for (size_t i = 0; i < json_array_size(dof); i++)
+    api_buf_printf(b, ",shape_%s", json_string_value(json_array_get(dof, i)));
+  api_buf_printf(b, "\n");
+  size_t i;
+  const json_t *m;
+  json_array_foreach(modes, i, m)
+  {
+    api_buf_printf(b, "%zu,", i + 1);
+    api_csv_value(b, json_object_get(m, "frequency"));
+    api_buf_printf(b, ",");
+    api_csv_value(b, json_object_get(m, "damped_frequency"));
+    api_buf_printf(b, ",");
+    api_csv_value(b, json_object_get(m, "damping_ratio"));
+    api_buf_printf(b, ",");
+    api_csv_value(b, json_object_get(m, "repeated"));
+    const json_t *s = json_object_get(m, "shape");
+    for (size_t k = 0; k < json_array_size(s); k++) {
+      api_buf_printf(b, ",");
+      api_csv_value(b, json_array_get(s, k));
+    }
+    api_buf_printf(b, "\n");
+  }
+  return 0;
+}
+
+const struct api_process api_proc_ride_modes = {
+    .id = "ride-modes",
+    .title = "Vehicle natural modes",
+    .description = "Undamped natural frequencies and mode shapes of the (linearised) 8-DOF "
+                   "system, and damped frequencies and damping ratios (MODEL 2.7).",
+    .inputs = &modes_inputs,
+    .outputs_description = "{\"modes\": [{\"frequency\", \"damped_frequency\", \"damping_ratio\", "
+                           "\"shape\", \"repeated\", \"mac\"}], \"dof\", \"units\"}",
+    .run = modes_run,
+    .csv = modes_csv,
+};

@@ -1,0 +1,193 @@
+/*
+ * api_util.c - small helpers shared by the process files: typed reads of resolved inputs,
+ * JSON numbers that never carry NaN, the unit converter, run control, CSV cells.
+ */
+#include "api_internal.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+double api_num(const json_t *o, const char *name, int *bad)
+{
+  const json_t *v = json_object_get(o, name);
+  if (!json_is_number(v)) {
+    *bad = 1;
+    return 0;
+  }
+  return json_number_value(v);
+}
+
+long long api_int(const json_t *o, const char *name, int *bad)
+{
+  const json_t *v = json_object_get(o, name);
+  if (!json_is_integer(v)) {
+    *bad = 1;
+    return 0;
+  }
+  return (long long)json_integer_value(v);
+}
+
+int api_bool(const json_t *o, const char *name, int *bad)
+{
+  const json_t *v = json_object_get(o, name);
+  if (!json_is_boolean(v)) {
+    *bad = 1;
+    return 0;
+  }
+  return json_is_true(v);
+}
+
+const char *api_str(const json_t *o, const char *name, int *bad)
+{
+  const char *s = json_string_value(json_object_get(o, name));
+  if (!s) {
+    *bad = 1;
+    return "";
+  }
+  return s;
+}
+
+double *api_num_array(const json_t *o, const char *name, size_t *n, int *bad)
+{
+  const json_t *a = json_object_get(o, name);
+  *n = 0;
+  if (!json_is_array(a) || json_array_size(a) == 0) {
+    *bad = 1;
+    return NULL;
+  }
+  size_t m = json_array_size(a);
+  double *v = malloc(m * sizeof *v);
+  if (!v) {
+    *bad = 2;
+    return NULL;
+  }
+  for (size_t i = 0; i < m; i++) {
+    const json_t *x = json_array_get(a, i);
+    if (!json_is_number(x)) {
+      free(v);
+      *bad = 1;
+      return NULL;
+    }
+    v[i] = json_number_value(x);
+  }
+  *n = m;
+  return v;
+}
+
+json_t *api_real(double v)
+{
+  return isfinite(v) ? json_real(v) : json_null();
+}
+
+json_t *api_real_array(const double *v, size_t n)
+{
+  json_t *a = json_array();
+  for (size_t i = 0; a && i < n; i++)
+    if (json_array_append_new(a, api_real(v[i])) < 0) {
+      json_decref(a);
+      return NULL;
+    }
+  return a;
+}
+
+void api_set(json_t *o, const char *key, json_t *v, int *bad)
+{
+  if (!v || json_object_set_new(o, key, v) < 0)
+    *bad = 1;
+}
+
+int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *err)
+{
+  int bad = 0;
+  memset(p, 0, sizeof *p);
+  p->orifice_area = api_num(u, "orifice_area", &bad);
+  p->orifice_count = (int)api_int(u, "orifice_count", &bad);
+  p->discharge_coefficient = api_num(u, "discharge_coefficient", &bad);
+  p->oil_density = api_num(u, "oil_density", &bad);
+  p->bulk_modulus = api_num(u, "bulk_modulus", &bad);
+  p->piston_area = api_num(u, "piston_area", &bad);
+  p->rod_area = api_num(u, "rod_area", &bad);
+  p->floating_piston_area = api_num(u, "floating_piston_area", &bad);
+  p->piston_mass = api_num(u, "piston_mass", &bad);
+  p->floating_piston_mass = api_num(u, "floating_piston_mass", &bad);
+  p->piston_friction = api_num(u, "piston_friction", &bad);
+  p->floating_piston_friction = api_num(u, "floating_piston_friction", &bad);
+  p->gas_precharge_pressure = api_num(u, "gas_precharge_pressure", &bad);
+  p->gas_volume = api_num(u, "gas_volume", &bad);
+  p->polytropic_index = api_num(u, "polytropic_index", &bad);
+  p->upper_chamber_volume = api_num(u, "upper_chamber_volume", &bad);
+  p->lower_chamber_volume = api_num(u, "lower_chamber_volume", &bad);
+  p->transition_pressure = api_num(u, "transition_pressure", &bad);
+  p->entrained_air = api_num(u, "entrained_air", &bad);
+  p->ambient_pressure = api_num(u, "ambient_pressure", &bad);
+  p->gravity = api_num(u, "gravity", &bad);
+  if (bad)
+    return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");
+  return 0;
+}
+
+static void progress_thunk(void *ud, double fraction)
+{
+  const struct api_progress_map *m = ud;
+  if (m->ctl && m->ctl->progress) {
+    double f = fraction < 0 ? 0 : fraction > 1 ? 1 : fraction;
+    m->ctl->progress(m->ctl->progress_ud, m->lo + (m->hi - m->lo) * f);
+  }
+}
+
+void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map,
+                     struct hsu_control *hc)
+{
+  memset(hc, 0, sizeof *hc);
+  map->ctl = ctl;
+  if (!ctl)
+    return;
+  hc->cancel = ctl->cancel;
+  hc->deadline = ctl->deadline;
+  if (ctl->progress) {
+    hc->progress = progress_thunk;
+    hc->progress_ud = map;
+  }
+}
+
+json_t *api_solver_json(const struct hsu_solver_stats *s)
+{
+  return json_pack("{s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}", "steps", (json_int_t)s->steps,
+                   "rhs_evaluations", (json_int_t)s->rhs_evaluations, "jacobian_evaluations",
+                   (json_int_t)s->jacobian_evaluations, "linear_setups",
+                   (json_int_t)s->linear_setups, "error_test_failures",
+                   (json_int_t)s->error_test_failures, "nonlinear_iterations",
+                   (json_int_t)s->nonlinear_iterations, "nonlinear_failures",
+                   (json_int_t)s->nonlinear_failures, "root_evaluations",
+                   (json_int_t)s->root_evaluations);
+}
+
+void api_csv_value(struct api_buf *b, const json_t *v)
+{
+  if (json_is_real(v))
+    api_buf_printf(b, "%.17g", json_real_value(v));
+  else if (json_is_integer(v))
+    api_buf_printf(b, "%lld", (long long)json_integer_value(v));
+  else if (json_is_true(v))
+    api_buf_printf(b, "true");
+  else if (json_is_false(v))
+    api_buf_printf(b, "false");
+  else if (json_is_string(v)) {
+    /* RFC 4180 quoting */
+    const char *s = json_string_value(v);
+    if (strpbrk(s, ",\"\n\r")) {
+      api_buf_printf(b, "\"");
+      for (; *s; s++) {
+        if (*s == '"')
+          api_buf_printf(b, "\"\"");
+        else
+          api_buf_printf(b, "%c", *s);
+      }
+      api_buf_printf(b, "\"");
+    } else {
+      api_buf_printf(b, "%s", s);
+    }
+  }
+}

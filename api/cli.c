@@ -1,0 +1,476 @@
+/*
+ * cli.c - the `hsusim` command line: run job documents, list presets and processes, print
+ * schemas and field tables, and the two canned studies: `paper` (the paper's 35-run test
+ * matrix, process hsu-sweep with its defaults) and `compare` (conventional versus hydro-gas
+ * BMP-1 on a sine road and an ISO 8608 road, and their frequency responses).
+ *
+ * Exit status: 0 ok; 1 a run failed (problem document on stdout, one line on stderr);
+ * 2 invalid input or usage (problem document on stdout for invalid jobs).
+ * `run` writes exactly api_dumps(api_execute(resolved inputs)) and a newline, so its bytes are
+ * the server's result document for the same job.
+ */
+#include "cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api.h"
+
+#ifndef HSUSIM_VERSION
+#define HSUSIM_VERSION "0.1.0"
+#endif
+
+#define CLI_MAX_JOB (256u << 20) /* job files over 256 MiB are refused (the server caps 8 MiB) */
+
+static const char usage[] =
+    "usage: hsusim COMMAND [ARGS]\n"
+    "  run [--csv] JOB.json|-   run a job {\"process\", \"inputs\"}; print the result document\n"
+    "                           (or its table as CSV); exit 0 ok, 1 run failed, 2 invalid\n"
+    "  resolve JOB.json|-       print the job's fully resolved inputs\n"
+    "  processes                list the processes (JSON)\n"
+    "  describe PROCESS         the OGC process description (JSON)\n"
+    "  schema [--ogc] PROCESS   JSON Schema of the process inputs (draft 2020-12; --ogc: OGC's\n"
+    "                           schema dialect)\n"
+    "  presets                  list the presets, resolved (JSON)\n"
+    "  fields                   the field tables of every object and process (markdown)\n"
+    "  paper                    the paper's 35-run test matrix (hsu-sweep defaults), as a table\n"
+    "  compare                  conventional vs hydro-gas BMP-1: sine and ISO 8608 roads,\n"
+    "                           frequency response\n"
+    "  --help, --version\n";
+
+static char *read_all(const char *path, size_t *len, FILE *err)
+{
+  FILE *f = strcmp(path, "-") == 0 ? stdin : fopen(path, "rb");
+  if (!f) {
+    fprintf(err, "hsusim: %s: %s\n", path, strerror(errno));
+    return NULL;
+  }
+  size_t cap = 1 << 16, n = 0;
+  char *buf = malloc(cap);
+  while (buf) {
+    if (n == cap) {
+      if (cap >= CLI_MAX_JOB) {
+        fprintf(err, "hsusim: %s: over the %u MiB limit\n", path, CLI_MAX_JOB >> 20);
+        free(buf);
+        buf = NULL;
+        break;
+      }
+      char *nb = realloc(buf, cap * 2);
+      if (!nb) {
+        free(buf);
+        buf = NULL;
+        break;
+      }
+      buf = nb;
+      cap *= 2;
+    }
+    size_t r = fread(buf + n, 1, cap - n, f);
+    n += r;
+    if (r == 0) {
+      if (ferror(f)) {
+        fprintf(err, "hsusim: %s: read error\n", path);
+        free(buf);
+        buf = NULL;
+      }
+      break;
+    }
+  }
+  if (f != stdin)
+    fclose(f);
+  *len = n;
+  return buf;
+}
+
+static void print_doc(FILE *out, const json_t *doc)
+{
+  char *s = api_dumps(doc);
+  if (s) {
+    fputs(s, out);
+    fputc('\n', out);
+    free(s);
+  }
+}
+
+/* Invalid job: problem document on out, one line on err; returns 2. */
+static int invalid(FILE *out, FILE *err, json_t *errors)
+{
+  json_t *p = api_problem_invalid(errors);
+  if (p) {
+    fprintf(err, "hsusim: invalid job: %s\n", json_string_value(json_object_get(p, "detail")));
+    print_doc(out, p);
+    json_decref(p);
+  }
+  return 2;
+}
+
+static int invalid1(FILE *out, FILE *err, const char *ptr, const char *msg)
+{
+  return invalid(out, err, json_pack("[{s:s, s:s}]", "pointer", ptr, "message", msg));
+}
+
+/* Failed run: problem document on out, one line on err; returns 1 (2 if the core found the
+ * inputs invalid). */
+static int failed(FILE *out, FILE *err, const struct hsu_err *e)
+{
+  json_t *p = api_problem_from_err(e);
+  fprintf(err, "hsusim: run failed (%s): %s%s%s\n", hsu_err_name(e->code), e->field,
+          e->field[0] ? ": " : "", e->text);
+  if (p) {
+    print_doc(out, p);
+    json_decref(p);
+  }
+  return e->code == HSU_E_INVALID || e->code == HSU_E_LIMIT ? 2 : 1;
+}
+
+/* Parses and resolves a job file: returns the resolved inputs and *process, or NULL after
+ * printing the problem (exit status in *rc). */
+static json_t *load_job(const char *path, const char **process, json_t **job_out, FILE *out,
+                        FILE *err, int *rc)
+{
+  size_t len = 0;
+  char *text = read_all(path, &len, err);
+  *job_out = NULL;
+  if (!text) {
+    *rc = 2;
+    return NULL;
+  }
+  json_error_t je;
+  json_t *job = json_loadb(text, len, JSON_REJECT_DUPLICATES, &je);
+  free(text);
+  if (!job) {
+    char msg[300];
+    snprintf(msg, sizeof msg, "malformed JSON at line %d, column %d: %s", je.line, je.column,
+             je.text);
+    *rc = invalid1(out, err, "", msg);
+    return NULL;
+  }
+  if (!json_is_object(job)) {
+    json_decref(job);
+    *rc = invalid1(out, err, "", "a job is an object {\"process\": ID, \"inputs\": {...}}");
+    return NULL;
+  }
+  json_t *errors = json_array();
+  const char *key;
+  json_t *val;
+  json_object_foreach(job, key, val)
+  {
+    if (strcmp(key, "process") == 0 || strcmp(key, "inputs") == 0 || strcmp(key, "tags") == 0)
+      continue;
+    char p[200], m[240];
+    snprintf(p, sizeof p, "/%s", key);
+    snprintf(m, sizeof m, "unknown job member \"%s\" (a job has process, inputs, tags)", key);
+    json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", p, "message", m));
+  }
+  const char *proc = json_string_value(json_object_get(job, "process"));
+  if (!proc)
+    json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", "/process", "message",
+                                            "process is required (a process id string)"));
+  if (json_array_size(errors)) {
+    json_decref(job);
+    *rc = invalid(out, err, errors);
+    return NULL;
+  }
+  json_decref(errors);
+  json_t *perr = NULL;
+  json_t *resolved = api_inputs_resolve(proc, json_object_get(job, "inputs"), NULL, &perr);
+  if (!resolved) {
+    json_decref(job);
+    *rc = invalid(out, err, perr);
+    return NULL;
+  }
+  *process = proc; /* borrowed from job */
+  *job_out = job;
+  return resolved;
+}
+
+static int cmd_run(int argc, char **argv, FILE *out, FILE *err, int resolve_only)
+{
+  int csv = 0;
+  const char *path = NULL;
+  for (int i = 0; i < argc; i++) {
+    if (strcmp(argv[i], "--csv") == 0 && !resolve_only)
+      csv = 1;
+    else if (!path)
+      path = argv[i];
+    else {
+      fputs(usage, err);
+      return 2;
+    }
+  }
+  if (!path) {
+    fputs(usage, err);
+    return 2;
+  }
+  int rc = 0;
+  const char *process = NULL;
+  json_t *job = NULL;
+  json_t *resolved = load_job(path, &process, &job, out, err, &rc);
+  if (!resolved)
+    return rc;
+  if (resolve_only) {
+    print_doc(out, resolved);
+    json_decref(resolved);
+    json_decref(job);
+    return 0;
+  }
+  struct hsu_err e = {0};
+  json_t *result = api_execute(process, resolved, NULL, &e);
+  if (!result) {
+    rc = failed(out, err, &e);
+  } else if (csv) {
+    size_t len = 0;
+    char *text = api_result_to_csv(process, result, &len);
+    if (!text) {
+      fprintf(err, "hsusim: the %s result has no table\n", process);
+      rc = 1;
+    } else {
+      fwrite(text, 1, len, out);
+      free(text);
+    }
+  } else {
+    print_doc(out, result);
+  }
+  json_decref(result);
+  json_decref(resolved);
+  json_decref(job);
+  return rc;
+}
+
+/* Resolves and runs a built-in job (inputs as JSON text); NULL after printing the failure. */
+static json_t *run_builtin(const char *process, const char *inputs_json, FILE *out, FILE *err,
+                           int *rc)
+{
+  json_t *in = json_loads(inputs_json, 0, NULL);
+  json_t *perr = NULL;
+  json_t *resolved = in ? api_inputs_resolve(process, in, NULL, &perr) : NULL;
+  json_decref(in);
+  if (!resolved) {
+    *rc = invalid(out, err, perr ? perr : json_array());
+    return NULL;
+  }
+  struct hsu_err e = {0};
+  json_t *r = api_execute(process, resolved, NULL, &e);
+  json_decref(resolved);
+  if (!r)
+    *rc = failed(out, err, &e);
+  return r;
+}
+
+static double num(const json_t *o, const char *k)
+{
+  const json_t *v = json_object_get(o, k);
+  return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static int cmd_paper(FILE *out, FILE *err)
+{
+  int rc = 0;
+  json_t *r = run_builtin("hsu-sweep", "{}", out, err, &rc);
+  if (!r)
+    return rc;
+  fprintf(out, "hsusim paper: the paper's 35-run test matrix, unit paper-test-unit (MODEL 1.5), "
+               "3 cycles, the last 2 analysed\n"
+               "(z positive = compression; forces positive resisting compression; "
+               "min pressure below 0: the pure-oil equations have left physics)\n\n");
+  fprintf(out, "%7s %6s %12s %12s %10s %12s %12s %10s\n", "A [mm]", "f [Hz]", "Fc,max [kN]",
+          "Fr,min [kN]", "E [J]", "c_eq [kNs/m]", "k_eq [kN/m]", "pmin [MPa]");
+  size_t i;
+  const json_t *c;
+  json_array_foreach(json_object_get(r, "cases"), i, c)
+  {
+    const json_t *s = json_object_get(c, "summary");
+    double a = num(c, "amplitude"), f = num(c, "frequency");
+    if (!s) {
+      const json_t *e = json_object_get(c, "error");
+      fprintf(out, "%7.0f %6.2f  failed: %s: %s\n", a * 1e3, f,
+              json_string_value(json_object_get(e, "error")),
+              json_string_value(json_object_get(e, "detail")));
+      continue;
+    }
+    fprintf(out, "%7.0f %6.2f %12.3f %12.3f %10.2f %12.3f %12.3f %10.3f\n", a * 1e3, f,
+            num(s, "compression_force_max") / 1e3, num(s, "rebound_force_min") / 1e3,
+            num(s, "dissipated_energy_per_cycle"), num(s, "equivalent_damping") / 1e3,
+            num(s, "equivalent_stiffness") / 1e3, num(s, "min_pressure") / 1e6);
+  }
+  fprintf(out, "\n%lld of %zu runs failed\n",
+          (long long)json_integer_value(json_object_get(r, "failed_cases")),
+          json_array_size(json_object_get(r, "cases")));
+  json_decref(r);
+  return 0;
+}
+
+/* The compare study's roads (documented in docs/parts/api-cli.md). */
+static const char compare_sine[] =
+    "{\"vehicles\": [{\"name\": \"conventional\", \"preset\": \"bmp1-torsion-bar\"},"
+    " {\"name\": \"hydro-gas\", \"preset\": \"bmp1-station-unit\"}],"
+    " \"road\": {\"type\": \"sine\", \"amplitude\": 0.05, \"wavelength\": 10, \"speed\": 10},"
+    " \"duration\": 20, \"analysis_start\": 10}";
+static const char compare_iso[] =
+    "{\"vehicles\": [{\"name\": \"conventional\", \"preset\": \"bmp1-torsion-bar\"},"
+    " {\"name\": \"hydro-gas\", \"preset\": \"bmp1-station-unit\"}],"
+    " \"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"speed\": 10, \"seed\": 1},"
+    " \"duration\": 20, \"analysis_start\": 5}";
+static const char fr_conv[] = "{\"vehicle\": {\"preset\": \"bmp1-torsion-bar\"}, \"speed\": 10}";
+static const char fr_hg[] = "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"speed\": 10}";
+
+static const struct {
+  const char *name, *unit;
+  double scale;
+} compare_metrics[] = {
+    {"body_displacement_rms", "mm", 1e3},     {"body_displacement_peak", "mm", 1e3},
+    {"body_acceleration_rms", "m/s^2", 1},    {"body_acceleration_peak", "m/s^2", 1},
+    {"pitch_angle_rms", "mrad", 1e3},         {"pitch_angle_peak", "mrad", 1e3},
+    {"pitch_acceleration_rms", "rad/s^2", 1}, {"seat_acceleration_rms", "m/s^2", 1},
+    {"seat_acceleration_wk_rms", "m/s^2", 1}, {"seat_vdv", "m/s^1.75", 1},
+    {"seat_absorbed_power", "W", 1},          {"pitch_acceleration_we_rms", "rad/s^2", 1},
+    {"liftoff_count", "-", 1},
+};
+
+static void compare_table(FILE *out, const char *title, const json_t *r)
+{
+  const json_t *a = json_array_get(json_object_get(r, "results"), 0);
+  const json_t *b = json_array_get(json_object_get(r, "results"), 1);
+  fprintf(out, "%s\n", title);
+  for (int k = 0; k < 2; k++) {
+    const json_t *x = k ? b : a;
+    const json_t *e = json_object_get(x, "error");
+    if (e)
+      fprintf(out, "  %s: run failed: %s\n", json_string_value(json_object_get(x, "name")),
+              json_string_value(json_object_get(e, "detail")));
+  }
+  const json_t *sa = json_object_get(a, "summary"), *sb = json_object_get(b, "summary");
+  fprintf(out, "  %-28s %-9s %14s %14s %10s\n", "metric", "unit", "conventional", "hydro-gas",
+          "ratio h/c");
+  for (size_t i = 0; i < sizeof compare_metrics / sizeof compare_metrics[0]; i++) {
+    double va = num(sa, compare_metrics[i].name) * compare_metrics[i].scale;
+    double vb = num(sb, compare_metrics[i].name) * compare_metrics[i].scale;
+    fprintf(out, "  %-28s %-9s %14.5g %14.5g %10.3f\n", compare_metrics[i].name,
+            compare_metrics[i].unit, va, vb, va != 0 ? vb / va : NAN);
+  }
+  fprintf(out, "\n");
+}
+
+static int cmd_compare(FILE *out, FILE *err)
+{
+  int rc = 0;
+  json_t *rs = NULL, *ri = NULL, *fc = NULL, *fh = NULL;
+  fprintf(out, "hsusim compare: BMP-1 half vehicle, conventional (preset bmp1-torsion-bar) vs "
+               "hydro-gas (preset bmp1-station-unit: full hsu units, automatic charge)\n\n");
+  rs = run_builtin("ride-compare", compare_sine, out, err, &rc);
+  if (!rs)
+    goto cleanup;
+  compare_table(out, "Sine road: A = 0.05 m, wavelength 10 m, 10 m/s (1 Hz), 20 s, metrics over "
+                     "10-20 s",
+                rs);
+  ri = run_builtin("ride-compare", compare_iso, out, err, &rc);
+  if (!ri)
+    goto cleanup;
+  compare_table(out, "ISO 8608 class C road, seed 1, 10 m/s (36 km/h), 20 s, metrics over "
+                     "5-20 s",
+                ri);
+  fc = run_builtin("ride-frequency-response", fr_conv, out, err, &rc);
+  if (!fc)
+    goto cleanup;
+  fh = run_builtin("ride-frequency-response", fr_hg, out, err, &rc);
+  if (!fh)
+    goto cleanup;
+  fprintf(out, "Frequency response per unit road amplitude (sine_time, A = 0.01 m, 10 m/s "
+               "station delays)\n");
+  fprintf(out, "  %6s %13s %13s %8s %13s %13s %8s\n", "f [Hz]", "bounce conv", "bounce hg",
+          "ratio", "pitch conv", "pitch hg", "ratio");
+  fprintf(out, "  %6s %13s %13s %8s %13s %13s %8s\n", "", "[m/m]", "[m/m]", "h/c", "[rad/m]",
+          "[rad/m]", "h/c");
+  const json_t *f = json_object_get(fc, "frequencies");
+  for (size_t i = 0; i < json_array_size(f); i++) {
+    double bc = json_number_value(json_array_get(json_object_get(fc, "body_bounce"), i));
+    double bh = json_number_value(json_array_get(json_object_get(fh, "body_bounce"), i));
+    double pc = json_number_value(json_array_get(json_object_get(fc, "pitch"), i));
+    double ph = json_number_value(json_array_get(json_object_get(fh, "pitch"), i));
+    fprintf(out, "  %6.2f %13.5g %13.5g %8.3f %13.5g %13.5g %8.3f\n",
+            json_number_value(json_array_get(f, i)), bc, bh, bh / bc, pc, ph, ph / pc);
+  }
+  rc = 0;
+cleanup:
+  json_decref(rs);
+  json_decref(ri);
+  json_decref(fc);
+  json_decref(fh);
+  return rc;
+}
+
+int hsusim_cli(int argc, char **argv, FILE *out, FILE *err)
+{
+  if (argc < 2) {
+    fputs(usage, err);
+    return 2;
+  }
+  const char *cmd = argv[1];
+  if (strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0 || strcmp(cmd, "help") == 0) {
+    fputs(usage, out);
+    return 0;
+  }
+  if (strcmp(cmd, "--version") == 0) {
+    fprintf(out, "hsusim %s\n", HSUSIM_VERSION);
+    return 0;
+  }
+  if (strcmp(cmd, "run") == 0)
+    return cmd_run(argc - 2, argv + 2, out, err, 0);
+  if (strcmp(cmd, "resolve") == 0)
+    return cmd_run(argc - 2, argv + 2, out, err, 1);
+  if (strcmp(cmd, "paper") == 0 && argc == 2)
+    return cmd_paper(out, err);
+  if (strcmp(cmd, "compare") == 0 && argc == 2)
+    return cmd_compare(out, err);
+  if (strcmp(cmd, "presets") == 0 && argc == 2) {
+    json_t *p = api_presets();
+    if (!p) {
+      fprintf(err, "hsusim: presets do not resolve\n");
+      return 1;
+    }
+    print_doc(out, p);
+    json_decref(p);
+    return 0;
+  }
+  if (strcmp(cmd, "processes") == 0 && argc == 2) {
+    json_t *p = api_process_list();
+    print_doc(out, p);
+    json_decref(p);
+    return 0;
+  }
+  if (strcmp(cmd, "fields") == 0 && argc == 2) {
+    char *md = api_fields_markdown_all();
+    if (!md)
+      return 1;
+    fputs(md, out);
+    free(md);
+    return 0;
+  }
+  if (strcmp(cmd, "schema") == 0 || strcmp(cmd, "describe") == 0) {
+    int ogc = 0;
+    const char *proc = NULL;
+    for (int i = 2; i < argc; i++) {
+      if (strcmp(argv[i], "--ogc") == 0)
+        ogc = 1;
+      else
+        proc = argv[i];
+    }
+    if (!proc) {
+      fputs(usage, err);
+      return 2;
+    }
+    json_t *s = strcmp(cmd, "schema") == 0
+                    ? api_input_schema(proc, ogc ? API_SCHEMA_OGC : API_SCHEMA_2020_12)
+                    : api_process_description(proc);
+    if (!s) {
+      fprintf(err, "hsusim: unknown process \"%s\"\n", proc);
+      return 2;
+    }
+    print_doc(out, s);
+    json_decref(s);
+    return 0;
+  }
+  fputs(usage, err);
+  return 2;
+}
