@@ -1,0 +1,283 @@
+// dashboard.test.mjs: the dashboard in a real browser (Debian's Chromium driven by
+// playwright-core) against a live hsusimd (started by tests/it_browser_slow.sh).
+//
+// Environment: HSUSIM_URL (the server, serving the dashboard at /), HSUSIM_TOKEN (bearer token
+// the server was started with), HSUSIM_XORIGIN (another origin serving the same pages, allowed
+// by the server's --cors-origin), ARTIFACTS (folder for the screenshots).
+// Every check compares what the page shows with what the API returns for the same job.
+import { chromium } from 'playwright-core';
+import { mkdirSync } from 'node:fs';
+
+const BASE = process.env.HSUSIM_URL;
+const TOKEN = process.env.HSUSIM_TOKEN || '';
+const XORIGIN = process.env.HSUSIM_XORIGIN || '';
+const ART = process.env.ARTIFACTS || 'artifacts';
+mkdirSync(ART, { recursive: true });
+
+let passed = 0;
+let failed = 0;
+function check(what, cond, detail) {
+  if (cond) { passed++; console.log(`ok   - ${what}`); } else { failed++; console.log(`FAIL - ${what}${detail ? `: ${detail}` : ''}`); }
+  return cond;
+}
+
+const auth = TOKEN ? { Authorization: `Bearer ${TOKEN}` } : {};
+async function apiGet(path) {
+  const r = await fetch(BASE + path, { headers: { Accept: 'application/json', ...auth } });
+  if (!r.ok) throw new Error(`GET ${path}: HTTP ${r.status} ${await r.text()}`);
+  return r.json();
+}
+async function apiSubmit(process, inputs, tags = ['browser-test']) {
+  const r = await fetch(`${BASE}/processes/${process}/execution`, {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', Prefer: 'respond-async', ...auth },
+    body: JSON.stringify({ inputs, tags }),
+  });
+  const d = await r.json();
+  if (r.status !== 201) throw new Error(`submit ${process}: HTTP ${r.status} ${JSON.stringify(d).slice(0, 300)}`);
+  return d.jobID;
+}
+async function apiWait(id, seconds = 300) {
+  const end = Date.now() + seconds * 1000;
+  for (;;) {
+    const s = await apiGet(`/jobs/${id}`);
+    if (['successful', 'failed', 'dismissed'].includes(s.status)) return s;
+    if (Date.now() > end) return s;
+    await new Promise((r) => setTimeout(r, 200));
+  }
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+  headless: true,
+  args: ['--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
+    '--disable-sync', '--no-first-run', '--disable-quic'],
+});
+const context = await browser.newContext({ viewport: { width: 1360, height: 900 }, acceptDownloads: true });
+const page = await context.newPage();
+const pageErrors = [];
+page.on('pageerror', (e) => pageErrors.push(String(e)));
+page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resource: the server responded with a status of (400|401)/.test(m.text())) pageErrors.push(m.text()); });
+
+async function shot(name) {
+  await page.waitForTimeout(150);
+  await page.screenshot({ path: `${ART}/dashboard-${name}.png`, fullPage: true });
+}
+async function openJob(id) {
+  await page.goto(`${BASE}/#/jobs/${id}`);
+  await page.waitForSelector('.page[data-final]', { timeout: 300000 });
+}
+
+try {
+  // ---- 0. jobs of every process, made through the API, for the process pages
+  const extra = {};
+  const want = {
+    'hsu-sine': { excitation: { type: 'sine', amplitude: 0.06, frequency: 1.0 }, series: true },
+    'hsu-fit': { excitation: { type: 'sine', amplitude: 0.08, frequency: 1.0 } },
+    ride: { road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 200, series: true },
+    'ride-compare': {
+      vehicles: [{ name: 'torsion bar', preset: 'bmp1' }, { name: 'HSU', preset: 'bmp1', suspension: { type: 'hsu' } }],
+      road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 200,
+    },
+    'ride-frequency-response': { frequencies: [0.5, 1, 2, 4, 8] },
+    'ride-modes': {},
+  };
+  const processes = (await apiGet('/processes')).processes.map((p) => p.id);
+  for (const [p, inputs] of Object.entries(want)) {
+    if (!processes.includes(p)) { check(`process ${p} is published`, false); continue; }
+    try { extra[p] = await apiSubmit(p, inputs); } catch (e) { check(`API accepts a ${p} job`, false, e.message); }
+  }
+
+  // ---- 1. landing page = dashboard, token kept in this tab's session storage only
+  await page.goto(`${BASE}/`);
+  await page.waitForSelector('header .brand');
+  check('GET / in a browser shows the dashboard', (await page.title()).startsWith('hsusim'));
+  if (TOKEN) {
+    await page.goto(`${BASE}/#/settings`);
+    await page.fill('#api-token', TOKEN);
+    await page.click('#settings-form button[type=submit]');
+    await page.waitForSelector('#settings-msg:has-text("Saved")');
+    const store = await page.evaluate(() => ({ s: sessionStorage.getItem('hsusim.token'), l: JSON.stringify(localStorage) }));
+    check('token held in sessionStorage', store.s === TOKEN);
+    check('token not in localStorage', !store.l.includes(TOKEN));
+    await shot('settings');
+  }
+
+  // ---- 2. the paper's sweep through the form (hsu-sweep defaults, series on)
+  await page.goto(`${BASE}/#/submit/hsu-sweep`);
+  await page.waitForSelector('#job-form[data-process="hsu-sweep"]');
+  await page.selectOption('select[name="/inputs/series"]', 'true');
+  await shot('submit-form');
+  const [resp] = await Promise.all([
+    page.waitForResponse((r) => r.url().includes('/processes/hsu-sweep/execution') && r.request().method() === 'POST'),
+    page.click('#submit-job'),
+  ]);
+  check('form submission answered 201', resp.status() === 201, `HTTP ${resp.status()}`);
+  const sent = JSON.parse(resp.request().postData() || '{}');
+  check('the form sent only series: true (paper defaults from the server)', JSON.stringify(sent.inputs) === '{"series":true}', JSON.stringify(sent.inputs));
+  await page.waitForURL(/#\/jobs\/[^/?]+$/);
+  const sweepId = decodeURIComponent(page.url().split('#/jobs/')[1]);
+  await page.waitForSelector('.page[data-final]', { timeout: 300000 });
+  const final = await page.getAttribute('.page', 'data-final');
+  check('the sweep ends successful on its page', final === 'successful', final);
+  await page.waitForSelector('canvas[data-chart="sweep-fz"]');
+  const nSeries = await page.evaluate(() => window.Chart.getChart(document.querySelector('canvas[data-chart="sweep-fz"]')).data.datasets.length);
+  check('the loop chart has 35 series', nSeries === 35, `got ${nSeries}`);
+  const result = await apiGet(`/jobs/${sweepId}/results`);
+  const chartPts = await page.evaluate(() => window.Chart.getChart(document.querySelector('canvas[data-chart="sweep-fz"]')).data.datasets.map((d) => d.data.length));
+  check('each loop has all its samples', result.cases.every((c, i) => c.series && c.series.z.length === chartPts[i]), JSON.stringify(chartPts.slice(0, 5)));
+  // The summary table against the API's numbers: the exact value (data-value) and the shown text.
+  const table = await page.$$eval('table[data-table="sweep-summary"] tbody tr', (rows) => rows.map((r) =>
+    Object.fromEntries([...r.querySelectorAll('td')].map((td) => [td.dataset.field, { v: td.dataset.value, t: td.textContent }]))));
+  check('summary table has 35 rows', table.length === 35, `got ${table.length}`);
+  let mism = [];
+  result.cases.forEach((c, i) => {
+    const row = table[i] || {};
+    const fields = { amplitude: c.amplitude, frequency: c.frequency, ...c.summary };
+    for (const [k, v] of Object.entries(fields)) {
+      if (typeof v !== 'number') continue;
+      const cell = row[k];
+      if (!cell) { mism.push(`row ${i} lacks ${k}`); continue; }
+      if (Number(cell.v) !== v) mism.push(`row ${i} ${k}: ${cell.v} vs ${v}`);
+      const shown = Number(cell.t);
+      if (!(Math.abs(shown - v) <= 5e-5 * Math.abs(v) + 1e-300)) mism.push(`row ${i} ${k}: shown ${cell.t} vs ${v}`);
+    }
+  });
+  check('summary table matches the API (every number, exact and as shown to 5 digits)', mism.length === 0, mism.slice(0, 5).join('; '));
+  await shot('job-hsu-sweep');
+  await page.selectOption('#colour-by', 'frequency');
+  await page.waitForSelector('canvas[data-chart="sweep-fz"]');
+  const nAfter = await page.evaluate(() => window.Chart.getChart(document.querySelector('canvas[data-chart="sweep-fz"]')).data.datasets.length);
+  check('recoloured by frequency, still 35 loops', nAfter === 35);
+  // Downloads carry the token and give the API's documents.
+  const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#download-csv')]);
+  const csvPath = `${ART}/sweep.csv`;
+  await dl.saveAs(csvPath);
+  const { readFileSync } = await import('node:fs');
+  const csvLines = readFileSync(csvPath, 'utf8').trim().split('\n');
+  check('CSV download has a header and 35 rows', csvLines.length === 36, `got ${csvLines.length}`);
+
+  // ---- 3. the paper-study button
+  await page.goto(`${BASE}/#/jobs`);
+  await page.waitForSelector('table[data-table="jobs"]');
+  const [r2] = await Promise.all([
+    page.waitForResponse((r) => r.url().includes('/processes/hsu-sweep/execution')),
+    page.click('#paper-study'),
+  ]);
+  const body2 = JSON.parse(r2.request().postData());
+  check("the paper-study button submits hsu-sweep with series", r2.status() === 201 && body2.inputs.series === true);
+  await page.waitForURL(/#\/jobs\/[^/?]+$/);
+
+  // ---- 4. a validation error shown at the field it names
+  await page.goto(`${BASE}/#/submit/hsu-sine`);
+  await page.waitForSelector('#job-form[data-process="hsu-sine"]');
+  await page.selectOption('select[name="/inputs/excitation"]', 'sine');
+  await page.fill('input[name="/inputs/excitation/amplitude"]', '-0.05');
+  await page.fill('input[name="/inputs/excitation/frequency"]', '1');
+  const [bad] = await Promise.all([
+    page.waitForResponse((r) => r.url().includes('/processes/hsu-sine/execution')),
+    page.click('#submit-job'),
+  ]);
+  const problem = await bad.json();
+  check('the server answers 400 for a negative amplitude', bad.status() === 400, `HTTP ${bad.status()}`);
+  const ptrs = (problem.errors || []).map((e) => e.pointer);
+  check('the 400 names /inputs/excitation/amplitude', ptrs.includes('/inputs/excitation/amplitude'), JSON.stringify(ptrs));
+  const fieldErr = await page.textContent('.field[data-pointer="/inputs/excitation/amplitude"] .field-error');
+  const msg = (problem.errors || []).find((e) => e.pointer === '/inputs/excitation/amplitude');
+  check('the message is shown at the amplitude field', !!msg && (fieldErr || '').includes(msg.message), `field shows "${fieldErr}"`);
+  check('that field is marked invalid', await page.$eval('.field[data-pointer="/inputs/excitation/amplitude"]', (f) => f.classList.contains('invalid')));
+  await shot('validation-error');
+
+  // ---- 5. every process's page with real data
+  for (const [p, id] of Object.entries(extra)) {
+    const st = await apiWait(id);
+    await openJob(id);
+    const fin = await page.getAttribute('.page', 'data-final');
+    check(`${p} job page reaches ${st.status}`, fin === st.status && st.status === 'successful', `page ${fin}, API ${st.status} ${st.message || ''}`);
+    const n = await page.$$eval('canvas[data-chart]', (cs) => cs.map((c) => (window.Chart.getChart(c) ? window.Chart.getChart(c).data.datasets.length : 0)));
+    check(`${p} page draws its plots (${n.length} charts)`, n.length > 0 && n.every((k) => k > 0), JSON.stringify(n));
+    await shot(`job-${p}`);
+  }
+  if (extra['ride-modes']) {
+    const res = await apiGet(`/jobs/${extra['ride-modes']}/results`);
+    const shown = await page.$$eval('table[data-table="modes"] td[data-field="frequency"]', (tds) => tds.map((t) => Number(t.dataset.value)));
+    check('modes table = the API\'s frequencies', JSON.stringify(shown) === JSON.stringify(res.modes.map((m) => m.frequency)));
+  }
+  if (extra['ride-frequency-response']) {
+    await openJob(extra['ride-frequency-response']);
+    const scales = await page.evaluate(() => { const c = window.Chart.getChart(document.querySelector('canvas[data-chart="fr-bounce"]')); return [c.scales.x.type, c.scales.y.type]; });
+    check('frequency response on log axes', scales[0] === 'logarithmic' && scales[1] === 'logarithmic', scales.join(','));
+  }
+
+  // ---- 6. dismiss a job from its page
+  const victim = await apiSubmit('hsu-sweep', { series: true }, ['browser-test', 'dismiss-me']);
+  await page.goto(`${BASE}/#/jobs/${victim}`);
+  await page.waitForSelector('#dismiss');
+  await page.click('#dismiss');
+  await page.click('#dismiss');
+  await page.waitForSelector('.badge.st-dismissed', { timeout: 30000 });
+  const vs = await apiGet(`/jobs/${victim}`);
+  check('dismissed from the page: the API says dismissed', vs.status === 'dismissed', vs.status);
+  await shot('job-dismissed');
+
+  // ---- 7. job list: filters and paging
+  await page.goto(`${BASE}/#/jobs?process=hsu-sweep`);
+  await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
+  const procs = await page.$$eval('table[data-table="jobs"] tbody tr[data-job] td:nth-child(2)', (t) => t.map((x) => x.textContent));
+  check('process filter shows only hsu-sweep jobs', procs.length >= 3 && procs.every((x) => x === 'hsu-sweep'), procs.join(','));
+  await page.goto(`${BASE}/#/jobs?status=dismissed`);
+  await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
+  const sts = await page.$$eval('table[data-table="jobs"] tbody tr[data-job]', (t) => t.map((x) => x.dataset.status));
+  check('status filter shows only dismissed jobs', sts.length >= 1 && sts.every((x) => x === 'dismissed'), sts.join(','));
+  await page.goto(`${BASE}/#/jobs?tag=dismiss-me`);
+  await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
+  const tagged = await page.$$eval('table[data-table="jobs"] tbody tr[data-job]', (t) => t.map((x) => x.dataset.job));
+  check('tag filter shows the one tagged job', tagged.length === 1 && tagged[0] === victim, tagged.join(','));
+  const all = (await apiGet('/jobs?limit=1000')).jobs.map((j) => j.jobID);
+  await page.goto(`${BASE}/#/jobs?limit=4`);
+  const seen = [];
+  for (let i = 0; i < 10; i++) {
+    await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
+    seen.push(...await page.$$eval('table[data-table="jobs"] tbody tr[data-job]', (t) => t.map((x) => x.dataset.job)));
+    if (i === 0) await shot('jobs');
+    if (!await page.$('#page-next')) break;
+    await Promise.all([page.waitForURL(/page=/), page.click('#page-next')]);
+    await page.waitForFunction((prev) => !document.querySelector(`tr[data-job="${prev}"]`), seen[seen.length - 1]);
+  }
+  check(`paging by the next link shows every job once, newest first (${all.length} jobs)`,
+    JSON.stringify(seen) === JSON.stringify(all.slice(0, seen.length)) && seen.length === Math.min(all.length, 40),
+    `${seen.length} seen`);
+
+  // ---- 8. without the token, a write is refused and the page says so
+  if (TOKEN) {
+    const p2 = await context.newPage();
+    await p2.goto(`${BASE}/#/submit/hsu-sine`);
+    await p2.waitForSelector('#job-form');
+    const [r401] = await Promise.all([p2.waitForResponse((r) => r.url().includes('/execution')), p2.click('#submit-job')]);
+    const shownErr = await p2.textContent('#form-errors');
+    check('a new tab has no token: submit gets 401, shown on the page', r401.status() === 401 && /401/.test(shownErr), `${r401.status()} "${shownErr}"`);
+    await p2.close();
+  }
+
+  // ---- 9. from another origin (CORS), with ?api= pointing at the server
+  if (XORIGIN) {
+    const p3 = await context.newPage();
+    p3.on('pageerror', (e) => pageErrors.push(`cross-origin: ${e}`));
+    await p3.goto(`${XORIGIN}/index.html?api=${encodeURIComponent(BASE)}#/jobs/${sweepId}`);
+    await p3.evaluate((t) => sessionStorage.setItem('hsusim.token', t), TOKEN);
+    await p3.reload();
+    await p3.waitForSelector('.page[data-final]', { timeout: 60000 });
+    const n3 = await p3.evaluate(() => { const c = document.querySelector('canvas[data-chart="sweep-fz"]'); return c ? window.Chart.getChart(c).data.datasets.length : 0; });
+    check(`from another origin (${XORIGIN}) the sweep page loads with its 35 loops`, n3 === 35, `got ${n3}`);
+    await p3.screenshot({ path: `${ART}/dashboard-cross-origin.png` });
+    await p3.close();
+  }
+  check('no JavaScript errors on any page', pageErrors.length === 0, pageErrors.slice(0, 5).join(' | '));
+} catch (e) {
+  check('browser test ran to the end', false, e.stack || String(e));
+  try { await page.screenshot({ path: `${ART}/dashboard-failure.png`, fullPage: true }); } catch (e2) { /* browser gone */ }
+} finally {
+  await browser.close();
+}
+console.log(`${passed} passed, ${failed} failed`);
+process.exit(failed ? 1 : 0);

@@ -1,0 +1,100 @@
+// dom.js: small DOM helpers, number formatting and the units of result fields (MODEL.md).
+
+export function el(tag, attrs, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs || {})) {
+    if (v === undefined || v === null || v === false) continue;
+    if (k === 'class') e.className = v;
+    else if (k === 'text') e.textContent = v;
+    else if (k.startsWith('on') && typeof v === 'function') e.addEventListener(k.slice(2), v);
+    else if (k === 'dataset') Object.assign(e.dataset, v);
+    else e.setAttribute(k, v === true ? '' : v);
+  }
+  for (const c of children.flat()) {
+    if (c === undefined || c === null || c === false) continue;
+    e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  }
+  return e;
+}
+
+export function clear(node) { while (node.firstChild) node.removeChild(node.firstChild); return node; }
+
+// Numbers as the engineer reads them: 5 significant digits, exponent when far from 1.
+export function fmt(v) {
+  if (v === null || v === undefined) return '–';
+  if (typeof v === 'boolean') return v ? 'yes' : 'no';
+  if (typeof v !== 'number') return String(v);
+  if (!Number.isFinite(v)) return String(v);
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (Number.isInteger(v) && a < 1e7) return String(v);
+  if (a >= 1e6 || a < 1e-3) return v.toExponential(4);
+  return Number(v.toPrecision(5)).toString();
+}
+
+export function fmtTime(iso) {
+  if (!iso) return '–';
+  const d = new Date(iso);
+  return Number.isNaN(d.getTime()) ? iso : d.toLocaleString();
+}
+
+// Units of result and input fields by name (SI, MODEL.md 1.7, 2.5; paper-test-unit table).
+const UNITS = [
+  [/^(amplitude|height|length|wavelength|x0|stroke.*|.*_position|.*displacement.*|deflection.*|z|x)$/, 'm'],
+  [/(force|track_force).*$/, 'N'],
+  [/dissipated_energy|energy/, 'J'],
+  [/equivalent_damping|^damping$|wheel_damping/, 'N·s/m'],
+  [/equivalent_stiffness|^stiffness$|wheel_stiffness/, 'N/m'],
+  [/pressure|bulk_modulus/, 'Pa'],
+  [/pitch_acceleration/, 'rad/s²'],
+  [/pitch_angle|^th$/, 'rad'],
+  [/acceleration.*rms|acceleration.*peak|acceleration/, 'm/s²'],
+  [/vdv/, 'm/s^1.75'],
+  [/absorbed_power/, 'W'],
+  [/frequency|frequencies/, 'Hz'],
+  [/^(duration|settle_time|analysis_start|time|t)$/, 's'],
+  [/speed|velocity/, 'm/s'],
+  [/_mass$|^mass$/, 'kg'],
+  [/inertia/, 'kg·m²'],
+  [/area/, 'm²'],
+  [/volume/, 'm³'],
+  [/output_rate/, 'Hz'],
+];
+export function unitOf(name) {
+  for (const [re, u] of UNITS) if (re.test(name)) return u;
+  return '';
+}
+
+export function label(name) { return name.replace(/_/g, ' '); }
+
+export function statusBadge(status) {
+  return el('span', { class: `badge st-${status}`, text: status });
+}
+
+export function progressBar(p, status) {
+  const v = status === 'successful' ? 100 : Math.max(0, Math.min(100, Number(p) || 0));
+  return el('div', { class: 'progress', title: `${v.toFixed(0)} %` },
+    el('div', { class: `bar st-${status}`, style: `width:${v}%` }));
+}
+
+// Save text as a file in the browser (works with a bearer token, unlike a plain link).
+export function download(name, text, type) {
+  const blob = new Blob([text], { type });
+  const a = el('a', { href: URL.createObjectURL(blob), download: name });
+  document.body.append(a);
+  a.click();
+  setTimeout(() => { URL.revokeObjectURL(a.href); a.remove(); }, 1000);
+}
+
+export function errorBox(err) {
+  const p = err && err.problem;
+  return el('div', { class: 'error', role: 'alert' },
+    el('strong', { text: err && err.status ? `HTTP ${err.status}: ` : 'Error: ' }),
+    (p && (p.detail || p.title)) || String(err && err.message || err));
+}
+
+// parent.append without the null/false children that conditional markup produces.
+export function add(parent, ...kids) {
+  parent.append(...kids.flat().filter((k) => k !== null && k !== undefined && k !== false));
+  return parent;
+}
