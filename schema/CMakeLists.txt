@@ -10,4 +10,9 @@ add_custom_command(OUTPUT ${schema_c}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
   DEPENDS ${schema_sql} ${CMAKE_CURRENT_SOURCE_DIR}/embed_sql.cmake
   COMMENT "Embedding SQL migrations")
-target_sources(hsusim_srv PRIVATE ${schema_c})
+# An object library here (custom command outputs are only visible in their own directory),
+# whose objects go into hsusim_srv.
+add_library(hsusim_schema OBJECT ${schema_c})
+target_include_directories(hsusim_schema PRIVATE ${CMAKE_SOURCE_DIR}/server)
+target_link_libraries(hsusim_schema PRIVATE hsusim_api)
+target_sources(hsusim_srv PRIVATE $<TARGET_OBJECTS:hsusim_schema>)

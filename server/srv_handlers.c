@@ -362,7 +362,8 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   check_exec_body(body, errors, &inputs, &tags, &priority);
   json_t *empty = json_object();
   json_t *resolved = NULL;
-  if (json_array_size(errors) == 0) {
+  json_t *in = json_object_get(body, "inputs");
+  if (!in || json_is_object(in)) { /* report input errors with the body's own */
     json_t *ierr = NULL;
     resolved = api_inputs_resolve(process, inputs ? inputs : empty, &s->env, &ierr);
     if (!resolved) {
@@ -374,6 +375,10 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     json_decref(ierr);
   }
   json_decref(empty);
+  if (resolved && json_array_size(errors) > 0) {
+    json_decref(resolved);
+    resolved = NULL;
+  }
   if (!resolved) {
     json_decref(body);
     return invalid(r, errors);

@@ -45,7 +45,7 @@ void srv_log(int level, const char *msg, const char *fmt, ...)
   if (line && o)
     json_object_update(line, o);
   json_decref(o);
-  char *text = line ? json_dumps(line, JSON_COMPACT | JSON_PRESERVE_ORDER) : NULL;
+  char *text = line ? json_dumps(line, JSON_COMPACT | JSON_REAL_PRECISION(6)) : NULL;
   json_decref(line);
   if (!text)
     return;
