@@ -107,7 +107,7 @@ struct hsu_control {
   double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = default (hsu_run: 1e-4,
                           chosen by the tolerance test, tests/test_core_hsu_physics.c (c)) */
   double atol_scale;   /* multiplies the default absolute tolerances (hsu_run: 1e-10 m for x,
-                          1e-7 m/s for dx/dt, 1 Pa for p1, p2); 0 = 1 */
+                          1e-3 m/s for dx/dt, 1 Pa for p1, p2); 0 = 1 */
   double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
 };
 

@@ -38,9 +38,17 @@
 
 #define HSU_VOL_EPS 1e-9        /* root threshold, fraction of the charge volume */
 #define HSU_MAX_STEPS_PER_OUTPUT 20000 /* more between two outputs: the solver is stuck */
-#define HSU_DEFAULT_RTOL 1e-4   /* justified by tests/test_core_hsu_physics.c (c) */
+/* Default tolerances, chosen on the paper's 35-run matrix (bench_core_hsu) against a run at
+ * rtol 1e-6/1e-7 and by the tenfold-tightening test tests/test_core_hsu_physics.c (c): every
+ * metric within 0.1 % (the two difference metrics spring_force_mid and equivalent_stiffness
+ * within 0.1 % of the forces they are the difference of). The floating piston's velocity gets
+ * a loose absolute tolerance (1e-3 m/s against about 1e-2..0.3 m/s of travel speed): its
+ * start-up and turning-point ringing (about 2 kHz, +-60 kPa in p2) would otherwise be resolved
+ * to 1e-7 m/s and costs 3x the steps (678k instead of 210k on the matrix) without changing a
+ * metric by more than 0.06 %; x and the pressures keep tight tolerances. */
+#define HSU_DEFAULT_RTOL 1e-4
 #define HSU_ATOL_X 1e-10        /* m */
-#define HSU_ATOL_V 1e-7         /* m/s */
+#define HSU_ATOL_V 1e-3         /* m/s */
 #define HSU_ATOL_P 1.0          /* Pa */
 
 static const double two_pi = 6.283185307179586476925286766559;
