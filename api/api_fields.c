@@ -435,9 +435,14 @@ static void resolve_field(const struct api_field *f, const json_t *in, const jso
   } else if (bv) {
     val = json_deep_copy(bv);
   } else if (f->def) {
-    val = json_loads(f->def, JSON_DECODE_ANY, NULL);
-    if (!val)
+    /* the default goes through the same validation, so it comes out canonical (reals as
+     * reals) and a table whose default breaks its own limits fails loudly */
+    json_t *d = json_loads(f->def, JSON_DECODE_ANY, NULL);
+    if (!d)
       api_ctx_error(ctx, p, "default of %s does not parse (internal)", f->name);
+    else
+      val = resolve_value(f, d, p, ctx);
+    json_decref(d);
   } else if (f->flags & API_REQ) {
     api_ctx_error(ctx, p, "%s is required%s", f->name, has_base ? " (its base has none)" : "");
   }

@@ -79,10 +79,8 @@ static int exc_to_core(const json_t *e, struct hsu_excitation *x, double **tb, d
     x->n = nt;
     x->settle_cycles = (int)api_int(e, "settle_cycles", &bad);
     const json_t *f = json_object_get(e, "frequency");
-    if (f && !bad) {
-      x->frequency = json_number_value(f);
-      x->cycles = (int)floor(((*tb)[nt - 1] - (*tb)[0]) * x->frequency * (1 + 1e-12));
-    }
+    if (f && !bad)
+      x->frequency = json_number_value(f); /* cycles 0: the whole cycles the record holds */
   } else {
     bad = 1;
   }
@@ -139,8 +137,10 @@ static json_t *summary_json(const struct hsu_summary *s)
   int bad = !o;
   if (bad)
     return NULL;
-  api_set(o, "compression_force_max", api_real(s->compression_force_max), &bad);
-  api_set(o, "rebound_force_min", api_real(s->rebound_force_min), &bad);
+  api_set(o, "compression_force_max",
+          s->has_compression_branch ? api_real(s->compression_force_max) : json_null(), &bad);
+  api_set(o, "rebound_force_min",
+          s->has_rebound_branch ? api_real(s->rebound_force_min) : json_null(), &bad);
   api_set(o, "mid_stroke_force_compression",
           mc ? api_real(s->mid_stroke_force_compression) : json_null(), &bad);
   api_set(o, "mid_stroke_force_rebound", mr ? api_real(s->mid_stroke_force_rebound) : json_null(),
@@ -192,10 +192,7 @@ static int run_unit(const json_t *unit, const struct hsu_excitation *x, int spc,
   api_hsu_control(ctl, &map, &hc);
   memset(res, 0, sizeof *res);
   if (hsu_run(&hp, x, spc, &hc, res, err) < 0) {
-    if (err->code == HSU_E_INVALID && strncmp(err->field, "/excitation", 11) != 0 &&
-        strncmp(err->field, "/samples_per_cycle", 18) != 0)
-      hsu_err_prefix(err, "/unit"); /* parameter names come relative to the unit */
-    hsu_err_prefix(err, "/inputs");
+    hsu_err_prefix(err, "/inputs"); /* the core names fields relative to the inputs */
     return -1;
   }
   return 0;

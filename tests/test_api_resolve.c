@@ -1,0 +1,706 @@
+/*
+ * test_api_resolve.c - input resolution against the contract: defaults and presets equal the
+ * numbers of MODEL.md 1.5, 2.3, 2.4, 2.6 and API.md's tables (typed here from the documents,
+ * and cross-checked with the core's own preset functions), overrides merge field by field, a
+ * variant of another type replaces its base whole, resolution is idempotent, and every class
+ * of bad input is reported at the right JSON Pointer, all errors at once. Also the problem
+ * documents and the error -> HTTP status table.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "api.h"
+#include "api_internal.h"
+#include "ride.h"
+
+static int failures = 0;
+#define CHECK(cond, ...)                                                                      \
+  do {                                                                                        \
+    if (!(cond)) {                                                                            \
+      failures++;                                                                             \
+      printf("FAIL %s:%d: ", __FILE__, __LINE__);                                             \
+      printf(__VA_ARGS__);                                                                    \
+      printf("\n");                                                                           \
+    }                                                                                         \
+  } while (0)
+
+/* Field-by-field (the struct has padding after orifice_count). */
+static int params_equal(const struct hsu_params *a, const struct hsu_params *b)
+{
+  return a->orifice_area == b->orifice_area && a->orifice_count == b->orifice_count &&
+         a->discharge_coefficient == b->discharge_coefficient &&
+         a->oil_density == b->oil_density && a->bulk_modulus == b->bulk_modulus &&
+         a->piston_area == b->piston_area && a->rod_area == b->rod_area &&
+         a->floating_piston_area == b->floating_piston_area &&
+         a->piston_mass == b->piston_mass && a->floating_piston_mass == b->floating_piston_mass &&
+         a->piston_friction == b->piston_friction &&
+         a->floating_piston_friction == b->floating_piston_friction &&
+         a->gas_precharge_pressure == b->gas_precharge_pressure &&
+         a->gas_volume == b->gas_volume && a->polytropic_index == b->polytropic_index &&
+         a->upper_chamber_volume == b->upper_chamber_volume &&
+         a->lower_chamber_volume == b->lower_chamber_volume &&
+         a->transition_pressure == b->transition_pressure &&
+         a->entrained_air == b->entrained_air && a->ambient_pressure == b->ambient_pressure &&
+         a->gravity == b->gravity;
+}
+
+static json_t *parse(const char *text)
+{
+  json_error_t e;
+  json_t *j = json_loads(text, 0, &e);
+  if (!j) {
+    printf("test bug: %s: %s\n", text, e.text);
+    exit(2);
+  }
+  return j;
+}
+
+/* Resolves (process, inputs text); returns resolved or NULL with *errors. */
+static json_t *resolve(const char *process, const char *inputs, json_t **errors)
+{
+  json_t *in = parse(inputs);
+  json_t *errs = NULL;
+  json_t *r = api_inputs_resolve(process, in, NULL, &errs);
+  json_decref(in);
+  if (errors)
+    *errors = errs;
+  else
+    json_decref(errs);
+  return r;
+}
+
+static double at(const json_t *o, const char *path)
+{
+  /* "a/b/0" style path of object members and array indices */
+  char buf[200];
+  snprintf(buf, sizeof buf, "%s", path);
+  const json_t *v = o;
+  for (char *tok = strtok(buf, "/"); tok && v; tok = strtok(NULL, "/")) {
+    if (json_is_array(v))
+      v = json_array_get(v, (size_t)atoi(tok));
+    else
+      v = json_object_get(v, tok);
+  }
+  return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static const json_t *get(const json_t *o, const char *path)
+{
+  char buf[200];
+  snprintf(buf, sizeof buf, "%s", path);
+  const json_t *v = o;
+  for (char *tok = strtok(buf, "/"); tok && v; tok = strtok(NULL, "/"))
+    v = json_is_array(v) ? json_array_get(v, (size_t)atoi(tok)) : json_object_get(v, tok);
+  return v;
+}
+
+/* 1 if some error has exactly this pointer (and, if sub is not NULL, a message containing
+ * sub). */
+static int has_error(const json_t *errors, const char *pointer, const char *sub)
+{
+  size_t i;
+  const json_t *e;
+  json_array_foreach(errors, i, e)
+  {
+    const char *p = json_string_value(json_object_get(e, "pointer"));
+    const char *m = json_string_value(json_object_get(e, "message"));
+    if (p && strcmp(p, pointer) == 0 && (!sub || (m && strstr(m, sub))))
+      return 1;
+  }
+  return 0;
+}
+
+static void dump_errors(const json_t *errors)
+{
+  char *s = json_dumps(errors, JSON_INDENT(1));
+  printf("   errors: %s\n", s ? s : "(null)");
+  free(s);
+}
+
+/* Expects resolution to fail with an error at pointer (message containing sub). */
+static void expect_error(const char *process, const char *inputs, const char *pointer,
+                         const char *sub)
+{
+  json_t *errors = NULL;
+  json_t *r = resolve(process, inputs, &errors);
+  CHECK(!r, "%s %s: resolved, expected an error at %s", process, inputs, pointer);
+  CHECK(errors && has_error(errors, pointer, sub), "%s %s: no error at %s containing \"%s\"",
+        process, inputs, pointer, sub ? sub : "");
+  if (errors && !has_error(errors, pointer, sub))
+    dump_errors(errors);
+  json_decref(r);
+  json_decref(errors);
+}
+
+/* ---- defaults and presets against the documents */
+
+/* MODEL 1.5's table, typed from the document. */
+static const struct {
+  const char *name;
+  double value;
+} model_1_5[] = {
+    {"orifice_area", 2.009e-6},       {"orifice_count", 2},
+    {"discharge_coefficient", 0.65},  {"oil_density", 850},
+    {"bulk_modulus", 1.3e9},          {"piston_area", 1.0178e-3},
+    {"rod_area", 9.5e-5},             {"floating_piston_area", 9.621e-4},
+    {"piston_mass", 0.05},            {"floating_piston_mass", 0.055},
+    {"piston_friction", 0.25},        {"floating_piston_friction", 0.3},
+    {"gas_precharge_pressure", 2.0e6}, {"gas_volume", 20.4e-5},
+    {"polytropic_index", 1.35},       {"upper_chamber_volume", 1.8e-4},
+    {"lower_chamber_volume", 1.5e-4}, {"transition_pressure", 1.0e4},
+    {"entrained_air", 0},             {"ambient_pressure", 0},
+    {"gravity", 9.81},
+};
+
+/* MODEL 2.3's station unit; mp, p_amb, g from 1.5. P0 is a placeholder (auto charge). */
+static const struct {
+  const char *name;
+  double value;
+} model_2_3_unit[] = {
+    {"piston_area", 3.1416e-3},       {"floating_piston_area", 3.1416e-3},
+    {"rod_area", 1.131e-3},           {"orifice_area", 1.0e-5},
+    {"orifice_count", 2},             {"discharge_coefficient", 0.65},
+    {"oil_density", 850},             {"bulk_modulus", 1.3e9},
+    {"floating_piston_mass", 0.5},    {"floating_piston_friction", 20},
+    {"piston_friction", 100},         {"gas_volume", 3.0e-4},
+    {"lower_chamber_volume", 4.5e-4}, {"upper_chamber_volume", 6.0e-4},
+    {"polytropic_index", 1.35},       {"transition_pressure", 1e4},
+    {"piston_mass", 0.05},            {"ambient_pressure", 0},
+    {"gravity", 9.81},                {"entrained_air", 0},
+};
+
+static void test_unit_defaults(void)
+{
+  json_t *r = resolve("hsu-sine",
+                      "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                      "\"frequency\": 1}}",
+                      NULL);
+  CHECK(r, "hsu-sine with only an excitation resolves");
+  if (!r)
+    return;
+  const json_t *u = json_object_get(r, "unit");
+  for (size_t i = 0; i < sizeof model_1_5 / sizeof model_1_5[0]; i++)
+    CHECK(at(u, model_1_5[i].name) == model_1_5[i].value, "paper-test-unit %s = %g, MODEL 1.5 %g",
+          model_1_5[i].name, at(u, model_1_5[i].name), model_1_5[i].value);
+  CHECK(json_object_size(u) == sizeof model_1_5 / sizeof model_1_5[0],
+        "unit has %zu fields, MODEL 1.5 has %zu", json_object_size(u),
+        sizeof model_1_5 / sizeof model_1_5[0]);
+  /* the core's own statement of the same preset */
+  struct hsu_params a, b;
+  struct hsu_err err = {0};
+  CHECK(api_unit_to_params(u, &a, &err) == 0, "unit converts");
+  hsu_params_paper_test_unit(&b);
+  CHECK(params_equal(&a, &b), "paper-test-unit equals hsu_params_paper_test_unit()");
+  CHECK(at(r, "excitation/cycles") == 3 && at(r, "excitation/settle_cycles") == 1,
+        "sine cycles 3, settle_cycles 1 (MODEL 1.6)");
+  CHECK(at(r, "samples_per_cycle") == 200, "samples_per_cycle 200");
+  CHECK(json_is_false(json_object_get(r, "series")), "series false");
+  json_decref(r);
+
+  /* bmp1-station-unit */
+  json_t *pre = api_presets();
+  CHECK(pre, "presets resolve");
+  const json_t *su = get(pre, "hsu_unit/bmp1-station-unit");
+  for (size_t i = 0; i < sizeof model_2_3_unit / sizeof model_2_3_unit[0]; i++)
+    CHECK(at(su, model_2_3_unit[i].name) == model_2_3_unit[i].value,
+          "bmp1-station-unit %s = %g, MODEL 2.3 %g", model_2_3_unit[i].name,
+          at(su, model_2_3_unit[i].name), model_2_3_unit[i].value);
+  ride_unit_bmp1_station(&b);
+  CHECK(api_unit_to_params(su, &a, &err) == 0, "station unit converts");
+  CHECK(params_equal(&a, &b), "bmp1-station-unit equals ride_unit_bmp1_station()");
+  CHECK(get(pre, "road") && json_is_object(get(pre, "road")), "presets list has a road kind");
+  CHECK(get(pre, "vehicle/bmp1") && get(pre, "vehicle/bmp1-torsion-bar") &&
+            get(pre, "vehicle/bmp1-station-unit") && get(pre, "suspension/bmp1-torsion-bar"),
+        "vehicle presets bmp1, bmp1-torsion-bar, bmp1-station-unit and the suspension preset");
+  CHECK(json_equal(get(pre, "vehicle/bmp1"), get(pre, "vehicle/bmp1-torsion-bar")),
+        "bmp1 is on bmp1-torsion-bar");
+  json_decref(pre);
+}
+
+static void test_vehicle_defaults(void)
+{
+  json_t *r = resolve("ride", "{\"road\": {\"type\": \"flat\"}}", NULL);
+  CHECK(r, "ride with a flat road resolves");
+  if (!r)
+    return;
+  const json_t *v = json_object_get(r, "vehicle");
+  CHECK(at(v, "body_mass") == 6400 && at(v, "body_pitch_inertia") == 58673.3 &&
+            at(v, "wheel_mass") == 150 && at(v, "wheel_stiffness") == 613000 &&
+            at(v, "wheel_damping") == 2000 && at(v, "seat_position") == 1.2 &&
+            at(v, "gravity") == 9.81,
+        "bmp1 = MODEL 2.3 / Table 1");
+  static const double l[] = {1.65, 0.99, 0.33, -0.33, -1.07, -1.81};
+  for (int i = 0; i < 6; i++) {
+    char p[40];
+    snprintf(p, sizeof p, "station_positions/%d", i);
+    CHECK(at(v, p) == l[i], "l_%d = %g (MODEL 2.1 %g)", i + 1, at(v, p), l[i]);
+  }
+  CHECK(strcmp(json_string_value(get(v, "contact")), "bilateral") == 0, "contact bilateral");
+  CHECK(strcmp(json_string_value(get(v, "suspension/type")), "torsion_bar") == 0 &&
+            at(v, "suspension/stiffness") == 1e5 && at(v, "suspension/damping/0") == 1.5e4 &&
+            at(v, "suspension/damping/5") == 1.5e4 && at(v, "suspension/damping/1") == 0 &&
+            at(v, "suspension/damping/4") == 0,
+        "bmp1-torsion-bar = MODEL 2.6");
+  struct ride_vehicle a, b;
+  struct hsu_err err = {0};
+  CHECK(api_vehicle_to_core(v, &a, &err) == 0, "vehicle converts: %s", err.text);
+  ride_vehicle_bmp1(&b);
+  /* per-station arrays may be given as one value: compare what the model sees */
+  CHECK(a.body_mass == b.body_mass && a.body_pitch_inertia == b.body_pitch_inertia &&
+            a.wheel_mass == b.wheel_mass && a.wheel_stiffness == b.wheel_stiffness &&
+            a.wheel_damping == b.wheel_damping && a.n_stations == b.n_stations &&
+            memcmp(a.station_positions, b.station_positions, sizeof a.station_positions) == 0 &&
+            a.seat_position == b.seat_position && a.gravity == b.gravity,
+        "bmp1 equals ride_vehicle_bmp1()");
+  for (int i = 0; i < 6; i++) {
+    double ka = a.suspension.stiffness[a.suspension.n_stiffness == 1 ? 0 : i];
+    double kb = b.suspension.stiffness[b.suspension.n_stiffness == 1 ? 0 : i];
+    double ca = a.suspension.damping[a.suspension.n_damping == 1 ? 0 : i];
+    double cb = b.suspension.damping[b.suspension.n_damping == 1 ? 0 : i];
+    CHECK(ka == kb && ca == cb, "station %d: k %g/%g c %g/%g", i + 1, ka, kb, ca, cb);
+  }
+  CHECK(at(r, "duration") == 10 && at(r, "output_rate") == 1000 && at(r, "analysis_start") == 0 &&
+            json_is_false(get(r, "series")),
+        "ride defaults duration 10, output_rate 1000, analysis_start 0, series false");
+  CHECK(at(r, "road/speed") == 0, "flat road speed default 0");
+  json_decref(r);
+
+  r = resolve("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"speed\": 10}}",
+              NULL);
+  CHECK(r && at(r, "road/seed") == 0 && at(r, "road/harmonics") == 200 &&
+            at(r, "road/n_min") == 0.011 && at(r, "road/n_max") == 2.83 &&
+            at(r, "road/fade_in") == 5,
+        "iso8608 defaults seed 0, harmonics 200, n 0.011..2.83, fade_in 5 (MODEL 2.4)");
+  json_decref(r);
+  r = resolve("ride", "{\"road\": {\"type\": \"bump\", \"height\": 0.1, \"length\": 1, "
+                      "\"speed\": 5}}",
+              NULL);
+  CHECK(r && at(r, "road/x0") == 0, "bump x0 default 0");
+  json_decref(r);
+  r = resolve("ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, "
+                      "\"frequency\": 1, \"in_phase\": true}}",
+              NULL);
+  CHECK(r && json_is_true(get(r, "road/in_phase")) && !get(r, "road/speed"),
+        "sine_time in phase needs no speed");
+  json_decref(r);
+
+  r = resolve("ride-frequency-response", "{\"speed\": 10}", NULL);
+  static const double fr[] = {0.5, 1, 1.5, 2, 3, 4, 6, 8, 10};
+  CHECK(r && json_array_size(get(r, "frequencies")) == 9, "9 default frequencies");
+  for (int i = 0; r && i < 9; i++) {
+    char p[40];
+    snprintf(p, sizeof p, "frequencies/%d", i);
+    CHECK(at(r, p) == fr[i], "frequency %d = %g", i, at(r, p));
+  }
+  CHECK(r && at(r, "amplitude") == 0.01 && at(r, "cycles") == 20 && at(r, "settle_time") == 10 &&
+            at(r, "analysis_cycles") == 5 && at(r, "samples_per_cycle") == 200,
+        "frequency-response defaults (API.md)");
+  json_decref(r);
+
+  r = resolve("hsu-sweep", "{}", NULL);
+  static const double amps[] = {0.04, 0.06, 0.08, 0.10, 0.12};
+  static const double freqs[] = {0.5, 1, 1.5, 2, 2.5, 3, 4};
+  CHECK(r && json_array_size(get(r, "amplitudes")) == 5 &&
+            json_array_size(get(r, "frequencies")) == 7,
+        "the paper's 5 x 7 matrix (MODEL 1.8)");
+  for (int i = 0; r && i < 5; i++) {
+    char p[40];
+    snprintf(p, sizeof p, "amplitudes/%d", i);
+    CHECK(at(r, p) == amps[i], "amplitude %d", i);
+  }
+  for (int i = 0; r && i < 7; i++) {
+    char p[40];
+    snprintf(p, sizeof p, "frequencies/%d", i);
+    CHECK(at(r, p) == freqs[i], "frequency %d", i);
+  }
+  CHECK(r && api_case_count("hsu-sweep", r) == 35, "35 cases");
+  json_decref(r);
+
+  r = resolve("hsu-fit", "{\"data\": {\"z\": [0, 1, 2, 3, 4, 5], \"force\": [1, 2, 3, 4, 5, 7]}}",
+              NULL);
+  CHECK(r && at(r, "degree") == 4 && !get(r, "unit") && !get(r, "excitation"),
+        "hsu-fit on data: degree 4, no unit");
+  json_decref(r);
+  r = resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.05, "
+                         "\"frequency\": 1}}",
+              NULL);
+  CHECK(r && at(r, "unit/bulk_modulus") == 1.3e9, "hsu-fit on a run: unit paper-test-unit");
+  json_decref(r);
+}
+
+/* ---- overrides and variants */
+
+static void test_merging(void)
+{
+  json_t *r = resolve("hsu-sine",
+                      "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": 1.5e9}, "
+                      "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                      "\"frequency\": 1}}",
+                      NULL);
+  CHECK(r && at(r, "unit/bulk_modulus") == 1.5e9 && at(r, "unit/orifice_area") == 2.009e-6,
+        "override one unit field, keep the rest");
+  CHECK(r && !get(r, "unit/preset"), "no preset member left");
+  json_decref(r);
+
+  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"damping\": 0}}, "
+                      "\"road\": {\"type\": \"flat\"}}",
+              NULL);
+  CHECK(r && at(r, "vehicle/suspension/stiffness") == 1e5 &&
+            at(r, "vehicle/suspension/damping") == 0,
+        "nested override merges field by field");
+  json_decref(r);
+
+  /* API.md's example: a variant of another type replaces its base whole */
+  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"hsu\"}}, "
+                      "\"road\": {\"type\": \"flat\"}}",
+              NULL);
+  const json_t *s = r ? get(r, "vehicle/suspension") : NULL;
+  CHECK(s && strcmp(json_string_value(json_object_get(s, "type")), "hsu") == 0 &&
+            !json_object_get(s, "stiffness") && !json_object_get(s, "damping") &&
+            json_object_size(s) == 4,
+        "suspension {type: hsu} replaces the torsion bars: type, unit, motion_ratio, charge");
+  CHECK(s && at(s, "unit/piston_area") == 3.1416e-3 && at(s, "motion_ratio") == 1 &&
+            strcmp(json_string_value(json_object_get(s, "charge")), "auto") == 0,
+        "hsu defaults: bmp1-station-unit, r = 1, charge auto");
+  CHECK(r && at(r, "vehicle/body_mass") == 6400, "the rest of bmp1 kept");
+  json_t *r2 = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, "
+                               "\"road\": {\"type\": \"flat\"}}",
+                       NULL);
+  CHECK(r && r2 && json_equal(get(r, "vehicle"), get(r2, "vehicle")),
+        "vehicle preset bmp1-station-unit = bmp1 with suspension {type: hsu}");
+  json_decref(r);
+  json_decref(r2);
+
+  /* deep override inside a preset's nested preset */
+  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\", \"suspension\": "
+                      "{\"unit\": {\"entrained_air\": 0.005}}}, \"road\": {\"type\": \"flat\"}}",
+              NULL);
+  CHECK(r && at(r, "vehicle/suspension/unit/entrained_air") == 0.005 &&
+            at(r, "vehicle/suspension/unit/gas_volume") == 3.0e-4,
+        "override a field of the station unit of a vehicle preset");
+  json_decref(r);
+
+  /* same type given again: still a merge */
+  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": "
+                      "\"torsion_bar\", \"stiffness\": 2e5}}, \"road\": {\"type\": \"flat\"}}",
+              NULL);
+  CHECK(r && at(r, "vehicle/suspension/stiffness") == 2e5 &&
+            at(r, "vehicle/suspension/damping/0") == 1.5e4,
+        "same variant type merges (damping kept from bmp1-torsion-bar)");
+  json_decref(r);
+
+  /* a road variant change replaces it whole is not applicable (no road presets); an
+   * excitation change of type without base is plain */
+  r = resolve("ride-compare",
+              "{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, {\"name\": \"b\", "
+              "\"preset\": \"bmp1\", \"wheel_damping\": 0}], \"road\": {\"type\": \"flat\"}}",
+              NULL);
+  CHECK(r && at(r, "vehicles/1/wheel_damping") == 0 && at(r, "vehicles/0/wheel_damping") == 2000 &&
+            strcmp(json_string_value(get(r, "vehicles/1/name")), "b") == 0,
+        "compare vehicles start from presets and keep their names");
+  json_decref(r);
+}
+
+/* resolve(resolve(x)) == resolve(x) for a job of every process */
+static void test_idempotent(void)
+{
+  static const char *const jobs[][2] = {
+      {"hsu-sine", "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.2, 0.3, 0.4], "
+                   "\"z\": [0, 0.01, 0, -0.01, 0]}}"},
+      {"hsu-sweep", "{\"unit\": {\"preset\": \"bmp1-station-unit\"}}"},
+      {"hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.05, \"frequency\": 1}}"},
+      {"ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"road\": {\"type\": "
+               "\"iso8608\", \"gd0\": 2e-5, \"speed\": 5}}"},
+      {"ride-compare", "{\"vehicles\": [{\"name\": \"x\", \"preset\": \"bmp1\"}], \"road\": {\"type\": \"profile\", "
+                       "\"x\": [0, 1, 2], \"z\": [0, 0.01, 0], \"speed\": 3}}"},
+      {"ride-frequency-response", "{\"in_phase\": true}"},
+      {"ride-modes", "{}"},
+  };
+  for (size_t i = 0; i < sizeof jobs / sizeof jobs[0]; i++) {
+    json_t *errs = NULL;
+    json_t *r = resolve(jobs[i][0], jobs[i][1], &errs);
+    CHECK(r, "%s resolves", jobs[i][0]);
+    if (!r) {
+      dump_errors(errs);
+      json_decref(errs);
+      continue;
+    }
+    json_t *r2 = api_inputs_resolve(jobs[i][0], r, NULL, NULL);
+    CHECK(r2 && json_equal(r, r2), "%s: resolving resolved inputs is the identity", jobs[i][0]);
+    json_decref(r);
+    json_decref(r2);
+  }
+}
+
+/* ---- bad input */
+
+static const char sine_ok[] = "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                              "\"frequency\": 1}";
+
+static void test_errors(void)
+{
+  char buf[1000];
+  /* unknown field, misspelt with a suggestion */
+  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"orfice_area\": 1e-6}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/orfice_area", "did you mean \"orifice_area\"");
+  snprintf(buf, sizeof buf, "{%s, \"sample_per_cycle\": 100}", sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/sample_per_cycle", "unknown field");
+  /* wrong type */
+  snprintf(buf, sizeof buf, "{%s, \"series\": \"yes\"}", sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/series", "true or false");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": \"big\", "
+                           "\"frequency\": 1}}",
+               "/inputs/excitation/amplitude", "must be a number");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                           "\"frequency\": 1, \"cycles\": 2.5}}",
+               "/inputs/excitation/cycles", "integer");
+  expect_error("hsu-sine", "{\"unit\": 3, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
+                           "0.06, \"frequency\": 1}}",
+               "/inputs/unit", "must be an object");
+  /* out of range, with the limit */
+  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"piston_area\": -1e-3}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/piston_area", "(0, 1] m^2");
+  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": 1e308}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/bulk_modulus", "1e+12");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                           "\"frequency\": 1e308}}",
+               "/inputs/excitation/frequency", "out of range");
+  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"entrained_air\": 0.5}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/entrained_air", "[0, 0.5)");
+  /* geometry consistency */
+  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"rod_area\": 2e-3}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/rod_area", "piston_area");
+  /* required, enum, variant type */
+  expect_error("hsu-sine", "{}", "/inputs/excitation", "required");
+  expect_error("hsu-sine", "{\"excitation\": {\"amplitude\": 0.06, \"frequency\": 1}}",
+               "/inputs/excitation/type", "required");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"square\"}}",
+               "/inputs/excitation/type", "\"sine\", \"samples\"");
+  expect_error("hsu-sine", "{\"unit\": {\"orifice_area\": 1e-6}, \"excitation\": {\"type\": "
+                           "\"sine\", \"amplitude\": 0.06, \"frequency\": 1}}",
+               "/inputs/unit/bulk_modulus", "required");
+  expect_error("hsu-sine", "{\"unit\": {\"preset\": \"paper-unit\"}, \"excitation\": {\"type\": "
+                           "\"sine\", \"amplitude\": 0.06, \"frequency\": 1}}",
+               "/inputs/unit/preset", "paper-test-unit");
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"contact\": \"sticky\"}, \"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/contact", "\"bilateral\", \"unilateral\"");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                           "\"frequency\": 1, \"cycles\": 2, \"settle_cycles\": 2}}",
+               "/inputs/excitation/settle_cycles", "below cycles");
+  /* parameter sets: none in the CLI; a lookup in the server */
+  snprintf(buf, sizeof buf, "{\"unit\": {\"parameter_set\": \"abc\"}, %s}", sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/parameter_set", "abc");
+  snprintf(buf, sizeof buf, "{\"unit\": {\"parameter_set\": \"abc\", \"preset\": "
+                            "\"paper-test-unit\"}, %s}",
+           sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/unit/parameter_set", "not both");
+  /* samples record */
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.1, 0.3], "
+                           "\"z\": [0, 0.01, 0, 0]}}",
+               "/inputs/excitation/t/2", "strictly increasing");
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.2, 0.3], "
+                           "\"z\": [0, 0.01, 0]}}",
+               "/inputs/excitation/z", NULL);
+  /* sample limit */
+  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                           "\"frequency\": 1, \"cycles\": 10000}, \"samples_per_cycle\": 1000}",
+               "/inputs/samples_per_cycle", "limit of 1000000");
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 3000}", "/inputs/duration",
+               "limit of 2000000");
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 300, \"series\": true}",
+               "/inputs/duration", "limit of 200000");
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"output_rate\": 100}",
+               "/inputs/output_rate", "(200, 100000] Hz");
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"analysis_start\": 10}",
+               "/inputs/analysis_start", "below duration");
+  /* vehicle */
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": "
+                       "[1e5, 1e5, 1e5, 1e5, 1e5]}}, \"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/suspension/stiffness", "6 stations");
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"body_mass\": -5}, \"road\": "
+                       "{\"type\": \"flat\"}}",
+               "/inputs/vehicle/body_mass", "out of range");
+  /* an object given without a base is given in full: the missing fields are named */
+  expect_error("ride", "{\"vehicle\": {\"body_mass\": 5000}, \"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/station_positions", "required");
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"station_positions\": [1, 2, 0, -1, -2, -3]}, "
+                       "\"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/station_positions/1", "decreasing");
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"hsu\", "
+                       "\"unit\": {\"preset\": \"bmp1-station-unit\", \"gas_volume\": -1}}}, \"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/suspension/unit/gas_volume", "out of range");
+  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": "
+                       "\"torsion_bar\", \"stiffnes\": 1e5}}, \"road\": {\"type\": \"flat\"}}",
+               "/inputs/vehicle/suspension/stiffnes", "did you mean \"stiffness\"");
+  /* roads */
+  expect_error("ride", "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 1, 2], \"z\": [0, 0, 0, 0], "
+                       "\"speed\": 5}}",
+               "/inputs/road/x/2", "strictly increasing");
+  expect_error("ride", "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 2], \"z\": [0, 0], "
+                       "\"speed\": 5}}",
+               "/inputs/road/z", "x has 3");
+  expect_error("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"gd0\": 1e-4, "
+                       "\"speed\": 5}}",
+               "/inputs/road/gd0", "not both");
+  expect_error("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"Z\", \"speed\": 5}}",
+               "/inputs/road/class", "\"A\"");
+  expect_error("ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, \"frequency\": 1}}",
+               "/inputs/road/speed", "in_phase");
+  expect_error("ride", "{\"road\": {\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": 5, "
+                       "\"speed\": 0}}",
+               "/inputs/road/speed", "out of range");
+  /* processes */
+  expect_error("ride-compare", "{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, {\"name\": \"a\", "
+                               "\"preset\": \"bmp1\"}], \"road\": "
+                               "{\"type\": \"flat\"}}",
+               "/inputs/vehicles/1/name", "unique");
+  expect_error("ride-compare", "{\"vehicles\": [{\"preset\": \"bmp1\"}], \"road\": "
+                               "{\"type\": \"flat\"}}",
+               "/inputs/vehicles/0/name", "required");
+  expect_error("ride-frequency-response", "{}", "/inputs/speed", "in_phase");
+  expect_error("ride-frequency-response", "{\"speed\": 5, \"frequencies\": []}",
+               "/inputs/frequencies", "1 to 1000");
+  expect_error("hsu-fit", "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}, \"unit\": "
+               "{\"preset\": \"paper-test-unit\"}}",
+               "/inputs/unit", "either data");
+  expect_error("hsu-fit", "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}}",
+               "/inputs/data/z", "degree-4");
+  expect_error("hsu-fit", "{}", "/inputs/excitation", "required");
+  expect_error("hsu-sweep", "{\"amplitudes\": [0.05, -0.01]}", "/inputs/amplitudes/1",
+               "out of range");
+  expect_error("nope", "{}", "/process", "unknown process");
+
+  /* every error at once */
+  json_t *errors = NULL;
+  json_t *r = resolve("hsu-sine",
+                      "{\"unit\": {\"preset\": \"paper-test-unit\", \"orfice_area\": 1, "
+                      "\"bulk_modulus\": -1}, \"excitation\": {\"type\": \"sine\", "
+                      "\"amplitude\": \"x\", \"frequency\": 1e308}, \"series\": 3}",
+                      &errors);
+  CHECK(!r && json_array_size(errors) == 5, "5 errors collected, got %zu",
+        json_array_size(errors));
+  json_decref(r);
+  json_decref(errors);
+}
+
+/* A fake store for parameter_set references. */
+static json_t *fake_lookup(void *ud, const char *id, struct hsu_err *err)
+{
+  (void)ud;
+  if (strcmp(id, "stiff-unit") == 0)
+    return json_pack("{s:s, s:{s:s, s:f}}", "kind", "hsu_unit", "values", "preset",
+                     "paper-test-unit", "bulk_modulus", 2.0e9);
+  if (strcmp(id, "a-road") == 0)
+    return json_pack("{s:s, s:{s:s, s:f}}", "kind", "road", "values", "type", "flat", "speed",
+                     1.0);
+  hsu_err_set(err, HSU_E_INVALID, NULL, "no such parameter set");
+  return NULL;
+}
+
+static void test_parameter_sets(void)
+{
+  struct api_env env = {fake_lookup, NULL};
+  json_t *in = parse("{\"unit\": {\"parameter_set\": \"stiff-unit\", \"orifice_area\": 3e-6}, "
+                     "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1}}");
+  json_t *errs = NULL;
+  json_t *r = api_inputs_resolve("hsu-sine", in, &env, &errs);
+  CHECK(r && at(r, "unit/bulk_modulus") == 2.0e9 && at(r, "unit/orifice_area") == 3e-6 &&
+            !get(r, "unit/parameter_set"),
+        "parameter set + override");
+  json_decref(r);
+  json_decref(errs);
+  json_decref(in);
+  in = parse("{\"unit\": {\"parameter_set\": \"a-road\"}, \"excitation\": {\"type\": \"sine\", "
+             "\"amplitude\": 0.06, \"frequency\": 1}}");
+  r = api_inputs_resolve("hsu-sine", in, &env, &errs);
+  CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "kind \"road\""),
+        "a road set is not a unit");
+  json_decref(errs);
+  json_decref(in);
+  in = parse("{\"unit\": {\"parameter_set\": \"gone\"}, \"excitation\": {\"type\": \"sine\", "
+             "\"amplitude\": 0.06, \"frequency\": 1}}");
+  r = api_inputs_resolve("hsu-sine", in, &env, &errs);
+  CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "no such parameter set"),
+        "missing set named");
+  json_decref(errs);
+  json_decref(in);
+
+  /* storing sets */
+  in = parse("{\"preset\": \"bmp1-station-unit\", \"entrained_air\": 0.005}");
+  r = api_parameter_set_resolve("hsu_unit", in, NULL, &errs);
+  CHECK(r && at(r, "entrained_air") == 0.005 && at(r, "piston_area") == 3.1416e-3 &&
+            !get(r, "preset"),
+        "a unit set resolves from a preset");
+  json_decref(r);
+  json_decref(in);
+  in = parse("{\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": -1, \"speed\": 5}");
+  r = api_parameter_set_resolve("road", in, NULL, &errs);
+  CHECK(!r && has_error(errs, "/values/wavelength", "out of range"), "set errors under /values");
+  json_decref(errs);
+  r = api_parameter_set_resolve("gearbox", in, NULL, &errs);
+  CHECK(!r && has_error(errs, "/kind", "hsu_unit"), "unknown kind named");
+  json_decref(errs);
+  json_decref(in);
+}
+
+/* ---- problem documents */
+
+static void test_problems(void)
+{
+  struct hsu_err e;
+  hsu_err_set(&e, HSU_E_STROKE, "/inputs/vehicle", "lower chamber volume reached zero");
+  e.time = 0.25;
+  snprintf(e.chamber, sizeof e.chamber, "lower");
+  e.station = 3;
+  json_t *p = api_problem_from_err(&e);
+  CHECK(p && at(p, "status") == 422 && at(p, "time") == 0.25 && at(p, "station") == 3 &&
+            strcmp(json_string_value(get(p, "chamber")), "lower") == 0 &&
+            strcmp(json_string_value(get(p, "error")), "stroke_exceeded") == 0 &&
+            strcmp(json_string_value(get(p, "type")), "urn:hsusim:problem:stroke_exceeded") == 0 &&
+            json_is_string(get(p, "title")) && json_is_string(get(p, "detail")) &&
+            strcmp(json_string_value(get(p, "field")), "/inputs/vehicle") == 0,
+        "stroke_exceeded problem document");
+  json_decref(p);
+  json_t *errs = json_pack("[{s:s, s:s}]", "pointer", "/inputs/x", "message", "bad");
+  p = api_problem_invalid(errs);
+  CHECK(p && at(p, "status") == 400 && json_array_size(get(p, "errors")) == 1 &&
+            strstr(json_string_value(get(p, "detail")), "/inputs/x"),
+        "invalid-input problem document");
+  json_decref(p);
+  CHECK(api_err_status(HSU_E_INVALID) == 400 && api_err_status(HSU_E_LIMIT) == 400 &&
+            api_err_status(HSU_E_STROKE) == 422 && api_err_status(HSU_E_PRESSURE) == 422 &&
+            api_err_status(HSU_E_SOLVER) == 422 && api_err_status(HSU_E_CANCELLED) == 422 &&
+            api_err_status(HSU_E_TIMEOUT) == 422 && api_err_status(HSU_E_NOMEM) == 503 &&
+            api_err_status(HSU_E_INTERNAL) == 500,
+        "status table");
+  /* deterministic text: reals with 17 digits, compact */
+  json_t *d = json_pack("{s:f, s:i}", "a", 0.1, "b", 2);
+  char *s = api_dumps(d);
+  CHECK(s && strcmp(s, "{\"a\":0.10000000000000001,\"b\":2}") == 0, "api_dumps: %s", s);
+  free(s);
+  json_decref(d);
+}
+
+int main(void)
+{
+  test_unit_defaults();
+  test_vehicle_defaults();
+  test_merging();
+  test_idempotent();
+  test_errors();
+  test_parameter_sets();
+  test_problems();
+  if (failures) {
+    printf("%d check(s) failed\n", failures);
+    return 1;
+  }
+  printf("test_api_resolve: all checks passed\n");
+  return 0;
+}
