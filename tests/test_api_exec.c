@@ -1,0 +1,429 @@
+/*
+ * test_api_exec.c - job execution through api.h against independent facts: the result
+ * documents carry API.md's names; the series' rod motion is z = A sin(2 pi f t) at
+ * t_k = k/(f spc); the summary's derived fields obey MODEL 1.7's definitions; a stroke that
+ * empties the lower chamber fails at the closed-form time V1 + (Ap - Ar) z(t) = 0 while the
+ * other sweep cases are still reported; a fit of exact polynomial data recovers it; a flat
+ * road leaves the vehicle at rest with static loads summing to the body weight; bmp1's
+ * repeated wheel-hop modes sit at MODEL 2.7's 10.9728 Hz; the time-domain frequency response
+ * agrees with the exact one within 1 % (MODEL 2.7); split and unsplit runs give the same
+ * bytes; CSV tables have the documented shape; cancellation, deadline and progress pass
+ * through to the core.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "api.h"
+
+static int failures = 0;
+#define CHECK(cond, ...)                                                                      \
+  do {                                                                                        \
+    if (!(cond)) {                                                                            \
+      failures++;                                                                             \
+      printf("FAIL %s:%d: ", __FILE__, __LINE__);                                             \
+      printf(__VA_ARGS__);                                                                    \
+      printf("\n");                                                                           \
+    }                                                                                         \
+  } while (0)
+
+static json_t *resolve(const char *process, const char *inputs)
+{
+  json_error_t e;
+  json_t *in = json_loads(inputs, 0, &e);
+  json_t *errs = NULL;
+  json_t *r = in ? api_inputs_resolve(process, in, NULL, &errs) : NULL;
+  if (!r) {
+    char *s = errs ? json_dumps(errs, 0) : NULL;
+    printf("test bug: %s %s does not resolve: %s\n", process, inputs, s ? s : e.text);
+    free(s);
+    exit(2);
+  }
+  json_decref(in);
+  return r;
+}
+
+static double num(const json_t *o, const char *k)
+{
+  const json_t *v = json_object_get(o, k);
+  return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+static double elem(const json_t *o, const char *k, size_t i)
+{
+  const json_t *v = json_array_get(json_object_get(o, k), i);
+  return json_is_number(v) ? json_number_value(v) : NAN;
+}
+
+/* Lines and comma-separated columns of a CSV text; -1 columns if rows differ. */
+static void csv_shape(const char *text, size_t *lines, int *cols)
+{
+  *lines = 0;
+  *cols = 0;
+  int c = 1;
+  for (const char *p = text; *p; p++) {
+    if (*p == ',')
+      c++;
+    else if (*p == '\n') {
+      if (*lines == 0)
+        *cols = c;
+      else if (c != *cols)
+        *cols = -1;
+      (*lines)++;
+      c = 1;
+    }
+  }
+}
+
+/* Runs a split job case by case and merges; compares the bytes with api_execute. */
+static void check_split(const char *process, const json_t *r, size_t expect_cases)
+{
+  struct hsu_err e = {0};
+  json_t *whole = api_execute(process, r, NULL, &e);
+  CHECK(whole, "%s runs: %s", process, e.text);
+  size_t n = api_case_count(process, r);
+  CHECK(n == expect_cases, "%s: %zu cases, expected %zu", process, n, expect_cases);
+  json_t *parts = json_array();
+  /* run the cases in reverse order (as workers finishing out of order) */
+  for (size_t k = 0; k < n; k++)
+    json_array_append_new(parts, json_null());
+  for (size_t k = n; k-- > 0;) {
+    json_t *p = api_execute_case(process, r, k, NULL, &e);
+    CHECK(p, "%s case %zu runs", process, k);
+    json_array_set_new(parts, k, p ? p : json_null());
+  }
+  json_t *merged = api_merge_cases(process, r, parts, &e);
+  char *a = whole ? api_dumps(whole) : NULL, *b = merged ? api_dumps(merged) : NULL;
+  CHECK(a && b && strcmp(a, b) == 0, "%s: split and unsplit results are byte-identical",
+        process);
+  free(a);
+  free(b);
+  json_decref(whole);
+  json_decref(merged);
+}
+
+static const char *const hsu_summary_names[] = {
+    "compression_force_max",       "rebound_force_min", "mid_stroke_force_compression",
+    "mid_stroke_force_rebound",    "spring_force_mid",  "damping_force_mid",
+    "dissipated_energy_per_cycle", "equivalent_damping", "equivalent_stiffness",
+    "min_pressure"};
+
+static void test_hsu_sine(void)
+{
+  json_t *r = resolve("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                                  "\"frequency\": 1.5}, \"samples_per_cycle\": 100, "
+                                  "\"series\": true}");
+  struct hsu_err e = {0};
+  json_t *d = api_execute("hsu-sine", r, NULL, &e);
+  CHECK(d, "hsu-sine runs: %s", e.text);
+  if (!d) {
+    json_decref(r);
+    return;
+  }
+  const json_t *s = json_object_get(d, "summary");
+  CHECK(json_object_size(s) == 10, "summary has API.md's 10 fields");
+  const char *key;
+  json_t *v;
+  int i = 0;
+  json_object_foreach((json_t *)s, key, v)
+  {
+    CHECK(i < 10 && strcmp(key, hsu_summary_names[i]) == 0 && json_is_real(v),
+          "summary field %d is %s (a number)", i, key);
+    i++;
+  }
+  double A = 0.06, f = 1.5, w = 2 * M_PI * f;
+  double E = num(s, "dissipated_energy_per_cycle");
+  CHECK(fabs(num(s, "equivalent_damping") - E / (M_PI * w * A * A)) <=
+            1e-9 * num(s, "equivalent_damping"),
+        "equivalent_damping = E/(pi w A^2) (MODEL 1.7)");
+  double mc = num(s, "mid_stroke_force_compression"), mr = num(s, "mid_stroke_force_rebound");
+  CHECK(fabs(num(s, "spring_force_mid") - (mc + mr) / 2) <= 1e-9 * fabs(mc) &&
+            fabs(num(s, "damping_force_mid") - (mc - mr) / 2) <= 1e-9 * fabs(mc),
+        "spring/damping split of the mid-stroke forces");
+  CHECK(E > 0, "energy dissipated is positive");
+  CHECK(num(s, "min_pressure") < 0, "paper unit, pure oil: the expanding chamber goes below 0");
+  const json_t *se = json_object_get(d, "series");
+  size_t n = json_array_size(json_object_get(se, "t"));
+  CHECK(n == 3 * 100 + 1, "series has cycles*spc + 1 = 301 samples, got %zu", n);
+  double zerr = 0, terr = 0;
+  for (size_t k = 0; k < n; k++) {
+    double t = (double)k / (f * 100);
+    terr = fmax(terr, fabs(elem(se, "t", k) - t));
+    zerr = fmax(zerr, fabs(elem(se, "z", k) - A * sin(w * t)));
+  }
+  CHECK(terr < 1e-12 && zerr < 1e-12, "t_k = k/(f spc), z = A sin(2 pi f t): %g %g", terr, zerr);
+  static const char *const cols[] = {"t", "z", "velocity", "force", "p1", "p2", "pg", "x"};
+  for (int c = 0; c < 8; c++)
+    CHECK(json_array_size(json_object_get(se, cols[c])) == n, "series %s has n values", cols[c]);
+  CHECK(json_object_get(d, "solver") && num(json_object_get(d, "solver"), "steps") > 0,
+        "solver statistics");
+  CHECK(json_is_object(json_object_get(d, "units")) &&
+            strcmp(json_string_value(json_object_get(json_object_get(d, "units"), "p1")), "Pa") ==
+                0,
+        "units");
+  CHECK(strstr(json_string_value(json_object_get(json_object_get(d, "conventions"), "z")),
+               "positive = compression") != NULL,
+        "the sign convention is stated");
+  size_t len = 0, lines = 0;
+  int ncol = 0;
+  char *csv = api_result_to_csv("hsu-sine", d, &len);
+  CHECK(csv && strlen(csv) == len, "hsu-sine CSV");
+  if (csv) {
+    csv_shape(csv, &lines, &ncol);
+    CHECK(lines == n + 1 && ncol == 8, "CSV: header + %zu rows x 8 columns, got %zu x %d", n,
+          lines, ncol);
+    CHECK(strncmp(csv, "t,z,velocity,force,p1,p2,pg,x\n", 30) == 0, "CSV header");
+  }
+  free(csv);
+  json_decref(d);
+  json_decref(r);
+}
+
+static void test_hsu_sweep(void)
+{
+  /* the lower chamber empties where V1 + (Ap - Ar) z = 0: z* = -1.5e-4/(1.0178e-3 - 9.5e-5) */
+  const double zstar = -1.5e-4 / (1.0178e-3 - 9.5e-5), A = 0.17;
+  json_t *r = resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.17], \"frequencies\": [1, 2], "
+                                   "\"cycles\": 2, \"settle_cycles\": 1, "
+                                   "\"samples_per_cycle\": 60}");
+  check_split("hsu-sweep", r, 4);
+  struct hsu_err e = {0};
+  json_t *d = api_execute("hsu-sweep", r, NULL, &e);
+  const json_t *cases = json_object_get(d, "cases");
+  CHECK(json_array_size(cases) == 4, "4 cases");
+  for (size_t i = 0; i < json_array_size(cases); i++) {
+    const json_t *c = json_array_get(cases, i);
+    double a = num(c, "amplitude"), f = num(c, "frequency");
+    CHECK(a == (i < 2 ? 0.04 : 0.17) && f == (i % 2 ? 2 : 1), "amplitude-major order");
+    if (a < 0.1) {
+      CHECK(json_object_get(c, "summary") && !json_object_get(c, "error"), "case %zu ok", i);
+      continue;
+    }
+    const json_t *err = json_object_get(c, "error");
+    CHECK(err && !json_object_get(c, "summary"), "case %zu carries its error", i);
+    /* first time z = A sin(2 pi f t) reaches z*: in the second half period */
+    double t = (M_PI + asin(-zstar / A)) / (2 * M_PI * f);
+    CHECK(err && strcmp(json_string_value(json_object_get(err, "error")), "stroke_exceeded") == 0 &&
+              strcmp(json_string_value(json_object_get(err, "chamber")), "lower") == 0 &&
+              num(err, "status") == 422,
+          "case %zu: stroke_exceeded in the lower chamber", i);
+    CHECK(err && fabs(num(err, "time") - t) < 1e-6, "case %zu: at t = %.9f (closed form %.9f)",
+          i, num(err, "time"), t);
+  }
+  CHECK(num(d, "failed_cases") == 2, "2 failed cases");
+  size_t lines = 0;
+  int ncol = 0;
+  char *csv = api_result_to_csv("hsu-sweep", d, NULL);
+  if (csv)
+    csv_shape(csv, &lines, &ncol);
+  CHECK(csv && lines == 5 && ncol == 13, "sweep CSV 5 lines x 13 columns, got %zu x %d", lines,
+        ncol);
+  CHECK(csv && strstr(csv, ",stroke_exceeded\n"), "sweep CSV names the failed cases' errors");
+  free(csv);
+  json_decref(d);
+  json_decref(r);
+}
+
+static void test_hsu_fit(void)
+{
+  /* exact quartic data: the fit must return it, R^2 = 1 */
+  const double a[5] = {100, 2e4, 3e5, -4e6, 5e7};
+  json_t *z = json_array(), *F = json_array();
+  for (int k = 0; k <= 40; k++) {
+    double x = -0.1 + 0.005 * k;
+    json_array_append_new(z, json_real(x));
+    json_array_append_new(F, json_real(a[0] + x * (a[1] + x * (a[2] + x * (a[3] + x * a[4])))));
+  }
+  json_t *in = json_pack("{s:{s:o, s:o}}", "data", "z", z, "force", F);
+  json_t *r = api_inputs_resolve("hsu-fit", in, NULL, NULL);
+  struct hsu_err e = {0};
+  json_t *d = r ? api_execute("hsu-fit", r, NULL, &e) : NULL;
+  CHECK(d, "hsu-fit on data runs: %s", e.text);
+  for (int k = 0; d && k < 5; k++)
+    CHECK(fabs(elem(d, "coefficients", (size_t)k) - a[k]) < 1e-6 * fabs(a[k]), "a%d = %.9g", k,
+          elem(d, "coefficients", (size_t)k));
+  const json_t *pf = json_object_get(d, "paper_form");
+  CHECK(pf && fabs(num(pf, "c1") - 5e7) < 1 && fabs(num(pf, "c2") - 4e6) < 1e-1 &&
+            fabs(num(pf, "c3") - 3e5) < 1e-2 && fabs(num(pf, "c4") + 2e4) < 1e-3 &&
+            fabs(num(pf, "c5") - 100) < 1e-6,
+        "paper form c1 = a4, c2 = -a3, c3 = a2, c4 = -a1, c5 = a0");
+  CHECK(d && fabs(num(d, "r2") - 1) < 1e-12 && num(d, "rms_residual") < 1e-6 &&
+            num(d, "points") == 41,
+        "R^2 = 1, no residual, 41 points");
+  json_decref(d);
+  json_decref(r);
+  json_decref(in);
+}
+
+static void test_ride(void)
+{
+  static const char *const vehicles[] = {"bmp1-torsion-bar", "bmp1-station-unit"};
+  for (int v = 0; v < 2; v++) {
+    char buf[300];
+    snprintf(buf, sizeof buf, "{\"vehicle\": {\"preset\": \"%s\"}, \"road\": {\"type\": \"flat\"}, "
+                              "\"duration\": 1, \"output_rate\": 400, \"series\": true}",
+             vehicles[v]);
+    json_t *r = resolve("ride", buf);
+    struct hsu_err e = {0};
+    json_t *d = api_execute("ride", r, NULL, &e);
+    CHECK(d, "ride %s on a flat road runs: %s", vehicles[v], e.text);
+    if (!d) {
+      json_decref(r);
+      continue;
+    }
+    const json_t *s = json_object_get(d, "summary");
+    CHECK(json_object_size(s) == 15, "ride summary has API.md's 15 fields");
+    CHECK(num(s, "body_displacement_peak") < 1e-9 && num(s, "pitch_angle_peak") < 1e-9 &&
+              num(s, "liftoff_count") == 0,
+          "%s: a flat road leaves the vehicle at rest (%g m, %g rad)", vehicles[v],
+          num(s, "body_displacement_peak"), num(s, "pitch_angle_peak"));
+    const json_t *st = json_object_get(d, "stations");
+    double W = 0;
+    for (size_t i = 0; i < json_array_size(st); i++)
+      W += num(json_array_get(st, i), "static_load");
+    CHECK(json_array_size(st) == 6 && fabs(W - 6400 * 9.81) < 1e-6 * 6400 * 9.81,
+          "%s: static loads sum to mb g = 62784 N (%.6f)", vehicles[v], W);
+    size_t lines = 0;
+    int ncol = 0;
+    char *csv = api_result_to_csv("ride", d, NULL);
+    if (csv)
+      csv_shape(csv, &lines, &ncol);
+    CHECK(csv && lines == 402 && ncol == 9 + 5 * 6, "ride CSV 402 x 39, got %zu x %d", lines,
+          ncol);
+    free(csv);
+    json_decref(d);
+    json_decref(r);
+  }
+}
+
+static void test_modes_and_fr(void)
+{
+  json_t *r = resolve("ride-modes", "{}");
+  struct hsu_err e = {0};
+  json_t *d = api_execute("ride-modes", r, NULL, &e);
+  const json_t *m = json_object_get(d, "modes");
+  CHECK(json_array_size(m) == 8, "8 modes of the 8-DOF bmp1");
+  int repeated = 0;
+  for (size_t i = 0; i < json_array_size(m); i++) {
+    const json_t *x = json_array_get(m, i);
+    CHECK(json_array_size(json_object_get(x, "shape")) == 8, "shape has 8 entries");
+    if (json_is_true(json_object_get(x, "repeated"))) {
+      repeated++;
+      CHECK(fabs(num(x, "frequency") - 10.9728) < 1e-4 * 10.9728,
+            "repeated wheel-hop mode at %.6f Hz (MODEL 2.7: 10.9728)", num(x, "frequency"));
+    }
+  }
+  CHECK(repeated == 4, "four repeated wheel-hop modes, got %d", repeated);
+  char *csv = api_result_to_csv("ride-modes", d, NULL);
+  size_t lines = 0;
+  int ncol = 0;
+  if (csv)
+    csv_shape(csv, &lines, &ncol);
+  CHECK(csv && lines == 9 && ncol == 5 + 8, "modes CSV 9 x 13, got %zu x %d", lines, ncol);
+  free(csv);
+  json_decref(d);
+  json_decref(r);
+
+  r = resolve("ride-frequency-response", "{\"frequencies\": [1, 4], \"speed\": 10, "
+                                         "\"samples_per_cycle\": 100}");
+  check_split("ride-frequency-response", r, 2);
+  d = api_execute("ride-frequency-response", r, NULL, &e);
+  const json_t *ex = json_object_get(d, "exact");
+  CHECK(ex, "an all-torsion_bar vehicle has the exact response");
+  static const char *const k[] = {"body_bounce", "pitch", "body_acceleration",
+                                  "pitch_acceleration"};
+  for (int j = 0; ex && j < 4; j++)
+    for (size_t i = 0; i < 2; i++) {
+      double a = elem(d, k[j], i), b = elem(ex, k[j], i);
+      CHECK(fabs(a - b) <= 0.01 * fabs(b), "%s at %g Hz: time domain %g, exact %g (1 %%)", k[j],
+            elem(d, "frequencies", i), a, b);
+    }
+  csv = api_result_to_csv("ride-frequency-response", d, NULL);
+  if (csv)
+    csv_shape(csv, &lines, &ncol);
+  CHECK(csv && lines == 3 && ncol == 13, "frequency-response CSV 3 x 13, got %zu x %d", lines,
+        ncol);
+  free(csv);
+  json_decref(d);
+  json_decref(r);
+
+  r = resolve("ride-compare",
+              "{\"vehicles\": [{\"name\": \"conventional\", \"preset\": \"bmp1\"}, {\"name\": "
+              "\"soft\", \"preset\": \"bmp1\", \"suspension\": {\"stiffness\": 6e4}}], "
+              "\"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 2, \"speed\": 5}, "
+              "\"duration\": 2, \"output_rate\": 400}");
+  check_split("ride-compare", r, 2);
+  d = api_execute("ride-compare", r, NULL, &e);
+  const json_t *res = json_object_get(d, "results");
+  CHECK(json_array_size(res) == 2 &&
+            strcmp(json_string_value(json_object_get(json_array_get(res, 1), "name")), "soft") == 0 &&
+            json_object_get(json_array_get(res, 0), "summary"),
+        "compare results [{name, summary}]");
+  csv = api_result_to_csv("ride-compare", d, NULL);
+  if (csv)
+    csv_shape(csv, &lines, &ncol);
+  CHECK(csv && lines == 3 && ncol == 17, "compare CSV 3 x 17, got %zu x %d", lines, ncol);
+  free(csv);
+  json_decref(d);
+  json_decref(r);
+}
+
+static double last_progress = -1;
+static int progress_ok = 1, progress_calls = 0;
+static void on_progress(void *ud, double pct)
+{
+  (void)ud;
+  progress_calls++;
+  if (pct < last_progress - 1e-9 || pct < 0 || pct > 100 + 1e-9)
+    progress_ok = 0;
+  last_progress = pct;
+}
+
+static void test_control(void)
+{
+  json_t *r = resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.06], \"frequencies\": [1], "
+                                   "\"cycles\": 2, \"samples_per_cycle\": 40}");
+  struct api_control ctl = {0};
+  ctl.progress = on_progress;
+  struct hsu_err e = {0};
+  json_t *d = api_execute("hsu-sweep", r, &ctl, &e);
+  CHECK(d && progress_calls > 0 && progress_ok && last_progress > 99 && last_progress <= 100,
+        "progress reported 0..100, increasing (%d calls, last %g)", progress_calls,
+        last_progress);
+  json_decref(d);
+  atomic_int cancel = 1;
+  ctl.cancel = &cancel;
+  d = api_execute("hsu-sweep", r, &ctl, &e);
+  CHECK(!d && e.code == HSU_E_CANCELLED, "a raised cancel flag stops the sweep (code %d)", e.code);
+  json_t *p = api_problem_from_err(&e);
+  CHECK(p && strcmp(json_string_value(json_object_get(p, "error")), "cancelled") == 0,
+        "cancelled problem document");
+  json_decref(p);
+  json_decref(r);
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  struct api_control late = {0};
+  late.deadline = (double)ts.tv_sec + ts.tv_nsec * 1e-9 - 1;
+  r = resolve("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 1}");
+  d = api_execute("ride", r, &late, &e);
+  CHECK(!d && e.code == HSU_E_TIMEOUT, "a past deadline stops the ride run (code %d)", e.code);
+  json_decref(r);
+}
+
+int main(void)
+{
+  test_hsu_sine();
+  test_hsu_sweep();
+  test_hsu_fit();
+  test_ride();
+  test_modes_and_fr();
+  test_control();
+  if (failures) {
+    printf("%d check(s) failed\n", failures);
+    return 1;
+  }
+  printf("test_api_exec: all checks passed\n");
+  return 0;
+}
