@@ -1,0 +1,202 @@
+#!/usr/bin/python3
+"""it_srv_crash.py - hsusimd's crash safety, drain and timeouts (issue 4, item 5).
+
+Usage: it_srv_crash.py BIN_DIR SOURCE_DIR WORK_DIR
+
+1. 200 small jobs are submitted, the server is killed with SIGKILL while they run, then
+   restarted on the same database: every acknowledged job ends `successful`, with a result
+   byte for byte equal to an uninterrupted run of the same job (`hsusim run`).
+2. With --max-attempts 1, a job running at a SIGKILL is failed at the restart with the reason
+   (abandoned), and its results are that problem document.
+3. SIGTERM with a long grace lets the running job finish (one attempt, successful) and exits 0.
+4. --job-timeout: a job running past it fails with error `timeout`.
+"""
+import http.client
+import json
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
+HSUSIMD = os.path.join(BIN, "hsusimd")
+HSUSIM = os.path.join(BIN, "hsusim")
+failures = []
+
+
+def check(cond, what):
+    print("ok  " if cond else "FAIL", what)
+    if not cond:
+        failures.append(what)
+    return cond
+
+
+class Server:
+    def __init__(self, name, *args):
+        self.dir = os.path.join(WORK, name)
+        shutil.rmtree(self.dir, ignore_errors=True)
+        os.makedirs(self.dir)
+        self.db = os.path.join(self.dir, "jobs.db")
+        self.args = list(args)
+        self.start()
+
+    def start(self, *extra):
+        self.errf = open(os.path.join(self.dir, "stderr.log"), "a")
+        self.proc = subprocess.Popen(
+            [HSUSIMD, "--listen", "127.0.0.1:0", "--db", self.db, "--log-level", "warn"]
+            + self.args + list(extra), stdout=subprocess.PIPE, stderr=self.errf)
+        line = self.proc.stdout.readline().decode()
+        m = re.search(r":(\d+)\s*$", line)
+        if not m:
+            raise SystemExit("hsusimd did not start: " + line)
+        self.port = int(m.group(1))
+
+    def req(self, method, path, body=None, headers=None):
+        h = dict(headers or {})
+        if body is not None:
+            body = json.dumps(body).encode()
+            h["Content-Type"] = "application/json"
+        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
+        c.request(method, path, body=body, headers=h)
+        r = c.getresponse()
+        data = r.read()
+        c.close()
+        return r.status, data
+
+    def js(self, method, path, body=None, headers=None):
+        st, data = self.req(method, path, body, headers)
+        return st, json.loads(data) if data else None
+
+    def submit(self, process, inputs):
+        return self.js("POST", "/processes/%s/execution" % process, {"inputs": inputs},
+                       {"Prefer": "respond-async"})
+
+    def status(self, jid):
+        return self.js("GET", "/jobs/" + jid)[1]
+
+    def wait(self, jid, states=("successful", "failed", "dismissed"), timeout=180):
+        end = time.time() + timeout
+        while time.time() < end:
+            d = self.status(jid)
+            if d and d["status"] in states:
+                return d
+            time.sleep(0.02)
+        raise SystemExit("job %s did not reach %s" % (jid, states))
+
+    def kill9(self):
+        self.proc.kill()
+        self.proc.wait()
+        self.errf.close()
+
+    def stop(self, timeout=120):
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            rc = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            rc = self.proc.wait()
+        self.errf.close()
+        return rc
+
+
+def variant(i):
+    return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.01 * (i % 4), "frequency": 2.0,
+                           "cycles": 1, "settle_cycles": 0}, "samples_per_cycle": 60}
+
+
+def cli(inputs):
+    p = subprocess.run([HSUSIM, "run", "-"], input=json.dumps({"process": "hsu-sine", "inputs": inputs}).encode(),
+                       stdout=subprocess.PIPE)
+    return p.stdout.rstrip(b"\n")
+
+
+def crash_200():
+    expect = {i: cli(variant(i)) for i in range(4)}
+    s = Server("crash", "--workers", "2")
+    ids = []
+    for i in range(200):
+        st, d = s.submit("hsu-sine", variant(i))
+        if st == 201:
+            ids.append((d["jobID"], i % 4))
+    check(len(ids) == 200, "200 jobs acknowledged")
+    # kill mid-run: some finished, some not
+    end = time.time() + 60
+    while time.time() < end:
+        st, doc = s.js("GET", "/jobs?status=successful&limit=1000")
+        if len(doc["jobs"]) >= 20:
+            break
+        time.sleep(0.01)
+    s.kill9()
+    print("     killed with %d of 200 successful" % len(doc["jobs"]))
+    s.start()
+    st, doc = s.js("GET", "/jobs?limit=1000")
+    before = {j["jobID"]: j["status"] for j in doc["jobs"]}
+    check(all(j in before for j, _ in ids), "after SIGKILL and restart every acknowledged job is stored")
+    unfinished = sum(1 for v in before.values() if v != "successful")
+    check(unfinished > 0, "the kill interrupted the run (%d jobs unfinished at restart)" % unfinished)
+    ok = same = 0
+    retried = 0
+    for jid, v in ids:
+        d = s.wait(jid)
+        ok += d["status"] == "successful"
+        retried += d["attempts"] > 1
+        st, data = s.req("GET", "/jobs/%s/results" % jid)
+        same += st == 200 and data == expect[v]
+    check(ok == 200, "all 200 jobs successful after the restart (%d)" % ok)
+    check(same == 200, "all 200 results byte for byte equal to uninterrupted `hsusim run` (%d)" % same)
+    print("     %d jobs ran a second time" % retried)
+    st, doc = s.js("GET", "/jobs?limit=1000")
+    check(len(doc["jobs"]) == 200 and len({j["jobID"] for j in doc["jobs"]}) == 200,
+          "no job duplicated by the restart")
+    check(s.stop() == 0, "restarted server exits 0 on SIGTERM")
+
+
+def max_attempts():
+    s = Server("attempts", "--workers", "1", "--max-attempts", "1")
+    st, d = s.submit("hsu-sweep", {})
+    s.wait(d["jobID"], states=("running",))
+    s.kill9()
+    s.start()
+    d = s.status(d["jobID"])
+    check(d["status"] == "failed" and "abandoned" in d["message"],
+          "--max-attempts 1: job running at SIGKILL fails at restart (%s)" % d["message"])
+    st, doc = s.js("GET", "/jobs/%s/results" % d["jobID"])
+    check(st >= 400 and doc.get("error") == "abandoned", "its results are the problem document")
+    check(s.stop() == 0, "exit 0")
+
+
+def drain_with_grace():
+    s = Server("grace", "--workers", "1", "--grace", "60")
+    st, d = s.submit("hsu-sweep", {})
+    s.wait(d["jobID"], states=("running",))
+    rc = s.stop()
+    check(rc == 0, "SIGTERM during a sweep: exit 0 after the drain")
+    s.start()
+    d = s.status(d["jobID"])
+    check(d["status"] == "successful" and d["attempts"] == 1,
+          "the running sweep finished within the grace period (one attempt)")
+    check(s.stop() == 0, "exit 0")
+
+
+def job_timeout():
+    s = Server("timeout", "--workers", "2", "--job-timeout", "0.05")
+    st, d = s.submit("hsu-sweep", {})
+    d = s.wait(d["jobID"])
+    st, doc = s.js("GET", "/jobs/%s/results" % d["jobID"])
+    check(d["status"] == "failed" and doc.get("error") == "timeout",
+          "--job-timeout 0.05: sweep fails with error timeout")
+    check(s.stop() == 0, "exit 0")
+
+
+if __name__ == "__main__":
+    t0 = time.time()
+    os.makedirs(WORK, exist_ok=True)
+    crash_200()
+    max_attempts()
+    drain_with_grace()
+    job_timeout()
+    print("%d failures, %.1f s" % (len(failures), time.time() - t0))
+    sys.exit(1 if failures else 0)
