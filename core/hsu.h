@@ -76,6 +76,23 @@ void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double 
                   double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
                   double *dF_dzd);
 
+/* The same unit in mass form, state ym = (x, dx/dt, m1, m2) with m_i = exp(G(p_i))*V_i the
+ * chamber's oil mass over the charge density (m^3): dm1/dt = -dm2/dt = exp((G1 + G2)/2)*q.
+ * m1 + m2 is a linear invariant, which BDF keeps to rounding, so long runs do not creep
+ * numerically (in pressure form the oil mass drifts by the pressure tolerance times V/beta
+ * every step). hsu_run integrates this form. The pressures are recovered by G^-1. */
+void hsu_unit_to_mass(const struct hsu_params *p, double z, const double y[4], double ym[4]);
+/* Pressure form from mass form: 0, or 1 if a volume or mass is <= 0 (y[2], y[3] then NaN). */
+int hsu_unit_from_mass(const struct hsu_params *p, double z, const double ym[4], double y[4]);
+/* RHS in mass form (same return convention as hsu_unit_rhs; force without mp*d2z/dt2). */
+int hsu_unit_rhs_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                      double ydot[4], double *force);
+/* Analytic Jacobian in mass form, outputs as hsu_unit_jac (dzd is 0: the rod's velocity
+ * enters only through the volumes). Returns 0, or 1 outside the domain. */
+int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                      double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                      double *dF_dzd);
+
 /* The three volumes whose zero is stroke_exceeded: g[0] = Vu (upper), g[1] = Vl (lower),
  * g[2] = V0 - Af*x (gas). */
 void hsu_unit_volumes(const struct hsu_params *p, double z, const double y[4], double g[3]);

@@ -25,6 +25,11 @@ enum hsu_domain {
 int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
                    double ydot[4], double *force, int *why);
 
+/* hsu_unit_rhs_mass() with the domain verdict and (ypr, may be NULL) the state in pressure
+ * form (x, v, p1, p2). */
+int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                        double ydot[4], double *force, double ypr[4], int *why);
+
 /* Effective bulk modulus beta_eff(p) (Pa), its derivative d beta_eff/dp (-) and the density
  * function G(p) (-) of MODEL 1.2b; with alpha = 0: beta, 0, p/beta. */
 void hsu_oil(const struct hsu_params *p, double pr, double *beta_eff, double *dbeta_dp,

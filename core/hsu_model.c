@@ -339,3 +339,215 @@ void hsu_params_paper_test_unit(struct hsu_params *p)
   p->ambient_pressure = 0.0;
   p->gravity = 9.81;
 }
+
+/* ---- the mass form: state (x, v, m1, m2), m_i = exp(G(p_i))*V_i (m^3 at the charge density)
+ *
+ *   dm1/dt = -dm2/dt = Phi = exp((G1 + G2)/2)*q(p2 - p1)
+ *   p_i = G^-1(ln(m_i/V_i))
+ * The total m1 + m2 is a linear invariant, which BDF (and its Newton iteration with this
+ * Jacobian, whose m1 and m2 rows are exact negatives) keeps to rounding: no numerical oil
+ * creep. Derivatives of the recovered pressures: dp_i/dm_i = be_i/m_i,
+ * dp2/dx = -be2*Af/Vu, dp2/dz = be2*Ap/Vu, dp1/dz = -be1*(Ap - Ar)/Vl. */
+
+/* G^-1: the pressure whose density function is g. alpha = 0: beta*g. alpha > 0: G is
+ * increasing from -inf (p -> 0) to +inf; Newton in u = ln p inside a bisection bracket. */
+static double oil_g_inverse(const struct hsu_params *p, double g)
+{
+  double beta = p->bulk_modulus;
+  if (p->entrained_air == 0.0)
+    return beta * g;
+  double a = p->entrained_air * HSU_PA_ATM;
+  /* h(u) = G(e^u) - g, increasing in u; bracket by doubling steps */
+  double u = (g > 0.0) ? log(fmax(beta * g, a)) : g + (1.0 + a / beta) * log(a);
+  double lo = u, hi = u, G;
+  hsu_oil(p, exp(u), NULL, NULL, &G);
+  double step = 1.0;
+  if (G > g) {
+    for (int i = 0; i < 200; i++) {
+      lo -= step;
+      step *= 2.0;
+      hsu_oil(p, exp(lo), NULL, NULL, &G);
+      if (G <= g)
+        break;
+    }
+  } else {
+    for (int i = 0; i < 200; i++) {
+      hi += step;
+      step *= 2.0;
+      if (hi > 709.0) {
+        hi = 709.0;
+        break;
+      }
+      hsu_oil(p, exp(hi), NULL, NULL, &G);
+      if (G >= g)
+        break;
+    }
+  }
+  for (int it = 0; it < 100; it++) {
+    double pr = exp(u), be;
+    hsu_oil(p, pr, &be, NULL, &G);
+    double h = G - g;
+    if (h > 0.0)
+      hi = u;
+    else
+      lo = u;
+    double du = -h / (pr / be); /* dG/du = p/be */
+    double un = u + du;
+    if (!(un > lo && un < hi))
+      un = 0.5 * (lo + hi);
+    if (fabs(un - u) < 1e-15 * fmax(1.0, fabs(u)) || hi - lo < 1e-15 * fmax(1.0, fabs(u)))
+      return exp(un);
+    u = un;
+  }
+  return exp(u);
+}
+
+void hsu_unit_to_mass(const struct hsu_params *p, double z, const double y[4], double ym[4])
+{
+  double vol[3], G1, G2;
+  hsu_unit_volumes(p, z, y, vol);
+  hsu_oil(p, y[2], NULL, NULL, &G1);
+  hsu_oil(p, y[3], NULL, NULL, &G2);
+  ym[0] = y[0];
+  ym[1] = y[1];
+  ym[2] = exp(G1) * vol[1];
+  ym[3] = exp(G2) * vol[0];
+}
+
+int hsu_unit_from_mass(const struct hsu_params *p, double z, const double ym[4], double y[4])
+{
+  double vol[3];
+  hsu_unit_volumes(p, z, ym, vol);
+  y[0] = ym[0];
+  y[1] = ym[1];
+  if (!(vol[0] > 0.0) || !(vol[1] > 0.0) || !(ym[2] > 0.0) || !(ym[3] > 0.0) ||
+      !isfinite(ym[2]) || !isfinite(ym[3])) {
+    y[2] = y[3] = NAN;
+    return 1;
+  }
+  y[2] = oil_g_inverse(p, log(ym[2] / vol[1]));
+  y[3] = oil_g_inverse(p, log(ym[3] / vol[0]));
+  return (isfinite(y[2]) && isfinite(y[3])) ? 0 : 1;
+}
+
+int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                        double ydot[4], double *force, double ypr[4], int *why)
+{
+  double y[4], vol[3];
+  int w = HSU_DOM_OK;
+  if (!isfinite(ym[0]) || !isfinite(ym[1]) || !isfinite(z) || !isfinite(zd)) {
+    w = HSU_DOM_NONFINITE;
+    goto bad;
+  }
+  hsu_unit_volumes(p, z, ym, vol);
+  if (!(vol[0] > 0.0)) {
+    w = HSU_DOM_UPPER;
+    goto bad;
+  }
+  if (!(vol[1] > 0.0)) {
+    w = HSU_DOM_LOWER;
+    goto bad;
+  }
+  if (!(vol[2] > 0.0)) {
+    w = HSU_DOM_GAS;
+    goto bad;
+  }
+  if (hsu_unit_from_mass(p, z, ym, y)) {
+    w = HSU_DOM_PRESSURE;
+    goto bad;
+  }
+  double G1, G2, q;
+  hsu_oil(p, y[2], NULL, NULL, &G1);
+  hsu_oil(p, y[3], NULL, NULL, &G2);
+  orifice(p, y[3] - y[2], &q, NULL);
+  double Phi = exp(0.5 * (G1 + G2)) * q;
+  double Af = p->floating_piston_area, mf = p->floating_piston_mass;
+  double pg = p->gas_precharge_pressure * pow(p->gas_volume / vol[2], p->polytropic_index);
+  ydot[0] = ym[1];
+  ydot[1] = ((y[3] - pg) * Af - mf * p->gravity - p->floating_piston_friction * ym[1]) / mf;
+  ydot[2] = Phi;
+  ydot[3] = -Phi;
+  double F = y[3] * p->piston_area - y[2] * (p->piston_area - p->rod_area) -
+             p->ambient_pressure * p->rod_area + p->piston_friction * zd;
+  if (!isfinite(Phi) || !isfinite(ydot[1]) || !isfinite(F)) {
+    w = HSU_DOM_NONFINITE;
+    goto bad;
+  }
+  if (force)
+    *force = F;
+  if (ypr)
+    for (int i = 0; i < 4; i++)
+      ypr[i] = y[i];
+  if (why)
+    *why = HSU_DOM_OK;
+  return 0;
+bad:
+  if (why)
+    *why = w;
+  return 1;
+}
+
+int hsu_unit_rhs_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                      double ydot[4], double *force)
+{
+  return hsu_model_eval_mass(p, z, zd, ym, ydot, force, NULL, NULL);
+}
+
+int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                      double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                      double *dF_dzd)
+{
+  double y[4], vol[3];
+  if (hsu_unit_from_mass(p, z, ym, y))
+    return 1;
+  hsu_unit_volumes(p, z, ym, vol);
+  double Vu = vol[0], Vl = vol[1], Vg = vol[2];
+  if (!(Vg > 0.0))
+    return 1;
+  double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
+  double mf = p->floating_piston_mass;
+  double be1, be2, G1, G2, q, qd;
+  hsu_oil(p, y[2], &be1, NULL, &G1);
+  hsu_oil(p, y[3], &be2, NULL, &G2);
+  orifice(p, y[3] - y[2], &q, &qd);
+  double E = exp(0.5 * (G1 + G2));
+  double dPhi_dp1 = E * (q / (2.0 * be1) - qd), dPhi_dp2 = E * (q / (2.0 * be2) + qd);
+  double dp1_dm1 = be1 / ym[2], dp2_dm2 = be2 / ym[3];
+  double dp2_dx = -be2 * Af / Vu, dp2_dz = be2 * Ap / Vu, dp1_dz = -be1 * (Ap - Ar) / Vl;
+  double pg = p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
+  double dpg_dx = p->polytropic_index * pg * Af / Vg;
+  if (J) {
+    for (int i = 0; i < 4; i++)
+      for (int j = 0; j < 4; j++)
+        J[i][j] = 0.0;
+    J[0][1] = 1.0;
+    J[1][0] = Af / mf * (dp2_dx - dpg_dx);
+    J[1][1] = -p->floating_piston_friction / mf;
+    J[1][3] = Af / mf * dp2_dm2;
+    J[2][0] = dPhi_dp2 * dp2_dx;
+    J[2][2] = dPhi_dp1 * dp1_dm1;
+    J[2][3] = dPhi_dp2 * dp2_dm2;
+    for (int j = 0; j < 4; j++)
+      J[3][j] = -J[2][j];
+  }
+  if (dz) {
+    dz[0] = 0.0;
+    dz[1] = Af / mf * dp2_dz;
+    dz[2] = dPhi_dp1 * dp1_dz + dPhi_dp2 * dp2_dz;
+    dz[3] = -dz[2];
+  }
+  if (dzd)
+    for (int i = 0; i < 4; i++)
+      dzd[i] = 0.0;
+  if (dF) {
+    dF[0] = Ap * dp2_dx;
+    dF[1] = 0.0;
+    dF[2] = -(Ap - Ar) * dp1_dm1;
+    dF[3] = Ap * dp2_dm2;
+  }
+  if (dF_dz)
+    *dF_dz = Ap * dp2_dz - (Ap - Ar) * dp1_dz;
+  if (dF_dzd)
+    *dF_dzd = p->piston_friction;
+  return 0;
+}

@@ -1,8 +1,15 @@
 /*
  * hsu_run.c - stand-alone runs of the unit under a prescribed rod motion (MODEL 1.6, 3):
  * CVODE BDF with a dense direct solver and the analytic Jacobian of hsu_model.c, root finding
- * on the three volumes (stroke_exceeded) and, with entrained air, on the two pressures
- * (invalid_pressure), output at the sample times, the metrics of MODEL 1.7 and the sweep of 1.8.
+ * on the three volumes (stroke_exceeded), invalid_pressure when a chamber's state leaves the
+ * domain (with entrained air the mass form cannot reach p <= 0: G(p) -> -inf as p -> 0), output at the sample times, the metrics of MODEL 1.7 and the sweep of 1.8.
+ *
+ * Integrated variables: the unit's mass form (hsu_unit_rhs_mass: x, dx/dt and the chambers'
+ * oil masses m1, m2 over the charge density), whose total m1 + m2 BDF keeps to rounding: the
+ * mass conservation of MODEL 1.2's fix holds to ~1e-12 mm of floating-piston travel instead of
+ * the pressure tolerance times V/beta per step (0.02 mm over 8 cycles at rtol 1e-4 in the
+ * pressure form). The error weights carry the pressure tolerances over to the masses
+ * (dm = m/beta_eff*dp), so the step control is that of the pressure form.
  *
  * Rod motions:
  *   sine:     z = A sin(w t), zd = A w cos(w t), zdd = -A w^2 sin(w t), w = 2 pi f
@@ -40,12 +47,12 @@
 #define HSU_MAX_STEPS_PER_OUTPUT 20000 /* more between two outputs: the solver is stuck */
 /* Default tolerances, chosen on the paper's 35-run matrix (bench_core_hsu) against a run at
  * rtol 1e-6/1e-7 and by the tenfold-tightening test tests/test_core_hsu_physics.c (c): every
- * metric within 0.1 % (the two difference metrics spring_force_mid and equivalent_stiffness
- * within 0.1 % of the forces they are the difference of). The floating piston's velocity gets
- * a loose absolute tolerance (1e-3 m/s against about 1e-2..0.3 m/s of travel speed): its
+ * metric within 0.01 % (the two difference metrics spring_force_mid and equivalent_stiffness
+ * measured against the forces they are the difference of). The floating piston's velocity
+ * gets a loose absolute tolerance (1e-3 m/s against about 1e-2..0.3 m/s of travel speed): its
  * start-up and turning-point ringing (about 2 kHz, +-60 kPa in p2) would otherwise be resolved
- * to 1e-7 m/s and costs 3x the steps (678k instead of 210k on the matrix) without changing a
- * metric by more than 0.06 %; x and the pressures keep tight tolerances. */
+ * to 1e-7 m/s, which costs 3x the steps (678k instead of 210k on the matrix, pressure form)
+ * without changing a metric by more than 0.06 %; x and the pressures keep tight tolerances. */
 #define HSU_DEFAULT_RTOL 1e-4
 #define HSU_ATOL_X 1e-10        /* m */
 #define HSU_ATOL_V 1e-3         /* m/s */
@@ -82,7 +89,9 @@ struct run {
   int why;         /* last domain verdict of the RHS (enum hsu_domain) */
   double why_t;    /* its time, s */
   double vmin[3];  /* root thresholds, m^3 */
-  int nroots;      /* 3, or 5 with entrained air */
+  int nroots;      /* 3 volumes */
+  double rtol, atol[4]; /* tolerances: relative; absolute m, m/s, Pa, Pa (pressure terms) */
+  void *mem;       /* the CVODE memory (the error weights ask it for the time) */
   int sun_code;    /* last SUNDIALS error code routed to the handler */
   char sun_msg[150];
 };
@@ -93,7 +102,8 @@ static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
   double z, zd;
   motion_eval(&r->mo, t, &z, &zd, NULL);
   int why;
-  if (hsu_model_eval(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL, &why)) {
+  if (hsu_model_eval_mass(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL, NULL,
+                          &why)) {
     r->why = why;
     r->why_t = t;
     return 1; /* recoverable: CVODE retries with a shorter step */
@@ -108,13 +118,8 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
   double z, zd, J[4][4];
   const double *yv = N_VGetArrayPointer(y);
   motion_eval(&r->mo, t, &z, &zd, NULL);
-  double vol[3];
-  hsu_unit_volumes(r->p, z, yv, vol);
-  if (!(vol[0] > 0.0 && vol[1] > 0.0 && vol[2] > 0.0))
+  if (hsu_unit_jac_mass(r->p, z, zd, yv, J, NULL, NULL, NULL, NULL, NULL))
     return 1;
-  if (r->p->entrained_air > 0.0 && !(yv[2] > 0.0 && yv[3] > 0.0))
-    return 1;
-  hsu_unit_jac(r->p, z, zd, yv, J, NULL, NULL, NULL, NULL, NULL);
   for (int i = 0; i < 4; i++)
     for (int j = 0; j < 4; j++) {
       if (!isfinite(J[i][j]))
@@ -133,9 +138,33 @@ static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
   hsu_unit_volumes(r->p, z, yv, vol);
   for (int i = 0; i < 3; i++)
     g[i] = vol[i] - r->vmin[i];
-  if (r->nroots == 5) {
-    g[3] = yv[2];
-    g[4] = yv[3];
+  return 0;
+}
+
+/* Error weights. x, dx/dt: 1/(rtol*|y| + atol). Masses: the tolerance the pressure would have,
+ * rtol*|p| + atol_p, carried over by dm = m/be*dp, so that the step control is that of the
+ * pressure form. Outside the domain (an accepted step may end there; the root stops the run)
+ * the weights fall back on be = beta, p = 0. */
+static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
+{
+  struct run *r = ud;
+  const double *ym = N_VGetArrayPointer(y);
+  double *w = N_VGetArrayPointer(ewt);
+  double yp[4], z, zd, t = 0.0;
+  if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
+    return -1;
+  motion_eval(&r->mo, t, &z, &zd, NULL);
+  int bad = hsu_unit_from_mass(r->p, z, ym, yp);
+  for (int i = 0; i < 2; i++)
+    w[i] = 1.0 / (r->rtol * fabs(ym[i]) + r->atol[i]);
+  for (int i = 2; i < 4; i++) {
+    double be = r->p->bulk_modulus, pr = 0.0;
+    if (!bad) {
+      hsu_oil(r->p, yp[i], &be, NULL, NULL);
+      pr = yp[i];
+    }
+    double tol = fabs(ym[i]) / be * (r->rtol * fabs(pr) + r->atol[i]);
+    w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (r->atol[i] * 1e-20);
   }
   return 0;
 }
@@ -317,7 +346,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
             const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err)
 {
   SUNContext sctx = NULL;
-  N_Vector y = NULL, atol = NULL;
+  N_Vector y = NULL;
   SUNMatrix A = NULL;
   SUNLinearSolver LS = NULL;
   void *mem = NULL;
@@ -437,7 +466,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
         goto cleanup;
       }
   }
-  r.nroots = p->entrained_air > 0.0 ? 5 : 3;
+  r.nroots = 3;
 
   /* ---- CVODE */
   double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : HSU_DEFAULT_RTOL;
@@ -451,19 +480,17 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     goto cleanup;
   }
   y = N_VNew_Serial(4, sctx);
-  atol = N_VNew_Serial(4, sctx);
-  if (!y || !atol) {
+  if (!y) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
     goto cleanup;
   }
   {
-    double *yv = N_VGetArrayPointer(y), *av = N_VGetArrayPointer(atol);
-    for (int i = 0; i < 4; i++)
-      yv[i] = y0[i];
-    av[0] = HSU_ATOL_X * ascale;
-    av[1] = HSU_ATOL_V * ascale;
-    av[2] = HSU_ATOL_P * ascale;
-    av[3] = HSU_ATOL_P * ascale;
+    hsu_unit_to_mass(p, z0, y0, N_VGetArrayPointer(y));
+    r.rtol = rtol;
+    r.atol[0] = HSU_ATOL_X * ascale;
+    r.atol[1] = HSU_ATOL_V * ascale;
+    r.atol[2] = HSU_ATOL_P * ascale;
+    r.atol[3] = HSU_ATOL_P * ascale;
   }
   mem = CVodeCreate(CV_BDF, sctx);
   if (!mem) {
@@ -481,7 +508,8 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   CVCHECK(CVodeSetErrHandlerFn(mem, cv_errh, &r));
   CVCHECK(CVodeInit(mem, cv_rhs, t0, y));
   CVCHECK(CVodeSetUserData(mem, &r));
-  CVCHECK(CVodeSVtolerances(mem, rtol, atol));
+  r.mem = mem;
+  CVCHECK(CVodeWFtolerances(mem, cv_ewt));
   A = SUNDenseMatrix(4, 4, sctx);
   if (!A) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNDenseMatrix failed");
@@ -496,7 +524,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   CVCHECK(CVodeSetJacFn(mem, cv_jac));
   CVCHECK(CVodeRootInit(mem, r.nroots, cv_root));
   {
-    int dir[5] = {-1, -1, -1, -1, -1}; /* only a volume or pressure that falls */
+    int dir[3] = {-1, -1, -1}; /* only a volume that falls */
     CVCHECK(CVodeSetRootDirection(mem, dir));
   }
   CVCHECK(CVodeSetNoInactiveRootWarn(mem));
@@ -511,10 +539,10 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   /* ---- record one output sample */
 #define RECORD(k, tt, yv)                                                                   \
   do {                                                                                     \
-    double zz, zzd, zzdd, yd_[4], F_;                                                      \
+    double zz, zzd, zzdd, yd_[4], F_, ypr_[4];                                             \
     int why_;                                                                              \
     motion_eval(&r.mo, (tt), &zz, &zzd, &zzdd);                                            \
-    if (hsu_model_eval(p, zz, zzd, (yv), yd_, &F_, &why_)) {                               \
+    if (hsu_model_eval_mass(p, zz, zzd, (yv), yd_, &F_, ypr_, &why_)) {                    \
       r.why = why_;                                                                        \
       r.why_t = (tt);                                                                      \
       goto domain_fail;                                                                    \
@@ -523,13 +551,17 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     S->z[k] = zz;                                                                          \
     S->velocity[k] = zzd;                                                                  \
     S->force[k] = F_ + p->piston_mass * zzdd;                                              \
-    S->p1[k] = (yv)[2];                                                                    \
-    S->p2[k] = (yv)[3];                                                                    \
-    S->pg[k] = hsu_gas_pressure(p, (yv)[0]);                                               \
-    S->x[k] = (yv)[0];                                                                     \
+    S->p1[k] = ypr_[2];                                                                    \
+    S->p2[k] = ypr_[3];                                                                    \
+    S->pg[k] = hsu_gas_pressure(p, ypr_[0]);                                               \
+    S->x[k] = ypr_[0];                                                                     \
   } while (0)
 
-  RECORD(0, t0, y0);
+  {
+    double ym0[4];
+    hsu_unit_to_mass(p, z0, y0, ym0);
+    RECORD(0, t0, ym0);
+  }
   double last_prog = 0.0;
   if (ctl && ctl->progress)
     ctl->progress(ctl->progress_ud, 0.0);
@@ -545,7 +577,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
         goto solver_fail;
       nsteps_out++;
       if (flag == CV_ROOT_RETURN) {
-        int found[5] = {0};
+        int found[3] = {0};
         CVCHECK(CVodeGetRootInfo(mem, found));
         const double *yv = N_VGetArrayPointer(y);
         double zr, zdr;
@@ -565,14 +597,6 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
                         chamber_name[i], tz, zr);
             err->time = tz;
             snprintf(err->chamber, sizeof err->chamber, "%s", chamber_name[i]);
-            goto cleanup;
-          }
-        for (int i = 3; i < r.nroots; i++)
-          if (found[i]) {
-            hsu_err_set(err, HSU_E_PRESSURE, NULL,
-                        "invalid pressure: the %s chamber's pressure reached 0 at t = %.9g s",
-                        i == 3 ? "lower" : "upper", tcur);
-            err->time = tcur;
             goto cleanup;
           }
       }
@@ -703,8 +727,6 @@ cleanup:
     SUNMatDestroy(A);
   if (y)
     N_VDestroy(y);
-  if (atol)
-    N_VDestroy(atol);
   if (sctx)
     SUNContext_Free(&sctx);
   hsu_spline_free(&sp);

@@ -17,13 +17,17 @@
 static const double amps[5] = {0.04, 0.06, 0.08, 0.10, 0.12};
 static const double freqs[7] = {0.5, 1, 1.5, 2, 2.5, 3, 4};
 
-/* (a) */
-static void test_quasi_static(const struct hsu_params *p)
+/* (a) with tolerances ctl (NULL: the defaults); the worst deviations from the explicit closed
+ * form and from the one with the oil's compressibility */
+static void quasi_static(const struct hsu_params *p, const struct hsu_control *ctl,
+                         double *worst_out, double *worst_exact_out, double *zw_out, int *pairs_out)
 {
   const double A = 0.10, f = 0.01;
   const int spc = 200;
   struct hsu_result r;
-  if (t_run_sine(p, A, f, 2, 1, spc, NULL, &r))
+  *worst_out = *worst_exact_out = NAN;
+  *pairs_out = 0;
+  if (t_run_sine(p, A, f, 2, 1, spc, ctl, &r))
     return;
   const struct hsu_series *s = &r.series;
   size_t c0 = s->n - 1 - spc; /* last cycle: phase 2 pi (k - c0)/spc */
@@ -71,16 +75,34 @@ static void test_quasi_static(const struct hsu_params *p)
       worst_exact = de;
     pairs++;
   }
+  *worst_out = worst;
+  *worst_exact_out = worst_exact;
+  *zw_out = zw;
+  *pairs_out = pairs;
+  hsu_result_free(&r);
+}
+
+static void test_quasi_static(const struct hsu_params *p)
+{
+  double w, we, zw;
+  int pairs;
+  quasi_static(p, NULL, &w, &we, &zw, &pairs);
   CHECK(pairs >= 70, "(a) %d branch pairs at equal z compared", pairs);
-  CHECK(worst < 1e-3,
+  CHECK(w < 1e-3,
         "(a) 0.01 Hz, A 0.1 m: spring part vs pg(Ar z/Af)*Ar + mf g Ar/Af: worst %.4f %% (z = "
         "%.4f m)",
-        100 * worst, zw);
-  /* with the oil's compressibility in the closed form the remaining difference is the
-   * solver's and the 0.01 Hz lag's: far below the 0.1 % criterion */
-  CHECK(worst_exact < 2e-4, "(a) same with oil compressibility in the closed form: worst %.5f %%",
-        100 * worst_exact);
-  hsu_result_free(&r);
+        100 * w, zw);
+  CHECK(we < 1e-3, "(a) same with the oil's compressibility in the closed form: worst %.4f %%",
+        100 * we);
+  /* At the default rtol 1e-4 what remains is the solver's global error over the 200 s run
+   * (about 5 rtol); at rtol 1e-6 the compressible closed form is met to a few ppm, which shows
+   * that the model's quasi-static limit is exactly the closed form. */
+  struct hsu_control tight = {0};
+  tight.rtol = 1e-6;
+  tight.atol_scale = 0.01;
+  quasi_static(p, &tight, &w, &we, &zw, &pairs);
+  CHECK(we < 2e-5, "(a) rtol 1e-6: spring part vs compressible closed form: worst %.5f %% "
+        "(explicit form: %.4f %%)", 100 * we, 100 * w);
 }
 
 /* Inverts q = K dp/(dp^2 + pt^2)^(1/4) for dp (monotone in dp) by bisection. */
