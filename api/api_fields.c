@@ -635,7 +635,11 @@ static json_t *array_schema(const struct api_field *f, int dialect)
   return s;
 }
 
-static json_t *field_schema(const struct api_field *f, int dialect)
+static json_t *schema_obj(const struct api_object *o, int dialect, int inherit);
+
+/* inherit: the field sits inside a parameter object that may start from a preset, so its
+ * own required fields may come from that base and cannot be required by the schema. */
+static json_t *field_schema(const struct api_field *f, int dialect, int inherit)
 {
   json_t *s = NULL;
   switch (f->type) {
@@ -658,10 +662,10 @@ static json_t *field_schema(const struct api_field *f, int dialect)
   case API_F_STATION:
     s = json_pack("{s:[o,o]}", "anyOf", number_schema(f, dialect, 0), array_schema(f, dialect));
     break;
-  case API_F_OBJECT: s = api_schema_object(f->obj, dialect); break;
+  case API_F_OBJECT: s = schema_obj(f->obj, dialect, inherit); break;
   case API_F_OBJECT_ARRAY:
     s = json_pack("{s:s, s:o, s:I, s:I}", "type", "array", "items",
-                  api_schema_object(f->obj, dialect), "minItems", (json_int_t)f->min_items,
+                  schema_obj(f->obj, dialect, inherit), "minItems", (json_int_t)f->min_items,
                   "maxItems", (json_int_t)f->max_items);
     break;
   }
@@ -677,7 +681,7 @@ static json_t *field_schema(const struct api_field *f, int dialect)
 
 /* properties + required logic of one field list into s. */
 static void fields_schema(json_t *s, const struct api_object *o, const struct api_field *fields,
-                          const char *variant_type, int dialect)
+                          const char *variant_type, int dialect, int inherit)
 {
   json_t *props = json_object();
   json_t *req = json_array();    /* required without a base */
@@ -705,7 +709,7 @@ static void fields_schema(json_t *s, const struct api_object *o, const struct ap
                                   "Start from this stored parameter set (its id)."));
   }
   for (const struct api_field *f = fields; f && f->name; f++) {
-    json_object_set_new(props, f->name, field_schema(f, dialect));
+    json_object_set_new(props, f->name, field_schema(f, dialect, inherit || o->kind != NULL));
     if ((f->flags & API_REQ) && !f->def)
       json_array_append_new((f->flags & API_ALWAYS) ? always : req, json_string(f->name));
   }
@@ -715,7 +719,7 @@ static void fields_schema(json_t *s, const struct api_object *o, const struct ap
     json_object_set_new(s, "required", always);
   else
     json_decref(always);
-  if (json_array_size(req)) {
+  if (json_array_size(req) && !inherit) {
     if (o->kind)
       json_object_set_new(s, "anyOf",
                           json_pack("[{s:[s]}, {s:[s]}, {s:o}]", "required", "preset", "required",
@@ -729,19 +733,24 @@ static void fields_schema(json_t *s, const struct api_object *o, const struct ap
 
 json_t *api_schema_object(const struct api_object *o, int dialect)
 {
+  return schema_obj(o, dialect, 0);
+}
+
+static json_t *schema_obj(const struct api_object *o, int dialect, int inherit)
+{
   json_t *s = json_pack("{s:s, s:s, s:s}", "title", o->name, "type", "object", "description",
                         o->desc);
   if (!s)
     return NULL;
   if (!o->variants) {
-    fields_schema(s, o, o->fields, NULL, dialect);
+    fields_schema(s, o, o->fields, NULL, dialect, inherit);
     return s;
   }
   json_t *any = json_array();
   for (const struct api_variant *v = o->variants; v->type; v++) {
     json_t *vs = json_pack("{s:s, s:s, s:s}", "title", v->type, "type", "object", "description",
                            v->desc);
-    fields_schema(vs, o, v->fields, v->type, dialect);
+    fields_schema(vs, o, v->fields, v->type, dialect, inherit);
     json_array_append_new(any, vs);
   }
   json_object_set_new(s, "anyOf", any);

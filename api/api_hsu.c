@@ -192,7 +192,7 @@ static int run_unit(const json_t *unit, const struct hsu_excitation *x, int spc,
   api_hsu_control(ctl, &map, &hc);
   memset(res, 0, sizeof *res);
   if (hsu_run(&hp, x, spc, &hc, res, err) < 0) {
-    hsu_err_prefix(err, "/inputs"); /* the core names fields relative to the inputs */
+    api_err_prefix(err, "/inputs"); /* the core names fields relative to the inputs */
     return -1;
   }
   return 0;
@@ -628,7 +628,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
       goto cleanup;
     }
     if (hsu_fit_poly(z, f, n, degree, &fit, err) < 0) {
-      hsu_err_prefix(err, "/inputs");
+      api_err_prefix(err, "/inputs");
       goto cleanup;
     }
   } else {
@@ -646,7 +646,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     }
     n = b - a + 1;
     if (hsu_fit_poly(res.series.z + a, res.series.force + a, n, degree, &fit, err) < 0) {
-      hsu_err_prefix(err, "/inputs");
+      api_err_prefix(err, "/inputs");
       goto cleanup;
     }
   }

@@ -209,6 +209,9 @@ struct api_progress_map {
 void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map,
                      struct hsu_control *hc);
 
+/* hsu_err_prefix for a named field only: a run failure without a field keeps field "". */
+void api_err_prefix(struct hsu_err *err, const char *prefix);
+
 /* The solver statistics object. */
 json_t *api_solver_json(const struct hsu_solver_stats *s);
 

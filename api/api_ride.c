@@ -402,7 +402,7 @@ static int ride_one(const json_t *r, const json_t *vehicle, const char *vptr, in
       snprintf(rest, sizeof rest, "%s", err->field + 8);
       snprintf(err->field, sizeof err->field, "%s%s", vptr, rest);
     }
-    hsu_err_prefix(err, "/inputs");
+    api_err_prefix(err, "/inputs");
     goto cleanup;
   }
   rc = 0;
@@ -774,7 +774,7 @@ static json_t *fr_case(const json_t *r, size_t i, const struct api_control *ctl,
       snprintf(p, sizeof p, "/frequencies/%zu", i);
       snprintf(err->field, sizeof err->field, "%s", p);
     }
-    hsu_err_prefix(err, "/inputs");
+    api_err_prefix(err, "/inputs");
     return NULL;
   }
   json_t *part = fr_point_json(&pt, 1);
@@ -843,7 +843,7 @@ static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
     if (!ex)
       bad = 1;
     else if (ride_frequency_response_exact(&rv, &o, fs, nf, ex, err) < 0) {
-      hsu_err_prefix(err, "/inputs");
+      api_err_prefix(err, "/inputs");
       json_decref(doc);
       doc = NULL;
       goto cleanup;
@@ -952,8 +952,8 @@ static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct 
     goto cleanup;
   if (ride_modes(&rv, m, err) < 0) {
     if (strncmp(err->field, "/vehicle", 8) != 0 && err->field[0])
-      hsu_err_prefix(err, "/vehicle");
-    hsu_err_prefix(err, "/inputs");
+      api_err_prefix(err, "/vehicle");
+    api_err_prefix(err, "/inputs");
     goto cleanup;
   }
   doc = json_object();

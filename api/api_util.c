@@ -152,6 +152,12 @@ void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map
   }
 }
 
+void api_err_prefix(struct hsu_err *err, const char *prefix)
+{
+  if (err && err->field[0])
+    hsu_err_prefix(err, prefix);
+}
+
 json_t *api_solver_json(const struct hsu_solver_stats *s)
 {
   return json_pack("{s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}", "steps", (json_int_t)s->steps,
