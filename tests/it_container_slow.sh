@@ -77,7 +77,7 @@ check "image HEALTHCHECK asks /healthz" grep -q '/healthz' <<<"$hc"
 inside=$(podman run --rm --entrypoint /bin/sh "$IMAGE" -c \
   'id -u; dpkg-query -W -f "\${Package}\n" | grep -E -- "-dev$|petsc|mpi|gfortran-|^gcc|^cmake" || true;
    ldd /usr/local/bin/hsusimd /usr/local/bin/hsusim | grep -c "not found" || true;
-   test -s /usr/share/hsusim/web/vendor/chart.js/chart.min.js && echo chart-ok')
+   test -s /usr/share/javascript/chart.js/chart.min.js && echo chart-ok')
 uid=$(sed -n 1p <<<"$inside")
 check "container user id is not 0 (got $uid)" [ "$uid" != 0 ]
 if grep -qE -- '-dev$|petsc|mpi|gfortran-|^gcc|^cmake' <<<"$inside"; then
@@ -86,7 +86,7 @@ else
   ok "runtime image holds no -dev, compiler, MPI or PETSc package"
 fi
 check "every shared library of hsusimd and hsusim resolves" grep -qx 0 <<<"$(sed -n '2,$p' <<<"$inside" | grep -x '[0-9]*' | tail -1)"
-check "Chart.js from libjs-chart.js is beside the dashboard" grep -q chart-ok <<<"$inside"
+check "Chart.js from libjs-chart.js is installed in the image" grep -q chart-ok <<<"$inside"
 
 # ---- 2. run on a loopback port with a named volume
 port=$($PY -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
@@ -129,6 +129,10 @@ for p in "${probes[@]}"; do
   check "manifest probe $p answers 200 (got $code)" [ "$code" = 200 ]
 done
 check "podman healthcheck run passes" podman healthcheck run "$CTR"
+code=$(curl -s -o "$WORK/index.html" -w '%{http_code}' -H 'Accept: text/html' "$URL/")
+check "GET / for a browser is the dashboard (HTTP $code)" grep -q 'js/app.js' "$WORK/index.html"
+code=$(curl -s -o "$WORK/chart.js" -w '%{http_code}' "$URL/javascript/chart.js/chart.min.js")
+check "Chart.js is served at /javascript/chart.js/chart.min.js (HTTP $code)" grep -q 'Chart.js v3' "$WORK/chart.js"
 
 # ---- 3. jobs over HTTP
 # submit PROCESS INPUTS_JSON -> job id (async; 201 with Location)

@@ -74,12 +74,12 @@ try {
   const want = {
     'hsu-sine': { excitation: { type: 'sine', amplitude: 0.06, frequency: 1.0 }, series: true },
     'hsu-fit': { excitation: { type: 'sine', amplitude: 0.08, frequency: 1.0 } },
-    ride: { road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 200, series: true },
+    ride: { road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 500, series: true },
     'ride-compare': {
       vehicles: [{ name: 'torsion bar', preset: 'bmp1' }, { name: 'HSU', preset: 'bmp1', suspension: { type: 'hsu' } }],
-      road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 200,
+      road: { type: 'bump', height: 0.1, length: 1.0, speed: 5 }, duration: 4, output_rate: 500,
     },
-    'ride-frequency-response': { frequencies: [0.5, 1, 2, 4, 8] },
+    'ride-frequency-response': { frequencies: [0.5, 1, 2, 4, 8], speed: 5 },
     'ride-modes': {},
   };
   const processes = (await apiGet('/processes')).processes.map((p) => p.id);

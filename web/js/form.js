@@ -11,10 +11,11 @@ import * as api from './api.js';
 import { el, add, clear, unitOf, label, errorBox } from './dom.js';
 
 function unitFromSchema(s, name) {
-  if (!s) return unitOf(name);
+  if (!s) return '';
   const u = s['x-unit'] ?? s.unit ?? s['x-units'] ?? s.units;
   if (typeof u === 'string') return u;
-  const m = /\[([^\]]{1,16})\]\s*$/.exec(s.description || s.title || '');
+  // hsusimd writes the unit at the end of the description: "... Unit: N s/m."
+  const m = /\bUnits?:\s*(.+?)\.?\s*$/.exec(s.description || '');
   if (m) return m[1];
   return '';
 }
@@ -130,12 +131,14 @@ function field(name, schema, pointer, depth) {
     };
     set = (v) => { input.value = v === undefined ? '' : JSON.stringify(v, null, 1); };
   }
+  // Limits as published (OpenAPI 3.0 style: boolean exclusiveMinimum; or draft 2020-12: numbers).
   const limits = [];
-  for (const [k, sym] of [['minimum', '≥'], ['exclusiveMinimum', '>'], ['maximum', '≤'], ['exclusiveMaximum', '<']]) {
-    if (typeof schema[k] === 'number') limits.push(`${sym} ${schema[k]}`);
-    else if (schema[k] === true && k === 'exclusiveMinimum' && typeof schema.minimum === 'number') limits[0] = `> ${schema.minimum}`;
-    else if (schema[k] === true && k === 'exclusiveMaximum' && typeof schema.maximum === 'number') limits.push(`< ${schema.maximum}`);
-  }
+  const lo = typeof schema.exclusiveMinimum === 'number' ? ['>', schema.exclusiveMinimum]
+    : typeof schema.minimum === 'number' ? [schema.exclusiveMinimum === true ? '>' : '≥', schema.minimum] : null;
+  const hi = typeof schema.exclusiveMaximum === 'number' ? ['<', schema.exclusiveMaximum]
+    : typeof schema.maximum === 'number' ? [schema.exclusiveMaximum === true ? '<' : '≤', schema.maximum] : null;
+  if (lo) limits.push(`${lo[0]} ${lo[1]}`);
+  if (hi) limits.push(`${hi[0]} ${hi[1]}`);
   add(wrap, lab, el('div', { class: 'control' }, input, limits.length ? el('span', { class: 'limits', text: limits.join(', ') }) : null), help, errSlot);
   return { node: wrap, read, set };
 }

@@ -39,7 +39,7 @@ function card(parent, name, title, note) {
 function make(canvas, config) {
   if (!chartAvailable()) {
     canvas.replaceWith(el('p', { class: 'error', text:
-      'Chart.js is not loaded (vendor/chart.js/chart.min.js): install Debian\'s libjs-chart.js and serve it beside the dashboard.' }));
+      'Chart.js is not loaded (javascript/chart.js/chart.min.js): install Debian\'s libjs-chart.js; hsusimd serves /usr/share/javascript at /javascript/ (--javascript-dir).' }));
     return null;
   }
   config.options = config.options || {};
