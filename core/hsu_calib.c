@@ -8,9 +8,12 @@
  *   w in [0, 1]:  P(w) = exp(ln lo + w (ln hi - ln lo))   if lo > 0  (log scale: orifice areas
  *                 of 1e-6 m^2 and bulk moduli of 1e9 Pa get steps of the same size)
  *                 P(w) = lo + w (hi - lo)                 otherwise
- *   w = (1 + sin u)/2, u unconstrained (lmder's variables).
+ *   w = 1/(1 + exp(-u)), u unconstrained (lmder's variables; the logistic map has no fold,
+ *   unlike the sine map, so a step across a bound cannot land back on an earlier point).
  * Jacobian for lmder: forward differences in w (step HSU_CALIB_DW toward the interior),
- * de/du = de/dw * cos(u)/2. Covariance at the solution: central differences in w,
+ * de/du = de/dw * w (1 - w). Trust region in u itself (lmder mode 2, diag = 1; initial
+ * radius 0.5 |u0|): every u is already a normalised coordinate, and scaling by the Jacobian's
+ * column norms let the first step throw a weakly determined parameter across its range. Covariance at the solution: central differences in w,
  * J_p = J_w / (dP/dw); with D = diag(column norms of J_p) and the SVD J_p D^-1 = U S V^T,
  *   C = sigma^2 D^-1 V S^-2 V^T D^-1,   sigma^2 = SSR / (m - p),
  * standard error sqrt(C_jj), correlation C_jk / sqrt(C_jj C_kk) (from the pseudo-inverse over
@@ -103,6 +106,9 @@ struct fit {
   double expected;                     /* evaluations expected, for the progress fraction */
   int njev, max_iter, hit_limit;
   int fatal;                           /* a cancel / timeout / allocation failure stopped it */
+  double *cache_w, *cache_r;           /* residuals at the start (from the `before` run), used
+                                          once for lmder's first evaluation at the same point */
+  int have_cache;
   struct hsu_err ferr;                 /* its error, or the last failed run's */
 };
 
@@ -142,6 +148,17 @@ static int residuals(struct fit *f, const double *w, double *r)
     hsu_err_set(&f->ferr, HSU_E_CANCELLED, NULL, "the calibration was cancelled");
     f->fatal = 1;
     return -1;
+  }
+  if (f->have_cache) {
+    int same = 1;
+    for (size_t j = 0; j < f->p; j++)
+      if (fabs(w[j] - f->cache_w[j]) > 1e-12)
+        same = 0;
+    if (same) {
+      f->have_cache = 0;
+      memcpy(r, f->cache_r, f->m * sizeof *r);
+      return 0;
+    }
   }
   for (size_t j = 0; j < f->p; j++)
     *hsu_param_ref(&f->cur, f->fr[j].param) = w_to_p(f, j, w[j]);
@@ -221,7 +238,7 @@ static int lm_fcn(void *pv, int m, int n, const double *x, double *fvec, double 
   struct fit *f = pv;
   (void)m;
   for (int j = 0; j < n; j++)
-    f->w[j] = 0.5 * (1.0 + sin(x[j]));
+    f->w[j] = 1.0 / (1.0 + exp(-x[j]));
   if (iflag == 1) {
     int rc = residuals(f, f->w, fvec);
     if (rc < 0)
@@ -243,7 +260,7 @@ static int lm_fcn(void *pv, int m, int n, const double *x, double *fvec, double 
         f->fatal = 1;
         return -1;
       }
-      double s = 0.5 * cos(x[j]);
+      double s = f->w[j] * (1.0 - f->w[j]);
       for (size_t i = 0; i < f->m; i++)
         col[i] *= s;
     }
@@ -461,6 +478,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   }
   out->before = v0.overall;
   f.runs += (long)nrec;
+  /* the start, as lmder will see it after the round trip through u (for the cache) */
 
   int m = (int)f.m, n = (int)nfree;
   f.fbuf = malloc(nmax * sizeof *f.fbuf);
@@ -480,14 +498,25 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   if (!f.fbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 || !wa3 ||
       !ipvt || !fvec || !wa4 || !fjac)
     goto nomem;
+  f.cache_w = malloc(nfree * sizeof *f.cache_w);
+  f.cache_r = malloc(f.m * sizeof *f.cache_r);
+  if (!f.cache_w || !f.cache_r)
+    goto nomem;
+  for (size_t k = 0, off = 0; k < nrec; k++)
+    for (size_t i = f.first[k]; i < f.end[k]; i++)
+      f.cache_r[off++] = v0.rec[k].force_model[i] - recs[k].force[i];
+  f.have_cache = 1;
+  f.evaluations = 1;
   for (size_t j = 0; j < nfree; j++) {
     double w0 = p_to_w(&f, j, out->start[j]);
-    u[j] = asin(2.0 * w0 - 1.0);
+    f.cache_w[j] = w0;
+    u[j] = log(w0 / (1.0 - w0));
+    diag[j] = 1.0;
   }
   f.expected = (double)(f.max_iter < 15 ? f.max_iter : 15) * (double)(nfree + 1) + 2.0 * nfree;
   int nfev = 0, njev = 0;
   int info = lmder(lm_fcn, &f, m, n, u, fvec, fjac, m, ftol, xtol, 0.0, 10 * f.max_iter + 10,
-                   diag, 1, 1.0, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
+                   diag, 2, 0.5, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
   if (f.fatal) {
     if (err)
       *err = f.ferr;
@@ -505,16 +534,11 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   /* the solution: lmder keeps x and fvec of the best point */
   double ssr = 0;
   for (size_t j = 0; j < nfree; j++) {
-    f.w[j] = 0.5 * (1.0 + sin(u[j]));
+    f.w[j] = 1.0 / (1.0 + exp(-u[j]));
     out->value[j] = w_to_p(&f, j, f.w[j]);
     out->at_bound[j] = f.w[j] < HSU_CALIB_DW || f.w[j] > 1.0 - HSU_CALIB_DW;
   }
-  int rr = residuals(&f, f.w, fvec);
-  if (rr != 0) {
-    if (err)
-      *err = f.ferr;
-    goto cleanup;
-  }
+  /* lmder returns fvec at the returned x (MINPACK's contract) */
   for (size_t i = 0; i < f.m; i++)
     ssr += fvec[i] * fvec[i];
   double wsol[HSU_CALIB_MAX_FREE];
@@ -542,6 +566,8 @@ cleanup:
   free(f.first);
   free(f.end);
   free(f.fbuf);
+  free(f.cache_w);
+  free(f.cache_r);
   free(f.w);
   free(f.wt);
   free(f.rt);

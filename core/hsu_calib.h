@@ -12,8 +12,9 @@
  * Cycles. With a frequency f > 0 the boundaries are t[0] + k/f; without, they are the upward
  * crossings of z through its mid-range level zc = (max z + min z)/2 (with a hysteresis of 5 %
  * of the range, so that noise at the crossing does not split a cycle): crossing j when
- * z[j] < zc <= z[j+1] after z has been below zc - 0.05*(max z - min z); its time by linear
- * interpolation. Cycle k holds the samples i with start[k] <= i < start[k+1]. A record needs
+ * z[j] < zc <= z[j+1] after z has been below zc - 0.05*(max z - min z), with a rounding
+ * tolerance of 1e-9 of the range (a record that starts on zc going up, or ends on it, has a
+ * boundary there); its time by linear interpolation. Cycle k holds the samples i with start[k] <= i < start[k+1]. A record needs
  * at least 2 whole cycles; the first `settle_cycles` whole cycles are not analysed (the model
  * starts from the rest state of MODEL 1.3); samples outside whole cycles are simulated but not
  * analysed.
@@ -30,8 +31,8 @@
  *                             error = model - measured, relative error = error / measured.
  *
  * Calibration: free parameters p_j in [lo_j, hi_j] are mapped to w_j in [0, 1] (logarithmic
- * when lo_j > 0, linear otherwise) and w_j = (1 + sin u_j)/2 with u_j unconstrained, so every
- * trial point respects the bounds. cminpack's lmder minimises sum e_i^2 over the analysed
+ * when lo_j > 0, linear otherwise) and w_j = 1/(1 + exp(-u_j)) with u_j unconstrained, so
+ * every trial point respects the bounds. cminpack's lmder minimises sum e_i^2 over the analysed
  * samples of every record, with a forward-difference Jacobian in w (step HSU_CALIB_DW).
  * At the solution a central-difference Jacobian J (in the original parameters) gives
  *   C = sigma^2 (J^T J)^-1,  sigma^2 = SSR/(m - p)
@@ -55,7 +56,7 @@
 #define HSU_RECORD_GAP_RATIO 5.0           /* a time step over 5x the median step is a gap */
 #define HSU_RECORD_MAX_LIST 5              /* offending samples listed in one error text */
 #define HSU_CALIB_MAX_FREE 16              /* free parameters in one calibration */
-#define HSU_CALIB_DW 1e-3                  /* finite-difference step in w (bounds mapped to [0,1]) */
+#define HSU_CALIB_DW 1e-3 /* finite-difference step in w (bounds mapped to [0,1]) */
 
 /* One measured record (SI, project signs). */
 struct hsu_record {

@@ -115,12 +115,20 @@ static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struc
       if (r->z[i] > zmax)
         zmax = r->z[i];
     }
-    double zc = 0.5 * (zmin + zmax), h = 0.05 * (zmax - zmin);
+    double zc = 0.5 * (zmin + zmax), h = 0.05 * (zmax - zmin), tol = 1e-9 * (zmax - zmin);
     int armed = 0;
+    /* a record that starts on the mid-range going up starts a cycle at t[0] */
+    if (fabs(r->z[0] - zc) <= tol && r->z[1] > r->z[0]) {
+      start[nb] = 0;
+      tb[nb] = r->t[0];
+      nb++;
+    }
     for (size_t j = 0; j + 1 < n; j++) {
       if (r->z[j] < zc - h)
         armed = 1;
-      if (armed && r->z[j] < zc && r->z[j + 1] >= zc) {
+      /* z[j+1] within tol below zc counts: a record of whole periods ends on the mid-range
+       * up to rounding */
+      if (armed && r->z[j] < zc - tol && r->z[j + 1] >= zc - tol) {
         if (nb == cap) {
           cap *= 2;
           size_t *s2 = realloc(start, cap * sizeof *s2);
@@ -133,6 +141,8 @@ static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struc
           tb = t2;
         }
         double a = (zc - r->z[j]) / (r->z[j + 1] - r->z[j]);
+        if (a > 1)
+          a = 1;
         start[nb] = j + 1;
         tb[nb] = r->t[j] + a * (r->t[j + 1] - r->t[j]);
         nb++;
