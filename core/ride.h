@@ -380,7 +380,9 @@ struct ride_mode {
   double damping_ratio;      /* -Re lambda/|lambda|; overdamped: -(l1 + l2)/(2 sqrt(l1 l2)) */
   double shape[RIDE_MAX_DOF];/* undamped shape, [zb (m), th (rad), zw_1..zw_n (m)], largest-
                                 magnitude entry +1 */
-  double mac;                /* modal assurance criterion of the pairing, 0..1 */
+  double mac;                /* modal assurance criterion of the pairing, 0..1: the damped
+                                eigenvector's [positions; velocities/w] against the undamped
+                                [shape; i shape] */
   int repeated;              /* 1 if another undamped frequency is within 1e-9 relative */
 };
 
@@ -396,7 +398,7 @@ struct ride_modes {
 /* Undamped modes from K v = w^2 M v (LAPACKE_dsygv); damped modes from the eigenvalues of
  * the state matrix (LAPACKE_dgeev): [0 I; -M^-1 K, -M^-1 C] for linear stations, the
  * Jacobian of the full RHS (unit states included) at the static state for `hsu` ones; damped
- * modes are paired with the undamped ones by MAC of their displacement parts.
+ * modes are paired one to one with the undamped ones by MAC (see ride_mode.mac).
  * hsu_polynomial stations: k_i = r^2 P'(0), c_i as given. Contact is taken as bilateral.
  * Returns 0 or -1 with err. */
 int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_err *err);

@@ -67,14 +67,22 @@ void ride_model_matrices(const struct ride_model *m, double *M, double *K, doubl
   }
 }
 
-static double mac(const double *phi, const double complex *psi, int n)
+/* MAC of the mechanical state vectors: chi = [phi; i phi] (the undamped mode, velocities
+ * divided by w) against psi = the eigenvector's positions and velocities/w (2 nd entries).
+ * An eigenvector of eigenvalue lambda has velocities lambda*positions, so a mode of another
+ * frequency with a similar displacement pattern (the units' 800 Hz floating-piston modes move
+ * the wheels like the 10 Hz wheel hop) scores |1 + |lambda|/w|^2 / (2 (1 + |lambda/w|^2)),
+ * about 1/2, while lambda = i w scores 1. */
+static double mac(const double *phi, double w, const double complex *psi, int nd)
 {
   double complex dot = 0.0;
   double pp = 0.0, ss = 0.0;
-  for (int j = 0; j < n; j++) {
-    dot += phi[j] * psi[j];
-    pp += phi[j] * phi[j];
-    ss += creal(psi[j] * conj(psi[j]));
+  for (int j = 0; j < 2 * nd; j++) {
+    double complex chi = j < nd ? phi[j] : I * phi[j - nd];
+    double complex ps = j < nd ? psi[j] : psi[j] / w;
+    dot += conj(chi) * ps;
+    pp += creal(chi * conj(chi));
+    ss += creal(ps * conj(ps));
   }
   if (pp <= 0.0 || ss <= 0.0)
     return 0.0;
@@ -133,7 +141,7 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   wr = malloc((size_t)neq * sizeof *wr);
   wi = malloc((size_t)neq * sizeof *wi);
   y0 = malloc((size_t)neq * sizeof *y0);
-  cand = malloc((size_t)neq * (size_t)nd * sizeof *cand);
+  cand = malloc((size_t)neq * (size_t)(2 * nd) * sizeof *cand);
   lam = malloc((size_t)neq * sizeof *lam);
   if (!A || !vr || !wr || !wi || !y0 || !cand || !lam) {
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
@@ -151,10 +159,10 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   for (int j = 0; j < neq; j++) {
     if (wi[j] < 0.0)
       continue; /* the conjugate of the previous one */
-    for (int r = 0; r < nd; r++) {
+    for (int r = 0; r < 2 * nd; r++) {
       double re = vr[(size_t)j * neq + r];
       double im = wi[j] > 0.0 ? vr[(size_t)(j + 1) * neq + r] : 0.0;
-      cand[(size_t)nc * nd + r] = re + I * im;
+      cand[(size_t)nc * 2 * nd + r] = re + I * im;
     }
     lam[nc] = wr[j] + I * wi[j];
     nc++;
@@ -171,7 +179,8 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
       for (int c = 0; c < nc; c++) {
         if (used[c])
           continue;
-        double x = mac(out->modes[j].shape, cand + (size_t)c * nd, nd);
+        double x = mac(out->modes[j].shape, 2.0 * M_PI * out->modes[j].frequency,
+                       cand + (size_t)c * 2 * nd, nd);
         if (x > best) {
           best = x;
           bj = j;
@@ -202,7 +211,7 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
       int bc = -1;
       for (int c = 0; c < nc; c++)
         if (!used[c] && cimag(lam[c]) == 0.0) {
-          double x = mac(md->shape, cand + (size_t)c * nd, nd);
+          double x = mac(md->shape, 2.0 * M_PI * md->frequency, cand + (size_t)c * 2 * nd, nd);
           if (x > best) {
             best = x;
             bc = c;

@@ -14,6 +14,7 @@
  *   flat       zr = 0
  * Road velocities dzr/dt = v dzr/dx are analytic (needed by the track damping cw).
  */
+#include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -27,6 +28,9 @@ struct ride_road_eval {
   double *amp;         /* a_k, m */
   double *wn;          /* 2 pi n_k, rad/m */
   double *ph;          /* phi_k, rad */
+  double complex *A;   /* a_k e^{i phi_k}, m */
+  double complex *B;   /* i w_k a_k e^{i phi_k}, m/m */
+  double w1, dw;       /* w_1 = 2 pi n_1 and the spacing 2 pi dn, rad/m */
 };
 
 uint64_t ride_splitmix64(uint64_t *state)
@@ -153,6 +157,8 @@ void ride_road_eval_free(struct ride_road_eval *e)
   free(e->amp);
   free(e->wn);
   free(e->ph);
+  free(e->A);
+  free(e->B);
   free(e);
 }
 
@@ -172,7 +178,9 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
     e->amp = malloc(N * sizeof(double));
     e->wn = malloc(N * sizeof(double));
     e->ph = malloc(N * sizeof(double));
-    if (!e->amp || !e->wn || !e->ph) {
+    e->A = malloc(N * sizeof(double complex));
+    e->B = malloc(N * sizeof(double complex));
+    if (!e->amp || !e->wn || !e->ph || !e->A || !e->B) {
       ride_road_eval_free(e);
       return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
     }
@@ -185,7 +193,11 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
       e->amp[k - 1] = sqrt(2.0 * gd * dn);
       e->wn[k - 1] = 2.0 * M_PI * nk;
       e->ph[k - 1] = 2.0 * M_PI * (double)(u >> 11) * 0x1.0p-53;
+      e->A[k - 1] = e->amp[k - 1] * cexp(I * e->ph[k - 1]);
+      e->B[k - 1] = I * e->wn[k - 1] * e->A[k - 1];
     }
+    e->w1 = e->wn[0];
+    e->dw = 2.0 * M_PI * dn;
   }
   *out = e;
   return 0;
@@ -210,13 +222,24 @@ void ride_road_height(const struct ride_road_eval *e, double x, double *zr, doub
       }
       break;
     case RIDE_ROAD_ISO8608: {
-      double S = 0.0, dS = 0.0;
-      for (int k = 0; k < e->nh; k++) {
-        double arg = e->wn[k] * x + e->ph[k];
-        double sn = sin(arg), cs = cos(arg); /* one sincos call at -O2 */
-        S += e->amp[k] * cs;
-        dS -= e->amp[k] * e->wn[k] * sn;
+      /* The harmonics are evenly spaced, w_k = w_1 + (k - 1) dw, so
+       *   sum_k A_k e^{i w_k x} = e^{i w_1 x} sum_k A_k rho^(k-1),  rho = e^{i dw x},
+       * a polynomial in rho (|rho| = 1) evaluated by Horner's rule: two complex exponentials
+       * and 2N complex multiply-adds instead of 2N sines and cosines, same sum. */
+      /* complex arithmetic written out: C's complex multiply checks for NaN/inf (a libgcc
+       * call per product) */
+      const double rr = cos(e->dw * x), ri = sin(e->dw * x);
+      double pr = 0.0, pi_ = 0.0, qr = 0.0, qi = 0.0;
+      for (int k = e->nh - 1; k >= 0; k--) {
+        double t1 = pr * rr - pi_ * ri + creal(e->A[k]);
+        pi_ = pr * ri + pi_ * rr + cimag(e->A[k]);
+        pr = t1;
+        double t2 = qr * rr - qi * ri + creal(e->B[k]);
+        qi = qr * ri + qi * rr + cimag(e->B[k]);
+        qr = t2;
       }
+      const double er = cos(e->w1 * x), ei = sin(e->w1 * x);
+      double S = er * pr - ei * pi_, dS = er * qr - ei * qi;
       if (x < r->fade_in) {
         double a = M_PI / r->fade_in;
         double w = 0.5 * (1.0 - cos(a * x));

@@ -1,7 +1,9 @@
 /*
  * ride_solve.c - time integration of the half-vehicle (ride_model.c) with CVODE.
  *
- * BDF with a dense direct linear solver and the analytic Jacobian of ride_model_jac. Output
+ * BDF (hsu stations, stiff) or Adams-Moulton (torsion_bar, hsu_polynomial: not stiff), both
+ * with Newton iterations on a dense direct linear solver and the analytic Jacobian of
+ * ride_model_jac. Output
  * samples t_k = k/rate: CVODE runs in normal mode to each t_k and returns its solution there
  * (its own interpolating polynomial of the current order, accurate to the tolerances); the
  * step size is bounded by 10 sample intervals so that no road feature between samples is
@@ -132,7 +134,14 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
   struct solve_ud u = {.m = m};
   memset(st, 0, sizeof *st);
   const int neq = m->neq, nd = m->ndof;
-  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : 1e-8;
+  const int hsu = m->type == RIDE_SUSP_HSU;
+  /* Default tolerances. Linear/polynomial stations: rtol 1e-8, atol 1e-10 m and 1e-8 m/s.
+   * hsu stations: the units' floating pistons have a lightly damped ~800 Hz mode (mf on the
+   * oil column) that the orifice's flow reversals keep exciting at the 1e-7 level; tight
+   * tolerances make CVODE resolve it (160000 steps for 20 s). rtol 1e-5 with the absolute
+   * tolerances below changes the ride metrics by < 1e-4 relative against rtol 1e-9
+   * (docs/parts/ride-core.md) at a fifth of the steps. ctl->rtol/atol_scale override. */
+  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : (hsu ? 1e-5 : 1e-8);
   double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : 1.0;
   double t_end = (double)(nsamples - 1) / rate;
   double bp[RIDE_MAX_BREAKPOINTS];
@@ -155,16 +164,19 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
   double *yv = N_VGetArrayPointer(y), *av = N_VGetArrayPointer(atol);
   ride_model_initial(m, yv);
   for (int j = 0; j < nd; j++) {
-    av[j] = 1e-10 * ascale;      /* m, rad */
-    av[nd + j] = 1e-8 * ascale;  /* m/s, rad/s */
+    av[j] = (hsu ? 1e-8 : 1e-10) * ascale;      /* m, rad */
+    av[nd + j] = (hsu ? 1e-6 : 1e-8) * ascale;  /* m/s, rad/s */
   }
   for (int i = 0; i < (m->type == RIDE_SUSP_HSU ? m->n : 0); i++) {
     double *a = av + 2 * nd + 4 * i;
-    a[0] = 1e-10 * ascale;                /* x, m */
-    a[1] = 1e-8 * ascale;                 /* dx/dt, m/s */
-    a[2] = a[3] = 1e-8 * m->P0[i] * ascale; /* p1, p2, Pa */
+    a[0] = 1e-5 * ascale;                   /* x, m */
+    a[1] = 1e-2 * ascale;                   /* dx/dt, m/s (enters only through ff) */
+    a[2] = a[3] = 1e-4 * m->P0[i] * ascale; /* p1, p2, Pa (~1 kPa: ~3 N of rod force) */
   }
-  mem = CVodeCreate(CV_BDF, sctx);
+  /* the mechanical vehicle is not stiff (fastest mode ~ 11 Hz, damping rates ~ 100 1/s):
+   * Adams (orders up to 12) takes about half the steps of BDF at the same tolerance; the
+   * hsu units' oil compressibility and orifice make their vehicle stiff: BDF */
+  mem = CVodeCreate(m->type == RIDE_SUSP_HSU ? CV_BDF : CV_ADAMS, sctx);
   if (!mem) {
     hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the CVODE solver");
     goto cleanup;

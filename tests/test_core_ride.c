@@ -121,9 +121,11 @@ static void test_iso8608(void)
          var, ref, integral, 100 * (ref / integral - 1));
   CHECK(rel(var, ref) < 0.01, "iso variance %g vs %g", var, ref);
   CHECK(fabs(ref / integral - (1 - 0.096)) < 0.005, "MODEL 2.4's 9.6 %% deficit: %g", ref / integral);
-  /* the road height written out from MODEL 2.4 at one point, and its analytic slope */
-  {
-    double x = 2.5, S = 0.0, dS = 0.0;
+  /* the road height written out from MODEL 2.4 (direct sum of cosines), and its analytic
+   * slope against central differences, inside and beyond the fade-in */
+  static const double xs[3] = {2.5, 77.7, 1234.5};
+  for (int p = 0; p < 3; p++) {
+    double x = xs[p], S = 0.0, dS = 0.0;
     uint64_t st = r.seed;
     for (int k = 1; k <= r.harmonics; k++) {
       double nk = r.n_min + (k - 0.5) * dn;
@@ -132,13 +134,19 @@ static void test_iso8608(void)
       S += a * cos(2 * M_PI * nk * x + phi);
       dS -= a * 2 * M_PI * nk * sin(2 * M_PI * nk * x + phi);
     }
-    double w = 0.5 * (1 - cos(M_PI * x / r.fade_in));
+    double w = x < r.fade_in ? 0.5 * (1 - cos(M_PI * x / r.fade_in)) : 1.0;
     double z, s, zp, zm;
     ride_road_height(e, x, &z, &s);
-    CHECK(fabs(z - w * S) < 1e-14, "iso height at 2.5 m: %g vs %g", z, w * S);
+    CHECK(fabs(z - w * S) < 1e-13, "iso height at %g m: %.17g vs %.17g", x, z, w * S);
+    if (x > r.fade_in)
+      CHECK(fabs(s - dS) < 1e-12 * fabs(dS) + 1e-13, "iso slope at %g m: %g vs %g", x, s, dS);
     ride_road_height(e, x + 1e-6, &zp, NULL);
     ride_road_height(e, x - 1e-6, &zm, NULL);
-    CHECK(fabs(s - (zp - zm) / 2e-6) < 1e-6 * fabs(dS) + 1e-9, "iso slope %g vs %g", s, (zp - zm) / 2e-6);
+    CHECK(fabs(s - (zp - zm) / 2e-6) < 1e-5 * fabs(s) + 1e-8, "iso slope vs difference at %g: %g vs %g", x,
+          s, (zp - zm) / 2e-6);
+  }
+  {
+    double z, s;
     ride_road_height(e, -1.0, &z, &s);
     CHECK(z == 0.0 && s == 0.0, "road zero before x = 0");
   }

@@ -1,0 +1,110 @@
+/*
+ * bench_core_ride.c - speed of the ride core (issue 3's targets, one core):
+ *   20 s at 1 kHz output, torsion_bar (target < 20 ms) and full hsu vehicle (< 300 ms), on a
+ *   sine road (lambda 5 m at 10 m/s, A 20 mm: 2 Hz) and an ISO 8608 class C road at 10 m/s
+ *   (200 harmonics); the 35-frequency response (0.5..17.5 Hz by 0.5, speed 10 m/s, MODEL 2.7
+ *   defaults) of the linear vehicle (< 0.5 s). Best of N repeats; steps and RHS evaluations
+ *   beside each time.
+ * Usage: bench_core_ride [repeats]   (default 5)
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+
+#include "ride.h"
+
+static double now(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static int bench_run(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
+                     int reps, double target)
+{
+  struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
+  double best = 1e300;
+  struct ride_result res = {0};
+  struct hsu_err err;
+  for (int k = 0; k < reps; k++) {
+    ride_result_free(&res);
+    double t0 = now();
+    if (ride_run(v, r, &o, NULL, &res, &err)) {
+      printf("%-34s FAILED: %s\n", name, err.text);
+      return 1;
+    }
+    double dt = now() - t0;
+    if (dt < best)
+      best = dt;
+  }
+  printf("%-34s %8.1f ms (target %4.0f ms)  steps %7ld  rhs %7ld  jac %5ld  Wk rms %.4f m/s^2\n",
+         name, 1e3 * best, 1e3 * target, res.solver.steps, res.solver.rhs_evaluations,
+         res.solver.jacobian_evaluations, res.summary.seat_acceleration_wk_rms);
+  ride_result_free(&res);
+  return 0;
+}
+
+int main(int argc, char **argv)
+{
+  int reps = argc > 1 ? atoi(argv[1]) : 5;
+  if (reps < 1)
+    reps = 1;
+  struct ride_vehicle tb, hsu;
+  ride_vehicle_bmp1(&tb);
+  ride_vehicle_bmp1(&hsu);
+  ride_suspension_bmp1_hsu(&hsu.suspension);
+  struct ride_road sine, iso;
+  ride_road_defaults(&sine, RIDE_ROAD_SINE);
+  sine.amplitude = 0.02;
+  sine.wavelength = 5.0;
+  sine.speed = 10.0;
+  ride_road_defaults(&iso, RIDE_ROAD_ISO8608);
+  ride_iso8608_gd0('C', &iso.gd0);
+  iso.speed = 10.0;
+  int bad = 0;
+  printf("ride core benchmark: 20 s at 1 kHz (20001 samples), best of %d\n", reps);
+  bad |= bench_run("torsion_bar, sine road", &tb, &sine, reps, 0.020);
+  bad |= bench_run("torsion_bar, iso8608 C", &tb, &iso, reps, 0.020);
+  bad |= bench_run("hsu (40 states), sine road", &hsu, &sine, reps, 0.300);
+  bad |= bench_run("hsu (40 states), iso8608 C", &hsu, &iso, reps, 0.300);
+
+  enum { NF = 35 };
+  double f[NF];
+  for (int j = 0; j < NF; j++)
+    f[j] = 0.5 * (j + 1);
+  struct ride_fr_options fo;
+  ride_fr_defaults(&fo);
+  fo.speed = 10.0;
+  struct ride_fr_point pts[NF];
+  struct hsu_err err;
+  double best = 1e300, best_ex = 1e300;
+  long steps = 0, rhs = 0, samples = 0;
+  for (int k = 0; k < reps; k++) {
+    double t0 = now();
+    if (ride_frequency_response(&tb, &fo, f, NF, NULL, pts, &err)) {
+      printf("frequency response FAILED: %s\n", err.text);
+      return 1;
+    }
+    double dt = now() - t0;
+    if (dt < best)
+      best = dt;
+    t0 = now();
+    if (ride_frequency_response_exact(&tb, &fo, f, NF, pts + 0, &err) == 0) {
+      dt = now() - t0;
+      if (dt < best_ex)
+        best_ex = dt;
+    }
+  }
+  /* statistics of one time-domain pass (the exact call above overwrote pts) */
+  ride_frequency_response(&tb, &fo, f, NF, NULL, pts, &err);
+  for (int j = 0; j < NF; j++) {
+    steps += pts[j].solver.steps;
+    rhs += pts[j].solver.rhs_evaluations;
+    samples += (long)pts[j].periods * fo.samples_per_cycle;
+  }
+  printf("%-34s %8.1f ms (target  500 ms)  steps %7ld  rhs %7ld  samples %ld\n",
+         "frequency response, 35 f, linear", 1e3 * best, steps, rhs, samples);
+  printf("%-34s %8.3f ms\n", "exact frequency response, 35 f", 1e3 * best_ex);
+  return bad;
+}

@@ -1,0 +1,104 @@
+/*
+ * test_core_ride_fr.c - the time-domain frequency response (sine_time runs, DFT over the last
+ * periods, MODEL 2.7's settling rule) against the exact frequency-domain solution
+ * (K - w^2 M + i w C) X = F of the linear bmp1-torsion-bar vehicle, at every 0.5 Hz from
+ * 0.5 to 15 Hz, with a travelling road (speed 10 m/s) and in phase. Also shows (printed, and
+ * checked to be worse) what happens without the settling rule.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "ride.h"
+
+static int failures = 0;
+#define CHECK(cond, ...)                          \
+  do {                                            \
+    if (!(cond)) {                                \
+      failures++;                                 \
+      printf("FAIL %s:%d: ", __FILE__, __LINE__); \
+      printf(__VA_ARGS__);                        \
+      printf("\n");                               \
+    }                                             \
+  } while (0)
+
+#define NF 30
+
+/* Relative error, against a floor of 1e-3 of the curve's maximum: pitch has near-nodes
+ * where |X| passes close to zero and a relative error there measures nothing physical. */
+static double err_of(double td, double ex, double floor) { return fabs(td - ex) / fmax(fabs(ex), floor); }
+
+static double worst_error(const struct ride_fr_point *td, const struct ride_fr_point *ex, int print)
+{
+  double mx[4] = {0};
+  for (int j = 0; j < NF; j++) {
+    mx[0] = fmax(mx[0], ex[j].body_bounce);
+    mx[1] = fmax(mx[1], ex[j].pitch);
+    mx[2] = fmax(mx[2], ex[j].body_acceleration);
+    mx[3] = fmax(mx[3], ex[j].pitch_acceleration);
+  }
+  double worst = 0.0;
+  for (int j = 0; j < NF; j++) {
+    double e[4] = {err_of(td[j].body_bounce, ex[j].body_bounce, 1e-3 * mx[0]),
+                   err_of(td[j].pitch, ex[j].pitch, 1e-3 * mx[1]),
+                   err_of(td[j].body_acceleration, ex[j].body_acceleration, 1e-3 * mx[2]),
+                   err_of(td[j].pitch_acceleration, ex[j].pitch_acceleration, 1e-3 * mx[3])};
+    double w = fmax(fmax(e[0], e[1]), fmax(e[2], e[3]));
+    worst = fmax(worst, w);
+    if (print)
+      printf("  %5.2f Hz  periods %4d  bounce %.5e (exact %.5e)  pitch %.5e (%.5e)  worst rel %.2e\n",
+             td[j].frequency, td[j].periods, td[j].body_bounce, ex[j].body_bounce, td[j].pitch,
+             ex[j].pitch, w);
+  }
+  return worst;
+}
+
+int main(void)
+{
+  struct ride_vehicle v;
+  ride_vehicle_bmp1(&v);
+  double f[NF];
+  for (int j = 0; j < NF; j++)
+    f[j] = 0.5 * (j + 1);
+  struct ride_fr_point td[NF], ex[NF];
+  struct hsu_err err;
+  for (int mode = 0; mode < 2; mode++) {
+    struct ride_fr_options o;
+    ride_fr_defaults(&o);
+    if (mode == 0)
+      o.speed = 10.0;
+    else
+      o.in_phase = 1;
+    CHECK(ride_frequency_response_exact(&v, &o, f, NF, ex, &err) == 0, "exact: %s", err.text);
+    CHECK(ride_frequency_response(&v, &o, f, NF, NULL, td, &err) == 0, "time domain: %s", err.text);
+    printf("%s, settling rule (settle_time 10 s):\n", mode ? "in phase" : "speed 10 m/s");
+    double w = worst_error(td, ex, 1);
+    long steps = 0, rhs = 0;
+    for (int j = 0; j < NF; j++) {
+      steps += td[j].solver.steps;
+      rhs += td[j].solver.rhs_evaluations;
+    }
+    printf("  worst relative error %.3e (%ld steps, %ld RHS evaluations)\n", w, steps, rhs);
+    CHECK(w < 0.01, "time domain vs exact within 1 %%: %g", w);
+    /* phases of the exact solution and the DFT agree as well (bounce, where it is not tiny) */
+    for (int j = 0; j < NF; j++) {
+      double dph = remainder(td[j].body_bounce_phase - ex[j].body_bounce_phase, 2 * M_PI);
+      CHECK(fabs(dph) < 0.02, "bounce phase at %g Hz: %g vs %g", f[j], td[j].body_bounce_phase,
+            ex[j].body_bounce_phase);
+    }
+    /* without the settling rule: 20 periods only, the body modes' start-up transient
+     * (time constant ~1.8 s) is still in the analysed periods at low frequencies */
+    o.settle_time = 0.0;
+    CHECK(ride_frequency_response(&v, &o, f, NF, NULL, td, &err) == 0, "time domain: %s", err.text);
+    printf("%s, without the settling rule (settle_time 0, 20 periods):\n", mode ? "in phase" : "speed 10 m/s");
+    double w0 = worst_error(td, ex, 1);
+    printf("  worst relative error %.3e\n", w0);
+    CHECK(w0 > 0.01, "without settling the low frequencies are off by more than 1 %%: %g", w0);
+  }
+  if (failures) {
+    printf("%d check(s) failed\n", failures);
+    return 1;
+  }
+  printf("all frequency-response checks passed\n");
+  return 0;
+}
