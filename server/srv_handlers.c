@@ -410,7 +410,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   j.priority = priority;
   j.message = (char *)"queued";
   char *inputs_text = api_dumps(resolved);
-  char *tags_text = json_dumps(tags ? tags : json_array(), JSON_COMPACT);
+  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : strdup("[]");
   j.tags = tags_text;
   json_decref(resolved);
 

@@ -617,11 +617,11 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   unsigned flags = MHD_USE_EPOLL_INTERNAL_THREAD | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ERROR_LOG |
                    MHD_USE_TURBO;
   s->mhd = MHD_start_daemon(
-      flags, 0, NULL, NULL, access_cb, s, MHD_OPTION_LISTEN_SOCKET, s->listen_fd,
+      flags, 0, NULL, NULL, access_cb, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_logger, s,
+      MHD_OPTION_LISTEN_SOCKET, s->listen_fd,
       MHD_OPTION_THREAD_POOL_SIZE, (unsigned)cfg->threads, MHD_OPTION_CONNECTION_TIMEOUT,
       (unsigned)cfg->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->conn_limit,
-      MHD_OPTION_NOTIFY_COMPLETED, completed_cb, s, MHD_OPTION_EXTERNAL_LOGGER, mhd_logger, s,
-      MHD_OPTION_END);
+      MHD_OPTION_NOTIFY_COMPLETED, completed_cb, s, MHD_OPTION_END);
   if (!s->mhd)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "libmicrohttpd did not start");
   srv_log(SRV_INFO, "listening", "{s:s, s:i, s:i, s:i, s:b}", "host", cfg->listen_host, "port",

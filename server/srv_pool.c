@@ -233,6 +233,7 @@ static void *worker_main(void *arg)
 {
   struct srv *s = arg;
   struct srv_pool *p = s->pool;
+  int empty_claims = 0; /* claims in a row that found nothing although queued > 0 */
   atomic_fetch_add(&p->alive, 1);
   pthread_mutex_lock(&p->lock);
   while (!p->stop) {
@@ -277,6 +278,7 @@ static void *worker_main(void *arg)
       int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
       struct task *t = NULL;
       if (rc == 1) {
+        empty_claims = 0;
         atomic_fetch_sub(&s->queued, 1);
         t = task_from_claim(s, &c);
         if (t && !t->inputs) {
@@ -328,8 +330,8 @@ static void *worker_main(void *arg)
         continue;
       }
       atomic_fetch_sub(&p->busy, 1);
-      if (rc == 0)
-        atomic_store(&s->queued, 0); /* the store has none: resynchronise the counter */
+      /* rc == 0 with queued > 0: a submission reserved its place but has not committed yet;
+       * its srv_pool_notify wakes us. */
       if (rc < 0) {
         /* store trouble: back off a little instead of spinning */
         pthread_mutex_unlock(&p->lock);
@@ -338,6 +340,20 @@ static void *worker_main(void *arg)
       }
       if (rc != 0)
         continue;
+      /* The counter is exact once submissions commit; the bound on short waits only keeps a
+       * counting mistake from turning into a busy loop. */
+      if (atomic_load(&s->queued) > 0 && !atomic_load(&s->draining) && ++empty_claims < 500) {
+        /* still reserved but uncommitted: wait briefly rather than a whole second */
+        struct timespec ts;
+        clock_gettime(CLOCK_REALTIME, &ts);
+        ts.tv_nsec += 2000000;
+        if (ts.tv_nsec >= 1000000000L) {
+          ts.tv_sec++;
+          ts.tv_nsec -= 1000000000L;
+        }
+        pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+        continue;
+      }
     }
     /* 4: sleep */
     struct timespec ts;
@@ -498,8 +514,12 @@ int srv_pool_start(struct srv *s, struct hsu_err *err)
 
 void srv_pool_notify(struct srv *s)
 {
-  if (s->pool)
+  /* Signalled under the lock: a worker between its check and its wait cannot miss it. */
+  if (s->pool) {
+    pthread_mutex_lock(&s->pool->lock);
     pthread_cond_signal(&s->pool->cond);
+    pthread_mutex_unlock(&s->pool->lock);
+  }
 }
 
 int srv_pool_cancel(struct srv *s, const char *id)

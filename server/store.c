@@ -483,7 +483,7 @@ out:
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct hsu_err *err)
 {
-  char *tags_text = json_dumps(tags ? tags : json_array(), JSON_COMPACT);
+  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : strdup("[]");
   if (!tags_text)
     return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
   if (wbegin(st, err) != 0) {
