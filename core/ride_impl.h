@@ -11,6 +11,9 @@
 #ifndef RIDE_IMPL_H
 #define RIDE_IMPL_H
 
+#include <sundials/sundials_context.h>
+#include <sundials/sundials_linearsolver.h>
+
 #include "ride.h"
 
 struct ride_model {
@@ -84,5 +87,16 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
  * K, C from the stations (torsion_bar k, c; hsu_polynomial r^2 P'(0), c; hsu the quasi-static
  * r^2 Ar dp/dz of MODEL 3 and r^2 Cv) and the track spring kw, cw. */
 void ride_model_matrices(const struct ride_model *m, double *M, double *K, double *C);
+
+/* Block (Schur complement) direct solver for the hsu vehicle's Newton matrices
+ * (ride_linsol.c). A is the column-major neq x neq matrix. setup returns 0 or 1 (zero pivot);
+ * solve overwrites b with the solution. */
+struct ride_block_ls;
+struct ride_block_ls *ride_block_ls_new(const struct ride_model *m);
+int ride_block_ls_setup(struct ride_block_ls *L, const double *A);
+void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double *b);
+void ride_block_ls_free(struct ride_block_ls *L);
+/* The same as a SUNDIALS linear solver over a dense SUNMatrix; NULL if out of memory. */
+SUNLinearSolver ride_block_linsol_new(const struct ride_model *m, SUNContext ctx);
 
 #endif

@@ -3,7 +3,8 @@
  *
  * BDF (hsu stations, stiff) or Adams-Moulton (torsion_bar, hsu_polynomial: not stiff), both
  * with Newton iterations on a dense direct linear solver and the analytic Jacobian of
- * ride_model_jac. Output
+ * ride_model_jac; the hsu vehicle's Newton matrices are factored by their block structure
+ * (ride_linsol.c). Output
  * samples t_k = k/rate: CVODE runs in normal mode to each t_k and returns its solution there
  * (its own interpolating polynomial of the current order, accurate to the tolerances); the
  * step size is bounded by 10 sample intervals so that no road feature between samples is
@@ -182,7 +183,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
     goto cleanup;
   }
   A = SUNDenseMatrix(neq, neq, sctx);
-  LS = A ? SUNLinSol_Dense(y, A, sctx) : NULL;
+  LS = !A ? NULL : hsu ? ride_block_linsol_new(m, sctx) : SUNLinSol_Dense(y, A, sctx);
   if (!A || !LS) {
     hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the dense linear solver");
     goto cleanup;

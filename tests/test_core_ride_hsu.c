@@ -261,8 +261,56 @@ static void test_stroke(void)
   }
 }
 
+/* the block (Schur complement) solver against LAPACK's dense LU on a Newton matrix
+ * I - gamma J at a perturbed (non-static) state */
+static void test_block_solver(void)
+{
+  struct ride_vehicle v;
+  ride_vehicle_bmp1(&v);
+  ride_suspension_bmp1_hsu(&v.suspension);
+  struct ride_model m;
+  struct hsu_err err;
+  CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
+  int n = m.neq;
+  double y[128], b[128], x[128];
+  ride_model_initial(&m, y);
+  uint64_t st = 42;
+  for (int j = 0; j < 2 * m.ndof; j++)
+    y[j] = 1e-2 * ((double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5);
+  for (int i = 0; i < m.n; i++) {
+    y[2 * m.ndof + 4 * i + 1] = 0.05;
+    y[2 * m.ndof + 4 * i + 3] += 2e5; /* flow through the orifice */
+  }
+  double *A = calloc((size_t)n * n, sizeof *A), *Ad = malloc((size_t)n * n * sizeof *Ad);
+  ride_model_jac(&m, 0.0, y, A, n);
+  double gamma = 1e-3;
+  for (int k = 0; k < n * n; k++)
+    A[k] *= -gamma;
+  for (int k = 0; k < n; k++)
+    A[k * n + k] += 1.0;
+  memcpy(Ad, A, sizeof(double) * (size_t)n * n);
+  for (int k = 0; k < n; k++)
+    b[k] = x[k] = (double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5;
+  struct ride_block_ls *L = ride_block_ls_new(&m);
+  CHECK(ride_block_ls_setup(L, A) == 0, "block setup");
+  ride_block_ls_solve(L, A, x);
+  lapack_int ipiv[128];
+  LAPACKE_dgesv(LAPACK_COL_MAJOR, n, 1, Ad, n, ipiv, b, n);
+  double worst = 0.0, scale = 0.0;
+  for (int k = 0; k < n; k++) {
+    worst = fmax(worst, fabs(x[k] - b[k]));
+    scale = fmax(scale, fabs(b[k]));
+  }
+  printf("block solver vs dgesv on I - gamma J (n = %d): max |diff| %.2e of %.2e\n", n, worst, scale);
+  CHECK(worst < 1e-10 * scale, "block solver differs from dgesv: %g", worst);
+  ride_block_ls_free(L);
+  free(A);
+  free(Ad);
+}
+
 int main(void)
 {
+  test_block_solver();
   test_flat();
   test_polynomial_equals_torsion_bar();
   test_hsu_modes();

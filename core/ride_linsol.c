@@ -1,0 +1,235 @@
+/*
+ * ride_linsol.c - a direct linear solver for the Newton matrices of the hsu vehicle that uses
+ * their block structure (SUNDIALS' dense LU of the full 40 x 40 matrix was half the run time).
+ *
+ * With the state ordered [mechanical m (2 nd), unit 1 (4), .., unit n (4)] (ride_impl.h), the
+ * Newton matrix A = I - gamma J has
+ *   A_uu  block diagonal: unit i's states depend on no other unit;
+ *   A_um  unit i's rows are nonzero only in the columns of zb, th, zw_i and their velocities
+ *         (the rod motion r d_i, r d_i');
+ *   A_mu  unit i's columns are nonzero only in the acceleration rows of zb, th, zw_i.
+ * Eliminating the units (Schur complement):
+ *   X_i = D_i^-1 A_{u_i m}   (D_i = A_{u_i u_i}, 4 x 4, LU with partial pivoting)
+ *   S   = A_mm - sum_i A_{m u_i} X_i            (2 nd x 2 nd, LU with partial pivoting)
+ *   solve: w_i = D_i^-1 b_i,  S x_m = b_m - sum_i A_{m u_i} w_i,  x_i = w_i - X_i x_m.
+ * Exact (same solution as the dense LU up to rounding). A zero pivot is reported as
+ * recoverable (SUNLS_LUFACT_FAIL), so CVODE retries with a smaller step.
+ */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <sundials/sundials_linearsolver.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+#include "ride_impl.h"
+
+#define NM_MAX (2 * RIDE_MAX_DOF)
+
+struct ride_block_ls {
+  int nd, n, nm, lda;
+  int cols[RIDE_MAX_STATIONS][6];   /* mechanical columns unit i depends on */
+  int rows[RIDE_MAX_STATIONS][3];   /* mechanical rows depending on unit i */
+  double D[RIDE_MAX_STATIONS][16];  /* LU of D_i, column-major 4 x 4 */
+  int Dp[RIDE_MAX_STATIONS][4];
+  double X[RIDE_MAX_STATIONS][6][4];/* X_i restricted to its 6 nonzero columns */
+  double S[NM_MAX * NM_MAX];        /* LU of the Schur complement, column-major */
+  int Sp[NM_MAX];
+};
+
+/* In-place LU with partial pivoting of a column-major n x n matrix (LAPACK getrf's
+ * convention: row k swapped with piv[k] at step k). Returns 0, or 1 for a zero pivot. */
+static int lu_factor(double *a, int n, int lda, int *piv)
+{
+  for (int k = 0; k < n; k++) {
+    int p = k;
+    double big = fabs(a[k * lda + k]);
+    for (int i = k + 1; i < n; i++)
+      if (fabs(a[k * lda + i]) > big) {
+        big = fabs(a[k * lda + i]);
+        p = i;
+      }
+    piv[k] = p;
+    if (!(big > 0.0) || !isfinite(big))
+      return 1;
+    if (p != k)
+      for (int j = 0; j < n; j++) {
+        double t = a[j * lda + k];
+        a[j * lda + k] = a[j * lda + p];
+        a[j * lda + p] = t;
+      }
+    double inv = 1.0 / a[k * lda + k];
+    for (int i = k + 1; i < n; i++)
+      a[k * lda + i] *= inv;
+    for (int j = k + 1; j < n; j++) {
+      double f = a[j * lda + k];
+      if (f != 0.0)
+        for (int i = k + 1; i < n; i++)
+          a[j * lda + i] -= a[k * lda + i] * f;
+    }
+  }
+  return 0;
+}
+
+static void lu_solve(const double *a, int n, int lda, const int *piv, double *b)
+{
+  /* all row interchanges first (the stored L is in the final row order), then L y = Pb and
+   * U x = y */
+  for (int k = 0; k < n; k++) {
+    int p = piv[k];
+    if (p != k) {
+      double t = b[k];
+      b[k] = b[p];
+      b[p] = t;
+    }
+  }
+  for (int k = 0; k < n; k++) {
+    double f = b[k];
+    if (f != 0.0)
+      for (int i = k + 1; i < n; i++)
+        b[i] -= a[k * lda + i] * f;
+  }
+  for (int k = n - 1; k >= 0; k--) {
+    b[k] /= a[k * lda + k];
+    double f = b[k];
+    if (f != 0.0)
+      for (int i = 0; i < k; i++)
+        b[i] -= a[k * lda + i] * f;
+  }
+}
+
+struct ride_block_ls *ride_block_ls_new(const struct ride_model *m)
+{
+  struct ride_block_ls *L = calloc(1, sizeof *L);
+  if (!L)
+    return NULL;
+  L->nd = m->ndof;
+  L->n = m->n;
+  L->nm = 2 * m->ndof;
+  L->lda = m->neq;
+  for (int i = 0; i < m->n; i++) {
+    int nd = m->ndof;
+    int c[6] = {0, 1, 2 + i, nd, nd + 1, nd + 2 + i};
+    int r[3] = {nd, nd + 1, nd + 2 + i};
+    memcpy(L->cols[i], c, sizeof c);
+    memcpy(L->rows[i], r, sizeof r);
+  }
+  return L;
+}
+
+int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
+{
+  const int nm = L->nm, lda = L->lda;
+  for (int i = 0; i < L->n; i++) {
+    int u = nm + 4 * i;
+    double *D = L->D[i];
+    for (int c = 0; c < 4; c++)
+      for (int r = 0; r < 4; r++)
+        D[c * 4 + r] = A[(size_t)(u + c) * lda + (u + r)];
+    if (lu_factor(D, 4, 4, L->Dp[i]))
+      return 1;
+    for (int c = 0; c < 6; c++) {
+      double *x = L->X[i][c];
+      for (int r = 0; r < 4; r++)
+        x[r] = A[(size_t)L->cols[i][c] * lda + (u + r)];
+      lu_solve(D, 4, 4, L->Dp[i], x);
+    }
+  }
+  for (int c = 0; c < nm; c++)
+    for (int r = 0; r < nm; r++)
+      L->S[c * nm + r] = A[(size_t)c * lda + r];
+  for (int i = 0; i < L->n; i++) {
+    int u = nm + 4 * i;
+    for (int rr = 0; rr < 3; rr++) {
+      int row = L->rows[i][rr];
+      double amu[4];
+      for (int a = 0; a < 4; a++)
+        amu[a] = A[(size_t)(u + a) * lda + row];
+      for (int c = 0; c < 6; c++) {
+        const double *x = L->X[i][c];
+        L->S[L->cols[i][c] * nm + row] -= amu[0] * x[0] + amu[1] * x[1] + amu[2] * x[2] + amu[3] * x[3];
+      }
+    }
+  }
+  return lu_factor(L->S, nm, nm, L->Sp);
+}
+
+void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double *b)
+{
+  const int nm = L->nm, lda = L->lda;
+  for (int i = 0; i < L->n; i++) {
+    int u = nm + 4 * i;
+    double *w = b + u;
+    lu_solve(L->D[i], 4, 4, L->Dp[i], w);
+    for (int rr = 0; rr < 3; rr++) {
+      int row = L->rows[i][rr];
+      double s = 0.0;
+      for (int a = 0; a < 4; a++)
+        s += A[(size_t)(u + a) * lda + row] * w[a];
+      b[row] -= s;
+    }
+  }
+  lu_solve(L->S, nm, nm, L->Sp, b);
+  for (int i = 0; i < L->n; i++) {
+    double *w = b + nm + 4 * i;
+    for (int c = 0; c < 6; c++) {
+      double xm = b[L->cols[i][c]];
+      const double *x = L->X[i][c];
+      for (int a = 0; a < 4; a++)
+        w[a] -= x[a] * xm;
+    }
+  }
+}
+
+void ride_block_ls_free(struct ride_block_ls *L) { free(L); }
+
+/* ---- as a SUNDIALS linear solver (matrix-based direct solver on a dense SUNMatrix) */
+
+static SUNLinearSolver_Type ls_gettype(SUNLinearSolver S) { return SUNLINEARSOLVER_DIRECT; }
+static SUNLinearSolver_ID ls_getid(SUNLinearSolver S) { return SUNLINEARSOLVER_CUSTOM; }
+static int ls_initialize(SUNLinearSolver S) { return SUNLS_SUCCESS; }
+
+static int ls_setup(SUNLinearSolver S, SUNMatrix A)
+{
+  return ride_block_ls_setup(S->content, SUNDenseMatrix_Data(A)) ? SUNLS_LUFACT_FAIL
+                                                                 : SUNLS_SUCCESS;
+}
+
+static int ls_solve(SUNLinearSolver S, SUNMatrix A, N_Vector x, N_Vector b, sunrealtype tol)
+{
+  const struct ride_block_ls *L = S->content;
+  double *xv = N_VGetArrayPointer(x), *bv = N_VGetArrayPointer(b);
+  if (xv != bv)
+    memcpy(xv, bv, sizeof(double) * (size_t)L->lda);
+  ride_block_ls_solve(L, SUNDenseMatrix_Data(A), xv);
+  return SUNLS_SUCCESS;
+}
+
+static int ls_free(SUNLinearSolver S)
+{
+  if (!S)
+    return SUNLS_SUCCESS;
+  ride_block_ls_free(S->content);
+  S->content = NULL;
+  SUNLinSolFreeEmpty(S);
+  return SUNLS_SUCCESS;
+}
+
+SUNLinearSolver ride_block_linsol_new(const struct ride_model *m, SUNContext ctx)
+{
+  SUNLinearSolver S = SUNLinSolNewEmpty(ctx);
+  if (!S)
+    return NULL;
+  S->content = ride_block_ls_new(m);
+  if (!S->content) {
+    SUNLinSolFreeEmpty(S);
+    return NULL;
+  }
+  S->ops->gettype = ls_gettype;
+  S->ops->getid = ls_getid;
+  S->ops->initialize = ls_initialize;
+  S->ops->setup = ls_setup;
+  S->ops->solve = ls_solve;
+  S->ops->free = ls_free;
+  return S;
+}
