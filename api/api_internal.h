@@ -218,4 +218,6 @@ json_t *api_solver_json(const struct hsu_solver_stats *s);
 /* CSV helpers: a number (%.17g, empty for null / missing), a JSON value cell. */
 void api_csv_value(struct api_buf *b, const json_t *v);
 
+#include "api_rig.h" /* hsu-validate, hsu-calibrate, kind rig_data (api_rig.c) */
+
 #endif

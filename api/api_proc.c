@@ -17,7 +17,7 @@
 static const struct api_process *const processes[] = {
     &api_proc_hsu_sine,  &api_proc_hsu_sweep,   &api_proc_hsu_fit,
     &api_proc_ride,      &api_proc_ride_compare, &api_proc_ride_frequency_response,
-    &api_proc_ride_modes, NULL};
+    &api_proc_ride_modes, &api_proc_hsu_validate, &api_proc_hsu_calibrate, NULL};
 
 #define API_PROCESS_VERSION "1.0.0"
 

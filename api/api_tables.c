@@ -483,4 +483,5 @@ const struct api_kind api_kind_table[] = {
     {"vehicle", &api_obj_vehicle},
     {"suspension", &api_obj_suspension},
     {"road", &api_obj_road},
+    {"rig_data", &api_obj_rig_data},
     {NULL, NULL}};

@@ -1,0 +1,57 @@
+/*
+ * api_rig.h - rig records in the API (api_rig.c: the rig_data object, hsu-validate,
+ * hsu-calibrate; api_rig_csv.c: the CSV reader; api_rig_cli.c: `hsusim rig-import`).
+ * Private to api/ (included at the end of api_internal.h).
+ *
+ * Rig data arrive in the units and the sign convention of the rig (`data_units`,
+ * `velocity_sign`); resolution converts them once to SI and this project's signs (MODEL 1.1:
+ * z positive = compression, force positive resisting compression) and stamps the record
+ * `data_units` {m, N, s}, `velocity_sign` "compression", so resolved inputs and stored sets are
+ * canonical and resolving them again changes nothing.
+ */
+#ifndef API_RIG_H
+#define API_RIG_H
+
+#include <jansson.h>
+#include <stdio.h>
+
+#include "api_internal.h"
+
+#define API_RIG_MAX_RECORDS 16 /* records in one validation / calibration */
+
+/* The parameter-set kind "rig_data" (absent data_units / velocity_sign: SI, compression). */
+extern const struct api_object api_obj_rig_data;
+
+extern const struct api_process api_proc_hsu_validate, api_proc_hsu_calibrate;
+
+/* ---- CSV (api_rig_csv.c) */
+
+struct api_rig_csv_opts {
+  const char *columns;     /* NULL: header names, else positions 1,2,3; or "t,z,force[,velocity]"
+                              as header names or 1-based column numbers */
+  const char *length;      /* "m" | "mm" (NULL: m) */
+  const char *force;       /* "N" | "kN" (NULL: N) */
+  const char *time;        /* "s" | "ms" (NULL: s) */
+  const char *velocity_sign; /* "compression" | "rebound" (NULL: compression) */
+  const char *name;        /* record name (NULL: none) */
+  double frequency;        /* Hz, 0: none (cycles from the z crossings) */
+  int settle_cycles;       /* < 0: default */
+};
+
+/* Parses a rig's CSV export into rig_data values {name?, t, z, force, velocity?, frequency?,
+ * settle_cycles?, data_units, velocity_sign} in the file's units (not yet converted).
+ * Delimiter ',', ';' or tab (detected from the first data line); '#' comment lines and blank
+ * lines skipped; a first line with a non-numeric cell is the header. Returns a new object, or
+ * NULL with *errors a new array of {"pointer", "message"} naming CSV lines (a cell that is
+ * empty, NaN or not a number; a short row; an unknown column). */
+json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv_opts *o,
+                          json_t **errors);
+
+/* `hsusim rig-import FILE.csv [--length m|mm] [--force N|kN] [--time s|ms]
+ * [--velocity-sign compression|rebound] [--columns LIST] [--name NAME] [--frequency HZ]
+ * [--settle-cycles N]`: prints {"kind": "rig_data", "name", "values": {...resolved...}} (a
+ * POST /parameter-sets body) to out. argv[0] is "rig-import". Returns 0, or 2 with a problem
+ * document (invalid data, every error named) on out and a message on err. */
+int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err);
+
+#endif
