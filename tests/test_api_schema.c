@@ -255,7 +255,7 @@ int main(void)
           "%s: outputs, id", ids[np]);
     json_decref(d);
   }
-  CHECK(np == 7, "the 7 processes of API.md implemented here, got %zu", np);
+  CHECK(np == 9, "the 9 processes of API.md implemented here, got %zu", np);
   CHECK(!api_input_schema("nope", 0) && !api_process_description("nope"), "unknown process");
   json_t *list = api_process_list();
   CHECK(json_array_size(list) == np, "process list");
