@@ -532,8 +532,8 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil is a lightly
    * damped oscillator (about 1.7 kHz, damping ratio ~3e-4 from ff with the paper's unit),
    * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
-   * (rtol 1e-4) order 2 takes 678k steps, order 5 with stability-limit detection 796k,
-   * plain order 5 more than 1.2M. */
+   * with the default tolerances order 2 takes 171k steps, order 3 or 5 with stability-limit
+   * detection 749k and 729k (measured with bench_core_hsu). */
   CVCHECK(CVodeSetMaxOrd(mem, 2));
 
   /* ---- record one output sample */
