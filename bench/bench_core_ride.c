@@ -5,7 +5,8 @@
  *   (200 harmonics); the 35-frequency response (0.5..17.5 Hz by 0.5, speed 10 m/s, MODEL 2.7
  *   defaults) of the linear vehicle (< 0.5 s). Best of N repeats; steps and RHS evaluations
  *   beside each time.
- * Usage: bench_core_ride [repeats]   (default 5)
+ * Usage: bench_core_ride [repeats]   (default 5). Times: best CPU time of the process
+ * (CLOCK_PROCESS_CPUTIME_ID) and best wall time.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -13,7 +14,16 @@
 
 #include "ride.h"
 
+/* CPU time of this process: the machine is shared (2 cores, parallel builds), so wall time
+ * measures the neighbours as much as the code; both are printed. */
 static double now(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double wall(void)
 {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
@@ -24,22 +34,24 @@ static int bench_run(const char *name, const struct ride_vehicle *v, const struc
                      int reps, double target)
 {
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
-  double best = 1e300;
+  double best = 1e300, bestw = 1e300;
   struct ride_result res = {0};
   struct hsu_err err;
   for (int k = 0; k < reps; k++) {
     ride_result_free(&res);
-    double t0 = now();
+    double t0 = now(), w0 = wall();
     if (ride_run(v, r, &o, NULL, &res, &err)) {
-      printf("%-34s FAILED: %s\n", name, err.text);
+      printf("%-30s FAILED: %s\n", name, err.text);
       return 1;
     }
-    double dt = now() - t0;
+    double dt = now() - t0, dw = wall() - w0;
     if (dt < best)
       best = dt;
+    if (dw < bestw)
+      bestw = dw;
   }
-  printf("%-34s %8.1f ms (target %4.0f ms)  steps %7ld  rhs %7ld  jac %5ld  Wk rms %.4f m/s^2\n",
-         name, 1e3 * best, 1e3 * target, res.solver.steps, res.solver.rhs_evaluations,
+  printf("%-30s cpu %7.1f ms  wall %7.1f ms (target %4.0f)  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.4f\n",
+         name, 1e3 * best, 1e3 * bestw, 1e3 * target, res.solver.steps, res.solver.rhs_evaluations,
          res.solver.jacobian_evaluations, res.summary.seat_acceleration_wk_rms);
   ride_result_free(&res);
   return 0;
@@ -78,17 +90,19 @@ int main(int argc, char **argv)
   fo.speed = 10.0;
   struct ride_fr_point pts[NF];
   struct hsu_err err;
-  double best = 1e300, best_ex = 1e300;
+  double best = 1e300, best_ex = 1e300, bestw = 1e300;
   long steps = 0, rhs = 0, samples = 0;
   for (int k = 0; k < reps; k++) {
-    double t0 = now();
+    double t0 = now(), w0 = wall();
     if (ride_frequency_response(&tb, &fo, f, NF, NULL, pts, &err)) {
       printf("frequency response FAILED: %s\n", err.text);
       return 1;
     }
-    double dt = now() - t0;
+    double dt = now() - t0, dw = wall() - w0;
     if (dt < best)
       best = dt;
+    if (dw < bestw)
+      bestw = dw;
     t0 = now();
     if (ride_frequency_response_exact(&tb, &fo, f, NF, pts + 0, &err) == 0) {
       dt = now() - t0;
@@ -103,8 +117,8 @@ int main(int argc, char **argv)
     rhs += pts[j].solver.rhs_evaluations;
     samples += (long)pts[j].periods * fo.samples_per_cycle;
   }
-  printf("%-34s %8.1f ms (target  500 ms)  steps %7ld  rhs %7ld  samples %ld\n",
-         "frequency response, 35 f, linear", 1e3 * best, steps, rhs, samples);
-  printf("%-34s %8.3f ms\n", "exact frequency response, 35 f", 1e3 * best_ex);
+  printf("%-30s cpu %7.1f ms  wall %7.1f ms (target  500)  steps %6ld  rhs %6ld  samples %ld\n",
+         "freq. response 35 f, linear", 1e3 * best, 1e3 * bestw, steps, rhs, samples);
+  printf("%-30s cpu %7.3f ms\n", "exact freq. response, 35 f", 1e3 * best_ex);
   return bad;
 }

@@ -19,6 +19,12 @@
 
 #include "ride_impl.h"
 
+/* Default relative tolerance of the time-domain response (ctl->rtol overrides): the result's
+ * error is the start-up transient left after settle_time (3e-3 at worst for bmp1, the exact
+ * solution the reference); rtol 1e-6 instead of ride_run's 1e-8 moves the bmp1 amplitudes by
+ * < 1e-6 relative and takes half the steps. hsu vehicles keep their own default (1e-5). */
+#define RIDE_FR_DEFAULT_RTOL_LINEAR 1e-6
+
 void ride_fr_defaults(struct ride_fr_options *o)
 {
   memset(o, 0, sizeof *o);
@@ -67,6 +73,7 @@ struct fr_acc {
   const struct ride_model *m;
   size_t k0;      /* first DFT sample */
   int spc;
+  double *c;      /* e^{-i 2 pi j/spc}, j = 0..spc-1, as (re, im) pairs */
   double complex S[4];
 };
 
@@ -78,8 +85,8 @@ static int fr_sample(void *ud, size_t k, double t, const double *y, const double
     return 0;
   int nd = a->m->ndof;
   /* w t_k = 2 pi k/spc exactly, reduced modulo one period */
-  double ph = 2.0 * M_PI * (double)(k % (size_t)a->spc) / (double)a->spc;
-  double complex e = cos(ph) - I * sin(ph);
+  size_t j = k % (size_t)a->spc;
+  double complex e = a->c[2 * j] + I * a->c[2 * j + 1];
   a->S[0] += y[0] * e;
   a->S[1] += y[1] * e;
   a->S[2] += ydot[nd] * e;
@@ -94,9 +101,16 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   int ret = -1;
   struct ride_road_eval *re = NULL;
   struct ride_model *m = NULL;
+  struct fr_acc a = {0};
   memset(out, 0, sizeof *out);
   if (check_options(o, err) || check_frequency(frequency, err))
     return -1;
+  struct hsu_control cdef = {0};
+  if (ctl)
+    cdef = *ctl;
+  if (cdef.rtol <= 0.0 && v && v->suspension.type != RIDE_SUSP_HSU)
+    cdef.rtol = RIDE_FR_DEFAULT_RTOL_LINEAR;
+  ctl = &cdef;
   double need = ceil(o->settle_time * frequency) + o->analysis_cycles;
   double P = o->cycles > need ? o->cycles : need;
   double ns = P * o->samples_per_cycle;
@@ -121,10 +135,20 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
     hsu_err_prefix(err, "/vehicle");
     goto cleanup;
   }
-  struct fr_acc a = {.m = m, .spc = o->samples_per_cycle};
+  a.m = m;
+  a.spc = o->samples_per_cycle;
   size_t nsamp = (size_t)ns; /* k = 0 .. P*spc - 1: the DFT window is half-open */
   a.k0 = nsamp - (size_t)o->analysis_cycles * (size_t)o->samples_per_cycle;
-  if (ride_integrate(m, frequency * o->samples_per_cycle, nsamp, ctl, fr_sample, &a,
+  a.c = malloc(2 * (size_t)a.spc * sizeof(double));
+  if (!a.c) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    goto cleanup;
+  }
+  for (int j = 0; j < a.spc; j++) {
+    a.c[2 * j] = cos(2.0 * M_PI * j / a.spc);
+    a.c[2 * j + 1] = -sin(2.0 * M_PI * j / a.spc);
+  }
+  if (ride_integrate(m, frequency * o->samples_per_cycle, nsamp, a.k0, ctl, fr_sample, &a,
                      &out->solver, err))
     goto cleanup;
   double scale = 2.0 / ((double)o->analysis_cycles * o->samples_per_cycle) / o->amplitude;
@@ -140,6 +164,7 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
 cleanup:
   ride_road_eval_free(re);
   free(m);
+  free(a.c);
   return ret;
 }
 

@@ -77,9 +77,10 @@ int ride_road_breakpoints(const struct ride_road_eval *e, const double *position
 typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, const double *ydot,
                               const struct ride_rhs_out *o);
 
-/* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c).
- * Returns 0 or -1 with err (stroke, pressure, solver, cancel, timeout, nomem). */
-int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
+/* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c),
+ * calling sample() for k >= k_first only (the solver runs through the earlier ones without
+ * stopping). Returns 0 or -1 with err (stroke, pressure, solver, cancel, timeout, nomem). */
+int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
                    const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err);
 

@@ -1,10 +1,10 @@
 /*
  * ride_solve.c - time integration of the half-vehicle (ride_model.c) with CVODE.
  *
- * BDF (hsu stations, stiff) or Adams-Moulton (torsion_bar, hsu_polynomial: not stiff), both
- * with Newton iterations on a dense direct linear solver and the analytic Jacobian of
- * ride_model_jac; the hsu vehicle's Newton matrices are factored by their block structure
- * (ride_linsol.c). Output
+ * Newton iterations with the analytic Jacobian of ride_model_jac. hsu stations (stiff): BDF,
+ * the Newton matrices factored by their block structure (ride_linsol.c); torsion_bar and
+ * hsu_polynomial (not stiff): Adams-Moulton, SUNDIALS' dense LU. (Fixed-point iterations for
+ * the non-stiff case took 13 % more steps and no less time.) Output
  * samples t_k = k/rate: CVODE runs in normal mode to each t_k and returns its solution there
  * (its own interpolating polynomial of the current order, accurate to the tolerances); the
  * step size is bounded by 10 sample intervals so that no road feature between samples is
@@ -121,7 +121,7 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
   return 0;
 }
 
-int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
+int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
                    const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err)
 {
@@ -182,22 +182,26 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
     hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the CVODE solver");
     goto cleanup;
   }
-  A = SUNDenseMatrix(neq, neq, sctx);
-  LS = !A ? NULL : hsu ? ride_block_linsol_new(m, sctx) : SUNLinSol_Dense(y, A, sctx);
-  if (!A || !LS) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the dense linear solver");
-    goto cleanup;
-  }
   if ((flag = CVodeSetErrHandlerFn(mem, f_err, &u)) != CV_SUCCESS ||
       (flag = CVodeInit(mem, f_rhs, 0.0, y)) != CV_SUCCESS ||
       (flag = CVodeSVtolerances(mem, rtol, atol)) != CV_SUCCESS ||
       (flag = CVodeSetUserData(mem, &u)) != CV_SUCCESS ||
-      (flag = CVodeSetLinearSolver(mem, LS, A)) != CV_SUCCESS ||
-      (flag = CVodeSetJacFn(mem, f_jac)) != CV_SUCCESS ||
       (flag = CVodeSetMaxNumSteps(mem, 200000)) != CV_SUCCESS ||
       (flag = CVodeSetMaxStep(mem, 10.0 / rate)) != CV_SUCCESS ||
       (flag = CVodeSetStopTime(mem, nbp > 0 ? bp[0] : t_end)) != CV_SUCCESS) {
     hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
+    goto cleanup;
+  }
+  /* Newton iterations with the analytic Jacobian; hsu: block-structured direct solver */
+  A = SUNDenseMatrix(neq, neq, sctx);
+  LS = !A ? NULL : hsu ? ride_block_linsol_new(m, sctx) : SUNLinSol_Dense(y, A, sctx);
+  if (!A || !LS) {
+    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the linear solver");
+    goto cleanup;
+  }
+  if ((flag = CVodeSetLinearSolver(mem, LS, A)) != CV_SUCCESS ||
+      (flag = CVodeSetJacFn(mem, f_jac)) != CV_SUCCESS) {
+    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE linear solver setup failed (%d): %s", flag, u.msg);
     goto cleanup;
   }
   if (m->type == RIDE_SUSP_HSU) {
@@ -213,6 +217,10 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
 
   for (size_t k = 0; k < nsamples; k++) {
     double tk = (double)k / rate;
+    /* before k_first: no output; the solver is still stopped every 64 samples so that cancel
+     * and deadline are checked */
+    if (k < k_first && (k & 63) != 0)
+      continue;
     if (k > 0) {
       for (;;) {
         sunrealtype tret;
@@ -283,6 +291,17 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples,
         }
       }
     }
+    if (k < k_first) {
+      if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {
+        hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", tk);
+        goto cleanup_stats;
+      }
+      if (ctl && ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
+        hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tk);
+        goto cleanup_stats;
+      }
+      continue;
+    }
     struct ride_rhs_out o;
     if (ride_model_rhs(m, tk, yv, ydot, &o) != 0) {
       if (!stroke_from_state(m, yv, tk, err)) {
@@ -319,8 +338,10 @@ cleanup_stats:
   add_stats(mem, st);
 cleanup:
   CVodeFree(&mem);
-  SUNLinSolFree(LS);
-  SUNMatDestroy(A);
+  if (LS)
+    SUNLinSolFree(LS);
+  if (A)
+    SUNMatDestroy(A);
   N_VDestroy(y);
   N_VDestroy(atol);
   free(ydot);
