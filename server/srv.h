@@ -181,9 +181,20 @@ struct srv_req {
   int body_over;             /* the body passed max_body */
   size_t discarded;          /* bytes dropped after body_over */
   int status;                /* status of the queued response */
-  int suspended;             /* waiting for a job (waiter below) */
-  struct srv_waiter waiter;
+  int stage;                 /* enum srv_stage: why the connection is suspended */
+  struct srv_waiter waiter;  /* synchronous execution */
+  struct store_insert ins;   /* the job being committed (SRV_STAGE_STORING) */
+  char *ins_inputs;          /* owned: resolved inputs JSON text */
+  char *ins_tags;            /* owned: tags JSON text */
+  json_t *ins_tagv;          /* owned: tags array */
+  int ins_sync;              /* synchronous execution */
   char job_id[40];           /* for logs */
+};
+
+enum srv_stage {
+  SRV_STAGE_NONE = 0,
+  SRV_STAGE_STORING, /* suspended until the store's group commit has the job */
+  SRV_STAGE_WAITING  /* suspended until the job finishes or the wait ends */
 };
 
 typedef enum MHD_Result (*srv_handler)(struct srv_req *r);
@@ -211,6 +222,7 @@ enum MHD_Result srv_h_conformance(struct srv_req *r);
 enum MHD_Result srv_h_processes(struct srv_req *r);
 enum MHD_Result srv_h_process(struct srv_req *r);
 enum MHD_Result srv_h_execute(struct srv_req *r);
+enum MHD_Result srv_h_execute_stored(struct srv_req *r);
 enum MHD_Result srv_h_execute_resumed(struct srv_req *r);
 enum MHD_Result srv_h_jobs(struct srv_req *r);
 enum MHD_Result srv_h_job(struct srv_req *r);

@@ -343,6 +343,8 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
   }
 }
 
+static void insert_done(struct store_insert *in, void *ud);
+
 enum MHD_Result srv_h_execute(struct srv_req *r)
 {
   struct srv *s = r->srv;
@@ -362,8 +364,8 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   check_exec_body(body, errors, &inputs, &tags, &priority);
   json_t *empty = json_object();
   json_t *resolved = NULL;
-  json_t *in = json_object_get(body, "inputs");
-  if (!in || json_is_object(in)) { /* report input errors with the body's own */
+  json_t *given = json_object_get(body, "inputs");
+  if (!given || json_is_object(given)) { /* report input errors with the body's own */
     json_t *ierr = NULL;
     resolved = api_inputs_resolve(process, inputs ? inputs : empty, &s->env, &ierr);
     if (!resolved) {
@@ -400,54 +402,84 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     return srv_reply_problem(r, 503, "queue-full", "Service unavailable", detail);
   }
 
-  struct store_job j;
-  memset(&j, 0, sizeof j);
-  srv_uuid(j.id);
-  snprintf(j.process, sizeof j.process, "%.63s", process);
-  memcpy(r->job_id, j.id, sizeof r->job_id);
-  j.status = STORE_ACCEPTED;
-  j.created = j.updated = srv_now_ms();
-  j.priority = priority;
-  j.message = (char *)"queued";
-  char *inputs_text = api_dumps(resolved);
-  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : strdup("[]");
-  j.tags = tags_text;
+  /* The job goes to the store's group commit; the connection waits suspended and is resumed
+   * by insert_done (srv_h_execute_stored), so no HTTP thread waits for the disk. */
+  struct store_insert *in = &r->ins;
+  memset(in, 0, sizeof *in);
+  srv_uuid(r->job_id);
+  in->id = r->job_id;
+  in->process = r->params[0];
+  r->ins_inputs = api_dumps(resolved);
   json_decref(resolved);
-
-  int sync = !pref.async;
-  if (sync) {
+  in->inputs = r->ins_inputs;
+  r->ins_tagv = tags ? json_incref((json_t *)tags) : NULL;
+  r->ins_tags = tags ? json_dumps(tags, JSON_COMPACT) : strdup("[]");
+  in->tags = r->ins_tagv;
+  in->tags_text = r->ins_tags;
+  in->priority = priority;
+  in->now = srv_now_ms();
+  in->done = insert_done;
+  in->ud = r;
+  json_decref(body);
+  if (!r->ins_inputs || !r->ins_tags) {
+    atomic_fetch_sub(&s->queued, 1);
+    return srv_reply_problem(r, 500, "internal", "Internal error", "out of memory");
+  }
+  r->ins_sync = !pref.async;
+  if (r->ins_sync) {
     double w = s->cfg.sync_wait;
     if (pref.wait >= 0 && pref.wait < w)
       w = pref.wait;
-    memcpy(r->waiter.id, j.id, sizeof r->waiter.id);
+    memcpy(r->waiter.id, r->job_id, sizeof r->waiter.id);
     r->waiter.conn = r->conn;
     r->waiter.deadline = srv_mono() + w;
     srv_wait_add(s, &r->waiter);
   }
-  struct hsu_err e = {0};
-  int rc = inputs_text ? store_job_insert(s->st, j.id, process, inputs_text, tags, priority,
-                                          j.created, &e)
-                       : hsu_err_set(&e, HSU_E_NOMEM, NULL, "out of memory");
-  free(inputs_text);
-  json_decref(body);
-  if (rc != 0) {
+  r->stage = SRV_STAGE_STORING;
+  MHD_suspend_connection(r->conn);
+  if (store_job_insert_async(s->st, in) != 0) {
+    hsu_err_set(&in->err, HSU_E_INTERNAL, NULL, "the store is closing");
+    in->rc = -1;
+    MHD_resume_connection(r->conn);
+  }
+  return MHD_YES;
+}
+
+/* Runs on the store's thread once the job is committed (or failed). */
+static void insert_done(struct store_insert *in, void *ud)
+{
+  struct srv_req *r = ud;
+  (void)in;
+  MHD_resume_connection(r->conn);
+}
+
+enum MHD_Result srv_h_execute_stored(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  struct store_insert *in = &r->ins;
+  if (in->rc != 0) {
     atomic_fetch_sub(&s->queued, 1);
-    if (sync)
+    if (r->ins_sync)
       srv_wait_remove(s, &r->waiter);
-    free(tags_text);
-    return db_problem(r, &e);
+    return db_problem(r, &in->err);
   }
   srv_pool_notify(s);
-  srv_log(SRV_DEBUG, "job accepted", "{s:s, s:s, s:s, s:b}", "rid", r->rid, "job", j.id,
-          "process", process, "sync", sync);
-  if (!sync) {
-    ret = status_reply(r, 201, &j, "respond-async");
-    free(tags_text);
-    return ret;
+  srv_log(SRV_DEBUG, "job accepted", "{s:s, s:s, s:s, s:b}", "rid", r->rid, "job", r->job_id,
+          "process", in->process, "sync", r->ins_sync);
+  if (!r->ins_sync) {
+    struct store_job j;
+    memset(&j, 0, sizeof j);
+    memcpy(j.id, r->job_id, sizeof j.id);
+    snprintf(j.process, sizeof j.process, "%.63s", in->process);
+    j.status = STORE_ACCEPTED;
+    j.created = j.updated = in->now;
+    j.priority = in->priority;
+    j.message = (char *)"queued";
+    j.tags = r->ins_tags;
+    return status_reply(r, 201, &j, "respond-async");
   }
-  free(tags_text);
   if (srv_wait_suspend(s, &r->waiter)) {
-    r->suspended = 1;
+    r->stage = SRV_STAGE_WAITING;
     return MHD_YES;
   }
   return srv_h_execute_resumed(r);

@@ -458,8 +458,12 @@ static enum MHD_Result access_cb(void *cls, struct MHD_Connection *c, const char
     }
     return MHD_YES;
   }
-  if (r->suspended) { /* resumed by a worker or by the wait deadline */
-    r->suspended = 0;
+  if (r->stage == SRV_STAGE_STORING) { /* resumed by the store's group commit */
+    r->stage = SRV_STAGE_NONE;
+    return srv_h_execute_stored(r);
+  }
+  if (r->stage == SRV_STAGE_WAITING) { /* resumed by a worker or by the wait deadline */
+    r->stage = SRV_STAGE_NONE;
     return srv_h_execute_resumed(r);
   }
   if (*upload_size) {
@@ -522,6 +526,9 @@ static void completed_cb(void *cls, struct MHD_Connection *c, void **req_cls,
               srv_route_name(r->route));
   }
   free(r->body);
+  free(r->ins_inputs);
+  free(r->ins_tags);
+  json_decref(r->ins_tagv);
   free(r);
   *req_cls = NULL;
 }
@@ -641,6 +648,8 @@ void srv_stop(struct srv *s)
   }
   srv_log(SRV_INFO, "draining", "{s:f, s:i}", "grace", s->cfg.grace, "busy", srv_pool_busy(s));
   srv_pool_stop(s, s->cfg.grace);
+  if (s->st)
+    store_flush(s->st); /* no suspended request may outlive the daemon with an insert queued */
   if (s->mhd) {
     usleep(100000); /* lets resumed synchronous requests send their replies */
     MHD_stop_daemon(s->mhd);

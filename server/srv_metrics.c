@@ -177,6 +177,15 @@ char *srv_metrics_render(struct srv *s, size_t *len)
           "# HELP hsusim_workers_busy Workers running a job or a case.\n"
           "# TYPE hsusim_workers_busy gauge\nhsusim_workers_busy %d\n",
           atomic_load(&s->queued), s->cfg.queue_capacity, srv_pool_alive(s), srv_pool_busy(s));
+  unsigned long long batches = 0, rows = 0;
+  store_batch_stats(s->st, &batches, &rows);
+  bprintf(&b,
+          "# HELP hsusim_store_commits_total Group commits of submitted jobs.\n"
+          "# TYPE hsusim_store_commits_total counter\nhsusim_store_commits_total %llu\n"
+          "# HELP hsusim_store_committed_jobs_total Jobs those commits stored.\n"
+          "# TYPE hsusim_store_committed_jobs_total counter\n"
+          "hsusim_store_committed_jobs_total %llu\n",
+          batches, rows);
   if (b.fail) {
     free(b.p);
     return NULL;

@@ -26,11 +26,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 /* Progress is written to the store at most this often per job (s): enough for a dashboard
  * polling every second, cheap for the single writer. */
 #define PROGRESS_INTERVAL 0.25
+#define WORKER_NICE 10
 
 struct task {
   int64_t seq;
@@ -233,6 +236,9 @@ static void *worker_main(void *arg)
 {
   struct srv *s = arg;
   struct srv_pool *p = s->pool;
+  /* Workers run at a lower CPU priority (nice +WORKER_NICE, per thread on Linux) than the
+   * HTTP threads: with every core busy simulating, requests are still answered promptly. */
+  setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), WORKER_NICE);
   int empty_claims = 0; /* claims in a row that found nothing although queued > 0 */
   atomic_fetch_add(&p->alive, 1);
   pthread_mutex_lock(&p->lock);

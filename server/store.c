@@ -10,6 +10,7 @@
 
 #include <pthread.h>
 #include <sqlite3.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -100,8 +101,15 @@ struct conn {
 
 struct store {
   char *path;
-  int sync_full;
-  pthread_mutex_t wlock; /* guards writer */
+  int sync_full;         /* durable commits use synchronous=FULL */
+  int cur_full;          /* the writer's current setting (guarded by wlock) */
+  pthread_mutex_t wlock; /* guards writer, cur_full */
+  pthread_mutex_t qlock; /* guards queue, qstop */
+  pthread_cond_t qcond;
+  struct store_insert *queue; /* pending inserts, newest first */
+  int qstop, qthread_started, qbusy;
+  pthread_t qthread;      /* group commit of inserts */
+  atomic_ullong batches, batched; /* group commits and the inserts they held */
   struct conn writer;
   pthread_mutex_t plock; /* guards pool and ckpt */
   struct conn *pool;     /* idle readers */
@@ -219,9 +227,20 @@ static void reader_put(struct store *st, struct conn *c)
 
 /* ---- writer transactions */
 
-static int wbegin(struct store *st, struct hsu_err *err)
+/* Takes the writer and begins a transaction. durable: the commit must survive a power loss
+ * (an acknowledgement to a client: a new job, a dismissal, a parameter set) and gets
+ * synchronous=FULL when so configured; worker bookkeeping (claims, progress, results) is
+ * NORMAL: WAL keeps it across a process crash, and what a power loss takes back is a job
+ * that runs again. */
+static int wbegin(struct store *st, int durable, struct hsu_err *err)
 {
   pthread_mutex_lock(&st->wlock);
+  int want = durable && st->sync_full;
+  if (want != st->cur_full) {
+    sqlite3_exec(st->writer.db, want ? "PRAGMA synchronous=FULL" : "PRAGMA synchronous=NORMAL",
+                 NULL, NULL, NULL);
+    st->cur_full = want;
+  }
   sqlite3_stmt *s = stmt(&st->writer, W_BEGIN, err);
   if (!s || sqlite3_step(s) != SQLITE_DONE) {
     if (s)
@@ -251,6 +270,8 @@ static int wend(struct store *st, int ok, struct hsu_err *err)
 }
 
 /* ---- open / close */
+
+static void *inserter_main(void *arg);
 
 static int migrate(sqlite3 *db, struct hsu_err *err)
 {
@@ -292,6 +313,9 @@ int store_open(struct store **out, const char *path, int sync_full, struct hsu_e
   st->sync_full = sync_full;
   pthread_mutex_init(&st->wlock, NULL);
   pthread_mutex_init(&st->plock, NULL);
+  pthread_mutex_init(&st->qlock, NULL);
+  pthread_cond_init(&st->qcond, NULL);
+  st->cur_full = sync_full;
   if (!st->path || conn_open(&st->writer.db, path, sync_full, err) != 0)
     goto fail;
   char *mode = NULL;
@@ -310,6 +334,11 @@ int store_open(struct store **out, const char *path, int sync_full, struct hsu_e
     goto fail;
   if (conn_open(&st->ckpt, path, sync_full, err) != 0)
     goto fail;
+  if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
+    goto fail;
+  }
+  st->qthread_started = 1;
   *out = st;
   return 0;
 fail:
@@ -321,6 +350,13 @@ void store_close(struct store *st)
 {
   if (!st)
     return;
+  if (st->qthread_started) {
+    pthread_mutex_lock(&st->qlock);
+    st->qstop = 1;
+    pthread_cond_broadcast(&st->qcond);
+    pthread_mutex_unlock(&st->qlock);
+    pthread_join(st->qthread, NULL);
+  }
   while (st->pool) {
     struct conn *c = st->pool;
     st->pool = c->next;
@@ -335,6 +371,8 @@ void store_close(struct store *st)
   }
   pthread_mutex_destroy(&st->wlock);
   pthread_mutex_destroy(&st->plock);
+  pthread_mutex_destroy(&st->qlock);
+  pthread_cond_destroy(&st->qcond);
   free(st->path);
   free(st);
 }
@@ -429,7 +467,7 @@ int store_recover(struct store *st, int max_attempts, int *requeued, int *failed
                   struct hsu_err *err)
 {
   *requeued = *failed = 0;
-  if (wbegin(st, err) != 0)
+  if (wbegin(st, 1, err) != 0)
     return -1;
   sqlite3 *db = st->writer.db;
   int ok = 1;
@@ -480,55 +518,135 @@ out:
   return wend(st, ok, err);
 }
 
-int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
-                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+/* Inserts one job and its tags inside the caller's transaction. */
+static int insert_one(struct store *st, const struct store_insert *in, struct hsu_err *err)
 {
-  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : strdup("[]");
-  if (!tags_text)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
-  if (wbegin(st, err) != 0) {
-    free(tags_text);
-    return -1;
-  }
-  int ok = 0;
   sqlite3_stmt *s = stmt(&st->writer, W_JOB_INSERT, err);
   if (!s)
-    goto out;
-  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 2, process, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 3, inputs, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 4, tags_text, -1, SQLITE_STATIC);
-  sqlite3_bind_int(s, 5, priority);
-  sqlite3_bind_int64(s, 6, now);
-  if (sqlite3_step(s) != SQLITE_DONE) {
-    db_err(err, st->writer.db, "insert job");
-    goto out;
-  }
+    return -1;
+  sqlite3_bind_text(s, 1, in->id, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 2, in->process, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 3, in->inputs, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 4, in->tags_text ? in->tags_text : "[]", -1, SQLITE_STATIC);
+  sqlite3_bind_int(s, 5, in->priority);
+  sqlite3_bind_int64(s, 6, in->now);
+  int r = sqlite3_step(s);
   done(s);
-  s = NULL;
+  if (r != SQLITE_DONE)
+    return db_err(err, st->writer.db, "insert job");
   int64_t seq = sqlite3_last_insert_rowid(st->writer.db);
   size_t i;
   json_t *t;
-  json_array_foreach(tags, i, t)
+  json_array_foreach(in->tags, i, t)
   {
     s = stmt(&st->writer, W_TAG_INSERT, err);
     if (!s)
-      goto out;
+      return -1;
     sqlite3_bind_text(s, 1, json_string_value(t), -1, SQLITE_STATIC);
     sqlite3_bind_int64(s, 2, seq);
-    if (sqlite3_step(s) != SQLITE_DONE) {
-      db_err(err, st->writer.db, "insert tag");
-      goto out;
-    }
+    r = sqlite3_step(s);
     done(s);
-    s = NULL;
+    if (r != SQLITE_DONE)
+      return db_err(err, st->writer.db, "insert tag");
   }
-  ok = 1;
-out:
-  done(s);
+  return 0;
+}
+
+int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
+                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+{
+  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
+  struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
+                            .tags_text = tags_text, .priority = priority, .now = now};
+  if (wbegin(st, 1, err) != 0) {
+    free(tags_text);
+    return -1;
+  }
+  int ok = insert_one(st, &in, err) == 0;
   int rc = wend(st, ok, err);
   free(tags_text);
   return rc;
+}
+
+/* The group-commit thread: every insert queued meanwhile goes into one transaction, so one
+ * (FULL) commit acknowledges many submissions. If the batch fails, each insert is retried in
+ * a transaction of its own, so one bad row fails only its own request. */
+static void *inserter_main(void *arg)
+{
+  struct store *st = arg;
+  pthread_mutex_lock(&st->qlock);
+  for (;;) {
+    while (!st->queue && !st->qstop)
+      pthread_cond_wait(&st->qcond, &st->qlock);
+    if (!st->queue && st->qstop)
+      break;
+    struct store_insert *batch = NULL;
+    while (st->queue) { /* reverse into arrival order */
+      struct store_insert *x = st->queue;
+      st->queue = x->next;
+      x->next = batch;
+      batch = x;
+    }
+    st->qbusy = 1;
+    pthread_mutex_unlock(&st->qlock);
+    struct hsu_err err = {0};
+    int ok = wbegin(st, 1, &err) == 0;
+    if (ok) {
+      for (struct store_insert *x = batch; x && ok; x = x->next) {
+        ok = insert_one(st, x, &err) == 0;
+        st->batched++;
+      }
+      ok = wend(st, ok, &err) == 0;
+      st->batches++;
+    }
+    for (struct store_insert *x = batch; x; x = x->next) {
+      x->rc = 0;
+      if (!ok) {
+        memset(&x->err, 0, sizeof x->err);
+        x->rc = wbegin(st, 1, &x->err);
+        if (x->rc == 0)
+          x->rc = wend(st, insert_one(st, x, &x->err) == 0, &x->err);
+      }
+    }
+    for (struct store_insert *x = batch; x;) {
+      struct store_insert *next = x->next; /* x may be freed by its callback */
+      x->done(x, x->ud);
+      x = next;
+    }
+    pthread_mutex_lock(&st->qlock);
+    st->qbusy = 0;
+    pthread_cond_broadcast(&st->qcond);
+  }
+  pthread_mutex_unlock(&st->qlock);
+  return NULL;
+}
+
+int store_job_insert_async(struct store *st, struct store_insert *in)
+{
+  pthread_mutex_lock(&st->qlock);
+  if (st->qstop || !st->qthread_started) {
+    pthread_mutex_unlock(&st->qlock);
+    return -1;
+  }
+  in->next = st->queue;
+  st->queue = in;
+  pthread_cond_signal(&st->qcond);
+  pthread_mutex_unlock(&st->qlock);
+  return 0;
+}
+
+void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows)
+{
+  *batches = atomic_load(&st->batches);
+  *rows = atomic_load(&st->batched);
+}
+
+void store_flush(struct store *st)
+{
+  pthread_mutex_lock(&st->qlock);
+  while (st->queue || st->qbusy)
+    pthread_cond_wait(&st->qcond, &st->qlock);
+  pthread_mutex_unlock(&st->qlock);
 }
 
 int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
@@ -606,7 +724,7 @@ out:
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err)
 {
   memset(out, 0, sizeof *out);
-  if (wbegin(st, err) != 0)
+  if (wbegin(st, 0, err) != 0)
     return -1;
   int rc = -1;
   sqlite3_stmt *s = stmt(&st->writer, W_CLAIM, err);
@@ -639,10 +757,11 @@ out:
 }
 
 /* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
-static int wexec(struct store *st, int q, void (*bind)(sqlite3_stmt *, const void *),
-                 const void *args, struct hsu_err *err)
+static int wexec(struct store *st, int durable, int q,
+                 void (*bind)(sqlite3_stmt *, const void *), const void *args,
+                 struct hsu_err *err)
 {
-  if (wbegin(st, err) != 0)
+  if (wbegin(st, durable, err) != 0)
     return -1;
   int changes = -1;
   sqlite3_stmt *s = stmt(&st->writer, q, err);
@@ -678,7 +797,7 @@ static void bind_progress(sqlite3_stmt *s, const void *p)
 int store_job_progress(struct store *st, int64_t seq, int percent, int64_t now)
 {
   struct args a = {.seq = seq, .now = now, .n = percent};
-  return wexec(st, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
+  return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
 }
 
 static void bind_succeed(sqlite3_stmt *s, const void *p)
@@ -696,7 +815,7 @@ int store_job_succeed(struct store *st, int64_t seq, const void *gz, size_t gz_l
 {
   struct args a = {.seq = seq, .now = now, .blob = gz, .blob_len = gz_len,
                    .n = (int64_t)raw_len, .a = etag};
-  return wexec(st, W_SUCCEED, bind_succeed, &a, err);
+  return wexec(st, 0, W_SUCCEED, bind_succeed, &a, err);
 }
 
 static void bind_fail(sqlite3_stmt *s, const void *p)
@@ -712,7 +831,7 @@ int store_job_fail(struct store *st, int64_t seq, const char *problem, const cha
                    int64_t now, struct hsu_err *err)
 {
   struct args a = {.seq = seq, .now = now, .a = problem, .b = message};
-  return wexec(st, W_FAIL, bind_fail, &a, err);
+  return wexec(st, 0, W_FAIL, bind_fail, &a, err);
 }
 
 static void bind_requeue(sqlite3_stmt *s, const void *p)
@@ -725,13 +844,13 @@ static void bind_requeue(sqlite3_stmt *s, const void *p)
 int store_job_requeue(struct store *st, int64_t seq, int64_t now, struct hsu_err *err)
 {
   struct args a = {.seq = seq, .now = now};
-  return wexec(st, W_REQUEUE, bind_requeue, &a, err);
+  return wexec(st, 0, W_REQUEUE, bind_requeue, &a, err);
 }
 
 int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
                       struct hsu_err *err)
 {
-  if (wbegin(st, err) != 0)
+  if (wbegin(st, 1, err) != 0)
     return -1;
   int rc = -1;
   sqlite3_stmt *s = stmt(&st->writer, W_STATUS_GET, err);
@@ -882,7 +1001,7 @@ int store_pset_insert(struct store *st, const char *id, const char *kind, const 
                       const char *values, int64_t now, struct hsu_err *err)
 {
   struct args a = {.blob = id, .a = kind, .b = name, .c = values, .now = now};
-  return wexec(st, W_PSET_INSERT, bind_pset, &a, err) == 1 ? 0 : -1;
+  return wexec(st, 1, W_PSET_INSERT, bind_pset, &a, err) == 1 ? 0 : -1;
 }
 
 static json_t *pset_from_row(sqlite3_stmt *s)
@@ -944,6 +1063,6 @@ static void bind_id(sqlite3_stmt *s, const void *p)
 
 int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
 {
-  int n = wexec(st, W_PSET_DELETE, bind_id, id, err);
+  int n = wexec(st, 1, W_PSET_DELETE, bind_id, id, err);
   return n < 0 ? -1 : n == 0 ? 1 : 0;
 }

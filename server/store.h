@@ -92,6 +92,28 @@ int store_recover(struct store *st, int max_attempts, int *requeued, int *failed
 /* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed). */
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct hsu_err *err);
+/* An insert for the group-commit thread (store_job_insert_async). The strings and tags are
+ * borrowed and must stay valid until done() has been called; done() runs on the store's
+ * thread after the commit (rc 0) or failure (rc -1, err filled) and may free the struct. */
+struct store_insert {
+  const char *id, *process, *inputs; /* jobID, process id, resolved inputs JSON */
+  const json_t *tags;                /* array of strings, may be NULL */
+  const char *tags_text;             /* tags as JSON text, NULL = "[]" */
+  int priority;
+  int64_t now;                       /* ms since epoch */
+  int rc;                            /* out */
+  struct hsu_err err;                /* out */
+  void (*done)(struct store_insert *in, void *ud);
+  void *ud;
+  struct store_insert *next;         /* queue link (the store's) */
+};
+/* Queues an insert: 0 queued (done() will be called), -1 if the store is closing. */
+int store_job_insert_async(struct store *st, struct store_insert *in);
+/* Group commits so far and the inserts they held (metrics). */
+void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows);
+/* Waits until every queued insert is committed or failed. */
+void store_flush(struct store *st);
+
 /* 0 found (out filled, clear it), 1 not found, -1 error. */
 int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
 
