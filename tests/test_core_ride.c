@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "ride.h"
 
@@ -540,8 +541,69 @@ static void test_bad_input(void)
                "/vehicle/suspension/type");
 }
 
+struct prog {
+  int calls;
+  double last;
+  int monotonic;
+  atomic_int *cancel;
+  double cancel_at;
+};
+
+static void on_progress(void *ud, double f)
+{
+  struct prog *p = ud;
+  if (f < p->last)
+    p->monotonic = 0;
+  p->last = f;
+  p->calls++;
+  if (p->cancel && f >= p->cancel_at)
+    atomic_store(p->cancel, 1);
+}
+
+/* progress (monotonic, ends at 1), cancellation from the progress callback, a deadline in
+ * the past; and the frequency response's cancellation */
+static void test_control(void)
+{
+  struct ride_vehicle v;
+  ride_vehicle_bmp1(&v);
+  struct ride_road r;
+  ride_road_defaults(&r, RIDE_ROAD_SINE);
+  r.amplitude = 0.01;
+  r.wavelength = 4.0;
+  r.speed = 8.0;
+  struct ride_run_options o = {.duration = 5.0, .output_rate = 1000.0};
+  struct ride_result res;
+  struct hsu_err err;
+  struct prog p = {.monotonic = 1};
+  struct hsu_control c = {.progress = on_progress, .progress_ud = &p};
+  CHECK(ride_run(&v, &r, &o, &c, &res, &err) == 0, "run with progress: %s", err.text);
+  CHECK(p.calls >= 50 && p.monotonic && p.last == 1.0, "progress: %d calls, last %g", p.calls, p.last);
+  ride_result_free(&res);
+  atomic_int flag = 0;
+  struct prog p2 = {.monotonic = 1, .cancel = &flag, .cancel_at = 0.5};
+  c.progress_ud = &p2;
+  c.cancel = &flag;
+  int rc = ride_run(&v, &r, &o, &c, &res, &err);
+  CHECK(rc == -1 && err.code == HSU_E_CANCELLED && p2.last < 0.52, "cancel: rc %d code %d at %g", rc,
+        err.code, p2.last);
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  struct hsu_control d = {.deadline = (double)ts.tv_sec - 1.0};
+  rc = ride_run(&v, &r, &o, &d, &res, &err);
+  CHECK(rc == -1 && err.code == HSU_E_TIMEOUT, "deadline: rc %d code %d", rc, err.code);
+  struct ride_fr_options fo;
+  ride_fr_defaults(&fo);
+  fo.speed = 10.0;
+  struct ride_fr_point pt;
+  atomic_int now = 1;
+  struct hsu_control cc = {.cancel = &now};
+  rc = ride_frequency_response_point(&v, &fo, 3.0, &cc, &pt, &err);
+  CHECK(rc == -1 && err.code == HSU_E_CANCELLED, "fr cancel: rc %d code %d", rc, err.code);
+}
+
 int main(void)
 {
+  test_control();
   test_splitmix();
   test_filters();
   test_iso8608();
