@@ -11,6 +11,8 @@
  *   mf*d2x/dt2 = (p2 - pg)*Af - mf*g - ff*dx/dt,  pg = P0*(V0/(V0 - Af*x))^n
  *   F = p2*Ap - p1*(Ap - Ar) - p_amb*Ar + Cv*dz/dt + mp*d2z/dt2
  *
+ * hsu_run integrates the same equations in mass form (hsu_unit_rhs_mass: chamber oil masses
+ * instead of pressures), which keeps the oil mass exactly.
  * Reentrant: no globals; every run owns its SUNContext. No I/O: errors come back in a
  * struct hsu_err (SUNDIALS messages are routed there, never to stderr).
  * Lifetimes: arrays given to the core are borrowed for the duration of the call; arrays in

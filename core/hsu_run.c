@@ -23,10 +23,12 @@
  *
  * stroke_exceeded: the roots are put at a volume of HSU_VOL_EPS times the chamber's charge
  * volume (not at exactly zero) so that an accepted step can land between the root and the
- * region where the right-hand side is undefined (it refuses volumes <= 0 with a recoverable
- * error, which makes CVODE shorten the step). The reported time is the root's time moved to
- * the zero of the volume with the volume's rate of change there (first order; the shift is
- * about HSU_VOL_EPS*V/|dV/dt|, 1e-10 s for the paper's unit).
+ * region where the right-hand side is undefined, and a volume guard (a stop time at half the
+ * predicted time to empty, once that is within 4 steps) makes the steps shrink towards the
+ * root, so that the RHS is not evaluated at a volume <= 0 (it would refuse it with a
+ * recoverable error). The reported time is the root's time moved to the zero of the volume
+ * with the volume's rate of change there (first order; the shift is about
+ * HSU_VOL_EPS*V/|dV/dt|, 1e-10 s for the paper's unit).
  *
  * Reentrant: all state lives in struct run on the caller's stack and in the CVODE objects of
  * the run's own SUNContext.
@@ -567,9 +569,11 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     ctl->progress(ctl->progress_ud, 0.0);
   double tcur = t0;
   long nsteps_out = 0;
+  int guarded = 0; /* a volume guard's stop time is set instead of tout */
   for (size_t k = 1; k < nout; k++) {
     double tout = S->t[k];
     CVCHECK(CVodeSetStopTime(mem, tout));
+    guarded = 0;
     nsteps_out = 0;
     for (;;) {
       flag = CVode(mem, tout, y, &tcur, CV_ONE_STEP);
@@ -610,8 +614,36 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
         err->time = tcur;
         goto cleanup;
       }
-      if (flag == CV_TSTOP_RETURN)
+      if (flag == CV_TSTOP_RETURN && tcur >= tout)
         break;
+      /* Volume guard: a volume heading for zero within a few steps gets a stop time at half
+       * its linearly predicted time of reaching zero, so that the steps shrink geometrically
+       * towards the empty chamber, the root (at HSU_VOL_EPS of the charge volume) is found on
+       * an accepted step and the RHS is not asked for a state with a volume <= 0. */
+      {
+        const double *yv = N_VGetArrayPointer(y);
+        double zg, zdg, vol[3], rate[3], hnext = 0.0;
+        motion_eval(&r.mo, tcur, &zg, &zdg, NULL);
+        hsu_unit_volumes(p, zg, yv, vol);
+        rate[0] = -p->piston_area * zdg + p->floating_piston_area * yv[1];
+        rate[1] = (p->piston_area - p->rod_area) * zdg;
+        rate[2] = -p->floating_piston_area * yv[1];
+        CVCHECK(CVodeGetCurrentStep(mem, &hnext));
+        double tguard = INFINITY;
+        for (int i = 0; i < 3; i++)
+          if (rate[i] < 0.0 && vol[i] > 0.0) {
+            double dt = vol[i] / -rate[i];
+            if (dt < 4.0 * fabs(hnext) && tcur + 0.5 * dt < tguard)
+              tguard = tcur + 0.5 * dt;
+          }
+        if (tguard < tout) {
+          CVCHECK(CVodeSetStopTime(mem, tguard));
+          guarded = 1;
+        } else if (guarded) {
+          CVCHECK(CVodeSetStopTime(mem, tout));
+          guarded = 0;
+        }
+      }
       if (nsteps_out > HSU_MAX_STEPS_PER_OUTPUT) {
         hsu_err_set(err, HSU_E_SOLVER, NULL,
                     "solver failure: more than %d steps between two output samples at t = %g s",
@@ -719,16 +751,18 @@ domain_fail:
 cleanup:
 #undef CVCHECK
 #undef RECORD
+  /* reverse order of creation; the two int returns of the destructors report only a NULL
+   * argument (excluded here): nothing to recover from in cleanup */
   if (mem)
     CVodeFree(&mem);
   if (LS)
-    SUNLinSolFree(LS);
+    (void)SUNLinSolFree(LS);
   if (A)
     SUNMatDestroy(A);
   if (y)
     N_VDestroy(y);
   if (sctx)
-    SUNContext_Free(&sctx);
+    (void)SUNContext_Free(&sctx);
   hsu_spline_free(&sp);
   hsu_result_free(&res);
   return rc;
