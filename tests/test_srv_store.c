@@ -1,0 +1,248 @@
+/*
+ * test_srv_store.c - hsusimd's job store (server/store.c), utilities (server/srv_util.c) and
+ * configuration (server/srv_config.c), without HTTP.
+ *
+ * References: the claim order is the documented one (priority descending, then submission
+ * order); a result read back inflates to the bytes stored and starts with the gzip magic of
+ * RFC 1952 (1f 8b 08); recovery follows --max-attempts; RFC 3339 times are checked against
+ * `date -u -d @1700000000` (2023-11-14T22:13:20); UUIDs against RFC 4122's version/variant bits.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "srv.h"
+#include "store.h"
+
+static int failures;
+
+#define CHECK(cond)                                                                            \
+  do {                                                                                         \
+    if (!(cond)) {                                                                             \
+      fprintf(stderr, "FAIL %s:%d: %s\n", __FILE__, __LINE__, #cond);                         \
+      failures++;                                                                              \
+    }                                                                                          \
+  } while (0)
+
+static char dbpath[256];
+
+static void rm_db(void)
+{
+  char p[300];
+  unlink(dbpath);
+  snprintf(p, sizeof p, "%s-wal", dbpath);
+  unlink(p);
+  snprintf(p, sizeof p, "%s-shm", dbpath);
+  unlink(p);
+}
+
+static int count_cb(void *ud, const struct store_job *j)
+{
+  int64_t *last = ud;
+  CHECK(last[0] == 0 || j->seq < last[0]); /* newest first */
+  last[0] = j->seq;
+  last[1]++;
+  return 0;
+}
+
+static void test_store(void)
+{
+  struct store *st = NULL;
+  struct hsu_err err = {0};
+  rm_db();
+  CHECK(store_open(&st, dbpath, 1, &err) == 0);
+  if (!st)
+    return;
+  CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
+  json_t *tags = json_pack("[s,s]", "a", "b");
+  CHECK(store_job_insert(st, "job-1", "hsu-sine", "{\"x\":1}", tags, 0, 1000, &err) == 0);
+  CHECK(store_job_insert(st, "job-2", "hsu-sine", "{\"x\":2}", NULL, 5, 1001, &err) == 0);
+  CHECK(store_job_insert(st, "job-3", "hsu-sweep", "{\"x\":3}", tags, 0, 1002, &err) == 0);
+  CHECK(store_job_insert(st, "job-1", "hsu-sine", "{}", NULL, 0, 1003, &err) == -1); /* unique */
+  json_decref(tags);
+
+  /* claim order: priority first, then age */
+  struct store_claim c;
+  CHECK(store_job_claim(st, 2000, &c, &err) == 1 && !strcmp(c.id, "job-2") && c.attempts == 1);
+  CHECK(!strcmp(c.inputs, "{\"x\":2}"));
+  int64_t seq2 = c.seq;
+  store_claim_clear(&c);
+  CHECK(store_job_claim(st, 2001, &c, &err) == 1 && !strcmp(c.id, "job-1"));
+  int64_t seq1 = c.seq;
+  store_claim_clear(&c);
+
+  /* progress and result */
+  CHECK(store_job_progress(st, seq1, 40, 2002) == 0);
+  struct store_job j;
+  CHECK(store_job_get(st, "job-1", &j, &err) == 0 && j.status == STORE_RUNNING &&
+        j.progress == 40 && j.started == 2001 && !strcmp(j.tags, "[\"a\",\"b\"]"));
+  store_job_clear(&j);
+  const char *text = "{\"summary\":{\"f\":1.5}}";
+  size_t gzlen = 0;
+  unsigned char *gz = srv_gzip(text, strlen(text), &gzlen);
+  CHECK(gz && gzlen > 10 && gz[0] == 0x1f && gz[1] == 0x8b && gz[2] == 8);
+  char etag[17];
+  srv_hash_hex(text, strlen(text), etag);
+  CHECK(store_job_succeed(st, seq1, gz, gzlen, strlen(text), etag, 2003, &err) == 1);
+  struct store_result res;
+  CHECK(store_result_get(st, "job-1", &res, &err) == 0 && res.status == STORE_SUCCESSFUL);
+  size_t n = 0;
+  char *back = srv_gunzip(res.gz, res.gz_len, res.raw_len, &n);
+  CHECK(back && n == strlen(text) && !strcmp(back, text) && !strcmp(res.etag, etag));
+  CHECK(srv_gunzip(res.gz, res.gz_len - 4, 0, &n) == NULL); /* truncated stream refused */
+  free(back);
+  store_result_clear(&res);
+  free(gz);
+
+  /* dismissing a running job: the worker's result is not written afterwards */
+  int prev = -1;
+  CHECK(store_job_dismiss(st, "job-2", 2004, &prev, &err) == 0 && prev == STORE_RUNNING);
+  CHECK(store_job_succeed(st, seq2, "x", 1, 1, "e", 2005, &err) == 0);
+  CHECK(store_job_fail(st, seq2, "{}", "m", 2005, &err) == 0);
+  CHECK(store_job_get(st, "job-2", &j, &err) == 0 && j.status == STORE_DISMISSED);
+  store_job_clear(&j);
+  CHECK(store_job_dismiss(st, "nope", 2006, &prev, &err) == 1);
+  CHECK(store_job_dismiss(st, "job-1", 2006, &prev, &err) == 0 && prev == STORE_SUCCESSFUL);
+  CHECK(store_result_get(st, "job-1", &res, &err) == 0 && res.gz == NULL); /* result deleted */
+  store_result_clear(&res);
+
+  /* recovery: job-3 left running by a "crash" */
+  CHECK(store_job_claim(st, 3000, &c, &err) == 1 && !strcmp(c.id, "job-3"));
+  store_claim_clear(&c);
+  int requeued = -1, failed = -1;
+  CHECK(store_recover(st, 3, &requeued, &failed, &err) == 0 && requeued == 1 && failed == 0);
+  CHECK(store_job_claim(st, 3001, &c, &err) == 1 && c.attempts == 2);
+  store_claim_clear(&c);
+  CHECK(store_job_claim(st, 3002, &c, &err) == 0); /* nothing else queued */
+  CHECK(store_recover(st, 2, &requeued, &failed, &err) == 0 && requeued == 0 && failed == 1);
+  CHECK(store_result_get(st, "job-3", &res, &err) == 0 && res.status == STORE_FAILED &&
+        res.problem && strstr(res.problem, "\"abandoned\""));
+  store_result_clear(&res);
+
+  /* listing: 25 more jobs, pages of 10, tag filter */
+  json_t *t2 = json_pack("[s]", "page");
+  for (int i = 0; i < 25; i++) {
+    char id[16];
+    snprintf(id, sizeof id, "p-%02d", i);
+    CHECK(store_job_insert(st, id, "ride", "{}", t2, 0, 4000 + i, &err) == 0);
+  }
+  json_decref(t2);
+  int64_t acc[2] = {0, 0};
+  int more = 0, pages = 0;
+  do {
+    CHECK(store_job_list(st, -1, NULL, "page", acc[0], 10, count_cb, acc, &more, &err) == 0);
+    pages++;
+  } while (more && pages < 10);
+  CHECK(acc[1] == 25 && pages == 3);
+  int64_t acc2[2] = {0, 0};
+  CHECK(store_job_list(st, STORE_DISMISSED, NULL, NULL, 0, 100, count_cb, acc2, &more, &err) == 0);
+  CHECK(acc2[1] == 2 && !more);
+  int64_t acc3[2] = {0, 0};
+  CHECK(store_job_list(st, -1, "hsu-sweep", NULL, 0, 100, count_cb, acc3, &more, &err) == 0);
+  CHECK(acc3[1] == 1);
+  int64_t counts[STORE_NSTATUS];
+  CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
+        counts[STORE_DISMISSED] == 2 && counts[STORE_FAILED] == 1);
+
+  /* parameter sets */
+  CHECK(store_pset_insert(st, "ps-1", "hsu_unit", "mine", "{\"a\":1}", 5000, &err) == 0);
+  int found = 0;
+  json_t *p = store_pset_get(st, "ps-1", &found);
+  CHECK(p && found == 1 &&
+        json_integer_value(json_object_get(json_object_get(p, "values"), "a")) == 1);
+  json_decref(p);
+  json_t *list = store_pset_list(st);
+  CHECK(json_array_size(list) == 1);
+  json_decref(list);
+  CHECK(store_pset_delete(st, "ps-1", &err) == 0 && store_pset_delete(st, "ps-1", &err) == 1);
+  CHECK(store_pset_get(st, "ps-1", &found) == NULL && found == 0);
+  CHECK(store_ping(st) == 0);
+  store_close(st);
+
+  /* reopening applies no migration twice and keeps the data */
+  CHECK(store_open(&st, dbpath, 0, &err) == 0);
+  if (st) {
+    CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25);
+    store_close(st);
+  }
+  rm_db();
+}
+
+static void test_util(void)
+{
+  char t[32];
+  srv_time_format(1700000000123LL, t);
+  CHECK(!strcmp(t, "2023-11-14T22:13:20.123Z"));
+  srv_time_format(0, t);
+  CHECK(!strcmp(t, "1970-01-01T00:00:00.000Z"));
+  char u[37], v[37];
+  srv_uuid(u);
+  srv_uuid(v);
+  CHECK(strlen(u) == 36 && u[8] == '-' && u[13] == '-' && u[14] == '4' && u[18] == '-' &&
+        strchr("89ab", u[19]) && u[23] == '-' && strcmp(u, v) != 0);
+  CHECK(srv_ct_equal("secret", 6, "secret", 6));
+  CHECK(!srv_ct_equal("secret", 6, "secreT", 6));
+  CHECK(!srv_ct_equal("secret", 6, "secret2", 7));
+  CHECK(!srv_ct_equal("", 0, "a", 1));
+  CHECK(srv_ct_equal("", 0, "", 0));
+  char h1[17], h2[17];
+  srv_hash_hex("", 0, h1);
+  CHECK(!strcmp(h1, "cbf29ce484222325")); /* FNV-1a 64 offset basis: empty input */
+  srv_hash_hex("a", 1, h2);
+  CHECK(!strcmp(h2, "af63dc4c8601ec8c")); /* published FNV-1a 64 of "a" */
+  /* a 1 MB compressible text round-trips with a wrong size hint */
+  size_t big = 1 << 20, gl = 0, n = 0;
+  char *txt = malloc(big);
+  for (size_t i = 0; i < big; i++)
+    txt[i] = (char)('a' + (i * 7 % 26));
+  void *gz = srv_gzip(txt, big, &gl);
+  char *back = gz ? srv_gunzip(gz, gl, 10, &n) : NULL;
+  CHECK(back && n == big && memcmp(back, txt, big) == 0 && gl < big / 10);
+  free(back);
+  free(gz);
+  free(txt);
+}
+
+static void test_config(void)
+{
+  struct srv_config c;
+  struct hsu_err err = {0};
+  setenv("HSUSIM_WORKERS", "3", 1);
+  setenv("HSUSIM_CORS_ORIGIN", "http://a.example, http://b.example", 1);
+  char *argv1[] = {"hsusimd", NULL};
+  CHECK(srv_config_parse(&c, 1, argv1, &err) == 0 && c.workers == 3 && c.n_cors == 2 &&
+        !strcmp(c.cors[1], "http://b.example") && c.max_body == 8u * 1024 * 1024 &&
+        c.listen_port == 8080 && !strcmp(c.listen_host, "127.0.0.1"));
+  char *argv2[] = {"hsusimd", "--workers", "5", "--listen", "[::1]:0", "--max-body=64k",
+                   "--cors-origin", "*", NULL};
+  CHECK(srv_config_parse(&c, 8, argv2, &err) == 0 && c.workers == 5 && c.listen_port == 0 &&
+        !strcmp(c.listen_host, "::1") && c.max_body == 65536 && c.n_cors == 1);
+  char *argv3[] = {"hsusimd", "--workers", "0", NULL};
+  CHECK(srv_config_parse(&c, 3, argv3, &err) == -1 && !strcmp(err.field, "--workers") &&
+        strstr(err.text, "[1, 256]"));
+  char *argv4[] = {"hsusimd", "--max-body", "2G", NULL};
+  CHECK(srv_config_parse(&c, 3, argv4, &err) == -1 && !strcmp(err.field, "--max-body"));
+  char *argv5[] = {"hsusimd", "--token-reads", NULL};
+  CHECK(srv_config_parse(&c, 2, argv5, &err) == -1); /* needs --token-file */
+  char *argv6[] = {"hsusimd", "--bogus", "1", NULL};
+  CHECK(srv_config_parse(&c, 3, argv6, &err) == -1 && strstr(err.text, "unknown option"));
+  setenv("HSUSIM_GRACE", "-1", 1);
+  CHECK(srv_config_parse(&c, 1, argv1, &err) == -1 && !strcmp(err.field, "HSUSIM_GRACE"));
+  unsetenv("HSUSIM_GRACE");
+  unsetenv("HSUSIM_WORKERS");
+  unsetenv("HSUSIM_CORS_ORIGIN");
+}
+
+int main(void)
+{
+  snprintf(dbpath, sizeof dbpath, "/tmp/test_srv_store_%d.db", (int)getpid());
+  test_store();
+  test_util();
+  test_config();
+  if (failures)
+    fprintf(stderr, "%d failures\n", failures);
+  else
+    printf("test_srv_store: all checks passed\n");
+  return failures ? 1 : 0;
+}
