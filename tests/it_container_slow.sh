@@ -42,20 +42,12 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# ---- 1. build
-old_id=$(podman image inspect --format '{{.Id}}' "$IMAGE" 2>/dev/null || true)
+# ---- 1. build (deploy/build-image.sh stages a fixed-mtime context so the layer cache works)
 t0=$(date +%s.%N)
-if ! podman build --format docker --layers --ignorefile "$SRC/deploy/containerignore" \
-     -f "$SRC/deploy/Containerfile" -t "$IMAGE" "$SRC" >"$WORK/build.log" 2>&1; then
-  tail -40 "$WORK/build.log"
-  die "podman build (log: $WORK/build.log)"
-fi
+new_id=$(bash "$SRC/deploy/build-image.sh" "$SRC" "$IMAGE") || die "podman build (log: $HSUSIM_PODMAN_DIR/tmp/build.log)"
 t1=$(date +%s.%N)
+cp "$HSUSIM_PODMAN_DIR/tmp/build.log" "$WORK/build.log"
 build_s=$($PY -c "print(round($t1 - $t0, 1))")
-new_id=$(podman image inspect --format '{{.Id}}' "$IMAGE")
-if [ -n "$old_id" ] && [ "$old_id" != "$new_id" ]; then
-  podman rmi "$old_id" >/dev/null 2>&1 || true   # the superseded image, not the layer cache
-fi
 cached_steps=$(grep -c -- '--> Using cache' "$WORK/build.log" || true)
 size=$(podman image inspect --format '{{.Size}}' "$IMAGE")
 size_mb=$($PY -c "print(round($size / 1e6, 1))")
@@ -75,13 +67,13 @@ check "image declares the volume /var/lib/hsusim" grep -q '/var/lib/hsusim' <<<"
 check "image HEALTHCHECK asks /healthz" grep -q '/healthz' <<<"$hc"
 
 inside=$(podman run --rm --entrypoint /bin/sh "$IMAGE" -c \
-  'id -u; dpkg-query -W -f "\${Package}\n" | grep -E -- "-dev$|petsc|mpi|gfortran-|^gcc|^cmake" || true;
+  'id -u; dpkg-query -W -f "\${Package}\n" | grep -E -- "-dev$|petsc|mpi|^(gcc|cpp|g\+\+|gfortran)(-[0-9]+)?$|^cmake" || true;
    ldd /usr/local/bin/hsusimd /usr/local/bin/hsusim | grep -c "not found" || true;
    test -s /usr/share/javascript/chart.js/chart.min.js && echo chart-ok')
 uid=$(sed -n 1p <<<"$inside")
 check "container user id is not 0 (got $uid)" [ "$uid" != 0 ]
-if grep -qE -- '-dev$|petsc|mpi|gfortran-|^gcc|^cmake' <<<"$inside"; then
-  bad "runtime image holds build packages: $(grep -E -- '-dev$|petsc|mpi|^gcc|^cmake' <<<"$inside" | tr '\n' ' ')"
+if grep -qE -- '[a-z]' <<<"$(sed -n '2,$p' <<<"$inside" | grep -v chart-ok)"; then
+  bad "runtime image holds build packages: $(sed -n '2,$p' <<<"$inside" | grep -v chart-ok | grep '[a-z]' | tr '\n' ' ')"
 else
   ok "runtime image holds no -dev, compiler, MPI or PETSc package"
 fi
@@ -94,7 +86,8 @@ URL=http://127.0.0.1:$port
 podman volume create "$VOL" >/dev/null
 start_ctr() {
   podman rm -f -t 0 "$CTR" >/dev/null 2>&1 || true
-  podman run -d --name "$CTR" --stop-timeout 60 -p "127.0.0.1:$port:8080" \
+  # No systemd here to schedule the HEALTHCHECK timer: it is run by hand below.
+  podman run -d --name "$CTR" --health-interval disable --stop-timeout 60 -p "127.0.0.1:$port:8080" \
     -v "$VOL:/var/lib/hsusim" "$IMAGE" >/dev/null || return 1
   local i
   for i in $(seq 1 100); do

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# build-image.sh: builds the hsusim image (deploy/Containerfile) with podman, cache-friendly.
+#
+# Usage: deploy/build-image.sh [SOURCE_DIR] [TAG]   (defaults: this repository, localhost/hsusim:latest)
+#
+# The podman environment and the debootstrapped base image come from deploy/podman-env.sh.
+# The build context is a staged copy of only the files the Containerfile copies, with modes and
+# modification times normalised: a context taken straight from a checkout missed podman's COPY
+# cache here (file metadata differs between clones), which redoes the ~100 s dependency layer
+# and the compile. With the staged context a layer is rebuilt only when the content
+# of what it copies changes. Prints the image id; the build log is in $HSUSIM_PODMAN_DIR/tmp.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+SRC=$(cd "${1:-$here/..}" && pwd)
+TAG=${2:-localhost/hsusim:latest}
+# shellcheck source=podman-env.sh
+source "$here/podman-env.sh"
+
+ctx=$HSUSIM_PODMAN_DIR/tmp/context
+rm -rf "$ctx"
+mkdir -p "$ctx/deploy" "$ctx/tests" "$ctx/bench"
+for p in CMakeLists.txt core api server schema web; do
+  cp -R "$SRC/$p" "$ctx/$p"
+done
+cp "$SRC/tests/CMakeLists.txt" "$ctx/tests/"
+cp "$SRC/bench/CMakeLists.txt" "$ctx/bench/"
+cp "$SRC/deploy/install-deps.sh" "$SRC/deploy/Containerfile" "$SRC/deploy/containerignore" "$ctx/deploy/"
+# No build trees or editor leftovers inside the copied folders.
+find "$ctx" \( -name 'build*' -type d -prune -o -name '*.o' -o -name '*~' -o -name '.*.swp' \) -exec rm -rf {} + 2>/dev/null || true
+find "$ctx" -exec touch -h -d @1000000000 {} +
+chmod -R u=rwX,go=rX "$ctx"
+
+log=$HSUSIM_PODMAN_DIR/tmp/build.log
+old_id=$(podman image inspect --format '{{.Id}}' "$TAG" 2>/dev/null || true)
+if ! podman build --format docker --layers --ignorefile "$ctx/deploy/containerignore" \
+     -f "$ctx/deploy/Containerfile" -t "$TAG" "$ctx" >"$log" 2>&1; then
+  tail -40 "$log" >&2
+  echo "build-image: podman build failed (log: $log)" >&2
+  exit 1
+fi
+new_id=$(podman image inspect --format '{{.Id}}' "$TAG")
+# The superseded image only (its layers stay in the cache while other images use them).
+if [ -n "$old_id" ] && [ "$old_id" != "$new_id" ]; then podman rmi "$old_id" >/dev/null 2>&1 || true; fi
+echo "$new_id"
