@@ -426,6 +426,16 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
       json_decref(part);
       return NULL;
     }
+    /* the case's excitation was built from the sweep's inputs: name those */
+    char p[128] = "";
+    if (strcmp(cerr.field, "/inputs/excitation/amplitude") == 0)
+      snprintf(p, sizeof p, "/inputs/amplitudes/%zu", i / nf);
+    else if (strcmp(cerr.field, "/inputs/excitation/frequency") == 0)
+      snprintf(p, sizeof p, "/inputs/frequencies/%zu", i % nf);
+    else if (strncmp(cerr.field, "/inputs/excitation/", 19) == 0)
+      snprintf(p, sizeof p, "/inputs/%.80s", cerr.field + 19);
+    if (p[0])
+      snprintf(cerr.field, sizeof cerr.field, "%.95s", p);
     api_set(part, "error", api_problem_from_err(&cerr), &bad);
   } else {
     api_set(part, "summary", summary_json(&res.summary), &bad);

@@ -346,8 +346,12 @@ static void compare_table(FILE *out, const char *title, const json_t *r)
   for (size_t i = 0; i < sizeof compare_metrics / sizeof compare_metrics[0]; i++) {
     double va = num(sa, compare_metrics[i].name) * compare_metrics[i].scale;
     double vb = num(sb, compare_metrics[i].name) * compare_metrics[i].scale;
-    fprintf(out, "  %-28s %-9s %14.5g %14.5g %10.3f\n", compare_metrics[i].name,
-            compare_metrics[i].unit, va, vb, va != 0 ? vb / va : NAN);
+    if (va != 0)
+      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10.3f\n", compare_metrics[i].name,
+              compare_metrics[i].unit, va, vb, vb / va);
+    else
+      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10s\n", compare_metrics[i].name,
+              compare_metrics[i].unit, va, vb, "-");
   }
   fprintf(out, "\n");
 }

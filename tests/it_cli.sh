@@ -80,6 +80,13 @@ EOF
 $PY "$CASES/schema_check.py" "$BIN" "$CASES" "$SRC/../shared/ogc/schemas" || note "schema checks"
 "$BIN" schema no-such-process >/dev/null 2>&1 && note "schema of an unknown process succeeded"
 
+# ---- the example jobs under examples/ run (parameter-set bodies resolve as sets elsewhere)
+for ex in "$SRC"/examples/*.json; do
+  grep -q '"process"' "$ex" || continue
+  "$BIN" run "$ex" >"$WORK/example.out" 2>"$WORK/example.err" || note "example $(basename "$ex"): $(head -c 300 "$WORK/example.err")"
+  $PY -c 'import json,math,sys; json.load(open(sys.argv[1]), parse_constant=lambda c: sys.exit(1))' "$WORK/example.out" || note "example $(basename "$ex"): output is not JSON"
+done
+
 # ---- paper, help, version, usage
 "$BIN" paper >"$WORK/paper.txt" || note "paper failed"
 rows=$(grep -cE '^ +(40|60|80|100|120) +[0-9.]+ ' "$WORK/paper.txt")
