@@ -16,6 +16,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(HSUSIM_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(HSUSIM_TSAN "Build everything with ThreadSanitizer" OFF)
+# libFuzzer harnesses (tests/fuzz/, clang only): the libraries get fuzzer coverage
+# instrumentation with ASan+UBSan, the harnesses link libFuzzer's main.
+option(HSUSIM_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)
@@ -26,6 +29,14 @@ endif()
 if(HSUSIM_TSAN)
   add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
   add_link_options(-fsanitize=thread)
+endif()
+if(HSUSIM_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "HSUSIM_FUZZ needs clang: cmake -DCMAKE_C_COMPILER=clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+    -fno-sanitize-recover=undefined -g)
+  add_link_options(-fsanitize=address,undefined)
 endif()
 
 find_package(PkgConfig REQUIRED)
@@ -48,3 +59,6 @@ add_subdirectory(server)
 enable_testing()
 add_subdirectory(tests)
 add_subdirectory(bench)
+if(HSUSIM_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
