@@ -9,7 +9,8 @@
  * the rig counts displacement and velocity positive in extension and force positive in
  * tension, as the paper's MTS rig does, so z, velocity and force all change sign):
  *   t = k_t t_rig,  z = s k_l z_rig,  F = s k_F F_rig,  v = s (k_l/k_t) v_rig,
- *   k_l in {1, 1e-3}, k_F in {1, 1e3}, k_t in {1, 1e-3}, s = +1 (compression) | -1 (rebound).
+ *   k_l in {1, 1/1000}, k_F in {1, 1000}, k_t in {1, 1/1000}, s = +1 (compression) | -1
+ *   (rebound); the 1/1000 as a division (correctly rounded), never as a product with 1e-3.
  * A record without its own data_units / velocity_sign takes the process's; a stored rig_data
  * set without them is SI and compression. After conversion the record carries
  * data_units {m, N, s} and velocity_sign "compression", so resolution is idempotent; frequency
@@ -122,12 +123,18 @@ static void ptr_cat(char *out, size_t size, const char *ptr, const char *suffix)
   snprintf(out, size, "%s%s", ptr, suffix);
 }
 
-static double unit_factor(const json_t *units, const char *key)
+/* Scale of a unit to SI as a ratio num/den (mm: 1/1000, kN: 1000/1, ms: 1/1000): dividing by
+ * 1000 is correctly rounded, multiplying by the inexact 1e-3 is not, so a value written as
+ * x*1000 by a rig comes back as x far more often. */
+static void unit_ratio(const json_t *units, const char *key, double *num, double *den)
 {
   const char *u = json_string_value(json_object_get(units, key));
-  if (!u)
-    return 1.0;
-  return strcmp(u, "mm") == 0 || strcmp(u, "ms") == 0 ? 1e-3 : strcmp(u, "kN") == 0 ? 1e3 : 1.0;
+  *num = 1.0;
+  *den = 1.0;
+  if (u && (strcmp(u, "mm") == 0 || strcmp(u, "ms") == 0))
+    *den = 1000.0;
+  else if (u && strcmp(u, "kN") == 0)
+    *num = 1000.0;
 }
 
 /* Rebuilds r in the field order of `fields` (stamped members are appended otherwise). */
@@ -162,10 +169,19 @@ static void rig_finish(json_t *r, const json_t *units, const char *sign, const c
       return;
     }
   }
-  double kl = unit_factor(units, "length"), kf = unit_factor(units, "force"),
-         kt = unit_factor(units, "time");
+  double ln, ld, fn, fd, tn, td;
+  unit_ratio(units, "length", &ln, &ld);
+  unit_ratio(units, "force", &fn, &fd);
+  unit_ratio(units, "time", &tn, &td);
   double s = sign && strcmp(sign, "rebound") == 0 ? -1.0 : 1.0;
-  double k[4] = {kt, s * kl, s * kf, s * kl / kt};
+  /* value_SI = (sign * num * value) / den; velocity: length / time */
+  double kn[4] = {tn, s * fn, 0, 0}, kd[4] = {td, 1.0, 0, 0};
+  kn[1] = s * ln;
+  kd[1] = ld;
+  kn[2] = s * fn;
+  kd[2] = fd;
+  kn[3] = s * ln * td;
+  kd[3] = ld * tn;
   double *buf[4] = {NULL, NULL, NULL, NULL};
   int nomem = 0;
   for (int a = 0; a < 4; a++) {
@@ -178,7 +194,7 @@ static void rig_finish(json_t *r, const json_t *units, const char *sign, const c
       break;
     }
     for (size_t i = 0; i < n; i++)
-      buf[a][i] = k[a] * json_number_value(json_array_get(v, i));
+      buf[a][i] = kn[a] * json_number_value(json_array_get(v, i)) / kd[a];
   }
   if (nomem) {
     api_ctx_error(ctx, ptr, "out of memory converting the record");

@@ -43,9 +43,10 @@ struct api_rig_csv_opts {
  * Delimiter ',', ';' or tab (detected from the first data line); '#' comment lines and blank
  * lines skipped; a first line with a non-numeric cell is the header. Returns a new object, or
  * NULL with *errors a new array of {"pointer", "message"} naming CSV lines (a cell that is
- * empty, NaN or not a number; a short row; an unknown column). */
+ * empty, NaN or not a number; a short row; an unknown column). If lines is not NULL, *lines
+ * receives a malloc'd array: the 1-based CSV line of each sample (caller frees). */
 json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv_opts *o,
-                          json_t **errors);
+                          size_t **lines, json_t **errors);
 
 /* `hsusim rig-import FILE.csv [--length m|mm] [--force N|kN] [--time s|ms]
  * [--velocity-sign compression|rebound] [--columns LIST] [--name NAME] [--frequency HZ]
