@@ -187,7 +187,7 @@ static double mono_now(void)
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static const char *chamber_name[3] = {"upper", "lower", "gas"};
+static const char *const chamber_name[3] = {"upper", "lower", "gas"};
 
 /* ---- results */
 
