@@ -28,8 +28,8 @@ struct ride_road_eval {
   double *amp;         /* a_k, m */
   double *wn;          /* 2 pi n_k, rad/m */
   double *ph;          /* phi_k, rad */
-  double complex *A;   /* a_k e^{i phi_k}, m */
-  double complex *B;   /* i w_k a_k e^{i phi_k}, m/m */
+  double *Ar, *Ai;     /* a_k e^{i phi_k}, m */
+  double *Br, *Bi;     /* i w_k a_k e^{i phi_k}, m/m */
   double w1, dw;       /* w_1 = 2 pi n_1 and the spacing 2 pi dn, rad/m */
 };
 
@@ -157,8 +157,10 @@ void ride_road_eval_free(struct ride_road_eval *e)
   free(e->amp);
   free(e->wn);
   free(e->ph);
-  free(e->A);
-  free(e->B);
+  free(e->Ar);
+  free(e->Ai);
+  free(e->Br);
+  free(e->Bi);
   free(e);
 }
 
@@ -178,9 +180,11 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
     e->amp = malloc(N * sizeof(double));
     e->wn = malloc(N * sizeof(double));
     e->ph = malloc(N * sizeof(double));
-    e->A = malloc(N * sizeof(double complex));
-    e->B = malloc(N * sizeof(double complex));
-    if (!e->amp || !e->wn || !e->ph || !e->A || !e->B) {
+    e->Ar = malloc(N * sizeof(double));
+    e->Ai = malloc(N * sizeof(double));
+    e->Br = malloc(N * sizeof(double));
+    e->Bi = malloc(N * sizeof(double));
+    if (!e->amp || !e->wn || !e->ph || !e->Ar || !e->Ai || !e->Br || !e->Bi) {
       ride_road_eval_free(e);
       return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
     }
@@ -193,14 +197,64 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
       e->amp[k - 1] = sqrt(2.0 * gd * dn);
       e->wn[k - 1] = 2.0 * M_PI * nk;
       e->ph[k - 1] = 2.0 * M_PI * (double)(u >> 11) * 0x1.0p-53;
-      e->A[k - 1] = e->amp[k - 1] * cexp(I * e->ph[k - 1]);
-      e->B[k - 1] = I * e->wn[k - 1] * e->A[k - 1];
+      double complex A = e->amp[k - 1] * cexp(I * e->ph[k - 1]);
+      double complex B = I * e->wn[k - 1] * A;
+      e->Ar[k - 1] = creal(A);
+      e->Ai[k - 1] = cimag(A);
+      e->Br[k - 1] = creal(B);
+      e->Bi[k - 1] = cimag(B);
     }
     e->w1 = e->wn[0];
     e->dw = 2.0 * M_PI * dn;
   }
   *out = e;
   return 0;
+}
+
+/* iso8608 heights and slopes at n <= RIDE_MAX_STATIONS positions (x >= 0).
+ * The harmonics are evenly spaced, w_k = w_1 + (k - 1) dw, so
+ *   sum_k A_k e^{i w_k x} = e^{i w_1 x} sum_k A_k rho^(k-1),  rho = e^{i dw x},
+ * a polynomial in rho (|rho| = 1) evaluated by Horner's rule: two sine/cosine pairs and 2N
+ * complex multiply-adds instead of 2N sines and cosines, the same sum. The positions'
+ * Horner chains run interleaved (the loop over harmonics outside), so that the processor
+ * overlaps them; each chain's arithmetic is unchanged. Complex arithmetic is written out
+ * (C's complex multiply checks for NaN/inf in a library call per product). */
+static void iso_heights(const struct ride_road_eval *e, const double *x, int n, double *h,
+                        double *s)
+{
+  double rr[RIDE_MAX_STATIONS], ri[RIDE_MAX_STATIONS];
+  double pr[RIDE_MAX_STATIONS] = {0}, pim[RIDE_MAX_STATIONS] = {0};
+  double qr[RIDE_MAX_STATIONS] = {0}, qim[RIDE_MAX_STATIONS] = {0};
+  for (int j = 0; j < n; j++) {
+    rr[j] = cos(e->dw * x[j]);
+    ri[j] = sin(e->dw * x[j]);
+  }
+  for (int k = e->nh - 1; k >= 0; k--) {
+    const double ar = e->Ar[k], ai = e->Ai[k], br = e->Br[k], bi = e->Bi[k];
+    for (int j = 0; j < n; j++) {
+      double t1 = pr[j] * rr[j] - pim[j] * ri[j] + ar;
+      pim[j] = pr[j] * ri[j] + pim[j] * rr[j] + ai;
+      pr[j] = t1;
+      double t2 = qr[j] * rr[j] - qim[j] * ri[j] + br;
+      qim[j] = qr[j] * ri[j] + qim[j] * rr[j] + bi;
+      qr[j] = t2;
+    }
+  }
+  const double F = e->r.fade_in;
+  for (int j = 0; j < n; j++) {
+    const double er = cos(e->w1 * x[j]), ei = sin(e->w1 * x[j]);
+    double S = er * pr[j] - ei * pim[j], dS = er * qr[j] - ei * qim[j];
+    if (x[j] < F) {
+      double a = M_PI / F;
+      double w = 0.5 * (1.0 - cos(a * x[j]));
+      double dw = 0.5 * a * sin(a * x[j]);
+      h[j] = w * S;
+      s[j] = dw * S + w * dS;
+    } else {
+      h[j] = S;
+      s[j] = dS;
+    }
+  }
 }
 
 void ride_road_height(const struct ride_road_eval *e, double x, double *zr, double *dzr_dx)
@@ -221,36 +275,9 @@ void ride_road_height(const struct ride_road_eval *e, double x, double *zr, doub
         s = 0.5 * r->height * w * sin(w * (x - r->x0));
       }
       break;
-    case RIDE_ROAD_ISO8608: {
-      /* The harmonics are evenly spaced, w_k = w_1 + (k - 1) dw, so
-       *   sum_k A_k e^{i w_k x} = e^{i w_1 x} sum_k A_k rho^(k-1),  rho = e^{i dw x},
-       * a polynomial in rho (|rho| = 1) evaluated by Horner's rule: two complex exponentials
-       * and 2N complex multiply-adds instead of 2N sines and cosines, same sum. */
-      /* complex arithmetic written out: C's complex multiply checks for NaN/inf (a libgcc
-       * call per product) */
-      const double rr = cos(e->dw * x), ri = sin(e->dw * x);
-      double pr = 0.0, pi_ = 0.0, qr = 0.0, qi = 0.0;
-      for (int k = e->nh - 1; k >= 0; k--) {
-        double t1 = pr * rr - pi_ * ri + creal(e->A[k]);
-        pi_ = pr * ri + pi_ * rr + cimag(e->A[k]);
-        pr = t1;
-        double t2 = qr * rr - qi * ri + creal(e->B[k]);
-        qi = qr * ri + qi * rr + cimag(e->B[k]);
-        qr = t2;
-      }
-      const double er = cos(e->w1 * x), ei = sin(e->w1 * x);
-      double S = er * pr - ei * pi_, dS = er * qr - ei * qi;
-      if (x < r->fade_in) {
-        double a = M_PI / r->fade_in;
-        double w = 0.5 * (1.0 - cos(a * x));
-        double dw = 0.5 * a * sin(a * x);
-        h = w * S;
-        s = dw * S + w * dS;
-      } else {
-        h = S;
-        s = dS;
-      }
-    } break;
+    case RIDE_ROAD_ISO8608:
+      iso_heights(e, &x, 1, &h, &s);
+      break;
     case RIDE_ROAD_PROFILE: {
       const double *X = r->x, *Z = r->z;
       size_t n = r->n;
@@ -281,6 +308,30 @@ void ride_road_inputs(const struct ride_road_eval *e, const double *positions, i
                       double *zr, double *dzr_dt)
 {
   const struct ride_road *r = &e->r;
+  if (r->type == RIDE_ROAD_ISO8608 && n <= RIDE_MAX_STATIONS) {
+    /* every wheel on the road at once (interleaved Horner chains) */
+    double x[RIDE_MAX_STATIONS] = {0}, h[RIDE_MAX_STATIONS], s[RIDE_MAX_STATIONS];
+    int idx[RIDE_MAX_STATIONS], m = 0;
+    for (int i = 0; i < n; i++) {
+      double xi = r->speed * t + (positions[i] - positions[0]);
+      if (zr)
+        zr[i] = 0.0;
+      if (dzr_dt)
+        dzr_dt[i] = 0.0;
+      if (xi >= 0.0) {
+        idx[m] = i;
+        x[m++] = xi;
+      }
+    }
+    iso_heights(e, x, m, h, s);
+    for (int j = 0; j < m; j++) {
+      if (zr)
+        zr[idx[j]] = h[j];
+      if (dzr_dt)
+        dzr_dt[idx[j]] = r->speed * s[j];
+    }
+    return;
+  }
   for (int i = 0; i < n; i++) {
     double h = 0.0, hd = 0.0;
     if (r->type == RIDE_ROAD_SINE_TIME) {

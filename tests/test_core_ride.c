@@ -173,6 +173,20 @@ static void test_roads(void)
   ride_road_inputs(e, v.station_positions, 6, t, zr, dz);
   CHECK(fabs(zr[2] - 0.1) < 1e-12 && fabs(dz[2]) < 1e-9, "bump crest %g %g", zr[2], dz[2]);
   ride_road_eval_free(e);
+  /* iso8608: all wheels at once (interleaved evaluation) equal one at a time, v dz/dx */
+  ride_road_defaults(&r, RIDE_ROAD_ISO8608);
+  r.gd0 = 64e-6;
+  r.speed = 7.0;
+  CHECK(ride_road_eval_new(&r, &e, &err) == 0, "iso: %s", err.text);
+  for (double tt = 0.0; tt < 3.0; tt += 0.37) {
+    ride_road_inputs(e, v.station_positions, 6, tt, zr, dz);
+    for (int i = 0; i < 6; i++) {
+      double x = 7.0 * tt + v.station_positions[i] - v.station_positions[0], z1, s1;
+      ride_road_height(e, x, &z1, &s1);
+      CHECK(fabs(zr[i] - z1) <= 1e-15 && fabs(dz[i] - 7.0 * s1) <= 1e-14, "iso wheel %d at t %g", i + 1, tt);
+    }
+  }
+  ride_road_eval_free(e);
   /* profile: linear interpolation, zero outside */
   static const double px[4] = {0.0, 1.0, 2.0, 4.0}, pz[4] = {0.0, 0.02, 0.02, 0.0};
   ride_road_defaults(&r, RIDE_ROAD_PROFILE);
