@@ -8,7 +8,8 @@
 # modification times normalised: a context taken straight from a checkout missed podman's COPY
 # cache here (file metadata differs between clones), which redoes the ~100 s dependency layer
 # and the compile. With the staged context a layer is rebuilt only when the content
-# of what it copies changes. Prints the image id; the build log is in $HSUSIM_PODMAN_DIR/tmp.
+# of what it copies changes. Prints the image id; the build log goes to $HSUSIM_BUILD_LOG
+# (default $HSUSIM_PODMAN_DIR/tmp/build.log).
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 SRC=$(cd "${1:-$here/..}" && pwd)
@@ -16,8 +17,9 @@ TAG=${2:-localhost/hsusim:latest}
 # shellcheck source=podman-env.sh
 source "$here/podman-env.sh"
 
-ctx=$HSUSIM_PODMAN_DIR/tmp/context
-rm -rf "$ctx"
+# One context per run (runs may overlap); the layer cache is keyed on content, not on this path.
+ctx=$(mktemp -d "$HSUSIM_PODMAN_DIR/tmp/context.XXXXXX")
+trap 'rm -rf "$ctx"' EXIT
 mkdir -p "$ctx/deploy" "$ctx/tests" "$ctx/bench"
 for p in CMakeLists.txt core api server schema web; do
   cp -R "$SRC/$p" "$ctx/$p"
@@ -30,7 +32,7 @@ find "$ctx" \( -name 'build*' -type d -prune -o -name '*.o' -o -name '*~' -o -na
 find "$ctx" -exec touch -h -d @1000000000 {} +
 chmod -R u=rwX,go=rX "$ctx"
 
-log=$HSUSIM_PODMAN_DIR/tmp/build.log
+log=${HSUSIM_BUILD_LOG:-$HSUSIM_PODMAN_DIR/tmp/build.log}
 old_id=$(podman image inspect --format '{{.Id}}' "$TAG" 2>/dev/null || true)
 if ! podman build --format docker --layers --ignorefile "$ctx/deploy/containerignore" \
      -f "$ctx/deploy/Containerfile" -t "$TAG" "$ctx" >"$log" 2>&1; then

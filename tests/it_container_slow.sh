@@ -2,7 +2,11 @@
 # it_container_slow.sh: the containerised deployment, end to end (issue 5, CONTAINERS.md).
 #
 # Builds deploy/Containerfile with podman (base image from debootstrap, made once and cached
-# by deploy/podman-env.sh), then, on a loopback port with a named volume:
+# by deploy/podman-env.sh; deploy/build-image.sh), and checks:
+#   0. compose.yaml and the Kubernetes manifests agree with the image (paths, port, user,
+#      probes, PVC); the systemd unit passes `systemd-analyze verify` and scores at most 2.0
+#      on `systemd-analyze security`;
+#   then, on a loopback port with a named volume:
 #   1. the image: under 150 MB, non-root user, HEALTHCHECK, port 8080, volume, no MPI/PETSc
 #      or -dev package inside, every shared library resolved;
 #   2. the probes the Kubernetes manifests name (/healthz, /readyz) answer 200 and
@@ -32,6 +36,7 @@ for tool in podman runc debootstrap curl; do
   command -v "$tool" >/dev/null || die "$tool missing (deploy/install-deps.sh test installs it)"
 done
 [ -x "$BIN/hsusim" ] || die "host CLI $BIN/hsusim not built"
+[ -x "$BIN/hsusimd" ] || die "host server $BIN/hsusimd not built"
 
 # shellcheck source=../deploy/podman-env.sh
 source "$SRC/deploy/podman-env.sh" || die "podman environment"
@@ -42,11 +47,68 @@ cleanup() {
 }
 trap cleanup EXIT
 
+# ---- 0. the other deployment files agree with the image and with each other
+if $PY - "$SRC/deploy" <<'PYEOF'
+import sys, yaml
+d = sys.argv[1]
+fails = []
+def need(cond, what):
+    if not cond: fails.append(what)
+c = yaml.safe_load(open(f"{d}/compose.yaml"))
+svc = c["services"]["hsusimd"]
+need(any(str(p).startswith("127.0.0.1:") and str(p).endswith(":8080") for p in svc["ports"]), "compose: port 8080 on loopback")
+need(any(str(v).endswith(":/var/lib/hsusim") for v in svc["volumes"]), "compose: volume on /var/lib/hsusim")
+vol = [str(v).split(":")[0] for v in svc["volumes"]][0]
+need(vol in (c.get("volumes") or {}), "compose: named volume declared")
+need("hsusim_token" in svc["secrets"] and "hsusim_token" in c["secrets"], "compose: token secret")
+cmd = svc["command"]
+need(cmd[cmd.index("--token-file") + 1] == "/run/secrets/hsusim_token", "compose: --token-file is the secret's path")
+need(cmd[cmd.index("--db") + 1].startswith("/var/lib/hsusim/"), "compose: database on the volume")
+docs = {}
+for f in ("deployment", "pvc", "service"):
+    for doc in yaml.safe_load_all(open(f"{d}/k8s/{f}.yaml")):
+        docs[doc["kind"]] = doc
+dep, pvc, svc2 = docs["Deployment"], docs["PersistentVolumeClaim"], docs["Service"]
+spec = dep["spec"]
+need(spec["replicas"] == 1, "k8s: one replica (SQLite has one writer)")
+need(spec["strategy"]["type"] == "Recreate", "k8s: Recreate strategy")
+pod = spec["template"]["spec"]
+ctr = pod["containers"][0]
+vols = {v["name"]: v for v in pod["volumes"]}
+mounts = {m["mountPath"]: m["name"] for m in ctr["volumeMounts"]}
+need(vols[mounts["/var/lib/hsusim"]]["persistentVolumeClaim"]["claimName"] == pvc["metadata"]["name"], "k8s: the PVC is mounted on /var/lib/hsusim")
+need(pod["securityContext"]["runAsUser"] == 10001 and pod["securityContext"]["runAsNonRoot"], "k8s: runs as the image's user 10001")
+args = ctr["args"]
+need(args[args.index("--db") + 1].startswith("/var/lib/hsusim/"), "k8s: database on the PVC")
+tok = args[args.index("--token-file") + 1]
+need(any(tok.startswith(p + "/") for p in mounts), "k8s: --token-file inside a mounted volume")
+need(ctr["readinessProbe"]["httpGet"]["path"] == "/readyz" and ctr["livenessProbe"]["httpGet"]["path"] == "/healthz", "k8s: probes on /readyz and /healthz")
+need(svc2["spec"]["selector"] == spec["selector"]["matchLabels"], "k8s: the Service selects the Deployment's pods")
+ports = {p["name"]: p["containerPort"] for p in ctr["ports"]}
+need(ports.get(svc2["spec"]["ports"][0]["targetPort"]) == 8080, "k8s: the Service targets port 8080")
+for f in fails: print("   ", f)
+sys.exit(1 if fails else 0)
+PYEOF
+then ok "compose.yaml and the Kubernetes manifests agree with the image and each other"
+else bad "compose.yaml / Kubernetes manifests consistency"; fi
+if command -v systemd-analyze >/dev/null; then
+  sed "s|/usr/local/bin/hsusimd|$BIN/hsusimd|g" "$SRC/deploy/hsusimd.service" >"$WORK/hsusimd.service"
+  check "systemd-analyze verify accepts hsusimd.service" systemd-analyze verify "$WORK/hsusimd.service"
+  exposure=$(systemd-analyze security --offline=yes "$WORK/hsusimd.service" 2>/dev/null | awk '/Overall exposure level/ {print $(NF-2)}')
+  echo "systemd exposure level of hsusimd.service: $exposure" | tee -a "$WORK/container-figures.txt"
+  # systemd's scale is 0 (best) to 10; up to 2.0 it calls "OK". The unit scores about 1.1.
+  quiet() { "$@" >/dev/null 2>&1; }
+  check "hsusimd.service hardening: exposure $exposure at most 2.0" \
+    quiet systemd-analyze security --offline=yes --threshold=20 "$WORK/hsusimd.service"
+else
+  bad "systemd-analyze missing: the systemd unit is not checked"
+fi
+
 # ---- 1. build (deploy/build-image.sh stages a fixed-mtime context so the layer cache works)
 t0=$(date +%s.%N)
-new_id=$(bash "$SRC/deploy/build-image.sh" "$SRC" "$IMAGE") || die "podman build (log: $HSUSIM_PODMAN_DIR/tmp/build.log)"
+new_id=$(HSUSIM_BUILD_LOG="$WORK/build.log" bash "$SRC/deploy/build-image.sh" "$SRC" "$IMAGE") \
+  || die "podman build (log: $WORK/build.log)"
 t1=$(date +%s.%N)
-cp "$HSUSIM_PODMAN_DIR/tmp/build.log" "$WORK/build.log"
 build_s=$($PY -c "print(round($t1 - $t0, 1))")
 cached_steps=$(grep -c -- '--> Using cache' "$WORK/build.log" || true)
 size=$(podman image inspect --format '{{.Size}}' "$IMAGE")
