@@ -135,11 +135,16 @@ static void orifice_check(const struct hsu_params *p, double A, double f, double
     return;
   const struct hsu_series *s = &r.series;
   size_t c0 = s->n - 1 - spc;
-  double dp = s->p2[c0] - s->p1[c0];
-  double sfac = exp((s->p2[c0] - s->p1[c0]) / (2.0 * p->bulk_modulus)); /* G = p/beta */
-  double q = (p->piston_area - p->rod_area) * s->velocity[c0] / sfac;
-  double dq = orifice_inverse(p, q);
-  *rel = fabs(dp - dq) / fabs(dq);
+  /* both mid-stroke samples: phase 0 (compression, c0) and phase 180 deg (rebound) */
+  *rel = 0.0;
+  for (int b = 0; b < 2; b++) {
+    size_t k = c0 + (size_t)(b * spc / 2);
+    double dp = s->p2[k] - s->p1[k];
+    double sfac = exp((s->p2[k] - s->p1[k]) / (2.0 * p->bulk_modulus)); /* G = p/beta */
+    double q = (p->piston_area - p->rod_area) * s->velocity[k] / sfac;
+    double dq = orifice_inverse(p, q);
+    *rel = fmax(*rel, fabs(dp - dq) / fabs(dq));
+  }
   /* peak of dp on the compression half cycle around c0 (phase -90..90 deg), parabolic */
   size_t kb = c0;
   for (size_t k = c0 - spc / 4; k <= c0 + spc / 4; k++)
@@ -157,7 +162,9 @@ static void test_orifice(const struct hsu_params *p)
 {
   double rel05, lag05, rel3, lag3, rel4, lag4, rel2, lag2;
   orifice_check(p, 0.06, 0.5, &rel05, &lag05);
-  CHECK(rel05 < 5e-3, "(b) 0.5 Hz, A 0.06 m: mid-stroke dp vs quasi-steady orifice law: %.4f %%",
+  CHECK(rel05 < 5e-3,
+        "(b) 0.5 Hz, A 0.06 m: mid-stroke dp (compression and rebound) vs quasi-steady orifice "
+        "law: worst %.4f %%",
         100 * rel05);
   orifice_check(p, 0.06, 2.0, &rel2, &lag2);
   orifice_check(p, 0.06, 3.0, &rel3, &lag3);
@@ -349,6 +356,14 @@ static void test_entrained_air(const struct hsu_params *p0)
   }
   p.entrained_air = 0.0;
   if (t_run_sine(&p, A, f, 3, 1, 200, NULL, &r) == 0) {
+    double p1min = INFINITY, p2min = INFINITY;
+    for (size_t k = r.series.analysed_first; k <= r.series.analysed_last; k++) {
+      p1min = fmin(p1min, r.series.p1[k]);
+      p2min = fmin(p2min, r.series.p2[k]);
+    }
+    CHECK(p1min < 0.0 && p2min > 0.0 && p1min == r.summary.min_pressure,
+          "(f) alpha 0: the lower chamber goes negative (p1 min %.3g Pa, p2 min %.3g Pa)", p1min,
+          p2min);
     CHECK(r.summary.min_pressure < 0.0,
           "(f) alpha 0 (paper's pure oil): min_pressure %.3g Pa < 0, compression %.0f N vs "
           "rebound %.0f N",
