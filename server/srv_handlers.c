@@ -239,11 +239,50 @@ static void add_error(json_t *errors, const char *pointer, const char *message)
   json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", pointer, "message", message));
 }
 
+/* JSON nesting (arrays and objects) of a request body at most this deep: the deepest valid
+ * document (a ride-compare vehicle's hsu unit) is 6 levels; jansson alone would recurse 2048. */
+#define MAX_JSON_DEPTH 32
+
+/* Deepest nesting of [ and { in JSON text (strings skipped); stops counting past limit. */
+static int json_depth(const char *t, size_t n, int limit)
+{
+  int depth = 0, max = 0, in_str = 0;
+  for (size_t i = 0; i < n && max <= limit; i++) {
+    char c = t[i];
+    if (in_str) {
+      if (c == '\\')
+        i++;
+      else if (c == '"')
+        in_str = 0;
+    } else if (c == '"') {
+      in_str = 1;
+    } else if (c == '[' || c == '{') {
+      if (++depth > max)
+        max = depth;
+    } else if (c == ']' || c == '}') {
+      depth--;
+    }
+  }
+  return max;
+}
+
 /* Parses a JSON request body: 0 with *doc set, or replies 400 and returns -1. */
 static int parse_body(struct srv_req *r, json_t **doc, enum MHD_Result *ret)
 {
   json_error_t jerr;
   *doc = NULL;
+  if (json_depth(r->body, r->body_len, MAX_JSON_DEPTH) > MAX_JSON_DEPTH) {
+    char detail[160];
+    snprintf(detail, sizeof detail, "the JSON body is nested deeper than the limit of %d levels",
+             MAX_JSON_DEPTH);
+    json_t *p = srv_problem(400, "json-too-deep", "JSON nested too deep", detail);
+    json_t *errors = json_array();
+    add_error(errors, "", detail);
+    json_object_set_new(p, "errors", errors);
+    json_object_set_new(p, "limit", json_integer(MAX_JSON_DEPTH));
+    *ret = srv_reply_problem_doc(r, 400, p);
+    return -1;
+  }
   json_t *d = r->body_len ? json_loadb(r->body, r->body_len, JSON_REJECT_DUPLICATES, &jerr)
                           : NULL;
   if (!d) {
