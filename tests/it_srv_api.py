@@ -183,8 +183,24 @@ def small(amplitude=0.04, frequency=2.0):
                            "cycles": 1, "settle_cycles": 0}, "samples_per_cycle": 50}
 
 
+def options():
+    p = subprocess.run([HSUSIMD, "--help"], stdout=subprocess.PIPE)
+    text = p.stdout.decode()
+    flags = ["--listen", "--db", "--workers", "--threads", "--queue-capacity", "--max-body",
+             "--token-file", "--token-reads", "--static-dir", "--cors-origin", "--job-timeout",
+             "--grace", "--max-attempts", "--sync-wait", "--log-level", "HSUSIM_LISTEN",
+             "HSUSIM_DB", "HSUSIM_WORKERS", "HSUSIM_TOKEN_FILE", "HSUSIM_STATIC_DIR"]
+    check(p.returncode == 0 and all(f in text for f in flags), "--help documents every option")
+    p = subprocess.run([HSUSIMD, "--workers", "0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    check(p.returncode == 2 and b"--workers" in p.stderr, "bad option -> exit 2 naming it")
+    p = subprocess.run([HSUSIMD, "--listen", "127.0.0.1:0", "--db", "/nonexistent/dir/x.db"],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    check(p.returncode == 1 and b"database" in p.stderr, "unusable database -> exit 1 with the reason")
+
+
 def main():
     os.makedirs(WORK, exist_ok=True)
+    options()
     static = os.path.join(WORK, "static")
     shutil.rmtree(static, ignore_errors=True)
     os.makedirs(os.path.join(static, "js"))
@@ -250,6 +266,17 @@ def run_main(s):
     check(data == expect.rstrip(b"\n"), "sync result is byte for byte `hsusim run`")
     check(json.loads(data)["summary"] == json.loads(expect)["summary"], "sync summary equals the CLI's")
     check(h.get("location", "").startswith("/jobs/"), "sync reply has Location")
+
+    # -- a sweep spread over the workers: byte for byte the CLI's too
+    sweep = {"amplitudes": [0.04, 0.08], "frequencies": [1.0, 2.0, 3.0], "cycles": 1,
+             "settle_cycles": 0, "samples_per_cycle": 50}
+    rc, expect_sweep = cli({"process": "hsu-sweep", "inputs": sweep})
+    st, h, data = s.req("POST", "/processes/hsu-sweep/execution", json.dumps({"inputs": sweep}),
+                        {"Content-Type": "application/json"})
+    check(rc == 0 and st == 200 and data == expect_sweep.rstrip(b"\n"),
+          "6-case sweep over 2 workers is byte for byte `hsusim run`")
+    st, h, data = s.req("HEAD", "/processes")
+    check(st == 200 and data == b"" and h.get("content-length", "0") != "0", "HEAD /processes -> 200, no body")
 
     # -- asynchronous execution, status, results, ETag, gzip, CSV
     st, h, doc = s.submit("hsu-sine", job["inputs"], tags=["api", "t 1"])
