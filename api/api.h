@@ -39,7 +39,17 @@ struct api_control {
   double deadline;                             /* CLOCK_MONOTONIC s; 0 = none */
 };
 
-/* ---- processes */
+/* ---- processes
+ *
+ * Adding a process (e.g. hsu-validate, hsu-calibrate in api/api_rig*.c): in a file of its own
+ * write the inputs as a field table (struct api_object with struct api_field entries,
+ * api_internal.h; reuse api_obj_unit etc. for parameter objects) and define
+ * `const struct api_process api_proc_<name>` (id, title, description, inputs, and either
+ * `run` or the three case functions, plus `csv`); declare it in api_internal.h and add its
+ * address to `processes` in api_proc.c in API.md's order. A new parameter-set kind (rig_data)
+ * is one line in api_kind_table (api_tables.c); presets are lines in api_preset_table.
+ * Resolution, validation, defaults, schemas, descriptions, field docs and the CLI then cover
+ * it with no other change. */
 
 /* NULL-terminated list of process ids, in API.md's order. Static storage. */
 const char *const *api_process_ids(void);

@@ -10,6 +10,7 @@
  */
 #include "api_internal.h"
 
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -29,14 +30,19 @@ const struct api_process *api_process_find(const char *id)
   return NULL;
 }
 
+static const char *process_id_list[sizeof processes / sizeof processes[0]];
+static pthread_once_t process_ids_once = PTHREAD_ONCE_INIT;
+
+static void process_ids_init(void)
+{
+  for (size_t i = 0; processes[i]; i++)
+    process_id_list[i] = processes[i]->id;
+}
+
 const char *const *api_process_ids(void)
 {
-  static const char *ids[sizeof processes / sizeof processes[0]];
-  /* filled once from the table; the ids are string literals, so concurrent first calls write
-   * the same values */
-  for (size_t i = 0; processes[i]; i++)
-    ids[i] = processes[i]->id;
-  return ids;
+  pthread_once(&process_ids_once, process_ids_init); /* thread-safe first fill */
+  return process_id_list;
 }
 
 int api_process_known(const char *id)
