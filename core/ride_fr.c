@@ -24,6 +24,7 @@
  * solution the reference); rtol 1e-6 instead of ride_run's 1e-8 moves the bmp1 amplitudes by
  * < 1e-6 relative and takes half the steps. hsu vehicles keep their own default (1e-5). */
 #define RIDE_FR_DEFAULT_RTOL_LINEAR 1e-6
+#define RIDE_FR_SETTLE_RTOL 1e-4
 
 void ride_fr_defaults(struct ride_fr_options *o)
 {
@@ -105,6 +106,7 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   memset(out, 0, sizeof *out);
   if (check_options(o, err) || check_frequency(frequency, err))
     return -1;
+  const struct hsu_control *ctl_in = ctl;
   struct hsu_control cdef = {0};
   if (ctl)
     cdef = *ctl;
@@ -148,7 +150,11 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
     a.c[2 * j] = cos(2.0 * M_PI * j / a.spc);
     a.c[2 * j + 1] = -sin(2.0 * M_PI * j / a.spc);
   }
-  if (ride_integrate(m, frequency * o->samples_per_cycle, nsamp, a.k0, ctl, fr_sample, &a,
+  /* before the DFT window only the start-up transient is computed, and what is left of it
+   * decays: rtol 1e-4 there (unless the caller chose a tolerance) moved the bmp1 amplitudes by
+   * < 2e-5 relative and saves a third of the steps */
+  double settle_rtol = (ctl_in && ctl_in->rtol > 0.0) ? 0.0 : RIDE_FR_SETTLE_RTOL;
+  if (ride_integrate(m, frequency * o->samples_per_cycle, nsamp, a.k0, settle_rtol, ctl, fr_sample, &a,
                      &out->solver, err))
     goto cleanup;
   double scale = 2.0 / ((double)o->analysis_cycles * o->samples_per_cycle) / o->amplitude;

@@ -79,9 +79,11 @@ typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, con
 
 /* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c),
  * calling sample() for k >= k_first only (the solver runs through the earlier ones without
- * stopping). Returns 0 or -1 with err (stroke, pressure, solver, cancel, timeout, nomem). */
+ * stopping). If settle_rtol is larger than the run's rtol it is used before the output
+ * starts (a start-up transient that is not analysed). Returns 0 or -1 with err (stroke,
+ * pressure, solver, cancel, timeout, nomem). */
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                   const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
+                   double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err);
 
 /* Linear(ised) mechanical matrices, row-major ndof x ndof (ride_modes.c): M diagonal;

@@ -216,7 +216,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     }
     a->ser = &out->series;
   }
-  if (ride_integrate(m, opt->output_rate, nsamp, 0, ctl, run_sample, a, &out->solver, err))
+  if (ride_integrate(m, opt->output_rate, nsamp, 0, 0.0, ctl, run_sample, a, &out->solver, err))
     goto cleanup;
   if (a->nw == 0) {
     hsu_err_set(err, HSU_E_INVALID, "/analysis_start", "no sample in the analysis window");

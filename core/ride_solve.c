@@ -31,8 +31,27 @@
 
 struct solve_ud {
   const struct ride_model *m;
-  char msg[160]; /* last SUNDIALS message */
+  double rtol;       /* current relative tolerance */
+  const double *atol;/* absolute tolerances, neq */
+  char msg[160];     /* last SUNDIALS message */
 };
+
+/* Error weights ewt_i = 1/(rtol |y_i| + atol_i), CVODE's own rule, with an rtol that may
+ * change during the run (calling CVodeSVtolerances after the first step is not supported:
+ * it drops the weight function's data pointer). */
+static int f_ewt(N_Vector y, N_Vector ewt, void *ud)
+{
+  const struct solve_ud *u = ud;
+  const double *yv = N_VGetArrayPointer(y);
+  double *w = N_VGetArrayPointer(ewt);
+  for (int j = 0; j < u->m->neq; j++) {
+    double d = u->rtol * fabs(yv[j]) + u->atol[j];
+    if (!(d > 0.0))
+      return -1;
+    w[j] = 1.0 / d;
+  }
+  return 0;
+}
 
 static int f_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 {
@@ -122,7 +141,7 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
 }
 
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                   const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
+                   double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err)
 {
   int ret = -1, flag;
@@ -163,6 +182,8 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
     goto cleanup;
   }
   double *yv = N_VGetArrayPointer(y), *av = N_VGetArrayPointer(atol);
+  u.atol = av;
+  u.rtol = (k_first > 0 && settle_rtol > rtol) ? settle_rtol : rtol;
   ride_model_initial(m, yv);
   for (int j = 0; j < nd; j++) {
     av[j] = (hsu ? 1e-8 : 1e-10) * ascale;      /* m, rad */
@@ -184,7 +205,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   }
   if ((flag = CVodeSetErrHandlerFn(mem, f_err, &u)) != CV_SUCCESS ||
       (flag = CVodeInit(mem, f_rhs, 0.0, y)) != CV_SUCCESS ||
-      (flag = CVodeSVtolerances(mem, rtol, atol)) != CV_SUCCESS ||
+      (flag = CVodeWFtolerances(mem, f_ewt)) != CV_SUCCESS ||
       (flag = CVodeSetUserData(mem, &u)) != CV_SUCCESS ||
       (flag = CVodeSetMaxNumSteps(mem, 200000)) != CV_SUCCESS ||
       (flag = CVodeSetMaxStep(mem, 10.0 / rate)) != CV_SUCCESS ||
@@ -290,6 +311,10 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
           goto cleanup_stats;
         }
       }
+    }
+    if (k + 64 >= k_first && k < k_first && settle_rtol > rtol) {
+      /* the last stop before the output starts: full accuracy from here on */
+      u.rtol = rtol;
     }
     if (k < k_first) {
       if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {

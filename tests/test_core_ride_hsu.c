@@ -80,7 +80,7 @@ static void test_flat(void)
     struct still s = {.m = &m};
     ride_model_initial(&m, s.y0);
     struct hsu_solver_stats st;
-    CHECK(ride_integrate(&m, 1000.0, 5001, 0, NULL, still_cb, &s, &st, &err) == 0, "%s run: %s",
+    CHECK(ride_integrate(&m, 1000.0, 5001, 0, 0.0, NULL, still_cb, &s, &st, &err) == 0, "%s run: %s",
           names[c], err.text);
     printf("flat road, %-18s: max |mech dev| %.2e, |unit x,v dev| %.2e, |p dev|/p %.2e, "
            "max |acc| %.2e (%ld steps)\n", names[c], s.worst_mech, s.worst_unit_xv, s.worst_p,
