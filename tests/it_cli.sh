@@ -2,8 +2,8 @@
 # it_cli.sh - the `hsusim` CLI end to end: every job under tests/cases/*/job.json is run and
 # its output checked against the case's expect.json (exit status, result fields, problem
 # documents naming the offending field); a resolved job reruns to the same bytes; --csv shapes;
-# presets, schemas (valid 2020-12, agreeing with the validator, OGC process descriptions);
-# `hsusim paper` prints the 35-run matrix.
+# presets, schemas (valid 2020-12, agreeing with the validator, OGC process descriptions).
+# The example jobs and `hsusim paper` are in it_cli_examples_slow.sh.
 # usage: bash it_cli.sh BIN_DIR SOURCE_DIR WORK_DIR
 set -u
 BIN=$1/hsusim
@@ -80,18 +80,7 @@ EOF
 $PY "$CASES/schema_check.py" "$BIN" "$CASES" "$SRC/../shared/ogc/schemas" || note "schema checks"
 "$BIN" schema no-such-process >/dev/null 2>&1 && note "schema of an unknown process succeeded"
 
-# ---- the example jobs under examples/ run (parameter-set bodies resolve as sets elsewhere)
-for ex in "$SRC"/examples/*.json; do
-  grep -q '"process"' "$ex" || continue
-  "$BIN" run "$ex" >"$WORK/example.out" 2>"$WORK/example.err" || note "example $(basename "$ex"): $(head -c 300 "$WORK/example.err")"
-  $PY -c 'import json,math,sys; json.load(open(sys.argv[1]), parse_constant=lambda c: sys.exit(1))' "$WORK/example.out" || note "example $(basename "$ex"): output is not JSON"
-done
-
-# ---- paper, help, version, usage
-"$BIN" paper >"$WORK/paper.txt" || note "paper failed"
-rows=$(grep -cE '^ +(40|60|80|100|120) +[0-9.]+ ' "$WORK/paper.txt")
-[ "$rows" -eq 35 ] || note "paper: $rows rows, expected 35"
-grep -q '^0 of 35 runs failed' "$WORK/paper.txt" || note "paper: some runs failed"
+# ---- help, version, usage
 "$BIN" --help | grep -q 'run \[--csv\]' || note "--help"
 "$BIN" --version | grep -qE '^hsusim [0-9]+\.[0-9]+' || note "--version"
 "$BIN" bogus >/dev/null 2>&1
