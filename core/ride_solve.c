@@ -325,6 +325,13 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
         hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tk);
         goto cleanup_stats;
       }
+      if (ctl && ctl->progress && nsamples > 1) {
+        double fr = (double)k / (double)(nsamples - 1);
+        if (fr - t_last_progress >= 0.01) {
+          ctl->progress(ctl->progress_ud, fr);
+          t_last_progress = fr;
+        }
+      }
       continue;
     }
     struct ride_rhs_out o;

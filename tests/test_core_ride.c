@@ -609,6 +609,11 @@ static void test_control(void)
   ride_fr_defaults(&fo);
   fo.speed = 10.0;
   struct ride_fr_point pt;
+  struct prog p3 = {.monotonic = 1};
+  struct hsu_control pc = {.progress = on_progress, .progress_ud = &p3};
+  CHECK(ride_frequency_response_point(&v, &fo, 3.0, &pc, &pt, &err) == 0, "fr: %s", err.text);
+  CHECK(p3.calls >= 50 && p3.monotonic && p3.last == 1.0, "fr progress: %d calls, last %g", p3.calls,
+        p3.last);
   atomic_int now = 1;
   struct hsu_control cc = {.cancel = &now};
   rc = ride_frequency_response_point(&v, &fo, 3.0, &cc, &pt, &err);

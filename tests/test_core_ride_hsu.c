@@ -56,7 +56,7 @@ static int still_cb(void *ud, size_t k, double t, const double *y, const double 
 
 static void test_flat(void)
 {
-  struct ride_vehicle v[3];
+  struct ride_vehicle v[4];
   ride_vehicle_bmp1(&v[0]);
   ride_vehicle_bmp1(&v[1]);
   v[1].suspension.type = RIDE_SUSP_HSU_POLYNOMIAL;
@@ -67,11 +67,16 @@ static void test_flat(void)
   v[1].suspension.damping[0] = 4000.0;
   ride_vehicle_bmp1(&v[2]);
   ride_suspension_bmp1_hsu(&v[2].suspension);
-  static const char *names[3] = {"torsion_bar", "hsu_polynomial", "hsu (auto charge)"};
+  ride_vehicle_bmp1(&v[3]);
+  ride_suspension_bmp1_hsu(&v[3].suspension);
+  v[3].suspension.unit.entrained_air = 0.005;
+  v[3].suspension.unit.ambient_pressure = 101325.0;
+  static const char *names[4] = {"torsion_bar", "hsu_polynomial", "hsu (auto charge)",
+                                 "hsu, air, p_amb"};
   struct ride_road flat;
   ride_road_defaults(&flat, RIDE_ROAD_FLAT);
   flat.speed = 10.0;
-  for (int c = 0; c < 3; c++) {
+  for (int c = 0; c < 4; c++) {
     struct ride_road_eval *re;
     struct hsu_err err;
     struct ride_model m;
