@@ -15,8 +15,9 @@
 #      `successful`; the results checked against the host-built CLI on the same inputs (same
 #      code, a second build) and against the second law (every cycle dissipates energy > 0);
 #   4. `podman stop` while a job runs: exit code 0, a drain/shutdown log line;
-#   5. a NEW container on the same volume: the jobs and results are still there byte for
-#      byte, and the job that was running when stopped ends successful.
+#   5. a NEW container on the same volume, run as compose.yaml runs it (its command, token
+#      secret, read-only root, no capabilities): tokens enforced, the jobs and results are
+#      still there byte for byte, and the job that was running when stopped ends successful.
 # Figures (image size, build time) go to WORK_DIR/container-figures.txt and stdout.
 # Usage: bash it_container_slow.sh BIN_DIR SOURCE_DIR WORK_DIR
 set -euo pipefail
@@ -146,11 +147,15 @@ check "Chart.js from libjs-chart.js is installed in the image" grep -q chart-ok 
 port=$($PY -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 URL=http://127.0.0.1:$port
 podman volume create "$VOL" >/dev/null
+# start_ctr [PODMAN RUN OPTIONS...] [-- COMMAND...]: the image on the volume and the port.
 start_ctr() {
+  local opts=() cmd=()
+  while [ $# -gt 0 ] && [ "$1" != -- ]; do opts+=("$1"); shift; done
+  [ "${1:-}" = -- ] && { shift; cmd=("$@"); }
   podman rm -f -t 0 "$CTR" >/dev/null 2>&1 || true
   # No systemd here to schedule the HEALTHCHECK timer: it is run by hand below.
   podman run -d --name "$CTR" --health-interval disable --stop-timeout 60 -p "127.0.0.1:$port:8080" \
-    -v "$VOL:/var/lib/hsusim" "$IMAGE" >/dev/null || return 1
+    -v "$VOL:/var/lib/hsusim" "${opts[@]}" "$IMAGE" "${cmd[@]}" >/dev/null || return 1
   local i
   for i in $(seq 1 100); do
     if curl -fsS -o /dev/null "$URL/healthz" 2>/dev/null; then return 0; fi
@@ -287,9 +292,23 @@ check "podman stop did not wait out its 60 s timeout ($stop_s s)" $PY -c "import
 podman logs "$CTR" >"$WORK/container.log" 2>&1 || true
 check "the log records the drain (SIGTERM/drain/shutdown line)" grep -qiE 'drain|shut ?down|sigterm' "$WORK/container.log"
 
-# ---- 5. a new container on the same volume
+# ---- 5. a new container on the same volume, hardened and with a token as compose.yaml
+# runs it: its command line, read-only root, /tmp on tmpfs, no capabilities, no new
+# privileges, the token file mounted where compose puts its secret.
 podman rm -f -t 0 "$CTR" >/dev/null
-start_ctr || die "second container on the same volume did not start"
+mapfile -t compose_cmd < <($PY -c 'import sys, yaml; print("\n".join(yaml.safe_load(open(sys.argv[1]))["services"]["hsusimd"]["command"]))' "$SRC/deploy/compose.yaml")
+TOKEN=$(head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n')
+printf '%s\n' "$TOKEN" >"$WORK/token"; chmod 0644 "$WORK/token"
+start_ctr --read-only --tmpfs /tmp --cap-drop ALL --security-opt no-new-privileges \
+  -v "$WORK/token:/run/secrets/hsusim_token:ro" -- "${compose_cmd[@]}" \
+  || die "second (hardened, token) container on the same volume did not start"
+code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H 'Content-Type: application/json' \
+  --data-binary '{"inputs": {}}' "$URL/processes/ride-modes/execution")
+check "with the compose token on, a write without the token is refused (HTTP $code)" [ "$code" = 401 ]
+code=$(curl -s -o /dev/null -w '%{http_code}' -X POST -H 'Content-Type: application/json' \
+  -H "Authorization: Bearer $TOKEN" -H 'Prefer: respond-async' \
+  --data-binary '{"inputs": {}}' "$URL/processes/ride-modes/execution")
+check "with the token, the write is accepted on a read-only root (HTTP $code)" [ "$code" = 201 ]
 curl -s "$URL/jobs/$sweep_id/results" >"$WORK/sweep-after.json"
 curl -s "$URL/jobs/$sine_id/results" >"$WORK/sine-after.json"
 check "sweep result survived the restart byte for byte" cmp -s "$WORK/sweep.json" "$WORK/sweep-after.json"
