@@ -15,6 +15,7 @@
 #include <jansson.h>
 #include <stdatomic.h>
 #include <stddef.h>
+#include <stdio.h>
 
 #include "hsu_err.h"
 
@@ -132,5 +133,12 @@ char *api_result_to_csv(const char *process, const json_t *result, size_t *len);
 /* JSON text of a document as both doors write it: compact, sorted as built, 17 significant
  * digits for reals (JSON_REAL_PRECISION(17)). Caller frees. */
 char *api_dumps(const json_t *doc);
+
+/* ---- CLI helpers */
+
+/* `hsusim rig-import FILE.csv [options]` (api_rig_cli.c): a rig's CSV export to a rig_data
+ * parameter-set document on out; argv[0] is "rig-import". Returns the exit status (0, or 2
+ * with a problem document naming the CSV lines). */
+int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err);
 
 #endif

@@ -50,9 +50,7 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
 
 /* `hsusim rig-import FILE.csv [--length m|mm] [--force N|kN] [--time s|ms]
  * [--velocity-sign compression|rebound] [--columns LIST] [--name NAME] [--frequency HZ]
- * [--settle-cycles N]`: prints {"kind": "rig_data", "name", "values": {...resolved...}} (a
- * POST /parameter-sets body) to out. argv[0] is "rig-import". Returns 0, or 2 with a problem
- * document (invalid data, every error named) on out and a message on err. */
-int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err);
+ * [--settle-cycles N]` prints {"kind": "rig_data", "name", "values": {...resolved...}} (a
+ * POST /parameter-sets body): api_rig_import_main(), declared in api.h for the CLI. */
 
 #endif

@@ -38,6 +38,8 @@ static const char usage[] =
     "  paper                    the paper's 35-run test matrix (hsu-sweep defaults), as a table\n"
     "  compare                  conventional vs hydro-gas BMP-1: sine and ISO 8608 roads,\n"
     "                           frequency response\n"
+    "  rig-import FILE.csv ...  a rig's CSV export as a rig_data parameter set (JSON);\n"
+    "                           options: hsusim rig-import --help\n"
     "  --help, --version\n";
 
 static char *read_all(const char *path, size_t *len, FILE *err)
@@ -427,6 +429,8 @@ int hsusim_cli(int argc, char **argv, FILE *out, FILE *err)
     return cmd_paper(out, err);
   if (strcmp(cmd, "compare") == 0 && argc == 2)
     return cmd_compare(out, err);
+  if (strcmp(cmd, "rig-import") == 0)
+    return api_rig_import_main(argc - 1, argv + 1, out, err);
   if (strcmp(cmd, "presets") == 0 && argc == 2) {
     json_t *p = api_presets();
     if (!p) {
