@@ -33,7 +33,7 @@
 /* Progress is written to the store at most this often per job (s): enough for a dashboard
  * polling every second, cheap for the single writer. */
 #define PROGRESS_INTERVAL 0.25
-#define WORKER_NICE 10
+#define WORKER_NICE 5
 
 struct task {
   int64_t seq;
