@@ -138,5 +138,49 @@ check "unsorted time: exit 2 naming /inputs/data/t/41" $?
 [ $? -eq 2 ] && grep -q 'whole cycle' bad_one.out
 check "one cycle: exit 2" $?
 
+# the CSV door: the record as the paper's rig exports it, through rig-import
+$PY - <<'EOF2'
+import json
+s = json.load(open("sine.out"))["series"]
+with open("rig.csv", "w") as f:
+    f.write("# MTS 850 export, positive = rebound\nTime [ms];Displacement (mm);Force (kN)\n")
+    for t, z, F in zip(s["t"], s["z"], s["force"]):
+        f.write("%.12g;%.12g;%.12g\n" % (1e3 * t, -1e3 * z, -1e-3 * F))
+with open("rig_nan.csv", "w") as f:
+    f.write("t,z,force\n")
+    for i, (t, z, F) in enumerate(zip(s["t"], s["z"], s["force"])):
+        f.write("%.12g,%.12g,%s\n" % (t, z, "NaN" if i == 77 else "%.12g" % F))
+EOF2
+"$BIN/hsusim" rig-import rig.csv --length mm --force kN --time ms --velocity-sign rebound \
+  --frequency 1.5 --name "sine 50 mm 1.5 Hz" > rig_set.json
+check "rig-import of the paper-convention CSV" $?
+$PY - "$UNIT" <<'EOF2'
+import json, sys
+d = json.load(open("rig_set.json"))
+assert d["kind"] == "rig_data" and d["name"] == "sine 50 mm 1.5 Hz"
+v = d["values"]
+json.dump({"process": "hsu-validate", "inputs": {"unit": json.loads(sys.argv[1]), "data": v,
+           "series": False}}, open("validate_csv.json", "w"))
+EOF2
+check "rig_data document" $?
+"$BIN/hsusim" run validate_csv.json > validate_csv.out
+check "hsu-validate of the imported record" $?
+$PY - <<'EOF2'
+import json, sys
+a = json.load(open("validate_si.out"))["metrics"]
+b = json.load(open("validate_csv.out"))["metrics"]
+# 12 significant digits in the CSV: the record differs from the SI one by 1e-12 relative, far
+# below the solver's accuracy (forces agree to about 1 N)
+c = abs(a["rms_error"] - b["rms_error"]) < 2.0 and \
+    abs(b["dissipated_energy_measured"] / a["dissipated_energy_measured"] - 1) < 1e-9
+print(("ok: " if c else "FAIL: ") + "CSV record: rms %.6g N (SI %.6g N), energy %.9g J" %
+      (b["rms_error"], a["rms_error"], b["dissipated_energy_measured"]))
+sys.exit(0 if c else 1)
+EOF2
+check "CSV record validates like the SI record" $?
+"$BIN/hsusim" rig-import rig_nan.csv > rig_nan.out 2> rig_nan.err
+[ $? -eq 2 ] && grep -q '"/values/force/77"' rig_nan.out && grep -q 'line 79' rig_nan.out
+check "NaN row: exit 2 naming /values/force/77 and CSV line 79" $?
+
 [ $fail -eq 0 ] && echo "it_rig: all checks passed"
 exit $fail
