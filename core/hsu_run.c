@@ -46,7 +46,11 @@
 #include <time.h>
 
 #define HSU_VOL_EPS 1e-9        /* root threshold, fraction of the charge volume */
-#define HSU_MAX_STEPS_PER_OUTPUT 20000 /* more between two outputs: the solver is stuck */
+/* More steps than this between two output samples ends the run (solver_failure): about 0.15 s
+ * of CPU per output interval, reached only by a solver that is stuck or by a unit with a
+ * lightly damped fast mode (seen in random tests: a 11 kHz floating-piston mode with an almost
+ * empty upper chamber). */
+#define HSU_MAX_STEPS_PER_OUTPUT 100000
 /* Default tolerances, chosen on the paper's 35-run matrix (bench_core_hsu) against a run at
  * rtol 1e-6/1e-7 and by the tenfold-tightening test tests/test_core_hsu_physics.c (c): every
  * metric within 0.01 % (the two difference metrics spring_force_mid and equivalent_stiffness
@@ -646,7 +650,8 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
       }
       if (nsteps_out > HSU_MAX_STEPS_PER_OUTPUT) {
         hsu_err_set(err, HSU_E_SOLVER, NULL,
-                    "solver failure: more than %d steps between two output samples at t = %g s",
+                    "solver failure: more than %d steps between two output samples at t = %g s "
+                    "(a fast lightly damped mode, or a nearly singular state)",
                     HSU_MAX_STEPS_PER_OUTPUT, tcur);
         err->time = tcur;
         goto cleanup;
