@@ -73,7 +73,8 @@ int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y
 
 /* Analytic Jacobian at the same point: J[i][j] = d ydot_i / d y_j; dz[i] = d ydot_i / dz;
  * dzd[i] = d ydot_i / d zd; dF[j] = d force / d y_j; dF_dz, dF_dzd likewise (any output
- * pointer may be NULL). */
+ * pointer may be NULL). Outside the domain (where hsu_unit_rhs returns 1) the values are
+ * not meaningful. */
 void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
                   double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
                   double *dF_dzd);
@@ -110,7 +111,8 @@ struct hsu_excitation {
   int type;            /* enum hsu_excitation_type */
   double amplitude;    /* sine: A, m, > 0 */
   double frequency;    /* sine: f, Hz, > 0; samples: optional (0 = analyse the whole record) */
-  int cycles;          /* sine (and samples with a frequency): cycles simulated / analysed */
+  int cycles;          /* sine (and samples with a frequency): cycles simulated / analysed;
+                          samples with a frequency: 0 = the whole cycles the record holds */
   int settle_cycles;   /* cycles not analysed (start-up transient), 0 <= settle < cycles */
   const double *t;     /* samples: times, s, strictly increasing, borrowed */
   const double *z;     /* samples: rod displacement, m, borrowed */
