@@ -172,12 +172,13 @@ def traversal():
     bad = []
     for p in paths:
         st, body = request(s.port, "GET", p)
-        if b"TOP-SECRET" in body or b"root:" in body or (st == 200 and b"<title>dashboard" not in body
-                                                            and b'"title":"hsusim"' not in body):
-            bad.append((p, st))  # a NUL cuts the decoded path: "/%00/.." is "/", inside
-        elif st not in (400, 403, 404):
+        inside = b"<title>dashboard" in body or b'"title":"hsusim"' in body
+        if b"TOP-SECRET" in body or b"root:" in body:
             bad.append((p, st))
-    check(not bad, "%d escape spellings: none served, each 400/403/404 %s" % (len(paths), bad))
+        elif st not in (400, 403, 404) and not (st == 200 and inside):
+            bad.append((p, st))  # a NUL cuts the decoded path: "/%00/.." is "/", inside
+    check(not bad, "%d escape spellings: nothing outside the root served (400/403/404, or the index when a "
+          "NUL cuts the path) %s" % (len(paths), bad))
     st, _ = request(s.port, "GET", "/healthz")
     check(st == 200, "alive after the escapes")
     check(s.stop() == 0, "exit 0")
