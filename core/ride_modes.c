@@ -89,6 +89,71 @@ static double mac(const double *phi, double w, const double complex *psi, int nd
   return creal(dot * conj(dot)) / (pp * ss);
 }
 
+/* The same criterion against a cluster of undamped modes (g shapes of one repeated
+ * frequency w): the energy of psi's projection onto span{[phi_q; i phi_q]} over psi's
+ * energy, and the projection's coefficients a[g]. For g = 1 it is mac(). */
+static double subspace_mac(const struct ride_mode *modes, int j0, int g, const double complex *psi,
+                           int nd, double complex *a)
+{
+  double w = 2.0 * M_PI * modes[j0].frequency;
+  double G[RIDE_MAX_DOF][RIDE_MAX_DOF];
+  double complex h[RIDE_MAX_DOF];
+  double ss = 0.0;
+  for (int r = 0; r < 2 * nd; r++) {
+    double complex ps = r < nd ? psi[r] : psi[r] / w;
+    ss += creal(ps * conj(ps));
+  }
+  for (int q = 0; q < g; q++) {
+    const double *phi = modes[j0 + q].shape;
+    h[q] = 0.0;
+    for (int r = 0; r < nd; r++)
+      h[q] += phi[r] * psi[r] - I * phi[r] * psi[nd + r] / w; /* b_q^H psi' */
+    for (int p = 0; p < g; p++) {
+      double d = 0.0;
+      for (int r = 0; r < nd; r++)
+        d += phi[r] * modes[j0 + p].shape[r];
+      G[q][p] = 2.0 * d; /* b_q^H b_p */
+    }
+  }
+  /* G a = h by Gaussian elimination with partial pivoting (G symmetric positive definite) */
+  double complex rhs[RIDE_MAX_DOF];
+  memcpy(rhs, h, sizeof(double complex) * (size_t)g);
+  for (int k = 0; k < g; k++) {
+    int pv = k;
+    for (int i = k + 1; i < g; i++)
+      if (fabs(G[i][k]) > fabs(G[pv][k]))
+        pv = i;
+    if (pv != k) {
+      for (int c = 0; c < g; c++) {
+        double t = G[k][c];
+        G[k][c] = G[pv][c];
+        G[pv][c] = t;
+      }
+      double complex t = rhs[k];
+      rhs[k] = rhs[pv];
+      rhs[pv] = t;
+    }
+    if (G[k][k] == 0.0)
+      return 0.0;
+    for (int i = k + 1; i < g; i++) {
+      double f = G[i][k] / G[k][k];
+      for (int c = k; c < g; c++)
+        G[i][c] -= f * G[k][c];
+      rhs[i] -= f * rhs[k];
+    }
+  }
+  for (int k = g - 1; k >= 0; k--) {
+    double complex t = rhs[k];
+    for (int c = k + 1; c < g; c++)
+      t -= G[k][c] * a[c];
+    a[k] = t / G[k][k];
+  }
+  double complex e = 0.0;
+  for (int q = 0; q < g; q++)
+    e += conj(h[q]) * a[q];
+  return ss > 0.0 ? creal(e) / ss : 0.0;
+}
+
 int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_err *err)
 {
   int ret = -1;
@@ -170,30 +235,116 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   int used[2 * RIDE_MAX_DOF + 4 * RIDE_MAX_STATIONS] = {0};
   int pair[RIDE_MAX_DOF];
   int done[RIDE_MAX_DOF] = {0};
+  /* clusters of repeated frequencies (contiguous: ascending order); a mode of its own is a
+   * cluster of one. Damped modes are assigned to clusters by the subspace MAC, greedily, as
+   * many as the cluster has modes; a cluster's shapes are then rebuilt from the damped modes
+   * it received (any basis of a repeated eigenspace is valid; this one matches them). */
+  int first[RIDE_MAX_DOF], size[RIDE_MAX_DOF], cap[RIDE_MAX_DOF];
+  int got[RIDE_MAX_DOF][RIDE_MAX_DOF];
+  double complex coef[RIDE_MAX_DOF][RIDE_MAX_DOF]; /* per mode slot: projection coefficients */
+  int ncl = 0;
+  for (int j = 0; j < nd; j++) {
+    if (j > 0 && out->modes[j].repeated && out->modes[j - 1].repeated &&
+        fabs(out->modes[j].frequency - out->modes[j - 1].frequency) <=
+            1e-9 * out->modes[j].frequency) {
+      size[ncl - 1]++;
+      cap[ncl - 1]++;
+      continue;
+    }
+    first[ncl] = j;
+    size[ncl] = 1;
+    cap[ncl] = 1;
+    ncl++;
+  }
   for (int round = 0; round < nd; round++) {
     double best = -1.0;
-    int bj = -1, bc = -1;
-    for (int j = 0; j < nd; j++) {
-      if (done[j])
+    int bk = -1, bc = -1;
+    double complex ba[RIDE_MAX_DOF];
+    for (int k = 0; k < ncl; k++) {
+      if (cap[k] == 0)
         continue;
       for (int c = 0; c < nc; c++) {
         if (used[c])
           continue;
-        double x = mac(out->modes[j].shape, 2.0 * M_PI * out->modes[j].frequency,
-                       cand + (size_t)c * 2 * nd, nd);
+        double complex a[RIDE_MAX_DOF];
+        double x = subspace_mac(out->modes, first[k], size[k], cand + (size_t)c * 2 * nd, nd, a);
         if (x > best) {
           best = x;
-          bj = j;
+          bk = k;
           bc = c;
+          memcpy(ba, a, sizeof(double complex) * (size_t)size[k]);
         }
       }
     }
-    if (bj < 0)
+    if (bk < 0)
       break;
-    done[bj] = 1;
+    int slot = size[bk] - cap[bk];
+    got[bk][slot] = bc;
+    memcpy(coef[first[bk] + slot], ba, sizeof(double complex) * (size_t)size[bk]);
+    cap[bk]--;
     used[bc] = 1;
-    pair[bj] = bc;
-    out->modes[bj].mac = best;
+  }
+  for (int k = 0; k < ncl; k++) {
+    if (cap[k] != 0)
+      continue; /* reported below as a mode without counterpart */
+    int g = size[k], j0 = first[k];
+    if (g > 1) {
+      double basis[RIDE_MAX_DOF][RIDE_MAX_DOF], shapes[RIDE_MAX_DOF][RIDE_MAX_DOF];
+      for (int q = 0; q < g; q++)
+        memcpy(basis[q], out->modes[j0 + q].shape, sizeof(double) * (size_t)nd);
+      int ok = 1;
+      for (int q = 0; q < g && ok; q++) {
+        /* the damped mode's projection, turned real by the phase of its largest entry */
+        double complex pv[RIDE_MAX_DOF];
+        double big = 0.0;
+        int rb = 0;
+        for (int r = 0; r < nd; r++) {
+          pv[r] = 0.0;
+          for (int p2 = 0; p2 < g; p2++)
+            pv[r] += coef[j0 + q][p2] * basis[p2][r];
+          if (cabs(pv[r]) > big) {
+            big = cabs(pv[r]);
+            rb = r;
+          }
+        }
+        double complex rot = big > 0.0 ? conj(pv[rb]) / big : 1.0;
+        double norm0 = 0.0;
+        for (int r = 0; r < nd; r++) {
+          shapes[q][r] = creal(pv[r] * rot);
+          norm0 += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
+        }
+        /* M-orthogonal to the shapes before it (Gram-Schmidt; M is diagonal) */
+        for (int p2 = 0; p2 < q; p2++) {
+          double num = 0.0, den = 0.0;
+          for (int r = 0; r < nd; r++) {
+            num += out->M[r * nd + r] * shapes[p2][r] * shapes[q][r];
+            den += out->M[r * nd + r] * shapes[p2][r] * shapes[p2][r];
+          }
+          for (int r = 0; r < nd; r++)
+            shapes[q][r] -= num / den * shapes[p2][r];
+        }
+        double norm = 0.0;
+        for (int r = 0; r < nd; r++)
+          norm += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
+        if (!(norm > 1e-12 * norm0))
+          ok = 0; /* degenerate projections: keep the eigensolver's basis */
+      }
+      if (ok)
+        for (int q = 0; q < g; q++) {
+          double bigs = 0.0;
+          for (int r = 0; r < nd; r++)
+            if (fabs(shapes[q][r]) > fabs(bigs))
+              bigs = shapes[q][r];
+          for (int r = 0; r < nd; r++)
+            out->modes[j0 + q].shape[r] = shapes[q][r] / bigs;
+        }
+    }
+    for (int q = 0; q < g; q++) {
+      struct ride_mode *md = &out->modes[j0 + q];
+      pair[j0 + q] = got[k][q];
+      done[j0 + q] = 1;
+      md->mac = mac(md->shape, 2.0 * M_PI * md->frequency, cand + (size_t)got[k][q] * 2 * nd, nd);
+    }
   }
   for (int j = 0; j < nd; j++) {
     struct ride_mode *md = &out->modes[j];

@@ -362,6 +362,21 @@ static void test_modes(void)
       nrep++;
       CHECK(md.modes[j].repeated, "wheel-hop mode %d marked repeated", j);
     }
+    /* every shape (the repeated ones rebuilt from the damped modes too) solves K phi = w^2 M phi */
+    {
+      int n = md.n_dof;
+      double w2 = pow(2 * M_PI * md.modes[j].frequency, 2), res = 0.0, ref = 0.0;
+      for (int r = 0; r < n; r++) {
+        double kp = 0.0, mp = 0.0;
+        for (int c = 0; c < n; c++) {
+          kp += md.K[r * n + c] * md.modes[j].shape[c];
+          mp += md.M[r * n + c] * md.modes[j].shape[c];
+        }
+        res = fmax(res, fabs(kp - w2 * mp));
+        ref = fmax(ref, fabs(kp));
+      }
+      CHECK(res < 1e-9 * ref, "mode %d shape residual %g of %g", j, res, ref);
+    }
     double big = 0.0;
     for (int r = 0; r < md.n_dof; r++)
       big = fmax(big, fabs(md.modes[j].shape[r]));
@@ -371,6 +386,21 @@ static void test_modes(void)
     CHECK(big == 1.0 && has_one, "mode %d scaled with largest entry +1", j);
   }
   CHECK(nrep == 4, "four wheel-hop modes at %.4f Hz, found %d", fw, nrep);
+  /* the repeated modes' shapes are a basis of their eigenspace: M-orthogonal */
+  for (int j = 0; j < md.n_dof; j++)
+    for (int k2 = j + 1; k2 < md.n_dof; k2++) {
+      if (!md.modes[j].repeated || !md.modes[k2].repeated)
+        continue;
+      double mjk = 0.0, mjj = 0.0, mkk = 0.0;
+      for (int r = 0; r < md.n_dof; r++) {
+        double mr = md.M[r * md.n_dof + r];
+        mjk += md.modes[j].shape[r] * mr * md.modes[k2].shape[r];
+        mjj += md.modes[j].shape[r] * mr * md.modes[j].shape[r];
+        mkk += md.modes[k2].shape[r] * mr * md.modes[k2].shape[r];
+      }
+      CHECK(fabs(mjk) < 1e-9 * sqrt(mjj * mkk), "repeated shapes %d, %d not M-orthogonal: %g", j, k2,
+            mjk / sqrt(mjj * mkk));
+    }
   CHECK(fabs(fw - 10.9728) < 5e-5, "MODEL 2.7's 10.9728 Hz: %.6f", fw);
 
   /* damped modes: lambda must be a root of det(lambda^2 M + lambda C + K), a second method */
