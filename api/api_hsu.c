@@ -656,7 +656,8 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     }
     n = b - a + 1;
     if (hsu_fit_poly(res.series.z + a, res.series.force + a, n, degree, &fit, err) < 0) {
-      api_err_prefix(err, "/inputs");
+      /* the points came from the run, not from a data member */
+      snprintf(err->field, sizeof err->field, "/inputs/excitation");
       goto cleanup;
     }
   }
