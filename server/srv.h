@@ -90,6 +90,8 @@ enum srv_outcome { SRV_OUT_SUCCESSFUL, SRV_OUT_FAILED, SRV_OUT_DISMISSED, SRV_NO
 #define SRV_NBUCKETS 12
 
 struct srv_metrics {
+  const char *procs[SRV_MAX_PROCS]; /* process ids, copied once at init (label order) */
+  int nprocs;
   atomic_ullong http[SRV_MAX_ROUTES][SRV_NCODES]; /* requests by route and code index */
   pthread_mutex_t lock;                          /* guards the job counters below */
   unsigned long long jobs[SRV_MAX_PROCS][SRV_NOUTCOMES];

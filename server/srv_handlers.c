@@ -1142,16 +1142,19 @@ enum MHD_Result srv_h_readyz(struct srv_req *r)
 {
   struct srv *s = r->srv;
   int db = store_ping(s->st) == 0;
+  int writable = db && store_writable(s->st) == 0;
   int alive = srv_pool_alive(s), want = srv_pool_size(s);
   int draining = atomic_load(&s->draining);
-  if (db && alive == want && !draining)
+  if (db && writable && alive == want && !draining)
     return srv_reply_json(r, 200,
                           json_pack("{s:s, s:i, s:i, s:I}", "status", "ready", "workers", alive,
                                     "busy", srv_pool_busy(s), "queued",
                                     (json_int_t)atomic_load(&s->queued)));
   char detail[160];
   snprintf(detail, sizeof detail, "database %s, %d of %d workers alive%s",
-           db ? "reachable" : "unreachable", alive, want, draining ? ", shutting down" : "");
+           !db ? "unreachable" : writable ? "reachable" : "reachable but not writable (locked "
+           "by another process, full or read-only)", alive, want,
+           draining ? ", shutting down" : "");
   return srv_reply_problem(r, 503, "not-ready", "Not ready", detail);
 }
 

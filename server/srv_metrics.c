@@ -26,6 +26,13 @@ void srv_metrics_init(struct srv_metrics *m)
 {
   memset(m, 0, sizeof *m);
   pthread_mutex_init(&m->lock, NULL);
+  /* Copied once, before any thread starts: api_process_ids() refills a static array on every
+   * call, which is a data race when two threads call it. */
+  const char *const *ids = api_process_ids();
+  while (ids[m->nprocs] && m->nprocs < SRV_MAX_PROCS - 1) {
+    m->procs[m->nprocs] = ids[m->nprocs];
+    m->nprocs++;
+  }
 }
 
 void srv_metrics_free(struct srv_metrics *m)
@@ -49,11 +56,10 @@ void srv_metrics_http(struct srv *s, int route, int status)
                             memory_order_relaxed);
 }
 
-static int proc_index(const char *process)
+static int proc_index(const struct srv_metrics *m, const char *process)
 {
-  const char *const *ids = api_process_ids();
-  for (int i = 0; ids[i] && i < SRV_MAX_PROCS - 1; i++)
-    if (!strcmp(ids[i], process))
+  for (int i = 0; i < m->nprocs; i++)
+    if (!strcmp(m->procs[i], process))
       return i;
   return SRV_MAX_PROCS - 1;
 }
@@ -61,7 +67,7 @@ static int proc_index(const char *process)
 void srv_metrics_job(struct srv *s, const char *process, int outcome, double seconds)
 {
   struct srv_metrics *m = &s->metrics;
-  int p = proc_index(process);
+  int p = proc_index(m, process);
   pthread_mutex_lock(&m->lock);
   m->jobs[p][outcome]++;
   int b = 0;
@@ -114,10 +120,8 @@ char *srv_metrics_render(struct srv *s, size_t *len)
     return NULL;
   b.p[0] = 0;
   struct srv_metrics *m = &s->metrics;
-  const char *const *ids = api_process_ids();
-  int nproc = 0;
-  while (ids[nproc] && nproc < SRV_MAX_PROCS - 1)
-    nproc++;
+  const char *const *ids = m->procs;
+  int nproc = m->nprocs;
 
   bprintf(&b, "# HELP hsusim_http_requests_total HTTP requests by route and status code.\n"
               "# TYPE hsusim_http_requests_total counter\n");

@@ -51,6 +51,7 @@ struct task {
   int failed;           /* a case failed: err holds why */
   int finalizing;       /* a worker is finishing the job */
   struct hsu_err err;
+  pthread_mutex_t prog_lock; /* guards prog_last, prog_t */
   int prog_last;        /* percent last written */
   double prog_t;        /* CLOCK_MONOTONIC s of the last write */
   struct srv *srv;
@@ -80,6 +81,7 @@ static void task_free(struct task *t)
     return;
   json_decref(t->inputs);
   json_decref(t->parts);
+  pthread_mutex_destroy(&t->prog_lock);
   free(t);
 }
 
@@ -96,12 +98,17 @@ static void registry_remove(struct srv_pool *p, struct task *t)
 
 static void write_progress(struct task *t, int percent, int force)
 {
-  double now = srv_mono();
-  if (percent == t->prog_last || (!force && now - t->prog_t < PROGRESS_INTERVAL))
+  /* A sweep's cases report from several workers: whoever holds the lock writes, the others
+   * skip (the next report carries a newer percentage anyway). */
+  if (pthread_mutex_trylock(&t->prog_lock) != 0)
     return;
-  t->prog_last = percent;
-  t->prog_t = now;
-  store_job_progress(t->srv->st, t->seq, percent, srv_now_ms());
+  double now = srv_mono();
+  if (percent > t->prog_last && (force || now - t->prog_t >= PROGRESS_INTERVAL)) {
+    t->prog_last = percent;
+    t->prog_t = now;
+    store_job_progress(t->srv->st, t->seq, percent, srv_now_ms());
+  }
+  pthread_mutex_unlock(&t->prog_lock);
 }
 
 static void progress_cb(void *ud, double percent)
@@ -179,6 +186,11 @@ static void run_case(struct srv *s, struct task *t, size_t i)
   struct hsu_err err = {0};
   json_t *res = api_execute_case(t->process, t->inputs, i, &ctl, &err);
   struct srv_pool *p = s->pool;
+  /* Progress first: until this case counts as done, no other worker can finish and free t. */
+  pthread_mutex_lock(&p->lock);
+  size_t after = t->ndone + 1;
+  pthread_mutex_unlock(&p->lock);
+  write_progress(t, (int)(99.0 * (double)after / (double)t->ncases), 0);
   pthread_mutex_lock(&p->lock);
   if (res) {
     json_array_set_new(t->parts, i, res);
@@ -189,10 +201,8 @@ static void run_case(struct srv *s, struct task *t, size_t i)
       hsu_err_set(&t->err, HSU_E_INTERNAL, NULL, "case %zu returned no result", i);
   }
   t->ndone++;
-  int pct = (int)(99.0 * (double)t->ndone / (double)t->ncases);
   int wake = t->ndone == t->next;
   pthread_mutex_unlock(&p->lock);
-  write_progress(t, pct, 0);
   if (wake)
     pthread_cond_broadcast(&p->cond);
 }
@@ -219,6 +229,7 @@ static struct task *task_from_claim(struct srv *s, struct store_claim *c)
   if (!t)
     return NULL;
   t->srv = s;
+  pthread_mutex_init(&t->prog_lock, NULL);
   t->seq = c->seq;
   memcpy(t->id, c->id, sizeof t->id);
   memcpy(t->process, c->process, sizeof t->process);
@@ -287,6 +298,8 @@ static void *worker_main(void *arg)
         empty_claims = 0;
         atomic_fetch_sub(&s->queued, 1);
         t = task_from_claim(s, &c);
+        if (!t && store_job_requeue(s->st, c.seq, srv_now_ms(), NULL) == 1)
+          atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
         if (t && !t->inputs) {
           struct hsu_err e;
           hsu_err_set(&e, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");

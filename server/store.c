@@ -114,6 +114,7 @@ struct store {
   pthread_mutex_t plock; /* guards pool and ckpt */
   struct conn *pool;     /* idle readers */
   sqlite3 *ckpt;         /* checkpoint connection */
+  atomic_int write_failed; /* the last write transaction failed (readiness: store_writable) */
 };
 
 static const char *const status_names[STORE_NSTATUS] = {"accepted", "running", "successful",
@@ -246,6 +247,7 @@ static int wbegin(struct store *st, int durable, struct hsu_err *err)
     if (s)
       db_err(err, st->writer.db, "begin");
     done(s);
+    atomic_store(&st->write_failed, 1);
     pthread_mutex_unlock(&st->wlock);
     return -1;
   }
@@ -265,6 +267,8 @@ static int wend(struct store *st, int ok, struct hsu_err *err)
   done(s);
   if (rc != 0 && ok && sqlite3_get_autocommit(st->writer.db) == 0)
     sqlite3_exec(st->writer.db, "ROLLBACK", NULL, NULL, NULL);
+  if (ok)
+    atomic_store(&st->write_failed, rc != 0);
   pthread_mutex_unlock(&st->wlock);
   return rc;
 }
@@ -411,6 +415,26 @@ int store_schema_version(struct store *st)
   sqlite3_finalize(s);
   pthread_mutex_unlock(&st->wlock);
   return v;
+}
+
+/* Readiness of the writer: a write transaction can begin now (no other process holds the
+ * write lock, busy timeout 0) and, once a write has failed, a real commit (user_version
+ * rewritten with its own value) succeeds again: a full disk only shows when a commit needs
+ * space. 0 writable, -1 not. */
+int store_writable(struct store *st)
+{
+  int failed = atomic_load(&st->write_failed);
+  int v = failed ? store_schema_version(st) : 0;
+  if (wbegin(st, 0, NULL) != 0)
+    return -1;
+  if (!failed) {
+    wend(st, 0, NULL); /* nothing written: roll back */
+    return 0;
+  }
+  char setv[64];
+  snprintf(setv, sizeof setv, "PRAGMA user_version=%d", v);
+  int ok = v >= 0 && sqlite3_exec(st->writer.db, setv, NULL, NULL, NULL) == SQLITE_OK;
+  return wend(st, ok, NULL);
 }
 
 /* ---- jobs */

@@ -82,6 +82,9 @@ void store_close(struct store *st);
 int store_checkpoint(struct store *st, int truncate);
 /* SELECT 1 through a read connection: the readiness probe. */
 int store_ping(struct store *st);
+/* The writer can commit now (readiness: no other process holds the write lock; after a failed
+ * write, a real commit succeeds again, e.g. a full disk has space). 0 yes, -1 no. */
+int store_writable(struct store *st);
 int store_schema_version(struct store *st);
 
 /* Start-up recovery: jobs left `running` by a crash are re-queued, or failed when their
