@@ -121,6 +121,18 @@ static void progress_cb(void *ud, double percent)
   write_progress(t, (int)percent, 0);
 }
 
+/* A failed outcome write (another process holds the write lock, the disk is full) is retried,
+ * backing off from 50 ms to 1 s, until it succeeds or the server drains; the job stays
+ * `running` meanwhile (a restart re-queues it if the server stops first). Returns 1 to retry. */
+static int retry_write(struct srv *s, int *delay_ms)
+{
+  if (atomic_load(&s->draining))
+    return 0;
+  usleep((useconds_t)*delay_ms * 1000);
+  *delay_ms = *delay_ms < 500 ? 2 * *delay_ms : 1000;
+  return 1;
+}
+
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
 static void finish(struct srv *s, struct task *t, json_t *result, const struct hsu_err *err)
 {
@@ -144,6 +156,10 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     if (text)
       srv_hash_hex(text, len, etag);
     int rc = gz ? store_job_succeed(s->st, t->seq, gz, gzlen, len, etag, now, &serr) : -1;
+    for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
+      serr.code = HSU_OK;
+      rc = store_job_succeed(s->st, t->seq, gz, gzlen, len, etag, srv_now_ms(), &serr);
+    }
     if (!gz)
       hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
@@ -154,6 +170,10 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     json_t *prob = api_problem_from_err(err);
     char *ptext = prob ? api_dumps(prob) : NULL;
     int rc = store_job_fail(s->st, t->seq, ptext ? ptext : "{}", err->text, now, &serr);
+    for (int d = 50; rc < 0 && retry_write(s, &d);) {
+      serr.code = HSU_OK;
+      rc = store_job_fail(s->st, t->seq, ptext ? ptext : "{}", err->text, srv_now_ms(), &serr);
+    }
     srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
     what = rc >= 0 ? "failed" : "store-error";
     free(ptext);
