@@ -5,7 +5,12 @@ BUILD ?= build
 ASAN_BUILD ?= build-asan
 CMAKE_FLAGS ?=
 
-.PHONY: all deps build asan run test test-release test-asan bench clean
+FUZZ_BUILD ?= build-fuzz
+TSAN_BUILD ?= build-tsan
+REL_BUILD ?= build-rel
+FUZZ_SECONDS ?= 30
+
+.PHONY: all deps build asan run test test-release test-asan bench clean fuzz tsan rel load soak
 
 all: build
 
@@ -37,7 +42,31 @@ test-asan: asan
 	cd $(ASAN_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure -j$(JOBS) -LE slow --timeout 900
 
-test: test-release test-asan
+# libFuzzer harnesses (tests/fuzz/), each for FUZZ_SECONDS; fails on any crash, leak or
+# sanitizer report.
+fuzz: deps
+	CC=clang cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=Debug -DHSUSIM_FUZZ=ON $(CMAKE_FLAGS) >/dev/null
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_job fuzz_pset fuzz_series fuzz_http
+	bash tests/fuzz/run_fuzz.sh $(FUZZ_BUILD) $(CURDIR) $(FUZZ_SECONDS)
+
+# ThreadSanitizer build of the server and its concurrency tests (tests/test_srv_tsan.sh).
+tsan: deps
+	cmake -S . -B $(TSAN_BUILD) -DCMAKE_BUILD_TYPE=Debug -DHSUSIM_TSAN=ON $(CMAKE_FLAGS) >/dev/null
+	cmake --build $(TSAN_BUILD) -j$(JOBS) --target hsusimd hsusim
+	bash tests/test_srv_tsan.sh $(TSAN_BUILD) $(CURDIR)
+
+# Load and soak on loopback against a release build (bench/load/; not part of `make test`).
+rel: deps
+	cmake -S . -B $(REL_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo $(CMAKE_FLAGS) >/dev/null
+	cmake --build $(REL_BUILD) -j$(JOBS) --target hsusimd hsusim
+
+load: rel
+	bash bench/load/load.sh $(REL_BUILD) $(CURDIR)
+
+soak: rel
+	bash bench/load/soak.sh $(REL_BUILD) $(CURDIR)
+
+test: test-release test-asan fuzz tsan
 
 bench: build
 	@for b in $(BUILD)/bin/bench_*; do echo "== $$b"; $$b || exit 1; done
