@@ -1,0 +1,34 @@
+#!/bin/bash
+# test_srv_tsan.sh - the server's concurrency tests under ThreadSanitizer (make tsan).
+#
+# Usage: test_srv_tsan.sh TSAN_BUILD_DIR SOURCE_DIR
+#
+# Runs, against hsusimd and hsusim built with -DHSUSIM_TSAN=ON: it_srv_api.py (8 clients
+# submitting and polling at once, sync waiters resumed by workers, dismissal of a running
+# sweep, paging while jobs finish, SIGTERM drain) and the concurrent parts of it_fault.py (the
+# kill -9 crash loop with a client submitting during the kills, the write-lock holder, worker
+# timeouts). Every TSan report of every server process goes to a log file (log_path); the
+# run fails if any report exists, or if a test fails. Suppressions: tests/tsan.supp (library
+# false positives only, each with its reason).
+set -u
+BUILD=$(cd "$1" && pwd)
+SRC=$(cd "$2" && pwd)
+WORK="$BUILD/tsan-work"
+rm -rf "$WORK"
+mkdir -p "$WORK/reports"
+export TSAN_OPTIONS="log_path=$WORK/reports/tsan halt_on_error=0 second_deadlock_stack=1 suppressions=$SRC/tests/tsan.supp"
+fail=0
+cd "$SRC/tests"
+t0=$(date +%s)
+/usr/bin/python3 it_srv_api.py "$BUILD/bin" "$SRC" "$WORK/api" >"$WORK/it_srv_api.log" 2>&1 ||
+  { echo "FAIL it_srv_api.py under TSan (log: $WORK/it_srv_api.log)"; grep FAIL "$WORK/it_srv_api.log" | head; fail=1; }
+/usr/bin/python3 it_fault.py "$BUILD/bin" "$SRC" "$WORK/fault" worker lock crash >"$WORK/it_fault.log" 2>&1 ||
+  { echo "FAIL it_fault.py under TSan (log: $WORK/it_fault.log)"; grep FAIL "$WORK/it_fault.log" | head; fail=1; }
+reports=$(ls "$WORK"/reports/ 2>/dev/null | wc -l)
+if [ "$reports" -gt 0 ]; then
+  echo "FAIL ThreadSanitizer: $reports report file(s) in $WORK/reports:"
+  grep -h -A12 "WARNING: ThreadSanitizer" "$WORK"/reports/* | head -60
+  fail=1
+fi
+[ $fail -eq 0 ] && echo "ok   TSan: it_srv_api.py and it_fault.py (crash loop, lock, worker timeouts) clean, $(( $(date +%s) - t0 )) s"
+exit $fail
