@@ -356,7 +356,7 @@ static void on_progress(void *ud, double fr)
   pg->calls++;
 }
 
-static void test_identifiability(void)
+static void test_identifiability(int flip)
 {
   struct hsu_params truth;
   synthetic_unit(&truth);
@@ -382,9 +382,9 @@ static void test_identifiability(void)
                                  {hsu_param_index(names[2]), 5e-5, 1e-3},
                                  {hsu_param_index(names[3]), 0.0, 2000.0}};
   struct hsu_params start = truth;
-  const double off[4] = {1.3, 0.7, 1.3, 0.7}; /* 30 % off */
+  const double off[4] = {1.3, 0.7, 1.3, 0.7}; /* 30 % off, both ways (flip) */
   for (int j = 0; j < 4; j++)
-    *hsu_param_ref(&start, fp[j].param) *= off[j];
+    *hsu_param_ref(&start, fp[j].param) *= flip ? 2.0 - off[j] : off[j];
   struct hsu_calib_result res;
   struct hsu_err e;
   struct prog pg = {0, 1, 0};
@@ -524,7 +524,8 @@ int main(void)
   test_bad_data();
   test_calib_errors();
   test_degenerate_pair();
-  test_identifiability();
+  test_identifiability(0);
+  test_identifiability(1);
   if (failures) {
     printf("%d check(s) failed\n", failures);
     return 1;
