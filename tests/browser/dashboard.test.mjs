@@ -209,7 +209,18 @@ try {
     check('frequency response on log axes', scales[0] === 'logarithmic' && scales[1] === 'logarithmic', scales.join(','));
   }
 
-  // ---- 6. dismiss a job from its page
+  // ---- 6. the list is live: a job submitted behind the page's back appears and finishes there
+  await page.goto(`${BASE}/#/jobs`);
+  await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
+  const live = await apiSubmit('hsu-sweep', { series: true }, ['browser-test', 'live']);
+  await page.waitForSelector(`tr[data-job="${live}"]`, { timeout: 15000 });
+  const firstSeen = await page.getAttribute(`tr[data-job="${live}"]`, 'data-status');
+  await shot('jobs-live');
+  await page.waitForSelector(`tr[data-job="${live}"][data-status="successful"]`, { timeout: 300000 });
+  check(`the list shows a new job (first seen ${firstSeen}) and its success without a reload`, true);
+  await shot('jobs');
+
+  // ---- 7. dismiss a job from its page
   const victim = await apiSubmit('hsu-sweep', { series: true }, ['browser-test', 'dismiss-me']);
   await page.goto(`${BASE}/#/jobs/${victim}`);
   await page.waitForSelector('#dismiss');
@@ -220,7 +231,7 @@ try {
   check('dismissed from the page: the API says dismissed', vs.status === 'dismissed', vs.status);
   await shot('job-dismissed');
 
-  // ---- 7. job list: filters and paging
+  // ---- 8. job list: filters and paging
   await page.goto(`${BASE}/#/jobs?process=hsu-sweep`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
   const procs = await page.$$eval('table[data-table="jobs"] tbody tr[data-job] td:nth-child(2)', (t) => t.map((x) => x.textContent));
@@ -239,7 +250,6 @@ try {
   for (let i = 0; i < 10; i++) {
     await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
     seen.push(...await page.$$eval('table[data-table="jobs"] tbody tr[data-job]', (t) => t.map((x) => x.dataset.job)));
-    if (i === 0) await shot('jobs');
     if (!await page.$('#page-next')) break;
     await Promise.all([page.waitForURL(/page=/), page.click('#page-next')]);
     await page.waitForFunction((prev) => !document.querySelector(`tr[data-job="${prev}"]`), seen[seen.length - 1]);
@@ -248,7 +258,7 @@ try {
     JSON.stringify(seen) === JSON.stringify(all.slice(0, seen.length)) && seen.length === Math.min(all.length, 40),
     `${seen.length} seen`);
 
-  // ---- 8. without the token, a write is refused and the page says so
+  // ---- 9. without the token, a write is refused and the page says so
   if (TOKEN) {
     const p2 = await context.newPage();
     await p2.goto(`${BASE}/#/submit/hsu-sine`);
@@ -259,7 +269,7 @@ try {
     await p2.close();
   }
 
-  // ---- 9. from another origin (CORS), with ?api= pointing at the server
+  // ---- 10. from another origin (CORS), with ?api= pointing at the server
   if (XORIGIN) {
     const p3 = await context.newPage();
     p3.on('pageerror', (e) => pageErrors.push(`cross-origin: ${e}`));

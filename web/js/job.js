@@ -139,17 +139,30 @@ export async function renderJob(root, jobId, nav) {
   let status;
   let stopped = false;
   let plotted = false;
+  let armed = false;
   const charts = [];
   const view = { colourBy: 'amplitude' };
 
   const drawHead = () => {
     clear(head);
-    const dismiss = el('button', { class: 'danger', id: 'dismiss', type: 'button' }, 'Dismiss');
-    let armed = false;
+    // Two clicks (no modal dialog); the armed state outlives the redraws of a running job.
+    const dismiss = el('button', { class: 'danger', id: 'dismiss', type: 'button' }, armed ? 'Click again to dismiss' : 'Dismiss');
     dismiss.addEventListener('click', async () => {
-      if (!armed) { armed = true; dismiss.textContent = 'Click again to dismiss'; return; }
+      if (!armed) {
+        armed = true;
+        dismiss.textContent = 'Click again to dismiss';
+        setTimeout(() => { armed = false; if (dismiss.isConnected) dismiss.textContent = 'Dismiss'; }, 5000);
+        return;
+      }
       dismiss.disabled = true;
-      try { status = await api.del(`/jobs/${encodeURIComponent(jobId)}`); drawHead(); } catch (e) { add(head, errorBox(e)); }
+      try {
+        status = await api.del(`/jobs/${encodeURIComponent(jobId)}`);
+        stopped = true;
+        drawHead();
+        charts.splice(0).forEach((c) => c && c.destroy());
+        add(clear(body), el('p', { class: 'muted', text: 'Dismissed: the job is cancelled or its result deleted.' }));
+        root.dataset.final = status.status;
+      } catch (e) { add(head, errorBox(e)); }
     });
     const done = status.status === 'successful';
     add(head, 
