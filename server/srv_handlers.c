@@ -1046,9 +1046,13 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
       json_array_foreach(verr, i, e)
       {
         const char *ptr = json_string_value(json_object_get(e, "pointer"));
-        char full[256];
-        snprintf(full, sizeof full, "/values%s", ptr ? ptr : "");
-        json_object_set_new(e, "pointer", json_string(full));
+        /* api.h: pointers are relative to the body's "/values"; the api already writes them
+         * with that prefix, so it is added only where missing. */
+        if (!ptr || (strncmp(ptr, "/values/", 8) != 0 && strcmp(ptr, "/values") != 0)) {
+          char full[256];
+          snprintf(full, sizeof full, "/values%s", ptr ? ptr : "");
+          json_object_set_new(e, "pointer", json_string(full));
+        }
         json_array_append(errors, e);
       }
       if (json_array_size(errors) == 0)

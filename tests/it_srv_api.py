@@ -461,8 +461,8 @@ def run_main(s):
           "job on a deleted parameter set -> 400 naming /inputs/unit")
     st, _, doc = s.js("POST", "/parameter-sets", {"kind": "hsu_unit", "name": "x",
                                                   "values": {"preset": "paper-test-unit", "bulk_modulus": -3}})
-    check(st == 400 and all(e["pointer"].startswith("/values") for e in doc["errors"]),
-          "invalid parameter set values -> 400 with /values pointers")
+    check(st == 400 and [e["pointer"] for e in doc["errors"]] == ["/values/bulk_modulus"],
+          "invalid parameter set values -> 400 at /values/bulk_modulus (%s)" % doc.get("errors"))
     st, _, doc = s.js("POST", "/parameter-sets", {"name": "x", "values": {}})
     check(st == 400 and any(e["pointer"] == "/kind" for e in doc["errors"]), "missing kind -> 400 /kind")
 
