@@ -11,7 +11,8 @@
  * stepped over. At every road breakpoint (a wheel reaching the road start, a bump edge, a
  * profile end, a sine_time wheel starting) the integration stops exactly there and restarts
  * (CVodeReInit), so the kink in the input does not pollute the multistep history.
- * For hsu stations the chamber and gas volumes are root functions (stroke_exceeded, MODEL 3).
+ * For hsu stations the chamber and gas volumes are root functions (stroke_exceeded, MODEL 3),
+ * placed at RIDE_VOL_EPS of each charge volume.
  */
 #include <math.h>
 #include <stdio.h>
@@ -28,6 +29,12 @@
 #include "ride_impl.h"
 
 #define RIDE_MAX_BREAKPOINTS (4 * RIDE_MAX_STATIONS)
+/* stroke_exceeded roots sit at this fraction of each chamber's charge volume, not at zero:
+ * the RHS refuses volumes <= 0, so no accepted step can cross zero itself, and CVODE spent
+ * 200000 shrinking steps (2.5 s) creeping towards it; with the root just above zero the
+ * crossing is an accepted step (1000 steps). The reported time is the root's; the volume
+ * left, 1e-9 of the charge, empties within ~1e-9 s at the rates seen there. */
+#define RIDE_VOL_EPS 1e-9
 
 struct solve_ud {
   const struct ride_model *m;
@@ -69,10 +76,19 @@ static int f_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, 
   return 0;
 }
 
+/* Reference volume of chamber c (0 upper, 1 lower, 2 gas) of station i: its charge volume. */
+static double ref_volume(const struct ride_model *m, int i, int c)
+{
+  const struct hsu_params *p = &m->unit[i];
+  return c == 0 ? p->upper_chamber_volume : c == 1 ? p->lower_chamber_volume : p->gas_volume;
+}
+
 static int f_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
 {
   const struct solve_ud *u = ud;
   ride_model_volumes(u->m, N_VGetArrayPointer(y), g);
+  for (int j = 0; j < 3 * u->m->n; j++)
+    g[j] -= RIDE_VOL_EPS * ref_volume(u->m, j / 3, j % 3);
   return 0;
 }
 
