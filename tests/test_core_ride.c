@@ -104,7 +104,8 @@ static void test_iso8608(void)
   struct hsu_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "iso road: %s", err.text);
   /* spatial variance over 20 km (beyond the fade-in) against sum Gd(n_k) dn */
-  double sum2 = 0.0, dx = 0.01;
+  /* 0.037 m: about 10 samples per shortest wavelength (0.35 m) and incommensurate with it */
+  double sum2 = 0.0, dx = 0.037;
   long n = 0;
   for (double x = 10.0; x < 20010.0; x += dx, n++) {
     double z;
