@@ -190,9 +190,8 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
 void ride_road_eval_free(struct ride_road_eval *e);
 
 /* Height zr (m) and slope dzr/dx (-) at road position x (m); for sine_time, which is a
- * function of time, not of x, both are 0. Any output may be NULL. The slope is analytic
- * (the profile's is the segment's slope; 0 at a knot's right side convention: the segment
- * that starts at x). */
+ * function of time, not of x, both are 0. Any output may be NULL. The slope is analytic;
+ * a profile's is the slope of the segment that starts at x (at a knot, the one to its right). */
 void ride_road_height(const struct ride_road_eval *e, double x, double *zr, double *dzr_dx);
 
 /* Road inputs under every wheel at time t (s): zr[i] (m) and dzr_dt[i] (m/s), wheel i at
@@ -304,9 +303,10 @@ struct ride_result {
  * HSU_E_INVALID ("/vehicle/...", "/road/...", "/duration", "/output_rate", "/analysis_start"),
  * HSU_E_LIMIT ("/duration": more than RIDE_MAX_SAMPLES samples, or RIDE_MAX_SERIES_SAMPLES
  * with series), HSU_E_STROKE (time, chamber, station 1-based), HSU_E_PRESSURE, HSU_E_SOLVER,
- * HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM; *out left empty. ctl may be NULL
- * (rtol default 1e-8; atol default 1e-10 m for displacements, scaled to each unit's
- * pressures for hsu states). */
+ * HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM; *out left empty. ctl may be NULL.
+ * Default tolerances (ctl->rtol and ctl->atol_scale override): torsion_bar/hsu_polynomial
+ * rtol 1e-8, atol 1e-10 m (rad) and 1e-8 m/s (rad/s); hsu rtol 1e-5, atol 1e-8 m, 1e-6 m/s,
+ * floating piston 1e-5 m and 1e-2 m/s, pressures 1e-4*P0_i (docs/parts/ride-core.md). */
 int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
              const struct ride_run_options *opt, const struct hsu_control *ctl,
              struct ride_result *out, struct hsu_err *err);
@@ -349,7 +349,11 @@ struct ride_fr_point {
 
 /* Time-domain response at one frequency (Hz, > 0): a sine_time run from the static
  * equilibrium. Independent per frequency, so the API may spread frequencies over workers.
- * Returns 0 or -1 with err ("/frequencies" for a bad frequency, run errors as ride_run). */
+ * Tolerances as ride_run, except (when ctl->rtol is 0) rtol 1e-6 for non-hsu vehicles and
+ * 1e-4 for every vehicle before the DFT window (the transient that is not analysed).
+ * Progress runs 0..1 over this frequency. Returns 0 or -1 with err ("/frequencies" for a bad
+ * frequency, "/amplitude", "/speed", "/cycles", ... for bad options, run errors as
+ * ride_run). */
 int ride_frequency_response_point(const struct ride_vehicle *v, const struct ride_fr_options *o,
                                   double frequency, const struct hsu_control *ctl,
                                   struct ride_fr_point *out, struct hsu_err *err);
