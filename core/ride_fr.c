@@ -113,7 +113,10 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   if (cdef.rtol <= 0.0 && v && v->suspension.type != RIDE_SUSP_HSU)
     cdef.rtol = RIDE_FR_DEFAULT_RTOL_LINEAR;
   ctl = &cdef;
-  double need = ceil(o->settle_time * frequency) + o->analysis_cycles;
+  /* ceil of the product, not of its rounding error: 10 s * 0.3 Hz is 3.0000000000000004 in
+   * floating point and must give 3 periods */
+  double st = o->settle_time * frequency;
+  double need = ceil(st - 1e-9 * st) + o->analysis_cycles;
   double P = o->cycles > need ? o->cycles : need;
   double ns = P * o->samples_per_cycle;
   if (ns > RIDE_MAX_SAMPLES)

@@ -645,6 +645,14 @@ static void test_control(void)
   CHECK(ride_frequency_response_point(&v, &fo, 3.0, &pc, &pt, &err) == 0, "fr: %s", err.text);
   CHECK(p3.calls >= 50 && p3.monotonic && p3.last == 1.0, "fr progress: %d calls, last %g", p3.calls,
         p3.last);
+  /* the settling rule: max(cycles, ceil(settle_time f) + analysis_cycles) periods; 10 s at
+   * 0.3 Hz is 3 periods exactly (the floating-point product is 3.0000000000000004) */
+  fo.cycles = 6;
+  CHECK(ride_frequency_response_point(&v, &fo, 0.3, NULL, &pt, &err) == 0 && pt.periods == 8,
+        "periods at 0.3 Hz: %d (expected 3 + 5)", pt.periods);
+  CHECK(ride_frequency_response_point(&v, &fo, 0.25, NULL, &pt, &err) == 0 && pt.periods == 8,
+        "periods at 0.25 Hz: %d (expected ceil(2.5) + 5)", pt.periods);
+  fo.cycles = 20;
   atomic_int now = 1;
   struct hsu_control cc = {.cancel = &now};
   rc = ride_frequency_response_point(&v, &fo, 3.0, &cc, &pt, &err);
