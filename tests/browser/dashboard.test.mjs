@@ -144,6 +144,10 @@ try {
     }
   });
   check('summary table matches the API (every number, exact and as shown to 5 digits)', mism.length === 0, mism.slice(0, 5).join('; '));
+  const shownInputs = await page.$eval('pre[data-inputs]', (p) => ({ kind: p.dataset.inputs, doc: JSON.parse(p.textContent) }));
+  check(`the job page shows the job's inputs (${shownInputs.kind})`, shownInputs.doc.series === true &&
+    (shownInputs.kind === 'submitted' ? JSON.stringify(shownInputs.doc) === '{"series":true}' : shownInputs.doc.amplitudes.length === 5),
+    JSON.stringify(shownInputs.doc).slice(0, 200));
   await shot('job-hsu-sweep');
   await page.selectOption('#colour-by', 'frequency');
   await page.waitForSelector('canvas[data-chart="sweep-fz"]');

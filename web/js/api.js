@@ -85,5 +85,13 @@ export async function execute(processId, inputs, tags) {
     const loc = resp.headers.get('Location');
     if (loc) doc.jobID = loc.replace(/.*\/jobs\//, '');
   }
+  // What this tab submitted, for the job page when the server does not publish a job's inputs.
+  if (doc && doc.jobID) {
+    try { sessionStorage.setItem(`hsusim.submitted.${doc.jobID}`, JSON.stringify(inputs)); } catch (e) { /* storage full */ }
+  }
   return doc;
+}
+
+export function submittedInputs(jobId) {
+  try { return JSON.parse(sessionStorage.getItem(`hsusim.submitted.${jobId}`) || 'null'); } catch (e) { return null; }
 }

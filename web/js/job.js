@@ -115,20 +115,26 @@ export function resultTables(processId, result) {
   return out;
 }
 
-// The job's inputs: from the status document, or from a link the server gives.
+// The job's inputs: from the status document or a link the server gives ({inputs, resolved:
+// true}); else what this tab submitted, if it did ({inputs, resolved: false}); else null.
 async function loadInputs(status) {
-  if (status.inputs) return status.inputs;
+  if (status.inputs) return { inputs: status.inputs, resolved: true };
   const link = (status.links || []).find((l) => /inputs/.test(l.rel || '') || /\/inputs$/.test(l.href || ''));
-  if (!link) return null;
-  try {
-    const d = await api.get(link.href);
-    return d && d.inputs ? d.inputs : d;
-  } catch (e) { return null; }
+  if (link) {
+    try {
+      const d = await api.get(link.href);
+      return { inputs: d && d.inputs ? d.inputs : d, resolved: true };
+    } catch (e) { /* fall through */ }
+  }
+  const mine = api.submittedInputs(status.jobID);
+  return mine ? { inputs: mine, resolved: false } : null;
 }
 
-function inputsView(inputs) {
-  if (!inputs) return el('p', { class: 'muted', text: 'The server does not publish this job\'s inputs.' });
-  return el('pre', { class: 'json', dataset: { inputs: '1' }, text: JSON.stringify(inputs, null, 2) });
+function inputsView(got) {
+  if (!got) return el('p', { class: 'muted', text: 'The server does not publish this job\'s inputs, and this tab did not submit it.' });
+  return el('div', {},
+    got.resolved ? null : el('p', { class: 'muted', text: 'As submitted from this tab (the server does not publish the resolved inputs; empty fields took their defaults).' }),
+    el('pre', { class: 'json', dataset: { inputs: got.resolved ? 'resolved' : 'submitted' }, text: JSON.stringify(got.inputs, null, 2) }));
 }
 
 export async function renderJob(root, jobId, nav) {
@@ -188,7 +194,8 @@ export async function renderJob(root, jobId, nav) {
 
   const drawResult = async () => {
     plotted = true;
-    const inputs = await loadInputs(status);
+    const got = await loadInputs(status);
+    const inputs = got ? got.inputs : null;
     let result;
     try {
       result = await api.get(`/jobs/${encodeURIComponent(jobId)}/results`);
@@ -217,7 +224,7 @@ export async function renderJob(root, jobId, nav) {
     if (status.processID === 'hsu-sine' && !result.series && inputs) {
       add(body, el('p', {}, el('button', { type: 'button', onclick: () => rerun({ ...inputs, series: true }) }, 'Run again with series')));
     }
-    add(body, section('Inputs', inputsView(inputs),
+    add(body, section('Inputs', inputsView(got),
       inputs ? el('button', { type: 'button', onclick: () => rerun(inputs) }, 'Run again with these inputs') : null));
   };
 
