@@ -515,6 +515,49 @@ static json_t *records_json(const struct core_records *c, const struct hsu_valid
   return a;
 }
 
+/* Plausibility of each record's signs (not errors: a rig may tare its load cell):
+ *  - closed-loop energy sum F dz over the whole cycles < 0: a passive unit dissipates, so z and
+ *    force are in opposite conventions;
+ *  - mean force < 0: the gas spring pushes the rod out, so the force is positive in this
+ *    project's convention unless the load cell was tared or velocity_sign is wrong.
+ * Returns a new array of strings (possibly empty), NULL on allocation failure. */
+static json_t *record_warnings(const struct core_records *c)
+{
+  json_t *a = json_array();
+  for (size_t k = 0; a && k < c->n; k++) {
+    const struct hsu_record *r = &c->r[k];
+    size_t first, end;
+    if (hsu_record_window(r, &first, &end, NULL) < 0 || end <= first)
+      continue;
+    double e = 0, fsum = 0;
+    for (size_t i = first; i < end; i++) {
+      e += 0.5 * (r->force[i] + r->force[i + 1]) * (r->z[i + 1] - r->z[i]);
+      fsum += r->force[i];
+    }
+    char msg[400], where[32];
+    if (c->from_data)
+      snprintf(where, sizeof where, "data");
+    else
+      snprintf(where, sizeof where, "records/%zu", k);
+    if (e < 0) {
+      snprintf(msg, sizeof msg,
+               "%s: the measured loop encloses %.6g J (negative): a passive unit dissipates "
+               "energy, so z and force seem to use opposite sign conventions",
+               where, e);
+      json_array_append_new(a, json_string(msg));
+    }
+    if (fsum < 0) {
+      snprintf(msg, sizeof msg,
+               "%s: the mean measured force %.6g N is negative: the gas spring pushes the "
+               "rod out (positive force in this project's convention); check velocity_sign, "
+               "or the load cell was tared",
+               where, fsum / (double)(end - first));
+      json_array_append_new(a, json_string(msg));
+    }
+  }
+  return a;
+}
+
 /* ---- hsu-validate */
 
 static void hsu_validate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
@@ -574,6 +617,7 @@ static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "records", records_json(&c, &v), &bad);
     if (want_series)
       api_set(doc, "series", series_json(&c, &v), &bad);
+    api_set(doc, "warnings", record_warnings(&c), &bad);
     api_set(doc, "units", rig_units(), &bad);
     api_set(doc, "conventions", rig_conventions(), &bad);
   }
@@ -622,8 +666,8 @@ const struct api_process api_proc_hsu_validate = {
         "{\"metrics\": {rms_error, nrmse, r2, compression_force_max_error, "
         "rebound_force_min_error, dissipated_energy_error, ... measured and model values}, "
         "\"cycles\": [{record, cycle, analysed, ...metrics}], \"records\": [{name, metrics, "
-        "solver}], \"series\": {record, t, z, velocity, force_measured, force_model}, \"units\", "
-        "\"conventions\"}",
+        "solver}], \"series\": {record, t, z, velocity, force_measured, force_model}, "
+        "\"warnings\": [sign plausibility], \"units\", \"conventions\"}",
     .run = hsu_validate_run,
     .csv = rig_series_csv,
 };
@@ -816,6 +860,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "degrees_of_freedom", json_integer((json_int_t)(res.residuals - nfree)), &bad);
     api_set(doc, "sigma", api_real(res.sigma), &bad);
     api_set(doc, "unit", fitted, &bad);
+    api_set(doc, "warnings", record_warnings(&c), &bad);
     api_set(doc, "units",
             json_pack("{s:s, s:s, s:s, s:s}", "parameters", "SI unit of each unit field",
                       "standard_errors", "same as the parameter (linearised, sigma^2 (J^T J)^-1)",
@@ -889,7 +934,7 @@ const struct api_process api_proc_hsu_calibrate = {
         "\"at_bound\", \"before\": {metrics}, \"after\": {metrics}, \"iterations\", "
         "\"evaluations\", \"model_runs\", \"converged\", \"termination\", \"rank\", "
         "\"condition\", \"residuals\", \"degrees_of_freedom\", \"sigma\", \"unit\": {the fitted "
-        "unit}, \"units\", \"conventions\"}",
+        "unit}, \"warnings\", \"units\", \"conventions\"}",
     .run = hsu_calibrate_run,
     .csv = calibrate_csv,
 };

@@ -243,6 +243,48 @@ static void test_validate_conventions(void)
   json_decref(fromset);
 }
 
+static int has_warning(const json_t *doc, const char *words)
+{
+  size_t i;
+  json_t *w;
+  json_array_foreach(json_object_get(doc, "warnings"), i, w)
+  if (strstr(json_string_value(w), words))
+    return 1;
+  return 0;
+}
+
+/* sign plausibility: a forgotten velocity_sign, a force channel of the other sign */
+static void test_warnings(void)
+{
+  struct hsu_err e;
+  const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}";
+  json_t *ok = run_job("hsu-validate",
+                       json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data",
+                                 record_si(), "series", 0),
+                       NULL, NULL, &e);
+  CHECK(ok && json_array_size(json_object_get(ok, "warnings")) == 0, "warnings on a good record");
+  json_decref(ok);
+  /* the paper rig's record without velocity_sign: z and force both reversed */
+  json_t *forgot = run_job(
+      "hsu-validate",
+      json_pack("{s:o, s:o, s:{s:s, s:s, s:s}, s:b}", "unit", json_loads(unit, 0, NULL), "data",
+                record_rig_values(), "data_units", "length", "mm", "force", "kN", "time", "ms",
+                "series", 0),
+      NULL, NULL, &e);
+  CHECK(forgot && has_warning(forgot, "mean measured force"), "no warning for a reversed record");
+  json_decref(forgot);
+  /* force alone reversed: the loop runs the wrong way */
+  json_t *r = record_si();
+  json_object_set_new(r, "force", arr(F, -1));
+  json_t *neg = run_job("hsu-validate",
+                        json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data", r,
+                                  "series", 0),
+                        NULL, NULL, &e);
+  CHECK(neg && has_warning(neg, "data: the measured loop encloses"),
+        "no warning for a reversed force channel");
+  json_decref(neg);
+}
+
 static void test_calibrate_conventions(void)
 {
   struct hsu_err e;
@@ -589,6 +631,7 @@ int main(void)
   test_bad_inputs();
   test_csv();
   test_validate_conventions();
+  test_warnings();
   test_calibrate_conventions();
   json_decref(stored);
   if (failures) {
