@@ -476,7 +476,7 @@ static void test_series_and_contact(void)
   r.length = 0.8;
   r.x0 = 2.0;
   r.speed = 12.0;
-  struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .series = 1};
+  struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 0.4, .series = 1};
   struct ride_result res;
   struct hsu_err err;
   CHECK(ride_run(&v, &r, &o, NULL, &res, &err) == 0, "bump run: %s", err.text);
@@ -490,6 +490,41 @@ static void test_series_and_contact(void)
     amax = fmax(amax, fabs(s->zb_acceleration[k]));
   }
   CHECK(worst < 0.01 * amax, "zb'' vs differenced zb': %g of %g", worst, amax);
+  /* the summary against the same metrics recomputed from the series (MODEL 3's rules) */
+  {
+    size_t k0 = s->analysis_first, n = s->n;
+    double szb = 0, pzb = 0, sas = 0, swk = 0, swk4 = 0;
+    for (size_t k = k0; k < n; k++) {
+      szb += s->zb[k] * s->zb[k];
+      pzb = fmax(pzb, fabs(s->zb[k]));
+      sas += s->seat_acceleration[k] * s->seat_acceleration[k];
+      swk += s->seat_acceleration_wk[k] * s->seat_acceleration_wk[k];
+      swk4 += pow(s->seat_acceleration_wk[k], 4);
+    }
+    double nw = (double)(n - k0);
+    CHECK(rel(res.summary.body_displacement_rms, sqrt(szb / nw)) < 1e-12, "zb rms from series");
+    CHECK(res.summary.body_displacement_peak == pzb, "zb peak from series");
+    CHECK(rel(res.summary.seat_acceleration_rms, sqrt(sas / nw)) < 1e-12, "seat rms from series");
+    CHECK(rel(res.summary.seat_acceleration_wk_rms, sqrt(swk / nw)) < 1e-12, "Wk rms from series");
+    CHECK(rel(res.summary.seat_vdv, pow(swk4 / 1000.0, 0.25)) < 1e-12, "VDV from series");
+    int lifts = 0;
+    for (int i = 0; i < 6; i++) {
+      const double *tf = s->track_force + (size_t)i * n, *d = s->deflection + (size_t)i * n;
+      double dmin = INFINITY, dmax = -INFINITY, tmin = INFINITY;
+      for (size_t k = k0; k < n; k++) {
+        dmin = fmin(dmin, d[k]);
+        dmax = fmax(dmax, d[k]);
+        tmin = fmin(tmin, tf[k]);
+        if (tf[k] < 0.0 && (k == k0 || tf[k - 1] >= 0.0))
+          lifts++;
+      }
+      CHECK(res.stations[i].deflection_min == dmin && res.stations[i].deflection_max == dmax &&
+                rel(res.stations[i].track_force_min, tmin) < 1e-12,
+            "station %d extremes from series", i + 1);
+    }
+    CHECK(lifts == res.summary.liftoff_count, "lift-offs from series %d vs %d", lifts,
+          res.summary.liftoff_count);
+  }
   int bil_lift = res.summary.liftoff_count;
   double bil_min = 1e300;
   for (int i = 0; i < 6; i++)
