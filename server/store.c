@@ -153,11 +153,12 @@ static int conn_open(sqlite3 **out, const char *path, int sync_full, struct hsu_
   /* The writer is this process's only writer: a busy timeout would only matter against another
    * process holding the file, and then failing fast (503) beats blocking a request thread. */
   sqlite3_busy_timeout(db, 0);
-  char pragmas[160];
-  snprintf(pragmas, sizeof pragmas,
-           "PRAGMA foreign_keys=ON; PRAGMA synchronous=%s; PRAGMA wal_autocheckpoint=0;"
-           " PRAGMA cache_size=-2000;",
-           sync_full ? "FULL" : "NORMAL");
+  /* Constant texts (no SQL is ever built from values, not even pragmas). */
+  const char *pragmas =
+      sync_full ? "PRAGMA foreign_keys=ON; PRAGMA synchronous=FULL; PRAGMA wal_autocheckpoint=0;"
+                  " PRAGMA cache_size=-2000;"
+                : "PRAGMA foreign_keys=ON; PRAGMA synchronous=NORMAL; PRAGMA wal_autocheckpoint=0;"
+                  " PRAGMA cache_size=-2000;";
   if (sqlite3_exec(db, pragmas, NULL, NULL, NULL) != SQLITE_OK) {
     db_err(err, db, "pragmas");
     sqlite3_close(db);
@@ -290,12 +291,10 @@ static int migrate(sqlite3 *db, struct hsu_err *err)
     const struct store_migration *m = &store_migrations[i];
     if (m->version <= have)
       continue;
-    char setv[64];
-    snprintf(setv, sizeof setv, "PRAGMA user_version=%d", m->version);
+    /* m->sql ends with its own "PRAGMA user_version=N;" (schema/embed_sql.cmake). */
     if (sqlite3_exec(db, "BEGIN IMMEDIATE", NULL, NULL, NULL) != SQLITE_OK)
       return db_err(err, db, m->name);
-    if (sqlite3_exec(db, m->sql, NULL, NULL, NULL) != SQLITE_OK ||
-        sqlite3_exec(db, setv, NULL, NULL, NULL) != SQLITE_OK) {
+    if (sqlite3_exec(db, m->sql, NULL, NULL, NULL) != SQLITE_OK) {
       db_err(err, db, m->name);
       sqlite3_exec(db, "ROLLBACK", NULL, NULL, NULL);
       return -1;
