@@ -46,7 +46,7 @@ test-asan: asan
 # sanitizer report.
 fuzz: deps
 	CC=clang cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=Debug -DHSUSIM_FUZZ=ON $(CMAKE_FLAGS) >/dev/null
-	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_job fuzz_pset fuzz_series fuzz_http
+	cmake --build $(FUZZ_BUILD) -j$(JOBS) --target fuzz_job fuzz_pset fuzz_series fuzz_rig_csv fuzz_http
 	bash tests/fuzz/run_fuzz.sh $(FUZZ_BUILD) $(CURDIR) $(FUZZ_SECONDS)
 
 # ThreadSanitizer build of the server and its concurrency tests (tests/test_srv_tsan.sh).

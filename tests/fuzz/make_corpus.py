@@ -172,4 +172,20 @@ for raw in ["GET /healthz HTTP/1.1\r\nHost: a\r\n\r\n",
             "GET / HTTP/1.1\r\nX: " + "b" * 3000 + "\r\n\r\n",
             "\r\n\r\n", "GET\r\n"]:
     put("fuzz_http", "RAW\n" + raw)
+# fuzz_rig_csv: byte 0 the options, then a rig export.
+import math
+rows = ["%.4f,%.6f,%.2f,%.5f" % (i * 0.01, 0.05 * math.sin(2 * math.pi * i * 0.01),
+                                  800 * math.sin(2 * math.pi * i * 0.01 + 0.4),
+                                  0.05 * 2 * math.pi * math.cos(2 * math.pi * i * 0.01))
+        for i in range(301)]
+for opts, text in [(0, "t,z,force,velocity\n" + "\n".join(rows)),
+                   (1, "# MTS export\n\ntime [s];disp_mm;load_kN\n" +
+                    "\n".join(r.replace(",", ";") for r in rows[:120])),
+                   (2, "\n".join(r.replace(",", "\t") for r in rows[:80])),
+                   (3, "\n".join(r.replace(",", "   ") for r in rows[:80])),
+                   (4, "Time,Disp,Load,Vel\r\n" + "\r\n".join(rows[:60])),
+                   (8 | 16 | 32 | 64, "t,z,force\n0,1,nan\n1,,3\n2,3\n3,4,5,6,7\nx,y,z"),
+                   (5, "t,z,force\n" + "\n".join(rows[:5]) + "\n1e400,0,0\n-inf,1,2"),
+                   (128 | 4, "t,z,force\n" + "\n".join(rows))]:
+    put("fuzz_rig_csv", bytes([opts]) + text.encode())
 print("corpus written under", OUT)
