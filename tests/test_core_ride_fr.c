@@ -6,6 +6,7 @@
  * checked to be worse) what happens without the settling rule.
  */
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -53,6 +54,53 @@ static double worst_error(const struct ride_fr_point *td, const struct ride_fr_p
   return worst;
 }
 
+struct job {
+  const struct ride_vehicle *v;
+  const struct ride_fr_options *o;
+  const double *f;
+  int first, step;
+  struct ride_fr_point *out;
+  int rc;
+};
+
+static void *worker(void *arg)
+{
+  struct job *j = arg;
+  struct hsu_err err;
+  for (int k = j->first; k < NF; k += j->step)
+    if (ride_frequency_response_point(j->v, j->o, j->f[k], NULL, &j->out[k], &err))
+      j->rc = -1;
+  return NULL;
+}
+
+/* frequencies spread over 3 threads give the serial result bit for bit (reentrant core) */
+static void test_threads(const struct ride_vehicle *v, const double *f)
+{
+  struct ride_fr_options o;
+  ride_fr_defaults(&o);
+  o.speed = 10.0;
+  o.settle_time = 2.0; /* the comparison is bitwise: no need for settled values */
+  struct ride_fr_point ser[NF], par[NF];
+  struct hsu_err err;
+  CHECK(ride_frequency_response(v, &o, f, NF, NULL, ser, &err) == 0, "serial: %s", err.text);
+  pthread_t th[3];
+  struct job jobs[3];
+  for (int t = 0; t < 3; t++) {
+    jobs[t] = (struct job){.v = v, .o = &o, .f = f, .first = t, .step = 3, .out = par};
+    pthread_create(&th[t], NULL, worker, &jobs[t]);
+  }
+  for (int t = 0; t < 3; t++) {
+    pthread_join(th[t], NULL);
+    CHECK(jobs[t].rc == 0, "thread %d failed", t);
+  }
+  int same = 1;
+  for (int k = 0; k < NF; k++)
+    same &= ser[k].body_bounce == par[k].body_bounce && ser[k].pitch == par[k].pitch &&
+            ser[k].pitch_acceleration == par[k].pitch_acceleration;
+  CHECK(same, "threaded frequency response differs from the serial one");
+  printf("3 threads: %s\n", same ? "bit for bit equal to the serial result" : "DIFFERENT");
+}
+
 int main(void)
 {
   struct ride_vehicle v;
@@ -95,6 +143,7 @@ int main(void)
     printf("  worst relative error %.3e\n", w0);
     CHECK(w0 > 0.01, "without settling the low frequencies are off by more than 1 %%: %g", w0);
   }
+  test_threads(&v, f);
   if (failures) {
     printf("%d check(s) failed\n", failures);
     return 1;
