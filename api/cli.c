@@ -29,6 +29,8 @@ static const char usage[] =
     "  run [--csv] JOB.json|-   run a job {\"process\", \"inputs\"}; print the result document\n"
     "                           (or its table as CSV); exit 0 ok, 1 run failed, 2 invalid\n"
     "  resolve JOB.json|-       print the job's fully resolved inputs\n"
+    "  resolve-set SET.json|-   resolve a parameter set {\"kind\", \"name\", \"values\"} as the\n"
+    "                           server stores it (values may start from a preset)\n"
     "  processes                list the processes (JSON)\n"
     "  describe PROCESS         the OGC process description (JSON)\n"
     "  schema [--ogc] PROCESS   JSON Schema of the process inputs (draft 2020-12; --ogc: OGC's\n"
@@ -240,6 +242,45 @@ static int cmd_run(int argc, char **argv, FILE *out, FILE *err, int resolve_only
   return rc;
 }
 
+/* `resolve-set`: a parameter-set body resolved offline (what POST /parameter-sets stores). */
+static int cmd_resolve_set(int argc, char **argv, FILE *out, FILE *err)
+{
+  if (argc != 1) {
+    fputs(usage, err);
+    return 2;
+  }
+  size_t len = 0;
+  char *text = read_all(argv[0], &len, err);
+  if (!text)
+    return 2;
+  json_error_t je;
+  json_t *body = json_loadb(text, len, JSON_REJECT_DUPLICATES, &je);
+  free(text);
+  if (!json_is_object(body)) {
+    char msg[300];
+    snprintf(msg, sizeof msg, "a parameter set is an object {\"kind\", \"name\", \"values\"}%s%s",
+             body ? "" : ": ", body ? "" : je.text);
+    json_decref(body);
+    return invalid1(out, err, "", msg);
+  }
+  json_t *errors = NULL;
+  json_t *r = api_parameter_set_resolve(json_string_value(json_object_get(body, "kind")),
+                                        json_object_get(body, "values"), NULL, &errors);
+  int rc = 0;
+  if (!r) {
+    rc = invalid(out, err, errors);
+  } else {
+    json_t *doc = json_pack("{s:O, s:O, s:o}", "kind", json_object_get(body, "kind"), "name",
+                            json_object_get(body, "name") ? json_object_get(body, "name")
+                                                          : json_null(),
+                            "values", r);
+    print_doc(out, doc);
+    json_decref(doc);
+  }
+  json_decref(body);
+  return rc;
+}
+
 /* Resolves and runs a built-in job (inputs as JSON text); NULL after printing the failure. */
 static json_t *run_builtin(const char *process, const char *inputs_json, FILE *out, FILE *err,
                            int *rc)
@@ -425,6 +466,8 @@ int hsusim_cli(int argc, char **argv, FILE *out, FILE *err)
     return cmd_run(argc - 2, argv + 2, out, err, 0);
   if (strcmp(cmd, "resolve") == 0)
     return cmd_run(argc - 2, argv + 2, out, err, 1);
+  if (strcmp(cmd, "resolve-set") == 0)
+    return cmd_resolve_set(argc - 2, argv + 2, out, err);
   if (strcmp(cmd, "paper") == 0 && argc == 2)
     return cmd_paper(out, err);
   if (strcmp(cmd, "compare") == 0 && argc == 2)

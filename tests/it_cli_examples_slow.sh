@@ -20,6 +20,18 @@ for ex in "$SRC"/examples/*.json; do
   $PY -c 'import json,math,sys; json.load(open(sys.argv[1]), parse_constant=lambda c: sys.exit(1))' "$WORK/example.out" || note "example $(basename "$ex"): output is not JSON"
 done
 
+# ---- the parameter-set example resolves as the server would store it
+"$BIN" resolve-set "$SRC/examples/parameter-set-unit.json" >"$WORK/set.json" || note "resolve-set example"
+$PY - "$WORK/set.json" <<'PYEOF' || note "resolved parameter set"
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert d["kind"] == "hsu_unit" and d["values"]["entrained_air"] == 0.005
+assert d["values"]["orifice_area"] == 2.009e-6 and "preset" not in d["values"]
+PYEOF
+echo '{"kind": "road", "values": {"type": "sine", "amplitude": -1, "wavelength": 5, "speed": 5}}' |
+  "$BIN" resolve-set - >"$WORK/badset.json" 2>/dev/null
+[ $? -eq 2 ] && grep -q '"/values/amplitude"' "$WORK/badset.json" || note "bad parameter set: exit 2 naming /values/amplitude"
+
 # ---- paper
 "$BIN" paper >"$WORK/paper.txt" || note "paper failed"
 rows=$(grep -cE '^ +(40|60|80|100|120) +[0-9.]+ ' "$WORK/paper.txt")
