@@ -849,6 +849,19 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "at_bound", atb, &bad);
     api_set(doc, "before", metrics_json(&res.before), &bad);
     api_set(doc, "after", metrics_json(&res.after), &bad);
+    json_t *per = json_array();
+    for (size_t k = 0; per && k < res.nrec; k++) {
+      json_t *o = json_object();
+      const json_t *name = json_object_get(c.src[k], "name");
+      if (o && name)
+        api_set(o, "name", json_incref((json_t *)name), &bad);
+      if (o) {
+        api_set(o, "before", metrics_json(&res.record_before[k]), &bad);
+        api_set(o, "after", metrics_json(&res.record_after[k]), &bad);
+      }
+      bad |= !o || json_array_append_new(per, o) < 0;
+    }
+    api_set(doc, "records", per, &bad);
     api_set(doc, "iterations", json_integer(res.iterations), &bad);
     api_set(doc, "evaluations", json_integer(res.evaluations), &bad);
     api_set(doc, "model_runs", json_integer(res.model_runs), &bad);
@@ -883,6 +896,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     doc = NULL;
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
   }
+  hsu_calib_result_free(&res);
 cleanup:
   core_records_free(&c);
   return doc;
@@ -931,7 +945,8 @@ const struct api_process api_proc_hsu_calibrate = {
     .outputs_description =
         "{\"parameters\": {name: value}, \"standard_errors\": {name: value}, \"correlation\": "
         "[[...]] (rows in parameter_order), \"parameter_order\", \"start\", \"bounds\", "
-        "\"at_bound\", \"before\": {metrics}, \"after\": {metrics}, \"iterations\", "
+        "\"at_bound\", \"before\": {metrics}, \"after\": {metrics}, \"records\": [{name, before, "
+        "after}], \"iterations\", "
         "\"evaluations\", \"model_runs\", \"converged\", \"termination\", \"rank\", "
         "\"condition\", \"residuals\", \"degrees_of_freedom\", \"sigma\", \"unit\": {the fitted "
         "unit}, \"warnings\", \"units\", \"conventions\"}",

@@ -101,6 +101,8 @@ int main(int argc, char **argv)
       return 1;
     }
     double dt = cpu_now() - t0, dw = wall_now() - w0;
+    if (r + 1 < repeats)
+      hsu_calib_result_free(&res);
     if (dt < best)
       best = dt;
     if (dw < best_wall)
@@ -121,6 +123,7 @@ int main(int argc, char **argv)
   }
   printf("  rms error before %.4g N, after %.4g N, sigma %.4g N\n", res.before.rms_error,
          res.after.rms_error, res.sigma);
+  hsu_calib_result_free(&res);
   free(buf);
   printf("  target %s\n", best < 5.0 ? "met" : "MISSED");
   return 0;

@@ -356,6 +356,16 @@ cleanup:
   return rc;
 }
 
+void hsu_calib_result_free(struct hsu_calib_result *r)
+{
+  if (!r)
+    return;
+  free(r->record_before);
+  free(r->record_after);
+  r->record_before = r->record_after = NULL;
+  r->nrec = 0;
+}
+
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
                   size_t nfree, const struct hsu_record *recs, size_t nrec,
                   const struct hsu_calib_options *opt, const struct hsu_control *ctl,
@@ -478,6 +488,13 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   }
   out->before = v0.overall;
   f.runs += (long)nrec;
+  out->record_before = malloc(nrec * sizeof *out->record_before);
+  out->record_after = malloc(nrec * sizeof *out->record_after);
+  if (!out->record_before || !out->record_after)
+    goto nomem;
+  out->nrec = nrec;
+  for (size_t k = 0; k < nrec; k++)
+    out->record_before[k] = v0.rec[k].metrics;
   /* the start, as lmder will see it after the round trip through u (for the cache) */
 
   int m = (int)f.m, n = (int)nfree;
@@ -552,6 +569,8 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     goto cleanup;
   f.runs += (long)nrec;
   out->after = v1.overall;
+  for (size_t k = 0; k < nrec; k++)
+    out->record_after[k] = v1.rec[k].metrics;
   out->evaluations = f.evaluations;
   out->model_runs = f.runs;
   if (ctl && ctl->progress)
@@ -561,6 +580,8 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
 nomem:
   hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the calibration");
 cleanup:
+  if (rc != 0)
+    hsu_calib_result_free(out);
   hsu_validation_free(&v0);
   hsu_validation_free(&v1);
   free(f.first);

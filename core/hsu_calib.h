@@ -182,6 +182,8 @@ struct hsu_calib_result {
   size_t residuals;                    /* m, analysed samples of all records */
   double sigma;                        /* N, sqrt(SSR/(m - p)) at the solution */
   struct hsu_metrics before, after;    /* pooled metrics at the start and at the solution */
+  size_t nrec;                         /* records */
+  struct hsu_metrics *record_before, *record_after; /* nrec each, per record (owned) */
   int iterations;                      /* Jacobian evaluations of lmder */
   int evaluations;                     /* residual vectors computed (incl. finite differences) */
   long model_runs;                     /* hsu_run calls */
@@ -195,7 +197,11 @@ struct hsu_calib_result {
  * flag and deadline of ctl stop the fit (HSU_E_CANCELLED / HSU_E_TIMEOUT). A run that fails at
  * a trial point (stroke_exceeded, ...) makes that point unacceptable to the optimiser; a
  * failure at the start is the error. Fields of errors: "/free/<name>", "/records/<i>/...",
- * "/unit/<name>". Returns 0 and fills *out, or -1 with err. */
+ * "/unit/<name>". Returns 0 and fills *out (release with hsu_calib_result_free), or -1 with
+ * err and *out empty. */
+/* Releases the per-record arrays of a result; NULL-safe. */
+void hsu_calib_result_free(struct hsu_calib_result *r);
+
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
                   size_t nfree, const struct hsu_record *recs, size_t nrec,
                   const struct hsu_calib_options *opt, const struct hsu_control *ctl,

@@ -438,6 +438,17 @@ static void test_identifiability(int flip)
     CHECK(pg.calls > 0 && pg.monotone && fabs(pg.last - 1) < 1e-12, "progress calls %d", pg.calls);
     printf("  rms before %.4g N after %.4g N, sigma %.4g N (noise %.4g N), r2 after %.6f\n",
            res.before.rms_error, res.after.rms_error, res.sigma, sig_expect, res.after.r2);
+    /* per record: each improves, and the pooled rms is the sample-weighted mean square */
+    CHECK(res.nrec == 3, "nrec %zu", res.nrec);
+    double ss = 0;
+    size_t mm = 0;
+    for (size_t k = 0; k < res.nrec; k++) {
+      CHECK(res.record_after[k].rms_error < res.record_before[k].rms_error, "record %zu", k);
+      ss += pow(res.record_after[k].rms_error, 2) * (double)res.record_after[k].samples;
+      mm += res.record_after[k].samples;
+    }
+    CHECK(fabs(sqrt(ss / (double)mm) / res.after.rms_error - 1) < 1e-12, "pooled rms");
+    hsu_calib_result_free(&res);
   }
   for (int k = 0; k < 3; k++)
     rec_free(&recs[k]);
@@ -468,6 +479,7 @@ static void test_degenerate_pair(void)
            res.condition, res.correlation[1], prod, tp);
     CHECK(res.rank < 2 || fabs(res.correlation[1]) > 0.99, "corr %g", res.correlation[1]);
     CHECK(fabs(prod / tp - 1) < 0.01, "product %g vs %g", prod, tp);
+    hsu_calib_result_free(&res);
   }
   rec_free(&r);
 }
@@ -513,6 +525,7 @@ static void test_calib_errors(void)
   CHECK(hsu_calibrate(&st, &ok, 1, &r.r, 1, &opt, NULL, &res, &e) == 0, "%s", e.text);
   CHECK(res.iterations == 1 && res.iteration_limit == 1, "iterations %d limit %d",
         res.iterations, res.iteration_limit);
+  hsu_calib_result_free(&res);
   rec_free(&r);
 }
 
