@@ -36,7 +36,7 @@ stop() { kill -TERM "$pid"; wait "$pid" || true; pid=""; }
 url() { echo "http://127.0.0.1:$port$1"; }
 
 small='{"inputs":{"excitation":{"type":"sine","amplitude":0.04,"frequency":2.0,"cycles":1,"settle_cycles":0},"samples_per_cycle":50}}'
-echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ)"
+echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
 
 # 1. GET /jobs/{id}
 rm -f "$tmp"/bench.db*
