@@ -209,7 +209,8 @@ static void test_hsu_sweep(void)
               strcmp(json_string_value(json_object_get(err, "chamber")), "lower") == 0 &&
               num(err, "status") == 422,
           "case %zu: stroke_exceeded in the lower chamber", i);
-    CHECK(err && fabs(num(err, "time") - t) < 1e-6, "case %zu: at t = %.9f (closed form %.9f)",
+    /* CVODE locates roots to ~100 ulp of t; 1e-9 s leaves room for the root function scaling */
+    CHECK(err && fabs(num(err, "time") - t) < 1e-9, "case %zu: at t = %.12f (closed form %.12f)",
           i, num(err, "time"), t);
   }
   CHECK(num(d, "failed_cases") == 2, "2 failed cases");
