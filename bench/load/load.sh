@@ -29,7 +29,7 @@ start_server "$OUT/mixed" --workers 2 --queue-capacity 10000
 say "rss_kib_before_mixed=$(rss_kib "$PID")"
 HSUSIM_IDS=$OUT/ids.txt wrk -t2 -c32 -d"${SECS}s" --timeout 10s -s "$HERE/mixed.lua" \
   "http://127.0.0.1:$PORT" >"$OUT/wrk-mixed.txt" 2>&1
-grep -E "Requests/sec|STATUS|LATENCY|ERRORS|requests in" "$OUT/wrk-mixed.txt" | sed 's/^ */mixed: /' | tee -a "$RES"
+grep -E "Requests/sec|STATUS|SENT|LATENCY|ERRORS|requests in" "$OUT/wrk-mixed.txt" | sed 's/^ */mixed: /' | tee -a "$RES"
 say "rss_kib_after_mixed=$(rss_kib "$PID")"
 kill -0 "$PID" && say "mixed: server alive"
 stop_server
