@@ -518,8 +518,10 @@ static json_t *records_json(const struct core_records *c, const struct hsu_valid
 /* Plausibility of each record's signs (not errors: a rig may tare its load cell):
  *  - closed-loop energy sum F dz over the whole cycles < 0: a passive unit dissipates, so z and
  *    force are in opposite conventions;
- *  - mean force < 0: the gas spring pushes the rod out, so the force is positive in this
- *    project's convention unless the load cell was tared or velocity_sign is wrong.
+ *  - mean force at the turning points of z (where dz/dt, and so the damping force, vanishes)
+ *    < 0: the gas spring pushes the rod out, so that force is positive in this project's
+ *    convention unless the load cell was tared or velocity_sign is wrong. (The mean over the
+ *    whole cycle is no test: a unit whose rebound damping dominates has a negative mean.)
  * Returns a new array of strings (possibly empty), NULL on allocation failure. */
 static json_t *record_warnings(const struct core_records *c)
 {
@@ -527,12 +529,16 @@ static json_t *record_warnings(const struct core_records *c)
   for (size_t k = 0; a && k < c->n; k++) {
     const struct hsu_record *r = &c->r[k];
     size_t first, end;
-    if (hsu_record_window(r, &first, &end, NULL) < 0 || end <= first)
+    if (hsu_record_window(r, &first, &end, NULL) < 0 || end <= first + 1)
       continue;
-    double e = 0, fsum = 0;
+    double e = 0, fturn = 0;
+    size_t nturn = 0;
     for (size_t i = first; i < end; i++) {
       e += 0.5 * (r->force[i] + r->force[i + 1]) * (r->z[i + 1] - r->z[i]);
-      fsum += r->force[i];
+      if (i > first && (r->z[i] - r->z[i - 1]) * (r->z[i + 1] - r->z[i]) <= 0) {
+        fturn += r->force[i];
+        nturn++;
+      }
     }
     char msg[400], where[32];
     if (c->from_data)
@@ -546,12 +552,12 @@ static json_t *record_warnings(const struct core_records *c)
                where, e);
       json_array_append_new(a, json_string(msg));
     }
-    if (fsum < 0) {
+    if (nturn > 0 && fturn < 0) {
       snprintf(msg, sizeof msg,
-               "%s: the mean measured force %.6g N is negative: the gas spring pushes the "
-               "rod out (positive force in this project's convention); check velocity_sign, "
-               "or the load cell was tared",
-               where, fsum / (double)(end - first));
+               "%s: the measured force at the turning points of z averages %.6g N (negative): "
+               "the gas spring pushes the rod out (positive force in this project's "
+               "convention); check velocity_sign, or the load cell was tared",
+               where, fturn / (double)nturn);
       json_array_append_new(a, json_string(msg));
     }
   }

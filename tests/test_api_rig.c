@@ -271,7 +271,7 @@ static void test_warnings(void)
                 record_rig_values(), "data_units", "length", "mm", "force", "kN", "time", "ms",
                 "series", 0),
       NULL, NULL, &e);
-  CHECK(forgot && has_warning(forgot, "mean measured force"), "no warning for a reversed record");
+  CHECK(forgot && has_warning(forgot, "turning points"), "no warning for a reversed record");
   json_decref(forgot);
   /* force alone reversed: the loop runs the wrong way */
   json_t *r = record_si();
