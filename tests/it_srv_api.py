@@ -212,8 +212,14 @@ def main():
     with open(secret, "w") as f:
         f.write("outside the static root\n")
     os.symlink(secret, os.path.join(static, "leak.txt"))
+    jsdir = os.path.join(WORK, "javascript")
+    shutil.rmtree(jsdir, ignore_errors=True)
+    os.makedirs(os.path.join(jsdir, "lib"))
+    with open(os.path.join(jsdir, "lib", "lib.min.js"), "w") as f:
+        f.write("var lib = 1;\n")
 
-    s = Server("main", "--workers", "2", "--static-dir", static, "--cors-origin",
+    s = Server("main", "--workers", "2", "--static-dir", static, "--javascript-dir", jsdir,
+               "--cors-origin",
                "http://dash.example", "--max-body", "65536")
     try:
         run_main(s)
@@ -560,6 +566,11 @@ def run_main(s):
         st, h, data = s.req("GET", p)
         check(st in (403, 404) and b"outside the static root" not in data and b"root:" not in data,
               "path escape %s refused (%d)" % (p, st))
+    st, h, data = s.req("GET", "/javascript/lib/lib.min.js")
+    check(st == 200 and data == b"var lib = 1;\n", "--javascript-dir served at /javascript/")
+    for p in ("/javascript/../secret.txt", "/javascript/%2e%2e/secret.txt", "/javascript/lib/../../secret.txt"):
+        st, h, data = s.req("GET", p)
+        check(st in (403, 404) and b"outside" not in data, "path escape %s refused (%d)" % (p, st))
     st, _, _ = s.req("GET", "/missing.js")
     check(st == 404, "missing static file -> 404")
 
