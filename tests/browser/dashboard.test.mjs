@@ -88,6 +88,14 @@ try {
     try { extra[p] = await apiSubmit(p, inputs); } catch (e) { check(`API accepts a ${p} job`, false, e.message); }
   }
 
+  // hsu-validate on the hsu-sine run's own series as the "measurement" (the page must show
+  // the model over it; the API's r2 is near 1 for this pair).
+  if (extra['hsu-sine'] && processes.includes('hsu-validate')) {
+    await apiWait(extra['hsu-sine']);
+    const s = (await apiGet(`/jobs/${extra['hsu-sine']}/results`)).series;
+    try { extra['hsu-validate'] = await apiSubmit('hsu-validate', { data: { name: 'hsu-sine run', t: s.t, z: s.z, force: s.force } }); } catch (e) { check('API accepts an hsu-validate job', false, e.message); }
+  }
+
   // ---- 1. landing page = dashboard, token kept in this tab's session storage only
   await page.goto(`${BASE}/`);
   await page.waitForSelector('header .brand');
@@ -204,8 +212,15 @@ try {
   }
   if (extra['ride-modes']) {
     const res = await apiGet(`/jobs/${extra['ride-modes']}/results`);
+    await openJob(extra['ride-modes']);
     const shown = await page.$$eval('table[data-table="modes"] td[data-field="frequency"]', (tds) => tds.map((t) => Number(t.dataset.value)));
     check('modes table = the API\'s frequencies', JSON.stringify(shown) === JSON.stringify(res.modes.map((m) => m.frequency)));
+  }
+  if (extra['hsu-validate']) {
+    const res = await apiGet(`/jobs/${extra['hsu-validate']}/results`);
+    await openJob(extra['hsu-validate']);
+    const r2 = await page.getAttribute('table[data-table="metrics"] td[data-field="r2"]', 'data-value');
+    check('validation metrics table = the API\'s r2', Number(r2) === res.metrics.r2, `${r2} vs ${res.metrics.r2}`);
   }
   if (extra['ride-frequency-response']) {
     await openJob(extra['ride-frequency-response']);

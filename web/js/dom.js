@@ -29,7 +29,10 @@ export function fmt(v) {
   const a = Math.abs(v);
   if (Number.isInteger(v) && a < 1e7) return String(v);
   if (a >= 1e6 || a < 1e-3) return v.toExponential(4);
-  return Number(v.toPrecision(5)).toString();
+  const p = v.toPrecision(5);
+  const r = Number(p);
+  // 0.99999999 stays "1.0000": a value rounded to an integer must not look exact.
+  return Number.isInteger(r) && !Number.isInteger(v) && !p.includes('e') ? p : r.toString();
 }
 
 export function fmtTime(iso) {
@@ -40,6 +43,9 @@ export function fmtTime(iso) {
 
 // Units of result and input fields by name (SI, MODEL.md 1.7, 2.5; paper-test-unit table).
 const UNITS = [
+  [/relative|nrmse|^r2$|ratio|count|^samples$|^cycles$|^steps$|evaluations|^record$|^cycle$/, ''],
+  [/^(rms_error|mean_error|max_abs_error|force_range)$/, 'N'],
+  [/^t_(start|end)$/, 's'],
   [/^(amplitude|height|length|wavelength|x0|stroke.*|.*_position|.*displacement.*|deflection.*|z|x)$/, 'm'],
   [/(force|track_force).*$/, 'N'],
   [/dissipated_energy|energy/, 'J'],

@@ -75,7 +75,7 @@ function loopChart(parent, name, title, loops, xKey, note) {
     data: {
       datasets: loops.map((l) => ({
         label: l.label, data: xy(l.series[xKey], l.series.force),
-        borderColor: l.colour, backgroundColor: l.colour, showLine: true, fill: false, pointRadius: 0,
+        borderColor: l.colour, backgroundColor: l.colour, showLine: true, fill: false, pointRadius: 0, borderDash: l.dash || [],
       })),
     },
     options: lineOpts(xKey === 'z' ? 'z' : 'velocity', 'force', { legend: loops.length <= 12 }),
@@ -85,7 +85,8 @@ function loopChart(parent, name, title, loops, xKey, note) {
 function timeChart(parent, name, title, t, series, note) {
   const { canvas } = card(parent, name, title, note);
   const datasets = series.map((s, i) => ({
-    label: s.label, data: xy(t, s.y), borderColor: s.colour || pal(i), yAxisID: s.axis || 'y',
+    label: s.label, data: xy(t, s.y), borderColor: s.colour || pal(i), backgroundColor: s.colour || pal(i),
+    yAxisID: s.axis || 'y', borderDash: s.dash || [],
   }));
   const opts = lineOpts('t', series[0].unitName || series[0].label);
   if (series.some((s) => s.axis === 'y2')) {
@@ -304,12 +305,12 @@ export function plotValidate(parent, result) {
   if (!s || !s.t) return [];
   const charts = [timeChart(parent, 'validate-t', 'Measured and model force', s.t, [
     { label: 'measured', y: s.force_measured, unitName: 'force' },
-    { label: 'model', y: s.force_model, unitName: 'force' },
+    { label: 'model', y: s.force_model, unitName: 'force', dash: [6, 4] },
   ])];
   if (s.z) {
     charts.push(loopChart(parent, 'validate-fz', 'Force against displacement', [
       { label: 'measured', series: { z: s.z, force: s.force_measured }, colour: pal(0) },
-      { label: 'model', series: { z: s.z, force: s.force_model }, colour: pal(1) }], 'z'));
+      { label: 'model', series: { z: s.z, force: s.force_model }, colour: pal(1), dash: [6, 4] }], 'z'));
   }
   return charts;
 }
