@@ -50,6 +50,7 @@ struct task {
   json_t *parts;        /* ncases partial results (null until done) */
   int failed;           /* a case failed: err holds why */
   int finalizing;       /* a worker is finishing the job */
+  int pinned;           /* the claiming worker still reads the task: not to be finalized */
   struct hsu_err err;
   pthread_mutex_t prog_lock; /* guards prog_last, prog_t */
   int prog_last;        /* percent last written */
@@ -278,7 +279,7 @@ static void *worker_main(void *arg)
     struct task *fin = NULL, *take = NULL;
     size_t ci = 0;
     for (struct task *t = p->tasks; t; t = t->next_task) {
-      if (!t->ncases || t->finalizing)
+      if (!t->ncases || t->finalizing || t->pinned)
         continue;
       int stopped = t->failed || atomic_load(&t->cancel);
       if (t->ndone == t->next && (t->next == t->ncases || stopped)) {
@@ -348,6 +349,9 @@ static void *worker_main(void *arg)
       if (t) {
         t->next_task = p->tasks;
         p->tasks = t;
+        /* Registered, other workers may run a sweep's cases now; pinned, no one finalizes
+         * (frees) it while this worker still reads it below. */
+        t->pinned = 1;
         pthread_mutex_unlock(&p->lock);
         /* A dismissal between the claim and the registration found no task to cancel. */
         struct store_job cur;
@@ -357,6 +361,7 @@ static void *worker_main(void *arg)
           store_job_clear(&cur);
         }
         pthread_mutex_lock(&p->lock);
+        t->pinned = 0;
         if (t->ncases) {
           atomic_fetch_sub(&p->busy, 1);
           pthread_cond_broadcast(&p->cond);
