@@ -222,23 +222,39 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
 static void iso_heights(const struct ride_road_eval *e, const double *x, int n, double *h,
                         double *s)
 {
-  double rr[RIDE_MAX_STATIONS], ri[RIDE_MAX_STATIONS];
-  double pr[RIDE_MAX_STATIONS] = {0}, pim[RIDE_MAX_STATIONS] = {0};
-  double qr[RIDE_MAX_STATIONS] = {0}, qim[RIDE_MAX_STATIONS] = {0};
-  for (int j = 0; j < n; j++) {
-    rr[j] = cos(e->dw * x[j]);
-    ri[j] = sin(e->dw * x[j]);
-  }
-  for (int k = e->nh - 1; k >= 0; k--) {
-    const double ar = e->Ar[k], ai = e->Ai[k], br = e->Br[k], bi = e->Bi[k];
-    for (int j = 0; j < n; j++) {
-      double t1 = pr[j] * rr[j] - pim[j] * ri[j] + ar;
-      pim[j] = pr[j] * ri[j] + pim[j] * rr[j] + ai;
-      pr[j] = t1;
-      double t2 = qr[j] * rr[j] - qim[j] * ri[j] + br;
-      qim[j] = qr[j] * ri[j] + qim[j] * rr[j] + bi;
-      qr[j] = t2;
+  double pr[RIDE_MAX_STATIONS], pim[RIDE_MAX_STATIONS];
+  double qr[RIDE_MAX_STATIONS], qim[RIDE_MAX_STATIONS];
+  /* two positions at a time with the chains in local variables (registers) */
+  for (int j0 = 0; j0 < n; j0 += 2) {
+    const int j1 = j0 + 1 < n ? j0 + 1 : j0; /* an odd count repeats the last position */
+    const double rr0 = cos(e->dw * x[j0]), ri0 = sin(e->dw * x[j0]);
+    const double rr1 = cos(e->dw * x[j1]), ri1 = sin(e->dw * x[j1]);
+    double p0r = 0.0, p0i = 0.0, q0r = 0.0, q0i = 0.0;
+    double p1r = 0.0, p1i = 0.0, q1r = 0.0, q1i = 0.0;
+    for (int k = e->nh - 1; k >= 0; k--) {
+      const double ar = e->Ar[k], ai = e->Ai[k], br = e->Br[k], bi = e->Bi[k];
+      double t;
+      t = p0r * rr0 - p0i * ri0 + ar;
+      p0i = p0r * ri0 + p0i * rr0 + ai;
+      p0r = t;
+      t = q0r * rr0 - q0i * ri0 + br;
+      q0i = q0r * ri0 + q0i * rr0 + bi;
+      q0r = t;
+      t = p1r * rr1 - p1i * ri1 + ar;
+      p1i = p1r * ri1 + p1i * rr1 + ai;
+      p1r = t;
+      t = q1r * rr1 - q1i * ri1 + br;
+      q1i = q1r * ri1 + q1i * rr1 + bi;
+      q1r = t;
     }
+    pr[j0] = p0r;
+    pim[j0] = p0i;
+    qr[j0] = q0r;
+    qim[j0] = q0i;
+    pr[j1] = p1r;
+    pim[j1] = p1i;
+    qr[j1] = q1r;
+    qim[j1] = q1i;
   }
   const double F = e->r.fade_in;
   for (int j = 0; j < n; j++) {
