@@ -37,6 +37,18 @@ async function apiSubmit(process, inputs, tags = ['browser-test']) {
   if (r.status !== 201) throw new Error(`submit ${process}: HTTP ${r.status} ${JSON.stringify(d).slice(0, 300)}`);
   return d.jobID;
 }
+// The paper-test-unit's orifice area from the read-only presets of GET /parameter-sets.
+function findOrifice(doc) {
+  let found = null;
+  const walk = (o) => {
+    if (found !== null || !o || typeof o !== 'object') return;
+    if ((o.name === 'paper-test-unit' || o.id === 'paper-test-unit' || o.preset === 'paper-test-unit') && o.values && typeof o.values.orifice_area === 'number') { found = o.values.orifice_area; return; }
+    if (o['paper-test-unit'] && typeof o['paper-test-unit'].orifice_area === 'number') { found = o['paper-test-unit'].orifice_area; return; }
+    Object.values(o).forEach(walk);
+  };
+  walk(doc);
+  return found;
+}
 async function apiWait(id, seconds = 300) {
   const end = Date.now() + seconds * 1000;
   for (;;) {
@@ -83,6 +95,8 @@ try {
     'ride-modes': {},
   };
   const processes = (await apiGet('/processes')).processes.map((p) => p.id);
+  const presets = await apiGet('/parameter-sets');
+  const paperOrifice = findOrifice(presets);
   for (const [p, inputs] of Object.entries(want)) {
     if (!processes.includes(p)) { check(`process ${p} is published`, false); continue; }
     try { extra[p] = await apiSubmit(p, inputs); } catch (e) { check(`API accepts a ${p} job`, false, e.message); }
@@ -94,6 +108,16 @@ try {
     await apiWait(extra['hsu-sine']);
     const s = (await apiGet(`/jobs/${extra['hsu-sine']}/results`)).series;
     try { extra['hsu-validate'] = await apiSubmit('hsu-validate', { data: { name: 'hsu-sine run', t: s.t, z: s.z, force: s.force } }); } catch (e) { check('API accepts an hsu-validate job', false, e.message); }
+    // Calibration from a wrong start (20 x the orifice area) on the same record: the truth is known.
+    if (processes.includes('hsu-calibrate')) {
+      try {
+        extra['hsu-calibrate'] = await apiSubmit('hsu-calibrate', {
+          unit: { preset: 'paper-test-unit', orifice_area: 20 * paperOrifice },
+          records: [{ name: 'hsu-sine run', t: s.t, z: s.z, force: s.force }],
+          free: { orifice_area: [1e-7, 1e-3] },
+        });
+      } catch (e) { check('API accepts an hsu-calibrate job', false, e.message); }
+    }
   }
 
   // ---- 1. landing page = dashboard, token kept in this tab's session storage only
@@ -221,6 +245,21 @@ try {
     await openJob(extra['hsu-validate']);
     const r2 = await page.getAttribute('table[data-table="metrics"] td[data-field="r2"]', 'data-value');
     check('validation metrics table = the API\'s r2', Number(r2) === res.metrics.r2, `${r2} vs ${res.metrics.r2}`);
+  }
+  if (extra['hsu-calibrate']) {
+    const res = await apiGet(`/jobs/${extra['hsu-calibrate']}/results`);
+    await openJob(extra['hsu-calibrate']);
+    const shown = Number(await page.getAttribute('table[data-table="parameters"] td[data-field="value"]', 'data-value'));
+    check('calibration table = the API\'s fitted orifice area', shown === res.parameters.orifice_area, `${shown}`);
+    check(`calibration recovers the orifice area of the run it was given (${paperOrifice} m²)`,
+      paperOrifice !== null && Math.abs(res.parameters.orifice_area / paperOrifice - 1) < 1e-3, `${res.parameters.orifice_area}`);
+    await page.click('#save-unit');
+    await page.waitForSelector('#set-msg:has-text("Stored as parameter set")');
+    const setId = (await page.textContent('#set-msg')).match(/parameter set (\S+):/)[1];
+    const stored = await apiGet(`/parameter-sets/${setId}`);
+    const vals = stored.values || stored;
+    check('the fitted unit stored from the page is the result\'s unit', vals.orifice_area === res.unit.orifice_area, JSON.stringify(vals).slice(0, 120));
+    await shot('job-hsu-calibrate');
   }
   if (extra['ride-frequency-response']) {
     await openJob(extra['ride-frequency-response']);

@@ -66,6 +66,13 @@ export async function getText(path, accept) {
   return (await parse(r)).text;
 }
 
+export async function postJson(path, body) {
+  const r = await fetch(url(path), {
+    method: 'POST', headers: headers({ 'Content-Type': 'application/json' }), body: JSON.stringify(body),
+  });
+  return (await parse(r)).doc;
+}
+
 export async function del(path) {
   const r = await fetch(url(path), { method: 'DELETE', headers: headers() });
   return (await parse(r)).doc;

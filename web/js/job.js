@@ -30,6 +30,20 @@ function gridTable(name, items, columns) {
     }))))));
 }
 
+// Stores a fitted unit as a parameter set (POST /parameter-sets, kind hsu_unit).
+function saveUnitButton(unit) {
+  const name = el('input', { id: 'set-name', value: `calibrated ${new Date().toISOString().slice(0, 16)}`, size: 28 });
+  const msg = el('span', { class: 'muted', id: 'set-msg' });
+  const btn = el('button', { type: 'button', id: 'save-unit', onclick: async () => {
+    btn.disabled = true;
+    try {
+      const d = await api.postJson('/parameter-sets', { kind: 'hsu_unit', name: name.value, values: unit });
+      msg.textContent = `Stored as parameter set ${d.id}: use {"parameter_set": "${d.id}"} as a unit.`;
+    } catch (e) { msg.replaceChildren(errorBox(e)); } finally { btn.disabled = false; }
+  } }, 'Store the fitted unit as a parameter set');
+  return [el('label', {}, 'Name ', name), btn, msg];
+}
+
 function section(title, ...children) {
   return el('section', { class: 'panel' }, el('h2', { text: title }), ...children);
 }
@@ -100,9 +114,14 @@ export function resultTables(processId, result) {
       break;
     case 'hsu-calibrate': {
       const p = result.parameters || {};
-      out.push(section(`Fitted parameters (${result.iterations ?? '?'} iterations)`, gridTable('parameters', Object.keys(p).map((k) => ({ k })), [
-        ['parameter', (r) => r.k], ['value', (r) => p[r.k]], ['standard_error', (r) => (result.standard_errors || {})[r.k]],
-      ])));
+      const se = result.standard_errors || {}, st = result.start || {}, bd = result.bounds || {}, ab = result.at_bound || {};
+      const names = result.parameter_order || Object.keys(p);
+      out.push(section(`Fitted parameters (${result.iterations ?? '?'} iterations${result.converged === false ? ', NOT converged' : ''}${result.termination ? `: ${result.termination}` : ''})`,
+        gridTable('parameters', names.map((k) => ({ k })), [
+          ['parameter', (r) => r.k], ['start', (r) => st[r.k]], ['value', (r) => p[r.k]], ['standard_error', (r) => se[r.k]],
+          ['lower', (r) => (bd[r.k] || [])[0]], ['upper', (r) => (bd[r.k] || [])[1]], ['at_bound', (r) => !!ab[r.k]],
+        ]),
+        result.unit ? el('div', { class: 'row' }, saveUnitButton(result.unit)) : null));
       const b = result.before || {}, a = result.after || {};
       out.push(section('Before and after', gridTable('before-after', Object.keys(a).map((k) => ({ k })), [
         ['metric', (r) => label(r.k)], ['before', (r) => b[r.k]], ['after', (r) => a[r.k]]])));

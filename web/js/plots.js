@@ -315,6 +315,23 @@ export function plotValidate(parent, result) {
   return charts;
 }
 
+// ---- hsu-calibrate: error metrics before and after the fit (log axis, magnitudes)
+export function plotCalibrate(parent, result) {
+  const b = result.before || {}, a = result.after || {};
+  const keys = ['rms_error', 'max_abs_error', 'compression_force_max_error', 'rebound_force_min_error', 'dissipated_energy_error']
+    .filter((k) => typeof b[k] === 'number' && typeof a[k] === 'number');
+  if (!keys.length) return [];
+  const { canvas } = card(parent, 'calibrate', 'Model against measurement, before and after the fit', '|error|, log axis');
+  const tiny = (v) => Math.max(Math.abs(v), 1e-12);
+  return [make(canvas, {
+    type: 'bar',
+    data: { labels: keys.map((k) => `${label(k)} [${unitOf(k) || (k.includes('energy') ? 'J' : 'N')}]`),
+      datasets: [{ label: 'before', backgroundColor: pal(1), data: keys.map((k) => tiny(b[k])) },
+        { label: 'after', backgroundColor: pal(2), data: keys.map((k) => tiny(a[k])) }] },
+    options: { scales: { y: { type: 'logarithmic', title: { display: true, text: '|error|' } } } },
+  })];
+}
+
 export function plotsFor(processId, parent, result, inputs, opts = {}) {
   switch (processId) {
     case 'hsu-sine': return plotSine(parent, result);
@@ -325,6 +342,7 @@ export function plotsFor(processId, parent, result, inputs, opts = {}) {
     case 'ride-frequency-response': return plotFrequencyResponse(parent, result);
     case 'ride-modes': return plotModes(parent, result);
     case 'hsu-validate': return plotValidate(parent, result);
+    case 'hsu-calibrate': return plotCalibrate(parent, result);
     default: return [];
   }
 }
