@@ -303,7 +303,8 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
         /* failure: a volume that ran out is a stroke error, anything else a solver error */
         {
           sunrealtype tc = tk;
-          CVodeGetCurrentTime(mem, &tc);
+          if (CVodeGetCurrentTime(mem, &tc) != CV_SUCCESS)
+            tc = tk;
           if (stroke_from_state(m, yv, tc, err))
             goto cleanup_stats;
           int any_p = 0;
