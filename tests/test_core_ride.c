@@ -403,6 +403,25 @@ static void test_modes(void)
             mjk / sqrt(mjj * mkk));
     }
   CHECK(fabs(fw - 10.9728) < 5e-5, "MODEL 2.7's 10.9728 Hz: %.6f", fw);
+  /* MODEL 2.3/2.7's statements about bmp1: cw = 2000 gives the undamped stations' wheel hop
+   * about 10 % of critical; the body modes' start-up transient has a time constant of about
+   * 1.8 s; the torsion-bar bounce is near 1.4 Hz */
+  {
+    double tau_max = 0.0, zeta_hop = 0.0;
+    for (int j = 0; j < md.n_dof; j++) {
+      const struct ride_mode *o = &md.modes[j];
+      double wn = 2 * M_PI * o->damped_frequency / sqrt(1 - o->damping_ratio * o->damping_ratio);
+      if (j < 2)
+        tau_max = fmax(tau_max, 1.0 / (o->damping_ratio * wn));
+      else if (o->damping_ratio < 0.5)
+        zeta_hop = fmax(zeta_hop, o->damping_ratio);
+    }
+    printf("bmp1: body-mode time constant %.2f s, lightly damped wheel hop zeta %.4f\n", tau_max, zeta_hop);
+    CHECK(tau_max > 1.6 && tau_max < 2.0, "time constant %g s (MODEL: about 1.8 s)", tau_max);
+    CHECK(zeta_hop > 0.09 && zeta_hop < 0.11, "wheel-hop damping %g (MODEL: about 10 %%)", zeta_hop);
+    CHECK(fabs(md.modes[1].frequency - 1.4) < 0.05, "bounce %g Hz (MODEL: near 1.4 Hz)",
+          md.modes[1].frequency);
+  }
 
   /* damped modes: lambda must be a root of det(lambda^2 M + lambda C + K), a second method */
   for (int j = 0; j < md.n_dof; j++) {
