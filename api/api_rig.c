@@ -33,6 +33,7 @@ static const char *const length_units[] = {"m", "mm", NULL};
 static const char *const force_units[] = {"N", "kN", NULL};
 static const char *const time_units[] = {"s", "ms", NULL};
 static const char *const sign_values[] = {"compression", "rebound", NULL};
+static const char *const weighting_values[] = {"force", "range", NULL};
 
 static const struct api_field units_fields[] = {
     {.name = "length", .type = API_F_ENUM, .desc = "Unit of z (and of velocity's numerator).",
@@ -766,6 +767,9 @@ static const struct api_field hsu_calibrate_fields[] = {
      .desc = "One rig record (instead of records)."},
     {.name = "free", .type = API_F_OBJECT, .obj = &free_obj, .flags = API_REQ,
      .desc = "Free parameters and their bounds {name: [lower, upper]}."},
+    {.name = "weighting", .type = API_F_ENUM, .def = "\"force\"", .enums = weighting_values,
+     .desc = "Residuals in N (force: large-force records dominate) or divided by each "
+             "record's measured force range (range: every record counts by its shape)."},
     {.name = "max_iterations", .type = API_F_INTEGER, .unit = "-",
      .desc = "Levenberg-Marquardt iterations (Jacobian evaluations) at most.", .def = "50",
      .min = 1, .max = 1000},
@@ -813,6 +817,8 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     names[nfree++] = key;
   }
   struct hsu_calib_options opt = {.max_iterations = (int)api_int(r, "max_iterations", &bad)};
+  int by_range = strcmp(api_str(r, "weighting", &bad), "range") == 0;
+  opt.weighting = by_range ? HSU_CALIB_WEIGHT_RANGE : HSU_CALIB_WEIGHT_FORCE;
   if (core_records(r, &c, err) < 0)
     return NULL;
   struct api_progress_map map = {ctl, 0, 99};
@@ -883,7 +889,11 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "units",
             json_pack("{s:s, s:s, s:s, s:s}", "parameters", "SI unit of each unit field",
                       "standard_errors", "same as the parameter (linearised, sigma^2 (J^T J)^-1)",
-                      "sigma", "N (residual standard deviation, sqrt(SSR/(m - p)))", "metrics",
+                      "sigma",
+                      by_range ? "- (residual standard deviation in units of each record's "
+                                 "force range, sqrt(SSR/(m - p)))"
+                               : "N (residual standard deviation, sqrt(SSR/(m - p)))",
+                      "metrics",
                       "as hsu-validate"),
             &bad);
     api_set(doc, "conventions", rig_conventions(), &bad);

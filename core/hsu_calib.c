@@ -3,8 +3,8 @@
  * (cminpack's Levenberg-Marquardt lmder), with standard errors and correlations from the
  * Jacobian at the solution. Definitions: hsu_calib.h.
  *
- * Residuals: e_i = Fm_i(p) - Fx_i over the analysed samples of every record (N), Fm from
- * hsu_run with the record's z(t). Bounds: p_j = P_j(w_j) with
+ * Residuals: e_i = (Fm_i(p) - Fx_i) w_k over the analysed samples of every record k, Fm from
+ * hsu_run with the record's z(t); w_k = 1 (N) or 1/(force range of record k) (options). Bounds: p_j = P_j(w_j) with
  *   w in [0, 1]:  P(w) = exp(ln lo + w (ln hi - ln lo))   if lo > 0  (log scale: orifice areas
  *                 of 1e-6 m^2 and bulk moduli of 1e9 Pa get steps of the same size)
  *                 P(w) = lo + w (hi - lo)                 otherwise
@@ -98,7 +98,8 @@ struct fit {
   double *fbuf;                        /* model force scratch, longest record */
   double *w, *wt;                      /* current and trial w (p each) */
   double *rt;                          /* trial residuals (m) */
-  double penalty;                      /* N, residual of a failed trial run */
+  double penalty;                      /* residual of a failed trial run (weighted) */
+  double *weight;                      /* per record: 1 or 1/(force range) */
   const struct hsu_control *ctl;
   struct hsu_control sub;              /* ctl without progress */
   int evaluations;
@@ -177,7 +178,7 @@ static int residuals(struct fit *f, const double *w, double *r)
       return -1;
     }
     for (size_t i = f->first[k]; i < f->end[k]; i++)
-      r[off++] = f->fbuf[i] - rec->force[i];
+      r[off++] = (f->fbuf[i] - rec->force[i]) * f->weight[k];
   }
   if (f->ctl && f->ctl->progress) {
     double fr = (double)f->evaluations / f->expected;
@@ -448,8 +449,14 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   memset(&v1, 0, sizeof v1);
   f.first = calloc(nrec, sizeof *f.first);
   f.end = calloc(nrec, sizeof *f.end);
-  if (!f.first || !f.end)
+  f.weight = calloc(nrec, sizeof *f.weight);
+  if (!f.first || !f.end || !f.weight)
     goto nomem;
+  int weighting = opt ? opt->weighting : HSU_CALIB_WEIGHT_FORCE;
+  if (weighting != HSU_CALIB_WEIGHT_FORCE && weighting != HSU_CALIB_WEIGHT_RANGE) {
+    hsu_err_set(err, HSU_E_INVALID, "/weighting", "unknown weighting %d", weighting);
+    goto cleanup;
+  }
   size_t nmax = 0;
   double fabsmax = 0;
   for (size_t k = 0; k < nrec; k++) {
@@ -462,8 +469,19 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     f.m += f.end[k] - f.first[k];
     if (recs[k].n > nmax)
       nmax = recs[k].n;
-    for (size_t i = f.first[k]; i < f.end[k]; i++)
-      fabsmax = fmax(fabsmax, fabs(recs[k].force[i]));
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = f.first[k]; i < f.end[k]; i++) {
+      lo = fmin(lo, recs[k].force[i]);
+      hi = fmax(hi, recs[k].force[i]);
+    }
+    if (!(hi > lo)) {
+      char pre[48];
+      snprintf(pre, sizeof pre, "/records/%zu/force", k);
+      hsu_err_set(err, HSU_E_INVALID, pre, "the force is constant over the analysed cycles");
+      goto cleanup;
+    }
+    f.weight[k] = weighting == HSU_CALIB_WEIGHT_RANGE ? 1.0 / (hi - lo) : 1.0;
+    fabsmax = fmax(fabsmax, fmax(fabs(lo), fabs(hi)) * f.weight[k]);
   }
   if (f.m <= nfree) {
     hsu_err_set(err, HSU_E_INVALID, "/records",
@@ -521,7 +539,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     goto nomem;
   for (size_t k = 0, off = 0; k < nrec; k++)
     for (size_t i = f.first[k]; i < f.end[k]; i++)
-      f.cache_r[off++] = v0.rec[k].force_model[i] - recs[k].force[i];
+      f.cache_r[off++] = (v0.rec[k].force_model[i] - recs[k].force[i]) * f.weight[k];
   f.have_cache = 1;
   f.evaluations = 1;
   for (size_t j = 0; j < nfree; j++) {
@@ -586,6 +604,7 @@ cleanup:
   hsu_validation_free(&v1);
   free(f.first);
   free(f.end);
+  free(f.weight);
   free(f.fbuf);
   free(f.cache_w);
   free(f.cache_r);

@@ -161,10 +161,16 @@ struct hsu_calib_free {
   double lower, upper; /* bounds in the parameter's SI unit, lower < upper, start strictly inside */
 };
 
+/* Residual weights: HSU_CALIB_WEIGHT_FORCE e_i = Fm - Fx (N, the default: large-force records
+ * dominate); HSU_CALIB_WEIGHT_RANGE e_i = (Fm - Fx) / R_k with R_k the measured force range of
+ * record k over its analysed samples (-: every record counts by its shape, not its size). */
+enum hsu_calib_weighting { HSU_CALIB_WEIGHT_FORCE = 0, HSU_CALIB_WEIGHT_RANGE = 1 };
+
 struct hsu_calib_options {
   int max_iterations;  /* Levenberg-Marquardt iterations (Jacobian evaluations); 0 = 50 */
   double ftol;         /* relative reduction of the sum of squares to stop; 0 = 1e-8 */
   double xtol;         /* relative change of the scaled parameters to stop; 0 = 1e-6 */
+  int weighting;       /* enum hsu_calib_weighting */
 };
 
 struct hsu_calib_result {
@@ -180,7 +186,8 @@ struct hsu_calib_result {
   int rank;                            /* numerical rank of the Jacobian */
   double condition;                    /* condition number of the column-scaled Jacobian */
   size_t residuals;                    /* m, analysed samples of all records */
-  double sigma;                        /* N, sqrt(SSR/(m - p)) at the solution */
+  double sigma;                        /* sqrt(SSR/(m - p)) of the weighted residuals at the
+                                          solution: N, or - with HSU_CALIB_WEIGHT_RANGE */
   struct hsu_metrics before, after;    /* pooled metrics at the start and at the solution */
   size_t nrec;                         /* records */
   struct hsu_metrics *record_before, *record_after; /* nrec each, per record (owned) */

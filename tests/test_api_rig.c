@@ -456,6 +456,10 @@ static void test_bad_inputs(void)
                  "/inputs/free/polytropic_index", "lower bound");
   expect_invalid("hsu-calibrate", json_pack("{s:[o], s:{}}", "records", record_si(), "free"),
                  "/inputs/free", "at least one");
+  expect_invalid("hsu-calibrate",
+                 json_pack("{s:[o], s:{s:[f,f]}, s:s}", "records", record_si(), "free",
+                           "orifice_area", 1e-6, 1e-5, "weighting", "kg"),
+                 "/inputs/weighting", "");
 }
 
 /* ---- CSV and rig-import */

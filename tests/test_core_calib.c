@@ -484,6 +484,44 @@ static void test_degenerate_pair(void)
   rec_free(&r);
 }
 
+/* Range weighting: residuals in units of each record's force range, so sigma estimates the
+ * added noise fraction (1 %) whatever the records' sizes (here 20 mm at 0.5 Hz and 80 mm at
+ * 2 Hz: forces an order of magnitude apart). */
+static void test_weighting(void)
+{
+  struct hsu_params truth;
+  synthetic_unit(&truth);
+  struct rec r[2];
+  if (make_record(&r[0], &truth, 0.02, 0.5, 3, 100, 0.0, 0.1, 0.01, 31) ||
+      make_record(&r[1], &truth, 0.08, 2.0, 3, 100, 0.0, 0.1, 0.01, 32)) {
+    failures++;
+    return;
+  }
+  struct hsu_record rr[2] = {r[0].r, r[1].r};
+  struct hsu_calib_free fp = {hsu_param_index("orifice_area"), 5e-7, 1e-5};
+  struct hsu_params start = truth;
+  start.orifice_area *= 1.3;
+  struct hsu_calib_options opt = {.weighting = HSU_CALIB_WEIGHT_RANGE};
+  struct hsu_calib_result res;
+  struct hsu_err e;
+  int rc = hsu_calibrate(&start, &fp, 1, rr, 2, &opt, NULL, &res, &e);
+  CHECK(rc == 0, "%s %s", e.field, e.text);
+  if (rc == 0) {
+    printf("range weighting: orifice_area %.6g (se %.3g, true %.6g), sigma %.4g (noise 0.01)\n",
+           res.value[0], res.standard_error[0], truth.orifice_area, res.sigma);
+    CHECK(fabs(res.sigma / 0.01 - 1) < 0.1, "sigma %g vs the noise fraction 0.01", res.sigma);
+    CHECK(fabs(res.value[0] - truth.orifice_area) < 3 * res.standard_error[0], "fit %g",
+          res.value[0]);
+    hsu_calib_result_free(&res);
+  }
+  opt.weighting = 7;
+  CHECK(hsu_calibrate(&start, &fp, 1, rr, 2, &opt, NULL, &res, &e) == -1 &&
+            !strcmp(e.field, "/weighting"),
+        "unknown weighting accepted");
+  rec_free(&r[0]);
+  rec_free(&r[1]);
+}
+
 static void test_calib_errors(void)
 {
   struct hsu_params p;
@@ -536,6 +574,7 @@ int main(void)
   test_cycles_crossings();
   test_bad_data();
   test_calib_errors();
+  test_weighting();
   test_degenerate_pair();
   test_identifiability(0);
   test_identifiability(1);
