@@ -207,6 +207,13 @@ try {
   // ---- 4. a validation error shown at the field it names
   await page.goto(`${BASE}/#/submit/hsu-sine`);
   await page.waitForSelector('#job-form[data-process="hsu-sine"]');
+  // A preset to start from: its values become the placeholders of the fields it fills.
+  const bmpUnit = (presets.parameter_sets || []).find((x) => x.id === 'bmp1-station-unit');
+  await page.click('.field[data-pointer="/inputs/unit"] > details > summary');
+  await page.selectOption('select[name="/inputs/unit/preset"]', 'bmp1-station-unit');
+  const ph = await page.getAttribute('input[name="/inputs/unit/orifice_area"]', 'placeholder');
+  check('choosing the unit preset shows its orifice area as the placeholder', !!bmpUnit && Number(ph) === bmpUnit.values.orifice_area, `${ph} vs ${bmpUnit && bmpUnit.values.orifice_area}`);
+  await page.selectOption('select[name="/inputs/unit/preset"]', '');
   await page.selectOption('select[name="/inputs/excitation"]', 'sine');
   await page.fill('input[name="/inputs/excitation/amplitude"]', '-0.05');
   await page.fill('input[name="/inputs/excitation/frequency"]', '1');

@@ -20,6 +20,10 @@ function unitFromSchema(s, name) {
   return '';
 }
 
+// Parameter sets from GET /parameter-sets (presets and stored ones), for the form's selectors.
+let SETS = [];
+let PRESET_IDS = new Set();
+
 function typesOf(s) {
   if (!s) return [];
   if (Array.isArray(s.type)) return s.type;
@@ -111,6 +115,13 @@ function field(name, schema, pointer, depth) {
       return v === undefined ? input.value : v;
     };
     set = (v) => { input.value = v === undefined ? '' : String(v); };
+  } else if (name === 'parameter_set' && types.includes('string') && SETS.length) {
+    // Stored parameter sets (not the presets) to start from, any kind: the server checks it.
+    const stored = SETS.filter((x) => !PRESET_IDS.has(x.id));
+    input = el('select', { id, name: pointer }, el('option', { value: '', text: stored.length ? '(none)' : '(no stored sets)' }),
+      stored.map((x) => el('option', { value: x.id, text: `${x.name || x.id} (${x.kind}, ${x.id})` })));
+    read = () => (input.value === '' ? undefined : input.value);
+    set = (v) => { input.value = v === undefined ? '' : String(v); };
   } else if ((types.includes('number') || types.includes('integer') || types.includes('string') || types.includes('array') || types.length === 0) &&
              !(types.includes('array') && schema.items && typesOf(schema.items).includes('object'))) {
     const ph = schema.default !== undefined ? (Array.isArray(schema.default) ? schema.default.join(', ') : String(schema.default)) : '';
@@ -140,7 +151,14 @@ function field(name, schema, pointer, depth) {
   if (lo) limits.push(`${lo[0]} ${lo[1]}`);
   if (hi) limits.push(`${hi[0]} ${hi[1]}`);
   add(wrap, lab, el('div', { class: 'control' }, input, limits.length ? el('span', { class: 'limits', text: limits.join(', ') }) : null), help, errSlot);
-  return { node: wrap, read, set };
+  const defaultPh = input.getAttribute('placeholder');
+  // A preset's value shown as the placeholder (what an empty field will be).
+  const hint = (v) => {
+    if (input.tagName !== 'INPUT') return;
+    if (v === undefined) { if (defaultPh === null) input.removeAttribute('placeholder'); else input.setAttribute('placeholder', defaultPh); return; }
+    input.setAttribute('placeholder', Array.isArray(v) ? v.join(', ') : typeof v === 'object' ? JSON.stringify(v) : String(v));
+  };
+  return { node: wrap, read, set, hint, input };
 }
 
 function objectFields(schema, pointer, depth, skip) {
@@ -154,6 +172,16 @@ function objectFields(schema, pointer, depth, skip) {
     const f = field(n, props[n], `${pointer}/${n}`, depth);
     kids.push([n, f]);
     node.append(f.node);
+  }
+  // Choosing a preset shows its values (from GET /parameter-sets) as the fields' placeholders.
+  const preset = kids.find(([n]) => n === 'preset');
+  if (preset && preset[1].input) {
+    const show = () => {
+      const set = SETS.find((x) => x.id === preset[1].input.value || (x.name === preset[1].input.value && PRESET_IDS.has(x.id)));
+      const vals = (set && set.values) || {};
+      for (const [n, f] of kids) if (n !== 'preset' && f.hint) f.hint(set ? vals[n] : undefined);
+    };
+    preset[1].input.addEventListener('change', show);
   }
   return {
     node,
@@ -204,6 +232,15 @@ export async function renderSubmit(root, processId, nav, processes) {
   add(root, el('h1', { text: 'Submit a job' }), el('div', { class: 'row' }, el('label', {}, 'Process ', chooser)));
   let desc;
   try { desc = await api.get(`/processes/${encodeURIComponent(processId)}`); } catch (e) { add(root, errorBox(e)); return; }
+  try {
+    const ps = await api.get('/parameter-sets');
+    SETS = (ps && (ps.parameter_sets || ps.sets || ps)) || [];
+    if (!Array.isArray(SETS)) SETS = [];
+    // Presets are the read-only entries: flagged, or named by a preset enum of the schema.
+    const enums = new Set();
+    JSON.stringify(desc, (k, v) => { if (k === 'preset' && v && Array.isArray(v.enum)) v.enum.forEach((x) => enums.add(x)); return v; });
+    PRESET_IDS = new Set(SETS.filter((x) => x.preset === true || x.read_only === true || x.readOnly === true || enums.has(x.id)).map((x) => x.id));
+  } catch (e) { SETS = []; PRESET_IDS = new Set(); }
   if (desc.description) add(root, el('p', { class: 'muted', text: desc.description }));
   const top = el('div', { class: 'form-errors', id: 'form-errors', role: 'alert' });
   const inputs = desc.inputs || {};
