@@ -417,22 +417,19 @@ int store_schema_version(struct store *st)
 }
 
 /* Readiness of the writer: a write transaction can begin now (no other process holds the
- * write lock, busy timeout 0) and, once a write has failed, a real commit (user_version
- * rewritten with its own value) succeeds again: a full disk only shows when a commit needs
- * space. 0 writable, -1 not. */
+ * write lock, busy timeout 0) and, once a write has failed, a real commit succeeds again (the
+ * header's application_id, never set by the schema, rewritten with its value 0: one page
+ * written), since a full disk only shows when a commit needs space. 0 writable, -1 not. */
 int store_writable(struct store *st)
 {
   int failed = atomic_load(&st->write_failed);
-  int v = failed ? store_schema_version(st) : 0;
   if (wbegin(st, 0, NULL) != 0)
     return -1;
   if (!failed) {
     wend(st, 0, NULL); /* nothing written: roll back */
     return 0;
   }
-  char setv[64];
-  snprintf(setv, sizeof setv, "PRAGMA user_version=%d", v);
-  int ok = v >= 0 && sqlite3_exec(st->writer.db, setv, NULL, NULL, NULL) == SQLITE_OK;
+  int ok = sqlite3_exec(st->writer.db, "PRAGMA application_id=0", NULL, NULL, NULL) == SQLITE_OK;
   return wend(st, ok, NULL);
 }
 
