@@ -14,9 +14,10 @@ Usage: it_security.py BIN_DIR SOURCE_DIR WORK_DIR
    %2E%2e, %2f, %5c, backslash, double encoding %252e, overlong UTF-8 %c0%ae, //, /./, NUL).
    Requests are written on raw sockets so that no client library normalises them.
 4. SQL: every sqlite3_exec / sqlite3_prepare* call in server/ and api/ gets its SQL from a
-   string literal (macros of literals included), a static table of literals, the embedded
-   schema migrations, or a buffer formatted from a literal whose %s arguments are literals
-   (integers may be formatted: they cannot carry SQL). Anything else fails the test.
+   string literal (macros of literals included), a constant pointer to literals, a static
+   table of literals, the embedded schema migrations, or a buffer formatted from a literal
+   whose %s arguments are literals (integers may be formatted: they cannot carry SQL).
+   Anything else fails the test.
 5. Slowloris: with --connection-timeout 2, a client dribbling its headers slower than the
    timeout is closed by the server; 40 clients dribbling one byte every 0.3 s hold no worker
    and no HTTP thread: /healthz and a synchronous job are served promptly meanwhile.
@@ -237,6 +238,24 @@ def literal_ternary(expr, macros):
                                             is_literal(m.group(3), macros))
 
 
+def initializer(text, i):
+    """The expression from text[i] to the first ';' outside string literals."""
+    out, instr = "", False
+    while i < len(text):
+        c = text[i]
+        if instr and c == "\\":
+            out += text[i:i + 2]
+            i += 2
+            continue
+        if c == '"':
+            instr = not instr
+        elif c == ";" and not instr:
+            break
+        out += c
+        i += 1
+    return out.strip()
+
+
 def sql_grep():
     problems, calls = [], 0
     for path in sorted(glob.glob(os.path.join(SRC, "server", "*.c")) +
@@ -268,6 +287,9 @@ def sql_grep():
             if re.match(r"^\w+->sql$", sql) and "store_migrations" in text:
                 continue  # schema/ migrations, embedded at build time
             v = re.match(r"^(\w+)$", sql)
+            if v and any(literal_ternary(initializer(text, d.end()), macros) for d in re.finditer(
+                    r"const\s+char\s*\*\s*(?:const\s+)?%s\s*=" % v.group(1), text)):
+                continue  # a constant pointer to literals
             if v:
                 name = v.group(1)
                 # a local buffer: how was it filled?
