@@ -103,8 +103,10 @@ class Server:
 
 
 def variant(i):
+    # 10 cycles (~10 ms of CPU): long enough that the 200 jobs cannot all finish while they are
+    # being submitted, short enough for the whole test to stay within seconds.
     return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.01 * (i % 4), "frequency": 2.0,
-                           "cycles": 1, "settle_cycles": 0}, "samples_per_cycle": 60}
+                           "cycles": 10, "settle_cycles": 0}, "samples_per_cycle": 60}
 
 
 def cli(inputs):
@@ -126,7 +128,7 @@ def crash_200():
     end = time.time() + 60
     while time.time() < end:
         st, doc = s.js("GET", "/jobs?status=successful&limit=1000")
-        if len(doc["jobs"]) >= 20:
+        if len(doc["jobs"]) >= 10:
             break
         time.sleep(0.01)
     s.kill9()
