@@ -178,6 +178,11 @@ def cli(job, csv=False):
     return p.returncode, p.stdout
 
 
+# The paper's matrix at 10 cycles a run: seconds of work, so that it is surely still running
+# when the tests dismiss it or fill the queue behind it.
+LONG_SWEEP = {"cycles": 10}
+
+
 def small(amplitude=0.04, frequency=2.0):
     return {"excitation": {"type": "sine", "amplitude": amplitude, "frequency": frequency,
                            "cycles": 1, "settle_cycles": 0}, "samples_per_cycle": 50}
@@ -398,7 +403,7 @@ def run_main(s):
     check(st == 404 and h["content-type"] == "application/problem+json", "unknown path -> 404 problem")
 
     # -- Prefer: wait=0 on a longer job: 201 as if async
-    st, h, doc = s.js("POST", "/processes/hsu-sweep/execution", {"inputs": {}}, {"Prefer": "wait=0"})
+    st, h, doc = s.js("POST", "/processes/hsu-sweep/execution", {"inputs": LONG_SWEEP}, {"Prefer": "wait=0"})
     check(st == 201 and h.get("location") and doc["status"] in ("accepted", "running"),
           "Prefer: wait=0 -> 201 with the status")
     sweep_id = doc["jobID"]
@@ -408,7 +413,8 @@ def run_main(s):
     time.sleep(0.2)
     t0 = time.time()
     st, _, doc = s.js("DELETE", "/jobs/" + sweep_id)
-    check(st == 200 and doc["status"] == "dismissed", "DELETE running sweep -> 200 dismissed")
+    check(st == 200 and doc["status"] == "dismissed" and doc["progress"] < 100,
+          "DELETE running sweep -> 200 dismissed (at %d %%)" % doc["progress"])
     check_status_info(doc, "dismiss reply")
     freed = False
     while time.time() - t0 < 5:
@@ -623,14 +629,14 @@ def run_queue_and_drain():
                "--log-level", "info")
     ids = []
     try:
-        st, _, d = s.submit("hsu-sweep", {})
+        st, _, d = s.submit("hsu-sweep", LONG_SWEEP)
         ids.append(d["jobID"])
         s.wait(d["jobID"], states=("running",))
         for _ in range(2):
-            st, _, d = s.submit("hsu-sweep", {})
+            st, _, d = s.submit("hsu-sweep", LONG_SWEEP)
             check(st == 201, "queue below capacity -> 201")
             ids.append(d["jobID"])
-        st, h, doc = s.js("POST", "/processes/hsu-sweep/execution", {"inputs": {}}, {"Prefer": "respond-async"})
+        st, h, doc = s.js("POST", "/processes/hsu-sweep/execution", {"inputs": LONG_SWEEP}, {"Prefer": "respond-async"})
         check(st == 503 and h.get("retry-after") and doc["status"] == 503, "queue over capacity -> 503 + Retry-After")
     finally:
         rc = s.stop()

@@ -158,7 +158,7 @@ def crash_200():
 
 def max_attempts():
     s = Server("attempts", "--workers", "1", "--max-attempts", "1")
-    st, d = s.submit("hsu-sweep", {})
+    st, d = s.submit("hsu-sweep", {"cycles": 10})  # seconds of work: surely running at the kill
     s.wait(d["jobID"], states=("running",))
     s.kill9()
     s.start()
