@@ -190,6 +190,7 @@ struct srv_req {
   char *ins_tags;            /* owned: tags JSON text */
   json_t *ins_tagv;          /* owned: tags array */
   int ins_sync;              /* synchronous execution */
+  double pref_wait;          /* Prefer: wait=N honoured (s), -1 if none */
   char job_id[40];           /* for logs */
 };
 

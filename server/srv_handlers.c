@@ -467,8 +467,11 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   r->ins_sync = !pref.async;
   if (r->ins_sync) {
     double w = s->cfg.sync_wait;
-    if (pref.wait >= 0 && pref.wait < w)
+    r->pref_wait = -1;
+    if (pref.wait >= 0 && pref.wait <= w) {
       w = pref.wait;
+      r->pref_wait = w;
+    }
     memcpy(r->waiter.id, r->job_id, sizeof r->waiter.id);
     r->waiter.conn = r->conn;
     r->waiter.deadline = srv_mono() + w;
@@ -618,6 +621,11 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
         char loc[64];
         snprintf(loc, sizeof loc, "/jobs/%s", j.id);
         MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
+        if (r->pref_wait >= 0) {
+          char pa[48];
+          snprintf(pa, sizeof pa, "wait=%g", r->pref_wait);
+          MHD_add_response_header(resp, "Preference-Applied", pa);
+        }
         ret = srv_queue(r, 200, resp);
       } else {
         ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");

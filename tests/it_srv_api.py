@@ -277,6 +277,10 @@ def run_main(s):
     check(data == expect.rstrip(b"\n"), "sync result is byte for byte `hsusim run`")
     check(json.loads(data)["summary"] == json.loads(expect)["summary"], "sync summary equals the CLI's")
     check(h.get("location", "").startswith("/jobs/"), "sync reply has Location")
+    st, h, data = s.req("POST", "/processes/hsu-sine/execution", json.dumps({"inputs": job["inputs"]}),
+                        {"Content-Type": "application/json", "Prefer": "wait=20"})
+    check(st == 200 and h.get("preference-applied") == "wait=20" and data == expect.rstrip(b"\n"),
+          "Prefer: wait=20 -> 200 with the result and Preference-Applied: wait=20")
 
     # -- a sweep spread over the workers: byte for byte the CLI's too
     sweep = {"amplitudes": [0.04, 0.08], "frequencies": [1.0, 2.0, 3.0], "cycles": 1,
