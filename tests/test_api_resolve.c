@@ -15,16 +15,7 @@
 #include "api_internal.h"
 #include "ride.h"
 
-static int failures = 0;
-#define CHECK(cond, ...)                                                                      \
-  do {                                                                                        \
-    if (!(cond)) {                                                                            \
-      failures++;                                                                             \
-      printf("FAIL %s:%d: ", __FILE__, __LINE__);                                             \
-      printf(__VA_ARGS__);                                                                    \
-      printf("\n");                                                                           \
-    }                                                                                         \
-  } while (0)
+#include "check.h"
 
 /* Field-by-field (the struct has padding after orifice_count). */
 static int params_equal(const struct hsu_params *a, const struct hsu_params *b)

@@ -22,16 +22,7 @@
 #include "api_internal.h"
 #include "hsu_calib.h"
 
-static int failures;
-#define CHECK(cond, ...)                                                                       \
-  do {                                                                                         \
-    if (!(cond)) {                                                                             \
-      failures++;                                                                              \
-      printf("FAIL %s:%d: %s: ", __FILE__, __LINE__, #cond);                                   \
-      printf(__VA_ARGS__);                                                                     \
-      printf("\n");                                                                            \
-    }                                                                                          \
-  } while (0)
+#include "check.h"
 
 static const double two_pi = 6.283185307179586476925286766559;
 

@@ -16,16 +16,9 @@
 #include "api.h"
 #include "api_internal.h"
 
-static int failures = 0, fields_checked = 0;
-#define CHECK(cond, ...)                                                                      \
-  do {                                                                                        \
-    if (!(cond)) {                                                                            \
-      failures++;                                                                             \
-      printf("FAIL %s:%d: ", __FILE__, __LINE__);                                             \
-      printf(__VA_ARGS__);                                                                    \
-      printf("\n");                                                                           \
-    }                                                                                         \
-  } while (0)
+#include "check.h"
+
+static int fields_checked = 0;
 
 /* OGC API - Processes 1.0 schema.yaml's keywords (it has additionalProperties: false). */
 static const char *const ogc_keywords[] = {
