@@ -41,6 +41,11 @@ if ! podman build --format docker --layers --ignorefile "$ctx/deploy/containerig
   exit 1
 fi
 new_id=$(podman image inspect --format '{{.Id}}' "$TAG")
-# The superseded image only (its layers stay in the cache while other images use them).
+# Keep the build stage's last image tagged (TAG-build) so that removing superseded images never
+# reaches into the build stage's chain. No `podman image prune`: buildah's layer cache is found
+# through the untagged intermediate images, and pruning them (tried) throws the ~1.4 GB
+# dependency layer's cache away. A source change adds about 20 MB of layers.
+build_id=$(grep -B1 -E '^\[2/2\] STEP 1/' "$log" | sed -n 's/^--> \([0-9a-f]\{6,\}\).*/\1/p' | tail -1)
+if [ -n "$build_id" ]; then podman tag "$build_id" "${TAG%:*}-build:latest" >/dev/null 2>&1 || true; fi
 if [ -n "$old_id" ] && [ "$old_id" != "$new_id" ]; then podman rmi "$old_id" >/dev/null 2>&1 || true; fi
 echo "$new_id"
