@@ -353,7 +353,8 @@ def worker_failures():
           prob.get("error") == "stroke_exceeded" and prob.get("chamber"),
           "stroke exceeded: failed with the reason (%s)" % d["message"][:80])
     for what, process, inputs in [
-            ("hsu-sweep past --job-timeout 0.5", "hsu-sweep", {}),
+            # 35 runs of 30 cycles: seconds of CPU in any build, far past the limit
+            ("hsu-sweep past --job-timeout 0.5", "hsu-sweep", {"cycles": 30}),
             ("ride on hydro-gas units past --job-timeout 0.5", "ride",
              {"vehicle": {"preset": "bmp1", "suspension": {"type": "hsu"}},
               "road": {"type": "iso8608", "class": "C", "speed": 10}, "duration": 60})]:
