@@ -44,6 +44,11 @@ function saveUnitButton(unit) {
   return [el('label', {}, 'Name ', name), btn, msg];
 }
 
+// MODEL 1.7: a chamber pressure below zero means the pure-oil equations have left physics.
+function pressureWarning(n) {
+  return el('p', { class: 'error', id: 'pressure-warning', text: `${n === 1 ? 'The minimum chamber pressure is' : `In ${n} runs the minimum chamber pressure is`} below zero: the pure-oil model has left physics there (MODEL 1.7; entrained_air > 0 models cavitation, MODEL 1.2b).` });
+}
+
 function section(title, ...children) {
   return el('section', { class: 'panel' }, el('h2', { text: title }), ...children);
 }
@@ -52,6 +57,7 @@ export function resultTables(processId, result) {
   const out = [];
   switch (processId) {
     case 'hsu-sine':
+      if (result.summary && result.summary.min_pressure < 0) out.push(pressureWarning(1));
       out.push(section('Summary', kvTable('summary', result.summary)));
       if (result.solver) out.push(section('Solver', kvTable('solver', result.solver)));
       break;
@@ -63,6 +69,8 @@ export function resultTables(processId, result) {
         ['amplitude', (c) => c.amplitude], ['frequency', (c) => c.frequency],
         ...keys.map((k) => [k, (c) => (c.summary ? c.summary[k] : (c.error ? 'error' : null))]),
       ])));
+      const neg = cases.filter((c) => c.summary && c.summary.min_pressure < 0).length;
+      if (neg) out.unshift(pressureWarning(neg));
       const failed = cases.filter((c) => c.error);
       if (failed.length) out.push(section('Runs that failed', el('ul', {}, failed.map((c) =>
         el('li', { text: `A ${fmt(c.amplitude)} m, f ${fmt(c.frequency)} Hz: ${(c.error && (c.error.detail || c.error.title || c.error.error)) || JSON.stringify(c.error)}` })))));
