@@ -30,8 +30,7 @@ free_port() { $PY -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0))
 PORT=$(free_port); XPORT=$(free_port)
 while [ "$XPORT" = "$PORT" ]; do XPORT=$(free_port); done
 TOKEN=$(head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n')
-umask 077
-printf '%s\n' "$TOKEN" >"$WORK/token"
+(umask 077 && printf '%s\n' "$TOKEN" >"$WORK/token")
 rm -f "$WORK"/hsusim.db*
 
 # The second origin: the same pages and Chart.js from another port, API at ?api=.
