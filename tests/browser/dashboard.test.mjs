@@ -277,12 +277,23 @@ try {
   // ---- 6. the list is live: a job submitted behind the page's back appears and finishes there
   await page.goto(`${BASE}/#/jobs`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
-  const live = await apiSubmit('hsu-sweep', { series: true }, ['browser-test', 'live']);
+  // A ride of 120 s over an ISO 8608 class C road on hydro-gas units: a few seconds of work.
+  const live = await apiSubmit('ride', { vehicle: { preset: 'bmp1', suspension: { type: 'hsu' } },
+    road: { type: 'iso8608', class: 'C', speed: 10 }, duration: 120 }, ['browser-test', 'live']);
   await page.waitForSelector(`tr[data-job="${live}"]`, { timeout: 15000 });
-  const firstSeen = await page.getAttribute(`tr[data-job="${live}"]`, 'data-status');
-  await shot('jobs-live');
-  await page.waitForSelector(`tr[data-job="${live}"][data-status="successful"]`, { timeout: 300000 });
-  check(`the list shows a new job (first seen ${firstSeen}) and its success without a reload`, true);
+  const liveSeen = [];
+  let shotRunning = false;
+  for (const end = Date.now() + 300000; Date.now() < end;) {
+    const st = await page.getAttribute(`tr[data-job="${live}"]`, 'data-status');
+    const pr = await page.getAttribute(`tr[data-job="${live}"] .progress`, 'title');
+    if (!liveSeen.length || liveSeen[liveSeen.length - 1] !== `${st} ${pr}`) liveSeen.push(`${st} ${pr}`);
+    if (st === 'running' && !shotRunning) { shotRunning = true; await shot('jobs-live'); }
+    if (st === 'successful') break;
+    await page.waitForTimeout(200);
+  }
+  const pcts = liveSeen.map((x) => parseFloat(x.split(' ')[1]));
+  check(`the list follows a new job without a reload, progress never going back (${liveSeen.join(' → ')})`,
+    /^successful 100/.test(liveSeen[liveSeen.length - 1] || '') && pcts.every((v, i) => i === 0 || v >= pcts[i - 1]));
   await shot('jobs');
 
   // ---- 7. dismiss a job from its page

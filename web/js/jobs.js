@@ -85,7 +85,7 @@ export async function renderJobs(root, params, nav, processes) {
     info.textContent = `${jobs.length} jobs on this page${doc.numberMatched !== undefined ? ` of ${doc.numberMatched}` : ''}; refreshed ${new Date().toLocaleTimeString()}`;
     // Live: fast while something runs, slow otherwise.
     const busy = jobs.some((j) => j.status === 'accepted' || j.status === 'running');
-    timer = setTimeout(load, busy ? 1000 : 5000);
+    timer = setTimeout(load, busy ? 1000 : 2000);
   };
   await load();
   return () => { alive = false; clearTimeout(timer); };
