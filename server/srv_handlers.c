@@ -156,6 +156,9 @@ json_t *srv_status_doc(const struct store_job *j)
   snprintf(href, sizeof href, "/jobs/%s", j->id);
   json_t *links = json_array();
   json_array_append_new(links, link_new(href, "self", "application/json", "job status"));
+  snprintf(res, sizeof res, "/jobs/%s/inputs", j->id);
+  json_array_append_new(links, link_new(res, "describedby", "application/json",
+                                        "inputs: the job document, resolved, for hsusim run"));
   if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
     snprintf(res, sizeof res, "/jobs/%s/results", j->id);
     json_array_append_new(links, link_new(res, OGC_REL "results", "application/json",
@@ -762,6 +765,30 @@ enum MHD_Result srv_h_job(struct srv_req *r)
     return no_such_job(r, r->params[0]);
   memcpy(r->job_id, j.id, sizeof r->job_id);
   enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
+  store_job_clear(&j);
+  return ret;
+}
+
+/* GET /jobs/{id}/inputs: the job document {"process", "inputs"} with the fully resolved
+ * inputs the job stored; `hsusim run` on it reproduces the job's result byte for byte. */
+enum MHD_Result srv_h_inputs(struct srv_req *r)
+{
+  struct store_job j;
+  struct hsu_err e = {0};
+  int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, r->params[0]);
+  memcpy(r->job_id, j.id, sizeof r->job_id);
+  char *text = store_job_inputs(r->srv->st, j.id);
+  json_t *inputs = text ? json_loads(text, 0, NULL) : NULL;
+  free(text);
+  enum MHD_Result ret;
+  if (!inputs)
+    ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the job's inputs");
+  else
+    ret = srv_reply_json(r, 200, json_pack("{s:s, s:o}", "process", j.process, "inputs", inputs));
   store_job_clear(&j);
   return ret;
 }

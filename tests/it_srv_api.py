@@ -319,6 +319,15 @@ def run_main(s):
     st, h2, csv = s.req("GET", "/jobs/%s/results?format=csv" % jid)
     check(st == 200 and h2["content-type"].startswith("text/csv") and csv == expect_csv,
           "?format=csv is byte for byte `hsusim run --csv`")
+    # -- the stored job document: `hsusim run` on it reproduces the result byte for byte
+    st, h2, jd = s.js("GET", "/jobs/%s/inputs" % jid)
+    check(st == 200 and jd.get("process") == "hsu-sine" and "unit" in jd.get("inputs", {})
+          and "preset" not in jd["inputs"]["unit"], "GET /jobs/{id}/inputs: resolved job document")
+    check(any(l["href"] == "/jobs/%s/inputs" % jid for l in done["links"]), "status links to the inputs")
+    rc, again = cli(jd)
+    check(rc == 0 and again.rstrip(b"\n") == data, "`hsusim run` of /jobs/{id}/inputs is byte for byte the result")
+    st, _, _ = s.req("GET", "/jobs/nonexistent/inputs")
+    check(st == 404, "inputs of an unknown job -> 404")
     st, h2, csv2 = s.req("GET", "/jobs/%s/results" % jid, headers={"Accept": "text/csv"})
     check(st == 200 and csv2 == expect_csv, "Accept: text/csv gives the CSV")
     st, h2, csvgz = s.req("GET", "/jobs/%s/results?format=csv" % jid, headers={"Accept-Encoding": "gzip"})
