@@ -642,10 +642,13 @@ void srv_stop(struct srv *s)
 {
   atomic_store(&s->draining, 1);
   if (s->mhd) {
+    /* The listening socket stops listening now (new connections are refused during the
+     * drain) but its descriptor is closed only after MHD_stop_daemon: the daemon's threads may
+     * still be taking it out of their epoll sets (a close here raced with them, TSan). */
     MHD_socket fd = MHD_quiesce_daemon(s->mhd);
     if (fd != MHD_INVALID_SOCKET)
-      close(fd);
-    s->listen_fd = -1;
+      shutdown(fd, SHUT_RDWR);
+    s->listen_fd = fd != MHD_INVALID_SOCKET ? fd : -1;
   }
   srv_log(SRV_INFO, "draining", "{s:f, s:i}", "grace", s->cfg.grace, "busy", srv_pool_busy(s));
   srv_pool_stop(s, s->cfg.grace);
