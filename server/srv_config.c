@@ -121,7 +121,7 @@ static int parse_listen(const char *v, struct srv_config *c, struct hsu_err *err
   }
   if (hl == 0 || hl >= sizeof c->listen_host)
     return hsu_err_set(err, HSU_E_INVALID, "--listen", "--listen: bad host in \"%s\"", v);
-  long port;
+  long port = 0;
   if (parse_long("--listen", colon + 1, 0, 65535, &port, err) != 0)
     return -1;
   memcpy(c->listen_host, h, hl);
@@ -166,7 +166,7 @@ static int add_cors(struct srv_config *c, const char *v, struct hsu_err *err)
 
 static int set_option(struct srv_config *c, const char *flag, const char *v, struct hsu_err *err)
 {
-  long l;
+  long l = 0;
   if (!strcmp(flag, "--listen"))
     return parse_listen(v, c, err);
   if (!strcmp(flag, "--db"))
