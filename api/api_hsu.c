@@ -675,13 +675,21 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     api_set(doc, "rms_residual", api_real(fit.rms_residual), &bad);
     api_set(doc, "points", json_integer((json_int_t)n), &bad);
     api_set(doc, "source", json_string(have_run ? "run" : "data"), &bad);
-    if (have_run)
+    if (have_run) {
+      /* the points the fit was made on (the run's analysed samples), to plot the curve over
+       * them; a fit of given data has its points in the inputs already */
+      size_t a0 = res.series.analysed_first;
+      api_set(doc, "data",
+              json_pack("{s:o, s:o}", "z", api_real_array(res.series.z + a0, n), "force",
+                        api_real_array(res.series.force + a0, n)),
+              &bad);
       api_set(doc, "solver", api_solver_json(&res.solver), &bad);
+    }
     api_set(doc, "units",
-            json_pack("{s:s, s:s, s:s, s:s}", "coefficients",
+            json_pack("{s:s, s:s, s:s, s:s, s:s}", "coefficients",
                       "a_k in N/m^k (F in N, z in m)", "paper_form",
                       "F = c1 d^4 - c2 d^3 + c3 d^2 - c4 d + c5, d in m, F in N", "rms_residual",
-                      "N", "r2", "-"),
+                      "N", "r2", "-", "data", "z in m, force in N"),
             &bad);
     api_set(doc, "conventions", hsu_conventions(), &bad);
   }

@@ -247,6 +247,37 @@ static void test_hsu_fit(void)
   json_decref(d);
   json_decref(r);
   json_decref(in);
+
+  /* a fit of a run publishes the points it was fitted to: recomputing R^2 and the RMS
+   * residual from those points and the coefficients gives the reported values */
+  r = resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+                         "\"frequency\": 0.5}, \"samples_per_cycle\": 100, \"degree\": 3}");
+  d = r ? api_execute("hsu-fit", r, NULL, &e) : NULL;
+  CHECK(d, "hsu-fit of a run: %s", e.text);
+  const json_t *pts = json_object_get(d, "data");
+  const json_t *pz = json_object_get(pts, "z"), *pF = json_object_get(pts, "force");
+  size_t np = json_array_size(pz);
+  /* cycles 3, settle 1: samples settle*spc .. cycles*spc, both ends (MODEL 3) */
+  CHECK(np == 201 && json_array_size(pF) == np && num(d, "points") == 201,
+        "the 201 analysed samples are published (%zu)", np);
+  double mean = 0, ss_res = 0, ss_tot = 0;
+  for (size_t k = 0; k < np; k++)
+    mean += json_real_value(json_array_get(pF, k)) / (double)np;
+  for (size_t k = 0; k < np; k++) {
+    double x = json_real_value(json_array_get(pz, k)), f = json_real_value(json_array_get(pF, k));
+    double p = 0;
+    for (int j = 3; j >= 0; j--)
+      p = p * x + elem(d, "coefficients", (size_t)j);
+    ss_res += (f - p) * (f - p);
+    ss_tot += (f - mean) * (f - mean);
+  }
+  CHECK(np && fabs((1 - ss_res / ss_tot) - num(d, "r2")) < 1e-9 &&
+            fabs(sqrt(ss_res / (double)np) - num(d, "rms_residual")) <
+                1e-9 * num(d, "rms_residual"),
+        "R^2 %.12g and RMS %.12g recomputed from the published points", 1 - ss_res / ss_tot,
+        sqrt(ss_res / (double)(np ? np : 1)));
+  json_decref(d);
+  json_decref(r);
 }
 
 static void test_ride(void)
