@@ -31,21 +31,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (the server helpers: Server, check, failures)
-import atexit  # noqa: E402
-
-_started = []
-_start = srvlib.Server.start
-
-
-def _tracked_start(self, *a):
-    _start(self, *a)
-    _started.append(self.proc)
-
-
-srvlib.Server.start = _tracked_start
-# A check that raises (SystemExit from a wait) must not leave a server behind.
-atexit.register(lambda: [p.kill() for p in _started if p.poll() is None])
+import it_srv_crash as srvlib  # noqa: E402  (the server helpers: Server, check, failures;
+#                                   every server it starts is killed at exit)
 
 SRC = sys.argv[2]
 WORK = srvlib.WORK

@@ -11,6 +11,7 @@ Usage: it_srv_crash.py BIN_DIR SOURCE_DIR WORK_DIR
 3. SIGTERM with a long grace lets the running job finish (one attempt, successful) and exits 0.
 4. --job-timeout: a job running past it fails with error `timeout`.
 """
+import atexit
 import http.client
 import json
 import os
@@ -25,6 +26,10 @@ BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 HSUSIMD = os.path.join(BIN, "hsusimd")
 HSUSIM = os.path.join(BIN, "hsusim")
 failures = []
+# Every server started here or by the scripts that import this module (it_fault, it_limits,
+# it_security): a check that raises (SystemExit from a wait) must not leave one behind.
+_started = []
+atexit.register(lambda: [p.kill() for p in _started if p.poll() is None])
 
 
 def check(cond, what):
@@ -48,6 +53,7 @@ class Server:
         self.proc = subprocess.Popen(
             [HSUSIMD, "--listen", "127.0.0.1:0", "--db", self.db, "--log-level", "warn"]
             + self.args + list(extra), stdout=subprocess.PIPE, stderr=self.errf)
+        _started.append(self.proc)
         line = self.proc.stdout.readline().decode()
         m = re.search(r":(\d+)\s*$", line)
         if not m:
