@@ -31,7 +31,7 @@ static double wall(void)
 }
 
 static int bench_run(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
-                     int reps, double target)
+                     int reps, double target /* s of CPU, 0 = none */)
 {
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
   double best = 1e300, bestw = 1e300;
@@ -50,8 +50,11 @@ static int bench_run(const char *name, const struct ride_vehicle *v, const struc
     if (dw < bestw)
       bestw = dw;
   }
-  printf("%-30s cpu %7.1f ms  wall %7.1f ms (target %4.0f)  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.4f\n",
-         name, 1e3 * best, 1e3 * bestw, 1e3 * target, res.solver.steps, res.solver.rhs_evaluations,
+  char tgt[24] = "(no target)";
+  if (target > 0)
+    snprintf(tgt, sizeof tgt, "(target %4.0f)", 1e3 * target);
+  printf("%-30s cpu %7.1f ms  wall %7.1f ms %-13s  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.4f\n",
+         name, 1e3 * best, 1e3 * bestw, tgt, res.solver.steps, res.solver.rhs_evaluations,
          res.solver.jacobian_evaluations, res.summary.seat_acceleration_wk_rms);
   ride_result_free(&res);
   return 0;
@@ -77,9 +80,9 @@ int main(int argc, char **argv)
   int bad = 0;
   printf("ride core benchmark: 20 s at 1 kHz (20001 samples), best of %d\n", reps);
   bad |= bench_run("torsion_bar, sine road", &tb, &sine, reps, 0.020);
-  bad |= bench_run("torsion_bar, iso8608 C", &tb, &iso, reps, 0.020);
+  bad |= bench_run("torsion_bar, iso8608 C", &tb, &iso, reps, 0); /* issue 3 sets no target */
   bad |= bench_run("hsu (40 states), sine road", &hsu, &sine, reps, 0.300);
-  bad |= bench_run("hsu (40 states), iso8608 C", &hsu, &iso, reps, 0.300);
+  bad |= bench_run("hsu (40 states), iso8608 C", &hsu, &iso, reps, 0); /* no target */
 
   enum { NF = 35 };
   double f[NF];

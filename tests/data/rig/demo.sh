@@ -8,7 +8,7 @@
 #   3. hsu-validate of the fitted unit.
 # Usage: bash tests/data/rig/demo.sh BUILD_BIN_DIR [WORK_DIR]
 set -eu
-BIN=$1
+BIN=$(cd "$1" && pwd)  # absolute: the script changes into its work directory
 WORK=${2:-/tmp/hsusim_rig_demo}
 PY=/usr/bin/python3
 mkdir -p "$WORK"
