@@ -640,27 +640,25 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
 
 void srv_stop(struct srv *s)
 {
+  /* From here on submissions are answered 503 shutting-down and /readyz 503, while status and
+   * result reads are still served; the daemon keeps its listening socket until
+   * MHD_stop_daemon, which closes it. MHD_quiesce_daemon is not used: in libmicrohttpd 0.9.75
+   * with an epoll thread pool it races with the worker threads' own removal of the listening
+   * socket from their epoll sets, and the loser aborts the process ("Failed to remove listen
+   * FD from epoll set", seen in the TSan run of it_fault.py's write-lock drain). */
   atomic_store(&s->draining, 1);
-  if (s->mhd) {
-    /* The listening socket stops listening now (new connections are refused during the
-     * drain) but its descriptor is closed only after MHD_stop_daemon: the daemon's threads may
-     * still be taking it out of their epoll sets (a close here raced with them, TSan). */
-    MHD_socket fd = MHD_quiesce_daemon(s->mhd);
-    if (fd != MHD_INVALID_SOCKET)
-      shutdown(fd, SHUT_RDWR);
-    s->listen_fd = fd != MHD_INVALID_SOCKET ? fd : -1;
-  }
   srv_log(SRV_INFO, "draining", "{s:f, s:i}", "grace", s->cfg.grace, "busy", srv_pool_busy(s));
   srv_pool_stop(s, s->cfg.grace);
   if (s->st)
     store_flush(s->st); /* no suspended request may outlive the daemon with an insert queued */
   if (s->mhd) {
     usleep(100000); /* lets resumed synchronous requests send their replies */
-    MHD_stop_daemon(s->mhd);
+    MHD_stop_daemon(s->mhd); /* closes the listening socket it was given */
     s->mhd = NULL;
+    s->listen_fd = -1;
   }
   if (s->listen_fd >= 0)
-    close(s->listen_fd);
+    close(s->listen_fd); /* the daemon never started */
   srv_pool_free(s);
   store_close(s->st);
   s->st = NULL;
