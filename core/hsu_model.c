@@ -187,6 +187,19 @@ static void orifice(const struct hsu_params *p, double dp, double *q, double *dq
     *dqd = K * (0.5 * dp * dp + pt * pt) / (D * r4);
 }
 
+/* The chamber and gas volumes' domain (MODEL 1.4): HSU_DOM_OK, or the first volume that has
+ * run out, in the order upper, lower, gas. */
+static int volume_domain(const double vol[3])
+{
+  if (!(vol[0] > 0.0))
+    return HSU_DOM_UPPER;
+  if (!(vol[1] > 0.0))
+    return HSU_DOM_LOWER;
+  if (!(vol[2] > 0.0))
+    return HSU_DOM_GAS;
+  return HSU_DOM_OK;
+}
+
 int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
                    double ydot[4], double *force, int *why)
 {
@@ -200,18 +213,9 @@ int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double
     goto bad;
   }
   hsu_unit_volumes(p, z, y, vol);
-  if (!(vol[0] > 0.0)) {
-    w = HSU_DOM_UPPER;
+  w = volume_domain(vol);
+  if (w != HSU_DOM_OK)
     goto bad;
-  }
-  if (!(vol[1] > 0.0)) {
-    w = HSU_DOM_LOWER;
-    goto bad;
-  }
-  if (!(vol[2] > 0.0)) {
-    w = HSU_DOM_GAS;
-    goto bad;
-  }
   if (p->entrained_air > 0.0 && (!(p1 > 0.0) || !(p2 > 0.0))) {
     w = HSU_DOM_PRESSURE;
     goto bad;
@@ -440,18 +444,9 @@ int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const d
     goto bad;
   }
   hsu_unit_volumes(p, z, ym, vol);
-  if (!(vol[0] > 0.0)) {
-    w = HSU_DOM_UPPER;
+  w = volume_domain(vol);
+  if (w != HSU_DOM_OK)
     goto bad;
-  }
-  if (!(vol[1] > 0.0)) {
-    w = HSU_DOM_LOWER;
-    goto bad;
-  }
-  if (!(vol[2] > 0.0)) {
-    w = HSU_DOM_GAS;
-    goto bad;
-  }
   if (hsu_unit_from_mass(p, z, ym, y)) {
     w = HSU_DOM_PRESSURE;
     goto bad;
