@@ -33,6 +33,7 @@
  * Reentrant: all state lives in struct run on the caller's stack and in the CVODE objects of
  * the run's own SUNContext.
  */
+#include "hsu_cvode.h"
 #include "hsu_internal.h"
 
 #include <cvode/cvode.h>
@@ -692,25 +693,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     }
     hsu_metrics(S, amp, omega, spc, periodic, vscale, &res.summary);
   }
-  {
-    long v = 0;
-    CVCHECK(CVodeGetNumSteps(mem, &v));
-    res.solver.steps = v;
-    CVCHECK(CVodeGetNumRhsEvals(mem, &v));
-    res.solver.rhs_evaluations = v;
-    CVCHECK(CVodeGetNumJacEvals(mem, &v));
-    res.solver.jacobian_evaluations = v;
-    CVCHECK(CVodeGetNumLinSolvSetups(mem, &v));
-    res.solver.linear_setups = v;
-    CVCHECK(CVodeGetNumErrTestFails(mem, &v));
-    res.solver.error_test_failures = v;
-    CVCHECK(CVodeGetNumNonlinSolvIters(mem, &v));
-    res.solver.nonlinear_iterations = v;
-    CVCHECK(CVodeGetNumNonlinSolvConvFails(mem, &v));
-    res.solver.nonlinear_failures = v;
-    CVCHECK(CVodeGetNumGEvals(mem, &v));
-    res.solver.root_evaluations = v;
-  }
+  CVCHECK(hsu_cvode_add_stats(mem, &res.solver)); /* res.solver is zero until here */
   if (ctl && ctl->progress && last_prog < 1.0)
     ctl->progress(ctl->progress_ud, 1.0);
   *out = res;

@@ -26,6 +26,7 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
+#include "hsu_cvode.h"
 #include "ride_impl.h"
 
 #define RIDE_MAX_BREAKPOINTS (4 * RIDE_MAX_STATIONS)
@@ -105,26 +106,6 @@ static double now_monotonic(void)
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-static void add_stats(void *mem, struct hsu_solver_stats *st)
-{
-  long v;
-  if (CVodeGetNumSteps(mem, &v) == CV_SUCCESS)
-    st->steps += v;
-  if (CVodeGetNumRhsEvals(mem, &v) == CV_SUCCESS)
-    st->rhs_evaluations += v;
-  if (CVodeGetNumJacEvals(mem, &v) == CV_SUCCESS)
-    st->jacobian_evaluations += v;
-  if (CVodeGetNumLinSolvSetups(mem, &v) == CV_SUCCESS)
-    st->linear_setups += v;
-  if (CVodeGetNumErrTestFails(mem, &v) == CV_SUCCESS)
-    st->error_test_failures += v;
-  if (CVodeGetNumNonlinSolvIters(mem, &v) == CV_SUCCESS)
-    st->nonlinear_iterations += v;
-  if (CVodeGetNumNonlinSolvConvFails(mem, &v) == CV_SUCCESS)
-    st->nonlinear_failures += v;
-  if (CVodeGetNumGEvals(mem, &v) == CV_SUCCESS)
-    st->root_evaluations += v;
-}
 
 static const char *const chamber_names[3] = {"upper", "lower", "gas"};
 
@@ -267,7 +248,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
         if (flag == CV_TSTOP_RETURN) {
           if (ib < nbp && tret >= bp[ib] * (1.0 - 1e-15)) {
             /* at a breakpoint: restart the multistep method there */
-            add_stats(mem, st);
+            (void)hsu_cvode_add_stats(mem, st); /* a counter CVODE cannot report is left out */
             if ((flag = CVodeReInit(mem, tret, y)) != CV_SUCCESS ||
                 (flag = CVodeSetStopTime(mem, ib + 1 < nbp ? bp[ib + 1] : t_end)) != CV_SUCCESS) {
               hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE restart failed (%d): %s", flag, u.msg);
@@ -384,7 +365,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   }
   ret = 0;
 cleanup_stats:
-  add_stats(mem, st);
+  (void)hsu_cvode_add_stats(mem, st); /* a counter CVODE cannot report is left out */
 cleanup:
   CVodeFree(&mem);
   if (LS)
