@@ -773,23 +773,22 @@ enum MHD_Result srv_h_job(struct srv_req *r)
  * inputs the job stored; `hsusim run` on it reproduces the job's result byte for byte. */
 enum MHD_Result srv_h_inputs(struct srv_req *r)
 {
-  struct store_job j;
+  char *process = NULL, *text = NULL;
   struct hsu_err e = {0};
-  int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
+  int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
   if (rc < 0)
     return db_problem(r, &e);
   if (rc == 1)
     return no_such_job(r, r->params[0]);
-  memcpy(r->job_id, j.id, sizeof r->job_id);
-  char *text = store_job_inputs(r->srv->st, j.id);
-  json_t *inputs = text ? json_loads(text, 0, NULL) : NULL;
-  free(text);
+  snprintf(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
+  json_t *inputs = json_loads(text, 0, NULL);
   enum MHD_Result ret;
   if (!inputs)
     ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the job's inputs");
   else
-    ret = srv_reply_json(r, 200, json_pack("{s:s, s:o}", "process", j.process, "inputs", inputs));
-  store_job_clear(&j);
+    ret = srv_reply_json(r, 200, json_pack("{s:s, s:o}", "process", process, "inputs", inputs));
+  free(process);
+  free(text);
   return ret;
 }
 

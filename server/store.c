@@ -59,7 +59,7 @@ static const char *const sql_text[Q_COUNT] = {
                    " ORDER BY seq DESC LIMIT ?5",
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = ?1",
-    [Q_INPUTS_GET] = "SELECT inputs FROM jobs WHERE id = ?1",
+    [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = ?1",
     [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = ?1",
     [Q_PSET_LIST] = "SELECT id, kind, name, vals, created FROM parameter_sets ORDER BY seq",
@@ -966,21 +966,37 @@ out:
   return rc;
 }
 
-char *store_job_inputs(struct store *st, const char *id)
+int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
+                     struct hsu_err *err)
 {
+  *process = *inputs = NULL;
   struct conn *c = reader_get(st);
   if (!c)
-    return NULL;
-  char *text = NULL;
-  sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, NULL);
-  if (s) {
-    sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-    if (sqlite3_step(s) == SQLITE_ROW)
-      text = dup_col(s, 0);
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_ROW) {
+    *process = dup_col(s, 0);
+    *inputs = dup_col(s, 1);
+    rc = (*process && *inputs) ? 0 : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  } else if (r == SQLITE_DONE) {
+    rc = 1;
+  } else {
+    db_err(err, c->db, "get inputs");
   }
+out:
   done(s);
   reader_put(st, c);
-  return text;
+  if (rc != 0) {
+    free(*process);
+    free(*inputs);
+    *process = *inputs = NULL;
+  }
+  return rc;
 }
 
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])

@@ -157,8 +157,10 @@ struct store_result {
 void store_result_clear(struct store_result *r);
 int store_result_get(struct store *st, const char *id, struct store_result *out,
                      struct hsu_err *err);
-/* A job's resolved inputs (malloc'd JSON text) or NULL (not found or error). */
-char *store_job_inputs(struct store *st, const char *id);
+/* A job's document: its process id and resolved inputs (JSON text), both malloc'd and owned by
+ * the caller. Returns 0, 1 if there is no such job, -1 on a database error (err filled). */
+int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
+                     struct hsu_err *err);
 
 /* Number of jobs per status (counts[STORE_NSTATUS]) and per process/status for metrics. */
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
