@@ -18,6 +18,11 @@ missing=""
 for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
 done
+# Stock bookworm's nodejs package ships no npm (the browser and OpenAPI tests install their
+# pinned npm tools with it): add Debian's npm when the test tools are wanted and npm is absent.
+if [ "$what" != build ] && ! command -v npm >/dev/null 2>&1; then
+  dpkg-query -W -f='${Status}' npm 2>/dev/null | grep -q "install ok installed" || missing="$missing npm"
+fi
 [ -z "$missing" ] && exit 0
 if [ "$(id -u)" -ne 0 ]; then
   echo "install-deps: missing packages:$missing (run as root, or install them)" >&2

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # podman-env.sh: a self-contained podman setup for building and running the hsusim image on
-# a machine with no container registry (docs: ../shared/docs/CONTAINERS.md, deploy-web.md).
+# a machine with no container registry (docs: docs/parts/deploy-web.md).
 #
 # It keeps everything in one persistent cache folder, so that repeated runs reuse the base
 # image and podman's layer cache:

@@ -77,7 +77,7 @@ assert p["hsu_unit"]["paper-test-unit"]["orifice_area"] == 2.009e-6
 assert p["vehicle"]["bmp1-station-unit"]["suspension"]["type"] == "hsu"
 assert "road" in p
 EOF
-$PY "$CASES/schema_check.py" "$BIN" "$CASES" "$SRC/../shared/ogc/schemas" || note "schema checks"
+$PY "$CASES/schema_check.py" "$BIN" "$CASES" "$SRC/tests/ogc/schemas" || note "schema checks"
 "$BIN" schema no-such-process >/dev/null 2>&1 && note "schema of an unknown process succeeded"
 
 # ---- help, version, usage

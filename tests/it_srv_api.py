@@ -6,7 +6,7 @@ Usage: it_srv_api.py BIN_DIR SOURCE_DIR WORK_DIR
 Starts hsusimd on an ephemeral port (--listen 127.0.0.1:0; the port is read from its first
 stdout line) with a temporary database, and checks every resource and every error status of
 API.md against independent references:
-  - the official OGC JSON Schemas (../shared/ogc/schemas, $refs between the sibling YAML
+  - the official OGC JSON Schemas (vendored in tests/ogc/schemas, $refs between the sibling YAML
     files resolved) for the landing page, conformance, process list and descriptions,
     statusInfo, jobList and exception documents;
   - the command line: a job's result from the server is byte for byte `hsusim run` on the same
@@ -56,12 +56,10 @@ def check(cond, what):
 # ---- OGC schemas
 
 def find_schemas():
-    for cand in (os.path.join(SRC, "..", "shared", "ogc", "schemas"),
-                 os.path.join(SRC, "shared", "ogc", "schemas"),
-                 "/work/shared/ogc/schemas"):
-        if os.path.isdir(cand):
-            return os.path.abspath(cand)
-    raise SystemExit("OGC schemas not found (../shared/ogc/schemas)")
+    d = os.path.join(SRC, "tests", "ogc", "schemas")
+    if not os.path.isfile(os.path.join(d, "statusInfo.yaml")):
+        raise SystemExit("OGC schemas not found in the source tree (tests/ogc/schemas)")
+    return os.path.abspath(d)
 
 
 SCHEMA_DIR = find_schemas()

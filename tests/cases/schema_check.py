@@ -7,9 +7,9 @@
   - the inputs of the bad cases that a schema can see (unknown field, misspelt name, wrong
     type, out of range) are rejected by it too, so the schema and the validator agree;
   - `hsusim describe P` validates against OGC API - Processes' process.yaml, and
-    `hsusim processes` items against processSummary.yaml (when ../shared/ogc is present).
+    `hsusim processes` items against processSummary.yaml (the OGC schemas vendored in tests/ogc/schemas).
 
-usage: schema_check.py HSUSIM CASES_DIR OGC_SCHEMA_DIR_OR_EMPTY
+usage: schema_check.py HSUSIM CASES_DIR OGC_SCHEMA_DIR
 """
 import json
 import os
@@ -104,7 +104,8 @@ def main():
                 failures += 1
         print("schema_check: process descriptions validated against OGC process.yaml")
     else:
-        print("schema_check: OGC schemas not found (%s): OGC validation not run" % ogc)
+        print("FAIL schema_check: OGC schemas not found (%s)" % ogc)
+        failures += 1
     return 1 if failures else 0
 
 

@@ -6,7 +6,7 @@
 # For each BUILD/fuzz/fuzz_* harness: first the regression inputs of
 # tests/fuzz/regress/<harness>/ (every crash found so far, kept as a test) run once each, then
 # the harness fuzzes for SECONDS_EACH (default 30) from its seed corpus
-# tests/fuzz/corpus/<harness>/ (read only; new inputs go to BUILD/fuzz/work/<harness>/).
+# tests/fuzz/corpus/<harness>/ (read only; new inputs go to BUILD/fuzz/new/<harness>/).
 # Fails on any crash, leak, timeout, out-of-memory or sanitizer report; the offending input is
 # left in BUILD/fuzz/artifacts/ and named in the output.
 set -u
@@ -32,7 +32,7 @@ for h in "$BUILD"/fuzz/fuzz_*; do
     fi
     echo "ok   $name: $(ls "$reg" | wc -l) regression inputs"
   fi
-  work="$BUILD/fuzz/work/$name"
+  work="$BUILD/fuzz/new/$name"
   mkdir -p "$work"
   rm -f "$BUILD/fuzz/artifacts/$name"-*
   "$h" -max_total_time="$SECS" -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
