@@ -43,6 +43,21 @@ enum MHD_Result srv_h_landing(struct srv_req *r)
     return srv_static(r, s->static_real, "/index.html");
   json_t *links = json_array();
   json_array_append_new(links, link_new("/", "self", "application/json", "this document"));
+  /* OpenAPI document and its HTML page: absolute hrefs (generic clients such as OWSLib fetch
+   * the service-desc href as given), from the request's Host when it is a plain host[:port]. */
+  char base[300] = "", href[340];
+  const char *host = srv_header(r, "Host");
+  if (host && *host && strlen(host) < 256 &&
+      strspn(host, "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789.-:[]") ==
+          strlen(host))
+    snprintf(base, sizeof base, "http://%s", host);
+  snprintf(href, sizeof href, "%s/api", base);
+  json_array_append_new(links, link_new(href, "service-desc",
+                                        "application/vnd.oai.openapi+json;version=3.0",
+                                        "the API definition (OpenAPI 3.0)"));
+  snprintf(href, sizeof href, "%s/api.html", base);
+  json_array_append_new(links, link_new(href, "service-doc", "text/html",
+                                        "the API documentation (HTML)"));
   json_array_append_new(links, link_new("/conformance", OGC_REL "conformance",
                                         "application/json", "conformance classes"));
   json_array_append_new(links, link_new("/processes", OGC_REL "processes", "application/json",
@@ -67,8 +82,9 @@ enum MHD_Result srv_h_conformance(struct srv_req *r)
 {
   return srv_reply_json(
       r, 200,
-      json_pack("{s:[s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
-                OGC_CONF "job-list", OGC_CONF "dismiss", OGC_CONF "ogc-process-description"));
+      json_pack("{s:[s,s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
+                OGC_CONF "job-list", OGC_CONF "dismiss", OGC_CONF "ogc-process-description",
+                OGC_CONF "oas30"));
 }
 
 enum MHD_Result srv_h_processes(struct srv_req *r)

@@ -11,6 +11,7 @@
  * completion callback logs the request and frees its state.
  */
 #include "srv.h"
+#include "srv_openapi.h"
 
 #include <arpa/inet.h>
 #include <ctype.h>
@@ -41,6 +42,8 @@ struct route {
 static const struct route routes[] = {
     {"GET", "/", srv_h_landing, "landing", R_READ},
     {"GET", "/conformance", srv_h_conformance, "conformance", R_READ},
+    {"GET", "/api", srv_h_api, "api", R_READ},
+    {"GET", "/api.html", srv_h_api_html, "api_html", R_READ},
     {"GET", "/processes", srv_h_processes, "processes", R_READ},
     {"GET", "/processes/{}", srv_h_process, "process", R_READ},
     {"POST", "/processes/{}/execution", srv_h_execute, "execute", R_WRITE | R_BODY},
