@@ -157,7 +157,14 @@ try {
   check('the loop chart has 35 series', nSeries === 35, `got ${nSeries}`);
   const result = await apiGet(`/jobs/${sweepId}/results`);
   const chartPts = await page.evaluate(() => window.Chart.getChart(document.querySelector('canvas[data-chart="sweep-fz"]')).data.datasets.map((d) => d.data.length));
-  check('each loop has all its samples', result.cases.every((c, i) => c.series && c.series.z.length === chartPts[i]), JSON.stringify(chartPts.slice(0, 5)));
+  // Loops over the analysed cycles only: samples analysed_first..analysed_last of each case.
+  check('each loop has exactly its analysed samples (start-up cycle left out)', result.cases.every((c, i) => c.series &&
+    c.series.analysed_first > 0 && c.series.analysed_last - c.series.analysed_first + 1 === chartPts[i]), JSON.stringify(chartPts.slice(0, 5)));
+  // A table row highlights its loop: the others turn grey.
+  await page.click('table[data-table="sweep-summary"] tbody tr[data-row="3"]');
+  const hl = await page.evaluate(() => window.Chart.getChart(document.querySelector('canvas[data-chart="sweep-fz"]')).data.datasets.map((d) => d.borderWidth));
+  check('clicking summary row 4 highlights loop 4 only', hl[3] > 2 && hl.filter((w) => w > 2).length === 1, JSON.stringify(hl.slice(0, 6)));
+  await page.click('table[data-table="sweep-summary"] tbody tr[data-row="3"]');
   // The summary table against the API's numbers: the exact value (data-value) and the shown text.
   const table = await page.$$eval('table[data-table="sweep-summary"] tbody tr', (rows) => rows.map((r) =>
     Object.fromEntries([...r.querySelectorAll('td')].map((td) => [td.dataset.field, { v: td.dataset.value, t: td.textContent }]))));
@@ -209,7 +216,11 @@ try {
   await page.waitForSelector('#job-form[data-process="hsu-sine"]');
   // A preset to start from: its values become the placeholders of the fields it fills.
   const bmpUnit = (presets.parameter_sets || []).find((x) => x.id === 'bmp1-station-unit');
-  await page.click('.field[data-pointer="/inputs/unit"] > details > summary');
+  check('the unit starts from its default preset (paper-test-unit), values shown',
+    await page.inputValue('select[name="/inputs/unit/preset"]') === 'paper-test-unit' &&
+    Number(await page.getAttribute('input[name="/inputs/unit/orifice_area"]', 'placeholder')) === paperOrifice);
+  check('a required variant (excitation) offers no "(default)"', !(await page.$$eval('select[name="/inputs/excitation"] option', (o) => o.map((x) => x.textContent))).some((t) => /default/.test(t)));
+  check('required fields are marked (amplitude: required attribute and *)', await page.$eval('input[name="/inputs/excitation/amplitude"]', (i) => i.required && !!i.closest('.field').querySelector('.req')));
   await page.selectOption('select[name="/inputs/unit/preset"]', 'bmp1-station-unit');
   const ph = await page.getAttribute('input[name="/inputs/unit/orifice_area"]', 'placeholder');
   check('choosing the unit preset shows its orifice area as the placeholder', !!bmpUnit && Number(ph) === bmpUnit.values.orifice_area, `${ph} vs ${bmpUnit && bmpUnit.values.orifice_area}`);
@@ -230,6 +241,48 @@ try {
   check('the message is shown at the amplitude field', !!msg && (fieldErr || '').includes(msg.message), `field shows "${fieldErr}"`);
   check('that field is marked invalid', await page.$eval('.field[data-pointer="/inputs/excitation/amplitude"]', (f) => f.classList.contains('invalid')));
   await shot('validation-error');
+
+  // ---- 4b. one unit field overridden, no preset chosen, engineering units typed (a fresh form)
+  await page.goto(`${BASE}/#/jobs`);
+  await page.goto(`${BASE}/#/submit/hsu-sine`);
+  await page.waitForSelector('#job-form[data-process="hsu-sine"]');
+  await page.fill('input[name="/inputs/unit/bulk_modulus"]', '1,3e9');
+  let sentEarly = false;
+  const onReq = (r) => { if (r.url().includes('/execution')) sentEarly = true; };
+  page.on('request', onReq);
+  await page.click('#submit-job');
+  await page.waitForTimeout(300);
+  page.off('request', onReq);
+  const nanMsg = await page.textContent('.field[data-pointer="/inputs/unit/bulk_modulus"] .field-error');
+  check('"1,3e9" is "not a number" at the field, nothing sent', !sentEarly && /not a number/.test(nanMsg) &&
+    await page.getAttribute('input[name="/inputs/unit/bulk_modulus"]', 'aria-invalid') === 'true', `"${nanMsg}" sent=${sentEarly}`);
+  await shot('not-a-number');
+  await page.fill('input[name="/inputs/unit/bulk_modulus"]', '');
+  await page.fill('input[name="/inputs/unit/orifice_area"]', '2.5 mm^2');
+  await page.fill('input[name="/inputs/excitation/amplitude"]', '60 mm');
+  await page.fill('input[name="/inputs/excitation/frequency"]', '1');
+  await page.locator('input[name="/inputs/excitation/frequency"]').blur();
+  const sentNote = await page.textContent('.field[data-pointer="/inputs/unit/orifice_area"] .sent');
+  check('the converted value is shown as it will be sent (2.5 mm^2 -> 2.5e-6 m²)', /2\.5e-6|0\.0000025/.test(sentNote), sentNote);
+  await shot('units-typed');
+  const [ovr] = await Promise.all([
+    page.waitForResponse((r) => r.url().includes('/processes/hsu-sine/execution') && r.request().method() === 'POST'),
+    page.click('#submit-job'),
+  ]);
+  const ovrBody = JSON.parse(ovr.request().postData());
+  check('overriding one unit field without a preset: 201, sent {preset: paper-test-unit, orifice_area: 2.5e-6} and A = 0.06 m',
+    ovr.status() === 201 && ovrBody.inputs.unit.preset === 'paper-test-unit' && ovrBody.inputs.unit.orifice_area === 2.5e-6 &&
+    Object.keys(ovrBody.inputs.unit).length === 2 && ovrBody.inputs.excitation.amplitude === 0.06 && ovrBody.inputs.series === true,
+    `${ovr.status()} ${JSON.stringify(ovrBody.inputs)}`);
+  const ovrId = (await ovr.json()).jobID;
+  const ovrSt = await apiWait(ovrId);
+  check('that job runs to success', ovrSt.status === 'successful', `${ovrSt.status} ${ovrSt.message || ''}`);
+
+  // ---- 4c. ride-compare: the vehicle picker sends two named vehicles
+  await page.goto(`${BASE}/#/submit/ride-compare`);
+  await page.waitForSelector('#job-form[data-process="ride-compare"]');
+  const picked = await page.$$eval('.list-item select[name$="/preset"]', (s) => s.map((x) => x.value));
+  check('ride-compare starts with two vehicles picked from presets', picked.length === 2 && picked[0] === 'bmp1', JSON.stringify(picked));
 
   // ---- 5. every process's page with real data
   for (const [p, id] of Object.entries(extra)) {
@@ -267,6 +320,58 @@ try {
     const vals = stored.values || stored;
     check('the fitted unit stored from the page is the result\'s unit', vals.orifice_area === res.unit.orifice_area, JSON.stringify(vals).slice(0, 120));
     await shot('job-hsu-calibrate');
+  }
+  for (const p of ['ride', 'ride-compare']) {
+    if (!extra[p]) continue;
+    const res = await apiGet(`/jobs/${extra[p]}/results`);
+    await openJob(extra[p]);
+    const su = res.units.summary;
+    const show = (u) => u.replace(/\^2\b/g, '²').replace(/ s\//g, '·s/');
+    // Every acceleration number on the page: the kv rows (value, unit cells) and the compare table's unit column.
+    const rows = await page.$$eval('table[data-table] tr', (trs) => trs.map((tr) => {
+      const f = tr.querySelector('td[data-field]');
+      const kv = tr.querySelector('td.unit');
+      const th = tr.querySelector('th');
+      const cells = [...tr.querySelectorAll('td')].map((t) => t.textContent);
+      return { field: f && f.dataset.field, kvUnit: kv && kv.textContent, th: th && th.textContent, cells };
+    }));
+    const acc = rows.filter((r) => /acceleration/.test(r.field || '') || (p === 'ride-compare' && /acceleration/.test(r.cells[0] || '')));
+    const bad = acc.filter((r) => {
+      const k = p === 'ride' ? r.field : r.cells[0].replace(/ /g, '_');
+      const want = show(su[k] || '?');
+      return (p === 'ride' ? r.kvUnit : r.cells[1]) !== want;
+    });
+    check(`${p}: every acceleration number shows its unit from the result's units (${acc.length} rows)`, acc.length >= 6 && bad.length === 0,
+      JSON.stringify(bad.slice(0, 3)));
+  }
+  if (extra.ride) {
+    await openJob(extra.ride);
+    const fig = 'figure[data-figure="ride-seat"]';
+    const rng = () => page.evaluate(() => { const c = window.Chart.getChart(document.querySelector('canvas[data-chart="ride-seat"]')); return [c.scales.x.min, c.scales.x.max]; });
+    const r0 = await rng();
+    const box = await (await page.$('canvas[data-chart="ride-seat"]')).boundingBox();
+    await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+    await page.mouse.wheel(0, -300);
+    await page.waitForTimeout(100);
+    const r1 = await rng();
+    const linked = await page.evaluate(() => { const c = window.Chart.getChart(document.querySelector('canvas[data-chart="ride-body"]')); return [c.scales.x.min, c.scales.x.max]; });
+    check('mouse wheel zooms the time axis in', r1[1] - r1[0] < 0.9 * (r0[1] - r0[0]) && r1[0] >= r0[0] && r1[1] <= r0[1], `${r0} -> ${r1}`);
+    check('the other time chart of the job follows (linked time axis)', Math.abs(linked[0] - r1[0]) < 1e-9 && Math.abs(linked[1] - r1[1]) < 1e-9, `${linked}`);
+    await page.click(`${fig} button[data-action="reset"]`);
+    const r2 = await rng();
+    check('Reset zoom restores the range', r2[0] === r0[0] && r2[1] === r0[1], `${r2} vs ${r0}`);
+    await shot('ride-zoom');
+    const { statSync } = await import('node:fs');
+    for (const kind of ['png', 'svg']) {
+      const [d] = await Promise.all([page.waitForEvent('download'), page.click(`${fig} button[data-action="${kind}"]`)]);
+      const path = `${ART}/ride-seat.${kind}`;
+      await d.saveAs(path);
+      const size = statSync(path).size;
+      const head = readFileSync(path).subarray(0, 8);
+      const ok = kind === 'png' ? head[1] === 0x50 && head[2] === 0x4e && size > 2000
+        : /<svg[\s\S]*<polyline/.test(readFileSync(path, 'utf8')) && size > 2000;
+      check(`exported ${kind.toUpperCase()} of a figure exists and is a non-empty ${kind} (${size} bytes)`, ok);
+    }
   }
   if (extra['ride-frequency-response']) {
     await openJob(extra['ride-frequency-response']);

@@ -82,7 +82,7 @@ async function route() {
       const procs = await loadProcesses();
       const id = parts[1] || (procs[0] && procs[0].id) || 'hsu-sine';
       document.title = `hsusim · submit ${id}`;
-      await renderSubmit(root, id, nav, procs);
+      await renderSubmit(root, id, nav, procs, params);
     } else if (parts[0] === 'settings') {
       document.title = 'hsusim · settings';
       renderSettings(root);

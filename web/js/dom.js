@@ -1,4 +1,5 @@
-// dom.js: small DOM helpers, number formatting and the units of result fields (MODEL.md).
+// dom.js: small DOM helpers and number formatting (units: units.js, from the schema and the
+// result's `units` member, never from a field's name).
 
 export function el(tag, attrs, ...children) {
   const e = document.createElement(tag);
@@ -39,36 +40,6 @@ export function fmtTime(iso) {
   if (!iso) return '–';
   const d = new Date(iso);
   return Number.isNaN(d.getTime()) ? iso : d.toLocaleString();
-}
-
-// Units of result and input fields by name (SI, MODEL.md 1.7, 2.5; paper-test-unit table).
-const UNITS = [
-  [/relative|nrmse|^r2$|ratio|count|^samples$|^cycles$|^steps$|evaluations|^record$|^cycle$/, ''],
-  [/^(rms_error|mean_error|max_abs_error|force_range)$/, 'N'],
-  [/^t_(start|end)$/, 's'],
-  [/^(amplitude|height|length|wavelength|x0|stroke.*|.*_position|.*displacement.*|deflection.*|z|x)$/, 'm'],
-  [/(force|track_force).*$/, 'N'],
-  [/dissipated_energy|energy/, 'J'],
-  [/equivalent_damping|^damping$|wheel_damping/, 'N·s/m'],
-  [/equivalent_stiffness|^stiffness$|wheel_stiffness/, 'N/m'],
-  [/pressure|bulk_modulus/, 'Pa'],
-  [/pitch_acceleration/, 'rad/s²'],
-  [/pitch_angle|^th$/, 'rad'],
-  [/acceleration.*rms|acceleration.*peak|acceleration/, 'm/s²'],
-  [/vdv/, 'm/s^1.75'],
-  [/absorbed_power/, 'W'],
-  [/frequency|frequencies/, 'Hz'],
-  [/^(duration|settle_time|analysis_start|time|t)$/, 's'],
-  [/speed|velocity/, 'm/s'],
-  [/_mass$|^mass$/, 'kg'],
-  [/inertia/, 'kg·m²'],
-  [/area/, 'm²'],
-  [/volume/, 'm³'],
-  [/output_rate/, 'Hz'],
-];
-export function unitOf(name) {
-  for (const [re, u] of UNITS) if (re.test(name)) return u;
-  return '';
 }
 
 export function label(name) { return name.replace(/_/g, ' '); }
