@@ -13,6 +13,7 @@
 #define API_H
 
 #include <jansson.h>
+#include <stdarg.h>
 #include <stdatomic.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -133,6 +134,39 @@ char *api_result_to_csv(const char *process, const json_t *result, size_t *len);
 /* JSON text of a document as both doors write it: compact, sorted as built, 17 significant
  * digits for reals (JSON_REAL_PRECISION(17)). Caller frees. */
 char *api_dumps(const json_t *doc);
+
+/* ---- text into fixed buffers
+ *
+ * Messages and JSON Pointers are built in fixed buffers and may hold client text (member
+ * names, ids, preset names) of any length. Cutting such text at a byte count can split a
+ * multibyte UTF-8 character; jansson then refuses the string (json_pack returns NULL), so a
+ * cut text must never reach it. These are the one way to cut: only at code-point boundaries.
+ * Client text is valid UTF-8 (jansson checks it when parsing), so every invalid byte in the
+ * buffer comes from a cut (the end of a buffer, a "%.Ns", or a suffix taken at a byte offset). */
+
+/* Removes from s, in place, every byte that is not part of a complete, valid UTF-8 sequence
+ * (a character cut by a limit, at either end); valid text is unchanged. Returns the new
+ * length. s may be NULL (returns 0). */
+size_t api_utf8_clean(char *s);
+
+/* vsnprintf/snprintf into out[size] followed by api_utf8_clean: the text is cut only at a
+ * code-point boundary. Returns the length written (never more than size - 1); size > 0. */
+int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)
+    __attribute__((format(printf, 3, 0)));
+int api_fmt(char *out, size_t size, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+/* Client text quoted in a message, cut to fit out[size] (size > 3; API_CLIP_MAX is the usual
+ * one) at a code-point boundary and marked "..." when cut. Returns out. */
+#define API_CLIP_MAX 68
+const char *api_clip(char *out, size_t size, const char *s);
+
+/* Size of a JSON Pointer buffer (bytes with the NUL): pointers to long client member names are
+ * cut beyond it, at a code-point boundary; what is left still names the member's path. */
+#define API_PTR_MAX 160
+
+/* JSON Pointer of member `key` under pointer `ptr` ("" for the document) into out[size]:
+ * RFC 6901 escaping (~0, ~1), cut at a code-point boundary when it does not fit. */
+void api_ptr_member(char *out, size_t size, const char *ptr, const char *key);
 
 /* ---- CLI helpers */
 

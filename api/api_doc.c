@@ -48,7 +48,7 @@ static const char *err_title(int code)
 static json_t *problem(int code, const char *detail)
 {
   char type[80];
-  snprintf(type, sizeof type, "urn:hsusim:problem:%s", hsu_err_name(code));
+  api_fmt(type, sizeof type, "urn:hsusim:problem:%s", hsu_err_name(code));
   return json_pack("{s:s, s:s, s:i, s:s, s:s}", "type", type, "title", err_title(code),
                    "status", api_err_status(code), "detail", detail, "error",
                    hsu_err_name(code));
@@ -58,25 +58,27 @@ json_t *api_problem_from_err(const struct hsu_err *err)
 {
   struct hsu_err none = {.code = HSU_E_INTERNAL};
   if (!err || err->code == HSU_OK) {
-    snprintf(none.text, sizeof none.text, "the run failed without an error description");
+    api_fmt(none.text, sizeof none.text, "the run failed without an error description");
     err = &none;
   }
-  char detail[360];
-  if (err->field[0])
-    snprintf(detail, sizeof detail, "%s: %s", err->field, err->text);
+  char detail[360], field[sizeof err->field], chamber[sizeof err->chamber];
+  api_fmt(field, sizeof field, "%s", err->field); /* cut copies: may end mid-character */
+  api_fmt(chamber, sizeof chamber, "%s", err->chamber);
+  if (field[0])
+    api_fmt(detail, sizeof detail, "%s: %s", field, err->text);
   else
-    snprintf(detail, sizeof detail, "%s", err->text);
+    api_fmt(detail, sizeof detail, "%s", err->text);
   json_t *p = problem(err->code, detail);
   if (!p)
     return NULL;
   if (err->code == HSU_E_STROKE || err->code == HSU_E_PRESSURE || err->code == HSU_E_SOLVER)
     json_object_set_new(p, "time", api_real(err->time));
-  if (err->chamber[0])
-    json_object_set_new(p, "chamber", json_string(err->chamber));
+  if (chamber[0])
+    json_object_set_new(p, "chamber", json_string(chamber));
   if (err->station > 0)
     json_object_set_new(p, "station", json_integer(err->station));
-  if (err->field[0])
-    json_object_set_new(p, "field", json_string(err->field));
+  if (field[0])
+    json_object_set_new(p, "field", json_string(field));
   return p;
 }
 
@@ -90,12 +92,17 @@ json_t *api_problem_invalid(json_t *errors)
   char detail[400];
   const json_t *e0 = json_array_get(errors, 0);
   if (n == 0)
-    snprintf(detail, sizeof detail, "the inputs are invalid");
+    api_fmt(detail, sizeof detail, "the inputs are invalid");
   else
-    snprintf(detail, sizeof detail, "%zu invalid input%s; first: %s: %s", n, n == 1 ? "" : "s",
-             json_string_value(json_object_get(e0, "pointer")),
-             json_string_value(json_object_get(e0, "message")));
+  {
+    const char *ep = json_string_value(json_object_get(e0, "pointer"));
+    const char *em = json_string_value(json_object_get(e0, "message"));
+    api_fmt(detail, sizeof detail, "%zu invalid input%s; first: %s: %s", n, n == 1 ? "" : "s",
+            ep ? ep : "", em ? em : "");
+  }
   json_t *p = problem(HSU_E_INVALID, detail);
+  if (!p) /* never lost: the fixed text still says invalid */
+    p = problem(HSU_E_INVALID, "the inputs are invalid");
   if (!p) {
     json_decref(errors);
     return NULL;

@@ -26,20 +26,30 @@
 
 void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
 {
-  char msg[400];
+  char msg[400], where[API_PTR_MAX];
   va_list ap;
   va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
+  api_vfmt(msg, sizeof msg, fmt, ap);
   va_end(ap);
-  json_t *e = json_pack("{s:s, s:s}", "pointer", ptr ? ptr : "", "message", msg);
-  if (e)
-    json_array_append_new(ctx->errors, e);
+  api_fmt(where, sizeof where, "%s", ptr ? ptr : "");
+  json_t *e = json_pack("{s:s, s:s}", "pointer", where, "message", msg);
+  if (!e) /* never drop an error: a fixed one in its place */
+    e = json_pack("{s:s, s:s}", "pointer", "", "message",
+                  "invalid input (the error message could not be built)");
+  if (!e || json_array_append_new(ctx->errors, e) < 0)
+    ctx->lost++; /* out of memory: still counted, so the resolution fails */
 }
 
-/* JSON Pointer of member `key` under `ptr` (RFC 6901 escaping). */
-static void ptr_join(char *out, size_t size, const char *ptr, const char *key)
+size_t api_ctx_nerr(const struct api_ctx *ctx)
 {
-  size_t n = (size_t)snprintf(out, size, "%s/", ptr);
+  return json_array_size(ctx->errors) + ctx->lost;
+}
+
+/* JSON Pointer of member `key` under `ptr` (RFC 6901 escaping), cut at a code-point boundary
+ * when it does not fit. */
+void api_ptr_member(char *out, size_t size, const char *ptr, const char *key)
+{
+  size_t n = (size_t)api_fmt(out, size, "%s/", ptr);
   for (const char *c = key; *c && n + 3 < size; c++) {
     if (*c == '~') {
       out[n++] = '~';
@@ -52,17 +62,20 @@ static void ptr_join(char *out, size_t size, const char *ptr, const char *key)
     }
   }
   out[n < size ? n : size - 1] = '\0';
+  api_utf8_clean(out);
 }
 
 static void ptr_index(char *out, size_t size, const char *ptr, size_t i)
 {
   char num[24];
-  snprintf(num, sizeof num, "%zu", i);
-  ptr_join(out, size, ptr, num);
+  api_fmt(num, sizeof num, "%zu", i);
+  api_ptr_member(out, size, ptr, num);
 }
 
 const struct api_field *api_field_find(const struct api_field *fields, const char *name)
 {
+  if (!name)
+    return NULL;
   for (const struct api_field *f = fields; f && f->name; f++)
     if (strcmp(f->name, name) == 0)
       return f;
@@ -71,6 +84,8 @@ const struct api_field *api_field_find(const struct api_field *fields, const cha
 
 const struct api_variant *api_variant_find(const struct api_object *o, const char *type)
 {
+  if (!type)
+    return NULL;
   for (const struct api_variant *v = o->variants; v && v->type; v++)
     if (strcmp(v->type, type) == 0)
       return v;
@@ -134,10 +149,10 @@ static void range_text(const struct api_field *f, char *out, size_t size)
 {
   const char *u = f->unit && strcmp(f->unit, "-") != 0 ? f->unit : "";
   if (f->type == API_F_INTEGER)
-    snprintf(out, size, "%s%.0f, %.0f%s", (f->flags & API_MINX) ? "(" : "[", f->min, f->max,
+    api_fmt(out, size, "%s%.0f, %.0f%s", (f->flags & API_MINX) ? "(" : "[", f->min, f->max,
              (f->flags & API_MAXX) ? ")" : "]");
   else
-    snprintf(out, size, "%s%.9g, %.9g%s%s%s", (f->flags & API_MINX) ? "(" : "[", f->min, f->max,
+    api_fmt(out, size, "%s%.9g, %.9g%s%s%s", (f->flags & API_MINX) ? "(" : "[", f->min, f->max,
              (f->flags & API_MAXX) ? ")" : "]", *u ? " " : "", u);
 }
 
@@ -184,7 +199,7 @@ static json_t *number_array(const struct api_field *f, const json_t *v, const ch
     return NULL;
   double prev = 0;
   for (size_t i = 0; i < n; i++) {
-    char p[160];
+    char p[API_PTR_MAX];
     ptr_index(p, sizeof p, ptr, i);
     double x;
     if (number_elem(f, json_array_get(v, i), p, ctx, &x) < 0) {
@@ -222,7 +237,7 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
   json_t *out = json_array();
   int bad = !out;
   for (size_t i = 0; i < n && out; i++) {
-    char p[160];
+    char p[API_PTR_MAX];
     ptr_index(p, sizeof p, ptr, i);
     const json_t *item = json_array_get(v, i);
     json_t *r = NULL;
@@ -294,9 +309,10 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
     char list[300] = "";
     for (const char *const *e = f->enums; *e; e++) {
       size_t l = strlen(list);
-      snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", *e);
+      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", *e);
     }
-    api_ctx_error(ctx, ptr, "\"%s\" is not one of %s", s, list);
+    char q[API_CLIP_MAX];
+    api_ctx_error(ctx, ptr, "\"%s\" is not one of %s", api_clip(q, sizeof q, s), list);
     return NULL;
   }
   case API_F_ARRAY:
@@ -338,8 +354,8 @@ static const struct api_object *kind_object(const struct api_object *o)
 static json_t *preset_base(const struct api_object *o, const json_t *pv, const char *ptr,
                            struct api_ctx *ctx)
 {
-  char p[160];
-  ptr_join(p, sizeof p, ptr, "preset");
+  char p[API_PTR_MAX];
+  api_ptr_member(p, sizeof p, ptr, "preset");
   if (!json_is_string(pv)) {
     api_ctx_error(ctx, p, "must be a string naming a preset, got %s", type_name(pv));
     return NULL;
@@ -351,9 +367,11 @@ static json_t *preset_base(const struct api_object *o, const json_t *pv, const c
       if (strcmp(q->kind, o->kind) != 0)
         continue;
       size_t l = strlen(list);
-      snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->name);
+      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->name);
     }
-    api_ctx_error(ctx, p, "no %s preset \"%s\" (presets: %s)", o->kind, json_string_value(pv),
+    char q[API_CLIP_MAX];
+    api_ctx_error(ctx, p, "no %s preset \"%s\" (presets: %s)", o->kind,
+                  api_clip(q, sizeof q, json_string_value(pv)),
                   list);
     return NULL;
   }
@@ -371,23 +389,25 @@ static json_t *preset_base(const struct api_object *o, const json_t *pv, const c
 static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, const char *ptr,
                                   struct api_ctx *ctx)
 {
-  char p[160];
-  ptr_join(p, sizeof p, ptr, "parameter_set");
+  char p[API_PTR_MAX];
+  api_ptr_member(p, sizeof p, ptr, "parameter_set");
   if (!json_is_string(sv)) {
     api_ctx_error(ctx, p, "must be a string naming a stored parameter set, got %s",
                   type_name(sv));
     return NULL;
   }
+  char q[API_CLIP_MAX];
+  api_clip(q, sizeof q, json_string_value(sv));
   if (!ctx->env || !ctx->env->lookup) {
     api_ctx_error(ctx, p, "parameter set \"%s\": no parameter-set store here (stored sets are "
                   "resolved by the server; use a preset or give the values)",
-                  json_string_value(sv));
+                  q);
     return NULL;
   }
   struct hsu_err err = {0};
   json_t *set = ctx->env->lookup(ctx->env->lookup_ud, json_string_value(sv), &err);
   if (!set) {
-    api_ctx_error(ctx, p, "parameter set \"%s\": %s", json_string_value(sv),
+    api_ctx_error(ctx, p, "parameter set \"%s\": %s", q,
                   err.text[0] ? err.text : "no such parameter set");
     return NULL;
   }
@@ -396,9 +416,9 @@ static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, 
   const json_t *values = json_object_get(set, "values");
   if (!kind || strcmp(kind, o->kind) != 0)
     api_ctx_error(ctx, p, "parameter set \"%s\" is of kind \"%s\", not \"%s\"",
-                  json_string_value(sv), kind ? kind : "?", o->kind);
+                  q, kind ? kind : "?", o->kind);
   else if (!json_is_object(values))
-    api_ctx_error(ctx, p, "parameter set \"%s\" has no values object", json_string_value(sv));
+    api_ctx_error(ctx, p, "parameter set \"%s\" has no values object", q);
   else
     r = api_resolve_object(kind_object(o), values, NULL, p, ctx);
   json_decref(set);
@@ -409,11 +429,12 @@ static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, 
 static void resolve_field(const struct api_field *f, const json_t *in, const json_t *base,
                           json_t *out, const char *ptr, struct api_ctx *ctx, int has_base)
 {
-  char p[160];
-  ptr_join(p, sizeof p, ptr, f->name);
+  char p[API_PTR_MAX];
+  api_ptr_member(p, sizeof p, ptr, f->name);
   const json_t *iv = in ? json_object_get(in, f->name) : NULL;
   const json_t *bv = base ? json_object_get(base, f->name) : NULL;
   json_t *val = NULL;
+  size_t nerr0 = api_ctx_nerr(ctx);
   if (f->type == API_F_OBJECT) {
     if (iv && !json_is_object(iv)) {
       api_ctx_error(ctx, p, "must be an object, got %s", type_name(iv));
@@ -446,8 +467,14 @@ static void resolve_field(const struct api_field *f, const json_t *in, const jso
   } else if (f->flags & API_REQ) {
     api_ctx_error(ctx, p, "%s is required%s", f->name, has_base ? " (its base has none)" : "");
   }
-  if (val)
-    json_object_set_new(out, f->name, val);
+  /* a value that was given, inherited or defaulted but did not come out is an error even when
+   * nothing was recorded (out of memory), so no check ever sees a silently missing field */
+  int expected = iv || bv || f->def ||
+                 (f->type == API_F_OBJECT && f->obj->default_preset && !(f->flags & API_OPT));
+  if (!val && expected && api_ctx_nerr(ctx) == nerr0)
+    api_ctx_error(ctx, p, "%s could not be resolved (out of memory?)", f->name);
+  if (val && json_object_set_new(out, f->name, val) < 0)
+    api_ctx_error(ctx, p, "%s could not be stored (out of memory)", f->name);
 }
 
 json_t *api_resolve_object(const struct api_object *o, const json_t *in, const json_t *base,
@@ -471,14 +498,14 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
     api_ctx_error(ctx, ptr, "must be an object, got %s", type_name(in));
     return NULL;
   }
-  size_t nerr0 = json_array_size(ctx->errors);
+  size_t nerr0 = api_ctx_nerr(ctx);
   json_t *own_base = NULL;
   const json_t *pv = json_object_get(in, "preset");
   const json_t *sv = json_object_get(in, "parameter_set");
   ctx->depth++;
   if (o->kind && pv && sv) {
-    char p[160];
-    ptr_join(p, sizeof p, ptr, "parameter_set");
+    char p[API_PTR_MAX];
+    api_ptr_member(p, sizeof p, ptr, "parameter_set");
     api_ctx_error(ctx, p, "give either preset or parameter_set, not both");
   } else if (o->kind && pv) {
     own_base = preset_base(o, pv, ptr, ctx);
@@ -488,7 +515,7 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
     base = own_base;
   }
   ctx->depth--;
-  if (json_array_size(ctx->errors) > nerr0) {
+  if (api_ctx_nerr(ctx) > nerr0) {
     json_decref(own_base);
     return NULL;
   }
@@ -503,8 +530,8 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
     return NULL;
   }
   if (o->variants) {
-    char p[160];
-    ptr_join(p, sizeof p, ptr, "type");
+    char p[API_PTR_MAX];
+    api_ptr_member(p, sizeof p, ptr, "type");
     const json_t *tv = json_object_get(in, "type");
     const char *t = NULL;
     if (tv && !json_is_string(tv)) {
@@ -522,7 +549,7 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
       char list[200] = "";
       for (const struct api_variant *v = o->variants; v->type; v++) {
         size_t l = strlen(list);
-        snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
+        api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
       }
       api_ctx_error(ctx, p, "type is required (one of %s)", list);
     }
@@ -532,9 +559,11 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
         char list[200] = "";
         for (const struct api_variant *v = o->variants; v->type; v++) {
           size_t l = strlen(list);
-          snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
+          api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
         }
-        api_ctx_error(ctx, p, "\"%s\" is not a %s type (one of %s)", t, o->name, list);
+        char q[API_CLIP_MAX];
+        api_ctx_error(ctx, p, "\"%s\" is not a %s type (one of %s)", api_clip(q, sizeof q, t),
+                      o->name, list);
       } else {
         fields = var->fields;
         json_object_set_new(out, "type", json_string(var->type));
@@ -557,28 +586,30 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
       continue;
     if (api_field_find(fields, key))
       continue;
-    char p[160];
-    ptr_join(p, sizeof p, ptr, key);
+    char p[API_PTR_MAX];
+    api_ptr_member(p, sizeof p, ptr, key);
     const char *s = suggest(fields, key);
+    char q[API_CLIP_MAX];
+    api_clip(q, sizeof q, key);
     if (s)
-      api_ctx_error(ctx, p, "unknown field \"%s\" in %s%s%s (did you mean \"%s\"?)", key, o->name,
+      api_ctx_error(ctx, p, "unknown field \"%s\" in %s%s%s (did you mean \"%s\"?)", q, o->name,
                     var ? " " : "", var ? var->type : "", s);
     else
-      api_ctx_error(ctx, p, "unknown field \"%s\" in %s%s%s", key, o->name, var ? " " : "",
+      api_ctx_error(ctx, p, "unknown field \"%s\" in %s%s%s", q, o->name, var ? " " : "",
                     var ? var->type : "");
   }
 
   for (const struct api_field *f = fields; f && f->name; f++)
     resolve_field(f, in, base, out, ptr, ctx, has_base);
 
-  if (json_array_size(ctx->errors) == nerr0) {
+  if (api_ctx_nerr(ctx) == nerr0) {
     if (var && var->check)
       var->check(out, ptr, ctx);
     if (o->check)
       o->check(out, ptr, ctx);
   }
   json_decref(own_base);
-  if (json_array_size(ctx->errors) > nerr0) {
+  if (api_ctx_nerr(ctx) > nerr0) {
     json_decref(out);
     return NULL;
   }
@@ -596,9 +627,9 @@ static void describe(json_t *s, const struct api_field *f)
 {
   char d[400];
   if (f->unit && strcmp(f->unit, "-") != 0)
-    snprintf(d, sizeof d, "%s Unit: %s.", f->desc, f->unit);
+    api_fmt(d, sizeof d, "%s Unit: %s.", f->desc, f->unit);
   else
-    snprintf(d, sizeof d, "%s", f->desc);
+    api_fmt(d, sizeof d, "%s", f->desc);
   json_object_set_new(s, "description", json_string(d));
 }
 
@@ -820,17 +851,17 @@ static void md_fields(const struct api_field *fields, struct api_buf *b)
     if (f->type == API_F_ARRAY || f->type == API_F_STATION || f->type == API_F_OBJECT_ARRAY ||
         f->type == API_F_STRING) {
       size_t l = strlen(lim);
-      snprintf(lim + l, sizeof lim - l, "%s%zu..%zu %s", l ? "; " : "", f->min_items,
+      api_fmt(lim + l, sizeof lim - l, "%s%zu..%zu %s", l ? "; " : "", f->min_items,
                f->max_items, f->type == API_F_STRING ? "characters" : "items");
     }
     if (f->flags & API_INCR) {
       size_t l = strlen(lim);
-      snprintf(lim + l, sizeof lim - l, "; strictly increasing");
+      api_fmt(lim + l, sizeof lim - l, "; strictly increasing");
     }
     if (f->type == API_F_ENUM) {
       for (const char *const *e = f->enums; *e; e++) {
         size_t l = strlen(lim);
-        snprintf(lim + l, sizeof lim - l, "%s`%s`", l ? ", " : "", *e);
+        api_fmt(lim + l, sizeof lim - l, "%s`%s`", l ? ", " : "", *e);
       }
     }
     const char *def = f->def ? f->def
@@ -841,9 +872,9 @@ static void md_fields(const struct api_field *fields, struct api_buf *b)
                                                                           : "(optional)";
     char typ[80];
     if (f->type == API_F_OBJECT || f->type == API_F_OBJECT_ARRAY)
-      snprintf(typ, sizeof typ, "%s (`%s`)", type_label(f), f->obj->name);
+      api_fmt(typ, sizeof typ, "%s (`%s`)", type_label(f), f->obj->name);
     else
-      snprintf(typ, sizeof typ, "%s", type_label(f));
+      api_fmt(typ, sizeof typ, "%s", type_label(f));
     api_buf_printf(b, "| `%s` | %s | %s | %s | %s | %s |\n", f->name, typ,
                    f->unit ? f->unit : "", def, lim, f->desc);
   }

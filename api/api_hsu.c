@@ -116,8 +116,8 @@ static void samples_limit(const json_t *exc, long long spc, int series, const ch
   if (!exc)
     return;
   double n = exc_samples(exc, spc);
-  char p[160];
-  snprintf(p, sizeof p, "%s/%s", ptr, field);
+  char p[API_PTR_MAX];
+  api_fmt(p, sizeof p, "%s/%s", ptr, field);
   if (n > API_MAX_HSU_SAMPLES)
     api_ctx_error(ctx, p, "the run would have %.0f output samples, over the limit of %d "
                   "(cycles x samples_per_cycle + 1)", n, API_MAX_HSU_SAMPLES);
@@ -336,21 +336,21 @@ static void hsu_sweep_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   int series = json_is_true(json_object_get(r, "series"));
   size_t na = json_array_size(json_object_get(r, "amplitudes"));
   size_t nf = json_array_size(json_object_get(r, "frequencies"));
-  char p[160];
+  char p[API_PTR_MAX];
   if (s >= c) {
-    snprintf(p, sizeof p, "%s/settle_cycles", ptr);
+    api_fmt(p, sizeof p, "%s/settle_cycles", ptr);
     api_ctx_error(ctx, p, "settle_cycles (%lld) must be below cycles (%lld)", (long long)s,
                   (long long)c);
     return;
   }
   if (na * nf > API_MAX_SWEEP_CASES) {
-    snprintf(p, sizeof p, "%s/frequencies", ptr);
+    api_fmt(p, sizeof p, "%s/frequencies", ptr);
     api_ctx_error(ctx, p, "%zu x %zu = %zu cases, over the limit of %d", na, nf, na * nf,
                   API_MAX_SWEEP_CASES);
     return;
   }
   double per_case = (double)c * (double)spc + 1;
-  snprintf(p, sizeof p, "%s/samples_per_cycle", ptr);
+  api_fmt(p, sizeof p, "%s/samples_per_cycle", ptr);
   if (per_case > API_MAX_HSU_SAMPLES)
     api_ctx_error(ctx, p, "each run would have %.0f output samples, over the limit of %d",
                   per_case, API_MAX_HSU_SAMPLES);
@@ -429,13 +429,13 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
     /* the case's excitation was built from the sweep's inputs: name those */
     char p[128] = "";
     if (strcmp(cerr.field, "/inputs/excitation/amplitude") == 0)
-      snprintf(p, sizeof p, "/inputs/amplitudes/%zu", i / nf);
+      api_fmt(p, sizeof p, "/inputs/amplitudes/%zu", i / nf);
     else if (strcmp(cerr.field, "/inputs/excitation/frequency") == 0)
-      snprintf(p, sizeof p, "/inputs/frequencies/%zu", i % nf);
+      api_fmt(p, sizeof p, "/inputs/frequencies/%zu", i % nf);
     else if (strncmp(cerr.field, "/inputs/excitation/", 19) == 0)
-      snprintf(p, sizeof p, "/inputs/%.80s", cerr.field + 19);
+      api_fmt(p, sizeof p, "/inputs/%.80s", cerr.field + 19);
     if (p[0])
-      snprintf(cerr.field, sizeof cerr.field, "%.95s", p);
+      api_fmt(cerr.field, sizeof cerr.field, "%.95s", p);
     api_set(part, "error", api_problem_from_err(&cerr), &bad);
   } else {
     api_set(part, "summary", summary_json(&res.summary), &bad);
@@ -524,8 +524,8 @@ static void fit_data_check(json_t *d, const char *ptr, struct api_ctx *ctx)
   size_t nz = json_array_size(json_object_get(d, "z"));
   size_t nf = json_array_size(json_object_get(d, "force"));
   if (nz != nf) {
-    char p[160];
-    snprintf(p, sizeof p, "%s/force", ptr);
+    char p[API_PTR_MAX];
+    api_fmt(p, sizeof p, "%s/force", ptr);
     api_ctx_error(ctx, p, "force has %zu values but z has %zu: one force per displacement", nf,
                   nz);
   }
@@ -550,7 +550,7 @@ static const struct api_object fit_data = {
 
 static void hsu_fit_check(json_t *r, const char *ptr, struct api_ctx *ctx)
 {
-  char p[160];
+  char p[API_PTR_MAX];
   const json_t *data = json_object_get(r, "data");
   json_int_t degree = json_integer_value(json_object_get(r, "degree"));
   if (data) {
@@ -558,13 +558,13 @@ static void hsu_fit_check(json_t *r, const char *ptr, struct api_ctx *ctx)
                         : json_object_get(r, "excitation") ? "excitation"
                                                            : NULL;
     if (other) {
-      snprintf(p, sizeof p, "%s/%s", ptr, other);
+      api_fmt(p, sizeof p, "%s/%s", ptr, other);
       api_ctx_error(ctx, p, "give either data or unit + excitation, not both");
       return;
     }
     size_t n = json_array_size(json_object_get(data, "z"));
     if ((json_int_t)n <= degree) {
-      snprintf(p, sizeof p, "%s/data/z", ptr);
+      api_fmt(p, sizeof p, "%s/data/z", ptr);
       api_ctx_error(ctx, p, "%zu points cannot determine a degree-%lld polynomial (need more "
                     "than %lld)", n, (long long)degree, (long long)degree);
     }
@@ -572,12 +572,12 @@ static void hsu_fit_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   }
   const json_t *exc = json_object_get(r, "excitation");
   if (!exc) {
-    snprintf(p, sizeof p, "%s/excitation", ptr);
+    api_fmt(p, sizeof p, "%s/excitation", ptr);
     api_ctx_error(ctx, p, "excitation is required (or give data)");
     return;
   }
   if (!json_object_get(r, "unit")) {
-    snprintf(p, sizeof p, "%s/unit", ptr);
+    api_fmt(p, sizeof p, "%s/unit", ptr);
     json_t *u = api_resolve_object(&api_obj_unit, NULL, NULL, p, ctx);
     if (u)
       json_object_set_new(r, "unit", u);
@@ -657,7 +657,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     n = b - a + 1;
     if (hsu_fit_poly(res.series.z + a, res.series.force + a, n, degree, &fit, err) < 0) {
       /* the points came from the run, not from a data member */
-      snprintf(err->field, sizeof err->field, "/inputs/excitation");
+      api_fmt(err->field, sizeof err->field, "/inputs/excitation");
       goto cleanup;
     }
   }

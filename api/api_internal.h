@@ -93,10 +93,16 @@ struct api_ctx {
   const struct api_env *env;
   json_t *errors;                 /* array of {"pointer", "message"} */
   int depth;                      /* preset / parameter-set nesting guard */
+  size_t lost;                    /* errors that could not be recorded (out of memory) */
 };
 
+/* Appends {"pointer", "message"} to ctx->errors; message and pointer are cut at code-point
+ * boundaries. Never drops an error: if the document cannot be built a fixed one is appended,
+ * and if even that fails (out of memory) ctx->lost counts it. */
 void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
+/* Errors recorded so far (appended or lost): what "did resolution fail" is decided by. */
+size_t api_ctx_nerr(const struct api_ctx *ctx);
 
 /* Resolves `in` (borrowed, may be NULL: absent) against table o, starting from `base`
  * (borrowed resolved value inherited from an enclosing preset, may be NULL). Returns a new

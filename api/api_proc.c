@@ -79,11 +79,11 @@ json_t *api_process_description(const char *id)
     json_t *schema = json_incref(json_object_get(json_object_get(whole, "properties"), f->name));
     char desc[400];
     if (f->type == API_F_OBJECT || f->type == API_F_OBJECT_ARRAY)
-      snprintf(desc, sizeof desc, "%s", f->desc);
+      api_fmt(desc, sizeof desc, "%s", f->desc);
     else if (f->unit && strcmp(f->unit, "-") != 0)
-      snprintf(desc, sizeof desc, "%s Unit: %s.", f->desc, f->unit);
+      api_fmt(desc, sizeof desc, "%s Unit: %s.", f->desc, f->unit);
     else
-      snprintf(desc, sizeof desc, "%s", f->desc);
+      api_fmt(desc, sizeof desc, "%s", f->desc);
     int required = (f->flags & API_REQ) && !f->def;
     json_object_set_new(inputs, f->name,
                         json_pack("{s:s, s:s, s:o, s:i, s:i}", "title", f->name, "description",
@@ -138,7 +138,7 @@ json_t *api_inputs_resolve(const char *process, const json_t *inputs, const stru
     r = api_resolve_object(p->inputs, inputs ? inputs : empty, NULL, "/inputs", &ctx);
     json_decref(empty);
   }
-  if (json_array_size(errs) > 0 || !r) {
+  if (api_ctx_nerr(&ctx) > 0 || !r) {
     json_decref(r);
     if (json_array_size(errs) == 0)
       api_ctx_error(&ctx, "/inputs", "out of memory while resolving the inputs");
@@ -169,7 +169,7 @@ json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
     char list[200] = "";
     for (const struct api_kind *q = api_kind_table; q->kind; q++) {
       size_t l = strlen(list);
-      snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->kind);
+      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->kind);
     }
     api_ctx_error(&ctx, "/kind", "unknown parameter-set kind \"%s\" (one of %s)",
                   kind ? kind : "(none)", list);
@@ -178,7 +178,7 @@ json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
   } else {
     r = api_resolve_object(k->obj, values, NULL, "/values", &ctx);
   }
-  if (json_array_size(errs) > 0 || !r) {
+  if (api_ctx_nerr(&ctx) > 0 || !r) {
     json_decref(r);
     if (json_array_size(errs) == 0)
       api_ctx_error(&ctx, "/values", "out of memory while resolving the values");

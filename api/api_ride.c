@@ -232,13 +232,13 @@ static void run_window_check(json_t *r, const char *ptr, struct api_ctx *ctx, in
   double d = json_number_value(json_object_get(r, "duration"));
   double rate = json_number_value(json_object_get(r, "output_rate"));
   double a = json_number_value(json_object_get(r, "analysis_start"));
-  char p[160];
+  char p[API_PTR_MAX];
   if (!(a < d)) {
-    snprintf(p, sizeof p, "%s/analysis_start", ptr);
+    api_fmt(p, sizeof p, "%s/analysis_start", ptr);
     api_ctx_error(ctx, p, "analysis_start (%.9g s) must be below duration (%.9g s)", a, d);
   }
   double n = round(d * rate) + 1;
-  snprintf(p, sizeof p, "%s/duration", ptr);
+  api_fmt(p, sizeof p, "%s/duration", ptr);
   if (n > RIDE_MAX_SAMPLES)
     api_ctx_error(ctx, p, "duration x output_rate gives %.0f samples, over the limit of %d",
                   n, RIDE_MAX_SAMPLES);
@@ -258,7 +258,7 @@ static void road_core_check(json_t *r, const char *ptr, struct api_ctx *ctx)
     return;
   if (api_road_to_core(road, &rr, &xb, &zb, &err) < 0 || ride_road_check(&rr, &err) < 0) {
     char p[200];
-    snprintf(p, sizeof p, "%s/road%s", ptr, err.field);
+    api_fmt(p, sizeof p, "%s/road%s", ptr, err.field);
     api_ctx_error(ctx, p, "%s", err.text);
   }
   free(xb);
@@ -399,8 +399,8 @@ static int ride_one(const json_t *r, const json_t *vehicle, const char *vptr, in
     if (strcmp(vptr, "/vehicle") != 0 && strncmp(err->field, "/vehicle", 8) == 0 &&
         (err->field[8] == '/' || err->field[8] == '\0')) {
       char rest[96];
-      snprintf(rest, sizeof rest, "%s", err->field + 8);
-      snprintf(err->field, sizeof err->field, "%s%s", vptr, rest);
+      api_fmt(rest, sizeof rest, "%s", err->field + 8);
+      api_fmt(err->field, sizeof err->field, "%s%s", vptr, rest);
     }
     api_err_prefix(err, "/inputs");
     goto cleanup;
@@ -521,15 +521,17 @@ static void compare_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   run_window_check(r, ptr, ctx, 0);
   road_core_check(r, ptr, ctx);
   const json_t *vs = json_object_get(r, "vehicles");
-  for (size_t i = 0; i < json_array_size(vs); i++)
-    for (size_t j = 0; j < i; j++)
-      if (strcmp(json_string_value(json_object_get(json_array_get(vs, i), "name")),
-                 json_string_value(json_object_get(json_array_get(vs, j), "name"))) == 0) {
-        char p[160];
-        snprintf(p, sizeof p, "%s/vehicles/%zu/name", ptr, i);
-        api_ctx_error(ctx, p, "name \"%s\" is also vehicle %zu's: names must be unique",
-                      json_string_value(json_object_get(json_array_get(vs, i), "name")), j);
+  for (size_t i = 0; i < json_array_size(vs); i++) {
+    const char *ni = json_string_value(json_object_get(json_array_get(vs, i), "name"));
+    for (size_t j = 0; ni && j < i; j++) {
+      const char *nj = json_string_value(json_object_get(json_array_get(vs, j), "name"));
+      if (nj && strcmp(ni, nj) == 0) {
+        char p[API_PTR_MAX];
+        api_fmt(p, sizeof p, "%s/vehicles/%zu/name", ptr, i);
+        api_ctx_error(ctx, p, "name \"%s\" is also vehicle %zu's: names must be unique", ni, j);
       }
+    }
+  }
 }
 
 static const struct api_field compare_fields[] = {
@@ -561,7 +563,7 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
     return NULL;
   }
   char vptr[64];
-  snprintf(vptr, sizeof vptr, "/vehicles/%zu", i);
+  api_fmt(vptr, sizeof vptr, "/vehicles/%zu", i);
   struct ride_result res = {0};
   struct hsu_err cerr = {0};
   int bad = 0;
@@ -658,15 +660,15 @@ const struct api_process api_proc_ride_compare = {
 
 static void fr_check(json_t *r, const char *ptr, struct api_ctx *ctx)
 {
-  char p[160];
+  char p[API_PTR_MAX];
   if (!json_is_true(json_object_get(r, "in_phase")) && !json_object_get(r, "speed")) {
-    snprintf(p, sizeof p, "%s/speed", ptr);
+    api_fmt(p, sizeof p, "%s/speed", ptr);
     api_ctx_error(ctx, p, "speed is required unless in_phase is true");
   }
   json_int_t c = json_integer_value(json_object_get(r, "cycles"));
   json_int_t ac = json_integer_value(json_object_get(r, "analysis_cycles"));
   if (c < ac + 1) {
-    snprintf(p, sizeof p, "%s/cycles", ptr);
+    api_fmt(p, sizeof p, "%s/cycles", ptr);
     api_ctx_error(ctx, p, "cycles (%lld) must be at least analysis_cycles + 1 (%lld)",
                   (long long)c, (long long)(ac + 1));
   }
@@ -677,7 +679,7 @@ static void fr_check(json_t *r, const char *ptr, struct api_ctx *ctx)
     double f = json_number_value(json_array_get(fs, i));
     double periods = fmax((double)c, ceil(st * f) + (double)ac);
     if (periods * spc + 1 > RIDE_MAX_SAMPLES) {
-      snprintf(p, sizeof p, "%s/frequencies/%zu", ptr, i);
+      api_fmt(p, sizeof p, "%s/frequencies/%zu", ptr, i);
       api_ctx_error(ctx, p, "at %.9g Hz the run needs %.0f periods x %.0f samples, over the "
                     "limit of %d samples", f, periods, spc, RIDE_MAX_SAMPLES);
       break;
@@ -771,8 +773,8 @@ static json_t *fr_case(const json_t *r, size_t i, const struct api_control *ctl,
   if (ride_frequency_response_point(&rv, &o, json_number_value(f), &hc, &pt, err) < 0) {
     if (strcmp(err->field, "/frequencies") == 0) {
       char p[96];
-      snprintf(p, sizeof p, "/frequencies/%zu", i);
-      snprintf(err->field, sizeof err->field, "%s", p);
+      api_fmt(p, sizeof p, "/frequencies/%zu", i);
+      api_fmt(err->field, sizeof err->field, "%s", p);
     }
     api_err_prefix(err, "/inputs");
     return NULL;
@@ -973,7 +975,7 @@ static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct 
   json_t *dof = json_pack("[s,s]", "zb", "th");
   for (int i = 0; dof && i < m->n_dof - 2; i++) {
     char n[16];
-    snprintf(n, sizeof n, "zw_%d", i + 1);
+    api_fmt(n, sizeof n, "zw_%d", i + 1);
     json_array_append_new(dof, json_string(n));
   }
   api_set(doc, "dof", dof, &bad);

@@ -121,7 +121,7 @@ const struct api_object api_obj_rig_data = {
 
 static void ptr_cat(char *out, size_t size, const char *ptr, const char *suffix)
 {
-  snprintf(out, size, "%s%s", ptr, suffix);
+  api_fmt(out, size, "%s%s", ptr, suffix);
 }
 
 /* Scale of a unit to SI as a ratio num/den (mm: 1/1000, kN: 1000/1, ms: 1/1000): dividing by
@@ -293,7 +293,7 @@ static void process_records_check(json_t *r, const char *ptr, struct api_ctx *ct
   {
     if (json_object_get(rec, "data_units"))
       continue;
-    snprintf(p, sizeof p, "%s/records/%zu", ptr, i);
+    api_fmt(p, sizeof p, "%s/records/%zu", ptr, i);
     rig_finish(rec, units, sign, p, record_fields, ctx);
   }
   json_object_set_new(r, "data_units", json_pack("{s:s, s:s, s:s}", "length", "m", "force", "N",
@@ -368,11 +368,11 @@ static void record_err_field(struct hsu_err *err, const struct core_records *c)
   char tmp[sizeof err->field];
   if (c->from_data) {
     const char *rest = strchr(err->field + 1, '/');
-    snprintf(tmp, sizeof tmp, "/inputs/data%.80s", rest ? rest : "");
+    api_fmt(tmp, sizeof tmp, "/inputs/data%.80s", rest ? rest : "");
   } else if (strncmp(err->field, "/records", 8) == 0) {
-    snprintf(tmp, sizeof tmp, "/inputs%.88s", err->field);
+    api_fmt(tmp, sizeof tmp, "/inputs%.88s", err->field);
   } else {
-    snprintf(tmp, sizeof tmp, "/inputs/records%.80s", err->field);
+    api_fmt(tmp, sizeof tmp, "/inputs/records%.80s", err->field);
   }
   memcpy(err->field, tmp, sizeof tmp);
 }
@@ -543,18 +543,18 @@ static json_t *record_warnings(const struct core_records *c)
     }
     char msg[400], where[32];
     if (c->from_data)
-      snprintf(where, sizeof where, "data");
+      api_fmt(where, sizeof where, "data");
     else
-      snprintf(where, sizeof where, "records/%zu", k);
+      api_fmt(where, sizeof where, "records/%zu", k);
     if (e < 0) {
-      snprintf(msg, sizeof msg,
+      api_fmt(msg, sizeof msg,
                "%s: the measured loop encloses %.6g J (negative): a passive unit dissipates "
                "energy, so z and force seem to use opposite sign conventions",
                where, e);
       json_array_append_new(a, json_string(msg));
     }
     if (nturn > 0 && fturn < 0) {
-      snprintf(msg, sizeof msg,
+      api_fmt(msg, sizeof msg,
                "%s: the measured force at the turning points of z averages %.6g N (negative): "
                "the gas spring pushes the rod out (positive force in this project's "
                "convention); check velocity_sign, or the load cell was tared",
@@ -726,7 +726,7 @@ static void hsu_calibrate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   const json_t *b;
   json_object_foreach((json_t *)fr, key, b)
   {
-    snprintf(p, sizeof p, "%s/free/%s", ptr, key);
+    api_fmt(p, sizeof p, "%s/free/%s", ptr, key);
     int idx = hsu_param_index(key);
     if (idx < 0) {
       api_ctx_error(ctx, p, "%s is not a real-valued unit parameter", key);

@@ -82,7 +82,7 @@ static void annotate_lines(json_t *errors, const size_t *lines, size_t n)
     if (!slash || endp == slash + 1 || *endp || k >= n)
       continue;
     char buf[600];
-    snprintf(buf, sizeof buf, "%s (sample %lu is CSV line %zu)", msg, k, lines[k]);
+    api_fmt(buf, sizeof buf, "%s (sample %lu is CSV line %zu)", msg, k, lines[k]);
     json_object_set_new(e, "message", json_string(buf));
   }
 }
@@ -172,7 +172,7 @@ int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err)
       const char *ptr = json_string_value(json_object_get(e, "pointer"));
       if (ptr && strncmp(ptr, "/values", 7) != 0) {
         char buf[200];
-        snprintf(buf, sizeof buf, "/values%s", ptr);
+        api_fmt(buf, sizeof buf, "/values%s", ptr);
         json_object_set_new(e, "pointer", json_string(buf));
       }
     }

@@ -167,7 +167,7 @@ static void bad_add(struct badlist *b, size_t line, size_t sample)
     b->first_sample = sample;
   if (b->count < CSV_LIST_LINES) {
     size_t l = strlen(b->lines);
-    snprintf(b->lines + l, sizeof b->lines - l, "%s%zu", b->count ? ", " : "", line);
+    api_fmt(b->lines + l, sizeof b->lines - l, "%s%zu", b->count ? ", " : "", line);
   }
   b->count++;
 }
@@ -179,9 +179,12 @@ static void err_add(json_t *errs, const char *ptr, const char *fmt, ...)
   char msg[400];
   va_list ap;
   va_start(ap, fmt);
-  vsnprintf(msg, sizeof msg, fmt, ap);
+  api_vfmt(msg, sizeof msg, fmt, ap); /* CSV text is not checked UTF-8: cleaned here */
   va_end(ap);
-  json_array_append_new(errs, json_pack("{s:s, s:s}", "pointer", ptr, "message", msg));
+  json_t *e = json_pack("{s:s, s:s}", "pointer", ptr, "message", msg);
+  if (!e) /* never drop an error */
+    e = json_pack("{s:s, s:s}", "pointer", "", "message", "invalid CSV (the message could not be built)");
+  json_array_append_new(errs, e);
 }
 
 json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv_opts *o,
@@ -350,7 +353,7 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
         short_first = n;
       if (short_count < CSV_LIST_LINES) {
         size_t sl = strlen(short_lines);
-        snprintf(short_lines + sl, sizeof short_lines - sl, "%s%zu", short_count ? ", " : "",
+        api_fmt(short_lines + sl, sizeof short_lines - sl, "%s%zu", short_count ? ", " : "",
                  line);
       }
       short_count++;
@@ -368,7 +371,7 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
   }
   if (short_count) {
     char ptr[48];
-    snprintf(ptr, sizeof ptr, "/t/%zu", short_first);
+    api_fmt(ptr, sizeof ptr, "/t/%zu", short_first);
     err_add(errs, ptr, "line%s %s%s: too few cells (%zu row%s)", short_count > 1 ? "s" : "",
             short_lines, short_count > CSV_LIST_LINES ? ", ..." : "", short_count,
             short_count > 1 ? "s" : "");
@@ -376,7 +379,7 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
   for (int k = 0; k < NCOL; k++)
     if (bad[k].count) {
       char ptr[48];
-      snprintf(ptr, sizeof ptr, "/%s/%zu", col_names[k], bad[k].first_sample);
+      api_fmt(ptr, sizeof ptr, "/%s/%zu", col_names[k], bad[k].first_sample);
       if (bad[k].count == n)
         err_add(errs, ptr, "%s has no number at all: every one of the %zu rows is empty, NaN "
                 "or not a number", col_names[k], n);

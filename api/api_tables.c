@@ -41,8 +41,8 @@ static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
   double ap = json_number_value(json_object_get(u, "piston_area"));
   double ar = json_number_value(json_object_get(u, "rod_area"));
   if (!(ar < ap)) {
-    char p[160];
-    snprintf(p, sizeof p, "%s/rod_area", ptr);
+    char p[API_PTR_MAX];
+    api_fmt(p, sizeof p, "%s/rod_area", ptr);
     api_ctx_error(ctx, p, "rod_area (%.9g m^2) must be smaller than piston_area (%.9g m^2): "
                   "the annulus Ap - Ar must be positive", ar, ap);
     return;
@@ -50,8 +50,8 @@ static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
   struct hsu_params hp;
   struct hsu_err err = {0};
   if (api_unit_to_params(u, &hp, &err) < 0 || hsu_params_check(&hp, &err) < 0) {
-    char p[160];
-    snprintf(p, sizeof p, "%s%s", ptr, err.field);
+    char p[API_PTR_MAX];
+    api_fmt(p, sizeof p, "%s%s", ptr, err.field);
     api_ctx_error(ctx, p, "%s", err.text);
   }
 }
@@ -111,8 +111,8 @@ static void sine_check(json_t *e, const char *ptr, struct api_ctx *ctx)
   json_int_t c = json_integer_value(json_object_get(e, "cycles"));
   json_int_t s = json_integer_value(json_object_get(e, "settle_cycles"));
   if (s >= c) {
-    char p[160];
-    snprintf(p, sizeof p, "%s/settle_cycles", ptr);
+    char p[API_PTR_MAX];
+    api_fmt(p, sizeof p, "%s/settle_cycles", ptr);
     api_ctx_error(ctx, p, "settle_cycles (%lld) must be below cycles (%lld): at least one "
                   "cycle must be analysed", (long long)s, (long long)c);
   }
@@ -121,9 +121,9 @@ static void sine_check(json_t *e, const char *ptr, struct api_ctx *ctx)
 static void samples_check(json_t *e, const char *ptr, struct api_ctx *ctx)
 {
   const json_t *t = json_object_get(e, "t"), *z = json_object_get(e, "z");
-  char p[160];
+  char p[API_PTR_MAX];
   if (json_array_size(t) != json_array_size(z)) {
-    snprintf(p, sizeof p, "%s/z", ptr);
+    api_fmt(p, sizeof p, "%s/z", ptr);
     api_ctx_error(ctx, p, "z has %zu values but t has %zu: one displacement per time",
                   json_array_size(z), json_array_size(t));
     return;
@@ -136,7 +136,7 @@ static void samples_check(json_t *e, const char *ptr, struct api_ctx *ctx)
     double cycles = floor(span * json_number_value(f) * (1 + 1e-12));
     json_int_t s = json_integer_value(json_object_get(e, "settle_cycles"));
     if (!(cycles > (double)s)) {
-      snprintf(p, sizeof p, "%s/frequency", ptr);
+      api_fmt(p, sizeof p, "%s/frequency", ptr);
       api_ctx_error(ctx, p, "the record holds %.0f whole cycles at %.9g Hz, not more than "
                     "settle_cycles (%lld): nothing to analyse", cycles, json_number_value(f),
                     (long long)s);
@@ -225,12 +225,12 @@ static void vehicle_check(json_t *v, const char *ptr, struct api_ctx *ctx)
 {
   const json_t *pos = json_object_get(v, "station_positions");
   size_t n = json_array_size(pos);
-  char p[160];
+  char p[API_PTR_MAX];
   for (size_t i = 1; i < n; i++) {
     double a = json_number_value(json_array_get(pos, i - 1));
     double b = json_number_value(json_array_get(pos, i));
     if (!(b < a)) {
-      snprintf(p, sizeof p, "%s/station_positions/%zu", ptr, i);
+      api_fmt(p, sizeof p, "%s/station_positions/%zu", ptr, i);
       api_ctx_error(ctx, p, "station_positions must be strictly decreasing (station 1 leads): "
                     "%.9g m is not behind %.9g m", b, a);
       return;
@@ -239,14 +239,19 @@ static void vehicle_check(json_t *v, const char *ptr, struct api_ctx *ctx)
   const json_t *s = json_object_get(v, "suspension");
   const struct api_variant *var =
       api_variant_find(&api_obj_suspension, json_string_value(json_object_get(s, "type")));
+  if (!var) { /* resolution leaves none only after an error; never assumed */
+    api_fmt(p, sizeof p, "%s/suspension/type", ptr);
+    api_ctx_error(ctx, p, "the suspension has no known type");
+    return;
+  }
   int bad = 0;
-  for (const struct api_field *f = var ? var->fields : NULL; f && f->name; f++) {
+  for (const struct api_field *f = var->fields; f && f->name; f++) {
     const json_t *a = json_object_get(s, f->name);
     if (f->type != API_F_STATION || !json_is_array(a))
       continue;
     size_t m = json_array_size(a);
     if (m != 1 && m != n) {
-      snprintf(p, sizeof p, "%s/suspension/%s", ptr, f->name);
+      api_fmt(p, sizeof p, "%s/suspension/%s", ptr, f->name);
       api_ctx_error(ctx, p, "has %zu values; give one value or one per station (%zu stations "
                     "in station_positions)", m, n);
       bad = 1;
@@ -257,7 +262,7 @@ static void vehicle_check(json_t *v, const char *ptr, struct api_ctx *ctx)
   struct ride_vehicle rv;
   struct hsu_err err = {0};
   if (api_vehicle_to_core(v, &rv, &err) < 0 || ride_vehicle_check(&rv, &err) < 0) {
-    snprintf(p, sizeof p, "%s%s", ptr, err.field);
+    api_fmt(p, sizeof p, "%s%s", ptr, err.field);
     api_ctx_error(ctx, p, "%s", err.text);
   }
 }
@@ -315,8 +320,8 @@ const struct api_object api_obj_compare_vehicle = {
 
 static void road_error(const char *ptr, const char *field, struct api_ctx *ctx, const char *msg)
 {
-  char p[160];
-  snprintf(p, sizeof p, "%s/%s", ptr, field);
+  char p[API_PTR_MAX];
+  api_fmt(p, sizeof p, "%s/%s", ptr, field);
   api_ctx_error(ctx, p, "%s", msg);
 }
 
@@ -351,7 +356,7 @@ static void profile_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   size_t nz = json_array_size(json_object_get(r, "z"));
   if (nx != nz) {
     char m[120];
-    snprintf(m, sizeof m, "z has %zu values but x has %zu: one height per position", nz, nx);
+    api_fmt(m, sizeof m, "z has %zu values but x has %zu: one height per position", nz, nx);
     road_error(ptr, "z", ctx, m);
   }
 }
@@ -472,6 +477,8 @@ const struct api_preset api_preset_table[] = {
 
 const struct api_preset *api_preset_find(const char *kind, const char *name)
 {
+  if (!kind || !name)
+    return NULL;
   for (const struct api_preset *p = api_preset_table; p->kind; p++)
     if (strcmp(p->kind, kind) == 0 && strcmp(p->name, name) == 0)
       return p;

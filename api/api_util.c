@@ -5,6 +5,7 @@
 #include "api_internal.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -196,4 +197,90 @@ void api_csv_value(struct api_buf *b, const json_t *v)
       api_buf_printf(b, "%s", s);
     }
   }
+}
+
+/* ---- text cut at code-point boundaries */
+
+/* Length of the valid UTF-8 sequence at s (RFC 3629: no overlong forms, no surrogates, at
+ * most U+10FFFF), 0 if s does not start one. */
+static size_t utf8_seq(const unsigned char *s)
+{
+  unsigned char c = s[0];
+  if (c < 0x80)
+    return 1;
+  size_t n;
+  unsigned char lo = 0x80, hi = 0xBF; /* range of the second byte */
+  if (c >= 0xC2 && c <= 0xDF) {
+    n = 2;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    n = 3;
+    if (c == 0xE0)
+      lo = 0xA0; /* overlong */
+    else if (c == 0xED)
+      hi = 0x9F; /* surrogates */
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    n = 4;
+    if (c == 0xF0)
+      lo = 0x90; /* overlong */
+    else if (c == 0xF4)
+      hi = 0x8F; /* above U+10FFFF */
+  } else {
+    return 0;
+  }
+  if (s[1] < lo || s[1] > hi)
+    return 0; /* also stops at the terminating NUL */
+  for (size_t i = 2; i < n; i++)
+    if (s[i] < 0x80 || s[i] > 0xBF)
+      return 0;
+  return n;
+}
+
+size_t api_utf8_clean(char *s)
+{
+  if (!s)
+    return 0;
+  unsigned char *r = (unsigned char *)s, *w = r;
+  while (*r) {
+    size_t n = utf8_seq(r);
+    if (n == 0) {
+      r++; /* a byte of a cut character: dropped */
+      continue;
+    }
+    if (w != r)
+      memmove(w, r, n);
+    w += n;
+    r += n;
+  }
+  *w = '\0';
+  return (size_t)(w - (unsigned char *)s);
+}
+
+int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)
+{
+  if (size == 0)
+    return 0;
+  if (vsnprintf(out, size, fmt, ap) < 0)
+    out[0] = '\0';
+  return (int)api_utf8_clean(out);
+}
+
+int api_fmt(char *out, size_t size, const char *fmt, ...)
+{
+  va_list ap;
+  va_start(ap, fmt);
+  int n = api_vfmt(out, size, fmt, ap);
+  va_end(ap);
+  return n;
+}
+
+const char *api_clip(char *out, size_t size, const char *s)
+{
+  size_t n = strlen(s ? s : "");
+  if (n < size) {
+    memcpy(out, s ? s : "", n + 1);
+    return out;
+  }
+  api_fmt(out, size - 3, "%s", s); /* size > 3 (API_CLIP_MAX) */
+  strcat(out, "...");
+  return out;
 }

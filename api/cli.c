@@ -145,7 +145,7 @@ static json_t *load_job(const char *path, const char **process, json_t **job_out
   free(text);
   if (!job) {
     char msg[300];
-    snprintf(msg, sizeof msg, "malformed JSON at line %d, column %d: %s", je.line, je.column,
+    api_fmt(msg, sizeof msg, "malformed JSON at line %d, column %d: %s", je.line, je.column,
              je.text);
     *rc = invalid1(out, err, "", msg);
     return NULL;
@@ -163,8 +163,8 @@ static json_t *load_job(const char *path, const char **process, json_t **job_out
     if (strcmp(key, "process") == 0 || strcmp(key, "inputs") == 0 || strcmp(key, "tags") == 0)
       continue;
     char p[200], m[240];
-    snprintf(p, sizeof p, "/%s", key);
-    snprintf(m, sizeof m, "unknown job member \"%s\" (a job has process, inputs, tags)", key);
+    api_ptr_member(p, sizeof p, "", key);
+    api_fmt(m, sizeof m, "unknown job member \"%s\" (a job has process, inputs, tags)", key);
     json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", p, "message", m));
   }
   const char *proc = json_string_value(json_object_get(job, "process"));
@@ -258,7 +258,7 @@ static int cmd_resolve_set(int argc, char **argv, FILE *out, FILE *err)
   free(text);
   if (!json_is_object(body)) {
     char msg[300];
-    snprintf(msg, sizeof msg, "a parameter set is an object {\"kind\", \"name\", \"values\"}%s%s",
+    api_fmt(msg, sizeof msg, "a parameter set is an object {\"kind\", \"name\", \"values\"}%s%s",
              body ? "" : ": ", body ? "" : je.text);
     json_decref(body);
     return invalid1(out, err, "", msg);

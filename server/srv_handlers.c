@@ -104,7 +104,7 @@ enum MHD_Result srv_h_processes(struct srv_req *r)
     }
     if (id && json_array_size(links) == 0) {
       char href[160];
-      snprintf(href, sizeof href, "/processes/%s", id);
+      api_fmt(href, sizeof href, "/processes/%s", id);
       json_array_append_new(links, link_new(href, "self", "application/json",
                                             "process description"));
     }
@@ -117,7 +117,7 @@ enum MHD_Result srv_h_processes(struct srv_req *r)
 static enum MHD_Result no_such_process(struct srv_req *r, const char *id)
 {
   char detail[200];
-  snprintf(detail, sizeof detail, "there is no process \"%.120s\"", id);
+  api_fmt(detail, sizeof detail, "there is no process \"%.120s\"", id);
   return srv_reply_problem(r, 404, OGC_EXC "no-such-process", "No such process", detail);
 }
 
@@ -128,8 +128,8 @@ enum MHD_Result srv_h_process(struct srv_req *r)
   if (!d)
     return no_such_process(r, id);
   char href[160], exec[180];
-  snprintf(href, sizeof href, "/processes/%s", id);
-  snprintf(exec, sizeof exec, "/processes/%s/execution", id);
+  api_fmt(href, sizeof href, "/processes/%s", id);
+  api_fmt(exec, sizeof exec, "/processes/%s/execution", id);
   json_t *links = json_object_get(d, "links");
   if (!json_is_array(links)) {
     links = json_array();
@@ -169,19 +169,19 @@ json_t *srv_status_doc(const struct store_job *j)
   json_object_set_new(d, "tags", tags ? tags : json_array());
   json_object_set_new(d, "priority", json_integer(j->priority));
   json_object_set_new(d, "attempts", json_integer(j->attempts));
-  snprintf(href, sizeof href, "/jobs/%s", j->id);
+  api_fmt(href, sizeof href, "/jobs/%s", j->id);
   json_t *links = json_array();
   json_array_append_new(links, link_new(href, "self", "application/json", "job status"));
-  snprintf(res, sizeof res, "/jobs/%s/inputs", j->id);
+  api_fmt(res, sizeof res, "/jobs/%s/inputs", j->id);
   json_array_append_new(links, link_new(res, "describedby", "application/json",
                                         "inputs: the job document, resolved, for hsusim run"));
   if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
-    snprintf(res, sizeof res, "/jobs/%s/results", j->id);
+    api_fmt(res, sizeof res, "/jobs/%s/results", j->id);
     json_array_append_new(links, link_new(res, OGC_REL "results", "application/json",
                                           j->status == STORE_FAILED ? "problem document"
                                                                     : "results"));
     if (j->status == STORE_SUCCESSFUL) {
-      snprintf(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
+      api_fmt(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
       json_array_append_new(links, link_new(csv, "alternate", "text/csv", "results as CSV"));
     }
   }
@@ -192,7 +192,7 @@ json_t *srv_status_doc(const struct store_job *j)
 static enum MHD_Result no_such_job(struct srv_req *r, const char *id)
 {
   char detail[200];
-  snprintf(detail, sizeof detail, "there is no job \"%.120s\"", id);
+  api_fmt(detail, sizeof detail, "there is no job \"%.120s\"", id);
   return srv_reply_problem(r, 404, OGC_EXC "no-such-job", "No such job", detail);
 }
 
@@ -212,7 +212,7 @@ static enum MHD_Result status_reply(struct srv_req *r, int status, const struct 
     return MHD_NO;
   if (status == 201) {
     char loc[64];
-    snprintf(loc, sizeof loc, "/jobs/%s", j->id);
+    api_fmt(loc, sizeof loc, "/jobs/%s", j->id);
     MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
   }
   if (pref_applied)
@@ -253,9 +253,17 @@ static enum MHD_Result prefer_cb(void *cls, enum MHD_ValueKind kind, const char 
   return MHD_YES;
 }
 
+/* Appends {"pointer", "message"}; both are cut at code-point boundaries, and an error is never
+ * dropped (a fixed one takes the place of one that cannot be built). */
 static void add_error(json_t *errors, const char *pointer, const char *message)
 {
-  json_array_append_new(errors, json_pack("{s:s, s:s}", "pointer", pointer, "message", message));
+  char p[API_PTR_MAX], m[400];
+  api_fmt(p, sizeof p, "%s", pointer);
+  api_fmt(m, sizeof m, "%s", message);
+  json_t *e = json_pack("{s:s, s:s}", "pointer", p, "message", m);
+  if (!e)
+    e = json_pack("{s:s, s:s}", "pointer", "", "message", "invalid request body");
+  json_array_append_new(errors, e);
 }
 
 /* JSON nesting (arrays and objects) of a request body at most this deep: the deepest valid
@@ -292,7 +300,7 @@ static int parse_body(struct srv_req *r, json_t **doc, enum MHD_Result *ret)
   *doc = NULL;
   if (json_depth(r->body, r->body_len, MAX_JSON_DEPTH) > MAX_JSON_DEPTH) {
     char detail[160];
-    snprintf(detail, sizeof detail, "the JSON body is nested deeper than the limit of %d levels",
+    api_fmt(detail, sizeof detail, "the JSON body is nested deeper than the limit of %d levels",
              MAX_JSON_DEPTH);
     json_t *p = srv_problem(400, "json-too-deep", "JSON nested too deep", detail);
     json_t *errors = json_array();
@@ -307,9 +315,9 @@ static int parse_body(struct srv_req *r, json_t **doc, enum MHD_Result *ret)
   if (!d) {
     char detail[300];
     if (!r->body_len)
-      snprintf(detail, sizeof detail, "the request body is empty; a JSON object is expected");
+      api_fmt(detail, sizeof detail, "the request body is empty; a JSON object is expected");
     else
-      snprintf(detail, sizeof detail, "malformed JSON at line %d, column %d: %s", jerr.line,
+      api_fmt(detail, sizeof detail, "malformed JSON at line %d, column %d: %s", jerr.line,
                jerr.column, jerr.text);
     json_t *p = srv_problem(400, "invalid-json", "Malformed JSON", detail);
     json_t *errors = json_array();
@@ -360,7 +368,7 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
         *inputs = v;
     } else if (!strcmp(key, "tags")) {
       if (!json_is_array(v) || json_array_size(v) > MAX_TAGS) {
-        snprintf(ptr, sizeof ptr, "tags must be an array of at most %d strings", MAX_TAGS);
+        api_fmt(ptr, sizeof ptr, "tags must be an array of at most %d strings", MAX_TAGS);
         add_error(errors, "/tags", ptr);
         continue;
       }
@@ -371,8 +379,8 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
         size_t n = json_is_string(t) ? json_string_length(t) : 0;
         if (n == 0 || n > MAX_TAG_LEN || memchr(json_string_value(t), 0, n)) {
           char p2[32], msg[96];
-          snprintf(p2, sizeof p2, "/tags/%zu", i);
-          snprintf(msg, sizeof msg, "a tag is a string of 1 to %d bytes", MAX_TAG_LEN);
+          api_fmt(p2, sizeof p2, "/tags/%zu", i);
+          api_fmt(msg, sizeof msg, "a tag is a string of 1 to %d bytes", MAX_TAG_LEN);
           add_error(errors, p2, msg);
         }
       }
@@ -380,7 +388,7 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
     } else if (!strcmp(key, "priority")) {
       json_int_t p = json_integer_value(v);
       if (!json_is_integer(v) || p < -MAX_PRIORITY || p > MAX_PRIORITY) {
-        snprintf(ptr, sizeof ptr, "priority must be an integer in [%d, %d]", -MAX_PRIORITY,
+        api_fmt(ptr, sizeof ptr, "priority must be an integer in [%d, %d]", -MAX_PRIORITY,
                  MAX_PRIORITY);
         add_error(errors, "/priority", ptr);
       } else {
@@ -393,8 +401,8 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
       if (!m || (strcmp(m, "raw") && strcmp(m, "document")))
         add_error(errors, "/response", "response must be \"raw\" or \"document\"");
     } else {
-      char p2[160];
-      snprintf(p2, sizeof p2, "/%.140s", key);
+      char p2[API_PTR_MAX];
+      api_ptr_member(p2, sizeof p2, "", key);
       add_error(errors, p2,
                 "unknown member (allowed: inputs, tags, priority, outputs, response)");
     }
@@ -455,7 +463,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     json_decref(resolved);
     json_decref(body);
     char detail[160];
-    snprintf(detail, sizeof detail, "the queue holds its capacity of %ld jobs; retry later",
+    api_fmt(detail, sizeof detail, "the queue holds its capacity of %ld jobs; retry later",
              s->cfg.queue_capacity);
     return srv_reply_problem(r, 503, "queue-full", "Service unavailable", detail);
   }
@@ -531,7 +539,7 @@ enum MHD_Result srv_h_execute_stored(struct srv_req *r)
     struct store_job j;
     memset(&j, 0, sizeof j);
     memcpy(j.id, r->job_id, sizeof j.id);
-    snprintf(j.process, sizeof j.process, "%.63s", in->process);
+    api_fmt(j.process, sizeof j.process, "%.63s", in->process);
     j.status = STORE_ACCEPTED;
     j.created = j.updated = in->now;
     j.priority = in->priority;
@@ -586,7 +594,7 @@ static struct MHD_Response *result_response(struct srv_req *r, struct store_resu
       return NULL;
     res->gz = NULL;
     MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
-    snprintf(etag, sizeof etag, "\"%s-gz\"", res->etag);
+    api_fmt(etag, sizeof etag, "\"%s-gz\"", res->etag);
   } else {
     size_t n = 0;
     char *text = srv_gunzip(res->gz, res->gz_len, res->raw_len, &n);
@@ -597,7 +605,7 @@ static struct MHD_Response *result_response(struct srv_req *r, struct store_resu
       free(text);
       return NULL;
     }
-    snprintf(etag, sizeof etag, "\"%s\"", res->etag);
+    api_fmt(etag, sizeof etag, "\"%s\"", res->etag);
   }
   MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
   MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
@@ -638,11 +646,11 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
       struct MHD_Response *resp = result_response(r, &res, &ok);
       if (resp) {
         char loc[64];
-        snprintf(loc, sizeof loc, "/jobs/%s", j.id);
+        api_fmt(loc, sizeof loc, "/jobs/%s", j.id);
         MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
         if (r->pref_wait >= 0) {
           char pa[48];
-          snprintf(pa, sizeof pa, "wait=%g", r->pref_wait);
+          api_fmt(pa, sizeof pa, "wait=%g", r->pref_wait);
           MHD_add_response_header(resp, "Preference-Applied", pa);
         }
         ret = srv_queue(r, 200, resp);
@@ -727,7 +735,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     limit = strtol(lim, &end, 10);
     if (!*lim || *end || limit < 1 || limit > LIST_MAX) {
       char msg[80];
-      snprintf(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
+      api_fmt(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
       return bad_param(r, "limit", msg);
     }
   }
@@ -754,7 +762,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   if (tag)
     qs_add(self, sizeof self, "tag", tag);
   char lbuf[24];
-  snprintf(lbuf, sizeof lbuf, "%ld", limit);
+  api_fmt(lbuf, sizeof lbuf, "%ld", limit);
   qs_add(self, sizeof self, "limit", lbuf);
   memcpy(next, self, sizeof next);
   if (before)
@@ -763,7 +771,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   json_array_append_new(links, link_new(self, "self", "application/json", NULL));
   if (more) {
     char cur[24];
-    snprintf(cur, sizeof cur, "%lld", (long long)c.last);
+    api_fmt(cur, sizeof cur, "%lld", (long long)c.last);
     qs_add(next, sizeof next, "before", cur);
     json_array_append_new(links, link_new(next, "next", "application/json", "next page"));
   }
@@ -796,7 +804,7 @@ enum MHD_Result srv_h_inputs(struct srv_req *r)
     return db_problem(r, &e);
   if (rc == 1)
     return no_such_job(r, r->params[0]);
-  snprintf(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
+  api_fmt(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
   json_t *inputs = json_loads(text, 0, NULL);
   enum MHD_Result ret;
   if (!inputs)
@@ -819,7 +827,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
     return db_problem(r, &e);
   if (rc == 1)
     return no_such_job(r, id);
-  snprintf(r->job_id, sizeof r->job_id, "%.39s", id);
+  api_fmt(r->job_id, sizeof r->job_id, "%.39s", id);
   if (prev == STORE_ACCEPTED)
     atomic_fetch_sub(&s->queued, 1);
   if (prev == STORE_RUNNING)
@@ -865,7 +873,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
     return db_problem(r, &e);
   if (rc == 1)
     return no_such_job(r, id);
-  snprintf(r->job_id, sizeof r->job_id, "%.39s", id);
+  api_fmt(r->job_id, sizeof r->job_id, "%.39s", id);
   enum MHD_Result ret;
   if (res.status == STORE_FAILED) {
     ret = problem_text_reply(r, res.problem, 422);
@@ -873,7 +881,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   }
   if (res.status != STORE_SUCCESSFUL || !res.gz) {
     char detail[160];
-    snprintf(detail, sizeof detail, "the job is %s: %s", store_status_name(res.status),
+    api_fmt(detail, sizeof detail, "the job is %s: %s", store_status_name(res.status),
              res.status == STORE_DISMISSED ? "it was dismissed and has no result"
                                            : "its result is not ready yet");
     ret = srv_reply_problem(r, 404, OGC_EXC "result-not-ready", "Result not ready", detail);
@@ -894,12 +902,12 @@ enum MHD_Result srv_h_results(struct srv_req *r)
     csv = srv_accepts(r, "text/csv", 0) && !srv_accepts(r, "application/json", 0);
   }
   char tag[48];
-  snprintf(tag, sizeof tag, csv ? "%s-csv" : "%s", res.etag);
+  api_fmt(tag, sizeof tag, csv ? "%s-csv" : "%s", res.etag);
   if (etag_matches(r, tag)) {
     struct MHD_Response *resp =
         MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
     char quoted[56];
-    snprintf(quoted, sizeof quoted, "\"%s\"", tag);
+    api_fmt(quoted, sizeof quoted, "\"%s\"", tag);
     MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, quoted);
     MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
     ret = srv_queue(r, 304, resp);
@@ -935,10 +943,10 @@ enum MHD_Result srv_h_results(struct srv_req *r)
     }
     resp = MHD_create_response_from_buffer_with_free_callback(gl, gz, free);
     MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
-    snprintf(etag, sizeof etag, "\"%s-gz\"", tag);
+    api_fmt(etag, sizeof etag, "\"%s-gz\"", tag);
   } else {
     resp = MHD_create_response_from_buffer_with_free_callback(clen, table, free);
-    snprintf(etag, sizeof etag, "\"%s\"", tag);
+    api_fmt(etag, sizeof etag, "\"%s\"", tag);
   }
   MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "text/csv; charset=utf-8");
   MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
@@ -981,7 +989,7 @@ static json_t *pset_doc(json_t *p, int read_only)
     json_object_set_new(p, "created", json_string(t));
   }
   json_object_set_new(p, "read_only", json_boolean(read_only));
-  snprintf(href, sizeof href, "/parameter-sets/%s",
+  api_fmt(href, sizeof href, "/parameter-sets/%s",
            json_string_value(json_object_get(p, "id")));
   json_object_set_new(p, "links", json_pack("[o]", link_new(href, "self", "application/json",
                                                             NULL)));
@@ -1075,8 +1083,8 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
       else
         values = v;
     } else {
-      char p2[160];
-      snprintf(p2, sizeof p2, "/%.140s", key);
+      char p2[API_PTR_MAX];
+      api_ptr_member(p2, sizeof p2, "", key);
       add_error(errors, p2, "unknown member (allowed: kind, name, values)");
     }
   }
@@ -1100,8 +1108,9 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
          * with that prefix, so it is added only where missing. */
         if (!ptr || (strncmp(ptr, "/values/", 8) != 0 && strcmp(ptr, "/values") != 0)) {
           char full[256];
-          snprintf(full, sizeof full, "/values%s", ptr ? ptr : "");
-          json_object_set_new(e, "pointer", json_string(full));
+          api_fmt(full, sizeof full, "/values%s", ptr ? ptr : "");
+          if (json_object_set_new(e, "pointer", json_string(full)) < 0)
+            json_object_set_new(e, "pointer", json_string("/values"));
         }
         json_array_append(errors, e);
       }
@@ -1136,7 +1145,7 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
   if (!resp)
     return MHD_NO;
   char loc[64];
-  snprintf(loc, sizeof loc, "/parameter-sets/%s", id);
+  api_fmt(loc, sizeof loc, "/parameter-sets/%s", id);
   MHD_add_response_header(resp, MHD_HTTP_HEADER_LOCATION, loc);
   return srv_queue(r, 201, resp);
 }
@@ -1144,7 +1153,7 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
 static enum MHD_Result no_such_pset(struct srv_req *r, const char *id)
 {
   char detail[200];
-  snprintf(detail, sizeof detail, "there is no parameter set \"%.120s\"", id);
+  api_fmt(detail, sizeof detail, "there is no parameter set \"%.120s\"", id);
   return srv_reply_problem(r, 404, "no-such-parameter-set", "No such parameter set", detail);
 }
 
@@ -1205,7 +1214,7 @@ enum MHD_Result srv_h_readyz(struct srv_req *r)
                                     "busy", srv_pool_busy(s), "queued",
                                     (json_int_t)atomic_load(&s->queued)));
   char detail[160];
-  snprintf(detail, sizeof detail, "database %s, %d of %d workers alive%s",
+  api_fmt(detail, sizeof detail, "database %s, %d of %d workers alive%s",
            !db ? "unreachable" : writable ? "reachable" : "reachable but not writable (locked "
            "by another process, full or read-only)", alive, want,
            draining ? ", shutting down" : "");

@@ -177,8 +177,14 @@ json_t *srv_problem(int status, const char *type, const char *title, const char 
     snprintf(uri, sizeof uri, "%s", type);
   else
     snprintf(uri, sizeof uri, "urn:hsusim:problem:%s", type);
-  return json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
-                   "detail", detail ? detail : title);
+  char d[600]; /* client text (ids, paths) cut at a code-point boundary */
+  api_fmt(d, sizeof d, "%s", detail ? detail : title);
+  json_t *p = json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
+                        "detail", d);
+  if (!p) /* never an error without its document: the fixed title as detail */
+    p = json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
+                  "detail", title);
+  return p;
 }
 
 enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc)

@@ -96,6 +96,42 @@ for p in [{"kind": "hsu_unit", "values": {"preset": "paper-test-unit"}},
           {"kind": "nonsense", "values": {}}]:
     put("fuzz_pset", json.dumps(p))
 
+# Multibyte text at every truncation length (issue 10): unknown members, variant types and
+# presets made of 2-, 3- and 4-byte characters, longer than each fixed buffer (API_CLIP_MAX 68,
+# API_PTR_MAX 160, 400-byte messages) in every alignment, in an example job of each vehicle
+# process and in parameter sets. The dictionaries fuzz_job.dict / fuzz_pset.dict carry the
+# characters (whole, cut, escaped) for the mutator.
+MB = ["\u00e9", "\u20ac", "\U0001d11e"]
+
+
+def mb_texts():
+    for c in MB:
+        w = len(c.encode())
+        for bound in (68, 160, 400):
+            for pad in range(w):
+                yield "a" * pad + c * (bound // w + 2)
+
+
+veh = {"preset": "bmp1", "suspension": {"type": "hsu"}}
+for t in mb_texts():
+    for p in ("ride-modes", "ride", "ride-compare"):
+        def job(v):
+            ins = {"vehicles": [dict(v, name="a")]} if p == "ride-compare" else {"vehicle": v}
+            return {"process": p, "inputs": ins}
+        put("fuzz_job", json.dumps(job({"preset": "bmp1", "suspension": {"type": t}}),
+                                   ensure_ascii=False))
+        put("fuzz_job", json.dumps(job({"preset": t}), ensure_ascii=False))
+        put("fuzz_job", json.dumps(job(dict(veh, **{t: 1})), ensure_ascii=False))
+    put("fuzz_job", json.dumps({"process": "hsu-sine", "inputs": {"unit": {"preset":
+        "paper-test-unit", t: 1}}}, ensure_ascii=False))
+    put("fuzz_job", json.dumps({"process": "hsu-sine", "inputs": {t: 1}}, ensure_ascii=False))
+    put("fuzz_pset", json.dumps({"kind": "vehicle", "values": {"preset": "bmp1", "suspension":
+        {"type": t}}}, ensure_ascii=False))
+    put("fuzz_pset", json.dumps({"kind": "hsu_unit", "values": {"preset": t}}, ensure_ascii=False))
+    put("fuzz_pset", json.dumps({"kind": "hsu_unit", "values": {"preset": "paper-test-unit",
+        t: 1}}, ensure_ascii=False))
+    put("fuzz_pset", json.dumps({"kind": t, "values": {}}, ensure_ascii=False))
+
 # fuzz_series: byte 0 reader, byte 1 split, then (int16, exponent) triples.
 def series(which, split, vals):
     b = bytes([which, split])

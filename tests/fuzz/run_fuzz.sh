@@ -6,7 +6,8 @@
 # For each BUILD/fuzz/fuzz_* harness: first the regression inputs of
 # tests/fuzz/regress/<harness>/ (every crash found so far, kept as a test) run once each, then
 # the harness fuzzes for SECONDS_EACH (default 30) from its seed corpus
-# tests/fuzz/corpus/<harness>/ (read only; new inputs go to BUILD/fuzz/new/<harness>/).
+# tests/fuzz/corpus/<harness>/ (read only; new inputs go to BUILD/fuzz/new/<harness>/), with
+# the dictionary tests/fuzz/<harness>.dict where there is one.
 # Fails on any crash, leak, timeout, out-of-memory or sanitizer report; the offending input is
 # left in BUILD/fuzz/artifacts/ and named in the output.
 set -u
@@ -35,7 +36,9 @@ for h in "$BUILD"/fuzz/fuzz_*; do
   work="$BUILD/fuzz/new/$name"
   mkdir -p "$work"
   rm -f "$BUILD/fuzz/artifacts/$name"-*
-  "$h" -max_total_time="$SECS" -timeout=10 -rss_limit_mb=3072 -max_len=65536 \
+  dict=()
+  [ -f "$SRC/tests/fuzz/$name.dict" ] && dict=(-dict="$SRC/tests/fuzz/$name.dict")
+  "$h" -max_total_time="$SECS" -timeout=10 -rss_limit_mb=3072 -max_len=65536 "${dict[@]}" \
     -print_final_stats=1 -artifact_prefix="$BUILD/fuzz/artifacts/$name-" \
     "$work" "$SRC/tests/fuzz/corpus/$name" >"$log" 2>&1
   rc=$?
