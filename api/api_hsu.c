@@ -22,9 +22,10 @@ static const char *const summary_names[] = {
     "compression_force_max",       "rebound_force_min", "mid_stroke_force_compression",
     "mid_stroke_force_rebound",    "spring_force_mid",  "damping_force_mid",
     "dissipated_energy_per_cycle", "equivalent_damping", "equivalent_stiffness",
-    "min_pressure",                NULL};
+    "min_pressure",                "max_pressure",      "max_jet_velocity",
+    "min_gas_volume_fraction",     "mean_dissipated_power", NULL};
 static const char *const summary_units[] = {"N", "N", "N", "N", "N", "N", "J", "N s/m", "N/m",
-                                            "Pa"};
+                                            "Pa", "Pa", "m/s", "-", "W"};
 static const char *const series_names[] = {"t", "z", "velocity", "force", "p1", "p2", "pg", "x",
                                            NULL};
 static const char *const series_units[] = {"s", "m", "m/s", "N", "Pa", "Pa", "Pa", "m"};
@@ -153,11 +154,24 @@ static json_t *summary_json(const struct hsu_summary *s)
   api_set(o, "equivalent_stiffness", cyc ? api_real(s->equivalent_stiffness) : json_null(),
           &bad);
   api_set(o, "min_pressure", api_real(s->min_pressure), &bad);
+  if (!bad && api_diag_members(o, &s->diag) < 0) /* MODEL 6.1 */
+    bad = 1;
   if (bad) {
     json_decref(o);
     return NULL;
   }
   return o;
+}
+
+/* The warnings array of one unit run (MODEL 6.1); new reference or NULL. */
+static json_t *warnings_json(const struct hsu_summary *s)
+{
+  json_t *a = json_array();
+  if (a && api_warnings_append(a, s->warnings, s->n_warnings, 0) < 0) {
+    json_decref(a);
+    return NULL;
+  }
+  return a;
 }
 
 static json_t *series_json(const struct hsu_series *s)
@@ -247,6 +261,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
   bad = !doc;
   if (!bad) {
     api_set(doc, "summary", summary_json(&res.summary), &bad);
+    api_set(doc, "warnings", warnings_json(&res.summary), &bad);
     if (series)
       api_set(doc, "series", series_json(&res.series), &bad);
     api_set(doc, "solver", api_solver_json(&res.solver), &bad);
@@ -300,12 +315,14 @@ static int hsu_sine_csv(const json_t *result, struct api_buf *b)
   const json_t *sum = json_object_get(result, "summary");
   if (!sum)
     return -1;
-  csv_header(b, summary_names);
+  for (int i = 0; summary_names[i]; i++)
+    api_buf_printf(b, "%s,", summary_names[i]);
+  api_buf_printf(b, "warnings\n");
   for (int i = 0; summary_names[i]; i++) {
-    if (i)
-      api_buf_printf(b, ",");
     api_csv_value(b, json_object_get(sum, summary_names[i]));
+    api_buf_printf(b, ",");
   }
+  api_warning_codes_csv(b, json_object_get(result, "warnings"));
   api_buf_printf(b, "\n");
   return 0;
 }
@@ -319,7 +336,9 @@ const struct api_process api_proc_hsu_sine = {
     .outputs_description =
         "{\"summary\": {compression_force_max, rebound_force_min, mid_stroke_force_compression, "
         "mid_stroke_force_rebound, spring_force_mid, damping_force_mid, "
-        "dissipated_energy_per_cycle, equivalent_damping, equivalent_stiffness, min_pressure}, "
+        "dissipated_energy_per_cycle, equivalent_damping, equivalent_stiffness, min_pressure, "
+        "max_pressure, max_jet_velocity, min_gas_volume_fraction, mean_dissipated_power}, "
+        "\"warnings\": [{code, message, value, limit, chamber, time}] (MODEL 6.1), "
         "\"series\": {t, z, velocity, force, p1, p2, pg, x} (with series: true), \"solver\", "
         "\"units\", \"conventions\"}",
     .run = hsu_sine_run,
@@ -439,6 +458,7 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
     api_set(part, "error", api_problem_from_err(&cerr), &bad);
   } else {
     api_set(part, "summary", summary_json(&res.summary), &bad);
+    api_set(part, "warnings", warnings_json(&res.summary), &bad);
     if (series)
       api_set(part, "series", series_json(&res.series), &bad);
     api_set(part, "solver", api_solver_json(&res.solver), &bad);
@@ -462,9 +482,15 @@ static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct hsu_err *e
   }
   size_t failed = 0, i;
   json_t *p;
-  json_array_foreach(parts, i, p) failed += json_object_get(p, "error") != NULL;
+  size_t warned = 0;
+  json_array_foreach(parts, i, p)
+  {
+    failed += json_object_get(p, "error") != NULL;
+    warned += json_array_size(json_object_get(p, "warnings")) > 0;
+  }
   api_set(doc, "cases", json_deep_copy(parts), &bad);
   api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
+  api_set(doc, "warned_cases", json_integer((json_int_t)warned), &bad);
   api_set(doc, "units", hsu_units(), &bad);
   api_set(doc, "conventions", hsu_conventions(), &bad);
   if (bad) {
@@ -483,7 +509,7 @@ static int hsu_sweep_csv(const json_t *result, struct api_buf *b)
   api_buf_printf(b, "amplitude,frequency");
   for (int i = 0; summary_names[i]; i++)
     api_buf_printf(b, ",%s", summary_names[i]);
-  api_buf_printf(b, ",error\n");
+  api_buf_printf(b, ",warnings,error\n");
   size_t i;
   const json_t *c;
   json_array_foreach(cases, i, c)
@@ -492,6 +518,8 @@ static int hsu_sweep_csv(const json_t *result, struct api_buf *b)
     api_buf_printf(b, ",");
     api_csv_value(b, json_object_get(c, "frequency"));
     csv_summary_cells(b, json_object_get(c, "summary"));
+    api_buf_printf(b, ",");
+    api_warning_codes_csv(b, json_object_get(c, "warnings"));
     api_buf_printf(b, ",");
     const json_t *e = json_object_get(c, "error");
     if (e)
@@ -509,7 +537,8 @@ const struct api_process api_proc_hsu_sweep = {
                    "instead of a summary; the others are still reported.",
     .inputs = &hsu_sweep_inputs,
     .outputs_description = "{\"cases\": [{\"amplitude\", \"frequency\", \"summary\" | \"error\", "
-                           "\"series\" (with series: true), \"solver\"}], \"failed_cases\", "
+                           "\"warnings\", \"series\" (with series: true), \"solver\"}], \"failed_cases\", "
+                           "\"warned_cases\", "
                            "\"units\", \"conventions\"} in amplitude-major order",
     .case_count = hsu_sweep_count,
     .run_case = hsu_sweep_case,
@@ -684,6 +713,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
                         api_real_array(res.series.force + a0, n)),
               &bad);
       api_set(doc, "solver", api_solver_json(&res.solver), &bad);
+      api_set(doc, "warnings", warnings_json(&res.summary), &bad);
     }
     api_set(doc, "units",
             json_pack("{s:s, s:s, s:s, s:s, s:s}", "coefficients",

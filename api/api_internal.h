@@ -221,6 +221,18 @@ void api_err_prefix(struct hsu_err *err, const char *prefix);
 /* The solver statistics object. */
 json_t *api_solver_json(const struct hsu_solver_stats *s);
 
+/* ---- validity diagnostics (MODEL 6.1, api_warn.c) */
+/* Appends one warning object per core warning w[0..n-1] ({code, message, value, limit,
+ * chamber, station (if > 0), time}) to the array arr. Returns 0 or -1 (out of memory). */
+int api_warnings_append(json_t *arr, const struct hsu_warning *w, int n, int station);
+/* Sets the five diagnostic members (max_pressure, min_pressure, max_jet_velocity,
+ * min_gas_volume_fraction, mean_dissipated_power) on o. Returns 0 or -1. */
+int api_diag_members(json_t *o, const struct hsu_diag *d);
+/* The one-sentence explanation of a warning code (enum hsu_warning_code); "" if unknown. */
+const char *api_warning_explain(int code);
+/* One CSV cell: the distinct codes of a warnings array in code order, joined by ';'. */
+void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
+
 /* CSV helpers: a number (%.17g, empty for null / missing), a JSON value cell. */
 void api_csv_value(struct api_buf *b, const json_t *v);
 

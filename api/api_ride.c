@@ -28,8 +28,14 @@ static const char *const ride_summary_units[] = {
 
 static const char *const station_names[] = {"deflection_min", "deflection_max",
                                             "track_force_min", "liftoff_count", "static_load",
-                                            "charge_pressure", NULL};
-static const char *const station_units[] = {"m", "m", "N", "-", "N", "Pa"};
+                                            "charge_pressure", "max_pressure",
+                                            "min_pressure", "max_jet_velocity",
+                                            "min_gas_volume_fraction", "mean_dissipated_power",
+                                            NULL};
+static const char *const station_units[] = {"m", "m", "N", "-", "N", "Pa",
+                                            "Pa", "Pa", "m/s", "-", "W"};
+/* hsu stations only: the unit's chamber pressures (series "p1", "p2", station-major) */
+static const char *const pressure_series[] = {"p1", "p2", NULL};
 
 /* series: body columns, then per-station columns (arrays of arrays, station-major) */
 static const char *const body_series[] = {"t",
@@ -60,6 +66,8 @@ static json_t *ride_units(void)
     json_object_set_new(se, body_series[i], json_string(body_series_units[i]));
   for (int i = 0; station_series[i]; i++)
     json_object_set_new(se, station_series[i], json_string(station_series_units[i]));
+  for (int i = 0; pressure_series[i]; i++)
+    json_object_set_new(se, pressure_series[i], json_string("Pa"));
   json_object_set_new(u, "summary", s);
   json_object_set_new(u, "stations", st);
   json_object_set_new(u, "series", se);
@@ -331,11 +339,28 @@ static json_t *stations_json(const struct ride_result *res)
                           api_real(s->track_force_min), "liftoff_count", s->liftoff_count,
                           "static_load", api_real(s->static_load), "charge_pressure",
                           api_real(s->charge_pressure));
+    if (o && s->has_diag && api_diag_members(o, &s->diag) < 0) { /* MODEL 6.1 */
+      json_decref(o);
+      o = NULL;
+    }
     if (!o || json_array_append_new(a, o) < 0) {
       json_decref(a);
       return NULL;
     }
   }
+  return a;
+}
+
+/* The warnings of every hsu station (MODEL 6.1), station order; new reference or NULL. */
+static json_t *ride_warnings_json(const struct ride_result *res)
+{
+  json_t *a = json_array();
+  for (int i = 0; a && i < res->n_stations; i++)
+    if (api_warnings_append(a, res->stations[i].warnings, res->stations[i].n_warnings,
+                            i + 1) < 0) {
+      json_decref(a);
+      return NULL;
+    }
   return a;
 }
 
@@ -361,6 +386,14 @@ static json_t *ride_series_json(const struct ride_series *s)
       if (json_array_append_new(a, api_real_array(sta[j] + (size_t)i * s->n, s->n)) < 0)
         bad = 1;
     api_set(o, station_series[j], a, &bad);
+  }
+  const double *pres[] = {s->p1, s->p2};
+  for (int j = 0; !bad && s->p1 && pressure_series[j]; j++) {
+    json_t *a = json_array();
+    for (int i = 0; a && i < s->n_stations; i++)
+      if (json_array_append_new(a, api_real_array(pres[j] + (size_t)i * s->n, s->n)) < 0)
+        bad = 1;
+    api_set(o, pressure_series[j], a, &bad);
   }
   api_set(o, "analysis_first", json_integer((json_int_t)s->analysis_first), &bad);
   if (bad) {
@@ -428,6 +461,7 @@ static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, stru
   if (!bad) {
     api_set(doc, "summary", ride_summary_json(&res.summary), &bad);
     api_set(doc, "stations", stations_json(&res), &bad);
+    api_set(doc, "warnings", ride_warnings_json(&res), &bad);
     if (series)
       api_set(doc, "series", ride_series_json(&res.series), &bad);
     api_set(doc, "solver", api_solver_json(&res.solver), &bad);
@@ -466,8 +500,10 @@ static int ride_csv(const json_t *result, struct api_buf *b)
     if (!sum)
       return -1;
     summary_header(b);
-    api_buf_printf(b, "\n");
+    api_buf_printf(b, ",warnings\n");
     summary_row(b, sum);
+    api_buf_printf(b, ",");
+    api_warning_codes_csv(b, json_object_get(result, "warnings"));
     api_buf_printf(b, "\n");
     return 0;
   }
@@ -477,6 +513,10 @@ static int ride_csv(const json_t *result, struct api_buf *b)
   for (int j = 0; station_series[j]; j++)
     for (size_t i = 0; i < ns; i++)
       api_buf_printf(b, ",%s_%zu", station_series[j], i + 1);
+  int pressures = json_object_get(s, "p1") != NULL; /* hsu stations */
+  for (int j = 0; pressures && pressure_series[j]; j++)
+    for (size_t i = 0; i < ns; i++)
+      api_buf_printf(b, ",%s_%zu", pressure_series[j], i + 1);
   api_buf_printf(b, "\n");
   size_t n = json_array_size(json_object_get(s, "t"));
   for (size_t k = 0; k < n; k++) {
@@ -490,6 +530,12 @@ static int ride_csv(const json_t *result, struct api_buf *b)
         api_buf_printf(b, ",");
         api_csv_value(b, json_array_get(json_array_get(json_object_get(s, station_series[j]), i),
                                         k));
+      }
+    for (int j = 0; pressures && pressure_series[j]; j++)
+      for (size_t i = 0; i < ns; i++) {
+        api_buf_printf(b, ",");
+        api_csv_value(b, json_array_get(
+                             json_array_get(json_object_get(s, pressure_series[j]), i), k));
       }
     api_buf_printf(b, "\n");
   }
@@ -508,7 +554,10 @@ const struct api_process api_proc_ride = {
         "pitch_acceleration_peak, seat_acceleration_rms, seat_acceleration_peak, "
         "seat_acceleration_wk_rms, seat_vdv, seat_absorbed_power, pitch_acceleration_we_rms, "
         "liftoff_count}, \"stations\": [{deflection_min, deflection_max, track_force_min, "
-        "liftoff_count, static_load, charge_pressure}], \"series\" (with series: true), "
+        "liftoff_count, static_load, charge_pressure, and for hsu stations max_pressure, "
+        "min_pressure, max_jet_velocity, min_gas_volume_fraction, mean_dissipated_power}], "
+        "\"warnings\": [{code, message, value, limit, station, chamber, time}] (MODEL 6.1), "
+        "\"series\" (with series: true; hsu stations add p1, p2), "
         "\"solver\", \"units\", \"conventions\"}",
     .run = ride_run_doc,
     .csv = ride_csv,
@@ -584,6 +633,7 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
   } else {
     api_set(part, "summary", ride_summary_json(&res.summary), &bad);
     api_set(part, "stations", stations_json(&res), &bad);
+    api_set(part, "warnings", ride_warnings_json(&res), &bad);
     api_set(part, "solver", api_solver_json(&res.solver), &bad);
   }
   ride_result_free(&res);
@@ -625,7 +675,7 @@ static int compare_csv(const json_t *result, struct api_buf *b)
     return -1;
   api_buf_printf(b, "name,");
   summary_header(b);
-  api_buf_printf(b, ",error\n");
+  api_buf_printf(b, ",warnings,error\n");
   size_t i;
   const json_t *c;
   json_array_foreach(rs, i, c)
@@ -633,6 +683,8 @@ static int compare_csv(const json_t *result, struct api_buf *b)
     api_csv_value(b, json_object_get(c, "name"));
     api_buf_printf(b, ",");
     summary_row(b, json_object_get(c, "summary"));
+    api_buf_printf(b, ",");
+    api_warning_codes_csv(b, json_object_get(c, "warnings"));
     api_buf_printf(b, ",");
     const json_t *e = json_object_get(c, "error");
     if (e)
@@ -649,7 +701,8 @@ const struct api_process api_proc_ride_compare = {
                    "a vehicle whose run fails carries its problem document).",
     .inputs = &compare_inputs,
     .outputs_description = "{\"results\": [{\"name\", \"summary\" | \"error\", \"stations\", "
-                           "\"solver\"}], \"failed_cases\", \"units\", \"conventions\"}",
+                           "\"warnings\", \"solver\"}], \"failed_cases\", \"units\", "
+                           "\"conventions\"}",
     .case_count = compare_count,
     .run_case = compare_case,
     .merge = compare_merge,

@@ -92,6 +92,14 @@ static const struct api_field unit_fields[] = {
     NUM("ambient_pressure", "Pa", "Ambient pressure p_amb on the rod's outer end.", "0", 0, 0,
         1e8),
     NUM("gravity", "m/s^2", "Gravitational acceleration g.", "9.81", 0, 0, 100),
+    NUM("vapour_pressure", "Pa",
+        "Validity limit (MODEL 6.1): a chamber pressure below it is reported as cavitation "
+        "(same gauge/absolute convention as the run's pressures).",
+        "2000", 0, -1e6, 1e8),
+    NUM("rated_pressure", "Pa",
+        "Validity limit (MODEL 6.1): a chamber pressure above it is reported as "
+        "pressure_over_rating.",
+        "4e7", API_MINX, 0, 1e10),
     END};
 
 const struct api_object api_obj_unit = {

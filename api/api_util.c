@@ -124,6 +124,8 @@ int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *er
   p->entrained_air = api_num(u, "entrained_air", &bad);
   p->ambient_pressure = api_num(u, "ambient_pressure", &bad);
   p->gravity = api_num(u, "gravity", &bad);
+  p->vapour_pressure = api_num(u, "vapour_pressure", &bad);
+  p->rated_pressure = api_num(u, "rated_pressure", &bad);
   if (bad)
     return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");
   return 0;

@@ -316,9 +316,14 @@ static int cmd_paper(FILE *out, FILE *err)
   fprintf(out, "hsusim paper: the paper's 35-run test matrix, unit paper-test-unit (MODEL 1.5), "
                "3 cycles, the last 2 analysed\n"
                "(z positive = compression; forces positive resisting compression; "
-               "min pressure below 0: the pure-oil equations have left physics)\n\n");
-  fprintf(out, "%7s %6s %12s %12s %10s %12s %12s %10s\n", "A [mm]", "f [Hz]", "Fc,max [kN]",
-          "Fr,min [kN]", "E [J]", "c_eq [kNs/m]", "k_eq [kN/m]", "pmin [MPa]");
+               "min pressure below 0: the pure-oil equations have left physics)\n"
+               "warnings (MODEL 6.1): C cavitation, P pressure over rating, J jet velocity, "
+               "G gas overcompression, H heating; a row with a letter is outside what the "
+               "unit's oil and steel do\n\n");
+  fprintf(out, "%7s %6s %12s %12s %10s %12s %12s %10s %10s %8s  %s\n", "A [mm]", "f [Hz]",
+          "Fc,max [kN]", "Fr,min [kN]", "E [J]", "c_eq [kNs/m]", "k_eq [kN/m]", "pmin [MPa]",
+          "pmax [MPa]", "jet [m/s]", "warnings");
+  size_t warned = 0;
   size_t i;
   const json_t *c;
   json_array_foreach(json_object_get(r, "cases"), i, c)
@@ -332,14 +337,35 @@ static int cmd_paper(FILE *out, FILE *err)
               json_string_value(json_object_get(e, "detail")));
       continue;
     }
-    fprintf(out, "%7.0f %6.2f %12.3f %12.3f %10.2f %12.3f %12.3f %10.3f\n", a * 1e3, f,
-            num(s, "compression_force_max") / 1e3, num(s, "rebound_force_min") / 1e3,
-            num(s, "dissipated_energy_per_cycle"), num(s, "equivalent_damping") / 1e3,
-            num(s, "equivalent_stiffness") / 1e3, num(s, "min_pressure") / 1e6);
+    /* one letter per warning code, in the order of MODEL 6.1 */
+    static const char *const codes[] = {"cavitation", "pressure_over_rating", "jet_velocity",
+                                        "gas_overcompression", "heating"};
+    char flags[8] = "";
+    size_t nfl = 0, k;
+    const json_t *w;
+    for (int q = 0; q < 5; q++) {
+      json_array_foreach(json_object_get(c, "warnings"), k, w)
+      {
+        const char *code = json_string_value(json_object_get(w, "code"));
+        if (code && strcmp(code, codes[q]) == 0) {
+          flags[nfl++] = "CPJGH"[q];
+          break;
+        }
+      }
+    }
+    flags[nfl] = '\0';
+    warned += nfl > 0;
+    fprintf(out, "%7.0f %6.2f %12.3f %12.3f %10.2f %12.3f %12.3f %10.3f %10.3f %8.1f  %s\n",
+            a * 1e3, f, num(s, "compression_force_max") / 1e3,
+            num(s, "rebound_force_min") / 1e3, num(s, "dissipated_energy_per_cycle"),
+            num(s, "equivalent_damping") / 1e3, num(s, "equivalent_stiffness") / 1e3,
+            num(s, "min_pressure") / 1e6, num(s, "max_pressure") / 1e6,
+            num(s, "max_jet_velocity"), nfl ? flags : "-");
   }
-  fprintf(out, "\n%lld of %zu runs failed\n",
+  fprintf(out, "\n%lld of %zu runs failed; %zu carry a warning (hsusim run --csv on an "
+               "hsu-sweep job lists them, the JSON result explains each)\n",
           (long long)json_integer_value(json_object_get(r, "failed_cases")),
-          json_array_size(json_object_get(r, "cases")));
+          json_array_size(json_object_get(r, "cases")), warned);
   json_decref(r);
   return 0;
 }

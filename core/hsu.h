@@ -49,6 +49,9 @@ struct hsu_params {
   double entrained_air;            /* alpha, -, in [0, 0.5) ; 0 = the paper's constant beta */
   double ambient_pressure;         /* p_amb, Pa, >= 0 */
   double gravity;                  /* g, m/s^2, >= 0 */
+  /* validity limits (MODEL 6.1): they do not change the equations, only the warnings */
+  double vapour_pressure;          /* Pa, finite, < rated_pressure; below it: cavitation */
+  double rated_pressure;           /* Pa, > 0; above it: pressure_over_rating */
 };
 
 /* Fills *p with the preset `paper-test-unit` of MODEL 1.5 (entrained_air 0). */
@@ -132,6 +135,70 @@ struct hsu_control {
   double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
 };
 
+/* ---- validity diagnostics (MODEL 6.1)
+ *
+ * Accumulated over samples of the solver's solution (the unit: its analysed output samples;
+ * a vehicle station: its output samples in the metrics window). Output samples, not internal
+ * steps: every diagnostic is then a function of the solution at fixed times, which converges
+ * with the tolerance as MODEL 5 asks (a maximum over internal steps moves with the step
+ * control), and it can be found again in the series. A peak between two samples is missed:
+ * for a smooth peak the relative miss is about (pi/spc)^2/2 (1.2e-4 at 200 samples a cycle). */
+enum hsu_chamber { HSU_CHAMBER_LOWER = 0, HSU_CHAMBER_UPPER = 1, HSU_CHAMBER_GAS = 2,
+                   HSU_CHAMBER_NONE = -1 };
+
+struct hsu_diag {
+  double max_pressure;             /* Pa, largest of p1, p2 */
+  double min_pressure;             /* Pa, smallest of p1, p2 */
+  double max_jet_velocity;         /* m/s, largest sqrt(2/rho)*|dp|/(dp^2 + pt^2)^(1/4) */
+  double min_gas_volume_fraction;  /* -, smallest (V0 - Af*x)/V0 */
+  double mean_dissipated_power;    /* W: unit E*f (a record without frequency: the trapezoid
+                                      of F dz over the analysed time); station: mean F_u*dz/dt */
+  double t_max_pressure, t_min_pressure, t_max_jet_velocity, t_min_gas_volume; /* s */
+  int chamber_max_pressure, chamber_min_pressure; /* enum hsu_chamber */
+  size_t samples;                  /* samples accumulated (0: the values are not defined) */
+};
+
+/* Resets d before the first hsu_diag_add (extremes at +-infinity, samples 0). */
+void hsu_diag_reset(struct hsu_diag *d);
+/* Adds the sample y = (x, dx/dt, p1, p2) (pressure form) at time t (s). Pure. */
+void hsu_diag_add(const struct hsu_params *p, double t, const double y[4], struct hsu_diag *d);
+/* The jet speed through an orifice or valve at pressure drop dp (Pa): q/(Cd*A) of the
+ * regularised law, sqrt(2/rho)*|dp|/(dp^2 + pt^2)^(1/4), m/s. */
+double hsu_jet_velocity(const struct hsu_params *p, double dp);
+
+/* The five conditions of MODEL 6.1 (one warning each at most per unit or station). */
+enum hsu_warning_code {
+  HSU_W_CAVITATION = 0,        /* min_pressure < vapour_pressure */
+  HSU_W_PRESSURE_OVER_RATING,  /* max_pressure > rated_pressure */
+  HSU_W_JET_VELOCITY,          /* max_jet_velocity > 0.3*sqrt(beta/rho) */
+  HSU_W_GAS_OVERCOMPRESSION,   /* min_gas_volume_fraction < 0.1 */
+  HSU_W_HEATING,               /* mean_dissipated_power/(rho*c_oil*(V1 + V2)) > 1 K/s */
+  HSU_W_COUNT
+};
+#define HSU_JET_SOUND_FRACTION 0.3 /* of sqrt(beta/rho): beyond it the oil's compressibility
+                                      in the jet matters (Mach 0.3, the usual limit of the
+                                      incompressible orifice law) */
+#define HSU_GAS_MIN_FRACTION 0.1   /* of V0: the polytropic law far outside its range below */
+#define HSU_OIL_HEAT_CAPACITY 1900.0 /* c_oil, J/(kg K), mineral hydraulic oil */
+#define HSU_HEATING_LIMIT 1.0      /* K/s of adiabatic oil temperature rise */
+
+struct hsu_warning {
+  int code;      /* enum hsu_warning_code */
+  double value;  /* the diagnostic that met the condition (Pa, m/s, -, K/s) */
+  double limit;  /* the limit it passed, same unit */
+  double time;   /* s, when the extreme value was seen; NAN for heating (a mean) */
+  int chamber;   /* enum hsu_chamber (NONE for jet_velocity and heating) */
+};
+
+/* The warnings the diagnostics meet, in code order, into w[HSU_W_COUNT]. Returns the count
+ * (0 when d has no samples). */
+int hsu_diag_warnings(const struct hsu_params *p, const struct hsu_diag *d,
+                      struct hsu_warning w[HSU_W_COUNT]);
+/* "cavitation", "pressure_over_rating", "jet_velocity", "gas_overcompression", "heating". */
+const char *hsu_warning_name(int code);
+/* "lower", "upper", "gas", or NULL for HSU_CHAMBER_NONE. */
+const char *hsu_chamber_name(int chamber);
+
 /* ---- results */
 
 /* MODEL 1.7. For a samples run without a frequency the per-cycle metrics (mid-stroke forces,
@@ -155,6 +222,10 @@ struct hsu_summary {
                                           compression_force_max is 0) */
   int has_rebound_branch;              /* 1 if some analysed sample has dz/dt < 0 (else
                                           rebound_force_min is 0) */
+  struct hsu_diag diag;                /* MODEL 6.1 over the analysed samples
+                                          (diag.min_pressure == min_pressure) */
+  int n_warnings;                      /* the conditions diag meets (hsu_diag_warnings) */
+  struct hsu_warning warnings[HSU_W_COUNT];
 };
 
 /* Output series: one value per output sample (MODEL 1.6), solver solution at that time. */

@@ -67,6 +67,9 @@ static const struct field_rule rules[] = {
     RULE(entrained_air, B_GE, 0.0, B_LT, 0.5, ""),
     RULE(ambient_pressure, B_GE, 0.0, B_NONE, 0.0, "Pa"),
     RULE(gravity, B_GE, 0.0, B_NONE, 0.0, "m/s^2"),
+    /* a threshold only (finite; gauge or absolute like the pressures of the run) */
+    RULE(vapour_pressure, B_NONE, 0.0, B_NONE, 0.0, "Pa"),
+    RULE(rated_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
 };
 
 /* orifice_count: an integer; 1e6 orifices is far beyond any unit and keeps K finite */
@@ -103,6 +106,10 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     return hsu_err_set(err, HSU_E_INVALID, "/orifice_count",
                        "orifice_count = %d must be in [1, %d]", p->orifice_count,
                        HSU_MAX_ORIFICES);
+  if (!(p->vapour_pressure < p->rated_pressure))
+    return hsu_err_set(err, HSU_E_INVALID, "/vapour_pressure",
+                       "vapour_pressure = %g Pa must be < rated_pressure = %g Pa",
+                       p->vapour_pressure, p->rated_pressure);
   if (!(p->piston_area > p->rod_area))
     return hsu_err_set(err, HSU_E_INVALID, "/rod_area",
                        "rod_area = %g m^2 must be < piston_area = %g m^2", p->rod_area,
@@ -342,6 +349,8 @@ void hsu_params_paper_test_unit(struct hsu_params *p)
   p->entrained_air = 0.0;
   p->ambient_pressure = 0.0;
   p->gravity = 9.81;
+  p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
+  p->rated_pressure = 40.0e6;
 }
 
 /* ---- the mass form: state (x, v, m1, m2), m_i = exp(G(p_i))*V_i (m^3 at the charge density)

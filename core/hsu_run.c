@@ -289,6 +289,29 @@ void hsu_metrics(const struct hsu_series *s, double amp, double omega, int spc, 
   out->equivalent_stiffness = (s->force[imax] - s->force[imin]) / (2.0 * amp);
 }
 
+/* Validity diagnostics (MODEL 6.1) over the analysed output samples. f: the frequency of the
+ * cycle metrics (Hz), 0 for a record without one. Mean dissipated power: E*f with cycles,
+ * else the trapezoid of F dz over the analysed samples divided by their time span. */
+static void hsu_run_diag(const struct hsu_params *p, const struct hsu_series *s, double f,
+                         struct hsu_summary *out)
+{
+  struct hsu_diag *d = &out->diag;
+  hsu_diag_reset(d);
+  for (size_t k = s->analysed_first; k <= s->analysed_last; k++) {
+    double y[4] = {s->x[k], 0.0, s->p1[k], s->p2[k]};
+    hsu_diag_add(p, s->t[k], y, d);
+  }
+  if (out->has_cycle_metrics && f > 0.0) {
+    d->mean_dissipated_power = out->dissipated_energy_per_cycle * f;
+  } else {
+    double E = 0.0, span = s->t[s->analysed_last] - s->t[s->analysed_first];
+    for (size_t k = s->analysed_first; k < s->analysed_last; k++)
+      E += 0.5 * (s->force[k] + s->force[k + 1]) * (s->z[k + 1] - s->z[k]);
+    d->mean_dissipated_power = span > 0.0 ? E / span : 0.0;
+  }
+  out->n_warnings = hsu_diag_warnings(p, d, out->warnings);
+}
+
 /* ---- input checks */
 
 static int check_excitation(const struct hsu_excitation *e, int spc, struct hsu_err *err)
@@ -692,6 +715,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
       }
     }
     hsu_metrics(S, amp, omega, spc, periodic, vscale, &res.summary);
+    hsu_run_diag(p, S, periodic ? f : 0.0, &res.summary);
   }
   CVCHECK(hsu_cvode_add_stats(mem, &res.solver)); /* res.solver is zero until here */
   if (ctl && ctl->progress && last_prog < 1.0)

@@ -265,6 +265,11 @@ struct ride_station_summary {
   int liftoff_count;                      /* this station's share of the summary's count */
   double static_load;                     /* W_i, N */
   double charge_pressure;                 /* hsu: automatic P0_i, Pa; 0 otherwise */
+  int has_diag;                           /* hsu: 1 (diag is set); 0 for other types */
+  struct hsu_diag diag;                   /* hsu: MODEL 6.1 over the window's samples; mean
+                                             dissipated power = mean of F_u*dz/dt (rod) */
+  int n_warnings;                         /* hsu: the conditions diag meets */
+  struct hsu_warning warnings[HSU_W_COUNT];
 };
 
 /* Series at t_k = k/output_rate, k = 0..n-1 (n = round(duration*output_rate) + 1). Every
@@ -287,6 +292,8 @@ struct ride_series {
   double *force;              /* n_stations*n: dF_i, N */
   double *track_force;        /* n_stations*n: total track force mw*g + W_i + T_i (clipped at 0
                                  with unilateral contact), N */
+  double *p1, *p2;            /* hsu: n_stations*n: the unit's lower and upper chamber
+                                 pressures, Pa; NULL for other types */
   size_t analysis_first;      /* first sample index with t_k >= analysis_start */
 };
 

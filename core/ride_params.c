@@ -39,6 +39,8 @@ void ride_unit_bmp1_station(struct hsu_params *p)
   p->entrained_air = 0.0;
   p->ambient_pressure = 0.0;
   p->gravity = 9.81;
+  p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
+  p->rated_pressure = 40.0e6;
 }
 
 void ride_suspension_bmp1_torsion_bar(struct ride_suspension *s)

@@ -9,6 +9,9 @@
  * Per station: min/max of d_i, min of the unclipped total track force mw g + W_i + T_i, and
  * lift-offs (transitions from >= 0 to < 0 inside the window; a window that starts lifted
  * counts 1). Accelerations come from the equations of motion at the sample.
+ * hsu stations, over the window's samples: the validity diagnostics of MODEL 6.1 (hsu_diag.c)
+ * and the mean dissipated power, the mean of the rod force times the rod velocity,
+ * r*F_u*d_i' = (dF_i + W_i)*d_i'.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -29,6 +32,8 @@ struct run_acc {
   struct ride_filter wk, we, ap, wk_series;
   double dmin[RIDE_MAX_STATIONS], dmax[RIDE_MAX_STATIONS], tmin[RIDE_MAX_STATIONS];
   int lifted[RIDE_MAX_STATIONS], liftoffs[RIDE_MAX_STATIONS];
+  struct hsu_diag diag[RIDE_MAX_STATIONS]; /* hsu stations (MODEL 6.1) */
+  double power[RIDE_MAX_STATIONS];         /* sum of F_u*dz/dt over the window, W */
   struct ride_series *ser;     /* NULL if no series */
 };
 
@@ -82,6 +87,12 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
       if (lifted && (first || !a->lifted[i]))
         a->liftoffs[i]++;
       a->lifted[i] = lifted;
+      if (m->type == RIDE_SUSP_HSU) {
+        /* the unit's rod force times its rod velocity: r*F_u*d' = (dF_i + W_i)*d' */
+        double dd = y[nd + 2 + i] - y[nd] - m->l[i] * y[nd + 1];
+        hsu_diag_add(&m->unit[i], t, y + 2 * nd + 4 * i, &a->diag[i]);
+        a->power[i] += (o->dF[i] + m->W[i]) * dd;
+      }
     }
   }
   struct ride_series *s = a->ser;
@@ -103,6 +114,10 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
       s->deflection[j] = o->d[i];
       s->force[j] = o->dF[i];
       s->track_force[j] = o->track[i];
+      if (s->p1) {
+        s->p1[j] = y[2 * nd + 4 * i + 2];
+        s->p2[j] = y[2 * nd + 4 * i + 3];
+      }
     }
   }
   return 0;
@@ -124,10 +139,12 @@ static void series_free(struct ride_series *s)
   free(s->deflection);
   free(s->force);
   free(s->track_force);
+  free(s->p1);
+  free(s->p2);
   memset(s, 0, sizeof *s);
 }
 
-static int series_alloc(struct ride_series *s, size_t n, int ns)
+static int series_alloc(struct ride_series *s, size_t n, int ns, int pressures)
 {
   memset(s, 0, sizeof *s);
   s->n = n;
@@ -142,6 +159,9 @@ static int series_alloc(struct ride_series *s, size_t n, int ns)
   for (size_t j = 0; j < sizeof per / sizeof *per; j++)
     if (!(*per[j] = malloc(n * (size_t)ns * sizeof(double))))
       goto fail;
+  if (pressures && (!(s->p1 = malloc(n * (size_t)ns * sizeof(double))) ||
+                    !(s->p2 = malloc(n * (size_t)ns * sizeof(double)))))
+    goto fail;
   return 0;
 fail:
   series_free(s);
@@ -203,6 +223,8 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     goto cleanup;
   }
   a->m = m;
+  for (int i = 0; i < m->n; i++)
+    hsu_diag_reset(&a->diag[i]);
   a->rate = opt->output_rate;
   a->t0 = opt->analysis_start;
   if (ride_filter_design(RIDE_WEIGHT_WK, opt->output_rate, &a->wk, err) ||
@@ -210,7 +232,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
       ride_filter_design(RIDE_WEIGHT_ABSORBED_POWER, opt->output_rate, &a->ap, err))
     goto cleanup;
   if (opt->series) {
-    if (series_alloc(&out->series, nsamp, m->n)) {
+    if (series_alloc(&out->series, nsamp, m->n, m->type == RIDE_SUSP_HSU)) {
       hsu_err_set(err, HSU_E_NOMEM, "", "out of memory for %zu series samples", nsamp);
       goto cleanup;
     }
@@ -247,6 +269,12 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     st->liftoff_count = a->liftoffs[i];
     st->static_load = m->W[i];
     st->charge_pressure = m->P0[i];
+    if (m->type == RIDE_SUSP_HSU) {
+      st->has_diag = 1;
+      st->diag = a->diag[i];
+      st->diag.mean_dissipated_power = a->power[i] / nw;
+      st->n_warnings = hsu_diag_warnings(&m->unit[i], &st->diag, st->warnings);
+    }
     s->liftoff_count += a->liftoffs[i];
   }
   out->series.analysis_first = a->first;

@@ -61,7 +61,15 @@ grep -q ',stroke_exceeded$' "$WORK/sweep.csv" || note "sweep CSV error column"
 $PY - "$WORK/sweep.csv" <<'EOF' || note "sweep CSV is not rectangular"
 import csv, sys
 rows = list(csv.reader(open(sys.argv[1])))
-sys.exit(0 if len({len(r) for r in rows}) == 1 and len(rows[0]) == 13 else 1)
+sys.exit(0 if len({len(r) for r in rows}) == 1 and len(rows[0]) == 18 else 1)
+EOF
+# the warnings column (MODEL 6.1): the benign row empty, the cavitating one flagged
+"$BIN" run --csv "$CASES/hsu-sweep-warnings/job.json" >"$WORK/sweepw.csv" || note "sweep warnings csv"
+$PY - "$WORK/sweepw.csv" <<'EOF' || note "sweep CSV warnings column"
+import csv, sys
+rows = list(csv.reader(open(sys.argv[1])))
+w = rows[0].index("warnings")
+sys.exit(0 if [r[w] for r in rows[1:]] == ["", "cavitation"] else 1)
 EOF
 "$BIN" run --csv "$CASES/bad-unknown-field/job.json" >"$WORK/bad.csv" 2>/dev/null
 [ $? -eq 2 ] || note "--csv of an invalid job exits 2"

@@ -99,7 +99,8 @@ static const char *const hsu_summary_names[] = {
     "compression_force_max",       "rebound_force_min", "mid_stroke_force_compression",
     "mid_stroke_force_rebound",    "spring_force_mid",  "damping_force_mid",
     "dissipated_energy_per_cycle", "equivalent_damping", "equivalent_stiffness",
-    "min_pressure"};
+    "min_pressure",                "max_pressure",      "max_jet_velocity",
+    "min_gas_volume_fraction",     "mean_dissipated_power"}; /* MODEL 1.7 and 6.1 */
 
 static void test_hsu_sine(void)
 {
@@ -114,13 +115,13 @@ static void test_hsu_sine(void)
     return;
   }
   const json_t *s = json_object_get(d, "summary");
-  CHECK(json_object_size(s) == 10, "summary has API.md's 10 fields");
+  CHECK(json_object_size(s) == 14, "summary has the 10 fields of API.md and the 4 of MODEL 6.1");
   const char *key;
   json_t *v;
   int i = 0;
   json_object_foreach((json_t *)s, key, v)
   {
-    CHECK(i < 10 && strcmp(key, hsu_summary_names[i]) == 0 && json_is_real(v),
+    CHECK(i < 14 && strcmp(key, hsu_summary_names[i]) == 0 && json_is_real(v),
           "summary field %d is %s (a number)", i, key);
     i++;
   }
@@ -210,8 +211,8 @@ static void test_hsu_sweep(void)
   char *csv = api_result_to_csv("hsu-sweep", d, NULL);
   if (csv)
     csv_shape(csv, &lines, &ncol);
-  CHECK(csv && lines == 5 && ncol == 13, "sweep CSV 5 lines x 13 columns, got %zu x %d", lines,
-        ncol);
+  CHECK(csv && lines == 5 && ncol == 18, "sweep CSV 5 lines x 18 columns, got %zu x %d", lines,
+        ncol); /* amplitude, frequency, 14 summary members, warnings, error */
   CHECK(csv && strstr(csv, ",stroke_exceeded\n"), "sweep CSV names the failed cases' errors");
   free(csv);
   json_decref(d);
@@ -313,7 +314,9 @@ static void test_ride(void)
     char *csv = api_result_to_csv("ride", d, NULL);
     if (csv)
       csv_shape(csv, &lines, &ncol);
-    CHECK(csv && lines == 402 && ncol == 9 + 5 * 6, "ride CSV 402 x 39, got %zu x %d", lines,
+    /* 9 body columns, 5 per station, and p1, p2 per station for hsu stations */
+    int want = 9 + 5 * 6 + (v == 1 ? 2 * 6 : 0);
+    CHECK(csv && lines == 402 && ncol == want, "ride CSV 402 x %d, got %zu x %d", want, lines,
           ncol);
     free(csv);
     json_decref(d);
@@ -387,7 +390,8 @@ static void test_modes_and_fr(void)
   csv = api_result_to_csv("ride-compare", d, NULL);
   if (csv)
     csv_shape(csv, &lines, &ncol);
-  CHECK(csv && lines == 3 && ncol == 17, "compare CSV 3 x 17, got %zu x %d", lines, ncol);
+  CHECK(csv && lines == 3 && ncol == 18, "compare CSV 3 x 18 (name, 15 metrics, warnings, "
+        "error), got %zu x %d", lines, ncol);
   free(csv);
   json_decref(d);
   json_decref(r);

@@ -143,6 +143,7 @@ static const struct {
     {"lower_chamber_volume", 1.5e-4}, {"transition_pressure", 1.0e4},
     {"entrained_air", 0},             {"ambient_pressure", 0},
     {"gravity", 9.81},
+    {"vapour_pressure", 2000},        {"rated_pressure", 4e7}, /* MODEL 6.1 defaults */
 };
 
 /* MODEL 2.3's station unit; mp, p_amb, g from 1.5. P0 is a placeholder (auto charge). */
@@ -176,7 +177,7 @@ static void test_unit_defaults(void)
     CHECK(at(u, model_1_5[i].name) == model_1_5[i].value, "paper-test-unit %s = %g, MODEL 1.5 %g",
           model_1_5[i].name, at(u, model_1_5[i].name), model_1_5[i].value);
   CHECK(json_object_size(u) == sizeof model_1_5 / sizeof model_1_5[0],
-        "unit has %zu fields, MODEL 1.5 has %zu", json_object_size(u),
+        "unit has %zu fields, MODEL 1.5 and 6.1 have %zu", json_object_size(u),
         sizeof model_1_5 / sizeof model_1_5[0]);
   /* the core's own statement of the same preset */
   struct hsu_params a, b;
