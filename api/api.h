@@ -113,6 +113,12 @@ json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
 json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *parts,
                         struct hsu_err *err);
 
+/* The full job document {"process", "inputs": resolved} of case i of a process whose cases
+ * are jobs of their own (study): what running case i runs, and what the same job submitted
+ * alone runs. NULL with err for other processes or i out of range. New reference. */
+json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
+                     struct hsu_err *err);
+
 /* ---- documents out */
 
 /* HTTP status for an error code (the one table: invalid 400, limit 413/400, run failures 422,

@@ -257,6 +257,32 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
   return out;
 }
 
+/* A free JSON value (API_F_JSON): the JSON type and array length its schema states; the
+ * members are the object check's business. */
+static json_t *resolve_json(const struct api_field *f, const json_t *v, const char *ptr,
+                            struct api_ctx *ctx)
+{
+  json_t *schema = f->schema ? json_loads(f->schema, 0, NULL) : NULL;
+  const char *type = json_string_value(json_object_get(schema, "type"));
+  json_t *out = NULL;
+  if (type && strcmp(type, "object") == 0 && !json_is_object(v)) {
+    api_ctx_error(ctx, ptr, "must be an object, got %s", type_name(v));
+  } else if (type && strcmp(type, "array") == 0 && !json_is_array(v)) {
+    api_ctx_error(ctx, ptr, "must be an array, got %s", type_name(v));
+  } else {
+    size_t n = json_array_size(v);
+    const json_t *lo = json_object_get(schema, "minItems"), *hi = json_object_get(schema, "maxItems");
+    if (json_is_array(v) && ((lo && n < (size_t)json_integer_value(lo)) ||
+                             (hi && n > (size_t)json_integer_value(hi))))
+      api_ctx_error(ctx, ptr, "has %zu entries; %s takes %lld to %lld", n, f->name,
+                    (long long)json_integer_value(lo), (long long)json_integer_value(hi));
+    else
+      out = json_deep_copy(v);
+  }
+  json_decref(schema);
+  return out;
+}
+
 /* Validates an input value of a non-object field; returns the canonical value (new ref). */
 static json_t *resolve_value(const struct api_field *f, const json_t *v, const char *ptr,
                              struct api_ctx *ctx)
@@ -335,6 +361,8 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
     return number_array(f, v, ptr, ctx);
   case API_F_OBJECT_ARRAY:
     return resolve_object_array(f, v, ptr, ctx);
+  case API_F_JSON:
+    return resolve_json(f, v, ptr, ctx);
   case API_F_OBJECT:
     break;
   }
@@ -699,6 +727,7 @@ static json_t *field_schema(const struct api_field *f, int dialect, int inherit)
                   schema_obj(f->obj, dialect, inherit), "minItems", (json_int_t)f->min_items,
                   "maxItems", (json_int_t)f->max_items);
     break;
+  case API_F_JSON: s = f->schema ? json_loads(f->schema, 0, NULL) : json_object(); break;
   }
   if (!s)
     return json_object();
@@ -835,6 +864,7 @@ static const char *type_label(const struct api_field *f)
   case API_F_STATION: return "number or per-station array";
   case API_F_OBJECT: return "object";
   case API_F_OBJECT_ARRAY: return "object array";
+  case API_F_JSON: return "JSON";
   }
   return "?";
 }
@@ -858,6 +888,8 @@ static void md_fields(const struct api_field *fields, struct api_buf *b)
       size_t l = strlen(lim);
       api_fmt(lim + l, sizeof lim - l, "; strictly increasing");
     }
+    if (f->type == API_F_JSON && f->schema)
+      snprintf(lim, sizeof lim, "JSON Schema `%s`", f->schema);
     if (f->type == API_F_ENUM) {
       for (const char *const *e = f->enums; *e; e++) {
         size_t l = strlen(lim);

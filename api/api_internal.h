@@ -37,7 +37,10 @@ enum api_ftype {
   API_F_ARRAY,        /* array of numbers, min_items..max_items, each in [min, max] */
   API_F_STATION,      /* one number for every station or one per station (same limits) */
   API_F_OBJECT,       /* nested parameter object described by `obj` */
-  API_F_OBJECT_ARRAY  /* array of objects described by `obj` (ride-compare's vehicles) */
+  API_F_OBJECT_ARRAY, /* array of objects described by `obj` (ride-compare's vehicles) */
+  API_F_JSON          /* a JSON value no table describes (study's base, vary values, outputs):
+                         its JSON type and length come from `schema`, the rest is checked by the
+                         object's check function */
 };
 
 /* flags */
@@ -62,6 +65,8 @@ struct api_field {
   size_t min_items, max_items; /* ARRAY/STATION/OBJECT_ARRAY lengths; STRING length */
   const char *const *enums;    /* ENUM: NULL-terminated */
   const struct api_object *obj;/* OBJECT, OBJECT_ARRAY */
+  const char *schema;          /* JSON: its JSON Schema as JSON text ("type" object or array,
+                                  "minItems"/"maxItems" are enforced by the resolver) */
 };
 
 struct api_ctx;
@@ -172,10 +177,13 @@ struct api_process {
   json_t *(*merge)(const json_t *resolved, json_t *parts, struct hsu_err *err); /* borrows parts */
   /* CSV of a result: fills b; returns 0, or -1 if the result has no table. May be NULL. */
   int (*csv)(const json_t *result, struct api_buf *b);
+  /* Case i as a job of its own {"process", "inputs"} (study); NULL: cases are not jobs. */
+  json_t *(*case_job)(const json_t *resolved, size_t i, struct hsu_err *err);
 };
 
 extern const struct api_process api_proc_hsu_sine, api_proc_hsu_sweep, api_proc_hsu_fit,
     api_proc_ride, api_proc_ride_compare, api_proc_ride_frequency_response, api_proc_ride_modes;
+extern const struct api_process api_proc_study; /* api_study.c */
 
 const struct api_process *api_process_find(const char *id);
 
@@ -232,6 +240,10 @@ int api_diag_members(json_t *o, const struct hsu_diag *d);
 const char *api_warning_explain(int code);
 /* One CSV cell: the distinct codes of a warnings array in code order, joined by ';'. */
 void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
+
+/* Spearman rank correlation of x and y (n pairs; ties get their average rank), or NaN when it
+ * is undefined (n < 2, or x or y constant) or on allocation failure (api_study.c). */
+double api_spearman(const double *x, const double *y, size_t n);
 
 /* CSV helpers: a number (%.17g, empty for null / missing), a JSON value cell. */
 void api_csv_value(struct api_buf *b, const json_t *v);

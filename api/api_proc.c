@@ -18,7 +18,8 @@
 static const struct api_process *const processes[] = {
     &api_proc_hsu_sine,  &api_proc_hsu_sweep,   &api_proc_hsu_fit,
     &api_proc_ride,      &api_proc_ride_compare, &api_proc_ride_frequency_response,
-    &api_proc_ride_modes, &api_proc_hsu_validate, &api_proc_hsu_calibrate, NULL};
+    &api_proc_ride_modes, &api_proc_hsu_validate, &api_proc_hsu_calibrate,
+    &api_proc_study, NULL};
 
 #define API_PROCESS_VERSION "1.0.0"
 
@@ -321,6 +322,18 @@ json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *par
   }
   json_decref(parts);
   return r;
+}
+
+json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
+                     struct hsu_err *err)
+{
+  const struct api_process *p = api_process_find(process);
+  if (!p || !p->case_job || !json_is_object(resolved)) {
+    hsu_err_set(err, HSU_E_INVALID, "/process", "the cases of process \"%s\" are not jobs",
+                process ? process : "(none)");
+    return NULL;
+  }
+  return p->case_job(resolved, i, err);
 }
 
 char *api_result_to_csv(const char *process, const json_t *result, size_t *len)

@@ -165,6 +165,17 @@ static void check_field(const struct api_field *f, const json_t *s, int dialect,
     CHECK(type && strcmp(type, "array") == 0, "%s: array of objects", path);
     check_object(f->obj, json_object_get(s, "items"), dialect, path);
     break;
+  case API_F_JSON: {
+    /* the table's schema text, verbatim plus description and default */
+    json_t *t = json_loads(f->schema, 0, NULL);
+    const char *k;
+    json_t *v;
+    CHECK(t != NULL, "%s: the table's schema parses", path);
+    json_object_foreach(t, k, v)
+      CHECK(json_equal(v, json_object_get(s, k)), "%s: schema member %s as in the table", path, k);
+    json_decref(t);
+    break;
+  }
   }
 }
 
@@ -248,7 +259,7 @@ int main(void)
           "%s: outputs, id", ids[np]);
     json_decref(d);
   }
-  CHECK(np == 9, "the 9 processes of API.md implemented here, got %zu", np);
+  CHECK(np == 10, "the 10 processes of API.md implemented here, got %zu", np);
   CHECK(!api_input_schema("nope", 0) && !api_process_description("nope"), "unknown process");
   json_t *list = api_process_list();
   CHECK(json_array_size(list) == np, "process list");
