@@ -36,7 +36,7 @@
  * pointer that names nothing there, or not a number, gives null. Default: every number-or-null
  * member of the result's `summary`; for a result without `summary`, every number-or-null leaf
  * of the result reached through objects and arrays except under `series`, `solver`, `units`,
- * `conventions` and `error` (the entries of hsu-sweep's cases, ride-compare's results,
+ * `conventions`, `error` and `warnings` (the entries of hsu-sweep's cases, ride-compare's results,
  * ride-modes' modes, ...). Then the study's `outputs` list is the union in order of first
  * appearance over the cases in index order.
  *
@@ -885,7 +885,8 @@ static const struct api_object study_inputs = {
 
 static int skipped_member(const char *key)
 {
-  static const char *const skip[] = {"series", "solver", "units", "conventions", "error", NULL};
+  static const char *const skip[] = {"series",      "solver", "units",
+                                     "conventions", "error",  "warnings", NULL};
   for (const char *const *s = skip; *s; s++)
     if (strcmp(*s, key) == 0)
       return 1;

@@ -155,8 +155,31 @@ static void test_bit_for_bit(void)
              bulk[c % 2], amp[c / 2]);
     check_alone(s, r, c, "hsu-sine", in);
   }
-  CHECK(json_array_size(json_object_get(r, "outputs")) == 10,
-        "default outputs: hsu-sine's 10 summary members");
+  {
+    /* default outputs: the number-or-null members of the job alone's summary, in order */
+    json_t *ar = resolve("hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", "
+                                     "\"bulk_modulus\": 1e9}, \"excitation\": {\"type\": "
+                                     "\"sine\", \"amplitude\": 0.03, \"frequency\": 1, "
+                                     "\"cycles\": 2}, \"samples_per_cycle\": 40}");
+    json_t *a = run("hsu-sine", ar);
+    const char *key;
+    const json_t *m;
+    size_t q = 0;
+    int same = 1;
+    json_object_foreach(json_object_get(a, "summary"), key, m)
+    {
+      if (!json_is_number(m) && !json_is_null(m))
+        continue;
+      char p[200];
+      snprintf(p, sizeof p, "/summary/%s", key);
+      const char *o = json_string_value(json_array_get(json_object_get(r, "outputs"), q++));
+      same &= o && strcmp(o, p) == 0;
+    }
+    CHECK(same && q >= 10 && q == json_array_size(json_object_get(r, "outputs")),
+          "default outputs: the %zu number members of hsu-sine's summary", q);
+    json_decref(a);
+    json_decref(ar);
+  }
   json_decref(r);
   json_decref(s);
 
