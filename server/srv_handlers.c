@@ -19,8 +19,6 @@
 #define MAX_TAGS 16    /* tags per job */
 #define MAX_TAG_LEN 64 /* bytes per tag */
 #define MAX_PRIORITY 100
-#define LIST_DEFAULT 50 /* jobs per page */
-#define LIST_MAX 1000
 
 static json_t *link_new(const char *href, const char *rel, const char *type, const char *title)
 {
@@ -673,38 +671,6 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
 
 /* ---- jobs */
 
-struct list_ctx {
-  json_t *jobs;
-  int64_t last;
-};
-
-static int list_cb(void *ud, const struct store_job *j)
-{
-  struct list_ctx *c = ud;
-  c->last = j->seq;
-  return json_array_append_new(c->jobs, srv_status_doc(j));
-}
-
-/* Appends "&name=value" (percent-encoded) to a link. */
-static void qs_add(char *buf, size_t n, const char *name, const char *value)
-{
-  static const char hex[] = "0123456789ABCDEF";
-  size_t k = strlen(buf);
-  k += (size_t)snprintf(buf + k, k < n ? n - k : 0, "%s%s=", strchr(buf, '?') ? "&" : "?", name);
-  for (const unsigned char *p = (const unsigned char *)value; *p && k + 4 < n; p++) {
-    if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
-        *p == '-' || *p == '_' || *p == '.' || *p == '~') {
-      buf[k++] = (char)*p;
-    } else {
-      buf[k++] = '%';
-      buf[k++] = hex[*p >> 4];
-      buf[k++] = hex[*p & 15];
-    }
-  }
-  if (k < n)
-    buf[k] = 0;
-}
-
 static enum MHD_Result bad_param(struct srv_req *r, const char *name, const char *msg)
 {
   json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
@@ -713,70 +679,7 @@ static enum MHD_Result bad_param(struct srv_req *r, const char *name, const char
   return srv_reply_problem_doc(r, 400, p);
 }
 
-enum MHD_Result srv_h_jobs(struct srv_req *r)
-{
-  struct srv *s = r->srv;
-  const char *st = srv_query(r, "status");
-  const char *process = srv_query(r, "process");
-  if (!process)
-    process = srv_query(r, "processID");
-  const char *tag = srv_query(r, "tag");
-  const char *lim = srv_query(r, "limit");
-  const char *before = srv_query(r, "before");
-  int status = -1;
-  if (st && (status = store_status_parse(st)) < 0)
-    return bad_param(r, "status",
-                     "status must be accepted, running, successful, failed or dismissed");
-  if (process && !api_process_known(process))
-    return bad_param(r, "process", "no such process");
-  long limit = LIST_DEFAULT;
-  if (lim) {
-    char *end = NULL;
-    limit = strtol(lim, &end, 10);
-    if (!*lim || *end || limit < 1 || limit > LIST_MAX) {
-      char msg[80];
-      api_fmt(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
-      return bad_param(r, "limit", msg);
-    }
-  }
-  long long bseq = 0;
-  if (before) {
-    char *end = NULL;
-    bseq = strtoll(before, &end, 10);
-    if (!*before || *end || bseq < 1)
-      return bad_param(r, "before", "before must be the cursor of a `next` link");
-  }
-  struct list_ctx c = {json_array(), 0};
-  int more = 0;
-  struct hsu_err e = {0};
-  if (store_job_list(s->st, status, process, tag, bseq, (int)limit, list_cb, &c, &more, &e) !=
-      0) {
-    json_decref(c.jobs);
-    return db_problem(r, &e);
-  }
-  char self[1024] = "/jobs", next[1024];
-  if (st)
-    qs_add(self, sizeof self, "status", st);
-  if (process)
-    qs_add(self, sizeof self, "process", process);
-  if (tag)
-    qs_add(self, sizeof self, "tag", tag);
-  char lbuf[24];
-  api_fmt(lbuf, sizeof lbuf, "%ld", limit);
-  qs_add(self, sizeof self, "limit", lbuf);
-  memcpy(next, self, sizeof next);
-  if (before)
-    qs_add(self, sizeof self, "before", before);
-  json_t *links = json_array();
-  json_array_append_new(links, link_new(self, "self", "application/json", NULL));
-  if (more) {
-    char cur[24];
-    api_fmt(cur, sizeof cur, "%lld", (long long)c.last);
-    qs_add(next, sizeof next, "before", cur);
-    json_array_append_new(links, link_new(next, "next", "application/json", "next page"));
-  }
-  return srv_reply_json(r, 200, json_pack("{s:o, s:o}", "jobs", c.jobs, "links", links));
-}
+/* GET /jobs: srv_jobs.c */
 
 enum MHD_Result srv_h_job(struct srv_req *r)
 {

@@ -63,7 +63,7 @@ static const struct {
 static json_t *ref(const char *where, const char *name)
 {
   char r[160];
-  snprintf(r, sizeof r, "#/components/%s/%s", where, name);
+  api_fmt(r, sizeof r, "#/components/%s/%s", where, name);
   return json_pack("{s:s}", "$ref", r);
 }
 
@@ -86,35 +86,35 @@ static json_t *resp(const char *desc, const char *media, json_t *schema)
 static void uri_of(const char *type, char *out, size_t n)
 {
   if (strchr(type, ':'))
-    snprintf(out, n, "%s", type);
+    api_fmt(out, n, "%s", type);
   else
-    snprintf(out, n, "urn:hsusim:problem:%s", type);
+    api_fmt(out, n, "urn:hsusim:problem:%s", type);
 }
 
 /* The problem types of one HTTP status, as a sentence for the response's description. */
 static json_t *problem_response(int status)
 {
   char desc[1600];
-  int k = snprintf(desc, sizeof desc, "RFC 9457 problem document. Types:");
+  int k = api_fmt(desc, sizeof desc, "RFC 9457 problem document. Types:");
   int any = 0;
   for (size_t i = 0; i < N_PROBLEMS; i++) {
     if (problem_types[i].status != status)
       continue;
     char u[200];
     uri_of(problem_types[i].type, u, sizeof u);
-    k += snprintf(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0, "%s %s",
+    k += api_fmt(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0, "%s %s",
                   any ? "," : "", u);
     any = 1;
   }
   for (int c = FIRST_API_CODE; c <= LAST_API_CODE; c++) {
     if (api_err_status(c) != status)
       continue;
-    k += snprintf(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0,
+    k += api_fmt(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0,
                   "%s urn:hsusim:problem:%s", any ? "," : "", hsu_err_name(c));
     any = 1;
   }
   if (!any)
-    snprintf(desc, sizeof desc, "RFC 9457 problem document.");
+    api_fmt(desc, sizeof desc, "RFC 9457 problem document.");
   else if (k < (int)sizeof desc - 1)
     strcat(desc, ".");
   return resp(desc, "application/problem+json", ref("schemas", "exception"));
@@ -125,7 +125,7 @@ static const int problem_statuses[] = {400, 401, 403, 404, 405, 406, 413, 415, 4
 static json_t *problem_ref(int status)
 {
   char name[32];
-  snprintf(name, sizeof name, "problem%d", status);
+  api_fmt(name, sizeof name, "problem%d", status);
   return ref("responses", name);
 }
 
@@ -242,7 +242,7 @@ static json_t *tags_schema(void)
 static json_t *execute_schema(const char *pid)
 {
   char name[96];
-  snprintf(name, sizeof name, "inputs-%s", pid);
+  api_fmt(name, sizeof name, "inputs-%s", pid);
   json_t *p = json_object();
   json_object_set_new(p, "inputs", ref("schemas", name));
   json_object_set_new(p, "tags", tags_schema());
@@ -257,7 +257,7 @@ static json_t *execute_schema(const char *pid)
                       json_pack("{s:s, s:[s,s], s:s}", "type", "string", "enum", "document",
                                 "raw", "default", "raw"));
   char title[128];
-  snprintf(title, sizeof title, "execute %s", pid);
+  api_fmt(title, sizeof title, "execute %s", pid);
   return json_pack("{s:s, s:s, s:o, s:b}", "title", title, "type", "object", "properties", p,
                    "additionalProperties", 0);
 }
@@ -287,6 +287,10 @@ static json_t *schemas(void)
                                 "required", "jobs", "links", "properties", "jobs", "type",
                                 "array", "items", ref("schemas", "statusInfo"), "links",
                                 links()));
+  json_object_set_new(json_object_get(json_object_get(s, "jobList"), "properties"),
+                      "numberMatched",
+                      json_pack("{s:s, s:i, s:s}", "type", "integer", "minimum", 0,
+                                "description", "jobs matching the filters, over all pages"));
   json_object_set_new(s, "exception", exception_schema());
   json_object_set_new(s, "jobDocument",
                       json_pack("{s:s, s:[s,s], s:{s:o, s:{s:s}}}", "type", "object",
@@ -322,14 +326,14 @@ static json_t *schemas(void)
   {
     const char *pid = json_string_value(json_object_get(p, "id"));
     char name[96];
-    snprintf(name, sizeof name, "inputs-%s", pid);
+    api_fmt(name, sizeof name, "inputs-%s", pid);
     json_object_set_new(s, name, api_input_schema(pid, API_SCHEMA_OGC));
-    snprintf(name, sizeof name, "execute-%s", pid);
+    api_fmt(name, sizeof name, "execute-%s", pid);
     json_object_set_new(s, name, execute_schema(pid));
     json_t *d = api_process_description(pid);
     const char *od = json_string_value(json_object_get(
         json_object_get(json_object_get(d, "outputs"), "result"), "description"));
-    snprintf(name, sizeof name, "results-%s", pid);
+    api_fmt(name, sizeof name, "results-%s", pid);
     json_object_set_new(s, name,
                         json_pack("{s:s, s:s}", "type", "object", "description", od ? od : ""));
     json_decref(d);
@@ -374,26 +378,56 @@ static json_t *parameters(void)
                                          "csv: the result's table or series as CSV",
                                          json_pack("{s:s, s:[s,s]}", "type", "string", "enum",
                                                    "json", "csv")));
-  /* GET /jobs */
-  json_object_set_new(p, "status",
-                      param("status", "query", 0, "only jobs in this state",
-                            json_pack("{s:s, s:[s,s,s,s,s]}", "type", "string", "enum",
-                                      "accepted", "running", "successful", "failed",
-                                      "dismissed")));
-  json_object_set_new(p, "process", param("process", "query", 0, "only jobs of this process",
-                                          json_pack("{s:s}", "type", "string")));
-  json_object_set_new(p, "processID", param("processID", "query", 0,
-                                            "only jobs of this process (OGC name)",
-                                            json_pack("{s:s}", "type", "string")));
+  /* GET /jobs (srv_jobs.c); repeatable ones: repeated or comma-separated */
+  json_t *statuses = json_pack("[s,s,s,s,s]", "accepted", "running", "successful", "failed",
+                               "dismissed");
+  json_object_set_new(p, "type", param("type", "query", 0, "job type: process (the only one)",
+                                       json_pack("{s:s, s:[s]}", "type", "string", "enum",
+                                                 "process")));
+  json_object_set_new(
+      p, "status",
+      param("status", "query", 0,
+            "only jobs in one of these states (repeat it or separate with commas)",
+            json_pack("{s:s, s:i, s:{s:s, s:o}}", "type", "array", "maxItems", 16, "items",
+                      "type", "string", "enum", statuses)));
+  json_object_set_new(
+      p, "processID",
+      param("processID", "query", 0, "only jobs of one of these processes (repeatable)",
+            json_pack("{s:s, s:i, s:{s:s}}", "type", "array", "maxItems", 16, "items", "type",
+                      "string")));
+  json_object_set_new(p, "process",
+                      param("process", "query", 0,
+                            "only jobs of this process (older name; adds to processID)",
+                            json_pack("{s:s}", "type", "string")));
   json_object_set_new(p, "tag", param("tag", "query", 0, "only jobs carrying this tag",
-                                      json_pack("{s:s}", "type", "string")));
+                                      json_pack("{s:s, s:i, s:i}", "type", "string",
+                                                "minLength", 1, "maxLength", 64)));
+  json_object_set_new(
+      p, "datetime",
+      param("datetime", "query", 0,
+            "on `created`: an RFC 3339 instant, or an interval start/end with \"..\" or "
+            "nothing for an open end (closed ends inclusive)",
+            json_pack("{s:s}", "type", "string")));
+  json_object_set_new(p, "minDuration",
+                      param("minDuration", "query", 0,
+                            "finished jobs that ran (started to finished) at least this many "
+                            "seconds",
+                            json_pack("{s:s, s:i}", "type", "number", "minimum", 0)));
+  json_object_set_new(p, "maxDuration",
+                      param("maxDuration", "query", 0,
+                            "finished jobs that ran at most this many seconds",
+                            json_pack("{s:s, s:i}", "type", "number", "minimum", 0)));
   json_object_set_new(p, "limit",
                       param("limit", "query", 0, "jobs per page",
                             json_pack("{s:s, s:i, s:i, s:i}", "type", "integer", "minimum", 1,
                                       "maximum", 1000, "default", 50)));
   json_object_set_new(p, "before",
                       param("before", "query", 0,
-                            "paging cursor: take it from the `next` link, do not build it",
+                            "paging cursor of the `next` link (older jobs): follow the link",
+                            json_pack("{s:s, s:i}", "type", "integer", "minimum", 1)));
+  json_object_set_new(p, "after",
+                      param("after", "query", 0,
+                            "paging cursor of the `prev` link (newer jobs): follow the link",
                             json_pack("{s:s, s:i}", "type", "integer", "minimum", 1)));
   return p;
 }
@@ -416,7 +450,7 @@ static json_t *op(const char *id, const char *summary, const char *tag, json_t *
     json_decref(params);
   for (const int *st = statuses; st && *st; st++) {
     char code[8];
-    snprintf(code, sizeof code, "%d", *st);
+    api_fmt(code, sizeof code, "%d", *st);
     json_object_set_new(ok, code, problem_ref(*st));
   }
   json_object_set_new(o, "responses", ok);
@@ -482,14 +516,14 @@ static json_t *paths(void)
   {
     const char *pid = json_string_value(json_object_get(p, "id"));
     char path[128], opid[96], name[96], sum[300];
-    snprintf(path, sizeof path, "/processes/%s/execution", pid);
-    snprintf(opid, sizeof opid, "execute_%s", pid);
+    api_fmt(path, sizeof path, "/processes/%s/execution", pid);
+    api_fmt(opid, sizeof opid, "execute_%s", pid);
     for (char *c = opid; *c; c++)
       if (*c == '-')
         *c = '_';
-    snprintf(sum, sizeof sum, "execute %s: %s", pid,
+    api_fmt(sum, sizeof sum, "execute %s: %s", pid,
              json_string_value(json_object_get(p, "title")));
-    snprintf(name, sizeof name, "results-%s", pid);
+    api_fmt(name, sizeof name, "results-%s", pid);
     json_t *ok = json_object();
     json_object_set_new(ok, "200",
                         resp("synchronous execution: the result document", "application/json",
@@ -503,7 +537,7 @@ static json_t *paths(void)
                                   "the Prefer preference honoured", "schema", "type", "string"));
     json_object_set_new(ok, "201", r201);
     json_t *o = op(opid, sum, "Execute", json_pack("[o]", pref("prefer")), ok, exec, 1);
-    snprintf(name, sizeof name, "execute-%s", pid);
+    api_fmt(name, sizeof name, "execute-%s", pid);
     json_object_set_new(o, "requestBody",
                         json_pack("{s:b, s:o}", "required", 1, "content",
                                   content("application/json", ref("schemas", name))));
@@ -518,8 +552,9 @@ static json_t *paths(void)
   static const int jobs[] = {400, 401, 503, 0};
   add(P, "/jobs", "get",
       op("getJobs", "job list, newest first, filtered and paged", "Jobs",
-         json_pack("[o,o,o,o,o,o]", pref("status"), pref("process"), pref("processID"),
-                   pref("tag"), pref("limit"), pref("before")),
+         json_pack("[o,o,o,o,o,o,o,o,o,o,o]", pref("type"), pref("processID"), pref("status"),
+                   pref("datetime"), pref("minDuration"), pref("maxDuration"), pref("limit"),
+                   pref("process"), pref("tag"), pref("before"), pref("after")),
          ok_json("200", "jobs", ref("schemas", "jobList")), jobs, 0));
   static const int job[] = {401, 404, 503, 0};
   add(P, "/jobs/{jobId}", "get",
@@ -588,7 +623,7 @@ static json_t *build(void)
   json_t *rs = json_object();
   for (size_t i = 0; i < sizeof problem_statuses / sizeof problem_statuses[0]; i++) {
     char name[32];
-    snprintf(name, sizeof name, "problem%d", problem_statuses[i]);
+    api_fmt(name, sizeof name, "problem%d", problem_statuses[i]);
     json_object_set_new(rs, name, problem_response(problem_statuses[i]));
   }
   json_object_set_new(comp, "responses", rs);
@@ -607,7 +642,7 @@ static json_t *build(void)
   }
   for (int c = FIRST_API_CODE; c <= LAST_API_CODE; c++) {
     char u[200];
-    snprintf(u, sizeof u, "urn:hsusim:problem:%s", hsu_err_name(c));
+    api_fmt(u, sizeof u, "urn:hsusim:problem:%s", hsu_err_name(c));
     json_array_append_new(pt, json_pack("{s:s, s:i, s:s}", "type", u, "status",
                                         api_err_status(c), "title", hsu_err_name(c)));
   }
@@ -733,7 +768,7 @@ static char *render_html(const json_t *doc)
       }
       if (!strcmp(method, "post") && !strncmp(path, "/processes/", 11)) {
         char name[128];
-        snprintf(name, sizeof name, "inputs-%.*s", (int)(strlen(path) - 11 - 10), path + 11);
+        api_fmt(name, sizeof name, "inputs-%.*s", (int)(strlen(path) - 11 - 10), path + 11);
         const json_t *props = json_object_get(json_object_get(schemas, name), "properties");
         put(&b, "<table><tr><th>input</th><th>meaning</th></tr>\n", 0);
         const char *k;
@@ -767,7 +802,7 @@ static char *render_html(const json_t *doc)
                      t)
   {
     char st[16];
-    snprintf(st, sizeof st, "%d", (int)json_integer_value(json_object_get(t, "status")));
+    api_fmt(st, sizeof st, "%d", (int)json_integer_value(json_object_get(t, "status")));
     put(&b, "<tr><td><code>", 0);
     put(&b, json_string_value(json_object_get(t, "type")), 1);
     put(&b, "</code></td><td>", 0);

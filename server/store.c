@@ -22,6 +22,11 @@ enum {
   /* readers */
   Q_JOB_GET,
   Q_JOB_LIST,
+  Q_JOBQ_DESC,
+  Q_JOBQ_ASC,
+  Q_JOBQ_COUNT,
+  Q_JOBQ_OLDER,
+  Q_JOBQ_NEWER,
   Q_RESULT_GET,
   Q_INPUTS_GET,
   Q_COUNTS,
@@ -50,6 +55,13 @@ enum {
   "seq, id, process, status, created, coalesce(started, 0), coalesce(finished, 0), updated, "  \
   "progress, attempts, priority, message, tags, coalesce(etag, '')"
 
+#define JOBQ_WHERE                                                                             \
+  "status IN (SELECT value FROM json_each(?1)) AND process IN (SELECT value FROM json_each(?2))" \
+  " AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"                      \
+  " AND created BETWEEN ?4 AND ?5"                                                              \
+  " AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT NULL"                           \
+  " AND finished - started BETWEEN ?6 AND ?7))"
+
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1",
     /* status ?1, process ?2, tag ?3 (NULL = any), seq < ?4, limit ?5 */
@@ -57,6 +69,17 @@ static const char *const sql_text[Q_COUNT] = {
                    " AND (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR process = ?2)"
                    " AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"
                    " ORDER BY seq DESC LIMIT ?5",
+    /* The OGC job list (store_job_query). Filters JOBQ_WHERE: statuses ?1 and processes ?2 as
+     * JSON arrays of names (every name when not filtered, so that each is an IN constraint an
+     * index can serve), tag ?3 (NULL = any), created in [?4, ?5] (the int64 range when open),
+     * finished - started in [?6, ?7] (?6 NULL = no duration bound); seq bound ?8, limit ?9. */
+    [Q_JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_WHERE
+                    " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
+    [Q_JOBQ_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_WHERE
+                   " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
+    [Q_JOBQ_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_WHERE,
+    [Q_JOBQ_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_WHERE " AND seq < ?8)",
+    [Q_JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_WHERE " AND seq > ?8)",
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = ?1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = ?1",
@@ -1101,4 +1124,155 @@ int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
 {
   int n = wexec(st, 1, W_PSET_DELETE, bind_id, id, err);
   return n < 0 ? -1 : n == 0 ? 1 : 0;
+}
+
+/* ---- the OGC job list: filters and paging in SQL (store_job_query)
+ *
+ * Five fixed statements (Q_JOBQ_*) share the filter clause JOBQ_WHERE; every value is bound.
+ * Indexes (schema/002_job_list.sql): jobs_status_seq (status), jobs_process (process),
+ * jobs_created (datetime), job_tags' primary key (tag); the page itself walks seq, the primary
+ * key, from the cursor. */
+
+/* Binds the filter (?1..?7) and the statuses / processes as JSON arrays (their text in js). */
+static int bind_filter(sqlite3_stmt *s, const struct store_job_filter *f, char **js)
+{
+  json_t *st = json_array(), *pr = json_array();
+  for (int i = 0; i < 5; i++)
+    if (!f->status_mask || (f->status_mask & (1u << i)))
+      json_array_append_new(st, json_string(store_status_name(i)));
+  for (int i = 0; i < f->n_process; i++)
+    json_array_append_new(pr, json_string(f->process[i]));
+  js[0] = json_dumps(st, JSON_COMPACT);
+  js[1] = json_dumps(pr, JSON_COMPACT);
+  json_decref(st);
+  json_decref(pr);
+  if (!js[0] || !js[1])
+    return -1;
+  sqlite3_bind_text(s, 1, js[0], -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 2, js[1], -1, SQLITE_STATIC);
+  if (f->tag)
+    sqlite3_bind_text(s, 3, f->tag, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 4, f->has_created_min ? f->created_min : INT64_MIN);
+  sqlite3_bind_int64(s, 5, f->has_created_max ? f->created_max : INT64_MAX);
+  if (f->has_min_duration || f->has_max_duration) {
+    sqlite3_bind_int64(s, 6, f->has_min_duration ? f->min_duration : 0);
+    sqlite3_bind_int64(s, 7, f->has_max_duration ? f->max_duration : INT64_MAX);
+  }
+  return 0;
+}
+
+/* One integer from a Q_JOBQ_COUNT / _OLDER / _NEWER statement (seq bound v for the last two). */
+static int query_int(struct conn *c, int q, const struct store_job_filter *f, int64_t v,
+                     int64_t *out, struct hsu_err *err)
+{
+  sqlite3_stmt *s = stmt(c, q, err);
+  if (!s)
+    return -1;
+  char *js[2] = {NULL, NULL};
+  int rc = -1;
+  if (bind_filter(s, f, js) != 0) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    goto out;
+  }
+  if (q != Q_JOBQ_COUNT)
+    sqlite3_bind_int64(s, 8, v);
+  if (sqlite3_step(s) == SQLITE_ROW) {
+    *out = sqlite3_column_int64(s, 0);
+    rc = 0;
+  } else {
+    db_err(err, c->db, "job list count");
+  }
+out:
+  done(s);
+  free(js[0]);
+  free(js[1]);
+  return rc;
+}
+
+int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
+                    void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
+                    int64_t *last, struct hsu_err *err)
+{
+  *matched = 0;
+  *older = *newer = 0;
+  *first = *last = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1, n = 0;
+  sqlite3_stmt *s = NULL;
+  char *js[2] = {NULL, NULL};
+  struct store_job *rows = calloc((size_t)f->limit, sizeof *rows);
+  if (!rows) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    goto out;
+  }
+  /* one read transaction: the page, the count and the neighbours see the same snapshot */
+  if (sqlite3_exec(c->db, "BEGIN", NULL, NULL, NULL) != SQLITE_OK) {
+    db_err(err, c->db, "begin job list");
+    goto out;
+  }
+  int asc = f->after > 0 && f->before <= 0; /* the previous page: the rows just above `after` */
+  s = stmt(c, asc ? Q_JOBQ_ASC : Q_JOBQ_DESC, err);
+  if (!s)
+    goto end;
+  if (bind_filter(s, f, js) != 0) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    goto end;
+  }
+  sqlite3_bind_int64(s, 8, asc ? f->after : (f->before > 0 ? f->before : INT64_MAX));
+  sqlite3_bind_int(s, 9, f->limit);
+  int r = SQLITE_DONE;
+  while (n < f->limit && (r = sqlite3_step(s)) == SQLITE_ROW)
+    job_from_row(s, &rows[n++]);
+  if (n < f->limit && r != SQLITE_DONE) {
+    db_err(err, c->db, "list jobs");
+    goto end;
+  }
+  done(s);
+  s = NULL;
+  if (asc) /* newest first */
+    for (int i = 0; i < n / 2; i++) {
+      struct store_job t = rows[i];
+      rows[i] = rows[n - 1 - i];
+      rows[n - 1 - i] = t;
+    }
+  if (query_int(c, Q_JOBQ_COUNT, f, 0, matched, err) != 0)
+    goto end;
+  int64_t e = 0;
+  if (n > 0) {
+    *first = rows[0].seq;
+    *last = rows[n - 1].seq;
+    if (query_int(c, Q_JOBQ_OLDER, f, *last, &e, err) != 0)
+      goto end;
+    *older = e != 0;
+    if (query_int(c, Q_JOBQ_NEWER, f, *first, &e, err) != 0)
+      goto end;
+    *newer = e != 0;
+  } else if (f->before > 0) { /* an empty page past the end: a way back if rows lie above */
+    if (query_int(c, Q_JOBQ_NEWER, f, f->before - 1, &e, err) != 0)
+      goto end;
+    *newer = e != 0;
+  } else if (f->after > 0) {
+    if (query_int(c, Q_JOBQ_OLDER, f, f->after + 1, &e, err) != 0)
+      goto end;
+    *older = e != 0;
+  }
+  rc = 0;
+end:
+  done(s);
+  sqlite3_exec(c->db, "COMMIT", NULL, NULL, NULL);
+  for (int i = 0; i < n; i++) {
+    if (rc == 0 && fn(ud, &rows[i]) != 0) {
+      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      rc = -1;
+    }
+    store_job_clear(&rows[i]);
+  }
+out:
+  free(js[0]);
+  free(js[1]);
+  free(rows);
+  reader_put(st, c);
+  return rc;
 }

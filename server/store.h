@@ -127,6 +127,32 @@ int store_job_list(struct store *st, int status, const char *process, const char
                    int64_t before, int limit, store_job_fn fn, void *ud, int *more,
                    struct hsu_err *err);
 
+/* The OGC job list (GET /jobs): every filter and the paging happen in one SQL statement
+ * (indexes of schema/002_job_list.sql). Filters combine with AND; within processes and
+ * statuses with OR. */
+#define STORE_LIST_MAX_VALUES 32 /* processID values per query (every process id fits) */
+struct store_job_filter {
+  unsigned status_mask;       /* bit (1 << enum store_status) per wanted status; 0 = any */
+  const char *process[STORE_LIST_MAX_VALUES]; /* wanted process ids (borrowed); for "any",
+                                                 * every process id (so an index can serve) */
+  int n_process;              /* >= 1 */
+  const char *tag;            /* NULL = any */
+  int has_created_min, has_created_max;
+  int64_t created_min, created_max; /* ms, inclusive bounds on `created` */
+  int has_min_duration, has_max_duration;
+  int64_t min_duration, max_duration; /* ms, inclusive, finished - started of finished jobs */
+  int64_t before;             /* > 0: only seq < before (the next page), newest first */
+  int64_t after;              /* > 0: only seq > after (the previous page), newest first */
+  int limit;                  /* rows of this page, >= 1 */
+};
+/* Calls fn for the page's rows, newest first. *matched: rows matching the filters on every
+ * page; *older / *newer: whether a matching row exists past the page's last / before its
+ * first row (so a next / prev link is due); *first, *last: seq of the page's first and last
+ * row (0 for an empty page). */
+int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
+                    void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
+                    int64_t *last, struct hsu_err *err);
+
 /* Claims the queued job of highest priority, then oldest: 1 claimed, 0 none, -1 error. */
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
 void store_claim_clear(struct store_claim *c);

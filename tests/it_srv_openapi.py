@@ -216,7 +216,7 @@ def main():
     examples(s, doc)
     completeness(s, doc)
     s.proc.terminate()
-    s.proc.wait(30)
+    check(s.proc.wait(60) == 0, "SIGTERM: exit status 0 (with ASan: no leak)")
     print("it_srv_openapi: %d failures" % len(srvlib.failures))
     return 1 if srvlib.failures else 0
 

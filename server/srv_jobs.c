@@ -1,0 +1,445 @@
+/*
+ * srv_jobs.c - GET /jobs: the job list of OGC API - Processes - Part 1 (job-list class) with
+ * every parameter of the standard, plus this service's `process` and `tag` filters.
+ *
+ * Parameters (all optional; filters combine with AND, the values of one repeatable
+ * parameter with OR; a repeatable parameter may be repeated or carry comma-separated values):
+ *   type         "process" (the only job type here)
+ *   processID    process id, repeatable (`process` is the older, single-valued name; both
+ *                may be given and add up)
+ *   status       accepted | running | successful | failed | dismissed, repeatable
+ *   tag          jobs submitted with this tag
+ *   datetime     on `created`: an RFC 3339 instant, or an interval "start/end" with either
+ *                end open (".." or empty); closed ends are inclusive
+ *   minDuration, maxDuration
+ *                seconds (non-negative decimals) from `started` to `finished`; only finished
+ *                jobs have a duration, so either one selects finished jobs only
+ *   limit        jobs per page, 1..LIST_MAX (default LIST_DEFAULT)
+ *   before, after
+ *                keyset cursors of the `next` and `prev` links (opaque to clients)
+ * The reply: {"jobs": [statusInfo, newest first], "numberMatched": rows matching the filters
+ * over all pages, "links": self, next (older jobs) and prev (newer jobs) when they exist}.
+ * Every invalid value is a 400 problem naming the parameter in `errors[].parameter`.
+ * Filtering, counting and paging happen in SQL (store_job_query).
+ */
+#include "srv.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define LIST_DEFAULT 50 /* jobs per page */
+#define LIST_MAX 1000   /* a page's documents are built in memory: bounded */
+/* Longest duration bound accepted, s: 100 years (a bound beyond is a typo, not a filter). */
+#define MAX_DURATION_S 3.2e9
+
+static json_t *link_new(const char *href, const char *rel, const char *title)
+{
+  json_t *l = json_pack("{s:s, s:s, s:s}", "href", href, "rel", rel, "type", "application/json");
+  if (title)
+    json_object_set_new(l, "title", json_string(title));
+  return l;
+}
+
+/* Appends "&name=value" (percent-encoded) to a link. */
+static void qs_add(char *buf, size_t n, const char *name, const char *value)
+{
+  static const char hex[] = "0123456789ABCDEF";
+  size_t k = strlen(buf);
+  k += (size_t)api_fmt(buf + k, k < n ? n - k : 0, "%s%s=", strchr(buf, '?') ? "&" : "?", name);
+  for (const unsigned char *p = (const unsigned char *)value; *p && k + 4 < n; p++) {
+    if ((*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+        *p == '-' || *p == '_' || *p == '.' || *p == '~') {
+      buf[k++] = (char)*p;
+    } else {
+      buf[k++] = '%';
+      buf[k++] = hex[*p >> 4];
+      buf[k++] = hex[*p & 15];
+    }
+  }
+  if (k < n)
+    buf[k] = 0;
+}
+
+static enum MHD_Result bad(struct srv_req *r, const char *name, const char *msg)
+{
+  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
+  json_object_set_new(p, "errors",
+                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
+  return srv_reply_problem_doc(r, 400, p);
+}
+
+/* ---- query arguments, repeated ones included */
+
+#define MAX_ARGS 64 /* query arguments looked at; more is a 400 (no filter needs that many) */
+struct args {
+  const char *key[MAX_ARGS], *val[MAX_ARGS];
+  int n, over;
+};
+
+static enum MHD_Result arg_cb(void *cls, enum MHD_ValueKind kind, const char *key,
+                              const char *value)
+{
+  struct args *a = cls;
+  (void)kind;
+  if (a->n == MAX_ARGS) {
+    a->over = 1;
+    return MHD_NO;
+  }
+  a->key[a->n] = key;
+  a->val[a->n] = value ? value : "";
+  a->n++;
+  return MHD_YES;
+}
+
+/* Splits every value of parameter `name` at commas into out (at most max items, each <= 127
+ * bytes). Returns the count, or -1 (too many) / -2 (an empty or over-long item). */
+static int values_of(const struct args *a, const char *name, char out[][128], int max)
+{
+  int n = 0;
+  for (int i = 0; i < a->n; i++) {
+    if (strcmp(a->key[i], name) != 0)
+      continue;
+    const char *v = a->val[i];
+    for (;;) {
+      size_t l = strcspn(v, ",");
+      if (l == 0 || l > 127)
+        return -2;
+      if (n == max)
+        return -1;
+      memcpy(out[n], v, l);
+      out[n][l] = 0;
+      n++;
+      if (!v[l])
+        break;
+      v += l + 1;
+    }
+  }
+  return n;
+}
+
+static const char *single(const struct args *a, const char *name, int *count)
+{
+  const char *v = NULL;
+  *count = 0;
+  for (int i = 0; i < a->n; i++)
+    if (!strcmp(a->key[i], name)) {
+      v = a->val[i];
+      (*count)++;
+    }
+  return v;
+}
+
+/* ---- RFC 3339 date-time -> ms since the epoch (UTC) */
+
+static int digits(const char *s, int n, int *out)
+{
+  int v = 0;
+  for (int i = 0; i < n; i++) {
+    if (s[i] < '0' || s[i] > '9')
+      return -1;
+    v = v * 10 + (s[i] - '0');
+  }
+  *out = v;
+  return 0;
+}
+
+/* Parses exactly [s, s+len): YYYY-MM-DDTHH:MM:SS[.frac](Z|+HH:MM|-HH:MM). 0 ok, -1 not. */
+static int parse_time(const char *s, size_t len, int64_t *ms)
+{
+  int Y, M, D, h, m, sec, oh = 0, om = 0;
+  if (len < 20 || digits(s, 4, &Y) || s[4] != '-' || digits(s + 5, 2, &M) || s[7] != '-' ||
+      digits(s + 8, 2, &D) || (s[10] != 'T' && s[10] != 't' && s[10] != ' ') ||
+      digits(s + 11, 2, &h) || s[13] != ':' || digits(s + 14, 2, &m) || s[16] != ':' ||
+      digits(s + 17, 2, &sec))
+    return -1;
+  static const int mdays[] = {31, 29, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  if (M < 1 || M > 12 || D < 1 || D > mdays[M - 1] || h > 23 || m > 59 || sec > 60)
+    return -1;
+  if (M == 2 && D == 29 && !((Y % 4 == 0 && Y % 100 != 0) || Y % 400 == 0))
+    return -1;
+  size_t i = 19;
+  int frac_ms = 0;
+  if (i < len && s[i] == '.') {
+    i++;
+    size_t f0 = i;
+    int scale = 100;
+    while (i < len && s[i] >= '0' && s[i] <= '9') {
+      frac_ms += scale * (s[i] - '0'); /* digits past the millisecond are cut (floor) */
+      scale /= 10;
+      i++;
+    }
+    if (i == f0)
+      return -1;
+  }
+  int sign = 0;
+  if (i < len && (s[i] == 'Z' || s[i] == 'z')) {
+    i++;
+  } else if (i + 6 == len && (s[i] == '+' || s[i] == '-') && !digits(s + i + 1, 2, &oh) &&
+             s[i + 3] == ':' && !digits(s + i + 4, 2, &om) && oh <= 23 && om <= 59) {
+    sign = s[i] == '+' ? 1 : -1;
+    i += 6;
+  } else {
+    return -1;
+  }
+  if (i != len)
+    return -1;
+  struct tm t = {.tm_year = Y - 1900, .tm_mon = M - 1, .tm_mday = D, .tm_hour = h,
+                 .tm_min = m, .tm_sec = sec > 59 ? 59 : sec};
+  time_t e = timegm(&t);
+  *ms = ((int64_t)e - (int64_t)sign * (oh * 3600 + om * 60)) * 1000 + frac_ms;
+  return 0;
+}
+
+/* datetime: instant, or "a/b" with ".." or "" for an open end. */
+static int parse_datetime(const char *v, struct store_job_filter *f)
+{
+  const char *slash = strchr(v, '/');
+  if (!slash) {
+    if (parse_time(v, strlen(v), &f->created_min))
+      return -1;
+    f->created_max = f->created_min;
+    f->has_created_min = f->has_created_max = 1;
+    return 0;
+  }
+  if (strchr(slash + 1, '/'))
+    return -1;
+  size_t la = (size_t)(slash - v);
+  const char *b = slash + 1;
+  size_t lb = strlen(b);
+  if (la && !(la == 2 && !strncmp(v, "..", 2))) {
+    if (parse_time(v, la, &f->created_min))
+      return -1;
+    f->has_created_min = 1;
+  }
+  if (lb && strcmp(b, "..")) {
+    if (parse_time(b, lb, &f->created_max))
+      return -1;
+    f->has_created_max = 1;
+  }
+  if (!la && !lb)
+    return -1; /* "/" alone names nothing */
+  if (f->has_created_min && f->has_created_max && f->created_min > f->created_max)
+    return -2;
+  return 0;
+}
+
+/* Seconds as a non-negative decimal -> ms (rounded to the nearest ms). */
+static int parse_seconds(const char *v, int64_t *ms)
+{
+  char *end = NULL;
+  if (!*v || strspn(v, "0123456789.") != strlen(v))
+    return -1; /* no sign, exponent, hex, inf or nan */
+  double x = strtod(v, &end);
+  if (*end || !isfinite(x) || x < 0 || x > MAX_DURATION_S)
+    return -1;
+  *ms = (int64_t)llround(x * 1000.0);
+  return 0;
+}
+
+struct list_ctx {
+  json_t *jobs;
+};
+
+static int list_cb(void *ud, const struct store_job *j)
+{
+  struct list_ctx *c = ud;
+  return json_array_append_new(c->jobs, srv_status_doc(j));
+}
+
+enum MHD_Result srv_h_jobs(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  struct args a = {.n = 0};
+  MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, arg_cb, &a);
+  if (a.over) {
+    char msg[96];
+    api_fmt(msg, sizeof msg, "at most %d query arguments", MAX_ARGS);
+    return bad(r, "query", msg);
+  }
+  struct store_job_filter f = {0};
+  char self[2048] = "/jobs";
+  char msg[200];
+  int cnt;
+
+  /* type */
+  char types[STORE_LIST_MAX_VALUES][128];
+  int nt = values_of(&a, "type", types, STORE_LIST_MAX_VALUES);
+  if (nt < 0)
+    return bad(r, "type", "type must be \"process\" (the only job type of this service)");
+  for (int i = 0; i < nt; i++) {
+    if (strcmp(types[i], "process"))
+      return bad(r, "type", "type must be \"process\" (the only job type of this service)");
+    qs_add(self, sizeof self, "type", types[i]);
+  }
+
+  /* processID (repeatable) and process */
+  char pv[STORE_LIST_MAX_VALUES][128];
+  int np = 0;
+  const char *pnames[] = {"processID", "process"};
+  for (int k = 0; k < 2; k++) {
+    int n = values_of(&a, pnames[k], pv + np, STORE_LIST_MAX_VALUES - np);
+    if (n == -1) {
+      api_fmt(msg, sizeof msg, "at most %d process ids", STORE_LIST_MAX_VALUES);
+      return bad(r, pnames[k], msg);
+    }
+    if (n == -2)
+      return bad(r, pnames[k], "a process id is a non-empty name of at most 127 bytes");
+    for (int i = np; i < np + n; i++) {
+      if (!api_process_known(pv[i])) {
+        api_fmt(msg, sizeof msg, "no such process \"%.100s\"", pv[i]);
+        return bad(r, pnames[k], msg);
+      }
+      qs_add(self, sizeof self, pnames[k], pv[i]);
+    }
+    np += n;
+  }
+  for (int i = 0; i < np; i++)
+    f.process[i] = pv[i];
+  f.n_process = np;
+  if (np == 0) /* any process: every id, so that the statement keeps its IN constraint */
+    for (const char *const *id = api_process_ids(); *id && f.n_process < STORE_LIST_MAX_VALUES;
+         id++)
+      f.process[f.n_process++] = *id;
+
+  /* status (repeatable) */
+  char sv[STORE_LIST_MAX_VALUES][128];
+  int ns = values_of(&a, "status", sv, STORE_LIST_MAX_VALUES);
+  if (ns < 0)
+    return bad(r, "status", "status must be accepted, running, successful, failed or dismissed");
+  for (int i = 0; i < ns; i++) {
+    int st = store_status_parse(sv[i]);
+    if (st < 0) {
+      api_fmt(msg, sizeof msg,
+               "status \"%.60s\" is not accepted, running, successful, failed or dismissed",
+               sv[i]);
+      return bad(r, "status", msg);
+    }
+    f.status_mask |= 1u << st;
+    qs_add(self, sizeof self, "status", sv[i]);
+  }
+
+  /* tag */
+  const char *tag = single(&a, "tag", &cnt);
+  if (cnt > 1)
+    return bad(r, "tag", "tag may be given once");
+  if (tag && (!*tag || strlen(tag) > 64))
+    return bad(r, "tag", "a tag is a string of 1 to 64 bytes");
+  if (tag) {
+    f.tag = tag;
+    qs_add(self, sizeof self, "tag", tag);
+  }
+
+  /* datetime */
+  const char *dt = single(&a, "datetime", &cnt);
+  if (cnt > 1)
+    return bad(r, "datetime", "datetime may be given once");
+  if (dt) {
+    int rc = parse_datetime(dt, &f);
+    if (rc == -1)
+      return bad(r, "datetime",
+                 "datetime must be an RFC 3339 date-time (2026-12-16T10:00:00Z) or an interval "
+                 "start/end with \"..\" or nothing for an open end");
+    if (rc == -2)
+      return bad(r, "datetime", "the interval's start is after its end");
+    qs_add(self, sizeof self, "datetime", dt);
+  }
+
+  /* minDuration, maxDuration */
+  const char *dn[] = {"minDuration", "maxDuration"};
+  for (int k = 0; k < 2; k++) {
+    const char *v = single(&a, dn[k], &cnt);
+    if (cnt > 1) {
+      api_fmt(msg, sizeof msg, "%s may be given once", dn[k]);
+      return bad(r, dn[k], msg);
+    }
+    if (!v)
+      continue;
+    int64_t ms;
+    if (parse_seconds(v, &ms)) {
+      api_fmt(msg, sizeof msg, "%s must be a number of seconds in [0, %.3g]", dn[k],
+               MAX_DURATION_S);
+      return bad(r, dn[k], msg);
+    }
+    if (k == 0) {
+      f.min_duration = ms;
+      f.has_min_duration = 1;
+    } else {
+      f.max_duration = ms;
+      f.has_max_duration = 1;
+    }
+    qs_add(self, sizeof self, dn[k], v);
+  }
+  if (f.has_min_duration && f.has_max_duration && f.min_duration > f.max_duration)
+    return bad(r, "maxDuration", "maxDuration is below minDuration");
+
+  /* limit */
+  const char *lim = single(&a, "limit", &cnt);
+  long limit = LIST_DEFAULT;
+  if (lim || cnt) {
+    char *end = NULL;
+    limit = strtol(lim, &end, 10);
+    if (cnt > 1 || !*lim || *end || limit < 1 || limit > LIST_MAX) {
+      api_fmt(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
+      return bad(r, "limit", msg);
+    }
+  }
+  f.limit = (int)limit;
+  char lbuf[24];
+  api_fmt(lbuf, sizeof lbuf, "%ld", limit);
+  qs_add(self, sizeof self, "limit", lbuf);
+  char base[2048];
+  memcpy(base, self, sizeof base);
+
+  /* cursors */
+  const char *cn[] = {"before", "after"};
+  for (int k = 0; k < 2; k++) {
+    const char *v = single(&a, cn[k], &cnt);
+    if (!v && !cnt)
+      continue;
+    char *end = NULL;
+    long long x = strtoll(v, &end, 10);
+    if (cnt > 1 || !*v || *end || x < 1) {
+      api_fmt(msg, sizeof msg, "%s must be the cursor of a `%s` link", cn[k],
+               k ? "prev" : "next");
+      return bad(r, cn[k], msg);
+    }
+    if (k == 0)
+      f.before = x;
+    else
+      f.after = x;
+    qs_add(self, sizeof self, cn[k], v);
+  }
+  if (f.before && f.after)
+    return bad(r, "after", "before and after exclude each other");
+
+  struct list_ctx c = {json_array()};
+  int64_t matched = 0, first = 0, last = 0;
+  int older = 0, newer = 0;
+  struct hsu_err e = {0};
+  if (store_job_query(s->st, &f, list_cb, &c, &matched, &older, &newer, &first, &last, &e)) {
+    json_decref(c.jobs);
+    srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "rid", r->rid, "error", e.text);
+    return srv_reply_problem(r, 503, "store-unavailable", "Service unavailable",
+                             "the job store cannot be used right now");
+  }
+  json_t *links = json_array();
+  json_array_append_new(links, link_new(self, "self", NULL));
+  char l[2100], cur[24];
+  if (older) {
+    memcpy(l, base, sizeof base);
+    api_fmt(cur, sizeof cur, "%lld", (long long)(last ? last : f.after + 1));
+    qs_add(l, sizeof l, "before", cur);
+    json_array_append_new(links, link_new(l, "next", "next page (older jobs)"));
+  }
+  if (newer) {
+    memcpy(l, base, sizeof base);
+    api_fmt(cur, sizeof cur, "%lld", (long long)(first ? first : f.before - 1));
+    qs_add(l, sizeof l, "after", cur);
+    json_array_append_new(links, link_new(l, "prev", "previous page (newer jobs)"));
+  }
+  return srv_reply_json(r, 200,
+                        json_pack("{s:o, s:I, s:o}", "jobs", c.jobs, "numberMatched",
+                                  (json_int_t)matched, "links", links));
+}
