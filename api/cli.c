@@ -15,6 +15,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "api.h"
 
@@ -26,8 +27,11 @@
 
 static const char usage[] =
     "usage: hsusim COMMAND [ARGS]\n"
-    "  run [--csv] JOB.json|-   run a job {\"process\", \"inputs\"}; print the result document\n"
-    "                           (or its table as CSV); exit 0 ok, 1 run failed, 2 invalid\n"
+    "  run [--csv] [--jobs N] JOB.json|-\n"
+    "                           run a job {\"process\", \"inputs\"}; print the result document\n"
+    "                           (or its table as CSV); exit 0 ok, 1 run failed, 2 invalid.\n"
+    "                           A job made of cases (study, hsu-sweep, ...) runs them on N\n"
+    "                           threads (default: every core); progress on a terminal\n"
     "  resolve JOB.json|-       print the job's fully resolved inputs\n"
     "  resolve-set SET.json|-   resolve a parameter set {\"kind\", \"name\", \"values\"} as the\n"
     "                           server stores it (values may start from a preset)\n"
@@ -192,11 +196,21 @@ static json_t *load_job(const char *path, const char **process, json_t **job_out
 static int cmd_run(int argc, char **argv, FILE *out, FILE *err, int resolve_only)
 {
   int csv = 0;
+  int jobs = cli_default_jobs();
   const char *path = NULL;
   for (int i = 0; i < argc; i++) {
-    if (strcmp(argv[i], "--csv") == 0 && !resolve_only)
+    if (strcmp(argv[i], "--csv") == 0 && !resolve_only) {
       csv = 1;
-    else if (!path)
+    } else if (strcmp(argv[i], "--jobs") == 0 && !resolve_only) {
+      char *end = NULL;
+      long n = i + 1 < argc ? strtol(argv[i + 1], &end, 10) : 0;
+      if (!end || *end || n < 1 || n > 256) {
+        fprintf(err, "hsusim: --jobs takes a thread count from 1 to 256\n");
+        return 2;
+      }
+      jobs = (int)n;
+      i++;
+    } else if (!path)
       path = argv[i];
     else {
       fputs(usage, err);
@@ -220,7 +234,8 @@ static int cmd_run(int argc, char **argv, FILE *out, FILE *err, int resolve_only
     return 0;
   }
   struct hsu_err e = {0};
-  json_t *result = api_execute(process, resolved, NULL, &e);
+  FILE *tty = isatty(fileno(err)) ? err : NULL;
+  json_t *result = cli_execute(process, resolved, jobs, tty, &e);
   if (!result) {
     rc = failed(out, err, &e);
   } else if (csv) {

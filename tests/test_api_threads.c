@@ -23,6 +23,9 @@ static const char *const jobs[][2] = {
              "\"height\": 0.05, \"length\": 1, \"speed\": 5}, \"duration\": 1, "
              "\"output_rate\": 250}"},
     {"ride-modes", "{}"},
+    {"study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": \"/vehicle/body_mass\", "
+              "\"range\": [5000, 7000], \"count\": 3}], \"design\": {\"type\": "
+              "\"one_at_a_time\"}}"},
 };
 #define NJOBS (sizeof jobs / sizeof jobs[0])
 
