@@ -232,6 +232,7 @@ enum MHD_Result srv_h_job(struct srv_req *r);
 enum MHD_Result srv_h_dismiss(struct srv_req *r);
 enum MHD_Result srv_h_results(struct srv_req *r);
 enum MHD_Result srv_h_inputs(struct srv_req *r);
+enum MHD_Result srv_h_case_inputs(struct srv_req *r);
 enum MHD_Result srv_h_psets(struct srv_req *r);
 enum MHD_Result srv_h_pset_create(struct srv_req *r);
 enum MHD_Result srv_h_pset(struct srv_req *r);

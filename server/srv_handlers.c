@@ -719,6 +719,45 @@ enum MHD_Result srv_h_inputs(struct srv_req *r)
   return ret;
 }
 
+/* GET /jobs/{id}/cases/{index}/inputs: the job document of one case of a study (api_case_job
+ * on the stored resolved inputs), what the case runs and what the same job submitted alone
+ * runs. 404 no-such-job, or no-such-case for an index out of range or a job whose cases are
+ * not jobs (any process but study). */
+enum MHD_Result srv_h_case_inputs(struct srv_req *r)
+{
+  char *process = NULL, *text = NULL, *end = NULL;
+  struct hsu_err e = {0};
+  const char *idx = r->params[1];
+  unsigned long long i = strtoull(idx, &end, 10);
+  int digits = idx[0] >= '0' && idx[0] <= '9' && !*end && (idx[0] != '0' || !idx[1]);
+  int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
+  if (rc < 0)
+    return db_problem(r, &e);
+  if (rc == 1)
+    return no_such_job(r, r->params[0]);
+  api_fmt(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
+  json_t *inputs = json_loads(text, 0, NULL);
+  json_t *job = NULL;
+  enum MHD_Result ret;
+  if (!inputs) {
+    ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the job's inputs");
+  } else if (!digits || !(job = api_case_job(process, inputs, (size_t)i, &e))) {
+    char detail[300];
+    if (!digits)
+      api_fmt(detail, sizeof detail, "\"%.40s\" is not a case index (0, 1, ...)", idx);
+    else
+      api_fmt(detail, sizeof detail, "job \"%.40s\" (%.40s) has no case %.40s: %s",
+              r->params[0], process, idx, e.text);
+    ret = srv_reply_problem(r, 404, "no-such-case", "No such case", detail);
+  } else {
+    ret = srv_reply_json(r, 200, job);
+  }
+  json_decref(inputs);
+  free(process);
+  free(text);
+  return ret;
+}
+
 enum MHD_Result srv_h_dismiss(struct srv_req *r)
 {
   struct srv *s = r->srv;

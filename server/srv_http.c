@@ -52,6 +52,7 @@ static const struct route routes[] = {
     {"DELETE", "/jobs/{}", srv_h_dismiss, "dismiss", R_WRITE},
     {"GET", "/jobs/{}/results", srv_h_results, "results", R_READ},
     {"GET", "/jobs/{}/inputs", srv_h_inputs, "inputs", R_READ},
+    {"GET", "/jobs/{}/cases/{}/inputs", srv_h_case_inputs, "case_inputs", R_READ},
     {"GET", "/parameter-sets", srv_h_psets, "parameter_sets", R_READ},
     {"POST", "/parameter-sets", srv_h_pset_create, "parameter_set_create", R_WRITE | R_BODY},
     {"GET", "/parameter-sets/{}", srv_h_pset, "parameter_set", R_READ},

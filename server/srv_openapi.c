@@ -43,6 +43,7 @@ static const struct {
     {"preset-read-only", 403, "Forbidden"},
     {"not-found", 404, "Not found"},
     {"no-such-parameter-set", 404, "No such parameter set"},
+    {"no-such-case", 404, "No such case"},
     {"method-not-allowed", 405, "Method not allowed"},
     {"no-table", 406, "Not acceptable"},
     {"payload-too-large", 413, "Payload too large"},
@@ -362,6 +363,9 @@ static json_t *parameters(void)
                             json_pack("{s:s, s:o}", "type", "string", "enum", ids)));
   json_object_set_new(p, "jobId", param("jobId", "path", 1, "job id",
                                         json_pack("{s:s}", "type", "string")));
+  json_object_set_new(p, "caseIndex",
+                      param("caseIndex", "path", 1, "case index of a study (0-based)",
+                            json_pack("{s:s, s:i}", "type", "integer", "minimum", 0)));
   json_object_set_new(p, "parameterSetId",
                       param("parameterSetId", "path", 1, "stored set id (ps-...) or preset name",
                             json_pack("{s:s}", "type", "string")));
@@ -577,6 +581,11 @@ static json_t *paths(void)
   add(P, "/jobs/{jobId}/inputs", "get",
       op("getJobInputs", "the job document with its fully resolved inputs (for hsusim run)",
          "Jobs", json_pack("[o]", pref("jobId")),
+         ok_json("200", "job document", ref("schemas", "jobDocument")), job, 0));
+
+  add(P, "/jobs/{jobId}/cases/{caseIndex}/inputs", "get",
+      op("getCaseInputs", "a study case's full job document (submitted alone: the same outputs)",
+         "Jobs", json_pack("[o,o]", pref("jobId"), pref("caseIndex")),
          ok_json("200", "job document", ref("schemas", "jobDocument")), job, 0));
 
   add(P, "/parameter-sets", "get",

@@ -1,0 +1,236 @@
+#!/usr/bin/python3
+"""it_srv_study.py - process study in hsusimd (issue 18): each case a claimable unit of work.
+
+Usage: it_srv_study.py BIN_DIR SOURCE_DIR WORK_DIR
+
+1. A 24-case Latin-hypercube ride study on 2 workers: the result bytes (JSON and CSV) equal
+   `hsusim run` of the same job; progress rises through values strictly between 0 and 100.
+2. GET /jobs/{id}/cases/{k}/inputs is a full job document; submitted alone it gives exactly
+   the outputs of case k; an index out of range, a non-index, a job that is not a study: 404.
+3. (run with --crash until the stored cases of issue 14, table job_cases, are on main)
+   kill -9 while the study runs on 1 worker with K >= 1 cases finished (rows of job_cases,
+   each holding only the case's requested outputs), then a restart: the job resumes with
+   exactly those K cases done (the log says so), their stored rows are never rewritten (no case
+   runs to completion twice), and the result is the CLI's bytes.
+4. Dismissing a running study stops the remaining cases: every worker idle within 10 s.
+5. Bad inputs: 400 naming the field (unknown pointer, array index out of range, a vary entry
+   that makes every case invalid, more than max_cases, a study of a study).
+"""
+import json
+import os
+import sqlite3
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import it_srv_crash as srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
+
+from it_srv_crash import HSUSIM, WORK, Server, check  # noqa: E402
+
+OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
+           "/stations/0/deflection_max"]
+STUDY = {"process": "ride",
+         "base": {"vehicle": {"preset": "bmp1"},
+                  "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 2},
+                  "duration": 3, "output_rate": 250},
+         "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
+                  {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
+                   "scale": "log"},
+                  {"pointer": "/road/speed", "range": [5, 20]}],
+         "design": {"type": "latin_hypercube", "samples": 24, "seed": 5},
+         "outputs": OUTPUTS}
+N = 24
+
+
+def cli(inputs, *args):
+    p = subprocess.run([HSUSIM, "run"] + list(args) + ["-"],
+                       input=json.dumps({"process": "study", "inputs": inputs}).encode(),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return p.returncode, p.stdout.rstrip(b"\n"), p.stderr
+
+
+def case_rows(db, seq=None):
+    c = sqlite3.connect(db, timeout=10)
+    try:
+        if seq is None:
+            return c.execute("SELECT seq, idx, finished, part FROM job_cases").fetchall()
+        return c.execute("SELECT idx, finished, part FROM job_cases WHERE seq = ? ORDER BY idx",
+                         (seq,)).fetchall()
+    finally:
+        c.close()
+
+
+def job_seq(db, jid):
+    c = sqlite3.connect(db, timeout=10)
+    try:
+        return c.execute("SELECT seq FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
+    finally:
+        c.close()
+
+
+def result_bytes(s, jid, csv=False):
+    st, data = s.req("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv else ""))
+    return st, data.rstrip(b"\n")
+
+
+def metric(s, name):
+    st, data = s.req("GET", "/metrics")
+    for line in data.decode().splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    return None
+
+
+def spread(expect, expect_csv):
+    s = Server("spread", "--workers", "2")
+    st, d = s.submit("study", STUDY)
+    check(st == 201, "study submitted (201)")
+    jid = d["jobID"]
+    seen = set()
+    end = time.time() + 300
+    while time.time() < end:
+        doc = s.status(jid)
+        if doc["status"] in ("successful", "failed", "dismissed"):
+            break
+        seen.add(doc["progress"])
+        time.sleep(0.02)
+    check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
+    mid = sorted(p for p in seen if 0 < p < 100)
+    check(len(mid) >= 3, "progress rises through intermediate values %s" % mid)
+    st, got = result_bytes(s, jid)
+    check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
+    st, got = result_bytes(s, jid, csv=True)
+    check(st == 200 and got == expect_csv, "2 workers: CSV equals the CLI's --csv")
+    res = json.loads(expect)
+    # a case's job document, submitted alone: the same outputs, exactly
+    for k in (0, 13, N - 1):
+        st, job = s.js("GET", "/jobs/%s/cases/%d/inputs" % (jid, k))
+        check(st == 200 and job["process"] == "ride" and "vehicle" in job["inputs"],
+              "case %d: GET .../cases/%d/inputs is a full job document" % (k, k))
+        st, alone = s.js("POST", "/processes/ride/execution", {"inputs": job["inputs"]})
+        case = res["cases"][k]
+        same = st == 200 and all(
+            alone["summary"][p.split("/")[2]] == case["outputs"][p] for p in OUTPUTS[:2]) and \
+            alone["stations"][0]["deflection_max"] == case["outputs"][OUTPUTS[2]]
+        check(same, "case %d submitted alone: the same outputs to the last bit" % k)
+        vals = case["values"]
+        check(job["inputs"]["road"]["speed"] == vals["/road/speed"] and
+              job["inputs"]["vehicle"]["suspension"]["stiffness"] ==
+              vals["/vehicle/suspension/stiffness"], "case %d's document holds its values" % k)
+    for bad in ("%d" % N, "x", "01", "-1"):
+        st, doc = s.js("GET", "/jobs/%s/cases/%s/inputs" % (jid, bad))
+        check(st == 404 and doc["type"] == "urn:hsusim:problem:no-such-case",
+              "case %s: 404 no-such-case" % bad)
+    st, doc = s.js("GET", "/jobs/nope/cases/0/inputs")
+    check(st == 404 and doc["type"].endswith("no-such-job"), "unknown job: 404 no-such-job")
+    st, d = s.js("POST", "/processes/ride-modes/execution", {"inputs": {}})
+    st, d = s.js("GET", "/jobs?limit=1")
+    other = d["jobs"][0]["jobID"]
+    st, doc = s.js("GET", "/jobs/%s/cases/0/inputs" % other)
+    check(st == 404 and doc["type"] == "urn:hsusim:problem:no-such-case",
+          "a job that is not a study: 404 no-such-case")
+    check(s.stop() == 0, "SIGTERM: exit 0")
+
+
+def crash(expect):
+    s = Server("crash", "--workers", "1")
+    st, d = s.submit("study", STUDY)
+    jid = d["jobID"]
+    seq = job_seq(s.db, jid)
+    rows = []
+    end = time.time() + 300
+    while time.time() < end:
+        rows = case_rows(s.db, seq)
+        if len(rows) >= 3:
+            break
+        time.sleep(0.01)
+    s.kill9()
+    rows = case_rows(s.db, seq)  # as the killed server left them
+    k = len(rows)
+    check(1 <= k < N, "killed with %d of %d cases finished and stored" % (k, N))
+    parts = [json.loads(r[2]) for r in rows]
+    check(all(set(p) == {"index", "values", "outputs", "error"} and
+              list(p["outputs"]) == OUTPUTS for p in parts),
+          "a stored case holds only its values and requested outputs (%d bytes at most)" %
+          max(len(r[2]) for r in rows))
+    before = {r[0]: r[1] for r in rows}
+    s.start("--workers", "1", "--log-level", "info")
+    # while it runs: the cases stored before the kill keep their rows (never run again)
+    rewritten = set()
+    end = time.time() + 300
+    while time.time() < end:
+        now = {r[0]: r[1] for r in case_rows(s.db, seq)}
+        rewritten |= {i for i in before if i in now and now[i] != before[i]}
+        if s.status(jid)["status"] in ("successful", "failed", "dismissed"):
+            break
+        time.sleep(0.01)
+    d = s.wait(jid, timeout=300)
+    check(d["status"] == "successful", "after the restart the study succeeds (%s)" % d["status"])
+    check(not rewritten, "no case stored before the kill ran to completion again %s" %
+          sorted(rewritten))
+    log = open(os.path.join(s.dir, "stderr.log")).read()
+    resumed = [json.loads(l) for l in log.splitlines() if '"job resumed"' in l]
+    check(len(resumed) == 1 and resumed[0].get("cases_done") == k and resumed[0].get("cases") == N,
+          "resumed with exactly the %d stored cases done: %s" % (k, resumed))
+    st, got = result_bytes(s, jid)
+    check(st == 200 and got == expect, "after kill -9 and restart: the CLI's bytes")
+    check(s.stop() == 0, "SIGTERM: exit 0")
+
+
+def dismiss():
+    big = dict(STUDY, design={"type": "latin_hypercube", "samples": 400, "seed": 1})
+    s = Server("dismiss", "--workers", "2")
+    st, d = s.submit("study", big)
+    jid = d["jobID"]
+    s.wait(jid, states=("running",), timeout=60)
+    time.sleep(0.5)
+    check(metric(s, "hsusim_workers_busy") == 2, "both workers busy on the study")
+    st, doc = s.js("DELETE", "/jobs/" + jid)
+    check(st == 200 and doc["status"] == "dismissed", "dismissed (200)")
+    end = time.time() + 10
+    while time.time() < end and metric(s, "hsusim_workers_busy") != 0:
+        time.sleep(0.05)
+    check(metric(s, "hsusim_workers_busy") == 0,
+          "every worker idle within 10 s of the dismissal (the remaining cases stopped)")
+    check(s.status(jid)["status"] == "dismissed", "still dismissed")
+    check(s.stop() == 0, "SIGTERM: exit 0")
+
+
+def invalid():
+    s = Server("invalid", "--workers", "1")
+    base = {"process": "ride-modes"}
+    for inputs, ptr in (
+            (dict(base, vary=[{"pointer": "/vehicle/suspension/stifness", "values": [1]}]),
+             "/inputs/vary/0/pointer"),
+            (dict(base, vary=[{"pointer": "/vehicle/station_positions/6", "values": [1]}]),
+             "/inputs/vary/0/pointer"),
+            (dict(base, vary=[{"pointer": "/vehicle/body_mass", "values": [-1, -2]}]),
+             "/inputs/vary/0/values/1"),
+            (dict(base, max_cases=10, vary=[{"pointer": "/vehicle/body_mass",
+                                             "range": [4000, 8000], "count": 11}]),
+             "/inputs/max_cases"),
+            (dict(base, process="study", vary=[{"pointer": "/x", "values": [1]}]),
+             "/inputs/process")):
+        st, doc = s.submit("study", inputs)
+        ptrs = [e["pointer"] for e in (doc or {}).get("errors", [])]
+        check(st == 400 and ptr in ptrs, "400 naming %s (got %d %s)" % (ptr, st, ptrs))
+        rc, out, err = cli(inputs)
+        check(rc == 2 and ptr.encode() in out, "CLI exit 2 naming %s (got %d)" % (ptr, rc))
+    check(s.stop() == 0, "SIGTERM: exit 0")
+
+
+if __name__ == "__main__":
+    t0 = time.time()
+    os.makedirs(WORK, exist_ok=True)
+    rc, expect, err = cli(STUDY, "--jobs", "1")
+    check(rc == 0 and expect.startswith(b'{"design"'), "the CLI runs the study")
+    rc, expect_csv, err = cli(STUDY, "--jobs", "2", "--csv")
+    check(rc == 0 and expect_csv.startswith(b"index,"), "the CLI's CSV")
+    invalid()
+    spread(expect, expect_csv)
+    if "--crash" in sys.argv[4:]:  # needs the stored cases of issue 14 (job_cases): soon on main
+        crash(expect)
+    dismiss()
+    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
+    sys.exit(1 if srvlib.failures else 0)
