@@ -699,6 +699,11 @@ static const struct api_field free_fields[] = {
     FREE("upper_chamber_volume"),  FREE("lower_chamber_volume"),
     FREE("transition_pressure"),   FREE("entrained_air"),
     FREE("ambient_pressure"),      FREE("gravity"),
+    /* MODEL 6.2: a valve the unit has (its name is the path of the field in the unit) */
+    FREE("valves/compression/cracking_pressure"), FREE("valves/compression/gradient"),
+    FREE("valves/compression/max_area"), FREE("valves/compression/discharge_coefficient"),
+    FREE("valves/rebound/cracking_pressure"), FREE("valves/rebound/gradient"),
+    FREE("valves/rebound/max_area"), FREE("valves/rebound/discharge_coefficient"),
     {.name = NULL}};
 
 static const struct api_object free_obj = {
@@ -726,11 +731,32 @@ static void hsu_calibrate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   const json_t *b;
   json_object_foreach((json_t *)fr, key, b)
   {
-    api_fmt(p, sizeof p, "%s/free/%s", ptr, key);
+    /* the member's JSON Pointer: a valve name's '/' is escaped as ~1 (RFC 6901) */
+    char tok[96];
+    size_t n = 0;
+    for (const char *c = key; *c && n + 3 < sizeof tok; c++) {
+      if (*c == '/' || *c == '~') {
+        tok[n++] = '~';
+        tok[n++] = *c == '/' ? '1' : '0';
+      } else {
+        tok[n++] = *c;
+      }
+    }
+    tok[n] = '\0';
+    api_fmt(p, sizeof p, "%s/free/%s", ptr, tok);
     int idx = hsu_param_index(key);
     if (idx < 0) {
       api_ctx_error(ctx, p, "%s is not a real-valued unit parameter", key);
       continue;
+    }
+    if (strncmp(key, "valves/", 7) == 0) {
+      int dir = strncmp(key + 7, "compression/", 12) == 0 ? HSU_VALVE_COMPRESSION
+                                                          : HSU_VALVE_REBOUND;
+      const char *dn = dir == HSU_VALVE_COMPRESSION ? "compression" : "rebound";
+      if (!u.valves[dir].present) {
+        api_ctx_error(ctx, p, "the unit has no %s valve to fit (give unit/valves/%s)", dn, dn);
+        continue;
+      }
     }
     double lo = json_number_value(json_array_get(b, 0)),
            hi = json_number_value(json_array_get(b, 1)), v = *hsu_param_ref(&u, idx);

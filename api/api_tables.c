@@ -34,6 +34,43 @@
   { .name = n, .type = API_F_OBJECT, .desc = d, .def = dv, .flags = fl, .obj = o }
 #define END { .name = NULL }
 
+/* ---- damper valves (MODEL 6.2) */
+
+static const struct api_field valve_fields[] = {
+    NUM("cracking_pressure", "Pa",
+        "Pressure drop pc (in the valve's own direction) at which the valve starts to open.",
+        NULL, API_REQ, 0, 1e9),
+    NUM("gradient", "m^2/Pa",
+        "Opening area per Pa of drop above cracking, kv (spring rate and port geometry).", NULL,
+        API_REQ | API_MINX, 0, 1e3),
+    NUM("max_area", "m^2", "Fully open area of the valve.", NULL, API_REQ | API_MINX, 0, 1),
+    NUM("discharge_coefficient", "-", "The valve's discharge coefficient Cd_v.", "0.7",
+        API_MINX, 0, 1),
+    END};
+
+static const struct api_object api_obj_valve = {
+    .name = "valve",
+    .desc = "A spring-loaded blow-off valve in parallel with the orifices (MODEL 6.2): open "
+            "area max_area*S(gradient*(dp - cracking_pressure)/max_area), S the smooth step "
+            "3u^2 - 2u^3 on [0, 1].",
+    .fields = valve_fields,
+};
+
+static const struct api_field valves_fields[] = {
+    OBJ("compression", &api_obj_valve,
+        "The valve that opens for upper-to-lower flow (dp = p2 - p1 > 0, rod going in); "
+        "absent: none.", NULL, API_OPT),
+    OBJ("rebound", &api_obj_valve,
+        "The valve that opens for lower-to-upper flow (dp < 0, rod coming out); absent: none.",
+        NULL, API_OPT),
+    END};
+
+static const struct api_object api_obj_valves = {
+    .name = "valves",
+    .desc = "Damper valves, one per direction (MODEL 6.2); absent = the paper's fixed orifices.",
+    .fields = valves_fields,
+};
+
 /* ---- the HSU unit (MODEL 1.5) */
 
 static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
@@ -100,6 +137,9 @@ static const struct api_field unit_fields[] = {
         "Validity limit (MODEL 6.1): a chamber pressure above it is reported as "
         "pressure_over_rating.",
         "4e7", API_MINX, 0, 1e10),
+    OBJ("valves", &api_obj_valves,
+        "Compression and rebound blow-off valves (MODEL 6.2); absent: the paper's unit.", NULL,
+        API_OPT),
     END};
 
 const struct api_object api_obj_unit = {
@@ -450,6 +490,16 @@ const struct api_preset api_preset_table[] = {
      " \"gas_volume\": 20.4e-5, \"polytropic_index\": 1.35, \"upper_chamber_volume\": 1.8e-4,"
      " \"lower_chamber_volume\": 1.5e-4, \"transition_pressure\": 1.0e4, \"entrained_air\": 0,"
      " \"ambient_pressure\": 0, \"gravity\": 9.81}"},
+    {"hsu_unit", "paper-test-unit-valved",
+     "The paper's test unit with blow-off valves (MODEL 6.2, assumption): compression cracks "
+     "at 0.8 MPa, rebound at 3 MPa, each fully open (1e-4 m^2, Cd 0.7) 2 MPa above cracking; "
+     "its forces vary little with amplitude and frequency and compression stays below "
+     "rebound, the paper's two findings.",
+     "{\"preset\": \"paper-test-unit\", \"valves\": {"
+     "\"compression\": {\"cracking_pressure\": 0.8e6, \"gradient\": 5e-11,"
+     " \"max_area\": 1e-4, \"discharge_coefficient\": 0.7},"
+     " \"rebound\": {\"cracking_pressure\": 3.0e6, \"gradient\": 5e-11,"
+     " \"max_area\": 1e-4, \"discharge_coefficient\": 0.7}}}"},
     {"hsu_unit", "bmp1-station-unit",
      "Full-scale station unit for the BMP-1 (MODEL 2.3, assumption); mp, p_amb, g from "
      "paper-test-unit; P0 is replaced by the automatic charge in a vehicle.",

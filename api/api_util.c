@@ -126,6 +126,18 @@ int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *er
   p->gravity = api_num(u, "gravity", &bad);
   p->vapour_pressure = api_num(u, "vapour_pressure", &bad);
   p->rated_pressure = api_num(u, "rated_pressure", &bad);
+  const json_t *vs = json_object_get(u, "valves");
+  static const char *const dir[2] = {"compression", "rebound"}; /* enum hsu_valve_dir */
+  for (int i = 0; i < 2 && vs; i++) {
+    const json_t *v = json_object_get(vs, dir[i]);
+    if (!v)
+      continue;
+    p->valves[i].present = 1;
+    p->valves[i].cracking_pressure = api_num(v, "cracking_pressure", &bad);
+    p->valves[i].gradient = api_num(v, "gradient", &bad);
+    p->valves[i].max_area = api_num(v, "max_area", &bad);
+    p->valves[i].discharge_coefficient = api_num(v, "discharge_coefficient", &bad);
+  }
   if (bad)
     return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");
   return 0;

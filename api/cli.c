@@ -41,7 +41,9 @@ static const char usage[] =
     "                           schema dialect)\n"
     "  presets                  list the presets, resolved (JSON)\n"
     "  fields                   the field tables of every object and process (markdown)\n"
-    "  paper                    the paper's 35-run test matrix (hsu-sweep defaults), as a table\n"
+    "  paper [UNIT_PRESET]      the paper's 35-run test matrix (hsu-sweep defaults), as a table\n"
+    "                           (UNIT_PRESET e.g. paper-test-unit-valved; default\n"
+    "                           paper-test-unit)\n"
     "  compare                  conventional vs hydro-gas BMP-1: sine and ISO 8608 roads,\n"
     "                           frequency response\n"
     "  rig-import FILE.csv ...  a rig's CSV export as a rig_data parameter set (JSON);\n"
@@ -322,15 +324,30 @@ static double num(const json_t *o, const char *k)
   return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
-static int cmd_paper(FILE *out, FILE *err)
+static int cmd_paper(const char *preset, FILE *out, FILE *err)
 {
   int rc = 0;
-  json_t *r = run_builtin("hsu-sweep", "{}", out, err, &rc);
+  char inputs[200] = "{}";
+  if (preset) {
+    /* the preset name goes into a JSON string: build it with jansson, never by hand */
+    json_t *in = json_pack("{s:{s:s}}", "unit", "preset", preset);
+    char *txt = in ? json_dumps(in, JSON_COMPACT) : NULL;
+    json_decref(in);
+    if (!txt || strlen(txt) >= sizeof inputs) {
+      free(txt);
+      fprintf(err, "hsusim paper: bad unit preset name\n");
+      return 2;
+    }
+    snprintf(inputs, sizeof inputs, "%s", txt);
+    free(txt);
+  }
+  json_t *r = run_builtin("hsu-sweep", inputs, out, err, &rc);
   if (!r)
     return rc;
-  fprintf(out, "hsusim paper: the paper's 35-run test matrix, unit paper-test-unit (MODEL 1.5), "
-               "3 cycles, the last 2 analysed\n"
-               "(z positive = compression; forces positive resisting compression; "
+  fprintf(out, "hsusim paper: the paper's 35-run test matrix, unit %s%s, "
+               "3 cycles, the last 2 analysed\n", preset ? preset : "paper-test-unit",
+          preset ? "" : " (MODEL 1.5)");
+  fprintf(out, "(z positive = compression; forces positive resisting compression; "
                "min pressure below 0: the pure-oil equations have left physics)\n"
                "warnings (MODEL 6.1): C cavitation, P pressure over rating, J jet velocity, "
                "G gas overcompression, H heating; a row with a letter is outside what the "
@@ -509,8 +526,8 @@ int hsusim_cli(int argc, char **argv, FILE *out, FILE *err)
     return cmd_run(argc - 2, argv + 2, out, err, 1);
   if (strcmp(cmd, "resolve-set") == 0)
     return cmd_resolve_set(argc - 2, argv + 2, out, err);
-  if (strcmp(cmd, "paper") == 0 && argc == 2)
-    return cmd_paper(out, err);
+  if (strcmp(cmd, "paper") == 0 && (argc == 2 || argc == 3))
+    return cmd_paper(argc == 3 ? argv[2] : NULL, out, err);
   if (strcmp(cmd, "compare") == 0 && argc == 2)
     return cmd_compare(out, err);
   if (strcmp(cmd, "rig-import") == 0)

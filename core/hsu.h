@@ -4,7 +4,7 @@
  * Signs: z (rod) positive = compression; x (floating piston) positive = gas compressed;
  * F positive when the unit resists compression. State y = (x, dx/dt, p1, p2).
  *
- *   dp = p2 - p1,  q = n_o*Cd*Ao*sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4)
+ *   dp = p2 - p1,  q = n_o*Cd*Ao*sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4)  (+ valves, MODEL 6.2)
  *   dp2/dt = beta_eff(p2)/Vu*(Ap*dz/dt - q/s - Af*dx/dt),  Vu = V2 - Ap*z + Af*x
  *   dp1/dt = beta_eff(p1)/Vl*(q*s - (Ap - Ar)*dz/dt),       Vl = V1 + (Ap - Ar)*z
  *   s = exp((G(p2) - G(p1))/2)
@@ -25,6 +25,19 @@
 #include <stddef.h>
 
 #include "hsu_err.h"
+
+/* A spring-loaded blow-off valve in parallel with the orifices (MODEL 6.2): open area
+ * A_v = max_area*S(kv*(dp_dir - pc)/max_area), S(u) = 0 (u <= 0), 3u^2 - 2u^3 (0 < u < 1),
+ * 1 (u >= 1); flow Cd_v*A_v*sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4), dp_dir the drop in its own
+ * direction (compression: p2 - p1, rebound: p1 - p2). */
+struct hsu_valve {
+  int present;                     /* 0 = no valve in this direction (the paper's unit) */
+  double cracking_pressure;        /* pc, Pa, >= 0 */
+  double gradient;                 /* kv, m^2/Pa, > 0: open area per Pa above cracking */
+  double max_area;                 /* m^2, > 0 */
+  double discharge_coefficient;    /* Cd_v, -, > 0 */
+};
+enum hsu_valve_dir { HSU_VALVE_COMPRESSION = 0, HSU_VALVE_REBOUND = 1 };
 
 /* Unit parameters: MODEL.md 1.5. Field names are the API's field names. */
 struct hsu_params {
@@ -52,6 +65,7 @@ struct hsu_params {
   /* validity limits (MODEL 6.1): they do not change the equations, only the warnings */
   double vapour_pressure;          /* Pa, finite, < rated_pressure; below it: cavitation */
   double rated_pressure;           /* Pa, > 0; above it: pressure_over_rating */
+  struct hsu_valve valves[2];      /* MODEL 6.2, enum hsu_valve_dir; absent: present = 0 */
 };
 
 /* Fills *p with the preset `paper-test-unit` of MODEL 1.5 (entrained_air 0). */

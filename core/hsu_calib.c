@@ -58,6 +58,16 @@ static const struct {
     {"entrained_air", offsetof(struct hsu_params, entrained_air)},
     {"ambient_pressure", offsetof(struct hsu_params, ambient_pressure)},
     {"gravity", offsetof(struct hsu_params, gravity)},
+    /* the valves of MODEL 6.2 (free only if the unit has that valve: the API checks) */
+#define VALVE_ROWS(dir, i)                                                                     \
+  {"valves/" dir "/cracking_pressure", offsetof(struct hsu_params, valves[i].cracking_pressure)}, \
+      {"valves/" dir "/gradient", offsetof(struct hsu_params, valves[i].gradient)},             \
+      {"valves/" dir "/max_area", offsetof(struct hsu_params, valves[i].max_area)},             \
+      {"valves/" dir "/discharge_coefficient",                                                 \
+       offsetof(struct hsu_params, valves[i].discharge_coefficient)}
+    VALVE_ROWS("compression", HSU_VALVE_COMPRESSION),
+    VALVE_ROWS("rebound", HSU_VALVE_REBOUND),
+#undef VALVE_ROWS
 };
 #define N_PARAMS ((int)(sizeof param_table / sizeof param_table[0]))
 

@@ -6,6 +6,7 @@
  *
  *   Vu = V2 - Ap*z + Af*x                Vl = V1 + (Ap - Ar)*z           Vg = V0 - Af*x
  *   dp = p2 - p1,  q = K*dp/(dp^2 + pt^2)^(1/4),  K = n_o*Cd*Ao*sqrt(2/rho)
+ *                  + the blow-off valves' flows (MODEL 6.2, see orifice())
  *   s  = exp((G(p2) - G(p1))/2)          (mass-conserving continuity, MODEL 1.2 fix)
  *   dx/dt  = v
  *   dv/dt  = ((p2 - pg)*Af - mf*g - ff*v)/mf,        pg = P0*(V0/Vg)^n
@@ -28,6 +29,8 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
+#include <string.h>
 
 /* ---- parameter table: one row per double field, the limits the header documents */
 
@@ -106,6 +109,33 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     return hsu_err_set(err, HSU_E_INVALID, "/orifice_count",
                        "orifice_count = %d must be in [1, %d]", p->orifice_count,
                        HSU_MAX_ORIFICES);
+  static const char *const vname[2] = {"compression", "rebound"};
+  for (int v = 0; v < 2; v++) {
+    const struct hsu_valve *va = &p->valves[v];
+    if (!va->present)
+      continue;
+    const struct {
+      const char *name;
+      double value;
+      int strict; /* 1: > 0, 0: >= 0 */
+      const char *unit;
+    } vr[4] = {{"cracking_pressure", va->cracking_pressure, 0, "Pa"},
+               {"gradient", va->gradient, 1, "m^2/Pa"},
+               {"max_area", va->max_area, 1, "m^2"},
+               {"discharge_coefficient", va->discharge_coefficient, 1, ""}};
+    for (int j = 0; j < 4; j++) {
+      char ptr[64];
+      snprintf(ptr, sizeof ptr, "/valves/%s/%s", vname[v], vr[j].name);
+      double x = vr[j].value;
+      if (!isfinite(x) || (vr[j].strict ? !(x > 0.0) : !(x >= 0.0)))
+        return hsu_err_set(err, HSU_E_INVALID, ptr, "valves/%s/%s = %g %s must be a finite "
+                           "number %s 0", vname[v], vr[j].name, x, vr[j].unit,
+                           vr[j].strict ? ">" : ">=");
+    }
+    /* the valve flow coefficient must be representable, as K is */
+    if (!isfinite(va->discharge_coefficient * va->max_area * sqrt(2.0 / p->oil_density)))
+      return hsu_err_set(err, HSU_E_INVALID, "/valves", "valve flow coefficient is not finite");
+  }
   if (!(p->vapour_pressure < p->rated_pressure))
     return hsu_err_set(err, HSU_E_INVALID, "/vapour_pressure",
                        "vapour_pressure = %g Pa must be < rated_pressure = %g Pa",
@@ -181,17 +211,42 @@ void hsu_unit_volumes(const struct hsu_params *p, double z, const double y[4], d
   g[2] = p->gas_volume - p->floating_piston_area * y[0];
 }
 
-/* Orifice law: q and dq/d(dp). */
+/* Orifice law with the valves (MODEL 6.2): q and dq/d(dp).
+ *   g(dp) = sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4),  g' = sqrt(2/rho)*(dp^2/2 + pt^2)/D^(5/4)
+ *   q = n_o*Cd*Ao*g + sum_v Cd_v*A_v(dp)*g
+ *   A_v = Amax*S(u), u = kv*(dir*dp - pc)/Amax (dir +1 compression, -1 rebound),
+ *   dA_v/d(dp) = kv*dir*S'(u), S'(u) = 6u(1 - u) on (0, 1), 0 elsewhere. */
 static void orifice(const struct hsu_params *p, double dp, double *q, double *dqd)
 {
-  double K = p->orifice_count * p->discharge_coefficient * p->orifice_area *
-             sqrt(2.0 / p->oil_density);
+  double c = sqrt(2.0 / p->oil_density);
+  double K = p->orifice_count * p->discharge_coefficient * p->orifice_area * c;
   double pt = p->transition_pressure;
   double D = dp * dp + pt * pt;
   double r4 = sqrt(sqrt(D)); /* D^(1/4) */
-  *q = K * dp / r4;
+  /* the orifices exactly as without valves (same operations, same rounding: a unit without
+   * valves gives the paper unit's results bit for bit) */
+  double Q = K * dp / r4, Qd = K * (0.5 * dp * dp + pt * pt) / (D * r4);
+  double g = c * dp / r4, gd = c * (0.5 * dp * dp + pt * pt) / (D * r4);
+  for (int v = 0; v < 2; v++) {
+    const struct hsu_valve *va = &p->valves[v];
+    if (!va->present)
+      continue;
+    double dir = v == HSU_VALVE_COMPRESSION ? 1.0 : -1.0;
+    double u = va->gradient * (dir * dp - va->cracking_pressure) / va->max_area;
+    if (!(u > 0.0))
+      continue; /* closed: no flow, no slope (S and S' are 0 at u = 0) */
+    double S = 1.0, Sd = 0.0;
+    if (u < 1.0) {
+      S = u * u * (3.0 - 2.0 * u);
+      Sd = 6.0 * u * (1.0 - u);
+    }
+    double Cv = va->discharge_coefficient;
+    Q += Cv * va->max_area * S * g;
+    Qd += Cv * (va->max_area * S * gd + g * va->gradient * dir * Sd);
+  }
+  *q = Q;
   if (dqd)
-    *dqd = K * (0.5 * dp * dp + pt * pt) / (D * r4);
+    *dqd = Qd;
 }
 
 /* The chamber and gas volumes' domain (MODEL 1.4): HSU_DOM_OK, or the first volume that has
@@ -328,6 +383,7 @@ void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double 
 
 void hsu_params_paper_test_unit(struct hsu_params *p)
 {
+  memset(p, 0, sizeof *p); /* no valves (MODEL 6.2) */
   p->orifice_area = 2.009e-6;
   p->orifice_count = 2;
   p->discharge_coefficient = 0.65;

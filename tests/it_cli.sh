@@ -79,7 +79,9 @@ EOF
 $PY - "$WORK/presets.json" <<'EOF' || note "presets listing"
 import json, sys
 p = json.load(open(sys.argv[1]))
-assert set(p["hsu_unit"]) == {"paper-test-unit", "bmp1-station-unit"}, p["hsu_unit"].keys()
+assert set(p["hsu_unit"]) == {"paper-test-unit", "paper-test-unit-valved", "bmp1-station-unit"}, p["hsu_unit"].keys()
+assert p["hsu_unit"]["paper-test-unit-valved"]["valves"]["rebound"]["cracking_pressure"] == 3e6
+assert "valves" not in p["hsu_unit"]["paper-test-unit"]
 assert set(p["vehicle"]) == {"bmp1", "bmp1-torsion-bar", "bmp1-station-unit"}
 assert p["hsu_unit"]["paper-test-unit"]["orifice_area"] == 2.009e-6
 assert p["vehicle"]["bmp1-station-unit"]["suspension"]["type"] == "hsu"
