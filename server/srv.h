@@ -27,6 +27,7 @@
 /* ---- configuration (flags, HSUSIM_* environment variables; see srv_config_usage) */
 
 #define SRV_MAX_CORS 16
+#define SRV_MAX_CB_ALLOW 16 /* --callback-allow prefixes */
 
 struct srv_config {
   char listen_host[256];   /* address to bind, default 127.0.0.1 */
@@ -50,6 +51,12 @@ struct srv_config {
   int conn_timeout;        /* s of inactivity before a connection is closed */
   int sync_full;           /* SQLite synchronous=FULL (1) or NORMAL (0) */
   int log_level;           /* enum srv_log_level */
+  /* callbacks (srv_callback.c) */
+  char cb_allow[SRV_MAX_CB_ALLOW][512]; /* allowed callback URL prefixes; none = no callbacks */
+  int n_cb_allow;
+  double cb_retry_for;     /* s a delivery is retried for, from the event (--callback-retry-for) */
+  double cb_timeout;       /* s, whole request (--callback-timeout) */
+  double cb_connect_timeout; /* s, TCP (and TLS) connect (--callback-connect-timeout) */
 };
 
 /* Fills cfg from the environment, then argv. Returns 0, 1 when --help/--version was printed
@@ -116,6 +123,7 @@ struct srv {
   char static_real[PATH_MAX];  /* realpath of cfg.static_dir, "" if none */
   char js_real[PATH_MAX];      /* realpath of cfg.js_dir, "" if none */
   struct srv_pool *pool;
+  struct srv_callback *cb;     /* the callback sender (srv_callback.c); NULL when not started */
   struct srv_metrics metrics;
   atomic_long queued;          /* jobs in state accepted */
   atomic_int draining;         /* SIGTERM received: no new work */
@@ -189,6 +197,7 @@ struct srv_req {
   char *ins_inputs;          /* owned: resolved inputs JSON text */
   char *ins_tags;            /* owned: tags JSON text */
   json_t *ins_tagv;          /* owned: tags array */
+  char *ins_sub[3];          /* owned: subscriber URLs (success, in progress, failed) or NULL */
   int ins_sync;              /* synchronous execution */
   double pref_wait;          /* Prefer: wait=N honoured (s), -1 if none */
   char job_id[40];           /* for logs */

@@ -53,6 +53,15 @@ void srv_config_usage(FILE *out)
       "  --connection-timeout S  idle connection timeout [HSUSIM_CONNECTION_TIMEOUT] (60)\n"
       "  --synchronous full|normal  SQLite durability: full survives power loss, normal a\n"
       "                          process crash [HSUSIM_SYNCHRONOUS] (full)\n"
+      "  --callback-allow PREFIX allow execute requests' subscriber URLs (callbacks) that\n"
+      "                          start with PREFIX (http:// or https://; repeatable)\n"
+      "                          [HSUSIM_CALLBACK_ALLOW, comma-separated] (none: a subscriber\n"
+      "                          is refused with 400)\n"
+      "  --callback-retry-for S  retry a failed delivery with exponential backoff for this\n"
+      "                          long after its event [HSUSIM_CALLBACK_RETRY_FOR] (600)\n"
+      "  --callback-timeout S    longest callback request [HSUSIM_CALLBACK_TIMEOUT] (10)\n"
+      "  --callback-connect-timeout S  longest connect of a callback request\n"
+      "                          [HSUSIM_CALLBACK_CONNECT_TIMEOUT] (5)\n"
       "  --log-level LEVEL       debug, info (one line per request), warn, error\n"
       "                          [HSUSIM_LOG_LEVEL] (info)\n"
       "  --help, --version\n"
@@ -164,6 +173,38 @@ static int add_cors(struct srv_config *c, const char *v, struct hsu_err *err)
   return 0;
 }
 
+/* Callback URL prefixes: http:// or https:// followed by a host; comma-separated allowed. */
+static int add_cb_allow(struct srv_config *c, const char *v, struct hsu_err *err)
+{
+  const char *p = v;
+  while (*p) {
+    size_t n = strcspn(p, ",");
+    while (n && *p == ' ') {
+      p++;
+      n--;
+    }
+    if (n) {
+      if (c->n_cb_allow >= SRV_MAX_CB_ALLOW || n >= sizeof c->cb_allow[0])
+        return hsu_err_set(err, HSU_E_INVALID, "--callback-allow",
+                           "--callback-allow: at most %d prefixes of %zu bytes",
+                           SRV_MAX_CB_ALLOW, sizeof c->cb_allow[0] - 1);
+      size_t sch = !strncmp(p, "http://", 7) ? 7 : !strncmp(p, "https://", 8) ? 8 : 0;
+      if (!sch || n <= sch)
+        return hsu_err_set(err, HSU_E_INVALID, "--callback-allow",
+                           "--callback-allow: \"%.*s\" is not an http:// or https:// URL prefix "
+                           "with a host",
+                           (int)(n < 200 ? n : 200), p);
+      memcpy(c->cb_allow[c->n_cb_allow], p, n);
+      c->cb_allow[c->n_cb_allow][n] = 0;
+      c->n_cb_allow++;
+    }
+    p += n;
+    if (*p == ',')
+      p++;
+  }
+  return 0;
+}
+
 static int set_option(struct srv_config *c, const char *flag, const char *v, struct hsu_err *err)
 {
   long l = 0;
@@ -228,6 +269,14 @@ static int set_option(struct srv_config *c, const char *flag, const char *v, str
       return hsu_err_set(err, HSU_E_INVALID, flag, "%s: \"%s\" is not full or normal", flag, v);
     return 0;
   }
+  if (!strcmp(flag, "--callback-allow"))
+    return add_cb_allow(c, v, err);
+  if (!strcmp(flag, "--callback-retry-for"))
+    return parse_double(flag, v, 0, 86400.0 * 7, &c->cb_retry_for, err);
+  if (!strcmp(flag, "--callback-timeout"))
+    return parse_double(flag, v, 0.1, 600, &c->cb_timeout, err);
+  if (!strcmp(flag, "--callback-connect-timeout"))
+    return parse_double(flag, v, 0.1, 600, &c->cb_connect_timeout, err);
   if (!strcmp(flag, "--log-level")) {
     static const char *const names[] = {"debug", "info", "warn", "error"};
     for (int i = 0; i < 4; i++)
@@ -269,6 +318,10 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
       {"HSUSIM_CONNECTION_TIMEOUT", "--connection-timeout"},
       {"HSUSIM_SYNCHRONOUS", "--synchronous"},
       {"HSUSIM_LOG_LEVEL", "--log-level"},
+      {"HSUSIM_CALLBACK_ALLOW", "--callback-allow"},
+      {"HSUSIM_CALLBACK_RETRY_FOR", "--callback-retry-for"},
+      {"HSUSIM_CALLBACK_TIMEOUT", "--callback-timeout"},
+      {"HSUSIM_CALLBACK_CONNECT_TIMEOUT", "--callback-connect-timeout"},
   };
   memset(c, 0, sizeof *c);
   long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
@@ -291,6 +344,9 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
   c->conn_timeout = 60;
   c->sync_full = 1;
   c->log_level = SRV_INFO;
+  c->cb_retry_for = 600;
+  c->cb_timeout = 10;
+  c->cb_connect_timeout = 5;
 
   for (size_t i = 0; i < sizeof envs / sizeof envs[0]; i++) {
     const char *v = getenv(envs[i].env);
@@ -302,7 +358,7 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
   if (truthy(getenv("HSUSIM_TOKEN_READS")))
     c->token_reads = 1;
 
-  int cors_from_flags = 0;
+  int cors_from_flags = 0, cb_from_flags = 0;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
     if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
@@ -334,6 +390,10 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
       if (i + 1 >= argc)
         return hsu_err_set(err, HSU_E_INVALID, a, "%s needs a value (see --help)", a);
       v = argv[++i];
+    }
+    if (!strcmp(flag, "--callback-allow") && !cb_from_flags) {
+      c->n_cb_allow = 0; /* flags replace the environment's list */
+      cb_from_flags = 1;
     }
     if (!strcmp(flag, "--cors-origin") && !cors_from_flags) {
       c->n_cors = 0; /* flags replace the environment's list */

@@ -5,6 +5,7 @@
  * exception); every error is an RFC 9457 problem document.
  */
 #include "srv.h"
+#include "srv_callback.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -80,9 +81,9 @@ enum MHD_Result srv_h_conformance(struct srv_req *r)
 {
   return srv_reply_json(
       r, 200,
-      json_pack("{s:[s,s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
+      json_pack("{s:[s,s,s,s,s,s,s]}", "conformsTo", OGC_CONF "core", OGC_CONF "json",
                 OGC_CONF "job-list", OGC_CONF "dismiss", OGC_CONF "ogc-process-description",
-                OGC_CONF "oas30"));
+                OGC_CONF "oas30", OGC_CONF "callback"));
 }
 
 enum MHD_Result srv_h_processes(struct srv_req *r)
@@ -348,8 +349,9 @@ static enum MHD_Result invalid(struct srv_req *r, json_t *errors)
 }
 
 /* Checks the execution body's own members; appends errors. */
-static void check_exec_body(const json_t *body, json_t *errors, const json_t **inputs,
-                            const json_t **tags, int *priority)
+static void check_exec_body(const struct srv *s, const json_t *body, json_t *errors,
+                            const json_t **inputs, const json_t **tags, int *priority,
+                            char *sub[3])
 {
   const char *key;
   json_t *v;
@@ -392,8 +394,10 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
       } else {
         *priority = (int)p;
       }
-    } else if (!strcmp(key, "outputs") || !strcmp(key, "subscriber")) {
-      /* OGC execute members: every output is returned; callbacks are not offered. */
+    } else if (!strcmp(key, "subscriber")) {
+      srv_callback_check(s, v, errors, sub); /* callbacks (srv_callback.c) */
+    } else if (!strcmp(key, "outputs")) {
+      /* OGC execute member: every output is returned. */
     } else if (!strcmp(key, "response")) {
       const char *m = json_string_value(v);
       if (!m || (strcmp(m, "raw") && strcmp(m, "document")))
@@ -402,7 +406,7 @@ static void check_exec_body(const json_t *body, json_t *errors, const json_t **i
       char p2[API_PTR_MAX];
       api_ptr_member(p2, sizeof p2, "", key);
       add_error(errors, p2,
-                "unknown member (allowed: inputs, tags, priority, outputs, response)");
+                "unknown member (allowed: inputs, tags, priority, outputs, response, subscriber)");
     }
   }
 }
@@ -425,7 +429,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   json_t *errors = json_array();
   const json_t *inputs, *tags;
   int priority;
-  check_exec_body(body, errors, &inputs, &tags, &priority);
+  check_exec_body(s, body, errors, &inputs, &tags, &priority, r->ins_sub);
   json_t *empty = json_object();
   json_t *resolved = NULL;
   json_t *given = json_object_get(body, "inputs");
@@ -481,6 +485,9 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   in->tags = r->ins_tagv;
   in->tags_text = r->ins_tags;
   in->priority = priority;
+  in->sub_success = r->ins_sub[0];
+  in->sub_progress = r->ins_sub[1];
+  in->sub_failed = r->ins_sub[2];
   in->now = srv_now_ms();
   in->done = insert_done;
   in->ud = r;

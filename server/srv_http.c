@@ -11,6 +11,7 @@
  * completion callback logs the request and frees its state.
  */
 #include "srv.h"
+#include "srv_callback.h"
 #include "srv_openapi.h"
 
 #include <arpa/inet.h>
@@ -539,6 +540,8 @@ static void completed_cb(void *cls, struct MHD_Connection *c, void **req_cls,
   free(r->body);
   free(r->ins_inputs);
   free(r->ins_tags);
+  for (int i = 0; i < 3; i++)
+    free(r->ins_sub[i]);
   json_decref(r->ins_tagv);
   free(r);
   *req_cls = NULL;
@@ -630,6 +633,8 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   s->env.lookup_ud = s;
   if (srv_pool_start(s, err) != 0)
     return -1;
+  if (srv_callback_start(s, err) != 0)
+    return -1;
   if (listen_socket(s, err) != 0)
     return -1;
   unsigned flags = MHD_USE_EPOLL_INTERNAL_THREAD | MHD_ALLOW_SUSPEND_RESUME | MHD_USE_ERROR_LOG |
@@ -670,6 +675,7 @@ void srv_stop(struct srv *s)
   if (s->listen_fd >= 0)
     close(s->listen_fd); /* the daemon never started */
   srv_pool_free(s);
+  srv_callback_stop(s); /* pending deliveries stay rows of the store for the next start */
   store_close(s->st);
   s->st = NULL;
   for (size_t i = 0; i < s->n_tokens; i++)

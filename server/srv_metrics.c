@@ -8,6 +8,7 @@
  *   hsusim_workers, hsusim_workers_busy         gauges
  */
 #include "srv.h"
+#include "srv_callback.h"
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -190,6 +191,10 @@ char *srv_metrics_render(struct srv *s, size_t *len)
           "# TYPE hsusim_store_committed_jobs_total counter\n"
           "hsusim_store_committed_jobs_total %llu\n",
           batches, rows);
+  char *cbm = srv_callback_metrics(s);
+  if (cbm)
+    bprintf(&b, "%s", cbm);
+  free(cbm);
   if (b.fail) {
     free(b.p);
     return NULL;

@@ -257,6 +257,17 @@ static json_t *execute_schema(const char *pid)
   json_object_set_new(p, "response",
                       json_pack("{s:s, s:[s,s], s:s}", "type", "string", "enum", "document",
                                 "raw", "default", "raw"));
+  json_t *uri = json_pack("{s:s, s:s, s:i}", "type", "string", "format", "uri", "maxLength",
+                          2048);
+  json_object_set_new(
+      p, "subscriber",
+      json_pack("{s:s, s:s, s:{s:O, s:O, s:O}, s:b}", "type", "object", "description",
+                "callbacks: URLs POSTed the results (successUri), the status at each tenth of "
+                "progress (inProgressUri) or the problem document (failedUri); each must match "
+                "a --callback-allow prefix of the server, else 400",
+                "properties", "successUri", uri, "inProgressUri", uri, "failedUri", uri,
+                "additionalProperties", 0));
+  json_decref(uri);
   char title[128];
   api_fmt(title, sizeof title, "execute %s", pid);
   return json_pack("{s:s, s:s, s:o, s:b}", "title", title, "type", "object", "properties", p,
@@ -549,6 +560,26 @@ static json_t *paths(void)
                         json_object_get(p, "description")
                             ? json_incref(json_object_get(p, "description"))
                             : json_string(""));
+    /* callbacks (srv_callback.c): what the service POSTs to the subscriber's URLs */
+    json_t *cbs = json_object();
+    const char *ev[3][4] = {{"jobSucceeded", "successUri", "application/json", NULL},
+                            {"jobInProgress", "inProgressUri", "application/json", NULL},
+                            {"jobFailed", "failedUri", "application/problem+json", NULL}};
+    char rname[96];
+    api_fmt(rname, sizeof rname, "results-%s", pid);
+    for (int k = 0; k < 3; k++) {
+      char expr[96];
+      api_fmt(expr, sizeof expr, "{$request.body#/subscriber/%s}", ev[k][1]);
+      json_t *schema = k == 0 ? ref("schemas", rname) : ref("schemas", k == 1 ? "statusInfo"
+                                                                             : "exception");
+      json_object_set_new(
+          cbs, ev[k][0],
+          json_pack("{s:{s:{s:{s:b, s:o}, s:{s:{s:s}}}}}", expr, "post", "requestBody",
+                    "required", 1, "content", content(ev[k][2], schema), "responses", "2XX",
+                    "description", "received; any other answer is retried (5xx, 408, 429, "
+                                   "no connection) or given up"));
+    }
+    json_object_set_new(o, "callbacks", cbs);
     add(P, path, "post", o);
   }
   json_decref(list);
@@ -665,7 +696,7 @@ static json_t *build(void)
                 "description",
                 "Hydro-gas suspension unit and tracked-vehicle ride simulation: OGC API - "
                 "Processes - Part 1 (core, json, job-list, dismiss, ogc-process-description, "
-                "oas30); errors are RFC 9457 problem documents."));
+                "oas30, callback); errors are RFC 9457 problem documents."));
   json_object_set_new(doc, "servers", json_pack("[{s:s}]", "url", "/"));
   json_object_set_new(
       doc, "tags",

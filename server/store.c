@@ -592,6 +592,22 @@ static int insert_one(struct store *st, const struct store_insert *in, struct hs
     if (r != SQLITE_DONE)
       return db_err(err, st->writer.db, "insert tag");
   }
+  if (in->sub_success || in->sub_progress || in->sub_failed) {
+    sqlite3_stmt *q = NULL;
+    if (sqlite3_prepare_v2(st->writer.db,
+                           "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, "
+                           "failed_uri) VALUES (?1, ?2, ?3, ?4)",
+                           -1, &q, NULL) != SQLITE_OK)
+      return db_err(err, st->writer.db, "prepare subscriber");
+    sqlite3_bind_text(q, 1, in->id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(q, 2, in->sub_success, -1, SQLITE_STATIC);
+    sqlite3_bind_text(q, 3, in->sub_progress, -1, SQLITE_STATIC);
+    sqlite3_bind_text(q, 4, in->sub_failed, -1, SQLITE_STATIC);
+    r = sqlite3_step(q);
+    sqlite3_finalize(q);
+    if (r != SQLITE_DONE)
+      return db_err(err, st->writer.db, "insert subscriber");
+  }
   return 0;
 }
 
@@ -1273,6 +1289,205 @@ out:
   free(js[0]);
   free(js[1]);
   free(rows);
+  reader_put(st, c);
+  return rc;
+}
+
+/* ---- callbacks: subscriptions and deliveries (schema/003_callbacks.sql)
+ *
+ * Read by the sender thread only (server/srv_callback.c); statements are literals prepared per
+ * call (the sender polls a few times a second, so preparing costs nothing that matters). */
+
+void store_watch_clear(struct store_watch *w)
+{
+  free(w->success_uri);
+  free(w->in_progress_uri);
+  free(w->failed_uri);
+  memset(w, 0, sizeof *w);
+}
+
+int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
+                      struct hsu_err *err)
+{
+  *n = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  sqlite3_stmt *s = NULL;
+  int rc = -1;
+  if (sqlite3_prepare_v2(c->db,
+                         "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
+                         "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
+                         "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT ?1",
+                         -1, &s, NULL) != SQLITE_OK) {
+    db_err(err, c->db, "prepare watching");
+    goto out;
+  }
+  sqlite3_bind_int(s, 1, max);
+  int r;
+  while (*n < max && (r = sqlite3_step(s)) == SQLITE_ROW) {
+    struct store_watch *w = &out[(*n)++];
+    memset(w, 0, sizeof *w);
+    copy_col(w->job_id, sizeof w->job_id, s, 0);
+    w->status = store_status_parse((const char *)sqlite3_column_text(s, 1));
+    w->progress = sqlite3_column_int(s, 2);
+    w->last_decile = sqlite3_column_int(s, 3);
+    w->success_uri = dup_col(s, 4);
+    w->in_progress_uri = dup_col(s, 5);
+    w->failed_uri = dup_col(s, 6);
+  }
+  rc = 0;
+out:
+  sqlite3_finalize(s);
+  reader_put(st, c);
+  return rc;
+}
+
+int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
+                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                   struct hsu_err *err)
+{
+  if (wbegin(st, 1, err) != 0)
+    return -1;
+  int ok = 0;
+  sqlite3_stmt *s = NULL;
+  if (url) {
+    if (sqlite3_prepare_v2(st->writer.db,
+                           "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
+                           "next_attempt) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?5)",
+                           -1, &s, NULL) != SQLITE_OK) {
+      db_err(err, st->writer.db, "prepare delivery");
+      goto out;
+    }
+    sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 2, kind, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 3, url, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 4, body ? body : "{}", -1, SQLITE_STATIC);
+    sqlite3_bind_int64(s, 5, now);
+    sqlite3_bind_int64(s, 6, deadline);
+    if (sqlite3_step(s) != SQLITE_DONE) {
+      db_err(err, st->writer.db, "insert delivery");
+      goto out;
+    }
+    sqlite3_finalize(s);
+    s = NULL;
+  }
+  if (sqlite3_prepare_v2(st->writer.db,
+                         "UPDATE subscribers SET watching = CASE WHEN ?2 THEN 0 ELSE watching "
+                         "END, last_decile = CASE WHEN ?3 >= 0 THEN ?3 ELSE last_decile END "
+                         "WHERE job_id = ?1",
+                         -1, &s, NULL) != SQLITE_OK) {
+    db_err(err, st->writer.db, "prepare subscriber update");
+    goto out;
+  }
+  sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
+  sqlite3_bind_int(s, 2, finish);
+  sqlite3_bind_int(s, 3, decile);
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    db_err(err, st->writer.db, "update subscriber");
+    goto out;
+  }
+  ok = 1;
+out:
+  sqlite3_finalize(s);
+  return wend(st, ok, err) != 0 || !ok ? -1 : 0;
+}
+
+void store_delivery_clear(struct store_delivery *d)
+{
+  free(d->url);
+  free(d->body);
+  memset(d, 0, sizeof *d);
+}
+
+int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
+                 struct hsu_err *err)
+{
+  *n = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  sqlite3_stmt *s = NULL;
+  int rc = -1;
+  if (sqlite3_prepare_v2(c->db,
+                         "SELECT seq, job_id, kind, url, body, attempts, deadline FROM "
+                         "deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
+                         "next_attempt, seq LIMIT ?2",
+                         -1, &s, NULL) != SQLITE_OK) {
+    db_err(err, c->db, "prepare due");
+    goto out;
+  }
+  sqlite3_bind_int64(s, 1, now);
+  sqlite3_bind_int(s, 2, max);
+  while (*n < max && sqlite3_step(s) == SQLITE_ROW) {
+    struct store_delivery *d = &out[(*n)++];
+    memset(d, 0, sizeof *d);
+    d->seq = sqlite3_column_int64(s, 0);
+    copy_col(d->job_id, sizeof d->job_id, s, 1);
+    copy_col(d->kind, sizeof d->kind, s, 2);
+    d->url = dup_col(s, 3);
+    d->body = dup_col(s, 4);
+    d->attempts = sqlite3_column_int(s, 5);
+    d->deadline = sqlite3_column_int64(s, 6);
+  }
+  rc = 0;
+out:
+  sqlite3_finalize(s);
+  reader_put(st, c);
+  return rc;
+}
+
+int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+                  const char *error, int64_t now, struct hsu_err *err)
+{
+  if (wbegin(st, 0, err) != 0) /* an attempt lost in a crash is only made again */
+    return -1;
+  sqlite3_stmt *s = NULL;
+  int ok = 0;
+  if (sqlite3_prepare_v2(st->writer.db,
+                         "UPDATE deliveries SET attempts = attempts + 1, last_error = ?3, "
+                         "state = CASE ?2 WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE "
+                         "'failed' END, next_attempt = CASE WHEN ?2 = 1 THEN ?4 ELSE "
+                         "next_attempt END, finished = CASE WHEN ?2 = 1 THEN NULL ELSE ?5 END, "
+                         "body = CASE WHEN ?2 = 0 THEN NULL ELSE body END WHERE seq = ?1",
+                         -1, &s, NULL) != SQLITE_OK) {
+    db_err(err, st->writer.db, "prepare delivery update");
+    goto out;
+  }
+  sqlite3_bind_int64(s, 1, seq);
+  sqlite3_bind_int(s, 2, outcome);
+  if (error)
+    sqlite3_bind_text(s, 3, error, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 4, next_attempt);
+  sqlite3_bind_int64(s, 5, now);
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    db_err(err, st->writer.db, "update delivery");
+    goto out;
+  }
+  ok = 1;
+out:
+  sqlite3_finalize(s);
+  return wend(st, ok, err) != 0 || !ok ? -1 : 0;
+}
+
+int store_cb_counts(struct store *st, int64_t counts[3])
+{
+  counts[0] = counts[1] = counts[2] = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return -1;
+  sqlite3_stmt *s = NULL;
+  int rc = -1;
+  if (sqlite3_prepare_v2(c->db, "SELECT state, count(*) FROM deliveries GROUP BY state", -1, &s,
+                         NULL) == SQLITE_OK) {
+    while (sqlite3_step(s) == SQLITE_ROW) {
+      const char *k = (const char *)sqlite3_column_text(s, 0);
+      int i = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
+      counts[i] = sqlite3_column_int64(s, 1);
+    }
+    rc = 0;
+  }
+  sqlite3_finalize(s);
   reader_put(st, c);
   return rc;
 }

@@ -104,6 +104,9 @@ struct store_insert {
   const char *tags_text;             /* tags as JSON text, NULL = "[]" */
   int priority;
   int64_t now;                       /* ms since epoch */
+  /* callbacks (subscriber of the execute request): URLs or NULL; any set = a subscription row
+   * written in the job's transaction */
+  const char *sub_success, *sub_progress, *sub_failed;
   int rc;                            /* out */
   struct hsu_err err;                /* out */
   void (*done)(struct store_insert *in, void *ud);
@@ -152,6 +155,42 @@ struct store_job_filter {
 int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
                     void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
                     int64_t *last, struct hsu_err *err);
+
+/* ---- callbacks (schema/003_callbacks.sql; the sender is server/srv_callback.c) */
+struct store_watch {           /* a subscription still watching its job */
+  char job_id[40];
+  int status, progress;        /* the job's */
+  int last_decile;             /* progress/10 of the last in-progress delivery, -1 none */
+  char *success_uri, *in_progress_uri, *failed_uri; /* malloc'd or NULL */
+};
+void store_watch_clear(struct store_watch *w);
+/* At most max watching subscriptions, oldest first, into out[*n] (clear each). */
+int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
+                      struct hsu_err *err);
+/* One durable transaction: queues a delivery when url is set (body: the document to POST),
+ * sets last_decile when decile >= 0, and stops watching when finish. */
+int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
+                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                   struct hsu_err *err);
+struct store_delivery {
+  int64_t seq;
+  char job_id[40];
+  char kind[16];
+  char *url, *body;            /* malloc'd */
+  int attempts;
+  int64_t deadline;            /* ms */
+};
+void store_delivery_clear(struct store_delivery *d);
+/* Pending deliveries due at now (next_attempt <= now), earliest first, at most max. */
+int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
+                 struct hsu_err *err);
+/* Records an attempt: outcome STORE_CB_DELIVERED, STORE_CB_RETRY (at next_attempt) or
+ * STORE_CB_GAVE_UP; error: why the attempt failed (NULL when delivered). */
+enum { STORE_CB_DELIVERED = 0, STORE_CB_RETRY, STORE_CB_GAVE_UP };
+int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+                  const char *error, int64_t now, struct hsu_err *err);
+/* Deliveries by state: pending, delivered, failed. */
+int store_cb_counts(struct store *st, int64_t counts[3]);
 
 /* Claims the queued job of highest priority, then oldest: 1 claimed, 0 none, -1 error. */
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
