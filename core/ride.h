@@ -140,7 +140,8 @@ enum ride_road_type {
   RIDE_ROAD_BUMP = 2,
   RIDE_ROAD_ISO8608 = 3,
   RIDE_ROAD_PROFILE = 4,
-  RIDE_ROAD_FLAT = 5
+  RIDE_ROAD_FLAT = 5,
+  RIDE_ROAD_HALF_ROUND = 6 /* ride-limit's obstacle envelope (ride_limit.h); not an API road */
 };
 
 struct ride_road {
@@ -157,6 +158,9 @@ struct ride_road {
   double height;         /* h, m, finite, != 0 (negative = a pothole) */
   double length;         /* L, m, > 0 */
   double x0;             /* m, >= 0 */
+  /* half_round: wheel-centre envelope over a half cylinder of radius `height` whose front edge
+   * is at x0: zr = sqrt((h + R)^2 - d^2) - R for |d| <= sqrt(2 R h + h^2), d = x - x0 - h */
+  double radius;         /* R, road wheel radius, m, > 0 */
   /* iso8608: zr = w(x) sum_k sqrt(2 Gd(n_k) dn) cos(2 pi n_k x + phi_k), Gd = gd0 (n/0.1)^-2 */
   double gd0;            /* Gd(0.1 cycles/m), m^3, > 0 (ride_iso8608_gd0 maps a class) */
   uint64_t seed;         /* splitmix64 seed */

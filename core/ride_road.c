@@ -12,6 +12,8 @@
  *              w(x) = (1 - cos(pi x/fade_in))/2 for x < fade_in, 1 beyond
  *   profile    linear interpolation of (x_j, z_j), zero outside [x_0, x_{n-1}]
  *   flat       zr = 0
+ *   half_round zr = sqrt((h + R)^2 - d^2) - R for |d| <= c = sqrt(2 R h + h^2), d = x - x0 - h
+ *              (ride_limit.h: a wheel of radius R over a half cylinder of radius h)
  * Road velocities dzr/dt = v dzr/dx are analytic (needed by the track damping cw).
  */
 #include <complex.h>
@@ -143,6 +145,18 @@ int ride_road_check(const struct ride_road *r, struct hsu_err *err)
   case RIDE_ROAD_FLAT:
     NONNEG("/speed", r->speed);
     break;
+  case RIDE_ROAD_HALF_ROUND: {
+    POS("/speed", r->speed);
+    POS("/height", r->height);
+    POS("/radius", r->radius);
+    NONNEG("/x0", r->x0);
+    /* the envelope's front contact must lie on the road (zr = 0 for x < 0 otherwise cuts it) */
+    double c = sqrt(2.0 * r->radius * r->height + r->height * r->height);
+    if (r->x0 + r->height - c < 0.0)
+      return hsu_err_set(err, HSU_E_INVALID, "/x0",
+                         "x0 must be >= sqrt(2 R h + h^2) - h = %g m for the envelope to start "
+                         "on the road (got %g)", c - r->height, r->x0);
+  } break;
   default:
     return hsu_err_set(err, HSU_E_INVALID, "/type",
                        "road type must be sine, sine_time, bump, iso8608, profile or flat");
@@ -294,6 +308,15 @@ void ride_road_height(const struct ride_road_eval *e, double x, double *zr, doub
     case RIDE_ROAD_ISO8608:
       iso_heights(e, &x, 1, &h, &s);
       break;
+    case RIDE_ROAD_HALF_ROUND: {
+      const double hh = r->height, R = r->radius;
+      const double c = sqrt(2.0 * R * hh + hh * hh), d = x - r->x0 - hh;
+      if (fabs(d) <= c) {
+        const double q = sqrt((hh + R) * (hh + R) - d * d); /* >= R > 0 */
+        h = q - R;
+        s = -d / q;
+      }
+    } break;
     case RIDE_ROAD_PROFILE: {
       const double *X = r->x, *Z = r->z;
       size_t n = r->n;
@@ -395,6 +418,11 @@ int ride_road_breakpoints(const struct ride_road_eval *e, const double *position
     xs[nx++] = r->x[0] > 0.0 ? r->x[0] : 0.0;
     xs[nx++] = r->x[r->n - 1];
     break;
+  case RIDE_ROAD_HALF_ROUND: { /* the two contact kinks */
+    double c = sqrt(2.0 * r->radius * r->height + r->height * r->height);
+    xs[nx++] = r->x0 + r->height - c;
+    xs[nx++] = r->x0 + r->height + c;
+  } break;
   case RIDE_ROAD_SINE_TIME:
     if (!r->in_phase)
       for (int i = 0; i < n && nb < max; i++) {
