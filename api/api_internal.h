@@ -153,6 +153,7 @@ extern const struct api_kind api_kind_table[];
 /* Shared object tables (api_tables.c). */
 extern const struct api_object api_obj_unit, api_obj_excitation, api_obj_vehicle,
     api_obj_suspension, api_obj_road, api_obj_compare_vehicle;
+extern const struct api_object api_obj_course; /* ride-limit's base course (api_limit.c) */
 
 /* Limits not owned by the core headers. */
 #define API_MAX_HSU_SAMPLES 1000000   /* output samples of one HSU run (cycles*spc + 1) */
@@ -183,6 +184,7 @@ struct api_process {
 
 extern const struct api_process api_proc_hsu_sine, api_proc_hsu_sweep, api_proc_hsu_fit,
     api_proc_ride, api_proc_ride_compare, api_proc_ride_frequency_response, api_proc_ride_modes;
+extern const struct api_process api_proc_ride_limit; /* api_limit.c */
 extern const struct api_process api_proc_study; /* api_study.c */
 
 const struct api_process *api_process_find(const char *id);

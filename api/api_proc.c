@@ -19,7 +19,7 @@ static const struct api_process *const processes[] = {
     &api_proc_hsu_sine,  &api_proc_hsu_sweep,   &api_proc_hsu_fit,
     &api_proc_ride,      &api_proc_ride_compare, &api_proc_ride_frequency_response,
     &api_proc_ride_modes, &api_proc_hsu_validate, &api_proc_hsu_calibrate,
-    &api_proc_study, NULL};
+    &api_proc_ride_limit, &api_proc_study, NULL};
 
 #define API_PROCESS_VERSION "1.0.0"
 

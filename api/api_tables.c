@@ -478,6 +478,32 @@ const struct api_object api_obj_road = {
     .variants = road_variants,
 };
 
+/* ride-limit's base course (MODEL 4.1): an iso8608 or a profile road that is scaled to each
+ * requested RMS, so an iso8608 course needs neither class nor gd0 (both at once are still an
+ * error); its speed is replaced by each run's. */
+static void course_iso_check(json_t *r, const char *ptr, struct api_ctx *ctx)
+{
+  if (json_object_get(r, "class") && json_object_get(r, "gd0"))
+    road_error(ptr, "gd0", ctx, "give either class or gd0, not both");
+  if (!(json_number_value(json_object_get(r, "n_min")) <
+        json_number_value(json_object_get(r, "n_max"))))
+    road_error(ptr, "n_max", ctx, "n_max must be above n_min");
+}
+
+static const struct api_variant course_variants[] = {
+    {"iso8608", "Random course: ISO 8608 harmonics, scaled by Gd0 to each RMS (class and gd0 "
+                "optional).", road_iso_fields, course_iso_check},
+    {"profile", "A measured profile x, z, scaled by a factor to each RMS.", road_profile_fields,
+     profile_check},
+    {NULL, NULL, NULL, NULL}};
+
+const struct api_object api_obj_course = {
+    .name = "course",
+    .kind = "road",
+    .desc = "ride-limit's base course (MODEL 4.1): iso8608 or profile, scaled to each RMS.",
+    .variants = course_variants,
+};
+
 /* ---- presets */
 
 const struct api_preset api_preset_table[] = {
