@@ -209,6 +209,29 @@ static json_t *runs_json(const struct ride_limit_point *pt, const char *figure, 
   return a;
 }
 
+/* Progress of one case: runs made over an upper bound of the runs a search can make (every
+ * listed speed, then the halvings of the widest listed gap down to the tolerance), so the
+ * percentage counts finished runs and jumps to 100 when the search stops early. */
+struct run_progress {
+  const struct api_control *ctl;
+  double bound;
+};
+
+static void run_progress_cb(void *ud, size_t runs)
+{
+  const struct run_progress *rp = ud;
+  if (rp->ctl && rp->ctl->progress)
+    rp->ctl->progress(rp->ctl->progress_ud, fmin(99.0, 100.0 * (double)runs / rp->bound));
+}
+
+static double runs_bound(const double *speeds, size_t ns, double tol)
+{
+  double gap = speeds[0];
+  for (size_t j = 1; j < ns; j++)
+    gap = fmax(gap, speeds[j] - speeds[j - 1]);
+  return (double)ns + fmax(0.0, ceil(log2(gap / tol)) + 1.0);
+}
+
 static json_t *limit_case(const json_t *r, size_t i, const struct api_control *ctl,
                           struct hsu_err *err)
 {
@@ -247,6 +270,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
+  struct run_progress rp = {ctl, runs_bound(speeds, ns, tol)};
   int rc;
   if (i < nr) {
     double sigma = json_number_value(json_array_get(rough, i));
@@ -277,13 +301,15 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
       goto cleanup;
     }
     u.course = &course;
-    rc = ride_limit_search(speeds, ns, tol, plimit, eval_course, &u, NULL, NULL, pt, err);
+    rc = ride_limit_search(speeds, ns, tol, plimit, eval_course, &u, run_progress_cb, &rp, pt,
+                           err);
     api_set(part, "rms", api_real(sigma), &bad);
     api_set(part, "rms_measured", api_real(measured), &bad);
     api_set(part, base.type == RIDE_ROAD_ISO8608 ? "gd0" : "scale", api_real(gd_or_f), &bad);
   } else {
     u.h = json_number_value(json_array_get(obs, i - nr));
-    rc = ride_limit_search(speeds, ns, tol, alimit, eval_obstacle, &u, NULL, NULL, pt, err);
+    rc = ride_limit_search(speeds, ns, tol, alimit, eval_obstacle, &u, run_progress_cb, &rp, pt,
+                           err);
     api_set(part, "height", api_real(u.h), &bad);
   }
   if (rc < 0) {

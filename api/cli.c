@@ -45,7 +45,7 @@ static const char usage[] =
     "                           (UNIT_PRESET e.g. paper-test-unit-valved; default\n"
     "                           paper-test-unit)\n"
     "  compare                  conventional vs hydro-gas BMP-1: sine and ISO 8608 roads,\n"
-    "                           frequency response\n"
+    "                           frequency response, ride-limiting speeds\n"
     "  rig-import FILE.csv ...  a rig's CSV export as a rig_data parameter set (JSON);\n"
     "                           options: hsusim rig-import --help\n"
     "  --help, --version\n";
@@ -457,10 +457,57 @@ static void compare_table(FILE *out, const char *title, const json_t *r)
   fprintf(out, "\n");
 }
 
+/* The compare study's ride limits: ride-limit's default study (MODEL 4) for each vehicle. */
+static const char limit_conv[] = "{\"vehicle\": {\"preset\": \"bmp1-torsion-bar\"}}";
+static const char limit_hg[] = "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}}";
+
+/* A limit speed for the table: the number, or "-" (min_speed: none); max_speed marked "+"
+ * (the limit is the largest listed speed, the vehicle may ride faster still). */
+static void limit_cell(char *buf, size_t n, const json_t *pt)
+{
+  const json_t *v = json_object_get(pt, "limit_speed");
+  const char *lb = json_string_value(json_object_get(pt, "limited_by"));
+  if (!json_is_number(v))
+    snprintf(buf, n, "-");
+  else
+    snprintf(buf, n, "%.2f%s", json_number_value(v), lb && strcmp(lb, "max_speed") == 0 ? "+" : "");
+}
+
+/* Prints one curve of both vehicles and the one-line verdict: which rides faster where. A
+ * point counts as a tie when both limit speeds are within one speed_tolerance (the search's
+ * resolution) or both reach max_speed. */
+static void limit_curve(FILE *out, const char *curve, const char *xname, const char *xunit,
+                        const json_t *lc, const json_t *lh, double tol)
+{
+  const json_t *a = json_object_get(lc, curve), *b = json_object_get(lh, curve);
+  fprintf(out, "  %-12s %16s %16s\n", xname, "conventional", "hydro-gas");
+  char faster_h[256] = "", faster_c[256] = "", tie[256] = "";
+  for (size_t i = 0; i < json_array_size(a) && i < json_array_size(b); i++) {
+    const json_t *pa = json_array_get(a, i), *pb = json_array_get(b, i);
+    double x = json_number_value(json_object_get(pa, xname));
+    char ca[32], cb[32];
+    limit_cell(ca, sizeof ca, pa);
+    limit_cell(cb, sizeof cb, pb);
+    fprintf(out, "  %-12.4g %16s %16s\n", x, ca, cb);
+    const json_t *va = json_object_get(pa, "limit_speed"), *vb = json_object_get(pb, "limit_speed");
+    double sa = json_is_number(va) ? json_number_value(va) : 0.0;
+    double sb = json_is_number(vb) ? json_number_value(vb) : 0.0;
+    char *dst = fabs(sa - sb) < tol ? tie : (sb > sa ? faster_h : faster_c);
+    size_t len = strlen(dst);
+    snprintf(dst + len, 256 - len, "%s%.4g", len ? ", " : "", x);
+  }
+  fprintf(out, "  %s: hydro-gas rides faster at %s %s%s%s; conventional faster at %s%s%s; "
+               "equal (within %.3g m/s) at %s%s%s\n\n",
+          curve, xname, faster_h[0] ? faster_h : "none", faster_h[0] ? " " : "",
+          faster_h[0] ? xunit : "", faster_c[0] ? faster_c : "none", faster_c[0] ? " " : "",
+          faster_c[0] ? xunit : "", tol, tie[0] ? tie : "none", tie[0] ? " " : "",
+          tie[0] ? xunit : "");
+}
+
 static int cmd_compare(FILE *out, FILE *err)
 {
   int rc = 0;
-  json_t *rs = NULL, *ri = NULL, *fc = NULL, *fh = NULL;
+  json_t *rs = NULL, *ri = NULL, *fc = NULL, *fh = NULL, *lc = NULL, *lh = NULL;
   fprintf(out, "hsusim compare: BMP-1 half vehicle, conventional (preset bmp1-torsion-bar) vs "
                "hydro-gas (preset bmp1-station-unit: full hsu units, automatic charge)\n\n");
   rs = run_builtin("ride-compare", compare_sine, out, err, &rc);
@@ -496,8 +543,22 @@ static int cmd_compare(FILE *out, FILE *err)
     fprintf(out, "  %6.2f %13.5g %13.5g %8.3f %13.5g %13.5g %8.3f\n",
             json_number_value(json_array_get(f, i)), bc, bh, bh / bc, pc, ph, ph / pc);
   }
+  fprintf(out, "\n");
+  lc = run_builtin("ride-limit", limit_conv, out, err, &rc);
+  if (!lc)
+    goto cleanup;
+  lh = run_builtin("ride-limit", limit_hg, out, err, &rc);
+  if (!lh)
+    goto cleanup;
+  fprintf(out, "Ride-limiting speed [m/s] (ride-limit's default study, MODEL 4: 6 W absorbed "
+               "power over iso8608 courses of each RMS, 2.5 g peak over half-round obstacles; "
+               "'+' = every listed speed up to 20 m/s stays under the limit, '-' = none)\n");
+  limit_curve(out, "roughness", "rms", "m", lc, lh, 0.05);
+  limit_curve(out, "obstacles", "height", "m", lc, lh, 0.05);
   rc = 0;
 cleanup:
+  json_decref(lc);
+  json_decref(lh);
   json_decref(rs);
   json_decref(ri);
   json_decref(fc);

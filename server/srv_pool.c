@@ -9,6 +9,12 @@
  *   3. a new job claimed from the store (priority, then age). A splittable job
  *      (api_case_count > 0) becomes a sweep in the registry; another job runs here at once
  *      (api_execute);
+ * Every finished case of a sweep is stored (store_case_put) as it finishes; a sweep claimed
+ * again after a crash or a shutdown starts with the stored cases done (store_cases_get) and
+ * hands out only the others, so no finished case runs twice. The unit of resumption is the
+ * case (for ride-limit one curve point's whole speed search). Progress is the mean over the
+ * cases of each case's own progress (a finished case counts 1; a running one reports through
+ * api_control.progress, ride-limit per finished run).
  *   4. otherwise it sleeps on the pool's condition variable (woken by new jobs, by sweeps and by
  *      dismissals; also every second, as a safety net).
  * Each running job has an atomic cancel flag: 1 = dismissed (the store already says so),
@@ -48,6 +54,7 @@ struct task {
   size_t next;          /* next case to hand out */
   size_t ndone;         /* cases finished */
   json_t *parts;        /* ncases partial results (null until done) */
+  double *case_frac;    /* ncases: each case's progress 0..1 (guarded by the pool lock) */
   int failed;           /* a case failed: err holds why */
   int finalizing;       /* a worker is finishing the job */
   int pinned;           /* the claiming worker still reads the task: not to be finalized */
@@ -82,6 +89,7 @@ static void task_free(struct task *t)
     return;
   json_decref(t->inputs);
   json_decref(t->parts);
+  free(t->case_frac);
   pthread_mutex_destroy(&t->prog_lock);
   free(t);
 }
@@ -201,17 +209,61 @@ static void run_single(struct srv *s, struct task *t)
   finish(s, t, res, &err);
 }
 
+/* Percent of a sweep: the mean of its cases' progress (caller holds the pool lock). */
+static int sweep_percent(const struct task *t)
+{
+  double sum = 0.0;
+  if (!t->case_frac) /* out of memory at the claim: finished cases only */
+    return (int)(99.0 * (double)t->ndone / (double)t->ncases);
+  for (size_t k = 0; k < t->ncases; k++)
+    sum += t->case_frac[k];
+  return (int)(99.0 * sum / (double)t->ncases);
+}
+
+struct case_ctx {
+  struct task *t;
+  size_t i;
+};
+
+static void case_progress_cb(void *ud, double percent)
+{
+  struct case_ctx *c = ud;
+  struct srv_pool *p = c->t->srv->pool;
+  if (!(percent >= 0))
+    percent = 0;
+  if (percent > 100)
+    percent = 100;
+  pthread_mutex_lock(&p->lock);
+  if (c->t->case_frac)
+    c->t->case_frac[c->i] = percent / 100.0;
+  int pc = sweep_percent(c->t);
+  pthread_mutex_unlock(&p->lock);
+  write_progress(c->t, pc, 0);
+}
+
 static void run_case(struct srv *s, struct task *t, size_t i)
 {
-  struct api_control ctl = {&t->cancel, NULL, NULL, t->deadline};
+  struct case_ctx cc = {t, i};
+  struct api_control ctl = {&t->cancel, case_progress_cb, &cc, t->deadline};
   struct hsu_err err = {0};
   json_t *res = api_execute_case(t->process, t->inputs, i, &ctl, &err);
   struct srv_pool *p = s->pool;
+  if (res) {
+    /* stored before it counts as done: a crash from here on does not lose it */
+    char *text = api_dumps(res);
+    struct hsu_err serr = {0};
+    if (!text || store_case_put(s->st, t->seq, i, text, srv_now_ms(), &serr) < 0)
+      srv_log(SRV_WARN, "case not stored (it runs again after a restart)", "{s:s, s:I, s:s}",
+              "job", t->id, "case", (json_int_t)i, "error", text ? serr.text : "out of memory");
+    free(text);
+  }
   /* Progress first: until this case counts as done, no other worker can finish and free t. */
   pthread_mutex_lock(&p->lock);
-  size_t after = t->ndone + 1;
+  if (t->case_frac)
+    t->case_frac[i] = 1.0;
+  int pc = sweep_percent(t);
   pthread_mutex_unlock(&p->lock);
-  write_progress(t, (int)(99.0 * (double)after / (double)t->ncases), 0);
+  write_progress(t, pc, 0);
   pthread_mutex_lock(&p->lock);
   if (res) {
     json_array_set_new(t->parts, i, res);
@@ -286,6 +338,15 @@ static void *worker_main(void *arg)
         fin = t;
         break;
       }
+      /* cases stored by an earlier attempt are done already */
+      while (!stopped && t->next < t->ncases && !json_is_null(json_array_get(t->parts, t->next))) {
+        t->next++;
+        t->ndone++;
+      }
+      if (t->ndone == t->next && t->next == t->ncases) {
+        fin = t;
+        break;
+      }
       if (!take && !stopped && t->next < t->ncases)
         take = t;
     }
@@ -335,8 +396,21 @@ static void *worker_main(void *arg)
           if (n > 0) {
             t->ncases = n;
             t->parts = json_array();
+            t->case_frac = calloc(n, sizeof *t->case_frac);
             for (size_t i = 0; t->parts && i < n; i++)
               json_array_append_new(t->parts, json_null());
+            size_t loaded = 0;
+            struct hsu_err cerr = {0};
+            if (!t->parts || !t->case_frac ||
+                store_cases_get(s->st, t->seq, t->parts, &loaded, &cerr) < 0)
+              srv_log(SRV_WARN, "stored cases not read (they run again)", "{s:s, s:s}", "job",
+                      t->id, "error", t->case_frac ? cerr.text : "out of memory");
+            for (size_t i = 0; t->case_frac && i < n; i++)
+              if (!json_is_null(json_array_get(t->parts, i)))
+                t->case_frac[i] = 1.0;
+            if (loaded)
+              srv_log(SRV_INFO, "job resumed", "{s:s, s:I, s:I}", "job", t->id, "cases_done",
+                      (json_int_t)loaded, "cases", (json_int_t)n);
           }
           srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process",
                   t->process, "attempt", t->attempts, "cases", (json_int_t)n);

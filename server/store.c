@@ -33,6 +33,7 @@ enum {
   Q_PSET_GET,
   Q_PSET_LIST,
   Q_PING,
+  Q_CASES_GET,
   /* writer */
   W_JOB_INSERT,
   W_TAG_INSERT,
@@ -45,6 +46,7 @@ enum {
   W_DISMISS,
   W_PSET_INSERT,
   W_PSET_DELETE,
+  W_CASE_PUT,
   W_BEGIN,
   W_COMMIT,
   W_ROLLBACK,
@@ -87,6 +89,7 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = ?1",
     [Q_PSET_LIST] = "SELECT id, kind, name, vals, created FROM parameter_sets ORDER BY seq",
     [Q_PING] = "SELECT 1",
+    [Q_CASES_GET] = "SELECT idx, part FROM job_cases WHERE seq = ?1 ORDER BY idx",
     [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
                      "updated, message) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, 'queued')",
     [W_TAG_INSERT] = "INSERT OR IGNORE INTO job_tags (tag, seq) VALUES (?1, ?2)",
@@ -111,6 +114,10 @@ static const char *const sql_text[Q_COUNT] = {
     [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
                       "VALUES (?1, ?2, ?3, ?4, ?5)",
     [W_PSET_DELETE] = "DELETE FROM parameter_sets WHERE id = ?1",
+    /* fenced: only while the job is running (a dismissed or finished job takes no case) */
+    [W_CASE_PUT] = "INSERT OR REPLACE INTO job_cases (seq, idx, part, finished) SELECT ?1, ?2, "
+                   "?3, ?4 WHERE EXISTS (SELECT 1 FROM jobs WHERE seq = ?1 AND status = "
+                   "'running')",
     [W_BEGIN] = "BEGIN IMMEDIATE",
     [W_COMMIT] = "COMMIT",
     [W_ROLLBACK] = "ROLLBACK",
@@ -1488,6 +1495,56 @@ int store_cb_counts(struct store *st, int64_t counts[3])
     rc = 0;
   }
   sqlite3_finalize(s);
+  reader_put(st, c);
+  return rc;
+}
+
+/* ---- cases of a job (schema/003_job_cases.sql) */
+
+static void bind_case(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->n);
+  sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 4, a->now);
+}
+
+int store_case_put(struct store *st, int64_t seq, size_t idx, const char *part, int64_t now,
+                   struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .now = now, .n = (int64_t)idx, .a = part};
+  return wexec(st, 0, W_CASE_PUT, bind_case, &a, err);
+}
+
+int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
+                    struct hsu_err *err)
+{
+  *loaded = 0;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1, r;
+  sqlite3_stmt *s = stmt(c, Q_CASES_GET, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_int64(s, 1, seq);
+  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+    sqlite3_int64 idx = sqlite3_column_int64(s, 0);
+    const char *text = (const char *)sqlite3_column_text(s, 1);
+    if (idx < 0 || (size_t)idx >= json_array_size(parts) || !text)
+      continue; /* not a case of these inputs: ignored, the case runs again */
+    json_t *part = json_loads(text, JSON_REJECT_DUPLICATES, NULL);
+    if (part && json_array_set_new(parts, (size_t)idx, part) == 0)
+      (*loaded)++;
+  }
+  if (r != SQLITE_DONE) {
+    db_err(err, c->db, "get cases");
+    goto out;
+  }
+  rc = 0;
+out:
+  done(s);
   reader_put(st, c);
   return rc;
 }

@@ -230,6 +230,18 @@ int store_job_inputs(struct store *st, const char *id, char **process, char **in
 /* Number of jobs per status (counts[STORE_NSTATUS]) and per process/status for metrics. */
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
 
+/* Cases of a job made of cases (api_case_count > 0), so that a job re-queued after a crash
+ * or a restart resumes without redoing the cases that had finished. store_case_put stores case
+ * idx's partial result (JSON text, borrowed) while the job is running: returns 1 stored, 0 the
+ * job is no longer running (nothing written), -1 error. store_cases_get puts every stored case
+ * of job seq whose idx is below json_array_size(parts) into parts[idx] (a new value; a row that
+ * does not parse is skipped and runs again) and counts them in *loaded: 0 or -1. The rows are
+ * deleted when the job becomes successful, failed or dismissed. */
+int store_case_put(struct store *st, int64_t seq, size_t idx, const char *part, int64_t now,
+                   struct hsu_err *err);
+int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
+                    struct hsu_err *err);
+
 /* Parameter sets. */
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
                       const char *values, int64_t now, struct hsu_err *err);
