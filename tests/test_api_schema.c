@@ -259,7 +259,7 @@ int main(void)
           "%s: outputs, id", ids[np]);
     json_decref(d);
   }
-  CHECK(np == 10, "the 10 processes of API.md implemented here, got %zu", np);
+  CHECK(np == 11, "the 11 processes of API.md implemented here, got %zu", np);
   CHECK(!api_input_schema("nope", 0) && !api_process_description("nope"), "unknown process");
   json_t *list = api_process_list();
   CHECK(json_array_size(list) == np, "process list");

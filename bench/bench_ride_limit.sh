@@ -1,0 +1,79 @@
+#!/bin/bash
+# bench_ride_limit.sh - ride-limit's default study (issue 14 "Speed"); not a test: it prints
+# measurements.
+#
+# Usage: bench/bench_ride_limit.sh [BIN_DIR] [torsion|hydro|both] (default build/bin, both).
+# Needs curl and python3.
+#   1. the default study (6 roughness levels, 6 obstacle heights) for the torsion-bar BMP-1
+#      (preset bmp1-torsion-bar) with `hsusim run` on one core: wall and CPU time (target
+#      < 10 s on one core);
+#   2. the same study for the hydro-gas BMP-1 (preset bmp1-station-unit) on hsusimd with 2
+#      workers: submit to successful, wall time (target < 120 s on 2 workers), and the same job
+#      with `hsusim run` on one core for its CPU time.
+# Each prints the runs made and the seconds simulated (the result's solver member) and the
+# curves.
+set -euo pipefail
+BIN=${1:-build/bin}
+BIN=$(cd "$BIN" && pwd)
+WHICH=${2:-both}
+tmp=$(mktemp -d)
+pid=""
+cleanup() { [ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$tmp"; }
+trap cleanup EXIT
+
+summary() { # summary RESULT.json: runs, simulated seconds, the curves
+  python3 - "$1" <<'EOF'
+import json, sys
+d = json.load(open(sys.argv[1]))
+s = d["solver"]
+print("  runs %d, simulated %.0f s, steps %d, rhs %d" % (s["runs"], s["simulated_time"],
+      s["steps"], s["rhs_evaluations"]))
+for curve, x in (("roughness", "rms"), ("obstacles", "height")):
+    print("  %-10s" % curve + "  ".join("%g:%s%s" % (p[x], "-" if p["limit_speed"] is None else
+          "%.2f" % p["limit_speed"], "+" if p["limited_by"] == "max_speed" else "")
+          for p in d[curve]))
+EOF
+}
+
+echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
+
+cli_run() { # cli_run PRESET: one core
+  echo "{\"process\": \"ride-limit\", \"inputs\": {\"vehicle\": {\"preset\": \"$1\"}}}" >"$tmp/job.json"
+  /usr/bin/time -f "%e %U %S" -o "$tmp/time" "$BIN/hsusim" run "$tmp/job.json" >"$tmp/res.json"
+  read -r wall user sys <"$tmp/time"
+  echo "$1, hsusim run (one core): wall ${wall} s, CPU $(python3 -c "print('%.2f' % ($user + $sys))") s"
+  summary "$tmp/res.json"
+}
+
+if [ "$WHICH" != hydro ]; then
+  cli_run bmp1-torsion-bar
+fi
+
+if [ "$WHICH" != torsion ]; then
+  "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$tmp/bench.db" --log-level warn --workers 2 \
+    >"$tmp/out" 2>>"$tmp/err" &
+  pid=$!
+  port=""
+  for _ in $(seq 100); do
+    port=$(sed -n 's/.*:\([0-9]*\)$/\1/p' "$tmp/out")
+    [ -n "$port" ] && break
+    sleep 0.05
+  done
+  [ -n "$port" ] || { echo "hsusimd did not start" >&2; exit 1; }
+  t0=$(date +%s.%N)
+  jid=$(curl -s -X POST -H 'Content-Type: application/json' -H 'Prefer: respond-async' \
+    -d '{"inputs": {"vehicle": {"preset": "bmp1-station-unit"}}}' \
+    "http://127.0.0.1:$port/processes/ride-limit/execution" |
+    python3 -c 'import json,sys; print(json.load(sys.stdin)["jobID"])')
+  while :; do
+    st=$(curl -s "http://127.0.0.1:$port/jobs/$jid" | python3 -c 'import json,sys; print(json.load(sys.stdin)["status"])')
+    [ "$st" = running ] || [ "$st" = accepted ] || break
+    sleep 0.2
+  done
+  t1=$(date +%s.%N)
+  curl -s "http://127.0.0.1:$port/jobs/$jid/results" >"$tmp/res.json"
+  echo "bmp1-station-unit, hsusimd --workers 2: $st, submit to result $(python3 -c "print('%.1f' % ($t1 - $t0))") s"
+  summary "$tmp/res.json"
+  kill -TERM "$pid"; wait "$pid" || true; pid=""
+  cli_run bmp1-station-unit
+fi
