@@ -25,11 +25,12 @@ import it_srv_crash as srvlib  # noqa: E402  (Server, check, failures; kills ser
 
 from it_srv_crash import HSUSIM, WORK, Server, check  # noqa: E402
 
-# Six curve points of a few seconds each on the torsion-bar BMP-1 (power- and peak-limited
-# points, so that each search bisects).
-STUDY = {"vehicle": {"preset": "bmp1"}, "roughness": [0.0381, 0.0508, 0.0762],
-         "obstacles": [0.4, 0.5, 0.6], "course_length": 150,
-         "speeds": [2, 4, 6, 8, 10, 12, 14, 16, 18, 20], "speed_tolerance": 0.05}
+# Six curve points on the torsion-bar BMP-1, each limited inside the listed speeds (so that
+# each search bisects) and each a fraction of a second (a short course, a coarse tolerance):
+# the sanitizer pass runs this test too, about ten times slower.
+STUDY = {"vehicle": {"preset": "bmp1"}, "roughness": [0.0508, 0.0762, 0.1016],
+         "obstacles": [0.4, 0.5, 0.6], "course_length": 60,
+         "speeds": [2, 4, 6, 8, 10, 12, 14, 16], "speed_tolerance": 0.25}
 
 
 def cli(inputs):
@@ -61,7 +62,7 @@ def spread(expect):
     check(st == 201, "ride-limit submitted (201)")
     jid = d["jobID"]
     seen = set()
-    end = time.time() + 300
+    end = time.time() + 600
     while time.time() < end:
         doc = s.status(jid)
         if doc["status"] in ("successful", "failed", "dismissed"):
@@ -96,7 +97,7 @@ def crash(expect):
     k = len(rows)
     check(1 <= k < 6, "killed with %d of 6 points finished and stored" % k)
     s.start("--workers", "2", "--log-level", "info")
-    d = s.wait(jid, timeout=300)
+    d = s.wait(jid, timeout=600)
     check(d["status"] == "successful", "after the restart the study succeeds (%s)" % d["status"])
     log = open(os.path.join(s.dir, "stderr.log")).read()
     resumed = [json.loads(l) for l in log.splitlines() if '"job resumed"' in l]
