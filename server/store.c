@@ -1499,7 +1499,7 @@ int store_cb_counts(struct store *st, int64_t counts[3])
   return rc;
 }
 
-/* ---- cases of a job (schema/003_job_cases.sql) */
+/* ---- cases of a job (schema/004_job_cases.sql) */
 
 static void bind_case(sqlite3_stmt *s, const void *p)
 {

@@ -1,4 +1,4 @@
--- 003_job_cases.sql - the stored outcome of each finished case of a job made of cases (the
+-- 004_job_cases.sql - the stored outcome of each finished case of a job made of cases (the
 -- processes with api_case_count > 0: hsu-sweep, ride-compare, ride-frequency-response,
 -- ride-limit, later study). A worker writes a case's partial result (api_execute_case) when
 -- the case finishes, only while the job is running; a job re-queued after a crash resumes
