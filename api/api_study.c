@@ -816,12 +816,14 @@ static void study_check(json_t *r, const char *ptr, struct api_ctx *ctx)
       api_ctx_error(ctx, p, "must be a JSON Pointer into the case's result (RFC 6901, up to %d "
                     "characters), e.g. /summary/seat_absorbed_power", STUDY_MAX_POINTER);
     }
-    for (size_t j = 0; ok && j < k; j++)
-      if (strcmp(json_string_value(json_array_get(outputs, j)), op) == 0) {
+    for (size_t j = 0; ok && j < k; j++) {
+      const char *oj = json_string_value(json_array_get(outputs, j)); /* NULL: not a string */
+      if (oj && strcmp(oj, op) == 0) {
         snprintf(p, sizeof p, "%s/outputs/%zu", ptr, k);
         api_ctx_error(ctx, p, "%s is listed twice (also outputs/%zu)", op, j);
         break;
       }
+    }
   }
   if (json_array_size(ctx->errors) > nerr0)
     return;

@@ -33,6 +33,11 @@ foreach(src ${scripts})
   add_test(NAME ${name} COMMAND ${interp} ${src} ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR}
     ${CMAKE_BINARY_DIR}/tests/work_${name})
   set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+  if(name STREQUAL "it_container_slow")
+    # On a machine without the podman cache the test first debootstraps the base image
+    # (300 s) and builds the image from no cache (564 s under load, measured): 900 s ran out.
+    set_tests_properties(${name} PROPERTIES TIMEOUT 2400)
+  endif()
   if(name MATCHES "_slow$")
     set_tests_properties(${name} PROPERTIES LABELS slow)
   endif()

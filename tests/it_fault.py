@@ -128,9 +128,18 @@ def crash_loop(rounds=20):
           (ok, len(acked)))
     check(same == len(acked), "every result byte for byte `hsusim run` (%d of %d)" %
           (same, len(acked)))
-    st, doc = s.js("GET", "/jobs?limit=1000&status=accepted")
-    st2, doc2 = s.js("GET", "/jobs?limit=1000&status=running")
-    check(not doc["jobs"] and not doc2["jobs"], "nothing left queued or running")
+    # Jobs stored but not acknowledged when a kill came are run too, and may still be queued
+    # when the acknowledged ones are done (seen under ASan on a loaded machine): what must not
+    # happen is a job that stays queued or running, so wait for the queue to drain.
+    deadline = time.time() + 120
+    while True:
+        st, doc = s.js("GET", "/jobs?limit=1000&status=accepted")
+        st2, doc2 = s.js("GET", "/jobs?limit=1000&status=running")
+        if (not doc["jobs"] and not doc2["jobs"]) or time.time() > deadline:
+            break
+        time.sleep(0.2)
+    check(not doc["jobs"] and not doc2["jobs"], "nothing left queued or running (%d, %d)" %
+          (len(doc["jobs"]), len(doc2["jobs"])))
     check(s.stop() == 0, "exit 0 after the crash loop")
     good, dups = integrity(s.db)
     check(good, "PRAGMA integrity_check ok after 20 kill -9")
