@@ -58,9 +58,9 @@
 #include "ride.h"
 
 /* Limits, each with its reason. */
-#define STUDY_MAX_CASES 100000  /* max_cases' ceiling: every case is resolved at submission (about
-                                   0.1 ms each: 10 s at the ceiling) and the result holds one
-                                   entry per case */
+#define STUDY_MAX_CASES 100000  /* max_cases' ceiling: every case is resolved at submission (12 us
+                                   per ride case measured, bench_api_study: 1.2 s at the
+                                   ceiling) and the result holds one entry per case */
 #define STUDY_MAX_VARY 32       /* varied inputs: a design's dimension; 2^32 full-factorial
                                    cases are far beyond max_cases anyway */
 #define STUDY_MAX_LEVELS 10000  /* entries of one values list, count of one range */
