@@ -7,8 +7,7 @@ Usage: it_srv_study.py BIN_DIR SOURCE_DIR WORK_DIR
    `hsusim run` of the same job; progress rises through values strictly between 0 and 100.
 2. GET /jobs/{id}/cases/{k}/inputs is a full job document; submitted alone it gives exactly
    the outputs of case k; an index out of range, a non-index, a job that is not a study: 404.
-3. (run with --crash until the stored cases of issue 14, table job_cases, are on main)
-   kill -9 while the study runs on 1 worker with K >= 1 cases finished (rows of job_cases,
+3. kill -9 while the study runs on 1 worker with K >= 1 cases finished (rows of job_cases,
    each holding only the case's requested outputs), then a restart: the job resumes with
    exactly those K cases done (the log says so), their stored rows are never rewritten (no case
    runs to completion twice), and the result is the CLI's bytes.
@@ -130,6 +129,7 @@ def spread(expect, expect_csv):
     st, doc = s.js("GET", "/jobs/%s/cases/0/inputs" % other)
     check(st == 404 and doc["type"] == "urn:hsusim:problem:no-such-case",
           "a job that is not a study: 404 no-such-case")
+    check(case_rows(s.db) == [], "no case rows left once the job succeeded")
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
@@ -229,8 +229,7 @@ if __name__ == "__main__":
     check(rc == 0 and expect_csv.startswith(b"index,"), "the CLI's CSV")
     invalid()
     spread(expect, expect_csv)
-    if "--crash" in sys.argv[4:]:  # needs the stored cases of issue 14 (job_cases): soon on main
-        crash(expect)
+    crash(expect)
     dismiss()
     print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
     sys.exit(1 if srvlib.failures else 0)
