@@ -156,6 +156,8 @@ static json_t *summary_json(const struct hsu_summary *s)
   api_set(o, "min_pressure", api_real(s->min_pressure), &bad);
   if (!bad && api_diag_members(o, &s->diag) < 0) /* MODEL 6.1 */
     bad = 1;
+  if (s->has_gas_hysteresis) /* MODEL 6.3, thermal gas only */
+    api_set(o, "gas_hysteresis_energy", api_real(s->gas_hysteresis_energy), &bad);
   if (bad) {
     json_decref(o);
     return NULL;
@@ -181,6 +183,8 @@ static json_t *series_json(const struct hsu_series *s)
   int bad = !o;
   for (int i = 0; !bad && series_names[i]; i++)
     api_set(o, series_names[i], api_real_array(cols[i], s->n), &bad);
+  if (!bad && s->gas_temperature) /* thermal gas only */
+    api_set(o, "gas_temperature", api_real_array(s->gas_temperature, s->n), &bad);
   if (!bad) {
     api_set(o, "analysed_first", json_integer((json_int_t)s->analysed_first), &bad);
     api_set(o, "analysed_last", json_integer((json_int_t)s->analysed_last), &bad);

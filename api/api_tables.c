@@ -34,6 +34,8 @@
   { .name = n, .type = API_F_OBJECT, .desc = d, .def = dv, .flags = fl, .obj = o }
 #define END { .name = NULL }
 
+static const char *const gas_models[] = {"polytropic", "thermal", NULL};
+
 /* ---- damper valves (MODEL 6.2) */
 
 static const struct api_field valve_fields[] = {
@@ -82,6 +84,13 @@ static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
     api_fmt(p, sizeof p, "%s/rod_area", ptr);
     api_ctx_error(ctx, p, "rod_area (%.9g m^2) must be smaller than piston_area (%.9g m^2): "
                   "the annulus Ap - Ar must be positive", ar, ap);
+    return;
+  }
+  const char *gm = json_string_value(json_object_get(u, "gas_model"));
+  if (gm && strcmp(gm, "thermal") == 0 && !json_object_get(u, "thermal_time_constant")) {
+    char p[160];
+    api_fmt(p, sizeof p, "%s/thermal_time_constant", ptr);
+    api_ctx_error(ctx, p, "gas_model thermal needs thermal_time_constant (s)");
     return;
   }
   struct hsu_params hp;
@@ -137,6 +146,18 @@ static const struct api_field unit_fields[] = {
         "Validity limit (MODEL 6.1): a chamber pressure above it is reported as "
         "pressure_over_rating.",
         "4e7", API_MINX, 0, 1e10),
+    ENUM("gas_model",
+         "Gas law (MODEL 6.3): polytropic (the paper's pg Vg^n constant) or thermal (ideal gas "
+         "with an energy equation and a thermal time constant; stand-alone unit runs only).",
+         "\"polytropic\"", 0, gas_models),
+    NUM("thermal_time_constant", "s",
+        "Thermal gas: time constant tau of the heat exchange with the wall (required with "
+        "gas_model thermal).",
+        NULL, API_OPT | API_MINX, 0, 1e12),
+    NUM("heat_capacity_ratio", "-", "Thermal gas: heat capacity ratio gamma (1.4 nitrogen).",
+        "1.4", API_MINX, 1, 5.0 / 3.0),
+    NUM("gas_temperature", "K", "Thermal gas: charge and wall temperature T0 = T_w.", "293.15",
+        API_MINX, 0, 2000),
     OBJ("valves", &api_obj_valves,
         "Compression and rebound blow-off valves (MODEL 6.2); absent: the paper's unit.", NULL,
         API_OPT),

@@ -126,6 +126,12 @@ int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *er
   p->gravity = api_num(u, "gravity", &bad);
   p->vapour_pressure = api_num(u, "vapour_pressure", &bad);
   p->rated_pressure = api_num(u, "rated_pressure", &bad);
+  const char *gm = api_str(u, "gas_model", &bad);
+  p->gas_model = strcmp(gm, "thermal") == 0 ? HSU_GAS_THERMAL : HSU_GAS_POLYTROPIC;
+  p->heat_capacity_ratio = api_num(u, "heat_capacity_ratio", &bad);
+  p->gas_temperature = api_num(u, "gas_temperature", &bad);
+  if (json_object_get(u, "thermal_time_constant")) /* optional: needed by thermal only */
+    p->thermal_time_constant = api_num(u, "thermal_time_constant", &bad);
   const json_t *vs = json_object_get(u, "valves");
   static const char *const dir[2] = {"compression", "rebound"}; /* enum hsu_valve_dir */
   for (int i = 0; i < 2 && vs; i++) {

@@ -66,7 +66,21 @@ struct hsu_params {
   double vapour_pressure;          /* Pa, finite, < rated_pressure; below it: cavitation */
   double rated_pressure;           /* Pa, > 0; above it: pressure_over_rating */
   struct hsu_valve valves[2];      /* MODEL 6.2, enum hsu_valve_dir; absent: present = 0 */
+  /* gas heat exchange (MODEL 6.3): with HSU_GAS_THERMAL the gas temperature T is a fifth
+   * state, dT/dt = -(gamma - 1)*T*(dVg/dt)/Vg + (T_w - T)/tau, pg = P0*(V0/Vg)*(T/T0) */
+  int gas_model;                   /* enum hsu_gas_model; 0 = polytropic (the paper's) */
+  double thermal_time_constant;    /* tau, s, > 0 (thermal) */
+  double heat_capacity_ratio;      /* gamma, -, > 1 (thermal; 1.4 nitrogen) */
+  double gas_temperature;          /* T0 = T_w, K, > 0 (thermal; the charge and wall) */
 };
+enum hsu_gas_model { HSU_GAS_POLYTROPIC = 0, HSU_GAS_THERMAL = 1 };
+#define HSU_MAX_NSTATE 5 /* unit states: (x, dx/dt, p1|m1, p2|m2) and, thermal, T */
+
+/* Number of unit states: 4, or 5 with the thermal gas. The 4-state functions below
+ * (hsu_unit_rhs, _jac, _rhs_mass, _jac_mass, _initial_state) are the polytropic unit: for a
+ * thermal unit the mass-form ones return 1 (refused) and the pressure-form ones ignore
+ * gas_model; stand-alone runs (hsu_run) integrate either. */
+int hsu_unit_nstate(const struct hsu_params *p);
 
 /* Fills *p with the preset `paper-test-unit` of MODEL 1.5 (entrained_air 0). */
 void hsu_params_paper_test_unit(struct hsu_params *p);
@@ -215,7 +229,9 @@ const char *hsu_chamber_name(int chamber);
 
 /* ---- results */
 
-/* MODEL 1.7. For a samples run without a frequency the per-cycle metrics (mid-stroke forces,
+/* MODEL 1.7. gas_hysteresis_energy (MODEL 6.3, thermal gas; has_gas_hysteresis): the work
+ * absorbed by the gas over the last cycle, -(loop integral of pg dVg), J: the heat it lost to
+ * the wall. For a samples run without a frequency the per-cycle metrics (mid-stroke forces,
  * spring/damping split, energy, equivalent damping and stiffness) are not defined:
  * has_cycle_metrics is 0 and those fields are 0 (the API writes them as null). */
 struct hsu_summary {
@@ -236,6 +252,8 @@ struct hsu_summary {
                                           compression_force_max is 0) */
   int has_rebound_branch;              /* 1 if some analysed sample has dz/dt < 0 (else
                                           rebound_force_min is 0) */
+  double gas_hysteresis_energy;        /* J per cycle (thermal gas with cycles), else 0 */
+  int has_gas_hysteresis;
   struct hsu_diag diag;                /* MODEL 6.1 over the analysed samples
                                           (diag.min_pressure == min_pressure) */
   int n_warnings;                      /* the conditions diag meets (hsu_diag_warnings) */
@@ -246,6 +264,7 @@ struct hsu_summary {
 struct hsu_series {
   size_t n;
   double *t, *z, *velocity, *force, *p1, *p2, *pg, *x; /* s, m, m/s, N, Pa, Pa, Pa, m */
+  double *gas_temperature;    /* K, thermal gas only (NULL otherwise) */
   size_t analysed_first, analysed_last; /* indices of the analysed window, both included */
 };
 

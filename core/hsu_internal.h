@@ -25,10 +25,17 @@ enum hsu_domain {
 int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
                    double ydot[4], double *force, int *why);
 
-/* hsu_unit_rhs_mass() with the domain verdict and (ypr, may be NULL) the state in pressure
- * form (x, v, p1, p2). */
-int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
-                        double ydot[4], double *force, double ypr[4], int *why);
+/* The mass-form RHS of either gas model over hsu_unit_nstate(p) states (x, v, m1, m2[, T]),
+ * with the domain verdict and (ypr, may be NULL) the state in pressure form (x, v, p1, p2[,
+ * T]). */
+int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                        double *ydot, double *force, double *ypr, int *why);
+/* Its analytic Jacobian, J[i][j] = d ydot_i/d ym_j for i, j < hsu_unit_nstate(p). Returns 0,
+ * or 1 outside the domain. */
+int hsu_model_jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                       double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE]);
+/* Gas pressure of a state (x, ..., [T]) in either gas model, Pa. */
+double hsu_gas_pressure_state(const struct hsu_params *p, const double *y);
 
 /* Effective bulk modulus beta_eff(p) (Pa), its derivative d beta_eff/dp (-) and the density
  * function G(p) (-) of MODEL 1.2b; with alpha = 0: beta, 0, p/beta. */

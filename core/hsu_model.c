@@ -136,6 +136,23 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     if (!isfinite(va->discharge_coefficient * va->max_area * sqrt(2.0 / p->oil_density)))
       return hsu_err_set(err, HSU_E_INVALID, "/valves", "valve flow coefficient is not finite");
   }
+  if (p->gas_model != HSU_GAS_POLYTROPIC && p->gas_model != HSU_GAS_THERMAL)
+    return hsu_err_set(err, HSU_E_INVALID, "/gas_model", "gas_model %d is neither polytropic "
+                       "nor thermal", p->gas_model);
+  if (p->gas_model == HSU_GAS_THERMAL) {
+    if (!isfinite(p->thermal_time_constant) || !(p->thermal_time_constant > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, "/thermal_time_constant",
+                         "thermal_time_constant = %g s must be a finite number > 0 (thermal gas)",
+                         p->thermal_time_constant);
+    /* gamma <= 1 has no adiabatic compression; above 5/3 no real gas */
+    if (!isfinite(p->heat_capacity_ratio) || !(p->heat_capacity_ratio > 1.0) ||
+        p->heat_capacity_ratio > 5.0 / 3.0 + 1e-12)
+      return hsu_err_set(err, HSU_E_INVALID, "/heat_capacity_ratio",
+                         "heat_capacity_ratio = %g must be in (1, 5/3]", p->heat_capacity_ratio);
+    if (!isfinite(p->gas_temperature) || !(p->gas_temperature > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, "/gas_temperature",
+                         "gas_temperature = %g K must be a finite number > 0", p->gas_temperature);
+  }
   if (!(p->vapour_pressure < p->rated_pressure))
     return hsu_err_set(err, HSU_E_INVALID, "/vapour_pressure",
                        "vapour_pressure = %g Pa must be < rated_pressure = %g Pa",
@@ -407,6 +424,8 @@ void hsu_params_paper_test_unit(struct hsu_params *p)
   p->gravity = 9.81;
   p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
   p->rated_pressure = 40.0e6;
+  p->heat_capacity_ratio = 1.4; /* MODEL 6.3 defaults (used with gas_model thermal) */
+  p->gas_temperature = 293.15;
 }
 
 /* ---- the mass form: state (x, v, m1, m2), m_i = exp(G(p_i))*V_i (m^3 at the charge density)
@@ -499,12 +518,33 @@ int hsu_unit_from_mass(const struct hsu_params *p, double z, const double ym[4],
   return (isfinite(y[2]) && isfinite(y[3])) ? 0 : 1;
 }
 
-int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
-                        double ydot[4], double *force, double ypr[4], int *why)
+int hsu_unit_nstate(const struct hsu_params *p)
+{
+  return p->gas_model == HSU_GAS_THERMAL ? 5 : 4;
+}
+
+/* Gas pressure at gas volume Vg (and temperature T for the thermal gas). */
+static double gas_p(const struct hsu_params *p, double Vg, double T)
+{
+  if (p->gas_model == HSU_GAS_THERMAL)
+    return p->gas_precharge_pressure * (p->gas_volume / Vg) * (T / p->gas_temperature);
+  return p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
+}
+
+double hsu_gas_pressure_state(const struct hsu_params *p, const double *y)
+{
+  double Vg = p->gas_volume - p->floating_piston_area * y[0];
+  return gas_p(p, Vg, p->gas_model == HSU_GAS_THERMAL ? y[4] : 0.0);
+}
+
+int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                        double *ydot, double *force, double *ypr, int *why)
 {
   double y[4], vol[3];
   int w = HSU_DOM_OK;
-  if (!isfinite(ym[0]) || !isfinite(ym[1]) || !isfinite(z) || !isfinite(zd)) {
+  int thermal = p->gas_model == HSU_GAS_THERMAL;
+  if (!isfinite(ym[0]) || !isfinite(ym[1]) || !isfinite(z) || !isfinite(zd) ||
+      (thermal && !(isfinite(ym[4]) && ym[4] > 0.0))) {
     w = HSU_DOM_NONFINITE;
     goto bad;
   }
@@ -522,11 +562,14 @@ int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const d
   orifice(p, y[3] - y[2], &q, NULL);
   double Phi = exp(0.5 * (G1 + G2)) * q;
   double Af = p->floating_piston_area, mf = p->floating_piston_mass;
-  double pg = p->gas_precharge_pressure * pow(p->gas_volume / vol[2], p->polytropic_index);
+  double pg = gas_p(p, vol[2], thermal ? ym[4] : 0.0);
   ydot[0] = ym[1];
   ydot[1] = ((y[3] - pg) * Af - mf * p->gravity - p->floating_piston_friction * ym[1]) / mf;
   ydot[2] = Phi;
   ydot[3] = -Phi;
+  if (thermal) /* dVg/dt = -Af*v */
+    ydot[4] = (p->heat_capacity_ratio - 1.0) * ym[4] * Af * ym[1] / vol[2] +
+              (p->gas_temperature - ym[4]) / p->thermal_time_constant;
   double F = y[3] * p->piston_area - y[2] * (p->piston_area - p->rod_area) -
              p->ambient_pressure * p->rod_area + p->piston_friction * zd;
   if (!isfinite(Phi) || !isfinite(ydot[1]) || !isfinite(F)) {
@@ -535,9 +578,12 @@ int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const d
   }
   if (force)
     *force = F;
-  if (ypr)
+  if (ypr) {
     for (int i = 0; i < 4; i++)
       ypr[i] = y[i];
+    if (thermal)
+      ypr[4] = ym[4];
+  }
   if (why)
     *why = HSU_DOM_OK;
   return 0;
@@ -550,14 +596,22 @@ bad:
 int hsu_unit_rhs_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
                       double ydot[4], double *force)
 {
+  if (p->gas_model == HSU_GAS_THERMAL)
+    return 1; /* 5 states: hsu_model_eval_mass */
   return hsu_model_eval_mass(p, z, zd, ym, ydot, force, NULL, NULL);
 }
 
-int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
-                      double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
-                      double *dF_dzd)
+/* The mass-form Jacobian of either gas model (n = 4 or 5 states); thermal adds
+ *   pg = P0 V0 T/(T0 Vg):  dpg/dx = pg Af/Vg,  dpg/dT = pg/T
+ *   dT/dt = (gamma - 1) T Af v/Vg + (T_w - T)/tau:
+ *     d/dx = (gamma - 1) T Af^2 v/Vg^2, d/dv = (gamma - 1) T Af/Vg,
+ *     d/dT = (gamma - 1) Af v/Vg - 1/tau */
+static int jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double dz[4], double dzd[4],
+                    double dF[4], double *dF_dz, double *dF_dzd)
 {
   double y[4], vol[3];
+  int thermal = p->gas_model == HSU_GAS_THERMAL;
   if (hsu_unit_from_mass(p, z, ym, y))
     return 1;
   hsu_unit_volumes(p, z, ym, vol);
@@ -574,12 +628,20 @@ int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const dou
   double dPhi_dp1 = E * (q / (2.0 * be1) - qd), dPhi_dp2 = E * (q / (2.0 * be2) + qd);
   double dp1_dm1 = be1 / ym[2], dp2_dm2 = be2 / ym[3];
   double dp2_dx = -be2 * Af / Vu, dp2_dz = be2 * Ap / Vu, dp1_dz = -be1 * (Ap - Ar) / Vl;
-  double pg = p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
-  double dpg_dx = p->polytropic_index * pg * Af / Vg;
+  double T = thermal ? ym[4] : 0.0;
+  double pg = gas_p(p, Vg, T);
+  double dpg_dx = (thermal ? 1.0 : p->polytropic_index) * pg * Af / Vg;
   if (J) {
-    for (int i = 0; i < 4; i++)
-      for (int j = 0; j < 4; j++)
+    for (int i = 0; i < HSU_MAX_NSTATE; i++)
+      for (int j = 0; j < HSU_MAX_NSTATE; j++)
         J[i][j] = 0.0;
+    if (thermal) {
+      double gm1 = p->heat_capacity_ratio - 1.0, v = ym[1];
+      J[1][4] = -Af / mf * pg / T;
+      J[4][0] = gm1 * T * Af * Af * v / (Vg * Vg);
+      J[4][1] = gm1 * T * Af / Vg;
+      J[4][4] = gm1 * Af * v / Vg - 1.0 / p->thermal_time_constant;
+    }
     J[0][1] = 1.0;
     J[1][0] = Af / mf * (dp2_dx - dpg_dx);
     J[1][1] = -p->floating_piston_friction / mf;
@@ -609,5 +671,27 @@ int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const dou
     *dF_dz = Ap * dp2_dz - (Ap - Ar) * dp1_dz;
   if (dF_dzd)
     *dF_dzd = p->piston_friction;
+  return 0;
+}
+
+int hsu_model_jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                       double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE])
+{
+  return jac_mass(p, z, zd, ym, J, NULL, NULL, NULL, NULL, NULL);
+}
+
+int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
+                      double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                      double *dF_dzd)
+{
+  double Jn[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
+  if (p->gas_model == HSU_GAS_THERMAL)
+    return 1; /* 5 states: hsu_model_jac_mass */
+  if (jac_mass(p, z, zd, ym, J ? Jn : NULL, dz, dzd, dF, dF_dz, dF_dzd))
+    return 1;
+  if (J)
+    for (int i = 0; i < 4; i++)
+      for (int j = 0; j < 4; j++)
+        J[i][j] = Jn[i][j];
   return 0;
 }

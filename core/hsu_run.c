@@ -64,6 +64,9 @@
 #define HSU_ATOL_X 1e-10        /* m */
 #define HSU_ATOL_V 1e-3         /* m/s */
 #define HSU_ATOL_P 1.0          /* Pa */
+/* thermal gas temperature: 1e-4 K, far below the rtol part (1e-4 of ~300 K = 0.03 K), so
+ * that the relative tolerance governs T as it does the pressures */
+#define HSU_ATOL_T 1e-4         /* K */
 
 static const double two_pi = 6.283185307179586476925286766559;
 
@@ -97,7 +100,8 @@ struct run {
   double why_t;    /* its time, s */
   double vmin[3];  /* root thresholds, m^3 */
   int nroots;      /* 3 volumes */
-  double rtol, atol[4]; /* tolerances: relative; absolute m, m/s, Pa, Pa (pressure terms) */
+  int neq;         /* unit states: 4, or 5 with the thermal gas (hsu_unit_nstate) */
+  double rtol, atol[HSU_MAX_NSTATE]; /* relative; absolute m, m/s, Pa, Pa (pressure terms), K */
   void *mem;       /* the CVODE memory (the error weights ask it for the time) */
   int sun_code;    /* last SUNDIALS error code routed to the handler */
   char sun_msg[150];
@@ -122,13 +126,13 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
                   N_Vector t2, N_Vector t3)
 {
   struct run *r = ud;
-  double z, zd, J[4][4];
+  double z, zd, J[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
   const double *yv = N_VGetArrayPointer(y);
   motion_eval(&r->mo, t, &z, &zd, NULL);
-  if (hsu_unit_jac_mass(r->p, z, zd, yv, J, NULL, NULL, NULL, NULL, NULL))
+  if (hsu_model_jac_mass(r->p, z, zd, yv, J))
     return 1;
-  for (int i = 0; i < 4; i++)
-    for (int j = 0; j < 4; j++) {
+  for (int i = 0; i < r->neq; i++)
+    for (int j = 0; j < r->neq; j++) {
       if (!isfinite(J[i][j]))
         return 1;
       SM_ELEMENT_D(Jm, i, j) = J[i][j];
@@ -173,6 +177,8 @@ static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
     double tol = fabs(ym[i]) / be * (r->rtol * fabs(pr) + r->atol[i]);
     w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (r->atol[i] * 1e-20);
   }
+  if (r->neq == 5) /* thermal gas temperature, K */
+    w[4] = 1.0 / (r->rtol * fabs(ym[4]) + r->atol[4]);
   return 0;
 }
 
@@ -208,10 +214,11 @@ void hsu_result_free(struct hsu_result *r)
   free(r->series.p2);
   free(r->series.pg);
   free(r->series.x);
+  free(r->series.gas_temperature);
   memset(r, 0, sizeof *r);
 }
 
-static int series_alloc(struct hsu_series *s, size_t n)
+static int series_alloc(struct hsu_series *s, size_t n, int thermal)
 {
   memset(s, 0, sizeof *s);
   s->t = malloc(n * sizeof(double));
@@ -222,8 +229,12 @@ static int series_alloc(struct hsu_series *s, size_t n)
   s->p2 = malloc(n * sizeof(double));
   s->pg = malloc(n * sizeof(double));
   s->x = malloc(n * sizeof(double));
+  s->gas_temperature = thermal ? malloc(n * sizeof(double)) : NULL;
   s->n = n;
-  return (s->t && s->z && s->velocity && s->force && s->p1 && s->p2 && s->pg && s->x) ? 0 : -1;
+  return (s->t && s->z && s->velocity && s->force && s->p1 && s->p2 && s->pg && s->x &&
+          (!thermal || s->gas_temperature))
+             ? 0
+             : -1;
 }
 
 /* ---- metrics (MODEL 1.7 with the windows of section 3) */
@@ -310,6 +321,16 @@ static void hsu_run_diag(const struct hsu_params *p, const struct hsu_series *s,
     d->mean_dissipated_power = span > 0.0 ? E / span : 0.0;
   }
   out->n_warnings = hsu_diag_warnings(p, d, out->warnings);
+  /* MODEL 6.3: the gas's p-V loop over the last cycle, -(sum of pg dVg) with dVg = -Af dx */
+  if (p->gas_model == HSU_GAS_THERMAL && out->has_cycle_metrics && f > 0.0) {
+    size_t spc = (size_t)llround((s->t[s->analysed_last] - s->t[s->analysed_first]) * f);
+    spc = spc ? (s->analysed_last - s->analysed_first) / spc : 0;
+    double W = 0.0;
+    for (size_t k = s->analysed_last - spc; k < s->analysed_last; k++)
+      W += 0.5 * (s->pg[k] + s->pg[k + 1]) * p->floating_piston_area * (s->x[k + 1] - s->x[k]);
+    out->gas_hysteresis_energy = W;
+    out->has_gas_hysteresis = 1;
+  }
 }
 
 /* ---- input checks */
@@ -452,7 +473,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     nout = exc->n;
   }
 
-  if (series_alloc(&res.series, nout)) {
+  if (series_alloc(&res.series, nout, p->gas_model == HSU_GAS_THERMAL)) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for %zu output samples", nout);
     goto cleanup;
   }
@@ -468,9 +489,17 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   }
 
   /* ---- initial state (MODEL 1.3) and its domain */
-  double y0[4], z0, zd0, zdd0, vol0[3];
+  double y0[HSU_MAX_NSTATE], z0, zd0, zdd0, vol0[3];
   motion_eval(&r.mo, t0, &z0, &zd0, &zdd0);
   hsu_unit_initial_state(p, z0, y0);
+  r.neq = hsu_unit_nstate(p);
+  if (r.neq == 5) {
+    /* thermal gas: charged at T0 and at rest with the wall, pg = P0 V0/Vg(x0) */
+    double vg0 = p->gas_volume - p->floating_piston_area * y0[0];
+    y0[2] = y0[3] = p->gas_precharge_pressure * p->gas_volume / vg0 +
+                    p->floating_piston_mass * p->gravity / p->floating_piston_area;
+    y0[4] = p->gas_temperature;
+  }
   hsu_unit_volumes(p, z0, y0, vol0);
   {
     static const char *const vname[3] = {"/unit/upper_chamber_volume",
@@ -509,7 +538,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNContext_Create failed");
     goto cleanup;
   }
-  y = N_VNew_Serial(4, sctx);
+  y = N_VNew_Serial(r.neq, sctx);
   if (!y) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
     goto cleanup;
@@ -521,6 +550,10 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     r.atol[1] = HSU_ATOL_V * ascale;
     r.atol[2] = HSU_ATOL_P * ascale;
     r.atol[3] = HSU_ATOL_P * ascale;
+    if (r.neq == 5) {
+      N_VGetArrayPointer(y)[4] = y0[4];
+      r.atol[4] = HSU_ATOL_T * ascale;
+    }
   }
   mem = CVodeCreate(CV_BDF, sctx);
   if (!mem) {
@@ -540,7 +573,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   CVCHECK(CVodeSetUserData(mem, &r));
   r.mem = mem;
   CVCHECK(CVodeWFtolerances(mem, cv_ewt));
-  A = SUNDenseMatrix(4, 4, sctx);
+  A = SUNDenseMatrix(r.neq, r.neq, sctx);
   if (!A) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNDenseMatrix failed");
     goto cleanup;
@@ -569,7 +602,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   /* ---- record one output sample */
 #define RECORD(k, tt, yv)                                                                   \
   do {                                                                                     \
-    double zz, zzd, zzdd, yd_[4], F_, ypr_[4];                                             \
+    double zz, zzd, zzdd, yd_[HSU_MAX_NSTATE], F_, ypr_[HSU_MAX_NSTATE];                   \
     int why_;                                                                              \
     motion_eval(&r.mo, (tt), &zz, &zzd, &zzdd);                                            \
     if (hsu_model_eval_mass(p, zz, zzd, (yv), yd_, &F_, ypr_, &why_)) {                    \
@@ -583,13 +616,17 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     S->force[k] = F_ + p->piston_mass * zzdd;                                              \
     S->p1[k] = ypr_[2];                                                                    \
     S->p2[k] = ypr_[3];                                                                    \
-    S->pg[k] = hsu_gas_pressure(p, ypr_[0]);                                               \
+    S->pg[k] = hsu_gas_pressure_state(p, ypr_);                                            \
+    if (S->gas_temperature)                                                                \
+      S->gas_temperature[k] = ypr_[4];                                                     \
     S->x[k] = ypr_[0];                                                                     \
   } while (0)
 
   {
-    double ym0[4];
+    double ym0[HSU_MAX_NSTATE];
     hsu_unit_to_mass(p, z0, y0, ym0);
+    if (r.neq == 5)
+      ym0[4] = y0[4];
     RECORD(0, t0, ym0);
   }
   double last_prog = 0.0;

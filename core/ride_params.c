@@ -41,6 +41,8 @@ void ride_unit_bmp1_station(struct hsu_params *p)
   p->gravity = 9.81;
   p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
   p->rated_pressure = 40.0e6;
+  p->heat_capacity_ratio = 1.4; /* MODEL 6.3 defaults (used with gas_model thermal) */
+  p->gas_temperature = 293.15;
 }
 
 void ride_suspension_bmp1_torsion_bar(struct ride_suspension *s)
@@ -248,6 +250,13 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
       hsu_err_prefix(err, "/suspension/unit");
       return -1;
     }
+    /* MODEL 6.3 asks for the gas temperature as a state of every station: not built yet
+     * (the station blocks of ride_model.c and ride_linsol.c are 4 states); refused by name
+     * rather than run with the polytropic law in its place */
+    if (s->unit.gas_model != HSU_GAS_POLYTROPIC)
+      return hsu_err_set(err, HSU_E_INVALID, "/suspension/unit/gas_model",
+                         "gas_model thermal is available for stand-alone unit runs only, not "
+                         "yet in vehicle stations");
     expand(m->r, s->motion_ratio, s->n_motion_ratio, n, 1.0);
     break;
   default:

@@ -144,6 +144,7 @@ static const struct {
     {"entrained_air", 0},             {"ambient_pressure", 0},
     {"gravity", 9.81},
     {"vapour_pressure", 2000},        {"rated_pressure", 4e7}, /* MODEL 6.1 defaults */
+    {"heat_capacity_ratio", 1.4},     {"gas_temperature", 293.15}, /* MODEL 6.3 */
 };
 
 /* MODEL 2.3's station unit; mp, p_amb, g from 1.5. P0 is a placeholder (auto charge). */
@@ -176,7 +177,9 @@ static void test_unit_defaults(void)
   for (size_t i = 0; i < sizeof model_1_5 / sizeof model_1_5[0]; i++)
     CHECK(at(u, model_1_5[i].name) == model_1_5[i].value, "paper-test-unit %s = %g, MODEL 1.5 %g",
           model_1_5[i].name, at(u, model_1_5[i].name), model_1_5[i].value);
-  CHECK(json_object_size(u) == sizeof model_1_5 / sizeof model_1_5[0],
+  CHECK(strcmp(json_string_value(json_object_get(u, "gas_model")), "polytropic") == 0,
+        "gas_model defaults to polytropic (MODEL 6.3)");
+  CHECK(json_object_size(u) == sizeof model_1_5 / sizeof model_1_5[0] + 1, /* + gas_model */
         "unit has %zu fields, MODEL 1.5 and 6.1 have %zu", json_object_size(u),
         sizeof model_1_5 / sizeof model_1_5[0]);
   /* the core's own statement of the same preset */
