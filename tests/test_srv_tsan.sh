@@ -7,7 +7,8 @@
 # submitting and polling at once, sync waiters resumed by workers, dismissal of a running
 # sweep, paging while jobs finish, SIGTERM drain) and the concurrent parts of it_fault.py (the
 # kill -9 crash loop with a client submitting during the kills, the write-lock holder, worker
-# timeouts). Every TSan report of every server process goes to a log file (log_path); the
+# timeouts), and it_srv_callback.py (the callback sender thread beside workers and HTTP
+# threads, restarts with deliveries pending). Every TSan report of every server process goes to a log file (log_path); the
 # run fails if any report exists, or if a test fails. Suppressions: tests/tsan.supp (library
 # false positives only, each with its reason).
 set -u
@@ -22,6 +23,8 @@ cd "$SRC/tests"
 t0=$(date +%s)
 /usr/bin/python3 it_srv_api.py "$BUILD/bin" "$SRC" "$WORK/api" >"$WORK/it_srv_api.log" 2>&1 ||
   { echo "FAIL it_srv_api.py under TSan (log: $WORK/it_srv_api.log)"; grep FAIL "$WORK/it_srv_api.log" | head; fail=1; }
+/usr/bin/python3 it_srv_callback.py "$BUILD/bin" "$SRC" "$WORK/callback" >"$WORK/it_srv_callback.log" 2>&1 ||
+  { echo "FAIL it_srv_callback.py under TSan (log: $WORK/it_srv_callback.log)"; grep FAIL "$WORK/it_srv_callback.log" | head; fail=1; }
 /usr/bin/python3 it_fault.py "$BUILD/bin" "$SRC" "$WORK/fault" worker lock crash >"$WORK/it_fault.log" 2>&1 ||
   { echo "FAIL it_fault.py under TSan (log: $WORK/it_fault.log)"; grep FAIL "$WORK/it_fault.log" | head; fail=1; }
 reports=$(ls "$WORK"/reports/ 2>/dev/null | wc -l)
