@@ -8,7 +8,8 @@
 # sweep, paging while jobs finish, SIGTERM drain) and the concurrent parts of it_fault.py (the
 # kill -9 crash loop with a client submitting during the kills, the write-lock holder, worker
 # timeouts), and it_srv_callback.py (the callback sender thread beside workers and HTTP
-# threads, restarts with deliveries pending). Every TSan report of every server process goes to a log file (log_path); the
+# threads, restarts with deliveries pending), and it_srv_study.py (a study's cases on 2
+# workers sharing its inputs, the CLI's --jobs threads, kill -9 resume, dismissal). Every TSan report of every server process goes to a log file (log_path); the
 # run fails if any report exists, or if a test fails. Suppressions: tests/tsan.supp (library
 # false positives only, each with its reason).
 set -u
@@ -25,6 +26,8 @@ t0=$(date +%s)
   { echo "FAIL it_srv_api.py under TSan (log: $WORK/it_srv_api.log)"; grep FAIL "$WORK/it_srv_api.log" | head; fail=1; }
 /usr/bin/python3 it_srv_callback.py "$BUILD/bin" "$SRC" "$WORK/callback" >"$WORK/it_srv_callback.log" 2>&1 ||
   { echo "FAIL it_srv_callback.py under TSan (log: $WORK/it_srv_callback.log)"; grep FAIL "$WORK/it_srv_callback.log" | head; fail=1; }
+/usr/bin/python3 it_srv_study.py "$BUILD/bin" "$SRC" "$WORK/study" >"$WORK/it_srv_study.log" 2>&1 ||
+  { echo "FAIL it_srv_study.py under TSan (log: $WORK/it_srv_study.log)"; grep FAIL "$WORK/it_srv_study.log" | head; fail=1; }
 /usr/bin/python3 it_fault.py "$BUILD/bin" "$SRC" "$WORK/fault" worker lock crash >"$WORK/it_fault.log" 2>&1 ||
   { echo "FAIL it_fault.py under TSan (log: $WORK/it_fault.log)"; grep FAIL "$WORK/it_fault.log" | head; fail=1; }
 reports=$(ls "$WORK"/reports/ 2>/dev/null | wc -l)
