@@ -707,6 +707,16 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     api_set(doc, "r2", api_real(fit.r2), &bad);
     api_set(doc, "rms_residual", api_real(fit.rms_residual), &bad);
     api_set(doc, "points", json_integer((json_int_t)n), &bad);
+    {
+      /* MODEL 6.4: the displacements fitted on, for an hsu_polynomial suspension's range */
+      const double *zz = have_run ? res.series.z + res.series.analysed_first : z;
+      double lo = zz[0], hi = zz[0];
+      for (size_t k = 1; k < n; k++) {
+        lo = fmin(lo, zz[k]);
+        hi = fmax(hi, zz[k]);
+      }
+      api_set(doc, "range", json_pack("[o, o]", api_real(lo), api_real(hi)), &bad);
+    }
     api_set(doc, "source", json_string(have_run ? "run" : "data"), &bad);
     if (have_run) {
       /* the points the fit was made on (the run's analysed samples), to plot the curve over
@@ -766,7 +776,9 @@ const struct api_process api_proc_hsu_fit = {
                    "data {z, force}.",
     .inputs = &hsu_fit_inputs,
     .outputs_description = "{\"coefficients\": [a0..aN], \"paper_form\": {c1..c5} (degree 4), "
-                           "\"r2\", \"rms_residual\", \"points\", \"source\", \"units\"}",
+                           "\"r2\", \"rms_residual\", \"points\", \"range\": [z_min, z_max] "
+                           "(m, the displacements fitted on: an hsu_polynomial's range), "
+                           "\"source\", \"units\"}",
     .run = hsu_fit_run,
     .csv = hsu_fit_csv,
 };

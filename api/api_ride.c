@@ -150,6 +150,12 @@ int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err
     }
     station_values(s, "motion_ratio", rs->motion_ratio, &rs->n_motion_ratio, &bad);
     station_values(s, "damping", rs->damping, &rs->n_damping, &bad);
+    const json_t *rg = json_object_get(s, "range"); /* MODEL 6.4 */
+    if (json_array_size(rg) == 2) {
+      rs->has_range = 1;
+      rs->range[0] = json_number_value(json_array_get(rg, 0));
+      rs->range[1] = json_number_value(json_array_get(rg, 1));
+    }
   } else if (strcmp(type, "hsu") == 0) {
     rs->type = RIDE_SUSP_HSU;
     station_values(s, "motion_ratio", rs->motion_ratio, &rs->n_motion_ratio, &bad);
@@ -340,6 +346,11 @@ static json_t *stations_json(const struct ride_result *res)
                           "static_load", api_real(s->static_load), "charge_pressure",
                           api_real(s->charge_pressure));
     if (o && s->has_diag && api_diag_members(o, &s->diag) < 0) { /* MODEL 6.1 */
+      json_decref(o);
+      o = NULL;
+    }
+    if (o && res->has_fit_range &&
+        json_object_set_new(o, "outside_fit_range", api_real(s->outside_fit_range)) < 0) {
       json_decref(o);
       o = NULL;
     }

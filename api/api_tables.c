@@ -262,6 +262,11 @@ static const struct api_field susp_poly_fields[] = {
         NULL, API_REQ, -1e30, 1e30, 2, RIDE_MAX_POLY_DEGREE + 1),
     STA("motion_ratio", "-", "Rod travel per wheel travel r.", "1", API_MINX, 0, 100),
     STA("damping", "N s/m", "Extra viscous damping c_i at the wheel.", "0", 0, 0, 1e8),
+    ARR("range", "m",
+        "The rod displacements [z_min, z_max] the polynomial was fitted on (hsu-fit's range; "
+        "MODEL 6.4): outside it the force follows the tangent at the nearer end and the result "
+        "warns outside_fit_range. Absent: the polynomial everywhere.",
+        NULL, API_OPT, -10, 10, 2, 2),
     END};
 
 static const struct api_field susp_hsu_fields[] = {

@@ -30,6 +30,9 @@ static const char *const explain[HSU_W_COUNT] = {
     /* heating */
     "The dissipated power would heat the unit's oil faster than 1 K/s without cooling: the "
     "unit could not sustain this motion thermally.",
+    /* outside_fit_range */
+    "The station's rod travel left the range its force polynomial was fitted on: there the "
+    "force follows the polynomial's tangent, an extrapolation, not the unit.",
 };
 
 const char *api_warning_explain(int code)
@@ -62,6 +65,10 @@ static void warning_fact(const struct hsu_warning *w, int station, char *buf, si
   case HSU_W_GAS_OVERCOMPRESSION:
     snprintf(buf, n, "The gas volume%s fell to %.3g %% of its charge volume at t = %.6g s "
              "(limit %.3g %%).", where, 100.0 * w->value, w->time, 100.0 * w->limit);
+    break;
+  case HSU_W_OUTSIDE_FIT_RANGE:
+    snprintf(buf, n, "The rod displacement%s was outside the fit range %.3g %% of the time "
+             "(first at t = %.6g s).", where, 100.0 * w->value, w->time);
     break;
   default:
     snprintf(buf, n, "The mean dissipated power%s would heat the oil at %.4g K/s (limit %.3g "

@@ -201,6 +201,8 @@ enum hsu_warning_code {
   HSU_W_JET_VELOCITY,          /* max_jet_velocity > 0.3*sqrt(beta/rho) */
   HSU_W_GAS_OVERCOMPRESSION,   /* min_gas_volume_fraction < 0.1 */
   HSU_W_HEATING,               /* mean_dissipated_power/(rho*c_oil*(V1 + V2)) > 1 K/s */
+  HSU_W_OUTSIDE_FIT_RANGE,     /* a vehicle's hsu_polynomial station outside its fit range
+                                  (MODEL 6.4; value: fraction of the time, time: first) */
   HSU_W_COUNT
 };
 #define HSU_JET_SOUND_FRACTION 0.3 /* of sqrt(beta/rho): beyond it the oil's compressibility
@@ -222,7 +224,8 @@ struct hsu_warning {
  * (0 when d has no samples). */
 int hsu_diag_warnings(const struct hsu_params *p, const struct hsu_diag *d,
                       struct hsu_warning w[HSU_W_COUNT]);
-/* "cavitation", "pressure_over_rating", "jet_velocity", "gas_overcompression", "heating". */
+/* "cavitation", "pressure_over_rating", "jet_velocity", "gas_overcompression", "heating",
+ * "outside_fit_range". */
 const char *hsu_warning_name(int code);
 /* "lower", "upper", "gas", or NULL for HSU_CHAMBER_NONE. */
 const char *hsu_chamber_name(int chamber);

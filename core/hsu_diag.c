@@ -100,7 +100,7 @@ const char *hsu_warning_name(int code)
 {
   static const char *const names[HSU_W_COUNT] = {"cavitation", "pressure_over_rating",
                                                  "jet_velocity", "gas_overcompression",
-                                                 "heating"};
+                                                 "heating", "outside_fit_range"};
   return (code >= 0 && code < HSU_W_COUNT) ? names[code] : "unknown";
 }
 

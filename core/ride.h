@@ -83,6 +83,11 @@ struct ride_suspension {
   /* hsu_polynomial: F = sum_k a_k z^k in rod coordinates (z m, F N), ascending a0..aN */
   double coefficients[RIDE_MAX_POLY_DEGREE + 1]; /* a_k, N/m^k */
   int n_coefficients;                        /* N + 1, 2..RIDE_MAX_POLY_DEGREE + 1 */
+  /* hsu_polynomial (MODEL 6.4): the rod displacements the fit was made on, [lo, hi] m
+   * (lo < hi, finite); outside it the force follows P's tangent at the nearer end. has_range
+   * 0: P everywhere (the paper's method as it is) */
+  double range[2];
+  int has_range;
   /* hsu */
   struct hsu_params unit;                    /* the station unit; its P0 is replaced by the
                                                 automatic charge, its mp is lumped into the
@@ -272,7 +277,10 @@ struct ride_station_summary {
   int has_diag;                           /* hsu: 1 (diag is set); 0 for other types */
   struct hsu_diag diag;                   /* hsu: MODEL 6.1 over the window's samples; mean
                                              dissipated power = mean of F_u*dz/dt (rod) */
-  int n_warnings;                         /* hsu: the conditions diag meets */
+  double outside_fit_range;               /* hsu_polynomial with a range: fraction of the
+                                             window's samples with r*d_i outside it, - */
+  int n_warnings;                         /* hsu: the conditions diag meets; hsu_polynomial:
+                                             outside_fit_range when the fraction is > 0 */
   struct hsu_warning warnings[HSU_W_COUNT];
 };
 
@@ -305,6 +313,8 @@ struct ride_result {
   struct ride_summary summary;
   int n_stations;
   struct ride_station_summary stations[RIDE_MAX_STATIONS];
+  int has_fit_range;             /* hsu_polynomial with a range: stations carry
+                                    outside_fit_range (MODEL 6.4) */
   struct ride_series series;     /* empty (n = 0, NULL arrays) unless options.series */
   struct hsu_solver_stats solver;
 };

@@ -31,6 +31,9 @@ struct ride_model {
   double P0[RIDE_MAX_STATIONS];        /* hsu: automatic charge, Pa */
   int npoly;                           /* hsu_polynomial: coefficient count */
   double poly[RIDE_MAX_POLY_DEGREE + 1];
+  int has_range;                       /* hsu_polynomial: tangent continuation outside */
+  double range[2];                     /* [lo, hi], rod displacement, m */
+  double prange[2], srange[2];         /* P and P' at lo and hi */
   struct hsu_params unit[RIDE_MAX_STATIONS]; /* hsu: per-station unit (charge applied) */
   double y_static[RIDE_MAX_STATIONS][4];     /* hsu: unit state at the static equilibrium */
   const struct ride_road_eval *road;   /* borrowed; NULL = flat */
@@ -50,6 +53,10 @@ struct ride_rhs_out {
  * the vehicle). */
 int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
                     const struct ride_road_eval *road, struct hsu_err *err);
+
+/* hsu_polynomial with a fit range (MODEL 6.4): sets m->range and the values and slopes of P
+ * at its ends (ride_model.c). */
+void ride_poly_range_init(struct ride_model *m, const double range[2]);
 
 /* Initial (static equilibrium) state, y[neq]. */
 void ride_model_initial(const struct ride_model *m, double *y);

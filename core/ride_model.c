@@ -3,7 +3,8 @@
  *
  *   d_i  = zw_i - (zb + l_i*th),  d_i' = zw_i' - (zb' + l_i*th')
  *   dF_i = k_i d_i + c_i d_i'                        torsion_bar
- *        = r_i (P(r_i d_i) - P(0)) + c_i d_i'        hsu_polynomial
+ *        = r_i (P(r_i d_i) - P(0)) + c_i d_i'        hsu_polynomial (P continued along
+ *                                                    its tangent outside the fit range)
  *        = r_i F_u(r_i d_i, r_i d_i', y_u,i) - W_i   hsu (F_u without mp*z'')
  *   T_i  = kw (zr_i - zw_i) + cw (zr_i' - zw_i')
  *   T_i is replaced by -(mw g + W_i) when the total mw g + W_i + T_i < 0 (unilateral contact)
@@ -17,7 +18,7 @@
 
 #include "ride_impl.h"
 
-static double poly_value(const struct ride_model *m, double z)
+static double poly_raw(const struct ride_model *m, double z)
 {
   double p = 0.0;
   for (int j = m->npoly - 1; j >= 0; j--)
@@ -25,12 +26,40 @@ static double poly_value(const struct ride_model *m, double z)
   return p;
 }
 
-static double poly_slope(const struct ride_model *m, double z)
+static double slope_raw(const struct ride_model *m, double z)
 {
   double p = 0.0;
   for (int j = m->npoly - 1; j >= 1; j--)
     p = p * z + j * m->poly[j];
   return p;
+}
+
+void ride_poly_range_init(struct ride_model *m, const double range[2])
+{
+  for (int e = 0; e < 2; e++) {
+    m->range[e] = range[e];
+    m->prange[e] = poly_raw(m, range[e]);
+    m->srange[e] = slope_raw(m, range[e]);
+  }
+}
+
+/* P(z), continued along the tangent at the nearer end outside the fit range (MODEL 6.4) */
+static double poly_value(const struct ride_model *m, double z)
+{
+  if (m->has_range && z < m->range[0])
+    return m->prange[0] + m->srange[0] * (z - m->range[0]);
+  if (m->has_range && z > m->range[1])
+    return m->prange[1] + m->srange[1] * (z - m->range[1]);
+  return poly_raw(m, z);
+}
+
+static double poly_slope(const struct ride_model *m, double z)
+{
+  if (m->has_range && z < m->range[0])
+    return m->srange[0];
+  if (m->has_range && z > m->range[1])
+    return m->srange[1];
+  return slope_raw(m, z);
 }
 
 void ride_model_initial(const struct ride_model *m, double *y)
@@ -59,7 +88,7 @@ int ride_model_rhs(const struct ride_model *m, double t, const double *y, double
       dF = m->k[i] * d + m->c[i] * dd;
       break;
     case RIDE_SUSP_HSU_POLYNOMIAL:
-      dF = m->r[i] * (poly_value(m, m->r[i] * d) - m->poly[0]) + m->c[i] * dd;
+      dF = m->r[i] * (poly_value(m, m->r[i] * d) - poly_value(m, 0.0)) + m->c[i] * dd;
       break;
     default: {
       double Fu;

@@ -239,6 +239,14 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
     expand(m->r, s->motion_ratio, s->n_motion_ratio, n, 1.0);
     m->npoly = s->n_coefficients;
     memcpy(m->poly, s->coefficients, sizeof m->poly);
+    m->has_range = s->has_range;
+    if (s->has_range) {
+      if (!isfinite(s->range[0]) || !isfinite(s->range[1]) || !(s->range[0] < s->range[1]))
+        return hsu_err_set(err, HSU_E_INVALID, "/suspension/range",
+                           "range [%g, %g] m needs two finite values, lower < upper",
+                           s->range[0], s->range[1]);
+      ride_poly_range_init(m, s->range);
+    }
     break;
   case RIDE_SUSP_HSU:
     if (check_station_array(err, "/suspension/motion_ratio", s->motion_ratio, s->n_motion_ratio,

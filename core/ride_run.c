@@ -11,7 +11,8 @@
  * counts 1). Accelerations come from the equations of motion at the sample.
  * hsu stations, over the window's samples: the validity diagnostics of MODEL 6.1 (hsu_diag.c)
  * and the mean dissipated power, the mean of the rod force times the rod velocity,
- * r*F_u*d_i' = (dF_i + W_i)*d_i'.
+ * r*F_u*d_i' = (dF_i + W_i)*d_i'. hsu_polynomial stations with a fit range: the fraction of
+ * the window's samples whose rod displacement r*d_i lies outside it (outside_fit_range).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -34,6 +35,8 @@ struct run_acc {
   int lifted[RIDE_MAX_STATIONS], liftoffs[RIDE_MAX_STATIONS];
   struct hsu_diag diag[RIDE_MAX_STATIONS]; /* hsu stations (MODEL 6.1) */
   double power[RIDE_MAX_STATIONS];         /* sum of F_u*dz/dt over the window, W */
+  size_t outside[RIDE_MAX_STATIONS];       /* hsu_polynomial: window samples outside the fit */
+  double t_outside[RIDE_MAX_STATIONS];     /* the first of them, s */
   struct ride_series *ser;     /* NULL if no series */
 };
 
@@ -87,6 +90,14 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
       if (lifted && (first || !a->lifted[i]))
         a->liftoffs[i]++;
       a->lifted[i] = lifted;
+      if (m->has_range) { /* hsu_polynomial outside its fit range (MODEL 6.4) */
+        double zr = m->r[i] * d;
+        if (zr < m->range[0] || zr > m->range[1]) {
+          if (!a->outside[i])
+            a->t_outside[i] = t;
+          a->outside[i]++;
+        }
+      }
       if (m->type == RIDE_SUSP_HSU) {
         /* the unit's rod force times its rod velocity: r*F_u*d' = (dF_i + W_i)*d' */
         double dd = y[nd + 2 + i] - y[nd] - m->l[i] * y[nd + 1];
@@ -275,8 +286,16 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
       st->diag.mean_dissipated_power = a->power[i] / nw;
       st->n_warnings = hsu_diag_warnings(&m->unit[i], &st->diag, st->warnings);
     }
+    if (m->has_range) {
+      st->outside_fit_range = (double)a->outside[i] / nw;
+      if (a->outside[i])
+        st->warnings[st->n_warnings++] =
+            (struct hsu_warning){HSU_W_OUTSIDE_FIT_RANGE, st->outside_fit_range, 0.0,
+                                 a->t_outside[i], HSU_CHAMBER_NONE};
+    }
     s->liftoff_count += a->liftoffs[i];
   }
+  out->has_fit_range = m->has_range;
   out->series.analysis_first = a->first;
   ret = 0;
 cleanup:

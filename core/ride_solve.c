@@ -137,6 +137,48 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
   return 0;
 }
 
+/* The state CVODE's error test blames at a failure (MODEL 6.4: a failure names the station
+ * and the state): the component with the largest weighted local error estimate. Writes its
+ * name ("zb", "station 3 wheel velocity", "station 2 p1", ...) and returns its station
+ * (1-based, 0 for the body). */
+static int blamed_state(const struct ride_model *m, void *mem, N_Vector like, char *buf,
+                        size_t n)
+{
+  static const char *const unit_states[4] = {"floating-piston position x",
+                                             "floating-piston velocity", "p1 (lower chamber)",
+                                             "p2 (upper chamber)"};
+  snprintf(buf, n, "unknown state");
+  N_Vector e = N_VClone(like), w = N_VClone(like);
+  int station = 0;
+  if (e && w && CVodeGetEstLocalErrors(mem, e) == CV_SUCCESS &&
+      CVodeGetErrWeights(mem, w) == CV_SUCCESS) {
+    const double *ev = N_VGetArrayPointer(e), *wv = N_VGetArrayPointer(w);
+    int best = 0, nd = m->ndof;
+    double bv = -1.0;
+    for (int i = 0; i < m->neq; i++)
+      if (fabs(ev[i] * wv[i]) > bv) {
+        bv = fabs(ev[i] * wv[i]);
+        best = i;
+      }
+    int j = best < 2 * nd ? best % nd : 0;
+    const char *kind = best < nd ? "displacement" : "velocity";
+    if (best >= 2 * nd) {
+      station = (best - 2 * nd) / 4 + 1;
+      snprintf(buf, n, "station %d unit %s", station, unit_states[(best - 2 * nd) % 4]);
+    } else if (j < 2) {
+      snprintf(buf, n, "body %s %s", j ? "pitch" : "bounce", kind);
+    } else {
+      station = j - 1;
+      snprintf(buf, n, "station %d wheel %s", station, kind);
+    }
+  }
+  if (e)
+    N_VDestroy(e);
+  if (w)
+    N_VDestroy(w);
+  return station;
+}
+
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
                    double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err)
@@ -301,10 +343,14 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
               err->station = any_p;
             }
           } else {
-            hsu_err_set(err, HSU_E_SOLVER, "", "CVODE failed at t = %g s (%d): %s", tc, flag,
-                        u.msg);
-            if (err)
+            char what[80];
+            int bst = blamed_state(m, mem, y, what, sizeof what);
+            hsu_err_set(err, HSU_E_SOLVER, "", "CVODE failed at t = %g s (%d) on the %s: %s", tc,
+                        flag, what, u.msg);
+            if (err) {
               err->time = tc;
+              err->station = bst;
+            }
           }
           goto cleanup_stats;
         }
