@@ -262,7 +262,9 @@ def lock_holder():
     release = threading.Event()
 
     def hold():
-        c = sqlite3.connect(s.db, timeout=0, isolation_level=None)
+        # timeout 10 s: the server writes while the sweep runs (progress, each finished case
+        # in job_cases), so the lock is taken between two of its writes, not at one instant
+        c = sqlite3.connect(s.db, timeout=10, isolation_level=None)
         c.execute("BEGIN EXCLUSIVE")
         held.set()
         release.wait(10)
@@ -272,7 +274,7 @@ def lock_holder():
     t0 = time.time()
     t = threading.Thread(target=hold)
     t.start()
-    held.wait(5)
+    check(held.wait(15), "the test took the write lock")
     fault_window(s, "write lock held by another process", variant(2))
     st, data = s.req("GET", "/jobs/%s/results" % acked[0])
     check(st == 200, "write lock held: an acknowledged result is still served")
