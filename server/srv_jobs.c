@@ -298,6 +298,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   for (int i = 0; i < np; i++)
     f.process[i] = pv[i];
   f.n_process = np;
+  f.process_all = np == 0;
   if (np == 0) /* any process: every id, so that the statement keeps its IN constraint */
     for (const char *const *id = api_process_ids(); *id && f.n_process < STORE_LIST_MAX_VALUES;
          id++)

@@ -186,7 +186,7 @@ static json_t *exception_schema(void)
   json_object_set_new(p, "detail", str("explanation of this occurrence"));
   json_object_set_new(p, "instance", str("URI of this occurrence"));
   json_object_set_new(p, "error", str("machine-readable error of a failed run (stroke_exceeded, "
-                                      "invalid_pressure, solver_failure, cancelled, timeout, ...)"));
+                                      "invalid_pressure, solver_failure, cancelled, timeout)"));
   json_object_set_new(p, "time", json_pack("{s:s, s:s}", "type", "number", "description",
                                            "simulated time of the failure, s"));
   json_object_set_new(p, "chamber", json_pack("{s:s, s:[s,s,s]}", "type", "string", "enum",

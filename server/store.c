@@ -22,11 +22,27 @@ enum {
   /* readers */
   Q_JOB_GET,
   Q_JOB_LIST,
-  Q_JOBQ_DESC,
-  Q_JOBQ_ASC,
-  Q_JOBQ_COUNT,
-  Q_JOBQ_OLDER,
-  Q_JOBQ_NEWER,
+  /* the job list: 4 driving variants x 5 statements (JOBQ_*, store_job_query), in order */
+  Q_JOBQ0_DESC,
+  Q_JOBQ0_ASC,
+  Q_JOBQ0_COUNT,
+  Q_JOBQ0_OLDER,
+  Q_JOBQ0_NEWER,
+  Q_JOBQ1_DESC,
+  Q_JOBQ1_ASC,
+  Q_JOBQ1_COUNT,
+  Q_JOBQ1_OLDER,
+  Q_JOBQ1_NEWER,
+  Q_JOBQ2_DESC,
+  Q_JOBQ2_ASC,
+  Q_JOBQ2_COUNT,
+  Q_JOBQ2_OLDER,
+  Q_JOBQ2_NEWER,
+  Q_JOBQ3_DESC,
+  Q_JOBQ3_ASC,
+  Q_JOBQ3_COUNT,
+  Q_JOBQ3_OLDER,
+  Q_JOBQ3_NEWER,
   Q_RESULT_GET,
   Q_INPUTS_GET,
   Q_COUNTS,
@@ -57,12 +73,30 @@ enum {
   "seq, id, process, status, created, coalesce(started, 0), coalesce(finished, 0), updated, "  \
   "progress, attempts, priority, message, tags, coalesce(etag, '')"
 
-#define JOBQ_WHERE                                                                             \
-  "status IN (SELECT value FROM json_each(?1)) AND process IN (SELECT value FROM json_each(?2))" \
-  " AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"                      \
-  " AND created BETWEEN ?4 AND ?5"                                                              \
-  " AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT NULL"                           \
-  " AND finished - started BETWEEN ?6 AND ?7))"
+/* The job list's filter clause, one per driving variant: a unary + before status, process or
+ * created keeps SQLite from driving the query with that column's index, so in each variant
+ * exactly one index leads (JOBQ_W0 status, W1 process, W2 created, W3 none: the primary key). */
+#define JOBQ_W0                                                                                \
+  "status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
+  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
+  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
+  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+#define JOBQ_W1                                                                                \
+  "+status IN (SELECT value FROM json_each(?1)) AND process IN (SELECT value FROM "            \
+  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
+  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
+  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+#define JOBQ_W2                                                                                \
+  "+status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
+  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
+  "created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
+  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+#define JOBQ_W3                                                                                \
+  "+status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
+  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
+  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
+  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+enum { JOBQ_DESC, JOBQ_ASC, JOBQ_COUNT, JOBQ_OLDER, JOBQ_NEWER, JOBQ_N };
 
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1",
@@ -75,13 +109,34 @@ static const char *const sql_text[Q_COUNT] = {
      * JSON arrays of names (every name when not filtered, so that each is an IN constraint an
      * index can serve), tag ?3 (NULL = any), created in [?4, ?5] (the int64 range when open),
      * finished - started in [?6, ?7] (?6 NULL = no duration bound); seq bound ?8, limit ?9. */
-    [Q_JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_WHERE
-                    " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
-    [Q_JOBQ_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_WHERE
-                   " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
-    [Q_JOBQ_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_WHERE,
-    [Q_JOBQ_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_WHERE " AND seq < ?8)",
-    [Q_JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_WHERE " AND seq > ?8)",
+    [Q_JOBQ0_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W0
+                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
+    [Q_JOBQ0_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W0
+                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
+    [Q_JOBQ0_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W0,
+    [Q_JOBQ0_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W0 " AND seq < ?8)",
+    [Q_JOBQ0_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W0 " AND seq > ?8)",
+    [Q_JOBQ1_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W1
+                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
+    [Q_JOBQ1_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W1
+                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
+    [Q_JOBQ1_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W1,
+    [Q_JOBQ1_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W1 " AND seq < ?8)",
+    [Q_JOBQ1_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W1 " AND seq > ?8)",
+    [Q_JOBQ2_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W2
+                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
+    [Q_JOBQ2_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W2
+                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
+    [Q_JOBQ2_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W2,
+    [Q_JOBQ2_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W2 " AND seq < ?8)",
+    [Q_JOBQ2_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W2 " AND seq > ?8)",
+    [Q_JOBQ3_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W3
+                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
+    [Q_JOBQ3_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W3
+                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
+    [Q_JOBQ3_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W3,
+    [Q_JOBQ3_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W3 " AND seq < ?8)",
+    [Q_JOBQ3_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W3 " AND seq > ?8)",
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = ?1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = ?1",
@@ -1151,7 +1206,8 @@ int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
 
 /* ---- the OGC job list: filters and paging in SQL (store_job_query)
  *
- * Five fixed statements (Q_JOBQ_*) share the filter clause JOBQ_WHERE; every value is bound.
+ * Fixed statements (Q_JOBQ0_DESC.., four variants of five) share the filter clause JOBQ_WHERE;
+ * every value is bound; jobq() picks the variant whose index leads.
  * Indexes (schema/002_job_list.sql): jobs_status_seq (status), jobs_process (process),
  * jobs_created (datetime), job_tags' primary key (tag); the page itself walks seq, the primary
  * key, from the cursor. */
@@ -1184,11 +1240,27 @@ static int bind_filter(sqlite3_stmt *s, const struct store_job_filter *f, char *
   return 0;
 }
 
-/* One integer from a Q_JOBQ_COUNT / _OLDER / _NEWER statement (seq bound v for the last two). */
-static int query_int(struct conn *c, int q, const struct store_job_filter *f, int64_t v,
+/* The statement k (JOBQ_*) of the variant that lets the most selective filter's index lead:
+ * statuses without `successful` (most jobs end successful, so such a filter is narrow), then
+ * chosen processes, then a datetime bound, then any status filter; otherwise none (the page
+ * walks the primary key). */
+static int jobq(const struct store_job_filter *f, int k)
+{
+  unsigned ok_bit = 1u << STORE_SUCCESSFUL, all = (1u << STORE_NSTATUS) - 1;
+  int status = f->status_mask && f->status_mask != all;
+  int v = status && !(f->status_mask & ok_bit)           ? 0
+          : !f->process_all                              ? 1
+          : f->has_created_min || f->has_created_max     ? 2
+          : status                                       ? 0
+                                                         : 3;
+  return Q_JOBQ0_DESC + JOBQ_N * v + k;
+}
+
+/* One integer from a JOBQ_COUNT / _OLDER / _NEWER statement (seq bound v for the last two). */
+static int query_int(struct conn *c, int k, const struct store_job_filter *f, int64_t v,
                      int64_t *out, struct hsu_err *err)
 {
-  sqlite3_stmt *s = stmt(c, q, err);
+  sqlite3_stmt *s = stmt(c, jobq(f, k), err);
   if (!s)
     return -1;
   char *js[2] = {NULL, NULL};
@@ -1197,7 +1269,7 @@ static int query_int(struct conn *c, int q, const struct store_job_filter *f, in
     hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
     goto out;
   }
-  if (q != Q_JOBQ_COUNT)
+  if (k != JOBQ_COUNT)
     sqlite3_bind_int64(s, 8, v);
   if (sqlite3_step(s) == SQLITE_ROW) {
     *out = sqlite3_column_int64(s, 0);
@@ -1236,7 +1308,7 @@ int store_job_query(struct store *st, const struct store_job_filter *f, store_jo
     goto out;
   }
   int asc = f->after > 0 && f->before <= 0; /* the previous page: the rows just above `after` */
-  s = stmt(c, asc ? Q_JOBQ_ASC : Q_JOBQ_DESC, err);
+  s = stmt(c, jobq(f, asc ? JOBQ_ASC : JOBQ_DESC), err);
   if (!s)
     goto end;
   if (bind_filter(s, f, js) != 0) {
@@ -1260,24 +1332,24 @@ int store_job_query(struct store *st, const struct store_job_filter *f, store_jo
       rows[i] = rows[n - 1 - i];
       rows[n - 1 - i] = t;
     }
-  if (query_int(c, Q_JOBQ_COUNT, f, 0, matched, err) != 0)
+  if (query_int(c, JOBQ_COUNT, f, 0, matched, err) != 0)
     goto end;
   int64_t e = 0;
   if (n > 0) {
     *first = rows[0].seq;
     *last = rows[n - 1].seq;
-    if (query_int(c, Q_JOBQ_OLDER, f, *last, &e, err) != 0)
+    if (query_int(c, JOBQ_OLDER, f, *last, &e, err) != 0)
       goto end;
     *older = e != 0;
-    if (query_int(c, Q_JOBQ_NEWER, f, *first, &e, err) != 0)
+    if (query_int(c, JOBQ_NEWER, f, *first, &e, err) != 0)
       goto end;
     *newer = e != 0;
   } else if (f->before > 0) { /* an empty page past the end: a way back if rows lie above */
-    if (query_int(c, Q_JOBQ_NEWER, f, f->before - 1, &e, err) != 0)
+    if (query_int(c, JOBQ_NEWER, f, f->before - 1, &e, err) != 0)
       goto end;
     *newer = e != 0;
   } else if (f->after > 0) {
-    if (query_int(c, Q_JOBQ_OLDER, f, f->after + 1, &e, err) != 0)
+    if (query_int(c, JOBQ_OLDER, f, f->after + 1, &e, err) != 0)
       goto end;
     *older = e != 0;
   }

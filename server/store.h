@@ -139,6 +139,7 @@ struct store_job_filter {
   const char *process[STORE_LIST_MAX_VALUES]; /* wanted process ids (borrowed); for "any",
                                                  * every process id (so an index can serve) */
   int n_process;              /* >= 1 */
+  int process_all;            /* process[] is every process id (no process filter given) */
   const char *tag;            /* NULL = any */
   int has_created_min, has_created_max;
   int64_t created_min, created_max; /* ms, inclusive bounds on `created` */
