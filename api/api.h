@@ -181,4 +181,14 @@ void api_ptr_member(char *out, size_t size, const char *ptr, const char *key);
  * with a problem document naming the CSV lines). */
 int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err);
 
+/* The same import for a CSV text in memory (hsusimd: POST /parameter-sets with Content-Type
+ * text/csv): opt(ud, name) gives each option as text or NULL: length (m|mm), force (N|kN),
+ * time (s|ms), velocity_sign (compression|rebound), columns, name (default "rig record"),
+ * frequency (Hz), settle_cycles. Returns the document {"kind": "rig_data", "name", "values"}
+ * as rig-import prints it, or NULL with *errors a new array of {pointer, message}: "/query/NAME"
+ * for a bad option, "/values/..." (naming CSV lines) for the data. */
+json_t *api_rig_import_csv(const char *text, size_t len,
+                           const char *(*opt)(void *ud, const char *name), void *ud,
+                           json_t **errors);
+
 #endif

@@ -578,9 +578,20 @@ const struct api_process api_proc_ride = {
 
 static void compare_check(json_t *r, const char *ptr, struct api_ctx *ctx)
 {
-  run_window_check(r, ptr, ctx, 0);
-  road_core_check(r, ptr, ctx);
   const json_t *vs = json_object_get(r, "vehicles");
+  run_window_check(r, ptr, ctx, json_is_true(json_object_get(r, "series")));
+  /* one document holds every vehicle's series: the per-document sample limit counts them all */
+  double n = round(json_number_value(json_object_get(r, "duration")) *
+                   json_number_value(json_object_get(r, "output_rate"))) + 1;
+  if (json_is_true(json_object_get(r, "series")) && n <= RIDE_MAX_SERIES_SAMPLES &&
+      n * (double)json_array_size(vs) > RIDE_MAX_SERIES_SAMPLES) {
+    char p[API_PTR_MAX];
+    api_fmt(p, sizeof p, "%s/series", ptr);
+    api_ctx_error(ctx, p, "%zu vehicles x %.0f samples is over the limit of %d samples per "
+                  "document; shorten duration, lower output_rate, or series false",
+                  json_array_size(vs), n, RIDE_MAX_SERIES_SAMPLES);
+  }
+  road_core_check(r, ptr, ctx);
   for (size_t i = 0; i < json_array_size(vs); i++) {
     const char *ni = json_string_value(json_object_get(json_array_get(vs, i), "name"));
     for (size_t j = 0; ni && j < i; j++) {
@@ -599,6 +610,9 @@ static const struct api_field compare_fields[] = {
      .desc = "The vehicles, each {name, ...vehicle fields or preset}.", .flags = API_REQ,
      .min_items = 1, .max_items = API_MAX_COMPARE_VEHICLES},
     RIDE_WINDOW_FIELDS,
+    {.name = "series", .type = API_F_BOOLEAN,
+     .desc = "Include each vehicle's time series (as ride's), for overlaid plots.",
+     .def = "false"},
     {.name = NULL}};
 
 static const struct api_object compare_inputs = {
@@ -633,7 +647,8 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
     return NULL;
   }
   api_set(part, "name", json_string(name), &bad);
-  if (ride_one(r, v, vptr, 0, ctl, &res, &cerr) < 0) {
+  int series = json_is_true(json_object_get(r, "series"));
+  if (ride_one(r, v, vptr, series, ctl, &res, &cerr) < 0) {
     if (cerr.code == HSU_E_CANCELLED || cerr.code == HSU_E_TIMEOUT ||
         cerr.code == HSU_E_NOMEM || cerr.code == HSU_E_INTERNAL) {
       *err = cerr;
@@ -646,6 +661,8 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
     api_set(part, "stations", stations_json(&res), &bad);
     api_set(part, "warnings", ride_warnings_json(&res), &bad);
     api_set(part, "solver", api_solver_json(&res.solver), &bad);
+    if (series)
+      api_set(part, "series", ride_series_json(&res.series), &bad);
   }
   ride_result_free(&res);
   if (bad) {
@@ -712,8 +729,8 @@ const struct api_process api_proc_ride_compare = {
                    "a vehicle whose run fails carries its problem document).",
     .inputs = &compare_inputs,
     .outputs_description = "{\"results\": [{\"name\", \"summary\" | \"error\", \"stations\", "
-                           "\"warnings\", \"solver\"}], \"failed_cases\", \"units\", "
-                           "\"conventions\"}",
+                           "\"warnings\", \"solver\", \"series\" (with series: true, as "
+                           "ride's)}], \"failed_cases\", \"units\", \"conventions\"}",
     .case_count = compare_count,
     .run_case = compare_case,
     .merge = compare_merge,

@@ -225,6 +225,8 @@ enum MHD_Result srv_reply_problem(struct srv_req *r, int status, const char *typ
 enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc);
 const char *srv_header(struct srv_req *r, const char *name);
 const char *srv_query(struct srv_req *r, const char *name);
+/* Content-Type text/csv (any parameters)? */
+int srv_is_csv_type(const char *ct);
 /* 1 if the client accepts type in its Accept header (q > 0), explicitly or via a wildcard. */
 int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard);
 

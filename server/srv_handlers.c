@@ -1003,12 +1003,25 @@ enum MHD_Result srv_h_psets(struct srv_req *r)
                                            NULL)));
 }
 
+static const char *query_opt(void *ud, const char *name)
+{
+  return srv_query(ud, name);
+}
+
 enum MHD_Result srv_h_pset_create(struct srv_req *r)
 {
   struct srv *s = r->srv;
   json_t *body = NULL;
   enum MHD_Result ret;
-  if (parse_body(r, &body, &ret) != 0)
+  if (srv_is_csv_type(srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE))) {
+    /* A rig's CSV export: read by the code of `hsusim rig-import` (options from the query:
+     * length, force, time, velocity_sign, columns, name, frequency, settle_cycles) into the
+     * body {"kind": "rig_data", "name", "values"} that is then stored as any other. */
+    json_t *cerr = NULL;
+    body = api_rig_import_csv(r->body ? r->body : "", r->body_len, query_opt, r, &cerr);
+    if (!body)
+      return invalid(r, cerr);
+  } else if (parse_body(r, &body, &ret) != 0)
     return ret;
   json_t *errors = json_array();
   const char *key;

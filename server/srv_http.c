@@ -346,6 +346,16 @@ static int is_json_type(const char *ct)
   return n == 16 && !strncasecmp(ct, "application/json", 16);
 }
 
+int srv_is_csv_type(const char *ct)
+{
+  if (!ct)
+    return 0;
+  while (*ct == ' ')
+    ct++;
+  size_t n = strcspn(ct, "; ");
+  return n == 8 && !strncasecmp(ct, "text/csv", 8);
+}
+
 static enum MHD_Result preflight(struct srv_req *r, const char *allow)
 {
   struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
@@ -415,7 +425,8 @@ static enum MHD_Result dispatch(struct srv_req *r)
   }
   if (rt->flags & R_BODY) {
     const char *ct = srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE);
-    if (!is_json_type(ct)) {
+    /* POST /parameter-sets also takes a rig's CSV export (kind rig_data, issue 17) */
+    if (!is_json_type(ct) && !(rt->fn == srv_h_pset_create && srv_is_csv_type(ct))) {
       char detail[200];
       snprintf(detail, sizeof detail, "the body must be application/json, not %.120s",
                ct ? ct : "(no Content-Type)");

@@ -623,12 +623,35 @@ static json_t *paths(void)
       op("getParameterSets", "stored parameter sets and presets", "ParameterSets", NULL,
          ok_json("200", "parameter sets", ref("schemas", "parameterSetList")), jobs, 0));
   static const int pcreate[] = {400, 401, 413, 415, 503, 0};
-  json_t *pc = op("createParameterSet", "store a parameter set (immutable)", "ParameterSets",
-                  NULL, ok_json("201", "created", ref("schemas", "parameterSet")), pcreate, 1);
-  json_object_set_new(pc, "requestBody",
-                      json_pack("{s:b, s:o}", "required", 1, "content",
-                                content("application/json",
-                                        ref("schemas", "parameterSetCreate"))));
+  /* a text/csv body is a rig's CSV export read as `hsusim rig-import` reads it (kind
+   * rig_data), with the import options as query parameters */
+  json_t *str = json_pack("{s:s}", "type", "string");
+  json_t *csvq = json_pack(
+      "[o,o,o,o,o,o,o,o]",
+      param("length", "query", 0, "text/csv only: length unit of the file",
+            json_pack("{s:s, s:[s,s]}", "type", "string", "enum", "m", "mm")),
+      param("force", "query", 0, "text/csv only: force unit of the file",
+            json_pack("{s:s, s:[s,s]}", "type", "string", "enum", "N", "kN")),
+      param("time", "query", 0, "text/csv only: time unit of the file",
+            json_pack("{s:s, s:[s,s]}", "type", "string", "enum", "s", "ms")),
+      param("velocity_sign", "query", 0, "text/csv only: which stroke the rig counts positive",
+            json_pack("{s:s, s:[s,s]}", "type", "string", "enum", "compression", "rebound")),
+      param("columns", "query", 0, "text/csv only: t,z,force[,velocity] as header names or "
+            "1-based column numbers", json_deep_copy(str)),
+      param("name", "query", 0, "text/csv only: the set's and the record's name",
+            json_deep_copy(str)),
+      param("frequency", "query", 0, "text/csv only: excitation frequency in Hz",
+            json_pack("{s:s, s:i, s:b}", "type", "number", "minimum", 0, "exclusiveMinimum", 1)),
+      param("settle_cycles", "query", 0, "text/csv only: leading cycles not analysed",
+            json_pack("{s:s, s:i, s:i}", "type", "integer", "minimum", 0, "maximum", 100000)));
+  json_decref(str);
+  json_t *pc = op("createParameterSet",
+                  "store a parameter set (immutable); text/csv: a rig record (kind rig_data)",
+                  "ParameterSets", csvq, ok_json("201", "created", ref("schemas", "parameterSet")),
+                  pcreate, 1);
+  json_t *pcc = content("application/json", ref("schemas", "parameterSetCreate"));
+  json_object_set_new(pcc, "text/csv", json_pack("{s:{s:s}}", "schema", "type", "string"));
+  json_object_set_new(pc, "requestBody", json_pack("{s:b, s:o}", "required", 1, "content", pcc));
   add(P, "/parameter-sets", "post", pc);
   add(P, "/parameter-sets/{parameterSetId}", "get",
       op("getParameterSet", "one parameter set or preset", "ParameterSets",

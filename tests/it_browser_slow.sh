@@ -69,6 +69,7 @@ mkdir -p "$SRC/tests/artifacts"
 t0=$(date +%s)
 rc=0
 HSUSIM_URL="http://127.0.0.1:$PORT" HSUSIM_TOKEN="$TOKEN" HSUSIM_XORIGIN="http://127.0.0.1:$XPORT" \
+  HSUSIM_BIN="$BIN" HSUSIM_SRC="$SRC" \
   ARTIFACTS="$SRC/tests/artifacts" timeout 600 node "$BR/dashboard.test.mjs" || rc=$?
 echo "browser test took $(( $(date +%s) - t0 )) s; screenshots in $SRC/tests/artifacts/"
 if [ $rc -ne 0 ]; then echo "--- hsusimd log (last 20 lines)"; tail -20 "$WORK/hsusimd.log"; fi

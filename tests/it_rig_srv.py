@@ -11,6 +11,9 @@ Usage: /usr/bin/python3 it_rig_srv.py BIN_DIR SOURCE_DIR WORK_DIR
 4. an asynchronous calibration dismissed while running ends `dismissed` (cancellation reaches
    the optimiser);
 5. a rig_data set with bad data is refused with 400 naming /values/...
+6. the same CSV posted as text/csv to POST /parameter-sets (options in the query) is stored
+   with the values `hsusim rig-import` prints, equal member for member; a bad option and a bad
+   cell are refused with 400 naming /query/length and the CSV line.
 """
 import json
 import os
@@ -150,6 +153,38 @@ try:
     errs = json.loads(body).get("errors", [])
     check(st == 400 and any(e["pointer"] == "/values/t/10" for e in errs),
           "bad rig_data refused with /values/t/10 -> %d %s" % (st, [e["pointer"] for e in errs]))
+
+    # 6. the CSV itself, text/csv, read by the server with the code of rig-import
+    def post_csv(query, text):
+        req = urllib.request.Request(base + "/parameter-sets?" + query, data=text.encode(),
+                                     method="POST")
+        req.add_header("Content-Type", "text/csv; charset=utf-8")
+        try:
+            with urllib.request.urlopen(req, timeout=60) as r:
+                return r.status, r.read()
+        except urllib.error.HTTPError as e:
+            return e.code, e.read()
+    csv_text = open("rig.csv").read()
+    st, body = post_csv("length=mm&force=kN&time=ms&velocity_sign=rebound&frequency=1.5"
+                        "&name=srv%20record", csv_text)
+    check(st == 201, "POST /parameter-sets text/csv -> %d" % st)
+    up = json.loads(body) if st == 201 else {}
+    check(up.get("kind") == "rig_data" and up.get("name") == "srv record" and
+          up.get("values") == rig_set["values"],
+          "the uploaded CSV's stored values = hsusim rig-import's, member for member")
+    st, body = http("GET", base + "/parameter-sets/" + up.get("id", "none"))
+    check(st == 200 and json.loads(body).get("values") == rig_set["values"],
+          "GET of the uploaded set gives the same values")
+    st, body = post_csv("length=cm", csv_text)
+    errs = json.loads(body).get("errors", [])
+    check(st == 400 and [e["pointer"] for e in errs] == ["/query/length"],
+          "a bad unit option is refused naming /query/length -> %d %s" % (st, errs))
+    lines = csv_text.split("\n")
+    lines[5] = lines[5].split(";")[0] + ";x;1"
+    st, body = post_csv("length=mm&force=kN&time=ms", "\n".join(lines))
+    errs = json.loads(body).get("errors", [])
+    check(st == 400 and any("line 6" in e["message"] for e in errs),
+          "a bad cell is refused naming CSV line 6 -> %d %s" % (st, errs[:1]))
 finally:
     srv.terminate()
     try:

@@ -395,6 +395,57 @@ static void test_modes_and_fr(void)
   free(csv);
   json_decref(d);
   json_decref(r);
+
+  /* ride-compare with series (issue 17, overlaid plots): each vehicle's series is the series
+   * of that vehicle run alone through `ride` (the same resolved inputs), sample for sample. */
+  static const char *const road = "\"road\": {\"type\": \"bump\", \"height\": 0.05, "
+                                  "\"length\": 2, \"speed\": 5}, \"duration\": 1, "
+                                  "\"output_rate\": 400";
+  char in[600];
+  snprintf(in, sizeof in, "{\"vehicles\": [{\"name\": \"tb\", \"preset\": \"bmp1\"}, "
+           "{\"name\": \"soft\", \"preset\": \"bmp1\", \"suspension\": {\"stiffness\": 6e4}}], "
+           "%s, \"series\": true}", road);
+  r = resolve("ride-compare", in);
+  d = api_execute("ride-compare", r, NULL, &e);
+  res = json_object_get(d, "results");
+  snprintf(in, sizeof in, "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": "
+           "{\"stiffness\": 6e4}}, %s, \"series\": true}", road);
+  json_t *r1 = resolve("ride", in);
+  json_t *d1 = api_execute("ride", r1, NULL, &e);
+  const json_t *s0 = json_object_get(json_array_get(res, 0), "series");
+  const json_t *s1 = json_object_get(json_array_get(res, 1), "series");
+  const json_t *alone = json_object_get(d1, "series");
+  CHECK(s0 && s1 && alone && json_array_size(json_object_get(s1, "t")) == 401,
+        "compare with series: each vehicle has a series of 401 samples");
+  CHECK(s1 && alone && json_equal(json_object_get(s1, "seat_acceleration"),
+                                  json_object_get(alone, "seat_acceleration")) &&
+            json_equal(json_object_get(s1, "zb"), json_object_get(alone, "zb")),
+        "compare's series of vehicle \"soft\" = ride of that vehicle alone");
+  CHECK(s0 && s1 && !json_equal(json_object_get(s0, "zb"), json_object_get(s1, "zb")),
+        "the two vehicles' series differ");
+  json_decref(d1);
+  json_decref(r1);
+  json_decref(d);
+  json_decref(r);
+  /* the per-document series limit counts every vehicle's samples: 3 x 100001 > 200000 */
+  {
+    json_error_t je;
+    json_t *job = json_loads("{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, "
+                             "{\"name\": \"b\", \"preset\": \"bmp1\"}, {\"name\": \"c\", "
+                             "\"preset\": \"bmp1\"}], \"road\": {\"type\": \"flat\"}, "
+                             "\"duration\": 100, \"output_rate\": 1000, \"series\": true}",
+                             0, &je);
+    json_t *errs = NULL;
+    json_t *bad = job ? api_inputs_resolve("ride-compare", job, NULL, &errs) : NULL;
+    char *es = errs ? json_dumps(errs, 0) : NULL;
+    CHECK(!bad && es && strstr(es, "\"/inputs/series\"") != NULL,
+          "3 vehicles x 100001 samples with series: an error at /inputs/series (%s)",
+          es ? es : "none");
+    free(es);
+    json_decref(bad);
+    json_decref(errs);
+    json_decref(job);
+  }
 }
 
 static double last_progress = -1;

@@ -6,18 +6,24 @@
 // by the server's --cors-origin), ARTIFACTS (folder for the screenshots).
 // Every check compares what the page shows with what the API returns for the same job.
 import { chromium } from 'playwright-core';
-import { mkdirSync } from 'node:fs';
+import AxeBuilder from '@axe-core/playwright';
+import { mkdirSync, readFileSync, statSync } from 'node:fs';
+import { execFileSync } from 'node:child_process';
 
 const BASE = process.env.HSUSIM_URL;
 const TOKEN = process.env.HSUSIM_TOKEN || '';
 const XORIGIN = process.env.HSUSIM_XORIGIN || '';
 const ART = process.env.ARTIFACTS || 'artifacts';
+const BIN = process.env.HSUSIM_BIN || '';
+const SRC = process.env.HSUSIM_SRC || '..';
 mkdirSync(ART, { recursive: true });
 
 let passed = 0;
 let failed = 0;
+const T0 = Date.now();
+const el = () => `[${((Date.now() - T0) / 1000).toFixed(1)} s] `;
 function check(what, cond, detail) {
-  if (cond) { passed++; console.log(`ok   - ${what}`); } else { failed++; console.log(`FAIL - ${what}${detail ? `: ${detail}` : ''}`); }
+  if (cond) { passed++; console.log(`ok   - ${el()}${what}`); } else { failed++; console.log(`FAIL - ${el()}${what}${detail ? `: ${detail}` : ''}`); }
   return cond;
 }
 
@@ -71,9 +77,19 @@ const pageErrors = [];
 page.on('pageerror', (e) => pageErrors.push(String(e)));
 page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resource: the server responded with a status of (400|401)/.test(m.text())) pageErrors.push(m.text()); });
 
-async function shot(name) {
-  await page.waitForTimeout(150);
-  await page.screenshot({ path: `${ART}/dashboard-${name}.png`, fullPage: true });
+// axe-core (WCAG 2 A/AA rules) on every page a screenshot is taken of: no serious or critical
+// violation. Chart canvases are images with a text alternative (aria-label + data table).
+async function axe(p, name) {
+  const r = await new AxeBuilder({ page: p }).withTags(['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa']).analyze();
+  const bad = r.violations.filter((v) => v.impact === 'serious' || v.impact === 'critical');
+  check(`axe: ${name} has no serious or critical violation (${r.passes.length} rules pass)`, bad.length === 0,
+    bad.map((v) => `${v.id}: ${v.nodes.slice(0, 2).map((n) => n.target.join(' ')).join(', ')}`).join('; '));
+}
+// A screenshot; axe on it unless it repeats a page already audited (axe takes 1-20 s a page).
+async function shot(name, p = page, audit = true) {
+  await p.waitForTimeout(150);
+  await p.screenshot({ path: `${ART}/dashboard-${name}.png`, fullPage: true });
+  if (audit) await axe(p, name);
 }
 async function openJob(id) {
   await page.goto(`${BASE}/#/jobs/${id}`);
@@ -196,7 +212,6 @@ try {
   const [dl] = await Promise.all([page.waitForEvent('download'), page.click('#download-csv')]);
   const csvPath = `${ART}/sweep.csv`;
   await dl.saveAs(csvPath);
-  const { readFileSync } = await import('node:fs');
   const csvLines = readFileSync(csvPath, 'utf8').trim().split('\n');
   check('CSV download has a header and 35 rows', csvLines.length === 36, `got ${csvLines.length}`);
 
@@ -256,7 +271,7 @@ try {
   const nanMsg = await page.textContent('.field[data-pointer="/inputs/unit/bulk_modulus"] .field-error');
   check('"1,3e9" is "not a number" at the field, nothing sent', !sentEarly && /not a number/.test(nanMsg) &&
     await page.getAttribute('input[name="/inputs/unit/bulk_modulus"]', 'aria-invalid') === 'true', `"${nanMsg}" sent=${sentEarly}`);
-  await shot('not-a-number');
+  await shot('not-a-number', page, false);
   await page.fill('input[name="/inputs/unit/bulk_modulus"]', '');
   await page.fill('input[name="/inputs/unit/orifice_area"]', '2.5 mm^2');
   await page.fill('input[name="/inputs/excitation/amplitude"]', '60 mm');
@@ -264,7 +279,7 @@ try {
   await page.locator('input[name="/inputs/excitation/frequency"]').blur();
   const sentNote = await page.textContent('.field[data-pointer="/inputs/unit/orifice_area"] .sent');
   check('the converted value is shown as it will be sent (2.5 mm^2 -> 2.5e-6 m²)', /2\.5e-6|0\.0000025/.test(sentNote), sentNote);
-  await shot('units-typed');
+  await shot('units-typed', page, false);
   const [ovr] = await Promise.all([
     page.waitForResponse((r) => r.url().includes('/processes/hsu-sine/execution') && r.request().method() === 'POST'),
     page.click('#submit-job'),
@@ -319,7 +334,7 @@ try {
     const stored = await apiGet(`/parameter-sets/${setId}`);
     const vals = stored.values || stored;
     check('the fitted unit stored from the page is the result\'s unit', vals.orifice_area === res.unit.orifice_area, JSON.stringify(vals).slice(0, 120));
-    await shot('job-hsu-calibrate');
+    await shot('job-hsu-calibrate-stored', page, false);
   }
   for (const p of ['ride', 'ride-compare']) {
     if (!extra[p]) continue;
@@ -360,8 +375,7 @@ try {
     await page.click(`${fig} button[data-action="reset"]`);
     const r2 = await rng();
     check('Reset zoom restores the range', r2[0] === r0[0] && r2[1] === r0[1], `${r2} vs ${r0}`);
-    await shot('ride-zoom');
-    const { statSync } = await import('node:fs');
+    await shot('ride-zoom', page, false);
     for (const kind of ['png', 'svg']) {
       const [d] = await Promise.all([page.waitForEvent('download'), page.click(`${fig} button[data-action="${kind}"]`)]);
       const path = `${ART}/ride-seat.${kind}`;
@@ -379,6 +393,121 @@ try {
     check('frequency response on log axes', scales[0] === 'logarithmic' && scales[1] === 'logarithmic', scales.join(','));
   }
 
+  // ---- 5b. two ride jobs overlaid in the compare view: one chart, one time axis, linked zoom
+  if (extra.ride) {
+    const rideIn = { ...want.ride, vehicle: { preset: 'bmp1-station-unit' } };
+    const second = await apiSubmit('ride', rideIn, ['browser-test', 'cmp']);
+    const first = await apiSubmit('ride', want.ride, ['browser-test', 'cmp']);
+    await apiWait(second); await apiWait(first);
+    await page.goto(`${BASE}/#/jobs?tag=cmp`);
+    await page.waitForSelector(`tr[data-job="${first}"] input.pick:not([disabled])`);
+    await page.check(`tr[data-job="${first}"] input.pick`);
+    await page.check(`tr[data-job="${second}"] input.pick`);
+    await shot('jobs-picked', page, false);
+    await page.click('#compare-picked');
+    await page.waitForSelector('canvas[data-chart="cmp-ride-seat_acceleration"]');
+    const cmp = await page.evaluate(() => {
+      const c = window.Chart.getChart(document.querySelector('canvas[data-chart="cmp-ride-seat_acceleration"]'));
+      return { n: c.data.datasets.length, scales: Object.keys(c.scales), x: [c.scales.x.min, c.scales.x.max],
+        y: c.data.datasets.map((d) => d.data.slice(0, 50).map((p) => p.y)), labels: c.data.datasets.map((d) => d.label) };
+    });
+    const [ra, rb] = [await apiGet(`/jobs/${second}/results`), await apiGet(`/jobs/${first}/results`)];
+    const same = (got, want2) => got.every((v, i) => v === want2[i]);
+    check('two ride jobs overlaid on one chart with one x and one y axis, each its own API series',
+      cmp.n === 2 && cmp.scales.join() === 'x,y' && same(cmp.y[0], rb.series.seat_acceleration) && same(cmp.y[1], ra.series.seat_acceleration) &&
+      cmp.x[0] <= 0 && cmp.x[1] >= want.ride.duration - 1e-9, JSON.stringify({ n: cmp.n, s: cmp.scales, x: cmp.x, l: cmp.labels }));
+    const box = await (await page.$('canvas[data-chart="cmp-ride-seat_acceleration"]')).boundingBox();
+    await page.mouse.move(box.x + box.width * 0.3, box.y + box.height / 2);
+    await page.mouse.wheel(0, -400);
+    await page.waitForTimeout(100);
+    const lk = await page.evaluate(() => ['cmp-ride-seat_acceleration', 'cmp-ride-zb'].map((n) => {
+      const c = window.Chart.getChart(document.querySelector(`canvas[data-chart="${n}"]`)); return [c.scales.x.min, c.scales.x.max]; }));
+    check('compare view: zooming one time axis zooms the other (linked)', lk[0][1] - lk[0][0] < 0.9 * want.ride.duration &&
+      Math.abs(lk[0][0] - lk[1][0]) < 1e-9 && Math.abs(lk[0][1] - lk[1][1]) < 1e-9, JSON.stringify(lk));
+    await page.click('figure[data-figure="cmp-ride-zb"] button[data-action="reset"]');
+    const su = ra.units.summary;
+    const accRows = await page.$$eval('table[data-table="compare-summary"] tbody tr', (trs) => trs.map((tr) => ({ k: tr.querySelector('td').dataset.key, u: tr.querySelector('td.unit').textContent }))
+      .filter((r) => /acceleration/.test(r.k)));
+    const accBad = accRows.filter((r) => r.u !== su[r.k].replace(/\^2\b/g, '²'));
+    check(`compare view: every acceleration number shows its unit (${accRows.length} rows)`, accRows.length >= 6 && accBad.length === 0, JSON.stringify(accBad));
+    await shot('compare-ride');
+  }
+
+  // ---- 5c. a rig CSV uploaded through the page = hsusim rig-import of the same file
+  if (BIN) {
+    const csv = `${SRC}/examples/rig-60mm-1hz.csv`;
+    const cli = JSON.parse(execFileSync(`${BIN}/hsusim`, ['rig-import', csv, '--length', 'mm', '--force', 'kN', '--time', 'ms',
+      '--velocity-sign', 'rebound', '--frequency', '1', '--name', 'sample rig'], { encoding: 'utf8', maxBuffer: 1 << 26 }));
+    await page.goto(`${BASE}/#/sets`);
+    await page.waitForSelector('#rig-file');
+    await page.setInputFiles('#rig-file', csv);
+    await page.selectOption('#rig-length', 'mm');
+    await page.selectOption('#rig-force', 'kN');
+    await page.selectOption('#rig-time', 'ms');
+    await page.selectOption('#rig-sign', 'rebound');
+    await page.fill('#rig-frequency', '1');
+    await page.fill('#rig-name', 'sample rig');
+    const [up] = await Promise.all([page.waitForResponse((r) => r.url().includes('/parameter-sets?') && r.request().method() === 'POST'), page.click('#rig-send')]);
+    check('the page sends the CSV as text/csv with the options in the query', up.status() === 201 &&
+      /^text\/csv/.test(up.request().headers()['content-type']) && /length=mm/.test(up.url()) && /velocity_sign=rebound/.test(up.url()), `${up.status()} ${up.url()}`);
+    await page.waitForSelector('#rig-stored');
+    const rigId = await page.textContent('#rig-stored');
+    const stored = await apiGet(`/parameter-sets/${rigId}`);
+    check(`the uploaded rig CSV is stored with the record hsusim rig-import gives (${cli.values.t.length} samples)`,
+      stored.kind === 'rig_data' && stored.name === 'sample rig' && JSON.stringify(stored.values) === JSON.stringify(cli.values));
+    await shot('sets-uploaded');
+    await page.click('#rig-stored');
+    await page.waitForSelector('table[data-table="set-values"]');
+    await shot('set');
+    // Start a validation from it, through the form.
+    await page.click('a[href*="submit/hsu-validate"]');
+    await page.waitForSelector('#job-form[data-process="hsu-validate"]');
+    const [vr] = await Promise.all([page.waitForResponse((r) => r.url().includes('/processes/hsu-validate/execution')), page.click('#submit-job')]);
+    const vbody = JSON.parse(vr.request().postData());
+    check('hsu-validate started from the stored rig set sends {"data": {"parameter_set": id}} and is accepted',
+      vr.status() === 201 && vbody.inputs.data && vbody.inputs.data.parameter_set === rigId, `${vr.status()} ${JSON.stringify(vbody.inputs)}`);
+    // Delete it from its page (two clicks).
+    await page.goto(`${BASE}/#/sets/${rigId}`);
+    await page.waitForSelector('#set-delete');
+    await page.click('#set-delete');
+    await Promise.all([page.waitForURL(/#\/sets$/), page.click('#set-delete')]);
+    const gone = await fetch(`${BASE}/parameter-sets/${rigId}`, { headers: auth });
+    check('a stored set deleted from its page is gone (404)', gone.status === 404, `${gone.status}`);
+  }
+
+  // ---- 5d. a past job's inputs loaded into the form, edited and run
+  if (extra['hsu-sine']) {
+    await page.goto(`${BASE}/#/submit/hsu-sine?from=${extra['hsu-sine']}`);
+    await page.waitForSelector('#loaded-from:has-text("inputs of job")');
+    const amp = await page.inputValue('input[name="/inputs/excitation/amplitude"]');
+    check('the inputs of a past job are loaded into the form', Number(amp) === want['hsu-sine'].excitation.amplitude, amp);
+    await page.fill('input[name="/inputs/excitation/amplitude"]', '40 mm');
+    const [er] = await Promise.all([page.waitForResponse((r) => r.url().includes('/processes/hsu-sine/execution')), page.click('#submit-job')]);
+    const eb = JSON.parse(er.request().postData());
+    check('edited and run: 201 with amplitude 0.04 and the job\'s other inputs', er.status() === 201 && eb.inputs.excitation.amplitude === 0.04 &&
+      eb.inputs.unit.orifice_area === paperOrifice, `${er.status()} ${JSON.stringify(eb.inputs).slice(0, 160)}`);
+  }
+
+  // ---- 5e. a phone (390 x 844): every page reflows, the document is never wider than the screen
+  {
+    const phone = await browser.newContext({ viewport: { width: 390, height: 844 }, deviceScaleFactor: 1 });
+    await phone.addInitScript((t) => sessionStorage.setItem('hsusim.token', t), TOKEN);
+    const p4 = await phone.newPage();
+    p4.on('pageerror', (e) => pageErrors.push(`390px: ${e}`));
+    const pages = [['jobs', '#/jobs'], ['submit-hsu-sine', '#/submit/hsu-sine'], ['submit-ride-compare', '#/submit/ride-compare'],
+      ['job-hsu-sweep', `#/jobs/${sweepId}`], ['sets', '#/sets'], ['settings', '#/settings']];
+    if (extra.ride) pages.push(['job-ride', `#/jobs/${extra.ride}`]);
+    if (extra['ride-compare']) pages.push(['job-ride-compare', `#/jobs/${extra['ride-compare']}`]);
+    for (const [name, hash] of pages) {
+      await p4.goto(`${BASE}/${hash}`);
+      await p4.waitForTimeout(hash.startsWith('#/jobs/') ? 1500 : 600);
+      const w = await p4.evaluate(() => ({ doc: document.documentElement.scrollWidth, body: document.body.scrollWidth, vw: window.innerWidth }));
+      check(`390 px: ${name} is no wider than the viewport (${w.doc} px)`, w.doc <= w.vw && w.body <= w.vw, JSON.stringify(w));
+      await shot(`390-${name}`, p4, ['jobs', 'submit-ride-compare', 'job-ride', 'sets'].includes(name));
+    }
+    await phone.close();
+  }
+
   // ---- 6. the list is live: a job submitted behind the page's back appears and finishes there
   await page.goto(`${BASE}/#/jobs`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
@@ -392,7 +521,7 @@ try {
     const st = await page.getAttribute(`tr[data-job="${live}"]`, 'data-status');
     const pr = await page.getAttribute(`tr[data-job="${live}"] .progress`, 'title');
     if (!liveSeen.length || liveSeen[liveSeen.length - 1] !== `${st} ${pr}`) liveSeen.push(`${st} ${pr}`);
-    if (st === 'running' && !shotRunning) { shotRunning = true; await shot('jobs-live'); }
+    if (st === 'running' && !shotRunning) { shotRunning = true; await shot('jobs-live', page, false); }
     if (st === 'successful') break;
     await page.waitForTimeout(200);
   }
@@ -410,12 +539,12 @@ try {
   await page.waitForSelector('.badge.st-dismissed', { timeout: 30000 });
   const vs = await apiGet(`/jobs/${victim}`);
   check('dismissed from the page: the API says dismissed', vs.status === 'dismissed', vs.status);
-  await shot('job-dismissed');
+  await shot('job-dismissed', page, false);
 
   // ---- 8. job list: filters and paging
   await page.goto(`${BASE}/#/jobs?process=hsu-sweep`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
-  const procs = await page.$$eval('table[data-table="jobs"] tbody tr[data-job] td:nth-child(2)', (t) => t.map((x) => x.textContent));
+  const procs = await page.$$eval('table[data-table="jobs"] tbody tr[data-job] td:nth-child(3)', (t) => t.map((x) => x.textContent));
   check('process filter shows only hsu-sweep jobs', procs.length >= 3 && procs.every((x) => x === 'hsu-sweep'), procs.join(','));
   await page.goto(`${BASE}/#/jobs?status=dismissed`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');

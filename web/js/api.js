@@ -73,6 +73,12 @@ export async function postJson(path, body) {
   return (await parse(r)).doc;
 }
 
+// A text body (a rig's CSV export: text/csv), answered with JSON.
+export async function postText(path, text, type) {
+  const r = await fetch(url(path), { method: 'POST', headers: headers({ 'Content-Type': type }), body: text });
+  return (await parse(r)).doc;
+}
+
 export async function del(path) {
   const r = await fetch(url(path), { method: 'DELETE', headers: headers() });
   return (await parse(r)).doc;

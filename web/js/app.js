@@ -1,12 +1,15 @@
 // app.js: the dashboard's router (hash routes, so the server only serves files):
 //   #/jobs[?process=&status=&tag=&page=]   job list        #/jobs/{id}   one job
-//   #/submit/{process}                     submission form #/settings    API URL and token
+//   #/submit/{process}[?from=job]          submission form #/settings    API URL and token
+//   #/compare?jobs=a,b                     jobs overlaid   #/sets        parameter sets
 
 import * as api from './api.js';
 import { el, add, clear, errorBox } from './dom.js';
 import { renderJobs } from './jobs.js';
 import { renderJob } from './job.js';
 import { renderSubmit, runPaperStudy } from './form.js';
+import { renderCompare } from './compare.js';
+import { renderSets } from './sets.js';
 
 const main = document.getElementById('main');
 let cleanup = null;
@@ -83,6 +86,12 @@ async function route() {
       const id = parts[1] || (procs[0] && procs[0].id) || 'hsu-sine';
       document.title = `hsusim · submit ${id}`;
       await renderSubmit(root, id, nav, procs, params);
+    } else if (parts[0] === 'sets') {
+      document.title = 'hsusim · parameter sets';
+      await renderSets(root, parts[1], nav);
+    } else if (parts[0] === 'compare') {
+      document.title = 'hsusim · compare';
+      cleanup = await renderCompare(root, params, nav);
     } else if (parts[0] === 'settings') {
       document.title = 'hsusim · settings';
       renderSettings(root);

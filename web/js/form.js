@@ -15,6 +15,7 @@
 import * as api from './api.js';
 import { el, add, clear, label, errorBox, fmt } from './dom.js';
 import { schemaUnit, parseQuantities, showUnit, unitsFor } from './units.js';
+import { storeButton, KIND_OF_INPUT } from './sets.js';
 
 // Parameter sets from GET /parameter-sets (presets and stored ones), for the form's selectors.
 let SETS = [];
@@ -422,6 +423,11 @@ export async function renderSubmit(root, processId, nav, processes, params) {
       { required: (def.minOccurs || 0) >= 1, processId });
     fields.push([name, f]);
     fieldsBox.append(f.node);
+    // A unit, vehicle or road as filled in here can be stored for later jobs.
+    if (['unit', 'vehicle', 'road'].includes(name)) {
+      const box = f.node.querySelector(':scope > details, :scope > fieldset') || f.node;
+      box.append(storeButton(KIND_OF_INPUT[name], () => { READ_ERRORS = []; const v = f.read(); return v || (name === 'unit' ? { preset: 'paper-test-unit' } : undefined); }, name, `store-${name}`));
+    }
   }
   const readAll = () => {
     const o = {};
@@ -442,7 +448,8 @@ export async function renderSubmit(root, processId, nav, processes, params) {
   const at = params && params.get('at');
   if (setId && at) {
     const f = fields.find(([n]) => n === at);
-    if (f) { f[1].set(at === 'vehicles' ? [{ parameter_set: setId, name: setId }] : { parameter_set: setId }); loaded.textContent = `Input ${at} starts from parameter set ${setId}.`; }
+    const isArr = f && typesOf((inputs[at].schema || inputs[at])).includes('array');
+    if (f) { f[1].set(isArr ? [{ parameter_set: setId, ...(at === 'vehicles' ? { name: setId } : {}) }] : { parameter_set: setId }); loaded.textContent = `Input ${at} starts from parameter set ${setId}.`; }
   }
   const tags = el('input', { id: 'tags', name: 'tags', placeholder: 'comma-separated', value: 'dashboard' });
   const json = el('textarea', { id: 'inputs-json', rows: 16, spellcheck: 'false', class: 'json', 'aria-label': 'inputs as JSON' });

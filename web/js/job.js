@@ -5,6 +5,7 @@ import * as api from './api.js';
 import { el, add, clear, fmt, fmtTime, label, statusBadge, progressBar, download, errorBox } from './dom.js';
 import { resultUnit, showUnit, schemaUnit } from './units.js';
 import { plotsFor, highlightLoop } from './plots.js';
+import { storeButton, KIND_OF_INPUT } from './sets.js';
 
 const FINAL = new Set(['successful', 'failed', 'dismissed']);
 
@@ -195,7 +196,7 @@ export function resultTables(processId, result, ctx = {}) {
   }
   const sv = solverSection(result.solver);
   if (sv) out.push(sv);
-  if (!out.length) out.push(section('Result', el('pre', { class: 'json', text: JSON.stringify(result, null, 2).slice(0, 20000) })));
+  if (!out.length) out.push(section('Result', el('pre', { class: 'json', tabindex: 0, text: JSON.stringify(result, null, 2).slice(0, 20000) })));
   return out;
 }
 
@@ -218,7 +219,7 @@ function inputsView(got) {
   if (!got) return el('p', { class: 'muted', text: 'The server does not publish this job\'s inputs, and this tab did not submit it.' });
   return el('div', {},
     got.resolved ? null : el('p', { class: 'muted', text: 'As submitted from this tab (the server does not publish the resolved inputs; empty fields took their defaults).' }),
-    el('pre', { class: 'json', dataset: { inputs: got.resolved ? 'resolved' : 'submitted' }, text: JSON.stringify(got.inputs, null, 2) }));
+    el('pre', { class: 'json', tabindex: 0, dataset: { inputs: got.resolved ? 'resolved' : 'submitted' }, text: JSON.stringify(got.inputs, null, 2) }));
 }
 
 // The SI units of a process's inputs (by name, and singular: amplitudes -> amplitude) and of
@@ -369,7 +370,9 @@ export async function renderJob(root, jobId, nav) {
     add(body, section('Inputs', inputsView(got),
       el('div', { class: 'row' },
         inputs ? el('button', { type: 'button', id: 'rerun', onclick: () => rerun(inputs) }, 'Run again with these inputs') : null,
-        el('a', { class: 'button', id: 'edit-inputs', href: `#/submit/${encodeURIComponent(status.processID)}?from=${encodeURIComponent(jobId)}` }, 'Edit these inputs in the form'))));
+        el('a', { class: 'button', id: 'edit-inputs', href: `#/submit/${encodeURIComponent(status.processID)}?from=${encodeURIComponent(jobId)}` }, 'Edit these inputs in the form')),
+      ...['unit', 'vehicle', 'road'].filter((k) => inputs && inputs[k] && typeof inputs[k] === 'object')
+        .map((k) => storeButton(KIND_OF_INPUT[k], () => inputs[k], `job's ${k}`, `job-store-${k}`))));
   };
 
   const rerun = async (inputs) => {
@@ -383,9 +386,9 @@ export async function renderJob(root, jobId, nav) {
     plotted = true;
     try {
       const problem = await api.get(`/jobs/${encodeURIComponent(jobId)}/results`);
-      add(body, section('Error', el('pre', { class: 'json', text: JSON.stringify(problem, null, 2) })));
+      add(body, section('Error', el('pre', { class: 'json', tabindex: 0, text: JSON.stringify(problem, null, 2) })));
     } catch (e) {
-      if (e.problem) add(body, section('Error', el('pre', { class: 'json', text: JSON.stringify(e.problem, null, 2) })));
+      if (e.problem) add(body, section('Error', el('pre', { class: 'json', tabindex: 0, text: JSON.stringify(e.problem, null, 2) })));
     }
     add(body, section('Inputs', inputsView(await loadInputs(status))));
   };

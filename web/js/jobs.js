@@ -6,6 +6,9 @@ import { el, add, clear, fmtTime, statusBadge, progressBar, errorBox } from './d
 
 const STATUSES = ['accepted', 'running', 'successful', 'failed', 'dismissed'];
 
+// Jobs picked for the compare view: id -> process (kept across the list's refreshes and pages).
+const PICKED = new Map();
+
 export async function renderJobs(root, params, nav, processes) {
   clear(root);
   const limit = Number(params.get('limit')) || 20;
@@ -35,11 +38,24 @@ export async function renderJobs(root, params, nav, processes) {
 
   const tbody = el('tbody');
   const table = el('table', { class: 'grid jobs', dataset: { table: 'jobs' } },
-    el('thead', {}, el('tr', {}, ['job', 'process', 'status', 'progress', 'created', 'tags', 'message'].map((h) => el('th', { text: h })))),
+    el('thead', {}, el('tr', {}, el('th', { scope: 'col', text: 'pick' }), ['job', 'process', 'status', 'progress', 'created', 'tags', 'message'].map((h) => el('th', { scope: 'col', text: h })))),
     tbody);
+  const cmpBtn = el('button', { type: 'button', id: 'compare-picked', class: 'primary' });
+  const cmpMsg = el('span', { class: 'muted', id: 'compare-msg', 'aria-live': 'polite' });
+  const drawPicked = () => {
+    const procs = [...new Set(PICKED.values())];
+    cmpBtn.textContent = `Compare ${PICKED.size} picked`;
+    cmpBtn.disabled = PICKED.size < 2 || procs.length !== 1;
+    cmpMsg.textContent = PICKED.size < 2 ? 'pick two or more finished jobs of one process to overlay them'
+      : procs.length !== 1 ? `the picked jobs are of ${procs.length} processes (${procs.join(', ')}): pick one process` : '';
+  };
+  cmpBtn.addEventListener('click', () => nav(`#/compare?jobs=${[...PICKED.keys()].map(encodeURIComponent).join(',')}`));
+  const clearBtn = el('button', { type: 'button', id: 'compare-clear', onclick: () => { PICKED.clear(); tbody.querySelectorAll('input[type=checkbox]').forEach((c) => { c.checked = false; }); drawPicked(); } }, 'Clear picks');
+  drawPicked();
   const pager = el('div', { class: 'row pager' });
   const info = el('p', { class: 'muted', id: 'jobs-info' });
-  add(root, el('h1', { text: 'Jobs' }), form, el('div', { class: 'table-wrap' }, table), pager, info);
+  add(root, el('h1', { text: 'Jobs' }), form, el('div', { class: 'row' }, cmpBtn, clearBtn, cmpMsg),
+    el('div', { class: 'table-wrap', tabindex: 0, role: 'region', 'aria-label': 'jobs' }, table), pager, info);
 
   let timer = null;
   let alive = true;
@@ -56,7 +72,11 @@ export async function renderJobs(root, params, nav, processes) {
     clear(tbody);
     for (const j of jobs) {
       const href = `#/jobs/${encodeURIComponent(j.jobID)}`;
+      const pick = el('input', { type: 'checkbox', class: 'pick', 'aria-label': `pick job ${j.jobID.slice(0, 8)} (${j.processID}) for comparison`, disabled: j.status !== 'successful' });
+      pick.checked = PICKED.has(j.jobID);
+      pick.addEventListener('change', () => { if (pick.checked) PICKED.set(j.jobID, j.processID); else PICKED.delete(j.jobID); drawPicked(); });
       tbody.append(el('tr', { dataset: { job: j.jobID, status: j.status } },
+        el('td', {}, pick),
         el('td', {}, el('a', { href }, el('code', { text: j.jobID.slice(0, 13) }))),
         el('td', { text: j.processID }),
         el('td', {}, statusBadge(j.status)),
@@ -65,7 +85,7 @@ export async function renderJobs(root, params, nav, processes) {
         el('td', { text: (j.tags || []).join(', ') }),
         el('td', { class: 'muted', text: j.message || '' })));
     }
-    if (!jobs.length) tbody.append(el('tr', {}, el('td', { colspan: 7, class: 'muted', text: 'No jobs match.' })));
+    if (!jobs.length) tbody.append(el('tr', {}, el('td', { colspan: 8, class: 'muted', text: 'No jobs match.' })));
     const next = (doc.links || []).find((l) => l.rel === 'next');
     clear(pager);
     if (history.length || pageHref) {

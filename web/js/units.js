@@ -105,7 +105,8 @@ export function resultUnit(units, section, key) {
   const sec = section && units[section];
   let u = sec && typeof sec === 'object' ? sec[key] : undefined;
   if (u === undefined) u = units[key];
-  return typeof u === 'string' && u !== '-' ? u : '';
+  // "-" and "- (error / measured)" are dimensionless: no unit shown.
+  return typeof u === 'string' && !/^-(\s|$)/.test(u) ? u : '';
 }
 
 // How a unit is printed: m^2 -> m², m/s^2 -> m/s², N s/m -> N·s/m.
