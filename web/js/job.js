@@ -70,15 +70,25 @@ const WARNING_TEXT = {
   heating: 'The mean dissipated power would heat the oil by more than 1 K/s: a thermal model is needed for runs this long.',
 };
 
-// The warnings of a result (or of its cases), with their code explained.
+// The warnings of a result (or of its cases or vehicles), grouped by code: one sentence per
+// code, where it happened and the worst value; each warning's own message in a fold.
 function warningsSection(list, unit) {
   if (!list.length) return null;
+  const codes = [...new Set(list.map(({ w }) => w.code || 'warning'))];
   return el('section', { class: 'panel warnings', id: 'warnings', role: 'status' }, el('h2', { text: `Warnings (${list.length})` }),
-    el('ul', {}, list.map(({ w, where }) => el('li', { dataset: { code: w.code || '' } },
-      el('strong', { text: `${w.code || 'warning'}${where ? ` (${where})` : ''}: ` }),
-      WARNING_TEXT[w.code] ? `${WARNING_TEXT[w.code]} ` : '',
-      w.message ? el('span', { class: 'muted', text: w.message }) : null,
-      typeof w.value === 'number' ? el('span', { text: ` Value ${fmt(w.value)}${typeof w.limit === 'number' ? `, limit ${fmt(w.limit)}` : ''}${unit(w) ? ` ${showUnit(unit(w))}` : ''}${w.chamber ? `, ${w.chamber} chamber` : ''}${w.station !== undefined ? `, station ${w.station}` : ''}${typeof w.time === 'number' ? `, t = ${fmt(w.time)} s` : ''}.` }) : null))));
+    el('ul', {}, codes.map((code) => {
+      const these = list.filter(({ w }) => (w.code || 'warning') === code);
+      const worst = these.reduce((m, x) => (typeof x.w.value === 'number' && typeof x.w.limit === 'number' &&
+        (!m || Math.abs(x.w.value - x.w.limit) > Math.abs(m.w.value - m.w.limit)) ? x : m), null);
+      const where = [...new Set(these.map((x) => x.where).filter(Boolean))];
+      const u = showUnit(unit(these[0].w));
+      return el('li', { dataset: { code } },
+        el('strong', { text: `${code}` }), ` (${these.length}${where.length ? ` in ${where.length === 1 ? where[0] : `${where.length} runs or vehicles`}` : ''}): `,
+        WARNING_TEXT[code] || '',
+        worst ? ` Worst: ${fmt(worst.w.value)}${u ? ` ${u}` : ''} against the limit ${fmt(worst.w.limit)}${u ? ` ${u}` : ''}${worst.w.chamber ? `, ${worst.w.chamber} chamber` : ''}${worst.w.station !== undefined ? `, station ${worst.w.station}` : ''}${typeof worst.w.time === 'number' ? `, t = ${fmt(worst.w.time)} s` : ''}${worst.where ? ` (${worst.where})` : ''}.` : '',
+        el('details', {}, el('summary', { text: 'each one' }), el('ul', {}, these.slice(0, 200).map(({ w, where: wh }) =>
+          el('li', { class: 'muted', text: `${wh ? `${wh}: ` : ''}${w.message || JSON.stringify(w)}` })))));
+    })));
 }
 
 // Units of a warning's value by code (MODEL 6.1): pressures in Pa, jet speed in m/s, heating in K/s.
@@ -117,6 +127,7 @@ export function resultTables(processId, result, ctx = {}) {
       out.push(section(`Summary of the ${cases.length} runs`, gridTable('sweep-summary', cases, [
         ['amplitude', (c) => c.amplitude, inU.amplitude || inU.amplitudes], ['frequency', (c) => c.frequency, inU.frequency || inU.frequencies],
         ...keys.map((k) => [k, (c) => (c.summary ? c.summary[k] : (c.error ? 'error' : null)), U('summary')(k)]),
+        ...(cases.some((c) => (c.warnings || []).length) ? [['warnings', (c) => (c.warnings || []).map((w) => w.code).join(', ')]] : []),
       ], 'summary of the runs; click a row to highlight its loops')));
       const neg = cases.filter((c) => c.summary && c.summary.min_pressure < 0).length;
       if (neg && !warned.length) out.unshift(pressureWarning(neg));
