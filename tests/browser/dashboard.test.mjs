@@ -289,6 +289,7 @@ try {
     ovr.status() === 201 && ovrBody.inputs.unit.preset === 'paper-test-unit' && ovrBody.inputs.unit.orifice_area === 2.5e-6 &&
     Object.keys(ovrBody.inputs.unit).length === 2 && ovrBody.inputs.excitation.amplitude === 0.06 && ovrBody.inputs.series === true,
     `${ovr.status()} ${JSON.stringify(ovrBody.inputs)}`);
+  await page.waitForURL(/#\/jobs\/[^/?]+$/);
   const ovrId = (await ovr.json()).jobID;
   const ovrSt = await apiWait(ovrId);
   check('that job runs to success', ovrSt.status === 'successful', `${ovrSt.status} ${ovrSt.message || ''}`);
@@ -466,6 +467,7 @@ try {
     const vbody = JSON.parse(vr.request().postData());
     check('hsu-validate started from the stored rig set sends {"data": {"parameter_set": id}} and is accepted',
       vr.status() === 201 && vbody.inputs.data && vbody.inputs.data.parameter_set === rigId, `${vr.status()} ${JSON.stringify(vbody.inputs)}`);
+    await page.waitForURL(/#\/jobs\/[^/?]+$/); // the page moves to the new job first
     // Delete it from its page (two clicks).
     await page.goto(`${BASE}/#/sets/${rigId}`);
     await page.waitForSelector('#set-delete');
@@ -484,6 +486,7 @@ try {
     await page.fill('input[name="/inputs/excitation/amplitude"]', '40 mm');
     const [er] = await Promise.all([page.waitForResponse((r) => r.url().includes('/processes/hsu-sine/execution')), page.click('#submit-job')]);
     const eb = JSON.parse(er.request().postData());
+    await page.waitForURL(/#\/jobs\/[^/?]+$/);
     check('edited and run: 201 with amplitude 0.04 and the job\'s other inputs', er.status() === 201 && eb.inputs.excitation.amplitude === 0.04 &&
       eb.inputs.unit.orifice_area === paperOrifice, `${er.status()} ${JSON.stringify(eb.inputs).slice(0, 160)}`);
   }
