@@ -68,6 +68,7 @@ const WARNING_TEXT = {
   jet_velocity: 'The jet through an orifice or valve exceeded 0.3 of the speed of sound in the oil: the incompressible orifice law no longer holds.',
   gas_overcompression: 'The gas volume fell below 10 % of its charge volume: the polytropic gas law is far outside its range.',
   heating: 'The mean dissipated power would heat the oil by more than 1 K/s: a thermal model is needed for runs this long.',
+  outside_fit_range: 'A station\'s fitted force polynomial was used outside the stroke range it was fitted over (it continues along its tangent there, MODEL 6.4).',
 };
 
 // The warnings of a result (or of its cases or vehicles), grouped by code: one sentence per
