@@ -115,7 +115,7 @@ static void write_progress(struct task *t, int percent, int force)
   if (percent > t->prog_last && (force || now - t->prog_t >= PROGRESS_INTERVAL)) {
     t->prog_last = percent;
     t->prog_t = now;
-    store_job_progress(t->srv->st, t->seq, percent, srv_now_ms());
+    store_job_progress(t->srv->st, t->seq, t->attempts, percent, srv_now_ms());
   }
   pthread_mutex_unlock(&t->prog_lock);
 }
@@ -151,7 +151,7 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
   struct hsu_err serr = {0};
   const char *what = "";
   if (cancel == 2) {
-    if (store_job_requeue(s->st, t->seq, now, &serr) == 1)
+    if (store_job_requeue(s->st, t->seq, t->attempts, now, &serr) == STORE_OK)
       atomic_fetch_add(&s->queued, 1);
     what = "requeued";
   } else if (cancel == 1) {
@@ -164,26 +164,29 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     char etag[17] = "";
     if (text)
       srv_hash_hex(text, len, etag);
-    int rc = gz ? store_job_succeed(s->st, t->seq, gz, gzlen, len, etag, now, &serr) : -1;
+    int rc = gz ? store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, now, &serr)
+                : STORE_ERR;
     for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
       serr.code = HSU_OK;
-      rc = store_job_succeed(s->st, t->seq, gz, gzlen, len, etag, srv_now_ms(), &serr);
+      rc = store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, srv_now_ms(), &serr);
     }
     if (!gz)
       hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
-    srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
-    what = rc == 1 ? "successful" : rc == 0 ? "dismissed" : "store-error";
+    srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
+    what = rc == STORE_OK ? "successful" : rc == STORE_BUSY ? "dismissed" : "store-error";
     free(text);
     free(gz);
   } else {
     json_t *prob = api_problem_from_err(err);
     char *ptext = prob ? api_dumps(prob) : NULL;
-    int rc = store_job_fail(s->st, t->seq, ptext ? ptext : "{}", err->text, now, &serr);
+    int rc =
+        store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr);
     for (int d = 50; rc < 0 && retry_write(s, &d);) {
       serr.code = HSU_OK;
-      rc = store_job_fail(s->st, t->seq, ptext ? ptext : "{}", err->text, srv_now_ms(), &serr);
+      rc = store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, srv_now_ms(),
+                          &serr);
     }
-    srv_metrics_job(s, t->process, rc == 1 ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
+    srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
     what = rc >= 0 ? "failed" : "store-error";
     free(ptext);
     json_decref(prob);
@@ -252,7 +255,7 @@ static void run_case(struct srv *s, struct task *t, size_t i)
     /* stored before it counts as done: a crash from here on does not lose it */
     char *text = api_dumps(res);
     struct hsu_err serr = {0};
-    if (!text || store_case_put(s->st, t->seq, i, text, srv_now_ms(), &serr) < 0)
+    if (!text || store_case_put(s->st, t->seq, t->attempts, i, text, srv_now_ms(), &serr) < 0)
       srv_log(SRV_WARN, "case not stored (it runs again after a restart)", "{s:s, s:I, s:s}",
               "job", t->id, "case", (json_int_t)i, "error", text ? serr.text : "out of memory");
     free(text);
@@ -376,11 +379,11 @@ static void *worker_main(void *arg)
       struct hsu_err err = {0};
       int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
       struct task *t = NULL;
-      if (rc == 1) {
+      if (rc == STORE_OK) {
         empty_claims = 0;
         atomic_fetch_sub(&s->queued, 1);
         t = task_from_claim(s, &c);
-        if (!t && store_job_requeue(s->st, c.seq, srv_now_ms(), NULL) == 1)
+        if (!t && store_job_requeue(s->st, c.seq, c.token, srv_now_ms(), NULL) == STORE_OK)
           atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
         if (t && !t->inputs) {
           struct hsu_err e;
@@ -448,7 +451,7 @@ static void *worker_main(void *arg)
         continue;
       }
       atomic_fetch_sub(&p->busy, 1);
-      /* rc == 0 with queued > 0: a submission reserved its place but has not committed yet;
+      /* STORE_NOT_FOUND with queued > 0: a submission reserved its place but has not committed yet;
        * its srv_pool_notify wakes us. */
       if (rc < 0) {
         /* store trouble: back off a little instead of spinning */
@@ -456,7 +459,7 @@ static void *worker_main(void *arg)
         usleep(100000);
         pthread_mutex_lock(&p->lock);
       }
-      if (rc != 0)
+      if (rc != STORE_NOT_FOUND)
         continue;
       /* The counter is exact once submissions commit; the bound on short waits only keeps a
        * counting mistake from turning into a busy loop. */

@@ -6,7 +6,7 @@
  * by the writer) and a checkpoint connection used by store_checkpoint(). Statements are cached
  * per connection (prepared once with SQLITE_PREPARE_PERSISTENT, reset after each use).
  */
-#include "store.h"
+#include "store_impl.h"
 
 #include <pthread.h>
 #include <sqlite3.h>
@@ -153,15 +153,16 @@ static const char *const sql_text[Q_COUNT] = {
                 "WHERE status = 'accepted' ORDER BY priority DESC, seq LIMIT 1) "
                 "RETURNING seq, id, process, inputs, attempts",
     [W_PROGRESS] = "UPDATE jobs SET progress = ?2, updated = ?3 WHERE seq = ?1 AND status = "
-                   "'running' AND progress <> ?2",
+                   "'running' AND attempts = ?4 AND progress <> ?2",
     [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = ?2, "
                   "updated = ?2, result = ?3, result_len = ?4, etag = ?5, error = NULL, "
-                  "message = 'done' WHERE seq = ?1 AND status = 'running'",
-    [W_FAIL] = "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, error = ?3, "
-               "message = ?4, result = NULL WHERE seq = ?1 AND status = 'running'",
+                  "message = 'done' WHERE seq = ?1 AND status = 'running' AND attempts = ?6",
+    [W_FAIL] =
+        "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, error = ?3, "
+        "message = ?4, result = NULL WHERE seq = ?1 AND status = 'running' AND attempts = ?5",
     [W_REQUEUE] = "UPDATE jobs SET status = 'accepted', updated = ?2, progress = 0, "
                   "attempts = max(attempts - 1, 0), message = 'queued' "
-                  "WHERE seq = ?1 AND status = 'running'",
+                  "WHERE seq = ?1 AND status = 'running' AND attempts = ?3",
     [W_STATUS_GET] = "SELECT status FROM jobs WHERE id = ?1",
     [W_DISMISS] = "UPDATE jobs SET status = 'dismissed', updated = ?2, "
                   "finished = coalesce(finished, ?2), result = NULL, result_len = NULL, "
@@ -169,10 +170,11 @@ static const char *const sql_text[Q_COUNT] = {
     [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
                       "VALUES (?1, ?2, ?3, ?4, ?5)",
     [W_PSET_DELETE] = "DELETE FROM parameter_sets WHERE id = ?1",
-    /* fenced: only while the job is running (a dismissed or finished job takes no case) */
+    /* fenced: only while the job is running under this claim (?5 = its attempts, the lease
+     * token; a dismissed, finished or re-claimed job takes no case) */
     [W_CASE_PUT] = "INSERT OR REPLACE INTO job_cases (seq, idx, part, finished) SELECT ?1, ?2, "
                    "?3, ?4 WHERE EXISTS (SELECT 1 FROM jobs WHERE seq = ?1 AND status = "
-                   "'running')",
+                   "'running' AND attempts = ?5)",
     [W_BEGIN] = "BEGIN IMMEDIATE",
     [W_COMMIT] = "COMMIT",
     [W_ROLLBACK] = "ROLLBACK",
@@ -184,7 +186,8 @@ struct conn {
   struct conn *next;           /* free list of the reader pool */
 };
 
-struct store {
+struct sq {
+  struct store base; /* first: what store_dispatch.c sees (base.be = this struct) */
   char *path;
   int sync_full;         /* durable commits use synchronous=FULL */
   int cur_full;          /* the writer's current setting (guarded by wlock) */
@@ -282,7 +285,7 @@ static void done(sqlite3_stmt *s)
   }
 }
 
-static struct conn *reader_get(struct store *st)
+static struct conn *reader_get(struct sq *st)
 {
   pthread_mutex_lock(&st->plock);
   struct conn *c = st->pool;
@@ -302,7 +305,7 @@ static struct conn *reader_get(struct store *st)
   return c;
 }
 
-static void reader_put(struct store *st, struct conn *c)
+static void reader_put(struct sq *st, struct conn *c)
 {
   if (!c)
     return;
@@ -319,7 +322,7 @@ static void reader_put(struct store *st, struct conn *c)
  * synchronous=FULL when so configured; worker bookkeeping (claims, progress, results) is
  * NORMAL: WAL keeps it across a process crash, and what a power loss takes back is a job
  * that runs again. */
-static int wbegin(struct store *st, int durable, struct hsu_err *err)
+static int wbegin(struct sq *st, int durable, struct hsu_err *err)
 {
   pthread_mutex_lock(&st->wlock);
   int want = durable && st->sync_full;
@@ -342,7 +345,7 @@ static int wbegin(struct store *st, int durable, struct hsu_err *err)
 }
 
 /* Commits (ok) or rolls back, and releases the writer. Returns 0 if committed. */
-static int wend(struct store *st, int ok, struct hsu_err *err)
+static int wend(struct sq *st, int ok, struct hsu_err *err)
 {
   int rc = -1;
   sqlite3_stmt *s = stmt(&st->writer, ok ? W_COMMIT : W_ROLLBACK, err);
@@ -391,12 +394,17 @@ static int migrate(sqlite3 *db, struct hsu_err *err)
   return 0;
 }
 
-int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
+static const struct store_ops sq_ops;
+static void sq_close(struct store *base);
+
+int store_sqlite_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
 {
   *out = NULL;
-  struct store *st = calloc(1, sizeof *st);
+  struct sq *st = calloc(1, sizeof *st);
   if (!st)
     return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  st->base.ops = &sq_ops;
+  st->base.be = st;
   st->path = strdup(path);
   st->sync_full = sync_full;
   pthread_mutex_init(&st->wlock, NULL);
@@ -427,17 +435,16 @@ int store_open(struct store **out, const char *path, int sync_full, struct hsu_e
     goto fail;
   }
   st->qthread_started = 1;
-  *out = st;
+  *out = &st->base;
   return 0;
 fail:
-  store_close(st);
+  sq_close(&st->base);
   return -1;
 }
 
-void store_close(struct store *st)
+static void sq_close(struct store *base)
 {
-  if (!st)
-    return;
+  struct sq *st = base->be;
   if (st->qthread_started) {
     pthread_mutex_lock(&st->qlock);
     st->qstop = 1;
@@ -465,8 +472,9 @@ void store_close(struct store *st)
   free(st);
 }
 
-int store_checkpoint(struct store *st, int truncate)
+static int sq_checkpoint(struct store *base, int truncate)
 {
+  struct sq *st = base->be;
   pthread_mutex_lock(&st->plock);
   int rc = sqlite3_wal_checkpoint_v2(st->ckpt, NULL,
                                      truncate ? SQLITE_CHECKPOINT_TRUNCATE
@@ -476,8 +484,9 @@ int store_checkpoint(struct store *st, int truncate)
   return rc == SQLITE_OK ? 0 : -1;
 }
 
-int store_ping(struct store *st)
+static int sq_ping(struct store *base)
 {
+  struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
     return -1;
@@ -488,8 +497,9 @@ int store_ping(struct store *st)
   return rc;
 }
 
-int store_schema_version(struct store *st)
+static int sq_schema_version(struct store *base)
 {
+  struct sq *st = base->be;
   int v = -1;
   pthread_mutex_lock(&st->wlock);
   sqlite3_stmt *s = NULL;
@@ -505,8 +515,9 @@ int store_schema_version(struct store *st)
  * write lock, busy timeout 0) and, once a write has failed, a real commit succeeds again (the
  * header's application_id, never set by the schema, rewritten with its value 0: one page
  * written), since a full disk only shows when a commit needs space. 0 writable, -1 not. */
-int store_writable(struct store *st)
+static int sq_writable(struct store *base)
 {
+  struct sq *st = base->be;
   int failed = atomic_load(&st->write_failed);
   if (wbegin(st, 0, NULL) != 0)
     return -1;
@@ -568,9 +579,10 @@ void store_claim_clear(struct store_claim *c)
   c->inputs = NULL;
 }
 
-int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
+static int sq_recover(struct store *base, int max_attempts, int *requeued, int *failed,
                   struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *requeued = *failed = 0;
   if (wbegin(st, 1, err) != 0)
     return -1;
@@ -624,7 +636,7 @@ out:
 }
 
 /* Inserts one job and its tags inside the caller's transaction. */
-static int insert_one(struct store *st, const struct store_insert *in, struct hsu_err *err)
+static int insert_one(struct sq *st, const struct store_insert *in, struct hsu_err *err)
 {
   sqlite3_stmt *s = stmt(&st->writer, W_JOB_INSERT, err);
   if (!s)
@@ -673,9 +685,11 @@ static int insert_one(struct store *st, const struct store_insert *in, struct hs
   return 0;
 }
 
-int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
-                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+static int sq_job_insert(struct store *base, const char *id, const char *process,
+                         const char *inputs, const json_t *tags, int priority, int64_t now,
+                         struct hsu_err *err)
 {
+  struct sq *st = base->be;
   char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
   struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
                             .tags_text = tags_text, .priority = priority, .now = now};
@@ -694,7 +708,7 @@ int store_job_insert(struct store *st, const char *id, const char *process, cons
  * a transaction of its own, so one bad row fails only its own request. */
 static void *inserter_main(void *arg)
 {
-  struct store *st = arg;
+  struct sq *st = arg;
   pthread_mutex_lock(&st->qlock);
   for (;;) {
     while (!st->queue && !st->qstop)
@@ -742,8 +756,9 @@ static void *inserter_main(void *arg)
   return NULL;
 }
 
-int store_job_insert_async(struct store *st, struct store_insert *in)
+static int sq_job_insert_async(struct store *base, struct store_insert *in)
 {
+  struct sq *st = base->be;
   pthread_mutex_lock(&st->qlock);
   if (st->qstop || !st->qthread_started) {
     pthread_mutex_unlock(&st->qlock);
@@ -756,22 +771,27 @@ int store_job_insert_async(struct store *st, struct store_insert *in)
   return 0;
 }
 
-void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows)
+static void sq_batch_stats(struct store *base, unsigned long long *batches,
+                           unsigned long long *rows)
 {
+  struct sq *st = base->be;
   *batches = atomic_load(&st->batches);
   *rows = atomic_load(&st->batched);
 }
 
-void store_flush(struct store *st)
+static void sq_flush(struct store *base)
 {
+  struct sq *st = base->be;
   pthread_mutex_lock(&st->qlock);
   while (st->queue || st->qbusy)
     pthread_cond_wait(&st->qcond, &st->qlock);
   pthread_mutex_unlock(&st->qlock);
 }
 
-int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
+static int sq_job_get(struct store *base, const char *id, struct store_job *out,
+                      struct hsu_err *err)
 {
+  struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
@@ -795,10 +815,11 @@ out:
   return rc;
 }
 
-int store_job_list(struct store *st, int status, const char *process, const char *tag,
+static int sq_job_list(struct store *base, int status, const char *process, const char *tag,
                    int64_t before, int limit, store_job_fn fn, void *ud, int *more,
                    struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *more = 0;
   struct conn *c = reader_get(st);
   if (!c)
@@ -842,8 +863,10 @@ out:
   return rc;
 }
 
-int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err)
+static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out,
+                        struct hsu_err *err)
 {
+  struct sq *st = base->be;
   memset(out, 0, sizeof *out);
   if (wbegin(st, 0, err) != 0)
     return -1;
@@ -859,10 +882,11 @@ int store_job_claim(struct store *st, int64_t now, struct store_claim *out, stru
     copy_col(out->process, sizeof out->process, s, 2);
     out->inputs = dup_col(s, 3);
     out->attempts = sqlite3_column_int(s, 4);
-    rc = out->inputs ? 1 : -1;
+    out->token = out->attempts;
+    rc = out->inputs ? STORE_OK : STORE_ERR;
     r = sqlite3_step(s); /* runs the statement to completion */
   } else if (r == SQLITE_DONE) {
-    rc = 0;
+    rc = STORE_NOT_FOUND;
   }
   if (r != SQLITE_DONE) {
     db_err(err, st->writer.db, "claim");
@@ -877,8 +901,14 @@ out:
   return rc;
 }
 
+/* A fenced write's changes as a store_rc: STORE_OK written, STORE_BUSY refused. */
+static int fenced(int changes)
+{
+  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_BUSY;
+}
+
 /* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
-static int wexec(struct store *st, int durable, int q,
+static int wexec(struct sq *st, int durable, int q,
                  void (*bind)(sqlite3_stmt *, const void *), const void *args,
                  struct hsu_err *err)
 {
@@ -900,7 +930,7 @@ static int wexec(struct store *st, int durable, int q,
 }
 
 struct args {
-  int64_t seq, now;
+  int64_t seq, now, token;
   int64_t n;
   const char *a, *b, *c;
   const void *blob;
@@ -913,11 +943,13 @@ static void bind_progress(sqlite3_stmt *s, const void *p)
   sqlite3_bind_int64(s, 1, a->seq);
   sqlite3_bind_int64(s, 2, a->n);
   sqlite3_bind_int64(s, 3, a->now);
+  sqlite3_bind_int64(s, 4, a->token);
 }
 
-int store_job_progress(struct store *st, int64_t seq, int percent, int64_t now)
+static int sq_job_progress(struct store *base, int64_t seq, int64_t token, int percent, int64_t now)
 {
-  struct args a = {.seq = seq, .now = now, .n = percent};
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .token = token, .now = now, .n = percent};
   return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
 }
 
@@ -929,14 +961,17 @@ static void bind_succeed(sqlite3_stmt *s, const void *p)
   sqlite3_bind_blob64(s, 3, a->blob, a->blob_len, SQLITE_STATIC);
   sqlite3_bind_int64(s, 4, a->n);
   sqlite3_bind_text(s, 5, a->a, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 6, a->token);
 }
 
-int store_job_succeed(struct store *st, int64_t seq, const void *gz, size_t gz_len,
-                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err)
+static int sq_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
+                          size_t gz_len, size_t raw_len, const char *etag, int64_t now,
+                          struct hsu_err *err)
 {
-  struct args a = {.seq = seq, .now = now, .blob = gz, .blob_len = gz_len,
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .token = token, .now = now, .blob = gz, .blob_len = gz_len,
                    .n = (int64_t)raw_len, .a = etag};
-  return wexec(st, 0, W_SUCCEED, bind_succeed, &a, err);
+  return fenced(wexec(st, 0, W_SUCCEED, bind_succeed, &a, err));
 }
 
 static void bind_fail(sqlite3_stmt *s, const void *p)
@@ -946,13 +981,15 @@ static void bind_fail(sqlite3_stmt *s, const void *p)
   sqlite3_bind_int64(s, 2, a->now);
   sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 4, a->b, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 5, a->token);
 }
 
-int store_job_fail(struct store *st, int64_t seq, const char *problem, const char *message,
-                   int64_t now, struct hsu_err *err)
+static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
+                       const char *message, int64_t now, struct hsu_err *err)
 {
-  struct args a = {.seq = seq, .now = now, .a = problem, .b = message};
-  return wexec(st, 0, W_FAIL, bind_fail, &a, err);
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .token = token, .now = now, .a = problem, .b = message};
+  return fenced(wexec(st, 0, W_FAIL, bind_fail, &a, err));
 }
 
 static void bind_requeue(sqlite3_stmt *s, const void *p)
@@ -960,17 +997,21 @@ static void bind_requeue(sqlite3_stmt *s, const void *p)
   const struct args *a = p;
   sqlite3_bind_int64(s, 1, a->seq);
   sqlite3_bind_int64(s, 2, a->now);
+  sqlite3_bind_int64(s, 3, a->token);
 }
 
-int store_job_requeue(struct store *st, int64_t seq, int64_t now, struct hsu_err *err)
+static int sq_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
+                          struct hsu_err *err)
 {
-  struct args a = {.seq = seq, .now = now};
-  return wexec(st, 0, W_REQUEUE, bind_requeue, &a, err);
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .token = token, .now = now};
+  return fenced(wexec(st, 0, W_REQUEUE, bind_requeue, &a, err));
 }
 
-int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
+static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *prev,
                       struct hsu_err *err)
 {
+  struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
     return -1;
   int rc = -1;
@@ -1021,9 +1062,10 @@ void store_result_clear(struct store_result *r)
   r->problem = NULL;
 }
 
-int store_result_get(struct store *st, const char *id, struct store_result *out,
+static int sq_result_get(struct store *base, const char *id, struct store_result *out,
                      struct hsu_err *err)
 {
+  struct sq *st = base->be;
   memset(out, 0, sizeof *out);
   struct conn *c = reader_get(st);
   if (!c)
@@ -1067,9 +1109,10 @@ out:
   return rc;
 }
 
-int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
+static int sq_job_inputs(struct store *base, const char *id, char **process, char **inputs,
                      struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *process = *inputs = NULL;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1100,8 +1143,9 @@ out:
   return rc;
 }
 
-int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])
+static int sq_counts(struct store *base, int64_t counts[STORE_NSTATUS])
 {
+  struct sq *st = base->be;
   memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   struct conn *c = reader_get(st);
   if (!c)
@@ -1134,9 +1178,10 @@ static void bind_pset(sqlite3_stmt *s, const void *p)
   sqlite3_bind_int64(s, 5, a->now);
 }
 
-int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
+static int sq_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
                       const char *values, int64_t now, struct hsu_err *err)
 {
+  struct sq *st = base->be;
   struct args a = {.blob = id, .a = kind, .b = name, .c = values, .now = now};
   return wexec(st, 1, W_PSET_INSERT, bind_pset, &a, err) == 1 ? 0 : -1;
 }
@@ -1150,8 +1195,9 @@ static json_t *pset_from_row(sqlite3_stmt *s)
                    (json_int_t)sqlite3_column_int64(s, 4));
 }
 
-json_t *store_pset_get(struct store *st, const char *id, int *found)
+static json_t *sq_pset_get(struct store *base, const char *id, int *found)
 {
+  struct sq *st = base->be;
   *found = -1;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1173,8 +1219,9 @@ json_t *store_pset_get(struct store *st, const char *id, int *found)
   return out;
 }
 
-json_t *store_pset_list(struct store *st)
+static json_t *sq_pset_list(struct store *base)
 {
+  struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
     return NULL;
@@ -1198,8 +1245,9 @@ static void bind_id(sqlite3_stmt *s, const void *p)
   sqlite3_bind_text(s, 1, (const char *)p, -1, SQLITE_STATIC);
 }
 
-int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
+static int sq_pset_delete(struct store *base, const char *id, struct hsu_err *err)
 {
+  struct sq *st = base->be;
   int n = wexec(st, 1, W_PSET_DELETE, bind_id, id, err);
   return n < 0 ? -1 : n == 0 ? 1 : 0;
 }
@@ -1284,10 +1332,11 @@ out:
   return rc;
 }
 
-int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
+static int sq_job_query(struct store *base, const struct store_job_filter *f, store_job_fn fn,
                     void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
                     int64_t *last, struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *matched = 0;
   *older = *newer = 0;
   *first = *last = 0;
@@ -1385,9 +1434,10 @@ void store_watch_clear(struct store_watch *w)
   memset(w, 0, sizeof *w);
 }
 
-int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
+static int sq_cb_watching(struct store *base, struct store_watch *out, int max, int *n,
                       struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *n = 0;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1422,10 +1472,11 @@ out:
   return rc;
 }
 
-int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
+static int sq_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
                    struct hsu_err *err)
 {
+  struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
     return -1;
   int ok = 0;
@@ -1479,9 +1530,10 @@ void store_delivery_clear(struct store_delivery *d)
   memset(d, 0, sizeof *d);
 }
 
-int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
+static int sq_cb_due(struct store *base, int64_t now, struct store_delivery *out, int max, int *n,
                  struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *n = 0;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1516,9 +1568,10 @@ out:
   return rc;
 }
 
-int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+static int sq_cb_done(struct store *base, int64_t seq, int outcome, int64_t next_attempt,
                   const char *error, int64_t now, struct hsu_err *err)
 {
+  struct sq *st = base->be;
   if (wbegin(st, 0, err) != 0) /* an attempt lost in a crash is only made again */
     return -1;
   sqlite3_stmt *s = NULL;
@@ -1549,8 +1602,9 @@ out:
   return wend(st, ok, err) != 0 || !ok ? -1 : 0;
 }
 
-int store_cb_counts(struct store *st, int64_t counts[3])
+static int sq_cb_counts(struct store *base, int64_t counts[3])
 {
+  struct sq *st = base->be;
   counts[0] = counts[1] = counts[2] = 0;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1580,18 +1634,21 @@ static void bind_case(sqlite3_stmt *s, const void *p)
   sqlite3_bind_int64(s, 2, a->n);
   sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
   sqlite3_bind_int64(s, 4, a->now);
+  sqlite3_bind_int64(s, 5, a->token);
 }
 
-int store_case_put(struct store *st, int64_t seq, size_t idx, const char *part, int64_t now,
-                   struct hsu_err *err)
+static int sq_case_put(struct store *base, int64_t seq, int64_t token, size_t idx, const char *part,
+                       int64_t now, struct hsu_err *err)
 {
-  struct args a = {.seq = seq, .now = now, .n = (int64_t)idx, .a = part};
-  return wexec(st, 0, W_CASE_PUT, bind_case, &a, err);
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .token = token, .now = now, .n = (int64_t)idx, .a = part};
+  return fenced(wexec(st, 0, W_CASE_PUT, bind_case, &a, err));
 }
 
-int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
+static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,
                     struct hsu_err *err)
 {
+  struct sq *st = base->be;
   *loaded = 0;
   struct conn *c = reader_get(st);
   if (!c)
@@ -1620,3 +1677,39 @@ out:
   reader_put(st, c);
   return rc;
 }
+
+static const struct store_ops sq_ops = {
+    .close = sq_close,
+    .checkpoint = sq_checkpoint,
+    .ping = sq_ping,
+    .writable = sq_writable,
+    .schema_version = sq_schema_version,
+    .recover = sq_recover,
+    .job_insert = sq_job_insert,
+    .job_insert_async = sq_job_insert_async,
+    .batch_stats = sq_batch_stats,
+    .flush = sq_flush,
+    .job_get = sq_job_get,
+    .job_list = sq_job_list,
+    .job_query = sq_job_query,
+    .cb_watching = sq_cb_watching,
+    .cb_queue = sq_cb_queue,
+    .cb_due = sq_cb_due,
+    .cb_done = sq_cb_done,
+    .cb_counts = sq_cb_counts,
+    .job_claim = sq_job_claim,
+    .job_progress = sq_job_progress,
+    .job_succeed = sq_job_succeed,
+    .job_fail = sq_job_fail,
+    .job_requeue = sq_job_requeue,
+    .job_dismiss = sq_job_dismiss,
+    .result_get = sq_result_get,
+    .job_inputs = sq_job_inputs,
+    .counts = sq_counts,
+    .case_put = sq_case_put,
+    .cases_get = sq_cases_get,
+    .pset_insert = sq_pset_insert,
+    .pset_get = sq_pset_get,
+    .pset_list = sq_pset_list,
+    .pset_delete = sq_pset_delete,
+};

@@ -1,7 +1,19 @@
 /*
- * store.h - hsusimd's job store on SQLite (schema/NNN_name.sql).
+ * store.h - hsusimd's job store: one interface, two backends (store_impl.h): SQLite (store.c,
+ * the default, a file path) and PostgreSQL (a postgresql:// URI). Schema: schema/NNN_name.sql.
  *
- * One write connection, used under a mutex for short BEGIN IMMEDIATE transactions (the only
+ * Return codes (enum store_rc), the same for every backend: STORE_OK done (found, claimed,
+ * written); STORE_NOT_FOUND no such row (or nothing queued to claim); STORE_BUSY a fenced write
+ * refused: the caller no longer holds the job (dismissed, finished, or claimed again after its
+ * lease expired), nothing written; STORE_ERR a database error, err filled.
+ *
+ * Leases: a claim returns a token (struct store_claim.token: the job's attempts count, which
+ * every claim increments). Every write about a running job (progress, outcome, requeue, case)
+ * passes seq and token and is applied only while the job is running under that token, checked
+ * in the same statement as the write, so a worker that was frozen or cut off and comes back
+ * has its late write refused (STORE_BUSY).
+ *
+ * SQLite: one write connection, used under a mutex for short BEGIN IMMEDIATE transactions (the only
  * writer of the file, so no thread ever waits on SQLite's busy timeout: writers queue on the
  * mutex for the few microseconds a transaction takes); a pool of read connections in WAL mode,
  * borrowed per call, so readers never wait for the writer. Every statement is prepared once per
@@ -11,7 +23,6 @@
  * the JSON text, so a client that accepts gzip gets the stored bytes unchanged.
  *
  * Thread safety: every function may be called from any thread once store_open has returned.
- * Returns: 0 on success, -1 on failure with err filled; lookups return 1 for "not found".
  */
 #ifndef STORE_H
 #define STORE_H
@@ -32,6 +43,11 @@ extern const struct store_migration store_migrations[];
 extern const int store_migration_count;
 
 struct store;
+
+enum store_rc { STORE_ERR = -1, STORE_OK = 0, STORE_NOT_FOUND = 1, STORE_BUSY = 2 };
+
+/* 1 if db is a PostgreSQL connection URI (postgresql:// or postgres://), 0 an SQLite path. */
+int store_is_uri(const char *db);
 
 /* Job states, as stored and as published (OGC statusCode). */
 enum store_status {
@@ -71,6 +87,7 @@ struct store_claim {
   char process[64];
   char *inputs;   /* resolved inputs, JSON text, malloc'd (caller frees) */
   int attempts;   /* including this start */
+  int64_t token;  /* lease token: pass it to every write about this job */
 };
 
 /* Opens (creating if needed) the database at path, applies pending migrations, sets WAL.
@@ -193,18 +210,21 @@ int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attem
 /* Deliveries by state: pending, delivered, failed. */
 int store_cb_counts(struct store *st, int64_t counts[3]);
 
-/* Claims the queued job of highest priority, then oldest: 1 claimed, 0 none, -1 error. */
+/* Claims the queued job of highest priority, then oldest: STORE_OK claimed, STORE_NOT_FOUND
+ * nothing queued, STORE_ERR. */
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
 void store_claim_clear(struct store_claim *c);
-int store_job_progress(struct store *st, int64_t seq, int percent, int64_t now);
-/* Finishing a running job; return 1 if the job was still running (row changed), 0 if it had
- * been dismissed meanwhile (nothing written), -1 on error. gz: gzip bytes of the JSON text. */
-int store_job_succeed(struct store *st, int64_t seq, const void *gz, size_t gz_len,
+int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
+/* Finishing a running job: STORE_OK written, STORE_BUSY refused (dismissed meanwhile, or no
+ * longer held under token: nothing written), STORE_ERR. gz: gzip bytes of the JSON text. */
+int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                       size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
-int store_job_fail(struct store *st, int64_t seq, const char *problem, const char *message,
-                   int64_t now, struct hsu_err *err);
-/* Puts a running job back in the queue without counting this start (graceful shutdown). */
-int store_job_requeue(struct store *st, int64_t seq, int64_t now, struct hsu_err *err);
+int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
+                   const char *message, int64_t now, struct hsu_err *err);
+/* Puts a running job back in the queue without counting this start (graceful shutdown):
+ * STORE_OK, STORE_BUSY (not held under token), STORE_ERR. */
+int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
+                      struct hsu_err *err);
 /* Dismisses a job: 0 done (*prev = its status before), 1 not found, -1 error. A finished
  * job's result and error are deleted. */
 int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
@@ -233,13 +253,13 @@ int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
 
 /* Cases of a job made of cases (api_case_count > 0), so that a job re-queued after a crash
  * or a restart resumes without redoing the cases that had finished. store_case_put stores case
- * idx's partial result (JSON text, borrowed) while the job is running: returns 1 stored, 0 the
- * job is no longer running (nothing written), -1 error. store_cases_get puts every stored case
- * of job seq whose idx is below json_array_size(parts) into parts[idx] (a new value; a row that
- * does not parse is skipped and runs again) and counts them in *loaded: 0 or -1. The rows are
- * deleted when the job becomes successful, failed or dismissed. */
-int store_case_put(struct store *st, int64_t seq, size_t idx, const char *part, int64_t now,
-                   struct hsu_err *err);
+ * idx's partial result (JSON text, borrowed) while the job is running under token: STORE_OK
+ * stored, STORE_BUSY refused (no longer running under token: nothing written), STORE_ERR.
+ * store_cases_get puts every stored case of job seq whose idx is below json_array_size(parts) into
+ * parts[idx] (a new value; a row that does not parse is skipped and runs again) and counts them in
+ * *loaded: 0 or -1. The rows are deleted when the job becomes successful, failed or dismissed. */
+int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
+                   int64_t now, struct hsu_err *err);
 int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
                     struct hsu_err *err);
 

@@ -64,16 +64,17 @@ static void test_store(void)
 
   /* claim order: priority first, then age */
   struct store_claim c;
-  CHECK(store_job_claim(st, 2000, &c, &err) == 1 && !strcmp(c.id, "job-2") && c.attempts == 1);
+  CHECK(store_job_claim(st, 2000, &c, &err) == STORE_OK && !strcmp(c.id, "job-2") &&
+        c.attempts == 1 && c.token == 1);
   CHECK(!strcmp(c.inputs, "{\"x\":2}"));
-  int64_t seq2 = c.seq;
+  int64_t seq2 = c.seq, tok2 = c.token;
   store_claim_clear(&c);
-  CHECK(store_job_claim(st, 2001, &c, &err) == 1 && !strcmp(c.id, "job-1"));
-  int64_t seq1 = c.seq;
+  CHECK(store_job_claim(st, 2001, &c, &err) == STORE_OK && !strcmp(c.id, "job-1"));
+  int64_t seq1 = c.seq, tok1 = c.token;
   store_claim_clear(&c);
 
   /* progress and result */
-  CHECK(store_job_progress(st, seq1, 40, 2002) == 0);
+  CHECK(store_job_progress(st, seq1, tok1, 40, 2002) == STORE_OK);
   struct store_job j;
   CHECK(store_job_get(st, "job-1", &j, &err) == 0 && j.status == STORE_RUNNING &&
         j.progress == 40 && j.started == 2001 && !strcmp(j.tags, "[\"a\",\"b\"]"));
@@ -84,7 +85,7 @@ static void test_store(void)
   CHECK(gz && gzlen > 10 && gz[0] == 0x1f && gz[1] == 0x8b && gz[2] == 8);
   char etag[17];
   srv_hash_hex(text, strlen(text), etag);
-  CHECK(store_job_succeed(st, seq1, gz, gzlen, strlen(text), etag, 2003, &err) == 1);
+  CHECK(store_job_succeed(st, seq1, tok1, gz, gzlen, strlen(text), etag, 2003, &err) == STORE_OK);
   struct store_result res;
   CHECK(store_result_get(st, "job-1", &res, &err) == 0 && res.status == STORE_SUCCESSFUL);
   size_t n = 0;
@@ -98,8 +99,8 @@ static void test_store(void)
   /* dismissing a running job: the worker's result is not written afterwards */
   int prev = -1;
   CHECK(store_job_dismiss(st, "job-2", 2004, &prev, &err) == 0 && prev == STORE_RUNNING);
-  CHECK(store_job_succeed(st, seq2, "x", 1, 1, "e", 2005, &err) == 0);
-  CHECK(store_job_fail(st, seq2, "{}", "m", 2005, &err) == 0);
+  CHECK(store_job_succeed(st, seq2, tok2, "x", 1, 1, "e", 2005, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq2, tok2, "{}", "m", 2005, &err) == STORE_BUSY);
   CHECK(store_job_get(st, "job-2", &j, &err) == 0 && j.status == STORE_DISMISSED);
   store_job_clear(&j);
   CHECK(store_job_dismiss(st, "nope", 2006, &prev, &err) == 1);
@@ -108,13 +109,23 @@ static void test_store(void)
   store_result_clear(&res);
 
   /* recovery: job-3 left running by a "crash" */
-  CHECK(store_job_claim(st, 3000, &c, &err) == 1 && !strcmp(c.id, "job-3"));
+  CHECK(store_job_claim(st, 3000, &c, &err) == STORE_OK && !strcmp(c.id, "job-3"));
+  int64_t seq3 = c.seq, stale = c.token;
   store_claim_clear(&c);
   int requeued = -1, failed = -1;
   CHECK(store_recover(st, 3, &requeued, &failed, &err) == 0 && requeued == 1 && failed == 0);
-  CHECK(store_job_claim(st, 3001, &c, &err) == 1 && c.attempts == 2);
+  /* fencing: the first claim's holder comes back while the job is queued, then re-claimed */
+  CHECK(store_job_succeed(st, seq3, stale, "x", 1, 1, "e", 3000, &err) == STORE_BUSY);
+  CHECK(store_job_claim(st, 3001, &c, &err) == STORE_OK && c.attempts == 2 && c.token != stale);
   store_claim_clear(&c);
-  CHECK(store_job_claim(st, 3002, &c, &err) == 0); /* nothing else queued */
+  CHECK(store_job_progress(st, seq3, stale, 50, 3001) == STORE_OK); /* refused: no row moved */
+  CHECK(store_job_fail(st, seq3, stale, "{}", "late", 3001, &err) == STORE_BUSY);
+  CHECK(store_job_requeue(st, seq3, stale, 3001, &err) == STORE_BUSY);
+  CHECK(store_case_put(st, seq3, stale, 0, "{}", 3001, &err) == STORE_BUSY);
+  CHECK(store_job_get(st, "job-3", &j, &err) == 0 && j.status == STORE_RUNNING &&
+        j.progress == 0 && j.attempts == 2);
+  store_job_clear(&j);
+  CHECK(store_job_claim(st, 3002, &c, &err) == STORE_NOT_FOUND); /* nothing else queued */
   CHECK(store_recover(st, 2, &requeued, &failed, &err) == 0 && requeued == 0 && failed == 1);
   CHECK(store_result_get(st, "job-3", &res, &err) == 0 && res.status == STORE_FAILED &&
         res.problem && strstr(res.problem, "\"abandoned\""));

@@ -1,0 +1,207 @@
+/*
+ * store_dispatch.c - store.h's functions, each passed on to the backend that opened the store
+ * (store_impl.h). store_open picks the backend from the --db value: a postgresql:// or
+ * postgres:// URI is PostgreSQL, anything else an SQLite file path.
+ */
+#include <string.h>
+
+#include "store_impl.h"
+
+int store_is_uri(const char *db)
+{
+  return !strncmp(db, "postgresql://", 13) || !strncmp(db, "postgres://", 11);
+}
+
+int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
+{
+  *out = NULL;
+  if (store_is_uri(path))
+    return hsu_err_set(err, HSU_E_INVALID, NULL,
+                       "database %s: PostgreSQL is not built into this binary yet", path);
+  return store_sqlite_open(out, path, sync_full, err);
+}
+
+void store_close(struct store *st)
+{
+  if (st)
+    st->ops->close(st);
+}
+
+int store_checkpoint(struct store *st, int truncate)
+{
+  return st->ops->checkpoint(st, truncate);
+}
+
+int store_ping(struct store *st)
+{
+  return st->ops->ping(st);
+}
+
+int store_writable(struct store *st)
+{
+  return st->ops->writable(st);
+}
+
+int store_schema_version(struct store *st)
+{
+  return st->ops->schema_version(st);
+}
+
+int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
+                  struct hsu_err *err)
+{
+  return st->ops->recover(st, max_attempts, requeued, failed, err);
+}
+
+int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
+                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+{
+  return st->ops->job_insert(st, id, process, inputs, tags, priority, now, err);
+}
+
+int store_job_insert_async(struct store *st, struct store_insert *in)
+{
+  return st->ops->job_insert_async(st, in);
+}
+
+void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows)
+{
+  st->ops->batch_stats(st, batches, rows);
+}
+
+void store_flush(struct store *st)
+{
+  st->ops->flush(st);
+}
+
+int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
+{
+  return st->ops->job_get(st, id, out, err);
+}
+
+int store_job_list(struct store *st, int status, const char *process, const char *tag,
+                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
+                   struct hsu_err *err)
+{
+  return st->ops->job_list(st, status, process, tag, before, limit, fn, ud, more, err);
+}
+
+int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,
+                    int64_t *matched, int *older, int *newer, int64_t *first, int64_t *last,
+                    struct hsu_err *err)
+{
+  return st->ops->job_query(st, f, fn, ud, matched, older, newer, first, last, err);
+}
+
+int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
+                      struct hsu_err *err)
+{
+  return st->ops->cb_watching(st, out, max, n, err);
+}
+
+int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
+                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                   struct hsu_err *err)
+{
+  return st->ops->cb_queue(st, job_id, kind, url, body, now, deadline, finish, decile, err);
+}
+
+int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
+                 struct hsu_err *err)
+{
+  return st->ops->cb_due(st, now, out, max, n, err);
+}
+
+int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+                  const char *error, int64_t now, struct hsu_err *err)
+{
+  return st->ops->cb_done(st, seq, outcome, next_attempt, error, now, err);
+}
+
+int store_cb_counts(struct store *st, int64_t counts[3])
+{
+  return st->ops->cb_counts(st, counts);
+}
+
+int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err)
+{
+  return st->ops->job_claim(st, now, out, err);
+}
+
+int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now)
+{
+  return st->ops->job_progress(st, seq, token, percent, now);
+}
+
+int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
+                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err)
+{
+  return st->ops->job_succeed(st, seq, token, gz, gz_len, raw_len, etag, now, err);
+}
+
+int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
+                   const char *message, int64_t now, struct hsu_err *err)
+{
+  return st->ops->job_fail(st, seq, token, problem, message, now, err);
+}
+
+int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
+                      struct hsu_err *err)
+{
+  return st->ops->job_requeue(st, seq, token, now, err);
+}
+
+int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err)
+{
+  return st->ops->job_dismiss(st, id, now, prev, err);
+}
+
+int store_result_get(struct store *st, const char *id, struct store_result *out,
+                     struct hsu_err *err)
+{
+  return st->ops->result_get(st, id, out, err);
+}
+
+int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
+                     struct hsu_err *err)
+{
+  return st->ops->job_inputs(st, id, process, inputs, err);
+}
+
+int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])
+{
+  return st->ops->counts(st, counts);
+}
+
+int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
+                   int64_t now, struct hsu_err *err)
+{
+  return st->ops->case_put(st, seq, token, idx, part, now, err);
+}
+
+int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
+                    struct hsu_err *err)
+{
+  return st->ops->cases_get(st, seq, parts, loaded, err);
+}
+
+int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
+                      const char *values, int64_t now, struct hsu_err *err)
+{
+  return st->ops->pset_insert(st, id, kind, name, values, now, err);
+}
+
+json_t *store_pset_get(struct store *st, const char *id, int *found)
+{
+  return st->ops->pset_get(st, id, found);
+}
+
+json_t *store_pset_list(struct store *st)
+{
+  return st->ops->pset_list(st);
+}
+
+int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
+{
+  return st->ops->pset_delete(st, id, err);
+}

@@ -1,0 +1,77 @@
+/*
+ * store_impl.h - what a job store backend provides behind store.h: one table of operations
+ * (struct store_ops), each with the meaning and the return codes (enum store_rc) that store.h
+ * states for the function of the same name. A backend allocates its state with a
+ * struct store as the first member, sets ops and be (its own state), and is reached only
+ * through store_dispatch.c. Backends: store.c (SQLite, a file path), store_pg.c (PostgreSQL,
+ * a postgresql:// URI).
+ */
+#ifndef STORE_IMPL_H
+#define STORE_IMPL_H
+
+#include "store.h"
+
+struct store_ops {
+  void (*close)(struct store *st);
+  int (*checkpoint)(struct store *st, int truncate);
+  int (*ping)(struct store *st);
+  int (*writable)(struct store *st);
+  int (*schema_version)(struct store *st);
+  int (*recover)(struct store *st, int max_attempts, int *requeued, int *failed,
+                 struct hsu_err *err);
+  int (*job_insert)(struct store *st, const char *id, const char *process, const char *inputs,
+                    const json_t *tags, int priority, int64_t now, struct hsu_err *err);
+  int (*job_insert_async)(struct store *st, struct store_insert *in);
+  void (*batch_stats)(struct store *st, unsigned long long *batches, unsigned long long *rows);
+  void (*flush)(struct store *st);
+  int (*job_get)(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
+  int (*job_list)(struct store *st, int status, const char *process, const char *tag,
+                  int64_t before, int limit, store_job_fn fn, void *ud, int *more,
+                  struct hsu_err *err);
+  int (*job_query)(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,
+                   int64_t *matched, int *older, int *newer, int64_t *first, int64_t *last,
+                   struct hsu_err *err);
+  int (*cb_watching)(struct store *st, struct store_watch *out, int max, int *n,
+                     struct hsu_err *err);
+  int (*cb_queue)(struct store *st, const char *job_id, const char *kind, const char *url,
+                  const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                  struct hsu_err *err);
+  int (*cb_due)(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
+                struct hsu_err *err);
+  int (*cb_done)(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+                 const char *error, int64_t now, struct hsu_err *err);
+  int (*cb_counts)(struct store *st, int64_t counts[3]);
+  int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
+  int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
+  int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
+                     size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
+  int (*job_fail)(struct store *st, int64_t seq, int64_t token, const char *problem,
+                  const char *message, int64_t now, struct hsu_err *err);
+  int (*job_requeue)(struct store *st, int64_t seq, int64_t token, int64_t now,
+                     struct hsu_err *err);
+  int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err);
+  int (*result_get)(struct store *st, const char *id, struct store_result *out,
+                    struct hsu_err *err);
+  int (*job_inputs)(struct store *st, const char *id, char **process, char **inputs,
+                    struct hsu_err *err);
+  int (*counts)(struct store *st, int64_t counts[STORE_NSTATUS]);
+  int (*case_put)(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
+                  int64_t now, struct hsu_err *err);
+  int (*cases_get)(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
+                   struct hsu_err *err);
+  int (*pset_insert)(struct store *st, const char *id, const char *kind, const char *name,
+                     const char *values, int64_t now, struct hsu_err *err);
+  json_t *(*pset_get)(struct store *st, const char *id, int *found);
+  json_t *(*pset_list)(struct store *st);
+  int (*pset_delete)(struct store *st, const char *id, struct hsu_err *err);
+};
+
+struct store {
+  const struct store_ops *ops; /* the backend's operations */
+  void *be;                    /* the backend's state */
+};
+
+/* Backends' constructors (same contract as store_open). */
+int store_sqlite_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
+
+#endif
