@@ -39,6 +39,10 @@ struct api_control {
   void (*progress)(void *ud, double percent);  /* 0..100; may be NULL */
   void *progress_ud;
   double deadline;                             /* CLOCK_MONOTONIC s; 0 = none */
+  /* Tolerances (struct hsu_control's): 0 = the defaults. api_execute and api_execute_case
+   * set them from the inputs' `solver` object and `accuracy_check` (MODEL 5); callers leave
+   * them 0. */
+  double rtol, atol_scale, tol_factor;
 };
 
 /* ---- processes
@@ -118,6 +122,17 @@ json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *par
  * alone runs. NULL with err for other processes or i out of range. New reference. */
 json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
                      struct hsu_err *err);
+
+/* The accuracy comparison of MODEL 5: the largest change of any number of `result` against
+ * `ref` (the same job at tighter tolerances), change = |x - x_ref| / (|x_ref| + 1e-3*s), s the
+ * largest magnitude of the same member across ref (array indices taken as one member: the
+ * stations, frequencies, cases of one array); so change <= 1e-3 is MODEL 5's bound
+ * |x - x_ref| <= 1e-3*|x_ref| + 1e-6*s. Members "series", "solver", "units", "conventions"
+ * are left out; *_phase members differ modulo 2 pi. A member present in one and not the
+ * other, a type or a string that differs, or a number that is null in one gives change
+ * infinity. Writes the worst member's JSON
+ * Pointer to member (NUL-terminated, "" if nothing differs). */
+double api_result_change(const json_t *result, const json_t *ref, char *member, size_t size);
 
 /* ---- documents out */
 

@@ -235,6 +235,7 @@ static const struct api_field hsu_sine_fields[] = {
      .max = 100000},
     {.name = "series", .type = API_F_BOOLEAN, .desc = "Include the time series in the result.",
      .def = "false"},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object hsu_sine_inputs = {
@@ -399,6 +400,7 @@ static const struct api_field hsu_sweep_fields[] = {
      .desc = "Output samples per period.", .def = "200", .min = 8, .max = 100000},
     {.name = "series", .type = API_F_BOOLEAN, .desc = "Include each case's time series.",
      .def = "false"},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object hsu_sweep_inputs = {
@@ -639,6 +641,7 @@ static const struct api_field hsu_fit_fields[] = {
      .def = "4", .min = 1, .max = HSU_FIT_MAX_DEGREE},
     {.name = "samples_per_cycle", .type = API_F_INTEGER, .unit = "-",
      .desc = "Output samples per period of the run.", .def = "200", .min = 8, .max = 100000},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object hsu_fit_inputs = {

@@ -161,6 +161,29 @@ extern const struct api_object api_obj_course; /* ride-limit's base course (api_
 #define API_MAX_SWEEP_VALUES 100      /* amplitudes, frequencies of a sweep */
 #define API_MAX_COMPARE_VEHICLES 16
 
+/* ---- solver control (api_accuracy.c, MODEL 5) */
+
+extern const struct api_object api_obj_solver;
+#define API_ACCURACY_FACTOR 0.01 /* the accuracy check's tolerances, times the job's */
+/* The two inputs of every process that integrates: put them in its field table. */
+#define API_SOLVER_FIELDS                                                                     \
+  {.name = "solver", .type = API_F_OBJECT, .obj = &api_obj_solver,                            \
+   .desc = "Integrator tolerances {rtol, atol_scale} (MODEL 5); absent: the defaults."},      \
+  {.name = "accuracy_check", .type = API_F_BOOLEAN, .def = "false",                           \
+   .desc = "Run the job again with tolerances 100 times tighter and report "                 \
+           "solver.accuracy {max_relative_change, member}."}
+/* 1 if the resolved inputs ask for the accuracy check. */
+int api_accuracy_requested(const json_t *resolved);
+/* *out = *ctl (or zeros) with the tolerances of the resolved inputs; tight: times
+ * API_ACCURACY_FACTOR. */
+void api_solver_control(const json_t *resolved, const struct api_control *ctl, int tight,
+                        struct api_control *out);
+/* Gives a result a top-level "solver" object with the tolerances used (taken from its runs'
+ * solver members; null when its cases differ). Returns 0 or -1 (memory). */
+int api_result_solver(json_t *doc);
+/* Adds solver.accuracy from the tight run's result. Returns 0 or -1 (memory). */
+int api_result_accuracy(json_t *doc, const json_t *tight);
+
 /* ---- processes */
 
 struct api_process {

@@ -236,6 +236,21 @@ static void case_progress_cb(void *ud, double percent)
   c->outer->progress(c->outer->progress_ud, c->lo + (c->hi - c->lo) * percent / 100.0);
 }
 
+/* One unsplit run with the inputs' tolerances (tight: the accuracy check's). */
+static json_t *run_once(const struct api_process *p, const json_t *resolved,
+                        const struct api_control *ctl, int tight, struct hsu_err *err)
+{
+  struct api_control c;
+  api_solver_control(resolved, ctl, tight, &c);
+  json_t *doc = p->run(resolved, &c, err);
+  if (doc && api_result_solver(doc) < 0) {
+    json_decref(doc);
+    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return NULL;
+  }
+  return doc;
+}
+
 json_t *api_execute(const char *process, const json_t *resolved, const struct api_control *ctl,
                     struct hsu_err *err)
 {
@@ -249,9 +264,38 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
     hsu_err_set(err, HSU_E_INVALID, "/inputs", "inputs must be a resolved object");
     return NULL;
   }
-  if (p->run)
-    return p->run(resolved, ctl, err);
-  size_t n = p->case_count(resolved);
+  if (p->run) {
+    if (!api_accuracy_requested(resolved))
+      return run_once(p, resolved, ctl, 0, err);
+    /* the accuracy check: the same job 100x tighter, progress 0-50 % and 50-100 % */
+    json_t *doc = NULL, *tight = NULL;
+    for (int k = 0; k < 2; k++) {
+      struct case_progress cp = {ctl, 50.0 * k, 50.0 * (k + 1)};
+      struct api_control sub = {0};
+      const struct api_control *c = ctl;
+      if (ctl && ctl->progress) {
+        sub = *ctl;
+        sub.progress = case_progress_cb;
+        sub.progress_ud = &cp;
+        c = &sub;
+      }
+      json_t *d = run_once(p, resolved, c, k, err);
+      if (!d) {
+        json_decref(doc);
+        return NULL;
+      }
+      *(k ? &tight : &doc) = d;
+    }
+    int bad = api_result_accuracy(doc, tight) < 0;
+    json_decref(tight);
+    if (bad) {
+      json_decref(doc);
+      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      return NULL;
+    }
+    return doc;
+  }
+  size_t n = api_case_count(process, resolved);
   json_t *parts = json_array();
   if (!parts) {
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
@@ -268,7 +312,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
       sub.progress_ud = &cp;
       c = &sub;
     }
-    json_t *part = p->run_case(resolved, i, c, err);
+    json_t *part = api_execute_case(process, resolved, i, c, err);
     if (!part || json_array_append_new(parts, part) < 0) {
       if (part)
         hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
@@ -276,17 +320,18 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
       return NULL;
     }
   }
-  json_t *r = p->merge(resolved, parts, err);
-  json_decref(parts);
-  return r;
+  return api_merge_cases(process, resolved, parts, err);
 }
 
+/* With accuracy_check a case-split process has twice its cases: 0..n-1 at the job's
+ * tolerances, n..2n-1 the same cases 100x tighter. */
 size_t api_case_count(const char *process, const json_t *resolved)
 {
   const struct api_process *p = api_process_find(process);
   if (!p || !p->case_count || !json_is_object(resolved))
     return 0;
-  return p->case_count(resolved);
+  size_t n = p->case_count(resolved);
+  return api_accuracy_requested(resolved) ? 2 * n : n;
 }
 
 json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
@@ -299,27 +344,58 @@ json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
     return NULL;
   }
   size_t n = p->case_count(resolved);
-  if (i >= n) {
-    hsu_err_set(err, HSU_E_INVALID, "", "case %zu out of range (%zu cases)", i, n);
+  size_t nc = api_case_count(process, resolved);
+  if (i >= nc) {
+    hsu_err_set(err, HSU_E_INVALID, "", "case %zu out of range (%zu cases)", i, nc);
     return NULL;
   }
-  return p->run_case(resolved, i, ctl, err);
+  struct api_control c;
+  api_solver_control(resolved, ctl, i >= n, &c);
+  return p->run_case(resolved, i >= n ? i - n : i, &c, err);
 }
 
 json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *parts,
                         struct hsu_err *err)
 {
   const struct api_process *p = api_process_find(process);
-  json_t *r = NULL;
+  json_t *r = NULL, *tight_parts = NULL;
   if (!p || !p->merge || !json_is_object(resolved)) {
     hsu_err_set(err, HSU_E_INVALID, "/process", "process \"%s\" is not made of cases",
                 process ? process : "(none)");
-  } else if (!json_is_array(parts) || json_array_size(parts) != p->case_count(resolved)) {
+  } else if (!json_is_array(parts) ||
+             json_array_size(parts) != api_case_count(process, resolved)) {
     hsu_err_set(err, HSU_E_INVALID, "", "merge needs one partial result per case (%zu)",
-                p->case_count(resolved));
-  } else {
+                api_case_count(process, resolved));
+  } else if (!api_accuracy_requested(resolved)) {
     r = p->merge(resolved, parts, err);
+    if (r && api_result_solver(r) < 0) {
+      json_decref(r);
+      r = NULL;
+      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    }
+  } else {
+    size_t n = p->case_count(resolved);
+    json_t *own = json_array();
+    tight_parts = json_array();
+    for (size_t i = 0; own && tight_parts && i < 2 * n; i++)
+      json_array_append(i < n ? own : tight_parts, json_array_get(parts, i));
+    json_t *tight = NULL;
+    if (own && tight_parts && json_array_size(tight_parts) == n) {
+      r = p->merge(resolved, own, err);
+      tight = r ? p->merge(resolved, tight_parts, err) : NULL;
+    } else {
+      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    }
+    if (r && (!tight || api_result_accuracy(r, tight) < 0)) {
+      json_decref(r);
+      r = NULL;
+      if (tight)
+        hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    }
+    json_decref(tight);
+    json_decref(own);
   }
+  json_decref(tight_parts);
   json_decref(parts);
   return r;
 }

@@ -304,6 +304,7 @@ static const struct api_field ride_fields[] = {
     RIDE_WINDOW_FIELDS,
     {.name = "series", .type = API_F_BOOLEAN, .desc = "Include the time series.",
      .def = "false"},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object ride_inputs = {
@@ -613,6 +614,7 @@ static const struct api_field compare_fields[] = {
     {.name = "series", .type = API_F_BOOLEAN,
      .desc = "Include each vehicle's time series (as ride's), for overlaid plots.",
      .def = "false"},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object compare_inputs = {
@@ -791,6 +793,7 @@ static const struct api_field fr_fields[] = {
      .desc = "Last periods reduced by the DFT.", .def = "5", .min = 1, .max = 10000},
     {.name = "samples_per_cycle", .type = API_F_INTEGER, .unit = "-",
      .desc = "Samples per period.", .def = "200", .min = 8, .max = 100000},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object fr_inputs = {
@@ -919,6 +922,12 @@ static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
     return NULL;
   }
   doc = fr_columns(parts, 1, &bad);
+  if (!bad) {
+    /* the per-frequency solver statistics go under solver.per_frequency: the top-level
+     * solver object reports the tolerances (MODEL 5) */
+    json_t *per = json_incref(json_object_get(doc, "solver"));
+    api_set(doc, "solver", json_pack("{s:o}", "per_frequency", per), &bad);
+  }
   if (!bad && ride_vehicle_is_linear(&rv)) {
     size_t nf = 0;
     fs = api_num_array(r, "frequencies", &nf, &bad);
@@ -1001,7 +1010,8 @@ const struct api_process api_proc_ride_frequency_response = {
     .inputs = &fr_inputs,
     .outputs_description = "{\"frequencies\": [], \"body_bounce\": [], \"pitch\": [], "
                            "\"body_acceleration\": [], \"pitch_acceleration\": [], phases, "
-                           "\"periods\", \"solver\", \"exact\" (linear vehicles), \"units\"}",
+                           "\"periods\", \"solver\": {rtol, atol_scale, per_frequency: []}, \"exact\" "
+                           "(linear vehicles), \"units\"}",
     .case_count = fr_count,
     .run_case = fr_case,
     .merge = fr_merge,

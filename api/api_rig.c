@@ -587,6 +587,7 @@ static const struct api_field hsu_validate_fields[] = {
              "rebound (the paper's rig: z, velocity and force all change sign)."},
     {.name = "series", .type = API_F_BOOLEAN, .def = "true",
      .desc = "Include the overlaid series {record, t, z, velocity, force_measured, force_model}."},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object hsu_validate_inputs = {
@@ -804,6 +805,7 @@ static const struct api_field hsu_calibrate_fields[] = {
     {.name = "velocity_sign", .type = API_F_ENUM, .def = "\"compression\"", .enums = sign_values,
      .desc = "Which stroke the rig counts positive: compression (this project's signs) or "
              "rebound (the paper's rig: z, velocity and force all change sign)."},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 static const struct api_object hsu_calibrate_inputs = {

@@ -167,6 +167,9 @@ void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map
     return;
   hc->cancel = ctl->cancel;
   hc->deadline = ctl->deadline;
+  hc->rtol = ctl->rtol;
+  hc->atol_scale = ctl->atol_scale;
+  hc->tol_factor = ctl->tol_factor;
   if (ctl->progress) {
     hc->progress = progress_thunk;
     hc->progress_ud = map;
@@ -181,14 +184,20 @@ void api_err_prefix(struct hsu_err *err, const char *prefix)
 
 json_t *api_solver_json(const struct hsu_solver_stats *s)
 {
-  return json_pack("{s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}", "steps", (json_int_t)s->steps,
-                   "rhs_evaluations", (json_int_t)s->rhs_evaluations, "jacobian_evaluations",
-                   (json_int_t)s->jacobian_evaluations, "linear_setups",
-                   (json_int_t)s->linear_setups, "error_test_failures",
-                   (json_int_t)s->error_test_failures, "nonlinear_iterations",
-                   (json_int_t)s->nonlinear_iterations, "nonlinear_failures",
-                   (json_int_t)s->nonlinear_failures, "root_evaluations",
-                   (json_int_t)s->root_evaluations);
+  json_t *o = json_pack("{s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}", "steps",
+                        (json_int_t)s->steps, "rhs_evaluations", (json_int_t)s->rhs_evaluations,
+                        "jacobian_evaluations", (json_int_t)s->jacobian_evaluations,
+                        "linear_setups", (json_int_t)s->linear_setups, "error_test_failures",
+                        (json_int_t)s->error_test_failures, "nonlinear_iterations",
+                        (json_int_t)s->nonlinear_iterations, "nonlinear_failures",
+                        (json_int_t)s->nonlinear_failures, "root_evaluations",
+                        (json_int_t)s->root_evaluations);
+  /* the tolerances used (MODEL 5); a core path that integrates always fills them */
+  if (o && s->rtol > 0.0) {
+    json_object_set_new(o, "rtol", json_real(s->rtol));
+    json_object_set_new(o, "atol_scale", json_real(s->atol_scale));
+  }
+  return o;
 }
 
 void api_csv_value(struct api_buf *b, const json_t *v)

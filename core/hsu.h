@@ -156,10 +156,14 @@ struct hsu_control {
   atomic_int *cancel;  /* if not NULL and nonzero: stop within one solver step (HSU_E_CANCELLED) */
   void (*progress)(void *ud, double fraction); /* called with 0..1 as the run advances; may be NULL */
   void *progress_ud;
-  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = default (hsu_run: 1e-4,
-                          chosen by the tolerance test, tests/test_core_hsu_physics.c (c)) */
-  double atol_scale;   /* multiplies the default absolute tolerances (hsu_run: 1e-10 m for x,
-                          1e-3 m/s for dx/dt, 1 Pa for p1, p2); 0 = 1 */
+  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = the driver's default (MODEL 5:
+                          chosen so that every result number is within 1e-3 of the converged
+                          one; hsu_run.c, ride_solve.c say how) */
+  double atol_scale;   /* multiplies the driver's default absolute tolerances, in (0, 1e6];
+                          0 = follow rtol: scale rtol/default rtol, so that tightening rtol
+                          tightens every tolerance alike (MODEL 5) */
+  double tol_factor;   /* multiplies the tolerances that would otherwise be used (rtol and
+                          absolute ones; the accuracy check runs with 0.01); 0 = 1 */
   double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
 };
 
@@ -274,6 +278,8 @@ struct hsu_series {
 struct hsu_solver_stats {
   long steps, rhs_evaluations, jacobian_evaluations, linear_setups, error_test_failures,
       nonlinear_iterations, nonlinear_failures, root_evaluations;
+  double rtol;       /* the relative tolerance used (of the analysed part of the run) */
+  double atol_scale; /* the factor applied to the driver's default absolute tolerances */
 };
 
 struct hsu_result {

@@ -27,8 +27,9 @@
  * predicted time to empty, once that is within 4 steps) makes the steps shrink towards the
  * root, so that the RHS is not evaluated at a volume <= 0 (it would refuse it with a
  * recoverable error). The reported time is the root's time moved to the zero of the volume
- * with the volume's rate of change there (first order; the shift is about
- * HSU_VOL_EPS*V/|dV/dt|, 1e-10 s for the paper's unit).
+ * with the volume's rate of change there (first order: the root lies HSU_VOL_EPS*V/|dV/dt|
+ * before the zero, 1e-7 s for the paper's unit, and the extrapolation's error is of the
+ * order of that squared times the volume's curvature).
  *
  * Reentrant: all state lives in struct run on the caller's stack and in the CVODE objects of
  * the run's own SUNContext.
@@ -46,27 +47,36 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
-#define HSU_VOL_EPS 1e-9        /* root threshold, fraction of the charge volume */
+/* Root threshold, fraction of the charge volume. Not smaller: as a chamber empties its oil
+ * column stiffens (beta*Af^2/V) and the floating piston rings faster, ~1e8 rad/s at 1e-8 of
+ * the charge for the paper's unit; at the converged default tolerances CVODE resolves that
+ * ringing with 1e-12 s steps and did not reach a root at 1e-9 of the charge within
+ * HSU_MAX_STEPS_PER_OUTPUT. The reported time is extrapolated to the zero (below), so the
+ * threshold moves it by a second-order amount (< 1e-9 s in tests/test_core_hsu_run.c). */
+#define HSU_VOL_EPS 1e-6
 /* More steps than this between two output samples ends the run (solver_failure): about 0.15 s
  * of CPU per output interval, reached only by a solver that is stuck or by a unit with a
  * lightly damped fast mode (seen in random tests: a 11 kHz floating-piston mode with an almost
  * empty upper chamber). */
 #define HSU_MAX_STEPS_PER_OUTPUT 100000
-/* Default tolerances, chosen on the paper's 35-run matrix (bench_core_hsu) against a run at
- * rtol 1e-6/1e-7 and by the tenfold-tightening test tests/test_core_hsu_physics.c (c): every
- * metric within 0.01 % (the two difference metrics spring_force_mid and equivalent_stiffness
- * measured against the forces they are the difference of). The floating piston's velocity
- * gets a loose absolute tolerance (1e-3 m/s against about 1e-2..0.3 m/s of travel speed): its
- * start-up and turning-point ringing (about 2 kHz, +-60 kPa in p2) would otherwise be resolved
- * to 1e-7 m/s, which costs 3x the steps (678k instead of 210k on the matrix, pressure form)
- * without changing a metric by more than 0.06 %; x and the pressures keep tight tolerances. */
-#define HSU_DEFAULT_RTOL 1e-4
-#define HSU_ATOL_X 1e-10        /* m */
-#define HSU_ATOL_V 1e-3         /* m/s */
-#define HSU_ATOL_P 1.0          /* Pa */
-/* thermal gas temperature: 1e-4 K, far below the rtol part (1e-4 of ~300 K = 0.03 K), so
- * that the relative tolerance governs T as it does the pressures */
-#define HSU_ATOL_T 1e-4         /* K */
+/* Default tolerances (MODEL 5), chosen on the validation matrix (tests/test_api_accuracy_slow.c:
+ * the corners of the paper's sweep, samples records, entrained air, against the same runs at
+ * rtol 1e-10 with the absolute tolerances scaled alike): rtol 1e-6 puts the worst member
+ * (spring_force_mid, a difference of two forces 30x larger) 1.2e-4 off; rtol 1e-5 had
+ * entrained air's rebound_force_min 9.8e-4 off, too close to the contract's 1e-3, and the
+ * earlier default 1e-4 (absolute tolerances 100x these) the equivalent stiffness 3.7e-3 off.
+ * The floating piston's velocity gets a loose absolute tolerance (against about 1e-2..0.3 m/s
+ * of travel speed): its start-up and turning-point ringing (about 2 kHz, +-60 kPa in p2)
+ * would otherwise be resolved far below what any metric feels; x and the pressures keep
+ * tight ones. */
+#define HSU_DEFAULT_RTOL 1e-6
+#define HSU_ATOL_X 1e-12        /* m */
+#define HSU_ATOL_V 1e-5         /* m/s */
+#define HSU_ATOL_P 1e-2         /* Pa */
+/* thermal gas temperature: 1e-6 K, far below the rtol part (1e-6 of ~300 K = 3e-4 K), so
+ * that the relative tolerance governs T as it does the pressures (100x tighter with the
+ * other absolute tolerances, MODEL 5) */
+#define HSU_ATOL_T 1e-6         /* K */
 
 static const double two_pi = 6.283185307179586476925286766559;
 
@@ -528,12 +538,11 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   r.nroots = 3;
 
   /* ---- CVODE */
-  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : HSU_DEFAULT_RTOL;
-  double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : 1.0;
-  if (!isfinite(rtol) || !isfinite(ascale) || rtol < 1e-14 || rtol > 0.1) {
-    hsu_err_set(err, HSU_E_INVALID, "/rtol", "rtol = %g must be in [1e-14, 0.1]", rtol);
+  double rtol, ascale;
+  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
     goto cleanup;
-  }
+  res.solver.rtol = rtol;
+  res.solver.atol_scale = ascale;
   if (SUNContext_Create(NULL, &sctx) != 0 || !sctx) {
     hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNContext_Create failed");
     goto cleanup;
@@ -754,7 +763,7 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
     hsu_metrics(S, amp, omega, spc, periodic, vscale, &res.summary);
     hsu_run_diag(p, S, periodic ? f : 0.0, &res.summary);
   }
-  CVCHECK(hsu_cvode_add_stats(mem, &res.solver)); /* res.solver is zero until here */
+  CVCHECK(hsu_cvode_add_stats(mem, &res.solver)); /* the counters are zero until here */
   if (ctl && ctl->progress && last_prog < 1.0)
     ctl->progress(ctl->progress_ud, 1.0);
   *out = res;

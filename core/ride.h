@@ -325,9 +325,10 @@ struct ride_result {
  * HSU_E_LIMIT ("/duration": more than RIDE_MAX_SAMPLES samples, or RIDE_MAX_SERIES_SAMPLES
  * with series), HSU_E_STROKE (time, chamber, station 1-based), HSU_E_PRESSURE, HSU_E_SOLVER,
  * HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM; *out left empty. ctl may be NULL.
- * Default tolerances (ctl->rtol and ctl->atol_scale override): torsion_bar/hsu_polynomial
- * rtol 1e-8, atol 1e-10 m (rad) and 1e-8 m/s (rad/s); hsu rtol 1e-5, atol 1e-8 m, 1e-6 m/s,
- * floating piston 1e-5 m and 1e-2 m/s, pressures 1e-4*P0_i (docs/parts/ride-core.md). */
+ * Default tolerances (MODEL 5; ctl->rtol, atol_scale, tol_factor override, hsu_tolerances):
+ * torsion_bar/hsu_polynomial rtol 1e-8, atol 1e-10 m (rad) and 1e-8 m/s (rad/s); hsu rtol
+ * 1e-8, atol 1e-11 m, 1e-9 m/s, floating piston 1e-8 m and 1e-5 m/s, pressures 1e-7*P0_i
+ * (ride_impl.h says how they were chosen). The result's solver member reports them. */
 int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
              const struct ride_run_options *opt, const struct hsu_control *ctl,
              struct ride_result *out, struct hsu_err *err);
@@ -370,8 +371,8 @@ struct ride_fr_point {
 
 /* Time-domain response at one frequency (Hz, > 0): a sine_time run from the static
  * equilibrium. Independent per frequency, so the API may spread frequencies over workers.
- * Tolerances as ride_run, except (when ctl->rtol is 0) rtol 1e-6 for non-hsu vehicles and
- * 1e-4 for every vehicle before the DFT window (the transient that is not analysed).
+ * Tolerances as ride_run, except (when ctl->rtol is 0) rtol 1e-6 for non-hsu vehicles, and
+ * 1e-4 for them before the DFT window (the transient that is not analysed; ride_fr.c).
  * Progress runs 0..1 over this frequency. Returns 0 or -1 with err ("/frequencies" for a bad
  * frequency, "/amplitude", "/speed", "/cycles", ... for bad options, run errors as
  * ride_run). */

@@ -19,11 +19,12 @@
 
 #include "ride_impl.h"
 
-/* Default relative tolerance of the time-domain response (ctl->rtol overrides): the result's
- * error is the start-up transient left after settle_time (3e-3 at worst for bmp1, the exact
- * solution the reference); rtol 1e-6 instead of ride_run's 1e-8 moves the bmp1 amplitudes by
- * < 1e-6 relative and takes half the steps. hsu vehicles keep their own default (1e-5). */
+/* Default relative tolerance of the time-domain response of a vehicle without hsu stations
+ * (ctl->rtol overrides): rtol 1e-6 instead of ride_run's 1e-8 moves the bmp1 amplitudes and
+ * phases by < 1e-4 relative (the validation matrix, MODEL 5) and takes half the steps. hsu
+ * vehicles keep ride_integrate's default (RIDE_RTOL_HSU). */
 #define RIDE_FR_DEFAULT_RTOL_LINEAR 1e-6
+#define RIDE_FR_DEFAULT_ATOL_SCALE_LINEAR 1.0 /* times ride_integrate's linear defaults */
 #define RIDE_FR_SETTLE_RTOL 1e-4
 
 void ride_fr_defaults(struct ride_fr_options *o)
@@ -110,8 +111,11 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   struct hsu_control cdef = {0};
   if (ctl)
     cdef = *ctl;
-  if (cdef.rtol <= 0.0 && v && v->suspension.type != RIDE_SUSP_HSU)
+  if (cdef.rtol == 0.0 && v && v->suspension.type != RIDE_SUSP_HSU) {
     cdef.rtol = RIDE_FR_DEFAULT_RTOL_LINEAR;
+    if (cdef.atol_scale == 0.0)
+      cdef.atol_scale = RIDE_FR_DEFAULT_ATOL_SCALE_LINEAR;
+  }
   ctl = &cdef;
   /* ceil of the product, not of its rounding error: 10 s * 0.3 Hz is 3.0000000000000004 in
    * floating point and must give 3 periods */
@@ -154,9 +158,14 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
     a.c[2 * j + 1] = -sin(2.0 * M_PI * j / a.spc);
   }
   /* before the DFT window only the start-up transient is computed, and what is left of it
-   * decays: rtol 1e-4 there (unless the caller chose a tolerance) moved the bmp1 amplitudes by
-   * < 2e-5 relative and saves a third of the steps */
-  double settle_rtol = (ctl_in && ctl_in->rtol > 0.0) ? 0.0 : RIDE_FR_SETTLE_RTOL;
+   * decays: for a linear vehicle rtol 1e-4 there (unless the caller chose a tolerance) moves
+   * the bmp1 amplitudes by < 2e-5 relative and saves a third of the steps. Not for hsu
+   * vehicles: there it put the pitch phase 2.4e-3 off in phase and 1e-2 off at 3 Hz with
+   * speed 5 m/s (settle rtol 1e-6: 3e-3, 1e-7: 1.1e-3, against the run at rtol 1e-10), and
+   * it saves < 5 % of the steps, which the floating pistons' ~806 Hz mode sets at any
+   * tolerance. */
+  int hsu = v && v->suspension.type == RIDE_SUSP_HSU;
+  double settle_rtol = ((ctl_in && ctl_in->rtol != 0.0) || hsu) ? 0.0 : RIDE_FR_SETTLE_RTOL;
   if (ride_integrate(m, frequency * o->samples_per_cycle, nsamp, a.k0, settle_rtol, ctl, fr_sample, &a,
                      &out->solver, err))
     goto cleanup;

@@ -84,6 +84,28 @@ int ride_road_breakpoints(const struct ride_road_eval *e, const double *position
 typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, const double *ydot,
                               const struct ride_rhs_out *o);
 
+/* Default tolerances of ride_integrate (MODEL 5; ctl->rtol, atol_scale override, and the
+ * absolute tolerances follow rtol when only rtol is given). Chosen on the validation matrix
+ * (tests/test_api_accuracy_slow.c): every number of every ride, ride-compare and
+ * ride-frequency-response result within 1e-3*|x_ref| + 1e-6*s of the run at rtol 1e-10.
+ * Linear / polynomial stations (not stiff, Adams): */
+#define RIDE_RTOL_LINEAR 1e-8
+#define RIDE_ATOL_LINEAR_X 1e-10 /* m, rad */
+#define RIDE_ATOL_LINEAR_V 1e-8  /* m/s, rad/s */
+/* hsu stations (stiff, BDF). rtol 1e-5 with absolute tolerances 1000x these (the defaults
+ * before MODEL 5) put bump and pothole peaks 2-4 % off, the frequency response's weakly
+ * excited pitch up to 7 %; at rtol 1e-7 (absolute ones alike) a bump's seat peak and the
+ * in-phase pitch acceleration at 0.5 Hz were still 6e-4 and 1.2e-3 off; at 1e-8 the worst
+ * member of the matrix is 2e-4. The cost is small: the floating pistons' ~806 Hz mode, which
+ * the orifice's flow reversals keep exciting, sets the step size at every tolerance (1e-5 to
+ * 1e-8: +40 % steps on a bump). */
+#define RIDE_RTOL_HSU 1e-8
+#define RIDE_ATOL_HSU_X 1e-11    /* m, rad */
+#define RIDE_ATOL_HSU_V 1e-9     /* m/s, rad/s */
+#define RIDE_ATOL_UNIT_X 1e-8    /* floating piston x, m */
+#define RIDE_ATOL_UNIT_V 1e-5    /* floating piston dx/dt, m/s */
+#define RIDE_ATOL_UNIT_P 1e-7    /* p1, p2, times the station's charge pressure P0 (Pa) */
+
 /* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c),
  * calling sample() for k >= k_first only (the solver runs through the earlier ones without
  * stopping). If settle_rtol is larger than the run's rtol it is used before the output

@@ -194,14 +194,15 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   memset(st, 0, sizeof *st);
   const int neq = m->neq, nd = m->ndof;
   const int hsu = m->type == RIDE_SUSP_HSU;
-  /* Default tolerances. Linear/polynomial stations: rtol 1e-8, atol 1e-10 m and 1e-8 m/s.
-   * hsu stations: the units' floating pistons have a lightly damped ~800 Hz mode (mf on the
-   * oil column) that the orifice's flow reversals keep exciting at the 1e-7 level; tight
-   * tolerances make CVODE resolve it (160000 steps for 20 s). rtol 1e-5 with the absolute
-   * tolerances below changes the ride metrics by < 1e-4 relative against rtol 1e-9
-   * (docs/parts/ride-core.md) at a fifth of the steps. ctl->rtol/atol_scale override. */
-  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : (hsu ? 1e-5 : 1e-8);
-  double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : 1.0;
+  /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);
+   * ctl->rtol, atol_scale and tol_factor override (hsu_tolerances). */
+  double rtol, ascale;
+  if (hsu_tolerances(ctl, hsu ? RIDE_RTOL_HSU : RIDE_RTOL_LINEAR, &rtol, &ascale, err))
+    return -1;
+  if (ctl && ctl->tol_factor > 0.0)
+    settle_rtol *= ctl->tol_factor;
+  st->rtol = rtol;
+  st->atol_scale = ascale;
   double t_end = (double)(nsamples - 1) / rate;
   double bp[RIDE_MAX_BREAKPOINTS];
   int nbp = m->road ? ride_road_breakpoints(m->road, m->l, m->n, t_end, bp, RIDE_MAX_BREAKPOINTS)
@@ -225,14 +226,14 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   u.rtol = (k_first > 0 && settle_rtol > rtol) ? settle_rtol : rtol;
   ride_model_initial(m, yv);
   for (int j = 0; j < nd; j++) {
-    av[j] = (hsu ? 1e-8 : 1e-10) * ascale;      /* m, rad */
-    av[nd + j] = (hsu ? 1e-6 : 1e-8) * ascale;  /* m/s, rad/s */
+    av[j] = (hsu ? RIDE_ATOL_HSU_X : RIDE_ATOL_LINEAR_X) * ascale;      /* m, rad */
+    av[nd + j] = (hsu ? RIDE_ATOL_HSU_V : RIDE_ATOL_LINEAR_V) * ascale; /* m/s, rad/s */
   }
   for (int i = 0; i < (m->type == RIDE_SUSP_HSU ? m->n : 0); i++) {
     double *a = av + 2 * nd + 4 * i;
-    a[0] = 1e-5 * ascale;                   /* x, m */
-    a[1] = 1e-2 * ascale;                   /* dx/dt, m/s (enters only through ff) */
-    a[2] = a[3] = 1e-4 * m->P0[i] * ascale; /* p1, p2, Pa (~1 kPa: ~3 N of rod force) */
+    a[0] = RIDE_ATOL_UNIT_X * ascale;                /* x, m */
+    a[1] = RIDE_ATOL_UNIT_V * ascale;                /* dx/dt, m/s */
+    a[2] = a[3] = RIDE_ATOL_UNIT_P * m->P0[i] * ascale; /* p1, p2, Pa */
   }
   /* the mechanical vehicle is not stiff (fastest mode ~ 11 Hz, damping rates ~ 100 1/s):
    * Adams (orders up to 12) takes about half the steps of BDF at the same tolerance; the

@@ -204,7 +204,8 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
 
 static void run_single(struct srv *s, struct task *t)
 {
-  struct api_control ctl = {&t->cancel, progress_cb, t, t->deadline};
+  struct api_control ctl = {.cancel = &t->cancel, .progress = progress_cb, .progress_ud = t,
+                            .deadline = t->deadline};
   struct hsu_err err = {0};
   json_t *res = api_execute(t->process, t->inputs, &ctl, &err);
   if (!res && !err.code)
@@ -247,7 +248,8 @@ static void case_progress_cb(void *ud, double percent)
 static void run_case(struct srv *s, struct task *t, size_t i)
 {
   struct case_ctx cc = {t, i};
-  struct api_control ctl = {&t->cancel, case_progress_cb, &cc, t->deadline};
+  struct api_control ctl = {.cancel = &t->cancel, .progress = case_progress_cb,
+                            .progress_ud = &cc, .deadline = t->deadline};
   struct hsu_err err = {0};
   json_t *res = api_execute_case(t->process, t->inputs, i, &ctl, &err);
   struct srv_pool *p = s->pool;

@@ -94,14 +94,14 @@ static void test_quasi_static(const struct hsu_params *p)
         100 * w, zw);
   CHECK(we < 1e-3, "(a) same with the oil's compressibility in the closed form: worst %.4f %%",
         100 * we);
-  /* At the default rtol 1e-4 what remains is the solver's global error over the 200 s run
-   * (about 5 rtol); at rtol 1e-6 the compressible closed form is met to a few ppm, which shows
-   * that the model's quasi-static limit is exactly the closed form. */
+  /* What remains at the defaults is the solver's global error over the 200 s run; at rtol
+   * 1e-7 (absolute tolerances alike, tenfold below the defaults of MODEL 5; this check was
+   * made at rtol 1e-6 when the default was 1e-4) the compressible closed form is met to a
+   * few ppm, which shows that the model's quasi-static limit is exactly the closed form. */
   struct hsu_control tight = {0};
-  tight.rtol = 1e-6;
-  tight.atol_scale = 0.01;
+  tight.rtol = 1e-7;
   quasi_static(p, &tight, &w, &we, &zw, &pairs);
-  CHECK(we < 2e-5, "(a) rtol 1e-6: spring part vs compressible closed form: worst %.5f %% "
+  CHECK(we < 2e-5, "(a) rtol 1e-7: spring part vs compressible closed form: worst %.5f %% "
         "(explicit form: %.4f %%)", 100 * we, 100 * w);
 }
 
@@ -202,7 +202,7 @@ static void test_tolerance(const struct hsu_params *p)
   static struct hsu_sweep_case a[35], b[35];
   struct hsu_err err;
   struct hsu_control tight = {0};
-  tight.rtol = 1e-5;      /* default 1e-4, tenfold */
+  tight.rtol = 1e-7;      /* default 1e-6 (MODEL 5), tenfold */
   tight.atol_scale = 0.1; /* default absolute tolerances, tenfold */
   int ok = hsu_sweep(p, amps, 5, freqs, 7, 3, 1, 200, NULL, a, &err) == 0 &&
            hsu_sweep(p, amps, 5, freqs, 7, 3, 1, 200, &tight, b, &err) == 0;
