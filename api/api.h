@@ -128,7 +128,8 @@ json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
  * largest magnitude of the same member across ref (array indices taken as one member: the
  * stations, frequencies, cases of one array); so change <= 1e-3 is MODEL 5's bound
  * |x - x_ref| <= 1e-3*|x_ref| + 1e-6*s. Members "series", "solver", "units", "conventions"
- * are left out; *_phase members differ modulo 2 pi. A member present in one and not the
+ * and "message" (text) are left out, and so are the times of warnings (the first of a
+ * periodic extreme's equal repeats); *_phase members differ modulo 2 pi. A member present in one and not the
  * other, a type or a string that differs, or a number that is null in one gives change
  * infinity. Writes the worst member's JSON
  * Pointer to member (NUL-terminated, "" if nothing differs). */

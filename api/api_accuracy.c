@@ -8,7 +8,7 @@
  * ones) times API_ACCURACY_FACTOR = 0.01, and the result reports
  *   solver.accuracy = {max_relative_change, member}
  * with change = |x - x_tight| / (|x_tight| + 1e-3*s) over every number of the result (series,
- * solver, units, conventions left out), s the largest |x_tight| of the same member across
+ * solver, units, conventions, the text of warnings' messages and their times left out), s the largest |x_tight| of the same member across
  * its array siblings (stations, frequencies, cases). change <= 1e-3 is MODEL 5's contract
  * |x - x_ref| <= 1e-3*|x_ref| + 1e-6*s. Members named *_phase are angles: their difference is
  * taken modulo 2 pi (a phase of +pi and one of -pi are the same answer). A process made of cases gets the tight runs as extra
@@ -62,7 +62,9 @@ void api_solver_control(const json_t *resolved, const struct api_control *ctl, i
 
 static int skipped(const char *key)
 {
-  static const char *const skip[] = {"series", "solver", "units", "conventions", NULL};
+  /* "message": warnings' text, whose numbers are its value and time members, rounded */
+  static const char *const skip[] = {"series", "solver", "units", "conventions", "message",
+                                     NULL};
   for (int i = 0; skip[i]; i++)
     if (strcmp(key, skip[i]) == 0)
       return 1;
@@ -122,6 +124,7 @@ static void collect_scales(const json_t *v, char *wp, size_t size, json_t *scale
 struct walk {
   const json_t *scales;
   int phase;           /* comparing a member named *_phase */
+  int warnings;        /* inside a "warnings" array */
   double worst;
   char *member;
   size_t size;
@@ -152,8 +155,14 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
     const json_t *c;
     json_object_foreach((json_t *)b, k, c)
     {
-      if (skipped(k))
+      /* a warning's time is where a periodic extreme was first reached: its repeats in later
+       * cycles are equal to the tolerance, so which one comes first is not a converging
+       * number (its value is compared) */
+      if (skipped(k) || (w->warnings && strcmp(k, "time") == 0))
         continue;
+      int was_w = w->warnings;
+      if (strcmp(k, "warnings") == 0)
+        w->warnings = 1;
       ptr_append(p, size, k);
       ptr_append(wp, size, k);
       const json_t *ca = json_object_get(a, k);
@@ -165,11 +174,12 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
       else
         compare(ca, c, p, wp, size, w);
       w->phase = was;
+      w->warnings = was_w;
       p[l] = wp[wl] = '\0';
     }
     json_object_foreach((json_t *)a, k, c)
     {
-      if (!skipped(k) && !json_object_get(b, k)) {
+      if (!skipped(k) && !(w->warnings && strcmp(k, "time") == 0) && !json_object_get(b, k)) {
         ptr_append(p, size, k);
         note(w, INFINITY, p);
         p[l] = '\0';
@@ -209,7 +219,7 @@ double api_result_change(const json_t *result, const json_t *ref, char *member, 
     return INFINITY;
   collect_scales(ref, wp, sizeof wp, scales);
   wp[0] = '\0';
-  struct walk w = {scales, 0, 0.0, member, size};
+  struct walk w = {scales, 0, 0, 0.0, member, size};
   compare(result, ref, p, wp, sizeof p, &w);
   json_decref(scales);
   return w.worst;

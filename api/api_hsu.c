@@ -133,7 +133,8 @@ static void samples_limit(const json_t *exc, long long spc, int series, const ch
 static json_t *summary_json(const struct hsu_summary *s)
 {
   int cyc = s->has_cycle_metrics;
-  int mc = cyc && s->has_mid_compression, mr = cyc && s->has_mid_rebound;
+  /* crossing-based members: defined over any record (MODEL 3), per-cycle ones need cycles */
+  int mc = s->has_mid_compression, mr = s->has_mid_rebound;
   json_t *o = json_object();
   int bad = !o;
   if (bad)

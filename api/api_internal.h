@@ -270,7 +270,9 @@ void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
  * is undefined (n < 2, or x or y constant) or on allocation failure (api_study.c). */
 double api_spearman(const double *x, const double *y, size_t n);
 
-/* CSV helpers: a number (%.17g, empty for null / missing), a JSON value cell. */
+/* CSV helpers: a number in the shortest form that reads back to the same double (%g with
+ * 1..17 digits), a JSON value cell (empty for null / missing). */
+void api_csv_number(struct api_buf *b, double x);
 void api_csv_value(struct api_buf *b, const json_t *v);
 
 #include "api_rig.h" /* hsu-validate, hsu-calibrate, kind rig_data (api_rig.c) */

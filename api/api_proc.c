@@ -236,6 +236,12 @@ static void case_progress_cb(void *ud, double percent)
   c->outer->progress(c->outer->progress_ud, c->lo + (c->hi - c->lo) * percent / 100.0);
 }
 
+/* 1 if the process integrates (takes API_SOLVER_FIELDS): its results report the tolerances. */
+static int integrates(const struct api_process *p)
+{
+  return api_field_find(p->inputs->fields, "solver") != NULL;
+}
+
 /* One unsplit run with the inputs' tolerances (tight: the accuracy check's). */
 static json_t *run_once(const struct api_process *p, const json_t *resolved,
                         const struct api_control *ctl, int tight, struct hsu_err *err)
@@ -243,7 +249,7 @@ static json_t *run_once(const struct api_process *p, const json_t *resolved,
   struct api_control c;
   api_solver_control(resolved, ctl, tight, &c);
   json_t *doc = p->run(resolved, &c, err);
-  if (doc && api_result_solver(doc) < 0) {
+  if (doc && integrates(p) && api_result_solver(doc) < 0) {
     json_decref(doc);
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
     return NULL;
@@ -368,7 +374,7 @@ json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *par
                 api_case_count(process, resolved));
   } else if (!api_accuracy_requested(resolved)) {
     r = p->merge(resolved, parts, err);
-    if (r && api_result_solver(r) < 0) {
+    if (r && integrates(p) && api_result_solver(r) < 0) {
       json_decref(r);
       r = NULL;
       hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
@@ -435,7 +441,8 @@ static int shared_object(const struct api_object *o)
 {
   static const struct api_object *const shared[] = {&api_obj_unit, &api_obj_excitation,
                                                     &api_obj_vehicle, &api_obj_suspension,
-                                                    &api_obj_road, &api_obj_compare_vehicle};
+                                                    &api_obj_road, &api_obj_compare_vehicle,
+                                                    &api_obj_solver};
   for (size_t i = 0; i < sizeof shared / sizeof shared[0]; i++)
     if (shared[i] == o)
       return 1;
@@ -451,6 +458,7 @@ char *api_fields_markdown_all(void)
   api_fields_markdown(&api_obj_vehicle, &b);
   api_fields_markdown(&api_obj_suspension, &b);
   api_fields_markdown(&api_obj_road, &b);
+  api_fields_markdown(&api_obj_solver, &b);
   api_buf_printf(&b, "### Process inputs\n\n");
   for (size_t i = 0; processes[i]; i++) {
     const struct api_process *p = processes[i];

@@ -62,6 +62,7 @@ static json_t *ride_units(void)
     json_object_set_new(s, ride_summary_names[i], json_string(ride_summary_units[i]));
   for (int i = 0; station_names[i]; i++)
     json_object_set_new(st, station_names[i], json_string(station_units[i]));
+  json_object_set_new(st, "track_force_min_unclipped", json_string("N"));
   for (int i = 0; body_series[i]; i++)
     json_object_set_new(se, body_series[i], json_string(body_series_units[i]));
   for (int i = 0; station_series[i]; i++)
@@ -346,6 +347,14 @@ static json_t *stations_json(const struct ride_result *res)
                           api_real(s->track_force_min), "liftoff_count", s->liftoff_count,
                           "static_load", api_real(s->static_load), "charge_pressure",
                           api_real(s->charge_pressure));
+    /* unilateral contact: track_force_min is the applied (clipped) force, >= 0; the
+     * unclipped minimum beside it (API.md's 2026-12-16 revision) */
+    if (o && res->unilateral &&
+        json_object_set_new(o, "track_force_min_unclipped",
+                            api_real(s->track_force_min_unclipped)) < 0) {
+      json_decref(o);
+      o = NULL;
+    }
     if (o && s->has_diag && api_diag_members(o, &s->diag) < 0) { /* MODEL 6.1 */
       json_decref(o);
       o = NULL;
@@ -566,6 +575,7 @@ const struct api_process api_proc_ride = {
         "pitch_acceleration_peak, seat_acceleration_rms, seat_acceleration_peak, "
         "seat_acceleration_wk_rms, seat_vdv, seat_absorbed_power, pitch_acceleration_we_rms, "
         "liftoff_count}, \"stations\": [{deflection_min, deflection_max, track_force_min, "
+        "track_force_min_unclipped (unilateral contact), "
         "liftoff_count, static_load, charge_pressure, and for hsu stations max_pressure, "
         "min_pressure, max_jet_velocity, min_gas_volume_fraction, mean_dissipated_power}], "
         "\"warnings\": [{code, message, value, limit, station, chamber, time}] (MODEL 6.1), "

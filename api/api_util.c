@@ -200,10 +200,23 @@ json_t *api_solver_json(const struct hsu_solver_stats *s)
   return o;
 }
 
+/* The shortest %g form (up to 17 digits) that reads back to the same double: 0.04, not
+ * 0.040000000000000001 (API.md's 2026-12-16 revision). */
+void api_csv_number(struct api_buf *b, double x)
+{
+  char t[40];
+  for (int prec = 1; prec <= 17; prec++) {
+    snprintf(t, sizeof t, "%.*g", prec, x);
+    if (prec == 17 || strtod(t, NULL) == x)
+      break;
+  }
+  api_buf_printf(b, "%s", t);
+}
+
 void api_csv_value(struct api_buf *b, const json_t *v)
 {
   if (json_is_real(v))
-    api_buf_printf(b, "%.17g", json_real_value(v));
+    api_csv_number(b, json_real_value(v));
   else if (json_is_integer(v))
     api_buf_printf(b, "%lld", (long long)json_integer_value(v));
   else if (json_is_true(v))

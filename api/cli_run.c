@@ -68,7 +68,7 @@ static void draw(struct runner *r, double fraction, const char *what, int force)
 static void *worker(void *arg)
 {
   struct runner *r = arg;
-  struct api_control ctl = {&r->cancel, NULL, NULL, 0};
+  struct api_control ctl = {.cancel = &r->cancel};
   for (;;) {
     size_t i = atomic_fetch_add(&r->next, 1);
     if (i >= r->ncases || atomic_load(&r->cancel))
@@ -132,7 +132,7 @@ json_t *cli_execute(const char *process, const json_t *resolved, int jobs, FILE 
   if (jobs > CLI_MAX_JOBS)
     jobs = CLI_MAX_JOBS;
   if (r.ncases == 0) {
-    struct api_control ctl = {NULL, tty ? single_progress : NULL, &r, 0};
+    struct api_control ctl = {.progress = tty ? single_progress : NULL, .progress_ud = &r};
     result = api_execute(process, resolved, &ctl, err);
     clear_line(tty);
     pthread_mutex_destroy(&r.lock);

@@ -238,9 +238,12 @@ const char *hsu_chamber_name(int chamber);
 
 /* MODEL 1.7. gas_hysteresis_energy (MODEL 6.3, thermal gas; has_gas_hysteresis): the work
  * absorbed by the gas over the last cycle, -(loop integral of pg dVg), J: the heat it lost to
- * the wall. For a samples run without a frequency the per-cycle metrics (mid-stroke forces,
- * spring/damping split, energy, equivalent damping and stiffness) are not defined:
- * has_cycle_metrics is 0 and those fields are 0 (the API writes them as null). */
+ * the wall. For a samples run without a frequency the per-cycle metrics (energy, equivalent
+ * damping and stiffness) are not defined: has_cycle_metrics is 0 and those fields are 0 (the
+ * API writes them as null). The crossing-based members (mid-stroke forces, spring/damping
+ * split) are defined for every record: the last crossings of the analysed samples (MODEL 3;
+ * API.md's 2026-12-16 revision), null only when the record has no crossing of that
+ * direction. */
 struct hsu_summary {
   double compression_force_max;        /* N */
   double rebound_force_min;            /* N */
@@ -252,7 +255,8 @@ struct hsu_summary {
   double equivalent_damping;           /* N s/m */
   double equivalent_stiffness;         /* N/m */
   double min_pressure;                 /* Pa, lowest of p1, p2 over the analysed samples */
-  int has_cycle_metrics;               /* 1 if the fields above that need whole cycles are set */
+  int has_cycle_metrics;               /* 1 if energy, equivalent damping and stiffness (whole
+                                          cycles) are set */
   int has_mid_compression;             /* 1 if an upward zero crossing was found */
   int has_mid_rebound;                 /* 1 if a downward zero crossing was found */
   int has_compression_branch;          /* 1 if some analysed sample has dz/dt > 0 (else

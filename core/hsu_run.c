@@ -271,9 +271,8 @@ void hsu_metrics(const struct hsu_series *s, double amp, double omega, int spc, 
   out->compression_force_max = out->has_compression_branch ? fmax : 0.0;
   out->rebound_force_min = out->has_rebound_branch ? fmin : 0.0;
   out->min_pressure = pmin;
-  if (!with_cycles)
-    return;
-  out->has_cycle_metrics = 1;
+  /* mid-stroke crossings: the last of each direction in the analysed samples (MODEL 3),
+   * defined for any record, with or without a frequency */
   for (size_t j = a; j < b; j++) {
     double z0 = s->z[j], z1 = s->z[j + 1];
     if ((z0 < 0.0 && 0.0 <= z1) || (z0 > 0.0 && 0.0 >= z1)) {
@@ -294,6 +293,9 @@ void hsu_metrics(const struct hsu_series *s, double amp, double omega, int spc, 
     out->damping_force_mid = 0.5 * (out->mid_stroke_force_compression -
                                     out->mid_stroke_force_rebound);
   }
+  if (!with_cycles)
+    return; /* the per-cycle metrics need whole cycles */
+  out->has_cycle_metrics = 1;
   size_t c0 = b - (size_t)spc; /* the last whole cycle: samples c0..b */
   double E = 0.0;
   size_t imax = c0, imin = c0;

@@ -270,7 +270,11 @@ struct ride_summary {
 
 struct ride_station_summary {
   double deflection_min, deflection_max;  /* d_i over the window, m (compression +) */
-  double track_force_min;                 /* unclipped mw*g + W_i + T_i over the window, N */
+  double track_force_min;                 /* track force mw*g + W_i + T_i over the window as
+                                             applied (clipped at 0 with unilateral contact;
+                                             API.md's 2026-12-16 revision), N */
+  double track_force_min_unclipped;       /* the same without the clipping (lift-offs count
+                                             its sign changes, MODEL 3), N */
   int liftoff_count;                      /* this station's share of the summary's count */
   double static_load;                     /* W_i, N */
   double charge_pressure;                 /* hsu: automatic P0_i, Pa; 0 otherwise */
@@ -317,6 +321,7 @@ struct ride_result {
                                     outside_fit_range (MODEL 6.4) */
   struct ride_series series;     /* empty (n = 0, NULL arrays) unless options.series */
   struct hsu_solver_stats solver;
+  int unilateral;                /* the vehicle's contact was unilateral */
 };
 
 /* Runs the vehicle over the road from the static equilibrium (all states 0 at t = 0).

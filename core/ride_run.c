@@ -32,6 +32,7 @@ struct run_acc {
   double p_zb, p_azb, p_th, p_ath, p_as;
   struct ride_filter wk, we, ap, wk_series;
   double dmin[RIDE_MAX_STATIONS], dmax[RIDE_MAX_STATIONS], tmin[RIDE_MAX_STATIONS];
+  double tmin_raw[RIDE_MAX_STATIONS]; /* unclipped (equal to tmin with bilateral contact) */
   int lifted[RIDE_MAX_STATIONS], liftoffs[RIDE_MAX_STATIONS];
   struct hsu_diag diag[RIDE_MAX_STATIONS]; /* hsu stations (MODEL 6.1) */
   double power[RIDE_MAX_STATIONS];         /* sum of F_u*dz/dt over the window, W */
@@ -79,13 +80,15 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
     peak(&a->p_ath, ath);
     peak(&a->p_as, as);
     for (int i = 0; i < n; i++) {
-      double d = o->d[i], tr = o->track_raw[i];
+      double d = o->d[i], tr = o->track_raw[i], tc = o->track[i];
       if (first || d < a->dmin[i])
         a->dmin[i] = d;
       if (first || d > a->dmax[i])
         a->dmax[i] = d;
-      if (first || tr < a->tmin[i])
-        a->tmin[i] = tr;
+      if (first || tc < a->tmin[i])
+        a->tmin[i] = tc;
+      if (first || tr < a->tmin_raw[i])
+        a->tmin_raw[i] = tr;
       int lifted = tr < 0.0;
       if (lifted && (first || !a->lifted[i]))
         a->liftoffs[i]++;
@@ -272,11 +275,13 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
   s->seat_absorbed_power = a->s_ap / nw;
   s->pitch_acceleration_we_rms = sqrt(a->s_we / nw);
   out->n_stations = m->n;
+  out->unilateral = m->unilateral;
   for (int i = 0; i < m->n; i++) {
     struct ride_station_summary *st = &out->stations[i];
     st->deflection_min = a->dmin[i];
     st->deflection_max = a->dmax[i];
     st->track_force_min = a->tmin[i];
+    st->track_force_min_unclipped = a->tmin_raw[i];
     st->liftoff_count = a->liftoffs[i];
     st->static_load = m->W[i];
     st->charge_pressure = m->P0[i];

@@ -167,6 +167,40 @@ static void test_hsu_sine(void)
     CHECK(lines == n + 1 && ncol == 8, "CSV: header + %zu rows x 8 columns, got %zu x %d", n,
           lines, ncol);
     CHECK(strncmp(csv, "t,z,velocity,force,p1,p2,pg,x\n", 30) == 0, "CSV header");
+    /* every number in the shortest form that reads back to the same double (API.md's
+     * 2026-12-16 revision): 0.005, not 0.0050000000000000001; checked on the first 40 rows
+     * against the JSON series: equal when read back, and one digit fewer would not be */
+    const char *q = strchr(csv, '\n') + 1;
+    int exact = 1, shortest = 1;
+    char worst[64] = "";
+    for (size_t k = 0; k < 40 && k < n; k++)
+      for (int c = 0; c < 8; c++) {
+        char cell[64];
+        size_t l = strcspn(q, ",\n");
+        snprintf(cell, sizeof cell, "%.*s", (int)l, q);
+        q += l + 1;
+        double x = json_number_value(json_array_get(json_object_get(se, cols[c]), k));
+        if (strtod(cell, NULL) != x) {
+          exact = 0;
+          snprintf(worst, sizeof worst, "%s", cell);
+        }
+        int digits = 0, lead = 1; /* significant digits: leading zeros do not count */
+        for (const char *p = cell; *p && *p != 'e'; p++) {
+          if (*p >= '1' && *p <= '9')
+            lead = 0;
+          digits += !lead && *p >= '0' && *p <= '9';
+        }
+        char fewer[400];
+        snprintf(fewer, sizeof fewer, "%.*g", digits > 1 ? digits - 1 : 1, x);
+        if (digits > 1 && strtod(fewer, NULL) == x) {
+          shortest = 0;
+          snprintf(worst, sizeof worst, "%s", cell);
+        }
+      }
+    CHECK(exact && shortest, "CSV numbers read back exactly in their shortest form (%s)",
+          worst);
+    const char *row1 = strchr(csv, '\n') + 1;
+    CHECK(strncmp(row1, "0,", 2) == 0, "CSV t_0 is written 0");
   }
   free(csv);
   json_decref(d);

@@ -683,8 +683,48 @@ static void test_problems(void)
   json_decref(d);
 }
 
+/* solver (MODEL 5) on every integrating process, validated by pointer with its limits */
+static void test_solver(void)
+{
+  static const char *const integrating[] = {"hsu-sine", "hsu-sweep", "hsu-fit", "ride",
+                                            "ride-compare", "ride-frequency-response",
+                                            "hsu-validate", "hsu-calibrate", NULL};
+  for (int i = 0; integrating[i]; i++) {
+    json_t *d = api_process_description(integrating[i]);
+    const json_t *in = json_object_get(d, "inputs");
+    CHECK(json_object_get(in, "solver") && json_object_get(in, "accuracy_check"),
+          "%s takes solver and accuracy_check", integrating[i]);
+    json_decref(d);
+  }
+  json_t *d = api_process_description("ride-modes");
+  CHECK(!json_object_get(json_object_get(d, "inputs"), "solver"),
+        "ride-modes integrates nothing: no solver input");
+  json_decref(d);
+  char buf[1000];
+  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1}}", sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/solver/rtol", "0.1");
+  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1e-15}}", sine_ok);
+  expect_error("hsu-sine", buf, "/inputs/solver/rtol", "1e-14");
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol_scale\": 0}}",
+               "/inputs/solver/atol_scale", NULL);
+  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol\": 1e-9}}",
+               "/inputs/solver/atol", "unknown field");
+  expect_error("ride-frequency-response", "{\"in_phase\": true, \"accuracy_check\": 1}",
+               "/inputs/accuracy_check", "true or false");
+  /* resolved: given members only (absent ones stay absent: the defaults), the check false */
+  json_t *errs = NULL;
+  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1e-9}}", sine_ok);
+  json_t *r = resolve("hsu-sine", buf, &errs);
+  CHECK(r && at(r, "solver/rtol") == 1e-9 && !get(r, "solver/atol_scale") &&
+            json_is_false(get(r, "accuracy_check")),
+        "solver resolves to the given members, accuracy_check defaults to false");
+  json_decref(r);
+  json_decref(errs);
+}
+
 int main(void)
 {
+  test_solver();
   test_unit_defaults();
   test_vehicle_defaults();
   test_merging();

@@ -222,13 +222,36 @@ static void test_samples(const struct hsu_params *p)
   hsu_result_free(&rr);
   /* without a frequency: output at the record's own times, no cycle metrics */
   es.frequency = 0.0;
-  es.n = 2001; /* 1 s */
+  es.n = 3001; /* 1.5 s: both mid-stroke crossings inside */
   rc = hsu_run(p, &es, 200, NULL, &rs, &err);
-  CHECK(rc == 0 && rs.series.n == 2001 && rs.series.t[1234] == t[1234] &&
+  CHECK(rc == 0 && rs.series.n == 3001 && rs.series.t[1234] == t[1234] &&
             !rs.summary.has_cycle_metrics && rs.summary.has_compression_branch &&
             rs.summary.has_rebound_branch && rs.summary.compression_force_max > 0,
         "record without frequency: %zu samples at its own times, compression max %.0f N, no "
         "cycle metrics", rs.series.n, rs.summary.compression_force_max);
+  /* its crossing-based members are defined over the whole record (MODEL 3: the last upward
+   * and downward mid-stroke crossings of the analysed samples, force interpolated linearly
+   * in z), computed here from the series */
+  if (rc == 0) {
+    const struct hsu_series *S = &rs.series;
+    double fu = NAN, fd = NAN;
+    for (size_t j = S->analysed_first; j < S->analysed_last; j++) {
+      double z0 = S->z[j], z1 = S->z[j + 1];
+      double F = S->force[j] + (0.0 - z0) / (z1 - z0) * (S->force[j + 1] - S->force[j]);
+      if (z0 < 0.0 && 0.0 <= z1)
+        fu = F;
+      if (z0 > 0.0 && 0.0 >= z1)
+        fd = F;
+    }
+    const struct hsu_summary *ms = &rs.summary;
+    CHECK(isfinite(fu) && isfinite(fd) && ms->has_mid_compression && ms->has_mid_rebound &&
+              ms->mid_stroke_force_compression == fu && ms->mid_stroke_force_rebound == fd &&
+              ms->spring_force_mid == 0.5 * (fu + fd) && ms->damping_force_mid == 0.5 * (fu - fd),
+          "record without frequency: mid-stroke forces %.1f / %.1f N from the series' last "
+          "crossings %.1f / %.1f N, spring %.1f N, damping %.1f N",
+          ms->mid_stroke_force_compression, ms->mid_stroke_force_rebound, fu, fd,
+          ms->spring_force_mid, ms->damping_force_mid);
+  }
   hsu_result_free(&rs);
 }
 

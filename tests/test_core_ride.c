@@ -550,6 +550,23 @@ static void test_series_and_contact(void)
   printf("  unilateral: lift-offs %d, min applied track force %.3g N\n", res.summary.liftoff_count, tmin);
   CHECK(tmin >= 0.0, "unilateral track force clipped at zero: %g", tmin);
   CHECK(res.summary.liftoff_count > 0, "unilateral lift-off counted");
+  /* the reported minimum is the applied (clipped) force, the unclipped one beside it
+   * (API.md, revision of 2026-12-16); both from the series over the window */
+  int below = 0;
+  for (int i = 0; i < 6; i++) {
+    const double *tf = res.series.track_force + (size_t)i * res.series.n;
+    double smin = INFINITY;
+    for (size_t k = res.series.analysis_first; k < res.series.n; k++)
+      smin = fmin(smin, tf[k]);
+    CHECK(res.stations[i].track_force_min >= 0.0 && res.stations[i].track_force_min == smin,
+          "unilateral station %d: track_force_min %g is the clipped series' minimum %g", i + 1,
+          res.stations[i].track_force_min, smin);
+    CHECK(res.stations[i].track_force_min_unclipped <= res.stations[i].track_force_min,
+          "station %d: unclipped minimum %g <= clipped %g", i + 1,
+          res.stations[i].track_force_min_unclipped, res.stations[i].track_force_min);
+    below += res.stations[i].track_force_min_unclipped < 0.0;
+  }
+  CHECK(below > 0, "a lifted wheel's unclipped minimum is negative (%d stations)", below);
   ride_result_free(&res);
 }
 
