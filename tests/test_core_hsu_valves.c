@@ -135,11 +135,13 @@ static void test_extra_orifice(const struct hsu_params *p0)
   set_valve(&pv, HSU_VALVE_REBOUND, 0.0, 1.0, amax, p0->discharge_coefficient);
   pa.orifice_area = p0->orifice_area + amax / p0->orifice_count;
   const double cases[3][2] = {{0.06, 1.0}, {0.12, 2.0}, {0.04, 0.5}};
-  /* Both solved to convergence (rtol 1e-10, absolute tolerances 1e-6 of the defaults): the
-   * two right-hand sides agree to rounding, but at the default rtol 1e-4 rounding-level
+  /* Both solved to convergence (rtol 1e-10, absolute tolerances 1e-4 of the defaults, which
+   * MODEL 5 made 100x tighter: the same absolute values as the 1e-6 of the former defaults
+   * this was written with; 1e-6 of the new ones is more than CVODE's arithmetic allows): the
+   * two right-hand sides agree to rounding, but at the former default rtol 1e-4 rounding-level
    * differences steer the step control differently and the metrics differ by the solver's
    * error (measured 1.6e-4 at 40 mm, 0.5 Hz), which is not what this compares. */
-  struct hsu_control tight = {.rtol = 1e-10, .atol_scale = 1e-6};
+  struct hsu_control tight = {.rtol = 1e-10, .atol_scale = 1e-4};
   for (int c = 0; c < 3; c++) {
     struct hsu_result rv, ra;
     if (t_run_sine(&pv, cases[c][0], cases[c][1], 3, 1, 200, &tight, &rv))
