@@ -298,7 +298,8 @@ static int cmd_resolve_set(int argc, char **argv, FILE *out, FILE *err)
   return rc;
 }
 
-/* Resolves and runs a built-in job (inputs as JSON text); NULL after printing the failure. */
+/* Resolves and runs a built-in job (inputs as JSON text) with its cases on every core
+ * (cli_execute: the bytes of api_execute); NULL after printing the failure. */
 static json_t *run_builtin(const char *process, const char *inputs_json, FILE *out, FILE *err,
                            int *rc)
 {
@@ -311,7 +312,7 @@ static json_t *run_builtin(const char *process, const char *inputs_json, FILE *o
     return NULL;
   }
   struct hsu_err e = {0};
-  json_t *r = api_execute(process, resolved, NULL, &e);
+  json_t *r = cli_execute(process, resolved, cli_default_jobs(), NULL, &e);
   json_decref(resolved);
   if (!r)
     *rc = failed(out, err, &e);
