@@ -458,9 +458,17 @@ static void compare_table(FILE *out, const char *title, const json_t *r)
   fprintf(out, "\n");
 }
 
-/* The compare study's ride limits: ride-limit's default study (MODEL 4) for each vehicle. */
-static const char limit_conv[] = "{\"vehicle\": {\"preset\": \"bmp1-torsion-bar\"}}";
-static const char limit_hg[] = "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}}";
+/* The compare study's ride limits: ride-limit's default curve points (MODEL 4) for each
+ * vehicle, at a coarser speed grid than the process default (2..20 m/s in steps of 2, bisection
+ * to 0.25 m/s): the full default study of the hydro-gas vehicle costs about 250 s of CPU, this
+ * one about a third of it (docs/parts/ride-limit.md). */
+#define LIMIT_COMPARE_STUDY \
+  "\"speeds\": [2, 4, 6, 8, 10, 12, 14, 16, 18, 20], \"speed_tolerance\": 0.25}"
+#define LIMIT_COMPARE_TOL 0.25
+static const char limit_conv[] =
+    "{\"vehicle\": {\"preset\": \"bmp1-torsion-bar\"}, " LIMIT_COMPARE_STUDY;
+static const char limit_hg[] =
+    "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, " LIMIT_COMPARE_STUDY;
 
 /* A limit speed for the table: the number, or "-" (min_speed: none); max_speed marked "+"
  * (the limit is the largest listed speed, the vehicle may ride faster still). */
@@ -477,7 +485,7 @@ static void limit_cell(char *buf, size_t n, const json_t *pt)
 /* Prints one curve of both vehicles and the one-line verdict: which rides faster where. A
  * point counts as a tie when both limit speeds are within one speed_tolerance (the search's
  * resolution) or both reach max_speed. */
-static void limit_curve(FILE *out, const char *curve, const char *xname, const char *xunit,
+static void limit_curve(FILE *out, const char *curve, const char *xname, const char *xunit /* " m" */,
                         const json_t *lc, const json_t *lh, double tol)
 {
   const json_t *a = json_object_get(lc, curve), *b = json_object_get(lh, curve);
@@ -497,12 +505,12 @@ static void limit_curve(FILE *out, const char *curve, const char *xname, const c
     size_t len = strlen(dst);
     snprintf(dst + len, 256 - len, "%s%.4g", len ? ", " : "", x);
   }
-  fprintf(out, "  %s: hydro-gas rides faster at %s %s%s%s; conventional faster at %s%s%s; "
-               "equal (within %.3g m/s) at %s%s%s\n\n",
-          curve, xname, faster_h[0] ? faster_h : "none", faster_h[0] ? " " : "",
-          faster_h[0] ? xunit : "", faster_c[0] ? faster_c : "none", faster_c[0] ? " " : "",
-          faster_c[0] ? xunit : "", tol, tie[0] ? tie : "none", tie[0] ? " " : "",
-          tie[0] ? xunit : "");
+  fprintf(out, "  %s: hydro-gas rides faster at %s%s%s%s; conventional at %s%s%s%s; "
+               "equal (within %.3g m/s) at %s%s%s%s\n\n",
+          curve, faster_h[0] ? xname : "no point", faster_h[0] ? " " : "", faster_h,
+          faster_h[0] ? xunit : "", faster_c[0] ? xname : "no point", faster_c[0] ? " " : "",
+          faster_c, faster_c[0] ? xunit : "", tol, tie[0] ? xname : "no point",
+          tie[0] ? " " : "", tie, tie[0] ? xunit : "");
 }
 
 static int cmd_compare(FILE *out, FILE *err)
@@ -551,11 +559,12 @@ static int cmd_compare(FILE *out, FILE *err)
   lh = run_builtin("ride-limit", limit_hg, out, err, &rc);
   if (!lh)
     goto cleanup;
-  fprintf(out, "Ride-limiting speed [m/s] (ride-limit's default study, MODEL 4: 6 W absorbed "
-               "power over iso8608 courses of each RMS, 2.5 g peak over half-round obstacles; "
-               "'+' = every listed speed up to 20 m/s stays under the limit, '-' = none)\n");
-  limit_curve(out, "roughness", "rms", "m", lc, lh, 0.05);
-  limit_curve(out, "obstacles", "height", "m", lc, lh, 0.05);
+  fprintf(out, "Ride-limiting speed [m/s] (ride-limit, MODEL 4: 6 W absorbed power over 300 m "
+               "iso8608 courses of each RMS, 2.5 g peak over half-round obstacles; speeds 2..20 "
+               "m/s by 2, bisection to 0.25 m/s; '+' = no listed speed reaches the limit, "
+               "'-' = already the lowest does)\n");
+  limit_curve(out, "roughness", "rms", " m", lc, lh, LIMIT_COMPARE_TOL);
+  limit_curve(out, "obstacles", "height", " m", lc, lh, LIMIT_COMPARE_TOL);
   rc = 0;
 cleanup:
   json_decref(lc);
