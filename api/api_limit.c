@@ -14,7 +14,8 @@
  * Result: {"roughness": [{"rms", "rms_measured", "gd0" | "scale", "limit_speed",
  * "limited_by", "runs": [{"speed", "absorbed_power"[, "error"]}]}], "obstacles": [{"height",
  * "limit_speed", "limited_by", "runs": [{"speed", "peak_acceleration"[, "error"]}]}],
- * "solver": {counters summed over every run, "runs", "simulated_time"}, "units",
+ * "solver": {counters summed over every run, "rtol", "atol_scale" (the tolerances used, MODEL 5),
+ * "runs", "simulated_time"}, "units",
  * "conventions"}. A run that bottomed out (stroke_exceeded, invalid_pressure) counts as over the
  * limit: its figure is null and "error" holds its problem document.
  */
@@ -76,6 +77,7 @@ static const struct api_field limit_fields[] = {
     {.name = "output_rate", .type = API_F_NUMBER, .unit = "Hz",
      .desc = "Output sample rate of every run.", .def = "1000", .flags = API_MINX, .min = 200,
      .max = 1e5},
+    API_SOLVER_FIELDS,
     {.name = NULL}};
 
 /* Station span l_1 - l_n of a resolved vehicle (m); 0 if unreadable (the vehicle check has
@@ -385,6 +387,7 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   json_t *doc = json_object(), *rough = json_array(), *obs = json_array();
   json_int_t sums[8] = {0};
   json_int_t runs = 0;
+  json_t *rtol = NULL, *ascale = NULL; /* the tolerances used (every run has the same) */
   double simulated = 0.0;
   size_t i;
   json_t *p;
@@ -398,6 +401,10 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
       break;
     }
     const json_t *s = json_object_get(e, "solver");
+    if (!rtol && json_object_get(s, "rtol")) {
+      rtol = json_deep_copy(json_object_get(s, "rtol"));
+      ascale = json_deep_copy(json_object_get(s, "atol_scale"));
+    }
     for (int k = 0; solver_counters[k]; k++)
       sums[k] += json_integer_value(json_object_get(s, solver_counters[k]));
     runs += (json_int_t)json_array_size(json_object_get(e, "runs"));
@@ -410,6 +417,10 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   json_t *solver = json_object();
   for (int k = 0; solver && solver_counters[k]; k++)
     api_set(solver, solver_counters[k], json_integer(sums[k]), &bad);
+  if (rtol) {
+    api_set(solver, "rtol", rtol, &bad);
+    api_set(solver, "atol_scale", ascale ? ascale : json_null(), &bad);
+  }
   api_set(solver, "runs", json_integer(runs), &bad);
   api_set(solver, "simulated_time", api_real(simulated), &bad);
   api_set(doc, "roughness", rough, &bad);
