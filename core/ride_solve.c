@@ -253,6 +253,15 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
     hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
     goto cleanup;
   }
+  /* hsu: BDF order <= 3. The floating pistons' ~806 Hz mode (damping ratio 0.06) sits where
+   * BDF4-5 are barely stable, and at the tolerances of MODEL 5 CVODE kept cutting the step
+   * there: on bench_core_ride's 20 s sine road order <= 5 took 142,350 steps, order <= 3
+   * 62,611 (order <= 2: 178,808; stability-limit detection with order 5: 101,982); the
+   * validation matrix's hsu frequency responses 891k -> 312k steps, worst member 2.9e-4. */
+  if (hsu && (flag = CVodeSetMaxOrd(mem, 3)) != CV_SUCCESS) {
+    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
+    goto cleanup;
+  }
   /* Newton iterations with the analytic Jacobian; hsu: block-structured direct solver */
   A = SUNDenseMatrix(neq, neq, sctx);
   LS = !A ? NULL : hsu ? ride_block_linsol_new(m, sctx) : SUNLinSol_Dense(y, A, sctx);
