@@ -62,7 +62,7 @@
 /* Default tolerances (MODEL 5), chosen on the validation matrix (tests/test_api_accuracy_slow.c:
  * the corners of the paper's sweep, samples records, entrained air, against the same runs at
  * rtol 1e-10 with the absolute tolerances scaled alike): rtol 1e-6 puts the worst member
- * (spring_force_mid, a difference of two forces 30x larger) 1.2e-4 off; rtol 1e-5 had
+ * (spring_force_mid, a difference of two forces 30x larger) 1.1e-4 off; rtol 1e-5 had
  * entrained air's rebound_force_min 9.8e-4 off, too close to the contract's 1e-3, and the
  * earlier default 1e-4 (absolute tolerances 100x these) the equivalent stiffness 3.7e-3 off.
  * The floating piston's velocity gets a loose absolute tolerance (against about 1e-2..0.3 m/s

@@ -96,9 +96,9 @@ typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, con
  * before MODEL 5) put bump and pothole peaks 2-4 % off, the frequency response's weakly
  * excited pitch up to 7 %; at rtol 1e-7 (absolute ones alike) a bump's seat peak and the
  * in-phase pitch acceleration at 0.5 Hz were still 6e-4 and 1.2e-3 off; at 1e-8 the worst
- * member of the matrix is 2e-4. The cost is small: the floating pistons' ~806 Hz mode, which
- * the orifice's flow reversals keep exciting, sets the step size at every tolerance (1e-5 to
- * 1e-8: +40 % steps on a bump). */
+ * member of the matrix is 2e-4 (2.9e-4 with BDF order <= 3, ride_solve.c). The cost is
+ * small: the floating pistons' ~806 Hz mode, which the orifice's flow reversals keep
+ * exciting, sets the step size at every tolerance (1e-5 to 1e-8: +40 % steps on a bump). */
 #define RIDE_RTOL_HSU 1e-8
 #define RIDE_ATOL_HSU_X 1e-11    /* m, rad */
 #define RIDE_ATOL_HSU_V 1e-9     /* m/s, rad/s */
