@@ -51,6 +51,7 @@ struct srv_config {
   int conn_timeout;        /* s of inactivity before a connection is closed */
   int sync_full;           /* SQLite synchronous=FULL (1) or NORMAL (0) */
   int log_level;           /* enum srv_log_level */
+  int role;                /* enum srv_role (--role) */
   /* callbacks (srv_callback.c) */
   char cb_allow[SRV_MAX_CB_ALLOW][512]; /* allowed callback URL prefixes; none = no callbacks */
   int n_cb_allow;
@@ -58,6 +59,10 @@ struct srv_config {
   double cb_timeout;       /* s, whole request (--callback-timeout) */
   double cb_connect_timeout; /* s, TCP (and TLS) connect (--callback-connect-timeout) */
 };
+
+/* --role: all (HTTP and jobs, the default), api (HTTP, never runs a job), worker (runs jobs,
+ * serves only /healthz, /readyz, /metrics). */
+enum srv_role { SRV_ROLE_ALL = 0, SRV_ROLE_API, SRV_ROLE_WORKER };
 
 /* Fills cfg from the environment, then argv. Returns 0, 1 when --help/--version was printed
  * (exit 0), -1 with err filled (exit 2). */

@@ -26,6 +26,8 @@ void srv_config_usage(FILE *out)
       "                          port 0 picks a free port, printed in the \"listening\" log line\n"
       "  --db PATH               SQLite job store, created if missing [HSUSIM_DB]\n"
       "                          (var/hsusim.db)\n"
+      "  --role ROLE             all (HTTP and jobs), api (HTTP only, runs no job) or worker\n"
+      "                          (runs jobs; only /healthz, /readyz, /metrics) [HSUSIM_ROLE] (all)\n"
       "  --workers N             simulation worker threads [HSUSIM_WORKERS] (number of cores)\n"
       "  --threads N             HTTP threads [HSUSIM_THREADS] (number of cores)\n"
       "  --queue-capacity N      queued jobs at most; beyond, 503 + Retry-After\n"
@@ -212,6 +214,15 @@ static int set_option(struct srv_config *c, const char *flag, const char *v, str
     return parse_listen(v, c, err);
   if (!strcmp(flag, "--db"))
     return copy_path(flag, v, c->db_path, sizeof c->db_path, err);
+  if (!strcmp(flag, "--role")) {
+    static const char *const names[] = {"all", "api", "worker"};
+    for (int i = 0; i < 3; i++)
+      if (!strcmp(v, names[i])) {
+        c->role = i;
+        return 0;
+      }
+    return hsu_err_set(err, HSU_E_INVALID, flag, "--role %s: one of all, api, worker", v);
+  }
   if (!strcmp(flag, "--workers")) {
     if (parse_long(flag, v, 1, 256, &l, err))
       return -1;
@@ -302,6 +313,7 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
   } envs[] = {
       {"HSUSIM_LISTEN", "--listen"},
       {"HSUSIM_DB", "--db"},
+      {"HSUSIM_ROLE", "--role"},
       {"HSUSIM_WORKERS", "--workers"},
       {"HSUSIM_THREADS", "--threads"},
       {"HSUSIM_QUEUE_CAPACITY", "--queue-capacity"},

@@ -392,6 +392,13 @@ static enum MHD_Result dispatch(struct srv_req *r)
       r->route = i;
       break;
     }
+  /* a worker node serves only health, readiness and metrics */
+  if (rt && s->cfg.role == SRV_ROLE_WORKER && rt->fn != srv_h_healthz &&
+      rt->fn != srv_h_readyz && rt->fn != srv_h_metrics) {
+    r->route = ROUTE_NOT_FOUND;
+    return srv_reply_problem(r, 404, "not-found", "Not found",
+                             "a worker node serves only /healthz, /readyz and /metrics");
+  }
   if (!rt) {
     char allow[128];
     if (allowed_methods(r->url, allow, sizeof allow)) {
@@ -631,7 +638,9 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   if (store_open(&s->st, cfg->db_path, cfg->sync_full, err) != 0)
     return -1;
   int requeued = 0, failed = 0;
-  if (store_recover(s->st, cfg->max_attempts, &requeued, &failed, err) != 0)
+  /* an api node runs no job, so it has none left running by a crash of its own to recover */
+  if (cfg->role != SRV_ROLE_API &&
+      store_recover(s->st, cfg->max_attempts, &requeued, &failed, err) != 0)
     return -1;
   int64_t counts[STORE_NSTATUS];
   if (store_counts(s->st, counts) != 0)
@@ -644,7 +653,8 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   s->env.lookup_ud = s;
   if (srv_pool_start(s, err) != 0)
     return -1;
-  if (srv_callback_start(s, err) != 0)
+  /* callbacks are sent by the nodes that answer HTTP (a worker node has no sender) */
+  if (cfg->role != SRV_ROLE_WORKER && srv_callback_start(s, err) != 0)
     return -1;
   if (listen_socket(s, err) != 0)
     return -1;

@@ -329,6 +329,7 @@ static void *worker_main(void *arg)
    * HTTP threads: with every core busy simulating, requests are still answered promptly. */
   setpriority(PRIO_PROCESS, (id_t)syscall(SYS_gettid), WORKER_NICE);
   int empty_claims = 0; /* claims in a row that found nothing although queued > 0 */
+  long poll_ms = 50;    /* worker role: the store's poll interval (backoff) */
   atomic_fetch_add(&p->alive, 1);
   pthread_mutex_lock(&p->lock);
   while (!p->stop) {
@@ -478,11 +479,26 @@ static void *worker_main(void *arg)
         continue;
       }
     }
-    /* 4: sleep */
+    /* 4: sleep. A worker node learns of jobs submitted through other processes by polling
+     * the store's queue depth, with backoff from 50 ms to 1 s while nothing is queued. */
     struct timespec ts;
     clock_gettime(CLOCK_REALTIME, &ts);
-    ts.tv_sec += 1;
+    if (s->cfg.role == SRV_ROLE_WORKER) {
+      ts.tv_nsec += poll_ms * 1000000L;
+      ts.tv_sec += ts.tv_nsec / 1000000000L;
+      ts.tv_nsec %= 1000000000L;
+    } else {
+      ts.tv_sec += 1;
+    }
     pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+    if (s->cfg.role == SRV_ROLE_WORKER && !atomic_load(&s->draining)) {
+      pthread_mutex_unlock(&p->lock);
+      int64_t counts[STORE_NSTATUS];
+      if (store_counts(s->st, counts) == 0)
+        atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
+      poll_ms = atomic_load(&s->queued) > 0 ? 50 : poll_ms < 500 ? 2 * poll_ms : 1000;
+      pthread_mutex_lock(&p->lock);
+    }
   }
   pthread_mutex_unlock(&p->lock);
   atomic_fetch_sub(&p->alive, 1);
@@ -490,6 +506,30 @@ static void *worker_main(void *arg)
 }
 
 /* ---- waiters */
+
+/* An api node's waiters: their jobs finish in other processes, so the store is asked. Called
+ * with p->wlock held; releases it meanwhile. At most API_POLL_MAX jobs per round (synchronous
+ * requests beyond that are seen in the next rounds, 50 ms apart). */
+#define API_POLL_MAX 64
+static void api_poll_waiters(struct srv *s, struct srv_pool *p)
+{
+  char ids[API_POLL_MAX][40];
+  int n = 0;
+  for (struct srv_waiter *w = p->waiters; w && n < API_POLL_MAX; w = w->next)
+    memcpy(ids[n++], w->id, sizeof ids[0]);
+  pthread_mutex_unlock(&p->wlock);
+  for (int i = 0; i < n; i++) {
+    struct store_job j;
+    if (store_job_get(s->st, ids[i], &j, NULL) != STORE_OK)
+      continue;
+    int end = j.status == STORE_SUCCESSFUL || j.status == STORE_FAILED ||
+              j.status == STORE_DISMISSED;
+    store_job_clear(&j);
+    if (end)
+      srv_wait_notify(s, ids[i]);
+  }
+  pthread_mutex_lock(&p->wlock);
+}
 
 static void *waiter_main(void *arg)
 {
@@ -513,9 +553,21 @@ static void *waiter_main(void *arg)
         next = w->deadline;
       pp = &w->next;
     }
+    if (s->cfg.role == SRV_ROLE_API && p->waiters) {
+      api_poll_waiters(s, p);
+      if (next > srv_mono() + 0.05)
+        next = srv_mono() + 0.05;
+    }
     if (now - last_ckpt >= 1.0) {
       pthread_mutex_unlock(&p->wlock);
       store_checkpoint(s->st, 0);
+      if (s->cfg.role == SRV_ROLE_API) {
+        /* jobs are claimed by other processes: the queue depth (capacity, metrics) is the
+         * store's, read once a second */
+        int64_t counts[STORE_NSTATUS];
+        if (store_counts(s->st, counts) == 0)
+          atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
+      }
       last_ckpt = srv_mono();
       pthread_mutex_lock(&p->wlock);
       continue;
@@ -620,8 +672,8 @@ int srv_pool_start(struct srv *s, struct hsu_err *err)
   pthread_mutex_init(&p->wlock, NULL);
   pthread_cond_init(&p->wcond, NULL);
   s->pool = p;
-  p->n = s->cfg.workers;
-  p->threads = calloc((size_t)p->n, sizeof *p->threads);
+  p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */
+  p->threads = calloc((size_t)p->n + 1, sizeof *p->threads);
   if (!p->threads)
     return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
   if (pthread_create(&p->wthread, NULL, waiter_main, s) != 0)
