@@ -7,6 +7,8 @@
  * Accuracy check: the job runs a second time with every tolerance (rtol and the absolute
  * ones) times API_ACCURACY_FACTOR = 0.01, and the result reports
  *   solver.accuracy = {max_relative_change, member}
+ * (max_relative_change null when the results differ in structure: a member, such as a
+ * warning, that one has and the other has not; member names it)
  * with change = |x - x_tight| / (|x_tight| + 1e-3*s) over every number of the result (series,
  * solver, units, conventions, the text of warnings' messages and their times left out), s the largest |x_tight| of the same member across
  * its array siblings (stations, frequencies, cases). change <= 1e-3 is MODEL 5's contract

@@ -181,7 +181,11 @@ static void accuracy_check(void)
       const char *rm = json_string_value(json_object_get(acc, "member"));
       printf("accuracy check %s: reported %.6e at %s, measured %.6e at %s\n", jobs[j][0], rep,
              rm ? rm : "?", w, member);
-      CHECK(acc && fabs(rep - w) <= 1e-12 * w && rm && strcmp(rm, member) == 0,
+      /* a member in one result and not the other (a warning that only the loose run
+       * raises) is an infinite change: reported as null at that member */
+      const json_t *mrc = json_object_get(acc, "max_relative_change");
+      CHECK(acc && rm && strcmp(rm, member) == 0 &&
+                (isinf(w) ? json_is_null(mrc) : json_is_number(mrc) && fabs(rep - w) <= 1e-12 * w),
             "%s: solver.accuracy must be the change against the tighter run", jobs[j][0]);
       CHECK(w > 1e-6, "%s: rtol 1e-3 should be visibly off (%.3e)", jobs[j][0], w);
       CHECK(json_number_value(json_object_get(json_object_get(doc, "solver"), "rtol")) == 1e-3,
