@@ -459,11 +459,13 @@ static void compare_table(FILE *out, const char *title, const json_t *r)
 }
 
 /* The compare study's ride limits: ride-limit's default curve points (MODEL 4) for each
- * vehicle, at a coarser speed grid than the process default (2..20 m/s in steps of 2, bisection
- * to 0.25 m/s): the full default study of the hydro-gas vehicle costs about 250 s of CPU, this
- * one about a third of it (docs/parts/ride-limit.md). */
+ * vehicle, on a 150 m course (the RMS measured over it) and a coarser speed grid than the
+ * process default (2..20 m/s in steps of 2, bisection to 0.25 m/s): the full default study of
+ * the hydro-gas vehicle costs minutes of CPU at MODEL 5's converged tolerances, this one a
+ * fraction (docs/parts/ride-limit.md). */
 #define LIMIT_COMPARE_STUDY \
-  "\"speeds\": [2, 4, 6, 8, 10, 12, 14, 16, 18, 20], \"speed_tolerance\": 0.25}"
+  "\"course_length\": 150, \"speeds\": [2, 4, 6, 8, 10, 12, 14, 16, 18, 20], " \
+  "\"speed_tolerance\": 0.25}"
 #define LIMIT_COMPARE_TOL 0.25
 static const char limit_conv[] =
     "{\"vehicle\": {\"preset\": \"bmp1-torsion-bar\"}, " LIMIT_COMPARE_STUDY;
@@ -559,7 +561,7 @@ static int cmd_compare(FILE *out, FILE *err)
   lh = run_builtin("ride-limit", limit_hg, out, err, &rc);
   if (!lh)
     goto cleanup;
-  fprintf(out, "Ride-limiting speed [m/s] (ride-limit, MODEL 4: 6 W absorbed power over 300 m "
+  fprintf(out, "Ride-limiting speed [m/s] (ride-limit, MODEL 4: 6 W absorbed power over 150 m "
                "iso8608 courses of each RMS, 2.5 g peak over half-round obstacles; speeds 2..20 "
                "m/s by 2, bisection to 0.25 m/s; '+' = no listed speed reaches the limit, "
                "'-' = already the lowest does)\n");
