@@ -48,7 +48,13 @@ pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
-find_library(SUNDIALS_CVODE sundials_cvode REQUIRED)
+# CVODES (CVODE with forward sensitivities, the same CVode* API) for every integrator of the
+# core: linking libsundials_cvode beside it would give two definitions of every CVode* symbol.
+# Files that need no sensitivities keep including <cvode/cvode.h>: CVODES implements that API
+# unchanged (same functions, same constants).
+# (Debian's SUNDIALSConfig.cmake names the target SUNDIALS::cvodes_shared; find_library keeps
+# the build independent of that spelling.)
+find_library(SUNDIALS_CVODES sundials_cvodes REQUIRED)
 find_library(SUNDIALS_NVEC sundials_nvecserial REQUIRED)
 find_library(SUNDIALS_LSDENSE sundials_sunlinsoldense REQUIRED)
 find_library(SUNDIALS_MATDENSE sundials_sunmatrixdense REQUIRED)

@@ -765,10 +765,10 @@ static void hsu_calibrate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
       api_ctx_error(ctx, p, "bounds [%.6g, %.6g] need lower < upper", lo, hi);
       continue;
     }
-    if (!(v > lo && v < hi)) {
+    if (!(v >= lo && v <= hi)) {
       api_ctx_error(ctx, p,
-                    "the starting value %.6g (unit/%s) must lie strictly inside the bounds "
-                    "[%.6g, %.6g]",
+                    "the starting value %.6g (unit/%s) must lie within the bounds "
+                    "[%.6g, %.6g] (on a bound it is moved inside by 1e-6 of the interval)",
                     v, key, lo, hi);
       continue;
     }
@@ -905,15 +905,40 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "iterations", json_integer(res.iterations), &bad);
     api_set(doc, "evaluations", json_integer(res.evaluations), &bad);
     api_set(doc, "model_runs", json_integer(res.model_runs), &bad);
-    api_set(doc, "converged", json_boolean(res.info >= 1 && res.info <= 4), &bad);
+    api_set(doc, "converged", json_boolean(res.converged), &bad);
     api_set(doc, "termination", json_string(res.termination), &bad);
+    api_set(doc, "lm_termination", json_string(res.lm_termination), &bad);
+    api_set(doc, "restarts", json_integer(res.restarts), &bad);
+    api_set(doc, "sensitivity_runs", json_integer(res.sensitivity_runs), &bad);
+    api_set(doc, "cost", api_real(res.cost), &bad);
     api_set(doc, "rank", json_integer(res.rank), &bad);
     api_set(doc, "condition", api_real(res.condition), &bad);
     api_set(doc, "residuals", json_integer((json_int_t)res.residuals), &bad);
     api_set(doc, "degrees_of_freedom", json_integer((json_int_t)(res.residuals - nfree)), &bad);
     api_set(doc, "sigma", api_real(res.sigma), &bad);
     api_set(doc, "unit", fitted, &bad);
-    api_set(doc, "warnings", record_warnings(&c), &bad);
+    json_t *warn = record_warnings(&c), *poor = json_array();
+    bad |= !warn || !poor;
+    for (size_t j = 0; !bad && j < nfree; j++) {
+      if (!res.poorly_determined[j])
+        continue;
+      char msg[300];
+      int k = res.corr_partner[j];
+      if (res.poorly_determined[j] & HSU_CALIB_POOR_RSE)
+        snprintf(msg, sizeof msg,
+                 "%s is poorly determined: its standard error is %.3g %% of its value (over "
+                 "%.0f %%)",
+                 names[j], 100.0 * res.relative_standard_error[j], 100.0 * HSU_CALIB_WARN_RSE);
+      else
+        snprintf(msg, sizeof msg,
+                 "%s is poorly determined: its correlation with %s is %.4f (|r| over %.2f)",
+                 names[j], k >= 0 ? names[k] : "?",
+                 k >= 0 ? res.correlation[j * nfree + (size_t)k] : 0.0, HSU_CALIB_WARN_CORR);
+      bad |= json_array_append_new(warn, json_string(msg)) < 0;
+      bad |= json_array_append_new(poor, json_string(names[j])) < 0;
+    }
+    api_set(doc, "poorly_determined", poor, &bad);
+    api_set(doc, "warnings", warn, &bad);
     api_set(doc, "units",
             json_pack("{s:s, s:s, s:s, s:s}", "parameters", "SI unit of each unit field",
                       "standard_errors", "same as the parameter (linearised, sigma^2 (J^T J)^-1)",
@@ -980,8 +1005,10 @@ const struct api_process api_proc_hsu_calibrate = {
     .id = "hsu-calibrate",
     .title = "HSU parameters fitted to rig records",
     .description = "Bounded nonlinear least squares (cminpack Levenberg-Marquardt on a "
-                   "bound-respecting map of log or linear coordinates) of the force residuals "
-                   "of one or several rig records over the chosen unit parameters; fitted "
+                   "bound-respecting map of log or linear coordinates, Jacobian from CVODES "
+                   "forward sensitivities) of the force residuals "
+                   "of one or several rig records over the chosen unit parameters, stopped "
+                   "where no step of one standard error lowers the cost; fitted "
                    "values with standard errors and correlations from the Jacobian, metrics "
                    "before and after, and the fitted unit ready to store as a parameter set "
                    "of kind hsu_unit.",
@@ -991,7 +1018,9 @@ const struct api_process api_proc_hsu_calibrate = {
         "[[...]] (rows in parameter_order), \"parameter_order\", \"start\", \"bounds\", "
         "\"at_bound\", \"before\": {metrics}, \"after\": {metrics}, \"records\": [{name, before, "
         "after}], \"iterations\", "
-        "\"evaluations\", \"model_runs\", \"converged\", \"termination\", \"rank\", "
+        "\"evaluations\", \"model_runs\", \"converged\", \"termination\", "
+        "\"lm_termination\", \"restarts\", \"sensitivity_runs\", \"cost\", "
+        "\"poorly_determined\", \"rank\", "
         "\"condition\", \"residuals\", \"degrees_of_freedom\", \"sigma\", \"unit\": {the fitted "
         "unit}, \"warnings\", \"units\", \"conventions\"}",
     .run = hsu_calibrate_run,

@@ -1,23 +1,49 @@
 /*
  * hsu_calib.c - unit parameters fitted to rig records by bounded nonlinear least squares
- * (cminpack's Levenberg-Marquardt lmder), with standard errors and correlations from the
- * Jacobian at the solution. Definitions: hsu_calib.h.
+ * (cminpack's Levenberg-Marquardt lmder) with the Jacobian from forward sensitivities
+ * (CVODES, core/hsu_sens.c), standard errors, correlations and the stopping rule of MODEL 5.
+ * Definitions: hsu_calib.h.
  *
  * Residuals: e_i = (Fm_i(p) - Fx_i) w_k over the analysed samples of every record k, Fm from
- * hsu_run with the record's z(t); w_k = 1 (N) or 1/(force range of record k) (options). Bounds: p_j = P_j(w_j) with
+ * hsu_run with the record's z(t); w_k = 1 (N) or 1/(force range of record k) (options).
+ * Cost S = sum e_i^2 (the sum of squared residuals, SSR). Bounds: p_j = P_j(w_j) with
  *   w in [0, 1]:  P(w) = exp(ln lo + w (ln hi - ln lo))   if lo > 0  (log scale: orifice areas
  *                 of 1e-6 m^2 and bulk moduli of 1e9 Pa get steps of the same size)
  *                 P(w) = lo + w (hi - lo)                 otherwise
  *   w = 1/(1 + exp(-u)), u unconstrained (lmder's variables; the logistic map has no fold,
  *   unlike the sine map, so a step across a bound cannot land back on an earlier point).
- * Jacobian for lmder: forward differences in w (step HSU_CALIB_DW toward the interior),
- * de/du = de/dw * w (1 - w). Trust region in u itself (lmder mode 2, diag = 1; initial
- * radius 0.5 |u0|): every u is already a normalised coordinate, and scaling by the Jacobian's
- * column norms let the first step throw a weakly determined parameter across its range. Covariance at the solution: central differences in w,
- * J_p = J_w / (dP/dw); with D = diag(column norms of J_p) and the SVD J_p D^-1 = U S V^T,
- *   C = sigma^2 D^-1 V S^-2 V^T D^-1,   sigma^2 = SSR / (m - p),
+ * A start on a bound is moved inside by HSU_CALIB_BOUND_NUDGE of the bound interval (MODEL 5).
+ * Jacobian: de_i/du_j = w_k dFm_i/dp_j * dP/dw * w (1 - w), the chain rule through both maps,
+ * with dFm/dp from the sensitivity run at the same tolerances as the residuals. Trust region
+ * in u itself (lmder mode 2, diag = 1; initial radius 0.5 |u0|).
+ *
+ * Model tolerances. Finite differences of solutions failed here (issue 12: entrained_air
+ * stopped 25 standard errors off, the cost at the truth lower than at the answer): at hsu_run's
+ * rtol 1e-4 the cost moves by 1.3e-3 of itself when a parameter moves by 1e-5 (measured: the
+ * step sequence changes), as much as a one-standard-error step changes it (about 1/(m - p),
+ * 1.1e-3 for 900 samples), so the differenced Jacobian was noise, lmder's steps failed and its
+ * trust region shrank until xtol stopped it. The calibration's runs therefore use rtol
+ * HSU_CALIB_RTOL = 1e-6 with the absolute tolerances following it (cost noise 7e-5 of the
+ * cost, a sixteenth of a one-standard-error change; 1e-7 costs 1.7x the time for 1e-5), unless
+ * the caller gives its own tolerances.
+ *
+ * Stopping rule (MODEL 5: no step of one standard error in either direction lowers the cost).
+ * For a step d = +-s_j e_j, S(p + d) - S(p) = +-2 g_j s_j + s_j^2 H_jj to second order
+ * (g = J^T e, H = J^T J), so the rule holds when |g_j| < s_j H_jj / 2; with s_j^2 >= sigma^2/H_jj
+ * that is implied by |g_j| / (|J_j| |e|) < 1/(2 sqrt(m - p)), the cosine lmder's gtol tests. lmder
+ * runs with gtol = 0.2/sqrt(m - p) (a fifth of that bound), ftol = 1e-2/(m - p) (a hundredth of
+ * a standard error's cost change) and xtol 1e-10. Then the rule itself is checked with the
+ * model: the cost at p +- s_j e_j for every j (clipped to the bounds). If one of them is lower,
+ * lmder starts again from the lowest (at most HSU_CALIB_RESTARTS times); `converged` is the
+ * outcome of that check, not lmder's info.
+ *
+ * Uncertainty at the solution: J_p (the residuals' sensitivities in the original parameters);
+ * with D = diag(column norms of J_p) and the SVD J_p D^-1 = U S V^T,
+ *   C = sigma^2 D^-1 V S^-2 V^T D^-1,   sigma^2 = S / (m - p),
  * standard error sqrt(C_jj), correlation C_jk / sqrt(C_jj C_kk) (from the pseudo-inverse over
- * the singular values above 1e-10 * s_max when the Jacobian is rank deficient).
+ * the singular values above 1e-10 * s_max when the Jacobian is rank deficient). A parameter
+ * whose standard error exceeds HSU_CALIB_WARN_RSE of its value, or whose correlation with
+ * another exceeds HSU_CALIB_WARN_CORR in magnitude, is flagged poorly determined.
  * A model run that fails at a trial point (stroke_exceeded, invalid_pressure, solver_failure,
  * an invalid parameter combination) returns residuals of 10 times the largest measured force,
  * so the trust region shrinks away from it; cancellation and deadlines stop the fit.
@@ -93,6 +119,17 @@ double *hsu_param_ref(struct hsu_params *p, int index)
   return (double *)((char *)p + param_table[index].offset);
 }
 
+/* Sensitivities out of CVODES's local error test (hsu_sens.c). Measured on 3 records with
+ * entrained air (issue 12's case): with error control the sensitivity runs take 6x the steps
+ * of the state and the calibration 159 s of CPU; without, 17 s, and the standard errors of
+ * all four parameters agree with those of the error-controlled Jacobian within 1.2 % (the
+ * sum J^T J is carried by the smooth part of dF/dp; the pointwise errors, up to 8-24 % RMS
+ * against central differences at rtol 1e-10, sit at the events the state's steps resolve
+ * less finely than the sensitivities'). The Jacobian only steers lmder and scales the
+ * standard errors: the minimum itself is certified by model runs (the one-standard-error
+ * probes). */
+#define HSU_CALIB_SENS_FLAGS HSU_SENS_NO_ERRCON
+
 /* ---- the fit context */
 
 struct fit {
@@ -121,6 +158,10 @@ struct fit {
                                           once for lmder's first evaluation at the same point */
   int have_cache;
   struct hsu_err ferr;                 /* its error, or the last failed run's */
+  int param[HSU_CALIB_MAX_FREE];       /* hsu_param_index of each free parameter */
+  double *dbuf;                        /* sensitivity scratch: p x longest record */
+  long sens_runs;                      /* sensitivity runs (one per record per Jacobian) */
+  int sens_flags;                      /* hsu_record_sens flags of the iterations */
 };
 
 static double w_to_p(const struct fit *f, size_t j, double w)
@@ -197,49 +238,44 @@ static int residuals(struct fit *f, const double *w, double *r)
   return 0;
 }
 
-/* Derivative of the residuals with respect to w_j at w (base residuals r0), one-sided toward
- * the interior (or the other side if that run fails), or central if `central` and both sides
- * are inside [0, 1]. Column into col (m). Returns 0, or -1 (f->ferr set). */
-static int dr_dw(struct fit *f, const double *w, const double *r0, size_t j, int central,
-                 double *col)
+/* The Jacobian of the residuals in the original parameters at w, column-major m x p (J[j*m +
+ * i] = de_i/dp_j), from one sensitivity run per record. Returns 0, 1 if a run failed at this
+ * point (f->ferr set), -1 if the fit must stop. */
+static int jacobian_p(struct fit *f, const double *w, double *J)
 {
-  const double h = HSU_CALIB_DW;
-  memcpy(f->wt, w, f->p * sizeof *w);
-  int up_ok = w[j] + h <= 1.0, down_ok = w[j] - h >= 0.0;
-  if (central && up_ok && down_ok) {
-    f->wt[j] = w[j] + h;
-    int rc = residuals(f, f->wt, col);
-    if (rc == 0) {
-      f->wt[j] = w[j] - h;
-      rc = residuals(f, f->wt, f->rt);
-      if (rc == 0) {
-        for (size_t i = 0; i < f->m; i++)
-          col[i] = (col[i] - f->rt[i]) / (2 * h);
-        return 0;
-      }
-    }
-    if (rc < 0)
-      return -1;
+  if (f->ctl && f->ctl->cancel && atomic_load(f->ctl->cancel)) {
+    hsu_err_set(&f->ferr, HSU_E_CANCELLED, NULL, "the calibration was cancelled");
+    f->fatal = 1;
+    return -1;
   }
-  double step = up_ok ? h : -h;
-  for (int attempt = 0; attempt < 2; attempt++, step = -step) {
-    if ((step > 0 && !up_ok) || (step < 0 && !down_ok))
-      continue;
-    f->wt[j] = w[j] + step;
-    int rc = residuals(f, f->wt, col);
-    if (rc < 0)
-      return -1;
-    if (rc == 0) {
-      for (size_t i = 0; i < f->m; i++)
-        col[i] = (col[i] - r0[i]) / step;
-      return 0;
-    }
+  double pbar[HSU_CALIB_MAX_FREE];
+  for (size_t j = 0; j < f->p; j++) {
+    double v = w_to_p(f, j, w[j]);
+    *hsu_param_ref(&f->cur, f->fr[j].param) = v;
+    /* typical magnitude: the value, or a millionth of the bound interval near zero */
+    pbar[j] = fmax(fabs(v), 1e-6 * (f->fr[j].upper - f->fr[j].lower));
   }
-  char tmp[sizeof f->ferr.text];
-  snprintf(tmp, sizeof tmp, "the model fails on both sides of %s = %.6g: %.120s",
-           hsu_param_name(f->fr[j].param), w_to_p(f, j, w[j]), f->ferr.text);
-  memcpy(f->ferr.text, tmp, sizeof tmp);
-  return -1;
+  size_t off = 0;
+  for (size_t k = 0; k < f->nrec; k++) {
+    const struct hsu_record *rec = &f->recs[k];
+    struct hsu_err e;
+    f->sens_runs++;
+    if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub, f->sens_flags, f->fbuf, f->dbuf, NULL,
+                        &e)) {
+      f->ferr = e;
+      hsu_record_err(&f->ferr, k, f->nrec);
+      if (is_run_failure(e.code))
+        return 1;
+      f->fatal = 1;
+      return -1;
+    }
+    size_t nk = f->end[k] - f->first[k];
+    for (size_t j = 0; j < f->p; j++)
+      for (size_t i = 0; i < nk; i++)
+        J[j * f->m + off + i] = f->dbuf[j * rec->n + f->first[k] + i] * f->weight[k];
+    off += nk;
+  }
+  return 0;
 }
 
 /* lmder's callback: x = u. */
@@ -265,13 +301,18 @@ static int lm_fcn(void *pv, int m, int n, const double *x, double *fvec, double 
       return -2;
     }
     f->njev++;
+    int rc = jacobian_p(f, f->w, fjac);
+    if (rc < 0)
+      return -1;
+    if (rc > 0) {
+      /* the plain run succeeded at this point (lmder only asks for the Jacobian of a point
+       * whose residuals it has): a failing sensitivity run is a solver problem */
+      f->fatal = 1;
+      return -1;
+    }
     for (int j = 0; j < n; j++) {
       double *col = fjac + (size_t)j * (size_t)ldfjac;
-      if (dr_dw(f, f->w, fvec, (size_t)j, 0, col)) {
-        f->fatal = 1;
-        return -1;
-      }
-      double s = f->w[j] * (1.0 - f->w[j]);
+      double s = dp_dw(f, (size_t)j, f->w[j]) * f->w[j] * (1.0 - f->w[j]);
       for (size_t i = 0; i < f->m; i++)
         col[i] *= s;
     }
@@ -294,9 +335,9 @@ static const char *lm_info_text(int info)
   }
 }
 
-/* Covariance from the central-difference Jacobian at w (residuals r0). */
-static int covariance(struct fit *f, const double *w, const double *r0, double ssr,
-                      struct hsu_calib_result *out, struct hsu_err *err)
+/* Covariance from the sensitivity Jacobian at w; ssr the cost there. */
+static int covariance(struct fit *f, const double *w, double ssr, struct hsu_calib_result *out,
+                      struct hsu_err *err)
 {
   size_t m = f->m, p = f->p;
   int rc = -1;
@@ -309,17 +350,16 @@ static int covariance(struct fit *f, const double *w, const double *r0, double s
     hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the covariance");
     goto cleanup;
   }
-  for (size_t j = 0; j < p; j++) {
-    double *col = J + j * m;
-    if (dr_dw(f, w, r0, j, 1, col)) {
+  if (jacobian_p(f, w, J)) {
+    if (err)
       *err = f->ferr;
-      goto cleanup;
-    }
-    double g = dp_dw(f, j, w[j]), norm = 0;
-    for (size_t i = 0; i < m; i++) {
-      col[i] /= g;
+    goto cleanup;
+  }
+  for (size_t j = 0; j < p; j++) {
+    const double *col = J + j * m;
+    double norm = 0;
+    for (size_t i = 0; i < m; i++)
       norm += col[i] * col[i];
-    }
     c[j] = sqrt(norm);
   }
   int zero_col = 0;
@@ -408,9 +448,16 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     f.sub = *ctl;
   f.sub.progress = NULL;
   f.sub.progress_ud = NULL;
+  /* the calibration's tolerances (header): the caller's, else HSU_CALIB_RTOL with the absolute
+   * tolerances following it; given explicitly to hsu_run so both drivers use the same */
+  if (!(f.sub.rtol > 0.0))
+    f.sub.rtol = HSU_CALIB_RTOL;
+  if (!(f.sub.atol_scale > 0.0))
+    f.sub.atol_scale = f.sub.rtol / 1e-4;
+  f.sens_flags = HSU_CALIB_SENS_FLAGS;
   f.max_iter = opt && opt->max_iterations > 0 ? opt->max_iterations : 50;
   double ftol = opt && opt->ftol > 0 ? opt->ftol : 1e-8;
-  double xtol = opt && opt->xtol > 0 ? opt->xtol : 1e-6;
+  double xtol = opt && opt->xtol > 0 ? opt->xtol : 1e-10;
 
   /* free parameters and bounds */
   for (size_t j = 0; j < nfree; j++) {
@@ -429,11 +476,20 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
                          "bounds [%.6g, %.6g] must be finite with lower < upper", q->lower,
                          q->upper);
     double v = *hsu_param_ref(&f.cur, q->param);
-    if (!(v > q->lower && v < q->upper))
+    if (!(v >= q->lower && v <= q->upper))
       return hsu_err_set(err, HSU_E_INVALID, field,
-                         "the starting value %.6g of %s must lie strictly inside its bounds "
+                         "the starting value %.6g of %s must lie within its bounds "
                          "[%.6g, %.6g]",
                          v, name, q->lower, q->upper);
+    /* a start on a bound is moved inside (MODEL 5): the logistic map reaches a bound only at
+     * u = -+infinity */
+    double nudge = HSU_CALIB_BOUND_NUDGE * (q->upper - q->lower);
+    if (v <= q->lower)
+      v = q->lower + nudge;
+    else if (v >= q->upper)
+      v = q->upper - nudge;
+    *hsu_param_ref(&f.cur, q->param) = v;
+    f.param[j] = q->param;
     for (int side = 0; side < 2; side++) {
       struct hsu_params t = *start;
       *hsu_param_ref(&t, q->param) = side ? q->upper : q->lower;
@@ -506,7 +562,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   out->residuals = f.m;
 
   /* before */
-  if (hsu_validate(start, recs, nrec, &f.sub, &v0, err)) {
+  if (hsu_validate(&f.cur, recs, nrec, &f.sub, &v0, err)) {
     if (err && err->field[0] == '/' && err->field[1] >= '0' && err->field[1] <= '9') {
       char tmp[sizeof err->field];
       snprintf(tmp, sizeof tmp, "/records%.80s", err->field);
@@ -527,6 +583,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
 
   int m = (int)f.m, n = (int)nfree;
   f.fbuf = malloc(nmax * sizeof *f.fbuf);
+  f.dbuf = malloc(nmax * nfree * sizeof *f.dbuf);
   f.w = malloc(nfree * sizeof *f.w);
   f.wt = malloc(nfree * sizeof *f.wt);
   f.rt = malloc(f.m * sizeof *f.rt);
@@ -540,7 +597,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   fvec = malloc(f.m * sizeof *fvec);
   wa4 = malloc(f.m * sizeof *wa4);
   fjac = malloc(f.m * nfree * sizeof *fjac);
-  if (!f.fbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 || !wa3 ||
+  if (!f.fbuf || !f.dbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 || !wa3 ||
       !ipvt || !fvec || !wa4 || !fjac)
     goto nomem;
   f.cache_w = malloc(nfree * sizeof *f.cache_w);
@@ -559,37 +616,120 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     diag[j] = 1.0;
   }
   f.expected = (double)(f.max_iter < 15 ? f.max_iter : 15) * (double)(nfree + 1) + 2.0 * nfree;
-  int nfev = 0, njev = 0;
-  int info = lmder(lm_fcn, &f, m, n, u, fvec, fjac, m, ftol, xtol, 0.0, 10 * f.max_iter + 10,
-                   diag, 2, 0.5, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
-  if (f.fatal) {
-    if (err)
-      *err = f.ferr;
-    goto cleanup;
-  }
-  if (info == 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "lmder rejected its arguments");
-    goto cleanup;
+  int nfev = 0, njev = 0, info = 0;
+  double dof = (double)(f.m - nfree);
+  /* the stopping rule's bounds (header): gtol a fifth of the one-standard-error cosine,
+   * ftol a hundredth of a standard error's cost change */
+  double gtol = 0.2 / sqrt(dof);
+  if (!(opt && opt->ftol > 0))
+    ftol = 1e-2 / dof;
+  double ssr = 0;
+  for (;;) {
+    info = lmder(lm_fcn, &f, m, n, u, fvec, fjac, m, ftol, xtol, gtol, 10 * f.max_iter + 10,
+                 diag, 2, 0.5, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
+    if (f.fatal) {
+      if (err)
+        *err = f.ferr;
+      goto cleanup;
+    }
+    if (info == 0) {
+      hsu_err_set(err, HSU_E_INTERNAL, NULL, "lmder rejected its arguments");
+      goto cleanup;
+    }
+    /* the solution: lmder returns x and fvec of the best point (MINPACK's contract) */
+    ssr = 0;
+    for (size_t j = 0; j < nfree; j++) {
+      f.w[j] = 1.0 / (1.0 + exp(-u[j]));
+      out->value[j] = w_to_p(&f, j, f.w[j]);
+    }
+    for (size_t i = 0; i < f.m; i++)
+      ssr += fvec[i] * fvec[i];
+    double wsol[HSU_CALIB_MAX_FREE];
+    memcpy(wsol, f.w, nfree * sizeof *wsol);
+    if (covariance(&f, wsol, ssr, out, err))
+      goto cleanup;
+    out->lm_termination = f.hit_limit ? "max_iterations reached" : lm_info_text(info);
+    if (!out->has_errors) {
+      out->converged = 0;
+      out->termination = "stopped: the Jacobian is rank deficient, so the one-standard-error "
+                         "test of the minimum is not defined";
+      break;
+    }
+    /* MODEL 5's test with the model itself: p +- one standard error, parameter by parameter */
+    double best = ssr, wbest[HSU_CALIB_MAX_FREE];
+    int lower = 0;
+    for (size_t j = 0; j < nfree; j++)
+      for (int side = -1; side <= 1; side += 2) {
+        double pv = out->value[j] + side * out->standard_error[j];
+        pv = fmin(fmax(pv, free_params[j].lower), free_params[j].upper);
+        if (pv == out->value[j])
+          continue;
+        memcpy(f.wt, wsol, nfree * sizeof *wsol);
+        f.wt[j] = fmin(fmax(p_to_w(&f, j, pv), 0.0), 1.0);
+        out->probes++;
+        int prc = residuals(&f, f.wt, f.rt);
+        if (prc < 0) {
+          if (err)
+            *err = f.ferr;
+          goto cleanup;
+        }
+        if (prc > 0)
+          continue; /* the model fails there: not a lower cost */
+        double sp = 0;
+        for (size_t i = 0; i < f.m; i++)
+          sp += f.rt[i] * f.rt[i];
+        if (sp < best) {
+          best = sp;
+          memcpy(wbest, f.wt, nfree * sizeof *wbest);
+          lower = 1;
+        }
+      }
+    if (!lower) {
+      out->converged = 1;
+      out->termination = "converged: no step of one standard error in any parameter lowers "
+                         "the cost";
+      break;
+    }
+    if (f.hit_limit || out->restarts >= HSU_CALIB_RESTARTS) {
+      out->converged = 0;
+      out->termination = f.hit_limit ? "stopped: max_iterations reached, and a step of one "
+                                       "standard error still lowers the cost"
+                                     : "stopped: a step of one standard error still lowers "
+                                       "the cost after the restarts";
+      break;
+    }
+    out->restarts++;
+    for (size_t j = 0; j < nfree; j++) {
+      double wj = fmin(fmax(wbest[j], 1e-9), 1.0 - 1e-9); /* u finite */
+      u[j] = log(wj / (1.0 - wj));
+    }
   }
   out->info = info;
   out->iteration_limit = f.hit_limit;
-  out->termination = f.hit_limit ? "stopped: max_iterations reached" : lm_info_text(info);
   out->iterations = f.njev;
-
-  /* the solution: lmder keeps x and fvec of the best point */
-  double ssr = 0;
+  out->sensitivity_runs = f.sens_runs;
   for (size_t j = 0; j < nfree; j++) {
-    f.w[j] = 1.0 / (1.0 + exp(-u[j]));
-    out->value[j] = w_to_p(&f, j, f.w[j]);
     out->at_bound[j] = f.w[j] < HSU_CALIB_DW || f.w[j] > 1.0 - HSU_CALIB_DW;
+    out->poorly_determined[j] = 0;
+    out->corr_partner[j] = -1;
+    out->max_correlation[j] = 0.0;
+    if (!out->has_errors)
+      continue;
+    double rse = out->standard_error[j] / fabs(out->value[j]);
+    out->relative_standard_error[j] = rse;
+    if (!(rse <= HSU_CALIB_WARN_RSE))
+      out->poorly_determined[j] |= HSU_CALIB_POOR_RSE;
+    for (size_t k = 0; k < nfree; k++) {
+      double c = fabs(out->correlation[j * nfree + k]);
+      if (k != j && c > out->max_correlation[j]) {
+        out->max_correlation[j] = c;
+        out->corr_partner[j] = (int)k;
+      }
+    }
+    if (out->max_correlation[j] > HSU_CALIB_WARN_CORR)
+      out->poorly_determined[j] |= HSU_CALIB_POOR_CORR;
   }
-  /* lmder returns fvec at the returned x (MINPACK's contract) */
-  for (size_t i = 0; i < f.m; i++)
-    ssr += fvec[i] * fvec[i];
-  double wsol[HSU_CALIB_MAX_FREE];
-  memcpy(wsol, f.w, nfree * sizeof *wsol);
-  if (covariance(&f, wsol, fvec, ssr, out, err))
-    goto cleanup;
+  out->cost = ssr;
   out->fitted = *start;
   for (size_t j = 0; j < nfree; j++)
     *hsu_param_ref(&out->fitted, free_params[j].param) = out->value[j];
@@ -616,6 +756,7 @@ cleanup:
   free(f.end);
   free(f.weight);
   free(f.fbuf);
+  free(f.dbuf);
   free(f.cache_w);
   free(f.cache_r);
   free(f.w);

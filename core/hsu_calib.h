@@ -32,10 +32,12 @@
  *
  * Calibration: free parameters p_j in [lo_j, hi_j] are mapped to w_j in [0, 1] (logarithmic
  * when lo_j > 0, linear otherwise) and w_j = 1/(1 + exp(-u_j)) with u_j unconstrained, so
- * every trial point respects the bounds. cminpack's lmder minimises sum e_i^2 over the analysed
- * samples of every record, with a forward-difference Jacobian in w (step HSU_CALIB_DW).
- * At the solution a central-difference Jacobian J (in the original parameters) gives
- *   C = sigma^2 (J^T J)^-1,  sigma^2 = SSR/(m - p)
+ * every trial point respects the bounds. cminpack's lmder minimises the cost S = sum e_i^2
+ * (SSR) over the analysed samples of every record, with the Jacobian from forward
+ * sensitivities (CVODES, hsu_record_sens) and the chain rule through the maps; it stops only
+ * where no step of one standard error in any parameter lowers S (MODEL 5, hsu_calib.c).
+ * At the solution the sensitivity Jacobian J (in the original parameters) gives
+ *   C = sigma^2 (J^T J)^-1,  sigma^2 = S/(m - p)
  * (computed by SVD of the column-scaled Jacobian), standard errors sqrt(C_jj) and the
  * correlation C_jk/sqrt(C_jj C_kk).
  *
@@ -56,7 +58,13 @@
 #define HSU_RECORD_GAP_RATIO 5.0           /* a time step over 5x the median step is a gap */
 #define HSU_RECORD_MAX_LIST 5              /* offending samples listed in one error text */
 #define HSU_CALIB_MAX_FREE 16              /* free parameters in one calibration */
-#define HSU_CALIB_DW 1e-3 /* finite-difference step in w (bounds mapped to [0,1]) */
+#define HSU_CALIB_DW 1e-3 /* a fit within this of a bound in w (bounds mapped to [0,1]) is at_bound */
+#define HSU_CALIB_BOUND_NUDGE 1e-6 /* a start on a bound moves inside by this of the interval */
+#define HSU_CALIB_RESTARTS 3       /* lmder restarts from a lower one-standard-error probe */
+#define HSU_CALIB_WARN_RSE 0.5     /* poorly determined: standard error over 50 % of the value */
+#define HSU_CALIB_WARN_CORR 0.99   /* poorly determined: |correlation| with another over 0.99 */
+#define HSU_CALIB_POOR_RSE 1       /* poorly_determined bits */
+#define HSU_CALIB_POOR_CORR 2
 
 /* One measured record (SI, project signs). */
 struct hsu_record {
@@ -133,6 +141,27 @@ int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
                      const struct hsu_control *ctl, double *force_model, double *velocity,
                      struct hsu_solver_stats *st, struct hsu_err *err);
 
+/* Default relative tolerance of the calibration's model runs (residuals and sensitivities,
+ * absolute tolerances following it): see hsu_calib.c for the measurement behind it. */
+#define HSU_CALIB_RTOL 1e-6
+#define HSU_SENS_NO_ERRCON 1 /* hsu_record_sens flag: sensitivities out of the error test */
+
+/* Forward sensitivities (CVODES, core/hsu_sens.c) of the model force along a record: the
+ * model as hsu_record_model (samples excitation, no frequency), and beside it
+ * dforce[j*n + i] = dF(t_i)/dp_j (N per unit of the parameter) for the np unit parameters
+ * param[j] (hsu_param_index). pbar[j] (may be NULL: |p_j|) is the parameter's typical
+ * magnitude: the sensitivity tolerances are the state's divided by it, and the parameter
+ * differences of the explicit derivatives step by 6e-6 of it. np = 0 (param, pbar, dforce
+ * may be NULL) integrates the state alone. Tolerances: ctl->rtol (0 = HSU_CALIB_RTOL) and
+ * ctl->atol_scale times hsu_run's absolute tolerances (0 = rtol/1e-4, following rtol).
+ * flags: HSU_SENS_NO_ERRCON or 0. force[n] and dforce[np*n] are caller-allocated; st may
+ * be NULL. Returns 0, or -1 with err (stroke_exceeded, invalid_pressure, solver_failure,
+ * cancelled, timeout, ...). */
+int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
+                    const double *pbar, size_t np, const struct hsu_control *ctl, int flags,
+                    double *force, double *dforce, struct hsu_solver_stats *st,
+                    struct hsu_err *err);
+
 /* The analysed samples [*first, *end) of a checked record: from the start of cycle
  * settle_cycles to the end of the last whole cycle. Returns 0 or -1 with err. */
 int hsu_record_window(const struct hsu_record *r, size_t *first, size_t *end,
@@ -158,7 +187,8 @@ double *hsu_param_ref(struct hsu_params *p, int index);
 
 struct hsu_calib_free {
   int param;           /* hsu_param_index() */
-  double lower, upper; /* bounds in the parameter's SI unit, lower < upper, start strictly inside */
+  double lower, upper; /* bounds in the parameter's SI unit, lower < upper, start within (a
+                          start on a bound is moved inside by HSU_CALIB_BOUND_NUDGE of it) */
 };
 
 /* Residual weights: HSU_CALIB_WEIGHT_FORCE e_i = Fm - Fx (N, the default: large-force records
@@ -168,15 +198,15 @@ enum hsu_calib_weighting { HSU_CALIB_WEIGHT_FORCE = 0, HSU_CALIB_WEIGHT_RANGE = 
 
 struct hsu_calib_options {
   int max_iterations;  /* Levenberg-Marquardt iterations (Jacobian evaluations); 0 = 50 */
-  double ftol;         /* relative reduction of the sum of squares to stop; 0 = 1e-8 */
-  double xtol;         /* relative change of the scaled parameters to stop; 0 = 1e-6 */
+  double ftol;         /* lmder's relative reduction of the sum of squares; 0 = 0.01/(m - p) */
+  double xtol;         /* lmder's relative change of the parameters u; 0 = 1e-10 */
   int weighting;       /* enum hsu_calib_weighting */
 };
 
 struct hsu_calib_result {
   struct hsu_params fitted;            /* the start with the fitted values set */
   size_t nfree;
-  double start[HSU_CALIB_MAX_FREE];    /* starting values */
+  double start[HSU_CALIB_MAX_FREE];    /* starting values (moved inside when on a bound) */
   double value[HSU_CALIB_MAX_FREE];    /* fitted values */
   int at_bound[HSU_CALIB_MAX_FREE];    /* 1 if the fit ended within HSU_CALIB_DW (in w) of a bound */
   int has_errors;                      /* 1 if the Jacobian has full rank: errors below set */
@@ -194,13 +224,24 @@ struct hsu_calib_result {
   int iterations;                      /* Jacobian evaluations of lmder */
   int evaluations;                     /* residual vectors computed (incl. finite differences) */
   long model_runs;                     /* hsu_run calls */
-  int info;                            /* lmder's info (1..4 converged, 5 evaluation limit) */
+  int info;                            /* lmder's info of its last run */
+  const char *lm_termination;          /* static text for it */
+  int converged;                       /* 1: no step of one standard error in any parameter
+                                          lowers the cost (MODEL 5), checked with the model */
+  int restarts;                        /* lmder runs restarted from a lower probe */
+  int probes;                          /* model evaluations of that check */
+  long sensitivity_runs;               /* CVODES sensitivity runs (one per record per Jacobian) */
+  double cost;                         /* S = sum of squared (weighted) residuals at the fit */
+  double relative_standard_error[HSU_CALIB_MAX_FREE]; /* standard error / |value| */
+  double max_correlation[HSU_CALIB_MAX_FREE]; /* largest |correlation| with another parameter */
+  int corr_partner[HSU_CALIB_MAX_FREE];       /* that parameter's index, -1 if none */
+  int poorly_determined[HSU_CALIB_MAX_FREE];  /* HSU_CALIB_POOR_RSE | HSU_CALIB_POOR_CORR */
   int iteration_limit;                 /* 1 if max_iterations stopped the fit */
   const char *termination;             /* static text for info */
 };
 
 /* Fits the free parameters to the records. The start must satisfy hsu_params_check and lie
- * strictly inside the bounds. Progress (0..1) is reported per residual evaluation; the cancel
+ * within the bounds (on a bound: moved inside by HSU_CALIB_BOUND_NUDGE of the interval). Progress (0..1) is reported per residual evaluation; the cancel
  * flag and deadline of ctl stop the fit (HSU_E_CANCELLED / HSU_E_TIMEOUT). A run that fails at
  * a trial point (stroke_exceeded, ...) makes that point unacceptable to the optimiser; a
  * failure at the start is the error. Fields of errors: "/free/<name>", "/records/<i>/...",

@@ -436,7 +436,7 @@ static void test_bad_inputs(void)
   expect_invalid("hsu-calibrate",
                  json_pack("{s:[o], s:{s:[f,f]}}", "records", record_si(), "free",
                            "orifice_area", 3e-6, 1e-5),
-                 "/inputs/free/orifice_area", "strictly inside");
+                 "/inputs/free/orifice_area", "within the bounds");
   expect_invalid("hsu-calibrate",
                  json_pack("{s:[o], s:{s:[f,f]}}", "records", record_si(), "free",
                            "orifice_aera", 1e-6, 1e-5),

@@ -1,0 +1,503 @@
+/*
+ * hsu_sens.c - forward sensitivities of the unit's rod force along a rig record (CVODES), for
+ * the Jacobian of the calibration's residuals (hsu_calib.c; contract in hsu_calib.h).
+ *
+ * The run integrates the same equations as hsu_run (core/hsu_run.c) for a samples excitation
+ * without a frequency: the mass form ym = (x, dx/dt, m1, m2) of hsu_model.c, rod motion z(t)
+ * from the natural cubic spline through the record, BDF of order <= 2, the dense solver with
+ * the analytic Jacobian, the same error weights (pressure tolerances carried over to the
+ * masses) and an output at every record time as the end of an accepted step (stop time at
+ * each output). With s_j = d ym / d p_j CVODES integrates, beside the state,
+ *
+ *   ds_j/dt = J(t, ym) s_j + df/dp_j (t, ym),     s_j(0) = d ym0 / d p_j
+ *   dF/dp_j = dF/dym . s_j + dF/dp_j|ym           (F = F_mass(ym) + mp*zdd)
+ *
+ * J and dF/dym are the analytic ones of hsu_unit_jac_mass (exact, not an approximation of the
+ * Newton matrix). The explicit parameter derivatives at a fixed state (df/dp_j, dF/dp_j|ym and
+ * d ym0/dp_j, all algebraic: no integration) are central differences of the model's own RHS,
+ * force and initial state in p_j with the step h_j = 6e-6*pbar_j (about the cube root of the
+ * double epsilon): truncation O(h^2) and rounding O(eps/h) both near 1e-10 relative, far below
+ * the integration tolerance. This is what makes any double field of struct hsu_params a
+ * sensitivity parameter without code of its own (a new model field, a valve's cracking
+ * pressure, needs a row in the parameter table of hsu_calib.c and nothing here); the part
+ * that matters for accuracy and speed, J s_j, is analytic. CVODES's own difference quotient
+ * (CVodeSetSensDQMethod) would difference the whole RHS in the direction of s_j with a step
+ * of about sqrt(rtol) of the state, i.e. J s_j to only ~1e-3 relative at rtol 1e-6.
+ *
+ * Tolerances and error control. The sensitivities take part in the local error test
+ * (CVodeSetSensErrCon true, HSU_SENS_NO_ERRCON turns it off), with the state's relative
+ * tolerance and the state's absolute tolerances divided by pbar_j (the meaning of CVODES's
+ * "estimated" tolerances, CVodeSensEEtolerances, whose own implementation cannot be used here:
+ * it calls the user's weight function on pbar_j*s_j as if that were a state, and ours
+ * recovers pressures from the masses). So p_j*s_j, the state's response to a 100 % change of
+ * the parameter, is held to the state's own accuracy. For the masses the absolute tolerance
+ * is the pressure tolerance carried over at the charge state, V/beta*atol_p; the relative part
+ * carries over by itself (ds_m ~ m/beta_eff*ds_p like dm = m/beta_eff*dp). Without error
+ * control the step sequence is the state's alone and nothing bounds the sensitivities'
+ * truncation error where they vary faster than the state (the entrained-air chamber collapse
+ * of MODEL 1.2b); the test (c) of tests/test_core_calib_sens.c measures both settings against
+ * central differences of solutions at tight tolerance.
+ *
+ * Stroke: the three volume roots of hsu_run; a root ends the run with stroke_exceeded (the
+ * calibration asks for sensitivities only at points where the plain run succeeded).
+ * Reentrant: every run owns its SUNContext and all state is on the caller's stack.
+ */
+#include "hsu_calib.h"
+#include "hsu_cvode.h"
+#include "hsu_internal.h"
+
+#include <cvodes/cvodes.h>
+#include <math.h>
+#include <nvector/nvector_serial.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <time.h>
+
+/* The absolute tolerances of hsu_run.c (HSU_ATOL_X, _V, _P) at atol_scale 1: the two drivers
+ * must integrate alike so that the calibration's Jacobian belongs to its residuals. */
+#define SENS_ATOL_X 1e-10 /* m */
+#define SENS_ATOL_V 1e-3  /* m/s */
+#define SENS_ATOL_P 1.0   /* Pa */
+#define SENS_VOL_EPS 1e-9 /* root threshold, fraction of the charge volume (hsu_run.c) */
+/* the limit of hsu_run.c: a solver that is stuck */
+#define SENS_MAX_STEPS_PER_OUTPUT 100000
+/* relative step of the parameter differences, ~ cbrt(2.2e-16) */
+#define SENS_DP_REL 6e-6
+
+struct sens_run {
+  const struct hsu_params *p;  /* the parameters of the run */
+  struct hsu_params pw;        /* scratch copy for the parameter differences */
+  const struct hsu_spline *sp; /* z(t) */
+  size_t np;
+  double *ref[HSU_CALIB_MAX_FREE]; /* the free fields inside pw */
+  double h[HSU_CALIB_MAX_FREE];    /* difference steps, in the parameters' units */
+  double rtol, atol[4];
+  void *mem;
+  int why;          /* last domain verdict of a RHS call (enum hsu_domain) */
+  int sun_code;
+  char sun_msg[150];
+};
+
+static void motion(const struct sens_run *r, double t, double *z, double *zd, double *zdd)
+{
+  hsu_spline_eval(r->sp, t, z, zd, zdd);
+}
+
+static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
+{
+  struct sens_run *r = ud;
+  double z, zd;
+  motion(r, t, &z, &zd, NULL);
+  int why;
+  if (hsu_model_eval_mass(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL,
+                          NULL, &why)) {
+    r->why = why;
+    return 1;
+  }
+  return 0;
+}
+
+static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud, N_Vector t1,
+                  N_Vector t2, N_Vector t3)
+{
+  struct sens_run *r = ud;
+  double z, zd, J[4][4];
+  motion(r, t, &z, &zd, NULL);
+  if (hsu_unit_jac_mass(r->p, z, zd, N_VGetArrayPointer(y), J, NULL, NULL, NULL, NULL, NULL))
+    return 1;
+  for (int i = 0; i < 4; i++)
+    for (int j = 0; j < 4; j++) {
+      if (!isfinite(J[i][j]))
+        return 1;
+      SM_ELEMENT_D(Jm, i, j) = J[i][j];
+    }
+  return 0;
+}
+
+/* Central difference in parameter j of the RHS at a fixed state: out = df/dp_j. Returns 0, or
+ * 1 if the model refuses a perturbed parameter (recoverable: CVODES shortens the step). */
+static int dfdp(struct sens_run *r, size_t j, double z, double zd, const double *ym, double out[4])
+{
+  double fp[4], fm[4], v = *r->ref[j], h = r->h[j];
+  *r->ref[j] = v + h;
+  int bad = hsu_model_eval_mass(&r->pw, z, zd, ym, fp, NULL, NULL, NULL);
+  *r->ref[j] = v - h;
+  bad |= hsu_model_eval_mass(&r->pw, z, zd, ym, fm, NULL, NULL, NULL);
+  *r->ref[j] = v;
+  if (bad)
+    return 1;
+  for (int i = 0; i < 4; i++)
+    out[i] = (fp[i] - fm[i]) / (2.0 * h);
+  return 0;
+}
+
+/* CVSensRhsFn: ds_j/dt = J s_j + df/dp_j for every j. */
+static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vector *yS,
+                       N_Vector *ySdot, void *ud, N_Vector tmp1, N_Vector tmp2)
+{
+  struct sens_run *r = ud;
+  double z, zd, J[4][4];
+  const double *ym = N_VGetArrayPointer(y);
+  motion(r, t, &z, &zd, NULL);
+  if (hsu_unit_jac_mass(r->p, z, zd, ym, J, NULL, NULL, NULL, NULL, NULL))
+    return 1;
+  for (int j = 0; j < ns; j++) {
+    const double *s = N_VGetArrayPointer(yS[j]);
+    double *sd = N_VGetArrayPointer(ySdot[j]), fpj[4];
+    if (dfdp(r, (size_t)j, z, zd, ym, fpj))
+      return 1;
+    for (int i = 0; i < 4; i++) {
+      double acc = fpj[i];
+      for (int k = 0; k < 4; k++)
+        acc += J[i][k] * s[k];
+      if (!isfinite(acc))
+        return 1;
+      sd[i] = acc;
+    }
+  }
+  return 0;
+}
+
+static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
+{
+  struct sens_run *r = ud;
+  double z, zd, vol[3];
+  motion(r, t, &z, &zd, NULL);
+  hsu_unit_volumes(r->p, z, N_VGetArrayPointer(y), vol);
+  g[0] = vol[0] - SENS_VOL_EPS * r->p->upper_chamber_volume;
+  g[1] = vol[1] - SENS_VOL_EPS * r->p->lower_chamber_volume;
+  g[2] = vol[2] - SENS_VOL_EPS * r->p->gas_volume;
+  return 0;
+}
+
+/* The error weights of hsu_run.c (cv_ewt there): x, dx/dt 1/(rtol |y| + atol); masses the
+ * pressure tolerance rtol |p| + atol_p carried over by dm = m/be dp. */
+static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
+{
+  struct sens_run *r = ud;
+  const double *ym = N_VGetArrayPointer(y);
+  double *w = N_VGetArrayPointer(ewt);
+  double yp[4], z, zd, t = 0.0;
+  if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
+    return -1;
+  motion(r, t, &z, &zd, NULL);
+  int bad = hsu_unit_from_mass(r->p, z, ym, yp);
+  for (int i = 0; i < 2; i++)
+    w[i] = 1.0 / (r->rtol * fabs(ym[i]) + r->atol[i]);
+  for (int i = 2; i < 4; i++) {
+    double be = r->p->bulk_modulus, pr = 0.0;
+    if (!bad) {
+      hsu_oil(r->p, yp[i], &be, NULL, NULL);
+      pr = yp[i];
+    }
+    double tol = fabs(ym[i]) / be * (r->rtol * fabs(pr) + r->atol[i]);
+    w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (r->atol[i] * 1e-20);
+  }
+  return 0;
+}
+
+static void cv_errh(int code, const char *module, const char *function, char *msg, void *ud)
+{
+  struct sens_run *r = ud;
+  if (code == CV_WARNING && r->sun_code < 0)
+    return;
+  r->sun_code = code;
+  snprintf(r->sun_msg, sizeof r->sun_msg, "%s: %s", function ? function : "?", msg ? msg : "");
+}
+
+static double mono_now(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* The initial mass-form state at z0 for the parameters *q. */
+static void initial_mass(const struct hsu_params *q, double z0, double ym[4])
+{
+  double y0[4];
+  hsu_unit_initial_state(q, z0, y0);
+  hsu_unit_to_mass(q, z0, y0, ym);
+}
+
+/* Rod force with the piston's inertia, and its partial derivatives: dF/dym (analytic) and
+ * dF/dp_j at the fixed state (central differences). Returns 0, or 1 outside the domain. */
+static int force_and_partials(struct sens_run *r, double z, double zd, double zdd,
+                              const double *ym, double *F, double dFdy[4], double *dFdp)
+{
+  double yd[4], f0;
+  if (hsu_model_eval_mass(r->p, z, zd, ym, yd, &f0, NULL, NULL))
+    return 1;
+  *F = f0 + r->p->piston_mass * zdd;
+  if (!dFdy)
+    return 0;
+  if (hsu_unit_jac_mass(r->p, z, zd, ym, NULL, NULL, NULL, dFdy, NULL, NULL))
+    return 1;
+  for (size_t j = 0; j < r->np; j++) {
+    double v = *r->ref[j], h = r->h[j], fp, fm;
+    *r->ref[j] = v + h;
+    int bad = hsu_model_eval_mass(&r->pw, z, zd, ym, yd, &fp, NULL, NULL);
+    fp += r->pw.piston_mass * zdd;
+    *r->ref[j] = v - h;
+    bad |= hsu_model_eval_mass(&r->pw, z, zd, ym, yd, &fm, NULL, NULL);
+    fm += r->pw.piston_mass * zdd;
+    *r->ref[j] = v;
+    if (bad)
+      return 1;
+    dFdp[j] = (fp - fm) / (2.0 * h);
+  }
+  return 0;
+}
+
+int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
+                    const double *pbar, size_t np, const struct hsu_control *ctl, int flags,
+                    double *force, double *dforce, struct hsu_solver_stats *st,
+                    struct hsu_err *err)
+{
+  SUNContext sctx = NULL;
+  N_Vector y = NULL;
+  N_Vector *yS = NULL;
+  SUNMatrix A = NULL;
+  SUNLinearSolver LS = NULL;
+  void *mem = NULL;
+  struct hsu_spline sp = {0};
+  struct sens_run r;
+  int rc = -1, flag, sens_on = 0;
+  struct hsu_err lerr;
+  if (!err)
+    err = &lerr;
+  memset(&r, 0, sizeof r);
+  if (!p || !rec || !force || (np > 0 && (!param || !dforce)))
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_record_sens: missing argument");
+  if (np > HSU_CALIB_MAX_FREE)
+    return hsu_err_set(err, HSU_E_LIMIT, "/free", "%zu sensitivity parameters; at most %d", np,
+                       HSU_CALIB_MAX_FREE);
+  if (hsu_params_check(p, err)) {
+    hsu_err_prefix(err, "/unit");
+    return -1;
+  }
+  /* the mass form with sensitivities is written for the 4-state (polytropic) unit */
+  if (hsu_unit_nstate(p) != 4)
+    return hsu_err_set(err, HSU_E_INVALID, "/unit/gas_model",
+                       "calibration (forward sensitivities) supports the polytropic gas model "
+                       "only; the thermal gas state is not in the sensitivity driver yet");
+  if (rec->n < 4 || !rec->t || !rec->z)
+    return hsu_err_set(err, HSU_E_INVALID, "/t", "a record needs at least 4 samples");
+  r.p = p;
+  r.pw = *p;
+  r.np = np;
+  for (size_t j = 0; j < np; j++) {
+    r.ref[j] = hsu_param_ref(&r.pw, param[j]);
+    if (!r.ref[j])
+      return hsu_err_set(err, HSU_E_INVALID, "/free", "parameter %d is not a unit parameter",
+                         param[j]);
+    double v = *r.ref[j];
+    double scale = (pbar && pbar[j] > 0.0 && isfinite(pbar[j])) ? pbar[j] : fabs(v);
+    if (!(scale > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, "/free",
+                         "%s = 0 needs a typical magnitude for its sensitivity",
+                         hsu_param_name(param[j]));
+    r.h[j] = SENS_DP_REL * scale;
+    /* a step that would cross zero of a parameter that is 0 < v < h: stay on its side */
+    if (v > 0.0 && r.h[j] > 0.5 * v)
+      r.h[j] = 0.5 * v;
+  }
+  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : HSU_CALIB_RTOL;
+  /* atol_scale 0: the absolute tolerances follow rtol from hsu_run's base at rtol 1e-4 */
+  double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : rtol / 1e-4;
+  if (!isfinite(rtol) || !isfinite(ascale) || rtol < 1e-14 || rtol > 0.1)
+    return hsu_err_set(err, HSU_E_INVALID, "/solver/rtol", "rtol = %g must be in [1e-14, 0.1]",
+                       rtol);
+  r.rtol = rtol;
+  r.atol[0] = SENS_ATOL_X * ascale;
+  r.atol[1] = SENS_ATOL_V * ascale;
+  r.atol[2] = r.atol[3] = SENS_ATOL_P * ascale;
+
+  if (hsu_spline_init(&sp, rec->t, rec->z, rec->n, err)) {
+    hsu_err_prefix(err, "/z");
+    goto cleanup;
+  }
+  r.sp = &sp;
+  double t0 = rec->t[0], z0, zd0, zdd0;
+  motion(&r, t0, &z0, &zd0, &zdd0);
+
+  if (SUNContext_Create(NULL, &sctx) != 0 || !sctx) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNContext_Create failed");
+    goto cleanup;
+  }
+  y = N_VNew_Serial(4, sctx);
+  if (!y) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
+    goto cleanup;
+  }
+  initial_mass(p, z0, N_VGetArrayPointer(y));
+  {
+    double vol0[3];
+    double y0p[4];
+    hsu_unit_initial_state(p, z0, y0p);
+    hsu_unit_volumes(p, z0, y0p, vol0);
+    for (int i = 0; i < 3; i++)
+      if (!(vol0[i] > 0.0)) {
+        hsu_err_set(err, HSU_E_INVALID, "/unit", "a chamber or gas volume is <= 0 at z0 = %g m",
+                    z0);
+        goto cleanup;
+      }
+  }
+  mem = CVodeCreate(CV_BDF, sctx);
+  if (!mem) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "CVodeCreate failed");
+    goto cleanup;
+  }
+#define CVCHECK(call)                                                                         \
+  do {                                                                                       \
+    flag = (call);                                                                           \
+    if (flag < 0) {                                                                          \
+      hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", #call, flag, r.sun_msg);   \
+      goto cleanup;                                                                          \
+    }                                                                                        \
+  } while (0)
+  CVCHECK(CVodeSetErrHandlerFn(mem, cv_errh, &r));
+  CVCHECK(CVodeInit(mem, cv_rhs, t0, y));
+  CVCHECK(CVodeSetUserData(mem, &r));
+  r.mem = mem;
+  CVCHECK(CVodeWFtolerances(mem, cv_ewt));
+  A = SUNDenseMatrix(4, 4, sctx);
+  LS = A ? SUNLinSol_Dense(y, A, sctx) : NULL;
+  if (!LS) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "dense linear solver: out of memory");
+    goto cleanup;
+  }
+  CVCHECK(CVodeSetLinearSolver(mem, LS, A));
+  CVCHECK(CVodeSetJacFn(mem, cv_jac));
+  CVCHECK(CVodeRootInit(mem, 3, cv_root));
+  {
+    int dir[3] = {-1, -1, -1};
+    CVCHECK(CVodeSetRootDirection(mem, dir));
+  }
+  CVCHECK(CVodeSetNoInactiveRootWarn(mem));
+  CVCHECK(CVodeSetMaxNumSteps(mem, SENS_MAX_STEPS_PER_OUTPUT));
+  CVCHECK(CVodeSetMaxOrd(mem, 2)); /* as hsu_run: the lightly damped floating piston */
+
+  if (np > 0) {
+    yS = N_VCloneVectorArray((int)np, y);
+    if (!yS) {
+      hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity vectors: out of memory");
+      goto cleanup;
+    }
+    double atolS[HSU_CALIB_MAX_FREE * 4];
+    N_Vector aS[HSU_CALIB_MAX_FREE];
+    for (size_t j = 0; j < np; j++) {
+      /* s_j(0) = d ym0/dp_j, central difference of the algebraic initial state */
+      double v = *r.ref[j], yp[4], ymn[4];
+      *r.ref[j] = v + r.h[j];
+      initial_mass(&r.pw, z0, yp);
+      *r.ref[j] = v - r.h[j];
+      initial_mass(&r.pw, z0, ymn);
+      *r.ref[j] = v;
+      double *s0 = N_VGetArrayPointer(yS[j]);
+      for (int i = 0; i < 4; i++)
+        s0[i] = (yp[i] - ymn[i]) / (2.0 * r.h[j]);
+      double pb = r.h[j] / SENS_DP_REL;
+      atolS[4 * j + 0] = r.atol[0] / pb;
+      atolS[4 * j + 1] = r.atol[1] / pb;
+      atolS[4 * j + 2] = p->lower_chamber_volume / p->bulk_modulus * r.atol[2] / pb;
+      atolS[4 * j + 3] = p->upper_chamber_volume / p->bulk_modulus * r.atol[3] / pb;
+      aS[j] = N_VMake_Serial(4, &atolS[4 * j], sctx);
+      if (!aS[j]) {
+        for (size_t k = 0; k < j; k++)
+          N_VDestroy(aS[k]);
+        hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity tolerances: out of memory");
+        goto cleanup;
+      }
+    }
+    flag = CVodeSensInit(mem, (int)np, CV_STAGGERED, cv_sens_rhs, yS);
+    if (flag >= 0)
+      flag = CVodeSensSVtolerances(mem, rtol, aS);
+    for (size_t j = 0; j < np; j++)
+      N_VDestroy(aS[j]);
+    if (flag < 0) {
+      hsu_err_set(err, HSU_E_INTERNAL, NULL, "CVodeSensInit failed (%d): %s", flag, r.sun_msg);
+      goto cleanup;
+    }
+    sens_on = 1;
+    CVCHECK(CVodeSetSensErrCon(mem, (flags & HSU_SENS_NO_ERRCON) ? SUNFALSE : SUNTRUE));
+  }
+
+  for (size_t k = 0; k < rec->n; k++) {
+    double tcur = t0;
+    if (k > 0) {
+      double tout = rec->t[k];
+      CVCHECK(CVodeSetStopTime(mem, tout));
+      flag = CVode(mem, tout, y, &tcur, CV_NORMAL);
+      if (flag == CV_ROOT_RETURN) {
+        hsu_err_set(err, HSU_E_STROKE, NULL,
+                    "stroke exceeded: a chamber or gas volume ran out at t = %.9g s", tcur);
+        err->time = tcur;
+        goto cleanup;
+      }
+      if (flag < 0) {
+        if (r.why == HSU_DOM_PRESSURE)
+          hsu_err_set(err, HSU_E_PRESSURE, NULL,
+                      "invalid pressure: a chamber pressure reached 0 near t = %.9g s", tcur);
+        else
+          hsu_err_set(err, r.why >= HSU_DOM_UPPER && r.why <= HSU_DOM_GAS ? HSU_E_STROKE
+                                                                           : HSU_E_SOLVER,
+                      NULL, "solver failure at t = %.9g s: CVODES %d: %s", tcur, flag,
+                      r.sun_msg);
+        err->time = tcur;
+        goto cleanup;
+      }
+      if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {
+        hsu_err_set(err, HSU_E_CANCELLED, NULL, "run cancelled at t = %g s", tcur);
+        goto cleanup;
+      }
+      if (ctl && ctl->deadline > 0.0 && mono_now() > ctl->deadline) {
+        hsu_err_set(err, HSU_E_TIMEOUT, NULL, "run passed its deadline at t = %g s", tcur);
+        goto cleanup;
+      }
+      if (sens_on)
+        CVCHECK(CVodeGetSens(mem, &tcur, yS));
+    }
+    double zk, zdk, zddk, F, dFdy[4], dFdp[HSU_CALIB_MAX_FREE];
+    motion(&r, rec->t[k], &zk, &zdk, &zddk);
+    const double *ym = N_VGetArrayPointer(y);
+    if (force_and_partials(&r, zk, zdk, zddk, ym, &F, np ? dFdy : NULL, dFdp)) {
+      hsu_err_set(err, HSU_E_SOLVER, NULL, "the state left the model's domain at t = %.9g s",
+                  rec->t[k]);
+      err->time = rec->t[k];
+      goto cleanup;
+    }
+    force[k] = F;
+    for (size_t j = 0; j < np; j++) {
+      const double *s = N_VGetArrayPointer(yS[j]);
+      double d = dFdp[j];
+      for (int i = 0; i < 4; i++)
+        d += dFdy[i] * s[i];
+      dforce[j * rec->n + k] = d;
+    }
+  }
+  if (st) {
+    memset(st, 0, sizeof *st);
+    CVCHECK(hsu_cvode_add_stats(mem, st));
+  }
+  rc = 0;
+cleanup:
+#undef CVCHECK
+  if (mem)
+    CVodeFree(&mem); /* also frees the sensitivity memory */
+  if (yS)
+    N_VDestroyVectorArray(yS, (int)np);
+  if (LS)
+    (void)SUNLinSolFree(LS);
+  if (A)
+    SUNMatDestroy(A);
+  if (y)
+    N_VDestroy(y);
+  if (sctx)
+    (void)SUNContext_Free(&sctx);
+  hsu_spline_free(&sp);
+  return rc;
+}
