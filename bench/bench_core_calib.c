@@ -1,7 +1,8 @@
 /*
- * bench_core_calib.c - calibration speed (issue 7): 4 free parameters fitted to 3 synthetic rig
- * records of 3 cycles each (150 samples per cycle, 1 % force noise), starting 30 % off.
- * Target: under 5 s on one core (CPU time of the thread). Prints the time, LM iterations, residual evaluations, model
+ * bench_core_calib.c - calibration speed (issues 7 and 12): 4 free parameters fitted to 3
+ * synthetic rig records of 3 cycles each (150 samples per cycle, 1 % force noise), starting
+ * 30 % off, with the Jacobian from forward sensitivities and the one-standard-error stopping
+ * rule (core/hsu_calib.c). Target: under 5 s on one core (CPU time of the thread). Prints the time, LM iterations, residual evaluations, model
  * runs, time per run, and the recovered parameters against the truth (in standard errors).
  * Usage: bench_core_calib [repeats]   (default 1; the best time is reported)
  */
@@ -112,8 +113,9 @@ int main(int argc, char **argv)
          spc);
   printf("  CPU time %.3f s, wall %.3f s (best of %d; target < 5 s on one core)\n", best,
          best_wall, repeats);
-  printf("  iterations %d, residual evaluations %d, model runs %ld (%.1f ms per run)\n",
-         res.iterations, res.evaluations, res.model_runs, 1e3 * best / (double)res.model_runs);
+  printf("  iterations %d, residual evaluations %d, model runs %ld, sensitivity runs %ld, "
+         "restarts %d\n",
+         res.iterations, res.evaluations, res.model_runs, res.sensitivity_runs, res.restarts);
   printf("  %s\n", res.termination);
   for (int j = 0; j < 4; j++) {
     double tv = *hsu_param_ref(&truth, fp[j].param);

@@ -260,8 +260,8 @@ static int jacobian_p(struct fit *f, const double *w, double *J)
     const struct hsu_record *rec = &f->recs[k];
     struct hsu_err e;
     f->sens_runs++;
-    if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub, f->sens_flags, f->fbuf, f->dbuf, NULL,
-                        &e)) {
+    if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub, f->sens_flags, f->fbuf,
+                        f->dbuf, NULL, &e)) {
       f->ferr = e;
       hsu_record_err(&f->ferr, k, f->nrec);
       if (is_run_failure(e.code))
@@ -597,7 +597,8 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   fvec = malloc(f.m * sizeof *fvec);
   wa4 = malloc(f.m * sizeof *wa4);
   fjac = malloc(f.m * nfree * sizeof *fjac);
-  if (!f.fbuf || !f.dbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 || !wa3 ||
+  if (!f.fbuf || !f.dbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 ||
+      !wa3 ||
       !ipvt || !fvec || !wa4 || !fjac)
     goto nomem;
   f.cache_w = malloc(nfree * sizeof *f.cache_w);
