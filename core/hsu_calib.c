@@ -23,9 +23,9 @@
  * step sequence changes), as much as a one-standard-error step changes it (about 1/(m - p),
  * 1.1e-3 for 900 samples), so the differenced Jacobian was noise, lmder's steps failed and its
  * trust region shrank until xtol stopped it. The calibration's runs therefore use rtol
- * HSU_CALIB_RTOL = 1e-6 with the absolute tolerances following it (cost noise 7e-5 of the
- * cost, a sixteenth of a one-standard-error change; 1e-7 costs 1.7x the time for 1e-5), unless
- * the caller gives its own tolerances.
+ * HSU_CALIB_RTOL = 1e-6 with the absolute tolerances following it, hsu_run's default since
+ * MODEL 5 (cost noise 7e-5 of the cost, a sixteenth of a one-standard-error change; 1e-7
+ * costs 1.7x the time for 1e-5), unless the caller gives its own tolerances.
  *
  * Stopping rule (MODEL 5: no step of one standard error in either direction lowers the cost).
  * For a step d = +-s_j e_j, S(p + d) - S(p) = +-2 g_j s_j + s_j^2 H_jj to second order
@@ -449,11 +449,9 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   f.sub.progress = NULL;
   f.sub.progress_ud = NULL;
   /* the calibration's tolerances (header): the caller's, else HSU_CALIB_RTOL with the absolute
-   * tolerances following it; given explicitly to hsu_run so both drivers use the same */
-  if (!(f.sub.rtol > 0.0))
+   * tolerances following it (atol_scale 0), the same for hsu_run and the sensitivity driver */
+  if (f.sub.rtol == 0.0)
     f.sub.rtol = HSU_CALIB_RTOL;
-  if (!(f.sub.atol_scale > 0.0))
-    f.sub.atol_scale = f.sub.rtol / 1e-4;
   f.sens_flags = HSU_CALIB_SENS_FLAGS;
   f.max_iter = opt && opt->max_iterations > 0 ? opt->max_iterations : 50;
   double ftol = opt && opt->ftol > 0 ? opt->ftol : 1e-8;

@@ -152,8 +152,8 @@ int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
  * param[j] (hsu_param_index). pbar[j] (may be NULL: |p_j|) is the parameter's typical
  * magnitude: the sensitivity tolerances are the state's divided by it, and the parameter
  * differences of the explicit derivatives step by 6e-6 of it. np = 0 (param, pbar, dforce
- * may be NULL) integrates the state alone. Tolerances: ctl->rtol (0 = HSU_CALIB_RTOL) and
- * ctl->atol_scale times hsu_run's absolute tolerances (0 = rtol/1e-4, following rtol).
+ * may be NULL) integrates the state alone. Tolerances exactly as hsu_run's (ctl->rtol,
+ * atol_scale, tol_factor; defaults rtol 1e-6, absolute tolerances following rtol).
  * flags: HSU_SENS_NO_ERRCON or 0. force[n] and dforce[np*n] are caller-allocated; st may
  * be NULL. Returns 0, or -1 with err (stroke_exceeded, invalid_pressure, solver_failure,
  * cancelled, timeout, ...). */

@@ -56,11 +56,14 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
-/* The absolute tolerances of hsu_run.c (HSU_ATOL_X, _V, _P) at atol_scale 1: the two drivers
- * must integrate alike so that the calibration's Jacobian belongs to its residuals. */
-#define SENS_ATOL_X 1e-10 /* m */
-#define SENS_ATOL_V 1e-3  /* m/s */
-#define SENS_ATOL_P 1.0   /* Pa */
+/* hsu_run.c's default rtol (HSU_DEFAULT_RTOL) and absolute tolerances (HSU_ATOL_X, _V, _P) at
+ * atol_scale 1: the two drivers must integrate alike so that the calibration's Jacobian
+ * belongs to its residuals (tests/test_core_calib_sens.c checks that the driver without
+ * parameters reproduces hsu_run to the last bit). */
+#define SENS_RTOL_DEFAULT 1e-6
+#define SENS_ATOL_X 1e-12 /* m */
+#define SENS_ATOL_V 1e-5  /* m/s */
+#define SENS_ATOL_P 1e-2  /* Pa */
 #define SENS_VOL_EPS 1e-9 /* root threshold, fraction of the charge volume (hsu_run.c) */
 /* the limit of hsu_run.c: a solver that is stuck */
 #define SENS_MAX_STEPS_PER_OUTPUT 100000
@@ -305,12 +308,10 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     if (v > 0.0 && r.h[j] > 0.5 * v)
       r.h[j] = 0.5 * v;
   }
-  double rtol = (ctl && ctl->rtol > 0.0) ? ctl->rtol : HSU_CALIB_RTOL;
-  /* atol_scale 0: the absolute tolerances follow rtol from hsu_run's base at rtol 1e-4 */
-  double ascale = (ctl && ctl->atol_scale > 0.0) ? ctl->atol_scale : rtol / 1e-4;
-  if (!isfinite(rtol) || !isfinite(ascale) || rtol < 1e-14 || rtol > 0.1)
-    return hsu_err_set(err, HSU_E_INVALID, "/solver/rtol", "rtol = %g must be in [1e-14, 0.1]",
-                       rtol);
+  /* the tolerances exactly as hsu_run takes them (MODEL 5: atol_scale 0 follows rtol) */
+  double rtol, ascale;
+  if (hsu_tolerances(ctl, SENS_RTOL_DEFAULT, &rtol, &ascale, err))
+    return -1;
   r.rtol = rtol;
   r.atol[0] = SENS_ATOL_X * ascale;
   r.atol[1] = SENS_ATOL_V * ascale;

@@ -4,7 +4,7 @@
  *
  * Independent references:
  *  (c) the sensitivities dF(t_i)/dp_j against central differences of solutions integrated at
- *      rtol 1e-10 (absolute tolerances 1e-6 of the defaults), step 1e-4 of the parameter,
+ *      rtol 1e-10 (absolute tolerances following it, 1e-4 of the defaults), step 1e-4 of the parameter,
  *      over the analysed samples of a record with entrained air; and the sensitivity driver
  *      without parameters against hsu_run itself (the same model, the same steps: equal to
  *      the last bit);
@@ -95,8 +95,7 @@ static void test_sens_vs_central_differences(void)
     par[j] = hsu_param_index(names[j]);
   static double F[1000], F0[1000], Fp[1000], Fm[1000], dF[6 * 1000];
   struct hsu_control c = {0};
-  c.rtol = 1e-6;
-  c.atol_scale = 1e-2;
+  c.rtol = 1e-6; /* atol_scale 0: the absolute tolerances follow rtol (MODEL 5) */
   struct hsu_err e;
   /* the driver without parameters is hsu_run */
   CHECK(hsu_record_sens(&p, &R.r, NULL, NULL, 0, &c, 0, F0, NULL, NULL, &e) == 0, "%s", e.text);
@@ -110,8 +109,7 @@ static void test_sens_vs_central_differences(void)
   size_t first, end;
   CHECK(hsu_record_window(&R.r, &first, &end, &e) == 0, "%s", e.text);
   struct hsu_control ct = {0};
-  ct.rtol = 1e-10;
-  ct.atol_scale = 1e-6;
+  ct.rtol = 1e-10; /* and the absolute tolerances 1e-4 of the defaults */
   /* Both settings of the error control. Limits from the measurement (rms relative error over
    * the analysed samples, errcon on: 0.1-3 %, off: 5-24 %), each with a margin of 2: the
    * larger errors sit at the entrained-air chamber collapse, whose timing the solution at
@@ -188,7 +186,6 @@ static void test_true_minimum(void)
   CHECK(res.start[2] > 0.0 && res.start[2] <= 1e-6 * 0.02 * 1.0000001, "start on the bound moved to %.3g", res.start[2]);
   struct hsu_control c = {0};
   c.rtol = HSU_CALIB_RTOL;
-  c.atol_scale = HSU_CALIB_RTOL / 1e-4;
   double s0 = cost_at(&res.fitted, R, 3, &c);
   CHECK(fabs(s0 - res.cost) <= 1e-9 * s0, "validate cost %.9g, calibration %.9g", s0, res.cost); /* the same model as the calibration's */
   for (int j = 0; j < 4; j++) {
