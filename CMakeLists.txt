@@ -47,7 +47,6 @@ pkg_check_modules(ZLIB REQUIRED IMPORTED_TARGET zlib)
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
 pkg_check_modules(LAPACKE REQUIRED IMPORTED_TARGET lapacke)
 pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)
-pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 # CVODES (CVODE with forward sensitivities, the same CVode* API) for every integrator of the
 # core: linking libsundials_cvode beside it would give two definitions of every CVode* symbol.
 # Files that need no sensitivities keep including <cvode/cvode.h>: CVODES implements that API

@@ -5,7 +5,7 @@
 set -eu
 what=${1:-all}
 build_pkgs="build-essential cmake pkg-config libsundials-dev libjansson-dev libsqlite3-dev
-  libmicrohttpd-dev libcmocka-dev liblapacke-dev liblapack-dev zlib1g-dev libcminpack-dev sqlite3 curl
+  libmicrohttpd-dev liblapacke-dev liblapack-dev zlib1g-dev libcminpack-dev sqlite3 curl
   libcurl4-openssl-dev
   libjs-chart.js"
 test_pkgs="valgrind python3-jsonschema python3-yaml python3-owslib clang libclang-rt-14-dev wrk

@@ -1,5 +1,5 @@
 # Tests, registered by file name so that nobody edits this file to add one:
-#   test_core_*.c  cmocka/plain main linked against hsusim_core
+#   test_core_*.c  a plain main (tests/check.h) linked against hsusim_core
 #   test_api_*.c   linked against hsusim_api (and so core)
 #   test_srv_*.c   linked against hsusim_srv
 #   it_*.sh        end-to-end scripts: run as `bash it_X.sh BIN_DIR SOURCE_DIR WORK_DIR`
@@ -13,7 +13,7 @@ foreach(layer core api srv)
       continue()
     endif()
     add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE hsusim_${layer} PkgConfig::CMOCKA)
+    target_link_libraries(${name} PRIVATE hsusim_${layer})
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     if(name MATCHES "_slow$")

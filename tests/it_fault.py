@@ -36,7 +36,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (the server helpers: Server, check, failures;
+import srvlib  # noqa: E402  (the server helpers: Server, check, failures;
 #                                   every server it starts is killed at exit)
 
 BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]

@@ -30,7 +30,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402
+import srvlib  # noqa: E402
 
 BIN, SRC = sys.argv[1], sys.argv[2]
 check = srvlib.check

@@ -3,7 +3,7 @@
 
 Usage: it_limits.py BIN_DIR SOURCE_DIR WORK_DIR
 
-Over real HTTP against hsusimd (started with the helpers of it_srv_crash.py), every over-limit
+Over real HTTP against hsusimd (started with the helpers of srvlib.py), every over-limit
 input is answered 400 or 413 with a problem document that names the limit (its number appears
 in the message of the error at the offending JSON Pointer, or in the 413's detail and `limit`),
 and the server is still alive afterwards. The limit values are read from the headers that
@@ -27,7 +27,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (the server helpers: Server, check, failures;
+import srvlib  # noqa: E402  (the server helpers: Server, check, failures;
 #                                   every server it starts is killed at exit)
 
 SRC = sys.argv[2]

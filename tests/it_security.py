@@ -31,7 +31,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (the server helpers: Server, check, failures;
+import srvlib  # noqa: E402  (the server helpers: Server, check, failures;
 #                                   every server it starts is killed at exit)
 
 SRC = sys.argv[2]

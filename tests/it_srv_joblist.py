@@ -27,7 +27,7 @@ import urllib.parse
 from datetime import datetime, timezone
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (Server, check; servers are killed at exit)
+import srvlib  # noqa: E402  (Server, check; servers are killed at exit)
 
 BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 check = srvlib.check

@@ -21,9 +21,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
+import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
 
-from it_srv_crash import HSUSIM, WORK, Server, check  # noqa: E402
+from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
 
 # Six curve points on the torsion-bar BMP-1, each limited inside the listed speeds (so that
 # each search bisects) and each a fraction of a second (a short course, a coarse tolerance):

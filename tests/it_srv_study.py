@@ -23,9 +23,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
+import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
 
-from it_srv_crash import HSUSIM, WORK, Server, check  # noqa: E402
+from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
 
 OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
            "/stations/0/deflection_max"]

@@ -243,6 +243,6 @@ int main(void)
       CHECK(ncav > 0, "(e1) orifices / 4: %d station(s) cavitate (%d warnings)", ncav, nwarn);
     ride_result_free(&rr);
   }
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

@@ -155,6 +155,6 @@ int main(void)
   check_case(&p, 0.06, 1.0, 8);
   /* -16 mm a cycle: the paper's equations empty the upper chamber in the 7th cycle */
   check_case(&p, 0.10, 2.0, 5);
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

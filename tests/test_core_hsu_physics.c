@@ -381,6 +381,6 @@ int main(void)
   test_tolerance(&p);
   test_force_velocity(&p);
   test_entrained_air(&p);
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

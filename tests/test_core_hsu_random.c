@@ -162,6 +162,6 @@ int main(void)
   CHECK(n_err[HSU_E_SOLVER] + n_err[HSU_E_TIMEOUT] <= 3,
         "random units: at most 3 solver failures or timeouts in 240 runs (%d)",
         n_err[HSU_E_SOLVER] + n_err[HSU_E_TIMEOUT]);
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

@@ -409,6 +409,6 @@ int main(void)
   test_samples(&p);
   test_control(&p);
   test_threads(&p);
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

@@ -1,6 +1,6 @@
 /*
- * test_core_hsu_util.h - tiny helpers shared by the HSU core tests: a failure counter and
- * CHECK macros that print what was measured.
+ * test_core_hsu_util.h - tiny helpers shared by the HSU core tests (their CHECKs, from
+ * check.h, also print what was measured when it holds).
  */
 #ifndef TEST_CORE_HSU_UTIL_H
 #define TEST_CORE_HSU_UTIL_H
@@ -10,21 +10,8 @@
 
 #include "hsu.h"
 
-static int t_failures = 0;
-
-#define CHECK(cond, ...)                                                                    \
-  do {                                                                                     \
-    if (!(cond)) {                                                                         \
-      t_failures++;                                                                        \
-      printf("FAIL %s:%d: %s: ", __FILE__, __LINE__, #cond);                               \
-      printf(__VA_ARGS__);                                                                 \
-      printf("\n");                                                                        \
-    } else {                                                                               \
-      printf("ok   ");                                                                     \
-      printf(__VA_ARGS__);                                                                 \
-      printf("\n");                                                                        \
-    }                                                                                      \
-  } while (0)
+#define CHECK_PRINT_OK
+#include "check.h"
 
 static inline double t_rel(double a, double b)
 {
@@ -41,7 +28,7 @@ static inline int t_run_sine(const struct hsu_params *p, double A, double f, int
   struct hsu_err err;
   if (hsu_run(p, &e, spc, ctl, r, &err)) {
     printf("run A=%g f=%g failed: %s: %s\n", A, f, hsu_err_name(err.code), err.text);
-    t_failures++;
+    failures++;
     return -1;
   }
   return 0;

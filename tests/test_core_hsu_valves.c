@@ -433,6 +433,6 @@ int main(void)
   test_checks(&p);
   test_calibration(&p);
   test_vehicle();
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }

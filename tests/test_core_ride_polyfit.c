@@ -155,6 +155,6 @@ int main(void)
   s->range[1] = hi;
   check_run("sine 1 Hz", &v, &sine);
   check_run("ISO C", &v, &iso);
-  printf("%s: %d failure(s)\n", t_failures ? "FAILED" : "PASSED", t_failures);
-  return t_failures ? 1 : 0;
+  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
+  return failures ? 1 : 0;
 }
