@@ -109,6 +109,8 @@ try {
     },
     'ride-frequency-response': { frequencies: [0.5, 1, 2, 4, 8], speed: 5 },
     'ride-modes': {},
+    // Four runs: one roughness and one obstacle height at two speeds (MODEL 4).
+    'ride-limit': { roughness: [0.0254], obstacles: [0.2], speeds: [4, 8], course_length: 60 },
   };
   const processes = (await apiGet('/processes')).processes.map((p) => p.id);
   const presets = await apiGet('/parameter-sets');
@@ -387,6 +389,23 @@ try {
         : /<svg[\s\S]*<polyline/.test(readFileSync(path, 'utf8')) && size > 2000;
       check(`exported ${kind.toUpperCase()} of a figure exists and is a non-empty ${kind} (${size} bytes)`, ok);
     }
+  }
+  if (extra['ride-limit']) {
+    const res = await apiGet(`/jobs/${extra['ride-limit']}/results`);
+    await openJob(extra['ride-limit']);
+    // Hover the roughness curve's point: its tooltip lists the runs behind it, with units.
+    const px = await page.evaluate(() => { const c = window.Chart.getChart(document.querySelector('canvas[data-chart="ride-limit-roughness"]'));
+      const e = c.getDatasetMeta(0).data[0]; const r = c.canvas.getBoundingClientRect(); return { x: r.left + e.x, y: r.top + e.y }; });
+    await page.mouse.move(px.x, px.y);
+    await page.waitForTimeout(150);
+    const tip = await page.evaluate(() => { const c = window.Chart.getChart(document.querySelector('canvas[data-chart="ride-limit-roughness"]'));
+      return c.tooltip && c.tooltip.body ? c.tooltip.body.map((b) => [...b.lines, ...b.after]).flat() : []; });
+    const runs = res.roughness[0].runs;
+    check(`ride-limit: hovering a point shows its ${runs.length} runs with units`, runs.length > 0 &&
+      runs.every((r) => tip.some((t) => t.includes(`v ${r.speed} m/s`) && t.includes(' W'))) && tip.some((t) => /limit speed [\d.]+ m\/s/.test(t)), JSON.stringify(tip));
+    const shown = await page.$$eval('table[data-table="ride-limit-roughness"] td[data-field="limit_speed"]', (t) => t.map((x) => Number(x.dataset.value)));
+    check('ride-limit table = the API\'s limit speeds', JSON.stringify(shown) === JSON.stringify(res.roughness.map((p) => p.limit_speed)), JSON.stringify(shown));
+    await shot('ride-limit-hover', page, false);
   }
   if (extra['ride-frequency-response']) {
     await openJob(extra['ride-frequency-response']);

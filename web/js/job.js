@@ -203,6 +203,15 @@ export function resultTables(processId, result, ctx = {}) {
         ['metric', (r) => label(r.k)], ['unit', (r) => showUnit(U('before')(r.k))], ['before', (r) => b[r.k]], ['after', (r) => a[r.k]]])));
       break;
     }
+    case 'ride-limit':
+      for (const [member, title, xk] of [['roughness', 'Limit speed against RMS roughness', 'rms'], ['obstacles', 'Limit speed against obstacle height', 'height']]) {
+        const pts = result[member] || [];
+        if (!pts.length) continue;
+        const keys = Object.keys(pts[0]).filter((k) => k !== 'runs' && k !== xk);
+        out.push(section(title, gridTable(`ride-limit-${member}`, pts, [[xk, (p) => p[xk], U(member)(xk)],
+          ...keys.map((k) => [k, (p) => p[k], U(member)(k)]), ['runs', (p) => (p.runs || []).length]])));
+      }
+      break;
     default:
       break;
   }
