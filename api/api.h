@@ -171,6 +171,9 @@ char *api_dumps(const json_t *doc);
  * length. s may be NULL (returns 0). */
 size_t api_utf8_clean(char *s);
 
+/* 1 if s is valid UTF-8 (RFC 3629) throughout, else 0. */
+int api_utf8_valid(const char *s);
+
 /* vsnprintf/snprintf into out[size] followed by api_utf8_clean: the text is cut only at a
  * code-point boundary. Returns the length written (never more than size - 1); size > 0. */
 int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)

@@ -297,6 +297,18 @@ size_t api_utf8_clean(char *s)
   return (size_t)(w - (unsigned char *)s);
 }
 
+int api_utf8_valid(const char *s)
+{
+  const unsigned char *p = (const unsigned char *)s;
+  while (*p) {
+    size_t n = utf8_seq(p);
+    if (n == 0)
+      return 0;
+    p += n;
+  }
+  return 1;
+}
+
 int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)
 {
   if (size == 0)

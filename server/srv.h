@@ -37,6 +37,8 @@ struct srv_config {
   int threads;             /* HTTP threads (MHD thread pool), default the number of cores */
   long queue_capacity;     /* queued jobs accepted at most; over it 503 + Retry-After */
   size_t max_body;         /* request body cap, bytes (413 above it) */
+  size_t max_buffered;     /* bytes of request bodies buffered at once, all connections
+                              together (503 above it): bounds the memory bodies take */
   char token_file[PATH_MAX];  /* bearer tokens, one a line; "" = no authentication */
   int token_reads;         /* with tokens: reads need one too */
   char static_dir[PATH_MAX];  /* dashboard files served at /, "" = none */
@@ -132,6 +134,14 @@ struct srv {
   struct srv_metrics metrics;
   atomic_long queued;          /* jobs in state accepted */
   atomic_int draining;         /* SIGTERM received: no new work */
+  pthread_mutex_t susp_lock;   /* guards n_suspended and closing */
+  int n_suspended;             /* connections suspended and not yet running again */
+  int closing;                 /* the stop is draining connections: no new suspension */
+  atomic_int reading;          /* requests whose headers arrived and that are not dispatched */
+  atomic_int handling;         /* requests inside a handler (not yet answered or suspended) */
+  atomic_int active;           /* requests from their headers to their completion */
+  atomic_llong last_start_us;  /* CLOCK_MONOTONIC us of the last request's headers */
+  atomic_llong buffered;       /* bytes reserved for request bodies (cfg.max_buffered) */
   atomic_ullong req_counter;   /* request ids */
   char boot_id[9];             /* random prefix of request ids */
 };
@@ -171,8 +181,12 @@ struct srv_waiter {
   struct srv_waiter *next;
 };
 void srv_wait_add(struct srv *s, struct srv_waiter *w);
-/* Suspends the connection unless the job already finished: returns 1 suspended, 0 done. */
-int srv_wait_suspend(struct srv *s, struct srv_waiter *w);
+struct srv_req;
+/* Suspends r's connection unless its job already finished or the server is closing: returns 1
+ * suspended, 0 not (answer now). */
+int srv_wait_suspend(struct srv *s, struct srv_req *r);
+/* Resumes every waiter now (the stop, after it closed suspension). */
+void srv_pool_release_waiters(struct srv *s);
 void srv_wait_remove(struct srv *s, struct srv_waiter *w);
 void srv_wait_notify(struct srv *s, const char *id);
 
@@ -186,7 +200,17 @@ struct srv_req {
   struct srv *srv;
   struct MHD_Connection *conn;
   const char *method;        /* MHD's, valid for the request */
-  const char *url;           /* MHD's (decoded path), valid for the request */
+  const char *url;           /* MHD's decoded path (the path part of an absolute-form
+                                target), valid for the request */
+  char path_log[256];        /* url escaped for the log (%XX outside printable ASCII) */
+  char method_log[24];       /* method, escaped the same way */
+  int suspended;             /* counted in srv.n_suspended (srv_suspend) */
+  int reading;               /* counted in srv.reading */
+  int counted;               /* counted in srv.active */
+  size_t reserved;           /* bytes of srv.buffered this request holds */
+  int body_skip;             /* body bytes are dropped unread (a route without a body) */
+  int body_busy;             /* srv.buffered was full: answered 503 at the end */
+  int drain_refused;         /* arrived during the drain: answered 503 at the end */
   char rid[32];              /* request id (X-Request-Id) */
   double t0;                 /* CLOCK_MONOTONIC s at arrival */
   int route;                 /* index in the route table, or a SRV_ROUTE_* pseudo route */
@@ -215,6 +239,13 @@ enum srv_stage {
 };
 
 typedef enum MHD_Result (*srv_handler)(struct srv_req *r);
+
+/* Suspends r's connection, counted, unless the stop has closed suspension: 0 suspended, -1
+ * not (the caller answers instead). srv_resumed uncounts it once it runs again. */
+int srv_suspend(struct srv_req *r);
+void srv_resumed(struct srv_req *r);
+/* Frees r's body and gives its reservation back (after parsing, and at completion). */
+void srv_body_release(struct srv_req *r);
 
 /* Reply helpers: they queue the response (adding X-Request-Id and CORS headers), record
  * metrics, and return MHD_YES/MHD_NO for the access handler. */

@@ -34,6 +34,9 @@ void srv_config_usage(FILE *out)
       "                          [HSUSIM_QUEUE_CAPACITY] (10000)\n"
       "  --max-body BYTES        request body cap (suffix k or M allowed); beyond, 413\n"
       "                          [HSUSIM_MAX_BODY] (8M)\n"
+      "  --max-buffered BYTES    request bodies buffered at once, all connections together\n"
+      "                          (at least --max-body); beyond, 503 + Retry-After\n"
+      "                          [HSUSIM_MAX_BUFFERED] (64M)\n"
       "  --token-file PATH       bearer tokens, one a line; writes (POST, DELETE) then need\n"
       "                          `Authorization: Bearer TOKEN` [HSUSIM_TOKEN_FILE] (none)\n"
       "  --token-reads           with --token-file, reads need a token too\n"
@@ -239,6 +242,8 @@ static int set_option(struct srv_config *c, const char *flag, const char *v, str
     return parse_long(flag, v, 1, 100000000L, &c->queue_capacity, err);
   if (!strcmp(flag, "--max-body"))
     return parse_size(flag, v, &c->max_body, err);
+  if (!strcmp(flag, "--max-buffered"))
+    return parse_size(flag, v, &c->max_buffered, err);
   if (!strcmp(flag, "--token-file"))
     return copy_path(flag, v, c->token_file, sizeof c->token_file, err);
   if (!strcmp(flag, "--static-dir"))
@@ -318,6 +323,7 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
       {"HSUSIM_THREADS", "--threads"},
       {"HSUSIM_QUEUE_CAPACITY", "--queue-capacity"},
       {"HSUSIM_MAX_BODY", "--max-body"},
+      {"HSUSIM_MAX_BUFFERED", "--max-buffered"},
       {"HSUSIM_TOKEN_FILE", "--token-file"},
       {"HSUSIM_STATIC_DIR", "--static-dir"},
       {"HSUSIM_JAVASCRIPT_DIR", "--javascript-dir"},
@@ -346,6 +352,8 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
   c->threads = c->workers;
   c->queue_capacity = 10000;
   c->max_body = 8 * MiB;
+  c->max_buffered = 64 * MiB; /* 8 bodies at the cap: with their parse trees (a few times the
+                                 text) this keeps bodies in flight to a few hundred MB at most */
   if (access("/usr/share/javascript", R_OK | X_OK) == 0)
     snprintf(c->js_dir, sizeof c->js_dir, "/usr/share/javascript");
   c->job_timeout = 3600;

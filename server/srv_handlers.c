@@ -309,11 +309,12 @@ static int parse_body(struct srv_req *r, json_t **doc, enum MHD_Result *ret)
     *ret = srv_reply_problem_doc(r, 400, p);
     return -1;
   }
-  json_t *d = r->body_len ? json_loadb(r->body, r->body_len, JSON_REJECT_DUPLICATES, &jerr)
-                          : NULL;
+  int empty = r->body_len == 0;
+  json_t *d = !empty ? json_loadb(r->body, r->body_len, JSON_REJECT_DUPLICATES, &jerr) : NULL;
+  srv_body_release(r); /* the text is no longer needed: its bytes go back to --max-buffered */
   if (!d) {
     char detail[300];
-    if (!r->body_len)
+    if (empty)
       api_fmt(detail, sizeof detail, "the request body is empty; a JSON object is expected");
     else
       api_fmt(detail, sizeof detail, "malformed JSON at line %d, column %d: %s", jerr.line,
@@ -458,6 +459,13 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   struct prefer pref = {0, -1};
   MHD_get_connection_values(r->conn, MHD_HEADER_KIND, prefer_cb, &pref);
 
+  if (atomic_load(&s->draining)) { /* the drain began while the body was read or parsed */
+    json_decref(resolved);
+    json_decref(body);
+    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
+                             "the server is shutting down");
+  }
+
   /* Reserve a place in the queue. */
   long q = atomic_fetch_add(&s->queued, 1) + 1;
   if (q > s->cfg.queue_capacity) {
@@ -510,7 +518,14 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     srv_wait_add(s, &r->waiter);
   }
   r->stage = SRV_STAGE_STORING;
-  MHD_suspend_connection(r->conn);
+  if (srv_suspend(r) != 0) { /* the stop closed suspension while this body was read/parsed */
+    r->stage = SRV_STAGE_NONE;
+    atomic_fetch_sub(&s->queued, 1);
+    if (r->ins_sync)
+      srv_wait_remove(s, &r->waiter);
+    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
+                             "the server is shutting down");
+  }
   if (store_job_insert_async(s->st, in) != 0) {
     hsu_err_set(&in->err, HSU_E_INTERNAL, NULL, "the store is closing");
     in->rc = -1;
@@ -552,7 +567,7 @@ enum MHD_Result srv_h_execute_stored(struct srv_req *r)
     j.tags = r->ins_tags;
     return status_reply(r, 201, &j, "respond-async");
   }
-  if (srv_wait_suspend(s, &r->waiter)) {
+  if (srv_wait_suspend(s, r)) {
     r->stage = SRV_STAGE_WAITING;
     return MHD_YES;
   }

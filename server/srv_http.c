@@ -372,6 +372,51 @@ static enum MHD_Result preflight(struct srv_req *r, const char *allow)
   return srv_queue(r, 204, resp);
 }
 
+/* The route of r's method and path (r->params filled), or NULL. */
+static const struct route *find_route(struct srv_req *r)
+{
+  int head = !strcmp(r->method, "HEAD");
+  for (int i = 0; i < NROUTES; i++)
+    if (!strcmp(routes[i].method, head ? "GET" : r->method) &&
+        match(routes[i].pattern, r->url, r->params)) {
+      r->route = i;
+      return &routes[i];
+    }
+  return NULL;
+}
+
+/* Refusals decided from the headers alone (token, content type): 1 when refused, and then,
+ * if ret is not NULL, answered with *ret set. */
+static int refuse_by_headers(struct srv_req *r, const struct route *rt, enum MHD_Result *ret)
+{
+  struct srv *s = r->srv;
+  if (s->n_tokens && !(rt->flags & R_OPEN) && ((rt->flags & R_WRITE) || s->cfg.token_reads) &&
+      !token_ok(s, r)) {
+    if (!ret)
+      return 1;
+    *ret = srv_reply_problem(r, 401, "unauthorized", "Unauthorized",
+                             srv_header(r, MHD_HTTP_HEADER_AUTHORIZATION)
+                                 ? "the bearer token is not valid"
+                                 : "this request needs `Authorization: Bearer TOKEN`");
+    return 1;
+  }
+  if (rt->flags & R_BODY) {
+    const char *ct = srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE);
+    /* POST /parameter-sets also takes a rig's CSV export (kind rig_data, issue 17) */
+    if (!is_json_type(ct) && !(rt->fn == srv_h_pset_create && srv_is_csv_type(ct))) {
+      if (!ret)
+        return 1;
+      char detail[200], q[API_CLIP_MAX];
+      api_fmt(detail, sizeof detail, "the body must be application/json, not %s",
+              ct ? api_clip(q, sizeof q, ct) : "(no Content-Type)");
+      *ret = srv_reply_problem(r, 415, "unsupported-media-type", "Unsupported media type",
+                               detail);
+      return 1;
+    }
+  }
+  return 0;
+}
+
 static enum MHD_Result dispatch(struct srv_req *r)
 {
   struct srv *s = r->srv;
@@ -384,14 +429,7 @@ static enum MHD_Result dispatch(struct srv_req *r)
       snprintf(allow, sizeof allow, "GET, HEAD, OPTIONS");
     return preflight(r, allow);
   }
-  const struct route *rt = NULL;
-  for (int i = 0; i < NROUTES; i++)
-    if (!strcmp(routes[i].method, head ? "GET" : m) &&
-        match(routes[i].pattern, r->url, r->params)) {
-      rt = &routes[i];
-      r->route = i;
-      break;
-    }
+  const struct route *rt = find_route(r);
   /* a worker node serves only health, readiness and metrics */
   if (rt && s->cfg.role == SRV_ROLE_WORKER && rt->fn != srv_h_healthz &&
       rt->fn != srv_h_readyz && rt->fn != srv_h_metrics) {
@@ -405,7 +443,8 @@ static enum MHD_Result dispatch(struct srv_req *r)
       r->route = ROUTE_NOT_FOUND;
       json_t *doc = srv_problem(405, "method-not-allowed", "Method not allowed", NULL);
       char detail[256];
-      snprintf(detail, sizeof detail, "%s is not allowed on %s; allowed: %s", m, r->url, allow);
+      api_fmt(detail, sizeof detail, "%s is not allowed on %s; allowed: %s", r->method_log,
+              r->path_log, allow);
       json_object_set_new(doc, "detail", json_string(detail));
       struct MHD_Response *resp = srv_json_response(doc, "application/problem+json");
       if (!resp)
@@ -423,25 +462,73 @@ static enum MHD_Result dispatch(struct srv_req *r)
     r->route = ROUTE_NOT_FOUND;
     return srv_reply_problem(r, 404, "not-found", "Not found", "no resource at this path");
   }
-  if (s->n_tokens && !(rt->flags & R_OPEN) && ((rt->flags & R_WRITE) || s->cfg.token_reads) &&
-      !token_ok(s, r)) {
-    return srv_reply_problem(r, 401, "unauthorized", "Unauthorized",
-                             srv_header(r, MHD_HTTP_HEADER_AUTHORIZATION)
-                                 ? "the bearer token is not valid"
-                                 : "this request needs `Authorization: Bearer TOKEN`");
-  }
-  if (rt->flags & R_BODY) {
-    const char *ct = srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE);
-    /* POST /parameter-sets also takes a rig's CSV export (kind rig_data, issue 17) */
-    if (!is_json_type(ct) && !(rt->fn == srv_h_pset_create && srv_is_csv_type(ct))) {
-      char detail[200];
-      snprintf(detail, sizeof detail, "the body must be application/json, not %.120s",
-               ct ? ct : "(no Content-Type)");
-      return srv_reply_problem(r, 415, "unsupported-media-type", "Unsupported media type",
-                               detail);
-    }
-  }
+  enum MHD_Result ret;
+  if (refuse_by_headers(r, rt, &ret))
+    return ret;
   return rt->fn(r);
+}
+
+/* ---- suspension, counted: the stop waits until no connection is left suspended */
+
+int srv_suspend(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  pthread_mutex_lock(&s->susp_lock);
+  int ok = !s->closing;
+  if (ok) {
+    s->n_suspended++;
+    r->suspended = 1;
+    MHD_suspend_connection(r->conn);
+  }
+  pthread_mutex_unlock(&s->susp_lock);
+  return ok ? 0 : -1;
+}
+
+void srv_resumed(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  pthread_mutex_lock(&s->susp_lock);
+  if (r->suspended) {
+    r->suspended = 0;
+    s->n_suspended--;
+  }
+  pthread_mutex_unlock(&s->susp_lock);
+}
+
+static int suspended_count(struct srv *s)
+{
+  pthread_mutex_lock(&s->susp_lock);
+  int n = s->n_suspended;
+  pthread_mutex_unlock(&s->susp_lock);
+  return n;
+}
+
+/* ---- request bodies: bytes in flight bounded by --max-buffered over all connections */
+
+/* Makes r hold at least `total` bytes of the global budget: 0, or -1 when it is spent. */
+static int body_reserve(struct srv_req *r, size_t total)
+{
+  struct srv *s = r->srv;
+  if (total <= r->reserved)
+    return 0;
+  long long add = (long long)(total - r->reserved);
+  if (atomic_fetch_add(&s->buffered, add) + add > (long long)s->cfg.max_buffered) {
+    atomic_fetch_sub(&s->buffered, add);
+    return -1;
+  }
+  r->reserved = total;
+  return 0;
+}
+
+void srv_body_release(struct srv_req *r)
+{
+  free(r->body);
+  r->body = NULL;
+  r->body_len = r->body_cap = 0;
+  if (r->reserved) {
+    atomic_fetch_sub(&r->srv->buffered, (long long)r->reserved);
+    r->reserved = 0;
+  }
 }
 
 /* ---- MHD callbacks */
@@ -456,12 +543,168 @@ static enum MHD_Result body_too_large(struct srv_req *r)
   return srv_reply_problem_doc(r, 413, doc);
 }
 
+static enum MHD_Result buffers_full(struct srv_req *r)
+{
+  char detail[200];
+  snprintf(detail, sizeof detail, "the server is buffering its limit of %zu bytes of request "
+           "bodies (--max-buffered); retry later", r->srv->cfg.max_buffered);
+  json_t *doc = srv_problem(503, "busy", "Service unavailable", detail);
+  json_object_set_new(doc, "limit", json_integer((json_int_t)r->srv->cfg.max_buffered));
+  return srv_reply_problem_doc(r, 503, doc);
+}
+
+static enum MHD_Result drain_refusal(struct srv_req *r)
+{
+  return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
+                           "the server is shutting down");
+}
+
+/* Text for the log and for messages: bytes outside printable ASCII (and %) as %XX, so a
+ * path or method of any bytes is logged whole up to the buffer (and is valid UTF-8). */
+static void log_escape(char *out, size_t n, const char *in)
+{
+  static const char hex[] = "0123456789ABCDEF";
+  size_t k = 0;
+  for (const unsigned char *p = (const unsigned char *)(in ? in : ""); *p && k + 4 < n; p++) {
+    if (*p > 0x20 && *p < 0x7f && *p != '%') {
+      out[k++] = (char)*p;
+    } else {
+      out[k++] = '%';
+      out[k++] = hex[*p >> 4];
+      out[k++] = hex[*p & 15];
+    }
+  }
+  out[k] = 0;
+}
+
+/* The path of a request target: an absolute-form target (RFC 9112 3.2.2, "http://host/p")
+ * is served as its path. */
+static const char *target_path(const char *url)
+{
+  size_t skip = !strncasecmp(url, "http://", 7) ? 7 : !strncasecmp(url, "https://", 8) ? 8 : 0;
+  if (!skip)
+    return url;
+  const char *p = strchr(url + skip, '/');
+  return p ? p : "/";
+}
+
+/* The request carries a body (announced length above 0, or chunked). */
+static int has_body(struct MHD_Connection *c, unsigned long long *len, int *known)
+{
+  const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_CONTENT_LENGTH);
+  *known = 0;
+  *len = 0;
+  if (cl) {
+    char *end = NULL;
+    errno = 0;
+    unsigned long long n = strtoull(cl, &end, 10);
+    *len = errno == ERANGE ? ULLONG_MAX : n;
+    *known = 1;
+    return *len > 0;
+  }
+  return MHD_lookup_connection_value(c, MHD_HEADER_KIND, MHD_HTTP_HEADER_TRANSFER_ENCODING) !=
+         NULL;
+}
+
+/* The first call: everything decided from the request line and headers, before a byte of the
+ * body is buffered. Returns MHD_YES to go on reading, or the result of an early answer. */
+static enum MHD_Result request_start(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  r->url = target_path(r->url);
+  log_escape(r->path_log, sizeof r->path_log, r->url);
+  log_escape(r->method_log, sizeof r->method_log, r->method);
+  r->reading = 1;
+  atomic_fetch_add(&s->reading, 1);
+  atomic_fetch_add(&s->active, 1);
+  r->counted = 1;
+  atomic_store(&s->last_start_us, (long long)(1e6 * r->t0));
+  if (!api_utf8_valid(r->url)) /* no resource has such a name (ids are ASCII) */
+    return srv_reply_problem(r, 404, "not-found", "Not found",
+                             "no resource at this path (it is not valid UTF-8)");
+  unsigned long long len;
+  int known;
+  if (!has_body(r->conn, &len, &known))
+    return MHD_YES;
+  if (known && len > s->cfg.max_body) {
+    r->body_over = 1;
+    return body_too_large(r); /* before reading any of it */
+  }
+  /* A refusal is decided here and the body is never buffered. It is answered now when the
+   * client waits for "100 Continue" before sending the body; otherwise the body is read and
+   * dropped and the answer comes at its end: an answer sent while the client is still sending
+   * is often lost (the close with unread data resets the connection). */
+  const char *expect = MHD_lookup_connection_value(r->conn, MHD_HEADER_KIND,
+                                                   MHD_HTTP_HEADER_EXPECT);
+  int now = expect && !strncasecmp(expect, "100-continue", 12);
+  const struct route *rt = strcmp(r->method, "OPTIONS") ? find_route(r) : NULL;
+  if (!rt || !(rt->flags & R_BODY)) {
+    r->body_skip = 1; /* answered at the end as without a body: nothing to keep */
+    return MHD_YES;
+  }
+  enum MHD_Result ret;
+  if (refuse_by_headers(r, rt, now ? &ret : NULL)) {
+    r->body_skip = 1; /* dispatch refuses it again at the end, from the same headers */
+    return now ? ret : MHD_YES;
+  }
+  if (atomic_load(&s->draining)) {
+    r->body_skip = 1;
+    r->drain_refused = 1;
+    return now ? drain_refusal(r) : MHD_YES;
+  }
+  if (known && body_reserve(r, (size_t)len + 1) != 0) {
+    r->body_busy = 1;
+    return now ? buffers_full(r) : MHD_YES;
+  }
+  return MHD_YES;
+}
+
+/* Appends n body bytes, within --max-body and --max-buffered. MHD_NO closes the connection. */
+static enum MHD_Result body_append(struct srv_req *r, const char *data, size_t n)
+{
+  struct srv *s = r->srv;
+  if (!r->body_skip && !r->body_over && !r->body_busy && r->body_len + n > s->cfg.max_body) {
+    r->body_over = 1;
+    srv_body_release(r);
+  }
+  if (r->body_skip || r->body_over || r->body_busy) {
+    r->discarded += n;
+    /* Someone streaming without end: stop reading and close. */
+    return r->discarded > 4 * s->cfg.max_body ? MHD_NO : MHD_YES;
+  }
+  if (r->body_len + n + 1 > r->body_cap) {
+    size_t cap = r->body_cap ? r->body_cap : 4096;
+    while (cap < r->body_len + n + 1)
+      cap *= 2;
+    if (r->reserved >= r->body_len + n + 1)
+      cap = r->reserved; /* the announced length, reserved at the start: allocated once */
+    if (cap > s->cfg.max_body + 1)
+      cap = s->cfg.max_body + 1;
+    if (body_reserve(r, cap) != 0) {
+      r->body_busy = 1;
+      srv_body_release(r);
+      r->discarded += n;
+      return MHD_YES;
+    }
+    char *b = realloc(r->body, cap);
+    if (!b)
+      return MHD_NO;
+    r->body = b;
+    r->body_cap = cap;
+  }
+  memcpy(r->body + r->body_len, data, n);
+  r->body_len += n;
+  r->body[r->body_len] = 0;
+  return MHD_YES;
+}
+
 static enum MHD_Result access_cb(void *cls, struct MHD_Connection *c, const char *url,
                                  const char *method, const char *version,
                                  const char *upload_data, size_t *upload_size, void **req_cls)
 {
   struct srv *s = cls;
   struct srv_req *r = *req_cls;
+  (void)version;
   if (!r) {
     r = calloc(1, sizeof *r);
     if (!r)
@@ -475,24 +718,15 @@ static enum MHD_Result access_cb(void *cls, struct MHD_Connection *c, const char
     snprintf(r->rid, sizeof r->rid, "%s-%llu", s->boot_id,
              (unsigned long long)atomic_fetch_add(&s->req_counter, 1));
     *req_cls = r;
-    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND,
-                                                 MHD_HTTP_HEADER_CONTENT_LENGTH);
-    if (cl) {
-      char *end = NULL;
-      errno = 0;
-      unsigned long long n = strtoull(cl, &end, 10);
-      if (errno == ERANGE || n > s->cfg.max_body) {
-        r->body_over = 1;
-        return body_too_large(r); /* before reading any of it */
-      }
-    }
-    return MHD_YES;
+    return request_start(r);
   }
   if (r->stage == SRV_STAGE_STORING) { /* resumed by the store's group commit */
+    srv_resumed(r);
     r->stage = SRV_STAGE_NONE;
     return srv_h_execute_stored(r);
   }
   if (r->stage == SRV_STAGE_WAITING) { /* resumed by a worker or by the wait deadline */
+    srv_resumed(r);
     r->stage = SRV_STAGE_NONE;
     return srv_h_execute_resumed(r);
   }
@@ -501,39 +735,25 @@ static enum MHD_Result access_cb(void *cls, struct MHD_Connection *c, const char
     *upload_size = 0;
     if (r->status)
       return MHD_YES; /* already answered */
-    if (!r->body_over && r->body_len + n <= s->cfg.max_body) {
-      if (r->body_len + n + 1 > r->body_cap) {
-        size_t cap = r->body_cap ? r->body_cap : 4096;
-        while (cap < r->body_len + n + 1)
-          cap *= 2;
-        if (cap > s->cfg.max_body + 1)
-          cap = s->cfg.max_body + 1;
-        char *b = realloc(r->body, cap);
-        if (!b)
-          return MHD_NO;
-        r->body = b;
-        r->body_cap = cap;
-      }
-      memcpy(r->body + r->body_len, upload_data, n);
-      r->body_len += n;
-      r->body[r->body_len] = 0;
-    } else {
-      r->body_over = 1;
-      r->discarded += n;
-      free(r->body);
-      r->body = NULL;
-      r->body_len = r->body_cap = 0;
-      /* Someone streaming without end: stop reading and close. */
-      if (r->discarded > 4 * s->cfg.max_body)
-        return MHD_NO;
-    }
-    return MHD_YES;
+    return body_append(r, upload_data, n);
+  }
+  if (r->reading) { /* the whole request is in: from here on the drain's 503 applies */
+    r->reading = 0;
+    atomic_fetch_sub(&s->reading, 1);
   }
   if (r->status)
     return MHD_YES;
   if (r->body_over)
     return body_too_large(r);
-  return dispatch(r);
+  if (r->body_busy)
+    return buffers_full(r);
+  if (r->drain_refused)
+    return drain_refusal(r);
+  /* counted until the handler has answered or suspended: the stop waits for it */
+  atomic_fetch_add(&s->handling, 1);
+  enum MHD_Result ret = dispatch(r);
+  atomic_fetch_sub(&s->handling, 1);
+  return ret;
 }
 
 static void completed_cb(void *cls, struct MHD_Connection *c, void **req_cls,
@@ -541,21 +761,29 @@ static void completed_cb(void *cls, struct MHD_Connection *c, void **req_cls,
 {
   struct srv *s = cls;
   struct srv_req *r = *req_cls;
+  (void)c;
+  (void)toe;
   if (!r)
     return;
   srv_wait_remove(s, &r->waiter);
+  srv_resumed(r);
+  if (r->reading)
+    atomic_fetch_sub(&s->reading, 1);
+  if (r->counted)
+    atomic_fetch_sub(&s->active, 1);
   if (srv_log_enabled(SRV_INFO)) {
     double ms = 1000.0 * (srv_mono() - r->t0);
+    /* every member is ASCII (the path and method escaped), so the line is never lost */
     if (r->job_id[0])
       srv_log(SRV_INFO, "request", "{s:s, s:s, s:s, s:i, s:f, s:s, s:s}", "rid", r->rid,
-              "method", r->method, "path", r->url, "status", r->status, "ms", ms, "route",
-              srv_route_name(r->route), "job", r->job_id);
+              "method", r->method_log, "path", r->path_log, "status", r->status, "ms", ms,
+              "route", srv_route_name(r->route), "job", r->job_id);
     else
       srv_log(SRV_INFO, "request", "{s:s, s:s, s:s, s:i, s:f, s:s}", "rid", r->rid, "method",
-              r->method, "path", r->url, "status", r->status, "ms", ms, "route",
+              r->method_log, "path", r->path_log, "status", r->status, "ms", ms, "route",
               srv_route_name(r->route));
   }
-  free(r->body);
+  srv_body_release(r);
   free(r->ins_inputs);
   free(r->ins_tags);
   for (int i = 0; i < 3; i++)
@@ -620,11 +848,22 @@ static int listen_socket(struct srv *s, struct hsu_err *err)
 
 /* ---- start / stop */
 
+/* s a request still being read at SIGTERM gets at least, to come in and be answered 503: a
+ * multi-megabyte body takes about a second on a loaded 2-core machine. */
+#define SRV_READ_DRAIN 5.0
+/* s without a new request before the daemon stops (see srv_stop) */
+#define SRV_DRAIN_QUIET 0.25
+
 int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
 {
   memset(s, 0, sizeof *s);
   s->cfg = *cfg;
   s->listen_fd = -1;
+  pthread_mutex_init(&s->susp_lock, NULL);
+  if (cfg->max_buffered < cfg->max_body)
+    return hsu_err_set(err, HSU_E_INVALID, "--max-buffered",
+                       "--max-buffered %zu is below --max-body %zu: no body could be read",
+                       cfg->max_buffered, cfg->max_body);
   srv_log_set_level(cfg->log_level);
   srv_metrics_init(&s->metrics);
   srv_rand_hex(s->boot_id, 8);
@@ -684,11 +923,43 @@ void srv_stop(struct srv *s)
    * FD from epoll set", seen in the TSan run of it_fault.py's write-lock drain). */
   atomic_store(&s->draining, 1);
   srv_log(SRV_INFO, "draining", "{s:f, s:i}", "grace", s->cfg.grace, "busy", srv_pool_busy(s));
+  double t0 = srv_mono();
   srv_pool_stop(s, s->cfg.grace);
-  if (s->st)
-    store_flush(s->st); /* no suspended request may outlive the daemon with an insert queued */
+  /* MHD_stop_daemon aborts the process on a connection still suspended. From here no request
+   * suspends (srv_suspend refuses: a submission answers 503, a synchronous one that is stored
+   * answers with the job's status); the store's queued inserts and every waiter are released
+   * until none is left suspended or inside a handler; requests still being read, or whose
+   * answer is still being sent, get until the grace ends (at least SRV_READ_DRAIN s) to come in
+   * and be answered (a submission 503 shutting-down). */
+  pthread_mutex_lock(&s->susp_lock);
+  s->closing = 1;
+  pthread_mutex_unlock(&s->susp_lock);
+  double t_close = srv_mono();
+  double reads_end = t0 + s->cfg.grace > t_close + SRV_READ_DRAIN ? t0 + s->cfg.grace
+                                                                  : t_close + SRV_READ_DRAIN;
+  for (int logged = 0;;) {
+    if (s->st)
+      store_flush(s->st);
+    srv_pool_release_waiters(s);
+    double now = srv_mono();
+    int susp = suspended_count(s), reading = atomic_load(&s->reading);
+    int active = atomic_load(&s->active);
+    /* quiet: no request began in the last SRV_DRAIN_QUIET s, so a client that connected just
+     * before the signal has had its headers read and is counted */
+    int quiet = now - t_close >= SRV_DRAIN_QUIET &&
+                now - 1e-6 * (double)atomic_load(&s->last_start_us) >= SRV_DRAIN_QUIET;
+    if (susp == 0 && atomic_load(&s->handling) == 0 &&
+        ((reading == 0 && active == 0 && quiet) || now > reads_end))
+      break;
+    if (!logged && now > reads_end + 5) {
+      srv_log(SRV_WARN, "drain waits for suspended connections", "{s:i, s:i}", "suspended",
+              susp, "reading", reading);
+      logged = 1;
+    }
+    usleep(10000);
+  }
   if (s->mhd) {
-    usleep(100000); /* lets resumed synchronous requests send their replies */
+    usleep(20000); /* the last completion callback runs as the last byte is queued */
     MHD_stop_daemon(s->mhd); /* closes the listening socket it was given */
     s->mhd = NULL;
     s->listen_fd = -1;
@@ -704,5 +975,6 @@ void srv_stop(struct srv *s)
   free(s->tokens);
   s->tokens = NULL;
   srv_metrics_free(&s->metrics);
+  pthread_mutex_destroy(&s->susp_lock);
   srv_log(SRV_INFO, "stopped", NULL);
 }

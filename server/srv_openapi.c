@@ -51,6 +51,7 @@ static const struct {
     {"run-failed", 422, "The run failed"},
     {"abandoned", 500, "Job abandoned"},
     {"queue-full", 503, "Service unavailable"},
+    {"busy", 503, "Service unavailable"},
     {"shutting-down", 503, "Service unavailable"},
     {"store-unavailable", 503, "Service unavailable"},
     {"not-ready", 503, "Not ready"},

@@ -598,18 +598,18 @@ void srv_wait_add(struct srv *s, struct srv_waiter *w)
   pthread_mutex_unlock(&p->wlock);
 }
 
-int srv_wait_suspend(struct srv *s, struct srv_waiter *w)
+int srv_wait_suspend(struct srv *s, struct srv_req *r)
 {
   struct srv_pool *p = s->pool;
+  struct srv_waiter *w = &r->waiter;
   pthread_mutex_lock(&p->wlock);
-  int r = 0;
-  if (!w->done) {
-    MHD_suspend_connection(w->conn);
+  int ok = 0;
+  if (!w->done && srv_suspend(r) == 0) {
     w->suspended = 1;
-    r = 1;
+    ok = 1;
   }
   pthread_mutex_unlock(&p->wlock);
-  return r;
+  return ok;
 }
 
 void srv_wait_remove(struct srv *s, struct srv_waiter *w)
@@ -658,6 +658,12 @@ static void wait_release_all(struct srv_pool *p)
       MHD_resume_connection(w->conn);
   }
   pthread_mutex_unlock(&p->wlock);
+}
+
+void srv_pool_release_waiters(struct srv *s)
+{
+  if (s->pool)
+    wait_release_all(s->pool);
 }
 
 /* ---- lifecycle */
