@@ -31,9 +31,9 @@ static const char *const station_names[] = {"deflection_min", "deflection_max",
                                             "charge_pressure", "max_pressure",
                                             "min_pressure", "max_jet_velocity",
                                             "min_gas_volume_fraction", "mean_dissipated_power",
-                                            NULL};
+                                            "deflection_velocity_rms", NULL};
 static const char *const station_units[] = {"m", "m", "N", "-", "N", "Pa",
-                                            "Pa", "Pa", "m/s", "-", "W"};
+                                            "Pa", "Pa", "m/s", "-", "W", "m/s"};
 /* hsu stations only: the unit's chamber pressures (series "p1", "p2", station-major) */
 static const char *const pressure_series[] = {"p1", "p2", NULL};
 
@@ -355,7 +355,10 @@ static json_t *stations_json(const struct ride_result *res)
       json_decref(o);
       o = NULL;
     }
-    if (o && s->has_diag && api_diag_members(o, &s->diag) < 0) { /* MODEL 6.1 */
+    if (o && s->has_diag &&
+        (api_diag_members(o, &s->diag) < 0 || /* MODEL 6.1 */
+         json_object_set_new(o, "deflection_velocity_rms",
+                             api_real(s->deflection_velocity_rms)) < 0)) {
       json_decref(o);
       o = NULL;
     }

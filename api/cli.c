@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include "api.h"
+#include "api_internal.h" /* api_vehicle_to_core: the linearised vehicle of compare */
 
 #ifndef HSUSIM_VERSION
 #define HSUSIM_VERSION "0.1.0"
@@ -430,7 +431,52 @@ static const struct {
     {"liftoff_count", "-", 1},
 };
 
-static void compare_table(FILE *out, const char *title, const json_t *r)
+/* The third vehicle of compare (issue 13): torsion bars with each hsu station's linearised
+ * rate k_i (MODEL 3's quasi-static stiffness at its automatic charge) and a linear damper per
+ * station, c_i = P_i/v_i^2, the damper that dissipates the unit's mean power P_i of the same
+ * run at that run's RMS deflection velocity v_i (equal energy per unit time, hence per cycle,
+ * at the RMS deflection velocity). Returns the ride job's inputs (new reference) for the road
+ * and window of the compare inputs `cmp_inputs` and the compare result `r` (hydro-gas =
+ * results[1]), with k and c written to *k, *c; NULL after printing a failure. */
+static json_t *linearised_inputs(const char *cmp_inputs, const json_t *r, double *k, double *c,
+                                 FILE *err)
+{
+  json_t *ci = json_loads(cmp_inputs, 0, NULL), *perr = NULL, *res = NULL, *job = NULL;
+  json_t *vin = json_pack("{s:{s:s}, s:{s:s}}", "vehicle", "preset", "bmp1-station-unit", "road",
+                          "type", "flat");
+  json_t *rv = vin ? api_inputs_resolve("ride", vin, NULL, &perr) : NULL;
+  struct ride_vehicle v;
+  struct hsu_err e = {0};
+  const json_t *st = json_object_get(json_array_get(json_object_get(r, "results"), 1), "stations");
+  size_t n = json_array_size(st);
+  if (!ci || !rv || api_vehicle_to_core(json_object_get(rv, "vehicle"), &v, &e) < 0 ||
+      ride_hsu_linear_rates(&v, k, &e) < 0 || n != (size_t)v.n_stations) {
+    fprintf(err, "hsusim compare: the linearised vehicle: %s\n", e.text[0] ? e.text : "failed");
+    goto cleanup;
+  }
+  json_t *ka = json_array(), *cda = json_array();
+  for (size_t i = 0; i < n; i++) {
+    const json_t *s = json_array_get(st, i);
+    double P = json_number_value(json_object_get(s, "mean_dissipated_power"));
+    double vr = json_number_value(json_object_get(s, "deflection_velocity_rms"));
+    c[i] = vr > 0 ? P / (vr * vr) : 0.0;
+    json_array_append_new(ka, json_real(k[i]));
+    json_array_append_new(cda, json_real(c[i] > 0 ? c[i] : 0.0));
+  }
+  job = json_pack("{s:{s:s, s:{s:s, s:o, s:o}}, s:O, s:O, s:O}", "vehicle", "preset", "bmp1",
+                  "suspension", "type", "torsion_bar", "stiffness", ka, "damping", cda, "road",
+                  json_object_get(ci, "road"), "duration", json_object_get(ci, "duration"),
+                  "analysis_start", json_object_get(ci, "analysis_start"));
+  res = job;
+cleanup:
+  json_decref(ci);
+  json_decref(vin);
+  json_decref(rv);
+  json_decref(perr);
+  return res;
+}
+
+static void compare_table(FILE *out, const char *title, const json_t *r, const json_t *lin)
 {
   const json_t *a = json_array_get(json_object_get(r, "results"), 0);
   const json_t *b = json_array_get(json_object_get(r, "results"), 1);
@@ -443,19 +489,50 @@ static void compare_table(FILE *out, const char *title, const json_t *r)
               json_string_value(json_object_get(e, "detail")));
   }
   const json_t *sa = json_object_get(a, "summary"), *sb = json_object_get(b, "summary");
-  fprintf(out, "  %-28s %-9s %14s %14s %10s\n", "metric", "unit", "conventional", "hydro-gas",
-          "ratio h/c");
+  const json_t *sl = json_object_get(lin, "summary");
+  fprintf(out, "  %-28s %-9s %14s %14s %10s %14s %10s\n", "metric", "unit", "conventional",
+          "hydro-gas", "ratio h/c", "linearised", "ratio l/c");
   for (size_t i = 0; i < sizeof compare_metrics / sizeof compare_metrics[0]; i++) {
     double va = num(sa, compare_metrics[i].name) * compare_metrics[i].scale;
     double vb = num(sb, compare_metrics[i].name) * compare_metrics[i].scale;
+    double vl = num(sl, compare_metrics[i].name) * compare_metrics[i].scale;
     if (va != 0)
-      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10.3f\n", compare_metrics[i].name,
-              compare_metrics[i].unit, va, vb, vb / va);
+      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10.3f %14.5g %10.3f\n", compare_metrics[i].name,
+              compare_metrics[i].unit, va, vb, vb / va, vl, vl / va);
     else
-      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10s\n", compare_metrics[i].name,
-              compare_metrics[i].unit, va, vb, "-");
+      fprintf(out, "  %-28s %-9s %14.5g %14.5g %10s %14.5g %10s\n", compare_metrics[i].name,
+              compare_metrics[i].unit, va, vb, "-", vl, "-");
   }
   fprintf(out, "\n");
+}
+
+/* Runs the linearised vehicle for one compare road (k, c: its rates and dampers). */
+static json_t *run_linearised(const char *cmp_inputs, const json_t *r, double *k, double *c,
+                              FILE *out, FILE *err, int *rc)
+{
+  json_t *in = linearised_inputs(cmp_inputs, r, k, c, err);
+  char *txt = in ? json_dumps(in, JSON_COMPACT) : NULL;
+  json_decref(in);
+  if (!txt) {
+    *rc = 1;
+    return NULL;
+  }
+  json_t *res = run_builtin("ride", txt, out, err, rc);
+  free(txt);
+  return res;
+}
+
+static void print_linearised(FILE *out, const double *k, const double *c)
+{
+  fprintf(out, "  linearised vehicle: torsion bars k_i = each hydro-gas unit's quasi-static rate "
+               "(MODEL 3), dampers c_i = P_i/v_i^2 (the unit's mean dissipated power in this "
+               "run over its RMS deflection velocity squared)\n  %-10s", "k [kN/m]");
+  for (int i = 0; i < 6; i++)
+    fprintf(out, " %9.2f", k[i] / 1e3);
+  fprintf(out, "\n  %-10s", "c [kNs/m]");
+  for (int i = 0; i < 6; i++)
+    fprintf(out, " %9.2f", c[i] / 1e3);
+  fprintf(out, "\n\n");
 }
 
 /* The compare study's ride limits: ride-limit's default curve points (MODEL 4) for each
@@ -519,20 +596,30 @@ static int cmd_compare(FILE *out, FILE *err)
 {
   int rc = 0;
   json_t *rs = NULL, *ri = NULL, *fc = NULL, *fh = NULL, *lc = NULL, *lh = NULL;
+  json_t *ls = NULL, *li = NULL; /* the linearised third vehicle on each road */
+  double k[RIDE_MAX_STATIONS] = {0}, c[RIDE_MAX_STATIONS] = {0};
   fprintf(out, "hsusim compare: BMP-1 half vehicle, conventional (preset bmp1-torsion-bar) vs "
                "hydro-gas (preset bmp1-station-unit: full hsu units, automatic charge)\n\n");
   rs = run_builtin("ride-compare", compare_sine, out, err, &rc);
   if (!rs)
     goto cleanup;
+  ls = run_linearised(compare_sine, rs, k, c, out, err, &rc);
+  if (!ls)
+    goto cleanup;
   compare_table(out, "Sine road: A = 0.05 m, wavelength 10 m, 10 m/s (1 Hz), 20 s, metrics over "
                      "10-20 s",
-                rs);
+                rs, ls);
+  print_linearised(out, k, c);
   ri = run_builtin("ride-compare", compare_iso, out, err, &rc);
   if (!ri)
     goto cleanup;
+  li = run_linearised(compare_iso, ri, k, c, out, err, &rc);
+  if (!li)
+    goto cleanup;
   compare_table(out, "ISO 8608 class C road, seed 1, 10 m/s (36 km/h), 20 s, metrics over "
                      "5-20 s",
-                ri);
+                ri, li);
+  print_linearised(out, k, c);
   fc = run_builtin("ride-frequency-response", fr_conv, out, err, &rc);
   if (!fc)
     goto cleanup;
@@ -571,6 +658,8 @@ static int cmd_compare(FILE *out, FILE *err)
 cleanup:
   json_decref(lc);
   json_decref(lh);
+  json_decref(ls);
+  json_decref(li);
   json_decref(rs);
   json_decref(ri);
   json_decref(fc);

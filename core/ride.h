@@ -281,6 +281,7 @@ struct ride_station_summary {
   int has_diag;                           /* hsu: 1 (diag is set); 0 for other types */
   struct hsu_diag diag;                   /* hsu: MODEL 6.1 over the window's samples; mean
                                              dissipated power = mean of F_u*dz/dt (rod) */
+  double deflection_velocity_rms;         /* hsu: RMS of d_i' over the window, m/s */
   double outside_fit_range;               /* hsu_polynomial with a range: fraction of the
                                              window's samples with r*d_i outside it, - */
   int n_warnings;                         /* hsu: the conditions diag meets; hsu_polynomial:
@@ -401,6 +402,12 @@ int ride_vehicle_is_linear(const struct ride_vehicle *v);
 int ride_frequency_response_exact(const struct ride_vehicle *v, const struct ride_fr_options *o,
                                   const double *frequencies, size_t nf,
                                   struct ride_fr_point *out, struct hsu_err *err);
+
+/* MODEL 3's quasi-static wheel rate k_i = r^2 Ar dp/dz of each station of an hsu vehicle at
+ * its automatic charge (N/m; the rate the modes use). Returns 0, or -1 with err (not hsu,
+ * invalid vehicle). */
+int ride_hsu_linear_rates(const struct ride_vehicle *v, double k[RIDE_MAX_STATIONS],
+                          struct hsu_err *err);
 
 /* ---- modes (MODEL 2.7, 3) */
 

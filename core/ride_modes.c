@@ -23,6 +23,39 @@
 
 #include "ride_impl.h"
 
+/* MODEL 3's quasi-static wheel rate of hsu station i: r^2 Ar dp/dz,
+ * dp/dz = kg Ar/(Af + kg (V1 + V2)/beta), kg = n P0_i Af/V0. */
+static double hsu_station_rate(const struct ride_model *m, int i)
+{
+  const struct hsu_params *p = &m->unit[i];
+  const double r = m->r[i];
+  double kg = p->polytropic_index * m->P0[i] * p->floating_piston_area / p->gas_volume;
+  double dpdz = kg * p->rod_area /
+                (p->floating_piston_area +
+                 kg * (p->lower_chamber_volume + p->upper_chamber_volume) / p->bulk_modulus);
+  return r * r * p->rod_area * dpdz;
+}
+
+int ride_hsu_linear_rates(const struct ride_vehicle *v, double k[RIDE_MAX_STATIONS],
+                          struct hsu_err *err)
+{
+  struct ride_model *m = malloc(sizeof *m);
+  if (!m)
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  int rc = -1;
+  if (ride_model_init(m, v, NULL, err) == 0) {
+    if (m->type != RIDE_SUSP_HSU) {
+      hsu_err_set(err, HSU_E_INVALID, "/suspension/type", "linear rates need hsu stations");
+    } else {
+      for (int i = 0; i < m->n; i++)
+        k[i] = hsu_station_rate(m, i);
+      rc = 0;
+    }
+  }
+  free(m);
+  return rc;
+}
+
 void ride_model_matrices(const struct ride_model *m, double *M, double *K, double *C)
 {
   const int nd = m->ndof;
@@ -47,15 +80,10 @@ void ride_model_matrices(const struct ride_model *m, double *M, double *K, doubl
       ks = r * r * m->poly[1];
       cs = m->c[i];
       break;
-    default: {
-      const struct hsu_params *p = &m->unit[i];
-      double kg = p->polytropic_index * m->P0[i] * p->floating_piston_area / p->gas_volume;
-      double dpdz = kg * p->rod_area /
-                    (p->floating_piston_area +
-                     kg * (p->lower_chamber_volume + p->upper_chamber_volume) / p->bulk_modulus);
-      ks = r * r * p->rod_area * dpdz;
-      cs = r * r * p->piston_friction;
-    } break;
+    default:
+      ks = hsu_station_rate(m, i);
+      cs = r * r * m->unit[i].piston_friction;
+      break;
     }
     int idx[3] = {0, 1, w};
     double e[3] = {-1.0, -m->l[i], 1.0};

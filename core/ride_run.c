@@ -36,6 +36,7 @@ struct run_acc {
   int lifted[RIDE_MAX_STATIONS], liftoffs[RIDE_MAX_STATIONS];
   struct hsu_diag diag[RIDE_MAX_STATIONS]; /* hsu stations (MODEL 6.1) */
   double power[RIDE_MAX_STATIONS];         /* sum of F_u*dz/dt over the window, W */
+  double dd2[RIDE_MAX_STATIONS];           /* sum of d_i'^2 over the window, m^2/s^2 */
   size_t outside[RIDE_MAX_STATIONS];       /* hsu_polynomial: window samples outside the fit */
   double t_outside[RIDE_MAX_STATIONS];     /* the first of them, s */
   struct ride_series *ser;     /* NULL if no series */
@@ -106,6 +107,7 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
         double dd = y[nd + 2 + i] - y[nd] - m->l[i] * y[nd + 1];
         hsu_diag_add(&m->unit[i], t, y + 2 * nd + 4 * i, &a->diag[i]);
         a->power[i] += (o->dF[i] + m->W[i]) * dd;
+        a->dd2[i] += dd * dd;
       }
     }
   }
@@ -289,6 +291,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
       st->has_diag = 1;
       st->diag = a->diag[i];
       st->diag.mean_dissipated_power = a->power[i] / nw;
+      st->deflection_velocity_rms = sqrt(a->dd2[i] / nw);
       st->n_warnings = hsu_diag_warnings(&m->unit[i], &st->diag, st->warnings);
     }
     if (m->has_range) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # it_cli_compare_slow.sh - `hsusim compare` end to end (about 20 s: the hydro-gas vehicle's
 # frequency response dominates): the two road tables list every metric with finite values for
-# both vehicles, the frequency-response table has the 9 default frequencies, and the printed
+# the three vehicles (conventional, hydro-gas, linearised torsion bars with the units' rates
+# and equal-power dampers), the frequency-response table has the 9 default frequencies, and the printed
 # conventional sine-road figures are those of the equivalent `hsusim run` ride job (the canned
 # study goes through the same process as a job file).
 # usage: bash it_cli_compare_slow.sh BIN_DIR SOURCE_DIR WORK_DIR
@@ -29,7 +30,8 @@ for t in tables:
     if len(rows) != 13:
         fail.append("%s: %d metric rows, expected 13" % (t.splitlines()[0][:20], len(rows)))
     for r in rows:
-        vals = [float(r[2]), float(r[3])]
+        # conventional, hydro-gas, (ratio), linearised (issue 13: the third vehicle)
+        vals = [float(r[2]), float(r[3]), float(r[5])]
         if not all(math.isfinite(v) for v in vals):
             fail.append("non-finite metric %s" % r[0])
         if r[0] == "seat_acceleration_wk_rms" and not vals[0] > 0:
