@@ -75,7 +75,10 @@ rig_set = json.loads(imp.stdout)
 
 log = open("hsusimd.log", "w")
 srv = subprocess.Popen([hsusimd, "--listen", "127.0.0.1:0", "--db", os.path.join(WORK, "db.sqlite"),
-                        "--workers", "1"], stdout=log, stderr=subprocess.STDOUT)
+                        # a synchronous calibration on a loaded machine can pass the default
+                        # 30 s wait and answer 201 (seen at load 15): allow 600 s
+                        "--workers", "1", "--sync-wait", "600"], stdout=log,
+                       stderr=subprocess.STDOUT)
 port = None
 for _ in range(100):
     time.sleep(0.1)

@@ -192,9 +192,17 @@ def main():
               time.time() - t0))
     st, res = s.req("GET", "/jobs/%s/results" % j4)
     check(late.at("/late") and late.at("/late")[0][2] == res, "late delivery is the results")
-    db = sqlite3.connect(s.db)
-    row = db.execute("SELECT attempts, state FROM deliveries WHERE job_id = ?", (j4,)).fetchone()
-    db.close()
+    # the sender marks the row delivered after the receiver's reply, which comes after the
+    # receiver has recorded the POST: wait for the row rather than read it at once (a race
+    # seen under load)
+    def late_row():
+        db = sqlite3.connect(s.db)
+        r = db.execute("SELECT attempts, state FROM deliveries WHERE job_id = ?",
+                       (j4,)).fetchone()
+        db.close()
+        return r
+    wait_for(lambda: (late_row() or (0, ""))[1] == "delivered", timeout=20)
+    row = late_row()
     check(row and row[0] >= 2 and row[1] == "delivered",
           "the late delivery took %s attempts (refused ones retried)" % (row[0] if row else "?"))
 
