@@ -3,8 +3,9 @@ project(hsusim VERSION 0.1.0 LANGUAGES C)
 
 # Layers, enforced by link targets (docs: STYLE.md):
 #   core/   hsusim_core   numerics only: libm, SUNDIALS, LAPACK(E), cminpack; no I/O, JSON, SQL, HTTP
-#   api/    hsusim_api    job documents <-> core (jansson), field tables, presets, CLI logic
-#   server/ hsusim_srv    HTTP (libmicrohttpd), SQLite store, queue, workers
+#   api/    hsusim_api    job documents <-> core (jansson), field tables, presets
+#   cli/    hsusim_cli    the `hsusim` command line (on api; the server does not link it)
+#   server/ hsusim_srv    HTTP (libmicrohttpd), SQLite store, queue, workers (on api)
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
 set(CMAKE_C_EXTENSIONS OFF)
@@ -61,6 +62,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(api)
+add_subdirectory(cli)
 add_subdirectory(server)
 enable_testing()
 add_subdirectory(tests)

@@ -193,12 +193,26 @@ const char *api_clip(char *out, size_t size, const char *s);
  * RFC 6901 escaping (~0, ~1), cut at a code-point boundary when it does not fit. */
 void api_ptr_member(char *out, size_t size, const char *ptr, const char *key);
 
-/* ---- CLI helpers */
+/* ---- rig CSV imports (api_rig_import.c) */
 
-/* `hsusim rig-import FILE.csv [options]` (api_rig_cli.c): a rig's CSV export to a rig_data
- * parameter-set document on out; argv[0] is "rig-import". Returns the exit status (0, or 2
- * with a problem document naming the CSV lines). */
-int api_rig_import_main(int argc, char **argv, FILE *out, FILE *err);
+/* Options of a rig CSV import (`hsusim rig-import` flags, or POST /parameter-sets query). */
+struct api_rig_csv_opts {
+  const char *columns;     /* NULL: header names, else positions 1,2,3; or "t,z,force[,velocity]"
+                              as header names or 1-based column numbers */
+  const char *length;      /* "m" | "mm" (NULL: m) */
+  const char *force;       /* "N" | "kN" (NULL: N) */
+  const char *time;        /* "s" | "ms" (NULL: s) */
+  const char *velocity_sign; /* "compression" | "rebound" (NULL: compression) */
+  const char *name;        /* record name (NULL: none) */
+  double frequency;        /* Hz, 0: none (cycles from the z crossings) */
+  int settle_cycles;       /* < 0: default */
+};
+
+/* The document {"kind": "rig_data", "name", "values"} of a CSV text (`hsusim rig-import`),
+ * values resolved; or NULL with *errors (pointers "/values/...", sample pointers annotated
+ * with their CSV line). */
+json_t *api_rig_import_doc(const char *text, size_t len, const struct api_rig_csv_opts *o,
+                           const char *name, json_t **errors);
 
 /* The same import for a CSV text in memory (hsusimd: POST /parameter-sets with Content-Type
  * text/csv): opt(ud, name) gives each option as text or NULL: length (m|mm), force (N|kN),

@@ -1,6 +1,7 @@
 /*
  * api_rig.h - rig records in the API (api_rig.c: the rig_data object, hsu-validate,
- * hsu-calibrate; api_rig_csv.c: the CSV reader; api_rig_cli.c: `hsusim rig-import`).
+ * hsu-calibrate; api_rig_csv.c: the CSV reader; api_rig_import.c: a CSV file or body to a
+ * rig_data parameter set, for `hsusim rig-import` and POST /parameter-sets).
  * Private to api/ (included at the end of api_internal.h).
  *
  * Rig data arrive in the units and the sign convention of the rig (`data_units`,
@@ -26,17 +27,7 @@ extern const struct api_process api_proc_hsu_validate, api_proc_hsu_calibrate;
 
 /* ---- CSV (api_rig_csv.c) */
 
-struct api_rig_csv_opts {
-  const char *columns;     /* NULL: header names, else positions 1,2,3; or "t,z,force[,velocity]"
-                              as header names or 1-based column numbers */
-  const char *length;      /* "m" | "mm" (NULL: m) */
-  const char *force;       /* "N" | "kN" (NULL: N) */
-  const char *time;        /* "s" | "ms" (NULL: s) */
-  const char *velocity_sign; /* "compression" | "rebound" (NULL: compression) */
-  const char *name;        /* record name (NULL: none) */
-  double frequency;        /* Hz, 0: none (cycles from the z crossings) */
-  int settle_cycles;       /* < 0: default */
-};
+/* struct api_rig_csv_opts (the options of the import) is in api.h. */
 
 /* Parses a rig's CSV export into rig_data values {name?, t, z, force, velocity?, frequency?,
  * settle_cycles?, data_units, velocity_sign} in the file's units (not yet converted).
@@ -51,6 +42,6 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
 /* `hsusim rig-import FILE.csv [--length m|mm] [--force N|kN] [--time s|ms]
  * [--velocity-sign compression|rebound] [--columns LIST] [--name NAME] [--frequency HZ]
  * [--settle-cycles N]` prints {"kind": "rig_data", "name", "values": {...resolved...}} (a
- * POST /parameter-sets body): api_rig_import_main(), declared in api.h for the CLI. */
+ * POST /parameter-sets body): cli/cli_rig.c, on api_rig_import_doc() of api.h. */
 
 #endif

@@ -1,6 +1,6 @@
 # Tests, registered by file name so that nobody edits this file to add one:
 #   test_core_*.c  a plain main (tests/check.h) linked against hsusim_core
-#   test_api_*.c   linked against hsusim_api (and so core)
+#   test_api_*.c   linked against hsusim_api (and so core) and the CLI's hsusim_cli
 #   test_srv_*.c   linked against hsusim_srv
 #   it_*.sh        end-to-end scripts: run as `bash it_X.sh BIN_DIR SOURCE_DIR WORK_DIR`
 #   it_*.py        end-to-end scripts: run as `/usr/bin/python3 it_X.py BIN_DIR SOURCE_DIR WORK_DIR`
@@ -14,6 +14,9 @@ foreach(layer core api srv)
     endif()
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE hsusim_${layer})
+    if(layer STREQUAL "api")
+      target_link_libraries(${name} PRIVATE hsusim_cli) # test_api_rig drives `rig-import`
+    endif()
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
     add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
     if(name MATCHES "_slow$")

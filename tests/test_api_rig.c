@@ -20,6 +20,7 @@
 
 #include "api.h"
 #include "api_internal.h"
+#include "cli.h"
 #include "hsu_calib.h"
 
 #include "check.h"
@@ -477,7 +478,7 @@ static int import_text(const char *text, const char *const *extra, json_t **doc)
   for (int i = 0; extra && extra[i] && argc < 19; i++)
     argv[argc++] = (char *)extra[i];
   FILE *out = tmpfile(), *err = tmpfile();
-  int rc = api_rig_import_main(argc, argv, out, err);
+  int rc = cli_rig_import(argc, argv, out, err);
   rewind(out);
   json_error_t je;
   *doc = json_loadf(out, 0, &je);

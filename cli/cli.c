@@ -11,7 +11,6 @@
  */
 #include "cli.h"
 
-#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -23,8 +22,6 @@
 #ifndef HSUSIM_VERSION
 #define HSUSIM_VERSION "0.1.0"
 #endif
-
-#define CLI_MAX_JOB (256u << 20) /* job files over 256 MiB are refused (the server caps 8 MiB) */
 
 static const char usage[] =
     "usage: hsusim COMMAND [ARGS]\n"
@@ -50,49 +47,6 @@ static const char usage[] =
     "  rig-import FILE.csv ...  a rig's CSV export as a rig_data parameter set (JSON);\n"
     "                           options: hsusim rig-import --help\n"
     "  --help, --version\n";
-
-static char *read_all(const char *path, size_t *len, FILE *err)
-{
-  FILE *f = strcmp(path, "-") == 0 ? stdin : fopen(path, "rb");
-  if (!f) {
-    fprintf(err, "hsusim: %s: %s\n", path, strerror(errno));
-    return NULL;
-  }
-  size_t cap = 1 << 16, n = 0;
-  char *buf = malloc(cap);
-  while (buf) {
-    if (n == cap) {
-      if (cap >= CLI_MAX_JOB) {
-        fprintf(err, "hsusim: %s: over the %u MiB limit\n", path, CLI_MAX_JOB >> 20);
-        free(buf);
-        buf = NULL;
-        break;
-      }
-      char *nb = realloc(buf, cap * 2);
-      if (!nb) {
-        free(buf);
-        buf = NULL;
-        break;
-      }
-      buf = nb;
-      cap *= 2;
-    }
-    size_t r = fread(buf + n, 1, cap - n, f);
-    n += r;
-    if (r == 0) {
-      if (ferror(f)) {
-        fprintf(err, "hsusim: %s: read error\n", path);
-        free(buf);
-        buf = NULL;
-      }
-      break;
-    }
-  }
-  if (f != stdin)
-    fclose(f);
-  *len = n;
-  return buf;
-}
 
 static void print_doc(FILE *out, const json_t *doc)
 {
@@ -141,7 +95,7 @@ static json_t *load_job(const char *path, const char **process, json_t **job_out
                         FILE *err, int *rc)
 {
   size_t len = 0;
-  char *text = read_all(path, &len, err);
+  char *text = cli_read_file(path, "hsusim", &len, err);
   *job_out = NULL;
   if (!text) {
     *rc = 2;
@@ -268,7 +222,7 @@ static int cmd_resolve_set(int argc, char **argv, FILE *out, FILE *err)
     return 2;
   }
   size_t len = 0;
-  char *text = read_all(argv[0], &len, err);
+  char *text = cli_read_file(argv[0], "hsusim", &len, err);
   if (!text)
     return 2;
   json_error_t je;
@@ -693,7 +647,7 @@ int hsusim_cli(int argc, char **argv, FILE *out, FILE *err)
   if (strcmp(cmd, "compare") == 0 && argc == 2)
     return cmd_compare(out, err);
   if (strcmp(cmd, "rig-import") == 0)
-    return api_rig_import_main(argc - 1, argv + 1, out, err);
+    return cli_rig_import(argc - 1, argv + 1, out, err);
   if (strcmp(cmd, "presets") == 0 && argc == 2) {
     json_t *p = api_presets();
     if (!p) {
