@@ -21,7 +21,7 @@ source "$here/podman-env.sh"
 ctx=$(mktemp -d "$HSUSIM_PODMAN_DIR/tmp/context.XXXXXX")
 trap 'rm -rf "$ctx"' EXIT
 mkdir -p "$ctx/deploy" "$ctx/tests" "$ctx/bench"
-for p in CMakeLists.txt core api server schema web; do
+for p in CMakeLists.txt core api cli server schema web; do
   cp -R "$SRC/$p" "$ctx/$p"
 done
 cp "$SRC/tests/CMakeLists.txt" "$ctx/tests/"
