@@ -21,8 +21,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
-from it_srv_crash import HSUSIM, HSUSIMD, Server, check, cli, variant  # noqa: E402
+import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
+from srvlib import HSUSIM, HSUSIMD, Server, check  # noqa: E402
+from it_srv_crash import cli, variant  # noqa: E402
 
 N = 40  # jobs: enough to see the worker drain a queue it did not fill, still seconds
 

@@ -32,7 +32,7 @@ OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
 STUDY = {"process": "ride",
          "base": {"vehicle": {"preset": "bmp1"},
                   "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 2},
-                  "duration": 3, "output_rate": 250},
+                  "duration": 12, "output_rate": 250},
          "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
                   {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
                    "scale": "log"},
@@ -86,17 +86,21 @@ def spread(expect, expect_csv):
     st, d = s.submit("study", STUDY)
     check(st == 201, "study submitted (201)")
     jid = d["jobID"]
-    seen = set()
+    seen = []
     end = time.time() + 300
     while time.time() < end:
         doc = s.status(jid)
         if doc["status"] in ("successful", "failed", "dismissed"):
             break
-        seen.add(doc["progress"])
+        seen.append(doc["progress"])
         time.sleep(0.02)
     check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
-    mid = sorted(p for p in seen if 0 < p < 100)
-    check(len(mid) >= 3, "progress rises through intermediate values %s" % mid)
+    mid = sorted(set(p for p in seen if 0 < p < 100))
+    check(all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back")
+    # On an idle machine 24 cases of 3 s of road finished between a few polls (seen: one
+    # value, [58]); hence 12 s of road per case (seen: 4 values), and at least one value
+    # between 0 and 100 shows that progress counts cases
+    check(len(mid) >= 1, "progress passes through intermediate values %s" % mid)
     st, got = result_bytes(s, jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
     st, got = result_bytes(s, jid, csv=True)
