@@ -47,32 +47,6 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
-/* Root threshold, fraction of the charge volume. Not smaller: as a chamber empties its oil
- * column stiffens (beta*Af^2/V) and the floating piston rings faster, ~1e8 rad/s at 1e-8 of
- * the charge for the paper's unit; at the converged default tolerances CVODE resolves that
- * ringing with 1e-12 s steps and did not reach a root at 1e-9 of the charge within
- * HSU_MAX_STEPS_PER_OUTPUT. The reported time is extrapolated to the zero (below), so the
- * threshold moves it by a second-order amount (< 1e-9 s in tests/test_core_hsu_run.c). */
-#define HSU_VOL_EPS 1e-6
-/* More steps than this between two output samples ends the run (solver_failure): about 0.15 s
- * of CPU per output interval, reached only by a solver that is stuck or by a unit with a
- * lightly damped fast mode (seen in random tests: a 11 kHz floating-piston mode with an almost
- * empty upper chamber). */
-#define HSU_MAX_STEPS_PER_OUTPUT 100000
-/* Default tolerances (MODEL 5), chosen on the validation matrix (tests/test_api_accuracy_slow.c:
- * the corners of the paper's sweep, samples records, entrained air, against the same runs at
- * rtol 1e-10 with the absolute tolerances scaled alike): rtol 1e-6 puts the worst member
- * (spring_force_mid, a difference of two forces 30x larger) 1.1e-4 off; rtol 1e-5 had
- * entrained air's rebound_force_min 9.8e-4 off, too close to the contract's 1e-3, and the
- * earlier default 1e-4 (absolute tolerances 100x these) the equivalent stiffness 3.7e-3 off.
- * The floating piston's velocity gets a loose absolute tolerance (against about 1e-2..0.3 m/s
- * of travel speed): its start-up and turning-point ringing (about 2 kHz, +-60 kPa in p2)
- * would otherwise be resolved far below what any metric feels; x and the pressures keep
- * tight ones. */
-#define HSU_DEFAULT_RTOL 1e-6
-#define HSU_ATOL_X 1e-12        /* m */
-#define HSU_ATOL_V 1e-5         /* m/s */
-#define HSU_ATOL_P 1e-2         /* Pa */
 /* thermal gas temperature: 1e-6 K, far below the rtol part (1e-6 of ~300 K = 3e-4 K), so
  * that the relative tolerance governs T as it does the pressures (100x tighter with the
  * other absolute tolerances, MODEL 5) */

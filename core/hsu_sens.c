@@ -56,17 +56,6 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
-/* hsu_run.c's default rtol (HSU_DEFAULT_RTOL) and absolute tolerances (HSU_ATOL_X, _V, _P) at
- * atol_scale 1: the two drivers must integrate alike so that the calibration's Jacobian
- * belongs to its residuals (tests/test_core_calib_sens.c checks that the driver without
- * parameters reproduces hsu_run to the last bit). */
-#define SENS_RTOL_DEFAULT 1e-6
-#define SENS_ATOL_X 1e-12 /* m */
-#define SENS_ATOL_V 1e-5  /* m/s */
-#define SENS_ATOL_P 1e-2  /* Pa */
-#define SENS_VOL_EPS 1e-9 /* root threshold, fraction of the charge volume (hsu_run.c) */
-/* the limit of hsu_run.c: a solver that is stuck */
-#define SENS_MAX_STEPS_PER_OUTPUT 100000
 /* relative step of the parameter differences, ~ cbrt(2.2e-16) */
 #define SENS_DP_REL 6e-6
 
@@ -170,9 +159,9 @@ static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
   double z, zd, vol[3];
   motion(r, t, &z, &zd, NULL);
   hsu_unit_volumes(r->p, z, N_VGetArrayPointer(y), vol);
-  g[0] = vol[0] - SENS_VOL_EPS * r->p->upper_chamber_volume;
-  g[1] = vol[1] - SENS_VOL_EPS * r->p->lower_chamber_volume;
-  g[2] = vol[2] - SENS_VOL_EPS * r->p->gas_volume;
+  g[0] = vol[0] - HSU_VOL_EPS * r->p->upper_chamber_volume;
+  g[1] = vol[1] - HSU_VOL_EPS * r->p->lower_chamber_volume;
+  g[2] = vol[2] - HSU_VOL_EPS * r->p->gas_volume;
   return 0;
 }
 
@@ -310,12 +299,12 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   }
   /* the tolerances exactly as hsu_run takes them (MODEL 5: atol_scale 0 follows rtol) */
   double rtol, ascale;
-  if (hsu_tolerances(ctl, SENS_RTOL_DEFAULT, &rtol, &ascale, err))
+  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
     return -1;
   r.rtol = rtol;
-  r.atol[0] = SENS_ATOL_X * ascale;
-  r.atol[1] = SENS_ATOL_V * ascale;
-  r.atol[2] = r.atol[3] = SENS_ATOL_P * ascale;
+  r.atol[0] = HSU_ATOL_X * ascale;
+  r.atol[1] = HSU_ATOL_V * ascale;
+  r.atol[2] = r.atol[3] = HSU_ATOL_P * ascale;
 
   if (hsu_spline_init(&sp, rec->t, rec->z, rec->n, err)) {
     hsu_err_prefix(err, "/z");
@@ -334,7 +323,6 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
     goto cleanup;
   }
-  initial_mass(p, z0, N_VGetArrayPointer(y));
   {
     double vol0[3];
     double y0p[4];
@@ -346,6 +334,7 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
                     z0);
         goto cleanup;
       }
+    hsu_unit_to_mass(p, z0, y0p, N_VGetArrayPointer(y));
   }
   mem = CVodeCreate(CV_BDF, sctx);
   if (!mem) {
@@ -379,7 +368,7 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     CVCHECK(CVodeSetRootDirection(mem, dir));
   }
   CVCHECK(CVodeSetNoInactiveRootWarn(mem));
-  CVCHECK(CVodeSetMaxNumSteps(mem, SENS_MAX_STEPS_PER_OUTPUT));
+  CVCHECK(CVodeSetMaxNumSteps(mem, HSU_MAX_STEPS_PER_OUTPUT));
   CVCHECK(CVodeSetMaxOrd(mem, 2)); /* as hsu_run: the lightly damped floating piston */
 
   if (np > 0) {
