@@ -33,17 +33,16 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length)
   }
   xm /= (double)N;
   zm /= (double)N;
-  double sxx = 0.0, sxz = 0.0, szz = 0.0;
+  double sxx = 0.0, sxz = 0.0;
   for (size_t j = 0; j < N; j++) {
     double z;
     ride_road_height(e, dx * (double)j, &z, NULL);
     double u = dx * (double)j - xm, w = z - zm;
     sxx += u * u;
     sxz += u * w;
-    szz += w * w;
   }
   double b = sxx > 0.0 ? sxz / sxx : 0.0;
-  /* residual r_j = w_j - b u_j: sum r^2 = szz - 2 b sxz + b^2 sxx, summed directly instead
+  /* residual r_j = w_j - b u_j: sum r^2 = sum w^2 - 2 b sxz + b^2 sxx, summed directly instead
    * (the difference form loses the digits of a road that is almost a ramp) */
   double srr = 0.0;
   for (size_t j = 0; j < N; j++) {
@@ -52,7 +51,6 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length)
     double r = (z - zm) - b * (dx * (double)j - xm);
     srr += r * r;
   }
-  (void)szz;
   return sqrt(srr / (double)N);
 }
 
