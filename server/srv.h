@@ -259,6 +259,10 @@ json_t *srv_problem(int status, const char *type, const char *title, const char 
 enum MHD_Result srv_reply_problem(struct srv_req *r, int status, const char *type,
                                   const char *title, const char *detail);
 enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc);
+/* A 400 invalid-parameter problem naming the query parameter `name` in its errors array. */
+enum MHD_Result srv_bad_param(struct srv_req *r, const char *name, const char *msg);
+/* A new link object {href, rel, type, title}; type and title may be NULL (then left out). */
+json_t *srv_link_new(const char *href, const char *rel, const char *type, const char *title);
 const char *srv_header(struct srv_req *r, const char *name);
 const char *srv_query(struct srv_req *r, const char *name);
 /* Content-Type text/csv (any parameters)? */

@@ -21,16 +21,6 @@
 #define MAX_TAG_LEN 64 /* bytes per tag */
 #define MAX_PRIORITY 100
 
-static json_t *link_new(const char *href, const char *rel, const char *type, const char *title)
-{
-  json_t *l = json_pack("{s:s, s:s}", "href", href, "rel", rel);
-  if (type)
-    json_object_set_new(l, "type", json_string(type));
-  if (title)
-    json_object_set_new(l, "title", json_string(title));
-  return l;
-}
-
 /* ---- landing, conformance, processes */
 
 enum MHD_Result srv_h_landing(struct srv_req *r)
@@ -41,7 +31,7 @@ enum MHD_Result srv_h_landing(struct srv_req *r)
   if (html && s->static_real[0])
     return srv_static(r, s->static_real, "/index.html");
   json_t *links = json_array();
-  json_array_append_new(links, link_new("/", "self", "application/json", "this document"));
+  json_array_append_new(links, srv_link_new("/", "self", "application/json", "this document"));
   /* OpenAPI document and its HTML page: absolute hrefs (generic clients such as OWSLib fetch
    * the service-desc href as given), from the request's Host when it is a plain host[:port]. */
   char base[300] = "", href[340];
@@ -51,24 +41,24 @@ enum MHD_Result srv_h_landing(struct srv_req *r)
           strlen(host))
     snprintf(base, sizeof base, "http://%s", host);
   snprintf(href, sizeof href, "%s/api", base);
-  json_array_append_new(links, link_new(href, "service-desc",
+  json_array_append_new(links, srv_link_new(href, "service-desc",
                                         "application/vnd.oai.openapi+json;version=3.0",
                                         "the API definition (OpenAPI 3.0)"));
   snprintf(href, sizeof href, "%s/api.html", base);
-  json_array_append_new(links, link_new(href, "service-doc", "text/html",
+  json_array_append_new(links, srv_link_new(href, "service-doc", "text/html",
                                         "the API documentation (HTML)"));
-  json_array_append_new(links, link_new("/conformance", OGC_REL "conformance",
+  json_array_append_new(links, srv_link_new("/conformance", OGC_REL "conformance",
                                         "application/json", "conformance classes"));
-  json_array_append_new(links, link_new("/processes", OGC_REL "processes", "application/json",
+  json_array_append_new(links, srv_link_new("/processes", OGC_REL "processes", "application/json",
                                         "processes"));
-  json_array_append_new(links, link_new("/jobs", OGC_REL "job-list", "application/json",
+  json_array_append_new(links, srv_link_new("/jobs", OGC_REL "job-list", "application/json",
                                         "jobs"));
-  json_array_append_new(links, link_new("/parameter-sets", "parameter-sets",
+  json_array_append_new(links, srv_link_new("/parameter-sets", "parameter-sets",
                                         "application/json", "stored parameter sets and presets"));
-  json_array_append_new(links, link_new("/metrics", "metrics", "text/plain",
+  json_array_append_new(links, srv_link_new("/metrics", "metrics", "text/plain",
                                         "Prometheus metrics"));
   if (s->static_real[0])
-    json_array_append_new(links, link_new("/?f=html", "alternate", "text/html", "dashboard"));
+    json_array_append_new(links, srv_link_new("/?f=html", "alternate", "text/html", "dashboard"));
   return srv_reply_json(r, 200,
                         json_pack("{s:s, s:s, s:o}", "title", "hsusim",
                                   "description",
@@ -104,13 +94,13 @@ enum MHD_Result srv_h_processes(struct srv_req *r)
     if (id && json_array_size(links) == 0) {
       char href[160];
       api_fmt(href, sizeof href, "/processes/%s", id);
-      json_array_append_new(links, link_new(href, "self", "application/json",
+      json_array_append_new(links, srv_link_new(href, "self", "application/json",
                                             "process description"));
     }
   }
   return srv_reply_json(r, 200,
                         json_pack("{s:o, s:[o]}", "processes", list, "links",
-                                  link_new("/processes", "self", "application/json", NULL)));
+                                  srv_link_new("/processes", "self", "application/json", NULL)));
 }
 
 static enum MHD_Result no_such_process(struct srv_req *r, const char *id)
@@ -134,8 +124,8 @@ enum MHD_Result srv_h_process(struct srv_req *r)
     links = json_array();
     json_object_set_new(d, "links", links);
   }
-  json_array_append_new(links, link_new(href, "self", "application/json", NULL));
-  json_array_append_new(links, link_new(exec, OGC_REL "execute", "application/json",
+  json_array_append_new(links, srv_link_new(href, "self", "application/json", NULL));
+  json_array_append_new(links, srv_link_new(exec, OGC_REL "execute", "application/json",
                                         "execute (POST)"));
   return srv_reply_json(r, 200, d);
 }
@@ -170,18 +160,18 @@ json_t *srv_status_doc(const struct store_job *j)
   json_object_set_new(d, "attempts", json_integer(j->attempts));
   api_fmt(href, sizeof href, "/jobs/%s", j->id);
   json_t *links = json_array();
-  json_array_append_new(links, link_new(href, "self", "application/json", "job status"));
+  json_array_append_new(links, srv_link_new(href, "self", "application/json", "job status"));
   api_fmt(res, sizeof res, "/jobs/%s/inputs", j->id);
-  json_array_append_new(links, link_new(res, "describedby", "application/json",
+  json_array_append_new(links, srv_link_new(res, "describedby", "application/json",
                                         "inputs: the job document, resolved, for hsusim run"));
   if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
     api_fmt(res, sizeof res, "/jobs/%s/results", j->id);
-    json_array_append_new(links, link_new(res, OGC_REL "results", "application/json",
+    json_array_append_new(links, srv_link_new(res, OGC_REL "results", "application/json",
                                           j->status == STORE_FAILED ? "problem document"
                                                                     : "results"));
     if (j->status == STORE_SUCCESSFUL) {
       api_fmt(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
-      json_array_append_new(links, link_new(csv, "alternate", "text/csv", "results as CSV"));
+      json_array_append_new(links, srv_link_new(csv, "alternate", "text/csv", "results as CSV"));
     }
   }
   json_object_set_new(d, "links", links);
@@ -693,14 +683,6 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
 
 /* ---- jobs */
 
-static enum MHD_Result bad_param(struct srv_req *r, const char *name, const char *msg)
-{
-  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
-  json_object_set_new(p, "errors",
-                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
-  return srv_reply_problem_doc(r, 400, p);
-}
-
 /* GET /jobs: srv_jobs.c */
 
 enum MHD_Result srv_h_job(struct srv_req *r)
@@ -859,7 +841,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
     if (!strcmp(fmt, "csv"))
       csv = 1;
     else if (strcmp(fmt, "json")) {
-      ret = bad_param(r, "format", "format must be json or csv");
+      ret = srv_bad_param(r, "format", "format must be json or csv");
       goto out;
     }
   } else {
@@ -955,7 +937,7 @@ static json_t *pset_doc(json_t *p, int read_only)
   json_object_set_new(p, "read_only", json_boolean(read_only));
   api_fmt(href, sizeof href, "/parameter-sets/%s",
            json_string_value(json_object_get(p, "id")));
-  json_object_set_new(p, "links", json_pack("[o]", link_new(href, "self", "application/json",
+  json_object_set_new(p, "links", json_pack("[o]", srv_link_new(href, "self", "application/json",
                                                             NULL)));
   return p;
 }
@@ -1014,7 +996,7 @@ enum MHD_Result srv_h_psets(struct srv_req *r)
   preset_doc(NULL, kind, list);
   return srv_reply_json(r, 200,
                         json_pack("{s:o, s:[o]}", "parameter_sets", list, "links",
-                                  link_new("/parameter-sets", "self", "application/json",
+                                  srv_link_new("/parameter-sets", "self", "application/json",
                                            NULL)));
 }
 

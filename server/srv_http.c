@@ -189,6 +189,24 @@ json_t *srv_problem(int status, const char *type, const char *title, const char 
   return p;
 }
 
+enum MHD_Result srv_bad_param(struct srv_req *r, const char *name, const char *msg)
+{
+  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
+  json_object_set_new(p, "errors",
+                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
+  return srv_reply_problem_doc(r, 400, p);
+}
+
+json_t *srv_link_new(const char *href, const char *rel, const char *type, const char *title)
+{
+  json_t *l = json_pack("{s:s, s:s}", "href", href, "rel", rel);
+  if (type)
+    json_object_set_new(l, "type", json_string(type));
+  if (title)
+    json_object_set_new(l, "title", json_string(title));
+  return l;
+}
+
 enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc)
 {
   struct MHD_Response *resp = srv_json_response(doc, "application/problem+json");

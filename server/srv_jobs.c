@@ -34,14 +34,6 @@
 /* Longest duration bound accepted, s: 100 years (a bound beyond is a typo, not a filter). */
 #define MAX_DURATION_S 3.2e9
 
-static json_t *link_new(const char *href, const char *rel, const char *title)
-{
-  json_t *l = json_pack("{s:s, s:s, s:s}", "href", href, "rel", rel, "type", "application/json");
-  if (title)
-    json_object_set_new(l, "title", json_string(title));
-  return l;
-}
-
 /* Appends "&name=value" (percent-encoded) to a link. */
 static void qs_add(char *buf, size_t n, const char *name, const char *value)
 {
@@ -60,14 +52,6 @@ static void qs_add(char *buf, size_t n, const char *name, const char *value)
   }
   if (k < n)
     buf[k] = 0;
-}
-
-static enum MHD_Result bad(struct srv_req *r, const char *name, const char *msg)
-{
-  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
-  json_object_set_new(p, "errors",
-                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
-  return srv_reply_problem_doc(r, 400, p);
 }
 
 /* ---- query arguments, repeated ones included */
@@ -256,7 +240,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   if (a.over) {
     char msg[96];
     api_fmt(msg, sizeof msg, "at most %d query arguments", MAX_ARGS);
-    return bad(r, "query", msg);
+    return srv_bad_param(r, "query", msg);
   }
   struct store_job_filter f = {0};
   char self[2048] = "/jobs";
@@ -267,10 +251,10 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   char types[STORE_LIST_MAX_VALUES][128];
   int nt = values_of(&a, "type", types, STORE_LIST_MAX_VALUES);
   if (nt < 0)
-    return bad(r, "type", "type must be \"process\" (the only job type of this service)");
+    return srv_bad_param(r, "type", "type must be \"process\" (the only job type of this service)");
   for (int i = 0; i < nt; i++) {
     if (strcmp(types[i], "process"))
-      return bad(r, "type", "type must be \"process\" (the only job type of this service)");
+      return srv_bad_param(r, "type", "type must be \"process\" (the only job type of this service)");
     qs_add(self, sizeof self, "type", types[i]);
   }
 
@@ -282,14 +266,14 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     int n = values_of(&a, pnames[k], pv + np, STORE_LIST_MAX_VALUES - np);
     if (n == -1) {
       api_fmt(msg, sizeof msg, "at most %d process ids", STORE_LIST_MAX_VALUES);
-      return bad(r, pnames[k], msg);
+      return srv_bad_param(r, pnames[k], msg);
     }
     if (n == -2)
-      return bad(r, pnames[k], "a process id is a non-empty name of at most 127 bytes");
+      return srv_bad_param(r, pnames[k], "a process id is a non-empty name of at most 127 bytes");
     for (int i = np; i < np + n; i++) {
       if (!api_process_known(pv[i])) {
         api_fmt(msg, sizeof msg, "no such process \"%.100s\"", pv[i]);
-        return bad(r, pnames[k], msg);
+        return srv_bad_param(r, pnames[k], msg);
       }
       qs_add(self, sizeof self, pnames[k], pv[i]);
     }
@@ -308,14 +292,14 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   char sv[STORE_LIST_MAX_VALUES][128];
   int ns = values_of(&a, "status", sv, STORE_LIST_MAX_VALUES);
   if (ns < 0)
-    return bad(r, "status", "status must be accepted, running, successful, failed or dismissed");
+    return srv_bad_param(r, "status", "status must be accepted, running, successful, failed or dismissed");
   for (int i = 0; i < ns; i++) {
     int st = store_status_parse(sv[i]);
     if (st < 0) {
       api_fmt(msg, sizeof msg,
                "status \"%.60s\" is not accepted, running, successful, failed or dismissed",
                sv[i]);
-      return bad(r, "status", msg);
+      return srv_bad_param(r, "status", msg);
     }
     f.status_mask |= 1u << st;
     qs_add(self, sizeof self, "status", sv[i]);
@@ -324,9 +308,9 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   /* tag */
   const char *tag = single(&a, "tag", &cnt);
   if (cnt > 1)
-    return bad(r, "tag", "tag may be given once");
+    return srv_bad_param(r, "tag", "tag may be given once");
   if (tag && (!*tag || strlen(tag) > 64))
-    return bad(r, "tag", "a tag is a string of 1 to 64 bytes");
+    return srv_bad_param(r, "tag", "a tag is a string of 1 to 64 bytes");
   if (tag) {
     f.tag = tag;
     qs_add(self, sizeof self, "tag", tag);
@@ -335,15 +319,15 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   /* datetime */
   const char *dt = single(&a, "datetime", &cnt);
   if (cnt > 1)
-    return bad(r, "datetime", "datetime may be given once");
+    return srv_bad_param(r, "datetime", "datetime may be given once");
   if (dt) {
     int rc = parse_datetime(dt, &f);
     if (rc == -1)
-      return bad(r, "datetime",
+      return srv_bad_param(r, "datetime",
                  "datetime must be an RFC 3339 date-time (2026-12-16T10:00:00Z) or an interval "
                  "start/end with \"..\" or nothing for an open end");
     if (rc == -2)
-      return bad(r, "datetime", "the interval's start is after its end");
+      return srv_bad_param(r, "datetime", "the interval's start is after its end");
     qs_add(self, sizeof self, "datetime", dt);
   }
 
@@ -353,7 +337,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     const char *v = single(&a, dn[k], &cnt);
     if (cnt > 1) {
       api_fmt(msg, sizeof msg, "%s may be given once", dn[k]);
-      return bad(r, dn[k], msg);
+      return srv_bad_param(r, dn[k], msg);
     }
     if (!v)
       continue;
@@ -361,7 +345,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     if (parse_seconds(v, &ms)) {
       api_fmt(msg, sizeof msg, "%s must be a number of seconds in [0, %.3g]", dn[k],
                MAX_DURATION_S);
-      return bad(r, dn[k], msg);
+      return srv_bad_param(r, dn[k], msg);
     }
     if (k == 0) {
       f.min_duration = ms;
@@ -373,7 +357,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     qs_add(self, sizeof self, dn[k], v);
   }
   if (f.has_min_duration && f.has_max_duration && f.min_duration > f.max_duration)
-    return bad(r, "maxDuration", "maxDuration is below minDuration");
+    return srv_bad_param(r, "maxDuration", "maxDuration is below minDuration");
 
   /* limit */
   const char *lim = single(&a, "limit", &cnt);
@@ -383,7 +367,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     limit = strtol(lim, &end, 10);
     if (cnt > 1 || !*lim || *end || limit < 1 || limit > LIST_MAX) {
       api_fmt(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
-      return bad(r, "limit", msg);
+      return srv_bad_param(r, "limit", msg);
     }
   }
   f.limit = (int)limit;
@@ -404,7 +388,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     if (cnt > 1 || !*v || *end || x < 1) {
       api_fmt(msg, sizeof msg, "%s must be the cursor of a `%s` link", cn[k],
                k ? "prev" : "next");
-      return bad(r, cn[k], msg);
+      return srv_bad_param(r, cn[k], msg);
     }
     if (k == 0)
       f.before = x;
@@ -413,7 +397,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
     qs_add(self, sizeof self, cn[k], v);
   }
   if (f.before && f.after)
-    return bad(r, "after", "before and after exclude each other");
+    return srv_bad_param(r, "after", "before and after exclude each other");
 
   struct list_ctx c = {json_array()};
   int64_t matched = 0, first = 0, last = 0;
@@ -426,19 +410,19 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
                              "the job store cannot be used right now");
   }
   json_t *links = json_array();
-  json_array_append_new(links, link_new(self, "self", NULL));
+  json_array_append_new(links, srv_link_new(self, "self", "application/json", NULL));
   char l[2100], cur[24];
   if (older) {
     memcpy(l, base, sizeof base);
     api_fmt(cur, sizeof cur, "%lld", (long long)(last ? last : f.after + 1));
     qs_add(l, sizeof l, "before", cur);
-    json_array_append_new(links, link_new(l, "next", "next page (older jobs)"));
+    json_array_append_new(links, srv_link_new(l, "next", "application/json", "next page (older jobs)"));
   }
   if (newer) {
     memcpy(l, base, sizeof base);
     api_fmt(cur, sizeof cur, "%lld", (long long)(first ? first : f.before - 1));
     qs_add(l, sizeof l, "after", cur);
-    json_array_append_new(links, link_new(l, "prev", "previous page (newer jobs)"));
+    json_array_append_new(links, srv_link_new(l, "prev", "application/json", "previous page (newer jobs)"));
   }
   return srv_reply_json(r, 200,
                         json_pack("{s:o, s:I, s:o}", "jobs", c.jobs, "numberMatched",
