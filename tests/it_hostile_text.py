@@ -185,7 +185,8 @@ def main():
             if s.proc.poll() is not None:
                 break
     check(mutated == {"type", "preset"}, "the examples exercise both a variant type and a preset")
-    check(bad == 0, "%d mutated documents (unknown members, multibyte types and presets around "
+    # n >= 2000: the check must not pass on a sweep that sent little (2,160 when written)
+    check(bad == 0 and n >= 2000, "%d mutated documents (unknown members, multibyte types and presets around "
           "%d-, %d- and %d-byte buffers) all refused with 400 at their pointer (%d not)" %
           (n, CLIP_MAX, PTR_MAX, MSG_MAX, bad))
     alive = s.proc.poll() is None and s.proc.pid == pid
