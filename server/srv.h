@@ -24,7 +24,8 @@
 #include "hsu_err.h"
 #include "store.h"
 
-/* ---- configuration (flags, HSUSIM_* environment variables; see srv_config_usage) */
+/* ---- configuration (flags, HSUSIM_* environment variables: the options table in
+ * srv_config.c; a new option is a row there and a member here) */
 
 #define SRV_MAX_CORS 16
 #define SRV_MAX_CB_ALLOW 16 /* --callback-allow prefixes */
@@ -70,6 +71,8 @@ enum srv_role { SRV_ROLE_ALL = 0, SRV_ROLE_API, SRV_ROLE_WORKER };
  * (exit 0), -1 with err filled (exit 2). */
 int srv_config_parse(struct srv_config *cfg, int argc, char **argv, struct hsu_err *err);
 void srv_config_usage(FILE *out);
+/* The options as a Markdown table (flag, env, default, meaning): `hsusimd --help-markdown`. */
+void srv_config_markdown(FILE *out);
 
 /* ---- logging: one JSON object per line on stderr */
 
