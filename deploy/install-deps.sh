@@ -6,9 +6,9 @@ set -eu
 what=${1:-all}
 build_pkgs="build-essential cmake pkg-config libsundials-dev libjansson-dev libsqlite3-dev
   libmicrohttpd-dev liblapacke-dev liblapack-dev zlib1g-dev libcminpack-dev sqlite3 curl
-  libcurl4-openssl-dev
+  libcurl4-openssl-dev libpq-dev
   libjs-chart.js"
-test_pkgs="valgrind python3-jsonschema python3-yaml python3-owslib clang libclang-rt-14-dev wrk
+test_pkgs="valgrind postgresql-15 python3-jsonschema python3-yaml python3-owslib clang libclang-rt-14-dev wrk
   podman runc buildah debootstrap catatonit containernetworking-plugins iptables chromium nodejs"
 case "$what" in
   build) pkgs=$build_pkgs ;;

@@ -33,7 +33,7 @@
 struct srv_config {
   char listen_host[256];   /* address to bind, default 127.0.0.1 */
   int listen_port;         /* TCP port, 0 = any free one (printed in the "listening" log line) */
-  char db_path[PATH_MAX];  /* SQLite file */
+  char db_path[PATH_MAX];  /* SQLite file or PostgreSQL URI */
   int workers;             /* simulation threads, default the number of cores */
   int threads;             /* HTTP threads (MHD thread pool), default the number of cores */
   long queue_capacity;     /* queued jobs accepted at most; over it 503 + Retry-After */
@@ -49,6 +49,7 @@ struct srv_config {
   double job_timeout;      /* s per job, 0 = none; then the job fails with `timeout` */
   double grace;            /* s that SIGTERM waits for running jobs before re-queuing them */
   int max_attempts;        /* starts of a job (restarts after crashes) before it fails */
+  double lease;            /* s a claim holds a job without a heartbeat (--lease) */
   double sync_wait;        /* s, server bound of a synchronous execution's wait */
   int conn_limit;          /* concurrent connections */
   int conn_timeout;        /* s of inactivity before a connection is closed */

@@ -233,9 +233,10 @@ static const struct srv_option options[] = {
      "address to listen on; port 0 picks a free port, printed on stdout (`hsusimd listening on "
      "http://127.0.0.1:PORT`)",
      parse_listen, MEMBER(listen_host), 0, 0, NULL},
-    {"--db", "PATH", "HSUSIM_DB", "var/hsusim.db", NULL,
-     "SQLite job store (WAL), created if missing; its directory must exist. A `postgresql://` "
-     "URI is recognised and refused for now (the PostgreSQL backend is not built yet)",
+    {"--db", "PATH|URI", "HSUSIM_DB", "var/hsusim.db", NULL,
+     "SQLite job store (WAL), created if missing; its directory must exist. Or a PostgreSQL "
+     "URI `postgresql://user@host/db` that many api and worker nodes share "
+     "(docs/parts/scale-out.md)",
      parse_path, MEMBER(db_path), 0, 0, NULL},
     {"--role", "ROLE", "HSUSIM_ROLE", "all", NULL,
      "`all`: HTTP and jobs; `api`: HTTP only, runs no job; `worker`: runs jobs, serves only "
@@ -289,6 +290,11 @@ static const struct srv_option options[] = {
     {"--max-attempts", "N", "HSUSIM_MAX_ATTEMPTS", "3", NULL,
      "starts of a job interrupted by crashes before it fails (`abandoned`)", parse_int,
      MEMBER(max_attempts), 1, 100, NULL},
+    /* >= 1 s: the heartbeat runs every lease/3; <= 1 h: a dead worker's job waits that long */
+    {"--lease", "SECONDS", "HSUSIM_LEASE", "30", NULL,
+     "a claimed job's lease, renewed every SECONDS/3 while it runs; once it expires, any node's "
+     "reaper puts the job back in the queue (or fails it at `--max-attempts`)", parse_double,
+     MEMBER(lease), 1, 3600, NULL},
     {"--sync-wait", "SECONDS", "HSUSIM_SYNC_WAIT", "30", NULL,
      "longest wait of a synchronous execution (`Prefer: wait=N` asks for less)", parse_double,
      MEMBER(sync_wait), 0, 3600, NULL},

@@ -894,6 +894,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
     s->js_real[0] = 0;
   if (store_open(&s->st, cfg->db_path, cfg->sync_full, err) != 0)
     return -1;
+  store_set_lease(s->st, (int64_t)(cfg->lease * 1000.0));
   int requeued = 0, failed = 0;
   /* an api node runs no job, so it has none left running by a crash of its own to recover */
   if (cfg->role != SRV_ROLE_API &&
@@ -903,7 +904,12 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   if (store_counts(s->st, counts) != 0)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: cannot count jobs");
   atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
-  srv_log(SRV_INFO, "store open", "{s:s, s:i, s:I, s:i, s:i}", "db", cfg->db_path,
+  /* a URI's user information (it may hold a password) is not logged */
+  const char *at = store_is_uri(cfg->db_path) ? strrchr(cfg->db_path, '@') : NULL;
+  char dbshown[300];
+  snprintf(dbshown, sizeof dbshown, "%s%.250s", at ? "postgresql://...@" : "",
+           at ? at + 1 : cfg->db_path);
+  srv_log(SRV_INFO, "store open", "{s:s, s:i, s:I, s:i, s:i}", "db", dbshown,
           "schema_version", store_schema_version(s->st), "queued",
           (json_int_t)counts[STORE_ACCEPTED], "requeued", requeued, "failed_abandoned", failed);
   s->env.lookup = srv_pset_lookup;

@@ -18,8 +18,15 @@
  *   4. otherwise it sleeps on the pool's condition variable (woken by new jobs, by sweeps and by
  *      dismissals; also every second, as a safety net).
  * Each running job has an atomic cancel flag: 1 = dismissed (the store already says so),
- * 2 = shutdown (the job goes back to the queue without counting the attempt). The api checks
- * it within one solver step.
+ * 2 = shutdown (the job goes back to the queue without counting the attempt), 3 = lease lost
+ * (the store refused the heartbeat: dismissed on another node, or re-queued by a reaper after
+ * this process stopped renewing; nothing more is written about the job). The api checks it
+ * within one solver step.
+ *
+ * Leases (store.h): the lease thread renews the lease of every job this process runs every
+ * --lease/3 s, runs the reaper (expired leases back to the queue, on every node) at the same
+ * period, and between them waits for new work announced by other processes (store_wait_work:
+ * PostgreSQL NOTIFY), waking idle workers at once; without notifications they poll.
  *
  * Waiters: a synchronous execution registers a waiter before its job is stored, then suspends
  * its connection unless the job has already finished. Finishing a job (or a dismissal) resumes
@@ -46,7 +53,8 @@ struct task {
   char id[40];
   char process[64];
   json_t *inputs;       /* resolved inputs */
-  atomic_int cancel;    /* 0 run, 1 dismissed, 2 shutdown */
+  atomic_int cancel;    /* 0 run, 1 dismissed, 2 shutdown, 3 lease lost */
+  atomic_int ending;    /* finish() has begun: a refused heartbeat is the finished job's */
   double deadline;      /* CLOCK_MONOTONIC s, 0 = none */
   double t0;            /* CLOCK_MONOTONIC s at claim */
   int attempts;
@@ -79,6 +87,9 @@ struct srv_pool {
   struct srv_waiter *waiters;
   pthread_t wthread;
   int wthread_started, wstop;
+  pthread_t lthread;     /* leases: heartbeat, reaper, notifications */
+  int lthread_started;
+  atomic_int lstop;
 };
 
 /* ---- finishing a job */
@@ -145,6 +156,7 @@ static int retry_write(struct srv *s, int *delay_ms)
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
 static void finish(struct srv *s, struct task *t, json_t *result, const struct hsu_err *err)
 {
+  atomic_store(&t->ending, 1);
   int cancel = atomic_load(&t->cancel);
   double dur = srv_mono() - t->t0;
   int64_t now = srv_now_ms();
@@ -157,6 +169,11 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
   } else if (cancel == 1) {
     srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
     what = "dismissed";
+  } else if (cancel == 3) {
+    srv_log(SRV_WARN, "lease lost: the outcome is dropped (the job is another claim's now)",
+            "{s:s, s:i}", "job", t->id, "token", t->attempts);
+    srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
+    what = "lease-lost";
   } else if (result) {
     char *text = api_dumps(result);
     size_t len = text ? strlen(text) : 0, gzlen = 0;
@@ -173,7 +190,10 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     if (!gz)
       hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
-    what = rc == STORE_OK ? "successful" : rc == STORE_BUSY ? "dismissed" : "store-error";
+    what = rc == STORE_OK ? "successful" : rc == STORE_BUSY ? "refused" : "store-error";
+    if (rc == STORE_BUSY) /* fenced: dismissed, or the lease expired and the job moved on */
+      srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; result "
+              "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
     free(text);
     free(gz);
   } else {
@@ -187,7 +207,10 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
                           &serr);
     }
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
-    what = rc >= 0 ? "failed" : "store-error";
+    what = rc == STORE_OK ? "failed" : rc == STORE_BUSY ? "refused" : "store-error";
+    if (rc == STORE_BUSY)
+      srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; error "
+              "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
     free(ptext);
     json_decref(prob);
   }
@@ -505,6 +528,96 @@ static void *worker_main(void *arg)
   return NULL;
 }
 
+/* ---- leases */
+
+/* Renews the lease of every job this process runs; a refused renewal (STORE_BUSY) stops the
+ * job (cancel 3): its outcome would be refused anyway. */
+#define LEASE_BATCH 512
+static void heartbeat_all(struct srv *s, struct srv_pool *p)
+{
+  int64_t seq[LEASE_BATCH];
+  int tok[LEASE_BATCH], n = 0;
+  pthread_mutex_lock(&p->lock);
+  for (struct task *t = p->tasks; t && n < LEASE_BATCH; t = t->next_task) {
+    seq[n] = t->seq;
+    tok[n++] = t->attempts;
+  }
+  pthread_mutex_unlock(&p->lock);
+  int lost = 0;
+  for (int i = 0; i < n; i++) {
+    struct hsu_err err = {0};
+    int rc = store_job_heartbeat(s->st, seq[i], tok[i], srv_now_ms(), &err);
+    if (rc == STORE_ERR) {
+      srv_log(SRV_WARN, "lease not renewed (store unreachable); the job keeps running",
+              "{s:I, s:s}", "seq", (json_int_t)seq[i], "error", err.text);
+      continue;
+    }
+    if (rc != STORE_BUSY)
+      continue;
+    pthread_mutex_lock(&p->lock);
+    for (struct task *t = p->tasks; t; t = t->next_task)
+      if (t->seq == seq[i] && t->attempts == tok[i] && !atomic_load(&t->ending)) {
+        int zero = 0;
+        if (atomic_compare_exchange_strong(&t->cancel, &zero, 3)) {
+          srv_log(SRV_WARN, "lease lost: the job is stopped here", "{s:s, s:i}", "job", t->id,
+                  "token", t->attempts);
+          lost = 1;
+        }
+      }
+    pthread_mutex_unlock(&p->lock);
+  }
+  if (lost)
+    pthread_cond_broadcast(&p->cond);
+}
+
+/* Learns the queue depth from the store and wakes the idle workers. */
+static void wake_workers(struct srv *s, struct srv_pool *p)
+{
+  int64_t counts[STORE_NSTATUS];
+  if (store_counts(s->st, counts) == 0)
+    atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
+  pthread_mutex_lock(&p->lock);
+  pthread_cond_broadcast(&p->cond);
+  pthread_mutex_unlock(&p->lock);
+}
+
+static void *lease_main(void *arg)
+{
+  struct srv *s = arg;
+  struct srv_pool *p = s->pool;
+  double period = s->cfg.lease / 3.0, now = srv_mono();
+  double next_beat = now + period, next_reap = now + period;
+  while (!atomic_load(&p->lstop)) {
+    now = srv_mono();
+    if (now >= next_beat) {
+      heartbeat_all(s, p);
+      next_beat = now + period;
+    }
+    if (now >= next_reap) {
+      int rq = 0, fl = 0;
+      struct hsu_err err = {0};
+      if (store_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &rq, &fl, &err) != 0)
+        srv_log(SRV_WARN, "reaper: store unreachable", "{s:s}", "error", err.text);
+      else if (rq || fl)
+        srv_log(SRV_INFO, "reaper: expired leases", "{s:i, s:i}", "requeued", rq,
+                "failed_abandoned", fl);
+      if (rq && p->n > 0)
+        wake_workers(s, p);
+      next_reap = now + period;
+    }
+    double until = next_beat < next_reap ? next_beat : next_reap;
+    /* at most 250 ms per wait: the stop flag is seen that fast */
+    int ms = (int)((until - srv_mono()) * 1000.0);
+    ms = ms < 1 ? 1 : ms > 250 ? 250 : ms;
+    int w = p->n > 0 ? store_wait_work(s->st, ms) : -1;
+    if (w == 1)
+      wake_workers(s, p);
+    else if (w < 0)
+      usleep((useconds_t)ms * 1000);
+  }
+  return NULL;
+}
+
 /* ---- waiters */
 
 /* An api node's waiters: their jobs finish in other processes, so the store is asked. Called
@@ -685,6 +798,9 @@ int srv_pool_start(struct srv *s, struct hsu_err *err)
   if (pthread_create(&p->wthread, NULL, waiter_main, s) != 0)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the waiter thread");
   p->wthread_started = 1;
+  if (pthread_create(&p->lthread, NULL, lease_main, s) != 0)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the lease thread");
+  p->lthread_started = 1;
   for (int i = 0; i < p->n; i++) {
     if (pthread_create(&p->threads[i], NULL, worker_main, s) != 0)
       return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start worker %d", i);
@@ -782,6 +898,12 @@ void srv_pool_stop(struct srv *s, double grace)
     atomic_store(&t->cancel, 2);
     finish(s, t, NULL, &t->err);
   }
+  /* no job left here: no lease to renew */
+  if (p->lthread_started) {
+    atomic_store(&p->lstop, 1);
+    pthread_join(p->lthread, NULL);
+    p->lthread_started = 0;
+  }
   wait_release_all(p);
 }
 
@@ -790,7 +912,7 @@ void srv_pool_free(struct srv *s)
   struct srv_pool *p = s->pool;
   if (!p)
     return;
-  if (p->started)
+  if (p->started || p->lthread_started)
     srv_pool_stop(s, 0);
   if (p->wthread_started) {
     pthread_mutex_lock(&p->wlock);

@@ -63,6 +63,9 @@ enum {
   W_PSET_INSERT,
   W_PSET_DELETE,
   W_CASE_PUT,
+  W_HEARTBEAT,
+  W_REAP_FAIL,
+  W_REAP_REQUEUE,
   W_BEGIN,
   W_COMMIT,
   W_ROLLBACK,
@@ -149,7 +152,8 @@ static const char *const sql_text[Q_COUNT] = {
                      "updated, message) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, 'queued')",
     [W_TAG_INSERT] = "INSERT OR IGNORE INTO job_tags (tag, seq) VALUES (?1, ?2)",
     [W_CLAIM] = "UPDATE jobs SET status = 'running', started = ?1, updated = ?1, progress = 0, "
-                "attempts = attempts + 1, message = 'running' WHERE seq = (SELECT seq FROM jobs "
+                "attempts = attempts + 1, message = 'running', leased_until = ?1 + ?2 WHERE seq = "
+                "(SELECT seq FROM jobs "
                 "WHERE status = 'accepted' ORDER BY priority DESC, seq LIMIT 1) "
                 "RETURNING seq, id, process, inputs, attempts",
     [W_PROGRESS] = "UPDATE jobs SET progress = ?2, updated = ?3 WHERE seq = ?1 AND status = "
@@ -175,6 +179,20 @@ static const char *const sql_text[Q_COUNT] = {
     [W_CASE_PUT] = "INSERT OR REPLACE INTO job_cases (seq, idx, part, finished) SELECT ?1, ?2, "
                    "?3, ?4 WHERE EXISTS (SELECT 1 FROM jobs WHERE seq = ?1 AND status = "
                    "'running' AND attempts = ?5)",
+    /* leases (schema/005_leases.sql): seq ?1, token ?2, new lease end ?3 */
+    [W_HEARTBEAT] = "UPDATE jobs SET leased_until = ?3 WHERE seq = ?1 AND status = 'running' "
+                    "AND attempts = ?2",
+    /* now ?1, max attempts ?2 */
+    [W_REAP_FAIL] = "UPDATE jobs SET status = 'failed', finished = ?1, updated = ?1, "
+                    "error = '{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job "
+                    "abandoned\",\"status\":500,\"error\":\"abandoned\",\"detail\":\"its "
+                    "worker stopped renewing the lease, ' || attempts || ' times (the maximum of "
+                    "attempts)\"}', message = 'abandoned after ' || attempts || ' attempts: its "
+                    "worker stopped renewing the lease' WHERE status = 'running' AND "
+                    "leased_until < ?1 AND attempts >= ?2",
+    [W_REAP_REQUEUE] = "UPDATE jobs SET status = 'accepted', progress = 0, updated = ?1, "
+                       "message = 'queued again: the lease of its worker expired' "
+                       "WHERE status = 'running' AND leased_until < ?1",
     [W_BEGIN] = "BEGIN IMMEDIATE",
     [W_COMMIT] = "COMMIT",
     [W_ROLLBACK] = "ROLLBACK",
@@ -405,6 +423,7 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
     return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
   st->base.ops = &sq_ops;
   st->base.be = st;
+  st->base.lease_ms = STORE_LEASE_DEFAULT_MS;
   st->path = strdup(path);
   st->sync_full = sync_full;
   pthread_mutex_init(&st->wlock, NULL);
@@ -875,6 +894,7 @@ static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out
   if (!s)
     goto out;
   sqlite3_bind_int64(s, 1, now);
+  sqlite3_bind_int64(s, 2, base->lease_ms);
   int r = sqlite3_step(s);
   if (r == SQLITE_ROW) {
     out->seq = sqlite3_column_int64(s, 0);
@@ -1678,6 +1698,52 @@ out:
   return rc;
 }
 
+/* ---- leases (schema/005_leases.sql) */
+
+static void bind_heartbeat(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->token);
+  sqlite3_bind_int64(s, 3, a->now);
+}
+
+static int sq_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
+                            struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .token = token, .now = now + base->lease_ms};
+  return fenced(wexec(base->be, 0, W_HEARTBEAT, bind_heartbeat, &a, err));
+}
+
+static void bind_reap(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->now);
+  sqlite3_bind_int64(s, 2, a->n);
+}
+
+static int sq_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
+                   struct hsu_err *err)
+{
+  struct args a = {.now = now, .n = max_attempts};
+  *requeued = *failed = 0;
+  int f = wexec(base->be, 0, W_REAP_FAIL, bind_reap, &a, err);
+  int r = f < 0 ? -1 : wexec(base->be, 0, W_REAP_REQUEUE, bind_reap, &a, err);
+  if (r < 0)
+    return -1;
+  *failed = f;
+  *requeued = r;
+  return 0;
+}
+
+/* SQLite has no notifications: the caller polls. */
+static int sq_wait_work(struct store *base, int timeout_ms)
+{
+  (void)base;
+  (void)timeout_ms;
+  return -1;
+}
+
 static const struct store_ops sq_ops = {
     .close = sq_close,
     .checkpoint = sq_checkpoint,
@@ -1712,4 +1778,7 @@ static const struct store_ops sq_ops = {
     .pset_get = sq_pset_get,
     .pset_list = sq_pset_list,
     .pset_delete = sq_pset_delete,
+    .job_heartbeat = sq_job_heartbeat,
+    .reap = sq_reap,
+    .wait_work = sq_wait_work,
 };

@@ -210,6 +210,27 @@ int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attem
 /* Deliveries by state: pending, delivered, failed. */
 int store_cb_counts(struct store *st, int64_t counts[3]);
 
+/* ---- leases (schema/005_leases.sql). A claim sets the job's leased_until to now + the
+ * store's lease (store_set_lease, default STORE_LEASE_DEFAULT_MS); the worker renews it with
+ * store_job_heartbeat (every lease/3); store_reap, run by every node, returns running jobs
+ * whose lease expired to the queue, or fails them once their attempts reached max_attempts.
+ * Both backends keep leases; on SQLite start-up recovery (store_recover) also re-queues every
+ * running job, as the only process on the file (role all) holds none after a restart. */
+#define STORE_LEASE_DEFAULT_MS 30000 /* API.md: --lease defaults to 30 s */
+void store_set_lease(struct store *st, int64_t lease_ms);
+int64_t store_lease(struct store *st);
+/* Renews the lease of job seq held under token until now + lease: STORE_OK, STORE_BUSY (not
+ * held under token any more: dismissed, finished, or re-queued by a reaper), STORE_ERR. */
+int store_job_heartbeat(struct store *st, int64_t seq, int64_t token, int64_t now,
+                        struct hsu_err *err);
+/* Expired leases at now: re-queued (*requeued) or failed as abandoned (*failed). 0 or -1. */
+int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
+               struct hsu_err *err);
+/* Waits up to timeout_ms for new work announced by another process (PostgreSQL NOTIFY):
+ * 1 woken, 0 timed out, -1 no notification channel (SQLite, or PostgreSQL unreachable: the
+ * caller polls instead). */
+int store_wait_work(struct store *st, int timeout_ms);
+
 /* Claims the queued job of highest priority, then oldest: STORE_OK claimed, STORE_NOT_FOUND
  * nothing queued, STORE_ERR. */
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);

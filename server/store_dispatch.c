@@ -16,8 +16,7 @@ int store_open(struct store **out, const char *path, int sync_full, struct hsu_e
 {
   *out = NULL;
   if (store_is_uri(path))
-    return hsu_err_set(err, HSU_E_INVALID, NULL,
-                       "database %s: PostgreSQL is not built into this binary yet", path);
+    return store_pg_open(out, path, sync_full, err);
   return store_sqlite_open(out, path, sync_full, err);
 }
 
@@ -204,4 +203,31 @@ json_t *store_pset_list(struct store *st)
 int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
 {
   return st->ops->pset_delete(st, id, err);
+}
+
+void store_set_lease(struct store *st, int64_t lease_ms)
+{
+  st->lease_ms = lease_ms;
+}
+
+int64_t store_lease(struct store *st)
+{
+  return st->lease_ms;
+}
+
+int store_job_heartbeat(struct store *st, int64_t seq, int64_t token, int64_t now,
+                        struct hsu_err *err)
+{
+  return st->ops->job_heartbeat(st, seq, token, now, err);
+}
+
+int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
+               struct hsu_err *err)
+{
+  return st->ops->reap(st, now, max_attempts, requeued, failed, err);
+}
+
+int store_wait_work(struct store *st, int timeout_ms)
+{
+  return st->ops->wait_work(st, timeout_ms);
 }

@@ -64,14 +64,21 @@ struct store_ops {
   json_t *(*pset_get)(struct store *st, const char *id, int *found);
   json_t *(*pset_list)(struct store *st);
   int (*pset_delete)(struct store *st, const char *id, struct hsu_err *err);
+  int (*job_heartbeat)(struct store *st, int64_t seq, int64_t token, int64_t now,
+                       struct hsu_err *err);
+  int (*reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
+              struct hsu_err *err);
+  int (*wait_work)(struct store *st, int timeout_ms);
 };
 
 struct store {
   const struct store_ops *ops; /* the backend's operations */
   void *be;                    /* the backend's state */
+  int64_t lease_ms;            /* length of a claim's lease (store_set_lease), ms */
 };
 
 /* Backends' constructors (same contract as store_open). */
 int store_sqlite_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
+int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu_err *err);
 
 #endif

@@ -1,12 +1,19 @@
 /*
- * test_srv_store.c - hsusimd's job store (server/store.c), utilities (server/srv_util.c) and
- * configuration (server/srv_config.c), without HTTP.
+ * test_srv_store.c - hsusimd's job store, utilities (server/srv_util.c) and configuration
+ * (server/srv_config.c), without HTTP. One suite, two backends: the store's checks run on an
+ * SQLite file (server/store.c) and, when HSUSIM_TEST_PG_URI names a fresh PostgreSQL database,
+ * on it too (server/store_pg.c; tests/it_srv_store_pg.py starts a PostgreSQL server and runs
+ * this program with the URI set).
  *
  * References: the claim order is the documented one (priority descending, then submission
  * order); a result read back inflates to the bytes stored and starts with the gzip magic of
  * RFC 1952 (1f 8b 08); recovery follows --max-attempts; RFC 3339 times are checked against
  * `date -u -d @1700000000` (2023-11-14T22:13:20); UUIDs against RFC 4122's version/variant bits.
+ * Leases: a claim's lease ends --lease after it, a heartbeat moves the end, the reaper takes back
+ * only leases that ended, the previous holder's writes are refused (fencing); concurrent
+ * claimers (threads on their own connections) never take the same job twice.
  */
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -38,14 +45,127 @@ static int count_cb(void *ud, const struct store_job *j)
   return 0;
 }
 
-static void test_store(void)
+/* Leases (schema/005_leases.sql): claimed at t, lease 1 s. */
+static void test_leases(struct store *st)
+{
+  struct hsu_err err = {0};
+  const int64_t t = 10000;
+  store_set_lease(st, 1000);
+  CHECK(store_job_insert(st, "lease-1", "hsu-sine", "{}", NULL, 99, t, &err) == 0);
+  struct store_claim c;
+  CHECK(store_job_claim(st, t, &c, &err) == STORE_OK && !strcmp(c.id, "lease-1"));
+  int64_t seq = c.seq, tok = c.token;
+  store_claim_clear(&c);
+  int rq = -1, fl = -1;
+  CHECK(store_reap(st, t + 999, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0); /* still held */
+  CHECK(store_job_heartbeat(st, seq, tok, t + 900, &err) == STORE_OK); /* now ends t + 1900 */
+  CHECK(store_reap(st, t + 1500, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  CHECK(store_reap(st, t + 1901, 3, &rq, &fl, &err) == 0 && rq == 1 && fl == 0);
+  struct store_job j;
+  CHECK(store_job_get(st, "lease-1", &j, &err) == 0 && j.status == STORE_ACCEPTED &&
+        j.attempts == 1);
+  store_job_clear(&j);
+  /* the frozen holder comes back: every write refused, its heartbeat too */
+  CHECK(store_job_heartbeat(st, seq, tok, t + 2000, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t + 2000, &err) == STORE_BUSY);
+  CHECK(store_job_claim(st, t + 2000, &c, &err) == STORE_OK && c.seq == seq && c.token == 2);
+  int64_t tok2 = c.token;
+  store_claim_clear(&c);
+  CHECK(store_job_heartbeat(st, seq, tok, t + 2100, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq, tok, "{}", "late", t + 2100, &err) == STORE_BUSY);
+  CHECK(store_job_heartbeat(st, seq, tok2, t + 2100, &err) == STORE_OK);
+  /* second expiry with --max-attempts 2: failed as abandoned, not queued again */
+  CHECK(store_reap(st, t + 3101, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 1);
+  struct store_result res;
+  CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
+        res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
+  store_result_clear(&res);
+  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t + 3200, &err) == STORE_BUSY);
+  store_set_lease(st, STORE_LEASE_DEFAULT_MS);
+}
+
+/* Concurrent claims: NCLAIMERS threads drain NCLAIM jobs; each job is taken exactly once. */
+#define NCLAIM 200
+#define NCLAIMERS 4
+struct claimer {
+  struct store *st;
+  int taken[NCLAIM + 64]; /* per job index (seq offsets) */
+  int64_t seq0;
+  int n, errors;
+};
+static pthread_mutex_t claim_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void *claimer_main(void *arg)
+{
+  struct claimer *cl = arg;
+  for (;;) {
+    struct store_claim c;
+    struct hsu_err err = {0};
+    int rc = store_job_claim(cl->st, 20000, &c, &err);
+    if (rc == STORE_NOT_FOUND)
+      break;
+    if (rc != STORE_OK) {
+      pthread_mutex_lock(&claim_lock);
+      cl->errors++;
+      pthread_mutex_unlock(&claim_lock);
+      break;
+    }
+    int i = !strncmp(c.id, "cc-", 3) ? atoi(c.id + 3) : -1;
+    pthread_mutex_lock(&claim_lock);
+    if (i >= 0 && i < NCLAIM)
+      cl->taken[i]++;
+    cl->n++;
+    pthread_mutex_unlock(&claim_lock);
+    store_job_succeed(cl->st, c.seq, c.token, "x", 1, 1, "e", 20001, &err);
+    store_claim_clear(&c);
+  }
+  return NULL;
+}
+
+static void test_concurrent_claims(struct store *st)
+{
+  struct hsu_err err = {0};
+  int64_t before[STORE_NSTATUS], after[STORE_NSTATUS];
+  CHECK(store_counts(st, before) == 0);
+  /* the 25 page jobs (queued) are drained with them: NCLAIM + 25 claims in all */
+  for (int i = 0; i < NCLAIM; i++) {
+    char id[24];
+    snprintf(id, sizeof id, "cc-%d", i);
+    CHECK(store_job_insert(st, id, "hsu-sine", "{}", NULL, 50, 20000 + i, &err) == 0);
+  }
+  static struct claimer cl;
+  memset(&cl, 0, sizeof cl);
+  cl.st = st;
+  pthread_t th[NCLAIMERS];
+  for (int k = 0; k < NCLAIMERS; k++)
+    pthread_create(&th[k], NULL, claimer_main, &cl);
+  for (int k = 0; k < NCLAIMERS; k++)
+    pthread_join(th[k], NULL);
+  int once = 0;
+  for (int i = 0; i < NCLAIM; i++)
+    once += cl.taken[i] == 1;
+  CHECK(cl.errors == 0 && once == NCLAIM, "%d errors, %d of %d jobs claimed exactly once",
+        cl.errors, once, NCLAIM);
+  CHECK(cl.n == NCLAIM + before[STORE_ACCEPTED], "%d claims", cl.n);
+  CHECK(store_counts(st, after) == 0 && after[STORE_ACCEPTED] == 0 &&
+        after[STORE_SUCCESSFUL] - before[STORE_SUCCESSFUL] == cl.n);
+}
+
+static void test_store(const char *db)
 {
   struct store *st = NULL;
   struct hsu_err err = {0};
-  rm_db();
-  CHECK(store_open(&st, dbpath, 1, &err) == 0);
+  int pg = store_is_uri(db);
+  printf("backend: %s\n", pg ? "PostgreSQL" : "SQLite");
+  if (!pg)
+    rm_db();
+  CHECK(store_open(&st, db, 1, &err) == 0, "%s", err.text);
   if (!st)
     return;
+  if (pg)
+    CHECK(store_wait_work(st, 0) == 0); /* listening from here on, nothing announced yet */
+  else
+    CHECK(store_wait_work(st, 0) == -1); /* SQLite: no notifications, the caller polls */
   CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
   json_t *tags = json_pack("[s,s]", "a", "b");
   CHECK(store_job_insert(st, "job-1", "hsu-sine", "{\"x\":1}", tags, 0, 1000, &err) == 0);
@@ -53,6 +173,8 @@ static void test_store(void)
   CHECK(store_job_insert(st, "job-3", "hsu-sweep", "{\"x\":3}", tags, 0, 1002, &err) == 0);
   CHECK(store_job_insert(st, "job-1", "hsu-sine", "{}", NULL, 0, 1003, &err) == -1); /* unique */
   json_decref(tags);
+  if (pg) /* the inserts' NOTIFY wakes a listener */
+    CHECK(store_wait_work(st, 2000) == 1 && store_wait_work(st, 0) == 0);
 
   /* claim order: priority first, then age */
   struct store_claim c;
@@ -147,6 +269,9 @@ static void test_store(void)
   int64_t counts[STORE_NSTATUS];
   CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
         counts[STORE_DISMISSED] == 2 && counts[STORE_FAILED] == 1);
+  test_leases(st);
+  CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
+        counts[STORE_FAILED] == 2);
 
   /* parameter sets */
   CHECK(store_pset_insert(st, "ps-1", "hsu_unit", "mine", "{\"a\":1}", 5000, &err) == 0);
@@ -160,16 +285,19 @@ static void test_store(void)
   json_decref(list);
   CHECK(store_pset_delete(st, "ps-1", &err) == 0 && store_pset_delete(st, "ps-1", &err) == 1);
   CHECK(store_pset_get(st, "ps-1", &found) == NULL && found == 0);
-  CHECK(store_ping(st) == 0);
+  CHECK(store_ping(st) == 0 && store_writable(st) == 0);
   store_close(st);
 
   /* reopening applies no migration twice and keeps the data */
-  CHECK(store_open(&st, dbpath, 0, &err) == 0);
+  CHECK(store_open(&st, db, 0, &err) == 0);
   if (st) {
+    CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
     CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25);
+    test_concurrent_claims(st);
     store_close(st);
   }
-  rm_db();
+  if (!pg)
+    rm_db();
 }
 
 static void test_util(void)
@@ -240,7 +368,10 @@ static void test_config(void)
 int main(void)
 {
   snprintf(dbpath, sizeof dbpath, "/tmp/test_srv_store_%d.db", (int)getpid());
-  test_store();
+  test_store(dbpath);
+  const char *uri = getenv("HSUSIM_TEST_PG_URI");
+  if (uri && *uri)
+    test_store(uri);
   test_util();
   test_config();
   if (failures)

@@ -1,0 +1,1591 @@
+/*
+ * store_pg.c - the PostgreSQL job store (libpq), selected by a postgresql:// URI as --db. The
+ * same operations and return codes as the SQLite store (store.h, store_impl.h); many processes
+ * (api and worker nodes on any hosts) share one database.
+ *
+ * Connections: a pool of libpq connections, each borrowed by one call at a time. Two pools:
+ * durable (synchronous_commit as the server says, on by default: every state a client or a
+ * worker may have seen, i.e. new jobs, claims (the fencing token must never be handed out
+ * twice), outcomes, cases, dismissals, parameter sets, callbacks) and relaxed (progress and
+ * lease renewals, synchronous_commit off: a database crash may take back the last few hundred
+ * milliseconds of them, which only makes a percentage older or a lease shorter). A broken connection is dropped; new ones are opened with backoff (50 ms
+ * doubling to 2 s) while the server is unreachable, so calls fail fast (STORE_ERR, /readyz 503)
+ * instead of hanging, and the store is usable again as soon as PostgreSQL is back. TCP
+ * keepalives and tcp_user_timeout bound how long a call waits on a cut link (~10 s).
+ *
+ * Work queue: a claim takes the queued job of highest priority, then oldest, with
+ * `FOR UPDATE SKIP LOCKED` (concurrent claimers never wait on each other or take the same job),
+ * and sets its lease: leased_until = now + lease (store_set_lease), renewed by
+ * store_job_heartbeat. Every write about a running job is fenced by the token (the job's
+ * attempts count at the claim) in the same statement. store_reap returns jobs whose lease
+ * expired to the queue, or fails them once attempts reached --max-attempts. New and re-queued
+ * jobs send NOTIFY hsusim_jobs in their transaction; store_wait_work LISTENs on a connection of
+ * its own.
+ *
+ * Schema: the SQLite migrations of schema/ (one text for both backends), translated by
+ * pg_translate() with the dialect table below: the one place where the dialects differ.
+ * The version lives in the table hsusim_schema; concurrent openers serialise on an advisory
+ * lock, so one applies the migrations and the others see them done.
+ */
+#include "store_impl.h"
+
+#include <libpq-fe.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/select.h>
+#include <time.h>
+#include <unistd.h>
+
+/* ---- the dialect: SQLite migration text -> PostgreSQL */
+
+/* Whole words replaced in every migration, in this order. */
+static const struct {
+  const char *sqlite, *pg;
+} pg_words[] = {
+    {"INTEGER PRIMARY KEY AUTOINCREMENT", "BIGSERIAL PRIMARY KEY"}, /* rowid alias -> sequence */
+    {"INTEGER", "BIGINT"},     /* SQLite integers are 64-bit (ms timestamps, seq) */
+    {"BLOB", "BYTEA"},
+    {"WITHOUT ROWID", ""},     /* a table layout hint PostgreSQL has no use for */
+};
+
+/* SQLite triggers (CREATE TRIGGER name ... END;) and their PostgreSQL equivalents, by name.
+ * A migration's trigger missing here fails the migration (caught by test_srv_store). */
+static const struct {
+  const char *name, *pg;
+} pg_triggers[] = {
+    {"job_cases_done",
+     "CREATE FUNCTION job_cases_done() RETURNS trigger LANGUAGE plpgsql AS $f$ BEGIN "
+     "DELETE FROM job_cases WHERE seq = NEW.seq; RETURN NULL; END $f$;\n"
+     "CREATE TRIGGER job_cases_done AFTER UPDATE OF status ON jobs FOR EACH ROW WHEN "
+     "(NEW.status IN ('successful', 'failed', 'dismissed')) EXECUTE FUNCTION job_cases_done();"},
+};
+
+/* Advisory lock key held while migrating ("hsusim" in ASCII). */
+#define PG_MIGRATE_LOCK 0x68737573696dLL
+
+static int is_word(char c)
+{
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+}
+
+/* A growing string. */
+struct sbuf {
+  char *p;
+  size_t n, cap;
+  int oom;
+};
+
+static void sb_add(struct sbuf *b, const char *s, size_t n)
+{
+  if (b->oom || n == 0)
+    return;
+  if (b->n + n + 1 > b->cap) {
+    size_t cap = (b->n + n + 1) * 2;
+    char *p = realloc(b->p, cap);
+    if (!p) {
+      b->oom = 1;
+      return;
+    }
+    b->p = p;
+    b->cap = cap;
+  }
+  memcpy(b->p + b->n, s, n);
+  b->n += n;
+  b->p[b->n] = 0;
+}
+
+/* The migration text sql in PostgreSQL's dialect (malloc'd), or NULL with err filled. */
+static char *pg_translate(const char *name, const char *sql, struct hsu_err *err)
+{
+  struct sbuf b = {0};
+  const char *p = sql;
+  while (*p) {
+    if (!strncmp(p, "CREATE TRIGGER ", 15)) {
+      const char *nm = p + 15, *ne = nm;
+      while (is_word(*ne))
+        ne++;
+      const char *end = strstr(ne, "\nEND;");
+      const char *rep = NULL;
+      for (size_t i = 0; i < sizeof pg_triggers / sizeof pg_triggers[0]; i++)
+        if (strlen(pg_triggers[i].name) == (size_t)(ne - nm) &&
+            !strncmp(pg_triggers[i].name, nm, (size_t)(ne - nm)))
+          rep = pg_triggers[i].pg;
+      if (!end || !rep) {
+        free(b.p);
+        hsu_err_set(err, HSU_E_INTERNAL, NULL,
+                    "migration %s: trigger %.*s has no PostgreSQL form (store_pg.c pg_triggers)",
+                    name, (int)(ne - nm), nm);
+        return NULL;
+      }
+      sb_add(&b, rep, strlen(rep));
+      p = end + 5;
+      continue;
+    }
+    if (!strncmp(p, "PRAGMA user_version=", 20)) { /* appended by schema/embed_sql.cmake */
+      long v = strtol(p + 20, NULL, 10);
+      char u[80];
+      int n = snprintf(u, sizeof u, "UPDATE hsusim_schema SET version = %ld;", v);
+      sb_add(&b, u, (size_t)n);
+      const char *semi = strchr(p, ';');
+      p = semi ? semi + 1 : p + strlen(p);
+      continue;
+    }
+    int matched = 0;
+    if (!is_word(p[0]) || p == sql || !is_word(p[-1])) {
+      for (size_t i = 0; i < sizeof pg_words / sizeof pg_words[0]; i++) {
+        size_t n = strlen(pg_words[i].sqlite);
+        if (!strncmp(p, pg_words[i].sqlite, n) && !is_word(p[n])) {
+          sb_add(&b, pg_words[i].pg, strlen(pg_words[i].pg));
+          p += n;
+          matched = 1;
+          break;
+        }
+      }
+    }
+    if (!matched)
+      sb_add(&b, p++, 1);
+  }
+  if (b.oom || !b.p) {
+    free(b.p);
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory translating %s", name);
+    return NULL;
+  }
+  return b.p;
+}
+
+/* ---- statements (prepared once per connection, as q<N>) */
+
+enum {
+  Q_JOB_GET,
+  Q_JOB_LIST,
+  Q_JOBQ_DESC,
+  Q_JOBQ_ASC,
+  Q_JOBQ_COUNT,
+  Q_JOBQ_OLDER,
+  Q_JOBQ_NEWER,
+  Q_RESULT_GET,
+  Q_INPUTS_GET,
+  Q_COUNTS,
+  Q_PSET_GET,
+  Q_PSET_LIST,
+  Q_PING,
+  Q_CASES_GET,
+  W_JOB_INSERT,
+  W_TAG_INSERT,
+  W_SUB_INSERT,
+  W_CLAIM,
+  W_PROGRESS,
+  W_SUCCEED,
+  W_FAIL,
+  W_REQUEUE,
+  W_STATUS_LOCK,
+  W_DISMISS,
+  W_PSET_INSERT,
+  W_PSET_DELETE,
+  W_CASE_PUT,
+  W_HEARTBEAT,
+  W_REAP_FAIL,
+  W_REAP_REQUEUE,
+  W_RECOVER_FAIL,
+  W_RECOVER_REQUEUE,
+  W_CB_WATCHING,
+  W_CB_DELIVERY,
+  W_CB_SUBUPDATE,
+  W_CB_DUE,
+  W_CB_DONE,
+  W_CB_COUNTS,
+  Q_COUNT
+};
+
+#define JOB_COLS                                                                               \
+  "seq, id, process, status, created, coalesce(started, 0), coalesce(finished, 0), updated, "  \
+  "progress, attempts, priority, message, tags, coalesce(etag, '')"
+
+/* The job list's filters: statuses $1 and processes $2 as JSON arrays, tag $3 (NULL = any),
+ * created in [$4, $5], finished - started in [$6, $7] ($6 NULL = no bound). */
+#define JOBQ_W                                                                                 \
+  "status = ANY (ARRAY(SELECT jsonb_array_elements_text($1::jsonb))) AND process = ANY "      \
+  "(ARRAY(SELECT jsonb_array_elements_text($2::jsonb))) AND ($3::text IS NULL OR seq IN "     \
+  "(SELECT seq FROM job_tags WHERE tag = $3::text)) AND created BETWEEN $4::bigint AND "      \
+  "$5::bigint AND ($6::bigint IS NULL OR (finished IS NOT NULL AND started IS NOT NULL AND "  \
+  "finished - started BETWEEN $6::bigint AND $7::bigint))"
+
+/* The abandoned job's problem document ($3 of the *_FAIL statements: attempts). */
+#define ABANDONED(why)                                                                         \
+  "'{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\",\"status\":500,"    \
+  "\"error\":\"abandoned\",\"detail\":\"" why ", ' || attempts || ' times (the maximum of "   \
+  "attempts)\"}'"
+
+static const char *const sql_text[Q_COUNT] = {
+    [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = $1",
+    [Q_JOB_LIST] = "SELECT " JOB_COLS " FROM jobs WHERE seq < $4::bigint"
+                   " AND ($1::text IS NULL OR status = $1::text)"
+                   " AND ($2::text IS NULL OR process = $2::text)"
+                   " AND ($3::text IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = "
+                   "$3::text)) ORDER BY seq DESC LIMIT $5::bigint",
+    [Q_JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W
+                    " AND seq < $8::bigint ORDER BY seq DESC LIMIT $9::bigint",
+    [Q_JOBQ_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W
+                   " AND seq > $8::bigint ORDER BY seq ASC LIMIT $9::bigint",
+    [Q_JOBQ_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W,
+    [Q_JOBQ_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W " AND seq < $8::bigint)::int",
+    [Q_JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W " AND seq > $8::bigint)::int",
+    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
+                     "process FROM jobs WHERE id = $1",
+    [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = $1",
+    [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
+    [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = $1",
+    [Q_PSET_LIST] = "SELECT id, kind, name, vals, created FROM parameter_sets ORDER BY seq",
+    [Q_PING] = "SELECT 1",
+    [Q_CASES_GET] = "SELECT idx, part FROM job_cases WHERE seq = $1 ORDER BY idx",
+    [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
+                     "updated, message) VALUES ($1, $2, $3, $4, $5, 'accepted', $6, $6, 'queued') "
+                     "RETURNING seq",
+    [W_TAG_INSERT] = "INSERT INTO job_tags (tag, seq) VALUES ($1, $2) ON CONFLICT DO NOTHING",
+    [W_SUB_INSERT] = "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, failed_uri) "
+                     "VALUES ($1, $2, $3, $4)",
+    /* now $1, lease ms $2 */
+    [W_CLAIM] = "UPDATE jobs SET status = 'running', started = $1, updated = $1, progress = 0, "
+                "attempts = attempts + 1, message = 'running', leased_until = $1::bigint + "
+                "$2::bigint WHERE seq = (SELECT seq FROM jobs WHERE status = 'accepted' ORDER BY "
+                "priority DESC, seq LIMIT 1 FOR UPDATE SKIP LOCKED) AND status = 'accepted' "
+                "RETURNING seq, id, process, inputs, attempts",
+    [W_PROGRESS] = "UPDATE jobs SET progress = $2, updated = $3 WHERE seq = $1 AND status = "
+                   "'running' AND attempts = $4 AND progress <> $2",
+    [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = $2, "
+                  "updated = $2, result = $3, result_len = $4, etag = $5, error = NULL, "
+                  "message = 'done', leased_until = NULL WHERE seq = $1 AND status = 'running' "
+                  "AND attempts = $6",
+    [W_FAIL] = "UPDATE jobs SET status = 'failed', finished = $2, updated = $2, error = $3, "
+               "message = $4, result = NULL, leased_until = NULL WHERE seq = $1 AND status = "
+               "'running' AND attempts = $5",
+    [W_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', updated = $2, progress = 0, "
+                  "attempts = greatest(attempts - 1, 0), message = 'queued', leased_until = NULL "
+                  "WHERE seq = $1 AND status = 'running' AND attempts = $3 RETURNING seq) "
+                  "SELECT seq, pg_notify('hsusim_jobs', '') FROM r",
+    [W_STATUS_LOCK] = "SELECT status FROM jobs WHERE id = $1 FOR UPDATE",
+    [W_DISMISS] = "UPDATE jobs SET status = 'dismissed', updated = $2, "
+                  "finished = coalesce(finished, $2), result = NULL, result_len = NULL, "
+                  "etag = NULL, error = NULL, message = 'dismissed', leased_until = NULL "
+                  "WHERE id = $1",
+    [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
+                      "VALUES ($1, $2, $3, $4, $5)",
+    [W_PSET_DELETE] = "DELETE FROM parameter_sets WHERE id = $1",
+    /* fenced: the job row is share-locked while the case is written, so a reaper or a
+     * dismissal cannot slip between the check and the write */
+    [W_CASE_PUT] = "INSERT INTO job_cases (seq, idx, part, finished) SELECT $1, $2, $3, $4 "
+                   "WHERE EXISTS (SELECT 1 FROM jobs WHERE seq = $1 AND status = 'running' AND "
+                   "attempts = $5 FOR SHARE) ON CONFLICT (seq, idx) DO UPDATE SET part = "
+                   "EXCLUDED.part, finished = EXCLUDED.finished",
+    /* seq $1, token $2, new lease end $3 */
+    [W_HEARTBEAT] = "UPDATE jobs SET leased_until = $3 WHERE seq = $1 AND status = 'running' "
+                    "AND attempts = $2",
+    /* now $1, max attempts $2 */
+    [W_REAP_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
+                    "leased_until = NULL, error = " ABANDONED("its worker stopped renewing the lease")
+                    ", message = 'abandoned after ' || attempts || ' attempts: its worker "
+                    "stopped renewing the lease' WHERE status = 'running' AND leased_until < $1 "
+                    "AND attempts >= $2",
+    [W_REAP_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
+                       "updated = $1, leased_until = NULL, message = 'queued again: the lease "
+                       "of its worker expired' WHERE status = 'running' AND leased_until < $1 "
+                       "RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') FROM r",
+    /* start-up recovery keeps leases: only expired ones are taken back (other nodes may be
+     * running the others) */
+    [W_RECOVER_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
+                       "leased_until = NULL, error = " ABANDONED("the server stopped while the job was running")
+                       ", message = 'abandoned after ' || attempts || ' attempts: the server "
+                       "stopped while the job was running' WHERE status = 'running' AND "
+                       "coalesce(leased_until, 0) < $1 AND attempts >= $2",
+    [W_RECOVER_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
+                          "updated = $1, leased_until = NULL, message = 'queued again after a "
+                          "server restart' WHERE status = 'running' AND coalesce(leased_until, "
+                          "0) < $1 RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') "
+                          "FROM r",
+    [W_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
+                      "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
+                      "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT $1",
+    [W_CB_DELIVERY] = "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
+                      "next_attempt) VALUES ($1, $2, $3, $4, $5, $6, $5)",
+    [W_CB_SUBUPDATE] = "UPDATE subscribers SET watching = CASE WHEN $2::int <> 0 THEN 0 ELSE "
+                       "watching END, last_decile = CASE WHEN $3::int >= 0 THEN $3::int ELSE "
+                       "last_decile END WHERE job_id = $1",
+    [W_CB_DUE] = "SELECT seq, job_id, kind, url, body, attempts, deadline FROM deliveries WHERE "
+                 "state = 'pending' AND next_attempt <= $1 ORDER BY next_attempt, seq LIMIT $2",
+    [W_CB_DONE] = "UPDATE deliveries SET attempts = attempts + 1, last_error = $3, "
+                  "state = CASE $2::int WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE "
+                  "'failed' END, next_attempt = CASE WHEN $2::int = 1 THEN $4 ELSE "
+                  "next_attempt END, finished = CASE WHEN $2::int = 1 THEN NULL ELSE $5 END, "
+                  "body = CASE WHEN $2::int = 0 THEN NULL ELSE body END WHERE seq = $1",
+    [W_CB_COUNTS] = "SELECT state, count(*) FROM deliveries GROUP BY state",
+};
+
+/* ---- connections */
+
+struct pgc {
+  PGconn *c;
+  unsigned char prepared[Q_COUNT];
+  struct pgc *next;
+};
+
+struct pg {
+  struct store base; /* first: what store_dispatch.c sees (base.be = this struct) */
+  char *uri;
+  pthread_mutex_t plock;          /* guards pool[] */
+  struct pgc *pool[2];            /* idle connections: [0] relaxed, [1] durable */
+  atomic_llong next_try;          /* ms (monotonic): no connection attempt before this */
+  atomic_int backoff;             /* ms of the next wait after a failed connection attempt */
+  pthread_mutex_t llock;          /* guards listen */
+  PGconn *listen;                 /* LISTEN hsusim_jobs (store_wait_work) */
+  /* group commit of inserts, as in the SQLite store */
+  pthread_mutex_t qlock;
+  pthread_cond_t qcond;
+  struct store_insert *queue;
+  int qstop, qthread_started, qbusy;
+  pthread_t qthread;
+  atomic_ullong batches, batched;
+};
+
+static int64_t mono_ms(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+}
+
+static int64_t wall_ms(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
+}
+
+static int pg_err(struct hsu_err *err, PGconn *c, const char *what)
+{
+  const char *m = c ? PQerrorMessage(c) : "no connection";
+  size_t n = strlen(m);
+  while (n && (m[n - 1] == '\n' || m[n - 1] == ' '))
+    n--;
+  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: %s: %.*s", what, (int)n, m);
+}
+
+static void noop_notice(void *arg, const char *msg)
+{
+  (void)arg;
+  (void)msg;
+}
+
+/* A new connection (keepalives and a TCP user timeout, so a cut link shows as an error within
+ * ~10 s rather than a hang), or NULL. */
+static PGconn *pg_connect(struct pg *pg, int durable, struct hsu_err *err)
+{
+  if (mono_ms() < atomic_load(&pg->next_try)) {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database unreachable (retrying with backoff)");
+    return NULL;
+  }
+  const char *keys[] = {"dbname", "connect_timeout", "keepalives", "keepalives_idle",
+                        "keepalives_interval", "keepalives_count", "tcp_user_timeout",
+                        "options", "application_name", NULL};
+  const char *vals[] = {pg->uri, "5", "1", "5", "2", "3", "10000",
+                        durable ? "" : "-c synchronous_commit=off", "hsusimd", NULL};
+  PGconn *c = PQconnectdbParams(keys, vals, 1);
+  if (!c || PQstatus(c) != CONNECTION_OK) {
+    pg_err(err, c, "connect");
+    PQfinish(c);
+    int b = atomic_load(&pg->backoff);
+    atomic_store(&pg->next_try, mono_ms() + b);
+    atomic_store(&pg->backoff, b < 1000 ? 2 * b : 2000);
+    return NULL;
+  }
+  atomic_store(&pg->backoff, 50);
+  /* notices (e.g. "relation already exists, skipping") are not errors: not on stderr */
+  PQsetNoticeProcessor(c, noop_notice, NULL);
+  return c;
+}
+
+static struct pgc *conn_get(struct pg *pg, int durable, struct hsu_err *err)
+{
+  pthread_mutex_lock(&pg->plock);
+  struct pgc *c = pg->pool[durable];
+  if (c)
+    pg->pool[durable] = c->next;
+  pthread_mutex_unlock(&pg->plock);
+  if (c)
+    return c;
+  c = calloc(1, sizeof *c);
+  if (!c) {
+    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return NULL;
+  }
+  c->c = pg_connect(pg, durable, err);
+  if (!c->c) {
+    free(c);
+    return NULL;
+  }
+  return c;
+}
+
+/* Returns c to its pool, or closes it when broken (the next call opens a new one). */
+static void conn_put(struct pg *pg, struct pgc *c, int durable)
+{
+  if (!c)
+    return;
+  if (PQstatus(c->c) != CONNECTION_OK || PQtransactionStatus(c->c) != PQTRANS_IDLE) {
+    PQfinish(c->c);
+    free(c);
+    return;
+  }
+  pthread_mutex_lock(&pg->plock);
+  c->next = pg->pool[durable];
+  pg->pool[durable] = c;
+  pthread_mutex_unlock(&pg->plock);
+}
+
+/* Parameters of one statement: text values (NULL = SQL NULL) or one binary bytea. */
+#define PRM_MAX 10
+struct prm {
+  int n;
+  const char *v[PRM_MAX];
+  int len[PRM_MAX], fmt[PRM_MAX];
+  char buf[PRM_MAX][24];
+};
+
+static void p_i(struct prm *p, int64_t x)
+{
+  snprintf(p->buf[p->n], sizeof p->buf[0], "%lld", (long long)x);
+  p->v[p->n] = p->buf[p->n];
+  p->n++;
+}
+
+static void p_s(struct prm *p, const char *s)
+{
+  p->v[p->n++] = s;
+}
+
+static void p_b(struct prm *p, const void *b, size_t n)
+{
+  p->v[p->n] = b;
+  p->len[p->n] = (int)n;
+  p->fmt[p->n] = 1;
+  p->n++;
+}
+
+/* Runs statement q on c. Returns the result (PQclear it) or NULL with err filled. */
+static PGresult *run(struct pgc *c, int q, const struct prm *p, struct hsu_err *err)
+{
+  if (!c->prepared[q]) {
+    char name[16];
+    snprintf(name, sizeof name, "q%d", q);
+    PGresult *r = PQprepare(c->c, name, sql_text[q], 0, NULL);
+    int ok = PQresultStatus(r) == PGRES_COMMAND_OK;
+    if (!ok)
+      pg_err(err, c->c, "prepare");
+    PQclear(r);
+    if (!ok)
+      return NULL;
+    c->prepared[q] = 1;
+  }
+  char name[16];
+  snprintf(name, sizeof name, "q%d", q);
+  static const struct prm none = {0};
+  if (!p)
+    p = &none;
+  PGresult *r = PQexecPrepared(c->c, name, p->n, p->v, p->len, p->fmt, 0);
+  ExecStatusType s = PQresultStatus(r);
+  if (s != PGRES_TUPLES_OK && s != PGRES_COMMAND_OK) {
+    pg_err(err, c->c, "statement");
+    PQclear(r);
+    return NULL;
+  }
+  return r;
+}
+
+/* A one-off command (BEGIN, COMMIT, ...): 0 or -1. */
+static int cmd(struct pgc *c, const char *sql, struct hsu_err *err)
+{
+  PGresult *r = PQexec(c->c, sql);
+  int ok = PQresultStatus(r) == PGRES_COMMAND_OK || PQresultStatus(r) == PGRES_TUPLES_OK;
+  if (!ok)
+    pg_err(err, c->c, sql);
+  PQclear(r);
+  return ok ? 0 : -1;
+}
+
+/* Runs q in its own (autocommit) transaction; returns the rows changed or -1. */
+static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct hsu_err *err)
+{
+  struct pgc *c = conn_get(pg, durable, err);
+  if (!c)
+    return -1;
+  PGresult *r = run(c, q, p, err);
+  int n = -1;
+  if (r) {
+    const char *t = PQcmdTuples(r);
+    n = t && *t ? atoi(t) : PQntuples(r);
+    PQclear(r);
+  }
+  conn_put(pg, c, durable);
+  return n;
+}
+
+static int fenced(int changes)
+{
+  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_BUSY;
+}
+
+static int64_t col_i(const PGresult *r, int row, int col)
+{
+  return PQgetisnull(r, row, col) ? 0 : strtoll(PQgetvalue(r, row, col), NULL, 10);
+}
+
+static char *col_dup(const PGresult *r, int row, int col)
+{
+  return PQgetisnull(r, row, col) ? NULL : strdup(PQgetvalue(r, row, col));
+}
+
+static void col_copy(char *dst, size_t n, const PGresult *r, int row, int col)
+{
+  snprintf(dst, n, "%s", PQgetisnull(r, row, col) ? "" : PQgetvalue(r, row, col));
+}
+
+/* ---- open / close / health */
+
+static void *inserter_main(void *arg);
+static const struct store_ops pg_ops;
+static void pg_close(struct store *base);
+
+static int migrate(struct pgc *c, struct hsu_err *err)
+{
+  if (cmd(c, "BEGIN", err) != 0)
+    return -1;
+  char lock[80];
+  snprintf(lock, sizeof lock, "SELECT pg_advisory_xact_lock(%lld)", (long long)PG_MIGRATE_LOCK);
+  int have = -1;
+  if (cmd(c, lock, err) == 0 &&
+      cmd(c, "CREATE TABLE IF NOT EXISTS hsusim_schema (version BIGINT NOT NULL)", err) == 0) {
+    PGresult *r = PQexec(c->c, "SELECT version FROM hsusim_schema");
+    if (PQresultStatus(r) == PGRES_TUPLES_OK)
+      have = PQntuples(r) ? (int)col_i(r, 0, 0) : 0;
+    else
+      pg_err(err, c->c, "schema version");
+    PQclear(r);
+    if (have == 0 && cmd(c, "INSERT INTO hsusim_schema SELECT 0 WHERE NOT EXISTS "
+                            "(SELECT 1 FROM hsusim_schema)", err) != 0)
+      have = -1;
+  }
+  for (int i = 0; have >= 0 && i < store_migration_count; i++) {
+    const struct store_migration *m = &store_migrations[i];
+    if (m->version <= have)
+      continue;
+    char *sql = pg_translate(m->name, m->sql, err);
+    if (!sql) {
+      have = -1;
+      break;
+    }
+    PGresult *r = PQexec(c->c, sql);
+    if (PQresultStatus(r) != PGRES_COMMAND_OK && PQresultStatus(r) != PGRES_TUPLES_OK) {
+      pg_err(err, c->c, m->name);
+      have = -1;
+    }
+    PQclear(r);
+    free(sql);
+  }
+  if (have < 0) {
+    cmd(c, "ROLLBACK", NULL);
+    return -1;
+  }
+  return cmd(c, "COMMIT", err);
+}
+
+int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu_err *err)
+{
+  (void)sync_full; /* durability of commits is the server's synchronous_commit */
+  *out = NULL;
+  struct pg *pg = calloc(1, sizeof *pg);
+  if (!pg)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  pg->base.ops = &pg_ops;
+  pg->base.be = pg;
+  pg->base.lease_ms = STORE_LEASE_DEFAULT_MS;
+  pg->uri = strdup(uri);
+  atomic_store(&pg->backoff, 50);
+  pthread_mutex_init(&pg->plock, NULL);
+  pthread_mutex_init(&pg->llock, NULL);
+  pthread_mutex_init(&pg->qlock, NULL);
+  pthread_cond_init(&pg->qcond, NULL);
+  struct pgc *c = pg->uri ? conn_get(pg, 1, err) : NULL;
+  if (!c)
+    goto fail;
+  int rc = migrate(c, err);
+  conn_put(pg, c, 1);
+  if (rc != 0)
+    goto fail;
+  if (pthread_create(&pg->qthread, NULL, inserter_main, pg) != 0) {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
+    goto fail;
+  }
+  pg->qthread_started = 1;
+  *out = &pg->base;
+  return 0;
+fail:
+  pg_close(&pg->base);
+  return -1;
+}
+
+static void pg_close(struct store *base)
+{
+  struct pg *pg = base->be;
+  if (pg->qthread_started) {
+    pthread_mutex_lock(&pg->qlock);
+    pg->qstop = 1;
+    pthread_cond_broadcast(&pg->qcond);
+    pthread_mutex_unlock(&pg->qlock);
+    pthread_join(pg->qthread, NULL);
+  }
+  for (int k = 0; k < 2; k++)
+    while (pg->pool[k]) {
+      struct pgc *c = pg->pool[k];
+      pg->pool[k] = c->next;
+      PQfinish(c->c);
+      free(c);
+    }
+  PQfinish(pg->listen);
+  pthread_mutex_destroy(&pg->plock);
+  pthread_mutex_destroy(&pg->llock);
+  pthread_mutex_destroy(&pg->qlock);
+  pthread_cond_destroy(&pg->qcond);
+  free(pg->uri);
+  free(pg);
+}
+
+/* A WAL checkpoint is PostgreSQL's own business (checkpointer, max_wal_size): nothing to do. */
+static int pg_checkpoint(struct store *base, int truncate)
+{
+  (void)base;
+  (void)truncate;
+  return 0;
+}
+
+static int pg_ping(struct store *base)
+{
+  struct pg *pg = base->be;
+  return exec1(pg, 0, Q_PING, NULL, NULL) == 1 ? 0 : -1;
+}
+
+/* Writable: the server accepts writes (not a standby in recovery, not read-only). */
+static int pg_writable(struct store *base)
+{
+  struct pg *pg = base->be;
+  struct pgc *c = conn_get(pg, 0, NULL);
+  if (!c)
+    return -1;
+  PGresult *r = PQexec(c->c, "SELECT (NOT pg_is_in_recovery() AND "
+                             "current_setting('transaction_read_only') = 'off')::int");
+  int ok = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 && col_i(r, 0, 0) == 1;
+  PQclear(r);
+  conn_put(pg, c, 0);
+  return ok ? 0 : -1;
+}
+
+static int pg_schema_version(struct store *base)
+{
+  struct pg *pg = base->be;
+  struct pgc *c = conn_get(pg, 0, NULL);
+  if (!c)
+    return -1;
+  PGresult *r = PQexec(c->c, "SELECT version FROM hsusim_schema");
+  int v = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 ? (int)col_i(r, 0, 0) : -1;
+  PQclear(r);
+  conn_put(pg, c, 0);
+  return v;
+}
+
+/* Runs the fail statement then the requeue statement of a reap (both: now $1, max $2). */
+static int reap_pair(struct pg *pg, int qf, int qr, int64_t now, int max_attempts,
+                     int *requeued, int *failed, struct hsu_err *err)
+{
+  *requeued = *failed = 0;
+  struct prm p = {0};
+  p_i(&p, now);
+  p_i(&p, max_attempts);
+  int n = exec1(pg, 1, qf, &p, err);
+  if (n < 0)
+    return -1;
+  *failed = n;
+  p.n = 1;
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return -1;
+  PGresult *r = run(c, qr, &p, err);
+  if (r) {
+    *requeued = (int)col_i(r, 0, 0);
+    PQclear(r);
+  }
+  conn_put(pg, c, 1);
+  return r ? 0 : -1;
+}
+
+static int pg_recover(struct store *base, int max_attempts, int *requeued, int *failed,
+                      struct hsu_err *err)
+{
+  return reap_pair(base->be, W_RECOVER_FAIL, W_RECOVER_REQUEUE, wall_ms(), max_attempts,
+                   requeued, failed, err);
+}
+
+static int pg_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
+                   struct hsu_err *err)
+{
+  return reap_pair(base->be, W_REAP_FAIL, W_REAP_REQUEUE, now, max_attempts, requeued, failed,
+                   err);
+}
+
+static int pg_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
+                            struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, token);
+  p_i(&p, now + base->lease_ms);
+  return fenced(exec1(base->be, 0, W_HEARTBEAT, &p, err));
+}
+
+/* Waits up to timeout_ms for a NOTIFY on hsusim_jobs: 1 notified, 0 timed out, -1 no listening
+ * connection (the caller polls; a new one is tried on the next call, with the backoff). */
+static int pg_wait_work(struct store *base, int timeout_ms)
+{
+  struct pg *pg = base->be;
+  pthread_mutex_lock(&pg->llock);
+  if (pg->listen && PQstatus(pg->listen) != CONNECTION_OK) {
+    PQfinish(pg->listen);
+    pg->listen = NULL;
+  }
+  if (!pg->listen) {
+    pg->listen = pg_connect(pg, 0, NULL);
+    if (pg->listen) {
+      PGresult *r = PQexec(pg->listen, "LISTEN hsusim_jobs");
+      if (PQresultStatus(r) != PGRES_COMMAND_OK) {
+        PQfinish(pg->listen);
+        pg->listen = NULL;
+      }
+      PQclear(r);
+    }
+  }
+  PGconn *c = pg->listen;
+  int got = -1;
+  if (c) {
+    got = 0;
+    PQconsumeInput(c);
+    PGnotify *n;
+    while ((n = PQnotifies(c))) {
+      got = 1;
+      PQfreemem(n);
+    }
+    if (!got) {
+      int fd = PQsocket(c);
+      fd_set fds;
+      FD_ZERO(&fds);
+      if (fd >= 0 && fd < FD_SETSIZE) {
+        FD_SET(fd, &fds);
+        struct timeval tv = {timeout_ms / 1000, (timeout_ms % 1000) * 1000};
+        if (select(fd + 1, &fds, NULL, NULL, &tv) > 0 && PQconsumeInput(c))
+          while ((n = PQnotifies(c))) {
+            got = 1;
+            PQfreemem(n);
+          }
+      }
+      if (PQstatus(c) != CONNECTION_OK)
+        got = -1;
+    }
+  }
+  pthread_mutex_unlock(&pg->llock);
+  return got;
+}
+
+/* ---- jobs */
+
+static void job_from_row(const PGresult *r, int i, struct store_job *j)
+{
+  memset(j, 0, sizeof *j);
+  j->seq = col_i(r, i, 0);
+  col_copy(j->id, sizeof j->id, r, i, 1);
+  col_copy(j->process, sizeof j->process, r, i, 2);
+  j->status = store_status_parse(PQgetvalue(r, i, 3));
+  j->created = col_i(r, i, 4);
+  j->started = col_i(r, i, 5);
+  j->finished = col_i(r, i, 6);
+  j->updated = col_i(r, i, 7);
+  j->progress = (int)col_i(r, i, 8);
+  j->attempts = (int)col_i(r, i, 9);
+  j->priority = (int)col_i(r, i, 10);
+  j->message = col_dup(r, i, 11);
+  j->tags = col_dup(r, i, 12);
+  col_copy(j->etag, sizeof j->etag, r, i, 13);
+}
+
+/* Inserts one job, its tags and its subscription inside c's open transaction. */
+static int insert_one(struct pgc *c, const struct store_insert *in, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_s(&p, in->id);
+  p_s(&p, in->process);
+  p_s(&p, in->inputs);
+  p_s(&p, in->tags_text ? in->tags_text : "[]");
+  p_i(&p, in->priority);
+  p_i(&p, in->now);
+  PGresult *r = run(c, W_JOB_INSERT, &p, err);
+  if (!r)
+    return -1;
+  int64_t seq = col_i(r, 0, 0);
+  PQclear(r);
+  size_t i;
+  json_t *t;
+  json_array_foreach(in->tags, i, t)
+  {
+    struct prm q = {0};
+    p_s(&q, json_string_value(t));
+    p_i(&q, seq);
+    if (!(r = run(c, W_TAG_INSERT, &q, err)))
+      return -1;
+    PQclear(r);
+  }
+  if (in->sub_success || in->sub_progress || in->sub_failed) {
+    struct prm q = {0};
+    p_s(&q, in->id);
+    p_s(&q, in->sub_success);
+    p_s(&q, in->sub_progress);
+    p_s(&q, in->sub_failed);
+    if (!(r = run(c, W_SUB_INSERT, &q, err)))
+      return -1;
+    PQclear(r);
+  }
+  return 0;
+}
+
+/* One transaction of inserts (n of them from in, linked by next): 0 committed, -1 rolled back. */
+static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hsu_err *err)
+{
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return -1;
+  int ok = cmd(c, "BEGIN", err) == 0;
+  for (int k = 0; ok && in && k < n; k++, in = in->next) {
+    ok = insert_one(c, in, err) == 0;
+    atomic_fetch_add(&pg->batched, 1);
+  }
+  /* one notification per transaction, delivered at the commit */
+  ok = ok && cmd(c, "SELECT pg_notify('hsusim_jobs', '')", err) == 0;
+  ok = ok && cmd(c, "COMMIT", err) == 0;
+  if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
+    cmd(c, "ROLLBACK", NULL);
+  conn_put(pg, c, 1);
+  return ok ? 0 : -1;
+}
+
+static int pg_job_insert(struct store *base, const char *id, const char *process,
+                         const char *inputs, const json_t *tags, int priority, int64_t now,
+                         struct hsu_err *err)
+{
+  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
+  struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
+                            .tags_text = tags_text, .priority = priority, .now = now};
+  int rc = insert_batch(base->be, &in, 1, err);
+  free(tags_text);
+  return rc;
+}
+
+/* The group-commit thread: every insert queued meanwhile goes into one transaction; if the
+ * batch fails, each insert is retried alone, so one bad row fails only its own request. */
+static void *inserter_main(void *arg)
+{
+  struct pg *pg = arg;
+  pthread_mutex_lock(&pg->qlock);
+  for (;;) {
+    while (!pg->queue && !pg->qstop)
+      pthread_cond_wait(&pg->qcond, &pg->qlock);
+    if (!pg->queue && pg->qstop)
+      break;
+    struct store_insert *batch = NULL;
+    int n = 0;
+    while (pg->queue) { /* reverse into arrival order */
+      struct store_insert *x = pg->queue;
+      pg->queue = x->next;
+      x->next = batch;
+      batch = x;
+      n++;
+    }
+    pg->qbusy = 1;
+    pthread_mutex_unlock(&pg->qlock);
+    struct hsu_err err = {0};
+    int ok = insert_batch(pg, batch, n, &err) == 0;
+    atomic_fetch_add(&pg->batches, 1);
+    for (struct store_insert *x = batch; x; x = x->next) {
+      x->rc = 0;
+      if (!ok) {
+        memset(&x->err, 0, sizeof x->err);
+        x->rc = insert_batch(pg, x, 1, &x->err);
+      }
+    }
+    for (struct store_insert *x = batch; x;) {
+      struct store_insert *next = x->next; /* x may be freed by its callback */
+      x->done(x, x->ud);
+      x = next;
+    }
+    pthread_mutex_lock(&pg->qlock);
+    pg->qbusy = 0;
+    pthread_cond_broadcast(&pg->qcond);
+  }
+  pthread_mutex_unlock(&pg->qlock);
+  return NULL;
+}
+
+static int pg_job_insert_async(struct store *base, struct store_insert *in)
+{
+  struct pg *pg = base->be;
+  pthread_mutex_lock(&pg->qlock);
+  if (pg->qstop || !pg->qthread_started) {
+    pthread_mutex_unlock(&pg->qlock);
+    return -1;
+  }
+  in->next = pg->queue;
+  pg->queue = in;
+  pthread_cond_signal(&pg->qcond);
+  pthread_mutex_unlock(&pg->qlock);
+  return 0;
+}
+
+static void pg_batch_stats(struct store *base, unsigned long long *batches,
+                           unsigned long long *rows)
+{
+  struct pg *pg = base->be;
+  *batches = atomic_load(&pg->batches);
+  *rows = atomic_load(&pg->batched);
+}
+
+static void pg_flush(struct store *base)
+{
+  struct pg *pg = base->be;
+  pthread_mutex_lock(&pg->qlock);
+  while (pg->queue || pg->qbusy)
+    pthread_cond_wait(&pg->qcond, &pg->qlock);
+  pthread_mutex_unlock(&pg->qlock);
+}
+
+/* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
+static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct hsu_err *err)
+{
+  struct pgc *c = conn_get(pg, 0, err);
+  if (!c)
+    return NULL;
+  PGresult *r = run(c, q, p, err);
+  conn_put(pg, c, 0);
+  return r;
+}
+
+static int pg_job_get(struct store *base, const char *id, struct store_job *out,
+                      struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_s(&p, id);
+  PGresult *r = read_q(base->be, Q_JOB_GET, &p, err);
+  if (!r)
+    return -1;
+  int rc = PQntuples(r) ? 0 : 1;
+  if (rc == 0)
+    job_from_row(r, 0, out);
+  PQclear(r);
+  return rc;
+}
+
+static int pg_job_list(struct store *base, int status, const char *process, const char *tag,
+                       int64_t before, int limit, store_job_fn fn, void *ud, int *more,
+                       struct hsu_err *err)
+{
+  *more = 0;
+  struct prm p = {0};
+  p_s(&p, status >= 0 ? store_status_name(status) : NULL);
+  p_s(&p, process);
+  p_s(&p, tag);
+  p_i(&p, before > 0 ? before : INT64_MAX);
+  p_i(&p, limit + 1);
+  PGresult *r = read_q(base->be, Q_JOB_LIST, &p, err);
+  if (!r)
+    return -1;
+  int rc = 0, n = PQntuples(r);
+  for (int i = 0; i < n && rc == 0; i++) {
+    if (i == limit) {
+      *more = 1;
+      break;
+    }
+    struct store_job j;
+    job_from_row(r, i, &j);
+    if (fn(ud, &j) != 0)
+      rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    store_job_clear(&j);
+  }
+  PQclear(r);
+  return rc;
+}
+
+/* The job list filter's parameters $1..$7 (status and process JSON texts kept in js). */
+static int filter_prm(struct prm *p, const struct store_job_filter *f, char **js)
+{
+  json_t *st = json_array(), *pr = json_array();
+  for (int i = 0; i < STORE_NSTATUS; i++)
+    if (!f->status_mask || (f->status_mask & (1u << i)))
+      json_array_append_new(st, json_string(store_status_name(i)));
+  for (int i = 0; i < f->n_process; i++)
+    json_array_append_new(pr, json_string(f->process[i]));
+  js[0] = json_dumps(st, JSON_COMPACT);
+  js[1] = json_dumps(pr, JSON_COMPACT);
+  json_decref(st);
+  json_decref(pr);
+  if (!js[0] || !js[1])
+    return -1;
+  p->n = 0;
+  p_s(p, js[0]);
+  p_s(p, js[1]);
+  p_s(p, f->tag);
+  p_i(p, f->has_created_min ? f->created_min : INT64_MIN);
+  p_i(p, f->has_created_max ? f->created_max : INT64_MAX);
+  if (f->has_min_duration || f->has_max_duration) {
+    p_i(p, f->has_min_duration ? f->min_duration : 0);
+    p_i(p, f->has_max_duration ? f->max_duration : INT64_MAX);
+  } else {
+    p_s(p, NULL);
+    p_s(p, NULL);
+  }
+  return 0;
+}
+
+static int query_int(struct pgc *c, int q, struct prm *p, int64_t v, int64_t *out,
+                     struct hsu_err *err)
+{
+  p->n = 7;
+  if (q != Q_JOBQ_COUNT)
+    p_i(p, v);
+  PGresult *r = run(c, q, p, err);
+  if (!r)
+    return -1;
+  *out = col_i(r, 0, 0);
+  PQclear(r);
+  return 0;
+}
+
+static int pg_job_query(struct store *base, const struct store_job_filter *f, store_job_fn fn,
+                        void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
+                        int64_t *last, struct hsu_err *err)
+{
+  struct pg *pg = base->be;
+  *matched = 0;
+  *older = *newer = 0;
+  *first = *last = 0;
+  char *js[2] = {NULL, NULL};
+  struct prm p = {0};
+  if (filter_prm(&p, f, js) != 0) {
+    free(js[0]);
+    free(js[1]);
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  }
+  struct pgc *c = conn_get(pg, 0, err);
+  if (!c) {
+    free(js[0]);
+    free(js[1]);
+    return -1;
+  }
+  int rc = -1;
+  PGresult *rows = NULL;
+  /* one snapshot: the page, the count and the neighbours agree */
+  if (cmd(c, "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY", err) != 0)
+    goto out;
+  int asc = f->after > 0 && f->before <= 0;
+  p_i(&p, asc ? f->after : (f->before > 0 ? f->before : INT64_MAX));
+  p_i(&p, f->limit);
+  rows = run(c, asc ? Q_JOBQ_ASC : Q_JOBQ_DESC, &p, err);
+  if (!rows)
+    goto end;
+  int n = PQntuples(rows);
+  if (query_int(c, Q_JOBQ_COUNT, &p, 0, matched, err) != 0)
+    goto end;
+  int64_t e = 0;
+  if (n > 0) {
+    int64_t a = col_i(rows, 0, 0), b = col_i(rows, n - 1, 0);
+    *first = asc ? b : a;
+    *last = asc ? a : b;
+    if (query_int(c, Q_JOBQ_OLDER, &p, *last, &e, err) != 0)
+      goto end;
+    *older = e != 0;
+    if (query_int(c, Q_JOBQ_NEWER, &p, *first, &e, err) != 0)
+      goto end;
+    *newer = e != 0;
+  } else if (f->before > 0) {
+    if (query_int(c, Q_JOBQ_NEWER, &p, f->before - 1, &e, err) != 0)
+      goto end;
+    *newer = e != 0;
+  } else if (f->after > 0) {
+    if (query_int(c, Q_JOBQ_OLDER, &p, f->after + 1, &e, err) != 0)
+      goto end;
+    *older = e != 0;
+  }
+  rc = 0;
+end:
+  cmd(c, rc == 0 ? "COMMIT" : "ROLLBACK", NULL);
+  if (rc == 0) {
+    int nr = PQntuples(rows);
+    for (int k = 0; k < nr; k++) { /* newest first */
+      struct store_job j;
+      job_from_row(rows, asc ? nr - 1 - k : k, &j);
+      if (rc == 0 && fn(ud, &j) != 0)
+        rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      store_job_clear(&j);
+    }
+  }
+out:
+  PQclear(rows);
+  conn_put(pg, c, 0);
+  free(js[0]);
+  free(js[1]);
+  return rc;
+}
+
+static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out,
+                        struct hsu_err *err)
+{
+  memset(out, 0, sizeof *out);
+  struct prm p = {0};
+  p_i(&p, now);
+  p_i(&p, base->lease_ms);
+  struct pgc *c = conn_get(base->be, 1, err);
+  if (!c)
+    return STORE_ERR;
+  PGresult *r = run(c, W_CLAIM, &p, err);
+  conn_put(base->be, c, 1);
+  if (!r)
+    return STORE_ERR;
+  int rc = STORE_NOT_FOUND;
+  if (PQntuples(r) == 1) {
+    out->seq = col_i(r, 0, 0);
+    col_copy(out->id, sizeof out->id, r, 0, 1);
+    col_copy(out->process, sizeof out->process, r, 0, 2);
+    out->inputs = col_dup(r, 0, 3);
+    out->attempts = (int)col_i(r, 0, 4);
+    out->token = out->attempts;
+    rc = out->inputs ? STORE_OK : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  }
+  PQclear(r);
+  return rc;
+}
+
+static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int percent,
+                           int64_t now)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, percent);
+  p_i(&p, now);
+  p_i(&p, token);
+  return exec1(base->be, 0, W_PROGRESS, &p, NULL) < 0 ? -1 : 0;
+}
+
+static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
+                          size_t gz_len, size_t raw_len, const char *etag, int64_t now,
+                          struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, now);
+  p_b(&p, gz, gz_len);
+  p_i(&p, (int64_t)raw_len);
+  p_s(&p, etag);
+  p_i(&p, token);
+  return fenced(exec1(base->be, 1, W_SUCCEED, &p, err));
+}
+
+static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
+                       const char *message, int64_t now, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, now);
+  p_s(&p, problem);
+  p_s(&p, message);
+  p_i(&p, token);
+  return fenced(exec1(base->be, 1, W_FAIL, &p, err));
+}
+
+static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
+                          struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, now);
+  p_i(&p, token);
+  return fenced(exec1(base->be, 1, W_REQUEUE, &p, err));
+}
+
+static int pg_job_dismiss(struct store *base, const char *id, int64_t now, int *prev,
+                          struct hsu_err *err)
+{
+  struct pg *pg = base->be;
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return -1;
+  int rc = -1;
+  if (cmd(c, "BEGIN", err) != 0)
+    goto out;
+  struct prm p = {0};
+  p_s(&p, id);
+  PGresult *r = run(c, W_STATUS_LOCK, &p, err);
+  if (!r)
+    goto end;
+  if (PQntuples(r) == 0) {
+    PQclear(r);
+    rc = 1;
+    goto end;
+  }
+  *prev = store_status_parse(PQgetvalue(r, 0, 0));
+  PQclear(r);
+  if (*prev != STORE_DISMISSED) {
+    p_i(&p, now);
+    if (!(r = run(c, W_DISMISS, &p, err)))
+      goto end;
+    PQclear(r);
+  }
+  rc = 0;
+end:
+  if (cmd(c, rc >= 0 ? "COMMIT" : "ROLLBACK", rc >= 0 ? err : NULL) != 0)
+    rc = -1;
+out:
+  conn_put(pg, c, 1);
+  return rc;
+}
+
+static int pg_result_get(struct store *base, const char *id, struct store_result *out,
+                         struct hsu_err *err)
+{
+  memset(out, 0, sizeof *out);
+  struct prm p = {0};
+  p_s(&p, id);
+  PGresult *r = read_q(base->be, Q_RESULT_GET, &p, err);
+  if (!r)
+    return -1;
+  int rc = 1;
+  if (PQntuples(r) == 1) {
+    rc = 0;
+    out->status = store_status_parse(PQgetvalue(r, 0, 0));
+    if (!PQgetisnull(r, 0, 1)) {
+      size_t n = 0;
+      unsigned char *b = PQunescapeBytea((const unsigned char *)PQgetvalue(r, 0, 1), &n);
+      if (!b) {
+        rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      } else if (n > 0) {
+        out->gz = malloc(n);
+        if (out->gz) {
+          memcpy(out->gz, b, n);
+          out->gz_len = n;
+        } else {
+          rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+        }
+      }
+      PQfreemem(b);
+    }
+    out->raw_len = (size_t)col_i(r, 0, 2);
+    col_copy(out->etag, sizeof out->etag, r, 0, 3);
+    out->problem = col_dup(r, 0, 4);
+    col_copy(out->process, sizeof out->process, r, 0, 5);
+  }
+  PQclear(r);
+  if (rc < 0)
+    store_result_clear(out);
+  return rc;
+}
+
+static int pg_job_inputs(struct store *base, const char *id, char **process, char **inputs,
+                         struct hsu_err *err)
+{
+  *process = *inputs = NULL;
+  struct prm p = {0};
+  p_s(&p, id);
+  PGresult *r = read_q(base->be, Q_INPUTS_GET, &p, err);
+  if (!r)
+    return -1;
+  int rc = 1;
+  if (PQntuples(r) == 1) {
+    *process = col_dup(r, 0, 0);
+    *inputs = col_dup(r, 0, 1);
+    rc = *process && *inputs ? 0 : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  }
+  PQclear(r);
+  if (rc != 0) {
+    free(*process);
+    free(*inputs);
+    *process = *inputs = NULL;
+  }
+  return rc;
+}
+
+static int pg_counts(struct store *base, int64_t counts[STORE_NSTATUS])
+{
+  memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
+  PGresult *r = read_q(base->be, Q_COUNTS, NULL, NULL);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r); i++) {
+    int k = store_status_parse(PQgetvalue(r, i, 0));
+    if (k >= 0)
+      counts[k] = col_i(r, i, 1);
+  }
+  PQclear(r);
+  return 0;
+}
+
+/* ---- callbacks (schema/003_callbacks.sql) */
+
+static int pg_cb_watching(struct store *base, struct store_watch *out, int max, int *n,
+                          struct hsu_err *err)
+{
+  *n = 0;
+  struct prm p = {0};
+  p_i(&p, max);
+  PGresult *r = read_q(base->be, W_CB_WATCHING, &p, err);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r) && *n < max; i++) {
+    struct store_watch *w = &out[(*n)++];
+    memset(w, 0, sizeof *w);
+    col_copy(w->job_id, sizeof w->job_id, r, i, 0);
+    w->status = store_status_parse(PQgetvalue(r, i, 1));
+    w->progress = (int)col_i(r, i, 2);
+    w->last_decile = (int)col_i(r, i, 3);
+    w->success_uri = col_dup(r, i, 4);
+    w->in_progress_uri = col_dup(r, i, 5);
+    w->failed_uri = col_dup(r, i, 6);
+  }
+  PQclear(r);
+  return 0;
+}
+
+static int pg_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
+                       const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                       struct hsu_err *err)
+{
+  struct pg *pg = base->be;
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return -1;
+  int ok = cmd(c, "BEGIN", err) == 0;
+  PGresult *r;
+  if (ok && url) {
+    struct prm p = {0};
+    p_s(&p, job_id);
+    p_s(&p, kind);
+    p_s(&p, url);
+    p_s(&p, body ? body : "{}");
+    p_i(&p, now);
+    p_i(&p, deadline);
+    ok = (r = run(c, W_CB_DELIVERY, &p, err)) != NULL;
+    PQclear(r);
+  }
+  if (ok) {
+    struct prm p = {0};
+    p_s(&p, job_id);
+    p_i(&p, finish);
+    p_i(&p, decile);
+    ok = (r = run(c, W_CB_SUBUPDATE, &p, err)) != NULL;
+    PQclear(r);
+  }
+  ok = ok && cmd(c, "COMMIT", err) == 0;
+  if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
+    cmd(c, "ROLLBACK", NULL);
+  conn_put(pg, c, 1);
+  return ok ? 0 : -1;
+}
+
+static int pg_cb_due(struct store *base, int64_t now, struct store_delivery *out, int max, int *n,
+                     struct hsu_err *err)
+{
+  *n = 0;
+  struct prm p = {0};
+  p_i(&p, now);
+  p_i(&p, max);
+  PGresult *r = read_q(base->be, W_CB_DUE, &p, err);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r) && *n < max; i++) {
+    struct store_delivery *d = &out[(*n)++];
+    memset(d, 0, sizeof *d);
+    d->seq = col_i(r, i, 0);
+    col_copy(d->job_id, sizeof d->job_id, r, i, 1);
+    col_copy(d->kind, sizeof d->kind, r, i, 2);
+    d->url = col_dup(r, i, 3);
+    d->body = col_dup(r, i, 4);
+    d->attempts = (int)col_i(r, i, 5);
+    d->deadline = col_i(r, i, 6);
+  }
+  PQclear(r);
+  return 0;
+}
+
+static int pg_cb_done(struct store *base, int64_t seq, int outcome, int64_t next_attempt,
+                      const char *error, int64_t now, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, outcome);
+  p_s(&p, error);
+  p_i(&p, next_attempt);
+  p_i(&p, now);
+  return exec1(base->be, 0, W_CB_DONE, &p, err) < 0 ? -1 : 0;
+}
+
+static int pg_cb_counts(struct store *base, int64_t counts[3])
+{
+  counts[0] = counts[1] = counts[2] = 0;
+  PGresult *r = read_q(base->be, W_CB_COUNTS, NULL, NULL);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r); i++) {
+    const char *k = PQgetvalue(r, i, 0);
+    int j = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
+    counts[j] = col_i(r, i, 1);
+  }
+  PQclear(r);
+  return 0;
+}
+
+/* ---- cases of a job (schema/004_job_cases.sql) */
+
+static int pg_case_put(struct store *base, int64_t seq, int64_t token, size_t idx,
+                       const char *part, int64_t now, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, (int64_t)idx);
+  p_s(&p, part);
+  p_i(&p, now);
+  p_i(&p, token);
+  return fenced(exec1(base->be, 1, W_CASE_PUT, &p, err));
+}
+
+static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,
+                        struct hsu_err *err)
+{
+  *loaded = 0;
+  struct prm p = {0};
+  p_i(&p, seq);
+  PGresult *r = read_q(base->be, Q_CASES_GET, &p, err);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r); i++) {
+    int64_t idx = col_i(r, i, 0);
+    if (idx < 0 || (size_t)idx >= json_array_size(parts) || PQgetisnull(r, i, 1))
+      continue; /* not a case of these inputs: ignored, the case runs again */
+    json_t *part = json_loads(PQgetvalue(r, i, 1), JSON_REJECT_DUPLICATES, NULL);
+    if (part && json_array_set_new(parts, (size_t)idx, part) == 0)
+      (*loaded)++;
+  }
+  PQclear(r);
+  return 0;
+}
+
+/* ---- parameter sets */
+
+static int pg_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
+                          const char *values, int64_t now, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_s(&p, id);
+  p_s(&p, kind);
+  p_s(&p, name);
+  p_s(&p, values);
+  p_i(&p, now);
+  return exec1(base->be, 1, W_PSET_INSERT, &p, err) == 1 ? 0 : -1;
+}
+
+static json_t *pset_from_row(const PGresult *r, int i)
+{
+  json_t *vals = json_loads(PQgetvalue(r, i, 3), 0, NULL);
+  return json_pack("{s:s, s:s, s:s, s:o, s:I}", "id", PQgetvalue(r, i, 0), "kind",
+                   PQgetvalue(r, i, 1), "name", PQgetvalue(r, i, 2), "values",
+                   vals ? vals : json_null(), "created", (json_int_t)col_i(r, i, 4));
+}
+
+static json_t *pg_pset_get(struct store *base, const char *id, int *found)
+{
+  *found = -1;
+  struct prm p = {0};
+  p_s(&p, id);
+  PGresult *r = read_q(base->be, Q_PSET_GET, &p, NULL);
+  if (!r)
+    return NULL;
+  json_t *out = NULL;
+  if (PQntuples(r) == 1) {
+    out = pset_from_row(r, 0);
+    *found = out ? 1 : -1;
+  } else {
+    *found = 0;
+  }
+  PQclear(r);
+  return out;
+}
+
+static json_t *pg_pset_list(struct store *base)
+{
+  PGresult *r = read_q(base->be, Q_PSET_LIST, NULL, NULL);
+  if (!r)
+    return NULL;
+  json_t *arr = json_array();
+  for (int i = 0; arr && i < PQntuples(r); i++)
+    json_array_append_new(arr, pset_from_row(r, i));
+  PQclear(r);
+  return arr;
+}
+
+static int pg_pset_delete(struct store *base, const char *id, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_s(&p, id);
+  int n = exec1(base->be, 1, W_PSET_DELETE, &p, err);
+  return n < 0 ? -1 : n == 0 ? 1 : 0;
+}
+
+static const struct store_ops pg_ops = {
+    .close = pg_close,
+    .checkpoint = pg_checkpoint,
+    .ping = pg_ping,
+    .writable = pg_writable,
+    .schema_version = pg_schema_version,
+    .recover = pg_recover,
+    .job_insert = pg_job_insert,
+    .job_insert_async = pg_job_insert_async,
+    .batch_stats = pg_batch_stats,
+    .flush = pg_flush,
+    .job_get = pg_job_get,
+    .job_list = pg_job_list,
+    .job_query = pg_job_query,
+    .cb_watching = pg_cb_watching,
+    .cb_queue = pg_cb_queue,
+    .cb_due = pg_cb_due,
+    .cb_done = pg_cb_done,
+    .cb_counts = pg_cb_counts,
+    .job_claim = pg_job_claim,
+    .job_progress = pg_job_progress,
+    .job_succeed = pg_job_succeed,
+    .job_fail = pg_job_fail,
+    .job_requeue = pg_job_requeue,
+    .job_dismiss = pg_job_dismiss,
+    .result_get = pg_result_get,
+    .job_inputs = pg_job_inputs,
+    .counts = pg_counts,
+    .case_put = pg_case_put,
+    .cases_get = pg_cases_get,
+    .pset_insert = pg_pset_insert,
+    .pset_get = pg_pset_get,
+    .pset_list = pg_pset_list,
+    .pset_delete = pg_pset_delete,
+    .job_heartbeat = pg_job_heartbeat,
+    .reap = pg_reap,
+    .wait_work = pg_wait_work,
+};
