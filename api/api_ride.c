@@ -36,6 +36,11 @@ static const char *const station_units[] = {"m", "m", "N", "-", "N", "Pa",
                                             "Pa", "Pa", "m/s", "-", "W", "m/s"};
 /* hsu stations only: the unit's chamber pressures (series "p1", "p2", station-major) */
 static const char *const pressure_series[] = {"p1", "p2", NULL};
+/* hsu stations with the thermal gas only (MODEL 6.3): station members and their units, and
+ * the series "gas_temperature" (K, station-major) */
+static const char *const thermal_names[] = {"gas_hysteresis_energy", "gas_temperature_min",
+                                            "gas_temperature_max", NULL};
+static const char *const thermal_units[] = {"J", "K", "K"};
 
 /* series: body columns, then per-station columns (arrays of arrays, station-major) */
 static const char *const body_series[] = {"t",
@@ -54,7 +59,8 @@ static const char *const station_series[] = {"zw", "zr", "deflection", "force", 
                                              NULL};
 static const char *const station_series_units[] = {"m", "m", "m", "N", "N"};
 
-static json_t *ride_units(void)
+/* thermal: the result has thermal-gas stations (their members' units are added) */
+static json_t *ride_units(int thermal)
 {
   json_t *u = json_object();
   json_t *s = json_object(), *st = json_object(), *se = json_object();
@@ -69,6 +75,10 @@ static json_t *ride_units(void)
     json_object_set_new(se, station_series[i], json_string(station_series_units[i]));
   for (int i = 0; pressure_series[i]; i++)
     json_object_set_new(se, pressure_series[i], json_string("Pa"));
+  for (int i = 0; thermal && thermal_names[i]; i++)
+    json_object_set_new(st, thermal_names[i], json_string(thermal_units[i]));
+  if (thermal)
+    json_object_set_new(se, "gas_temperature", json_string("K"));
   json_object_set_new(u, "summary", s);
   json_object_set_new(u, "stations", st);
   json_object_set_new(u, "series", se);
@@ -362,6 +372,13 @@ static json_t *stations_json(const struct ride_result *res)
       json_decref(o);
       o = NULL;
     }
+    if (o && s->has_gas_thermal && /* MODEL 6.3 */
+        (json_object_set_new(o, "gas_hysteresis_energy", api_real(s->gas_hysteresis_energy)) < 0 ||
+         json_object_set_new(o, "gas_temperature_min", api_real(s->gas_temperature_min)) < 0 ||
+         json_object_set_new(o, "gas_temperature_max", api_real(s->gas_temperature_max)) < 0)) {
+      json_decref(o);
+      o = NULL;
+    }
     if (o && res->has_fit_range &&
         json_object_set_new(o, "outside_fit_range", api_real(s->outside_fit_range)) < 0) {
       json_decref(o);
@@ -418,6 +435,14 @@ static json_t *ride_series_json(const struct ride_series *s)
       if (json_array_append_new(a, api_real_array(pres[j] + (size_t)i * s->n, s->n)) < 0)
         bad = 1;
     api_set(o, pressure_series[j], a, &bad);
+  }
+  if (!bad && s->gas_temperature) { /* thermal gas stations */
+    json_t *a = json_array();
+    for (int i = 0; a && i < s->n_stations; i++)
+      if (json_array_append_new(a, api_real_array(s->gas_temperature + (size_t)i * s->n,
+                                                  s->n)) < 0)
+        bad = 1;
+    api_set(o, "gas_temperature", a, &bad);
   }
   api_set(o, "analysis_first", json_integer((json_int_t)s->analysis_first), &bad);
   if (bad) {
@@ -489,7 +514,8 @@ static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, stru
     if (series)
       api_set(doc, "series", ride_series_json(&res.series), &bad);
     api_set(doc, "solver", api_solver_json(&res.solver), &bad);
-    api_set(doc, "units", ride_units(), &bad);
+    api_set(doc, "units", ride_units(res.n_stations > 0 && res.stations[0].has_gas_thermal),
+            &bad);
     api_set(doc, "conventions", ride_conventions(), &bad);
   }
   ride_result_free(&res);
@@ -541,6 +567,9 @@ static int ride_csv(const json_t *result, struct api_buf *b)
   for (int j = 0; pressures && pressure_series[j]; j++)
     for (size_t i = 0; i < ns; i++)
       api_buf_printf(b, ",%s_%zu", pressure_series[j], i + 1);
+  const json_t *gt = json_object_get(s, "gas_temperature"); /* thermal gas stations */
+  for (size_t i = 0; gt && i < ns; i++)
+    api_buf_printf(b, ",gas_temperature_%zu", i + 1);
   api_buf_printf(b, "\n");
   size_t n = json_array_size(json_object_get(s, "t"));
   for (size_t k = 0; k < n; k++) {
@@ -561,6 +590,10 @@ static int ride_csv(const json_t *result, struct api_buf *b)
         api_csv_value(b, json_array_get(
                              json_array_get(json_object_get(s, pressure_series[j]), i), k));
       }
+    for (size_t i = 0; gt && i < ns; i++) {
+      api_buf_printf(b, ",");
+      api_csv_value(b, json_array_get(json_array_get(gt, i), k));
+    }
     api_buf_printf(b, "\n");
   }
   return 0;
@@ -580,9 +613,12 @@ const struct api_process api_proc_ride = {
         "liftoff_count}, \"stations\": [{deflection_min, deflection_max, track_force_min, "
         "track_force_min_unclipped (unilateral contact), "
         "liftoff_count, static_load, charge_pressure, and for hsu stations max_pressure, "
-        "min_pressure, max_jet_velocity, min_gas_volume_fraction, mean_dissipated_power}], "
+        "min_pressure, max_jet_velocity, min_gas_volume_fraction, mean_dissipated_power, "
+        "deflection_velocity_rms, and with gas_model thermal gas_hysteresis_energy (J, the "
+        "gas's absorbed work over the window), gas_temperature_min, gas_temperature_max}], "
         "\"warnings\": [{code, message, value, limit, station, chamber, time}] (MODEL 6.1), "
-        "\"series\" (with series: true; hsu stations add p1, p2), "
+        "\"series\" (with series: true; hsu stations add p1, p2, thermal ones "
+        "gas_temperature), "
         "\"solver\", \"units\", \"conventions\"}",
     .run = ride_run_doc,
     .csv = ride_csv,
@@ -699,9 +735,12 @@ static json_t *compare_merge(const json_t *r, json_t *parts, struct hsu_err *err
     hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
     return NULL;
   }
+  int thermal = 0; /* a vehicle with thermal-gas stations */
+  json_array_foreach(parts, i, p) thermal |= json_object_get(json_array_get(
+      json_object_get(p, "stations"), 0), "gas_hysteresis_energy") != NULL;
   api_set(doc, "results", json_deep_copy(parts), &bad);
   api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
-  api_set(doc, "units", ride_units(), &bad);
+  api_set(doc, "units", ride_units(thermal), &bad);
   api_set(doc, "conventions", ride_conventions(), &bad);
   if (bad) {
     json_decref(doc);

@@ -148,7 +148,8 @@ static const struct api_field unit_fields[] = {
         "4e7", API_MINX, 0, 1e10),
     ENUM("gas_model",
          "Gas law (MODEL 6.3): polytropic (the paper's pg Vg^n constant) or thermal (ideal gas "
-         "with an energy equation and a thermal time constant; stand-alone unit runs only).",
+         "with an energy equation and a thermal time constant; in unit runs and in every hsu "
+         "vehicle station, where the gas temperature is a state of each).",
          "\"polytropic\"", 0, gas_models),
     NUM("thermal_time_constant", "s",
         "Thermal gas: time constant tau of the heat exchange with the wall (required with "

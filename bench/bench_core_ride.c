@@ -2,7 +2,8 @@
  * bench_core_ride.c - speed of the ride core (issue 3's targets, one core):
  *   20 s at 1 kHz output, torsion_bar (target < 20 ms) and full hsu vehicle (< 300 ms), on a
  *   sine road (lambda 5 m at 10 m/s, A 20 mm: 2 Hz) and an ISO 8608 class C road at 10 m/s
- *   (200 harmonics); the 35-frequency response (0.5..17.5 Hz by 0.5, speed 10 m/s, MODEL 2.7
+ *   (200 harmonics), and the hsu vehicle with thermal-gas stations (tau 1 s) on the sine road;
+ *   the 35-frequency response (0.5..17.5 Hz by 0.5, speed 10 m/s, MODEL 2.7
  *   defaults) of the linear vehicle (< 0.5 s). Best of N repeats; steps and RHS evaluations
  *   beside each time.
  * Usage: bench_core_ride [repeats]   (default 5). Times: best CPU time of the process
@@ -83,6 +84,11 @@ int main(int argc, char **argv)
   bad |= bench_run("torsion_bar, iso8608 C", &tb, &iso, reps, 0); /* issue 3 sets no target */
   bad |= bench_run("hsu (40 states), sine road", &hsu, &sine, reps, 0.300);
   bad |= bench_run("hsu (40 states), iso8608 C", &hsu, &iso, reps, 0); /* no target */
+  /* the same vehicle with thermal-gas stations (MODEL 6.3, tau 1 s): 46 states */
+  struct ride_vehicle th = hsu;
+  th.suspension.unit.gas_model = HSU_GAS_THERMAL;
+  th.suspension.unit.thermal_time_constant = 1.0;
+  bad |= bench_run("hsu thermal (46), sine road", &th, &sine, reps, 0); /* no target */
 
   enum { NF = 35 };
   double f[NF];

@@ -77,9 +77,10 @@ enum hsu_gas_model { HSU_GAS_POLYTROPIC = 0, HSU_GAS_THERMAL = 1 };
 #define HSU_MAX_NSTATE 5 /* unit states: (x, dx/dt, p1|m1, p2|m2) and, thermal, T */
 
 /* Number of unit states: 4, or 5 with the thermal gas. The 4-state functions below
- * (hsu_unit_rhs, _jac, _rhs_mass, _jac_mass, _initial_state) are the polytropic unit: for a
- * thermal unit the mass-form ones return 1 (refused) and the pressure-form ones ignore
- * gas_model; stand-alone runs (hsu_run) integrate either. */
+ * (hsu_unit_rhs, _jac, _rhs_mass, _jac_mass) are the polytropic unit: for a thermal unit the
+ * mass-form ones return 1 (refused) and the pressure-form ones ignore gas_model. Either gas
+ * model: hsu_unit_initial_state, hsu_unit_rhs_n, hsu_unit_jac_n (pressure form, the
+ * vehicle's stations) and the stand-alone runs (hsu_run, mass form). */
 int hsu_unit_nstate(const struct hsu_params *p);
 
 /* Fills *p with the preset `paper-test-unit` of MODEL 1.5 (entrained_air 0). */
@@ -92,8 +93,10 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err);
 /* ---- the unit as a component (used by the stand-alone runs and the vehicle's `hsu` stations) */
 
 /* Initial state for a rod starting at z0 (MODEL 1.3): x = Ar/Af*z0, v = 0,
- * p1 = p2 = pg(x) + mf*g/Af. */
-void hsu_unit_initial_state(const struct hsu_params *p, double z0, double y[4]);
+ * p1 = p2 = pg(x) + mf*g/Af; thermal gas (MODEL 6.3) charged at T0 and at rest with the
+ * wall: T = T0, pg = P0*V0/Vg(x). Writes hsu_unit_nstate(p) entries of y (the one initial
+ * state of the unit runs, the vehicle's stations and the calibration's sensitivities). */
+void hsu_unit_initial_state(const struct hsu_params *p, double z0, double *y);
 
 /* Right-hand side at rod position z, velocity zd: fills ydot[4] and, if force is not NULL,
  * the rod force WITHOUT the mp*d2z/dt2 term. Pure: no allocation.
@@ -109,6 +112,17 @@ int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y
 void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
                   double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
                   double *dF_dzd);
+
+/* Either gas model in pressure form, y = (x, dx/dt, p1, p2[, T]) and ydot of
+ * hsu_unit_nstate(p) entries (thermal: T in K, dT/dt of MODEL 6.3); otherwise as
+ * hsu_unit_rhs and hsu_unit_jac (with J, dz, dzd, dF over the n states; dT/dt depends on
+ * x, dx/dt and T only, and T enters only dv/dt). A polytropic unit gives hsu_unit_rhs's and
+ * hsu_unit_jac's values bit for bit. */
+int hsu_unit_rhs_n(const struct hsu_params *p, double z, double zd, const double *y,
+                   double *ydot, double *force);
+void hsu_unit_jac_n(const struct hsu_params *p, double z, double zd, const double *y,
+                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double *dz, double *dzd,
+                    double *dF, double *dF_dz, double *dF_dzd);
 
 /* The same unit in mass form, state ym = (x, dx/dt, m1, m2) with m_i = exp(G(p_i))*V_i the
  * chamber's oil mass over the charge density (m^3): dm1/dt = -dm2/dt = exp((G1 + G2)/2)*q.

@@ -210,15 +210,22 @@ double hsu_gas_pressure(const struct hsu_params *p, double x)
   return p->gas_precharge_pressure * pow(p->gas_volume / vg, p->polytropic_index);
 }
 
-void hsu_unit_initial_state(const struct hsu_params *p, double z0, double y[4])
+void hsu_unit_initial_state(const struct hsu_params *p, double z0, double *y)
 {
   double x0 = p->rod_area / p->floating_piston_area * z0;
-  double pr = hsu_gas_pressure(p, x0) + p->floating_piston_mass * p->gravity /
-                                            p->floating_piston_area;
+  double pg;
+  if (p->gas_model == HSU_GAS_THERMAL) /* charged at T0, at rest with the wall: T = T0 */
+    pg = p->gas_precharge_pressure * p->gas_volume /
+         (p->gas_volume - p->floating_piston_area * x0);
+  else
+    pg = hsu_gas_pressure(p, x0);
+  double pr = pg + p->floating_piston_mass * p->gravity / p->floating_piston_area;
   y[0] = x0;
   y[1] = 0.0;
   y[2] = pr;
   y[3] = pr;
+  if (p->gas_model == HSU_GAS_THERMAL)
+    y[4] = p->gas_temperature;
 }
 
 void hsu_unit_volumes(const struct hsu_params *p, double z, const double y[4], double g[3])
@@ -279,15 +286,26 @@ static int volume_domain(const double vol[3])
   return HSU_DOM_OK;
 }
 
-int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
-                   double ydot[4], double *force, int *why)
+/* Gas pressure at gas volume Vg (and temperature T for the thermal gas). */
+static double gas_p(const struct hsu_params *p, double Vg, double T)
+{
+  if (p->gas_model == HSU_GAS_THERMAL)
+    return p->gas_precharge_pressure * (p->gas_volume / Vg) * (T / p->gas_temperature);
+  return p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
+}
+
+/* The pressure-form RHS; thermal: the state has T as y[4] and ydot[4] is dT/dt (MODEL 6.3).
+ * With thermal = 0 the operations are those of the polytropic unit whatever gas_model says
+ * (hsu_unit_rhs's contract). */
+static int eval_pressure(const struct hsu_params *p, double z, double zd, const double *y,
+                         double *ydot, double *force, int *why, int thermal)
 {
   int w = HSU_DOM_OK;
   double x = y[0], v = y[1], p1 = y[2], p2 = y[3];
   double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
   double vol[3];
   if (!isfinite(x) || !isfinite(v) || !isfinite(p1) || !isfinite(p2) || !isfinite(z) ||
-      !isfinite(zd)) {
+      !isfinite(zd) || (thermal && !(isfinite(y[4]) && y[4] > 0.0))) {
     w = HSU_DOM_NONFINITE;
     goto bad;
   }
@@ -304,16 +322,21 @@ int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double
   hsu_oil(p, p2, &be2, NULL, &G2);
   double s = exp(0.5 * (G2 - G1));
   orifice(p, p2 - p1, &q, NULL);
-  double pg = p->gas_precharge_pressure * pow(p->gas_volume / vol[2], p->polytropic_index);
+  double pg = thermal ? gas_p(p, vol[2], y[4])
+                      : p->gas_precharge_pressure * pow(p->gas_volume / vol[2],
+                                                        p->polytropic_index);
   double mf = p->floating_piston_mass;
   ydot[0] = v;
   ydot[1] = ((p2 - pg) * Af - mf * p->gravity - p->floating_piston_friction * v) / mf;
   ydot[2] = be1 / vol[1] * (q * s - (Ap - Ar) * zd);
   ydot[3] = be2 / vol[0] * (Ap * zd - q / s - Af * v);
+  if (thermal) /* dVg/dt = -Af*v */
+    ydot[4] = (p->heat_capacity_ratio - 1.0) * y[4] * Af * v / vol[2] +
+              (p->gas_temperature - y[4]) / p->thermal_time_constant;
   double F = p2 * Ap - p1 * (Ap - Ar) - p->ambient_pressure * Ar + p->piston_friction * zd;
   if (force)
     *force = F;
-  for (int i = 0; i < 4; i++)
+  for (int i = 0; i < 4 + thermal; i++)
     if (!isfinite(ydot[i])) {
       w = HSU_DOM_NONFINITE;
       goto bad;
@@ -331,18 +354,35 @@ bad:
   return 1;
 }
 
+int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double y[4],
+                   double ydot[4], double *force, int *why)
+{
+  return eval_pressure(p, z, zd, y, ydot, force, why, 0);
+}
+
 int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y[4],
                  double ydot[4], double *force)
 {
-  return hsu_model_eval(p, z, zd, y, ydot, force, NULL);
+  return eval_pressure(p, z, zd, y, ydot, force, NULL, 0);
 }
 
-void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
-                  double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
-                  double *dF_dzd)
+int hsu_unit_rhs_n(const struct hsu_params *p, double z, double zd, const double *y,
+                   double *ydot, double *force)
 {
-  double x = y[0], p1 = y[2], p2 = y[3];
-  (void)x;
+  return eval_pressure(p, z, zd, y, ydot, force, NULL, p->gas_model == HSU_GAS_THERMAL);
+}
+
+/* The pressure-form Jacobian over n = 4 (polytropic law) or 5 (thermal) states. Thermal adds
+ *   pg = P0 V0 T/(T0 Vg):  dpg/dx = pg Af/Vg,  dpg/dT = pg/T
+ *   dT/dt = (gamma - 1) T Af v/Vg + (T_w - T)/tau:
+ *     d/dx = (gamma - 1) T Af^2 v/Vg^2, d/dv = (gamma - 1) T Af/Vg,
+ *     d/dT = (gamma - 1) Af v/Vg - 1/tau
+ * and T enters no other row (the chambers and the rod force do not see the gas). */
+static void jac_pressure(const struct hsu_params *p, double z, double zd, const double *y,
+                         int thermal, double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double *dz,
+                         double *dzd, double *dF, double *dF_dz, double *dF_dzd)
+{
+  double p1 = y[2], p2 = y[3];
   double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
   double mf = p->floating_piston_mass;
   double vol[3];
@@ -353,13 +393,20 @@ void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double 
   hsu_oil(p, p2, &be2, &dbe2, &G2);
   double s = exp(0.5 * (G2 - G1));
   orifice(p, p2 - p1, &q, &qd);
-  double pg = p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
-  double dpg_dx = p->polytropic_index * pg * Af / Vg;
+  double pg, dpg_dx;
+  if (thermal) {
+    pg = gas_p(p, Vg, y[4]);
+    dpg_dx = pg * Af / Vg;
+  } else {
+    pg = p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
+    dpg_dx = p->polytropic_index * pg * Af / Vg;
+  }
   double M1 = q * s - (Ap - Ar) * zd;      /* lower chamber net inflow */
   double M2 = Ap * zd - q / s - Af * y[1]; /* upper chamber net inflow */
+  int n = 4 + thermal;
   if (J) {
-    for (int i = 0; i < 4; i++)
-      for (int j = 0; j < 4; j++)
+    for (int i = 0; i < n; i++)
+      for (int j = 0; j < n; j++)
         J[i][j] = 0.0;
     J[0][1] = 1.0;
     J[1][0] = -Af * dpg_dx / mf;
@@ -373,29 +420,61 @@ void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double 
     J[3][1] = -be2 / Vu * Af;
     J[3][2] = be2 / Vu * (qd / s - q / (2.0 * s * be1));
     J[3][3] = dbe2 / Vu * M2 + be2 / Vu * (-qd / s + q / (2.0 * s * be2));
+    if (thermal) {
+      double gm1 = p->heat_capacity_ratio - 1.0, T = y[4], v = y[1];
+      J[1][4] = -Af / mf * pg / T;
+      J[4][0] = gm1 * T * Af * Af * v / (Vg * Vg);
+      J[4][1] = gm1 * T * Af / Vg;
+      J[4][4] = gm1 * Af * v / Vg - 1.0 / p->thermal_time_constant;
+    }
   }
   if (dz) {
     dz[0] = 0.0;
     dz[1] = 0.0;
     dz[2] = -be1 / (Vl * Vl) * (Ap - Ar) * M1;
     dz[3] = be2 / (Vu * Vu) * Ap * M2;
+    if (thermal)
+      dz[4] = 0.0;
   }
   if (dzd) {
     dzd[0] = 0.0;
     dzd[1] = 0.0;
     dzd[2] = -be1 / Vl * (Ap - Ar);
     dzd[3] = be2 / Vu * Ap;
+    if (thermal)
+      dzd[4] = 0.0;
   }
   if (dF) {
     dF[0] = 0.0;
     dF[1] = 0.0;
     dF[2] = -(Ap - Ar);
     dF[3] = Ap;
+    if (thermal)
+      dF[4] = 0.0;
   }
   if (dF_dz)
     *dF_dz = 0.0;
   if (dF_dzd)
     *dF_dzd = p->piston_friction;
+}
+
+void hsu_unit_jac(const struct hsu_params *p, double z, double zd, const double y[4],
+                  double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
+                  double *dF_dzd)
+{
+  double Jn[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
+  jac_pressure(p, z, zd, y, 0, J ? Jn : NULL, dz, dzd, dF, dF_dz, dF_dzd);
+  if (J)
+    for (int i = 0; i < 4; i++)
+      for (int j = 0; j < 4; j++)
+        J[i][j] = Jn[i][j];
+}
+
+void hsu_unit_jac_n(const struct hsu_params *p, double z, double zd, const double *y,
+                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double *dz, double *dzd,
+                    double *dF, double *dF_dz, double *dF_dzd)
+{
+  jac_pressure(p, z, zd, y, p->gas_model == HSU_GAS_THERMAL, J, dz, dzd, dF, dF_dz, dF_dzd);
 }
 
 void hsu_params_paper_test_unit(struct hsu_params *p)
@@ -523,13 +602,6 @@ int hsu_unit_nstate(const struct hsu_params *p)
   return p->gas_model == HSU_GAS_THERMAL ? 5 : 4;
 }
 
-/* Gas pressure at gas volume Vg (and temperature T for the thermal gas). */
-static double gas_p(const struct hsu_params *p, double Vg, double T)
-{
-  if (p->gas_model == HSU_GAS_THERMAL)
-    return p->gas_precharge_pressure * (p->gas_volume / Vg) * (T / p->gas_temperature);
-  return p->gas_precharge_pressure * pow(p->gas_volume / Vg, p->polytropic_index);
-}
 
 double hsu_gas_pressure_state(const struct hsu_params *p, const double *y)
 {

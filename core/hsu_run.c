@@ -477,15 +477,8 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   /* ---- initial state (MODEL 1.3) and its domain */
   double y0[HSU_MAX_NSTATE], z0, zd0, zdd0, vol0[3];
   motion_eval(&r.mo, t0, &z0, &zd0, &zdd0);
-  hsu_unit_initial_state(p, z0, y0);
+  hsu_unit_initial_state(p, z0, y0); /* thermal gas: T0, pg = P0 V0/Vg(x0) */
   r.neq = hsu_unit_nstate(p);
-  if (r.neq == 5) {
-    /* thermal gas: charged at T0 and at rest with the wall, pg = P0 V0/Vg(x0) */
-    double vg0 = p->gas_volume - p->floating_piston_area * y0[0];
-    y0[2] = y0[3] = p->gas_precharge_pressure * p->gas_volume / vg0 +
-                    p->floating_piston_mass * p->gravity / p->floating_piston_area;
-    y0[4] = p->gas_temperature;
-  }
   hsu_unit_volumes(p, z0, y0, vol0);
   {
     static const char *const vname[3] = {"/unit/upper_chamber_volume",

@@ -210,7 +210,7 @@ static double mono_now(void)
 /* The initial mass-form state at z0 for the parameters *q. */
 static void initial_mass(const struct hsu_params *q, double z0, double ym[4])
 {
-  double y0[4];
+  double y0[HSU_MAX_NSTATE]; /* hsu_unit_initial_state writes hsu_unit_nstate(q) */
   hsu_unit_initial_state(q, z0, y0);
   hsu_unit_to_mass(q, z0, y0, ym);
 }
@@ -325,7 +325,7 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   }
   {
     double vol0[3];
-    double y0p[4];
+    double y0p[HSU_MAX_NSTATE];
     hsu_unit_initial_state(p, z0, y0p);
     hsu_unit_volumes(p, z0, y0p, vol0);
     for (int i = 0; i < 3; i++)

@@ -282,6 +282,14 @@ struct ride_station_summary {
   struct hsu_diag diag;                   /* hsu: MODEL 6.1 over the window's samples; mean
                                              dissipated power = mean of F_u*dz/dt (rod) */
   double deflection_velocity_rms;         /* hsu: RMS of d_i' over the window, m/s */
+  int has_gas_thermal;                    /* hsu with gas_model thermal (MODEL 6.3): the
+                                             three members below are set */
+  double gas_hysteresis_energy;           /* J: the work the gas absorbed over the window,
+                                             -(integral of pg dVg), trapezoid over the
+                                             window's samples; the heat it lost to the wall
+                                             plus its internal energy's change
+                                             P0 V0/((gamma - 1) T0)*(T_end - T_start) */
+  double gas_temperature_min, gas_temperature_max; /* K, over the window's samples */
   double outside_fit_range;               /* hsu_polynomial with a range: fraction of the
                                              window's samples with r*d_i outside it, - */
   int n_warnings;                         /* hsu: the conditions diag meets; hsu_polynomial:
@@ -311,6 +319,7 @@ struct ride_series {
                                  with unilateral contact), N */
   double *p1, *p2;            /* hsu: n_stations*n: the unit's lower and upper chamber
                                  pressures, Pa; NULL for other types */
+  double *gas_temperature;    /* hsu with the thermal gas: n_stations*n, K; NULL otherwise */
   size_t analysis_first;      /* first sample index with t_k >= analysis_start */
 };
 

@@ -3,10 +3,12 @@
  *
  * The model struct holds a validated vehicle in the form the right-hand side needs:
  * per-station arrays expanded, static loads, the automatic charge written into each
- * station's unit parameters. State layout (neq = 2*ndof + 4*n for hsu, 2*ndof otherwise):
+ * station's unit parameters. State layout (neq = 2*ndof + nu*n; nu = 0 for torsion_bar and
+ * hsu_polynomial, hsu_unit_nstate = 4 for hsu, 5 with the thermal gas of MODEL 6.3):
  *   y[0..ndof-1]        positions  [zb, th, zw_1..zw_n]         (m, rad, m)
  *   y[ndof..2ndof-1]    velocities of the same                  (m/s, rad/s, m/s)
- *   y[2ndof + 4i + j]   hsu station i's unit state (x, dx/dt, p1, p2)
+ *   y[2ndof + nu*i + j] hsu station i's unit state (x, dx/dt, p1, p2[, T]) (m, m/s, Pa, Pa, K)
+ * ride_unit_offset(m, i) is the index of station i's first unit state.
  */
 #ifndef RIDE_IMPL_H
 #define RIDE_IMPL_H
@@ -20,6 +22,7 @@ struct ride_model {
   int n;                               /* stations */
   int ndof;                            /* n + 2 */
   int neq;                             /* state length */
+  int nu;                              /* unit states per station (0, 4, or 5 thermal) */
   int type;                            /* enum ride_suspension_type */
   int unilateral;                      /* contact clipping */
   double mb, jy, mw, kw, cw, g, seat;  /* kg, kg m^2, kg, N/m, N s/m, m/s^2, m */
@@ -35,9 +38,16 @@ struct ride_model {
   double range[2];                     /* [lo, hi], rod displacement, m */
   double prange[2], srange[2];         /* P and P' at lo and hi */
   struct hsu_params unit[RIDE_MAX_STATIONS]; /* hsu: per-station unit (charge applied) */
-  double y_static[RIDE_MAX_STATIONS][4];     /* hsu: unit state at the static equilibrium */
+  double y_static[RIDE_MAX_STATIONS][HSU_MAX_NSTATE]; /* hsu: unit state (nu entries) at the
+                                                         static equilibrium */
   const struct ride_road_eval *road;   /* borrowed; NULL = flat */
 };
+
+/* Index of hsu station i's first unit state in the state vector (ride_impl.h's layout). */
+static inline int ride_unit_offset(const struct ride_model *m, int i)
+{
+  return 2 * m->ndof + m->nu * i;
+}
 
 /* Per-evaluation outputs of the right-hand side (any pointer may be NULL). */
 struct ride_rhs_out {
@@ -105,6 +115,10 @@ typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, con
 #define RIDE_ATOL_UNIT_X 1e-8    /* floating piston x, m */
 #define RIDE_ATOL_UNIT_V 1e-5    /* floating piston dx/dt, m/s */
 #define RIDE_ATOL_UNIT_P 1e-7    /* p1, p2, times the station's charge pressure P0 (Pa) */
+/* thermal gas temperature (MODEL 6.3), K: 1/300 of the relative part at ~300 K (rtol 1e-8:
+ * 3e-6 K), as HSU_ATOL_T is of the unit run's, so that rtol governs T as it does the
+ * pressures, and the absolute tolerances scale alike with atol_scale (MODEL 5) */
+#define RIDE_ATOL_UNIT_T 1e-8
 
 /* Integrates from the static equilibrium over t_k = k/rate, k = 0..nsamples-1 (ride_solve.c),
  * calling sample() for k >= k_first only (the solver runs through the earlier ones without

@@ -2,14 +2,14 @@
  * ride_linsol.c - a direct linear solver for the Newton matrices of the hsu vehicle that uses
  * their block structure (SUNDIALS' dense LU of the full 40 x 40 matrix was half the run time).
  *
- * With the state ordered [mechanical m (2 nd), unit 1 (4), .., unit n (4)] (ride_impl.h), the
- * Newton matrix A = I - gamma J has
+ * With the state ordered [mechanical m (2 nd), unit 1 (nu), .., unit n (nu)] (ride_impl.h; nu
+ * = 4, or 5 with the thermal gas's temperature), the Newton matrix A = I - gamma J has
  *   A_uu  block diagonal: unit i's states depend on no other unit;
  *   A_um  unit i's rows are nonzero only in the columns of zb, th, zw_i and their velocities
  *         (the rod motion r d_i, r d_i');
  *   A_mu  unit i's columns are nonzero only in the acceleration rows of zb, th, zw_i.
  * Eliminating the units (Schur complement):
- *   X_i = D_i^-1 A_{u_i m}   (D_i = A_{u_i u_i}, 4 x 4, LU with partial pivoting)
+ *   X_i = D_i^-1 A_{u_i m}   (D_i = A_{u_i u_i}, nu x nu, LU with partial pivoting)
  *   S   = A_mm - sum_i A_{m u_i} X_i            (2 nd x 2 nd, LU with partial pivoting)
  *   solve: w_i = D_i^-1 b_i,  S x_m = b_m - sum_i A_{m u_i} w_i,  x_i = w_i - X_i x_m.
  * Exact (same solution as the dense LU up to rounding). A zero pivot is reported as
@@ -25,14 +25,15 @@
 #include "ride_impl.h"
 
 #define NM_MAX (2 * RIDE_MAX_DOF)
+#define NU_MAX HSU_MAX_NSTATE
 
 struct ride_block_ls {
-  int nd, n, nm, lda;
+  int nd, n, nm, lda, nu;           /* nu: unit states per station */
   int cols[RIDE_MAX_STATIONS][6];   /* mechanical columns unit i depends on */
   int rows[RIDE_MAX_STATIONS][3];   /* mechanical rows depending on unit i */
-  double D[RIDE_MAX_STATIONS][16];  /* LU of D_i, column-major 4 x 4 */
-  int Dp[RIDE_MAX_STATIONS][4];
-  double X[RIDE_MAX_STATIONS][6][4];/* X_i restricted to its 6 nonzero columns */
+  double D[RIDE_MAX_STATIONS][NU_MAX * NU_MAX]; /* LU of D_i, column-major nu x nu */
+  int Dp[RIDE_MAX_STATIONS][NU_MAX];
+  double X[RIDE_MAX_STATIONS][6][NU_MAX]; /* X_i restricted to its 6 nonzero columns */
   double S[NM_MAX * NM_MAX];        /* LU of the Schur complement, column-major */
   int Sp[NM_MAX];
 };
@@ -107,6 +108,7 @@ struct ride_block_ls *ride_block_ls_new(const struct ride_model *m)
   L->n = m->n;
   L->nm = 2 * m->ndof;
   L->lda = m->neq;
+  L->nu = m->nu;
   for (int i = 0; i < m->n; i++) {
     int nd = m->ndof;
     int c[6] = {0, 1, 2 + i, nd, nd + 1, nd + 2 + i};
@@ -119,35 +121,39 @@ struct ride_block_ls *ride_block_ls_new(const struct ride_model *m)
 
 int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
 {
-  const int nm = L->nm, lda = L->lda;
+  const int nm = L->nm, lda = L->lda, nu = L->nu;
   for (int i = 0; i < L->n; i++) {
-    int u = nm + 4 * i;
+    int u = nm + nu * i;
     double *D = L->D[i];
-    for (int c = 0; c < 4; c++)
-      for (int r = 0; r < 4; r++)
-        D[c * 4 + r] = A[(size_t)(u + c) * lda + (u + r)];
-    if (lu_factor(D, 4, 4, L->Dp[i]))
+    for (int c = 0; c < nu; c++)
+      for (int r = 0; r < nu; r++)
+        D[c * nu + r] = A[(size_t)(u + c) * lda + (u + r)];
+    if (lu_factor(D, nu, nu, L->Dp[i]))
       return 1;
     for (int c = 0; c < 6; c++) {
       double *x = L->X[i][c];
-      for (int r = 0; r < 4; r++)
+      for (int r = 0; r < nu; r++)
         x[r] = A[(size_t)L->cols[i][c] * lda + (u + r)];
-      lu_solve(D, 4, 4, L->Dp[i], x);
+      lu_solve(D, nu, nu, L->Dp[i], x);
     }
   }
   for (int c = 0; c < nm; c++)
     for (int r = 0; r < nm; r++)
       L->S[c * nm + r] = A[(size_t)c * lda + r];
   for (int i = 0; i < L->n; i++) {
-    int u = nm + 4 * i;
+    int u = nm + nu * i;
     for (int rr = 0; rr < 3; rr++) {
       int row = L->rows[i][rr];
-      double amu[4];
-      for (int a = 0; a < 4; a++)
+      double amu[NU_MAX];
+      for (int a = 0; a < nu; a++)
         amu[a] = A[(size_t)(u + a) * lda + row];
       for (int c = 0; c < 6; c++) {
         const double *x = L->X[i][c];
-        L->S[L->cols[i][c] * nm + row] -= amu[0] * x[0] + amu[1] * x[1] + amu[2] * x[2] + amu[3] * x[3];
+        /* the first four terms summed as one expression, as before the thermal state */
+        double sum = amu[0] * x[0] + amu[1] * x[1] + amu[2] * x[2] + amu[3] * x[3];
+        for (int a = 4; a < nu; a++)
+          sum += amu[a] * x[a];
+        L->S[L->cols[i][c] * nm + row] -= sum;
       }
     }
   }
@@ -156,26 +162,26 @@ int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
 
 void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double *b)
 {
-  const int nm = L->nm, lda = L->lda;
+  const int nm = L->nm, lda = L->lda, nu = L->nu;
   for (int i = 0; i < L->n; i++) {
-    int u = nm + 4 * i;
+    int u = nm + nu * i;
     double *w = b + u;
-    lu_solve(L->D[i], 4, 4, L->Dp[i], w);
+    lu_solve(L->D[i], nu, nu, L->Dp[i], w);
     for (int rr = 0; rr < 3; rr++) {
       int row = L->rows[i][rr];
       double s = 0.0;
-      for (int a = 0; a < 4; a++)
+      for (int a = 0; a < nu; a++)
         s += A[(size_t)(u + a) * lda + row] * w[a];
       b[row] -= s;
     }
   }
   lu_solve(L->S, nm, nm, L->Sp, b);
   for (int i = 0; i < L->n; i++) {
-    double *w = b + nm + 4 * i;
+    double *w = b + nm + nu * i;
     for (int c = 0; c < 6; c++) {
       double xm = b[L->cols[i][c]];
       const double *x = L->X[i][c];
-      for (int a = 0; a < 4; a++)
+      for (int a = 0; a < nu; a++)
         w[a] -= x[a] * xm;
     }
   }

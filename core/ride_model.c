@@ -9,7 +9,8 @@
  *   T_i  = kw (zr_i - zw_i) + cw (zr_i' - zw_i')
  *   T_i is replaced by -(mw g + W_i) when the total mw g + W_i + T_i < 0 (unilateral contact)
  *   mb zb'' = sum dF_i,  Jy th'' = sum l_i dF_i,  mw zw_i'' = -dF_i + T_i
- *   y_u,i' = unit RHS (hsu.h) at z = r_i d_i, dz/dt = r_i d_i'
+ *   y_u,i' = unit RHS (hsu.h, pressure form, hsu_unit_rhs_n: 4 states, or 5 with the
+ *            thermal gas's temperature) at z = r_i d_i, dz/dt = r_i d_i'
  *
  * Pure functions: no allocation, no I/O.
  */
@@ -67,7 +68,7 @@ void ride_model_initial(const struct ride_model *m, double *y)
   memset(y, 0, sizeof(double) * (size_t)m->neq);
   if (m->type == RIDE_SUSP_HSU)
     for (int i = 0; i < m->n; i++)
-      memcpy(y + 2 * m->ndof + 4 * i, m->y_static[i], sizeof m->y_static[i]);
+      memcpy(y + ride_unit_offset(m, i), m->y_static[i], sizeof(double) * (size_t)m->nu);
 }
 
 int ride_model_rhs(const struct ride_model *m, double t, const double *y, double *ydot,
@@ -92,8 +93,8 @@ int ride_model_rhs(const struct ride_model *m, double t, const double *y, double
       break;
     default: {
       double Fu;
-      int rc = hsu_unit_rhs(&m->unit[i], m->r[i] * d, m->r[i] * dd, y + 2 * nd + 4 * i,
-                            ydot + 2 * nd + 4 * i, &Fu);
+      int u = ride_unit_offset(m, i);
+      int rc = hsu_unit_rhs_n(&m->unit[i], m->r[i] * d, m->r[i] * dd, y + u, ydot + u, &Fu);
       if (rc)
         return 1;
       dF = m->r[i] * Fu - m->W[i];
@@ -143,8 +144,8 @@ void ride_model_jac(const struct ride_model *m, double t, const double *y, doubl
     int col[3] = {0, 1, 2 + i};
     double e[3] = {-1.0, -l, 1.0};
     double kd, cd;
-    double dFu[4] = {0};
-    int urow = 2 * nd + 4 * i;
+    double dFu[HSU_MAX_NSTATE] = {0};
+    const int urow = ride_unit_offset(m, i), nu = m->nu;
     switch (m->type) {
     case RIDE_SUSP_TORSION_BAR:
       kd = m->k[i];
@@ -158,13 +159,14 @@ void ride_model_jac(const struct ride_model *m, double t, const double *y, doubl
     default: {
       double d = q[2 + i] - q[0] - l * q[1];
       double dd = qd[2 + i] - qd[0] - l * qd[1];
-      double Ju[4][4], dz[4], dzd[4], dFdz, dFdzd;
+      double Ju[HSU_MAX_NSTATE][HSU_MAX_NSTATE], dz[HSU_MAX_NSTATE], dzd[HSU_MAX_NSTATE];
+      double dFdz, dFdzd;
       const double r = m->r[i];
-      hsu_unit_jac(&m->unit[i], r * d, r * dd, y + urow, Ju, dz, dzd, dFu, &dFdz, &dFdzd);
+      hsu_unit_jac_n(&m->unit[i], r * d, r * dd, y + urow, Ju, dz, dzd, dFu, &dFdz, &dFdzd);
       kd = r * r * dFdz;
       cd = r * r * dFdzd;
-      for (int a = 0; a < 4; a++) {
-        for (int b = 0; b < 4; b++)
+      for (int a = 0; a < nu; a++) {
+        for (int b = 0; b < nu; b++)
           JA(urow + a, urow + b) += Ju[a][b];
         for (int c = 0; c < 3; c++) {
           JA(urow + a, col[c]) += dz[a] * r * e[c];
@@ -183,7 +185,7 @@ void ride_model_jac(const struct ride_model *m, double t, const double *y, doubl
         JA(arow[a], nd + col[c]) += w[a] * cd * e[c];
       }
       if (m->type == RIDE_SUSP_HSU)
-        for (int b = 0; b < 4; b++)
+        for (int b = 0; b < nu; b++)
           JA(arow[a], urow + b) += w[a] * dFu[b];
     }
     /* track spring, unless the wheel has lifted with unilateral contact */
@@ -201,9 +203,8 @@ void ride_model_jac(const struct ride_model *m, double t, const double *y, doubl
 
 void ride_model_volumes(const struct ride_model *m, const double *y, double *g)
 {
-  const int nd = m->ndof;
   for (int i = 0; i < m->n; i++) {
     double d = y[2 + i] - y[0] - m->l[i] * y[1];
-    hsu_unit_volumes(&m->unit[i], m->r[i] * d, y + 2 * nd + 4 * i, g + 3 * i);
+    hsu_unit_volumes(&m->unit[i], m->r[i] * d, y + ride_unit_offset(m, i), g + 3 * i);
   }
 }

@@ -24,12 +24,15 @@
 #include "ride_impl.h"
 
 /* MODEL 3's quasi-static wheel rate of hsu station i: r^2 Ar dp/dz,
- * dp/dz = kg Ar/(Af + kg (V1 + V2)/beta), kg = n P0_i Af/V0. */
+ * dp/dz = kg Ar/(Af + kg (V1 + V2)/beta), kg = n P0_i Af/V0. With the thermal gas (MODEL
+ * 6.3) n = 1: a quasi-static (infinitely slow) stroke leaves the gas at the wall's
+ * temperature whatever tau is, so its law is the isothermal pg Vg = const. */
 static double hsu_station_rate(const struct ride_model *m, int i)
 {
   const struct hsu_params *p = &m->unit[i];
   const double r = m->r[i];
-  double kg = p->polytropic_index * m->P0[i] * p->floating_piston_area / p->gas_volume;
+  double n = p->gas_model == HSU_GAS_THERMAL ? 1.0 : p->polytropic_index;
+  double kg = n * m->P0[i] * p->floating_piston_area / p->gas_volume;
   double dpdz = kg * p->rod_area /
                 (p->floating_piston_area +
                  kg * (p->lower_chamber_volume + p->upper_chamber_volume) / p->bulk_modulus);
@@ -260,7 +263,7 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
     lam[nc] = wr[j] + I * wi[j];
     nc++;
   }
-  int used[2 * RIDE_MAX_DOF + 4 * RIDE_MAX_STATIONS] = {0};
+  int used[2 * RIDE_MAX_DOF + HSU_MAX_NSTATE * RIDE_MAX_STATIONS] = {0};
   int pair[RIDE_MAX_DOF];
   int done[RIDE_MAX_DOF] = {0};
   /* clusters of repeated frequencies (contiguous: ascending order); a mode of its own is a

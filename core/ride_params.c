@@ -258,13 +258,6 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
       hsu_err_prefix(err, "/suspension/unit");
       return -1;
     }
-    /* MODEL 6.3 asks for the gas temperature as a state of every station: not built yet
-     * (the station blocks of ride_model.c and ride_linsol.c are 4 states); refused by name
-     * rather than run with the polytropic law in its place */
-    if (s->unit.gas_model != HSU_GAS_POLYTROPIC)
-      return hsu_err_set(err, HSU_E_INVALID, "/suspension/unit/gas_model",
-                         "gas_model thermal is available for stand-alone unit runs only, not "
-                         "yet in vehicle stations");
     expand(m->r, s->motion_ratio, s->n_motion_ratio, n, 1.0);
     break;
   default:
@@ -284,7 +277,9 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
     }
   m->n = n;
   m->ndof = n + 2;
-  m->neq = 2 * m->ndof + (s->type == RIDE_SUSP_HSU ? 4 * n : 0);
+  /* unit states per hsu station: 4, 5 with the thermal gas's temperature (MODEL 6.3) */
+  m->nu = s->type == RIDE_SUSP_HSU ? hsu_unit_nstate(&s->unit) : 0;
+  m->neq = 2 * m->ndof + m->nu * n;
   m->unilateral = v->contact == RIDE_CONTACT_UNILATERAL;
   m->mb = v->body_mass;
   m->jy = v->body_pitch_inertia;

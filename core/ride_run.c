@@ -11,13 +11,16 @@
  * counts 1). Accelerations come from the equations of motion at the sample.
  * hsu stations, over the window's samples: the validity diagnostics of MODEL 6.1 (hsu_diag.c)
  * and the mean dissipated power, the mean of the rod force times the rod velocity,
- * r*F_u*d_i' = (dF_i + W_i)*d_i'. hsu_polynomial stations with a fit range: the fraction of
+ * r*F_u*d_i' = (dF_i + W_i)*d_i'; with the thermal gas (MODEL 6.3) the gas temperature's
+ * extremes and the gas's absorbed work -(integral of pg dVg) = sum of (pg_k + pg_k+1)/2 *
+ * Af*(x_k+1 - x_k) over the window's sample intervals. hsu_polynomial stations with a fit range: the fraction of
  * the window's samples whose rod displacement r*d_i lies outside it (outside_fit_range).
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "hsu_internal.h"
 #include "ride_impl.h"
 
 #define FT 0.3048 /* m per ft */
@@ -37,6 +40,9 @@ struct run_acc {
   struct hsu_diag diag[RIDE_MAX_STATIONS]; /* hsu stations (MODEL 6.1) */
   double power[RIDE_MAX_STATIONS];         /* sum of F_u*dz/dt over the window, W */
   double dd2[RIDE_MAX_STATIONS];           /* sum of d_i'^2 over the window, m^2/s^2 */
+  double gas_work[RIDE_MAX_STATIONS];      /* thermal gas: -(sum pg dVg) so far, J */
+  double pg_prev[RIDE_MAX_STATIONS], x_prev[RIDE_MAX_STATIONS]; /* the previous sample's */
+  double tg_min[RIDE_MAX_STATIONS], tg_max[RIDE_MAX_STATIONS];  /* gas temperature, K */
   size_t outside[RIDE_MAX_STATIONS];       /* hsu_polynomial: window samples outside the fit */
   double t_outside[RIDE_MAX_STATIONS];     /* the first of them, s */
   struct ride_series *ser;     /* NULL if no series */
@@ -105,9 +111,22 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
       if (m->type == RIDE_SUSP_HSU) {
         /* the unit's rod force times its rod velocity: r*F_u*d' = (dF_i + W_i)*d' */
         double dd = y[nd + 2 + i] - y[nd] - m->l[i] * y[nd + 1];
-        hsu_diag_add(&m->unit[i], t, y + 2 * nd + 4 * i, &a->diag[i]);
+        const double *yu = y + ride_unit_offset(m, i);
+        hsu_diag_add(&m->unit[i], t, yu, &a->diag[i]);
         a->power[i] += (o->dF[i] + m->W[i]) * dd;
         a->dd2[i] += dd * dd;
+        if (m->nu > 4) { /* thermal gas */
+          double pg = hsu_gas_pressure_state(&m->unit[i], yu);
+          if (!first)
+            a->gas_work[i] += 0.5 * (a->pg_prev[i] + pg) * m->unit[i].floating_piston_area *
+                              (yu[0] - a->x_prev[i]);
+          a->pg_prev[i] = pg;
+          a->x_prev[i] = yu[0];
+          if (first || yu[4] < a->tg_min[i])
+            a->tg_min[i] = yu[4];
+          if (first || yu[4] > a->tg_max[i])
+            a->tg_max[i] = yu[4];
+        }
       }
     }
   }
@@ -131,9 +150,11 @@ static int run_sample(void *ud, size_t k, double t, const double *y, const doubl
       s->force[j] = o->dF[i];
       s->track_force[j] = o->track[i];
       if (s->p1) {
-        s->p1[j] = y[2 * nd + 4 * i + 2];
-        s->p2[j] = y[2 * nd + 4 * i + 3];
+        s->p1[j] = y[ride_unit_offset(m, i) + 2];
+        s->p2[j] = y[ride_unit_offset(m, i) + 3];
       }
+      if (s->gas_temperature)
+        s->gas_temperature[j] = y[ride_unit_offset(m, i) + 4];
     }
   }
   return 0;
@@ -157,10 +178,11 @@ static void series_free(struct ride_series *s)
   free(s->track_force);
   free(s->p1);
   free(s->p2);
+  free(s->gas_temperature);
   memset(s, 0, sizeof *s);
 }
 
-static int series_alloc(struct ride_series *s, size_t n, int ns, int pressures)
+static int series_alloc(struct ride_series *s, size_t n, int ns, int pressures, int thermal)
 {
   memset(s, 0, sizeof *s);
   s->n = n;
@@ -177,6 +199,8 @@ static int series_alloc(struct ride_series *s, size_t n, int ns, int pressures)
       goto fail;
   if (pressures && (!(s->p1 = malloc(n * (size_t)ns * sizeof(double))) ||
                     !(s->p2 = malloc(n * (size_t)ns * sizeof(double)))))
+    goto fail;
+  if (thermal && !(s->gas_temperature = malloc(n * (size_t)ns * sizeof(double))))
     goto fail;
   return 0;
 fail:
@@ -248,7 +272,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
       ride_filter_design(RIDE_WEIGHT_ABSORBED_POWER, opt->output_rate, &a->ap, err))
     goto cleanup;
   if (opt->series) {
-    if (series_alloc(&out->series, nsamp, m->n, m->type == RIDE_SUSP_HSU)) {
+    if (series_alloc(&out->series, nsamp, m->n, m->type == RIDE_SUSP_HSU, m->nu > 4)) {
       hsu_err_set(err, HSU_E_NOMEM, "", "out of memory for %zu series samples", nsamp);
       goto cleanup;
     }
@@ -293,6 +317,12 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
       st->diag.mean_dissipated_power = a->power[i] / nw;
       st->deflection_velocity_rms = sqrt(a->dd2[i] / nw);
       st->n_warnings = hsu_diag_warnings(&m->unit[i], &st->diag, st->warnings);
+      if (m->nu > 4) {
+        st->has_gas_thermal = 1;
+        st->gas_hysteresis_energy = a->gas_work[i];
+        st->gas_temperature_min = a->tg_min[i];
+        st->gas_temperature_max = a->tg_max[i];
+      }
     }
     if (m->has_range) {
       st->outside_fit_range = (double)a->outside[i] / nw;

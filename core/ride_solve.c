@@ -144,9 +144,9 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
 static int blamed_state(const struct ride_model *m, void *mem, N_Vector like, char *buf,
                         size_t n)
 {
-  static const char *const unit_states[4] = {"floating-piston position x",
-                                             "floating-piston velocity", "p1 (lower chamber)",
-                                             "p2 (upper chamber)"};
+  static const char *const unit_states[HSU_MAX_NSTATE] = {
+      "floating-piston position x", "floating-piston velocity", "p1 (lower chamber)",
+      "p2 (upper chamber)", "gas temperature"};
   snprintf(buf, n, "unknown state");
   N_Vector e = N_VClone(like), w = N_VClone(like);
   int station = 0;
@@ -163,8 +163,8 @@ static int blamed_state(const struct ride_model *m, void *mem, N_Vector like, ch
     int j = best < 2 * nd ? best % nd : 0;
     const char *kind = best < nd ? "displacement" : "velocity";
     if (best >= 2 * nd) {
-      station = (best - 2 * nd) / 4 + 1;
-      snprintf(buf, n, "station %d unit %s", station, unit_states[(best - 2 * nd) % 4]);
+      station = (best - 2 * nd) / m->nu + 1;
+      snprintf(buf, n, "station %d unit %s", station, unit_states[(best - 2 * nd) % m->nu]);
     } else if (j < 2) {
       snprintf(buf, n, "body %s %s", j ? "pitch" : "bounce", kind);
     } else {
@@ -230,10 +230,12 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
     av[nd + j] = (hsu ? RIDE_ATOL_HSU_V : RIDE_ATOL_LINEAR_V) * ascale; /* m/s, rad/s */
   }
   for (int i = 0; i < (m->type == RIDE_SUSP_HSU ? m->n : 0); i++) {
-    double *a = av + 2 * nd + 4 * i;
+    double *a = av + ride_unit_offset(m, i);
     a[0] = RIDE_ATOL_UNIT_X * ascale;                /* x, m */
     a[1] = RIDE_ATOL_UNIT_V * ascale;                /* dx/dt, m/s */
     a[2] = a[3] = RIDE_ATOL_UNIT_P * m->P0[i] * ascale; /* p1, p2, Pa */
+    if (m->nu > 4)
+      a[4] = RIDE_ATOL_UNIT_T * ascale;              /* thermal gas T, K */
   }
   /* the mechanical vehicle is not stiff (fastest mode ~ 11 Hz, damping rates ~ 100 1/s):
    * Adams (orders up to 12) takes about half the steps of BDF at the same tolerance; the
@@ -343,7 +345,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
           int any_p = 0;
           for (int i = 0; m->type == RIDE_SUSP_HSU && i < m->n; i++)
             if (m->unit[i].entrained_air > 0.0 &&
-                (yv[2 * nd + 4 * i + 2] <= 0.0 || yv[2 * nd + 4 * i + 3] <= 0.0))
+                (yv[ride_unit_offset(m, i) + 2] <= 0.0 || yv[ride_unit_offset(m, i) + 3] <= 0.0))
               any_p = i + 1;
           if (any_p) {
             hsu_err_set(err, HSU_E_PRESSURE, "",

@@ -14,7 +14,9 @@
  * without a frequency, entrained air), the torsion-bar (bmp1) and the full-hsu
  * (bmp1-station-unit) vehicle over a sine road, a bump, a pothole, ISO 8608 roads of class C
  * and D, a measured profile, a bump with unilateral contact (lift-off), the frequency
- * response in phase and with speed over 0.5-8 Hz, the modes; a ride-compare of both vehicles.
+ * response in phase and with speed over 0.5-8 Hz, the modes; a ride-compare of both vehicles;
+ * the full-hsu vehicle with thermal-gas stations (MODEL 6.3, tau 1 s and 0.5 s: the gas
+ * temperature a state of each station) over a bump and ISO 8608 class C.
  * Durations are short (2.5-4 s; ride metrics over 1-4 s windows) so that the matrix runs in
  * about a minute in the release build: long enough for each road feature to pass every
  * station and for the body modes (1-2 Hz) to ring, which is where the hsu defaults used to

@@ -7,8 +7,8 @@
  * road leaves the vehicle at rest with static loads summing to the body weight; bmp1's
  * repeated wheel-hop modes sit at MODEL 2.7's 10.9728 Hz; the time-domain frequency response
  * agrees with the exact one within 1 % (MODEL 2.7); split and unsplit runs give the same
- * bytes; CSV tables have the documented shape; cancellation, deadline and progress pass
- * through to the core.
+ * bytes; CSV tables have the documented shape; a thermal-gas vehicle's stations report the
+ * gas members (MODEL 6.3); cancellation, deadline and progress pass through to the core.
  */
 #include <math.h>
 #include <stdio.h>
@@ -524,12 +524,79 @@ static void test_control(void)
   json_decref(r);
 }
 
+/* A thermal-gas station unit through the API (MODEL 6.3): required thermal_time_constant
+ * named by its pointer when missing; the result's stations carry gas_hysteresis_energy and
+ * the gas temperature's extremes with units, the series gas_temperature (at T0 on a flat
+ * road), the CSV a gas_temperature column per station. */
+static void test_ride_thermal(void)
+{
+  const char *in = "{\"vehicle\": {\"preset\": \"bmp1-station-unit\", \"suspension\": "
+                   "{\"type\": \"hsu\", \"unit\": {\"preset\": \"bmp1-station-unit\", "
+                   "\"gas_model\": \"thermal\"%s}}}, \"road\": {\"type\": \"%s\"%s}, "
+                   "\"duration\": 1, \"output_rate\": 400, \"series\": true}";
+  char buf[600];
+  snprintf(buf, sizeof buf, in, "", "flat", "");
+  json_error_t je;
+  json_t *raw = json_loads(buf, 0, &je), *errs = NULL;
+  json_t *bad = raw ? api_inputs_resolve("ride", raw, NULL, &errs) : NULL;
+  char *es = errs ? json_dumps(errs, 0) : NULL;
+  CHECK(!bad && es && strstr(es, "/vehicle/suspension/unit/thermal_time_constant"),
+        "thermal station unit without tau refused naming its pointer: %s", es ? es : "-");
+  free(es);
+  json_decref(errs);
+  json_decref(bad);
+  json_decref(raw);
+  snprintf(buf, sizeof buf, in, ", \"thermal_time_constant\": 0.5", "flat", "");
+  json_t *r = resolve("ride", buf);
+  struct hsu_err e = {0};
+  json_t *d = api_execute("ride", r, NULL, &e);
+  CHECK(d, "thermal vehicle on a flat road runs: %s", e.text);
+  if (d) {
+    const json_t *st = json_array_get(json_object_get(d, "stations"), 0);
+    const json_t *u = json_object_get(json_object_get(d, "units"), "stations");
+    CHECK(fabs(num(st, "gas_temperature_min") - 293.15) < 1e-9 &&
+              fabs(num(st, "gas_temperature_max") - 293.15) < 1e-9 &&
+              fabs(num(st, "gas_hysteresis_energy")) < 1e-9,
+          "flat road: gas at T0 (%.9g..%.9g K), no gas work (%g J)",
+          num(st, "gas_temperature_min"), num(st, "gas_temperature_max"),
+          num(st, "gas_hysteresis_energy"));
+    CHECK(!strcmp(json_string_value(json_object_get(u, "gas_hysteresis_energy")), "J") &&
+              !strcmp(json_string_value(json_object_get(u, "gas_temperature_max")), "K"),
+          "thermal station members have units");
+    const json_t *gt = json_object_get(json_object_get(d, "series"), "gas_temperature");
+    CHECK(json_array_size(gt) == 6 && json_array_size(json_array_get(gt, 5)) == 401,
+          "series gas_temperature: 6 stations x 401 samples");
+    size_t lines = 0;
+    int ncol = 0;
+    char *csv = api_result_to_csv("ride", d, NULL);
+    if (csv)
+      csv_shape(csv, &lines, &ncol);
+    CHECK(csv && lines == 402 && ncol == 9 + 5 * 6 + 3 * 6 && strstr(csv, ",gas_temperature_6"),
+          "thermal ride CSV 402 x %d, got %zu x %d", 9 + 5 * 6 + 3 * 6, lines, ncol);
+    free(csv);
+    json_decref(d);
+  }
+  json_decref(r);
+  /* a polytropic vehicle's result has none of the thermal members */
+  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"road\": "
+                      "{\"type\": \"flat\"}, \"duration\": 0.5}");
+  d = api_execute("ride", r, NULL, &e);
+  CHECK(d && !json_object_get(json_array_get(json_object_get(d, "stations"), 0),
+                              "gas_hysteresis_energy") &&
+            !json_object_get(json_object_get(json_object_get(d, "units"), "stations"),
+                             "gas_temperature_min"),
+        "polytropic stations carry no thermal members");
+  json_decref(d);
+  json_decref(r);
+}
+
 int main(void)
 {
   test_hsu_sine();
   test_hsu_sweep();
   test_hsu_fit();
   test_ride();
+  test_ride_thermal();
   test_modes_and_fr();
   test_control();
   if (failures) {

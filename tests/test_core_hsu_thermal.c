@@ -12,7 +12,7 @@
  * (d) the oil's mass m1 + m2 = exp(p1/beta) Vl + exp(p2/beta) Vu stays constant (1e-10);
  * (e) the 5-state analytic Jacobian against central differences;
  * (f) the polytropic default gives no hysteresis member and 4 states; a vehicle with a thermal
- *     station unit is refused naming the field.
+ *     station unit is accepted (its stations: test_core_ride_thermal.c).
  */
 #include <math.h>
 #include <stdio.h>
@@ -166,9 +166,9 @@ static void test_defaults(void)
   v.suspension.unit.gas_model = HSU_GAS_THERMAL;
   v.suspension.unit.thermal_time_constant = 1.0;
   struct hsu_err err = {0};
-  CHECK(ride_vehicle_check(&v, &err) == -1 &&
-            strcmp(err.field, "/suspension/unit/gas_model") == 0,
-        "(f) a thermal station unit is refused naming %s: %s", err.field, err.text);
+  /* vehicle stations carry the temperature too (tests/test_core_ride_thermal.c) */
+  CHECK(ride_vehicle_check(&v, &err) == 0, "(f) a thermal station unit is accepted: %s",
+        err.text);
   thermal(&p, 0.0);
   CHECK(hsu_params_check(&p, &err) == -1 && strcmp(err.field, "/thermal_time_constant") == 0,
         "(f) thermal with tau 0 refused naming %s", err.field);
