@@ -156,6 +156,8 @@ static int header_column(const char *cell)
   return -1;
 }
 
+/* Lines of one kind of fault: how many, the sample index of the first, the first
+ * CSV_LIST_LINES line numbers as text. */
 struct badlist {
   size_t count, first_sample;
   char lines[160];
@@ -187,67 +189,165 @@ static void err_add(json_t *errs, const char *ptr, const char *fmt, ...)
   json_array_append_new(errs, e);
 }
 
-json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv_opts *o,
-                          size_t **lines_out, json_t **errors)
+/* The reader's state while it walks the file. */
+struct csv {
+  json_t *errs;                /* the errors found, in order */
+  double *col[NCOL];           /* the selected columns, n samples each (cap allocated) */
+  size_t *line_of;             /* line number (1-based) of each sample */
+  size_t n, cap;
+  int map[NCOL];               /* cell index of each column, -1 = not selected */
+  int have_map, header_done;   /* columns known; first non-comment line seen */
+  int by_name, ncols_given;    /* --columns gave names (resolved by the header); how many */
+  char names_given[NCOL][64];  /* --columns entries, trimmed */
+  char sep;                    /* cell separator, detected on the first non-comment line */
+  struct badlist bad[NCOL];    /* cells that are not numbers, per column */
+  struct badlist shorts;       /* rows with too few cells */
+};
+
+/* --columns "t,z,force[,velocity]" (names or 1-based numbers) into cs. 0, or -1 with an
+ * error added. */
+static int csv_columns(struct csv *cs, const char *columns)
 {
-  json_t *errs = json_array();
-  json_t *vals = NULL;
-  double *col[NCOL] = {NULL, NULL, NULL, NULL};
-  size_t *line_of = NULL;
-  size_t n = 0, cap = 0;
-  int map[NCOL] = {-1, -1, -1, -1};
-  int have_map = 0, header_done = 0;
-  char sep = 0;
-  struct badlist bad[NCOL];
-  memset(bad, 0, sizeof bad);
-  size_t short_count = 0, short_first = 0;
-  char short_lines[160] = "";
-  if (lines_out)
-    *lines_out = NULL;
-  if (errors)
-    *errors = NULL;
-  if (!errs)
-    return NULL;
-
-  /* explicit columns */
-  char names_given[NCOL][64];
-  int by_name = 0, ncols_given = 0;
-  if (o && o->columns) {
-    const char *p = o->columns;
-    while (*p && ncols_given < NCOL) {
-      const char *q = strchr(p, ',');
-      size_t l = q ? (size_t)(q - p) : strlen(p);
-      if (l >= sizeof names_given[0])
-        l = sizeof names_given[0] - 1;
-      memcpy(names_given[ncols_given], p, l);
-      names_given[ncols_given][l] = '\0';
-      char *nm = names_given[ncols_given];
-      trim(&nm);
-      memmove(names_given[ncols_given], nm, strlen(nm) + 1);
-      char *end;
-      long k = strtol(names_given[ncols_given], &end, 10);
-      if (*end == '\0' && end != names_given[ncols_given]) {
-        if (k < 1 || k > CSV_MAX_CELLS) {
-          err_add(errs, "/columns", "column number %ld out of 1..%d", k, CSV_MAX_CELLS);
-          goto fail;
-        }
-        map[ncols_given] = (int)k - 1;
-      } else {
-        by_name = 1;
+  const char *p = columns;
+  while (*p && cs->ncols_given < NCOL) {
+    char *name = cs->names_given[cs->ncols_given];
+    const char *q = strchr(p, ',');
+    size_t l = q ? (size_t)(q - p) : strlen(p);
+    if (l >= sizeof cs->names_given[0])
+      l = sizeof cs->names_given[0] - 1;
+    memcpy(name, p, l);
+    name[l] = '\0';
+    char *nm = name;
+    trim(&nm);
+    memmove(name, nm, strlen(nm) + 1);
+    char *end;
+    long k = strtol(name, &end, 10);
+    if (*end == '\0' && end != name) {
+      if (k < 1 || k > CSV_MAX_CELLS) {
+        err_add(cs->errs, "/columns", "column number %ld out of 1..%d", k, CSV_MAX_CELLS);
+        return -1;
       }
-      ncols_given++;
-      if (!q)
-        break;
-      p = q + 1;
+      cs->map[cs->ncols_given] = (int)k - 1;
+    } else {
+      cs->by_name = 1;
     }
-    if (ncols_given < 3) {
-      err_add(errs, "/columns", "columns lists %d entries; give t,z,force[,velocity]",
-              ncols_given);
-      goto fail;
-    }
-    have_map = !by_name;
+    cs->ncols_given++;
+    if (!q)
+      break;
+    p = q + 1;
   }
+  if (cs->ncols_given < 3) {
+    err_add(cs->errs, "/columns", "columns lists %d entries; give t,z,force[,velocity]",
+            cs->ncols_given);
+    return -1;
+  }
+  cs->have_map = !cs->by_name;
+  return 0;
+}
 
+/* The first non-comment line c (line number line): a header when a cell is not a number,
+ * which then maps the columns. 1 = it was the header, 0 = it is data, -1 = error added. */
+static int csv_first_line(struct csv *cs, const struct cells *c, size_t line)
+{
+  int numeric = 1;
+  double dummy;
+  for (int i = 0; i < c->n; i++)
+    if (parse_number(c->c[i], &dummy) < 0 && strcasecmp(c->c[i], "nan") != 0)
+      numeric = 0;
+  if (!numeric) {
+    if (cs->by_name) {
+      for (int k = 0; k < cs->ncols_given; k++) {
+        if (cs->map[k] >= 0)
+          continue;
+        for (int i = 0; i < c->n; i++)
+          if (strcasecmp(c->c[i], cs->names_given[k]) == 0)
+            cs->map[k] = i;
+        if (cs->map[k] < 0)
+          err_add(cs->errs, "/columns", "line %zu: no column named \"%s\" in the header", line,
+                  cs->names_given[k]);
+      }
+    } else if (!cs->have_map) {
+      for (int i = 0; i < c->n; i++) {
+        int k = header_column(c->c[i]);
+        if (k >= 0 && cs->map[k] < 0)
+          cs->map[k] = i;
+      }
+      for (int k = 0; k < 3; k++)
+        if (cs->map[k] < 0)
+          err_add(cs->errs, "/columns",
+                  "line %zu: no %s column recognised in the header; name it or give "
+                  "--columns t,z,force",
+                  line, col_names[k]);
+    }
+    if (json_array_size(cs->errs))
+      return -1;
+    cs->have_map = 1;
+    return 1;
+  }
+  if (cs->by_name) {
+    err_add(cs->errs, "/columns", "columns are given by name but the file has no header");
+    return -1;
+  }
+  if (!cs->have_map)
+    cs->map[COL_T] = 0, cs->map[COL_Z] = 1, cs->map[COL_F] = 2;
+  cs->have_map = 1;
+  return 0;
+}
+
+/* Room for one more sample (line number line). 0, or -1 with an error added. */
+static int csv_grow(struct csv *cs, size_t line)
+{
+  if (cs->n < cs->cap)
+    return 0;
+  size_t nc = cs->cap ? 2 * cs->cap : 1024;
+  if (nc > (size_t)API_MAX_HSU_RECORD + 1)
+    nc = (size_t)API_MAX_HSU_RECORD + 1;
+  if (cs->n >= nc) {
+    err_add(cs->errs, "", "line %zu: more than %d samples", line, API_MAX_HSU_RECORD);
+    return -1;
+  }
+  for (int k = 0; k < NCOL; k++) {
+    double *q = realloc(cs->col[k], nc * sizeof *q);
+    if (!q) {
+      err_add(cs->errs, "", "out of memory reading the CSV");
+      return -1;
+    }
+    cs->col[k] = q;
+  }
+  size_t *lq = realloc(cs->line_of, nc * sizeof *lq);
+  if (!lq) {
+    err_add(cs->errs, "", "out of memory reading the CSV");
+    return -1;
+  }
+  cs->line_of = lq;
+  cs->cap = nc;
+  return 0;
+}
+
+/* One data row: its selected cells into the columns, faults into the bad lists. */
+static void csv_row(struct csv *cs, const struct cells *c, size_t line)
+{
+  int need = 0;
+  for (int k = 0; k < NCOL; k++)
+    if (cs->map[k] + 1 > need)
+      need = cs->map[k] + 1;
+  if (c->n < need) {
+    bad_add(&cs->shorts, line, cs->n);
+  } else {
+    for (int k = 0; k < NCOL; k++) {
+      if (cs->map[k] < 0)
+        continue;
+      if (parse_number(c->c[cs->map[k]], &cs->col[k][cs->n]) < 0)
+        bad_add(&cs->bad[k], line, cs->n);
+    }
+  }
+  cs->line_of[cs->n] = line;
+  cs->n++;
+}
+
+/* Walks the lines of text. 0, or -1 with an error added (a fault that stops the reading). */
+static int csv_read(struct csv *cs, const char *text, size_t len)
+{
   size_t line = 0;
   const char *p = text, *end = text + len;
   while (p < end) {
@@ -261,149 +361,69 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
     if (s == le || *s == '#')
       continue;
     size_t l = (size_t)(le - s);
-    if (!sep)
-      sep = detect_sep(s, l);
+    if (!cs->sep)
+      cs->sep = detect_sep(s, l);
     struct cells c;
-    if (split(s, l, sep, &c) < 0) {
-      free(c.buf);
-      err_add(errs, "", "line %zu: more than %d cells, or out of memory", line, CSV_MAX_CELLS);
-      goto fail;
+    int rc = split(s, l, cs->sep, &c);
+    if (rc < 0)
+      err_add(cs->errs, "", "line %zu: more than %d cells, or out of memory", line,
+              CSV_MAX_CELLS);
+    else if (!cs->header_done) {
+      cs->header_done = 1;
+      rc = csv_first_line(cs, &c, line);
     }
-    if (!header_done) {
-      header_done = 1;
-      int numeric = 1;
-      double dummy;
-      for (int i = 0; i < c.n; i++)
-        if (parse_number(c.c[i], &dummy) < 0 && strcasecmp(c.c[i], "nan") != 0)
-          numeric = 0;
-      if (!numeric) {
-        /* header line */
-        if (by_name) {
-          for (int k = 0; k < ncols_given; k++) {
-            if (map[k] >= 0)
-              continue;
-            for (int i = 0; i < c.n; i++)
-              if (strcasecmp(c.c[i], names_given[k]) == 0)
-                map[k] = i;
-            if (map[k] < 0)
-              err_add(errs, "/columns", "line %zu: no column named \"%s\" in the header",
-                      line, names_given[k]);
-          }
-        } else if (!have_map) {
-          for (int i = 0; i < c.n; i++) {
-            int k = header_column(c.c[i]);
-            if (k >= 0 && map[k] < 0)
-              map[k] = i;
-          }
-          for (int k = 0; k < 3; k++)
-            if (map[k] < 0)
-              err_add(errs, "/columns",
-                      "line %zu: no %s column recognised in the header; name it or give "
-                      "--columns t,z,force",
-                      line, col_names[k]);
-        }
-        free(c.buf);
-        if (json_array_size(errs))
-          goto fail;
-        have_map = 1;
-        continue;
-      }
-      if (by_name) {
-        free(c.buf);
-        err_add(errs, "/columns", "columns are given by name but the file has no header");
-        goto fail;
-      }
-      if (!have_map)
-        map[COL_T] = 0, map[COL_Z] = 1, map[COL_F] = 2;
-      have_map = 1;
-    }
-    if (n == cap) {
-      size_t nc = cap ? 2 * cap : 1024;
-      if (nc > (size_t)API_MAX_HSU_RECORD + 1)
-        nc = (size_t)API_MAX_HSU_RECORD + 1;
-      if (n >= nc) {
-        free(c.buf);
-        err_add(errs, "", "line %zu: more than %d samples", line, API_MAX_HSU_RECORD);
-        goto fail;
-      }
-      for (int k = 0; k < NCOL; k++) {
-        double *q = realloc(col[k], nc * sizeof *q);
-        if (!q) {
-          free(c.buf);
-          err_add(errs, "", "out of memory reading the CSV");
-          goto fail;
-        }
-        col[k] = q;
-      }
-      size_t *lq = realloc(line_of, nc * sizeof *lq);
-      if (!lq) {
-        free(c.buf);
-        err_add(errs, "", "out of memory reading the CSV");
-        goto fail;
-      }
-      line_of = lq;
-      cap = nc;
-    }
-    int need = 0;
-    for (int k = 0; k < NCOL; k++)
-      if (map[k] + 1 > need)
-        need = map[k] + 1;
-    if (c.n < need) {
-      if (!short_count)
-        short_first = n;
-      if (short_count < CSV_LIST_LINES) {
-        size_t sl = strlen(short_lines);
-        api_fmt(short_lines + sl, sizeof short_lines - sl, "%s%zu", short_count ? ", " : "",
-                 line);
-      }
-      short_count++;
-    } else {
-      for (int k = 0; k < NCOL; k++) {
-        if (map[k] < 0)
-          continue;
-        if (parse_number(c.c[map[k]], &col[k][n]) < 0)
-          bad_add(&bad[k], line, n);
-      }
-    }
-    line_of[n] = line;
-    n++;
+    if (rc == 0 && (rc = csv_grow(cs, line)) == 0)
+      csv_row(cs, &c, line);
     free(c.buf);
+    if (rc < 0)
+      return -1;
   }
-  if (short_count) {
-    char ptr[48];
-    api_fmt(ptr, sizeof ptr, "/t/%zu", short_first);
-    err_add(errs, ptr, "line%s %s%s: too few cells (%zu row%s)", short_count > 1 ? "s" : "",
-            short_lines, short_count > CSV_LIST_LINES ? ", ..." : "", short_count,
-            short_count > 1 ? "s" : "");
-  }
-  for (int k = 0; k < NCOL; k++)
-    if (bad[k].count) {
-      char ptr[48];
-      api_fmt(ptr, sizeof ptr, "/%s/%zu", col_names[k], bad[k].first_sample);
-      if (bad[k].count == n)
-        err_add(errs, ptr, "%s has no number at all: every one of the %zu rows is empty, NaN "
-                "or not a number", col_names[k], n);
-      else
-        err_add(errs, ptr,
-                "%s is empty, NaN or not a number at line%s %s%s (%zu row%s); rows are not "
-                "interpolated: repair or cut the record",
-                col_names[k], bad[k].count > 1 ? "s" : "", bad[k].lines,
-                bad[k].count > CSV_LIST_LINES ? ", ..." : "", bad[k].count,
-                bad[k].count > 1 ? "s" : "");
-    }
-  if (n == 0)
-    err_add(errs, "/t", "the file holds no data rows");
-  if (json_array_size(errs))
-    goto fail;
+  return 0;
+}
 
-  vals = json_object();
+/* The faults of the rows, one error per kind and column. */
+static void csv_report(struct csv *cs)
+{
+  const struct badlist *sh = &cs->shorts;
+  if (sh->count) {
+    char ptr[48];
+    api_fmt(ptr, sizeof ptr, "/t/%zu", sh->first_sample);
+    err_add(cs->errs, ptr, "line%s %s%s: too few cells (%zu row%s)", sh->count > 1 ? "s" : "",
+            sh->lines, sh->count > CSV_LIST_LINES ? ", ..." : "", sh->count,
+            sh->count > 1 ? "s" : "");
+  }
+  for (int k = 0; k < NCOL; k++) {
+    const struct badlist *b = &cs->bad[k];
+    if (!b->count)
+      continue;
+    char ptr[48];
+    api_fmt(ptr, sizeof ptr, "/%s/%zu", col_names[k], b->first_sample);
+    if (b->count == cs->n)
+      err_add(cs->errs, ptr, "%s has no number at all: every one of the %zu rows is empty, NaN "
+              "or not a number", col_names[k], cs->n);
+    else
+      err_add(cs->errs, ptr,
+              "%s is empty, NaN or not a number at line%s %s%s (%zu row%s); rows are not "
+              "interpolated: repair or cut the record",
+              col_names[k], b->count > 1 ? "s" : "", b->lines,
+              b->count > CSV_LIST_LINES ? ", ..." : "", b->count, b->count > 1 ? "s" : "");
+  }
+  if (cs->n == 0)
+    err_add(cs->errs, "/t", "the file holds no data rows");
+}
+
+/* The rig_data values of the columns read and the options o (may be NULL). New reference,
+ * or NULL when out of memory. */
+static json_t *csv_values(const struct csv *cs, const struct api_rig_csv_opts *o)
+{
+  json_t *vals = json_object();
   if (!vals)
-    goto fail;
+    return NULL;
   if (o && o->name)
     json_object_set_new(vals, "name", json_string(o->name));
   for (int k = 0; k < NCOL; k++)
-    if (map[k] >= 0)
-      json_object_set_new(vals, col_names[k], api_real_array(col[k], n));
+    if (cs->map[k] >= 0)
+      json_object_set_new(vals, col_names[k], api_real_array(cs->col[k], cs->n));
   if (o && o->frequency > 0)
     json_object_set_new(vals, "frequency", json_real(o->frequency));
   if (o && o->settle_cycles >= 0)
@@ -414,22 +434,47 @@ json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv
                                 o && o->time ? o->time : "s"));
   json_object_set_new(vals, "velocity_sign",
                       json_string(o && o->velocity_sign ? o->velocity_sign : "compression"));
-  for (int k = 0; k < NCOL; k++)
-    free(col[k]);
-  json_decref(errs);
-  if (lines_out)
-    *lines_out = line_of;
-  else
-    free(line_of);
   return vals;
-fail:
+}
+
+json_t *api_rig_csv_parse(const char *text, size_t len, const struct api_rig_csv_opts *o,
+                          size_t **lines_out, json_t **errors)
+{
+  struct csv cs;
+  memset(&cs, 0, sizeof cs);
   for (int k = 0; k < NCOL; k++)
-    free(col[k]);
-  free(line_of);
-  json_decref(vals);
+    cs.map[k] = -1;
+  json_t *vals = NULL;
+  if (lines_out)
+    *lines_out = NULL;
   if (errors)
-    *errors = errs;
+    *errors = NULL;
+  cs.errs = json_array();
+  if (!cs.errs)
+    return NULL;
+  if (o && o->columns && csv_columns(&cs, o->columns) != 0)
+    goto out;
+  if (csv_read(&cs, text, len) != 0)
+    goto out;
+  csv_report(&cs);
+  if (json_array_size(cs.errs))
+    goto out;
+  vals = csv_values(&cs, o);
+out:
+  for (int k = 0; k < NCOL; k++)
+    free(cs.col[k]);
+  if (vals) {
+    json_decref(cs.errs);
+    if (lines_out)
+      *lines_out = cs.line_of;
+    else
+      free(cs.line_of);
+    return vals;
+  }
+  free(cs.line_of);
+  if (errors)
+    *errors = cs.errs;
   else
-    json_decref(errs);
+    json_decref(cs.errs);
   return NULL;
 }
