@@ -25,6 +25,7 @@
 #include "srv.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -232,199 +233,243 @@ static int list_cb(void *ud, const struct store_job *j)
   return json_array_append_new(c->jobs, srv_status_doc(j));
 }
 
-enum MHD_Result srv_h_jobs(struct srv_req *r)
-{
-  struct srv *s = r->srv;
-  struct args a = {.n = 0};
-  MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, arg_cb, &a);
-  if (a.over) {
-    char msg[96];
-    api_fmt(msg, sizeof msg, "at most %d query arguments", MAX_ARGS);
-    return srv_bad_param(r, "query", msg);
-  }
-  struct store_job_filter f = {0};
-  char self[2048] = "/jobs";
-  char msg[200];
-  int cnt;
+/* The list request being read: its arguments, the filter they make, the self link, and the
+ * first invalid parameter (its name and message) once one is found. */
+struct job_query {
+  struct args a;
+  struct store_job_filter f;
+  char process[STORE_LIST_MAX_VALUES][128]; /* f.process points here */
+  char self[2048];                          /* the self link, every argument read so far */
+  char base[2048];                          /* the link without the cursors */
+  const char *bad;                          /* invalid parameter, NULL while all are valid */
+  char msg[200];                            /* its message */
+};
 
-  /* type */
+/* Records the first invalid parameter; returns -1. */
+static int bad(struct job_query *q, const char *param, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+static int bad(struct job_query *q, const char *param, const char *fmt, ...)
+{
+  va_list ap;
+  va_start(ap, fmt);
+  api_vfmt(q->msg, sizeof q->msg, fmt, ap);
+  va_end(ap);
+  q->bad = param;
+  return -1;
+}
+
+/* type: "process" only. */
+static int q_type(struct job_query *q)
+{
   char types[STORE_LIST_MAX_VALUES][128];
-  int nt = values_of(&a, "type", types, STORE_LIST_MAX_VALUES);
+  static const char msg[] = "type must be \"process\" (the only job type of this service)";
+  int nt = values_of(&q->a, "type", types, STORE_LIST_MAX_VALUES);
   if (nt < 0)
-    return srv_bad_param(r, "type", "type must be \"process\" (the only job type of this service)");
+    return bad(q, "type", "%s", msg);
   for (int i = 0; i < nt; i++) {
     if (strcmp(types[i], "process"))
-      return srv_bad_param(r, "type", "type must be \"process\" (the only job type of this service)");
-    qs_add(self, sizeof self, "type", types[i]);
+      return bad(q, "type", "%s", msg);
+    qs_add(q->self, sizeof q->self, "type", types[i]);
   }
+  return 0;
+}
 
-  /* processID (repeatable) and process */
-  char pv[STORE_LIST_MAX_VALUES][128];
+/* processID (repeatable) and process; none = every process. */
+static int q_process(struct job_query *q)
+{
+  char (*pv)[128] = q->process;
   int np = 0;
-  const char *pnames[] = {"processID", "process"};
+  static const char *const pnames[] = {"processID", "process"};
   for (int k = 0; k < 2; k++) {
-    int n = values_of(&a, pnames[k], pv + np, STORE_LIST_MAX_VALUES - np);
-    if (n == -1) {
-      api_fmt(msg, sizeof msg, "at most %d process ids", STORE_LIST_MAX_VALUES);
-      return srv_bad_param(r, pnames[k], msg);
-    }
+    int n = values_of(&q->a, pnames[k], pv + np, STORE_LIST_MAX_VALUES - np);
+    if (n == -1)
+      return bad(q, pnames[k], "at most %d process ids", STORE_LIST_MAX_VALUES);
     if (n == -2)
-      return srv_bad_param(r, pnames[k], "a process id is a non-empty name of at most 127 bytes");
+      return bad(q, pnames[k], "a process id is a non-empty name of at most 127 bytes");
     for (int i = np; i < np + n; i++) {
-      if (!api_process_known(pv[i])) {
-        api_fmt(msg, sizeof msg, "no such process \"%.100s\"", pv[i]);
-        return srv_bad_param(r, pnames[k], msg);
-      }
-      qs_add(self, sizeof self, pnames[k], pv[i]);
+      if (!api_process_known(pv[i]))
+        return bad(q, pnames[k], "no such process \"%.100s\"", pv[i]);
+      qs_add(q->self, sizeof q->self, pnames[k], pv[i]);
     }
     np += n;
   }
+  struct store_job_filter *f = &q->f;
   for (int i = 0; i < np; i++)
-    f.process[i] = pv[i];
-  f.n_process = np;
-  f.process_all = np == 0;
+    f->process[i] = pv[i];
+  f->n_process = np;
+  f->process_all = np == 0;
   if (np == 0) /* any process: every id, so that the statement keeps its IN constraint */
-    for (const char *const *id = api_process_ids(); *id && f.n_process < STORE_LIST_MAX_VALUES;
+    for (const char *const *id = api_process_ids(); *id && f->n_process < STORE_LIST_MAX_VALUES;
          id++)
-      f.process[f.n_process++] = *id;
+      f->process[f->n_process++] = *id;
+  return 0;
+}
 
-  /* status (repeatable) */
+/* status (repeatable). */
+static int q_status(struct job_query *q)
+{
   char sv[STORE_LIST_MAX_VALUES][128];
-  int ns = values_of(&a, "status", sv, STORE_LIST_MAX_VALUES);
+  int ns = values_of(&q->a, "status", sv, STORE_LIST_MAX_VALUES);
   if (ns < 0)
-    return srv_bad_param(r, "status", "status must be accepted, running, successful, failed or dismissed");
+    return bad(q, "status", "status must be accepted, running, successful, failed or dismissed");
   for (int i = 0; i < ns; i++) {
     int st = store_status_parse(sv[i]);
-    if (st < 0) {
-      api_fmt(msg, sizeof msg,
-               "status \"%.60s\" is not accepted, running, successful, failed or dismissed",
-               sv[i]);
-      return srv_bad_param(r, "status", msg);
-    }
-    f.status_mask |= 1u << st;
-    qs_add(self, sizeof self, "status", sv[i]);
+    if (st < 0)
+      return bad(q, "status",
+                 "status \"%.60s\" is not accepted, running, successful, failed or dismissed",
+                 sv[i]);
+    q->f.status_mask |= 1u << st;
+    qs_add(q->self, sizeof q->self, "status", sv[i]);
   }
+  return 0;
+}
 
-  /* tag */
-  const char *tag = single(&a, "tag", &cnt);
+/* tag and datetime, each at most once. */
+static int q_tag_datetime(struct job_query *q)
+{
+  int cnt;
+  const char *tag = single(&q->a, "tag", &cnt);
   if (cnt > 1)
-    return srv_bad_param(r, "tag", "tag may be given once");
+    return bad(q, "tag", "tag may be given once");
   if (tag && (!*tag || strlen(tag) > 64))
-    return srv_bad_param(r, "tag", "a tag is a string of 1 to 64 bytes");
+    return bad(q, "tag", "a tag is a string of 1 to 64 bytes");
   if (tag) {
-    f.tag = tag;
-    qs_add(self, sizeof self, "tag", tag);
+    q->f.tag = tag;
+    qs_add(q->self, sizeof q->self, "tag", tag);
   }
-
-  /* datetime */
-  const char *dt = single(&a, "datetime", &cnt);
+  const char *dt = single(&q->a, "datetime", &cnt);
   if (cnt > 1)
-    return srv_bad_param(r, "datetime", "datetime may be given once");
+    return bad(q, "datetime", "datetime may be given once");
   if (dt) {
-    int rc = parse_datetime(dt, &f);
+    int rc = parse_datetime(dt, &q->f);
     if (rc == -1)
-      return srv_bad_param(r, "datetime",
+      return bad(q, "datetime",
                  "datetime must be an RFC 3339 date-time (2026-12-16T10:00:00Z) or an interval "
                  "start/end with \"..\" or nothing for an open end");
     if (rc == -2)
-      return srv_bad_param(r, "datetime", "the interval's start is after its end");
-    qs_add(self, sizeof self, "datetime", dt);
+      return bad(q, "datetime", "the interval's start is after its end");
+    qs_add(q->self, sizeof q->self, "datetime", dt);
   }
+  return 0;
+}
 
-  /* minDuration, maxDuration */
-  const char *dn[] = {"minDuration", "maxDuration"};
+/* minDuration, maxDuration. */
+static int q_durations(struct job_query *q)
+{
+  static const char *const dn[] = {"minDuration", "maxDuration"};
+  struct store_job_filter *f = &q->f;
   for (int k = 0; k < 2; k++) {
-    const char *v = single(&a, dn[k], &cnt);
-    if (cnt > 1) {
-      api_fmt(msg, sizeof msg, "%s may be given once", dn[k]);
-      return srv_bad_param(r, dn[k], msg);
-    }
+    int cnt;
+    const char *v = single(&q->a, dn[k], &cnt);
+    if (cnt > 1)
+      return bad(q, dn[k], "%s may be given once", dn[k]);
     if (!v)
       continue;
     int64_t ms;
-    if (parse_seconds(v, &ms)) {
-      api_fmt(msg, sizeof msg, "%s must be a number of seconds in [0, %.3g]", dn[k],
-               MAX_DURATION_S);
-      return srv_bad_param(r, dn[k], msg);
-    }
+    if (parse_seconds(v, &ms))
+      return bad(q, dn[k], "%s must be a number of seconds in [0, %.3g]", dn[k], MAX_DURATION_S);
     if (k == 0) {
-      f.min_duration = ms;
-      f.has_min_duration = 1;
+      f->min_duration = ms;
+      f->has_min_duration = 1;
     } else {
-      f.max_duration = ms;
-      f.has_max_duration = 1;
+      f->max_duration = ms;
+      f->has_max_duration = 1;
     }
-    qs_add(self, sizeof self, dn[k], v);
+    qs_add(q->self, sizeof q->self, dn[k], v);
   }
-  if (f.has_min_duration && f.has_max_duration && f.min_duration > f.max_duration)
-    return srv_bad_param(r, "maxDuration", "maxDuration is below minDuration");
+  if (f->has_min_duration && f->has_max_duration && f->min_duration > f->max_duration)
+    return bad(q, "maxDuration", "maxDuration is below minDuration");
+  return 0;
+}
 
-  /* limit */
-  const char *lim = single(&a, "limit", &cnt);
+/* limit, then the cursors before and after (q->base is the link without them). */
+static int q_page(struct job_query *q)
+{
+  int cnt;
+  const char *lim = single(&q->a, "limit", &cnt);
   long limit = LIST_DEFAULT;
   if (lim || cnt) {
     char *end = NULL;
     limit = strtol(lim, &end, 10);
-    if (cnt > 1 || !*lim || *end || limit < 1 || limit > LIST_MAX) {
-      api_fmt(msg, sizeof msg, "limit must be an integer in [1, %d]", LIST_MAX);
-      return srv_bad_param(r, "limit", msg);
-    }
+    if (cnt > 1 || !*lim || *end || limit < 1 || limit > LIST_MAX)
+      return bad(q, "limit", "limit must be an integer in [1, %d]", LIST_MAX);
   }
-  f.limit = (int)limit;
+  q->f.limit = (int)limit;
   char lbuf[24];
   api_fmt(lbuf, sizeof lbuf, "%ld", limit);
-  qs_add(self, sizeof self, "limit", lbuf);
-  char base[2048];
-  memcpy(base, self, sizeof base);
+  qs_add(q->self, sizeof q->self, "limit", lbuf);
+  memcpy(q->base, q->self, sizeof q->base);
 
-  /* cursors */
-  const char *cn[] = {"before", "after"};
+  static const char *const cn[] = {"before", "after"};
   for (int k = 0; k < 2; k++) {
-    const char *v = single(&a, cn[k], &cnt);
+    const char *v = single(&q->a, cn[k], &cnt);
     if (!v && !cnt)
       continue;
     char *end = NULL;
     long long x = strtoll(v, &end, 10);
-    if (cnt > 1 || !*v || *end || x < 1) {
-      api_fmt(msg, sizeof msg, "%s must be the cursor of a `%s` link", cn[k],
-               k ? "prev" : "next");
-      return srv_bad_param(r, cn[k], msg);
-    }
+    if (cnt > 1 || !*v || *end || x < 1)
+      return bad(q, cn[k], "%s must be the cursor of a `%s` link", cn[k], k ? "prev" : "next");
     if (k == 0)
-      f.before = x;
+      q->f.before = x;
     else
-      f.after = x;
-    qs_add(self, sizeof self, cn[k], v);
+      q->f.after = x;
+    qs_add(q->self, sizeof q->self, cn[k], v);
   }
-  if (f.before && f.after)
-    return srv_bad_param(r, "after", "before and after exclude each other");
+  if (q->f.before && q->f.after)
+    return bad(q, "after", "before and after exclude each other");
+  return 0;
+}
+
+/* The page's links: self, next (older jobs) and prev (newer jobs) where there are more.
+ * first and last are the cursors of the page's first and last job (0 = empty page). New
+ * reference. */
+static json_t *page_links(const struct job_query *q, int older, int newer, int64_t first,
+                          int64_t last)
+{
+  json_t *links = json_array();
+  json_array_append_new(links, srv_link_new(q->self, "self", "application/json", NULL));
+  char l[2100], cur[24];
+  if (older) {
+    memcpy(l, q->base, sizeof q->base);
+    api_fmt(cur, sizeof cur, "%lld", (long long)(last ? last : q->f.after + 1));
+    qs_add(l, sizeof l, "before", cur);
+    json_array_append_new(links, srv_link_new(l, "next", "application/json", "next page (older jobs)"));
+  }
+  if (newer) {
+    memcpy(l, q->base, sizeof q->base);
+    api_fmt(cur, sizeof cur, "%lld", (long long)(first ? first : q->f.before - 1));
+    qs_add(l, sizeof l, "after", cur);
+    json_array_append_new(links, srv_link_new(l, "prev", "application/json", "previous page (newer jobs)"));
+  }
+  return links;
+}
+
+enum MHD_Result srv_h_jobs(struct srv_req *r)
+{
+  struct srv *s = r->srv;
+  struct job_query q;
+  memset(&q, 0, sizeof q);
+  snprintf(q.self, sizeof q.self, "/jobs");
+  MHD_get_connection_values(r->conn, MHD_GET_ARGUMENT_KIND, arg_cb, &q.a);
+  /* the parameters in the order their errors are reported: the first invalid one answers */
+  int rc = q.a.over ? bad(&q, "query", "at most %d query arguments", MAX_ARGS)
+           : (q_type(&q) || q_process(&q) || q_status(&q) || q_tag_datetime(&q) ||
+              q_durations(&q) || q_page(&q)) ? -1 : 0;
+  if (rc != 0)
+    return srv_bad_param(r, q.bad, q.msg);
 
   struct list_ctx c = {json_array()};
   int64_t matched = 0, first = 0, last = 0;
   int older = 0, newer = 0;
   struct hsu_err e = {0};
-  if (store_job_query(s->st, &f, list_cb, &c, &matched, &older, &newer, &first, &last, &e)) {
+  if (store_job_query(s->st, &q.f, list_cb, &c, &matched, &older, &newer, &first, &last, &e)) {
     json_decref(c.jobs);
     srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "rid", r->rid, "error", e.text);
     return srv_reply_problem(r, 503, "store-unavailable", "Service unavailable",
                              "the job store cannot be used right now");
   }
-  json_t *links = json_array();
-  json_array_append_new(links, srv_link_new(self, "self", "application/json", NULL));
-  char l[2100], cur[24];
-  if (older) {
-    memcpy(l, base, sizeof base);
-    api_fmt(cur, sizeof cur, "%lld", (long long)(last ? last : f.after + 1));
-    qs_add(l, sizeof l, "before", cur);
-    json_array_append_new(links, srv_link_new(l, "next", "application/json", "next page (older jobs)"));
-  }
-  if (newer) {
-    memcpy(l, base, sizeof base);
-    api_fmt(cur, sizeof cur, "%lld", (long long)(first ? first : f.before - 1));
-    qs_add(l, sizeof l, "after", cur);
-    json_array_append_new(links, srv_link_new(l, "prev", "application/json", "previous page (newer jobs)"));
-  }
   return srv_reply_json(r, 200,
                         json_pack("{s:o, s:I, s:o}", "jobs", c.jobs, "numberMatched",
-                                  (json_int_t)matched, "links", links));
+                                  (json_int_t)matched, "links", page_links(&q, older, newer,
+                                                                           first, last)));
 }
