@@ -490,12 +490,10 @@ static json_t *ok_json(const char *code, const char *desc, json_t *schema)
   return json_pack("{s:o}", code, resp(desc, "application/json", schema));
 }
 
-static json_t *paths(void)
+/* The capabilities: landing page, this document, conformance, the processes. */
+static void paths_meta(json_t *P)
 {
-  json_t *P = json_object();
-  static const int read[] = {401, 0}, read404[] = {401, 404, 0}, srv[] = {500, 503, 0};
-  (void)srv;
-
+  static const int read[] = {401, 0}, read404[] = {401, 404, 0};
   json_t *landing = ok_json("200", "landing page (JSON), or the dashboard (HTML)",
                             ref("schemas", "landingPage"));
   json_object_set_new(json_object_get(json_object_get(landing, "200"), "content"), "text/html",
@@ -523,68 +521,74 @@ static json_t *paths(void)
       op("getProcessDescription", "process description, inputs with their JSON Schemas",
          "Processes", json_pack("[o]", pref("processId")),
          ok_json("200", "process description", ref("schemas", "process")), read404, 0));
+}
 
-  static const int exec[] = {400, 401, 404, 413, 415, 422, 503, 0};
-  json_t *list = api_process_list();
-  size_t i;
-  json_t *p;
-  json_array_foreach(list, i, p)
-  {
-    const char *pid = json_string_value(json_object_get(p, "id"));
-    char path[128], opid[96], name[96], sum[300];
-    api_fmt(path, sizeof path, "/processes/%s/execution", pid);
-    api_fmt(opid, sizeof opid, "execute_%s", pid);
-    for (char *c = opid; *c; c++)
-      if (*c == '-')
-        *c = '_';
-    api_fmt(sum, sizeof sum, "execute %s: %s", pid,
-             json_string_value(json_object_get(p, "title")));
-    api_fmt(name, sizeof name, "results-%s", pid);
-    json_t *ok = json_object();
-    json_object_set_new(ok, "200",
-                        resp("synchronous execution: the result document", "application/json",
-                             ref("schemas", name)));
-    json_t *r201 = resp("job created (asynchronous, or the wait ended first): its status",
-                        "application/json", ref("schemas", "statusInfo"));
-    json_object_set_new(r201, "headers",
-                        json_pack("{s:{s:s, s:{s:s}}, s:{s:s, s:{s:s}}}", "Location",
-                                  "description", "/jobs/{jobId}", "schema", "type", "string",
-                                  "Preference-Applied", "description",
-                                  "the Prefer preference honoured", "schema", "type", "string"));
-    json_object_set_new(ok, "201", r201);
-    json_t *o = op(opid, sum, "Execute", json_pack("[o]", pref("prefer")), ok, exec, 1);
-    api_fmt(name, sizeof name, "execute-%s", pid);
-    json_object_set_new(o, "requestBody",
-                        json_pack("{s:b, s:o}", "required", 1, "content",
-                                  content("application/json", ref("schemas", name))));
-    json_object_set_new(o, "description",
-                        json_object_get(p, "description")
-                            ? json_incref(json_object_get(p, "description"))
-                            : json_string(""));
-    /* callbacks (srv_callback.c): what the service POSTs to the subscriber's URLs */
-    json_t *cbs = json_object();
-    const char *ev[3][4] = {{"jobSucceeded", "successUri", "application/json", NULL},
-                            {"jobInProgress", "inProgressUri", "application/json", NULL},
-                            {"jobFailed", "failedUri", "application/problem+json", NULL}};
-    char rname[96];
-    api_fmt(rname, sizeof rname, "results-%s", pid);
-    for (int k = 0; k < 3; k++) {
-      char expr[96];
-      api_fmt(expr, sizeof expr, "{$request.body#/subscriber/%s}", ev[k][1]);
-      json_t *schema = k == 0 ? ref("schemas", rname) : ref("schemas", k == 1 ? "statusInfo"
-                                                                             : "exception");
-      json_object_set_new(
-          cbs, ev[k][0],
-          json_pack("{s:{s:{s:{s:b, s:o}, s:{s:{s:s}}}}}", expr, "post", "requestBody",
-                    "required", 1, "content", content(ev[k][2], schema), "responses", "2XX",
-                    "description", "received; any other answer is retried (5xx, 408, 429, "
-                                   "no connection) or given up"));
-    }
-    json_object_set_new(o, "callbacks", cbs);
-    add(P, path, "post", o);
+/* The callbacks of process pid's execution (srv_callback.c): what the service POSTs to the
+ * subscriber's URLs. New reference. */
+static json_t *execute_callbacks(const char *pid)
+{
+  json_t *cbs = json_object();
+  const char *ev[3][4] = {{"jobSucceeded", "successUri", "application/json", NULL},
+                          {"jobInProgress", "inProgressUri", "application/json", NULL},
+                          {"jobFailed", "failedUri", "application/problem+json", NULL}};
+  char rname[96];
+  api_fmt(rname, sizeof rname, "results-%s", pid);
+  for (int k = 0; k < 3; k++) {
+    char expr[96];
+    api_fmt(expr, sizeof expr, "{$request.body#/subscriber/%s}", ev[k][1]);
+    json_t *schema = k == 0 ? ref("schemas", rname) : ref("schemas", k == 1 ? "statusInfo"
+                                                                           : "exception");
+    json_object_set_new(
+        cbs, ev[k][0],
+        json_pack("{s:{s:{s:{s:b, s:o}, s:{s:{s:s}}}}}", expr, "post", "requestBody",
+                  "required", 1, "content", content(ev[k][2], schema), "responses", "2XX",
+                  "description", "received; any other answer is retried (5xx, 408, 429, "
+                                 "no connection) or given up"));
   }
-  json_decref(list);
+  return cbs;
+}
 
+/* POST /processes/{id}/execution of the process summary p. New reference. */
+static json_t *execute_op(const json_t *p)
+{
+  static const int exec[] = {400, 401, 404, 413, 415, 422, 503, 0};
+  const char *pid = json_string_value(json_object_get(p, "id"));
+  char opid[96], name[96], sum[300];
+  api_fmt(opid, sizeof opid, "execute_%s", pid);
+  for (char *c = opid; *c; c++)
+    if (*c == '-')
+      *c = '_';
+  api_fmt(sum, sizeof sum, "execute %s: %s", pid,
+           json_string_value(json_object_get(p, "title")));
+  api_fmt(name, sizeof name, "results-%s", pid);
+  json_t *ok = json_object();
+  json_object_set_new(ok, "200",
+                      resp("synchronous execution: the result document", "application/json",
+                           ref("schemas", name)));
+  json_t *r201 = resp("job created (asynchronous, or the wait ended first): its status",
+                      "application/json", ref("schemas", "statusInfo"));
+  json_object_set_new(r201, "headers",
+                      json_pack("{s:{s:s, s:{s:s}}, s:{s:s, s:{s:s}}}", "Location",
+                                "description", "/jobs/{jobId}", "schema", "type", "string",
+                                "Preference-Applied", "description",
+                                "the Prefer preference honoured", "schema", "type", "string"));
+  json_object_set_new(ok, "201", r201);
+  json_t *o = op(opid, sum, "Execute", json_pack("[o]", pref("prefer")), ok, exec, 1);
+  api_fmt(name, sizeof name, "execute-%s", pid);
+  json_object_set_new(o, "requestBody",
+                      json_pack("{s:b, s:o}", "required", 1, "content",
+                                content("application/json", ref("schemas", name))));
+  json_object_set_new(o, "description",
+                      json_object_get(p, "description")
+                          ? json_incref(json_object_get(p, "description"))
+                          : json_string(""));
+  json_object_set_new(o, "callbacks", execute_callbacks(pid));
+  return o;
+}
+
+/* The jobs: list, status, dismiss, results, inputs. */
+static void paths_jobs(json_t *P)
+{
   static const int jobs[] = {400, 401, 503, 0};
   add(P, "/jobs", "get",
       op("getJobs", "job list, newest first, filtered and paged", "Jobs",
@@ -619,13 +623,12 @@ static json_t *paths(void)
       op("getCaseInputs", "a study case's full job document (submitted alone: the same outputs)",
          "Jobs", json_pack("[o,o]", pref("jobId"), pref("caseIndex")),
          ok_json("200", "job document", ref("schemas", "jobDocument")), job, 0));
+}
 
-  add(P, "/parameter-sets", "get",
-      op("getParameterSets", "stored parameter sets and presets", "ParameterSets", NULL,
-         ok_json("200", "parameter sets", ref("schemas", "parameterSetList")), jobs, 0));
-  static const int pcreate[] = {400, 401, 413, 415, 503, 0};
-  /* a text/csv body is a rig's CSV export read as `hsusim rig-import` reads it (kind
-   * rig_data), with the import options as query parameters */
+/* The query parameters of a text/csv parameter set: a rig's CSV export read as
+ * `hsusim rig-import` reads it (kind rig_data). New reference. */
+static json_t *csv_query_params(void)
+{
   json_t *str = json_pack("{s:s}", "type", "string");
   json_t *csvq = json_pack(
       "[o,o,o,o,o,o,o,o]",
@@ -646,10 +649,21 @@ static json_t *paths(void)
       param("settle_cycles", "query", 0, "text/csv only: leading cycles not analysed",
             json_pack("{s:s, s:i, s:i}", "type", "integer", "minimum", 0, "maximum", 100000)));
   json_decref(str);
+  return csvq;
+}
+
+/* The parameter sets: list, create (JSON or a rig's CSV), get, delete. */
+static void paths_parameter_sets(json_t *P)
+{
+  static const int list[] = {400, 401, 503, 0}, one[] = {401, 404, 503, 0};
+  add(P, "/parameter-sets", "get",
+      op("getParameterSets", "stored parameter sets and presets", "ParameterSets", NULL,
+         ok_json("200", "parameter sets", ref("schemas", "parameterSetList")), list, 0));
+  static const int pcreate[] = {400, 401, 413, 415, 503, 0};
   json_t *pc = op("createParameterSet",
                   "store a parameter set (immutable); text/csv: a rig record (kind rig_data)",
-                  "ParameterSets", csvq, ok_json("201", "created", ref("schemas", "parameterSet")),
-                  pcreate, 1);
+                  "ParameterSets", csv_query_params(),
+                  ok_json("201", "created", ref("schemas", "parameterSet")), pcreate, 1);
   json_t *pcc = content("application/json", ref("schemas", "parameterSetCreate"));
   json_object_set_new(pcc, "text/csv", json_pack("{s:{s:s}}", "schema", "type", "string"));
   json_object_set_new(pc, "requestBody", json_pack("{s:b, s:o}", "required", 1, "content", pcc));
@@ -657,14 +671,18 @@ static json_t *paths(void)
   add(P, "/parameter-sets/{parameterSetId}", "get",
       op("getParameterSet", "one parameter set or preset", "ParameterSets",
          json_pack("[o]", pref("parameterSetId")),
-         ok_json("200", "parameter set", ref("schemas", "parameterSet")), job, 0));
+         ok_json("200", "parameter set", ref("schemas", "parameterSet")), one, 0));
   static const int pdel[] = {401, 403, 404, 503, 0};
   add(P, "/parameter-sets/{parameterSetId}", "delete",
       op("deleteParameterSet", "delete a stored parameter set (presets: 403)", "ParameterSets",
          json_pack("[o]", pref("parameterSetId")),
          json_pack("{s:{s:s}}", "204", "description", "deleted"), pdel, 1));
+}
 
-  static const int ready[] = {503, 0};
+/* Operations: liveness, readiness, metrics. */
+static void paths_operations(json_t *P)
+{
+  static const int read[] = {401, 0}, ready[] = {503, 0};
   add(P, "/healthz", "get",
       op("getHealth", "liveness", "Operations", NULL,
          json_pack("{s:{s:s}}", "200", "description", "alive"), NULL, 0));
@@ -676,6 +694,27 @@ static json_t *paths(void)
          json_pack("{s:{s:s, s:{s:{s:{s:s}}}}}", "200", "description", "metrics", "content",
                    "text/plain", "schema", "type", "string"),
          read, 0));
+}
+
+/* The paths object, in the order of the route table. New reference. */
+static json_t *paths(void)
+{
+  json_t *P = json_object();
+  paths_meta(P);
+  json_t *list = api_process_list();
+  size_t i;
+  json_t *p;
+  json_array_foreach(list, i, p)
+  {
+    char path[128];
+    api_fmt(path, sizeof path, "/processes/%s/execution",
+            json_string_value(json_object_get(p, "id")));
+    add(P, path, "post", execute_op(p));
+  }
+  json_decref(list);
+  paths_jobs(P);
+  paths_parameter_sets(P);
+  paths_operations(P);
   return P;
 }
 

@@ -42,7 +42,6 @@ KNOWN_LONG = {
     "core/hsu_sens.c:hsu_record_sens": 247,
     "core/ride_modes.c:ride_modes": 237,
     "core/ride_solve.c:ride_integrate": 256,
-    "server/srv_openapi.c:paths": 188,
     "server/srv_pool.c:worker_main": 183,
 }
 
