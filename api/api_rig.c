@@ -815,6 +815,31 @@ static const struct api_object hsu_calibrate_inputs = {
     .check = hsu_calibrate_check,
 };
 
+/* The parameters res found poorly determined: their names appended to poor, a warning each
+ * (standard error or correlation over its limit) to warn; *bad set when out of memory. */
+static void poorly_determined(const struct hsu_calib_result *res, const char *const *names,
+                              size_t nfree, json_t *warn, json_t *poor, int *bad)
+{
+  for (size_t j = 0; !*bad && j < nfree; j++) {
+    if (!res->poorly_determined[j])
+      continue;
+    char msg[300];
+    int k = res->corr_partner[j];
+    if (res->poorly_determined[j] & HSU_CALIB_POOR_RSE)
+      snprintf(msg, sizeof msg,
+               "%s is poorly determined: its standard error is %.3g %% of its value (over "
+               "%.0f %%)",
+               names[j], 100.0 * res->relative_standard_error[j], 100.0 * HSU_CALIB_WARN_RSE);
+    else
+      snprintf(msg, sizeof msg,
+               "%s is poorly determined: its correlation with %s is %.4f (|r| over %.2f)",
+               names[j], k >= 0 ? names[k] : "?",
+               k >= 0 ? res->correlation[j * nfree + (size_t)k] : 0.0, HSU_CALIB_WARN_CORR);
+    *bad |= json_array_append_new(warn, json_string(msg)) < 0;
+    *bad |= json_array_append_new(poor, json_string(names[j])) < 0;
+  }
+}
+
 static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
                                  struct hsu_err *err)
 {
@@ -919,24 +944,8 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "unit", fitted, &bad);
     json_t *warn = record_warnings(&c), *poor = json_array();
     bad |= !warn || !poor;
-    for (size_t j = 0; !bad && j < nfree; j++) {
-      if (!res.poorly_determined[j])
-        continue;
-      char msg[300];
-      int k = res.corr_partner[j];
-      if (res.poorly_determined[j] & HSU_CALIB_POOR_RSE)
-        snprintf(msg, sizeof msg,
-                 "%s is poorly determined: its standard error is %.3g %% of its value (over "
-                 "%.0f %%)",
-                 names[j], 100.0 * res.relative_standard_error[j], 100.0 * HSU_CALIB_WARN_RSE);
-      else
-        snprintf(msg, sizeof msg,
-                 "%s is poorly determined: its correlation with %s is %.4f (|r| over %.2f)",
-                 names[j], k >= 0 ? names[k] : "?",
-                 k >= 0 ? res.correlation[j * nfree + (size_t)k] : 0.0, HSU_CALIB_WARN_CORR);
-      bad |= json_array_append_new(warn, json_string(msg)) < 0;
-      bad |= json_array_append_new(poor, json_string(names[j])) < 0;
-    }
+    if (!bad)
+      poorly_determined(&res, names, nfree, warn, poor, &bad);
     api_set(doc, "poorly_determined", poor, &bad);
     api_set(doc, "warnings", warn, &bad);
     api_set(doc, "units",

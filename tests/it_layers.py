@@ -36,7 +36,6 @@ KNOWN_CIRCLES = [
 ]
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
-    "api/api_rig.c:hsu_calibrate_run": 155,
     "core/hsu_calib.c:hsu_calibrate": 356,
     "core/hsu_run.c:hsu_run": 422,
     "core/hsu_sens.c:hsu_record_sens": 247,
