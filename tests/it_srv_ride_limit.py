@@ -13,17 +13,14 @@ Usage: it_srv_ride_limit.py BIN_DIR SOURCE_DIR WORK_DIR
    (within a few seconds, where the rest of the study takes tens), no case row is left.
 4. Bad inputs: 400 naming the field by JSON Pointer (and the CLI exits 2 naming it too).
 """
-import json
 import os
-import sqlite3
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
 
-from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
+from srvlib import WORK, Server, check, db_rows, run_cli  # noqa: E402
 
 # Six curve points on the torsion-bar BMP-1, each limited inside the listed speeds (so that
 # each search bisects) and each a fraction of a second (a short course, a coarse tolerance):
@@ -33,27 +30,10 @@ STUDY = {"vehicle": {"preset": "bmp1"}, "roughness": [0.0508, 0.0762, 0.1016],
          "speeds": [2, 4, 6, 8, 10, 12, 14, 16], "speed_tolerance": 0.25}
 
 
-def cli(inputs):
-    p = subprocess.run([HSUSIM, "run", "-"],
-                       input=json.dumps({"process": "ride-limit", "inputs": inputs}).encode(),
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    return p.returncode, p.stdout.rstrip(b"\n"), p.stderr
-
-
 def case_rows(db, seq=None):
-    c = sqlite3.connect(db, timeout=10)
-    try:
-        if seq is None:
-            return c.execute("SELECT seq, idx, finished FROM job_cases ORDER BY idx").fetchall()
-        return c.execute("SELECT idx, finished FROM job_cases WHERE seq = ? ORDER BY idx",
-                         (seq,)).fetchall()
-    finally:
-        c.close()
-
-
-def result_bytes(s, jid):
-    st, data = s.req("GET", "/jobs/%s/results" % jid)
-    return st, data.rstrip(b"\n")
+    if seq is None:
+        return db_rows(db, "SELECT seq, idx, finished FROM job_cases ORDER BY idx")
+    return db_rows(db, "SELECT idx, finished FROM job_cases WHERE seq = ? ORDER BY idx", (seq,))
 
 
 def spread(expect):
@@ -72,7 +52,7 @@ def spread(expect):
     check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
     mid = sorted(p for p in seen if 0 < p < 100)
     check(len(mid) >= 3, "progress rises through intermediate values %s" % mid)
-    st, got = result_bytes(s, jid)
+    st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
     check(case_rows(s.db) == [], "no case rows left once the job succeeded")
     check(s.stop() == 0, "SIGTERM: exit 0")
@@ -82,38 +62,17 @@ def crash(expect):
     s = Server("crash", "--workers", "1")
     st, d = s.submit("ride-limit", STUDY)
     jid = d["jobID"]
-    c = sqlite3.connect(s.db, timeout=10)
-    seq = c.execute("SELECT seq FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
-    c.close()
-    rows = []
-    end = time.time() + 300
-    while time.time() < end:
-        rows = case_rows(s.db, seq)
-        if len(rows) >= 2:
-            break
-        time.sleep(0.02)
-    s.kill9()
-    rows = case_rows(s.db, seq)  # as the killed server left them
+    seq = s.job_seq(jid)
+    rows = srvlib.kill9_after(s, lambda: case_rows(s.db, seq), 2)
     k = len(rows)
     check(1 <= k < 6, "killed with %d of 6 points finished and stored" % k)
     s.start("--workers", "2", "--log-level", "info")
     d = s.wait(jid, timeout=600)
     check(d["status"] == "successful", "after the restart the study succeeds (%s)" % d["status"])
-    log = open(os.path.join(s.dir, "stderr.log")).read()
-    resumed = [json.loads(l) for l in log.splitlines() if '"job resumed"' in l]
-    check(len(resumed) == 1 and resumed[0].get("cases_done") == k and resumed[0].get("cases") == 6,
-          "resumed with exactly the %d stored points done: %s" % (k, resumed))
-    st, got = result_bytes(s, jid)
+    srvlib.check_resumed(s, k, 6, "points")
+    st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "after kill -9 and restart: the CLI's bytes")
     check(s.stop() == 0, "SIGTERM: exit 0")
-
-
-def metric(s, name):
-    st, data = s.req("GET", "/metrics")
-    for line in data.decode().splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[1])
-    return None
 
 
 def dismiss():
@@ -122,38 +81,26 @@ def dismiss():
     jid = d["jobID"]
     s.wait(jid, states=("running",), timeout=60)
     time.sleep(0.5)  # inside the first runs of two points
-    check(metric(s, "hsusim_workers_busy") == 2, "both workers busy on the study")
-    st, doc = s.js("DELETE", "/jobs/" + jid)
-    check(st == 200 and doc["status"] == "dismissed", "dismissed (200)")
-    end = time.time() + 10
-    while time.time() < end and metric(s, "hsusim_workers_busy") != 0:
-        time.sleep(0.05)
-    check(metric(s, "hsusim_workers_busy") == 0,
-          "every worker idle within 10 s of the dismissal (the remaining runs stopped)")
-    check(s.status(jid)["status"] == "dismissed", "still dismissed")
+    srvlib.check_dismiss_stops(s, jid, "runs")
     check(case_rows(s.db) == [], "no case rows kept for a dismissed job")
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
 def invalid():
     s = Server("invalid", "--workers", "1")
-    for inputs, ptr in ((dict(STUDY, roughness=[0]), "/inputs/roughness/0"),
-                        (dict(STUDY, obstacles=[0.2, 1.5]), "/inputs/obstacles/1"),
-                        (dict(STUDY, speeds=[1, 3, 2]), "/inputs/speeds/2"),
-                        (dict(STUDY, absorbed_power_limit=0), "/inputs/absorbed_power_limit"),
-                        (dict(STUDY, peak_acceleration_limit=-1), "/inputs/peak_acceleration_limit")):
-        st, doc = s.submit("ride-limit", inputs)
-        ptrs = [e["pointer"] for e in (doc or {}).get("errors", [])]
-        check(st == 400 and ptr in ptrs, "400 naming %s (got %d %s)" % (ptr, st, ptrs))
-        rc, out, err = cli(inputs)
-        check(rc == 2 and ptr.encode() in out, "CLI exit 2 naming %s (got %d)" % (ptr, rc))
+    srvlib.check_bad_inputs(s, "ride-limit", (
+        (dict(STUDY, roughness=[0]), "/inputs/roughness/0"),
+        (dict(STUDY, obstacles=[0.2, 1.5]), "/inputs/obstacles/1"),
+        (dict(STUDY, speeds=[1, 3, 2]), "/inputs/speeds/2"),
+        (dict(STUDY, absorbed_power_limit=0), "/inputs/absorbed_power_limit"),
+        (dict(STUDY, peak_acceleration_limit=-1), "/inputs/peak_acceleration_limit")))
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
 if __name__ == "__main__":
     t0 = time.time()
     os.makedirs(WORK, exist_ok=True)
-    rc, expect, err = cli(STUDY)
+    rc, expect, err = run_cli("ride-limit", STUDY)
     check(rc == 0 and expect.startswith(b'{"roughness"'), "the CLI runs the study")
     invalid()
     spread(expect)

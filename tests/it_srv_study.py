@@ -17,15 +17,13 @@ Usage: it_srv_study.py BIN_DIR SOURCE_DIR WORK_DIR
 """
 import json
 import os
-import sqlite3
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
 
-from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
+from srvlib import WORK, Server, check, db_rows, run_cli  # noqa: E402
 
 OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
            "/stations/0/deflection_max"]
@@ -43,42 +41,14 @@ N = 24
 
 
 def cli(inputs, *args):
-    p = subprocess.run([HSUSIM, "run"] + list(args) + ["-"],
-                       input=json.dumps({"process": "study", "inputs": inputs}).encode(),
-                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    return p.returncode, p.stdout.rstrip(b"\n"), p.stderr
+    return run_cli("study", inputs, *args)
 
 
 def case_rows(db, seq=None):
-    c = sqlite3.connect(db, timeout=10)
-    try:
-        if seq is None:
-            return c.execute("SELECT seq, idx, finished, part FROM job_cases").fetchall()
-        return c.execute("SELECT idx, finished, part FROM job_cases WHERE seq = ? ORDER BY idx",
-                         (seq,)).fetchall()
-    finally:
-        c.close()
-
-
-def job_seq(db, jid):
-    c = sqlite3.connect(db, timeout=10)
-    try:
-        return c.execute("SELECT seq FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
-    finally:
-        c.close()
-
-
-def result_bytes(s, jid, csv=False):
-    st, data = s.req("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv else ""))
-    return st, data.rstrip(b"\n")
-
-
-def metric(s, name):
-    st, data = s.req("GET", "/metrics")
-    for line in data.decode().splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[1])
-    return None
+    if seq is None:
+        return db_rows(db, "SELECT seq, idx, finished, part FROM job_cases")
+    return db_rows(db, "SELECT idx, finished, part FROM job_cases WHERE seq = ? ORDER BY idx",
+                   (seq,))
 
 
 def spread(expect, expect_csv):
@@ -101,9 +71,9 @@ def spread(expect, expect_csv):
     # value, [58]); hence 12 s of road per case (seen: 4 values), and at least one value
     # between 0 and 100 shows that progress counts cases
     check(len(mid) >= 1, "progress passes through intermediate values %s" % mid)
-    st, got = result_bytes(s, jid)
+    st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
-    st, got = result_bytes(s, jid, csv=True)
+    st, got = s.result_bytes(jid, csv=True)
     check(st == 200 and got == expect_csv, "2 workers: CSV equals the CLI's --csv")
     res = json.loads(expect)
     # a case's job document, submitted alone: the same outputs, exactly
@@ -141,16 +111,8 @@ def crash(expect):
     s = Server("crash", "--workers", "1")
     st, d = s.submit("study", STUDY)
     jid = d["jobID"]
-    seq = job_seq(s.db, jid)
-    rows = []
-    end = time.time() + 300
-    while time.time() < end:
-        rows = case_rows(s.db, seq)
-        if len(rows) >= 3:
-            break
-        time.sleep(0.01)
-    s.kill9()
-    rows = case_rows(s.db, seq)  # as the killed server left them
+    seq = s.job_seq(jid)
+    rows = srvlib.kill9_after(s, lambda: case_rows(s.db, seq), 3)
     k = len(rows)
     check(1 <= k < N, "killed with %d of %d cases finished and stored" % (k, N))
     parts = [json.loads(r[2]) for r in rows]
@@ -173,11 +135,8 @@ def crash(expect):
     check(d["status"] == "successful", "after the restart the study succeeds (%s)" % d["status"])
     check(not rewritten, "no case stored before the kill ran to completion again %s" %
           sorted(rewritten))
-    log = open(os.path.join(s.dir, "stderr.log")).read()
-    resumed = [json.loads(l) for l in log.splitlines() if '"job resumed"' in l]
-    check(len(resumed) == 1 and resumed[0].get("cases_done") == k and resumed[0].get("cases") == N,
-          "resumed with exactly the %d stored cases done: %s" % (k, resumed))
-    st, got = result_bytes(s, jid)
+    srvlib.check_resumed(s, k, N, "cases")
+    st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "after kill -9 and restart: the CLI's bytes")
     check(s.stop() == 0, "SIGTERM: exit 0")
 
@@ -189,38 +148,25 @@ def dismiss():
     jid = d["jobID"]
     s.wait(jid, states=("running",), timeout=60)
     time.sleep(0.5)
-    check(metric(s, "hsusim_workers_busy") == 2, "both workers busy on the study")
-    st, doc = s.js("DELETE", "/jobs/" + jid)
-    check(st == 200 and doc["status"] == "dismissed", "dismissed (200)")
-    end = time.time() + 10
-    while time.time() < end and metric(s, "hsusim_workers_busy") != 0:
-        time.sleep(0.05)
-    check(metric(s, "hsusim_workers_busy") == 0,
-          "every worker idle within 10 s of the dismissal (the remaining cases stopped)")
-    check(s.status(jid)["status"] == "dismissed", "still dismissed")
+    srvlib.check_dismiss_stops(s, jid, "cases")
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
 def invalid():
     s = Server("invalid", "--workers", "1")
     base = {"process": "ride-modes"}
-    for inputs, ptr in (
-            (dict(base, vary=[{"pointer": "/vehicle/suspension/stifness", "values": [1]}]),
-             "/inputs/vary/0/pointer"),
-            (dict(base, vary=[{"pointer": "/vehicle/station_positions/6", "values": [1]}]),
-             "/inputs/vary/0/pointer"),
-            (dict(base, vary=[{"pointer": "/vehicle/body_mass", "values": [-1, -2]}]),
-             "/inputs/vary/0/values/1"),
-            (dict(base, max_cases=10, vary=[{"pointer": "/vehicle/body_mass",
-                                             "range": [4000, 8000], "count": 11}]),
-             "/inputs/max_cases"),
-            (dict(base, process="study", vary=[{"pointer": "/x", "values": [1]}]),
-             "/inputs/process")):
-        st, doc = s.submit("study", inputs)
-        ptrs = [e["pointer"] for e in (doc or {}).get("errors", [])]
-        check(st == 400 and ptr in ptrs, "400 naming %s (got %d %s)" % (ptr, st, ptrs))
-        rc, out, err = cli(inputs)
-        check(rc == 2 and ptr.encode() in out, "CLI exit 2 naming %s (got %d)" % (ptr, rc))
+    srvlib.check_bad_inputs(s, "study", (
+        (dict(base, vary=[{"pointer": "/vehicle/suspension/stifness", "values": [1]}]),
+         "/inputs/vary/0/pointer"),
+        (dict(base, vary=[{"pointer": "/vehicle/station_positions/6", "values": [1]}]),
+         "/inputs/vary/0/pointer"),
+        (dict(base, vary=[{"pointer": "/vehicle/body_mass", "values": [-1, -2]}]),
+         "/inputs/vary/0/values/1"),
+        (dict(base, max_cases=10, vary=[{"pointer": "/vehicle/body_mass",
+                                         "range": [4000, 8000], "count": 11}]),
+         "/inputs/max_cases"),
+        (dict(base, process="study", vary=[{"pointer": "/x", "values": [1]}]),
+         "/inputs/process")))
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 

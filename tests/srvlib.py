@@ -2,9 +2,12 @@
 
 Every tests/it_*.py that talks to a server does `import srvlib` (tests/ on sys.path): it reads
 BIN_DIR SOURCE_DIR WORK_DIR from the test's command line, starts hsusimd on an ephemeral port
-(`Server`: requests, submit, wait, SIGKILL, SIGTERM), counts checks (`check`, `failures`) and
-kills every server it started at exit.
+(`Server`: requests, submit, wait, metrics, results, SIGKILL, SIGTERM), runs the CLI on the
+same job (`run_cli`), reads the server's SQLite file (`db_rows`), counts checks (`check`,
+`failures`), holds the checks several tests make alike (`check_bad_inputs`,
+`check_dismiss_stops`, `check_resumed`) and kills every server it started at exit.
 """
+import sqlite3
 import atexit
 import http.client
 import json
@@ -30,6 +33,24 @@ def check(cond, what):
     if not cond:
         failures.append(what)
     return cond
+
+
+def run_cli(process, inputs, *args):
+    """`hsusim run ARGS -` on {"process", "inputs"}: (exit status, stdout without its final
+    newline, stderr)."""
+    p = subprocess.run([HSUSIM, "run"] + list(args) + ["-"],
+                       input=json.dumps({"process": process, "inputs": inputs}).encode(),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    return p.returncode, p.stdout.rstrip(b"\n"), p.stderr
+
+
+def db_rows(db, sql, args=()):
+    """All rows of one query on a server's SQLite file (read while the server may write)."""
+    c = sqlite3.connect(db, timeout=10)
+    try:
+        return c.execute(sql, args).fetchall()
+    finally:
+        c.close()
 
 
 class Server:
@@ -85,6 +106,28 @@ class Server:
             time.sleep(0.02)
         raise SystemExit("job %s did not reach %s" % (jid, states))
 
+    def result_bytes(self, jid, csv=False):
+        """(status, the result's bytes without a final newline), JSON or CSV."""
+        st, data = self.req("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv else ""))
+        return st, data.rstrip(b"\n")
+
+    def metric(self, name):
+        """The value of an unlabelled metric in /metrics, or None."""
+        st, data = self.req("GET", "/metrics")
+        for line in data.decode().splitlines():
+            if line.startswith(name + " "):
+                return float(line.split()[1])
+        return None
+
+    def job_seq(self, jid):
+        """The job's row number in the store (the key of its case rows)."""
+        return db_rows(self.db, "SELECT seq FROM jobs WHERE id = ?", (jid,))[0][0]
+
+    def log_events(self, msg):
+        """The server's log lines (JSON objects) with this message."""
+        log = open(os.path.join(self.dir, "stderr.log")).read()
+        return [json.loads(l) for l in log.splitlines() if '"%s"' % msg in l]
+
     def kill9(self):
         self.proc.kill()
         self.proc.wait()
@@ -99,3 +142,45 @@ class Server:
             rc = self.proc.wait()
         self.errf.close()
         return rc
+
+
+def kill9_after(s, rows, count, timeout=300):
+    """Polls rows() (a job's case rows) until it holds count of them, SIGKILLs the server and
+    returns the rows as the killed server left them."""
+    end = time.time() + timeout
+    while time.time() < end and len(rows()) < count:
+        time.sleep(0.01)
+    s.kill9()
+    return rows()
+
+
+def check_bad_inputs(s, process, cases):
+    """Each (inputs, pointer) of cases: the server answers 400 naming the pointer among its
+    errors, and `hsusim run` exits 2 naming it too."""
+    for inputs, ptr in cases:
+        st, doc = s.submit(process, inputs)
+        ptrs = [e["pointer"] for e in (doc or {}).get("errors", [])]
+        check(st == 400 and ptr in ptrs, "400 naming %s (got %d %s)" % (ptr, st, ptrs))
+        rc, out, err = run_cli(process, inputs)
+        check(rc == 2 and ptr.encode() in out, "CLI exit 2 naming %s (got %d)" % (ptr, rc))
+
+
+def check_dismiss_stops(s, jid, what):
+    """Dismissing the running job jid (both of two workers busy on it) stops what is left of
+    it (what: "cases", "runs"): every worker idle within 10 s, the job stays dismissed."""
+    check(s.metric("hsusim_workers_busy") == 2, "both workers busy on the study")
+    st, doc = s.js("DELETE", "/jobs/" + jid)
+    check(st == 200 and doc["status"] == "dismissed", "dismissed (200)")
+    end = time.time() + 10
+    while time.time() < end and s.metric("hsusim_workers_busy") != 0:
+        time.sleep(0.05)
+    check(s.metric("hsusim_workers_busy") == 0,
+          "every worker idle within 10 s of the dismissal (the remaining %s stopped)" % what)
+    check(s.status(jid)["status"] == "dismissed", "still dismissed")
+
+
+def check_resumed(s, k, n, what):
+    """The restarted server logged one "job resumed" with k of its n cases (what) done."""
+    resumed = s.log_events("job resumed")
+    check(len(resumed) == 1 and resumed[0].get("cases_done") == k and resumed[0].get("cases") == n,
+          "resumed with exactly the %d stored %s done: %s" % (k, what, resumed))
