@@ -296,8 +296,10 @@ static double gas_p(const struct hsu_params *p, double Vg, double T)
 
 /* The pressure-form RHS; thermal: the state has T as y[4] and ydot[4] is dT/dt (MODEL 6.3).
  * With thermal = 0 the operations are those of the polytropic unit whatever gas_model says
- * (hsu_unit_rhs's contract). */
-static int eval_pressure(const struct hsu_params *p, double z, double zd, const double *y,
+ * (hsu_unit_rhs's contract). Always inlined with a constant thermal, so that the polytropic
+ * stations pay nothing for the thermal branches (measured: a variable flag cost the 20 s
+ * hsu ride 0.8 % more instructions). */
+static inline __attribute__((always_inline)) int eval_pressure(const struct hsu_params *p, double z, double zd, const double *y,
                          double *ydot, double *force, int *why, int thermal)
 {
   int w = HSU_DOM_OK;
@@ -369,7 +371,8 @@ int hsu_unit_rhs(const struct hsu_params *p, double z, double zd, const double y
 int hsu_unit_rhs_n(const struct hsu_params *p, double z, double zd, const double *y,
                    double *ydot, double *force)
 {
-  return eval_pressure(p, z, zd, y, ydot, force, NULL, p->gas_model == HSU_GAS_THERMAL);
+  return p->gas_model == HSU_GAS_THERMAL ? eval_pressure(p, z, zd, y, ydot, force, NULL, 1)
+                                          : eval_pressure(p, z, zd, y, ydot, force, NULL, 0);
 }
 
 /* The pressure-form Jacobian over n = 4 (polytropic law) or 5 (thermal) states. Thermal adds

@@ -119,9 +119,12 @@ struct ride_block_ls *ride_block_ls_new(const struct ride_model *m)
   return L;
 }
 
-int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
+/* setup and solve are inlined with a constant nu (4 or 5): with a variable block size the
+ * small loops were not unrolled and the 20 s hsu ride took 1.5 % more instructions */
+static inline __attribute__((always_inline)) int block_setup(struct ride_block_ls *L,
+                                                             const double *A, const int nu)
 {
-  const int nm = L->nm, lda = L->lda, nu = L->nu;
+  const int nm = L->nm, lda = L->lda;
   for (int i = 0; i < L->n; i++) {
     int u = nm + nu * i;
     double *D = L->D[i];
@@ -160,9 +163,16 @@ int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
   return lu_factor(L->S, nm, nm, L->Sp);
 }
 
-void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double *b)
+int ride_block_ls_setup(struct ride_block_ls *L, const double *A)
 {
-  const int nm = L->nm, lda = L->lda, nu = L->nu;
+  return L->nu == 4 ? block_setup(L, A, 4) : block_setup(L, A, HSU_MAX_NSTATE);
+}
+
+static inline __attribute__((always_inline)) void block_solve(const struct ride_block_ls *L,
+                                                              const double *A, double *b,
+                                                              const int nu)
+{
+  const int nm = L->nm, lda = L->lda;
   for (int i = 0; i < L->n; i++) {
     int u = nm + nu * i;
     double *w = b + u;
@@ -185,6 +195,14 @@ void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double 
         w[a] -= x[a] * xm;
     }
   }
+}
+
+void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double *b)
+{
+  if (L->nu == 4)
+    block_solve(L, A, b, 4);
+  else
+    block_solve(L, A, b, HSU_MAX_NSTATE);
 }
 
 void ride_block_ls_free(struct ride_block_ls *L) { free(L); }
