@@ -48,6 +48,9 @@ struct srv_config {
   int n_cors;
   double job_timeout;      /* s per job, 0 = none; then the job fails with `timeout` */
   double grace;            /* s that SIGTERM waits for running jobs before re-queuing them */
+  double retention;        /* s a finished job is kept, 0 = forever (--retention) */
+  long long max_results_bytes; /* bytes of stored results and problem documents kept at
+                                  most, the oldest finished jobs removed first; 0 = no limit */
   int max_attempts;        /* starts of a job (restarts after crashes) before it fails */
   double lease;            /* s a claim holds a job without a heartbeat (--lease) */
   double sync_wait;        /* s, server bound of a synchronous execution's wait */
@@ -146,6 +149,8 @@ struct srv {
   atomic_int active;           /* requests from their headers to their completion */
   atomic_llong last_start_us;  /* CLOCK_MONOTONIC us of the last request's headers */
   atomic_llong buffered;       /* bytes reserved for request bodies (cfg.max_buffered) */
+  pthread_mutex_t rlock;       /* guards gzres */
+  struct srv_gzres *gzres;     /* stored results being sent, shared (srv_handlers.c) */
   atomic_ullong req_counter;   /* request ids */
   char boot_id[9];             /* random prefix of request ids */
 };

@@ -108,6 +108,49 @@ static int parse_size(const struct srv_option *o, struct srv_config *c, const ch
   return 0;
 }
 
+/* A duration: seconds, or with a suffix s, m, h or d; 0 allowed (off); at most 100 years (a
+ * bound that catches a unit mistake, ms for s, and keeps now - retention far from overflow). */
+static int parse_duration(const struct srv_option *o, struct srv_config *c, const char *v,
+                          struct hsu_err *err)
+{
+  char *end = NULL;
+  errno = 0;
+  double x = strtod(v, &end);
+  double mul = 1;
+  if (end && *end && end[1] == 0 && strchr("smhd", *end)) {
+    mul = *end == 'm' ? 60 : *end == 'h' ? 3600 : *end == 'd' ? 86400 : 1;
+    end++;
+  }
+  if (errno || !end || end == v || *end || !isfinite(x) || x < 0 || x * mul > 100 * 365.25 * 86400)
+    return hsu_err_set(err, HSU_E_INVALID, o->flag,
+                       "%s: \"%s\" is not a duration in [0, 100 years] (seconds, or suffix s, m, "
+                       "h, d; 0 = off)",
+                       o->flag, v);
+  *AT(c, o, double) = x * mul;
+  return 0;
+}
+
+/* A byte count with suffix k, M or G (powers of 1024); 0 allowed (off); at most 1 TiB (more
+ * than any disk this runs on gives the store). */
+static int parse_bytes(const struct srv_option *o, struct srv_config *c, const char *v,
+                       struct hsu_err *err)
+{
+  char *end = NULL;
+  errno = 0;
+  unsigned long long x = strtoull(v, &end, 10);
+  unsigned long long mul = 1;
+  if (end && *end && end[1] == 0 && strchr("kKmMgG", *end)) {
+    mul = (*end == 'k' || *end == 'K') ? 1024ULL : (*end == 'm' || *end == 'M') ? MiB : 1024ULL * MiB;
+    end++;
+  }
+  if (errno || !end || end == v || *end || *v == '-' || x > (1ULL << 40) / mul)
+    return hsu_err_set(err, HSU_E_INVALID, o->flag,
+                       "%s: \"%s\" is not a size in [0, 1T] bytes (suffix k, M or G; 0 = off)",
+                       o->flag, v);
+  *AT(c, o, long long) = (long long)(x * mul);
+  return 0;
+}
+
 static int parse_path(const struct srv_option *o, struct srv_config *c, const char *v,
                       struct hsu_err *err)
 {
@@ -287,6 +330,15 @@ static const struct srv_option options[] = {
     {"--grace", "SECONDS", "HSUSIM_GRACE", "30", NULL,
      "on SIGTERM, time running jobs get to finish before they are re-queued", parse_double,
      MEMBER(grace), 0, 3600, NULL},
+    {"--retention", "DURATION", "HSUSIM_RETENTION", "0", NULL,
+     "finished jobs (successful, failed, dismissed) and their results are removed this long "
+     "after they finished (seconds, or suffix `s`, `m`, `h`, `d`); each removal logged; 0 = "
+     "kept forever",
+     parse_duration, MEMBER(retention), 0, 0, NULL},
+    {"--max-results-bytes", "BYTES", "HSUSIM_MAX_RESULTS_BYTES", "0", NULL,
+     "stored results and problem documents kept at most (suffix `k`, `M`, `G`); beyond, the "
+     "oldest finished jobs are removed first, each removal logged; 0 = no limit",
+     parse_bytes, MEMBER(max_results_bytes), 0, 0, NULL},
     {"--max-attempts", "N", "HSUSIM_MAX_ATTEMPTS", "3", NULL,
      "starts of a job interrupted by crashes before it fails (`abandoned`)", parse_int,
      MEMBER(max_attempts), 1, 100, NULL},

@@ -7,10 +7,15 @@
 #include "srv.h"
 #include "srv_callback.h"
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
+#include <zlib.h>
 
 #define OGC_EXC "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
 #define OGC_REL "http://www.opengis.net/def/rel/ogc/1.0/"
@@ -591,30 +596,178 @@ static int accepts_gzip(struct srv_req *r)
   return 0;
 }
 
-/* The stored result of a successful job as JSON: gzip bytes as stored, or inflated. */
-static struct MHD_Response *result_response(struct srv_req *r, struct store_result *res,
-                                            int *ok)
+/* ---- result bodies, streamed
+ *
+ * A result is stored as gzip. Its bytes are loaded once per (job, ETag) and shared by every
+ * connection reading that result (struct srv_gzres, counted references); each connection then
+ * streams from the shared copy: as is to a gzip client, inflated 32 KiB at a time for the
+ * others. A connection so holds a zlib state (about 44 KB) and libmicrohttpd's block, never a
+ * whole inflated result (40 slow readers of a 31 MB result once held 1.38 GB). */
+
+#define RESULT_BLOCK (32 * 1024) /* bytes handed to libmicrohttpd per read callback */
+/* A shared copy at least this large is followed by malloc_trim when freed: glibc would keep
+ * the memory of the copy (and of the loads that made it) in its per-thread arenas */
+#define RESULT_TRIM (1024 * 1024)
+
+struct srv_gzres {
+  struct srv *srv;
+  char key[96];            /* job id "/" ETag */
+  void *gz;                /* owned gzip bytes */
+  size_t gz_len, raw_len;  /* bytes stored, bytes inflated */
+  int refs;                /* guarded by srv.rlock */
+  struct srv_gzres *next;
+};
+
+/* The shared copy of the bytes of job id's result res, or NULL. res comes without its bytes
+ * (store_result_meta): they are loaded only when no connection shares them yet. */
+static struct srv_gzres *gzres_get(struct srv *s, const char *id, struct store_result *res)
+{
+  char key[96];
+  snprintf(key, sizeof key, "%s/%s", id, res->etag);
+  pthread_mutex_lock(&s->rlock);
+  struct srv_gzres *g;
+  for (g = s->gzres; g; g = g->next)
+    if (!strcmp(g->key, key)) {
+      g->refs++;
+      break;
+    }
+  pthread_mutex_unlock(&s->rlock);
+  if (g)
+    return g;
+  if (!res->gz) {
+    struct store_result full;
+    struct hsu_err e = {0};
+    if (store_result_get(s->st, id, &full, &e) != 0 || !full.gz ||
+        strcmp(full.etag, res->etag) != 0) {
+      store_result_clear(&full);
+      return NULL;
+    }
+    res->gz = full.gz;
+    res->gz_len = full.gz_len;
+    full.gz = NULL;
+    store_result_clear(&full);
+  }
+  pthread_mutex_lock(&s->rlock);
+  for (g = s->gzres; g; g = g->next) /* another connection may have loaded it meanwhile */
+    if (!strcmp(g->key, key)) {
+      g->refs++;
+      break;
+    }
+  if (!g && (g = calloc(1, sizeof *g))) {
+    g->srv = s;
+    memcpy(g->key, key, sizeof key);
+    g->gz = res->gz;
+    g->gz_len = res->gz_len;
+    g->raw_len = res->raw_len;
+    g->refs = 1;
+    res->gz = NULL;
+    g->next = s->gzres;
+    s->gzres = g;
+  }
+  pthread_mutex_unlock(&s->rlock);
+  return g;
+}
+
+static void gzres_put(struct srv_gzres *g)
+{
+  struct srv *s = g->srv;
+  pthread_mutex_lock(&s->rlock);
+  int last = --g->refs == 0;
+  if (last)
+    for (struct srv_gzres **pp = &s->gzres; *pp; pp = &(*pp)->next)
+      if (*pp == g) {
+        *pp = g->next;
+        break;
+      }
+  pthread_mutex_unlock(&s->rlock);
+  if (last) {
+    size_t n = g->gz_len;
+    free(g->gz);
+    free(g);
+#ifdef __GLIBC__
+    if (n >= RESULT_TRIM)
+      malloc_trim(0); /* the freed copy and the loads behind it go back to the system now */
+#endif
+  }
+}
+
+struct body_reader {
+  struct srv_gzres *g;
+  int inflating;           /* inflate (client without gzip) or copy the gzip bytes */
+  int done;
+  z_stream z;
+};
+
+static ssize_t body_read(void *cls, uint64_t pos, char *buf, size_t max)
+{
+  struct body_reader *b = cls;
+  if (!b->inflating) {
+    if (pos >= b->g->gz_len)
+      return MHD_CONTENT_READER_END_OF_STREAM;
+    size_t n = b->g->gz_len - (size_t)pos < max ? b->g->gz_len - (size_t)pos : max;
+    memcpy(buf, (const char *)b->g->gz + pos, n);
+    return (ssize_t)n;
+  }
+  if (b->done)
+    return MHD_CONTENT_READER_END_OF_STREAM;
+  b->z.next_out = (Bytef *)buf;
+  b->z.avail_out = (uInt)max;
+  int rc = inflate(&b->z, Z_NO_FLUSH);
+  size_t n = max - b->z.avail_out;
+  if (rc == Z_STREAM_END)
+    b->done = 1;
+  else if (rc != Z_OK && !(rc == Z_BUF_ERROR && n > 0))
+    return MHD_CONTENT_READER_END_WITH_ERROR; /* a damaged stored result: the reply is cut */
+  if (n == 0)
+    return b->done ? MHD_CONTENT_READER_END_OF_STREAM : MHD_CONTENT_READER_END_WITH_ERROR;
+  return (ssize_t)n;
+}
+
+static void body_free(void *cls)
+{
+  struct body_reader *b = cls;
+  if (b->inflating)
+    inflateEnd(&b->z);
+  gzres_put(b->g);
+  free(b);
+}
+
+/* The stored result of successful job `id` as JSON: gzip bytes as stored, or inflated, both
+ * streamed from the shared copy. */
+static struct MHD_Response *result_response(struct srv_req *r, const char *id,
+                                            struct store_result *res, int *ok)
 {
   *ok = 0;
-  struct MHD_Response *resp = NULL;
   char etag[48];
-  if (accepts_gzip(r)) {
-    resp = MHD_create_response_from_buffer_with_free_callback(res->gz_len, res->gz, free);
-    if (!resp)
-      return NULL;
-    res->gz = NULL;
+  struct body_reader *b = calloc(1, sizeof *b);
+  if (!b)
+    return NULL;
+  b->inflating = !accepts_gzip(r);
+  if (b->inflating && inflateInit2(&b->z, 15 + 16) != Z_OK) {
+    free(b);
+    return NULL;
+  }
+  if (!(b->g = gzres_get(r->srv, id, res))) {
+    if (b->inflating)
+      inflateEnd(&b->z);
+    free(b);
+    return NULL;
+  }
+  b->z.next_in = (Bytef *)b->g->gz;
+  b->z.avail_in = (uInt)b->g->gz_len;
+  uint64_t size = b->inflating ? (b->g->raw_len ? b->g->raw_len : MHD_SIZE_UNKNOWN)
+                               : b->g->gz_len;
+  int gz = !b->inflating;
+  struct MHD_Response *resp =
+      MHD_create_response_from_callback(size, RESULT_BLOCK, body_read, b, body_free);
+  if (!resp) {
+    body_free(b);
+    return NULL;
+  }
+  if (gz) {
     MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
     api_fmt(etag, sizeof etag, "\"%s-gz\"", res->etag);
   } else {
-    size_t n = 0;
-    char *text = srv_gunzip(res->gz, res->gz_len, res->raw_len, &n);
-    if (!text)
-      return NULL;
-    resp = MHD_create_response_from_buffer_with_free_callback(n, text, free);
-    if (!resp) {
-      free(text);
-      return NULL;
-    }
     api_fmt(etag, sizeof etag, "\"%s\"", res->etag);
   }
   MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
@@ -646,14 +799,14 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
   enum MHD_Result ret;
   if (j.status == STORE_SUCCESSFUL || j.status == STORE_FAILED) {
     struct store_result res;
-    rc = store_result_get(s->st, j.id, &res, &e);
+    rc = store_result_meta(s->st, j.id, &res, &e); /* bytes shared: see gzres_get */
     if (rc != 0) {
       store_job_clear(&j);
       return rc < 0 ? db_problem(r, &e) : no_such_job(r, r->waiter.id);
     }
-    if (res.status == STORE_SUCCESSFUL && res.gz) {
+    if (res.status == STORE_SUCCESSFUL && res.etag[0]) {
       int ok;
-      struct MHD_Response *resp = result_response(r, &res, &ok);
+      struct MHD_Response *resp = result_response(r, j.id, &res, &ok);
       if (resp) {
         char loc[64];
         api_fmt(loc, sizeof loc, "/jobs/%s", j.id);
@@ -814,7 +967,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   const char *id = r->params[0];
   struct store_result res;
   struct hsu_err e = {0};
-  int rc = store_result_get(s->st, id, &res, &e);
+  int rc = store_result_meta(s->st, id, &res, &e); /* bytes shared: see gzres_get */
   if (rc < 0)
     return db_problem(r, &e);
   if (rc == 1)
@@ -825,7 +978,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
     ret = problem_text_reply(r, res.problem, 422);
     goto out;
   }
-  if (res.status != STORE_SUCCESSFUL || !res.gz) {
+  if (res.status != STORE_SUCCESSFUL || !res.etag[0]) {
     char detail[160];
     api_fmt(detail, sizeof detail, "the job is %s: %s", store_status_name(res.status),
              res.status == STORE_DISMISSED ? "it was dismissed and has no result"
@@ -861,13 +1014,19 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   }
   if (!csv) {
     int ok;
-    struct MHD_Response *resp = result_response(r, &res, &ok);
+    struct MHD_Response *resp = result_response(r, id, &res, &ok);
     ret = resp ? srv_queue(r, 200, resp)
                : srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");
     goto out;
   }
   size_t n = 0, clen = 0;
-  char *text = srv_gunzip(res.gz, res.gz_len, res.raw_len, &n);
+  store_result_clear(&res); /* the table needs the whole document: its bytes, this once */
+  rc = store_result_get(s->st, id, &res, &e);
+  if (rc != 0) {
+    ret = rc < 0 ? db_problem(r, &e) : no_such_job(r, id);
+    goto out;
+  }
+  char *text = res.gz ? srv_gunzip(res.gz, res.gz_len, res.raw_len, &n) : NULL;
   json_t *doc = text ? json_loadb(text, n, 0, NULL) : NULL;
   free(text);
   char *table = doc ? api_result_to_csv(res.process, doc, &clen) : NULL;

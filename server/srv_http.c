@@ -878,6 +878,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   s->cfg = *cfg;
   s->listen_fd = -1;
   pthread_mutex_init(&s->susp_lock, NULL);
+  pthread_mutex_init(&s->rlock, NULL);
   if (cfg->max_buffered < cfg->max_body)
     return hsu_err_set(err, HSU_E_INVALID, "--max-buffered",
                        "--max-buffered %zu is below --max-body %zu: no body could be read",
@@ -1000,5 +1001,6 @@ void srv_stop(struct srv *s)
   s->tokens = NULL;
   srv_metrics_free(&s->metrics);
   pthread_mutex_destroy(&s->susp_lock);
+  pthread_mutex_destroy(&s->rlock);
   srv_log(SRV_INFO, "stopped", NULL);
 }

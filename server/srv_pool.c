@@ -644,14 +644,40 @@ static void api_poll_waiters(struct srv *s, struct srv_pool *p)
   pthread_mutex_lock(&p->wlock);
 }
 
+/* s between WAL checkpoints (store_checkpoint): the WAL passes its bound by at most this long
+ * of writes before it is reset. A passive checkpoint with nothing new to copy costs a few us. */
+#define CKPT_PERIOD 0.25
+/* s between retention sweeps (--retention, --max-results-bytes): a job may outlive its limit
+ * by this long */
+#define RETAIN_PERIOD 5.0
+
+static void removed_log(void *ud, const char *id, const char *why)
+{
+  (void)ud;
+  srv_log(SRV_INFO, "job removed", "{s:s, s:s}", "job", id ? id : "", "reason", why);
+}
+
+/* One retention sweep on the waiter thread (the store's writer serialises it with the rest). */
+static void retain(struct srv *s)
+{
+  int64_t before = s->cfg.retention > 0 ? srv_now_ms() - (int64_t)(1000.0 * s->cfg.retention) : 0;
+  int removed = 0;
+  struct hsu_err e = {0};
+  if (store_retain(s->st, before, s->cfg.max_results_bytes, removed_log, NULL, &removed, &e) != 0)
+    srv_log(SRV_WARN, "retention failed", "{s:s}", "error", e.text);
+  else if (removed)
+    srv_log(SRV_INFO, "retention", "{s:i, s:f, s:I}", "removed", removed, "retention_s",
+            s->cfg.retention, "max_results_bytes", (json_int_t)s->cfg.max_results_bytes);
+}
+
 static void *waiter_main(void *arg)
 {
   struct srv *s = arg;
   struct srv_pool *p = s->pool;
-  double last_ckpt = srv_mono();
+  double last_ckpt = srv_mono(), last_counts = 0, last_retain = 0;
   pthread_mutex_lock(&p->wlock);
   while (!p->wstop) {
-    double now = srv_mono(), next = now + 1.0;
+    double now = srv_mono(), next = now + CKPT_PERIOD;
     for (struct srv_waiter **pp = &p->waiters; *pp;) {
       struct srv_waiter *w = *pp;
       if (w->deadline <= now) {
@@ -671,15 +697,21 @@ static void *waiter_main(void *arg)
       if (next > srv_mono() + 0.05)
         next = srv_mono() + 0.05;
     }
-    if (now - last_ckpt >= 1.0) {
+    if (now - last_ckpt >= CKPT_PERIOD) {
       pthread_mutex_unlock(&p->wlock);
       store_checkpoint(s->st, 0);
-      if (s->cfg.role == SRV_ROLE_API) {
+      if (s->cfg.role == SRV_ROLE_API && now - last_counts >= 1.0) {
         /* jobs are claimed by other processes: the queue depth (capacity, metrics) is the
          * store's, read once a second */
         int64_t counts[STORE_NSTATUS];
         if (store_counts(s->st, counts) == 0)
           atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
+        last_counts = now;
+      }
+      if ((s->cfg.retention > 0 || s->cfg.max_results_bytes > 0) &&
+          now - last_retain >= RETAIN_PERIOD) {
+        retain(s);
+        last_retain = srv_mono();
       }
       last_ckpt = srv_mono();
       pthread_mutex_lock(&p->wlock);

@@ -15,6 +15,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+#include <zlib.h>
+
+/* WAL bound: past it the checkpointer resets the WAL under the writer lock (store_checkpoint,
+ * every 0.25 s). 16 MiB is about 300 jobs' worth at 52 KB of WAL per job, so the reset costs
+ * one short pause of the writer; the WAL then stays below this plus 0.25 s of writes. */
+#define STORE_WAL_BOUND (16LL * 1024 * 1024)
+/* ms a reset waits for readers still using old frames (readers never hold a snapshot long) */
+#define STORE_CKPT_WAIT_MS 1000
 
 /* ---- statements */
 
@@ -44,6 +52,7 @@ enum {
   Q_JOBQ3_OLDER,
   Q_JOBQ3_NEWER,
   Q_RESULT_GET,
+  Q_RESULT_META,
   Q_INPUTS_GET,
   Q_COUNTS,
   Q_PSET_GET,
@@ -69,6 +78,10 @@ enum {
   W_BEGIN,
   W_COMMIT,
   W_ROLLBACK,
+  W_RETAIN_AGE,
+  W_RETAIN_SIZE,
+  W_RETAIN_SUBS,
+  W_RETAIN_DELIVERIES,
   Q_COUNT
 };
 
@@ -142,6 +155,8 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_JOBQ3_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W3 " AND seq > ?8)",
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = ?1",
+    [Q_RESULT_META] = "SELECT status, NULL, coalesce(result_len, 0), coalesce(etag, ''), error, "
+                      "process FROM jobs WHERE id = ?1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = ?1",
     [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = ?1",
@@ -196,6 +211,19 @@ static const char *const sql_text[Q_COUNT] = {
     [W_BEGIN] = "BEGIN IMMEDIATE",
     [W_COMMIT] = "COMMIT",
     [W_ROLLBACK] = "ROLLBACK",
+    /* retention: finished jobs (never queued or running ones, never with a callback still to
+     * deliver), by age, then the oldest beyond the newest that fit in the byte budget */
+    [W_RETAIN_AGE] = "DELETE FROM jobs WHERE status IN ('successful', 'failed', 'dismissed') "
+                     "AND coalesce(finished, updated) < ?1 AND id NOT IN (SELECT job_id FROM "
+                     "deliveries WHERE state = 'pending') RETURNING id",
+    [W_RETAIN_SIZE] = "DELETE FROM jobs WHERE seq IN (SELECT seq FROM (SELECT seq, sum("
+                      "coalesce(length(result), 0) + coalesce(length(error), 0)) OVER (ORDER BY "
+                      "coalesce(finished, updated) DESC, seq DESC) AS kept FROM jobs WHERE "
+                      "status IN ('successful', 'failed', 'dismissed')) WHERE kept > ?1) AND id "
+                      "NOT IN (SELECT job_id FROM deliveries WHERE state = 'pending') RETURNING id",
+    [W_RETAIN_SUBS] = "DELETE FROM subscribers WHERE job_id NOT IN (SELECT id FROM jobs)",
+    [W_RETAIN_DELIVERIES] = "DELETE FROM deliveries WHERE state != 'pending' AND job_id NOT IN "
+                            "(SELECT id FROM jobs)",
 };
 
 struct conn {
@@ -221,6 +249,8 @@ struct sq {
   struct conn *pool;     /* idle readers */
   sqlite3 *ckpt;         /* checkpoint connection */
   atomic_int write_failed; /* the last write transaction failed (readiness: store_writable) */
+  int page_size;         /* bytes (PRAGMA page_size), for the WAL's size in frames */
+  int last_nlog;         /* WAL frames at the previous store_checkpoint (idle detection) */
 };
 
 static const char *const status_names[STORE_NSTATUS] = {"accepted", "running", "successful",
@@ -262,9 +292,11 @@ static int conn_open(sqlite3 **out, const char *path, int sync_full, struct hsu_
   /* Constant texts (no SQL is ever built from values, not even pragmas). */
   const char *pragmas =
       sync_full ? "PRAGMA foreign_keys=ON; PRAGMA synchronous=FULL; PRAGMA wal_autocheckpoint=0;"
-                  " PRAGMA cache_size=-2000;"
+                  " PRAGMA cache_size=-2000; PRAGMA journal_size_limit=16777216;"
                 : "PRAGMA foreign_keys=ON; PRAGMA synchronous=NORMAL; PRAGMA wal_autocheckpoint=0;"
-                  " PRAGMA cache_size=-2000;";
+                  " PRAGMA cache_size=-2000; PRAGMA journal_size_limit=16777216;";
+  /* journal_size_limit (= STORE_WAL_BOUND): a WAL that a writer restarts from its beginning is
+   * cut back to this size instead of keeping its largest length on disk */
   if (sqlite3_exec(db, pragmas, NULL, NULL, NULL) != SQLITE_OK) {
     db_err(err, db, "pragmas");
     sqlite3_close(db);
@@ -449,6 +481,11 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
     goto fail;
   if (conn_open(&st->ckpt, path, sync_full, err) != 0)
     goto fail;
+  st->page_size = 4096;
+  if (sqlite3_prepare_v2(st->writer.db, "PRAGMA page_size", -1, &s, NULL) == SQLITE_OK &&
+      sqlite3_step(s) == SQLITE_ROW)
+    st->page_size = sqlite3_column_int(s, 0);
+  sqlite3_finalize(s);
   if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
     hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
     goto fail;
@@ -494,13 +531,35 @@ static void sq_close(struct store *base)
 static int sq_checkpoint(struct store *base, int truncate)
 {
   struct sq *st = base->be;
+  int nlog = 0, nckpt = 0;
   pthread_mutex_lock(&st->plock);
   int rc = sqlite3_wal_checkpoint_v2(st->ckpt, NULL,
                                      truncate ? SQLITE_CHECKPOINT_TRUNCATE
                                               : SQLITE_CHECKPOINT_PASSIVE,
-                                     NULL, NULL);
+                                     &nlog, &nckpt);
   pthread_mutex_unlock(&st->plock);
-  return rc == SQLITE_OK ? 0 : -1;
+  if (truncate || rc != SQLITE_OK)
+    return rc == SQLITE_OK ? 0 : -1;
+  /* A passive checkpoint copies frames but never resets the WAL: under continuous writes it
+   * grows without end (664 MB after 30 s at saturation). Past STORE_WAL_BOUND, or once the
+   * store is idle (no frame written since the last pass, and every frame copied: the file then
+   * shrinks to nothing), the WAL is reset with TRUNCATE while the writer lock is held, so no
+   * write can slip in; readers get STORE_CKPT_WAIT_MS to finish with the frames they use.
+   * Resetting only when idle or large keeps the writer pauses rare under steady writes. */
+  long long bytes = (long long)nlog * (st->page_size + 24); /* frame: header + page */
+  int all_copied = nlog > 0 && nckpt == nlog && nlog == st->last_nlog;
+  st->last_nlog = nlog; /* only this thread checkpoints */
+  if (bytes < STORE_WAL_BOUND && !all_copied)
+    return 0;
+  pthread_mutex_lock(&st->wlock);
+  pthread_mutex_lock(&st->plock);
+  if (!all_copied)
+    sqlite3_busy_timeout(st->ckpt, STORE_CKPT_WAIT_MS);
+  rc = sqlite3_wal_checkpoint_v2(st->ckpt, NULL, SQLITE_CHECKPOINT_TRUNCATE, NULL, NULL);
+  sqlite3_busy_timeout(st->ckpt, 0);
+  pthread_mutex_unlock(&st->plock);
+  pthread_mutex_unlock(&st->wlock);
+  return rc == SQLITE_OK || rc == SQLITE_BUSY ? 0 : -1;
 }
 
 static int sq_ping(struct store *base)
@@ -554,6 +613,87 @@ static char *dup_col(sqlite3_stmt *s, int i)
 {
   const unsigned char *t = sqlite3_column_text(s, i);
   return t ? strdup((const char *)t) : NULL;
+}
+
+/* ---- inputs stored compactly: gzip (RFC 1952) of the JSON text when that is smaller. The
+ * column keeps TEXT affinity; a gzip value is a BLOB starting 1f 8b (JSON text never does), so
+ * rows written before this are read as they are. Resolved inputs carry every field with 17
+ * significant digits per real: stored as text they took 2.3 times the request body. */
+
+static void *inputs_pack(const char *text, size_t *n)
+{
+  size_t len = strlen(text);
+  *n = 0;
+  if (len < 128)
+    return NULL; /* gzip's 18 bytes of framing would not pay */
+  z_stream z;
+  memset(&z, 0, sizeof z);
+  if (deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+    return NULL;
+  uLong cap = deflateBound(&z, (uLong)len);
+  unsigned char *out = malloc(cap);
+  if (!out) {
+    deflateEnd(&z);
+    return NULL;
+  }
+  z.next_in = (Bytef *)(uintptr_t)text;
+  z.avail_in = (uInt)len;
+  z.next_out = out;
+  z.avail_out = (uInt)cap;
+  int rc = deflate(&z, Z_FINISH);
+  *n = z.total_out;
+  deflateEnd(&z);
+  if (rc != Z_STREAM_END || *n >= len) {
+    free(out);
+    *n = 0;
+    return NULL;
+  }
+  return out;
+}
+
+/* Column i as inputs text (inflated when stored as gzip); malloc'd, NULL on failure. */
+static char *inputs_col(sqlite3_stmt *s, int i)
+{
+  const unsigned char *b = sqlite3_column_blob(s, i);
+  int n = sqlite3_column_bytes(s, i);
+  if (sqlite3_column_type(s, i) != SQLITE_BLOB || n < 2 || b[0] != 0x1f || b[1] != 0x8b)
+    return dup_col(s, i);
+  z_stream z;
+  memset(&z, 0, sizeof z);
+  if (inflateInit2(&z, 15 + 16) != Z_OK)
+    return NULL;
+  size_t cap = (size_t)n * 8 + 64;
+  char *out = malloc(cap);
+  z.next_in = (Bytef *)(uintptr_t)b;
+  z.avail_in = (uInt)n;
+  int rc = Z_OK;
+  while (out) {
+    z.next_out = (Bytef *)out + z.total_out;
+    z.avail_out = (uInt)(cap - 1 - z.total_out);
+    rc = inflate(&z, Z_NO_FLUSH);
+    if (rc == Z_STREAM_END || (rc != Z_OK && rc != Z_BUF_ERROR))
+      break;
+    if (z.avail_out == 0) {
+      char *bigger = realloc(out, cap * 2);
+      if (!bigger) {
+        free(out);
+        out = NULL;
+        break;
+      }
+      out = bigger;
+      cap *= 2;
+    } else if (z.avail_in == 0) {
+      break; /* truncated */
+    }
+  }
+  if (out && rc == Z_STREAM_END) {
+    out[z.total_out] = 0;
+  } else {
+    free(out);
+    out = NULL;
+  }
+  inflateEnd(&z);
+  return out;
 }
 
 static void copy_col(char *dst, size_t n, sqlite3_stmt *s, int i)
@@ -662,7 +802,12 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct hsu_e
     return -1;
   sqlite3_bind_text(s, 1, in->id, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 2, in->process, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 3, in->inputs, -1, SQLITE_STATIC);
+  size_t packed_len = 0;
+  void *packed = inputs_pack(in->inputs, &packed_len);
+  if (packed)
+    sqlite3_bind_blob(s, 3, packed, (int)packed_len, free);
+  else
+    sqlite3_bind_text(s, 3, in->inputs, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 4, in->tags_text ? in->tags_text : "[]", -1, SQLITE_STATIC);
   sqlite3_bind_int(s, 5, in->priority);
   sqlite3_bind_int64(s, 6, in->now);
@@ -900,7 +1045,7 @@ static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out
     out->seq = sqlite3_column_int64(s, 0);
     copy_col(out->id, sizeof out->id, s, 1);
     copy_col(out->process, sizeof out->process, s, 2);
-    out->inputs = dup_col(s, 3);
+    out->inputs = inputs_col(s, 3);
     out->attempts = sqlite3_column_int(s, 4);
     out->token = out->attempts;
     rc = out->inputs ? STORE_OK : STORE_ERR;
@@ -1082,16 +1227,16 @@ void store_result_clear(struct store_result *r)
   r->problem = NULL;
 }
 
-static int sq_result_get(struct store *base, const char *id, struct store_result *out,
-                     struct hsu_err *err)
+/* bytes 0: everything but the gzip bytes (store_result_meta) */
+static int result_read(struct sq *st, const char *id, int bytes, struct store_result *out,
+                       struct hsu_err *err)
 {
-  struct sq *st = base->be;
   memset(out, 0, sizeof *out);
   struct conn *c = reader_get(st);
   if (!c)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1;
-  sqlite3_stmt *s = stmt(c, Q_RESULT_GET, err);
+  sqlite3_stmt *s = stmt(c, bytes ? Q_RESULT_GET : Q_RESULT_META, err);
   if (!s)
     goto out;
   sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
@@ -1129,6 +1274,18 @@ out:
   return rc;
 }
 
+static int sq_result_get(struct store *base, const char *id, struct store_result *out,
+                         struct hsu_err *err)
+{
+  return result_read(base->be, id, 1, out, err);
+}
+
+static int sq_result_meta(struct store *base, const char *id, struct store_result *out,
+                          struct hsu_err *err)
+{
+  return result_read(base->be, id, 0, out, err);
+}
+
 static int sq_job_inputs(struct store *base, const char *id, char **process, char **inputs,
                      struct hsu_err *err)
 {
@@ -1145,7 +1302,7 @@ static int sq_job_inputs(struct store *base, const char *id, char **process, cha
   int r = sqlite3_step(s);
   if (r == SQLITE_ROW) {
     *process = dup_col(s, 0);
-    *inputs = dup_col(s, 1);
+    *inputs = inputs_col(s, 1);
     rc = (*process && *inputs) ? 0 : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
   } else if (r == SQLITE_DONE) {
     rc = 1;
@@ -1744,6 +1901,53 @@ static int sq_wait_work(struct store *base, int timeout_ms)
   return -1;
 }
 
+/* ---- retention */
+
+/* Runs one retention statement (bound to v), reporting every removed job. -1 on error. */
+static int retain_run(struct sq *st, int q, int64_t v, const char *why, store_removed_fn cb,
+                      void *ud, int *removed, struct hsu_err *err)
+{
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (!s)
+    return -1;
+  sqlite3_bind_int64(s, 1, v);
+  int r;
+  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+    (*removed)++;
+    if (cb)
+      cb(ud, (const char *)sqlite3_column_text(s, 0), why);
+  }
+  done(s);
+  if (r != SQLITE_DONE)
+    return db_err(err, st->writer.db, "retention");
+  return 0;
+}
+
+static int sq_retain(struct store *base, int64_t before, int64_t max_bytes, store_removed_fn cb,
+                     void *ud, int *removed, struct hsu_err *err)
+{
+  struct sq *st = base->be;
+  *removed = 0;
+  if (before <= 0 && max_bytes <= 0)
+    return 0;
+  if (wbegin(st, 0, err) != 0)
+    return -1;
+  int rc = 0;
+  if (before > 0)
+    rc = retain_run(st, W_RETAIN_AGE, before, "age", cb, ud, removed, err);
+  if (rc == 0 && max_bytes > 0)
+    rc = retain_run(st, W_RETAIN_SIZE, max_bytes, "size", cb, ud, removed, err);
+  for (int q = W_RETAIN_SUBS; rc == 0 && *removed > 0 && q <= W_RETAIN_DELIVERIES; q++) {
+    sqlite3_stmt *s = stmt(&st->writer, q, err);
+    if (!s || sqlite3_step(s) != SQLITE_DONE)
+      rc = s ? db_err(err, st->writer.db, "retention") : -1;
+    done(s);
+  }
+  if (wend(st, rc == 0, err) != 0)
+    return -1;
+  return rc;
+}
+
 static const struct store_ops sq_ops = {
     .close = sq_close,
     .checkpoint = sq_checkpoint,
@@ -1770,6 +1974,7 @@ static const struct store_ops sq_ops = {
     .job_requeue = sq_job_requeue,
     .job_dismiss = sq_job_dismiss,
     .result_get = sq_result_get,
+    .result_meta = sq_result_meta,
     .job_inputs = sq_job_inputs,
     .counts = sq_counts,
     .case_put = sq_case_put,
@@ -1781,4 +1986,5 @@ static const struct store_ops sq_ops = {
     .job_heartbeat = sq_job_heartbeat,
     .reap = sq_reap,
     .wait_work = sq_wait_work,
+    .retain = sq_retain,
 };

@@ -95,8 +95,28 @@ struct store_claim {
 int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
 /* Checkpoints the WAL (TRUNCATE) and closes every connection. NULL-safe. */
 void store_close(struct store *st);
-/* Passive WAL checkpoint from a separate connection (never blocks writers for long). */
+/* Keeps the backend's write-ahead log bounded; the server calls it every 0.25 s (srv_pool.c).
+ * SQLite: a passive checkpoint from a separate connection (never blocks writers), then, when
+ * the WAL is past its bound (STORE_WAL_BOUND in store.c, 16 MiB) or wholly copied with no frame
+ * written since the last call, a TRUNCATE reset under the writer lock (a short pause of this
+ * process's writes; a writer in another process on the same file may see STORE_BUSY meanwhile).
+ * truncate: TRUNCATE at once. A backend without a WAL of its own to manage (PostgreSQL, whose
+ * server checkpoints and recycles its WAL itself) does nothing and returns 0.
+ * 0, or -1 on a database error. */
 int store_checkpoint(struct store *st, int truncate);
+/* Retention (--retention, --max-results-bytes; the server calls it every 5 s): in one write
+ * transaction, removes finished jobs (successful, failed, dismissed; never a queued or running
+ * one, never one with a callback delivery still pending) that finished before `before` (ms
+ * since epoch, `updated` when `finished` is unset; 0 = no age limit), then the oldest finished
+ * ones beyond the newest whose stored results and problem documents (stored bytes, i.e. gzip)
+ * add up to at most max_bytes (0 = no limit), with their tags, cases, subscribers and delivered
+ * callbacks. cb (may be NULL) is told each removed job's id and why ("age" or "size") before
+ * the commit. *removed counts them. Both limits 0: nothing to do, STORE_OK. STORE_OK or
+ * STORE_ERR (err filled; nothing removed). Every backend implements it (a NULL op is refused
+ * with an error naming the flags). */
+typedef void (*store_removed_fn)(void *ud, const char *id, const char *why);
+int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb,
+                 void *ud, int *removed, struct hsu_err *err);
 /* SELECT 1 through a read connection: the readiness probe. */
 int store_ping(struct store *st);
 /* The writer can commit now (readiness: no other process holds the write lock; after a failed
@@ -109,7 +129,10 @@ int store_schema_version(struct store *st);
 int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
                   struct hsu_err *err);
 
-/* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed). */
+/* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed).
+ * inputs (here and in store_insert) is JSON text; a backend stores it compactly (SQLite: gzip,
+ * RFC 1952, when that is smaller; PostgreSQL may rely on TOAST compression), and every read
+ * (store_job_claim, store_job_inputs) returns the same plain JSON text. */
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct hsu_err *err);
 /* An insert for the group-commit thread (store_job_insert_async). The strings and tags are
@@ -264,6 +287,11 @@ struct store_result {
 void store_result_clear(struct store_result *r);
 int store_result_get(struct store *st, const char *id, struct store_result *out,
                      struct hsu_err *err);
+/* store_result_get without the bytes: status, raw_len, etag, problem, process; gz NULL and
+ * gz_len 0 (so a request can decide on its ETag, or share a copy already loaded, without
+ * reading megabytes). Same return codes. */
+int store_result_meta(struct store *st, const char *id, struct store_result *out,
+                      struct hsu_err *err);
 /* A job's document: its process id and resolved inputs (JSON text), both malloc'd and owned by
  * the caller. Returns 0, 1 if there is no such job, -1 on a database error (err filled). */
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,

@@ -3,6 +3,7 @@
  * (store_impl.h). store_open picks the backend from the --db value: a postgresql:// or
  * postgres:// URI is PostgreSQL, anything else an SQLite file path.
  */
+#include <stdlib.h>
 #include <string.h>
 
 #include "store_impl.h"
@@ -161,6 +162,20 @@ int store_result_get(struct store *st, const char *id, struct store_result *out,
   return st->ops->result_get(st, id, out, err);
 }
 
+int store_result_meta(struct store *st, const char *id, struct store_result *out,
+                      struct hsu_err *err)
+{
+  if (st->ops->result_meta)
+    return st->ops->result_meta(st, id, out, err);
+  int rc = st->ops->result_get(st, id, out, err);
+  if (rc == STORE_OK) {
+    free(out->gz);
+    out->gz = NULL;
+    out->gz_len = 0;
+  }
+  return rc;
+}
+
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
                      struct hsu_err *err)
 {
@@ -230,4 +245,16 @@ int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, i
 int store_wait_work(struct store *st, int timeout_ms)
 {
   return st->ops->wait_work(st, timeout_ms);
+}
+
+int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb,
+                 void *ud, int *removed, struct hsu_err *err)
+{
+  *removed = 0;
+  if (before <= 0 && max_bytes <= 0)
+    return STORE_OK;
+  if (!st->ops->retain)
+    return hsu_err_set(err, HSU_E_INVALID, NULL,
+                       "this store backend has no retention (--retention, --max-results-bytes)");
+  return st->ops->retain(st, before, max_bytes, cb, ud, removed, err);
 }

@@ -52,6 +52,9 @@ struct store_ops {
   int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err);
   int (*result_get)(struct store *st, const char *id, struct store_result *out,
                     struct hsu_err *err);
+  /* optional (NULL: store_dispatch.c reads the whole result and drops the bytes) */
+  int (*result_meta)(struct store *st, const char *id, struct store_result *out,
+                     struct hsu_err *err);
   int (*job_inputs)(struct store *st, const char *id, char **process, char **inputs,
                     struct hsu_err *err);
   int (*counts)(struct store *st, int64_t counts[STORE_NSTATUS]);
@@ -69,6 +72,8 @@ struct store_ops {
   int (*reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
               struct hsu_err *err);
   int (*wait_work)(struct store *st, int timeout_ms);
+  int (*retain)(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb, void *ud,
+                int *removed, struct hsu_err *err);
 };
 
 struct store {

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """it_hostile_http.py - hsusimd against hostile requests and resource exhaustion (issue 10).
 
-Usage: it_hostile_http.py BIN_DIR SOURCE_DIR WORK_DIR [PART ...]   (default: every part)
+Usage: it_hostile_http.py BIN_DIR SOURCE_DIR WORK_DIR [PART ...]   (default: paths, drain,
+       retention)
 
 paths   Invalid UTF-8 in a path (/jobs/%FF, /processes/%FF, /parameter-sets/%FF, a character
         cut in half) is 404 with a problem document (was 500), an id of long multibyte text is
@@ -13,7 +14,18 @@ drain   SIGTERM while a multi-megabyte body is being read or parsed, synchronous
         MHD_stop_daemon with a connection suspended after the drain), each client gets an
         answer or a closed connection, and a job acknowledged 201/200 is stored (found after a
         restart).
-bodies  With a token configured, 60 connections announcing 8 MiB bodies without the token
+retention
+        --retention 3: finished jobs are kept 1 s after they finished and removed within
+        3 s + one 5 s sweep, results included, each removal logged with the job and the
+        reason; --max-results-bytes: with results of known sizes, the oldest finished jobs go
+        first and what stays fits in the budget (sum of stored result bytes from the database);
+        inputs are stored compactly (gzip): an upload of 20,000 random points is stored in
+        fewer bytes than its request body (0.45x; as text the resolved inputs take about the
+        body's size here, 2.3x in the break-test whose body had shorter numbers), and
+        GET /jobs/{id}/inputs gives back exactly `hsusim resolve`'s document, for it and for
+        every example job.
+bodies  (run by it_hostile_mem_slow.py: RSS is meaningless under the sanitizers)
+        With a token configured, 60 connections announcing 8 MiB bodies without the token
         each get 401 before the body is read: peak RSS (VmHWM of /proc/PID/status) stays below
         a bound far under the 480 MB they announce; with the token, 40 connections holding 6 MiB
         bodies open are bounded by --max-buffered (the ones past it 503 `busy` with
@@ -354,11 +366,110 @@ def bodies():
     check(s.stop() == 0, "exit 0 on SIGTERM")
 
 
-PARTS = {"paths": paths, "drain": drain, "bodies": bodies}
+# ---- retention and compact inputs
+
+def removed_lines(s):
+    return [l for l in log_lines(s) if l.get("msg") == "job removed"]
+
+
+def retention():
+    import sqlite3
+    s = srvlib.Server("retention", "--retention", "3", "--log-level", "info", "--workers", "1")
+    first = [s.submit("hsu-sine", srvlib.variant(i))[1]["jobID"] for i in range(4)]
+    for j in first:
+        s.wait(j)
+    t_done = time.time()
+    time.sleep(1.0)
+    late = s.submit("hsu-sine", srvlib.variant(9))[1]["jobID"]
+    s.wait(late)
+    check(all(s.js("GET", "/jobs/" + j)[0] == 200 for j in first),
+          "finished jobs are kept before --retention passes")
+    end = t_done + 3 + 5 + 5  # retention, sweep period, slack
+    while time.time() < end and any(s.js("GET", "/jobs/" + j)[0] == 200 for j in first):
+        time.sleep(0.2)
+    gone = [j for j in first if s.js("GET", "/jobs/" + j)[0] == 404]
+    check(len(gone) == 4, "after --retention 3 the 4 finished jobs are gone (%d), %.1f s after "
+          "they finished" % (len(gone), time.time() - t_done))
+    st, _ = s.js("GET", "/jobs/%s/results" % first[0])
+    check(st == 404, "their results are gone too (%d)" % st)
+    logged = {l.get("job"): l.get("reason") for l in removed_lines(s)}
+    check(all(logged.get(j) == "age" for j in first), "each removal is logged with job and reason age")
+    check(s.stop() == 0, "exit 0 on SIGTERM")
+
+    # by size: results of known sizes, oldest first
+    s = srvlib.Server("retention-size", "--log-level", "info", "--workers", "1")
+    ids = []
+    for i in range(8):
+        jid = s.submit("hsu-sine", srvlib.variant(i))[1]["jobID"]
+        s.wait(jid)
+        ids.append(jid)
+        time.sleep(0.01)
+    db = sqlite3.connect(s.db)
+    sizes = {r[0]: r[1] + r[2] for r in db.execute(
+        "SELECT id, coalesce(length(result), 0), coalesce(length(error), 0) FROM jobs")}
+    db.close()
+    budget = sum(sizes[j] for j in ids[-3:]) + 1  # room for the newest three
+    check(s.stop() == 0, "exit 0 on SIGTERM")
+    s.args += ["--max-results-bytes", str(budget)]
+    s.start()
+    end = time.time() + 15
+    while time.time() < end and s.js("GET", "/jobs/" + ids[4])[0] == 200:
+        time.sleep(0.2)
+    kept = [j for j in ids if s.js("GET", "/jobs/" + j)[0] == 200]
+    check(kept == ids[-3:], "--max-results-bytes %d: the newest 3 of 8 jobs are kept, the oldest "
+          "5 removed (%d kept)" % (budget, len(kept)))
+    db = sqlite3.connect(s.db)
+    total = db.execute("SELECT sum(coalesce(length(result), 0) + coalesce(length(error), 0)) "
+                       "FROM jobs").fetchone()[0] or 0
+    db.close()
+    check(total <= budget, "stored result bytes %d within the budget %d" % (total, budget))
+    logged = {l.get("job"): l.get("reason") for l in removed_lines(s)}
+    check(all(logged.get(j) == "size" for j in ids[:5]), "each removal is logged with reason size")
+    check(s.stop() == 0, "exit 0 on SIGTERM")
+
+    # compact inputs
+    s = srvlib.Server("inputs", "--workers", "1")
+    rnd = random.Random(10)
+    z = [rnd.uniform(-0.05, 0.05) for _ in range(20000)]
+    up = {"data": {"z": z, "force": [rnd.uniform(-2e4, 2e4) for _ in z]}, "degree": 3}
+    body = json.dumps({"inputs": up})
+    jobs = [("upload", "hsu-fit", up)]
+    ex = os.path.join(sys.argv[2], "examples")
+    for f in sorted(os.listdir(ex)):
+        if not f.endswith(".json"):
+            continue
+        with open(os.path.join(ex, f)) as fh:
+            d = json.load(fh)
+        if "process" in d:
+            jobs.append((f, d["process"], d["inputs"]))
+    same = 0
+    for name, proc, inputs in jobs:
+        st, d = s.submit(proc, inputs)
+        jid = d["jobID"]
+        want = subprocess.run([srvlib.HSUSIM, "resolve", "-"], stdout=subprocess.PIPE,
+                              input=json.dumps({"process": proc, "inputs": inputs}).encode()).stdout
+        st, got = s.js("GET", "/jobs/%s/inputs" % jid)
+        ok = st == 200 and json.loads(want) == got.get("inputs")
+        same += ok
+        if not ok:
+            print("     %s: inputs differ" % name)
+        if name == "upload":
+            db = sqlite3.connect(s.db)
+            stored = db.execute("SELECT length(inputs) FROM jobs WHERE id = ?", (jid,)).fetchone()[0]
+            db.close()
+            check(stored < len(body), "an upload of 20,000 random points: stored inputs %d bytes, "
+                  "body %d bytes (%.2fx; as text %.2fx)" % (stored, len(body), stored / len(body),
+                                                            len(want) / len(body)))
+    check(same == len(jobs), "GET /jobs/{id}/inputs is `hsusim resolve`'s document for the "
+          "upload and every example (%d of %d)" % (same, len(jobs)))
+    check(s.stop() == 0, "exit 0 on SIGTERM")
+
+
+PARTS = {"paths": paths, "drain": drain, "bodies": bodies, "retention": retention}
 
 if __name__ == "__main__":
     t0 = time.time()
-    for name in sys.argv[4:] or list(PARTS):
+    for name in sys.argv[4:] or ["paths", "drain", "retention"]:
         print("--", name)
         t = time.time()
         PARTS[name]()
