@@ -618,7 +618,10 @@ static char *dup_col(sqlite3_stmt *s, int i)
 /* ---- inputs stored compactly: gzip (RFC 1952) of the JSON text when that is smaller. The
  * column keeps TEXT affinity; a gzip value is a BLOB starting 1f 8b (JSON text never does), so
  * rows written before this are read as they are. Resolved inputs carry every field with 17
- * significant digits per real: stored as text they took 2.3 times the request body. */
+ * significant digits per real: stored as text they took 2.3 times the request body. Level 1:
+ * on a 3,000-point upload (88 KB of resolved inputs) it gives 0.47 of the text in ~5 ms where
+ * level 6 gives 0.43 in ~24 ms (2-core test machine under load); and the packing happens in
+ * the submitting thread (store_insert.be_buf), never while the writer lock is held. */
 
 static void *inputs_pack(const char *text, size_t *n)
 {
@@ -628,7 +631,7 @@ static void *inputs_pack(const char *text, size_t *n)
     return NULL; /* gzip's 18 bytes of framing would not pay */
   z_stream z;
   memset(&z, 0, sizeof z);
-  if (deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
+  if (deflateInit2(&z, 1, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
     return NULL;
   uLong cap = deflateBound(&z, (uLong)len);
   unsigned char *out = malloc(cap);
@@ -802,10 +805,8 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct hsu_e
     return -1;
   sqlite3_bind_text(s, 1, in->id, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 2, in->process, -1, SQLITE_STATIC);
-  size_t packed_len = 0;
-  void *packed = inputs_pack(in->inputs, &packed_len);
-  if (packed)
-    sqlite3_bind_blob(s, 3, packed, (int)packed_len, free);
+  if (in->be_buf)
+    sqlite3_bind_blob(s, 3, in->be_buf, (int)in->be_len, SQLITE_STATIC);
   else
     sqlite3_bind_text(s, 3, in->inputs, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 4, in->tags_text ? in->tags_text : "[]", -1, SQLITE_STATIC);
@@ -857,12 +858,11 @@ static int sq_job_insert(struct store *base, const char *id, const char *process
   char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
   struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
                             .tags_text = tags_text, .priority = priority, .now = now};
-  if (wbegin(st, 1, err) != 0) {
-    free(tags_text);
-    return -1;
-  }
-  int ok = insert_one(st, &in, err) == 0;
-  int rc = wend(st, ok, err);
+  in.be_buf = inputs_pack(inputs, &in.be_len); /* before the writer lock */
+  int rc = -1;
+  if (wbegin(st, 1, err) == 0)
+    rc = wend(st, insert_one(st, &in, err) == 0, err);
+  free(in.be_buf);
   free(tags_text);
   return rc;
 }
@@ -909,6 +909,8 @@ static void *inserter_main(void *arg)
     }
     for (struct store_insert *x = batch; x;) {
       struct store_insert *next = x->next; /* x may be freed by its callback */
+      free(x->be_buf);
+      x->be_buf = NULL;
       x->done(x, x->ud);
       x = next;
     }
@@ -923,9 +925,12 @@ static void *inserter_main(void *arg)
 static int sq_job_insert_async(struct store *base, struct store_insert *in)
 {
   struct sq *st = base->be;
+  in->be_buf = inputs_pack(in->inputs, &in->be_len); /* here, in the caller's thread */
   pthread_mutex_lock(&st->qlock);
   if (st->qstop || !st->qthread_started) {
     pthread_mutex_unlock(&st->qlock);
+    free(in->be_buf);
+    in->be_buf = NULL;
     return -1;
   }
   in->next = st->queue;

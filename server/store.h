@@ -152,6 +152,8 @@ struct store_insert {
   void (*done)(struct store_insert *in, void *ud);
   void *ud;
   struct store_insert *next;         /* queue link (the store's) */
+  void *be_buf;                      /* the backend's (SQLite: the packed inputs), freed by it */
+  size_t be_len;                     /* before done() is called; the caller leaves them 0 */
 };
 /* Queues an insert: 0 queued (done() will be called), -1 if the store is closing. */
 int store_job_insert_async(struct store *st, struct store_insert *in);

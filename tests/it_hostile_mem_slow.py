@@ -7,16 +7,20 @@ Sizes measured here (RSS, the WAL file) mean nothing under AddressSanitizer (its
 freed memory, its speed changes the load), hence `_slow`: the release pass runs it, the
 sanitizer pass skips it (tests/CMakeLists.txt). `bodies` is it_hostile_http.py's part (its doc).
 
-wal     12 to 30 s of saturation (on until the database grew by twice the bound) (4 clients submitting hsu-sine jobs whose results carry 10,000
-        samples of series, as fast as the server answers, 2 workers, queue capacity 20):
-        the WAL file never passes 48 MiB (STORE_WAL_BOUND 16 MiB plus what 0.25 s of writes
-        adds before the next check, with margin), it is reset several times during the run,
-        and once idle it shrinks to at most 1 MiB within 5 s. The old store grew it linearly
-        (105 MB after 5 s, 664 MB after 30 s in the break-test; 75.7 MB after 12 s of uploads,
-        93 MB still when idle) and never shrank it. 12 s (up to 30 s on a loaded machine) and not always 30 s: the old store passes the
-        bound's 48 MiB within 8 s of this load, and the new one resets the WAL each time it passes the bound,
-        so 12 s hold several reset cycles; growth over the run is checked too (the last third of
-        the samples never above the first third's maximum plus the bound).
+wal     30 s of sustained submissions, the break-test's load: 2 clients submitting small
+        hsu-sine jobs and 4 uploading 3,000-point hsu-fit data sets (60 KB bodies), each as fast
+        as the server answers, and 2 clients polling job status and the job list all along
+        (readers, which keep a passive checkpoint from ever restarting the WAL), on an api node
+        (--role api: it stores the jobs and runs none, so the machine's time goes to the writes
+        and the store is idle as soon as the clients stop). Checked: the database grows by more
+        than the bound (every page it gains came through the WAL, so more than the bound was
+        written to it), yet the WAL file (sampled every 0.2 s) stays below 48 MiB
+        (STORE_WAL_BOUND 16 MiB, plus what 0.25 s of writes adds before the next check, with
+        margin) and does not grow over the run (the last third's maximum at most the first
+        third's plus the bound); idle, it shrinks to at most 1 MiB within 5 s. The old store
+        under this load (hsusimd of main before issue 10's items 5-8, 2-core machine at load
+        ~15): 2,730 jobs, WAL 149.2 MB after 30 s and rising, 150.4 MB still when idle; the new
+        one: 1,395 jobs, database +26.6 MB, WAL max 15.6 MB, 0 bytes 0.6 s after the load.
 results 40 clients ask for a 31 MB result (hsu-sine, 198,001 samples of series; 11.6 MB
         stored as gzip) without Accept-Encoding and never read the reply: RSS (VmRSS of
         /proc/PID/status, sampled) rises by less than 100 MB over its level before (the old
@@ -30,6 +34,7 @@ import socket
 import subprocess
 import json
 import os
+import random
 import re
 import sys
 import threading
@@ -61,81 +66,99 @@ def wal_size(s):
         return 0
 
 
-def series_inputs(i):
-    # a small request whose result carries its series (10,000 samples of 8 arrays: about 1.6 MB
-    # of JSON, 0.6 MB stored): each job writes most of a megabyte of WAL
-    return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.001 * (i % 20), "frequency": 2.0,
-                           "cycles": 20, "settle_cycles": 0}, "samples_per_cycle": 500,
-            "series": True}
+def fit_upload(k):
+    # 3,000 random points (random, so they do not compress to nothing): a 60 KB body
+    r = random.Random(k)
+    z = [round(r.uniform(0.0, 0.05), 6) for _ in range(3000)]
+    f = [round(1000.0 * v + 3.0 * v * v + r.gauss(0.0, 1.0), 4) for v in z]
+    return json.dumps({"inputs": {"data": {"z": z, "force": f}, "degree": 3}}).encode()
+
+
+SINE = json.dumps({"inputs": {"excitation": {"type": "sine", "amplitude": 0.04, "frequency": 2.0,
+                                             "cycles": 1, "settle_cycles": 0},
+                              "samples_per_cycle": 20}}).encode()
 
 
 def wal():
-    s = srvlib.Server("wal", "--workers", "2", "--queue-capacity", "20")
+    # --role api: the node takes submissions and runs no job, so the whole machine goes to the
+    # writes (a loaded 2-core machine ran 65 jobs in 30 s with workers, too few to reach the
+    # bound) and the store is idle as soon as the clients stop
+    s = srvlib.Server("wal", "--role", "api", "--queue-capacity", "100000")
     stop = threading.Event()
     counts = {"201": 0, "503": 0, "other": 0}
+    ids = []
     lock = threading.Lock()
+    fits = [fit_upload(k) for k in range(20)]
 
-    def client(k):
+    def submitter(process, bodies):
         c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
-        i = k
+        i = 0
         while not stop.is_set():
-            body = bodies[i % len(bodies)]
+            i += 1
             try:
-                c.request("POST", "/processes/hsu-sine/execution", body=body,
+                c.request("POST", "/processes/%s/execution" % process, body=bodies[i % len(bodies)],
                           headers={"Content-Type": "application/json",
                                    "Prefer": "respond-async"})
                 r = c.getresponse()
-                r.read()
+                data = r.read()
                 key = str(r.status) if r.status in (201, 503) else "other"
-            except (OSError, http.client.HTTPException):
+                if r.status == 201:
+                    ids.append(json.loads(data)["jobID"])
+            except (OSError, http.client.HTTPException, ValueError):
                 c.close()
                 c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
                 key = "other"
             with lock:
                 counts[key] += 1
-            i += 4
             if key == "503":
-                time.sleep(0.005)
+                time.sleep(0.005)  # the queue is full: the workers are the bottleneck
 
-    bodies = [json.dumps({"inputs": series_inputs(i)}).encode() for i in range(20)]
-    threads = [threading.Thread(target=client, args=(k,)) for k in range(4)]
+    def poller():
+        c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
+        while not stop.is_set():
+            try:
+                c.request("GET", "/jobs/" + (ids[-1] if ids else "none"))
+                c.getresponse().read()
+                c.request("GET", "/jobs?limit=10")
+                c.getresponse().read()
+            except (OSError, http.client.HTTPException):
+                c.close()
+                c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
+
+    sines = [SINE]
+    threads = ([threading.Thread(target=submitter, args=("hsu-sine", sines)) for _ in range(2)] +
+               [threading.Thread(target=submitter, args=("hsu-fit", fits)) for _ in range(4)] +
+               [threading.Thread(target=poller) for _ in range(2)])
     for t in threads:
         t.start()
     samples = []
+    db0 = os.path.getsize(s.db)
     t0 = time.time()
-    # at least 12 s, and on until the database grew by twice the bound (a loaded machine runs
-    # fewer jobs), 30 s at most
-    while time.time() - t0 < 30 and (time.time() - t0 < 12 or os.path.getsize(s.db) < 2 * WAL_BOUND):
+    while time.time() - t0 < 30:
         samples.append(wal_size(s))
         time.sleep(0.2)
     secs = time.time() - t0
     stop.set()
     for t in threads:
-        t.join(30)
+        t.join(60)
     peak = max(samples)
-    drops = sum(1 for a, b in zip(samples, samples[1:]) if b < a)
-    print("     %d jobs accepted, %d refused 503 (queue full), %d other; WAL samples: max "
-          "%.1f MB, %d resets seen; DB %.1f MB" % (counts["201"], counts["503"], counts["other"],
-                                                   peak / MiB, drops, os.path.getsize(s.db) / MiB))
-    dbsize = os.path.getsize(s.db)
-    check(dbsize > WAL_BOUND, "the load wrote more than the WAL bound: the database grew to %.1f MB "
-          "(%d jobs)" % (dbsize / MiB, counts["201"]))
+    grown = os.path.getsize(s.db) - db0
+    print("     %d jobs accepted, %d refused 503, %d other answers; WAL samples: max %.1f MB; "
+          "database +%.1f MB" % (counts["201"], counts["503"], counts["other"], peak / MiB,
+                                 grown / MiB))
+    check(counts["other"] == 0 and counts["201"] > 0,
+          "every submission answered 201 or 503 queue-full (%d, %d)" % (counts["201"], counts["503"]))
+    # every page the database file gained came through the WAL: more than the bound was written
+    check(grown > WAL_BOUND, "the load wrote more than the WAL bound: the database grew by %.1f MB "
+          "(> %d MiB)" % (grown / MiB, WAL_BOUND // MiB))
     bound = 3 * WAL_BOUND
     check(peak < bound, "WAL below %d MiB throughout %.0f s of saturation (max %.1f MB)" %
           (bound // MiB, secs, peak / MiB))
-    check(drops >= 3, "the WAL was reset during the load (%d drops seen)" % drops)
     third = len(samples) // 3
     check(max(samples[-third:]) <= max(samples[:third]) + WAL_BOUND,
           "no growth over the run: last third max %.1f MB, first third max %.1f MB" %
           (max(samples[-third:]) / MiB, max(samples[:third]) / MiB))
-    # idle: the backlog runs out, then the WAL shrinks
-    end = time.time() + 60
-    while time.time() < end:
-        st, doc = s.js("GET", "/jobs?status=accepted&limit=1")
-        st2, doc2 = s.js("GET", "/jobs?status=running&limit=1")
-        if not doc["jobs"] and not doc2["jobs"]:
-            break
-        time.sleep(0.2)
+    # idle: no worker, so nothing writes once the clients stopped; the WAL shrinks
     idle_at = time.time()
     before = wal_size(s)
     while time.time() - idle_at < 5 and wal_size(s) > MiB:
@@ -143,7 +166,7 @@ def wal():
     after = wal_size(s)
     check(after <= MiB, "idle: the WAL shrinks from %.1f MB to %.2f MB within %.1f s" %
           (before / MiB, after / MiB, time.time() - idle_at))
-    st, doc = s.js("GET", "/jobs?status=successful&limit=1")
+    st, doc = s.js("GET", "/jobs?status=accepted&limit=1")
     check(st == 200 and doc["jobs"], "jobs still readable after the resets")
     check(s.stop() == 0, "exit 0 on SIGTERM")
 

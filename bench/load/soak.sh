@@ -1,7 +1,7 @@
 #!/bin/bash
 # soak.sh - make soak: 10 minutes of load with the server's resident memory sampled every 10 s.
 #
-# Usage: soak.sh BUILD_DIR SOURCE_DIR [SECONDS]
+# Usage: soak.sh BUILD_DIR SOURCE_DIR [SECONDS [OUT_DIR]]   (OUT_DIR default BUILD_DIR/soak)
 #
 # hsusimd --workers 2 on loopback; for SECONDS (default 600): the submit-and-poll client
 # (~20 jobs/s submitted, polled, results fetched, every 10th dismissed) and wrk -t1 -c4 reading
@@ -17,8 +17,9 @@ SECS=${3:-600}
 BIN=$BUILD/bin
 HERE=$SRC/bench/load
 . "$HERE/common.sh"
-OUT=$BUILD/soak
+OUT=${4:-$BUILD/soak}
 mkdir -p "$OUT"
+OUT=$(cd "$OUT" && pwd)
 start_server "$OUT/server" --workers 2
 /usr/bin/python3 "$HERE/client.py" seed "$PORT" 100 "$OUT/ids.txt"
 /usr/bin/python3 "$HERE/client.py" soak "$PORT" "$SECS" >"$OUT/client.txt" &
