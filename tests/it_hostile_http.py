@@ -20,7 +20,7 @@ retention
         reason; --max-results-bytes: with results of known sizes, the oldest finished jobs go
         first and what stays fits in the budget (sum of stored result bytes from the database);
         inputs are stored compactly (gzip): an upload of 20,000 random points is stored in
-        fewer bytes than its request body (0.45x; as text the resolved inputs take about the
+        fewer bytes than its request body (0.48x; as text the resolved inputs take about the
         body's size here, 2.3x in the break-test whose body had shorter numbers), and
         GET /jobs/{id}/inputs gives back exactly `hsusim resolve`'s document, for it and for
         every example job.
