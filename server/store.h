@@ -99,7 +99,8 @@ void store_close(struct store *st);
  * SQLite: a passive checkpoint from a separate connection (never blocks writers), then, when
  * the WAL is past its bound (STORE_WAL_BOUND in store.c, 16 MiB) or wholly copied with no frame
  * written since the last call, a TRUNCATE reset under the writer lock (a short pause of this
- * process's writes; a writer in another process on the same file may see STORE_BUSY meanwhile).
+ * process's writes; a writer in another process on the same file finds it locked meanwhile, as
+ * with any other writer there: its write fails with STORE_ERR).
  * truncate: TRUNCATE at once. A backend without a WAL of its own to manage (PostgreSQL, whose
  * server checkpoints and recycles its WAL itself) does nothing and returns 0.
  * 0, or -1 on a database error. */

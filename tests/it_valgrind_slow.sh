@@ -44,10 +44,12 @@ job ride-modes 0 '{"process": "ride-modes", "inputs": {"vehicle": {"preset": "bm
 job invalid-input 2 '{"process": "hsu-sine", "inputs": {"unit": {"preset": "paper-test-unit", "orfice_area": 1e-6}, "excitation": '"$SINE"'}}'
 job stroke-exceeded 1 '{"process": "hsu-sine", "inputs": {"excitation": {"type": "sine", "amplitude": 0.3, "frequency": 1, "cycles": 2}, "samples_per_cycle": 50}}'
 
-# ---- the server: start, submit, poll, results, dismiss, SIGTERM (drain), all under memcheck
+# ---- the server: start, submit, poll, results (gzip as stored, and inflated in steps), inputs
+# (stored as gzip), dismiss, retention (--retention 6: the jobs are removed by a sweep),
+# SIGTERM (drain), all under memcheck
 DB="$WORK/vg.db"
 rm -f "$DB" "$DB-wal" "$DB-shm"
-"${VG[@]}" "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$DB" --workers 1 --log-level warn \
+"${VG[@]}" "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$DB" --workers 1 --log-level warn --retention 6 \
   >"$WORK/srv.out" 2>"$WORK/srv.vg" &
 pid=$!
 port=""
@@ -70,6 +72,10 @@ else
     sleep 0.2
   done
   code=$(curl -s -o "$WORK/srv.result" -w '%{http_code}' --compressed "$U/jobs/$id/results")
+  plain=$(curl -s -o "$WORK/srv.plain" -w '%{http_code}' "$U/jobs/$id/results")
+  same=no
+  cmp -s "$WORK/srv.result" "$WORK/srv.plain" && same=yes
+  inputs=$(curl -s -o /dev/null -w '%{http_code}' "$U/jobs/$id/inputs")
   csv=$(curl -s -o /dev/null -w '%{http_code}' "$U/jobs/$id/results?format=csv")
   bad=$(curl -s -o /dev/null -w '%{http_code}' -X POST "$U/processes/hsu-sine/execution" \
     -H 'Content-Type: application/json' -d '{"inputs": {"excitation": {"type": "sine"}}}')
@@ -78,15 +84,22 @@ else
   sleep 1
   dis=$(curl -s -o /dev/null -w '%{http_code}' -X DELETE "$U/jobs/$long")
   curl -s "$U/metrics" >/dev/null
+  gone=""
+  for _ in $(seq 1 150); do
+    gone=$(curl -s -o /dev/null -w '%{http_code}' "$U/jobs/$id")
+    [ "$gone" = 404 ] && break
+    sleep 0.2
+  done
   kill -TERM $pid
   wait $pid
   rc=$?
-  if [ "$st" = successful ] && [ "$code" = 200 ] && [ "$csv" = 200 ] && [ "$bad" = 400 ] &&
-     [ "$dis" = 200 ] && [ "$rc" -eq 0 ]; then
-    echo "ok   hsusimd: submit, poll, results (JSON, CSV), 400, dismiss, SIGTERM exit 0, memcheck clean"
+  if [ "$st" = successful ] && [ "$code" = 200 ] && [ "$plain" = 200 ] && [ "$same" = yes ] &&
+     [ "$inputs" = 200 ] && [ "$csv" = 200 ] && [ "$bad" = 400 ] && [ "$dis" = 200 ] &&
+     [ "$gone" = 404 ] && [ "$rc" -eq 0 ]; then
+    echo "ok   hsusimd: submit, poll, results (gzip, inflated, CSV), inputs, 400, dismiss, retention, SIGTERM exit 0, memcheck clean"
     passed=$((passed + 1))
   else
-    echo "FAIL hsusimd: status $st, results $code, csv $csv, invalid $bad, dismiss $dis, exit $rc"
+    echo "FAIL hsusimd: status $st, results $code, inflated $plain (same: $same), inputs $inputs, csv $csv, invalid $bad, dismiss $dis, removed $gone, exit $rc"
     tail -60 "$WORK/srv.vg"
     fail=$((fail + 1))
   fi
