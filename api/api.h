@@ -193,6 +193,12 @@ const char *api_clip(char *out, size_t size, const char *s);
  * RFC 6901 escaping (~0, ~1), cut at a code-point boundary when it does not fit. */
 void api_ptr_member(char *out, size_t size, const char *ptr, const char *key);
 
+/* 1 if key names a member of a result document that describes the run instead of holding a
+ * result: series (sampled curves), solver (statistics), units, conventions. The accuracy
+ * comparison (api_accuracy.c) and a study's default outputs (api_study.c) both pass over
+ * them, and each over a few members of its own (said there). */
+int api_result_meta_member(const char *key);
+
 /* ---- rig CSV imports (api_rig_import.c) */
 
 /* Options of a rig CSV import (`hsusim rig-import` flags, or POST /parameter-sets query). */

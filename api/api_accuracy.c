@@ -62,33 +62,11 @@ void api_solver_control(const json_t *resolved, const struct api_control *ctl, i
 
 /* ---- the comparison */
 
+/* Members not compared: the run's description, and "message", warnings' text, whose numbers
+ * are its value and time members, rounded (warnings' values are compared). */
 static int skipped(const char *key)
 {
-  /* "message": warnings' text, whose numbers are its value and time members, rounded */
-  static const char *const skip[] = {"series", "solver", "units", "conventions", "message",
-                                     NULL};
-  for (int i = 0; skip[i]; i++)
-    if (strcmp(key, skip[i]) == 0)
-      return 1;
-  return 0;
-}
-
-/* JSON Pointer escaping of one reference token (RFC 6901). */
-static void ptr_append(char *p, size_t size, const char *key)
-{
-  size_t l = strlen(p);
-  if (l + 1 >= size)
-    return;
-  p[l++] = '/';
-  for (; *key && l + 2 < size; key++) {
-    if (*key == '~' || *key == '/') {
-      p[l++] = '~';
-      p[l++] = *key == '~' ? '0' : '1';
-    } else {
-      p[l++] = *key;
-    }
-  }
-  p[l] = '\0';
+  return api_result_meta_member(key) || strcmp(key, "message") == 0;
 }
 
 /* scales: wildcard pointer (array indices as "*") -> largest |x| of ref there */
@@ -102,7 +80,7 @@ static void collect_scales(const json_t *v, char *wp, size_t size, json_t *scale
     {
       if (skipped(k))
         continue;
-      ptr_append(wp, size, k);
+      hsu_ptr_append(wp, size, k);
       collect_scales(c, wp, size, scales);
       wp[l] = '\0';
     }
@@ -111,7 +89,7 @@ static void collect_scales(const json_t *v, char *wp, size_t size, json_t *scale
     const json_t *c;
     json_array_foreach(v, i, c)
     {
-      ptr_append(wp, size, "*");
+      hsu_ptr_append(wp, size, "*");
       collect_scales(c, wp, size, scales);
       wp[l] = '\0';
     }
@@ -165,8 +143,8 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
       int was_w = w->warnings;
       if (strcmp(k, "warnings") == 0)
         w->warnings = 1;
-      ptr_append(p, size, k);
-      ptr_append(wp, size, k);
+      hsu_ptr_append(p, size, k);
+      hsu_ptr_append(wp, size, k);
       const json_t *ca = json_object_get(a, k);
       int was = w->phase;
       size_t kl = strlen(k);
@@ -182,7 +160,7 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
     json_object_foreach((json_t *)a, k, c)
     {
       if (!skipped(k) && !(w->warnings && strcmp(k, "time") == 0) && !json_object_get(b, k)) {
-        ptr_append(p, size, k);
+        hsu_ptr_append(p, size, k);
         note(w, INFINITY, p);
         p[l] = '\0';
       }
@@ -198,8 +176,8 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
     {
       char idx[24];
       snprintf(idx, sizeof idx, "%zu", i);
-      ptr_append(p, size, idx);
-      ptr_append(wp, size, "*");
+      hsu_ptr_append(p, size, idx);
+      hsu_ptr_append(wp, size, "*");
       compare(json_array_get(a, i), c, p, wp, size, w);
       p[l] = wp[wl] = '\0';
     }

@@ -49,19 +49,10 @@ size_t api_ctx_nerr(const struct api_ctx *ctx)
  * when it does not fit. */
 void api_ptr_member(char *out, size_t size, const char *ptr, const char *key)
 {
-  size_t n = (size_t)api_fmt(out, size, "%s/", ptr);
-  for (const char *c = key; *c && n + 3 < size; c++) {
-    if (*c == '~') {
-      out[n++] = '~';
-      out[n++] = '0';
-    } else if (*c == '/') {
-      out[n++] = '~';
-      out[n++] = '1';
-    } else {
-      out[n++] = *c;
-    }
-  }
-  out[n < size ? n : size - 1] = '\0';
+  if (size == 0)
+    return;
+  api_fmt(out, size, "%s", ptr);
+  hsu_ptr_append(out, size, key);
   api_utf8_clean(out);
 }
 

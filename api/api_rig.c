@@ -733,18 +733,9 @@ static void hsu_calibrate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   json_object_foreach((json_t *)fr, key, b)
   {
     /* the member's JSON Pointer: a valve name's '/' is escaped as ~1 (RFC 6901) */
-    char tok[96];
-    size_t n = 0;
-    for (const char *c = key; *c && n + 3 < sizeof tok; c++) {
-      if (*c == '/' || *c == '~') {
-        tok[n++] = '~';
-        tok[n++] = *c == '/' ? '1' : '0';
-      } else {
-        tok[n++] = *c;
-      }
-    }
-    tok[n] = '\0';
-    api_fmt(p, sizeof p, "%s/free/%s", ptr, tok);
+    char fp[200];
+    ptr_cat(fp, sizeof fp, ptr, "/free");
+    api_ptr_member(p, sizeof p, fp, key);
     int idx = hsu_param_index(key);
     if (idx < 0) {
       api_ctx_error(ctx, p, "%s is not a real-valued unit parameter", key);

@@ -885,37 +885,12 @@ static const struct api_object study_inputs = {
 
 /* ---- running a case */
 
+/* Members that are no default output: the run's description, and a case's error and
+ * warnings (their numbers describe the warning, they are not results of the case). */
 static int skipped_member(const char *key)
 {
-  static const char *const skip[] = {"series",      "solver", "units",
-                                     "conventions", "error",  "warnings", NULL};
-  for (const char *const *s = skip; *s; s++)
-    if (strcmp(*s, key) == 0)
-      return 1;
-  return 0;
-}
-
-/* RFC 6901 escaping of key appended to ptr (ptr has room for n bytes). Returns -1 if cut. */
-static int ptr_append(char *ptr, size_t n, const char *key)
-{
-  size_t l = strlen(ptr);
-  if (l + 1 >= n)
-    return -1;
-  ptr[l++] = '/';
-  for (const char *c = key; *c; c++) {
-    const char *rep = *c == '~' ? "~0" : *c == '/' ? "~1" : NULL;
-    size_t need = rep ? 2 : 1;
-    if (l + need >= n)
-      return -1;
-    if (rep) {
-      ptr[l++] = rep[0];
-      ptr[l++] = rep[1];
-    } else {
-      ptr[l++] = *c;
-    }
-  }
-  ptr[l] = '\0';
-  return 0;
+  return api_result_meta_member(key) || strcmp(key, "error") == 0 ||
+         strcmp(key, "warnings") == 0;
 }
 
 /* Default outputs: every number-or-null leaf under v (pointer ptr) into out. */
@@ -930,7 +905,7 @@ static void collect_leaves(const json_t *v, char *ptr, size_t n, json_t *out, in
     const json_t *m;
     json_object_foreach((json_t *)v, key, m)
     {
-      if (skipped_member(key) || ptr_append(ptr, n, key) < 0) {
+      if (skipped_member(key) || hsu_ptr_append(ptr, n, key) < 0) {
         ptr[l] = '\0';
         continue;
       }
@@ -941,7 +916,7 @@ static void collect_leaves(const json_t *v, char *ptr, size_t n, json_t *out, in
     for (size_t i = 0; i < json_array_size(v); i++) {
       char idx[24];
       snprintf(idx, sizeof idx, "%zu", i);
-      if (ptr_append(ptr, n, idx) == 0)
+      if (hsu_ptr_append(ptr, n, idx) == 0)
         collect_leaves(json_array_get(v, i), ptr, n, out, bad);
       ptr[l] = '\0';
     }
@@ -971,7 +946,7 @@ static json_t *case_outputs(const json_t *requested, const json_t *result)
       json_object_foreach((json_t *)summary, key, m)
       {
         snprintf(ptr, sizeof ptr, "/summary");
-        if ((json_is_number(m) || json_is_null(m)) && ptr_append(ptr, sizeof ptr, key) == 0)
+        if ((json_is_number(m) || json_is_null(m)) && hsu_ptr_append(ptr, sizeof ptr, key) == 0)
           api_set(out, ptr, json_deep_copy(m), &bad);
       }
     } else {

@@ -338,3 +338,12 @@ const char *api_clip(char *out, size_t size, const char *s)
   strcat(out, "...");
   return out;
 }
+
+int api_result_meta_member(const char *key)
+{
+  static const char *const meta[] = {"series", "solver", "units", "conventions", NULL};
+  for (int i = 0; meta[i]; i++)
+    if (strcmp(key, meta[i]) == 0)
+      return 1;
+  return 0;
+}

@@ -461,8 +461,8 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   for (size_t j = 0; j < nfree; j++) {
     const struct hsu_calib_free *q = &free_params[j];
     const char *name = hsu_param_name(q->param);
-    char field[64];
-    snprintf(field, sizeof field, "/free/%s", name ? name : "?");
+    char field[64] = "/free"; /* a valve's name holds '/': escaped (RFC 6901) */
+    hsu_ptr_append(field, sizeof field, name ? name : "?");
     if (!name)
       return hsu_err_set(err, HSU_E_INVALID, "/free",
                          "free parameter %zu is not a real-valued unit parameter", j);

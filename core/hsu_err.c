@@ -29,6 +29,25 @@ void hsu_err_prefix(struct hsu_err *err, const char *prefix)
   memcpy(err->field, tmp, sizeof tmp);
 }
 
+int hsu_ptr_append(char *ptr, size_t size, const char *key)
+{
+  size_t n = strlen(ptr);
+  if (n + 1 >= size)
+    return -1;
+  ptr[n++] = '/';
+  const char *c = key;
+  for (; *c && n + 3 < size; c++) { /* room for an escape and the NUL */
+    if (*c == '~' || *c == '/') {
+      ptr[n++] = '~';
+      ptr[n++] = *c == '~' ? '0' : '1';
+    } else {
+      ptr[n++] = *c;
+    }
+  }
+  ptr[n] = '\0';
+  return *c ? -1 : 0;
+}
+
 const char *hsu_err_name(int code)
 {
   switch (code) {

@@ -11,6 +11,8 @@
 #ifndef HSU_ERR_H
 #define HSU_ERR_H
 
+#include <stddef.h>
+
 enum hsu_err_code {
   HSU_OK = 0,
   HSU_E_INVALID,   /* invalid input or parameter: `field` names it            -> 400 */
@@ -40,6 +42,12 @@ int hsu_err_set(struct hsu_err *err, int code, const char *field, const char *fm
 
 /* Prepends prefix (a JSON Pointer such as "/inputs/unit") to err->field. NULL-safe. */
 void hsu_err_prefix(struct hsu_err *err, const char *prefix);
+
+/* Appends "/" and key as one JSON Pointer reference token (RFC 6901: '~' as "~0", '/' as
+ * "~1") to the pointer in ptr, a buffer of size bytes. The one escaping of pointers in
+ * hsusim (api_ptr_member builds on it). Returns 0, or -1 when it does not fit: ptr then holds
+ * as much as fits (an escape is never split; api_ptr_member also cuts at a code point). */
+int hsu_ptr_append(char *ptr, size_t size, const char *key);
 
 /* The machine-readable name of a code: "invalid_input", "limit_exceeded", "stroke_exceeded",
  * "invalid_pressure", "solver_failure", "cancelled", "timeout", "out_of_memory", "internal". */

@@ -18,7 +18,9 @@
  * (g) in a vehicle: the hydro-gas BMP-1 whose station units carry the extra-orifice valves of
  *     (a) equals the one with the larger orifice area (metrics within 1e-6);
  * (f) calibration frees a valve field by its name ("valves/rebound/cracking_pressure"): from a
- *     start 30 % off it recovers the value a noise-free record was made with.
+ *     start 30 % off it recovers the value a noise-free record was made with; a start outside
+ *     its bounds is an error naming it by JSON Pointer, "/free/valves~1rebound~1cracking_pressure"
+ *     (RFC 6901: the name's '/' escaped as ~1; hsu_ptr_append, also checked on its own).
  */
 #include <math.h>
 #include <stddef.h>
@@ -296,6 +298,14 @@ static void test_calibration(const struct hsu_params *p0)
   struct hsu_calib_free fp = {k, 1e5, 1e7};
   struct hsu_calib_result res;
   struct hsu_err e = {0};
+  struct hsu_calib_free outside = {k, 1e5, 1e6}; /* the start, 2.1 MPa, lies above */
+  CHECK(hsu_calibrate(&start, &outside, 1, &rec, 1, NULL, NULL, &res, &e) == -1 &&
+            !strcmp(e.field, "/free/valves~1rebound~1cracking_pressure"),
+        "(f) a valve field outside its bounds is named by JSON Pointer: %s", e.field);
+  char ptr[16] = "/a";
+  CHECK(hsu_ptr_append(ptr, sizeof ptr, "b/c~d") == 0 && !strcmp(ptr, "/a/b~1c~0d") &&
+            hsu_ptr_append(ptr, sizeof ptr, "~~") == -1 && !strcmp(ptr, "/a/b~1c~0d/~0"),
+        "(f) hsu_ptr_append escapes ~ and / (RFC 6901) and cuts only between escapes: %s", ptr);
   int rc = hsu_calibrate(&start, &fp, 1, &rec, 1, NULL, NULL, &res, &e);
   CHECK(rc == 0, "(f) calibration runs: %s %s", e.field, e.text);
   if (rc == 0) {
