@@ -19,22 +19,7 @@
 #include "api.h"
 
 #include "check.h"
-
-static json_t *resolve(const char *process, const char *inputs)
-{
-  json_error_t e;
-  json_t *in = json_loads(inputs, 0, &e);
-  json_t *errs = NULL;
-  json_t *r = in ? api_inputs_resolve(process, in, NULL, &errs) : NULL;
-  if (!r) {
-    char *s = errs ? json_dumps(errs, 0) : NULL;
-    printf("test bug: %s %s does not resolve: %s\n", process, inputs, s ? s : e.text);
-    free(s);
-    exit(2);
-  }
-  json_decref(in);
-  return r;
-}
+#include "test_api_util.h"
 
 static double num(const json_t *o, const char *k)
 {
@@ -104,7 +89,7 @@ static const char *const hsu_summary_names[] = {
 
 static void test_hsu_sine(void)
 {
-  json_t *r = resolve("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+  json_t *r = t_resolve("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
                                   "\"frequency\": 1.5}, \"samples_per_cycle\": 100, "
                                   "\"series\": true}");
   struct hsu_err e = {0};
@@ -211,7 +196,7 @@ static void test_hsu_sweep(void)
 {
   /* the lower chamber empties where V1 + (Ap - Ar) z = 0: z* = -1.5e-4/(1.0178e-3 - 9.5e-5) */
   const double zstar = -1.5e-4 / (1.0178e-3 - 9.5e-5), A = 0.17;
-  json_t *r = resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.17], \"frequencies\": [1, 2], "
+  json_t *r = t_resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.17], \"frequencies\": [1, 2], "
                                    "\"cycles\": 2, \"settle_cycles\": 1, "
                                    "\"samples_per_cycle\": 60}");
   check_split("hsu-sweep", r, 4);
@@ -285,7 +270,7 @@ static void test_hsu_fit(void)
 
   /* a fit of a run publishes the points it was fitted to: recomputing R^2 and the RMS
    * residual from those points and the coefficients gives the reported values */
-  r = resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
+  r = t_resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
                          "\"frequency\": 0.5}, \"samples_per_cycle\": 100, \"degree\": 3}");
   d = r ? api_execute("hsu-fit", r, NULL, &e) : NULL;
   CHECK(d, "hsu-fit of a run: %s", e.text);
@@ -323,7 +308,7 @@ static void test_ride(void)
     snprintf(buf, sizeof buf, "{\"vehicle\": {\"preset\": \"%s\"}, \"road\": {\"type\": \"flat\"}, "
                               "\"duration\": 1, \"output_rate\": 400, \"series\": true}",
              vehicles[v]);
-    json_t *r = resolve("ride", buf);
+    json_t *r = t_resolve("ride", buf);
     struct hsu_err e = {0};
     json_t *d = api_execute("ride", r, NULL, &e);
     CHECK(d, "ride %s on a flat road runs: %s", vehicles[v], e.text);
@@ -360,7 +345,7 @@ static void test_ride(void)
 
 static void test_modes_and_fr(void)
 {
-  json_t *r = resolve("ride-modes", "{}");
+  json_t *r = t_resolve("ride-modes", "{}");
   struct hsu_err e = {0};
   json_t *d = api_execute("ride-modes", r, NULL, &e);
   const json_t *m = json_object_get(d, "modes");
@@ -386,7 +371,7 @@ static void test_modes_and_fr(void)
   json_decref(d);
   json_decref(r);
 
-  r = resolve("ride-frequency-response", "{\"frequencies\": [1, 4], \"speed\": 10, "
+  r = t_resolve("ride-frequency-response", "{\"frequencies\": [1, 4], \"speed\": 10, "
                                          "\"samples_per_cycle\": 100}");
   check_split("ride-frequency-response", r, 2);
   d = api_execute("ride-frequency-response", r, NULL, &e);
@@ -409,7 +394,7 @@ static void test_modes_and_fr(void)
   json_decref(d);
   json_decref(r);
 
-  r = resolve("ride-compare",
+  r = t_resolve("ride-compare",
               "{\"vehicles\": [{\"name\": \"conventional\", \"preset\": \"bmp1\"}, {\"name\": "
               "\"soft\", \"preset\": \"bmp1\", \"suspension\": {\"stiffness\": 6e4}}], "
               "\"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 2, \"speed\": 5}, "
@@ -439,12 +424,12 @@ static void test_modes_and_fr(void)
   snprintf(in, sizeof in, "{\"vehicles\": [{\"name\": \"tb\", \"preset\": \"bmp1\"}, "
            "{\"name\": \"soft\", \"preset\": \"bmp1\", \"suspension\": {\"stiffness\": 6e4}}], "
            "%s, \"series\": true}", road);
-  r = resolve("ride-compare", in);
+  r = t_resolve("ride-compare", in);
   d = api_execute("ride-compare", r, NULL, &e);
   res = json_object_get(d, "results");
   snprintf(in, sizeof in, "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": "
            "{\"stiffness\": 6e4}}, %s, \"series\": true}", road);
-  json_t *r1 = resolve("ride", in);
+  json_t *r1 = t_resolve("ride", in);
   json_t *d1 = api_execute("ride", r1, NULL, &e);
   const json_t *s0 = json_object_get(json_array_get(res, 0), "series");
   const json_t *s1 = json_object_get(json_array_get(res, 1), "series");
@@ -495,7 +480,7 @@ static void on_progress(void *ud, double pct)
 
 static void test_control(void)
 {
-  json_t *r = resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.06], \"frequencies\": [1], "
+  json_t *r = t_resolve("hsu-sweep", "{\"amplitudes\": [0.04, 0.06], \"frequencies\": [1], "
                                    "\"cycles\": 2, \"samples_per_cycle\": 40}");
   struct api_control ctl = {0};
   ctl.progress = on_progress;
@@ -518,7 +503,7 @@ static void test_control(void)
   clock_gettime(CLOCK_MONOTONIC, &ts);
   struct api_control late = {0};
   late.deadline = (double)ts.tv_sec + ts.tv_nsec * 1e-9 - 1;
-  r = resolve("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 1}");
+  r = t_resolve("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 1}");
   d = api_execute("ride", r, &late, &e);
   CHECK(!d && e.code == HSU_E_TIMEOUT, "a past deadline stops the ride run (code %d)", e.code);
   json_decref(r);
@@ -547,7 +532,7 @@ static void test_ride_thermal(void)
   json_decref(bad);
   json_decref(raw);
   snprintf(buf, sizeof buf, in, ", \"thermal_time_constant\": 0.5", "flat", "");
-  json_t *r = resolve("ride", buf);
+  json_t *r = t_resolve("ride", buf);
   struct hsu_err e = {0};
   json_t *d = api_execute("ride", r, NULL, &e);
   CHECK(d, "thermal vehicle on a flat road runs: %s", e.text);
@@ -578,7 +563,7 @@ static void test_ride_thermal(void)
   }
   json_decref(r);
   /* a polytropic vehicle's result has none of the thermal members */
-  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"road\": "
+  r = t_resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"road\": "
                       "{\"type\": \"flat\"}, \"duration\": 0.5}");
   d = api_execute("ride", r, NULL, &e);
   CHECK(d && !json_object_get(json_array_get(json_object_get(d, "stations"), 0),

@@ -16,6 +16,7 @@
 #include "ride.h"
 
 #include "check.h"
+#include "test_api_util.h"
 
 /* Field-by-field (the struct has padding after orifice_count). */
 static int params_equal(const struct hsu_params *a, const struct hsu_params *b)
@@ -37,21 +38,10 @@ static int params_equal(const struct hsu_params *a, const struct hsu_params *b)
          a->gravity == b->gravity;
 }
 
-static json_t *parse(const char *text)
-{
-  json_error_t e;
-  json_t *j = json_loads(text, 0, &e);
-  if (!j) {
-    printf("test bug: %s: %s\n", text, e.text);
-    exit(2);
-  }
-  return j;
-}
-
 /* Resolves (process, inputs text); returns resolved or NULL with *errors. */
 static json_t *resolve(const char *process, const char *inputs, json_t **errors)
 {
-  json_t *in = parse(inputs);
+  json_t *in = t_parse(inputs);
   json_t *errs = NULL;
   json_t *r = api_inputs_resolve(process, in, NULL, &errs);
   json_decref(in);
@@ -602,7 +592,7 @@ static json_t *fake_lookup(void *ud, const char *id, struct hsu_err *err)
 static void test_parameter_sets(void)
 {
   struct api_env env = {fake_lookup, NULL};
-  json_t *in = parse("{\"unit\": {\"parameter_set\": \"stiff-unit\", \"orifice_area\": 3e-6}, "
+  json_t *in = t_parse("{\"unit\": {\"parameter_set\": \"stiff-unit\", \"orifice_area\": 3e-6}, "
                      "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1}}");
   json_t *errs = NULL;
   json_t *r = api_inputs_resolve("hsu-sine", in, &env, &errs);
@@ -612,14 +602,14 @@ static void test_parameter_sets(void)
   json_decref(r);
   json_decref(errs);
   json_decref(in);
-  in = parse("{\"unit\": {\"parameter_set\": \"a-road\"}, \"excitation\": {\"type\": \"sine\", "
+  in = t_parse("{\"unit\": {\"parameter_set\": \"a-road\"}, \"excitation\": {\"type\": \"sine\", "
              "\"amplitude\": 0.06, \"frequency\": 1}}");
   r = api_inputs_resolve("hsu-sine", in, &env, &errs);
   CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "kind \"road\""),
         "a road set is not a unit");
   json_decref(errs);
   json_decref(in);
-  in = parse("{\"unit\": {\"parameter_set\": \"gone\"}, \"excitation\": {\"type\": \"sine\", "
+  in = t_parse("{\"unit\": {\"parameter_set\": \"gone\"}, \"excitation\": {\"type\": \"sine\", "
              "\"amplitude\": 0.06, \"frequency\": 1}}");
   r = api_inputs_resolve("hsu-sine", in, &env, &errs);
   CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "no such parameter set"),
@@ -628,14 +618,14 @@ static void test_parameter_sets(void)
   json_decref(in);
 
   /* storing sets */
-  in = parse("{\"preset\": \"bmp1-station-unit\", \"entrained_air\": 0.005}");
+  in = t_parse("{\"preset\": \"bmp1-station-unit\", \"entrained_air\": 0.005}");
   r = api_parameter_set_resolve("hsu_unit", in, NULL, &errs);
   CHECK(r && at(r, "entrained_air") == 0.005 && at(r, "piston_area") == 3.1416e-3 &&
             !get(r, "preset"),
         "a unit set resolves from a preset");
   json_decref(r);
   json_decref(in);
-  in = parse("{\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": -1, \"speed\": 5}");
+  in = t_parse("{\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": -1, \"speed\": 5}");
   r = api_parameter_set_resolve("road", in, NULL, &errs);
   CHECK(!r && has_error(errs, "/values/wavelength", "out of range"), "set errors under /values");
   json_decref(errs);

@@ -22,26 +22,11 @@
 #include "ride_limit.h"
 
 #include "check.h"
-
-static json_t *resolve(const char *process, const char *inputs)
-{
-  json_error_t e;
-  json_t *in = json_loads(inputs, 0, &e);
-  json_t *errs = NULL;
-  json_t *r = in ? api_inputs_resolve(process, in, NULL, &errs) : NULL;
-  if (!r) {
-    char *s = errs ? json_dumps(errs, 0) : NULL;
-    printf("test bug: %s %s does not resolve: %s\n", process, inputs, s ? s : e.text);
-    free(s);
-    exit(2);
-  }
-  json_decref(in);
-  return r;
-}
+#include "test_api_util.h"
 
 static json_t *run(const char *process, const char *inputs)
 {
-  json_t *r = resolve(process, inputs);
+  json_t *r = t_resolve(process, inputs);
   struct hsu_err err = {0};
   json_t *doc = api_execute(process, r, NULL, &err);
   CHECK(doc != NULL, "%s failed: %s %s", process, err.field, err.text);
@@ -210,7 +195,7 @@ static void test_obstacles(void)
 
 static void test_split_csv(void)
 {
-  json_t *r = resolve("ride-limit", "{\"roughness\": [0.0254], \"obstacles\": [0.2], "
+  json_t *r = t_resolve("ride-limit", "{\"roughness\": [0.0254], \"obstacles\": [0.2], "
                                     "\"course_length\": 60, \"speeds\": [3, 6]}");
   struct hsu_err err = {0};
   json_t *whole = api_execute("ride-limit", r, NULL, &err);
@@ -286,7 +271,7 @@ static void test_invalid(void)
     json_decref(in);
   }
   /* the defaults resolve as API.md states them */
-  json_t *r = resolve("ride-limit", "{}");
+  json_t *r = t_resolve("ride-limit", "{}");
   CHECK(json_array_size(json_object_get(r, "roughness")) == 6 &&
             json_array_size(json_object_get(r, "obstacles")) == 6 &&
             json_array_size(json_object_get(r, "speeds")) == 20 &&

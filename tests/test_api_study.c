@@ -29,33 +29,7 @@
 #include "api_internal.h"
 
 #include "check.h"
-
-static json_t *load(const char *text)
-{
-  json_error_t e;
-  json_t *j = json_loads(text, 0, &e);
-  if (!j) {
-    printf("test bug: %s: %s\n", text, e.text);
-    exit(2);
-  }
-  return j;
-}
-
-static json_t *resolve(const char *process, const char *inputs)
-{
-  json_t *in = load(inputs);
-  json_t *errs = NULL;
-  json_t *r = api_inputs_resolve(process, in, NULL, &errs);
-  if (!r) {
-    char *s = json_dumps(errs, 0);
-    printf("test bug: %s %s does not resolve: %s\n", process, inputs, s);
-    free(s);
-    exit(2);
-  }
-  json_decref(errs);
-  json_decref(in);
-  return r;
-}
+#include "test_api_util.h"
 
 static json_t *run(const char *process, const json_t *resolved)
 {
@@ -107,7 +81,7 @@ static void check_alone(const json_t *study_in, const json_t *result, size_t c,
                         const char *process, const char *alone_inputs)
 {
   const json_t *cs = json_array_get(json_object_get(result, "cases"), c);
-  json_t *alone_r = resolve(process, alone_inputs);
+  json_t *alone_r = t_resolve(process, alone_inputs);
   json_t *alone = run(process, alone_r);
   struct hsu_err e = {0};
   json_t *job = api_case_job("study", study_in, c, &e);
@@ -136,7 +110,7 @@ static void check_alone(const json_t *study_in, const json_t *result, size_t c,
 static void test_bit_for_bit(void)
 {
   /* hsu-sine: 2 x 2, a range and a values list */
-  json_t *s = resolve("study",
+  json_t *s = t_resolve("study",
                       "{\"process\": \"hsu-sine\", \"base\": {\"unit\": {\"preset\": "
                       "\"paper-test-unit\"}, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
                       "0.05, \"frequency\": 1, \"cycles\": 2}, \"samples_per_cycle\": 40}, "
@@ -157,7 +131,7 @@ static void test_bit_for_bit(void)
   }
   {
     /* default outputs: the number-or-null members of the job alone's summary, in order */
-    json_t *ar = resolve("hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", "
+    json_t *ar = t_resolve("hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", "
                                      "\"bulk_modulus\": 1e9}, \"excitation\": {\"type\": "
                                      "\"sine\", \"amplitude\": 0.03, \"frequency\": 1, "
                                      "\"cycles\": 2}, \"samples_per_cycle\": 40}");
@@ -184,7 +158,7 @@ static void test_bit_for_bit(void)
   json_decref(s);
 
   /* ride: a member base leaves to its preset (the suspension's stiffness of bmp1) */
-  s = resolve("study",
+  s = t_resolve("study",
               "{\"process\": \"ride\", \"base\": {\"vehicle\": {\"preset\": \"bmp1\"}, \"road\": "
               "{\"type\": \"bump\", \"height\": 0.05, \"length\": 1, \"speed\": 5}, "
               "\"duration\": 1, \"output_rate\": 250}, \"vary\": [{\"pointer\": "
@@ -207,7 +181,7 @@ static void test_bit_for_bit(void)
   json_decref(s);
 
   /* a sample of a larger Latin hypercube: ISO 8608 road, stiffness, damping, speed */
-  s = resolve("study",
+  s = t_resolve("study",
               "{\"process\": \"ride\", \"base\": {\"road\": {\"type\": \"iso8608\", \"class\": "
               "\"C\", \"speed\": 10, \"seed\": 3}, \"duration\": 2, \"output_rate\": 250}, "
               "\"vary\": [{\"pointer\": \"/vehicle/suspension/stiffness\", \"range\": [5e4, "
@@ -248,7 +222,7 @@ static void test_full_factorial(void)
   snprintf(in, sizeof in,
            "{\"process\": \"ride-modes\", \"vary\": %s, \"outputs\": [\"/modes/0/frequency\"]}",
            modes_vary);
-  json_t *s = resolve("study", in);
+  json_t *s = t_resolve("study", in);
   json_t *r = run("study", s);
   const json_t *cases = json_object_get(r, "cases");
   CHECK(json_array_size(cases) == 2 * 3 * 4, "2 x 3 x 4 cases, got %zu", json_array_size(cases));
@@ -290,7 +264,7 @@ static void test_one_at_a_time(void)
            "{\"process\": \"ride-modes\", \"vary\": %s, \"design\": {\"type\": "
            "\"one_at_a_time\"}, \"outputs\": [\"/modes/0/frequency\"]}",
            modes_vary);
-  json_t *s = resolve("study", in);
+  json_t *s = t_resolve("study", in);
   json_t *r = run("study", s);
   const json_t *cases = json_object_get(r, "cases");
   CHECK(json_array_size(cases) == 2 + 3 + 4, "2 + 3 + 4 cases, got %zu", json_array_size(cases));
@@ -368,7 +342,7 @@ static json_t *lhs_run(int seed, int jitter, json_t **inputs)
            "\"samples\": 20, \"seed\": %d, \"jitter\": %s}, \"outputs\": "
            "[\"/modes/0/frequency\"]}",
            seed, jitter ? "true" : "false");
-  json_t *s = resolve("study", in);
+  json_t *s = t_resolve("study", in);
   json_t *r = run("study", s);
   if (inputs)
     *inputs = s;
@@ -444,7 +418,7 @@ static void test_spearman(void)
   CHECK(isnan(api_spearman(xt, yc, 4)), "constant: undefined");
 
   /* natural frequencies fall with body mass: rho = -1; the seat position moves no mode */
-  json_t *s = resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
+  json_t *s = t_resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
                                "\"/vehicle/body_mass\", \"range\": [4000, 9000], \"count\": 6}, "
                                "{\"pointer\": \"/vehicle/seat_position\", \"values\": [0.5, "
                                "1.5]}], \"outputs\": [\"/modes/0/frequency\", "
@@ -471,7 +445,7 @@ static void test_spearman(void)
   json_decref(s);
 
   /* 3 cases: no sensitivity */
-  s = resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
+  s = t_resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
                        "\"/vehicle/body_mass\", \"values\": [5000, 6000, 7000]}]}");
   r = run("study", s);
   CHECK(json_array_size(json_object_get(r, "sensitivity")) == 0, "3 cases: sensitivity []");
@@ -482,7 +456,7 @@ static void test_spearman(void)
 static void test_failed_case_and_csv(void)
 {
   /* 0.17 m empties the paper unit's lower chamber (test_api_exec's closed form) */
-  json_t *s = resolve("study", "{\"process\": \"hsu-sine\", \"base\": {\"excitation\": "
+  json_t *s = t_resolve("study", "{\"process\": \"hsu-sine\", \"base\": {\"excitation\": "
                                "{\"type\": \"sine\", \"amplitude\": 0.05, \"frequency\": 1, "
                                "\"cycles\": 2}, \"samples_per_cycle\": 40}, \"vary\": "
                                "[{\"pointer\": \"/excitation/amplitude\", \"values\": [0.04, "
@@ -521,7 +495,7 @@ static void test_failed_case_and_csv(void)
   json_decref(s);
 
   /* defaults for a result without summary: each sweep case's summary, nothing of solver */
-  s = resolve("study", "{\"process\": \"hsu-sweep\", \"base\": {\"amplitudes\": [0.05], "
+  s = t_resolve("study", "{\"process\": \"hsu-sweep\", \"base\": {\"amplitudes\": [0.05], "
                        "\"frequencies\": [1], \"cycles\": 2, \"samples_per_cycle\": 40}, "
                        "\"vary\": [{\"pointer\": \"/unit/orifice_area\", \"values\": [2e-6, "
                        "3e-6]}]}");
@@ -543,7 +517,7 @@ static void test_failed_case_and_csv(void)
 /* The errors of an invalid study; the first whose pointer is ptr must contain text. */
 static void expect_error(const char *inputs, const char *ptr, const char *text)
 {
-  json_t *in = load(inputs);
+  json_t *in = t_parse(inputs);
   json_t *errs = NULL;
   json_t *r = api_inputs_resolve("study", in, NULL, &errs);
   int found = 0;

@@ -1,0 +1,44 @@
+/*
+ * test_api_util.h - helpers the api tests share: a JSON text parsed, a process's inputs
+ * resolved. Either failing is a bug of the test itself (its literal is wrong): it says so
+ * and exits 2, which ctest reports as a failure.
+ */
+#ifndef TEST_API_UTIL_H
+#define TEST_API_UTIL_H
+
+#include <jansson.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+#include "api.h"
+
+/* The JSON text parsed (new reference). */
+static inline json_t *t_parse(const char *text)
+{
+  json_error_t e;
+  json_t *j = json_loads(text, 0, &e);
+  if (!j) {
+    printf("test bug: %s: %s\n", text, e.text);
+    exit(2);
+  }
+  return j;
+}
+
+/* The resolved inputs (new reference) of process from the JSON text inputs. */
+static inline json_t *t_resolve(const char *process, const char *inputs)
+{
+  json_t *in = t_parse(inputs);
+  json_t *errs = NULL;
+  json_t *r = api_inputs_resolve(process, in, NULL, &errs);
+  if (!r) {
+    char *s = errs ? json_dumps(errs, 0) : NULL;
+    printf("test bug: %s %s does not resolve: %s\n", process, inputs, s ? s : "");
+    free(s);
+    exit(2);
+  }
+  json_decref(errs);
+  json_decref(in);
+  return r;
+}
+
+#endif
