@@ -24,10 +24,8 @@ per character width (each run is a process start).
 import http.client
 import json
 import os
-import re
 import subprocess
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402
@@ -36,12 +34,7 @@ BIN, SRC = sys.argv[1], sys.argv[2]
 check = srvlib.check
 
 
-def define(path, name):
-    with open(os.path.join(SRC, path)) as f:
-        m = re.search(r"#define\s+%s\s+\(?([0-9]+)" % name, f.read())
-    if not m:
-        raise SystemExit("%s not defined in %s" % (name, path))
-    return int(m.group(1))
+define = srvlib.define
 
 
 PTR_MAX = define("api/api.h", "API_PTR_MAX")
@@ -220,7 +213,4 @@ def main():
 
 
 if __name__ == "__main__":
-    t0 = time.time()
-    main()
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+    srvlib.run_tests(main)

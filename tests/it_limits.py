@@ -24,7 +24,6 @@ import json
 import os
 import re
 import sys
-import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402  (the server helpers: Server, check, failures;
@@ -34,12 +33,7 @@ SRC = sys.argv[2]
 check = srvlib.check
 
 
-def define(path, name):
-    with open(os.path.join(SRC, path)) as f:
-        m = re.search(r"#define\s+%s\s+\(?([0-9]+)" % name, f.read())
-    if not m:
-        raise SystemExit("%s not defined in %s" % (name, path))
-    return int(m.group(1))
+define = srvlib.define
 
 
 RIDE_MAX_SAMPLES = define("core/ride.h", "RIDE_MAX_SAMPLES")
@@ -229,7 +223,4 @@ def main():
 
 
 if __name__ == "__main__":
-    t0 = time.time()
-    main()
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+    srvlib.run_tests(main)

@@ -394,11 +394,4 @@ def slowloris():
 
 
 if __name__ == "__main__":
-    t0 = time.time()
-    os.makedirs(WORK, exist_ok=True)
-    sql_grep()
-    tokens()
-    traversal()
-    slowloris()
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+    srvlib.run_tests(sql_grep, tokens, traversal, slowloris)

@@ -18,7 +18,8 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from srvlib import HSUSIM, WORK, Server, check, failures  # noqa: E402  (servers are killed at exit)
+import srvlib  # noqa: E402
+from srvlib import HSUSIM, Server, check  # noqa: E402  (servers are killed at exit)
 
 
 def variant(i):
@@ -113,11 +114,4 @@ def job_timeout():
 
 
 if __name__ == "__main__":
-    t0 = time.time()
-    os.makedirs(WORK, exist_ok=True)
-    crash_200()
-    max_attempts()
-    drain_with_grace()
-    job_timeout()
-    print("%d failures, %.1f s" % (len(failures), time.time() - t0))
-    sys.exit(1 if failures else 0)
+    srvlib.run_tests(crash_200, max_attempts, drain_with_grace, job_timeout)

@@ -97,14 +97,14 @@ def invalid():
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
-if __name__ == "__main__":
-    t0 = time.time()
-    os.makedirs(WORK, exist_ok=True)
+def main():
     rc, expect, err = run_cli("ride-limit", STUDY)
     check(rc == 0 and expect.startswith(b'{"roughness"'), "the CLI runs the study")
     invalid()
     spread(expect)
     crash(expect)
     dismiss()
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+
+
+if __name__ == "__main__":
+    srvlib.run_tests(main)

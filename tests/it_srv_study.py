@@ -170,9 +170,7 @@ def invalid():
     check(s.stop() == 0, "SIGTERM: exit 0")
 
 
-if __name__ == "__main__":
-    t0 = time.time()
-    os.makedirs(WORK, exist_ok=True)
+def main():
     rc, expect, err = cli(STUDY, "--jobs", "1")
     check(rc == 0 and expect.startswith(b'{"design"'), "the CLI runs the study")
     rc, expect_csv, err = cli(STUDY, "--jobs", "2", "--csv")
@@ -181,5 +179,7 @@ if __name__ == "__main__":
     spread(expect, expect_csv)
     crash(expect)
     dismiss()
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+
+
+if __name__ == "__main__":
+    srvlib.run_tests(main)

@@ -35,6 +35,16 @@ def check(cond, what):
     return cond
 
 
+def define(path, name):
+    """The number a C #define in the source file path (below SOURCE_DIR) gives name: tests
+    read their limits from the code instead of repeating them."""
+    with open(os.path.join(SRC, path)) as f:
+        m = re.search(r"#define\s+%s\s+\(?([0-9]+)" % name, f.read())
+    if not m:
+        raise SystemExit("%s not defined in %s" % (name, path))
+    return int(m.group(1))
+
+
 def run_cli(process, inputs, *args):
     """`hsusim run ARGS -` on {"process", "inputs"}: (exit status, stdout without its final
     newline, stderr)."""
@@ -184,3 +194,14 @@ def check_resumed(s, k, n, what):
     resumed = s.log_events("job resumed")
     check(len(resumed) == 1 and resumed[0].get("cases_done") == k and resumed[0].get("cases") == n,
           "resumed with exactly the %d stored %s done: %s" % (k, what, resumed))
+
+
+def run_tests(*tests):
+    """A test script's main: runs the test functions in order (WORK created first), prints
+    the number of failed checks and the time taken, and exits 1 if a check failed, else 0."""
+    t0 = time.time()
+    os.makedirs(WORK, exist_ok=True)
+    for t in tests:
+        t()
+    print("%d failures, %.1f s" % (len(failures), time.time() - t0))
+    sys.exit(1 if failures else 0)
