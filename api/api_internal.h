@@ -265,6 +265,9 @@ int api_diag_members(json_t *o, const struct hsu_diag *d);
 const char *api_warning_explain(int code);
 /* One CSV cell: the distinct codes of a warnings array in code order, joined by ';'. */
 void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
+/* The end of a case's CSV row: ",WARNING-CODES,ERROR-CODE\n" of case c (its "warnings" and
+ * its problem document's "error"; empty cells where it has none). */
+void api_csv_case_end(struct api_buf *b, const json_t *c);
 
 /* Spearman rank correlation of x and y (n pairs; ties get their average rank), or NaN when it
  * is undefined (n < 2, or x or y constant) or on allocation failure (api_study.c). */

@@ -117,6 +117,27 @@ json_t *api_input_schema(const char *process, int dialect)
   return s;
 }
 
+/* The end of a resolution: r when no error was found; else NULL, r freed and the errors
+ * handed to *errors (or freed), an out-of-memory error named at ptr (what: "inputs") when
+ * there is none. */
+static json_t *resolve_end(struct api_ctx *ctx, json_t *r, const char *ptr, const char *what,
+                           json_t **errors)
+{
+  json_t *errs = ctx->errors;
+  if (api_ctx_nerr(ctx) == 0 && r) {
+    json_decref(errs);
+    return r;
+  }
+  json_decref(r);
+  if (json_array_size(errs) == 0)
+    api_ctx_error(ctx, ptr, "out of memory while resolving the %s", what);
+  if (errors)
+    *errors = errs;
+  else
+    json_decref(errs);
+  return NULL;
+}
+
 /* ---- inputs */
 
 json_t *api_inputs_resolve(const char *process, const json_t *inputs, const struct api_env *env,
@@ -139,18 +160,7 @@ json_t *api_inputs_resolve(const char *process, const json_t *inputs, const stru
     r = api_resolve_object(p->inputs, inputs ? inputs : empty, NULL, "/inputs", &ctx);
     json_decref(empty);
   }
-  if (api_ctx_nerr(&ctx) > 0 || !r) {
-    json_decref(r);
-    if (json_array_size(errs) == 0)
-      api_ctx_error(&ctx, "/inputs", "out of memory while resolving the inputs");
-    if (errors)
-      *errors = errs;
-    else
-      json_decref(errs);
-    return NULL;
-  }
-  json_decref(errs);
-  return r;
+  return resolve_end(&ctx, r, "/inputs", "inputs", errors);
 }
 
 json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
@@ -179,18 +189,7 @@ json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
   } else {
     r = api_resolve_object(k->obj, values, NULL, "/values", &ctx);
   }
-  if (api_ctx_nerr(&ctx) > 0 || !r) {
-    json_decref(r);
-    if (json_array_size(errs) == 0)
-      api_ctx_error(&ctx, "/values", "out of memory while resolving the values");
-    if (errors)
-      *errors = errs;
-    else
-      json_decref(errs);
-    return NULL;
-  }
-  json_decref(errs);
-  return r;
+  return resolve_end(&ctx, r, "/values", "values", errors);
 }
 
 json_t *api_presets(void)
@@ -236,6 +235,19 @@ static void case_progress_cb(void *ud, double percent)
   c->outer->progress(c->outer->progress_ud, c->lo + (c->hi - c->lo) * percent / 100.0);
 }
 
+/* ctl with its progress mapped onto cp's span (sub holds the copy), or ctl itself when it
+ * reports no progress. */
+static const struct api_control *span_control(const struct api_control *ctl,
+                                              struct case_progress *cp, struct api_control *sub)
+{
+  if (!ctl || !ctl->progress)
+    return ctl;
+  *sub = *ctl;
+  sub->progress = case_progress_cb;
+  sub->progress_ud = cp;
+  return sub;
+}
+
 /* 1 if the process integrates (takes API_SOLVER_FIELDS): its results report the tolerances. */
 static int integrates(const struct api_process *p)
 {
@@ -278,14 +290,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
     for (int k = 0; k < 2; k++) {
       struct case_progress cp = {ctl, 50.0 * k, 50.0 * (k + 1)};
       struct api_control sub = {0};
-      const struct api_control *c = ctl;
-      if (ctl && ctl->progress) {
-        sub = *ctl;
-        sub.progress = case_progress_cb;
-        sub.progress_ud = &cp;
-        c = &sub;
-      }
-      json_t *d = run_once(p, resolved, c, k, err);
+      json_t *d = run_once(p, resolved, span_control(ctl, &cp, &sub), k, err);
       if (!d) {
         json_decref(doc);
         return NULL;
@@ -311,14 +316,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
     struct case_progress cp = {ctl, 100.0 * (double)i / (double)n,
                                100.0 * (double)(i + 1) / (double)n};
     struct api_control sub = {0};
-    const struct api_control *c = ctl;
-    if (ctl && ctl->progress) {
-      sub = *ctl;
-      sub.progress = case_progress_cb;
-      sub.progress_ud = &cp;
-      c = &sub;
-    }
-    json_t *part = api_execute_case(process, resolved, i, c, err);
+    json_t *part = api_execute_case(process, resolved, i, span_control(ctl, &cp, &sub), err);
     if (!part || json_array_append_new(parts, part) < 0) {
       if (part)
         hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");

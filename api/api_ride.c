@@ -765,13 +765,7 @@ static int compare_csv(const json_t *result, struct api_buf *b)
     api_csv_value(b, json_object_get(c, "name"));
     api_buf_printf(b, ",");
     summary_row(b, json_object_get(c, "summary"));
-    api_buf_printf(b, ",");
-    api_warning_codes_csv(b, json_object_get(c, "warnings"));
-    api_buf_printf(b, ",");
-    const json_t *e = json_object_get(c, "error");
-    if (e)
-      api_csv_value(b, json_object_get(e, "error"));
-    api_buf_printf(b, "\n");
+    api_csv_case_end(b, c);
   }
   return 0;
 }

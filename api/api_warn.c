@@ -137,3 +137,14 @@ void api_warning_codes_csv(struct api_buf *b, const json_t *warnings)
     }
   }
 }
+
+void api_csv_case_end(struct api_buf *b, const json_t *c)
+{
+  api_buf_printf(b, ",");
+  api_warning_codes_csv(b, json_object_get(c, "warnings"));
+  api_buf_printf(b, ",");
+  const json_t *e = json_object_get(c, "error");
+  if (e)
+    api_csv_value(b, json_object_get(e, "error"));
+  api_buf_printf(b, "\n");
+}
