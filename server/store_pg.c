@@ -197,6 +197,10 @@ enum {
   W_CB_DUE,
   W_CB_DONE,
   W_CB_COUNTS,
+  W_RETAIN_AGE,
+  W_RETAIN_SIZE,
+  W_RETAIN_SUBS,
+  W_RETAIN_DELIVERIES,
   Q_COUNT
 };
 
@@ -321,6 +325,20 @@ static const char *const sql_text[Q_COUNT] = {
                   "next_attempt END, finished = CASE WHEN $2::int = 1 THEN NULL ELSE $5 END, "
                   "body = CASE WHEN $2::int = 0 THEN NULL ELSE body END WHERE seq = $1",
     [W_CB_COUNTS] = "SELECT state, count(*) FROM deliveries GROUP BY state",
+    /* retention (store.h): the same statements as SQLite's; job_tags and job_cases go by
+     * ON DELETE CASCADE, subscribers and delivered callbacks by the last two */
+    [W_RETAIN_AGE] = "DELETE FROM jobs WHERE status IN ('successful', 'failed', 'dismissed') "
+                     "AND coalesce(finished, updated) < $1::bigint AND id NOT IN (SELECT job_id "
+                     "FROM deliveries WHERE state = 'pending') RETURNING id",
+    [W_RETAIN_SIZE] = "DELETE FROM jobs WHERE seq IN (SELECT seq FROM (SELECT seq, sum("
+                      "coalesce(length(result), 0) + coalesce(length(error), 0)) OVER (ORDER BY "
+                      "coalesce(finished, updated) DESC, seq DESC) AS kept FROM jobs WHERE "
+                      "status IN ('successful', 'failed', 'dismissed')) k WHERE kept > "
+                      "$1::bigint) AND id NOT IN (SELECT job_id FROM deliveries WHERE state = "
+                      "'pending') RETURNING id",
+    [W_RETAIN_SUBS] = "DELETE FROM subscribers WHERE job_id NOT IN (SELECT id FROM jobs)",
+    [W_RETAIN_DELIVERIES] = "DELETE FROM deliveries WHERE state != 'pending' AND job_id NOT IN "
+                            "(SELECT id FROM jobs)",
 };
 
 /* ---- connections */
@@ -1551,6 +1569,53 @@ static int pg_pset_delete(struct store *base, const char *id, struct hsu_err *er
   return n < 0 ? -1 : n == 0 ? 1 : 0;
 }
 
+/* ---- retention (store.h): one transaction on a durable connection */
+
+static int retain_run(struct pgc *c, int q, int64_t v, const char *why, store_removed_fn cb,
+                      void *ud, int *removed, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, v);
+  PGresult *r = run(c, q, &p, err);
+  if (!r)
+    return -1;
+  for (int i = 0; i < PQntuples(r); i++) {
+    (*removed)++;
+    if (cb)
+      cb(ud, PQgetvalue(r, i, 0), why);
+  }
+  PQclear(r);
+  return 0;
+}
+
+static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, store_removed_fn cb,
+                     void *ud, int *removed, struct hsu_err *err)
+{
+  struct pg *pg = base->be;
+  *removed = 0;
+  if (before <= 0 && max_bytes <= 0)
+    return 0;
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return -1;
+  int rc = cmd(c, "BEGIN", err);
+  if (rc == 0 && before > 0)
+    rc = retain_run(c, W_RETAIN_AGE, before, "age", cb, ud, removed, err);
+  if (rc == 0 && max_bytes > 0)
+    rc = retain_run(c, W_RETAIN_SIZE, max_bytes, "size", cb, ud, removed, err);
+  for (int q = W_RETAIN_SUBS; rc == 0 && *removed > 0 && q <= W_RETAIN_DELIVERIES; q++) {
+    PGresult *r = run(c, q, NULL, err);
+    rc = r ? 0 : -1;
+    PQclear(r);
+  }
+  if (cmd(c, rc == 0 ? "COMMIT" : "ROLLBACK", rc == 0 ? err : NULL) != 0)
+    rc = -1;
+  if (rc != 0)
+    *removed = 0;
+  conn_put(pg, c, 1);
+  return rc;
+}
+
 static const struct store_ops pg_ops = {
     .close = pg_close,
     .checkpoint = pg_checkpoint,
@@ -1588,4 +1653,5 @@ static const struct store_ops pg_ops = {
     .job_heartbeat = pg_job_heartbeat,
     .reap = pg_reap,
     .wait_work = pg_wait_work,
+    .retain = pg_retain,
 };

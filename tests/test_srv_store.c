@@ -151,6 +151,68 @@ static void test_concurrent_claims(struct store *st)
         after[STORE_SUCCESSFUL] - before[STORE_SUCCESSFUL] == cl.n);
 }
 
+struct removed_log {
+  int n, age, size;
+  char last[32];
+};
+
+static void removed_cb(void *ud, const char *id, const char *why)
+{
+  struct removed_log *l = ud;
+  l->n++;
+  l->age += !strcmp(why, "age");
+  l->size += !strcmp(why, "size");
+  snprintf(l->last, sizeof l->last, "%s", id);
+}
+
+/* Retention (store_retain): by age every finished job and no queued one; by size the oldest
+ * finished job beyond the byte budget and not the newest that fits. Called with the 25 queued
+ * "p-" jobs and only finished jobs besides. */
+static void test_retention(struct store *st)
+{
+  struct hsu_err err = {0};
+  struct removed_log l = {0};
+  int removed = -1;
+  int64_t counts[STORE_NSTATUS];
+  CHECK(store_counts(st, counts) == 0);
+  int64_t finished = counts[STORE_SUCCESSFUL] + counts[STORE_FAILED] + counts[STORE_DISMISSED];
+  CHECK(finished > 0);
+  CHECK(store_retain(st, 0, 0, removed_cb, &l, &removed, &err) == 0 && removed == 0);
+  CHECK(store_retain(st, INT64_MAX / 4, 0, removed_cb, &l, &removed, &err) == 0, "%s", err.text);
+  CHECK(removed == finished && l.n == removed && l.age == removed && l.size == 0);
+  CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
+        counts[STORE_SUCCESSFUL] + counts[STORE_FAILED] + counts[STORE_DISMISSED] == 0);
+  CHECK(store_retain(st, INT64_MAX / 4, 0, NULL, NULL, &removed, &err) == 0 && removed == 0);
+
+  /* two results of the same size, the older finished first: a budget of 1.5 of them keeps
+   * the newer */
+  const char *text = "{\"summary\":{\"kept\":true}}";
+  size_t gzlen = 0;
+  unsigned char *gz = srv_gzip(text, strlen(text), &gzlen);
+  CHECK(gz != NULL);
+  const char *ids[2] = {"r-old", "r-new"};
+  for (int i = 0; i < 2 && gz; i++) {
+    struct store_claim c;
+    CHECK(store_job_insert(st, ids[i], "hsu-sine", "{}", NULL, 9, 6000 + i, &err) == 0);
+    CHECK(store_job_claim(st, 6010 + i, &c, &err) == STORE_OK && !strcmp(c.id, ids[i]));
+    CHECK(store_job_succeed(st, c.seq, c.token, gz, gzlen, strlen(text), "e", 6020 + i, &err) ==
+          STORE_OK);
+    store_claim_clear(&c);
+  }
+  memset(&l, 0, sizeof l);
+  CHECK(store_retain(st, 0, (int64_t)(gzlen + gzlen / 2), removed_cb, &l, &removed, &err) == 0,
+        "%s", err.text);
+  CHECK(removed == 1 && l.size == 1 && !strcmp(l.last, "r-old"));
+  struct store_job j;
+  CHECK(store_job_get(st, "r-old", &j, &err) == 1);
+  CHECK(store_job_get(st, "r-new", &j, &err) == 0 && j.status == STORE_SUCCESSFUL);
+  store_job_clear(&j);
+  CHECK(store_retain(st, 6022, 0, NULL, NULL, &removed, &err) == 0 && removed == 1);
+  CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
+        counts[STORE_SUCCESSFUL] == 0);
+  free(gz);
+}
+
 static void test_store(const char *db)
 {
   struct store *st = NULL;
@@ -272,6 +334,7 @@ static void test_store(const char *db)
   test_leases(st);
   CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
         counts[STORE_FAILED] == 2);
+  test_retention(st);
 
   /* parameter sets */
   CHECK(store_pset_insert(st, "ps-1", "hsu_unit", "mine", "{\"a\":1}", 5000, &err) == 0);
