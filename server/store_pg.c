@@ -15,8 +15,9 @@
  *
  * Work queue: a claim takes the queued job of highest priority, then oldest, with
  * `FOR UPDATE SKIP LOCKED` (concurrent claimers never wait on each other or take the same job),
- * and sets its lease: leased_until = now + lease (store_set_lease), renewed by
- * store_job_heartbeat. Every write about a running job is fenced by the token (the job's
+ * and sets its lease: leased_until = the database's clock + lease (store_set_lease), renewed by
+ * store_job_heartbeat; the reaper compares with the database's clock too (DB_NOW_MS), so the
+ * nodes' clocks may disagree without a live lease being taken back. Every write about a running job is fenced by the token (the job's
  * attempts count at the claim) in the same statement. store_reap returns jobs whose lease
  * expired to the queue, or fails them once attempts reached --max-attempts. New and re-queued
  * jobs send NOTIFY hsusim_jobs in their transaction; store_wait_work LISTENs on a connection of
@@ -217,6 +218,12 @@ enum {
   "$5::bigint AND ($6::bigint IS NULL OR (finished IS NOT NULL AND started IS NOT NULL AND "  \
   "finished - started BETWEEN $6::bigint AND $7::bigint))"
 
+/* The database's clock in ms since 1970: leases begin, are renewed and expire by this one clock
+ * shared by every node, never by a node's own (a worker whose clock runs an hour slow would
+ * otherwise write leases that ended an hour ago, and a reaper an hour fast would take back live
+ * ones). clock_timestamp(), not now(): the time of the statement, not of the transaction. */
+#define DB_NOW_MS "(extract(epoch from clock_timestamp()) * 1000)::bigint"
+
 /* The abandoned job's problem document ($3 of the *_FAIL statements: attempts). */
 #define ABANDONED(why)                                                                         \
   "'{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\",\"status\":500,"    \
@@ -251,9 +258,10 @@ static const char *const sql_text[Q_COUNT] = {
     [W_TAG_INSERT] = "INSERT INTO job_tags (tag, seq) VALUES ($1, $2) ON CONFLICT DO NOTHING",
     [W_SUB_INSERT] = "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, failed_uri) "
                      "VALUES ($1, $2, $3, $4)",
-    /* now $1, lease ms $2 */
+    /* now $1 (the node's clock, for the record), lease ms $2; the lease ends by the database's
+     * clock (DB_NOW_MS), so a node's clock skew never shortens or stretches a lease */
     [W_CLAIM] = "UPDATE jobs SET status = 'running', started = $1, updated = $1, progress = 0, "
-                "attempts = attempts + 1, message = 'running', leased_until = $1::bigint + "
+                "attempts = attempts + 1, message = 'running', leased_until = " DB_NOW_MS " + "
                 "$2::bigint WHERE seq = (SELECT seq FROM jobs WHERE status = 'accepted' ORDER BY "
                 "priority DESC, seq LIMIT 1 FOR UPDATE SKIP LOCKED) AND status = 'accepted' "
                 "RETURNING seq, id, process, inputs, attempts",
@@ -284,18 +292,18 @@ static const char *const sql_text[Q_COUNT] = {
                    "WHERE EXISTS (SELECT 1 FROM jobs WHERE seq = $1 AND status = 'running' AND "
                    "attempts = $5 FOR SHARE) ON CONFLICT (seq, idx) DO UPDATE SET part = "
                    "EXCLUDED.part, finished = EXCLUDED.finished",
-    /* seq $1, token $2, new lease end $3 */
-    [W_HEARTBEAT] = "UPDATE jobs SET leased_until = $3 WHERE seq = $1 AND status = 'running' "
+    /* seq $1, token $2, lease ms $3: the lease ends $3 after the database's clock */
+    [W_HEARTBEAT] = "UPDATE jobs SET leased_until = " DB_NOW_MS " + $3::bigint WHERE seq = $1 AND status = 'running' "
                     "AND attempts = $2",
-    /* now $1, max attempts $2 */
+    /* now $1 (the node's clock, for the record), max attempts $2; expiry by the database's clock */
     [W_REAP_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
                     "leased_until = NULL, error = " ABANDONED("its worker stopped renewing the lease")
                     ", message = 'abandoned after ' || attempts || ' attempts: its worker "
-                    "stopped renewing the lease' WHERE status = 'running' AND leased_until < $1 "
-                    "AND attempts >= $2",
+                    "stopped renewing the lease' WHERE status = 'running' AND leased_until < " DB_NOW_MS
+                    " AND attempts >= $2",
     [W_REAP_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
                        "updated = $1, leased_until = NULL, message = 'queued again: the lease "
-                       "of its worker expired' WHERE status = 'running' AND leased_until < $1 "
+                       "of its worker expired' WHERE status = 'running' AND leased_until < " DB_NOW_MS " "
                        "RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') FROM r",
     /* start-up recovery keeps leases: only expired ones are taken back (other nodes may be
      * running the others) */
@@ -303,11 +311,11 @@ static const char *const sql_text[Q_COUNT] = {
                        "leased_until = NULL, error = " ABANDONED("the server stopped while the job was running")
                        ", message = 'abandoned after ' || attempts || ' attempts: the server "
                        "stopped while the job was running' WHERE status = 'running' AND "
-                       "coalesce(leased_until, 0) < $1 AND attempts >= $2",
+                       "coalesce(leased_until, 0) < " DB_NOW_MS " AND attempts >= $2",
     [W_RECOVER_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
                           "updated = $1, leased_until = NULL, message = 'queued again after a "
                           "server restart' WHERE status = 'running' AND coalesce(leased_until, "
-                          "0) < $1 RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') "
+                          "0) < " DB_NOW_MS " RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') "
                           "FROM r",
     [W_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
                       "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
@@ -766,7 +774,8 @@ static int pg_job_heartbeat(struct store *base, int64_t seq, int64_t token, int6
   struct prm p = {0};
   p_i(&p, seq);
   p_i(&p, token);
-  p_i(&p, now + base->lease_ms);
+  p_i(&p, base->lease_ms); /* the end is the database's clock plus the lease (W_HEARTBEAT) */
+  (void)now;
   return fenced(exec1(base->be, 0, W_HEARTBEAT, &p, err));
 }
 

@@ -10,7 +10,7 @@
  * RFC 1952 (1f 8b 08); recovery follows --max-attempts; RFC 3339 times are checked against
  * `date -u -d @1700000000` (2023-11-14T22:13:20); UUIDs against RFC 4122's version/variant bits.
  * Leases: a claim's lease ends --lease after it, a heartbeat moves the end, the reaper takes back
- * only leases that ended, the previous holder's writes are refused (fencing); concurrent
+ * only leases that ended (on PostgreSQL by the database's clock, whatever `now` the node passes), the previous holder's writes are refused (fencing); concurrent
  * claimers (threads on their own connections) never take the same job twice.
  */
 #include <pthread.h>
@@ -81,6 +81,62 @@ static void test_leases(struct store *st)
         res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
   store_result_clear(&res);
   CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t + 3200, &err) == STORE_BUSY);
+  store_set_lease(st, STORE_LEASE_DEFAULT_MS);
+}
+
+/* Leases on PostgreSQL run on the database's clock: the `now` a node passes (here 1970 and 2100,
+ * as a node whose clock is decades off would) is only recorded, never compared. Expiry is shown
+ * with a 1 ms lease and a 50 ms sleep (a slower machine only makes it more expired); liveness
+ * with a 60 s lease, which no check here comes near. */
+static void test_leases_dbclock(struct store *st)
+{
+  struct hsu_err err = {0};
+  const int64_t t1970 = 10000, t2100 = 4102444800000LL; /* date -u -d 2100-01-01 +%s000 */
+  store_set_lease(st, 60000);
+  CHECK(store_job_insert(st, "lease-1", "hsu-sine", "{}", NULL, 99, t1970, &err) == 0);
+  struct store_claim c;
+  CHECK(store_job_claim(st, t1970, &c, &err) == STORE_OK && !strcmp(c.id, "lease-1"));
+  int64_t seq = c.seq, tok = c.token;
+  store_claim_clear(&c);
+  int rq = -1, fl = -1;
+  /* a claimer whose clock is 1970 and a reaper whose clock is 2100: the lease is still live */
+  CHECK(store_reap(st, t2100, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  /* start-up recovery on another node keeps a live lease */
+  CHECK(store_recover(st, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_OK);
+  CHECK(store_reap(st, t2100, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  struct store_job j;
+  CHECK(store_job_get(st, "lease-1", &j, &err) == 0 && j.status == STORE_RUNNING);
+  store_job_clear(&j);
+  /* a 1 ms lease renewed by a node whose clock is 2100 still ends 1 ms later; a reaper whose
+   * clock is 1970 sees it ended */
+  store_set_lease(st, 1);
+  CHECK(store_job_heartbeat(st, seq, tok, t2100, &err) == STORE_OK);
+  usleep(50000);
+  CHECK(store_reap(st, t1970, 3, &rq, &fl, &err) == 0 && rq == 1 && fl == 0);
+  CHECK(store_job_get(st, "lease-1", &j, &err) == 0 && j.status == STORE_ACCEPTED &&
+        j.attempts == 1);
+  store_job_clear(&j);
+  /* fencing as in test_leases */
+  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t1970, &err) == STORE_BUSY);
+  store_set_lease(st, 60000);
+  CHECK(store_job_claim(st, t2100, &c, &err) == STORE_OK && c.seq == seq && c.token == 2);
+  int64_t tok2 = c.token;
+  store_claim_clear(&c);
+  CHECK(store_reap(st, t2100, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq, tok, "{}", "late", t1970, &err) == STORE_BUSY);
+  /* second expiry with --max-attempts 2: failed as abandoned */
+  store_set_lease(st, 1);
+  CHECK(store_job_heartbeat(st, seq, tok2, t1970, &err) == STORE_OK);
+  usleep(50000);
+  CHECK(store_reap(st, t1970, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 1);
+  struct store_result res;
+  CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
+        res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
+  store_result_clear(&res);
+  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t1970, &err) == STORE_BUSY);
   store_set_lease(st, STORE_LEASE_DEFAULT_MS);
 }
 
@@ -284,11 +340,18 @@ static void test_store(const char *db)
   CHECK(store_result_get(st, "job-1", &res, &err) == 0 && res.gz == NULL); /* result deleted */
   store_result_clear(&res);
 
-  /* recovery: job-3 left running by a "crash" */
+  /* recovery: job-3 left running by a "crash". SQLite (one host) takes back every running job;
+   * PostgreSQL only those whose lease ended by the database's clock (other nodes may run the
+   * rest; test_leases_dbclock checks that a live one is kept), so there the leases last 1 ms and
+   * have ended 50 ms later. */
+  if (pg)
+    store_set_lease(st, 1);
   CHECK(store_job_claim(st, 3000, &c, &err) == STORE_OK && !strcmp(c.id, "job-3"));
   int64_t seq3 = c.seq, stale = c.token;
   store_claim_clear(&c);
   int requeued = -1, failed = -1;
+  if (pg)
+    usleep(50000);
   CHECK(store_recover(st, 3, &requeued, &failed, &err) == 0 && requeued == 1 && failed == 0);
   /* fencing: the first claim's holder comes back while the job is queued, then re-claimed */
   CHECK(store_job_succeed(st, seq3, stale, "x", 1, 1, "e", 3000, &err) == STORE_BUSY);
@@ -302,6 +365,10 @@ static void test_store(const char *db)
         j.progress == 0 && j.attempts == 2);
   store_job_clear(&j);
   CHECK(store_job_claim(st, 3002, &c, &err) == STORE_NOT_FOUND); /* nothing else queued */
+  if (pg) {
+    usleep(50000);
+    store_set_lease(st, STORE_LEASE_DEFAULT_MS);
+  }
   CHECK(store_recover(st, 2, &requeued, &failed, &err) == 0 && requeued == 0 && failed == 1);
   CHECK(store_result_get(st, "job-3", &res, &err) == 0 && res.status == STORE_FAILED &&
         res.problem && strstr(res.problem, "\"abandoned\""));
@@ -331,7 +398,10 @@ static void test_store(const char *db)
   int64_t counts[STORE_NSTATUS];
   CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
         counts[STORE_DISMISSED] == 2 && counts[STORE_FAILED] == 1);
-  test_leases(st);
+  if (pg)
+    test_leases_dbclock(st);
+  else
+    test_leases(st);
   CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
         counts[STORE_FAILED] == 2);
   test_retention(st);
