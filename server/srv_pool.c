@@ -153,6 +153,26 @@ static int retry_write(struct srv *s, int *delay_ms)
   return 1;
 }
 
+/* Whether an outcome refused after a retried write had landed all the same: the first try's
+ * COMMIT made it but its reply was lost (the database restarted, the link broke), so the retry
+ * finds the job final under this very claim. A success is recognised by its status, token and
+ * etag (only this claim's write sets that etag); a failure by status, token and message (the
+ * reaper's `abandoned` failure keeps the token but writes a message of its own). Anything else
+ * (dismissed, re-claimed, reaped) stays refused. */
+static int outcome_landed(struct srv *s, const struct task *t, int status, const char *etag,
+                          const char *message)
+{
+  struct store_job j;
+  struct hsu_err e = {0};
+  if (store_job_get(s->st, t->id, &j, &e) != 0)
+    return 0;
+  int same = j.status == status && j.attempts == t->attempts &&
+             (!etag || !strcmp(j.etag, etag)) &&
+             (!message || (j.message && !strcmp(j.message, message)));
+  store_job_clear(&j);
+  return same;
+}
+
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
 static void finish(struct srv *s, struct task *t, json_t *result, const struct hsu_err *err)
 {
@@ -183,10 +203,13 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
       srv_hash_hex(text, len, etag);
     int rc = gz ? store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, now, &serr)
                 : STORE_ERR;
-    for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
+    int retried = 0;
+    for (int d = 50; gz && rc < 0 && retry_write(s, &d); retried = 1) {
       serr.code = HSU_OK;
       rc = store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, srv_now_ms(), &serr);
     }
+    if (rc == STORE_BUSY && retried && outcome_landed(s, t, STORE_SUCCESSFUL, etag, NULL))
+      rc = STORE_OK; /* an earlier try landed; its reply was lost */
     if (!gz)
       hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
@@ -201,11 +224,14 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     char *ptext = prob ? api_dumps(prob) : NULL;
     int rc =
         store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr);
-    for (int d = 50; rc < 0 && retry_write(s, &d);) {
+    int retried = 0;
+    for (int d = 50; rc < 0 && retry_write(s, &d); retried = 1) {
       serr.code = HSU_OK;
       rc = store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, srv_now_ms(),
                           &serr);
     }
+    if (rc == STORE_BUSY && retried && outcome_landed(s, t, STORE_FAILED, NULL, err->text))
+      rc = STORE_OK; /* an earlier try landed; its reply was lost */
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
     what = rc == STORE_OK ? "failed" : rc == STORE_BUSY ? "refused" : "store-error";
     if (rc == STORE_BUSY)

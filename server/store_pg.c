@@ -891,12 +891,32 @@ static int insert_one(struct pgc *c, const struct store_insert *in, struct hsu_e
   return 0;
 }
 
+/* Whether the job in is stored already with the same process and inputs: an insert whose COMMIT
+ * landed but whose reply was lost (the link broke after it) is retried and hits the unique id;
+ * that retry has succeeded, not failed (the job, its tags and its subscription were committed
+ * in the one transaction). jobIDs are the server's UUIDs, so the same id with the same inputs is
+ * this submission, never another one. */
+static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct hsu_err *err);
+static int insert_landed(struct pg *pg, const struct store_insert *in)
+{
+  struct prm p = {0};
+  p_s(&p, in->id);
+  PGresult *r = read_q(pg, Q_INPUTS_GET, &p, NULL);
+  if (!r)
+    return 0;
+  int same = PQntuples(r) == 1 && !PQgetisnull(r, 0, 0) && !PQgetisnull(r, 0, 1) &&
+             !strcmp(PQgetvalue(r, 0, 0), in->process) && !strcmp(PQgetvalue(r, 0, 1), in->inputs);
+  PQclear(r);
+  return same;
+}
+
 /* One transaction of inserts (n of them from in, linked by next): 0 committed, -1 rolled back. */
 static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hsu_err *err)
 {
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
     return -1;
+  const struct store_insert *first = in;
   int ok = cmd(c, "BEGIN", err) == 0;
   for (int k = 0; ok && in && k < n; k++, in = in->next) {
     ok = insert_one(c, in, err) == 0;
@@ -908,6 +928,10 @@ static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hs
   if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
     cmd(c, "ROLLBACK", NULL);
   conn_put(pg, c, 1);
+  if (!ok && n == 1 && insert_landed(pg, first)) {
+    memset(err, 0, sizeof *err);
+    return 0; /* committed by an earlier try whose reply was lost */
+  }
   return ok ? 0 : -1;
 }
 

@@ -290,6 +290,11 @@ static void test_store(const char *db)
   CHECK(store_job_insert(st, "job-2", "hsu-sine", "{\"x\":2}", NULL, 5, 1001, &err) == 0);
   CHECK(store_job_insert(st, "job-3", "hsu-sweep", "{\"x\":3}", tags, 0, 1002, &err) == 0);
   CHECK(store_job_insert(st, "job-1", "hsu-sine", "{}", NULL, 0, 1003, &err) == -1); /* unique */
+  /* PostgreSQL: an insert retried after its COMMIT landed (its reply lost) finds the same id
+   * with the same inputs: that is its success, not a conflict (the row is not doubled) */
+  if (pg)
+    CHECK(store_job_insert(st, "job-1", "hsu-sine", "{\"x\":1}", NULL, 0, 1003, &err) == 0,
+          "%s", err.text);
   json_decref(tags);
   if (pg) /* the inserts' NOTIFY wakes a listener */
     CHECK(store_wait_work(st, 2000) == 1 && store_wait_work(st, 0) == 0);
