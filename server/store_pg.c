@@ -301,10 +301,13 @@ static const char *const sql_text[Q_COUNT] = {
                     ", message = 'abandoned after ' || attempts || ' attempts: its worker "
                     "stopped renewing the lease' WHERE status = 'running' AND leased_until < " DB_NOW_MS
                     " AND attempts >= $2",
+    /* NOTIFY only when a job went back to the queue: the reaper runs every --lease/3 on every
+     * node, and an empty notification would wake every idle worker for nothing */
     [W_REAP_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
                        "updated = $1, leased_until = NULL, message = 'queued again: the lease "
                        "of its worker expired' WHERE status = 'running' AND leased_until < " DB_NOW_MS " "
-                       "RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') FROM r",
+                       "RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 THEN "
+                       "pg_notify('hsusim_jobs', '') END FROM r",
     /* start-up recovery keeps leases: only expired ones are taken back (other nodes may be
      * running the others) */
     [W_RECOVER_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
@@ -315,8 +318,8 @@ static const char *const sql_text[Q_COUNT] = {
     [W_RECOVER_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
                           "updated = $1, leased_until = NULL, message = 'queued again after a "
                           "server restart' WHERE status = 'running' AND coalesce(leased_until, "
-                          "0) < " DB_NOW_MS " RETURNING seq) SELECT count(*), pg_notify('hsusim_jobs', '') "
-                          "FROM r",
+                          "0) < " DB_NOW_MS " RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 "
+                          "THEN pg_notify('hsusim_jobs', '') END FROM r",
     [W_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
                       "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
                       "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT $1",

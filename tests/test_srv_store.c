@@ -99,8 +99,11 @@ static void test_leases_dbclock(struct store *st)
   int64_t seq = c.seq, tok = c.token;
   store_claim_clear(&c);
   int rq = -1, fl = -1;
+  while (store_wait_work(st, 50) == 1) /* the insert's and earlier notifications */
+    ;
   /* a claimer whose clock is 1970 and a reaper whose clock is 2100: the lease is still live */
   CHECK(store_reap(st, t2100, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
+  CHECK(store_wait_work(st, 200) == 0); /* a reap that moved nothing notifies nobody */
   /* start-up recovery on another node keeps a live lease */
   CHECK(store_recover(st, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
   CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_OK);
