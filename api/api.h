@@ -43,6 +43,7 @@ struct api_control {
    * set them from the inputs' `solver` object and `accuracy_check` (MODEL 5); callers leave
    * them 0. */
   double rtol, atol_scale, tol_factor;
+  int integrator; /* struct hsu_control's: HSU_INTEGRATOR_AUTO or _CVODE (solver.method) */
 };
 
 /* ---- processes

@@ -23,6 +23,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+static const char *const solver_methods[] = {"auto", "cvode", NULL};
+
 static const struct api_field solver_fields[] = {
     {.name = "rtol", .type = API_F_NUMBER, .unit = "-",
      .desc = "Relative tolerance of the integrator; absent: the default, which meets MODEL 5's "
@@ -33,6 +35,11 @@ static const struct api_field solver_fields[] = {
      .desc = "Factor on the default absolute tolerances (per state); absent: they follow rtol "
              "(default absolute tolerances times rtol over the default rtol).",
      .flags = API_OPT | API_MINX, .min = 0, .max = 1e6},
+    {.name = "method", .type = API_F_ENUM, .unit = "",
+     .desc = "Integrator of ride processes: auto (absent): the exact discretisation of a linear "
+             "vehicle (torsion_bar stations, bilateral contact; docs/parts/ride-core.md), CVODE "
+             "otherwise; cvode: CVODE always (to check one against the other).",
+     .flags = API_OPT, .enums = solver_methods},
     {.name = NULL}};
 
 const struct api_object api_obj_solver = {
@@ -58,6 +65,8 @@ void api_solver_control(const json_t *resolved, const struct api_control *ctl, i
   out->rtol = json_number_value(json_object_get(s, "rtol"));             /* 0 if absent */
   out->atol_scale = json_number_value(json_object_get(s, "atol_scale")); /* 0 if absent */
   out->tol_factor = tight ? API_ACCURACY_FACTOR : 0.0;
+  const char *meth = json_string_value(json_object_get(s, "method"));
+  out->integrator = meth && strcmp(meth, "cvode") == 0 ? HSU_INTEGRATOR_CVODE : HSU_INTEGRATOR_AUTO;
 }
 
 /* ---- the comparison */
@@ -260,6 +269,26 @@ static int same_tolerances(const json_t *v, const json_t *ref, int depth)
   return 1;
 }
 
+/* 1 if every run statistics object below v names the same method as ref (or none does). */
+static int same_method(const json_t *v, const json_t *ref, int depth)
+{
+  if (depth > 8)
+    return 1;
+  if (is_stats(v)) {
+    const json_t *a = json_object_get(v, "method"), *b = json_object_get(ref, "method");
+    return (!a && !b) || (a && b && json_equal(a, b));
+  }
+  const json_t *c;
+  if (json_is_object(v)) {
+    const char *k;
+    json_object_foreach((json_t *)v, k, c) if (!same_method(c, ref, depth + 1)) return 0;
+  } else if (json_is_array(v)) {
+    size_t i;
+    json_array_foreach(v, i, c) if (!same_method(c, ref, depth + 1)) return 0;
+  }
+  return 1;
+}
+
 int api_result_solver(json_t *doc)
 {
   if (!json_is_object(doc))
@@ -284,6 +313,10 @@ int api_result_solver(json_t *doc)
     json_object_set_new(s, "rtol", json_null());
     json_object_set_new(s, "atol_scale", json_null());
   }
+  /* the integrator, if every run used the same (ride-compare of a torsion-bar and an hsu
+   * vehicle: each case's solver member says its own) */
+  if (json_object_get(t, "method") && same_method(doc, t, 0))
+    json_object_set(s, "method", json_object_get(t, "method"));
   return 0;
 }
 

@@ -388,6 +388,7 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   json_int_t sums[8] = {0};
   json_int_t runs = 0;
   json_t *rtol = NULL, *ascale = NULL; /* the tolerances used (every run has the same) */
+  json_t *method = NULL;               /* the integrator (every run of one vehicle has the same) */
   double simulated = 0.0;
   size_t i;
   json_t *p;
@@ -405,6 +406,8 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
       rtol = json_deep_copy(json_object_get(s, "rtol"));
       ascale = json_deep_copy(json_object_get(s, "atol_scale"));
     }
+    if (!method && json_is_string(json_object_get(s, "method")))
+      method = json_deep_copy(json_object_get(s, "method"));
     for (int k = 0; solver_counters[k]; k++)
       sums[k] += json_integer_value(json_object_get(s, solver_counters[k]));
     runs += (json_int_t)json_array_size(json_object_get(e, "runs"));
@@ -421,6 +424,8 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
     api_set(solver, "rtol", rtol, &bad);
     api_set(solver, "atol_scale", ascale ? ascale : json_null(), &bad);
   }
+  if (method)
+    api_set(solver, "method", method, &bad);
   api_set(solver, "runs", json_integer(runs), &bad);
   api_set(solver, "simulated_time", api_real(simulated), &bad);
   api_set(doc, "roughness", rough, &bad);

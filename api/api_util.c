@@ -170,6 +170,7 @@ void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map
   hc->rtol = ctl->rtol;
   hc->atol_scale = ctl->atol_scale;
   hc->tol_factor = ctl->tol_factor;
+  hc->integrator = ctl->integrator;
   if (ctl->progress) {
     hc->progress = progress_thunk;
     hc->progress_ud = map;
@@ -197,6 +198,8 @@ json_t *api_solver_json(const struct hsu_solver_stats *s)
     json_object_set_new(o, "rtol", json_real(s->rtol));
     json_object_set_new(o, "atol_scale", json_real(s->atol_scale));
   }
+  if (o && s->method) /* which integrator (ride: "exact" or "cvode") */
+    json_object_set_new(o, "method", json_string(s->method));
   return o;
 }
 

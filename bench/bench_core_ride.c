@@ -5,7 +5,9 @@
  *   (200 harmonics), and the hsu vehicle with thermal-gas stations (tau 1 s) on the sine road;
  *   the 35-frequency response (0.5..17.5 Hz by 0.5, speed 10 m/s, MODEL 2.7
  *   defaults) of the linear vehicle (< 0.5 s). Best of N repeats; steps and RHS evaluations
- *   beside each time.
+ *   beside each time. The linear vehicle runs twice, with CVODE (solver method "cvode", the
+ *   integrator before core/ride_lti.c) and with the default exact discretisation, and the
+ *   CPU ratio is printed (for the exact method rhs counts road evaluations).
  * Usage: bench_core_ride [repeats]   (default 5). Times: best CPU time of the process
  * (CLOCK_PROCESS_CPUTIME_ID) and best wall time.
  */
@@ -31,8 +33,34 @@ static double wall(void)
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
+                         int reps, double target, const struct hsu_control *ctl, double *cpu);
+
 static int bench_run(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
                      int reps, double target /* s of CPU, 0 = none */)
+{
+  return bench_run_ctl(name, v, r, reps, target, NULL, NULL);
+}
+
+/* A linear vehicle both ways: CVODE (the method before ride_lti.c) and the default exact
+ * discretisation, in one run, with the ratio. */
+static int bench_both(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
+                      int reps, double target)
+{
+  struct hsu_control cv = {.integrator = HSU_INTEGRATOR_CVODE};
+  char n1[64], n2[64];
+  snprintf(n1, sizeof n1, "%s, cvode", name);
+  snprintf(n2, sizeof n2, "%s, exact", name);
+  double a = 0, b = 0;
+  int bad = bench_run_ctl(n1, v, r, reps, target, &cv, &a);
+  bad |= bench_run_ctl(n2, v, r, reps, target, NULL, &b);
+  if (!bad && b > 0)
+    printf("%-30s cvode/exact CPU ratio %.1f\n", name, a / b);
+  return bad;
+}
+
+static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
+                         int reps, double target, const struct hsu_control *ctl, double *cpu)
 {
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
   double best = 1e300, bestw = 1e300;
@@ -41,7 +69,7 @@ static int bench_run(const char *name, const struct ride_vehicle *v, const struc
   for (int k = 0; k < reps; k++) {
     ride_result_free(&res);
     double t0 = now(), w0 = wall();
-    if (ride_run(v, r, &o, NULL, &res, &err)) {
+    if (ride_run(v, r, &o, ctl, &res, &err)) {
       printf("%-30s FAILED: %s\n", name, err.text);
       return 1;
     }
@@ -54,9 +82,11 @@ static int bench_run(const char *name, const struct ride_vehicle *v, const struc
   char tgt[24] = "(no target)";
   if (target > 0)
     snprintf(tgt, sizeof tgt, "(target %4.0f)", 1e3 * target);
-  printf("%-30s cpu %7.1f ms  wall %7.1f ms %-13s  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.4f\n",
+  printf("%-30s cpu %7.1f ms  wall %7.1f ms %-13s  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.10f\n",
          name, 1e3 * best, 1e3 * bestw, tgt, res.solver.steps, res.solver.rhs_evaluations,
          res.solver.jacobian_evaluations, res.summary.seat_acceleration_wk_rms);
+  if (cpu)
+    *cpu = best;
   ride_result_free(&res);
   return 0;
 }
@@ -80,8 +110,8 @@ int main(int argc, char **argv)
   iso.speed = 10.0;
   int bad = 0;
   printf("ride core benchmark: 20 s at 1 kHz (20001 samples), best of %d\n", reps);
-  bad |= bench_run("torsion_bar, sine road", &tb, &sine, reps, 0.020);
-  bad |= bench_run("torsion_bar, iso8608 C", &tb, &iso, reps, 0); /* issue 3 sets no target */
+  bad |= bench_both("torsion_bar, sine road", &tb, &sine, reps, 0.020);
+  bad |= bench_both("torsion_bar, iso8608 C", &tb, &iso, reps, 0); /* issue 3 sets no target */
   bad |= bench_run("hsu (40 states), sine road", &hsu, &sine, reps, 0.300);
   bad |= bench_run("hsu (40 states), iso8608 C", &hsu, &iso, reps, 0); /* no target */
   /* the same vehicle with thermal-gas stations (MODEL 6.3, tau 1 s): 46 states */
@@ -99,8 +129,24 @@ int main(int argc, char **argv)
   fo.speed = 10.0;
   struct ride_fr_point pts[NF];
   struct hsu_err err;
-  double best = 1e300, best_ex = 1e300, bestw = 1e300;
-  long steps = 0, rhs = 0, samples = 0;
+  double best = 1e300, best_ex = 1e300, bestw = 1e300, best_cv = 1e300;
+  long steps = 0, rhs = 0, samples = 0, steps_cv = 0, rhs_cv = 0;
+  struct hsu_control cv = {.integrator = HSU_INTEGRATOR_CVODE};
+  for (int k = 0; k < reps; k++) {
+    double t0 = now();
+    if (ride_frequency_response(&tb, &fo, f, NF, &cv, pts, &err)) {
+      printf("frequency response (cvode) FAILED: %s\n", err.text);
+      return 1;
+    }
+    if (now() - t0 < best_cv)
+      best_cv = now() - t0;
+  }
+  for (int j = 0; j < NF; j++) {
+    steps_cv += pts[j].solver.steps;
+    rhs_cv += pts[j].solver.rhs_evaluations;
+  }
+  printf("%-30s cpu %7.1f ms (target  500)  steps %6ld  rhs %6ld\n",
+         "freq. response 35 f, cvode", 1e3 * best_cv, steps_cv, rhs_cv);
   for (int k = 0; k < reps; k++) {
     double t0 = now(), w0 = wall();
     if (ride_frequency_response(&tb, &fo, f, NF, NULL, pts, &err)) {
@@ -127,7 +173,8 @@ int main(int argc, char **argv)
     samples += (long)pts[j].periods * fo.samples_per_cycle;
   }
   printf("%-30s cpu %7.1f ms  wall %7.1f ms (target  500)  steps %6ld  rhs %6ld  samples %ld\n",
-         "freq. response 35 f, linear", 1e3 * best, 1e3 * bestw, steps, rhs, samples);
+         "freq. response 35 f, exact", 1e3 * best, 1e3 * bestw, steps, rhs, samples);
+  printf("%-30s cvode/exact CPU ratio %.1f\n", "freq. response 35 f", best_cv / best);
   printf("%-30s cpu %7.3f ms\n", "exact freq. response, 35 f", 1e3 * best_ex);
   return bad;
 }

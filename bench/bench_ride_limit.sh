@@ -37,15 +37,19 @@ EOF
 
 echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"
 
-cli_run() { # cli_run PRESET: one core
-  echo "{\"process\": \"ride-limit\", \"inputs\": {\"vehicle\": {\"preset\": \"$1\"}}}" >"$tmp/job.json"
-  /usr/bin/time -f "%e %U %S" -o "$tmp/time" "$BIN/hsusim" run "$tmp/job.json" >"$tmp/res.json"
+cli_run() { # cli_run PRESET [SOLVER_JSON]: one core
+  local solver=""
+  [ -n "${2:-}" ] && solver=", \"solver\": $2"
+  echo "{\"process\": \"ride-limit\", \"inputs\": {\"vehicle\": {\"preset\": \"$1\"}$solver}}" >"$tmp/job.json"
+  /usr/bin/time -f "%e %U %S" -o "$tmp/time" "$BIN/hsusim" run --jobs 1 "$tmp/job.json" >"$tmp/res.json"
   read -r wall user sys <"$tmp/time"
-  echo "$1, hsusim run (one core): wall ${wall} s, CPU $(python3 -c "print('%.2f' % ($user + $sys))") s"
+  echo "$1${2:+ $2}, hsusim run (one core): wall ${wall} s, CPU $(python3 -c "print('%.2f' % ($user + $sys))") s"
   summary "$tmp/res.json"
 }
 
 if [ "$WHICH" != hydro ]; then
+  # before (CVODE, the integrator before core/ride_lti.c) and after (the default: exact)
+  cli_run bmp1-torsion-bar '{"method": "cvode"}'
   cli_run bmp1-torsion-bar
 fi
 

@@ -179,7 +179,10 @@ struct hsu_control {
   double tol_factor;   /* multiplies the tolerances that would otherwise be used (rtol and
                           absolute ones; the accuracy check runs with 0.01); 0 = 1 */
   double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
+  int integrator;      /* ride vehicles: HSU_INTEGRATOR_AUTO (0: the exact discretisation for
+                          linear vehicles, ride_lti.c; CVODE otherwise) or HSU_INTEGRATOR_CVODE */
 };
+enum { HSU_INTEGRATOR_AUTO = 0, HSU_INTEGRATOR_CVODE = 1 };
 
 /* ---- validity diagnostics (MODEL 6.1)
  *
@@ -298,6 +301,8 @@ struct hsu_solver_stats {
       nonlinear_iterations, nonlinear_failures, root_evaluations;
   double rtol;       /* the relative tolerance used (of the analysed part of the run) */
   double atol_scale; /* the factor applied to the driver's default absolute tolerances */
+  const char *method;/* static text: "exact" (ride_lti.c: steps are its steps, rhs_evaluations
+                        its road evaluations), "cvode" (ride vehicles); NULL: not said */
 };
 
 struct hsu_result {

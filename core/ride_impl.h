@@ -129,6 +129,19 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
                    double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err);
 
+/* Exact discretisation of a linear vehicle (ride_lti.c): applicable to every torsion_bar
+ * vehicle with bilateral contact unless ctl asks for CVODE. ride_lti_integrate has
+ * ride_integrate's contract (settle_rtol is not needed: its error bound is uniform), and
+ * returns 1 (nothing done) if the road is too fast for its substep bound. */
+int ride_lti_applicable(const struct ride_model *m, const struct hsu_control *ctl);
+int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
+                       const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
+                       struct hsu_solver_stats *st, struct hsu_err *err);
+/* E = exp(M), M row-major n x n, n <= 2*RIDE_MAX_DOF + 8 (scaling and squaring, Taylor). */
+void ride_lti_expm(int n, const double *M, double *E);
+/* The road's parameters (ride_road.c). */
+const struct ride_road *ride_road_params(const struct ride_road_eval *e);
+
 /* Linear(ised) mechanical matrices, row-major ndof x ndof (ride_modes.c): M diagonal;
  * K, C from the stations (torsion_bar k, c; hsu_polynomial r^2 P'(0), c; hsu the quasi-static
  * r^2 Ar dp/dz of MODEL 3 and r^2 Cv) and the track spring kw, cw. */

@@ -35,6 +35,11 @@ struct ride_road_eval {
   double w1, dw;       /* w_1 = 2 pi n_1 and the spacing 2 pi dn, rad/m */
 };
 
+const struct ride_road *ride_road_params(const struct ride_road_eval *e)
+{
+  return &e->r;
+}
+
 uint64_t ride_splitmix64(uint64_t *state)
 {
   uint64_t z = (*state += 0x9E3779B97F4A7C15ULL);

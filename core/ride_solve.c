@@ -191,7 +191,14 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   void *mem = NULL;
   double *ydot = NULL;
   struct solve_ud u = {.m = m};
+  /* linear vehicles: exact discretisation (ride_lti.c), unless the road is too fast for it */
+  if (ride_lti_applicable(m, ctl)) {
+    int lrc = ride_lti_integrate(m, rate, nsamples, k_first, ctl, sample, ud, st, err);
+    if (lrc <= 0)
+      return lrc;
+  }
   memset(st, 0, sizeof *st);
+  st->method = "cvode";
   const int neq = m->neq, nd = m->ndof;
   const int hsu = m->type == RIDE_SUSP_HSU;
   /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);

@@ -111,7 +111,9 @@ static int integrates(const char *process)
 static void matrix(const json_t *m)
 {
   double rref = json_number_value(json_object_get(m, "reference_rtol"));
-  json_t *ref_solver = json_pack("{s:f}", "rtol", rref);
+  /* the reference is CVODE's (solver.method "cvode"): the default of a linear vehicle is the
+   * exact discretisation (ride_lti.c), checked here against the converged adaptive run */
+  json_t *ref_solver = json_pack("{s:f, s:s}", "rtol", rref, "method", "cvode");
   const char *only = getenv("HSUSIM_ACCURACY_CASES");
   const char *cand = getenv("HSUSIM_ACCURACY_SOLVER");
   json_t *def_solver = cand ? json_loads(cand, 0, NULL) : NULL;
@@ -136,8 +138,37 @@ static void matrix(const json_t *m)
     if (def && ref) {
       char member[256];
       double w = api_result_change(def, ref, member, sizeof member);
-      printf("%-24s %12.3e  %-48s %9ld %9.3f %9.3f\n", name, w, member[0] ? member : "-",
-             steps(def, 0), t_def, t_ref);
+      const char *meth = json_string_value(
+          json_object_get(json_object_get(def, "solver"), "method"));
+      printf("%-24s %12.3e  %-48s %9ld %9.3f %9.3f %s\n", name, w, member[0] ? member : "-",
+             steps(def, 0), t_def, t_ref, meth ? meth : "-");
+      /* a linear vehicle's default is exact up to its input interpolation (bound: rtol 1e-8
+       * per harmonic, ride_lti.c) and round-off. Against CVODE at rtol 1e-10 the profile's
+       * track_force_min differed by 2.0e-6: CVODE's error at the profile's inner points
+       * (it restarts only at the profile's ends), 1.6e-8 at rtol 1e-12, 5e-12 at 1e-13.
+       * So the exact run is checked against CVODE at rtol 1e-12 within 1e-6 (the worst seen
+       * is about 1e-7; an O(h^2) input rule at 1 kHz would be off by ~1e-5) */
+      if (meth && !strcmp(meth, "exact")) {
+        json_t *s12 = json_pack("{s:f, s:s}", "rtol", 1e-12, "method", "cvode");
+        double t12 = 0;
+        json_t *r12 = run(name, process, inputs, s12, &t12);
+        CHECK(r12 != NULL, "case %s: the CVODE run at rtol 1e-12 must succeed", name);
+        if (r12) {
+          char m12[256];
+          double w12 = api_result_change(def, r12, m12, sizeof m12);
+          printf("%-24s %12.3e  %-48s (exact against CVODE at rtol 1e-12, %.3f s)\n", "",
+                 w12, m12[0] ? m12 : "-", t12);
+          CHECK(w12 <= 1e-6, "case %s: the exact discretisation's %s differs by %.3e (> 1e-6) "
+                "from CVODE at rtol 1e-12", name, m12, w12);
+        }
+        json_decref(r12);
+        json_decref(s12);
+      }
+      int tb_linear = !strncmp(name, "tb-", 3) && strcmp(name, "tb-unilateral") != 0 &&
+                      strcmp(process, "ride-modes") != 0;
+      CHECK(!tb_linear || (meth && !strcmp(meth, "exact")),
+            "case %s: a linear vehicle runs the exact discretisation (solver.method %s)", name,
+            meth ? meth : "absent");
       CHECK(w <= 1e-3, "case %s: %s changes by %.3e (> 1e-3) from the defaults to rtol %g", name,
             member, w, rref);
       /* the result says which tolerances it used */
