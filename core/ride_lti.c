@@ -507,11 +507,20 @@ static const double *cache_u(struct lti_plan *P, long j, const double **zr)
   return P->cu[slot];
 }
 
-/* y += a x, n values (independent adds: not latency-bound like a dot product) */
+/* y += a x, n values, n even (neq = 2 ndof): independent adds, not latency-bound like a dot
+ * product; two at a time in a 16-byte vector (GCC/Clang vector extension; the plain loop was
+ * not vectorised at -O2) */
+typedef double lti_v2 __attribute__((vector_size(16)));
 static inline void axpy(int n, double a, const double *restrict x, double *restrict y)
 {
-  for (int r = 0; r < n; r++)
-    y[r] += a * x[r];
+  const lti_v2 av = {a, a};
+  for (int r = 0; r + 1 < n; r += 2) {
+    lti_v2 xv, yv;
+    memcpy(&xv, x + r, sizeof xv);
+    memcpy(&yv, y + r, sizeof yv);
+    yv += av * xv;
+    memcpy(y + r, &yv, sizeof yv);
+  }
 }
 
 static void kink_step(struct lti_plan *P, int i, double ta, const double *kk, int nkk, double *y);
