@@ -128,6 +128,11 @@ typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, con
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
                    double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err);
+/* The same with CVODE whatever the vehicle (ride_integrate's choice for every vehicle that
+ * is not linear, and for a linear one asked for with HSU_INTEGRATOR_CVODE). */
+int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
+                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
+                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err);
 
 /* Exact discretisation of a linear vehicle (ride_lti.c): applicable to every torsion_bar
  * vehicle with bilateral contact unless ctl asks for CVODE. ride_lti_integrate has

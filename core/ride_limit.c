@@ -158,6 +158,8 @@ static void add_stats(struct hsu_solver_stats *to, const struct hsu_solver_stats
   to->root_evaluations += from->root_evaluations;
   to->rtol = from->rtol; /* the same for every run of one vehicle */
   to->atol_scale = from->atol_scale;
+  if (from->method)
+    to->method = from->method; /* the same for every run of one vehicle */
 }
 
 int ride_limit_course_run(const struct ride_vehicle *veh, const struct ride_road *course,

@@ -29,7 +29,7 @@
  *
  * Accuracy. Between kinks each form is smooth, and the interpolation error of a sinusoidal
  * component of angular frequency W is at most Pmax (W h)^S relative to its own amplitude,
- * Pmax = max over the stencils and v in [0, 1] of |prod_j (v - v_j)|/S!. S (4, 6 or 8) and
+ * Pmax = max over the stencils and v in [0, 1] of |prod_j (v - v_j)|/S!. S (4, 6, ..., 12) and
  * the substeps per output interval msub are the smallest with Pmax (W h/msub)^S <= rtol
  * (the run's relative tolerance, default RIDE_RTOL_LINEAR: rtol keeps its meaning, and the
  * accuracy check's 100x tighter run tightens the bound). W per form: sine 2 pi v/lambda;
@@ -50,7 +50,7 @@
 #include "hsu_cvode.h"
 #include "ride_impl.h"
 
-#define LTI_MAX_S 8                               /* stencil nodes (degree 7) */
+#define LTI_MAX_S 12                              /* stencil nodes (degree 11) */
 #define LTI_NSHIFT (LTI_MAX_S - 1)                /* stencil offsets o = 2 - S .. 0 */
 #define LTI_RING 32                               /* road samples kept (>= 2 S, power of 2) */
 #define LTI_MAX_AUG (2 * RIDE_MAX_DOF + LTI_MAX_S) /* augmented matrix size */
@@ -722,7 +722,7 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
   ride_model_initial(m, y);
   /* A start-up phase without output (k_first > 0: the frequency response's settling) runs on
    * a coarser grid of c output intervals per step, c as large as the same error bound allows
-   * with S = 8 (the plan of rate/c then needs no substeps), and the output grid takes over at
+   * with S = LTI_MAX_S (the plan of rate/c then needs no substeps), and the output grid takes over at
    * a multiple of c at least 8 intervals before k_first. */
   long j_fine0 = 0;
   double t_last_progress = -1.0;

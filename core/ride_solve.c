@@ -183,6 +183,21 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
                    double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
                    struct hsu_solver_stats *st, struct hsu_err *err)
 {
+  /* linear vehicles: exact discretisation (ride_lti.c), unless the road is too fast for it */
+  if (ride_lti_applicable(m, ctl)) {
+    int lrc = ride_lti_integrate(m, rate, nsamples, k_first, ctl, sample, ud, st, err);
+    if (lrc <= 0)
+      return lrc;
+  }
+  int rc = ride_integrate_cvode(m, rate, nsamples, k_first, settle_rtol, ctl, sample, ud, st, err);
+  st->method = "cvode";
+  return rc;
+}
+
+int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
+                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
+                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err)
+{
   int ret = -1, flag;
   SUNContext sctx = NULL;
   N_Vector y = NULL, atol = NULL;
@@ -191,14 +206,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   void *mem = NULL;
   double *ydot = NULL;
   struct solve_ud u = {.m = m};
-  /* linear vehicles: exact discretisation (ride_lti.c), unless the road is too fast for it */
-  if (ride_lti_applicable(m, ctl)) {
-    int lrc = ride_lti_integrate(m, rate, nsamples, k_first, ctl, sample, ud, st, err);
-    if (lrc <= 0)
-      return lrc;
-  }
   memset(st, 0, sizeof *st);
-  st->method = "cvode";
   const int neq = m->neq, nd = m->ndof;
   const int hsu = m->type == RIDE_SUSP_HSU;
   /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);

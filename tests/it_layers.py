@@ -40,7 +40,7 @@ KNOWN_LONG = {
     "core/hsu_run.c:hsu_run": 415,
     "core/hsu_sens.c:hsu_record_sens": 247,
     "core/ride_modes.c:ride_modes": 237,
-    "core/ride_solve.c:ride_integrate": 258,
+    "core/ride_solve.c:ride_integrate_cvode": 258,
     "server/srv_pool.c:worker_main": 183,
 }
 

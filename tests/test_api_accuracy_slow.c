@@ -192,8 +192,10 @@ static void accuracy_check(void)
       {"ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, \"road\": {\"type\": \"bump\","
                " \"height\": 0.1, \"length\": 2, \"x0\": 2, \"speed\": 5}, \"duration\": 2,"
                " \"solver\": {\"rtol\": 1e-3}}"},
+      /* CVODE: the exact discretisation of this linear vehicle is within 5e-7 even at rtol
+       * 1e-3 (its error bound is per harmonic of a slow road), too close to show the check */
       {"ride-frequency-response", "{\"frequencies\": [1, 2], \"in_phase\": true, "
-                                  "\"solver\": {\"rtol\": 1e-3}}"},
+                                  "\"solver\": {\"rtol\": 1e-3, \"method\": \"cvode\"}}"},
   };
   for (size_t j = 0; j < sizeof jobs / sizeof jobs[0]; j++) {
     json_t *in = json_loads(jobs[j][1], 0, NULL);
@@ -201,7 +203,7 @@ static void accuracy_check(void)
     json_object_set_new(in, "accuracy_check", json_true());
     json_t *doc = run(jobs[j][0], jobs[j][0], in, NULL, &t);
     json_object_del(in, "accuracy_check");
-    json_t *tsolver = json_pack("{s:f}", "rtol", 1e-5);
+    json_t *tsolver = json_pack("{s:f, s:s}", "rtol", 1e-5, "method", "cvode");
     json_t *tight = run(jobs[j][0], jobs[j][0], in, tsolver, &t);
     json_decref(tsolver);
     json_t *plain = run(jobs[j][0], jobs[j][0], in, NULL, &t);
