@@ -82,7 +82,10 @@ int main(void)
     struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                                .cycles = 2, .settle_cycles = 1};
     struct hsu_control c = {0};
-    c.deadline = now() + 5.0; /* a guard against a hang, not a speed assertion */
+    /* a guard against a hang, not a speed assertion: the slowest run takes about 1.9 s on an
+     * idle core (release) and several times that under ASan or a loaded machine, where a 5 s
+     * guard turned load into "timeouts" counted against the limit below */
+    c.deadline = now() + 60.0;
     struct hsu_result r;
     struct hsu_err err;
     memset(&err, 0, sizeof err);
