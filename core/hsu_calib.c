@@ -162,6 +162,11 @@ struct fit {
   double *dbuf;                        /* sensitivity scratch: p x longest record */
   long sens_runs;                      /* sensitivity runs (one per record per Jacobian) */
   int sens_flags;                      /* hsu_record_sens flags of the iterations */
+  double *jlast;                       /* the last sensitivity Jacobian (m x p, in p) ... */
+  double jlast_w[HSU_CALIB_MAX_FREE];  /* ... and its point: lmder stopping on gtol stops
+                                          where it has just asked for J, and the covariance
+                                          there needs no second run */
+  int jlast_ok;
 };
 
 static double w_to_p(const struct fit *f, size_t j, double w)
@@ -275,6 +280,11 @@ static int jacobian_p(struct fit *f, const double *w, double *J)
         J[j * f->m + off + i] = f->dbuf[j * rec->n + f->first[k] + i] * f->weight[k];
     off += nk;
   }
+  if (f->jlast) {
+    memcpy(f->jlast, J, f->m * f->p * sizeof *J);
+    memcpy(f->jlast_w, w, f->p * sizeof *w);
+    f->jlast_ok = 1;
+  }
   return 0;
 }
 
@@ -350,7 +360,9 @@ static int covariance(struct fit *f, const double *w, double ssr, struct hsu_cal
     hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the covariance");
     goto cleanup;
   }
-  if (jacobian_p(f, w, J)) {
+  if (f->jlast_ok && !memcmp(w, f->jlast_w, p * sizeof *w))
+    memcpy(J, f->jlast, m * p * sizeof *J);
+  else if (jacobian_p(f, w, J)) {
     if (err)
       *err = f->ferr;
     goto cleanup;
@@ -599,9 +611,10 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
       !wa3 ||
       !ipvt || !fvec || !wa4 || !fjac)
     goto nomem;
+  f.jlast = malloc(f.m * nfree * sizeof *f.jlast);
   f.cache_w = malloc(nfree * sizeof *f.cache_w);
   f.cache_r = malloc(f.m * sizeof *f.cache_r);
-  if (!f.cache_w || !f.cache_r)
+  if (!f.cache_w || !f.cache_r || !f.jlast)
     goto nomem;
   for (size_t k = 0, off = 0; k < nrec; k++)
     for (size_t i = f.first[k]; i < f.end[k]; i++)
@@ -758,6 +771,7 @@ cleanup:
   free(f.dbuf);
   free(f.cache_w);
   free(f.cache_r);
+  free(f.jlast);
   free(f.w);
   free(f.wt);
   free(f.rt);

@@ -30,6 +30,13 @@ int hsu_model_eval(const struct hsu_params *p, double z, double zd, const double
  * T]). */
 int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double *ym,
                         double *ydot, double *force, double *ypr, int *why);
+/* The same RHS and force with the chamber pressures given instead of recovered from the
+ * masses: ypr = (x, v, p1, p2[, T]) with x, v (and T) equal to ym's. Where p1, p2 are the
+ * pressures of ym (hsu_unit_from_mass) the result is hsu_model_eval_mass's to the last bit; the
+ * sensitivity driver (hsu_sens.c) differences it in a parameter at fixed pressures. Returns
+ * 0, or 1 outside the domain. */
+int hsu_model_eval_mass_at(const struct hsu_params *p, double z, double zd, const double *ym,
+                           const double *ypr, double *ydot, double *force);
 /* Its analytic Jacobian, J[i][j] = d ydot_i/d ym_j for i, j < hsu_unit_nstate(p). Returns 0,
  * or 1 outside the domain. */
 int hsu_model_jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,

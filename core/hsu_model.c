@@ -612,6 +612,38 @@ double hsu_gas_pressure_state(const struct hsu_params *p, const double *y)
   return gas_p(p, Vg, p->gas_model == HSU_GAS_THERMAL ? y[4] : 0.0);
 }
 
+/* The mass-form RHS and force at the state ym with its chamber pressures y[2], y[3] already
+ * recovered (y[0], y[1] = x, v): everything after the inversion p_i = G^-1(ln(m_i/V_i)).
+ * Returns 0, or 1 with *w (not NULL) the domain verdict. */
+static int eval_mass_at(const struct hsu_params *p, double zd, const double *ym, const double *y,
+                        const double vol[3], double *ydot, double *force, int *w)
+{
+  int thermal = p->gas_model == HSU_GAS_THERMAL;
+  double G1, G2, q;
+  hsu_oil(p, y[2], NULL, NULL, &G1);
+  hsu_oil(p, y[3], NULL, NULL, &G2);
+  orifice(p, y[3] - y[2], &q, NULL);
+  double Phi = exp(0.5 * (G1 + G2)) * q;
+  double Af = p->floating_piston_area, mf = p->floating_piston_mass;
+  double pg = gas_p(p, vol[2], thermal ? ym[4] : 0.0);
+  ydot[0] = ym[1];
+  ydot[1] = ((y[3] - pg) * Af - mf * p->gravity - p->floating_piston_friction * ym[1]) / mf;
+  ydot[2] = Phi;
+  ydot[3] = -Phi;
+  if (thermal) /* dVg/dt = -Af*v */
+    ydot[4] = (p->heat_capacity_ratio - 1.0) * ym[4] * Af * ym[1] / vol[2] +
+              (p->gas_temperature - ym[4]) / p->thermal_time_constant;
+  double F = y[3] * p->piston_area - y[2] * (p->piston_area - p->rod_area) -
+             p->ambient_pressure * p->rod_area + p->piston_friction * zd;
+  if (!isfinite(Phi) || !isfinite(ydot[1]) || !isfinite(F)) {
+    *w = HSU_DOM_NONFINITE;
+    return 1;
+  }
+  if (force)
+    *force = F;
+  return 0;
+}
+
 int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const double *ym,
                         double *ydot, double *force, double *ypr, int *why)
 {
@@ -631,28 +663,8 @@ int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const d
     w = HSU_DOM_PRESSURE;
     goto bad;
   }
-  double G1, G2, q;
-  hsu_oil(p, y[2], NULL, NULL, &G1);
-  hsu_oil(p, y[3], NULL, NULL, &G2);
-  orifice(p, y[3] - y[2], &q, NULL);
-  double Phi = exp(0.5 * (G1 + G2)) * q;
-  double Af = p->floating_piston_area, mf = p->floating_piston_mass;
-  double pg = gas_p(p, vol[2], thermal ? ym[4] : 0.0);
-  ydot[0] = ym[1];
-  ydot[1] = ((y[3] - pg) * Af - mf * p->gravity - p->floating_piston_friction * ym[1]) / mf;
-  ydot[2] = Phi;
-  ydot[3] = -Phi;
-  if (thermal) /* dVg/dt = -Af*v */
-    ydot[4] = (p->heat_capacity_ratio - 1.0) * ym[4] * Af * ym[1] / vol[2] +
-              (p->gas_temperature - ym[4]) / p->thermal_time_constant;
-  double F = y[3] * p->piston_area - y[2] * (p->piston_area - p->rod_area) -
-             p->ambient_pressure * p->rod_area + p->piston_friction * zd;
-  if (!isfinite(Phi) || !isfinite(ydot[1]) || !isfinite(F)) {
-    w = HSU_DOM_NONFINITE;
+  if (eval_mass_at(p, zd, ym, y, vol, ydot, force, &w))
     goto bad;
-  }
-  if (force)
-    *force = F;
   if (ypr) {
     for (int i = 0; i < 4; i++)
       ypr[i] = y[i];
@@ -666,6 +678,23 @@ bad:
   if (why)
     *why = w;
   return 1;
+}
+
+int hsu_model_eval_mass_at(const struct hsu_params *p, double z, double zd, const double *ym,
+                           const double *ypr, double *ydot, double *force)
+{
+  double vol[3];
+  int w = HSU_DOM_OK;
+  if (!isfinite(ym[0]) || !isfinite(ym[1]) || !isfinite(ypr[2]) || !isfinite(ypr[3]) ||
+      !isfinite(z) || !isfinite(zd) ||
+      (p->gas_model == HSU_GAS_THERMAL && !(isfinite(ym[4]) && ym[4] > 0.0)))
+    return 1;
+  if (p->entrained_air > 0.0 && (!(ypr[2] > 0.0) || !(ypr[3] > 0.0)))
+    return 1;
+  hsu_unit_volumes(p, z, ym, vol);
+  if (volume_domain(vol) != HSU_DOM_OK)
+    return 1;
+  return eval_mass_at(p, zd, ym, ypr, vol, ydot, force, &w);
 }
 
 int hsu_unit_rhs_mass(const struct hsu_params *p, double z, double zd, const double ym[4],

@@ -14,15 +14,20 @@
  *
  * J and dF/dym are the analytic ones of hsu_unit_jac_mass (exact, not an approximation of the
  * Newton matrix). The explicit parameter derivatives at a fixed state (df/dp_j, dF/dp_j|ym and
- * d ym0/dp_j, all algebraic: no integration) are central differences of the model's own RHS,
- * force and initial state in p_j with the step h_j = 6e-6*pbar_j (about the cube root of the
- * double epsilon): truncation O(h^2) and rounding O(eps/h) both near 1e-10 relative, far below
- * the integration tolerance. This is what makes any double field of struct hsu_params a
- * sensitivity parameter without code of its own (a new model field, a valve's cracking
- * pressure, needs a row in the parameter table of hsu_calib.c and nothing here); the part
- * that matters for accuracy and speed, J s_j, is analytic. CVODES's own difference quotient
+ * d ym0/dp_j, all algebraic: no integration) are central differences in p_j with the step
+ * h_j = 6e-6*pbar_j (about the cube root of the double epsilon: truncation O(h^2) and rounding
+ * O(eps/h) both near 1e-10 relative) of functions that are smooth on p_j's own scale: the RHS
+ * and force at fixed chamber pressures, and the masses that hold those pressures (partials()
+ * below: df/dp|ym = df/dp|pressures - J dm/dp|pressures). Differencing at fixed masses instead
+ * moves the recovered pressures by beta*h/V, near the orifice's transition pressure, and made
+ * the chamber-volume sensitivities 15-24 times off. This is what makes any double field of
+ * struct hsu_params a sensitivity parameter without code of its own (a new model field needs
+ * a row in the parameter table of hsu_calib.c and nothing here); the part that matters for
+ * accuracy and speed, J s_j, is analytic. CVODES's own difference quotient
  * (CVodeSetSensDQMethod) would difference the whole RHS in the direction of s_j with a step
- * of about sqrt(rtol) of the state, i.e. J s_j to only ~1e-3 relative at rtol 1e-6.
+ * of about sqrt(rtol) of the state, i.e. J s_j to only ~1e-3 relative at rtol 1e-6. The
+ * staggered corrector evaluates the sensitivity RHS several times at one converged state: J
+ * and the explicit derivatives are computed once per state (cached by t and ym).
  *
  * Tolerances and error control. The sensitivities take part in the local error test
  * (CVodeSetSensErrCon true, HSU_SENS_NO_ERRCON turns it off), with the state's relative
@@ -67,6 +72,12 @@ struct sens_run {
   double *ref[HSU_CALIB_MAX_FREE]; /* the free fields inside pw */
   double h[HSU_CALIB_MAX_FREE];    /* difference steps, in the parameters' units */
   double rtol, atol[4];
+  /* the explicit derivatives at the last (t, ym) of cv_sens_rhs: CVODES's staggered corrector
+   * evaluates the sensitivity RHS several times at the same converged state, and only s_j
+   * changes between those calls */
+  int cache_ok;
+  double cache_t, cache_y[4], cache_J[4][4], cache_b[HSU_CALIB_MAX_FREE][4];
+  long partial_evals; /* evaluations of the explicit derivatives (cache misses) */
   void *mem;
   int why;          /* last domain verdict of a RHS call (enum hsu_domain) */
   int sun_code;
@@ -109,20 +120,61 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
   return 0;
 }
 
-/* Central difference in parameter j of the RHS at a fixed state: out = df/dp_j. Returns 0, or
- * 1 if the model refuses a perturbed parameter (recoverable: CVODES shortens the step). */
-static int dfdp(struct sens_run *r, size_t j, double z, double zd, const double *ym, double out[4])
+/* The partial derivatives at the state ym (time t, rod motion z, zd, zdd): the analytic
+ * Jacobian J = df/dym and dF/dym, and for every parameter j the explicit derivatives at fixed
+ * ym, b_j = df/dp_j and dFp_j = dF/dp_j (either output may be NULL). With y = (x, v, p1, p2)
+ * the pressures of ym, f(ym; p) = fhat(y(ym; p); p), and M(y; p) = hsu_unit_to_mass the
+ * inverse map (the masses that hold the pressures y),
+ *
+ *   df/dp_j|ym = dfhat/dp_j|y - J dM/dp_j|y          (and alike for F)
+ *
+ * Both terms on the right are central differences of smooth algebraic functions in p_j on
+ * p_j's own scale: fhat at fixed pressures (hsu_model_eval_mass_at) and the masses that hold
+ * the pressures (a chamber volume enters fhat only through them). Differencing f at fixed ym
+ * instead moves the recovered pressures by beta*h/V: 6e-6 of a chamber volume shifts p2 by
+ * 7.8 kPa, the orifice's transition pressure pt is 10 kPa, and the secant of the regularised
+ * orifice law over +-0.8 pt is not its slope. That made the chamber-volume sensitivities 15-24
+ * times off (their explicit part cancels J s_j to 1e-3), and areas, which move the volumes
+ * with z and x, alike; tests/test_core_calib_sens.c (c) now covers every parameter.
+ * Returns 0, or 1 outside the domain or where a perturbed parameter is refused. */
+static int partials(struct sens_run *r, double z, double zd, double zdd, const double *ym,
+                    double J[4][4], double dFdy[4], double (*b)[4], double *dFp)
 {
-  double fp[4], fm[4], v = *r->ref[j], h = r->h[j];
-  *r->ref[j] = v + h;
-  int bad = hsu_model_eval_mass(&r->pw, z, zd, ym, fp, NULL, NULL, NULL);
-  *r->ref[j] = v - h;
-  bad |= hsu_model_eval_mass(&r->pw, z, zd, ym, fm, NULL, NULL, NULL);
-  *r->ref[j] = v;
-  if (bad)
+  double y[4];
+  r->partial_evals++;
+  if (hsu_unit_jac_mass(r->p, z, zd, ym, J, NULL, NULL, dFdy, NULL, NULL) ||
+      hsu_unit_from_mass(r->p, z, ym, y))
     return 1;
-  for (int i = 0; i < 4; i++)
-    out[i] = (fp[i] - fm[i]) / (2.0 * h);
+  for (size_t j = 0; j < r->np; j++) {
+    double v = *r->ref[j], h = r->h[j], fp[4], fm[4], Fp, Fm, mp[4], mm[4];
+    *r->ref[j] = v + h;
+    hsu_unit_to_mass(&r->pw, z, y, mp);
+    int bad = hsu_model_eval_mass_at(&r->pw, z, zd, ym, y, fp, &Fp);
+    Fp += r->pw.piston_mass * zdd;
+    *r->ref[j] = v - h;
+    hsu_unit_to_mass(&r->pw, z, y, mm);
+    bad |= hsu_model_eval_mass_at(&r->pw, z, zd, ym, y, fm, &Fm);
+    Fm += r->pw.piston_mass * zdd;
+    *r->ref[j] = v;
+    if (bad)
+      return 1;
+    double dm[4];
+    for (int k = 0; k < 4; k++)
+      dm[k] = (mp[k] - mm[k]) / (2.0 * h);
+    if (b)
+      for (int i = 0; i < 4; i++) {
+        double acc = (fp[i] - fm[i]) / (2.0 * h);
+        for (int k = 0; k < 4; k++)
+          acc -= J[i][k] * dm[k];
+        b[j][i] = acc;
+      }
+    if (dFp) {
+      double acc = (Fp - Fm) / (2.0 * h);
+      for (int k = 0; k < 4; k++)
+        acc -= dFdy[k] * dm[k];
+      dFp[j] = acc;
+    }
+  }
   return 0;
 }
 
@@ -131,20 +183,27 @@ static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vecto
                        N_Vector *ySdot, void *ud, N_Vector tmp1, N_Vector tmp2)
 {
   struct sens_run *r = ud;
-  double z, zd, J[4][4];
   const double *ym = N_VGetArrayPointer(y);
-  motion(r, t, &z, &zd, NULL);
-  if (hsu_unit_jac_mass(r->p, z, zd, ym, J, NULL, NULL, NULL, NULL, NULL))
-    return 1;
+  (void)ydot;
+  (void)tmp1;
+  (void)tmp2;
+  if (!(r->cache_ok && t == r->cache_t && !memcmp(ym, r->cache_y, sizeof r->cache_y))) {
+    double z, zd, dFdy[4];
+    motion(r, t, &z, &zd, NULL);
+    r->cache_ok = 0;
+    if (partials(r, z, zd, 0.0, ym, r->cache_J, dFdy, r->cache_b, NULL))
+      return 1;
+    r->cache_ok = 1;
+    r->cache_t = t;
+    memcpy(r->cache_y, ym, sizeof r->cache_y);
+  }
   for (int j = 0; j < ns; j++) {
     const double *s = N_VGetArrayPointer(yS[j]);
-    double *sd = N_VGetArrayPointer(ySdot[j]), fpj[4];
-    if (dfdp(r, (size_t)j, z, zd, ym, fpj))
-      return 1;
+    double *sd = N_VGetArrayPointer(ySdot[j]);
     for (int i = 0; i < 4; i++) {
-      double acc = fpj[i];
+      double acc = r->cache_b[j][i];
       for (int k = 0; k < 4; k++)
-        acc += J[i][k] * s[k];
+        acc += r->cache_J[i][k] * s[k];
       if (!isfinite(acc))
         return 1;
       sd[i] = acc;
@@ -215,33 +274,18 @@ static void initial_mass(const struct hsu_params *q, double z0, double ym[4])
   hsu_unit_to_mass(q, z0, y0, ym);
 }
 
-/* Rod force with the piston's inertia, and its partial derivatives: dF/dym (analytic) and
- * dF/dp_j at the fixed state (central differences). Returns 0, or 1 outside the domain. */
+/* Rod force with the piston's inertia, and (dFdy not NULL) its partial derivatives dF/dym and
+ * dF/dp_j at the fixed state (partials). Returns 0, or 1 outside the domain. */
 static int force_and_partials(struct sens_run *r, double z, double zd, double zdd,
                               const double *ym, double *F, double dFdy[4], double *dFdp)
 {
-  double yd[4], f0;
+  double yd[4], f0, J[4][4];
   if (hsu_model_eval_mass(r->p, z, zd, ym, yd, &f0, NULL, NULL))
     return 1;
   *F = f0 + r->p->piston_mass * zdd;
   if (!dFdy)
     return 0;
-  if (hsu_unit_jac_mass(r->p, z, zd, ym, NULL, NULL, NULL, dFdy, NULL, NULL))
-    return 1;
-  for (size_t j = 0; j < r->np; j++) {
-    double v = *r->ref[j], h = r->h[j], fp, fm;
-    *r->ref[j] = v + h;
-    int bad = hsu_model_eval_mass(&r->pw, z, zd, ym, yd, &fp, NULL, NULL);
-    fp += r->pw.piston_mass * zdd;
-    *r->ref[j] = v - h;
-    bad |= hsu_model_eval_mass(&r->pw, z, zd, ym, yd, &fm, NULL, NULL);
-    fm += r->pw.piston_mass * zdd;
-    *r->ref[j] = v;
-    if (bad)
-      return 1;
-    dFdp[j] = (fp - fm) / (2.0 * h);
-  }
-  return 0;
+  return partials(r, z, zd, zdd, ym, J, dFdy, NULL, dFdp);
 }
 
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,

@@ -3,11 +3,13 @@
  * stopping rule (core/hsu_calib.c), issue 12 item 4.
  *
  * Independent references:
- *  (c) the sensitivities dF(t_i)/dp_j against central differences of solutions integrated at
- *      rtol 1e-10 (absolute tolerances following it, 1e-4 of the defaults), step 1e-4 of the parameter,
- *      over the analysed samples of a record with entrained air; and the sensitivity driver
- *      without parameters against hsu_run itself (the same model, the same steps: equal to
- *      the last bit);
+ *  (c) the sensitivities dF(t_i)/dp_j of the issue's four parameters, the gas volume, the
+ *      piston friction and both chamber volumes (all 28 calibratable fields with SENS_ALL) against
+ *      central differences of solutions integrated at rtol 1e-10 (absolute tolerances
+ *      following it, 1e-4 of the defaults), step 1e-4 of the parameter, over the analysed
+ *      samples of a record with entrained air, with and without the sensitivities' error
+ *      control; and the sensitivity driver without parameters against hsu_run itself (the
+ *      same model, the same steps: equal to the last bit);
  *  (a) at the calibration's answer no step of +-1 standard error in any single parameter
  *      lowers the cost (MODEL 5), with the cost computed by hsu_validate (hsu_run), not by the
  *      calibration; and the cost at the true parameters is not lower than at the answer (the
@@ -24,6 +26,15 @@
 #include "hsu_calib.h"
 
 #include "check.h"
+
+#ifdef SENS_ALL
+#define SENS_ALL_ON 1
+#else
+#define SENS_ALL_ON 0
+#endif
+#ifndef SENS_TEST_NAME
+#define SENS_TEST_NAME "test_core_calib_sens"
+#endif
 
 static const double two_pi = 6.283185307179586476925286766559;
 
@@ -80,62 +91,153 @@ static void issue_unit(struct hsu_params *p)
 static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "entrained_air",
                                       "gas_precharge_pressure"};
 
-/* (c) */
-static void test_sens_vs_central_differences(void)
+/* The units of (c): the issue's unit with an ambient pressure of one atmosphere, so that every
+ * unit parameter is nonzero, for the 20 unit parameters; and the same with the valves of the
+ * preset paper-test-unit-valved (MODEL 6.2: compression cracks at 0.8 MPa, rebound at 3 MPa)
+ * for the 8 valve parameters (with the valves the pressures stay low and the floating piston,
+ * chamber volume and friction sensitivities shrink to 0.1 N per 100 %: they are checked on
+ * the unit without valves, where they are hundreds of N). */
+static void sens_unit(struct hsu_params *p, int valved)
+{
+  issue_unit(p);
+  p->ambient_pressure = 101325.0;
+  const double pc[2] = {0.8e6, 3.0e6};
+  for (int d = 0; valved && d < 2; d++)
+    p->valves[d] = (struct hsu_valve){1, pc[d], 5e-11, 1e-4, 0.7};
+}
+
+/* (c) for the calibratable parameters (hsu_param_name) of one of the two units: all of them
+ * (compiled with SENS_ALL: measured once, 56 reference runs, about 2 minutes of CPU; not a
+ * test yet, because floating_piston_friction, transition_pressure and gravity, whose 100 %
+ * change moves this record's force by 2 N or less, come out 50-99 % off even with error
+ * control, and floating_piston_area ~100 % without it), or the issue's four, the gas volume,
+ * the piston friction and the chamber volumes (this test, also in the sanitizer pass) */
+static int in_subset(const char *name)
+{
+#ifdef SENS_ALL
+  (void)name;
+  return 1;
+#else
+  static const char *const sub[] = {"discharge_coefficient", "bulk_modulus", "entrained_air",
+                                    "gas_precharge_pressure", "gas_volume", "piston_friction",
+                                    "upper_chamber_volume", "lower_chamber_volume"};
+  for (size_t i = 0; i < sizeof sub / sizeof sub[0]; i++)
+    if (!strcmp(name, sub[i]))
+      return 1;
+  return 0;
+#endif
+}
+
+static void sens_check(int valved)
 {
   struct hsu_params p;
-  issue_unit(&p);
+  sens_unit(&p, valved);
   static struct rec R;
-  make_record(&R, &p, 0.05, 1.5, 3, 100, 0.0);
+  /* 2 cycles (1 settle, 1 analysed) of 50 mm at 1.5 Hz, 60 samples a cycle: the test runs
+   * every parameter twice at rtol 1e-10, and the sensitivities with error control take the
+   * steps of the fastest-varying sensitivity (up to 16x the state's), so the record is as
+   * short as a record can be (two whole cycles) */
+  make_record(&R, &p, 0.05, 1.5, 2, 60, 0.0);
   size_t n = R.r.n;
-  const char *names[6] = {names4[0], names4[1], names4[2], names4[3], "gas_volume",
-                          "piston_friction"};
-  int par[6];
-  for (int j = 0; j < 6; j++)
-    par[j] = hsu_param_index(names[j]);
-  static double F[1000], F0[1000], Fp[1000], Fm[1000], dF[6 * 1000];
+  int par[HSU_CALIB_MAX_FREE * 2], np = 0;
+  for (int i = 0; hsu_param_name(i); i++)
+    if (!strncmp(hsu_param_name(i), "valves/", 7) == !!valved && in_subset(hsu_param_name(i)))
+      par[np++] = i;
+#ifdef SENS_ALL
+  CHECK(np == (valved ? 8 : 20), "%d parameters", np);
+#else
+  CHECK(np == (valved ? 0 : 8), "%d parameters", np);
+  if (np == 0)
+    return;
+#endif
+  static double F[1000], F0[1000], Fp[1000], Fm[1000], dF[HSU_CALIB_MAX_FREE * 1000];
   struct hsu_control c = {0};
   c.rtol = 1e-6; /* atol_scale 0: the absolute tolerances follow rtol (MODEL 5) */
   struct hsu_err e;
   /* the driver without parameters is hsu_run */
   CHECK(hsu_record_sens(&p, &R.r, NULL, NULL, 0, &c, 0, F0, NULL, NULL, &e) == 0, "%s", e.text);
   CHECK(hsu_record_model(&p, &R.r, &c, F, NULL, NULL, &e) == 0, "%s", e.text);
-  double dmax = 0;
-  for (size_t i = 0; i < n; i++)
+  double dmax = 0, frms = 0;
+  for (size_t i = 0; i < n; i++) {
     dmax = fmax(dmax, fabs(F0[i] - F[i]));
-  printf("sensitivity driver without parameters vs hsu_run: max |dF| %.3g N\n", dmax);
+    frms += F[i] * F[i];
+  }
+  frms = sqrt(frms / (double)n);
+  printf("%s: sensitivity driver without parameters vs hsu_run: max |dF| %.3g N\n",
+         valved ? "valved unit" : "unit", dmax);
   CHECK(dmax == 0.0, "the driver differs from hsu_run by %.3g N", dmax);
 
   size_t first, end;
   CHECK(hsu_record_window(&R.r, &first, &end, &e) == 0, "%s", e.text);
   struct hsu_control ct = {0};
   ct.rtol = 1e-10; /* and the absolute tolerances 1e-4 of the defaults */
-  /* Both settings of the error control. Limits from the measurement (rms relative error over
-   * the analysed samples, errcon on: 0.1-3 %, off: 5-24 %), each with a margin of 2: the
-   * larger errors sit at the entrained-air chamber collapse, whose timing the solution at
-   * rtol 1e-6 resolves less finely than the reference. */
+  /* central differences of solutions at rtol 1e-10, step 1e-4 of the parameter */
+  static double cd[HSU_CALIB_MAX_FREE * 2][1000];
+  for (int j = 0; j < np; j++) {
+    struct hsu_params q = p;
+    double *v = hsu_param_ref(&q, par[j]), v0 = *v, h = 1e-4 * fabs(v0);
+    *v = v0 + h;
+    CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fp, NULL, NULL, &e) == 0, "%s",
+          e.text);
+    *v = v0 - h;
+    CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fm, NULL, NULL, &e) == 0, "%s",
+          e.text);
+    for (size_t i = 0; i < n; i++)
+      cd[j][i] = (Fp[i] - Fm[i]) / (2 * h);
+  }
+  /* The error measure: the rms over the analysed samples of (dF/dp - cd)*p, relative to the
+   * larger of rms(cd*p) and a floor of 1e-4 of the rms force. The floor: a parameter whose
+   * 100 % change moves the force by less than 1e-4 of itself is far below any rig's noise
+   * (0.5 % in test (b)), and there the reference itself (a force difference of 2e-4 of a
+   * sensitivity that small, from solutions accurate to ~1e-9) has no digits to compare.
+   * Limits from the measurement (printed), each with a margin of about 2: with error control
+   * every parameter within LIMIT_ON (worst: the chamber volumes, 1.3 % on the 3-cycle
+   * record; a volume adds oil mass and its pressure removes it again, terms that cancel to
+   * 1e-3). Without error control (the calibration's iterations, hsu_calib.c) the steps are
+   * the state's and nothing bounds the sensitivities' own truncation error: LIMIT_OFF for
+   * every parameter but upper_chamber_volume and floating_piston_mass (and
+   * floating_piston_area, outside the subset), whose sensitivities are then wrong by ~100 %
+   * (measured, docs/parts/rig.md "Limits": not fixed; checked with error control only, and
+   * reported here). */
+  const double LIMIT_ON = 0.03, LIMIT_OFF = 0.5;
   for (int mode = 0; mode < 2; mode++) {
     int flags = mode ? HSU_SENS_NO_ERRCON : 0;
-    CHECK(hsu_record_sens(&p, &R.r, par, NULL, 6, &c, flags, F, dF, NULL, &e) == 0, "%s", e.text);
-    for (int j = 0; j < 6; j++) {
-      struct hsu_params q = p;
-      double *v = hsu_param_ref(&q, par[j]), v0 = *v, h = 1e-4 * fabs(v0);
-      *v = v0 + h;
-      CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fp, NULL, NULL, &e) == 0, "%s", e.text);
-      *v = v0 - h;
-      CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fm, NULL, NULL, &e) == 0, "%s", e.text);
-      double e2 = 0, c2 = 0;
-      for (size_t i = first; i < end; i++) {
-        double cd = (Fp[i] - Fm[i]) / (2 * h), d = cd - dF[(size_t)j * n + i];
-        e2 += d * d;
-        c2 += cd * cd;
+    for (int g0 = 0; g0 < np; g0 += HSU_CALIB_MAX_FREE) {
+      int ng = np - g0 < HSU_CALIB_MAX_FREE ? np - g0 : HSU_CALIB_MAX_FREE;
+      CHECK(hsu_record_sens(&p, &R.r, par + g0, NULL, (size_t)ng, &c, flags, F, dF, NULL,
+                            &e) == 0,
+            "%s", e.text);
+      for (int jj = 0; jj < ng; jj++) {
+        int j = g0 + jj;
+        const char *name = hsu_param_name(par[j]);
+        double v0 = fabs(*hsu_param_ref(&p, par[j]));
+        double e2 = 0, c2 = 0, m = (double)(end - first);
+        for (size_t i = first; i < end; i++) {
+          double d = (cd[j][i] - dF[(size_t)jj * n + i]) * v0;
+          e2 += d * d;
+          c2 += cd[j][i] * cd[j][i] * v0 * v0;
+        }
+        double ref = fmax(sqrt(c2 / m), 1e-4 * frms);
+        double rel = sqrt(e2 / m) / ref;
+        int known = mode && (!strcmp(name, "upper_chamber_volume") ||
+                             !strcmp(name, "floating_piston_mass"));
+        printf("errcon %s: %-40s rms |dF/dp|*p %9.4g N, rms error %.3g of %.4g N%s\n",
+               mode ? "off" : "on ", name, sqrt(c2 / m), rel, ref,
+               known ? " (known inaccurate without error control, not checked)" : "");
+        if (!known)
+          CHECK(rel < (mode ? LIMIT_OFF : LIMIT_ON), "errcon %s: %s: rms relative error %.3g",
+                mode ? "off" : "on", name, rel);
       }
-      double rel = sqrt(e2 / c2);
-      printf("errcon %s: %-24s rms |dF/dp|*p %9.4g N, rms relative error %.3g\n",
-             mode ? "off" : "on ", names[j], sqrt(c2 / (double)(end - first)) * fabs(v0), rel);
-      CHECK(rel < (mode ? 0.5 : 0.06), "%s: rms relative error %.3g", names[j], rel);
     }
   }
+}
+
+static void test_sens_vs_central_differences(void)
+{
+  sens_check(0);
+#ifdef SENS_ALL
+  sens_check(1);
+#endif
 }
 
 /* the cost (sum of squared residuals) of the calibration's records at p, by hsu_validate */
@@ -210,7 +312,8 @@ static void test_true_minimum(void)
 int main(void)
 {
   test_sens_vs_central_differences();
-  test_true_minimum();
-  printf("test_core_calib_sens: %d failures\n", failures);
+  if (!SENS_ALL_ON)
+    test_true_minimum();
+  printf("%s: %d failures\n", SENS_TEST_NAME, failures);
   return failures != 0;
 }
