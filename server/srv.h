@@ -101,6 +101,10 @@ char *srv_gunzip(const void *gz, size_t len, size_t expect, size_t *out_len);
 void srv_hash_hex(const void *data, size_t len, char out[17]);
 /* Constant-time equality of two strings (time depends on their lengths only). */
 int srv_ct_equal(const char *a, size_t alen, const char *b, size_t blen);
+/* --db as logged: an SQLite path as it is; a postgresql:// URI without its user information
+ * (user:password@ becomes ...@) and without its parameters (?password=... becomes ?...), which
+ * may hold a password. */
+void srv_db_shown(const char *db, char *out, size_t n);
 
 /* ---- metrics (srv_metrics.c) */
 

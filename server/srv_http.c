@@ -905,11 +905,8 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   if (store_counts(s->st, counts) != 0)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: cannot count jobs");
   atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
-  /* a URI's user information (it may hold a password) is not logged */
-  const char *at = store_is_uri(cfg->db_path) ? strrchr(cfg->db_path, '@') : NULL;
   char dbshown[300];
-  snprintf(dbshown, sizeof dbshown, "%s%.250s", at ? "postgresql://...@" : "",
-           at ? at + 1 : cfg->db_path);
+  srv_db_shown(cfg->db_path, dbshown, sizeof dbshown);
   srv_log(SRV_INFO, "store open", "{s:s, s:i, s:I, s:i, s:i}", "db", dbshown,
           "schema_version", store_schema_version(s->st), "queued",
           (json_int_t)counts[STORE_ACCEPTED], "requeued", requeued, "failed_abandoned", failed);

@@ -182,3 +182,20 @@ int srv_ct_equal(const char *a, size_t alen, const char *b, size_t blen)
   }
   return diff == 0;
 }
+
+void srv_db_shown(const char *db, char *out, size_t n)
+{
+  if (!store_is_uri(db)) {
+    snprintf(out, n, "%.250s", db);
+    return;
+  }
+  const char *rest = strstr(db, "//") + 2;
+  size_t auth = strcspn(rest, "/?"); /* [user[:password]@]host[:port] */
+  const char *host = rest;
+  for (size_t i = 0; i < auth; i++)
+    if (rest[i] == '@')
+      host = rest + i + 1;
+  size_t path = strcspn(host, "?"); /* host, port and /dbname, without the parameters */
+  snprintf(out, n, "%.*s%s%.*s%s", (int)(rest - db), db, host != rest ? "...@" : "",
+           (int)(path > 200 ? 200 : path), host, host[path] == '?' ? "?..." : "");
+}

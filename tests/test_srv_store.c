@@ -443,6 +443,21 @@ static void test_store(const char *db)
 
 static void test_util(void)
 {
+  /* a password in a URI's user information or parameters is never shown */
+  static const char *const dbs[][2] = {
+      {"var/hsusim.db", "var/hsusim.db"},
+      {"postgresql://h:5432/db", "postgresql://h:5432/db"},
+      {"postgresql://u:secret@h:5432/db", "postgresql://...@h:5432/db"},
+      {"postgres://u:s@cr@t@h/db?sslmode=require", "postgres://...@h/db?..."},
+      {"postgresql://h/db?user=u&password=secret", "postgresql://h/db?..."},
+      {"postgresql:///db?host=/run/pg&password=secret", "postgresql:///db?..."},
+      {"postgresql://u:secret@h?password=x", "postgresql://...@h?..."},
+  };
+  for (size_t i = 0; i < sizeof dbs / sizeof dbs[0]; i++) {
+    char shown[300];
+    srv_db_shown(dbs[i][0], shown, sizeof shown);
+    CHECK(!strcmp(shown, dbs[i][1]) && !strstr(shown, "secret"), "%s -> %s", dbs[i][0], shown);
+  }
   char t[32];
   srv_time_format(1700000000123LL, t);
   CHECK(!strcmp(t, "2023-11-14T22:13:20.123Z"));
