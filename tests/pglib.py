@@ -1,9 +1,13 @@
 """pglib.py - a throw-away PostgreSQL server for hsusim's tests (imported, or run as a wrapper).
 
 `Postgres(workdir)` runs Debian's postgresql-15 binaries (initdb, pg_ctl) as the `postgres`
-user when the test runs as root (the server refuses to run as root), else as the current user:
-a new cluster in a temporary folder, listening on a free loopback port (and a Unix socket in
-the same folder, nowhere else), trust authentication for local connections only. fsync is off:
+user when the test runs as root (the server refuses to run as root; its folder is then a fresh
+one in the system's temporary directory, no host folder's mode is changed), else as the current
+user: a new cluster in a temporary folder, listening on a free loopback port (and a Unix socket
+in the same folder, nowhere else). Authentication is `trust` for local and loopback
+connections: the cluster holds only test data, lives for one test and listens on loopback only
+(a test that moves a worker into a network namespace gives it a veth address of its own); a
+machine shared with untrusted local users should not run the PostgreSQL tests. fsync is off:
 the tests kill and restart the server process (-m immediate), which fsync does not protect
 against anyway; it would only matter for a power loss. `uri` is the libpq connection URI;
 `stop(mode)`, `start()`, `createdb(name)`; the cluster is removed at exit.
@@ -45,21 +49,21 @@ def free_port():
 class Postgres:
     def __init__(self, workdir=None, port=None, listen="127.0.0.1"):
         self.bin = pg_bindir()
-        os.makedirs(workdir or tempfile.gettempdir(), exist_ok=True)
-        self.dir = tempfile.mkdtemp(prefix="pg-", dir=workdir)
-        self.data = os.path.join(self.dir, "data")
         self.port = port or free_port()
         self.listen = listen
         self.user = None
         if os.getuid() == 0:
+            # the server runs as postgres, which must reach its folder: a fresh folder in the
+            # system's temporary directory (world-searchable), so that no folder of the host
+            # (the work dir's parents) has its mode changed
             self.user = "postgres"
             pw = pwd.getpwnam("postgres")
+            self.dir = tempfile.mkdtemp(prefix="hsusim-pg-")
             os.chown(self.dir, pw.pw_uid, pw.pw_gid)
-            # every folder above it must be searchable by postgres
-            d = os.path.dirname(self.dir)
-            while d not in ("/", ""):
-                os.chmod(d, os.stat(d).st_mode | 0o011)
-                d = os.path.dirname(d)
+        else:
+            os.makedirs(workdir or tempfile.gettempdir(), exist_ok=True)
+            self.dir = tempfile.mkdtemp(prefix="pg-", dir=workdir)
+        self.data = os.path.join(self.dir, "data")
         self._run("initdb", "-D", self.data, "-A", "trust", "-U", "postgres", "--no-sync",
                   "-E", "UTF8", "--locale", "C")
         with open(os.path.join(self.data, "postgresql.conf"), "a") as f:
