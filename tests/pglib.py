@@ -7,9 +7,9 @@ user: a new cluster in a temporary folder, listening on a free loopback port (an
 in the same folder, nowhere else). Authentication is `trust` for local and loopback
 connections: the cluster holds only test data, lives for one test and listens on loopback only
 (a test that moves a worker into a network namespace gives it a veth address of its own); a
-machine shared with untrusted local users should not run the PostgreSQL tests. fsync is off:
-the tests kill and restart the server process (-m immediate), which fsync does not protect
-against anyway; it would only matter for a power loss. `uri` is the libpq connection URI;
+machine shared with untrusted local users should not run the PostgreSQL tests. fsync is off
+unless fsync=True (the benchmarks): the tests kill and restart the server process
+(-m immediate), which the OS page cache survives; fsync only matters for a power loss. `uri` is the libpq connection URI;
 `stop(mode)`, `start()`, `createdb(name)`; the cluster is removed at exit.
 
 As a wrapper (how test_srv_store runs against PostgreSQL):
@@ -47,7 +47,7 @@ def free_port():
 
 
 class Postgres:
-    def __init__(self, workdir=None, port=None, listen="127.0.0.1"):
+    def __init__(self, workdir=None, port=None, listen="127.0.0.1", fsync=False, also=()):
         self.bin = pg_bindir()
         self.port = port or free_port()
         self.listen = listen
@@ -62,14 +62,21 @@ class Postgres:
             os.chown(self.dir, pw.pw_uid, pw.pw_gid)
         else:
             os.makedirs(workdir or tempfile.gettempdir(), exist_ok=True)
-            self.dir = tempfile.mkdtemp(prefix="pg-", dir=workdir)
+            self.dir = os.path.abspath(tempfile.mkdtemp(prefix="pg-", dir=workdir))
         self.data = os.path.join(self.dir, "data")
         self._run("initdb", "-D", self.data, "-A", "trust", "-U", "postgres", "--no-sync",
                   "-E", "UTF8", "--locale", "C")
         with open(os.path.join(self.data, "postgresql.conf"), "a") as f:
             f.write("listen_addresses = '%s'\nport = %d\nunix_socket_directories = '%s'\n"
-                    "fsync = off\nfull_page_writes = off\nmax_connections = 200\n"
-                    "log_min_messages = warning\n" % (listen, self.port, self.dir))
+                    "fsync = %s\nfull_page_writes = %s\nmax_connections = 200\n"
+                    "log_min_messages = warning\n" % (",".join([listen] + [a for a, _ in also]),
+                                                      self.port, self.dir,
+                                                      "on" if fsync else "off",
+                                                      "on" if fsync else "off"))
+        # also: (address, network) pairs to listen on too and to trust clients from
+        with open(os.path.join(self.data, "pg_hba.conf"), "a") as f:
+            for _, net in also:
+                f.write("host all all %s trust\n" % net)
         atexit.register(self.destroy)
         self.start()
 

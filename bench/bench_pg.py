@@ -1,0 +1,246 @@
+#!/usr/bin/python3
+"""bench_pg.py - hsusimd on PostgreSQL: throughput, claim latency, a 1,000-case sweep (issue 15).
+
+Usage: python3 bench/bench_pg.py [BIN_DIR]   (default build/bin; not a test: it prints figures)
+
+Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unless
+--fsync-off) and hsusimd nodes on free ports, --log-level warn.
+1. Throughput: N = 1, 2, 4 worker processes (--role worker --workers 1) and one api node;
+   the workers are SIGSTOPped, M small jobs (ride-modes of the torsion-bar BMP-1, well under a
+   millisecond of computing) are submitted, the workers are resumed; jobs/s = M over the span
+   from the first claim to the last outcome (the store's `started` and `finished`).
+2. Claim latency with idle workers: 4 worker processes idle for 3 s (their polling backed off
+   to 1 s), then 200 jobs submitted one by one, 20-70 ms apart; latency = started - created
+   (store times, ms), p50 and p99. With NOTIFY it is milliseconds; the SQLite row (api and
+   worker nodes on one file, polling only) is the comparison.
+3. A 1,000-case study (ride-modes over the torsion bar's stiffness) on one node
+   (--role all --workers 2), PostgreSQL vs SQLite: submit to `successful`, best of 3.
+"""
+import http.client
+import json
+import os
+import random
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.join(HERE, "..", "tests"))
+from pglib import Postgres  # noqa: E402
+
+BIN = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].startswith("--")
+                      else "build/bin")
+HSUSIMD = os.path.join(BIN, "hsusimd")
+SMALL = {"vehicle": {"preset": "bmp1-torsion-bar"}}
+M = int(os.environ.get("BENCH_PG_JOBS", "3000"))
+procs = []
+
+
+class Node:
+    def __init__(self, db, role, workers=1, extra=()):
+        self.p = subprocess.Popen([HSUSIMD, "--listen", "127.0.0.1:0", "--db", db, "--role", role,
+                                   "--workers", str(workers), "--log-level", "warn",
+                                   "--queue-capacity", "1000000"] + list(extra),
+                                  stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        procs.append(self.p)
+        line = self.p.stdout.readline().decode()
+        m = re.search(r":(\d+)\s*$", line)
+        if not m:
+            raise SystemExit("hsusimd did not start: " + line)
+        self.port = int(m.group(1))
+
+    def conn(self):
+        return http.client.HTTPConnection("127.0.0.1", self.port, timeout=120)
+
+    def stop(self):
+        self.p.send_signal(signal.SIGTERM)
+        self.p.wait()
+
+
+def post(c, proc, inputs, wait=False):
+    h = {"Content-Type": "application/json"}
+    if not wait:
+        h["Prefer"] = "respond-async"
+    c.request("POST", "/processes/%s/execution" % proc, json.dumps({"inputs": inputs}), h)
+    r = c.getresponse()
+    body = r.read()
+    return r.status, body
+
+
+def submit_many(node, n, threads=4):
+    def run(k):
+        c = node.conn()
+        for _ in range(k):
+            st, _ = post(c, "ride-modes", SMALL)
+            if st != 201:
+                raise SystemExit("submission refused: %d" % st)
+        c.close()
+    ts = [threading.Thread(target=run, args=(n // threads + (i < n % threads),))
+          for i in range(threads)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+
+
+def cpu_s(pids):
+    """CPU seconds (user + system) used so far by the processes pids (those still alive)."""
+    tck = os.sysconf("SC_CLK_TCK")
+    tot = 0
+    for pid in pids:
+        try:
+            f = open("/proc/%d/stat" % pid).read().rsplit(")", 1)[1].split()
+            tot += int(f[11]) + int(f[12])
+        except OSError:
+            pass
+    return tot / tck
+
+
+def pg_pids(pg):
+    """The PostgreSQL server's processes (the postmaster and its children)."""
+    pm = int(open(os.path.join(pg.data, "postmaster.pid")).readline())
+    kids = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                if int(open("/proc/%s/stat" % d).read().rsplit(")", 1)[1].split()[1]) == pm:
+                    kids.append(int(d))
+            except OSError:
+                pass
+    return [pm] + kids
+
+
+def pct(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+
+
+def throughput(pg):
+    print("== 1. jobs/s through PostgreSQL, %d ride-modes jobs (torsion-bar BMP-1)" % M)
+    for n in (1, 2, 4):
+        db = pg.createdb("tp%d" % n)
+        api = Node(db, "api")
+        ws = [Node(db, "worker") for _ in range(n)]
+        for w in ws:
+            w.p.send_signal(signal.SIGSTOP)
+        t0 = time.time()
+        submit_many(api, M)
+        t_sub = time.time() - t0
+        pids = [w.p.pid for w in ws] + pg_pids(pg)
+        c0 = cpu_s(pids)
+        for w in ws:
+            w.p.send_signal(signal.SIGCONT)
+        while int(pg.psql("SELECT count(*) FROM jobs WHERE status = 'successful'",
+                          db.rsplit("/", 1)[1])) < M:
+            time.sleep(0.05)
+        cw = cpu_s([w.p.pid for w in ws])
+        cpu = cpu_s(pids + pg_pids(pg)) - c0  # backends that ended are missed: a lower bound
+        print("      worker processes %.2f ms/job" % (1000.0 * cw / M))
+        span = float(pg.psql("SELECT max(finished) - min(started) FROM jobs", db.rsplit("/", 1)[1]))
+        print("   %d worker%s: %6.0f jobs/s (first claim to last outcome %.2f s), CPU %.2f ms/job "
+              "(workers + PostgreSQL); submission %6.0f jobs/s" %
+              (n, "s" if n > 1 else " ", M / (span / 1000.0), span / 1000.0, 1000.0 * cpu / M,
+               M / t_sub))
+        for w in ws:
+            w.stop()
+        api.stop()
+
+
+def latency(db, label, sqlite_path=None):
+    api = Node(db, "api")
+    ws = [Node(db, "worker") for _ in range(4 if not sqlite_path else 1)]
+    time.sleep(3)
+    c = api.conn()
+    ids = []
+    for _ in range(200):
+        st, body = post(c, "ride-modes", SMALL)
+        while st != 201:  # SQLite: the worker holds the file's write lock (503), try again
+            time.sleep(0.001)
+            st, body = post(c, "ride-modes", SMALL)
+        ids.append(json.loads(body)["jobID"])
+        time.sleep(random.uniform(0.02, 0.07))
+    lat = []
+    for j in ids:
+        while True:
+            c.request("GET", "/jobs/" + j)
+            d = json.loads(c.getresponse().read())
+            if d["status"] == "successful":
+                break
+            time.sleep(0.02)
+        lat.append(d)
+    c.close()
+    # store times (ms): created at the api node's insert, started at the worker's claim
+    rows = []
+    if sqlite_path:
+        import sqlite3
+        con = sqlite3.connect(sqlite_path)
+        rows = [r[0] for r in con.execute("SELECT started - created FROM jobs")]
+        con.close()
+    else:
+        rows = [int(x) for x in PG.psql("SELECT started - created FROM jobs",
+                                        db.rsplit("/", 1)[1]).split()]
+    print("   %-34s p50 %4d ms, p99 %4d ms, max %4d ms (%d jobs)" %
+          (label, pct(rows, 0.5), pct(rows, 0.99), max(rows), len(rows)))
+    for w in ws:
+        w.stop()
+    api.stop()
+
+
+def sweep(db, label):
+    study = {"process": "ride-modes", "base": SMALL,
+             "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5],
+                       "count": 1000}]}
+    best = None
+    for _ in range(3):
+        node = Node(db, "all", workers=2)
+        c = node.conn()
+        t0 = time.time()
+        st, body = post(c, "study", study)
+        jid = json.loads(body)["jobID"]
+        while True:
+            c.request("GET", "/jobs/" + jid)
+            d = json.loads(c.getresponse().read())
+            if d["status"] in ("successful", "failed"):
+                break
+            time.sleep(0.01)
+        dt = time.time() - t0
+        c.close()
+        node.stop()
+        if d["status"] != "successful":
+            raise SystemExit("sweep failed: %s" % d)
+        best = dt if best is None else min(best, dt)
+    print("   %-10s %.2f s (best of 3, submit to successful)" % (label, best))
+    return best
+
+
+def main():
+    global PG
+    random.seed(1)
+    work = tempfile.mkdtemp(prefix="bench_pg-")
+    pg = PG = Postgres(work, fsync="--fsync-off" not in sys.argv)
+    print("machine: %d cores, load average %s, PostgreSQL %s, fsync %s" %
+          (os.cpu_count(), open("/proc/loadavg").read().split()[:3],
+           pg.psql("SHOW server_version"), pg.psql("SHOW fsync")))
+    throughput(pg)
+    print("== 2. claim latency (submit to start), idle workers")
+    latency(pg.createdb("lat"), "PostgreSQL, 4 workers (NOTIFY)")
+    sq = os.path.join(work, "lat.db")
+    latency(sq, "SQLite, 1 worker node (polling)", sqlite_path=sq)
+    print("== 3. 1,000-case study of ride-modes, one node --workers 2")
+    t_pg = sweep(pg.createdb("sweep"), "PostgreSQL")
+    t_sq = sweep(os.path.join(work, "sweep.db"), "SQLite")
+    print("   PostgreSQL / SQLite = %.2f" % (t_pg / t_sq))
+    pg.destroy()
+
+
+try:
+    main()
+finally:
+    for p in procs:
+        if p.poll() is None:
+            p.kill()

@@ -1,0 +1,164 @@
+#!/usr/bin/python3
+"""it_srv_pg.py - hsusimd on PostgreSQL, the fast part (issue 15; the failure run is it_srv_pg_slow).
+
+Usage: it_srv_pg.py BIN_DIR SOURCE_DIR WORK_DIR
+
+A PostgreSQL server of the test's own (tests/pglib.py). Small enough for the sanitizer pass.
+1. An api node alone (--role api): 12 submissions acknowledged, all still `accepted` 1.5 s later;
+   a queued job dismissed on the api node stays dismissed.
+2. A worker node (--lease 2) joins: the api node's jobs end `successful` (attempts 1), results
+   byte-equal to `hsusim run` of the stored inputs; a synchronous execution on the api node is
+   answered with the worker's result; the job list filters and pages in SQL on PostgreSQL
+   (status and processID filters, next links, numberMatched).
+3. Fencing over HTTP: the worker is SIGSTOPped while it runs a long job, past its lease; a
+   second worker's reaper re-queues it and runs it; the first is thawed: its late write is
+   refused (its log says so) and the job is successful once, attempts 2.
+4. PostgreSQL stopped: /readyz is 503 on both nodes, a submission is refused (503, nothing
+   acknowledged); started again: /readyz 200 and new jobs run.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import srvlib  # noqa: E402
+from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
+from pglib import Postgres  # noqa: E402
+
+
+def short(i):
+    return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.01 * (i % 3), "frequency": 2.0,
+                           "cycles": 2, "settle_cycles": 0}, "samples_per_cycle": 40}
+
+
+LONG = {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 2.0, "cycles": 150,
+                       "settle_cycles": 0}, "samples_per_cycle": 60}
+
+
+def node(name, uri, role, *extra):
+    return Server(name, "--db", uri, "--role", role, "--workers", "1", "--lease", "2",
+                  "--log-level", "info", *extra)
+
+
+def cli_bytes(doc):
+    p = subprocess.run([HSUSIM, "run", "-"], input=doc, stdout=subprocess.PIPE)
+    return p.stdout.rstrip(b"\n")
+
+
+def log_has(srv, prefix):
+    with open(os.path.join(srv.dir, "stderr.log"), errors="replace") as f:
+        for line in f:
+            try:
+                e = json.loads(line)
+            except ValueError:
+                continue
+            if e.get("msg", "").startswith(prefix):
+                return True
+    return False
+
+
+def main():
+    os.makedirs(WORK, exist_ok=True)
+    pg = Postgres(WORK)
+    uri = pg.createdb("fast")
+    api = node("pgf-api", uri, "api")
+    ids = []
+    for i in range(12):
+        st, d = api.submit("hsu-sine", short(i))
+        if st == 201:
+            ids.append(d["jobID"])
+    check(len(ids) == 12, "api node alone: 12 submissions acknowledged")
+    gone = ids.pop()
+    check(api.req("DELETE", "/jobs/" + gone)[0] == 200, "a queued job dismissed on the api node")
+    time.sleep(1.5)
+    states = {api.status(j)["status"] for j in ids}
+    check(states == {"accepted"}, "api node alone: every job still accepted (%s)" % states)
+
+    w1 = node("pgf-w1", uri, "worker")
+    done = [api.wait(j, timeout=300) for j in ids]
+    check(all(d["status"] == "successful" and d["attempts"] == 1 for d in done),
+          "the worker ran every job once")
+    same = 0
+    for j in ids:
+        st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
+        st_r, res = api.req("GET", "/jobs/%s/results" % j)
+        same += st_i == 200 and st_r == 200 and res.rstrip(b"\n") == cli_bytes(doc)
+    check(same == len(ids), "results byte-equal to `hsusim run` of the stored inputs (%d of %d)"
+          % (same, len(ids)))
+    check(api.status(gone)["status"] == "dismissed", "the dismissed job stayed dismissed")
+    st, body = api.req("POST", "/processes/hsu-sine/execution", {"inputs": short(0)})
+    check(st == 200 and body.rstrip(b"\n") == cli_bytes(json.dumps(
+        {"process": "hsu-sine", "inputs": short(0)}).encode()),
+        "synchronous execution on the api node answered by the worker (%d)" % st)
+
+    # the job list in SQL on PostgreSQL: 11 successful hsu-sine jobs + the sync one
+    st, doc = api.js("GET", "/jobs?status=successful&processID=hsu-sine&limit=5")
+    n_match = doc.get("numberMatched") if doc else None
+    seen = [j["jobID"] for j in doc["jobs"]] if doc else []
+    pages = 1
+    nxt = [l["href"] for l in doc.get("links", []) if l.get("rel") == "next"] if doc else []
+    while nxt and pages < 10:
+        path = nxt[0][nxt[0].index("/jobs"):]
+        st, doc = api.js("GET", path)
+        seen += [j["jobID"] for j in doc["jobs"]]
+        nxt = [l["href"] for l in doc.get("links", []) if l.get("rel") == "next"]
+        pages += 1
+    check(n_match == 12 and len(seen) == 12 and len(set(seen)) == 12 and pages == 3,
+          "job list on PostgreSQL: 12 matched, 3 pages of <= 5, no repeats (%s, %d, %d)"
+          % (n_match, len(seen), pages))
+    st, doc = api.js("GET", "/jobs?status=dismissed")
+    check(st == 200 and [j["jobID"] for j in doc["jobs"]] == [gone],
+          "job list: status=dismissed finds the one dismissed job")
+
+    # fencing: freeze the worker on a long job past its lease
+    st, d = api.submit("hsu-sine", LONG)
+    jl = d["jobID"]
+    end = time.time() + 120
+    while time.time() < end and api.status(jl)["status"] != "running":
+        time.sleep(0.02)
+    w1.proc.send_signal(signal.SIGSTOP)
+    w2 = node("pgf-w2", uri, "worker")
+    end = time.time() + 120
+    while time.time() < end and api.status(jl)["attempts"] < 2:
+        time.sleep(0.05)
+    check(api.status(jl)["attempts"] == 2, "frozen worker's job re-queued past the lease and "
+          "claimed again")
+    w1.proc.send_signal(signal.SIGCONT)
+    d = api.wait(jl, timeout=300)
+    end = time.time() + 10
+    refused = False
+    while time.time() < end and not refused:
+        refused = log_has(w1, "lease lost") or log_has(w1, "outcome refused")
+        time.sleep(0.1)
+    check(d["status"] == "successful" and d["attempts"] == 2,
+          "the long job successful once (attempts %d)" % d["attempts"])
+    check(refused, "the thawed worker's late write refused and logged")
+
+    # the database stopped and started again
+    pg.stop("immediate")
+    time.sleep(0.3)
+    check(api.req("GET", "/readyz")[0] == 503 and w2.req("GET", "/readyz")[0] == 503,
+          "/readyz 503 on both nodes while PostgreSQL is down")
+    st, _ = api.submit("hsu-sine", short(1))
+    check(st == 503, "a submission while PostgreSQL is down is refused (%d)" % st)
+    pg.start()
+    end = time.time() + 30
+    while time.time() < end and api.req("GET", "/readyz")[0] != 200:
+        time.sleep(0.1)
+    check(api.req("GET", "/readyz")[0] == 200, "/readyz 200 again once PostgreSQL is back")
+    st, d = api.submit("hsu-sine", short(2))
+    check(st == 201 and api.wait(d["jobID"], timeout=120)["status"] == "successful",
+          "a new job runs after the restart")
+    for x in (w1, w2, api):
+        check(x.stop() == 0, "%s stops cleanly on SIGTERM" % os.path.basename(x.dir))
+    pg.destroy()
+
+
+main()
+if srvlib.failures:
+    print("%d check(s) failed" % len(srvlib.failures))
+    sys.exit(1)
+print("all checks passed")
