@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """bench_pg.py - hsusimd on PostgreSQL: throughput, claim latency, a 1,000-case sweep (issue 15).
 
-Usage: python3 bench/bench_pg.py [BIN_DIR]   (default build/bin; not a test: it prints figures)
+Usage: python3 bench/bench_pg.py [BIN_DIR] [--fsync-off] [--only throughput|latency|sweep]
+       (default build/bin; not a test: it prints figures; BENCH_PG_JOBS sets M, default 3000)
 
 Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unless
 --fsync-off) and hsusimd nodes on free ports, --log-level warn.
@@ -13,8 +14,9 @@ Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unles
    to 1 s), then 200 jobs submitted one by one, 20-70 ms apart; latency = started - created
    (store times, ms), p50 and p99. With NOTIFY it is milliseconds; the SQLite row (api and
    worker nodes on one file, polling only) is the comparison.
-3. A 1,000-case study (ride-modes over the torsion bar's stiffness) on one node
-   (--role all --workers 2), PostgreSQL vs SQLite: submit to `successful`, best of 3.
+3. 1,000-case studies on one node (--role all --workers 2), PostgreSQL vs SQLite, submit to
+   `successful`, best of 3: ride-modes over the torsion bar's stiffness (~1 ms a case) and
+   hsu-sine over the amplitude (5 cycles, ~10 ms a case).
 """
 import http.client
 import json
@@ -191,10 +193,22 @@ def latency(db, label, sqlite_path=None):
     api.stop()
 
 
-def sweep(db, label):
-    study = {"process": "ride-modes", "base": SMALL,
-             "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5],
-                       "count": 1000}]}
+STUDIES = {
+    # ~1 ms per case: the store's write per case dominates (the worst case for a networked store)
+    "ride-modes": {"process": "ride-modes", "base": SMALL,
+                   "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5],
+                             "count": 1000}]},
+    # ~10 ms per case: 5 cycles of the paper's unit
+    "hsu-sine": {"process": "hsu-sine",
+                 "base": {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 2.0,
+                                         "cycles": 5, "settle_cycles": 0}},
+                 "vary": [{"pointer": "/excitation/amplitude", "range": [0.02, 0.08],
+                           "count": 1000}]},
+}
+
+
+def sweep(db, label, kind):
+    study = STUDIES[kind]
     best = None
     for _ in range(3):
         node = Node(db, "all", workers=2)
@@ -226,15 +240,21 @@ def main():
     print("machine: %d cores, load average %s, PostgreSQL %s, fsync %s" %
           (os.cpu_count(), open("/proc/loadavg").read().split()[:3],
            pg.psql("SHOW server_version"), pg.psql("SHOW fsync")))
-    throughput(pg)
-    print("== 2. claim latency (submit to start), idle workers")
-    latency(pg.createdb("lat"), "PostgreSQL, 4 workers (NOTIFY)")
-    sq = os.path.join(work, "lat.db")
-    latency(sq, "SQLite, 1 worker node (polling)", sqlite_path=sq)
-    print("== 3. 1,000-case study of ride-modes, one node --workers 2")
-    t_pg = sweep(pg.createdb("sweep"), "PostgreSQL")
-    t_sq = sweep(os.path.join(work, "sweep.db"), "SQLite")
-    print("   PostgreSQL / SQLite = %.2f" % (t_pg / t_sq))
+    only = sys.argv[sys.argv.index("--only") + 1] if "--only" in sys.argv else None
+    if only in (None, "throughput"):
+        throughput(pg)
+    if only in (None, "latency"):
+        print("== 2. claim latency (submit to start), idle workers")
+        latency(pg.createdb("lat"), "PostgreSQL, 4 workers (NOTIFY)")
+        sq = os.path.join(work, "lat.db")
+        latency(sq, "SQLite, 1 worker node (polling)", sqlite_path=sq)
+    if only not in (None, "sweep"):
+        return
+    for kind in STUDIES:
+        print("== 3. 1,000-case study of %s, one node --workers 2" % kind)
+        t_pg = sweep(pg.createdb("sweep_" + kind.replace("-", "_")), "PostgreSQL", kind)
+        t_sq = sweep(os.path.join(work, "sweep_%s.db" % kind), "SQLite", kind)
+        print("   PostgreSQL / SQLite = %.2f" % (t_pg / t_sq))
     pg.destroy()
 
 

@@ -6,9 +6,10 @@
  * Connections: a pool of libpq connections, each borrowed by one call at a time. Two pools:
  * durable (synchronous_commit as the server says, on by default: every state a client or a
  * worker may have seen, i.e. new jobs, claims (the fencing token must never be handed out
- * twice), outcomes, cases, dismissals, parameter sets, callbacks) and relaxed (progress and
- * lease renewals, synchronous_commit off: a database crash may take back the last few hundred
- * milliseconds of them, which only makes a percentage older or a lease shorter). A broken connection is dropped; new ones are opened with backoff (50 ms
+ * twice), outcomes, dismissals, parameter sets, callbacks) and relaxed (progress, lease
+ * renewals and the finished cases of a running job, synchronous_commit off: a database crash
+ * may take back the last few hundred milliseconds of them, which only makes a percentage
+ * older, a lease shorter, or a case run again; the SQLite store treats them the same way). A broken connection is dropped; new ones are opened with backoff (50 ms
  * doubling to 2 s) while the server is unreachable, so calls fail fast (STORE_ERR, /readyz 503)
  * instead of hanging, and the store is usable again as soon as PostgreSQL is back. TCP
  * keepalives and tcp_user_timeout bound how long a call waits on a cut link (~10 s).
@@ -1520,7 +1521,7 @@ static int pg_case_put(struct store *base, int64_t seq, int64_t token, size_t id
   p_s(&p, part);
   p_i(&p, now);
   p_i(&p, token);
-  return fenced(exec1(base->be, 1, W_CASE_PUT, &p, err));
+  return fenced(exec1(base->be, 0, W_CASE_PUT, &p, err));
 }
 
 static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,

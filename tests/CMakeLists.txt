@@ -35,7 +35,8 @@ foreach(src ${scripts})
   endif()
   add_test(NAME ${name} COMMAND ${interp} ${src} ${CMAKE_BINARY_DIR}/bin ${CMAKE_SOURCE_DIR}
     ${CMAKE_BINARY_DIR}/tests/work_${name})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 900)
+  # exit status 77: the script could not run here (e.g. no network namespaces) and says why
+  set_tests_properties(${name} PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)
   if(name STREQUAL "it_container_slow")
     # On a machine without the podman cache the test first debootstraps the base image
     # (300 s) and builds the image from no cache (564 s under load, measured): 900 s ran out.
