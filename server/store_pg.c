@@ -458,14 +458,32 @@ static struct pgc *conn_get(struct pg *pg, int durable, struct hsu_err *err)
   return c;
 }
 
-/* Returns c to its pool, or closes it when broken (the next call opens a new one). */
+/* Returns c to its pool, or closes it when broken (the next call opens a new one). A broken
+ * connection usually means the server restarted or the link dropped: the idle ones are as
+ * dead, so they are closed too, and only this one call fails rather than one per connection. */
 static void conn_put(struct pg *pg, struct pgc *c, int durable)
 {
   if (!c)
     return;
   if (PQstatus(c->c) != CONNECTION_OK || PQtransactionStatus(c->c) != PQTRANS_IDLE) {
+    int broken = PQstatus(c->c) != CONNECTION_OK;
     PQfinish(c->c);
     free(c);
+    struct pgc *idle[2] = {NULL, NULL};
+    if (broken) {
+      pthread_mutex_lock(&pg->plock);
+      idle[0] = pg->pool[0];
+      idle[1] = pg->pool[1];
+      pg->pool[0] = pg->pool[1] = NULL;
+      pthread_mutex_unlock(&pg->plock);
+    }
+    for (int k = 0; k < 2; k++)
+      while (idle[k]) {
+        struct pgc *x = idle[k];
+        idle[k] = x->next;
+        PQfinish(x->c);
+        free(x);
+      }
     return;
   }
   pthread_mutex_lock(&pg->plock);
