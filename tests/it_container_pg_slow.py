@@ -1,0 +1,184 @@
+#!/usr/bin/python3
+"""it_container_pg_slow.py - api, workers and PostgreSQL as containers in one podman pod (issue 15).
+
+Usage: it_container_pg_slow.py BIN_DIR SOURCE_DIR WORK_DIR
+
+Builds the hsusim image (deploy/build-image.sh) and the PostgreSQL image
+(deploy/Containerfile.postgres, Debian's postgresql-15) with the project's podman environment
+(deploy/podman-env.sh), then runs in one pod (one network namespace, published on a loopback
+port): PostgreSQL with its data on a named volume and its password from a file, an api node
+and two worker nodes (--lease 3), all as the compose file runs them (PGPASSWORD from the
+secret file). Checks:
+1. 40 jobs submitted through the api container are acknowledged;
+2. a worker container is restarted with SIGKILL (podman restart -t 0) and the database
+   container too (-t 0: no clean shutdown) while the jobs run;
+3. every acknowledged job ends `successful`, its result byte for byte the host-built
+   `hsusim run` of its stored inputs (the same sources, a second build), none lost.
+"""
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import http.client
+
+BIN, SRC, WORK = (os.path.abspath(a) for a in sys.argv[1:4])
+os.makedirs(WORK, exist_ok=True)
+TAG = "hsusim-pgpod-%d" % os.getpid()
+failures = []
+
+
+def check(cond, what):
+    print("ok  " if cond else "FAIL", what)
+    if not cond:
+        failures.append(what)
+    return cond
+
+
+def podman_env():
+    out = subprocess.run(["bash", "-c", "source '%s/deploy/podman-env.sh' >/dev/null && env -0"
+                          % SRC], stdout=subprocess.PIPE, check=True).stdout
+    return dict(kv.split("=", 1) for kv in out.decode().split("\0") if "=" in kv)
+
+
+ENV = podman_env()
+
+
+def podman(*args, check_rc=True):
+    p = subprocess.run(["podman"] + list(args), env=ENV, stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT)
+    if check_rc and p.returncode != 0:
+        raise SystemExit("podman %s: %s" % (" ".join(args), p.stdout.decode()[-2000:]))
+    return p.stdout.decode()
+
+
+def cleanup():
+    podman("pod", "rm", "-f", "-t", "0", TAG, check_rc=False)
+    podman("volume", "rm", "-f", TAG + "-pgdata", check_rc=False)
+
+
+def free_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    p = s.getsockname()[1]
+    s.close()
+    return p
+
+
+class Api:
+    def __init__(self, port):
+        self.port = port
+
+    def req(self, method, path, body=None, headers=None):
+        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
+        h = dict(headers or {})
+        if body is not None:
+            body = json.dumps(body).encode()
+            h["Content-Type"] = "application/json"
+        c.request(method, path, body=body, headers=h)
+        r = c.getresponse()
+        data = r.read()
+        c.close()
+        return r.status, data
+
+
+def short(i):
+    return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.01 * (i % 3), "frequency": 2.0,
+                           "cycles": 20, "settle_cycles": 0}, "samples_per_cycle": 60}
+
+
+def node(name, role, port, pw):
+    cmd = ("PGPASSWORD=$(cat /run/secrets/pw) exec hsusimd --role %s --listen 0.0.0.0:%d "
+           "--db postgresql://hsusim@127.0.0.1:5432/hsusim --workers 1 --lease 3" % (role, port))
+    podman("run", "-d", "--pod", TAG, "--name", "%s-%s" % (TAG, name), "--read-only",
+           "--tmpfs", "/tmp", "--cap-drop", "ALL", "--health-cmd", "none",
+           "-v", "%s:/run/secrets/pw:ro" % pw, "--entrypoint", "/usr/bin/catatonit",
+           "localhost/hsusim:latest", "--", "/bin/sh", "-c", cmd)
+
+
+def main():
+    for tool in ("podman", "runc", "debootstrap"):
+        if not shutil.which(tool):
+            raise SystemExit("%s missing (deploy/install-deps.sh test installs it)" % tool)
+    t0 = time.time()
+    subprocess.run(["bash", os.path.join(SRC, "deploy", "build-image.sh"), SRC], env=ENV,
+                   check=True, stdout=subprocess.DEVNULL)
+    podman("build", "--format", "docker", "-f", os.path.join(SRC, "deploy", "Containerfile.postgres"),
+           "-t", "localhost/hsusim-postgres:15", os.path.join(SRC, "deploy"))
+    print("     images built in %.0f s" % (time.time() - t0))
+    cleanup()
+    pw = os.path.join(WORK, "db-password")
+    with open(pw, "w") as f:
+        f.write("pod-%d\n" % os.getpid())
+    os.chmod(pw, 0o644)
+    port = free_port()
+    podman("pod", "create", "--name", TAG, "-p", "127.0.0.1:%d:8080" % port)
+    podman("run", "-d", "--pod", TAG, "--name", TAG + "-pg", "--health-cmd", "none",
+           "-e", "POSTGRES_PASSWORD_FILE=/run/secrets/pw", "-v", "%s:/run/secrets/pw:ro" % pw,
+           "-v", "%s-pgdata:/var/lib/postgresql/data" % TAG, "localhost/hsusim-postgres:15")
+    end = time.time() + 120
+    while time.time() < end and subprocess.run(
+            ["podman", "exec", TAG + "-pg", "pg_isready", "-h", "127.0.0.1", "-q"], env=ENV,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode != 0:
+        time.sleep(0.5)
+    node("api", "api", 8080, pw)
+    node("w1", "worker", 8081, pw)
+    node("w2", "worker", 8082, pw)
+    api = Api(port)
+    end = time.time() + 60
+    while time.time() < end:
+        try:
+            if api.req("GET", "/readyz")[0] == 200:
+                break
+        except OSError:
+            pass
+        time.sleep(0.3)
+    check(api.req("GET", "/readyz")[0] == 200, "api container ready on PostgreSQL")
+    ids = []
+    for i in range(40):
+        st, d = api.req("POST", "/processes/hsu-sine/execution", {"inputs": short(i)},
+                        {"Prefer": "respond-async"})
+        if st == 201:
+            ids.append(json.loads(d)["jobID"])
+    check(len(ids) == 40, "40 jobs acknowledged (%d)" % len(ids))
+    time.sleep(1)
+    podman("restart", "-t", "0", TAG + "-w1")
+    podman("restart", "-t", "0", TAG + "-pg")
+    print("     restarted a worker container and the database container")
+    done = {}
+    end = time.time() + 600
+    while time.time() < end and len(done) < len(ids):
+        for j in ids:
+            if j in done:
+                continue
+            try:
+                st, d = api.req("GET", "/jobs/" + j)
+            except OSError:
+                continue
+            if st == 200 and json.loads(d)["status"] in ("successful", "failed", "dismissed"):
+                done[j] = json.loads(d)["status"]
+        time.sleep(0.5)
+    ok = sum(v == "successful" for v in done.values())
+    check(ok == 40, "every acknowledged job successful after the restarts (%d)" % ok)
+    same = 0
+    cache = {}
+    for j in ids:
+        st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
+        st_r, res = api.req("GET", "/jobs/%s/results" % j)
+        if doc not in cache:
+            cache[doc] = subprocess.run([os.path.join(BIN, "hsusim"), "run", "-"], input=doc,
+                                        stdout=subprocess.PIPE).stdout.rstrip(b"\n")
+        same += st_r == 200 and res.rstrip(b"\n") == cache[doc]
+    check(same == 40, "results byte-equal to the host-built `hsusim run` (%d of 40)" % same)
+
+
+try:
+    main()
+finally:
+    cleanup()
+if failures:
+    print("%d check(s) failed" % len(failures))
+    sys.exit(1)
+print("all checks passed")
