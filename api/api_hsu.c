@@ -30,13 +30,19 @@ static const char *const series_names[] = {"t", "z", "velocity", "force", "p1", 
                                            NULL};
 static const char *const series_units[] = {"s", "m", "m/s", "N", "Pa", "Pa", "Pa", "m"};
 
-static json_t *hsu_units(void)
+/* The units of a unit run's result; thermal (MODEL 6.3) adds its two members, so polytropic
+ * results stay as they were. */
+static json_t *hsu_units(int thermal)
 {
   json_t *u = json_object();
   for (int i = 0; summary_names[i]; i++)
     json_object_set_new(u, summary_names[i], json_string(summary_units[i]));
   for (int i = 0; series_names[i]; i++)
     json_object_set_new(u, series_names[i], json_string(series_units[i]));
+  if (thermal) {
+    json_object_set_new(u, "gas_hysteresis_energy", json_string("J"));
+    json_object_set_new(u, "gas_temperature", json_string("K"));
+  }
   return u;
 }
 
@@ -271,7 +277,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
     if (series)
       api_set(doc, "series", series_json(&res.series), &bad);
     api_set(doc, "solver", api_solver_json(&res.solver), &bad);
-    api_set(doc, "units", hsu_units(), &bad);
+    api_set(doc, "units", hsu_units(res.summary.has_gas_hysteresis), &bad);
     api_set(doc, "conventions", hsu_conventions(), &bad);
   }
   if (bad) {
@@ -490,15 +496,17 @@ static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct hsu_err *e
   size_t failed = 0, i;
   json_t *p;
   size_t warned = 0;
+  int thermal = 0;
   json_array_foreach(parts, i, p)
   {
     failed += json_object_get(p, "error") != NULL;
     warned += json_array_size(json_object_get(p, "warnings")) > 0;
+    thermal |= json_object_get(json_object_get(p, "summary"), "gas_hysteresis_energy") != NULL;
   }
   api_set(doc, "cases", json_deep_copy(parts), &bad);
   api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
   api_set(doc, "warned_cases", json_integer((json_int_t)warned), &bad);
-  api_set(doc, "units", hsu_units(), &bad);
+  api_set(doc, "units", hsu_units(thermal), &bad);
   api_set(doc, "conventions", hsu_conventions(), &bad);
   if (bad) {
     json_decref(doc);

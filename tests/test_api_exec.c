@@ -575,9 +575,41 @@ static void test_ride_thermal(void)
   json_decref(r);
 }
 
+/* The unit process with thermal gas (MODEL 6.3): its result's units name the two thermal
+ * members (the dashboard takes every unit from them), a polytropic run's units neither. */
+static void test_hsu_sine_thermal_units(void)
+{
+  const char *in[] = {"{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.02, "
+                      "\"frequency\": 1, \"cycles\": 2}, \"series\": true, \"unit\": "
+                      "{\"preset\": \"paper-test-unit\", \"gas_model\": \"thermal\", "
+                      "\"thermal_time_constant\": 1}}",
+                      "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.02, "
+                      "\"frequency\": 1, \"cycles\": 2}, \"series\": true}"};
+  for (int k = 0; k < 2; k++) {
+    json_t *r = t_resolve("hsu-sine", in[k]);
+    struct hsu_err e = {0};
+    json_t *d = r ? api_execute("hsu-sine", r, NULL, &e) : NULL;
+    const json_t *u = json_object_get(d, "units");
+    const char *ue = json_string_value(json_object_get(u, "gas_hysteresis_energy"));
+    const char *ut = json_string_value(json_object_get(u, "gas_temperature"));
+    int has = json_object_get(json_object_get(d, "summary"), "gas_hysteresis_energy") &&
+              json_object_get(json_object_get(d, "series"), "gas_temperature");
+    if (k == 0)
+      CHECK(d && has && ue && !strcmp(ue, "J") && ut && !strcmp(ut, "K"),
+            "thermal hsu-sine: gas_hysteresis_energy in J, gas_temperature in K (%s, %s): %s",
+            ue ? ue : "-", ut ? ut : "-", e.text);
+    else
+      CHECK(d && !has && !ue && !ut, "polytropic hsu-sine: no thermal members or units: %s",
+            e.text);
+    json_decref(d);
+    json_decref(r);
+  }
+}
+
 int main(void)
 {
   test_hsu_sine();
+  test_hsu_sine_thermal_units();
   test_hsu_sweep();
   test_hsu_fit();
   test_ride();

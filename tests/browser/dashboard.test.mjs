@@ -451,6 +451,38 @@ try {
     const accBad = accRows.filter((r) => r.u !== su[r.k].replace(/\^2\b/g, '²'));
     check(`compare view: every acceleration number shows its unit (${accRows.length} rows)`, accRows.length >= 6 && accBad.length === 0, JSON.stringify(accBad));
     await shot('compare-ride');
+
+    // Thermal gas (MODEL 6.3): the same ride with thermal station units draws one gas
+    // temperature line per station, in K, equal to the API's series; the polytropic ride
+    // (second) and the unit's polytropic hsu-sine draw none; a thermal hsu-sine draws its own.
+    const thermalUnit = { preset: 'bmp1-station-unit', gas_model: 'thermal', thermal_time_constant: 1.0 };
+    const th = await apiSubmit('ride', { ...want.ride, vehicle: { preset: 'bmp1-station-unit', suspension: { type: 'hsu', unit: thermalUnit } } }, ['browser-test']);
+    const thSine = await apiSubmit('hsu-sine', { ...want['hsu-sine'], unit: { preset: 'paper-test-unit', gas_model: 'thermal', thermal_time_constant: 1.0 } }, ['browser-test']);
+    const gasChart = (name) => page.evaluate((n) => { const cv = document.querySelector(`canvas[data-chart="${n}"]`); const c = cv && window.Chart.getChart(cv);
+      return c ? { y: c.data.datasets.map((d) => d.data.map((q) => q.y)), title: c.options.scales.y.title.text } : null; }, name);
+    await openJob(second);
+    check('no gas temperature chart for a polytropic hsu ride', (await page.$('canvas[data-chart="ride-gas-temperature"]')) === null && (await page.$('canvas[data-chart="ride-seat"]')) !== null);
+    await apiWait(th);
+    const rt = await apiGet(`/jobs/${th}/results`);
+    await openJob(th);
+    const g = await gasChart('ride-gas-temperature');
+    check('a thermal ride draws the gas temperature of each station in K, equal to the API\'s series',
+      g && Array.isArray(rt.series.gas_temperature) && g.y.length === rt.series.gas_temperature.length && g.y.length === rt.stations.length &&
+      g.y.every((ys, j) => same(ys, rt.series.gas_temperature[j]) && ys.length === rt.series.t.length) && /\bK\b/.test(g.title),
+      JSON.stringify(g && { n: g.y.length, title: g.title }));
+    await shot('job-ride-thermal');
+    if (extra['hsu-sine']) {
+      await openJob(extra['hsu-sine']);
+      check('no gas temperature chart for a polytropic hsu-sine', (await page.$('canvas[data-chart="sine-gas-temperature"]')) === null && (await page.$('canvas[data-chart="sine-fz"]')) !== null);
+    }
+    await apiWait(thSine);
+    const rs = await apiGet(`/jobs/${thSine}/results`);
+    await openJob(thSine);
+    const gs = await gasChart('sine-gas-temperature');
+    const cap = await page.textContent('figure[data-figure="sine-gas-temperature"] figcaption').catch(() => '');
+    check('a thermal hsu-sine draws its gas temperature in K and names its gas hysteresis energy',
+      gs && gs.y.length === 1 && gs.y[0].length === rs.series.t.length && same(gs.y[0], rs.series.gas_temperature) && /\bK\b/.test(gs.title) && /gas hysteresis energy \S+ J/.test(cap),
+      JSON.stringify(gs && { n: gs.y.length, title: gs.title, cap }));
   }
 
   // ---- 5c. a rig CSV uploaded through the page = hsusim rig-import of the same file

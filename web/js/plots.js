@@ -119,6 +119,10 @@ export function plotSine(parent, result, view = {}) {
       { label: 'p2 (upper)', y: s.p2, key: 'p2', order: 1 },
       { label: 'pg (gas)', y: s.pg, key: 'pg', dash: [7, 4], width: 2.5, order: 0, colour: '#111111' },
     ], u, 'in MPa', { link: view.link }) : null,
+    // Thermal gas only (MODEL 6.3): the gas temperature, K; absent for a polytropic unit.
+    Array.isArray(s.gas_temperature) ? timeChart(parent, 'sine-gas-temperature', 'Gas temperature against time', s.t, [
+      { label: 'gas temperature', y: s.gas_temperature, key: 'gas_temperature' },
+    ], u, `thermal gas${result.summary && Number.isFinite(result.summary.gas_hysteresis_energy) ? `; gas hysteresis energy ${fmt(result.summary.gas_hysteresis_energy)} ${resultUnit(u, 'summary', 'gas_hysteresis_energy') || 'J'}` : ''}`, { link: view.link }) : null,
   ].filter(Boolean);
 }
 
@@ -231,7 +235,13 @@ export function plotRide(parent, result, view = {}) {
   const acc = ['seat_acceleration', 'seat_acceleration_wk', 'zb_acceleration'].filter(has)
     .map((k) => ({ label: label(k), y: s[k], key: k, axisLabel: 'acceleration' }));
   if (acc.length) charts.push(timeChart(parent, 'ride-seat', 'Seat and body acceleration', s.t, acc, u, '', { link: view.link || 'ride' }));
-  const others = Object.keys(s).filter((k) => k !== 't' && Array.isArray(s[k]) && !['zb', 'th', ...acc.map((a) => a.key)].includes(k));
+  // Thermal gas stations (MODEL 6.3): one line per station that reports gas temperatures (its
+  // stations entry carries gas_temperature_min); no chart for a polytropic or torsion-bar vehicle.
+  const gas = Array.isArray(s.gas_temperature) && Array.isArray(s.gas_temperature[0]) ? s.gas_temperature
+    .map((y, j) => ({ label: `station ${j + 1}`, y, key: 'gas_temperature', axisLabel: 'gas temperature', j }))
+    .filter((r) => !Array.isArray(result.stations) || !result.stations[r.j] || Number.isFinite(result.stations[r.j].gas_temperature_min)) : [];
+  if (gas.length) charts.push(timeChart(parent, 'ride-gas-temperature', 'Gas temperature of the thermal stations', s.t, gas, u, 'thermal gas stations', { link: view.link || 'ride' }));
+  const others = Object.keys(s).filter((k) => k !== 't' && Array.isArray(s[k]) && !['zb', 'th', 'gas_temperature', ...acc.map((a) => a.key)].includes(k));
   if (others.length) {
     const sel = el('select', { id: 'ride-other-series' }, others.map((k) => el('option', { value: k, text: k })));
     const holder = el('div');
