@@ -46,7 +46,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402
+import srvlib  # noqa: E402
+import it_srv_crash  # noqa: E402  (variant: the crash test's small jobs)
 
 WORK = srvlib.WORK
 check = srvlib.check
@@ -375,12 +376,12 @@ def removed_lines(s):
 def retention():
     import sqlite3
     s = srvlib.Server("retention", "--retention", "3", "--log-level", "info", "--workers", "1")
-    first = [s.submit("hsu-sine", srvlib.variant(i))[1]["jobID"] for i in range(4)]
+    first = [s.submit("hsu-sine", it_srv_crash.variant(i))[1]["jobID"] for i in range(4)]
     for j in first:
         s.wait(j)
     t_done = time.time()
     time.sleep(1.0)
-    late = s.submit("hsu-sine", srvlib.variant(9))[1]["jobID"]
+    late = s.submit("hsu-sine", it_srv_crash.variant(9))[1]["jobID"]
     s.wait(late)
     check(all(s.js("GET", "/jobs/" + j)[0] == 200 for j in first),
           "finished jobs are kept before --retention passes")
@@ -400,7 +401,7 @@ def retention():
     s = srvlib.Server("retention-size", "--log-level", "info", "--workers", "1")
     ids = []
     for i in range(8):
-        jid = s.submit("hsu-sine", srvlib.variant(i))[1]["jobID"]
+        jid = s.submit("hsu-sine", it_srv_crash.variant(i))[1]["jobID"]
         s.wait(jid)
         ids.append(jid)
         time.sleep(0.01)

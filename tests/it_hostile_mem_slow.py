@@ -41,7 +41,8 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import it_srv_crash as srvlib  # noqa: E402
+import srvlib  # noqa: E402
+import it_srv_crash  # noqa: E402  (variant: the crash test's small jobs)
 
 SRC = sys.argv[2]
 check = srvlib.check
