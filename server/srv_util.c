@@ -1,11 +1,12 @@
 /*
- * srv_util.c - clocks, identifiers, RFC 3339 times, gzip, hashing and constant-time
- * comparison for hsusimd.
+ * srv_util.c - clocks, identifiers, RFC 3339 times, gzip (level 6, through gz.c), hashing
+ * and constant-time comparison for hsusimd.
  *
  * ETag hash: 64-bit FNV-1a, h = (h ^ byte) * 1099511628211 from h0 = 14695981039346656037;
  * it only has to change whenever the result's bytes change, not resist an attacker.
  */
 #include "srv.h"
+#include "gz.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -14,7 +15,6 @@
 #include <sys/random.h>
 #include <time.h>
 #include <unistd.h>
-#include <zlib.h>
 
 int64_t srv_now_ms(void)
 {
@@ -90,73 +90,12 @@ void srv_time_format(int64_t ms, char out[32])
 
 void *srv_gzip(const void *data, size_t len, size_t *out_len)
 {
-  z_stream z;
-  memset(&z, 0, sizeof z);
-  /* windowBits 15 + 16: gzip wrapper (RFC 1952), so the bytes can go out as
-   * Content-Encoding: gzip unchanged. Level 6: zlib's default speed/size balance. */
-  if (deflateInit2(&z, 6, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
-    return NULL;
-  uLong cap = deflateBound(&z, (uLong)len);
-  unsigned char *out = malloc(cap);
-  if (!out) {
-    deflateEnd(&z);
-    return NULL;
-  }
-  z.next_in = (Bytef *)(uintptr_t)data;
-  z.avail_in = (uInt)len;
-  z.next_out = out;
-  z.avail_out = (uInt)cap;
-  int rc = deflate(&z, Z_FINISH);
-  *out_len = z.total_out;
-  deflateEnd(&z);
-  if (rc != Z_STREAM_END) {
-    free(out);
-    return NULL;
-  }
-  return out;
+  return gz_deflate(data, len, 6, out_len); /* level 6: zlib's default speed/size balance */
 }
 
 char *srv_gunzip(const void *gz, size_t len, size_t expect, size_t *out_len)
 {
-  z_stream z;
-  memset(&z, 0, sizeof z);
-  if (inflateInit2(&z, 15 + 16) != Z_OK)
-    return NULL;
-  size_t cap = expect ? expect + 1 : 4 * len + 64;
-  char *out = malloc(cap);
-  if (!out) {
-    inflateEnd(&z);
-    return NULL;
-  }
-  z.next_in = (Bytef *)(uintptr_t)gz;
-  z.avail_in = (uInt)len;
-  int rc;
-  for (;;) {
-    z.next_out = (Bytef *)out + z.total_out;
-    z.avail_out = (uInt)(cap - 1 - z.total_out);
-    rc = inflate(&z, Z_NO_FLUSH);
-    if (rc == Z_STREAM_END)
-      break;
-    if (rc != Z_OK && rc != Z_BUF_ERROR)
-      goto fail;
-    if (z.avail_out == 0) {
-      char *bigger = realloc(out, 2 * cap);
-      if (!bigger)
-        goto fail;
-      out = bigger;
-      cap *= 2;
-    } else if (z.avail_in == 0) {
-      goto fail; /* truncated stream */
-    }
-  }
-  *out_len = z.total_out;
-  out[z.total_out] = 0;
-  inflateEnd(&z);
-  return out;
-fail:
-  inflateEnd(&z);
-  free(out);
-  return NULL;
+  return gz_inflate(gz, len, expect, out_len);
 }
 
 void srv_hash_hex(const void *data, size_t len, char out[17])

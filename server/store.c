@@ -6,6 +6,7 @@
  * by the writer) and a checkpoint connection used by store_checkpoint(). Statements are cached
  * per connection (prepared once with SQLITE_PREPARE_PERSISTENT, reset after each use).
  */
+#include "gz.h"
 #include "store_impl.h"
 
 #include <pthread.h>
@@ -15,7 +16,6 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
-#include <zlib.h>
 
 /* WAL bound: past it the checkpointer resets the WAL under the writer lock (store_checkpoint,
  * every 0.25 s). 16 MiB is about 300 jobs' worth at 52 KB of WAL per job, so the reset costs
@@ -629,24 +629,8 @@ static void *inputs_pack(const char *text, size_t *n)
   *n = 0;
   if (len < 128)
     return NULL; /* gzip's 18 bytes of framing would not pay */
-  z_stream z;
-  memset(&z, 0, sizeof z);
-  if (deflateInit2(&z, 1, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK)
-    return NULL;
-  uLong cap = deflateBound(&z, (uLong)len);
-  unsigned char *out = malloc(cap);
-  if (!out) {
-    deflateEnd(&z);
-    return NULL;
-  }
-  z.next_in = (Bytef *)(uintptr_t)text;
-  z.avail_in = (uInt)len;
-  z.next_out = out;
-  z.avail_out = (uInt)cap;
-  int rc = deflate(&z, Z_FINISH);
-  *n = z.total_out;
-  deflateEnd(&z);
-  if (rc != Z_STREAM_END || *n >= len) {
+  void *out = gz_deflate(text, len, 1, n);
+  if (out && *n >= len) {
     free(out);
     *n = 0;
     return NULL;
@@ -661,42 +645,8 @@ static char *inputs_col(sqlite3_stmt *s, int i)
   int n = sqlite3_column_bytes(s, i);
   if (sqlite3_column_type(s, i) != SQLITE_BLOB || n < 2 || b[0] != 0x1f || b[1] != 0x8b)
     return dup_col(s, i);
-  z_stream z;
-  memset(&z, 0, sizeof z);
-  if (inflateInit2(&z, 15 + 16) != Z_OK)
-    return NULL;
-  size_t cap = (size_t)n * 8 + 64;
-  char *out = malloc(cap);
-  z.next_in = (Bytef *)(uintptr_t)b;
-  z.avail_in = (uInt)n;
-  int rc = Z_OK;
-  while (out) {
-    z.next_out = (Bytef *)out + z.total_out;
-    z.avail_out = (uInt)(cap - 1 - z.total_out);
-    rc = inflate(&z, Z_NO_FLUSH);
-    if (rc == Z_STREAM_END || (rc != Z_OK && rc != Z_BUF_ERROR))
-      break;
-    if (z.avail_out == 0) {
-      char *bigger = realloc(out, cap * 2);
-      if (!bigger) {
-        free(out);
-        out = NULL;
-        break;
-      }
-      out = bigger;
-      cap *= 2;
-    } else if (z.avail_in == 0) {
-      break; /* truncated */
-    }
-  }
-  if (out && rc == Z_STREAM_END) {
-    out[z.total_out] = 0;
-  } else {
-    free(out);
-    out = NULL;
-  }
-  inflateEnd(&z);
-  return out;
+  size_t len;
+  return gz_inflate(b, (size_t)n, 0, &len);
 }
 
 static void copy_col(char *dst, size_t n, sqlite3_stmt *s, int i)
