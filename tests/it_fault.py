@@ -221,6 +221,19 @@ def disk_full():
             acked.append(doc["jobID"])
         for jid in acked:
             s.wait(jid)
+        # Empty the WAL first: a WAL the server's checkpoint has restarted keeps its file size,
+        # and a commit that fits in its old frames needs no new space, so with a full disk the
+        # submission below was accepted (201) in 3 of 5 runs and the readiness probe's one-page
+        # commit succeeded. With the WAL truncated to 0 bytes every commit needs new space.
+        for _ in range(50):
+            db = sqlite3.connect(s.db)
+            busy = db.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()[0]
+            db.close()
+            if busy == 0 and os.path.getsize(s.db + "-wal") == 0:
+                break
+            time.sleep(0.1)
+        check(os.path.getsize(s.db + "-wal") == 0, "full filesystem: the WAL truncated before the "
+              "disk fills (%d bytes)" % os.path.getsize(s.db + "-wal"))
         filler = os.path.join(mnt, "filler")
         with open(filler, "wb", buffering=0) as f:
             try:
@@ -356,7 +369,11 @@ def undo_readonly(db, good):
 # ---- 3. worker failures
 
 def worker_failures():
-    s = srvlib.Server("fault-worker", "--workers", "1", "--job-timeout", "0.5")
+    # 3 s: the stroke-exceeded run (0.03 s of CPU in the release build) and the small job
+    # after the timeouts must finish inside it under TSan on a loaded machine (with 0.5 s the
+    # stroke run passed its deadline at t = 0.025 s under TSan with load 19); the two long
+    # jobs take 6 s (sweep) and 14 s (ride) of CPU in the release build, far past it.
+    s = srvlib.Server("fault-worker", "--workers", "1", "--job-timeout", "3")
     st, _, doc = submit(s, {"excitation": {"type": "sine", "amplitude": 0.17, "frequency": 1}})
     d = s.wait(doc["jobID"])
     st, data = s.req("GET", "/jobs/%s/results" % doc["jobID"])
@@ -365,11 +382,11 @@ def worker_failures():
           prob.get("error") == "stroke_exceeded" and prob.get("chamber"),
           "stroke exceeded: failed with the reason (%s)" % d["message"][:80])
     for what, process, inputs in [
-            # 35 runs of 30 cycles: seconds of CPU in any build, far past the limit
-            ("hsu-sweep past --job-timeout 0.5", "hsu-sweep", {"cycles": 30}),
-            ("ride on hydro-gas units past --job-timeout 0.5", "ride",
+            # 35 runs of 30 cycles and 200 s of ride: far past the limit in any build
+            ("hsu-sweep past --job-timeout 3", "hsu-sweep", {"cycles": 30}),
+            ("ride on hydro-gas units past --job-timeout 3", "ride",
              {"vehicle": {"preset": "bmp1", "suspension": {"type": "hsu"}},
-              "road": {"type": "iso8608", "class": "C", "speed": 10}, "duration": 60})]:
+              "road": {"type": "iso8608", "class": "C", "speed": 10}, "duration": 200})]:
         t0 = time.time()
         st, _, doc = submit(s, inputs, process)
         d = s.wait(doc["jobID"], timeout=120)

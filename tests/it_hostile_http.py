@@ -15,8 +15,8 @@ drain   SIGTERM while a multi-megabyte body is being read or parsed, synchronous
         answer or a closed connection, and a job acknowledged 201/200 is stored (found after a
         restart).
 retention
-        --retention 3: finished jobs are kept 1 s after they finished and removed within
-        3 s + one 5 s sweep, results included, each removal logged with the job and the
+        --retention 6: finished jobs are kept 1 s after they finished and removed within
+        6 s + one 5 s sweep, results included, each removal logged with the job and the
         reason; --max-results-bytes: with results of known sizes, the oldest finished jobs go
         first and what stays fits in the budget (sum of stored result bytes from the database);
         inputs are stored compactly (gzip): an upload of 20,000 random points is stored in
@@ -375,7 +375,10 @@ def removed_lines(s):
 
 def retention():
     import sqlite3
-    s = srvlib.Server("retention", "--retention", "3", "--log-level", "info", "--workers", "1")
+    # 6 s: the late job below is submitted and run well inside it even under the sanitizers on
+    # a loaded machine (with 3 s, submitting and running it took over 2 s at load 20 and the
+    # first jobs were already gone).
+    s = srvlib.Server("retention", "--retention", "6", "--log-level", "info", "--workers", "1")
     first = [s.submit("hsu-sine", it_srv_crash.variant(i))[1]["jobID"] for i in range(4)]
     for j in first:
         s.wait(j)
@@ -385,11 +388,11 @@ def retention():
     s.wait(late)
     check(all(s.js("GET", "/jobs/" + j)[0] == 200 for j in first),
           "finished jobs are kept before --retention passes")
-    end = t_done + 3 + 5 + 5  # retention, sweep period, slack
+    end = t_done + 6 + 5 + 5  # retention, sweep period, slack
     while time.time() < end and any(s.js("GET", "/jobs/" + j)[0] == 200 for j in first):
         time.sleep(0.2)
     gone = [j for j in first if s.js("GET", "/jobs/" + j)[0] == 404]
-    check(len(gone) == 4, "after --retention 3 the 4 finished jobs are gone (%d), %.1f s after "
+    check(len(gone) == 4, "after --retention 6 the 4 finished jobs are gone (%d), %.1f s after "
           "they finished" % (len(gone), time.time() - t_done))
     st, _ = s.js("GET", "/jobs/%s/results" % first[0])
     check(st == 404, "their results are gone too (%d)" % st)
