@@ -17,11 +17,11 @@ die() { echo "FAIL - $*"; echo "0 passed, 1 failed"; exit 1; }
 command -v node >/dev/null || die "node missing (deploy/install-deps.sh test installs nodejs)"
 command -v npm >/dev/null || die "npm missing (Node.js 20 with npm is needed for playwright-core)"
 
-# playwright-core and @axe-core/playwright (with its axe-core) from the lock file, only when
+# playwright-core and axe-core from the lock file, only when
 # one is missing or of another version than the lock's.
 BR=$SRC/tests/browser
 vers() { node -e 'const l = require(process.argv[1]); const d = process.argv[2];
-  const out = []; for (const p of ["playwright-core", "@axe-core/playwright", "axe-core"]) {
+  const out = []; for (const p of ["playwright-core", "axe-core"]) {
     if (d === "lock") out.push(l.packages["node_modules/" + p].version);
     else { try { out.push(require(d + "/node_modules/" + p + "/package.json").version) } catch (e) { out.push("none") } } }
   console.log(out.join(" "))' "$BR/package-lock.json" "$1"; }

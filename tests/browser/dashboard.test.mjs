@@ -6,7 +6,7 @@
 // by the server's --cors-origin), ARTIFACTS (folder for the screenshots).
 // Every check compares what the page shows with what the API returns for the same job.
 import { chromium } from 'playwright-core';
-import AxeBuilder from '@axe-core/playwright';
+import { createRequire } from 'node:module';
 import { mkdirSync, readFileSync, statSync } from 'node:fs';
 import { execFileSync } from 'node:child_process';
 
@@ -79,8 +79,18 @@ page.on('console', (m) => { if (m.type() === 'error' && !/Failed to load resourc
 
 // axe-core (WCAG 2 A/AA rules) on every page a screenshot is taken of: no serious or critical
 // violation. Chart canvases are images with a text alternative (aria-label + data table).
+// axe-core is injected into the page once per document (the dashboard changes pages by its
+// hash route, so one injection serves many audits) and run there on the whole document; the
+// page has no frames (checked), so the frame-by-frame run of @axe-core/playwright, which opens
+// a blank page to merge the frames' results on every audit, is not needed: the test took
+// 191 s with it and 132 s without, in one session on the same machine.
+const AXE_SOURCE = readFileSync(createRequire(import.meta.url).resolve('axe-core/axe.min.js'), 'utf8');
+const AXE_TAGS = ['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa'];
 async function axe(p, name) {
-  const r = await new AxeBuilder({ page: p }).withTags(['wcag2a', 'wcag2aa', 'wcag21a', 'wcag21aa']).analyze();
+  if (!(await p.evaluate(() => typeof window.axe === 'object'))) await p.addScriptTag({ content: AXE_SOURCE });
+  const frames = await p.evaluate(() => document.querySelectorAll('iframe, frame').length);
+  check(`axe: ${name} has no frames (axe runs on the top document only)`, frames === 0, `${frames} frames`);
+  const r = await p.evaluate((tags) => window.axe.run(document, { runOnly: { type: 'tag', values: tags } }), AXE_TAGS);
   const bad = r.violations.filter((v) => v.impact === 'serious' || v.impact === 'critical');
   check(`axe: ${name} has no serious or critical violation (${r.passes.length} rules pass)`, bad.length === 0,
     bad.map((v) => `${v.id}: ${v.nodes.slice(0, 2).map((n) => n.target.join(' ')).join(', ')}`).join('; '));
@@ -565,9 +575,10 @@ try {
   // ---- 6. the list is live: a job submitted behind the page's back appears and finishes there
   await page.goto(`${BASE}/#/jobs`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
-  // A ride of 120 s over an ISO 8608 class C road on hydro-gas units: a few seconds of work.
+  // A ride of 60 s over an ISO 8608 class C road on hydro-gas units: a few seconds of work
+  // (3.8 s of CPU, measured), longer than the list's 1 s refresh while a job runs.
   const live = await apiSubmit('ride', { vehicle: { preset: 'bmp1', suspension: { type: 'hsu' } },
-    road: { type: 'iso8608', class: 'C', speed: 10 }, duration: 120 }, ['browser-test', 'live']);
+    road: { type: 'iso8608', class: 'C', speed: 10 }, duration: 60 }, ['browser-test', 'live']);
   await page.waitForSelector(`tr[data-job="${live}"]`, { timeout: 15000 });
   const liveSeen = [];
   let shotRunning = false;
@@ -581,7 +592,8 @@ try {
   }
   const pcts = liveSeen.map((x) => parseFloat(x.split(' ')[1]));
   check(`the list follows a new job without a reload, progress never going back (${liveSeen.join(' → ')})`,
-    /^successful 100/.test(liveSeen[liveSeen.length - 1] || '') && pcts.every((v, i) => i === 0 || v >= pcts[i - 1]));
+    /^successful 100/.test(liveSeen[liveSeen.length - 1] || '') && liveSeen.some((x) => /^running /.test(x)) &&
+    pcts.every((v, i) => i === 0 || v >= pcts[i - 1]));
   await shot('jobs');
 
   // ---- 7. dismiss a job from its page
