@@ -23,6 +23,12 @@ option(HSUSIM_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" O
 
 add_compile_options(-Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wno-unused-parameter)
 add_compile_definitions(_POSIX_C_SOURCE=200809L _DEFAULT_SOURCE)
+# Sanitizer builds compile at -O1, as the AddressSanitizer and ThreadSanitizer manuals advise
+# for usable speed (their Debug build type alone is -O0); with -fno-omit-frame-pointer the
+# reports keep whole stacks.
+if(HSUSIM_SANITIZE OR HSUSIM_TSAN)
+  add_compile_options(-O1)
+endif()
 if(HSUSIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -19,22 +19,32 @@ WORK="$BUILD/tsan-work"
 rm -rf "$WORK"
 mkdir -p "$WORK/reports"
 export TSAN_OPTIONS="log_path=$WORK/reports/tsan halt_on_error=0 second_deadlock_stack=1 suppressions=$SRC/tests/tsan.supp"
-fail=0
 cd "$SRC/tests"
 t0=$(date +%s)
-/usr/bin/python3 it_srv_api.py "$BUILD/bin" "$SRC" "$WORK/api" >"$WORK/it_srv_api.log" 2>&1 ||
-  { echo "FAIL it_srv_api.py under TSan (log: $WORK/it_srv_api.log)"; grep FAIL "$WORK/it_srv_api.log" | head; fail=1; }
-/usr/bin/python3 it_srv_callback.py "$BUILD/bin" "$SRC" "$WORK/callback" >"$WORK/it_srv_callback.log" 2>&1 ||
-  { echo "FAIL it_srv_callback.py under TSan (log: $WORK/it_srv_callback.log)"; grep FAIL "$WORK/it_srv_callback.log" | head; fail=1; }
-/usr/bin/python3 it_srv_study.py "$BUILD/bin" "$SRC" "$WORK/study" >"$WORK/it_srv_study.log" 2>&1 ||
-  { echo "FAIL it_srv_study.py under TSan (log: $WORK/it_srv_study.log)"; grep FAIL "$WORK/it_srv_study.log" | head; fail=1; }
-/usr/bin/python3 it_fault.py "$BUILD/bin" "$SRC" "$WORK/fault" worker lock crash >"$WORK/it_fault.log" 2>&1 ||
-  { echo "FAIL it_fault.py under TSan (log: $WORK/it_fault.log)"; grep FAIL "$WORK/it_fault.log" | head; fail=1; }
+# run_one NAME [ARGS...]: tests/NAME.py under TSan, its output in $WORK/NAME.log; 1 on failure.
+run_one() {
+  local name=$1
+  shift
+  /usr/bin/python3 "$name.py" "$BUILD/bin" "$SRC" "$WORK/${name#it_}" "$@" >"$WORK/$name.log" 2>&1 && return 0
+  echo "FAIL $name.py under TSan (log: $WORK/$name.log)"
+  grep FAIL "$WORK/$name.log" | head
+  return 1
+}
+# Two lanes, one per core: it_srv_study (about 100 s under TSan, measured) beside the other
+# three in turn (about 110 s together); each test starts its own server on its own port and
+# database, so they share nothing but the CPU.
+run_one it_srv_study &
+lane=$!
+fail=0
+run_one it_srv_api || fail=1
+run_one it_srv_callback || fail=1
+run_one it_fault worker lock crash || fail=1
+wait $lane || fail=1
 reports=$(ls "$WORK"/reports/ 2>/dev/null | wc -l)
 if [ "$reports" -gt 0 ]; then
   echo "FAIL ThreadSanitizer: $reports report file(s) in $WORK/reports:"
   grep -h -A12 "WARNING: ThreadSanitizer" "$WORK"/reports/* | head -60
   fail=1
 fi
-[ $fail -eq 0 ] && echo "ok   TSan: it_srv_api.py and it_fault.py (crash loop, lock, worker timeouts) clean, $(( $(date +%s) - t0 )) s"
+[ $fail -eq 0 ] && echo "ok   TSan: it_srv_api.py, it_srv_callback.py, it_srv_study.py and it_fault.py (crash loop, lock, worker timeouts) clean, $(( $(date +%s) - t0 )) s"
 exit $fail
