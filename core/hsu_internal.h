@@ -41,6 +41,11 @@ int hsu_model_eval_mass_at(const struct hsu_params *p, double z, double zd, cons
  * or 1 outside the domain. */
 int hsu_model_jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
                        double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE]);
+/* hsu_unit_jac_mass (J and dF, either may be NULL) with the chamber pressures y = (x, v, p1,
+ * p2) of ym already recovered (hsu_unit_from_mass succeeded): the same result to the last
+ * bit without a second inversion. Returns 0, or 1 outside the domain. */
+int hsu_unit_jac_mass_at(const struct hsu_params *p, double z, double zd, const double ym[4],
+                         const double y[4], double J[4][4], double dF[4]);
 /* Gas pressure of a state (x, ..., [T]) in either gas model, Pa. */
 double hsu_gas_pressure_state(const struct hsu_params *p, const double *y);
 

@@ -18,6 +18,8 @@
  *   alpha = 0:  be = beta,  G = p/beta
  *   alpha > 0:  be = beta*(1 + a/p)/(1 + a*beta/p^2) = beta*p*(p + a)/(p^2 + a*beta)
  *               G  = (p + beta*ln p - (a + beta)*ln(p + a))/beta,   dG/dp = 1/be
+ *                  = p/beta - ln(1 + a/p) - (a/beta)*ln(p + a)   (the form computed: no
+ *                    cancellation, see hsu_oil)
  *
  * Jacobian pieces: dq/d(dp) = K*(dp^2/2 + pt^2)/(dp^2 + pt^2)^(5/4);
  * ds/dp2 = s/(2 be2), ds/dp1 = -s/(2 be1);
@@ -200,8 +202,13 @@ void hsu_oil(const struct hsu_params *p, double pr, double *beta_eff, double *db
     *beta_eff = beta * pr * (pr + a) / den;
   if (dbeta_dp)
     *dbeta_dp = beta * a * (2.0 * beta * pr - pr * pr + a * beta) / (den * den);
+  /* G = p/beta - ln(1 + a/p) - (a/beta) ln(p + a), the same function as
+   * (p + beta ln p - (a + beta) ln(p + a))/beta without its cancellation: there beta ln p and
+   * (a + beta) ln(p + a) are 1e4 times G at working pressures, which left G 2e-12 relative
+   * (the Newton steps of oil_g_inverse wandered at that noise until bisection stopped them). */
   if (G)
-    *G = (pr + beta * log(pr) - (a + beta) * log(pr + a)) / beta;
+    *G = pr > 0.0 ? pr / beta - log1p(a / pr) - a / beta * log(pr + a)
+                  : (pr == 0.0 ? -INFINITY : NAN);
 }
 
 double hsu_gas_pressure(const struct hsu_params *p, double x)
@@ -519,16 +526,10 @@ void hsu_params_paper_test_unit(struct hsu_params *p)
  * creep. Derivatives of the recovered pressures: dp_i/dm_i = be_i/m_i,
  * dp2/dx = -be2*Af/Vu, dp2/dz = be2*Ap/Vu, dp1/dz = -be1*(Ap - Ar)/Vl. */
 
-/* G^-1: the pressure whose density function is g. alpha = 0: beta*g. alpha > 0: G is
- * increasing from -inf (p -> 0) to +inf; Newton in u = ln p inside a bisection bracket. */
-static double oil_g_inverse(const struct hsu_params *p, double g)
+/* G^-1 by bracketing and safeguarded Newton in u = ln p: the robust fallback of
+ * oil_g_inverse below, from the start u. G is increasing from -inf (p -> 0) to +inf. */
+static double oil_g_inverse_bracketed(const struct hsu_params *p, double g, double u)
 {
-  double beta = p->bulk_modulus;
-  if (p->entrained_air == 0.0)
-    return beta * g;
-  double a = p->entrained_air * HSU_PA_ATM;
-  /* h(u) = G(e^u) - g, increasing in u; bracket by doubling steps */
-  double u = (g > 0.0) ? log(fmax(beta * g, a)) : g + (1.0 + a / beta) * log(a);
   double lo = u, hi = u, G;
   hsu_oil(p, exp(u), NULL, NULL, &G);
   double step = 1.0;
@@ -570,6 +571,54 @@ static double oil_g_inverse(const struct hsu_params *p, double g)
     u = un;
   }
   return exp(u);
+}
+
+/* G^-1: the pressure whose density function is g. alpha = 0: beta*g. alpha > 0, a = alpha*pa:
+ * the start solves the leading terms exactly, G ~ p/beta - a/p - (a/beta) ln p (ln(1 + a/p)
+ * ~ a/p for p >> a), i.e. the root of p^2 - beta*g'*p - a*beta = 0 with g' = g + (a/beta) ln p
+ * taken at the quadratic's first root; that is within (a/p)^2 of the answer at working
+ * pressures (1e-8 at 3 MPa with 0.3 % air), where the plain beta*g is 10 % off. Newton in
+ * u = ln p then converges quadratically (error after a step du ~ du^2/2, as G'' ~ G' in u):
+ * one or two evaluations of G instead of the 15 the bracketed search took; a step under
+ * 1e-10 leaves an error far below one ulp. A start in the low-pressure region (p ~ a, where
+ * ln(1 + a/p) is not a/p) or a large step falls back on the bracketed search. */
+/* The positive root of p^2 - b p - c = 0 (c > 0), without cancellation for b < 0. */
+static double quad_root(double b, double c)
+{
+  double d = sqrt(b * b + 4.0 * c);
+  return b >= 0.0 ? 0.5 * (b + d) : 2.0 * c / (d - b);
+}
+
+static double oil_g_inverse(const struct hsu_params *p, double g)
+{
+  double beta = p->bulk_modulus;
+  if (p->entrained_air == 0.0)
+    return beta * g;
+  double a = p->entrained_air * HSU_PA_ATM;
+  double pq = quad_root(beta * g, a * beta), u0;
+  if (pq > 10.0 * a) {
+    u0 = log(quad_root(beta * g + a * log(pq + a), a * beta));
+  } else {
+    /* p < 10 a, where p/beta < 1e-5 ln(1 + a/p): G ~ -ln(1 + a/p) - (a/beta) ln(p + a) */
+    double e = expm1(-(g + a / beta * log(a)));
+    double pl = e > 0.0 ? a / e : 0.0;
+    if (pl > 0.0 && isfinite(pl))
+      u0 = log(a / expm1(-(g + a / beta * log(pl + a))));
+    else /* p << a: G ~ ln p - (1 + a/beta) ln a */
+      u0 = g + (1.0 + a / beta) * log(a);
+  }
+  double u = u0;
+  for (int it = 0; it < 8 && u < 709.0; it++) {
+    double pr = exp(u), be, G;
+    hsu_oil(p, pr, &be, NULL, &G);
+    double du = -(G - g) * be / pr; /* dG/du = p/be */
+    if (!isfinite(du) || fabs(du) > 0.5)
+      break;
+    u += du;
+    if (fabs(du) <= 1e-10 * fmax(1.0, fabs(u)))
+      return exp(u);
+  }
+  return oil_g_inverse_bracketed(p, g, u0);
 }
 
 void hsu_unit_to_mass(const struct hsu_params *p, double z, const double y[4], double ym[4])
@@ -710,14 +759,12 @@ int hsu_unit_rhs_mass(const struct hsu_params *p, double z, double zd, const dou
  *   dT/dt = (gamma - 1) T Af v/Vg + (T_w - T)/tau:
  *     d/dx = (gamma - 1) T Af^2 v/Vg^2, d/dv = (gamma - 1) T Af/Vg,
  *     d/dT = (gamma - 1) Af v/Vg - 1/tau */
-static int jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
-                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double dz[4], double dzd[4],
-                    double dF[4], double *dF_dz, double *dF_dzd)
+static int jac_mass_at(const struct hsu_params *p, double z, double zd, const double *ym,
+                       const double *y, double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double dz[4],
+                       double dzd[4], double dF[4], double *dF_dz, double *dF_dzd)
 {
-  double y[4], vol[3];
+  double vol[3];
   int thermal = p->gas_model == HSU_GAS_THERMAL;
-  if (hsu_unit_from_mass(p, z, ym, y))
-    return 1;
   hsu_unit_volumes(p, z, ym, vol);
   double Vu = vol[0], Vl = vol[1], Vg = vol[2];
   if (!(Vg > 0.0))
@@ -775,6 +822,31 @@ static int jac_mass(const struct hsu_params *p, double z, double zd, const doubl
     *dF_dz = Ap * dp2_dz - (Ap - Ar) * dp1_dz;
   if (dF_dzd)
     *dF_dzd = p->piston_friction;
+  return 0;
+}
+
+static int jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
+                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double dz[4], double dzd[4],
+                    double dF[4], double *dF_dz, double *dF_dzd)
+{
+  double y[4];
+  if (hsu_unit_from_mass(p, z, ym, y))
+    return 1;
+  return jac_mass_at(p, z, zd, ym, y, J, dz, dzd, dF, dF_dz, dF_dzd);
+}
+
+int hsu_unit_jac_mass_at(const struct hsu_params *p, double z, double zd, const double ym[4],
+                         const double y[4], double J[4][4], double dF[4])
+{
+  double Jn[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
+  if (p->gas_model == HSU_GAS_THERMAL)
+    return 1; /* 5 states: hsu_model_jac_mass */
+  if (jac_mass_at(p, z, zd, ym, y, J ? Jn : NULL, NULL, NULL, dF, NULL, NULL))
+    return 1;
+  if (J)
+    for (int i = 0; i < 4; i++)
+      for (int j = 0; j < 4; j++)
+        J[i][j] = Jn[i][j];
   return 0;
 }
 

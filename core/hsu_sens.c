@@ -138,12 +138,16 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
  * with z and x, alike; tests/test_core_calib_sens.c (c) now covers every parameter.
  * Returns 0, or 1 outside the domain or where a perturbed parameter is refused. */
 static int partials(struct sens_run *r, double z, double zd, double zdd, const double *ym,
-                    double J[4][4], double dFdy[4], double (*b)[4], double *dFp)
+                    const double *ypre, double J[4][4], double dFdy[4], double (*b)[4],
+                    double *dFp)
 {
   double y[4];
   r->partial_evals++;
-  if (hsu_unit_jac_mass(r->p, z, zd, ym, J, NULL, NULL, dFdy, NULL, NULL) ||
-      hsu_unit_from_mass(r->p, z, ym, y))
+  if (ypre) /* the pressures of ym, already recovered by the caller */
+    memcpy(y, ypre, sizeof y);
+  else if (hsu_unit_from_mass(r->p, z, ym, y))
+    return 1;
+  if (hsu_unit_jac_mass_at(r->p, z, zd, ym, y, J, dFdy))
     return 1;
   for (size_t j = 0; j < r->np; j++) {
     double v = *r->ref[j], h = r->h[j], fp[4], fm[4], Fp, Fm, mp[4], mm[4];
@@ -191,7 +195,7 @@ static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vecto
     double z, zd, dFdy[4];
     motion(r, t, &z, &zd, NULL);
     r->cache_ok = 0;
-    if (partials(r, z, zd, 0.0, ym, r->cache_J, dFdy, r->cache_b, NULL))
+    if (partials(r, z, zd, 0.0, ym, NULL, r->cache_J, dFdy, r->cache_b, NULL))
       return 1;
     r->cache_ok = 1;
     r->cache_t = t;
@@ -279,13 +283,13 @@ static void initial_mass(const struct hsu_params *q, double z0, double ym[4])
 static int force_and_partials(struct sens_run *r, double z, double zd, double zdd,
                               const double *ym, double *F, double dFdy[4], double *dFdp)
 {
-  double yd[4], f0, J[4][4];
-  if (hsu_model_eval_mass(r->p, z, zd, ym, yd, &f0, NULL, NULL))
+  double yd[4], f0, J[4][4], ypr[4];
+  if (hsu_model_eval_mass(r->p, z, zd, ym, yd, &f0, ypr, NULL))
     return 1;
   *F = f0 + r->p->piston_mass * zdd;
   if (!dFdy)
     return 0;
-  return partials(r, z, zd, zdd, ym, J, dFdy, NULL, dFdp);
+  return partials(r, z, zd, zdd, ym, ypr, J, dFdy, NULL, dFdp);
 }
 
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
