@@ -18,7 +18,6 @@
  * these records is 15-25 % of its value, so it cannot lie within 3 % in every set.
  */
 #include <math.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,59 +25,8 @@
 #include "hsu.h"
 #include "hsu_calib.h"
 
+#include "../tests/calib_synth.h"
 
-static const double two_pi = 6.283185307179586476925286766559;
-
-/* splitmix64 and Box-Muller: a reproducible Gaussian per seed */
-static uint64_t rng_state;
-static double uniform01(void)
-{
-  uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return ((double)(z >> 11) + 0.5) / 9007199254740992.0;
-}
-static double gauss(void)
-{
-  return sqrt(-2.0 * log(uniform01())) * cos(two_pi * uniform01());
-}
-
-struct rec {
-  double t[400], z[400], f[400];
-  struct hsu_record r;
-};
-
-/* z = A sin(2 pi f t), `cycles` periods at spc samples, 1 settle cycle; force from the model
- * at rtol 1e-8 (the data's own integration error far below the calibration's) plus Gaussian
- * noise of `noise` times the force range. */
-static int make_record(struct rec *out, const struct hsu_params *p, double A, double f,
-                       int cycles, int spc, double noise)
-{
-  size_t n = (size_t)cycles * (size_t)spc + 1;
-  if (n > 400)
-    return 1;
-  for (size_t i = 0; i < n; i++) {
-    out->t[i] = (double)i / (f * spc);
-    out->z[i] = A * sin(two_pi * f * out->t[i]);
-  }
-  out->r = (struct hsu_record){out->t, out->z, out->f, n, f, 1};
-  struct hsu_control c = {0};
-  c.rtol = 1e-8;
-  struct hsu_err e;
-  if (hsu_record_model(p, &out->r, &c, out->f, NULL, NULL, &e)) {
-    fprintf(stderr, "model: %s\n", e.text);
-    return 1;
-  }
-  double lo = out->f[0], hi = out->f[0];
-  for (size_t i = 0; i < n; i++) {
-    lo = fmin(lo, out->f[i]);
-    hi = fmax(hi, out->f[i]);
-  }
-  for (size_t i = 0; i < n; i++)
-    out->f[i] += noise * (hi - lo) * gauss();
-  return 0;
-}
 
 static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "gas_volume",
                                       "gas_precharge_pressure"};
@@ -92,15 +40,21 @@ int main(int argc, char **argv)
   const double lo[4] = {0.3, 5e8, 5e-5, 5e5}, hi[4] = {1.0, 3e9, 1e-3, 8e6};
   int inside2 = 0, total = 0, within3 = 0, sets = 0;
   double z2[4] = {0};
-  static struct rec R[3];
+  static struct synth_rec R[3];
+  struct hsu_params truth;
+  hsu_params_paper_test_unit(&truth);
+  truth.entrained_air = 0.003;
+  for (int k = 0; k < 3; k++) { /* noise-free, once for all seeds (calib_synth.h) */
+    struct hsu_err e;
+    if (synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e)) {
+      fprintf(stderr, "model: %s\n", e.text);
+      return 1;
+    }
+  }
   for (int seed = 1; seed <= nsets; seed++) {
-    struct hsu_params truth;
-    hsu_params_paper_test_unit(&truth);
-    truth.entrained_air = 0.003;
-    rng_state = (uint64_t)seed * 1000003u;
+    uint64_t rng = (uint64_t)seed * 1000003u;
     for (int k = 0; k < 3; k++)
-      if (make_record(&R[k], &truth, A[k], fr[k], 2, 100, 0.005))
-        return 1;
+      synth_noise(&R[k], 0.005, &rng);
     struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
     struct hsu_calib_free fp[4];
     struct hsu_params start = truth;

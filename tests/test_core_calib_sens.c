@@ -25,6 +25,7 @@
 #include "hsu.h"
 #include "hsu_calib.h"
 
+#include "calib_synth.h"
 #include "check.h"
 
 #ifdef SENS_ALL
@@ -36,50 +37,14 @@
 #define SENS_TEST_NAME "test_core_calib_sens"
 #endif
 
-static const double two_pi = 6.283185307179586476925286766559;
-
-static uint64_t rng_state;
-static double uniform01(void)
+/* a record of calib_synth.h; the data's force at rtol 1e-8 */
+static void make_record(struct synth_rec *out, const struct hsu_params *p, double A, double f,
+                        int cycles, int spc, double noise, uint64_t *rng)
 {
-  uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return ((double)(z >> 11) + 0.5) / 9007199254740992.0;
-}
-static double gauss(void)
-{
-  return sqrt(-2.0 * log(uniform01())) * cos(two_pi * uniform01());
-}
-
-struct rec {
-  double t[1000], z[1000], f[1000];
-  struct hsu_record r;
-};
-
-/* z = A sin(2 pi f t), `cycles` periods at spc samples, 1 settle cycle; force from the model
- * at rtol 1e-8 plus Gaussian noise of `noise` times the force range. */
-static void make_record(struct rec *out, const struct hsu_params *p, double A, double f,
-                        int cycles, int spc, double noise)
-{
-  size_t n = (size_t)cycles * (size_t)spc + 1;
-  CHECK(n <= 1000, "record too long");
-  for (size_t i = 0; i < n; i++) {
-    out->t[i] = (double)i / (f * spc);
-    out->z[i] = A * sin(two_pi * f * out->t[i]);
-  }
-  out->r = (struct hsu_record){out->t, out->z, out->f, n, f, 1};
-  struct hsu_control c = {0};
-  c.rtol = 1e-8;
   struct hsu_err e;
-  CHECK(hsu_record_model(p, &out->r, &c, out->f, NULL, NULL, &e) == 0, "%s", e.text);
-  double lo = out->f[0], hi = out->f[0];
-  for (size_t i = 0; i < n; i++) {
-    lo = fmin(lo, out->f[i]);
-    hi = fmax(hi, out->f[i]);
-  }
-  for (size_t i = 0; i < n; i++)
-    out->f[i] += noise * (hi - lo) * gauss();
+  CHECK(synth_clean(out, p, A, f, cycles, spc, 1e-8, &e) == 0, "%s", e.text);
+  if (noise > 0.0)
+    synth_noise(out, noise, rng);
 }
 
 static void issue_unit(struct hsu_params *p)
@@ -132,12 +97,12 @@ static void sens_check(int valved)
 {
   struct hsu_params p;
   sens_unit(&p, valved);
-  static struct rec R;
+  static struct synth_rec R;
   /* 2 cycles (1 settle, 1 analysed) of 50 mm at 1.5 Hz, 60 samples a cycle: the test runs
    * every parameter twice at rtol 1e-10, and the sensitivities with error control take the
    * steps of the fastest-varying sensitivity (up to 16x the state's), so the record is as
    * short as a record can be (two whole cycles) */
-  make_record(&R, &p, 0.05, 1.5, 2, 60, 0.0);
+  make_record(&R, &p, 0.05, 1.5, 2, 60, 0.0, NULL);
   size_t n = R.r.n;
   int par[HSU_CALIB_MAX_FREE * 2], np = 0;
   for (int i = 0; hsu_param_name(i); i++)
@@ -241,7 +206,7 @@ static void test_sens_vs_central_differences(void)
 }
 
 /* the cost (sum of squared residuals) of the calibration's records at p, by hsu_validate */
-static double cost_at(const struct hsu_params *p, const struct rec *R, int nr,
+static double cost_at(const struct hsu_params *p, const struct synth_rec *R, int nr,
                       const struct hsu_control *c)
 {
   struct hsu_record r[3];
@@ -263,11 +228,11 @@ static void test_true_minimum(void)
 {
   struct hsu_params truth;
   issue_unit(&truth);
-  static struct rec R[3];
+  static struct synth_rec R[3];
   const double A[3] = {0.04, 0.06, 0.05}, fr[3] = {1.0, 1.5, 2.0};
-  rng_state = 7;
+  uint64_t rng = 7;
   for (int k = 0; k < 3; k++)
-    make_record(&R[k], &truth, A[k], fr[k], 3, 100, 0.005);
+    make_record(&R[k], &truth, A[k], fr[k], 3, 100, 0.005, &rng);
   struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
   struct hsu_calib_free fp[4] = {{hsu_param_index(names4[0]), 0.3, 1.0},
                                  {hsu_param_index(names4[1]), 5e8, 3e9},
