@@ -602,7 +602,10 @@ static int accepts_gzip(struct srv_req *r)
  * connection reading that result (struct srv_gzres, counted references); each connection then
  * streams from the shared copy: as is to a gzip client, inflated 32 KiB at a time for the
  * others. A connection so holds a zlib state (about 44 KB) and libmicrohttpd's block, never a
- * whole inflated result (40 slow readers of a 31 MB result once held 1.38 GB). */
+ * whole inflated result (40 slow readers of a 31 MB result once held 1.38 GB). The CSV table
+ * of a result is shared the same way: rendered once per (job, ETag) from the stored document,
+ * one rendering at a time (csv_lock), kept as gzip of the table (level 6) while any
+ * connection reads it (40 slow CSV readers of that result once held a table each). */
 
 #define RESULT_BLOCK (32 * 1024) /* bytes handed to libmicrohttpd per read callback */
 /* A shared copy at least this large is followed by malloc_trim when freed: glibc would keep
@@ -611,12 +614,67 @@ static int accepts_gzip(struct srv_req *r)
 
 struct srv_gzres {
   struct srv *srv;
-  char key[96];            /* job id "/" ETag */
+  char key[96];            /* job id "/" ETag, "-csv" appended for the table */
   void *gz;                /* owned gzip bytes */
   size_t gz_len, raw_len;  /* bytes stored, bytes inflated */
   int refs;                /* guarded by srv.rlock */
   struct srv_gzres *next;
 };
+
+/* One CSV rendering at a time: readers arriving together wait for the first one's copy
+ * instead of each parsing the document (several times its text) at once. */
+static pthread_mutex_t csv_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void trim_memory(size_t n)
+{
+#ifdef __GLIBC__
+  if (n >= RESULT_TRIM)
+    malloc_trim(0); /* what was freed goes back to the system now */
+#else
+  (void)n;
+#endif
+}
+
+/* The shared copy named key with a reference taken, or NULL. Caller holds s->rlock. */
+static struct srv_gzres *gzres_find(struct srv *s, const char *key)
+{
+  for (struct srv_gzres *g = s->gzres; g; g = g->next)
+    if (!strcmp(g->key, key)) {
+      g->refs++;
+      return g;
+    }
+  return NULL;
+}
+
+static struct srv_gzres *gzres_lookup(struct srv *s, const char *key)
+{
+  pthread_mutex_lock(&s->rlock);
+  struct srv_gzres *g = gzres_find(s, key);
+  pthread_mutex_unlock(&s->rlock);
+  return g;
+}
+
+/* Shares *gz (taking it, *gz set NULL) as copy key, or the copy another connection added
+ * meanwhile (then *gz stays the caller's); a reference taken; NULL when out of memory. */
+static struct srv_gzres *gzres_add(struct srv *s, const char *key, void **gz, size_t gz_len,
+                                   size_t raw_len)
+{
+  pthread_mutex_lock(&s->rlock);
+  struct srv_gzres *g = gzres_find(s, key);
+  if (!g && (g = calloc(1, sizeof *g))) {
+    g->srv = s;
+    snprintf(g->key, sizeof g->key, "%s", key);
+    g->gz = *gz;
+    g->gz_len = gz_len;
+    g->raw_len = raw_len;
+    g->refs = 1;
+    *gz = NULL;
+    g->next = s->gzres;
+    s->gzres = g;
+  }
+  pthread_mutex_unlock(&s->rlock);
+  return g;
+}
 
 /* The shared copy of the bytes of job id's result res, or NULL. res comes without its bytes
  * (store_result_meta): they are loaded only when no connection shares them yet. */
@@ -624,14 +682,7 @@ static struct srv_gzres *gzres_get(struct srv *s, const char *id, struct store_r
 {
   char key[96];
   snprintf(key, sizeof key, "%s/%s", id, res->etag);
-  pthread_mutex_lock(&s->rlock);
-  struct srv_gzres *g;
-  for (g = s->gzres; g; g = g->next)
-    if (!strcmp(g->key, key)) {
-      g->refs++;
-      break;
-    }
-  pthread_mutex_unlock(&s->rlock);
+  struct srv_gzres *g = gzres_lookup(s, key);
   if (g)
     return g;
   if (!res->gz) {
@@ -647,24 +698,48 @@ static struct srv_gzres *gzres_get(struct srv *s, const char *id, struct store_r
     full.gz = NULL;
     store_result_clear(&full);
   }
-  pthread_mutex_lock(&s->rlock);
-  for (g = s->gzres; g; g = g->next) /* another connection may have loaded it meanwhile */
-    if (!strcmp(g->key, key)) {
-      g->refs++;
-      break;
-    }
-  if (!g && (g = calloc(1, sizeof *g))) {
-    g->srv = s;
-    memcpy(g->key, key, sizeof key);
-    g->gz = res->gz;
-    g->gz_len = res->gz_len;
-    g->raw_len = res->raw_len;
-    g->refs = 1;
-    res->gz = NULL;
-    g->next = s->gzres;
-    s->gzres = g;
+  return gzres_add(s, key, &res->gz, res->gz_len, res->raw_len);
+}
+
+/* The shared gzip of the CSV table of job id's result res (meta only), or NULL with *notable
+ * set when the result has no table (0: a read or memory failure). */
+static struct srv_gzres *csvres_get(struct srv *s, const char *id, struct store_result *res,
+                                    int *notable)
+{
+  char key[96];
+  snprintf(key, sizeof key, "%.40s/%.40s-csv", id, res->etag);
+  *notable = 0;
+  struct srv_gzres *g = gzres_lookup(s, key);
+  if (g)
+    return g;
+  pthread_mutex_lock(&csv_lock);
+  if ((g = gzres_lookup(s, key))) { /* rendered while this one waited */
+    pthread_mutex_unlock(&csv_lock);
+    return g;
   }
-  pthread_mutex_unlock(&s->rlock);
+  struct store_result full;
+  struct hsu_err e = {0};
+  size_t n = 0, clen = 0, gl = 0;
+  char *text = NULL, *table = NULL;
+  void *gz = NULL;
+  if (store_result_get(s->st, id, &full, &e) == 0 && full.gz && !strcmp(full.etag, res->etag))
+    text = srv_gunzip(full.gz, full.gz_len, full.raw_len, &n);
+  store_result_clear(&full);
+  json_t *doc = text ? json_loadb(text, n, 0, NULL) : NULL;
+  free(text);
+  if (doc) {
+    table = api_result_to_csv(res->process, doc, &clen);
+    *notable = !table;
+  }
+  json_decref(doc);
+  if (table)
+    gz = srv_gzip(table, clen, &gl); /* level 6, as the table was compressed before sharing */
+  free(table);
+  if (gz)
+    g = gzres_add(s, key, &gz, gl, clen);
+  pthread_mutex_unlock(&csv_lock);
+  free(gz);
+  trim_memory(n); /* the document's text, tree and table are gone */
   return g;
 }
 
@@ -684,10 +759,7 @@ static void gzres_put(struct srv_gzres *g)
     size_t n = g->gz_len;
     free(g->gz);
     free(g);
-#ifdef __GLIBC__
-    if (n >= RESULT_TRIM)
-      malloc_trim(0); /* the freed copy and the loads behind it go back to the system now */
-#endif
+    trim_memory(n); /* the freed copy and the loads behind it */
   }
 }
 
@@ -732,31 +804,28 @@ static void body_free(void *cls)
   free(b);
 }
 
-/* The stored result of successful job `id` as JSON: gzip bytes as stored, or inflated, both
- * streamed from the shared copy. */
-static struct MHD_Response *result_response(struct srv_req *r, const char *id,
-                                            struct store_result *res, int *ok)
+/* A response streaming shared copy g (its reference passes to the response, also on
+ * failure): the gzip bytes to a client that accepts gzip (ETag "tag-gz"), else inflated
+ * (ETag "tag"). NULL when out of memory. */
+static struct MHD_Response *gzres_response(struct srv_req *r, struct srv_gzres *g,
+                                           const char *tag, const char *type)
 {
-  *ok = 0;
-  char etag[48];
+  char etag[64];
   struct body_reader *b = calloc(1, sizeof *b);
-  if (!b)
+  if (!b) {
+    gzres_put(g);
     return NULL;
+  }
+  b->g = g;
   b->inflating = !accepts_gzip(r);
   if (b->inflating && inflateInit2(&b->z, 15 + 16) != Z_OK) {
+    gzres_put(g);
     free(b);
     return NULL;
   }
-  if (!(b->g = gzres_get(r->srv, id, res))) {
-    if (b->inflating)
-      inflateEnd(&b->z);
-    free(b);
-    return NULL;
-  }
-  b->z.next_in = (Bytef *)b->g->gz;
-  b->z.avail_in = (uInt)b->g->gz_len;
-  uint64_t size = b->inflating ? (b->g->raw_len ? b->g->raw_len : MHD_SIZE_UNKNOWN)
-                               : b->g->gz_len;
+  b->z.next_in = (Bytef *)g->gz;
+  b->z.avail_in = (uInt)g->gz_len;
+  uint64_t size = b->inflating ? (g->raw_len ? g->raw_len : MHD_SIZE_UNKNOWN) : g->gz_len;
   int gz = !b->inflating;
   struct MHD_Response *resp =
       MHD_create_response_from_callback(size, RESULT_BLOCK, body_read, b, body_free);
@@ -766,14 +835,24 @@ static struct MHD_Response *result_response(struct srv_req *r, const char *id,
   }
   if (gz) {
     MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
-    api_fmt(etag, sizeof etag, "\"%s-gz\"", res->etag);
+    api_fmt(etag, sizeof etag, "\"%s-gz\"", tag);
   } else {
-    api_fmt(etag, sizeof etag, "\"%s\"", res->etag);
+    api_fmt(etag, sizeof etag, "\"%s\"", tag);
   }
-  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/json");
+  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, type);
   MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
   MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
-  *ok = 1;
+  return resp;
+}
+
+/* The stored result of successful job `id` as JSON: gzip bytes as stored, or inflated, both
+ * streamed from the shared copy. */
+static struct MHD_Response *result_response(struct srv_req *r, const char *id,
+                                            struct store_result *res, int *ok)
+{
+  struct srv_gzres *g = gzres_get(r->srv, id, res);
+  struct MHD_Response *resp = g ? gzres_response(r, g, res->etag, "application/json") : NULL;
+  *ok = resp != NULL;
   return resp;
 }
 
@@ -1019,44 +1098,18 @@ enum MHD_Result srv_h_results(struct srv_req *r)
                : srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");
     goto out;
   }
-  size_t n = 0, clen = 0;
-  store_result_clear(&res); /* the table needs the whole document: its bytes, this once */
-  rc = store_result_get(s->st, id, &res, &e);
-  if (rc != 0) {
-    ret = rc < 0 ? db_problem(r, &e) : no_such_job(r, id);
+  int notable;
+  struct srv_gzres *g = csvres_get(s, id, &res, &notable);
+  if (!g) {
+    ret = notable ? srv_reply_problem(r, 406, "no-table", "Not acceptable",
+                                      "this result has no table to give as CSV; ask for JSON")
+                  : srv_reply_problem(r, 500, "internal", "Internal error",
+                                      "cannot read the result");
     goto out;
   }
-  char *text = res.gz ? srv_gunzip(res.gz, res.gz_len, res.raw_len, &n) : NULL;
-  json_t *doc = text ? json_loadb(text, n, 0, NULL) : NULL;
-  free(text);
-  char *table = doc ? api_result_to_csv(res.process, doc, &clen) : NULL;
-  json_decref(doc);
-  if (!table) {
-    ret = srv_reply_problem(r, 406, "no-table", "Not acceptable",
-                            "this result has no table to give as CSV; ask for JSON");
-    goto out;
-  }
-  struct MHD_Response *resp;
-  char etag[64];
-  if (accepts_gzip(r)) {
-    size_t gl = 0;
-    void *gz = srv_gzip(table, clen, &gl);
-    free(table);
-    if (!gz) {
-      ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot compress");
-      goto out;
-    }
-    resp = MHD_create_response_from_buffer_with_free_callback(gl, gz, free);
-    MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_ENCODING, "gzip");
-    api_fmt(etag, sizeof etag, "\"%s-gz\"", tag);
-  } else {
-    resp = MHD_create_response_from_buffer_with_free_callback(clen, table, free);
-    api_fmt(etag, sizeof etag, "\"%s\"", tag);
-  }
-  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "text/csv; charset=utf-8");
-  MHD_add_response_header(resp, MHD_HTTP_HEADER_ETAG, etag);
-  MHD_add_response_header(resp, MHD_HTTP_HEADER_VARY, "Accept, Accept-Encoding");
-  ret = srv_queue(r, 200, resp);
+  struct MHD_Response *resp = gzres_response(r, g, tag, "text/csv; charset=utf-8");
+  ret = resp ? srv_queue(r, 200, resp)
+             : srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the result");
 out:
   store_result_clear(&res);
   return ret;

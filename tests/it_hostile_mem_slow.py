@@ -27,6 +27,12 @@ results 40 clients ask for a 31 MB result (hsu-sine, 198,001 samples of series; 
         server inflated the whole result per connection: 1.38 GB for 40 readers, 1.07 GB still
         resident afterwards), and by less than 100 MB once they are gone; a full read of the
         same result, with and without gzip, is byte for byte `hsusim run`'s document.
+        Then 40 such clients ask for it as CSV (29 MB): RSS rises by less than 300 MB (one
+        rendering: the document's text and tree, the table and its gzip) and by less than 100 MB
+        once they are gone; the plain and gzip reads made while they hold the shared copy are
+        byte for byte `hsusim run --csv`. The old server built a table per connection: +685 MB
+        after 600 s with 12 of the 40 answered (each holding its 29 MB table; all 40: ~1.2 GB),
+        the new one +98 MB with all 40 answered after 34 s (2-core machine at load ~20).
 """
 import gzip
 import http.client
@@ -36,6 +42,7 @@ import json
 import os
 import random
 import re
+import select
 import sys
 import threading
 import time
@@ -180,8 +187,64 @@ def rss_kb(pid, field="VmRSS"):
     return 0
 
 
+CSV_OLD = "+685 MB with 12 of 40 answered after 600 s"
 BIG = {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 2.0, "cycles": 99,
                       "settle_cycles": 0}, "samples_per_cycle": 2000, "series": True}
+
+
+def slow_readers(s, path, what, n=40, wait=600):
+    """n clients ask for path without Accept-Encoding and never read the reply (a 4 KB receive
+    buffer). RSS (kB) is sampled until every one of them has its first bytes (at most wait s)
+    and 2 s more; returns RSS before, at the peak, and the open sockets (the caller closes
+    them with readers_gone)."""
+    time.sleep(1)
+    before = rss_kb(s.proc.pid)
+    socks = []
+    for _ in range(n):
+        k = socket.create_connection(("127.0.0.1", s.port))
+        k.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+        k.sendall(("GET %s HTTP/1.1\r\nHost: x\r\n\r\n" % path).encode())
+        socks.append(k)
+    peak = before
+    t0 = time.time()
+    answered, since = set(), None
+    while time.time() - t0 < wait and (since is None or time.time() - since < 2):
+        peak = max(peak, rss_kb(s.proc.pid))
+        ready = select.select([k for k in socks if k not in answered], [], [], 0.05)[0]
+        answered.update(ready)
+        if since is None and len(answered) == n:
+            since = time.time()
+    first = socks[0].recv(200)
+    check(first.startswith(b"HTTP/1.1 200") and len(answered) == n,
+          "the %d slow readers of %s are being answered 200 (%d answered after %.1f s)"
+          % (n, what, len(answered), time.time() - t0))
+    print("     %s: RSS before %.1f MB, peak with %d slow readers %.1f MB"
+          % (what, before / 1024, n, peak / 1024))
+    return before, peak, socks
+
+
+def readers_gone(s, socks, what):
+    """Closes the slow readers; RSS (kB) 1.5 s later."""
+    for k in socks:
+        k.close()
+    time.sleep(1.5)
+    after = rss_kb(s.proc.pid)
+    print("     %s: RSS after they are gone %.1f MB" % (what, after / 1024))
+    return after
+
+
+def full_reads(s, path, expect, what):
+    """path read whole, plain and with gzip, is expect byte for byte."""
+    st, data = s.req("GET", path)
+    check(st == 200 and data == expect, "%s read whole equals `hsusim run` (%.1f MB)"
+          % (what, len(data) / 1e6))
+    c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
+    c.request("GET", path, headers={"Accept-Encoding": "gzip"})
+    r = c.getresponse()
+    gz = r.read()
+    c.close()
+    check(r.status == 200 and r.getheader("Content-Encoding") == "gzip" and gzip.decompress(gz) == expect,
+          "%s with gzip: %.1f MB, inflating to the same document" % (what, len(gz) / 1e6))
 
 
 def results():
@@ -190,40 +253,13 @@ def results():
     jid = d["jobID"]
     d = s.wait(jid)
     check(d["status"] == "successful", "the 31 MB job ran (%s)" % d["status"])
+    job = json.dumps({"process": "hsu-sine", "inputs": BIG}).encode()
     expect = subprocess.run([srvlib.HSUSIM, "run", "-"], stdout=subprocess.PIPE,
-                            input=json.dumps({"process": "hsu-sine", "inputs": BIG}).encode()).stdout.rstrip(b"\n")
-    st, data = s.req("GET", "/jobs/%s/results" % jid)
-    check(st == 200 and data == expect, "the result read whole equals `hsusim run` (%.1f MB)"
-          % (len(data) / 1e6))
-    c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=60)
-    c.request("GET", "/jobs/%s/results" % jid, headers={"Accept-Encoding": "gzip"})
-    r = c.getresponse()
-    gz = r.read()
-    c.close()
-    check(r.status == 200 and r.getheader("Content-Encoding") == "gzip" and gzip.decompress(gz) == expect,
-          "with gzip: the stored bytes (%.1f MB), inflating to the same document" % (len(gz) / 1e6))
-    del data, gz
-    time.sleep(1)
-    before = rss_kb(s.proc.pid)
-    socks = []
-    for _ in range(40):
-        k = socket.create_connection(("127.0.0.1", s.port))
-        k.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-        k.sendall(("GET /jobs/%s/results HTTP/1.1\r\nHost: x\r\n\r\n" % jid).encode())
-        socks.append(k)
-    peak = before
-    t0 = time.time()
-    while time.time() - t0 < 4:
-        peak = max(peak, rss_kb(s.proc.pid))
-        time.sleep(0.05)
-    first = socks[0].recv(200)
-    check(first.startswith(b"HTTP/1.1 200"), "the slow readers are being answered 200")
-    for k in socks:
-        k.close()
-    time.sleep(1.5)
-    after = rss_kb(s.proc.pid)
-    print("     RSS before %.1f MB, peak with 40 slow readers %.1f MB, after %.1f MB"
-          % (before / 1024, peak / 1024, after / 1024))
+                            input=job).stdout.rstrip(b"\n")
+    full_reads(s, "/jobs/%s/results" % jid, expect, "the result")
+    del expect
+    before, peak, socks = slow_readers(s, "/jobs/%s/results" % jid, "JSON")
+    after = readers_gone(s, socks, "JSON")
     # bound: a few copies of the stored 11.6 MB (the shared one, and the loads of the first
     # readers arriving together on the HTTP threads) plus well under 1 MB per reader
     check(peak - before < 100 * 1024, "40 slow readers of the 31 MB result: RSS +%.1f MB (bound "
@@ -232,6 +268,20 @@ def results():
     # freed (and malloc_trim run) when the last reader goes; +3 to +70 MB seen in 5 runs
     check(after - before < 100 * 1024, "after they are gone: RSS +%.1f MB (bound 100 MB; the old "
           "server: +1.07 GB)" % ((after - before) / 1024))
+    # CSV (29 MB): rendered once per (job, ETag) and shared as gzip like the stored result, so
+    # the full reads made while the slow readers hold the copy render nothing again
+    before, peak, socks = slow_readers(s, "/jobs/%s/results?format=csv" % jid, "CSV")
+    csv = subprocess.run([srvlib.HSUSIM, "run", "--csv", "-"], stdout=subprocess.PIPE,
+                         input=job).stdout
+    full_reads(s, "/jobs/%s/results?format=csv" % jid, csv, "the CSV")
+    del csv
+    after = readers_gone(s, socks, "CSV")
+    # bound: the one rendering (the document's text and tree, the table and its gzip: freed
+    # and trimmed once shared) plus well under 1 MB per reader
+    check(peak - before < 300 * 1024, "40 slow readers of the result as CSV: RSS +%.1f MB (bound "
+          "300 MB; the old server, a table per connection: %s)" % ((peak - before) / 1024, CSV_OLD))
+    check(after - before < 100 * 1024, "after they are gone: RSS +%.1f MB (bound 100 MB)"
+          % ((after - before) / 1024))
     st, _ = s.js("GET", "/healthz")
     check(st == 200, "server alive")
     check(s.stop() == 0, "exit 0 on SIGTERM")
