@@ -165,15 +165,7 @@ int store_result_get(struct store *st, const char *id, struct store_result *out,
 int store_result_meta(struct store *st, const char *id, struct store_result *out,
                       struct hsu_err *err)
 {
-  if (st->ops->result_meta)
-    return st->ops->result_meta(st, id, out, err);
-  int rc = st->ops->result_get(st, id, out, err);
-  if (rc == STORE_OK) {
-    free(out->gz);
-    out->gz = NULL;
-    out->gz_len = 0;
-  }
-  return rc;
+  return st->ops->result_meta(st, id, out, err);
 }
 
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,

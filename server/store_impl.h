@@ -52,7 +52,6 @@ struct store_ops {
   int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err);
   int (*result_get)(struct store *st, const char *id, struct store_result *out,
                     struct hsu_err *err);
-  /* optional (NULL: store_dispatch.c reads the whole result and drops the bytes) */
   int (*result_meta)(struct store *st, const char *id, struct store_result *out,
                      struct hsu_err *err);
   int (*job_inputs)(struct store *st, const char *id, char **process, char **inputs,

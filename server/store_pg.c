@@ -169,6 +169,7 @@ enum {
   Q_JOBQ_OLDER,
   Q_JOBQ_NEWER,
   Q_RESULT_GET,
+  Q_RESULT_META,
   Q_INPUTS_GET,
   Q_COUNTS,
   Q_PSET_GET,
@@ -247,6 +248,9 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W " AND seq > $8::bigint)::int",
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = $1",
+    /* Q_RESULT_GET's columns without the bytes (store_result_meta) */
+    [Q_RESULT_META] = "SELECT status, NULL::bytea, coalesce(result_len, 0), coalesce(etag, ''), "
+                      "error, process FROM jobs WHERE id = $1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = $1",
     [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = $1",
@@ -1335,13 +1339,14 @@ out:
   return rc;
 }
 
-static int pg_result_get(struct store *base, const char *id, struct store_result *out,
-                         struct hsu_err *err)
+/* q: Q_RESULT_GET, or Q_RESULT_META (everything but the gzip bytes) */
+static int result_read(struct pg *pg, int q, const char *id, struct store_result *out,
+                       struct hsu_err *err)
 {
   memset(out, 0, sizeof *out);
   struct prm p = {0};
   p_s(&p, id);
-  PGresult *r = read_q(base->be, Q_RESULT_GET, &p, err);
+  PGresult *r = read_q(pg, q, &p, err);
   if (!r)
     return -1;
   int rc = 1;
@@ -1373,6 +1378,18 @@ static int pg_result_get(struct store *base, const char *id, struct store_result
   if (rc < 0)
     store_result_clear(out);
   return rc;
+}
+
+static int pg_result_get(struct store *base, const char *id, struct store_result *out,
+                         struct hsu_err *err)
+{
+  return result_read(base->be, Q_RESULT_GET, id, out, err);
+}
+
+static int pg_result_meta(struct store *base, const char *id, struct store_result *out,
+                          struct hsu_err *err)
+{
+  return result_read(base->be, Q_RESULT_META, id, out, err);
 }
 
 static int pg_job_inputs(struct store *base, const char *id, char **process, char **inputs,
@@ -1697,6 +1714,7 @@ static const struct store_ops pg_ops = {
     .job_requeue = pg_job_requeue,
     .job_dismiss = pg_job_dismiss,
     .result_get = pg_result_get,
+    .result_meta = pg_result_meta,
     .job_inputs = pg_job_inputs,
     .counts = pg_counts,
     .case_put = pg_case_put,

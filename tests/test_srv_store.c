@@ -335,6 +335,13 @@ static void test_store(const char *db)
   free(back);
   store_result_clear(&res);
   free(gz);
+  /* the same row without its bytes (what a result request reads first, on every backend) */
+  CHECK(store_result_meta(st, "job-1", &res, &err) == STORE_OK && res.status == STORE_SUCCESSFUL &&
+        !res.gz && res.gz_len == 0 && res.raw_len == strlen(text) && !strcmp(res.etag, etag) &&
+        !res.problem && !strcmp(res.process, "hsu-sine"));
+  store_result_clear(&res);
+  CHECK(store_result_meta(st, "no-such-job", &res, &err) == STORE_NOT_FOUND);
+  store_result_clear(&res);
 
   /* dismissing a running job: the worker's result is not written afterwards */
   int prev = -1;
@@ -380,6 +387,9 @@ static void test_store(const char *db)
   CHECK(store_recover(st, 2, &requeued, &failed, &err) == 0 && requeued == 0 && failed == 1);
   CHECK(store_result_get(st, "job-3", &res, &err) == 0 && res.status == STORE_FAILED &&
         res.problem && strstr(res.problem, "\"abandoned\""));
+  store_result_clear(&res);
+  CHECK(store_result_meta(st, "job-3", &res, &err) == STORE_OK && res.status == STORE_FAILED &&
+        !res.gz && res.problem && strstr(res.problem, "\"abandoned\"") && !res.etag[0]);
   store_result_clear(&res);
 
   /* listing: 25 more jobs, pages of 10, tag filter */
