@@ -8,11 +8,13 @@
  *   beside each time. The linear vehicle runs twice, with CVODE (solver method "cvode", the
  *   integrator before core/ride_lti.c) and with the default exact discretisation, and the
  *   CPU ratio is printed (for the exact method rhs counts road evaluations).
- * Usage: bench_core_ride [repeats]   (default 5). Times: best CPU time of the process
- * (CLOCK_PROCESS_CPUTIME_ID) and best wall time.
+ * Usage: bench_core_ride [repeats [only]]   (repeats default 5; only: run just the cases whose
+ * name contains this text, e.g. "hsu (40" for the full-HSU sine road, for profiling). Times:
+ * best CPU time of the process (CLOCK_PROCESS_CPUTIME_ID) and best wall time.
  */
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 #include "ride.h"
@@ -36,6 +38,10 @@ static double wall(void)
 static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
                          int reps, double target, const struct hsu_control *ctl, double *cpu);
 
+static const char *only; /* run only the cases whose name contains this; NULL: all */
+
+static int selected(const char *name) { return !only || strstr(name, only); }
+
 static int bench_run(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
                      int reps, double target /* s of CPU, 0 = none */)
 {
@@ -54,7 +60,7 @@ static int bench_both(const char *name, const struct ride_vehicle *v, const stru
   double a = 0, b = 0;
   int bad = bench_run_ctl(n1, v, r, reps, target, &cv, &a);
   bad |= bench_run_ctl(n2, v, r, reps, target, NULL, &b);
-  if (!bad && b > 0)
+  if (!bad && b > 0 && a > 0)
     printf("%-30s cvode/exact CPU ratio %.1f\n", name, a / b);
   return bad;
 }
@@ -64,6 +70,8 @@ static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const s
 {
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
   double best = 1e300, bestw = 1e300;
+  if (!selected(name))
+    return 0;
   struct ride_result res = {0};
   struct hsu_err err;
   for (int k = 0; k < reps; k++) {
@@ -85,6 +93,12 @@ static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const s
   printf("%-30s cpu %7.1f ms  wall %7.1f ms %-13s  steps %6ld  rhs %6ld  jac %5ld  Wk rms %.10f\n",
          name, 1e3 * best, 1e3 * bestw, tgt, res.solver.steps, res.solver.rhs_evaluations,
          res.solver.jacobian_evaluations, res.summary.seat_acceleration_wk_rms);
+  if (only) /* the solver's other counters, for tuning */
+    printf("%-30s lsetups %ld  newton iterations %ld  newton failures %ld  error-test failures %ld  "
+           "root evaluations %ld\n",
+           "", res.solver.linear_setups, res.solver.nonlinear_iterations,
+           res.solver.nonlinear_failures, res.solver.error_test_failures,
+           res.solver.root_evaluations);
   if (cpu)
     *cpu = best;
   ride_result_free(&res);
@@ -96,6 +110,7 @@ int main(int argc, char **argv)
   int reps = argc > 1 ? atoi(argv[1]) : 5;
   if (reps < 1)
     reps = 1;
+  only = argc > 2 ? argv[2] : NULL;
   struct ride_vehicle tb, hsu;
   ride_vehicle_bmp1(&tb);
   ride_vehicle_bmp1(&hsu);
@@ -120,6 +135,8 @@ int main(int argc, char **argv)
   th.suspension.unit.thermal_time_constant = 1.0;
   bad |= bench_run("hsu thermal (46), sine road", &th, &sine, reps, 0); /* no target */
 
+  if (!selected("freq. response 35 f"))
+    return bad;
   enum { NF = 35 };
   double f[NF];
   for (int j = 0; j < NF; j++)

@@ -1,8 +1,15 @@
-/* hsu_cvode.c - core-internal helpers shared by the CVODE drivers (see hsu_cvode.h). */
+/* hsu_cvode.c - the core's one CVODE session and the helpers its drivers share (see
+ * hsu_cvode.h). */
 #include "hsu_cvode.h"
 
-#include <cvode/cvode.h>
 #include <math.h>
+#include <nvector/nvector_serial.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <time.h>
 
 #include "hsu_err.h"
 
@@ -49,4 +56,211 @@ int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *r
   *rtol = r * f;
   *ascale = a * f;
   return 0;
+}
+
+/* ---- the session */
+
+const char *const hsu_cv_chamber[3] = {"upper", "lower", "gas"};
+
+/* CVODE calls these with the session as user data; they call the driver's with its own. */
+static int s_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
+{
+  struct hsu_cv *s = ud;
+  return s->o.rhs(t, y, yd, s->o.ud);
+}
+
+static int s_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
+                 N_Vector t2, N_Vector t3)
+{
+  struct hsu_cv *s = ud;
+  if (s->o.zero_jacobian)
+    SUNMatZero(J);
+  int rc = s->o.jac(t, y, fy, J, s->o.ud, t1, t2, t3);
+  if (rc)
+    return rc;
+  /* a non-finite entry (an overflow, a state at the domain's edge) would poison the Newton
+   * matrix: recoverable, CVODE retries with a smaller step */
+  const double *a = SUNDenseMatrix_Data(J);
+  size_t n = (size_t)SUNDenseMatrix_Rows(J) * (size_t)SUNDenseMatrix_Columns(J);
+  for (size_t k = 0; k < n; k++)
+    if (!isfinite(a[k]))
+      return 1;
+  return 0;
+}
+
+static int s_ewt(N_Vector y, N_Vector ewt, void *ud)
+{
+  struct hsu_cv *s = ud;
+  return s->o.ewt(y, ewt, s->o.ud);
+}
+
+static int s_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
+{
+  struct hsu_cv *s = ud;
+  return s->o.root(t, y, g, s->o.ud);
+}
+
+static void s_errh(int code, const char *module, const char *function, char *msg, void *ud)
+{
+  struct hsu_cv *s = ud;
+  (void)module;
+  if (code == CV_WARNING && s->sun_code < 0)
+    return; /* keep the error, not a later warning */
+  s->sun_code = code;
+  snprintf(s->sun_msg, sizeof s->sun_msg, "%s: %s", function ? function : "cvode",
+           msg ? msg : "");
+}
+
+static SUNLinearSolver dense_ls(struct hsu_cv *s)
+{
+  return SUNLinSol_Dense(s->y, s->A, s->sctx);
+}
+
+int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu_control *ctl,
+                struct hsu_err *err)
+{
+  memset(s, 0, sizeof *s);
+  s->o = *o;
+  s->ctl = ctl;
+  s->last_progress = -1.0;
+  if (SUNContext_Create(NULL, &s->sctx) != 0 || !s->sctx)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "cannot create the SUNDIALS context");
+  s->y = N_VNew_Serial(o->neq, s->sctx);
+  if (!s->y)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the solver state");
+  memcpy(N_VGetArrayPointer(s->y), o->y0, sizeof(double) * (size_t)o->neq);
+  s->mem = CVodeCreate(o->lmm, s->sctx);
+  s->A = SUNDenseMatrix(o->neq, o->neq, s->sctx);
+  if (s->A)
+    s->LS = o->linsol ? o->linsol(o->linsol_arg, s->sctx) : dense_ls(s);
+  if (!s->mem || !s->A || !s->LS)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "cannot create the CVODE solver");
+  int flag;
+  const char *what = NULL;
+#define CVSET(call)                                                                          \
+  do {                                                                                       \
+    if (!what && (flag = (call)) < 0)                                                        \
+      what = #call;                                                                          \
+  } while (0)
+  CVSET(CVodeSetErrHandlerFn(s->mem, s_errh, s));
+  CVSET(CVodeInit(s->mem, s_rhs, o->t0, s->y));
+  CVSET(CVodeSetUserData(s->mem, s));
+  CVSET(CVodeWFtolerances(s->mem, s_ewt));
+  CVSET(CVodeSetLinearSolver(s->mem, s->LS, s->A));
+  CVSET(CVodeSetJacFn(s->mem, s_jac));
+  if (o->nroots > 0) {
+    int dir[HSU_CV_MAX_ROOTS];
+    for (int i = 0; i < o->nroots && i < HSU_CV_MAX_ROOTS; i++)
+      dir[i] = -1; /* only a volume that falls */
+    if (o->nroots > HSU_CV_MAX_ROOTS)
+      return hsu_err_set(err, HSU_E_INTERNAL, NULL, "%d root functions, at most %d",
+                         o->nroots, HSU_CV_MAX_ROOTS);
+    CVSET(CVodeRootInit(s->mem, o->nroots, s_root));
+    CVSET(CVodeSetRootDirection(s->mem, dir));
+    CVSET(CVodeSetNoInactiveRootWarn(s->mem));
+  }
+  CVSET(CVodeSetMaxNumSteps(s->mem, o->max_steps));
+  if (o->max_step > 0.0)
+    CVSET(CVodeSetMaxStep(s->mem, o->max_step));
+  if (o->max_order > 0)
+    CVSET(CVodeSetMaxOrd(s->mem, o->max_order));
+
+#undef CVSET
+  if (what)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "CVODE setup: %s failed (%d): %s", what, flag,
+                       s->sun_msg);
+  return 0;
+}
+
+void hsu_cv_close(struct hsu_cv *s)
+{
+  /* reverse order of creation; the destructors' int returns report only a NULL argument
+   * (excluded here): nothing to recover from in cleanup */
+  if (s->mem)
+    CVodeFree(&s->mem);
+  if (s->LS)
+    (void)SUNLinSolFree(s->LS);
+  if (s->A)
+    SUNMatDestroy(s->A);
+  if (s->y)
+    N_VDestroy(s->y);
+  if (s->sctx)
+    (void)SUNContext_Free(&s->sctx);
+  s->LS = NULL;
+  s->A = NULL;
+  s->y = NULL;
+}
+
+int hsu_cv_restart(struct hsu_cv *s, double t)
+{
+  (void)hsu_cvode_add_stats(s->mem, &s->before); /* a counter CVODE cannot report is left out */
+  return CVodeReInit(s->mem, t, s->y);
+}
+
+int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st)
+{
+  st->steps += s->before.steps;
+  st->rhs_evaluations += s->before.rhs_evaluations;
+  st->jacobian_evaluations += s->before.jacobian_evaluations;
+  st->linear_setups += s->before.linear_setups;
+  st->error_test_failures += s->before.error_test_failures;
+  st->nonlinear_iterations += s->before.nonlinear_iterations;
+  st->nonlinear_failures += s->before.nonlinear_failures;
+  st->root_evaluations += s->before.root_evaluations;
+  return s->mem ? hsu_cvode_add_stats(s->mem, st) : 0;
+}
+
+int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err *err)
+{
+  if (flag >= 0)
+    return 0;
+  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", what, flag, s->sun_msg);
+}
+
+const char *hsu_cv_message(const struct hsu_cv *s) { return s->sun_msg; }
+
+static double mono_now(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+int hsu_cv_check(struct hsu_cv *s, double t, int clock, struct hsu_err *err)
+{
+  const struct hsu_control *c = s->ctl;
+  if (!c)
+    return 0;
+  if (c->cancel && atomic_load(c->cancel))
+    return hsu_cv_error(err, HSU_E_CANCELLED, t, 0, -1, "run cancelled at t = %g s", t);
+  if (clock && c->deadline > 0.0 && mono_now() > c->deadline)
+    return hsu_cv_error(err, HSU_E_TIMEOUT, t, 0, -1, "run passed its deadline at t = %g s", t);
+  return 0;
+}
+
+void hsu_cv_progress(struct hsu_cv *s, double fr, int force)
+{
+  const struct hsu_control *c = s->ctl;
+  if (c && c->progress && (fr - s->last_progress >= 0.01 || force)) {
+    c->progress(c->progress_ud, fr);
+    s->last_progress = fr;
+  }
+}
+
+int hsu_cv_error(struct hsu_err *err, int code, double t, int station, int chamber,
+                 const char *fmt, ...)
+{
+  if (!err)
+    return -1;
+  memset(err, 0, sizeof *err);
+  err->code = code;
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(err->text, sizeof err->text, fmt, ap);
+  va_end(ap);
+  err->time = t;
+  err->station = station;
+  if (chamber >= 0 && chamber < 3)
+    snprintf(err->chamber, sizeof err->chamber, "%s", hsu_cv_chamber[chamber]);
+  return -1;
 }

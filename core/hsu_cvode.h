@@ -1,9 +1,34 @@
 /*
- * hsu_cvode.h - core-internal helpers shared by the CVODE drivers (core/hsu_run.c for the unit,
- * core/ride_solve.c for the vehicle). Not part of the public interface.
+ * hsu_cvode.h - the one CVODE session of the core (issue 11 item 1) and the settings its
+ * drivers share: core/hsu_run.c (the unit), core/ride_solve.c (the vehicle) and
+ * core/hsu_sens.c (the unit with forward sensitivities). Not part of the public interface.
+ *
+ * A session owns the SUNDIALS context, the state vector, the dense matrix, the linear solver
+ * and the CVODE memory, and does in one place what every driver needs around CVode():
+ *   setup        hsu_cv_open: method, order, step limits, the caller's RHS, Jacobian, error
+ *                weights and root functions (each volume root counted only while it falls),
+ *                the linear solver (SUNDIALS' dense LU, or the caller's);
+ *   Jacobian     every entry the caller's Jacobian writes is checked: a non-finite one makes
+ *                the evaluation fail recoverably (CVODE retries with a smaller step);
+ *   messages     SUNDIALS' messages are kept in the session (never printed), an error never
+ *                overwritten by a later warning;
+ *   control      hsu_cv_check: the cancel flag and the deadline of struct hsu_control;
+ *                hsu_cv_progress: the progress callback, at most once per 1 % of the run;
+ *   statistics   hsu_cv_stats: CVODE's counters summed over the restarts (hsu_cv_restart);
+ *   errors       hsu_cv_error: every run-time error of a driver (stroke_exceeded with its
+ *                chamber and station, invalid_pressure, solver_failure, cancelled, timeout)
+ *                filled by one function.
+ * The drivers keep what differs: the unit steps one internal step at a time with its volume
+ * guard, the vehicle runs to each output time and restarts at road breakpoints.
  */
 #ifndef HSU_CVODE_H
 #define HSU_CVODE_H
+
+#include <cvode/cvode.h>
+#include <sundials/sundials_context.h>
+#include <sundials/sundials_linearsolver.h>
+#include <sundials/sundials_matrix.h>
+#include <sundials/sundials_nvector.h>
 
 #include "hsu.h"
 
@@ -49,5 +74,87 @@ int hsu_cvode_add_stats(void *mem, struct hsu_solver_stats *st);
  * (0, 1e6], a factor in (0, 1] that keeps rtol >= 1e-16). ctl may be NULL. */
 int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *rtol,
                    double *ascale, struct hsu_err *err);
+
+/* ---- the session */
+
+/* Root functions of a session: 3 volumes per station of the largest vehicle. */
+#define HSU_CV_MAX_ROOTS (3 * 16)
+
+/* What a session integrates and how. Callbacks get `ud`; the Jacobian writes a dense
+ * neq x neq SUNMatrix (zeroed before the call when zero_jacobian is set). */
+struct hsu_cv_setup {
+  int neq;                  /* states */
+  int lmm;                  /* CV_BDF or CV_ADAMS */
+  int max_order;            /* > 0: CVodeSetMaxOrd (the drivers say why theirs) */
+  long max_steps;           /* internal steps per CVode call before it fails */
+  double max_step;          /* s; 0: unbounded */
+  double t0;                /* s */
+  const double *y0;         /* neq initial values (copied) */
+  CVRhsFn rhs;
+  CVLsJacFn jac;
+  int zero_jacobian;        /* 1: the matrix is zeroed before jac (it writes nonzeros only) */
+  CVEwtFn ewt;              /* error weights */
+  int nroots;               /* root functions, each counted only while it falls (volumes) */
+  CVRootFn root;
+  /* the linear solver of the Newton iterations; NULL: SUNDIALS' dense LU */
+  SUNLinearSolver (*linsol)(const void *arg, SUNContext ctx);
+  const void *linsol_arg;
+  void *ud;
+};
+
+struct hsu_cv {
+  void *mem;                /* the CVODE memory (callers may read it, set stop times) */
+  N_Vector y;               /* the solution at CVode's last return */
+  /* private */
+  SUNContext sctx;
+  SUNMatrix A;
+  SUNLinearSolver LS;
+  struct hsu_cv_setup o;
+  const struct hsu_control *ctl;
+  struct hsu_solver_stats before; /* counters of the integrations before the last restart */
+  double last_progress;     /* fraction last reported, -1 before the first */
+  int sun_code;             /* last SUNDIALS error or warning code */
+  char sun_msg[160];        /* its message, "function: text" */
+};
+
+/* Opens a session for o (copied) under ctl (may be NULL; borrowed for the session's life).
+ * Returns 0, or -1 with err filled (HSU_E_NOMEM, HSU_E_INTERNAL); s is closable either way. */
+int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu_control *ctl,
+                struct hsu_err *err);
+
+/* Frees everything a session holds; NULL-safe, idempotent. */
+void hsu_cv_close(struct hsu_cv *s);
+
+/* Restarts the multistep method at t from the state in s->y (CVodeReInit), keeping the
+ * counters for hsu_cv_stats. Returns the CVODE flag. */
+int hsu_cv_restart(struct hsu_cv *s, double t);
+
+/* Adds the session's counters (all integrations since the open) to *st. Returns 0, or the
+ * first negative CVODE flag (the counters that could be read are added). */
+int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st);
+
+/* A CVODE call that fails only on a bug: 0 for flag >= 0, else -1 with HSU_E_INTERNAL naming
+ * what was called and SUNDIALS' message. */
+int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err *err);
+
+/* The last SUNDIALS message ("" if none). */
+const char *hsu_cv_message(const struct hsu_cv *s);
+
+/* The run's control at simulated time t, s: the cancel flag, then (clock nonzero) the
+ * deadline. Returns 0, or -1 with HSU_E_CANCELLED / HSU_E_TIMEOUT in err. */
+int hsu_cv_check(struct hsu_cv *s, double t, int clock, struct hsu_err *err);
+
+/* Reports the fraction fr (0..1) of the run done to the progress callback, if any, when it
+ * moved at least 1 % since the last report or force is set. */
+void hsu_cv_progress(struct hsu_cv *s, double fr, int force);
+
+/* Volumes of a unit in the order of its root functions (MODEL 3): 0 upper, 1 lower, 2 gas. */
+extern const char *const hsu_cv_chamber[3];
+
+/* Fills a run-time error: code, text (printf), time t (s), station (1-based in a vehicle, 0
+ * for the unit alone) and chamber (0..2 of hsu_cv_chamber for HSU_E_STROKE, -1 none); no
+ * field. Returns -1. err may be NULL. */
+int hsu_cv_error(struct hsu_err *err, int code, double t, int station, int chamber,
+                 const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
 #endif

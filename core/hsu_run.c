@@ -31,8 +31,10 @@
  * before the zero, 1e-7 s for the paper's unit, and the extrapolation's error is of the
  * order of that squared times the volume's curvature).
  *
- * Reentrant: all state lives in struct run on the caller's stack and in the CVODE objects of
- * the run's own SUNContext.
+ * CVODE runs in the core's one session (hsu_cvode.h: setup, the Jacobian's finiteness check,
+ * cancel, deadline, progress, statistics, the run-time errors); this file keeps the unit's
+ * part. Reentrant: all state lives in struct run on the caller's stack and in the session's
+ * CVODE objects of the run's own SUNContext.
  */
 #include "hsu_cvode.h"
 #include "hsu_internal.h"
@@ -43,9 +45,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
-#include <time.h>
 
 /* thermal gas temperature: 1e-6 K, far below the rtol part (1e-6 of ~300 K = 3e-4 K), so
  * that the relative tolerance governs T as it does the pressures (100x tighter with the
@@ -87,8 +87,10 @@ struct run {
   int neq;         /* unit states: 4, or 5 with the thermal gas (hsu_unit_nstate) */
   double rtol, atol[HSU_MAX_NSTATE]; /* relative; absolute m, m/s, Pa, Pa (pressure terms), K */
   void *mem;       /* the CVODE memory (the error weights ask it for the time) */
-  int sun_code;    /* last SUNDIALS error code routed to the handler */
-  char sun_msg[150];
+  double tcur;     /* s, the time CVODE last returned */
+  double t0, f;    /* s, start; Hz, the cycle frequency (0: a record without one) */
+  int periodic;    /* cycle metrics: a sine, or a record with a frequency */
+  int spc;         /* output samples per cycle */
 };
 
 static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
@@ -116,11 +118,8 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
   if (hsu_model_jac_mass(r->p, z, zd, yv, J))
     return 1;
   for (int i = 0; i < r->neq; i++)
-    for (int j = 0; j < r->neq; j++) {
-      if (!isfinite(J[i][j]))
-        return 1;
-      SM_ELEMENT_D(Jm, i, j) = J[i][j];
-    }
+    for (int j = 0; j < r->neq; j++)
+      SM_ELEMENT_D(Jm, i, j) = J[i][j]; /* the session refuses non-finite entries */
   return 0;
 }
 
@@ -165,24 +164,6 @@ static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
     w[4] = 1.0 / (r->rtol * fabs(ym[4]) + r->atol[4]);
   return 0;
 }
-
-static void cv_errh(int code, const char *module, const char *function, char *msg, void *ud)
-{
-  struct run *r = ud;
-  if (code == CV_WARNING && r->sun_code < 0)
-    return; /* keep the error, not a later warning */
-  r->sun_code = code;
-  snprintf(r->sun_msg, sizeof r->sun_msg, "%s: %s", function ? function : "?", msg ? msg : "");
-}
-
-static double mono_now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static const char *const chamber_name[3] = {"upper", "lower", "gas"};
 
 /* ---- results */
 
@@ -379,23 +360,320 @@ static int check_excitation(const struct hsu_excitation *e, int spc, struct hsu_
 
 /* ---- the run */
 
+/* Rates of change of the three volumes (upper, lower, gas; m^3/s) at rod velocity zd and
+ * floating-piston velocity yv[1] (MODEL 1.1). */
+static void volume_rates(const struct hsu_params *p, double zd, const double *yv, double rate[3])
+{
+  rate[0] = -p->piston_area * zd + p->floating_piston_area * yv[1];
+  rate[1] = (p->piston_area - p->rod_area) * zd;
+  rate[2] = -p->floating_piston_area * yv[1];
+}
+
+/* The error of an output state outside the model's domain (verdict why at time t). */
+static int domain_error(int why, double t, struct hsu_err *err)
+{
+  if (why == HSU_DOM_PRESSURE)
+    return hsu_cv_error(err, HSU_E_PRESSURE, t, 0, -1,
+                        "invalid pressure: a chamber pressure reached 0 at t = %.9g s", t);
+  if (why == HSU_DOM_NONFINITE)
+    return hsu_cv_error(err, HSU_E_SOLVER, t, 0, -1,
+                        "solver failure: non-finite state at t = %.9g s", t);
+  int i = why - HSU_DOM_UPPER;
+  return hsu_cv_error(err, HSU_E_STROKE, t, 0, i,
+                      "stroke exceeded: the %s volume ran out at t = %.9g s", hsu_cv_chamber[i],
+                      t);
+}
+
+/* The error of a failed CVode call at time t: after the RHS refused states, the domain it
+ * left (r->why); otherwise CVODE's own message. */
+static int solver_error(const struct run *r, const struct hsu_cv *s, int flag, double t,
+                        struct hsu_err *err)
+{
+  if (r->why == HSU_DOM_UPPER || r->why == HSU_DOM_LOWER || r->why == HSU_DOM_GAS) {
+    int i = r->why - HSU_DOM_UPPER;
+    return hsu_cv_error(err, HSU_E_STROKE, t, 0, i,
+                        "stroke exceeded: the %s volume ran out near t = %.9g s (solver: %s)",
+                        hsu_cv_chamber[i], t, hsu_cv_message(s));
+  }
+  if (r->why == HSU_DOM_PRESSURE)
+    return hsu_cv_error(err, HSU_E_PRESSURE, t, 0, -1,
+                        "invalid pressure: a chamber pressure reached 0 near t = %.9g s", t);
+  return hsu_cv_error(err, HSU_E_SOLVER, t, 0, -1, "solver failure at t = %.9g s: CVODE %d: %s",
+                      t, flag, hsu_cv_message(s));
+}
+
+/* Writes output sample k at time t from the mass-form state ym. Returns 0, or -1 (err) for a
+ * state outside the domain. */
+static int record(const struct run *r, struct hsu_series *S, size_t k, double t,
+                  const double *ym, struct hsu_err *err)
+{
+  const struct hsu_params *p = r->p;
+  double z, zd, zdd, yd[HSU_MAX_NSTATE], F, ypr[HSU_MAX_NSTATE];
+  int why;
+  motion_eval(&r->mo, t, &z, &zd, &zdd);
+  if (hsu_model_eval_mass(p, z, zd, ym, yd, &F, ypr, &why))
+    return domain_error(why, t, err);
+  S->t[k] = t;
+  S->z[k] = z;
+  S->velocity[k] = zd;
+  S->force[k] = F + p->piston_mass * zdd;
+  S->p1[k] = ypr[2];
+  S->p2[k] = ypr[3];
+  S->pg[k] = hsu_gas_pressure_state(p, ypr);
+  if (S->gas_temperature)
+    S->gas_temperature[k] = ypr[4];
+  S->x[k] = ypr[0];
+  return 0;
+}
+
+/* After a root: the stroke_exceeded error of the volume found, its time moved to the zero of
+ * the volume (file header). Returns 0 when no root is flagged, else -1. */
+static int root_error(const struct run *r, const struct hsu_cv *s, struct hsu_err *err)
+{
+  int found[3] = {0};
+  if (hsu_cv_ok(s, CVodeGetRootInfo(s->mem, found), "CVodeGetRootInfo", err))
+    return -1;
+  const double *yv = N_VGetArrayPointer(s->y);
+  double zr, zdr, vol[3], rate[3];
+  motion_eval(&r->mo, r->tcur, &zr, &zdr, NULL);
+  hsu_unit_volumes(r->p, zr, yv, vol);
+  volume_rates(r->p, zdr, yv, rate);
+  for (int i = 0; i < 3; i++)
+    if (found[i]) {
+      double tz = r->tcur;
+      if (rate[i] < 0.0 && vol[i] > 0.0)
+        tz = r->tcur + vol[i] / -rate[i];
+      return hsu_cv_error(err, HSU_E_STROKE, tz, 0, i,
+                          "stroke exceeded: the %s volume ran out at t = %.9g s (z = %.6g m)",
+                          hsu_cv_chamber[i], tz, zr);
+    }
+  return 0;
+}
+
+/* Volume guard: a volume heading for zero within a few steps gets a stop time at half its
+ * linearly predicted time of reaching zero, so that the steps shrink geometrically towards the
+ * empty chamber, the root (at HSU_VOL_EPS of the charge volume) is found on an accepted step
+ * and the RHS is not asked for a state with a volume <= 0. *guarded: such a stop time is set
+ * instead of tout. Returns 0, or -1 (err) when CVODE refuses a call. */
+static int volume_guard(const struct run *r, const struct hsu_cv *s, double tout, int *guarded,
+                        struct hsu_err *err)
+{
+  const double *yv = N_VGetArrayPointer(s->y);
+  double zg, zdg, vol[3], rate[3], hnext = 0.0;
+  motion_eval(&r->mo, r->tcur, &zg, &zdg, NULL);
+  hsu_unit_volumes(r->p, zg, yv, vol);
+  volume_rates(r->p, zdg, yv, rate);
+  if (hsu_cv_ok(s, CVodeGetCurrentStep(s->mem, &hnext), "CVodeGetCurrentStep", err))
+    return -1;
+  double tguard = INFINITY;
+  for (int i = 0; i < 3; i++)
+    if (rate[i] < 0.0 && vol[i] > 0.0) {
+      double dt = vol[i] / -rate[i];
+      if (dt < 4.0 * fabs(hnext) && r->tcur + 0.5 * dt < tguard)
+        tguard = r->tcur + 0.5 * dt;
+    }
+  if (tguard < tout) {
+    *guarded = 1;
+    return hsu_cv_ok(s, CVodeSetStopTime(s->mem, tguard), "CVodeSetStopTime", err);
+  }
+  if (*guarded) {
+    *guarded = 0;
+    return hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err);
+  }
+  return 0;
+}
+
+/* Integrates to the output time tout one internal step at a time (CV_ONE_STEP with the stop
+ * time there), looking at the cancel flag and the deadline after every step. Returns 0 with
+ * the state at tout in s->y, or -1 with err filled. */
+static int step_to(struct run *r, struct hsu_cv *s, double tout, struct hsu_err *err)
+{
+  if (hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
+    return -1;
+  int guarded = 0;
+  for (long nsteps = 1;; nsteps++) {
+    int flag = CVode(s->mem, tout, s->y, &r->tcur, CV_ONE_STEP);
+    if (flag < 0)
+      return solver_error(r, s, flag, r->tcur, err);
+    if (flag == CV_ROOT_RETURN && root_error(r, s, err))
+      return -1;
+    if (hsu_cv_check(s, r->tcur, 1, err))
+      return -1;
+    if (flag == CV_TSTOP_RETURN && r->tcur >= tout)
+      return 0;
+    if (volume_guard(r, s, tout, &guarded, err))
+      return -1;
+    if (nsteps > HSU_MAX_STEPS_PER_OUTPUT)
+      return hsu_cv_error(err, HSU_E_SOLVER, r->tcur, 0, -1,
+                          "solver failure: more than %d steps between two output samples at "
+                          "t = %g s (a fast lightly damped mode, or a nearly singular state)",
+                          HSU_MAX_STEPS_PER_OUTPUT, r->tcur);
+  }
+}
+
+/* The motion (a spline for samples, into *sp) and the output times: fills r->mo, t0, f,
+ * periodic, spc and allocates S with its times and analysed window. Returns 0 or -1 (err). */
+static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
+                       struct hsu_spline *sp, struct hsu_series *S, struct hsu_err *err)
+{
+  int cycles = exc->cycles, settle = exc->settle_cycles;
+  size_t nout;
+  r->spc = spc;
+  r->periodic = (exc->type == HSU_EXC_SINE || exc->frequency > 0.0);
+  r->t0 = 0.0;
+  r->f = exc->frequency;
+  r->mo.type = exc->type;
+  if (exc->type == HSU_EXC_SINE) {
+    r->mo.A = exc->amplitude;
+    r->mo.w = two_pi * r->f;
+  } else {
+    if (hsu_spline_init(sp, exc->t, exc->z, exc->n, err)) {
+      hsu_err_prefix(err, "/excitation");
+      return -1;
+    }
+    r->mo.sp = sp;
+    r->t0 = exc->t[0];
+    if (r->periodic) {
+      double span = exc->t[exc->n - 1] - r->t0;
+      /* whole cycles the record holds; 1e-9 forgives a record that ends a rounding early */
+      double whole = floor(span * r->f * (1.0 + 1e-9));
+      if (cycles <= 0)
+        cycles = (int)(whole > (double)HSU_MAX_SAMPLES ? (double)HSU_MAX_SAMPLES : whole);
+      if (cycles < 1 || (double)cycles > whole)
+        return hsu_err_set(err, HSU_E_INVALID, "/excitation/cycles",
+                           "the record (%g s) holds %g whole cycles at %g Hz; %d requested (>= 1)",
+                           span, whole, r->f, cycles);
+    }
+  }
+  if (r->periodic) {
+    if (settle >= cycles)
+      return hsu_err_set(err, HSU_E_INVALID, "/excitation/settle_cycles",
+                         "settle_cycles = %d must be < cycles = %d", settle, cycles);
+    if ((double)cycles * spc + 1.0 > (double)HSU_MAX_SAMPLES)
+      return hsu_err_set(err, HSU_E_LIMIT,
+                         exc->type == HSU_EXC_SINE ? "/excitation/cycles" : "/samples_per_cycle",
+                         "cycles*samples_per_cycle + 1 = %.0f output samples exceeds the limit %d",
+                         (double)cycles * spc + 1.0, HSU_MAX_SAMPLES);
+    nout = (size_t)cycles * (size_t)spc + 1;
+  } else {
+    nout = exc->n;
+  }
+  if (series_alloc(S, nout, r->p->gas_model == HSU_GAS_THERMAL))
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for %zu output samples", nout);
+  for (size_t k = 0; k < nout; k++)
+    S->t[k] = r->periodic ? r->t0 + (double)k / (r->f * spc) : exc->t[k];
+  S->analysed_first = r->periodic ? (size_t)settle * (size_t)spc : 0;
+  S->analysed_last = nout - 1;
+  return 0;
+}
+
+/* The initial state (MODEL 1.3) in the mass form, ym0 (r->neq values), after checking its
+ * volumes; sets the root thresholds r->vmin. Returns 0 or -1 (err). */
+static int run_initial(struct run *r, double *ym0, struct hsu_err *err)
+{
+  static const char *const vname[3] = {"/unit/upper_chamber_volume",
+                                       "/unit/lower_chamber_volume", "/unit/gas_volume"};
+  static const char *const vform[3] = {"V2 - Ap*z0 + Af*x0", "V1 + (Ap - Ar)*z0",
+                                       "V0 - Af*x0"};
+  const struct hsu_params *p = r->p;
+  double y0[HSU_MAX_NSTATE], z0, zd0, zdd0, vol0[3];
+  motion_eval(&r->mo, r->t0, &z0, &zd0, &zdd0);
+  hsu_unit_initial_state(p, z0, y0); /* thermal gas: T0, pg = P0 V0/Vg(x0) */
+  r->neq = hsu_unit_nstate(p);
+  hsu_unit_volumes(p, z0, y0, vol0);
+  for (int i = 0; i < 3; i++)
+    if (!(vol0[i] > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, vname[i],
+                         "the %s volume %s = %g m^3 must be > 0 at the initial rod position "
+                         "z0 = %g m",
+                         hsu_cv_chamber[i], vform[i], vol0[i], z0);
+  r->vmin[0] = HSU_VOL_EPS * p->upper_chamber_volume;
+  r->vmin[1] = HSU_VOL_EPS * p->lower_chamber_volume;
+  r->vmin[2] = HSU_VOL_EPS * p->gas_volume;
+  for (int i = 0; i < 3; i++)
+    if (!(vol0[i] > r->vmin[i]))
+      return hsu_cv_error(err, HSU_E_STROKE, r->t0, 0, i,
+                          "the %s volume is empty at the start (%g m^3)", hsu_cv_chamber[i],
+                          vol0[i]);
+  hsu_unit_to_mass(p, z0, y0, ym0);
+  if (r->neq == 5)
+    ym0[4] = y0[4];
+  return 0;
+}
+
+/* Opens the run's CVODE session from ym0: BDF, the dense solver with the analytic Jacobian,
+ * the pressure-form error weights, the three volume roots. Tolerances go to *st. */
+static int run_open(struct run *r, struct hsu_cv *s, const struct hsu_control *ctl,
+                    const double *ym0, struct hsu_solver_stats *st, struct hsu_err *err)
+{
+  double ascale;
+  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &r->rtol, &ascale, err))
+    return -1;
+  st->rtol = r->rtol;
+  st->atol_scale = ascale;
+  r->atol[0] = HSU_ATOL_X * ascale;
+  r->atol[1] = HSU_ATOL_V * ascale;
+  r->atol[2] = HSU_ATOL_P * ascale;
+  r->atol[3] = HSU_ATOL_P * ascale;
+  r->atol[4] = HSU_ATOL_T * ascale; /* thermal gas only (neq 5) */
+  /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil is a lightly
+   * damped oscillator (about 1.7 kHz, damping ratio ~3e-4 from ff with the paper's unit),
+   * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
+   * with the default tolerances order 2 takes 171k steps, order 3 or 5 with stability-limit
+   * detection 749k and 729k (measured with bench_core_hsu). */
+  struct hsu_cv_setup o = {.neq = r->neq, .lmm = CV_BDF, .max_order = 2,
+                           .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = r->t0, .y0 = ym0,
+                           .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,
+                           .root = cv_root, .ud = r};
+  if (hsu_cv_open(s, &o, ctl, err))
+    return -1;
+  r->mem = s->mem; /* the error weights ask it for the time */
+  r->tcur = r->t0;
+  return 0;
+}
+
+/* The metrics of MODEL 1.7 and the diagnostics of 6.1 over the analysed samples. */
+static int run_metrics(const struct run *r, const struct hsu_excitation *exc,
+                       const struct hsu_series *S, struct hsu_summary *sum, struct hsu_err *err)
+{
+  double amp, omega = two_pi * r->f, vscale = 0.0;
+  if (exc->type == HSU_EXC_SINE) {
+    amp = exc->amplitude;
+    vscale = amp * omega;
+  } else {
+    double zmin = INFINITY, zmax = -INFINITY;
+    for (size_t k = S->analysed_first; k <= S->analysed_last; k++) {
+      if (S->z[k] < zmin)
+        zmin = S->z[k];
+      if (S->z[k] > zmax)
+        zmax = S->z[k];
+      if (fabs(S->velocity[k]) > vscale)
+        vscale = fabs(S->velocity[k]);
+    }
+    amp = 0.5 * (zmax - zmin);
+    if (r->periodic && !(amp > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, "/excitation/z",
+                         "the analysed samples do not move the rod (z constant)");
+  }
+  hsu_metrics(S, amp, omega, r->spc, r->periodic, vscale, sum);
+  hsu_run_diag(r->p, S, r->periodic ? r->f : 0.0, sum);
+  return 0;
+}
+
 int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int samples_per_cycle,
             const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err)
 {
-  SUNContext sctx = NULL;
-  N_Vector y = NULL;
-  SUNMatrix A = NULL;
-  SUNLinearSolver LS = NULL;
-  void *mem = NULL;
   struct hsu_spline sp = {0};
   struct hsu_result res;
-  int rc = -1, flag;
+  struct hsu_cv s;
   struct run r;
   struct hsu_err lerr;
+  int rc = -1;
   if (!err)
     err = &lerr; /* the caller may pass NULL; err->time etc. are written below */
   memset(&res, 0, sizeof res);
   memset(&r, 0, sizeof r);
+  memset(&s, 0, sizeof s);
   if (!out)
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_run: no result");
   memset(out, 0, sizeof *out);
@@ -405,391 +683,27 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   }
   if (check_excitation(exc, samples_per_cycle, err))
     return -1;
-
-  /* ---- the motion and the output times */
-  int spc = samples_per_cycle;
-  int periodic = (exc->type == HSU_EXC_SINE || exc->frequency > 0.0);
-  int cycles = exc->cycles, settle = exc->settle_cycles;
-  double t0 = 0.0, f = exc->frequency;
-  size_t nout;
   r.p = p;
-  r.mo.type = exc->type;
-  if (exc->type == HSU_EXC_SINE) {
-    r.mo.A = exc->amplitude;
-    r.mo.w = two_pi * f;
-  } else {
-    if (hsu_spline_init(&sp, exc->t, exc->z, exc->n, err)) {
-      hsu_err_prefix(err, "/excitation");
-      goto cleanup;
-    }
-    r.mo.sp = &sp;
-    t0 = exc->t[0];
-    if (periodic) {
-      double span = exc->t[exc->n - 1] - t0;
-      /* whole cycles the record holds; 1e-9 forgives a record that ends a rounding early */
-      double whole = floor(span * f * (1.0 + 1e-9));
-      if (cycles <= 0) {
-        if (whole > (double)HSU_MAX_SAMPLES)
-          whole = (double)HSU_MAX_SAMPLES;
-        cycles = (int)whole;
-      }
-      if (cycles < 1 || (double)cycles > whole) {
-        hsu_err_set(err, HSU_E_INVALID, "/excitation/cycles",
-                    "the record (%g s) holds %g whole cycles at %g Hz; %d requested (>= 1)",
-                    span, whole, f, cycles);
-        goto cleanup;
-      }
-    }
-  }
-  if (periodic) {
-    if (settle >= cycles) {
-      hsu_err_set(err, HSU_E_INVALID, "/excitation/settle_cycles",
-                  "settle_cycles = %d must be < cycles = %d", settle, cycles);
-      goto cleanup;
-    }
-    if ((double)cycles * spc + 1.0 > (double)HSU_MAX_SAMPLES) {
-      hsu_err_set(err, HSU_E_LIMIT,
-                  exc->type == HSU_EXC_SINE ? "/excitation/cycles" : "/samples_per_cycle",
-                  "cycles*samples_per_cycle + 1 = %.0f output samples exceeds the limit %d",
-                  (double)cycles * spc + 1.0, HSU_MAX_SAMPLES);
-      goto cleanup;
-    }
-    nout = (size_t)cycles * (size_t)spc + 1;
-  } else {
-    nout = exc->n;
-  }
-
-  if (series_alloc(&res.series, nout, p->gas_model == HSU_GAS_THERMAL)) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for %zu output samples", nout);
-    goto cleanup;
-  }
+  double ym0[HSU_MAX_NSTATE];
   struct hsu_series *S = &res.series;
-  for (size_t k = 0; k < nout; k++)
-    S->t[k] = periodic ? t0 + (double)k / (f * spc) : exc->t[k];
-  if (periodic) {
-    S->analysed_first = (size_t)settle * (size_t)spc;
-    S->analysed_last = nout - 1;
-  } else {
-    S->analysed_first = 0;
-    S->analysed_last = nout - 1;
-  }
-
-  /* ---- initial state (MODEL 1.3) and its domain */
-  double y0[HSU_MAX_NSTATE], z0, zd0, zdd0, vol0[3];
-  motion_eval(&r.mo, t0, &z0, &zd0, &zdd0);
-  hsu_unit_initial_state(p, z0, y0); /* thermal gas: T0, pg = P0 V0/Vg(x0) */
-  r.neq = hsu_unit_nstate(p);
-  hsu_unit_volumes(p, z0, y0, vol0);
-  {
-    static const char *const vname[3] = {"/unit/upper_chamber_volume",
-                                         "/unit/lower_chamber_volume", "/unit/gas_volume"};
-    static const char *const vform[3] = {"V2 - Ap*z0 + Af*x0", "V1 + (Ap - Ar)*z0",
-                                         "V0 - Af*x0"};
-    for (int i = 0; i < 3; i++)
-      if (!(vol0[i] > 0.0)) {
-        hsu_err_set(err, HSU_E_INVALID, vname[i],
-                    "the %s volume %s = %g m^3 must be > 0 at the initial rod position z0 = %g m",
-                    chamber_name[i], vform[i], vol0[i], z0);
-        goto cleanup;
-      }
-    r.vmin[0] = HSU_VOL_EPS * p->upper_chamber_volume;
-    r.vmin[1] = HSU_VOL_EPS * p->lower_chamber_volume;
-    r.vmin[2] = HSU_VOL_EPS * p->gas_volume;
-    for (int i = 0; i < 3; i++)
-      if (!(vol0[i] > r.vmin[i])) {
-        hsu_err_set(err, HSU_E_STROKE, NULL, "the %s volume is empty at the start (%g m^3)",
-                    chamber_name[i], vol0[i]);
-        err->time = t0;
-        snprintf(err->chamber, sizeof err->chamber, "%s", chamber_name[i]);
-        goto cleanup;
-      }
-  }
-  r.nroots = 3;
-
-  /* ---- CVODE */
-  double rtol, ascale;
-  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
+  if (run_outputs(&r, exc, samples_per_cycle, &sp, S, err) || run_initial(&r, ym0, err) ||
+      run_open(&r, &s, ctl, ym0, &res.solver, err) || record(&r, S, 0, r.t0, ym0, err))
     goto cleanup;
-  res.solver.rtol = rtol;
-  res.solver.atol_scale = ascale;
-  if (SUNContext_Create(NULL, &sctx) != 0 || !sctx) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNContext_Create failed");
+  hsu_cv_progress(&s, 0.0, 1);
+  for (size_t k = 1; k < S->n; k++) {
+    if (step_to(&r, &s, S->t[k], err) || record(&r, S, k, S->t[k], N_VGetArrayPointer(s.y), err))
+      goto cleanup;
+    hsu_cv_progress(&s, (double)k / (double)(S->n - 1), k + 1 == S->n);
+  }
+  if (run_metrics(&r, exc, S, &res.summary, err) ||
+      hsu_cv_ok(&s, hsu_cv_stats(&s, &res.solver), "CVODE's counters", err))
     goto cleanup;
-  }
-  y = N_VNew_Serial(r.neq, sctx);
-  if (!y) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
-    goto cleanup;
-  }
-  {
-    hsu_unit_to_mass(p, z0, y0, N_VGetArrayPointer(y));
-    r.rtol = rtol;
-    r.atol[0] = HSU_ATOL_X * ascale;
-    r.atol[1] = HSU_ATOL_V * ascale;
-    r.atol[2] = HSU_ATOL_P * ascale;
-    r.atol[3] = HSU_ATOL_P * ascale;
-    if (r.neq == 5) {
-      N_VGetArrayPointer(y)[4] = y0[4];
-      r.atol[4] = HSU_ATOL_T * ascale;
-    }
-  }
-  mem = CVodeCreate(CV_BDF, sctx);
-  if (!mem) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "CVodeCreate failed");
-    goto cleanup;
-  }
-#define CVCHECK(call)                                                                       \
-  do {                                                                                     \
-    flag = (call);                                                                         \
-    if (flag < 0) {                                                                        \
-      hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", #call, flag, r.sun_msg); \
-      goto cleanup;                                                                        \
-    }                                                                                      \
-  } while (0)
-  CVCHECK(CVodeSetErrHandlerFn(mem, cv_errh, &r));
-  CVCHECK(CVodeInit(mem, cv_rhs, t0, y));
-  CVCHECK(CVodeSetUserData(mem, &r));
-  r.mem = mem;
-  CVCHECK(CVodeWFtolerances(mem, cv_ewt));
-  A = SUNDenseMatrix(r.neq, r.neq, sctx);
-  if (!A) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNDenseMatrix failed");
-    goto cleanup;
-  }
-  LS = SUNLinSol_Dense(y, A, sctx);
-  if (!LS) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNLinSol_Dense failed");
-    goto cleanup;
-  }
-  CVCHECK(CVodeSetLinearSolver(mem, LS, A));
-  CVCHECK(CVodeSetJacFn(mem, cv_jac));
-  CVCHECK(CVodeRootInit(mem, r.nroots, cv_root));
-  {
-    int dir[3] = {-1, -1, -1}; /* only a volume that falls */
-    CVCHECK(CVodeSetRootDirection(mem, dir));
-  }
-  CVCHECK(CVodeSetNoInactiveRootWarn(mem));
-  CVCHECK(CVodeSetMaxNumSteps(mem, HSU_MAX_STEPS_PER_OUTPUT));
-  /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil is a lightly
-   * damped oscillator (about 1.7 kHz, damping ratio ~3e-4 from ff with the paper's unit),
-   * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
-   * with the default tolerances order 2 takes 171k steps, order 3 or 5 with stability-limit
-   * detection 749k and 729k (measured with bench_core_hsu). */
-  CVCHECK(CVodeSetMaxOrd(mem, 2));
-
-  /* ---- record one output sample */
-#define RECORD(k, tt, yv)                                                                   \
-  do {                                                                                     \
-    double zz, zzd, zzdd, yd_[HSU_MAX_NSTATE], F_, ypr_[HSU_MAX_NSTATE];                   \
-    int why_;                                                                              \
-    motion_eval(&r.mo, (tt), &zz, &zzd, &zzdd);                                            \
-    if (hsu_model_eval_mass(p, zz, zzd, (yv), yd_, &F_, ypr_, &why_)) {                    \
-      r.why = why_;                                                                        \
-      r.why_t = (tt);                                                                      \
-      goto domain_fail;                                                                    \
-    }                                                                                      \
-    S->t[k] = (tt);                                                                        \
-    S->z[k] = zz;                                                                          \
-    S->velocity[k] = zzd;                                                                  \
-    S->force[k] = F_ + p->piston_mass * zzdd;                                              \
-    S->p1[k] = ypr_[2];                                                                    \
-    S->p2[k] = ypr_[3];                                                                    \
-    S->pg[k] = hsu_gas_pressure_state(p, ypr_);                                            \
-    if (S->gas_temperature)                                                                \
-      S->gas_temperature[k] = ypr_[4];                                                     \
-    S->x[k] = ypr_[0];                                                                     \
-  } while (0)
-
-  {
-    double ym0[HSU_MAX_NSTATE];
-    hsu_unit_to_mass(p, z0, y0, ym0);
-    if (r.neq == 5)
-      ym0[4] = y0[4];
-    RECORD(0, t0, ym0);
-  }
-  double last_prog = 0.0;
-  if (ctl && ctl->progress)
-    ctl->progress(ctl->progress_ud, 0.0);
-  double tcur = t0;
-  long nsteps_out = 0;
-  int guarded = 0; /* a volume guard's stop time is set instead of tout */
-  for (size_t k = 1; k < nout; k++) {
-    double tout = S->t[k];
-    CVCHECK(CVodeSetStopTime(mem, tout));
-    guarded = 0;
-    nsteps_out = 0;
-    for (;;) {
-      flag = CVode(mem, tout, y, &tcur, CV_ONE_STEP);
-      if (flag < 0)
-        goto solver_fail;
-      nsteps_out++;
-      if (flag == CV_ROOT_RETURN) {
-        int found[3] = {0};
-        CVCHECK(CVodeGetRootInfo(mem, found));
-        const double *yv = N_VGetArrayPointer(y);
-        double zr, zdr;
-        motion_eval(&r.mo, tcur, &zr, &zdr, NULL);
-        for (int i = 0; i < 3; i++)
-          if (found[i]) {
-            double vol[3], rate[3];
-            hsu_unit_volumes(p, zr, yv, vol);
-            rate[0] = -p->piston_area * zdr + p->floating_piston_area * yv[1];
-            rate[1] = (p->piston_area - p->rod_area) * zdr;
-            rate[2] = -p->floating_piston_area * yv[1];
-            double tz = tcur;
-            if (rate[i] < 0.0 && vol[i] > 0.0)
-              tz = tcur + vol[i] / -rate[i];
-            hsu_err_set(err, HSU_E_STROKE, NULL,
-                        "stroke exceeded: the %s volume ran out at t = %.9g s (z = %.6g m)",
-                        chamber_name[i], tz, zr);
-            err->time = tz;
-            snprintf(err->chamber, sizeof err->chamber, "%s", chamber_name[i]);
-            goto cleanup;
-          }
-      }
-      if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {
-        hsu_err_set(err, HSU_E_CANCELLED, NULL, "run cancelled at t = %g s", tcur);
-        err->time = tcur;
-        goto cleanup;
-      }
-      if (ctl && ctl->deadline > 0.0 && mono_now() > ctl->deadline) {
-        hsu_err_set(err, HSU_E_TIMEOUT, NULL, "run passed its deadline at t = %g s", tcur);
-        err->time = tcur;
-        goto cleanup;
-      }
-      if (flag == CV_TSTOP_RETURN && tcur >= tout)
-        break;
-      /* Volume guard: a volume heading for zero within a few steps gets a stop time at half
-       * its linearly predicted time of reaching zero, so that the steps shrink geometrically
-       * towards the empty chamber, the root (at HSU_VOL_EPS of the charge volume) is found on
-       * an accepted step and the RHS is not asked for a state with a volume <= 0. */
-      {
-        const double *yv = N_VGetArrayPointer(y);
-        double zg, zdg, vol[3], rate[3], hnext = 0.0;
-        motion_eval(&r.mo, tcur, &zg, &zdg, NULL);
-        hsu_unit_volumes(p, zg, yv, vol);
-        rate[0] = -p->piston_area * zdg + p->floating_piston_area * yv[1];
-        rate[1] = (p->piston_area - p->rod_area) * zdg;
-        rate[2] = -p->floating_piston_area * yv[1];
-        CVCHECK(CVodeGetCurrentStep(mem, &hnext));
-        double tguard = INFINITY;
-        for (int i = 0; i < 3; i++)
-          if (rate[i] < 0.0 && vol[i] > 0.0) {
-            double dt = vol[i] / -rate[i];
-            if (dt < 4.0 * fabs(hnext) && tcur + 0.5 * dt < tguard)
-              tguard = tcur + 0.5 * dt;
-          }
-        if (tguard < tout) {
-          CVCHECK(CVodeSetStopTime(mem, tguard));
-          guarded = 1;
-        } else if (guarded) {
-          CVCHECK(CVodeSetStopTime(mem, tout));
-          guarded = 0;
-        }
-      }
-      if (nsteps_out > HSU_MAX_STEPS_PER_OUTPUT) {
-        hsu_err_set(err, HSU_E_SOLVER, NULL,
-                    "solver failure: more than %d steps between two output samples at t = %g s "
-                    "(a fast lightly damped mode, or a nearly singular state)",
-                    HSU_MAX_STEPS_PER_OUTPUT, tcur);
-        err->time = tcur;
-        goto cleanup;
-      }
-    }
-    RECORD(k, tout, N_VGetArrayPointer(y));
-    if (ctl && ctl->progress) {
-      double fr = (double)k / (double)(nout - 1);
-      if (fr - last_prog >= 0.01 || k + 1 == nout) {
-        ctl->progress(ctl->progress_ud, fr);
-        last_prog = fr;
-      }
-    }
-  }
-
-  /* ---- metrics and statistics */
-  {
-    double amp, omega = two_pi * f, vscale = 0.0;
-    if (exc->type == HSU_EXC_SINE) {
-      amp = exc->amplitude;
-      vscale = amp * omega;
-    } else {
-      double zmin = INFINITY, zmax = -INFINITY;
-      for (size_t k = S->analysed_first; k <= S->analysed_last; k++) {
-        if (S->z[k] < zmin)
-          zmin = S->z[k];
-        if (S->z[k] > zmax)
-          zmax = S->z[k];
-        if (fabs(S->velocity[k]) > vscale)
-          vscale = fabs(S->velocity[k]);
-      }
-      amp = 0.5 * (zmax - zmin);
-      if (periodic && !(amp > 0.0)) {
-        hsu_err_set(err, HSU_E_INVALID, "/excitation/z",
-                    "the analysed samples do not move the rod (z constant)");
-        goto cleanup;
-      }
-    }
-    hsu_metrics(S, amp, omega, spc, periodic, vscale, &res.summary);
-    hsu_run_diag(p, S, periodic ? f : 0.0, &res.summary);
-  }
-  CVCHECK(hsu_cvode_add_stats(mem, &res.solver)); /* the counters are zero until here */
-  if (ctl && ctl->progress && last_prog < 1.0)
-    ctl->progress(ctl->progress_ud, 1.0);
+  hsu_cv_progress(&s, 1.0, 0);
   *out = res;
   memset(&res, 0, sizeof res);
   rc = 0;
-  goto cleanup;
-
-solver_fail:
-  /* A failure after the RHS refused states: name the domain it left. */
-  if (r.why == HSU_DOM_UPPER || r.why == HSU_DOM_LOWER || r.why == HSU_DOM_GAS) {
-    int i = r.why - HSU_DOM_UPPER;
-    hsu_err_set(err, HSU_E_STROKE, NULL,
-                "stroke exceeded: the %s volume ran out near t = %.9g s (solver: %s)",
-                chamber_name[i], tcur, r.sun_msg);
-    err->time = tcur;
-    snprintf(err->chamber, sizeof err->chamber, "%s", chamber_name[i]);
-  } else if (r.why == HSU_DOM_PRESSURE) {
-    hsu_err_set(err, HSU_E_PRESSURE, NULL,
-                "invalid pressure: a chamber pressure reached 0 near t = %.9g s", tcur);
-    err->time = tcur;
-  } else {
-    hsu_err_set(err, HSU_E_SOLVER, NULL, "solver failure at t = %.9g s: CVODE %d: %s", tcur,
-                flag, r.sun_msg);
-    err->time = tcur;
-  }
-  goto cleanup;
-
-domain_fail:
-  if (r.why == HSU_DOM_PRESSURE) {
-    hsu_err_set(err, HSU_E_PRESSURE, NULL,
-                "invalid pressure: a chamber pressure reached 0 at t = %.9g s", r.why_t);
-  } else if (r.why == HSU_DOM_NONFINITE) {
-    hsu_err_set(err, HSU_E_SOLVER, NULL, "solver failure: non-finite state at t = %.9g s",
-                r.why_t);
-  } else {
-    int i = r.why - HSU_DOM_UPPER;
-    hsu_err_set(err, HSU_E_STROKE, NULL, "stroke exceeded: the %s volume ran out at t = %.9g s",
-                chamber_name[i], r.why_t);
-    snprintf(err->chamber, sizeof err->chamber, "%s", chamber_name[i]);
-  }
-  err->time = r.why_t;
-
 cleanup:
-#undef CVCHECK
-#undef RECORD
-  /* reverse order of creation; the two int returns of the destructors report only a NULL
-   * argument (excluded here): nothing to recover from in cleanup */
-  if (mem)
-    CVodeFree(&mem);
-  if (LS)
-    (void)SUNLinSolFree(LS);
-  if (A)
-    SUNMatDestroy(A);
-  if (y)
-    N_VDestroy(y);
-  if (sctx)
-    (void)SUNContext_Free(&sctx);
+  hsu_cv_close(&s);
   hsu_spline_free(&sp);
   hsu_result_free(&res);
   return rc;

@@ -13,17 +13,19 @@
  * (CVodeReInit), so the kink in the input does not pollute the multistep history.
  * For hsu stations the chamber and gas volumes are root functions (stroke_exceeded, MODEL 3),
  * placed at RIDE_VOL_EPS of each charge volume.
+ * CVODE runs in the core's one session (hsu_cvode.h: setup, the Jacobian's finiteness check,
+ * cancel, deadline, progress, statistics over the restarts, the run-time errors); this file
+ * keeps the vehicle's part: tolerances, breakpoints, the classification of a failure by the
+ * state (a volume used up, a pressure at zero, the state CVODE's error test blames).
  */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
-#include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include "hsu_cvode.h"
@@ -36,12 +38,14 @@
  * crossing is an accepted step (1000 steps). The reported time is the root's; the volume
  * left, 1e-9 of the charge, empties within ~1e-9 s at the rates seen there. */
 #define RIDE_VOL_EPS 1e-9
+/* states of the largest vehicle: the mechanical ones and every station's unit states */
+#define RIDE_MAX_NEQ (2 * RIDE_MAX_DOF + HSU_MAX_NSTATE * RIDE_MAX_STATIONS)
+_Static_assert(3 * RIDE_MAX_STATIONS <= HSU_CV_MAX_ROOTS, "a root per volume of every station");
 
 struct solve_ud {
   const struct ride_model *m;
   double rtol;       /* current relative tolerance */
   const double *atol;/* absolute tolerances, neq */
-  char msg[160];     /* last SUNDIALS message */
 };
 
 /* Error weights ewt_i = 1/(rtol |y_i| + atol_i), CVODE's own rule, with an rtol that may
@@ -70,8 +74,7 @@ static int f_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 static int f_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
                  N_Vector t2, N_Vector t3)
 {
-  const struct solve_ud *u = ud;
-  SUNMatZero(J);
+  const struct solve_ud *u = ud; /* J is zeroed by the session (zero_jacobian) */
   ride_model_jac(u->m, t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J),
                  (int)SUNDenseMatrix_Rows(J));
   return 0;
@@ -93,22 +96,6 @@ static int f_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
   return 0;
 }
 
-static void f_err(int code, const char *module, const char *function, char *msg, void *ud)
-{
-  struct solve_ud *u = ud;
-  snprintf(u->msg, sizeof u->msg, "%s: %s", function ? function : "cvode", msg ? msg : "");
-}
-
-static double now_monotonic(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-
-static const char *const chamber_names[3] = {"upper", "lower", "gas"};
-
 /* After a failure, names the volume that ran out (if one did) at state y. */
 static int stroke_from_state(const struct ride_model *m, const double *y, double t,
                              struct hsu_err *err)
@@ -120,19 +107,10 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
   for (int i = 0; i < m->n; i++)
     for (int c = 0; c < 3; c++) {
       /* a volume below 0.1 % of its static value counts as used up */
-      double ref = c == 0 ? m->unit[i].upper_chamber_volume
-                 : c == 1 ? m->unit[i].lower_chamber_volume
-                          : m->unit[i].gas_volume;
-      if (g[3 * i + c] <= 1e-3 * ref) {
-        hsu_err_set(err, HSU_E_STROKE, "", "stroke exceeded at station %d: %s volume used up at t = %g s",
-                    i + 1, chamber_names[c], t);
-        if (err) {
-          err->time = t;
-          err->station = i + 1;
-          snprintf(err->chamber, sizeof err->chamber, "%s", chamber_names[c]);
-        }
-        return -1;
-      }
+      if (g[3 * i + c] <= 1e-3 * ref_volume(m, i, c))
+        return hsu_cv_error(err, HSU_E_STROKE, t, i + 1, c,
+                            "stroke exceeded at station %d: %s volume used up at t = %g s", i + 1,
+                            hsu_cv_chamber[c], t);
     }
   return 0;
 }
@@ -194,57 +172,31 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
   return rc;
 }
 
-int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
-                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err)
-{
-  int ret = -1, flag;
-  SUNContext sctx = NULL;
-  N_Vector y = NULL, atol = NULL;
-  SUNMatrix A = NULL;
-  SUNLinearSolver LS = NULL;
-  void *mem = NULL;
-  double *ydot = NULL;
-  struct solve_ud u = {.m = m};
-  memset(st, 0, sizeof *st);
-  const int neq = m->neq, nd = m->ndof;
-  const int hsu = m->type == RIDE_SUSP_HSU;
-  /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);
-   * ctl->rtol, atol_scale and tol_factor override (hsu_tolerances). */
-  double rtol, ascale;
-  if (hsu_tolerances(ctl, hsu ? RIDE_RTOL_HSU : RIDE_RTOL_LINEAR, &rtol, &ascale, err))
-    return -1;
-  if (ctl && ctl->tol_factor > 0.0)
-    settle_rtol *= ctl->tol_factor;
-  st->rtol = rtol;
-  st->atol_scale = ascale;
-  double t_end = (double)(nsamples - 1) / rate;
-  double bp[RIDE_MAX_BREAKPOINTS];
-  int nbp = m->road ? ride_road_breakpoints(m->road, m->l, m->n, t_end, bp, RIDE_MAX_BREAKPOINTS)
-                    : 0;
-  int ib = 0;
-  double t_last_progress = -1.0;
+/* One CVODE integration of the vehicle: the session, the absolute tolerances, the road
+ * breakpoints still ahead. */
+struct ride_cv {
+  struct hsu_cv s;
+  struct solve_ud u;
+  double atol[RIDE_MAX_NEQ];  /* absolute tolerances, the states' units */
+  double bp[RIDE_MAX_BREAKPOINTS]; /* s */
+  int nbp, ib;                /* breakpoints, the next one */
+  double t_end;               /* s */
+};
 
-  if (SUNContext_Create(NULL, &sctx)) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the SUNDIALS context");
-    goto cleanup;
-  }
-  y = N_VNew_Serial(neq, sctx);
-  atol = N_VNew_Serial(neq, sctx);
-  ydot = malloc(sizeof(double) * (size_t)neq);
-  if (!y || !atol || !ydot) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
-    goto cleanup;
-  }
-  double *yv = N_VGetArrayPointer(y), *av = N_VGetArrayPointer(atol);
-  u.atol = av;
-  u.rtol = (k_first > 0 && settle_rtol > rtol) ? settle_rtol : rtol;
-  ride_model_initial(m, yv);
+static SUNLinearSolver block_ls(const void *m, SUNContext ctx)
+{
+  return ride_block_linsol_new(m, ctx);
+}
+
+/* The absolute tolerances of every state at the scale ascale (RIDE_ATOL_*, ride_impl.h). */
+static void ride_atol(const struct ride_model *m, double ascale, double *av)
+{
+  const int nd = m->ndof, hsu = m->type == RIDE_SUSP_HSU;
   for (int j = 0; j < nd; j++) {
     av[j] = (hsu ? RIDE_ATOL_HSU_X : RIDE_ATOL_LINEAR_X) * ascale;      /* m, rad */
     av[nd + j] = (hsu ? RIDE_ATOL_HSU_V : RIDE_ATOL_LINEAR_V) * ascale; /* m/s, rad/s */
   }
-  for (int i = 0; i < (m->type == RIDE_SUSP_HSU ? m->n : 0); i++) {
+  for (int i = 0; i < (hsu ? m->n : 0); i++) {
     double *a = av + ride_unit_offset(m, i);
     a[0] = RIDE_ATOL_UNIT_X * ascale;                /* x, m */
     a[1] = RIDE_ATOL_UNIT_V * ascale;                /* dx/dt, m/s */
@@ -252,203 +204,173 @@ int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsample
     if (m->nu > 4)
       a[4] = RIDE_ATOL_UNIT_T * ascale;              /* thermal gas T, K */
   }
+}
+
+/* Opens the session from the static equilibrium: tolerances (into st), method, step bound,
+ * linear solver, volume roots, the first stop time. Returns 0 or -1 (err). */
+static int ride_open(struct ride_cv *c, const struct ride_model *m, double rate, size_t nsamples,
+                     size_t k_first, double settle_rtol, const struct hsu_control *ctl,
+                     struct hsu_solver_stats *st, struct hsu_err *err)
+{
+  const int hsu = m->type == RIDE_SUSP_HSU;
+  /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);
+   * ctl->rtol, atol_scale and tol_factor override (hsu_tolerances). */
+  double rtol, ascale, y0[RIDE_MAX_NEQ];
+  if (hsu_tolerances(ctl, hsu ? RIDE_RTOL_HSU : RIDE_RTOL_LINEAR, &rtol, &ascale, err))
+    return -1;
+  if (ctl && ctl->tol_factor > 0.0)
+    settle_rtol *= ctl->tol_factor;
+  st->rtol = rtol;
+  st->atol_scale = ascale;
+  c->t_end = (double)(nsamples - 1) / rate;
+  c->nbp = m->road ? ride_road_breakpoints(m->road, m->l, m->n, c->t_end, c->bp,
+                                           RIDE_MAX_BREAKPOINTS)
+                   : 0;
+  c->u.m = m;
+  c->u.atol = c->atol;
+  c->u.rtol = (k_first > 0 && settle_rtol > rtol) ? settle_rtol : rtol;
+  ride_atol(m, ascale, c->atol);
+  ride_model_initial(m, y0);
   /* the mechanical vehicle is not stiff (fastest mode ~ 11 Hz, damping rates ~ 100 1/s):
    * Adams (orders up to 12) takes about half the steps of BDF at the same tolerance; the
-   * hsu units' oil compressibility and orifice make their vehicle stiff: BDF */
-  mem = CVodeCreate(m->type == RIDE_SUSP_HSU ? CV_BDF : CV_ADAMS, sctx);
-  if (!mem) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the CVODE solver");
-    goto cleanup;
-  }
-  if ((flag = CVodeSetErrHandlerFn(mem, f_err, &u)) != CV_SUCCESS ||
-      (flag = CVodeInit(mem, f_rhs, 0.0, y)) != CV_SUCCESS ||
-      (flag = CVodeWFtolerances(mem, f_ewt)) != CV_SUCCESS ||
-      (flag = CVodeSetUserData(mem, &u)) != CV_SUCCESS ||
-      (flag = CVodeSetMaxNumSteps(mem, 200000)) != CV_SUCCESS ||
-      (flag = CVodeSetMaxStep(mem, 10.0 / rate)) != CV_SUCCESS ||
-      (flag = CVodeSetStopTime(mem, nbp > 0 ? bp[0] : t_end)) != CV_SUCCESS) {
-    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
-    goto cleanup;
-  }
-  /* hsu: BDF order <= 3. The floating pistons' ~806 Hz mode (damping ratio 0.06) sits where
-   * BDF4-5 are barely stable, and at the tolerances of MODEL 5 CVODE kept cutting the step
-   * there: on bench_core_ride's 20 s sine road order <= 5 took 142,350 steps, order <= 3
-   * 62,611 (order <= 2: 178,808; stability-limit detection with order 5: 101,982); the
-   * validation matrix's hsu frequency responses 891k -> 312k steps, worst member 2.9e-4. */
-  if (hsu && (flag = CVodeSetMaxOrd(mem, 3)) != CV_SUCCESS) {
-    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE setup failed (%d): %s", flag, u.msg);
-    goto cleanup;
-  }
-  /* Newton iterations with the analytic Jacobian; hsu: block-structured direct solver */
-  A = SUNDenseMatrix(neq, neq, sctx);
-  LS = !A ? NULL : hsu ? ride_block_linsol_new(m, sctx) : SUNLinSol_Dense(y, A, sctx);
-  if (!A || !LS) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "cannot create the linear solver");
-    goto cleanup;
-  }
-  if ((flag = CVodeSetLinearSolver(mem, LS, A)) != CV_SUCCESS ||
-      (flag = CVodeSetJacFn(mem, f_jac)) != CV_SUCCESS) {
-    hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE linear solver setup failed (%d): %s", flag, u.msg);
-    goto cleanup;
-  }
-  if (m->type == RIDE_SUSP_HSU) {
-    int dir[3 * RIDE_MAX_STATIONS];
-    for (int j = 0; j < 3 * m->n; j++)
-      dir[j] = -1;
-    if ((flag = CVodeRootInit(mem, 3 * m->n, f_root)) != CV_SUCCESS ||
-        (flag = CVodeSetRootDirection(mem, dir)) != CV_SUCCESS) {
-      hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE root setup failed (%d): %s", flag, u.msg);
-      goto cleanup;
-    }
-  }
+   * hsu units' oil compressibility and orifice make their vehicle stiff: BDF of order <= 3.
+   * The floating pistons' ~806 Hz mode (damping ratio 0.06) sits where BDF4-5 are barely
+   * stable, and at the tolerances of MODEL 5 CVODE kept cutting the step there: on
+   * bench_core_ride's 20 s sine road order <= 5 took 142,350 steps, order <= 3 62,611
+   * (order <= 2: 178,808; stability-limit detection with order 5: 101,982); the validation
+   * matrix's hsu frequency responses 891k -> 312k steps, worst member 2.9e-4.
+   * Newton iterations with the analytic Jacobian; hsu: the block-structured direct solver.
+   * The step is bounded by 10 sample intervals (file header). */
+  struct hsu_cv_setup o = {.neq = m->neq, .lmm = hsu ? CV_BDF : CV_ADAMS,
+                           .max_order = hsu ? 3 : 0, .max_steps = 200000,
+                           .max_step = 10.0 / rate, .y0 = y0, .rhs = f_rhs, .jac = f_jac,
+                           .zero_jacobian = 1, .ewt = f_ewt, .nroots = hsu ? 3 * m->n : 0,
+                           .root = f_root, .linsol = hsu ? block_ls : NULL, .linsol_arg = m,
+                           .ud = &c->u};
+  if (hsu_cv_open(&c->s, &o, ctl, err))
+    return -1;
+  return hsu_cv_ok(&c->s, CVodeSetStopTime(c->s.mem, c->nbp > 0 ? c->bp[0] : c->t_end),
+                   "CVodeSetStopTime", err);
+}
 
+/* The error of a failed CVode call at the state s->y: a volume that ran out is a stroke
+ * error, a chamber pressure at zero (entrained air) invalid_pressure, anything else a solver
+ * failure naming the state CVODE's error test blames. */
+static int ride_fail(const struct ride_cv *c, int flag, double tk, struct hsu_err *err)
+{
+  const struct ride_model *m = c->u.m;
+  const double *yv = N_VGetArrayPointer(c->s.y);
+  sunrealtype tc = tk;
+  if (CVodeGetCurrentTime(c->s.mem, &tc) != CV_SUCCESS)
+    tc = tk;
+  if (stroke_from_state(m, yv, tc, err))
+    return -1;
+  int any_p = 0;
+  for (int i = 0; m->type == RIDE_SUSP_HSU && i < m->n; i++)
+    if (m->unit[i].entrained_air > 0.0 &&
+        (yv[ride_unit_offset(m, i) + 2] <= 0.0 || yv[ride_unit_offset(m, i) + 3] <= 0.0))
+      any_p = i + 1;
+  if (any_p)
+    return hsu_cv_error(err, HSU_E_PRESSURE, tc, any_p, -1,
+                        "a chamber pressure of station %d reached zero at t = %g s", any_p, tc);
+  char what[80];
+  int bst = blamed_state(m, c->s.mem, c->s.y, what, sizeof what);
+  return hsu_cv_error(err, HSU_E_SOLVER, tc, bst, -1, "CVODE failed at t = %g s (%d) on the %s: %s",
+                      tc, flag, what, hsu_cv_message(&c->s));
+}
+
+/* Integrates to the sample time tk (CV_NORMAL: CVODE's interpolant there), restarting the
+ * multistep method at every road breakpoint passed. Returns 0 with the state at tk in s.y, or
+ * -1 (err): a volume root (stroke_exceeded), a failure (ride_fail). */
+static int ride_advance(struct ride_cv *c, double tk, struct hsu_err *err)
+{
+  for (;;) {
+    sunrealtype tret;
+    int flag = CVode(c->s.mem, tk, c->s.y, &tret, CV_NORMAL);
+    if (flag == CV_SUCCESS)
+      return 0;
+    if (flag == CV_TSTOP_RETURN) {
+      if (!(c->ib < c->nbp && tret >= c->bp[c->ib] * (1.0 - 1e-15)))
+        return 0; /* t_end */
+      /* at a breakpoint: restart the multistep method there */
+      if (hsu_cv_ok(&c->s, hsu_cv_restart(&c->s, tret), "CVodeReInit", err) ||
+          hsu_cv_ok(&c->s,
+                    CVodeSetStopTime(c->s.mem, c->ib + 1 < c->nbp ? c->bp[c->ib + 1] : c->t_end),
+                    "CVodeSetStopTime", err))
+        return -1;
+      c->ib++;
+      if (tret >= tk * (1.0 - 1e-15))
+        return 0;
+      continue;
+    }
+    if (flag == CV_ROOT_RETURN) {
+      int rf[HSU_CV_MAX_ROOTS] = {0};
+      if (hsu_cv_ok(&c->s, CVodeGetRootInfo(c->s.mem, rf), "CVodeGetRootInfo", err))
+        return -1;
+      for (int j = 0; j < 3 * c->u.m->n; j++)
+        if (rf[j])
+          return hsu_cv_error(err, HSU_E_STROKE, tret, j / 3 + 1, j % 3,
+                              "stroke exceeded at station %d: %s volume used up at t = %g s",
+                              j / 3 + 1, hsu_cv_chamber[j % 3], tret);
+      continue; /* a root of no interest (cannot happen with direction -1) */
+    }
+    return ride_fail(c, flag, tk, err);
+  }
+}
+
+/* Output sample k at tk: the RHS outputs at the solution there, handed to sample(). */
+static int ride_output(const struct ride_cv *c, size_t k, double tk, double *ydot,
+                       ride_sample_fn sample, void *ud, struct hsu_err *err)
+{
+  const struct ride_model *m = c->u.m;
+  const double *yv = N_VGetArrayPointer(c->s.y);
+  struct ride_rhs_out o;
+  if (ride_model_rhs(m, tk, yv, ydot, &o) != 0) {
+    if (!stroke_from_state(m, yv, tk, err))
+      hsu_cv_error(err, HSU_E_SOLVER, tk, 0, -1, "state outside the model's domain at t = %g s",
+                   tk);
+    return -1;
+  }
+  if (sample(ud, k, tk, yv, ydot, &o))
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  return 0;
+}
+
+int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
+                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
+                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err)
+{
+  int ret = -1;
+  double ydot[RIDE_MAX_NEQ];
+  struct ride_cv *c = calloc(1, sizeof *c);
+  memset(st, 0, sizeof *st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  if (ride_open(c, m, rate, nsamples, k_first, settle_rtol, ctl, st, err))
+    goto cleanup;
+  double rtol = st->rtol;
   for (size_t k = 0; k < nsamples; k++) {
     double tk = (double)k / rate;
     /* before k_first: no output; the solver is still stopped every 64 samples so that cancel
      * and deadline are checked */
     if (k < k_first && (k & 63) != 0)
       continue;
-    if (k > 0) {
-      for (;;) {
-        sunrealtype tret;
-        flag = CVode(mem, tk, y, &tret, CV_NORMAL);
-        if (flag == CV_SUCCESS)
-          break;
-        if (flag == CV_TSTOP_RETURN) {
-          if (ib < nbp && tret >= bp[ib] * (1.0 - 1e-15)) {
-            /* at a breakpoint: restart the multistep method there */
-            (void)hsu_cvode_add_stats(mem, st); /* a counter CVODE cannot report is left out */
-            if ((flag = CVodeReInit(mem, tret, y)) != CV_SUCCESS ||
-                (flag = CVodeSetStopTime(mem, ib + 1 < nbp ? bp[ib + 1] : t_end)) != CV_SUCCESS) {
-              hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE restart failed (%d): %s", flag, u.msg);
-              goto cleanup_stats;
-            }
-            ib++;
-            if (tret >= tk * (1.0 - 1e-15))
-              break;
-            continue;
-          }
-          break; /* t_end */
-        }
-        if (flag == CV_ROOT_RETURN) {
-          int rf[3 * RIDE_MAX_STATIONS] = {0};
-          if (CVodeGetRootInfo(mem, rf) != CV_SUCCESS) {
-            hsu_err_set(err, HSU_E_INTERNAL, "", "CVODE root info failed");
-            goto cleanup_stats;
-          }
-          for (int j = 0; j < 3 * m->n; j++)
-            if (rf[j]) {
-              hsu_err_set(err, HSU_E_STROKE, "",
-                          "stroke exceeded at station %d: %s volume used up at t = %g s",
-                          j / 3 + 1, chamber_names[j % 3], tret);
-              if (err) {
-                err->time = tret;
-                err->station = j / 3 + 1;
-                snprintf(err->chamber, sizeof err->chamber, "%s", chamber_names[j % 3]);
-              }
-              goto cleanup_stats;
-            }
-          continue; /* a root of no interest (cannot happen with direction -1) */
-        }
-        /* failure: a volume that ran out is a stroke error, anything else a solver error */
-        {
-          sunrealtype tc = tk;
-          if (CVodeGetCurrentTime(mem, &tc) != CV_SUCCESS)
-            tc = tk;
-          if (stroke_from_state(m, yv, tc, err))
-            goto cleanup_stats;
-          int any_p = 0;
-          for (int i = 0; m->type == RIDE_SUSP_HSU && i < m->n; i++)
-            if (m->unit[i].entrained_air > 0.0 &&
-                (yv[ride_unit_offset(m, i) + 2] <= 0.0 || yv[ride_unit_offset(m, i) + 3] <= 0.0))
-              any_p = i + 1;
-          if (any_p) {
-            hsu_err_set(err, HSU_E_PRESSURE, "",
-                        "a chamber pressure of station %d reached zero at t = %g s", any_p, tc);
-            if (err) {
-              err->time = tc;
-              err->station = any_p;
-            }
-          } else {
-            char what[80];
-            int bst = blamed_state(m, mem, y, what, sizeof what);
-            hsu_err_set(err, HSU_E_SOLVER, "", "CVODE failed at t = %g s (%d) on the %s: %s", tc,
-                        flag, what, u.msg);
-            if (err) {
-              err->time = tc;
-              err->station = bst;
-            }
-          }
-          goto cleanup_stats;
-        }
-      }
-    }
-    if (k + 64 >= k_first && k < k_first && settle_rtol > rtol) {
-      /* the last stop before the output starts: full accuracy from here on */
-      u.rtol = rtol;
-    }
-    if (k < k_first) {
-      if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {
-        hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", tk);
-        goto cleanup_stats;
-      }
-      if (ctl && ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
-        hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tk);
-        goto cleanup_stats;
-      }
-      if (ctl && ctl->progress && nsamples > 1) {
-        double fr = (double)k / (double)(nsamples - 1);
-        if (fr - t_last_progress >= 0.01) {
-          ctl->progress(ctl->progress_ud, fr);
-          t_last_progress = fr;
-        }
-      }
-      continue;
-    }
-    struct ride_rhs_out o;
-    if (ride_model_rhs(m, tk, yv, ydot, &o) != 0) {
-      if (!stroke_from_state(m, yv, tk, err)) {
-        hsu_err_set(err, HSU_E_SOLVER, "", "state outside the model's domain at t = %g s", tk);
-        if (err)
-          err->time = tk;
-      }
-      goto cleanup_stats;
-    }
-    if (sample(ud, k, tk, yv, ydot, &o)) {
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
-      goto cleanup_stats;
-    }
-    if (ctl) {
-      if (ctl->cancel && atomic_load(ctl->cancel)) {
-        hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", tk);
-        goto cleanup_stats;
-      }
-      if ((k & 63) == 0 && ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
-        hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tk);
-        goto cleanup_stats;
-      }
-      if (ctl->progress && nsamples > 1) {
-        double fr = (double)k / (double)(nsamples - 1);
-        if (fr - t_last_progress >= 0.01 || k + 1 == nsamples) {
-          ctl->progress(ctl->progress_ud, fr);
-          t_last_progress = fr;
-        }
-      }
-    }
+    if (k > 0 && ride_advance(c, tk, err))
+      goto cleanup;
+    if (k + 64 >= k_first && k < k_first && c->u.rtol > rtol)
+      c->u.rtol = rtol; /* the last stop before the output starts: full accuracy from here on */
+    if (k >= k_first && ride_output(c, k, tk, ydot, sample, ud, err))
+      goto cleanup;
+    /* the clock every 64 samples of output (a system call's cost at 1 kHz) */
+    if (hsu_cv_check(&c->s, tk, k < k_first || (k & 63) == 0, err))
+      goto cleanup;
+    if (nsamples > 1)
+      hsu_cv_progress(&c->s, (double)k / (double)(nsamples - 1), k >= k_first && k + 1 == nsamples);
   }
   ret = 0;
-cleanup_stats:
-  (void)hsu_cvode_add_stats(mem, st); /* a counter CVODE cannot report is left out */
 cleanup:
-  CVodeFree(&mem);
-  if (LS)
-    SUNLinSolFree(LS);
-  if (A)
-    SUNMatDestroy(A);
-  N_VDestroy(y);
-  N_VDestroy(atol);
-  free(ydot);
-  if (sctx)
-    SUNContext_Free(&sctx);
+  (void)hsu_cv_stats(&c->s, st); /* a counter CVODE cannot report is left out */
+  hsu_cv_close(&c->s);
+  free(c);
   return ret;
 }
