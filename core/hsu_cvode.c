@@ -73,8 +73,6 @@ static int s_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, 
                  N_Vector t2, N_Vector t3)
 {
   struct hsu_cv *s = ud;
-  if (s->o.zero_jacobian)
-    SUNMatZero(J);
   int rc = s->o.jac(t, y, fy, J, s->o.ud, t1, t2, t3);
   if (rc)
     return rc;
@@ -132,7 +130,7 @@ int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu
   s->mem = CVodeCreate(o->lmm, s->sctx);
   s->A = SUNDenseMatrix(o->neq, o->neq, s->sctx);
   if (s->A)
-    s->LS = o->linsol ? o->linsol(o->linsol_arg, s->sctx) : dense_ls(s);
+    s->LS = o->linsol ? o->linsol(o->linsol_arg, s->A, s->sctx) : dense_ls(s);
   if (!s->mem || !s->A || !s->LS)
     return hsu_err_set(err, HSU_E_NOMEM, NULL, "cannot create the CVODE solver");
   int flag;

@@ -77,11 +77,12 @@ int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *r
 
 /* ---- the session */
 
-/* Root functions of a session: 3 volumes per station of the largest vehicle. */
+/* Root functions of a session: room for 3 volumes on each of 16 stations (ride.h allows 12,
+ * ride_solve.c asserts that they fit). */
 #define HSU_CV_MAX_ROOTS (3 * 16)
 
 /* What a session integrates and how. Callbacks get `ud`; the Jacobian writes a dense
- * neq x neq SUNMatrix (zeroed before the call when zero_jacobian is set). */
+ * neq x neq SUNMatrix, which CVODE zeroes before every call (its nonzeros suffice). */
 struct hsu_cv_setup {
   int neq;                  /* states */
   int lmm;                  /* CV_BDF or CV_ADAMS */
@@ -92,12 +93,12 @@ struct hsu_cv_setup {
   const double *y0;         /* neq initial values (copied) */
   CVRhsFn rhs;
   CVLsJacFn jac;
-  int zero_jacobian;        /* 1: the matrix is zeroed before jac (it writes nonzeros only) */
   CVEwtFn ewt;              /* error weights */
   int nroots;               /* root functions, each counted only while it falls (volumes) */
   CVRootFn root;
-  /* the linear solver of the Newton iterations; NULL: SUNDIALS' dense LU */
-  SUNLinearSolver (*linsol)(const void *arg, SUNContext ctx);
+  /* the linear solver of the Newton iterations for the dense Newton matrix A (it may give A
+   * other operations); NULL: SUNDIALS' dense LU */
+  SUNLinearSolver (*linsol)(const void *arg, SUNMatrix A, SUNContext ctx);
   const void *linsol_arg;
   void *ud;
 };

@@ -162,5 +162,9 @@ void ride_block_ls_solve(const struct ride_block_ls *L, const double *A, double 
 void ride_block_ls_free(struct ride_block_ls *L);
 /* The same as a SUNDIALS linear solver over a dense SUNMatrix; NULL if out of memory. */
 SUNLinearSolver ride_block_linsol_new(const struct ride_model *m, SUNContext ctx);
+/* Makes the dense Newton matrix A's copy and scale-add (I - gamma J) work on the structural
+ * nonzeros the block solver reads, bit-equal on those (ride_linsol.c); clones inherit it.
+ * Returns 0, or -1 out of memory (A unchanged). */
+int ride_block_matrix(SUNMatrix A, const struct ride_model *m);
 
 #endif

@@ -14,12 +14,23 @@
  *   solve: w_i = D_i^-1 b_i,  S x_m = b_m - sum_i A_{m u_i} w_i,  x_i = w_i - X_i x_m.
  * Exact (same solution as the dense LU up to rounding). A zero pivot is reported as
  * recoverable (SUNLS_LUFACT_FAIL), so CVODE retries with a smaller step.
+ *
+ * The Newton matrix itself stays a dense SUNMatrix (the Jacobian writes it, the session checks
+ * it), but its copy (the saved Jacobian to A at every linear setup) and A = I - gamma J touch
+ * only the structural nonzeros above: the mechanical block, each D_i, A_{u_i m}'s six columns
+ * and A_{m u_i}'s three rows, 568 of the 1,600 entries of the 6-station vehicle. Entries
+ * outside it are zero in every Jacobian (CVODE zeroes A before each evaluation), are never
+ * read, and the entries inside it get the same arithmetic as SUNDIALS' dense copy and
+ * scale-add (c*a, plus 1 on the diagonal), so the matrices the solver factors are the same to
+ * the bit. On bench_core_ride's 20 s sine road the dense copy, scale-add and zeroing were
+ * 12 % of the CPU time (4,926 linear setups).
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include <sundials/sundials_linearsolver.h>
+#include <sundials/sundials_matrix.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
 #include "ride_impl.h"
@@ -72,7 +83,10 @@ static int lu_factor(double *a, int n, int lda, int *piv)
   return 0;
 }
 
-static void lu_solve(const double *a, int n, int lda, const int *piv, double *b)
+/* inlined so that the unit blocks' solves (n = nu, a constant in block_setup/block_solve) are
+ * unrolled; the arithmetic is the same */
+static inline __attribute__((always_inline)) void lu_solve(const double *a, int n, int lda,
+                                                           const int *piv, double *b)
 {
   /* all row interchanges first (the stored L is in the final row order), then L y = Pb and
    * U x = y */
@@ -237,6 +251,109 @@ static int ls_free(SUNLinearSolver S)
   S->content = NULL;
   SUNLinSolFreeEmpty(S);
   return SUNLS_SUCCESS;
+}
+
+/* ---- the dense Newton matrix's operations on the structural nonzeros */
+
+/* A->ops points at the first member, so SUNMatFreeEmpty's free(A->ops) frees it all. */
+struct pattern_ops {
+  struct _generic_SUNMatrix_Ops ops;
+  size_t nnz, ndiag;   /* entries of the pattern (column-major indices), diagonal entries */
+  size_t idx[];        /* nnz pattern indices, then ndiag diagonal indices */
+};
+
+static int install_pattern(SUNMatrix A, const struct pattern_ops *tmpl);
+
+static int pm_copy(SUNMatrix A, SUNMatrix B)
+{
+  const struct pattern_ops *po = (const struct pattern_ops *)A->ops;
+  const double *a = SUNDenseMatrix_Data(A);
+  double *b = SUNDenseMatrix_Data(B);
+  for (size_t k = 0; k < po->nnz; k++)
+    b[po->idx[k]] = a[po->idx[k]];
+  return SUNMAT_SUCCESS;
+}
+
+static int pm_scaleaddi(sunrealtype c, SUNMatrix A)
+{
+  const struct pattern_ops *po = (const struct pattern_ops *)A->ops;
+  double *a = SUNDenseMatrix_Data(A);
+  for (size_t k = 0; k < po->nnz; k++)
+    a[po->idx[k]] *= c;
+  for (size_t k = 0; k < po->ndiag; k++)
+    a[po->idx[po->nnz + k]] += 1.0;
+  return SUNMAT_SUCCESS;
+}
+
+static SUNMatrix pm_clone(SUNMatrix A)
+{
+  SUNMatrix B = SUNDenseMatrix(SUNDenseMatrix_Rows(A), SUNDenseMatrix_Columns(A), A->sunctx);
+  if (B && install_pattern(B, (const struct pattern_ops *)A->ops)) {
+    SUNMatDestroy(B);
+    return NULL;
+  }
+  return B;
+}
+
+/* Gives the dense matrix A the pattern operations of tmpl (its other operations stay the
+ * dense ones). Returns 0, or -1 out of memory (A unchanged). */
+static int install_pattern(SUNMatrix A, const struct pattern_ops *tmpl)
+{
+  size_t size = sizeof *tmpl + (tmpl->nnz + tmpl->ndiag) * sizeof tmpl->idx[0];
+  struct pattern_ops *po = malloc(size);
+  if (!po)
+    return -1;
+  memcpy(po, tmpl, size);
+  po->ops = *A->ops;
+  po->ops.copy = pm_copy;
+  po->ops.scaleaddi = pm_scaleaddi;
+  po->ops.clone = pm_clone;
+  free(A->ops);
+  A->ops = &po->ops;
+  return 0;
+}
+
+int ride_block_matrix(SUNMatrix A, const struct ride_model *m)
+{
+  const int nm = 2 * m->ndof, nu = m->nu, lda = m->neq, nd = m->ndof;
+  /* marks, column-major, of the entries the block solver reads */
+  unsigned char *mark = calloc((size_t)lda * (size_t)lda, 1);
+  if (!mark)
+    return -1;
+  for (int c = 0; c < nm; c++)
+    for (int r = 0; r < nm; r++)
+      mark[(size_t)c * lda + r] = 1;
+  for (int i = 0; i < m->n; i++) {
+    int u = nm + nu * i;
+    int cols[6] = {0, 1, 2 + i, nd, nd + 1, nd + 2 + i}, rows[3] = {nd, nd + 1, nd + 2 + i};
+    for (int a = 0; a < nu; a++) {
+      for (int b = 0; b < nu; b++)
+        mark[(size_t)(u + a) * lda + (u + b)] = 1; /* D_i */
+      for (int c = 0; c < 6; c++)
+        mark[(size_t)cols[c] * lda + (u + a)] = 1; /* A_{u_i m} */
+      for (int r = 0; r < 3; r++)
+        mark[(size_t)(u + a) * lda + rows[r]] = 1; /* A_{m u_i} */
+    }
+  }
+  size_t nnz = 0;
+  for (size_t k = 0; k < (size_t)lda * (size_t)lda; k++)
+    nnz += mark[k];
+  struct pattern_ops *t = malloc(sizeof *t + (nnz + (size_t)lda) * sizeof t->idx[0]);
+  if (!t) {
+    free(mark);
+    return -1;
+  }
+  t->nnz = 0;
+  t->ndiag = (size_t)lda;
+  for (size_t k = 0; k < (size_t)lda * (size_t)lda; k++)
+    if (mark[k])
+      t->idx[t->nnz++] = k;
+  for (int j = 0; j < lda; j++)
+    t->idx[nnz + (size_t)j] = (size_t)j * lda + j; /* every diagonal entry is in the pattern */
+  free(mark);
+  int rc = install_pattern(A, t);
+  free(t);
+  return rc;
 }
 
 SUNLinearSolver ride_block_linsol_new(const struct ride_model *m, SUNContext ctx)

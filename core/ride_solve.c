@@ -74,7 +74,7 @@ static int f_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 static int f_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
                  N_Vector t2, N_Vector t3)
 {
-  const struct solve_ud *u = ud; /* J is zeroed by the session (zero_jacobian) */
+  const struct solve_ud *u = ud; /* CVODE zeroes J before the call */
   ride_model_jac(u->m, t, N_VGetArrayPointer(y), SUNDenseMatrix_Data(J),
                  (int)SUNDenseMatrix_Rows(J));
   return 0;
@@ -183,9 +183,11 @@ struct ride_cv {
   double t_end;               /* s */
 };
 
-static SUNLinearSolver block_ls(const void *m, SUNContext ctx)
+/* The hsu vehicle's linear solver: the block solver, the Newton matrix's copy and scale-add on
+ * its structural nonzeros (ride_linsol.c). */
+static SUNLinearSolver block_ls(const void *m, SUNMatrix A, SUNContext ctx)
 {
-  return ride_block_linsol_new(m, ctx);
+  return ride_block_matrix(A, m) ? NULL : ride_block_linsol_new(m, ctx);
 }
 
 /* The absolute tolerances of every state at the scale ascale (RIDE_ATOL_*, ride_impl.h). */
@@ -244,7 +246,7 @@ static int ride_open(struct ride_cv *c, const struct ride_model *m, double rate,
   struct hsu_cv_setup o = {.neq = m->neq, .lmm = hsu ? CV_BDF : CV_ADAMS,
                            .max_order = hsu ? 3 : 0, .max_steps = 200000,
                            .max_step = 10.0 / rate, .y0 = y0, .rhs = f_rhs, .jac = f_jac,
-                           .zero_jacobian = 1, .ewt = f_ewt, .nroots = hsu ? 3 * m->n : 0,
+                           .ewt = f_ewt, .nroots = hsu ? 3 * m->n : 0,
                            .root = f_root, .linsol = hsu ? block_ls : NULL, .linsol_arg = m,
                            .ud = &c->u};
   if (hsu_cv_open(&c->s, &o, ctl, err))

@@ -18,6 +18,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <sundials/sundials_context.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
 #include "ride_impl.h"
 
 #include "check.h"
@@ -304,9 +307,79 @@ static void test_block_solver(void)
   free(Ad);
 }
 
+/* The Newton matrix's pattern operations (ride_block_matrix): CVODE's linear setup, a saved
+ * Jacobian copied into a matrix holding stale values and scaled to I - gamma J, gives on every
+ * nonzero of the dense result exactly (bit for bit) what SUNDIALS' dense operations give, so
+ * the pattern covers every Jacobian nonzero; and the block solver's solutions from the two are
+ * bit-equal. For the polytropic (4 unit states) and the thermal-gas (5) stations. */
+static void test_block_matrix(void)
+{
+  for (int thermal = 0; thermal < 2; thermal++) {
+    struct ride_vehicle v;
+    ride_vehicle_bmp1(&v);
+    ride_suspension_bmp1_hsu(&v.suspension);
+    if (thermal) {
+      v.suspension.unit.gas_model = HSU_GAS_THERMAL;
+      v.suspension.unit.thermal_time_constant = 1.0;
+    }
+    struct ride_model m;
+    struct hsu_err err;
+    CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
+    int n = m.neq;
+    double y[128], x1[128], x2[128];
+    ride_model_initial(&m, y);
+    uint64_t st = 7;
+    for (int j = 0; j < 2 * m.ndof; j++)
+      y[j] = 1e-2 * ((double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5);
+    for (int i = 0; i < m.n; i++)
+      y[ride_unit_offset(&m, i) + 1] = 0.05;
+    SUNContext ctx = NULL;
+    CHECK(SUNContext_Create(NULL, &ctx) == 0, "context");
+    SUNMatrix A = SUNDenseMatrix(n, n, ctx), R = SUNDenseMatrix(n, n, ctx);
+    CHECK(A && R && ride_block_matrix(A, &m) == 0, "pattern matrix");
+    SUNMatrix As = SUNMatClone(A), Rs = SUNMatClone(R); /* CVODE's saved Jacobians */
+    CHECK(As && Rs, "clones");
+    SUNMatZero(A);
+    SUNMatZero(R);
+    ride_model_jac(&m, 0.0, y, SUNDenseMatrix_Data(A), n);
+    ride_model_jac(&m, 0.0, y, SUNDenseMatrix_Data(R), n);
+    CHECK(SUNMatCopy(A, As) == 0 && SUNMatCopy(R, Rs) == 0, "save");
+    double *a = SUNDenseMatrix_Data(A), *r = SUNDenseMatrix_Data(R);
+    for (int k = 0; k < n * n; k++)
+      a[k] = r[k] = 7.0; /* the previous Newton matrix */
+    double gamma = 1.3e-4;
+    CHECK(SUNMatCopy(As, A) == 0 && SUNMatScaleAddI(-gamma, A) == 0, "pattern I - gamma J");
+    CHECK(SUNMatCopy(Rs, R) == 0 && SUNMatScaleAddI(-gamma, R) == 0, "dense I - gamma J");
+    int nnz = 0, differ = 0;
+    for (int k = 0; k < n * n; k++)
+      if (r[k] != 0.0) {
+        nnz++;
+        differ += memcmp(&a[k], &r[k], sizeof a[k]) != 0;
+      }
+    printf("pattern I - gamma J (n = %d): %d nonzeros, %d differ from the dense operations\n", n,
+           nnz, differ);
+    CHECK(differ == 0, "%d nonzeros of I - gamma J differ (or lie outside the pattern)", differ);
+    for (int k = 0; k < n; k++)
+      x1[k] = x2[k] = (double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5;
+    struct ride_block_ls *L = ride_block_ls_new(&m);
+    CHECK(L && ride_block_ls_setup(L, a) == 0, "block setup (pattern)");
+    ride_block_ls_solve(L, a, x1);
+    CHECK(ride_block_ls_setup(L, r) == 0, "block setup (dense)");
+    ride_block_ls_solve(L, r, x2);
+    CHECK(memcmp(x1, x2, sizeof(double) * (size_t)n) == 0, "block solutions differ");
+    ride_block_ls_free(L);
+    SUNMatDestroy(As);
+    SUNMatDestroy(Rs);
+    SUNMatDestroy(A);
+    SUNMatDestroy(R);
+    SUNContext_Free(&ctx);
+  }
+}
+
 int main(void)
 {
   test_block_solver();
+  test_block_matrix();
   test_flat();
   test_polynomial_equals_torsion_bar();
   test_hsu_modes();
