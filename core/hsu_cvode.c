@@ -215,6 +215,8 @@ int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err
   return hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", what, flag, s->sun_msg);
 }
 
+void *hsu_cv_ud(void *cvode_user_data) { return ((struct hsu_cv *)cvode_user_data)->o.ud; }
+
 const char *hsu_cv_message(const struct hsu_cv *s) { return s->sun_msg; }
 
 static double mono_now(void)

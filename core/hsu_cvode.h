@@ -1,7 +1,8 @@
 /*
  * hsu_cvode.h - the one CVODE session of the core (issue 11 item 1) and the settings its
  * drivers share: core/hsu_run.c (the unit), core/ride_solve.c (the vehicle) and
- * core/hsu_sens.c (the unit with forward sensitivities). Not part of the public interface.
+ * core/hsu_sens.c (the unit with forward sensitivities, CVODES). Not part of the public
+ * interface.
  *
  * A session owns the SUNDIALS context, the state vector, the dense matrix, the linear solver
  * and the CVODE memory, and does in one place what every driver needs around CVode():
@@ -137,6 +138,10 @@ int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st);
 /* A CVODE call that fails only on a bug: 0 for flag >= 0, else -1 with HSU_E_INTERNAL naming
  * what was called and SUNDIALS' message. */
 int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err *err);
+
+/* The driver's user data (setup's ud) inside a callback the driver registered on s->mem
+ * itself (CVODES's sensitivity right-hand side), which CVODE calls with the session's. */
+void *hsu_cv_ud(void *cvode_user_data);
 
 /* The last SUNDIALS message ("" if none). */
 const char *hsu_cv_message(const struct hsu_cv *s);

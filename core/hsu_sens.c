@@ -45,6 +45,8 @@
  *
  * Stroke: the three volume roots of hsu_run; a root ends the run with stroke_exceeded (the
  * calibration asks for sensitivities only at points where the plain run succeeded).
+ * CVODES runs in the core's one session (hsu_cvode.h) with hsu_run's settings; this file adds
+ * the sensitivity problem on the session's memory.
  * Reentrant: every run owns its SUNContext and all state is on the caller's stack.
  */
 #include "hsu_calib.h"
@@ -54,12 +56,9 @@
 #include <cvodes/cvodes.h>
 #include <math.h>
 #include <nvector/nvector_serial.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
-#include <time.h>
 
 /* relative step of the parameter differences, ~ cbrt(2.2e-16) */
 #define SENS_DP_REL 6e-6
@@ -78,10 +77,8 @@ struct sens_run {
   int cache_ok;
   double cache_t, cache_y[4], cache_J[4][4], cache_b[HSU_CALIB_MAX_FREE][4];
   long partial_evals; /* evaluations of the explicit derivatives (cache misses) */
-  void *mem;
+  void *mem;        /* the session's CVODE memory (the error weights ask it for the time) */
   int why;          /* last domain verdict of a RHS call (enum hsu_domain) */
-  int sun_code;
-  char sun_msg[150];
 };
 
 static void motion(const struct sens_run *r, double t, double *z, double *zd, double *zdd)
@@ -112,11 +109,8 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
   if (hsu_unit_jac_mass(r->p, z, zd, N_VGetArrayPointer(y), J, NULL, NULL, NULL, NULL, NULL))
     return 1;
   for (int i = 0; i < 4; i++)
-    for (int j = 0; j < 4; j++) {
-      if (!isfinite(J[i][j]))
-        return 1;
-      SM_ELEMENT_D(Jm, i, j) = J[i][j];
-    }
+    for (int j = 0; j < 4; j++)
+      SM_ELEMENT_D(Jm, i, j) = J[i][j]; /* the session refuses non-finite entries */
   return 0;
 }
 
@@ -186,7 +180,7 @@ static int partials(struct sens_run *r, double z, double zd, double zdd, const d
 static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vector *yS,
                        N_Vector *ySdot, void *ud, N_Vector tmp1, N_Vector tmp2)
 {
-  struct sens_run *r = ud;
+  struct sens_run *r = hsu_cv_ud(ud); /* CVODES passes the session's user data */
   const double *ym = N_VGetArrayPointer(y);
   (void)ydot;
   (void)tmp1;
@@ -254,22 +248,6 @@ static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
   return 0;
 }
 
-static void cv_errh(int code, const char *module, const char *function, char *msg, void *ud)
-{
-  struct sens_run *r = ud;
-  if (code == CV_WARNING && r->sun_code < 0)
-    return;
-  r->sun_code = code;
-  snprintf(r->sun_msg, sizeof r->sun_msg, "%s: %s", function ? function : "?", msg ? msg : "");
-}
-
-static double mono_now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 /* The initial mass-form state at z0 for the parameters *q. */
 static void initial_mass(const struct hsu_params *q, double z0, double ym[4])
 {
@@ -292,24 +270,121 @@ static int force_and_partials(struct sens_run *r, double z, double zd, double zd
   return partials(r, z, zd, zdd, ym, ypr, J, dFdy, NULL, dFdp);
 }
 
+/* The free parameters' fields in r->pw and their difference steps (SENS_DP_REL of pbar_j or
+ * of |p_j|). Returns 0 or -1 (err). */
+static int sens_steps(struct sens_run *r, const int *param, const double *pbar,
+                      struct hsu_err *err)
+{
+  for (size_t j = 0; j < r->np; j++) {
+    r->ref[j] = hsu_param_ref(&r->pw, param[j]);
+    if (!r->ref[j])
+      return hsu_err_set(err, HSU_E_INVALID, "/free", "parameter %d is not a unit parameter",
+                         param[j]);
+    double v = *r->ref[j];
+    double scale = (pbar && pbar[j] > 0.0 && isfinite(pbar[j])) ? pbar[j] : fabs(v);
+    if (!(scale > 0.0))
+      return hsu_err_set(err, HSU_E_INVALID, "/free",
+                         "%s = 0 needs a typical magnitude for its sensitivity",
+                         hsu_param_name(param[j]));
+    r->h[j] = SENS_DP_REL * scale;
+    /* a step that would cross zero of a parameter that is 0 < v < h: stay on its side */
+    if (v > 0.0 && r->h[j] > 0.5 * v)
+      r->h[j] = 0.5 * v;
+  }
+  return 0;
+}
+
+/* The sensitivities s_j(0) = d ym0/dp_j (central differences of the algebraic initial state),
+ * their tolerances (the state's over pbar_j, file header) and CVODES's sensitivity problem on
+ * the session. *yS (np vectors) is the caller's to destroy. Returns 0 or -1 (err). */
+static int sens_start(struct sens_run *r, struct hsu_cv *s, double z0, double rtol, int flags,
+                      N_Vector **yS, struct hsu_err *err)
+{
+  const struct hsu_params *p = r->p;
+  size_t np = r->np;
+  *yS = N_VCloneVectorArray((int)np, s->y);
+  if (!*yS)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity vectors: out of memory");
+  double atolS[HSU_CALIB_MAX_FREE * 4];
+  N_Vector aS[HSU_CALIB_MAX_FREE];
+  size_t made = 0;
+  for (size_t j = 0; j < np; j++) {
+    double v = *r->ref[j], yp[4], ymn[4];
+    *r->ref[j] = v + r->h[j];
+    initial_mass(&r->pw, z0, yp);
+    *r->ref[j] = v - r->h[j];
+    initial_mass(&r->pw, z0, ymn);
+    *r->ref[j] = v;
+    double *s0 = N_VGetArrayPointer((*yS)[j]);
+    for (int i = 0; i < 4; i++)
+      s0[i] = (yp[i] - ymn[i]) / (2.0 * r->h[j]);
+    double pb = r->h[j] / SENS_DP_REL;
+    atolS[4 * j + 0] = r->atol[0] / pb;
+    atolS[4 * j + 1] = r->atol[1] / pb;
+    atolS[4 * j + 2] = p->lower_chamber_volume / p->bulk_modulus * r->atol[2] / pb;
+    atolS[4 * j + 3] = p->upper_chamber_volume / p->bulk_modulus * r->atol[3] / pb;
+    aS[j] = N_VMake_Serial(4, &atolS[4 * j], s->sctx);
+    if (!aS[j])
+      break;
+    made++;
+  }
+  int flag = CV_MEM_FAIL;
+  if (made == np) {
+    flag = CVodeSensInit(s->mem, (int)np, CV_STAGGERED, cv_sens_rhs, *yS);
+    if (flag >= 0)
+      flag = CVodeSensSVtolerances(s->mem, rtol, aS);
+    if (flag >= 0)
+      flag = CVodeSetSensErrCon(s->mem, (flags & HSU_SENS_NO_ERRCON) ? SUNFALSE : SUNTRUE);
+  }
+  for (size_t j = 0; j < made; j++)
+    N_VDestroy(aS[j]);
+  if (made < np)
+    return hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity tolerances: out of memory");
+  return hsu_cv_ok(s, flag, "CVodeSensInit", err);
+}
+
+/* Integrates to the record time tout (stop time there) and fetches the sensitivities (yS,
+ * NULL: none). Returns 0, or -1 (err): a volume root, a failure named by the RHS's last
+ * domain verdict, cancel, deadline. */
+static int sens_step(const struct sens_run *r, struct hsu_cv *s, double tout, N_Vector *yS,
+                     struct hsu_err *err)
+{
+  double tcur = tout;
+  if (hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
+    return -1;
+  int flag = CVode(s->mem, tout, s->y, &tcur, CV_NORMAL);
+  if (flag == CV_ROOT_RETURN)
+    return hsu_cv_error(err, HSU_E_STROKE, tcur, 0, -1,
+                        "stroke exceeded: a chamber or gas volume ran out at t = %.9g s", tcur);
+  if (flag < 0 && r->why == HSU_DOM_PRESSURE)
+    return hsu_cv_error(err, HSU_E_PRESSURE, tcur, 0, -1,
+                        "invalid pressure: a chamber pressure reached 0 near t = %.9g s", tcur);
+  if (flag < 0)
+    return hsu_cv_error(err,
+                        r->why >= HSU_DOM_UPPER && r->why <= HSU_DOM_GAS ? HSU_E_STROKE
+                                                                         : HSU_E_SOLVER,
+                        tcur, 0, -1, "solver failure at t = %.9g s: CVODES %d: %s", tcur, flag,
+                        hsu_cv_message(s));
+  if (hsu_cv_check(s, tcur, 1, err))
+    return -1;
+  return yS ? hsu_cv_ok(s, CVodeGetSens(s->mem, &tcur, yS), "CVodeGetSens", err) : 0;
+}
+
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
                     const double *pbar, size_t np, const struct hsu_control *ctl, int flags,
                     double *force, double *dforce, struct hsu_solver_stats *st,
                     struct hsu_err *err)
 {
-  SUNContext sctx = NULL;
-  N_Vector y = NULL;
   N_Vector *yS = NULL;
-  SUNMatrix A = NULL;
-  SUNLinearSolver LS = NULL;
-  void *mem = NULL;
+  struct hsu_cv s;
   struct hsu_spline sp = {0};
   struct sens_run r;
-  int rc = -1, flag, sens_on = 0;
+  int rc = -1;
   struct hsu_err lerr;
   if (!err)
     err = &lerr;
   memset(&r, 0, sizeof r);
+  memset(&s, 0, sizeof s);
   if (!p || !rec || !force || (np > 0 && (!param || !dforce)))
     return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_record_sens: missing argument");
   if (np > HSU_CALIB_MAX_FREE)
@@ -329,22 +404,8 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   r.p = p;
   r.pw = *p;
   r.np = np;
-  for (size_t j = 0; j < np; j++) {
-    r.ref[j] = hsu_param_ref(&r.pw, param[j]);
-    if (!r.ref[j])
-      return hsu_err_set(err, HSU_E_INVALID, "/free", "parameter %d is not a unit parameter",
-                         param[j]);
-    double v = *r.ref[j];
-    double scale = (pbar && pbar[j] > 0.0 && isfinite(pbar[j])) ? pbar[j] : fabs(v);
-    if (!(scale > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/free",
-                         "%s = 0 needs a typical magnitude for its sensitivity",
-                         hsu_param_name(param[j]));
-    r.h[j] = SENS_DP_REL * scale;
-    /* a step that would cross zero of a parameter that is 0 < v < h: stay on its side */
-    if (v > 0.0 && r.h[j] > 0.5 * v)
-      r.h[j] = 0.5 * v;
-  }
+  if (sens_steps(&r, param, pbar, err))
+    return -1;
   /* the tolerances exactly as hsu_run takes them (MODEL 5: atol_scale 0 follows rtol) */
   double rtol, ascale;
   if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
@@ -353,189 +414,60 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   r.atol[0] = HSU_ATOL_X * ascale;
   r.atol[1] = HSU_ATOL_V * ascale;
   r.atol[2] = r.atol[3] = HSU_ATOL_P * ascale;
-
   if (hsu_spline_init(&sp, rec->t, rec->z, rec->n, err)) {
     hsu_err_prefix(err, "/z");
     goto cleanup;
   }
   r.sp = &sp;
-  double t0 = rec->t[0], z0, zd0, zdd0;
+  double t0 = rec->t[0], z0, zd0, zdd0, ym0[4], vol0[3], y0p[HSU_MAX_NSTATE];
   motion(&r, t0, &z0, &zd0, &zdd0);
-
-  if (SUNContext_Create(NULL, &sctx) != 0 || !sctx) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "SUNContext_Create failed");
+  hsu_unit_initial_state(p, z0, y0p);
+  hsu_unit_volumes(p, z0, y0p, vol0);
+  if (!(vol0[0] > 0.0 && vol0[1] > 0.0 && vol0[2] > 0.0)) {
+    hsu_err_set(err, HSU_E_INVALID, "/unit", "a chamber or gas volume is <= 0 at z0 = %g m", z0);
     goto cleanup;
   }
-  y = N_VNew_Serial(4, sctx);
-  if (!y) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "N_VNew_Serial failed");
+  hsu_unit_to_mass(p, z0, y0p, ym0);
+  /* as hsu_run: BDF order <= 2 for the lightly damped floating piston, the three volume roots */
+  struct hsu_cv_setup o = {.neq = 4, .lmm = CV_BDF, .max_order = 2,
+                           .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = t0, .y0 = ym0,
+                           .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,
+                           .root = cv_root, .ud = &r};
+  if (hsu_cv_open(&s, &o, ctl, err))
     goto cleanup;
-  }
-  {
-    double vol0[3];
-    double y0p[HSU_MAX_NSTATE];
-    hsu_unit_initial_state(p, z0, y0p);
-    hsu_unit_volumes(p, z0, y0p, vol0);
-    for (int i = 0; i < 3; i++)
-      if (!(vol0[i] > 0.0)) {
-        hsu_err_set(err, HSU_E_INVALID, "/unit", "a chamber or gas volume is <= 0 at z0 = %g m",
-                    z0);
-        goto cleanup;
-      }
-    hsu_unit_to_mass(p, z0, y0p, N_VGetArrayPointer(y));
-  }
-  mem = CVodeCreate(CV_BDF, sctx);
-  if (!mem) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "CVodeCreate failed");
+  r.mem = s.mem;
+  if (np > 0 && sens_start(&r, &s, z0, rtol, flags, &yS, err))
     goto cleanup;
-  }
-#define CVCHECK(call)                                                                         \
-  do {                                                                                       \
-    flag = (call);                                                                           \
-    if (flag < 0) {                                                                          \
-      hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", #call, flag, r.sun_msg);   \
-      goto cleanup;                                                                          \
-    }                                                                                        \
-  } while (0)
-  CVCHECK(CVodeSetErrHandlerFn(mem, cv_errh, &r));
-  CVCHECK(CVodeInit(mem, cv_rhs, t0, y));
-  CVCHECK(CVodeSetUserData(mem, &r));
-  r.mem = mem;
-  CVCHECK(CVodeWFtolerances(mem, cv_ewt));
-  A = SUNDenseMatrix(4, 4, sctx);
-  LS = A ? SUNLinSol_Dense(y, A, sctx) : NULL;
-  if (!LS) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "dense linear solver: out of memory");
-    goto cleanup;
-  }
-  CVCHECK(CVodeSetLinearSolver(mem, LS, A));
-  CVCHECK(CVodeSetJacFn(mem, cv_jac));
-  CVCHECK(CVodeRootInit(mem, 3, cv_root));
-  {
-    int dir[3] = {-1, -1, -1};
-    CVCHECK(CVodeSetRootDirection(mem, dir));
-  }
-  CVCHECK(CVodeSetNoInactiveRootWarn(mem));
-  CVCHECK(CVodeSetMaxNumSteps(mem, HSU_MAX_STEPS_PER_OUTPUT));
-  CVCHECK(CVodeSetMaxOrd(mem, 2)); /* as hsu_run: the lightly damped floating piston */
-
-  if (np > 0) {
-    yS = N_VCloneVectorArray((int)np, y);
-    if (!yS) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity vectors: out of memory");
-      goto cleanup;
-    }
-    double atolS[HSU_CALIB_MAX_FREE * 4];
-    N_Vector aS[HSU_CALIB_MAX_FREE];
-    for (size_t j = 0; j < np; j++) {
-      /* s_j(0) = d ym0/dp_j, central difference of the algebraic initial state */
-      double v = *r.ref[j], yp[4], ymn[4];
-      *r.ref[j] = v + r.h[j];
-      initial_mass(&r.pw, z0, yp);
-      *r.ref[j] = v - r.h[j];
-      initial_mass(&r.pw, z0, ymn);
-      *r.ref[j] = v;
-      double *s0 = N_VGetArrayPointer(yS[j]);
-      for (int i = 0; i < 4; i++)
-        s0[i] = (yp[i] - ymn[i]) / (2.0 * r.h[j]);
-      double pb = r.h[j] / SENS_DP_REL;
-      atolS[4 * j + 0] = r.atol[0] / pb;
-      atolS[4 * j + 1] = r.atol[1] / pb;
-      atolS[4 * j + 2] = p->lower_chamber_volume / p->bulk_modulus * r.atol[2] / pb;
-      atolS[4 * j + 3] = p->upper_chamber_volume / p->bulk_modulus * r.atol[3] / pb;
-      aS[j] = N_VMake_Serial(4, &atolS[4 * j], sctx);
-      if (!aS[j]) {
-        for (size_t k = 0; k < j; k++)
-          N_VDestroy(aS[k]);
-        hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity tolerances: out of memory");
-        goto cleanup;
-      }
-    }
-    flag = CVodeSensInit(mem, (int)np, CV_STAGGERED, cv_sens_rhs, yS);
-    if (flag >= 0)
-      flag = CVodeSensSVtolerances(mem, rtol, aS);
-    for (size_t j = 0; j < np; j++)
-      N_VDestroy(aS[j]);
-    if (flag < 0) {
-      hsu_err_set(err, HSU_E_INTERNAL, NULL, "CVodeSensInit failed (%d): %s", flag, r.sun_msg);
-      goto cleanup;
-    }
-    sens_on = 1;
-    CVCHECK(CVodeSetSensErrCon(mem, (flags & HSU_SENS_NO_ERRCON) ? SUNFALSE : SUNTRUE));
-  }
-
   for (size_t k = 0; k < rec->n; k++) {
-    double tcur = t0;
-    if (k > 0) {
-      double tout = rec->t[k];
-      CVCHECK(CVodeSetStopTime(mem, tout));
-      flag = CVode(mem, tout, y, &tcur, CV_NORMAL);
-      if (flag == CV_ROOT_RETURN) {
-        hsu_err_set(err, HSU_E_STROKE, NULL,
-                    "stroke exceeded: a chamber or gas volume ran out at t = %.9g s", tcur);
-        err->time = tcur;
-        goto cleanup;
-      }
-      if (flag < 0) {
-        if (r.why == HSU_DOM_PRESSURE)
-          hsu_err_set(err, HSU_E_PRESSURE, NULL,
-                      "invalid pressure: a chamber pressure reached 0 near t = %.9g s", tcur);
-        else
-          hsu_err_set(err, r.why >= HSU_DOM_UPPER && r.why <= HSU_DOM_GAS ? HSU_E_STROKE
-                                                                           : HSU_E_SOLVER,
-                      NULL, "solver failure at t = %.9g s: CVODES %d: %s", tcur, flag,
-                      r.sun_msg);
-        err->time = tcur;
-        goto cleanup;
-      }
-      if (ctl && ctl->cancel && atomic_load(ctl->cancel)) {
-        hsu_err_set(err, HSU_E_CANCELLED, NULL, "run cancelled at t = %g s", tcur);
-        goto cleanup;
-      }
-      if (ctl && ctl->deadline > 0.0 && mono_now() > ctl->deadline) {
-        hsu_err_set(err, HSU_E_TIMEOUT, NULL, "run passed its deadline at t = %g s", tcur);
-        goto cleanup;
-      }
-      if (sens_on)
-        CVCHECK(CVodeGetSens(mem, &tcur, yS));
-    }
+    if (k > 0 && sens_step(&r, &s, rec->t[k], yS, err))
+      goto cleanup;
     double zk, zdk, zddk, F, dFdy[4], dFdp[HSU_CALIB_MAX_FREE];
     motion(&r, rec->t[k], &zk, &zdk, &zddk);
-    const double *ym = N_VGetArrayPointer(y);
+    const double *ym = N_VGetArrayPointer(s.y);
     if (force_and_partials(&r, zk, zdk, zddk, ym, &F, np ? dFdy : NULL, dFdp)) {
-      hsu_err_set(err, HSU_E_SOLVER, NULL, "the state left the model's domain at t = %.9g s",
-                  rec->t[k]);
-      err->time = rec->t[k];
+      hsu_cv_error(err, HSU_E_SOLVER, rec->t[k], 0, -1,
+                   "the state left the model's domain at t = %.9g s", rec->t[k]);
       goto cleanup;
     }
     force[k] = F;
     for (size_t j = 0; j < np; j++) {
-      const double *s = N_VGetArrayPointer(yS[j]);
+      const double *sj = N_VGetArrayPointer(yS[j]);
       double d = dFdp[j];
       for (int i = 0; i < 4; i++)
-        d += dFdy[i] * s[i];
+        d += dFdy[i] * sj[i];
       dforce[j * rec->n + k] = d;
     }
   }
   if (st) {
     memset(st, 0, sizeof *st);
-    CVCHECK(hsu_cvode_add_stats(mem, st));
+    if (hsu_cv_ok(&s, hsu_cv_stats(&s, st), "CVODE's counters", err))
+      goto cleanup;
   }
   rc = 0;
 cleanup:
-#undef CVCHECK
-  if (mem)
-    CVodeFree(&mem); /* also frees the sensitivity memory */
   if (yS)
-    N_VDestroyVectorArray(yS, (int)np);
-  if (LS)
-    (void)SUNLinSolFree(LS);
-  if (A)
-    SUNMatDestroy(A);
-  if (y)
-    N_VDestroy(y);
-  if (sctx)
-    (void)SUNContext_Free(&sctx);
+    N_VDestroyVectorArray(yS, (int)np); /* CVODES keeps copies of its own */
+  hsu_cv_close(&s); /* also frees the sensitivity memory */
   hsu_spline_free(&sp);
   return rc;
 }

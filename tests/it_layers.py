@@ -37,7 +37,6 @@ KNOWN_CIRCLES = [
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
     "core/hsu_calib.c:hsu_calibrate": 358,  # +2 by afc71b5 (the standard errors reuse lmder's last Jacobian)
-    "core/hsu_sens.c:hsu_record_sens": 247,
     "core/ride_modes.c:ride_modes": 237,
     "server/srv_pool.c:worker_main": 183,
 }
