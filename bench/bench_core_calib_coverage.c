@@ -9,7 +9,9 @@
  * standard errors (95.4 % if the standard errors are right) and within 3 % (the issue's
  * criteria: at least 85 % and all), and the rms of (fit - truth)/se per parameter (1 if right).
  *
- * Usage: bench_core_calib_coverage [sets [force|range]]   (default 20 range)
+ * Usage: bench_core_calib_coverage [sets [force|range [linear]]]   (default 20 range)
+ *   linear: also the linear analysis at the truth (below, lin_*); linear-only: that alone,
+ *   without the fits (seconds: it shows what the data sets' noise alone implies)
  *   range: residuals weighted by 1/(force range of the record), the noise model of the data
  *   force: unweighted (the pooled sigma_hat then mixes 25, 95 and 112 N of noise)
  * About 10 s of CPU per set. Findings so far: docs/parts/rig.md, Limits.
@@ -31,6 +33,113 @@
 static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "gas_volume",
                                       "gas_precharge_pressure"};
 
+
+/* ---- the linear analysis (third argument "linear" or "linear-only"): where do the standard
+ * errors go wrong? The reference is the linear least-squares estimate at the truth
+ * (calib_synth.h, synth_lin): with J accurate (rtol 1e-8, the sensitivities' error control
+ * on), d_lin/se_true is exactly standard normal for every data set. Per set it prints, in
+ * se_true: the fit's error, d_lin and their difference (the part that is not linear least
+ * squares at the truth: nonlinearity, the model's integration error, a stop short of the
+ * minimum), the model's own bias at the truth at the calibration's rtol (its error against
+ * the data's clean force, projected like the noise), the reported standard error over se_true
+ * (sigma_hat and the Jacobian at the fit), and the Gauss-Newton step from the fit (with J at
+ * the fit, rtol 1e-8): near 0 when the fit is at the minimum. linear-only skips the fits. */
+struct lin {
+  int on;
+  struct synth_lin acc, cal; /* J at the truth: accurate; at the calibration's settings */
+  double zfit2[4], zlin2[4], zdev2[4], ratio[4], zbias[4], gn2[4];
+};
+
+static void lin_set(struct lin *L, const struct synth_rec *R, const double fit_rel[4],
+                    const double se_rep_rel[4])
+{
+  double w[3], Ninv[4][4], se[4], d[4], gb[4] = {0};
+  synth_lin_estimate(&L->acc, R, 0.005, w, Ninv, se, d);
+  for (int k = 0; k < 3; k++)
+    for (size_t i = L->acc.first[k]; i < L->acc.end[k]; i++) {
+      double b = w[k] * (L->cal.F[k][i] - R[k].clean[i]); /* the model's error at the truth */
+      for (int a = 0; a < 4; a++)
+        gb[a] -= w[k] * L->acc.J[k][a][i] * b;
+    }
+  printf("    linear:");
+  for (int a = 0; a < 4; a++) {
+    double db = 0;
+    for (int b = 0; b < 4; b++)
+      db += Ninv[a][b] * gb[b];
+    double zl = d[a] / se[a];
+    L->zlin2[a] += zl * zl;
+    L->zbias[a] = db / se[a];
+    if (!fit_rel) { /* linear-only */
+      printf(" %+.2f", zl);
+      continue;
+    }
+    double zf = fit_rel[a] / se[a];
+    printf(" [fit %+.2f lin %+.2f dev %+.2f bias %+.3f se_rep/se %.2f]", zf, zl, zf - zl,
+           db / se[a], se_rep_rel[a] / se[a]);
+    L->zfit2[a] += zf * zf;
+    L->zdev2[a] += (zf - zl) * (zf - zl);
+    L->ratio[a] += se_rep_rel[a] / se[a];
+  }
+  printf("\n");
+}
+
+/* The Gauss-Newton step from the fit, in se_true: d = -(J^T J)^-1 J^T r with J and the
+ * weighted residuals r at the fitted parameters. */
+static int lin_gn(struct lin *L, const struct hsu_params *fitted, const struct synth_rec *R,
+                  const int *param, const double *truthv, double gn[4])
+{
+  static struct synth_lin at;
+  double w[3], Ninv0[4][4], se[4], N[4][4] = {{0}}, g[4] = {0}, Ninv[4][4];
+  struct hsu_err e;
+  synth_lin_estimate(&L->acc, R, 0.005, w, Ninv0, se, NULL);
+  if (synth_lin_init(&at, fitted, R, 3, param, 4, 1e-8, 0, &e)) {
+    fprintf(stderr, "sens: %s\n", e.text);
+    return 1;
+  }
+  for (int k = 0; k < 3; k++)
+    for (size_t i = at.first[k]; i < at.end[k]; i++) {
+      double r = w[k] * (at.F[k][i] - R[k].f[i]), Jr[4];
+      for (int a = 0; a < 4; a++) /* relative to the truth, as se */
+        Jr[a] = w[k] * at.J[k][a][i] / *hsu_param_ref((struct hsu_params *)fitted, param[a]) *
+                truthv[a];
+      for (int a = 0; a < 4; a++) {
+        g[a] += Jr[a] * r;
+        for (int b = 0; b < 4; b++)
+          N[a][b] += Jr[a] * Jr[b];
+      }
+    }
+  synth_inv(4, N, Ninv);
+  for (int a = 0; a < 4; a++) {
+    double dd = 0;
+    for (int b = 0; b < 4; b++)
+      dd -= Ninv[a][b] * g[b];
+    gn[a] = dd / se[a];
+  }
+  return 0;
+}
+
+static void lin_report(const struct lin *L, const struct synth_rec *R, int sets, int fits)
+{
+  double w[3], Ninv[4][4], se[4], sec[4];
+  synth_lin_estimate(&L->acc, R, 0.005, w, Ninv, se, NULL);
+  synth_lin_estimate(&L->cal, R, 0.005, w, Ninv, sec, NULL);
+  printf("linear analysis over %d sets (se_true: the exact standard error of linear least "
+         "squares at the truth with the data's noise):\n",
+         sets);
+  for (int a = 0; a < 4; a++) {
+    printf("  %-24s rms d_lin/se_true %.2f (1 expected), se_true %.3g %%, se of the "
+           "calibration's Jacobian at the truth / se_true %.3f, bias of the model at the truth "
+           "%+.3f se",
+           names4[a], sqrt(L->zlin2[a] / sets), 100 * se[a], sec[a] / se[a], L->zbias[a]);
+    if (fits)
+      printf("; rms fit/se_true %.2f, rms (fit - d_lin)/se_true %.2f, mean se_rep/se_true "
+             "%.2f, rms Gauss-Newton step from the fit %.3f",
+             sqrt(L->zfit2[a] / sets), sqrt(L->zdev2[a] / sets), L->ratio[a] / sets,
+             sqrt(L->gn2[a] / sets));
+    printf("\n");
+  }
+}
+
 int main(int argc, char **argv)
 {
   int nsets = argc > 1 ? atoi(argv[1]) : 20;
@@ -51,11 +160,32 @@ int main(int argc, char **argv)
       return 1;
     }
   }
+  static struct lin L;
+  int lin_only = argc > 3 && !strcmp(argv[3], "linear-only");
+  if (argc > 3 && (!strcmp(argv[3], "linear") || lin_only)) {
+    int param[4];
+    struct hsu_err e;
+    for (int j = 0; j < 4; j++)
+      param[j] = hsu_param_index(names4[j]);
+    if (synth_lin_init(&L.acc, &truth, R, 3, param, 4, 1e-8, 0, &e) ||
+        synth_lin_init(&L.cal, &truth, R, 3, param, 4, HSU_CALIB_RTOL, HSU_SENS_NO_ERRCON,
+                       &e)) {
+      fprintf(stderr, "sens: %s\n", e.text);
+      return 1;
+    }
+    L.on = 1;
+  }
   for (int seed = 1; seed <= nsets; seed++) {
     uint64_t rng = (uint64_t)seed * 1000003u;
     for (int k = 0; k < 3; k++)
       synth_noise(&R[k], 0.005, &rng);
     struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
+    if (lin_only) { /* the linear estimate alone: no fit (fit columns 0) */
+      printf("seed %2d", seed);
+      lin_set(&L, R, NULL, NULL);
+      sets++;
+      continue;
+    }
     struct hsu_calib_free fp[4];
     struct hsu_params start = truth;
     for (int j = 0; j < 4; j++) {
@@ -83,6 +213,29 @@ int main(int argc, char **argv)
       within3 += fabs(rel) <= 0.03;
     }
     printf("\n");
+    if (L.on) {
+      double fit_rel[4], se_rel[4];
+      for (int j = 0; j < 4; j++) {
+        double tv = *hsu_param_ref(&truth, fp[j].param);
+        fit_rel[j] = res.value[j] / tv - 1.0;
+        se_rel[j] = res.standard_error[j] / tv;
+      }
+      lin_set(&L, R, fit_rel, se_rel);
+      double gn[4], tv[4];
+      int param[4];
+      for (int j = 0; j < 4; j++) {
+        param[j] = fp[j].param;
+        tv[j] = *hsu_param_ref(&truth, fp[j].param);
+      }
+      if (lin_gn(&L, &res.fitted, R, param, tv, gn) == 0) {
+        printf("    Gauss-Newton step from the fit (se_true):");
+        for (int j = 0; j < 4; j++) {
+          printf(" %+.3f", gn[j]);
+          L.gn2[j] += gn[j] * gn[j];
+        }
+        printf("\n");
+      }
+    }
     fflush(stdout);
     hsu_calib_result_free(&res);
   }
@@ -93,5 +246,7 @@ int main(int argc, char **argv)
   for (int j = 0; j < 4; j++)
     printf("  rms (fit - truth)/se %-24s %.2f (1 if right)\n", names4[j],
            sqrt(z2[j] / (sets ? sets : 1)));
+  if (L.on && sets > 0)
+    lin_report(&L, R, sets, !lin_only);
   return 0;
 }

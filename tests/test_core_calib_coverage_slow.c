@@ -36,9 +36,30 @@
  * assumption of the standard-error formula (MODEL 5), as a user with rig noise proportional to
  * the force range should. Measured weighted (this test): 72 of 80 within 2 standard errors
  * (90 %), all 80 within 3 %; the rms of (fit - truth)/se is 1.30, 1.59, 1.01, 1.02 for Cd,
- * beta, V0, P0 (1 if right): bulk_modulus's standard error is still about 1.6 times too small
- * (not a model bias: noise-free data are fitted to within 0.01 standard errors; not the
- * sensitivities: a Jacobian at rtol 1e-7 moves it by 2.5 %; cause open).
+ * beta, V0, P0 (1 if right).
+ *
+ * (2) Why bulk_modulus's rms is 1.6: these 20 noise draws, not the calibration. The test also
+ * computes the linear least-squares estimate at the truth, d_lin = N^-1 Jw^T (w n) with the
+ * data set's own noise n and J accurate (rtol 1e-8, the sensitivities' error control on), and
+ * its exact standard error se_true (tests/calib_synth.h, synth_lin). d_lin/se_true is
+ * standard normal for every data set whatever J is; over seeds 1-20 its rms is 1.28, 1.51,
+ * 0.85, 0.88 for Cd, beta, V0, P0 (the same pattern as the fits), over seeds 1-400 1.01, 1.00,
+ * 0.98, 0.91 (`build/bin/bench_core_calib_coverage 400 range linear-only`). So the first 20
+ * data sets happen to push beta out by 1.5 standard errors rms (sum of squares 45 for 20
+ * degrees of freedom: a 1-in-1000 draw for one parameter, 1 in 250 for the worst of four), and
+ * the calibration follows them. Measured per instance (printed): the fit lies within 0.34
+ * se_true of d_lin for Cd and beta, within 1.23 for V0 and P0 (seed 6; the pair is strongly
+ * correlated and the one-standard-error stopping rule lets a fit stop a few tenths of a
+ * standard error short along that valley: a Gauss-Newton step from seed 2's answer moves
+ * both by 0.38); the reported standard error is se_true times 0.87-1.13 for Cd and beta,
+ * 0.77-1.22 for V0 and P0 (sigma_hat's own spread over 296 degrees of freedom is 4 %, the rest
+ * is the Jacobian taken at the fit rather than at the truth; the calibration's Jacobian
+ * without the sensitivities' error control moves se by 1 %: bench, "se of the calibration's
+ * Jacobian at the truth"). Both are checked per instance with limits of about 1.2 times the
+ * worst measured (DEV_MAX, RATIO_LO, RATIO_HI): a standard error 1.6 times too small (ratio
+ * 0.62), a wrong Jacobian, a model bias or a stop far from the minimum fail here whatever the
+ * noise draws. The seeds stay 1-20: the coverage criteria are
+ * the issue's, and changing seeds until they look better would be checking less.
  *
  * Record length and run time. Each record is two whole cycles, the first a settle cycle (the
  * shortest a record can be, hsu_calib.h), at 100 samples a cycle: 300 analysed samples for 4
@@ -59,6 +80,11 @@
 #include "calib_synth.h"
 #include "check.h"
 
+/* (2)'s limits per instance, from the measurement (printed): see the header */
+#define DEV_MAX 1.5
+#define RATIO_LO 0.65
+#define RATIO_HI 1.45
+
 static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "gas_volume",
                                       "gas_precharge_pressure"};
 
@@ -77,6 +103,16 @@ int main(void)
     struct hsu_err e;
     CHECK(synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e) == 0, "%s", e.text);
   }
+  /* the linear reference (header, (2)): sensitivities at the truth, rtol 1e-8, error control */
+  static struct synth_lin L;
+  {
+    int param[4];
+    struct hsu_err e;
+    for (int j = 0; j < 4; j++)
+      param[j] = hsu_param_index(names4[j]);
+    CHECK(synth_lin_init(&L, &truth, R, 3, param, 4, 1e-8, 0, &e) == 0, "%s", e.text);
+  }
+  double zlin2[4] = {0}, zfit2[4] = {0}, devmax = 0, ratio_lo = INFINITY, ratio_hi = 0;
   for (int seed = 1; seed <= 20; seed++) {
     uint64_t rng = (uint64_t)seed * 1000003u;
     for (int k = 0; k < 3; k++)
@@ -99,14 +135,27 @@ int main(void)
     sets++;
     CHECK(res.converged, "seed %d: %s", seed, res.termination);
     printf("seed %2d (%d it, %d restarts):", seed, res.iterations, res.restarts);
+    double w[3], Ninv[4][4], se_true[4], d_lin[4];
+    synth_lin_estimate(&L, R, 0.005, w, Ninv, se_true, d_lin);
     for (int j = 0; j < 4; j++) {
       double tv = *hsu_param_ref(&truth, fp[j].param);
       double z = (res.value[j] - tv) / res.standard_error[j], rel = res.value[j] / tv - 1.0;
-      printf(" %+.2f se (%+.3f %%)", z, 100 * rel);
+      double zf = rel / se_true[j], zl = d_lin[j] / se_true[j];
+      double ratio = res.standard_error[j] / tv / se_true[j];
+      printf(" %+.2f se (%+.3f %%; lin %+.2f, se/se_true %.2f)", z, 100 * rel, zl, ratio);
       total++;
       zsum2 += z * z;
       inside2 += fabs(z) <= 2.0;
       within3 += fabs(rel) <= 0.03;
+      zlin2[j] += zl * zl;
+      zfit2[j] += zf * zf;
+      devmax = fmax(devmax, fabs(zf - zl));
+      ratio_lo = fmin(ratio_lo, ratio);
+      ratio_hi = fmax(ratio_hi, ratio);
+      CHECK(fabs(zf - zl) <= DEV_MAX, "seed %d %s: the fit is %.2f se_true from the linear "
+            "estimate", seed, names4[j], zf - zl);
+      CHECK(ratio >= RATIO_LO && ratio <= RATIO_HI, "seed %d %s: se/se_true %.3f", seed,
+            names4[j], ratio);
     }
     printf("\n");
     fflush(stdout);
@@ -116,6 +165,14 @@ int main(void)
          "(fit - truth)/se %.2f (1 expected); within 3 %%: %d of %d\n",
          inside2, total, 100.0 * inside2 / (total ? total : 1), sqrt(zsum2 / (total ? total : 1)),
          within3, total);
+  for (int j = 0; j < 4; j++)
+    printf("  %-24s rms over the sets: (fit - truth)/se_true %.2f, linear estimate at the "
+           "truth d_lin/se_true %.2f (standard normal for any data set: what these 20 noise "
+           "draws alone imply)\n",
+           names4[j], sqrt(zfit2[j] / (sets ? sets : 1)), sqrt(zlin2[j] / (sets ? sets : 1)));
+  printf("largest |fit - d_lin| %.2f se_true (limit %.2f); se/se_true in [%.3f, %.3f] "
+         "(limits %.2f, %.2f)\n",
+         devmax, DEV_MAX, ratio_lo, ratio_hi, RATIO_LO, RATIO_HI);
   CHECK(sets == 20, "%d of 20 calibrations ran", sets);
   CHECK(inside2 >= 0.85 * total, "%d of %d within 2 se", inside2, total);
   CHECK(within3 == total, "%d of %d within 3 %%", within3, total);
