@@ -144,6 +144,8 @@ struct srv {
   struct srv_callback *cb;     /* the callback sender (srv_callback.c); NULL when not started */
   struct srv_metrics metrics;
   atomic_long queued;          /* jobs in state accepted */
+  atomic_long cases_queued;    /* queued cases of running jobs (a hint: srv_pool.c) */
+  atomic_ullong cases_run;     /* cases this node ran and stored (metrics) */
   atomic_int draining;         /* SIGTERM received: no new work */
   pthread_mutex_t susp_lock;   /* guards n_suspended and closing */
   int n_suspended;             /* connections suspended and not yet running again */

@@ -2,6 +2,7 @@
  * srv_metrics.c - Prometheus text exposition (format 0.0.4) of hsusimd's counters:
  *   hsusim_http_requests_total{route,code}      counter
  *   hsusim_jobs_total{process,outcome}          counter (jobs finished since start)
+ *   hsusim_cases_total                          counter (cases of jobs made of cases run here)
  *   hsusim_job_duration_seconds{process}        histogram (claim to finish, s)
  *   hsusim_jobs{state}                          gauge (jobs in the store per state)
  *   hsusim_queue_depth                          gauge (queued jobs), hsusim_queue_capacity
@@ -180,8 +181,11 @@ char *srv_metrics_render(struct srv *s, size_t *len)
           "# HELP hsusim_workers Worker threads alive.\n# TYPE hsusim_workers gauge\n"
           "hsusim_workers %d\n"
           "# HELP hsusim_workers_busy Workers running a job or a case.\n"
-          "# TYPE hsusim_workers_busy gauge\nhsusim_workers_busy %d\n",
-          atomic_load(&s->queued), s->cfg.queue_capacity, srv_pool_alive(s), srv_pool_busy(s));
+          "# TYPE hsusim_workers_busy gauge\nhsusim_workers_busy %d\n"
+          "# HELP hsusim_cases_total Cases of jobs made of cases this node ran and stored.\n"
+          "# TYPE hsusim_cases_total counter\nhsusim_cases_total %llu\n",
+          atomic_load(&s->queued), s->cfg.queue_capacity, srv_pool_alive(s), srv_pool_busy(s),
+          (unsigned long long)atomic_load(&s->cases_run));
   unsigned long long batches = 0, rows = 0;
   store_batch_stats(s->st, &batches, &rows);
   bprintf(&b,

@@ -58,14 +58,15 @@ struct task {
   double deadline;      /* CLOCK_MONOTONIC s, 0 = none */
   double t0;            /* CLOCK_MONOTONIC s at claim */
   int attempts;
-  size_t ncases;        /* 0: one api_execute run */
-  size_t next;          /* next case to hand out */
-  size_t ndone;         /* cases finished */
-  json_t *parts;        /* ncases partial results (null until done) */
-  double *case_frac;    /* ncases: each case's progress 0..1 (guarded by the pool lock) */
-  int failed;           /* a case failed: err holds why */
-  int finalizing;       /* a worker is finishing the job */
+  size_t ncases;        /* 0: one api_execute run; else a job of cases (the pool lock guards
+                         * the fields below) */
+  double *case_frac;    /* ncases: progress 0..1 of the cases running on this node */
+  size_t done;          /* cases finished, as the store said at the last look */
+  int check;            /* the store is to be asked how far the job is (sweep_check) */
+  int looked;           /* sweep_check has read the store once */
+  int finalizing;       /* a worker is looking at (or finishing) the job */
   int pinned;           /* the claiming worker still reads the task: not to be finalized */
+  char *problem;        /* a failed case's problem document (the job's outcome), or NULL */
   struct hsu_err err;
   pthread_mutex_t prog_lock; /* guards prog_last, prog_t */
   int prog_last;        /* percent last written */
@@ -74,12 +75,23 @@ struct task {
   struct task *next_task;
 };
 
+/* A case claimed from the store and running here (of a job this node or another one holds). */
+struct crun {
+  int64_t seq;          /* the job */
+  size_t idx;           /* the case */
+  int64_t token;        /* the case's lease token */
+  char id[40];          /* jobID (dismissals are by id) */
+  atomic_int cancel;    /* as struct task's */
+  struct crun *next;
+};
+
 struct srv_pool {
-  pthread_mutex_t lock; /* guards tasks, stop, the task fields marked for sweeps */
+  pthread_mutex_t lock; /* guards tasks, cruns, stop, the task fields marked for sweeps */
   pthread_cond_t cond;
   pthread_t *threads;
   int n, started;
   struct task *tasks;
+  struct crun *cruns;
   int stop;
   atomic_int busy, alive;
   pthread_mutex_t wlock; /* guards waiters, wstop */
@@ -99,8 +111,8 @@ static void task_free(struct task *t)
   if (!t)
     return;
   json_decref(t->inputs);
-  json_decref(t->parts);
   free(t->case_frac);
+  free(t->problem);
   pthread_mutex_destroy(&t->prog_lock);
   free(t);
 }
@@ -118,7 +130,7 @@ static void registry_remove(struct srv_pool *p, struct task *t)
 
 static void write_progress(struct task *t, int percent, int force)
 {
-  /* A sweep's cases report from several workers: whoever holds the lock writes, the others
+  /* Progress may be reported from several threads: whoever holds the lock writes, the others
    * skip (the next report carries a newer percentage anyway). */
   if (pthread_mutex_trylock(&t->prog_lock) != 0)
     return;
@@ -220,8 +232,10 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     free(text);
     free(gz);
   } else {
-    json_t *prob = api_problem_from_err(err);
-    char *ptext = prob ? api_dumps(prob) : NULL;
+    /* a failed case's problem document, as its worker wrote it, or this error's */
+    json_t *prob = t->problem ? NULL : api_problem_from_err(err);
+    char *ptext = t->problem ? t->problem : prob ? api_dumps(prob) : NULL;
+    t->problem = NULL;
     int rc =
         store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr);
     int retried = 0;
@@ -262,90 +276,245 @@ static void run_single(struct srv *s, struct task *t)
   finish(s, t, res, &err);
 }
 
-/* Percent of a sweep: the mean of its cases' progress (caller holds the pool lock). */
-static int sweep_percent(const struct task *t)
+/* ---- jobs made of cases */
+
+/* This node's task of job seq (caller holds the pool lock), or NULL. */
+static struct task *task_of(struct srv_pool *p, int64_t seq)
 {
-  double sum = 0.0;
-  if (!t->case_frac) /* out of memory at the claim: finished cases only */
-    return (int)(99.0 * (double)t->ndone / (double)t->ncases);
-  for (size_t k = 0; k < t->ncases; k++)
-    sum += t->case_frac[k];
-  return (int)(99.0 * sum / (double)t->ncases);
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    if (t->seq == seq)
+      return t;
+  return NULL;
+}
+
+/* Asks the owner of job seq, when it runs here, to look at the store (caller holds the lock). */
+static void sweep_poke(struct srv_pool *p, int64_t seq)
+{
+  struct task *t = task_of(p, seq);
+  if (t && t->ncases)
+    t->check = 1;
+}
+
+/* Takes new queued cases into the hint and wakes the workers. */
+static void cases_added(struct srv *s, int n)
+{
+  if (n <= 0)
+    return;
+  atomic_fetch_add(&s->cases_queued, n);
+  pthread_mutex_lock(&s->pool->lock);
+  pthread_cond_broadcast(&s->pool->cond);
+  pthread_mutex_unlock(&s->pool->lock);
+}
+
+/* The merged result of a job whose cases are all stored: read them, merge, finish. */
+static void sweep_merge(struct srv *s, struct task *t)
+{
+  struct hsu_err err = {0};
+  json_t *parts = json_array(), *res = NULL;
+  size_t loaded = 0;
+  for (size_t i = 0; parts && i < t->ncases; i++)
+    json_array_append_new(parts, json_null());
+  if (!parts)
+    hsu_err_set(&err, HSU_E_NOMEM, NULL, "out of memory");
+  else if (store_cases_get(s->st, t->seq, parts, &loaded, &err) != 0)
+    ; /* err filled; the job stays running and is looked at again */
+  else if (loaded < t->ncases)
+    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "%zu of %zu stored cases unreadable", t->ncases - loaded,
+                t->ncases);
+  if (parts && !err.code) {
+    res = api_merge_cases(t->process, t->inputs, parts, &err); /* steals parts */
+    parts = NULL;
+    if (!res && !err.code)
+      hsu_err_set(&err, HSU_E_INTERNAL, NULL, "merging the cases failed");
+  }
+  json_decref(parts);
+  finish(s, t, res, &err);
+}
+
+/* The owner's look at job t (pool lock not held, t->finalizing set): opens the cases not open
+ * yet, writes progress (finished cases from the store plus the fractions of those running
+ * here), and finishes the job when every case is stored, a case failed or was abandoned, the
+ * job was cancelled, or it is no longer held here. Returns 1 if t was finished (and freed). */
+static int sweep_check(struct srv *s, struct task *t)
+{
+  struct srv_pool *p = s->pool;
+  if (atomic_load(&t->cancel)) {
+    finish(s, t, NULL, &t->err);
+    return 1;
+  }
+  struct store_cases_state cs;
+  struct hsu_err e = {0};
+  if (store_cases_state(s->st, t->seq, t->attempts, &cs, &e) != 0) {
+    srv_log(SRV_WARN, "cases' state not read (asked again shortly)", "{s:s, s:s}", "job", t->id,
+            "error", e.text);
+    return 0;
+  }
+  int gone = 1;
+  if (!cs.held) { /* dismissed elsewhere, or reaped: the job is not this claim's any more */
+    int zero = 0;
+    atomic_compare_exchange_strong(&t->cancel, &zero, 3);
+    finish(s, t, NULL, &t->err);
+  } else if (cs.bad >= 0) {
+    struct hsu_err fe = {0};
+    if (cs.abandoned) {
+      hsu_err_set(&fe, HSU_E_INTERNAL, NULL, "case %lld abandoned: its workers stopped renewing "
+                  "the lease, %d times (the maximum of attempts)", (long long)cs.bad, cs.attempts);
+    } else {
+      hsu_err_set(&fe, HSU_E_INTERNAL, NULL, "%s", cs.message ? cs.message : "a case failed");
+      t->problem = cs.problem; /* the case's own problem document is the job's */
+      cs.problem = NULL;
+    }
+    finish(s, t, NULL, &fe);
+  } else if (cs.done >= t->ncases) {
+    sweep_merge(s, t);
+  } else {
+    gone = 0;
+    if (!t->looked && cs.done)
+      srv_log(SRV_INFO, "job resumed", "{s:s, s:I, s:I}", "job", t->id, "cases_done",
+              (json_int_t)cs.done, "cases", (json_int_t)t->ncases);
+    t->looked = 1;
+    if (cs.done + cs.open < t->ncases) {
+      int opened = 0;
+      int rc = store_cases_open(s->st, t->seq, t->attempts, t->ncases, srv_now_ms(), &opened, &e);
+      if (rc == STORE_OK)
+        cases_added(s, opened);
+      else if (rc == STORE_ERR)
+        srv_log(SRV_WARN, "cases not opened (tried again shortly)", "{s:s, s:s}", "job", t->id,
+                "error", e.text);
+    }
+    long hint = atomic_load(&s->cases_queued);
+    if ((size_t)hint < cs.queued) /* e.g. given back by a shutdown, or after a restart */
+      cases_added(s, (int)(cs.queued - (size_t)hint));
+    pthread_mutex_lock(&p->lock);
+    double sum = (double)cs.done;
+    for (size_t k = 0; t->case_frac && k < t->ncases; k++)
+      sum += t->case_frac[k];
+    t->done = cs.done;
+    pthread_mutex_unlock(&p->lock);
+    write_progress(t, (int)(99.0 * (sum < (double)t->ncases ? sum : (double)t->ncases) /
+                            (double)t->ncases), 0);
+  }
+  free(cs.problem);
+  free(cs.message);
+  return gone;
 }
 
 struct case_ctx {
-  struct task *t;
-  size_t i;
+  struct srv *s;
+  struct crun *r;
 };
 
+/* A case's own progress, into its owner's fractions when the owner runs here. */
 static void case_progress_cb(void *ud, double percent)
 {
   struct case_ctx *c = ud;
-  struct srv_pool *p = c->t->srv->pool;
+  struct srv_pool *p = c->s->pool;
   if (!(percent >= 0))
     percent = 0;
   if (percent > 100)
     percent = 100;
   pthread_mutex_lock(&p->lock);
-  if (c->t->case_frac)
-    c->t->case_frac[c->i] = percent / 100.0;
-  int pc = sweep_percent(c->t);
+  struct task *t = task_of(p, c->r->seq);
+  if (t && t->case_frac && c->r->idx < t->ncases)
+    t->case_frac[c->r->idx] = percent / 100.0;
   pthread_mutex_unlock(&p->lock);
-  write_progress(c->t, pc, 0);
 }
 
-static void run_case(struct srv *s, struct task *t, size_t i)
+static void crun_unlink(struct srv_pool *p, struct crun *r)
 {
-  struct case_ctx cc = {t, i};
-  struct api_control ctl = {.cancel = &t->cancel, .progress = case_progress_cb,
-                            .progress_ud = &cc, .deadline = t->deadline};
-  struct hsu_err err = {0};
-  json_t *res = api_execute_case(t->process, t->inputs, i, &ctl, &err);
+  for (struct crun **pp = &p->cruns; *pp; pp = &(*pp)->next)
+    if (*pp == r) {
+      *pp = r->next;
+      break;
+    }
+}
+
+/* Ends a case run here in the store: its part, or its failure for the owner to report; a
+ * failed write is retried as an outcome is. */
+static void case_store(struct srv *s, const struct store_case_claim *cc, json_t *res,
+                       const struct hsu_err *err)
+{
+  char *text = res ? api_dumps(res) : NULL, *ptext = NULL;
+  json_t *prob = NULL;
+  if (!res) {
+    prob = api_problem_from_err(err);
+    ptext = prob ? api_dumps(prob) : NULL;
+  }
+  struct hsu_err serr = {0};
+  int rc = STORE_ERR;
+  if (res && !text)
+    hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the case");
+  else
+    for (int d = 50;;) {
+      serr.code = HSU_OK;
+      rc = store_case_finish(s->st, cc->seq, cc->idx, cc->token, text, ptext ? ptext : "{}",
+                             err->text, srv_now_ms(), &serr);
+      if (rc != STORE_ERR || !retry_write(s, &d))
+        break;
+    }
+  if (rc == STORE_OK && res)
+    atomic_fetch_add(&s->cases_run, 1);
+  else if (rc == STORE_BUSY)
+    srv_log(SRV_WARN, "case refused: no longer held under this claim (reaped, or the job ended); "
+            "dropped", "{s:s, s:I, s:I}", "job", cc->id, "case", (json_int_t)cc->idx, "token",
+            (json_int_t)cc->token);
+  else if (rc == STORE_ERR)
+    srv_log(SRV_WARN, "case not stored (its lease expires and it runs again)", "{s:s, s:I, s:s}",
+            "job", cc->id, "case", (json_int_t)cc->idx, "error", serr.text);
+  free(text);
+  free(ptext);
+  json_decref(prob);
+}
+
+/* Runs a claimed case (of a job held here or elsewhere) and ends it in the store. */
+static void run_case(struct srv *s, struct store_case_claim *cc)
+{
   struct srv_pool *p = s->pool;
-  if (res) {
-    /* stored before it counts as done: a crash from here on does not lose it */
-    char *text = api_dumps(res);
-    struct hsu_err serr = {0};
-    if (!text || store_case_put(s->st, t->seq, t->attempts, i, text, srv_now_ms(), &serr) < 0)
-      srv_log(SRV_WARN, "case not stored (it runs again after a restart)", "{s:s, s:I, s:s}",
-              "job", t->id, "case", (json_int_t)i, "error", text ? serr.text : "out of memory");
-    free(text);
-  }
-  /* Progress first: until this case counts as done, no other worker can finish and free t. */
+  struct crun r = {.seq = cc->seq, .idx = cc->idx, .token = cc->token};
+  memcpy(r.id, cc->id, sizeof r.id);
   pthread_mutex_lock(&p->lock);
-  if (t->case_frac)
-    t->case_frac[i] = 1.0;
-  int pc = sweep_percent(t);
+  r.next = p->cruns;
+  p->cruns = &r;
+  struct task *own = task_of(p, cc->seq);
+  if (own && atomic_load(&own->cancel))
+    atomic_store(&r.cancel, atomic_load(&own->cancel));
   pthread_mutex_unlock(&p->lock);
-  write_progress(t, pc, 0);
+  struct case_ctx ctx = {s, &r};
+  struct api_control ctl = {.cancel = &r.cancel, .progress = case_progress_cb,
+                            .progress_ud = &ctx,
+                            .deadline = s->cfg.job_timeout > 0 ? srv_mono() + s->cfg.job_timeout
+                                                               : 0};
+  struct hsu_err err = {0};
+  json_t *inputs = json_loads(cc->inputs, JSON_REJECT_DUPLICATES, NULL), *res = NULL;
+  if (!inputs)
+    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+  else
+    res = api_execute_case(cc->process, inputs, cc->idx, &ctl, &err);
+  if (inputs && !res && !err.code)
+    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "case %zu returned no result", cc->idx);
+  json_decref(inputs);
   pthread_mutex_lock(&p->lock);
-  if (res) {
-    json_array_set_new(t->parts, i, res);
-  } else if (!t->failed) {
-    t->failed = 1;
-    t->err = err;
-    if (!t->err.code)
-      hsu_err_set(&t->err, HSU_E_INTERNAL, NULL, "case %zu returned no result", i);
-  }
-  t->ndone++;
-  int wake = t->ndone == t->next;
+  crun_unlink(p, &r);
   pthread_mutex_unlock(&p->lock);
-  if (wake)
-    pthread_cond_broadcast(&p->cond);
-}
-
-static void finalize_sweep(struct srv *s, struct task *t)
-{
-  json_t *res = NULL;
-  struct hsu_err err = t->err;
-  if (!t->failed && !atomic_load(&t->cancel)) {
-    json_t *parts = t->parts;
-    t->parts = NULL;
-    res = api_merge_cases(t->process, t->inputs, parts, &err);
-    if (!res && !err.code)
-      hsu_err_set(&err, HSU_E_INTERNAL, NULL, "merging the cases failed");
+  int cancel = atomic_load(&r.cancel);
+  if (cancel == 2) { /* shutdown: back to the queue, for another worker */
+    if (store_case_release(s->st, cc->seq, cc->idx, cc->token, srv_now_ms(), NULL) == STORE_OK)
+      atomic_fetch_add(&s->cases_queued, 1);
+  } else if (cancel == 3) {
+    srv_log(SRV_WARN, "case lease lost: the case is dropped (another claim's now)",
+            "{s:s, s:I, s:I}", "job", cc->id, "case", (json_int_t)cc->idx, "token",
+            (json_int_t)cc->token);
+  } else if (cancel == 0) {
+    case_store(s, cc, res, &err);
   }
-  finish(s, t, res, &err);
+  json_decref(res);
+  pthread_mutex_lock(&p->lock);
+  own = task_of(p, cc->seq);
+  if (own && own->case_frac && cc->idx < own->ncases)
+    own->case_frac[cc->idx] = 0.0; /* counted among the store's finished cases from now on */
+  sweep_poke(p, cc->seq);
+  pthread_cond_broadcast(&p->cond);
+  pthread_mutex_unlock(&p->lock);
 }
 
 /* ---- the worker */
@@ -370,6 +539,174 @@ static struct task *task_from_claim(struct srv *s, struct store_claim *c)
   return t;
 }
 
+/* Registers a claimed job and runs it (one run) or makes it a job of cases, whose cases any
+ * worker on any node then claims (the first sweep_check opens them). Caller holds no lock. */
+static void job_start(struct srv *s, struct task *t)
+{
+  struct srv_pool *p = s->pool;
+  if (!t->inputs) {
+    struct hsu_err e;
+    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+    pthread_mutex_lock(&p->lock);
+    t->next_task = p->tasks;
+    p->tasks = t;
+    pthread_mutex_unlock(&p->lock);
+    finish(s, t, NULL, &e);
+    return;
+  }
+  size_t n = api_case_count(t->process, t->inputs);
+  if (n > 0) {
+    t->ncases = n;
+    t->case_frac = calloc(n, sizeof *t->case_frac); /* NULL: finished cases only */
+    t->check = 1;
+  }
+  srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process", t->process,
+          "attempt", t->attempts, "cases", (json_int_t)n);
+  pthread_mutex_lock(&p->lock);
+  t->next_task = p->tasks;
+  p->tasks = t;
+  /* Pinned: no other worker looks at (and frees) it while this one still reads it below. */
+  t->pinned = 1;
+  pthread_mutex_unlock(&p->lock);
+  /* A dismissal between the claim and the registration found no task to cancel. */
+  struct store_job cur;
+  if (store_job_get(s->st, t->id, &cur, NULL) == 0) {
+    if (cur.status == STORE_DISMISSED)
+      atomic_store(&t->cancel, 1);
+    store_job_clear(&cur);
+  }
+  pthread_mutex_lock(&p->lock);
+  t->pinned = 0;
+  if (n) {
+    pthread_cond_broadcast(&p->cond);
+    pthread_mutex_unlock(&p->lock);
+    return;
+  }
+  pthread_mutex_unlock(&p->lock);
+  run_single(s, t);
+}
+
+/* Claims one new job: STORE_OK (claimed and run or registered), STORE_NOT_FOUND, STORE_ERR. */
+static int job_claim_one(struct srv *s)
+{
+  struct store_claim c;
+  struct hsu_err err = {0};
+  int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
+  if (rc == STORE_OK) {
+    atomic_fetch_sub(&s->queued, 1);
+    struct task *t = task_from_claim(s, &c);
+    if (!t && store_job_requeue(s->st, c.seq, c.token, srv_now_ms(), NULL) == STORE_OK)
+      atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
+    store_claim_clear(&c);
+    if (t)
+      job_start(s, t);
+  } else if (rc < 0) {
+    srv_log(SRV_ERROR, "claim failed", "{s:s}", "error", err.text);
+  }
+  return rc;
+}
+
+/* Claims and runs one case of any running job: STORE_OK, STORE_NOT_FOUND (the hint is cleared
+ * unless cases were added meanwhile), STORE_ERR. */
+static int case_claim_one(struct srv *s)
+{
+  long hint = atomic_load(&s->cases_queued);
+  struct store_case_claim cc;
+  struct hsu_err err = {0};
+  int rc = store_case_claim(s->st, srv_now_ms(), &cc, &err);
+  if (rc == STORE_OK) {
+    if (atomic_fetch_sub(&s->cases_queued, 1) <= 0)
+      atomic_store(&s->cases_queued, 1); /* a hint, never below 0 while a case was found */
+    run_case(s, &cc);
+  } else if (rc == STORE_NOT_FOUND) {
+    atomic_compare_exchange_strong(&s->cases_queued, &hint, 0);
+  } else {
+    srv_log(SRV_ERROR, "case claim failed", "{s:s}", "error", err.text);
+  }
+  store_case_claim_clear(&cc);
+  return rc;
+}
+
+/* Whether this node holds a job of cases (caller holds the pool lock). */
+static int holds_sweep(struct srv_pool *p)
+{
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    if (t->ncases)
+      return 1;
+  return 0;
+}
+
+/* A job of cases of this node's to look at (caller holds the lock), marked finalizing. */
+static struct task *sweep_due(struct srv_pool *p)
+{
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    if (t->ncases && !t->finalizing && !t->pinned && (t->check || atomic_load(&t->cancel))) {
+      t->finalizing = 1;
+      t->check = 0;
+      return t;
+    }
+  return NULL;
+}
+
+/* Sleeps until woken, or the poll interval: a worker node learns of work submitted through
+ * other processes from notifications (the lease thread) and by polling the store's claimable
+ * work (queued jobs, queued cases of running jobs) with backoff from 50 ms to 1 s while there
+ * is none. Called and returns with the pool lock held. */
+static void worker_sleep(struct srv *s, struct srv_pool *p, long *poll_ms)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  if (s->cfg.role == SRV_ROLE_WORKER) {
+    ts.tv_nsec += *poll_ms * 1000000L;
+    ts.tv_sec += ts.tv_nsec / 1000000000L;
+    ts.tv_nsec %= 1000000000L;
+  } else {
+    ts.tv_sec += 1;
+  }
+  pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+  if (s->cfg.role == SRV_ROLE_WORKER && !atomic_load(&s->draining)) {
+    pthread_mutex_unlock(&p->lock);
+    int64_t jobs, cases;
+    if (store_claimable(s->st, &jobs, &cases) == 0) {
+      atomic_store(&s->queued, (long)jobs);
+      atomic_store(&s->cases_queued, (long)cases);
+    }
+    *poll_ms = atomic_load(&s->queued) > 0 || atomic_load(&s->cases_queued) > 0 ? 50
+               : *poll_ms < 500                                                  ? 2 * *poll_ms
+                                                                                 : 1000;
+    pthread_mutex_lock(&p->lock);
+  }
+}
+
+/* A short wait when a claim found nothing although the counter says a job is queued: a
+ * submission reserved its place but has not committed yet (its srv_pool_notify wakes us).
+ * Caller holds the lock. */
+static void worker_wait_commit(struct srv_pool *p)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_REALTIME, &ts);
+  ts.tv_nsec += 2000000;
+  if (ts.tv_nsec >= 1000000000L) {
+    ts.tv_sec++;
+    ts.tv_nsec -= 1000000000L;
+  }
+  pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+}
+
+/* Runs fn(s) outside the pool lock, counted busy. */
+static int busy_call(struct srv *s, int (*fn)(struct srv *))
+{
+  struct srv_pool *p = s->pool;
+  atomic_fetch_add(&p->busy, 1);
+  pthread_mutex_unlock(&p->lock);
+  int rc = fn(s);
+  if (rc < 0)
+    usleep(100000); /* store trouble: back off a little instead of spinning */
+  atomic_fetch_sub(&p->busy, 1);
+  pthread_mutex_lock(&p->lock);
+  return rc;
+}
+
 static void *worker_main(void *arg)
 {
   struct srv *s = arg;
@@ -382,172 +719,41 @@ static void *worker_main(void *arg)
   atomic_fetch_add(&p->alive, 1);
   pthread_mutex_lock(&p->lock);
   while (!p->stop) {
-    /* 1 and 2: sweeps */
-    struct task *fin = NULL, *take = NULL;
-    size_t ci = 0;
-    for (struct task *t = p->tasks; t; t = t->next_task) {
-      if (!t->ncases || t->finalizing || t->pinned)
-        continue;
-      int stopped = t->failed || atomic_load(&t->cancel);
-      if (t->ndone == t->next && (t->next == t->ncases || stopped)) {
-        fin = t;
-        break;
-      }
-      /* cases stored by an earlier attempt are done already */
-      while (!stopped && t->next < t->ncases && !json_is_null(json_array_get(t->parts, t->next))) {
-        t->next++;
-        t->ndone++;
-      }
-      if (t->ndone == t->next && t->next == t->ncases) {
-        fin = t;
-        break;
-      }
-      if (!take && !stopped && t->next < t->ncases)
-        take = t;
-    }
-    if (fin) {
-      fin->finalizing = 1;
+    /* 1: a job of cases held here that is to be looked at (finished, failed, cancelled) */
+    struct task *due = sweep_due(p);
+    if (due) {
       atomic_fetch_add(&p->busy, 1);
       pthread_mutex_unlock(&p->lock);
-      finalize_sweep(s, fin);
+      int gone = sweep_check(s, due);
       atomic_fetch_sub(&p->busy, 1);
       pthread_mutex_lock(&p->lock);
+      if (!gone)
+        due->finalizing = 0;
       continue;
     }
-    if (take) {
-      ci = take->next++;
-      atomic_fetch_add(&p->busy, 1);
-      pthread_mutex_unlock(&p->lock);
-      run_case(s, take, ci);
-      atomic_fetch_sub(&p->busy, 1);
-      pthread_mutex_lock(&p->lock);
+    /* 2: a case of any running job; while draining only as long as this node holds a job of
+     * cases (its grace period is for finishing those) */
+    int draining = atomic_load(&s->draining);
+    if (atomic_load(&s->cases_queued) > 0 && (!draining || holds_sweep(p))) {
+      busy_call(s, case_claim_one);
       continue;
     }
     /* 3: a new job */
-    if (!atomic_load(&s->draining) && atomic_load(&s->queued) > 0) {
-      atomic_fetch_add(&p->busy, 1);
-      pthread_mutex_unlock(&p->lock);
-      struct store_claim c;
-      struct hsu_err err = {0};
-      int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
-      struct task *t = NULL;
-      if (rc == STORE_OK) {
-        empty_claims = 0;
-        atomic_fetch_sub(&s->queued, 1);
-        t = task_from_claim(s, &c);
-        if (!t && store_job_requeue(s->st, c.seq, c.token, srv_now_ms(), NULL) == STORE_OK)
-          atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
-        if (t && !t->inputs) {
-          struct hsu_err e;
-          hsu_err_set(&e, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
-          pthread_mutex_lock(&p->lock);
-          t->next_task = p->tasks;
-          p->tasks = t;
-          pthread_mutex_unlock(&p->lock);
-          finish(s, t, NULL, &e);
-          t = NULL;
-        } else if (t) {
-          size_t n = api_case_count(t->process, t->inputs);
-          if (n > 0) {
-            t->ncases = n;
-            t->parts = json_array();
-            t->case_frac = calloc(n, sizeof *t->case_frac);
-            for (size_t i = 0; t->parts && i < n; i++)
-              json_array_append_new(t->parts, json_null());
-            size_t loaded = 0;
-            struct hsu_err cerr = {0};
-            if (!t->parts || !t->case_frac ||
-                store_cases_get(s->st, t->seq, t->parts, &loaded, &cerr) < 0)
-              srv_log(SRV_WARN, "stored cases not read (they run again)", "{s:s, s:s}", "job",
-                      t->id, "error", t->case_frac ? cerr.text : "out of memory");
-            for (size_t i = 0; t->case_frac && i < n; i++)
-              if (!json_is_null(json_array_get(t->parts, i)))
-                t->case_frac[i] = 1.0;
-            if (loaded)
-              srv_log(SRV_INFO, "job resumed", "{s:s, s:I, s:I}", "job", t->id, "cases_done",
-                      (json_int_t)loaded, "cases", (json_int_t)n);
-          }
-          srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process",
-                  t->process, "attempt", t->attempts, "cases", (json_int_t)n);
-        }
-      } else if (rc < 0) {
-        srv_log(SRV_ERROR, "claim failed", "{s:s}", "error", err.text);
-      }
-      store_claim_clear(&c);
-      pthread_mutex_lock(&p->lock);
-      if (t) {
-        t->next_task = p->tasks;
-        p->tasks = t;
-        /* Registered, other workers may run a sweep's cases now; pinned, no one finalizes
-         * (frees) it while this worker still reads it below. */
-        t->pinned = 1;
-        pthread_mutex_unlock(&p->lock);
-        /* A dismissal between the claim and the registration found no task to cancel. */
-        struct store_job cur;
-        if (store_job_get(s->st, t->id, &cur, NULL) == 0) {
-          if (cur.status == STORE_DISMISSED)
-            atomic_store(&t->cancel, 1);
-          store_job_clear(&cur);
-        }
-        pthread_mutex_lock(&p->lock);
-        t->pinned = 0;
-        if (t->ncases) {
-          atomic_fetch_sub(&p->busy, 1);
-          pthread_cond_broadcast(&p->cond);
-          continue;
-        }
-        pthread_mutex_unlock(&p->lock);
-        run_single(s, t);
-        atomic_fetch_sub(&p->busy, 1);
-        pthread_mutex_lock(&p->lock);
+    if (!draining && atomic_load(&s->queued) > 0) {
+      int rc = busy_call(s, job_claim_one);
+      if (rc != STORE_NOT_FOUND) {
+        empty_claims = rc == STORE_OK ? 0 : empty_claims;
         continue;
       }
-      atomic_fetch_sub(&p->busy, 1);
-      /* STORE_NOT_FOUND with queued > 0: a submission reserved its place but has not committed yet;
-       * its srv_pool_notify wakes us. */
-      if (rc < 0) {
-        /* store trouble: back off a little instead of spinning */
-        pthread_mutex_unlock(&p->lock);
-        usleep(100000);
-        pthread_mutex_lock(&p->lock);
-      }
-      if (rc != STORE_NOT_FOUND)
-        continue;
       /* The counter is exact once submissions commit; the bound on short waits only keeps a
        * counting mistake from turning into a busy loop. */
       if (atomic_load(&s->queued) > 0 && !atomic_load(&s->draining) && ++empty_claims < 500) {
-        /* still reserved but uncommitted: wait briefly rather than a whole second */
-        struct timespec ts;
-        clock_gettime(CLOCK_REALTIME, &ts);
-        ts.tv_nsec += 2000000;
-        if (ts.tv_nsec >= 1000000000L) {
-          ts.tv_sec++;
-          ts.tv_nsec -= 1000000000L;
-        }
-        pthread_cond_timedwait(&p->cond, &p->lock, &ts);
+        worker_wait_commit(p);
         continue;
       }
     }
-    /* 4: sleep. A worker node learns of jobs submitted through other processes by polling
-     * the store's queue depth, with backoff from 50 ms to 1 s while nothing is queued. */
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    if (s->cfg.role == SRV_ROLE_WORKER) {
-      ts.tv_nsec += poll_ms * 1000000L;
-      ts.tv_sec += ts.tv_nsec / 1000000000L;
-      ts.tv_nsec %= 1000000000L;
-    } else {
-      ts.tv_sec += 1;
-    }
-    pthread_cond_timedwait(&p->cond, &p->lock, &ts);
-    if (s->cfg.role == SRV_ROLE_WORKER && !atomic_load(&s->draining)) {
-      pthread_mutex_unlock(&p->lock);
-      int64_t counts[STORE_NSTATUS];
-      if (store_counts(s->st, counts) == 0)
-        atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
-      poll_ms = atomic_load(&s->queued) > 0 ? 50 : poll_ms < 500 ? 2 * poll_ms : 1000;
-      pthread_mutex_lock(&p->lock);
-    }
+    /* 4: sleep */
+    worker_sleep(s, p, &poll_ms);
   }
   pthread_mutex_unlock(&p->lock);
   atomic_fetch_sub(&p->alive, 1);
@@ -559,6 +765,39 @@ static void *worker_main(void *arg)
 /* Renews the lease of every job this process runs; a refused renewal (STORE_BUSY) stops the
  * job (cancel 3): its outcome would be refused anyway. */
 #define LEASE_BATCH 512
+
+/* The same for the cases running here (one per worker thread at most). */
+static void heartbeat_cases(struct srv *s, struct srv_pool *p, int *lost)
+{
+  int64_t seq[LEASE_BATCH], tok[LEASE_BATCH];
+  size_t idx[LEASE_BATCH];
+  int n = 0;
+  pthread_mutex_lock(&p->lock);
+  for (struct crun *r = p->cruns; r && n < LEASE_BATCH; r = r->next, n++) {
+    seq[n] = r->seq;
+    idx[n] = r->idx;
+    tok[n] = r->token;
+  }
+  pthread_mutex_unlock(&p->lock);
+  for (int i = 0; i < n; i++) {
+    struct hsu_err err = {0};
+    int rc = store_case_heartbeat(s->st, seq[i], idx[i], tok[i], srv_now_ms(), &err);
+    if (rc == STORE_ERR)
+      srv_log(SRV_WARN, "case lease not renewed (store unreachable); the case keeps running",
+              "{s:I, s:I, s:s}", "seq", (json_int_t)seq[i], "case", (json_int_t)idx[i], "error",
+              err.text);
+    if (rc != STORE_BUSY)
+      continue;
+    pthread_mutex_lock(&p->lock);
+    for (struct crun *r = p->cruns; r; r = r->next) {
+      int zero = 0;
+      if (r->seq == seq[i] && r->idx == idx[i] && r->token == tok[i] &&
+          atomic_compare_exchange_strong(&r->cancel, &zero, 3))
+        *lost = 1;
+    }
+    pthread_mutex_unlock(&p->lock);
+  }
+}
 static void heartbeat_all(struct srv *s, struct srv_pool *p)
 {
   int64_t seq[LEASE_BATCH];
@@ -592,27 +831,38 @@ static void heartbeat_all(struct srv *s, struct srv_pool *p)
       }
     pthread_mutex_unlock(&p->lock);
   }
+  heartbeat_cases(s, p, &lost);
   if (lost)
     pthread_cond_broadcast(&p->cond);
 }
 
-/* Learns the queue depth from the store and wakes the idle workers. */
+/* Learns the claimable work from the store (queued jobs, queued cases of running jobs), asks
+ * the owners of jobs of cases held here to look at the store, and wakes the idle workers. */
 static void wake_workers(struct srv *s, struct srv_pool *p)
 {
-  int64_t counts[STORE_NSTATUS];
-  if (store_counts(s->st, counts) == 0)
-    atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
+  int64_t jobs, cases;
+  if (store_claimable(s->st, &jobs, &cases) == 0) {
+    atomic_store(&s->queued, (long)jobs);
+    atomic_store(&s->cases_queued, (long)cases);
+  }
   pthread_mutex_lock(&p->lock);
+  for (struct task *t = p->tasks; t; t = t->next_task)
+    if (t->ncases)
+      t->check = 1;
   pthread_cond_broadcast(&p->cond);
   pthread_mutex_unlock(&p->lock);
 }
+
+/* s between an owner's looks at its jobs of cases when nothing else pokes it: progress is
+ * written at most every PROGRESS_INTERVAL anyway */
+#define SWEEP_LOOK 0.5
 
 static void *lease_main(void *arg)
 {
   struct srv *s = arg;
   struct srv_pool *p = s->pool;
   double period = s->cfg.lease / 3.0, now = srv_mono();
-  double next_beat = now + period, next_reap = now + period;
+  double next_beat = now + period, next_reap = now + period, next_sweep = now + SWEEP_LOOK;
   while (!atomic_load(&p->lstop)) {
     now = srv_mono();
     if (now >= next_beat) {
@@ -627,11 +877,31 @@ static void *lease_main(void *arg)
       else if (rq || fl)
         srv_log(SRV_INFO, "reaper: expired leases", "{s:i, s:i}", "requeued", rq,
                 "failed_abandoned", fl);
-      if (rq && p->n > 0)
+      int crq = 0, cab = 0;
+      if (store_case_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &crq, &cab, &err) != 0)
+        srv_log(SRV_WARN, "case reaper: store unreachable", "{s:s}", "error", err.text);
+      else if (crq || cab)
+        srv_log(SRV_INFO, "case reaper: expired case leases", "{s:i, s:i}", "requeued", crq,
+                "abandoned", cab);
+      if ((rq || crq || cab) && p->n > 0)
         wake_workers(s, p);
       next_reap = now + period;
     }
+    if (now >= next_sweep) {
+      /* owners of jobs of cases look at the store twice a second: progress, and cases that
+       * finished on other nodes without a notification (SQLite, a lost NOTIFY) */
+      pthread_mutex_lock(&p->lock);
+      int any = 0;
+      for (struct task *t = p->tasks; t; t = t->next_task)
+        if (t->ncases)
+          any = t->check = 1;
+      if (any)
+        pthread_cond_broadcast(&p->cond);
+      pthread_mutex_unlock(&p->lock);
+      next_sweep = now + SWEEP_LOOK;
+    }
     double until = next_beat < next_reap ? next_beat : next_reap;
+    until = until < next_sweep ? until : next_sweep;
     /* at most 250 ms per wait: the stop flag is seen that fast */
     int ms = (int)((until - srv_mono()) * 1000.0);
     ms = ms < 1 ? 1 : ms > 250 ? 250 : ms;
@@ -888,6 +1158,12 @@ int srv_pool_cancel(struct srv *s, const char *id)
       atomic_compare_exchange_strong(&t->cancel, &zero, 1);
       found = 1;
     }
+  for (struct crun *r = p->cruns; r; r = r->next)
+    if (strcmp(r->id, id) == 0) {
+      int zero = 0;
+      atomic_compare_exchange_strong(&r->cancel, &zero, 1);
+      found = 1;
+    }
   pthread_mutex_unlock(&p->lock);
   if (found)
     pthread_cond_broadcast(&p->cond);
@@ -940,6 +1216,11 @@ void srv_pool_stop(struct srv *s, double grace)
     pthread_cond_broadcast(&p->cond);
   }
   pthread_mutex_lock(&p->lock);
+  /* cases still running here (of jobs held here or elsewhere) go back to the queue */
+  for (struct crun *r = p->cruns; r; r = r->next) {
+    int zero = 0;
+    atomic_compare_exchange_strong(&r->cancel, &zero, 2);
+  }
   p->stop = 1;
   pthread_cond_broadcast(&p->cond);
   pthread_mutex_unlock(&p->lock);

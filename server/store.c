@@ -82,6 +82,22 @@ enum {
   W_RETAIN_SIZE,
   W_RETAIN_SUBS,
   W_RETAIN_DELIVERIES,
+  /* case claims (schema/006_case_claims.sql) */
+  W_SUCCEED_LANDED,
+  W_FAIL_LANDED,
+  W_JOB_HELD,
+  W_CASES_OPEN,
+  W_CASE_CLAIM,
+  W_CASE_JOB,
+  W_CASE_DEL,
+  W_CASE_PART,
+  W_CASE_FAILED,
+  W_CASE_BEAT,
+  W_CASE_RELEASE,
+  W_CASE_ABANDON,
+  W_CASE_REQUEUE,
+  Q_CASES_STATE,
+  Q_CLAIMABLE,
   Q_COUNT
 };
 
@@ -224,6 +240,56 @@ static const char *const sql_text[Q_COUNT] = {
     [W_RETAIN_SUBS] = "DELETE FROM subscribers WHERE job_id NOT IN (SELECT id FROM jobs)",
     [W_RETAIN_DELIVERIES] = "DELETE FROM deliveries WHERE state != 'pending' AND job_id NOT IN "
                             "(SELECT id FROM jobs)",
+    /* the same outcome already stored under the same token (W_SUCCEED's and W_FAIL's
+     * parameters): a repeated write of the holder, a no-op that succeeds */
+    [W_SUCCEED_LANDED] = "SELECT count(*) FROM jobs WHERE seq = ?1 AND status = 'successful' "
+                         "AND attempts = ?6 AND etag = ?5",
+    [W_FAIL_LANDED] = "SELECT count(*) FROM jobs WHERE seq = ?1 AND status = 'failed' AND "
+                      "attempts = ?5 AND message = ?4",
+    /* case claims: job seq ?1 held under token ?2 */
+    [W_JOB_HELD] = "SELECT count(*) FROM jobs WHERE seq = ?1 AND status = 'running' AND "
+                   "attempts = ?2",
+    /* job seq ?1, cases ?2: every case not finished and not open yet */
+    [W_CASES_OPEN] = "WITH RECURSIVE g(i) AS (SELECT 0 WHERE ?2 > 0 UNION ALL SELECT i + 1 FROM "
+                     "g WHERE i + 1 < ?2) INSERT OR IGNORE INTO case_claims (seq, idx) SELECT "
+                     "?1, i FROM g WHERE NOT EXISTS (SELECT 1 FROM job_cases c WHERE c.seq = ?1 "
+                     "AND c.idx = g.i)",
+    /* now ?1, lease ?2 ms: the oldest job's lowest queued case */
+    [W_CASE_CLAIM] = "UPDATE case_claims SET state = 1, token = token + 1, attempts = attempts "
+                     "+ 1, leased_until = ?1 + ?2 WHERE (seq, idx) = (SELECT k.seq, k.idx FROM "
+                     "case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 AND "
+                     "j.status = 'running' ORDER BY k.seq, k.idx LIMIT 1) RETURNING seq, idx, "
+                     "token",
+    [W_CASE_JOB] = "SELECT id, process, inputs FROM jobs WHERE seq = ?1",
+    /* seq ?1, idx ?2, token ?3 (then the part ?4 at ?5 in the same transaction) */
+    [W_CASE_DEL] = "DELETE FROM case_claims WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND "
+                   "state = 1 AND EXISTS (SELECT 1 FROM jobs WHERE seq = ?1 AND status IN "
+                   "('accepted', 'running'))",
+    [W_CASE_PART] = "INSERT OR REPLACE INTO job_cases (seq, idx, part, finished) VALUES (?1, ?2, "
+                    "?4, ?5)",
+    [W_CASE_FAILED] = "UPDATE case_claims SET state = 3, leased_until = NULL, problem = ?4, "
+                      "message = ?6 WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND state = 1",
+    [W_CASE_BEAT] = "UPDATE case_claims SET leased_until = ?5 WHERE seq = ?1 AND idx = ?2 AND "
+                    "token = ?3 AND state = 1",
+    [W_CASE_RELEASE] = "UPDATE case_claims SET state = 0, attempts = max(attempts - 1, 0), "
+                       "leased_until = NULL WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND "
+                       "state = 1",
+    /* now ?1, max attempts ?2 */
+    [W_CASE_ABANDON] = "UPDATE case_claims SET state = 2, leased_until = NULL WHERE state = 1 "
+                       "AND leased_until < ?1 AND attempts >= ?2",
+    [W_CASE_REQUEUE] = "UPDATE case_claims SET state = 0, leased_until = NULL WHERE state = 1 "
+                       "AND leased_until < ?1",
+    /* job seq ?1, job token ?2: one statement, one snapshot */
+    [Q_CASES_STATE] = "SELECT (SELECT count(*) FROM jobs WHERE seq = ?1 AND status = 'running' "
+                      "AND attempts = ?2), (SELECT count(*) FROM job_cases WHERE seq = ?1), "
+                      "(SELECT count(*) FROM case_claims WHERE seq = ?1 AND state IN (0, 1)), "
+                      "b.idx, b.state, b.attempts, b.problem, b.message, (SELECT count(*) FROM "
+                      "case_claims WHERE seq = ?1 AND state = 0) FROM (SELECT 1) LEFT "
+                      "JOIN (SELECT idx, state, attempts, problem, message FROM case_claims "
+                      "WHERE seq = ?1 AND state IN (2, 3) ORDER BY idx LIMIT 1) b ON 1",
+    [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
+                    "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
+                    "AND j.status = 'running')",
 };
 
 struct conn {
@@ -691,6 +757,14 @@ void store_claim_clear(struct store_claim *c)
   c->inputs = NULL;
 }
 
+void store_case_claim_clear(struct store_case_claim *c)
+{
+  if (!c)
+    return;
+  free(c->inputs);
+  c->inputs = NULL;
+}
+
 static int sq_recover(struct store *base, int max_attempts, int *requeued, int *failed,
                   struct hsu_err *err)
 {
@@ -741,6 +815,12 @@ static int sq_recover(struct store *base, int max_attempts, int *requeued, int *
     goto out;
   }
   *requeued = sqlite3_changes(db);
+  /* the cases this process was running when it stopped (the only one on the file) */
+  if (sqlite3_exec(db, "UPDATE case_claims SET state = 0, leased_until = NULL WHERE state = 1",
+                   NULL, NULL, NULL) != SQLITE_OK) {
+    db_err(err, db, "recover cases");
+    ok = 0;
+  }
 out:
   sqlite3_finalize(f);
   sqlite3_finalize(r);
@@ -1073,6 +1153,39 @@ static int sq_job_progress(struct store *base, int64_t seq, int64_t token, int p
   return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
 }
 
+/* An outcome write, idempotent for the lease holder: q (fenced by the token) in a write
+ * transaction; when it changed nothing, q_landed (the same parameters) says whether the same
+ * outcome is stored under the same token already (an earlier try whose reply was lost: 1,
+ * success) or not (0: refused). Returns that, or -1. */
+static int wexec_landed(struct sq *st, int q, int q_landed,
+                        void (*bind)(sqlite3_stmt *, const void *), const void *args,
+                        struct hsu_err *err)
+{
+  if (wbegin(st, 0, err) != 0)
+    return -1;
+  int n = -1;
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (s) {
+    bind(s, args);
+    if (sqlite3_step(s) == SQLITE_DONE)
+      n = sqlite3_changes(st->writer.db);
+    else
+      db_err(err, st->writer.db, "write");
+  }
+  done(s);
+  if (n == 0 && (s = stmt(&st->writer, q_landed, err)) != NULL) {
+    bind(s, args);
+    if (sqlite3_step(s) == SQLITE_ROW)
+      n = sqlite3_column_int(s, 0) > 0;
+    else
+      n = db_err(err, st->writer.db, "write");
+    done(s);
+  }
+  if (wend(st, n >= 0, err) != 0)
+    return -1;
+  return n;
+}
+
 static void bind_succeed(sqlite3_stmt *s, const void *p)
 {
   const struct args *a = p;
@@ -1091,7 +1204,7 @@ static int sq_job_succeed(struct store *base, int64_t seq, int64_t token, const 
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .blob = gz, .blob_len = gz_len,
                    .n = (int64_t)raw_len, .a = etag};
-  return fenced(wexec(st, 0, W_SUCCEED, bind_succeed, &a, err));
+  return fenced(wexec_landed(st, W_SUCCEED, W_SUCCEED_LANDED, bind_succeed, &a, err));
 }
 
 static void bind_fail(sqlite3_stmt *s, const void *p)
@@ -1109,7 +1222,7 @@ static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const cha
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .a = problem, .b = message};
-  return fenced(wexec(st, 0, W_FAIL, bind_fail, &a, err));
+  return fenced(wexec_landed(st, W_FAIL, W_FAIL_LANDED, bind_fail, &a, err));
 }
 
 static void bind_requeue(sqlite3_stmt *s, const void *p)
@@ -1856,6 +1969,207 @@ static int sq_wait_work(struct store *base, int timeout_ms)
   return -1;
 }
 
+/* ---- case claims (schema/006_case_claims.sql; store.h) */
+
+/* Binds seq ?1, idx ?2, token ?3, text ?4, now ?5, text ?6 (struct args: seq, n, token, a,
+ * now, b; a statement uses the ones it names). */
+static void bind_caseclaim(sqlite3_stmt *s, const void *p)
+{
+  const struct args *a = p;
+  sqlite3_bind_int64(s, 1, a->seq);
+  sqlite3_bind_int64(s, 2, a->n);
+  sqlite3_bind_int64(s, 3, a->token);
+  if (a->a)
+    sqlite3_bind_text(s, 4, a->a, -1, SQLITE_STATIC);
+  sqlite3_bind_int64(s, 5, a->now);
+  if (a->b)
+    sqlite3_bind_text(s, 6, a->b, -1, SQLITE_STATIC);
+}
+
+/* Runs q (bound by bind_caseclaim from a) on the writer inside an open transaction: changes,
+ * or -1 with err filled. */
+static int wstep(struct sq *st, int q, const struct args *a, struct hsu_err *err)
+{
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (!s)
+    return -1;
+  bind_caseclaim(s, a);
+  int r = sqlite3_step(s), n = -1;
+  if (r == SQLITE_DONE)
+    n = sqlite3_changes(st->writer.db);
+  else if (r == SQLITE_ROW)
+    n = sqlite3_column_int(s, 0);
+  else
+    db_err(err, st->writer.db, "case claim");
+  done(s);
+  return n;
+}
+
+static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, size_t n,
+                         int64_t now, int *opened, struct hsu_err *err)
+{
+  struct sq *st = base->be;
+  if (wbegin(st, 0, err) != 0)
+    return STORE_ERR;
+  struct args held = {.seq = seq, .n = job_token}; /* W_JOB_HELD: seq ?1, token ?2 */
+  struct args open = {.seq = seq, .n = (int64_t)n, .now = now};
+  int h = wstep(st, W_JOB_HELD, &held, err);
+  int k = h > 0 ? wstep(st, W_CASES_OPEN, &open, err) : 0;
+  if (wend(st, h >= 0 && k >= 0, err) != 0 || h < 0 || k < 0)
+    return STORE_ERR;
+  *opened = k;
+  return h > 0 ? STORE_OK : STORE_BUSY;
+}
+
+static int sq_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
+                         struct hsu_err *err)
+{
+  struct sq *st = base->be;
+  memset(out, 0, sizeof *out);
+  if (wbegin(st, 0, err) != 0)
+    return STORE_ERR;
+  int rc = STORE_ERR;
+  sqlite3_stmt *s = stmt(&st->writer, W_CASE_CLAIM, err), *j = NULL;
+  if (!s)
+    goto out;
+  sqlite3_bind_int64(s, 1, now);
+  sqlite3_bind_int64(s, 2, base->lease_ms);
+  int r = sqlite3_step(s);
+  if (r == SQLITE_ROW) {
+    out->seq = sqlite3_column_int64(s, 0);
+    out->idx = (size_t)sqlite3_column_int64(s, 1);
+    out->token = sqlite3_column_int64(s, 2);
+    r = sqlite3_step(s); /* runs the statement to completion */
+    if (r == SQLITE_DONE && (j = stmt(&st->writer, W_CASE_JOB, err))) {
+      sqlite3_bind_int64(j, 1, out->seq);
+      if (sqlite3_step(j) == SQLITE_ROW) {
+        copy_col(out->id, sizeof out->id, j, 0);
+        copy_col(out->process, sizeof out->process, j, 1);
+        out->inputs = inputs_col(j, 2);
+        rc = out->inputs ? STORE_OK : STORE_ERR;
+      }
+      if (rc != STORE_OK)
+        hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: the claimed case's job unreadable");
+    }
+  } else if (r == SQLITE_DONE) {
+    rc = STORE_NOT_FOUND;
+  }
+  if (r != SQLITE_DONE) {
+    db_err(err, st->writer.db, "claim a case");
+    rc = STORE_ERR;
+  }
+out:
+  done(s);
+  done(j);
+  if (wend(st, rc >= 0, err) != 0) {
+    store_case_claim_clear(out);
+    return STORE_ERR;
+  }
+  return rc;
+}
+
+static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
+                          const char *part, const char *problem, const char *message,
+                          int64_t now, struct hsu_err *err)
+{
+  struct sq *st = base->be;
+  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now,
+                   .a = part ? part : problem ? problem : "{}", .b = message ? message : ""};
+  if (wbegin(st, 0, err) != 0)
+    return STORE_ERR;
+  int n;
+  if (part) {
+    n = wstep(st, W_CASE_DEL, &a, err);
+    if (n > 0 && wstep(st, W_CASE_PART, &a, err) < 0)
+      n = -1;
+  } else {
+    n = wstep(st, W_CASE_FAILED, &a, err);
+  }
+  if (wend(st, n >= 0, err) != 0 || n < 0)
+    return STORE_ERR;
+  return n > 0 ? STORE_OK : STORE_BUSY;
+}
+
+static int sq_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
+                             int64_t now, struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now + base->lease_ms};
+  return fenced(wexec(base->be, 0, W_CASE_BEAT, bind_caseclaim, &a, err));
+}
+
+static int sq_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
+                           int64_t now, struct hsu_err *err)
+{
+  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now};
+  return fenced(wexec(base->be, 0, W_CASE_RELEASE, bind_caseclaim, &a, err));
+}
+
+static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
+                          struct store_cases_state *out, struct hsu_err *err)
+{
+  struct sq *st = base->be;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_CASES_STATE, err);
+  if (!s)
+    goto out;
+  sqlite3_bind_int64(s, 1, seq);
+  sqlite3_bind_int64(s, 2, job_token);
+  if (sqlite3_step(s) == SQLITE_ROW) {
+    out->held = sqlite3_column_int64(s, 0) > 0;
+    out->done = (size_t)sqlite3_column_int64(s, 1);
+    out->open = (size_t)sqlite3_column_int64(s, 2);
+    out->queued = (size_t)sqlite3_column_int64(s, 8);
+    if (sqlite3_column_type(s, 3) != SQLITE_NULL) {
+      out->bad = sqlite3_column_int64(s, 3);
+      out->abandoned = sqlite3_column_int(s, 4) == 2;
+      out->attempts = sqlite3_column_int(s, 5);
+      out->problem = dup_col(s, 6);
+      out->message = dup_col(s, 7);
+    }
+    rc = 0;
+  } else {
+    db_err(err, c->db, "cases' state");
+  }
+out:
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
+static int sq_case_reap(struct store *base, int64_t now, int max_attempts, int *requeued,
+                        int *abandoned, struct hsu_err *err)
+{
+  struct args a = {.now = now, .n = max_attempts};
+  int ab = wexec(base->be, 0, W_CASE_ABANDON, bind_reap, &a, err);
+  int rq = ab < 0 ? -1 : wexec(base->be, 0, W_CASE_REQUEUE, bind_reap, &a, err);
+  if (rq < 0)
+    return -1;
+  *requeued = rq;
+  *abandoned = ab;
+  return 0;
+}
+
+static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+{
+  struct sq *st = base->be;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return -1;
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_CLAIMABLE, NULL);
+  if (s && sqlite3_step(s) == SQLITE_ROW) {
+    *jobs = sqlite3_column_int64(s, 0);
+    *cases = sqlite3_column_int64(s, 1);
+    rc = 0;
+  }
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
 /* ---- retention */
 
 /* Runs one retention statement (bound to v), reporting every removed job. -1 on error. */
@@ -1942,4 +2256,12 @@ static const struct store_ops sq_ops = {
     .reap = sq_reap,
     .wait_work = sq_wait_work,
     .retain = sq_retain,
+    .cases_open = sq_cases_open,
+    .case_claim = sq_case_claim,
+    .case_finish = sq_case_finish,
+    .case_heartbeat = sq_case_heartbeat,
+    .case_release = sq_case_release,
+    .cases_state = sq_cases_state,
+    .case_reap = sq_case_reap,
+    .claimable = sq_claimable,
 };

@@ -263,7 +263,10 @@ int store_job_claim(struct store *st, int64_t now, struct store_claim *out, stru
 void store_claim_clear(struct store_claim *c);
 int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
 /* Finishing a running job: STORE_OK written, STORE_BUSY refused (dismissed meanwhile, or no
- * longer held under token: nothing written), STORE_ERR. gz: gzip bytes of the JSON text. */
+ * longer held under token: nothing written), STORE_ERR. gz: gzip bytes of the JSON text.
+ * Idempotent for the holder: the same outcome already stored under token (a success with the
+ * same etag, a failure with the same message: an earlier try whose COMMIT landed but whose
+ * reply was lost) is a no-op that returns STORE_OK. */
 int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                       size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
@@ -314,6 +317,69 @@ int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, con
                    int64_t now, struct hsu_err *err);
 int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
                     struct hsu_err *err);
+
+/* ---- case claims (schema/006_case_claims.sql): each case of a running job made of cases is a
+ * claimable unit, so workers on every host (every process on the store) split one job's cases.
+ * The worker holding the job (the owner, under the job's token) opens the cases not yet
+ * finished (store_cases_open); any worker claims one (store_case_claim: the oldest job's lowest
+ * queued case of a running job; PostgreSQL FOR UPDATE SKIP LOCKED), holds it under a lease of
+ * store_lease() renewed by store_case_heartbeat, and ends it with store_case_finish (the part
+ * into job_cases, or the failure recorded for the owner) or gives it back
+ * (store_case_release: shutdown). Every write about a case is fenced by the case's token, the
+ * way job writes are by the job's. store_case_reap returns expired case leases to the queue, or
+ * marks the case abandoned once its attempts reached max_attempts. The owner reads how far the
+ * job is (store_cases_state) and alone merges the parts and writes the outcome. The rows go
+ * when the job becomes successful, failed or dismissed (so a dismissal stops the rest: a
+ * holder's next heartbeat is refused). */
+struct store_case_claim {
+  int64_t seq;        /* the job */
+  size_t idx;         /* case index (api_execute_case's i) */
+  int64_t token;      /* the case's lease token: pass it to every write about this case */
+  char id[40];        /* jobID */
+  char process[64];
+  char *inputs;       /* the job's resolved inputs, JSON text, malloc'd (caller frees) */
+};
+void store_case_claim_clear(struct store_case_claim *c);
+/* Opens cases 0..n-1 of job seq held under job_token, except those finished already
+ * (job_cases) or open already (from an earlier attempt: kept, a live holder goes on).
+ * *opened counts the new rows. STORE_OK, STORE_BUSY (the job is not held under job_token:
+ * nothing opened), STORE_ERR. */
+int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
+                     int *opened, struct hsu_err *err);
+/* STORE_OK claimed (out filled, clear it), STORE_NOT_FOUND no queued case, STORE_ERR. */
+int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out,
+                     struct hsu_err *err);
+/* Ends case idx of job seq held under token: part (JSON text) set = finished (stored in
+ * job_cases), NULL = failed (problem: the problem document, message: why; kept for the owner).
+ * STORE_OK, STORE_BUSY (not held under token: reaped, or the job finished or was dismissed;
+ * nothing written), STORE_ERR. */
+int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
+                      const char *problem, const char *message, int64_t now, struct hsu_err *err);
+/* Renews the case's lease (STORE_OK, STORE_BUSY: no longer held, stop it; STORE_ERR), or gives
+ * the case back to the queue without counting the attempt (same codes). */
+int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                         struct hsu_err *err);
+int store_case_release(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                       struct hsu_err *err);
+/* How far job seq is, for its owner: *held 1 while the job runs under job_token; *done cases in
+ * job_cases; *open rows not finished (queued or running; *queued of them unclaimed); *bad the lowest failed or abandoned
+ * case's index (-1 none) with *abandoned 1 for an abandoned one, else its problem and message
+ * (malloc'd, caller frees; NULL when none). 0, or -1 on a database error. */
+struct store_cases_state {
+  int held;
+  size_t done, open, queued; /* queued: open rows no worker holds */
+  int64_t bad;
+  int abandoned, attempts;
+  char *problem, *message;
+};
+int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
+                      struct store_cases_state *out, struct hsu_err *err);
+/* Expired case leases at now: back to the queue (*requeued) or abandoned (*abandoned) once
+ * their attempts reached max_attempts. 0 or -1. */
+int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
+                    struct hsu_err *err);
+/* Claimable work: queued jobs (*jobs) and queued cases of running jobs (*cases). 0 or -1. */
+int store_claimable(struct store *st, int64_t *jobs, int64_t *cases);
 
 /* Parameter sets. */
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,

@@ -250,3 +250,57 @@ int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_remo
                        "this store backend has no retention (--retention, --max-results-bytes)");
   return st->ops->retain(st, before, max_bytes, cb, ud, removed, err);
 }
+
+/* ---- case claims */
+
+int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
+                     int *opened, struct hsu_err *err)
+{
+  *opened = 0;
+  return st->ops->cases_open(st, seq, job_token, n, now, opened, err);
+}
+
+int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out,
+                     struct hsu_err *err)
+{
+  return st->ops->case_claim(st, now, out, err);
+}
+
+int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
+                      const char *problem, const char *message, int64_t now, struct hsu_err *err)
+{
+  return st->ops->case_finish(st, seq, idx, token, part, problem, message, now, err);
+}
+
+int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                         struct hsu_err *err)
+{
+  return st->ops->case_heartbeat(st, seq, idx, token, now, err);
+}
+
+int store_case_release(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                       struct hsu_err *err)
+{
+  return st->ops->case_release(st, seq, idx, token, now, err);
+}
+
+int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
+                      struct store_cases_state *out, struct hsu_err *err)
+{
+  memset(out, 0, sizeof *out);
+  out->bad = -1;
+  return st->ops->cases_state(st, seq, job_token, out, err);
+}
+
+int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
+                    struct hsu_err *err)
+{
+  *requeued = *abandoned = 0;
+  return st->ops->case_reap(st, now, max_attempts, requeued, abandoned, err);
+}
+
+int store_claimable(struct store *st, int64_t *jobs, int64_t *cases)
+{
+  *jobs = *cases = 0;
+  return st->ops->claimable(st, jobs, cases);
+}

@@ -73,6 +73,22 @@ struct store_ops {
   int (*wait_work)(struct store *st, int timeout_ms);
   int (*retain)(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb, void *ud,
                 int *removed, struct hsu_err *err);
+  /* case claims (store.h) */
+  int (*cases_open)(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
+                    int *opened, struct hsu_err *err);
+  int (*case_claim)(struct store *st, int64_t now, struct store_case_claim *out,
+                    struct hsu_err *err);
+  int (*case_finish)(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
+                     const char *problem, const char *message, int64_t now, struct hsu_err *err);
+  int (*case_heartbeat)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                        struct hsu_err *err);
+  int (*case_release)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
+                      struct hsu_err *err);
+  int (*cases_state)(struct store *st, int64_t seq, int64_t job_token,
+                     struct store_cases_state *out, struct hsu_err *err);
+  int (*case_reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
+                   struct hsu_err *err);
+  int (*claimable)(struct store *st, int64_t *jobs, int64_t *cases);
 };
 
 struct store {

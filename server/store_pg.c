@@ -58,6 +58,11 @@ static const struct {
 static const struct {
   const char *name, *pg;
 } pg_triggers[] = {
+    {"case_claims_done",
+     "CREATE FUNCTION case_claims_done() RETURNS trigger LANGUAGE plpgsql AS $f$ BEGIN "
+     "DELETE FROM case_claims WHERE seq = NEW.seq; RETURN NULL; END $f$;\n"
+     "CREATE TRIGGER case_claims_done AFTER UPDATE OF status ON jobs FOR EACH ROW WHEN "
+     "(NEW.status IN ('successful', 'failed', 'dismissed')) EXECUTE FUNCTION case_claims_done();"},
     {"job_cases_done",
      "CREATE FUNCTION job_cases_done() RETURNS trigger LANGUAGE plpgsql AS $f$ BEGIN "
      "DELETE FROM job_cases WHERE seq = NEW.seq; RETURN NULL; END $f$;\n"
@@ -204,6 +209,15 @@ enum {
   W_RETAIN_SIZE,
   W_RETAIN_SUBS,
   W_RETAIN_DELIVERIES,
+  W_CASES_OPEN,
+  W_CASE_CLAIM,
+  W_CASE_DONE,
+  W_CASE_FAILED,
+  W_CASE_BEAT,
+  W_CASE_RELEASE,
+  W_CASE_REAP,
+  Q_CASES_STATE,
+  Q_CLAIMABLE,
   Q_COUNT
 };
 
@@ -272,13 +286,21 @@ static const char *const sql_text[Q_COUNT] = {
                 "RETURNING seq, id, process, inputs, attempts",
     [W_PROGRESS] = "UPDATE jobs SET progress = $2, updated = $3 WHERE seq = $1 AND status = "
                    "'running' AND attempts = $4 AND progress <> $2",
-    [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = $2, "
-                  "updated = $2, result = $3, result_len = $4, etag = $5, error = NULL, "
+    /* outcomes, idempotent for the lease holder: 1 written now, or already stored by this
+     * holder under the same token (the same etag, the same message: an earlier try whose
+     * COMMIT landed but whose reply was lost), else 0 (refused). The reaper's `abandoned`
+     * failure keeps the token but has a message of its own, so it is not taken as landed. */
+    [W_SUCCEED] = "WITH u AS (UPDATE jobs SET status = 'successful', progress = 100, finished = "
+                  "$2, updated = $2, result = $3, result_len = $4, etag = $5, error = NULL, "
                   "message = 'done', leased_until = NULL WHERE seq = $1 AND status = 'running' "
-                  "AND attempts = $6",
-    [W_FAIL] = "UPDATE jobs SET status = 'failed', finished = $2, updated = $2, error = $3, "
-               "message = $4, result = NULL, leased_until = NULL WHERE seq = $1 AND status = "
-               "'running' AND attempts = $5",
+                  "AND attempts = $6 RETURNING seq) SELECT (SELECT count(*) FROM u) + (SELECT "
+                  "count(*) FROM jobs WHERE seq = $1 AND status = 'successful' AND attempts = "
+                  "$6 AND etag = $5)",
+    [W_FAIL] = "WITH u AS (UPDATE jobs SET status = 'failed', finished = $2, updated = $2, "
+               "error = $3, message = $4, result = NULL, leased_until = NULL WHERE seq = $1 AND "
+               "status = 'running' AND attempts = $5 RETURNING seq) SELECT (SELECT count(*) "
+               "FROM u) + (SELECT count(*) FROM jobs WHERE seq = $1 AND status = 'failed' AND "
+               "attempts = $5 AND message = $4)",
     [W_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', updated = $2, progress = 0, "
                   "attempts = greatest(attempts - 1, 0), message = 'queued', leased_until = NULL "
                   "WHERE seq = $1 AND status = 'running' AND attempts = $3 RETURNING seq) "
@@ -355,6 +377,64 @@ static const char *const sql_text[Q_COUNT] = {
     [W_RETAIN_SUBS] = "DELETE FROM subscribers WHERE job_id NOT IN (SELECT id FROM jobs)",
     [W_RETAIN_DELIVERIES] = "DELETE FROM deliveries WHERE state != 'pending' AND job_id NOT IN "
                             "(SELECT id FROM jobs)",
+    /* case claims (schema/006_case_claims.sql). Open: job seq $1, cases $2, job token $3; the
+     * job row is share-locked so a dismissal or a reaper cannot slip between check and insert */
+    [W_CASES_OPEN] = "WITH i AS (INSERT INTO case_claims (seq, idx) SELECT $1::bigint, g FROM "
+                     "generate_series(0, $2::bigint - 1) g WHERE EXISTS (SELECT 1 FROM jobs "
+                     "WHERE seq = $1::bigint AND status = 'running' AND attempts = $3::bigint "
+                     "FOR SHARE) AND NOT EXISTS (SELECT 1 FROM job_cases c WHERE c.seq = "
+                     "$1::bigint AND c.idx = g) ON CONFLICT DO NOTHING RETURNING idx) SELECT "
+                     "count(*), CASE WHEN count(*) > 0 THEN pg_notify('hsusim_jobs', '') END, "
+                     "(SELECT count(*) FROM jobs WHERE seq = $1::bigint AND status = 'running' "
+                     "AND attempts = $3::bigint) FROM i",
+    /* lease ms $1 (by the database's clock); the oldest job's lowest queued case */
+    [W_CASE_CLAIM] = "WITH c AS (UPDATE case_claims SET state = 1, token = token + 1, attempts "
+                     "= attempts + 1, leased_until = " DB_NOW_MS " + $1::bigint WHERE (seq, idx) "
+                     "= (SELECT k.seq, k.idx FROM case_claims k JOIN jobs j ON j.seq = k.seq "
+                     "WHERE k.state = 0 AND j.status = 'running' ORDER BY k.seq, k.idx LIMIT 1 "
+                     "FOR UPDATE OF k SKIP LOCKED) AND state = 0 RETURNING seq, idx, token) "
+                     "SELECT c.seq, c.idx, c.token, j.id, j.process, j.inputs FROM c JOIN jobs j "
+                     "ON j.seq = c.seq",
+    /* seq $1, idx $2, token $3, part $4, now $5: the row goes, the part lands, in one
+     * statement; the job row share-locked as in W_CASE_PUT */
+    [W_CASE_DONE] = "WITH d AS (DELETE FROM case_claims WHERE seq = $1::bigint AND idx = "
+                    "$2::bigint AND token = $3::bigint AND state = 1 AND EXISTS (SELECT 1 FROM "
+                    "jobs WHERE seq = $1::bigint AND status IN ('accepted', 'running') FOR "
+                    "SHARE) RETURNING seq, idx), i AS (INSERT INTO job_cases (seq, idx, part, "
+                    "finished) SELECT seq, idx, $4::text, $5::bigint FROM d ON CONFLICT (seq, "
+                    "idx) DO UPDATE SET part = EXCLUDED.part, finished = EXCLUDED.finished "
+                    "RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 THEN "
+                    "pg_notify('hsusim_jobs', '') END FROM i",
+    [W_CASE_FAILED] = "WITH u AS (UPDATE case_claims SET state = 3, leased_until = NULL, "
+                      "problem = $4::text, message = $5::text WHERE seq = $1::bigint AND idx = "
+                      "$2::bigint AND token = $3::bigint AND state = 1 RETURNING seq) SELECT "
+                      "count(*), CASE WHEN count(*) > 0 THEN pg_notify('hsusim_jobs', '') END "
+                      "FROM u",
+    [W_CASE_BEAT] = "UPDATE case_claims SET leased_until = " DB_NOW_MS " + $4::bigint WHERE seq "
+                    "= $1::bigint AND idx = $2::bigint AND token = $3::bigint AND state = 1",
+    [W_CASE_RELEASE] = "WITH u AS (UPDATE case_claims SET state = 0, attempts = greatest("
+                       "attempts - 1, 0), leased_until = NULL WHERE seq = $1::bigint AND idx = "
+                       "$2::bigint AND token = $3::bigint AND state = 1 RETURNING seq) SELECT "
+                       "count(*), CASE WHEN count(*) > 0 THEN pg_notify('hsusim_jobs', '') END "
+                       "FROM u",
+    /* max attempts $1; expiry by the database's clock */
+    [W_CASE_REAP] = "WITH u AS (UPDATE case_claims SET state = CASE WHEN attempts >= $1::bigint "
+                    "THEN 2 ELSE 0 END, leased_until = NULL WHERE state = 1 AND leased_until < "
+                    DB_NOW_MS " RETURNING state) SELECT count(*) FILTER (WHERE state = 0), "
+                    "count(*) FILTER (WHERE state = 2), CASE WHEN count(*) > 0 THEN "
+                    "pg_notify('hsusim_jobs', '') END FROM u",
+    /* job seq $1, job token $2: one statement, one snapshot */
+    [Q_CASES_STATE] = "SELECT (SELECT count(*) FROM jobs WHERE seq = $1::bigint AND status = "
+                      "'running' AND attempts = $2::bigint), (SELECT count(*) FROM job_cases "
+                      "WHERE seq = $1::bigint), (SELECT count(*) FROM case_claims WHERE seq = "
+                      "$1::bigint AND state IN (0, 1)), b.idx, b.state, b.attempts, b.problem, "
+                      "b.message, (SELECT count(*) FROM case_claims WHERE seq = $1::bigint AND "
+                      "state = 0) FROM (SELECT 1) one LEFT JOIN LATERAL (SELECT idx, state, "
+                      "attempts, problem, message FROM case_claims WHERE seq = $1::bigint AND "
+                      "state IN (2, 3) ORDER BY idx LIMIT 1) b ON true",
+    [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
+                    "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
+                    "AND j.status = 'running')",
 };
 
 /* ---- connections */
@@ -1266,6 +1346,9 @@ static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int p
   return exec1(base->be, 0, W_PROGRESS, &p, NULL) < 0 ? -1 : 0;
 }
 
+static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
+                          int64_t *second, struct hsu_err *err);
+
 static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
                           size_t gz_len, size_t raw_len, const char *etag, int64_t now,
                           struct hsu_err *err)
@@ -1277,7 +1360,8 @@ static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const 
   p_i(&p, (int64_t)raw_len);
   p_s(&p, etag);
   p_i(&p, token);
-  return fenced(exec1(base->be, 1, W_SUCCEED, &p, err));
+  int64_t n = exec_count(base->be, 1, W_SUCCEED, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
 }
 
 static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
@@ -1289,7 +1373,8 @@ static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const cha
   p_s(&p, problem);
   p_s(&p, message);
   p_i(&p, token);
-  return fenced(exec1(base->be, 1, W_FAIL, &p, err));
+  int64_t n = exec_count(base->be, 1, W_FAIL, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
 }
 
 static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1580,6 +1665,171 @@ static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
   return 0;
 }
 
+/* ---- case claims (schema/006_case_claims.sql; store.h) */
+
+/* Runs a `WITH ... SELECT count(*), ...` write: its first column (rows changed), or -1. */
+static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
+                          int64_t *second, struct hsu_err *err)
+{
+  struct pgc *c = conn_get(pg, durable, err);
+  if (!c)
+    return -1;
+  PGresult *r = run(c, q, p, err);
+  int64_t n = -1;
+  if (r && PQntuples(r) == 1) {
+    n = col_i(r, 0, 0);
+    if (second)
+      *second = col_i(r, 0, col);
+  }
+  PQclear(r);
+  conn_put(pg, c, durable);
+  return n;
+}
+
+static int pg_cases_open(struct store *base, int64_t seq, int64_t job_token, size_t n,
+                         int64_t now, int *opened, struct hsu_err *err)
+{
+  (void)now;
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, (int64_t)n);
+  p_i(&p, job_token);
+  int64_t held = 0, k = exec_count(base->be, 1, W_CASES_OPEN, &p, 2, &held, err);
+  if (k < 0)
+    return STORE_ERR;
+  *opened = (int)k;
+  return held ? STORE_OK : STORE_BUSY;
+}
+
+static int pg_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
+                         struct hsu_err *err)
+{
+  (void)now;
+  memset(out, 0, sizeof *out);
+  struct prm p = {0};
+  p_i(&p, base->lease_ms);
+  struct pgc *c = conn_get(base->be, 1, err);
+  if (!c)
+    return STORE_ERR;
+  PGresult *r = run(c, W_CASE_CLAIM, &p, err);
+  conn_put(base->be, c, 1);
+  if (!r)
+    return STORE_ERR;
+  int rc = STORE_NOT_FOUND;
+  if (PQntuples(r) == 1) {
+    out->seq = col_i(r, 0, 0);
+    out->idx = (size_t)col_i(r, 0, 1);
+    out->token = col_i(r, 0, 2);
+    col_copy(out->id, sizeof out->id, r, 0, 3);
+    col_copy(out->process, sizeof out->process, r, 0, 4);
+    out->inputs = col_dup(r, 0, 5);
+    rc = out->inputs ? STORE_OK : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+  }
+  PQclear(r);
+  return rc;
+}
+
+static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
+                          const char *part, const char *problem, const char *message,
+                          int64_t now, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, (int64_t)idx);
+  p_i(&p, token);
+  if (part) {
+    p_s(&p, part);
+    p_i(&p, now);
+  } else {
+    p_s(&p, problem ? problem : "{}");
+    p_s(&p, message ? message : "");
+  }
+  int64_t n = exec_count(base->be, 0, part ? W_CASE_DONE : W_CASE_FAILED, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+}
+
+static int pg_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
+                             int64_t now, struct hsu_err *err)
+{
+  (void)now;
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, (int64_t)idx);
+  p_i(&p, token);
+  p_i(&p, base->lease_ms);
+  return fenced(exec1(base->be, 0, W_CASE_BEAT, &p, err));
+}
+
+static int pg_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
+                           int64_t now, struct hsu_err *err)
+{
+  (void)now;
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, (int64_t)idx);
+  p_i(&p, token);
+  int64_t n = exec_count(base->be, 0, W_CASE_RELEASE, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+}
+
+static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
+                          struct store_cases_state *out, struct hsu_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, seq);
+  p_i(&p, job_token);
+  PGresult *r = read_q(base->be, Q_CASES_STATE, &p, err);
+  if (!r)
+    return -1;
+  int rc = -1;
+  if (PQntuples(r) == 1) {
+    out->held = col_i(r, 0, 0) > 0;
+    out->done = (size_t)col_i(r, 0, 1);
+    out->open = (size_t)col_i(r, 0, 2);
+    out->queued = (size_t)col_i(r, 0, 8);
+    if (!PQgetisnull(r, 0, 3)) {
+      out->bad = col_i(r, 0, 3);
+      out->abandoned = col_i(r, 0, 4) == 2;
+      out->attempts = (int)col_i(r, 0, 5);
+      out->problem = col_dup(r, 0, 6);
+      out->message = col_dup(r, 0, 7);
+    }
+    rc = 0;
+  } else {
+    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: the cases' state returned no row");
+  }
+  PQclear(r);
+  return rc;
+}
+
+static int pg_case_reap(struct store *base, int64_t now, int max_attempts, int *requeued,
+                        int *abandoned, struct hsu_err *err)
+{
+  (void)now;
+  struct prm p = {0};
+  p_i(&p, max_attempts);
+  int64_t ab = 0, rq = exec_count(base->be, 0, W_CASE_REAP, &p, 1, &ab, err);
+  if (rq < 0)
+    return -1;
+  *requeued = (int)rq;
+  *abandoned = (int)ab;
+  return 0;
+}
+
+static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+{
+  PGresult *r = read_q(base->be, Q_CLAIMABLE, NULL, NULL);
+  if (!r)
+    return -1;
+  int ok = PQntuples(r) == 1;
+  if (ok) {
+    *jobs = col_i(r, 0, 0);
+    *cases = col_i(r, 0, 1);
+  }
+  PQclear(r);
+  return ok ? 0 : -1;
+}
+
 /* ---- parameter sets */
 
 static int pg_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
@@ -1727,4 +1977,12 @@ static const struct store_ops pg_ops = {
     .reap = pg_reap,
     .wait_work = pg_wait_work,
     .retain = pg_retain,
+    .cases_open = pg_cases_open,
+    .case_claim = pg_case_claim,
+    .case_finish = pg_case_finish,
+    .case_heartbeat = pg_case_heartbeat,
+    .case_release = pg_case_release,
+    .cases_state = pg_cases_state,
+    .case_reap = pg_case_reap,
+    .claimable = pg_claimable,
 };

@@ -38,7 +38,6 @@ KNOWN_CIRCLES = [
 KNOWN_LONG = {
     "core/hsu_calib.c:hsu_calibrate": 358,  # +2 by afc71b5 (the standard errors reuse lmder's last Jacobian)
     "core/ride_modes.c:ride_modes": 237,
-    "server/srv_pool.c:worker_main": 183,
 }
 
 

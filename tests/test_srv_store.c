@@ -210,6 +210,158 @@ static void test_concurrent_claims(struct store *st)
         after[STORE_SUCCESSFUL] - before[STORE_SUCCESSFUL] == cl.n);
 }
 
+/* Case claims (schema/006_case_claims.sql): NCASES cases of one job drained by NCLAIMERS
+ * threads, each case claimed and finished exactly once; a reaped case holder's writes refused;
+ * a failed and an abandoned case reported to the owner; a dismissal removes the rest. */
+#define NCASES 40
+struct case_claimer {
+  struct store *st;
+  int taken[NCASES];
+  int n, errors, refused;
+};
+
+static void *case_claimer_main(void *arg)
+{
+  struct case_claimer *cl = arg;
+  for (;;) {
+    struct store_case_claim c;
+    struct hsu_err err = {0};
+    int rc = store_case_claim(cl->st, 30000, &c, &err);
+    if (rc == STORE_NOT_FOUND)
+      break;
+    char part[32];
+    snprintf(part, sizeof part, "{\"i\":%zu}", c.idx);
+    int fin = rc == STORE_OK ? store_case_finish(cl->st, c.seq, c.idx, c.token, part, NULL, NULL,
+                                                 30001, &err)
+                             : STORE_ERR;
+    pthread_mutex_lock(&claim_lock);
+    if (rc != STORE_OK || fin == STORE_ERR)
+      cl->errors++;
+    else if (c.idx < NCASES)
+      cl->taken[c.idx]++;
+    cl->refused += fin == STORE_BUSY;
+    cl->n++;
+    pthread_mutex_unlock(&claim_lock);
+    store_case_claim_clear(&c);
+    if (rc != STORE_OK)
+      break;
+  }
+  return NULL;
+}
+
+static void test_case_claims(struct store *st)
+{
+  struct hsu_err err = {0};
+  struct store_claim c;
+  int opened = -1;
+  int64_t jobs = -1, cases = -1;
+  CHECK(store_job_insert(st, "cs-1", "study", "{\"k\":1}", NULL, 300, 30000, &err) == 0);
+  CHECK(store_job_claim(st, 30000, &c, &err) == STORE_OK && !strcmp(c.id, "cs-1"));
+  int64_t seq = c.seq, tok = c.token;
+  store_claim_clear(&c);
+  CHECK(store_cases_open(st, seq, tok + 1, NCASES, 30000, &opened, &err) == STORE_BUSY &&
+        opened == 0, "a job not held under the token opens no case");
+  CHECK(store_cases_open(st, seq, tok, NCASES, 30000, &opened, &err) == STORE_OK &&
+        opened == NCASES, "opened %d", opened);
+  CHECK(store_cases_open(st, seq, tok, NCASES, 30000, &opened, &err) == STORE_OK && opened == 0,
+        "opening again adds nothing (%d)", opened);
+  CHECK(store_claimable(st, &jobs, &cases) == 0 && jobs == 0 && cases == NCASES);
+
+  /* a holder whose case lease expired: reaped, its writes refused, the case claimable again */
+  struct store_case_claim k;
+  store_set_lease(st, 1);
+  CHECK(store_case_claim(st, 30000, &k, &err) == STORE_OK && k.seq == seq && k.idx == 0 &&
+        !strcmp(k.id, "cs-1") && k.inputs && !strcmp(k.inputs, "{\"k\":1}"));
+  store_set_lease(st, 30000);
+  usleep(20000); /* PostgreSQL: past the 1 ms lease by the database's clock */
+  int rq = -1, ab = -1;
+  CHECK(store_case_reap(st, 40000, 3, &rq, &ab, &err) == 0 && rq == 1 && ab == 0, "%d %d", rq, ab);
+  CHECK(store_case_heartbeat(st, seq, 0, k.token, 40001, &err) == STORE_BUSY);
+  CHECK(store_case_finish(st, seq, 0, k.token, "{\"late\":1}", NULL, NULL, 40001, &err) ==
+        STORE_BUSY, "the reaped holder's part refused");
+  store_case_claim_clear(&k);
+
+  static struct case_claimer cl;
+  memset(&cl, 0, sizeof cl);
+  cl.st = st;
+  pthread_t th[NCLAIMERS];
+  for (int i = 0; i < NCLAIMERS; i++)
+    pthread_create(&th[i], NULL, case_claimer_main, &cl);
+  for (int i = 0; i < NCLAIMERS; i++)
+    pthread_join(th[i], NULL);
+  int once = 0;
+  for (int i = 0; i < NCASES; i++)
+    once += cl.taken[i] == 1;
+  CHECK(cl.errors == 0 && cl.refused == 0 && once == NCASES && cl.n == NCASES,
+        "%d errors, %d refused, %d of %d cases claimed and finished exactly once", cl.errors,
+        cl.refused, once, NCASES);
+  struct store_cases_state cs;
+  CHECK(store_cases_state(st, seq, tok, &cs, &err) == 0 && cs.held && cs.done == NCASES &&
+        cs.open == 0 && cs.queued == 0 && cs.bad == -1);
+  json_t *parts = json_array();
+  for (int i = 0; i < NCASES; i++)
+    json_array_append_new(parts, json_null());
+  size_t loaded = 0;
+  CHECK(store_cases_get(st, seq, parts, &loaded, &err) == 0 && loaded == NCASES &&
+        json_integer_value(json_object_get(json_array_get(parts, 7), "i")) == 7,
+        "the part of case 0 is the second holder's, not the late one's");
+  CHECK(!json_object_get(json_array_get(parts, 0), "late"));
+  json_decref(parts);
+  /* the owner's outcome: a repeated write by the holder (a lost reply) is a no-op that
+   * succeeds; another etag is refused */
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e1", 30100, &err) == STORE_OK);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e1", 30200, &err) == STORE_OK,
+        "a repeated success under the same token and etag reports success");
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e2", 30200, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq, tok, "{}", "m", 30200, &err) == STORE_BUSY);
+  struct store_job j;
+  CHECK(store_job_get(st, "cs-1", &j, &err) == 0 && j.status == STORE_SUCCESSFUL &&
+        j.finished == 30100 && !strcmp(j.etag, "e1"));
+  store_job_clear(&j);
+
+  /* a failed case and an abandoned one are reported to the owner; a dismissal removes the
+   * rest */
+  CHECK(store_job_insert(st, "cs-2", "study", "{}", NULL, 300, 30000, &err) == 0);
+  CHECK(store_job_claim(st, 30000, &c, &err) == STORE_OK && !strcmp(c.id, "cs-2"));
+  seq = c.seq;
+  tok = c.token;
+  store_claim_clear(&c);
+  CHECK(store_cases_open(st, seq, tok, 3, 30000, &opened, &err) == STORE_OK && opened == 3);
+  CHECK(store_case_claim(st, 30000, &k, &err) == STORE_OK && k.idx == 0);
+  CHECK(store_case_finish(st, seq, 0, k.token, NULL, "{\"p\":1}", "boom", 30001, &err) ==
+        STORE_OK);
+  store_case_claim_clear(&k);
+  store_set_lease(st, 1);
+  CHECK(store_case_claim(st, 30000, &k, &err) == STORE_OK && k.idx == 1);
+  store_set_lease(st, 30000);
+  usleep(20000);
+  CHECK(store_case_reap(st, 40000, 1, &rq, &ab, &err) == 0 && rq == 0 && ab == 1, "%d %d", rq, ab);
+  store_case_claim_clear(&k);
+  CHECK(store_cases_state(st, seq, tok, &cs, &err) == 0 && cs.held && cs.done == 0 &&
+        cs.open == 1 && cs.queued == 1 && cs.bad == 0 && !cs.abandoned && cs.problem &&
+        !strcmp(cs.problem, "{\"p\":1}") && cs.message && !strcmp(cs.message, "boom"));
+  free(cs.problem);
+  free(cs.message);
+  CHECK(store_job_fail(st, seq, tok, "{\"p\":1}", "boom", 30300, &err) == STORE_OK);
+  CHECK(store_job_fail(st, seq, tok, "{\"p\":1}", "boom", 30400, &err) == STORE_OK,
+        "a repeated failure under the same token and message reports success");
+  CHECK(store_job_fail(st, seq, tok, "{}", "other", 30400, &err) == STORE_BUSY);
+  CHECK(store_claimable(st, &jobs, &cases) == 0 && cases == 0, "the failed job's cases gone");
+  CHECK(store_case_claim(st, 30000, &k, &err) == STORE_NOT_FOUND);
+  /* dismissal of a running job with open cases */
+  CHECK(store_job_insert(st, "cs-3", "study", "{}", NULL, 300, 30000, &err) == 0);
+  CHECK(store_job_claim(st, 30000, &c, &err) == STORE_OK && !strcmp(c.id, "cs-3"));
+  CHECK(store_cases_open(st, c.seq, c.token, 4, 30000, &opened, &err) == STORE_OK && opened == 4);
+  CHECK(store_case_claim(st, 30000, &k, &err) == STORE_OK && k.seq == c.seq);
+  int prev = -1;
+  CHECK(store_job_dismiss(st, "cs-3", 30500, &prev, &err) == 0 && prev == STORE_RUNNING);
+  CHECK(store_case_heartbeat(st, k.seq, k.idx, k.token, 30501, &err) == STORE_BUSY,
+        "a dismissed job's case holder is told to stop");
+  CHECK(store_claimable(st, &jobs, &cases) == 0 && cases == 0);
+  store_case_claim_clear(&k);
+  store_claim_clear(&c);
+}
+
 struct removed_log {
   int n, age, size;
   char last[32];
@@ -445,6 +597,7 @@ static void test_store(const char *db)
     CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
     CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25);
     test_concurrent_claims(st);
+    test_case_claims(st);
     store_close(st);
   }
   if (!pg)
