@@ -165,24 +165,20 @@ static int retry_write(struct srv *s, int *delay_ms)
   return 1;
 }
 
-/* Whether an outcome refused after a retried write had landed all the same: the first try's
- * COMMIT made it but its reply was lost (the database restarted, the link broke), so the retry
- * finds the job final under this very claim. A success is recognised by its status, token and
- * etag (only this claim's write sets that etag); a failure by status, token and message (the
- * reaper's `abandoned` failure keeps the token but writes a message of its own). Anything else
- * (dismissed, re-claimed, reaped) stays refused. */
-static int outcome_landed(struct srv *s, const struct task *t, int status, const char *etag,
-                          const char *message)
+/* Fault hook for the tests (environment HSUSIM_FAULT_REPLY_LOST=1, read at the pool's start):
+ * the first try of every outcome write reports a lost reply (STORE_ERR) although its COMMIT
+ * landed, the way a database restart or a broken link between a COMMIT and its reply does.
+ * The retry must then find the outcome stored (the store's succeed and fail are idempotent for
+ * the lease holder) and count the job once. */
+static int fault_reply_lost;
+
+static int reply_lost(int rc, struct hsu_err *serr)
 {
-  struct store_job j;
-  struct hsu_err e = {0};
-  if (store_job_get(s->st, t->id, &j, &e) != 0)
-    return 0;
-  int same = j.status == status && j.attempts == t->attempts &&
-             (!etag || !strcmp(j.etag, etag)) &&
-             (!message || (j.message && !strcmp(j.message, message)));
-  store_job_clear(&j);
-  return same;
+  if (!fault_reply_lost || rc != STORE_OK)
+    return rc;
+  srv_log(SRV_WARN, "fault hook: the outcome's commit landed, its reply is dropped", NULL);
+  hsu_err_set(serr, HSU_E_INTERNAL, NULL, "database: the reply was lost (fault hook)");
+  return STORE_ERR;
 }
 
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
@@ -213,15 +209,14 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     char etag[17] = "";
     if (text)
       srv_hash_hex(text, len, etag);
-    int rc = gz ? store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, now, &serr)
+    /* a retry after a lost reply finds its own outcome stored: STORE_OK (store.h) */
+    int rc = gz ? reply_lost(store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag,
+                                               now, &serr), &serr)
                 : STORE_ERR;
-    int retried = 0;
-    for (int d = 50; gz && rc < 0 && retry_write(s, &d); retried = 1) {
+    for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
       serr.code = HSU_OK;
       rc = store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, srv_now_ms(), &serr);
     }
-    if (rc == STORE_BUSY && retried && outcome_landed(s, t, STORE_SUCCESSFUL, etag, NULL))
-      rc = STORE_OK; /* an earlier try landed; its reply was lost */
     if (!gz)
       hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
@@ -236,16 +231,14 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     json_t *prob = t->problem ? NULL : api_problem_from_err(err);
     char *ptext = t->problem ? t->problem : prob ? api_dumps(prob) : NULL;
     t->problem = NULL;
-    int rc =
-        store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr);
-    int retried = 0;
-    for (int d = 50; rc < 0 && retry_write(s, &d); retried = 1) {
+    int rc = reply_lost(
+        store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr),
+        &serr);
+    for (int d = 50; rc < 0 && retry_write(s, &d);) {
       serr.code = HSU_OK;
       rc = store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, srv_now_ms(),
                           &serr);
     }
-    if (rc == STORE_BUSY && retried && outcome_landed(s, t, STORE_FAILED, NULL, err->text))
-      rc = STORE_OK; /* an earlier try landed; its reply was lost */
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
     what = rc == STORE_OK ? "failed" : rc == STORE_BUSY ? "refused" : "store-error";
     if (rc == STORE_BUSY)
@@ -1119,6 +1112,8 @@ int srv_pool_start(struct srv *s, struct hsu_err *err)
   pthread_mutex_init(&p->wlock, NULL);
   pthread_cond_init(&p->wcond, NULL);
   s->pool = p;
+  const char *fault = getenv("HSUSIM_FAULT_REPLY_LOST");
+  fault_reply_lost = fault && !strcmp(fault, "1");
   p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */
   p->threads = calloc((size_t)p->n + 1, sizeof *p->threads);
   if (!p->threads)

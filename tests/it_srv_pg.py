@@ -15,6 +15,10 @@ A PostgreSQL server of the test's own (tests/pglib.py). Small enough for the san
    refused (its log says so) and the job is successful once, attempts 2.
 4. PostgreSQL stopped: /readyz is 503 on both nodes, a submission is refused (503, nothing
    acknowledged); started again: /readyz 200 and new jobs run.
+5. Lost replies (fault hook HSUSIM_FAULT_REPLY_LOST=1 on a third worker): every outcome's
+   first reply is dropped after its COMMIT landed; the retried write is a no-op that succeeds,
+   so 3 successful jobs and a failed one each end once (attempts 1, one "job finished" each, no
+   "outcome refused"), the results byte-equal to `hsusim run`.
 """
 import json
 import os
@@ -152,7 +156,36 @@ def main():
     st, d = api.submit("hsu-sine", short(2))
     check(st == 201 and api.wait(d["jobID"], timeout=120)["status"] == "successful",
           "a new job runs after the restart")
-    for x in (w1, w2, api):
+
+    # a lost reply: each outcome's COMMIT lands but its first reply is reported lost (the
+    # fault hook HSUSIM_FAULT_REPLY_LOST); the retry finds the outcome stored (succeed and fail
+    # are idempotent for the lease holder) and the job ends once, counted once
+    for x in (w1, w2):
+        check(x.stop() == 0, "%s stops cleanly on SIGTERM" % os.path.basename(x.dir))
+    os.environ["HSUSIM_FAULT_REPLY_LOST"] = "1"
+    w3 = node("pgf-w3", uri, "worker")
+    del os.environ["HSUSIM_FAULT_REPLY_LOST"]
+    ids = [api.submit("hsu-sine", short(i))[1]["jobID"] for i in range(3)]
+    bad = api.submit("hsu-sine", {"excitation": {"type": "sine", "amplitude": 0.17,
+                                                 "frequency": 1}})[1]["jobID"]
+    docs = [api.wait(j, timeout=120) for j in ids + [bad]]
+    check([d["status"] for d in docs] == ["successful"] * 3 + ["failed"] and
+          all(d["attempts"] == 1 for d in docs) and "stroke" in docs[3]["message"],
+          "lost replies: 3 jobs successful and a stroke-exceeded one failed, each attempt 1")
+    end = time.time() + 10  # the log line follows the store write
+    while time.time() < end and len(w3.log_events("job finished")) < 4:
+        time.sleep(0.05)
+    hooks = len(w3.log_events("fault hook: the outcome's commit landed, its reply is dropped"))
+    fin = [e.get("outcome") for e in w3.log_events("job finished")]
+    check(hooks == 4 and sorted(fin) == ["failed"] + ["successful"] * 3,
+          "each reply dropped once (%d), each job finished once as stored (%s)" % (hooks, fin))
+    same = 0
+    for j in ids:
+        st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
+        st_r, res = api.req("GET", "/jobs/%s/results" % j)
+        same += st_i == 200 and st_r == 200 and res.rstrip(b"\n") == cli_bytes(doc)
+    check(same == 3, "lost replies: results byte-equal to `hsusim run` (%d of 3)" % same)
+    for x in (w3, api):
         check(x.stop() == 0, "%s stops cleanly on SIGTERM" % os.path.basename(x.dir))
     pg.destroy()
 

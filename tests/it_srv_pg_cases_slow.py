@@ -1,17 +1,20 @@
 #!/usr/bin/python3
-"""it_srv_pg_cases.py - one job's cases split over workers on two "hosts" (issue 15).
+"""it_srv_pg_cases_slow.py - one job's cases split over workers on two "hosts" (issue 15).
 
-Usage: it_srv_pg_cases.py BIN_DIR SOURCE_DIR WORK_DIR
+Usage: it_srv_pg_cases_slow.py BIN_DIR SOURCE_DIR WORK_DIR
+
+_slow: not in the sanitizer pass (a study of ride runs takes minutes under ASan; the store's
+case claims are checked there by test_srv_store on both backends, the pool's by it_srv_study).
 
 A PostgreSQL server of the test's own (tests/pglib.py), one api node and two worker processes
 (--role worker, one thread each, --lease 2: two hosts as far as the store can tell; each case
 is a claimable row of case_claims, schema/006_case_claims.sql).
-1. A 60-case ride study: both workers run cases of it (hsusim_cases_total > 0 on each, read
+1. A 40-case ride study: both workers run cases of it (hsusim_cases_total > 0 on each, read
    from their /metrics) while its progress, which counts finished cases, rises strictly between
    0 and 100; then the worker holding the job is SIGKILLed mid-job. Its job lease and its case
    lease expire, the other worker claims the job again and runs what is left (progress resumes
    from the cases stored, not from 0): the job ends successful, attempts 2, its result byte-equal to `hsusim run` of its stored inputs, and no
-   case ran to completion twice (the cases stored by both workers add up to at most 60).
+   case ran to completion twice (the cases stored by both workers add up to at most 40).
 2. Dismissing a running study that a second worker process shares: every worker idle within
    5 s (the case holders' next heartbeat is refused), the job stays dismissed.
 """
@@ -25,11 +28,11 @@ import srvlib  # noqa: E402
 from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
 from pglib import Postgres  # noqa: E402
 
-N = 60
+N = 40
 STUDY = {"process": "ride",
          "base": {"vehicle": {"preset": "bmp1"},
                   "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 3},
-                  "duration": 12, "output_rate": 250},
+                  "duration": 10, "output_rate": 250},
          "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
                   {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
                    "scale": "log"},
@@ -65,7 +68,7 @@ def main():
         if doc["status"] == "running" and (not progress or doc["progress"] != progress[-1]):
             progress.append(doc["progress"])
         runs = [cases_run(x) for x in w]
-        if all(r > 0 for r in runs):
+        if all(r > 0 for r in runs) and len(progress) >= 2:
             both = True
             break
         if doc["status"] not in ("accepted", "running"):
@@ -87,7 +90,7 @@ def main():
         doc = api.status(jid)
         if doc["status"] not in ("accepted", "running"):
             break
-        if doc["status"] == "running" and doc["progress"] > 0 and \
+        if doc["status"] == "running" and doc["attempts"] == 2 and doc["progress"] > 0 and \
                 (not after or doc["progress"] != after[-1]):
             after.append(doc["progress"])
         time.sleep(0.05)
