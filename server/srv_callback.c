@@ -11,6 +11,13 @@
  * progress. Queuing and the end of watching are one transaction, and deliveries are rows, so
  * a crash or restart loses none and the event is delivered at least once.
  *
+ * Several api nodes on one database (scale-out): each runs this sender on the same rows. An
+ * event is queued once (store_cb_queue takes it only while the subscription still watches,
+ * under its row lock), and each delivery is claimed by one sender at a time (store_cb_due:
+ * FOR UPDATE SKIP LOCKED, next_attempt moved past a lease, claim_lease_ms), its attempt
+ * recorded only under that claim; a sender that dies holding claims leaves them due again after
+ * the lease, so delivery stays at least once, and without faults each callback is sent once.
+ *
  * Sending. The same thread POSTs due deliveries with libcurl: connect timeout
  * --callback-connect-timeout, whole-request timeout --callback-timeout, no redirect followed
  * (CURLOPT_FOLLOWLOCATION off: a redirect could lead outside the allow list), http and https
@@ -256,7 +263,7 @@ static void deliver(struct srv *s, CURL *h, struct store_delivery *d)
   struct hsu_err e = {0};
   char why[300];
   if (!srv_callback_allowed(&s->cfg, d->url)) {
-    store_cb_done(s->st, d->seq, STORE_CB_GAVE_UP, 0,
+    store_cb_done(s->st, d->seq, d->token, STORE_CB_GAVE_UP, 0,
                   "the URL is not allowed by --callback-allow (not sent)", now, &e);
     atomic_fetch_add(&cb->gave_up[k], 1);
     srv_log(SRV_WARN, "callback refused: target not allowed", "{s:s, s:s}", "job", d->job_id,
@@ -295,7 +302,7 @@ static void deliver(struct srv *s, CURL *h, struct store_delivery *d)
   curl_slist_free_all(hd);
   now = srv_now_ms();
   if (rc == CURLE_ABORTED_BY_CALLBACK)
-    return; /* shutting down: the delivery stays pending for the next start */
+    return; /* shutting down: the delivery stays pending, due again once its lease ends */
   int outcome;
   if (rc == CURLE_OK && code >= 200 && code < 300) {
     outcome = STORE_CB_DELIVERED;
@@ -321,15 +328,29 @@ static void deliver(struct srv *s, CURL *h, struct store_delivery *d)
     atomic_fetch_add(&cb->delivered[k], 1);
   else if (outcome == STORE_CB_GAVE_UP)
     atomic_fetch_add(&cb->gave_up[k], 1);
-  if (store_cb_done(s->st, d->seq, outcome, outcome == STORE_CB_RETRY ? d->deadline : 0,
-                    outcome == STORE_CB_DELIVERED ? NULL : why, now, &e) != 0)
+  int done = store_cb_done(s->st, d->seq, d->token, outcome,
+                           outcome == STORE_CB_RETRY ? d->deadline : 0,
+                           outcome == STORE_CB_DELIVERED ? NULL : why, now, &e);
+  if (done == STORE_ERR)
     srv_log(SRV_WARN, "callbacks: cannot record an attempt", "{s:s}", "error", e.text);
+  else if (done == STORE_BUSY) /* sent after the claim's lease ended: another node has it */
+    srv_log(SRV_WARN, "callbacks: the attempt's claim had expired; not recorded", "{s:s, s:s}",
+            "job", d->job_id, "kind", d->kind);
   srv_log(outcome == STORE_CB_DELIVERED ? SRV_INFO : SRV_WARN,
           outcome == STORE_CB_DELIVERED ? "callback delivered"
           : outcome == STORE_CB_RETRY   ? "callback failed, will retry"
                                         : "callback given up",
           "{s:s, s:s, s:i, s:s}", "job", d->job_id, "kind", d->kind, "attempt", d->attempts + 1,
           "error", why);
+}
+
+/* A claim's lease (ms): the batch's deliveries are sent one after the other, each within
+ * --callback-timeout, so the last one is still held when it goes out; plus LEASE_MARGIN_MS for
+ * the store's round trips. A sender that dies leaves its claims due again after this. */
+#define LEASE_MARGIN_MS 5000
+static int64_t claim_lease_ms(const struct srv *s)
+{
+  return (int64_t)(DUE_MAX * s->cfg.cb_timeout * 1000.0) + LEASE_MARGIN_MS;
 }
 
 static void *sender_main(void *arg)
@@ -344,7 +365,7 @@ static void *sender_main(void *arg)
     scan(s);
     int n = 0;
     struct hsu_err e = {0};
-    if (h && store_cb_due(s->st, srv_now_ms(), due, DUE_MAX, &n, &e) == 0) {
+    if (h && store_cb_due(s->st, srv_now_ms(), claim_lease_ms(s), due, DUE_MAX, &n, &e) == 0) {
       for (int i = 0; i < n; i++) {
         if (!atomic_load(&cb->stopping))
           deliver(s, h, &due[i]);

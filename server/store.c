@@ -1726,7 +1726,27 @@ static int sq_cb_queue(struct store *base, const char *job_id, const char *kind,
     return -1;
   int ok = 0;
   sqlite3_stmt *s = NULL;
-  if (url) {
+  /* the subscription first: the event is this process's only if it still watches (another
+   * process on the same file may have queued it) */
+  if (sqlite3_prepare_v2(st->writer.db,
+                         "UPDATE subscribers SET watching = CASE WHEN ?2 THEN 0 ELSE watching "
+                         "END, last_decile = CASE WHEN ?3 >= 0 THEN ?3 ELSE last_decile END "
+                         "WHERE job_id = ?1 AND watching = 1 AND (?3 < 0 OR last_decile < ?3)",
+                         -1, &s, NULL) != SQLITE_OK) {
+    db_err(err, st->writer.db, "prepare subscriber update");
+    goto out;
+  }
+  sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
+  sqlite3_bind_int(s, 2, finish);
+  sqlite3_bind_int(s, 3, decile);
+  if (sqlite3_step(s) != SQLITE_DONE) {
+    db_err(err, st->writer.db, "update subscriber");
+    goto out;
+  }
+  int taken = sqlite3_changes(st->writer.db) > 0;
+  sqlite3_finalize(s);
+  s = NULL;
+  if (taken && url) {
     if (sqlite3_prepare_v2(st->writer.db,
                            "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
                            "next_attempt) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?5)",
@@ -1744,23 +1764,6 @@ static int sq_cb_queue(struct store *base, const char *job_id, const char *kind,
       db_err(err, st->writer.db, "insert delivery");
       goto out;
     }
-    sqlite3_finalize(s);
-    s = NULL;
-  }
-  if (sqlite3_prepare_v2(st->writer.db,
-                         "UPDATE subscribers SET watching = CASE WHEN ?2 THEN 0 ELSE watching "
-                         "END, last_decile = CASE WHEN ?3 >= 0 THEN ?3 ELSE last_decile END "
-                         "WHERE job_id = ?1",
-                         -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, st->writer.db, "prepare subscriber update");
-    goto out;
-  }
-  sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
-  sqlite3_bind_int(s, 2, finish);
-  sqlite3_bind_int(s, 3, decile);
-  if (sqlite3_step(s) != SQLITE_DONE) {
-    db_err(err, st->writer.db, "update subscriber");
-    goto out;
   }
   ok = 1;
 out:
@@ -1775,27 +1778,32 @@ void store_delivery_clear(struct store_delivery *d)
   memset(d, 0, sizeof *d);
 }
 
-static int sq_cb_due(struct store *base, int64_t now, struct store_delivery *out, int max, int *n,
-                 struct hsu_err *err)
+/* Claims due deliveries under the writer (store.h): next_attempt moves to now + lease_ms, the
+ * claim's token. */
+static int sq_cb_due(struct store *base, int64_t now, int64_t lease_ms,
+                     struct store_delivery *out, int max, int *n, struct hsu_err *err)
 {
   struct sq *st = base->be;
   *n = 0;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+  if (wbegin(st, 0, err) != 0)
+    return -1;
   sqlite3_stmt *s = NULL;
-  int rc = -1;
-  if (sqlite3_prepare_v2(c->db,
-                         "SELECT seq, job_id, kind, url, body, attempts, deadline FROM "
-                         "deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
-                         "next_attempt, seq LIMIT ?2",
+  int ok = 0, r;
+  if (sqlite3_prepare_v2(st->writer.db,
+                         "UPDATE deliveries SET next_attempt = ?1 + ?3 WHERE seq IN (SELECT seq "
+                         "FROM deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
+                         "next_attempt, seq LIMIT ?2) RETURNING seq, job_id, kind, url, body, "
+                         "attempts, deadline, next_attempt",
                          -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, c->db, "prepare due");
+    db_err(err, st->writer.db, "prepare due");
     goto out;
   }
   sqlite3_bind_int64(s, 1, now);
   sqlite3_bind_int(s, 2, max);
-  while (*n < max && sqlite3_step(s) == SQLITE_ROW) {
+  sqlite3_bind_int64(s, 3, lease_ms);
+  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+    if (*n >= max)
+      continue;
     struct store_delivery *d = &out[(*n)++];
     memset(d, 0, sizeof *d);
     d->seq = sqlite3_column_int64(s, 0);
@@ -1805,28 +1813,38 @@ static int sq_cb_due(struct store *base, int64_t now, struct store_delivery *out
     d->body = dup_col(s, 4);
     d->attempts = sqlite3_column_int(s, 5);
     d->deadline = sqlite3_column_int64(s, 6);
+    d->token = sqlite3_column_int64(s, 7);
   }
-  rc = 0;
+  if (r != SQLITE_DONE)
+    db_err(err, st->writer.db, "claim due deliveries");
+  else
+    ok = 1;
 out:
   sqlite3_finalize(s);
-  reader_put(st, c);
-  return rc;
+  if (wend(st, ok, err) != 0 || !ok) {
+    for (int i = 0; i < *n; i++)
+      store_delivery_clear(&out[i]);
+    *n = 0;
+    return -1;
+  }
+  return 0;
 }
 
-static int sq_cb_done(struct store *base, int64_t seq, int outcome, int64_t next_attempt,
-                  const char *error, int64_t now, struct hsu_err *err)
+static int sq_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
+                      int64_t next_attempt, const char *error, int64_t now, struct hsu_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 0, err) != 0) /* an attempt lost in a crash is only made again */
-    return -1;
+    return STORE_ERR;
   sqlite3_stmt *s = NULL;
-  int ok = 0;
+  int changes = -1;
   if (sqlite3_prepare_v2(st->writer.db,
                          "UPDATE deliveries SET attempts = attempts + 1, last_error = ?3, "
                          "state = CASE ?2 WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE "
                          "'failed' END, next_attempt = CASE WHEN ?2 = 1 THEN ?4 ELSE "
                          "next_attempt END, finished = CASE WHEN ?2 = 1 THEN NULL ELSE ?5 END, "
-                         "body = CASE WHEN ?2 = 0 THEN NULL ELSE body END WHERE seq = ?1",
+                         "body = CASE WHEN ?2 = 0 THEN NULL ELSE body END WHERE seq = ?1 AND "
+                         "state = 'pending' AND next_attempt = ?6",
                          -1, &s, NULL) != SQLITE_OK) {
     db_err(err, st->writer.db, "prepare delivery update");
     goto out;
@@ -1837,14 +1855,16 @@ static int sq_cb_done(struct store *base, int64_t seq, int outcome, int64_t next
     sqlite3_bind_text(s, 3, error, -1, SQLITE_STATIC);
   sqlite3_bind_int64(s, 4, next_attempt);
   sqlite3_bind_int64(s, 5, now);
-  if (sqlite3_step(s) != SQLITE_DONE) {
+  sqlite3_bind_int64(s, 6, token);
+  if (sqlite3_step(s) != SQLITE_DONE)
     db_err(err, st->writer.db, "update delivery");
-    goto out;
-  }
-  ok = 1;
+  else
+    changes = sqlite3_changes(st->writer.db);
 out:
   sqlite3_finalize(s);
-  return wend(st, ok, err) != 0 || !ok ? -1 : 0;
+  if (wend(st, changes >= 0, err) != 0)
+    return STORE_ERR;
+  return fenced(changes);
 }
 
 static int sq_cb_counts(struct store *base, int64_t counts[3])

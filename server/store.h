@@ -212,7 +212,10 @@ void store_watch_clear(struct store_watch *w);
 int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
                       struct hsu_err *err);
 /* One durable transaction: queues a delivery when url is set (body: the document to POST),
- * sets last_decile when decile >= 0, and stops watching when finish. */
+ * sets last_decile when decile >= 0, and stops watching when finish; all of it only while the
+ * subscription still watches (and, for decile >= 0, its last_decile is below decile), checked
+ * under the subscription's row lock, so several api nodes scanning the same subscriptions
+ * queue each event once (the others find it queued: 0, nothing written). */
 int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
                    struct hsu_err *err);
@@ -223,15 +226,22 @@ struct store_delivery {
   char *url, *body;            /* malloc'd */
   int attempts;
   int64_t deadline;            /* ms */
+  int64_t token;               /* the claim's lease end (ms): pass it to store_cb_done */
 };
 void store_delivery_clear(struct store_delivery *d);
-/* Pending deliveries due at now (next_attempt <= now), earliest first, at most max. */
-int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
-                 struct hsu_err *err);
-/* Records an attempt: outcome STORE_CB_DELIVERED, STORE_CB_RETRY (at next_attempt) or
- * STORE_CB_GAVE_UP; error: why the attempt failed (NULL when delivered). */
+/* Claims pending deliveries due at now (next_attempt <= now), earliest first, at most max: each
+ * claimed one's next_attempt moves to now + lease_ms (its lease: no other sender sees it due
+ * until then; a sender that dies holding it leaves it due again after the lease, so delivery
+ * stays at least once), with PostgreSQL's FOR UPDATE SKIP LOCKED, so several api nodes never
+ * claim the same delivery at once. 0 or -1. */
+int store_cb_due(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
+                 int max, int *n, struct hsu_err *err);
+/* Records an attempt of the delivery claimed with token: outcome STORE_CB_DELIVERED,
+ * STORE_CB_RETRY (at next_attempt) or STORE_CB_GAVE_UP; error: why the attempt failed (NULL
+ * when delivered). STORE_OK, STORE_BUSY (the claim's lease ended and another sender holds
+ * it: nothing written), STORE_ERR. */
 enum { STORE_CB_DELIVERED = 0, STORE_CB_RETRY, STORE_CB_GAVE_UP };
-int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+int store_cb_done(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
                   const char *error, int64_t now, struct hsu_err *err);
 /* Deliveries by state: pending, delivered, failed. */
 int store_cb_counts(struct store *st, int64_t counts[3]);

@@ -106,16 +106,16 @@ int store_cb_queue(struct store *st, const char *job_id, const char *kind, const
   return st->ops->cb_queue(st, job_id, kind, url, body, now, deadline, finish, decile, err);
 }
 
-int store_cb_due(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
-                 struct hsu_err *err)
+int store_cb_due(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
+                 int max, int *n, struct hsu_err *err)
 {
-  return st->ops->cb_due(st, now, out, max, n, err);
+  return st->ops->cb_due(st, now, lease_ms, out, max, n, err);
 }
 
-int store_cb_done(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+int store_cb_done(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
                   const char *error, int64_t now, struct hsu_err *err)
 {
-  return st->ops->cb_done(st, seq, outcome, next_attempt, error, now, err);
+  return st->ops->cb_done(st, seq, token, outcome, next_attempt, error, now, err);
 }
 
 int store_cb_counts(struct store *st, int64_t counts[3])

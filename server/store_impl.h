@@ -36,9 +36,9 @@ struct store_ops {
   int (*cb_queue)(struct store *st, const char *job_id, const char *kind, const char *url,
                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
                   struct hsu_err *err);
-  int (*cb_due)(struct store *st, int64_t now, struct store_delivery *out, int max, int *n,
-                struct hsu_err *err);
-  int (*cb_done)(struct store *st, int64_t seq, int outcome, int64_t next_attempt,
+  int (*cb_due)(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
+                int max, int *n, struct hsu_err *err);
+  int (*cb_done)(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
                  const char *error, int64_t now, struct hsu_err *err);
   int (*cb_counts)(struct store *st, int64_t counts[3]);
   int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);

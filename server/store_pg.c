@@ -352,16 +352,24 @@ static const char *const sql_text[Q_COUNT] = {
                       "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT $1",
     [W_CB_DELIVERY] = "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
                       "next_attempt) VALUES ($1, $2, $3, $4, $5, $6, $5)",
+    /* first in the transaction: only a subscription still watching (and below the decile)
+     * takes the event; the row lock makes a second api node wait, then find it taken */
     [W_CB_SUBUPDATE] = "UPDATE subscribers SET watching = CASE WHEN $2::int <> 0 THEN 0 ELSE "
                        "watching END, last_decile = CASE WHEN $3::int >= 0 THEN $3::int ELSE "
-                       "last_decile END WHERE job_id = $1",
-    [W_CB_DUE] = "SELECT seq, job_id, kind, url, body, attempts, deadline FROM deliveries WHERE "
-                 "state = 'pending' AND next_attempt <= $1 ORDER BY next_attempt, seq LIMIT $2",
+                       "last_decile END WHERE job_id = $1 AND watching = 1 AND ($3::int < 0 OR "
+                       "last_decile < $3::int)",
+    /* claims: now $1, at most $2, lease ms $3; the new next_attempt is the claim's token */
+    [W_CB_DUE] = "UPDATE deliveries SET next_attempt = $1::bigint + $3::bigint WHERE seq IN "
+                 "(SELECT seq FROM deliveries WHERE state = 'pending' AND next_attempt <= "
+                 "$1::bigint ORDER BY next_attempt, seq LIMIT $2 FOR UPDATE SKIP LOCKED) "
+                 "RETURNING seq, job_id, kind, url, body, attempts, deadline, next_attempt",
+    /* fenced by the claim's token $6 (its lease end) */
     [W_CB_DONE] = "UPDATE deliveries SET attempts = attempts + 1, last_error = $3, "
                   "state = CASE $2::int WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE "
-                  "'failed' END, next_attempt = CASE WHEN $2::int = 1 THEN $4 ELSE "
-                  "next_attempt END, finished = CASE WHEN $2::int = 1 THEN NULL ELSE $5 END, "
-                  "body = CASE WHEN $2::int = 0 THEN NULL ELSE body END WHERE seq = $1",
+                  "'failed' END, next_attempt = CASE WHEN $2::int = 1 THEN $4::bigint ELSE "
+                  "next_attempt END, finished = CASE WHEN $2::int = 1 THEN NULL ELSE "
+                  "$5::bigint END, body = CASE WHEN $2::int = 0 THEN NULL ELSE body END WHERE "
+                  "seq = $1 AND state = 'pending' AND next_attempt = $6::bigint",
     [W_CB_COUNTS] = "SELECT state, count(*) FROM deliveries GROUP BY state",
     /* retention (store.h): the same statements as SQLite's; job_tags and job_cases go by
      * ON DELETE CASCADE, subscribers and delivered callbacks by the last two */
@@ -1550,9 +1558,19 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
     return -1;
-  int ok = cmd(c, "BEGIN", err) == 0;
+  int ok = cmd(c, "BEGIN", err) == 0, taken = 0;
   PGresult *r;
-  if (ok && url) {
+  if (ok) { /* the subscription first: the event is this node's only if it still watches */
+    struct prm p = {0};
+    p_s(&p, job_id);
+    p_i(&p, finish);
+    p_i(&p, decile);
+    ok = (r = run(c, W_CB_SUBUPDATE, &p, err)) != NULL;
+    if (ok)
+      taken = atoi(PQcmdTuples(r)) > 0;
+    PQclear(r);
+  }
+  if (ok && taken && url) {
     struct prm p = {0};
     p_s(&p, job_id);
     p_s(&p, kind);
@@ -1563,14 +1581,6 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
     ok = (r = run(c, W_CB_DELIVERY, &p, err)) != NULL;
     PQclear(r);
   }
-  if (ok) {
-    struct prm p = {0};
-    p_s(&p, job_id);
-    p_i(&p, finish);
-    p_i(&p, decile);
-    ok = (r = run(c, W_CB_SUBUPDATE, &p, err)) != NULL;
-    PQclear(r);
-  }
   ok = ok && cmd(c, "COMMIT", err) == 0;
   if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
     cmd(c, "ROLLBACK", NULL);
@@ -1578,14 +1588,19 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
   return ok ? 0 : -1;
 }
 
-static int pg_cb_due(struct store *base, int64_t now, struct store_delivery *out, int max, int *n,
-                     struct hsu_err *err)
+static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
+                     struct store_delivery *out, int max, int *n, struct hsu_err *err)
 {
   *n = 0;
   struct prm p = {0};
   p_i(&p, now);
   p_i(&p, max);
-  PGresult *r = read_q(base->be, W_CB_DUE, &p, err);
+  p_i(&p, lease_ms);
+  struct pgc *c = conn_get(base->be, 1, err);
+  if (!c)
+    return -1;
+  PGresult *r = run(c, W_CB_DUE, &p, err);
+  conn_put(base->be, c, 1);
   if (!r)
     return -1;
   for (int i = 0; i < PQntuples(r) && *n < max; i++) {
@@ -1598,13 +1613,14 @@ static int pg_cb_due(struct store *base, int64_t now, struct store_delivery *out
     d->body = col_dup(r, i, 4);
     d->attempts = (int)col_i(r, i, 5);
     d->deadline = col_i(r, i, 6);
+    d->token = col_i(r, i, 7);
   }
   PQclear(r);
   return 0;
 }
 
-static int pg_cb_done(struct store *base, int64_t seq, int outcome, int64_t next_attempt,
-                      const char *error, int64_t now, struct hsu_err *err)
+static int pg_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
+                      int64_t next_attempt, const char *error, int64_t now, struct hsu_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1612,7 +1628,8 @@ static int pg_cb_done(struct store *base, int64_t seq, int outcome, int64_t next
   p_s(&p, error);
   p_i(&p, next_attempt);
   p_i(&p, now);
-  return exec1(base->be, 0, W_CB_DONE, &p, err) < 0 ? -1 : 0;
+  p_i(&p, token);
+  return fenced(exec1(base->be, 0, W_CB_DONE, &p, err));
 }
 
 static int pg_cb_counts(struct store *base, int64_t counts[3])
