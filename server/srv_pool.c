@@ -46,6 +46,9 @@
 /* Progress is written to the store at most this often per job (s): enough for a dashboard
  * polling every second, cheap for the single writer. */
 #define PROGRESS_INTERVAL 0.25
+/* s between an owner's looks at its jobs of cases when nothing else pokes it: progress is
+ * written at most every PROGRESS_INTERVAL anyway */
+#define SWEEP_LOOK 0.5
 #define WORKER_NICE 5
 
 struct task {
@@ -360,6 +363,13 @@ static int sweep_check(struct srv *s, struct task *t)
     finish(s, t, NULL, &fe);
   } else if (cs.done >= t->ncases) {
     sweep_merge(s, t);
+  } else if (t->deadline > 0 && srv_mono() > t->deadline + SWEEP_LOOK) {
+    /* past --job-timeout: the cases fail on their own deadline (run_case); this catches a
+     * job whose cases are not running anywhere */
+    struct hsu_err te = {0};
+    hsu_err_set(&te, HSU_E_TIMEOUT, NULL, "the job ran past --job-timeout (%g s)",
+                s->cfg.job_timeout);
+    finish(s, t, NULL, &te);
   } else {
     gone = 0;
     if (!t->looked && cs.done)
@@ -473,10 +483,17 @@ static void run_case(struct srv *s, struct store_case_claim *cc)
     atomic_store(&r.cancel, atomic_load(&own->cancel));
   pthread_mutex_unlock(&p->lock);
   struct case_ctx ctx = {s, &r};
+  /* --job-timeout runs from the job's start (its holder's clock; a node whose clock is off
+   * shifts the deadline of the cases it runs by as much) */
+  double deadline = 0;
+  if (s->cfg.job_timeout > 0) {
+    double left = s->cfg.job_timeout - (double)(srv_now_ms() - cc->started) / 1000.0;
+    deadline = srv_mono() + (left < s->cfg.job_timeout ? left : s->cfg.job_timeout);
+    if (deadline <= 0)
+      deadline = 1e-9; /* past already (0 would mean none) */
+  }
   struct api_control ctl = {.cancel = &r.cancel, .progress = case_progress_cb,
-                            .progress_ud = &ctx,
-                            .deadline = s->cfg.job_timeout > 0 ? srv_mono() + s->cfg.job_timeout
-                                                               : 0};
+                            .progress_ud = &ctx, .deadline = deadline};
   struct hsu_err err = {0};
   json_t *inputs = json_loads(cc->inputs, JSON_REJECT_DUPLICATES, NULL), *res = NULL;
   if (!inputs)
@@ -845,10 +862,6 @@ static void wake_workers(struct srv *s, struct srv_pool *p)
   pthread_cond_broadcast(&p->cond);
   pthread_mutex_unlock(&p->lock);
 }
-
-/* s between an owner's looks at its jobs of cases when nothing else pokes it: progress is
- * written at most every PROGRESS_INTERVAL anyway */
-#define SWEEP_LOOK 0.5
 
 static void *lease_main(void *arg)
 {

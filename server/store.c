@@ -260,7 +260,7 @@ static const char *const sql_text[Q_COUNT] = {
                      "case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 AND "
                      "j.status = 'running' ORDER BY k.seq, k.idx LIMIT 1) RETURNING seq, idx, "
                      "token",
-    [W_CASE_JOB] = "SELECT id, process, inputs FROM jobs WHERE seq = ?1",
+    [W_CASE_JOB] = "SELECT id, process, inputs, coalesce(started, 0) FROM jobs WHERE seq = ?1",
     /* seq ?1, idx ?2, token ?3 (then the part ?4 at ?5 in the same transaction) */
     [W_CASE_DEL] = "DELETE FROM case_claims WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND "
                    "state = 1 AND EXISTS (SELECT 1 FROM jobs WHERE seq = ?1 AND status IN "
@@ -2066,6 +2066,7 @@ static int sq_case_claim(struct store *base, int64_t now, struct store_case_clai
         copy_col(out->id, sizeof out->id, j, 0);
         copy_col(out->process, sizeof out->process, j, 1);
         out->inputs = inputs_col(j, 2);
+        out->started = sqlite3_column_int64(j, 3);
         rc = out->inputs ? STORE_OK : STORE_ERR;
       }
       if (rc != STORE_OK)

@@ -348,6 +348,8 @@ struct store_case_claim {
   char id[40];        /* jobID */
   char process[64];
   char *inputs;       /* the job's resolved inputs, JSON text, malloc'd (caller frees) */
+  int64_t started;    /* the job's start (ms since epoch, its holder's clock): --job-timeout
+                       * runs from it */
 };
 void store_case_claim_clear(struct store_case_claim *c);
 /* Opens cases 0..n-1 of job seq held under job_token, except those finished already

@@ -401,8 +401,8 @@ static const char *const sql_text[Q_COUNT] = {
                      "= (SELECT k.seq, k.idx FROM case_claims k JOIN jobs j ON j.seq = k.seq "
                      "WHERE k.state = 0 AND j.status = 'running' ORDER BY k.seq, k.idx LIMIT 1 "
                      "FOR UPDATE OF k SKIP LOCKED) AND state = 0 RETURNING seq, idx, token) "
-                     "SELECT c.seq, c.idx, c.token, j.id, j.process, j.inputs FROM c JOIN jobs j "
-                     "ON j.seq = c.seq",
+                     "SELECT c.seq, c.idx, c.token, j.id, j.process, j.inputs, coalesce(j.started, "
+                     "0) FROM c JOIN jobs j ON j.seq = c.seq",
     /* seq $1, idx $2, token $3, part $4, now $5: the row goes, the part lands, in one
      * statement; the job row share-locked as in W_CASE_PUT */
     [W_CASE_DONE] = "WITH d AS (DELETE FROM case_claims WHERE seq = $1::bigint AND idx = "
@@ -1740,6 +1740,7 @@ static int pg_case_claim(struct store *base, int64_t now, struct store_case_clai
     col_copy(out->id, sizeof out->id, r, 0, 3);
     col_copy(out->process, sizeof out->process, r, 0, 4);
     out->inputs = col_dup(r, 0, 5);
+    out->started = col_i(r, 0, 6);
     rc = out->inputs ? STORE_OK : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
