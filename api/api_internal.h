@@ -212,6 +212,9 @@ extern const struct api_process api_proc_study; /* api_study.c */
 
 const struct api_process *api_process_find(const char *id);
 
+/* The names of enum hsu_gas_model, in its order (api_util.c; hsu_params.h names it). */
+extern const char *const api_gas_models[];
+
 /* ---- helpers shared by the process files (api_util.c) */
 
 /* Number / integer / boolean / string member of a resolved object. A missing member is a
@@ -220,6 +223,9 @@ double api_num(const json_t *o, const char *name, int *bad);
 long long api_int(const json_t *o, const char *name, int *bad);
 int api_bool(const json_t *o, const char *name, int *bad);
 const char *api_str(const json_t *o, const char *name, int *bad);
+/* Index of a string member in the NULL-terminated list `names` (an enum's value); -1 and *bad
+ * if it is missing or not in the list. */
+int api_enum(const json_t *o, const char *name, const char *const *names, int *bad);
 /* Number array member copied into a new malloc'd array (*n its length); NULL + *bad if absent
  * or on allocation failure (then *bad = 2). */
 double *api_num_array(const json_t *o, const char *name, size_t *n, int *bad);

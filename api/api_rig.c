@@ -690,21 +690,12 @@ const struct api_process api_proc_hsu_validate = {
     .max = 1e30, .min_items = 2, .max_items = 2                                               \
   }
 static const struct api_field free_fields[] = {
-    FREE("orifice_area"),          FREE("discharge_coefficient"),
-    FREE("oil_density"),           FREE("bulk_modulus"),
-    FREE("piston_area"),           FREE("rod_area"),
-    FREE("floating_piston_area"),  FREE("piston_mass"),
-    FREE("floating_piston_mass"),  FREE("piston_friction"),
-    FREE("floating_piston_friction"), FREE("gas_precharge_pressure"),
-    FREE("gas_volume"),            FREE("polytropic_index"),
-    FREE("upper_chamber_volume"),  FREE("lower_chamber_volume"),
-    FREE("transition_pressure"),   FREE("entrained_air"),
-    FREE("ambient_pressure"),      FREE("gravity"),
+#define FREE_UNIT(n, u, use, ...) HSU_P_IF_FREE(use, FREE(#n), )
+#define FREE_COMPRESSION(n, ...) FREE("valves/compression/" #n),
+#define FREE_REBOUND(n, ...) FREE("valves/rebound/" #n),
+    HSU_UNIT_PARAMS(FREE_UNIT, HSU_P_SKIP, HSU_P_SKIP) /* the rows of hsu_params.h used FREE */
     /* MODEL 6.2: a valve the unit has (its name is the path of the field in the unit) */
-    FREE("valves/compression/cracking_pressure"), FREE("valves/compression/gradient"),
-    FREE("valves/compression/max_area"), FREE("valves/compression/discharge_coefficient"),
-    FREE("valves/rebound/cracking_pressure"), FREE("valves/rebound/gradient"),
-    FREE("valves/rebound/max_area"), FREE("valves/rebound/discharge_coefficient"),
+    HSU_VALVE_PARAMS(FREE_COMPRESSION) HSU_VALVE_PARAMS(FREE_REBOUND)
     {.name = NULL}};
 
 static const struct api_object free_obj = {

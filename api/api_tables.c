@@ -34,21 +34,11 @@
   { .name = n, .type = API_F_OBJECT, .desc = d, .def = dv, .flags = fl, .obj = o }
 #define END { .name = NULL }
 
-static const char *const gas_models[] = {"polytropic", "thermal", NULL};
-
 /* ---- damper valves (MODEL 6.2) */
 
-static const struct api_field valve_fields[] = {
-    NUM("cracking_pressure", "Pa",
-        "Pressure drop pc (in the valve's own direction) at which the valve starts to open.",
-        NULL, API_REQ, 0, 1e9),
-    NUM("gradient", "m^2/Pa",
-        "Opening area per Pa of drop above cracking, kv (spring rate and port geometry).", NULL,
-        API_REQ | API_MINX, 0, 1e3),
-    NUM("max_area", "m^2", "Fully open area of the valve.", NULL, API_REQ | API_MINX, 0, 1),
-    NUM("discharge_coefficient", "-", "The valve's discharge coefficient Cd_v.", "0.7",
-        API_MINX, 0, 1),
-    END};
+#define VALVE(n, u, lk, dv, fl, lo, hi, d) NUM(#n, u, d, dv, fl, lo, hi),
+static const struct api_field valve_fields[] = {HSU_VALVE_PARAMS(VALVE) END}; /* hsu_params.h */
+#undef VALVE
 
 static const struct api_object api_obj_valve = {
     .name = "valve",
@@ -102,67 +92,19 @@ static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
   }
 }
 
+/* the fields of the list in hsu_params.h, then the valves */
+#define REAL(n, u, use, clo, clk, chi, chk, dv, fl, lo, hi, d) NUM(#n, u, d, dv, fl, lo, hi),
+#define INTEGER(n, u, dv, fl, lo, hi, d) INT(#n, d, dv, fl, lo, hi),
+#define ENUMERATED(n, dv, fl, list, d) ENUM(#n, d, dv, fl, list),
 static const struct api_field unit_fields[] = {
-    NUM("orifice_area", "m^2", "Orifice area Ao (each orifice).", NULL, API_REQ | API_MINX, 0, 1),
-    INT("orifice_count", "Number of orifices in parallel n_o.", NULL, API_REQ, 1, 100),
-    NUM("discharge_coefficient", "-", "Orifice discharge coefficient Cd.", NULL,
-        API_REQ | API_MINX, 0, 1),
-    NUM("oil_density", "kg/m^3", "Oil density rho.", NULL, API_REQ | API_MINX, 0, 2e4),
-    NUM("bulk_modulus", "Pa", "Oil bulk modulus beta.", NULL, API_REQ | API_MINX, 0, 1e12),
-    NUM("piston_area", "m^2", "Piston area Ap (> rod_area).", NULL, API_REQ | API_MINX, 0, 1),
-    NUM("rod_area", "m^2", "Piston rod area Ar.", NULL, API_REQ | API_MINX, 0, 1),
-    NUM("floating_piston_area", "m^2", "Floating (separator) piston area Af.", NULL,
-        API_REQ | API_MINX, 0, 1),
-    NUM("piston_mass", "kg", "Piston and rod mass mp.", NULL, API_REQ, 0, 1e4),
-    NUM("floating_piston_mass", "kg", "Floating piston mass mf.", NULL, API_REQ | API_MINX, 0,
-        1e4),
-    NUM("piston_friction", "N s/m", "Piston viscous friction Cv.", NULL, API_REQ, 0, 1e9),
-    NUM("floating_piston_friction", "N s/m", "Floating piston viscous friction ff.", NULL,
-        API_REQ, 0, 1e9),
-    NUM("gas_precharge_pressure", "Pa", "Gas precharge pressure P0 at z = 0, x = 0.", NULL,
-        API_REQ | API_MINX, 0, 1e9),
-    NUM("gas_volume", "m^3", "Gas volume V0 at the precharge.", NULL, API_REQ | API_MINX, 0, 10),
-    NUM("polytropic_index", "-", "Polytropic index n of the gas (1 isothermal .. 1.67).", NULL,
-        API_REQ, 1, 2),
-    NUM("upper_chamber_volume", "m^3", "Upper chamber volume V2 at z = 0, x = 0.", NULL,
-        API_REQ | API_MINX, 0, 10),
-    NUM("lower_chamber_volume", "m^3", "Lower (annulus) chamber volume V1 at z = 0.", NULL,
-        API_REQ | API_MINX, 0, 10),
-    NUM("transition_pressure", "Pa",
-        "Orifice-law regularisation pressure pt (MODEL 1.2: laminar below, sqrt law above).",
-        "1e4", API_MINX, 0, 1e8),
-    NUM("entrained_air", "-",
-        "Volume fraction alpha of free air at atmospheric pressure (MODEL 1.2b); 0 = the "
-        "paper's constant bulk modulus.",
-        "0", API_MAXX, 0, 0.5),
-    NUM("ambient_pressure", "Pa", "Ambient pressure p_amb on the rod's outer end.", "0", 0, 0,
-        1e8),
-    NUM("gravity", "m/s^2", "Gravitational acceleration g.", "9.81", 0, 0, 100),
-    NUM("vapour_pressure", "Pa",
-        "Validity limit (MODEL 6.1): a chamber pressure below it is reported as cavitation "
-        "(same gauge/absolute convention as the run's pressures).",
-        "2000", 0, -1e6, 1e8),
-    NUM("rated_pressure", "Pa",
-        "Validity limit (MODEL 6.1): a chamber pressure above it is reported as "
-        "pressure_over_rating.",
-        "4e7", API_MINX, 0, 1e10),
-    ENUM("gas_model",
-         "Gas law (MODEL 6.3): polytropic (the paper's pg Vg^n constant) or thermal (ideal gas "
-         "with an energy equation and a thermal time constant; in unit runs and in every hsu "
-         "vehicle station, where the gas temperature is a state of each).",
-         "\"polytropic\"", 0, gas_models),
-    NUM("thermal_time_constant", "s",
-        "Thermal gas: time constant tau of the heat exchange with the wall (required with "
-        "gas_model thermal).",
-        NULL, API_OPT | API_MINX, 0, 1e12),
-    NUM("heat_capacity_ratio", "-", "Thermal gas: heat capacity ratio gamma (1.4 nitrogen).",
-        "1.4", API_MINX, 1, 5.0 / 3.0),
-    NUM("gas_temperature", "K", "Thermal gas: charge and wall temperature T0 = T_w.", "293.15",
-        API_MINX, 0, 2000),
+    HSU_UNIT_PARAMS(REAL, INTEGER, ENUMERATED)
     OBJ("valves", &api_obj_valves,
         "Compression and rebound blow-off valves (MODEL 6.2); absent: the paper's unit.", NULL,
         API_OPT),
     END};
+#undef REAL
+#undef INTEGER
+#undef ENUMERATED
 
 const struct api_object api_obj_unit = {
     .name = "unit",

@@ -50,6 +50,16 @@ const char *api_str(const json_t *o, const char *name, int *bad)
   return s;
 }
 
+int api_enum(const json_t *o, const char *name, const char *const *names, int *bad)
+{
+  const char *s = api_str(o, name, bad);
+  for (int i = 0; names[i]; i++)
+    if (!strcmp(names[i], s))
+      return i;
+  *bad = 1;
+  return -1;
+}
+
 double *api_num_array(const json_t *o, const char *name, size_t *n, int *bad)
 {
   const json_t *a = json_object_get(o, name);
@@ -99,39 +109,23 @@ void api_set(json_t *o, const char *key, json_t *v, int *bad)
     *bad = 1;
 }
 
+const char *const api_gas_models[] = {"polytropic", "thermal", NULL}; /* enum hsu_gas_model */
+
 int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *err)
 {
   int bad = 0;
   memset(p, 0, sizeof *p);
-  p->orifice_area = api_num(u, "orifice_area", &bad);
-  p->orifice_count = (int)api_int(u, "orifice_count", &bad);
-  p->discharge_coefficient = api_num(u, "discharge_coefficient", &bad);
-  p->oil_density = api_num(u, "oil_density", &bad);
-  p->bulk_modulus = api_num(u, "bulk_modulus", &bad);
-  p->piston_area = api_num(u, "piston_area", &bad);
-  p->rod_area = api_num(u, "rod_area", &bad);
-  p->floating_piston_area = api_num(u, "floating_piston_area", &bad);
-  p->piston_mass = api_num(u, "piston_mass", &bad);
-  p->floating_piston_mass = api_num(u, "floating_piston_mass", &bad);
-  p->piston_friction = api_num(u, "piston_friction", &bad);
-  p->floating_piston_friction = api_num(u, "floating_piston_friction", &bad);
-  p->gas_precharge_pressure = api_num(u, "gas_precharge_pressure", &bad);
-  p->gas_volume = api_num(u, "gas_volume", &bad);
-  p->polytropic_index = api_num(u, "polytropic_index", &bad);
-  p->upper_chamber_volume = api_num(u, "upper_chamber_volume", &bad);
-  p->lower_chamber_volume = api_num(u, "lower_chamber_volume", &bad);
-  p->transition_pressure = api_num(u, "transition_pressure", &bad);
-  p->entrained_air = api_num(u, "entrained_air", &bad);
-  p->ambient_pressure = api_num(u, "ambient_pressure", &bad);
-  p->gravity = api_num(u, "gravity", &bad);
-  p->vapour_pressure = api_num(u, "vapour_pressure", &bad);
-  p->rated_pressure = api_num(u, "rated_pressure", &bad);
-  const char *gm = api_str(u, "gas_model", &bad);
-  p->gas_model = strcmp(gm, "thermal") == 0 ? HSU_GAS_THERMAL : HSU_GAS_POLYTROPIC;
-  p->heat_capacity_ratio = api_num(u, "heat_capacity_ratio", &bad);
-  p->gas_temperature = api_num(u, "gas_temperature", &bad);
-  if (json_object_get(u, "thermal_time_constant")) /* optional: needed by thermal only */
-    p->thermal_time_constant = api_num(u, "thermal_time_constant", &bad);
+  /* every field of the list in hsu_params.h; an optional one (API_OPT: thermal_time_constant,
+   * needed by the thermal gas only) only when present; the enum by its name's index */
+#define REAL(f, unit, use, lo, lk, hi, hk, def, flags, ...)                                    \
+  if (!((flags) & API_OPT) || json_object_get(u, #f))                                          \
+    p->f = api_num(u, #f, &bad);
+#define INT(f, ...) p->f = (int)api_int(u, #f, &bad);
+#define ENUM(f, def, flags, list, ...) p->f = api_enum(u, #f, list, &bad);
+  HSU_UNIT_PARAMS(REAL, INT, ENUM)
+#undef REAL
+#undef INT
+#undef ENUM
   const json_t *vs = json_object_get(u, "valves");
   static const char *const dir[2] = {"compression", "rebound"}; /* enum hsu_valve_dir */
   for (int i = 0; i < 2 && vs; i++) {
@@ -139,10 +133,9 @@ int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *er
     if (!v)
       continue;
     p->valves[i].present = 1;
-    p->valves[i].cracking_pressure = api_num(v, "cracking_pressure", &bad);
-    p->valves[i].gradient = api_num(v, "gradient", &bad);
-    p->valves[i].max_area = api_num(v, "max_area", &bad);
-    p->valves[i].discharge_coefficient = api_num(v, "discharge_coefficient", &bad);
+#define VALVE(f, ...) p->valves[i].f = api_num(v, #f, &bad);
+    HSU_VALVE_PARAMS(VALVE)
+#undef VALVE
   }
   if (bad)
     return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");

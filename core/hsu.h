@@ -25,54 +25,31 @@
 #include <stddef.h>
 
 #include "hsu_err.h"
+#include "hsu_params.h"
 
 /* A spring-loaded blow-off valve in parallel with the orifices (MODEL 6.2): open area
  * A_v = max_area*S(kv*(dp_dir - pc)/max_area), S(u) = 0 (u <= 0), 3u^2 - 2u^3 (0 < u < 1),
  * 1 (u >= 1); flow Cd_v*A_v*sqrt(2/rho)*dp/(dp^2 + pt^2)^(1/4), dp_dir the drop in its own
  * direction (compression: p2 - p1, rebound: p1 - p2). */
+#define HSU_P_VALVE_FIELD(name, ...) double name;
 struct hsu_valve {
-  int present;                     /* 0 = no valve in this direction (the paper's unit) */
-  double cracking_pressure;        /* pc, Pa, >= 0 */
-  double gradient;                 /* kv, m^2/Pa, > 0: open area per Pa above cracking */
-  double max_area;                 /* m^2, > 0 */
-  double discharge_coefficient;    /* Cd_v, -, > 0 */
+  int present; /* 0 = no valve in this direction (the paper's unit) */
+  HSU_VALVE_PARAMS(HSU_P_VALVE_FIELD) /* unit and limits: hsu_params.h */
 };
+#undef HSU_P_VALVE_FIELD
 enum hsu_valve_dir { HSU_VALVE_COMPRESSION = 0, HSU_VALVE_REBOUND = 1 };
 
-/* Unit parameters: MODEL.md 1.5. Field names are the API's field names. */
+/* Unit parameters: MODEL.md 1.5, 6.1, 6.3; each field's unit and limits are in the list of
+ * hsu_params.h. Field names are the API's field names. */
+#define HSU_P_REAL_FIELD(name, ...) double name;
+#define HSU_P_INT_FIELD(name, ...) int name;
 struct hsu_params {
-  double orifice_area;             /* Ao, m^2, > 0 */
-  int orifice_count;               /* n_o, orifices in parallel, >= 1 */
-  double discharge_coefficient;    /* Cd, -, > 0 */
-  double oil_density;              /* rho, kg/m^3, > 0 */
-  double bulk_modulus;             /* beta, Pa, > 0 */
-  double piston_area;              /* Ap, m^2, > rod_area */
-  double rod_area;                 /* Ar, m^2, > 0 */
-  double floating_piston_area;     /* Af, m^2, > 0 */
-  double piston_mass;              /* mp, kg, >= 0 */
-  double floating_piston_mass;     /* mf, kg, > 0 */
-  double piston_friction;          /* Cv, N s/m, >= 0 */
-  double floating_piston_friction; /* ff, N s/m, >= 0 */
-  double gas_precharge_pressure;   /* P0, Pa, > 0 */
-  double gas_volume;               /* V0, m^3, > 0 */
-  double polytropic_index;         /* n, -, >= 1 */
-  double upper_chamber_volume;     /* V2, m^3, > 0 */
-  double lower_chamber_volume;     /* V1, m^3, > 0 */
-  double transition_pressure;      /* pt, Pa, > 0 */
-  double entrained_air;            /* alpha, -, in [0, 0.5) ; 0 = the paper's constant beta */
-  double ambient_pressure;         /* p_amb, Pa, >= 0 */
-  double gravity;                  /* g, m/s^2, >= 0 */
-  /* validity limits (MODEL 6.1): they do not change the equations, only the warnings */
-  double vapour_pressure;          /* Pa, finite, < rated_pressure; below it: cavitation */
-  double rated_pressure;           /* Pa, > 0; above it: pressure_over_rating */
-  struct hsu_valve valves[2];      /* MODEL 6.2, enum hsu_valve_dir; absent: present = 0 */
-  /* gas heat exchange (MODEL 6.3): with HSU_GAS_THERMAL the gas temperature T is a fifth
-   * state, dT/dt = -(gamma - 1)*T*(dVg/dt)/Vg + (T_w - T)/tau, pg = P0*(V0/Vg)*(T/T0) */
-  int gas_model;                   /* enum hsu_gas_model; 0 = polytropic (the paper's) */
-  double thermal_time_constant;    /* tau, s, > 0 (thermal) */
-  double heat_capacity_ratio;      /* gamma, -, > 1 (thermal; 1.4 nitrogen) */
-  double gas_temperature;          /* T0 = T_w, K, > 0 (thermal; the charge and wall) */
+  /* the doubles, orifice_count (int) and gas_model (int, enum hsu_gas_model) */
+  HSU_UNIT_PARAMS(HSU_P_REAL_FIELD, HSU_P_INT_FIELD, HSU_P_INT_FIELD)
+  struct hsu_valve valves[2]; /* MODEL 6.2, enum hsu_valve_dir; absent: present = 0 */
 };
+#undef HSU_P_REAL_FIELD
+#undef HSU_P_INT_FIELD
 enum hsu_gas_model { HSU_GAS_POLYTROPIC = 0, HSU_GAS_THERMAL = 1 };
 #define HSU_MAX_NSTATE 5 /* unit states: (x, dx/dt, p1|m1, p2|m2) and, thermal, T */
 

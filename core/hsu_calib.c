@@ -58,42 +58,19 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* ---- the free-able parameters: every double field of struct hsu_params */
+/* ---- the free-able parameters: the rows of hsu_params.h whose use is FREE, and the valves'
+ * doubles (index 0 = HSU_VALVE_COMPRESSION, 1 = HSU_VALVE_REBOUND) */
 
 static const struct {
   const char *name;
   size_t offset;
 } param_table[] = {
-    {"orifice_area", offsetof(struct hsu_params, orifice_area)},
-    {"discharge_coefficient", offsetof(struct hsu_params, discharge_coefficient)},
-    {"oil_density", offsetof(struct hsu_params, oil_density)},
-    {"bulk_modulus", offsetof(struct hsu_params, bulk_modulus)},
-    {"piston_area", offsetof(struct hsu_params, piston_area)},
-    {"rod_area", offsetof(struct hsu_params, rod_area)},
-    {"floating_piston_area", offsetof(struct hsu_params, floating_piston_area)},
-    {"piston_mass", offsetof(struct hsu_params, piston_mass)},
-    {"floating_piston_mass", offsetof(struct hsu_params, floating_piston_mass)},
-    {"piston_friction", offsetof(struct hsu_params, piston_friction)},
-    {"floating_piston_friction", offsetof(struct hsu_params, floating_piston_friction)},
-    {"gas_precharge_pressure", offsetof(struct hsu_params, gas_precharge_pressure)},
-    {"gas_volume", offsetof(struct hsu_params, gas_volume)},
-    {"polytropic_index", offsetof(struct hsu_params, polytropic_index)},
-    {"upper_chamber_volume", offsetof(struct hsu_params, upper_chamber_volume)},
-    {"lower_chamber_volume", offsetof(struct hsu_params, lower_chamber_volume)},
-    {"transition_pressure", offsetof(struct hsu_params, transition_pressure)},
-    {"entrained_air", offsetof(struct hsu_params, entrained_air)},
-    {"ambient_pressure", offsetof(struct hsu_params, ambient_pressure)},
-    {"gravity", offsetof(struct hsu_params, gravity)},
+#define FREE_ROW(f, u, use, ...) HSU_P_IF_FREE(use, {#f, offsetof(struct hsu_params, f)}, )
+    HSU_UNIT_PARAMS(FREE_ROW, HSU_P_SKIP, HSU_P_SKIP)
     /* the valves of MODEL 6.2 (free only if the unit has that valve: the API checks) */
-#define VALVE_ROWS(dir, i)                                                                     \
-  {"valves/" dir "/cracking_pressure", offsetof(struct hsu_params, valves[i].cracking_pressure)}, \
-      {"valves/" dir "/gradient", offsetof(struct hsu_params, valves[i].gradient)},             \
-      {"valves/" dir "/max_area", offsetof(struct hsu_params, valves[i].max_area)},             \
-      {"valves/" dir "/discharge_coefficient",                                                 \
-       offsetof(struct hsu_params, valves[i].discharge_coefficient)}
-    VALVE_ROWS("compression", HSU_VALVE_COMPRESSION),
-    VALVE_ROWS("rebound", HSU_VALVE_REBOUND),
-#undef VALVE_ROWS
+#define VALVE_ROW_C(f, ...) {"valves/compression/" #f, offsetof(struct hsu_params, valves[0].f)},
+#define VALVE_ROW_R(f, ...) {"valves/rebound/" #f, offsetof(struct hsu_params, valves[1].f)},
+    HSU_VALVE_PARAMS(VALVE_ROW_C) HSU_VALVE_PARAMS(VALVE_ROW_R)
 };
 #define N_PARAMS ((int)(sizeof param_table / sizeof param_table[0]))
 

@@ -34,7 +34,8 @@
 #include <stdio.h>
 #include <string.h>
 
-/* ---- parameter table: one row per double field, the limits the header documents */
+/* ---- parameter table: one row per double field the list of hsu_params.h checks (use FREE or
+ * CHECK), with its limits */
 
 enum bound { B_NONE, B_GT, B_GE, B_LT };
 
@@ -45,37 +46,14 @@ struct field_rule {
   double lo;
   int hi_kind;       /* B_NONE or B_LT (< hi) */
   double hi;
-  const char *unit;  /* for the message */
+  const char *unit;  /* for the message ("-" is printed as nothing) */
 };
 
-#define RULE(f, lk, l, hk, h, u) {#f, offsetof(struct hsu_params, f), lk, l, hk, h, u}
+/* the rows of hsu_params.h whose use is FREE or CHECK (THERMAL ones: by hand below) */
+#define RULE(f, u, use, lo, lk, hi, hk, ...)                                                   \
+  HSU_P_IF_CHECKED(use, {#f, offsetof(struct hsu_params, f), B_##lk, lo, B_##hk, hi, u}, )
 
-static const struct field_rule rules[] = {
-    RULE(orifice_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
-    RULE(discharge_coefficient, B_GT, 0.0, B_NONE, 0.0, ""),
-    RULE(oil_density, B_GT, 0.0, B_NONE, 0.0, "kg/m^3"),
-    RULE(bulk_modulus, B_GT, 0.0, B_NONE, 0.0, "Pa"),
-    RULE(piston_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
-    RULE(rod_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
-    RULE(floating_piston_area, B_GT, 0.0, B_NONE, 0.0, "m^2"),
-    RULE(piston_mass, B_GE, 0.0, B_NONE, 0.0, "kg"),
-    RULE(floating_piston_mass, B_GT, 0.0, B_NONE, 0.0, "kg"),
-    RULE(piston_friction, B_GE, 0.0, B_NONE, 0.0, "N s/m"),
-    RULE(floating_piston_friction, B_GE, 0.0, B_NONE, 0.0, "N s/m"),
-    RULE(gas_precharge_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
-    RULE(gas_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
-    RULE(polytropic_index, B_GE, 1.0, B_NONE, 0.0, ""),
-    RULE(upper_chamber_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
-    RULE(lower_chamber_volume, B_GT, 0.0, B_NONE, 0.0, "m^3"),
-    RULE(transition_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
-    /* alpha < 0.5: beyond half the volume as free air the oil model is meaningless */
-    RULE(entrained_air, B_GE, 0.0, B_LT, 0.5, ""),
-    RULE(ambient_pressure, B_GE, 0.0, B_NONE, 0.0, "Pa"),
-    RULE(gravity, B_GE, 0.0, B_NONE, 0.0, "m/s^2"),
-    /* a threshold only (finite; gauge or absolute like the pressures of the run) */
-    RULE(vapour_pressure, B_NONE, 0.0, B_NONE, 0.0, "Pa"),
-    RULE(rated_pressure, B_GT, 0.0, B_NONE, 0.0, "Pa"),
-};
+static const struct field_rule rules[] = {HSU_UNIT_PARAMS(RULE, HSU_P_SKIP, HSU_P_SKIP)};
 
 /* orifice_count: an integer; 1e6 orifices is far beyond any unit and keeps K finite */
 #define HSU_MAX_ORIFICES 1000000
@@ -86,6 +64,7 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     return hsu_err_set(err, HSU_E_INVALID, "", "unit parameters missing");
   for (size_t i = 0; i < sizeof rules / sizeof rules[0]; i++) {
     const struct field_rule *r = &rules[i];
+    const char *unit = strcmp(r->unit, "-") ? r->unit : "";
     double v = *(const double *)((const char *)p + r->offset);
     char ptr[64];
     ptr[0] = '/';
@@ -98,13 +77,13 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     if (!isfinite(v))
       return hsu_err_set(err, HSU_E_INVALID, ptr, "%s must be a finite number", r->name);
     if (r->lo_kind == B_GT && !(v > r->lo))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be > %g", r->name, v, r->unit,
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be > %g", r->name, v, unit,
                          r->lo);
     if (r->lo_kind == B_GE && !(v >= r->lo))
       return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be >= %g", r->name, v,
-                         r->unit, r->lo);
+                         unit, r->lo);
     if (r->hi_kind == B_LT && !(v < r->hi))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be < %g", r->name, v, r->unit,
+      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be < %g", r->name, v, unit,
                          r->hi);
   }
   if (p->orifice_count < 1 || p->orifice_count > HSU_MAX_ORIFICES)
@@ -116,22 +95,22 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     const struct hsu_valve *va = &p->valves[v];
     if (!va->present)
       continue;
+#define VALVE_RULE(f, u, lk, ...) {#f, va->f, B_##lk == B_GT, u},
     const struct {
       const char *name;
       double value;
       int strict; /* 1: > 0, 0: >= 0 */
       const char *unit;
-    } vr[4] = {{"cracking_pressure", va->cracking_pressure, 0, "Pa"},
-               {"gradient", va->gradient, 1, "m^2/Pa"},
-               {"max_area", va->max_area, 1, "m^2"},
-               {"discharge_coefficient", va->discharge_coefficient, 1, ""}};
-    for (int j = 0; j < 4; j++) {
+    } vr[] = {HSU_VALVE_PARAMS(VALVE_RULE)};
+#undef VALVE_RULE
+    for (size_t j = 0; j < sizeof vr / sizeof vr[0]; j++) {
+      const char *unit = strcmp(vr[j].unit, "-") ? vr[j].unit : "";
       char ptr[64];
       snprintf(ptr, sizeof ptr, "/valves/%s/%s", vname[v], vr[j].name);
       double x = vr[j].value;
       if (!isfinite(x) || (vr[j].strict ? !(x > 0.0) : !(x >= 0.0)))
         return hsu_err_set(err, HSU_E_INVALID, ptr, "valves/%s/%s = %g %s must be a finite "
-                           "number %s 0", vname[v], vr[j].name, x, vr[j].unit,
+                           "number %s 0", vname[v], vr[j].name, x, unit,
                            vr[j].strict ? ">" : ">=");
     }
     /* the valve flow coefficient must be representable, as K is */
