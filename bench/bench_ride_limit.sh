@@ -2,14 +2,16 @@
 # bench_ride_limit.sh - ride-limit's default study (issue 14 "Speed"); not a test: it prints
 # measurements.
 #
-# Usage: bench/bench_ride_limit.sh [BIN_DIR] [torsion|hydro|both] (default build/bin, both).
+# Usage: bench/bench_ride_limit.sh [BIN_DIR] [torsion|hydro|hydro-server|both] (default
+# build/bin, both; hydro-server: step 2's server part only).
 # Needs curl and python3.
 #   1. the default study (6 roughness levels, 6 obstacle heights) for the torsion-bar BMP-1
 #      (preset bmp1-torsion-bar) with `hsusim run` on one core: wall and CPU time (target
 #      < 10 s on one core);
 #   2. the same study for the hydro-gas BMP-1 (preset bmp1-station-unit) on hsusimd with 2
-#      workers: submit to successful, wall time (target < 120 s on 2 workers), and the same job
-#      with `hsusim run` on one core for its CPU time.
+#      workers: submit to successful, wall time (target < 120 s on 2 workers) and the server's
+#      CPU time over the job (its utime + stime from /proc), and the same job with `hsusim run`
+#      on one core for its CPU time.
 # Each prints the runs made and the seconds simulated (the result's solver member) and the
 # curves.
 set -euo pipefail
@@ -47,11 +49,15 @@ cli_run() { # cli_run PRESET [SOLVER_JSON]: one core
   summary "$tmp/res.json"
 }
 
-if [ "$WHICH" != hydro ]; then
+if [ "$WHICH" = torsion ] || [ "$WHICH" = both ]; then
   # before (CVODE, the integrator before core/ride_lti.c) and after (the default: exact)
   cli_run bmp1-torsion-bar '{"method": "cvode"}'
   cli_run bmp1-torsion-bar
 fi
+
+cpu_of() { # cpu_of PID: user + system CPU seconds of the process (all its threads)
+  python3 -c "import os,sys; f=open('/proc/%s/stat' % sys.argv[1]).read().rsplit(')',1)[1].split(); print((int(f[11]) + int(f[12])) / os.sysconf('SC_CLK_TCK'))" "$1"
+}
 
 if [ "$WHICH" != torsion ]; then
   "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$tmp/bench.db" --log-level warn --workers 2 \
@@ -65,6 +71,7 @@ if [ "$WHICH" != torsion ]; then
   done
   [ -n "$port" ] || { echo "hsusimd did not start" >&2; exit 1; }
   t0=$(date +%s.%N)
+  cpu0=$(cpu_of "$pid")
   jid=$(curl -s -X POST -H 'Content-Type: application/json' -H 'Prefer: respond-async' \
     -d '{"inputs": {"vehicle": {"preset": "bmp1-station-unit"}}}' \
     "http://127.0.0.1:$port/processes/ride-limit/execution" |
@@ -75,9 +82,10 @@ if [ "$WHICH" != torsion ]; then
     sleep 0.2
   done
   t1=$(date +%s.%N)
+  cpu1=$(cpu_of "$pid")
   curl -s "http://127.0.0.1:$port/jobs/$jid/results" >"$tmp/res.json"
-  echo "bmp1-station-unit, hsusimd --workers 2: $st, submit to result $(python3 -c "print('%.1f' % ($t1 - $t0))") s"
+  echo "bmp1-station-unit, hsusimd --workers 2: $st, submit to result $(python3 -c "print('%.1f' % ($t1 - $t0))") s, server CPU $(python3 -c "print('%.1f' % ($cpu1 - $cpu0))") s"
   summary "$tmp/res.json"
   kill -TERM "$pid"; wait "$pid" || true; pid=""
-  cli_run bmp1-station-unit
+  [ "$WHICH" = hydro-server ] || cli_run bmp1-station-unit
 fi

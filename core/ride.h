@@ -208,6 +208,12 @@ void ride_road_height(const struct ride_road_eval *e, double x, double *zr, doub
 void ride_road_inputs(const struct ride_road_eval *e, const double *positions, int n, double t,
                       double *zr, double *dzr_dt);
 
+/* Prepares ride_road_inputs for these positions (n stations, copied): iso8608 then shares one
+ * set of harmonic phasors between the wheels (the same values to round-off, ~3x cheaper);
+ * other positions and other roads are evaluated as before. Returns 0, or -1 if out of memory
+ * (e unchanged). */
+int ride_road_eval_bind(struct ride_road_eval *e, const double *positions, int n);
+
 /* splitmix64 (MODEL 3): advances *state and returns the next output. */
 uint64_t ride_splitmix64(uint64_t *state);
 

@@ -144,6 +144,18 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
                        struct hsu_solver_stats *st, struct hsu_err *err);
 /* E = exp(M), M row-major n x n, n <= 2*RIDE_MAX_DOF + 8 (scaling and squaring, Taylor). */
 void ride_lti_expm(int n, const double *M, double *E);
+/* The road inputs on the time grid t_j = j*dt (s) (ride_road.c): the values of
+ * ride_road_inputs(e, positions, n, j*dt) to round-off; iso8608 by rotating phasors shared
+ * between the wheels, cheapest for consecutive j (any j may be asked). positions borrowed.
+ * NULL if out of memory. */
+struct ride_road_grid;
+struct ride_road_grid *ride_road_grid_new(const struct ride_road_eval *e, const double *positions,
+                                          int n, double dt);
+void ride_road_grid_inputs(struct ride_road_grid *g, long j, double *zr, double *dzr_dt);
+void ride_road_grid_free(struct ride_road_grid *g);
+/* Heights z[j] (m) at x = dx*j (m), j < N: ride_road_height's values to round-off (iso8608 by
+ * the same phasors). Returns 0, or -1 if out of memory. */
+int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double *z);
 /* The road's parameters (ride_road.c). */
 const struct ride_road *ride_road_params(const struct ride_road_eval *e);
 

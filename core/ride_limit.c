@@ -22,22 +22,24 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length)
   const double dx = RIDE_LIMIT_SAMPLE_STEP;
   size_t M = (size_t)llround(course_length / dx);
   size_t N = M + 1;
+  /* the heights once (ride_road_sample: iso8608 by rotating phasors), then three passes */
+  double *z = malloc(N * sizeof *z);
+  if (!z || ride_road_sample(e, dx, N, z)) {
+    free(z);
+    return NAN;
+  }
   /* two passes: means, then centred sums (the residual of a nearly linear road is many orders
    * below its mean, so the one-pass formula would cancel) */
   double xm = 0.0, zm = 0.0;
   for (size_t j = 0; j < N; j++) {
-    double z;
-    ride_road_height(e, dx * (double)j, &z, NULL);
     xm += dx * (double)j;
-    zm += z;
+    zm += z[j];
   }
   xm /= (double)N;
   zm /= (double)N;
   double sxx = 0.0, sxz = 0.0;
   for (size_t j = 0; j < N; j++) {
-    double z;
-    ride_road_height(e, dx * (double)j, &z, NULL);
-    double u = dx * (double)j - xm, w = z - zm;
+    double u = dx * (double)j - xm, w = z[j] - zm;
     sxx += u * u;
     sxz += u * w;
   }
@@ -46,11 +48,10 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length)
    * (the difference form loses the digits of a road that is almost a ramp) */
   double srr = 0.0;
   for (size_t j = 0; j < N; j++) {
-    double z;
-    ride_road_height(e, dx * (double)j, &z, NULL);
-    double r = (z - zm) - b * (dx * (double)j - xm);
+    double r = (z[j] - zm) - b * (dx * (double)j - xm);
     srr += r * r;
   }
+  free(z);
   return sqrt(srr / (double)N);
 }
 
@@ -66,6 +67,9 @@ int ride_road_rms(const struct ride_road *r, double course_length, double *rms,
     return -1;
   *rms = ride_course_rms(e, course_length);
   ride_road_eval_free(e);
+  if (isnan(*rms))
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory for the course's %.0f samples",
+                       floor(course_length / RIDE_LIMIT_SAMPLE_STEP) + 1.0);
   return 0;
 }
 

@@ -55,7 +55,8 @@
 #define RIDE_LIMIT_LOWPASS_HZ 30.0   /* Butterworth cutoff of the obstacle peak (MODEL 4.2) */
 
 /* RMS (m) of the road height over [0, course_length] (m, >= 2 samples' span, i.e. >= 0.1 m)
- * sampled every RIDE_LIMIT_SAMPLE_STEP with the least-squares line removed. e borrowed. */
+ * sampled every RIDE_LIMIT_SAMPLE_STEP with the least-squares line removed (each sample
+ * evaluated once, ride_road_sample). e borrowed. NAN if out of memory. */
 double ride_course_rms(const struct ride_road_eval *e, double course_length);
 
 /* The same for a road description: builds its evaluator, measures. Returns 0 and *rms, or -1

@@ -150,6 +150,7 @@ struct lti_plan {
   size_t pk0;                                 /* profile: first point index with x >= 0 */
   int pzero;                                  /* profile: x = 0 is a kink (x_0 < 0 < x_(n-1)) */
   long road_evals;
+  struct ride_road_grid *grid;                /* the road on the step grid t_j = j h */
   /* road cache over grid indices (tagged slots) */
   long tag[LTI_RING];
   double cu[LTI_RING][RIDE_MAX_STATIONS], cz[LTI_RING][RIDE_MAX_STATIONS];
@@ -489,17 +490,29 @@ static int plan_init(struct lti_plan *P, const struct ride_model *m, double rate
       P->PhiT[c * neq + r] = P->Phi[r * neq + c];
   for (int q = 0; q < LTI_RING; q++)
     P->tag[q] = -1;
+  if (m->road && !(P->grid = ride_road_grid_new(m->road, m->l, P->n, P->h)))
+    return -2;
   return 0;
 }
 
 static void road_u(struct lti_plan *P, double t, double *u, double *zr, double *dzr);
 
-/* The road's u and zr at grid index j (cached). */
+/* The road's u and zr at grid index j (cached; ride_road_grid_inputs, the values of road_u at
+ * t = j h to round-off). */
 static const double *cache_u(struct lti_plan *P, long j, const double **zr)
 {
   const int slot = (int)(j & (LTI_RING - 1));
   if (P->tag[slot] != j) {
-    road_u(P, (double)j * P->h, P->cu[slot], P->cz[slot], NULL);
+    double *z = P->cz[slot], *u = P->cu[slot];
+    if (P->grid) {
+      double dz[RIDE_MAX_STATIONS];
+      ride_road_grid_inputs(P->grid, j, z, dz);
+      P->road_evals++;
+      for (int i = 0; i < P->n; i++)
+        u[i] = P->m->kw * z[i] + P->m->cw * dz[i];
+    } else {
+      road_u(P, (double)j * P->h, u, z, NULL);
+    }
     P->tag[slot] = j;
   }
   if (zr)
@@ -507,21 +520,16 @@ static const double *cache_u(struct lti_plan *P, long j, const double **zr)
   return P->cu[slot];
 }
 
-/* y += a x, n values, n even (neq = 2 ndof): independent adds, not latency-bound like a dot
- * product; two at a time in a 16-byte vector (GCC/Clang vector extension; the plain loop was
- * not vectorised at -O2) */
-typedef double lti_v2 __attribute__((vector_size(16)));
-static inline void axpy(int n, double a, const double *restrict x, double *restrict y)
-{
-  const lti_v2 av = {a, a};
-  for (int r = 0; r + 1 < n; r += 2) {
-    lti_v2 xv, yv;
-    memcpy(&xv, x + r, sizeof xv);
-    memcpy(&yv, y + r, sizeof yv);
-    yv += av * xv;
-    memcpy(y + r, &yv, sizeof yv);
-  }
-}
+/* unaligned 2- and 4-wide vectors of doubles (GCC/Clang vector extensions: the plain loops
+ * were not vectorised at -O2) */
+typedef double lti_v2 __attribute__((vector_size(16), aligned(8), may_alias));
+typedef double lti_v4 __attribute__((vector_size(32), aligned(8), may_alias));
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define LTI_CLONES __attribute__((target_clones("avx", "default")))
+#else
+#define LTI_CLONES
+#endif
 
 static void kink_step(struct lti_plan *P, int i, double ta, const double *kk, int nkk, double *y);
 
@@ -535,15 +543,56 @@ static void plan_start(struct lti_plan *P, long j0)
   }
 }
 
-/* y(t_(j+1)) from y(t_j) (in place). */
+/* y[r] = sum_p a[p] x[p][r] (r < neq, m terms): four rows at a time (then two) in registers,
+ * the terms alternating between two partial sums (the chain of dependent adds halved); every
+ * row's arithmetic is the same at either vector width, so the AVX clone and the SSE2 default
+ * give the same bits. (Accumulating term by term into y in memory, the former form, was bound
+ * by the store-to-load latency of y: about 10 cycles per term.) */
+LTI_CLONES static void lti_combine(int neq, int m, const double *a, const double *const *x,
+                                   double *y)
+{
+  int r = 0;
+  for (; r + 3 < neq; r += 4) {
+    lti_v4 s0 = {0, 0, 0, 0}, s1 = s0;
+    int p = 0;
+    for (; p + 1 < m; p += 2) {
+      s0 += (lti_v4){a[p], a[p], a[p], a[p]} * *(const lti_v4 *)(x[p] + r);
+      s1 += (lti_v4){a[p + 1], a[p + 1], a[p + 1], a[p + 1]} * *(const lti_v4 *)(x[p + 1] + r);
+    }
+    if (p < m)
+      s0 += (lti_v4){a[p], a[p], a[p], a[p]} * *(const lti_v4 *)(x[p] + r);
+    *(lti_v4 *)(y + r) = s0 + s1;
+  }
+  for (; r + 1 < neq; r += 2) {
+    lti_v2 s0 = {0, 0}, s1 = s0;
+    int p = 0;
+    for (; p + 1 < m; p += 2) {
+      s0 += (lti_v2){a[p], a[p]} * *(const lti_v2 *)(x[p] + r);
+      s1 += (lti_v2){a[p + 1], a[p + 1]} * *(const lti_v2 *)(x[p + 1] + r);
+    }
+    if (p < m)
+      s0 += (lti_v2){a[p], a[p]} * *(const lti_v2 *)(x[p] + r);
+    *(lti_v2 *)(y + r) = s0 + s1;
+  }
+}
+
+/* y(t_(j+1)) from y(t_j) (in place): e^(A h) y plus each wheel's stencil terms, combined in
+ * one pass (lti_combine; exact zeros skipped), then the kink steps' contributions. */
 static void plan_step(struct lti_plan *P, long j, double *y)
 {
   const int neq = P->neq, n = P->n, S = P->S, oc = -(S / 2 - 1);
   const double h = P->h, eps = 1e-9 * h, tj = (double)j * h;
   double yn[2 * RIDE_MAX_DOF] = {0};
+  double ca[2 * RIDE_MAX_DOF + RIDE_MAX_STATIONS * LTI_MAX_S];
+  const double *cx[2 * RIDE_MAX_DOF + RIDE_MAX_STATIONS * LTI_MAX_S];
+  int m = 0, kinked[RIDE_MAX_STATIONS], nkinked = 0;
+  double kks[RIDE_MAX_STATIONS][LTI_MAX_S + 1];
+  int nkks[RIDE_MAX_STATIONS];
   for (int c = 0; c < neq; c++)
-    if (y[c] != 0.0)
-      axpy(neq, y[c], P->PhiT + (size_t)c * neq, yn);
+    if (y[c] != 0.0) {
+      ca[m] = y[c];
+      cx[m++] = P->PhiT + (size_t)c * neq;
+    }
   for (int i = 0; i < n; i++) {
     while (P->hi[i] < tj + 0.5 * h) { /* passed a kink */
       P->lo[i] = P->hi[i];
@@ -582,13 +631,20 @@ static void plan_step(struct lti_plan *P, long j, double *y)
     if (o <= 0) {
       for (int q = 0; q < S; q++) {
         const double uq = cache_u(P, j + o + q, NULL)[i];
-        if (uq != 0.0)
-          axpy(neq, uq, G_AT(P, o, i, q), yn);
+        if (uq != 0.0) {
+          ca[m] = uq;
+          cx[m++] = G_AT(P, o, i, q);
+        }
       }
     } else {
-      kink_step(P, i, tj, kk, nkk > LTI_MAX_S ? LTI_MAX_S : nkk, yn);
+      nkks[nkinked] = nkk > LTI_MAX_S ? LTI_MAX_S : nkk;
+      memcpy(kks[nkinked], kk, sizeof(double) * (size_t)nkks[nkinked]);
+      kinked[nkinked++] = i;
     }
   }
+  lti_combine(neq, m, ca, cx, yn);
+  for (int q = 0; q < nkinked; q++)
+    kink_step(P, kinked[q], tj, kks[q], nkks[q], yn);
   memcpy(y, yn, sizeof(double) * (size_t)neq);
 }
 
@@ -597,6 +653,7 @@ static void plan_free(struct lti_plan *P)
   if (P) {
     free(P->G);
     free(P->Gc);
+    ride_road_grid_free(P->grid);
   }
   free(P);
 }

@@ -33,7 +33,13 @@ struct ride_road_eval {
   double *Ar, *Ai;     /* a_k e^{i phi_k}, m */
   double *Br, *Bi;     /* i w_k a_k e^{i phi_k}, m/m */
   double w1, dw;       /* w_1 = 2 pi n_1 and the spacing 2 pi dn, rad/m */
+  /* ride_road_eval_bind: the wheels' phasor shifts for ride_road_inputs (NULL: unbound) */
+  struct road_phasors *bound;
+  double bpos[RIDE_MAX_STATIONS]; /* the positions bound, m */
 };
+
+struct road_phasors;
+static void phasors_free(struct road_phasors *p);
 
 const struct ride_road *ride_road_params(const struct ride_road_eval *e)
 {
@@ -180,6 +186,8 @@ void ride_road_eval_free(struct ride_road_eval *e)
   free(e->Ai);
   free(e->Br);
   free(e->Bi);
+  phasors_free(e->bound);
+  free(e->bound);
   free(e);
 }
 
@@ -348,10 +356,348 @@ void ride_road_height(const struct ride_road_eval *e, double x, double *zr, doub
     *dzr_dx = s;
 }
 
+/* ---- iso8608 (and sine) on a uniform grid: rotating phasors (ride_road_grid_*,
+ * ride_road_sample)
+ *
+ * Along a grid x_j = j dx (the lead position; wheel i at x_j + s_i, s_i = l_i - l_1) harmonic
+ * k is the phasor Z_k(j) = A_k e^{i w_k x_j}, A_k = a_k e^{i phi_k}, and
+ *   Z_k(j + 1) = Z_k(j) R_k,  R_k = e^{i w_k dx}        (one complex product, no sine)
+ *   zr_i = w(x) Re sum_k Z_k C_ik,  C_ik = e^{i w_k s_i}
+ *   dzr_i/dx = w'(x) Re sum_k Z_k C_ik - w(x) sum_k w_k Im(Z_k C_ik)
+ * so every wheel shares the lead's phasors and costs 4 products per harmonic (the direct
+ * Horner form costs 2 complex multiply-adds per harmonic and wheel, plus 4 sines).
+ * Round-off: each product adds at most ~3 eps to |Z_k - exact|/a_k; the phasors are set
+ * directly (Z_k = A_k e^{i w_k x}, sincos of the rounded argument w_k x, the direct form's own
+ * error of eps w_k x) at the first index and again after RIDE_ROAD_GRID_ANCHOR products, so the
+ * drift stays below ~3 RIDE_ROAD_GRID_ANCHOR eps sum_k a_k (1e-13 of sum_k a_k at 128;
+ * tests/test_core_ride.c checks it against the closed form in long double). The sums run in
+ * 4-wide vectors (an AVX clone where the processor has it, two SSE2 halves otherwise: the same
+ * operations in the same order, so the same bits either way). The sine road on the grid is the
+ * one harmonic A_1 = -i A at w_1 = 2 pi/lambda (A sin(w x) = Re(-i A e^{i w x})). */
+#define RIDE_ROAD_GRID_ANCHOR 128
+
+typedef double road_v4 __attribute__((vector_size(32)));
+
+struct road_phasors {
+  int nh4;          /* harmonics rounded up to a multiple of 4 (the padding has A_k = 0) */
+  int n;            /* wheels */
+  double dx;        /* lead advance per grid step, m */
+  double *Zr, *Zi;  /* Z_k(j), m */
+  double *Rr, *Ri;  /* R_k */
+  double *Ar, *Ai;  /* A_k, m (padded) */
+  double *wk;       /* w_k, rad/m (padded) */
+  double *C;        /* per wheel 4 nh4: Re C, Im C, -w_k Im C, -w_k Re C */
+  long j, janchor;  /* grid index of Z (-1: none), of the last direct setting */
+  double *mem;
+};
+
+static void phasors_free(struct road_phasors *p)
+{
+  if (p)
+    free(p->mem);
+}
+
+/* nh harmonics A_k = Ar_k + i Ai_k at w_k (rad/m); wheel shifts s[i] (m); dx per grid step */
+static int phasors_init(struct road_phasors *p, int nh, const double *Ar, const double *Ai,
+                        const double *wn, const double *s, int n, double dx)
+{
+  memset(p, 0, sizeof *p);
+  const int nh4 = (nh + 3) & ~3;
+  p->nh4 = nh4;
+  p->n = n;
+  p->dx = dx;
+  p->j = -1;
+  p->mem = calloc((size_t)nh4 * (size_t)(7 + 4 * n), sizeof(double));
+  if (!p->mem)
+    return -1;
+  double *q = p->mem;
+  p->Zr = q, q += nh4;
+  p->Zi = q, q += nh4;
+  p->Rr = q, q += nh4;
+  p->Ri = q, q += nh4;
+  p->Ar = q, q += nh4;
+  p->Ai = q, q += nh4;
+  p->wk = q, q += nh4;
+  p->C = q;
+  for (int k = 0; k < nh; k++) {
+    p->Ar[k] = Ar[k];
+    p->Ai[k] = Ai[k];
+    p->wk[k] = wn[k];
+    p->Rr[k] = cos(wn[k] * dx);
+    p->Ri[k] = sin(wn[k] * dx);
+    for (int i = 0; i < n; i++) {
+      double *c = p->C + (size_t)i * 4 * nh4;
+      const double cr = cos(wn[k] * s[i]), ci = sin(wn[k] * s[i]);
+      c[k] = cr;
+      c[nh4 + k] = ci;
+      c[2 * nh4 + k] = -wn[k] * ci;
+      c[3 * nh4 + k] = -wn[k] * cr;
+    }
+  }
+  return 0;
+}
+
+/* Z_k = A_k e^{i w_k x} directly (x: the lead position at grid index j) */
+static void phasors_anchor(struct road_phasors *p, long j, double x)
+{
+  for (int k = 0; k < p->nh4; k++) {
+    const double c = cos(p->wk[k] * x), s = sin(p->wk[k] * x);
+    p->Zr[k] = p->Ar[k] * c - p->Ai[k] * s;
+    p->Zi[k] = p->Ar[k] * s + p->Ai[k] * c;
+  }
+  p->j = p->janchor = j;
+}
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define ROAD_CLONES __attribute__((target_clones("avx", "default")))
+#else
+#define ROAD_CLONES
+#endif
+
+/* unaligned 4-wide loads and stores (macros: a function passing a 32-byte vector by value
+ * would have an ABI that depends on AVX) */
+typedef double road_v4u __attribute__((vector_size(32), aligned(8), may_alias));
+#define ld4(a) (*(const road_v4u *)(a))
+#define st4(a, v) (*(road_v4u *)(a) = (v))
+#define hsum4(v) (((v)[0] + (v)[1]) + ((v)[2] + (v)[3]))
+
+/* Z_k *= R_k, steps times */
+ROAD_CLONES static void phasors_rotate(struct road_phasors *p, long steps)
+{
+  for (long q = 0; q < steps; q++)
+    for (int k = 0; k < p->nh4; k += 4) {
+      const road_v4 zr = ld4(p->Zr + k), zi = ld4(p->Zi + k);
+      const road_v4 rr = ld4(p->Rr + k), ri = ld4(p->Ri + k);
+      st4(p->Zr + k, zr * rr - zi * ri);
+      st4(p->Zi + k, zr * ri + zi * rr);
+    }
+}
+
+/* S[i] = Re sum_k Z_k C_ik, dS[i] = -sum_k w_k Im(Z_k C_ik), wheels two at a time */
+ROAD_CLONES static void phasors_sums(const struct road_phasors *p, double *S, double *dS)
+{
+  const int nh4 = p->nh4;
+  for (int i0 = 0; i0 < p->n; i0 += 2) {
+    const int i1 = i0 + 1 < p->n ? i0 + 1 : i0;
+    const double *c0 = p->C + (size_t)i0 * 4 * nh4, *c1 = p->C + (size_t)i1 * 4 * nh4;
+    road_v4 h0 = {0, 0, 0, 0}, s0 = h0, h1 = h0, s1 = h0;
+    for (int k = 0; k < nh4; k += 4) {
+      const road_v4 zr = ld4(p->Zr + k), zi = ld4(p->Zi + k);
+      h0 += zr * ld4(c0 + k) - zi * ld4(c0 + nh4 + k);
+      s0 += zr * ld4(c0 + 2 * nh4 + k) + zi * ld4(c0 + 3 * nh4 + k);
+      h1 += zr * ld4(c1 + k) - zi * ld4(c1 + nh4 + k);
+      s1 += zr * ld4(c1 + 2 * nh4 + k) + zi * ld4(c1 + 3 * nh4 + k);
+    }
+    S[i0] = hsum4(h0);
+    dS[i0] = hsum4(s0);
+    S[i1] = hsum4(h1);
+    dS[i1] = hsum4(s1);
+  }
+}
+
+/* Moves the phasors to grid index j (x: the lead position there): rotation forward while the
+ * last direct setting is fewer than RIDE_ROAD_GRID_ANCHOR steps back, else directly. */
+static void phasors_at(struct road_phasors *p, long j, double x)
+{
+  if (j == p->j)
+    return;
+  if (p->j >= 0 && j > p->j && j - p->janchor <= RIDE_ROAD_GRID_ANCHOR) {
+    phasors_rotate(p, j - p->j);
+    p->j = j;
+  } else {
+    phasors_anchor(p, j, x);
+  }
+}
+
+/* The road start and (iso8608) the fade-in window applied to the sums at x: height and
+ * dz/dx. */
+static void iso_window(const struct ride_road_eval *e, double x, double S, double dS, double *h,
+                       double *s)
+{
+  const double F = e->r.type == RIDE_ROAD_ISO8608 ? e->r.fade_in : 0.0;
+  if (x < 0.0) {
+    *h = 0.0;
+    *s = 0.0;
+  } else if (x < F) {
+    double a = M_PI / F;
+    double w = 0.5 * (1.0 - cos(a * x));
+    double dw = 0.5 * a * sin(a * x);
+    *h = w * S;
+    *s = dw * S + w * dS;
+  } else {
+    *h = S;
+    *s = dS;
+  }
+}
+
+struct ride_road_grid {
+  const struct ride_road_eval *e;
+  const double *positions;
+  int n;
+  double dt;           /* s */
+  int iso;             /* 1: phasors (iso8608 or sine, n <= RIDE_MAX_STATIONS) */
+  struct road_phasors p;
+};
+
+struct ride_road_grid *ride_road_grid_new(const struct ride_road_eval *e, const double *positions,
+                                          int n, double dt)
+{
+  struct ride_road_grid *g = calloc(1, sizeof *g);
+  if (!g)
+    return NULL;
+  g->e = e;
+  g->positions = positions;
+  g->n = n;
+  g->dt = dt;
+  const int t = e->r.type;
+  if ((t == RIDE_ROAD_ISO8608 || t == RIDE_ROAD_SINE) && n >= 1 && n <= RIDE_MAX_STATIONS) {
+    double s[RIDE_MAX_STATIONS];
+    for (int i = 0; i < n; i++)
+      s[i] = positions[i] - positions[0];
+    /* sine: A sin(w x) = Re(-i A e^{i w x}), one harmonic */
+    const double sr = 0.0, si = -e->r.amplitude, sw = 2.0 * M_PI / e->r.wavelength;
+    const int iso = t == RIDE_ROAD_ISO8608;
+    if (phasors_init(&g->p, iso ? e->nh : 1, iso ? e->Ar : &sr, iso ? e->Ai : &si,
+                     iso ? e->wn : &sw, s, n, e->r.speed * dt)) {
+      free(g);
+      return NULL;
+    }
+    g->iso = 1;
+  }
+  return g;
+}
+
+void ride_road_grid_free(struct ride_road_grid *g)
+{
+  if (!g)
+    return;
+  phasors_free(&g->p);
+  free(g);
+}
+
+void ride_road_grid_inputs(struct ride_road_grid *g, long j, double *zr, double *dzr_dt)
+{
+  const double t = (double)j * g->dt;
+  if (!g->iso) {
+    ride_road_inputs(g->e, g->positions, g->n, t, zr, dzr_dt);
+    return;
+  }
+  const struct ride_road *r = &g->e->r;
+  const double xl = r->speed * t; /* the lead's position, as ride_road_inputs */
+  phasors_at(&g->p, j, xl);
+  double S[RIDE_MAX_STATIONS], dS[RIDE_MAX_STATIONS];
+  phasors_sums(&g->p, S, dS);
+  for (int i = 0; i < g->n; i++) {
+    double h, s;
+    iso_window(g->e, xl + (g->positions[i] - g->positions[0]), S[i], dS[i], &h, &s);
+    if (zr)
+      zr[i] = h;
+    if (dzr_dt)
+      dzr_dt[i] = r->speed * s;
+  }
+}
+
+int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double *z)
+{
+  if (e->r.type != RIDE_ROAD_ISO8608) {
+    for (size_t j = 0; j < N; j++)
+      ride_road_height(e, dx * (double)j, &z[j], NULL);
+    return 0;
+  }
+  struct road_phasors p;
+  const double s0 = 0.0;
+  if (phasors_init(&p, e->nh, e->Ar, e->Ai, e->wn, &s0, 1, dx))
+    return -1;
+  for (size_t j = 0; j < N; j++) {
+    const double x = dx * (double)j;
+    double S, dS, sl;
+    phasors_at(&p, (long)j, x);
+    phasors_sums(&p, &S, &dS);
+    iso_window(e, x, S, dS, &z[j], &sl);
+  }
+  phasors_free(&p);
+  return 0;
+}
+
+/* Sums S[i], dS[i] of the bound wheels at lead position x (any x, no state): the lead's
+ * phasors Z_k = A_k e^{i w_1 x} rho^(k-1), rho = e^{i dw x}, made four lanes at a time
+ * (E_(k+4) = E_k rho^4: the same argument rounding as the direct form, plus ~3 eps per
+ * product over N/4 products), each wheel's shift C_ik applied as in phasors_sums. */
+ROAD_CLONES static void bound_sums(const struct ride_road_eval *e, double x, double *S, double *dS)
+{
+  const struct road_phasors *p = e->bound;
+  const int nh4 = p->nh4, n = p->n;
+  const double c1 = cos(e->w1 * x), s1 = sin(e->w1 * x);
+  const double rr = cos(e->dw * x), ri = sin(e->dw * x);
+  double er[4], ei[4];
+  er[0] = c1, ei[0] = s1;
+  for (int l = 1; l < 4; l++) {
+    er[l] = er[l - 1] * rr - ei[l - 1] * ri;
+    ei[l] = er[l - 1] * ri + ei[l - 1] * rr;
+  }
+  const double r2r = rr * rr - ri * ri, r2i = 2.0 * rr * ri;
+  const double r4r = r2r * r2r - r2i * r2i, r4i = 2.0 * r2r * r2i;
+  const road_v4 q4r = {r4r, r4r, r4r, r4r}, q4i = {r4i, r4i, r4i, r4i};
+  road_v4 Er = ld4(er), Ei = ld4(ei);
+  road_v4 h[RIDE_MAX_STATIONS], d[RIDE_MAX_STATIONS];
+  for (int i = 0; i < n; i++)
+    h[i] = d[i] = (road_v4){0, 0, 0, 0};
+  for (int k = 0; k < nh4; k += 4) {
+    const road_v4 ar = ld4(p->Ar + k), ai = ld4(p->Ai + k);
+    const road_v4 zr = ar * Er - ai * Ei, zi = ar * Ei + ai * Er;
+    for (int i = 0; i < n; i++) {
+      const double *c = p->C + (size_t)i * 4 * nh4;
+      h[i] += zr * ld4(c + k) - zi * ld4(c + nh4 + k);
+      d[i] += zr * ld4(c + 2 * nh4 + k) + zi * ld4(c + 3 * nh4 + k);
+    }
+    const road_v4 t = Er * q4r - Ei * q4i;
+    Ei = Er * q4i + Ei * q4r;
+    Er = t;
+  }
+  for (int i = 0; i < n; i++) {
+    S[i] = hsum4(h[i]);
+    dS[i] = hsum4(d[i]);
+  }
+}
+
+int ride_road_eval_bind(struct ride_road_eval *e, const double *positions, int n)
+{
+  if (e->r.type != RIDE_ROAD_ISO8608 || n < 1 || n > RIDE_MAX_STATIONS)
+    return 0;
+  struct road_phasors *p = malloc(sizeof *p);
+  double s[RIDE_MAX_STATIONS];
+  for (int i = 0; i < n; i++)
+    s[i] = positions[i] - positions[0];
+  if (!p || phasors_init(p, e->nh, e->Ar, e->Ai, e->wn, s, n, 0.0)) {
+    free(p);
+    return -1;
+  }
+  phasors_free(e->bound);
+  free(e->bound);
+  e->bound = p;
+  memcpy(e->bpos, positions, sizeof(double) * (size_t)n);
+  return 0;
+}
+
 void ride_road_inputs(const struct ride_road_eval *e, const double *positions, int n, double t,
                       double *zr, double *dzr_dt)
 {
   const struct ride_road *r = &e->r;
+  if (r->type == RIDE_ROAD_ISO8608 && e->bound && n == e->bound->n &&
+      memcmp(positions, e->bpos, sizeof(double) * (size_t)n) == 0) {
+    const double xl = r->speed * t;
+    double S[RIDE_MAX_STATIONS], dS[RIDE_MAX_STATIONS];
+    bound_sums(e, xl, S, dS);
+    for (int i = 0; i < n; i++) {
+      double h, s;
+      iso_window(e, xl + (positions[i] - positions[0]), S[i], dS[i], &h, &s);
+      if (zr)
+        zr[i] = h;
+      if (dzr_dt)
+        dzr_dt[i] = r->speed * s;
+    }
+    return;
+  }
   if (r->type == RIDE_ROAD_ISO8608 && n <= RIDE_MAX_STATIONS) {
     /* every wheel on the road at once (interleaved Horner chains) */
     double x[RIDE_MAX_STATIONS] = {0}, h[RIDE_MAX_STATIONS], s[RIDE_MAX_STATIONS];

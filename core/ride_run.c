@@ -252,6 +252,10 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     hsu_err_prefix(err, "/road");
     return -1;
   }
+  if (ride_road_eval_bind(re, v->station_positions, v->n_stations)) {
+    ride_road_eval_free(re);
+    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+  }
   m = malloc(sizeof *m);
   a = calloc(1, sizeof *a);
   if (!m || !a) {
