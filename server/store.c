@@ -29,7 +29,6 @@
 enum {
   /* readers */
   Q_JOB_GET,
-  Q_JOB_LIST,
   /* the job list: 4 driving variants x 5 statements (JOBQ_*, store_job_query), in order */
   Q_JOBQ0_DESC,
   Q_JOBQ0_ASC,
@@ -73,8 +72,7 @@ enum {
   W_PSET_DELETE,
   W_CASE_PUT,
   W_HEARTBEAT,
-  W_REAP_FAIL,
-  W_REAP_REQUEUE,
+  W_REAP,
   W_BEGIN,
   W_COMMIT,
   W_ROLLBACK,
@@ -108,35 +106,26 @@ enum {
 /* The job list's filter clause, one per driving variant: a unary + before status, process or
  * created keeps SQLite from driving the query with that column's index, so in each variant
  * exactly one index leads (JOBQ_W0 status, W1 process, W2 created, W3 none: the primary key). */
+#define JOBQ_STATUS "status IN (SELECT value FROM json_each(?1))"
+#define JOBQ_PROCESS "process IN (SELECT value FROM json_each(?2))"
+#define JOBQ_TAG "(?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"
+#define JOBQ_CREATED "created BETWEEN ?4 AND ?5"
+#define JOBQ_DURATION                                                                          \
+  "(?6 IS NULL OR (finished IS NOT NULL AND started IS NOT NULL AND finished - started "       \
+  "BETWEEN ?6 AND ?7))"
 #define JOBQ_W0                                                                                \
-  "status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
-  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
-  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
-  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+  JOBQ_STATUS " AND +" JOBQ_PROCESS " AND " JOBQ_TAG " AND +" JOBQ_CREATED " AND " JOBQ_DURATION
 #define JOBQ_W1                                                                                \
-  "+status IN (SELECT value FROM json_each(?1)) AND process IN (SELECT value FROM "            \
-  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
-  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
-  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+  "+" JOBQ_STATUS " AND " JOBQ_PROCESS " AND " JOBQ_TAG " AND +" JOBQ_CREATED " AND " JOBQ_DURATION
 #define JOBQ_W2                                                                                \
-  "+status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
-  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
-  "created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
-  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+  "+" JOBQ_STATUS " AND +" JOBQ_PROCESS " AND " JOBQ_TAG " AND " JOBQ_CREATED " AND " JOBQ_DURATION
 #define JOBQ_W3                                                                                \
-  "+status IN (SELECT value FROM json_each(?1)) AND +process IN (SELECT value FROM "            \
-  "json_each(?2)) AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3)) AND "    \
-  "+created BETWEEN ?4 AND ?5 AND (?6 IS NULL OR (finished IS NOT NULL AND started IS NOT "    \
-  "NULL AND finished - started BETWEEN ?6 AND ?7))"
+  "+" JOBQ_STATUS " AND +" JOBQ_PROCESS " AND " JOBQ_TAG " AND +" JOBQ_CREATED " AND "          \
+  JOBQ_DURATION
 enum { JOBQ_DESC, JOBQ_ASC, JOBQ_COUNT, JOBQ_OLDER, JOBQ_NEWER, JOBQ_N };
 
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1",
-    /* status ?1, process ?2, tag ?3 (NULL = any), seq < ?4, limit ?5 */
-    [Q_JOB_LIST] = "SELECT " JOB_COLS " FROM jobs WHERE seq < ?4"
-                   " AND (?1 IS NULL OR status = ?1) AND (?2 IS NULL OR process = ?2)"
-                   " AND (?3 IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = ?3))"
-                   " ORDER BY seq DESC LIMIT ?5",
     /* The OGC job list (store_job_query). Filters JOBQ_WHERE: statuses ?1 and processes ?2 as
      * JSON arrays of names (every name when not filtered, so that each is an IN constraint an
      * index can serve), tag ?3 (NULL = any), created in [?4, ?5] (the int64 range when open),
@@ -214,16 +203,18 @@ static const char *const sql_text[Q_COUNT] = {
     [W_HEARTBEAT] = "UPDATE jobs SET leased_until = ?3 WHERE seq = ?1 AND status = 'running' "
                     "AND attempts = ?2",
     /* now ?1, max attempts ?2 */
-    [W_REAP_FAIL] = "UPDATE jobs SET status = 'failed', finished = ?1, updated = ?1, "
-                    "error = '{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job "
-                    "abandoned\",\"status\":500,\"error\":\"abandoned\",\"detail\":\"its "
-                    "worker stopped renewing the lease, ' || attempts || ' times (the maximum of "
-                    "attempts)\"}', message = 'abandoned after ' || attempts || ' attempts: its "
-                    "worker stopped renewing the lease' WHERE status = 'running' AND "
-                    "leased_until < ?1 AND attempts >= ?2",
-    [W_REAP_REQUEUE] = "UPDATE jobs SET status = 'accepted', progress = 0, updated = ?1, "
-                       "message = 'queued again: the lease of its worker expired' "
-                       "WHERE status = 'running' AND leased_until < ?1",
+    /* one statement: the running jobs whose lease expired before ?1 fail once their attempts
+     * reached ?2, the others go back to the queue; RETURNING tells which was which */
+    [W_REAP] = "UPDATE jobs SET status = CASE WHEN attempts >= ?2 THEN 'failed' ELSE 'accepted' "
+               "END, finished = CASE WHEN attempts >= ?2 THEN ?1 ELSE finished END, updated = ?1, "
+               "progress = CASE WHEN attempts >= ?2 THEN progress ELSE 0 END, "
+               "error = CASE WHEN attempts >= ?2 THEN '{\"type\":\"urn:hsusim:problem:abandoned\","
+               "\"title\":\"Job abandoned\",\"status\":500,\"error\":\"abandoned\",\"detail\":"
+               "\"its worker stopped renewing the lease, ' || attempts || ' times (the maximum of "
+               "attempts)\"}' ELSE error END, message = CASE WHEN attempts >= ?2 THEN 'abandoned "
+               "after ' || attempts || ' attempts: its worker stopped renewing the lease' ELSE "
+               "'queued again: the lease of its worker expired' END WHERE status = 'running' AND "
+               "leased_until < ?1 RETURNING status",
     [W_BEGIN] = "BEGIN IMMEDIATE",
     [W_COMMIT] = "COMMIT",
     [W_ROLLBACK] = "ROLLBACK",
@@ -304,12 +295,6 @@ struct sq {
   int sync_full;         /* durable commits use synchronous=FULL */
   int cur_full;          /* the writer's current setting (guarded by wlock) */
   pthread_mutex_t wlock; /* guards writer, cur_full */
-  pthread_mutex_t qlock; /* guards queue, qstop */
-  pthread_cond_t qcond;
-  struct store_insert *queue; /* pending inserts, newest first */
-  int qstop, qthread_started, qbusy;
-  pthread_t qthread;      /* group commit of inserts */
-  atomic_ullong batches, batched; /* group commits and the inserts they held */
   struct conn writer;
   pthread_mutex_t plock; /* guards pool and ckpt */
   struct conn *pool;     /* idle readers */
@@ -480,7 +465,6 @@ static int wend(struct sq *st, int ok, struct hsu_err *err)
 
 /* ---- open / close */
 
-static void *inserter_main(void *arg);
 
 static int migrate(sqlite3 *db, struct hsu_err *err)
 {
@@ -526,8 +510,6 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
   st->sync_full = sync_full;
   pthread_mutex_init(&st->wlock, NULL);
   pthread_mutex_init(&st->plock, NULL);
-  pthread_mutex_init(&st->qlock, NULL);
-  pthread_cond_init(&st->qcond, NULL);
   st->cur_full = sync_full;
   if (!st->path || conn_open(&st->writer.db, path, sync_full, err) != 0)
     goto fail;
@@ -552,11 +534,6 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
       sqlite3_step(s) == SQLITE_ROW)
     st->page_size = sqlite3_column_int(s, 0);
   sqlite3_finalize(s);
-  if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
-    goto fail;
-  }
-  st->qthread_started = 1;
   *out = &st->base;
   return 0;
 fail:
@@ -567,13 +544,6 @@ fail:
 static void sq_close(struct store *base)
 {
   struct sq *st = base->be;
-  if (st->qthread_started) {
-    pthread_mutex_lock(&st->qlock);
-    st->qstop = 1;
-    pthread_cond_broadcast(&st->qcond);
-    pthread_mutex_unlock(&st->qlock);
-    pthread_join(st->qthread, NULL);
-  }
   while (st->pool) {
     struct conn *c = st->pool;
     st->pool = c->next;
@@ -588,8 +558,6 @@ static void sq_close(struct store *base)
   }
   pthread_mutex_destroy(&st->wlock);
   pthread_mutex_destroy(&st->plock);
-  pthread_mutex_destroy(&st->qlock);
-  pthread_cond_destroy(&st->qcond);
   free(st->path);
   free(st);
 }
@@ -880,111 +848,25 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct hsu_e
   return 0;
 }
 
-static int sq_job_insert(struct store *base, const char *id, const char *process,
-                         const char *inputs, const json_t *tags, int priority, int64_t now,
-                         struct hsu_err *err)
+/* Packs the inputs (store_impl.h: insert_prepare), outside the writer lock. */
+static void sq_insert_prepare(struct store *base, struct store_insert *in)
 {
-  struct sq *st = base->be;
-  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
-  struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
-                            .tags_text = tags_text, .priority = priority, .now = now};
-  in.be_buf = inputs_pack(inputs, &in.be_len); /* before the writer lock */
-  int rc = -1;
-  if (wbegin(st, 1, err) == 0)
-    rc = wend(st, insert_one(st, &in, err) == 0, err);
-  free(in.be_buf);
-  free(tags_text);
-  return rc;
+  (void)base;
+  in->be_buf = inputs_pack(in->inputs, &in->be_len);
 }
 
-/* The group-commit thread: every insert queued meanwhile goes into one transaction, so one
- * (FULL) commit acknowledges many submissions. If the batch fails, each insert is retried in
- * a transaction of its own, so one bad row fails only its own request. */
-static void *inserter_main(void *arg)
-{
-  struct sq *st = arg;
-  pthread_mutex_lock(&st->qlock);
-  for (;;) {
-    while (!st->queue && !st->qstop)
-      pthread_cond_wait(&st->qcond, &st->qlock);
-    if (!st->queue && st->qstop)
-      break;
-    struct store_insert *batch = NULL;
-    while (st->queue) { /* reverse into arrival order */
-      struct store_insert *x = st->queue;
-      st->queue = x->next;
-      x->next = batch;
-      batch = x;
-    }
-    st->qbusy = 1;
-    pthread_mutex_unlock(&st->qlock);
-    struct hsu_err err = {0};
-    int ok = wbegin(st, 1, &err) == 0;
-    if (ok) {
-      for (struct store_insert *x = batch; x && ok; x = x->next) {
-        ok = insert_one(st, x, &err) == 0;
-        st->batched++;
-      }
-      ok = wend(st, ok, &err) == 0;
-      st->batches++;
-    }
-    for (struct store_insert *x = batch; x; x = x->next) {
-      x->rc = 0;
-      if (!ok) {
-        memset(&x->err, 0, sizeof x->err);
-        x->rc = wbegin(st, 1, &x->err);
-        if (x->rc == 0)
-          x->rc = wend(st, insert_one(st, x, &x->err) == 0, &x->err);
-      }
-    }
-    for (struct store_insert *x = batch; x;) {
-      struct store_insert *next = x->next; /* x may be freed by its callback */
-      free(x->be_buf);
-      x->be_buf = NULL;
-      x->done(x, x->ud);
-      x = next;
-    }
-    pthread_mutex_lock(&st->qlock);
-    st->qbusy = 0;
-    pthread_cond_broadcast(&st->qcond);
-  }
-  pthread_mutex_unlock(&st->qlock);
-  return NULL;
-}
-
-static int sq_job_insert_async(struct store *base, struct store_insert *in)
+/* n inserts in one transaction (store_impl.h: insert_batch; the group commit is
+ * store_dispatch.c's). */
+static int sq_insert_batch(struct store *base, struct store_insert *in, int n,
+                           struct hsu_err *err)
 {
   struct sq *st = base->be;
-  in->be_buf = inputs_pack(in->inputs, &in->be_len); /* here, in the caller's thread */
-  pthread_mutex_lock(&st->qlock);
-  if (st->qstop || !st->qthread_started) {
-    pthread_mutex_unlock(&st->qlock);
-    free(in->be_buf);
-    in->be_buf = NULL;
+  if (wbegin(st, 1, err) != 0)
     return -1;
-  }
-  in->next = st->queue;
-  st->queue = in;
-  pthread_cond_signal(&st->qcond);
-  pthread_mutex_unlock(&st->qlock);
-  return 0;
-}
-
-static void sq_batch_stats(struct store *base, unsigned long long *batches,
-                           unsigned long long *rows)
-{
-  struct sq *st = base->be;
-  *batches = atomic_load(&st->batches);
-  *rows = atomic_load(&st->batched);
-}
-
-static void sq_flush(struct store *base)
-{
-  struct sq *st = base->be;
-  pthread_mutex_lock(&st->qlock);
-  while (st->queue || st->qbusy)
-    pthread_cond_wait(&st->qcond, &st->qlock);
-  pthread_mutex_unlock(&st->qlock);
+  int ok = 1;
+  for (int k = 0; ok && in && k < n; k++, in = in->next)
+    ok = insert_one(st, in, err) == 0;
+  return wend(st, ok, err);
 }
 
 static int sq_job_get(struct store *base, const char *id, struct store_job *out,
@@ -1008,54 +890,6 @@ static int sq_job_get(struct store *base, const char *id, struct store_job *out,
   } else {
     db_err(err, c->db, "get job");
   }
-out:
-  done(s);
-  reader_put(st, c);
-  return rc;
-}
-
-static int sq_job_list(struct store *base, int status, const char *process, const char *tag,
-                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
-                   struct hsu_err *err)
-{
-  struct sq *st = base->be;
-  *more = 0;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1;
-  sqlite3_stmt *s = stmt(c, Q_JOB_LIST, err);
-  if (!s)
-    goto out;
-  if (status >= 0)
-    sqlite3_bind_text(s, 1, store_status_name(status), -1, SQLITE_STATIC);
-  if (process)
-    sqlite3_bind_text(s, 2, process, -1, SQLITE_STATIC);
-  if (tag)
-    sqlite3_bind_text(s, 3, tag, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 4, before > 0 ? before : INT64_MAX);
-  sqlite3_bind_int(s, 5, limit + 1);
-  int n = 0, r;
-  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
-    if (n == limit) {
-      *more = 1;
-      break;
-    }
-    struct store_job j;
-    job_from_row(s, &j);
-    int cb = fn(ud, &j);
-    store_job_clear(&j);
-    if (cb != 0) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
-      goto out;
-    }
-    n++;
-  }
-  if (r != SQLITE_ROW && r != SQLITE_DONE) {
-    db_err(err, c->db, "list jobs");
-    goto out;
-  }
-  rc = 0;
 out:
   done(s);
   reader_put(st, c);
@@ -1960,6 +1794,7 @@ static int sq_job_heartbeat(struct store *base, int64_t seq, int64_t token, int6
   return fenced(wexec(base->be, 0, W_HEARTBEAT, bind_heartbeat, &a, err));
 }
 
+/* now ?1, max attempts ?2 (the case reaper's statements) */
 static void bind_reap(sqlite3_stmt *s, const void *p)
 {
   const struct args *a = p;
@@ -1970,14 +1805,26 @@ static void bind_reap(sqlite3_stmt *s, const void *p)
 static int sq_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
                    struct hsu_err *err)
 {
-  struct args a = {.now = now, .n = max_attempts};
+  struct sq *st = base->be;
   *requeued = *failed = 0;
-  int f = wexec(base->be, 0, W_REAP_FAIL, bind_reap, &a, err);
-  int r = f < 0 ? -1 : wexec(base->be, 0, W_REAP_REQUEUE, bind_reap, &a, err);
-  if (r < 0)
+  if (wbegin(st, 0, err) != 0)
     return -1;
-  *failed = f;
-  *requeued = r;
+  int n[2] = {0, 0}, ok = 0; /* failed, re-queued */
+  sqlite3_stmt *s = stmt(&st->writer, W_REAP, err);
+  if (s) {
+    sqlite3_bind_int64(s, 1, now);
+    sqlite3_bind_int64(s, 2, max_attempts);
+    int r;
+    while ((r = sqlite3_step(s)) == SQLITE_ROW)
+      n[strcmp((const char *)sqlite3_column_text(s, 0), "failed") != 0]++;
+    if (!(ok = r == SQLITE_DONE))
+      db_err(err, st->writer.db, "reap");
+  }
+  done(s);
+  if (wend(st, ok, err) != 0)
+    return -1;
+  *failed = n[0];
+  *requeued = n[1];
   return 0;
 }
 
@@ -2245,12 +2092,9 @@ static const struct store_ops sq_ops = {
     .writable = sq_writable,
     .schema_version = sq_schema_version,
     .recover = sq_recover,
-    .job_insert = sq_job_insert,
-    .job_insert_async = sq_job_insert_async,
-    .batch_stats = sq_batch_stats,
-    .flush = sq_flush,
+    .insert_prepare = sq_insert_prepare,
+    .insert_batch = sq_insert_batch,
     .job_get = sq_job_get,
-    .job_list = sq_job_list,
     .job_query = sq_job_query,
     .cb_watching = sq_cb_watching,
     .cb_queue = sq_cb_queue,

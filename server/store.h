@@ -166,12 +166,7 @@ void store_flush(struct store *st);
 /* 0 found (out filled, clear it), 1 not found, -1 error. */
 int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
 
-/* Newest first, seq < before (0: from the newest). Filters may be NULL / -1. Calls fn for each
- * of at most limit rows; *more is set when another row follows. */
 typedef int (*store_job_fn)(void *ud, const struct store_job *job);
-int store_job_list(struct store *st, int status, const char *process, const char *tag,
-                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
-                   struct hsu_err *err);
 
 /* The OGC job list (GET /jobs): every filter and the paging happen in one SQL statement
  * (indexes of schema/002_job_list.sql). Filters combine with AND; within processes and

@@ -2,6 +2,12 @@
  * store_dispatch.c - store.h's functions, each passed on to the backend that opened the store
  * (store_impl.h). store_open picks the backend from the --db value: a postgresql:// or
  * postgres:// URI is PostgreSQL, anything else an SQLite file path.
+ *
+ * Group commit, the same for every backend: store_job_insert_async queues an insert; one
+ * thread per store takes every insert queued meanwhile and writes them in one transaction
+ * (ops->insert_batch), so one durable commit acknowledges many submissions. If the batch fails,
+ * each insert is retried in a transaction of its own, so one bad row fails only its own
+ * request.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -13,18 +19,91 @@ int store_is_uri(const char *db)
   return !strncmp(db, "postgresql://", 13) || !strncmp(db, "postgres://", 11);
 }
 
+static void insert_done(struct store_insert *in)
+{
+  free(in->be_buf);
+  in->be_buf = NULL;
+  in->be_len = 0;
+  in->done(in, in->ud);
+}
+
+static void *inserter_main(void *arg)
+{
+  struct store *st = arg;
+  pthread_mutex_lock(&st->qlock);
+  for (;;) {
+    while (!st->queue && !st->qstop)
+      pthread_cond_wait(&st->qcond, &st->qlock);
+    if (!st->queue && st->qstop)
+      break;
+    struct store_insert *batch = NULL;
+    int n = 0;
+    while (st->queue) { /* reverse into arrival order */
+      struct store_insert *x = st->queue;
+      st->queue = x->next;
+      x->next = batch;
+      batch = x;
+      n++;
+    }
+    st->qbusy = 1;
+    pthread_mutex_unlock(&st->qlock);
+    struct hsu_err err = {0};
+    int ok = st->ops->insert_batch(st, batch, n, &err) == 0;
+    atomic_fetch_add(&st->batches, 1);
+    atomic_fetch_add(&st->batched, (unsigned long long)n);
+    for (struct store_insert *x = batch; x; x = x->next) {
+      x->rc = 0;
+      if (!ok) {
+        memset(&x->err, 0, sizeof x->err);
+        x->rc = st->ops->insert_batch(st, x, 1, &x->err);
+      }
+    }
+    for (struct store_insert *x = batch; x;) {
+      struct store_insert *next = x->next; /* x may be freed by its callback */
+      insert_done(x);
+      x = next;
+    }
+    pthread_mutex_lock(&st->qlock);
+    st->qbusy = 0;
+    pthread_cond_broadcast(&st->qcond);
+  }
+  pthread_mutex_unlock(&st->qlock);
+  return NULL;
+}
+
 int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
 {
   *out = NULL;
-  if (store_is_uri(path))
-    return store_pg_open(out, path, sync_full, err);
-  return store_sqlite_open(out, path, sync_full, err);
+  struct store *st = NULL;
+  int rc = store_is_uri(path) ? store_pg_open(&st, path, sync_full, err)
+                              : store_sqlite_open(&st, path, sync_full, err);
+  if (rc != 0)
+    return rc;
+  pthread_mutex_init(&st->qlock, NULL);
+  pthread_cond_init(&st->qcond, NULL);
+  if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
+    store_close(st);
+    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
+  }
+  st->qthread_started = 1;
+  *out = st;
+  return 0;
 }
 
 void store_close(struct store *st)
 {
-  if (st)
-    st->ops->close(st);
+  if (!st)
+    return;
+  if (st->qthread_started) {
+    pthread_mutex_lock(&st->qlock);
+    st->qstop = 1;
+    pthread_cond_broadcast(&st->qcond);
+    pthread_mutex_unlock(&st->qlock);
+    pthread_join(st->qthread, NULL);
+  }
+  pthread_mutex_destroy(&st->qlock);
+  pthread_cond_destroy(&st->qcond);
+  st->ops->close(st);
 }
 
 int store_checkpoint(struct store *st, int truncate)
@@ -56,34 +135,53 @@ int store_recover(struct store *st, int max_attempts, int *requeued, int *failed
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct hsu_err *err)
 {
-  return st->ops->job_insert(st, id, process, inputs, tags, priority, now, err);
+  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
+  struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
+                            .tags_text = tags_text, .priority = priority, .now = now};
+  if (st->ops->insert_prepare)
+    st->ops->insert_prepare(st, &in); /* before any lock */
+  int rc = st->ops->insert_batch(st, &in, 1, err);
+  free(in.be_buf);
+  free(tags_text);
+  return rc;
 }
 
 int store_job_insert_async(struct store *st, struct store_insert *in)
 {
-  return st->ops->job_insert_async(st, in);
+  if (st->ops->insert_prepare)
+    st->ops->insert_prepare(st, in); /* here, in the caller's thread */
+  pthread_mutex_lock(&st->qlock);
+  if (st->qstop || !st->qthread_started) {
+    pthread_mutex_unlock(&st->qlock);
+    free(in->be_buf);
+    in->be_buf = NULL;
+    in->be_len = 0;
+    return -1;
+  }
+  in->next = st->queue;
+  st->queue = in;
+  pthread_cond_signal(&st->qcond);
+  pthread_mutex_unlock(&st->qlock);
+  return 0;
 }
 
 void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows)
 {
-  st->ops->batch_stats(st, batches, rows);
+  *batches = atomic_load(&st->batches);
+  *rows = atomic_load(&st->batched);
 }
 
 void store_flush(struct store *st)
 {
-  st->ops->flush(st);
+  pthread_mutex_lock(&st->qlock);
+  while (st->queue || st->qbusy)
+    pthread_cond_wait(&st->qcond, &st->qlock);
+  pthread_mutex_unlock(&st->qlock);
 }
 
 int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
 {
   return st->ops->job_get(st, id, out, err);
-}
-
-int store_job_list(struct store *st, int status, const char *process, const char *tag,
-                   int64_t before, int limit, store_job_fn fn, void *ud, int *more,
-                   struct hsu_err *err)
-{
-  return st->ops->job_list(st, status, process, tag, before, limit, fn, ud, more, err);
 }
 
 int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,

@@ -9,6 +9,9 @@
 #ifndef STORE_IMPL_H
 #define STORE_IMPL_H
 
+#include <pthread.h>
+#include <stdatomic.h>
+
 #include "store.h"
 
 struct store_ops {
@@ -19,15 +22,14 @@ struct store_ops {
   int (*schema_version)(struct store *st);
   int (*recover)(struct store *st, int max_attempts, int *requeued, int *failed,
                  struct hsu_err *err);
-  int (*job_insert)(struct store *st, const char *id, const char *process, const char *inputs,
-                    const json_t *tags, int priority, int64_t now, struct hsu_err *err);
-  int (*job_insert_async)(struct store *st, struct store_insert *in);
-  void (*batch_stats)(struct store *st, unsigned long long *batches, unsigned long long *rows);
-  void (*flush)(struct store *st);
+  /* Inserts: store_dispatch.c runs the group commit (store_job_insert_async's thread) and the
+   * single insert (store_job_insert) through these two. insert_prepare (optional) readies one
+   * insert in the submitting thread, before any lock (SQLite: packs the inputs into be_buf,
+   * malloc'd; store_dispatch.c frees it after done()). insert_batch writes n inserts (from
+   * `in`, linked by next) in one transaction: 0 committed, -1 rolled back (err filled). */
+  void (*insert_prepare)(struct store *st, struct store_insert *in);
+  int (*insert_batch)(struct store *st, struct store_insert *in, int n, struct hsu_err *err);
   int (*job_get)(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
-  int (*job_list)(struct store *st, int status, const char *process, const char *tag,
-                  int64_t before, int limit, store_job_fn fn, void *ud, int *more,
-                  struct hsu_err *err);
   int (*job_query)(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,
                    int64_t *matched, int *older, int *newer, int64_t *first, int64_t *last,
                    struct hsu_err *err);
@@ -95,6 +97,13 @@ struct store {
   const struct store_ops *ops; /* the backend's operations */
   void *be;                    /* the backend's state */
   int64_t lease_ms;            /* length of a claim's lease (store_set_lease), ms */
+  /* group commit of inserts (store_dispatch.c) */
+  pthread_mutex_t qlock;       /* guards queue, qstop, qbusy */
+  pthread_cond_t qcond;
+  struct store_insert *queue;  /* pending inserts, newest first */
+  int qstop, qthread_started, qbusy;
+  pthread_t qthread;
+  atomic_ullong batches, batched; /* group commits and the inserts they held */
 };
 
 /* Backends' constructors (same contract as store_open). */

@@ -167,7 +167,6 @@ static char *pg_translate(const char *name, const char *sql, struct hsu_err *err
 
 enum {
   Q_JOB_GET,
-  Q_JOB_LIST,
   Q_JOBQ_DESC,
   Q_JOBQ_ASC,
   Q_JOBQ_COUNT,
@@ -195,10 +194,8 @@ enum {
   W_PSET_DELETE,
   W_CASE_PUT,
   W_HEARTBEAT,
-  W_REAP_FAIL,
-  W_REAP_REQUEUE,
-  W_RECOVER_FAIL,
-  W_RECOVER_REQUEUE,
+  W_REAP,
+  W_RECOVER,
   W_CB_WATCHING,
   W_CB_DELIVERY,
   W_CB_SUBUPDATE,
@@ -240,7 +237,7 @@ enum {
  * ones). clock_timestamp(), not now(): the time of the statement, not of the transaction. */
 #define DB_NOW_MS "(extract(epoch from clock_timestamp()) * 1000)::bigint"
 
-/* The abandoned job's problem document ($3 of the *_FAIL statements: attempts). */
+/* The abandoned job's problem document (REAP_SET: with the job's attempts). */
 #define ABANDONED(why)                                                                         \
   "'{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\",\"status\":500,"    \
   "\"error\":\"abandoned\",\"detail\":\"" why ", ' || attempts || ' times (the maximum of "   \
@@ -248,11 +245,6 @@ enum {
 
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = $1",
-    [Q_JOB_LIST] = "SELECT " JOB_COLS " FROM jobs WHERE seq < $4::bigint"
-                   " AND ($1::text IS NULL OR status = $1::text)"
-                   " AND ($2::text IS NULL OR process = $2::text)"
-                   " AND ($3::text IS NULL OR seq IN (SELECT seq FROM job_tags WHERE tag = "
-                   "$3::text)) ORDER BY seq DESC LIMIT $5::bigint",
     [Q_JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W
                     " AND seq < $8::bigint ORDER BY seq DESC LIMIT $9::bigint",
     [Q_JOBQ_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W
@@ -323,30 +315,29 @@ static const char *const sql_text[Q_COUNT] = {
     [W_HEARTBEAT] = "UPDATE jobs SET leased_until = " DB_NOW_MS " + $3::bigint WHERE seq = $1 AND status = 'running' "
                     "AND attempts = $2",
     /* now $1 (the node's clock, for the record), max attempts $2; expiry by the database's clock */
-    [W_REAP_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
-                    "leased_until = NULL, error = " ABANDONED("its worker stopped renewing the lease")
-                    ", message = 'abandoned after ' || attempts || ' attempts: its worker "
-                    "stopped renewing the lease' WHERE status = 'running' AND leased_until < " DB_NOW_MS
-                    " AND attempts >= $2",
-    /* NOTIFY only when a job went back to the queue: the reaper runs every --lease/3 on every
-     * node, and an empty notification would wake every idle worker for nothing */
-    [W_REAP_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
-                       "updated = $1, leased_until = NULL, message = 'queued again: the lease "
-                       "of its worker expired' WHERE status = 'running' AND leased_until < " DB_NOW_MS " "
-                       "RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 THEN "
-                       "pg_notify('hsusim_jobs', '') END FROM r",
+    /* One statement each: the running jobs taken back fail once their attempts reached $2,
+     * the others go back to the queue (now $1, the node's clock, for the record; expiry by the
+     * database's clock). NOTIFY only when a job went back to the queue: the reaper runs every
+     * --lease/3 on every node, and an empty notification would wake every idle worker. */
+#define REAP_SET(why, requeued)                                                                \
+  "UPDATE jobs SET status = CASE WHEN attempts >= $2 THEN 'failed' ELSE 'accepted' END, "       \
+  "finished = CASE WHEN attempts >= $2 THEN $1 ELSE finished END, updated = $1, "               \
+  "progress = CASE WHEN attempts >= $2 THEN progress ELSE 0 END, leased_until = NULL, "         \
+  "error = CASE WHEN attempts >= $2 THEN " ABANDONED(why) " ELSE error END, "                   \
+  "message = CASE WHEN attempts >= $2 THEN 'abandoned after ' || attempts || ' attempts: "      \
+  why "' ELSE '" requeued "' END "
+#define REAP_COUNT                                                                             \
+  " RETURNING status) SELECT count(*) FILTER (WHERE status = 'failed'), count(*) FILTER "      \
+  "(WHERE status = 'accepted'), CASE WHEN count(*) FILTER (WHERE status = 'accepted') > 0 "     \
+  "THEN pg_notify('hsusim_jobs', '') END FROM r"
+    [W_REAP] = "WITH r AS (" REAP_SET("its worker stopped renewing the lease",
+                                      "queued again: the lease of its worker expired")
+               "WHERE status = 'running' AND leased_until < " DB_NOW_MS REAP_COUNT,
     /* start-up recovery keeps leases: only expired ones are taken back (other nodes may be
      * running the others) */
-    [W_RECOVER_FAIL] = "UPDATE jobs SET status = 'failed', finished = $1, updated = $1, "
-                       "leased_until = NULL, error = " ABANDONED("the server stopped while the job was running")
-                       ", message = 'abandoned after ' || attempts || ' attempts: the server "
-                       "stopped while the job was running' WHERE status = 'running' AND "
-                       "coalesce(leased_until, 0) < " DB_NOW_MS " AND attempts >= $2",
-    [W_RECOVER_REQUEUE] = "WITH r AS (UPDATE jobs SET status = 'accepted', progress = 0, "
-                          "updated = $1, leased_until = NULL, message = 'queued again after a "
-                          "server restart' WHERE status = 'running' AND coalesce(leased_until, "
-                          "0) < " DB_NOW_MS " RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 "
-                          "THEN pg_notify('hsusim_jobs', '') END FROM r",
+    [W_RECOVER] = "WITH r AS (" REAP_SET("the server stopped while the job was running",
+                                         "queued again after a server restart")
+                  "WHERE status = 'running' AND coalesce(leased_until, 0) < " DB_NOW_MS REAP_COUNT,
     [W_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
                       "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
                       "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT $1",
@@ -462,13 +453,6 @@ struct pg {
   atomic_int backoff;             /* ms of the next wait after a failed connection attempt */
   pthread_mutex_t llock;          /* guards listen */
   PGconn *listen;                 /* LISTEN hsusim_jobs (store_wait_work) */
-  /* group commit of inserts, as in the SQLite store */
-  pthread_mutex_t qlock;
-  pthread_cond_t qcond;
-  struct store_insert *queue;
-  int qstop, qthread_started, qbusy;
-  pthread_t qthread;
-  atomic_ullong batches, batched;
 };
 
 static int64_t mono_ms(void)
@@ -693,7 +677,6 @@ static void col_copy(char *dst, size_t n, const PGresult *r, int row, int col)
 
 /* ---- open / close / health */
 
-static void *inserter_main(void *arg);
 static const struct store_ops pg_ops;
 static void pg_close(struct store *base);
 
@@ -754,8 +737,6 @@ int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu
   atomic_store(&pg->backoff, 50);
   pthread_mutex_init(&pg->plock, NULL);
   pthread_mutex_init(&pg->llock, NULL);
-  pthread_mutex_init(&pg->qlock, NULL);
-  pthread_cond_init(&pg->qcond, NULL);
   struct pgc *c = pg->uri ? conn_get(pg, 1, err) : NULL;
   if (!c)
     goto fail;
@@ -763,11 +744,6 @@ int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu
   conn_put(pg, c, 1);
   if (rc != 0)
     goto fail;
-  if (pthread_create(&pg->qthread, NULL, inserter_main, pg) != 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
-    goto fail;
-  }
-  pg->qthread_started = 1;
   *out = &pg->base;
   return 0;
 fail:
@@ -778,13 +754,6 @@ fail:
 static void pg_close(struct store *base)
 {
   struct pg *pg = base->be;
-  if (pg->qthread_started) {
-    pthread_mutex_lock(&pg->qlock);
-    pg->qstop = 1;
-    pthread_cond_broadcast(&pg->qcond);
-    pthread_mutex_unlock(&pg->qlock);
-    pthread_join(pg->qthread, NULL);
-  }
   for (int k = 0; k < 2; k++)
     while (pg->pool[k]) {
       struct pgc *c = pg->pool[k];
@@ -795,8 +764,6 @@ static void pg_close(struct store *base)
   PQfinish(pg->listen);
   pthread_mutex_destroy(&pg->plock);
   pthread_mutex_destroy(&pg->llock);
-  pthread_mutex_destroy(&pg->qlock);
-  pthread_cond_destroy(&pg->qcond);
   free(pg->uri);
   free(pg);
 }
@@ -843,25 +810,21 @@ static int pg_schema_version(struct store *base)
   return v;
 }
 
-/* Runs the fail statement then the requeue statement of a reap (both: now $1, max $2). */
-static int reap_pair(struct pg *pg, int qf, int qr, int64_t now, int max_attempts,
-                     int *requeued, int *failed, struct hsu_err *err)
+/* Runs reap statement q (W_REAP or W_RECOVER: now $1, max attempts $2). */
+static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *requeued,
+                    int *failed, struct hsu_err *err)
 {
   *requeued = *failed = 0;
   struct prm p = {0};
   p_i(&p, now);
   p_i(&p, max_attempts);
-  int n = exec1(pg, 1, qf, &p, err);
-  if (n < 0)
-    return -1;
-  *failed = n;
-  p.n = 1;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
     return -1;
-  PGresult *r = run(c, qr, &p, err);
+  PGresult *r = run(c, q, &p, err);
   if (r) {
-    *requeued = (int)col_i(r, 0, 0);
+    *failed = (int)col_i(r, 0, 0);
+    *requeued = (int)col_i(r, 0, 1);
     PQclear(r);
   }
   conn_put(pg, c, 1);
@@ -871,15 +834,13 @@ static int reap_pair(struct pg *pg, int qf, int qr, int64_t now, int max_attempt
 static int pg_recover(struct store *base, int max_attempts, int *requeued, int *failed,
                       struct hsu_err *err)
 {
-  return reap_pair(base->be, W_RECOVER_FAIL, W_RECOVER_REQUEUE, wall_ms(), max_attempts,
-                   requeued, failed, err);
+  return reap_run(base->be, W_RECOVER, wall_ms(), max_attempts, requeued, failed, err);
 }
 
 static int pg_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
                    struct hsu_err *err)
 {
-  return reap_pair(base->be, W_REAP_FAIL, W_REAP_REQUEUE, now, max_attempts, requeued, failed,
-                   err);
+  return reap_run(base->be, W_REAP, now, max_attempts, requeued, failed, err);
 }
 
 static int pg_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1025,8 +986,10 @@ static int insert_landed(struct pg *pg, const struct store_insert *in)
 }
 
 /* One transaction of inserts (n of them from in, linked by next): 0 committed, -1 rolled back. */
-static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hsu_err *err)
+static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
+                           struct hsu_err *err)
 {
+  struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
     return -1;
@@ -1034,7 +997,6 @@ static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hs
   int ok = cmd(c, "BEGIN", err) == 0;
   for (int k = 0; ok && in && k < n; k++, in = in->next) {
     ok = insert_one(c, in, err) == 0;
-    atomic_fetch_add(&pg->batched, 1);
   }
   /* one notification per transaction, delivered at the commit */
   ok = ok && cmd(c, "SELECT pg_notify('hsusim_jobs', '')", err) == 0;
@@ -1047,95 +1009,6 @@ static int insert_batch(struct pg *pg, struct store_insert *in, int n, struct hs
     return 0; /* committed by an earlier try whose reply was lost */
   }
   return ok ? 0 : -1;
-}
-
-static int pg_job_insert(struct store *base, const char *id, const char *process,
-                         const char *inputs, const json_t *tags, int priority, int64_t now,
-                         struct hsu_err *err)
-{
-  char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
-  struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
-                            .tags_text = tags_text, .priority = priority, .now = now};
-  int rc = insert_batch(base->be, &in, 1, err);
-  free(tags_text);
-  return rc;
-}
-
-/* The group-commit thread: every insert queued meanwhile goes into one transaction; if the
- * batch fails, each insert is retried alone, so one bad row fails only its own request. */
-static void *inserter_main(void *arg)
-{
-  struct pg *pg = arg;
-  pthread_mutex_lock(&pg->qlock);
-  for (;;) {
-    while (!pg->queue && !pg->qstop)
-      pthread_cond_wait(&pg->qcond, &pg->qlock);
-    if (!pg->queue && pg->qstop)
-      break;
-    struct store_insert *batch = NULL;
-    int n = 0;
-    while (pg->queue) { /* reverse into arrival order */
-      struct store_insert *x = pg->queue;
-      pg->queue = x->next;
-      x->next = batch;
-      batch = x;
-      n++;
-    }
-    pg->qbusy = 1;
-    pthread_mutex_unlock(&pg->qlock);
-    struct hsu_err err = {0};
-    int ok = insert_batch(pg, batch, n, &err) == 0;
-    atomic_fetch_add(&pg->batches, 1);
-    for (struct store_insert *x = batch; x; x = x->next) {
-      x->rc = 0;
-      if (!ok) {
-        memset(&x->err, 0, sizeof x->err);
-        x->rc = insert_batch(pg, x, 1, &x->err);
-      }
-    }
-    for (struct store_insert *x = batch; x;) {
-      struct store_insert *next = x->next; /* x may be freed by its callback */
-      x->done(x, x->ud);
-      x = next;
-    }
-    pthread_mutex_lock(&pg->qlock);
-    pg->qbusy = 0;
-    pthread_cond_broadcast(&pg->qcond);
-  }
-  pthread_mutex_unlock(&pg->qlock);
-  return NULL;
-}
-
-static int pg_job_insert_async(struct store *base, struct store_insert *in)
-{
-  struct pg *pg = base->be;
-  pthread_mutex_lock(&pg->qlock);
-  if (pg->qstop || !pg->qthread_started) {
-    pthread_mutex_unlock(&pg->qlock);
-    return -1;
-  }
-  in->next = pg->queue;
-  pg->queue = in;
-  pthread_cond_signal(&pg->qcond);
-  pthread_mutex_unlock(&pg->qlock);
-  return 0;
-}
-
-static void pg_batch_stats(struct store *base, unsigned long long *batches,
-                           unsigned long long *rows)
-{
-  struct pg *pg = base->be;
-  *batches = atomic_load(&pg->batches);
-  *rows = atomic_load(&pg->batched);
-}
-
-static void pg_flush(struct store *base)
-{
-  struct pg *pg = base->be;
-  pthread_mutex_lock(&pg->qlock);
-  while (pg->queue || pg->qbusy)
-    pthread_cond_wait(&pg->qcond, &pg->qlock);
-  pthread_mutex_unlock(&pg->qlock);
 }
 
 /* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
@@ -1160,36 +1033,6 @@ static int pg_job_get(struct store *base, const char *id, struct store_job *out,
   int rc = PQntuples(r) ? 0 : 1;
   if (rc == 0)
     job_from_row(r, 0, out);
-  PQclear(r);
-  return rc;
-}
-
-static int pg_job_list(struct store *base, int status, const char *process, const char *tag,
-                       int64_t before, int limit, store_job_fn fn, void *ud, int *more,
-                       struct hsu_err *err)
-{
-  *more = 0;
-  struct prm p = {0};
-  p_s(&p, status >= 0 ? store_status_name(status) : NULL);
-  p_s(&p, process);
-  p_s(&p, tag);
-  p_i(&p, before > 0 ? before : INT64_MAX);
-  p_i(&p, limit + 1);
-  PGresult *r = read_q(base->be, Q_JOB_LIST, &p, err);
-  if (!r)
-    return -1;
-  int rc = 0, n = PQntuples(r);
-  for (int i = 0; i < n && rc == 0; i++) {
-    if (i == limit) {
-      *more = 1;
-      break;
-    }
-    struct store_job j;
-    job_from_row(r, i, &j);
-    if (fn(ud, &j) != 0)
-      rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
-    store_job_clear(&j);
-  }
   PQclear(r);
   return rc;
 }
@@ -1963,12 +1806,8 @@ static const struct store_ops pg_ops = {
     .writable = pg_writable,
     .schema_version = pg_schema_version,
     .recover = pg_recover,
-    .job_insert = pg_job_insert,
-    .job_insert_async = pg_job_insert_async,
-    .batch_stats = pg_batch_stats,
-    .flush = pg_flush,
+    .insert_batch = pg_insert_batch,
     .job_get = pg_job_get,
-    .job_list = pg_job_list,
     .job_query = pg_job_query,
     .cb_watching = pg_cb_watching,
     .cb_queue = pg_cb_queue,

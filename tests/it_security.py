@@ -263,8 +263,16 @@ def sql_grep():
                        glob.glob(os.path.join(SRC, "api", "*.c"))):
         with open(path) as f:
             text = strip_comments(f.read())
-        macros = [m.group(1) for m in re.finditer(
-            r'^#define[ \t]+(\w+)[ \t]+((?:"(?:\\.|[^"\\])*"[ \t]*)+)$', text, re.M)]
+        # object-like macros made of string literals, and (to a fixed point) of literals and
+        # such macros
+        defs = {m.group(1): m.group(2) for m in re.finditer(
+            r'^#define[ \t]+(\w+)[ \t]+(\S[^\n]*)$', text, re.M)}
+        macros = []
+        while True:
+            more = [n for n, body in defs.items() if n not in macros and is_literal(body, macros)]
+            if not more:
+                break
+            macros += more
         tables = {}
         for m in re.finditer(r"static\s+const\s+char\s*\*\s*const\s+(\w+)\s*\[[^\]]*\]\s*=\s*\{(.*?)\};",
                              text, re.S):

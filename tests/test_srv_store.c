@@ -45,6 +45,23 @@ static int count_cb(void *ud, const struct store_job *j)
   return 0;
 }
 
+/* One page of the job list (store_job_query, newest first, rows counted by count_cb in acc):
+ * statuses mask (0 any), one process or NULL (any of the processes this file stores), a tag
+ * or NULL, seq < before (0 from the newest). *older: a matching row follows the page. */
+static int list_page(struct store *st, unsigned mask, const char *process, const char *tag,
+                     int64_t before, int limit, int64_t acc[2], int *older, struct hsu_err *err)
+{
+  struct store_job_filter f = {.status_mask = mask, .tag = tag, .before = before,
+                               .limit = limit};
+  static const char *const any[] = {"hsu-sine", "hsu-sweep", "ride"};
+  f.process_all = !process;
+  for (int i = 0; i < (process ? 1 : 3); i++)
+    f.process[f.n_process++] = process ? process : any[i];
+  int64_t matched = 0, first = 0, last = 0;
+  int newer = 0;
+  return store_job_query(st, &f, count_cb, acc, &matched, older, &newer, &first, &last, err);
+}
+
 /* Leases (schema/005_leases.sql): claimed at t, lease 1 s. */
 static void test_leases(struct store *st)
 {
@@ -555,15 +572,15 @@ static void test_store(const char *db)
   int64_t acc[2] = {0, 0};
   int more = 0, pages = 0;
   do {
-    CHECK(store_job_list(st, -1, NULL, "page", acc[0], 10, count_cb, acc, &more, &err) == 0);
+    CHECK(list_page(st, 0, NULL, "page", acc[0], 10, acc, &more, &err) == 0);
     pages++;
   } while (more && pages < 10);
   CHECK(acc[1] == 25 && pages == 3);
   int64_t acc2[2] = {0, 0};
-  CHECK(store_job_list(st, STORE_DISMISSED, NULL, NULL, 0, 100, count_cb, acc2, &more, &err) == 0);
+  CHECK(list_page(st, 1u << STORE_DISMISSED, NULL, NULL, 0, 100, acc2, &more, &err) == 0);
   CHECK(acc2[1] == 2 && !more);
   int64_t acc3[2] = {0, 0};
-  CHECK(store_job_list(st, -1, "hsu-sweep", NULL, 0, 100, count_cb, acc3, &more, &err) == 0);
+  CHECK(list_page(st, 0, "hsu-sweep", NULL, 0, 100, acc3, &more, &err) == 0);
   CHECK(acc3[1] == 1);
   int64_t counts[STORE_NSTATUS];
   CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25 &&
