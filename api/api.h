@@ -54,7 +54,7 @@ struct api_control {
  * `const struct api_process api_proc_<name>` (id, title, description, inputs, and either
  * `run` or the three case functions, plus `csv`); declare it in api_internal.h and add its
  * address to `processes` in api_proc.c in API.md's order. A new parameter-set kind (rig_data)
- * is one line in api_kind_table (api_tables.c); presets are lines in api_preset_table.
+ * is one line in api_kind_table (api_kinds.c); presets are lines in api_preset_table.
  * Resolution, validation, defaults, schemas, descriptions, field docs and the CLI then cover
  * it with no other change. */
 

@@ -24,63 +24,11 @@
 
 #define API_MAX_DEPTH 8 /* presets starting from presets / parameter sets: guard against loops */
 
-void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
-{
-  char msg[400], where[API_PTR_MAX];
-  va_list ap;
-  va_start(ap, fmt);
-  api_vfmt(msg, sizeof msg, fmt, ap);
-  va_end(ap);
-  api_fmt(where, sizeof where, "%s", ptr ? ptr : "");
-  json_t *e = json_pack("{s:s, s:s}", "pointer", where, "message", msg);
-  if (!e) /* never drop an error: a fixed one in its place */
-    e = json_pack("{s:s, s:s}", "pointer", "", "message",
-                  "invalid input (the error message could not be built)");
-  if (!e || json_array_append_new(ctx->errors, e) < 0)
-    ctx->lost++; /* out of memory: still counted, so the resolution fails */
-}
-
-size_t api_ctx_nerr(const struct api_ctx *ctx)
-{
-  return json_array_size(ctx->errors) + ctx->lost;
-}
-
-/* JSON Pointer of member `key` under `ptr` (RFC 6901 escaping), cut at a code-point boundary
- * when it does not fit. */
-void api_ptr_member(char *out, size_t size, const char *ptr, const char *key)
-{
-  if (size == 0)
-    return;
-  api_fmt(out, size, "%s", ptr);
-  hsu_ptr_append(out, size, key);
-  api_utf8_clean(out);
-}
-
 static void ptr_index(char *out, size_t size, const char *ptr, size_t i)
 {
   char num[24];
   api_fmt(num, sizeof num, "%zu", i);
   api_ptr_member(out, size, ptr, num);
-}
-
-const struct api_field *api_field_find(const struct api_field *fields, const char *name)
-{
-  if (!name)
-    return NULL;
-  for (const struct api_field *f = fields; f && f->name; f++)
-    if (strcmp(f->name, name) == 0)
-      return f;
-  return NULL;
-}
-
-const struct api_variant *api_variant_find(const struct api_object *o, const char *type)
-{
-  if (!type)
-    return NULL;
-  for (const struct api_variant *v = o->variants; v && v->type; v++)
-    if (strcmp(v->type, type) == 0)
-      return v;
-  return NULL;
 }
 
 /* Levenshtein distance, capped (names are short). */
@@ -809,39 +757,6 @@ static json_t *schema_obj(const struct api_object *o, int dialect, int inherit)
 }
 
 /* ---- markdown */
-
-void api_buf_printf(struct api_buf *b, const char *fmt, ...)
-{
-  if (b->failed)
-    return;
-  va_list ap;
-  va_start(ap, fmt);
-  va_list ap2;
-  va_copy(ap2, ap);
-  int n = vsnprintf(NULL, 0, fmt, ap);
-  va_end(ap);
-  if (n < 0) {
-    b->failed = 1;
-    va_end(ap2);
-    return;
-  }
-  if (b->len + (size_t)n + 1 > b->cap) {
-    size_t cap = b->cap ? b->cap : 1024;
-    while (cap < b->len + (size_t)n + 1)
-      cap *= 2;
-    char *p = realloc(b->p, cap);
-    if (!p) {
-      b->failed = 1;
-      va_end(ap2);
-      return;
-    }
-    b->p = p;
-    b->cap = cap;
-  }
-  vsnprintf(b->p + b->len, b->cap - b->len, fmt, ap2);
-  va_end(ap2);
-  b->len += (size_t)n;
-}
 
 static const char *type_label(const struct api_field *f)
 {

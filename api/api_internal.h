@@ -101,7 +101,7 @@ struct api_ctx {
   size_t lost;                    /* errors that could not be recorded (out of memory) */
 };
 
-/* Appends {"pointer", "message"} to ctx->errors; message and pointer are cut at code-point
+/* Appends {"pointer", "message"} (api_ctx.c) to ctx->errors; message and pointer are cut at code-point
  * boundaries. Never drops an error: if the document cannot be built a fixed one is appended,
  * and if even that fails (out of memory) ctx->lost counts it. */
 void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
@@ -119,7 +119,8 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
 /* JSON Schema of an object. dialect: API_SCHEMA_OGC or API_SCHEMA_2020_12 (api.h). */
 json_t *api_schema_object(const struct api_object *o, int dialect);
 
-/* Markdown table(s) of an object's fields (one per variant), appended to a growing buffer. */
+/* Markdown table(s) of an object's fields (one per variant), appended to a growing buffer
+ * (api_buf_printf: api_text.c). */
 struct api_buf {
   char *p;
   size_t len, cap;
@@ -128,7 +129,7 @@ struct api_buf {
 void api_buf_printf(struct api_buf *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 void api_fields_markdown(const struct api_object *o, struct api_buf *b);
 
-/* Field lookup in a table (NULL if unknown). */
+/* Field lookup in a table (NULL if unknown; api_ctx.c). */
 const struct api_field *api_field_find(const struct api_field *fields, const char *name);
 const struct api_variant *api_variant_find(const struct api_object *o, const char *type);
 
@@ -143,7 +144,7 @@ struct api_preset {
 extern const struct api_preset api_preset_table[]; /* terminated by kind == NULL */
 const struct api_preset *api_preset_find(const char *kind, const char *name);
 
-/* The parameter-set kinds: kind -> table (terminated by kind == NULL). */
+/* The parameter-set kinds: kind -> table (terminated by kind == NULL; api_kinds.c). */
 struct api_kind {
   const char *kind;
   const struct api_object *obj;
@@ -212,7 +213,7 @@ extern const struct api_process api_proc_study; /* api_study.c */
 
 const struct api_process *api_process_find(const char *id);
 
-/* The names of enum hsu_gas_model, in its order (api_util.c; hsu_params.h names it). */
+/* The names of enum hsu_gas_model, in its order (api_convert.c; hsu_params.h names it). */
 extern const char *const api_gas_models[];
 
 /* ---- helpers shared by the process files (api_util.c) */
@@ -237,10 +238,11 @@ json_t *api_real_array(const double *v, size_t n);
 /* json_object_set_new that records failures in *bad. */
 void api_set(json_t *o, const char *key, json_t *v, int *bad);
 
-/* HSU unit parameters from a resolved unit object. Returns 0 or -1 with err (internal). */
+/* HSU unit parameters from a resolved unit object (api_convert.c). Returns 0 or -1 with err
+ * (internal). */
 int api_unit_to_params(const json_t *unit, struct hsu_params *p, struct hsu_err *err);
 
-/* Core vehicle / road from resolved objects (api_ride.c). Profile arrays of the road are
+/* Core vehicle / road from resolved objects (api_convert.c). Profile arrays of the road are
  * malloc'd into *xbuf, *zbuf (caller frees; NULL for other roads). Return 0 or -1 (err). */
 int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err *err);
 int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, double **zbuf,
@@ -279,7 +281,7 @@ void api_csv_case_end(struct api_buf *b, const json_t *c);
  * is undefined (n < 2, or x or y constant) or on allocation failure (api_study.c). */
 double api_spearman(const double *x, const double *y, size_t n);
 
-/* CSV helpers: a number in the shortest form that reads back to the same double (%g with
+/* CSV helpers (api_text.c): a number in the shortest form that reads back to the same double (%g with
  * 1..17 digits), a JSON value cell (empty for null / missing). */
 void api_csv_number(struct api_buf *b, double x);
 void api_csv_value(struct api_buf *b, const json_t *v);

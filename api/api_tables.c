@@ -538,10 +538,3 @@ const struct api_preset *api_preset_find(const char *kind, const char *name)
   return NULL;
 }
 
-const struct api_kind api_kind_table[] = {
-    {"hsu_unit", &api_obj_unit},
-    {"vehicle", &api_obj_vehicle},
-    {"suspension", &api_obj_suspension},
-    {"road", &api_obj_road},
-    {"rig_data", &api_obj_rig_data},
-    {NULL, NULL}};

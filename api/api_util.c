@@ -1,6 +1,7 @@
 /*
  * api_util.c - small helpers shared by the process files: typed reads of resolved inputs,
- * JSON numbers that never carry NaN, the unit converter, run control, CSV cells.
+ * JSON numbers that never carry NaN, run control, solver statistics. (Text and CSV cells:
+ * api_text.c; the converters to the core: api_convert.c.)
  */
 #include "api_internal.h"
 
@@ -109,39 +110,6 @@ void api_set(json_t *o, const char *key, json_t *v, int *bad)
     *bad = 1;
 }
 
-const char *const api_gas_models[] = {"polytropic", "thermal", NULL}; /* enum hsu_gas_model */
-
-int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *err)
-{
-  int bad = 0;
-  memset(p, 0, sizeof *p);
-  /* every field of the list in hsu_params.h; an optional one (API_OPT: thermal_time_constant,
-   * needed by the thermal gas only) only when present; the enum by its name's index */
-#define REAL(f, unit, use, lo, lk, hi, hk, def, flags, ...)                                    \
-  if (!((flags) & API_OPT) || json_object_get(u, #f))                                          \
-    p->f = api_num(u, #f, &bad);
-#define INT(f, ...) p->f = (int)api_int(u, #f, &bad);
-#define ENUM(f, def, flags, list, ...) p->f = api_enum(u, #f, list, &bad);
-  HSU_UNIT_PARAMS(REAL, INT, ENUM)
-#undef REAL
-#undef INT
-#undef ENUM
-  const json_t *vs = json_object_get(u, "valves");
-  static const char *const dir[2] = {"compression", "rebound"}; /* enum hsu_valve_dir */
-  for (int i = 0; i < 2 && vs; i++) {
-    const json_t *v = json_object_get(vs, dir[i]);
-    if (!v)
-      continue;
-    p->valves[i].present = 1;
-#define VALVE(f, ...) p->valves[i].f = api_num(v, #f, &bad);
-    HSU_VALVE_PARAMS(VALVE)
-#undef VALVE
-  }
-  if (bad)
-    return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");
-  return 0;
-}
-
 static void progress_thunk(void *ud, double fraction)
 {
   const struct api_progress_map *m = ud;
@@ -194,145 +162,6 @@ json_t *api_solver_json(const struct hsu_solver_stats *s)
   if (o && s->method) /* which integrator (ride: "exact" or "cvode") */
     json_object_set_new(o, "method", json_string(s->method));
   return o;
-}
-
-/* The shortest %g form (up to 17 digits) that reads back to the same double: 0.04, not
- * 0.040000000000000001 (API.md's 2026-12-16 revision). */
-void api_csv_number(struct api_buf *b, double x)
-{
-  char t[40];
-  for (int prec = 1; prec <= 17; prec++) {
-    snprintf(t, sizeof t, "%.*g", prec, x);
-    if (prec == 17 || strtod(t, NULL) == x)
-      break;
-  }
-  api_buf_printf(b, "%s", t);
-}
-
-void api_csv_value(struct api_buf *b, const json_t *v)
-{
-  if (json_is_real(v))
-    api_csv_number(b, json_real_value(v));
-  else if (json_is_integer(v))
-    api_buf_printf(b, "%lld", (long long)json_integer_value(v));
-  else if (json_is_true(v))
-    api_buf_printf(b, "true");
-  else if (json_is_false(v))
-    api_buf_printf(b, "false");
-  else if (json_is_string(v)) {
-    /* RFC 4180 quoting */
-    const char *s = json_string_value(v);
-    if (strpbrk(s, ",\"\n\r")) {
-      api_buf_printf(b, "\"");
-      for (; *s; s++) {
-        if (*s == '"')
-          api_buf_printf(b, "\"\"");
-        else
-          api_buf_printf(b, "%c", *s);
-      }
-      api_buf_printf(b, "\"");
-    } else {
-      api_buf_printf(b, "%s", s);
-    }
-  }
-}
-
-/* ---- text cut at code-point boundaries */
-
-/* Length of the valid UTF-8 sequence at s (RFC 3629: no overlong forms, no surrogates, at
- * most U+10FFFF), 0 if s does not start one. */
-static size_t utf8_seq(const unsigned char *s)
-{
-  unsigned char c = s[0];
-  if (c < 0x80)
-    return 1;
-  size_t n;
-  unsigned char lo = 0x80, hi = 0xBF; /* range of the second byte */
-  if (c >= 0xC2 && c <= 0xDF) {
-    n = 2;
-  } else if (c >= 0xE0 && c <= 0xEF) {
-    n = 3;
-    if (c == 0xE0)
-      lo = 0xA0; /* overlong */
-    else if (c == 0xED)
-      hi = 0x9F; /* surrogates */
-  } else if (c >= 0xF0 && c <= 0xF4) {
-    n = 4;
-    if (c == 0xF0)
-      lo = 0x90; /* overlong */
-    else if (c == 0xF4)
-      hi = 0x8F; /* above U+10FFFF */
-  } else {
-    return 0;
-  }
-  if (s[1] < lo || s[1] > hi)
-    return 0; /* also stops at the terminating NUL */
-  for (size_t i = 2; i < n; i++)
-    if (s[i] < 0x80 || s[i] > 0xBF)
-      return 0;
-  return n;
-}
-
-size_t api_utf8_clean(char *s)
-{
-  if (!s)
-    return 0;
-  unsigned char *r = (unsigned char *)s, *w = r;
-  while (*r) {
-    size_t n = utf8_seq(r);
-    if (n == 0) {
-      r++; /* a byte of a cut character: dropped */
-      continue;
-    }
-    if (w != r)
-      memmove(w, r, n);
-    w += n;
-    r += n;
-  }
-  *w = '\0';
-  return (size_t)(w - (unsigned char *)s);
-}
-
-int api_utf8_valid(const char *s)
-{
-  const unsigned char *p = (const unsigned char *)s;
-  while (*p) {
-    size_t n = utf8_seq(p);
-    if (n == 0)
-      return 0;
-    p += n;
-  }
-  return 1;
-}
-
-int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)
-{
-  if (size == 0)
-    return 0;
-  if (vsnprintf(out, size, fmt, ap) < 0)
-    out[0] = '\0';
-  return (int)api_utf8_clean(out);
-}
-
-int api_fmt(char *out, size_t size, const char *fmt, ...)
-{
-  va_list ap;
-  va_start(ap, fmt);
-  int n = api_vfmt(out, size, fmt, ap);
-  va_end(ap);
-  return n;
-}
-
-const char *api_clip(char *out, size_t size, const char *s)
-{
-  size_t n = strlen(s ? s : "");
-  if (n < size) {
-    memcpy(out, s ? s : "", n + 1);
-    return out;
-  }
-  api_fmt(out, size - 3, "%s", s); /* size > 3 (API_CLIP_MAX) */
-  strcat(out, "...");
-  return out;
 }
 
 int api_result_meta_member(const char *key)

@@ -117,6 +117,8 @@ enum srv_outcome { SRV_OUT_SUCCESSFUL, SRV_OUT_FAILED, SRV_OUT_DISMISSED, SRV_NO
 struct srv_metrics {
   const char *procs[SRV_MAX_PROCS]; /* process ids, copied once at init (label order) */
   int nprocs;
+  const char *routes[SRV_MAX_ROUTES]; /* route names (metrics labels), given at init */
+  int nroutes;
   atomic_ullong http[SRV_MAX_ROUTES][SRV_NCODES]; /* requests by route and code index */
   pthread_mutex_t lock;                          /* guards the job counters below */
   unsigned long long jobs[SRV_MAX_PROCS][SRV_NOUTCOMES];
@@ -166,12 +168,20 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err);
 /* SIGTERM: stop accepting, drain within cfg.grace, re-queue the rest, checkpoint, free. */
 void srv_stop(struct srv *s);
 
-void srv_metrics_init(struct srv_metrics *m);
+/* routes[0..nroutes-1]: the route names, index = route (borrowed: static strings). */
+void srv_metrics_init(struct srv_metrics *m, const char *const *routes, int nroutes);
 void srv_metrics_free(struct srv_metrics *m);
 void srv_metrics_http(struct srv *s, int route, int status);
 void srv_metrics_job(struct srv *s, const char *process, int outcome, double seconds);
+/* What the metrics show of the other parts, read by the caller (the metrics depend on no
+ * other server part but the store). */
+struct srv_gauges {
+  int workers;          /* worker threads alive */
+  int workers_busy;     /* workers running a job or a case */
+  const char *callbacks; /* the callback sender's exposition text, or NULL */
+};
 /* Prometheus text exposition; malloc'd. */
-char *srv_metrics_render(struct srv *s, size_t *len);
+char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len);
 
 /* ---- worker pool and synchronous waiters (srv_pool.c) */
 
@@ -205,7 +215,11 @@ void srv_pool_release_waiters(struct srv *s);
 void srv_wait_remove(struct srv *s, struct srv_waiter *w);
 void srv_wait_notify(struct srv *s, const char *id);
 
-/* ---- HTTP (srv_http.c, srv_handlers.c, srv_static.c) */
+/* ---- HTTP (srv_http.c, srv_reply.c, srv_handlers.c, srv_jobs.c, srv_static.c) */
+
+/* OGC API - Processes - Part 1: exception types and link relations. */
+#define OGC_EXC "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
+#define OGC_REL "http://www.opengis.net/def/rel/ogc/1.0/"
 
 #define SRV_MAX_PARAMS 2
 
@@ -262,7 +276,7 @@ void srv_resumed(struct srv_req *r);
 /* Frees r's body and gives its reservation back (after parsing, and at completion). */
 void srv_body_release(struct srv_req *r);
 
-/* Reply helpers: they queue the response (adding X-Request-Id and CORS headers), record
+/* Reply helpers (srv_reply.c): they queue the response (adding X-Request-Id and CORS headers), record
  * metrics, and return MHD_YES/MHD_NO for the access handler. */
 enum MHD_Result srv_queue(struct srv_req *r, int status, struct MHD_Response *resp);
 /* Builds a response from doc (steals it) as api_dumps text with the given content type. */
@@ -279,6 +293,8 @@ enum MHD_Result srv_bad_param(struct srv_req *r, const char *name, const char *m
 /* A new link object {href, rel, type, title}; type and title may be NULL (then left out). */
 json_t *srv_link_new(const char *href, const char *rel, const char *type, const char *title);
 const char *srv_header(struct srv_req *r, const char *name);
+/* 1 if origin is one of --cors's origins (or --cors has "*"). */
+int srv_origin_allowed(struct srv *s, const char *origin);
 const char *srv_query(struct srv_req *r, const char *name);
 /* Content-Type text/csv (any parameters)? */
 int srv_is_csv_type(const char *ct);
@@ -310,14 +326,10 @@ enum MHD_Result srv_h_metrics(struct srv_req *r);
 /* Static files: serves path under root (a realpath), 404 if absent, 403 on an escape. */
 enum MHD_Result srv_static(struct srv_req *r, const char *root, const char *path);
 
-/* Job status document (OGC statusInfo) of a stored job: new reference. */
+/* Job status document (OGC statusInfo) of a stored job: new reference (srv_jobs.c). */
 json_t *srv_status_doc(const struct store_job *j);
 
 /* The api_env lookup: parameter sets from the store. */
 json_t *srv_pset_lookup(void *ud, const char *id, struct hsu_err *err);
-
-/* Route names for metrics (index = route). */
-int srv_route_count(void);
-const char *srv_route_name(int route);
 
 #endif

@@ -17,8 +17,6 @@
 #include <strings.h>
 #include <zlib.h>
 
-#define OGC_EXC "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
-#define OGC_REL "http://www.opengis.net/def/rel/ogc/1.0/"
 #define OGC_CONF "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
 
 /* Limits of the execution body's own members (the inputs have api/'s limits). */
@@ -133,54 +131,6 @@ enum MHD_Result srv_h_process(struct srv_req *r)
   json_array_append_new(links, srv_link_new(exec, OGC_REL "execute", "application/json",
                                         "execute (POST)"));
   return srv_reply_json(r, 200, d);
-}
-
-/* ---- job status documents */
-
-json_t *srv_status_doc(const struct store_job *j)
-{
-  char t[32], href[64], res[80], csv[96];
-  json_t *d = json_object();
-  json_object_set_new(d, "jobID", json_string(j->id));
-  json_object_set_new(d, "processID", json_string(j->process));
-  json_object_set_new(d, "type", json_string("process"));
-  json_object_set_new(d, "status", json_string(store_status_name(j->status)));
-  json_object_set_new(d, "message", json_string(j->message ? j->message : ""));
-  srv_time_format(j->created, t);
-  json_object_set_new(d, "created", json_string(t));
-  if (j->started) {
-    srv_time_format(j->started, t);
-    json_object_set_new(d, "started", json_string(t));
-  }
-  if (j->finished) {
-    srv_time_format(j->finished, t);
-    json_object_set_new(d, "finished", json_string(t));
-  }
-  srv_time_format(j->updated, t);
-  json_object_set_new(d, "updated", json_string(t));
-  json_object_set_new(d, "progress", json_integer(j->progress));
-  json_t *tags = j->tags ? json_loads(j->tags, 0, NULL) : NULL;
-  json_object_set_new(d, "tags", tags ? tags : json_array());
-  json_object_set_new(d, "priority", json_integer(j->priority));
-  json_object_set_new(d, "attempts", json_integer(j->attempts));
-  api_fmt(href, sizeof href, "/jobs/%s", j->id);
-  json_t *links = json_array();
-  json_array_append_new(links, srv_link_new(href, "self", "application/json", "job status"));
-  api_fmt(res, sizeof res, "/jobs/%s/inputs", j->id);
-  json_array_append_new(links, srv_link_new(res, "describedby", "application/json",
-                                        "inputs: the job document, resolved, for hsusim run"));
-  if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
-    api_fmt(res, sizeof res, "/jobs/%s/results", j->id);
-    json_array_append_new(links, srv_link_new(res, OGC_REL "results", "application/json",
-                                          j->status == STORE_FAILED ? "problem document"
-                                                                    : "results"));
-    if (j->status == STORE_SUCCESSFUL) {
-      api_fmt(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
-      json_array_append_new(links, srv_link_new(csv, "alternate", "text/csv", "results as CSV"));
-    }
-  }
-  json_object_set_new(d, "links", links);
-  return d;
 }
 
 static enum MHD_Result no_such_job(struct srv_req *r, const char *id)
@@ -1395,7 +1345,10 @@ enum MHD_Result srv_h_readyz(struct srv_req *r)
 enum MHD_Result srv_h_metrics(struct srv_req *r)
 {
   size_t n = 0;
-  char *text = srv_metrics_render(r->srv, &n);
+  char *cb = srv_callback_metrics(r->srv);
+  struct srv_gauges g = {srv_pool_alive(r->srv), srv_pool_busy(r->srv), cb};
+  char *text = srv_metrics_render(r->srv, &g, &n);
+  free(cb);
   if (!text)
     return srv_reply_problem(r, 500, "internal", "Internal error", "cannot render metrics");
   struct MHD_Response *resp = MHD_create_response_from_buffer_with_free_callback(n, text, free);

@@ -1,6 +1,6 @@
 /*
- * srv_http.c - libmicrohttpd daemon, the route table, request bodies, authentication, CORS,
- * reply helpers, and the server's start and stop.
+ * srv_http.c - libmicrohttpd daemon, the route table, request bodies, authentication, CORS
+ * preflight, and the server's start and stop (the reply helpers: srv_reply.c).
  *
  * Request life: the access handler's first call creates the request state (struct srv_req),
  * matches the route and refuses an announced Content-Length over --max-body with 413 before a
@@ -66,12 +66,8 @@ static const struct route routes[] = {
 /* Pseudo routes (metrics labels) after the table. */
 enum { ROUTE_STATIC = NROUTES, ROUTE_OPTIONS, ROUTE_NOT_FOUND, ROUTE_TOTAL };
 
-int srv_route_count(void)
-{
-  return ROUTE_TOTAL;
-}
-
-const char *srv_route_name(int route)
+/* The route's name (metrics label, log field), index = route. */
+static const char *srv_route_name(int route)
 {
   if (route >= 0 && route < NROUTES)
     return routes[route].name;
@@ -105,173 +101,6 @@ static int match(const char *pattern, const char *path, char params[][128])
     u++;
   }
   return *p == 0 && *u == 0;
-}
-
-/* ---- reply helpers */
-
-static int origin_allowed(struct srv *s, const char *origin)
-{
-  for (int i = 0; origin && i < s->cfg.n_cors; i++)
-    if (!strcmp(s->cfg.cors[i], "*") || !strcasecmp(s->cfg.cors[i], origin))
-      return 1;
-  return 0;
-}
-
-const char *srv_header(struct srv_req *r, const char *name)
-{
-  return MHD_lookup_connection_value(r->conn, MHD_HEADER_KIND, name);
-}
-
-const char *srv_query(struct srv_req *r, const char *name)
-{
-  return MHD_lookup_connection_value(r->conn, MHD_GET_ARGUMENT_KIND, name);
-}
-
-enum MHD_Result srv_queue(struct srv_req *r, int status, struct MHD_Response *resp)
-{
-  if (!resp)
-    return MHD_NO;
-  struct srv *s = r->srv;
-  MHD_add_response_header(resp, "X-Request-Id", r->rid);
-  const char *origin = s->cfg.n_cors ? srv_header(r, "Origin") : NULL;
-  if (origin && origin_allowed(s, origin)) {
-    MHD_add_response_header(resp, "Access-Control-Allow-Origin", origin);
-    MHD_add_response_header(resp, "Access-Control-Expose-Headers",
-                            "Location, Preference-Applied, ETag, Retry-After, X-Request-Id, "
-                            "Link, Content-Encoding");
-    MHD_add_response_header(resp, "Vary", "Origin");
-  }
-  enum MHD_Result ret = MHD_queue_response(r->conn, (unsigned)status, resp);
-  MHD_destroy_response(resp);
-  r->status = status;
-  srv_metrics_http(s, r->route, status);
-  return ret;
-}
-
-struct MHD_Response *srv_json_response(json_t *doc, const char *ctype)
-{
-  char *text = doc ? api_dumps(doc) : NULL;
-  json_decref(doc);
-  if (!text)
-    return NULL;
-  struct MHD_Response *resp =
-      MHD_create_response_from_buffer_with_free_callback(strlen(text), text, free);
-  if (!resp) {
-    free(text);
-    return NULL;
-  }
-  MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, ctype);
-  return resp;
-}
-
-enum MHD_Result srv_reply_json(struct srv_req *r, int status, json_t *doc)
-{
-  struct MHD_Response *resp = srv_json_response(doc, "application/json");
-  if (!resp)
-    return srv_reply_problem(r, 500, "internal", "Internal error", "cannot encode the reply");
-  return srv_queue(r, status, resp);
-}
-
-json_t *srv_problem(int status, const char *type, const char *title, const char *detail)
-{
-  char uri[256];
-  if (strchr(type, ':'))
-    snprintf(uri, sizeof uri, "%s", type);
-  else
-    snprintf(uri, sizeof uri, "urn:hsusim:problem:%s", type);
-  char d[600]; /* client text (ids, paths) cut at a code-point boundary */
-  api_fmt(d, sizeof d, "%s", detail ? detail : title);
-  json_t *p = json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
-                        "detail", d);
-  if (!p) /* never an error without its document: the fixed title as detail */
-    p = json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
-                  "detail", title);
-  return p;
-}
-
-enum MHD_Result srv_bad_param(struct srv_req *r, const char *name, const char *msg)
-{
-  json_t *p = srv_problem(400, "invalid-parameter", "Invalid query parameter", msg);
-  json_object_set_new(p, "errors",
-                      json_pack("[{s:s, s:s}]", "parameter", name, "message", msg));
-  return srv_reply_problem_doc(r, 400, p);
-}
-
-json_t *srv_link_new(const char *href, const char *rel, const char *type, const char *title)
-{
-  json_t *l = json_pack("{s:s, s:s}", "href", href, "rel", rel);
-  if (type)
-    json_object_set_new(l, "type", json_string(type));
-  if (title)
-    json_object_set_new(l, "title", json_string(title));
-  return l;
-}
-
-enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc)
-{
-  struct MHD_Response *resp = srv_json_response(doc, "application/problem+json");
-  if (!resp) {
-    /* Last resort: a fixed document, so that an error reply never fails for lack of memory. */
-    static const char fixed[] = "{\"type\":\"urn:hsusim:problem:internal\",\"title\":\"Internal "
-                                "error\",\"status\":500}";
-    resp = MHD_create_response_from_buffer(sizeof fixed - 1, (void *)fixed,
-                                           MHD_RESPMEM_PERSISTENT);
-    if (!resp)
-      return MHD_NO;
-    MHD_add_response_header(resp, MHD_HTTP_HEADER_CONTENT_TYPE, "application/problem+json");
-    status = 500;
-  }
-  if (status == 401)
-    MHD_add_response_header(resp, MHD_HTTP_HEADER_WWW_AUTHENTICATE, "Bearer realm=\"hsusim\"");
-  if (status == 503)
-    MHD_add_response_header(resp, MHD_HTTP_HEADER_RETRY_AFTER, "5");
-  return srv_queue(r, status, resp);
-}
-
-enum MHD_Result srv_reply_problem(struct srv_req *r, int status, const char *type,
-                                  const char *title, const char *detail)
-{
-  return srv_reply_problem_doc(r, status, srv_problem(status, type, title, detail));
-}
-
-int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard)
-{
-  const char *h = srv_header(r, MHD_HTTP_HEADER_ACCEPT);
-  if (!h)
-    return allow_wildcard;
-  size_t tl = strlen(type);
-  const char *slash = strchr(type, '/');
-  size_t major = slash ? (size_t)(slash - type) : tl;
-  const char *p = h;
-  while (*p) {
-    while (*p == ' ' || *p == ',')
-      p++;
-    size_t n = strcspn(p, ",;");
-    const char *item = p;
-    size_t il = n;
-    while (il && item[il - 1] == ' ')
-      il--;
-    p += n;
-    double q = 1;
-    while (*p == ';') {
-      p++;
-      while (*p == ' ')
-        p++;
-      if ((p[0] == 'q' || p[0] == 'Q') && p[1] == '=')
-        q = strtod(p + 2, NULL);
-      p += strcspn(p, ",;");
-    }
-    if (q <= 0)
-      continue;
-    if (il == tl && !strncasecmp(item, type, tl))
-      return 1;
-    if (allow_wildcard && il == 3 && !strncmp(item, "*/*", 3))
-      return 1;
-    if (allow_wildcard && il == major + 2 && !strncasecmp(item, type, major) &&
-        !strncmp(item + major, "/*", 2))
-      return 1;
-  }
-  return 0;
 }
 
 /* ---- authentication */
@@ -364,16 +193,6 @@ static int is_json_type(const char *ct)
   return n == 16 && !strncasecmp(ct, "application/json", 16);
 }
 
-int srv_is_csv_type(const char *ct)
-{
-  if (!ct)
-    return 0;
-  while (*ct == ' ')
-    ct++;
-  size_t n = strcspn(ct, "; ");
-  return n == 8 && !strncasecmp(ct, "text/csv", 8);
-}
-
 static enum MHD_Result preflight(struct srv_req *r, const char *allow)
 {
   struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
@@ -381,7 +200,7 @@ static enum MHD_Result preflight(struct srv_req *r, const char *allow)
     return MHD_NO;
   MHD_add_response_header(resp, MHD_HTTP_HEADER_ALLOW, allow);
   const char *origin = srv_header(r, "Origin");
-  if (origin && origin_allowed(r->srv, origin)) {
+  if (origin && srv_origin_allowed(r->srv, origin)) {
     MHD_add_response_header(resp, "Access-Control-Allow-Methods", allow);
     MHD_add_response_header(resp, "Access-Control-Allow-Headers",
                             "Authorization, Content-Type, Prefer, If-None-Match, Accept");
@@ -486,33 +305,6 @@ static enum MHD_Result dispatch(struct srv_req *r)
   return rt->fn(r);
 }
 
-/* ---- suspension, counted: the stop waits until no connection is left suspended */
-
-int srv_suspend(struct srv_req *r)
-{
-  struct srv *s = r->srv;
-  pthread_mutex_lock(&s->susp_lock);
-  int ok = !s->closing;
-  if (ok) {
-    s->n_suspended++;
-    r->suspended = 1;
-    MHD_suspend_connection(r->conn);
-  }
-  pthread_mutex_unlock(&s->susp_lock);
-  return ok ? 0 : -1;
-}
-
-void srv_resumed(struct srv_req *r)
-{
-  struct srv *s = r->srv;
-  pthread_mutex_lock(&s->susp_lock);
-  if (r->suspended) {
-    r->suspended = 0;
-    s->n_suspended--;
-  }
-  pthread_mutex_unlock(&s->susp_lock);
-}
-
 static int suspended_count(struct srv *s)
 {
   pthread_mutex_lock(&s->susp_lock);
@@ -536,17 +328,6 @@ static int body_reserve(struct srv_req *r, size_t total)
   }
   r->reserved = total;
   return 0;
-}
-
-void srv_body_release(struct srv_req *r)
-{
-  free(r->body);
-  r->body = NULL;
-  r->body_len = r->body_cap = 0;
-  if (r->reserved) {
-    atomic_fetch_sub(&r->srv->buffered, (long long)r->reserved);
-    r->reserved = 0;
-  }
 }
 
 /* ---- MHD callbacks */
@@ -884,7 +665,10 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
                        "--max-buffered %zu is below --max-body %zu: no body could be read",
                        cfg->max_buffered, cfg->max_body);
   srv_log_set_level(cfg->log_level);
-  srv_metrics_init(&s->metrics);
+  const char *names[ROUTE_TOTAL];
+  for (int i = 0; i < ROUTE_TOTAL; i++)
+    names[i] = srv_route_name(i);
+  srv_metrics_init(&s->metrics, names, ROUTE_TOTAL);
   srv_rand_hex(s->boot_id, 8);
   if (cfg->token_file[0] && load_tokens(s, cfg->token_file, err) != 0)
     return -1;

@@ -1,6 +1,7 @@
 /*
- * srv_jobs.c - GET /jobs: the job list of OGC API - Processes - Part 1 (job-list class) with
- * every parameter of the standard, plus this service's `process` and `tag` filters.
+ * srv_jobs.c - a job's status document (statusInfo: srv_status_doc) and GET /jobs: the job
+ * list of OGC API - Processes - Part 1 (job-list class) with every parameter of the standard,
+ * plus this service's `process` and `tag` filters.
  *
  * Parameters (all optional; filters combine with AND, the values of one repeatable
  * parameter with OR; a repeatable parameter may be repeated or carry comma-separated values):
@@ -29,6 +30,54 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+/* ---- job status documents (statusInfo) */
+
+json_t *srv_status_doc(const struct store_job *j)
+{
+  char t[32], href[64], res[80], csv[96];
+  json_t *d = json_object();
+  json_object_set_new(d, "jobID", json_string(j->id));
+  json_object_set_new(d, "processID", json_string(j->process));
+  json_object_set_new(d, "type", json_string("process"));
+  json_object_set_new(d, "status", json_string(store_status_name(j->status)));
+  json_object_set_new(d, "message", json_string(j->message ? j->message : ""));
+  srv_time_format(j->created, t);
+  json_object_set_new(d, "created", json_string(t));
+  if (j->started) {
+    srv_time_format(j->started, t);
+    json_object_set_new(d, "started", json_string(t));
+  }
+  if (j->finished) {
+    srv_time_format(j->finished, t);
+    json_object_set_new(d, "finished", json_string(t));
+  }
+  srv_time_format(j->updated, t);
+  json_object_set_new(d, "updated", json_string(t));
+  json_object_set_new(d, "progress", json_integer(j->progress));
+  json_t *tags = j->tags ? json_loads(j->tags, 0, NULL) : NULL;
+  json_object_set_new(d, "tags", tags ? tags : json_array());
+  json_object_set_new(d, "priority", json_integer(j->priority));
+  json_object_set_new(d, "attempts", json_integer(j->attempts));
+  api_fmt(href, sizeof href, "/jobs/%s", j->id);
+  json_t *links = json_array();
+  json_array_append_new(links, srv_link_new(href, "self", "application/json", "job status"));
+  api_fmt(res, sizeof res, "/jobs/%s/inputs", j->id);
+  json_array_append_new(links, srv_link_new(res, "describedby", "application/json",
+                                        "inputs: the job document, resolved, for hsusim run"));
+  if (j->status == STORE_SUCCESSFUL || j->status == STORE_FAILED) {
+    api_fmt(res, sizeof res, "/jobs/%s/results", j->id);
+    json_array_append_new(links, srv_link_new(res, OGC_REL "results", "application/json",
+                                          j->status == STORE_FAILED ? "problem document"
+                                                                    : "results"));
+    if (j->status == STORE_SUCCESSFUL) {
+      api_fmt(csv, sizeof csv, "/jobs/%s/results?format=csv", j->id);
+      json_array_append_new(links, srv_link_new(csv, "alternate", "text/csv", "results as CSV"));
+    }
+  }
+  json_object_set_new(d, "links", links);
+  return d;
+}
 
 #define LIST_DEFAULT 50 /* jobs per page */
 #define LIST_MAX 1000   /* a page's documents are built in memory: bounded */

@@ -9,7 +9,6 @@
  *   hsusim_workers, hsusim_workers_busy         gauges
  */
 #include "srv.h"
-#include "srv_callback.h"
 
 #include <stdarg.h>
 #include <stdlib.h>
@@ -24,10 +23,12 @@ static const double buckets[SRV_NBUCKETS] = {0.005, 0.01, 0.025, 0.05, 0.1, 0.25
                                              0.5,   1,    2.5,   10,   60,  600};
 static const char *const outcome_names[SRV_NOUTCOMES] = {"successful", "failed", "dismissed"};
 
-void srv_metrics_init(struct srv_metrics *m)
+void srv_metrics_init(struct srv_metrics *m, const char *const *routes, int nroutes)
 {
   memset(m, 0, sizeof *m);
   pthread_mutex_init(&m->lock, NULL);
+  for (int i = 0; i < nroutes && i < SRV_MAX_ROUTES; i++)
+    m->routes[m->nroutes++] = routes[i];
   /* Copied once, before any thread starts: api_process_ids() refills a static array on every
    * call, which is a data race when two threads call it. */
   const char *const *ids = api_process_ids();
@@ -115,7 +116,7 @@ static void bprintf(struct buf *b, const char *fmt, ...)
   }
 }
 
-char *srv_metrics_render(struct srv *s, size_t *len)
+char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len)
 {
   struct buf b = {malloc(8192), 0, 8192, 0};
   if (!b.p)
@@ -127,17 +128,17 @@ char *srv_metrics_render(struct srv *s, size_t *len)
 
   bprintf(&b, "# HELP hsusim_http_requests_total HTTP requests by route and status code.\n"
               "# TYPE hsusim_http_requests_total counter\n");
-  for (int r = 0; r < srv_route_count() && r < SRV_MAX_ROUTES; r++)
+  for (int r = 0; r < m->nroutes; r++)
     for (int c = 0; c < SRV_NCODES; c++) {
       unsigned long long v = atomic_load_explicit(&m->http[r][c], memory_order_relaxed);
       if (!v)
         continue;
       if (c == CODE_OTHER || !codes[c])
         bprintf(&b, "hsusim_http_requests_total{route=\"%s\",code=\"other\"} %llu\n",
-                srv_route_name(r), v);
+                m->routes[r], v);
       else
         bprintf(&b, "hsusim_http_requests_total{route=\"%s\",code=\"%d\"} %llu\n",
-                srv_route_name(r), codes[c], v);
+                m->routes[r], codes[c], v);
     }
 
   pthread_mutex_lock(&m->lock);
@@ -184,7 +185,7 @@ char *srv_metrics_render(struct srv *s, size_t *len)
           "# TYPE hsusim_workers_busy gauge\nhsusim_workers_busy %d\n"
           "# HELP hsusim_cases_total Cases of jobs made of cases this node ran and stored.\n"
           "# TYPE hsusim_cases_total counter\nhsusim_cases_total %llu\n",
-          atomic_load(&s->queued), s->cfg.queue_capacity, srv_pool_alive(s), srv_pool_busy(s),
+          atomic_load(&s->queued), s->cfg.queue_capacity, g->workers, g->workers_busy,
           (unsigned long long)atomic_load(&s->cases_run));
   unsigned long long batches = 0, rows = 0;
   store_batch_stats(s->st, &batches, &rows);
@@ -195,10 +196,8 @@ char *srv_metrics_render(struct srv *s, size_t *len)
           "# TYPE hsusim_store_committed_jobs_total counter\n"
           "hsusim_store_committed_jobs_total %llu\n",
           batches, rows);
-  char *cbm = srv_callback_metrics(s);
-  if (cbm)
-    bprintf(&b, "%s", cbm);
-  free(cbm);
+  if (g->callbacks)
+    bprintf(&b, "%s", g->callbacks);
   if (b.fail) {
     free(b.p);
     return NULL;

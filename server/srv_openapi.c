@@ -20,7 +20,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define OGC_EXC "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
 #define OAS_TYPE "application/vnd.oai.openapi+json;version=3.0"
 
 /* Every problem type the server itself emits (srv_problem / srv_reply_problem / the store),

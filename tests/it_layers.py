@@ -28,11 +28,7 @@ FOLDERS = ("core", "api", "cli", "server")
 # The circles left to untangle (issue 11, item 3 and 4), each as the set of files in it.
 KNOWN_CIRCLES = [
     {"core/hsu_calib.c", "core/hsu_sens.c"},
-    {"api/api_accuracy.c", "api/api_doc.c", "api/api_fields.c", "api/api_ride.c", "api/api_rig.c",
-     "api/api_tables.c", "api/api_util.c", "api/api_warn.c"},
-    {"api/api_proc.c", "api/api_study.c"},
-    {"server/srv_callback.c", "server/srv_handlers.c", "server/srv_http.c", "server/srv_jobs.c",
-     "server/srv_metrics.c", "server/srv_openapi.c", "server/srv_pool.c", "server/srv_static.c"},
+    {"api/api_proc.c", "api/api_study.c"},  # the study runs processes of the process table
 ]
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
