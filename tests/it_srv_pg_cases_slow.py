@@ -32,7 +32,9 @@ N = 40
 STUDY = {"process": "ride",
          "base": {"vehicle": {"preset": "bmp1"},
                   "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 3},
-                  "duration": 10, "output_rate": 250},
+                  # 150 s of road per case: 6 s of CPU in all (0.4 s with 10 s, which on the
+                  # idle machine ended before the progress after the kill was seen twice)
+                  "duration": 150, "output_rate": 250},
          "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
                   {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
                    "scale": "log"},

@@ -23,11 +23,13 @@ import srvlib  # noqa: E402  (Server, check, failures; kills servers at exit)
 from srvlib import WORK, Server, check, db_rows, run_cli  # noqa: E402
 
 # Six curve points on the torsion-bar BMP-1, each limited inside the listed speeds (so that
-# each search bisects) and each a fraction of a second (a short course, a coarse tolerance):
-# the sanitizer pass runs this test too, about ten times slower.
+# each search bisects): 4.2 s of CPU in all in the release build (measured), so that on 2
+# workers the job runs long enough for several of the job holder's progress writes (twice a
+# second): with a 60 m course and a 0.25 m/s tolerance (0.66 s) the idle machine showed one
+# intermediate value. The sanitizer pass runs this test too, a few times slower.
 STUDY = {"vehicle": {"preset": "bmp1"}, "roughness": [0.0508, 0.0762, 0.1016],
-         "obstacles": [0.4, 0.5, 0.6], "course_length": 60,
-         "speeds": [2, 4, 6, 8, 10, 12, 14, 16], "speed_tolerance": 0.25}
+         "obstacles": [0.4, 0.5, 0.6], "course_length": 600,
+         "speeds": [2, 4, 6, 8, 10, 12, 14, 16], "speed_tolerance": 0.05}
 
 
 def case_rows(db, seq=None):

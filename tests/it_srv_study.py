@@ -30,7 +30,7 @@ OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
 STUDY = {"process": "ride",
          "base": {"vehicle": {"preset": "bmp1"},
                   "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 2},
-                  "duration": 12, "output_rate": 250},
+                  "duration": 200, "output_rate": 250},
          "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
                   {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
                    "scale": "log"},
@@ -68,8 +68,10 @@ def spread(expect, expect_csv):
     mid = sorted(set(p for p in seen if 0 < p < 100))
     check(all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back")
     # On an idle machine 24 cases of 3 s of road finished between a few polls (seen: one
-    # value, [58]); hence 12 s of road per case (seen: 4 values), and at least one value
-    # between 0 and 100 shows that progress counts cases
+    # value, [58]); 12 s of road per case gave 4 values until the exact discretisation and the
+    # phasor roads made them 0.34 s of CPU in all, and the job holder writes progress twice a
+    # second (seen: none); hence 200 s of road per case (4.9 s of CPU in all, measured), and
+    # at least one value between 0 and 100 shows that progress counts cases
     check(len(mid) >= 1, "progress passes through intermediate values %s" % mid)
     st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
