@@ -448,7 +448,10 @@ static void phasors_anchor(struct road_phasors *p, long j, double x)
   p->j = p->janchor = j;
 }
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+/* Not under ThreadSanitizer: the clones' ifunc resolver runs while the dynamic linker
+ * relocates the program, before the TSan runtime is up, and an instrumented resolver made every
+ * TSan binary crash at start (SIGSEGV in the resolver). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
 #define ROAD_CLONES __attribute__((target_clones("avx", "default")))
 #else
 #define ROAD_CLONES

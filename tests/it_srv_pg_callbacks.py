@@ -143,8 +143,4 @@ def main():
     pg.destroy()
 
 
-main()
-if srvlib.failures:
-    print("%d check(s) failed" % len(srvlib.failures))
-    sys.exit(1)
-print("all checks passed")
+srvlib.run_tests(main)

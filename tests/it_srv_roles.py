@@ -90,8 +90,4 @@ def main():
     check(p.returncode == 2 and b"--role" in p.stderr, "--role scheduler refused naming --role")
 
 
-main()
-if srvlib.failures:
-    print("%d check(s) failed" % len(srvlib.failures))
-    sys.exit(1)
-print("all checks passed")
+srvlib.run_tests(main)

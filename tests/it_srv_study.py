@@ -30,7 +30,7 @@ OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
 STUDY = {"process": "ride",
          "base": {"vehicle": {"preset": "bmp1"},
                   "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 2},
-                  "duration": 200, "output_rate": 250},
+                  "duration": 12, "output_rate": 250},
          "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
                   {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
                    "scale": "log"},
@@ -38,6 +38,10 @@ STUDY = {"process": "ride",
          "design": {"type": "latin_hypercube", "samples": 24, "seed": 5},
          "outputs": OUTPUTS}
 N = 24
+# The study whose progress is watched: 100 s of road per case, 1.9 s of CPU in all in the
+# release build (measured). The job holder writes progress twice a second, and STUDY's
+# 0.34 s of CPU ended between two writes on the idle machine (seen: no intermediate value).
+LONG = dict(STUDY, base=dict(STUDY["base"], duration=100))
 
 
 def cli(inputs, *args):
@@ -53,7 +57,7 @@ def case_rows(db, seq=None):
 
 def spread(expect, expect_csv):
     s = Server("spread", "--workers", "2")
-    st, d = s.submit("study", STUDY)
+    st, d = s.submit("study", LONG)
     check(st == 201, "study submitted (201)")
     jid = d["jobID"]
     seen = []
@@ -67,11 +71,7 @@ def spread(expect, expect_csv):
     check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
     mid = sorted(set(p for p in seen if 0 < p < 100))
     check(all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back")
-    # On an idle machine 24 cases of 3 s of road finished between a few polls (seen: one
-    # value, [58]); 12 s of road per case gave 4 values until the exact discretisation and the
-    # phasor roads made them 0.34 s of CPU in all, and the job holder writes progress twice a
-    # second (seen: none); hence 200 s of road per case (4.9 s of CPU in all, measured), and
-    # at least one value between 0 and 100 shows that progress counts cases
+    # at least one value between 0 and 100 shows that progress counts cases (LONG, above)
     check(len(mid) >= 1, "progress passes through intermediate values %s" % mid)
     st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
@@ -175,10 +175,12 @@ def invalid():
 def main():
     rc, expect, err = cli(STUDY, "--jobs", "1")
     check(rc == 0 and expect.startswith(b'{"design"'), "the CLI runs the study")
-    rc, expect_csv, err = cli(STUDY, "--jobs", "2", "--csv")
-    check(rc == 0 and expect_csv.startswith(b"index,"), "the CLI's CSV")
+    rc, long_expect, err = cli(LONG, "--jobs", "2")
+    check(rc == 0 and long_expect.startswith(b'{"design"'), "the CLI runs the longer study")
+    rc, long_csv, err = cli(LONG, "--jobs", "2", "--csv")
+    check(rc == 0 and long_csv.startswith(b"index,"), "the CLI's CSV")
     invalid()
-    spread(expect, expect_csv)
+    spread(long_expect, long_csv)
     crash(expect)
     dismiss()
 
