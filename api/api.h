@@ -18,14 +18,14 @@
 #include <stddef.h>
 #include <stdio.h>
 
-#include "hsu_err.h"
+#include "sim_err.h"
 
 /* ---- environment: how `{"parameter_set": "<id>"}` references are resolved */
 
 /* Returns a new reference to the stored set {"kind": ..., "values": {...resolved...}} or NULL
- * with err filled (HSU_E_INVALID, "no such parameter set"). Provided by the server's store;
+ * with err filled (SIM_E_INVALID, "no such parameter set"). Provided by the server's store;
  * the CLI has none (then a parameter_set reference is an error naming the field). */
-typedef json_t *(*api_lookup_fn)(void *ud, const char *id, struct hsu_err *err);
+typedef json_t *(*api_lookup_fn)(void *ud, const char *id, struct sim_err *err);
 
 struct api_env {
   api_lookup_fn lookup; /* may be NULL */
@@ -39,11 +39,11 @@ struct api_control {
   void (*progress)(void *ud, double percent);  /* 0..100; may be NULL */
   void *progress_ud;
   double deadline;                             /* CLOCK_MONOTONIC s; 0 = none */
-  /* Tolerances (struct hsu_control's): 0 = the defaults. api_execute and api_execute_case
+  /* Tolerances (struct sim_control's): 0 = the defaults. api_execute and api_execute_case
    * set them from the inputs' `solver` object and `accuracy_check` (MODEL 5); callers leave
    * them 0. */
   double rtol, atol_scale, tol_factor;
-  int integrator; /* struct hsu_control's: HSU_INTEGRATOR_AUTO or _CVODE (solver.method) */
+  int integrator; /* struct sim_control's: SIM_INTEGRATOR_AUTO or _CVODE (solver.method) */
 };
 
 /* ---- processes
@@ -103,7 +103,7 @@ json_t *api_presets(void);
 /* Runs a job on resolved inputs. Returns the result document (API.md "Result documents"),
  * or NULL with err filled (stroke_exceeded with time/chamber/station, ...). */
 json_t *api_execute(const char *process, const json_t *resolved, const struct api_control *ctl,
-                    struct hsu_err *err);
+                    struct sim_err *err);
 
 /* Processes made of independent cases (hsu-sweep, ride-frequency-response, ride-compare) can
  * be spread over workers. api_case_count returns the number of cases (0: not splittable).
@@ -114,15 +114,15 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
  * paths give identical results. */
 size_t api_case_count(const char *process, const json_t *resolved);
 json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
-                         const struct api_control *ctl, struct hsu_err *err);
+                         const struct api_control *ctl, struct sim_err *err);
 json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *parts,
-                        struct hsu_err *err);
+                        struct sim_err *err);
 
 /* The full job document {"process", "inputs": resolved} of case i of a process whose cases
  * are jobs of their own (study): what running case i runs, and what the same job submitted
  * alone runs. NULL with err for other processes or i out of range. New reference. */
 json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
-                     struct hsu_err *err);
+                     struct sim_err *err);
 
 /* The accuracy comparison of MODEL 5: the largest change of any number of `result` against
  * `ref` (the same job at tighter tolerances), change = |x - x_ref| / (|x_ref| + 1e-3*s), s the
@@ -144,7 +144,7 @@ int api_err_status(int code);
 
 /* RFC 9457 problem document for a failed run: {"type","title","status","detail","error",
  * and where set "time","chamber","station","field"}. */
-json_t *api_problem_from_err(const struct hsu_err *err);
+json_t *api_problem_from_err(const struct sim_err *err);
 
 /* Problem document for invalid inputs: status 400, "errors": steals `errors`. */
 json_t *api_problem_invalid(json_t *errors);

@@ -66,7 +66,7 @@ void api_solver_control(const json_t *resolved, const struct api_control *ctl, i
   out->atol_scale = json_number_value(json_object_get(s, "atol_scale")); /* 0 if absent */
   out->tol_factor = tight ? API_ACCURACY_FACTOR : 0.0;
   const char *meth = json_string_value(json_object_get(s, "method"));
-  out->integrator = meth && strcmp(meth, "cvode") == 0 ? HSU_INTEGRATOR_CVODE : HSU_INTEGRATOR_AUTO;
+  out->integrator = meth && strcmp(meth, "cvode") == 0 ? SIM_INTEGRATOR_CVODE : SIM_INTEGRATOR_AUTO;
 }
 
 /* ---- the comparison */
@@ -89,7 +89,7 @@ static void collect_scales(const json_t *v, char *wp, size_t size, json_t *scale
     {
       if (skipped(k))
         continue;
-      hsu_ptr_append(wp, size, k);
+      sim_ptr_append(wp, size, k);
       collect_scales(c, wp, size, scales);
       wp[l] = '\0';
     }
@@ -98,7 +98,7 @@ static void collect_scales(const json_t *v, char *wp, size_t size, json_t *scale
     const json_t *c;
     json_array_foreach(v, i, c)
     {
-      hsu_ptr_append(wp, size, "*");
+      sim_ptr_append(wp, size, "*");
       collect_scales(c, wp, size, scales);
       wp[l] = '\0';
     }
@@ -152,8 +152,8 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
       int was_w = w->warnings;
       if (strcmp(k, "warnings") == 0)
         w->warnings = 1;
-      hsu_ptr_append(p, size, k);
-      hsu_ptr_append(wp, size, k);
+      sim_ptr_append(p, size, k);
+      sim_ptr_append(wp, size, k);
       const json_t *ca = json_object_get(a, k);
       int was = w->phase;
       size_t kl = strlen(k);
@@ -169,7 +169,7 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
     json_object_foreach((json_t *)a, k, c)
     {
       if (!skipped(k) && !(w->warnings && strcmp(k, "time") == 0) && !json_object_get(b, k)) {
-        hsu_ptr_append(p, size, k);
+        sim_ptr_append(p, size, k);
         note(w, INFINITY, p);
         p[l] = '\0';
       }
@@ -185,8 +185,8 @@ static void compare(const json_t *a, const json_t *b, char *p, char *wp, size_t 
     {
       char idx[24];
       snprintf(idx, sizeof idx, "%zu", i);
-      hsu_ptr_append(p, size, idx);
-      hsu_ptr_append(wp, size, "*");
+      sim_ptr_append(p, size, idx);
+      sim_ptr_append(wp, size, "*");
       compare(json_array_get(a, i), c, p, wp, size, w);
       p[l] = wp[wl] = '\0';
     }

@@ -2,7 +2,7 @@
  * api_convert.c - resolved JSON objects to the core's inputs: the unit (struct hsu_params, from
  * the list of hsu_params.h), the vehicle (struct ride_vehicle) and the road (struct
  * ride_road). The objects are resolved (every field present and in range), so a missing
- * member is a bug in the tables: HSU_E_INTERNAL.
+ * member is a bug in the tables: SIM_E_INTERNAL.
  */
 #include "api_internal.h"
 
@@ -16,7 +16,7 @@
 
 const char *const api_gas_models[] = {"polytropic", "thermal", NULL}; /* enum hsu_gas_model */
 
-int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *err)
+int api_unit_to_params(const json_t *u, struct hsu_params *p, struct sim_err *err)
 {
   int bad = 0;
   memset(p, 0, sizeof *p);
@@ -43,7 +43,7 @@ int api_unit_to_params(const json_t *u, struct hsu_params *p, struct hsu_err *er
 #undef VALVE
   }
   if (bad)
-    return hsu_err_set(err, HSU_E_INTERNAL, "", "unit object is not resolved");
+    return sim_err_set(err, SIM_E_INTERNAL, "", "unit object is not resolved");
   return 0;
 }
 
@@ -70,7 +70,7 @@ static int station_values(const json_t *o, const char *name, double *dst, int *c
   return 0;
 }
 
-int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err *err)
+int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct sim_err *err)
 {
   int bad = 0;
   memset(rv, 0, sizeof *rv);
@@ -128,12 +128,12 @@ int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err
     bad = 1;
   }
   if (bad)
-    return hsu_err_set(err, HSU_E_INTERNAL, "", "vehicle object is not resolved");
+    return sim_err_set(err, SIM_E_INTERNAL, "", "vehicle object is not resolved");
   return 0;
 }
 
 int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, double **zbuf,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   int bad = 0;
   *xbuf = *zbuf = NULL;
@@ -144,7 +144,7 @@ int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, doubl
     if (strcmp(type, types[i]) == 0)
       t = i;
   if (t < 0)
-    return hsu_err_set(err, HSU_E_INTERNAL, "/road", "road object is not resolved");
+    return sim_err_set(err, SIM_E_INTERNAL, "/road", "road object is not resolved");
   ride_road_defaults(rr, t);
   const json_t *speed = json_object_get(r, "speed");
   rr->speed = speed ? json_number_value(speed) : 0;
@@ -195,7 +195,7 @@ int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, doubl
     free(*xbuf);
     free(*zbuf);
     *xbuf = *zbuf = NULL;
-    return hsu_err_set(err, bad == 2 ? HSU_E_NOMEM : HSU_E_INTERNAL, "/road",
+    return sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, "/road",
                        bad == 2 ? "out of memory" : "road object is not resolved");
   }
   return 0;

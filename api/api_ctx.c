@@ -2,7 +2,7 @@
  * api_ctx.c - what the field tables' checks need besides the resolver: the error list of a
  * resolution (api_ctx_error, api_ctx_nerr), JSON Pointers of members (RFC 6901) and the
  * lookup of a field or a variant in a table. Depends only on api_text.c (and core's
- * hsu_ptr_append), so the tables and the resolver both build on it.
+ * sim_ptr_append), so the tables and the resolver both build on it.
  */
 #include "api_internal.h"
 
@@ -37,7 +37,7 @@ void api_ptr_member(char *out, size_t size, const char *ptr, const char *key)
   if (size == 0)
     return;
   api_fmt(out, size, "%s", ptr);
-  hsu_ptr_append(out, size, key);
+  sim_ptr_append(out, size, key);
   api_utf8_clean(out);
 }
 

@@ -3,7 +3,7 @@
  * table, and the JSON text both doors write (api_dumps).
  *
  * Problem type URIs are URNs "urn:hsusim:problem:<error>" with <error> the machine-readable
- * name of hsu_err_name() (stroke_exceeded, invalid_pressure, solver_failure, cancelled,
+ * name of sim_err_name() (stroke_exceeded, invalid_pressure, solver_failure, cancelled,
  * timeout, invalid_input, limit_exceeded, out_of_memory, internal).
  */
 #include "api_internal.h"
@@ -18,15 +18,15 @@ static const struct {
   int status;
   const char *title;
 } err_table[] = {
-    {HSU_E_INVALID, 400, "Invalid input"},
-    {HSU_E_LIMIT, 400, "Input over a size limit"},
-    {HSU_E_STROKE, 422, "Stroke exceeded"},
-    {HSU_E_PRESSURE, 422, "Invalid pressure"},
-    {HSU_E_SOLVER, 422, "Solver failure"},
-    {HSU_E_CANCELLED, 422, "Run cancelled"},
-    {HSU_E_TIMEOUT, 422, "Run timed out"},
-    {HSU_E_NOMEM, 503, "Out of memory"},
-    {HSU_E_INTERNAL, 500, "Internal error"},
+    {SIM_E_INVALID, 400, "Invalid input"},
+    {SIM_E_LIMIT, 400, "Input over a size limit"},
+    {SIM_E_STROKE, 422, "Stroke exceeded"},
+    {SIM_E_PRESSURE, 422, "Invalid pressure"},
+    {SIM_E_SOLVER, 422, "Solver failure"},
+    {SIM_E_CANCELLED, 422, "Run cancelled"},
+    {SIM_E_TIMEOUT, 422, "Run timed out"},
+    {SIM_E_NOMEM, 503, "Out of memory"},
+    {SIM_E_INTERNAL, 500, "Internal error"},
 };
 
 int api_err_status(int code)
@@ -48,16 +48,16 @@ static const char *err_title(int code)
 static json_t *problem(int code, const char *detail)
 {
   char type[80];
-  api_fmt(type, sizeof type, "urn:hsusim:problem:%s", hsu_err_name(code));
+  api_fmt(type, sizeof type, "urn:hsusim:problem:%s", sim_err_name(code));
   return json_pack("{s:s, s:s, s:i, s:s, s:s}", "type", type, "title", err_title(code),
                    "status", api_err_status(code), "detail", detail, "error",
-                   hsu_err_name(code));
+                   sim_err_name(code));
 }
 
-json_t *api_problem_from_err(const struct hsu_err *err)
+json_t *api_problem_from_err(const struct sim_err *err)
 {
-  struct hsu_err none = {.code = HSU_E_INTERNAL};
-  if (!err || err->code == HSU_OK) {
+  struct sim_err none = {.code = SIM_E_INTERNAL};
+  if (!err || err->code == SIM_OK) {
     api_fmt(none.text, sizeof none.text, "the run failed without an error description");
     err = &none;
   }
@@ -71,7 +71,7 @@ json_t *api_problem_from_err(const struct hsu_err *err)
   json_t *p = problem(err->code, detail);
   if (!p)
     return NULL;
-  if (err->code == HSU_E_STROKE || err->code == HSU_E_PRESSURE || err->code == HSU_E_SOLVER)
+  if (err->code == SIM_E_STROKE || err->code == SIM_E_PRESSURE || err->code == SIM_E_SOLVER)
     json_object_set_new(p, "time", api_real(err->time));
   if (chamber[0])
     json_object_set_new(p, "chamber", json_string(chamber));
@@ -100,9 +100,9 @@ json_t *api_problem_invalid(json_t *errors)
     api_fmt(detail, sizeof detail, "%zu invalid input%s; first: %s: %s", n, n == 1 ? "" : "s",
             ep ? ep : "", em ? em : "");
   }
-  json_t *p = problem(HSU_E_INVALID, detail);
+  json_t *p = problem(SIM_E_INVALID, detail);
   if (!p) /* never lost: the fixed text still says invalid */
-    p = problem(HSU_E_INVALID, "the inputs are invalid");
+    p = problem(SIM_E_INVALID, "the inputs are invalid");
   if (!p) {
     json_decref(errors);
     return NULL;

@@ -371,7 +371,7 @@ static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, 
                   q);
     return NULL;
   }
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *set = ctx->env->lookup(ctx->env->lookup_ud, json_string_value(sv), &err);
   if (!set) {
     api_ctx_error(ctx, p, "parameter set \"%s\": %s", q,

@@ -62,7 +62,7 @@ static json_t *hsu_conventions(void)
 
 /* Core excitation from a resolved excitation object; samples arrays malloc'd into *tb, *zb. */
 static int exc_to_core(const json_t *e, struct hsu_excitation *x, double **tb, double **zb,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   int bad = 0;
   memset(x, 0, sizeof *x);
@@ -95,7 +95,7 @@ static int exc_to_core(const json_t *e, struct hsu_excitation *x, double **tb, d
     free(*tb);
     free(*zb);
     *tb = *zb = NULL;
-    return hsu_err_set(err, bad == 2 ? HSU_E_NOMEM : HSU_E_INTERNAL, "/excitation",
+    return sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, "/excitation",
                        bad == 2 ? "out of memory" : "excitation is not resolved");
   }
   return 0;
@@ -205,13 +205,13 @@ static json_t *series_json(const struct hsu_series *s)
 
 /* Runs one unit under one excitation. */
 static int run_unit(const json_t *unit, const struct hsu_excitation *x, int spc,
-                    const struct api_control *ctl, struct hsu_result *res, struct hsu_err *err)
+                    const struct api_control *ctl, struct hsu_result *res, struct sim_err *err)
 {
   struct hsu_params hp;
   if (api_unit_to_params(unit, &hp, err) < 0)
     return -1;
   struct api_progress_map map = {0};
-  struct hsu_control hc;
+  struct sim_control hc;
   map.lo = 0;
   map.hi = 100;
   api_hsu_control(ctl, &map, &hc);
@@ -252,7 +252,7 @@ static const struct api_object hsu_sine_inputs = {
     .check = hsu_sine_check,
 };
 
-static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   int bad = 0;
   double *tb = NULL, *zb = NULL;
@@ -262,7 +262,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
   int spc = (int)api_int(r, "samples_per_cycle", &bad);
   int series = api_bool(r, "series", &bad);
   if (bad) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   if (exc_to_core(json_object_get(r, "excitation"), &x, &tb, &zb, err) < 0)
@@ -283,7 +283,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   hsu_result_free(&res);
@@ -424,7 +424,7 @@ static size_t hsu_sweep_count(const json_t *r)
 }
 
 static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_control *ctl,
-                              struct hsu_err *err)
+                              struct sim_err *err)
 {
   int bad = 0;
   size_t nf = json_array_size(json_object_get(r, "frequencies"));
@@ -438,21 +438,21 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
   int spc = (int)api_int(r, "samples_per_cycle", &bad);
   int series = api_bool(r, "series", &bad);
   if (bad || !a || !f) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   struct hsu_result res = {0};
-  struct hsu_err cerr = {0};
+  struct sim_err cerr = {0};
   json_t *part = json_object();
   if (!part) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   api_set(part, "amplitude", json_real(x.amplitude), &bad);
   api_set(part, "frequency", json_real(x.frequency), &bad);
   if (run_unit(json_object_get(r, "unit"), &x, spc, ctl, &res, &cerr) < 0) {
-    if (cerr.code == HSU_E_CANCELLED || cerr.code == HSU_E_TIMEOUT ||
-        cerr.code == HSU_E_NOMEM || cerr.code == HSU_E_INTERNAL) {
+    if (cerr.code == SIM_E_CANCELLED || cerr.code == SIM_E_TIMEOUT ||
+        cerr.code == SIM_E_NOMEM || cerr.code == SIM_E_INTERNAL) {
       /* not a property of the case: the whole job stops */
       *err = cerr;
       json_decref(part);
@@ -479,18 +479,18 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
   hsu_result_free(&res);
   if (bad) {
     json_decref(part);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return part;
 }
 
-static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
   int bad = 0;
   json_t *doc = json_object();
   if (!doc) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   size_t failed = 0, i;
@@ -510,7 +510,7 @@ static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct hsu_err *e
   api_set(doc, "conventions", hsu_conventions(), &bad);
   if (bad) {
     json_decref(doc);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return doc;
@@ -654,7 +654,7 @@ static const struct api_object hsu_fit_inputs = {
     .check = hsu_fit_check,
 };
 
-static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   int bad = 0;
   double *tb = NULL, *zb = NULL, *z = NULL, *f = NULL;
@@ -666,14 +666,14 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
   int degree = (int)api_int(r, "degree", &bad);
   const json_t *data = json_object_get(r, "data");
   if (bad) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   if (data) {
     z = api_num_array(data, "z", &n, &bad);
     f = api_num_array(data, "force", &nf, &bad);
     if (bad || n != nf) {
-      hsu_err_set(err, bad == 2 ? HSU_E_NOMEM : HSU_E_INTERNAL, "/inputs/data", "bad data");
+      sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, "/inputs/data", "bad data");
       goto cleanup;
     }
     if (hsu_fit_poly(z, f, n, degree, &fit, err) < 0) {
@@ -690,7 +690,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
     have_run = 1;
     size_t a = res.series.analysed_first, b = res.series.analysed_last;
     if (b >= res.series.n || a > b) {
-      hsu_err_set(err, HSU_E_INTERNAL, "", "run has no analysed window");
+      sim_err_set(err, SIM_E_INTERNAL, "", "run has no analysed window");
       goto cleanup;
     }
     n = b - a + 1;
@@ -746,7 +746,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   hsu_result_free(&res);

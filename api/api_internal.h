@@ -23,7 +23,7 @@
 
 #include "api.h"
 #include "hsu.h"
-#include "hsu_err.h"
+#include "sim_err.h"
 #include "ride.h"
 
 /* ---- field tables */
@@ -194,16 +194,16 @@ struct api_process {
   const struct api_object *inputs;      /* the process inputs as one object table */
   const char *outputs_description;      /* the result document, one paragraph */
   /* Unsplit run (NULL when the process is made of cases). */
-  json_t *(*run)(const json_t *resolved, const struct api_control *ctl, struct hsu_err *err);
+  json_t *(*run)(const json_t *resolved, const struct api_control *ctl, struct sim_err *err);
   /* Case-split run (all three NULL when `run` is set). */
   size_t (*case_count)(const json_t *resolved);
   json_t *(*run_case)(const json_t *resolved, size_t i, const struct api_control *ctl,
-                      struct hsu_err *err);
-  json_t *(*merge)(const json_t *resolved, json_t *parts, struct hsu_err *err); /* borrows parts */
+                      struct sim_err *err);
+  json_t *(*merge)(const json_t *resolved, json_t *parts, struct sim_err *err); /* borrows parts */
   /* CSV of a result: fills b; returns 0, or -1 if the result has no table. May be NULL. */
   int (*csv)(const json_t *result, struct api_buf *b);
   /* Case i as a job of its own {"process", "inputs"} (study); NULL: cases are not jobs. */
-  json_t *(*case_job)(const json_t *resolved, size_t i, struct hsu_err *err);
+  json_t *(*case_job)(const json_t *resolved, size_t i, struct sim_err *err);
 };
 
 extern const struct api_process api_proc_hsu_sine, api_proc_hsu_sweep, api_proc_hsu_fit,
@@ -240,27 +240,27 @@ void api_set(json_t *o, const char *key, json_t *v, int *bad);
 
 /* HSU unit parameters from a resolved unit object (api_convert.c). Returns 0 or -1 with err
  * (internal). */
-int api_unit_to_params(const json_t *unit, struct hsu_params *p, struct hsu_err *err);
+int api_unit_to_params(const json_t *unit, struct hsu_params *p, struct sim_err *err);
 
 /* Core vehicle / road from resolved objects (api_convert.c). Profile arrays of the road are
  * malloc'd into *xbuf, *zbuf (caller frees; NULL for other roads). Return 0 or -1 (err). */
-int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct hsu_err *err);
+int api_vehicle_to_core(const json_t *v, struct ride_vehicle *rv, struct sim_err *err);
 int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, double **zbuf,
-                     struct hsu_err *err);
+                     struct sim_err *err);
 
-/* hsu_control from api_control; progress is mapped onto [lo, hi] percent. */
+/* sim_control from api_control; progress is mapped onto [lo, hi] percent. */
 struct api_progress_map {
   const struct api_control *ctl;
   double lo, hi;
 };
 void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map,
-                     struct hsu_control *hc);
+                     struct sim_control *hc);
 
-/* hsu_err_prefix for a named field only: a run failure without a field keeps field "". */
-void api_err_prefix(struct hsu_err *err, const char *prefix);
+/* sim_err_prefix for a named field only: a run failure without a field keeps field "". */
+void api_err_prefix(struct sim_err *err, const char *prefix);
 
 /* The solver statistics object. */
-json_t *api_solver_json(const struct hsu_solver_stats *s);
+json_t *api_solver_json(const struct sim_solver_stats *s);
 
 /* ---- validity diagnostics (MODEL 6.1, api_warn.c) */
 /* Appends one warning object per core warning w[0..n-1] ({code, message, value, limit,

@@ -165,19 +165,19 @@ struct eval_ud {
   const struct ride_road *course; /* roughness: the scaled course */
   double h, x0, R;                /* obstacle */
   struct ride_limit_options o;
-  struct hsu_control hc;
-  struct hsu_solver_stats stats;
+  struct sim_control hc;
+  struct sim_solver_stats stats;
   double simulated;               /* s */
 };
 
-static int eval_course(void *ud, double v, double *value, struct hsu_err *err)
+static int eval_course(void *ud, double v, double *value, struct sim_err *err)
 {
   struct eval_ud *u = ud;
   return ride_limit_course_run(u->veh, u->course, &u->o, v, &u->hc, value, &u->stats,
                                &u->simulated, err);
 }
 
-static int eval_obstacle(void *ud, double v, double *value, struct hsu_err *err)
+static int eval_obstacle(void *ud, double v, double *value, struct sim_err *err)
 {
   struct eval_ud *u = ud;
   return ride_limit_obstacle_run(u->veh, u->h, u->x0, u->R, &u->o, v, &u->hc, value,
@@ -235,7 +235,7 @@ static double runs_bound(const double *speeds, size_t ns, double tol)
 }
 
 static json_t *limit_case(const json_t *r, size_t i, const struct api_control *ctl,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   int bad = 0;
   const json_t *rough = json_object_get(r, "roughness");
@@ -257,7 +257,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
   u.R = api_num(r, "wheel_radius", &bad);
   u.x0 = api_num(r, "obstacle_x0", &bad);
   if (bad || !pt) {
-    hsu_err_set(err, bad == 2 || !pt ? HSU_E_NOMEM : HSU_E_INTERNAL, "/inputs",
+    sim_err_set(err, bad == 2 || !pt ? SIM_E_NOMEM : SIM_E_INTERNAL, "/inputs",
                 bad == 2 || !pt ? "out of memory" : "inputs are not resolved");
     goto cleanup;
   }
@@ -269,7 +269,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
   u.hc.progress = NULL; /* progress is per run, below */
   part = json_object();
   if (!part) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   struct run_progress rp = {ctl, runs_bound(speeds, ns, tol)};
@@ -280,7 +280,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
      * would do: the scaling replaces it) */
     road = json_deep_copy(json_object_get(r, "road"));
     if (!road) {
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
       goto cleanup;
     }
     if (strcmp(json_string_value(json_object_get(road, "type")), "iso8608") == 0 &&
@@ -290,7 +290,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
       goto cleanup;
     double ref = 0.0, gd_or_f = 0.0, measured = 0.0;
     if (base.type == RIDE_ROAD_PROFILE && !(zs = malloc(base.n * sizeof *zs))) {
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
       goto cleanup;
     }
     if (ride_road_rms(&base, u.o.course_length, &ref, err) < 0 ||
@@ -330,7 +330,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
   if (bad) {
     json_decref(part);
     part = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   json_decref(road);
@@ -380,7 +380,7 @@ static json_t *limit_conventions(void)
       "error");
 }
 
-static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+static json_t *limit_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
   int bad = 0;
   size_t nr = json_array_size(json_object_get(r, "roughness"));
@@ -435,7 +435,7 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   api_set(doc, "conventions", limit_conventions(), &bad);
   if (bad) {
     json_decref(doc);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return doc;

@@ -256,30 +256,30 @@ static int integrates(const struct api_process *p)
 
 /* One unsplit run with the inputs' tolerances (tight: the accuracy check's). */
 static json_t *run_once(const struct api_process *p, const json_t *resolved,
-                        const struct api_control *ctl, int tight, struct hsu_err *err)
+                        const struct api_control *ctl, int tight, struct sim_err *err)
 {
   struct api_control c;
   api_solver_control(resolved, ctl, tight, &c);
   json_t *doc = p->run(resolved, &c, err);
   if (doc && integrates(p) && api_result_solver(doc) < 0) {
     json_decref(doc);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   return doc;
 }
 
 json_t *api_execute(const char *process, const json_t *resolved, const struct api_control *ctl,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   const struct api_process *p = api_process_find(process);
   if (!p) {
-    hsu_err_set(err, HSU_E_INVALID, "/process", "unknown process \"%s\"",
+    sim_err_set(err, SIM_E_INVALID, "/process", "unknown process \"%s\"",
                 process ? process : "(none)");
     return NULL;
   }
   if (!json_is_object(resolved)) {
-    hsu_err_set(err, HSU_E_INVALID, "/inputs", "inputs must be a resolved object");
+    sim_err_set(err, SIM_E_INVALID, "/inputs", "inputs must be a resolved object");
     return NULL;
   }
   if (p->run) {
@@ -301,7 +301,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
     json_decref(tight);
     if (bad) {
       json_decref(doc);
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
       return NULL;
     }
     return doc;
@@ -309,7 +309,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
   size_t n = api_case_count(process, resolved);
   json_t *parts = json_array();
   if (!parts) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   for (size_t i = 0; i < n; i++) {
@@ -319,7 +319,7 @@ json_t *api_execute(const char *process, const json_t *resolved, const struct ap
     json_t *part = api_execute_case(process, resolved, i, span_control(ctl, &cp, &sub), err);
     if (!part || json_array_append_new(parts, part) < 0) {
       if (part)
-        hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+        sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
       json_decref(parts);
       return NULL;
     }
@@ -339,18 +339,18 @@ size_t api_case_count(const char *process, const json_t *resolved)
 }
 
 json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
-                         const struct api_control *ctl, struct hsu_err *err)
+                         const struct api_control *ctl, struct sim_err *err)
 {
   const struct api_process *p = api_process_find(process);
   if (!p || !p->run_case || !json_is_object(resolved)) {
-    hsu_err_set(err, HSU_E_INVALID, "/process", "process \"%s\" is not made of cases",
+    sim_err_set(err, SIM_E_INVALID, "/process", "process \"%s\" is not made of cases",
                 process ? process : "(none)");
     return NULL;
   }
   size_t n = p->case_count(resolved);
   size_t nc = api_case_count(process, resolved);
   if (i >= nc) {
-    hsu_err_set(err, HSU_E_INVALID, "", "case %zu out of range (%zu cases)", i, nc);
+    sim_err_set(err, SIM_E_INVALID, "", "case %zu out of range (%zu cases)", i, nc);
     return NULL;
   }
   struct api_control c;
@@ -359,23 +359,23 @@ json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
 }
 
 json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *parts,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   const struct api_process *p = api_process_find(process);
   json_t *r = NULL, *tight_parts = NULL;
   if (!p || !p->merge || !json_is_object(resolved)) {
-    hsu_err_set(err, HSU_E_INVALID, "/process", "process \"%s\" is not made of cases",
+    sim_err_set(err, SIM_E_INVALID, "/process", "process \"%s\" is not made of cases",
                 process ? process : "(none)");
   } else if (!json_is_array(parts) ||
              json_array_size(parts) != api_case_count(process, resolved)) {
-    hsu_err_set(err, HSU_E_INVALID, "", "merge needs one partial result per case (%zu)",
+    sim_err_set(err, SIM_E_INVALID, "", "merge needs one partial result per case (%zu)",
                 api_case_count(process, resolved));
   } else if (!api_accuracy_requested(resolved)) {
     r = p->merge(resolved, parts, err);
     if (r && integrates(p) && api_result_solver(r) < 0) {
       json_decref(r);
       r = NULL;
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     }
   } else {
     size_t n = p->case_count(resolved);
@@ -388,13 +388,13 @@ json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *par
       r = p->merge(resolved, own, err);
       tight = r ? p->merge(resolved, tight_parts, err) : NULL;
     } else {
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     }
     if (r && (!tight || api_result_accuracy(r, tight) < 0)) {
       json_decref(r);
       r = NULL;
       if (tight)
-        hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+        sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     }
     json_decref(tight);
     json_decref(own);
@@ -405,11 +405,11 @@ json_t *api_merge_cases(const char *process, const json_t *resolved, json_t *par
 }
 
 json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   const struct api_process *p = api_process_find(process);
   if (!p || !p->case_job || !json_is_object(resolved)) {
-    hsu_err_set(err, HSU_E_INVALID, "/process", "the cases of process \"%s\" are not jobs",
+    sim_err_set(err, SIM_E_INVALID, "/process", "the cases of process \"%s\" are not jobs",
                 process ? process : "(none)");
     return NULL;
   }

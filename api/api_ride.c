@@ -123,7 +123,7 @@ static void road_core_check(json_t *r, const char *ptr, struct api_ctx *ctx)
 {
   struct ride_road rr;
   double *xb = NULL, *zb = NULL;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   const json_t *road = json_object_get(r, "road");
   if (!road)
     return;
@@ -300,7 +300,7 @@ static json_t *ride_series_json(const struct ride_series *s)
 
 /* Runs one vehicle (resolved) over the road of r. ptr: the vehicle's input pointer. */
 static int ride_one(const json_t *r, const json_t *vehicle, const char *vptr, int series,
-                    const struct api_control *ctl, struct ride_result *res, struct hsu_err *err)
+                    const struct api_control *ctl, struct ride_result *res, struct sim_err *err)
 {
   struct ride_vehicle rv;
   struct ride_road rr;
@@ -312,13 +312,13 @@ static int ride_one(const json_t *r, const json_t *vehicle, const char *vptr, in
   opt.analysis_start = api_num(r, "analysis_start", &bad);
   opt.series = series;
   if (bad)
-    return hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    return sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
   if (api_vehicle_to_core(vehicle, &rv, err) < 0)
     return -1;
   if (api_road_to_core(json_object_get(r, "road"), &rr, &xb, &zb, err) < 0)
     return -1;
   struct api_progress_map map = {.lo = 0, .hi = 100};
-  struct hsu_control hc;
+  struct sim_control hc;
   api_hsu_control(ctl, &map, &hc);
   memset(res, 0, sizeof *res);
   if (ride_run(&rv, &rr, &opt, &hc, res, err) < 0) {
@@ -340,13 +340,13 @@ cleanup:
   return rc;
 }
 
-static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   int bad = 0;
   int series = api_bool(r, "series", &bad);
   struct ride_result res = {0};
   if (bad) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   if (ride_one(r, json_object_get(r, "vehicle"), "/vehicle", series, ctl, &res, err) < 0)
@@ -367,7 +367,7 @@ static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, stru
   ride_result_free(&res);
   if (bad) {
     json_decref(doc);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return doc;
@@ -525,29 +525,29 @@ static size_t compare_count(const json_t *r)
 }
 
 static json_t *compare_case(const json_t *r, size_t i, const struct api_control *ctl,
-                            struct hsu_err *err)
+                            struct sim_err *err)
 {
   const json_t *v = json_array_get(json_object_get(r, "vehicles"), i);
   const char *name = json_string_value(json_object_get(v, "name"));
   if (!v || !name) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs/vehicles", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs/vehicles", "inputs are not resolved");
     return NULL;
   }
   char vptr[64];
   api_fmt(vptr, sizeof vptr, "/vehicles/%zu", i);
   struct ride_result res = {0};
-  struct hsu_err cerr = {0};
+  struct sim_err cerr = {0};
   int bad = 0;
   json_t *part = json_object();
   if (!part) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   api_set(part, "name", json_string(name), &bad);
   int series = json_is_true(json_object_get(r, "series"));
   if (ride_one(r, v, vptr, series, ctl, &res, &cerr) < 0) {
-    if (cerr.code == HSU_E_CANCELLED || cerr.code == HSU_E_TIMEOUT ||
-        cerr.code == HSU_E_NOMEM || cerr.code == HSU_E_INTERNAL) {
+    if (cerr.code == SIM_E_CANCELLED || cerr.code == SIM_E_TIMEOUT ||
+        cerr.code == SIM_E_NOMEM || cerr.code == SIM_E_INTERNAL) {
       *err = cerr;
       json_decref(part);
       return NULL;
@@ -564,13 +564,13 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
   ride_result_free(&res);
   if (bad) {
     json_decref(part);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return part;
 }
 
-static json_t *compare_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+static json_t *compare_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
   int bad = 0;
   size_t failed = 0, i;
@@ -578,7 +578,7 @@ static json_t *compare_merge(const json_t *r, json_t *parts, struct hsu_err *err
   json_array_foreach(parts, i, p) failed += json_object_get(p, "error") != NULL;
   json_t *doc = json_object();
   if (!doc) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   int thermal = 0; /* a vehicle with thermal-gas stations */
@@ -590,7 +590,7 @@ static json_t *compare_merge(const json_t *r, json_t *parts, struct hsu_err *err
   api_set(doc, "conventions", ride_conventions(), &bad);
   if (bad) {
     json_decref(doc);
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
     return NULL;
   }
   return doc;
@@ -730,20 +730,20 @@ static json_t *fr_point_json(const struct ride_fr_point *p, int with_solver)
 }
 
 static json_t *fr_case(const json_t *r, size_t i, const struct api_control *ctl,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   struct ride_vehicle rv;
   struct ride_fr_options o;
   struct ride_fr_point pt;
   const json_t *f = json_array_get(json_object_get(r, "frequencies"), i);
   if (!f || fr_options(r, &o) < 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   if (api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0)
     return NULL;
   struct api_progress_map map = {.lo = 0, .hi = 100};
-  struct hsu_control hc;
+  struct sim_control hc;
   api_hsu_control(ctl, &map, &hc);
   memset(&pt, 0, sizeof pt);
   if (ride_frequency_response_point(&rv, &o, json_number_value(f), &hc, &pt, err) < 0) {
@@ -757,7 +757,7 @@ static json_t *fr_case(const json_t *r, size_t i, const struct api_control *ctl,
   }
   json_t *part = fr_point_json(&pt, 1);
   if (!part)
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   return part;
 }
 
@@ -800,7 +800,7 @@ static json_t *fr_columns(const json_t *points, int with_solver, int *bad)
   return doc;
 }
 
-static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+static json_t *fr_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
   int bad = 0;
   struct ride_vehicle rv;
@@ -809,8 +809,8 @@ static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   struct ride_fr_point *ex = NULL;
   json_t *doc = NULL;
   if (fr_options(r, &o) < 0 || api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0) {
-    if (err->code == HSU_OK)
-      hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved");
+    if (err->code == SIM_OK)
+      sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
   doc = fr_columns(parts, 1, &bad);
@@ -856,7 +856,7 @@ static json_t *fr_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   free(fs);
@@ -923,14 +923,14 @@ static const struct api_object modes_inputs = {
     .fields = modes_fields,
 };
 
-static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct hsu_err *err)
+static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   struct ride_vehicle rv;
   struct ride_modes *m = calloc(1, sizeof *m);
   json_t *doc = NULL;
   int bad = 0;
   if (!m) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     return NULL;
   }
   if (api_vehicle_to_core(json_object_get(r, "vehicle"), &rv, err) < 0)
@@ -977,7 +977,7 @@ static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct 
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   free(m);

@@ -206,7 +206,7 @@ static void rig_finish(json_t *r, const json_t *units, const char *sign, const c
   const json_t *fq = json_object_get(r, "frequency");
   rec.frequency = fq ? json_number_value(fq) : 0.0;
   rec.settle_cycles = (int)json_integer_value(json_object_get(r, "settle_cycles"));
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (hsu_record_check(&rec, &e)) {
     ptr_cat(p, sizeof p, ptr, e.field);
     api_ctx_error(ctx, p, "%s", e.text);
@@ -321,7 +321,7 @@ static void core_records_free(struct core_records *c)
   memset(c, 0, sizeof *c);
 }
 
-static int core_records(const json_t *in, struct core_records *c, struct hsu_err *err)
+static int core_records(const json_t *in, struct core_records *c, struct sim_err *err)
 {
   memset(c, 0, sizeof *c);
   const json_t *data = json_object_get(in, "data");
@@ -329,13 +329,13 @@ static int core_records(const json_t *in, struct core_records *c, struct hsu_err
   size_t n = data ? 1 : json_array_size(records);
   c->from_data = data != NULL;
   if (n == 0)
-    return hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "inputs are not resolved (no records)");
+    return sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved (no records)");
   c->r = calloc(n, sizeof *c->r);
   c->bufs = calloc(3 * n, sizeof *c->bufs);
   c->src = calloc(n, sizeof *c->src);
   if (!c->r || !c->bufs || !c->src) {
     core_records_free(c);
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the records");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the records");
   }
   c->n = n;
   for (size_t k = 0; k < n; k++) {
@@ -347,9 +347,9 @@ static int core_records(const json_t *in, struct core_records *c, struct hsu_err
     c->bufs[3 * k + 1] = api_num_array(o, "z", &nz, &bad);
     c->bufs[3 * k + 2] = api_num_array(o, "force", &nf, &bad);
     if (bad || nt != nz || nt != nf) {
-      int code = bad == 2 ? HSU_E_NOMEM : HSU_E_INTERNAL;
+      int code = bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL;
       core_records_free(c);
-      return hsu_err_set(err, code, "/inputs", "record %zu is not resolved", k);
+      return sim_err_set(err, code, "/inputs", "record %zu is not resolved", k);
     }
     const json_t *fq = json_object_get(o, "frequency");
     c->r[k] = (struct hsu_record){c->bufs[3 * k], c->bufs[3 * k + 1], c->bufs[3 * k + 2], nt,
@@ -361,7 +361,7 @@ static int core_records(const json_t *in, struct core_records *c, struct hsu_err
 
 /* A core error naming "/k/..." (record k) becomes "/inputs/records/k/..." or
  * "/inputs/data/...". */
-static void record_err_field(struct hsu_err *err, const struct core_records *c)
+static void record_err_field(struct sim_err *err, const struct core_records *c)
 {
   if (!err || err->field[0] != '/')
     return;
@@ -598,7 +598,7 @@ static const struct api_object hsu_validate_inputs = {
 };
 
 static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
-                                struct hsu_err *err)
+                                struct sim_err *err)
 {
   struct core_records c;
   struct hsu_validation v = {0};
@@ -611,7 +611,7 @@ static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
   if (core_records(r, &c, err) < 0)
     return NULL;
   struct api_progress_map map = {ctl, 0, 99};
-  struct hsu_control hc;
+  struct sim_control hc;
   api_hsu_control(ctl, &map, &hc);
   if (hsu_validate(&p, c.r, c.n, &hc, &v, err) < 0) {
     record_err_field(err, &c);
@@ -632,7 +632,7 @@ static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
 cleanup:
   hsu_validation_free(&v);
@@ -716,7 +716,7 @@ static void hsu_calibrate_check(json_t *r, const char *ptr, struct api_ctx *ctx)
     return;
   }
   struct hsu_params u;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (api_unit_to_params(json_object_get(r, "unit"), &u, &e) < 0)
     return;
   const char *key;
@@ -823,7 +823,7 @@ static void poorly_determined(const struct hsu_calib_result *res, const char *co
 }
 
 static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
-                                 struct hsu_err *err)
+                                 struct sim_err *err)
 {
   struct core_records c;
   struct hsu_params p;
@@ -842,7 +842,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
   json_object_foreach((json_t *)fr, key, b)
   {
     if (nfree == HSU_CALIB_MAX_FREE) {
-      hsu_err_set(err, HSU_E_LIMIT, "/inputs/free", "at most %d free parameters",
+      sim_err_set(err, SIM_E_LIMIT, "/inputs/free", "at most %d free parameters",
                   HSU_CALIB_MAX_FREE);
       return NULL;
     }
@@ -857,7 +857,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
   if (core_records(r, &c, err) < 0)
     return NULL;
   struct api_progress_map map = {ctl, 0, 99};
-  struct hsu_control hc;
+  struct sim_control hc;
   api_hsu_control(ctl, &map, &hc);
   if (hsu_calibrate(&p, fp, nfree, c.r, c.n, &opt, &hc, &res, err) < 0) {
     if (err && strncmp(err->field, "/records", 8) == 0)
@@ -954,7 +954,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
   if (bad) {
     json_decref(doc);
     doc = NULL;
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
   }
   hsu_calib_result_free(&res);
 cleanup:

@@ -287,7 +287,7 @@ static void study_free(struct study *s)
 /* The plan of resolved study inputs r (borrowed; r must outlive s). Latin-hypercube
  * coordinates are drawn only when the design has at most max_cases cases. Returns 0, or -1
  * with err (inputs not resolved, out of memory). */
-static int study_init(struct study *s, const json_t *r, struct hsu_err *err)
+static int study_init(struct study *s, const json_t *r, struct sim_err *err)
 {
   memset(s, 0, sizeof *s);
   s->target = api_process_find(json_string_value(json_object_get(r, "process")));
@@ -297,7 +297,7 @@ static int study_init(struct study *s, const json_t *r, struct hsu_err *err)
   const char *dt = json_string_value(json_object_get(design, "type"));
   if (!s->target || !json_is_object(s->base) || !json_is_array(vary) || !dt ||
       json_array_size(vary) > STUDY_MAX_VARY)
-    return hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "study inputs are not resolved");
+    return sim_err_set(err, SIM_E_INTERNAL, "/inputs", "study inputs are not resolved");
   s->design = strcmp(dt, "one_at_a_time") == 0   ? DESIGN_OAT
               : strcmp(dt, "latin_hypercube") == 0 ? DESIGN_LHS
                                                     : DESIGN_FULL;
@@ -324,7 +324,7 @@ static int study_init(struct study *s, const json_t *r, struct hsu_err *err)
       in->numeric = 1;
     }
     if (!in->pointer)
-      return hsu_err_set(err, HSU_E_INTERNAL, "/inputs", "study inputs are not resolved");
+      return sim_err_set(err, SIM_E_INTERNAL, "/inputs", "study inputs are not resolved");
   }
   if (s->design == DESIGN_LHS) {
     s->ncases = (size_t)json_integer_value(json_object_get(design, "samples"));
@@ -343,7 +343,7 @@ static int study_init(struct study *s, const json_t *r, struct hsu_err *err)
   if (!s->u || !perm) {
     free(perm);
     study_free(s);
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory drawing the design");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory drawing the design");
   }
   uint64_t state = (uint64_t)json_integer_value(json_object_get(design, "seed"));
   int jitter = json_is_true(json_object_get(design, "jitter"));
@@ -418,7 +418,7 @@ static json_t *case_value(const struct study *s, size_t i, size_t k, size_t *lev
  * *values, {pointer: value} for every input (base's value, or null, where the case leaves it).
  * levels (may be NULL): ninputs entries, as case_value's *level. NULL with err on failure. */
 static json_t *case_doc(const struct study *s, size_t i, json_t **values, size_t *levels,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   json_t *doc = json_deep_copy(s->base);
   json_t *vals = json_object();
@@ -443,7 +443,7 @@ static json_t *case_doc(const struct study *s, size_t i, json_t **values, size_t
     if (pointer_walk(doc, s->in[k].pointer, v, why, sizeof why) < 0) {
       char p[64];
       snprintf(p, sizeof p, "/inputs/vary/%zu/pointer", k);
-      hsu_err_set(err, HSU_E_INVALID, p, "%s", why);
+      sim_err_set(err, SIM_E_INVALID, p, "%s", why);
       json_decref(doc);
       json_decref(vals);
       return NULL;
@@ -454,17 +454,17 @@ static json_t *case_doc(const struct study *s, size_t i, json_t **values, size_t
 nomem:
   json_decref(doc);
   json_decref(vals);
-  hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building case %zu", i);
+  sim_err_set(err, SIM_E_NOMEM, "", "out of memory building case %zu", i);
   return NULL;
 }
 
 /* Cases resolve without a parameter-set store: a study stores resolved inputs so that each
  * case can be rebuilt from them alone, after the sets it used are gone. */
-static json_t *no_store(void *ud, const char *id, struct hsu_err *err)
+static json_t *no_store(void *ud, const char *id, struct sim_err *err)
 {
   (void)ud;
   (void)id;
-  hsu_err_set(err, HSU_E_INVALID, NULL,
+  sim_err_set(err, SIM_E_INVALID, NULL,
               "a varied value cannot name a stored parameter set (a study is rebuilt from its "
               "resolved inputs): name the set in base, or give the values");
   return NULL;
@@ -588,7 +588,7 @@ static void validate_cases(const struct study *s, struct api_ctx *ctx)
     goto done;
   }
   for (size_t i = 0; i < s->ncases; i++) {
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     json_t *vals = NULL, *errs = NULL;
     json_t *doc = case_doc(s, i, &vals, levels, &err);
     if (!doc) {
@@ -829,7 +829,7 @@ static void study_check(json_t *r, const char *ptr, struct api_ctx *ctx)
     return;
 
   struct study s;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   if (study_init(&s, r, &err) < 0) {
     api_ctx_error(ctx, ptr, "%s", err.text);
     return;
@@ -905,7 +905,7 @@ static void collect_leaves(const json_t *v, char *ptr, size_t n, json_t *out, in
     const json_t *m;
     json_object_foreach((json_t *)v, key, m)
     {
-      if (skipped_member(key) || hsu_ptr_append(ptr, n, key) < 0) {
+      if (skipped_member(key) || sim_ptr_append(ptr, n, key) < 0) {
         ptr[l] = '\0';
         continue;
       }
@@ -916,7 +916,7 @@ static void collect_leaves(const json_t *v, char *ptr, size_t n, json_t *out, in
     for (size_t i = 0; i < json_array_size(v); i++) {
       char idx[24];
       snprintf(idx, sizeof idx, "%zu", i);
-      if (hsu_ptr_append(ptr, n, idx) == 0)
+      if (sim_ptr_append(ptr, n, idx) == 0)
         collect_leaves(json_array_get(v, i), ptr, n, out, bad);
       ptr[l] = '\0';
     }
@@ -946,7 +946,7 @@ static json_t *case_outputs(const json_t *requested, const json_t *result)
       json_object_foreach((json_t *)summary, key, m)
       {
         snprintf(ptr, sizeof ptr, "/summary");
-        if ((json_is_number(m) || json_is_null(m)) && hsu_ptr_append(ptr, sizeof ptr, key) == 0)
+        if ((json_is_number(m) || json_is_null(m)) && sim_ptr_append(ptr, sizeof ptr, key) == 0)
           api_set(out, ptr, json_deep_copy(m), &bad);
       }
     } else {
@@ -971,28 +971,28 @@ static size_t study_count(const json_t *r)
 }
 
 /* Case i's resolved job document {"process", "inputs"}, or NULL with err. */
-static json_t *study_case_job(const json_t *r, size_t i, struct hsu_err *err)
+static json_t *study_case_job(const json_t *r, size_t i, struct sim_err *err)
 {
   struct study s;
   json_t *vals = NULL, *errs = NULL, *job = NULL;
   if (study_init(&s, r, err) < 0)
     return NULL;
   if (i >= s.ncases) {
-    hsu_err_set(err, HSU_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
+    sim_err_set(err, SIM_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
     study_free(&s);
     return NULL;
   }
   json_t *doc = case_doc(&s, i, &vals, NULL, err);
   json_t *in = doc ? case_resolve(&s, doc, &errs) : NULL;
   if (doc && !in)
-    hsu_err_set(err, HSU_E_INVALID, json_string_value(json_object_get(json_array_get(errs, 0),
+    sim_err_set(err, SIM_E_INVALID, json_string_value(json_object_get(json_array_get(errs, 0),
                                                                       "pointer")),
                 "case %zu: %s", i,
                 json_string_value(json_object_get(json_array_get(errs, 0), "message")));
   if (in)
     job = json_pack("{s:s, s:o}", "process", s.target->id, "inputs", in);
   if (in && !job)
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   json_decref(errs);
   json_decref(doc);
   json_decref(vals);
@@ -1004,14 +1004,14 @@ static json_t *study_case_job(const json_t *r, size_t i, struct hsu_err *err)
  * of the study (the case carries its problem document); cancellation, timeout and faults of
  * the service stop the whole job. */
 static json_t *study_case(const json_t *r, size_t i, const struct api_control *ctl,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct study s;
   json_t *vals = NULL, *errs = NULL, *in = NULL, *res = NULL, *part = NULL, *problem = NULL;
   if (study_init(&s, r, err) < 0)
     return NULL;
   if (i >= s.ncases) {
-    hsu_err_set(err, HSU_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
+    sim_err_set(err, SIM_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
     goto done;
   }
   json_t *doc = case_doc(&s, i, &vals, NULL, err);
@@ -1019,13 +1019,13 @@ static json_t *study_case(const json_t *r, size_t i, const struct api_control *c
     goto done;
   in = case_resolve(&s, doc, &errs);
   json_decref(doc);
-  struct hsu_err cerr = {0};
+  struct sim_err cerr = {0};
   if (!in) {
     problem = api_problem_invalid(errs); /* validated at submission: a changed build */
     errs = NULL;
   } else if (!(res = api_execute(s.target->id, in, ctl, &cerr))) {
-    if (cerr.code == HSU_E_CANCELLED || cerr.code == HSU_E_TIMEOUT ||
-        cerr.code == HSU_E_NOMEM || cerr.code == HSU_E_INTERNAL) {
+    if (cerr.code == SIM_E_CANCELLED || cerr.code == SIM_E_TIMEOUT ||
+        cerr.code == SIM_E_NOMEM || cerr.code == SIM_E_INTERNAL) {
       *err = cerr;
       goto done;
     }
@@ -1036,7 +1036,7 @@ static json_t *study_case(const json_t *r, size_t i, const struct api_control *c
                    outs, "error", problem ? problem : json_null());
   problem = NULL;
   if (!part)
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building case %zu", i);
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building case %zu", i);
 done:
   json_decref(problem);
   json_decref(res);
@@ -1153,7 +1153,7 @@ static json_t *sensitivity(const struct study *s, const json_t *cases, const jso
   return out;
 }
 
-static json_t *study_merge(const json_t *r, json_t *parts, struct hsu_err *err)
+static json_t *study_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
   struct study s;
   json_t *outputs = NULL, *cases = NULL, *inputs = NULL, *doc = NULL;
@@ -1211,7 +1211,7 @@ static json_t *study_merge(const json_t *r, json_t *parts, struct hsu_err *err)
   else
     json_decref(sens);
   if (!doc)
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory building the study result");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the study result");
   json_decref(outputs);
   json_decref(cases);
   json_decref(inputs);

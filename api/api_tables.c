@@ -84,7 +84,7 @@ static void unit_check(json_t *u, const char *ptr, struct api_ctx *ctx)
     return;
   }
   struct hsu_params hp;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   if (api_unit_to_params(u, &hp, &err) < 0 || hsu_params_check(&hp, &err) < 0) {
     char p[API_PTR_MAX];
     api_fmt(p, sizeof p, "%s%s", ptr, err.field);
@@ -277,7 +277,7 @@ static void vehicle_check(json_t *v, const char *ptr, struct api_ctx *ctx)
   if (bad)
     return;
   struct ride_vehicle rv;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   if (api_vehicle_to_core(v, &rv, &err) < 0 || ride_vehicle_check(&rv, &err) < 0) {
     api_fmt(p, sizeof p, "%s%s", ptr, err.field);
     api_ctx_error(ctx, p, "%s", err.text);

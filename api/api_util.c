@@ -120,7 +120,7 @@ static void progress_thunk(void *ud, double fraction)
 }
 
 void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map,
-                     struct hsu_control *hc)
+                     struct sim_control *hc)
 {
   memset(hc, 0, sizeof *hc);
   map->ctl = ctl;
@@ -138,13 +138,13 @@ void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map
   }
 }
 
-void api_err_prefix(struct hsu_err *err, const char *prefix)
+void api_err_prefix(struct sim_err *err, const char *prefix)
 {
   if (err && err->field[0])
-    hsu_err_prefix(err, prefix);
+    sim_err_prefix(err, prefix);
 }
 
-json_t *api_solver_json(const struct hsu_solver_stats *s)
+json_t *api_solver_json(const struct sim_solver_stats *s)
 {
   json_t *o = json_pack("{s:I, s:I, s:I, s:I, s:I, s:I, s:I, s:I}", "steps",
                         (json_int_t)s->steps, "rhs_evaluations", (json_int_t)s->rhs_evaluations,

@@ -58,7 +58,7 @@ int main(int argc, char **argv)
   size_t n = api_case_count("study", r), m = 0;
   double doc = 0, alone = 0, cs = 0;
   for (size_t i = 0; i < n; i += every) {
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     t0 = cpu();
     json_t *cj = api_case_job("study", r, i, &e);
     double t1 = cpu();

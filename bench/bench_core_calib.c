@@ -69,7 +69,7 @@ int main(int argc, char **argv)
       z[i] = A[k] * sin(two_pi * fr[k] * t[i]);
     }
     rec[k] = (struct hsu_record){t, z, f, n, fr[k], 1};
-    struct hsu_err e;
+    struct sim_err e;
     if (hsu_record_model(&truth, &rec[k], NULL, f, NULL, NULL, &e)) {
       fprintf(stderr, "model: %s\n", e.text);
       return 1;
@@ -95,7 +95,7 @@ int main(int argc, char **argv)
   double best = INFINITY, best_wall = INFINITY;
   struct hsu_calib_result res;
   for (int r = 0; r < repeats; r++) {
-    struct hsu_err e;
+    struct sim_err e;
     double t0 = cpu_now(), w0 = wall_now();
     if (hsu_calibrate(&start, fp, 4, rec, 3, NULL, NULL, &res, &e)) {
       fprintf(stderr, "calibrate: %s %s\n", e.field, e.text);

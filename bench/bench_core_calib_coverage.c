@@ -90,7 +90,7 @@ static int lin_gn(struct lin *L, const struct hsu_params *fitted, const struct s
 {
   static struct synth_lin at;
   double w[3], Ninv0[4][4], se[4], N[4][4] = {{0}}, g[4] = {0}, Ninv[4][4];
-  struct hsu_err e;
+  struct sim_err e;
   synth_lin_estimate(&L->acc, R, 0.005, w, Ninv0, se, NULL);
   if (synth_lin_init(&at, fitted, R, 3, param, 4, 1e-8, 0, &e)) {
     fprintf(stderr, "sens: %s\n", e.text);
@@ -154,7 +154,7 @@ int main(int argc, char **argv)
   hsu_params_paper_test_unit(&truth);
   truth.entrained_air = 0.003;
   for (int k = 0; k < 3; k++) { /* noise-free, once for all seeds (calib_synth.h) */
-    struct hsu_err e;
+    struct sim_err e;
     if (synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e)) {
       fprintf(stderr, "model: %s\n", e.text);
       return 1;
@@ -164,7 +164,7 @@ int main(int argc, char **argv)
   int lin_only = argc > 3 && !strcmp(argv[3], "linear-only");
   if (argc > 3 && (!strcmp(argv[3], "linear") || lin_only)) {
     int param[4];
-    struct hsu_err e;
+    struct sim_err e;
     for (int j = 0; j < 4; j++)
       param[j] = hsu_param_index(names4[j]);
     if (synth_lin_init(&L.acc, &truth, R, 3, param, 4, 1e-8, 0, &e) ||
@@ -193,7 +193,7 @@ int main(int argc, char **argv)
       *hsu_param_ref(&start, fp[j].param) *= ((seed + j) % 2) ? 1.05 : 0.95;
     }
     struct hsu_calib_result res;
-    struct hsu_err e;
+    struct sim_err e;
     struct hsu_calib_options opt = {0};
     opt.weighting = weighting;
     if (hsu_calibrate(&start, fp, 4, r, 3, &opt, NULL, &res, &e)) {

@@ -37,7 +37,7 @@ int main(int argc, char **argv)
   const double amps[5] = {0.04, 0.06, 0.08, 0.10, 0.12};
   const double freqs[7] = {0.5, 1, 1.5, 2, 2.5, 3, 4};
   struct hsu_sweep_case cases[35];
-  struct hsu_err err;
+  struct sim_err err;
   double best = 1e30, best_cpu = 1e30;
   long steps = 0, rhs = 0, jac = 0, failed = 0;
   for (int r = 0; r < reps; r++) {

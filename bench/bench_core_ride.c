@@ -36,7 +36,7 @@ static double wall(void)
 }
 
 static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
-                         int reps, double target, const struct hsu_control *ctl, double *cpu);
+                         int reps, double target, const struct sim_control *ctl, double *cpu);
 
 static const char *only; /* run only the cases whose name contains this; NULL: all */
 
@@ -53,7 +53,7 @@ static int bench_run(const char *name, const struct ride_vehicle *v, const struc
 static int bench_both(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
                       int reps, double target)
 {
-  struct hsu_control cv = {.integrator = HSU_INTEGRATOR_CVODE};
+  struct sim_control cv = {.integrator = SIM_INTEGRATOR_CVODE};
   char n1[64], n2[64];
   snprintf(n1, sizeof n1, "%s, cvode", name);
   snprintf(n2, sizeof n2, "%s, exact", name);
@@ -66,14 +66,14 @@ static int bench_both(const char *name, const struct ride_vehicle *v, const stru
 }
 
 static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
-                         int reps, double target, const struct hsu_control *ctl, double *cpu)
+                         int reps, double target, const struct sim_control *ctl, double *cpu)
 {
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 2.0};
   double best = 1e300, bestw = 1e300;
   if (!selected(name))
     return 0;
   struct ride_result res = {0};
-  struct hsu_err err;
+  struct sim_err err;
   for (int k = 0; k < reps; k++) {
     ride_result_free(&res);
     double t0 = now(), w0 = wall();
@@ -145,10 +145,10 @@ int main(int argc, char **argv)
   ride_fr_defaults(&fo);
   fo.speed = 10.0;
   struct ride_fr_point pts[NF];
-  struct hsu_err err;
+  struct sim_err err;
   double best = 1e300, best_ex = 1e300, bestw = 1e300, best_cv = 1e300;
   long steps = 0, rhs = 0, samples = 0, steps_cv = 0, rhs_cv = 0;
-  struct hsu_control cv = {.integrator = HSU_INTEGRATOR_CVODE};
+  struct sim_control cv = {.integrator = SIM_INTEGRATOR_CVODE};
   for (int k = 0; k < reps; k++) {
     double t0 = now();
     if (ride_frequency_response(&tb, &fo, f, NF, &cv, pts, &err)) {

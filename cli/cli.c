@@ -77,16 +77,16 @@ static int invalid1(FILE *out, FILE *err, const char *ptr, const char *msg)
 
 /* Failed run: problem document on out, one line on err; returns 1 (2 if the core found the
  * inputs invalid). */
-static int failed(FILE *out, FILE *err, const struct hsu_err *e)
+static int failed(FILE *out, FILE *err, const struct sim_err *e)
 {
   json_t *p = api_problem_from_err(e);
-  fprintf(err, "hsusim: run failed (%s): %s%s%s\n", hsu_err_name(e->code), e->field,
+  fprintf(err, "hsusim: run failed (%s): %s%s%s\n", sim_err_name(e->code), e->field,
           e->field[0] ? ": " : "", e->text);
   if (p) {
     print_doc(out, p);
     json_decref(p);
   }
-  return e->code == HSU_E_INVALID || e->code == HSU_E_LIMIT ? 2 : 1;
+  return e->code == SIM_E_INVALID || e->code == SIM_E_LIMIT ? 2 : 1;
 }
 
 /* Parses and resolves a job file: returns the resolved inputs and *process, or NULL after
@@ -190,7 +190,7 @@ static int cmd_run(int argc, char **argv, FILE *out, FILE *err, int resolve_only
     json_decref(job);
     return 0;
   }
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   FILE *tty = isatty(fileno(err)) ? err : NULL;
   json_t *result = cli_execute(process, resolved, jobs, tty, &e);
   if (!result) {
@@ -266,7 +266,7 @@ static json_t *run_builtin(const char *process, const char *inputs_json, FILE *o
     *rc = invalid(out, err, perr ? perr : json_array());
     return NULL;
   }
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *r = cli_execute(process, resolved, cli_default_jobs(), NULL, &e);
   json_decref(resolved);
   if (!r)
@@ -400,7 +400,7 @@ static json_t *linearised_inputs(const char *cmp_inputs, const json_t *r, double
                           "type", "flat");
   json_t *rv = vin ? api_inputs_resolve("ride", vin, NULL, &perr) : NULL;
   struct ride_vehicle v;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   const json_t *st = json_object_get(json_array_get(json_object_get(r, "results"), 1), "stations");
   size_t n = json_array_size(st);
   if (!ci || !rv || api_vehicle_to_core(json_object_get(rv, "vehicle"), &v, &e) < 0 ||

@@ -23,13 +23,13 @@ int cli_rig_import(int argc, char **argv, FILE *out, FILE *err);
 
 #include <jansson.h>
 
-#include "hsu_err.h"
+#include "sim_err.h"
 
 /* cli_run.c: runs a resolved job as api_execute does, its cases (if it is made of cases) on
  * `jobs` threads; a progress bar on tty when not NULL (pass stderr only when it is a
  * terminal). The result is byte for byte api_execute's; NULL with err on failure. */
 json_t *cli_execute(const char *process, const json_t *resolved, int jobs, FILE *tty,
-                    struct hsu_err *err);
+                    struct sim_err *err);
 /* The online CPUs (1..256): the default of --jobs. */
 int cli_default_jobs(void);
 

@@ -36,7 +36,7 @@ struct runner {
   json_t **parts;           /* ncases partial results, NULL until done */
   size_t done;              /* cases finished */
   int failed;               /* err holds the first failure */
-  struct hsu_err err;
+  struct sim_err err;
   FILE *tty;                /* progress stream, NULL: none */
   double t0, last_draw;     /* CLOCK_MONOTONIC s */
   double single_percent;    /* progress of an unsplit run */
@@ -73,7 +73,7 @@ static void *worker(void *arg)
     size_t i = atomic_fetch_add(&r->next, 1);
     if (i >= r->ncases || atomic_load(&r->cancel))
       break;
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     json_t *part = api_execute_case(r->process, r->resolved, i, &ctl, &e);
     pthread_mutex_lock(&r->lock);
     if (part) {
@@ -82,7 +82,7 @@ static void *worker(void *arg)
       r->failed = 1;
       r->err = e;
       if (!r->err.code)
-        hsu_err_set(&r->err, HSU_E_INTERNAL, NULL, "case %zu returned no result", i);
+        sim_err_set(&r->err, SIM_E_INTERNAL, NULL, "case %zu returned no result", i);
       atomic_store(&r->cancel, 1);
     }
     r->done++;
@@ -119,7 +119,7 @@ int cli_default_jobs(void)
 }
 
 json_t *cli_execute(const char *process, const json_t *resolved, int jobs, FILE *tty,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   struct runner r = {.process = process, .resolved = resolved, .tty = tty, .t0 = mono()};
   json_t *result = NULL;
@@ -143,7 +143,7 @@ json_t *cli_execute(const char *process, const json_t *resolved, int jobs, FILE 
   pthread_t *th = calloc(nthreads, sizeof *th);
   size_t started = 0;
   if (!r.parts || !th) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   /* the calling thread is one of the workers */
@@ -167,7 +167,7 @@ json_t *cli_execute(const char *process, const json_t *resolved, int jobs, FILE 
     r.parts[i] = NULL; /* stolen (or freed) by the append */
   }
   if (!parts)
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory merging the cases");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory merging the cases");
   else
     result = api_merge_cases(process, resolved, parts, err); /* steals parts */
 cleanup:

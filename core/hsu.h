@@ -14,18 +14,18 @@
  * hsu_run integrates the same equations in mass form (hsu_unit_rhs_mass: chamber oil masses
  * instead of pressures), which keeps the oil mass exactly.
  * Reentrant: no globals; every run owns its SUNContext. No I/O: errors come back in a
- * struct hsu_err (SUNDIALS messages are routed there, never to stderr).
+ * struct sim_err (SUNDIALS messages are routed there, never to stderr).
  * Lifetimes: arrays given to the core are borrowed for the duration of the call; arrays in
  * results are owned by the result and released by its _free function.
  */
 #ifndef HSU_H
 #define HSU_H
 
-#include <stdatomic.h>
 #include <stddef.h>
 
-#include "hsu_err.h"
 #include "hsu_params.h"
+#include "sim.h"
+#include "sim_err.h"
 
 /* A spring-loaded blow-off valve in parallel with the orifices (MODEL 6.2): open area
  * A_v = max_area*S(kv*(dp_dir - pc)/max_area), S(u) = 0 (u <= 0), 3u^2 - 2u^3 (0 < u < 1),
@@ -64,8 +64,8 @@ int hsu_unit_nstate(const struct hsu_params *p);
 void hsu_params_paper_test_unit(struct hsu_params *p);
 
 /* Checks every parameter (finite, in range, geometry consistent). On failure fills err with
- * HSU_E_INVALID, field "/<name>" and the limit, and returns -1. */
-int hsu_params_check(const struct hsu_params *p, struct hsu_err *err);
+ * SIM_E_INVALID, field "/<name>" and the limit, and returns -1. */
+int hsu_params_check(const struct hsu_params *p, struct sim_err *err);
 
 /* ---- the unit as a component (used by the stand-alone runs and the vehicle's `hsu` stations) */
 
@@ -141,25 +141,6 @@ struct hsu_excitation {
   size_t n;            /* samples: count, >= 4 */
 };
 
-/* ---- run control: cancellation, progress, tolerances */
-
-struct hsu_control {
-  atomic_int *cancel;  /* if not NULL and nonzero: stop within one solver step (HSU_E_CANCELLED) */
-  void (*progress)(void *ud, double fraction); /* called with 0..1 as the run advances; may be NULL */
-  void *progress_ud;
-  double rtol;         /* relative tolerance in [1e-14, 0.1]; 0 = the driver's default (MODEL 5:
-                          chosen so that every result number is within 1e-3 of the converged
-                          one; hsu_run.c, ride_solve.c say how) */
-  double atol_scale;   /* multiplies the driver's default absolute tolerances, in (0, 1e6];
-                          0 = follow rtol: scale rtol/default rtol, so that tightening rtol
-                          tightens every tolerance alike (MODEL 5) */
-  double tol_factor;   /* multiplies the tolerances that would otherwise be used (rtol and
-                          absolute ones; the accuracy check runs with 0.01); 0 = 1 */
-  double deadline;     /* CLOCK_MONOTONIC seconds after which the run stops (HSU_E_TIMEOUT); 0 = none */
-  int integrator;      /* ride vehicles: HSU_INTEGRATOR_AUTO (0: the exact discretisation for
-                          linear vehicles, ride_lti.c; CVODE otherwise) or HSU_INTEGRATOR_CVODE */
-};
-enum { HSU_INTEGRATOR_AUTO = 0, HSU_INTEGRATOR_CVODE = 1 };
 
 /* ---- validity diagnostics (MODEL 6.1)
  *
@@ -273,19 +254,11 @@ struct hsu_series {
   size_t analysed_first, analysed_last; /* indices of the analysed window, both included */
 };
 
-struct hsu_solver_stats {
-  long steps, rhs_evaluations, jacobian_evaluations, linear_setups, error_test_failures,
-      nonlinear_iterations, nonlinear_failures, root_evaluations;
-  double rtol;       /* the relative tolerance used (of the analysed part of the run) */
-  double atol_scale; /* the factor applied to the driver's default absolute tolerances */
-  const char *method;/* static text: "exact" (ride_lti.c: steps are its steps, rhs_evaluations
-                        its road evaluations), "cvode" (ride vehicles); NULL: not said */
-};
 
 struct hsu_result {
   struct hsu_summary summary;
   struct hsu_series series;   /* always filled (the API decides whether to publish it) */
-  struct hsu_solver_stats solver;
+  struct sim_solver_stats solver;
 };
 
 /* Size limits (a run's memory is 8 doubles per output sample: 64 MB at the limit). */
@@ -295,22 +268,22 @@ struct hsu_result {
 /* Runs the unit under an excitation. samples_per_cycle: output samples per period for a sine
  * (and a samples record with a frequency); a samples record without a frequency is output at
  * its own times. On success returns 0 and fills *out (release with hsu_result_free).
- * On failure returns -1, fills err (HSU_E_INVALID for bad params/excitation, HSU_E_STROKE with
- * time and chamber, HSU_E_PRESSURE, HSU_E_SOLVER, HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM)
+ * On failure returns -1, fills err (SIM_E_INVALID for bad params/excitation, SIM_E_STROKE with
+ * time and chamber, SIM_E_PRESSURE, SIM_E_SOLVER, SIM_E_CANCELLED, SIM_E_TIMEOUT, SIM_E_NOMEM)
  * and leaves *out empty.
  * Error fields are JSON Pointers relative to the job's `inputs` object: "/unit/<name>" (as
  * hsu_params_check, prefixed), "/excitation/amplitude", "/excitation/frequency",
  * "/excitation/cycles", "/excitation/settle_cycles", "/excitation/t/<i>", "/excitation/z/<i>",
- * "/samples_per_cycle" (HSU_E_LIMIT: more than HSU_MAX_SAMPLES output samples).
+ * "/samples_per_cycle" (SIM_E_LIMIT: more than HSU_MAX_SAMPLES output samples).
  * Sine: output at t_k = k/(f*spc), k = 0..cycles*spc; analysed k = settle*spc..cycles*spc.
  * Samples with a frequency f: output at t_k = t[0] + k/(f*spc) (the spline resampled), cycles
  * = exc->cycles if > 0, else the whole cycles the record holds; analysed as a sine with A =
  * half the range of z over the analysed samples. Samples without a frequency: output at the
  * record's own times, everything analysed, no cycle metrics.
- * The initial volumes at z(t0) must be positive: else HSU_E_INVALID naming the chamber's
+ * The initial volumes at z(t0) must be positive: else SIM_E_INVALID naming the chamber's
  * volume parameter ("/unit/lower_chamber_volume" ...). */
 int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int samples_per_cycle,
-            const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err);
+            const struct sim_control *ctl, struct hsu_result *out, struct sim_err *err);
 
 /* Releases the arrays of a result; NULL-safe; leaves *r zeroed. */
 void hsu_result_free(struct hsu_result *r);
@@ -320,7 +293,7 @@ void hsu_result_free(struct hsu_result *r);
 struct hsu_sweep_case {
   double amplitude, frequency;
   int status;                 /* 0 ok, -1 failed (see err) */
-  struct hsu_err err;
+  struct sim_err err;
   struct hsu_result result;
 };
 
@@ -332,8 +305,8 @@ struct hsu_sweep_case {
  * "/cycles", "/settle_cycles", "/samples_per_cycle". */
 int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
               const double *frequencies, size_t nf, int cycles, int settle_cycles,
-              int samples_per_cycle, const struct hsu_control *ctl,
-              struct hsu_sweep_case *cases, struct hsu_err *err);
+              int samples_per_cycle, const struct sim_control *ctl,
+              struct hsu_sweep_case *cases, struct sim_err *err);
 
 /* ---- force-displacement fit (MODEL 1.9) */
 
@@ -350,7 +323,7 @@ struct hsu_fit {
  * n > degree, z not constant, all finite). Solved by LAPACK (QR) on scaled z.
  * Returns 0, or -1 with err (field "/data/z" etc.). */
 int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct hsu_fit *out,
-                 struct hsu_err *err);
+                 struct sim_err *err);
 
 /* ---- natural cubic spline (samples excitation; also used by the ride road profile) */
 
@@ -362,7 +335,7 @@ struct hsu_spline {
 /* Builds a natural cubic spline through (x[i], y[i]); x strictly increasing, n >= 2.
  * Returns 0 or -1 with err. Release with hsu_spline_free. */
 int hsu_spline_init(struct hsu_spline *s, const double *x, const double *y, size_t n,
-                    struct hsu_err *err);
+                    struct sim_err *err);
 /* Value, first and second derivative at t (any of the outputs may be NULL); outside the
  * knots the end cubic is extended linearly (value and slope), curvature 0. */
 void hsu_spline_eval(const struct hsu_spline *s, double t, double *y, double *dy, double *d2y);

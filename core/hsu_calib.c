@@ -124,8 +124,8 @@ struct fit {
   double *rt;                          /* trial residuals (m) */
   double penalty;                      /* residual of a failed trial run (weighted) */
   double *weight;                      /* per record: 1 or 1/(force range) */
-  const struct hsu_control *ctl;
-  struct hsu_control sub;              /* ctl without progress */
+  const struct sim_control *ctl;
+  struct sim_control sub;              /* ctl without progress */
   int evaluations;
   long runs;
   double expected;                     /* evaluations expected, for the progress fraction */
@@ -134,7 +134,7 @@ struct fit {
   double *cache_w, *cache_r;           /* residuals at the start (from the `before` run), used
                                           once for lmder's first evaluation at the same point */
   int have_cache;
-  struct hsu_err ferr;                 /* its error, or the last failed run's */
+  struct sim_err ferr;                 /* its error, or the last failed run's */
   int param[HSU_CALIB_MAX_FREE];       /* hsu_param_index of each free parameter */
   double *dbuf;                        /* sensitivity scratch: p x longest record */
   long sens_runs;                      /* sensitivity runs (one per record per Jacobian) */
@@ -170,8 +170,8 @@ static double dp_dw(const struct fit *f, size_t j, double w)
 
 static int is_run_failure(int code)
 {
-  return code == HSU_E_STROKE || code == HSU_E_PRESSURE || code == HSU_E_SOLVER ||
-         code == HSU_E_INVALID;
+  return code == SIM_E_STROKE || code == SIM_E_PRESSURE || code == SIM_E_SOLVER ||
+         code == SIM_E_INVALID;
 }
 
 /* Residuals at w into r (m values). Returns 0, 1 if a model run failed (r untouched), -1 if
@@ -179,7 +179,7 @@ static int is_run_failure(int code)
 static int residuals(struct fit *f, const double *w, double *r)
 {
   if (f->ctl && f->ctl->cancel && atomic_load(f->ctl->cancel)) {
-    hsu_err_set(&f->ferr, HSU_E_CANCELLED, NULL, "the calibration was cancelled");
+    sim_err_set(&f->ferr, SIM_E_CANCELLED, NULL, "the calibration was cancelled");
     f->fatal = 1;
     return -1;
   }
@@ -200,7 +200,7 @@ static int residuals(struct fit *f, const double *w, double *r)
   size_t off = 0;
   for (size_t k = 0; k < f->nrec; k++) {
     const struct hsu_record *rec = &f->recs[k];
-    struct hsu_err e;
+    struct sim_err e;
     f->runs++;
     if (hsu_record_model(&f->cur, rec, &f->sub, f->fbuf, NULL, NULL, &e)) {
       f->ferr = e;
@@ -226,7 +226,7 @@ static int residuals(struct fit *f, const double *w, double *r)
 static int jacobian_p(struct fit *f, const double *w, double *J)
 {
   if (f->ctl && f->ctl->cancel && atomic_load(f->ctl->cancel)) {
-    hsu_err_set(&f->ferr, HSU_E_CANCELLED, NULL, "the calibration was cancelled");
+    sim_err_set(&f->ferr, SIM_E_CANCELLED, NULL, "the calibration was cancelled");
     f->fatal = 1;
     return -1;
   }
@@ -240,7 +240,7 @@ static int jacobian_p(struct fit *f, const double *w, double *J)
   size_t off = 0;
   for (size_t k = 0; k < f->nrec; k++) {
     const struct hsu_record *rec = &f->recs[k];
-    struct hsu_err e;
+    struct sim_err e;
     f->sens_runs++;
     if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub, f->sens_flags, f->fbuf,
                         f->dbuf, NULL, &e)) {
@@ -324,7 +324,7 @@ static const char *lm_info_text(int info)
 
 /* Covariance from the sensitivity Jacobian at w; ssr the cost there. */
 static int covariance(struct fit *f, const double *w, double ssr, struct hsu_calib_result *out,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   size_t m = f->m, p = f->p;
   int rc = -1;
@@ -334,7 +334,7 @@ static int covariance(struct fit *f, const double *w, double ssr, struct hsu_cal
   double vt[HSU_CALIB_MAX_FREE * HSU_CALIB_MAX_FREE], superb[HSU_CALIB_MAX_FREE];
   double cs[HSU_CALIB_MAX_FREE * HSU_CALIB_MAX_FREE];
   if (!J || !A) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the covariance");
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the covariance");
     goto cleanup;
   }
   if (f->jlast_ok && !memcmp(w, f->jlast_w, p * sizeof *w))
@@ -361,7 +361,7 @@ static int covariance(struct fit *f, const double *w, double ssr, struct hsu_cal
   lapack_int info = LAPACKE_dgesvd(LAPACK_ROW_MAJOR, 'N', 'A', (lapack_int)m, (lapack_int)p, A,
                                    (lapack_int)p, s, NULL, 1, vt, (lapack_int)p, superb);
   if (info != 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "SVD of the Jacobian failed (LAPACK info %d)",
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "SVD of the Jacobian failed (LAPACK info %d)",
                 (int)info);
     goto cleanup;
   }
@@ -408,21 +408,21 @@ void hsu_calib_result_free(struct hsu_calib_result *r)
 
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
                   size_t nfree, const struct hsu_record *recs, size_t nrec,
-                  const struct hsu_calib_options *opt, const struct hsu_control *ctl,
-                  struct hsu_calib_result *out, struct hsu_err *err)
+                  const struct hsu_calib_options *opt, const struct sim_control *ctl,
+                  struct hsu_calib_result *out, struct sim_err *err)
 {
   if (!out)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_calibrate: no output");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_calibrate: no output");
   memset(out, 0, sizeof *out);
   if (!start || !recs || nrec == 0)
-    return hsu_err_set(err, HSU_E_INVALID, "/records", "at least one record is needed");
+    return sim_err_set(err, SIM_E_INVALID, "/records", "at least one record is needed");
   if (nfree == 0 || !free_params)
-    return hsu_err_set(err, HSU_E_INVALID, "/free", "at least one free parameter is needed");
+    return sim_err_set(err, SIM_E_INVALID, "/free", "at least one free parameter is needed");
   if (nfree > HSU_CALIB_MAX_FREE)
-    return hsu_err_set(err, HSU_E_LIMIT, "/free", "%zu free parameters; at most %d", nfree,
+    return sim_err_set(err, SIM_E_LIMIT, "/free", "%zu free parameters; at most %d", nfree,
                        HSU_CALIB_MAX_FREE);
   if (hsu_params_check(start, err)) {
-    hsu_err_prefix(err, "/unit");
+    sim_err_prefix(err, "/unit");
     return -1;
   }
   struct fit f;
@@ -451,20 +451,20 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     const struct hsu_calib_free *q = &free_params[j];
     const char *name = hsu_param_name(q->param);
     char field[64] = "/free"; /* a valve's name holds '/': escaped (RFC 6901) */
-    hsu_ptr_append(field, sizeof field, name ? name : "?");
+    sim_ptr_append(field, sizeof field, name ? name : "?");
     if (!name)
-      return hsu_err_set(err, HSU_E_INVALID, "/free",
+      return sim_err_set(err, SIM_E_INVALID, "/free",
                          "free parameter %zu is not a real-valued unit parameter", j);
     for (size_t k = 0; k < j; k++)
       if (free_params[k].param == q->param)
-        return hsu_err_set(err, HSU_E_INVALID, field, "%s is listed twice", name);
+        return sim_err_set(err, SIM_E_INVALID, field, "%s is listed twice", name);
     if (!isfinite(q->lower) || !isfinite(q->upper) || !(q->lower < q->upper))
-      return hsu_err_set(err, HSU_E_INVALID, field,
+      return sim_err_set(err, SIM_E_INVALID, field,
                          "bounds [%.6g, %.6g] must be finite with lower < upper", q->lower,
                          q->upper);
     double v = *hsu_param_ref(&f.cur, q->param);
     if (!(v >= q->lower && v <= q->upper))
-      return hsu_err_set(err, HSU_E_INVALID, field,
+      return sim_err_set(err, SIM_E_INVALID, field,
                          "the starting value %.6g of %s must lie within its bounds "
                          "[%.6g, %.6g]",
                          v, name, q->lower, q->upper);
@@ -480,9 +480,9 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     for (int side = 0; side < 2; side++) {
       struct hsu_params t = *start;
       *hsu_param_ref(&t, q->param) = side ? q->upper : q->lower;
-      struct hsu_err e;
+      struct sim_err e;
       if (hsu_params_check(&t, &e))
-        return hsu_err_set(err, HSU_E_INVALID, field, "%s bound %.6g is not a valid value: %s",
+        return sim_err_set(err, SIM_E_INVALID, field, "%s bound %.6g is not a valid value: %s",
                            side ? "upper" : "lower", side ? q->upper : q->lower, e.text);
     }
     f.logscale[j] = q->lower > 0;
@@ -507,7 +507,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     goto nomem;
   int weighting = opt ? opt->weighting : HSU_CALIB_WEIGHT_FORCE;
   if (weighting != HSU_CALIB_WEIGHT_FORCE && weighting != HSU_CALIB_WEIGHT_RANGE) {
-    hsu_err_set(err, HSU_E_INVALID, "/weighting", "unknown weighting %d", weighting);
+    sim_err_set(err, SIM_E_INVALID, "/weighting", "unknown weighting %d", weighting);
     goto cleanup;
   }
   size_t nmax = 0;
@@ -516,7 +516,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     if (hsu_record_window(&recs[k], &f.first[k], &f.end[k], err)) {
       char pre[32];
       snprintf(pre, sizeof pre, "/records/%zu", k);
-      hsu_err_prefix(err, pre);
+      sim_err_prefix(err, pre);
       goto cleanup;
     }
     f.m += f.end[k] - f.first[k];
@@ -530,19 +530,19 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     if (!(hi > lo)) {
       char pre[48];
       snprintf(pre, sizeof pre, "/records/%zu/force", k);
-      hsu_err_set(err, HSU_E_INVALID, pre, "the force is constant over the analysed cycles");
+      sim_err_set(err, SIM_E_INVALID, pre, "the force is constant over the analysed cycles");
       goto cleanup;
     }
     f.weight[k] = weighting == HSU_CALIB_WEIGHT_RANGE ? 1.0 / (hi - lo) : 1.0;
     fabsmax = fmax(fabsmax, fmax(fabs(lo), fabs(hi)) * f.weight[k]);
   }
   if (f.m <= nfree) {
-    hsu_err_set(err, HSU_E_INVALID, "/records",
+    sim_err_set(err, SIM_E_INVALID, "/records",
                 "%zu analysed samples cannot determine %zu free parameters", f.m, nfree);
     goto cleanup;
   }
   if (f.m > (size_t)0x7fffffff) {
-    hsu_err_set(err, HSU_E_LIMIT, "/records", "too many analysed samples (%zu)", f.m);
+    sim_err_set(err, SIM_E_LIMIT, "/records", "too many analysed samples (%zu)", f.m);
     goto cleanup;
   }
   f.penalty = 10.0 * fabsmax;
@@ -622,7 +622,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
       goto cleanup;
     }
     if (info == 0) {
-      hsu_err_set(err, HSU_E_INTERNAL, NULL, "lmder rejected its arguments");
+      sim_err_set(err, SIM_E_INTERNAL, NULL, "lmder rejected its arguments");
       goto cleanup;
     }
     /* the solution: lmder returns x and fvec of the best point (MINPACK's contract) */
@@ -735,7 +735,7 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   rc = 0;
   goto cleanup;
 nomem:
-  hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the calibration");
+  sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
 cleanup:
   if (rc != 0)
     hsu_calib_result_free(out);

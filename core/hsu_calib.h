@@ -50,7 +50,7 @@
 #include <stddef.h>
 
 #include "hsu.h"
-#include "hsu_err.h"
+#include "sim_err.h"
 
 #define HSU_RECORD_MIN_SAMPLES 20          /* samples in a record: fewer cannot hold 2 cycles */
 #define HSU_RECORD_MIN_CYCLE_SAMPLES 10    /* samples in each whole cycle (loop shape, energy) */
@@ -114,7 +114,7 @@ struct hsu_record_fit {
   struct hsu_metrics *cycle_metrics; /* cycles.n entries */
   struct hsu_metrics metrics; /* over the analysed cycles */
   size_t first, end;          /* analysed samples [first, end) */
-  struct hsu_solver_stats solver;
+  struct sim_solver_stats solver;
 };
 
 struct hsu_validation {
@@ -126,20 +126,20 @@ struct hsu_validation {
 /* Checks a record: length, finite values, strictly increasing time, gaps (a step over
  * HSU_RECORD_GAP_RATIO times the median), z and force not constant, frequency, settle_cycles,
  * whole cycles (>= 2, each >= HSU_RECORD_MIN_CYCLE_SAMPLES samples, >= 1 analysed).
- * Returns 0, or -1 with err (HSU_E_INVALID, field "/t/17", "/z", "/force/3", "/frequency",
+ * Returns 0, or -1 with err (SIM_E_INVALID, field "/t/17", "/z", "/force/3", "/frequency",
  * "/settle_cycles" relative to the record, text listing the offending samples). */
-int hsu_record_check(const struct hsu_record *r, struct hsu_err *err);
+int hsu_record_check(const struct hsu_record *r, struct sim_err *err);
 
 /* Whole cycles of a (checked) record; returns 0 or -1 with err. Free with hsu_cycles_free. */
-int hsu_record_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct hsu_err *err);
+int hsu_record_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct sim_err *err);
 void hsu_cycles_free(struct hsu_cycles *c);
 
 /* Runs the model on one record's z(t) (hsu_run, samples excitation without a frequency):
  * force_model[n] (N) and velocity[n] (m/s, the spline's dz/dt) at the record's times, both
  * caller-allocated; st may be NULL. The record is not checked here. Returns 0 or -1 with err. */
 int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
-                     const struct hsu_control *ctl, double *force_model, double *velocity,
-                     struct hsu_solver_stats *st, struct hsu_err *err);
+                     const struct sim_control *ctl, double *force_model, double *velocity,
+                     struct sim_solver_stats *st, struct sim_err *err);
 
 /* Default relative tolerance of the calibration's model runs (residuals and sensitivities,
  * absolute tolerances following it): see hsu_calib.c for the measurement behind it. */
@@ -158,24 +158,24 @@ int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
  * be NULL. Returns 0, or -1 with err (stroke_exceeded, invalid_pressure, solver_failure,
  * cancelled, timeout, ...). */
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
-                    const double *pbar, size_t np, const struct hsu_control *ctl, int flags,
-                    double *force, double *dforce, struct hsu_solver_stats *st,
-                    struct hsu_err *err);
+                    const double *pbar, size_t np, const struct sim_control *ctl, int flags,
+                    double *force, double *dforce, struct sim_solver_stats *st,
+                    struct sim_err *err);
 
 /* The analysed samples [*first, *end) of a checked record: from the start of cycle
  * settle_cycles to the end of the last whole cycle. Returns 0 or -1 with err. */
 int hsu_record_window(const struct hsu_record *r, size_t *first, size_t *end,
-                      struct hsu_err *err);
+                      struct sim_err *err);
 
 /* Names record k of nrec in an error: prefixes a non-empty field with "/k", else (a run
  * error of one of several records) starts the text with "record k: ". NULL-safe. */
-void hsu_record_err(struct hsu_err *err, size_t k, size_t nrec);
+void hsu_record_err(struct sim_err *err, size_t k, size_t nrec);
 
 /* Drives the model with each record's z(t) and compares the forces. Records are checked
  * first (errors prefixed "/<index>"). Run errors (stroke_exceeded ...) come back as from
  * hsu_run. ctl may be NULL. Returns 0 and fills *out (free with hsu_validation_free) or -1. */
 int hsu_validate(const struct hsu_params *p, const struct hsu_record *recs, size_t nrec,
-                 const struct hsu_control *ctl, struct hsu_validation *out, struct hsu_err *err);
+                 const struct sim_control *ctl, struct hsu_validation *out, struct sim_err *err);
 void hsu_validation_free(struct hsu_validation *v);
 
 /* ---- calibration */
@@ -242,7 +242,7 @@ struct hsu_calib_result {
 
 /* Fits the free parameters to the records. The start must satisfy hsu_params_check and lie
  * within the bounds (on a bound: moved inside by HSU_CALIB_BOUND_NUDGE of the interval). Progress (0..1) is reported per residual evaluation; the cancel
- * flag and deadline of ctl stop the fit (HSU_E_CANCELLED / HSU_E_TIMEOUT). A run that fails at
+ * flag and deadline of ctl stop the fit (SIM_E_CANCELLED / SIM_E_TIMEOUT). A run that fails at
  * a trial point (stroke_exceeded, ...) makes that point unacceptable to the optimiser; a
  * failure at the start is the error. Fields of errors: "/free/<name>", "/records/<i>/...",
  * "/unit/<name>". Returns 0 and fills *out (release with hsu_calib_result_free), or -1 with
@@ -252,7 +252,7 @@ void hsu_calib_result_free(struct hsu_calib_result *r);
 
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
                   size_t nfree, const struct hsu_record *recs, size_t nrec,
-                  const struct hsu_calib_options *opt, const struct hsu_control *ctl,
-                  struct hsu_calib_result *out, struct hsu_err *err);
+                  const struct hsu_calib_options *opt, const struct sim_control *ctl,
+                  struct hsu_calib_result *out, struct sim_err *err);
 
 #endif

@@ -25,35 +25,35 @@ static int cmp_double(const void *a, const void *b)
 }
 
 int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct hsu_fit *out,
-                 struct hsu_err *err)
+                 struct sim_err *err)
 {
   double *V = NULL, *rhs = NULL, *sorted = NULL;
   int rc = -1;
   if (!out)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_fit_poly: no output");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_fit_poly: no output");
   memset(out, 0, sizeof *out);
   if (degree < 1 || degree > HSU_FIT_MAX_DEGREE)
-    return hsu_err_set(err, HSU_E_INVALID, "/degree", "degree = %d must be in [1, %d]", degree,
+    return sim_err_set(err, SIM_E_INVALID, "/degree", "degree = %d must be in [1, %d]", degree,
                        HSU_FIT_MAX_DEGREE);
   if (!z || !f)
-    return hsu_err_set(err, HSU_E_INVALID, "/data/z", "no data to fit");
+    return sim_err_set(err, SIM_E_INVALID, "/data/z", "no data to fit");
   if (n <= (size_t)degree)
-    return hsu_err_set(err, HSU_E_INVALID, "/data/z",
+    return sim_err_set(err, SIM_E_INVALID, "/data/z",
                        "a degree-%d fit needs more than %d points, got %zu", degree, degree, n);
   /* LAPACK indexes with int: a larger fit would overflow lapack_int */
   if (n > 100000000)
-    return hsu_err_set(err, HSU_E_LIMIT, "/data/z", "at most 100000000 points can be fitted");
+    return sim_err_set(err, SIM_E_LIMIT, "/data/z", "at most 100000000 points can be fitted");
   double zmin = INFINITY, zmax = -INFINITY, fmean = 0.0;
   for (size_t i = 0; i < n; i++) {
     if (!isfinite(z[i])) {
       char ptr[48];
       snprintf(ptr, sizeof ptr, "/data/z/%zu", i);
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "z[%zu] is not a finite number", i);
+      return sim_err_set(err, SIM_E_INVALID, ptr, "z[%zu] is not a finite number", i);
     }
     if (!isfinite(f[i])) {
       char ptr[48];
       snprintf(ptr, sizeof ptr, "/data/force/%zu", i);
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "force[%zu] is not a finite number", i);
+      return sim_err_set(err, SIM_E_INVALID, ptr, "force[%zu] is not a finite number", i);
     }
     if (z[i] < zmin)
       zmin = z[i];
@@ -72,7 +72,7 @@ int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct 
     if (sorted[i] != sorted[i - 1])
       distinct++;
   if (distinct <= (size_t)degree) {
-    hsu_err_set(err, HSU_E_INVALID, "/data/z",
+    sim_err_set(err, SIM_E_INVALID, "/data/z",
                 "a degree-%d fit needs at least %d distinct z values, got %zu", degree,
                 degree + 1, distinct);
     goto cleanup;
@@ -94,11 +94,11 @@ int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct 
   lapack_int info = LAPACKE_dgels(LAPACK_COL_MAJOR, 'N', (lapack_int)n, (lapack_int)m, 1, V,
                                   (lapack_int)n, rhs, (lapack_int)n);
   if (info < 0) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "LAPACKE_dgels: argument %d invalid", (int)-info);
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "LAPACKE_dgels: argument %d invalid", (int)-info);
     goto cleanup;
   }
   if (info > 0) {
-    hsu_err_set(err, HSU_E_INVALID, "/data/z",
+    sim_err_set(err, SIM_E_INVALID, "/data/z",
                 "the fit matrix is rank deficient (z has too few distinct values)");
     goto cleanup;
   }
@@ -135,7 +135,7 @@ int hsu_fit_poly(const double *z, const double *f, size_t n, int degree, struct 
   rc = 0;
   goto cleanup;
 nomem:
-  hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for a fit of %zu points", n);
+  sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for a fit of %zu points", n);
 cleanup:
   free(V);
   free(rhs);

@@ -58,10 +58,10 @@ static const struct field_rule rules[] = {HSU_UNIT_PARAMS(RULE, HSU_P_SKIP, HSU_
 /* orifice_count: an integer; 1e6 orifices is far beyond any unit and keeps K finite */
 #define HSU_MAX_ORIFICES 1000000
 
-int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
+int hsu_params_check(const struct hsu_params *p, struct sim_err *err)
 {
   if (!p)
-    return hsu_err_set(err, HSU_E_INVALID, "", "unit parameters missing");
+    return sim_err_set(err, SIM_E_INVALID, "", "unit parameters missing");
   for (size_t i = 0; i < sizeof rules / sizeof rules[0]; i++) {
     const struct field_rule *r = &rules[i];
     const char *unit = strcmp(r->unit, "-") ? r->unit : "";
@@ -75,19 +75,19 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
     }
     ptr[k + 1] = '\0';
     if (!isfinite(v))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s must be a finite number", r->name);
+      return sim_err_set(err, SIM_E_INVALID, ptr, "%s must be a finite number", r->name);
     if (r->lo_kind == B_GT && !(v > r->lo))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be > %g", r->name, v, unit,
+      return sim_err_set(err, SIM_E_INVALID, ptr, "%s = %g %s must be > %g", r->name, v, unit,
                          r->lo);
     if (r->lo_kind == B_GE && !(v >= r->lo))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be >= %g", r->name, v,
+      return sim_err_set(err, SIM_E_INVALID, ptr, "%s = %g %s must be >= %g", r->name, v,
                          unit, r->lo);
     if (r->hi_kind == B_LT && !(v < r->hi))
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "%s = %g %s must be < %g", r->name, v, unit,
+      return sim_err_set(err, SIM_E_INVALID, ptr, "%s = %g %s must be < %g", r->name, v, unit,
                          r->hi);
   }
   if (p->orifice_count < 1 || p->orifice_count > HSU_MAX_ORIFICES)
-    return hsu_err_set(err, HSU_E_INVALID, "/orifice_count",
+    return sim_err_set(err, SIM_E_INVALID, "/orifice_count",
                        "orifice_count = %d must be in [1, %d]", p->orifice_count,
                        HSU_MAX_ORIFICES);
   static const char *const vname[2] = {"compression", "rebound"};
@@ -109,37 +109,37 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
       snprintf(ptr, sizeof ptr, "/valves/%s/%s", vname[v], vr[j].name);
       double x = vr[j].value;
       if (!isfinite(x) || (vr[j].strict ? !(x > 0.0) : !(x >= 0.0)))
-        return hsu_err_set(err, HSU_E_INVALID, ptr, "valves/%s/%s = %g %s must be a finite "
+        return sim_err_set(err, SIM_E_INVALID, ptr, "valves/%s/%s = %g %s must be a finite "
                            "number %s 0", vname[v], vr[j].name, x, unit,
                            vr[j].strict ? ">" : ">=");
     }
     /* the valve flow coefficient must be representable, as K is */
     if (!isfinite(va->discharge_coefficient * va->max_area * sqrt(2.0 / p->oil_density)))
-      return hsu_err_set(err, HSU_E_INVALID, "/valves", "valve flow coefficient is not finite");
+      return sim_err_set(err, SIM_E_INVALID, "/valves", "valve flow coefficient is not finite");
   }
   if (p->gas_model != HSU_GAS_POLYTROPIC && p->gas_model != HSU_GAS_THERMAL)
-    return hsu_err_set(err, HSU_E_INVALID, "/gas_model", "gas_model %d is neither polytropic "
+    return sim_err_set(err, SIM_E_INVALID, "/gas_model", "gas_model %d is neither polytropic "
                        "nor thermal", p->gas_model);
   if (p->gas_model == HSU_GAS_THERMAL) {
     if (!isfinite(p->thermal_time_constant) || !(p->thermal_time_constant > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/thermal_time_constant",
+      return sim_err_set(err, SIM_E_INVALID, "/thermal_time_constant",
                          "thermal_time_constant = %g s must be a finite number > 0 (thermal gas)",
                          p->thermal_time_constant);
     /* gamma <= 1 has no adiabatic compression; above 5/3 no real gas */
     if (!isfinite(p->heat_capacity_ratio) || !(p->heat_capacity_ratio > 1.0) ||
         p->heat_capacity_ratio > 5.0 / 3.0 + 1e-12)
-      return hsu_err_set(err, HSU_E_INVALID, "/heat_capacity_ratio",
+      return sim_err_set(err, SIM_E_INVALID, "/heat_capacity_ratio",
                          "heat_capacity_ratio = %g must be in (1, 5/3]", p->heat_capacity_ratio);
     if (!isfinite(p->gas_temperature) || !(p->gas_temperature > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/gas_temperature",
+      return sim_err_set(err, SIM_E_INVALID, "/gas_temperature",
                          "gas_temperature = %g K must be a finite number > 0", p->gas_temperature);
   }
   if (!(p->vapour_pressure < p->rated_pressure))
-    return hsu_err_set(err, HSU_E_INVALID, "/vapour_pressure",
+    return sim_err_set(err, SIM_E_INVALID, "/vapour_pressure",
                        "vapour_pressure = %g Pa must be < rated_pressure = %g Pa",
                        p->vapour_pressure, p->rated_pressure);
   if (!(p->piston_area > p->rod_area))
-    return hsu_err_set(err, HSU_E_INVALID, "/rod_area",
+    return sim_err_set(err, SIM_E_INVALID, "/rod_area",
                        "rod_area = %g m^2 must be < piston_area = %g m^2", p->rod_area,
                        p->piston_area);
   /* The derived quantities must be representable: K, the charge pressure plus the floating
@@ -147,14 +147,14 @@ int hsu_params_check(const struct hsu_params *p, struct hsu_err *err)
   double K = p->orifice_count * p->discharge_coefficient * p->orifice_area *
              sqrt(2.0 / p->oil_density);
   if (!isfinite(K) || !(K > 0.0))
-    return hsu_err_set(err, HSU_E_INVALID, "/orifice_area",
+    return sim_err_set(err, SIM_E_INVALID, "/orifice_area",
                        "orifice flow coefficient n_o*Cd*Ao*sqrt(2/rho) = %g is not a positive "
                        "finite number",
                        K);
   double p0 = p->gas_precharge_pressure + p->floating_piston_mass * p->gravity /
                                               p->floating_piston_area;
   if (!isfinite(p0))
-    return hsu_err_set(err, HSU_E_INVALID, "/floating_piston_mass",
+    return sim_err_set(err, SIM_E_INVALID, "/floating_piston_mass",
                        "initial pressure P0 + mf*g/Af = %g Pa is not finite", p0);
   return 0;
 }

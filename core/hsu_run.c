@@ -31,12 +31,12 @@
  * before the zero, 1e-7 s for the paper's unit, and the extrapolation's error is of the
  * order of that squared times the volume's curvature).
  *
- * CVODE runs in the core's one session (hsu_cvode.h: setup, the Jacobian's finiteness check,
+ * CVODE runs in the core's one session (sim_cvode.h: setup, the Jacobian's finiteness check,
  * cancel, deadline, progress, statistics, the run-time errors); this file keeps the unit's
  * part. Reentrant: all state lives in struct run on the caller's stack and in the session's
  * CVODE objects of the run's own SUNContext.
  */
-#include "hsu_cvode.h"
+#include "sim_cvode.h"
 #include "hsu_internal.h"
 
 #include <cvode/cvode.h>
@@ -302,57 +302,57 @@ static void hsu_run_diag(const struct hsu_params *p, const struct hsu_series *s,
 
 /* ---- input checks */
 
-static int check_excitation(const struct hsu_excitation *e, int spc, struct hsu_err *err)
+static int check_excitation(const struct hsu_excitation *e, int spc, struct sim_err *err)
 {
   if (!e)
-    return hsu_err_set(err, HSU_E_INVALID, "/excitation", "excitation missing");
+    return sim_err_set(err, SIM_E_INVALID, "/excitation", "excitation missing");
   if (e->type == HSU_EXC_SINE) {
     if (!isfinite(e->amplitude) || !(e->amplitude > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/amplitude",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/amplitude",
                          "amplitude = %g m must be a finite number > 0", e->amplitude);
     if (!isfinite(e->frequency) || !(e->frequency > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/frequency",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/frequency",
                          "frequency = %g Hz must be a finite number > 0", e->frequency);
   } else if (e->type == HSU_EXC_SAMPLES) {
     if (!isfinite(e->frequency) || e->frequency < 0.0)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/frequency",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/frequency",
                          "frequency = %g Hz must be a finite number >= 0 (0: none)",
                          e->frequency);
     if (!e->t || !e->z)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/t", "samples t[] and z[] missing");
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/t", "samples t[] and z[] missing");
     if (e->n < 4)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/t",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/t",
                          "a samples excitation needs at least 4 samples, got %zu", e->n);
     if (e->n > HSU_MAX_SAMPLES)
-      return hsu_err_set(err, HSU_E_LIMIT, "/excitation/t",
+      return sim_err_set(err, SIM_E_LIMIT, "/excitation/t",
                          "at most %d samples, got %zu", HSU_MAX_SAMPLES, e->n);
     for (size_t i = 0; i < e->n; i++) {
       char ptr[64];
       if (!isfinite(e->t[i]) || (i > 0 && !(e->t[i] > e->t[i - 1]))) {
         snprintf(ptr, sizeof ptr, "/excitation/t/%zu", i);
-        return hsu_err_set(err, HSU_E_INVALID, ptr,
+        return sim_err_set(err, SIM_E_INVALID, ptr,
                            "t[%zu] = %g s must be finite and greater than the previous time", i,
                            e->t[i]);
       }
       if (!isfinite(e->z[i])) {
         snprintf(ptr, sizeof ptr, "/excitation/z/%zu", i);
-        return hsu_err_set(err, HSU_E_INVALID, ptr, "z[%zu] must be a finite number (m)", i);
+        return sim_err_set(err, SIM_E_INVALID, ptr, "z[%zu] must be a finite number (m)", i);
       }
     }
   } else {
-    return hsu_err_set(err, HSU_E_INVALID, "/excitation/type",
+    return sim_err_set(err, SIM_E_INVALID, "/excitation/type",
                        "excitation type %d is neither sine nor samples", e->type);
   }
   int periodic = (e->type == HSU_EXC_SINE || e->frequency > 0.0);
   if (periodic) {
     if (spc < 8 || spc > HSU_MAX_SAMPLES)
-      return hsu_err_set(err, HSU_E_INVALID, "/samples_per_cycle",
+      return sim_err_set(err, SIM_E_INVALID, "/samples_per_cycle",
                          "samples_per_cycle = %d must be in [8, %d]", spc, HSU_MAX_SAMPLES);
     if (e->type == HSU_EXC_SINE && e->cycles < 1)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/cycles", "cycles = %d must be >= 1",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/cycles", "cycles = %d must be >= 1",
                          e->cycles);
     if (e->settle_cycles < 0)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/settle_cycles",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/settle_cycles",
                          "settle_cycles = %d must be >= 0", e->settle_cycles);
   }
   return 0;
@@ -370,42 +370,42 @@ static void volume_rates(const struct hsu_params *p, double zd, const double *yv
 }
 
 /* The error of an output state outside the model's domain (verdict why at time t). */
-static int domain_error(int why, double t, struct hsu_err *err)
+static int domain_error(int why, double t, struct sim_err *err)
 {
   if (why == HSU_DOM_PRESSURE)
-    return hsu_cv_error(err, HSU_E_PRESSURE, t, 0, -1,
+    return sim_cv_error(err, SIM_E_PRESSURE, t, 0, -1,
                         "invalid pressure: a chamber pressure reached 0 at t = %.9g s", t);
   if (why == HSU_DOM_NONFINITE)
-    return hsu_cv_error(err, HSU_E_SOLVER, t, 0, -1,
+    return sim_cv_error(err, SIM_E_SOLVER, t, 0, -1,
                         "solver failure: non-finite state at t = %.9g s", t);
   int i = why - HSU_DOM_UPPER;
-  return hsu_cv_error(err, HSU_E_STROKE, t, 0, i,
-                      "stroke exceeded: the %s volume ran out at t = %.9g s", hsu_cv_chamber[i],
+  return sim_cv_error(err, SIM_E_STROKE, t, 0, i,
+                      "stroke exceeded: the %s volume ran out at t = %.9g s", sim_cv_chamber[i],
                       t);
 }
 
 /* The error of a failed CVode call at time t: after the RHS refused states, the domain it
  * left (r->why); otherwise CVODE's own message. */
-static int solver_error(const struct run *r, const struct hsu_cv *s, int flag, double t,
-                        struct hsu_err *err)
+static int solver_error(const struct run *r, const struct sim_cv *s, int flag, double t,
+                        struct sim_err *err)
 {
   if (r->why == HSU_DOM_UPPER || r->why == HSU_DOM_LOWER || r->why == HSU_DOM_GAS) {
     int i = r->why - HSU_DOM_UPPER;
-    return hsu_cv_error(err, HSU_E_STROKE, t, 0, i,
+    return sim_cv_error(err, SIM_E_STROKE, t, 0, i,
                         "stroke exceeded: the %s volume ran out near t = %.9g s (solver: %s)",
-                        hsu_cv_chamber[i], t, hsu_cv_message(s));
+                        sim_cv_chamber[i], t, sim_cv_message(s));
   }
   if (r->why == HSU_DOM_PRESSURE)
-    return hsu_cv_error(err, HSU_E_PRESSURE, t, 0, -1,
+    return sim_cv_error(err, SIM_E_PRESSURE, t, 0, -1,
                         "invalid pressure: a chamber pressure reached 0 near t = %.9g s", t);
-  return hsu_cv_error(err, HSU_E_SOLVER, t, 0, -1, "solver failure at t = %.9g s: CVODE %d: %s",
-                      t, flag, hsu_cv_message(s));
+  return sim_cv_error(err, SIM_E_SOLVER, t, 0, -1, "solver failure at t = %.9g s: CVODE %d: %s",
+                      t, flag, sim_cv_message(s));
 }
 
 /* Writes output sample k at time t from the mass-form state ym. Returns 0, or -1 (err) for a
  * state outside the domain. */
 static int record(const struct run *r, struct hsu_series *S, size_t k, double t,
-                  const double *ym, struct hsu_err *err)
+                  const double *ym, struct sim_err *err)
 {
   const struct hsu_params *p = r->p;
   double z, zd, zdd, yd[HSU_MAX_NSTATE], F, ypr[HSU_MAX_NSTATE];
@@ -428,10 +428,10 @@ static int record(const struct run *r, struct hsu_series *S, size_t k, double t,
 
 /* After a root: the stroke_exceeded error of the volume found, its time moved to the zero of
  * the volume (file header). Returns 0 when no root is flagged, else -1. */
-static int root_error(const struct run *r, const struct hsu_cv *s, struct hsu_err *err)
+static int root_error(const struct run *r, const struct sim_cv *s, struct sim_err *err)
 {
   int found[3] = {0};
-  if (hsu_cv_ok(s, CVodeGetRootInfo(s->mem, found), "CVodeGetRootInfo", err))
+  if (sim_cv_ok(s, CVodeGetRootInfo(s->mem, found), "CVodeGetRootInfo", err))
     return -1;
   const double *yv = N_VGetArrayPointer(s->y);
   double zr, zdr, vol[3], rate[3];
@@ -443,9 +443,9 @@ static int root_error(const struct run *r, const struct hsu_cv *s, struct hsu_er
       double tz = r->tcur;
       if (rate[i] < 0.0 && vol[i] > 0.0)
         tz = r->tcur + vol[i] / -rate[i];
-      return hsu_cv_error(err, HSU_E_STROKE, tz, 0, i,
+      return sim_cv_error(err, SIM_E_STROKE, tz, 0, i,
                           "stroke exceeded: the %s volume ran out at t = %.9g s (z = %.6g m)",
-                          hsu_cv_chamber[i], tz, zr);
+                          sim_cv_chamber[i], tz, zr);
     }
   return 0;
 }
@@ -455,15 +455,15 @@ static int root_error(const struct run *r, const struct hsu_cv *s, struct hsu_er
  * empty chamber, the root (at HSU_VOL_EPS of the charge volume) is found on an accepted step
  * and the RHS is not asked for a state with a volume <= 0. *guarded: such a stop time is set
  * instead of tout. Returns 0, or -1 (err) when CVODE refuses a call. */
-static int volume_guard(const struct run *r, const struct hsu_cv *s, double tout, int *guarded,
-                        struct hsu_err *err)
+static int volume_guard(const struct run *r, const struct sim_cv *s, double tout, int *guarded,
+                        struct sim_err *err)
 {
   const double *yv = N_VGetArrayPointer(s->y);
   double zg, zdg, vol[3], rate[3], hnext = 0.0;
   motion_eval(&r->mo, r->tcur, &zg, &zdg, NULL);
   hsu_unit_volumes(r->p, zg, yv, vol);
   volume_rates(r->p, zdg, yv, rate);
-  if (hsu_cv_ok(s, CVodeGetCurrentStep(s->mem, &hnext), "CVodeGetCurrentStep", err))
+  if (sim_cv_ok(s, CVodeGetCurrentStep(s->mem, &hnext), "CVodeGetCurrentStep", err))
     return -1;
   double tguard = INFINITY;
   for (int i = 0; i < 3; i++)
@@ -474,11 +474,11 @@ static int volume_guard(const struct run *r, const struct hsu_cv *s, double tout
     }
   if (tguard < tout) {
     *guarded = 1;
-    return hsu_cv_ok(s, CVodeSetStopTime(s->mem, tguard), "CVodeSetStopTime", err);
+    return sim_cv_ok(s, CVodeSetStopTime(s->mem, tguard), "CVodeSetStopTime", err);
   }
   if (*guarded) {
     *guarded = 0;
-    return hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err);
+    return sim_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err);
   }
   return 0;
 }
@@ -486,9 +486,9 @@ static int volume_guard(const struct run *r, const struct hsu_cv *s, double tout
 /* Integrates to the output time tout one internal step at a time (CV_ONE_STEP with the stop
  * time there), looking at the cancel flag and the deadline after every step. Returns 0 with
  * the state at tout in s->y, or -1 with err filled. */
-static int step_to(struct run *r, struct hsu_cv *s, double tout, struct hsu_err *err)
+static int step_to(struct run *r, struct sim_cv *s, double tout, struct sim_err *err)
 {
-  if (hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
+  if (sim_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
     return -1;
   int guarded = 0;
   for (long nsteps = 1;; nsteps++) {
@@ -497,14 +497,14 @@ static int step_to(struct run *r, struct hsu_cv *s, double tout, struct hsu_err 
       return solver_error(r, s, flag, r->tcur, err);
     if (flag == CV_ROOT_RETURN && root_error(r, s, err))
       return -1;
-    if (hsu_cv_check(s, r->tcur, 1, err))
+    if (sim_cv_check(s, r->tcur, 1, err))
       return -1;
     if (flag == CV_TSTOP_RETURN && r->tcur >= tout)
       return 0;
     if (volume_guard(r, s, tout, &guarded, err))
       return -1;
     if (nsteps > HSU_MAX_STEPS_PER_OUTPUT)
-      return hsu_cv_error(err, HSU_E_SOLVER, r->tcur, 0, -1,
+      return sim_cv_error(err, SIM_E_SOLVER, r->tcur, 0, -1,
                           "solver failure: more than %d steps between two output samples at "
                           "t = %g s (a fast lightly damped mode, or a nearly singular state)",
                           HSU_MAX_STEPS_PER_OUTPUT, r->tcur);
@@ -514,7 +514,7 @@ static int step_to(struct run *r, struct hsu_cv *s, double tout, struct hsu_err 
 /* The motion (a spline for samples, into *sp) and the output times: fills r->mo, t0, f,
  * periodic, spc and allocates S with its times and analysed window. Returns 0 or -1 (err). */
 static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
-                       struct hsu_spline *sp, struct hsu_series *S, struct hsu_err *err)
+                       struct hsu_spline *sp, struct hsu_series *S, struct sim_err *err)
 {
   int cycles = exc->cycles, settle = exc->settle_cycles;
   size_t nout;
@@ -528,7 +528,7 @@ static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
     r->mo.w = two_pi * r->f;
   } else {
     if (hsu_spline_init(sp, exc->t, exc->z, exc->n, err)) {
-      hsu_err_prefix(err, "/excitation");
+      sim_err_prefix(err, "/excitation");
       return -1;
     }
     r->mo.sp = sp;
@@ -540,17 +540,17 @@ static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
       if (cycles <= 0)
         cycles = (int)(whole > (double)HSU_MAX_SAMPLES ? (double)HSU_MAX_SAMPLES : whole);
       if (cycles < 1 || (double)cycles > whole)
-        return hsu_err_set(err, HSU_E_INVALID, "/excitation/cycles",
+        return sim_err_set(err, SIM_E_INVALID, "/excitation/cycles",
                            "the record (%g s) holds %g whole cycles at %g Hz; %d requested (>= 1)",
                            span, whole, r->f, cycles);
     }
   }
   if (r->periodic) {
     if (settle >= cycles)
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/settle_cycles",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/settle_cycles",
                          "settle_cycles = %d must be < cycles = %d", settle, cycles);
     if ((double)cycles * spc + 1.0 > (double)HSU_MAX_SAMPLES)
-      return hsu_err_set(err, HSU_E_LIMIT,
+      return sim_err_set(err, SIM_E_LIMIT,
                          exc->type == HSU_EXC_SINE ? "/excitation/cycles" : "/samples_per_cycle",
                          "cycles*samples_per_cycle + 1 = %.0f output samples exceeds the limit %d",
                          (double)cycles * spc + 1.0, HSU_MAX_SAMPLES);
@@ -559,7 +559,7 @@ static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
     nout = exc->n;
   }
   if (series_alloc(S, nout, r->p->gas_model == HSU_GAS_THERMAL))
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for %zu output samples", nout);
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for %zu output samples", nout);
   for (size_t k = 0; k < nout; k++)
     S->t[k] = r->periodic ? r->t0 + (double)k / (r->f * spc) : exc->t[k];
   S->analysed_first = r->periodic ? (size_t)settle * (size_t)spc : 0;
@@ -569,7 +569,7 @@ static int run_outputs(struct run *r, const struct hsu_excitation *exc, int spc,
 
 /* The initial state (MODEL 1.3) in the mass form, ym0 (r->neq values), after checking its
  * volumes; sets the root thresholds r->vmin. Returns 0 or -1 (err). */
-static int run_initial(struct run *r, double *ym0, struct hsu_err *err)
+static int run_initial(struct run *r, double *ym0, struct sim_err *err)
 {
   static const char *const vname[3] = {"/unit/upper_chamber_volume",
                                        "/unit/lower_chamber_volume", "/unit/gas_volume"};
@@ -583,17 +583,17 @@ static int run_initial(struct run *r, double *ym0, struct hsu_err *err)
   hsu_unit_volumes(p, z0, y0, vol0);
   for (int i = 0; i < 3; i++)
     if (!(vol0[i] > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, vname[i],
+      return sim_err_set(err, SIM_E_INVALID, vname[i],
                          "the %s volume %s = %g m^3 must be > 0 at the initial rod position "
                          "z0 = %g m",
-                         hsu_cv_chamber[i], vform[i], vol0[i], z0);
+                         sim_cv_chamber[i], vform[i], vol0[i], z0);
   r->vmin[0] = HSU_VOL_EPS * p->upper_chamber_volume;
   r->vmin[1] = HSU_VOL_EPS * p->lower_chamber_volume;
   r->vmin[2] = HSU_VOL_EPS * p->gas_volume;
   for (int i = 0; i < 3; i++)
     if (!(vol0[i] > r->vmin[i]))
-      return hsu_cv_error(err, HSU_E_STROKE, r->t0, 0, i,
-                          "the %s volume is empty at the start (%g m^3)", hsu_cv_chamber[i],
+      return sim_cv_error(err, SIM_E_STROKE, r->t0, 0, i,
+                          "the %s volume is empty at the start (%g m^3)", sim_cv_chamber[i],
                           vol0[i]);
   hsu_unit_to_mass(p, z0, y0, ym0);
   if (r->neq == 5)
@@ -603,11 +603,11 @@ static int run_initial(struct run *r, double *ym0, struct hsu_err *err)
 
 /* Opens the run's CVODE session from ym0: BDF, the dense solver with the analytic Jacobian,
  * the pressure-form error weights, the three volume roots. Tolerances go to *st. */
-static int run_open(struct run *r, struct hsu_cv *s, const struct hsu_control *ctl,
-                    const double *ym0, struct hsu_solver_stats *st, struct hsu_err *err)
+static int run_open(struct run *r, struct sim_cv *s, const struct sim_control *ctl,
+                    const double *ym0, struct sim_solver_stats *st, struct sim_err *err)
 {
   double ascale;
-  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &r->rtol, &ascale, err))
+  if (sim_tolerances(ctl, HSU_DEFAULT_RTOL, &r->rtol, &ascale, err))
     return -1;
   st->rtol = r->rtol;
   st->atol_scale = ascale;
@@ -621,11 +621,11 @@ static int run_open(struct run *r, struct hsu_cv *s, const struct hsu_control *c
    * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
    * with the default tolerances order 2 takes 171k steps, order 3 or 5 with stability-limit
    * detection 749k and 729k (measured with bench_core_hsu). */
-  struct hsu_cv_setup o = {.neq = r->neq, .lmm = CV_BDF, .max_order = 2,
+  struct sim_cv_setup o = {.neq = r->neq, .lmm = CV_BDF, .max_order = 2,
                            .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = r->t0, .y0 = ym0,
                            .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,
                            .root = cv_root, .ud = r};
-  if (hsu_cv_open(s, &o, ctl, err))
+  if (sim_cv_open(s, &o, ctl, err))
     return -1;
   r->mem = s->mem; /* the error weights ask it for the time */
   r->tcur = r->t0;
@@ -634,7 +634,7 @@ static int run_open(struct run *r, struct hsu_cv *s, const struct hsu_control *c
 
 /* The metrics of MODEL 1.7 and the diagnostics of 6.1 over the analysed samples. */
 static int run_metrics(const struct run *r, const struct hsu_excitation *exc,
-                       const struct hsu_series *S, struct hsu_summary *sum, struct hsu_err *err)
+                       const struct hsu_series *S, struct hsu_summary *sum, struct sim_err *err)
 {
   double amp, omega = two_pi * r->f, vscale = 0.0;
   if (exc->type == HSU_EXC_SINE) {
@@ -652,7 +652,7 @@ static int run_metrics(const struct run *r, const struct hsu_excitation *exc,
     }
     amp = 0.5 * (zmax - zmin);
     if (r->periodic && !(amp > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/excitation/z",
+      return sim_err_set(err, SIM_E_INVALID, "/excitation/z",
                          "the analysed samples do not move the rod (z constant)");
   }
   hsu_metrics(S, amp, omega, r->spc, r->periodic, vscale, sum);
@@ -661,13 +661,13 @@ static int run_metrics(const struct run *r, const struct hsu_excitation *exc,
 }
 
 int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int samples_per_cycle,
-            const struct hsu_control *ctl, struct hsu_result *out, struct hsu_err *err)
+            const struct sim_control *ctl, struct hsu_result *out, struct sim_err *err)
 {
   struct hsu_spline sp = {0};
   struct hsu_result res;
-  struct hsu_cv s;
+  struct sim_cv s;
   struct run r;
-  struct hsu_err lerr;
+  struct sim_err lerr;
   int rc = -1;
   if (!err)
     err = &lerr; /* the caller may pass NULL; err->time etc. are written below */
@@ -675,10 +675,10 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   memset(&r, 0, sizeof r);
   memset(&s, 0, sizeof s);
   if (!out)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_run: no result");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_run: no result");
   memset(out, 0, sizeof *out);
   if (hsu_params_check(p, err)) {
-    hsu_err_prefix(err, "/unit");
+    sim_err_prefix(err, "/unit");
     return -1;
   }
   if (check_excitation(exc, samples_per_cycle, err))
@@ -689,21 +689,21 @@ int hsu_run(const struct hsu_params *p, const struct hsu_excitation *exc, int sa
   if (run_outputs(&r, exc, samples_per_cycle, &sp, S, err) || run_initial(&r, ym0, err) ||
       run_open(&r, &s, ctl, ym0, &res.solver, err) || record(&r, S, 0, r.t0, ym0, err))
     goto cleanup;
-  hsu_cv_progress(&s, 0.0, 1);
+  sim_cv_progress(&s, 0.0, 1);
   for (size_t k = 1; k < S->n; k++) {
     if (step_to(&r, &s, S->t[k], err) || record(&r, S, k, S->t[k], N_VGetArrayPointer(s.y), err))
       goto cleanup;
-    hsu_cv_progress(&s, (double)k / (double)(S->n - 1), k + 1 == S->n);
+    sim_cv_progress(&s, (double)k / (double)(S->n - 1), k + 1 == S->n);
   }
   if (run_metrics(&r, exc, S, &res.summary, err) ||
-      hsu_cv_ok(&s, hsu_cv_stats(&s, &res.solver), "CVODE's counters", err))
+      sim_cv_ok(&s, sim_cv_stats(&s, &res.solver), "CVODE's counters", err))
     goto cleanup;
-  hsu_cv_progress(&s, 1.0, 0);
+  sim_cv_progress(&s, 1.0, 0);
   *out = res;
   memset(&res, 0, sizeof res);
   rc = 0;
 cleanup:
-  hsu_cv_close(&s);
+  sim_cv_close(&s);
   hsu_spline_free(&sp);
   hsu_result_free(&res);
   return rc;
@@ -712,7 +712,7 @@ cleanup:
 /* ---- sweep (MODEL 1.8) */
 
 struct sweep_prog {
-  const struct hsu_control *ctl;
+  const struct sim_control *ctl;
   double base, weight; /* fraction of the whole sweep before this case, and the case's share */
 };
 
@@ -724,35 +724,35 @@ static void sweep_progress(void *ud, double fr)
 
 int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
               const double *frequencies, size_t nf, int cycles, int settle_cycles,
-              int samples_per_cycle, const struct hsu_control *ctl,
-              struct hsu_sweep_case *cases, struct hsu_err *err)
+              int samples_per_cycle, const struct sim_control *ctl,
+              struct hsu_sweep_case *cases, struct sim_err *err)
 {
   if (!cases)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_sweep: no cases array");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_sweep: no cases array");
   if (hsu_params_check(p, err)) {
-    hsu_err_prefix(err, "/unit");
+    sim_err_prefix(err, "/unit");
     return -1;
   }
   if (!amplitudes || na < 1)
-    return hsu_err_set(err, HSU_E_INVALID, "/amplitudes", "at least one amplitude is needed");
+    return sim_err_set(err, SIM_E_INVALID, "/amplitudes", "at least one amplitude is needed");
   if (!frequencies || nf < 1)
-    return hsu_err_set(err, HSU_E_INVALID, "/frequencies", "at least one frequency is needed");
+    return sim_err_set(err, SIM_E_INVALID, "/frequencies", "at least one frequency is needed");
   if (na > HSU_MAX_SWEEP_CASES || nf > HSU_MAX_SWEEP_CASES || na * nf > HSU_MAX_SWEEP_CASES)
-    return hsu_err_set(err, HSU_E_LIMIT, na > nf ? "/amplitudes" : "/frequencies",
+    return sim_err_set(err, SIM_E_LIMIT, na > nf ? "/amplitudes" : "/frequencies",
                        "a sweep has at most %d cases, got %zu x %zu", HSU_MAX_SWEEP_CASES, na,
                        nf);
   for (size_t i = 0; i < na; i++)
     if (!isfinite(amplitudes[i]) || !(amplitudes[i] > 0.0)) {
       char ptr[48];
       snprintf(ptr, sizeof ptr, "/amplitudes/%zu", i);
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "amplitude %g m must be finite and > 0",
+      return sim_err_set(err, SIM_E_INVALID, ptr, "amplitude %g m must be finite and > 0",
                          amplitudes[i]);
     }
   for (size_t j = 0; j < nf; j++)
     if (!isfinite(frequencies[j]) || !(frequencies[j] > 0.0)) {
       char ptr[48];
       snprintf(ptr, sizeof ptr, "/frequencies/%zu", j);
-      return hsu_err_set(err, HSU_E_INVALID, ptr, "frequency %g Hz must be finite and > 0",
+      return sim_err_set(err, SIM_E_INVALID, ptr, "frequency %g Hz must be finite and > 0",
                          frequencies[j]);
     }
   /* the excitation template is checked once, with the first case, so that a bad cycles or
@@ -767,17 +767,17 @@ int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
       return -1;
     }
     if (settle_cycles >= cycles)
-      return hsu_err_set(err, HSU_E_INVALID, "/settle_cycles",
+      return sim_err_set(err, SIM_E_INVALID, "/settle_cycles",
                          "settle_cycles = %d must be < cycles = %d", settle_cycles, cycles);
     if ((double)cycles * samples_per_cycle + 1.0 > (double)HSU_MAX_SAMPLES)
-      return hsu_err_set(err, HSU_E_LIMIT, "/cycles",
+      return sim_err_set(err, SIM_E_LIMIT, "/cycles",
                          "cycles*samples_per_cycle + 1 = %.0f output samples exceeds the limit %d",
                          (double)cycles * samples_per_cycle + 1.0, HSU_MAX_SAMPLES);
   }
   size_t nc = na * nf;
   memset(cases, 0, nc * sizeof *cases);
   struct sweep_prog sp = {ctl, 0.0, 1.0 / (double)nc};
-  struct hsu_control cc;
+  struct sim_control cc;
   if (ctl)
     cc = *ctl;
   else
@@ -798,7 +798,7 @@ int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
                                  .settle_cycles = settle_cycles};
       k->status = hsu_run(p, &e, samples_per_cycle, &cc, &k->result, &k->err);
       if (k->status != 0 &&
-          (k->err.code == HSU_E_CANCELLED || k->err.code == HSU_E_TIMEOUT)) {
+          (k->err.code == SIM_E_CANCELLED || k->err.code == SIM_E_TIMEOUT)) {
         if (err)
           *err = k->err;
         for (size_t m = 0; m <= c; m++)

@@ -45,12 +45,12 @@
  *
  * Stroke: the three volume roots of hsu_run; a root ends the run with stroke_exceeded (the
  * calibration asks for sensitivities only at points where the plain run succeeded).
- * CVODES runs in the core's one session (hsu_cvode.h) with hsu_run's settings; this file adds
+ * CVODES runs in the core's one session (sim_cvode.h) with hsu_run's settings; this file adds
  * the sensitivity problem on the session's memory.
  * Reentrant: every run owns its SUNContext and all state is on the caller's stack.
  */
 #include "hsu_calib.h"
-#include "hsu_cvode.h"
+#include "sim_cvode.h"
 #include "hsu_internal.h"
 
 #include <cvodes/cvodes.h>
@@ -180,7 +180,7 @@ static int partials(struct sens_run *r, double z, double zd, double zdd, const d
 static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vector *yS,
                        N_Vector *ySdot, void *ud, N_Vector tmp1, N_Vector tmp2)
 {
-  struct sens_run *r = hsu_cv_ud(ud); /* CVODES passes the session's user data */
+  struct sens_run *r = sim_cv_ud(ud); /* CVODES passes the session's user data */
   const double *ym = N_VGetArrayPointer(y);
   (void)ydot;
   (void)tmp1;
@@ -273,17 +273,17 @@ static int force_and_partials(struct sens_run *r, double z, double zd, double zd
 /* The free parameters' fields in r->pw and their difference steps (SENS_DP_REL of pbar_j or
  * of |p_j|). Returns 0 or -1 (err). */
 static int sens_steps(struct sens_run *r, const int *param, const double *pbar,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   for (size_t j = 0; j < r->np; j++) {
     r->ref[j] = hsu_param_ref(&r->pw, param[j]);
     if (!r->ref[j])
-      return hsu_err_set(err, HSU_E_INVALID, "/free", "parameter %d is not a unit parameter",
+      return sim_err_set(err, SIM_E_INVALID, "/free", "parameter %d is not a unit parameter",
                          param[j]);
     double v = *r->ref[j];
     double scale = (pbar && pbar[j] > 0.0 && isfinite(pbar[j])) ? pbar[j] : fabs(v);
     if (!(scale > 0.0))
-      return hsu_err_set(err, HSU_E_INVALID, "/free",
+      return sim_err_set(err, SIM_E_INVALID, "/free",
                          "%s = 0 needs a typical magnitude for its sensitivity",
                          hsu_param_name(param[j]));
     r->h[j] = SENS_DP_REL * scale;
@@ -297,14 +297,14 @@ static int sens_steps(struct sens_run *r, const int *param, const double *pbar,
 /* The sensitivities s_j(0) = d ym0/dp_j (central differences of the algebraic initial state),
  * their tolerances (the state's over pbar_j, file header) and CVODES's sensitivity problem on
  * the session. *yS (np vectors) is the caller's to destroy. Returns 0 or -1 (err). */
-static int sens_start(struct sens_run *r, struct hsu_cv *s, double z0, double rtol, int flags,
-                      N_Vector **yS, struct hsu_err *err)
+static int sens_start(struct sens_run *r, struct sim_cv *s, double z0, double rtol, int flags,
+                      N_Vector **yS, struct sim_err *err)
 {
   const struct hsu_params *p = r->p;
   size_t np = r->np;
   *yS = N_VCloneVectorArray((int)np, s->y);
   if (!*yS)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity vectors: out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "sensitivity vectors: out of memory");
   double atolS[HSU_CALIB_MAX_FREE * 4];
   N_Vector aS[HSU_CALIB_MAX_FREE];
   size_t made = 0;
@@ -339,68 +339,68 @@ static int sens_start(struct sens_run *r, struct hsu_cv *s, double z0, double rt
   for (size_t j = 0; j < made; j++)
     N_VDestroy(aS[j]);
   if (made < np)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "sensitivity tolerances: out of memory");
-  return hsu_cv_ok(s, flag, "CVodeSensInit", err);
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "sensitivity tolerances: out of memory");
+  return sim_cv_ok(s, flag, "CVodeSensInit", err);
 }
 
 /* Integrates to the record time tout (stop time there) and fetches the sensitivities (yS,
  * NULL: none). Returns 0, or -1 (err): a volume root, a failure named by the RHS's last
  * domain verdict, cancel, deadline. */
-static int sens_step(const struct sens_run *r, struct hsu_cv *s, double tout, N_Vector *yS,
-                     struct hsu_err *err)
+static int sens_step(const struct sens_run *r, struct sim_cv *s, double tout, N_Vector *yS,
+                     struct sim_err *err)
 {
   double tcur = tout;
-  if (hsu_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
+  if (sim_cv_ok(s, CVodeSetStopTime(s->mem, tout), "CVodeSetStopTime", err))
     return -1;
   int flag = CVode(s->mem, tout, s->y, &tcur, CV_NORMAL);
   if (flag == CV_ROOT_RETURN)
-    return hsu_cv_error(err, HSU_E_STROKE, tcur, 0, -1,
+    return sim_cv_error(err, SIM_E_STROKE, tcur, 0, -1,
                         "stroke exceeded: a chamber or gas volume ran out at t = %.9g s", tcur);
   if (flag < 0 && r->why == HSU_DOM_PRESSURE)
-    return hsu_cv_error(err, HSU_E_PRESSURE, tcur, 0, -1,
+    return sim_cv_error(err, SIM_E_PRESSURE, tcur, 0, -1,
                         "invalid pressure: a chamber pressure reached 0 near t = %.9g s", tcur);
   if (flag < 0)
-    return hsu_cv_error(err,
-                        r->why >= HSU_DOM_UPPER && r->why <= HSU_DOM_GAS ? HSU_E_STROKE
-                                                                         : HSU_E_SOLVER,
+    return sim_cv_error(err,
+                        r->why >= HSU_DOM_UPPER && r->why <= HSU_DOM_GAS ? SIM_E_STROKE
+                                                                         : SIM_E_SOLVER,
                         tcur, 0, -1, "solver failure at t = %.9g s: CVODES %d: %s", tcur, flag,
-                        hsu_cv_message(s));
-  if (hsu_cv_check(s, tcur, 1, err))
+                        sim_cv_message(s));
+  if (sim_cv_check(s, tcur, 1, err))
     return -1;
-  return yS ? hsu_cv_ok(s, CVodeGetSens(s->mem, &tcur, yS), "CVodeGetSens", err) : 0;
+  return yS ? sim_cv_ok(s, CVodeGetSens(s->mem, &tcur, yS), "CVodeGetSens", err) : 0;
 }
 
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
-                    const double *pbar, size_t np, const struct hsu_control *ctl, int flags,
-                    double *force, double *dforce, struct hsu_solver_stats *st,
-                    struct hsu_err *err)
+                    const double *pbar, size_t np, const struct sim_control *ctl, int flags,
+                    double *force, double *dforce, struct sim_solver_stats *st,
+                    struct sim_err *err)
 {
   N_Vector *yS = NULL;
-  struct hsu_cv s;
+  struct sim_cv s;
   struct hsu_spline sp = {0};
   struct sens_run r;
   int rc = -1;
-  struct hsu_err lerr;
+  struct sim_err lerr;
   if (!err)
     err = &lerr;
   memset(&r, 0, sizeof r);
   memset(&s, 0, sizeof s);
   if (!p || !rec || !force || (np > 0 && (!param || !dforce)))
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_record_sens: missing argument");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_record_sens: missing argument");
   if (np > HSU_CALIB_MAX_FREE)
-    return hsu_err_set(err, HSU_E_LIMIT, "/free", "%zu sensitivity parameters; at most %d", np,
+    return sim_err_set(err, SIM_E_LIMIT, "/free", "%zu sensitivity parameters; at most %d", np,
                        HSU_CALIB_MAX_FREE);
   if (hsu_params_check(p, err)) {
-    hsu_err_prefix(err, "/unit");
+    sim_err_prefix(err, "/unit");
     return -1;
   }
   /* the mass form with sensitivities is written for the 4-state (polytropic) unit */
   if (hsu_unit_nstate(p) != 4)
-    return hsu_err_set(err, HSU_E_INVALID, "/unit/gas_model",
+    return sim_err_set(err, SIM_E_INVALID, "/unit/gas_model",
                        "calibration (forward sensitivities) supports the polytropic gas model "
                        "only; the thermal gas state is not in the sensitivity driver yet");
   if (rec->n < 4 || !rec->t || !rec->z)
-    return hsu_err_set(err, HSU_E_INVALID, "/t", "a record needs at least 4 samples");
+    return sim_err_set(err, SIM_E_INVALID, "/t", "a record needs at least 4 samples");
   r.p = p;
   r.pw = *p;
   r.np = np;
@@ -408,14 +408,14 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     return -1;
   /* the tolerances exactly as hsu_run takes them (MODEL 5: atol_scale 0 follows rtol) */
   double rtol, ascale;
-  if (hsu_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
+  if (sim_tolerances(ctl, HSU_DEFAULT_RTOL, &rtol, &ascale, err))
     return -1;
   r.rtol = rtol;
   r.atol[0] = HSU_ATOL_X * ascale;
   r.atol[1] = HSU_ATOL_V * ascale;
   r.atol[2] = r.atol[3] = HSU_ATOL_P * ascale;
   if (hsu_spline_init(&sp, rec->t, rec->z, rec->n, err)) {
-    hsu_err_prefix(err, "/z");
+    sim_err_prefix(err, "/z");
     goto cleanup;
   }
   r.sp = &sp;
@@ -424,16 +424,16 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   hsu_unit_initial_state(p, z0, y0p);
   hsu_unit_volumes(p, z0, y0p, vol0);
   if (!(vol0[0] > 0.0 && vol0[1] > 0.0 && vol0[2] > 0.0)) {
-    hsu_err_set(err, HSU_E_INVALID, "/unit", "a chamber or gas volume is <= 0 at z0 = %g m", z0);
+    sim_err_set(err, SIM_E_INVALID, "/unit", "a chamber or gas volume is <= 0 at z0 = %g m", z0);
     goto cleanup;
   }
   hsu_unit_to_mass(p, z0, y0p, ym0);
   /* as hsu_run: BDF order <= 2 for the lightly damped floating piston, the three volume roots */
-  struct hsu_cv_setup o = {.neq = 4, .lmm = CV_BDF, .max_order = 2,
+  struct sim_cv_setup o = {.neq = 4, .lmm = CV_BDF, .max_order = 2,
                            .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = t0, .y0 = ym0,
                            .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,
                            .root = cv_root, .ud = &r};
-  if (hsu_cv_open(&s, &o, ctl, err))
+  if (sim_cv_open(&s, &o, ctl, err))
     goto cleanup;
   r.mem = s.mem;
   if (np > 0 && sens_start(&r, &s, z0, rtol, flags, &yS, err))
@@ -445,7 +445,7 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     motion(&r, rec->t[k], &zk, &zdk, &zddk);
     const double *ym = N_VGetArrayPointer(s.y);
     if (force_and_partials(&r, zk, zdk, zddk, ym, &F, np ? dFdy : NULL, dFdp)) {
-      hsu_cv_error(err, HSU_E_SOLVER, rec->t[k], 0, -1,
+      sim_cv_error(err, SIM_E_SOLVER, rec->t[k], 0, -1,
                    "the state left the model's domain at t = %.9g s", rec->t[k]);
       goto cleanup;
     }
@@ -460,14 +460,14 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   }
   if (st) {
     memset(st, 0, sizeof *st);
-    if (hsu_cv_ok(&s, hsu_cv_stats(&s, st), "CVODE's counters", err))
+    if (sim_cv_ok(&s, sim_cv_stats(&s, st), "CVODE's counters", err))
       goto cleanup;
   }
   rc = 0;
 cleanup:
   if (yS)
     N_VDestroyVectorArray(yS, (int)np); /* CVODES keeps copies of its own */
-  hsu_cv_close(&s); /* also frees the sensitivity memory */
+  sim_cv_close(&s); /* also frees the sensitivity memory */
   hsu_spline_free(&sp);
   return rc;
 }

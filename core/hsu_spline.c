@@ -17,23 +17,23 @@
 #include <string.h>
 
 int hsu_spline_init(struct hsu_spline *s, const double *x, const double *y, size_t n,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   double *c = NULL; /* Thomas scratch */
   if (!s)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_spline_init: no spline");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_spline_init: no spline");
   memset(s, 0, sizeof *s);
   if (!x || !y)
-    return hsu_err_set(err, HSU_E_INVALID, "/t", "spline knots missing");
+    return sim_err_set(err, SIM_E_INVALID, "/t", "spline knots missing");
   if (n < 2)
-    return hsu_err_set(err, HSU_E_INVALID, "/t", "a spline needs at least 2 knots, got %zu", n);
+    return sim_err_set(err, SIM_E_INVALID, "/t", "a spline needs at least 2 knots, got %zu", n);
   for (size_t i = 0; i < n; i++) {
     if (!isfinite(x[i]))
-      return hsu_err_set(err, HSU_E_INVALID, "/t", "knot %zu is not finite", i);
+      return sim_err_set(err, SIM_E_INVALID, "/t", "knot %zu is not finite", i);
     if (!isfinite(y[i]))
-      return hsu_err_set(err, HSU_E_INVALID, "/z", "value %zu is not finite", i);
+      return sim_err_set(err, SIM_E_INVALID, "/z", "value %zu is not finite", i);
     if (i > 0 && !(x[i] > x[i - 1]))
-      return hsu_err_set(err, HSU_E_INVALID, "/t",
+      return sim_err_set(err, SIM_E_INVALID, "/t",
                          "knots must be strictly increasing: t[%zu] = %g <= t[%zu] = %g", i,
                          x[i], i - 1, x[i - 1]);
   }
@@ -70,7 +70,7 @@ int hsu_spline_init(struct hsu_spline *s, const double *x, const double *y, size
 nomem:
   free(c);
   hsu_spline_free(s);
-  return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for a spline of %zu knots", n);
+  return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for a spline of %zu knots", n);
 }
 
 void hsu_spline_eval(const struct hsu_spline *s, double t, double *y, double *dy, double *d2y)

@@ -40,7 +40,7 @@ static void list_add(char *buf, size_t cap, size_t *count, size_t i)
   (*count)++;
 }
 
-static int check_finite(const double *v, size_t n, const char *name, struct hsu_err *err)
+static int check_finite(const double *v, size_t n, const char *name, struct sim_err *err)
 {
   char list[96] = "";
   size_t count = 0, first = 0;
@@ -55,9 +55,9 @@ static int check_finite(const double *v, size_t n, const char *name, struct hsu_
   char field[32];
   snprintf(field, sizeof field, "/%s/%zu", name, first);
   if (count == n)
-    return hsu_err_set(err, HSU_E_INVALID, field,
+    return sim_err_set(err, SIM_E_INVALID, field,
                        "%s has no finite value: all %zu samples are NaN or infinite", name, n);
-  return hsu_err_set(err, HSU_E_INVALID, field,
+  return sim_err_set(err, SIM_E_INVALID, field,
                      "%s is not a finite number at sample%s %s%s (%zu in all)", name,
                      count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
                      count);
@@ -75,7 +75,7 @@ void hsu_cycles_free(struct hsu_cycles *c)
 }
 
 /* Boundaries of whole cycles; does not check the per-cycle sample counts. */
-static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct hsu_err *err)
+static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   size_t n = r->n, cap = 16, nb = 0;
@@ -157,13 +157,13 @@ static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struc
 nomem:
   free(start);
   free(tb);
-  return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory finding the cycles of a record");
+  return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory finding the cycles of a record");
 }
 
-int hsu_record_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct hsu_err *err)
+int hsu_record_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct sim_err *err)
 {
   if (!out)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_record_cycles: no output");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_record_cycles: no output");
   if (hsu_record_check(r, err))
     return -1;
   return find_cycles(r, out, err);
@@ -171,23 +171,23 @@ int hsu_record_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct
 
 /* ---- the record check */
 
-int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
+int hsu_record_check(const struct hsu_record *r, struct sim_err *err)
 {
   if (!r || !r->t || !r->z || !r->force)
-    return hsu_err_set(err, HSU_E_INVALID, "", "a record needs t, z and force");
+    return sim_err_set(err, SIM_E_INVALID, "", "a record needs t, z and force");
   size_t n = r->n;
   if (n < HSU_RECORD_MIN_SAMPLES)
-    return hsu_err_set(err, HSU_E_INVALID, "/t",
+    return sim_err_set(err, SIM_E_INVALID, "/t",
                        "record too short: %zu samples, at least %d are needed", n,
                        HSU_RECORD_MIN_SAMPLES);
   if (check_finite(r->t, n, "t", err) || check_finite(r->z, n, "z", err) ||
       check_finite(r->force, n, "force", err))
     return -1;
   if (!isfinite(r->frequency) || r->frequency < 0)
-    return hsu_err_set(err, HSU_E_INVALID, "/frequency",
+    return sim_err_set(err, SIM_E_INVALID, "/frequency",
                        "frequency must be a finite number >= 0 (0: cycles from the z crossings)");
   if (r->settle_cycles < 0)
-    return hsu_err_set(err, HSU_E_INVALID, "/settle_cycles", "settle_cycles must be >= 0");
+    return sim_err_set(err, SIM_E_INVALID, "/settle_cycles", "settle_cycles must be >= 0");
 
   /* strictly increasing time */
   {
@@ -202,7 +202,7 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
     if (count) {
       char field[32];
       snprintf(field, sizeof field, "/t/%zu", first);
-      return hsu_err_set(err, HSU_E_INVALID, field,
+      return sim_err_set(err, SIM_E_INVALID, field,
                          "time is not strictly increasing at sample%s %s%s (%zu in all): sort "
                          "the record and remove repeated times",
                          count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
@@ -214,7 +214,7 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
   {
     double *dt = malloc((n - 1) * sizeof *dt);
     if (!dt)
-      return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory checking a record");
+      return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory checking a record");
     for (size_t i = 1; i < n; i++)
       dt[i - 1] = r->t[i] - r->t[i - 1];
     qsort(dt, n - 1, sizeof *dt, cmp_double);
@@ -236,7 +236,7 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
     if (count) {
       char field[32];
       snprintf(field, sizeof field, "/t/%zu", first);
-      return hsu_err_set(err, HSU_E_INVALID, field,
+      return sim_err_set(err, SIM_E_INVALID, field,
                          "gap in the record before sample%s %s%s (%zu in all): step up to %.6g s, "
                          "over %g times the median step %.6g s",
                          count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
@@ -253,11 +253,11 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
     fhi = fmax(fhi, r->force[i]);
   }
   if (!(zmax > zmin))
-    return hsu_err_set(err, HSU_E_INVALID, "/z",
+    return sim_err_set(err, SIM_E_INVALID, "/z",
                        "z is constant (%.6g m): the record has no rod motion to drive the model",
                        zmin);
   if (!(fhi > flo))
-    return hsu_err_set(err, HSU_E_INVALID, "/force",
+    return sim_err_set(err, SIM_E_INVALID, "/force",
                        "force is constant (%.6g N): nothing to compare the model with", flo);
 
   /* whole cycles */
@@ -267,13 +267,13 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
   int rc = 0;
   if (c.n < HSU_RECORD_MIN_CYCLES) {
     if (r->frequency > 0)
-      rc = hsu_err_set(err, HSU_E_INVALID, "/t",
+      rc = sim_err_set(err, SIM_E_INVALID, "/t",
                        "the record spans %zu whole cycle%s of 1/frequency (%.6g s to %.6g s at "
                        "%g Hz); at least %d are needed",
                        c.n, c.n == 1 ? "" : "s", r->t[0], r->t[n - 1], r->frequency,
                        HSU_RECORD_MIN_CYCLES);
     else
-      rc = hsu_err_set(err, HSU_E_INVALID, "/z",
+      rc = sim_err_set(err, SIM_E_INVALID, "/z",
                        "the record holds %zu whole cycle%s of z (between upward crossings of its "
                        "mid-range %.6g m); at least %d are needed",
                        c.n, c.n == 1 ? "" : "s", 0.5 * (zmin + zmax), HSU_RECORD_MIN_CYCLES);
@@ -284,14 +284,14 @@ int hsu_record_check(const struct hsu_record *r, struct hsu_err *err)
     if (m < HSU_RECORD_MIN_CYCLE_SAMPLES) {
       char field[32];
       snprintf(field, sizeof field, "/t/%zu", c.start[k]);
-      rc = hsu_err_set(err, HSU_E_INVALID, field,
+      rc = sim_err_set(err, SIM_E_INVALID, field,
                        "cycle %zu (from %.6g s) has %zu samples; at least %d per cycle are needed",
                        k, c.t_start[k], m, HSU_RECORD_MIN_CYCLE_SAMPLES);
       goto done;
     }
   }
   if ((size_t)r->settle_cycles >= c.n)
-    rc = hsu_err_set(err, HSU_E_INVALID, "/settle_cycles",
+    rc = sim_err_set(err, SIM_E_INVALID, "/settle_cycles",
                      "settle_cycles = %d leaves none of the %zu whole cycles to analyse",
                      r->settle_cycles, c.n);
 done:
@@ -300,7 +300,7 @@ done:
 }
 
 int hsu_record_window(const struct hsu_record *r, size_t *first, size_t *end,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   struct hsu_cycles c;
   if (hsu_record_cycles(r, &c, err))
@@ -314,8 +314,8 @@ int hsu_record_window(const struct hsu_record *r, size_t *first, size_t *end,
 /* ---- the model on a record */
 
 int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
-                     const struct hsu_control *ctl, double *force_model, double *velocity,
-                     struct hsu_solver_stats *st, struct hsu_err *err)
+                     const struct sim_control *ctl, double *force_model, double *velocity,
+                     struct sim_solver_stats *st, struct sim_err *err)
 {
   struct hsu_excitation e;
   memset(&e, 0, sizeof e);
@@ -329,7 +329,7 @@ int hsu_record_model(const struct hsu_params *p, const struct hsu_record *r,
     return -1;
   if (res.series.n != r->n || !res.series.force || !res.series.velocity) {
     hsu_result_free(&res);
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL,
+    return sim_err_set(err, SIM_E_INTERNAL, NULL,
                        "the samples run gave %zu output samples for a record of %zu",
                        res.series.n, r->n);
   }
@@ -509,7 +509,7 @@ void hsu_validation_free(struct hsu_validation *v)
 
 /* Progress of record k of n mapped onto the caller's 0..1. */
 struct sub_progress {
-  const struct hsu_control *ctl;
+  const struct sim_control *ctl;
   double lo, span;
 };
 
@@ -519,21 +519,21 @@ static void sub_progress_cb(void *ud, double fraction)
   sp->ctl->progress(sp->ctl->progress_ud, sp->lo + sp->span * fraction);
 }
 
-static void record_prefix(struct hsu_err *err, size_t k)
+static void record_prefix(struct sim_err *err, size_t k)
 {
   char pre[32];
   snprintf(pre, sizeof pre, "/%zu", k);
-  hsu_err_prefix(err, pre);
+  sim_err_prefix(err, pre);
 }
 
-void hsu_record_err(struct hsu_err *err, size_t k, size_t nrec)
+void hsu_record_err(struct sim_err *err, size_t k, size_t nrec)
 {
   if (!err)
     return;
   if (err->field[0]) {
     record_prefix(err, k);
-  } else if (nrec > 1 && err->code != HSU_E_CANCELLED && err->code != HSU_E_TIMEOUT &&
-             err->code != HSU_E_NOMEM) {
+  } else if (nrec > 1 && err->code != SIM_E_CANCELLED && err->code != SIM_E_TIMEOUT &&
+             err->code != SIM_E_NOMEM) {
     char tmp[sizeof err->text];
     snprintf(tmp, sizeof tmp, "record %zu: %.170s", k, err->text);
     memcpy(err->text, tmp, sizeof tmp);
@@ -541,13 +541,13 @@ void hsu_record_err(struct hsu_err *err, size_t k, size_t nrec)
 }
 
 int hsu_validate(const struct hsu_params *p, const struct hsu_record *recs, size_t nrec,
-                 const struct hsu_control *ctl, struct hsu_validation *out, struct hsu_err *err)
+                 const struct sim_control *ctl, struct hsu_validation *out, struct sim_err *err)
 {
   if (!out)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "hsu_validate: no output");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_validate: no output");
   memset(out, 0, sizeof *out);
   if (!p || !recs || nrec == 0)
-    return hsu_err_set(err, HSU_E_INVALID, "", "at least one record is needed");
+    return sim_err_set(err, SIM_E_INVALID, "", "at least one record is needed");
   if (hsu_params_check(p, err))
     return -1;
   for (size_t k = 0; k < nrec; k++)
@@ -557,7 +557,7 @@ int hsu_validate(const struct hsu_params *p, const struct hsu_record *recs, size
     }
   out->rec = calloc(nrec, sizeof *out->rec);
   if (!out->rec)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the validation");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the validation");
   out->nrec = nrec;
   struct acc all;
   acc_init(&all);
@@ -569,7 +569,7 @@ int hsu_validate(const struct hsu_params *p, const struct hsu_record *recs, size
     f->force_model = malloc(r->n * sizeof *f->force_model);
     f->velocity = malloc(r->n * sizeof *f->velocity);
     if (!f->force_model || !f->velocity) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the validation");
+      sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the validation");
       goto fail;
     }
     if (find_cycles(r, &f->cycles, err))
@@ -577,12 +577,12 @@ int hsu_validate(const struct hsu_params *p, const struct hsu_record *recs, size
     f->analysed = calloc(f->cycles.n, sizeof *f->analysed);
     f->cycle_metrics = calloc(f->cycles.n, sizeof *f->cycle_metrics);
     if (!f->analysed || !f->cycle_metrics) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the validation");
+      sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the validation");
       goto fail;
     }
-    struct hsu_control sub;
+    struct sim_control sub;
     struct sub_progress sp;
-    const struct hsu_control *use = ctl;
+    const struct sim_control *use = ctl;
     if (ctl && ctl->progress) {
       sub = *ctl;
       sp.ctl = ctl;

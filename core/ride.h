@@ -37,7 +37,7 @@
 #include <stdint.h>
 
 #include "hsu.h"
-#include "hsu_err.h"
+#include "sim_err.h"
 
 #define RIDE_MIN_STATIONS 2
 #define RIDE_MAX_STATIONS 12
@@ -66,7 +66,7 @@ enum ride_charge { RIDE_CHARGE_AUTO = 0 };
 
 /* Per-station arrays come with a count: 1 = the one value applies to every station,
  * n_stations = one value per station; any other count is an error naming the field
- * (HSU_E_INVALID, "/suspension/stiffness": "needs 1 or 6 values"). A count of 0 means
+ * (SIM_E_INVALID, "/suspension/stiffness": "needs 1 or 6 values"). A count of 0 means
  * "not given": allowed only where the field has a default (motion_ratio -> 1,
  * damping of hsu_polynomial -> 0) or the type does not use it. */
 struct ride_suspension {
@@ -124,10 +124,10 @@ void ride_suspension_bmp1_hsu(struct ride_suspension *s);
 void ride_unit_bmp1_station(struct hsu_params *p);
 
 /* Checks every field (finite, in range, array counts, station order). Fields relative to the
- * vehicle ("/body_mass"). Returns 0 or -1 with err (HSU_E_INVALID). For `hsu` stations also
+ * vehicle ("/body_mass"). Returns 0 or -1 with err (SIM_E_INVALID). For `hsu` stations also
  * checks the unit (hsu_params_check, "/suspension/unit/<name>") and that the automatic charge
  * is positive and the static state has positive volumes. */
-int ride_vehicle_check(const struct ride_vehicle *v, struct hsu_err *err);
+int ride_vehicle_check(const struct ride_vehicle *v, struct sim_err *err);
 
 /* Static loads W_i (N, the suspension force at rest) and, for `hsu` stations, the automatic
  * charge P0_i (Pa; p0 may be NULL; set to 0 for other types). MODEL 2.2 and 3:
@@ -135,7 +135,7 @@ int ride_vehicle_check(const struct ride_vehicle *v, struct hsu_err *err);
  * sum W_i*l_i = 0; otherwise W_i = a + b*l_i with the same two conditions.
  * Returns 0 or -1 with err (also when a torsion-bar W_i comes out <= 0). */
 int ride_static_loads(const struct ride_vehicle *v, double W[RIDE_MAX_STATIONS],
-                      double p0[RIDE_MAX_STATIONS], struct hsu_err *err);
+                      double p0[RIDE_MAX_STATIONS], struct sim_err *err);
 
 /* ---- roads (MODEL 2.4) */
 
@@ -188,14 +188,14 @@ int ride_iso8608_gd0(char road_class, double *gd0);
 /* Checks every field for its type; fields relative to the road ("/amplitude", "/x").
  * Profile: n matching arrays are the caller's job; x strictly increasing ("/x" with the
  * first offending index), all finite. */
-int ride_road_check(const struct ride_road *r, struct hsu_err *err);
+int ride_road_check(const struct ride_road *r, struct sim_err *err);
 
 /* A road prepared for evaluation (iso8608 harmonics precomputed; profile borrowed). */
 struct ride_road_eval;
 
 /* Returns 0 and a new *out (release with ride_road_eval_free), or -1 with err. */
 int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
-                       struct hsu_err *err);
+                       struct sim_err *err);
 void ride_road_eval_free(struct ride_road_eval *e);
 
 /* Height zr (m) and slope dzr/dx (-) at road position x (m); for sine_time, which is a
@@ -243,7 +243,7 @@ struct ride_filter {
 /* Designs the weighting as cascaded sections at sample rate fs (Hz, > 0 and above twice the
  * highest corner: the Wk/We band edge f2 = 100 Hz needs fs > 200 Hz; absorbed power's poles
  * need fs > 20 Hz). State zeroed. Returns 0 or -1 with err ("/output_rate"). */
-int ride_filter_design(int weighting, double fs, struct ride_filter *f, struct hsu_err *err);
+int ride_filter_design(int weighting, double fs, struct ride_filter *f, struct sim_err *err);
 void ride_filter_reset(struct ride_filter *f);
 /* One sample through the cascade. */
 double ride_filter_step(struct ride_filter *f, double x);
@@ -336,23 +336,23 @@ struct ride_result {
   int has_fit_range;             /* hsu_polynomial with a range: stations carry
                                     outside_fit_range (MODEL 6.4) */
   struct ride_series series;     /* empty (n = 0, NULL arrays) unless options.series */
-  struct hsu_solver_stats solver;
+  struct sim_solver_stats solver;
   int unilateral;                /* the vehicle's contact was unilateral */
 };
 
 /* Runs the vehicle over the road from the static equilibrium (all states 0 at t = 0).
  * Returns 0 and fills *out (release with ride_result_free), or -1 with err:
- * HSU_E_INVALID ("/vehicle/...", "/road/...", "/duration", "/output_rate", "/analysis_start"),
- * HSU_E_LIMIT ("/duration": more than RIDE_MAX_SAMPLES samples, or RIDE_MAX_SERIES_SAMPLES
- * with series), HSU_E_STROKE (time, chamber, station 1-based), HSU_E_PRESSURE, HSU_E_SOLVER,
- * HSU_E_CANCELLED, HSU_E_TIMEOUT, HSU_E_NOMEM; *out left empty. ctl may be NULL.
- * Default tolerances (MODEL 5; ctl->rtol, atol_scale, tol_factor override, hsu_tolerances):
+ * SIM_E_INVALID ("/vehicle/...", "/road/...", "/duration", "/output_rate", "/analysis_start"),
+ * SIM_E_LIMIT ("/duration": more than RIDE_MAX_SAMPLES samples, or RIDE_MAX_SERIES_SAMPLES
+ * with series), SIM_E_STROKE (time, chamber, station 1-based), SIM_E_PRESSURE, SIM_E_SOLVER,
+ * SIM_E_CANCELLED, SIM_E_TIMEOUT, SIM_E_NOMEM; *out left empty. ctl may be NULL.
+ * Default tolerances (MODEL 5; ctl->rtol, atol_scale, tol_factor override, sim_tolerances):
  * torsion_bar/hsu_polynomial rtol 1e-8, atol 1e-10 m (rad) and 1e-8 m/s (rad/s); hsu rtol
  * 1e-8, atol 1e-11 m, 1e-9 m/s, floating piston 1e-8 m and 1e-5 m/s, pressures 1e-7*P0_i
  * (ride_impl.h says how they were chosen). The result's solver member reports them. */
 int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
-             const struct ride_run_options *opt, const struct hsu_control *ctl,
-             struct ride_result *out, struct hsu_err *err);
+             const struct ride_run_options *opt, const struct sim_control *ctl,
+             struct ride_result *out, struct sim_err *err);
 
 /* Releases the series of a result; NULL-safe; leaves *r zeroed. */
 void ride_result_free(struct ride_result *r);
@@ -387,7 +387,7 @@ struct ride_fr_point {
   double body_bounce_phase;   /* rad */
   double pitch_phase;         /* rad */
   int periods;                /* periods simulated (the settling rule) */
-  struct hsu_solver_stats solver;
+  struct sim_solver_stats solver;
 };
 
 /* Time-domain response at one frequency (Hz, > 0): a sine_time run from the static
@@ -398,31 +398,31 @@ struct ride_fr_point {
  * frequency, "/amplitude", "/speed", "/cycles", ... for bad options, run errors as
  * ride_run). */
 int ride_frequency_response_point(const struct ride_vehicle *v, const struct ride_fr_options *o,
-                                  double frequency, const struct hsu_control *ctl,
-                                  struct ride_fr_point *out, struct hsu_err *err);
+                                  double frequency, const struct sim_control *ctl,
+                                  struct ride_fr_point *out, struct sim_err *err);
 
 /* All frequencies in order (nf <= RIDE_MAX_FREQUENCIES), progress over the whole set;
  * out[nf] caller-allocated. Fails on the first failing frequency (err names it in text). */
 int ride_frequency_response(const struct ride_vehicle *v, const struct ride_fr_options *o,
-                            const double *frequencies, size_t nf, const struct hsu_control *ctl,
-                            struct ride_fr_point *out, struct hsu_err *err);
+                            const double *frequencies, size_t nf, const struct sim_control *ctl,
+                            struct ride_fr_point *out, struct sim_err *err);
 
 /* 1 if every station is torsion_bar with bilateral contact (the exact response applies). */
 int ride_vehicle_is_linear(const struct ride_vehicle *v);
 
 /* Exact steady-state response of a linear vehicle: (K - w^2 M + i w C) X = F (LAPACKE zgesv)
  * with F from the road inputs A exp(i w (t - tau_i)). Same fields as the time-domain points
- * (periods = 0, solver zeroed). Returns -1 with HSU_E_INVALID ("/vehicle/suspension/type")
+ * (periods = 0, solver zeroed). Returns -1 with SIM_E_INVALID ("/vehicle/suspension/type")
  * for a vehicle that is not linear. */
 int ride_frequency_response_exact(const struct ride_vehicle *v, const struct ride_fr_options *o,
                                   const double *frequencies, size_t nf,
-                                  struct ride_fr_point *out, struct hsu_err *err);
+                                  struct ride_fr_point *out, struct sim_err *err);
 
 /* MODEL 3's quasi-static wheel rate k_i = r^2 Ar dp/dz of each station of an hsu vehicle at
  * its automatic charge (N/m; the rate the modes use). Returns 0, or -1 with err (not hsu,
  * invalid vehicle). */
 int ride_hsu_linear_rates(const struct ride_vehicle *v, double k[RIDE_MAX_STATIONS],
-                          struct hsu_err *err);
+                          struct sim_err *err);
 
 /* ---- modes (MODEL 2.7, 3) */
 
@@ -454,6 +454,6 @@ struct ride_modes {
  * modes are paired one to one with the undamped ones by MAC (see ride_mode.mac).
  * hsu_polynomial stations: k_i = r^2 P'(0), c_i as given. Contact is taken as bilateral.
  * Returns 0 or -1 with err. */
-int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_err *err);
+int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_err *err);
 
 #endif

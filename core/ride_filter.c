@@ -58,16 +58,16 @@ static int analog_sections(int weighting, double S[RIDE_FILTER_MAX_SECTIONS][6])
   return ns;
 }
 
-int ride_filter_design(int weighting, double fs, struct ride_filter *f, struct hsu_err *err)
+int ride_filter_design(int weighting, double fs, struct ride_filter *f, struct sim_err *err)
 {
   memset(f, 0, sizeof *f);
   if (!isfinite(fs) || fs < 200.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/output_rate",
+    return sim_err_set(err, SIM_E_INVALID, "/output_rate",
                        "output_rate must be >= 200 Hz for the ISO 2631 weightings (got %g)", fs);
   double S[RIDE_FILTER_MAX_SECTIONS][6];
   int ns = analog_sections(weighting, S);
   if (ns < 0)
-    return hsu_err_set(err, HSU_E_INVALID, "", "unknown weighting %d", weighting);
+    return sim_err_set(err, SIM_E_INVALID, "", "unknown weighting %d", weighting);
   const double K = 2.0 * fs;
   for (int j = 0; j < ns; j++) {
     const double *c = S[j];

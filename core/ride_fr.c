@@ -37,36 +37,36 @@ void ride_fr_defaults(struct ride_fr_options *o)
   o->samples_per_cycle = 200;
 }
 
-static int check_options(const struct ride_fr_options *o, struct hsu_err *err)
+static int check_options(const struct ride_fr_options *o, struct sim_err *err)
 {
   if (!o)
-    return hsu_err_set(err, HSU_E_INVALID, "", "no options");
+    return sim_err_set(err, SIM_E_INVALID, "", "no options");
   if (!isfinite(o->amplitude) || o->amplitude <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/amplitude", "amplitude must be finite and > 0 m (got %g)",
+    return sim_err_set(err, SIM_E_INVALID, "/amplitude", "amplitude must be finite and > 0 m (got %g)",
                        o->amplitude);
   if (!o->in_phase && (!isfinite(o->speed) || o->speed <= 0.0))
-    return hsu_err_set(err, HSU_E_INVALID, "/speed",
+    return sim_err_set(err, SIM_E_INVALID, "/speed",
                        "speed must be finite and > 0 m/s unless in_phase (got %g)", o->speed);
   if (o->analysis_cycles < 1 || o->analysis_cycles > 1000)
-    return hsu_err_set(err, HSU_E_INVALID, "/analysis_cycles", "analysis_cycles must be 1..1000 (got %d)",
+    return sim_err_set(err, SIM_E_INVALID, "/analysis_cycles", "analysis_cycles must be 1..1000 (got %d)",
                        o->analysis_cycles);
   if (o->cycles < o->analysis_cycles + 1 || o->cycles > 100000)
-    return hsu_err_set(err, HSU_E_INVALID, "/cycles",
+    return sim_err_set(err, SIM_E_INVALID, "/cycles",
                        "cycles must be analysis_cycles + 1 = %d .. 100000 (got %d)",
                        o->analysis_cycles + 1, o->cycles);
   if (!isfinite(o->settle_time) || o->settle_time < 0.0 || o->settle_time > 1e4)
-    return hsu_err_set(err, HSU_E_INVALID, "/settle_time", "settle_time must be 0..1e4 s (got %g)",
+    return sim_err_set(err, SIM_E_INVALID, "/settle_time", "settle_time must be 0..1e4 s (got %g)",
                        o->settle_time);
   if (o->samples_per_cycle < 8 || o->samples_per_cycle > 100000)
-    return hsu_err_set(err, HSU_E_INVALID, "/samples_per_cycle",
+    return sim_err_set(err, SIM_E_INVALID, "/samples_per_cycle",
                        "samples_per_cycle must be 8..100000 (got %d)", o->samples_per_cycle);
   return 0;
 }
 
-static int check_frequency(double f, struct hsu_err *err)
+static int check_frequency(double f, struct sim_err *err)
 {
   if (!isfinite(f) || f <= 0.0 || f > 1000.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/frequencies",
+    return sim_err_set(err, SIM_E_INVALID, "/frequencies",
                        "a frequency must be > 0 and <= 1000 Hz (got %g)", f);
   return 0;
 }
@@ -97,8 +97,8 @@ static int fr_sample(void *ud, size_t k, double t, const double *y, const double
 }
 
 int ride_frequency_response_point(const struct ride_vehicle *v, const struct ride_fr_options *o,
-                                  double frequency, const struct hsu_control *ctl,
-                                  struct ride_fr_point *out, struct hsu_err *err)
+                                  double frequency, const struct sim_control *ctl,
+                                  struct ride_fr_point *out, struct sim_err *err)
 {
   int ret = -1;
   struct ride_road_eval *re = NULL;
@@ -107,8 +107,8 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   memset(out, 0, sizeof *out);
   if (check_options(o, err) || check_frequency(frequency, err))
     return -1;
-  const struct hsu_control *ctl_in = ctl;
-  struct hsu_control cdef = {0};
+  const struct sim_control *ctl_in = ctl;
+  struct sim_control cdef = {0};
   if (ctl)
     cdef = *ctl;
   if (cdef.rtol == 0.0 && v && v->suspension.type != RIDE_SUSP_HSU) {
@@ -124,7 +124,7 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   double P = o->cycles > need ? o->cycles : need;
   double ns = P * o->samples_per_cycle;
   if (ns > RIDE_MAX_SAMPLES)
-    return hsu_err_set(err, HSU_E_LIMIT, "/samples_per_cycle",
+    return sim_err_set(err, SIM_E_LIMIT, "/samples_per_cycle",
                        "%.0f periods of %d samples at %g Hz exceed the limit of %d samples", P,
                        o->samples_per_cycle, frequency, RIDE_MAX_SAMPLES);
   struct ride_road road;
@@ -137,11 +137,11 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
     return -1; /* options were checked: cannot happen short of memory */
   m = malloc(sizeof *m);
   if (!m) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   if (ride_model_init(m, v, re, err)) {
-    hsu_err_prefix(err, "/vehicle");
+    sim_err_prefix(err, "/vehicle");
     goto cleanup;
   }
   a.m = m;
@@ -150,7 +150,7 @@ int ride_frequency_response_point(const struct ride_vehicle *v, const struct rid
   a.k0 = nsamp - (size_t)o->analysis_cycles * (size_t)o->samples_per_cycle;
   a.c = malloc(2 * (size_t)a.spc * sizeof(double));
   if (!a.c) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   for (int j = 0; j < a.spc; j++) {
@@ -187,22 +187,22 @@ cleanup:
 }
 
 int ride_frequency_response(const struct ride_vehicle *v, const struct ride_fr_options *o,
-                            const double *frequencies, size_t nf, const struct hsu_control *ctl,
-                            struct ride_fr_point *out, struct hsu_err *err)
+                            const double *frequencies, size_t nf, const struct sim_control *ctl,
+                            struct ride_fr_point *out, struct sim_err *err)
 {
   if (nf < 1 || nf > RIDE_MAX_FREQUENCIES || !frequencies)
-    return hsu_err_set(err, HSU_E_INVALID, "/frequencies", "frequencies needs 1..%d values (got %zu)",
+    return sim_err_set(err, SIM_E_INVALID, "/frequencies", "frequencies needs 1..%d values (got %zu)",
                        RIDE_MAX_FREQUENCIES, nf);
   for (size_t j = 0; j < nf; j++)
     if (check_frequency(frequencies[j], err))
       return -1;
   for (size_t j = 0; j < nf; j++) {
-    struct hsu_control c = {0};
+    struct sim_control c = {0};
     if (ctl)
       c = *ctl;
     c.progress = NULL; /* reported below, per frequency */
     if (ride_frequency_response_point(v, o, frequencies[j], &c, &out[j], err)) {
-      if (err && err->code != HSU_E_INVALID) {
+      if (err && err->code != SIM_E_INVALID) {
         char t[sizeof err->text];
         memcpy(t, err->text, sizeof t);
         snprintf(err->text, sizeof err->text, "at %g Hz: %.170s", frequencies[j], t);
@@ -217,19 +217,19 @@ int ride_frequency_response(const struct ride_vehicle *v, const struct ride_fr_o
 
 int ride_frequency_response_exact(const struct ride_vehicle *v, const struct ride_fr_options *o,
                                   const double *frequencies, size_t nf,
-                                  struct ride_fr_point *out, struct hsu_err *err)
+                                  struct ride_fr_point *out, struct sim_err *err)
 {
   if (!ride_vehicle_is_linear(v))
-    return hsu_err_set(err, HSU_E_INVALID, "/vehicle/suspension/type",
+    return sim_err_set(err, SIM_E_INVALID, "/vehicle/suspension/type",
                        "the exact response needs torsion_bar stations and bilateral contact");
   if (check_options(o, err))
     return -1;
   if (nf < 1 || nf > RIDE_MAX_FREQUENCIES || !frequencies)
-    return hsu_err_set(err, HSU_E_INVALID, "/frequencies", "frequencies needs 1..%d values (got %zu)",
+    return sim_err_set(err, SIM_E_INVALID, "/frequencies", "frequencies needs 1..%d values (got %zu)",
                        RIDE_MAX_FREQUENCIES, nf);
   struct ride_model m;
   if (ride_model_init(&m, v, NULL, err)) {
-    hsu_err_prefix(err, "/vehicle");
+    sim_err_prefix(err, "/vehicle");
     return -1;
   }
   const int nd = m.ndof;
@@ -254,7 +254,7 @@ int ride_frequency_response_exact(const struct ride_vehicle *v, const struct rid
     }
     lapack_int info = LAPACKE_zgesv(LAPACK_ROW_MAJOR, nd, 1, Z, nd, ipiv, X, 1);
     if (info != 0)
-      return hsu_err_set(err, HSU_E_SOLVER, "/frequencies",
+      return sim_err_set(err, SIM_E_SOLVER, "/frequencies",
                          "the dynamic stiffness matrix is singular at %g Hz (zgesv info %d)", f,
                          (int)info);
     memset(&out[j], 0, sizeof out[j]);

@@ -62,7 +62,7 @@ struct ride_rhs_out {
 /* Validates v and fills m (road borrowed, may be NULL). Returns 0 or -1 (fields relative to
  * the vehicle). */
 int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
-                    const struct ride_road_eval *road, struct hsu_err *err);
+                    const struct ride_road_eval *road, struct sim_err *err);
 
 /* hsu_polynomial with a fit range (MODEL 6.4): sets m->range and the values and slopes of P
  * at its ends (ride_model.c). */
@@ -126,22 +126,22 @@ typedef int (*ride_sample_fn)(void *ud, size_t k, double t, const double *y, con
  * starts (a start-up transient that is not analysed). Returns 0 or -1 with err (stroke,
  * pressure, solver, cancel, timeout, nomem). */
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                   double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
-                   struct hsu_solver_stats *st, struct hsu_err *err);
+                   double settle_rtol, const struct sim_control *ctl, ride_sample_fn sample, void *ud,
+                   struct sim_solver_stats *st, struct sim_err *err);
 /* The same with CVODE whatever the vehicle (ride_integrate's choice for every vehicle that
- * is not linear, and for a linear one asked for with HSU_INTEGRATOR_CVODE). */
+ * is not linear, and for a linear one asked for with SIM_INTEGRATOR_CVODE). */
 int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
-                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err);
+                         double settle_rtol, const struct sim_control *ctl, ride_sample_fn sample,
+                         void *ud, struct sim_solver_stats *st, struct sim_err *err);
 
 /* Exact discretisation of a linear vehicle (ride_lti.c): applicable to every torsion_bar
  * vehicle with bilateral contact unless ctl asks for CVODE. ride_lti_integrate has
  * ride_integrate's contract (settle_rtol is not needed: its error bound is uniform), and
  * returns 1 (nothing done) if the road is too fast for its substep bound. */
-int ride_lti_applicable(const struct ride_model *m, const struct hsu_control *ctl);
+int ride_lti_applicable(const struct ride_model *m, const struct sim_control *ctl);
 int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                       const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
-                       struct hsu_solver_stats *st, struct hsu_err *err);
+                       const struct sim_control *ctl, ride_sample_fn sample, void *ud,
+                       struct sim_solver_stats *st, struct sim_err *err);
 /* E = exp(M), M row-major n x n, n <= 2*RIDE_MAX_DOF + 8 (scaling and squaring, Taylor). */
 void ride_lti_expm(int n, const double *M, double *E);
 /* The road inputs on the time grid t_j = j*dt (s) (ride_road.c): the values of

@@ -56,10 +56,10 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length)
 }
 
 int ride_road_rms(const struct ride_road *r, double course_length, double *rms,
-                  struct hsu_err *err)
+                  struct sim_err *err)
 {
   if (!isfinite(course_length) || course_length < RIDE_LIMIT_SAMPLE_STEP)
-    return hsu_err_set(err, HSU_E_INVALID, "/course_length",
+    return sim_err_set(err, SIM_E_INVALID, "/course_length",
                        "course_length must be >= %g m (got %g)", RIDE_LIMIT_SAMPLE_STEP,
                        course_length);
   struct ride_road_eval *e = NULL;
@@ -68,18 +68,18 @@ int ride_road_rms(const struct ride_road *r, double course_length, double *rms,
   *rms = ride_course_rms(e, course_length);
   ride_road_eval_free(e);
   if (isnan(*rms))
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory for the course's %.0f samples",
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory for the course's %.0f samples",
                        floor(course_length / RIDE_LIMIT_SAMPLE_STEP) + 1.0);
   return 0;
 }
 
 int ride_course_scale(const struct ride_road *base, double sigma_ref, double sigma,
-                      double *zbuf, struct ride_road *out, double *param, struct hsu_err *err)
+                      double *zbuf, struct ride_road *out, double *param, struct sim_err *err)
 {
   if (!isfinite(sigma) || sigma <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/rms", "rms must be finite and > 0 (got %g)", sigma);
+    return sim_err_set(err, SIM_E_INVALID, "/rms", "rms must be finite and > 0 (got %g)", sigma);
   if (!isfinite(sigma_ref) || sigma_ref <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/rms",
+    return sim_err_set(err, SIM_E_INVALID, "/rms",
                        "the base course has no roughness to scale (RMS %g m)", sigma_ref);
   *out = *base;
   double f = sigma / sigma_ref;
@@ -92,7 +92,7 @@ int ride_course_scale(const struct ride_road *base, double sigma_ref, double sig
     out->z = zbuf;
     *param = f;
   } else {
-    return hsu_err_set(err, HSU_E_INVALID, "/type",
+    return sim_err_set(err, SIM_E_INVALID, "/type",
                        "a ride-limit course must be an iso8608 or a profile road");
   }
   return 0;
@@ -120,11 +120,11 @@ double ride_limit_obstacle_duration(const struct ride_vehicle *veh, double h, do
 
 /* ---- Butterworth */
 
-int ride_butterworth_lowpass(double fc, double fs, struct ride_filter *f, struct hsu_err *err)
+int ride_butterworth_lowpass(double fc, double fs, struct ride_filter *f, struct sim_err *err)
 {
   memset(f, 0, sizeof *f);
   if (!isfinite(fs) || !isfinite(fc) || fc <= 0.0 || fc >= 0.5 * fs)
-    return hsu_err_set(err, HSU_E_INVALID, "/output_rate",
+    return sim_err_set(err, SIM_E_INVALID, "/output_rate",
                        "output_rate must exceed twice the %g Hz low-pass cutoff (got %g)", fc, fs);
   const double K = 2.0 * fs;
   const double wa = K * tan(M_PI * fc / fs); /* pre-warped: the digital gain at fc is exact */
@@ -148,7 +148,7 @@ int ride_butterworth_lowpass(double fc, double fs, struct ride_filter *f, struct
 
 /* ---- runs */
 
-static void add_stats(struct hsu_solver_stats *to, const struct hsu_solver_stats *from)
+static void add_stats(struct sim_solver_stats *to, const struct sim_solver_stats *from)
 {
   if (!to)
     return;
@@ -168,9 +168,9 @@ static void add_stats(struct hsu_solver_stats *to, const struct hsu_solver_stats
 
 int ride_limit_course_run(const struct ride_vehicle *veh, const struct ride_road *course,
                           const struct ride_limit_options *o, double v,
-                          const struct hsu_control *ctl, double *power,
-                          struct hsu_solver_stats *stats, double *simulated,
-                          struct hsu_err *err)
+                          const struct sim_control *ctl, double *power,
+                          struct sim_solver_stats *stats, double *simulated,
+                          struct sim_err *err)
 {
   struct ride_road r = *course;
   r.speed = v;
@@ -214,38 +214,38 @@ static int peak_sample(void *ud, size_t k, double t, const double *y, const doub
 
 int ride_limit_obstacle_run(const struct ride_vehicle *veh, double h, double x0, double R,
                             const struct ride_limit_options *o, double v,
-                            const struct hsu_control *ctl, double *peak_g,
-                            struct hsu_solver_stats *stats, double *simulated,
-                            struct hsu_err *err)
+                            const struct sim_control *ctl, double *peak_g,
+                            struct sim_solver_stats *stats, double *simulated,
+                            struct sim_err *err)
 {
   int ret = -1;
   struct ride_road r;
   struct ride_road_eval *re = NULL;
   struct ride_model *m = NULL;
   struct peak_acc *a = NULL;
-  struct hsu_solver_stats st = {0};
+  struct sim_solver_stats st = {0};
   ride_road_half_round(&r, h, x0, R, v);
   if (!isfinite(o->output_rate) || o->output_rate < 200.0 || o->output_rate > 1e6)
-    return hsu_err_set(err, HSU_E_INVALID, "/output_rate",
+    return sim_err_set(err, SIM_E_INVALID, "/output_rate",
                        "output_rate must be 200..1e6 Hz (got %g)", o->output_rate);
   double duration = ride_limit_obstacle_duration(veh, h, x0, R, v);
   double ns_d = round(duration * o->output_rate);
   if (!(ns_d <= RIDE_MAX_SAMPLES))
-    return hsu_err_set(err, HSU_E_LIMIT, "/speeds",
+    return sim_err_set(err, SIM_E_LIMIT, "/speeds",
                        "an obstacle run at %g m/s lasts %g s: %.0f samples exceed the limit of %d",
                        v, duration, ns_d, RIDE_MAX_SAMPLES);
   if (ride_road_eval_new(&r, &re, err)) {
-    hsu_err_prefix(err, "/road");
+    sim_err_prefix(err, "/road");
     return -1;
   }
   m = malloc(sizeof *m);
   a = calloc(1, sizeof *a);
   if (!m || !a) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   if (ride_model_init(m, veh, re, err)) {
-    hsu_err_prefix(err, "/vehicle");
+    sim_err_prefix(err, "/vehicle");
     goto cleanup;
   }
   a->m = m;
@@ -268,18 +268,18 @@ cleanup:
 /* ---- search */
 
 static int run_one(ride_limit_eval_fn eval, void *ud, double v, double limit,
-                   struct ride_limit_point *out, int *over, struct hsu_err *err)
+                   struct ride_limit_point *out, int *over, struct sim_err *err)
 {
   if (out->n_runs >= RIDE_LIMIT_MAX_RUNS)
-    return hsu_err_set(err, HSU_E_INTERNAL, "", "speed search made more than %d runs",
+    return sim_err_set(err, SIM_E_INTERNAL, "", "speed search made more than %d runs",
                        RIDE_LIMIT_MAX_RUNS);
   struct ride_limit_run *r = &out->runs[out->n_runs];
   memset(r, 0, sizeof *r);
   r->speed = v;
   double val = NAN;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (eval(ud, v, &val, &e)) {
-    if (e.code != HSU_E_STROKE && e.code != HSU_E_PRESSURE) {
+    if (e.code != SIM_E_STROKE && e.code != SIM_E_PRESSURE) {
       if (err)
         *err = e;
       return -1;
@@ -297,22 +297,22 @@ static int run_one(ride_limit_eval_fn eval, void *ud, double v, double limit,
 
 int ride_limit_search(const double *speeds, size_t ns, double tol, double limit,
                       ride_limit_eval_fn eval, void *ud, void (*progress)(void *pud, size_t runs),
-                      void *pud, struct ride_limit_point *out, struct hsu_err *err)
+                      void *pud, struct ride_limit_point *out, struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   out->limit_speed = NAN;
   if (ns < 1 || ns > RIDE_LIMIT_MAX_SPEEDS)
-    return hsu_err_set(err, HSU_E_INVALID, "/speeds", "speeds needs 1..%d values (got %zu)",
+    return sim_err_set(err, SIM_E_INVALID, "/speeds", "speeds needs 1..%d values (got %zu)",
                        RIDE_LIMIT_MAX_SPEEDS, ns);
   for (size_t j = 0; j < ns; j++)
     if (!isfinite(speeds[j]) || speeds[j] <= 0.0 || (j > 0 && !(speeds[j] > speeds[j - 1])))
-      return hsu_err_set(err, HSU_E_INVALID, "/speeds",
+      return sim_err_set(err, SIM_E_INVALID, "/speeds",
                          "speeds must be finite, > 0 and strictly increasing (index %zu)", j);
   if (!isfinite(tol) || tol <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/speed_tolerance",
+    return sim_err_set(err, SIM_E_INVALID, "/speed_tolerance",
                        "speed_tolerance must be finite and > 0 (got %g)", tol);
   if (!isfinite(limit) || limit <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "", "the limit must be finite and > 0 (got %g)", limit);
+    return sim_err_set(err, SIM_E_INVALID, "", "the limit must be finite and > 0 (got %g)", limit);
   size_t j = 0;
   int over = 0;
   for (; j < ns; j++) {

@@ -62,15 +62,15 @@ double ride_course_rms(const struct ride_road_eval *e, double course_length);
 /* The same for a road description: builds its evaluator, measures. Returns 0 and *rms, or -1
  * with err (road fields relative to the road, "/course_length"). */
 int ride_road_rms(const struct ride_road *r, double course_length, double *rms,
-                  struct hsu_err *err);
+                  struct sim_err *err);
 
 /* Scales a base course (iso8608 or profile) to RMS sigma (m, > 0) over course_length.
  * sigma_ref: the base's RMS (ride_road_rms), > 0. *out is a copy of base with gd0 replaced
  * (iso8608) or z pointing at zbuf (profile; zbuf has base->n elements, caller-owned, filled
  * with z*sigma/sigma_ref). *param: the Gd0 used (m^3) or the factor (-). Returns 0, or -1 with
- * err (HSU_E_INVALID "/type" for other road types, "/rms" for a bad sigma or a flat base). */
+ * err (SIM_E_INVALID "/type" for other road types, "/rms" for a bad sigma or a flat base). */
 int ride_course_scale(const struct ride_road *base, double sigma_ref, double sigma,
-                      double *zbuf, struct ride_road *out, double *param, struct hsu_err *err);
+                      double *zbuf, struct ride_road *out, double *param, struct sim_err *err);
 
 /* The half-round road of height h (m, > 0), front edge x0 (m, >= 0), wheel radius R (m, > 0)
  * at speed v (m/s). The envelope must start on the road: x0 + h - sqrt(2 R h + h^2) >= 0,
@@ -80,7 +80,7 @@ void ride_road_half_round(struct ride_road *r, double h, double x0, double R, do
 /* Designs the 4th-order Butterworth low-pass at cutoff fc (Hz) for sample rate fs (Hz),
  * 0 < fc < fs/2, as two sections of struct ride_filter (state zeroed). Returns 0 or -1 with
  * err ("/output_rate"). */
-int ride_butterworth_lowpass(double fc, double fs, struct ride_filter *f, struct hsu_err *err);
+int ride_butterworth_lowpass(double fc, double fs, struct ride_filter *f, struct sim_err *err);
 
 /* ---- one run of each kind */
 
@@ -96,18 +96,18 @@ struct ride_limit_options {
  * Returns 0, or -1 with err (run errors as ride_run). */
 int ride_limit_course_run(const struct ride_vehicle *veh, const struct ride_road *course,
                           const struct ride_limit_options *o, double v,
-                          const struct hsu_control *ctl, double *power,
-                          struct hsu_solver_stats *stats, double *simulated,
-                          struct hsu_err *err);
+                          const struct sim_control *ctl, double *power,
+                          struct sim_solver_stats *stats, double *simulated,
+                          struct sim_err *err);
 
 /* Peak (g) of the 30 Hz low-passed seat acceleration over a half-round obstacle (h, x0, R)
  * at speed v, over the whole run of duration (x0 + h + c + l_1 - l_n)/v + 3 s.
  * Returns 0, or -1 with err. stats/simulated as above. */
 int ride_limit_obstacle_run(const struct ride_vehicle *veh, double h, double x0, double R,
                             const struct ride_limit_options *o, double v,
-                            const struct hsu_control *ctl, double *peak_g,
-                            struct hsu_solver_stats *stats, double *simulated,
-                            struct hsu_err *err);
+                            const struct sim_control *ctl, double *peak_g,
+                            struct sim_solver_stats *stats, double *simulated,
+                            struct sim_err *err);
 
 /* Duration (s) of an obstacle run (the formula above), for callers and tests. */
 double ride_limit_obstacle_duration(const struct ride_vehicle *veh, double h, double x0,
@@ -124,7 +124,7 @@ enum ride_limited_by {
 struct ride_limit_run {
   double speed;           /* m/s */
   double value;           /* the figure (W or g); NaN when the run failed (err.code set) */
-  struct hsu_err err;     /* code 0, or HSU_E_STROKE / HSU_E_PRESSURE (counted over the limit) */
+  struct sim_err err;     /* code 0, or SIM_E_STROKE / SIM_E_PRESSURE (counted over the limit) */
 };
 
 struct ride_limit_point {
@@ -135,7 +135,7 @@ struct ride_limit_point {
 };
 
 /* Evaluates the figure at speed v. Returns 0 and *value, or -1 with err. */
-typedef int (*ride_limit_eval_fn)(void *ud, double v, double *value, struct hsu_err *err);
+typedef int (*ride_limit_eval_fn)(void *ud, double v, double *value, struct sim_err *err);
 
 /* The search above over speeds[ns] (strictly increasing, > 0, 1..RIDE_LIMIT_MAX_SPEEDS),
  * tolerance tol (m/s, > 0), limit (> 0). progress (may be NULL) is called after every run
@@ -143,6 +143,6 @@ typedef int (*ride_limit_eval_fn)(void *ud, double v, double *value, struct hsu_
  * not a stroke or pressure failure; out->runs then holds the runs made before it). */
 int ride_limit_search(const double *speeds, size_t ns, double tol, double limit,
                       ride_limit_eval_fn eval, void *ud, void (*progress)(void *pud, size_t runs),
-                      void *pud, struct ride_limit_point *out, struct hsu_err *err);
+                      void *pud, struct ride_limit_point *out, struct sim_err *err);
 
 #endif

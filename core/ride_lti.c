@@ -47,7 +47,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "hsu_cvode.h"
+#include "sim_cvode.h"
 #include "ride_impl.h"
 
 #define LTI_MAX_S 12                              /* stencil nodes (degree 11) */
@@ -733,9 +733,9 @@ static void kink_step(struct lti_plan *P, int i, double ta, const double *kk, in
     y[r] += acc[r];
 }
 
-int ride_lti_applicable(const struct ride_model *m, const struct hsu_control *ctl)
+int ride_lti_applicable(const struct ride_model *m, const struct sim_control *ctl)
 {
-  if (ctl && ctl->integrator == HSU_INTEGRATOR_CVODE)
+  if (ctl && ctl->integrator == SIM_INTEGRATOR_CVODE)
     return 0;
   return m->type == RIDE_SUSP_TORSION_BAR && !m->unilateral && m->neq <= 2 * RIDE_MAX_DOF;
 }
@@ -748,25 +748,25 @@ static double now_monotonic(void)
 }
 
 int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                       const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
-                       struct hsu_solver_stats *st, struct hsu_err *err)
+                       const struct sim_control *ctl, ride_sample_fn sample, void *ud,
+                       struct sim_solver_stats *st, struct sim_err *err)
 {
   memset(st, 0, sizeof *st);
   double rtol, ascale;
-  if (hsu_tolerances(ctl, RIDE_RTOL_LINEAR, &rtol, &ascale, err))
+  if (sim_tolerances(ctl, RIDE_RTOL_LINEAR, &rtol, &ascale, err))
     return -1;
   struct lti_plan *P = calloc(1, sizeof *P), *Pc = NULL;
   struct ride_model *m0 = malloc(sizeof *m0);
   int ret = -1;
   long steps = 0;
   if (!P || !m0) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto done;
   }
   int rc = plan_init(P, m, rate, rtol, (double)(nsamples - 1) / rate);
   if (rc) {
     if (rc == -2)
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     ret = rc == -2 ? -1 : 1; /* 1: not applicable (the caller integrates with CVODE) */
     goto done;
   }
@@ -802,7 +802,7 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
     if (c >= 2) {
       Pc = calloc(1, sizeof *Pc);
       if (!Pc) {
-        hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+        sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
         goto done;
       }
       rc = plan_init(Pc, m, rate / (double)c, rtol, (double)(nsamples - 1) / rate);
@@ -812,11 +812,11 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
         for (long j = 0; j < kc; j++) {
           if (ctl && (j & 63) == 0) {
             if (ctl->cancel && atomic_load(ctl->cancel)) {
-              hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", (double)j * Pc->h);
+              sim_err_set(err, SIM_E_CANCELLED, "", "run cancelled at t = %g s", (double)j * Pc->h);
               goto done;
             }
             if (ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
-              hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s",
+              sim_err_set(err, SIM_E_TIMEOUT, "", "run passed its deadline at t = %g s",
                           (double)j * Pc->h);
               goto done;
             }
@@ -833,7 +833,7 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
         }
         j_fine0 = kc * c * msub;
       } else if (rc == -2) {
-        hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+        sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
         goto done;
       }
     }
@@ -857,17 +857,17 @@ int ride_lti_integrate(const struct ride_model *m, double rate, size_t nsamples,
           o.zr[i] = zr[i];
         }
         if (sample(ud, k, tj, y, ydot, &o)) {
-          hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+          sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
           goto done;
         }
       }
       if (ctl && (k & 63) == 0) {
         if (ctl->cancel && atomic_load(ctl->cancel)) {
-          hsu_err_set(err, HSU_E_CANCELLED, "", "run cancelled at t = %g s", tj);
+          sim_err_set(err, SIM_E_CANCELLED, "", "run cancelled at t = %g s", tj);
           goto done;
         }
         if (ctl->deadline > 0.0 && now_monotonic() > ctl->deadline) {
-          hsu_err_set(err, HSU_E_TIMEOUT, "", "run passed its deadline at t = %g s", tj);
+          sim_err_set(err, SIM_E_TIMEOUT, "", "run passed its deadline at t = %g s", tj);
           goto done;
         }
         if (ctl->progress && nsamples > 1) {

@@ -40,15 +40,15 @@ static double hsu_station_rate(const struct ride_model *m, int i)
 }
 
 int ride_hsu_linear_rates(const struct ride_vehicle *v, double k[RIDE_MAX_STATIONS],
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct ride_model *m = malloc(sizeof *m);
   if (!m)
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   int rc = -1;
   if (ride_model_init(m, v, NULL, err) == 0) {
     if (m->type != RIDE_SUSP_HSU) {
-      hsu_err_set(err, HSU_E_INVALID, "/suspension/type", "linear rates need hsu stations");
+      sim_err_set(err, SIM_E_INVALID, "/suspension/type", "linear rates need hsu stations");
     } else {
       for (int i = 0; i < m->n; i++)
         k[i] = hsu_station_rate(m, i);
@@ -185,7 +185,7 @@ static double subspace_mac(const struct ride_mode *modes, int j0, int g, const d
   return ss > 0.0 ? creal(e) / ss : 0.0;
 }
 
-int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_err *err)
+int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_err *err)
 {
   int ret = -1;
   double *A = NULL, *wr = NULL, *wi = NULL, *vr = NULL, *y0 = NULL;
@@ -194,7 +194,7 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   memset(out, 0, sizeof *out);
   struct ride_model m;
   if (ride_model_init(&m, v, NULL, err)) {
-    hsu_err_prefix(err, "/vehicle");
+    sim_err_prefix(err, "/vehicle");
     return -1;
   }
   const int nd = m.ndof, neq = m.neq;
@@ -207,13 +207,13 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   memcpy(Mc, out->M, sizeof(double) * (size_t)(nd * nd));
   lapack_int info = LAPACKE_dsygv(LAPACK_ROW_MAJOR, 1, 'V', 'U', nd, Kc, nd, Mc, nd, w2);
   if (info != 0)
-    return hsu_err_set(err, HSU_E_SOLVER, "/vehicle",
+    return sim_err_set(err, SIM_E_SOLVER, "/vehicle",
                        "the undamped eigenproblem failed (dsygv info %d): K not definite?",
                        (int)info);
   for (int j = 0; j < nd; j++) {
     struct ride_mode *md = &out->modes[j];
     if (w2[j] <= 0.0)
-      return hsu_err_set(err, HSU_E_INVALID, "/vehicle/suspension",
+      return sim_err_set(err, SIM_E_INVALID, "/vehicle/suspension",
                          "the linearised vehicle has a non-positive stiffness mode "
                          "(w^2 = %g): no natural frequency", w2[j]);
     md->frequency = sqrt(w2[j]) / (2.0 * M_PI);
@@ -240,14 +240,14 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   cand = malloc((size_t)neq * (size_t)(2 * nd) * sizeof *cand);
   lam = malloc((size_t)neq * sizeof *lam);
   if (!A || !vr || !wr || !wi || !y0 || !cand || !lam) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   ride_model_initial(&m, y0);
   ride_model_jac(&m, 0.0, y0, A, neq); /* column-major: A[col*neq + row] */
   info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'V', neq, A, neq, wr, wi, NULL, 1, vr, neq);
   if (info != 0) {
-    hsu_err_set(err, HSU_E_SOLVER, "/vehicle", "the state-matrix eigenproblem failed (dgeev info %d)",
+    sim_err_set(err, SIM_E_SOLVER, "/vehicle", "the state-matrix eigenproblem failed (dgeev info %d)",
                 (int)info);
     goto cleanup;
   }
@@ -380,7 +380,7 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct hsu_
   for (int j = 0; j < nd; j++) {
     struct ride_mode *md = &out->modes[j];
     if (!done[j]) {
-      hsu_err_set(err, HSU_E_INTERNAL, "", "mode %d has no damped counterpart", j + 1);
+      sim_err_set(err, SIM_E_INTERNAL, "", "mode %d has no damped counterpart", j + 1);
       goto cleanup;
     }
     double complex l1 = lam[pair[j]];

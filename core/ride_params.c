@@ -88,19 +88,19 @@ void ride_vehicle_bmp1(struct ride_vehicle *v)
 
 /* ---- validation helpers */
 
-static int bad_num(struct hsu_err *err, const char *field, const char *limit, double val)
+static int bad_num(struct sim_err *err, const char *field, const char *limit, double val)
 {
-  return hsu_err_set(err, HSU_E_INVALID, field, "%s must be %s (got %g)", field + 1, limit, val);
+  return sim_err_set(err, SIM_E_INVALID, field, "%s must be %s (got %g)", field + 1, limit, val);
 }
 
-static int check_pos(struct hsu_err *err, const char *field, double x)
+static int check_pos(struct sim_err *err, const char *field, double x)
 {
   if (!isfinite(x) || x <= 0.0)
     return bad_num(err, field, "finite and > 0", x);
   return 0;
 }
 
-static int check_nonneg(struct hsu_err *err, const char *field, double x)
+static int check_nonneg(struct sim_err *err, const char *field, double x)
 {
   if (!isfinite(x) || x < 0.0)
     return bad_num(err, field, "finite and >= 0", x);
@@ -109,20 +109,20 @@ static int check_nonneg(struct hsu_err *err, const char *field, double x)
 
 /* A per-station array: count 1 or n (0 allowed if allow_missing); each value checked with
  * lower bound lo (strict if strict). */
-static int check_station_array(struct hsu_err *err, const char *field, const double *a,
+static int check_station_array(struct sim_err *err, const char *field, const double *a,
                                int count, int n, int allow_missing, double lo, int strict)
 {
   if (count == 0 && allow_missing)
     return 0;
   if (count != 1 && count != n)
-    return hsu_err_set(err, HSU_E_INVALID, field,
+    return sim_err_set(err, SIM_E_INVALID, field,
                        "%s needs 1 value or one per station (%d), got %d", field + 1, n, count);
   for (int i = 0; i < count; i++) {
     double x = a[i];
     if (!isfinite(x) || (strict ? x <= lo : x < lo)) {
       char f[96];
       snprintf(f, sizeof f, "%s/%d", field, i);
-      return hsu_err_set(err, HSU_E_INVALID, f, "%s[%d] must be finite and %s %g (got %g)",
+      return sim_err_set(err, SIM_E_INVALID, f, "%s[%d] must be finite and %s %g (got %g)",
                          field + 1, i, strict ? ">" : ">=", lo, x);
     }
   }
@@ -172,11 +172,11 @@ static int static_loads_raw(const struct ride_vehicle *v, const double *k, doubl
 }
 
 int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
-                    const struct ride_road_eval *road, struct hsu_err *err)
+                    const struct ride_road_eval *road, struct sim_err *err)
 {
   memset(m, 0, sizeof *m);
   if (!v)
-    return hsu_err_set(err, HSU_E_INVALID, "", "no vehicle");
+    return sim_err_set(err, SIM_E_INVALID, "", "no vehicle");
   if (check_pos(err, "/body_mass", v->body_mass) ||
       check_pos(err, "/body_pitch_inertia", v->body_pitch_inertia) ||
       check_pos(err, "/wheel_mass", v->wheel_mass) ||
@@ -189,10 +189,10 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
   if (!isfinite(v->seat_position))
     return bad_num(err, "/seat_position", "finite", v->seat_position);
   if (v->contact != RIDE_CONTACT_BILATERAL && v->contact != RIDE_CONTACT_UNILATERAL)
-    return hsu_err_set(err, HSU_E_INVALID, "/contact", "contact must be bilateral or unilateral");
+    return sim_err_set(err, SIM_E_INVALID, "/contact", "contact must be bilateral or unilateral");
   int n = v->n_stations;
   if (n < RIDE_MIN_STATIONS || n > RIDE_MAX_STATIONS)
-    return hsu_err_set(err, HSU_E_INVALID, "/station_positions",
+    return sim_err_set(err, SIM_E_INVALID, "/station_positions",
                        "station_positions needs %d to %d stations, got %d", RIDE_MIN_STATIONS,
                        RIDE_MAX_STATIONS, n);
   for (int i = 0; i < n; i++) {
@@ -200,9 +200,9 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
     char f[64];
     snprintf(f, sizeof f, "/station_positions/%d", i);
     if (!isfinite(x) || fabs(x) > 100.0)
-      return hsu_err_set(err, HSU_E_INVALID, f, "station position %d must be finite, |l| <= 100 m (got %g)", i, x);
+      return sim_err_set(err, SIM_E_INVALID, f, "station position %d must be finite, |l| <= 100 m (got %g)", i, x);
     if (i > 0 && !(x < v->station_positions[i - 1]))
-      return hsu_err_set(err, HSU_E_INVALID, f,
+      return sim_err_set(err, SIM_E_INVALID, f,
                          "station_positions must decrease strictly (station 1 leads): "
                          "[%d] = %g is not below [%d] = %g", i, x, i - 1,
                          v->station_positions[i - 1]);
@@ -222,14 +222,14 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
     break;
   case RIDE_SUSP_HSU_POLYNOMIAL:
     if (s->n_coefficients < 2 || s->n_coefficients > RIDE_MAX_POLY_DEGREE + 1)
-      return hsu_err_set(err, HSU_E_INVALID, "/suspension/coefficients",
+      return sim_err_set(err, SIM_E_INVALID, "/suspension/coefficients",
                          "coefficients needs 2 to %d values (degree 1..%d), got %d",
                          RIDE_MAX_POLY_DEGREE + 1, RIDE_MAX_POLY_DEGREE, s->n_coefficients);
     for (int j = 0; j < s->n_coefficients; j++)
       if (!isfinite(s->coefficients[j])) {
         char f[64];
         snprintf(f, sizeof f, "/suspension/coefficients/%d", j);
-        return hsu_err_set(err, HSU_E_INVALID, f, "coefficient a%d must be finite", j);
+        return sim_err_set(err, SIM_E_INVALID, f, "coefficient a%d must be finite", j);
       }
     if (check_station_array(err, "/suspension/damping", s->damping, s->n_damping, n, 1, 0.0, 0) ||
         check_station_array(err, "/suspension/motion_ratio", s->motion_ratio, s->n_motion_ratio,
@@ -242,7 +242,7 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
     m->has_range = s->has_range;
     if (s->has_range) {
       if (!isfinite(s->range[0]) || !isfinite(s->range[1]) || !(s->range[0] < s->range[1]))
-        return hsu_err_set(err, HSU_E_INVALID, "/suspension/range",
+        return sim_err_set(err, SIM_E_INVALID, "/suspension/range",
                            "range [%g, %g] m needs two finite values, lower < upper",
                            s->range[0], s->range[1]);
       ride_poly_range_init(m, s->range);
@@ -253,25 +253,25 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
                             n, 1, 0.0, 1))
       return -1;
     if (s->charge != RIDE_CHARGE_AUTO)
-      return hsu_err_set(err, HSU_E_INVALID, "/suspension/charge", "charge must be auto");
+      return sim_err_set(err, SIM_E_INVALID, "/suspension/charge", "charge must be auto");
     if (hsu_params_check(&s->unit, err)) {
-      hsu_err_prefix(err, "/suspension/unit");
+      sim_err_prefix(err, "/suspension/unit");
       return -1;
     }
     expand(m->r, s->motion_ratio, s->n_motion_ratio, n, 1.0);
     break;
   default:
-    return hsu_err_set(err, HSU_E_INVALID, "/suspension/type",
+    return sim_err_set(err, SIM_E_INVALID, "/suspension/type",
                        "suspension type must be torsion_bar, hsu_polynomial or hsu");
   }
   if (static_loads_raw(v, m->k, m->W))
-    return hsu_err_set(err, HSU_E_INVALID, "/station_positions",
+    return sim_err_set(err, SIM_E_INVALID, "/station_positions",
                        "static loads undefined: the stations do not resist pitch");
   for (int i = 0; i < n; i++)
     if (!(m->W[i] > 0.0)) {
       char f[64];
       snprintf(f, sizeof f, "/station_positions/%d", i);
-      return hsu_err_set(err, HSU_E_INVALID, f,
+      return sim_err_set(err, SIM_E_INVALID, f,
                          "static load at station %d is %g N (<= 0): the CG lies outside the "
                          "stations' support", i + 1, m->W[i]);
     }
@@ -296,12 +296,12 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
                   p.floating_piston_mass * p.gravity / p.floating_piston_area +
                   p.ambient_pressure;
       if (!(P0 > 0.0) || !isfinite(P0))
-        return hsu_err_set(err, HSU_E_INVALID, "/suspension/unit/rod_area",
+        return sim_err_set(err, SIM_E_INVALID, "/suspension/unit/rod_area",
                            "automatic charge at station %d is %g Pa (<= 0)", i + 1, P0);
       p.gas_precharge_pressure = P0;
       p.piston_mass = 0.0; /* lumped into the wheel */
       if (hsu_params_check(&p, err)) {
-        hsu_err_prefix(err, "/suspension/unit");
+        sim_err_prefix(err, "/suspension/unit");
         return -1;
       }
       m->P0[i] = P0;
@@ -313,14 +313,14 @@ int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,
   return 0;
 }
 
-int ride_vehicle_check(const struct ride_vehicle *v, struct hsu_err *err)
+int ride_vehicle_check(const struct ride_vehicle *v, struct sim_err *err)
 {
   struct ride_model m;
   return ride_model_init(&m, v, NULL, err);
 }
 
 int ride_static_loads(const struct ride_vehicle *v, double W[RIDE_MAX_STATIONS],
-                      double p0[RIDE_MAX_STATIONS], struct hsu_err *err)
+                      double p0[RIDE_MAX_STATIONS], struct sim_err *err)
 {
   struct ride_model m;
   if (ride_model_init(&m, v, NULL, err))

@@ -78,9 +78,9 @@ void ride_road_defaults(struct ride_road *r, int type)
   r->in_phase = 0;
 }
 
-static int bad(struct hsu_err *err, const char *field, const char *limit, double x)
+static int bad(struct sim_err *err, const char *field, const char *limit, double x)
 {
-  return hsu_err_set(err, HSU_E_INVALID, field, "%s must be %s (got %g)", field + 1, limit, x);
+  return sim_err_set(err, SIM_E_INVALID, field, "%s must be %s (got %g)", field + 1, limit, x);
 }
 
 #define POS(f, x) \
@@ -90,10 +90,10 @@ static int bad(struct hsu_err *err, const char *field, const char *limit, double
   if (!isfinite(x) || (x) < 0.0) \
   return bad(err, f, "finite and >= 0", x)
 
-int ride_road_check(const struct ride_road *r, struct hsu_err *err)
+int ride_road_check(const struct ride_road *r, struct sim_err *err)
 {
   if (!r)
-    return hsu_err_set(err, HSU_E_INVALID, "", "no road");
+    return sim_err_set(err, SIM_E_INVALID, "", "no road");
   switch (r->type) {
   case RIDE_ROAD_SINE:
     POS("/speed", r->speed);
@@ -120,34 +120,34 @@ int ride_road_check(const struct ride_road *r, struct hsu_err *err)
     POS("/speed", r->speed);
     POS("/gd0", r->gd0);
     if (r->harmonics < 1 || r->harmonics > RIDE_MAX_HARMONICS)
-      return hsu_err_set(err, HSU_E_INVALID, "/harmonics", "harmonics must be 1..%d (got %d)",
+      return sim_err_set(err, SIM_E_INVALID, "/harmonics", "harmonics must be 1..%d (got %d)",
                          RIDE_MAX_HARMONICS, r->harmonics);
     POS("/n_min", r->n_min);
     if (!isfinite(r->n_max) || !(r->n_max > r->n_min))
-      return hsu_err_set(err, HSU_E_INVALID, "/n_max", "n_max must be finite and > n_min = %g (got %g)",
+      return sim_err_set(err, SIM_E_INVALID, "/n_max", "n_max must be finite and > n_min = %g (got %g)",
                          r->n_min, r->n_max);
     NONNEG("/fade_in", r->fade_in);
     break;
   case RIDE_ROAD_PROFILE:
     POS("/speed", r->speed);
     if (r->n < 2 || r->n > RIDE_MAX_PROFILE_POINTS)
-      return hsu_err_set(err, HSU_E_INVALID, "/x", "a profile needs 2 to %d points (got %zu)",
+      return sim_err_set(err, SIM_E_INVALID, "/x", "a profile needs 2 to %d points (got %zu)",
                          RIDE_MAX_PROFILE_POINTS, r->n);
     if (!r->x || !r->z)
-      return hsu_err_set(err, HSU_E_INVALID, r->x ? "/z" : "/x", "profile arrays missing");
+      return sim_err_set(err, SIM_E_INVALID, r->x ? "/z" : "/x", "profile arrays missing");
     for (size_t j = 0; j < r->n; j++) {
       char f[48];
       if (!isfinite(r->x[j])) {
         snprintf(f, sizeof f, "/x/%zu", j);
-        return hsu_err_set(err, HSU_E_INVALID, f, "x[%zu] must be finite", j);
+        return sim_err_set(err, SIM_E_INVALID, f, "x[%zu] must be finite", j);
       }
       if (!isfinite(r->z[j])) {
         snprintf(f, sizeof f, "/z/%zu", j);
-        return hsu_err_set(err, HSU_E_INVALID, f, "z[%zu] must be finite", j);
+        return sim_err_set(err, SIM_E_INVALID, f, "z[%zu] must be finite", j);
       }
       if (j > 0 && !(r->x[j] > r->x[j - 1])) {
         snprintf(f, sizeof f, "/x/%zu", j);
-        return hsu_err_set(err, HSU_E_INVALID, f,
+        return sim_err_set(err, SIM_E_INVALID, f,
                            "profile x must increase strictly: x[%zu] = %g <= x[%zu] = %g", j,
                            r->x[j], j - 1, r->x[j - 1]);
       }
@@ -164,12 +164,12 @@ int ride_road_check(const struct ride_road *r, struct hsu_err *err)
     /* the envelope's front contact must lie on the road (zr = 0 for x < 0 otherwise cuts it) */
     double c = sqrt(2.0 * r->radius * r->height + r->height * r->height);
     if (r->x0 + r->height - c < 0.0)
-      return hsu_err_set(err, HSU_E_INVALID, "/x0",
+      return sim_err_set(err, SIM_E_INVALID, "/x0",
                          "x0 must be >= sqrt(2 R h + h^2) - h = %g m for the envelope to start "
                          "on the road (got %g)", c - r->height, r->x0);
   } break;
   default:
-    return hsu_err_set(err, HSU_E_INVALID, "/type",
+    return sim_err_set(err, SIM_E_INVALID, "/type",
                        "road type must be sine, sine_time, bump, iso8608, profile or flat");
   }
   return 0;
@@ -192,14 +192,14 @@ void ride_road_eval_free(struct ride_road_eval *e)
 }
 
 int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   *out = NULL;
   if (ride_road_check(r, err))
     return -1;
   struct ride_road_eval *e = calloc(1, sizeof *e);
   if (!e)
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   e->r = *r;
   if (r->type == RIDE_ROAD_ISO8608) {
     size_t N = (size_t)r->harmonics;
@@ -213,7 +213,7 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
     e->Bi = malloc(N * sizeof(double));
     if (!e->amp || !e->wn || !e->ph || !e->Ar || !e->Ai || !e->Br || !e->Bi) {
       ride_road_eval_free(e);
-      return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+      return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     }
     double dn = (r->n_max - r->n_min) / (double)N;
     uint64_t state = r->seed;

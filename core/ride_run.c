@@ -217,8 +217,8 @@ void ride_result_free(struct ride_result *r)
 }
 
 int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
-             const struct ride_run_options *opt, const struct hsu_control *ctl,
-             struct ride_result *out, struct hsu_err *err)
+             const struct ride_run_options *opt, const struct sim_control *ctl,
+             struct ride_result *out, struct sim_err *err)
 {
   int ret = -1;
   struct ride_road_eval *re = NULL;
@@ -226,44 +226,44 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
   struct run_acc *a = NULL;
   memset(out, 0, sizeof *out);
   if (!opt)
-    return hsu_err_set(err, HSU_E_INVALID, "", "no run options");
+    return sim_err_set(err, SIM_E_INVALID, "", "no run options");
   if (!isfinite(opt->duration) || opt->duration <= 0.0)
-    return hsu_err_set(err, HSU_E_INVALID, "/duration", "duration must be finite and > 0 s (got %g)",
+    return sim_err_set(err, SIM_E_INVALID, "/duration", "duration must be finite and > 0 s (got %g)",
                        opt->duration);
   if (!isfinite(opt->output_rate) || opt->output_rate < 200.0 || opt->output_rate > 1e6)
-    return hsu_err_set(err, HSU_E_INVALID, "/output_rate",
+    return sim_err_set(err, SIM_E_INVALID, "/output_rate",
                        "output_rate must be 200..1e6 Hz (got %g)", opt->output_rate);
   if (!isfinite(opt->analysis_start) || opt->analysis_start < 0.0 ||
       opt->analysis_start >= opt->duration)
-    return hsu_err_set(err, HSU_E_INVALID, "/analysis_start",
+    return sim_err_set(err, SIM_E_INVALID, "/analysis_start",
                        "analysis_start must be >= 0 and < duration = %g s (got %g)",
                        opt->duration, opt->analysis_start);
   double ns_d = round(opt->duration * opt->output_rate);
   if (ns_d > RIDE_MAX_SAMPLES)
-    return hsu_err_set(err, HSU_E_LIMIT, "/duration",
+    return sim_err_set(err, SIM_E_LIMIT, "/duration",
                        "duration*output_rate = %.0f samples exceeds the limit of %d", ns_d,
                        RIDE_MAX_SAMPLES);
   if (opt->series && ns_d > RIDE_MAX_SERIES_SAMPLES)
-    return hsu_err_set(err, HSU_E_LIMIT, "/duration",
+    return sim_err_set(err, SIM_E_LIMIT, "/duration",
                        "duration*output_rate = %.0f samples exceeds the series limit of %d "
                        "(run without series for longer runs)", ns_d, RIDE_MAX_SERIES_SAMPLES);
   size_t nsamp = (size_t)ns_d + 1;
   if (ride_road_eval_new(road, &re, err)) {
-    hsu_err_prefix(err, "/road");
+    sim_err_prefix(err, "/road");
     return -1;
   }
   if (ride_road_eval_bind(re, v->station_positions, v->n_stations)) {
     ride_road_eval_free(re);
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   }
   m = malloc(sizeof *m);
   a = calloc(1, sizeof *a);
   if (!m || !a) {
-    hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   if (ride_model_init(m, v, re, err)) {
-    hsu_err_prefix(err, "/vehicle");
+    sim_err_prefix(err, "/vehicle");
     goto cleanup;
   }
   a->m = m;
@@ -277,7 +277,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     goto cleanup;
   if (opt->series) {
     if (series_alloc(&out->series, nsamp, m->n, m->type == RIDE_SUSP_HSU, m->nu > 4)) {
-      hsu_err_set(err, HSU_E_NOMEM, "", "out of memory for %zu series samples", nsamp);
+      sim_err_set(err, SIM_E_NOMEM, "", "out of memory for %zu series samples", nsamp);
       goto cleanup;
     }
     a->ser = &out->series;
@@ -285,7 +285,7 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
   if (ride_integrate(m, opt->output_rate, nsamp, 0, 0.0, ctl, run_sample, a, &out->solver, err))
     goto cleanup;
   if (a->nw == 0) {
-    hsu_err_set(err, HSU_E_INVALID, "/analysis_start", "no sample in the analysis window");
+    sim_err_set(err, SIM_E_INVALID, "/analysis_start", "no sample in the analysis window");
     goto cleanup;
   }
   double nw = (double)a->nw;

@@ -13,7 +13,7 @@
  * (CVodeReInit), so the kink in the input does not pollute the multistep history.
  * For hsu stations the chamber and gas volumes are root functions (stroke_exceeded, MODEL 3),
  * placed at RIDE_VOL_EPS of each charge volume.
- * CVODE runs in the core's one session (hsu_cvode.h: setup, the Jacobian's finiteness check,
+ * CVODE runs in the core's one session (sim_cvode.h: setup, the Jacobian's finiteness check,
  * cancel, deadline, progress, statistics over the restarts, the run-time errors); this file
  * keeps the vehicle's part: tolerances, breakpoints, the classification of a failure by the
  * state (a volume used up, a pressure at zero, the state CVODE's error test blames).
@@ -28,7 +28,7 @@
 #include <sundials/sundials_context.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
-#include "hsu_cvode.h"
+#include "sim_cvode.h"
 #include "ride_impl.h"
 
 #define RIDE_MAX_BREAKPOINTS (4 * RIDE_MAX_STATIONS)
@@ -98,7 +98,7 @@ static int f_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
 
 /* After a failure, names the volume that ran out (if one did) at state y. */
 static int stroke_from_state(const struct ride_model *m, const double *y, double t,
-                             struct hsu_err *err)
+                             struct sim_err *err)
 {
   if (m->type != RIDE_SUSP_HSU)
     return 0;
@@ -108,9 +108,9 @@ static int stroke_from_state(const struct ride_model *m, const double *y, double
     for (int c = 0; c < 3; c++) {
       /* a volume below 0.1 % of its static value counts as used up */
       if (g[3 * i + c] <= 1e-3 * ref_volume(m, i, c))
-        return hsu_cv_error(err, HSU_E_STROKE, t, i + 1, c,
+        return sim_cv_error(err, SIM_E_STROKE, t, i + 1, c,
                             "stroke exceeded at station %d: %s volume used up at t = %g s", i + 1,
-                            hsu_cv_chamber[c], t);
+                            sim_cv_chamber[c], t);
     }
   return 0;
 }
@@ -158,8 +158,8 @@ static int blamed_state(const struct ride_model *m, void *mem, N_Vector like, ch
 }
 
 int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                   double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample, void *ud,
-                   struct hsu_solver_stats *st, struct hsu_err *err)
+                   double settle_rtol, const struct sim_control *ctl, ride_sample_fn sample, void *ud,
+                   struct sim_solver_stats *st, struct sim_err *err)
 {
   /* linear vehicles: exact discretisation (ride_lti.c), unless the road is too fast for it */
   if (ride_lti_applicable(m, ctl)) {
@@ -175,7 +175,7 @@ int ride_integrate(const struct ride_model *m, double rate, size_t nsamples, siz
 /* One CVODE integration of the vehicle: the session, the absolute tolerances, the road
  * breakpoints still ahead. */
 struct ride_cv {
-  struct hsu_cv s;
+  struct sim_cv s;
   struct solve_ud u;
   double atol[RIDE_MAX_NEQ];  /* absolute tolerances, the states' units */
   double bp[RIDE_MAX_BREAKPOINTS]; /* s */
@@ -211,14 +211,14 @@ static void ride_atol(const struct ride_model *m, double ascale, double *av)
 /* Opens the session from the static equilibrium: tolerances (into st), method, step bound,
  * linear solver, volume roots, the first stop time. Returns 0 or -1 (err). */
 static int ride_open(struct ride_cv *c, const struct ride_model *m, double rate, size_t nsamples,
-                     size_t k_first, double settle_rtol, const struct hsu_control *ctl,
-                     struct hsu_solver_stats *st, struct hsu_err *err)
+                     size_t k_first, double settle_rtol, const struct sim_control *ctl,
+                     struct sim_solver_stats *st, struct sim_err *err)
 {
   const int hsu = m->type == RIDE_SUSP_HSU;
   /* Default tolerances (RIDE_RTOL_*, RIDE_ATOL_*: ride_impl.h says how they were chosen);
-   * ctl->rtol, atol_scale and tol_factor override (hsu_tolerances). */
+   * ctl->rtol, atol_scale and tol_factor override (sim_tolerances). */
   double rtol, ascale, y0[RIDE_MAX_NEQ];
-  if (hsu_tolerances(ctl, hsu ? RIDE_RTOL_HSU : RIDE_RTOL_LINEAR, &rtol, &ascale, err))
+  if (sim_tolerances(ctl, hsu ? RIDE_RTOL_HSU : RIDE_RTOL_LINEAR, &rtol, &ascale, err))
     return -1;
   if (ctl && ctl->tol_factor > 0.0)
     settle_rtol *= ctl->tol_factor;
@@ -243,22 +243,22 @@ static int ride_open(struct ride_cv *c, const struct ride_model *m, double rate,
    * matrix's hsu frequency responses 891k -> 312k steps, worst member 2.9e-4.
    * Newton iterations with the analytic Jacobian; hsu: the block-structured direct solver.
    * The step is bounded by 10 sample intervals (file header). */
-  struct hsu_cv_setup o = {.neq = m->neq, .lmm = hsu ? CV_BDF : CV_ADAMS,
+  struct sim_cv_setup o = {.neq = m->neq, .lmm = hsu ? CV_BDF : CV_ADAMS,
                            .max_order = hsu ? 3 : 0, .max_steps = 200000,
                            .max_step = 10.0 / rate, .y0 = y0, .rhs = f_rhs, .jac = f_jac,
                            .ewt = f_ewt, .nroots = hsu ? 3 * m->n : 0,
                            .root = f_root, .linsol = hsu ? block_ls : NULL, .linsol_arg = m,
                            .ud = &c->u};
-  if (hsu_cv_open(&c->s, &o, ctl, err))
+  if (sim_cv_open(&c->s, &o, ctl, err))
     return -1;
-  return hsu_cv_ok(&c->s, CVodeSetStopTime(c->s.mem, c->nbp > 0 ? c->bp[0] : c->t_end),
+  return sim_cv_ok(&c->s, CVodeSetStopTime(c->s.mem, c->nbp > 0 ? c->bp[0] : c->t_end),
                    "CVodeSetStopTime", err);
 }
 
 /* The error of a failed CVode call at the state s->y: a volume that ran out is a stroke
  * error, a chamber pressure at zero (entrained air) invalid_pressure, anything else a solver
  * failure naming the state CVODE's error test blames. */
-static int ride_fail(const struct ride_cv *c, int flag, double tk, struct hsu_err *err)
+static int ride_fail(const struct ride_cv *c, int flag, double tk, struct sim_err *err)
 {
   const struct ride_model *m = c->u.m;
   const double *yv = N_VGetArrayPointer(c->s.y);
@@ -273,18 +273,18 @@ static int ride_fail(const struct ride_cv *c, int flag, double tk, struct hsu_er
         (yv[ride_unit_offset(m, i) + 2] <= 0.0 || yv[ride_unit_offset(m, i) + 3] <= 0.0))
       any_p = i + 1;
   if (any_p)
-    return hsu_cv_error(err, HSU_E_PRESSURE, tc, any_p, -1,
+    return sim_cv_error(err, SIM_E_PRESSURE, tc, any_p, -1,
                         "a chamber pressure of station %d reached zero at t = %g s", any_p, tc);
   char what[80];
   int bst = blamed_state(m, c->s.mem, c->s.y, what, sizeof what);
-  return hsu_cv_error(err, HSU_E_SOLVER, tc, bst, -1, "CVODE failed at t = %g s (%d) on the %s: %s",
-                      tc, flag, what, hsu_cv_message(&c->s));
+  return sim_cv_error(err, SIM_E_SOLVER, tc, bst, -1, "CVODE failed at t = %g s (%d) on the %s: %s",
+                      tc, flag, what, sim_cv_message(&c->s));
 }
 
 /* Integrates to the sample time tk (CV_NORMAL: CVODE's interpolant there), restarting the
  * multistep method at every road breakpoint passed. Returns 0 with the state at tk in s.y, or
  * -1 (err): a volume root (stroke_exceeded), a failure (ride_fail). */
-static int ride_advance(struct ride_cv *c, double tk, struct hsu_err *err)
+static int ride_advance(struct ride_cv *c, double tk, struct sim_err *err)
 {
   for (;;) {
     sunrealtype tret;
@@ -295,8 +295,8 @@ static int ride_advance(struct ride_cv *c, double tk, struct hsu_err *err)
       if (!(c->ib < c->nbp && tret >= c->bp[c->ib] * (1.0 - 1e-15)))
         return 0; /* t_end */
       /* at a breakpoint: restart the multistep method there */
-      if (hsu_cv_ok(&c->s, hsu_cv_restart(&c->s, tret), "CVodeReInit", err) ||
-          hsu_cv_ok(&c->s,
+      if (sim_cv_ok(&c->s, sim_cv_restart(&c->s, tret), "CVodeReInit", err) ||
+          sim_cv_ok(&c->s,
                     CVodeSetStopTime(c->s.mem, c->ib + 1 < c->nbp ? c->bp[c->ib + 1] : c->t_end),
                     "CVodeSetStopTime", err))
         return -1;
@@ -307,13 +307,13 @@ static int ride_advance(struct ride_cv *c, double tk, struct hsu_err *err)
     }
     if (flag == CV_ROOT_RETURN) {
       int rf[HSU_CV_MAX_ROOTS] = {0};
-      if (hsu_cv_ok(&c->s, CVodeGetRootInfo(c->s.mem, rf), "CVodeGetRootInfo", err))
+      if (sim_cv_ok(&c->s, CVodeGetRootInfo(c->s.mem, rf), "CVodeGetRootInfo", err))
         return -1;
       for (int j = 0; j < 3 * c->u.m->n; j++)
         if (rf[j])
-          return hsu_cv_error(err, HSU_E_STROKE, tret, j / 3 + 1, j % 3,
+          return sim_cv_error(err, SIM_E_STROKE, tret, j / 3 + 1, j % 3,
                               "stroke exceeded at station %d: %s volume used up at t = %g s",
-                              j / 3 + 1, hsu_cv_chamber[j % 3], tret);
+                              j / 3 + 1, sim_cv_chamber[j % 3], tret);
       continue; /* a root of no interest (cannot happen with direction -1) */
     }
     return ride_fail(c, flag, tk, err);
@@ -322,32 +322,32 @@ static int ride_advance(struct ride_cv *c, double tk, struct hsu_err *err)
 
 /* Output sample k at tk: the RHS outputs at the solution there, handed to sample(). */
 static int ride_output(const struct ride_cv *c, size_t k, double tk, double *ydot,
-                       ride_sample_fn sample, void *ud, struct hsu_err *err)
+                       ride_sample_fn sample, void *ud, struct sim_err *err)
 {
   const struct ride_model *m = c->u.m;
   const double *yv = N_VGetArrayPointer(c->s.y);
   struct ride_rhs_out o;
   if (ride_model_rhs(m, tk, yv, ydot, &o) != 0) {
     if (!stroke_from_state(m, yv, tk, err))
-      hsu_cv_error(err, HSU_E_SOLVER, tk, 0, -1, "state outside the model's domain at t = %g s",
+      sim_cv_error(err, SIM_E_SOLVER, tk, 0, -1, "state outside the model's domain at t = %g s",
                    tk);
     return -1;
   }
   if (sample(ud, k, tk, yv, ydot, &o))
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   return 0;
 }
 
 int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsamples, size_t k_first,
-                         double settle_rtol, const struct hsu_control *ctl, ride_sample_fn sample,
-                         void *ud, struct hsu_solver_stats *st, struct hsu_err *err)
+                         double settle_rtol, const struct sim_control *ctl, ride_sample_fn sample,
+                         void *ud, struct sim_solver_stats *st, struct sim_err *err)
 {
   int ret = -1;
   double ydot[RIDE_MAX_NEQ];
   struct ride_cv *c = calloc(1, sizeof *c);
   memset(st, 0, sizeof *st);
   if (!c)
-    return hsu_err_set(err, HSU_E_NOMEM, "", "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
   if (ride_open(c, m, rate, nsamples, k_first, settle_rtol, ctl, st, err))
     goto cleanup;
   double rtol = st->rtol;
@@ -364,15 +364,15 @@ int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsample
     if (k >= k_first && ride_output(c, k, tk, ydot, sample, ud, err))
       goto cleanup;
     /* the clock every 64 samples of output (a system call's cost at 1 kHz) */
-    if (hsu_cv_check(&c->s, tk, k < k_first || (k & 63) == 0, err))
+    if (sim_cv_check(&c->s, tk, k < k_first || (k & 63) == 0, err))
       goto cleanup;
     if (nsamples > 1)
-      hsu_cv_progress(&c->s, (double)k / (double)(nsamples - 1), k >= k_first && k + 1 == nsamples);
+      sim_cv_progress(&c->s, (double)k / (double)(nsamples - 1), k >= k_first && k + 1 == nsamples);
   }
   ret = 0;
 cleanup:
-  (void)hsu_cv_stats(&c->s, st); /* a counter CVODE cannot report is left out */
-  hsu_cv_close(&c->s);
+  (void)sim_cv_stats(&c->s, st); /* a counter CVODE cannot report is left out */
+  sim_cv_close(&c->s);
   free(c);
   return ret;
 }

@@ -14,7 +14,7 @@
 int main(int argc, char **argv)
 {
   struct srv_config cfg;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int rc = srv_config_parse(&cfg, argc, argv, &err);
   if (rc == 1)
     return 0;

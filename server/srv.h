@@ -21,7 +21,7 @@
 #include <stdio.h>
 
 #include "api.h"
-#include "hsu_err.h"
+#include "sim_err.h"
 #include "store.h"
 
 /* ---- configuration (flags, HSUSIM_* environment variables: the options table in
@@ -73,7 +73,7 @@ enum srv_role { SRV_ROLE_ALL = 0, SRV_ROLE_API, SRV_ROLE_WORKER };
 
 /* Fills cfg from the environment, then argv. Returns 0, 1 when --help/--version was printed
  * (exit 0), -1 with err filled (exit 2). */
-int srv_config_parse(struct srv_config *cfg, int argc, char **argv, struct hsu_err *err);
+int srv_config_parse(struct srv_config *cfg, int argc, char **argv, struct sim_err *err);
 void srv_config_usage(FILE *out);
 /* The options as a Markdown table (flag, env, default, meaning): `hsusimd --help-markdown`. */
 void srv_config_markdown(FILE *out);
@@ -164,7 +164,7 @@ struct srv {
 };
 
 /* Creates everything and starts listening and working. */
-int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err);
+int srv_start(struct srv *s, const struct srv_config *cfg, struct sim_err *err);
 /* SIGTERM: stop accepting, drain within cfg.grace, re-queue the rest, checkpoint, free. */
 void srv_stop(struct srv *s);
 
@@ -185,7 +185,7 @@ char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len)
 
 /* ---- worker pool and synchronous waiters (srv_pool.c) */
 
-int srv_pool_start(struct srv *s, struct hsu_err *err);
+int srv_pool_start(struct srv *s, struct sim_err *err);
 void srv_pool_notify(struct srv *s);   /* a job was queued */
 /* Raises the cancel flag of a job running here; returns 1 if it was running. */
 int srv_pool_cancel(struct srv *s, const char *id);
@@ -330,6 +330,6 @@ enum MHD_Result srv_static(struct srv_req *r, const char *root, const char *path
 json_t *srv_status_doc(const struct store_job *j);
 
 /* The api_env lookup: parameter sets from the store. */
-json_t *srv_pset_lookup(void *ud, const char *id, struct hsu_err *err);
+json_t *srv_pset_lookup(void *ud, const char *id, struct sim_err *err);
 
 #endif

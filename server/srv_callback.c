@@ -164,7 +164,7 @@ int srv_callback_check(const struct srv *s, const json_t *sub, json_t *errors, c
 static char *result_text(struct srv *s, const char *id, int want_problem)
 {
   struct store_result res = {0};
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   char *text = NULL;
   size_t len = 0;
   if (store_result_get(s->st, id, &res, &e) == 0) {
@@ -181,7 +181,7 @@ static void scan(struct srv *s)
 {
   static struct store_watch w[WATCH_MAX]; /* the sender thread's alone */
   int n = 0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (store_cb_watching(s->st, w, WATCH_MAX, &n, &e) != 0) {
     srv_log(SRV_WARN, "callbacks: cannot read subscriptions", "{s:s}", "error", e.text);
     return;
@@ -260,7 +260,7 @@ static void deliver(struct srv *s, CURL *h, struct store_delivery *d)
   struct srv_callback *cb = s->cb;
   int k = kind_index(d->kind);
   int64_t now = srv_now_ms();
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   char why[300];
   if (!srv_callback_allowed(&s->cfg, d->url)) {
     store_cb_done(s->st, d->seq, d->token, STORE_CB_GAVE_UP, 0,
@@ -364,7 +364,7 @@ static void *sender_main(void *arg)
     pthread_mutex_unlock(&cb->lock);
     scan(s);
     int n = 0;
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     if (h && store_cb_due(s->st, srv_now_ms(), claim_lease_ms(s), due, DUE_MAX, &n, &e) == 0) {
       for (int i = 0; i < n; i++) {
         if (!atomic_load(&cb->stopping))
@@ -390,15 +390,15 @@ static void *sender_main(void *arg)
   return NULL;
 }
 
-int srv_callback_start(struct srv *s, struct hsu_err *err)
+int srv_callback_start(struct srv *s, struct sim_err *err)
 {
   if (s->cfg.n_cb_allow == 0)
     return 0; /* callbacks refused at submission: nothing to send */
   if (curl_global_init(CURL_GLOBAL_DEFAULT) != CURLE_OK)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "libcurl did not initialise");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "libcurl did not initialise");
   struct srv_callback *cb = calloc(1, sizeof *cb);
   if (!cb)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   pthread_mutex_init(&cb->lock, NULL);
   pthread_cond_init(&cb->cond, NULL);
   s->cb = cb;
@@ -408,7 +408,7 @@ int srv_callback_start(struct srv *s, struct hsu_err *err)
     pthread_mutex_destroy(&cb->lock);
     free(cb);
     curl_global_cleanup();
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the callback sender");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the callback sender");
   }
   srv_log(SRV_INFO, "callbacks on", "{s:i, s:f}", "prefixes", s->cfg.n_cb_allow, "retry_for",
           s->cfg.cb_retry_for);

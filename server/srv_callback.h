@@ -15,7 +15,7 @@ int srv_callback_allowed(const struct srv_config *c, const char *url);
 int srv_callback_check(const struct srv *s, const json_t *subscriber, json_t *errors,
                        char *out[3]);
 /* Starts the sender when --callback-allow names a prefix (else nothing to do). */
-int srv_callback_start(struct srv *s, struct hsu_err *err);
+int srv_callback_start(struct srv *s, struct sim_err *err);
 /* Stops it (an attempt under way is aborted and stays pending). */
 void srv_callback_stop(struct srv *s);
 /* Prometheus text of the callback metrics (malloc'd). */

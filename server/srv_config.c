@@ -25,7 +25,7 @@ struct srv_option;
 /* A parser: reads the text v into the member of c that o names; 0, or -1 with err naming
  * o->flag and the limit. */
 typedef int (*option_parser)(const struct srv_option *o, struct srv_config *c, const char *v,
-                             struct hsu_err *err);
+                             struct sim_err *err);
 
 struct srv_option {
   const char *flag;  /* "--name" */
@@ -46,26 +46,26 @@ struct srv_option {
 
 /* Reads an integer in [lo, hi]; 0, or -1 with err naming flag and the limits. */
 static int read_long(const char *flag, const char *v, long lo, long hi, long *out,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   char *end = NULL;
   errno = 0;
   long x = strtol(v, &end, 10);
   if (errno || !end || end == v || *end || x < lo || x > hi)
-    return hsu_err_set(err, HSU_E_INVALID, flag, "%s: \"%s\" is not an integer in [%ld, %ld]",
+    return sim_err_set(err, SIM_E_INVALID, flag, "%s: \"%s\" is not an integer in [%ld, %ld]",
                        flag, v, lo, hi);
   *out = x;
   return 0;
 }
 
 static int parse_long(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return read_long(o->flag, v, (long)o->lo, (long)o->hi, AT(c, o, long), err);
 }
 
 static int parse_int(const struct srv_option *o, struct srv_config *c, const char *v,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   assert(o->lo >= -2147483647.0 && o->hi <= 2147483647.0); /* the value fits an int */
   long x = 0;
@@ -76,13 +76,13 @@ static int parse_int(const struct srv_option *o, struct srv_config *c, const cha
 }
 
 static int parse_double(const struct srv_option *o, struct srv_config *c, const char *v,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   char *end = NULL;
   errno = 0;
   double x = strtod(v, &end);
   if (errno || !end || end == v || *end || !isfinite(x) || x < o->lo || x > o->hi)
-    return hsu_err_set(err, HSU_E_INVALID, o->flag, "%s: \"%s\" is not a number in [%g, %g]",
+    return sim_err_set(err, SIM_E_INVALID, o->flag, "%s: \"%s\" is not a number in [%g, %g]",
                        o->flag, v, o->lo, o->hi);
   *AT(c, o, double) = x;
   return 0;
@@ -90,7 +90,7 @@ static int parse_double(const struct srv_option *o, struct srv_config *c, const 
 
 /* A byte count with an optional k or M suffix (1024 and 1024^2). */
 static int parse_size(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   char *end = NULL;
   errno = 0;
@@ -102,7 +102,7 @@ static int parse_size(const struct srv_option *o, struct srv_config *c, const ch
     mul = MiB, end++;
   /* Limit 1 GiB: bodies are held in memory while parsed. */
   if (errno || !end || end == v || *end || x == 0 || x > (1ULL << 30) / mul)
-    return hsu_err_set(err, HSU_E_INVALID, o->flag,
+    return sim_err_set(err, SIM_E_INVALID, o->flag,
                        "%s: \"%s\" is not a size in [1, 1G] bytes (suffix k or M)", o->flag, v);
   *AT(c, o, size_t) = (size_t)(x * mul);
   return 0;
@@ -111,7 +111,7 @@ static int parse_size(const struct srv_option *o, struct srv_config *c, const ch
 /* A duration: seconds, or with a suffix s, m, h or d; 0 allowed (off); at most 100 years (a
  * bound that catches a unit mistake, ms for s, and keeps now - retention far from overflow). */
 static int parse_duration(const struct srv_option *o, struct srv_config *c, const char *v,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   char *end = NULL;
   errno = 0;
@@ -122,7 +122,7 @@ static int parse_duration(const struct srv_option *o, struct srv_config *c, cons
     end++;
   }
   if (errno || !end || end == v || *end || !isfinite(x) || x < 0 || x * mul > 100 * 365.25 * 86400)
-    return hsu_err_set(err, HSU_E_INVALID, o->flag,
+    return sim_err_set(err, SIM_E_INVALID, o->flag,
                        "%s: \"%s\" is not a duration in [0, 100 years] (seconds, or suffix s, m, "
                        "h, d; 0 = off)",
                        o->flag, v);
@@ -133,7 +133,7 @@ static int parse_duration(const struct srv_option *o, struct srv_config *c, cons
 /* A byte count with suffix k, M or G (powers of 1024); 0 allowed (off); at most 1 TiB (more
  * than any disk this runs on gives the store). */
 static int parse_bytes(const struct srv_option *o, struct srv_config *c, const char *v,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   char *end = NULL;
   errno = 0;
@@ -144,7 +144,7 @@ static int parse_bytes(const struct srv_option *o, struct srv_config *c, const c
     end++;
   }
   if (errno || !end || end == v || *end || *v == '-' || x > (1ULL << 40) / mul)
-    return hsu_err_set(err, HSU_E_INVALID, o->flag,
+    return sim_err_set(err, SIM_E_INVALID, o->flag,
                        "%s: \"%s\" is not a size in [0, 1T] bytes (suffix k, M or G; 0 = off)",
                        o->flag, v);
   *AT(c, o, long long) = (long long)(x * mul);
@@ -152,11 +152,11 @@ static int parse_bytes(const struct srv_option *o, struct srv_config *c, const c
 }
 
 static int parse_path(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   size_t n = strlen(v);
   if (n >= o->size)
-    return hsu_err_set(err, HSU_E_INVALID, o->flag, "%s: path longer than %zu bytes", o->flag,
+    return sim_err_set(err, SIM_E_INVALID, o->flag, "%s: path longer than %zu bytes", o->flag,
                        o->size - 1);
   memcpy(AT(c, o, char), v, n + 1);
   return 0;
@@ -164,7 +164,7 @@ static int parse_path(const struct srv_option *o, struct srv_config *c, const ch
 
 /* One of o->words; its index is the value (an int). */
 static int parse_word(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   char list[128] = "";
   for (int i = 0; o->words[i]; i++) {
@@ -175,13 +175,13 @@ static int parse_word(const struct srv_option *o, struct srv_config *c, const ch
     size_t n = strlen(list);
     snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", o->words[i]);
   }
-  return hsu_err_set(err, HSU_E_INVALID, o->flag, "%s: \"%s\" is not one of %s", o->flag, v,
+  return sim_err_set(err, SIM_E_INVALID, o->flag, "%s: \"%s\" is not one of %s", o->flag, v,
                      list);
 }
 
 /* A switch: set (1) by the bare flag or by a true-ish environment value (1, true, yes, on). */
 static int parse_switch(const struct srv_option *o, struct srv_config *c, const char *v,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   (void)err;
   *AT(c, o, int) = !strcmp(v, "1") || !strcmp(v, "true") || !strcmp(v, "yes") || !strcmp(v, "on");
@@ -189,12 +189,12 @@ static int parse_switch(const struct srv_option *o, struct srv_config *c, const 
 }
 
 static int parse_listen(const struct srv_option *o, struct srv_config *c, const char *v,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   (void)o;
   const char *colon = strrchr(v, ':');
   if (!colon || colon == v)
-    return hsu_err_set(err, HSU_E_INVALID, "--listen", "--listen: \"%s\" is not HOST:PORT", v);
+    return sim_err_set(err, SIM_E_INVALID, "--listen", "--listen: \"%s\" is not HOST:PORT", v);
   size_t hl = (size_t)(colon - v);
   const char *h = v;
   if (hl >= 2 && h[0] == '[' && h[hl - 1] == ']') { /* [::1]:8080 */
@@ -202,7 +202,7 @@ static int parse_listen(const struct srv_option *o, struct srv_config *c, const 
     hl -= 2;
   }
   if (hl == 0 || hl >= sizeof c->listen_host)
-    return hsu_err_set(err, HSU_E_INVALID, "--listen", "--listen: bad host in \"%s\"", v);
+    return sim_err_set(err, SIM_E_INVALID, "--listen", "--listen: bad host in \"%s\"", v);
   long port = 0;
   if (read_long("--listen", colon + 1, 0, 65535, &port, err) != 0)
     return -1;
@@ -216,7 +216,7 @@ static int parse_listen(const struct srv_option *o, struct srv_config *c, const 
  * to items, an array of max strings of len bytes holding *count; with url, each must be an
  * http:// or https:// prefix with a host. 0, or -1 with err naming o->flag and the limit. */
 static int add_items(const struct srv_option *o, const char *v, char *items, size_t len, int max,
-                     int *count, int url, struct hsu_err *err)
+                     int *count, int url, struct sim_err *err)
 {
   const char *p = v;
   while (*p) {
@@ -227,11 +227,11 @@ static int add_items(const struct srv_option *o, const char *v, char *items, siz
     }
     if (n) {
       if (*count >= max || n >= len)
-        return hsu_err_set(err, HSU_E_INVALID, o->flag, "%s: at most %d %s of %zu bytes",
+        return sim_err_set(err, SIM_E_INVALID, o->flag, "%s: at most %d %s of %zu bytes",
                            o->flag, max, url ? "prefixes" : "origins", len - 1);
       size_t sch = !strncmp(p, "http://", 7) ? 7 : !strncmp(p, "https://", 8) ? 8 : 0;
       if (url && (!sch || n <= sch))
-        return hsu_err_set(err, HSU_E_INVALID, o->flag,
+        return sim_err_set(err, SIM_E_INVALID, o->flag,
                            "%s: \"%.*s\" is not an http:// or https:// URL prefix with a host",
                            o->flag, (int)(n < 200 ? n : 200), p);
       memcpy(items + (size_t)*count * len, p, n);
@@ -247,13 +247,13 @@ static int add_items(const struct srv_option *o, const char *v, char *items, siz
 
 /* The two lists; their option's member is the count (see clear_list). */
 static int parse_cors(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return add_items(o, v, c->cors[0], sizeof c->cors[0], SRV_MAX_CORS, &c->n_cors, 0, err);
 }
 
 static int parse_cb_allow(const struct srv_option *o, struct srv_config *c, const char *v,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   return add_items(o, v, c->cb_allow[0], sizeof c->cb_allow[0], SRV_MAX_CB_ALLOW,
                    &c->n_cb_allow, 1, err);
@@ -487,42 +487,42 @@ static void set_defaults(struct srv_config *c)
 /* Splits argv[*i] (--flag=value or --flag value) into the option and its value; advances *i
  * past a separate value. 0, or -1 with err filled. */
 static int next_flag(int argc, char **argv, int *i, const struct srv_option **o, const char **v,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   const char *a = argv[*i];
   if (strncmp(a, "--", 2) != 0)
-    return hsu_err_set(err, HSU_E_INVALID, a, "unexpected argument \"%s\" (see --help)", a);
+    return sim_err_set(err, SIM_E_INVALID, a, "unexpected argument \"%s\" (see --help)", a);
   char flag[64];
   const char *eq = strchr(a, '=');
   size_t n = eq ? (size_t)(eq - a) : strlen(a);
   if (n >= sizeof flag)
-    return hsu_err_set(err, HSU_E_INVALID, a, "unknown option %s (see --help)", a);
+    return sim_err_set(err, SIM_E_INVALID, a, "unknown option %s (see --help)", a);
   memcpy(flag, a, n);
   flag[n] = 0;
   *o = find_option(flag);
   if (!*o)
-    return hsu_err_set(err, HSU_E_INVALID, flag, "unknown option %s (see --help)", flag);
+    return sim_err_set(err, SIM_E_INVALID, flag, "unknown option %s (see --help)", flag);
   if (!(*o)->arg) {
     if (eq)
-      return hsu_err_set(err, HSU_E_INVALID, flag, "%s takes no value", flag);
+      return sim_err_set(err, SIM_E_INVALID, flag, "%s takes no value", flag);
     *v = "1";
   } else if (eq) {
     *v = eq + 1;
   } else {
     if (*i + 1 >= argc)
-      return hsu_err_set(err, HSU_E_INVALID, a, "%s needs a value (see --help)", a);
+      return sim_err_set(err, SIM_E_INVALID, a, "%s needs a value (see --help)", a);
     *v = argv[++*i];
   }
   return 0;
 }
 
-int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err *err)
+int srv_config_parse(struct srv_config *c, int argc, char **argv, struct sim_err *err)
 {
   set_defaults(c);
   for (size_t i = 0; i < N_OPTIONS; i++) {
     const char *v = getenv(options[i].env);
     if (v && *v && options[i].parse(&options[i], c, v, err) != 0) {
-      hsu_err_set(err, HSU_E_INVALID, options[i].env, "%s: %s", options[i].env,
+      sim_err_set(err, SIM_E_INVALID, options[i].env, "%s: %s", options[i].env,
                   err ? err->text : "");
       return -1;
     }
@@ -554,6 +554,6 @@ int srv_config_parse(struct srv_config *c, int argc, char **argv, struct hsu_err
       return -1;
   }
   if (c->token_reads && !c->token_file[0])
-    return hsu_err_set(err, HSU_E_INVALID, "--token-reads", "--token-reads needs --token-file");
+    return sim_err_set(err, SIM_E_INVALID, "--token-reads", "--token-reads needs --token-file");
   return 0;
 }

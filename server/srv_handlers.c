@@ -140,7 +140,7 @@ static enum MHD_Result no_such_job(struct srv_req *r, const char *id)
   return srv_reply_problem(r, 404, OGC_EXC "no-such-job", "No such job", detail);
 }
 
-static enum MHD_Result db_problem(struct srv_req *r, const struct hsu_err *e)
+static enum MHD_Result db_problem(struct srv_req *r, const struct sim_err *e)
 {
   srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "rid", r->rid, "error", e->text);
   return srv_reply_problem(r, 503, "store-unavailable", "Service unavailable",
@@ -472,7 +472,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
                              "the server is shutting down");
   }
   if (store_job_insert_async(s->st, in) != 0) {
-    hsu_err_set(&in->err, HSU_E_INTERNAL, NULL, "the store is closing");
+    sim_err_set(&in->err, SIM_E_INTERNAL, NULL, "the store is closing");
     in->rc = -1;
     MHD_resume_connection(r->conn);
   }
@@ -637,7 +637,7 @@ static struct srv_gzres *gzres_get(struct srv *s, const char *id, struct store_r
     return g;
   if (!res->gz) {
     struct store_result full;
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     if (store_result_get(s->st, id, &full, &e) != 0 || !full.gz ||
         strcmp(full.etag, res->etag) != 0) {
       store_result_clear(&full);
@@ -668,7 +668,7 @@ static struct srv_gzres *csvres_get(struct srv *s, const char *id, struct store_
     return g;
   }
   struct store_result full;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   size_t n = 0, clen = 0, gl = 0;
   char *text = NULL, *table = NULL;
   void *gz = NULL;
@@ -819,7 +819,7 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
 {
   struct srv *s = r->srv;
   struct store_job j;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_job_get(s->st, r->waiter.id, &j, &e);
   if (rc < 0)
     return db_problem(r, &e);
@@ -870,7 +870,7 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
 enum MHD_Result srv_h_job(struct srv_req *r)
 {
   struct store_job j;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
   if (rc < 0)
     return db_problem(r, &e);
@@ -887,7 +887,7 @@ enum MHD_Result srv_h_job(struct srv_req *r)
 enum MHD_Result srv_h_inputs(struct srv_req *r)
 {
   char *process = NULL, *text = NULL;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
   if (rc < 0)
     return db_problem(r, &e);
@@ -912,7 +912,7 @@ enum MHD_Result srv_h_inputs(struct srv_req *r)
 enum MHD_Result srv_h_case_inputs(struct srv_req *r)
 {
   char *process = NULL, *text = NULL, *end = NULL;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   const char *idx = r->params[1];
   unsigned long long i = strtoull(idx, &end, 10);
   int digits = idx[0] >= '0' && idx[0] <= '9' && !*end && (idx[0] != '0' || !idx[1]);
@@ -949,7 +949,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
   struct srv *s = r->srv;
   const char *id = r->params[0];
   int prev = -1;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_job_dismiss(s->st, id, srv_now_ms(), &prev, &e);
   if (rc < 0)
     return db_problem(r, &e);
@@ -995,7 +995,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   struct srv *s = r->srv;
   const char *id = r->params[0];
   struct store_result res;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_result_meta(s->st, id, &res, &e); /* bytes shared: see gzres_get */
   if (rc < 0)
     return db_problem(r, &e);
@@ -1069,13 +1069,13 @@ out:
 
 #define MAX_PSET_NAME 128 /* bytes */
 
-json_t *srv_pset_lookup(void *ud, const char *id, struct hsu_err *err)
+json_t *srv_pset_lookup(void *ud, const char *id, struct sim_err *err)
 {
   struct srv *s = ud;
   int found = 0;
   json_t *p = store_pset_get(s->st, id, &found);
   if (!p) {
-    hsu_err_set(err, found < 0 ? HSU_E_INTERNAL : HSU_E_INVALID, NULL,
+    sim_err_set(err, found < 0 ? SIM_E_INTERNAL : SIM_E_INVALID, NULL,
                 found < 0 ? "the parameter set store is unavailable"
                           : "no such parameter set \"%.60s\"",
                 id);
@@ -1141,8 +1141,8 @@ enum MHD_Result srv_h_psets(struct srv_req *r)
   const char *kind = srv_query(r, "kind");
   json_t *stored = store_pset_list(r->srv->st);
   if (!stored) {
-    struct hsu_err e;
-    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "cannot list parameter sets");
+    struct sim_err e;
+    sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot list parameter sets");
     return db_problem(r, &e);
   }
   json_t *list = json_array();
@@ -1249,9 +1249,9 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
   srv_rand_hex(id + 3, 16);
   char *vtext = api_dumps(resolved);
   int64_t now = srv_now_ms();
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = vtext ? store_pset_insert(s->st, id, kind, name, vtext, now, &e)
-                 : hsu_err_set(&e, HSU_E_NOMEM, NULL, "out of memory");
+                 : sim_err_set(&e, SIM_E_NOMEM, NULL, "out of memory");
   free(vtext);
   if (rc != 0) {
     json_decref(resolved);
@@ -1285,8 +1285,8 @@ enum MHD_Result srv_h_pset(struct srv_req *r)
   if (p)
     return srv_reply_json(r, 200, pset_doc(p, 0));
   if (found < 0) {
-    struct hsu_err e;
-    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "cannot read parameter set");
+    struct sim_err e;
+    sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot read parameter set");
     return db_problem(r, &e);
   }
   json_t *pre = preset_doc(r->params[0], NULL, NULL);
@@ -1303,7 +1303,7 @@ enum MHD_Result srv_h_pset_delete(struct srv_req *r)
     return srv_reply_problem(r, 403, "preset-read-only", "Forbidden",
                              "presets are read-only and cannot be deleted");
   }
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   int rc = store_pset_delete(r->srv->st, r->params[0], &e);
   if (rc < 0)
     return db_problem(r, &e);

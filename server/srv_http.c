@@ -124,11 +124,11 @@ static int token_ok(struct srv *s, struct srv_req *r)
   return ok;
 }
 
-static int load_tokens(struct srv *s, const char *path, struct hsu_err *err)
+static int load_tokens(struct srv *s, const char *path, struct sim_err *err)
 {
   FILE *f = fopen(path, "r");
   if (!f)
-    return hsu_err_set(err, HSU_E_INVALID, "--token-file", "--token-file %s: %s", path,
+    return sim_err_set(err, SIM_E_INVALID, "--token-file", "--token-file %s: %s", path,
                        strerror(errno));
   char line[1024];
   while (fgets(line, sizeof line, f)) {
@@ -145,14 +145,14 @@ static int load_tokens(struct srv *s, const char *path, struct hsu_err *err)
       if (t)
         s->tokens = t;
       fclose(f);
-      return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     }
     s->tokens = t;
     s->n_tokens++;
   }
   fclose(f);
   if (!s->n_tokens)
-    return hsu_err_set(err, HSU_E_INVALID, "--token-file",
+    return sim_err_set(err, SIM_E_INVALID, "--token-file",
                        "--token-file %s holds no token (one a line, # comments)", path);
   return 0;
 }
@@ -604,7 +604,7 @@ static void mhd_logger(void *cls, const char *fmt, va_list ap)
 
 /* ---- listening socket */
 
-static int listen_socket(struct srv *s, struct hsu_err *err)
+static int listen_socket(struct srv *s, struct sim_err *err)
 {
   struct addrinfo hints, *res = NULL;
   memset(&hints, 0, sizeof hints);
@@ -615,7 +615,7 @@ static int listen_socket(struct srv *s, struct hsu_err *err)
   snprintf(port, sizeof port, "%d", s->cfg.listen_port);
   int rc = getaddrinfo(s->cfg.listen_host, port, &hints, &res);
   if (rc != 0)
-    return hsu_err_set(err, HSU_E_INVALID, "--listen", "--listen %s: %s", s->cfg.listen_host,
+    return sim_err_set(err, SIM_E_INVALID, "--listen", "--listen %s: %s", s->cfg.listen_host,
                        gai_strerror(rc));
   int fd = -1;
   char why[128] = "no address";
@@ -633,7 +633,7 @@ static int listen_socket(struct srv *s, struct hsu_err *err)
   }
   freeaddrinfo(res);
   if (fd < 0)
-    return hsu_err_set(err, HSU_E_INVALID, "--listen", "--listen %s:%d: %s", s->cfg.listen_host,
+    return sim_err_set(err, SIM_E_INVALID, "--listen", "--listen %s:%d: %s", s->cfg.listen_host,
                        s->cfg.listen_port, why);
   fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
   struct sockaddr_storage ss;
@@ -653,7 +653,7 @@ static int listen_socket(struct srv *s, struct hsu_err *err)
 /* s without a new request before the daemon stops (see srv_stop) */
 #define SRV_DRAIN_QUIET 0.25
 
-int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
+int srv_start(struct srv *s, const struct srv_config *cfg, struct sim_err *err)
 {
   memset(s, 0, sizeof *s);
   s->cfg = *cfg;
@@ -661,7 +661,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   pthread_mutex_init(&s->susp_lock, NULL);
   pthread_mutex_init(&s->rlock, NULL);
   if (cfg->max_buffered < cfg->max_body)
-    return hsu_err_set(err, HSU_E_INVALID, "--max-buffered",
+    return sim_err_set(err, SIM_E_INVALID, "--max-buffered",
                        "--max-buffered %zu is below --max-body %zu: no body could be read",
                        cfg->max_buffered, cfg->max_body);
   srv_log_set_level(cfg->log_level);
@@ -673,7 +673,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
   if (cfg->token_file[0] && load_tokens(s, cfg->token_file, err) != 0)
     return -1;
   if (cfg->static_dir[0] && !realpath(cfg->static_dir, s->static_real))
-    return hsu_err_set(err, HSU_E_INVALID, "--static-dir", "--static-dir %s: %s",
+    return sim_err_set(err, SIM_E_INVALID, "--static-dir", "--static-dir %s: %s",
                        cfg->static_dir, strerror(errno));
   if (cfg->js_dir[0] && !realpath(cfg->js_dir, s->js_real))
     s->js_real[0] = 0;
@@ -687,7 +687,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
     return -1;
   int64_t counts[STORE_NSTATUS];
   if (store_counts(s->st, counts) != 0)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: cannot count jobs");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: cannot count jobs");
   atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
   char dbshown[300];
   srv_db_shown(cfg->db_path, dbshown, sizeof dbshown);
@@ -712,7 +712,7 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct hsu_err *err)
       (unsigned)cfg->conn_timeout, MHD_OPTION_CONNECTION_LIMIT, (unsigned)cfg->conn_limit,
       MHD_OPTION_NOTIFY_COMPLETED, completed_cb, s, MHD_OPTION_END);
   if (!s->mhd)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "libmicrohttpd did not start");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "libmicrohttpd did not start");
   srv_log(SRV_INFO, "listening", "{s:s, s:i, s:i, s:i, s:b}", "host", cfg->listen_host, "port",
           s->port, "workers", cfg->workers, "threads", cfg->threads, "auth",
           s->n_tokens > 0);

@@ -510,7 +510,7 @@ enum MHD_Result srv_h_jobs(struct srv_req *r)
   struct list_ctx c = {json_array()};
   int64_t matched = 0, first = 0, last = 0;
   int older = 0, newer = 0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (store_job_query(s->st, &q.f, list_cb, &c, &matched, &older, &newer, &first, &last, &e)) {
     json_decref(c.jobs);
     srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "rid", r->rid, "error", e.text);

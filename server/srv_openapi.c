@@ -7,7 +7,7 @@
  * the OpenAPI 3.0 Schema Object: boolean exclusiveMinimum, no "$schema"), exactly as
  * GET /processes/{id} publishes them; the process ids, titles and descriptions come from
  * api_process_list; the parameter-set kinds from api_presets; the problem types from the table
- * below plus every error code of api/ (hsu_err_name, api_err_status). The document is built
+ * below plus every error code of api/ (sim_err_name, api_err_status). The document is built
  * once (pthread_once) and served as the same bytes afterwards.
  *
  * Paths: one POST /processes/<id>/execution per process (concrete paths, so that each carries
@@ -23,7 +23,7 @@
 #define OAS_TYPE "application/vnd.oai.openapi+json;version=3.0"
 
 /* Every problem type the server itself emits (srv_problem / srv_reply_problem / the store),
- * with its HTTP status. api/'s run and input errors are added from hsu_err_name. A test
+ * with its HTTP status. api/'s run and input errors are added from sim_err_name. A test
  * (tests/it_srv_openapi.py) checks that every type literal in server/ is listed here. */
 static const struct {
   const char *type; /* slug of urn:hsusim:problem:<slug>, or a full URI */
@@ -57,9 +57,9 @@ static const struct {
 };
 #define N_PROBLEMS (sizeof problem_types / sizeof problem_types[0])
 
-/* api/'s error codes: HSU_E_INVALID .. HSU_E_INTERNAL (hsu_err.h). */
-#define FIRST_API_CODE HSU_E_INVALID
-#define LAST_API_CODE HSU_E_INTERNAL
+/* api/'s error codes: SIM_E_INVALID .. SIM_E_INTERNAL (sim_err.h). */
+#define FIRST_API_CODE SIM_E_INVALID
+#define LAST_API_CODE SIM_E_INTERNAL
 
 static json_t *ref(const char *where, const char *name)
 {
@@ -111,7 +111,7 @@ static json_t *problem_response(int status)
     if (api_err_status(c) != status)
       continue;
     k += api_fmt(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0,
-                  "%s urn:hsusim:problem:%s", any ? "," : "", hsu_err_name(c));
+                  "%s urn:hsusim:problem:%s", any ? "," : "", sim_err_name(c));
     any = 1;
   }
   if (!any)
@@ -744,9 +744,9 @@ static json_t *build(void)
   }
   for (int c = FIRST_API_CODE; c <= LAST_API_CODE; c++) {
     char u[200];
-    api_fmt(u, sizeof u, "urn:hsusim:problem:%s", hsu_err_name(c));
+    api_fmt(u, sizeof u, "urn:hsusim:problem:%s", sim_err_name(c));
     json_array_append_new(pt, json_pack("{s:s, s:i, s:s}", "type", u, "status",
-                                        api_err_status(c), "title", hsu_err_name(c)));
+                                        api_err_status(c), "title", sim_err_name(c)));
   }
   json_object_set_new(comp, "x-problem-types", pt);
 

@@ -70,7 +70,7 @@ struct task {
   int finalizing;       /* a worker is looking at (or finishing) the job */
   int pinned;           /* the claiming worker still reads the task: not to be finalized */
   char *problem;        /* a failed case's problem document (the job's outcome), or NULL */
-  struct hsu_err err;
+  struct sim_err err;
   pthread_mutex_t prog_lock; /* guards prog_last, prog_t */
   int prog_last;        /* percent last written */
   double prog_t;        /* CLOCK_MONOTONIC s of the last write */
@@ -175,23 +175,23 @@ static int retry_write(struct srv *s, int *delay_ms)
  * the lease holder) and count the job once. */
 static int fault_reply_lost;
 
-static int reply_lost(int rc, struct hsu_err *serr)
+static int reply_lost(int rc, struct sim_err *serr)
 {
   if (!fault_reply_lost || rc != STORE_OK)
     return rc;
   srv_log(SRV_WARN, "fault hook: the outcome's commit landed, its reply is dropped", NULL);
-  hsu_err_set(serr, HSU_E_INTERNAL, NULL, "database: the reply was lost (fault hook)");
+  sim_err_set(serr, SIM_E_INTERNAL, NULL, "database: the reply was lost (fault hook)");
   return STORE_ERR;
 }
 
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
-static void finish(struct srv *s, struct task *t, json_t *result, const struct hsu_err *err)
+static void finish(struct srv *s, struct task *t, json_t *result, const struct sim_err *err)
 {
   atomic_store(&t->ending, 1);
   int cancel = atomic_load(&t->cancel);
   double dur = srv_mono() - t->t0;
   int64_t now = srv_now_ms();
-  struct hsu_err serr = {0};
+  struct sim_err serr = {0};
   const char *what = "";
   if (cancel == 2) {
     if (store_job_requeue(s->st, t->seq, t->attempts, now, &serr) == STORE_OK)
@@ -217,11 +217,11 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
                                                now, &serr), &serr)
                 : STORE_ERR;
     for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
-      serr.code = HSU_OK;
+      serr.code = SIM_OK;
       rc = store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, srv_now_ms(), &serr);
     }
     if (!gz)
-      hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the result");
+      sim_err_set(&serr, SIM_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
     what = rc == STORE_OK ? "successful" : rc == STORE_BUSY ? "refused" : "store-error";
     if (rc == STORE_BUSY) /* fenced: dismissed, or the lease expired and the job moved on */
@@ -238,7 +238,7 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
         store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr),
         &serr);
     for (int d = 50; rc < 0 && retry_write(s, &d);) {
-      serr.code = HSU_OK;
+      serr.code = SIM_OK;
       rc = store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, srv_now_ms(),
                           &serr);
     }
@@ -255,7 +255,7 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct h
     srv_log(SRV_ERROR, "job store write failed", "{s:s, s:s}", "job", t->id, "error", serr.text);
   srv_log(SRV_INFO, "job finished", "{s:s, s:s, s:s, s:f, s:i, s:s}", "job", t->id, "process",
           t->process, "outcome", what, "seconds", dur, "attempts", t->attempts, "error",
-          result || cancel ? "" : hsu_err_name(err->code));
+          result || cancel ? "" : sim_err_name(err->code));
   registry_remove(s->pool, t);
   srv_wait_notify(s, t->id);
   task_free(t);
@@ -265,10 +265,10 @@ static void run_single(struct srv *s, struct task *t)
 {
   struct api_control ctl = {.cancel = &t->cancel, .progress = progress_cb, .progress_ud = t,
                             .deadline = t->deadline};
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *res = api_execute(t->process, t->inputs, &ctl, &err);
   if (!res && !err.code)
-    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "the run returned no result and no error");
+    sim_err_set(&err, SIM_E_INTERNAL, NULL, "the run returned no result and no error");
   finish(s, t, res, &err);
 }
 
@@ -305,23 +305,23 @@ static void cases_added(struct srv *s, int n)
 /* The merged result of a job whose cases are all stored: read them, merge, finish. */
 static void sweep_merge(struct srv *s, struct task *t)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *parts = json_array(), *res = NULL;
   size_t loaded = 0;
   for (size_t i = 0; parts && i < t->ncases; i++)
     json_array_append_new(parts, json_null());
   if (!parts)
-    hsu_err_set(&err, HSU_E_NOMEM, NULL, "out of memory");
+    sim_err_set(&err, SIM_E_NOMEM, NULL, "out of memory");
   else if (store_cases_get(s->st, t->seq, parts, &loaded, &err) != 0)
     ; /* err filled; the job stays running and is looked at again */
   else if (loaded < t->ncases)
-    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "%zu of %zu stored cases unreadable", t->ncases - loaded,
+    sim_err_set(&err, SIM_E_INTERNAL, NULL, "%zu of %zu stored cases unreadable", t->ncases - loaded,
                 t->ncases);
   if (parts && !err.code) {
     res = api_merge_cases(t->process, t->inputs, parts, &err); /* steals parts */
     parts = NULL;
     if (!res && !err.code)
-      hsu_err_set(&err, HSU_E_INTERNAL, NULL, "merging the cases failed");
+      sim_err_set(&err, SIM_E_INTERNAL, NULL, "merging the cases failed");
   }
   json_decref(parts);
   finish(s, t, res, &err);
@@ -339,7 +339,7 @@ static int sweep_check(struct srv *s, struct task *t)
     return 1;
   }
   struct store_cases_state cs;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (store_cases_state(s->st, t->seq, t->attempts, &cs, &e) != 0) {
     srv_log(SRV_WARN, "cases' state not read (asked again shortly)", "{s:s, s:s}", "job", t->id,
             "error", e.text);
@@ -351,12 +351,12 @@ static int sweep_check(struct srv *s, struct task *t)
     atomic_compare_exchange_strong(&t->cancel, &zero, 3);
     finish(s, t, NULL, &t->err);
   } else if (cs.bad >= 0) {
-    struct hsu_err fe = {0};
+    struct sim_err fe = {0};
     if (cs.abandoned) {
-      hsu_err_set(&fe, HSU_E_INTERNAL, NULL, "case %lld abandoned: its workers stopped renewing "
+      sim_err_set(&fe, SIM_E_INTERNAL, NULL, "case %lld abandoned: its workers stopped renewing "
                   "the lease, %d times (the maximum of attempts)", (long long)cs.bad, cs.attempts);
     } else {
-      hsu_err_set(&fe, HSU_E_INTERNAL, NULL, "%s", cs.message ? cs.message : "a case failed");
+      sim_err_set(&fe, SIM_E_INTERNAL, NULL, "%s", cs.message ? cs.message : "a case failed");
       t->problem = cs.problem; /* the case's own problem document is the job's */
       cs.problem = NULL;
     }
@@ -366,8 +366,8 @@ static int sweep_check(struct srv *s, struct task *t)
   } else if (t->deadline > 0 && srv_mono() > t->deadline + SWEEP_LOOK) {
     /* past --job-timeout: the cases fail on their own deadline (run_case); this catches a
      * job whose cases are not running anywhere */
-    struct hsu_err te = {0};
-    hsu_err_set(&te, HSU_E_TIMEOUT, NULL, "the job ran past --job-timeout (%g s)",
+    struct sim_err te = {0};
+    sim_err_set(&te, SIM_E_TIMEOUT, NULL, "the job ran past --job-timeout (%g s)",
                 s->cfg.job_timeout);
     finish(s, t, NULL, &te);
   } else {
@@ -435,7 +435,7 @@ static void crun_unlink(struct srv_pool *p, struct crun *r)
 /* Ends a case run here in the store: its part, or its failure for the owner to report; a
  * failed write is retried as an outcome is. */
 static void case_store(struct srv *s, const struct store_case_claim *cc, json_t *res,
-                       const struct hsu_err *err)
+                       const struct sim_err *err)
 {
   char *text = res ? api_dumps(res) : NULL, *ptext = NULL;
   json_t *prob = NULL;
@@ -443,13 +443,13 @@ static void case_store(struct srv *s, const struct store_case_claim *cc, json_t 
     prob = api_problem_from_err(err);
     ptext = prob ? api_dumps(prob) : NULL;
   }
-  struct hsu_err serr = {0};
+  struct sim_err serr = {0};
   int rc = STORE_ERR;
   if (res && !text)
-    hsu_err_set(&serr, HSU_E_NOMEM, NULL, "out of memory encoding the case");
+    sim_err_set(&serr, SIM_E_NOMEM, NULL, "out of memory encoding the case");
   else
     for (int d = 50;;) {
-      serr.code = HSU_OK;
+      serr.code = SIM_OK;
       rc = store_case_finish(s->st, cc->seq, cc->idx, cc->token, text, ptext ? ptext : "{}",
                              err->text, srv_now_ms(), &serr);
       if (rc != STORE_ERR || !retry_write(s, &d))
@@ -494,14 +494,14 @@ static void run_case(struct srv *s, struct store_case_claim *cc)
   }
   struct api_control ctl = {.cancel = &r.cancel, .progress = case_progress_cb,
                             .progress_ud = &ctx, .deadline = deadline};
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *inputs = json_loads(cc->inputs, JSON_REJECT_DUPLICATES, NULL), *res = NULL;
   if (!inputs)
-    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+    sim_err_set(&err, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
   else
     res = api_execute_case(cc->process, inputs, cc->idx, &ctl, &err);
   if (inputs && !res && !err.code)
-    hsu_err_set(&err, HSU_E_INTERNAL, NULL, "case %zu returned no result", cc->idx);
+    sim_err_set(&err, SIM_E_INTERNAL, NULL, "case %zu returned no result", cc->idx);
   json_decref(inputs);
   pthread_mutex_lock(&p->lock);
   crun_unlink(p, &r);
@@ -555,8 +555,8 @@ static void job_start(struct srv *s, struct task *t)
 {
   struct srv_pool *p = s->pool;
   if (!t->inputs) {
-    struct hsu_err e;
-    hsu_err_set(&e, HSU_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+    struct sim_err e;
+    sim_err_set(&e, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
     pthread_mutex_lock(&p->lock);
     t->next_task = p->tasks;
     p->tasks = t;
@@ -600,7 +600,7 @@ static void job_start(struct srv *s, struct task *t)
 static int job_claim_one(struct srv *s)
 {
   struct store_claim c;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
   if (rc == STORE_OK) {
     atomic_fetch_sub(&s->queued, 1);
@@ -622,7 +622,7 @@ static int case_claim_one(struct srv *s)
 {
   long hint = atomic_load(&s->cases_queued);
   struct store_case_claim cc;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int rc = store_case_claim(s->st, srv_now_ms(), &cc, &err);
   if (rc == STORE_OK) {
     if (atomic_fetch_sub(&s->cases_queued, 1) <= 0)
@@ -790,7 +790,7 @@ static void heartbeat_cases(struct srv *s, struct srv_pool *p, int *lost)
   }
   pthread_mutex_unlock(&p->lock);
   for (int i = 0; i < n; i++) {
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     int rc = store_case_heartbeat(s->st, seq[i], idx[i], tok[i], srv_now_ms(), &err);
     if (rc == STORE_ERR)
       srv_log(SRV_WARN, "case lease not renewed (store unreachable); the case keeps running",
@@ -820,7 +820,7 @@ static void heartbeat_all(struct srv *s, struct srv_pool *p)
   pthread_mutex_unlock(&p->lock);
   int lost = 0;
   for (int i = 0; i < n; i++) {
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     int rc = store_job_heartbeat(s->st, seq[i], tok[i], srv_now_ms(), &err);
     if (rc == STORE_ERR) {
       srv_log(SRV_WARN, "lease not renewed (store unreachable); the job keeps running",
@@ -877,7 +877,7 @@ static void *lease_main(void *arg)
     }
     if (now >= next_reap) {
       int rq = 0, fl = 0;
-      struct hsu_err err = {0};
+      struct sim_err err = {0};
       if (store_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &rq, &fl, &err) != 0)
         srv_log(SRV_WARN, "reaper: store unreachable", "{s:s}", "error", err.text);
       else if (rq || fl)
@@ -964,7 +964,7 @@ static void retain(struct srv *s)
 {
   int64_t before = s->cfg.retention > 0 ? srv_now_ms() - (int64_t)(1000.0 * s->cfg.retention) : 0;
   int removed = 0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (store_retain(s->st, before, s->cfg.max_results_bytes, removed_log, NULL, &removed, &e) != 0)
     srv_log(SRV_WARN, "retention failed", "{s:s}", "error", e.text);
   else if (removed)
@@ -1115,11 +1115,11 @@ void srv_pool_release_waiters(struct srv *s)
 
 /* ---- lifecycle */
 
-int srv_pool_start(struct srv *s, struct hsu_err *err)
+int srv_pool_start(struct srv *s, struct sim_err *err)
 {
   struct srv_pool *p = calloc(1, sizeof *p);
   if (!p)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   pthread_mutex_init(&p->lock, NULL);
   pthread_cond_init(&p->cond, NULL);
   pthread_mutex_init(&p->wlock, NULL);
@@ -1130,16 +1130,16 @@ int srv_pool_start(struct srv *s, struct hsu_err *err)
   p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */
   p->threads = calloc((size_t)p->n + 1, sizeof *p->threads);
   if (!p->threads)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   if (pthread_create(&p->wthread, NULL, waiter_main, s) != 0)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the waiter thread");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the waiter thread");
   p->wthread_started = 1;
   if (pthread_create(&p->lthread, NULL, lease_main, s) != 0)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the lease thread");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the lease thread");
   p->lthread_started = 1;
   for (int i = 0; i < p->n; i++) {
     if (pthread_create(&p->threads[i], NULL, worker_main, s) != 0)
-      return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start worker %d", i);
+      return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start worker %d", i);
     p->started++;
   }
   return 0;

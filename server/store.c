@@ -320,14 +320,14 @@ int store_status_parse(const char *name)
   return -1;
 }
 
-static int db_err(struct hsu_err *err, sqlite3 *db, const char *what)
+static int db_err(struct sim_err *err, sqlite3 *db, const char *what)
 {
-  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: %s: %s", what,
+  return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: %s: %s", what,
                      db ? sqlite3_errmsg(db) : "no connection");
 }
 
 /* Opens one connection with the pragmas every connection needs. */
-static int conn_open(sqlite3 **out, const char *path, int sync_full, struct hsu_err *err)
+static int conn_open(sqlite3 **out, const char *path, int sync_full, struct sim_err *err)
 {
   sqlite3 *db = NULL;
   int rc = sqlite3_open_v2(path, &db,
@@ -366,7 +366,7 @@ static void conn_close(struct conn *c)
 }
 
 /* The cached statement q of c, reset and unbound; NULL (err filled) if it cannot be prepared. */
-static sqlite3_stmt *stmt(struct conn *c, int q, struct hsu_err *err)
+static sqlite3_stmt *stmt(struct conn *c, int q, struct sim_err *err)
 {
   if (!c->stmt[q]) {
     if (sqlite3_prepare_v3(c->db, sql_text[q], -1, SQLITE_PREPARE_PERSISTENT, &c->stmt[q],
@@ -423,7 +423,7 @@ static void reader_put(struct sq *st, struct conn *c)
  * synchronous=FULL when so configured; worker bookkeeping (claims, progress, results) is
  * NORMAL: WAL keeps it across a process crash, and what a power loss takes back is a job
  * that runs again. */
-static int wbegin(struct sq *st, int durable, struct hsu_err *err)
+static int wbegin(struct sq *st, int durable, struct sim_err *err)
 {
   pthread_mutex_lock(&st->wlock);
   int want = durable && st->sync_full;
@@ -446,7 +446,7 @@ static int wbegin(struct sq *st, int durable, struct hsu_err *err)
 }
 
 /* Commits (ok) or rolls back, and releases the writer. Returns 0 if committed. */
-static int wend(struct sq *st, int ok, struct hsu_err *err)
+static int wend(struct sq *st, int ok, struct sim_err *err)
 {
   int rc = -1;
   sqlite3_stmt *s = stmt(&st->writer, ok ? W_COMMIT : W_ROLLBACK, err);
@@ -466,7 +466,7 @@ static int wend(struct sq *st, int ok, struct hsu_err *err)
 /* ---- open / close */
 
 
-static int migrate(sqlite3 *db, struct hsu_err *err)
+static int migrate(sqlite3 *db, struct sim_err *err)
 {
   sqlite3_stmt *s = NULL;
   int have = 0;
@@ -497,12 +497,12 @@ static int migrate(sqlite3 *db, struct hsu_err *err)
 static const struct store_ops sq_ops;
 static void sq_close(struct store *base);
 
-int store_sqlite_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
+int store_sqlite_open(struct store **out, const char *path, int sync_full, struct sim_err *err)
 {
   *out = NULL;
   struct sq *st = calloc(1, sizeof *st);
   if (!st)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   st->base.ops = &sq_ops;
   st->base.be = st;
   st->base.lease_ms = STORE_LEASE_DEFAULT_MS;
@@ -521,7 +521,7 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
   sqlite3_finalize(s);
   if (!mode || strcmp(mode, "wal") != 0) {
     free(mode);
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database %s: cannot switch to WAL mode", path);
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "database %s: cannot switch to WAL mode", path);
     goto fail;
   }
   free(mode);
@@ -734,7 +734,7 @@ void store_case_claim_clear(struct store_case_claim *c)
 }
 
 static int sq_recover(struct store *base, int max_attempts, int *requeued, int *failed,
-                  struct hsu_err *err)
+                  struct sim_err *err)
 {
   struct sq *st = base->be;
   *requeued = *failed = 0;
@@ -796,7 +796,7 @@ out:
 }
 
 /* Inserts one job and its tags inside the caller's transaction. */
-static int insert_one(struct sq *st, const struct store_insert *in, struct hsu_err *err)
+static int insert_one(struct sq *st, const struct store_insert *in, struct sim_err *err)
 {
   sqlite3_stmt *s = stmt(&st->writer, W_JOB_INSERT, err);
   if (!s)
@@ -858,7 +858,7 @@ static void sq_insert_prepare(struct store *base, struct store_insert *in)
 /* n inserts in one transaction (store_impl.h: insert_batch; the group commit is
  * store_dispatch.c's). */
 static int sq_insert_batch(struct store *base, struct store_insert *in, int n,
-                           struct hsu_err *err)
+                           struct sim_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
@@ -870,12 +870,12 @@ static int sq_insert_batch(struct store *base, struct store_insert *in, int n,
 }
 
 static int sq_job_get(struct store *base, const char *id, struct store_job *out,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1;
   sqlite3_stmt *s = stmt(c, Q_JOB_GET, err);
   if (!s)
@@ -897,7 +897,7 @@ out:
 }
 
 static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   struct sq *st = base->be;
   memset(out, 0, sizeof *out);
@@ -944,7 +944,7 @@ static int fenced(int changes)
 /* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
 static int wexec(struct sq *st, int durable, int q,
                  void (*bind)(sqlite3_stmt *, const void *), const void *args,
-                 struct hsu_err *err)
+                 struct sim_err *err)
 {
   if (wbegin(st, durable, err) != 0)
     return -1;
@@ -993,7 +993,7 @@ static int sq_job_progress(struct store *base, int64_t seq, int64_t token, int p
  * success) or not (0: refused). Returns that, or -1. */
 static int wexec_landed(struct sq *st, int q, int q_landed,
                         void (*bind)(sqlite3_stmt *, const void *), const void *args,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   if (wbegin(st, 0, err) != 0)
     return -1;
@@ -1033,7 +1033,7 @@ static void bind_succeed(sqlite3_stmt *s, const void *p)
 
 static int sq_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
                           size_t gz_len, size_t raw_len, const char *etag, int64_t now,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .blob = gz, .blob_len = gz_len,
@@ -1052,7 +1052,7 @@ static void bind_fail(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
-                       const char *message, int64_t now, struct hsu_err *err)
+                       const char *message, int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .a = problem, .b = message};
@@ -1068,7 +1068,7 @@ static void bind_requeue(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now};
@@ -1076,7 +1076,7 @@ static int sq_job_requeue(struct store *base, int64_t seq, int64_t token, int64_
 }
 
 static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *prev,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
@@ -1131,12 +1131,12 @@ void store_result_clear(struct store_result *r)
 
 /* bytes 0: everything but the gzip bytes (store_result_meta) */
 static int result_read(struct sq *st, const char *id, int bytes, struct store_result *out,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1;
   sqlite3_stmt *s = stmt(c, bytes ? Q_RESULT_GET : Q_RESULT_META, err);
   if (!s)
@@ -1157,7 +1157,7 @@ static int result_read(struct sq *st, const char *id, int bytes, struct store_re
   if (blob && n > 0) {
     out->gz = malloc((size_t)n);
     if (!out->gz) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
       goto out;
     }
     memcpy(out->gz, blob, (size_t)n);
@@ -1177,25 +1177,25 @@ out:
 }
 
 static int sq_result_get(struct store *base, const char *id, struct store_result *out,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   return result_read(base->be, id, 1, out, err);
 }
 
 static int sq_result_meta(struct store *base, const char *id, struct store_result *out,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   return result_read(base->be, id, 0, out, err);
 }
 
 static int sq_job_inputs(struct store *base, const char *id, char **process, char **inputs,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   struct sq *st = base->be;
   *process = *inputs = NULL;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1;
   sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, err);
   if (!s)
@@ -1205,7 +1205,7 @@ static int sq_job_inputs(struct store *base, const char *id, char **process, cha
   if (r == SQLITE_ROW) {
     *process = dup_col(s, 0);
     *inputs = inputs_col(s, 1);
-    rc = (*process && *inputs) ? 0 : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    rc = (*process && *inputs) ? 0 : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   } else if (r == SQLITE_DONE) {
     rc = 1;
   } else {
@@ -1258,7 +1258,7 @@ static void bind_pset(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
-                      const char *values, int64_t now, struct hsu_err *err)
+                      const char *values, int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.blob = id, .a = kind, .b = name, .c = values, .now = now};
@@ -1324,7 +1324,7 @@ static void bind_id(sqlite3_stmt *s, const void *p)
   sqlite3_bind_text(s, 1, (const char *)p, -1, SQLITE_STATIC);
 }
 
-static int sq_pset_delete(struct store *base, const char *id, struct hsu_err *err)
+static int sq_pset_delete(struct store *base, const char *id, struct sim_err *err)
 {
   struct sq *st = base->be;
   int n = wexec(st, 1, W_PSET_DELETE, bind_id, id, err);
@@ -1385,7 +1385,7 @@ static int jobq(const struct store_job_filter *f, int k)
 
 /* One integer from a JOBQ_COUNT / _OLDER / _NEWER statement (seq bound v for the last two). */
 static int query_int(struct conn *c, int k, const struct store_job_filter *f, int64_t v,
-                     int64_t *out, struct hsu_err *err)
+                     int64_t *out, struct sim_err *err)
 {
   sqlite3_stmt *s = stmt(c, jobq(f, k), err);
   if (!s)
@@ -1393,7 +1393,7 @@ static int query_int(struct conn *c, int k, const struct store_job_filter *f, in
   char *js[2] = {NULL, NULL};
   int rc = -1;
   if (bind_filter(s, f, js) != 0) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     goto out;
   }
   if (k != JOBQ_COUNT)
@@ -1413,7 +1413,7 @@ out:
 
 static int sq_job_query(struct store *base, const struct store_job_filter *f, store_job_fn fn,
                     void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
-                    int64_t *last, struct hsu_err *err)
+                    int64_t *last, struct sim_err *err)
 {
   struct sq *st = base->be;
   *matched = 0;
@@ -1421,13 +1421,13 @@ static int sq_job_query(struct store *base, const struct store_job_filter *f, st
   *first = *last = 0;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1, n = 0;
   sqlite3_stmt *s = NULL;
   char *js[2] = {NULL, NULL};
   struct store_job *rows = calloc((size_t)f->limit, sizeof *rows);
   if (!rows) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     goto out;
   }
   /* one read transaction: the page, the count and the neighbours see the same snapshot */
@@ -1440,7 +1440,7 @@ static int sq_job_query(struct store *base, const struct store_job_filter *f, st
   if (!s)
     goto end;
   if (bind_filter(s, f, js) != 0) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     goto end;
   }
   sqlite3_bind_int64(s, 8, asc ? f->after : (f->before > 0 ? f->before : INT64_MAX));
@@ -1487,7 +1487,7 @@ end:
   sqlite3_exec(c->db, "COMMIT", NULL, NULL, NULL);
   for (int i = 0; i < n; i++) {
     if (rc == 0 && fn(ud, &rows[i]) != 0) {
-      hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+      sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
       rc = -1;
     }
     store_job_clear(&rows[i]);
@@ -1514,13 +1514,13 @@ void store_watch_clear(struct store_watch *w)
 }
 
 static int sq_cb_watching(struct store *base, struct store_watch *out, int max, int *n,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   struct sq *st = base->be;
   *n = 0;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   sqlite3_stmt *s = NULL;
   int rc = -1;
   if (sqlite3_prepare_v2(c->db,
@@ -1553,7 +1553,7 @@ out:
 
 static int sq_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                   struct hsu_err *err)
+                   struct sim_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
@@ -1615,7 +1615,7 @@ void store_delivery_clear(struct store_delivery *d)
 /* Claims due deliveries under the writer (store.h): next_attempt moves to now + lease_ms, the
  * claim's token. */
 static int sq_cb_due(struct store *base, int64_t now, int64_t lease_ms,
-                     struct store_delivery *out, int max, int *n, struct hsu_err *err)
+                     struct store_delivery *out, int max, int *n, struct sim_err *err)
 {
   struct sq *st = base->be;
   *n = 0;
@@ -1665,7 +1665,7 @@ out:
 }
 
 static int sq_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
-                      int64_t next_attempt, const char *error, int64_t now, struct hsu_err *err)
+                      int64_t next_attempt, const char *error, int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 0, err) != 0) /* an attempt lost in a crash is only made again */
@@ -1737,7 +1737,7 @@ static void bind_case(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_case_put(struct store *base, int64_t seq, int64_t token, size_t idx, const char *part,
-                       int64_t now, struct hsu_err *err)
+                       int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .n = (int64_t)idx, .a = part};
@@ -1745,13 +1745,13 @@ static int sq_case_put(struct store *base, int64_t seq, int64_t token, size_t id
 }
 
 static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   struct sq *st = base->be;
   *loaded = 0;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1, r;
   sqlite3_stmt *s = stmt(c, Q_CASES_GET, err);
   if (!s)
@@ -1788,7 +1788,7 @@ static void bind_heartbeat(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
-                            struct hsu_err *err)
+                            struct sim_err *err)
 {
   struct args a = {.seq = seq, .token = token, .now = now + base->lease_ms};
   return fenced(wexec(base->be, 0, W_HEARTBEAT, bind_heartbeat, &a, err));
@@ -1803,7 +1803,7 @@ static void bind_reap(sqlite3_stmt *s, const void *p)
 }
 
 static int sq_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
-                   struct hsu_err *err)
+                   struct sim_err *err)
 {
   struct sq *st = base->be;
   *requeued = *failed = 0;
@@ -1855,7 +1855,7 @@ static void bind_caseclaim(sqlite3_stmt *s, const void *p)
 
 /* Runs q (bound by bind_caseclaim from a) on the writer inside an open transaction: changes,
  * or -1 with err filled. */
-static int wstep(struct sq *st, int q, const struct args *a, struct hsu_err *err)
+static int wstep(struct sq *st, int q, const struct args *a, struct sim_err *err)
 {
   sqlite3_stmt *s = stmt(&st->writer, q, err);
   if (!s)
@@ -1873,7 +1873,7 @@ static int wstep(struct sq *st, int q, const struct args *a, struct hsu_err *err
 }
 
 static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, size_t n,
-                         int64_t now, int *opened, struct hsu_err *err)
+                         int64_t now, int *opened, struct sim_err *err)
 {
   struct sq *st = base->be;
   if (wbegin(st, 0, err) != 0)
@@ -1889,7 +1889,7 @@ static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
 }
 
 static int sq_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   struct sq *st = base->be;
   memset(out, 0, sizeof *out);
@@ -1917,7 +1917,7 @@ static int sq_case_claim(struct store *base, int64_t now, struct store_case_clai
         rc = out->inputs ? STORE_OK : STORE_ERR;
       }
       if (rc != STORE_OK)
-        hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: the claimed case's job unreadable");
+        sim_err_set(err, SIM_E_INTERNAL, NULL, "database: the claimed case's job unreadable");
     }
   } else if (r == SQLITE_DONE) {
     rc = STORE_NOT_FOUND;
@@ -1938,7 +1938,7 @@ out:
 
 static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
                           const char *part, const char *problem, const char *message,
-                          int64_t now, struct hsu_err *err)
+                          int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now,
@@ -1959,26 +1959,26 @@ static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
 }
 
 static int sq_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
-                             int64_t now, struct hsu_err *err)
+                             int64_t now, struct sim_err *err)
 {
   struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now + base->lease_ms};
   return fenced(wexec(base->be, 0, W_CASE_BEAT, bind_caseclaim, &a, err));
 }
 
 static int sq_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
-                           int64_t now, struct hsu_err *err)
+                           int64_t now, struct sim_err *err)
 {
   struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now};
   return fenced(wexec(base->be, 0, W_CASE_RELEASE, bind_caseclaim, &a, err));
 }
 
 static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
-                          struct store_cases_state *out, struct hsu_err *err)
+                          struct store_cases_state *out, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: no read connection");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   int rc = -1;
   sqlite3_stmt *s = stmt(c, Q_CASES_STATE, err);
   if (!s)
@@ -2008,7 +2008,7 @@ out:
 }
 
 static int sq_case_reap(struct store *base, int64_t now, int max_attempts, int *requeued,
-                        int *abandoned, struct hsu_err *err)
+                        int *abandoned, struct sim_err *err)
 {
   struct args a = {.now = now, .n = max_attempts};
   int ab = wexec(base->be, 0, W_CASE_ABANDON, bind_reap, &a, err);
@@ -2042,7 +2042,7 @@ static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
 
 /* Runs one retention statement (bound to v), reporting every removed job. -1 on error. */
 static int retain_run(struct sq *st, int q, int64_t v, const char *why, store_removed_fn cb,
-                      void *ud, int *removed, struct hsu_err *err)
+                      void *ud, int *removed, struct sim_err *err)
 {
   sqlite3_stmt *s = stmt(&st->writer, q, err);
   if (!s)
@@ -2061,7 +2061,7 @@ static int retain_run(struct sq *st, int q, int64_t v, const char *why, store_re
 }
 
 static int sq_retain(struct store *base, int64_t before, int64_t max_bytes, store_removed_fn cb,
-                     void *ud, int *removed, struct hsu_err *err)
+                     void *ud, int *removed, struct sim_err *err)
 {
   struct sq *st = base->be;
   *removed = 0;

@@ -31,7 +31,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "hsu_err.h"
+#include "sim_err.h"
 
 /* One embedded migration (generated from schema/NNN_name.sql by schema/embed_sql.cmake). */
 struct store_migration {
@@ -92,7 +92,7 @@ struct store_claim {
 
 /* Opens (creating if needed) the database at path, applies pending migrations, sets WAL.
  * sync_full: PRAGMA synchronous=FULL (else NORMAL, still safe against a process crash). */
-int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
+int store_open(struct store **out, const char *path, int sync_full, struct sim_err *err);
 /* Checkpoints the WAL (TRUNCATE) and closes every connection. NULL-safe. */
 void store_close(struct store *st);
 /* Keeps the backend's write-ahead log bounded; the server calls it every 0.25 s (srv_pool.c).
@@ -117,7 +117,7 @@ int store_checkpoint(struct store *st, int truncate);
  * with an error naming the flags). */
 typedef void (*store_removed_fn)(void *ud, const char *id, const char *why);
 int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb,
-                 void *ud, int *removed, struct hsu_err *err);
+                 void *ud, int *removed, struct sim_err *err);
 /* SELECT 1 through a read connection: the readiness probe. */
 int store_ping(struct store *st);
 /* The writer can commit now (readiness: no other process holds the write lock; after a failed
@@ -128,14 +128,14 @@ int store_schema_version(struct store *st);
 /* Start-up recovery: jobs left `running` by a crash are re-queued, or failed when their
  * attempts reached max_attempts (with the reason in message and a problem document). */
 int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
-                  struct hsu_err *err);
+                  struct sim_err *err);
 
 /* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed).
  * inputs (here and in store_insert) is JSON text; a backend stores it compactly (SQLite: gzip,
  * RFC 1952, when that is smaller; PostgreSQL may rely on TOAST compression), and every read
  * (store_job_claim, store_job_inputs) returns the same plain JSON text. */
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
-                     const json_t *tags, int priority, int64_t now, struct hsu_err *err);
+                     const json_t *tags, int priority, int64_t now, struct sim_err *err);
 /* An insert for the group-commit thread (store_job_insert_async). The strings and tags are
  * borrowed and must stay valid until done() has been called; done() runs on the store's
  * thread after the commit (rc 0) or failure (rc -1, err filled) and may free the struct. */
@@ -149,7 +149,7 @@ struct store_insert {
    * written in the job's transaction */
   const char *sub_success, *sub_progress, *sub_failed;
   int rc;                            /* out */
-  struct hsu_err err;                /* out */
+  struct sim_err err;                /* out */
   void (*done)(struct store_insert *in, void *ud);
   void *ud;
   struct store_insert *next;         /* queue link (the store's) */
@@ -164,7 +164,7 @@ void store_batch_stats(struct store *st, unsigned long long *batches, unsigned l
 void store_flush(struct store *st);
 
 /* 0 found (out filled, clear it), 1 not found, -1 error. */
-int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
+int store_job_get(struct store *st, const char *id, struct store_job *out, struct sim_err *err);
 
 typedef int (*store_job_fn)(void *ud, const struct store_job *job);
 
@@ -193,7 +193,7 @@ struct store_job_filter {
  * row (0 for an empty page). */
 int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
                     void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
-                    int64_t *last, struct hsu_err *err);
+                    int64_t *last, struct sim_err *err);
 
 /* ---- callbacks (schema/003_callbacks.sql; the sender is server/srv_callback.c) */
 struct store_watch {           /* a subscription still watching its job */
@@ -205,7 +205,7 @@ struct store_watch {           /* a subscription still watching its job */
 void store_watch_clear(struct store_watch *w);
 /* At most max watching subscriptions, oldest first, into out[*n] (clear each). */
 int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
-                      struct hsu_err *err);
+                      struct sim_err *err);
 /* One durable transaction: queues a delivery when url is set (body: the document to POST),
  * sets last_decile when decile >= 0, and stops watching when finish; all of it only while the
  * subscription still watches (and, for decile >= 0, its last_decile is below decile), checked
@@ -213,7 +213,7 @@ int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n
  * queue each event once (the others find it queued: 0, nothing written). */
 int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                   struct hsu_err *err);
+                   struct sim_err *err);
 struct store_delivery {
   int64_t seq;
   char job_id[40];
@@ -230,14 +230,14 @@ void store_delivery_clear(struct store_delivery *d);
  * stays at least once), with PostgreSQL's FOR UPDATE SKIP LOCKED, so several api nodes never
  * claim the same delivery at once. 0 or -1. */
 int store_cb_due(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
-                 int max, int *n, struct hsu_err *err);
+                 int max, int *n, struct sim_err *err);
 /* Records an attempt of the delivery claimed with token: outcome STORE_CB_DELIVERED,
  * STORE_CB_RETRY (at next_attempt) or STORE_CB_GAVE_UP; error: why the attempt failed (NULL
  * when delivered). STORE_OK, STORE_BUSY (the claim's lease ended and another sender holds
  * it: nothing written), STORE_ERR. */
 enum { STORE_CB_DELIVERED = 0, STORE_CB_RETRY, STORE_CB_GAVE_UP };
 int store_cb_done(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
-                  const char *error, int64_t now, struct hsu_err *err);
+                  const char *error, int64_t now, struct sim_err *err);
 /* Deliveries by state: pending, delivered, failed. */
 int store_cb_counts(struct store *st, int64_t counts[3]);
 
@@ -253,10 +253,10 @@ int64_t store_lease(struct store *st);
 /* Renews the lease of job seq held under token until now + lease: STORE_OK, STORE_BUSY (not
  * held under token any more: dismissed, finished, or re-queued by a reaper), STORE_ERR. */
 int store_job_heartbeat(struct store *st, int64_t seq, int64_t token, int64_t now,
-                        struct hsu_err *err);
+                        struct sim_err *err);
 /* Expired leases at now: re-queued (*requeued) or failed as abandoned (*failed). 0 or -1. */
 int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
-               struct hsu_err *err);
+               struct sim_err *err);
 /* Waits up to timeout_ms for new work announced by another process (PostgreSQL NOTIFY):
  * 1 woken, 0 timed out, -1 no notification channel (SQLite, or PostgreSQL unreachable: the
  * caller polls instead). */
@@ -264,7 +264,7 @@ int store_wait_work(struct store *st, int timeout_ms);
 
 /* Claims the queued job of highest priority, then oldest: STORE_OK claimed, STORE_NOT_FOUND
  * nothing queued, STORE_ERR. */
-int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
+int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
 void store_claim_clear(struct store_claim *c);
 int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
 /* Finishing a running job: STORE_OK written, STORE_BUSY refused (dismissed meanwhile, or no
@@ -273,17 +273,17 @@ int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent
  * same etag, a failure with the same message: an earlier try whose COMMIT landed but whose
  * reply was lost) is a no-op that returns STORE_OK. */
 int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
-                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
+                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err);
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
-                   const char *message, int64_t now, struct hsu_err *err);
+                   const char *message, int64_t now, struct sim_err *err);
 /* Puts a running job back in the queue without counting this start (graceful shutdown):
  * STORE_OK, STORE_BUSY (not held under token), STORE_ERR. */
 int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
-                      struct hsu_err *err);
+                      struct sim_err *err);
 /* Dismisses a job: 0 done (*prev = its status before), 1 not found, -1 error. A finished
  * job's result and error are deleted. */
 int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
-                      struct hsu_err *err);
+                      struct sim_err *err);
 
 /* A stored result or error. The strings / bytes are malloc'd (caller frees). */
 struct store_result {
@@ -297,16 +297,16 @@ struct store_result {
 };
 void store_result_clear(struct store_result *r);
 int store_result_get(struct store *st, const char *id, struct store_result *out,
-                     struct hsu_err *err);
+                     struct sim_err *err);
 /* store_result_get without the bytes: status, raw_len, etag, problem, process; gz NULL and
  * gz_len 0 (so a request can decide on its ETag, or share a copy already loaded, without
  * reading megabytes). Same return codes. */
 int store_result_meta(struct store *st, const char *id, struct store_result *out,
-                      struct hsu_err *err);
+                      struct sim_err *err);
 /* A job's document: its process id and resolved inputs (JSON text), both malloc'd and owned by
  * the caller. Returns 0, 1 if there is no such job, -1 on a database error (err filled). */
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
-                     struct hsu_err *err);
+                     struct sim_err *err);
 
 /* Number of jobs per status (counts[STORE_NSTATUS]) and per process/status for metrics. */
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
@@ -319,9 +319,9 @@ int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
  * parts[idx] (a new value; a row that does not parse is skipped and runs again) and counts them in
  * *loaded: 0 or -1. The rows are deleted when the job becomes successful, failed or dismissed. */
 int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
-                   int64_t now, struct hsu_err *err);
+                   int64_t now, struct sim_err *err);
 int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
-                    struct hsu_err *err);
+                    struct sim_err *err);
 
 /* ---- case claims (schema/006_case_claims.sql): each case of a running job made of cases is a
  * claimable unit, so workers on every host (every process on the store) split one job's cases.
@@ -352,22 +352,22 @@ void store_case_claim_clear(struct store_case_claim *c);
  * *opened counts the new rows. STORE_OK, STORE_BUSY (the job is not held under job_token:
  * nothing opened), STORE_ERR. */
 int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
-                     int *opened, struct hsu_err *err);
+                     int *opened, struct sim_err *err);
 /* STORE_OK claimed (out filled, clear it), STORE_NOT_FOUND no queued case, STORE_ERR. */
 int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out,
-                     struct hsu_err *err);
+                     struct sim_err *err);
 /* Ends case idx of job seq held under token: part (JSON text) set = finished (stored in
  * job_cases), NULL = failed (problem: the problem document, message: why; kept for the owner).
  * STORE_OK, STORE_BUSY (not held under token: reaped, or the job finished or was dismissed;
  * nothing written), STORE_ERR. */
 int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
-                      const char *problem, const char *message, int64_t now, struct hsu_err *err);
+                      const char *problem, const char *message, int64_t now, struct sim_err *err);
 /* Renews the case's lease (STORE_OK, STORE_BUSY: no longer held, stop it; STORE_ERR), or gives
  * the case back to the queue without counting the attempt (same codes). */
 int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                         struct hsu_err *err);
+                         struct sim_err *err);
 int store_case_release(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                       struct hsu_err *err);
+                       struct sim_err *err);
 /* How far job seq is, for its owner: *held 1 while the job runs under job_token; *done cases in
  * job_cases; *open rows not finished (queued or running; *queued of them unclaimed); *bad the lowest failed or abandoned
  * case's index (-1 none) with *abandoned 1 for an abandoned one, else its problem and message
@@ -380,22 +380,22 @@ struct store_cases_state {
   char *problem, *message;
 };
 int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
-                      struct store_cases_state *out, struct hsu_err *err);
+                      struct store_cases_state *out, struct sim_err *err);
 /* Expired case leases at now: back to the queue (*requeued) or abandoned (*abandoned) once
  * their attempts reached max_attempts. 0 or -1. */
 int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
-                    struct hsu_err *err);
+                    struct sim_err *err);
 /* Claimable work: queued jobs (*jobs) and queued cases of running jobs (*cases). 0 or -1. */
 int store_claimable(struct store *st, int64_t *jobs, int64_t *cases);
 
 /* Parameter sets. */
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
-                      const char *values, int64_t now, struct hsu_err *err);
+                      const char *values, int64_t now, struct sim_err *err);
 /* Returns a new {"id","kind","name","values","created"(ms)} or NULL with *found = 0/-1. */
 json_t *store_pset_get(struct store *st, const char *id, int *found);
 /* New array of the same objects, oldest first. */
 json_t *store_pset_list(struct store *st);
 /* 0 deleted, 1 not found, -1 error. */
-int store_pset_delete(struct store *st, const char *id, struct hsu_err *err);
+int store_pset_delete(struct store *st, const char *id, struct sim_err *err);
 
 #endif

@@ -47,7 +47,7 @@ static void *inserter_main(void *arg)
     }
     st->qbusy = 1;
     pthread_mutex_unlock(&st->qlock);
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     int ok = st->ops->insert_batch(st, batch, n, &err) == 0;
     atomic_fetch_add(&st->batches, 1);
     atomic_fetch_add(&st->batched, (unsigned long long)n);
@@ -71,7 +71,7 @@ static void *inserter_main(void *arg)
   return NULL;
 }
 
-int store_open(struct store **out, const char *path, int sync_full, struct hsu_err *err)
+int store_open(struct store **out, const char *path, int sync_full, struct sim_err *err)
 {
   *out = NULL;
   struct store *st = NULL;
@@ -83,7 +83,7 @@ int store_open(struct store **out, const char *path, int sync_full, struct hsu_e
   pthread_cond_init(&st->qcond, NULL);
   if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
     store_close(st);
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "cannot start the store's insert thread");
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the store's insert thread");
   }
   st->qthread_started = 1;
   *out = st;
@@ -127,13 +127,13 @@ int store_schema_version(struct store *st)
 }
 
 int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
-                  struct hsu_err *err)
+                  struct sim_err *err)
 {
   return st->ops->recover(st, max_attempts, requeued, failed, err);
 }
 
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
-                     const json_t *tags, int priority, int64_t now, struct hsu_err *err)
+                     const json_t *tags, int priority, int64_t now, struct sim_err *err)
 {
   char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
   struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
@@ -179,39 +179,39 @@ void store_flush(struct store *st)
   pthread_mutex_unlock(&st->qlock);
 }
 
-int store_job_get(struct store *st, const char *id, struct store_job *out, struct hsu_err *err)
+int store_job_get(struct store *st, const char *id, struct store_job *out, struct sim_err *err)
 {
   return st->ops->job_get(st, id, out, err);
 }
 
 int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,
                     int64_t *matched, int *older, int *newer, int64_t *first, int64_t *last,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   return st->ops->job_query(st, f, fn, ud, matched, older, newer, first, last, err);
 }
 
 int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return st->ops->cb_watching(st, out, max, n, err);
 }
 
 int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                   struct hsu_err *err)
+                   struct sim_err *err)
 {
   return st->ops->cb_queue(st, job_id, kind, url, body, now, deadline, finish, decile, err);
 }
 
 int store_cb_due(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
-                 int max, int *n, struct hsu_err *err)
+                 int max, int *n, struct sim_err *err)
 {
   return st->ops->cb_due(st, now, lease_ms, out, max, n, err);
 }
 
 int store_cb_done(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
-                  const char *error, int64_t now, struct hsu_err *err)
+                  const char *error, int64_t now, struct sim_err *err)
 {
   return st->ops->cb_done(st, seq, token, outcome, next_attempt, error, now, err);
 }
@@ -221,7 +221,7 @@ int store_cb_counts(struct store *st, int64_t counts[3])
   return st->ops->cb_counts(st, counts);
 }
 
-int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err)
+int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err)
 {
   return st->ops->job_claim(st, now, out, err);
 }
@@ -232,42 +232,42 @@ int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent
 }
 
 int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
-                      size_t raw_len, const char *etag, int64_t now, struct hsu_err *err)
+                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err)
 {
   return st->ops->job_succeed(st, seq, token, gz, gz_len, raw_len, etag, now, err);
 }
 
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
-                   const char *message, int64_t now, struct hsu_err *err)
+                   const char *message, int64_t now, struct sim_err *err)
 {
   return st->ops->job_fail(st, seq, token, problem, message, now, err);
 }
 
 int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return st->ops->job_requeue(st, seq, token, now, err);
 }
 
-int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err)
+int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev, struct sim_err *err)
 {
   return st->ops->job_dismiss(st, id, now, prev, err);
 }
 
 int store_result_get(struct store *st, const char *id, struct store_result *out,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   return st->ops->result_get(st, id, out, err);
 }
 
 int store_result_meta(struct store *st, const char *id, struct store_result *out,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return st->ops->result_meta(st, id, out, err);
 }
 
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   return st->ops->job_inputs(st, id, process, inputs, err);
 }
@@ -278,19 +278,19 @@ int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])
 }
 
 int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
-                   int64_t now, struct hsu_err *err)
+                   int64_t now, struct sim_err *err)
 {
   return st->ops->case_put(st, seq, token, idx, part, now, err);
 }
 
 int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   return st->ops->cases_get(st, seq, parts, loaded, err);
 }
 
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
-                      const char *values, int64_t now, struct hsu_err *err)
+                      const char *values, int64_t now, struct sim_err *err)
 {
   return st->ops->pset_insert(st, id, kind, name, values, now, err);
 }
@@ -305,7 +305,7 @@ json_t *store_pset_list(struct store *st)
   return st->ops->pset_list(st);
 }
 
-int store_pset_delete(struct store *st, const char *id, struct hsu_err *err)
+int store_pset_delete(struct store *st, const char *id, struct sim_err *err)
 {
   return st->ops->pset_delete(st, id, err);
 }
@@ -321,13 +321,13 @@ int64_t store_lease(struct store *st)
 }
 
 int store_job_heartbeat(struct store *st, int64_t seq, int64_t token, int64_t now,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   return st->ops->job_heartbeat(st, seq, token, now, err);
 }
 
 int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
-               struct hsu_err *err)
+               struct sim_err *err)
 {
   return st->ops->reap(st, now, max_attempts, requeued, failed, err);
 }
@@ -338,13 +338,13 @@ int store_wait_work(struct store *st, int timeout_ms)
 }
 
 int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb,
-                 void *ud, int *removed, struct hsu_err *err)
+                 void *ud, int *removed, struct sim_err *err)
 {
   *removed = 0;
   if (before <= 0 && max_bytes <= 0)
     return STORE_OK;
   if (!st->ops->retain)
-    return hsu_err_set(err, HSU_E_INVALID, NULL,
+    return sim_err_set(err, SIM_E_INVALID, NULL,
                        "this store backend has no retention (--retention, --max-results-bytes)");
   return st->ops->retain(st, before, max_bytes, cb, ud, removed, err);
 }
@@ -352,38 +352,38 @@ int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_remo
 /* ---- case claims */
 
 int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
-                     int *opened, struct hsu_err *err)
+                     int *opened, struct sim_err *err)
 {
   *opened = 0;
   return st->ops->cases_open(st, seq, job_token, n, now, opened, err);
 }
 
 int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   return st->ops->case_claim(st, now, out, err);
 }
 
 int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
-                      const char *problem, const char *message, int64_t now, struct hsu_err *err)
+                      const char *problem, const char *message, int64_t now, struct sim_err *err)
 {
   return st->ops->case_finish(st, seq, idx, token, part, problem, message, now, err);
 }
 
 int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   return st->ops->case_heartbeat(st, seq, idx, token, now, err);
 }
 
 int store_case_release(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   return st->ops->case_release(st, seq, idx, token, now, err);
 }
 
 int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
-                      struct store_cases_state *out, struct hsu_err *err)
+                      struct store_cases_state *out, struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   out->bad = -1;
@@ -391,7 +391,7 @@ int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
 }
 
 int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
-                    struct hsu_err *err)
+                    struct sim_err *err)
 {
   *requeued = *abandoned = 0;
   return st->ops->case_reap(st, now, max_attempts, requeued, abandoned, err);

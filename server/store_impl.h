@@ -21,75 +21,75 @@ struct store_ops {
   int (*writable)(struct store *st);
   int (*schema_version)(struct store *st);
   int (*recover)(struct store *st, int max_attempts, int *requeued, int *failed,
-                 struct hsu_err *err);
+                 struct sim_err *err);
   /* Inserts: store_dispatch.c runs the group commit (store_job_insert_async's thread) and the
    * single insert (store_job_insert) through these two. insert_prepare (optional) readies one
    * insert in the submitting thread, before any lock (SQLite: packs the inputs into be_buf,
    * malloc'd; store_dispatch.c frees it after done()). insert_batch writes n inserts (from
    * `in`, linked by next) in one transaction: 0 committed, -1 rolled back (err filled). */
   void (*insert_prepare)(struct store *st, struct store_insert *in);
-  int (*insert_batch)(struct store *st, struct store_insert *in, int n, struct hsu_err *err);
-  int (*job_get)(struct store *st, const char *id, struct store_job *out, struct hsu_err *err);
+  int (*insert_batch)(struct store *st, struct store_insert *in, int n, struct sim_err *err);
+  int (*job_get)(struct store *st, const char *id, struct store_job *out, struct sim_err *err);
   int (*job_query)(struct store *st, const struct store_job_filter *f, store_job_fn fn, void *ud,
                    int64_t *matched, int *older, int *newer, int64_t *first, int64_t *last,
-                   struct hsu_err *err);
+                   struct sim_err *err);
   int (*cb_watching)(struct store *st, struct store_watch *out, int max, int *n,
-                     struct hsu_err *err);
+                     struct sim_err *err);
   int (*cb_queue)(struct store *st, const char *job_id, const char *kind, const char *url,
                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                  struct hsu_err *err);
+                  struct sim_err *err);
   int (*cb_due)(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
-                int max, int *n, struct hsu_err *err);
+                int max, int *n, struct sim_err *err);
   int (*cb_done)(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
-                 const char *error, int64_t now, struct hsu_err *err);
+                 const char *error, int64_t now, struct sim_err *err);
   int (*cb_counts)(struct store *st, int64_t counts[3]);
-  int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct hsu_err *err);
+  int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
-                     size_t raw_len, const char *etag, int64_t now, struct hsu_err *err);
+                     size_t raw_len, const char *etag, int64_t now, struct sim_err *err);
   int (*job_fail)(struct store *st, int64_t seq, int64_t token, const char *problem,
-                  const char *message, int64_t now, struct hsu_err *err);
+                  const char *message, int64_t now, struct sim_err *err);
   int (*job_requeue)(struct store *st, int64_t seq, int64_t token, int64_t now,
-                     struct hsu_err *err);
-  int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct hsu_err *err);
+                     struct sim_err *err);
+  int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct sim_err *err);
   int (*result_get)(struct store *st, const char *id, struct store_result *out,
-                    struct hsu_err *err);
+                    struct sim_err *err);
   int (*result_meta)(struct store *st, const char *id, struct store_result *out,
-                     struct hsu_err *err);
+                     struct sim_err *err);
   int (*job_inputs)(struct store *st, const char *id, char **process, char **inputs,
-                    struct hsu_err *err);
+                    struct sim_err *err);
   int (*counts)(struct store *st, int64_t counts[STORE_NSTATUS]);
   int (*case_put)(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
-                  int64_t now, struct hsu_err *err);
+                  int64_t now, struct sim_err *err);
   int (*cases_get)(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
-                   struct hsu_err *err);
+                   struct sim_err *err);
   int (*pset_insert)(struct store *st, const char *id, const char *kind, const char *name,
-                     const char *values, int64_t now, struct hsu_err *err);
+                     const char *values, int64_t now, struct sim_err *err);
   json_t *(*pset_get)(struct store *st, const char *id, int *found);
   json_t *(*pset_list)(struct store *st);
-  int (*pset_delete)(struct store *st, const char *id, struct hsu_err *err);
+  int (*pset_delete)(struct store *st, const char *id, struct sim_err *err);
   int (*job_heartbeat)(struct store *st, int64_t seq, int64_t token, int64_t now,
-                       struct hsu_err *err);
+                       struct sim_err *err);
   int (*reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
-              struct hsu_err *err);
+              struct sim_err *err);
   int (*wait_work)(struct store *st, int timeout_ms);
   int (*retain)(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb, void *ud,
-                int *removed, struct hsu_err *err);
+                int *removed, struct sim_err *err);
   /* case claims (store.h) */
   int (*cases_open)(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
-                    int *opened, struct hsu_err *err);
+                    int *opened, struct sim_err *err);
   int (*case_claim)(struct store *st, int64_t now, struct store_case_claim *out,
-                    struct hsu_err *err);
+                    struct sim_err *err);
   int (*case_finish)(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
-                     const char *problem, const char *message, int64_t now, struct hsu_err *err);
+                     const char *problem, const char *message, int64_t now, struct sim_err *err);
   int (*case_heartbeat)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                        struct hsu_err *err);
+                        struct sim_err *err);
   int (*case_release)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
-                      struct hsu_err *err);
+                      struct sim_err *err);
   int (*cases_state)(struct store *st, int64_t seq, int64_t job_token,
-                     struct store_cases_state *out, struct hsu_err *err);
+                     struct store_cases_state *out, struct sim_err *err);
   int (*case_reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
-                   struct hsu_err *err);
+                   struct sim_err *err);
   int (*claimable)(struct store *st, int64_t *jobs, int64_t *cases);
 };
 
@@ -107,7 +107,7 @@ struct store {
 };
 
 /* Backends' constructors (same contract as store_open). */
-int store_sqlite_open(struct store **out, const char *path, int sync_full, struct hsu_err *err);
-int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu_err *err);
+int store_sqlite_open(struct store **out, const char *path, int sync_full, struct sim_err *err);
+int store_pg_open(struct store **out, const char *uri, int sync_full, struct sim_err *err);
 
 #endif

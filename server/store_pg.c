@@ -105,7 +105,7 @@ static void sb_add(struct sbuf *b, const char *s, size_t n)
 }
 
 /* The migration text sql in PostgreSQL's dialect (malloc'd), or NULL with err filled. */
-static char *pg_translate(const char *name, const char *sql, struct hsu_err *err)
+static char *pg_translate(const char *name, const char *sql, struct sim_err *err)
 {
   struct sbuf b = {0};
   const char *p = sql;
@@ -122,7 +122,7 @@ static char *pg_translate(const char *name, const char *sql, struct hsu_err *err
           rep = pg_triggers[i].pg;
       if (!end || !rep) {
         free(b.p);
-        hsu_err_set(err, HSU_E_INTERNAL, NULL,
+        sim_err_set(err, SIM_E_INTERNAL, NULL,
                     "migration %s: trigger %.*s has no PostgreSQL form (store_pg.c pg_triggers)",
                     name, (int)(ne - nm), nm);
         return NULL;
@@ -157,7 +157,7 @@ static char *pg_translate(const char *name, const char *sql, struct hsu_err *err
   }
   if (b.oom || !b.p) {
     free(b.p);
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory translating %s", name);
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory translating %s", name);
     return NULL;
   }
   return b.p;
@@ -469,13 +469,13 @@ static int64_t wall_ms(void)
   return (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
 }
 
-static int pg_err(struct hsu_err *err, PGconn *c, const char *what)
+static int pg_err(struct sim_err *err, PGconn *c, const char *what)
 {
   const char *m = c ? PQerrorMessage(c) : "no connection";
   size_t n = strlen(m);
   while (n && (m[n - 1] == '\n' || m[n - 1] == ' '))
     n--;
-  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: %s: %.*s", what, (int)n, m);
+  return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: %s: %.*s", what, (int)n, m);
 }
 
 static void noop_notice(void *arg, const char *msg)
@@ -486,10 +486,10 @@ static void noop_notice(void *arg, const char *msg)
 
 /* A new connection (keepalives and a TCP user timeout, so a cut link shows as an error within
  * ~10 s rather than a hang), or NULL. */
-static PGconn *pg_connect(struct pg *pg, int durable, struct hsu_err *err)
+static PGconn *pg_connect(struct pg *pg, int durable, struct sim_err *err)
 {
   if (mono_ms() < atomic_load(&pg->next_try)) {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database unreachable (retrying with backoff)");
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "database unreachable (retrying with backoff)");
     return NULL;
   }
   const char *keys[] = {"dbname", "connect_timeout", "keepalives", "keepalives_idle",
@@ -512,7 +512,7 @@ static PGconn *pg_connect(struct pg *pg, int durable, struct hsu_err *err)
   return c;
 }
 
-static struct pgc *conn_get(struct pg *pg, int durable, struct hsu_err *err)
+static struct pgc *conn_get(struct pg *pg, int durable, struct sim_err *err)
 {
   pthread_mutex_lock(&pg->plock);
   struct pgc *c = pg->pool[durable];
@@ -523,7 +523,7 @@ static struct pgc *conn_get(struct pg *pg, int durable, struct hsu_err *err)
     return c;
   c = calloc(1, sizeof *c);
   if (!c) {
-    hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     return NULL;
   }
   c->c = pg_connect(pg, durable, err);
@@ -598,7 +598,7 @@ static void p_b(struct prm *p, const void *b, size_t n)
 }
 
 /* Runs statement q on c. Returns the result (PQclear it) or NULL with err filled. */
-static PGresult *run(struct pgc *c, int q, const struct prm *p, struct hsu_err *err)
+static PGresult *run(struct pgc *c, int q, const struct prm *p, struct sim_err *err)
 {
   if (!c->prepared[q]) {
     char name[16];
@@ -628,7 +628,7 @@ static PGresult *run(struct pgc *c, int q, const struct prm *p, struct hsu_err *
 }
 
 /* A one-off command (BEGIN, COMMIT, ...): 0 or -1. */
-static int cmd(struct pgc *c, const char *sql, struct hsu_err *err)
+static int cmd(struct pgc *c, const char *sql, struct sim_err *err)
 {
   PGresult *r = PQexec(c->c, sql);
   int ok = PQresultStatus(r) == PGRES_COMMAND_OK || PQresultStatus(r) == PGRES_TUPLES_OK;
@@ -639,7 +639,7 @@ static int cmd(struct pgc *c, const char *sql, struct hsu_err *err)
 }
 
 /* Runs q in its own (autocommit) transaction; returns the rows changed or -1. */
-static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct hsu_err *err)
+static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct sim_err *err)
 {
   struct pgc *c = conn_get(pg, durable, err);
   if (!c)
@@ -680,7 +680,7 @@ static void col_copy(char *dst, size_t n, const PGresult *r, int row, int col)
 static const struct store_ops pg_ops;
 static void pg_close(struct store *base);
 
-static int migrate(struct pgc *c, struct hsu_err *err)
+static int migrate(struct pgc *c, struct sim_err *err)
 {
   if (cmd(c, "BEGIN", err) != 0)
     return -1;
@@ -723,13 +723,13 @@ static int migrate(struct pgc *c, struct hsu_err *err)
   return cmd(c, "COMMIT", err);
 }
 
-int store_pg_open(struct store **out, const char *uri, int sync_full, struct hsu_err *err)
+int store_pg_open(struct store **out, const char *uri, int sync_full, struct sim_err *err)
 {
   (void)sync_full; /* durability of commits is the server's synchronous_commit */
   *out = NULL;
   struct pg *pg = calloc(1, sizeof *pg);
   if (!pg)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   pg->base.ops = &pg_ops;
   pg->base.be = pg;
   pg->base.lease_ms = STORE_LEASE_DEFAULT_MS;
@@ -812,7 +812,7 @@ static int pg_schema_version(struct store *base)
 
 /* Runs reap statement q (W_REAP or W_RECOVER: now $1, max attempts $2). */
 static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *requeued,
-                    int *failed, struct hsu_err *err)
+                    int *failed, struct sim_err *err)
 {
   *requeued = *failed = 0;
   struct prm p = {0};
@@ -832,19 +832,19 @@ static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *re
 }
 
 static int pg_recover(struct store *base, int max_attempts, int *requeued, int *failed,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   return reap_run(base->be, W_RECOVER, wall_ms(), max_attempts, requeued, failed, err);
 }
 
 static int pg_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
-                   struct hsu_err *err)
+                   struct sim_err *err)
 {
   return reap_run(base->be, W_REAP, now, max_attempts, requeued, failed, err);
 }
 
 static int pg_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
-                            struct hsu_err *err)
+                            struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -928,7 +928,7 @@ static void job_from_row(const PGresult *r, int i, struct store_job *j)
 }
 
 /* Inserts one job, its tags and its subscription inside c's open transaction. */
-static int insert_one(struct pgc *c, const struct store_insert *in, struct hsu_err *err)
+static int insert_one(struct pgc *c, const struct store_insert *in, struct sim_err *err)
 {
   struct prm p = {0};
   p_s(&p, in->id);
@@ -971,7 +971,7 @@ static int insert_one(struct pgc *c, const struct store_insert *in, struct hsu_e
  * that retry has succeeded, not failed (the job, its tags and its subscription were committed
  * in the one transaction). jobIDs are the server's UUIDs, so the same id with the same inputs is
  * this submission, never another one. */
-static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct hsu_err *err);
+static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct sim_err *err);
 static int insert_landed(struct pg *pg, const struct store_insert *in)
 {
   struct prm p = {0};
@@ -987,7 +987,7 @@ static int insert_landed(struct pg *pg, const struct store_insert *in)
 
 /* One transaction of inserts (n of them from in, linked by next): 0 committed, -1 rolled back. */
 static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
-                           struct hsu_err *err)
+                           struct sim_err *err)
 {
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
@@ -1012,7 +1012,7 @@ static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
 }
 
 /* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
-static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct hsu_err *err)
+static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct sim_err *err)
 {
   struct pgc *c = conn_get(pg, 0, err);
   if (!c)
@@ -1023,7 +1023,7 @@ static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct hsu_er
 }
 
 static int pg_job_get(struct store *base, const char *id, struct store_job *out,
-                      struct hsu_err *err)
+                      struct sim_err *err)
 {
   struct prm p = {0};
   p_s(&p, id);
@@ -1069,7 +1069,7 @@ static int filter_prm(struct prm *p, const struct store_job_filter *f, char **js
 }
 
 static int query_int(struct pgc *c, int q, struct prm *p, int64_t v, int64_t *out,
-                     struct hsu_err *err)
+                     struct sim_err *err)
 {
   p->n = 7;
   if (q != Q_JOBQ_COUNT)
@@ -1084,7 +1084,7 @@ static int query_int(struct pgc *c, int q, struct prm *p, int64_t v, int64_t *ou
 
 static int pg_job_query(struct store *base, const struct store_job_filter *f, store_job_fn fn,
                         void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
-                        int64_t *last, struct hsu_err *err)
+                        int64_t *last, struct sim_err *err)
 {
   struct pg *pg = base->be;
   *matched = 0;
@@ -1095,7 +1095,7 @@ static int pg_job_query(struct store *base, const struct store_job_filter *f, st
   if (filter_prm(&p, f, js) != 0) {
     free(js[0]);
     free(js[1]);
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   struct pgc *c = conn_get(pg, 0, err);
   if (!c) {
@@ -1146,7 +1146,7 @@ end:
       struct store_job j;
       job_from_row(rows, asc ? nr - 1 - k : k, &j);
       if (rc == 0 && fn(ud, &j) != 0)
-        rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+        rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
       store_job_clear(&j);
     }
   }
@@ -1159,7 +1159,7 @@ out:
 }
 
 static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   struct prm p = {0};
@@ -1180,7 +1180,7 @@ static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out
     out->inputs = col_dup(r, 0, 3);
     out->attempts = (int)col_i(r, 0, 4);
     out->token = out->attempts;
-    rc = out->inputs ? STORE_OK : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    rc = out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
   return rc;
@@ -1198,11 +1198,11 @@ static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int p
 }
 
 static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
-                          int64_t *second, struct hsu_err *err);
+                          int64_t *second, struct sim_err *err);
 
 static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
                           size_t gz_len, size_t raw_len, const char *etag, int64_t now,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1216,7 +1216,7 @@ static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const 
 }
 
 static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
-                       const char *message, int64_t now, struct hsu_err *err)
+                       const char *message, int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1229,7 +1229,7 @@ static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const cha
 }
 
 static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1239,7 +1239,7 @@ static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_
 }
 
 static int pg_job_dismiss(struct store *base, const char *id, int64_t now, int *prev,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
@@ -1277,7 +1277,7 @@ out:
 
 /* q: Q_RESULT_GET, or Q_RESULT_META (everything but the gzip bytes) */
 static int result_read(struct pg *pg, int q, const char *id, struct store_result *out,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
   struct prm p = {0};
@@ -1293,14 +1293,14 @@ static int result_read(struct pg *pg, int q, const char *id, struct store_result
       size_t n = 0;
       unsigned char *b = PQunescapeBytea((const unsigned char *)PQgetvalue(r, 0, 1), &n);
       if (!b) {
-        rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+        rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
       } else if (n > 0) {
         out->gz = malloc(n);
         if (out->gz) {
           memcpy(out->gz, b, n);
           out->gz_len = n;
         } else {
-          rc = hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+          rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
         }
       }
       PQfreemem(b);
@@ -1317,19 +1317,19 @@ static int result_read(struct pg *pg, int q, const char *id, struct store_result
 }
 
 static int pg_result_get(struct store *base, const char *id, struct store_result *out,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   return result_read(base->be, Q_RESULT_GET, id, out, err);
 }
 
 static int pg_result_meta(struct store *base, const char *id, struct store_result *out,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   return result_read(base->be, Q_RESULT_META, id, out, err);
 }
 
 static int pg_job_inputs(struct store *base, const char *id, char **process, char **inputs,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   *process = *inputs = NULL;
   struct prm p = {0};
@@ -1341,7 +1341,7 @@ static int pg_job_inputs(struct store *base, const char *id, char **process, cha
   if (PQntuples(r) == 1) {
     *process = col_dup(r, 0, 0);
     *inputs = col_dup(r, 0, 1);
-    rc = *process && *inputs ? 0 : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    rc = *process && *inputs ? 0 : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
   if (rc != 0) {
@@ -1370,7 +1370,7 @@ static int pg_counts(struct store *base, int64_t counts[STORE_NSTATUS])
 /* ---- callbacks (schema/003_callbacks.sql) */
 
 static int pg_cb_watching(struct store *base, struct store_watch *out, int max, int *n,
-                          struct hsu_err *err)
+                          struct sim_err *err)
 {
   *n = 0;
   struct prm p = {0};
@@ -1395,7 +1395,7 @@ static int pg_cb_watching(struct store *base, struct store_watch *out, int max, 
 
 static int pg_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
                        const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                       struct hsu_err *err)
+                       struct sim_err *err)
 {
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
@@ -1432,7 +1432,7 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
 }
 
 static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
-                     struct store_delivery *out, int max, int *n, struct hsu_err *err)
+                     struct store_delivery *out, int max, int *n, struct sim_err *err)
 {
   *n = 0;
   struct prm p = {0};
@@ -1463,7 +1463,7 @@ static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
 }
 
 static int pg_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
-                      int64_t next_attempt, const char *error, int64_t now, struct hsu_err *err)
+                      int64_t next_attempt, const char *error, int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1493,7 +1493,7 @@ static int pg_cb_counts(struct store *base, int64_t counts[3])
 /* ---- cases of a job (schema/004_job_cases.sql) */
 
 static int pg_case_put(struct store *base, int64_t seq, int64_t token, size_t idx,
-                       const char *part, int64_t now, struct hsu_err *err)
+                       const char *part, int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1505,7 +1505,7 @@ static int pg_case_put(struct store *base, int64_t seq, int64_t token, size_t id
 }
 
 static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,
-                        struct hsu_err *err)
+                        struct sim_err *err)
 {
   *loaded = 0;
   struct prm p = {0};
@@ -1529,7 +1529,7 @@ static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
 
 /* Runs a `WITH ... SELECT count(*), ...` write: its first column (rows changed), or -1. */
 static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
-                          int64_t *second, struct hsu_err *err)
+                          int64_t *second, struct sim_err *err)
 {
   struct pgc *c = conn_get(pg, durable, err);
   if (!c)
@@ -1547,7 +1547,7 @@ static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p
 }
 
 static int pg_cases_open(struct store *base, int64_t seq, int64_t job_token, size_t n,
-                         int64_t now, int *opened, struct hsu_err *err)
+                         int64_t now, int *opened, struct sim_err *err)
 {
   (void)now;
   struct prm p = {0};
@@ -1562,7 +1562,7 @@ static int pg_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
 }
 
 static int pg_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
-                         struct hsu_err *err)
+                         struct sim_err *err)
 {
   (void)now;
   memset(out, 0, sizeof *out);
@@ -1584,7 +1584,7 @@ static int pg_case_claim(struct store *base, int64_t now, struct store_case_clai
     col_copy(out->process, sizeof out->process, r, 0, 4);
     out->inputs = col_dup(r, 0, 5);
     out->started = col_i(r, 0, 6);
-    rc = out->inputs ? STORE_OK : hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory");
+    rc = out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
   return rc;
@@ -1592,7 +1592,7 @@ static int pg_case_claim(struct store *base, int64_t now, struct store_case_clai
 
 static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
                           const char *part, const char *problem, const char *message,
-                          int64_t now, struct hsu_err *err)
+                          int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1610,7 +1610,7 @@ static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
 }
 
 static int pg_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
-                             int64_t now, struct hsu_err *err)
+                             int64_t now, struct sim_err *err)
 {
   (void)now;
   struct prm p = {0};
@@ -1622,7 +1622,7 @@ static int pg_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_
 }
 
 static int pg_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
-                           int64_t now, struct hsu_err *err)
+                           int64_t now, struct sim_err *err)
 {
   (void)now;
   struct prm p = {0};
@@ -1634,7 +1634,7 @@ static int pg_case_release(struct store *base, int64_t seq, size_t idx, int64_t 
 }
 
 static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
-                          struct store_cases_state *out, struct hsu_err *err)
+                          struct store_cases_state *out, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, seq);
@@ -1657,14 +1657,14 @@ static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
     }
     rc = 0;
   } else {
-    hsu_err_set(err, HSU_E_INTERNAL, NULL, "database: the cases' state returned no row");
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "database: the cases' state returned no row");
   }
   PQclear(r);
   return rc;
 }
 
 static int pg_case_reap(struct store *base, int64_t now, int max_attempts, int *requeued,
-                        int *abandoned, struct hsu_err *err)
+                        int *abandoned, struct sim_err *err)
 {
   (void)now;
   struct prm p = {0};
@@ -1694,7 +1694,7 @@ static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
 /* ---- parameter sets */
 
 static int pg_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
-                          const char *values, int64_t now, struct hsu_err *err)
+                          const char *values, int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
   p_s(&p, id);
@@ -1744,7 +1744,7 @@ static json_t *pg_pset_list(struct store *base)
   return arr;
 }
 
-static int pg_pset_delete(struct store *base, const char *id, struct hsu_err *err)
+static int pg_pset_delete(struct store *base, const char *id, struct sim_err *err)
 {
   struct prm p = {0};
   p_s(&p, id);
@@ -1755,7 +1755,7 @@ static int pg_pset_delete(struct store *base, const char *id, struct hsu_err *er
 /* ---- retention (store.h): one transaction on a durable connection */
 
 static int retain_run(struct pgc *c, int q, int64_t v, const char *why, store_removed_fn cb,
-                      void *ud, int *removed, struct hsu_err *err)
+                      void *ud, int *removed, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, v);
@@ -1772,7 +1772,7 @@ static int retain_run(struct pgc *c, int q, int64_t v, const char *why, store_re
 }
 
 static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, store_removed_fn cb,
-                     void *ud, int *removed, struct hsu_err *err)
+                     void *ud, int *removed, struct sim_err *err)
 {
   struct pg *pg = base->be;
   *removed = 0;

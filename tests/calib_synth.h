@@ -68,11 +68,11 @@ struct synth_rec {
 /* The motion and the noise-free force of the unit p (f = clean until synth_noise). Returns
  * 0, or 1 with *err set (a record longer than SYNTH_MAX_SAMPLES, or a failed run). */
 static inline int synth_clean(struct synth_rec *out, const struct hsu_params *p, double A,
-                              double f, int cycles, int spc, double rtol, struct hsu_err *err)
+                              double f, int cycles, int spc, double rtol, struct sim_err *err)
 {
   size_t n = (size_t)cycles * (size_t)spc + 1;
   if (cycles < 1 || spc < 1 || n > SYNTH_MAX_SAMPLES) {
-    hsu_err_set(err, HSU_E_LIMIT, NULL, "synthetic record of %zu samples; at most %d", n,
+    sim_err_set(err, SIM_E_LIMIT, NULL, "synthetic record of %zu samples; at most %d", n,
                 SYNTH_MAX_SAMPLES);
     return 1;
   }
@@ -81,7 +81,7 @@ static inline int synth_clean(struct synth_rec *out, const struct hsu_params *p,
     out->z[i] = A * sin(synth_two_pi * f * out->t[i]);
   }
   out->r = (struct hsu_record){out->t, out->z, out->clean, n, f, 1};
-  struct hsu_control c = {0};
+  struct sim_control c = {0};
   c.rtol = rtol;
   if (hsu_record_model(p, &out->r, &c, out->clean, NULL, NULL, err))
     return 1;
@@ -127,18 +127,18 @@ struct synth_lin {
 /* J (and F) at the parameters p with the control's rtol and hsu_record_sens flags. */
 static inline int synth_lin_init(struct synth_lin *L, const struct hsu_params *p,
                                  const struct synth_rec *R, int nrec, const int *param, int np,
-                                 double rtol, int flags, struct hsu_err *err)
+                                 double rtol, int flags, struct sim_err *err)
 {
   static double dF[SYNTH_LIN_MAX_P * SYNTH_MAX_SAMPLES];
   if (np < 1 || np > SYNTH_LIN_MAX_P || nrec < 1 || nrec > SYNTH_LIN_MAX_REC) {
-    hsu_err_set(err, HSU_E_LIMIT, NULL, "synth_lin: %d parameters, %d records", np, nrec);
+    sim_err_set(err, SIM_E_LIMIT, NULL, "synth_lin: %d parameters, %d records", np, nrec);
     return 1;
   }
   L->np = np;
   L->nrec = nrec;
   struct hsu_params q = *p;
   for (int k = 0; k < nrec; k++) {
-    struct hsu_control c = {0};
+    struct sim_control c = {0};
     c.rtol = rtol;
     if (hsu_record_window(&R[k].r, &L->first[k], &L->end[k], err) ||
         hsu_record_sens(p, &R[k].r, param, NULL, (size_t)np, &c, flags, L->F[k], dF, NULL, err))

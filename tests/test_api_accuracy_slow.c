@@ -64,7 +64,7 @@ static json_t *run(const char *name, const char *process, const json_t *inputs,
     json_decref(errs);
     return NULL;
   }
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   double t0 = now();
   json_t *doc = api_execute(process, r, NULL, &err);
   *secs = now() - t0;

@@ -56,7 +56,7 @@ static void csv_shape(const char *text, size_t *lines, int *cols)
 /* Runs a split job case by case and merges; compares the bytes with api_execute. */
 static void check_split(const char *process, const json_t *r, size_t expect_cases)
 {
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *whole = api_execute(process, r, NULL, &e);
   CHECK(whole, "%s runs: %s", process, e.text);
   size_t n = api_case_count(process, r);
@@ -92,7 +92,7 @@ static void test_hsu_sine(void)
   json_t *r = t_resolve("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
                                   "\"frequency\": 1.5}, \"samples_per_cycle\": 100, "
                                   "\"series\": true}");
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute("hsu-sine", r, NULL, &e);
   CHECK(d, "hsu-sine runs: %s", e.text);
   if (!d) {
@@ -200,7 +200,7 @@ static void test_hsu_sweep(void)
                                    "\"cycles\": 2, \"settle_cycles\": 1, "
                                    "\"samples_per_cycle\": 60}");
   check_split("hsu-sweep", r, 4);
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute("hsu-sweep", r, NULL, &e);
   const json_t *cases = json_object_get(d, "cases");
   CHECK(json_array_size(cases) == 4, "4 cases");
@@ -250,7 +250,7 @@ static void test_hsu_fit(void)
   }
   json_t *in = json_pack("{s:{s:o, s:o}}", "data", "z", z, "force", F);
   json_t *r = api_inputs_resolve("hsu-fit", in, NULL, NULL);
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = r ? api_execute("hsu-fit", r, NULL, &e) : NULL;
   CHECK(d, "hsu-fit on data runs: %s", e.text);
   for (int k = 0; d && k < 5; k++)
@@ -309,7 +309,7 @@ static void test_ride(void)
                               "\"duration\": 1, \"output_rate\": 400, \"series\": true}",
              vehicles[v]);
     json_t *r = t_resolve("ride", buf);
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     json_t *d = api_execute("ride", r, NULL, &e);
     CHECK(d, "ride %s on a flat road runs: %s", vehicles[v], e.text);
     if (!d) {
@@ -346,7 +346,7 @@ static void test_ride(void)
 static void test_modes_and_fr(void)
 {
   json_t *r = t_resolve("ride-modes", "{}");
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute("ride-modes", r, NULL, &e);
   const json_t *m = json_object_get(d, "modes");
   CHECK(json_array_size(m) == 8, "8 modes of the 8-DOF bmp1");
@@ -484,7 +484,7 @@ static void test_control(void)
                                    "\"cycles\": 2, \"samples_per_cycle\": 40}");
   struct api_control ctl = {0};
   ctl.progress = on_progress;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute("hsu-sweep", r, &ctl, &e);
   CHECK(d && progress_calls > 0 && progress_ok && last_progress > 99 && last_progress <= 100,
         "progress reported 0..100, increasing (%d calls, last %g)", progress_calls,
@@ -493,7 +493,7 @@ static void test_control(void)
   atomic_int cancel = 1;
   ctl.cancel = &cancel;
   d = api_execute("hsu-sweep", r, &ctl, &e);
-  CHECK(!d && e.code == HSU_E_CANCELLED, "a raised cancel flag stops the sweep (code %d)", e.code);
+  CHECK(!d && e.code == SIM_E_CANCELLED, "a raised cancel flag stops the sweep (code %d)", e.code);
   json_t *p = api_problem_from_err(&e);
   CHECK(p && strcmp(json_string_value(json_object_get(p, "error")), "cancelled") == 0,
         "cancelled problem document");
@@ -505,7 +505,7 @@ static void test_control(void)
   late.deadline = (double)ts.tv_sec + ts.tv_nsec * 1e-9 - 1;
   r = t_resolve("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 1}");
   d = api_execute("ride", r, &late, &e);
-  CHECK(!d && e.code == HSU_E_TIMEOUT, "a past deadline stops the ride run (code %d)", e.code);
+  CHECK(!d && e.code == SIM_E_TIMEOUT, "a past deadline stops the ride run (code %d)", e.code);
   json_decref(r);
 }
 
@@ -533,7 +533,7 @@ static void test_ride_thermal(void)
   json_decref(raw);
   snprintf(buf, sizeof buf, in, ", \"thermal_time_constant\": 0.5", "flat", "");
   json_t *r = t_resolve("ride", buf);
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute("ride", r, NULL, &e);
   CHECK(d, "thermal vehicle on a flat road runs: %s", e.text);
   if (d) {
@@ -587,7 +587,7 @@ static void test_hsu_sine_thermal_units(void)
                       "\"frequency\": 1, \"cycles\": 2}, \"series\": true}"};
   for (int k = 0; k < 2; k++) {
     json_t *r = t_resolve("hsu-sine", in[k]);
-    struct hsu_err e = {0};
+    struct sim_err e = {0};
     json_t *d = r ? api_execute("hsu-sine", r, NULL, &e) : NULL;
     const json_t *u = json_object_get(d, "units");
     const char *ue = json_string_value(json_object_get(u, "gas_hysteresis_energy"));

@@ -174,7 +174,7 @@ static void test_unit_defaults(void)
         sizeof model_1_5 / sizeof model_1_5[0]);
   /* the core's own statement of the same preset */
   struct hsu_params a, b;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   CHECK(api_unit_to_params(u, &a, &err) == 0, "unit converts");
   hsu_params_paper_test_unit(&b);
   CHECK(params_equal(&a, &b), "paper-test-unit equals hsu_params_paper_test_unit()");
@@ -229,7 +229,7 @@ static void test_vehicle_defaults(void)
             at(v, "suspension/damping/4") == 0,
         "bmp1-torsion-bar = MODEL 2.6");
   struct ride_vehicle a, b;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   CHECK(api_vehicle_to_core(v, &a, &err) == 0, "vehicle converts: %s", err.text);
   ride_vehicle_bmp1(&b);
   /* per-station arrays may be given as one value: compare what the model sees */
@@ -576,7 +576,7 @@ static void test_errors(void)
 }
 
 /* A fake store for parameter_set references. */
-static json_t *fake_lookup(void *ud, const char *id, struct hsu_err *err)
+static json_t *fake_lookup(void *ud, const char *id, struct sim_err *err)
 {
   (void)ud;
   if (strcmp(id, "stiff-unit") == 0)
@@ -585,7 +585,7 @@ static json_t *fake_lookup(void *ud, const char *id, struct hsu_err *err)
   if (strcmp(id, "a-road") == 0)
     return json_pack("{s:s, s:{s:s, s:f}}", "kind", "road", "values", "type", "flat", "speed",
                      1.0);
-  hsu_err_set(err, HSU_E_INVALID, NULL, "no such parameter set");
+  sim_err_set(err, SIM_E_INVALID, NULL, "no such parameter set");
   return NULL;
 }
 
@@ -639,8 +639,8 @@ static void test_parameter_sets(void)
 
 static void test_problems(void)
 {
-  struct hsu_err e;
-  hsu_err_set(&e, HSU_E_STROKE, "/inputs/vehicle", "lower chamber volume reached zero");
+  struct sim_err e;
+  sim_err_set(&e, SIM_E_STROKE, "/inputs/vehicle", "lower chamber volume reached zero");
   e.time = 0.25;
   snprintf(e.chamber, sizeof e.chamber, "lower");
   e.station = 3;
@@ -659,11 +659,11 @@ static void test_problems(void)
             strstr(json_string_value(get(p, "detail")), "/inputs/x"),
         "invalid-input problem document");
   json_decref(p);
-  CHECK(api_err_status(HSU_E_INVALID) == 400 && api_err_status(HSU_E_LIMIT) == 400 &&
-            api_err_status(HSU_E_STROKE) == 422 && api_err_status(HSU_E_PRESSURE) == 422 &&
-            api_err_status(HSU_E_SOLVER) == 422 && api_err_status(HSU_E_CANCELLED) == 422 &&
-            api_err_status(HSU_E_TIMEOUT) == 422 && api_err_status(HSU_E_NOMEM) == 503 &&
-            api_err_status(HSU_E_INTERNAL) == 500,
+  CHECK(api_err_status(SIM_E_INVALID) == 400 && api_err_status(SIM_E_LIMIT) == 400 &&
+            api_err_status(SIM_E_STROKE) == 422 && api_err_status(SIM_E_PRESSURE) == 422 &&
+            api_err_status(SIM_E_SOLVER) == 422 && api_err_status(SIM_E_CANCELLED) == 422 &&
+            api_err_status(SIM_E_TIMEOUT) == 422 && api_err_status(SIM_E_NOMEM) == 503 &&
+            api_err_status(SIM_E_INTERNAL) == 500,
         "status table");
   /* deterministic text: reals with 17 digits, compact */
   json_t *d = json_pack("{s:f, s:i}", "a", 0.1, "b", 2);

@@ -27,7 +27,7 @@
 static json_t *run(const char *process, const char *inputs)
 {
   json_t *r = t_resolve(process, inputs);
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *doc = api_execute(process, r, NULL, &err);
   CHECK(doc != NULL, "%s failed: %s %s", process, err.field, err.text);
   json_decref(r);
@@ -134,7 +134,7 @@ static double series_peak(const struct ride_vehicle *veh, double h, double v)
   o.output_rate = 1000.0;
   o.series = 1;
   struct ride_result res;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   if (ride_run(veh, &r, &o, NULL, &res, &err)) {
     CHECK(0, "ride_run over the envelope: %s", err.text);
     return NAN;
@@ -197,7 +197,7 @@ static void test_split_csv(void)
 {
   json_t *r = t_resolve("ride-limit", "{\"roughness\": [0.0254], \"obstacles\": [0.2], "
                                     "\"course_length\": 60, \"speeds\": [3, 6]}");
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *whole = api_execute("ride-limit", r, NULL, &err);
   size_t n = api_case_count("ride-limit", r);
   CHECK(n == 2, "two cases (one per curve point), got %zu", n);

@@ -52,7 +52,7 @@ static int make_record(void)
   struct hsu_params p;
   truth_unit(&p);
   struct hsu_record r = {T, Z, F, N_SAMPLES, 0.0, 1};
-  struct hsu_err e;
+  struct sim_err e;
   if (hsu_record_model(&p, &r, NULL, F, NULL, NULL, &e)) {
     printf("model: %s\n", e.text);
     return -1;
@@ -89,7 +89,7 @@ static json_t *record_rig_values(void)
 }
 
 static json_t *run_job(const char *process, json_t *inputs, const struct api_env *env,
-                       json_t **errors, struct hsu_err *err)
+                       json_t **errors, struct sim_err *err)
 {
   json_t *errs = NULL;
   json_t *res = api_inputs_resolve(process, inputs, env, &errs);
@@ -135,11 +135,11 @@ static const char *metric_names[] = {"rms_error", "nrmse", "r2", "compression_fo
 
 /* a store of one parameter set for {"parameter_set": "rig1"} */
 static json_t *stored;
-static json_t *lookup(void *ud, const char *id, struct hsu_err *err)
+static json_t *lookup(void *ud, const char *id, struct sim_err *err)
 {
   (void)ud;
   if (strcmp(id, "rig1") != 0 || !stored) {
-    hsu_err_set(err, HSU_E_INVALID, NULL, "no such parameter set");
+    sim_err_set(err, SIM_E_INVALID, NULL, "no such parameter set");
     return NULL;
   }
   return json_pack("{s:s, s:O}", "kind", "rig_data", "values", stored);
@@ -147,7 +147,7 @@ static json_t *lookup(void *ud, const char *id, struct hsu_err *err)
 
 static void test_validate_conventions(void)
 {
-  struct hsu_err e;
+  struct sim_err e;
   const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}";
   json_t *si = run_job("hsu-validate",
                        json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data",
@@ -248,7 +248,7 @@ static int has_warning(const json_t *doc, const char *words)
 /* sign plausibility: a forgotten velocity_sign, a force channel of the other sign */
 static void test_warnings(void)
 {
-  struct hsu_err e;
+  struct sim_err e;
   const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}";
   json_t *ok = run_job("hsu-validate",
                        json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data",
@@ -279,7 +279,7 @@ static void test_warnings(void)
 
 static void test_calibrate_conventions(void)
 {
-  struct hsu_err e;
+  struct sim_err e;
   /* start 30 % off on two parameters */
   const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005, "
                      "\"orifice_area\": 2.34e-6, \"gas_precharge_pressure\": 1.61e6}";
@@ -359,7 +359,7 @@ static void expect_invalid(const char *process, json_t *inputs, const char *poin
                            const char *words)
 {
   json_t *errs = NULL;
-  struct hsu_err e;
+  struct sim_err e;
   json_t *doc = run_job(process, inputs, NULL, &errs, &e);
   CHECK(doc == NULL && errs, "%s: accepted, expected an error at %s", process, pointer);
   json_decref(doc);

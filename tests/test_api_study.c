@@ -33,7 +33,7 @@
 
 static json_t *run(const char *process, const json_t *resolved)
 {
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = api_execute(process, resolved, NULL, &e);
   if (!d) {
     printf("test bug: %s failed: %s %s\n", process, e.field, e.text);
@@ -83,7 +83,7 @@ static void check_alone(const json_t *study_in, const json_t *result, size_t c,
   const json_t *cs = json_array_get(json_object_get(result, "cases"), c);
   json_t *alone_r = t_resolve(process, alone_inputs);
   json_t *alone = run(process, alone_r);
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *job = api_case_job("study", study_in, c, &e);
   CHECK(job && strcmp(json_string_value(json_object_get(job, "process")), process) == 0 &&
             json_equal(json_object_get(job, "inputs"), alone_r),
@@ -488,8 +488,8 @@ static void test_failed_case_and_csv(void)
   CHECK(again && json_equal(again, s), "re-resolution is the identity");
   json_decref(again);
   json_decref(errs);
-  struct hsu_err e = {0};
-  CHECK(!api_case_job("study", s, 3, &e) && e.code == HSU_E_INVALID, "case 3 of 3: none");
+  struct sim_err e = {0};
+  CHECK(!api_case_job("study", s, 3, &e) && e.code == SIM_E_INVALID, "case 3 of 3: none");
   CHECK(!api_case_job("hsu-sweep", s, 0, &e), "hsu-sweep's cases are not jobs");
   json_decref(r);
   json_decref(s);
@@ -535,7 +535,7 @@ static void expect_error(const char *inputs, const char *ptr, const char *text)
     CHECK(found, "%s: expected %s \"%s\", got %s", inputs, ptr, text, s ? s : "(valid)");
     free(s);
   }
-  CHECK(api_err_status(HSU_E_INVALID) == 400, "invalid is 400");
+  CHECK(api_err_status(SIM_E_INVALID) == 400, "invalid is 400");
   json_decref(r);
   json_decref(errs);
   json_decref(in);

@@ -33,7 +33,7 @@ static char *run_job(size_t j)
 {
   json_t *in = json_loads(jobs[j][1], 0, NULL);
   json_t *r = in ? api_inputs_resolve(jobs[j][0], in, NULL, NULL) : NULL;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   json_t *d = r ? api_execute(jobs[j][0], r, NULL, &e) : NULL;
   char *s = d ? api_dumps(d) : NULL;
   json_t *pre = api_presets(); /* exercised concurrently too */

@@ -82,7 +82,7 @@ static int make_record(struct rec *out, const struct hsu_params *p, double A, do
     out->z[i] = A * sin(two_pi * f * out->t[i] + phase);
   }
   out->r = (struct hsu_record){out->t, out->z, out->f, n, f, 1};
-  struct hsu_err e;
+  struct sim_err e;
   if (hsu_record_model(p, &out->r, NULL, out->f, NULL, NULL, &e)) {
     printf("model run failed: %s %s\n", e.field, e.text);
     return -1;
@@ -119,7 +119,7 @@ static void test_metrics_offset(void)
   for (size_t i = 0; i < r.n; i++)
     r.f[i] += c;
   struct hsu_validation v;
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(hsu_validate(&p, &r.r, 1, NULL, &v, &e) == 0, "%s", e.text);
   if (!v.rec) {
     rec_free(&r);
@@ -183,7 +183,7 @@ static void test_energy_vs_core(void)
   struct hsu_excitation ex = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                               .cycles = 3, .settle_cycles = 1};
   struct hsu_result res;
-  struct hsu_err e;
+  struct sim_err e;
   memset(&res, 0, sizeof res);
   CHECK(hsu_run(&p, &ex, spc, NULL, &res, &e) == 0, "%s", e.text);
   if (!res.series.n)
@@ -223,7 +223,7 @@ static void test_cycles_crossings(void)
   }
   struct hsu_record r = {t, z, F, n, 0.0, 0};
   struct hsu_cycles c;
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(hsu_record_cycles(&r, &c, &e) == 0, "%s", e.text);
   /* upward crossings of the mid-range zc (the record covers 4 periods, so max/min are zc+-A
    * within the sampling): 2 pi f t + phase = 2 pi k */
@@ -246,11 +246,11 @@ static void test_cycles_crossings(void)
 
 static void expect_err(const struct hsu_record *r, const char *field, const char *words)
 {
-  struct hsu_err e;
+  struct sim_err e;
   memset(&e, 0, sizeof e);
   int rc = hsu_record_check(r, &e);
   CHECK(rc == -1, "expected an error for %s", field);
-  CHECK(e.code == HSU_E_INVALID, "code %d", e.code);
+  CHECK(e.code == SIM_E_INVALID, "code %d", e.code);
   CHECK(!strcmp(e.field, field), "field '%s', expected '%s' (%s)", e.field, field, e.text);
   CHECK(strstr(e.text, words) != NULL, "text '%s' lacks '%s'", e.text, words);
 }
@@ -265,7 +265,7 @@ static void test_bad_data(void)
     F[i] = 2e4 * z[i] + 100 * cos(two_pi * t[i]);
   }
   struct hsu_record good = {t, z, F, n, 0.0, 0};
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(hsu_record_check(&good, &e) == 0, "good record rejected: %s %s", e.field, e.text);
 
   struct hsu_record r = good;
@@ -377,9 +377,9 @@ static void test_identifiability(int flip)
   for (int j = 0; j < 4; j++)
     *hsu_param_ref(&start, fp[j].param) *= flip ? 2.0 - off[j] : off[j];
   struct hsu_calib_result res;
-  struct hsu_err e;
+  struct sim_err e;
   struct prog pg = {0, 1, 0};
-  struct hsu_control ctl = {.progress = on_progress, .progress_ud = &pg};
+  struct sim_control ctl = {.progress = on_progress, .progress_ud = &pg};
   int rc = hsu_calibrate(&start, fp, 4, rr, 3, NULL, &ctl, &res, &e);
   CHECK(rc == 0, "calibrate: %s %s", e.field, e.text);
   if (rc == 0) {
@@ -460,7 +460,7 @@ static void test_degenerate_pair(void)
   struct hsu_params start = truth;
   start.orifice_area *= 1.2;
   struct hsu_calib_result res;
-  struct hsu_err e;
+  struct sim_err e;
   struct hsu_calib_options opt = {.max_iterations = 10};
   int rc = hsu_calibrate(&start, fp, 2, &r.r, 1, &opt, NULL, &res, &e);
   CHECK(rc == 0, "%s %s", e.field, e.text);
@@ -494,7 +494,7 @@ static void test_weighting(void)
   start.orifice_area *= 1.3;
   struct hsu_calib_options opt = {.weighting = HSU_CALIB_WEIGHT_RANGE};
   struct hsu_calib_result res;
-  struct hsu_err e;
+  struct sim_err e;
   int rc = hsu_calibrate(&start, &fp, 1, rr, 2, &opt, NULL, &res, &e);
   CHECK(rc == 0, "%s %s", e.field, e.text);
   if (rc == 0) {
@@ -523,7 +523,7 @@ static void test_calib_errors(void)
     return;
   }
   struct hsu_calib_result res;
-  struct hsu_err e;
+  struct sim_err e;
   struct hsu_calib_free bad = {hsu_param_index("orifice_area"), 3e-6, 1e-5}; /* start outside */
   CHECK(hsu_calibrate(&p, &bad, 1, &r.r, 1, NULL, NULL, &res, &e) == -1, "accepted");
   CHECK(!strcmp(e.field, "/free/orifice_area"), "field %s", e.field);
@@ -542,9 +542,9 @@ static void test_calib_errors(void)
   CHECK(!strcmp(e.field, "/records/0/t"), "field %s", e.field);
   /* cancellation */
   atomic_int cancel = 1;
-  struct hsu_control ctl = {.cancel = &cancel};
+  struct sim_control ctl = {.cancel = &cancel};
   CHECK(hsu_calibrate(&p, &ok, 1, &r.r, 1, NULL, &ctl, &res, &e) == -1, "not cancelled");
-  CHECK(e.code == HSU_E_CANCELLED, "code %d %s", e.code, e.text);
+  CHECK(e.code == SIM_E_CANCELLED, "code %d %s", e.code, e.text);
   /* iteration limit: a result that says so */
   struct hsu_params st = p;
   st.orifice_area *= 1.5;

@@ -100,14 +100,14 @@ int main(void)
   truth.entrained_air = 0.003;
   /* the noise-free records of the truth, once for all seeds (calib_synth.h) */
   for (int k = 0; k < 3; k++) {
-    struct hsu_err e;
+    struct sim_err e;
     CHECK(synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e) == 0, "%s", e.text);
   }
   /* the linear reference (header, (2)): sensitivities at the truth, rtol 1e-8, error control */
   static struct synth_lin L;
   {
     int param[4];
-    struct hsu_err e;
+    struct sim_err e;
     for (int j = 0; j < 4; j++)
       param[j] = hsu_param_index(names4[j]);
     CHECK(synth_lin_init(&L, &truth, R, 3, param, 4, 1e-8, 0, &e) == 0, "%s", e.text);
@@ -125,7 +125,7 @@ int main(void)
       *hsu_param_ref(&start, fp[j].param) *= ((seed + j) % 2) ? 1.05 : 0.95;
     }
     struct hsu_calib_result res;
-    struct hsu_err e;
+    struct sim_err e;
     struct hsu_calib_options opt = {0};
     opt.weighting = HSU_CALIB_WEIGHT_RANGE; /* the noise model of the data (header) */
     if (hsu_calibrate(&start, fp, 4, r, 3, &opt, NULL, &res, &e)) {

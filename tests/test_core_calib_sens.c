@@ -41,7 +41,7 @@
 static void make_record(struct synth_rec *out, const struct hsu_params *p, double A, double f,
                         int cycles, int spc, double noise, uint64_t *rng)
 {
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(synth_clean(out, p, A, f, cycles, spc, 1e-8, &e) == 0, "%s", e.text);
   if (noise > 0.0)
     synth_noise(out, noise, rng);
@@ -116,9 +116,9 @@ static void sens_check(int valved)
     return;
 #endif
   static double F[1000], F0[1000], Fp[1000], Fm[1000], dF[HSU_CALIB_MAX_FREE * 1000];
-  struct hsu_control c = {0};
+  struct sim_control c = {0};
   c.rtol = 1e-6; /* atol_scale 0: the absolute tolerances follow rtol (MODEL 5) */
-  struct hsu_err e;
+  struct sim_err e;
   /* the driver without parameters is hsu_run */
   CHECK(hsu_record_sens(&p, &R.r, NULL, NULL, 0, &c, 0, F0, NULL, NULL, &e) == 0, "%s", e.text);
   CHECK(hsu_record_model(&p, &R.r, &c, F, NULL, NULL, &e) == 0, "%s", e.text);
@@ -134,7 +134,7 @@ static void sens_check(int valved)
 
   size_t first, end;
   CHECK(hsu_record_window(&R.r, &first, &end, &e) == 0, "%s", e.text);
-  struct hsu_control ct = {0};
+  struct sim_control ct = {0};
   ct.rtol = 1e-10; /* and the absolute tolerances 1e-4 of the defaults */
   /* central differences of solutions at rtol 1e-10, step 1e-4 of the parameter */
   static double cd[HSU_CALIB_MAX_FREE * 2][1000];
@@ -207,13 +207,13 @@ static void test_sens_vs_central_differences(void)
 
 /* the cost (sum of squared residuals) of the calibration's records at p, by hsu_validate */
 static double cost_at(const struct hsu_params *p, const struct synth_rec *R, int nr,
-                      const struct hsu_control *c)
+                      const struct sim_control *c)
 {
   struct hsu_record r[3];
   for (int k = 0; k < nr; k++)
     r[k] = R[k].r;
   struct hsu_validation v;
-  struct hsu_err e;
+  struct sim_err e;
   if (hsu_validate(p, r, (size_t)nr, c, &v, &e)) {
     printf("validate: %s\n", e.text);
     return NAN;
@@ -244,14 +244,14 @@ static void test_true_minimum(void)
   start.entrained_air = 0.0; /* on its lower bound: the paper's value */
   start.gas_precharge_pressure = 2.5e6;
   struct hsu_calib_result res;
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(hsu_calibrate(&start, fp, 4, r, 3, NULL, NULL, &res, &e) == 0, "%s", e.text);
   printf("calibration: %s (lmder: %s), %d iterations, %d restarts, %ld sensitivity runs\n",
          res.termination, res.lm_termination, res.iterations, res.restarts,
          res.sensitivity_runs);
   CHECK(res.converged, "%s", res.termination);
   CHECK(res.start[2] > 0.0 && res.start[2] <= 1e-6 * 0.02 * 1.0000001, "start on the bound moved to %.3g", res.start[2]);
-  struct hsu_control c = {0};
+  struct sim_control c = {0};
   c.rtol = HSU_CALIB_RTOL;
   double s0 = cost_at(&res.fitted, R, 3, &c);
   CHECK(fabs(s0 - res.cost) <= 1e-9 * s0, "validate cost %.9g, calibration %.9g", s0, res.cost); /* the same model as the calibration's */

@@ -197,7 +197,7 @@ int main(void)
     struct ride_run_options opt = {.duration = 6.0, .output_rate = 1000.0,
                                    .analysis_start = 3.0, .series = 1};
     struct ride_result rr;
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     ride_vehicle_bmp1(&v);
     ride_suspension_bmp1_hsu(&v.suspension);
     if (variant)

@@ -19,7 +19,7 @@ static const double freqs[7] = {0.5, 1, 1.5, 2, 2.5, 3, 4};
 
 /* (a) with tolerances ctl (NULL: the defaults); the worst deviations from the explicit closed
  * form and from the one with the oil's compressibility */
-static void quasi_static(const struct hsu_params *p, const struct hsu_control *ctl,
+static void quasi_static(const struct hsu_params *p, const struct sim_control *ctl,
                          double *worst_out, double *worst_exact_out, double *zw_out, int *pairs_out)
 {
   const double A = 0.10, f = 0.01;
@@ -98,7 +98,7 @@ static void test_quasi_static(const struct hsu_params *p)
    * 1e-7 (absolute tolerances alike, tenfold below the defaults of MODEL 5; this check was
    * made at rtol 1e-6 when the default was 1e-4) the compressible closed form is met to a
    * few ppm, which shows that the model's quasi-static limit is exactly the closed form. */
-  struct hsu_control tight = {0};
+  struct sim_control tight = {0};
   tight.rtol = 1e-7;
   quasi_static(p, &tight, &w, &we, &zw, &pairs);
   CHECK(we < 2e-5, "(a) rtol 1e-7: spring part vs compressible closed form: worst %.5f %% "
@@ -200,8 +200,8 @@ static double keq_scale(const struct hsu_result *r, double A, int spc)
 static void test_tolerance(const struct hsu_params *p)
 {
   static struct hsu_sweep_case a[35], b[35];
-  struct hsu_err err;
-  struct hsu_control tight = {0};
+  struct sim_err err;
+  struct sim_control tight = {0};
   tight.rtol = 1e-7;      /* default 1e-6 (MODEL 5), tenfold */
   tight.atol_scale = 0.1; /* default absolute tolerances, tenfold */
   int ok = hsu_sweep(p, amps, 5, freqs, 7, 3, 1, 200, NULL, a, &err) == 0 &&
@@ -267,7 +267,7 @@ static void test_tolerance(const struct hsu_params *p)
 static void test_force_velocity(const struct hsu_params *p)
 {
   static struct hsu_sweep_case a[35];
-  struct hsu_err err;
+  struct sim_err err;
   if (hsu_sweep(p, amps, 5, freqs, 7, 3, 1, 200, NULL, a, &err)) {
     CHECK(0, "(e) sweep: %s", err.text);
     return;

@@ -81,13 +81,13 @@ int main(void)
     }
     struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                                .cycles = 2, .settle_cycles = 1};
-    struct hsu_control c = {0};
+    struct sim_control c = {0};
     /* a guard against a hang, not a speed assertion: the slowest run takes about 1.9 s on an
      * idle core (release) and several times that under ASan or a loaded machine, where a 5 s
      * guard turned load into "timeouts" counted against the limit below */
     c.deadline = now() + 60.0;
     struct hsu_result r;
-    struct hsu_err err;
+    struct sim_err err;
     memset(&err, 0, sizeof err);
     double t0 = now();
     int rc = hsu_run(&p, &e, 100, &c, &r, &err);
@@ -96,10 +96,10 @@ int main(void)
       char want[64];
       snprintf(want, sizeof want, "/unit/%s", fields[fi].name);
       n_inv++;
-      if (!(rc == -1 && err.code == HSU_E_INVALID && strcmp(err.field, want) == 0)) {
+      if (!(rc == -1 && err.code == SIM_E_INVALID && strcmp(err.field, want) == 0)) {
         bad_invalid++;
         printf("     case %d: %s invalid, got rc %d %s '%s'\n", i, fields[fi].name, rc,
-               hsu_err_name(err.code), err.field);
+               sim_err_name(err.code), err.field);
       }
       if (rc == 0)
         hsu_result_free(&r);
@@ -135,25 +135,25 @@ int main(void)
     } else {
       n_err[err.code & 15]++;
       int named = err.text[0] != '\0' &&
-                  (err.code == HSU_E_PRESSURE || err.code == HSU_E_SOLVER ||
-                   err.code == HSU_E_TIMEOUT ||
-                   (err.code == HSU_E_STROKE && err.chamber[0] != '\0' && err.time > 0.0 &&
+                  (err.code == SIM_E_PRESSURE || err.code == SIM_E_SOLVER ||
+                   err.code == SIM_E_TIMEOUT ||
+                   (err.code == SIM_E_STROKE && err.chamber[0] != '\0' && err.time > 0.0 &&
                     err.time <= 2.0 / f));
       if (!named) {
         bad_error++;
         printf("     case %d (A %g m, f %g Hz): unexpected error %s '%s' %s\n", i, A, f,
-               hsu_err_name(err.code), err.field, err.text);
-      } else if (err.code != HSU_E_STROKE) {
+               sim_err_name(err.code), err.field, err.text);
+      } else if (err.code != SIM_E_STROKE) {
         printf("     case %d (A %g m, f %g Hz, pt %g Pa, mf %g kg, ff %g N s/m): %s: %s\n", i,
                A, f, p.transition_pressure, p.floating_piston_mass,
-               p.floating_piston_friction, hsu_err_name(err.code), err.text);
+               p.floating_piston_friction, sim_err_name(err.code), err.text);
       }
     }
   }
   printf("     %d ran, %d stroke_exceeded, %d invalid_pressure, %d solver_failure, %d timeout; "
          "slowest run %.2f s\n",
-         n_ok, n_err[HSU_E_STROKE], n_err[HSU_E_PRESSURE], n_err[HSU_E_SOLVER],
-         n_err[HSU_E_TIMEOUT], worst_time);
+         n_ok, n_err[SIM_E_STROKE], n_err[SIM_E_PRESSURE], n_err[SIM_E_SOLVER],
+         n_err[SIM_E_TIMEOUT], worst_time);
   CHECK(bad_result == 0, "random units: every result finite (%d results, %d bad)", n_ok,
         bad_result);
   CHECK(bad_error == 0, "random units: every failure a named runtime error (%d bad)",
@@ -162,9 +162,9 @@ int main(void)
         n_inv, bad_invalid);
   /* the ranges are wide; a few solver failures are allowed (seen: a 11 kHz floating-piston
    * mode with an almost empty upper chamber), a majority of failures would be a regression */
-  CHECK(n_err[HSU_E_SOLVER] + n_err[HSU_E_TIMEOUT] <= 3,
+  CHECK(n_err[SIM_E_SOLVER] + n_err[SIM_E_TIMEOUT] <= 3,
         "random units: at most 3 solver failures or timeouts in 240 runs (%d)",
-        n_err[HSU_E_SOLVER] + n_err[HSU_E_TIMEOUT]);
+        n_err[SIM_E_SOLVER] + n_err[SIM_E_TIMEOUT]);
   printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
   return failures ? 1 : 0;
 }

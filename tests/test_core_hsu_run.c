@@ -28,7 +28,7 @@ static void test_stroke(const struct hsu_params *p0)
 {
   struct hsu_params p = *p0;
   struct hsu_result r;
-  struct hsu_err err;
+  struct sim_err err;
   /* lower chamber: a large upper chamber so that the lower one runs out first */
   p.upper_chamber_volume = 1e-3;
   const double A = 0.2, f = 0.5, w = 2 * M_PI * f;
@@ -37,10 +37,10 @@ static void test_stroke(const struct hsu_params *p0)
   struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f, .cycles = 3,
                              .settle_cycles = 1};
   int rc = hsu_run(&p, &e, 200, NULL, &r, &err);
-  CHECK(rc == -1 && err.code == HSU_E_STROKE && strcmp(err.chamber, "lower") == 0 &&
+  CHECK(rc == -1 && err.code == SIM_E_STROKE && strcmp(err.chamber, "lower") == 0 &&
             fabs(err.time - t_expect) < 1e-6 && r.series.n == 0,
         "A 0.2 m: %s, chamber '%s' at t = %.9f s; closed form (z = %.5f m) %.9f s; '%s'",
-        hsu_err_name(err.code), err.chamber, err.time, zs, t_expect, err.text);
+        sim_err_name(err.code), err.chamber, err.time, zs, t_expect, err.text);
   /* upper chamber, default unit, slow: Vu = V2 - Ap z + Af x(z) with x from the conserved oil
    * mass exp(p/beta)*(V1 + V2 - Ar z + Af x) = (V1 + V2) and p = pg(x) + mf g/Af */
   p = *p0;
@@ -71,7 +71,7 @@ static void test_stroke(const struct hsu_params *p0)
   double tu = asin(lo / A) / wu;
   /* 0.02 Hz: the orifice's pressure drop compresses the upper chamber's oil a little more
    * than quasi-statically (measured 2e-5 of the time); 1e-4 allows for it */
-  CHECK(rc == -1 && err.code == HSU_E_STROKE && strcmp(err.chamber, "upper") == 0 &&
+  CHECK(rc == -1 && err.code == SIM_E_STROKE && strcmp(err.chamber, "upper") == 0 &&
             fabs(err.time - tu) < 1e-4 * tu,
         "A 0.2 m, 0.02 Hz: chamber '%s' at t = %.5f s; quasi-static closed form (z = %.5f m) "
         "%.5f s",
@@ -80,7 +80,7 @@ static void test_stroke(const struct hsu_params *p0)
   double ts[5] = {0, 0.1, 0.2, 0.3, 0.4}, zsm[5] = {-0.17, -0.16, -0.15, -0.14, -0.13};
   struct hsu_excitation es = {.type = HSU_EXC_SAMPLES, .t = ts, .z = zsm, .n = 5};
   rc = hsu_run(p0, &es, 200, NULL, &r, &err);
-  CHECK(rc == -1 && err.code == HSU_E_INVALID &&
+  CHECK(rc == -1 && err.code == SIM_E_INVALID &&
             strcmp(err.field, "/unit/lower_chamber_volume") == 0,
         "record starting at z0 = -0.17 m: '%s' %s", err.field, err.text);
 }
@@ -89,11 +89,11 @@ static void expect_field(const struct hsu_params *p, const struct hsu_excitation
                          int code, const char *field, const char *what)
 {
   struct hsu_result r;
-  struct hsu_err err;
+  struct sim_err err;
   memset(&err, 0, sizeof err);
   int rc = hsu_run(p, e, spc, NULL, &r, &err);
   CHECK(rc == -1 && err.code == code && strcmp(err.field, field) == 0 && r.series.n == 0,
-        "%s: %s '%s' %s", what, hsu_err_name(err.code), err.field, err.text);
+        "%s: %s '%s' %s", what, sim_err_name(err.code), err.field, err.text);
 }
 
 static void test_bad_inputs(const struct hsu_params *p0)
@@ -104,42 +104,42 @@ static void test_bad_inputs(const struct hsu_params *p0)
   for (int k = 0; k < 4; k++) {
     struct hsu_excitation e = base;
     e.amplitude = bad[k];
-    expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/amplitude", "bad amplitude");
+    expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/amplitude", "bad amplitude");
     e = base;
     e.frequency = bad[k];
-    expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/frequency", "bad frequency");
+    expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/frequency", "bad frequency");
   }
   struct hsu_excitation e = base;
   e.cycles = 0;
-  expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/cycles", "cycles 0");
+  expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/cycles", "cycles 0");
   e = base;
   e.settle_cycles = 3;
-  expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/settle_cycles", "settle = cycles");
+  expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/settle_cycles", "settle = cycles");
   e.settle_cycles = -1;
-  expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/settle_cycles", "settle -1");
-  expect_field(p0, &base, 7, HSU_E_INVALID, "/samples_per_cycle", "7 samples per cycle");
+  expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/settle_cycles", "settle -1");
+  expect_field(p0, &base, 7, SIM_E_INVALID, "/samples_per_cycle", "7 samples per cycle");
   e = base;
   e.cycles = 5001; /* 5001*200 + 1 > 1e6 output samples */
-  expect_field(p0, &e, 200, HSU_E_LIMIT, "/excitation/cycles", "too many output samples");
+  expect_field(p0, &e, 200, SIM_E_LIMIT, "/excitation/cycles", "too many output samples");
   e.type = 7;
-  expect_field(p0, &e, 200, HSU_E_INVALID, "/excitation/type", "unknown excitation type");
+  expect_field(p0, &e, 200, SIM_E_INVALID, "/excitation/type", "unknown excitation type");
   struct hsu_params p = *p0;
   p.orifice_area = NAN;
-  expect_field(&p, &base, 200, HSU_E_INVALID, "/unit/orifice_area", "NaN orifice_area");
+  expect_field(&p, &base, 200, SIM_E_INVALID, "/unit/orifice_area", "NaN orifice_area");
   double t[6] = {0, 0.1, 0.2, 0.2, 0.4, 0.5}, z[6] = {0, 0.01, 0.02, 0.01, 0.0, -0.01};
   struct hsu_excitation es = {.type = HSU_EXC_SAMPLES, .t = t, .z = z, .n = 6};
-  expect_field(p0, &es, 200, HSU_E_INVALID, "/excitation/t/3", "t not increasing");
+  expect_field(p0, &es, 200, SIM_E_INVALID, "/excitation/t/3", "t not increasing");
   t[3] = 0.3;
   z[1] = NAN;
-  expect_field(p0, &es, 200, HSU_E_INVALID, "/excitation/z/1", "NaN z");
+  expect_field(p0, &es, 200, SIM_E_INVALID, "/excitation/z/1", "NaN z");
   z[1] = 0.01;
   es.n = 3;
-  expect_field(p0, &es, 200, HSU_E_INVALID, "/excitation/t", "3 samples");
+  expect_field(p0, &es, 200, SIM_E_INVALID, "/excitation/t", "3 samples");
   es.n = 6;
   es.frequency = 1.0; /* 0.5 s record: no whole cycle at 1 Hz */
-  expect_field(p0, &es, 200, HSU_E_INVALID, "/excitation/cycles", "record shorter than a cycle");
+  expect_field(p0, &es, 200, SIM_E_INVALID, "/excitation/cycles", "record shorter than a cycle");
   es.frequency = -1.0;
-  expect_field(p0, &es, 200, HSU_E_INVALID, "/excitation/frequency", "negative frequency");
+  expect_field(p0, &es, 200, SIM_E_INVALID, "/excitation/frequency", "negative frequency");
   struct hsu_result r;
   CHECK(hsu_run(p0, &e, 200, NULL, &r, NULL) == -1, "a failing run with err = NULL returns -1");
   CHECK(hsu_run(p0, NULL, 200, NULL, &r, NULL) == -1, "no excitation returns -1");
@@ -149,13 +149,13 @@ static void test_sweep(const struct hsu_params *p)
 {
   const double amps[3] = {0.04, 0.25, 0.06}, freqs[2] = {1.0, 2.0};
   struct hsu_sweep_case cases[6];
-  struct hsu_err err;
+  struct sim_err err;
   int rc = hsu_sweep(p, amps, 3, freqs, 2, 3, 1, 200, NULL, cases, &err);
   int ok_others = 1;
   for (int c = 0; c < 6; c++) {
     int failing = (c / 2 == 1);
     if (failing)
-      ok_others &= cases[c].status == -1 && cases[c].err.code == HSU_E_STROKE &&
+      ok_others &= cases[c].status == -1 && cases[c].err.code == SIM_E_STROKE &&
                    cases[c].result.series.n == 0;
     else
       ok_others &= cases[c].status == 0 && cases[c].result.series.n == 601 &&
@@ -163,7 +163,7 @@ static void test_sweep(const struct hsu_params *p)
   }
   CHECK(rc == 0 && ok_others,
         "sweep 3x2 with A = 0.25 m failing (%s, '%s' at %.4f s): the other 4 cases ran", 
-        hsu_err_name(cases[2].err.code), cases[2].err.chamber, cases[2].err.time);
+        sim_err_name(cases[2].err.code), cases[2].err.chamber, cases[2].err.time);
   /* a case equals the stand-alone run */
   struct hsu_result r;
   if (t_run_sine(p, 0.06, 2.0, 3, 1, 200, NULL, &r) == 0) {
@@ -195,7 +195,7 @@ static void test_samples(const struct hsu_params *p)
   struct hsu_excitation es = {.type = HSU_EXC_SAMPLES, .t = t, .z = z, .n = N, .frequency = f,
                               .settle_cycles = 1};
   struct hsu_result rs, rr;
-  struct hsu_err err;
+  struct sim_err err;
   int rc = hsu_run(p, &es, 200, NULL, &rs, &err);
   if (rc) {
     CHECK(0, "samples run: %s", err.text);
@@ -286,12 +286,12 @@ static void on_progress(void *ud, double fr)
 static void test_control(const struct hsu_params *p)
 {
   atomic_int flag = 0;
-  struct hsu_control ctl = {0};
+  struct sim_control ctl = {0};
   ctl.cancel = &flag;
   struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = 0.06, .frequency = 1.0,
                              .cycles = 400, .settle_cycles = 1}; /* ~1 s of work */
   struct hsu_result r;
-  struct hsu_err err;
+  struct sim_err err;
   pthread_t th;
   struct canceller c = {&flag, 0.02};
   pthread_create(&th, NULL, cancel_later, &c);
@@ -299,18 +299,18 @@ static void test_control(const struct hsu_params *p)
   int rc = hsu_run(p, &e, 200, &ctl, &r, &err);
   double dt = now() - t0;
   pthread_join(th, NULL);
-  CHECK(rc == -1 && err.code == HSU_E_CANCELLED && r.series.n == 0,
+  CHECK(rc == -1 && err.code == SIM_E_CANCELLED && r.series.n == 0,
         "cancel from another thread after 20 ms: %s after %.3f s wall, at t = %.3f s",
-        hsu_err_name(err.code), dt, err.time);
+        sim_err_name(err.code), dt, err.time);
   /* raised before the start: stops after the first solver step */
   rc = hsu_run(p, &e, 200, &ctl, &r, &err);
-  CHECK(rc == -1 && err.code == HSU_E_CANCELLED && err.time < 1e-3,
+  CHECK(rc == -1 && err.code == SIM_E_CANCELLED && err.time < 1e-3,
         "cancel raised before the run: stopped at t = %.2e s (one step)", err.time);
   atomic_store(&flag, 0);
   ctl.deadline = now() + 0.02;
   rc = hsu_run(p, &e, 200, &ctl, &r, &err);
-  CHECK(rc == -1 && err.code == HSU_E_TIMEOUT, "deadline 20 ms ahead: %s at t = %.3f s",
-        hsu_err_name(err.code), err.time);
+  CHECK(rc == -1 && err.code == SIM_E_TIMEOUT, "deadline 20 ms ahead: %s at t = %.3f s",
+        sim_err_name(err.code), err.time);
   ctl.deadline = 0.0;
   struct prog pr = {0.0, 0, 1};
   ctl.progress = on_progress;
@@ -332,8 +332,8 @@ static void test_control(const struct hsu_params *p)
     hsu_result_free(&cases[k].result);
   atomic_store(&flag, 1);
   rc = hsu_sweep(p, amps, 2, freqs, 2, 3, 1, 200, &ctl, cases, &err);
-  CHECK(rc == -1 && err.code == HSU_E_CANCELLED && cases[0].result.series.n == 0,
-        "cancelled sweep returns -1 (%s), results freed", hsu_err_name(err.code));
+  CHECK(rc == -1 && err.code == SIM_E_CANCELLED && cases[0].result.series.n == 0,
+        "cancelled sweep returns -1 (%s), results freed", sim_err_name(err.code));
 }
 
 /* ---- reentrancy */
@@ -352,7 +352,7 @@ static void *run_job(void *arg)
   p.entrained_air = j->alpha;
   struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = j->A, .frequency = j->f,
                              .cycles = 3, .settle_cycles = 1};
-  struct hsu_err err;
+  struct sim_err err;
   j->rc = hsu_run(&p, &e, 200, NULL, &j->r, &err);
   return NULL;
 }

@@ -165,7 +165,7 @@ static void test_defaults(void)
   ride_suspension_bmp1_hsu(&v.suspension);
   v.suspension.unit.gas_model = HSU_GAS_THERMAL;
   v.suspension.unit.thermal_time_constant = 1.0;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   /* vehicle stations carry the temperature too (tests/test_core_ride_thermal.c) */
   CHECK(ride_vehicle_check(&v, &err) == 0, "(f) a thermal station unit is accepted: %s",
         err.text);

@@ -140,7 +140,7 @@ static void test_params(const struct hsu_params *p0)
       FD(transition_pressure, 0), FD(entrained_air, 1), FD(ambient_pressure, 1),
       FD(gravity, 1),
   };
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(hsu_params_check(p0, &err) == 0, "preset paper-test-unit passes the check");
   const double bad[4] = {NAN, INFINITY, -INFINITY, -1.0};
   int nbad = 0, nok = 0;
@@ -155,7 +155,7 @@ static void test_params(const struct hsu_params *p0)
       int rc = hsu_params_check(&p, &err);
       int expect_fail = k < 4 || !fields[i].zero_ok;
       if (expect_fail) {
-        int good = rc == -1 && err.code == HSU_E_INVALID && strcmp(err.field, want) == 0 &&
+        int good = rc == -1 && err.code == SIM_E_INVALID && strcmp(err.field, want) == 0 &&
                    strstr(err.text, fields[i].name) != NULL;
         if (!good)
           printf("     %s = %g: rc %d field '%s' text '%s'\n", fields[i].name, v, rc,
@@ -199,7 +199,7 @@ static void test_params(const struct hsu_params *p0)
 static void test_spline(void)
 {
   struct hsu_spline s;
-  struct hsu_err err;
+  struct sim_err err;
   /* three knots 0, 1, 2: natural spline's middle curvature m1 = 6*(y2 - 2 y1 + y0)/(4h^2)
    * and, on [0, 1], S = y0 + (y1 - y0 - m1/6) t + m1/6 t^3 */
   const double x3[3] = {0, 1, 2}, y3[3] = {1.0, 3.0, 2.0};
@@ -256,7 +256,7 @@ static void test_spline(void)
   hsu_spline_free(&s);
   const double xb[3] = {0, 1, 1};
   rc = hsu_spline_init(&s, xb, y3, 3, &err);
-  CHECK(rc == -1 && err.code == HSU_E_INVALID, "repeated knot rejected: %s", err.text);
+  CHECK(rc == -1 && err.code == SIM_E_INVALID, "repeated knot rejected: %s", err.text);
 }
 
 /* ---- fit */
@@ -264,7 +264,7 @@ static void test_spline(void)
 static void test_fit(void)
 {
   struct hsu_fit fit;
-  struct hsu_err err;
+  struct sim_err err;
   enum { N = 401 };
   static double z[N], f[N];
   const double a[5] = {500.0, 2e4, 3e5, -1e6, 5e7};

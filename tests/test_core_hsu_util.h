@@ -22,14 +22,14 @@ static inline double t_rel(double a, double b)
 }
 
 static inline int t_run_sine(const struct hsu_params *p, double A, double f, int cycles,
-                             int settle, int spc, const struct hsu_control *ctl,
+                             int settle, int spc, const struct sim_control *ctl,
                              struct hsu_result *r)
 {
   struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                              .cycles = cycles, .settle_cycles = settle};
-  struct hsu_err err;
+  struct sim_err err;
   if (hsu_run(p, &e, spc, ctl, r, &err)) {
-    printf("run A=%g f=%g failed: %s: %s\n", A, f, hsu_err_name(err.code), err.text);
+    printf("run A=%g f=%g failed: %s: %s\n", A, f, sim_err_name(err.code), err.text);
     failures++;
     return -1;
   }

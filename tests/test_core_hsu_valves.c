@@ -20,7 +20,7 @@
  * (f) calibration frees a valve field by its name ("valves/rebound/cracking_pressure"): from a
  *     start 30 % off it recovers the value a noise-free record was made with; a start outside
  *     its bounds is an error naming it by JSON Pointer, "/free/valves~1rebound~1cracking_pressure"
- *     (RFC 6901: the name's '/' escaped as ~1; hsu_ptr_append, also checked on its own).
+ *     (RFC 6901: the name's '/' escaped as ~1; sim_ptr_append, also checked on its own).
  */
 #include <math.h>
 #include <stddef.h>
@@ -72,7 +72,7 @@ static void test_extra_orifice(const struct hsu_params *p0)
    * two right-hand sides agree to rounding, but at the former default rtol 1e-4 rounding-level
    * differences steer the step control differently and the metrics differ by the solver's
    * error (measured 1.6e-4 at 40 mm, 0.5 Hz), which is not what this compares. */
-  struct hsu_control tight = {.rtol = 1e-10, .atol_scale = 1e-4};
+  struct sim_control tight = {.rtol = 1e-10, .atol_scale = 1e-4};
   for (int c = 0; c < 3; c++) {
     struct hsu_result rv, ra;
     if (t_run_sine(&pv, cases[c][0], cases[c][1], 3, 1, 200, &tight, &rv))
@@ -264,7 +264,7 @@ static void test_jacobians(const struct hsu_params *p0)
 static void test_checks(const struct hsu_params *p0)
 {
   struct hsu_params p = *p0;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   set_valve(&p, HSU_VALVE_REBOUND, 1e6, -1.0, 1e-5, 0.7);
   CHECK(hsu_params_check(&p, &err) == -1 && strcmp(err.field, "/valves/rebound/gradient") == 0,
         "(e) a negative gradient is refused naming %s", err.field);
@@ -297,15 +297,15 @@ static void test_calibration(const struct hsu_params *p0)
   start.valves[HSU_VALVE_REBOUND].cracking_pressure = 2.1e6;
   struct hsu_calib_free fp = {k, 1e5, 1e7};
   struct hsu_calib_result res;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   struct hsu_calib_free outside = {k, 1e5, 1e6}; /* the start, 2.1 MPa, lies above */
   CHECK(hsu_calibrate(&start, &outside, 1, &rec, 1, NULL, NULL, &res, &e) == -1 &&
             !strcmp(e.field, "/free/valves~1rebound~1cracking_pressure"),
         "(f) a valve field outside its bounds is named by JSON Pointer: %s", e.field);
   char ptr[16] = "/a";
-  CHECK(hsu_ptr_append(ptr, sizeof ptr, "b/c~d") == 0 && !strcmp(ptr, "/a/b~1c~0d") &&
-            hsu_ptr_append(ptr, sizeof ptr, "~~") == -1 && !strcmp(ptr, "/a/b~1c~0d/~0"),
-        "(f) hsu_ptr_append escapes ~ and / (RFC 6901) and cuts only between escapes: %s", ptr);
+  CHECK(sim_ptr_append(ptr, sizeof ptr, "b/c~d") == 0 && !strcmp(ptr, "/a/b~1c~0d") &&
+            sim_ptr_append(ptr, sizeof ptr, "~~") == -1 && !strcmp(ptr, "/a/b~1c~0d/~0"),
+        "(f) sim_ptr_append escapes ~ and / (RFC 6901) and cuts only between escapes: %s", ptr);
   int rc = hsu_calibrate(&start, &fp, 1, &rec, 1, NULL, NULL, &res, &e);
   CHECK(rc == 0, "(f) calibration runs: %s %s", e.field, e.text);
   if (rc == 0) {
@@ -333,9 +333,9 @@ static void test_vehicle(void)
   road.wavelength = 10.0;
   road.speed = 10.0;
   struct ride_run_options opt = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 1.0};
-  struct hsu_control tight = {.rtol = 1e-10, .atol_scale = 1e-4}; /* as (a): converged runs */
+  struct sim_control tight = {.rtol = 1e-10, .atol_scale = 1e-4}; /* as (a): converged runs */
   struct ride_result ra, rb;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   if (ride_run(&va, &road, &opt, &tight, &ra, &e) || ride_run(&vb, &road, &opt, &tight, &rb, &e)) {
     CHECK(0, "(g) vehicle runs: %s", e.text);
     return;

@@ -34,7 +34,7 @@ static void test_filters(void)
   /* ISO 2631-1 Table 3 (Wk): frequency, weighting factor */
   static const double tab[][2] = {{1.0, 0.482}, {4.0, 0.967}, {6.3, 1.054}, {12.5, 0.902}};
   struct ride_filter f;
-  struct hsu_err e;
+  struct sim_err e;
   CHECK(ride_filter_design(RIDE_WEIGHT_WK, 1000.0, &f, &e) == 0, "Wk design: %s", e.text);
   for (size_t j = 0; j < sizeof tab / sizeof *tab; j++) {
     double d = ride_filter_magnitude(&f, tab[j][0], 1000.0);
@@ -92,7 +92,7 @@ static void test_iso8608(void)
   CHECK(ride_iso8608_gd0('h', &g) == 0 && rel(g, 262144e-6) < 1e-12, "class H gd0 %g", g);
   CHECK(ride_iso8608_gd0('I', &g) == -1, "class I refused");
   struct ride_road_eval *e;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "iso road: %s", err.text);
   /* spatial variance over 20 km (beyond the fade-in) against sum Gd(n_k) dn */
   /* 0.037 m: about 10 samples per shortest wavelength (0.35 m) and incommensurate with it */
@@ -152,7 +152,7 @@ static void test_roads(void)
   ride_vehicle_bmp1(&v);
   struct ride_road r;
   struct ride_road_eval *e;
-  struct hsu_err err;
+  struct sim_err err;
   /* bump under wheel 3 at the time it reaches x0 + L/2 */
   ride_road_defaults(&r, RIDE_ROAD_BUMP);
   r.height = 0.1;
@@ -216,7 +216,7 @@ static void test_static_loads(void)
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
   double W[RIDE_MAX_STATIONS], P0[RIDE_MAX_STATIONS];
-  struct hsu_err err;
+  struct sim_err err;
   for (int type = 0; type < 3; type++) {
     if (type == RIDE_SUSP_HSU)
       ride_suspension_bmp1_hsu(&v.suspension);
@@ -302,7 +302,7 @@ static double min_pivot(const struct ride_modes *md, double complex lam)
 
 static void test_modes(void)
 {
-  struct hsu_err err;
+  struct sim_err err;
   struct ride_modes md;
   struct ride_vehicle v;
   /* decoupled vehicle: equal rates, CG at the stations' centroid */
@@ -440,7 +440,7 @@ static void test_sine_road(void)
   r.speed = 10.0; /* 2 Hz */
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 15.0};
   struct ride_result res;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_run(&v, &r, &o, NULL, &res, &err) == 0, "sine road run: %s", err.text);
   struct ride_fr_options fo;
   ride_fr_defaults(&fo);
@@ -488,7 +488,7 @@ static void test_series_and_contact(void)
   r.speed = 12.0;
   struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 0.4, .series = 1};
   struct ride_result res;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_run(&v, &r, &o, NULL, &res, &err) == 0, "bump run: %s", err.text);
   const struct ride_series *s = &res.series;
   CHECK(s->n == 3001 && s->t[3000] == 3.0, "series length %zu", s->n);
@@ -570,7 +570,7 @@ static void test_series_and_contact(void)
   ride_result_free(&res);
 }
 
-static void expect_field(int rc, const struct hsu_err *e, int code, const char *field)
+static void expect_field(int rc, const struct sim_err *e, int code, const char *field)
 {
   CHECK(rc == -1 && e->code == code && !strcmp(e->field, field), "expected %s (code %d), got rc %d code %d field '%s': %s",
         field, code, rc, e->code, e->field, e->text);
@@ -581,30 +581,30 @@ static void test_bad_input(void)
   struct ride_vehicle v;
   struct ride_road r;
   struct ride_result res;
-  struct hsu_err e;
+  struct sim_err e;
   struct ride_run_options o = {.duration = 1.0, .output_rate = 1000.0};
   ride_road_defaults(&r, RIDE_ROAD_FLAT);
   ride_vehicle_bmp1(&v);
   v.suspension.n_stiffness = 4;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/vehicle/suspension/stiffness");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/vehicle/suspension/stiffness");
   printf("bad input: %s -> %s\n", e.field, e.text);
   ride_vehicle_bmp1(&v);
   v.body_mass = -1.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/vehicle/body_mass");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/vehicle/body_mass");
   printf("bad input: %s -> %s\n", e.field, e.text);
   ride_vehicle_bmp1(&v);
   v.wheel_mass = NAN;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/vehicle/wheel_mass");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/vehicle/wheel_mass");
   ride_vehicle_bmp1(&v);
   v.station_positions[3] = 0.5;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/vehicle/station_positions/3");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/vehicle/station_positions/3");
   ride_vehicle_bmp1(&v);
   v.suspension.damping[2] = -5.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/vehicle/suspension/damping/2");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/vehicle/suspension/damping/2");
   ride_vehicle_bmp1(&v);
   ride_suspension_bmp1_hsu(&v.suspension);
   v.suspension.unit.bulk_modulus = -1.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID,
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID,
                "/vehicle/suspension/unit/bulk_modulus");
   printf("bad input: %s -> %s\n", e.field, e.text);
   ride_vehicle_bmp1(&v);
@@ -614,37 +614,37 @@ static void test_bad_input(void)
   r.z = pz;
   r.n = 4;
   r.speed = 5.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/road/x/2");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/road/x/2");
   printf("bad input: %s -> %s\n", e.field, e.text);
   ride_road_defaults(&r, RIDE_ROAD_SINE);
   r.amplitude = 0.01;
   r.wavelength = 0.0;
   r.speed = 5.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/road/wavelength");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/road/wavelength");
   ride_road_defaults(&r, RIDE_ROAD_FLAT);
   o.duration = 2001.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_LIMIT, "/duration");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_LIMIT, "/duration");
   printf("bad input: %s -> %s\n", e.field, e.text);
   o.duration = 201.0;
   o.series = 1;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_LIMIT, "/duration");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_LIMIT, "/duration");
   o.duration = 1.0;
   o.series = 0;
   o.output_rate = 50.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/output_rate");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/output_rate");
   o.output_rate = 1000.0;
   o.analysis_start = 1.0;
-  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, HSU_E_INVALID, "/analysis_start");
+  expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/analysis_start");
   struct ride_fr_options fo;
   ride_fr_defaults(&fo);
   struct ride_fr_point pt;
-  expect_field(ride_frequency_response_point(&v, &fo, 2.0, NULL, &pt, &e), &e, HSU_E_INVALID, "/speed");
+  expect_field(ride_frequency_response_point(&v, &fo, 2.0, NULL, &pt, &e), &e, SIM_E_INVALID, "/speed");
   fo.speed = 10.0;
-  expect_field(ride_frequency_response_point(&v, &fo, -2.0, NULL, &pt, &e), &e, HSU_E_INVALID,
+  expect_field(ride_frequency_response_point(&v, &fo, -2.0, NULL, &pt, &e), &e, SIM_E_INVALID,
                "/frequencies");
   ride_suspension_bmp1_hsu(&v.suspension);
   double f = 1.0;
-  expect_field(ride_frequency_response_exact(&v, &fo, &f, 1, &pt, &e), &e, HSU_E_INVALID,
+  expect_field(ride_frequency_response_exact(&v, &fo, &f, 1, &pt, &e), &e, SIM_E_INVALID,
                "/vehicle/suspension/type");
 }
 
@@ -680,9 +680,9 @@ static void test_control(void)
   r.speed = 8.0;
   struct ride_run_options o = {.duration = 5.0, .output_rate = 1000.0};
   struct ride_result res;
-  struct hsu_err err;
+  struct sim_err err;
   struct prog p = {.monotonic = 1};
-  struct hsu_control c = {.progress = on_progress, .progress_ud = &p};
+  struct sim_control c = {.progress = on_progress, .progress_ud = &p};
   CHECK(ride_run(&v, &r, &o, &c, &res, &err) == 0, "run with progress: %s", err.text);
   CHECK(p.calls >= 50 && p.monotonic && p.last == 1.0, "progress: %d calls, last %g", p.calls, p.last);
   ride_result_free(&res);
@@ -691,19 +691,19 @@ static void test_control(void)
   c.progress_ud = &p2;
   c.cancel = &flag;
   int rc = ride_run(&v, &r, &o, &c, &res, &err);
-  CHECK(rc == -1 && err.code == HSU_E_CANCELLED && p2.last < 0.52, "cancel: rc %d code %d at %g", rc,
+  CHECK(rc == -1 && err.code == SIM_E_CANCELLED && p2.last < 0.52, "cancel: rc %d code %d at %g", rc,
         err.code, p2.last);
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
-  struct hsu_control d = {.deadline = (double)ts.tv_sec - 1.0};
+  struct sim_control d = {.deadline = (double)ts.tv_sec - 1.0};
   rc = ride_run(&v, &r, &o, &d, &res, &err);
-  CHECK(rc == -1 && err.code == HSU_E_TIMEOUT, "deadline: rc %d code %d", rc, err.code);
+  CHECK(rc == -1 && err.code == SIM_E_TIMEOUT, "deadline: rc %d code %d", rc, err.code);
   struct ride_fr_options fo;
   ride_fr_defaults(&fo);
   fo.speed = 10.0;
   struct ride_fr_point pt;
   struct prog p3 = {.monotonic = 1};
-  struct hsu_control pc = {.progress = on_progress, .progress_ud = &p3};
+  struct sim_control pc = {.progress = on_progress, .progress_ud = &p3};
   CHECK(ride_frequency_response_point(&v, &fo, 3.0, &pc, &pt, &err) == 0, "fr: %s", err.text);
   CHECK(p3.calls >= 50 && p3.monotonic && p3.last == 1.0, "fr progress: %d calls, last %g", p3.calls,
         p3.last);
@@ -716,9 +716,9 @@ static void test_control(void)
         "periods at 0.25 Hz: %d (expected ceil(2.5) + 5)", pt.periods);
   fo.cycles = 20;
   atomic_int now = 1;
-  struct hsu_control cc = {.cancel = &now};
+  struct sim_control cc = {.cancel = &now};
   rc = ride_frequency_response_point(&v, &fo, 3.0, &cc, &pt, &err);
-  CHECK(rc == -1 && err.code == HSU_E_CANCELLED, "fr cancel: rc %d code %d", rc, err.code);
+  CHECK(rc == -1 && err.code == SIM_E_CANCELLED, "fr cancel: rc %d code %d", rc, err.code);
 }
 
 int main(void)

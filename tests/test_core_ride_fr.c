@@ -57,7 +57,7 @@ struct job {
 static void *worker(void *arg)
 {
   struct job *j = arg;
-  struct hsu_err err;
+  struct sim_err err;
   for (int k = j->first; k < NF; k += j->step)
     if (ride_frequency_response_point(j->v, j->o, j->f[k], NULL, &j->out[k], &err))
       j->rc = -1;
@@ -72,7 +72,7 @@ static void test_threads(const struct ride_vehicle *v, const double *f)
   o.speed = 10.0;
   o.settle_time = 2.0; /* the comparison is bitwise: no need for settled values */
   struct ride_fr_point ser[NF], par[NF];
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_frequency_response(v, &o, f, NF, NULL, ser, &err) == 0, "serial: %s", err.text);
   pthread_t th[3];
   struct job jobs[3];
@@ -100,7 +100,7 @@ int main(void)
   for (int j = 0; j < NF; j++)
     f[j] = 0.5 * (j + 1);
   struct ride_fr_point td[NF], ex[NF];
-  struct hsu_err err;
+  struct sim_err err;
   for (int mode = 0; mode < 2; mode++) {
     struct ride_fr_options o;
     ride_fr_defaults(&o);

@@ -72,13 +72,13 @@ static void test_flat(void)
   flat.speed = 10.0;
   for (int c = 0; c < 4; c++) {
     struct ride_road_eval *re;
-    struct hsu_err err;
+    struct sim_err err;
     struct ride_model m;
     CHECK(ride_road_eval_new(&flat, &re, &err) == 0, "flat road");
     CHECK(ride_model_init(&m, &v[c], re, &err) == 0, "%s: %s", names[c], err.text);
     struct still s = {.m = &m};
     ride_model_initial(&m, s.y0);
-    struct hsu_solver_stats st;
+    struct sim_solver_stats st;
     CHECK(ride_integrate(&m, 1000.0, 5001, 0, 0.0, NULL, still_cb, &s, &st, &err) == 0, "%s run: %s",
           names[c], err.text);
     printf("flat road, %-18s: max |mech dev| %.2e, |unit x,v dev| %.2e, |p dev|/p %.2e, "
@@ -124,7 +124,7 @@ static void test_polynomial_equals_torsion_bar(void)
   road.speed = 8.0;
   struct ride_run_options o = {.duration = 4.0, .output_rate = 1000.0};
   struct ride_result A, B;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_run(&tb, &road, &o, NULL, &A, &err) == 0, "tb: %s", err.text);
   CHECK(ride_run(&pl, &road, &o, NULL, &B, &err) == 0, "poly: %s", err.text);
   double d1 = fabs(A.summary.seat_acceleration_rms - B.summary.seat_acceleration_rms) /
@@ -168,7 +168,7 @@ static void test_hsu_linearised_response(void)
   ride_vehicle_bmp1(&v);
   ride_suspension_bmp1_hsu(&v.suspension);
   struct ride_model m;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "hsu model: %s", err.text);
   struct ride_fr_options o;
   ride_fr_defaults(&o);
@@ -195,7 +195,7 @@ static void test_hsu_modes(void)
   ride_vehicle_bmp1(&v);
   ride_suspension_bmp1_hsu(&v.suspension);
   struct ride_modes md;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_modes(&v, &md, &err) == 0, "hsu modes: %s", err.text);
   printf("bmp1 on hsu units: modes (Hz, damped Hz, zeta, MAC)\n");
   for (int j = 0; j < md.n_dof; j++)
@@ -247,12 +247,12 @@ static void test_stroke(void)
     road.speed = vel[c];
     struct ride_run_options o = {.duration = 2.0, .output_rate = 1000.0};
     struct ride_result res;
-    struct hsu_err err;
+    struct sim_err err;
     int rc = ride_run(&v, &road, &o, NULL, &res, &err);
     printf("%.1f m bump at %.0f m/s, V2 %.0e: rc %d, %s (station %d, chamber '%s', t = %.4f s)\n",
            h[c], vel[c], V2[c], rc, err.text, err.station, err.chamber, err.time);
     /* the bump reaches station 1 at t = x0/v: the stroke ends after it */
-    CHECK(rc == -1 && err.code == HSU_E_STROKE && err.station == 1 &&
+    CHECK(rc == -1 && err.code == SIM_E_STROKE && err.station == 1 &&
               !strcmp(err.chamber, chamber[c]) && err.time > road.x0 / road.speed,
           "stroke_exceeded (%s) expected at station 1", chamber[c]);
     if (rc == 0)
@@ -268,7 +268,7 @@ static void test_block_solver(void)
   ride_vehicle_bmp1(&v);
   ride_suspension_bmp1_hsu(&v.suspension);
   struct ride_model m;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
   int n = m.neq;
   double y[128], b[128], x[128];
@@ -323,7 +323,7 @@ static void test_block_matrix(void)
       v.suspension.unit.thermal_time_constant = 1.0;
     }
     struct ride_model m;
-    struct hsu_err err;
+    struct sim_err err;
     CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
     int n = m.neq;
     double y[128], x1[128], x2[128];

@@ -43,7 +43,7 @@ static void test_rms(void)
   r.z = zs;
   r.n = 3001;
   double rms = 0.0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   CHECK(ride_road_rms(&r, L, &rms, &e) == 0, "rms: %s", e.text);
   double exact = A * sqrt((M / 2.0 + 1.0) / (M + 1.0) - 1.0 / ((M + 1.0) * (M + 1.0)));
   CHECK(rel(rms, exact) < 1e-12, "cosine RMS %.17g, discrete closed form %.17g", rms, exact);
@@ -75,7 +75,7 @@ static void test_scale(void)
   base.n_min = 0.05;
   base.gd0 = 1.0; /* any: the scaling takes it out */
   double ref = 0.0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   CHECK(ride_road_rms(&base, 300.0, &ref, &e) == 0, "base rms: %s", e.text);
   const double sig[] = {0.0127, 0.0254, 0.0381, 0.0508, 0.0762, 0.1016};
   for (size_t j = 0; j < sizeof sig / sizeof *sig; j++) {
@@ -121,7 +121,7 @@ static void test_envelope(void)
     struct ride_road r;
     ride_road_half_round(&r, h, x0, R, 2.0);
     struct ride_road_eval *e = NULL;
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     CHECK(ride_road_eval_new(&r, &e, &err) == 0, "eval: %s", err.text);
     if (!e)
       continue;
@@ -159,7 +159,7 @@ static void test_envelope(void)
   /* an envelope that would start before x = 0 is refused naming x0 */
   struct ride_road r;
   ride_road_half_round(&r, 0.6, 0.1, 0.37, 2.0);
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   CHECK(ride_road_check(&r, &err) != 0 && strcmp(err.field, "/x0") == 0, "x0 check: %s",
         err.field);
 }
@@ -176,7 +176,7 @@ static void test_butterworth(void)
    * tolerance of 5 % there. The exact warped form is checked to 1e-12 at every frequency. */
   const double fs = 1000.0, fc = 30.0;
   struct ride_filter f;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   CHECK(ride_butterworth_lowpass(fc, fs, &f, &e) == 0, "design: %s", e.text);
   const double fr[] = {10.0, 30.0, 60.0};
   const double tol[] = {3e-6, 1e-12, 0.05}; /* relative */
@@ -205,12 +205,12 @@ struct fig {
   int fail_code;
 };
 
-static int fig_eval(void *ud, double v, double *value, struct hsu_err *err)
+static int fig_eval(void *ud, double v, double *value, struct sim_err *err)
 {
   struct fig *f = ud;
   f->calls++;
   if (f->fail_above > 0 && v > f->fail_above)
-    return hsu_err_set(err, f->fail_code, "", "failed at %g", v);
+    return sim_err_set(err, f->fail_code, "", "failed at %g", v);
   *value = v * v;
   return 0;
 }
@@ -222,7 +222,7 @@ static void test_search(void)
     speeds[j] = j + 1.0;
   struct ride_limit_point *p = malloc(sizeof *p);
   struct fig f = {0};
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   /* v^2 = 30 at v = 5.477: listed 1..6 (6 runs), then [5, 6] halved while >= 0.05 wide:
    * widths 1, .5, .25, .125, .0625 -> 5 bisections, final width 0.03125 */
   CHECK(ride_limit_search(speeds, 20, 0.05, 30.0, fig_eval, &f, NULL, NULL, p, &e) == 0, "%s",
@@ -241,16 +241,16 @@ static void test_search(void)
   CHECK(p->limited_by == RIDE_LIMITED_BY_MIN_SPEED && isnan(p->limit_speed) && p->n_runs == 1,
         "min_speed %d %g %zu", p->limited_by, p->limit_speed, p->n_runs);
   /* a run that bottoms out above 7.3 m/s counts as over the limit and is reported */
-  struct fig g = {0, 7.3, HSU_E_STROKE};
+  struct fig g = {0, 7.3, SIM_E_STROKE};
   CHECK(ride_limit_search(speeds, 20, 0.05, 1000.0, fig_eval, &g, NULL, NULL, p, &e) == 0, "%s", e.text);
   CHECK(p->limited_by == RIDE_LIMITED_BY_FIGURE && p->limit_speed <= 7.3 &&
-            p->limit_speed + 0.05 > 7.3 && p->runs[7].err.code == HSU_E_STROKE &&
+            p->limit_speed + 0.05 > 7.3 && p->runs[7].err.code == SIM_E_STROKE &&
             isnan(p->runs[7].value),
         "stroke: %d %g", p->limited_by, p->limit_speed);
   /* a solver failure ends the search with its error */
-  struct fig s = {0, 3.5, HSU_E_SOLVER};
+  struct fig s = {0, 3.5, SIM_E_SOLVER};
   CHECK(ride_limit_search(speeds, 20, 0.05, 1000.0, fig_eval, &s, NULL, NULL, p, &e) != 0 &&
-            e.code == HSU_E_SOLVER && p->n_runs == 3,
+            e.code == SIM_E_SOLVER && p->n_runs == 3,
         "solver failure: code %d, runs %zu", e.code, p->n_runs);
   /* bad speeds */
   double bad[] = {1.0, 3.0, 2.0};
@@ -268,7 +268,7 @@ static void test_obstacle_run(void)
   ride_vehicle_bmp1(&v);
   struct ride_limit_options o = {300.0, 1000.0};
   double p1 = 0, p3 = 0, sim = 0;
-  struct hsu_err e = {0};
+  struct sim_err e = {0};
   CHECK(ride_limit_obstacle_run(&v, 0.1, 10.0, 0.37, &o, 3.0, NULL, &p1, NULL, &sim, &e) == 0,
         "%s", e.text);
   CHECK(ride_limit_obstacle_run(&v, 0.3, 10.0, 0.37, &o, 3.0, NULL, &p3, NULL, &sim, &e) == 0,

@@ -13,7 +13,7 @@
  *      transient, time constant about 1.8 s, is below 1e-15) against the transfer function
  *      (K - w^2 M + i w C) X = F (ride_frequency_response_exact) within 1e-6 relative;
  *   4. solver.method: "exact" for a torsion-bar vehicle, "cvode" with unilateral contact or
- *      when HSU_INTEGRATOR_CVODE is asked for; both agree on a profile road within 1e-6
+ *      when SIM_INTEGRATOR_CVODE is asked for; both agree on a profile road within 1e-6
  *      (CVODE at rtol 1e-12).
  */
 #include <complex.h>
@@ -73,7 +73,7 @@ static void single_dof(void)
   struct ride_run_options o = {.duration = 2.0, .output_rate = 1000.0, .analysis_start = 0.0,
                                .series = 1};
   struct ride_result res = {0};
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   CHECK(ride_run(&v, &r, &o, NULL, &res, &err) == 0, "single-DOF run: %s", err.text);
   CHECK(res.solver.method && !strcmp(res.solver.method, "exact"), "method %s",
         res.solver.method ? res.solver.method : "NULL");
@@ -116,7 +116,7 @@ static void against_transfer_function(void)
     o.in_phase = ph;
     o.speed = ph ? 0.0 : 5.0;
     struct ride_fr_point td[NF], ex[NF];
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     CHECK(ride_frequency_response(&v, &o, f, NF, NULL, td, &err) == 0, "fr: %s", err.text);
     CHECK(ride_frequency_response_exact(&v, &o, f, NF, ex, &err) == 0, "exact fr: %s", err.text);
     double worst = 0.0;
@@ -158,8 +158,8 @@ static void methods(void)
   r.speed = 6.0;
   struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 0.0};
   struct ride_result a = {0}, b = {0};
-  struct hsu_err err = {0};
-  struct hsu_control cv = {.integrator = HSU_INTEGRATOR_CVODE, .rtol = 1e-12};
+  struct sim_err err = {0};
+  struct sim_control cv = {.integrator = SIM_INTEGRATOR_CVODE, .rtol = 1e-12};
   CHECK(ride_run(&v, &r, &o, NULL, &a, &err) == 0, "profile exact: %s", err.text);
   CHECK(ride_run(&v, &r, &o, &cv, &b, &err) == 0, "profile cvode: %s", err.text);
   CHECK(a.solver.method && !strcmp(a.solver.method, "exact"), "default method exact");

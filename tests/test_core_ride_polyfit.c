@@ -52,7 +52,7 @@ static void check_run(const char *name, const struct ride_vehicle *v, const stru
   struct ride_run_options opt = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 5.0,
                                  .series = 1};
   struct ride_result r;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int rc = ride_run(v, road, &opt, NULL, &r, &err);
   CHECK(rc == 0, "(b) %s: runs to the end with the range (%s)", name, rc ? err.text : "ok");
   if (rc)
@@ -106,7 +106,7 @@ int main(void)
     return 1;
   size_t a = hr.series.analysed_first, n = hr.series.analysed_last - a + 1;
   struct hsu_fit fit;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   CHECK(hsu_fit_poly(hr.series.z + a, hr.series.force + a, n, 4, &fit, &err) == 0, "fit: %s",
         err.text);
   double lo = hr.series.z[a], hi = lo;
@@ -144,8 +144,8 @@ int main(void)
       printf("     (a) without a range the sine road ran (no failure to name)\n");
       ride_result_free(&r);
     } else {
-      CHECK(err.code != HSU_E_SOLVER || (err.station > 0 && strstr(err.text, "station")),
-            "(a) without a range: %s at t = %.4g s names station %d: %s", hsu_err_name(err.code),
+      CHECK(err.code != SIM_E_SOLVER || (err.station > 0 && strstr(err.text, "station")),
+            "(a) without a range: %s at t = %.4g s names station %d: %s", sim_err_name(err.code),
             err.time, err.station, err.text);
     }
   }

@@ -99,7 +99,7 @@ static void test_iso_grid(void)
   struct ref R;
   ref_init(&R, &r);
   struct ride_road_eval *e;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "iso: %s", err.text);
   const double dt = 1e-3;
   struct ride_road_grid *g = ride_road_grid_new(e, v.station_positions, n, dt);
@@ -210,7 +210,7 @@ static void test_other_grid(void)
   r.x0 = 1.0;
   r.speed = 5.0;
   struct ride_road_eval *e;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "bump: %s", err.text);
   struct ride_road_grid *g = ride_road_grid_new(e, v.station_positions, v.n_stations, 1e-3);
   CHECK(g != NULL, "grid");
@@ -237,7 +237,7 @@ static void test_sine_grid(void)
   r.wavelength = 5.0;
   r.speed = 10.0;
   struct ride_road_eval *e;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "sine: %s", err.text);
   struct ride_road_grid *g = ride_road_grid_new(e, v.station_positions, v.n_stations, 1e-3);
   CHECK(g != NULL, "grid");

@@ -78,7 +78,7 @@ static void test_layout_flat(void)
   ride_road_defaults(&flat, RIDE_ROAD_FLAT);
   flat.speed = 10.0;
   struct ride_road_eval *re;
-  struct hsu_err err;
+  struct sim_err err;
   struct ride_model m;
   CHECK(ride_road_eval_new(&flat, &re, &err) == 0, "flat road");
   CHECK(ride_model_init(&m, &v, re, &err) == 0, "(a) thermal vehicle accepted: %s", err.text);
@@ -87,7 +87,7 @@ static void test_layout_flat(void)
   ride_model_initial(&m, s.y0);
   for (int i = 0; i < m.n; i++)
     CHECK(s.y0[ride_unit_offset(&m, i) + 4] == 293.15, "(a) station %d starts at T0", i + 1);
-  struct hsu_solver_stats st;
+  struct sim_solver_stats st;
   CHECK(ride_integrate(&m, 1000.0, 3001, 0, 0.0, NULL, still_cb, &s, &st, &err) == 0,
         "(a) flat run: %s", err.text);
   printf("(a) flat road, thermal stations: max dev %.2e, |T - T0| %.2e K (%ld steps)\n",
@@ -123,7 +123,7 @@ static void test_jacobian(void)
   sine.wavelength = 5.0;
   sine.speed = 10.0;
   struct ride_road_eval *re;
-  struct hsu_err err;
+  struct sim_err err;
   struct ride_model m;
   CHECK(ride_road_eval_new(&sine, &re, &err) == 0, "sine road");
   CHECK(ride_model_init(&m, &v, re, &err) == 0, "(b) model: %s", err.text);
@@ -270,7 +270,7 @@ static void test_limits(void)
     ride_suspension_bmp1_hsu(&vp.suspension);
     vp.suspension.unit.polytropic_index = ns[c];
     struct ride_result rt, rp;
-    struct hsu_err err;
+    struct sim_err err;
     int ok = ride_run(&vt, &sine, &o, NULL, &rt, &err) == 0;
     CHECK(ok, "(d) thermal tau %g: %s", taus[c], err.text);
     int okp = ride_run(&vp, &sine, &o, NULL, &rp, &err) == 0;
@@ -331,7 +331,7 @@ static void test_mass(void)
   ride_iso8608_gd0('C', &iso.gd0);
   iso.speed = 10.0;
   struct ride_road_eval *re;
-  struct hsu_err err;
+  struct sim_err err;
   CHECK(ride_road_eval_new(&iso, &re, &err) == 0, "iso road");
   for (int c = 0; c < 2; c++) {
     struct ride_vehicle v;
@@ -344,7 +344,7 @@ static void test_mass(void)
     struct ride_model m;
     CHECK(ride_model_init(&m, &v, re, &err) == 0, "(e) model: %s", err.text);
     struct mass_acc a = {.m = &m};
-    struct hsu_solver_stats st;
+    struct sim_solver_stats st;
     CHECK(ride_integrate(&m, 1000.0, 5001, 0, 0.0, NULL, mass_cb, &a, &st, &err) == 0,
           "(e) run: %s", err.text);
     /* The pressure form keeps the mass only to its tolerance: each step's local error in p
@@ -372,7 +372,7 @@ static void test_energy(void)
   struct ride_run_options o = {.duration = 6.0, .output_rate = 1000.0, .analysis_start = 2.0,
                                .series = 1};
   struct ride_result r;
-  struct hsu_err err;
+  struct sim_err err;
   if (ride_run(&v, &sine, &o, NULL, &r, &err)) {
     CHECK(0, "(f) run: %s", err.text);
     return;

@@ -49,7 +49,7 @@ static int count_cb(void *ud, const struct store_job *j)
  * statuses mask (0 any), one process or NULL (any of the processes this file stores), a tag
  * or NULL, seq < before (0 from the newest). *older: a matching row follows the page. */
 static int list_page(struct store *st, unsigned mask, const char *process, const char *tag,
-                     int64_t before, int limit, int64_t acc[2], int *older, struct hsu_err *err)
+                     int64_t before, int limit, int64_t acc[2], int *older, struct sim_err *err)
 {
   struct store_job_filter f = {.status_mask = mask, .tag = tag, .before = before,
                                .limit = limit};
@@ -65,7 +65,7 @@ static int list_page(struct store *st, unsigned mask, const char *process, const
 /* Leases (schema/005_leases.sql): claimed at t, lease 1 s. */
 static void test_leases(struct store *st)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   const int64_t t = 10000;
   store_set_lease(st, 1000);
   CHECK(store_job_insert(st, "lease-1", "hsu-sine", "{}", NULL, 99, t, &err) == 0);
@@ -107,7 +107,7 @@ static void test_leases(struct store *st)
  * with a 60 s lease, which no check here comes near. */
 static void test_leases_dbclock(struct store *st)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   const int64_t t1970 = 10000, t2100 = 4102444800000LL; /* date -u -d 2100-01-01 +%s000 */
   store_set_lease(st, 60000);
   CHECK(store_job_insert(st, "lease-1", "hsu-sine", "{}", NULL, 99, t1970, &err) == 0);
@@ -176,7 +176,7 @@ static void *claimer_main(void *arg)
   struct claimer *cl = arg;
   for (;;) {
     struct store_claim c;
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     int rc = store_job_claim(cl->st, 20000, &c, &err);
     if (rc == STORE_NOT_FOUND)
       break;
@@ -200,7 +200,7 @@ static void *claimer_main(void *arg)
 
 static void test_concurrent_claims(struct store *st)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int64_t before[STORE_NSTATUS], after[STORE_NSTATUS];
   CHECK(store_counts(st, before) == 0);
   /* the 25 page jobs (queued) are drained with them: NCLAIM + 25 claims in all */
@@ -242,7 +242,7 @@ static void *case_claimer_main(void *arg)
   struct case_claimer *cl = arg;
   for (;;) {
     struct store_case_claim c;
-    struct hsu_err err = {0};
+    struct sim_err err = {0};
     int rc = store_case_claim(cl->st, 30000, &c, &err);
     if (rc == STORE_NOT_FOUND)
       break;
@@ -268,7 +268,7 @@ static void *case_claimer_main(void *arg)
 
 static void test_case_claims(struct store *st)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   struct store_claim c;
   int opened = -1;
   int64_t jobs = -1, cases = -1;
@@ -398,7 +398,7 @@ static void removed_cb(void *ud, const char *id, const char *why)
  * "p-" jobs and only finished jobs besides. */
 static void test_retention(struct store *st)
 {
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   struct removed_log l = {0};
   int removed = -1;
   int64_t counts[STORE_NSTATUS];
@@ -444,7 +444,7 @@ static void test_retention(struct store *st)
 static void test_store(const char *db)
 {
   struct store *st = NULL;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   int pg = store_is_uri(db);
   printf("backend: %s\n", pg ? "PostgreSQL" : "SQLite");
   if (!pg)
@@ -674,7 +674,7 @@ static void test_util(void)
 static void test_config(void)
 {
   struct srv_config c;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   setenv("HSUSIM_WORKERS", "3", 1);
   setenv("HSUSIM_CORS_ORIGIN", "http://a.example, http://b.example", 1);
   char *argv1[] = {"hsusimd", NULL};

@@ -85,7 +85,7 @@ static inline void fuzz_check_errors(const json_t *errors, const char *root)
 
 /* A stored parameter set for `{"parameter_set": id}` references: "ps-unit", "ps-vehicle",
  * "ps-road", "ps-loop" (a set that refers to itself: the nesting guard must stop it). */
-static inline json_t *fuzz_lookup(void *ud, const char *id, struct hsu_err *err)
+static inline json_t *fuzz_lookup(void *ud, const char *id, struct sim_err *err)
 {
   (void)ud;
   if (!strcmp(id, "ps-unit"))
@@ -99,7 +99,7 @@ static inline json_t *fuzz_lookup(void *ud, const char *id, struct hsu_err *err)
   if (!strcmp(id, "ps-loop"))
     return json_loads("{\"kind\":\"hsu_unit\",\"values\":{\"parameter_set\":\"ps-loop\"}}", 0,
                       NULL);
-  hsu_err_set(err, HSU_E_INVALID, NULL, "no such parameter set \"%.60s\"", id);
+  sim_err_set(err, SIM_E_INVALID, NULL, "no such parameter set \"%.60s\"", id);
   return NULL;
 }
 

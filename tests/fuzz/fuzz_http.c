@@ -68,7 +68,7 @@ static void start_server(void)
                   NULL};
   int argc = (int)(sizeof argv / sizeof argv[0]) - 1;
   struct srv_config cfg;
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   if (srv_config_parse(&cfg, argc, argv, &err) != 0)
     fuzz_fail("config: %s", err.text);
   if (srv_start(&server, &cfg, &err) != 0)

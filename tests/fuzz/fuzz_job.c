@@ -35,10 +35,10 @@ static void run_cheap(const char *process, const json_t *resolved)
   atomic_int cancel = 0;
   struct api_control ctl = {.cancel = &cancel, .progress = NULL, .progress_ud = NULL,
                             .deadline = mono() + 0.5};
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *res = api_execute(process, resolved, &ctl, &err);
   if (!res) {
-    if (err.code == HSU_OK)
+    if (err.code == SIM_OK)
       fuzz_fail("%s: api_execute failed without an error code", process);
     json_t *p = api_problem_from_err(&err);
     if (!p)

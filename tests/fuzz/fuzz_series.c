@@ -91,7 +91,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fuzz_fail("%s: non-finite number in resolved inputs", process);
   atomic_int cancel = 0;
   struct api_control ctl = {.cancel = &cancel, .deadline = mono() + 0.3};
-  struct hsu_err err = {0};
+  struct sim_err err = {0};
   json_t *res = api_execute(process, r, &ctl, &err);
   if (res) {
     if (fuzz_has_nonfinite(res))
@@ -100,9 +100,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     free(api_result_to_csv(process, res, &n));
     json_decref(res);
   } else {
-    if (err.code == HSU_OK)
+    if (err.code == SIM_OK)
       fuzz_fail("%s: run failed without an error code", process);
-    if (err.code == HSU_E_INTERNAL)
+    if (err.code == SIM_E_INTERNAL)
       fuzz_fail("%s: internal error on accepted inputs: %s", process, err.text);
     json_decref(api_problem_from_err(&err));
   }

@@ -1,29 +1,29 @@
 /*
- * hsu_cvode.h - the one CVODE session of the core (issue 11 item 1) and the settings its
+ * sim_cvode.h - the one CVODE session of the core (issue 11 item 1) and the settings its
  * drivers share: core/hsu_run.c (the unit), core/ride_solve.c (the vehicle) and
  * core/hsu_sens.c (the unit with forward sensitivities, CVODES). Not part of the public
  * interface.
  *
  * A session owns the SUNDIALS context, the state vector, the dense matrix, the linear solver
  * and the CVODE memory, and does in one place what every driver needs around CVode():
- *   setup        hsu_cv_open: method, order, step limits, the caller's RHS, Jacobian, error
+ *   setup        sim_cv_open: method, order, step limits, the caller's RHS, Jacobian, error
  *                weights and root functions (each volume root counted only while it falls),
  *                the linear solver (SUNDIALS' dense LU, or the caller's);
  *   Jacobian     every entry the caller's Jacobian writes is checked: a non-finite one makes
  *                the evaluation fail recoverably (CVODE retries with a smaller step);
  *   messages     SUNDIALS' messages are kept in the session (never printed), an error never
  *                overwritten by a later warning;
- *   control      hsu_cv_check: the cancel flag and the deadline of struct hsu_control;
- *                hsu_cv_progress: the progress callback, at most once per 1 % of the run;
- *   statistics   hsu_cv_stats: CVODE's counters summed over the restarts (hsu_cv_restart);
- *   errors       hsu_cv_error: every run-time error of a driver (stroke_exceeded with its
+ *   control      sim_cv_check: the cancel flag and the deadline of struct sim_control;
+ *                sim_cv_progress: the progress callback, at most once per 1 % of the run;
+ *   statistics   sim_cv_stats: CVODE's counters summed over the restarts (sim_cv_restart);
+ *   errors       sim_cv_error: every run-time error of a driver (stroke_exceeded with its
  *                chamber and station, invalid_pressure, solver_failure, cancelled, timeout)
  *                filled by one function.
  * The drivers keep what differs: the unit steps one internal step at a time with its volume
  * guard, the vehicle runs to each output time and restarts at road breakpoints.
  */
-#ifndef HSU_CVODE_H
-#define HSU_CVODE_H
+#ifndef SIM_CVODE_H
+#define SIM_CVODE_H
 
 #include <cvode/cvode.h>
 #include <sundials/sundials_context.h>
@@ -32,6 +32,7 @@
 #include <sundials/sundials_nvector.h>
 
 #include "hsu.h"
+#include "sim.h"
 
 /* The unit driver's settings, shared by hsu_run.c and the sensitivity driver hsu_sens.c
  * (the two must integrate alike: tests/test_core_calib_sens.c checks bit equality). */
@@ -65,16 +66,16 @@
 /* Adds CVODE's counters of the integrator `mem` (steps, RHS, Jacobian and root-function
  * evaluations, linear setups, error-test and nonlinear failures, nonlinear iterations) to *st.
  * Every counter that can be read is added; returns 0, or the first negative CVODE flag. */
-int hsu_cvode_add_stats(void *mem, struct hsu_solver_stats *st);
+int sim_cvode_add_stats(void *mem, struct sim_solver_stats *st);
 
 /* The tolerances of a run (MODEL 5): rtol = ctl->rtol or rtol_default; absolute tolerances =
  * the driver's defaults times *ascale, ascale = ctl->atol_scale or, when that is 0, rtol over
  * rtol_default (the absolute tolerances follow rtol); both times ctl->tol_factor (0 = 1).
- * Returns 0, or -1 with HSU_E_INVALID naming "/solver/rtol", "/solver/atol_scale" or
+ * Returns 0, or -1 with SIM_E_INVALID naming "/solver/rtol", "/solver/atol_scale" or
  * "/solver" (the limits: rtol [1e-14, 0.1] as CVODE's arithmetic allows, atol_scale
  * (0, 1e6], a factor in (0, 1] that keeps rtol >= 1e-16). ctl may be NULL. */
-int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *rtol,
-                   double *ascale, struct hsu_err *err);
+int sim_tolerances(const struct sim_control *ctl, double rtol_default, double *rtol,
+                   double *ascale, struct sim_err *err);
 
 /* ---- the session */
 
@@ -84,7 +85,7 @@ int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *r
 
 /* What a session integrates and how. Callbacks get `ud`; the Jacobian writes a dense
  * neq x neq SUNMatrix, which CVODE zeroes before every call (its nonzeros suffice). */
-struct hsu_cv_setup {
+struct sim_cv_setup {
   int neq;                  /* states */
   int lmm;                  /* CV_BDF or CV_ADAMS */
   int max_order;            /* > 0: CVodeSetMaxOrd (the drivers say why theirs) */
@@ -104,63 +105,63 @@ struct hsu_cv_setup {
   void *ud;
 };
 
-struct hsu_cv {
+struct sim_cv {
   void *mem;                /* the CVODE memory (callers may read it, set stop times) */
   N_Vector y;               /* the solution at CVode's last return */
   /* private */
   SUNContext sctx;
   SUNMatrix A;
   SUNLinearSolver LS;
-  struct hsu_cv_setup o;
-  const struct hsu_control *ctl;
-  struct hsu_solver_stats before; /* counters of the integrations before the last restart */
+  struct sim_cv_setup o;
+  const struct sim_control *ctl;
+  struct sim_solver_stats before; /* counters of the integrations before the last restart */
   double last_progress;     /* fraction last reported, -1 before the first */
   int sun_code;             /* last SUNDIALS error or warning code */
   char sun_msg[160];        /* its message, "function: text" */
 };
 
 /* Opens a session for o (copied) under ctl (may be NULL; borrowed for the session's life).
- * Returns 0, or -1 with err filled (HSU_E_NOMEM, HSU_E_INTERNAL); s is closable either way. */
-int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu_control *ctl,
-                struct hsu_err *err);
+ * Returns 0, or -1 with err filled (SIM_E_NOMEM, SIM_E_INTERNAL); s is closable either way. */
+int sim_cv_open(struct sim_cv *s, const struct sim_cv_setup *o, const struct sim_control *ctl,
+                struct sim_err *err);
 
 /* Frees everything a session holds; NULL-safe, idempotent. */
-void hsu_cv_close(struct hsu_cv *s);
+void sim_cv_close(struct sim_cv *s);
 
 /* Restarts the multistep method at t from the state in s->y (CVodeReInit), keeping the
- * counters for hsu_cv_stats. Returns the CVODE flag. */
-int hsu_cv_restart(struct hsu_cv *s, double t);
+ * counters for sim_cv_stats. Returns the CVODE flag. */
+int sim_cv_restart(struct sim_cv *s, double t);
 
 /* Adds the session's counters (all integrations since the open) to *st. Returns 0, or the
  * first negative CVODE flag (the counters that could be read are added). */
-int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st);
+int sim_cv_stats(const struct sim_cv *s, struct sim_solver_stats *st);
 
-/* A CVODE call that fails only on a bug: 0 for flag >= 0, else -1 with HSU_E_INTERNAL naming
+/* A CVODE call that fails only on a bug: 0 for flag >= 0, else -1 with SIM_E_INTERNAL naming
  * what was called and SUNDIALS' message. */
-int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err *err);
+int sim_cv_ok(const struct sim_cv *s, int flag, const char *what, struct sim_err *err);
 
 /* The driver's user data (setup's ud) inside a callback the driver registered on s->mem
  * itself (CVODES's sensitivity right-hand side), which CVODE calls with the session's. */
-void *hsu_cv_ud(void *cvode_user_data);
+void *sim_cv_ud(void *cvode_user_data);
 
 /* The last SUNDIALS message ("" if none). */
-const char *hsu_cv_message(const struct hsu_cv *s);
+const char *sim_cv_message(const struct sim_cv *s);
 
 /* The run's control at simulated time t, s: the cancel flag, then (clock nonzero) the
- * deadline. Returns 0, or -1 with HSU_E_CANCELLED / HSU_E_TIMEOUT in err. */
-int hsu_cv_check(struct hsu_cv *s, double t, int clock, struct hsu_err *err);
+ * deadline. Returns 0, or -1 with SIM_E_CANCELLED / SIM_E_TIMEOUT in err. */
+int sim_cv_check(struct sim_cv *s, double t, int clock, struct sim_err *err);
 
 /* Reports the fraction fr (0..1) of the run done to the progress callback, if any, when it
  * moved at least 1 % since the last report or force is set. */
-void hsu_cv_progress(struct hsu_cv *s, double fr, int force);
+void sim_cv_progress(struct sim_cv *s, double fr, int force);
 
 /* Volumes of a unit in the order of its root functions (MODEL 3): 0 upper, 1 lower, 2 gas. */
-extern const char *const hsu_cv_chamber[3];
+extern const char *const sim_cv_chamber[3];
 
 /* Fills a run-time error: code, text (printf), time t (s), station (1-based in a vehicle, 0
- * for the unit alone) and chamber (0..2 of hsu_cv_chamber for HSU_E_STROKE, -1 none); no
+ * for the unit alone) and chamber (0..2 of sim_cv_chamber for SIM_E_STROKE, -1 none); no
  * field. Returns -1. err may be NULL. */
-int hsu_cv_error(struct hsu_err *err, int code, double t, int station, int chamber,
+int sim_cv_error(struct sim_err *err, int code, double t, int station, int chamber,
                  const char *fmt, ...) __attribute__((format(printf, 6, 7)));
 
 #endif

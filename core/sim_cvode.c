@@ -1,6 +1,6 @@
-/* hsu_cvode.c - the core's one CVODE session and the helpers its drivers share (see
- * hsu_cvode.h). */
-#include "hsu_cvode.h"
+/* sim_cvode.c - the core's one CVODE session and the helpers its drivers share (see
+ * sim_cvode.h). */
+#include "sim_cvode.h"
 
 #include <math.h>
 #include <nvector/nvector_serial.h>
@@ -11,9 +11,9 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <time.h>
 
-#include "hsu_err.h"
+#include "sim_err.h"
 
-int hsu_cvode_add_stats(void *mem, struct hsu_solver_stats *st)
+int sim_cvode_add_stats(void *mem, struct sim_solver_stats *st)
 {
   int first = 0;
   long v;
@@ -37,20 +37,20 @@ int hsu_cvode_add_stats(void *mem, struct hsu_solver_stats *st)
   return first;
 }
 
-int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *rtol,
-                   double *ascale, struct hsu_err *err)
+int sim_tolerances(const struct sim_control *ctl, double rtol_default, double *rtol,
+                   double *ascale, struct sim_err *err)
 {
   double r = (ctl && ctl->rtol != 0.0) ? ctl->rtol : rtol_default;
   double f = (ctl && ctl->tol_factor != 0.0) ? ctl->tol_factor : 1.0;
   if (!isfinite(r) || r < 1e-14 || r > 0.1)
-    return hsu_err_set(err, HSU_E_INVALID, "/solver/rtol", "rtol = %g must be in [1e-14, 0.1]",
+    return sim_err_set(err, SIM_E_INVALID, "/solver/rtol", "rtol = %g must be in [1e-14, 0.1]",
                        r);
   double a = (ctl && ctl->atol_scale != 0.0) ? ctl->atol_scale : r / rtol_default;
   if (!isfinite(a) || !(a > 0.0) || a > 1e6)
-    return hsu_err_set(err, HSU_E_INVALID, "/solver/atol_scale",
+    return sim_err_set(err, SIM_E_INVALID, "/solver/atol_scale",
                        "atol_scale = %g must be in (0, 1e6]", a);
   if (!isfinite(f) || !(f > 0.0) || f > 1.0 || r * f < 1e-16)
-    return hsu_err_set(err, HSU_E_INVALID, "/solver",
+    return sim_err_set(err, SIM_E_INVALID, "/solver",
                        "tolerance factor %g on rtol %g must be in (0, 1] and keep rtol >= 1e-16",
                        f, r);
   *rtol = r * f;
@@ -60,19 +60,19 @@ int hsu_tolerances(const struct hsu_control *ctl, double rtol_default, double *r
 
 /* ---- the session */
 
-const char *const hsu_cv_chamber[3] = {"upper", "lower", "gas"};
+const char *const sim_cv_chamber[3] = {"upper", "lower", "gas"};
 
 /* CVODE calls these with the session as user data; they call the driver's with its own. */
 static int s_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 {
-  struct hsu_cv *s = ud;
+  struct sim_cv *s = ud;
   return s->o.rhs(t, y, yd, s->o.ud);
 }
 
 static int s_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, N_Vector t1,
                  N_Vector t2, N_Vector t3)
 {
-  struct hsu_cv *s = ud;
+  struct sim_cv *s = ud;
   int rc = s->o.jac(t, y, fy, J, s->o.ud, t1, t2, t3);
   if (rc)
     return rc;
@@ -88,19 +88,19 @@ static int s_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix J, void *ud, 
 
 static int s_ewt(N_Vector y, N_Vector ewt, void *ud)
 {
-  struct hsu_cv *s = ud;
+  struct sim_cv *s = ud;
   return s->o.ewt(y, ewt, s->o.ud);
 }
 
 static int s_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
 {
-  struct hsu_cv *s = ud;
+  struct sim_cv *s = ud;
   return s->o.root(t, y, g, s->o.ud);
 }
 
 static void s_errh(int code, const char *module, const char *function, char *msg, void *ud)
 {
-  struct hsu_cv *s = ud;
+  struct sim_cv *s = ud;
   (void)module;
   if (code == CV_WARNING && s->sun_code < 0)
     return; /* keep the error, not a later warning */
@@ -109,30 +109,30 @@ static void s_errh(int code, const char *module, const char *function, char *msg
            msg ? msg : "");
 }
 
-static SUNLinearSolver dense_ls(struct hsu_cv *s)
+static SUNLinearSolver dense_ls(struct sim_cv *s)
 {
   return SUNLinSol_Dense(s->y, s->A, s->sctx);
 }
 
-int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu_control *ctl,
-                struct hsu_err *err)
+int sim_cv_open(struct sim_cv *s, const struct sim_cv_setup *o, const struct sim_control *ctl,
+                struct sim_err *err)
 {
   memset(s, 0, sizeof *s);
   s->o = *o;
   s->ctl = ctl;
   s->last_progress = -1.0;
   if (SUNContext_Create(NULL, &s->sctx) != 0 || !s->sctx)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "cannot create the SUNDIALS context");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "cannot create the SUNDIALS context");
   s->y = N_VNew_Serial(o->neq, s->sctx);
   if (!s->y)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "out of memory for the solver state");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the solver state");
   memcpy(N_VGetArrayPointer(s->y), o->y0, sizeof(double) * (size_t)o->neq);
   s->mem = CVodeCreate(o->lmm, s->sctx);
   s->A = SUNDenseMatrix(o->neq, o->neq, s->sctx);
   if (s->A)
     s->LS = o->linsol ? o->linsol(o->linsol_arg, s->A, s->sctx) : dense_ls(s);
   if (!s->mem || !s->A || !s->LS)
-    return hsu_err_set(err, HSU_E_NOMEM, NULL, "cannot create the CVODE solver");
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "cannot create the CVODE solver");
   int flag;
   const char *what = NULL;
 #define CVSET(call)                                                                          \
@@ -151,7 +151,7 @@ int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu
     for (int i = 0; i < o->nroots && i < HSU_CV_MAX_ROOTS; i++)
       dir[i] = -1; /* only a volume that falls */
     if (o->nroots > HSU_CV_MAX_ROOTS)
-      return hsu_err_set(err, HSU_E_INTERNAL, NULL, "%d root functions, at most %d",
+      return sim_err_set(err, SIM_E_INTERNAL, NULL, "%d root functions, at most %d",
                          o->nroots, HSU_CV_MAX_ROOTS);
     CVSET(CVodeRootInit(s->mem, o->nroots, s_root));
     CVSET(CVodeSetRootDirection(s->mem, dir));
@@ -165,12 +165,12 @@ int hsu_cv_open(struct hsu_cv *s, const struct hsu_cv_setup *o, const struct hsu
 
 #undef CVSET
   if (what)
-    return hsu_err_set(err, HSU_E_INTERNAL, NULL, "CVODE setup: %s failed (%d): %s", what, flag,
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "CVODE setup: %s failed (%d): %s", what, flag,
                        s->sun_msg);
   return 0;
 }
 
-void hsu_cv_close(struct hsu_cv *s)
+void sim_cv_close(struct sim_cv *s)
 {
   /* reverse order of creation; the destructors' int returns report only a NULL argument
    * (excluded here): nothing to recover from in cleanup */
@@ -189,13 +189,13 @@ void hsu_cv_close(struct hsu_cv *s)
   s->y = NULL;
 }
 
-int hsu_cv_restart(struct hsu_cv *s, double t)
+int sim_cv_restart(struct sim_cv *s, double t)
 {
-  (void)hsu_cvode_add_stats(s->mem, &s->before); /* a counter CVODE cannot report is left out */
+  (void)sim_cvode_add_stats(s->mem, &s->before); /* a counter CVODE cannot report is left out */
   return CVodeReInit(s->mem, t, s->y);
 }
 
-int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st)
+int sim_cv_stats(const struct sim_cv *s, struct sim_solver_stats *st)
 {
   st->steps += s->before.steps;
   st->rhs_evaluations += s->before.rhs_evaluations;
@@ -205,19 +205,19 @@ int hsu_cv_stats(const struct hsu_cv *s, struct hsu_solver_stats *st)
   st->nonlinear_iterations += s->before.nonlinear_iterations;
   st->nonlinear_failures += s->before.nonlinear_failures;
   st->root_evaluations += s->before.root_evaluations;
-  return s->mem ? hsu_cvode_add_stats(s->mem, st) : 0;
+  return s->mem ? sim_cvode_add_stats(s->mem, st) : 0;
 }
 
-int hsu_cv_ok(const struct hsu_cv *s, int flag, const char *what, struct hsu_err *err)
+int sim_cv_ok(const struct sim_cv *s, int flag, const char *what, struct sim_err *err)
 {
   if (flag >= 0)
     return 0;
-  return hsu_err_set(err, HSU_E_INTERNAL, NULL, "%s failed (%d): %s", what, flag, s->sun_msg);
+  return sim_err_set(err, SIM_E_INTERNAL, NULL, "%s failed (%d): %s", what, flag, s->sun_msg);
 }
 
-void *hsu_cv_ud(void *cvode_user_data) { return ((struct hsu_cv *)cvode_user_data)->o.ud; }
+void *sim_cv_ud(void *cvode_user_data) { return ((struct sim_cv *)cvode_user_data)->o.ud; }
 
-const char *hsu_cv_message(const struct hsu_cv *s) { return s->sun_msg; }
+const char *sim_cv_message(const struct sim_cv *s) { return s->sun_msg; }
 
 static double mono_now(void)
 {
@@ -226,28 +226,28 @@ static double mono_now(void)
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-int hsu_cv_check(struct hsu_cv *s, double t, int clock, struct hsu_err *err)
+int sim_cv_check(struct sim_cv *s, double t, int clock, struct sim_err *err)
 {
-  const struct hsu_control *c = s->ctl;
+  const struct sim_control *c = s->ctl;
   if (!c)
     return 0;
   if (c->cancel && atomic_load(c->cancel))
-    return hsu_cv_error(err, HSU_E_CANCELLED, t, 0, -1, "run cancelled at t = %g s", t);
+    return sim_cv_error(err, SIM_E_CANCELLED, t, 0, -1, "run cancelled at t = %g s", t);
   if (clock && c->deadline > 0.0 && mono_now() > c->deadline)
-    return hsu_cv_error(err, HSU_E_TIMEOUT, t, 0, -1, "run passed its deadline at t = %g s", t);
+    return sim_cv_error(err, SIM_E_TIMEOUT, t, 0, -1, "run passed its deadline at t = %g s", t);
   return 0;
 }
 
-void hsu_cv_progress(struct hsu_cv *s, double fr, int force)
+void sim_cv_progress(struct sim_cv *s, double fr, int force)
 {
-  const struct hsu_control *c = s->ctl;
+  const struct sim_control *c = s->ctl;
   if (c && c->progress && (fr - s->last_progress >= 0.01 || force)) {
     c->progress(c->progress_ud, fr);
     s->last_progress = fr;
   }
 }
 
-int hsu_cv_error(struct hsu_err *err, int code, double t, int station, int chamber,
+int sim_cv_error(struct sim_err *err, int code, double t, int station, int chamber,
                  const char *fmt, ...)
 {
   if (!err)
@@ -261,6 +261,6 @@ int hsu_cv_error(struct hsu_err *err, int code, double t, int station, int chamb
   err->time = t;
   err->station = station;
   if (chamber >= 0 && chamber < 3)
-    snprintf(err->chamber, sizeof err->chamber, "%s", hsu_cv_chamber[chamber]);
+    snprintf(err->chamber, sizeof err->chamber, "%s", sim_cv_chamber[chamber]);
   return -1;
 }

@@ -1,11 +1,11 @@
-/* hsu_err.c - the shared error type (see hsu_err.h). */
-#include "hsu_err.h"
+/* sim_err.c - the shared error type (see sim_err.h). */
+#include "sim_err.h"
 
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
 
-int hsu_err_set(struct hsu_err *err, int code, const char *field, const char *fmt, ...)
+int sim_err_set(struct sim_err *err, int code, const char *field, const char *fmt, ...)
 {
   if (!err)
     return -1;
@@ -20,7 +20,7 @@ int hsu_err_set(struct hsu_err *err, int code, const char *field, const char *fm
   return -1;
 }
 
-void hsu_err_prefix(struct hsu_err *err, const char *prefix)
+void sim_err_prefix(struct sim_err *err, const char *prefix)
 {
   if (!err || !prefix || !*prefix)
     return;
@@ -29,7 +29,7 @@ void hsu_err_prefix(struct hsu_err *err, const char *prefix)
   memcpy(err->field, tmp, sizeof tmp);
 }
 
-int hsu_ptr_append(char *ptr, size_t size, const char *key)
+int sim_ptr_append(char *ptr, size_t size, const char *key)
 {
   size_t n = strlen(ptr);
   if (n + 1 >= size)
@@ -48,18 +48,18 @@ int hsu_ptr_append(char *ptr, size_t size, const char *key)
   return *c ? -1 : 0;
 }
 
-const char *hsu_err_name(int code)
+const char *sim_err_name(int code)
 {
   switch (code) {
-  case HSU_OK: return "ok";
-  case HSU_E_INVALID: return "invalid_input";
-  case HSU_E_LIMIT: return "limit_exceeded";
-  case HSU_E_STROKE: return "stroke_exceeded";
-  case HSU_E_PRESSURE: return "invalid_pressure";
-  case HSU_E_SOLVER: return "solver_failure";
-  case HSU_E_CANCELLED: return "cancelled";
-  case HSU_E_TIMEOUT: return "timeout";
-  case HSU_E_NOMEM: return "out_of_memory";
+  case SIM_OK: return "ok";
+  case SIM_E_INVALID: return "invalid_input";
+  case SIM_E_LIMIT: return "limit_exceeded";
+  case SIM_E_STROKE: return "stroke_exceeded";
+  case SIM_E_PRESSURE: return "invalid_pressure";
+  case SIM_E_SOLVER: return "solver_failure";
+  case SIM_E_CANCELLED: return "cancelled";
+  case SIM_E_TIMEOUT: return "timeout";
+  case SIM_E_NOMEM: return "out_of_memory";
   default: return "internal";
   }
 }
