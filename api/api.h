@@ -34,6 +34,8 @@ struct api_env {
 
 /* ---- run control */
 
+struct api_catalogue; /* api_internal.h */
+
 struct api_control {
   atomic_int *cancel;                          /* nonzero: stop within one solver step */
   void (*progress)(void *ud, double percent);  /* 0..100; may be NULL */
@@ -44,6 +46,9 @@ struct api_control {
    * them 0. */
   double rtol, atol_scale, tol_factor;
   int integrator; /* struct sim_control's: SIM_INTEGRATOR_AUTO or _CVODE (solver.method) */
+  /* The process table, for a process whose cases are other processes' jobs (the study): set
+   * by api_execute_case; callers leave it NULL. */
+  const struct api_catalogue *catalogue;
 };
 
 /* ---- processes

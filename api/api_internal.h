@@ -99,6 +99,7 @@ struct api_ctx {
   json_t *errors;                 /* array of {"pointer", "message"} */
   int depth;                      /* preset / parameter-set nesting guard */
   size_t lost;                    /* errors that could not be recorded (out of memory) */
+  const struct api_catalogue *catalogue; /* the process table (the study's check); may be NULL */
 };
 
 /* Appends {"pointer", "message"} (api_ctx.c) to ctx->errors; message and pointer are cut at code-point
@@ -203,7 +204,18 @@ struct api_process {
   /* CSV of a result: fills b; returns 0, or -1 if the result has no table. May be NULL. */
   int (*csv)(const json_t *result, struct api_buf *b);
   /* Case i as a job of its own {"process", "inputs"} (study); NULL: cases are not jobs. */
-  json_t *(*case_job)(const json_t *resolved, size_t i, struct sim_err *err);
+  json_t *(*case_job)(const json_t *resolved, size_t i, const struct api_catalogue *cat,
+                      struct sim_err *err);
+};
+
+/* The process table as a process that runs other processes (the study) sees it. api_proc.c
+ * hands it down (struct api_ctx, struct api_control, case_job) instead of the study calling
+ * back into the table, so that the two files are not in a circle. */
+struct api_catalogue {
+  const struct api_process *(*find)(const char *id);
+  const char *const *(*ids)(void); /* NULL-terminated, in API.md's order */
+  json_t *(*execute)(const char *process, const json_t *resolved, const struct api_control *ctl,
+                     struct sim_err *err); /* api_execute */
 };
 
 extern const struct api_process api_proc_hsu_sine, api_proc_hsu_sweep, api_proc_hsu_fit,

@@ -23,6 +23,8 @@ static const struct api_process *const processes[] = {
 
 #define API_PROCESS_VERSION "1.0.0"
 
+static const struct api_catalogue catalogue = {api_process_find, api_process_ids, api_execute};
+
 const struct api_process *api_process_find(const char *id)
 {
   for (size_t i = 0; id && processes[i]; i++)
@@ -150,7 +152,7 @@ json_t *api_inputs_resolve(const char *process, const json_t *inputs, const stru
     *errors = NULL;
   if (!errs)
     return NULL;
-  struct api_ctx ctx = {.env = env, .errors = errs, .depth = 0};
+  struct api_ctx ctx = {.env = env, .errors = errs, .depth = 0, .catalogue = &catalogue};
   if (!p) {
     api_ctx_error(&ctx, "/process", "unknown process \"%s\"", process ? process : "(none)");
   } else if (inputs && !json_is_object(inputs)) {
@@ -172,7 +174,7 @@ json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
     *errors = NULL;
   if (!errs)
     return NULL;
-  struct api_ctx ctx = {.env = env, .errors = errs, .depth = 0};
+  struct api_ctx ctx = {.env = env, .errors = errs, .depth = 0, .catalogue = &catalogue};
   const struct api_kind *k = api_kind_table;
   while (k->kind && (!kind || strcmp(k->kind, kind) != 0))
     k++;
@@ -355,6 +357,7 @@ json_t *api_execute_case(const char *process, const json_t *resolved, size_t i,
   }
   struct api_control c;
   api_solver_control(resolved, ctl, i >= n, &c);
+  c.catalogue = &catalogue;
   return p->run_case(resolved, i >= n ? i - n : i, &c, err);
 }
 
@@ -413,7 +416,7 @@ json_t *api_case_job(const char *process, const json_t *resolved, size_t i,
                 process ? process : "(none)");
     return NULL;
   }
-  return p->case_job(resolved, i, err);
+  return p->case_job(resolved, i, &catalogue, err);
 }
 
 char *api_result_to_csv(const char *process, const json_t *result, size_t *len)

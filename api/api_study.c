@@ -11,8 +11,8 @@
  * object on the way is created empty, so that the resolver names an unknown member), then
  * resolved again as if submitted alone. That resolved document is what the case runs, what
  * GET /jobs/{id}/cases/{index}/inputs serves, and what the same job submitted alone runs: the
- * case runs through api_execute like any job, so its outputs are those of the job alone, to
- * the last bit.
+ * case runs through api_execute (handed down in the catalogue, api_internal.h) like any job,
+ * so its outputs are those of the job alone, to the last bit.
  *
  * Levels of an entry: a values list as given; a range with count n: x_j = lo + (hi - lo) t_j
  * (linear) or x_j = exp(ln lo + (ln hi - ln lo) t_j) (log), t_j = j/(n - 1), the end points
@@ -285,17 +285,20 @@ static void study_free(struct study *s)
 }
 
 /* The plan of resolved study inputs r (borrowed; r must outlive s). Latin-hypercube
- * coordinates are drawn only when the design has at most max_cases cases. Returns 0, or -1
- * with err (inputs not resolved, out of memory). */
-static int study_init(struct study *s, const json_t *r, struct sim_err *err)
+ * coordinates are drawn only when the design has at most max_cases cases. cat: the process
+ * table, to find the target (s->target); NULL where the cases are only counted or merged.
+ * Returns 0, or -1 with err (inputs not resolved, out of memory). */
+static int study_init(struct study *s, const json_t *r, const struct api_catalogue *cat,
+                      struct sim_err *err)
 {
   memset(s, 0, sizeof *s);
-  s->target = api_process_find(json_string_value(json_object_get(r, "process")));
+  const char *proc = json_string_value(json_object_get(r, "process"));
+  s->target = cat && proc ? cat->find(proc) : NULL;
   s->base = json_object_get(r, "base");
   const json_t *vary = json_object_get(r, "vary");
   const json_t *design = json_object_get(r, "design");
   const char *dt = json_string_value(json_object_get(design, "type"));
-  if (!s->target || !json_is_object(s->base) || !json_is_array(vary) || !dt ||
+  if (!proc || (cat && !s->target) || !json_is_object(s->base) || !json_is_array(vary) || !dt ||
       json_array_size(vary) > STUDY_MAX_VARY)
     return sim_err_set(err, SIM_E_INTERNAL, "/inputs", "study inputs are not resolved");
   s->design = strcmp(dt, "one_at_a_time") == 0   ? DESIGN_OAT
@@ -733,10 +736,12 @@ static void study_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   char p[160];
   size_t nerr0 = json_array_size(ctx->errors);
   const char *proc = json_string_value(json_object_get(r, "process"));
-  const struct api_process *target = api_process_find(proc);
+  const struct api_catalogue *cat = ctx->catalogue;
+  assert(cat); /* api_proc.c's resolutions set it */
+  const struct api_process *target = cat->find(proc);
   if (!target || target == &api_proc_study) {
     char list[400] = "";
-    const char *const *ids = api_process_ids();
+    const char *const *ids = cat->ids();
     for (size_t i = 0; ids[i]; i++) {
       size_t l = strlen(list);
       if (strcmp(ids[i], api_proc_study.id) != 0)
@@ -830,7 +835,7 @@ static void study_check(json_t *r, const char *ptr, struct api_ctx *ctx)
 
   struct study s;
   struct sim_err err = {0};
-  if (study_init(&s, r, &err) < 0) {
+  if (study_init(&s, r, cat, &err) < 0) {
     api_ctx_error(ctx, ptr, "%s", err.text);
     return;
   }
@@ -963,7 +968,7 @@ static json_t *case_outputs(const json_t *requested, const json_t *result)
 static size_t study_count(const json_t *r)
 {
   struct study s;
-  if (study_init(&s, r, NULL) < 0)
+  if (study_init(&s, r, NULL, NULL) < 0)
     return 0;
   size_t n = s.ncases;
   study_free(&s);
@@ -971,11 +976,16 @@ static size_t study_count(const json_t *r)
 }
 
 /* Case i's resolved job document {"process", "inputs"}, or NULL with err. */
-static json_t *study_case_job(const json_t *r, size_t i, struct sim_err *err)
+static json_t *study_case_job(const json_t *r, size_t i, const struct api_catalogue *cat,
+                              struct sim_err *err)
 {
   struct study s;
   json_t *vals = NULL, *errs = NULL, *job = NULL;
-  if (study_init(&s, r, err) < 0)
+  if (!cat) {
+    sim_err_set(err, SIM_E_INTERNAL, "", "a study case job without the process table");
+    return NULL;
+  }
+  if (study_init(&s, r, cat, err) < 0)
     return NULL;
   if (i >= s.ncases) {
     sim_err_set(err, SIM_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
@@ -1008,7 +1018,11 @@ static json_t *study_case(const json_t *r, size_t i, const struct api_control *c
 {
   struct study s;
   json_t *vals = NULL, *errs = NULL, *in = NULL, *res = NULL, *part = NULL, *problem = NULL;
-  if (study_init(&s, r, err) < 0)
+  if (!ctl || !ctl->catalogue) { /* api_execute_case sets it */
+    sim_err_set(err, SIM_E_INTERNAL, "", "a study case runs without the process table");
+    return NULL;
+  }
+  if (study_init(&s, r, ctl->catalogue, err) < 0)
     return NULL;
   if (i >= s.ncases) {
     sim_err_set(err, SIM_E_INVALID, "", "case %zu out of range (%zu cases)", i, s.ncases);
@@ -1023,7 +1037,7 @@ static json_t *study_case(const json_t *r, size_t i, const struct api_control *c
   if (!in) {
     problem = api_problem_invalid(errs); /* validated at submission: a changed build */
     errs = NULL;
-  } else if (!(res = api_execute(s.target->id, in, ctl, &cerr))) {
+  } else if (!(res = ctl->catalogue->execute(s.target->id, in, ctl, &cerr))) {
     if (cerr.code == SIM_E_CANCELLED || cerr.code == SIM_E_TIMEOUT ||
         cerr.code == SIM_E_NOMEM || cerr.code == SIM_E_INTERNAL) {
       *err = cerr;
@@ -1158,7 +1172,7 @@ static json_t *study_merge(const json_t *r, json_t *parts, struct sim_err *err)
   struct study s;
   json_t *outputs = NULL, *cases = NULL, *inputs = NULL, *doc = NULL;
   int bad = 0;
-  if (study_init(&s, r, err) < 0)
+  if (study_init(&s, r, NULL, err) < 0)
     return NULL;
   const json_t *requested = json_object_get(r, "outputs");
   outputs = requested ? json_deep_copy(requested) : json_array();

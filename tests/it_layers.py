@@ -28,7 +28,6 @@ FOLDERS = ("core", "api", "cli", "server")
 # The circles left to untangle (issue 11, item 3 and 4), each as the set of files in it.
 KNOWN_CIRCLES = [
     {"core/hsu_calib.c", "core/hsu_sens.c"},
-    {"api/api_proc.c", "api/api_study.c"},  # the study runs processes of the process table
 ]
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
