@@ -185,23 +185,11 @@ static double subspace_mac(const struct ride_mode *modes, int j0, int g, const d
   return ss > 0.0 ? creal(e) / ss : 0.0;
 }
 
-int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_err *err)
+/* The undamped modes K v = w^2 M v from out->K and out->M (nd DOFs): frequencies, shapes
+ * scaled so that their largest-magnitude entry is +1, and the repeated flags. Returns 0, or
+ * -1 with err (K not definite, a non-positive stiffness mode). */
+static int undamped_modes(struct ride_modes *out, int nd, struct sim_err *err)
 {
-  int ret = -1;
-  double *A = NULL, *wr = NULL, *wi = NULL, *vr = NULL, *y0 = NULL;
-  double complex *cand = NULL;
-  double complex *lam = NULL;
-  memset(out, 0, sizeof *out);
-  struct ride_model m;
-  if (ride_model_init(&m, v, NULL, err)) {
-    sim_err_prefix(err, "/vehicle");
-    return -1;
-  }
-  const int nd = m.ndof, neq = m.neq;
-  out->n_dof = nd;
-  ride_model_matrices(&m, out->M, out->K, out->C);
-
-  /* undamped: K v = w^2 M v */
   double Kc[RIDE_MAX_DOF * RIDE_MAX_DOF], Mc[RIDE_MAX_DOF * RIDE_MAX_DOF], w2[RIDE_MAX_DOF];
   memcpy(Kc, out->K, sizeof(double) * (size_t)(nd * nd));
   memcpy(Mc, out->M, sizeof(double) * (size_t)(nd * nd));
@@ -229,29 +217,38 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_
       if (k != j && fabs(out->modes[j].frequency - out->modes[k].frequency) <=
                         1e-9 * fmax(out->modes[j].frequency, out->modes[k].frequency))
         out->modes[j].repeated = 1;
+  return 0;
+}
 
-  /* damped: eigen-decomposition of the state Jacobian at the static state */
+/* The damped candidates: eigen-decomposition of the state Jacobian at the static state, one
+ * entry per real eigenvalue or conjugate pair (the one with positive imaginary part):
+ * lam[c] and the mechanical part (2 nd positions and velocities) of its right eigenvector,
+ * cand[c * 2 nd ..]. cand and lam hold m->neq entries. Returns the count, or -1 with err. */
+static int damped_candidates(struct ride_model *m, double complex *cand, double complex *lam,
+                             struct sim_err *err)
+{
+  const int nd = m->ndof, neq = m->neq;
+  int nc = -1;
   size_t nn = (size_t)neq * (size_t)neq;
-  A = calloc(nn, sizeof *A);
-  vr = malloc(nn * sizeof *vr);
-  wr = malloc((size_t)neq * sizeof *wr);
-  wi = malloc((size_t)neq * sizeof *wi);
-  y0 = malloc((size_t)neq * sizeof *y0);
-  cand = malloc((size_t)neq * (size_t)(2 * nd) * sizeof *cand);
-  lam = malloc((size_t)neq * sizeof *lam);
-  if (!A || !vr || !wr || !wi || !y0 || !cand || !lam) {
+  double *A = calloc(nn, sizeof *A);
+  double *vr = malloc(nn * sizeof *vr);
+  double *wr = malloc((size_t)neq * sizeof *wr);
+  double *wi = malloc((size_t)neq * sizeof *wi);
+  double *y0 = malloc((size_t)neq * sizeof *y0);
+  if (!A || !vr || !wr || !wi || !y0) {
     sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
-  ride_model_initial(&m, y0);
-  ride_model_jac(&m, 0.0, y0, A, neq); /* column-major: A[col*neq + row] */
-  info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'V', neq, A, neq, wr, wi, NULL, 1, vr, neq);
+  ride_model_initial(m, y0);
+  ride_model_jac(m, 0.0, y0, A, neq); /* column-major: A[col*neq + row] */
+  lapack_int info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'V', neq, A, neq, wr, wi, NULL, 1, vr,
+                                  neq);
   if (info != 0) {
     sim_err_set(err, SIM_E_SOLVER, "/vehicle", "the state-matrix eigenproblem failed (dgeev info %d)",
                 (int)info);
     goto cleanup;
   }
-  int nc = 0;
+  nc = 0;
   for (int j = 0; j < neq; j++) {
     if (wi[j] < 0.0)
       continue; /* the conjugate of the previous one */
@@ -263,13 +260,80 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_
     lam[nc] = wr[j] + I * wi[j];
     nc++;
   }
-  int used[2 * RIDE_MAX_DOF + HSU_MAX_NSTATE * RIDE_MAX_STATIONS] = {0};
-  int pair[RIDE_MAX_DOF];
-  int done[RIDE_MAX_DOF] = {0};
-  /* clusters of repeated frequencies (contiguous: ascending order); a mode of its own is a
-   * cluster of one. Damped modes are assigned to clusters by the subspace MAC, greedily, as
-   * many as the cluster has modes; a cluster's shapes are then rebuilt from the damped modes
-   * it received (any basis of a repeated eigenspace is valid; this one matches them). */
+cleanup:
+  free(A);
+  free(vr);
+  free(wr);
+  free(wi);
+  free(y0);
+  return nc;
+}
+
+/* A cluster's shapes (g > 1 modes of one repeated frequency from mode j0) rebuilt from the
+ * damped modes it received: each projection coef[j0 + q] onto the cluster's basis, turned
+ * real by the phase of its largest entry, M-orthogonalised against the ones before it and
+ * scaled to +1 at its largest entry. Degenerate projections keep the eigensolver's basis. */
+static void cluster_shapes(struct ride_modes *out, int nd, int j0, int g,
+                           double complex coef[][RIDE_MAX_DOF])
+{
+  double basis[RIDE_MAX_DOF][RIDE_MAX_DOF], shapes[RIDE_MAX_DOF][RIDE_MAX_DOF];
+  for (int q = 0; q < g; q++)
+    memcpy(basis[q], out->modes[j0 + q].shape, sizeof(double) * (size_t)nd);
+  for (int q = 0; q < g; q++) {
+    /* the damped mode's projection, turned real by the phase of its largest entry */
+    double complex pv[RIDE_MAX_DOF];
+    double big = 0.0;
+    int rb = 0;
+    for (int r = 0; r < nd; r++) {
+      pv[r] = 0.0;
+      for (int p2 = 0; p2 < g; p2++)
+        pv[r] += coef[j0 + q][p2] * basis[p2][r];
+      if (cabs(pv[r]) > big) {
+        big = cabs(pv[r]);
+        rb = r;
+      }
+    }
+    double complex rot = big > 0.0 ? conj(pv[rb]) / big : 1.0;
+    double norm0 = 0.0;
+    for (int r = 0; r < nd; r++) {
+      shapes[q][r] = creal(pv[r] * rot);
+      norm0 += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
+    }
+    /* M-orthogonal to the shapes before it (Gram-Schmidt; M is diagonal) */
+    for (int p2 = 0; p2 < q; p2++) {
+      double num = 0.0, den = 0.0;
+      for (int r = 0; r < nd; r++) {
+        num += out->M[r * nd + r] * shapes[p2][r] * shapes[q][r];
+        den += out->M[r * nd + r] * shapes[p2][r] * shapes[p2][r];
+      }
+      for (int r = 0; r < nd; r++)
+        shapes[q][r] -= num / den * shapes[p2][r];
+    }
+    double norm = 0.0;
+    for (int r = 0; r < nd; r++)
+      norm += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
+    if (!(norm > 1e-12 * norm0))
+      return; /* degenerate projections: keep the eigensolver's basis */
+  }
+  for (int q = 0; q < g; q++) {
+    double bigs = 0.0;
+    for (int r = 0; r < nd; r++)
+      if (fabs(shapes[q][r]) > fabs(bigs))
+        bigs = shapes[q][r];
+    for (int r = 0; r < nd; r++)
+      out->modes[j0 + q].shape[r] = shapes[q][r] / bigs;
+  }
+}
+
+/* Pairs the nd undamped modes with the nc damped candidates: clusters of repeated
+ * frequencies (contiguous: ascending order; a mode of its own is a cluster of one) receive
+ * damped modes by the subspace MAC, greedily, as many as the cluster has modes; a cluster's
+ * shapes are then rebuilt from the damped modes it received (any basis of a repeated
+ * eigenspace is valid; this one matches them). Sets pair[j] (the candidate of mode j),
+ * done[j] (1: paired), used[c] (1: candidate taken) and each paired mode's mac. */
+static void pair_modes(struct ride_modes *out, int nd, const double complex *cand, int nc,
+                       int *used, int *pair, int *done)
+{
   int first[RIDE_MAX_DOF], size[RIDE_MAX_DOF], cap[RIDE_MAX_DOF];
   int got[RIDE_MAX_DOF][RIDE_MAX_DOF];
   double complex coef[RIDE_MAX_DOF][RIDE_MAX_DOF]; /* per mode slot: projection coefficients */
@@ -317,59 +381,10 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_
   }
   for (int k = 0; k < ncl; k++) {
     if (cap[k] != 0)
-      continue; /* reported below as a mode without counterpart */
+      continue; /* reported by the caller as a mode without counterpart */
     int g = size[k], j0 = first[k];
-    if (g > 1) {
-      double basis[RIDE_MAX_DOF][RIDE_MAX_DOF], shapes[RIDE_MAX_DOF][RIDE_MAX_DOF];
-      for (int q = 0; q < g; q++)
-        memcpy(basis[q], out->modes[j0 + q].shape, sizeof(double) * (size_t)nd);
-      int ok = 1;
-      for (int q = 0; q < g && ok; q++) {
-        /* the damped mode's projection, turned real by the phase of its largest entry */
-        double complex pv[RIDE_MAX_DOF];
-        double big = 0.0;
-        int rb = 0;
-        for (int r = 0; r < nd; r++) {
-          pv[r] = 0.0;
-          for (int p2 = 0; p2 < g; p2++)
-            pv[r] += coef[j0 + q][p2] * basis[p2][r];
-          if (cabs(pv[r]) > big) {
-            big = cabs(pv[r]);
-            rb = r;
-          }
-        }
-        double complex rot = big > 0.0 ? conj(pv[rb]) / big : 1.0;
-        double norm0 = 0.0;
-        for (int r = 0; r < nd; r++) {
-          shapes[q][r] = creal(pv[r] * rot);
-          norm0 += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
-        }
-        /* M-orthogonal to the shapes before it (Gram-Schmidt; M is diagonal) */
-        for (int p2 = 0; p2 < q; p2++) {
-          double num = 0.0, den = 0.0;
-          for (int r = 0; r < nd; r++) {
-            num += out->M[r * nd + r] * shapes[p2][r] * shapes[q][r];
-            den += out->M[r * nd + r] * shapes[p2][r] * shapes[p2][r];
-          }
-          for (int r = 0; r < nd; r++)
-            shapes[q][r] -= num / den * shapes[p2][r];
-        }
-        double norm = 0.0;
-        for (int r = 0; r < nd; r++)
-          norm += out->M[r * nd + r] * shapes[q][r] * shapes[q][r];
-        if (!(norm > 1e-12 * norm0))
-          ok = 0; /* degenerate projections: keep the eigensolver's basis */
-      }
-      if (ok)
-        for (int q = 0; q < g; q++) {
-          double bigs = 0.0;
-          for (int r = 0; r < nd; r++)
-            if (fabs(shapes[q][r]) > fabs(bigs))
-              bigs = shapes[q][r];
-          for (int r = 0; r < nd; r++)
-            out->modes[j0 + q].shape[r] = shapes[q][r] / bigs;
-        }
-    }
+    if (g > 1)
+      cluster_shapes(out, nd, j0, g, coef);
     for (int q = 0; q < g; q++) {
       struct ride_mode *md = &out->modes[j0 + q];
       pair[j0 + q] = got[k][q];
@@ -377,47 +392,80 @@ int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_
       md->mac = mac(md->shape, 2.0 * M_PI * md->frequency, cand + (size_t)got[k][q] * 2 * nd, nd);
     }
   }
+}
+
+/* Damped frequency and damping ratio of mode md from its paired eigenvalue l1. An overdamped
+ * mode (l1 real) takes the second real eigenvalue of the same mode, the best MAC among the
+ * candidates not used (then marked used), or, without one, the ratio of a single real root. */
+static void mode_damping(struct ride_mode *md, double complex l1, const double complex *cand,
+                         const double complex *lam, int nc, int nd, int *used)
+{
+  if (cimag(l1) > 0.0) {
+    md->damped_frequency = cimag(l1) / (2.0 * M_PI);
+    md->damping_ratio = -creal(l1) / cabs(l1);
+    return;
+  }
+  double best = -1.0;
+  int bc = -1;
+  for (int c = 0; c < nc; c++)
+    if (!used[c] && cimag(lam[c]) == 0.0) {
+      double x = mac(md->shape, 2.0 * M_PI * md->frequency, cand + (size_t)c * 2 * nd, nd);
+      if (x > best) {
+        best = x;
+        bc = c;
+      }
+    }
+  double a = creal(l1);
+  md->damped_frequency = 0.0;
+  if (bc >= 0 && a * creal(lam[bc]) > 0.0) {
+    double b = creal(lam[bc]);
+    used[bc] = 1;
+    md->damping_ratio = -(a + b) / (2.0 * sqrt(a * b));
+  } else {
+    double w = 2.0 * M_PI * md->frequency;
+    md->damping_ratio = -0.5 * (a / w + w / a);
+  }
+}
+
+int ride_modes(const struct ride_vehicle *v, struct ride_modes *out, struct sim_err *err)
+{
+  int ret = -1;
+  double complex *cand = NULL;
+  double complex *lam = NULL;
+  memset(out, 0, sizeof *out);
+  struct ride_model m;
+  if (ride_model_init(&m, v, NULL, err)) {
+    sim_err_prefix(err, "/vehicle");
+    return -1;
+  }
+  const int nd = m.ndof, neq = m.neq;
+  out->n_dof = nd;
+  ride_model_matrices(&m, out->M, out->K, out->C);
+  if (undamped_modes(out, nd, err) < 0)
+    return -1;
+
+  cand = malloc((size_t)neq * (size_t)(2 * nd) * sizeof *cand);
+  lam = malloc((size_t)neq * sizeof *lam);
+  if (!cand || !lam) {
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+    goto cleanup;
+  }
+  int nc = damped_candidates(&m, cand, lam, err);
+  if (nc < 0)
+    goto cleanup;
+  int used[2 * RIDE_MAX_DOF + HSU_MAX_NSTATE * RIDE_MAX_STATIONS] = {0};
+  int pair[RIDE_MAX_DOF];
+  int done[RIDE_MAX_DOF] = {0};
+  pair_modes(out, nd, cand, nc, used, pair, done);
   for (int j = 0; j < nd; j++) {
-    struct ride_mode *md = &out->modes[j];
     if (!done[j]) {
       sim_err_set(err, SIM_E_INTERNAL, "", "mode %d has no damped counterpart", j + 1);
       goto cleanup;
     }
-    double complex l1 = lam[pair[j]];
-    if (cimag(l1) > 0.0) {
-      md->damped_frequency = cimag(l1) / (2.0 * M_PI);
-      md->damping_ratio = -creal(l1) / cabs(l1);
-    } else {
-      /* overdamped: the second real eigenvalue of the same mode, best MAC among the rest */
-      double best = -1.0;
-      int bc = -1;
-      for (int c = 0; c < nc; c++)
-        if (!used[c] && cimag(lam[c]) == 0.0) {
-          double x = mac(md->shape, 2.0 * M_PI * md->frequency, cand + (size_t)c * 2 * nd, nd);
-          if (x > best) {
-            best = x;
-            bc = c;
-          }
-        }
-      double a = creal(l1);
-      md->damped_frequency = 0.0;
-      if (bc >= 0 && a * creal(lam[bc]) > 0.0) {
-        double b = creal(lam[bc]);
-        used[bc] = 1;
-        md->damping_ratio = -(a + b) / (2.0 * sqrt(a * b));
-      } else {
-        double w = 2.0 * M_PI * md->frequency;
-        md->damping_ratio = -0.5 * (a / w + w / a);
-      }
-    }
+    mode_damping(&out->modes[j], lam[pair[j]], cand, lam, nc, nd, used);
   }
   ret = 0;
 cleanup:
-  free(A);
-  free(vr);
-  free(wr);
-  free(wi);
-  free(y0);
   free(cand);
   free(lam);
   return ret;

@@ -32,7 +32,6 @@ KNOWN_CIRCLES = [
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
     "core/hsu_calib.c:hsu_calibrate": 358,  # +2 by afc71b5 (the standard errors reuse lmder's last Jacobian)
-    "core/ride_modes.c:ride_modes": 237,
 }
 
 
