@@ -18,23 +18,16 @@ secret file). Checks:
 import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import time
-import http.client
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from srvlib import Client, check, failures, free_port  # noqa: E402
 
 BIN, SRC, WORK = (os.path.abspath(a) for a in sys.argv[1:4])
 os.makedirs(WORK, exist_ok=True)
 TAG = "hsusim-pgpod-%d" % os.getpid()
-failures = []
-
-
-def check(cond, what):
-    print("ok  " if cond else "FAIL", what)
-    if not cond:
-        failures.append(what)
-    return cond
 
 
 def podman_env():
@@ -57,31 +50,6 @@ def podman(*args, check_rc=True):
 def cleanup():
     podman("pod", "rm", "-f", "-t", "0", TAG, check_rc=False)
     podman("volume", "rm", "-f", TAG + "-pgdata", check_rc=False)
-
-
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
-
-
-class Api:
-    def __init__(self, port):
-        self.port = port
-
-    def req(self, method, path, body=None, headers=None):
-        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
-        h = dict(headers or {})
-        if body is not None:
-            body = json.dumps(body).encode()
-            h["Content-Type"] = "application/json"
-        c.request(method, path, body=body, headers=h)
-        r = c.getresponse()
-        data = r.read()
-        c.close()
-        return r.status, data
 
 
 def short(i):
@@ -126,7 +94,7 @@ def main():
     node("api", "api", 8080, pw)
     node("w1", "worker", 8081, pw)
     node("w2", "worker", 8082, pw)
-    api = Api(port)
+    api = Client(port)
     end = time.time() + 60
     while time.time() < end:
         try:

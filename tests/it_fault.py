@@ -58,18 +58,8 @@ def cli(inputs, process="hsu-sine"):
 
 def try_req(s, method, path, body=None, headers=None, timeout=10):
     """(status, headers, data) or (0, {}, b"") when the connection fails."""
-    h = dict(headers or {})
-    if body is not None:
-        body = json.dumps(body).encode()
-        h["Content-Type"] = "application/json"
     try:
-        c = http.client.HTTPConnection("127.0.0.1", s.port, timeout=timeout)
-        c.request(method, path, body=body, headers=h)
-        r = c.getresponse()
-        data = r.read()
-        hd = {k.lower(): v for k, v in r.getheaders()}
-        c.close()
-        return r.status, hd, data
+        return s.exchange(method, path, body, headers, timeout)
     except (OSError, http.client.HTTPException):
         return 0, {}, b""
 
@@ -79,6 +69,17 @@ def submit(s, inputs, process="hsu-sine"):
                           {"Prefer": "respond-async"})
     doc = json.loads(data) if data else None
     return st, h, doc
+
+
+def three_jobs(s):
+    """Submits three jobs and waits until each has ended: their ids."""
+    acked = []
+    for i in range(3):
+        st, _, doc = submit(s, variant(i))
+        acked.append(doc["jobID"])
+    for jid in acked:
+        s.wait(jid)
+    return acked
 
 
 def integrity(db):
@@ -215,12 +216,7 @@ def disk_full():
         s.proc.wait()
         s.errf.close()
         s.start()
-        acked = []
-        for i in range(3):
-            st, _, doc = submit(s, variant(i))
-            acked.append(doc["jobID"])
-        for jid in acked:
-            s.wait(jid)
+        acked = three_jobs(s)
         # Empty the WAL first: a WAL the server's checkpoint has restarted keeps its file size,
         # and a commit that fits in its old frames needs no new space, so with a full disk the
         # submission below was accepted (201) in 3 of 5 runs and the readiness probe's one-page
@@ -303,12 +299,7 @@ def lock_holder():
 
 def start_fault(name, spoil, restore):
     s = srvlib.Server("fault-" + name, "--workers", "1")
-    acked = []
-    for i in range(3):
-        st, _, doc = submit(s, variant(i))
-        acked.append(doc["jobID"])
-    for jid in acked:
-        s.wait(jid)
+    acked = three_jobs(s)
     check(s.stop() == 0, "%s: first run exits 0" % name)
     good = s.db + ".good"
     shutil.copy(s.db, good)

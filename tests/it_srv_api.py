@@ -24,7 +24,6 @@ import json
 import os
 import re
 import shutil
-import signal
 import subprocess
 import sys
 import threading
@@ -34,24 +33,13 @@ import urllib.parse
 import jsonschema
 import yaml
 
-BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
-HSUSIMD = os.path.join(BIN, "hsusimd")
-HSUSIM = os.path.join(BIN, "hsusim")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import srvlib  # noqa: E402  (servers are killed at exit)
+from srvlib import HSUSIM, HSUSIMD, SRC, WORK, check, failures  # noqa: E402
+
 OGC = "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
 CONF = "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
 RFC3339 = re.compile(r"^\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(\.\d+)?(Z|[+-]\d\d:\d\d)$")
-
-failures = []
-
-
-def check(cond, what):
-    if cond:
-        print("ok  ", what)
-    else:
-        print("FAIL", what)
-        failures.append(what)
-    return cond
-
 
 # ---- OGC schemas
 
@@ -91,43 +79,16 @@ def check_status_info(doc, what):
 
 # ---- the server
 
-class Server:
-    def __init__(self, name, *args):
-        self.dir = os.path.join(WORK, name)
-        shutil.rmtree(self.dir, ignore_errors=True)
-        os.makedirs(self.dir)
-        self.db = os.path.join(self.dir, "jobs.db")
-        self.args = list(args)
-        self.start()
-
-    def start(self):
-        self.errf = open(os.path.join(self.dir, "stderr.log"), "a")
-        self.proc = subprocess.Popen(
-            [HSUSIMD, "--listen", "127.0.0.1:0", "--db", self.db, "--log-level", "warn"]
-            + self.args, stdout=subprocess.PIPE, stderr=self.errf)
-        line = self.proc.stdout.readline().decode()
-        m = re.search(r":(\d+)\s*$", line)
-        if not m:
-            raise SystemExit("hsusimd did not start: " + line + open(self.errf.name).read())
-        self.port = int(m.group(1))
+class Server(srvlib.Server):
+    """srvlib's server whose replies carry the headers, which these checks read: req answers
+    (status, headers, body), js (status, headers, JSON or None when the body is not JSON),
+    submit js's reply to an (async_) execution with optional tags."""
 
     def req(self, method, path, body=None, headers=None, timeout=60):
-        h = dict(headers or {})
-        if isinstance(body, (dict, list)):
-            body = json.dumps(body).encode()
-            h.setdefault("Content-Type", "application/json")
-        elif isinstance(body, str):
-            body = body.encode()
-        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
-        c.request(method, path, body=body, headers=h)
-        r = c.getresponse()
-        data = r.read()
-        hdrs = {k.lower(): v for k, v in r.getheaders()}
-        c.close()
-        return r.status, hdrs, data
+        return self.exchange(method, path, body, headers, timeout)
 
     def js(self, method, path, body=None, headers=None):
-        st, h, data = self.req(method, path, body, headers)
+        st, h, data = self.exchange(method, path, body, headers)
         try:
             doc = json.loads(data) if data else None
         except ValueError:
@@ -138,35 +99,8 @@ class Server:
         body = {"inputs": inputs}
         if tags:
             body["tags"] = tags
-        st, h, doc = self.js("POST", "/processes/%s/execution" % process, body,
-                             {"Prefer": "respond-async"} if async_ else {})
-        return st, h, doc
-
-    def wait(self, job_id, states=("successful", "failed", "dismissed"), timeout=120):
-        end = time.time() + timeout
-        while time.time() < end:
-            st, _, doc = self.js("GET", "/jobs/" + job_id)
-            if st == 200 and doc["status"] in states:
-                return doc
-            time.sleep(0.02)
-        raise SystemExit("job %s did not reach %s" % (job_id, states))
-
-    def metric(self, name):
-        _, _, data = self.req("GET", "/metrics")
-        for line in data.decode().splitlines():
-            if line.startswith(name + " "):
-                return float(line.split()[1])
-        return None
-
-    def stop(self, sig=signal.SIGTERM, timeout=60):
-        self.proc.send_signal(sig)
-        try:
-            rc = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            rc = self.proc.wait()
-        self.errf.close()
-        return rc
+        return self.js("POST", "/processes/%s/execution" % process, body,
+                       {"Prefer": "respond-async"} if async_ else {})
 
 
 def cli(job, csv=False):

@@ -22,89 +22,25 @@ Receivers are Python HTTP servers on 127.0.0.1 that record every request. Checke
      request; the delivery is given up), and a receiver answering 500 past
      --callback-retry-for is given up: both counted in /metrics.
 """
-import http.server
 import json
 import os
-import socket
-import sqlite3
 import sys
-import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import srvlib  # noqa: E402  (Server, check; servers are killed at exit)
-
-BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
-check = srvlib.check
+import srvlib  # noqa: E402  (servers are killed at exit)
+from srvlib import WORK, check, free_port, wait_for  # noqa: E402
 
 
-def free_port():
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
+def Receiver(port=None, start=True):
+    """srvlib's receiver recording each POST's Content-Type (the checks here are on it)."""
+    return srvlib.Receiver(port, start, header="Content-Type")
 
 
-class Receiver:
-    """Records POSTs; paths starting /redirect answer 307 to `redirect_to`, /error 500."""
-
-    def __init__(self, port=None, start=True):
-        self.port = port or free_port()
-        self.got = []
-        self.lock = threading.Lock()
-        self.redirect_to = None
-        self.srv = None
-        if start:
-            self.start()
-
-    def start(self):
-        rec = self
-
-        class H(http.server.BaseHTTPRequestHandler):
-            def do_POST(self):
-                n = int(self.headers.get("Content-Length", 0))
-                body = self.rfile.read(n)
-                with rec.lock:
-                    rec.got.append((self.path, self.headers.get("Content-Type"), body,
-                                    time.time()))
-                if self.path.startswith("/redirect"):
-                    self.send_response(307)
-                    self.send_header("Location", rec.redirect_to)
-                elif self.path.startswith("/error"):
-                    self.send_response(500)
-                else:
-                    self.send_response(204)
-                self.send_header("Content-Length", "0")
-                self.end_headers()
-
-            def log_message(self, *a):
-                pass
-
-        self.srv = http.server.ThreadingHTTPServer(("127.0.0.1", self.port), H)
-        threading.Thread(target=self.srv.serve_forever, daemon=True).start()
-
-    def stop(self):
-        if self.srv:
-            self.srv.shutdown()
-            self.srv.server_close()
-            self.srv = None
-
-    def at(self, path):
-        with self.lock:
-            return [g for g in self.got if g[0] == path]
-
-    def url(self, path):
-        return "http://127.0.0.1:%d%s" % (self.port, path)
-
-
-def wait_for(pred, timeout=60, step=0.05):
-    t0 = time.time()
-    while time.time() - t0 < timeout:
-        if pred():
-            return True
-        time.sleep(step)
-    return False
+def delivery(s, jid, cols):
+    """The columns cols of job jid's row in the server's deliveries table, or None."""
+    rows = srvlib.db_rows(s.db, "SELECT %s FROM deliveries WHERE job_id = ?" % cols, (jid,))
+    return rows[0] if rows else None
 
 
 def submit(s, process, inputs, sub):
@@ -123,14 +59,6 @@ STROKE = {"excitation": {"type": "sine", "amplitude": 0.2, "frequency": 1.0}}
 # ran the former 400 s in 0.2 s, finished before a second progress callback
 RIDE = {"duration": 1200, "road": {"type": "sine", "amplitude": 0.02, "wavelength": 8, "speed": 5},
         "solver": {"method": "cvode"}}
-
-
-def metric(s, name):
-    st, text = s.req("GET", "/metrics")
-    for line in text.decode().splitlines():
-        if line.startswith(name + " "):
-            return float(line.split()[-1])
-    return None
 
 
 def main():
@@ -179,8 +107,8 @@ def main():
           and all(a < b for a, b in zip(dec, dec[1:])) and len(prog) <= 11,
           "in-progress callbacks: %d status documents, progress %s (one per tenth at most)" % (
               len(prog), [p["progress"] for p in prog]))
-    last_prog = max(g[3] for g in rx.at("/prog3")) if prog else 0
-    check(rx.at("/ok3") and rx.at("/ok3")[0][3] >= last_prog,
+    last_prog = max(g.time for g in rx.at("/prog3")) if prog else 0
+    check(rx.at("/ok3") and rx.at("/ok3")[0].time >= last_prog,
           "the success callback comes after the in-progress ones")
 
     # 4. a receiver down for 5 s, then back
@@ -200,11 +128,7 @@ def main():
     # receiver has recorded the POST: wait for the row rather than read it at once (a race
     # seen under load)
     def late_row():
-        db = sqlite3.connect(s.db)
-        r = db.execute("SELECT attempts, state FROM deliveries WHERE job_id = ?",
-                       (j4,)).fetchone()
-        db.close()
-        return r
+        return delivery(s, j4, "attempts, state")
     wait_for(lambda: (late_row() or (0, ""))[1] == "delivered", timeout=20)
     row = late_row()
     check(row and row[0] >= 2 and row[1] == "delivered",
@@ -233,15 +157,12 @@ def main():
     check(wait_for(lambda: rx.at("/redirect7")), "redirecting receiver called")
     time.sleep(1.5)
     check(not outside.got, "the redirect target outside the allow list got no request")
-    db = sqlite3.connect(s.db)
-    row = db.execute("SELECT state, last_error FROM deliveries WHERE job_id = ?",
-                     (j7,)).fetchone()
-    db.close()
+    row = delivery(s, j7, "state, last_error")
     check(row and row[0] == "failed" and "redirect" in (row[1] or "") and
           len(rx.at("/redirect7")) == 1,
           "redirect not followed: delivery given up (%s), no retry" % (row,))
-    check(metric(s, 'hsusim_callback_deliveries_total{kind="success",outcome="failed"}') >= 1 and
-          metric(s, 'hsusim_callback_deliveries_total{kind="success",outcome="delivered"}') >= 3,
+    check(s.metric('hsusim_callback_deliveries_total{kind="success",outcome="failed"}') >= 1 and
+          s.metric('hsusim_callback_deliveries_total{kind="success",outcome="delivered"}') >= 3,
           "metrics count delivered and failed callbacks")
     s.proc.terminate()
     check(s.proc.wait(60) == 0, "SIGTERM: exit status 0")
@@ -255,11 +176,7 @@ def main():
     check(wait_for(lambda: job_done(s2, j5)), "job finished with its receiver down")
 
     def pending():
-        db = sqlite3.connect(s2.db)
-        r = db.execute("SELECT state, attempts FROM deliveries WHERE job_id = ?",
-                       (j5,)).fetchone()
-        db.close()
-        return r
+        return delivery(s2, j5, "state, attempts")
 
     check(wait_for(lambda: (pending() or ("", 0))[1] >= 1), "delivery attempted and pending: %s"
           % (pending(),))
@@ -279,11 +196,11 @@ def main():
                        "--callback-retry-for", "2.5")
     st, d = submit(s3, "hsu-sine", SINE, {"successUri": rx.url("/error8")})
     j8 = d["jobID"]
-    check(wait_for(lambda: metric(
-        s3, 'hsusim_callback_deliveries_total{kind="success",outcome="failed"}') == 1, 30),
+    check(wait_for(lambda: s3.metric(
+        'hsusim_callback_deliveries_total{kind="success",outcome="failed"}') == 1, 30),
         "a receiver answering 500 is given up after --callback-retry-for 2.5 s")
     n8 = len(rx.at("/error8"))
-    times = [g[3] for g in rx.at("/error8")]
+    times = [g.time for g in rx.at("/error8")]
     gaps = [round(b - a, 1) for a, b in zip(times, times[1:])]
     check(2 <= n8 <= 3 and all(g >= 0.9 for g in gaps),
           "500s retried with backoff: %d attempts, gaps %s s" % (n8, gaps))

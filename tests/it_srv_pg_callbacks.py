@@ -17,62 +17,20 @@ rides with an inProgressUri, submitted alternately to either api node. Without f
 Before the claims (store_cb_queue conditional on the subscription still watching, store_cb_due
 with SKIP LOCKED and a lease), both replicas queued and sent each event.
 """
-import http.server
 import json
 import os
 import sys
-import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402
-from srvlib import WORK, Server, check  # noqa: E402
-from pglib import Postgres, free_port  # noqa: E402
+from srvlib import WORK, Receiver, Server, check, metric  # noqa: E402
+from pglib import Postgres  # noqa: E402
 
 SINE = {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 1.0}}
 STROKE = {"excitation": {"type": "sine", "amplitude": 0.2, "frequency": 1.0}}
 RIDE = {"duration": 600, "road": {"type": "sine", "amplitude": 0.02, "wavelength": 8, "speed": 5},
         "solver": {"method": "cvode"}}
-
-
-class Receiver:
-    """Records (path, job header, body) of every POST; answers 204."""
-
-    def __init__(self):
-        self.port = free_port()
-        self.got = []
-        self.lock = threading.Lock()
-        rec = self
-
-        class H(http.server.BaseHTTPRequestHandler):
-            def do_POST(self):
-                body = self.rfile.read(int(self.headers.get("Content-Length", 0)))
-                with rec.lock:
-                    rec.got.append((self.path, self.headers.get("X-Hsusim-Job"), body))
-                self.send_response(204)
-                self.send_header("Content-Length", "0")
-                self.end_headers()
-
-            def log_message(self, *a):
-                pass
-
-        self.srv = http.server.ThreadingHTTPServer(("127.0.0.1", self.port), H)
-        threading.Thread(target=self.srv.serve_forever, daemon=True).start()
-
-    def url(self, path):
-        return "http://127.0.0.1:%d%s" % (self.port, path)
-
-    def at(self, path):
-        with self.lock:
-            return [g for g in self.got if g[0] == path]
-
-
-def metric(s, line_start):
-    st, text = s.req("GET", "/metrics")
-    for line in text.decode().splitlines():
-        if line.startswith(line_start + " "):
-            return float(line.split()[-1])
-    return None
 
 
 def main():

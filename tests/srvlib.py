@@ -4,12 +4,14 @@ Every tests/it_*.py that talks to a server does `import srvlib` (tests/ on sys.p
 BIN_DIR SOURCE_DIR WORK_DIR from the test's command line, starts hsusimd on an ephemeral port
 (`Server`: requests, submit, wait, metrics, results, SIGKILL, SIGTERM), runs the CLI on the
 same job (`run_cli`), reads the server's SQLite file (`db_rows`), counts checks (`check`,
-`failures`), holds the checks several tests make alike (`check_bad_inputs`,
-`check_dismiss_stops`, `check_resumed`) and kills every server it started at exit.
+`failures`), records callbacks (`Receiver`, on a `free_port`), polls (`wait_for`), holds the
+checks several tests make alike (`check_bad_inputs`, `check_dismiss_stops`, `check_resumed`)
+and kills every server it started at exit.
 """
 import sqlite3
 import atexit
 import http.client
+import http.server
 import json
 import os
 import re
@@ -17,7 +19,10 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
+
+from pglib import free_port  # noqa: F401  (a leaf module; srvlib's users take it from here)
 
 BIN, SRC, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
 HSUSIMD = os.path.join(BIN, "hsusimd")
@@ -63,49 +68,52 @@ def db_rows(db, sql, args=()):
         c.close()
 
 
-class Server:
-    def __init__(self, name, *args):
-        self.dir = os.path.join(WORK, name)
-        shutil.rmtree(self.dir, ignore_errors=True)
-        os.makedirs(self.dir)
-        self.db = os.path.join(self.dir, "jobs.db")
-        self.args = list(args)
-        self.start()
+class Client:
+    """Requests to an hsusimd at 127.0.0.1:port (a server this script started, a container's
+    published port): replies, job submission and waiting, results, metrics."""
 
-    def start(self, *extra):
-        self.errf = open(os.path.join(self.dir, "stderr.log"), "a")
-        self.proc = subprocess.Popen(
-            [HSUSIMD, "--listen", "127.0.0.1:0", "--db", self.db, "--log-level", "warn"]
-            + self.args + list(extra), stdout=subprocess.PIPE, stderr=self.errf)
-        _started.append(self.proc)
-        line = self.proc.stdout.readline().decode()
-        m = re.search(r":(\d+)\s*$", line)
-        if not m:
-            raise SystemExit("hsusimd did not start: " + line)
-        self.port = int(m.group(1))
+    def __init__(self, port):
+        self.port = port
+
+    def exchange(self, method, path, body=None, headers=None, timeout=60):
+        """One request: (status, headers with lower-case names, body bytes). body: bytes or
+        str sent as they are, anything else (a dict, a list) as JSON with Content-Type
+        application/json unless headers name one. Raises OSError when nothing answers."""
+        h = dict(headers or {})
+        if isinstance(body, str):
+            body = body.encode()
+        elif body is not None and not isinstance(body, bytes):
+            body = json.dumps(body).encode()
+            h.setdefault("Content-Type", "application/json")
+        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
+        try:
+            c.request(method, path, body=body, headers=h)
+            r = c.getresponse()
+            data = r.read()
+            return r.status, {k.lower(): v for k, v in r.getheaders()}, data
+        finally:
+            c.close()
 
     def req(self, method, path, body=None, headers=None):
-        h = dict(headers or {})
-        if body is not None:
-            body = json.dumps(body).encode()
-            h["Content-Type"] = "application/json"
-        c = http.client.HTTPConnection("127.0.0.1", self.port, timeout=60)
-        c.request(method, path, body=body, headers=h)
-        r = c.getresponse()
-        data = r.read()
-        c.close()
-        return r.status, data
+        """(status, body bytes)."""
+        st, _, data = self.exchange(method, path, body, headers)
+        return st, data
 
-    def js(self, method, path, body=None, headers=None):
-        st, data = self.req(method, path, body, headers)
+    def _js(self, method, path, body=None, headers=None):
+        """(status, the JSON body, None when empty)."""
+        st, _, data = self.exchange(method, path, body, headers)
         return st, json.loads(data) if data else None
 
+    # js is the name a test's subclass may answer differently (it_srv_api's answers the
+    # headers too); the client's own methods call _js
+    js = _js
+
     def submit(self, process, inputs):
-        return self.js("POST", "/processes/%s/execution" % process, {"inputs": inputs},
-                       {"Prefer": "respond-async"})
+        return self._js("POST", "/processes/%s/execution" % process, {"inputs": inputs},
+                        {"Prefer": "respond-async"})
 
     def status(self, jid):
-        return self.js("GET", "/jobs/" + jid)[1]
+        return self._js("GET", "/jobs/" + jid)[1]
 
     def wait(self, jid, states=("successful", "failed", "dismissed"), timeout=180):
         end = time.time() + timeout
@@ -118,16 +126,46 @@ class Server:
 
     def result_bytes(self, jid, csv=False):
         """(status, the result's bytes without a final newline), JSON or CSV."""
-        st, data = self.req("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv else ""))
+        st, _, data = self.exchange("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv
+                                                                   else ""))
         return st, data.rstrip(b"\n")
 
     def metric(self, name):
-        """The value of an unlabelled metric in /metrics, or None."""
-        st, data = self.req("GET", "/metrics")
+        """The value of an unlabelled metric in /metrics (or a labelled one, name with its
+        labels as the server writes them), or None."""
+        st, _, data = self.exchange("GET", "/metrics")
         for line in data.decode().splitlines():
             if line.startswith(name + " "):
                 return float(line.split()[1])
         return None
+
+
+class Server(Client):
+    """An hsusimd of this script's: WORK/name holds its database jobs.db and stderr.log; args
+    are its options (after --listen 127.0.0.1:0 --db ... --log-level warn, so they may
+    override the log level)."""
+
+    def __init__(self, name, *args):
+        self.dir = os.path.join(WORK, name)
+        shutil.rmtree(self.dir, ignore_errors=True)
+        os.makedirs(self.dir)
+        self.db = os.path.join(self.dir, "jobs.db")
+        self.args = list(args)
+        self.start()
+
+    def start(self, *extra):
+        """Starts the server (again), extra options after args; the port is read from its
+        first line on stdout."""
+        self.errf = open(os.path.join(self.dir, "stderr.log"), "a")
+        self.proc = subprocess.Popen(
+            [HSUSIMD, "--listen", "127.0.0.1:0", "--db", self.db, "--log-level", "warn"]
+            + self.args + list(extra), stdout=subprocess.PIPE, stderr=self.errf)
+        _started.append(self.proc)
+        line = self.proc.stdout.readline().decode()
+        m = re.search(r":(\d+)\s*$", line)
+        if not m:
+            raise SystemExit("hsusimd did not start: " + line + open(self.errf.name).read())
+        self.port = int(m.group(1))
 
     def job_seq(self, jid):
         """The job's row number in the store (the key of its case rows)."""
@@ -152,6 +190,84 @@ class Server:
             rc = self.proc.wait()
         self.errf.close()
         return rc
+
+
+# Server.metric as a function of the server, metric(s, name), for scripts that pass servers around
+metric = Client.metric
+
+
+def wait_for(pred, timeout=60, step=0.05):
+    """Polls pred() every step seconds until it is true (True) or timeout seconds have passed
+    (False)."""
+    end = time.time() + timeout
+    while time.time() < end:
+        if pred():
+            return True
+        time.sleep(step)
+    return False
+
+
+class Post(tuple):
+    """One request a Receiver got: the tuple (path, the recorded header's value, body) and
+    `time`, when it arrived (time.time())."""
+
+
+class Receiver:
+    """A callback receiver: an HTTP server on 127.0.0.1 (port, else a free one) that records
+    every POST as a Post in `got`, the value of `header` its second member (X-Hsusim-Job, the
+    job a callback is about; Content-Type where a test checks the media type). Paths starting
+    /redirect answer 307 to `redirect_to`, /error 500, every other 204. start=False leaves it
+    down until start() (a receiver that comes up late); stop() takes it down."""
+
+    def __init__(self, port=None, start=True, header="X-Hsusim-Job"):
+        self.port = port or free_port()
+        self.header = header
+        self.got = []
+        self.lock = threading.Lock()
+        self.redirect_to = None
+        self.srv = None
+        if start:
+            self.start()
+
+    def start(self):
+        rec = self
+
+        class H(http.server.BaseHTTPRequestHandler):
+            def do_POST(self):
+                body = self.rfile.read(int(self.headers.get("Content-Length", 0)))
+                got = Post((self.path, self.headers.get(rec.header), body))
+                got.time = time.time()
+                with rec.lock:
+                    rec.got.append(got)
+                if self.path.startswith("/redirect"):
+                    self.send_response(307)
+                    self.send_header("Location", rec.redirect_to)
+                elif self.path.startswith("/error"):
+                    self.send_response(500)
+                else:
+                    self.send_response(204)
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+
+            def log_message(self, *a):
+                pass
+
+        self.srv = http.server.ThreadingHTTPServer(("127.0.0.1", self.port), H)
+        threading.Thread(target=self.srv.serve_forever, daemon=True).start()
+
+    def stop(self):
+        if self.srv:
+            self.srv.shutdown()
+            self.srv.server_close()
+            self.srv = None
+
+    def at(self, path):
+        """What was posted to path, in order of arrival."""
+        with self.lock:
+            return [g for g in self.got if g[0] == path]
+
+    def url(self, path):
+        return "http://127.0.0.1:%d%s" % (self.port, path)
 
 
 def kill9_after(s, rows, count, timeout=300):
