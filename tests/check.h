@@ -6,6 +6,7 @@
  * reports every failing check. A test's main() returns nonzero when `failures` is nonzero.
  * A test that defines CHECK_PRINT_OK before including this header also prints "ok   message"
  * for every check that holds (the HSU core tests do: their messages are the measured values).
+ * A test's main ends with `return check_summary("test_name");`.
  */
 #ifndef HSUSIM_TEST_CHECK_H
 #define HSUSIM_TEST_CHECK_H
@@ -31,5 +32,16 @@ static int failures = 0;
       CHECK_OK_(__VA_ARGS__)                                                                  \
     }                                                                                         \
   } while (0)
+
+/* Prints "NAME: N check(s) failed" or "NAME: all checks passed" and returns the exit status
+ * of a test's main: 1 if a CHECK failed, else 0. */
+static inline int check_summary(const char *name)
+{
+  if (failures)
+    printf("%s: %d check(s) failed\n", name, failures);
+  else
+    printf("%s: all checks passed\n", name);
+  return failures != 0;
+}
 
 #endif

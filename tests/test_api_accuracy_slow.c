@@ -248,7 +248,5 @@ int main(int argc, char **argv)
     accuracy_check();
   matrix(m);
   json_decref(m);
-  if (failures)
-    printf("%d check(s) failed\n", failures);
-  return failures != 0;
+  return check_summary("test_api_accuracy_slow");
 }

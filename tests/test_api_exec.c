@@ -616,10 +616,5 @@ int main(void)
   test_ride_thermal();
   test_modes_and_fr();
   test_control();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("test_api_exec: all checks passed\n");
-  return 0;
+  return check_summary("test_api_exec");
 }

@@ -18,24 +18,15 @@
 #include "check.h"
 #include "test_api_util.h"
 
-/* Field-by-field (the struct has padding after orifice_count). */
+/* Field by field, every field of hsu_params.h's list (the struct has padding after
+ * orifice_count; the valves are compared where a test sets them). */
 static int params_equal(const struct hsu_params *a, const struct hsu_params *b)
 {
-  return a->orifice_area == b->orifice_area && a->orifice_count == b->orifice_count &&
-         a->discharge_coefficient == b->discharge_coefficient &&
-         a->oil_density == b->oil_density && a->bulk_modulus == b->bulk_modulus &&
-         a->piston_area == b->piston_area && a->rod_area == b->rod_area &&
-         a->floating_piston_area == b->floating_piston_area &&
-         a->piston_mass == b->piston_mass && a->floating_piston_mass == b->floating_piston_mass &&
-         a->piston_friction == b->piston_friction &&
-         a->floating_piston_friction == b->floating_piston_friction &&
-         a->gas_precharge_pressure == b->gas_precharge_pressure &&
-         a->gas_volume == b->gas_volume && a->polytropic_index == b->polytropic_index &&
-         a->upper_chamber_volume == b->upper_chamber_volume &&
-         a->lower_chamber_volume == b->lower_chamber_volume &&
-         a->transition_pressure == b->transition_pressure &&
-         a->entrained_air == b->entrained_air && a->ambient_pressure == b->ambient_pressure &&
-         a->gravity == b->gravity;
+  int same = 1;
+#define SAME_FIELD(f, ...) same &= a->f == b->f;
+  HSU_UNIT_PARAMS(SAME_FIELD, SAME_FIELD, SAME_FIELD)
+#undef SAME_FIELD
+  return same;
 }
 
 /* Resolves (process, inputs text); returns resolved or NULL with *errors. */
@@ -722,10 +713,5 @@ int main(void)
   test_errors();
   test_parameter_sets();
   test_problems();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("test_api_resolve: all checks passed\n");
-  return 0;
+  return check_summary("test_api_resolve");
 }

@@ -291,9 +291,5 @@ int main(void)
   test_split_csv();
   test_roughness();
   test_obstacles();
-  if (failures)
-    printf("%d checks failed\n", failures);
-  else
-    printf("all checks passed\n");
-  return failures != 0;
+  return check_summary("test_api_ride_limit");
 }

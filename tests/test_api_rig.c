@@ -630,10 +630,5 @@ int main(void)
   test_warnings();
   test_calibrate_conventions();
   json_decref(stored);
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("all checks passed\n");
-  return 0;
+  return check_summary("test_api_rig");
 }

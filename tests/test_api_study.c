@@ -643,10 +643,5 @@ int main(void)
   test_spearman();
   test_failed_case_and_csv();
   test_bad_input();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("test_api_study: all checks passed\n");
-  return 0;
+  return check_summary("test_api_study");
 }

@@ -243,6 +243,5 @@ int main(void)
       CHECK(ncav > 0, "(e1) orifices / 4: %d station(s) cavitate (%d warnings)", ncav, nwarn);
     ride_result_free(&rr);
   }
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_diag");
 }

@@ -155,6 +155,5 @@ int main(void)
   check_case(&p, 0.06, 1.0, 8);
   /* -16 mm a cycle: the paper's equations empty the upper chamber in the 7th cycle */
   check_case(&p, 0.10, 2.0, 5);
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_mass");
 }

@@ -381,6 +381,5 @@ int main(void)
   test_tolerance(&p);
   test_force_velocity(&p);
   test_entrained_air(&p);
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_physics");
 }

@@ -37,22 +37,10 @@ static double now(void)
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-struct fld {
-  const char *name;
-  size_t off;
-};
-#define F(f) {#f, offsetof(struct hsu_params, f)}
-
 int main(void)
 {
-  static const struct fld fields[] = {
-      F(orifice_area), F(discharge_coefficient), F(oil_density), F(bulk_modulus),
-      F(piston_area), F(rod_area), F(floating_piston_area), F(piston_mass),
-      F(floating_piston_mass), F(piston_friction), F(floating_piston_friction),
-      F(gas_precharge_pressure), F(gas_volume), F(polytropic_index), F(upper_chamber_volume),
-      F(lower_chamber_volume), F(transition_pressure), F(entrained_air), F(ambient_pressure),
-      F(gravity)};
-  const int nf = (int)(sizeof fields / sizeof fields[0]);
+  /* every free double of the unit (hsu_params.h), in the list's order */
+  const int nf = T_N_FREE_FIELDS;
   int n_ok = 0, n_err[16] = {0}, bad_result = 0, bad_error = 0, bad_invalid = 0, n_inv = 0;
   double worst_time = 0.0;
   for (int i = 0; i < 300; i++) {
@@ -77,7 +65,7 @@ int main(void)
     if (inject) {
       fi = (int)(u01() * nf) % nf;
       const double badv[4] = {NAN, INFINITY, -INFINITY, -1.0};
-      *(double *)((char *)&p + fields[fi].off) = badv[(int)(u01() * 4) % 4];
+      *(double *)((char *)&p + t_free_fields[fi].off) = badv[(int)(u01() * 4) % 4];
     }
     struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                                .cycles = 2, .settle_cycles = 1};
@@ -94,11 +82,11 @@ int main(void)
     worst_time = fmax(worst_time, now() - t0);
     if (inject) {
       char want[64];
-      snprintf(want, sizeof want, "/unit/%s", fields[fi].name);
+      snprintf(want, sizeof want, "/unit/%s", t_free_fields[fi].name);
       n_inv++;
       if (!(rc == -1 && err.code == SIM_E_INVALID && strcmp(err.field, want) == 0)) {
         bad_invalid++;
-        printf("     case %d: %s invalid, got rc %d %s '%s'\n", i, fields[fi].name, rc,
+        printf("     case %d: %s invalid, got rc %d %s '%s'\n", i, t_free_fields[fi].name, rc,
                sim_err_name(err.code), err.field);
       }
       if (rc == 0)
@@ -165,6 +153,5 @@ int main(void)
   CHECK(n_err[SIM_E_SOLVER] + n_err[SIM_E_TIMEOUT] <= 3,
         "random units: at most 3 solver failures or timeouts in 240 runs (%d)",
         n_err[SIM_E_SOLVER] + n_err[SIM_E_TIMEOUT]);
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_random");
 }

@@ -409,6 +409,5 @@ int main(void)
   test_samples(&p);
   test_control(&p);
   test_threads(&p);
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_run");
 }

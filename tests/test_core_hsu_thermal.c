@@ -180,6 +180,5 @@ int main(void)
   test_energy();
   test_jacobian();
   test_defaults();
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_thermal");
 }

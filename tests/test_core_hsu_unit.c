@@ -122,48 +122,51 @@ static void test_forms(const struct hsu_params *p0)
 
 /* ---- parameter check */
 
-struct fdesc {
-  const char *name;
-  size_t off;
-  int zero_ok; /* 1 if 0 is a valid value */
-};
-#define FD(f, z) {#f, offsetof(struct hsu_params, f), z}
+/* 1 if 0 is a valid value of the free parameter name (MODEL 1.5: masses, frictions, the air
+ * fraction, the ambient pressure and gravity may vanish; areas, volumes, pressures, the
+ * density, the bulk modulus and the indices may not). A parameter added to hsu_params.h that
+ * accepts 0 fails test_params until it is named here. */
+static int zero_ok(const char *name)
+{
+  static const char *const zero_valid[] = {"piston_mass", "piston_friction",
+                                           "floating_piston_friction", "entrained_air",
+                                           "ambient_pressure", "gravity"};
+  for (size_t i = 0; i < sizeof zero_valid / sizeof zero_valid[0]; i++)
+    if (strcmp(name, zero_valid[i]) == 0)
+      return 1;
+  return 0;
+}
 
 static void test_params(const struct hsu_params *p0)
 {
-  static const struct fdesc fields[] = {
-      FD(orifice_area, 0), FD(discharge_coefficient, 0), FD(oil_density, 0),
-      FD(bulk_modulus, 0), FD(piston_area, 0), FD(rod_area, 0), FD(floating_piston_area, 0),
-      FD(piston_mass, 1), FD(floating_piston_mass, 0), FD(piston_friction, 1),
-      FD(floating_piston_friction, 1), FD(gas_precharge_pressure, 0), FD(gas_volume, 0),
-      FD(polytropic_index, 0), FD(upper_chamber_volume, 0), FD(lower_chamber_volume, 0),
-      FD(transition_pressure, 0), FD(entrained_air, 1), FD(ambient_pressure, 1),
-      FD(gravity, 1),
-  };
+  /* every free double of the unit (t_free_fields, from hsu_params.h) */
+  const int nf = T_N_FREE_FIELDS;
   struct sim_err err;
   CHECK(hsu_params_check(p0, &err) == 0, "preset paper-test-unit passes the check");
   const double bad[4] = {NAN, INFINITY, -INFINITY, -1.0};
   int nbad = 0, nok = 0;
-  for (size_t i = 0; i < sizeof fields / sizeof fields[0]; i++) {
+  CHECK(nf == 20, "20 free doubles: MODEL 1.5's table and entrained_air (1.2b): %d", nf);
+  for (int i = 0; i < nf; i++) {
+    const char *name = t_free_fields[i].name;
     char want[64];
-    snprintf(want, sizeof want, "/%s", fields[i].name);
+    snprintf(want, sizeof want, "/%s", name);
     for (int k = 0; k < 5; k++) {
       struct hsu_params p = *p0;
       double v = k < 4 ? bad[k] : 0.0;
-      *(double *)((char *)&p + fields[i].off) = v;
+      *(double *)((char *)&p + t_free_fields[i].off) = v;
       memset(&err, 0, sizeof err);
       int rc = hsu_params_check(&p, &err);
-      int expect_fail = k < 4 || !fields[i].zero_ok;
+      int expect_fail = k < 4 || !zero_ok(name);
       if (expect_fail) {
         int good = rc == -1 && err.code == SIM_E_INVALID && strcmp(err.field, want) == 0 &&
-                   strstr(err.text, fields[i].name) != NULL;
+                   strstr(err.text, name) != NULL;
         if (!good)
-          printf("     %s = %g: rc %d field '%s' text '%s'\n", fields[i].name, v, rc,
+          printf("     %s = %g: rc %d field '%s' text '%s'\n", name, v, rc,
                  err.field, err.text);
         nbad += good ? 0 : 1;
         nok += good;
       } else if (rc != 0) {
-        printf("     %s = 0 rejected: %s\n", fields[i].name, err.text);
+        printf("     %s = 0 rejected: %s\n", name, err.text);
         nbad++;
       }
     }
@@ -322,6 +325,5 @@ int main(void)
   test_params(&p);
   test_spline();
   test_fit();
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_unit");
 }

@@ -1,12 +1,14 @@
 /*
  * test_core_hsu_util.h - tiny helpers shared by the HSU core tests (their CHECKs, from
  * check.h, also print what was measured when it holds), and the Jacobian check of the unit
- * tests (test_core_hsu_unit.c, test_core_hsu_valves.c).
+ * tests (test_core_hsu_unit.c, test_core_hsu_valves.c), and the list of the unit's free
+ * parameters from the X-macro of core/hsu_params.h.
  */
 #ifndef TEST_CORE_HSU_UTIL_H
 #define TEST_CORE_HSU_UTIL_H
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -14,6 +16,18 @@
 
 #define CHECK_PRINT_OK
 #include "check.h"
+
+/* The unit's free doubles (the FREE rows of hsu_params.h, in its order): name and offset in
+ * struct hsu_params. Tests that set every parameter in turn iterate over this list. */
+static const struct {
+  const char *name;
+  size_t off;
+} t_free_fields[] = {
+#define T_FREE_FIELD(f, u, use, ...) HSU_P_IF_FREE(use, {#f, offsetof(struct hsu_params, f)}, )
+    HSU_UNIT_PARAMS(T_FREE_FIELD, HSU_P_SKIP, HSU_P_SKIP)
+#undef T_FREE_FIELD
+};
+#define T_N_FREE_FIELDS ((int)(sizeof t_free_fields / sizeof t_free_fields[0]))
 
 static inline double t_rel(double a, double b)
 {

@@ -372,6 +372,5 @@ int main(void)
   test_checks(&p);
   test_calibration(&p);
   test_vehicle();
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_hsu_valves");
 }

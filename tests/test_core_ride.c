@@ -733,10 +733,5 @@ int main(void)
   test_sine_road();
   test_series_and_contact();
   test_bad_input();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("all ride core checks passed\n");
-  return 0;
+  return check_summary("test_core_ride");
 }

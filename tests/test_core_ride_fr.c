@@ -135,10 +135,5 @@ int main(void)
     CHECK(w0 > 0.01, "without settling the low frequencies are off by more than 1 %%: %g", w0);
   }
   test_threads(&v, f);
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("all frequency-response checks passed\n");
-  return 0;
+  return check_summary("test_core_ride_fr");
 }

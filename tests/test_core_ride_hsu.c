@@ -385,10 +385,5 @@ int main(void)
   test_hsu_modes();
   test_stroke();
   test_hsu_linearised_response();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("all hsu-station checks passed\n");
-  return 0;
+  return check_summary("test_core_ride_hsu");
 }

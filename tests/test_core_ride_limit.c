@@ -289,9 +289,5 @@ int main(void)
   test_butterworth();
   test_search();
   test_obstacle_run();
-  if (failures)
-    printf("%d checks failed\n", failures);
-  else
-    printf("all checks passed\n");
-  return failures != 0;
+  return check_summary("test_core_ride_limit");
 }

@@ -184,6 +184,5 @@ int main(void)
   single_dof();
   against_transfer_function();
   methods();
-  printf("%s\n", failures ? "FAILED" : "ok");
-  return failures != 0;
+  return check_summary("test_core_ride_lti");
 }

@@ -155,6 +155,5 @@ int main(void)
   s->range[1] = hi;
   check_run("sine 1 Hz", &v, &sine);
   check_run("ISO C", &v, &iso);
-  printf("%s: %d failure(s)\n", failures ? "FAILED" : "PASSED", failures);
-  return failures ? 1 : 0;
+  return check_summary("test_core_ride_polyfit");
 }

@@ -267,5 +267,5 @@ int main(void)
   test_sine_grid();
   test_iso_grid();
   test_other_grid();
-  return failures != 0;
+  return check_summary("test_core_ride_road");
 }

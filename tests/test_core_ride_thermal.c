@@ -420,10 +420,5 @@ int main(void)
   test_limits();
   test_mass();
   test_energy();
-  if (failures) {
-    printf("%d check(s) failed\n", failures);
-    return 1;
-  }
-  printf("all thermal-station checks passed\n");
-  return 0;
+  return check_summary("test_core_ride_thermal");
 }

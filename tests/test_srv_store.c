@@ -710,9 +710,5 @@ int main(void)
     test_store(uri);
   test_util();
   test_config();
-  if (failures)
-    fprintf(stderr, "%d failures\n", failures);
-  else
-    printf("test_srv_store: all checks passed\n");
-  return failures ? 1 : 0;
+  return check_summary("test_srv_store");
 }
