@@ -167,7 +167,7 @@ static char *result_text(struct srv *s, const char *id, int want_problem)
   struct sim_err e = {0};
   char *text = NULL;
   size_t len = 0;
-  if (store_result_get(s->st, id, &res, &e) == 0) {
+  if (store_result_get(s->st, id, &res, &e) == STORE_OK) {
     if (want_problem && res.problem)
       text = strdup(res.problem);
     else if (!want_problem && res.gz)
@@ -182,7 +182,7 @@ static void scan(struct srv *s)
   static struct store_watch w[WATCH_MAX]; /* the sender thread's alone */
   int n = 0;
   struct sim_err e = {0};
-  if (store_cb_watching(s->st, w, WATCH_MAX, &n, &e) != 0) {
+  if (store_cb_watching(s->st, w, WATCH_MAX, &n, &e) != STORE_OK) {
     srv_log(SRV_WARN, "callbacks: cannot read subscriptions", "{s:s}", "error", e.text);
     return;
   }
@@ -191,7 +191,7 @@ static void scan(struct srv *s)
     int64_t deadline = now + (int64_t)(s->cfg.cb_retry_for * 1000.0);
     const char *id = w[i].job_id;
     char *body = NULL;
-    int rc = 0;
+    int rc = STORE_OK;
     if (w[i].status == STORE_SUCCESSFUL) {
       body = w[i].success_uri ? result_text(s, id, 0) : NULL;
       if (w[i].success_uri && !body)
@@ -208,7 +208,7 @@ static void scan(struct srv *s)
     } else if (w[i].status == STORE_RUNNING && w[i].in_progress_uri &&
                w[i].progress / 10 > w[i].last_decile) {
       struct store_job j;
-      if (store_job_get(s->st, id, &j, &e) == 0) {
+      if (store_job_get(s->st, id, &j, &e) == STORE_OK) {
         if (j.status == STORE_RUNNING) {
           json_t *doc = srv_status_doc(&j);
           body = doc ? api_dumps(doc) : NULL;
@@ -220,7 +220,7 @@ static void scan(struct srv *s)
         store_job_clear(&j);
       }
     }
-    if (rc != 0)
+    if (rc != STORE_OK)
       srv_log(SRV_WARN, "callbacks: cannot queue a delivery", "{s:s, s:s}", "job", id, "error",
               e.text);
     free(body);
@@ -333,7 +333,7 @@ static void deliver(struct srv *s, CURL *h, struct store_delivery *d)
                            outcome == STORE_CB_DELIVERED ? NULL : why, now, &e);
   if (done == STORE_ERR)
     srv_log(SRV_WARN, "callbacks: cannot record an attempt", "{s:s}", "error", e.text);
-  else if (done == STORE_BUSY) /* sent after the claim's lease ended: another node has it */
+  else if (done == STORE_REFUSED) /* sent after the claim's lease ended: another node has it */
     srv_log(SRV_WARN, "callbacks: the attempt's claim had expired; not recorded", "{s:s, s:s}",
             "job", d->job_id, "kind", d->kind);
   srv_log(outcome == STORE_CB_DELIVERED ? SRV_INFO : SRV_WARN,
@@ -365,7 +365,8 @@ static void *sender_main(void *arg)
     scan(s);
     int n = 0;
     struct sim_err e = {0};
-    if (h && store_cb_due(s->st, srv_now_ms(), claim_lease_ms(s), due, DUE_MAX, &n, &e) == 0) {
+    if (h &&
+        store_cb_due(s->st, srv_now_ms(), claim_lease_ms(s), due, DUE_MAX, &n, &e) == STORE_OK) {
       for (int i = 0; i < n; i++) {
         if (!atomic_load(&cb->stopping))
           deliver(s, h, &due[i]);

@@ -471,9 +471,9 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
                              "the server is shutting down");
   }
-  if (store_job_insert_async(s->st, in) != 0) {
+  if (store_job_insert_async(s->st, in) != STORE_OK) {
     sim_err_set(&in->err, SIM_E_INTERNAL, NULL, "the store is closing");
-    in->rc = -1;
+    in->rc = STORE_ERR;
     MHD_resume_connection(r->conn);
   }
   return MHD_YES;
@@ -491,7 +491,7 @@ enum MHD_Result srv_h_execute_stored(struct srv_req *r)
 {
   struct srv *s = r->srv;
   struct store_insert *in = &r->ins;
-  if (in->rc != 0) {
+  if (in->rc != STORE_OK) {
     atomic_fetch_sub(&s->queued, 1);
     if (r->ins_sync)
       srv_wait_remove(s, &r->waiter);
@@ -638,7 +638,7 @@ static struct srv_gzres *gzres_get(struct srv *s, const char *id, struct store_r
   if (!res->gz) {
     struct store_result full;
     struct sim_err e = {0};
-    if (store_result_get(s->st, id, &full, &e) != 0 || !full.gz ||
+    if (store_result_get(s->st, id, &full, &e) != STORE_OK || !full.gz ||
         strcmp(full.etag, res->etag) != 0) {
       store_result_clear(&full);
       return NULL;
@@ -672,7 +672,8 @@ static struct srv_gzres *csvres_get(struct srv *s, const char *id, struct store_
   size_t n = 0, clen = 0, gl = 0;
   char *text = NULL, *table = NULL;
   void *gz = NULL;
-  if (store_result_get(s->st, id, &full, &e) == 0 && full.gz && !strcmp(full.etag, res->etag))
+  if (store_result_get(s->st, id, &full, &e) == STORE_OK && full.gz &&
+      !strcmp(full.etag, res->etag))
     text = srv_gunzip(full.gz, full.gz_len, full.raw_len, &n);
   store_result_clear(&full);
   json_t *doc = text ? json_loadb(text, n, 0, NULL) : NULL;
@@ -823,13 +824,13 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
   int rc = store_job_get(s->st, r->waiter.id, &j, &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->waiter.id);
   enum MHD_Result ret;
   if (j.status == STORE_SUCCESSFUL || j.status == STORE_FAILED) {
     struct store_result res;
     rc = store_result_meta(s->st, j.id, &res, &e); /* bytes shared: see gzres_get */
-    if (rc != 0) {
+    if (rc != STORE_OK) {
       store_job_clear(&j);
       return rc < 0 ? db_problem(r, &e) : no_such_job(r, r->waiter.id);
     }
@@ -874,7 +875,7 @@ enum MHD_Result srv_h_job(struct srv_req *r)
   int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->params[0]);
   memcpy(r->job_id, j.id, sizeof r->job_id);
   enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
@@ -891,7 +892,7 @@ enum MHD_Result srv_h_inputs(struct srv_req *r)
   int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->params[0]);
   api_fmt(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
   json_t *inputs = json_loads(text, 0, NULL);
@@ -919,7 +920,7 @@ enum MHD_Result srv_h_case_inputs(struct srv_req *r)
   int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->params[0]);
   api_fmt(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
   json_t *inputs = json_loads(text, 0, NULL);
@@ -953,7 +954,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
   int rc = store_job_dismiss(s->st, id, srv_now_ms(), &prev, &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, id);
   api_fmt(r->job_id, sizeof r->job_id, "%.39s", id);
   if (prev == STORE_ACCEPTED)
@@ -966,7 +967,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
           store_status_name(prev));
   struct store_job j;
   rc = store_job_get(s->st, id, &j, &e);
-  if (rc != 0)
+  if (rc != STORE_OK)
     return rc < 0 ? db_problem(r, &e) : no_such_job(r, id);
   enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
   store_job_clear(&j);
@@ -999,7 +1000,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   int rc = store_result_meta(s->st, id, &res, &e); /* bytes shared: see gzres_get */
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_job(r, id);
   api_fmt(r->job_id, sizeof r->job_id, "%.39s", id);
   enum MHD_Result ret;
@@ -1072,11 +1073,11 @@ out:
 json_t *srv_pset_lookup(void *ud, const char *id, struct sim_err *err)
 {
   struct srv *s = ud;
-  int found = 0;
-  json_t *p = store_pset_get(s->st, id, &found);
-  if (!p) {
-    sim_err_set(err, found < 0 ? SIM_E_INTERNAL : SIM_E_INVALID, NULL,
-                found < 0 ? "the parameter set store is unavailable"
+  json_t *p = NULL;
+  int found = store_pset_get(s->st, id, &p, NULL);
+  if (found != STORE_OK) {
+    sim_err_set(err, found == STORE_ERR ? SIM_E_INTERNAL : SIM_E_INVALID, NULL,
+                found == STORE_ERR ? "the parameter set store is unavailable"
                           : "no such parameter set \"%.60s\"",
                 id);
     return NULL;
@@ -1139,8 +1140,8 @@ static json_t *preset_doc(const char *want_id, const char *want_kind, json_t *ou
 enum MHD_Result srv_h_psets(struct srv_req *r)
 {
   const char *kind = srv_query(r, "kind");
-  json_t *stored = store_pset_list(r->srv->st);
-  if (!stored) {
+  json_t *stored = NULL;
+  if (store_pset_list(r->srv->st, &stored, NULL) != STORE_OK) {
     struct sim_err e;
     sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot list parameter sets");
     return db_problem(r, &e);
@@ -1253,7 +1254,7 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
   int rc = vtext ? store_pset_insert(s->st, id, kind, name, vtext, now, &e)
                  : sim_err_set(&e, SIM_E_NOMEM, NULL, "out of memory");
   free(vtext);
-  if (rc != 0) {
+  if (rc != STORE_OK) {
     json_decref(resolved);
     json_decref(body);
     return db_problem(r, &e);
@@ -1280,11 +1281,11 @@ static enum MHD_Result no_such_pset(struct srv_req *r, const char *id)
 
 enum MHD_Result srv_h_pset(struct srv_req *r)
 {
-  int found = 0;
-  json_t *p = store_pset_get(r->srv->st, r->params[0], &found);
-  if (p)
+  json_t *p = NULL;
+  int found = store_pset_get(r->srv->st, r->params[0], &p, NULL);
+  if (found == STORE_OK)
     return srv_reply_json(r, 200, pset_doc(p, 0));
-  if (found < 0) {
+  if (found == STORE_ERR) {
     struct sim_err e;
     sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot read parameter set");
     return db_problem(r, &e);
@@ -1307,7 +1308,7 @@ enum MHD_Result srv_h_pset_delete(struct srv_req *r)
   int rc = store_pset_delete(r->srv->st, r->params[0], &e);
   if (rc < 0)
     return db_problem(r, &e);
-  if (rc == 1)
+  if (rc == STORE_NOT_FOUND)
     return no_such_pset(r, r->params[0]);
   struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
   if (!resp)
@@ -1325,8 +1326,8 @@ enum MHD_Result srv_h_healthz(struct srv_req *r)
 enum MHD_Result srv_h_readyz(struct srv_req *r)
 {
   struct srv *s = r->srv;
-  int db = store_ping(s->st) == 0;
-  int writable = db && store_writable(s->st) == 0;
+  int db = store_ping(s->st) == STORE_OK;
+  int writable = db && store_writable(s->st) == STORE_OK;
   int alive = srv_pool_alive(s), want = srv_pool_size(s);
   int draining = atomic_load(&s->draining);
   if (db && writable && alive == want && !draining)

@@ -677,22 +677,24 @@ int srv_start(struct srv *s, const struct srv_config *cfg, struct sim_err *err)
                        cfg->static_dir, strerror(errno));
   if (cfg->js_dir[0] && !realpath(cfg->js_dir, s->js_real))
     s->js_real[0] = 0;
-  if (store_open(&s->st, cfg->db_path, cfg->sync_full, err) != 0)
+  if (store_open(&s->st, cfg->db_path, cfg->sync_full, err) != STORE_OK)
     return -1;
   store_set_lease(s->st, (int64_t)(cfg->lease * 1000.0));
   int requeued = 0, failed = 0;
   /* an api node runs no job, so it has none left running by a crash of its own to recover */
   if (cfg->role != SRV_ROLE_API &&
-      store_recover(s->st, cfg->max_attempts, &requeued, &failed, err) != 0)
+      store_recover(s->st, cfg->max_attempts, &requeued, &failed, err) != STORE_OK)
     return -1;
   int64_t counts[STORE_NSTATUS];
-  if (store_counts(s->st, counts) != 0)
+  if (store_counts(s->st, counts) != STORE_OK)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: cannot count jobs");
   atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
   char dbshown[300];
   srv_db_shown(cfg->db_path, dbshown, sizeof dbshown);
+  int version = -1;
+  store_schema_version(s->st, &version);
   srv_log(SRV_INFO, "store open", "{s:s, s:i, s:I, s:i, s:i}", "db", dbshown,
-          "schema_version", store_schema_version(s->st), "queued",
+          "schema_version", version, "queued",
           (json_int_t)counts[STORE_ACCEPTED], "requeued", requeued, "failed_abandoned", failed);
   s->env.lookup = srv_pset_lookup;
   s->env.lookup_ud = s;

@@ -168,7 +168,7 @@ char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len)
   pthread_mutex_unlock(&m->lock);
 
   int64_t counts[STORE_NSTATUS];
-  if (store_counts(s->st, counts) == 0) {
+  if (store_counts(s->st, counts) == STORE_OK) {
     bprintf(&b, "# HELP hsusim_jobs Jobs in the store by state.\n# TYPE hsusim_jobs gauge\n");
     for (int k = 0; k < STORE_NSTATUS; k++)
       bprintf(&b, "hsusim_jobs{state=\"%s\"} %lld\n", store_status_name(k),

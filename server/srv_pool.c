@@ -223,8 +223,8 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct s
     if (!gz)
       sim_err_set(&serr, SIM_E_NOMEM, NULL, "out of memory encoding the result");
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
-    what = rc == STORE_OK ? "successful" : rc == STORE_BUSY ? "refused" : "store-error";
-    if (rc == STORE_BUSY) /* fenced: dismissed, or the lease expired and the job moved on */
+    what = rc == STORE_OK ? "successful" : rc == STORE_REFUSED ? "refused" : "store-error";
+    if (rc == STORE_REFUSED) /* fenced: dismissed, or the lease expired and the job moved on */
       srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; result "
               "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
     free(text);
@@ -243,8 +243,8 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct s
                           &serr);
     }
     srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
-    what = rc == STORE_OK ? "failed" : rc == STORE_BUSY ? "refused" : "store-error";
-    if (rc == STORE_BUSY)
+    what = rc == STORE_OK ? "failed" : rc == STORE_REFUSED ? "refused" : "store-error";
+    if (rc == STORE_REFUSED)
       srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; error "
               "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
     free(ptext);
@@ -312,7 +312,7 @@ static void sweep_merge(struct srv *s, struct task *t)
     json_array_append_new(parts, json_null());
   if (!parts)
     sim_err_set(&err, SIM_E_NOMEM, NULL, "out of memory");
-  else if (store_cases_get(s->st, t->seq, parts, &loaded, &err) != 0)
+  else if (store_cases_get(s->st, t->seq, parts, &loaded, &err) != STORE_OK)
     ; /* err filled; the job stays running and is looked at again */
   else if (loaded < t->ncases)
     sim_err_set(&err, SIM_E_INTERNAL, NULL, "%zu of %zu stored cases unreadable", t->ncases - loaded,
@@ -340,7 +340,7 @@ static int sweep_check(struct srv *s, struct task *t)
   }
   struct store_cases_state cs;
   struct sim_err e = {0};
-  if (store_cases_state(s->st, t->seq, t->attempts, &cs, &e) != 0) {
+  if (store_cases_state(s->st, t->seq, t->attempts, &cs, &e) != STORE_OK) {
     srv_log(SRV_WARN, "cases' state not read (asked again shortly)", "{s:s, s:s}", "job", t->id,
             "error", e.text);
     return 0;
@@ -457,7 +457,7 @@ static void case_store(struct srv *s, const struct store_case_claim *cc, json_t 
     }
   if (rc == STORE_OK && res)
     atomic_fetch_add(&s->cases_run, 1);
-  else if (rc == STORE_BUSY)
+  else if (rc == STORE_REFUSED)
     srv_log(SRV_WARN, "case refused: no longer held under this claim (reaped, or the job ended); "
             "dropped", "{s:s, s:I, s:I}", "job", cc->id, "case", (json_int_t)cc->idx, "token",
             (json_int_t)cc->token);
@@ -580,7 +580,7 @@ static void job_start(struct srv *s, struct task *t)
   pthread_mutex_unlock(&p->lock);
   /* A dismissal between the claim and the registration found no task to cancel. */
   struct store_job cur;
-  if (store_job_get(s->st, t->id, &cur, NULL) == 0) {
+  if (store_job_get(s->st, t->id, &cur, NULL) == STORE_OK) {
     if (cur.status == STORE_DISMISSED)
       atomic_store(&t->cancel, 1);
     store_job_clear(&cur);
@@ -677,7 +677,7 @@ static void worker_sleep(struct srv *s, struct srv_pool *p, long *poll_ms)
   if (s->cfg.role == SRV_ROLE_WORKER && !atomic_load(&s->draining)) {
     pthread_mutex_unlock(&p->lock);
     int64_t jobs, cases;
-    if (store_claimable(s->st, &jobs, &cases) == 0) {
+    if (store_claimable(s->st, &jobs, &cases) == STORE_OK) {
       atomic_store(&s->queued, (long)jobs);
       atomic_store(&s->cases_queued, (long)cases);
     }
@@ -772,7 +772,7 @@ static void *worker_main(void *arg)
 
 /* ---- leases */
 
-/* Renews the lease of every job this process runs; a refused renewal (STORE_BUSY) stops the
+/* Renews the lease of every job this process runs; a refused renewal (STORE_REFUSED) stops the
  * job (cancel 3): its outcome would be refused anyway. */
 #define LEASE_BATCH 512
 
@@ -796,7 +796,7 @@ static void heartbeat_cases(struct srv *s, struct srv_pool *p, int *lost)
       srv_log(SRV_WARN, "case lease not renewed (store unreachable); the case keeps running",
               "{s:I, s:I, s:s}", "seq", (json_int_t)seq[i], "case", (json_int_t)idx[i], "error",
               err.text);
-    if (rc != STORE_BUSY)
+    if (rc != STORE_REFUSED)
       continue;
     pthread_mutex_lock(&p->lock);
     for (struct crun *r = p->cruns; r; r = r->next) {
@@ -827,7 +827,7 @@ static void heartbeat_all(struct srv *s, struct srv_pool *p)
               "{s:I, s:s}", "seq", (json_int_t)seq[i], "error", err.text);
       continue;
     }
-    if (rc != STORE_BUSY)
+    if (rc != STORE_REFUSED)
       continue;
     pthread_mutex_lock(&p->lock);
     for (struct task *t = p->tasks; t; t = t->next_task)
@@ -851,7 +851,7 @@ static void heartbeat_all(struct srv *s, struct srv_pool *p)
 static void wake_workers(struct srv *s, struct srv_pool *p)
 {
   int64_t jobs, cases;
-  if (store_claimable(s->st, &jobs, &cases) == 0) {
+  if (store_claimable(s->st, &jobs, &cases) == STORE_OK) {
     atomic_store(&s->queued, (long)jobs);
     atomic_store(&s->cases_queued, (long)cases);
   }
@@ -878,13 +878,13 @@ static void *lease_main(void *arg)
     if (now >= next_reap) {
       int rq = 0, fl = 0;
       struct sim_err err = {0};
-      if (store_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &rq, &fl, &err) != 0)
+      if (store_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &rq, &fl, &err) != STORE_OK)
         srv_log(SRV_WARN, "reaper: store unreachable", "{s:s}", "error", err.text);
       else if (rq || fl)
         srv_log(SRV_INFO, "reaper: expired leases", "{s:i, s:i}", "requeued", rq,
                 "failed_abandoned", fl);
       int crq = 0, cab = 0;
-      if (store_case_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &crq, &cab, &err) != 0)
+      if (store_case_reap(s->st, srv_now_ms(), s->cfg.max_attempts, &crq, &cab, &err) != STORE_OK)
         srv_log(SRV_WARN, "case reaper: store unreachable", "{s:s}", "error", err.text);
       else if (crq || cab)
         srv_log(SRV_INFO, "case reaper: expired case leases", "{s:i, s:i}", "requeued", crq,
@@ -911,10 +911,10 @@ static void *lease_main(void *arg)
     /* at most 250 ms per wait: the stop flag is seen that fast */
     int ms = (int)((until - srv_mono()) * 1000.0);
     ms = ms < 1 ? 1 : ms > 250 ? 250 : ms;
-    int w = p->n > 0 ? store_wait_work(s->st, ms) : -1;
-    if (w == 1)
+    int w = p->n > 0 ? store_wait_work(s->st, ms) : STORE_ERR;
+    if (w == STORE_OK)
       wake_workers(s, p);
-    else if (w < 0)
+    else if (w == STORE_ERR)
       usleep((useconds_t)ms * 1000);
   }
   return NULL;
@@ -965,7 +965,8 @@ static void retain(struct srv *s)
   int64_t before = s->cfg.retention > 0 ? srv_now_ms() - (int64_t)(1000.0 * s->cfg.retention) : 0;
   int removed = 0;
   struct sim_err e = {0};
-  if (store_retain(s->st, before, s->cfg.max_results_bytes, removed_log, NULL, &removed, &e) != 0)
+  if (store_retain(s->st, before, s->cfg.max_results_bytes, removed_log, NULL, &removed, &e) !=
+      STORE_OK)
     srv_log(SRV_WARN, "retention failed", "{s:s}", "error", e.text);
   else if (removed)
     srv_log(SRV_INFO, "retention", "{s:i, s:f, s:I}", "removed", removed, "retention_s",
@@ -1006,7 +1007,7 @@ static void *waiter_main(void *arg)
         /* jobs are claimed by other processes: the queue depth (capacity, metrics) is the
          * store's, read once a second */
         int64_t counts[STORE_NSTATUS];
-        if (store_counts(s->st, counts) == 0)
+        if (store_counts(s->st, counts) == STORE_OK)
           atomic_store(&s->queued, (long)counts[STORE_ACCEPTED]);
         last_counts = now;
       }

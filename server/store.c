@@ -433,25 +433,26 @@ static int wbegin(struct sq *st, int durable, struct sim_err *err)
     st->cur_full = want;
   }
   sqlite3_stmt *s = stmt(&st->writer, W_BEGIN, err);
-  if (!s || sqlite3_step(s) != SQLITE_DONE) {
+  int r = s ? sqlite3_step(s) : SQLITE_ERROR;
+  if (r != SQLITE_DONE) {
     if (s)
       db_err(err, st->writer.db, "begin");
     done(s);
     atomic_store(&st->write_failed, 1);
     pthread_mutex_unlock(&st->wlock);
-    return -1;
+    return r == SQLITE_BUSY ? STORE_BUSY : STORE_ERR; /* busy: another process writes */
   }
   done(s);
-  return 0;
+  return STORE_OK;
 }
 
-/* Commits (ok) or rolls back, and releases the writer. Returns 0 if committed. */
+/* Commits (ok) or rolls back, and releases the writer. STORE_OK if committed, else STORE_ERR. */
 static int wend(struct sq *st, int ok, struct sim_err *err)
 {
-  int rc = -1;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(&st->writer, ok ? W_COMMIT : W_ROLLBACK, err);
   if (s && sqlite3_step(s) == SQLITE_DONE)
-    rc = ok ? 0 : -1;
+    rc = ok ? STORE_OK : STORE_ERR;
   else if (ok)
     db_err(err, st->writer.db, "commit");
   done(s);
@@ -535,10 +536,10 @@ int store_sqlite_open(struct store **out, const char *path, int sync_full, struc
     st->page_size = sqlite3_column_int(s, 0);
   sqlite3_finalize(s);
   *out = &st->base;
-  return 0;
+  return STORE_OK;
 fail:
   sq_close(&st->base);
-  return -1;
+  return STORE_ERR;
 }
 
 static void sq_close(struct store *base)
@@ -573,7 +574,7 @@ static int sq_checkpoint(struct store *base, int truncate)
                                      &nlog, &nckpt);
   pthread_mutex_unlock(&st->plock);
   if (truncate || rc != SQLITE_OK)
-    return rc == SQLITE_OK ? 0 : -1;
+    return rc == SQLITE_OK ? STORE_OK : STORE_ERR;
   /* A passive checkpoint copies frames but never resets the WAL: under continuous writes it
    * grows without end (664 MB after 30 s at saturation). Past STORE_WAL_BOUND, or once the
    * store is idle (no frame written since the last pass, and every frame copied: the file then
@@ -584,7 +585,7 @@ static int sq_checkpoint(struct store *base, int truncate)
   int all_copied = nlog > 0 && nckpt == nlog && nlog == st->last_nlog;
   st->last_nlog = nlog; /* only this thread checkpoints */
   if (bytes < STORE_WAL_BOUND && !all_copied)
-    return 0;
+    return STORE_OK;
   pthread_mutex_lock(&st->wlock);
   pthread_mutex_lock(&st->plock);
   if (!all_copied)
@@ -593,7 +594,7 @@ static int sq_checkpoint(struct store *base, int truncate)
   sqlite3_busy_timeout(st->ckpt, 0);
   pthread_mutex_unlock(&st->plock);
   pthread_mutex_unlock(&st->wlock);
-  return rc == SQLITE_OK || rc == SQLITE_BUSY ? 0 : -1;
+  return rc == SQLITE_OK || rc == SQLITE_BUSY ? STORE_OK : STORE_ERR;
 }
 
 static int sq_ping(struct store *base)
@@ -601,41 +602,44 @@ static int sq_ping(struct store *base)
   struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
-    return -1;
+    return STORE_ERR;
   sqlite3_stmt *s = stmt(c, Q_PING, NULL);
-  int rc = s && sqlite3_step(s) == SQLITE_ROW ? 0 : -1;
+  int rc = s && sqlite3_step(s) == SQLITE_ROW ? STORE_OK : STORE_ERR;
   done(s);
   reader_put(st, c);
   return rc;
 }
 
-static int sq_schema_version(struct store *base)
+static int sq_schema_version(struct store *base, int *version)
 {
   struct sq *st = base->be;
-  int v = -1;
+  int rc = STORE_ERR;
   pthread_mutex_lock(&st->wlock);
   sqlite3_stmt *s = NULL;
   if (sqlite3_prepare_v2(st->writer.db, "PRAGMA user_version", -1, &s, NULL) == SQLITE_OK &&
-      sqlite3_step(s) == SQLITE_ROW)
-    v = sqlite3_column_int(s, 0);
+      sqlite3_step(s) == SQLITE_ROW) {
+    *version = sqlite3_column_int(s, 0);
+    rc = STORE_OK;
+  }
   sqlite3_finalize(s);
   pthread_mutex_unlock(&st->wlock);
-  return v;
+  return rc;
 }
 
 /* Readiness of the writer: a write transaction can begin now (no other process holds the
  * write lock, busy timeout 0) and, once a write has failed, a real commit succeeds again (the
  * header's application_id, never set by the schema, rewritten with its value 0: one page
- * written), since a full disk only shows when a commit needs space. 0 writable, -1 not. */
+ * written), since a full disk only shows when a commit needs space. store.h's codes. */
 static int sq_writable(struct store *base)
 {
   struct sq *st = base->be;
   int failed = atomic_load(&st->write_failed);
-  if (wbegin(st, 0, NULL) != 0)
-    return -1;
+  int rc = wbegin(st, 0, NULL); /* STORE_BUSY: another process holds the write lock */
+  if (rc != STORE_OK)
+    return rc;
   if (!failed) {
     wend(st, 0, NULL); /* nothing written: roll back */
-    return 0;
+    return STORE_OK;
   }
   int ok = sqlite3_exec(st->writer.db, "PRAGMA application_id=0", NULL, NULL, NULL) == SQLITE_OK;
   return wend(st, ok, NULL);
@@ -739,7 +743,7 @@ static int sq_recover(struct store *base, int max_attempts, int *requeued, int *
   struct sq *st = base->be;
   *requeued = *failed = 0;
   if (wbegin(st, 1, err) != 0)
-    return -1;
+    return STORE_ERR;
   sqlite3 *db = st->writer.db;
   int ok = 1;
   sqlite3_stmt *f = NULL, *r = NULL;
@@ -862,7 +866,7 @@ static int sq_insert_batch(struct store *base, struct store_insert *in, int n,
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
-    return -1;
+    return STORE_ERR;
   int ok = 1;
   for (int k = 0; ok && in && k < n; k++, in = in->next)
     ok = insert_one(st, in, err) == 0;
@@ -876,7 +880,7 @@ static int sq_job_get(struct store *base, const char *id, struct store_job *out,
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(c, Q_JOB_GET, err);
   if (!s)
     goto out;
@@ -884,9 +888,9 @@ static int sq_job_get(struct store *base, const char *id, struct store_job *out,
   int r = sqlite3_step(s);
   if (r == SQLITE_ROW) {
     job_from_row(s, out);
-    rc = 0;
+    rc = STORE_OK;
   } else if (r == SQLITE_DONE) {
-    rc = 1;
+    rc = STORE_NOT_FOUND;
   } else {
     db_err(err, c->db, "get job");
   }
@@ -902,8 +906,8 @@ static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out
   struct sq *st = base->be;
   memset(out, 0, sizeof *out);
   if (wbegin(st, 0, err) != 0)
-    return -1;
-  int rc = -1;
+    return STORE_ERR;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(&st->writer, W_CLAIM, err);
   if (!s)
     goto out;
@@ -924,21 +928,21 @@ static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out
   }
   if (r != SQLITE_DONE) {
     db_err(err, st->writer.db, "claim");
-    rc = -1;
+    rc = STORE_ERR;
   }
 out:
   done(s);
   if (wend(st, rc >= 0, err) != 0) {
     store_claim_clear(out);
-    return -1;
+    return STORE_ERR;
   }
   return rc;
 }
 
-/* A fenced write's changes as a store_rc: STORE_OK written, STORE_BUSY refused. */
+/* A fenced write's changes as a store_rc: STORE_OK written, STORE_REFUSED refused. */
 static int fenced(int changes)
 {
-  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_BUSY;
+  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 /* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
@@ -966,6 +970,7 @@ static int wexec(struct sq *st, int durable, int q,
 struct args {
   int64_t seq, now, token;
   int64_t n;
+  const char *id; /* a jobID or parameter set id */
   const char *a, *b, *c;
   const void *blob;
   size_t blob_len;
@@ -984,7 +989,7 @@ static int sq_job_progress(struct store *base, int64_t seq, int64_t token, int p
 {
   struct sq *st = base->be;
   struct args a = {.seq = seq, .token = token, .now = now, .n = percent};
-  return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? -1 : 0;
+  return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? STORE_ERR : STORE_OK;
 }
 
 /* An outcome write, idempotent for the lease holder: q (fenced by the token) in a write
@@ -1080,15 +1085,15 @@ static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
-    return -1;
-  int rc = -1;
+    return STORE_ERR;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(&st->writer, W_STATUS_GET, err);
   if (!s)
     goto out;
   sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
   int r = sqlite3_step(s);
   if (r == SQLITE_DONE) {
-    rc = 1;
+    rc = STORE_NOT_FOUND;
     goto out;
   }
   if (r != SQLITE_ROW) {
@@ -1099,7 +1104,7 @@ static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *
   done(s);
   s = NULL;
   if (*prev == STORE_DISMISSED) {
-    rc = 0;
+    rc = STORE_OK;
     goto out;
   }
   s = stmt(&st->writer, W_DISMISS, err);
@@ -1111,11 +1116,11 @@ static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *
     db_err(err, st->writer.db, "dismiss");
     goto out;
   }
-  rc = 0;
+  rc = STORE_OK;
 out:
   done(s);
   if (wend(st, rc >= 0, err) != 0)
-    return -1;
+    return STORE_ERR;
   return rc;
 }
 
@@ -1137,14 +1142,14 @@ static int result_read(struct sq *st, const char *id, int bytes, struct store_re
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(c, bytes ? Q_RESULT_GET : Q_RESULT_META, err);
   if (!s)
     goto out;
   sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
   int r = sqlite3_step(s);
   if (r == SQLITE_DONE) {
-    rc = 1;
+    rc = STORE_NOT_FOUND;
     goto out;
   }
   if (r != SQLITE_ROW) {
@@ -1167,7 +1172,7 @@ static int result_read(struct sq *st, const char *id, int bytes, struct store_re
   copy_col(out->etag, sizeof out->etag, s, 3);
   out->problem = dup_col(s, 4);
   copy_col(out->process, sizeof out->process, s, 5);
-  rc = 0;
+  rc = STORE_OK;
 out:
   done(s);
   reader_put(st, c);
@@ -1196,7 +1201,7 @@ static int sq_job_inputs(struct store *base, const char *id, char **process, cha
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, err);
   if (!s)
     goto out;
@@ -1205,9 +1210,9 @@ static int sq_job_inputs(struct store *base, const char *id, char **process, cha
   if (r == SQLITE_ROW) {
     *process = dup_col(s, 0);
     *inputs = inputs_col(s, 1);
-    rc = (*process && *inputs) ? 0 : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+    rc = (*process && *inputs) ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   } else if (r == SQLITE_DONE) {
-    rc = 1;
+    rc = STORE_NOT_FOUND;
   } else {
     db_err(err, c->db, "get inputs");
   }
@@ -1228,8 +1233,8 @@ static int sq_counts(struct store *base, int64_t counts[STORE_NSTATUS])
   memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   struct conn *c = reader_get(st);
   if (!c)
-    return -1;
-  int rc = -1, r;
+    return STORE_ERR;
+  int rc = STORE_ERR, r;
   sqlite3_stmt *s = stmt(c, Q_COUNTS, NULL);
   if (!s)
     goto out;
@@ -1238,7 +1243,7 @@ static int sq_counts(struct store *base, int64_t counts[STORE_NSTATUS])
     if (k >= 0)
       counts[k] = sqlite3_column_int64(s, 1);
   }
-  rc = r == SQLITE_DONE ? 0 : -1;
+  rc = r == SQLITE_DONE ? STORE_OK : STORE_ERR;
 out:
   done(s);
   reader_put(st, c);
@@ -1250,7 +1255,7 @@ out:
 static void bind_pset(sqlite3_stmt *s, const void *p)
 {
   const struct args *a = p;
-  sqlite3_bind_text(s, 1, (const char *)a->blob, -1, SQLITE_STATIC);
+  sqlite3_bind_text(s, 1, a->id, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 2, a->a, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 3, a->b, -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 4, a->c, -1, SQLITE_STATIC);
@@ -1261,8 +1266,8 @@ static int sq_pset_insert(struct store *base, const char *id, const char *kind, 
                       const char *values, int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
-  struct args a = {.blob = id, .a = kind, .b = name, .c = values, .now = now};
-  return wexec(st, 1, W_PSET_INSERT, bind_pset, &a, err) == 1 ? 0 : -1;
+  struct args a = {.id = id, .a = kind, .b = name, .c = values, .now = now};
+  return wexec(st, 1, W_PSET_INSERT, bind_pset, &a, err) == 1 ? STORE_OK : STORE_ERR;
 }
 
 static json_t *pset_from_row(sqlite3_stmt *s)
@@ -1274,49 +1279,53 @@ static json_t *pset_from_row(sqlite3_stmt *s)
                    (json_int_t)sqlite3_column_int64(s, 4));
 }
 
-static json_t *sq_pset_get(struct store *base, const char *id, int *found)
+static int sq_pset_get(struct store *base, const char *id, json_t **out, struct sim_err *err)
 {
   struct sq *st = base->be;
-  *found = -1;
   struct conn *c = reader_get(st);
   if (!c)
-    return NULL;
-  json_t *out = NULL;
-  sqlite3_stmt *s = stmt(c, Q_PSET_GET, NULL);
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
+  int rc = STORE_ERR;
+  sqlite3_stmt *s = stmt(c, Q_PSET_GET, err);
   if (s) {
     sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
     int r = sqlite3_step(s);
     if (r == SQLITE_ROW) {
-      out = pset_from_row(s);
-      *found = out ? 1 : -1;
+      *out = pset_from_row(s);
+      rc = *out ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
     } else if (r == SQLITE_DONE) {
-      *found = 0;
+      rc = STORE_NOT_FOUND;
+    } else {
+      db_err(err, c->db, "get parameter set");
     }
   }
   done(s);
   reader_put(st, c);
-  return out;
+  return rc;
 }
 
-static json_t *sq_pset_list(struct store *base)
+static int sq_pset_list(struct store *base, json_t **out, struct sim_err *err)
 {
   struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
-    return NULL;
+    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   json_t *arr = json_array();
-  sqlite3_stmt *s = stmt(c, Q_PSET_LIST, NULL);
+  sqlite3_stmt *s = stmt(c, Q_PSET_LIST, err);
   int r = SQLITE_ERROR;
   if (s && arr)
     while ((r = sqlite3_step(s)) == SQLITE_ROW)
       json_array_append_new(arr, pset_from_row(s));
   if (r != SQLITE_DONE) {
+    if (s)
+      db_err(err, c->db, "list parameter sets");
     json_decref(arr);
     arr = NULL;
   }
   done(s);
   reader_put(st, c);
-  return arr;
+  *out = arr;
+  return arr ? STORE_OK : STORE_ERR;
 }
 
 static void bind_id(sqlite3_stmt *s, const void *p)
@@ -1422,7 +1431,7 @@ static int sq_job_query(struct store *base, const struct store_job_filter *f, st
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1, n = 0;
+  int rc = STORE_ERR, n = 0;
   sqlite3_stmt *s = NULL;
   char *js[2] = {NULL, NULL};
   struct store_job *rows = calloc((size_t)f->limit, sizeof *rows);
@@ -1481,14 +1490,14 @@ static int sq_job_query(struct store *base, const struct store_job_filter *f, st
       goto end;
     *older = e != 0;
   }
-  rc = 0;
+  rc = STORE_OK;
 end:
   done(s);
   sqlite3_exec(c->db, "COMMIT", NULL, NULL, NULL);
   for (int i = 0; i < n; i++) {
     if (rc == 0 && fn(ud, &rows[i]) != 0) {
       sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-      rc = -1;
+      rc = STORE_ERR;
     }
     store_job_clear(&rows[i]);
   }
@@ -1522,7 +1531,7 @@ static int sq_cb_watching(struct store *base, struct store_watch *out, int max, 
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
   sqlite3_stmt *s = NULL;
-  int rc = -1;
+  int rc = STORE_ERR;
   if (sqlite3_prepare_v2(c->db,
                          "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
                          "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
@@ -1544,7 +1553,7 @@ static int sq_cb_watching(struct store *base, struct store_watch *out, int max, 
     w->in_progress_uri = dup_col(s, 5);
     w->failed_uri = dup_col(s, 6);
   }
-  rc = 0;
+  rc = STORE_OK;
 out:
   sqlite3_finalize(s);
   reader_put(st, c);
@@ -1557,7 +1566,7 @@ static int sq_cb_queue(struct store *base, const char *job_id, const char *kind,
 {
   struct sq *st = base->be;
   if (wbegin(st, 1, err) != 0)
-    return -1;
+    return STORE_ERR;
   int ok = 0;
   sqlite3_stmt *s = NULL;
   /* the subscription first: the event is this process's only if it still watches (another
@@ -1602,7 +1611,7 @@ static int sq_cb_queue(struct store *base, const char *job_id, const char *kind,
   ok = 1;
 out:
   sqlite3_finalize(s);
-  return wend(st, ok, err) != 0 || !ok ? -1 : 0;
+  return wend(st, ok, err) != 0 || !ok ? STORE_ERR : STORE_OK;
 }
 
 void store_delivery_clear(struct store_delivery *d)
@@ -1620,7 +1629,7 @@ static int sq_cb_due(struct store *base, int64_t now, int64_t lease_ms,
   struct sq *st = base->be;
   *n = 0;
   if (wbegin(st, 0, err) != 0)
-    return -1;
+    return STORE_ERR;
   sqlite3_stmt *s = NULL;
   int ok = 0, r;
   if (sqlite3_prepare_v2(st->writer.db,
@@ -1659,9 +1668,9 @@ out:
     for (int i = 0; i < *n; i++)
       store_delivery_clear(&out[i]);
     *n = 0;
-    return -1;
+    return STORE_ERR;
   }
-  return 0;
+  return STORE_OK;
 }
 
 static int sq_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
@@ -1707,9 +1716,9 @@ static int sq_cb_counts(struct store *base, int64_t counts[3])
   counts[0] = counts[1] = counts[2] = 0;
   struct conn *c = reader_get(st);
   if (!c)
-    return -1;
+    return STORE_ERR;
   sqlite3_stmt *s = NULL;
-  int rc = -1;
+  int rc = STORE_ERR;
   if (sqlite3_prepare_v2(c->db, "SELECT state, count(*) FROM deliveries GROUP BY state", -1, &s,
                          NULL) == SQLITE_OK) {
     while (sqlite3_step(s) == SQLITE_ROW) {
@@ -1717,7 +1726,7 @@ static int sq_cb_counts(struct store *base, int64_t counts[3])
       int i = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
       counts[i] = sqlite3_column_int64(s, 1);
     }
-    rc = 0;
+    rc = STORE_OK;
   }
   sqlite3_finalize(s);
   reader_put(st, c);
@@ -1752,7 +1761,7 @@ static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1, r;
+  int rc = STORE_ERR, r;
   sqlite3_stmt *s = stmt(c, Q_CASES_GET, err);
   if (!s)
     goto out;
@@ -1770,7 +1779,7 @@ static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
     db_err(err, c->db, "get cases");
     goto out;
   }
-  rc = 0;
+  rc = STORE_OK;
 out:
   done(s);
   reader_put(st, c);
@@ -1808,7 +1817,7 @@ static int sq_reap(struct store *base, int64_t now, int max_attempts, int *reque
   struct sq *st = base->be;
   *requeued = *failed = 0;
   if (wbegin(st, 0, err) != 0)
-    return -1;
+    return STORE_ERR;
   int n[2] = {0, 0}, ok = 0; /* failed, re-queued */
   sqlite3_stmt *s = stmt(&st->writer, W_REAP, err);
   if (s) {
@@ -1822,10 +1831,10 @@ static int sq_reap(struct store *base, int64_t now, int max_attempts, int *reque
   }
   done(s);
   if (wend(st, ok, err) != 0)
-    return -1;
+    return STORE_ERR;
   *failed = n[0];
   *requeued = n[1];
-  return 0;
+  return STORE_OK;
 }
 
 /* SQLite has no notifications: the caller polls. */
@@ -1833,7 +1842,7 @@ static int sq_wait_work(struct store *base, int timeout_ms)
 {
   (void)base;
   (void)timeout_ms;
-  return -1;
+  return STORE_ERR;
 }
 
 /* ---- case claims (schema/006_case_claims.sql; store.h) */
@@ -1885,7 +1894,7 @@ static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
   if (wend(st, h >= 0 && k >= 0, err) != 0 || h < 0 || k < 0)
     return STORE_ERR;
   *opened = k;
-  return h > 0 ? STORE_OK : STORE_BUSY;
+  return h > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int sq_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
@@ -1955,7 +1964,7 @@ static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
   }
   if (wend(st, n >= 0, err) != 0 || n < 0)
     return STORE_ERR;
-  return n > 0 ? STORE_OK : STORE_BUSY;
+  return n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int sq_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
@@ -1979,7 +1988,7 @@ static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
   struct conn *c = reader_get(st);
   if (!c)
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = -1;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(c, Q_CASES_STATE, err);
   if (!s)
     goto out;
@@ -1997,7 +2006,7 @@ static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
       out->problem = dup_col(s, 6);
       out->message = dup_col(s, 7);
     }
-    rc = 0;
+    rc = STORE_OK;
   } else {
     db_err(err, c->db, "cases' state");
   }
@@ -2014,10 +2023,10 @@ static int sq_case_reap(struct store *base, int64_t now, int max_attempts, int *
   int ab = wexec(base->be, 0, W_CASE_ABANDON, bind_reap, &a, err);
   int rq = ab < 0 ? -1 : wexec(base->be, 0, W_CASE_REQUEUE, bind_reap, &a, err);
   if (rq < 0)
-    return -1;
+    return STORE_ERR;
   *requeued = rq;
   *abandoned = ab;
-  return 0;
+  return STORE_OK;
 }
 
 static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
@@ -2025,13 +2034,13 @@ static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
   struct sq *st = base->be;
   struct conn *c = reader_get(st);
   if (!c)
-    return -1;
-  int rc = -1;
+    return STORE_ERR;
+  int rc = STORE_ERR;
   sqlite3_stmt *s = stmt(c, Q_CLAIMABLE, NULL);
   if (s && sqlite3_step(s) == SQLITE_ROW) {
     *jobs = sqlite3_column_int64(s, 0);
     *cases = sqlite3_column_int64(s, 1);
-    rc = 0;
+    rc = STORE_OK;
   }
   done(s);
   reader_put(st, c);
@@ -2066,10 +2075,10 @@ static int sq_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   struct sq *st = base->be;
   *removed = 0;
   if (before <= 0 && max_bytes <= 0)
-    return 0;
+    return STORE_OK;
   if (wbegin(st, 0, err) != 0)
-    return -1;
-  int rc = 0;
+    return STORE_ERR;
+  int rc = STORE_OK;
   if (before > 0)
     rc = retain_run(st, W_RETAIN_AGE, before, "age", cb, ud, removed, err);
   if (rc == 0 && max_bytes > 0)
@@ -2081,7 +2090,7 @@ static int sq_retain(struct store *base, int64_t before, int64_t max_bytes, stor
     done(s);
   }
   if (wend(st, rc == 0, err) != 0)
-    return -1;
+    return STORE_ERR;
   return rc;
 }
 

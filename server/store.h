@@ -2,16 +2,25 @@
  * store.h - hsusimd's job store: one interface, two backends (store_impl.h): SQLite (store.c,
  * the default, a file path) and PostgreSQL (a postgresql:// URI). Schema: schema/NNN_name.sql.
  *
- * Return codes (enum store_rc), the same for every backend: STORE_OK done (found, claimed,
- * written); STORE_NOT_FOUND no such row (or nothing queued to claim); STORE_BUSY a fenced write
- * refused: the caller no longer holds the job (dismissed, finished, or claimed again after its
- * lease expired), nothing written; STORE_ERR a database error, err filled.
+ * Return codes (enum store_rc), the same for every backend and every store call returning int
+ * (store_is_uri and store_status_parse are no store calls: a yes/no and an index):
+ *   STORE_OK        done: found, claimed, written, woken;
+ *   STORE_NOT_FOUND no such row: no such job or parameter set, nothing queued to claim,
+ *                   nothing announced before a wait's timeout;
+ *   STORE_BUSY      the database cannot take a write now, try again later (store_writable: SQLite
+ *                   another process holds the write lock; PostgreSQL a standby or read-only);
+ *   STORE_REFUSED   a fenced write refused: the caller no longer holds the job or case (dismissed,
+ *                   finished, or claimed again after its lease expired), nothing written. Not
+ *                   STORE_BUSY: a busy database is worth a retry, a refused write never is (the
+ *                   work belongs to another claim now), so callers must tell the two apart;
+ *   STORE_ERR       a database error (err filled when the function takes one).
+ * STORE_ERR is negative and the others are not, so `rc < 0` tests for an error.
  *
  * Leases: a claim returns a token (struct store_claim.token: the job's attempts count, which
  * every claim increments). Every write about a running job (progress, outcome, requeue, case)
  * passes seq and token and is applied only while the job is running under that token, checked
  * in the same statement as the write, so a worker that was frozen or cut off and comes back
- * has its late write refused (STORE_BUSY).
+ * has its late write refused (STORE_REFUSED).
  *
  * SQLite: one write connection, used under a mutex for short BEGIN IMMEDIATE transactions (the only
  * writer of the file, so no thread ever waits on SQLite's busy timeout: writers queue on the
@@ -44,7 +53,13 @@ extern const int store_migration_count;
 
 struct store;
 
-enum store_rc { STORE_ERR = -1, STORE_OK = 0, STORE_NOT_FOUND = 1, STORE_BUSY = 2 };
+enum store_rc {
+  STORE_ERR = -1,
+  STORE_OK = 0,
+  STORE_NOT_FOUND = 1,
+  STORE_BUSY = 2,
+  STORE_REFUSED = 3
+};
 
 /* 1 if db is a PostgreSQL connection URI (postgresql:// or postgres://), 0 an SQLite path. */
 int store_is_uri(const char *db);
@@ -102,8 +117,8 @@ void store_close(struct store *st);
  * process's writes; a writer in another process on the same file finds it locked meanwhile, as
  * with any other writer there: its write fails with STORE_ERR).
  * truncate: TRUNCATE at once. A backend without a WAL of its own to manage (PostgreSQL, whose
- * server checkpoints and recycles its WAL itself) does nothing and returns 0.
- * 0, or -1 on a database error. */
+ * server checkpoints and recycles its WAL itself) does nothing and returns STORE_OK.
+ * STORE_OK, or STORE_ERR on a database error. */
 int store_checkpoint(struct store *st, int truncate);
 /* Retention (--retention, --max-results-bytes; the server calls it every 5 s): in one write
  * transaction, removes finished jobs (successful, failed, dismissed; never a queued or running
@@ -118,27 +133,33 @@ int store_checkpoint(struct store *st, int truncate);
 typedef void (*store_removed_fn)(void *ud, const char *id, const char *why);
 int store_retain(struct store *st, int64_t before, int64_t max_bytes, store_removed_fn cb,
                  void *ud, int *removed, struct sim_err *err);
-/* SELECT 1 through a read connection: the readiness probe. */
+/* SELECT 1 through a read connection: the readiness probe. STORE_OK or STORE_ERR. */
 int store_ping(struct store *st);
 /* The writer can commit now (readiness: no other process holds the write lock; after a failed
- * write, a real commit succeeds again, e.g. a full disk has space). 0 yes, -1 no. */
+ * write, a real commit succeeds again, e.g. a full disk has space): STORE_OK; STORE_BUSY the
+ * database takes no writes now (SQLite: another process holds the write lock; PostgreSQL: a
+ * standby or read-only); STORE_ERR otherwise (a commit fails, no connection). */
 int store_writable(struct store *st);
-int store_schema_version(struct store *st);
+/* The schema's version (the last migration applied) in *version: STORE_OK or STORE_ERR. */
+int store_schema_version(struct store *st, int *version);
 
 /* Start-up recovery: jobs left `running` by a crash are re-queued, or failed when their
- * attempts reached max_attempts (with the reason in message and a problem document). */
+ * attempts reached max_attempts (with the reason in message and a problem document).
+ * STORE_OK or STORE_ERR. */
 int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
                   struct sim_err *err);
 
-/* Inserts a queued job (committed when this returns 0). tags: array of strings (borrowed).
- * inputs (here and in store_insert) is JSON text; a backend stores it compactly (SQLite: gzip,
- * RFC 1952, when that is smaller; PostgreSQL may rely on TOAST compression), and every read
- * (store_job_claim, store_job_inputs) returns the same plain JSON text. */
+/* Inserts a queued job (committed when this returns STORE_OK; else STORE_ERR). tags: array of
+ * strings (borrowed). inputs (here and in store_insert) is JSON text; a backend stores it
+ * compactly (SQLite: gzip, RFC 1952, when that is smaller; PostgreSQL may rely on TOAST
+ * compression), and every read (store_job_claim, store_job_inputs) returns the same plain JSON
+ * text. */
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct sim_err *err);
 /* An insert for the group-commit thread (store_job_insert_async). The strings and tags are
  * borrowed and must stay valid until done() has been called; done() runs on the store's
- * thread after the commit (rc 0) or failure (rc -1, err filled) and may free the struct. */
+ * thread after the commit (rc STORE_OK) or failure (rc STORE_ERR, err filled) and may free the
+ * struct. */
 struct store_insert {
   const char *id, *process, *inputs; /* jobID, process id, resolved inputs JSON */
   const json_t *tags;                /* array of strings, may be NULL */
@@ -156,14 +177,15 @@ struct store_insert {
   void *be_buf;                      /* the backend's (SQLite: the packed inputs), freed by it */
   size_t be_len;                     /* before done() is called; the caller leaves them 0 */
 };
-/* Queues an insert: 0 queued (done() will be called), -1 if the store is closing. */
+/* Queues an insert: STORE_OK queued (done() will be called), STORE_ERR if the store is
+ * closing (done() is not called). */
 int store_job_insert_async(struct store *st, struct store_insert *in);
 /* Group commits so far and the inserts they held (metrics). */
 void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows);
 /* Waits until every queued insert is committed or failed. */
 void store_flush(struct store *st);
 
-/* 0 found (out filled, clear it), 1 not found, -1 error. */
+/* STORE_OK found (out filled, clear it), STORE_NOT_FOUND, STORE_ERR. */
 int store_job_get(struct store *st, const char *id, struct store_job *out, struct sim_err *err);
 
 typedef int (*store_job_fn)(void *ud, const struct store_job *job);
@@ -190,7 +212,8 @@ struct store_job_filter {
 /* Calls fn for the page's rows, newest first. *matched: rows matching the filters on every
  * page; *older / *newer: whether a matching row exists past the page's last / before its
  * first row (so a next / prev link is due); *first, *last: seq of the page's first and last
- * row (0 for an empty page). */
+ * row (0 for an empty page). STORE_OK or STORE_ERR (fn's non-zero return is one, out of
+ * memory). */
 int store_job_query(struct store *st, const struct store_job_filter *f, store_job_fn fn,
                     void *ud, int64_t *matched, int *older, int *newer, int64_t *first,
                     int64_t *last, struct sim_err *err);
@@ -203,14 +226,16 @@ struct store_watch {           /* a subscription still watching its job */
   char *success_uri, *in_progress_uri, *failed_uri; /* malloc'd or NULL */
 };
 void store_watch_clear(struct store_watch *w);
-/* At most max watching subscriptions, oldest first, into out[*n] (clear each). */
+/* At most max watching subscriptions, oldest first, into out[*n] (clear each). STORE_OK or
+ * STORE_ERR. */
 int store_cb_watching(struct store *st, struct store_watch *out, int max, int *n,
                       struct sim_err *err);
 /* One durable transaction: queues a delivery when url is set (body: the document to POST),
  * sets last_decile when decile >= 0, and stops watching when finish; all of it only while the
  * subscription still watches (and, for decile >= 0, its last_decile is below decile), checked
  * under the subscription's row lock, so several api nodes scanning the same subscriptions
- * queue each event once (the others find it queued: 0, nothing written). */
+ * queue each event once (the others find it queued: STORE_OK, nothing written). STORE_OK or
+ * STORE_ERR. */
 int store_cb_queue(struct store *st, const char *job_id, const char *kind, const char *url,
                    const char *body, int64_t now, int64_t deadline, int finish, int decile,
                    struct sim_err *err);
@@ -228,17 +253,17 @@ void store_delivery_clear(struct store_delivery *d);
  * claimed one's next_attempt moves to now + lease_ms (its lease: no other sender sees it due
  * until then; a sender that dies holding it leaves it due again after the lease, so delivery
  * stays at least once), with PostgreSQL's FOR UPDATE SKIP LOCKED, so several api nodes never
- * claim the same delivery at once. 0 or -1. */
+ * claim the same delivery at once. STORE_OK or STORE_ERR. */
 int store_cb_due(struct store *st, int64_t now, int64_t lease_ms, struct store_delivery *out,
                  int max, int *n, struct sim_err *err);
 /* Records an attempt of the delivery claimed with token: outcome STORE_CB_DELIVERED,
  * STORE_CB_RETRY (at next_attempt) or STORE_CB_GAVE_UP; error: why the attempt failed (NULL
- * when delivered). STORE_OK, STORE_BUSY (the claim's lease ended and another sender holds
+ * when delivered). STORE_OK, STORE_REFUSED (the claim's lease ended and another sender holds
  * it: nothing written), STORE_ERR. */
 enum { STORE_CB_DELIVERED = 0, STORE_CB_RETRY, STORE_CB_GAVE_UP };
 int store_cb_done(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
                   const char *error, int64_t now, struct sim_err *err);
-/* Deliveries by state: pending, delivered, failed. */
+/* Deliveries by state: pending, delivered, failed. STORE_OK or STORE_ERR. */
 int store_cb_counts(struct store *st, int64_t counts[3]);
 
 /* ---- leases (schema/005_leases.sql). A claim sets the job's leased_until to now + the
@@ -250,24 +275,27 @@ int store_cb_counts(struct store *st, int64_t counts[3]);
 #define STORE_LEASE_DEFAULT_MS 30000 /* API.md: --lease defaults to 30 s */
 void store_set_lease(struct store *st, int64_t lease_ms);
 int64_t store_lease(struct store *st);
-/* Renews the lease of job seq held under token until now + lease: STORE_OK, STORE_BUSY (not
+/* Renews the lease of job seq held under token until now + lease: STORE_OK, STORE_REFUSED (not
  * held under token any more: dismissed, finished, or re-queued by a reaper), STORE_ERR. */
 int store_job_heartbeat(struct store *st, int64_t seq, int64_t token, int64_t now,
                         struct sim_err *err);
-/* Expired leases at now: re-queued (*requeued) or failed as abandoned (*failed). 0 or -1. */
+/* Expired leases at now: re-queued (*requeued) or failed as abandoned (*failed). STORE_OK or
+ * STORE_ERR. */
 int store_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *failed,
                struct sim_err *err);
 /* Waits up to timeout_ms for new work announced by another process (PostgreSQL NOTIFY):
- * 1 woken, 0 timed out, -1 no notification channel (SQLite, or PostgreSQL unreachable: the
- * caller polls instead). */
+ * STORE_OK woken, STORE_NOT_FOUND nothing announced before the timeout, STORE_ERR no
+ * notification channel (SQLite, or PostgreSQL unreachable: the caller polls instead). */
 int store_wait_work(struct store *st, int timeout_ms);
 
 /* Claims the queued job of highest priority, then oldest: STORE_OK claimed, STORE_NOT_FOUND
  * nothing queued, STORE_ERR. */
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
 void store_claim_clear(struct store_claim *c);
+/* Progress of a running job held under token: STORE_OK (written, or nothing to write: the same
+ * percentage, or the job no longer held, which its next heartbeat reports), STORE_ERR. */
 int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
-/* Finishing a running job: STORE_OK written, STORE_BUSY refused (dismissed meanwhile, or no
+/* Finishing a running job: STORE_OK written, STORE_REFUSED refused (dismissed meanwhile, or no
  * longer held under token: nothing written), STORE_ERR. gz: gzip bytes of the JSON text.
  * Idempotent for the holder: the same outcome already stored under token (a success with the
  * same etag, a failure with the same message: an earlier try whose COMMIT landed but whose
@@ -277,11 +305,11 @@ int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
                    const char *message, int64_t now, struct sim_err *err);
 /* Puts a running job back in the queue without counting this start (graceful shutdown):
- * STORE_OK, STORE_BUSY (not held under token), STORE_ERR. */
+ * STORE_OK, STORE_REFUSED (not held under token), STORE_ERR. */
 int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
                       struct sim_err *err);
-/* Dismisses a job: 0 done (*prev = its status before), 1 not found, -1 error. A finished
- * job's result and error are deleted. */
+/* Dismisses a job: STORE_OK done (*prev = its status before), STORE_NOT_FOUND, STORE_ERR. A
+ * finished job's result and error are deleted. */
 int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev,
                       struct sim_err *err);
 
@@ -296,6 +324,7 @@ struct store_result {
   char process[64];
 };
 void store_result_clear(struct store_result *r);
+/* STORE_OK (out filled, clear it), STORE_NOT_FOUND, STORE_ERR. */
 int store_result_get(struct store *st, const char *id, struct store_result *out,
                      struct sim_err *err);
 /* store_result_get without the bytes: status, raw_len, etag, problem, process; gz NULL and
@@ -304,20 +333,21 @@ int store_result_get(struct store *st, const char *id, struct store_result *out,
 int store_result_meta(struct store *st, const char *id, struct store_result *out,
                       struct sim_err *err);
 /* A job's document: its process id and resolved inputs (JSON text), both malloc'd and owned by
- * the caller. Returns 0, 1 if there is no such job, -1 on a database error (err filled). */
+ * the caller. STORE_OK, STORE_NOT_FOUND, STORE_ERR (err filled). */
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
                      struct sim_err *err);
 
-/* Number of jobs per status (counts[STORE_NSTATUS]) and per process/status for metrics. */
+/* Number of jobs per status (counts[STORE_NSTATUS]) for metrics: STORE_OK or STORE_ERR. */
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS]);
 
 /* Cases of a job made of cases (api_case_count > 0), so that a job re-queued after a crash
  * or a restart resumes without redoing the cases that had finished. store_case_put stores case
  * idx's partial result (JSON text, borrowed) while the job is running under token: STORE_OK
- * stored, STORE_BUSY refused (no longer running under token: nothing written), STORE_ERR.
+ * stored, STORE_REFUSED refused (no longer running under token: nothing written), STORE_ERR.
  * store_cases_get puts every stored case of job seq whose idx is below json_array_size(parts) into
  * parts[idx] (a new value; a row that does not parse is skipped and runs again) and counts them in
- * *loaded: 0 or -1. The rows are deleted when the job becomes successful, failed or dismissed. */
+ * *loaded: STORE_OK or STORE_ERR. The rows are deleted when the job becomes successful, failed or
+ * dismissed. */
 int store_case_put(struct store *st, int64_t seq, int64_t token, size_t idx, const char *part,
                    int64_t now, struct sim_err *err);
 int store_cases_get(struct store *st, int64_t seq, json_t *parts, size_t *loaded,
@@ -349,7 +379,7 @@ struct store_case_claim {
 void store_case_claim_clear(struct store_case_claim *c);
 /* Opens cases 0..n-1 of job seq held under job_token, except those finished already
  * (job_cases) or open already (from an earlier attempt: kept, a live holder goes on).
- * *opened counts the new rows. STORE_OK, STORE_BUSY (the job is not held under job_token:
+ * *opened counts the new rows. STORE_OK, STORE_REFUSED (the job is not held under job_token:
  * nothing opened), STORE_ERR. */
 int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n, int64_t now,
                      int *opened, struct sim_err *err);
@@ -358,11 +388,11 @@ int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out
                      struct sim_err *err);
 /* Ends case idx of job seq held under token: part (JSON text) set = finished (stored in
  * job_cases), NULL = failed (problem: the problem document, message: why; kept for the owner).
- * STORE_OK, STORE_BUSY (not held under token: reaped, or the job finished or was dismissed;
+ * STORE_OK, STORE_REFUSED (not held under token: reaped, or the job finished or was dismissed;
  * nothing written), STORE_ERR. */
 int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
                       const char *problem, const char *message, int64_t now, struct sim_err *err);
-/* Renews the case's lease (STORE_OK, STORE_BUSY: no longer held, stop it; STORE_ERR), or gives
+/* Renews the case's lease (STORE_OK, STORE_REFUSED: no longer held, stop it; STORE_ERR), or gives
  * the case back to the queue without counting the attempt (same codes). */
 int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
                          struct sim_err *err);
@@ -371,7 +401,7 @@ int store_case_release(struct store *st, int64_t seq, size_t idx, int64_t token,
 /* How far job seq is, for its owner: *held 1 while the job runs under job_token; *done cases in
  * job_cases; *open rows not finished (queued or running; *queued of them unclaimed); *bad the lowest failed or abandoned
  * case's index (-1 none) with *abandoned 1 for an abandoned one, else its problem and message
- * (malloc'd, caller frees; NULL when none). 0, or -1 on a database error. */
+ * (malloc'd, caller frees; NULL when none). STORE_OK, or STORE_ERR on a database error. */
 struct store_cases_state {
   int held;
   size_t done, open, queued; /* queued: open rows no worker holds */
@@ -382,20 +412,22 @@ struct store_cases_state {
 int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
                       struct store_cases_state *out, struct sim_err *err);
 /* Expired case leases at now: back to the queue (*requeued) or abandoned (*abandoned) once
- * their attempts reached max_attempts. 0 or -1. */
+ * their attempts reached max_attempts. STORE_OK or STORE_ERR. */
 int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
                     struct sim_err *err);
-/* Claimable work: queued jobs (*jobs) and queued cases of running jobs (*cases). 0 or -1. */
+/* Claimable work: queued jobs (*jobs) and queued cases of running jobs (*cases). STORE_OK
+ * or STORE_ERR. */
 int store_claimable(struct store *st, int64_t *jobs, int64_t *cases);
 
-/* Parameter sets. */
+/* Parameter sets. Inserting: STORE_OK or STORE_ERR (an id taken already is one). */
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,
                       const char *values, int64_t now, struct sim_err *err);
-/* Returns a new {"id","kind","name","values","created"(ms)} or NULL with *found = 0/-1. */
-json_t *store_pset_get(struct store *st, const char *id, int *found);
-/* New array of the same objects, oldest first. */
-json_t *store_pset_list(struct store *st);
-/* 0 deleted, 1 not found, -1 error. */
+/* *out: a new {"id","kind","name","values","created"(ms)} (STORE_OK; NULL otherwise),
+ * STORE_NOT_FOUND, STORE_ERR. */
+int store_pset_get(struct store *st, const char *id, json_t **out, struct sim_err *err);
+/* *out: a new array of the same objects, oldest first: STORE_OK or STORE_ERR (*out NULL). */
+int store_pset_list(struct store *st, json_t **out, struct sim_err *err);
+/* STORE_OK deleted, STORE_NOT_FOUND, STORE_ERR. */
 int store_pset_delete(struct store *st, const char *id, struct sim_err *err);
 
 #endif

@@ -48,11 +48,11 @@ static void *inserter_main(void *arg)
     st->qbusy = 1;
     pthread_mutex_unlock(&st->qlock);
     struct sim_err err = {0};
-    int ok = st->ops->insert_batch(st, batch, n, &err) == 0;
+    int ok = st->ops->insert_batch(st, batch, n, &err) == STORE_OK;
     atomic_fetch_add(&st->batches, 1);
     atomic_fetch_add(&st->batched, (unsigned long long)n);
     for (struct store_insert *x = batch; x; x = x->next) {
-      x->rc = 0;
+      x->rc = STORE_OK;
       if (!ok) {
         memset(&x->err, 0, sizeof x->err);
         x->rc = st->ops->insert_batch(st, x, 1, &x->err);
@@ -77,17 +77,18 @@ int store_open(struct store **out, const char *path, int sync_full, struct sim_e
   struct store *st = NULL;
   int rc = store_is_uri(path) ? store_pg_open(&st, path, sync_full, err)
                               : store_sqlite_open(&st, path, sync_full, err);
-  if (rc != 0)
-    return rc;
+  if (rc != STORE_OK)
+    return STORE_ERR;
   pthread_mutex_init(&st->qlock, NULL);
   pthread_cond_init(&st->qcond, NULL);
   if (pthread_create(&st->qthread, NULL, inserter_main, st) != 0) {
     store_close(st);
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the store's insert thread");
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "cannot start the store's insert thread");
+    return STORE_ERR;
   }
   st->qthread_started = 1;
   *out = st;
-  return 0;
+  return STORE_OK;
 }
 
 void store_close(struct store *st)
@@ -121,9 +122,10 @@ int store_writable(struct store *st)
   return st->ops->writable(st);
 }
 
-int store_schema_version(struct store *st)
+int store_schema_version(struct store *st, int *version)
 {
-  return st->ops->schema_version(st);
+  *version = -1;
+  return st->ops->schema_version(st, version);
 }
 
 int store_recover(struct store *st, int max_attempts, int *requeued, int *failed,
@@ -156,13 +158,13 @@ int store_job_insert_async(struct store *st, struct store_insert *in)
     free(in->be_buf);
     in->be_buf = NULL;
     in->be_len = 0;
-    return -1;
+    return STORE_ERR;
   }
   in->next = st->queue;
   st->queue = in;
   pthread_cond_signal(&st->qcond);
   pthread_mutex_unlock(&st->qlock);
-  return 0;
+  return STORE_OK;
 }
 
 void store_batch_stats(struct store *st, unsigned long long *batches, unsigned long long *rows)
@@ -295,14 +297,16 @@ int store_pset_insert(struct store *st, const char *id, const char *kind, const 
   return st->ops->pset_insert(st, id, kind, name, values, now, err);
 }
 
-json_t *store_pset_get(struct store *st, const char *id, int *found)
+int store_pset_get(struct store *st, const char *id, json_t **out, struct sim_err *err)
 {
-  return st->ops->pset_get(st, id, found);
+  *out = NULL;
+  return st->ops->pset_get(st, id, out, err);
 }
 
-json_t *store_pset_list(struct store *st)
+int store_pset_list(struct store *st, json_t **out, struct sim_err *err)
 {
-  return st->ops->pset_list(st);
+  *out = NULL;
+  return st->ops->pset_list(st, out, err);
 }
 
 int store_pset_delete(struct store *st, const char *id, struct sim_err *err)

@@ -19,14 +19,15 @@ struct store_ops {
   int (*checkpoint)(struct store *st, int truncate);
   int (*ping)(struct store *st);
   int (*writable)(struct store *st);
-  int (*schema_version)(struct store *st);
+  int (*schema_version)(struct store *st, int *version);
   int (*recover)(struct store *st, int max_attempts, int *requeued, int *failed,
                  struct sim_err *err);
   /* Inserts: store_dispatch.c runs the group commit (store_job_insert_async's thread) and the
    * single insert (store_job_insert) through these two. insert_prepare (optional) readies one
    * insert in the submitting thread, before any lock (SQLite: packs the inputs into be_buf,
    * malloc'd; store_dispatch.c frees it after done()). insert_batch writes n inserts (from
-   * `in`, linked by next) in one transaction: 0 committed, -1 rolled back (err filled). */
+   * `in`, linked by next) in one transaction: STORE_OK committed, STORE_ERR rolled back (err
+   * filled). */
   void (*insert_prepare)(struct store *st, struct store_insert *in);
   int (*insert_batch)(struct store *st, struct store_insert *in, int n, struct sim_err *err);
   int (*job_get)(struct store *st, const char *id, struct store_job *out, struct sim_err *err);
@@ -65,8 +66,8 @@ struct store_ops {
                    struct sim_err *err);
   int (*pset_insert)(struct store *st, const char *id, const char *kind, const char *name,
                      const char *values, int64_t now, struct sim_err *err);
-  json_t *(*pset_get)(struct store *st, const char *id, int *found);
-  json_t *(*pset_list)(struct store *st);
+  int (*pset_get)(struct store *st, const char *id, json_t **out, struct sim_err *err);
+  int (*pset_list)(struct store *st, json_t **out, struct sim_err *err);
   int (*pset_delete)(struct store *st, const char *id, struct sim_err *err);
   int (*job_heartbeat)(struct store *st, int64_t seq, int64_t token, int64_t now,
                        struct sim_err *err);

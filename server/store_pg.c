@@ -657,7 +657,7 @@ static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct 
 
 static int fenced(int changes)
 {
-  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_BUSY;
+  return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int64_t col_i(const PGresult *r, int row, int col)
@@ -745,10 +745,10 @@ int store_pg_open(struct store **out, const char *uri, int sync_full, struct sim
   if (rc != 0)
     goto fail;
   *out = &pg->base;
-  return 0;
+  return STORE_OK;
 fail:
   pg_close(&pg->base);
-  return -1;
+  return STORE_ERR;
 }
 
 static void pg_close(struct store *base)
@@ -773,13 +773,13 @@ static int pg_checkpoint(struct store *base, int truncate)
 {
   (void)base;
   (void)truncate;
-  return 0;
+  return STORE_OK;
 }
 
 static int pg_ping(struct store *base)
 {
   struct pg *pg = base->be;
-  return exec1(pg, 0, Q_PING, NULL, NULL) == 1 ? 0 : -1;
+  return exec1(pg, 0, Q_PING, NULL, NULL) == 1 ? STORE_OK : STORE_ERR;
 }
 
 /* Writable: the server accepts writes (not a standby in recovery, not read-only). */
@@ -788,26 +788,30 @@ static int pg_writable(struct store *base)
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 0, NULL);
   if (!c)
-    return -1;
+    return STORE_ERR;
   PGresult *r = PQexec(c->c, "SELECT (NOT pg_is_in_recovery() AND "
                              "current_setting('transaction_read_only') = 'off')::int");
-  int ok = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 && col_i(r, 0, 0) == 1;
+  int rc = PQresultStatus(r) != PGRES_TUPLES_OK || PQntuples(r) != 1 ? STORE_ERR
+           : col_i(r, 0, 0) == 1                                     ? STORE_OK
+                                                                     : STORE_BUSY;
   PQclear(r);
   conn_put(pg, c, 0);
-  return ok ? 0 : -1;
+  return rc;
 }
 
-static int pg_schema_version(struct store *base)
+static int pg_schema_version(struct store *base, int *version)
 {
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 0, NULL);
   if (!c)
-    return -1;
+    return STORE_ERR;
   PGresult *r = PQexec(c->c, "SELECT version FROM hsusim_schema");
-  int v = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1 ? (int)col_i(r, 0, 0) : -1;
+  int ok = PQresultStatus(r) == PGRES_TUPLES_OK && PQntuples(r) == 1;
+  if (ok)
+    *version = (int)col_i(r, 0, 0);
   PQclear(r);
   conn_put(pg, c, 0);
-  return v;
+  return ok ? STORE_OK : STORE_ERR;
 }
 
 /* Runs reap statement q (W_REAP or W_RECOVER: now $1, max attempts $2). */
@@ -820,7 +824,7 @@ static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *re
   p_i(&p, max_attempts);
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
-    return -1;
+    return STORE_ERR;
   PGresult *r = run(c, q, &p, err);
   if (r) {
     *failed = (int)col_i(r, 0, 0);
@@ -828,7 +832,7 @@ static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *re
     PQclear(r);
   }
   conn_put(pg, c, 1);
-  return r ? 0 : -1;
+  return r ? STORE_OK : STORE_ERR;
 }
 
 static int pg_recover(struct store *base, int max_attempts, int *requeued, int *failed,
@@ -854,8 +858,9 @@ static int pg_job_heartbeat(struct store *base, int64_t seq, int64_t token, int6
   return fenced(exec1(base->be, 0, W_HEARTBEAT, &p, err));
 }
 
-/* Waits up to timeout_ms for a NOTIFY on hsusim_jobs: 1 notified, 0 timed out, -1 no listening
- * connection (the caller polls; a new one is tried on the next call, with the backoff). */
+/* Waits up to timeout_ms for a NOTIFY on hsusim_jobs: STORE_OK notified, STORE_NOT_FOUND timed
+ * out, STORE_ERR no listening connection (the caller polls; a new one is tried on the next
+ * call, with the backoff). */
 static int pg_wait_work(struct store *base, int timeout_ms)
 {
   struct pg *pg = base->be;
@@ -876,7 +881,7 @@ static int pg_wait_work(struct store *base, int timeout_ms)
     }
   }
   PGconn *c = pg->listen;
-  int got = -1;
+  int got = -1; /* -1 no connection, 0 nothing, 1 notified */
   if (c) {
     got = 0;
     PQconsumeInput(c);
@@ -903,7 +908,7 @@ static int pg_wait_work(struct store *base, int timeout_ms)
     }
   }
   pthread_mutex_unlock(&pg->llock);
-  return got;
+  return got < 0 ? STORE_ERR : got ? STORE_OK : STORE_NOT_FOUND;
 }
 
 /* ---- jobs */
@@ -992,7 +997,7 @@ static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
-    return -1;
+    return STORE_ERR;
   const struct store_insert *first = in;
   int ok = cmd(c, "BEGIN", err) == 0;
   for (int k = 0; ok && in && k < n; k++, in = in->next) {
@@ -1006,9 +1011,9 @@ static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
   conn_put(pg, c, 1);
   if (!ok && n == 1 && insert_landed(pg, first)) {
     memset(err, 0, sizeof *err);
-    return 0; /* committed by an earlier try whose reply was lost */
+    return STORE_OK; /* committed by an earlier try whose reply was lost */
   }
-  return ok ? 0 : -1;
+  return ok ? STORE_OK : STORE_ERR;
 }
 
 /* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
@@ -1029,8 +1034,8 @@ static int pg_job_get(struct store *base, const char *id, struct store_job *out,
   p_s(&p, id);
   PGresult *r = read_q(base->be, Q_JOB_GET, &p, err);
   if (!r)
-    return -1;
-  int rc = PQntuples(r) ? 0 : 1;
+    return STORE_ERR;
+  int rc = PQntuples(r) ? STORE_OK : STORE_NOT_FOUND;
   if (rc == 0)
     job_from_row(r, 0, out);
   PQclear(r);
@@ -1101,9 +1106,9 @@ static int pg_job_query(struct store *base, const struct store_job_filter *f, st
   if (!c) {
     free(js[0]);
     free(js[1]);
-    return -1;
+    return STORE_ERR;
   }
-  int rc = -1;
+  int rc = STORE_ERR;
   PGresult *rows = NULL;
   /* one snapshot: the page, the count and the neighbours agree */
   if (cmd(c, "BEGIN ISOLATION LEVEL REPEATABLE READ READ ONLY", err) != 0)
@@ -1137,7 +1142,7 @@ static int pg_job_query(struct store *base, const struct store_job_filter *f, st
       goto end;
     *older = e != 0;
   }
-  rc = 0;
+  rc = STORE_OK;
 end:
   cmd(c, rc == 0 ? "COMMIT" : "ROLLBACK", NULL);
   if (rc == 0) {
@@ -1194,7 +1199,7 @@ static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int p
   p_i(&p, percent);
   p_i(&p, now);
   p_i(&p, token);
-  return exec1(base->be, 0, W_PROGRESS, &p, NULL) < 0 ? -1 : 0;
+  return exec1(base->be, 0, W_PROGRESS, &p, NULL) < 0 ? STORE_ERR : STORE_OK;
 }
 
 static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
@@ -1212,7 +1217,7 @@ static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const 
   p_s(&p, etag);
   p_i(&p, token);
   int64_t n = exec_count(base->be, 1, W_SUCCEED, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
@@ -1225,7 +1230,7 @@ static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const cha
   p_s(&p, message);
   p_i(&p, token);
   int64_t n = exec_count(base->be, 1, W_FAIL, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1244,8 +1249,8 @@ static int pg_job_dismiss(struct store *base, const char *id, int64_t now, int *
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
-    return -1;
-  int rc = -1;
+    return STORE_ERR;
+  int rc = STORE_ERR;
   if (cmd(c, "BEGIN", err) != 0)
     goto out;
   struct prm p = {0};
@@ -1255,7 +1260,7 @@ static int pg_job_dismiss(struct store *base, const char *id, int64_t now, int *
     goto end;
   if (PQntuples(r) == 0) {
     PQclear(r);
-    rc = 1;
+    rc = STORE_NOT_FOUND;
     goto end;
   }
   *prev = store_status_parse(PQgetvalue(r, 0, 0));
@@ -1266,10 +1271,10 @@ static int pg_job_dismiss(struct store *base, const char *id, int64_t now, int *
       goto end;
     PQclear(r);
   }
-  rc = 0;
+  rc = STORE_OK;
 end:
   if (cmd(c, rc >= 0 ? "COMMIT" : "ROLLBACK", rc >= 0 ? err : NULL) != 0)
-    rc = -1;
+    rc = STORE_ERR;
 out:
   conn_put(pg, c, 1);
   return rc;
@@ -1284,10 +1289,10 @@ static int result_read(struct pg *pg, int q, const char *id, struct store_result
   p_s(&p, id);
   PGresult *r = read_q(pg, q, &p, err);
   if (!r)
-    return -1;
-  int rc = 1;
+    return STORE_ERR;
+  int rc = STORE_NOT_FOUND;
   if (PQntuples(r) == 1) {
-    rc = 0;
+    rc = STORE_OK;
     out->status = store_status_parse(PQgetvalue(r, 0, 0));
     if (!PQgetisnull(r, 0, 1)) {
       size_t n = 0;
@@ -1336,8 +1341,8 @@ static int pg_job_inputs(struct store *base, const char *id, char **process, cha
   p_s(&p, id);
   PGresult *r = read_q(base->be, Q_INPUTS_GET, &p, err);
   if (!r)
-    return -1;
-  int rc = 1;
+    return STORE_ERR;
+  int rc = STORE_NOT_FOUND;
   if (PQntuples(r) == 1) {
     *process = col_dup(r, 0, 0);
     *inputs = col_dup(r, 0, 1);
@@ -1357,14 +1362,14 @@ static int pg_counts(struct store *base, int64_t counts[STORE_NSTATUS])
   memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   PGresult *r = read_q(base->be, Q_COUNTS, NULL, NULL);
   if (!r)
-    return -1;
+    return STORE_ERR;
   for (int i = 0; i < PQntuples(r); i++) {
     int k = store_status_parse(PQgetvalue(r, i, 0));
     if (k >= 0)
       counts[k] = col_i(r, i, 1);
   }
   PQclear(r);
-  return 0;
+  return STORE_OK;
 }
 
 /* ---- callbacks (schema/003_callbacks.sql) */
@@ -1377,7 +1382,7 @@ static int pg_cb_watching(struct store *base, struct store_watch *out, int max, 
   p_i(&p, max);
   PGresult *r = read_q(base->be, W_CB_WATCHING, &p, err);
   if (!r)
-    return -1;
+    return STORE_ERR;
   for (int i = 0; i < PQntuples(r) && *n < max; i++) {
     struct store_watch *w = &out[(*n)++];
     memset(w, 0, sizeof *w);
@@ -1390,7 +1395,7 @@ static int pg_cb_watching(struct store *base, struct store_watch *out, int max, 
     w->failed_uri = col_dup(r, i, 6);
   }
   PQclear(r);
-  return 0;
+  return STORE_OK;
 }
 
 static int pg_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
@@ -1400,7 +1405,7 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
   struct pg *pg = base->be;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
-    return -1;
+    return STORE_ERR;
   int ok = cmd(c, "BEGIN", err) == 0, taken = 0;
   PGresult *r;
   if (ok) { /* the subscription first: the event is this node's only if it still watches */
@@ -1428,7 +1433,7 @@ static int pg_cb_queue(struct store *base, const char *job_id, const char *kind,
   if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
     cmd(c, "ROLLBACK", NULL);
   conn_put(pg, c, 1);
-  return ok ? 0 : -1;
+  return ok ? STORE_OK : STORE_ERR;
 }
 
 static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
@@ -1441,11 +1446,11 @@ static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
   p_i(&p, lease_ms);
   struct pgc *c = conn_get(base->be, 1, err);
   if (!c)
-    return -1;
+    return STORE_ERR;
   PGresult *r = run(c, W_CB_DUE, &p, err);
   conn_put(base->be, c, 1);
   if (!r)
-    return -1;
+    return STORE_ERR;
   for (int i = 0; i < PQntuples(r) && *n < max; i++) {
     struct store_delivery *d = &out[(*n)++];
     memset(d, 0, sizeof *d);
@@ -1459,7 +1464,7 @@ static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
     d->token = col_i(r, i, 7);
   }
   PQclear(r);
-  return 0;
+  return STORE_OK;
 }
 
 static int pg_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
@@ -1480,14 +1485,14 @@ static int pg_cb_counts(struct store *base, int64_t counts[3])
   counts[0] = counts[1] = counts[2] = 0;
   PGresult *r = read_q(base->be, W_CB_COUNTS, NULL, NULL);
   if (!r)
-    return -1;
+    return STORE_ERR;
   for (int i = 0; i < PQntuples(r); i++) {
     const char *k = PQgetvalue(r, i, 0);
     int j = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
     counts[j] = col_i(r, i, 1);
   }
   PQclear(r);
-  return 0;
+  return STORE_OK;
 }
 
 /* ---- cases of a job (schema/004_job_cases.sql) */
@@ -1512,7 +1517,7 @@ static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
   p_i(&p, seq);
   PGresult *r = read_q(base->be, Q_CASES_GET, &p, err);
   if (!r)
-    return -1;
+    return STORE_ERR;
   for (int i = 0; i < PQntuples(r); i++) {
     int64_t idx = col_i(r, i, 0);
     if (idx < 0 || (size_t)idx >= json_array_size(parts) || PQgetisnull(r, i, 1))
@@ -1522,7 +1527,7 @@ static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
       (*loaded)++;
   }
   PQclear(r);
-  return 0;
+  return STORE_OK;
 }
 
 /* ---- case claims (schema/006_case_claims.sql; store.h) */
@@ -1558,7 +1563,7 @@ static int pg_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
   if (k < 0)
     return STORE_ERR;
   *opened = (int)k;
-  return held ? STORE_OK : STORE_BUSY;
+  return held ? STORE_OK : STORE_REFUSED;
 }
 
 static int pg_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
@@ -1606,7 +1611,7 @@ static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
     p_s(&p, message ? message : "");
   }
   int64_t n = exec_count(base->be, 0, part ? W_CASE_DONE : W_CASE_FAILED, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int pg_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
@@ -1630,7 +1635,7 @@ static int pg_case_release(struct store *base, int64_t seq, size_t idx, int64_t 
   p_i(&p, (int64_t)idx);
   p_i(&p, token);
   int64_t n = exec_count(base->be, 0, W_CASE_RELEASE, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_BUSY;
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
 static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
@@ -1641,8 +1646,8 @@ static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
   p_i(&p, job_token);
   PGresult *r = read_q(base->be, Q_CASES_STATE, &p, err);
   if (!r)
-    return -1;
-  int rc = -1;
+    return STORE_ERR;
+  int rc = STORE_ERR;
   if (PQntuples(r) == 1) {
     out->held = col_i(r, 0, 0) > 0;
     out->done = (size_t)col_i(r, 0, 1);
@@ -1655,7 +1660,7 @@ static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
       out->problem = col_dup(r, 0, 6);
       out->message = col_dup(r, 0, 7);
     }
-    rc = 0;
+    rc = STORE_OK;
   } else {
     sim_err_set(err, SIM_E_INTERNAL, NULL, "database: the cases' state returned no row");
   }
@@ -1671,24 +1676,24 @@ static int pg_case_reap(struct store *base, int64_t now, int max_attempts, int *
   p_i(&p, max_attempts);
   int64_t ab = 0, rq = exec_count(base->be, 0, W_CASE_REAP, &p, 1, &ab, err);
   if (rq < 0)
-    return -1;
+    return STORE_ERR;
   *requeued = (int)rq;
   *abandoned = (int)ab;
-  return 0;
+  return STORE_OK;
 }
 
 static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
 {
   PGresult *r = read_q(base->be, Q_CLAIMABLE, NULL, NULL);
   if (!r)
-    return -1;
+    return STORE_ERR;
   int ok = PQntuples(r) == 1;
   if (ok) {
     *jobs = col_i(r, 0, 0);
     *cases = col_i(r, 0, 1);
   }
   PQclear(r);
-  return ok ? 0 : -1;
+  return ok ? STORE_OK : STORE_ERR;
 }
 
 /* ---- parameter sets */
@@ -1702,7 +1707,7 @@ static int pg_pset_insert(struct store *base, const char *id, const char *kind, 
   p_s(&p, name);
   p_s(&p, values);
   p_i(&p, now);
-  return exec1(base->be, 1, W_PSET_INSERT, &p, err) == 1 ? 0 : -1;
+  return exec1(base->be, 1, W_PSET_INSERT, &p, err) == 1 ? STORE_OK : STORE_ERR;
 }
 
 static json_t *pset_from_row(const PGresult *r, int i)
@@ -1713,35 +1718,33 @@ static json_t *pset_from_row(const PGresult *r, int i)
                    vals ? vals : json_null(), "created", (json_int_t)col_i(r, i, 4));
 }
 
-static json_t *pg_pset_get(struct store *base, const char *id, int *found)
+static int pg_pset_get(struct store *base, const char *id, json_t **out, struct sim_err *err)
 {
-  *found = -1;
   struct prm p = {0};
   p_s(&p, id);
-  PGresult *r = read_q(base->be, Q_PSET_GET, &p, NULL);
+  PGresult *r = read_q(base->be, Q_PSET_GET, &p, err);
   if (!r)
-    return NULL;
-  json_t *out = NULL;
+    return STORE_ERR;
+  int rc = STORE_NOT_FOUND;
   if (PQntuples(r) == 1) {
-    out = pset_from_row(r, 0);
-    *found = out ? 1 : -1;
-  } else {
-    *found = 0;
+    *out = pset_from_row(r, 0);
+    rc = *out ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
-  return out;
+  return rc;
 }
 
-static json_t *pg_pset_list(struct store *base)
+static int pg_pset_list(struct store *base, json_t **out, struct sim_err *err)
 {
-  PGresult *r = read_q(base->be, Q_PSET_LIST, NULL, NULL);
+  PGresult *r = read_q(base->be, Q_PSET_LIST, NULL, err);
   if (!r)
-    return NULL;
+    return STORE_ERR;
   json_t *arr = json_array();
   for (int i = 0; arr && i < PQntuples(r); i++)
     json_array_append_new(arr, pset_from_row(r, i));
   PQclear(r);
-  return arr;
+  *out = arr;
+  return arr ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
 }
 
 static int pg_pset_delete(struct store *base, const char *id, struct sim_err *err)
@@ -1777,10 +1780,10 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   struct pg *pg = base->be;
   *removed = 0;
   if (before <= 0 && max_bytes <= 0)
-    return 0;
+    return STORE_OK;
   struct pgc *c = conn_get(pg, 1, err);
   if (!c)
-    return -1;
+    return STORE_ERR;
   int rc = cmd(c, "BEGIN", err);
   if (rc == 0 && before > 0)
     rc = retain_run(c, W_RETAIN_AGE, before, "age", cb, ud, removed, err);
@@ -1788,11 +1791,11 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
     rc = retain_run(c, W_RETAIN_SIZE, max_bytes, "size", cb, ud, removed, err);
   for (int q = W_RETAIN_SUBS; rc == 0 && *removed > 0 && q <= W_RETAIN_DELIVERIES; q++) {
     PGresult *r = run(c, q, NULL, err);
-    rc = r ? 0 : -1;
+    rc = r ? STORE_OK : STORE_ERR;
     PQclear(r);
   }
   if (cmd(c, rc == 0 ? "COMMIT" : "ROLLBACK", rc == 0 ? err : NULL) != 0)
-    rc = -1;
+    rc = STORE_ERR;
   if (rc != 0)
     *removed = 0;
   conn_put(pg, c, 1);

@@ -14,6 +14,7 @@
  * claimers (threads on their own connections) never take the same job twice.
  */
 #include <pthread.h>
+#include <sqlite3.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -83,13 +84,13 @@ static void test_leases(struct store *st)
         j.attempts == 1);
   store_job_clear(&j);
   /* the frozen holder comes back: every write refused, its heartbeat too */
-  CHECK(store_job_heartbeat(st, seq, tok, t + 2000, &err) == STORE_BUSY);
-  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t + 2000, &err) == STORE_BUSY);
+  CHECK(store_job_heartbeat(st, seq, tok, t + 2000, &err) == STORE_REFUSED);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t + 2000, &err) == STORE_REFUSED);
   CHECK(store_job_claim(st, t + 2000, &c, &err) == STORE_OK && c.seq == seq && c.token == 2);
   int64_t tok2 = c.token;
   store_claim_clear(&c);
-  CHECK(store_job_heartbeat(st, seq, tok, t + 2100, &err) == STORE_BUSY);
-  CHECK(store_job_fail(st, seq, tok, "{}", "late", t + 2100, &err) == STORE_BUSY);
+  CHECK(store_job_heartbeat(st, seq, tok, t + 2100, &err) == STORE_REFUSED);
+  CHECK(store_job_fail(st, seq, tok, "{}", "late", t + 2100, &err) == STORE_REFUSED);
   CHECK(store_job_heartbeat(st, seq, tok2, t + 2100, &err) == STORE_OK);
   /* second expiry with --max-attempts 2: failed as abandoned, not queued again */
   CHECK(store_reap(st, t + 3101, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 1);
@@ -97,7 +98,7 @@ static void test_leases(struct store *st)
   CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
         res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
   store_result_clear(&res);
-  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t + 3200, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t + 3200, &err) == STORE_REFUSED);
   store_set_lease(st, STORE_LEASE_DEFAULT_MS);
 }
 
@@ -116,11 +117,12 @@ static void test_leases_dbclock(struct store *st)
   int64_t seq = c.seq, tok = c.token;
   store_claim_clear(&c);
   int rq = -1, fl = -1;
-  while (store_wait_work(st, 50) == 1) /* the insert's and earlier notifications */
+  while (store_wait_work(st, 50) == STORE_OK) /* the insert's and earlier notifications */
     ;
   /* a claimer whose clock is 1970 and a reaper whose clock is 2100: the lease is still live */
   CHECK(store_reap(st, t2100, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
-  CHECK(store_wait_work(st, 200) == 0); /* a reap that moved nothing notifies nobody */
+  /* a reap that moved nothing notifies nobody */
+  CHECK(store_wait_work(st, 200) == STORE_NOT_FOUND);
   /* start-up recovery on another node keeps a live lease */
   CHECK(store_recover(st, 3, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
   CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_OK);
@@ -138,15 +140,15 @@ static void test_leases_dbclock(struct store *st)
         j.attempts == 1);
   store_job_clear(&j);
   /* fencing as in test_leases */
-  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_BUSY);
-  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t1970, &err) == STORE_BUSY);
+  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_REFUSED);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e", t1970, &err) == STORE_REFUSED);
   store_set_lease(st, 60000);
   CHECK(store_job_claim(st, t2100, &c, &err) == STORE_OK && c.seq == seq && c.token == 2);
   int64_t tok2 = c.token;
   store_claim_clear(&c);
   CHECK(store_reap(st, t2100, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 0);
-  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_BUSY);
-  CHECK(store_job_fail(st, seq, tok, "{}", "late", t1970, &err) == STORE_BUSY);
+  CHECK(store_job_heartbeat(st, seq, tok, t1970, &err) == STORE_REFUSED);
+  CHECK(store_job_fail(st, seq, tok, "{}", "late", t1970, &err) == STORE_REFUSED);
   /* second expiry with --max-attempts 2: failed as abandoned */
   store_set_lease(st, 1);
   CHECK(store_job_heartbeat(st, seq, tok2, t1970, &err) == STORE_OK);
@@ -156,7 +158,7 @@ static void test_leases_dbclock(struct store *st)
   CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
         res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
   store_result_clear(&res);
-  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t1970, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t1970, &err) == STORE_REFUSED);
   store_set_lease(st, STORE_LEASE_DEFAULT_MS);
 }
 
@@ -256,7 +258,7 @@ static void *case_claimer_main(void *arg)
       cl->errors++;
     else if (c.idx < NCASES)
       cl->taken[c.idx]++;
-    cl->refused += fin == STORE_BUSY;
+    cl->refused += fin == STORE_REFUSED;
     cl->n++;
     pthread_mutex_unlock(&claim_lock);
     store_case_claim_clear(&c);
@@ -276,7 +278,7 @@ static void test_case_claims(struct store *st)
   CHECK(store_job_claim(st, 30000, &c, &err) == STORE_OK && !strcmp(c.id, "cs-1"));
   int64_t seq = c.seq, tok = c.token;
   store_claim_clear(&c);
-  CHECK(store_cases_open(st, seq, tok + 1, NCASES, 30000, &opened, &err) == STORE_BUSY &&
+  CHECK(store_cases_open(st, seq, tok + 1, NCASES, 30000, &opened, &err) == STORE_REFUSED &&
         opened == 0, "a job not held under the token opens no case");
   CHECK(store_cases_open(st, seq, tok, NCASES, 30000, &opened, &err) == STORE_OK &&
         opened == NCASES, "opened %d", opened);
@@ -293,9 +295,9 @@ static void test_case_claims(struct store *st)
   usleep(20000); /* PostgreSQL: past the 1 ms lease by the database's clock */
   int rq = -1, ab = -1;
   CHECK(store_case_reap(st, 40000, 3, &rq, &ab, &err) == 0 && rq == 1 && ab == 0, "%d %d", rq, ab);
-  CHECK(store_case_heartbeat(st, seq, 0, k.token, 40001, &err) == STORE_BUSY);
+  CHECK(store_case_heartbeat(st, seq, 0, k.token, 40001, &err) == STORE_REFUSED);
   CHECK(store_case_finish(st, seq, 0, k.token, "{\"late\":1}", NULL, NULL, 40001, &err) ==
-        STORE_BUSY, "the reaped holder's part refused");
+        STORE_REFUSED, "the reaped holder's part refused");
   store_case_claim_clear(&k);
 
   static struct case_claimer cl;
@@ -329,8 +331,8 @@ static void test_case_claims(struct store *st)
   CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e1", 30100, &err) == STORE_OK);
   CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e1", 30200, &err) == STORE_OK,
         "a repeated success under the same token and etag reports success");
-  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e2", 30200, &err) == STORE_BUSY);
-  CHECK(store_job_fail(st, seq, tok, "{}", "m", 30200, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq, tok, "x", 1, 1, "e2", 30200, &err) == STORE_REFUSED);
+  CHECK(store_job_fail(st, seq, tok, "{}", "m", 30200, &err) == STORE_REFUSED);
   struct store_job j;
   CHECK(store_job_get(st, "cs-1", &j, &err) == 0 && j.status == STORE_SUCCESSFUL &&
         j.finished == 30100 && !strcmp(j.etag, "e1"));
@@ -362,7 +364,7 @@ static void test_case_claims(struct store *st)
   CHECK(store_job_fail(st, seq, tok, "{\"p\":1}", "boom", 30300, &err) == STORE_OK);
   CHECK(store_job_fail(st, seq, tok, "{\"p\":1}", "boom", 30400, &err) == STORE_OK,
         "a repeated failure under the same token and message reports success");
-  CHECK(store_job_fail(st, seq, tok, "{}", "other", 30400, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq, tok, "{}", "other", 30400, &err) == STORE_REFUSED);
   CHECK(store_claimable(st, &jobs, &cases) == 0 && cases == 0, "the failed job's cases gone");
   CHECK(store_case_claim(st, 30000, &k, &err) == STORE_NOT_FOUND);
   /* dismissal of a running job with open cases */
@@ -372,7 +374,7 @@ static void test_case_claims(struct store *st)
   CHECK(store_case_claim(st, 30000, &k, &err) == STORE_OK && k.seq == c.seq);
   int prev = -1;
   CHECK(store_job_dismiss(st, "cs-3", 30500, &prev, &err) == 0 && prev == STORE_RUNNING);
-  CHECK(store_case_heartbeat(st, k.seq, k.idx, k.token, 30501, &err) == STORE_BUSY,
+  CHECK(store_case_heartbeat(st, k.seq, k.idx, k.token, 30501, &err) == STORE_REFUSED,
         "a dismissed job's case holder is told to stop");
   CHECK(store_claimable(st, &jobs, &cases) == 0 && cases == 0);
   store_case_claim_clear(&k);
@@ -441,6 +443,20 @@ static void test_retention(struct store *st)
   free(gz);
 }
 
+/* SQLite: a second process holding the file's write lock (here a connection of this one, to the
+ * store a writer it does not own) makes the store not writable now (STORE_BUSY, worth a retry,
+ * unlike a write refused by fencing, STORE_REFUSED); once the lock is gone, STORE_OK. */
+static void test_writable_busy(struct store *st)
+{
+  sqlite3 *other = NULL;
+  CHECK(sqlite3_open(dbpath, &other) == SQLITE_OK);
+  CHECK(sqlite3_exec(other, "BEGIN IMMEDIATE", NULL, NULL, NULL) == SQLITE_OK);
+  CHECK(store_writable(st) == STORE_BUSY);
+  CHECK(sqlite3_exec(other, "ROLLBACK", NULL, NULL, NULL) == SQLITE_OK);
+  sqlite3_close(other);
+  CHECK(store_writable(st) == STORE_OK);
+}
+
 static void test_store(const char *db)
 {
   struct store *st = NULL;
@@ -453,10 +469,12 @@ static void test_store(const char *db)
   if (!st)
     return;
   if (pg)
-    CHECK(store_wait_work(st, 0) == 0); /* listening from here on, nothing announced yet */
+    CHECK(store_wait_work(st, 0) == STORE_NOT_FOUND); /* listening now, nothing announced yet */
   else
-    CHECK(store_wait_work(st, 0) == -1); /* SQLite: no notifications, the caller polls */
-  CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
+    CHECK(store_wait_work(st, 0) == STORE_ERR); /* SQLite: no notifications, the caller polls */
+  int version = -1;
+  CHECK(store_schema_version(st, &version) == STORE_OK &&
+        version == store_migrations[store_migration_count - 1].version);
   json_t *tags = json_pack("[s,s]", "a", "b");
   CHECK(store_job_insert(st, "job-1", "hsu-sine", "{\"x\":1}", tags, 0, 1000, &err) == 0);
   CHECK(store_job_insert(st, "job-2", "hsu-sine", "{\"x\":2}", NULL, 5, 1001, &err) == 0);
@@ -469,7 +487,7 @@ static void test_store(const char *db)
           "%s", err.text);
   json_decref(tags);
   if (pg) /* the inserts' NOTIFY wakes a listener */
-    CHECK(store_wait_work(st, 2000) == 1 && store_wait_work(st, 0) == 0);
+    CHECK(store_wait_work(st, 2000) == STORE_OK && store_wait_work(st, 0) == STORE_NOT_FOUND);
 
   /* claim order: priority first, then age */
   struct store_claim c;
@@ -515,8 +533,8 @@ static void test_store(const char *db)
   /* dismissing a running job: the worker's result is not written afterwards */
   int prev = -1;
   CHECK(store_job_dismiss(st, "job-2", 2004, &prev, &err) == 0 && prev == STORE_RUNNING);
-  CHECK(store_job_succeed(st, seq2, tok2, "x", 1, 1, "e", 2005, &err) == STORE_BUSY);
-  CHECK(store_job_fail(st, seq2, tok2, "{}", "m", 2005, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq2, tok2, "x", 1, 1, "e", 2005, &err) == STORE_REFUSED);
+  CHECK(store_job_fail(st, seq2, tok2, "{}", "m", 2005, &err) == STORE_REFUSED);
   CHECK(store_job_get(st, "job-2", &j, &err) == 0 && j.status == STORE_DISMISSED);
   store_job_clear(&j);
   CHECK(store_job_dismiss(st, "nope", 2006, &prev, &err) == 1);
@@ -538,13 +556,13 @@ static void test_store(const char *db)
     usleep(50000);
   CHECK(store_recover(st, 3, &requeued, &failed, &err) == 0 && requeued == 1 && failed == 0);
   /* fencing: the first claim's holder comes back while the job is queued, then re-claimed */
-  CHECK(store_job_succeed(st, seq3, stale, "x", 1, 1, "e", 3000, &err) == STORE_BUSY);
+  CHECK(store_job_succeed(st, seq3, stale, "x", 1, 1, "e", 3000, &err) == STORE_REFUSED);
   CHECK(store_job_claim(st, 3001, &c, &err) == STORE_OK && c.attempts == 2 && c.token != stale);
   store_claim_clear(&c);
   CHECK(store_job_progress(st, seq3, stale, 50, 3001) == STORE_OK); /* refused: no row moved */
-  CHECK(store_job_fail(st, seq3, stale, "{}", "late", 3001, &err) == STORE_BUSY);
-  CHECK(store_job_requeue(st, seq3, stale, 3001, &err) == STORE_BUSY);
-  CHECK(store_case_put(st, seq3, stale, 0, "{}", 3001, &err) == STORE_BUSY);
+  CHECK(store_job_fail(st, seq3, stale, "{}", "late", 3001, &err) == STORE_REFUSED);
+  CHECK(store_job_requeue(st, seq3, stale, 3001, &err) == STORE_REFUSED);
+  CHECK(store_case_put(st, seq3, stale, 0, "{}", 3001, &err) == STORE_REFUSED);
   CHECK(store_job_get(st, "job-3", &j, &err) == 0 && j.status == STORE_RUNNING &&
         j.progress == 0 && j.attempts == 2);
   store_job_clear(&j);
@@ -595,23 +613,26 @@ static void test_store(const char *db)
 
   /* parameter sets */
   CHECK(store_pset_insert(st, "ps-1", "hsu_unit", "mine", "{\"a\":1}", 5000, &err) == 0);
-  int found = 0;
-  json_t *p = store_pset_get(st, "ps-1", &found);
-  CHECK(p && found == 1 &&
+  json_t *p = NULL;
+  CHECK(store_pset_get(st, "ps-1", &p, &err) == STORE_OK && p &&
         json_integer_value(json_object_get(json_object_get(p, "values"), "a")) == 1);
   json_decref(p);
-  json_t *list = store_pset_list(st);
-  CHECK(json_array_size(list) == 1);
+  json_t *list = NULL;
+  CHECK(store_pset_list(st, &list, &err) == STORE_OK && json_array_size(list) == 1);
   json_decref(list);
-  CHECK(store_pset_delete(st, "ps-1", &err) == 0 && store_pset_delete(st, "ps-1", &err) == 1);
-  CHECK(store_pset_get(st, "ps-1", &found) == NULL && found == 0);
-  CHECK(store_ping(st) == 0 && store_writable(st) == 0);
+  CHECK(store_pset_delete(st, "ps-1", &err) == STORE_OK &&
+        store_pset_delete(st, "ps-1", &err) == STORE_NOT_FOUND);
+  CHECK(store_pset_get(st, "ps-1", &p, &err) == STORE_NOT_FOUND && !p);
+  CHECK(store_ping(st) == STORE_OK && store_writable(st) == STORE_OK);
+  if (!pg)
+    test_writable_busy(st);
   store_close(st);
 
   /* reopening applies no migration twice and keeps the data */
   CHECK(store_open(&st, db, 0, &err) == 0);
   if (st) {
-    CHECK(store_schema_version(st) == store_migrations[store_migration_count - 1].version);
+    CHECK(store_schema_version(st, &version) == STORE_OK &&
+          version == store_migrations[store_migration_count - 1].version);
     CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25);
     test_concurrent_claims(st);
     test_case_claims(st);
