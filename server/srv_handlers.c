@@ -431,6 +431,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   in->id = r->job_id;
   in->process = r->params[0];
   r->ins_inputs = api_dumps(resolved);
+  in->units = (int64_t)api_case_count(in->process, resolved); /* the autoscaling metric's */
   json_decref(resolved);
   in->inputs = r->ins_inputs;
   r->ins_tagv = tags ? json_incref((json_t *)tags) : NULL;

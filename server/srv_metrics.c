@@ -6,6 +6,8 @@
  *   hsusim_job_duration_seconds{process}        histogram (claim to finish, s)
  *   hsusim_jobs{state}                          gauge (jobs in the store per state)
  *   hsusim_queue_depth                          gauge (queued jobs), hsusim_queue_capacity
+ *   hsusim_queue_units                          gauge (the autoscaling metric: claimable units
+ *                                               waiting, in the store shared by every node)
  *   hsusim_workers, hsusim_workers_busy         gauges
  */
 #include "srv.h"
@@ -187,6 +189,17 @@ char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len)
           "# TYPE hsusim_cases_total counter\nhsusim_cases_total %llu\n",
           atomic_load(&s->queued), s->cfg.queue_capacity, g->workers, g->workers_busy,
           (unsigned long long)atomic_load(&s->cases_run));
+  /* What a worker consumes is a job or a case: a queued 1,000-case study is 1,000 units of
+   * work, not one job (each case is claimed on its own), so this, not hsusim_queue_depth, is
+   * what worker autoscaling scales on (deploy/k8s/scale-out/worker-hpa.yaml). The same on
+   * every node of one database. */
+  int64_t units;
+  if (store_queue_units(s->st, &units) == 0)
+    bprintf(&b,
+            "# HELP hsusim_queue_units Units of work waiting for a worker: queued jobs, each job "
+            "made of cases (sweep, ride-limit, study, ...) counted as its cases, plus the queued "
+            "cases of running jobs.\n# TYPE hsusim_queue_units gauge\nhsusim_queue_units %lld\n",
+            (long long)units);
   unsigned long long batches = 0, rows = 0;
   store_batch_stats(s->st, &batches, &rows);
   bprintf(&b,

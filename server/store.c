@@ -96,6 +96,7 @@ enum {
   W_CASE_REQUEUE,
   Q_CASES_STATE,
   Q_CLAIMABLE,
+  Q_QUEUE_UNITS,
   Q_COUNT
 };
 
@@ -169,7 +170,8 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_PING] = "SELECT 1",
     [Q_CASES_GET] = "SELECT idx, part FROM job_cases WHERE seq = ?1 ORDER BY idx",
     [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
-                     "updated, message) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, 'queued')",
+                     "updated, message, units) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, "
+                     "'queued', ?7)",
     [W_TAG_INSERT] = "INSERT OR IGNORE INTO job_tags (tag, seq) VALUES (?1, ?2)",
     [W_CLAIM] = "UPDATE jobs SET status = 'running', started = ?1, updated = ?1, progress = 0, "
                 "attempts = attempts + 1, message = 'running', leased_until = ?1 + ?2 WHERE seq = "
@@ -281,6 +283,10 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
                     "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
                     "AND j.status = 'running')",
+    /* the autoscaling metric: units of queued jobs plus queued cases of running jobs */
+    [Q_QUEUE_UNITS] = "SELECT (SELECT coalesce(sum(units), 0) FROM jobs WHERE status = "
+                      "'accepted') + (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
+                      "k.seq WHERE k.state = 0 AND j.status = 'running')",
 };
 
 struct conn {
@@ -814,6 +820,7 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct sim_e
   sqlite3_bind_text(s, 4, in->tags_text ? in->tags_text : "[]", -1, SQLITE_STATIC);
   sqlite3_bind_int(s, 5, in->priority);
   sqlite3_bind_int64(s, 6, in->now);
+  sqlite3_bind_int64(s, 7, in->units > 1 ? in->units : 1);
   int r = sqlite3_step(s);
   done(s);
   if (r != SQLITE_DONE)
@@ -2047,6 +2054,23 @@ static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
   return rc;
 }
 
+static int sq_queue_units(struct store *base, int64_t *units)
+{
+  struct sq *st = base->be;
+  struct conn *c = reader_get(st);
+  if (!c)
+    return -1;
+  int rc = -1;
+  sqlite3_stmt *s = stmt(c, Q_QUEUE_UNITS, NULL);
+  if (s && sqlite3_step(s) == SQLITE_ROW) {
+    *units = sqlite3_column_int64(s, 0);
+    rc = 0;
+  }
+  done(s);
+  reader_put(st, c);
+  return rc;
+}
+
 /* ---- retention */
 
 /* Runs one retention statement (bound to v), reporting every removed job. -1 on error. */
@@ -2138,4 +2162,5 @@ static const struct store_ops sq_ops = {
     .cases_state = sq_cases_state,
     .case_reap = sq_case_reap,
     .claimable = sq_claimable,
+    .queue_units = sq_queue_units,
 };

@@ -165,6 +165,7 @@ struct store_insert {
   const json_t *tags;                /* array of strings, may be NULL */
   const char *tags_text;             /* tags as JSON text, NULL = "[]" */
   int priority;
+  int64_t units;                     /* claimable units (cases; 0 or 1: runs whole) */
   int64_t now;                       /* ms since epoch */
   /* callbacks (subscriber of the execute request): URLs or NULL; any set = a subscription row
    * written in the job's transaction */
@@ -418,6 +419,10 @@ int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeu
 /* Claimable work: queued jobs (*jobs) and queued cases of running jobs (*cases). STORE_OK
  * or STORE_ERR. */
 int store_claimable(struct store *st, int64_t *jobs, int64_t *cases);
+/* The queue depth in the units workers consume (the autoscaling metric): queued jobs, each
+ * job made of cases counted as its cases (store_insert.units), plus the queued cases of
+ * running jobs. 0 or -1 on error. */
+int store_queue_units(struct store *st, int64_t *units);
 
 /* Parameter sets. Inserting: STORE_OK or STORE_ERR (an id taken already is one). */
 int store_pset_insert(struct store *st, const char *id, const char *kind, const char *name,

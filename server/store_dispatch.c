@@ -406,3 +406,9 @@ int store_claimable(struct store *st, int64_t *jobs, int64_t *cases)
   *jobs = *cases = 0;
   return st->ops->claimable(st, jobs, cases);
 }
+
+int store_queue_units(struct store *st, int64_t *units)
+{
+  *units = 0;
+  return st->ops->queue_units(st, units);
+}

@@ -92,6 +92,7 @@ struct store_ops {
   int (*case_reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
                    struct sim_err *err);
   int (*claimable)(struct store *st, int64_t *jobs, int64_t *cases);
+  int (*queue_units)(struct store *st, int64_t *units);
 };
 
 struct store {

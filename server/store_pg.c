@@ -215,6 +215,7 @@ enum {
   W_CASE_REAP,
   Q_CASES_STATE,
   Q_CLAIMABLE,
+  Q_QUEUE_UNITS,
   Q_COUNT
 };
 
@@ -264,8 +265,8 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_PING] = "SELECT 1",
     [Q_CASES_GET] = "SELECT idx, part FROM job_cases WHERE seq = $1 ORDER BY idx",
     [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
-                     "updated, message) VALUES ($1, $2, $3, $4, $5, 'accepted', $6, $6, 'queued') "
-                     "RETURNING seq",
+                     "updated, message, units) VALUES ($1, $2, $3, $4, $5, 'accepted', $6, $6, "
+                     "'queued', $7) RETURNING seq",
     [W_TAG_INSERT] = "INSERT INTO job_tags (tag, seq) VALUES ($1, $2) ON CONFLICT DO NOTHING",
     [W_SUB_INSERT] = "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, failed_uri) "
                      "VALUES ($1, $2, $3, $4)",
@@ -434,6 +435,10 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
                     "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
                     "AND j.status = 'running')",
+    /* the autoscaling metric: units of queued jobs plus queued cases of running jobs */
+    [Q_QUEUE_UNITS] = "SELECT (SELECT coalesce(sum(units), 0)::bigint FROM jobs WHERE status = "
+                      "'accepted') + (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
+                      "k.seq WHERE k.state = 0 AND j.status = 'running')",
 };
 
 /* ---- connections */
@@ -942,6 +947,7 @@ static int insert_one(struct pgc *c, const struct store_insert *in, struct sim_e
   p_s(&p, in->tags_text ? in->tags_text : "[]");
   p_i(&p, in->priority);
   p_i(&p, in->now);
+  p_i(&p, in->units > 1 ? in->units : 1);
   PGresult *r = run(c, W_JOB_INSERT, &p, err);
   if (!r)
     return -1;
@@ -1696,6 +1702,18 @@ static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
   return ok ? STORE_OK : STORE_ERR;
 }
 
+static int pg_queue_units(struct store *base, int64_t *units)
+{
+  PGresult *r = read_q(base->be, Q_QUEUE_UNITS, NULL, NULL);
+  if (!r)
+    return -1;
+  int ok = PQntuples(r) == 1;
+  if (ok)
+    *units = col_i(r, 0, 0);
+  PQclear(r);
+  return ok ? 0 : -1;
+}
+
 /* ---- parameter sets */
 
 static int pg_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
@@ -1845,4 +1863,5 @@ static const struct store_ops pg_ops = {
     .cases_state = pg_cases_state,
     .case_reap = pg_case_reap,
     .claimable = pg_claimable,
+    .queue_units = pg_queue_units,
 };

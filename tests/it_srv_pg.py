@@ -80,6 +80,16 @@ def main():
     time.sleep(1.5)
     states = {api.status(j)["status"] for j in ids}
     check(states == {"accepted"}, "api node alone: every job still accepted (%s)" % states)
+    # the autoscaling metric counts what workers claim: a queued 7-case study is 7 units of
+    # work (its cases are claimed one by one), the 11 queued plain jobs one each
+    st, d = api.submit("study", {"process": "hsu-sine", "base": short(0),
+                                 "vary": [{"pointer": "/excitation/amplitude",
+                                           "values": [0.03 + 0.005 * k for k in range(7)]}]})
+    check(st == 201, "a 7-case study acknowledged by the api node (%d)" % st)
+    study = d["jobID"] if st == 201 else None
+    units, depth = api.metric("hsusim_queue_units"), api.metric("hsusim_queue_depth")
+    check(units == 18 and depth == 12, "before any worker runs, /metrics counts the study as its "
+          "7 cases: hsusim_queue_units %s (11 + 7), hsusim_queue_depth %s jobs" % (units, depth))
 
     w1 = node("pgf-w1", uri, "worker")
     done = [api.wait(j, timeout=300) for j in ids]
@@ -93,6 +103,11 @@ def main():
     check(same == len(ids), "results byte-equal to `hsusim run` of the stored inputs (%d of %d)"
           % (same, len(ids)))
     check(api.status(gone)["status"] == "dismissed", "the dismissed job stayed dismissed")
+    sd = api.wait(study, timeout=300) if study else {}
+    units_w = w1.metric("hsusim_queue_units")
+    check(sd.get("status") == "successful" and units_w == 0,
+          "the study ran (%s); the worker's /metrics shows the queue empty (%s units)"
+          % (sd.get("status"), units_w))
     st, body = api.req("POST", "/processes/hsu-sine/execution", {"inputs": short(0)})
     check(st == 200 and body.rstrip(b"\n") == cli_bytes(json.dumps(
         {"process": "hsu-sine", "inputs": short(0)}).encode()),

@@ -268,6 +268,49 @@ static void *case_claimer_main(void *arg)
   return NULL;
 }
 
+static void insert_done(struct store_insert *in, void *ud)
+{
+  (void)ud;
+  CHECK(in->rc == 0, "async insert of %s: %s", in->id, in->err.text);
+}
+
+/* The autoscaling metric (store_queue_units): a queued job made of cases counts its cases
+ * (store_insert.units), a plain job 1; once the job runs, its queued case rows count, and a
+ * claimed case no more. Run on an empty queue; leaves none. */
+static void test_queue_units(struct store *st)
+{
+  struct sim_err err = {0};
+  int64_t units = -1;
+  CHECK(store_queue_units(st, &units) == 0 && units == 0, "empty queue: %lld", (long long)units);
+  struct store_insert in[2] = {
+      {.id = "qu-1", .process = "study", .inputs = "{}", .priority = 400, .units = 17,
+       .now = 50000, .done = insert_done},
+      {.id = "qu-2", .process = "hsu-sine", .inputs = "{}", .priority = 0, .units = 0,
+       .now = 50001, .done = insert_done}};
+  for (int i = 0; i < 2; i++)
+    CHECK(store_job_insert_async(st, &in[i]) == 0);
+  store_flush(st);
+  CHECK(store_queue_units(st, &units) == 0 && units == 18,
+        "a queued 17-case study and a plain job: %lld units", (long long)units);
+  struct store_claim c;
+  CHECK(store_job_claim(st, 50010, &c, &err) == STORE_OK && !strcmp(c.id, "qu-1"));
+  int opened = 0;
+  CHECK(store_cases_open(st, c.seq, c.token, 17, 50010, &opened, &err) == STORE_OK &&
+        opened == 17);
+  CHECK(store_queue_units(st, &units) == 0 && units == 18, "its 17 cases open: %lld",
+        (long long)units);
+  struct store_case_claim k;
+  CHECK(store_case_claim(st, 50020, &k, &err) == STORE_OK && k.seq == c.seq);
+  store_case_claim_clear(&k);
+  CHECK(store_queue_units(st, &units) == 0 && units == 17, "one case claimed: %lld",
+        (long long)units);
+  store_claim_clear(&c);
+  int prev = -1;
+  CHECK(store_job_dismiss(st, "qu-1", 50030, &prev, &err) == 0 && prev == STORE_RUNNING);
+  CHECK(store_job_dismiss(st, "qu-2", 50030, &prev, &err) == 0 && prev == STORE_ACCEPTED);
+  CHECK(store_queue_units(st, &units) == 0 && units == 0, "dismissed: %lld", (long long)units);
+}
+
 static void test_case_claims(struct store *st)
 {
   struct sim_err err = {0};
@@ -636,6 +679,7 @@ static void test_store(const char *db)
     CHECK(store_counts(st, counts) == 0 && counts[STORE_ACCEPTED] == 25);
     test_concurrent_claims(st);
     test_case_claims(st);
+    test_queue_units(st);
     store_close(st);
   }
   if (!pg)
