@@ -2,7 +2,11 @@
 """bench_pg.py - hsusimd on PostgreSQL: throughput, claim latency, a 1,000-case sweep (issue 15).
 
 Usage: python3 bench/bench_pg.py [BIN_DIR] [--fsync-off] [--only throughput|latency|sweep]
+                                 [--study ride-modes|hsu-sine] [--profile]
        (default build/bin; not a test: it prints figures; BENCH_PG_JOBS sets M, default 3000)
+--profile loads pg_stat_statements and prints, after each throughput run, the statements that
+took the server's time (total execution ms per job, calls per job, mean ms): where the
+PostgreSQL server's share of the CPU goes.
 
 Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unless
 --fsync-off) and hsusimd nodes on free ports, --log-level warn.
@@ -40,6 +44,7 @@ BIN = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 and not sys.argv[1].start
 HSUSIMD = os.path.join(BIN, "hsusimd")
 SMALL = {"vehicle": {"preset": "bmp1-torsion-bar"}}
 M = int(os.environ.get("BENCH_PG_JOBS", "3000"))
+PROFILE = "--profile" in sys.argv
 procs = []
 
 
@@ -103,6 +108,24 @@ def cpu_s(pids):
     return tot / tck
 
 
+def cpu_by_kind(pids):
+    """CPU seconds per kind of PostgreSQL process (its title: "postgres: walwriter", a client
+    backend "postgres: USER DB ...", "autovacuum worker"), for --profile."""
+    tck = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for pid in pids:
+        try:
+            f = open("/proc/%d/stat" % pid).read().rsplit(")", 1)[1].split()
+            title = open("/proc/%d/cmdline" % pid).read().replace("\0", " ").split()
+        except OSError:
+            continue
+        kind = " ".join(title[1:3]) if len(title) > 2 else "postmaster"
+        if len(title) > 3 and title[1] not in ("autovacuum", "logical", "background"):
+            kind = "client backends"
+        out[kind] = out.get(kind, 0) + (int(f[11]) + int(f[12])) / tck
+    return out
+
+
 def pg_pids(pg):
     """The PostgreSQL server's processes (the postmaster and its children)."""
     pm = int(open(os.path.join(pg.data, "postmaster.pid")).readline())
@@ -135,11 +158,15 @@ def throughput(pg):
         t_sub = time.time() - t0
         pids = [w.p.pid for w in ws] + pg_pids(pg)
         c0 = cpu_s(pids)
+        k0 = cpu_by_kind(pg_pids(pg))
+        if PROFILE:
+            pg.psql("CREATE EXTENSION IF NOT EXISTS pg_stat_statements", db.rsplit("/", 1)[1])
+            pg.psql("SELECT pg_stat_statements_reset()", db.rsplit("/", 1)[1])
         for w in ws:
             w.p.send_signal(signal.SIGCONT)
         while int(pg.psql("SELECT count(*) FROM jobs WHERE status = 'successful'",
                           db.rsplit("/", 1)[1])) < M:
-            time.sleep(0.05)
+            time.sleep(0.25)  # the count is the server's work too (~10 ms under load): seldom
         cw = cpu_s([w.p.pid for w in ws])
         cpu = cpu_s(pids + pg_pids(pg)) - c0  # backends that ended are missed: a lower bound
         print("      worker processes %.2f ms/job" % (1000.0 * cw / M))
@@ -148,6 +175,22 @@ def throughput(pg):
               "(workers + PostgreSQL); submission %6.0f jobs/s" %
               (n, "s" if n > 1 else " ", M / (span / 1000.0), span / 1000.0, 1000.0 * cpu / M,
                M / t_sub))
+        if PROFILE:
+            k1 = cpu_by_kind(pg_pids(pg))
+            print("      PostgreSQL CPU ms/job by process: " + ", ".join(
+                "%s %.2f" % (k, 1000.0 * (v - k0.get(k, 0)) / M) for k, v in
+                sorted(k1.items(), key=lambda kv: -(kv[1] - k0.get(kv[0], 0)))
+                if v - k0.get(k, 0) > 0))
+            rows = pg.psql("SELECT round((total_exec_time / %d)::numeric, 3), round((calls::float8 / "
+                           "%d)::numeric, 2), round(mean_exec_time::numeric, 3), "
+                           "regexp_replace(left(query, 90), '\\s+', ' ', 'g') FROM "
+                           "pg_stat_statements s JOIN pg_database d ON d.oid = s.dbid WHERE "
+                           "d.datname = '%s' ORDER BY total_exec_time DESC LIMIT 10"
+                           % (M, M, db.rsplit("/", 1)[1]), db.rsplit("/", 1)[1])
+            print("      server ms/job  calls/job  mean ms  statement")
+            for r in rows.splitlines():
+                f = r.split("|", 3)
+                print("      %12s %10s %8s  %s" % tuple(f))
         for w in ws:
             w.stop()
         api.stop()
@@ -237,6 +280,12 @@ def main():
     random.seed(1)
     work = tempfile.mkdtemp(prefix="bench_pg-")
     pg = PG = Postgres(work, fsync="--fsync-off" not in sys.argv)
+    if PROFILE:
+        with open(os.path.join(pg.data, "postgresql.conf"), "a") as f:
+            f.write("shared_preload_libraries = 'pg_stat_statements'\n"
+                    "pg_stat_statements.track = all\n")
+        pg.stop()
+        pg.start()
     print("machine: %d cores, load average %s, PostgreSQL %s, fsync %s" %
           (os.cpu_count(), open("/proc/loadavg").read().split()[:3],
            pg.psql("SHOW server_version"), pg.psql("SHOW fsync")))
@@ -251,6 +300,8 @@ def main():
     if only not in (None, "sweep"):
         return
     for kind in STUDIES:
+        if "--study" in sys.argv and sys.argv[sys.argv.index("--study") + 1] != kind:
+            continue
         print("== 3. 1,000-case study of %s, one node --workers 2" % kind)
         t_pg = sweep(pg.createdb("sweep_" + kind.replace("-", "_")), "PostgreSQL", kind)
         t_sq = sweep(os.path.join(work, "sweep_%s.db" % kind), "SQLite", kind)
