@@ -421,7 +421,7 @@ int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeu
 int store_claimable(struct store *st, int64_t *jobs, int64_t *cases);
 /* The queue depth in the units workers consume (the autoscaling metric): queued jobs, each
  * job made of cases counted as its cases (store_insert.units), plus the queued cases of
- * running jobs. 0 or -1 on error. */
+ * running jobs. STORE_OK or STORE_ERR. */
 int store_queue_units(struct store *st, int64_t *units);
 
 /* Parameter sets. Inserting: STORE_OK or STORE_ERR (an id taken already is one). */
