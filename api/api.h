@@ -151,6 +151,13 @@ int api_err_status(int code);
  * and where set "time","chamber","station","field"}. */
 json_t *api_problem_from_err(const struct sim_err *err);
 
+/* The prefix of every problem type URI (RFC 9457 "type"): "urn:hsusim:problem:<slug>", the
+ * slug an error name (sim_err_name) or one of the server's (srv_openapi.c's list). The one
+ * definition: api/, the server and the store build their URIs from it. */
+#define API_PROBLEM_URN "urn:hsusim:problem:"
+/* The type URI of a slug into out[size]: a slug with a ':' is taken as a full URI. */
+void api_problem_type(char *out, size_t size, const char *slug);
+
 /* Problem document for invalid inputs: status 400, "errors": steals `errors`. */
 json_t *api_problem_invalid(json_t *errors);
 
@@ -185,6 +192,9 @@ int api_utf8_valid(const char *s);
 int api_vfmt(char *out, size_t size, const char *fmt, va_list ap)
     __attribute__((format(printf, 3, 0)));
 int api_fmt(char *out, size_t size, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* Appends name, between two `quote`s ("" for none), to the comma-separated list in
+ * list[size] (", " before it unless the list is empty), cut like api_fmt when full. */
+void api_list_add(char *list, size_t size, const char *name, const char *quote);
 
 /* Client text quoted in a message, cut to fit out[size] (size > 3; API_CLIP_MAX is the usual
  * one) at a code-point boundary and marked "..." when cut. Returns out. */

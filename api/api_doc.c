@@ -45,10 +45,15 @@ static const char *err_title(int code)
   return "Internal error";
 }
 
+void api_problem_type(char *out, size_t size, const char *slug)
+{
+  api_fmt(out, size, "%s%s", strchr(slug, ':') ? "" : API_PROBLEM_URN, slug);
+}
+
 static json_t *problem(int code, const char *detail)
 {
   char type[80];
-  api_fmt(type, sizeof type, "urn:hsusim:problem:%s", sim_err_name(code));
+  api_problem_type(type, sizeof type, sim_err_name(code));
   return json_pack("{s:s, s:s, s:i, s:s, s:s}", "type", type, "title", err_title(code),
                    "status", api_err_status(code), "detail", detail, "error",
                    sim_err_name(code));

@@ -272,10 +272,8 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
       if (strcmp(*e, s) == 0)
         return json_string(s);
     char list[300] = "";
-    for (const char *const *e = f->enums; *e; e++) {
-      size_t l = strlen(list);
-      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", *e);
-    }
+    for (const char *const *e = f->enums; *e; e++)
+      api_list_add(list, sizeof list, *e, "\"");
     char q[API_CLIP_MAX];
     api_ctx_error(ctx, ptr, "\"%s\" is not one of %s", api_clip(q, sizeof q, s), list);
     return NULL;
@@ -331,10 +329,8 @@ static json_t *preset_base(const struct api_object *o, const json_t *pv, const c
   if (!pr) {
     char list[300] = "";
     for (const struct api_preset *q = api_preset_table; q->kind; q++) {
-      if (strcmp(q->kind, o->kind) != 0)
-        continue;
-      size_t l = strlen(list);
-      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->name);
+      if (strcmp(q->kind, o->kind) == 0)
+        api_list_add(list, sizeof list, q->name, "\"");
     }
     char q[API_CLIP_MAX];
     api_ctx_error(ctx, p, "no %s preset \"%s\" (presets: %s)", o->kind,
@@ -514,20 +510,16 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
       t = json_string_value(json_object_get(base, "type"));
     } else {
       char list[200] = "";
-      for (const struct api_variant *v = o->variants; v->type; v++) {
-        size_t l = strlen(list);
-        api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
-      }
+      for (const struct api_variant *v = o->variants; v->type; v++)
+        api_list_add(list, sizeof list, v->type, "\"");
       api_ctx_error(ctx, p, "type is required (one of %s)", list);
     }
     if (t) {
       var = api_variant_find(o, t);
       if (!var) {
         char list[200] = "";
-        for (const struct api_variant *v = o->variants; v->type; v++) {
-          size_t l = strlen(list);
-          api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", v->type);
-        }
+        for (const struct api_variant *v = o->variants; v->type; v++)
+          api_list_add(list, sizeof list, v->type, "\"");
         char q[API_CLIP_MAX];
         api_ctx_error(ctx, p, "\"%s\" is not a %s type (one of %s)", api_clip(q, sizeof q, t),
                       o->name, list);
@@ -797,10 +789,8 @@ static void md_fields(const struct api_field *fields, struct api_buf *b)
     if (f->type == API_F_JSON && f->schema)
       snprintf(lim, sizeof lim, "JSON Schema `%s`", f->schema);
     if (f->type == API_F_ENUM) {
-      for (const char *const *e = f->enums; *e; e++) {
-        size_t l = strlen(lim);
-        api_fmt(lim + l, sizeof lim - l, "%s`%s`", l ? ", " : "", *e);
-      }
+      for (const char *const *e = f->enums; *e; e++)
+        api_list_add(lim, sizeof lim, *e, "`");
     }
     const char *def = f->def ? f->def
                       : (f->flags & API_REQ) ? "required"

@@ -180,10 +180,8 @@ json_t *api_parameter_set_resolve(const char *kind, const json_t *values,
     k++;
   if (!k->kind) {
     char list[200] = "";
-    for (const struct api_kind *q = api_kind_table; q->kind; q++) {
-      size_t l = strlen(list);
-      api_fmt(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", q->kind);
-    }
+    for (const struct api_kind *q = api_kind_table; q->kind; q++)
+      api_list_add(list, sizeof list, q->kind, "\"");
     api_ctx_error(&ctx, "/kind", "unknown parameter-set kind \"%s\" (one of %s)",
                   kind ? kind : "(none)", list);
   } else if (!json_is_object(values)) {

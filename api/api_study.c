@@ -742,11 +742,9 @@ static void study_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   if (!target || target == &api_proc_study) {
     char list[400] = "";
     const char *const *ids = cat->ids();
-    for (size_t i = 0; ids[i]; i++) {
-      size_t l = strlen(list);
+    for (size_t i = 0; ids[i]; i++)
       if (strcmp(ids[i], api_proc_study.id) != 0)
-        snprintf(list + l, sizeof list - l, "%s\"%s\"", l ? ", " : "", ids[i]);
-    }
+        api_list_add(list, sizeof list, ids[i], "\"");
     snprintf(p, sizeof p, "%s/process", ptr);
     if (target)
       api_ctx_error(ctx, p, "a study cannot run a study (put both vary lists in one study); "

@@ -170,6 +170,12 @@ int api_fmt(char *out, size_t size, const char *fmt, ...)
   return n;
 }
 
+void api_list_add(char *list, size_t size, const char *name, const char *quote)
+{
+  size_t l = strlen(list);
+  api_fmt(list + l, size - l, "%s%s%s%s", l ? ", " : "", quote, name, quote);
+}
+
 const char *api_clip(char *out, size_t size, const char *s)
 {
   size_t n = strlen(s ? s : "");

@@ -243,6 +243,7 @@ struct srv_req {
   char rid[32];              /* request id (X-Request-Id) */
   double t0;                 /* CLOCK_MONOTONIC s at arrival */
   int route;                 /* index in the route table, or a SRV_ROUTE_* pseudo route */
+  int routed;                /* the table was searched (route, params hold its answer): once */
   char params[SRV_MAX_PARAMS][128]; /* path parameters */
   char *body;                /* request body (NUL-terminated) */
   size_t body_len, body_cap;
@@ -288,6 +289,8 @@ json_t *srv_problem(int status, const char *type, const char *title, const char 
 enum MHD_Result srv_reply_problem(struct srv_req *r, int status, const char *type,
                                   const char *title, const char *detail);
 enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc);
+/* The drain's refusal: 503 shutting-down (with Retry-After). */
+enum MHD_Result srv_reply_draining(struct srv_req *r);
 /* A 400 invalid-parameter problem naming the query parameter `name` in its errors array. */
 enum MHD_Result srv_bad_param(struct srv_req *r, const char *name, const char *msg);
 /* A new link object {href, rel, type, title}; type and title may be NULL (then left out). */
@@ -300,6 +303,8 @@ const char *srv_query(struct srv_req *r, const char *name);
 int srv_is_csv_type(const char *ct);
 /* 1 if the client accepts type in its Accept header (q > 0), explicitly or via a wildcard. */
 int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard);
+/* 1 if the client's Accept-Encoding takes gzip (or x-gzip) with q > 0. */
+int srv_accepts_gzip(struct srv_req *r);
 
 /* Endpoint handlers (srv_handlers.c). */
 enum MHD_Result srv_h_landing(struct srv_req *r);

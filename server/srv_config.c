@@ -172,8 +172,7 @@ static int parse_word(const struct srv_option *o, struct srv_config *c, const ch
       *AT(c, o, int) = i;
       return 0;
     }
-    size_t n = strlen(list);
-    snprintf(list + n, sizeof list - n, "%s%s", i ? ", " : "", o->words[i]);
+    api_list_add(list, sizeof list, o->words[i], "");
   }
   return sim_err_set(err, SIM_E_INVALID, o->flag, "%s: \"%s\" is not one of %s", o->flag, v,
                      list);

@@ -366,8 +366,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   if (!api_process_known(process))
     return no_such_process(r, process);
   if (atomic_load(&s->draining))
-    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
-                             "the server is shutting down");
+    return srv_reply_draining(r);
   json_t *body = NULL;
   enum MHD_Result ret;
   if (parse_body(r, &body, &ret) != 0)
@@ -407,8 +406,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
   if (atomic_load(&s->draining)) { /* the drain began while the body was read or parsed */
     json_decref(resolved);
     json_decref(body);
-    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
-                             "the server is shutting down");
+    return srv_reply_draining(r);
   }
 
   /* Reserve a place in the queue. */
@@ -469,8 +467,7 @@ enum MHD_Result srv_h_execute(struct srv_req *r)
     atomic_fetch_sub(&s->queued, 1);
     if (r->ins_sync)
       srv_wait_remove(s, &r->waiter);
-    return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
-                             "the server is shutting down");
+    return srv_reply_draining(r);
   }
   if (store_job_insert_async(s->st, in) != STORE_OK) {
     sim_err_set(&in->err, SIM_E_INTERNAL, NULL, "the store is closing");
@@ -518,33 +515,6 @@ enum MHD_Result srv_h_execute_stored(struct srv_req *r)
     return MHD_YES;
   }
   return srv_h_execute_resumed(r);
-}
-
-static int accepts_gzip(struct srv_req *r)
-{
-  const char *h = srv_header(r, MHD_HTTP_HEADER_ACCEPT_ENCODING);
-  if (!h)
-    return 0;
-  const char *p = h;
-  while (*p) {
-    while (*p == ' ' || *p == ',')
-      p++;
-    size_t n = strcspn(p, ",;");
-    int is_gz = (n == 4 && !strncasecmp(p, "gzip", 4)) || (n == 6 && !strncasecmp(p, "x-gzip", 6));
-    p += n;
-    double q = 1;
-    while (*p == ';') {
-      p++;
-      while (*p == ' ')
-        p++;
-      if ((p[0] == 'q' || p[0] == 'Q') && p[1] == '=')
-        q = strtod(p + 2, NULL);
-      p += strcspn(p, ",;");
-    }
-    if (is_gz)
-      return q > 0;
-  }
-  return 0;
 }
 
 /* ---- result bodies, streamed
@@ -769,7 +739,7 @@ static struct MHD_Response *gzres_response(struct srv_req *r, struct srv_gzres *
     return NULL;
   }
   b->g = g;
-  b->inflating = !accepts_gzip(r);
+  b->inflating = !srv_accepts_gzip(r);
   if (b->inflating && inflateInit2(&b->z, 15 + 16) != Z_OK) {
     gzres_put(g);
     free(b);

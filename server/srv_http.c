@@ -209,9 +209,13 @@ static enum MHD_Result preflight(struct srv_req *r, const char *allow)
   return srv_queue(r, 204, resp);
 }
 
-/* The route of r's method and path (r->params filled), or NULL. */
+/* The route of r's method and path (r->params filled), or NULL. Searched once per request:
+ * request_start does it for a request with a body, dispatch then takes its answer. */
 static const struct route *find_route(struct srv_req *r)
 {
+  if (r->routed)
+    return r->route >= 0 && r->route < NROUTES ? &routes[r->route] : NULL;
+  r->routed = 1;
   int head = !strcmp(r->method, "HEAD");
   for (int i = 0; i < NROUTES; i++)
     if (!strcmp(routes[i].method, head ? "GET" : r->method) &&
@@ -352,12 +356,6 @@ static enum MHD_Result buffers_full(struct srv_req *r)
   return srv_reply_problem_doc(r, 503, doc);
 }
 
-static enum MHD_Result drain_refusal(struct srv_req *r)
-{
-  return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
-                           "the server is shutting down");
-}
-
 /* Text for the log and for messages: bytes outside printable ASCII (and %) as %XX, so a
  * path or method of any bytes is logged whole up to the buffer (and is valid UTF-8). */
 static void log_escape(char *out, size_t n, const char *in)
@@ -449,7 +447,7 @@ static enum MHD_Result request_start(struct srv_req *r)
   if (atomic_load(&s->draining)) {
     r->body_skip = 1;
     r->drain_refused = 1;
-    return now ? drain_refusal(r) : MHD_YES;
+    return now ? srv_reply_draining(r) : MHD_YES;
   }
   if (known && body_reserve(r, (size_t)len + 1) != 0) {
     r->body_busy = 1;
@@ -547,7 +545,7 @@ static enum MHD_Result access_cb(void *cls, struct MHD_Connection *c, const char
   if (r->body_busy)
     return buffers_full(r);
   if (r->drain_refused)
-    return drain_refusal(r);
+    return srv_reply_draining(r);
   /* counted until the handler has answered or suspended: the stop waits for it */
   atomic_fetch_add(&s->handling, 1);
   enum MHD_Result ret = dispatch(r);

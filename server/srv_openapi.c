@@ -84,14 +84,6 @@ static json_t *resp(const char *desc, const char *media, json_t *schema)
   return r;
 }
 
-static void uri_of(const char *type, char *out, size_t n)
-{
-  if (strchr(type, ':'))
-    api_fmt(out, n, "%s", type);
-  else
-    api_fmt(out, n, "urn:hsusim:problem:%s", type);
-}
-
 /* The problem types of one HTTP status, as a sentence for the response's description. */
 static json_t *problem_response(int status)
 {
@@ -102,7 +94,7 @@ static json_t *problem_response(int status)
     if (problem_types[i].status != status)
       continue;
     char u[200];
-    uri_of(problem_types[i].type, u, sizeof u);
+    api_problem_type(u, sizeof u, problem_types[i].type);
     k += api_fmt(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0, "%s %s",
                   any ? "," : "", u);
     any = 1;
@@ -111,7 +103,7 @@ static json_t *problem_response(int status)
     if (api_err_status(c) != status)
       continue;
     k += api_fmt(desc + k, k < (int)sizeof desc ? sizeof desc - (size_t)k : 0,
-                  "%s urn:hsusim:problem:%s", any ? "," : "", sim_err_name(c));
+                  "%s " API_PROBLEM_URN "%s", any ? "," : "", sim_err_name(c));
     any = 1;
   }
   if (!any)
@@ -737,14 +729,14 @@ static json_t *build(void)
   json_t *pt = json_array();
   for (size_t i = 0; i < N_PROBLEMS; i++) {
     char u[200];
-    uri_of(problem_types[i].type, u, sizeof u);
+    api_problem_type(u, sizeof u, problem_types[i].type);
     json_array_append_new(pt, json_pack("{s:s, s:i, s:s}", "type", u, "status",
                                         problem_types[i].status, "title",
                                         problem_types[i].title));
   }
   for (int c = FIRST_API_CODE; c <= LAST_API_CODE; c++) {
     char u[200];
-    api_fmt(u, sizeof u, "urn:hsusim:problem:%s", sim_err_name(c));
+    api_problem_type(u, sizeof u, sim_err_name(c));
     json_array_append_new(pt, json_pack("{s:s, s:i, s:s}", "type", u, "status",
                                         api_err_status(c), "title", sim_err_name(c)));
   }

@@ -1,6 +1,6 @@
 /*
  * srv_reply.c - what a handler needs to read a request and answer it: headers and query
- * parameters, content types and Accept, JSON and RFC 9457 problem replies (with X-Request-Id,
+ * parameters, content types, Accept and Accept-Encoding (one list walker), JSON and RFC 9457 problem replies (with X-Request-Id,
  * CORS and the metrics of every reply), links, the counted suspension of a connection and the
  * release of a request body. The handlers, the pool and the static files build on it; it
  * depends on no other server file but the metrics and the utilities.
@@ -79,10 +79,7 @@ enum MHD_Result srv_reply_json(struct srv_req *r, int status, json_t *doc)
 json_t *srv_problem(int status, const char *type, const char *title, const char *detail)
 {
   char uri[256];
-  if (strchr(type, ':'))
-    snprintf(uri, sizeof uri, "%s", type);
-  else
-    snprintf(uri, sizeof uri, "urn:hsusim:problem:%s", type);
+  api_problem_type(uri, sizeof uri, type);
   char d[600]; /* client text (ids, paths) cut at a code-point boundary */
   api_fmt(d, sizeof d, "%s", detail ? detail : title);
   json_t *p = json_pack("{s:s, s:s, s:i, s:s}", "type", uri, "title", title, "status", status,
@@ -116,7 +113,7 @@ enum MHD_Result srv_reply_problem_doc(struct srv_req *r, int status, json_t *doc
   struct MHD_Response *resp = srv_json_response(doc, "application/problem+json");
   if (!resp) {
     /* Last resort: a fixed document, so that an error reply never fails for lack of memory. */
-    static const char fixed[] = "{\"type\":\"urn:hsusim:problem:internal\",\"title\":\"Internal "
+    static const char fixed[] = "{\"type\":\"" API_PROBLEM_URN "internal\",\"title\":\"Internal "
                                 "error\",\"status\":500}";
     resp = MHD_create_response_from_buffer(sizeof fixed - 1, (void *)fixed,
                                            MHD_RESPMEM_PERSISTENT);
@@ -138,33 +135,60 @@ enum MHD_Result srv_reply_problem(struct srv_req *r, int status, const char *typ
   return srv_reply_problem_doc(r, status, srv_problem(status, type, title, detail));
 }
 
+enum MHD_Result srv_reply_draining(struct srv_req *r)
+{
+  return srv_reply_problem(r, 503, "shutting-down", "Service unavailable",
+                           "the server is shutting down");
+}
+
+/* The next item of a list header with q-values (Accept, Accept-Encoding: RFC 9110 12.4.2,
+ * "a/b;q=0.5, c"): *p moves past it; *item and *len are its token (trailing spaces cut), *q
+ * its weight (1 without one). Returns 0 at the end of the header. */
+static int list_next(const char **p, const char **item, size_t *len, double *q)
+{
+  while (**p == ' ' || **p == ',')
+    (*p)++;
+  if (!**p)
+    return 0;
+  size_t n = strcspn(*p, ",;");
+  *item = *p;
+  *len = n;
+  while (*len && (*item)[*len - 1] == ' ')
+    (*len)--;
+  *p += n;
+  *q = 1;
+  while (**p == ';') {
+    (*p)++;
+    while (**p == ' ')
+      (*p)++;
+    if (((*p)[0] == 'q' || (*p)[0] == 'Q') && (*p)[1] == '=')
+      *q = strtod(*p + 2, NULL);
+    *p += strcspn(*p, ",;");
+  }
+  return 1;
+}
+
+int srv_accepts_gzip(struct srv_req *r)
+{
+  const char *p = srv_header(r, MHD_HTTP_HEADER_ACCEPT_ENCODING), *item;
+  size_t il;
+  double q;
+  while (p && list_next(&p, &item, &il, &q))
+    if ((il == 4 && !strncasecmp(item, "gzip", 4)) || (il == 6 && !strncasecmp(item, "x-gzip", 6)))
+      return q > 0;
+  return 0;
+}
+
 int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard)
 {
-  const char *h = srv_header(r, MHD_HTTP_HEADER_ACCEPT);
-  if (!h)
+  const char *p = srv_header(r, MHD_HTTP_HEADER_ACCEPT), *item;
+  if (!p)
     return allow_wildcard;
-  size_t tl = strlen(type);
+  size_t tl = strlen(type), il;
   const char *slash = strchr(type, '/');
   size_t major = slash ? (size_t)(slash - type) : tl;
-  const char *p = h;
-  while (*p) {
-    while (*p == ' ' || *p == ',')
-      p++;
-    size_t n = strcspn(p, ",;");
-    const char *item = p;
-    size_t il = n;
-    while (il && item[il - 1] == ' ')
-      il--;
-    p += n;
-    double q = 1;
-    while (*p == ';') {
-      p++;
-      while (*p == ' ')
-        p++;
-      if ((p[0] == 'q' || p[0] == 'Q') && p[1] == '=')
-        q = strtod(p + 2, NULL);
-      p += strcspn(p, ",;");
-    }
+  double q;
+  while (list_next(&p, &item, &il, &q)) {
     if (q <= 0)
       continue;
     if (il == tl && !strncasecmp(item, type, tl))
