@@ -179,4 +179,14 @@ SUNLinearSolver ride_block_linsol_new(const struct ride_model *m, SUNContext ctx
  * Returns 0, or -1 out of memory (A unchanged). */
 int ride_block_matrix(SUNMatrix A, const struct ride_model *m);
 
+/* An AVX clone beside the default build of a hot loop (GCC's target_clones, x86-64), chosen at
+ * load time. Not under ThreadSanitizer: the clones' ifunc resolver runs while the dynamic
+ * linker relocates the program, before the TSan runtime is up, and an instrumented resolver
+ * made every TSan binary crash at start (SIGSEGV in the resolver). */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
+#define RIDE_AVX_CLONES __attribute__((target_clones("avx", "default")))
+#else
+#define RIDE_AVX_CLONES
+#endif
+
 #endif

@@ -525,14 +525,7 @@ static const double *cache_u(struct lti_plan *P, long j, const double **zr)
 typedef double lti_v2 __attribute__((vector_size(16), aligned(8), may_alias));
 typedef double lti_v4 __attribute__((vector_size(32), aligned(8), may_alias));
 
-/* Not under ThreadSanitizer: the clones' ifunc resolver runs while the dynamic linker
- * relocates the program, before the TSan runtime is up, and an instrumented resolver made every
- * TSan binary crash at start (SIGSEGV in the resolver). */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
-#define LTI_CLONES __attribute__((target_clones("avx", "default")))
-#else
-#define LTI_CLONES
-#endif
+#define LTI_CLONES RIDE_AVX_CLONES /* ride_impl.h */
 
 static void kink_step(struct lti_plan *P, int i, double ta, const double *kk, int nkk, double *y);
 

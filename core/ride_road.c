@@ -448,14 +448,7 @@ static void phasors_anchor(struct road_phasors *p, long j, double x)
   p->j = p->janchor = j;
 }
 
-/* Not under ThreadSanitizer: the clones' ifunc resolver runs while the dynamic linker
- * relocates the program, before the TSan runtime is up, and an instrumented resolver made every
- * TSan binary crash at start (SIGSEGV in the resolver). */
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && !defined(__SANITIZE_THREAD__)
-#define ROAD_CLONES __attribute__((target_clones("avx", "default")))
-#else
-#define ROAD_CLONES
-#endif
+#define ROAD_CLONES RIDE_AVX_CLONES /* ride_impl.h */
 
 /* unaligned 4-wide loads and stores (macros: a function passing a 32-byte vector by value
  * would have an ABI that depends on AVX) */
