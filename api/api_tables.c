@@ -8,6 +8,7 @@
  * bound nonsense, not design choices). Per-station fields take 1 value or one per station.
  */
 #include "api_internal.h"
+#include "sim_presets.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -473,18 +474,12 @@ const struct api_object api_obj_course = {
     .variants = course_variants,
 };
 
-/* ---- presets */
+/* ---- presets: their numbers are core/sim_presets.h's, which the core's preset functions
+ * (the tests' inputs) expand too */
 
 const struct api_preset api_preset_table[] = {
     {"hsu_unit", "paper-test-unit", "The paper's test unit (MODEL 1.5; V1, V2 assumed).",
-     "{\"orifice_area\": 2.009e-6, \"orifice_count\": 2, \"discharge_coefficient\": 0.65,"
-     " \"oil_density\": 850, \"bulk_modulus\": 1.3e9, \"piston_area\": 1.0178e-3,"
-     " \"rod_area\": 9.5e-5, \"floating_piston_area\": 9.621e-4, \"piston_mass\": 0.05,"
-     " \"floating_piston_mass\": 0.055, \"piston_friction\": 0.25,"
-     " \"floating_piston_friction\": 0.3, \"gas_precharge_pressure\": 2.0e6,"
-     " \"gas_volume\": 20.4e-5, \"polytropic_index\": 1.35, \"upper_chamber_volume\": 1.8e-4,"
-     " \"lower_chamber_volume\": 1.5e-4, \"transition_pressure\": 1.0e4, \"entrained_air\": 0,"
-     " \"ambient_pressure\": 0, \"gravity\": 9.81}"},
+     "{" SIM_PRESET_JSON(SIM_PRESET_PAPER_TEST_UNIT) "}"},
     {"hsu_unit", "paper-test-unit-valved",
      "The paper's test unit with blow-off valves (MODEL 6.2, assumption): compression cracks "
      "at 0.8 MPa, rebound at 3 MPa, each fully open (1e-4 m^2, Cd 0.7) 2 MPa above cracking; "
@@ -498,28 +493,21 @@ const struct api_preset api_preset_table[] = {
     {"hsu_unit", "bmp1-station-unit",
      "Full-scale station unit for the BMP-1 (MODEL 2.3, assumption); mp, p_amb, g from "
      "paper-test-unit; P0 is replaced by the automatic charge in a vehicle.",
-     "{\"preset\": \"paper-test-unit\", \"piston_area\": 3.1416e-3,"
-     " \"floating_piston_area\": 3.1416e-3, \"rod_area\": 1.131e-3, \"orifice_area\": 1.0e-5,"
-     " \"orifice_count\": 2, \"discharge_coefficient\": 0.65, \"oil_density\": 850,"
-     " \"bulk_modulus\": 1.3e9, \"floating_piston_mass\": 0.5,"
-     " \"floating_piston_friction\": 20, \"piston_friction\": 100, \"gas_volume\": 3.0e-4,"
-     " \"lower_chamber_volume\": 4.5e-4, \"upper_chamber_volume\": 6.0e-4,"
-     " \"polytropic_index\": 1.35, \"transition_pressure\": 1e4}"},
+     "{\"preset\": \"paper-test-unit\", " SIM_PRESET_JSON(SIM_PRESET_BMP1_STATION_UNIT) "}"},
     {"suspension", "bmp1-torsion-bar",
      "BMP-1 torsion bars (MODEL 2.6, assumption): k = 1e5 N/m, dampers 1.5e4 N s/m at "
      "stations 1 and 6.",
-     "{\"type\": \"torsion_bar\", \"stiffness\": 1.0e5,"
-     " \"damping\": [1.5e4, 0, 0, 0, 0, 1.5e4]}"},
+     "{\"type\": \"torsion_bar\", \"stiffness\": " SIM_PRESET_TEXT(SIM_PRESET_BMP1_TORSION_STIFFNESS)
+     ", \"damping\": [" SIM_PRESET_TEXT(SIM_PRESET_BMP1_TORSION_DAMPING) "]}"},
     {"suspension", "bmp1-station-unit",
      "Full hsu units (bmp1-station-unit) at every station, r = 1, automatic charge.",
      "{\"type\": \"hsu\", \"unit\": {\"preset\": \"bmp1-station-unit\"}, \"motion_ratio\": 1,"
      " \"charge\": \"auto\"}"},
     {"vehicle", "bmp1", "BMP-1 half vehicle (MODEL 2.3) on bmp1-torsion-bar.",
-     "{\"body_mass\": 6400, \"body_pitch_inertia\": 58673.3, \"wheel_mass\": 150,"
-     " \"wheel_stiffness\": 613000, \"wheel_damping\": 2000,"
-     " \"station_positions\": [1.65, 0.99, 0.33, -0.33, -1.07, -1.81],"
-     " \"seat_position\": 1.2, \"contact\": \"bilateral\", \"gravity\": 9.81,"
-     " \"suspension\": {\"preset\": \"bmp1-torsion-bar\"}}"},
+     "{" SIM_PRESET_JSON(SIM_PRESET_BMP1_BODY) ", \"station_positions\": ["
+     SIM_PRESET_TEXT(SIM_PRESET_BMP1_STATIONS) "], " SIM_PRESET_JSON(SIM_PRESET_BMP1_SEAT)
+     ", \"contact\": \"bilateral\", " SIM_PRESET_JSON(SIM_PRESET_BMP1_GRAVITY)
+     ", \"suspension\": {\"preset\": \"bmp1-torsion-bar\"}}"},
     {"vehicle", "bmp1-torsion-bar", "The conventional BMP-1: the same as bmp1.",
      "{\"preset\": \"bmp1\"}"},
     {"vehicle", "bmp1-station-unit",

@@ -466,36 +466,6 @@ void hsu_unit_jac_n(const struct hsu_params *p, double z, double zd, const doubl
   jac_pressure(p, z, zd, y, p->gas_model == HSU_GAS_THERMAL, J, dz, dzd, dF, dF_dz, dF_dzd);
 }
 
-void hsu_params_paper_test_unit(struct hsu_params *p)
-{
-  memset(p, 0, sizeof *p); /* no valves (MODEL 6.2) */
-  p->orifice_area = 2.009e-6;
-  p->orifice_count = 2;
-  p->discharge_coefficient = 0.65;
-  p->oil_density = 850.0;
-  p->bulk_modulus = 1.3e9;
-  p->piston_area = 1.0178e-3;
-  p->rod_area = 9.5e-5;
-  p->floating_piston_area = 9.621e-4;
-  p->piston_mass = 0.05;
-  p->floating_piston_mass = 0.055;
-  p->piston_friction = 0.25;
-  p->floating_piston_friction = 0.3;
-  p->gas_precharge_pressure = 2.0e6;
-  p->gas_volume = 20.4e-5;
-  p->polytropic_index = 1.35;
-  p->upper_chamber_volume = 1.8e-4;
-  p->lower_chamber_volume = 1.5e-4;
-  p->transition_pressure = 1.0e4;
-  p->entrained_air = 0.0;
-  p->ambient_pressure = 0.0;
-  p->gravity = 9.81;
-  p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
-  p->rated_pressure = 40.0e6;
-  p->heat_capacity_ratio = 1.4; /* MODEL 6.3 defaults (used with gas_model thermal) */
-  p->gas_temperature = 293.15;
-}
-
 /* ---- the mass form: state (x, v, m1, m2), m_i = exp(G(p_i))*V_i (m^3 at the charge density)
  *
  *   dm1/dt = -dm2/dt = Phi = exp((G1 + G2)/2)*q(p2 - p1)

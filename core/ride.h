@@ -110,8 +110,8 @@ struct ride_vehicle {
   struct ride_suspension suspension;
 };
 
-/* ---- defaults (MODEL 2.3, 2.6): the api layer owns the presets; these are the same values
- * for tests and as the single source of numbers. */
+/* ---- defaults (MODEL 2.3, 2.6; sim_presets.c): the presets of the API as core structs, for
+ * tests; their numbers are stated once, in sim_presets.h, which api/'s preset table expands. */
 
 /* `bmp1` with the `bmp1-torsion-bar` suspension (MODEL 2.3, 2.6). */
 void ride_vehicle_bmp1(struct ride_vehicle *v);

@@ -1,5 +1,6 @@
 /*
- * ride_params.c - vehicle defaults (MODEL 2.3, 2.6), validation and static loads (MODEL 2.2, 3).
+ * ride_params.c - vehicle validation and static loads (MODEL 2.2, 3); the defaults (MODEL 2.3,
+ * 2.6) are in sim_presets.c.
  *
  * Static loads (the suspension force at rest on level ground, no pitch moment):
  *   all torsion_bar: k'_i = k_i*kw/(k_i + kw) (torsion bar in series with the track spring),
@@ -14,77 +15,6 @@
 #include <string.h>
 
 #include "ride_impl.h"
-
-void ride_unit_bmp1_station(struct hsu_params *p)
-{
-  memset(p, 0, sizeof *p);
-  p->orifice_area = 1.0e-5;
-  p->orifice_count = 2;
-  p->discharge_coefficient = 0.65;
-  p->oil_density = 850.0;
-  p->bulk_modulus = 1.3e9;
-  p->piston_area = 3.1416e-3;
-  p->rod_area = 1.131e-3;
-  p->floating_piston_area = 3.1416e-3;
-  p->piston_mass = 0.05;
-  p->floating_piston_mass = 0.5;
-  p->piston_friction = 100.0;
-  p->floating_piston_friction = 20.0;
-  p->gas_precharge_pressure = 2.0e6; /* placeholder: a vehicle uses the automatic charge */
-  p->gas_volume = 3.0e-4;
-  p->polytropic_index = 1.35;
-  p->upper_chamber_volume = 6.0e-4;
-  p->lower_chamber_volume = 4.5e-4;
-  p->transition_pressure = 1.0e4;
-  p->entrained_air = 0.0;
-  p->ambient_pressure = 0.0;
-  p->gravity = 9.81;
-  p->vapour_pressure = 2.0e3; /* MODEL 6.1 defaults */
-  p->rated_pressure = 40.0e6;
-  p->heat_capacity_ratio = 1.4; /* MODEL 6.3 defaults (used with gas_model thermal) */
-  p->gas_temperature = 293.15;
-}
-
-void ride_suspension_bmp1_torsion_bar(struct ride_suspension *s)
-{
-  memset(s, 0, sizeof *s);
-  s->type = RIDE_SUSP_TORSION_BAR;
-  s->n_stiffness = 1;
-  s->stiffness[0] = 1.0e5;
-  s->n_damping = 6;
-  for (int i = 0; i < 6; i++)
-    s->damping[i] = (i == 0 || i == 5) ? 1.5e4 : 0.0;
-  s->n_motion_ratio = 1;
-  s->motion_ratio[0] = 1.0;
-  ride_unit_bmp1_station(&s->unit);
-}
-
-void ride_suspension_bmp1_hsu(struct ride_suspension *s)
-{
-  memset(s, 0, sizeof *s);
-  s->type = RIDE_SUSP_HSU;
-  s->n_motion_ratio = 1;
-  s->motion_ratio[0] = 1.0;
-  s->charge = RIDE_CHARGE_AUTO;
-  ride_unit_bmp1_station(&s->unit);
-}
-
-void ride_vehicle_bmp1(struct ride_vehicle *v)
-{
-  static const double l[6] = {1.65, 0.99, 0.33, -0.33, -1.07, -1.81};
-  memset(v, 0, sizeof *v);
-  v->body_mass = 6400.0;
-  v->body_pitch_inertia = 58673.3;
-  v->wheel_mass = 150.0;
-  v->wheel_stiffness = 613000.0;
-  v->wheel_damping = 2000.0;
-  v->n_stations = 6;
-  memcpy(v->station_positions, l, sizeof l);
-  v->seat_position = 1.2;
-  v->contact = RIDE_CONTACT_BILATERAL;
-  v->gravity = 9.81;
-  ride_suspension_bmp1_torsion_bar(&v->suspension);
-}
 
 /* ---- validation helpers */
 
