@@ -250,41 +250,35 @@ static const json_t *find_tolerances(const json_t *v, int depth)
   return NULL;
 }
 
-/* 1 if every run statistics object below v has the tolerances of ref. */
-static int same_tolerances(const json_t *v, const json_t *ref, int depth)
+/* The run statistics object v has the tolerances of ref. */
+static int same_tolerances(const json_t *v, const json_t *ref)
+{
+  return json_equal(json_object_get(v, "rtol"), json_object_get(ref, "rtol")) &&
+         json_equal(json_object_get(v, "atol_scale"), json_object_get(ref, "atol_scale"));
+}
+
+/* The run statistics object v names the same method as ref (or neither does). */
+static int same_method(const json_t *v, const json_t *ref)
+{
+  const json_t *a = json_object_get(v, "method"), *b = json_object_get(ref, "method");
+  return (!a && !b) || (a && b && json_equal(a, b));
+}
+
+/* 1 if every run statistics object below v agrees with ref by same (8 levels deep at most). */
+static int all_stats(const json_t *v, const json_t *ref, int depth,
+                     int (*same)(const json_t *v, const json_t *ref))
 {
   if (depth > 8)
     return 1;
   if (is_stats(v))
-    return json_equal(json_object_get(v, "rtol"), json_object_get(ref, "rtol")) &&
-           json_equal(json_object_get(v, "atol_scale"), json_object_get(ref, "atol_scale"));
+    return same(v, ref);
   const json_t *c;
   if (json_is_object(v)) {
     const char *k;
-    json_object_foreach((json_t *)v, k, c) if (!same_tolerances(c, ref, depth + 1)) return 0;
+    json_object_foreach((json_t *)v, k, c) if (!all_stats(c, ref, depth + 1, same)) return 0;
   } else if (json_is_array(v)) {
     size_t i;
-    json_array_foreach(v, i, c) if (!same_tolerances(c, ref, depth + 1)) return 0;
-  }
-  return 1;
-}
-
-/* 1 if every run statistics object below v names the same method as ref (or none does). */
-static int same_method(const json_t *v, const json_t *ref, int depth)
-{
-  if (depth > 8)
-    return 1;
-  if (is_stats(v)) {
-    const json_t *a = json_object_get(v, "method"), *b = json_object_get(ref, "method");
-    return (!a && !b) || (a && b && json_equal(a, b));
-  }
-  const json_t *c;
-  if (json_is_object(v)) {
-    const char *k;
-    json_object_foreach((json_t *)v, k, c) if (!same_method(c, ref, depth + 1)) return 0;
-  } else if (json_is_array(v)) {
-    size_t i;
-    json_array_foreach(v, i, c) if (!same_method(c, ref, depth + 1)) return 0;
+    json_array_foreach(v, i, c) if (!all_stats(c, ref, depth + 1, same)) return 0;
   }
   return 1;
 }
@@ -304,7 +298,7 @@ int api_result_solver(json_t *doc)
   const json_t *t = find_tolerances(doc, 0);
   if (!t)
     return 0; /* nothing was integrated (every case failed before its run) */
-  if (same_tolerances(doc, t, 0)) {
+  if (all_stats(doc, t, 0, same_tolerances)) {
     json_object_set(s, "rtol", json_object_get(t, "rtol"));
     json_object_set(s, "atol_scale", json_object_get(t, "atol_scale"));
   } else {
@@ -315,7 +309,7 @@ int api_result_solver(json_t *doc)
   }
   /* the integrator, if every run used the same (ride-compare of a torsion-bar and an hsu
    * vehicle: each case's solver member says its own) */
-  if (json_object_get(t, "method") && same_method(doc, t, 0))
+  if (json_object_get(t, "method") && all_stats(doc, t, 0, same_method))
     json_object_set(s, "method", json_object_get(t, "method"));
   return 0;
 }

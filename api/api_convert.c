@@ -191,12 +191,5 @@ int api_road_to_core(const json_t *r, struct ride_road *rr, double **xbuf, doubl
   }
   default: break;
   }
-  if (bad) {
-    free(*xbuf);
-    free(*zbuf);
-    *xbuf = *zbuf = NULL;
-    return sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, "/road",
-                       bad == 2 ? "out of memory" : "road object is not resolved");
-  }
-  return 0;
+  return api_arrays_end(bad, xbuf, zbuf, "/road", "road object is not resolved", err);
 }

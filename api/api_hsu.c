@@ -91,14 +91,7 @@ static int exc_to_core(const json_t *e, struct hsu_excitation *x, double **tb, d
   } else {
     bad = 1;
   }
-  if (bad) {
-    free(*tb);
-    free(*zb);
-    *tb = *zb = NULL;
-    return sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, "/excitation",
-                       bad == 2 ? "out of memory" : "excitation is not resolved");
-  }
-  return 0;
+  return api_arrays_end(bad, tb, zb, "/excitation", "excitation is not resolved", err);
 }
 
 /* Output samples of a run (what the series will hold). */

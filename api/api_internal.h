@@ -243,6 +243,12 @@ int api_enum(const json_t *o, const char *name, const char *const *names, int *b
  * or on allocation failure (then *bad = 2). */
 double *api_num_array(const json_t *o, const char *name, size_t *n, int *bad);
 
+/* The end of a converter that malloc'd two arrays *a and *b (api_road_to_core, the
+ * excitation): 0 when bad is 0; else both freed and set to NULL, and -1 with err at field
+ * (bad 2: out of memory; otherwise internal, with the message unresolved). */
+int api_arrays_end(int bad, double **a, double **b, const char *field, const char *unresolved,
+                   struct sim_err *err);
+
 /* json_real that never produces NaN/inf in a document: non-finite -> null. New reference. */
 json_t *api_real(double v);
 /* Array of reals from a C array (new reference). */

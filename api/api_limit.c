@@ -452,22 +452,15 @@ static int limit_csv(const json_t *result, struct api_buf *b)
   api_buf_printf(b, "curve,rms,height,limit_speed,limited_by\n");
   size_t i;
   const json_t *e;
-  json_array_foreach(rough, i, e)
-  {
-    api_buf_printf(b, "roughness,");
-    api_csv_value(b, json_object_get(e, "rms"));
-    api_buf_printf(b, ",,");
-    api_csv_value(b, json_object_get(e, "limit_speed"));
-    api_buf_printf(b, ",%s\n", json_string_value(json_object_get(e, "limited_by")));
-  }
-  json_array_foreach(obs, i, e)
-  {
-    api_buf_printf(b, "obstacle,,");
-    api_csv_value(b, json_object_get(e, "height"));
-    api_buf_printf(b, ",");
-    api_csv_value(b, json_object_get(e, "limit_speed"));
-    api_buf_printf(b, ",%s\n", json_string_value(json_object_get(e, "limited_by")));
-  }
+  for (int c = 0; c < 2; c++) /* the roughness curve's rms column, the obstacles' height */
+    json_array_foreach(c ? obs : rough, i, e)
+    {
+      api_buf_printf(b, c ? "obstacle,," : "roughness,");
+      api_csv_value(b, json_object_get(e, c ? "height" : "rms"));
+      api_buf_printf(b, c ? "," : ",,");
+      api_csv_value(b, json_object_get(e, "limit_speed"));
+      api_buf_printf(b, ",%s\n", json_string_value(json_object_get(e, "limited_by")));
+    }
   return 0;
 }
 

@@ -89,22 +89,23 @@ json_t *api_rig_import_csv(const char *text, size_t len,
   struct api_rig_csv_opts o = {.settle_cycles = -1};
   json_t *bad = json_array();
   const char *v;
-  if ((v = opt(ud, "length")) && !one_of(v, "m", "mm"))
-    opt_error(bad, "length", "length must be m or mm");
-  else
-    o.length = v;
-  if ((v = opt(ud, "force")) && !one_of(v, "N", "kN"))
-    opt_error(bad, "force", "force must be N or kN");
-  else
-    o.force = v;
-  if ((v = opt(ud, "time")) && !one_of(v, "s", "ms"))
-    opt_error(bad, "time", "time must be s or ms");
-  else
-    o.time = v;
-  if ((v = opt(ud, "velocity_sign")) && !one_of(v, "compression", "rebound"))
-    opt_error(bad, "velocity_sign", "velocity_sign must be compression or rebound");
-  else
-    o.velocity_sign = v;
+  /* the options of two values each: the units and the sign convention */
+  const struct {
+    const char *name, *a, *b;
+    const char **to;
+  } words[] = {{"length", "m", "mm", &o.length},
+               {"force", "N", "kN", &o.force},
+               {"time", "s", "ms", &o.time},
+               {"velocity_sign", "compression", "rebound", &o.velocity_sign}};
+  for (size_t k = 0; k < sizeof words / sizeof words[0]; k++) {
+    if ((v = opt(ud, words[k].name)) && !one_of(v, words[k].a, words[k].b)) {
+      char msg[64];
+      api_fmt(msg, sizeof msg, "%s must be %s or %s", words[k].name, words[k].a, words[k].b);
+      opt_error(bad, words[k].name, msg);
+    } else {
+      *words[k].to = v;
+    }
+  }
   o.columns = opt(ud, "columns");
   o.name = opt(ud, "name");
   if ((v = opt(ud, "frequency"))) {

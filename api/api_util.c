@@ -172,3 +172,15 @@ int api_result_meta_member(const char *key)
       return 1;
   return 0;
 }
+
+int api_arrays_end(int bad, double **a, double **b, const char *field, const char *unresolved,
+                   struct sim_err *err)
+{
+  if (!bad)
+    return 0;
+  free(*a);
+  free(*b);
+  *a = *b = NULL;
+  return sim_err_set(err, bad == 2 ? SIM_E_NOMEM : SIM_E_INTERNAL, field, "%s",
+                     bad == 2 ? "out of memory" : unresolved);
+}

@@ -716,6 +716,21 @@ struct sweep_prog {
   double base, weight; /* fraction of the whole sweep before this case, and the case's share */
 };
 
+/* Every x[0..n-1] finite and > 0, or -1 with err at "/<name>/<i>" ("<noun> <x> <unit> must
+ * be ..."). */
+static int check_positive(const double *x, size_t n, const char *name, const char *noun,
+                          const char *unit, struct sim_err *err)
+{
+  for (size_t i = 0; i < n; i++)
+    if (!isfinite(x[i]) || !(x[i] > 0.0)) {
+      char ptr[48];
+      snprintf(ptr, sizeof ptr, "/%s/%zu", name, i);
+      return sim_err_set(err, SIM_E_INVALID, ptr, "%s %g %s must be finite and > 0", noun, x[i],
+                         unit);
+    }
+  return 0;
+}
+
 static void sweep_progress(void *ud, double fr)
 {
   struct sweep_prog *sp = ud;
@@ -741,20 +756,9 @@ int hsu_sweep(const struct hsu_params *p, const double *amplitudes, size_t na,
     return sim_err_set(err, SIM_E_LIMIT, na > nf ? "/amplitudes" : "/frequencies",
                        "a sweep has at most %d cases, got %zu x %zu", HSU_MAX_SWEEP_CASES, na,
                        nf);
-  for (size_t i = 0; i < na; i++)
-    if (!isfinite(amplitudes[i]) || !(amplitudes[i] > 0.0)) {
-      char ptr[48];
-      snprintf(ptr, sizeof ptr, "/amplitudes/%zu", i);
-      return sim_err_set(err, SIM_E_INVALID, ptr, "amplitude %g m must be finite and > 0",
-                         amplitudes[i]);
-    }
-  for (size_t j = 0; j < nf; j++)
-    if (!isfinite(frequencies[j]) || !(frequencies[j] > 0.0)) {
-      char ptr[48];
-      snprintf(ptr, sizeof ptr, "/frequencies/%zu", j);
-      return sim_err_set(err, SIM_E_INVALID, ptr, "frequency %g Hz must be finite and > 0",
-                         frequencies[j]);
-    }
+  if (check_positive(amplitudes, na, "amplitudes", "amplitude", "m", err) < 0 ||
+      check_positive(frequencies, nf, "frequencies", "frequency", "Hz", err) < 0)
+    return -1;
   /* the excitation template is checked once, with the first case, so that a bad cycles or
    * samples_per_cycle is the sweep's error (named without /excitation), not every case's */
   {

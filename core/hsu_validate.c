@@ -74,6 +74,22 @@ void hsu_cycles_free(struct hsu_cycles *c)
   memset(c, 0, sizeof *c);
 }
 
+/* Doubles the capacity *cap of the boundary arrays *start and *tb: 0, or -1 (out of memory;
+ * the arrays stay valid, for the caller to free). */
+static int grow(size_t **start, double **tb, size_t *cap)
+{
+  size_t *s2 = realloc(*start, 2 * *cap * sizeof *s2);
+  if (!s2)
+    return -1;
+  *start = s2;
+  double *t2 = realloc(*tb, 2 * *cap * sizeof *t2);
+  if (!t2)
+    return -1;
+  *tb = t2;
+  *cap *= 2;
+  return 0;
+}
+
 /* Boundaries of whole cycles; does not check the per-cycle sample counts. */
 static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struct sim_err *err)
 {
@@ -92,17 +108,8 @@ static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struc
       double b = t0 + (double)k * period;
       while (i < n && r->t[i] < b - 1e-9 * period)
         i++;
-      if (nb == cap) {
-        cap *= 2;
-        size_t *s2 = realloc(start, cap * sizeof *s2);
-        if (!s2)
-          goto nomem;
-        start = s2;
-        double *t2 = realloc(tb, cap * sizeof *t2);
-        if (!t2)
-          goto nomem;
-        tb = t2;
-      }
+      if (nb == cap && grow(&start, &tb, &cap) < 0)
+        goto nomem;
       start[nb] = i < n ? i : n - 1;
       tb[nb] = b;
       nb++;
@@ -129,17 +136,8 @@ static int find_cycles(const struct hsu_record *r, struct hsu_cycles *out, struc
       /* z[j+1] within tol below zc counts: a record of whole periods ends on the mid-range
        * up to rounding */
       if (armed && r->z[j] < zc - tol && r->z[j + 1] >= zc - tol) {
-        if (nb == cap) {
-          cap *= 2;
-          size_t *s2 = realloc(start, cap * sizeof *s2);
-          if (!s2)
-            goto nomem;
-          start = s2;
-          double *t2 = realloc(tb, cap * sizeof *t2);
-          if (!t2)
-            goto nomem;
-          tb = t2;
-        }
+        if (nb == cap && grow(&start, &tb, &cap) < 0)
+          goto nomem;
         double a = (zc - r->z[j]) / (r->z[j + 1] - r->z[j]);
         if (a > 1)
           a = 1;

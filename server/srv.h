@@ -299,8 +299,8 @@ const char *srv_header(struct srv_req *r, const char *name);
 /* 1 if origin is one of --cors's origins (or --cors has "*"). */
 int srv_origin_allowed(struct srv *s, const char *origin);
 const char *srv_query(struct srv_req *r, const char *name);
-/* Content-Type text/csv (any parameters)? */
-int srv_is_csv_type(const char *ct);
+/* 1 if the Content-Type ct (may be NULL) is type ("text/csv"), with any parameters. */
+int srv_is_type(const char *ct, const char *type);
 /* 1 if the client accepts type in its Accept header (q > 0), explicitly or via a wildcard. */
 int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard);
 /* 1 if the client's Accept-Encoding takes gzip (or x-gzip) with q > 0. */

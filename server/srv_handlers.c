@@ -1144,7 +1144,7 @@ enum MHD_Result srv_h_pset_create(struct srv_req *r)
   struct srv *s = r->srv;
   json_t *body = NULL;
   enum MHD_Result ret;
-  if (srv_is_csv_type(srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE))) {
+  if (srv_is_type(srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE), "text/csv")) {
     /* A rig's CSV export: read by the code of `hsusim rig-import` (options from the query:
      * length, force, time, velocity_sign, columns, name, frequency, settle_cycles) into the
      * body {"kind": "rig_data", "name", "values"} that is then stored as any other. */

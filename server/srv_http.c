@@ -183,16 +183,6 @@ static int allowed_methods(const char *path, char *out, size_t n)
   return any;
 }
 
-static int is_json_type(const char *ct)
-{
-  if (!ct)
-    return 0;
-  while (*ct == ' ')
-    ct++;
-  size_t n = strcspn(ct, "; ");
-  return n == 16 && !strncasecmp(ct, "application/json", 16);
-}
-
 static enum MHD_Result preflight(struct srv_req *r, const char *allow)
 {
   struct MHD_Response *resp = MHD_create_response_from_buffer(0, NULL, MHD_RESPMEM_PERSISTENT);
@@ -244,7 +234,8 @@ static int refuse_by_headers(struct srv_req *r, const struct route *rt, enum MHD
   if (rt->flags & R_BODY) {
     const char *ct = srv_header(r, MHD_HTTP_HEADER_CONTENT_TYPE);
     /* POST /parameter-sets also takes a rig's CSV export (kind rig_data, issue 17) */
-    if (!is_json_type(ct) && !(rt->fn == srv_h_pset_create && srv_is_csv_type(ct))) {
+    if (!srv_is_type(ct, "application/json") &&
+        !(rt->fn == srv_h_pset_create && srv_is_type(ct, "text/csv"))) {
       if (!ret)
         return 1;
       char detail[200], q[API_CLIP_MAX];

@@ -204,14 +204,14 @@ int srv_accepts(struct srv_req *r, const char *type, int allow_wildcard)
 
 /* ---- content types */
 
-int srv_is_csv_type(const char *ct)
+int srv_is_type(const char *ct, const char *type)
 {
   if (!ct)
     return 0;
   while (*ct == ' ')
     ct++;
   size_t n = strcspn(ct, "; ");
-  return n == 8 && !strncasecmp(ct, "text/csv", 8);
+  return n == strlen(type) && !strncasecmp(ct, type, n);
 }
 
 /* ---- suspension, counted: the stop waits until no connection is left suspended */
