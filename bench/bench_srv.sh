@@ -16,24 +16,7 @@ set -euo pipefail
 BIN=${1:-build/bin}
 BIN=$(cd "$BIN" && pwd)
 here=$(cd "$(dirname "$0")" && pwd)
-tmp=$(mktemp -d)
-pid=""
-cleanup() { [ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$tmp"; }
-trap cleanup EXIT
-
-start() { # start ARGS...: sets pid, port
-  "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$tmp/bench.db" --log-level warn "$@" \
-    >"$tmp/out" 2>>"$tmp/err" &
-  pid=$!
-  for _ in $(seq 100); do
-    port=$(sed -n 's/.*:\([0-9]*\)$/\1/p' "$tmp/out")
-    [ -n "$port" ] && return 0
-    sleep 0.05
-  done
-  echo "hsusimd did not start" >&2; cat "$tmp/err" >&2; exit 1
-}
-stop() { kill -TERM "$pid"; wait "$pid" || true; pid=""; }
-url() { echo "http://127.0.0.1:$port$1"; }
+. "$here/srv_common.sh" # tmp, start, stop, url
 
 small='{"inputs":{"excitation":{"type":"sine","amplitude":0.04,"frequency":2.0,"cycles":1,"settle_cycles":0},"samples_per_cycle":50}}'
 echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ), load average $(cut -d' ' -f1-3 /proc/loadavg)"

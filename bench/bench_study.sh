@@ -16,26 +16,9 @@ set -euo pipefail
 BIN=${1:-build/bin}
 BIN=$(cd "$BIN" && pwd)
 N=${2:-1000}
-tmp=$(mktemp -d)
-pid=""
-cleanup() { [ -n "$pid" ] && kill "$pid" 2>/dev/null; wait 2>/dev/null; rm -rf "$tmp"; }
-trap cleanup EXIT
+. "$(dirname "$0")/srv_common.sh" # tmp, start, stop, url
 TICK=$(getconf CLK_TCK)
 
-start() {
-  rm -f "$tmp"/bench.db*
-  "$BIN/hsusimd" --listen 127.0.0.1:0 --db "$tmp/bench.db" --log-level warn "$@" \
-    >"$tmp/out" 2>>"$tmp/err" &
-  pid=$!
-  for _ in $(seq 100); do
-    port=$(sed -n 's/.*:\([0-9]*\)$/\1/p' "$tmp/out")
-    [ -n "$port" ] && return 0
-    sleep 0.05
-  done
-  echo "hsusimd did not start" >&2; cat "$tmp/err" >&2; exit 1
-}
-stop() { kill -TERM "$pid"; wait "$pid" || true; pid=""; }
-url() { echo "http://127.0.0.1:$port$1"; }
 cpu_s() { awk -v t="$TICK" '{print ($14 + $15) / t}' "/proc/$pid/stat"; }
 now() { date +%s.%N; }
 
@@ -78,6 +61,7 @@ echo "machine: $(nproc) cores, $(uname -r), $(date -u +%Y-%m-%dT%H:%MZ), load av
 study 10 >"$tmp/long.json"
 study 0.2 >"$tmp/short.json"
 
+rm -f "$tmp"/bench.db* # each study on a fresh database
 start --workers 2
 echo "== 1. $N-case Latin hypercube, BMP-1 torsion bar, 10 s ISO 8608 C, 2 workers"
 read -r sub wall cpu < <(run_study "$tmp/long.json")
@@ -89,6 +73,7 @@ awk -v n="$N" -v s="$sub" -v w="$wall" -v c="$cpu" 'BEGIN {
   printf "  server CPU: %.1f s = %.2f ms per case (%.2f cases/s per fully used core)\n", c, 1e3 * c / n, n / c }'
 stop
 
+rm -f "$tmp"/bench.db* # each study on a fresh database
 start --workers 2
 echo "== 2. overhead per case: the same study over 0.2 s of road"
 read -r sub wall cpu < <(run_study "$tmp/short.json")

@@ -85,11 +85,7 @@ def body_json(text):
 
 
 def rss_kb(pid, field="VmHWM"):
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    return 0
+    return srvlib.proc_kb(pid, field)
 
 
 def log_lines(s):
@@ -438,14 +434,7 @@ def retention():
     up = {"data": {"z": z, "force": [rnd.uniform(-2e4, 2e4) for _ in z]}, "degree": 3}
     body = json.dumps({"inputs": up})
     jobs = [("upload", "hsu-fit", up)]
-    ex = os.path.join(sys.argv[2], "examples")
-    for f in sorted(os.listdir(ex)):
-        if not f.endswith(".json"):
-            continue
-        with open(os.path.join(ex, f)) as fh:
-            d = json.load(fh)
-        if "process" in d:
-            jobs.append((f, d["process"], d["inputs"]))
+    jobs += [(f, d["process"], d["inputs"]) for f, d in srvlib.examples() if "process" in d]
     same = 0
     for name, proc, inputs in jobs:
         st, d = s.submit(proc, inputs)

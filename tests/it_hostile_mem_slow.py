@@ -180,11 +180,7 @@ def wal():
 
 
 def rss_kb(pid, field="VmRSS"):
-    with open("/proc/%d/status" % pid) as f:
-        for line in f:
-            if line.startswith(field + ":"):
-                return int(line.split()[1])
-    return 0
+    return srvlib.proc_kb(pid, field)
 
 
 CSV_OLD = "+685 MB with 12 of 40 answered after 600 s"

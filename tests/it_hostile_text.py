@@ -115,12 +115,7 @@ def refused_at(st, doc, want, exact):
 def cases():
     """(name, request path, body, kind) for every example."""
     out = []
-    ex = os.path.join(SRC, "examples")
-    for f in sorted(os.listdir(ex)):
-        if not f.endswith(".json"):
-            continue
-        with open(os.path.join(ex, f)) as fh:
-            doc = json.load(fh)
+    for f, doc in srvlib.examples():
         if "process" in doc:
             out.append((f, "/processes/%s/execution" % doc["process"], {"inputs": doc["inputs"]}))
         elif "kind" in doc:

@@ -6,14 +6,7 @@
 # CSV holding a row every 10 s with the four columns. The 600 s run is `make soak` (not in
 # `make test`). Label slow: sizes under the sanitizers mean nothing.
 # usage: bash it_soak_slow.sh BIN_DIR SOURCE_DIR WORK_DIR
-set -u
-BIN=$1
-SRC=$2
-WORK=$3
-mkdir -p "$WORK"
-fail=0
-ok() { echo "ok   $1"; }
-bad() { echo "FAIL $1"; fail=$((fail + 1)); }
+. "$(dirname "$0")/itlib.sh" "$@" # BIN SRC WORK, fail, ok, bad
 command -v wrk >/dev/null || { echo "FAIL: wrk is not installed (deploy/install-deps.sh)"; exit 1; }
 bash "$SRC/bench/load/soak.sh" "$(dirname "$BIN")" "$SRC" 40 "$WORK/soak" >"$WORK/soak.txt" 2>&1
 rc=$?

@@ -6,12 +6,7 @@
 # Label slow: it runs in the release pass of `make test` (RelWithDebInfo, so reports have
 # lines), not in the ASan pass (ASan and valgrind do not mix).
 # usage: bash it_valgrind_slow.sh BIN_DIR SOURCE_DIR WORK_DIR
-set -u
-BIN=$1
-SRC=$2
-WORK=$3
-mkdir -p "$WORK"
-fail=0
+. "$(dirname "$0")/itlib.sh" "$@" # BIN SRC WORK, fail, ok, bad
 passed=0
 VG=(valgrind --quiet --leak-check=full --show-leak-kinds=definite,indirect
     --errors-for-leak-kinds=definite,indirect --error-exitcode=99 --track-origins=no)

@@ -270,6 +270,28 @@ class Receiver:
         return "http://127.0.0.1:%d%s" % (self.port, path)
 
 
+def examples():
+    """(file name, document) of every examples/*.json (below SOURCE_DIR), sorted by name: jobs
+    ({"process", "inputs"}) and parameter sets ({"kind", ...})."""
+    ex = os.path.join(SRC, "examples")
+    out = []
+    for f in sorted(os.listdir(ex)):
+        if f.endswith(".json"):
+            with open(os.path.join(ex, f)) as fh:
+                out.append((f, json.load(fh)))
+    return out
+
+
+def proc_kb(pid, field):
+    """A size field of /proc/PID/status in KiB (VmRSS: resident now, VmHWM: its peak), 0 if
+    absent."""
+    with open("/proc/%d/status" % pid) as f:
+        for line in f:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    return 0
+
+
 def kill9_after(s, rows, count, timeout=300):
     """Polls rows() (a job's case rows) until it holds count of them, SIGKILLs the server and
     returns the rows as the killed server left them."""
