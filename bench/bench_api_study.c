@@ -20,13 +20,9 @@
 #include <time.h>
 
 #include "api.h"
+#include "../tests/clock_s.h"
 
-static double cpu(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double cpu(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
 
 int main(int argc, char **argv)
 {

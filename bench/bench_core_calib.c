@@ -15,23 +15,14 @@
 
 #include "hsu.h"
 #include "hsu_calib.h"
+#include "../tests/clock_s.h"
 
 static const double two_pi = 6.283185307179586476925286766559;
 
 /* CPU time of this thread (the machine is shared: wall time measures the neighbours) */
-static double cpu_now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double cpu_now(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
 
-static double wall_now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double wall_now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 static uint64_t rng = 42;
 static double uniform01(void)

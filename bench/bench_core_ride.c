@@ -18,22 +18,14 @@
 #include <time.h>
 
 #include "ride.h"
+#include "../tests/clock_s.h"
+#include "../tests/test_core_ride_road_util.h"
 
 /* CPU time of this process: the machine is shared (2 cores, parallel builds), so wall time
  * measures the neighbours as much as the code; both are printed. */
-static double now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double now(void) { return clock_s(CLOCK_PROCESS_CPUTIME_ID); }
 
-static double wall(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double wall(void) { return clock_s(CLOCK_MONOTONIC); }
 
 static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const struct ride_road *r,
                          int reps, double target, const struct sim_control *ctl, double *cpu);
@@ -116,10 +108,7 @@ int main(int argc, char **argv)
   ride_vehicle_bmp1(&hsu);
   ride_suspension_bmp1_hsu(&hsu.suspension);
   struct ride_road sine, iso;
-  ride_road_defaults(&sine, RIDE_ROAD_SINE);
-  sine.amplitude = 0.02;
-  sine.wavelength = 5.0;
-  sine.speed = 10.0;
+  sine = t_sine_road(0.02, 5.0, 10.0);
   ride_road_defaults(&iso, RIDE_ROAD_ISO8608);
   ride_iso8608_gd0('C', &iso.gd0);
   iso.speed = 10.0;

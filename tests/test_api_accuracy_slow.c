@@ -39,13 +39,9 @@
 #include "api.h"
 
 #include "check.h"
+#include "clock_s.h"
 
-static double now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 /* Runs process on inputs (borrowed) with `solver` set to solver (borrowed, NULL: none). */
 static json_t *run(const char *name, const char *process, const json_t *inputs,

@@ -20,6 +20,7 @@
 
 #include "ride.h"
 #include "test_core_hsu_util.h"
+#include "test_core_ride_road_util.h"
 
 static int has(const struct hsu_summary *s, int code)
 {
@@ -202,10 +203,7 @@ int main(void)
     ride_suspension_bmp1_hsu(&v.suspension);
     if (variant)
       v.suspension.unit.orifice_area /= 4.0;
-    ride_road_defaults(&road, RIDE_ROAD_SINE);
-    road.amplitude = 0.05;
-    road.wavelength = 10.0;
-    road.speed = 10.0;
+    road = t_sine_road(0.05, 10.0, 10.0);
     int rc = ride_run(&v, &road, &opt, NULL, &rr, &err);
     CHECK(rc == 0, "(e%d) ride run: %s", variant, err.text);
     if (rc)

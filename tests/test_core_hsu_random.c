@@ -15,6 +15,7 @@
 #include <time.h>
 
 #include "test_core_hsu_util.h"
+#include "clock_s.h"
 
 static uint64_t rng_state = 20261213;
 
@@ -30,17 +31,12 @@ static double u01(void)
 /* log-uniform in [a, b] */
 static double lr(double a, double b) { return a * pow(b / a, u01()); }
 
-static double now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 int main(void)
 {
   /* every free double of the unit (hsu_params.h), in the list's order */
-  const int nf = T_N_FREE_FIELDS;
+  const int nf = t_n_unit_params();
   int n_ok = 0, n_err[16] = {0}, bad_result = 0, bad_error = 0, bad_invalid = 0, n_inv = 0;
   double worst_time = 0.0;
   for (int i = 0; i < 300; i++) {
@@ -65,7 +61,7 @@ int main(void)
     if (inject) {
       fi = (int)(u01() * nf) % nf;
       const double badv[4] = {NAN, INFINITY, -INFINITY, -1.0};
-      *(double *)((char *)&p + t_free_fields[fi].off) = badv[(int)(u01() * 4) % 4];
+      *hsu_param_ref(&p, fi) = badv[(int)(u01() * 4) % 4];
     }
     struct hsu_excitation e = {.type = HSU_EXC_SINE, .amplitude = A, .frequency = f,
                                .cycles = 2, .settle_cycles = 1};
@@ -82,11 +78,11 @@ int main(void)
     worst_time = fmax(worst_time, now() - t0);
     if (inject) {
       char want[64];
-      snprintf(want, sizeof want, "/unit/%s", t_free_fields[fi].name);
+      snprintf(want, sizeof want, "/unit/%s", hsu_param_name(fi));
       n_inv++;
       if (!(rc == -1 && err.code == SIM_E_INVALID && strcmp(err.field, want) == 0)) {
         bad_invalid++;
-        printf("     case %d: %s invalid, got rc %d %s '%s'\n", i, t_free_fields[fi].name, rc,
+        printf("     case %d: %s invalid, got rc %d %s '%s'\n", i, hsu_param_name(fi), rc,
                sim_err_name(err.code), err.field);
       }
       if (rc == 0)

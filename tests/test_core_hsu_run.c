@@ -16,13 +16,9 @@
 #include <time.h>
 
 #include "test_core_hsu_util.h"
+#include "clock_s.h"
 
-static double now(void)
-{
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
+static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 static void test_stroke(const struct hsu_params *p0)
 {

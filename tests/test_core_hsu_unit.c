@@ -139,21 +139,21 @@ static int zero_ok(const char *name)
 
 static void test_params(const struct hsu_params *p0)
 {
-  /* every free double of the unit (t_free_fields, from hsu_params.h) */
-  const int nf = T_N_FREE_FIELDS;
+  /* every free double of the unit (hsu_params.h, through t_n_unit_params) */
+  const int nf = t_n_unit_params();
   struct sim_err err;
   CHECK(hsu_params_check(p0, &err) == 0, "preset paper-test-unit passes the check");
   const double bad[4] = {NAN, INFINITY, -INFINITY, -1.0};
   int nbad = 0, nok = 0;
   CHECK(nf == 20, "20 free doubles: MODEL 1.5's table and entrained_air (1.2b): %d", nf);
   for (int i = 0; i < nf; i++) {
-    const char *name = t_free_fields[i].name;
+    const char *name = hsu_param_name(i);
     char want[64];
     snprintf(want, sizeof want, "/%s", name);
     for (int k = 0; k < 5; k++) {
       struct hsu_params p = *p0;
       double v = k < 4 ? bad[k] : 0.0;
-      *(double *)((char *)&p + t_free_fields[i].off) = v;
+      *hsu_param_ref(&p, i) = v;
       memset(&err, 0, sizeof err);
       int rc = hsu_params_check(&p, &err);
       int expect_fail = k < 4 || !zero_ok(name);

@@ -1,33 +1,34 @@
 /*
  * test_core_hsu_util.h - tiny helpers shared by the HSU core tests (their CHECKs, from
  * check.h, also print what was measured when it holds), and the Jacobian check of the unit
- * tests (test_core_hsu_unit.c, test_core_hsu_valves.c), and the list of the unit's free
- * parameters from the X-macro of core/hsu_params.h.
+ * tests (test_core_hsu_unit.c, test_core_hsu_valves.c), and the count of the unit's free
+ * parameters (the X-macro of core/hsu_params.h, through the calibration's table).
  */
 #ifndef TEST_CORE_HSU_UTIL_H
 #define TEST_CORE_HSU_UTIL_H
 
 #include <math.h>
-#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "hsu.h"
+#include "hsu_calib.h"
 
 #define CHECK_PRINT_OK
 #include "check.h"
 
-/* The unit's free doubles (the FREE rows of hsu_params.h, in its order): name and offset in
- * struct hsu_params. Tests that set every parameter in turn iterate over this list. */
-static const struct {
+/* The number of the unit's free doubles: the first rows of the calibration's parameter table
+ * (hsu_calib.h, made from the FREE rows of hsu_params.h, in its order), before the valves'
+ * ("valves/..."). hsu_param_name(i) and hsu_param_ref(p, i) give each one's name and place;
+ * tests that set every parameter in turn iterate over them. */
+static inline int t_n_unit_params(void)
+{
+  int n = 0;
   const char *name;
-  size_t off;
-} t_free_fields[] = {
-#define T_FREE_FIELD(f, u, use, ...) HSU_P_IF_FREE(use, {#f, offsetof(struct hsu_params, f)}, )
-    HSU_UNIT_PARAMS(T_FREE_FIELD, HSU_P_SKIP, HSU_P_SKIP)
-#undef T_FREE_FIELD
-};
-#define T_N_FREE_FIELDS ((int)(sizeof t_free_fields / sizeof t_free_fields[0]))
+  while ((name = hsu_param_name(n)) && !strchr(name, '/'))
+    n++;
+  return n;
+}
 
 static inline double t_rel(double a, double b)
 {

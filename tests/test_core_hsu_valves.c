@@ -30,6 +30,7 @@
 #include "hsu_calib.h"
 #include "ride.h"
 #include "test_core_hsu_util.h"
+#include "test_core_ride_road_util.h"
 
 
 
@@ -327,11 +328,7 @@ static void test_vehicle(void)
   set_valve(u, HSU_VALVE_COMPRESSION, 0.0, 1.0, amax, u->discharge_coefficient);
   set_valve(u, HSU_VALVE_REBOUND, 0.0, 1.0, amax, u->discharge_coefficient);
   vb.suspension.unit.orifice_area += amax / vb.suspension.unit.orifice_count;
-  struct ride_road road;
-  ride_road_defaults(&road, RIDE_ROAD_SINE);
-  road.amplitude = 0.05;
-  road.wavelength = 10.0;
-  road.speed = 10.0;
+  struct ride_road road = t_sine_road(0.05, 10.0, 10.0);
   struct ride_run_options opt = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 1.0};
   struct sim_control tight = {.rtol = 1e-10, .atol_scale = 1e-4}; /* as (a): converged runs */
   struct ride_result ra, rb;

@@ -16,6 +16,7 @@
 #include "ride.h"
 
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 static double rel(double a, double b) { return fabs(a - b) / fabs(b); }
 
@@ -154,11 +155,7 @@ static void test_roads(void)
   struct ride_road_eval *e;
   struct sim_err err;
   /* bump under wheel 3 at the time it reaches x0 + L/2 */
-  ride_road_defaults(&r, RIDE_ROAD_BUMP);
-  r.height = 0.1;
-  r.length = 2.0;
-  r.x0 = 1.0;
-  r.speed = 5.0;
+  r = t_bump_road(0.1, 2.0, 1.0, 5.0);
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "bump: %s", err.text);
   double t = (2.0 - (v.station_positions[2] - v.station_positions[0])) / r.speed;
   double zr[6], dz[6];
@@ -433,11 +430,7 @@ static void test_sine_road(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_SINE);
-  r.amplitude = 0.02;
-  r.wavelength = 5.0;
-  r.speed = 10.0; /* 2 Hz */
+  struct ride_road r = t_sine_road(0.02, 5.0, 10.0); /* 2 Hz */
   struct ride_run_options o = {.duration = 20.0, .output_rate = 1000.0, .analysis_start = 15.0};
   struct ride_result res;
   struct sim_err err;
@@ -480,12 +473,7 @@ static void test_series_and_contact(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_BUMP);
-  r.height = 0.25;
-  r.length = 0.8;
-  r.x0 = 2.0;
-  r.speed = 12.0;
+  struct ride_road r = t_bump_road(0.25, 0.8, 2.0, 12.0);
   struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 0.4, .series = 1};
   struct ride_result res;
   struct sim_err err;
@@ -616,10 +604,7 @@ static void test_bad_input(void)
   r.speed = 5.0;
   expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/road/x/2");
   printf("bad input: %s -> %s\n", e.field, e.text);
-  ride_road_defaults(&r, RIDE_ROAD_SINE);
-  r.amplitude = 0.01;
-  r.wavelength = 0.0;
-  r.speed = 5.0;
+  r = t_sine_road(0.01, 0.0, 5.0);
   expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/road/wavelength");
   ride_road_defaults(&r, RIDE_ROAD_FLAT);
   o.duration = 2001.0;
@@ -673,11 +658,7 @@ static void test_control(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_SINE);
-  r.amplitude = 0.01;
-  r.wavelength = 4.0;
-  r.speed = 8.0;
+  struct ride_road r = t_sine_road(0.01, 4.0, 8.0);
   struct ride_run_options o = {.duration = 5.0, .output_rate = 1000.0};
   struct ride_result res;
   struct sim_err err;

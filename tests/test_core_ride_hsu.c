@@ -24,6 +24,7 @@
 #include "ride_impl.h"
 
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 struct still {
   const struct ride_model *m;
@@ -116,12 +117,7 @@ static void test_polynomial_equals_torsion_bar(void)
   pl.suspension.n_motion_ratio = 1;
   pl.suspension.motion_ratio[0] = r;
   /* damping as bmp1-torsion-bar: stations 1 and 6 */
-  struct ride_road road;
-  ride_road_defaults(&road, RIDE_ROAD_BUMP);
-  road.height = 0.08;
-  road.length = 1.5;
-  road.x0 = 1.0;
-  road.speed = 8.0;
+  struct ride_road road = t_bump_road(0.08, 1.5, 1.0, 8.0);
   struct ride_run_options o = {.duration = 4.0, .output_rate = 1000.0};
   struct ride_result A, B;
   struct sim_err err;
@@ -239,12 +235,7 @@ static void test_stroke(void)
     ride_vehicle_bmp1(&v);
     ride_suspension_bmp1_hsu(&v.suspension);
     v.suspension.unit.upper_chamber_volume = V2[c];
-    struct ride_road road;
-    ride_road_defaults(&road, RIDE_ROAD_BUMP);
-    road.height = h[c];
-    road.length = 1.0;
-    road.x0 = 1.0;
-    road.speed = vel[c];
+    struct ride_road road = t_bump_road(h[c], 1.0, 1.0, vel[c]);
     struct ride_run_options o = {.duration = 2.0, .output_rate = 1000.0};
     struct ride_result res;
     struct sim_err err;

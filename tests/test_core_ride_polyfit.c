@@ -21,6 +21,7 @@
 
 #include "ride.h"
 #include "test_core_hsu_util.h"
+#include "test_core_ride_road_util.h"
 
 static double P(const double *a, int n, double z)
 {
@@ -125,10 +126,7 @@ int main(void)
   s->n_coefficients = 5;
   memcpy(s->coefficients, fit.a, 5 * sizeof(double));
   struct ride_road sine, iso;
-  ride_road_defaults(&sine, RIDE_ROAD_SINE);
-  sine.amplitude = 0.05;
-  sine.wavelength = 10.0;
-  sine.speed = 10.0;
+  sine = t_sine_road(0.05, 10.0, 10.0);
   ride_road_defaults(&iso, RIDE_ROAD_ISO8608);
   ride_iso8608_gd0('C', &iso.gd0);
   iso.seed = 1;

@@ -25,6 +25,7 @@
 #include "ride_impl.h"
 
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 #define ANCHOR 128 /* RIDE_ROAD_GRID_ANCHOR in ride_road.c */
 #define PI_L 3.141592653589793238462643383279502884L
@@ -203,12 +204,7 @@ static void test_other_grid(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_BUMP);
-  r.height = 0.1;
-  r.length = 2.0;
-  r.x0 = 1.0;
-  r.speed = 5.0;
+  struct ride_road r = t_bump_road(0.1, 2.0, 1.0, 5.0);
   struct ride_road_eval *e;
   struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "bump: %s", err.text);
@@ -231,11 +227,7 @@ static void test_sine_grid(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_SINE);
-  r.amplitude = 0.02;
-  r.wavelength = 5.0;
-  r.speed = 10.0;
+  struct ride_road r = t_sine_road(0.02, 5.0, 10.0);
   struct ride_road_eval *e;
   struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "sine: %s", err.text);

@@ -35,6 +35,7 @@
 #include "ride_impl.h"
 
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 #define NMAX 128
 
@@ -117,11 +118,7 @@ static void test_jacobian(void)
 {
   struct ride_vehicle v;
   thermal_vehicle(&v, 0.5);
-  struct ride_road sine;
-  ride_road_defaults(&sine, RIDE_ROAD_SINE);
-  sine.amplitude = 0.02;
-  sine.wavelength = 5.0;
-  sine.speed = 10.0;
+  struct ride_road sine = t_sine_road(0.02, 5.0, 10.0);
   struct ride_road_eval *re;
   struct sim_err err;
   struct ride_model m;
@@ -255,11 +252,7 @@ static double result_diff(const struct ride_result *a, const struct ride_result 
 
 static void test_limits(void)
 {
-  struct ride_road sine;
-  ride_road_defaults(&sine, RIDE_ROAD_SINE);
-  sine.amplitude = 0.02;
-  sine.wavelength = 5.0;
-  sine.speed = 10.0;
+  struct ride_road sine = t_sine_road(0.02, 5.0, 10.0);
   struct ride_run_options o = {.duration = 5.0, .output_rate = 1000.0, .analysis_start = 1.0};
   static const double taus[2] = {1e9, 1e-6}, ns[2] = {1.4, 1.0};
   static const char *const what[2] = {"adiabatic", "isothermal"};
@@ -364,11 +357,7 @@ static void test_energy(void)
   struct ride_vehicle v;
   const double tau = 0.3;
   thermal_vehicle(&v, tau);
-  struct ride_road sine;
-  ride_road_defaults(&sine, RIDE_ROAD_SINE);
-  sine.amplitude = 0.03;
-  sine.wavelength = 5.0;
-  sine.speed = 10.0;
+  struct ride_road sine = t_sine_road(0.03, 5.0, 10.0);
   struct ride_run_options o = {.duration = 6.0, .output_rate = 1000.0, .analysis_start = 2.0,
                                .series = 1};
   struct ride_result r;

@@ -1,0 +1,34 @@
+/*
+ * test_core_ride_road_util.h - the roads the vehicle tests drive on, each stated in one line:
+ * ride_road_defaults of the type with the parameters that make it (MODEL 2.4), the rest as
+ * the defaults leave them.
+ */
+#ifndef TEST_CORE_RIDE_ROAD_UTIL_H
+#define TEST_CORE_RIDE_ROAD_UTIL_H
+
+#include "ride.h"
+
+/* A sine road z = amplitude sin(2 pi x / wavelength) (m, m) driven at speed (m/s). */
+static inline struct ride_road t_sine_road(double amplitude, double wavelength, double speed)
+{
+  struct ride_road r;
+  ride_road_defaults(&r, RIDE_ROAD_SINE);
+  r.amplitude = amplitude;
+  r.wavelength = wavelength;
+  r.speed = speed;
+  return r;
+}
+
+/* A bump of height (m) and length (m) starting at x0 (m), driven at speed (m/s). */
+static inline struct ride_road t_bump_road(double height, double length, double x0, double speed)
+{
+  struct ride_road r;
+  ride_road_defaults(&r, RIDE_ROAD_BUMP);
+  r.height = height;
+  r.length = length;
+  r.x0 = x0;
+  r.speed = speed;
+  return r;
+}
+
+#endif
