@@ -15,6 +15,7 @@
 
 #include "hsu.h"
 #include "hsu_calib.h"
+#include "../tests/calib_synth.h"
 #include "../tests/clock_s.h"
 
 static const double two_pi = 6.283185307179586476925286766559;
@@ -25,14 +26,7 @@ static double cpu_now(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
 static double wall_now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 static uint64_t rng = 42;
-static double uniform01(void)
-{
-  uint64_t z = (rng += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return ((double)(z >> 11) + 0.5) / 9007199254740992.0;
-}
+static double uniform01(void) { return synth_uniform01(&rng); } /* splitmix64, in (0, 1) */
 
 int main(int argc, char **argv)
 {
@@ -95,10 +89,8 @@ int main(int argc, char **argv)
     double dt = cpu_now() - t0, dw = wall_now() - w0;
     if (r + 1 < repeats)
       hsu_calib_result_free(&res);
-    if (dt < best)
-      best = dt;
-    if (dw < best_wall)
-      best_wall = dw;
+    best = fmin(best, dt);
+    best_wall = fmin(best_wall, dw);
   }
   printf("bench_core_calib: 4 parameters, 3 records x %d cycles x %d samples/cycle\n", cycles,
          spc);

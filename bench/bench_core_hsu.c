@@ -6,6 +6,7 @@
  * Usage: bench_core_hsu [repeats]   (default 5; the best repeat is reported)
  * Target (issue 2): the matrix in under 0.3 s.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
@@ -38,10 +39,8 @@ int main(int argc, char **argv)
       return 1;
     }
     double dt = now() - t0, dc = cpu() - c0;
-    if (dt < best)
-      best = dt;
-    if (dc < best_cpu)
-      best_cpu = dc;
+    best = fmin(best, dt);
+    best_cpu = fmin(best_cpu, dc);
     steps = rhs = jac = failed = 0;
     for (int c = 0; c < 35; c++) {
       if (cases[c].status) {
@@ -74,8 +73,7 @@ int main(int argc, char **argv)
       return 1;
     }
     double dc = cpu() - c0;
-    if (dc < b1)
-      b1 = dc;
+    b1 = fmin(b1, dc);
     if (r + 1 < reps * 5)
       hsu_result_free(&res);
   }

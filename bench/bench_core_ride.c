@@ -12,6 +12,7 @@
  * name contains this text, e.g. "hsu (40" for the full-HSU sine road, for profiling). Times:
  * best CPU time of the process (CLOCK_PROCESS_CPUTIME_ID) and best wall time.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -74,10 +75,8 @@ static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const s
       return 1;
     }
     double dt = now() - t0, dw = wall() - w0;
-    if (dt < best)
-      best = dt;
-    if (dw < bestw)
-      bestw = dw;
+    best = fmin(best, dt);
+    bestw = fmin(bestw, dw);
   }
   char tgt[24] = "(no target)";
   if (target > 0)
@@ -160,15 +159,12 @@ int main(int argc, char **argv)
       return 1;
     }
     double dt = now() - t0, dw = wall() - w0;
-    if (dt < best)
-      best = dt;
-    if (dw < bestw)
-      bestw = dw;
+    best = fmin(best, dt);
+    bestw = fmin(bestw, dw);
     t0 = now();
     if (ride_frequency_response_exact(&tb, &fo, f, NF, pts + 0, &err) == 0) {
       dt = now() - t0;
-      if (dt < best_ex)
-        best_ex = dt;
+      best_ex = fmin(best_ex, dt);
     }
   }
   /* statistics of one time-domain pass (the exact call above overwrote pts) */

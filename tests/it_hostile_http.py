@@ -461,11 +461,4 @@ def retention():
 PARTS = {"paths": paths, "drain": drain, "bodies": bodies, "retention": retention}
 
 if __name__ == "__main__":
-    t0 = time.time()
-    for name in sys.argv[4:] or ["paths", "drain", "retention"]:
-        print("--", name)
-        t = time.time()
-        PARTS[name]()
-        print("   %s: %.1f s" % (name, time.time() - t))
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+    srvlib.run_parts(PARTS, ["paths", "drain", "retention"])

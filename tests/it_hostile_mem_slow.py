@@ -288,11 +288,4 @@ import it_hostile_http  # noqa: E402  (bodies: same argv)
 PARTS = {"bodies": it_hostile_http.bodies, "wal": wal, "results": results}
 
 if __name__ == "__main__":
-    t0 = time.time()
-    for name in sys.argv[4:] or list(PARTS):
-        print("--", name)
-        t = time.time()
-        PARTS[name]()
-        print("   %s: %.1f s" % (name, time.time() - t))
-    print("%d failures, %.1f s" % (len(srvlib.failures), time.time() - t0))
-    sys.exit(1 if srvlib.failures else 0)
+    srvlib.run_parts(PARTS, list(PARTS))

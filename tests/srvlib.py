@@ -334,6 +334,20 @@ def check_resumed(s, k, n, what):
           "resumed with exactly the %d stored %s done: %s" % (k, what, resumed))
 
 
+def run_parts(parts, default):
+    """The main of a test made of named parts (parts: name -> function): runs the parts named
+    after WORK_DIR on the command line, else those of default, in order, each timed; then ends
+    as run_tests does."""
+    def timed(name):
+        def run():
+            print("--", name)
+            t = time.time()
+            parts[name]()
+            print("   %s: %.1f s" % (name, time.time() - t))
+        return run
+    run_tests(*[timed(name) for name in sys.argv[4:] or default])
+
+
 def run_tests(*tests):
     """A test script's main: runs the test functions in order (WORK created first), prints
     the number of failed checks and the time taken, and exits 1 if a check failed, else 0."""

@@ -43,31 +43,6 @@ static json_t *resolve(const char *process, const char *inputs, json_t **errors)
   return r;
 }
 
-static double at(const json_t *o, const char *path)
-{
-  /* "a/b/0" style path of object members and array indices */
-  char buf[200];
-  snprintf(buf, sizeof buf, "%s", path);
-  const json_t *v = o;
-  for (char *tok = strtok(buf, "/"); tok && v; tok = strtok(NULL, "/")) {
-    if (json_is_array(v))
-      v = json_array_get(v, (size_t)atoi(tok));
-    else
-      v = json_object_get(v, tok);
-  }
-  return json_is_number(v) ? json_number_value(v) : NAN;
-}
-
-static const json_t *get(const json_t *o, const char *path)
-{
-  char buf[200];
-  snprintf(buf, sizeof buf, "%s", path);
-  const json_t *v = o;
-  for (char *tok = strtok(buf, "/"); tok && v; tok = strtok(NULL, "/"))
-    v = json_is_array(v) ? json_array_get(v, (size_t)atoi(tok)) : json_object_get(v, tok);
-  return v;
-}
-
 /* 1 if some error has exactly this pointer (and, if sub is not NULL, a message containing
  * sub). */
 static int has_error(const json_t *errors, const char *pointer, const char *sub)
@@ -156,8 +131,8 @@ static void test_unit_defaults(void)
     return;
   const json_t *u = json_object_get(r, "unit");
   for (size_t i = 0; i < sizeof model_1_5 / sizeof model_1_5[0]; i++)
-    CHECK(at(u, model_1_5[i].name) == model_1_5[i].value, "paper-test-unit %s = %g, MODEL 1.5 %g",
-          model_1_5[i].name, at(u, model_1_5[i].name), model_1_5[i].value);
+    CHECK(t_num(u, model_1_5[i].name) == model_1_5[i].value, "paper-test-unit %s = %g, MODEL 1.5 %g",
+          model_1_5[i].name, t_num(u, model_1_5[i].name), model_1_5[i].value);
   CHECK(strcmp(json_string_value(json_object_get(u, "gas_model")), "polytropic") == 0,
         "gas_model defaults to polytropic (MODEL 6.3)");
   CHECK(json_object_size(u) == sizeof model_1_5 / sizeof model_1_5[0] + 1, /* + gas_model */
@@ -169,28 +144,28 @@ static void test_unit_defaults(void)
   CHECK(api_unit_to_params(u, &a, &err) == 0, "unit converts");
   hsu_params_paper_test_unit(&b);
   CHECK(params_equal(&a, &b), "paper-test-unit equals hsu_params_paper_test_unit()");
-  CHECK(at(r, "excitation/cycles") == 3 && at(r, "excitation/settle_cycles") == 1,
+  CHECK(t_num(r, "excitation/cycles") == 3 && t_num(r, "excitation/settle_cycles") == 1,
         "sine cycles 3, settle_cycles 1 (MODEL 1.6)");
-  CHECK(at(r, "samples_per_cycle") == 200, "samples_per_cycle 200");
+  CHECK(t_num(r, "samples_per_cycle") == 200, "samples_per_cycle 200");
   CHECK(json_is_false(json_object_get(r, "series")), "series false");
   json_decref(r);
 
   /* bmp1-station-unit */
   json_t *pre = api_presets();
   CHECK(pre, "presets resolve");
-  const json_t *su = get(pre, "hsu_unit/bmp1-station-unit");
+  const json_t *su = t_get(pre, "hsu_unit/bmp1-station-unit");
   for (size_t i = 0; i < sizeof model_2_3_unit / sizeof model_2_3_unit[0]; i++)
-    CHECK(at(su, model_2_3_unit[i].name) == model_2_3_unit[i].value,
+    CHECK(t_num(su, model_2_3_unit[i].name) == model_2_3_unit[i].value,
           "bmp1-station-unit %s = %g, MODEL 2.3 %g", model_2_3_unit[i].name,
-          at(su, model_2_3_unit[i].name), model_2_3_unit[i].value);
+          t_num(su, model_2_3_unit[i].name), model_2_3_unit[i].value);
   ride_unit_bmp1_station(&b);
   CHECK(api_unit_to_params(su, &a, &err) == 0, "station unit converts");
   CHECK(params_equal(&a, &b), "bmp1-station-unit equals ride_unit_bmp1_station()");
-  CHECK(get(pre, "road") && json_is_object(get(pre, "road")), "presets list has a road kind");
-  CHECK(get(pre, "vehicle/bmp1") && get(pre, "vehicle/bmp1-torsion-bar") &&
-            get(pre, "vehicle/bmp1-station-unit") && get(pre, "suspension/bmp1-torsion-bar"),
+  CHECK(t_get(pre, "road") && json_is_object(t_get(pre, "road")), "presets list has a road kind");
+  CHECK(t_get(pre, "vehicle/bmp1") && t_get(pre, "vehicle/bmp1-torsion-bar") &&
+            t_get(pre, "vehicle/bmp1-station-unit") && t_get(pre, "suspension/bmp1-torsion-bar"),
         "vehicle presets bmp1, bmp1-torsion-bar, bmp1-station-unit and the suspension preset");
-  CHECK(json_equal(get(pre, "vehicle/bmp1"), get(pre, "vehicle/bmp1-torsion-bar")),
+  CHECK(json_equal(t_get(pre, "vehicle/bmp1"), t_get(pre, "vehicle/bmp1-torsion-bar")),
         "bmp1 is on bmp1-torsion-bar");
   json_decref(pre);
 }
@@ -202,22 +177,22 @@ static void test_vehicle_defaults(void)
   if (!r)
     return;
   const json_t *v = json_object_get(r, "vehicle");
-  CHECK(at(v, "body_mass") == 6400 && at(v, "body_pitch_inertia") == 58673.3 &&
-            at(v, "wheel_mass") == 150 && at(v, "wheel_stiffness") == 613000 &&
-            at(v, "wheel_damping") == 2000 && at(v, "seat_position") == 1.2 &&
-            at(v, "gravity") == 9.81,
+  CHECK(t_num(v, "body_mass") == 6400 && t_num(v, "body_pitch_inertia") == 58673.3 &&
+            t_num(v, "wheel_mass") == 150 && t_num(v, "wheel_stiffness") == 613000 &&
+            t_num(v, "wheel_damping") == 2000 && t_num(v, "seat_position") == 1.2 &&
+            t_num(v, "gravity") == 9.81,
         "bmp1 = MODEL 2.3 / Table 1");
   static const double l[] = {1.65, 0.99, 0.33, -0.33, -1.07, -1.81};
   for (int i = 0; i < 6; i++) {
     char p[40];
     snprintf(p, sizeof p, "station_positions/%d", i);
-    CHECK(at(v, p) == l[i], "l_%d = %g (MODEL 2.1 %g)", i + 1, at(v, p), l[i]);
+    CHECK(t_num(v, p) == l[i], "l_%d = %g (MODEL 2.1 %g)", i + 1, t_num(v, p), l[i]);
   }
-  CHECK(strcmp(json_string_value(get(v, "contact")), "bilateral") == 0, "contact bilateral");
-  CHECK(strcmp(json_string_value(get(v, "suspension/type")), "torsion_bar") == 0 &&
-            at(v, "suspension/stiffness") == 1e5 && at(v, "suspension/damping/0") == 1.5e4 &&
-            at(v, "suspension/damping/5") == 1.5e4 && at(v, "suspension/damping/1") == 0 &&
-            at(v, "suspension/damping/4") == 0,
+  CHECK(strcmp(json_string_value(t_get(v, "contact")), "bilateral") == 0, "contact bilateral");
+  CHECK(strcmp(json_string_value(t_get(v, "suspension/type")), "torsion_bar") == 0 &&
+            t_num(v, "suspension/stiffness") == 1e5 && t_num(v, "suspension/damping/0") == 1.5e4 &&
+            t_num(v, "suspension/damping/5") == 1.5e4 && t_num(v, "suspension/damping/1") == 0 &&
+            t_num(v, "suspension/damping/4") == 0,
         "bmp1-torsion-bar = MODEL 2.6");
   struct ride_vehicle a, b;
   struct sim_err err = {0};
@@ -237,72 +212,72 @@ static void test_vehicle_defaults(void)
     double cb = b.suspension.damping[b.suspension.n_damping == 1 ? 0 : i];
     CHECK(ka == kb && ca == cb, "station %d: k %g/%g c %g/%g", i + 1, ka, kb, ca, cb);
   }
-  CHECK(at(r, "duration") == 10 && at(r, "output_rate") == 1000 && at(r, "analysis_start") == 0 &&
-            json_is_false(get(r, "series")),
+  CHECK(t_num(r, "duration") == 10 && t_num(r, "output_rate") == 1000 && t_num(r, "analysis_start") == 0 &&
+            json_is_false(t_get(r, "series")),
         "ride defaults duration 10, output_rate 1000, analysis_start 0, series false");
-  CHECK(at(r, "road/speed") == 0, "flat road speed default 0");
+  CHECK(t_num(r, "road/speed") == 0, "flat road speed default 0");
   json_decref(r);
 
   r = resolve("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"speed\": 10}}",
               NULL);
-  CHECK(r && at(r, "road/seed") == 0 && at(r, "road/harmonics") == 200 &&
-            at(r, "road/n_min") == 0.011 && at(r, "road/n_max") == 2.83 &&
-            at(r, "road/fade_in") == 5,
+  CHECK(r && t_num(r, "road/seed") == 0 && t_num(r, "road/harmonics") == 200 &&
+            t_num(r, "road/n_min") == 0.011 && t_num(r, "road/n_max") == 2.83 &&
+            t_num(r, "road/fade_in") == 5,
         "iso8608 defaults seed 0, harmonics 200, n 0.011..2.83, fade_in 5 (MODEL 2.4)");
   json_decref(r);
   r = resolve("ride", "{\"road\": {\"type\": \"bump\", \"height\": 0.1, \"length\": 1, "
                       "\"speed\": 5}}",
               NULL);
-  CHECK(r && at(r, "road/x0") == 0, "bump x0 default 0");
+  CHECK(r && t_num(r, "road/x0") == 0, "bump x0 default 0");
   json_decref(r);
   r = resolve("ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, "
                       "\"frequency\": 1, \"in_phase\": true}}",
               NULL);
-  CHECK(r && json_is_true(get(r, "road/in_phase")) && !get(r, "road/speed"),
+  CHECK(r && json_is_true(t_get(r, "road/in_phase")) && !t_get(r, "road/speed"),
         "sine_time in phase needs no speed");
   json_decref(r);
 
   r = resolve("ride-frequency-response", "{\"speed\": 10}", NULL);
   static const double fr[] = {0.5, 1, 1.5, 2, 3, 4, 6, 8, 10};
-  CHECK(r && json_array_size(get(r, "frequencies")) == 9, "9 default frequencies");
+  CHECK(r && json_array_size(t_get(r, "frequencies")) == 9, "9 default frequencies");
   for (int i = 0; r && i < 9; i++) {
     char p[40];
     snprintf(p, sizeof p, "frequencies/%d", i);
-    CHECK(at(r, p) == fr[i], "frequency %d = %g", i, at(r, p));
+    CHECK(t_num(r, p) == fr[i], "frequency %d = %g", i, t_num(r, p));
   }
-  CHECK(r && at(r, "amplitude") == 0.01 && at(r, "cycles") == 20 && at(r, "settle_time") == 10 &&
-            at(r, "analysis_cycles") == 5 && at(r, "samples_per_cycle") == 200,
+  CHECK(r && t_num(r, "amplitude") == 0.01 && t_num(r, "cycles") == 20 && t_num(r, "settle_time") == 10 &&
+            t_num(r, "analysis_cycles") == 5 && t_num(r, "samples_per_cycle") == 200,
         "frequency-response defaults (API.md)");
   json_decref(r);
 
   r = resolve("hsu-sweep", "{}", NULL);
   static const double amps[] = {0.04, 0.06, 0.08, 0.10, 0.12};
   static const double freqs[] = {0.5, 1, 1.5, 2, 2.5, 3, 4};
-  CHECK(r && json_array_size(get(r, "amplitudes")) == 5 &&
-            json_array_size(get(r, "frequencies")) == 7,
+  CHECK(r && json_array_size(t_get(r, "amplitudes")) == 5 &&
+            json_array_size(t_get(r, "frequencies")) == 7,
         "the paper's 5 x 7 matrix (MODEL 1.8)");
   for (int i = 0; r && i < 5; i++) {
     char p[40];
     snprintf(p, sizeof p, "amplitudes/%d", i);
-    CHECK(at(r, p) == amps[i], "amplitude %d", i);
+    CHECK(t_num(r, p) == amps[i], "amplitude %d", i);
   }
   for (int i = 0; r && i < 7; i++) {
     char p[40];
     snprintf(p, sizeof p, "frequencies/%d", i);
-    CHECK(at(r, p) == freqs[i], "frequency %d", i);
+    CHECK(t_num(r, p) == freqs[i], "frequency %d", i);
   }
   CHECK(r && api_case_count("hsu-sweep", r) == 35, "35 cases");
   json_decref(r);
 
   r = resolve("hsu-fit", "{\"data\": {\"z\": [0, 1, 2, 3, 4, 5], \"force\": [1, 2, 3, 4, 5, 7]}}",
               NULL);
-  CHECK(r && at(r, "degree") == 4 && !get(r, "unit") && !get(r, "excitation"),
+  CHECK(r && t_num(r, "degree") == 4 && !t_get(r, "unit") && !t_get(r, "excitation"),
         "hsu-fit on data: degree 4, no unit");
   json_decref(r);
   r = resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.05, "
                          "\"frequency\": 1}}",
               NULL);
-  CHECK(r && at(r, "unit/bulk_modulus") == 1.3e9, "hsu-fit on a run: unit paper-test-unit");
+  CHECK(r && t_num(r, "unit/bulk_modulus") == 1.3e9, "hsu-fit on a run: unit paper-test-unit");
   json_decref(r);
 }
 
@@ -315,16 +290,16 @@ static void test_merging(void)
                       "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
                       "\"frequency\": 1}}",
                       NULL);
-  CHECK(r && at(r, "unit/bulk_modulus") == 1.5e9 && at(r, "unit/orifice_area") == 2.009e-6,
+  CHECK(r && t_num(r, "unit/bulk_modulus") == 1.5e9 && t_num(r, "unit/orifice_area") == 2.009e-6,
         "override one unit field, keep the rest");
-  CHECK(r && !get(r, "unit/preset"), "no preset member left");
+  CHECK(r && !t_get(r, "unit/preset"), "no preset member left");
   json_decref(r);
 
   r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"damping\": 0}}, "
                       "\"road\": {\"type\": \"flat\"}}",
               NULL);
-  CHECK(r && at(r, "vehicle/suspension/stiffness") == 1e5 &&
-            at(r, "vehicle/suspension/damping") == 0,
+  CHECK(r && t_num(r, "vehicle/suspension/stiffness") == 1e5 &&
+            t_num(r, "vehicle/suspension/damping") == 0,
         "nested override merges field by field");
   json_decref(r);
 
@@ -332,19 +307,19 @@ static void test_merging(void)
   r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"hsu\"}}, "
                       "\"road\": {\"type\": \"flat\"}}",
               NULL);
-  const json_t *s = r ? get(r, "vehicle/suspension") : NULL;
+  const json_t *s = r ? t_get(r, "vehicle/suspension") : NULL;
   CHECK(s && strcmp(json_string_value(json_object_get(s, "type")), "hsu") == 0 &&
             !json_object_get(s, "stiffness") && !json_object_get(s, "damping") &&
             json_object_size(s) == 4,
         "suspension {type: hsu} replaces the torsion bars: type, unit, motion_ratio, charge");
-  CHECK(s && at(s, "unit/piston_area") == 3.1416e-3 && at(s, "motion_ratio") == 1 &&
+  CHECK(s && t_num(s, "unit/piston_area") == 3.1416e-3 && t_num(s, "motion_ratio") == 1 &&
             strcmp(json_string_value(json_object_get(s, "charge")), "auto") == 0,
         "hsu defaults: bmp1-station-unit, r = 1, charge auto");
-  CHECK(r && at(r, "vehicle/body_mass") == 6400, "the rest of bmp1 kept");
+  CHECK(r && t_num(r, "vehicle/body_mass") == 6400, "the rest of bmp1 kept");
   json_t *r2 = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\"}, "
                                "\"road\": {\"type\": \"flat\"}}",
                        NULL);
-  CHECK(r && r2 && json_equal(get(r, "vehicle"), get(r2, "vehicle")),
+  CHECK(r && r2 && json_equal(t_get(r, "vehicle"), t_get(r2, "vehicle")),
         "vehicle preset bmp1-station-unit = bmp1 with suspension {type: hsu}");
   json_decref(r);
   json_decref(r2);
@@ -353,8 +328,8 @@ static void test_merging(void)
   r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\", \"suspension\": "
                       "{\"unit\": {\"entrained_air\": 0.005}}}, \"road\": {\"type\": \"flat\"}}",
               NULL);
-  CHECK(r && at(r, "vehicle/suspension/unit/entrained_air") == 0.005 &&
-            at(r, "vehicle/suspension/unit/gas_volume") == 3.0e-4,
+  CHECK(r && t_num(r, "vehicle/suspension/unit/entrained_air") == 0.005 &&
+            t_num(r, "vehicle/suspension/unit/gas_volume") == 3.0e-4,
         "override a field of the station unit of a vehicle preset");
   json_decref(r);
 
@@ -362,8 +337,8 @@ static void test_merging(void)
   r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": "
                       "\"torsion_bar\", \"stiffness\": 2e5}}, \"road\": {\"type\": \"flat\"}}",
               NULL);
-  CHECK(r && at(r, "vehicle/suspension/stiffness") == 2e5 &&
-            at(r, "vehicle/suspension/damping/0") == 1.5e4,
+  CHECK(r && t_num(r, "vehicle/suspension/stiffness") == 2e5 &&
+            t_num(r, "vehicle/suspension/damping/0") == 1.5e4,
         "same variant type merges (damping kept from bmp1-torsion-bar)");
   json_decref(r);
 
@@ -373,8 +348,8 @@ static void test_merging(void)
               "{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, {\"name\": \"b\", "
               "\"preset\": \"bmp1\", \"wheel_damping\": 0}], \"road\": {\"type\": \"flat\"}}",
               NULL);
-  CHECK(r && at(r, "vehicles/1/wheel_damping") == 0 && at(r, "vehicles/0/wheel_damping") == 2000 &&
-            strcmp(json_string_value(get(r, "vehicles/1/name")), "b") == 0,
+  CHECK(r && t_num(r, "vehicles/1/wheel_damping") == 0 && t_num(r, "vehicles/0/wheel_damping") == 2000 &&
+            strcmp(json_string_value(t_get(r, "vehicles/1/name")), "b") == 0,
         "compare vehicles start from presets and keep their names");
   json_decref(r);
 }
@@ -587,8 +562,8 @@ static void test_parameter_sets(void)
                      "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1}}");
   json_t *errs = NULL;
   json_t *r = api_inputs_resolve("hsu-sine", in, &env, &errs);
-  CHECK(r && at(r, "unit/bulk_modulus") == 2.0e9 && at(r, "unit/orifice_area") == 3e-6 &&
-            !get(r, "unit/parameter_set"),
+  CHECK(r && t_num(r, "unit/bulk_modulus") == 2.0e9 && t_num(r, "unit/orifice_area") == 3e-6 &&
+            !t_get(r, "unit/parameter_set"),
         "parameter set + override");
   json_decref(r);
   json_decref(errs);
@@ -611,8 +586,8 @@ static void test_parameter_sets(void)
   /* storing sets */
   in = t_parse("{\"preset\": \"bmp1-station-unit\", \"entrained_air\": 0.005}");
   r = api_parameter_set_resolve("hsu_unit", in, NULL, &errs);
-  CHECK(r && at(r, "entrained_air") == 0.005 && at(r, "piston_area") == 3.1416e-3 &&
-            !get(r, "preset"),
+  CHECK(r && t_num(r, "entrained_air") == 0.005 && t_num(r, "piston_area") == 3.1416e-3 &&
+            !t_get(r, "preset"),
         "a unit set resolves from a preset");
   json_decref(r);
   json_decref(in);
@@ -636,18 +611,18 @@ static void test_problems(void)
   snprintf(e.chamber, sizeof e.chamber, "lower");
   e.station = 3;
   json_t *p = api_problem_from_err(&e);
-  CHECK(p && at(p, "status") == 422 && at(p, "time") == 0.25 && at(p, "station") == 3 &&
-            strcmp(json_string_value(get(p, "chamber")), "lower") == 0 &&
-            strcmp(json_string_value(get(p, "error")), "stroke_exceeded") == 0 &&
-            strcmp(json_string_value(get(p, "type")), "urn:hsusim:problem:stroke_exceeded") == 0 &&
-            json_is_string(get(p, "title")) && json_is_string(get(p, "detail")) &&
-            strcmp(json_string_value(get(p, "field")), "/inputs/vehicle") == 0,
+  CHECK(p && t_num(p, "status") == 422 && t_num(p, "time") == 0.25 && t_num(p, "station") == 3 &&
+            strcmp(json_string_value(t_get(p, "chamber")), "lower") == 0 &&
+            strcmp(json_string_value(t_get(p, "error")), "stroke_exceeded") == 0 &&
+            strcmp(json_string_value(t_get(p, "type")), "urn:hsusim:problem:stroke_exceeded") == 0 &&
+            json_is_string(t_get(p, "title")) && json_is_string(t_get(p, "detail")) &&
+            strcmp(json_string_value(t_get(p, "field")), "/inputs/vehicle") == 0,
         "stroke_exceeded problem document");
   json_decref(p);
   json_t *errs = json_pack("[{s:s, s:s}]", "pointer", "/inputs/x", "message", "bad");
   p = api_problem_invalid(errs);
-  CHECK(p && at(p, "status") == 400 && json_array_size(get(p, "errors")) == 1 &&
-            strstr(json_string_value(get(p, "detail")), "/inputs/x"),
+  CHECK(p && t_num(p, "status") == 400 && json_array_size(t_get(p, "errors")) == 1 &&
+            strstr(json_string_value(t_get(p, "detail")), "/inputs/x"),
         "invalid-input problem document");
   json_decref(p);
   CHECK(api_err_status(SIM_E_INVALID) == 400 && api_err_status(SIM_E_LIMIT) == 400 &&
@@ -696,8 +671,8 @@ static void test_solver(void)
   json_t *errs = NULL;
   snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1e-9}}", sine_ok);
   json_t *r = resolve("hsu-sine", buf, &errs);
-  CHECK(r && at(r, "solver/rtol") == 1e-9 && !get(r, "solver/atol_scale") &&
-            json_is_false(get(r, "accuracy_check")),
+  CHECK(r && t_num(r, "solver/rtol") == 1e-9 && !t_get(r, "solver/atol_scale") &&
+            json_is_false(t_get(r, "accuracy_check")),
         "solver resolves to the given members, accuracy_check defaults to false");
   json_decref(r);
   json_decref(errs);

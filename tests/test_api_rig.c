@@ -24,6 +24,7 @@
 #include "hsu_calib.h"
 
 #include "check.h"
+#include "test_api_util.h"
 
 static const double two_pi = 6.283185307179586476925286766559;
 
@@ -114,16 +115,6 @@ static json_t *run_job(const char *process, json_t *inputs, const struct api_env
   return doc;
 }
 
-static double num(const json_t *o, const char *path)
-{
-  char buf[200];
-  snprintf(buf, sizeof buf, "%s", path);
-  const json_t *cur = o;
-  for (char *tok = strtok(buf, "/"); tok && cur; tok = strtok(NULL, "/"))
-    cur = json_is_array(cur) ? json_array_get(cur, (size_t)atoi(tok)) : json_object_get(cur, tok);
-  return cur && json_is_number(cur) ? json_number_value(cur) : NAN;
-}
-
 static int close_rel(double a, double b, double tol)
 {
   return fabs(a - b) <= tol * fmax(fabs(a), fabs(b)) || (a == 0 && b == 0);
@@ -182,8 +173,8 @@ static void test_validate_conventions(void)
   json_decref(vals);
   CHECK(stored != NULL, "rig_data set did not resolve");
   if (stored) {
-    CHECK(close_rel(num(stored, "z/25"), Z[25], 1e-14) && close_rel(num(stored, "force/25"), F[25], 1e-14),
-          "stored set not in SI / project signs: z %g vs %g", num(stored, "z/25"), Z[25]);
+    CHECK(close_rel(t_num(stored, "z/25"), Z[25], 1e-14) && close_rel(t_num(stored, "force/25"), F[25], 1e-14),
+          "stored set not in SI / project signs: z %g vs %g", t_num(stored, "z/25"), Z[25]);
     CHECK(!strcmp(json_string_value(json_object_get(stored, "velocity_sign")), "compression"),
           "stored set not stamped");
   }
@@ -197,7 +188,7 @@ static void test_validate_conventions(void)
     for (int i = 0; metric_names[i]; i++) {
       char path[80];
       snprintf(path, sizeof path, "metrics/%s", metric_names[i]);
-      double a = num(si, path), b = num(rig, path), c = num(recs, path), d = num(fromset, path);
+      double a = t_num(si, path), b = t_num(rig, path), c = t_num(recs, path), d = t_num(fromset, path);
       /* equal to the solver's accuracy, not bit for bit: converting mm/kN/ms back moves some
        * inputs by an ulp, which changes CVODE's step sequence (observed: 2759 vs 2807 steps,
        * model forces 1.2 N apart at most, metrics 3e-5 apart); a wrong sign or unit would
@@ -208,17 +199,17 @@ static void test_validate_conventions(void)
                       : close_rel(a, b, 1e-4) && close_rel(a, c, 1e-4) && close_rel(a, d, 1e-4)),
             "%s: SI %.12g rig %.12g records %.12g stored %.12g", metric_names[i], a, b, c, d);
     }
-    CHECK(num(si, "metrics/cycles") == 2, "analysed cycles %g", num(si, "metrics/cycles"));
+    CHECK(t_num(si, "metrics/cycles") == 2, "analysed cycles %g", t_num(si, "metrics/cycles"));
     /* series: in SI and project signs whatever the input convention */
-    CHECK(close_rel(num(rig, "series/z/40"), Z[40], 1e-14) &&
-              close_rel(num(rig, "series/force_measured/40"), F[40], 1e-14),
+    CHECK(close_rel(t_num(rig, "series/z/40"), Z[40], 1e-14) &&
+              close_rel(t_num(rig, "series/force_measured/40"), F[40], 1e-14),
           "series not converted");
     /* the spline's dz/dt of a sine sampled at 100 per period: within 0.1 % of the exact */
-    CHECK(fabs(num(si, "series/velocity/150") - V[150]) < 1e-3 * 0.04 * two_pi,
-          "velocity %g vs %g", num(si, "series/velocity/150"), V[150]);
+    CHECK(fabs(t_num(si, "series/velocity/150") - V[150]) < 1e-3 * 0.04 * two_pi,
+          "velocity %g vs %g", t_num(si, "series/velocity/150"), V[150]);
     printf("validate: rms %.4g N, nrmse %.4g, r2 %.6f, energy error %.4g J\n",
-           num(si, "metrics/rms_error"), num(si, "metrics/nrmse"), num(si, "metrics/r2"),
-           num(si, "metrics/dissipated_energy_error"));
+           t_num(si, "metrics/rms_error"), t_num(si, "metrics/nrmse"), t_num(si, "metrics/r2"),
+           t_num(si, "metrics/dissipated_energy_error"));
     size_t len = 0;
     char *csv = api_result_to_csv("hsu-validate", si, &len);
     CHECK(csv && strncmp(csv, "record,t,z,velocity,force_measured,force_model\n", 47) == 0,
@@ -310,7 +301,7 @@ static void test_calibrate_conventions(void)
     char pv[80], ps[80];
     snprintf(pv, sizeof pv, "parameters/%s", names[j]);
     snprintf(ps, sizeof ps, "standard_errors/%s", names[j]);
-    double a = num(si, pv), b = num(rig, pv), s = num(si, ps);
+    double a = t_num(si, pv), b = t_num(rig, pv), s = t_num(si, ps);
     printf("calibrate: %s %.6g (rig convention %.6g), se %.3g, true %.6g\n", names[j], a, b, s,
            tv[j]);
     CHECK(isfinite(s) && s > 0, "standard error %g", s);
@@ -320,13 +311,13 @@ static void test_calibrate_conventions(void)
     CHECK(fabs(a - b) < 0.3 * s, "%s: SI %.12g vs rig %.12g (se %g)", names[j], a, b, s);
     /* the deterministic "noise" is not Gaussian: the truth within 5 standard errors */
     CHECK(fabs(a - tv[j]) < 5 * s, "%s %.6g vs truth %.6g (se %g)", names[j], a, tv[j], s);
-    CHECK(num(si, "unit/" "orifice_area") == num(si, "parameters/orifice_area"), "unit value");
+    CHECK(t_num(si, "unit/" "orifice_area") == t_num(si, "parameters/orifice_area"), "unit value");
   }
   CHECK(json_is_true(json_object_get(si, "converged")), "not converged: %s",
         json_string_value(json_object_get(si, "termination")));
-  CHECK(num(si, "after/rms_error") < num(si, "before/rms_error"), "no improvement");
-  CHECK(fabs(num(si, "correlation/0/1") - num(si, "correlation/1/0")) < 1e-12 &&
-            num(si, "correlation/0/0") == 1.0,
+  CHECK(t_num(si, "after/rms_error") < t_num(si, "before/rms_error"), "no improvement");
+  CHECK(fabs(t_num(si, "correlation/0/1") - t_num(si, "correlation/1/0")) < 1e-12 &&
+            t_num(si, "correlation/0/0") == 1.0,
         "correlation matrix");
   /* the fitted unit is a valid hsu_unit parameter set and runs in hsu-sine */
   json_t *errs = NULL;
@@ -544,10 +535,10 @@ static void test_csv(void)
       snprintf(pf, sizeof pf, "force/%d", i);
       snprintf(pt, sizeof pt, "t/%d", i);
       snprintf(pv, sizeof pv, "velocity/%d", i);
-      ok &= fabs(num(v, pz) - Z[i]) <= 1e-15 * 0.04 && fabs(num(v, pf) - F[i]) <= 1e-12 * fabs(F[i]) + 1e-12 &&
-            fabs(num(v, pt) - T[i]) <= 1e-15 * 3 && fabs(num(v, pv) - V[i]) <= 1e-15;
+      ok &= fabs(t_num(v, pz) - Z[i]) <= 1e-15 * 0.04 && fabs(t_num(v, pf) - F[i]) <= 1e-12 * fabs(F[i]) + 1e-12 &&
+            fabs(t_num(v, pt) - T[i]) <= 1e-15 * 3 && fabs(t_num(v, pv) - V[i]) <= 1e-15;
       if (!ok)
-        printf("sample %d: z %.17g/%.17g f %.17g/%.17g\n", i, num(v, pz), Z[i], num(v, pf), F[i]);
+        printf("sample %d: z %.17g/%.17g f %.17g/%.17g\n", i, t_num(v, pz), Z[i], t_num(v, pf), F[i]);
     }
     CHECK(ok, "CSV values not the SI record");
     json_decref(doc);
@@ -608,7 +599,7 @@ static void test_csv(void)
     static const char *const cols[] = {"--columns", "2,4,1", NULL};
     rc = import_text(s, cols, &doc);
     free(s);
-    CHECK(rc == 0 && doc && close_rel(num(json_object_get(doc, "values"), "force/7"), F[7], 1e-15),
+    CHECK(rc == 0 && doc && close_rel(t_num(json_object_get(doc, "values"), "force/7"), F[7], 1e-15),
           "columns by position");
     json_decref(doc);
   }

@@ -1,14 +1,16 @@
 /*
  * test_api_util.h - helpers the api tests share: a JSON text parsed, a process's inputs
- * resolved. Either failing is a bug of the test itself (its literal is wrong): it says so
+ * resolved, a member or a number at a path. Either failing is a bug of the test itself (its literal is wrong): it says so
  * and exits 2, which ctest reports as a failure.
  */
 #ifndef TEST_API_UTIL_H
 #define TEST_API_UTIL_H
 
 #include <jansson.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "api.h"
 
@@ -39,6 +41,25 @@ static inline json_t *t_resolve(const char *process, const char *inputs)
   json_decref(errs);
   json_decref(in);
   return r;
+}
+
+/* The member at path, "a/b/0" style (object members and array indices, no escapes), NULL if
+ * there is none (borrowed reference). */
+static inline const json_t *t_get(const json_t *o, const char *path)
+{
+  char buf[200];
+  snprintf(buf, sizeof buf, "%s", path);
+  const json_t *v = o;
+  for (char *tok = strtok(buf, "/"); tok && v; tok = strtok(NULL, "/"))
+    v = json_is_array(v) ? json_array_get(v, (size_t)atoi(tok)) : json_object_get(v, tok);
+  return v;
+}
+
+/* The number at path (t_get), NaN if there is none or it is not a number. */
+static inline double t_num(const json_t *o, const char *path)
+{
+  const json_t *v = t_get(o, path);
+  return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
 #endif

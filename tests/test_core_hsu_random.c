@@ -16,17 +16,12 @@
 
 #include "test_core_hsu_util.h"
 #include "clock_s.h"
+#include "ride.h"
 
 static uint64_t rng_state = 20261213;
 
-static double u01(void)
-{
-  uint64_t z = (rng_state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  return (double)(z >> 11) * 0x1.0p-53;
-}
+/* uniform in [0, 1): the top 53 bits of the core's splitmix64 (MODEL 3) */
+static double u01(void) { return (double)(ride_splitmix64(&rng_state) >> 11) * 0x1.0p-53; }
 
 /* log-uniform in [a, b] */
 static double lr(double a, double b) { return a * pow(b / a, u01()); }

@@ -178,11 +178,7 @@ static void test_roads(void)
   ride_road_eval_free(e);
   /* profile: linear interpolation, zero outside */
   static const double px[4] = {0.0, 1.0, 2.0, 4.0}, pz[4] = {0.0, 0.02, 0.02, 0.0};
-  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
-  r.x = px;
-  r.z = pz;
-  r.n = 4;
-  r.speed = 2.0;
+  r = t_profile_road(px, pz, 4, 2.0);
   CHECK(ride_road_eval_new(&r, &e, &err) == 0, "profile: %s", err.text);
   double z, s;
   ride_road_height(e, 0.5, &z, &s);
@@ -597,11 +593,7 @@ static void test_bad_input(void)
   printf("bad input: %s -> %s\n", e.field, e.text);
   ride_vehicle_bmp1(&v);
   static const double px[4] = {0.0, 1.0, 1.0, 2.0}, pz[4] = {0, 0.01, 0.02, 0};
-  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
-  r.x = px;
-  r.z = pz;
-  r.n = 4;
-  r.speed = 5.0;
+  r = t_profile_road(px, pz, 4, 5.0);
   expect_field(ride_run(&v, &r, &o, NULL, &res, &e), &e, SIM_E_INVALID, "/road/x/2");
   printf("bad input: %s -> %s\n", e.field, e.text);
   r = t_sine_road(0.01, 0.0, 5.0);

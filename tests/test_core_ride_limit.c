@@ -19,6 +19,7 @@
 #include "ride_limit.h"
 
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 static double rel(double a, double b) { return fabs(a - b) / fabs(b); }
 
@@ -36,12 +37,7 @@ static void test_rms(void)
     xs[j] = 0.1 * j;
     zs[j] = A * cos(2.0 * M_PI * xs[j] / lambda);
   }
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
-  r.speed = 1.0;
-  r.x = xs;
-  r.z = zs;
-  r.n = 3001;
+  struct ride_road r = t_profile_road(xs, zs, 3001, 1.0);
   double rms = 0.0;
   struct sim_err e = {0};
   CHECK(ride_road_rms(&r, L, &rms, &e) == 0, "rms: %s", e.text);
@@ -93,11 +89,7 @@ static void test_scale(void)
     xs[j] = 0.5 * j;
     zs[j] = 0.02 + 0.01 * cos(0.7 * xs[j]) + 0.004 * sin(2.3 * xs[j] + 0.4);
   }
-  ride_road_defaults(&base, RIDE_ROAD_PROFILE);
-  base.speed = 1.0;
-  base.x = xs;
-  base.z = zs;
-  base.n = 601;
+  base = t_profile_road(xs, zs, 601, 1.0);
   CHECK(ride_road_rms(&base, 300.0, &ref, &e) == 0, "profile rms: %s", e.text);
   struct ride_road sc;
   double f = 0.0, m = 0.0;

@@ -26,6 +26,7 @@
 
 #define CHECK_PRINT_OK
 #include "check.h"
+#include "test_core_ride_road_util.h"
 
 static void expm_oscillator(void)
 {
@@ -150,12 +151,7 @@ static void methods(void)
   ride_vehicle_bmp1(&v);
   static const double px[] = {0, 2, 2.5, 3, 3.5, 4, 6, 6.3, 6.6, 9};
   static const double pz[] = {0, 0, 0.04, 0.06, 0.03, 0, 0, -0.05, 0, 0};
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
-  r.x = px;
-  r.z = pz;
-  r.n = 10;
-  r.speed = 6.0;
+  struct ride_road r = t_profile_road(px, pz, 10, 6.0);
   struct ride_run_options o = {.duration = 3.0, .output_rate = 1000.0, .analysis_start = 0.0};
   struct ride_result a = {0}, b = {0};
   struct sim_err err = {0};

@@ -31,4 +31,18 @@ static inline struct ride_road t_bump_road(double height, double length, double 
   return r;
 }
 
+/* A profile road: n points (x[i], z[i]) (m), linear between them, driven at speed (m/s); x
+ * and z are borrowed (they must outlive the road). */
+static inline struct ride_road t_profile_road(const double *x, const double *z, int n,
+                                              double speed)
+{
+  struct ride_road r;
+  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
+  r.x = x;
+  r.z = z;
+  r.n = n;
+  r.speed = speed;
+  return r;
+}
+
 #endif

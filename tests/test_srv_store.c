@@ -165,6 +165,16 @@ static void test_leases_dbclock(struct store *st)
 /* Concurrent claims: NCLAIMERS threads drain NCLAIM jobs; each job is taken exactly once. */
 #define NCLAIM 200
 #define NCLAIMERS 4
+
+/* Runs NCLAIMERS threads of fn(arg) at once and waits for all of them. */
+static void run_claimers(void *(*fn)(void *), void *arg)
+{
+  pthread_t th[NCLAIMERS];
+  for (int k = 0; k < NCLAIMERS; k++)
+    pthread_create(&th[k], NULL, fn, arg);
+  for (int k = 0; k < NCLAIMERS; k++)
+    pthread_join(th[k], NULL);
+}
 struct claimer {
   struct store *st;
   int taken[NCLAIM + 64]; /* per job index (seq offsets) */
@@ -214,11 +224,7 @@ static void test_concurrent_claims(struct store *st)
   static struct claimer cl;
   memset(&cl, 0, sizeof cl);
   cl.st = st;
-  pthread_t th[NCLAIMERS];
-  for (int k = 0; k < NCLAIMERS; k++)
-    pthread_create(&th[k], NULL, claimer_main, &cl);
-  for (int k = 0; k < NCLAIMERS; k++)
-    pthread_join(th[k], NULL);
+  run_claimers(claimer_main, &cl);
   int once = 0;
   for (int i = 0; i < NCLAIM; i++)
     once += cl.taken[i] == 1;
@@ -406,11 +412,7 @@ static void test_case_claims(struct store *st)
   static struct case_claimer cl;
   memset(&cl, 0, sizeof cl);
   cl.st = st;
-  pthread_t th[NCLAIMERS];
-  for (int i = 0; i < NCLAIMERS; i++)
-    pthread_create(&th[i], NULL, case_claimer_main, &cl);
-  for (int i = 0; i < NCLAIMERS; i++)
-    pthread_join(th[i], NULL);
+  run_claimers(case_claimer_main, &cl);
   int once = 0;
   for (int i = 0; i < NCASES; i++)
     once += cl.taken[i] == 1;
