@@ -149,14 +149,9 @@ def tokens():
 
 def traversal():
     static = os.path.join(WORK, "sec-static")
-    os.makedirs(os.path.join(static, "js"), exist_ok=True)
-    with open(os.path.join(static, "index.html"), "w") as f:
-        f.write("<!doctype html><title>dashboard</title>\n")
-    with open(os.path.join(static, "js", "app.js"), "w") as f:
-        f.write("export const ok = 1;\n")
-    secret = os.path.join(WORK, "secret.txt")
-    with open(secret, "w") as f:
-        f.write("TOP-SECRET-outside-the-root\n")
+    srvlib.write_file(os.path.join(static, "index.html"), "<!doctype html><title>dashboard</title>\n")
+    srvlib.write_file(os.path.join(static, "js", "app.js"), "export const ok = 1;\n")
+    secret = srvlib.write_file(os.path.join(WORK, "secret.txt"), "TOP-SECRET-outside-the-root\n")
     link = os.path.join(static, "link.txt")
     if not os.path.lexists(link):
         os.symlink(secret, link)

@@ -140,20 +140,14 @@ def main():
     options()
     static = os.path.join(WORK, "static")
     shutil.rmtree(static, ignore_errors=True)
-    os.makedirs(os.path.join(static, "js"))
-    with open(os.path.join(static, "index.html"), "w") as f:
-        f.write("<!doctype html><title>hsusim test dashboard</title>\n")
-    with open(os.path.join(static, "js", "app.js"), "w") as f:
-        f.write("export const x = 1;\n")
-    secret = os.path.join(WORK, "secret.txt")
-    with open(secret, "w") as f:
-        f.write("outside the static root\n")
+    srvlib.write_file(os.path.join(static, "index.html"),
+                      "<!doctype html><title>hsusim test dashboard</title>\n")
+    srvlib.write_file(os.path.join(static, "js", "app.js"), "export const x = 1;\n")
+    secret = srvlib.write_file(os.path.join(WORK, "secret.txt"), "outside the static root\n")
     os.symlink(secret, os.path.join(static, "leak.txt"))
     jsdir = os.path.join(WORK, "javascript")
     shutil.rmtree(jsdir, ignore_errors=True)
-    os.makedirs(os.path.join(jsdir, "lib"))
-    with open(os.path.join(jsdir, "lib", "lib.min.js"), "w") as f:
-        f.write("var lib = 1;\n")
+    srvlib.write_file(os.path.join(jsdir, "lib", "lib.min.js"), "var lib = 1;\n")
 
     s = Server("main", "--workers", "2", "--static-dir", static, "--javascript-dir", jsdir,
                "--cors-origin",

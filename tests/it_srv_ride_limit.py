@@ -43,16 +43,9 @@ def spread(expect):
     st, d = s.submit("ride-limit", STUDY)
     check(st == 201, "ride-limit submitted (201)")
     jid = d["jobID"]
-    seen = set()
-    end = time.time() + 600
-    while time.time() < end:
-        doc = s.status(jid)
-        if doc["status"] in ("successful", "failed", "dismissed"):
-            break
-        seen.add(doc["progress"])
-        time.sleep(0.05)
+    doc, seen = s.progress_until_done(jid, 600, 0.05)
     check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
-    mid = sorted(p for p in seen if 0 < p < 100)
+    mid = sorted(set(p for p in seen if 0 < p < 100))
     check(len(mid) >= 3, "progress rises through intermediate values %s" % mid)
     st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))
@@ -61,11 +54,7 @@ def spread(expect):
 
 
 def crash(expect):
-    s = Server("crash", "--workers", "1")
-    st, d = s.submit("ride-limit", STUDY)
-    jid = d["jobID"]
-    seq = s.job_seq(jid)
-    rows = srvlib.kill9_after(s, lambda: case_rows(s.db, seq), 2)
+    s, jid, seq, rows = srvlib.crash_midway("crash", "ride-limit", STUDY, case_rows, 2)
     k = len(rows)
     check(1 <= k < 6, "killed with %d of 6 points finished and stored" % k)
     s.start("--workers", "2", "--log-level", "info")

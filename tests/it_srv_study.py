@@ -60,14 +60,7 @@ def spread(expect, expect_csv):
     st, d = s.submit("study", LONG)
     check(st == 201, "study submitted (201)")
     jid = d["jobID"]
-    seen = []
-    end = time.time() + 300
-    while time.time() < end:
-        doc = s.status(jid)
-        if doc["status"] in ("successful", "failed", "dismissed"):
-            break
-        seen.append(doc["progress"])
-        time.sleep(0.02)
+    doc, seen = s.progress_until_done(jid, 300, 0.02)
     check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
     mid = sorted(set(p for p in seen if 0 < p < 100))
     check(all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back")
@@ -110,11 +103,7 @@ def spread(expect, expect_csv):
 
 
 def crash(expect):
-    s = Server("crash", "--workers", "1")
-    st, d = s.submit("study", STUDY)
-    jid = d["jobID"]
-    seq = s.job_seq(jid)
-    rows = srvlib.kill9_after(s, lambda: case_rows(s.db, seq), 3)
+    s, jid, seq, rows = srvlib.crash_midway("crash", "study", STUDY, case_rows, 3)
     k = len(rows)
     check(1 <= k < N, "killed with %d of %d cases finished and stored" % (k, N))
     parts = [json.loads(r[2]) for r in rows]

@@ -12,20 +12,28 @@ VG=(valgrind --quiet --leak-check=full --show-leak-kinds=definite,indirect
     --errors-for-leak-kinds=definite,indirect --error-exitcode=99 --track-origins=no)
 command -v valgrind >/dev/null || { echo "FAIL: valgrind is not installed"; exit 1; }
 
+# verdict OK_TEXT FAIL_TEXT LOG LINES: the check holds if the last command succeeded; if not,
+# the last LINES lines of the valgrind LOG follow its FAIL line
+verdict() {
+  local held=$?
+  if [ "$held" -eq 0 ]; then
+    echo "ok   $1"
+    passed=$((passed + 1))
+  else
+    echo "FAIL $2"
+    tail -"$4" "$3"
+    fail=$((fail + 1))
+  fi
+}
+
 # job NAME EXPECTED_EXIT JSON
 job() {
   local name=$1 want=$2 doc=$3
   printf '%s' "$doc" >"$WORK/$name.json"
   "${VG[@]}" "$BIN/hsusim" run "$WORK/$name.json" >"$WORK/$name.out" 2>"$WORK/$name.vg"
   local rc=$?
-  if [ "$rc" -eq "$want" ]; then
-    echo "ok   $name (exit $rc, memcheck clean)"
-    passed=$((passed + 1))
-  else
-    echo "FAIL $name: exit $rc, expected $want"
-    tail -40 "$WORK/$name.vg"
-    fail=$((fail + 1))
-  fi
+  [ "$rc" -eq "$want" ]
+  verdict "$name (exit $rc, memcheck clean)" "$name: exit $rc, expected $want" "$WORK/$name.vg" 40
 }
 
 SINE='{"type": "sine", "amplitude": 0.04, "frequency": 2, "cycles": 2, "settle_cycles": 1}'
@@ -88,16 +96,12 @@ else
   kill -TERM $pid
   wait $pid
   rc=$?
-  if [ "$st" = successful ] && [ "$code" = 200 ] && [ "$plain" = 200 ] && [ "$same" = yes ] &&
-     [ "$inputs" = 200 ] && [ "$csv" = 200 ] && [ "$bad" = 400 ] && [ "$dis" = 200 ] &&
-     [ "$gone" = 404 ] && [ "$rc" -eq 0 ]; then
-    echo "ok   hsusimd: submit, poll, results (gzip, inflated, CSV), inputs, 400, dismiss, retention, SIGTERM exit 0, memcheck clean"
-    passed=$((passed + 1))
-  else
-    echo "FAIL hsusimd: status $st, results $code, inflated $plain (same: $same), inputs $inputs, csv $csv, invalid $bad, dismiss $dis, removed $gone, exit $rc"
-    tail -60 "$WORK/srv.vg"
-    fail=$((fail + 1))
-  fi
+  [ "$st" = successful ] && [ "$code" = 200 ] && [ "$plain" = 200 ] && [ "$same" = yes ] &&
+   [ "$inputs" = 200 ] && [ "$csv" = 200 ] && [ "$bad" = 400 ] && [ "$dis" = 200 ] &&
+   [ "$gone" = 404 ] && [ "$rc" -eq 0 ]
+  verdict "hsusimd: submit, poll, results (gzip, inflated, CSV), inputs, 400, dismiss, retention, SIGTERM exit 0, memcheck clean" \
+    "hsusimd: status $st, results $code, inflated $plain (same: $same), inputs $inputs, csv $csv, invalid $bad, dismiss $dis, removed $gone, exit $rc" \
+    "$WORK/srv.vg" 60
 fi
 echo "$passed passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -124,6 +124,20 @@ class Client:
             time.sleep(0.02)
         raise SystemExit("job %s did not reach %s" % (jid, states))
 
+    def progress_until_done(self, jid, timeout, step):
+        """Polls job jid every step seconds until it has ended (or timeout seconds have
+        passed): (its last status document, the progress values seen while it ran, in
+        order)."""
+        seen = []
+        end = time.time() + timeout
+        while time.time() < end:
+            doc = self.status(jid)
+            if doc["status"] in ("successful", "failed", "dismissed"):
+                break
+            seen.append(doc["progress"])
+            time.sleep(step)
+        return doc, seen
+
     def result_bytes(self, jid, csv=False):
         """(status, the result's bytes without a final newline), JSON or CSV."""
         st, _, data = self.exchange("GET", "/jobs/%s/results%s" % (jid, "?format=csv" if csv
@@ -270,6 +284,14 @@ class Receiver:
         return "http://127.0.0.1:%d%s" % (self.port, path)
 
 
+def write_file(path, text):
+    """Writes text to the file path (its folder created if need be); returns path."""
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
 def examples():
     """(file name, document) of every examples/*.json (below SOURCE_DIR), sorted by name: jobs
     ({"process", "inputs"}) and parameter sets ({"kind", ...})."""
@@ -300,6 +322,17 @@ def kill9_after(s, rows, count, timeout=300):
         time.sleep(0.01)
     s.kill9()
     return rows()
+
+
+def crash_midway(name, process, inputs, rows, count):
+    """Starts a server WORK/name with one worker on the job (process, inputs) and SIGKILLs it
+    once rows(db, seq) (the job's case rows) holds count of them: (the server, down, the job's
+    id, its seq, the rows the killed server left)."""
+    s = Server(name, "--workers", "1")
+    st, d = s.submit(process, inputs)
+    jid = d["jobID"]
+    seq = s.job_seq(jid)
+    return s, jid, seq, kill9_after(s, lambda: rows(s.db, seq), count)
 
 
 def check_bad_inputs(s, process, cases):

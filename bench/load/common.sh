@@ -1,4 +1,10 @@
-# common.sh - helpers of bench/load/*.sh (sourced): start and stop hsusimd on loopback, RSS.
+# common.sh - helpers of bench/load/*.sh, sourced with the script's BUILD_DIR SOURCE_DIR
+# (`. "$(dirname "$0")/common.sh" "$@"`): BUILD, SRC (absolute), BIN=BUILD/bin,
+# HERE=SRC/bench/load; start and stop hsusimd on loopback, RSS.
+BUILD=$(cd "$1" && pwd)
+SRC=$(cd "$2" && pwd)
+BIN=$BUILD/bin
+HERE=$SRC/bench/load
 # start_server DIR ARGS...: starts BIN/hsusimd on 127.0.0.1:0 with DIR/jobs.db; sets PID, PORT.
 start_server() {
   local dir=$1

@@ -11,12 +11,8 @@
 #    accepted job ends successful. Reports the counts, latencies and RSS.
 # Figures go to stdout and to BUILD/load/results.txt (docs/parts/reliability.md quotes them).
 set -eu
-BUILD=$(cd "$1" && pwd)
-SRC=$(cd "$2" && pwd)
+. "$(dirname "$0")/common.sh" "$@" # BUILD SRC BIN HERE, start_server, stop_server, rss_kib
 SECS=${3:-60}
-BIN=$BUILD/bin
-HERE=$SRC/bench/load
-. "$HERE/common.sh"
 OUT=$BUILD/load
 mkdir -p "$OUT"
 RES=$OUT/results.txt

@@ -11,12 +11,8 @@
 # 60 s warm-up) by more than 10 % + 4 MiB (allocator noise), if the WAL ever passes 48 MiB
 # (3 x STORE_WAL_BOUND of server/store.c), or if a client fails.
 set -eu
-BUILD=$(cd "$1" && pwd)
-SRC=$(cd "$2" && pwd)
+. "$(dirname "$0")/common.sh" "$@" # BUILD SRC BIN HERE, start_server, stop_server, rss_kib
 SECS=${3:-600}
-BIN=$BUILD/bin
-HERE=$SRC/bench/load
-. "$HERE/common.sh"
 OUT=${4:-$BUILD/soak}
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
