@@ -1,12 +1,3 @@
-# Benchmarks: every bench_*.c is an executable in build/bin (run by `make bench`).
-foreach(layer core api srv)
-  file(GLOB b CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_${layer}_*.c)
-  foreach(src ${b})
-    get_filename_component(name ${src} NAME_WE)
-    if(layer STREQUAL "srv" AND NOT TARGET hsusim_srv)
-      continue()
-    endif()
-    add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE hsusim_${layer})
-  endforeach()
-endforeach()
+# Benchmarks: every bench_<layer>_*.c is an executable in build/bin (run by `make bench`),
+# linked against its layer's library (hsusim_layer_programs, tests/CMakeLists.txt).
+hsusim_layer_programs(bench benches)

@@ -5,24 +5,36 @@
 #   it_*.sh        end-to-end scripts: run as `bash it_X.sh BIN_DIR SOURCE_DIR WORK_DIR`
 #   it_*.py        end-to-end scripts: run as `/usr/bin/python3 it_X.py BIN_DIR SOURCE_DIR WORK_DIR`
 # A file named *_slow.* gets the label "slow" (skipped in the sanitizer pass of `make test`).
-foreach(layer core api srv)
-  file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_${layer}_*.c)
-  foreach(src ${t})
-    get_filename_component(name ${src} NAME_WE)
-    if(layer STREQUAL "srv" AND NOT TARGET hsusim_srv)
-      continue()
-    endif()
-    add_executable(${name} ${src})
-    target_link_libraries(${name} PRIVATE hsusim_${layer})
-    if(layer STREQUAL "api")
-      target_link_libraries(${name} PRIVATE hsusim_cli) # test_api_rig drives `rig-import`
-    endif()
-    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-    add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
-    if(name MATCHES "_slow$")
-      set_tests_properties(${name} PROPERTIES LABELS slow)
-    endif()
+# hsusim_layer_programs(PREFIX VAR): an executable for every PREFIX_<layer>_*.c of the calling
+# folder (layer core, api or srv; srv only where the server is built), linked against that
+# layer's library hsusim_<layer>; their names in VAR. bench/ (added after tests/) uses it too.
+function(hsusim_layer_programs prefix var)
+  set(made)
+  foreach(layer core api srv)
+    file(GLOB t CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${prefix}_${layer}_*.c)
+    foreach(src ${t})
+      get_filename_component(name ${src} NAME_WE)
+      if(layer STREQUAL "srv" AND NOT TARGET hsusim_srv)
+        continue()
+      endif()
+      add_executable(${name} ${src})
+      target_link_libraries(${name} PRIVATE hsusim_${layer})
+      list(APPEND made ${name})
+    endforeach()
   endforeach()
+  set(${var} ${made} PARENT_SCOPE)
+endfunction()
+
+hsusim_layer_programs(test tests)
+foreach(name ${tests})
+  if(name MATCHES "^test_api_")
+    target_link_libraries(${name} PRIVATE hsusim_cli) # test_api_rig drives `rig-import`
+  endif()
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${name} COMMAND ${name} WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  if(name MATCHES "_slow$")
+    set_tests_properties(${name} PROPERTIES LABELS slow)
+  endif()
 endforeach()
 file(GLOB scripts CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/it_*.sh ${CMAKE_CURRENT_SOURCE_DIR}/it_*.py)
 foreach(src ${scripts})
