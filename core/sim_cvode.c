@@ -12,6 +12,7 @@
 #include <time.h>
 
 #include "sim_err.h"
+#include "sim_nvec.h"
 
 int sim_cvode_add_stats(void *mem, struct sim_solver_stats *st)
 {
@@ -126,6 +127,7 @@ int sim_cv_open(struct sim_cv *s, const struct sim_cv_setup *o, const struct sim
   s->y = N_VNew_Serial(o->neq, s->sctx);
   if (!s->y)
     return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the solver state");
+  sim_nvec_fast(s->y); /* CVODE's vectors are clones of y: compiled loops, the same bits */
   memcpy(N_VGetArrayPointer(s->y), o->y0, sizeof(double) * (size_t)o->neq);
   s->mem = CVodeCreate(o->lmm, s->sctx);
   s->A = SUNDenseMatrix(o->neq, o->neq, s->sctx);
