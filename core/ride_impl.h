@@ -156,6 +156,12 @@ void ride_road_grid_free(struct ride_road_grid *g);
 /* Heights z[j] (m) at x = dx*j (m), j < N: ride_road_height's values to round-off (iso8608 by
  * the same phasors). Returns 0, or -1 if out of memory. */
 int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double *z);
+/* Tabulates a bound iso8608 road (ride_road_eval_bind) for ride_road_inputs over lead
+ * positions up to x_end (m): the harmonic sum on a grid fine enough for a 10-point
+ * interpolant to stay below the phasors' rounding (ride_road.c), so that each evaluation costs
+ * ~70 operations a wheel instead of one product per harmonic. Other roads, an unbound eval or
+ * a table over RIDE_ROAD_TAB_MAX points: nothing done. Returns 0, or -1 if out of memory. */
+int ride_road_eval_tabulate(struct ride_road_eval *e, double x_end);
 /* The road's parameters (ride_road.c). */
 const struct ride_road *ride_road_params(const struct ride_road_eval *e);
 

@@ -36,10 +36,15 @@ struct ride_road_eval {
   /* ride_road_eval_bind: the wheels' phasor shifts for ride_road_inputs (NULL: unbound) */
   struct road_phasors *bound;
   double bpos[RIDE_MAX_STATIONS]; /* the positions bound, m */
+  /* ride_road_eval_tabulate: the unwindowed sum and its slope on a fine grid (NULL: none) */
+  struct road_table *tab;
 };
+
+struct road_table;
 
 struct road_phasors;
 static void phasors_free(struct road_phasors *p);
+static void road_table_free(struct road_table *t);
 
 const struct ride_road *ride_road_params(const struct ride_road_eval *e)
 {
@@ -188,6 +193,7 @@ void ride_road_eval_free(struct ride_road_eval *e)
   free(e->Bi);
   phasors_free(e->bound);
   free(e->bound);
+  road_table_free(e->tab);
   free(e);
 }
 
@@ -675,6 +681,112 @@ int ride_road_eval_bind(struct ride_road_eval *e, const double *positions, int n
   return 0;
 }
 
+/* ---- the tabulated sum (ride_road_eval_tabulate)
+ *
+ * S(x) = Re sum_k A_k e^{i w_k x} and S'(x) (the iso8608 sum before the fade-in window, a
+ * smooth function of x alone) on the grid x_q = x0 + q dx, made by the rotating phasors of
+ * ride_road_sample (one wheel, no shift); every wheel at any time reads it through the
+ * 10-point Lagrange interpolant of its central interval (nodes q-4 .. q+5 around x in
+ * [x_q, x_q+1)), and the window, the road start and the speed are applied as before. The
+ * interpolation error of a harmonic of amplitude a at w is at most
+ *   a (w dx)^10 max_{s in [0,1]} prod_{m=-4..5} |s - m| / 10! = 2.40e-4 a (w dx)^10,
+ * and dx = RIDE_ROAD_TAB_WDX/w_N (w_N the highest harmonic) makes it 2.40e-4 * 0.09^10 =
+ * 8.4e-15 a for the highest and less for every other (the slope's the same with a w), below
+ * the phasors' own rounding bound (tests/test_core_ride_road.c checks both against the
+ * closed form in long double). Per evaluation ~70 operations a wheel instead of the shared
+ * phasors' N products a wheel: on the hsu vehicle's CVODE runs the road was ~25 % of the
+ * instructions. A table longer than RIDE_ROAD_TAB_MAX points is not made (evaluations fall
+ * back to the shared phasors), nor are points outside it read. */
+#define RIDE_ROAD_TAB_WDX 0.09
+#define RIDE_ROAD_TAB_MAX 4000000 /* points: 64 MB, a 20 km course at the default n_max */
+
+struct road_table {
+  double x0, dx, inv_dx; /* m, m, 1/m */
+  long n;                /* points */
+  double *S, *dS;        /* m, m/m */
+  double wden[10];       /* 1/prod_{p != m} (m - p), m = -4..5 */
+};
+
+static void road_table_free(struct road_table *t)
+{
+  if (!t)
+    return;
+  free(t->S);
+  free(t->dS);
+  free(t);
+}
+
+int ride_road_eval_tabulate(struct ride_road_eval *e, double x_end)
+{
+  if (e->r.type != RIDE_ROAD_ISO8608 || !e->bound || !(x_end > 0.0) || !isfinite(x_end))
+    return 0;
+  const double dx = RIDE_ROAD_TAB_WDX / e->wn[e->nh - 1];
+  const double np = ceil(x_end / dx) + 12.0; /* 6 points before x = 0, 6 past x_end */
+  if (!(np <= RIDE_ROAD_TAB_MAX))
+    return 0;
+  struct road_table *t = calloc(1, sizeof *t);
+  if (!t)
+    return -1;
+  t->dx = dx;
+  t->inv_dx = 1.0 / dx;
+  t->x0 = -6.0 * dx;
+  t->n = (long)np;
+  t->S = malloc((size_t)t->n * sizeof(double));
+  t->dS = malloc((size_t)t->n * sizeof(double));
+  struct road_phasors p;
+  const double s0 = 0.0;
+  if (!t->S || !t->dS || phasors_init(&p, e->nh, e->Ar, e->Ai, e->wn, &s0, 1, dx)) {
+    road_table_free(t);
+    return -1;
+  }
+  for (long q = 0; q < t->n; q++) {
+    phasors_at(&p, q, t->x0 + dx * (double)q);
+    phasors_sums(&p, &t->S[q], &t->dS[q]);
+  }
+  phasors_free(&p);
+  for (int m = -4; m <= 5; m++) {
+    double d = 1.0;
+    for (int q = -4; q <= 5; q++)
+      if (q != m)
+        d *= (double)(m - q);
+    t->wden[m + 4] = 1.0 / d;
+  }
+  road_table_free(e->tab);
+  e->tab = t;
+  return 0;
+}
+
+/* S and S' at x from the table; 0 if x is outside the points the stencil may read */
+static int table_sums(const struct road_table *t, double x, double *S, double *dS)
+{
+  const double u = (x - t->x0) * t->inv_dx;
+  if (!(u >= 4.0 && u < (double)(t->n - 6)))
+    return 0;
+  const long q = (long)u;
+  const double s = u - (double)q;
+  /* L_m(s) = prod_{p != m} (s - p) / prod_{p != m} (m - p): prefix and suffix products */
+  double d[10], pre[10], L[10];
+  for (int m = 0; m < 10; m++)
+    d[m] = s - (double)(m - 4);
+  pre[0] = 1.0;
+  for (int m = 1; m < 10; m++)
+    pre[m] = pre[m - 1] * d[m - 1];
+  double suf = 1.0;
+  for (int m = 9; m >= 0; m--) {
+    L[m] = pre[m] * suf * t->wden[m];
+    suf *= d[m];
+  }
+  const double *a = t->S + (q - 4), *b = t->dS + (q - 4);
+  double hs = 0.0, ds = 0.0;
+  for (int m = 0; m < 10; m++) {
+    hs += L[m] * a[m];
+    ds += L[m] * b[m];
+  }
+  *S = hs;
+  *dS = ds;
+  return 1;
+}
+
 void ride_road_inputs(const struct ride_road_eval *e, const double *positions, int n, double t,
                       double *zr, double *dzr_dt)
 {
@@ -683,7 +795,16 @@ void ride_road_inputs(const struct ride_road_eval *e, const double *positions, i
       memcmp(positions, e->bpos, sizeof(double) * (size_t)n) == 0) {
     const double xl = r->speed * t;
     double S[RIDE_MAX_STATIONS], dS[RIDE_MAX_STATIONS];
-    bound_sums(e, xl, S, dS);
+    int all = e->tab != NULL;
+    for (int i = 0; all && i < n; i++) {
+      const double x = xl + (positions[i] - positions[0]);
+      if (x < 0.0)
+        S[i] = dS[i] = 0.0; /* off the road: iso_window gives 0 */
+      else
+        all = table_sums(e->tab, x, &S[i], &dS[i]);
+    }
+    if (!all)
+      bound_sums(e, xl, S, dS);
     for (int i = 0; i < n; i++) {
       double h, s;
       iso_window(e, xl + (positions[i] - positions[0]), S[i], dS[i], &h, &s);

@@ -174,6 +174,31 @@ static void test_iso_grid(void)
   }
   printf("iso8608 bound ride_road_inputs (t to 100 s): worst height error / sum a_k %.2e\n", worst_b);
   CHECK(worst_b <= worst_dh + drift, "bound error %.3g (direct %.3g)", worst_b, worst_dh);
+  /* the tabulated sum (ride_road_eval_tabulate, the hsu vehicle's CVODE path): the same bound
+   * at any t, heights and slopes, including the fade-in and the road start; past the table's
+   * end the shared phasors again */
+  CHECK(ride_road_eval_tabulate(e, r.speed * 60.0) == 0, "tabulate");
+  double worst_th = 0.0, worst_ts = 0.0;
+  for (int q = 0; q < 1200; q++) {
+    const double t = q < 900 ? 0.0667037 * q : 60.0 + 0.0333 * (q - 900);
+    double zr[RIDE_MAX_STATIONS], dz[RIDE_MAX_STATIONS];
+    ride_road_inputs(e, v.station_positions, n, t, zr, dz);
+    for (int i = 0; i < n; i++) {
+      long double x = r.speed * (long double)t + (v.station_positions[i] - v.station_positions[0]);
+      double h, s;
+      ref_eval(&R, &r, x, &h, &s);
+      CHECK(fabs(zr[i] - h) <= bound(&R, (double)x, 0) &&
+                fabs(dz[i] - r.speed * s) <= r.speed * bound(&R, (double)x, 1),
+            "tabulated inputs at t %g wheel %d: %.17g vs %.17g, %.17g vs %.17g", t, i + 1, zr[i],
+            h, dz[i], r.speed * s);
+      worst_th = fmax(worst_th, fabs(zr[i] - h) / R.suma);
+      worst_ts = fmax(worst_ts, fabs(dz[i] - r.speed * s) / (r.speed * R.sumaw));
+    }
+  }
+  printf("iso8608 tabulated ride_road_inputs (t to 70 s, table to 600 m): worst error / sum a_k "
+         "%.2e (height), %.2e (slope)\n", worst_th, worst_ts);
+  CHECK(worst_th <= worst_dh + drift && worst_ts <= worst_ds + drift,
+        "tabulated error %.3g %.3g (direct %.3g %.3g)", worst_th, worst_ts, worst_dh, worst_ds);
   {
     double other[6], zr[6], dz[6], z2[6], d2[6];
     for (int i = 0; i < 6; i++)
