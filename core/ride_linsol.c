@@ -25,6 +25,12 @@
  * the bit. On bench_core_ride's 20 s sine road the dense copy, scale-add and zeroing were
  * 12 % of the CPU time (4,926 linear setups).
  */
+/* the element loops of the triangular solves and eliminations vectorised (each element gets
+ * the same operations in the same order; sums stay in order, no contraction into FMA) */
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC optimize("fp-contract=off", "tree-vectorize", "vect-cost-model=dynamic")
+#endif
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
