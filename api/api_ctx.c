@@ -60,3 +60,17 @@ const struct api_variant *api_variant_find(const struct api_object *o, const cha
       return v;
   return NULL;
 }
+
+const char *api_type_name(const json_t *v, int integers)
+{
+  switch (json_typeof(v)) {
+  case JSON_OBJECT: return "an object";
+  case JSON_ARRAY: return "an array";
+  case JSON_STRING: return "a string";
+  case JSON_INTEGER: return integers ? "an integer" : "a number";
+  case JSON_REAL: return "a number";
+  case JSON_TRUE:
+  case JSON_FALSE: return "a boolean";
+  default: return "null";
+  }
+}

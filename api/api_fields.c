@@ -69,20 +69,6 @@ static const char *suggest(const struct api_field *fields, const char *name)
   return best;
 }
 
-static const char *type_name(const json_t *v)
-{
-  switch (json_typeof(v)) {
-  case JSON_OBJECT: return "an object";
-  case JSON_ARRAY: return "an array";
-  case JSON_STRING: return "a string";
-  case JSON_INTEGER: return "an integer";
-  case JSON_REAL: return "a number";
-  case JSON_TRUE:
-  case JSON_FALSE: return "a boolean";
-  default: return "null";
-  }
-}
-
 /* "(0, 1] m^2" */
 static void range_text(const struct api_field *f, char *out, size_t size)
 {
@@ -111,7 +97,7 @@ static int number_elem(const struct api_field *f, const json_t *v, const char *p
                        struct api_ctx *ctx, double *x)
 {
   if (!json_is_number(v)) {
-    api_ctx_error(ctx, ptr, "must be a number, got %s", type_name(v));
+    api_ctx_error(ctx, ptr, "must be a number, got %s", api_type_name(v, 1));
     return -1;
   }
   *x = json_number_value(v);
@@ -164,7 +150,7 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
                                     struct api_ctx *ctx)
 {
   if (!json_is_array(v)) {
-    api_ctx_error(ctx, ptr, "must be an array of objects, got %s", type_name(v));
+    api_ctx_error(ctx, ptr, "must be an array of objects, got %s", api_type_name(v, 1));
     return NULL;
   }
   size_t n = json_array_size(v);
@@ -181,7 +167,7 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
     const json_t *item = json_array_get(v, i);
     json_t *r = NULL;
     if (!json_is_object(item))
-      api_ctx_error(ctx, p, "must be an object, got %s", type_name(item));
+      api_ctx_error(ctx, p, "must be an object, got %s", api_type_name(item, 1));
     else
       r = api_resolve_object(f->obj, item, NULL, p, ctx);
     if (!r)
@@ -205,9 +191,9 @@ static json_t *resolve_json(const struct api_field *f, const json_t *v, const ch
   const char *type = json_string_value(json_object_get(schema, "type"));
   json_t *out = NULL;
   if (type && strcmp(type, "object") == 0 && !json_is_object(v)) {
-    api_ctx_error(ctx, ptr, "must be an object, got %s", type_name(v));
+    api_ctx_error(ctx, ptr, "must be an object, got %s", api_type_name(v, 1));
   } else if (type && strcmp(type, "array") == 0 && !json_is_array(v)) {
-    api_ctx_error(ctx, ptr, "must be an array, got %s", type_name(v));
+    api_ctx_error(ctx, ptr, "must be an array, got %s", api_type_name(v, 1));
   } else {
     size_t n = json_array_size(v);
     const json_t *lo = json_object_get(schema, "minItems"), *hi = json_object_get(schema, "maxItems");
@@ -234,7 +220,7 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
     return json_real(x);
   case API_F_INTEGER: {
     if (!json_is_integer(v)) {
-      api_ctx_error(ctx, ptr, "must be an integer, got %s", type_name(v));
+      api_ctx_error(ctx, ptr, "must be an integer, got %s", api_type_name(v, 1));
       return NULL;
     }
     json_int_t i = json_integer_value(v);
@@ -249,14 +235,14 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
   }
   case API_F_BOOLEAN:
     if (!json_is_boolean(v)) {
-      api_ctx_error(ctx, ptr, "must be true or false, got %s", type_name(v));
+      api_ctx_error(ctx, ptr, "must be true or false, got %s", api_type_name(v, 1));
       return NULL;
     }
     return json_boolean(json_is_true(v));
   case API_F_ENUM:
   case API_F_STRING: {
     if (!json_is_string(v)) {
-      api_ctx_error(ctx, ptr, "must be a string, got %s", type_name(v));
+      api_ctx_error(ctx, ptr, "must be a string, got %s", api_type_name(v, 1));
       return NULL;
     }
     const char *s = json_string_value(v);
@@ -280,7 +266,7 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
   }
   case API_F_ARRAY:
     if (!json_is_array(v)) {
-      api_ctx_error(ctx, ptr, "must be an array of numbers, got %s", type_name(v));
+      api_ctx_error(ctx, ptr, "must be an array of numbers, got %s", api_type_name(v, 1));
       return NULL;
     }
     return number_array(f, v, ptr, ctx);
@@ -292,7 +278,7 @@ static json_t *resolve_value(const struct api_field *f, const json_t *v, const c
     }
     if (!json_is_array(v)) {
       api_ctx_error(ctx, ptr, "must be a number or an array of numbers (one per station), got %s",
-                    type_name(v));
+                    api_type_name(v, 1));
       return NULL;
     }
     return number_array(f, v, ptr, ctx);
@@ -322,7 +308,7 @@ static json_t *preset_base(const struct api_object *o, const json_t *pv, const c
   char p[API_PTR_MAX];
   api_ptr_member(p, sizeof p, ptr, "preset");
   if (!json_is_string(pv)) {
-    api_ctx_error(ctx, p, "must be a string naming a preset, got %s", type_name(pv));
+    api_ctx_error(ctx, p, "must be a string naming a preset, got %s", api_type_name(pv, 1));
     return NULL;
   }
   const struct api_preset *pr = api_preset_find(o->kind, json_string_value(pv));
@@ -356,7 +342,7 @@ static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, 
   api_ptr_member(p, sizeof p, ptr, "parameter_set");
   if (!json_is_string(sv)) {
     api_ctx_error(ctx, p, "must be a string naming a stored parameter set, got %s",
-                  type_name(sv));
+                  api_type_name(sv, 1));
     return NULL;
   }
   char q[API_CLIP_MAX];
@@ -400,7 +386,7 @@ static void resolve_field(const struct api_field *f, const json_t *in, const jso
   size_t nerr0 = api_ctx_nerr(ctx);
   if (f->type == API_F_OBJECT) {
     if (iv && !json_is_object(iv)) {
-      api_ctx_error(ctx, p, "must be an object, got %s", type_name(iv));
+      api_ctx_error(ctx, p, "must be an object, got %s", api_type_name(iv, 1));
       return;
     }
     if (iv || bv) {
@@ -458,7 +444,7 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
     return r;
   }
   if (!json_is_object(in)) {
-    api_ctx_error(ctx, ptr, "must be an object, got %s", type_name(in));
+    api_ctx_error(ctx, ptr, "must be an object, got %s", api_type_name(in, 1));
     return NULL;
   }
   size_t nerr0 = api_ctx_nerr(ctx);
@@ -498,7 +484,7 @@ json_t *api_resolve_object(const struct api_object *o, const json_t *in, const j
     const json_t *tv = json_object_get(in, "type");
     const char *t = NULL;
     if (tv && !json_is_string(tv)) {
-      api_ctx_error(ctx, p, "must be a string, got %s", type_name(tv));
+      api_ctx_error(ctx, p, "must be a string, got %s", api_type_name(tv, 1));
     } else if (tv) {
       t = json_string_value(tv);
       const char *bt = base ? json_string_value(json_object_get(base, "type")) : NULL;

@@ -238,12 +238,7 @@ static const struct api_field hsu_sine_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object hsu_sine_inputs = {
-    .name = "hsu-sine inputs",
-    .desc = "Inputs of hsu-sine.",
-    .fields = hsu_sine_fields,
-    .check = hsu_sine_check,
-};
+API_PROCESS_INPUTS(hsu_sine_inputs, "hsu-sine", hsu_sine_fields, hsu_sine_check);
 
 static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
@@ -403,12 +398,7 @@ static const struct api_field hsu_sweep_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object hsu_sweep_inputs = {
-    .name = "hsu-sweep inputs",
-    .desc = "Inputs of hsu-sweep.",
-    .fields = hsu_sweep_fields,
-    .check = hsu_sweep_check,
-};
+API_PROCESS_INPUTS(hsu_sweep_inputs, "hsu-sweep", hsu_sweep_fields, hsu_sweep_check);
 
 static size_t hsu_sweep_count(const json_t *r)
 {
@@ -640,12 +630,7 @@ static const struct api_field hsu_fit_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object hsu_fit_inputs = {
-    .name = "hsu-fit inputs",
-    .desc = "Inputs of hsu-fit.",
-    .fields = hsu_fit_fields,
-    .check = hsu_fit_check,
-};
+API_PROCESS_INPUTS(hsu_fit_inputs, "hsu-fit", hsu_fit_fields, hsu_fit_check);
 
 static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {

@@ -109,6 +109,9 @@ void api_ctx_error(struct api_ctx *ctx, const char *ptr, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 /* Errors recorded so far (appended or lost): what "did resolution fail" is decided by. */
 size_t api_ctx_nerr(const struct api_ctx *ctx);
+/* The JSON type of v for a message ("an object", "a string", "null", ...); integers: 1 to
+ * call an integer "an integer", 0 "a number". Static storage. */
+const char *api_type_name(const json_t *v, int integers);
 
 /* Resolves `in` (borrowed, may be NULL: absent) against table o, starting from `base`
  * (borrowed resolved value inherited from an enclosing preset, may be NULL). Returns a new
@@ -187,6 +190,12 @@ int api_result_solver(json_t *doc);
 int api_result_accuracy(json_t *doc, const json_t *tight);
 
 /* ---- processes */
+
+/* The inputs object of process `id`: "<id> inputs", its field table and its cross-field check
+ * (NULL: none). */
+#define API_PROCESS_INPUTS(var, id, fields_, check_)                                           \
+  static const struct api_object var = {                                                      \
+      .name = id " inputs", .desc = "Inputs of " id ".", .fields = fields_, .check = check_}
 
 struct api_process {
   const char *id;

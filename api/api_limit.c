@@ -145,12 +145,7 @@ static void limit_check(json_t *r, const char *ptr, struct api_ctx *ctx)
   }
 }
 
-static const struct api_object limit_inputs = {
-    .name = "ride-limit inputs",
-    .desc = "Inputs of ride-limit.",
-    .fields = limit_fields,
-    .check = limit_check,
-};
+API_PROCESS_INPUTS(limit_inputs, "ride-limit", limit_fields, limit_check);
 
 /* ---- cases */
 

@@ -164,12 +164,7 @@ static const struct api_field ride_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object ride_inputs = {
-    .name = "ride inputs",
-    .desc = "Inputs of ride.",
-    .fields = ride_fields,
-    .check = ride_check,
-};
+API_PROCESS_INPUTS(ride_inputs, "ride", ride_fields, ride_check);
 
 static json_t *ride_summary_json(const struct ride_summary *s)
 {
@@ -512,12 +507,7 @@ static const struct api_field compare_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object compare_inputs = {
-    .name = "ride-compare inputs",
-    .desc = "Inputs of ride-compare.",
-    .fields = compare_fields,
-    .check = compare_check,
-};
+API_PROCESS_INPUTS(compare_inputs, "ride-compare", compare_fields, compare_check);
 
 static size_t compare_count(const json_t *r)
 {
@@ -688,12 +678,7 @@ static const struct api_field fr_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object fr_inputs = {
-    .name = "ride-frequency-response inputs",
-    .desc = "Inputs of ride-frequency-response.",
-    .fields = fr_fields,
-    .check = fr_check,
-};
+API_PROCESS_INPUTS(fr_inputs, "ride-frequency-response", fr_fields, fr_check);
 
 static int fr_options(const json_t *r, struct ride_fr_options *o)
 {
@@ -917,11 +902,7 @@ static const struct api_field modes_fields[] = {
      .desc = "The vehicle (absent: preset bmp1)."},
     {.name = NULL}};
 
-static const struct api_object modes_inputs = {
-    .name = "ride-modes inputs",
-    .desc = "Inputs of ride-modes.",
-    .fields = modes_fields,
-};
+API_PROCESS_INPUTS(modes_inputs, "ride-modes", modes_fields, NULL);
 
 static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {

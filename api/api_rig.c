@@ -590,12 +590,8 @@ static const struct api_field hsu_validate_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object hsu_validate_inputs = {
-    .name = "hsu-validate inputs",
-    .desc = "Inputs of hsu-validate.",
-    .fields = hsu_validate_fields,
-    .check = hsu_validate_check,
-};
+API_PROCESS_INPUTS(hsu_validate_inputs, "hsu-validate", hsu_validate_fields,
+                   hsu_validate_check);
 
 static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
                                 struct sim_err *err)
@@ -790,12 +786,8 @@ static const struct api_field hsu_calibrate_fields[] = {
     API_SOLVER_FIELDS,
     {.name = NULL}};
 
-static const struct api_object hsu_calibrate_inputs = {
-    .name = "hsu-calibrate inputs",
-    .desc = "Inputs of hsu-calibrate.",
-    .fields = hsu_calibrate_fields,
-    .check = hsu_calibrate_check,
-};
+API_PROCESS_INPUTS(hsu_calibrate_inputs, "hsu-calibrate", hsu_calibrate_fields,
+                   hsu_calibrate_check);
 
 /* The parameters res found poorly determined: their names appended to poor, a warning each
  * (standard error or correlation over its limit) to warn; *bad set when out of memory. */

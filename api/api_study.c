@@ -152,18 +152,18 @@ static const json_t *pointer_get(const json_t *doc, const char *ptr)
   return doc;
 }
 
-static const char *type_name(const json_t *v)
+/* The pointer's last token: value (stolen; NULL: nothing to set) as member tok of the object
+ * doc or entry i of the array doc. 0, or -1 with why (out of memory). */
+static int set_last(json_t *doc, const char *tok, size_t i, json_t *value, char *why, size_t n)
 {
-  switch (json_typeof(v)) {
-  case JSON_OBJECT: return "an object";
-  case JSON_ARRAY: return "an array";
-  case JSON_STRING: return "a string";
-  case JSON_INTEGER:
-  case JSON_REAL: return "a number";
-  case JSON_TRUE:
-  case JSON_FALSE: return "a boolean";
-  default: return "null";
+  if (!value)
+    return 0;
+  if ((json_is_object(doc) ? json_object_set_new(doc, tok, value)
+                           : json_array_set_new(doc, i, value)) < 0) {
+    snprintf(why, n, "out of memory");
+    return -1;
   }
+  return 0;
 }
 
 /* Walks ptr through doc. With value (stolen, even on failure): replaces the member it names,
@@ -188,14 +188,8 @@ static int pointer_walk(json_t *doc, const char *ptr, json_t *value, char *why, 
     int len = (int)(start - ptr);
     json_t *next = NULL;
     if (json_is_object(doc)) {
-      if (last) {
-        if (value && json_object_set_new(doc, tok, value) < 0) {
-          value = NULL;
-          snprintf(why, n, "out of memory");
-          return -1;
-        }
-        return 0;
-      }
+      if (last)
+        return set_last(doc, tok, 0, value, why, n);
       next = json_object_get(doc, tok);
       if (!next) {
         if (!value)
@@ -218,17 +212,12 @@ static int pointer_walk(json_t *doc, const char *ptr, json_t *value, char *why, 
                  json_array_size(doc));
         goto fail;
       }
-      if (last) {
-        if (value && json_array_set_new(doc, i, value) < 0) {
-          value = NULL;
-          snprintf(why, n, "out of memory");
-          return -1;
-        }
-        return 0;
-      }
+      if (last)
+        return set_last(doc, tok, i, value, why, n);
       next = json_array_get(doc, i);
     } else {
-      snprintf(why, n, "%.*s is %s: the pointer cannot go below it", len, ptr, type_name(doc));
+      snprintf(why, n, "%.*s is %s: the pointer cannot go below it", len, ptr,
+               api_type_name(doc, 0));
       goto fail;
     }
     doc = next;
@@ -879,12 +868,7 @@ static const struct api_field study_fields[] = {
      .def = "10000", .min = 1, .max = STUDY_MAX_CASES},
     {.name = NULL}};
 
-static const struct api_object study_inputs = {
-    .name = "study inputs",
-    .desc = "Inputs of study.",
-    .fields = study_fields,
-    .check = study_check,
-};
+API_PROCESS_INPUTS(study_inputs, "study", study_fields, study_check);
 
 /* ---- running a case */
 

@@ -546,39 +546,39 @@ static void limit_curve(FILE *out, const char *curve, const char *xname, const c
           tie[0] ? " " : "", tie, tie[0] ? xunit : "");
 }
 
+/* One road of the comparison: the two vehicles (ride-compare) and the linearised third, their
+ * table and the linearised rates. 0, or -1 with *rc set (the error printed on err). */
+static int compare_road(FILE *out, FILE *err, const char *inputs, const char *title, int *rc)
+{
+  double k[RIDE_MAX_STATIONS] = {0}, c[RIDE_MAX_STATIONS] = {0};
+  json_t *r = run_builtin("ride-compare", inputs, out, err, rc);
+  json_t *l = r ? run_linearised(inputs, r, k, c, out, err, rc) : NULL;
+  int ok = l != NULL;
+  if (ok) {
+    compare_table(out, title, r, l);
+    print_linearised(out, k, c);
+  }
+  json_decref(l);
+  json_decref(r);
+  return ok ? 0 : -1;
+}
+
 static int cmd_compare(FILE *out, FILE *err)
 {
   int rc = 0;
-  json_t *rs = NULL, *ri = NULL, *fc = NULL, *fh = NULL, *lc = NULL, *lh = NULL;
-  json_t *ls = NULL, *li = NULL; /* the linearised third vehicle on each road */
-  double k[RIDE_MAX_STATIONS] = {0}, c[RIDE_MAX_STATIONS] = {0};
+  json_t *fc = NULL, *fh = NULL, *lc = NULL, *lh = NULL;
   fprintf(out, "hsusim compare: BMP-1 half vehicle, conventional (preset bmp1-torsion-bar) vs "
                "hydro-gas (preset bmp1-station-unit: full hsu units, automatic charge)\n\n");
-  rs = run_builtin("ride-compare", compare_sine, out, err, &rc);
-  if (!rs)
+  if (compare_road(out, err, compare_sine,
+                   "Sine road: A = 0.05 m, wavelength 10 m, 10 m/s (1 Hz), 20 s, metrics over "
+                   "10-20 s",
+                   &rc) < 0 ||
+      compare_road(out, err, compare_iso,
+                   "ISO 8608 class C road, seed 1, 10 m/s (36 km/h), 20 s, metrics over 5-20 s",
+                   &rc) < 0)
     goto cleanup;
-  ls = run_linearised(compare_sine, rs, k, c, out, err, &rc);
-  if (!ls)
-    goto cleanup;
-  compare_table(out, "Sine road: A = 0.05 m, wavelength 10 m, 10 m/s (1 Hz), 20 s, metrics over "
-                     "10-20 s",
-                rs, ls);
-  print_linearised(out, k, c);
-  ri = run_builtin("ride-compare", compare_iso, out, err, &rc);
-  if (!ri)
-    goto cleanup;
-  li = run_linearised(compare_iso, ri, k, c, out, err, &rc);
-  if (!li)
-    goto cleanup;
-  compare_table(out, "ISO 8608 class C road, seed 1, 10 m/s (36 km/h), 20 s, metrics over "
-                     "5-20 s",
-                ri, li);
-  print_linearised(out, k, c);
-  fc = run_builtin("ride-frequency-response", fr_conv, out, err, &rc);
-  if (!fc)
-    goto cleanup;
-  fh = run_builtin("ride-frequency-response", fr_hg, out, err, &rc);
-  if (!fh)
+  if (!(fc = run_builtin("ride-frequency-response", fr_conv, out, err, &rc)) ||
+      !(fh = run_builtin("ride-frequency-response", fr_hg, out, err, &rc)))
     goto cleanup;
   fprintf(out, "Frequency response per unit road amplitude (sine_time, A = 0.01 m, 10 m/s "
                "station delays)\n");
@@ -596,11 +596,8 @@ static int cmd_compare(FILE *out, FILE *err)
             json_number_value(json_array_get(f, i)), bc, bh, bh / bc, pc, ph, ph / pc);
   }
   fprintf(out, "\n");
-  lc = run_builtin("ride-limit", limit_conv, out, err, &rc);
-  if (!lc)
-    goto cleanup;
-  lh = run_builtin("ride-limit", limit_hg, out, err, &rc);
-  if (!lh)
+  if (!(lc = run_builtin("ride-limit", limit_conv, out, err, &rc)) ||
+      !(lh = run_builtin("ride-limit", limit_hg, out, err, &rc)))
     goto cleanup;
   fprintf(out, "Ride-limiting speed [m/s] (ride-limit, MODEL 4: 6 W absorbed power over 150 m "
                "iso8608 courses of each RMS, 2.5 g peak over half-round obstacles; speeds 2..20 "
@@ -612,10 +609,6 @@ static int cmd_compare(FILE *out, FILE *err)
 cleanup:
   json_decref(lc);
   json_decref(lh);
-  json_decref(ls);
-  json_decref(li);
-  json_decref(rs);
-  json_decref(ri);
   json_decref(fc);
   json_decref(fh);
   return rc;

@@ -58,54 +58,17 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* ---- the free-able parameters: the rows of hsu_params.h whose use is FREE, and the valves'
- * doubles (index 0 = HSU_VALVE_COMPRESSION, 1 = HSU_VALVE_REBOUND) */
-
-static const struct {
-  const char *name;
-  size_t offset;
-} param_table[] = {
-#define FREE_ROW(f, u, use, ...) HSU_P_IF_FREE(use, {#f, offsetof(struct hsu_params, f)}, )
-    HSU_UNIT_PARAMS(FREE_ROW, HSU_P_SKIP, HSU_P_SKIP)
-    /* the valves of MODEL 6.2 (free only if the unit has that valve: the API checks) */
-#define VALVE_ROW_C(f, ...) {"valves/compression/" #f, offsetof(struct hsu_params, valves[0].f)},
-#define VALVE_ROW_R(f, ...) {"valves/rebound/" #f, offsetof(struct hsu_params, valves[1].f)},
-    HSU_VALVE_PARAMS(VALVE_ROW_C) HSU_VALVE_PARAMS(VALVE_ROW_R)
-};
-#define N_PARAMS ((int)(sizeof param_table / sizeof param_table[0]))
-
-int hsu_param_index(const char *name)
-{
-  if (!name)
-    return -1;
-  for (int i = 0; i < N_PARAMS; i++)
-    if (!strcmp(param_table[i].name, name))
-      return i;
-  return -1;
-}
-
-const char *hsu_param_name(int index)
-{
-  return index >= 0 && index < N_PARAMS ? param_table[index].name : NULL;
-}
-
-double *hsu_param_ref(struct hsu_params *p, int index)
-{
-  if (!p || index < 0 || index >= N_PARAMS)
-    return NULL;
-  return (double *)((char *)p + param_table[index].offset);
-}
-
-/* Sensitivities out of CVODES's local error test (hsu_sens.c). Measured on 3 records with
- * entrained air (issue 12's case): with error control the sensitivity runs take 6x the steps
- * of the state and the calibration 159 s of CPU; without, 17 s, and the standard errors of
- * all four parameters agree with those of the error-controlled Jacobian within 1.2 % (the
- * sum J^T J is carried by the smooth part of dF/dp; the pointwise errors, up to 8-24 % RMS
- * against central differences at rtol 1e-10, sit at the events the state's steps resolve
- * less finely than the sensitivities'). The Jacobian only steers lmder and scales the
- * standard errors: the minimum itself is certified by model runs (the one-standard-error
- * probes). */
-#define HSU_CALIB_SENS_FLAGS HSU_SENS_NO_ERRCON
+/* Which Jacobians are error-controlled (hsu_sens.c, its header for the measurements). The
+ * Jacobian of the answer gives the standard errors, correlations, warnings and the probes'
+ * steps: it is always computed with the sensitivities in CVODES's local error test (every
+ * parameter's sensitivity within 1.4 % of central differences; without error control the
+ * floating piston's three parameters are 130 % off and the others 5-19 %). The Jacobians of
+ * the iterations only steer lmder, whose answer is certified by model runs (the probes), and
+ * are computed without error control (the state's steps: 2-3 times cheaper), except where the
+ * fit has stopped moving: when the cost fell by less than one standard error's change
+ * (cost/(m - p)) since the previous Jacobian, this point is likely the answer, and its
+ * Jacobian is computed with error control, so that the covariance reuses it (bench_core_calib:
+ * the last of 8 Jacobians) and lmder's last gtol test sees accurate sensitivities. */
 
 /* ---- the fit context */
 
@@ -138,12 +101,13 @@ struct fit {
   int param[HSU_CALIB_MAX_FREE];       /* hsu_param_index of each free parameter */
   double *dbuf;                        /* sensitivity scratch: p x longest record */
   long sens_runs;                      /* sensitivity runs (one per record per Jacobian) */
-  int sens_flags;                      /* hsu_record_sens flags of the iterations */
+  double jac_cost;                     /* cost at the previous Jacobian (-1: none yet) */
   double *jlast;                       /* the last sensitivity Jacobian (m x p, in p) ... */
   double jlast_w[HSU_CALIB_MAX_FREE];  /* ... and its point: lmder stopping on gtol stops
                                           where it has just asked for J, and the covariance
                                           there needs no second run */
   int jlast_ok;
+  int jlast_errcon;                    /* jlast was computed with error control */
 };
 
 static double w_to_p(const struct fit *f, size_t j, double w)
@@ -221,9 +185,10 @@ static int residuals(struct fit *f, const double *w, double *r)
 }
 
 /* The Jacobian of the residuals in the original parameters at w, column-major m x p (J[j*m +
- * i] = de_i/dp_j), from one sensitivity run per record. Returns 0, 1 if a run failed at this
- * point (f->ferr set), -1 if the fit must stop. */
-static int jacobian_p(struct fit *f, const double *w, double *J)
+ * i] = de_i/dp_j), from one sensitivity run per record, with the sensitivities under error
+ * control or not (errcon). Returns 0, 1 if a run failed at this point (f->ferr set), -1 if the
+ * fit must stop. */
+static int jacobian_p(struct fit *f, const double *w, int errcon, double *J)
 {
   if (f->ctl && f->ctl->cancel && atomic_load(f->ctl->cancel)) {
     sim_err_set(&f->ferr, SIM_E_CANCELLED, NULL, "the calibration was cancelled");
@@ -242,7 +207,8 @@ static int jacobian_p(struct fit *f, const double *w, double *J)
     const struct hsu_record *rec = &f->recs[k];
     struct sim_err e;
     f->sens_runs++;
-    if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub, f->sens_flags, f->fbuf,
+    if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub,
+                        errcon ? 0 : HSU_SENS_NO_ERRCON, f->fbuf,
                         f->dbuf, NULL, &e)) {
       f->ferr = e;
       hsu_record_err(&f->ferr, k, f->nrec);
@@ -261,6 +227,7 @@ static int jacobian_p(struct fit *f, const double *w, double *J)
     memcpy(f->jlast, J, f->m * f->p * sizeof *J);
     memcpy(f->jlast_w, w, f->p * sizeof *w);
     f->jlast_ok = 1;
+    f->jlast_errcon = errcon;
   }
   return 0;
 }
@@ -288,7 +255,13 @@ static int lm_fcn(void *pv, int m, int n, const double *x, double *fvec, double 
       return -2;
     }
     f->njev++;
-    int rc = jacobian_p(f, f->w, fjac);
+    /* error control where the fit has stopped moving ("Which Jacobians", above) */
+    double cost = 0;
+    for (size_t i = 0; i < f->m; i++)
+      cost += fvec[i] * fvec[i];
+    int errcon = f->jac_cost >= 0 && f->jac_cost - cost < cost / (double)(f->m - f->p);
+    f->jac_cost = cost;
+    int rc = jacobian_p(f, f->w, errcon, fjac);
     if (rc < 0)
       return -1;
     if (rc > 0) {
@@ -337,9 +310,9 @@ static int covariance(struct fit *f, const double *w, double ssr, struct hsu_cal
     sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the covariance");
     goto cleanup;
   }
-  if (f->jlast_ok && !memcmp(w, f->jlast_w, p * sizeof *w))
+  if (f->jlast_ok && f->jlast_errcon && !memcmp(w, f->jlast_w, p * sizeof *w))
     memcpy(J, f->jlast, m * p * sizeof *J);
-  else if (jacobian_p(f, w, J)) {
+  else if (jacobian_p(f, w, 1, J)) {
     if (err)
       *err = f->ferr;
     goto cleanup;
@@ -406,6 +379,342 @@ void hsu_calib_result_free(struct hsu_calib_result *r)
   r->nrec = 0;
 }
 
+/* ---- hsu_calibrate, in its steps */
+
+/* The free parameters: checks, the start moved inside its bounds (MODEL 5), the maps' a and b,
+ * out->start. Returns 0 or -1 (err). */
+static int setup_free(struct fit *f, const struct hsu_params *start,
+                      const struct hsu_calib_free *free_params, size_t nfree,
+                      struct hsu_calib_result *out, struct sim_err *err)
+{
+  for (size_t j = 0; j < nfree; j++) {
+    const struct hsu_calib_free *q = &free_params[j];
+    const char *name = hsu_param_name(q->param);
+    char field[64] = "/free"; /* a valve's name holds '/': escaped (RFC 6901) */
+    sim_ptr_append(field, sizeof field, name ? name : "?");
+    if (!name)
+      return sim_err_set(err, SIM_E_INVALID, "/free",
+                         "free parameter %zu is not a real-valued unit parameter", j);
+    for (size_t k = 0; k < j; k++)
+      if (free_params[k].param == q->param)
+        return sim_err_set(err, SIM_E_INVALID, field, "%s is listed twice", name);
+    if (!isfinite(q->lower) || !isfinite(q->upper) || !(q->lower < q->upper))
+      return sim_err_set(err, SIM_E_INVALID, field,
+                         "bounds [%.6g, %.6g] must be finite with lower < upper", q->lower,
+                         q->upper);
+    double v = *hsu_param_ref(&f->cur, q->param);
+    if (!(v >= q->lower && v <= q->upper))
+      return sim_err_set(err, SIM_E_INVALID, field,
+                         "the starting value %.6g of %s must lie within its bounds "
+                         "[%.6g, %.6g]",
+                         v, name, q->lower, q->upper);
+    /* a start on a bound is moved inside (MODEL 5): the logistic map reaches a bound only at
+     * u = -+infinity */
+    double nudge = HSU_CALIB_BOUND_NUDGE * (q->upper - q->lower);
+    if (v <= q->lower)
+      v = q->lower + nudge;
+    else if (v >= q->upper)
+      v = q->upper - nudge;
+    *hsu_param_ref(&f->cur, q->param) = v;
+    f->param[j] = q->param;
+    for (int side = 0; side < 2; side++) {
+      struct hsu_params t = *start;
+      *hsu_param_ref(&t, q->param) = side ? q->upper : q->lower;
+      struct sim_err e;
+      if (hsu_params_check(&t, &e))
+        return sim_err_set(err, SIM_E_INVALID, field, "%s bound %.6g is not a valid value: %s",
+                           side ? "upper" : "lower", side ? q->upper : q->lower, e.text);
+    }
+    f->logscale[j] = q->lower > 0;
+    f->a[j] = f->logscale[j] ? log(q->lower) : q->lower;
+    f->b[j] = (f->logscale[j] ? log(q->upper) : q->upper) - f->a[j];
+    out->start[j] = v;
+  }
+  out->nfree = nfree;
+  return 0;
+}
+
+/* The records: analysed windows, weights, the residual count f->m and the failed run's
+ * penalty; *nmax the longest record. Returns 0 or -1 (err). */
+static int setup_records(struct fit *f, const struct hsu_calib_options *opt, size_t *nmax,
+                         struct sim_err *err)
+{
+  const struct hsu_record *recs = f->recs;
+  size_t nrec = f->nrec;
+  f->first = calloc(nrec, sizeof *f->first);
+  f->end = calloc(nrec, sizeof *f->end);
+  f->weight = calloc(nrec, sizeof *f->weight);
+  if (!f->first || !f->end || !f->weight)
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
+  int weighting = opt ? opt->weighting : HSU_CALIB_WEIGHT_FORCE;
+  if (weighting != HSU_CALIB_WEIGHT_FORCE && weighting != HSU_CALIB_WEIGHT_RANGE)
+    return sim_err_set(err, SIM_E_INVALID, "/weighting", "unknown weighting %d", weighting);
+  double fabsmax = 0;
+  *nmax = 0;
+  for (size_t k = 0; k < nrec; k++) {
+    if (hsu_record_window(&recs[k], &f->first[k], &f->end[k], err)) {
+      char pre[32];
+      snprintf(pre, sizeof pre, "/records/%zu", k);
+      sim_err_prefix(err, pre);
+      return -1;
+    }
+    f->m += f->end[k] - f->first[k];
+    if (recs[k].n > *nmax)
+      *nmax = recs[k].n;
+    double lo = INFINITY, hi = -INFINITY;
+    for (size_t i = f->first[k]; i < f->end[k]; i++) {
+      lo = fmin(lo, recs[k].force[i]);
+      hi = fmax(hi, recs[k].force[i]);
+    }
+    if (!(hi > lo)) {
+      char pre[48];
+      snprintf(pre, sizeof pre, "/records/%zu/force", k);
+      return sim_err_set(err, SIM_E_INVALID, pre,
+                         "the force is constant over the analysed cycles");
+    }
+    f->weight[k] = weighting == HSU_CALIB_WEIGHT_RANGE ? 1.0 / (hi - lo) : 1.0;
+    fabsmax = fmax(fabsmax, fmax(fabs(lo), fabs(hi)) * f->weight[k]);
+  }
+  if (f->m <= f->p)
+    return sim_err_set(err, SIM_E_INVALID, "/records",
+                       "%zu analysed samples cannot determine %zu free parameters", f->m, f->p);
+  if (f->m > (size_t)0x7fffffff)
+    return sim_err_set(err, SIM_E_LIMIT, "/records", "too many analysed samples (%zu)", f->m);
+  f->penalty = 10.0 * fabsmax;
+  return 0;
+}
+
+/* The model at the start (`before`, per record into out->record_before). Returns 0 or -1. */
+static int validate_before(struct fit *f, struct hsu_validation *v0,
+                           struct hsu_calib_result *out, struct sim_err *err)
+{
+  if (hsu_validate(&f->cur, f->recs, f->nrec, &f->sub, v0, err)) {
+    if (err && err->field[0] == '/' && err->field[1] >= '0' && err->field[1] <= '9') {
+      char tmp[sizeof err->field];
+      snprintf(tmp, sizeof tmp, "/records%.80s", err->field);
+      memcpy(err->field, tmp, sizeof tmp);
+    }
+    return -1;
+  }
+  out->before = v0->overall;
+  f->runs += (long)f->nrec;
+  out->record_before = malloc(f->nrec * sizeof *out->record_before);
+  out->record_after = malloc(f->nrec * sizeof *out->record_after);
+  if (!out->record_before || !out->record_after)
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
+  out->nrec = f->nrec;
+  for (size_t k = 0; k < f->nrec; k++)
+    out->record_before[k] = v0->rec[k].metrics;
+  return 0;
+}
+
+/* lmder's arrays */
+struct lm_work {
+  double *u, *fvec, *fjac, *qtf, *wa1, *wa2, *wa3, *wa4, *diag;
+  int *ipvt;
+};
+
+static void lm_work_free(struct lm_work *L)
+{
+  free(L->u);
+  free(L->fvec);
+  free(L->fjac);
+  free(L->qtf);
+  free(L->wa1);
+  free(L->wa2);
+  free(L->wa3);
+  free(L->wa4);
+  free(L->diag);
+  free(L->ipvt);
+}
+
+/* The fit's scratch (longest record nmax) and lmder's arrays, the start's residuals (from the
+ * `before` run v0) as the cache of lmder's first evaluation, u at the start. Returns 0 or -1. */
+static int setup_work(struct fit *f, struct lm_work *L, size_t nmax,
+                      const struct hsu_validation *v0, const struct hsu_calib_result *out,
+                      struct sim_err *err)
+{
+  size_t m = f->m, n = f->p;
+  f->fbuf = malloc(nmax * sizeof *f->fbuf);
+  f->dbuf = malloc(nmax * n * sizeof *f->dbuf);
+  f->w = malloc(n * sizeof *f->w);
+  f->wt = malloc(n * sizeof *f->wt);
+  f->rt = malloc(m * sizeof *f->rt);
+  f->jlast = malloc(m * n * sizeof *f->jlast);
+  f->cache_w = malloc(n * sizeof *f->cache_w);
+  f->cache_r = malloc(m * sizeof *f->cache_r);
+  L->u = malloc(n * sizeof *L->u);
+  L->diag = malloc(n * sizeof *L->diag);
+  L->qtf = malloc(n * sizeof *L->qtf);
+  L->wa1 = malloc(n * sizeof *L->wa1);
+  L->wa2 = malloc(n * sizeof *L->wa2);
+  L->wa3 = malloc(n * sizeof *L->wa3);
+  L->ipvt = malloc(n * sizeof *L->ipvt);
+  L->fvec = malloc(m * sizeof *L->fvec);
+  L->wa4 = malloc(m * sizeof *L->wa4);
+  L->fjac = malloc(m * n * sizeof *L->fjac);
+  if (!f->fbuf || !f->dbuf || !f->w || !f->wt || !f->rt || !f->jlast || !f->cache_w ||
+      !f->cache_r || !L->u || !L->diag || !L->qtf || !L->wa1 || !L->wa2 || !L->wa3 ||
+      !L->ipvt || !L->fvec || !L->wa4 || !L->fjac)
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
+  for (size_t k = 0, off = 0; k < f->nrec; k++)
+    for (size_t i = f->first[k]; i < f->end[k]; i++)
+      f->cache_r[off++] = (v0->rec[k].force_model[i] - f->recs[k].force[i]) * f->weight[k];
+  f->have_cache = 1;
+  f->evaluations = 1;
+  /* the start, as lmder will see it after the round trip through u (for the cache) */
+  for (size_t j = 0; j < n; j++) {
+    double w0 = p_to_w(f, j, out->start[j]);
+    f->cache_w[j] = w0;
+    L->u[j] = log(w0 / (1.0 - w0));
+    L->diag[j] = 1.0;
+  }
+  return 0;
+}
+
+/* MODEL 5's test with the model itself: the cost at p +- one standard error, parameter by
+ * parameter (clipped to the bounds), around the answer wsol of cost ssr. Returns 1 with the
+ * lowest such point in wbest if one is lower than ssr, 0 if none is, -1 if the fit must stop
+ * (err). */
+static int probes(struct fit *f, const double *wsol, double ssr, struct hsu_calib_result *out,
+                  double *wbest, struct sim_err *err)
+{
+  double best = ssr;
+  int lower = 0;
+  for (size_t j = 0; j < f->p; j++)
+    for (int side = -1; side <= 1; side += 2) {
+      double pv = out->value[j] + side * out->standard_error[j];
+      pv = fmin(fmax(pv, f->fr[j].lower), f->fr[j].upper);
+      if (pv == out->value[j])
+        continue;
+      memcpy(f->wt, wsol, f->p * sizeof *wsol);
+      f->wt[j] = fmin(fmax(p_to_w(f, j, pv), 0.0), 1.0);
+      out->probes++;
+      int prc = residuals(f, f->wt, f->rt);
+      if (prc < 0) {
+        if (err)
+          *err = f->ferr;
+        return -1;
+      }
+      if (prc > 0)
+        continue; /* the model fails there: not a lower cost */
+      double sp = 0;
+      for (size_t i = 0; i < f->m; i++)
+        sp += f->rt[i] * f->rt[i];
+      if (sp < best) {
+        best = sp;
+        memcpy(wbest, f->wt, f->p * sizeof *wbest);
+        lower = 1;
+      }
+    }
+  return lower;
+}
+
+/* lmder from L->u, the covariance at its answer and the probes, restarting from a lower probe
+ * (at most HSU_CALIB_RESTARTS times); fills out's values, errors, termination, *ssr and
+ * *info. Returns 0 or -1 (err). */
+static int solve(struct fit *f, struct lm_work *L, double ftol, double xtol, double gtol,
+                 struct hsu_calib_result *out, double *ssr, int *info, struct sim_err *err)
+{
+  int m = (int)f->m, n = (int)f->p, nfev = 0, njev = 0;
+  for (;;) {
+    *info = lmder(lm_fcn, f, m, n, L->u, L->fvec, L->fjac, m, ftol, xtol, gtol,
+                  10 * f->max_iter + 10, L->diag, 2, 0.5, 0, &nfev, &njev, L->ipvt, L->qtf,
+                  L->wa1, L->wa2, L->wa3, L->wa4);
+    if (f->fatal) {
+      if (err)
+        *err = f->ferr;
+      return -1;
+    }
+    if (*info == 0)
+      return sim_err_set(err, SIM_E_INTERNAL, NULL, "lmder rejected its arguments");
+    /* the solution: lmder returns x and fvec of the best point (MINPACK's contract) */
+    *ssr = 0;
+    for (size_t j = 0; j < f->p; j++) {
+      f->w[j] = 1.0 / (1.0 + exp(-L->u[j]));
+      out->value[j] = w_to_p(f, j, f->w[j]);
+    }
+    for (size_t i = 0; i < f->m; i++)
+      *ssr += L->fvec[i] * L->fvec[i];
+    double wsol[HSU_CALIB_MAX_FREE], wbest[HSU_CALIB_MAX_FREE];
+    memcpy(wsol, f->w, f->p * sizeof *wsol);
+    if (covariance(f, wsol, *ssr, out, err))
+      return -1;
+    out->lm_termination = f->hit_limit ? "max_iterations reached" : lm_info_text(*info);
+    if (!out->has_errors) {
+      out->converged = 0;
+      out->termination = "stopped: the Jacobian is rank deficient, so the one-standard-error "
+                         "test of the minimum is not defined";
+      return 0;
+    }
+    int lower = probes(f, wsol, *ssr, out, wbest, err);
+    if (lower < 0)
+      return -1;
+    if (!lower) {
+      out->converged = 1;
+      out->termination = "converged: no step of one standard error in any parameter lowers "
+                         "the cost";
+      return 0;
+    }
+    if (f->hit_limit || out->restarts >= HSU_CALIB_RESTARTS) {
+      out->converged = 0;
+      out->termination = f->hit_limit ? "stopped: max_iterations reached, and a step of one "
+                                        "standard error still lowers the cost"
+                                      : "stopped: a step of one standard error still lowers "
+                                        "the cost after the restarts";
+      return 0;
+    }
+    out->restarts++;
+    for (size_t j = 0; j < f->p; j++) {
+      double wj = fmin(fmax(wbest[j], 1e-9), 1.0 - 1e-9); /* u finite */
+      L->u[j] = log(wj / (1.0 - wj));
+    }
+  }
+}
+
+/* at_bound, relative standard errors, the largest correlations and the poorly determined
+ * flags (HSU_CALIB_WARN_RSE, HSU_CALIB_WARN_CORR) of the answer. */
+static void flag_parameters(const struct fit *f, struct hsu_calib_result *out)
+{
+  size_t nfree = f->p;
+  for (size_t j = 0; j < nfree; j++) {
+    out->at_bound[j] = f->w[j] < HSU_CALIB_DW || f->w[j] > 1.0 - HSU_CALIB_DW;
+    out->poorly_determined[j] = 0;
+    out->corr_partner[j] = -1;
+    out->max_correlation[j] = 0.0;
+    if (!out->has_errors)
+      continue;
+    double rse = out->standard_error[j] / fabs(out->value[j]);
+    out->relative_standard_error[j] = rse;
+    if (!(rse <= HSU_CALIB_WARN_RSE))
+      out->poorly_determined[j] |= HSU_CALIB_POOR_RSE;
+    for (size_t k = 0; k < nfree; k++) {
+      double c = fabs(out->correlation[j * nfree + k]);
+      if (k != j && c > out->max_correlation[j]) {
+        out->max_correlation[j] = c;
+        out->corr_partner[j] = (int)k;
+      }
+    }
+    if (out->max_correlation[j] > HSU_CALIB_WARN_CORR)
+      out->poorly_determined[j] |= HSU_CALIB_POOR_CORR;
+  }
+}
+
+static void fit_free(struct fit *f)
+{
+  free(f->first);
+  free(f->end);
+  free(f->weight);
+  free(f->fbuf);
+  free(f->dbuf);
+  free(f->cache_w);
+  free(f->cache_r);
+  free(f->jlast);
+  free(f->w);
+  free(f->wt);
+  free(f->rt);
+}
+
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
                   size_t nfree, const struct hsu_record *recs, size_t nrec,
                   const struct hsu_calib_options *opt, const struct sim_control *ctl,
@@ -441,283 +750,40 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
    * tolerances following it (atol_scale 0), the same for hsu_run and the sensitivity driver */
   if (f.sub.rtol == 0.0)
     f.sub.rtol = HSU_CALIB_RTOL;
-  f.sens_flags = HSU_CALIB_SENS_FLAGS;
+  f.jac_cost = -1.0;
   f.max_iter = opt && opt->max_iterations > 0 ? opt->max_iterations : 50;
   double ftol = opt && opt->ftol > 0 ? opt->ftol : 1e-8;
   double xtol = opt && opt->xtol > 0 ? opt->xtol : 1e-10;
+  if (setup_free(&f, start, free_params, nfree, out, err))
+    return -1;
 
-  /* free parameters and bounds */
-  for (size_t j = 0; j < nfree; j++) {
-    const struct hsu_calib_free *q = &free_params[j];
-    const char *name = hsu_param_name(q->param);
-    char field[64] = "/free"; /* a valve's name holds '/': escaped (RFC 6901) */
-    sim_ptr_append(field, sizeof field, name ? name : "?");
-    if (!name)
-      return sim_err_set(err, SIM_E_INVALID, "/free",
-                         "free parameter %zu is not a real-valued unit parameter", j);
-    for (size_t k = 0; k < j; k++)
-      if (free_params[k].param == q->param)
-        return sim_err_set(err, SIM_E_INVALID, field, "%s is listed twice", name);
-    if (!isfinite(q->lower) || !isfinite(q->upper) || !(q->lower < q->upper))
-      return sim_err_set(err, SIM_E_INVALID, field,
-                         "bounds [%.6g, %.6g] must be finite with lower < upper", q->lower,
-                         q->upper);
-    double v = *hsu_param_ref(&f.cur, q->param);
-    if (!(v >= q->lower && v <= q->upper))
-      return sim_err_set(err, SIM_E_INVALID, field,
-                         "the starting value %.6g of %s must lie within its bounds "
-                         "[%.6g, %.6g]",
-                         v, name, q->lower, q->upper);
-    /* a start on a bound is moved inside (MODEL 5): the logistic map reaches a bound only at
-     * u = -+infinity */
-    double nudge = HSU_CALIB_BOUND_NUDGE * (q->upper - q->lower);
-    if (v <= q->lower)
-      v = q->lower + nudge;
-    else if (v >= q->upper)
-      v = q->upper - nudge;
-    *hsu_param_ref(&f.cur, q->param) = v;
-    f.param[j] = q->param;
-    for (int side = 0; side < 2; side++) {
-      struct hsu_params t = *start;
-      *hsu_param_ref(&t, q->param) = side ? q->upper : q->lower;
-      struct sim_err e;
-      if (hsu_params_check(&t, &e))
-        return sim_err_set(err, SIM_E_INVALID, field, "%s bound %.6g is not a valid value: %s",
-                           side ? "upper" : "lower", side ? q->upper : q->lower, e.text);
-    }
-    f.logscale[j] = q->lower > 0;
-    f.a[j] = f.logscale[j] ? log(q->lower) : q->lower;
-    f.b[j] = (f.logscale[j] ? log(q->upper) : q->upper) - f.a[j];
-    out->start[j] = v;
-  }
-  out->nfree = nfree;
-
-  /* records: checks, windows, residual count */
-  int rc = -1;
-  double *u = NULL, *fvec = NULL, *fjac = NULL, *qtf = NULL, *wa1 = NULL, *wa2 = NULL,
-         *wa3 = NULL, *wa4 = NULL, *diag = NULL;
-  int *ipvt = NULL;
+  int rc = -1, info = 0;
+  size_t nmax = 0;
+  double ssr = 0;
+  struct lm_work L;
   struct hsu_validation v0, v1;
+  memset(&L, 0, sizeof L);
   memset(&v0, 0, sizeof v0);
   memset(&v1, 0, sizeof v1);
-  f.first = calloc(nrec, sizeof *f.first);
-  f.end = calloc(nrec, sizeof *f.end);
-  f.weight = calloc(nrec, sizeof *f.weight);
-  if (!f.first || !f.end || !f.weight)
-    goto nomem;
-  int weighting = opt ? opt->weighting : HSU_CALIB_WEIGHT_FORCE;
-  if (weighting != HSU_CALIB_WEIGHT_FORCE && weighting != HSU_CALIB_WEIGHT_RANGE) {
-    sim_err_set(err, SIM_E_INVALID, "/weighting", "unknown weighting %d", weighting);
+  if (setup_records(&f, opt, &nmax, err))
     goto cleanup;
-  }
-  size_t nmax = 0;
-  double fabsmax = 0;
-  for (size_t k = 0; k < nrec; k++) {
-    if (hsu_record_window(&recs[k], &f.first[k], &f.end[k], err)) {
-      char pre[32];
-      snprintf(pre, sizeof pre, "/records/%zu", k);
-      sim_err_prefix(err, pre);
-      goto cleanup;
-    }
-    f.m += f.end[k] - f.first[k];
-    if (recs[k].n > nmax)
-      nmax = recs[k].n;
-    double lo = INFINITY, hi = -INFINITY;
-    for (size_t i = f.first[k]; i < f.end[k]; i++) {
-      lo = fmin(lo, recs[k].force[i]);
-      hi = fmax(hi, recs[k].force[i]);
-    }
-    if (!(hi > lo)) {
-      char pre[48];
-      snprintf(pre, sizeof pre, "/records/%zu/force", k);
-      sim_err_set(err, SIM_E_INVALID, pre, "the force is constant over the analysed cycles");
-      goto cleanup;
-    }
-    f.weight[k] = weighting == HSU_CALIB_WEIGHT_RANGE ? 1.0 / (hi - lo) : 1.0;
-    fabsmax = fmax(fabsmax, fmax(fabs(lo), fabs(hi)) * f.weight[k]);
-  }
-  if (f.m <= nfree) {
-    sim_err_set(err, SIM_E_INVALID, "/records",
-                "%zu analysed samples cannot determine %zu free parameters", f.m, nfree);
-    goto cleanup;
-  }
-  if (f.m > (size_t)0x7fffffff) {
-    sim_err_set(err, SIM_E_LIMIT, "/records", "too many analysed samples (%zu)", f.m);
-    goto cleanup;
-  }
-  f.penalty = 10.0 * fabsmax;
   out->residuals = f.m;
-
-  /* before */
-  if (hsu_validate(&f.cur, recs, nrec, &f.sub, &v0, err)) {
-    if (err && err->field[0] == '/' && err->field[1] >= '0' && err->field[1] <= '9') {
-      char tmp[sizeof err->field];
-      snprintf(tmp, sizeof tmp, "/records%.80s", err->field);
-      memcpy(err->field, tmp, sizeof tmp);
-    }
+  if (validate_before(&f, &v0, out, err) || setup_work(&f, &L, nmax, &v0, out, err))
     goto cleanup;
-  }
-  out->before = v0.overall;
-  f.runs += (long)nrec;
-  out->record_before = malloc(nrec * sizeof *out->record_before);
-  out->record_after = malloc(nrec * sizeof *out->record_after);
-  if (!out->record_before || !out->record_after)
-    goto nomem;
-  out->nrec = nrec;
-  for (size_t k = 0; k < nrec; k++)
-    out->record_before[k] = v0.rec[k].metrics;
-  /* the start, as lmder will see it after the round trip through u (for the cache) */
-
-  int m = (int)f.m, n = (int)nfree;
-  f.fbuf = malloc(nmax * sizeof *f.fbuf);
-  f.dbuf = malloc(nmax * nfree * sizeof *f.dbuf);
-  f.w = malloc(nfree * sizeof *f.w);
-  f.wt = malloc(nfree * sizeof *f.wt);
-  f.rt = malloc(f.m * sizeof *f.rt);
-  u = malloc(nfree * sizeof *u);
-  diag = malloc(nfree * sizeof *diag);
-  qtf = malloc(nfree * sizeof *qtf);
-  wa1 = malloc(nfree * sizeof *wa1);
-  wa2 = malloc(nfree * sizeof *wa2);
-  wa3 = malloc(nfree * sizeof *wa3);
-  ipvt = malloc(nfree * sizeof *ipvt);
-  fvec = malloc(f.m * sizeof *fvec);
-  wa4 = malloc(f.m * sizeof *wa4);
-  fjac = malloc(f.m * nfree * sizeof *fjac);
-  if (!f.fbuf || !f.dbuf || !f.w || !f.wt || !f.rt || !u || !diag || !qtf || !wa1 || !wa2 ||
-      !wa3 ||
-      !ipvt || !fvec || !wa4 || !fjac)
-    goto nomem;
-  f.jlast = malloc(f.m * nfree * sizeof *f.jlast);
-  f.cache_w = malloc(nfree * sizeof *f.cache_w);
-  f.cache_r = malloc(f.m * sizeof *f.cache_r);
-  if (!f.cache_w || !f.cache_r || !f.jlast)
-    goto nomem;
-  for (size_t k = 0, off = 0; k < nrec; k++)
-    for (size_t i = f.first[k]; i < f.end[k]; i++)
-      f.cache_r[off++] = (v0.rec[k].force_model[i] - recs[k].force[i]) * f.weight[k];
-  f.have_cache = 1;
-  f.evaluations = 1;
-  for (size_t j = 0; j < nfree; j++) {
-    double w0 = p_to_w(&f, j, out->start[j]);
-    f.cache_w[j] = w0;
-    u[j] = log(w0 / (1.0 - w0));
-    diag[j] = 1.0;
-  }
   f.expected = (double)(f.max_iter < 15 ? f.max_iter : 15) * (double)(nfree + 1) + 2.0 * nfree;
-  int nfev = 0, njev = 0, info = 0;
-  double dof = (double)(f.m - nfree);
   /* the stopping rule's bounds (header): gtol a fifth of the one-standard-error cosine,
    * ftol a hundredth of a standard error's cost change */
+  double dof = (double)(f.m - nfree);
   double gtol = 0.2 / sqrt(dof);
   if (!(opt && opt->ftol > 0))
     ftol = 1e-2 / dof;
-  double ssr = 0;
-  for (;;) {
-    info = lmder(lm_fcn, &f, m, n, u, fvec, fjac, m, ftol, xtol, gtol, 10 * f.max_iter + 10,
-                 diag, 2, 0.5, 0, &nfev, &njev, ipvt, qtf, wa1, wa2, wa3, wa4);
-    if (f.fatal) {
-      if (err)
-        *err = f.ferr;
-      goto cleanup;
-    }
-    if (info == 0) {
-      sim_err_set(err, SIM_E_INTERNAL, NULL, "lmder rejected its arguments");
-      goto cleanup;
-    }
-    /* the solution: lmder returns x and fvec of the best point (MINPACK's contract) */
-    ssr = 0;
-    for (size_t j = 0; j < nfree; j++) {
-      f.w[j] = 1.0 / (1.0 + exp(-u[j]));
-      out->value[j] = w_to_p(&f, j, f.w[j]);
-    }
-    for (size_t i = 0; i < f.m; i++)
-      ssr += fvec[i] * fvec[i];
-    double wsol[HSU_CALIB_MAX_FREE];
-    memcpy(wsol, f.w, nfree * sizeof *wsol);
-    if (covariance(&f, wsol, ssr, out, err))
-      goto cleanup;
-    out->lm_termination = f.hit_limit ? "max_iterations reached" : lm_info_text(info);
-    if (!out->has_errors) {
-      out->converged = 0;
-      out->termination = "stopped: the Jacobian is rank deficient, so the one-standard-error "
-                         "test of the minimum is not defined";
-      break;
-    }
-    /* MODEL 5's test with the model itself: p +- one standard error, parameter by parameter */
-    double best = ssr, wbest[HSU_CALIB_MAX_FREE];
-    int lower = 0;
-    for (size_t j = 0; j < nfree; j++)
-      for (int side = -1; side <= 1; side += 2) {
-        double pv = out->value[j] + side * out->standard_error[j];
-        pv = fmin(fmax(pv, free_params[j].lower), free_params[j].upper);
-        if (pv == out->value[j])
-          continue;
-        memcpy(f.wt, wsol, nfree * sizeof *wsol);
-        f.wt[j] = fmin(fmax(p_to_w(&f, j, pv), 0.0), 1.0);
-        out->probes++;
-        int prc = residuals(&f, f.wt, f.rt);
-        if (prc < 0) {
-          if (err)
-            *err = f.ferr;
-          goto cleanup;
-        }
-        if (prc > 0)
-          continue; /* the model fails there: not a lower cost */
-        double sp = 0;
-        for (size_t i = 0; i < f.m; i++)
-          sp += f.rt[i] * f.rt[i];
-        if (sp < best) {
-          best = sp;
-          memcpy(wbest, f.wt, nfree * sizeof *wbest);
-          lower = 1;
-        }
-      }
-    if (!lower) {
-      out->converged = 1;
-      out->termination = "converged: no step of one standard error in any parameter lowers "
-                         "the cost";
-      break;
-    }
-    if (f.hit_limit || out->restarts >= HSU_CALIB_RESTARTS) {
-      out->converged = 0;
-      out->termination = f.hit_limit ? "stopped: max_iterations reached, and a step of one "
-                                       "standard error still lowers the cost"
-                                     : "stopped: a step of one standard error still lowers "
-                                       "the cost after the restarts";
-      break;
-    }
-    out->restarts++;
-    for (size_t j = 0; j < nfree; j++) {
-      double wj = fmin(fmax(wbest[j], 1e-9), 1.0 - 1e-9); /* u finite */
-      u[j] = log(wj / (1.0 - wj));
-    }
-  }
+  if (solve(&f, &L, ftol, xtol, gtol, out, &ssr, &info, err))
+    goto cleanup;
   out->info = info;
   out->iteration_limit = f.hit_limit;
   out->iterations = f.njev;
   out->sensitivity_runs = f.sens_runs;
-  for (size_t j = 0; j < nfree; j++) {
-    out->at_bound[j] = f.w[j] < HSU_CALIB_DW || f.w[j] > 1.0 - HSU_CALIB_DW;
-    out->poorly_determined[j] = 0;
-    out->corr_partner[j] = -1;
-    out->max_correlation[j] = 0.0;
-    if (!out->has_errors)
-      continue;
-    double rse = out->standard_error[j] / fabs(out->value[j]);
-    out->relative_standard_error[j] = rse;
-    if (!(rse <= HSU_CALIB_WARN_RSE))
-      out->poorly_determined[j] |= HSU_CALIB_POOR_RSE;
-    for (size_t k = 0; k < nfree; k++) {
-      double c = fabs(out->correlation[j * nfree + k]);
-      if (k != j && c > out->max_correlation[j]) {
-        out->max_correlation[j] = c;
-        out->corr_partner[j] = (int)k;
-      }
-    }
-    if (out->max_correlation[j] > HSU_CALIB_WARN_CORR)
-      out->poorly_determined[j] |= HSU_CALIB_POOR_CORR;
-  }
+  flag_parameters(&f, out);
   out->cost = ssr;
   out->fitted = *start;
   for (size_t j = 0; j < nfree; j++)
@@ -733,34 +799,12 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
   if (ctl && ctl->progress)
     ctl->progress(ctl->progress_ud, 1.0);
   rc = 0;
-  goto cleanup;
-nomem:
-  sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
 cleanup:
   if (rc != 0)
     hsu_calib_result_free(out);
   hsu_validation_free(&v0);
   hsu_validation_free(&v1);
-  free(f.first);
-  free(f.end);
-  free(f.weight);
-  free(f.fbuf);
-  free(f.dbuf);
-  free(f.cache_w);
-  free(f.cache_r);
-  free(f.jlast);
-  free(f.w);
-  free(f.wt);
-  free(f.rt);
-  free(u);
-  free(diag);
-  free(qtf);
-  free(wa1);
-  free(wa2);
-  free(wa3);
-  free(ipvt);
-  free(fvec);
-  free(wa4);
-  free(fjac);
+  fit_free(&f);
+  lm_work_free(&L);
   return rc;
 }

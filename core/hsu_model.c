@@ -27,6 +27,7 @@
  *
  * Everything here is pure: no allocation, no globals.
  */
+#include "hsu_calib.h"
 #include "hsu_internal.h"
 
 #include <math.h>
@@ -157,6 +158,47 @@ int hsu_params_check(const struct hsu_params *p, struct sim_err *err)
     return sim_err_set(err, SIM_E_INVALID, "/floating_piston_mass",
                        "initial pressure P0 + mf*g/Af = %g Pa is not finite", p0);
   return 0;
+}
+
+/* ---- the free-able parameters (hsu_calib.h): the rows of hsu_params.h whose use is FREE, and
+ * the valves' doubles (index 0 = HSU_VALVE_COMPRESSION, 1 = HSU_VALVE_REBOUND). Here, beside
+ * the core's table of limits, because both the calibration (hsu_calib.c) and the sensitivity
+ * driver (hsu_sens.c) name parameters by index: in either of them the two files called each
+ * other in a circle (issue 11). */
+
+static const struct {
+  const char *name;
+  size_t offset;
+} param_table[] = {
+#define FREE_ROW(f, u, use, ...) HSU_P_IF_FREE(use, {#f, offsetof(struct hsu_params, f)}, )
+    HSU_UNIT_PARAMS(FREE_ROW, HSU_P_SKIP, HSU_P_SKIP)
+    /* the valves of MODEL 6.2 (free only if the unit has that valve: the API checks) */
+#define VALVE_ROW_C(f, ...) {"valves/compression/" #f, offsetof(struct hsu_params, valves[0].f)},
+#define VALVE_ROW_R(f, ...) {"valves/rebound/" #f, offsetof(struct hsu_params, valves[1].f)},
+    HSU_VALVE_PARAMS(VALVE_ROW_C) HSU_VALVE_PARAMS(VALVE_ROW_R)
+};
+#define N_PARAMS ((int)(sizeof param_table / sizeof param_table[0]))
+
+int hsu_param_index(const char *name)
+{
+  if (!name)
+    return -1;
+  for (int i = 0; i < N_PARAMS; i++)
+    if (!strcmp(param_table[i].name, name))
+      return i;
+  return -1;
+}
+
+const char *hsu_param_name(int index)
+{
+  return index >= 0 && index < N_PARAMS ? param_table[index].name : NULL;
+}
+
+double *hsu_param_ref(struct hsu_params *p, int index)
+{
+  if (!p || index < 0 || index >= N_PARAMS)
+    return NULL;
+  return (double *)((char *)p + param_table[index].offset);
 }
 
 /* ---- oil and gas */

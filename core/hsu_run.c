@@ -56,23 +56,36 @@ static const double two_pi = 6.283185307179586476925286766559;
 
 /* ---- prescribed rod motion */
 
+/* The motion keeps its last evaluation: one CVODE step asks for the motion at the step's end
+ * time in the RHS, the error weights, the root functions and the volume guard (four sin/cos
+ * pairs; about 6 % of a run's CPU time in perf on the paper's matrix), and the cache computes
+ * it once with the same expressions, so that the values are the same to the last bit. */
 struct motion {
   int type;                   /* enum hsu_excitation_type */
   double A, w;                /* sine: m, rad/s */
   const struct hsu_spline *sp; /* samples */
+  int cached;                 /* 1: (ct, cz, czd, czdd) hold the motion at ct */
+  double ct, cz, czd, czdd;   /* s; m, m/s, m/s^2 */
 };
 
-static void motion_eval(const struct motion *m, double t, double *z, double *zd, double *zdd)
+static void motion_eval(struct motion *m, double t, double *z, double *zd, double *zdd)
 {
-  if (m->type == HSU_EXC_SINE) {
-    double s = sin(m->w * t), c = cos(m->w * t);
-    *z = m->A * s;
-    *zd = m->A * m->w * c;
-    if (zdd)
-      *zdd = -m->A * m->w * m->w * s;
-  } else {
-    hsu_spline_eval(m->sp, t, z, zd, zdd);
+  if (!m->cached || t != m->ct) {
+    if (m->type == HSU_EXC_SINE) {
+      double s = sin(m->w * t), c = cos(m->w * t);
+      m->cz = m->A * s;
+      m->czd = m->A * m->w * c;
+      m->czdd = -m->A * m->w * m->w * s;
+    } else {
+      hsu_spline_eval(m->sp, t, &m->cz, &m->czd, &m->czdd);
+    }
+    m->ct = t;
+    m->cached = 1;
   }
+  *z = m->cz;
+  *zd = m->czd;
+  if (zdd)
+    *zdd = m->czdd;
 }
 
 /* ---- the run's user data */
@@ -404,7 +417,7 @@ static int solver_error(const struct run *r, const struct sim_cv *s, int flag, d
 
 /* Writes output sample k at time t from the mass-form state ym. Returns 0, or -1 (err) for a
  * state outside the domain. */
-static int record(const struct run *r, struct hsu_series *S, size_t k, double t,
+static int record(struct run *r, struct hsu_series *S, size_t k, double t,
                   const double *ym, struct sim_err *err)
 {
   const struct hsu_params *p = r->p;
@@ -428,7 +441,7 @@ static int record(const struct run *r, struct hsu_series *S, size_t k, double t,
 
 /* After a root: the stroke_exceeded error of the volume found, its time moved to the zero of
  * the volume (file header). Returns 0 when no root is flagged, else -1. */
-static int root_error(const struct run *r, const struct sim_cv *s, struct sim_err *err)
+static int root_error(struct run *r, const struct sim_cv *s, struct sim_err *err)
 {
   int found[3] = {0};
   if (sim_cv_ok(s, CVodeGetRootInfo(s->mem, found), "CVodeGetRootInfo", err))
@@ -455,7 +468,7 @@ static int root_error(const struct run *r, const struct sim_cv *s, struct sim_er
  * empty chamber, the root (at HSU_VOL_EPS of the charge volume) is found on an accepted step
  * and the RHS is not asked for a state with a volume <= 0. *guarded: such a stop time is set
  * instead of tout. Returns 0, or -1 (err) when CVODE refuses a call. */
-static int volume_guard(const struct run *r, const struct sim_cv *s, double tout, int *guarded,
+static int volume_guard(struct run *r, const struct sim_cv *s, double tout, int *guarded,
                         struct sim_err *err)
 {
   const double *yv = N_VGetArrayPointer(s->y);
@@ -616,11 +629,12 @@ static int run_open(struct run *r, struct sim_cv *s, const struct sim_control *c
   r->atol[2] = HSU_ATOL_P * ascale;
   r->atol[3] = HSU_ATOL_P * ascale;
   r->atol[4] = HSU_ATOL_T * ascale; /* thermal gas only (neq 5) */
-  /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil is a lightly
-   * damped oscillator (about 1.7 kHz, damping ratio ~3e-4 from ff with the paper's unit),
-   * eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the paper's matrix
-   * with the default tolerances order 2 takes 171k steps, order 3 or 5 with stability-limit
-   * detection 749k and 729k (measured with bench_core_hsu). */
+  /* BDF order <= 2 (A-stable): the floating piston on the upper chamber's oil and the gas is
+   * a lightly damped oscillator (1.3-2.7 kHz, damping ratio down to 1e-3 along a run of the
+   * paper's unit), eigenvalues next to the imaginary axis, where BDF3-5 are unstable. On the
+   * paper's matrix at the default tolerances order 2 takes 991k steps, order 3 1.15M and
+   * order 5 1.22M with 10-17 times the force error; ARKODE's L-stable ESDIRKs take 7-9 times
+   * fewer steps but more CPU time (bench_core_hsu_methods; docs/parts/hsu-core.md). */
   struct sim_cv_setup o = {.neq = r->neq, .lmm = CV_BDF, .max_order = 2,
                            .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = r->t0, .y0 = ym0,
                            .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,

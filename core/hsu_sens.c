@@ -30,7 +30,8 @@
  * and the explicit derivatives are computed once per state (cached by t and ym).
  *
  * Tolerances and error control. The sensitivities take part in the local error test
- * (CVodeSetSensErrCon true, HSU_SENS_NO_ERRCON turns it off), with the state's relative
+ * (CVodeSetSensErrCon true; HSU_SENS_NO_ERRCON turns it off, for the calibration's steering
+ * Jacobians only, hsu_calib.c), with the state's relative
  * tolerance and the state's absolute tolerances divided by pbar_j (the meaning of CVODES's
  * "estimated" tolerances, CVodeSensEEtolerances, whose own implementation cannot be used here:
  * it calls the user's weight function on pbar_j*s_j as if that were a state, and ours
@@ -39,9 +40,17 @@
  * is the pressure tolerance carried over at the charge state, V/beta*atol_p; the relative part
  * carries over by itself (ds_m ~ m/beta_eff*ds_p like dm = m/beta_eff*dp). Without error
  * control the step sequence is the state's alone and nothing bounds the sensitivities'
- * truncation error where they vary faster than the state (the entrained-air chamber collapse
- * of MODEL 1.2b); the test (c) of tests/test_core_calib_sens.c measures both settings against
- * central differences of solutions at tight tolerance.
+ * truncation error where they vary faster than the state. They do: the floating piston's
+ * oil-column mode (about 1.8 kHz, lightly damped) rings after the start and at every flow
+ * reversal, and a parameter that moves its frequency (upper_chamber_volume,
+ * floating_piston_mass, floating_piston_area; through the pressure, every parameter a little)
+ * gives the sensitivity a ringing term that grows like t*cos(w t) while the state's decays:
+ * relative to its own scale the sensitivities ring 10-100 times harder than the state.
+ * Measured against central differences at rtol 1e-10 (tests/test_core_calib_sens.c (c)):
+ * without error control those three are 131-134 % off (rms) and the others 5-19 %; with it
+ * every one of the 28 parameters is within 1.4 % (docs/parts/rig.md has the table). The price
+ * is the steps: with error control 2-3 times the state's (at BDF order <= 5, below; 11 times at
+ * order <= 2), without exactly the state's.
  *
  * Stroke: the three volume roots of hsu_run; a root ends the run with stroke_exceeded (the
  * calibration asks for sensitivities only at points where the plain run succeeded).
@@ -428,8 +437,13 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     goto cleanup;
   }
   hsu_unit_to_mass(p, z0, y0p, ym0);
-  /* as hsu_run: BDF order <= 2 for the lightly damped floating piston, the three volume roots */
-  struct sim_cv_setup o = {.neq = 4, .lmm = CV_BDF, .max_order = 2,
+  /* as hsu_run: the three volume roots, and BDF order <= 2 for the lightly damped floating
+   * piston, except with sensitivities under error control: there the steps resolve the
+   * sensitivities' ringing (file header), where orders up to 5 are stable and take 7.6 times
+   * fewer steps for the same error (measured on test (c)'s record, 16 parameters: 366766 steps
+   * at order <= 2, 48020 at <= 5, every parameter's error as large or smaller) */
+  int errcon = np > 0 && !(flags & HSU_SENS_NO_ERRCON);
+  struct sim_cv_setup o = {.neq = 4, .lmm = CV_BDF, .max_order = errcon ? 5 : 2,
                            .max_steps = HSU_MAX_STEPS_PER_OUTPUT, .t0 = t0, .y0 = ym0,
                            .rhs = cv_rhs, .jac = cv_jac, .ewt = cv_ewt, .nroots = 3,
                            .root = cv_root, .ud = &r};

@@ -6,6 +6,7 @@
  * by the writer) and a checkpoint connection used by store_checkpoint(). Statements are cached
  * per connection (prepared once with SQLITE_PREPARE_PERSISTENT, reset after each use).
  */
+#include "api.h" /* API_PROBLEM_URN */
 #include "gz.h"
 #include "store_impl.h"
 
@@ -26,30 +27,17 @@
 
 /* ---- statements */
 
+/* the job list's statements, per driving variant (jobq) */
+enum { JOBQ_DESC, JOBQ_ASC, JOBQ_COUNT, JOBQ_OLDER, JOBQ_NEWER, JOBQ_N };
+#define JOBQ_VARIANTS 4
+
 enum {
   /* readers */
   Q_JOB_GET,
-  /* the job list: 4 driving variants x 5 statements (JOBQ_*, store_job_query), in order */
-  Q_JOBQ0_DESC,
-  Q_JOBQ0_ASC,
-  Q_JOBQ0_COUNT,
-  Q_JOBQ0_OLDER,
-  Q_JOBQ0_NEWER,
-  Q_JOBQ1_DESC,
-  Q_JOBQ1_ASC,
-  Q_JOBQ1_COUNT,
-  Q_JOBQ1_OLDER,
-  Q_JOBQ1_NEWER,
-  Q_JOBQ2_DESC,
-  Q_JOBQ2_ASC,
-  Q_JOBQ2_COUNT,
-  Q_JOBQ2_OLDER,
-  Q_JOBQ2_NEWER,
-  Q_JOBQ3_DESC,
-  Q_JOBQ3_ASC,
-  Q_JOBQ3_COUNT,
-  Q_JOBQ3_OLDER,
-  Q_JOBQ3_NEWER,
+  /* the job list: JOBQ_VARIANTS driving variants x JOBQ_N statements (JOBQ_*, store_job_query),
+   * statement k of variant v at Q_JOBQ + JOBQ_N * v + k */
+  Q_JOBQ,
+  Q_JOBQ_END = Q_JOBQ + JOBQ_VARIANTS * JOBQ_N - 1,
   Q_RESULT_GET,
   Q_RESULT_META,
   Q_INPUTS_GET,
@@ -58,7 +46,10 @@ enum {
   Q_PSET_LIST,
   Q_PING,
   Q_CASES_GET,
-  /* writer */
+  /* writer: its transactions (wbegin, wend), then the writes */
+  W_BEGIN,
+  W_COMMIT,
+  W_ROLLBACK,
   W_JOB_INSERT,
   W_TAG_INSERT,
   W_CLAIM,
@@ -73,9 +64,6 @@ enum {
   W_CASE_PUT,
   W_HEARTBEAT,
   W_REAP,
-  W_BEGIN,
-  W_COMMIT,
-  W_ROLLBACK,
   W_RETAIN_AGE,
   W_RETAIN_SIZE,
   W_RETAIN_SUBS,
@@ -97,6 +85,14 @@ enum {
   Q_CASES_STATE,
   Q_CLAIMABLE,
   Q_QUEUE_UNITS,
+  /* callbacks (schema/003_callbacks.sql) */
+  Q_CB_WATCHING,
+  Q_CB_COUNTS,
+  W_SUB_INSERT,
+  W_CB_SUBUPDATE,
+  W_CB_DELIVERY,
+  W_CB_DUE,
+  W_CB_DONE,
   Q_COUNT
 };
 
@@ -123,7 +119,17 @@ enum {
 #define JOBQ_W3                                                                                \
   "+" JOBQ_STATUS " AND +" JOBQ_PROCESS " AND " JOBQ_TAG " AND +" JOBQ_CREATED " AND "          \
   JOBQ_DURATION
-enum { JOBQ_DESC, JOBQ_ASC, JOBQ_COUNT, JOBQ_OLDER, JOBQ_NEWER, JOBQ_N };
+/* The five statements of variant v (filter clause W) */
+#define JOBQ_SQL(v, W)                                                                         \
+  [Q_JOBQ + JOBQ_N * v + JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " W                  \
+                                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",                \
+  [Q_JOBQ + JOBQ_N * v + JOBQ_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " W                   \
+                                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",                  \
+  [Q_JOBQ + JOBQ_N * v + JOBQ_COUNT] = "SELECT count(*) FROM jobs WHERE " W,                    \
+  [Q_JOBQ + JOBQ_N * v + JOBQ_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " W             \
+                                       " AND seq < ?8)",                                         \
+  [Q_JOBQ + JOBQ_N * v + JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " W             \
+                                       " AND seq > ?8)"
 
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = ?1",
@@ -131,34 +137,10 @@ static const char *const sql_text[Q_COUNT] = {
      * JSON arrays of names (every name when not filtered, so that each is an IN constraint an
      * index can serve), tag ?3 (NULL = any), created in [?4, ?5] (the int64 range when open),
      * finished - started in [?6, ?7] (?6 NULL = no duration bound); seq bound ?8, limit ?9. */
-    [Q_JOBQ0_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W0
-                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
-    [Q_JOBQ0_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W0
-                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
-    [Q_JOBQ0_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W0,
-    [Q_JOBQ0_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W0 " AND seq < ?8)",
-    [Q_JOBQ0_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W0 " AND seq > ?8)",
-    [Q_JOBQ1_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W1
-                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
-    [Q_JOBQ1_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W1
-                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
-    [Q_JOBQ1_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W1,
-    [Q_JOBQ1_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W1 " AND seq < ?8)",
-    [Q_JOBQ1_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W1 " AND seq > ?8)",
-    [Q_JOBQ2_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W2
-                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
-    [Q_JOBQ2_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W2
-                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
-    [Q_JOBQ2_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W2,
-    [Q_JOBQ2_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W2 " AND seq < ?8)",
-    [Q_JOBQ2_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W2 " AND seq > ?8)",
-    [Q_JOBQ3_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W3
-                      " AND seq < ?8 ORDER BY seq DESC LIMIT ?9",
-    [Q_JOBQ3_ASC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W3
-                     " AND seq > ?8 ORDER BY seq ASC LIMIT ?9",
-    [Q_JOBQ3_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W3,
-    [Q_JOBQ3_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W3 " AND seq < ?8)",
-    [Q_JOBQ3_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W3 " AND seq > ?8)",
+    JOBQ_SQL(0, JOBQ_W0),
+    JOBQ_SQL(1, JOBQ_W1),
+    JOBQ_SQL(2, JOBQ_W2),
+    JOBQ_SQL(3, JOBQ_W3),
     [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
                      "process FROM jobs WHERE id = ?1",
     [Q_RESULT_META] = "SELECT status, NULL, coalesce(result_len, 0), coalesce(etag, ''), error, "
@@ -169,6 +151,7 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_PSET_LIST] = "SELECT id, kind, name, vals, created FROM parameter_sets ORDER BY seq",
     [Q_PING] = "SELECT 1",
     [Q_CASES_GET] = "SELECT idx, part FROM job_cases WHERE seq = ?1 ORDER BY idx",
+    [W_BEGIN] = "BEGIN IMMEDIATE", [W_COMMIT] = "COMMIT", [W_ROLLBACK] = "ROLLBACK",
     [W_JOB_INSERT] = "INSERT INTO jobs (id, process, inputs, tags, priority, status, created, "
                      "updated, message, units) VALUES (?1, ?2, ?3, ?4, ?5, 'accepted', ?6, ?6, "
                      "'queued', ?7)",
@@ -210,16 +193,13 @@ static const char *const sql_text[Q_COUNT] = {
     [W_REAP] = "UPDATE jobs SET status = CASE WHEN attempts >= ?2 THEN 'failed' ELSE 'accepted' "
                "END, finished = CASE WHEN attempts >= ?2 THEN ?1 ELSE finished END, updated = ?1, "
                "progress = CASE WHEN attempts >= ?2 THEN progress ELSE 0 END, "
-               "error = CASE WHEN attempts >= ?2 THEN '{\"type\":\"urn:hsusim:problem:abandoned\","
+               "error = CASE WHEN attempts >= ?2 THEN '{\"type\":\"" API_PROBLEM_URN "abandoned\","
                "\"title\":\"Job abandoned\",\"status\":500,\"error\":\"abandoned\",\"detail\":"
                "\"its worker stopped renewing the lease, ' || attempts || ' times (the maximum of "
                "attempts)\"}' ELSE error END, message = CASE WHEN attempts >= ?2 THEN 'abandoned "
                "after ' || attempts || ' attempts: its worker stopped renewing the lease' ELSE "
                "'queued again: the lease of its worker expired' END WHERE status = 'running' AND "
                "leased_until < ?1 RETURNING status",
-    [W_BEGIN] = "BEGIN IMMEDIATE",
-    [W_COMMIT] = "COMMIT",
-    [W_ROLLBACK] = "ROLLBACK",
     /* retention: finished jobs (never queued or running ones, never with a callback still to
      * deliver), by age, then the oldest beyond the newest that fit in the byte budget */
     [W_RETAIN_AGE] = "DELETE FROM jobs WHERE status IN ('successful', 'failed', 'dismissed') "
@@ -287,6 +267,31 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_QUEUE_UNITS] = "SELECT (SELECT coalesce(sum(units), 0) FROM jobs WHERE status = "
                       "'accepted') + (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
                       "k.seq WHERE k.state = 0 AND j.status = 'running')",
+    /* callbacks: the subscriptions still watching (at most ?1), by the jobs' age */
+    [Q_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
+                      "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
+                      "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT ?1",
+    [Q_CB_COUNTS] = "SELECT state, count(*) FROM deliveries GROUP BY state",
+    [W_SUB_INSERT] = "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, failed_uri) "
+                     "VALUES (?1, ?2, ?3, ?4)",
+    /* job ?1, finish ?2, decile ?3: the event is this process's only while the subscription
+     * still watches (another process on the same file may have queued it) */
+    [W_CB_SUBUPDATE] = "UPDATE subscribers SET watching = CASE WHEN ?2 THEN 0 ELSE watching "
+                       "END, last_decile = CASE WHEN ?3 >= 0 THEN ?3 ELSE last_decile END "
+                       "WHERE job_id = ?1 AND watching = 1 AND (?3 < 0 OR last_decile < ?3)",
+    [W_CB_DELIVERY] = "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
+                      "next_attempt) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?5)",
+    /* claims: now ?1, at most ?2, lease ms ?3; the new next_attempt is the claim's token */
+    [W_CB_DUE] = "UPDATE deliveries SET next_attempt = ?1 + ?3 WHERE seq IN (SELECT seq FROM "
+                 "deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
+                 "next_attempt, seq LIMIT ?2) RETURNING seq, job_id, kind, url, body, attempts, "
+                 "deadline, next_attempt",
+    /* seq ?1, outcome ?2, error ?3, next attempt ?4, now ?5; fenced by the token ?6 */
+    [W_CB_DONE] = "UPDATE deliveries SET attempts = attempts + 1, last_error = ?3, state = CASE "
+                  "?2 WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE 'failed' END, "
+                  "next_attempt = CASE WHEN ?2 = 1 THEN ?4 ELSE next_attempt END, finished = "
+                  "CASE WHEN ?2 = 1 THEN NULL ELSE ?5 END, body = CASE WHEN ?2 = 0 THEN NULL "
+                  "ELSE body END WHERE seq = ?1 AND state = 'pending' AND next_attempt = ?6",
 };
 
 struct conn {
@@ -309,22 +314,6 @@ struct sq {
   int page_size;         /* bytes (PRAGMA page_size), for the WAL's size in frames */
   int last_nlog;         /* WAL frames at the previous store_checkpoint (idle detection) */
 };
-
-static const char *const status_names[STORE_NSTATUS] = {"accepted", "running", "successful",
-                                                        "failed", "dismissed"};
-
-const char *store_status_name(int status)
-{
-  return status >= 0 && status < STORE_NSTATUS ? status_names[status] : "unknown";
-}
-
-int store_status_parse(const char *name)
-{
-  for (int i = 0; name && i < STORE_NSTATUS; i++)
-    if (strcmp(name, status_names[i]) == 0)
-      return i;
-  return -1;
-}
 
 static int db_err(struct sim_err *err, sqlite3 *db, const char *what)
 {
@@ -422,6 +411,38 @@ static void reader_put(struct sq *st, struct conn *c)
   pthread_mutex_unlock(&st->plock);
 }
 
+/* A reader and its cached statement q, bound to id as ?1 when id is set: the statement, or NULL
+ * with err filled. Either way rend(st, *c, s) gives both back. */
+static sqlite3_stmt *rbegin(struct sq *st, struct conn **c, int q, const char *id,
+                            struct sim_err *err)
+{
+  *c = reader_get(st);
+  if (!*c) {
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
+    return NULL;
+  }
+  sqlite3_stmt *s = stmt(*c, q, err);
+  if (s && id)
+    sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
+  return s;
+}
+
+static void rend(struct sq *st, struct conn *c, sqlite3_stmt *s)
+{
+  done(s);
+  reader_put(st, c);
+}
+
+/* The first step of a one-row lookup s (NULL: prepared nowhere, err filled): STORE_OK a row,
+ * STORE_NOT_FOUND none, STORE_ERR (err filled, what the lookup). */
+static int row1(sqlite3_stmt *s, sqlite3 *db, const char *what, struct sim_err *err)
+{
+  if (!s)
+    return STORE_ERR;
+  int r = sqlite3_step(s);
+  return r == SQLITE_ROW ? STORE_OK : r == SQLITE_DONE ? STORE_NOT_FOUND : db_err(err, db, what);
+}
+
 /* ---- writer transactions */
 
 /* Takes the writer and begins a transaction. durable: the commit must survive a power loss
@@ -507,12 +528,9 @@ static void sq_close(struct store *base);
 int store_sqlite_open(struct store **out, const char *path, int sync_full, struct sim_err *err)
 {
   *out = NULL;
-  struct sq *st = calloc(1, sizeof *st);
+  struct sq *st = store_backend_new(sizeof *st, &sq_ops);
   if (!st)
     return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  st->base.ops = &sq_ops;
-  st->base.be = st;
-  st->base.lease_ms = STORE_LEASE_DEFAULT_MS;
   st->path = strdup(path);
   st->sync_full = sync_full;
   pthread_mutex_init(&st->wlock, NULL);
@@ -605,14 +623,10 @@ static int sq_checkpoint(struct store *base, int truncate)
 
 static int sq_ping(struct store *base)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_PING, NULL);
-  int rc = s && sqlite3_step(s) == SQLITE_ROW ? STORE_OK : STORE_ERR;
-  done(s);
-  reader_put(st, c);
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_PING, NULL, NULL);
+  int rc = row1(s, NULL, "ping", NULL) == STORE_OK ? STORE_OK : STORE_ERR;
+  rend(base->be, c, s);
   return rc;
 }
 
@@ -718,31 +732,6 @@ static void job_from_row(sqlite3_stmt *s, struct store_job *j)
   copy_col(j->etag, sizeof j->etag, s, 13);
 }
 
-void store_job_clear(struct store_job *job)
-{
-  if (!job)
-    return;
-  free(job->message);
-  free(job->tags);
-  job->message = job->tags = NULL;
-}
-
-void store_claim_clear(struct store_claim *c)
-{
-  if (!c)
-    return;
-  free(c->inputs);
-  c->inputs = NULL;
-}
-
-void store_case_claim_clear(struct store_case_claim *c)
-{
-  if (!c)
-    return;
-  free(c->inputs);
-  c->inputs = NULL;
-}
-
 static int sq_recover(struct store *base, int max_attempts, int *requeued, int *failed,
                   struct sim_err *err)
 {
@@ -755,7 +744,7 @@ static int sq_recover(struct store *base, int max_attempts, int *requeued, int *
   sqlite3_stmt *f = NULL, *r = NULL;
   char problem[512];
   snprintf(problem, sizeof problem,
-           "{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\","
+           "{\"type\":\"" API_PROBLEM_URN "abandoned\",\"title\":\"Job abandoned\","
            "\"status\":500,\"error\":\"abandoned\",\"detail\":\"the server stopped while the "
            "job was running, %d times (the maximum of attempts)\"}",
            max_attempts);
@@ -841,18 +830,14 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct sim_e
       return db_err(err, st->writer.db, "insert tag");
   }
   if (in->sub_success || in->sub_progress || in->sub_failed) {
-    sqlite3_stmt *q = NULL;
-    if (sqlite3_prepare_v2(st->writer.db,
-                           "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, "
-                           "failed_uri) VALUES (?1, ?2, ?3, ?4)",
-                           -1, &q, NULL) != SQLITE_OK)
-      return db_err(err, st->writer.db, "prepare subscriber");
-    sqlite3_bind_text(q, 1, in->id, -1, SQLITE_STATIC);
-    sqlite3_bind_text(q, 2, in->sub_success, -1, SQLITE_STATIC);
-    sqlite3_bind_text(q, 3, in->sub_progress, -1, SQLITE_STATIC);
-    sqlite3_bind_text(q, 4, in->sub_failed, -1, SQLITE_STATIC);
-    r = sqlite3_step(q);
-    sqlite3_finalize(q);
+    if (!(s = stmt(&st->writer, W_SUB_INSERT, err)))
+      return -1;
+    sqlite3_bind_text(s, 1, in->id, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 2, in->sub_success, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 3, in->sub_progress, -1, SQLITE_STATIC);
+    sqlite3_bind_text(s, 4, in->sub_failed, -1, SQLITE_STATIC);
+    r = sqlite3_step(s);
+    done(s);
     if (r != SQLITE_DONE)
       return db_err(err, st->writer.db, "insert subscriber");
   }
@@ -883,67 +868,71 @@ static int sq_insert_batch(struct store *base, struct store_insert *in, int n,
 static int sq_job_get(struct store *base, const char *id, struct store_job *out,
                       struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_JOB_GET, err);
-  if (!s)
-    goto out;
-  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-  int r = sqlite3_step(s);
-  if (r == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_JOB_GET, id, err);
+  int rc = row1(s, c ? c->db : NULL, "get job", err);
+  if (rc == STORE_OK)
     job_from_row(s, out);
-    rc = STORE_OK;
-  } else if (r == SQLITE_DONE) {
-    rc = STORE_NOT_FOUND;
-  } else {
-    db_err(err, c->db, "get job");
-  }
-out:
-  done(s);
-  reader_put(st, c);
+  rend(base->be, c, s);
   return rc;
+}
+
+/* A claim on the writer in a transaction of its own: out (size bytes) zeroed, q (now ?1, lease
+ * ?2 ms) takes at most one row, read into out by take(st, s, out, err) (STORE_OK, or STORE_ERR
+ * with err filled); STORE_NOT_FOUND when q took none; STORE_ERR (err filled, what the claim),
+ * and then take(st, NULL, out, NULL) frees what it had read. */
+typedef int (*take_fn)(struct sq *st, sqlite3_stmt *s, void *out, struct sim_err *err);
+static int wclaim(struct sq *st, int q, int64_t now, take_fn take, void *out, size_t size,
+                  const char *what, struct sim_err *err)
+{
+  memset(out, 0, size);
+  if (wbegin(st, 0, err) != STORE_OK)
+    return STORE_ERR;
+  int rc = STORE_ERR, took = 0;
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (s) {
+    sqlite3_bind_int64(s, 1, now);
+    sqlite3_bind_int64(s, 2, st->base.lease_ms);
+    int r = sqlite3_step(s);
+    if (r == SQLITE_ROW) {
+      rc = take(st, s, out, err);
+      took = 1;
+      r = sqlite3_step(s); /* runs the statement to completion */
+    } else if (r == SQLITE_DONE) {
+      rc = STORE_NOT_FOUND;
+    }
+    if (r != SQLITE_DONE)
+      rc = db_err(err, st->writer.db, what);
+  }
+  done(s);
+  if (wend(st, rc >= 0, err) != STORE_OK)
+    rc = STORE_ERR;
+  if (rc != STORE_OK && took)
+    take(st, NULL, out, NULL);
+  return rc;
+}
+
+static int take_job(struct sq *st, sqlite3_stmt *s, void *p, struct sim_err *err)
+{
+  struct store_claim *out = p;
+  (void)st;
+  if (!s) {
+    store_claim_clear(out);
+    return STORE_ERR;
+  }
+  out->seq = sqlite3_column_int64(s, 0);
+  copy_col(out->id, sizeof out->id, s, 1);
+  copy_col(out->process, sizeof out->process, s, 2);
+  out->inputs = inputs_col(s, 3);
+  out->attempts = sqlite3_column_int(s, 4);
+  out->token = out->attempts;
+  return out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
 }
 
 static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out,
                         struct sim_err *err)
 {
-  struct sq *st = base->be;
-  memset(out, 0, sizeof *out);
-  if (wbegin(st, 0, err) != 0)
-    return STORE_ERR;
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(&st->writer, W_CLAIM, err);
-  if (!s)
-    goto out;
-  sqlite3_bind_int64(s, 1, now);
-  sqlite3_bind_int64(s, 2, base->lease_ms);
-  int r = sqlite3_step(s);
-  if (r == SQLITE_ROW) {
-    out->seq = sqlite3_column_int64(s, 0);
-    copy_col(out->id, sizeof out->id, s, 1);
-    copy_col(out->process, sizeof out->process, s, 2);
-    out->inputs = inputs_col(s, 3);
-    out->attempts = sqlite3_column_int(s, 4);
-    out->token = out->attempts;
-    rc = out->inputs ? STORE_OK : STORE_ERR;
-    r = sqlite3_step(s); /* runs the statement to completion */
-  } else if (r == SQLITE_DONE) {
-    rc = STORE_NOT_FOUND;
-  }
-  if (r != SQLITE_DONE) {
-    db_err(err, st->writer.db, "claim");
-    rc = STORE_ERR;
-  }
-out:
-  done(s);
-  if (wend(st, rc >= 0, err) != 0) {
-    store_claim_clear(out);
-    return STORE_ERR;
-  }
-  return rc;
+  return wclaim(base->be, W_CLAIM, now, take_job, out, sizeof *out, "claim", err);
 }
 
 /* A fenced write's changes as a store_rc: STORE_OK written, STORE_REFUSED refused. */
@@ -952,139 +941,101 @@ static int fenced(int changes)
   return changes < 0 ? STORE_ERR : changes > 0 ? STORE_OK : STORE_REFUSED;
 }
 
-/* One-statement write in its own transaction; binds via the callback. Returns changes or -1. */
-static int wexec(struct sq *st, int durable, int q,
-                 void (*bind)(sqlite3_stmt *, const void *), const void *args,
-                 struct sim_err *err)
+/* ---- typed statement parameters: PRM(PI(seq), PS(text), PB(bytes, n), ...) binds ?1, ?2, ...
+ * in that order (an integer, a text or NULL, a blob); a statement ignores those it does not name */
+struct pv {
+  char t;        /* 'i', 's', 'b'; 0 ends the list */
+  int64_t i;     /* 'i' */
+  const void *p; /* 's' (NUL-terminated, NULL = SQL NULL), 'b' */
+  size_t len;    /* 'b' */
+};
+#define PI(x) {.t = 'i', .i = (int64_t)(x)}
+#define PS(x) {.t = 's', .p = (x)}
+#define PB(x, n) {.t = 'b', .p = (x), .len = (n)}
+#define PRM(...) ((const struct pv[]){__VA_ARGS__, {0}})
+
+static void bind_pv(sqlite3_stmt *s, const struct pv *v)
 {
-  if (wbegin(st, durable, err) != 0)
-    return -1;
-  int changes = -1;
-  sqlite3_stmt *s = stmt(&st->writer, q, err);
-  if (s) {
-    bind(s, args);
-    if (sqlite3_step(s) == SQLITE_DONE)
-      changes = sqlite3_changes(st->writer.db);
+  for (int k = 1; v->t; v++, k++) {
+    if (v->t == 'i')
+      sqlite3_bind_int64(s, k, v->i);
+    else if (v->t == 's')
+      sqlite3_bind_text(s, k, v->p, -1, SQLITE_STATIC);
     else
-      db_err(err, st->writer.db, "write");
+      sqlite3_bind_blob64(s, k, v->p, v->len, SQLITE_STATIC);
   }
-  done(s);
-  if (wend(st, changes >= 0, err) != 0)
-    return -1;
-  return changes;
 }
 
-struct args {
-  int64_t seq, now, token;
-  int64_t n;
-  const char *id; /* a jobID or parameter set id */
-  const char *a, *b, *c;
-  const void *blob;
-  size_t blob_len;
-};
-
-static void bind_progress(sqlite3_stmt *s, const void *p)
+/* Runs q on the writer, bound to v, inside the open transaction: the rows it changed (a write)
+ * or its first column (a SELECT count(*)), or -1 with err filled. */
+static int wrun(struct sq *st, int q, const struct pv *v, struct sim_err *err)
 {
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->n);
-  sqlite3_bind_int64(s, 3, a->now);
-  sqlite3_bind_int64(s, 4, a->token);
+  sqlite3_stmt *s = stmt(&st->writer, q, err);
+  if (!s)
+    return -1;
+  bind_pv(s, v);
+  int r = sqlite3_step(s), n = -1;
+  if (r == SQLITE_DONE)
+    n = sqlite3_changes(st->writer.db);
+  else if (r == SQLITE_ROW)
+    n = sqlite3_column_int(s, 0);
+  else
+    db_err(err, st->writer.db, "write");
+  done(s);
+  return n;
+}
+
+/* One-statement write (bound to v) in its own transaction. Returns changes or -1. */
+static int wexec(struct sq *st, int durable, int q, const struct pv *v, struct sim_err *err)
+{
+  if (wbegin(st, durable, err) != STORE_OK)
+    return -1;
+  int n = wrun(st, q, v, err);
+  return wend(st, n >= 0, err) != STORE_OK ? -1 : n;
 }
 
 static int sq_job_progress(struct store *base, int64_t seq, int64_t token, int percent, int64_t now)
 {
-  struct sq *st = base->be;
-  struct args a = {.seq = seq, .token = token, .now = now, .n = percent};
-  return wexec(st, 0, W_PROGRESS, bind_progress, &a, NULL) < 0 ? STORE_ERR : STORE_OK;
+  int n = wexec(base->be, 0, W_PROGRESS, PRM(PI(seq), PI(percent), PI(now), PI(token)), NULL);
+  return n < 0 ? STORE_ERR : STORE_OK;
 }
 
 /* An outcome write, idempotent for the lease holder: q (fenced by the token) in a write
  * transaction; when it changed nothing, q_landed (the same parameters) says whether the same
  * outcome is stored under the same token already (an earlier try whose reply was lost: 1,
  * success) or not (0: refused). Returns that, or -1. */
-static int wexec_landed(struct sq *st, int q, int q_landed,
-                        void (*bind)(sqlite3_stmt *, const void *), const void *args,
+static int wexec_landed(struct sq *st, int q, int q_landed, const struct pv *v,
                         struct sim_err *err)
 {
-  if (wbegin(st, 0, err) != 0)
+  if (wbegin(st, 0, err) != STORE_OK)
     return -1;
-  int n = -1;
-  sqlite3_stmt *s = stmt(&st->writer, q, err);
-  if (s) {
-    bind(s, args);
-    if (sqlite3_step(s) == SQLITE_DONE)
-      n = sqlite3_changes(st->writer.db);
-    else
-      db_err(err, st->writer.db, "write");
-  }
-  done(s);
-  if (n == 0 && (s = stmt(&st->writer, q_landed, err)) != NULL) {
-    bind(s, args);
-    if (sqlite3_step(s) == SQLITE_ROW)
-      n = sqlite3_column_int(s, 0) > 0;
-    else
-      n = db_err(err, st->writer.db, "write");
-    done(s);
-  }
-  if (wend(st, n >= 0, err) != 0)
-    return -1;
-  return n;
-}
-
-static void bind_succeed(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->now);
-  sqlite3_bind_blob64(s, 3, a->blob, a->blob_len, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 4, a->n);
-  sqlite3_bind_text(s, 5, a->a, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 6, a->token);
+  int n = wrun(st, q, v, err);
+  if (n == 0 && (n = wrun(st, q_landed, v, err)) > 0)
+    n = 1;
+  return wend(st, n >= 0, err) != STORE_OK ? -1 : n;
 }
 
 static int sq_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
                           size_t gz_len, size_t raw_len, const char *etag, int64_t now,
                           struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct args a = {.seq = seq, .token = token, .now = now, .blob = gz, .blob_len = gz_len,
-                   .n = (int64_t)raw_len, .a = etag};
-  return fenced(wexec_landed(st, W_SUCCEED, W_SUCCEED_LANDED, bind_succeed, &a, err));
-}
-
-static void bind_fail(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->now);
-  sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 4, a->b, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 5, a->token);
+  return fenced(wexec_landed(base->be, W_SUCCEED, W_SUCCEED_LANDED,
+                             PRM(PI(seq), PI(now), PB(gz, gz_len), PI(raw_len), PS(etag),
+                                 PI(token)),
+                             err));
 }
 
 static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
                        const char *message, int64_t now, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct args a = {.seq = seq, .token = token, .now = now, .a = problem, .b = message};
-  return fenced(wexec_landed(st, W_FAIL, W_FAIL_LANDED, bind_fail, &a, err));
-}
-
-static void bind_requeue(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->now);
-  sqlite3_bind_int64(s, 3, a->token);
+  return fenced(wexec_landed(base->be, W_FAIL, W_FAIL_LANDED,
+                             PRM(PI(seq), PI(now), PS(problem), PS(message), PI(token)), err));
 }
 
 static int sq_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
                           struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct args a = {.seq = seq, .token = token, .now = now};
-  return fenced(wexec(st, 0, W_REQUEUE, bind_requeue, &a, err));
+  return fenced(wexec(base->be, 0, W_REQUEUE, PRM(PI(seq), PI(now), PI(token)), err));
 }
 
 static int sq_job_dismiss(struct store *base, const char *id, int64_t now, int *prev,
@@ -1131,45 +1082,23 @@ out:
   return rc;
 }
 
-void store_result_clear(struct store_result *r)
-{
-  if (!r)
-    return;
-  free(r->gz);
-  free(r->problem);
-  r->gz = NULL;
-  r->problem = NULL;
-}
-
 /* bytes 0: everything but the gzip bytes (store_result_meta) */
 static int result_read(struct sq *st, const char *id, int bytes, struct store_result *out,
                        struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, bytes ? Q_RESULT_GET : Q_RESULT_META, err);
-  if (!s)
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(st, &c, bytes ? Q_RESULT_GET : Q_RESULT_META, id, err);
+  int rc = row1(s, c ? c->db : NULL, "get result", err);
+  if (rc != STORE_OK)
     goto out;
-  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-  int r = sqlite3_step(s);
-  if (r == SQLITE_DONE) {
-    rc = STORE_NOT_FOUND;
-    goto out;
-  }
-  if (r != SQLITE_ROW) {
-    db_err(err, c->db, "get result");
-    goto out;
-  }
   out->status = store_status_parse((const char *)sqlite3_column_text(s, 0));
   const void *blob = sqlite3_column_blob(s, 1);
   int n = sqlite3_column_bytes(s, 1);
   if (blob && n > 0) {
     out->gz = malloc((size_t)n);
     if (!out->gz) {
-      sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
       goto out;
     }
     memcpy(out->gz, blob, (size_t)n);
@@ -1179,10 +1108,8 @@ static int result_read(struct sq *st, const char *id, int bytes, struct store_re
   copy_col(out->etag, sizeof out->etag, s, 3);
   out->problem = dup_col(s, 4);
   copy_col(out->process, sizeof out->process, s, 5);
-  rc = STORE_OK;
 out:
-  done(s);
-  reader_put(st, c);
+  rend(st, c, s);
   if (rc < 0)
     store_result_clear(out);
   return rc;
@@ -1201,32 +1128,20 @@ static int sq_result_meta(struct store *base, const char *id, struct store_resul
 }
 
 static int sq_job_inputs(struct store *base, const char *id, char **process, char **inputs,
-                     struct sim_err *err)
+                         struct sim_err *err)
 {
-  struct sq *st = base->be;
   *process = *inputs = NULL;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_INPUTS_GET, err);
-  if (!s)
-    goto out;
-  sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-  int r = sqlite3_step(s);
-  if (r == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_INPUTS_GET, id, err);
+  int rc = row1(s, c ? c->db : NULL, "get inputs", err);
+  if (rc == STORE_OK) {
     *process = dup_col(s, 0);
     *inputs = inputs_col(s, 1);
-    rc = (*process && *inputs) ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  } else if (r == SQLITE_DONE) {
-    rc = STORE_NOT_FOUND;
-  } else {
-    db_err(err, c->db, "get inputs");
+    if (!*process || !*inputs)
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
-out:
-  done(s);
-  reader_put(st, c);
-  if (rc != 0) {
+  rend(base->be, c, s);
+  if (rc != STORE_OK) {
     free(*process);
     free(*inputs);
     *process = *inputs = NULL;
@@ -1236,45 +1151,27 @@ out:
 
 static int sq_counts(struct store *base, int64_t counts[STORE_NSTATUS])
 {
-  struct sq *st = base->be;
   memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
-  struct conn *c = reader_get(st);
-  if (!c)
-    return STORE_ERR;
-  int rc = STORE_ERR, r;
-  sqlite3_stmt *s = stmt(c, Q_COUNTS, NULL);
-  if (!s)
-    goto out;
-  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_COUNTS, NULL, NULL);
+  int r = SQLITE_ERROR;
+  while (s && (r = sqlite3_step(s)) == SQLITE_ROW) {
     int k = store_status_parse((const char *)sqlite3_column_text(s, 0));
     if (k >= 0)
       counts[k] = sqlite3_column_int64(s, 1);
   }
-  rc = r == SQLITE_DONE ? STORE_OK : STORE_ERR;
-out:
-  done(s);
-  reader_put(st, c);
-  return rc;
+  rend(base->be, c, s);
+  return r == SQLITE_DONE ? STORE_OK : STORE_ERR;
 }
 
 /* ---- parameter sets */
 
-static void bind_pset(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_text(s, 1, a->id, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 2, a->a, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 3, a->b, -1, SQLITE_STATIC);
-  sqlite3_bind_text(s, 4, a->c, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 5, a->now);
-}
-
 static int sq_pset_insert(struct store *base, const char *id, const char *kind, const char *name,
                       const char *values, int64_t now, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct args a = {.id = id, .a = kind, .b = name, .c = values, .now = now};
-  return wexec(st, 1, W_PSET_INSERT, bind_pset, &a, err) == 1 ? STORE_OK : STORE_ERR;
+  int n = wexec(base->be, 1, W_PSET_INSERT, PRM(PS(id), PS(kind), PS(name), PS(values), PI(now)),
+                err);
+  return n == 1 ? STORE_OK : STORE_ERR;
 }
 
 static json_t *pset_from_row(sqlite3_stmt *s)
@@ -1288,69 +1185,44 @@ static json_t *pset_from_row(sqlite3_stmt *s)
 
 static int sq_pset_get(struct store *base, const char *id, json_t **out, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_PSET_GET, err);
-  if (s) {
-    sqlite3_bind_text(s, 1, id, -1, SQLITE_STATIC);
-    int r = sqlite3_step(s);
-    if (r == SQLITE_ROW) {
-      *out = pset_from_row(s);
-      rc = *out ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-    } else if (r == SQLITE_DONE) {
-      rc = STORE_NOT_FOUND;
-    } else {
-      db_err(err, c->db, "get parameter set");
-    }
-  }
-  done(s);
-  reader_put(st, c);
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_PSET_GET, id, err);
+  int rc = row1(s, c ? c->db : NULL, "get parameter set", err);
+  if (rc == STORE_OK && !(*out = pset_from_row(s)))
+    rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+  rend(base->be, c, s);
   return rc;
 }
 
 static int sq_pset_list(struct store *base, json_t **out, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  json_t *arr = json_array();
-  sqlite3_stmt *s = stmt(c, Q_PSET_LIST, err);
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_PSET_LIST, NULL, err);
+  json_t *arr = s ? json_array() : NULL;
   int r = SQLITE_ERROR;
-  if (s && arr)
-    while ((r = sqlite3_step(s)) == SQLITE_ROW)
-      json_array_append_new(arr, pset_from_row(s));
+  while (arr && (r = sqlite3_step(s)) == SQLITE_ROW)
+    json_array_append_new(arr, pset_from_row(s));
   if (r != SQLITE_DONE) {
-    if (s)
+    if (arr)
       db_err(err, c->db, "list parameter sets");
     json_decref(arr);
     arr = NULL;
   }
-  done(s);
-  reader_put(st, c);
+  rend(base->be, c, s);
   *out = arr;
   return arr ? STORE_OK : STORE_ERR;
 }
 
-static void bind_id(sqlite3_stmt *s, const void *p)
-{
-  sqlite3_bind_text(s, 1, (const char *)p, -1, SQLITE_STATIC);
-}
-
 static int sq_pset_delete(struct store *base, const char *id, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  int n = wexec(st, 1, W_PSET_DELETE, bind_id, id, err);
+  int n = wexec(base->be, 1, W_PSET_DELETE, PRM(PS(id)), err);
   return n < 0 ? -1 : n == 0 ? 1 : 0;
 }
 
 /* ---- the OGC job list: filters and paging in SQL (store_job_query)
  *
- * Fixed statements (Q_JOBQ0_DESC.., four variants of five) share the filter clause JOBQ_WHERE;
- * every value is bound; jobq() picks the variant whose index leads.
+ * Fixed statements (Q_JOBQ.., JOBQ_VARIANTS variants of JOBQ_N: JOBQ_SQL) share the filter
+ * clause JOBQ_WHERE; every value is bound; jobq() picks the variant whose index leads.
  * Indexes (schema/002_job_list.sql): jobs_status_seq (status), jobs_process (process),
  * jobs_created (datetime), job_tags' primary key (tag); the page itself walks seq, the primary
  * key, from the cursor. */
@@ -1358,17 +1230,7 @@ static int sq_pset_delete(struct store *base, const char *id, struct sim_err *er
 /* Binds the filter (?1..?7) and the statuses / processes as JSON arrays (their text in js). */
 static int bind_filter(sqlite3_stmt *s, const struct store_job_filter *f, char **js)
 {
-  json_t *st = json_array(), *pr = json_array();
-  for (int i = 0; i < 5; i++)
-    if (!f->status_mask || (f->status_mask & (1u << i)))
-      json_array_append_new(st, json_string(store_status_name(i)));
-  for (int i = 0; i < f->n_process; i++)
-    json_array_append_new(pr, json_string(f->process[i]));
-  js[0] = json_dumps(st, JSON_COMPACT);
-  js[1] = json_dumps(pr, JSON_COMPACT);
-  json_decref(st);
-  json_decref(pr);
-  if (!js[0] || !js[1])
+  if (store_filter_json(f, js) != 0)
     return -1;
   sqlite3_bind_text(s, 1, js[0], -1, SQLITE_STATIC);
   sqlite3_bind_text(s, 2, js[1], -1, SQLITE_STATIC);
@@ -1396,7 +1258,7 @@ static int jobq(const struct store_job_filter *f, int k)
           : f->has_created_min || f->has_created_max     ? 2
           : status                                       ? 0
                                                          : 3;
-  return Q_JOBQ0_DESC + JOBQ_N * v + k;
+  return Q_JOBQ + JOBQ_N * v + k;
 }
 
 /* One integer from a JOBQ_COUNT / _OLDER / _NEWER statement (seq bound v for the last two). */
@@ -1516,116 +1378,45 @@ out:
   return rc;
 }
 
-/* ---- callbacks: subscriptions and deliveries (schema/003_callbacks.sql)
- *
- * Read by the sender thread only (server/srv_callback.c); statements are literals prepared per
- * call (the sender polls a few times a second, so preparing costs nothing that matters). */
-
-void store_watch_clear(struct store_watch *w)
-{
-  free(w->success_uri);
-  free(w->in_progress_uri);
-  free(w->failed_uri);
-  memset(w, 0, sizeof *w);
-}
+/* ---- callbacks: subscriptions and deliveries (schema/003_callbacks.sql), read and written by
+ * the sender thread only (server/srv_callback.c) */
 
 static int sq_cb_watching(struct store *base, struct store_watch *out, int max, int *n,
-                      struct sim_err *err)
+                          struct sim_err *err)
 {
-  struct sq *st = base->be;
   *n = 0;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  sqlite3_stmt *s = NULL;
-  int rc = STORE_ERR;
-  if (sqlite3_prepare_v2(c->db,
-                         "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
-                         "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
-                         "j.id = s.job_id WHERE s.watching = 1 ORDER BY j.seq LIMIT ?1",
-                         -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, c->db, "prepare watching");
-    goto out;
-  }
-  sqlite3_bind_int(s, 1, max);
-  int r;
-  while (*n < max && (r = sqlite3_step(s)) == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_CB_WATCHING, NULL, err);
+  if (s)
+    sqlite3_bind_int(s, 1, max);
+  while (s && *n < max && sqlite3_step(s) == SQLITE_ROW) {
     struct store_watch *w = &out[(*n)++];
-    memset(w, 0, sizeof *w);
+    *w = (struct store_watch){
+        .status = store_status_parse((const char *)sqlite3_column_text(s, 1)),
+        .progress = sqlite3_column_int(s, 2), .last_decile = sqlite3_column_int(s, 3),
+        .success_uri = dup_col(s, 4), .in_progress_uri = dup_col(s, 5),
+        .failed_uri = dup_col(s, 6)};
     copy_col(w->job_id, sizeof w->job_id, s, 0);
-    w->status = store_status_parse((const char *)sqlite3_column_text(s, 1));
-    w->progress = sqlite3_column_int(s, 2);
-    w->last_decile = sqlite3_column_int(s, 3);
-    w->success_uri = dup_col(s, 4);
-    w->in_progress_uri = dup_col(s, 5);
-    w->failed_uri = dup_col(s, 6);
   }
-  rc = STORE_OK;
-out:
-  sqlite3_finalize(s);
-  reader_put(st, c);
-  return rc;
+  rend(base->be, c, s);
+  return s ? STORE_OK : STORE_ERR;
 }
 
 static int sq_cb_queue(struct store *base, const char *job_id, const char *kind, const char *url,
-                   const char *body, int64_t now, int64_t deadline, int finish, int decile,
-                   struct sim_err *err)
+                       const char *body, int64_t now, int64_t deadline, int finish, int decile,
+                       struct sim_err *err)
 {
   struct sq *st = base->be;
-  if (wbegin(st, 1, err) != 0)
+  if (wbegin(st, 1, err) != STORE_OK)
     return STORE_ERR;
-  int ok = 0;
-  sqlite3_stmt *s = NULL;
-  /* the subscription first: the event is this process's only if it still watches (another
-   * process on the same file may have queued it) */
-  if (sqlite3_prepare_v2(st->writer.db,
-                         "UPDATE subscribers SET watching = CASE WHEN ?2 THEN 0 ELSE watching "
-                         "END, last_decile = CASE WHEN ?3 >= 0 THEN ?3 ELSE last_decile END "
-                         "WHERE job_id = ?1 AND watching = 1 AND (?3 < 0 OR last_decile < ?3)",
-                         -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, st->writer.db, "prepare subscriber update");
-    goto out;
-  }
-  sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
-  sqlite3_bind_int(s, 2, finish);
-  sqlite3_bind_int(s, 3, decile);
-  if (sqlite3_step(s) != SQLITE_DONE) {
-    db_err(err, st->writer.db, "update subscriber");
-    goto out;
-  }
-  int taken = sqlite3_changes(st->writer.db) > 0;
-  sqlite3_finalize(s);
-  s = NULL;
-  if (taken && url) {
-    if (sqlite3_prepare_v2(st->writer.db,
-                           "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
-                           "next_attempt) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?5)",
-                           -1, &s, NULL) != SQLITE_OK) {
-      db_err(err, st->writer.db, "prepare delivery");
-      goto out;
-    }
-    sqlite3_bind_text(s, 1, job_id, -1, SQLITE_STATIC);
-    sqlite3_bind_text(s, 2, kind, -1, SQLITE_STATIC);
-    sqlite3_bind_text(s, 3, url, -1, SQLITE_STATIC);
-    sqlite3_bind_text(s, 4, body ? body : "{}", -1, SQLITE_STATIC);
-    sqlite3_bind_int64(s, 5, now);
-    sqlite3_bind_int64(s, 6, deadline);
-    if (sqlite3_step(s) != SQLITE_DONE) {
-      db_err(err, st->writer.db, "insert delivery");
-      goto out;
-    }
-  }
-  ok = 1;
-out:
-  sqlite3_finalize(s);
-  return wend(st, ok, err) != 0 || !ok ? STORE_ERR : STORE_OK;
-}
-
-void store_delivery_clear(struct store_delivery *d)
-{
-  free(d->url);
-  free(d->body);
-  memset(d, 0, sizeof *d);
+  /* the subscription first: the event is this process's only if it still watches */
+  int taken = wrun(st, W_CB_SUBUPDATE, PRM(PS(job_id), PI(finish), PI(decile)), err);
+  int ok = taken >= 0 && (taken == 0 || !url ||
+                          wrun(st, W_CB_DELIVERY,
+                               PRM(PS(job_id), PS(kind), PS(url), PS(body ? body : "{}"),
+                                   PI(now), PI(deadline)),
+                               err) >= 0);
+  return wend(st, ok, err) != STORE_OK || !ok ? STORE_ERR : STORE_OK;
 }
 
 /* Claims due deliveries under the writer (store.h): next_attempt moves to now + lease_ms, the
@@ -1635,23 +1426,16 @@ static int sq_cb_due(struct store *base, int64_t now, int64_t lease_ms,
 {
   struct sq *st = base->be;
   *n = 0;
-  if (wbegin(st, 0, err) != 0)
+  if (wbegin(st, 0, err) != STORE_OK)
     return STORE_ERR;
-  sqlite3_stmt *s = NULL;
-  int ok = 0, r;
-  if (sqlite3_prepare_v2(st->writer.db,
-                         "UPDATE deliveries SET next_attempt = ?1 + ?3 WHERE seq IN (SELECT seq "
-                         "FROM deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
-                         "next_attempt, seq LIMIT ?2) RETURNING seq, job_id, kind, url, body, "
-                         "attempts, deadline, next_attempt",
-                         -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, st->writer.db, "prepare due");
-    goto out;
+  int r = SQLITE_ERROR;
+  sqlite3_stmt *s = stmt(&st->writer, W_CB_DUE, err);
+  if (s) {
+    sqlite3_bind_int64(s, 1, now);
+    sqlite3_bind_int(s, 2, max);
+    sqlite3_bind_int64(s, 3, lease_ms);
   }
-  sqlite3_bind_int64(s, 1, now);
-  sqlite3_bind_int(s, 2, max);
-  sqlite3_bind_int64(s, 3, lease_ms);
-  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+  while (s && (r = sqlite3_step(s)) == SQLITE_ROW) {
     if (*n >= max)
       continue;
     struct store_delivery *d = &out[(*n)++];
@@ -1665,13 +1449,11 @@ static int sq_cb_due(struct store *base, int64_t now, int64_t lease_ms,
     d->deadline = sqlite3_column_int64(s, 6);
     d->token = sqlite3_column_int64(s, 7);
   }
-  if (r != SQLITE_DONE)
+  if (s && r != SQLITE_DONE)
     db_err(err, st->writer.db, "claim due deliveries");
-  else
-    ok = 1;
-out:
-  sqlite3_finalize(s);
-  if (wend(st, ok, err) != 0 || !ok) {
+  done(s);
+  int ok = r == SQLITE_DONE;
+  if (wend(st, ok, err) != STORE_OK || !ok) {
     for (int i = 0; i < *n; i++)
       store_delivery_clear(&out[i]);
     *n = 0;
@@ -1683,97 +1465,45 @@ out:
 static int sq_cb_done(struct store *base, int64_t seq, int64_t token, int outcome,
                       int64_t next_attempt, const char *error, int64_t now, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  if (wbegin(st, 0, err) != 0) /* an attempt lost in a crash is only made again */
-    return STORE_ERR;
-  sqlite3_stmt *s = NULL;
-  int changes = -1;
-  if (sqlite3_prepare_v2(st->writer.db,
-                         "UPDATE deliveries SET attempts = attempts + 1, last_error = ?3, "
-                         "state = CASE ?2 WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE "
-                         "'failed' END, next_attempt = CASE WHEN ?2 = 1 THEN ?4 ELSE "
-                         "next_attempt END, finished = CASE WHEN ?2 = 1 THEN NULL ELSE ?5 END, "
-                         "body = CASE WHEN ?2 = 0 THEN NULL ELSE body END WHERE seq = ?1 AND "
-                         "state = 'pending' AND next_attempt = ?6",
-                         -1, &s, NULL) != SQLITE_OK) {
-    db_err(err, st->writer.db, "prepare delivery update");
-    goto out;
-  }
-  sqlite3_bind_int64(s, 1, seq);
-  sqlite3_bind_int(s, 2, outcome);
-  if (error)
-    sqlite3_bind_text(s, 3, error, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 4, next_attempt);
-  sqlite3_bind_int64(s, 5, now);
-  sqlite3_bind_int64(s, 6, token);
-  if (sqlite3_step(s) != SQLITE_DONE)
-    db_err(err, st->writer.db, "update delivery");
-  else
-    changes = sqlite3_changes(st->writer.db);
-out:
-  sqlite3_finalize(s);
-  if (wend(st, changes >= 0, err) != 0)
-    return STORE_ERR;
-  return fenced(changes);
+  /* an attempt lost in a crash is only made again: not a durable write */
+  return fenced(wexec(base->be, 0, W_CB_DONE,
+                      PRM(PI(seq), PI(outcome), PS(error), PI(next_attempt), PI(now), PI(token)),
+                      err));
 }
 
 static int sq_cb_counts(struct store *base, int64_t counts[3])
 {
-  struct sq *st = base->be;
   counts[0] = counts[1] = counts[2] = 0;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return STORE_ERR;
-  sqlite3_stmt *s = NULL;
-  int rc = STORE_ERR;
-  if (sqlite3_prepare_v2(c->db, "SELECT state, count(*) FROM deliveries GROUP BY state", -1, &s,
-                         NULL) == SQLITE_OK) {
-    while (sqlite3_step(s) == SQLITE_ROW) {
-      const char *k = (const char *)sqlite3_column_text(s, 0);
-      int i = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
-      counts[i] = sqlite3_column_int64(s, 1);
-    }
-    rc = STORE_OK;
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_CB_COUNTS, NULL, NULL);
+  while (s && sqlite3_step(s) == SQLITE_ROW) {
+    const char *k = (const char *)sqlite3_column_text(s, 0);
+    int i = !strcmp(k, "pending") ? 0 : !strcmp(k, "delivered") ? 1 : 2;
+    counts[i] = sqlite3_column_int64(s, 1);
   }
-  sqlite3_finalize(s);
-  reader_put(st, c);
-  return rc;
+  rend(base->be, c, s);
+  return s ? STORE_OK : STORE_ERR;
 }
 
 /* ---- cases of a job (schema/004_job_cases.sql) */
 
-static void bind_case(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->n);
-  sqlite3_bind_text(s, 3, a->a, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 4, a->now);
-  sqlite3_bind_int64(s, 5, a->token);
-}
-
 static int sq_case_put(struct store *base, int64_t seq, int64_t token, size_t idx, const char *part,
                        int64_t now, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct args a = {.seq = seq, .token = token, .now = now, .n = (int64_t)idx, .a = part};
-  return fenced(wexec(st, 0, W_CASE_PUT, bind_case, &a, err));
+  return fenced(
+      wexec(base->be, 0, W_CASE_PUT, PRM(PI(seq), PI(idx), PS(part), PI(now), PI(token)), err));
 }
 
 static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *loaded,
-                    struct sim_err *err)
+                        struct sim_err *err)
 {
-  struct sq *st = base->be;
   *loaded = 0;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR, r;
-  sqlite3_stmt *s = stmt(c, Q_CASES_GET, err);
-  if (!s)
-    goto out;
-  sqlite3_bind_int64(s, 1, seq);
-  while ((r = sqlite3_step(s)) == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_CASES_GET, NULL, err);
+  int r = SQLITE_ERROR;
+  if (s)
+    sqlite3_bind_int64(s, 1, seq);
+  while (s && (r = sqlite3_step(s)) == SQLITE_ROW) {
     sqlite3_int64 idx = sqlite3_column_int64(s, 0);
     const char *text = (const char *)sqlite3_column_text(s, 1);
     if (idx < 0 || (size_t)idx >= json_array_size(parts) || !text)
@@ -1782,40 +1512,19 @@ static int sq_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
     if (part && json_array_set_new(parts, (size_t)idx, part) == 0)
       (*loaded)++;
   }
-  if (r != SQLITE_DONE) {
+  if (s && r != SQLITE_DONE)
     db_err(err, c->db, "get cases");
-    goto out;
-  }
-  rc = STORE_OK;
-out:
-  done(s);
-  reader_put(st, c);
-  return rc;
+  rend(base->be, c, s);
+  return r == SQLITE_DONE ? STORE_OK : STORE_ERR;
 }
 
 /* ---- leases (schema/005_leases.sql) */
 
-static void bind_heartbeat(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->token);
-  sqlite3_bind_int64(s, 3, a->now);
-}
-
 static int sq_job_heartbeat(struct store *base, int64_t seq, int64_t token, int64_t now,
                             struct sim_err *err)
 {
-  struct args a = {.seq = seq, .token = token, .now = now + base->lease_ms};
-  return fenced(wexec(base->be, 0, W_HEARTBEAT, bind_heartbeat, &a, err));
-}
-
-/* now ?1, max attempts ?2 (the case reaper's statements) */
-static void bind_reap(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->now);
-  sqlite3_bind_int64(s, 2, a->n);
+  return fenced(
+      wexec(base->be, 0, W_HEARTBEAT, PRM(PI(seq), PI(token), PI(now + base->lease_ms)), err));
 }
 
 static int sq_reap(struct store *base, int64_t now, int max_attempts, int *requeued, int *failed,
@@ -1854,39 +1563,12 @@ static int sq_wait_work(struct store *base, int timeout_ms)
 
 /* ---- case claims (schema/006_case_claims.sql; store.h) */
 
-/* Binds seq ?1, idx ?2, token ?3, text ?4, now ?5, text ?6 (struct args: seq, n, token, a,
- * now, b; a statement uses the ones it names). */
-static void bind_caseclaim(sqlite3_stmt *s, const void *p)
-{
-  const struct args *a = p;
-  sqlite3_bind_int64(s, 1, a->seq);
-  sqlite3_bind_int64(s, 2, a->n);
-  sqlite3_bind_int64(s, 3, a->token);
-  if (a->a)
-    sqlite3_bind_text(s, 4, a->a, -1, SQLITE_STATIC);
-  sqlite3_bind_int64(s, 5, a->now);
-  if (a->b)
-    sqlite3_bind_text(s, 6, a->b, -1, SQLITE_STATIC);
-}
-
 /* Runs q (bound by bind_caseclaim from a) on the writer inside an open transaction: changes,
  * or -1 with err filled. */
-static int wstep(struct sq *st, int q, const struct args *a, struct sim_err *err)
-{
-  sqlite3_stmt *s = stmt(&st->writer, q, err);
-  if (!s)
-    return -1;
-  bind_caseclaim(s, a);
-  int r = sqlite3_step(s), n = -1;
-  if (r == SQLITE_DONE)
-    n = sqlite3_changes(st->writer.db);
-  else if (r == SQLITE_ROW)
-    n = sqlite3_column_int(s, 0);
-  else
-    db_err(err, st->writer.db, "case claim");
-  done(s);
-  return n;
-}
+/* A case statement's parameters: seq ?1, idx ?2, token ?3, text ?4, now ?5, text ?6 (each
+ * statement uses the ones it names) */
+#define CASE_PRM(seq, idx, token, t4, now, t6)                                                 \
+  PRM(PI(seq), PI(idx), PI(token), PS(t4), PI(now), PS(t6))
 
 static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, size_t n,
                          int64_t now, int *opened, struct sim_err *err)
@@ -1894,62 +1576,47 @@ static int sq_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
   struct sq *st = base->be;
   if (wbegin(st, 0, err) != 0)
     return STORE_ERR;
-  struct args held = {.seq = seq, .n = job_token}; /* W_JOB_HELD: seq ?1, token ?2 */
-  struct args open = {.seq = seq, .n = (int64_t)n, .now = now};
-  int h = wstep(st, W_JOB_HELD, &held, err);
-  int k = h > 0 ? wstep(st, W_CASES_OPEN, &open, err) : 0;
+  int h = wrun(st, W_JOB_HELD, PRM(PI(seq), PI(job_token)), err);
+  int k = h > 0 ? wrun(st, W_CASES_OPEN, PRM(PI(seq), PI(n)), err) : 0;
   if (wend(st, h >= 0 && k >= 0, err) != 0 || h < 0 || k < 0)
     return STORE_ERR;
   *opened = k;
   return h > 0 ? STORE_OK : STORE_REFUSED;
 }
 
-static int sq_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
-                         struct sim_err *err)
+/* The claimed case (seq, idx, token) and its job's id, process, inputs and start. */
+static int take_case(struct sq *st, sqlite3_stmt *s, void *p, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  memset(out, 0, sizeof *out);
-  if (wbegin(st, 0, err) != 0)
-    return STORE_ERR;
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(&st->writer, W_CASE_CLAIM, err), *j = NULL;
-  if (!s)
-    goto out;
-  sqlite3_bind_int64(s, 1, now);
-  sqlite3_bind_int64(s, 2, base->lease_ms);
-  int r = sqlite3_step(s);
-  if (r == SQLITE_ROW) {
-    out->seq = sqlite3_column_int64(s, 0);
-    out->idx = (size_t)sqlite3_column_int64(s, 1);
-    out->token = sqlite3_column_int64(s, 2);
-    r = sqlite3_step(s); /* runs the statement to completion */
-    if (r == SQLITE_DONE && (j = stmt(&st->writer, W_CASE_JOB, err))) {
-      sqlite3_bind_int64(j, 1, out->seq);
-      if (sqlite3_step(j) == SQLITE_ROW) {
-        copy_col(out->id, sizeof out->id, j, 0);
-        copy_col(out->process, sizeof out->process, j, 1);
-        out->inputs = inputs_col(j, 2);
-        out->started = sqlite3_column_int64(j, 3);
-        rc = out->inputs ? STORE_OK : STORE_ERR;
-      }
-      if (rc != STORE_OK)
-        sim_err_set(err, SIM_E_INTERNAL, NULL, "database: the claimed case's job unreadable");
-    }
-  } else if (r == SQLITE_DONE) {
-    rc = STORE_NOT_FOUND;
-  }
-  if (r != SQLITE_DONE) {
-    db_err(err, st->writer.db, "claim a case");
-    rc = STORE_ERR;
-  }
-out:
-  done(s);
-  done(j);
-  if (wend(st, rc >= 0, err) != 0) {
+  struct store_case_claim *out = p;
+  if (!s) {
     store_case_claim_clear(out);
     return STORE_ERR;
   }
+  out->seq = sqlite3_column_int64(s, 0);
+  out->idx = (size_t)sqlite3_column_int64(s, 1);
+  out->token = sqlite3_column_int64(s, 2);
+  sqlite3_stmt *j = stmt(&st->writer, W_CASE_JOB, err);
+  if (!j)
+    return STORE_ERR;
+  int rc = STORE_ERR;
+  sqlite3_bind_int64(j, 1, out->seq);
+  if (sqlite3_step(j) == SQLITE_ROW) {
+    copy_col(out->id, sizeof out->id, j, 0);
+    copy_col(out->process, sizeof out->process, j, 1);
+    out->inputs = inputs_col(j, 2);
+    out->started = sqlite3_column_int64(j, 3);
+    rc = out->inputs ? STORE_OK : STORE_ERR;
+  }
+  done(j);
+  if (rc != STORE_OK)
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "database: the claimed case's job unreadable");
   return rc;
+}
+
+static int sq_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
+                         struct sim_err *err)
+{
+  return wclaim(base->be, W_CASE_CLAIM, now, take_case, out, sizeof *out, "claim a case", err);
 }
 
 static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
@@ -1957,17 +1624,17 @@ static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
                           int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
-  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now,
-                   .a = part ? part : problem ? problem : "{}", .b = message ? message : ""};
+  const struct pv *v = CASE_PRM(seq, idx, token, part ? part : problem ? problem : "{}", now,
+                                message ? message : "");
   if (wbegin(st, 0, err) != 0)
     return STORE_ERR;
   int n;
   if (part) {
-    n = wstep(st, W_CASE_DEL, &a, err);
-    if (n > 0 && wstep(st, W_CASE_PART, &a, err) < 0)
+    n = wrun(st, W_CASE_DEL, v, err);
+    if (n > 0 && wrun(st, W_CASE_PART, v, err) < 0)
       n = -1;
   } else {
-    n = wstep(st, W_CASE_FAILED, &a, err);
+    n = wrun(st, W_CASE_FAILED, v, err);
   }
   if (wend(st, n >= 0, err) != 0 || n < 0)
     return STORE_ERR;
@@ -1977,31 +1644,30 @@ static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
 static int sq_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
                              int64_t now, struct sim_err *err)
 {
-  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now + base->lease_ms};
-  return fenced(wexec(base->be, 0, W_CASE_BEAT, bind_caseclaim, &a, err));
+  return fenced(wexec(base->be, 0, W_CASE_BEAT,
+                      CASE_PRM(seq, idx, token, NULL, now + base->lease_ms, NULL), err));
 }
 
 static int sq_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
                            int64_t now, struct sim_err *err)
 {
-  struct args a = {.seq = seq, .n = (int64_t)idx, .token = token, .now = now};
-  return fenced(wexec(base->be, 0, W_CASE_RELEASE, bind_caseclaim, &a, err));
+  return fenced(wexec(base->be, 0, W_CASE_RELEASE, CASE_PRM(seq, idx, token, NULL, now, NULL),
+                      err));
 }
 
 static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
                           struct store_cases_state *out, struct sim_err *err)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return sim_err_set(err, SIM_E_INTERNAL, NULL, "database: no read connection");
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_CASES_STATE, err);
-  if (!s)
-    goto out;
-  sqlite3_bind_int64(s, 1, seq);
-  sqlite3_bind_int64(s, 2, job_token);
-  if (sqlite3_step(s) == SQLITE_ROW) {
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(base->be, &c, Q_CASES_STATE, NULL, err);
+  if (s) {
+    sqlite3_bind_int64(s, 1, seq);
+    sqlite3_bind_int64(s, 2, job_token);
+  }
+  int rc = row1(s, c ? c->db : NULL, "cases' state", err);
+  if (rc == STORE_NOT_FOUND) /* one row always */
+    rc = sim_err_set(err, SIM_E_INTERNAL, NULL, "database: cases' state: no row");
+  if (rc == STORE_OK) {
     out->held = sqlite3_column_int64(s, 0) > 0;
     out->done = (size_t)sqlite3_column_int64(s, 1);
     out->open = (size_t)sqlite3_column_int64(s, 2);
@@ -2013,22 +1679,17 @@ static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
       out->problem = dup_col(s, 6);
       out->message = dup_col(s, 7);
     }
-    rc = STORE_OK;
-  } else {
-    db_err(err, c->db, "cases' state");
   }
-out:
-  done(s);
-  reader_put(st, c);
+  rend(base->be, c, s);
   return rc;
 }
 
 static int sq_case_reap(struct store *base, int64_t now, int max_attempts, int *requeued,
                         int *abandoned, struct sim_err *err)
 {
-  struct args a = {.now = now, .n = max_attempts};
-  int ab = wexec(base->be, 0, W_CASE_ABANDON, bind_reap, &a, err);
-  int rq = ab < 0 ? -1 : wexec(base->be, 0, W_CASE_REQUEUE, bind_reap, &a, err);
+  const struct pv *v = PRM(PI(now), PI(max_attempts)); /* now ?1, max attempts ?2 */
+  int ab = wexec(base->be, 0, W_CASE_ABANDON, v, err);
+  int rq = ab < 0 ? -1 : wexec(base->be, 0, W_CASE_REQUEUE, v, err);
   if (rq < 0)
     return STORE_ERR;
   *requeued = rq;
@@ -2036,39 +1697,33 @@ static int sq_case_reap(struct store *base, int64_t now, int max_attempts, int *
   return STORE_OK;
 }
 
+/* The n integers of the one row of read statement q (no parameters) into v: STORE_OK or
+ * STORE_ERR. */
+static int read_ints(struct sq *st, int q, int64_t *v, int n)
+{
+  struct conn *c;
+  sqlite3_stmt *s = rbegin(st, &c, q, NULL, NULL);
+  int rc = row1(s, NULL, "read", NULL) == STORE_OK ? STORE_OK : STORE_ERR;
+  for (int i = 0; rc == STORE_OK && i < n; i++)
+    v[i] = sqlite3_column_int64(s, i);
+  rend(st, c, s);
+  return rc;
+}
+
 static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return STORE_ERR;
-  int rc = STORE_ERR;
-  sqlite3_stmt *s = stmt(c, Q_CLAIMABLE, NULL);
-  if (s && sqlite3_step(s) == SQLITE_ROW) {
-    *jobs = sqlite3_column_int64(s, 0);
-    *cases = sqlite3_column_int64(s, 1);
-    rc = STORE_OK;
+  int64_t v[2];
+  int rc = read_ints(base->be, Q_CLAIMABLE, v, 2);
+  if (rc == STORE_OK) {
+    *jobs = v[0];
+    *cases = v[1];
   }
-  done(s);
-  reader_put(st, c);
   return rc;
 }
 
 static int sq_queue_units(struct store *base, int64_t *units)
 {
-  struct sq *st = base->be;
-  struct conn *c = reader_get(st);
-  if (!c)
-    return -1;
-  int rc = -1;
-  sqlite3_stmt *s = stmt(c, Q_QUEUE_UNITS, NULL);
-  if (s && sqlite3_step(s) == SQLITE_ROW) {
-    *units = sqlite3_column_int64(s, 0);
-    rc = 0;
-  }
-  done(s);
-  reader_put(st, c);
-  return rc;
+  return read_ints(base->be, Q_QUEUE_UNITS, units, 1);
 }
 
 /* ---- retention */
@@ -2118,49 +1773,4 @@ static int sq_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   return rc;
 }
 
-static const struct store_ops sq_ops = {
-    .close = sq_close,
-    .checkpoint = sq_checkpoint,
-    .ping = sq_ping,
-    .writable = sq_writable,
-    .schema_version = sq_schema_version,
-    .recover = sq_recover,
-    .insert_prepare = sq_insert_prepare,
-    .insert_batch = sq_insert_batch,
-    .job_get = sq_job_get,
-    .job_query = sq_job_query,
-    .cb_watching = sq_cb_watching,
-    .cb_queue = sq_cb_queue,
-    .cb_due = sq_cb_due,
-    .cb_done = sq_cb_done,
-    .cb_counts = sq_cb_counts,
-    .job_claim = sq_job_claim,
-    .job_progress = sq_job_progress,
-    .job_succeed = sq_job_succeed,
-    .job_fail = sq_job_fail,
-    .job_requeue = sq_job_requeue,
-    .job_dismiss = sq_job_dismiss,
-    .result_get = sq_result_get,
-    .result_meta = sq_result_meta,
-    .job_inputs = sq_job_inputs,
-    .counts = sq_counts,
-    .case_put = sq_case_put,
-    .cases_get = sq_cases_get,
-    .pset_insert = sq_pset_insert,
-    .pset_get = sq_pset_get,
-    .pset_list = sq_pset_list,
-    .pset_delete = sq_pset_delete,
-    .job_heartbeat = sq_job_heartbeat,
-    .reap = sq_reap,
-    .wait_work = sq_wait_work,
-    .retain = sq_retain,
-    .cases_open = sq_cases_open,
-    .case_claim = sq_case_claim,
-    .case_finish = sq_case_finish,
-    .case_heartbeat = sq_case_heartbeat,
-    .case_release = sq_case_release,
-    .cases_state = sq_cases_state,
-    .case_reap = sq_case_reap,
-    .claimable = sq_claimable,
-    .queue_units = sq_queue_units,
-};
+static const struct store_ops sq_ops = {STORE_OPS_OF(sq), .insert_prepare = sq_insert_prepare};

@@ -3,8 +3,8 @@
  * (struct store_ops), each with the meaning and the return codes (enum store_rc) that store.h
  * states for the function of the same name. A backend allocates its state with a
  * struct store as the first member, sets ops and be (its own state), and is reached only
- * through store_dispatch.c. Backends: store.c (SQLite, a file path), store_pg.c (PostgreSQL,
- * a postgresql:// URI).
+ * through store_dispatch.c; what they share is in store_common.c. Backends: store.c (SQLite, a
+ * file path), store_pg.c (PostgreSQL, a postgresql:// URI).
  */
 #ifndef STORE_IMPL_H
 #define STORE_IMPL_H
@@ -45,10 +45,6 @@ struct store_ops {
                  const char *error, int64_t now, struct sim_err *err);
   int (*cb_counts)(struct store *st, int64_t counts[3]);
   int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
-  /* optional (NULL: store_dispatch.c loops over job_claim, job_succeed, job_fail) */
-  int (*job_claim_many)(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
-                        struct sim_err *err);
-  int (*job_outcomes)(struct store *st, struct store_outcome *o, int n, struct sim_err *err);
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err);
@@ -111,6 +107,34 @@ struct store {
   pthread_t qthread;
   atomic_ullong batches, batched; /* group commits and the inserts they held */
 };
+
+/* Every operation but the optional insert_prepare, bound to the backend's functions named
+ * P_<operation> (P: sq, pg), so that each backend's table lists none of them again. */
+#define STORE_OPS_OF(P)                                                                        \
+  .close = P##_close, .checkpoint = P##_checkpoint, .ping = P##_ping, .writable = P##_writable, \
+  .schema_version = P##_schema_version, .recover = P##_recover,                               \
+  .insert_batch = P##_insert_batch, .job_get = P##_job_get, .job_query = P##_job_query,        \
+  .cb_watching = P##_cb_watching, .cb_queue = P##_cb_queue, .cb_due = P##_cb_due,              \
+  .cb_done = P##_cb_done, .cb_counts = P##_cb_counts, .job_claim = P##_job_claim,              \
+  .job_progress = P##_job_progress, .job_succeed = P##_job_succeed, .job_fail = P##_job_fail,  \
+  .job_requeue = P##_job_requeue, .job_dismiss = P##_job_dismiss,                              \
+  .result_get = P##_result_get, .result_meta = P##_result_meta, .job_inputs = P##_job_inputs,  \
+  .counts = P##_counts, .case_put = P##_case_put, .cases_get = P##_cases_get,                  \
+  .pset_insert = P##_pset_insert, .pset_get = P##_pset_get, .pset_list = P##_pset_list,        \
+  .pset_delete = P##_pset_delete, .job_heartbeat = P##_job_heartbeat, .reap = P##_reap,        \
+  .wait_work = P##_wait_work, .retain = P##_retain, .cases_open = P##_cases_open,              \
+  .case_claim = P##_case_claim, .case_finish = P##_case_finish,                                \
+  .case_heartbeat = P##_case_heartbeat, .case_release = P##_case_release,                      \
+  .cases_state = P##_cases_state, .case_reap = P##_case_reap, .claimable = P##_claimable,       \
+  .queue_units = P##_queue_units
+
+/* What both backends share (store_common.c). A new backend state of size bytes (a struct
+ * store first) with ops, be and the default lease set, zeroed otherwise; NULL if out of
+ * memory. */
+void *store_backend_new(size_t size, const struct store_ops *ops);
+/* The job list's statuses and process ids as JSON arrays of names (js[0], js[1], malloc'd;
+ * every status when none is asked for): 0, or -1 out of memory (free both either way). */
+int store_filter_json(const struct store_job_filter *f, char *js[2]);
 
 /* Backends' constructors (same contract as store_open). */
 int store_sqlite_open(struct store **out, const char *path, int sync_full, struct sim_err *err);

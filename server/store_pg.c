@@ -29,6 +29,7 @@
  * The version lives in the table hsusim_schema; concurrent openers serialise on an advisory
  * lock, so one applies the migrations and the others see them done.
  */
+#include "api.h" /* API_PROBLEM_URN */
 #include "store_impl.h"
 
 #include <libpq-fe.h>
@@ -184,7 +185,6 @@ enum {
   W_TAG_INSERT,
   W_SUB_INSERT,
   W_CLAIM,
-  W_CLAIM_MANY,
   W_PROGRESS,
   W_SUCCEED,
   W_FAIL,
@@ -241,7 +241,7 @@ enum {
 
 /* The abandoned job's problem document (REAP_SET: with the job's attempts). */
 #define ABANDONED(why)                                                                         \
-  "'{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\",\"status\":500,"    \
+  "'{\"type\":\"" API_PROBLEM_URN "abandoned\",\"title\":\"Job abandoned\",\"status\":500,"  \
   "\"error\":\"abandoned\",\"detail\":\"" why ", ' || attempts || ' times (the maximum of "   \
   "attempts)\"}'"
 
@@ -278,17 +278,6 @@ static const char *const sql_text[Q_COUNT] = {
                 "$2::bigint WHERE seq = (SELECT seq FROM jobs WHERE status = 'accepted' ORDER BY "
                 "priority DESC, seq LIMIT 1 FOR UPDATE SKIP LOCKED) AND status = 'accepted' "
                 "RETURNING seq, id, process, inputs, attempts",
-    /* the same for up to $3 jobs: one statement, one commit; in claim order. The candidates
-     * in a MATERIALIZED CTE: as `seq IN (SELECT ... LIMIT $3 ...)` the planner may run the
-     * locking subquery more than once and claim more than $3 jobs (test_srv_store saw 5 of 5
-     * claimed when 3 were asked for) */
-    [W_CLAIM_MANY] = "WITH k AS MATERIALIZED (SELECT seq FROM jobs WHERE status = 'accepted' "
-                     "ORDER BY priority DESC, seq LIMIT $3 FOR UPDATE SKIP LOCKED), c AS (UPDATE "
-                     "jobs j SET status = 'running', started = $1, updated = $1, progress = 0, "
-                     "attempts = j.attempts + 1, message = 'running', leased_until = " DB_NOW_MS
-                     " + $2::bigint FROM k WHERE j.seq = k.seq AND j.status = 'accepted' "
-                     "RETURNING j.seq, j.id, j.process, j.inputs, j.attempts, j.priority) "
-                     "SELECT seq, id, process, inputs, attempts FROM c ORDER BY priority DESC, seq",
     [W_PROGRESS] = "UPDATE jobs SET progress = $2, updated = $3 WHERE seq = $1 AND status = "
                    "'running' AND attempts = $4 AND progress <> $2",
     /* outcomes, idempotent for the lease holder: 1 written now, or already stored by this
@@ -655,20 +644,28 @@ static int cmd(struct pgc *c, const char *sql, struct sim_err *err)
   return ok ? 0 : -1;
 }
 
-/* Runs q in its own (autocommit) transaction; returns the rows changed or -1. */
-static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct sim_err *err)
+/* Runs q on a connection borrowed for it (durable or relaxed pool): the result (PQclear it), or
+ * NULL with err filled. */
+static PGresult *run_once(struct pg *pg, int durable, int q, const struct prm *p,
+                          struct sim_err *err)
 {
   struct pgc *c = conn_get(pg, durable, err);
   if (!c)
-    return -1;
+    return NULL;
   PGresult *r = run(c, q, p, err);
-  int n = -1;
-  if (r) {
-    const char *t = PQcmdTuples(r);
-    n = t && *t ? atoi(t) : PQntuples(r);
-    PQclear(r);
-  }
   conn_put(pg, c, durable);
+  return r;
+}
+
+/* Runs q in its own (autocommit) transaction; returns the rows changed or -1. */
+static int exec1(struct pg *pg, int durable, int q, const struct prm *p, struct sim_err *err)
+{
+  PGresult *r = run_once(pg, durable, q, p, err);
+  if (!r)
+    return -1;
+  const char *t = PQcmdTuples(r);
+  int n = t && *t ? atoi(t) : PQntuples(r);
+  PQclear(r);
   return n;
 }
 
@@ -744,12 +741,9 @@ int store_pg_open(struct store **out, const char *uri, int sync_full, struct sim
 {
   (void)sync_full; /* durability of commits is the server's synchronous_commit */
   *out = NULL;
-  struct pg *pg = calloc(1, sizeof *pg);
+  struct pg *pg = store_backend_new(sizeof *pg, &pg_ops);
   if (!pg)
     return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  pg->base.ops = &pg_ops;
-  pg->base.be = pg;
-  pg->base.lease_ms = STORE_LEASE_DEFAULT_MS;
   pg->uri = strdup(uri);
   atomic_store(&pg->backoff, 50);
   pthread_mutex_init(&pg->plock, NULL);
@@ -839,17 +833,13 @@ static int reap_run(struct pg *pg, int q, int64_t now, int max_attempts, int *re
   struct prm p = {0};
   p_i(&p, now);
   p_i(&p, max_attempts);
-  struct pgc *c = conn_get(pg, 1, err);
-  if (!c)
+  PGresult *r = run_once(pg, 1, q, &p, err);
+  if (!r)
     return STORE_ERR;
-  PGresult *r = run(c, q, &p, err);
-  if (r) {
-    *failed = (int)col_i(r, 0, 0);
-    *requeued = (int)col_i(r, 0, 1);
-    PQclear(r);
-  }
-  conn_put(pg, c, 1);
-  return r ? STORE_OK : STORE_ERR;
+  *failed = (int)col_i(r, 0, 0);
+  *requeued = (int)col_i(r, 0, 1);
+  PQclear(r);
+  return STORE_OK;
 }
 
 static int pg_recover(struct store *base, int max_attempts, int *requeued, int *failed,
@@ -989,20 +979,54 @@ static int insert_one(struct pgc *c, const struct store_insert *in, struct sim_e
   return 0;
 }
 
+/* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
+static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct sim_err *err)
+{
+  return run_once(pg, 0, q, p, err);
+}
+
+/* Runs q (run_once) for at most one row: STORE_OK with it in *r (PQclear it), STORE_NOT_FOUND
+ * (no row, *r NULL), STORE_ERR (err filled, *r NULL). */
+static int run_row(struct pg *pg, int durable, int q, const struct prm *p, PGresult **r,
+                   struct sim_err *err)
+{
+  *r = run_once(pg, durable, q, p, err);
+  if (!*r)
+    return STORE_ERR;
+  if (PQntuples(*r) == 1)
+    return STORE_OK;
+  PQclear(*r);
+  *r = NULL;
+  return STORE_NOT_FOUND;
+}
+
+/* run_row of read statement q with id as $1. */
+static int read_id(struct pg *pg, int q, const char *id, PGresult **r, struct sim_err *err)
+{
+  struct prm p = {0};
+  p_s(&p, id);
+  return run_row(pg, 0, q, &p, r, err);
+}
+
+/* Read statement q with the integer v as $1 (read_q). */
+static PGresult *read_int(struct pg *pg, int q, int64_t v, struct sim_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, v);
+  return read_q(pg, q, &p, err);
+}
+
 /* Whether the job in is stored already with the same process and inputs: an insert whose COMMIT
  * landed but whose reply was lost (the link broke after it) is retried and hits the unique id;
  * that retry has succeeded, not failed (the job, its tags and its subscription were committed
  * in the one transaction). jobIDs are the server's UUIDs, so the same id with the same inputs is
  * this submission, never another one. */
-static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct sim_err *err);
 static int insert_landed(struct pg *pg, const struct store_insert *in)
 {
-  struct prm p = {0};
-  p_s(&p, in->id);
-  PGresult *r = read_q(pg, Q_INPUTS_GET, &p, NULL);
-  if (!r)
+  PGresult *r;
+  if (read_id(pg, Q_INPUTS_GET, in->id, &r, NULL) != STORE_OK)
     return 0;
-  int same = PQntuples(r) == 1 && !PQgetisnull(r, 0, 0) && !PQgetisnull(r, 0, 1) &&
+  int same = !PQgetisnull(r, 0, 0) && !PQgetisnull(r, 0, 1) &&
              !strcmp(PQgetvalue(r, 0, 0), in->process) && !strcmp(PQgetvalue(r, 0, 1), in->inputs);
   PQclear(r);
   return same;
@@ -1034,27 +1058,12 @@ static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
   return ok ? STORE_OK : STORE_ERR;
 }
 
-/* Runs read statement q and hands back its rows (PQclear them), or NULL with err filled. */
-static PGresult *read_q(struct pg *pg, int q, const struct prm *p, struct sim_err *err)
-{
-  struct pgc *c = conn_get(pg, 0, err);
-  if (!c)
-    return NULL;
-  PGresult *r = run(c, q, p, err);
-  conn_put(pg, c, 0);
-  return r;
-}
-
 static int pg_job_get(struct store *base, const char *id, struct store_job *out,
                       struct sim_err *err)
 {
-  struct prm p = {0};
-  p_s(&p, id);
-  PGresult *r = read_q(base->be, Q_JOB_GET, &p, err);
-  if (!r)
-    return STORE_ERR;
-  int rc = PQntuples(r) ? STORE_OK : STORE_NOT_FOUND;
-  if (rc == 0)
+  PGresult *r;
+  int rc = read_id(base->be, Q_JOB_GET, id, &r, err);
+  if (rc == STORE_OK)
     job_from_row(r, 0, out);
   PQclear(r);
   return rc;
@@ -1063,17 +1072,7 @@ static int pg_job_get(struct store *base, const char *id, struct store_job *out,
 /* The job list filter's parameters $1..$7 (status and process JSON texts kept in js). */
 static int filter_prm(struct prm *p, const struct store_job_filter *f, char **js)
 {
-  json_t *st = json_array(), *pr = json_array();
-  for (int i = 0; i < STORE_NSTATUS; i++)
-    if (!f->status_mask || (f->status_mask & (1u << i)))
-      json_array_append_new(st, json_string(store_status_name(i)));
-  for (int i = 0; i < f->n_process; i++)
-    json_array_append_new(pr, json_string(f->process[i]));
-  js[0] = json_dumps(st, JSON_COMPACT);
-  js[1] = json_dumps(pr, JSON_COMPACT);
-  json_decref(st);
-  json_decref(pr);
-  if (!js[0] || !js[1])
+  if (store_filter_json(f, js) != 0)
     return -1;
   p->n = 0;
   p_s(p, js[0]);
@@ -1188,15 +1187,9 @@ static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out
   struct prm p = {0};
   p_i(&p, now);
   p_i(&p, base->lease_ms);
-  struct pgc *c = conn_get(base->be, 1, err);
-  if (!c)
-    return STORE_ERR;
-  PGresult *r = run(c, W_CLAIM, &p, err);
-  conn_put(base->be, c, 1);
-  if (!r)
-    return STORE_ERR;
-  int rc = STORE_NOT_FOUND;
-  if (PQntuples(r) == 1) {
+  PGresult *r;
+  int rc = run_row(base->be, 1, W_CLAIM, &p, &r, err);
+  if (rc == STORE_OK) {
     out->seq = col_i(r, 0, 0);
     col_copy(out->id, sizeof out->id, r, 0, 1);
     col_copy(out->process, sizeof out->process, r, 0, 2);
@@ -1204,41 +1197,6 @@ static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out
     out->attempts = (int)col_i(r, 0, 4);
     out->token = out->attempts;
     rc = out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  }
-  PQclear(r);
-  return rc;
-}
-
-static int pg_job_claim_many(struct store *base, int64_t now, struct store_claim *out, int max,
-                             int *n, struct sim_err *err)
-{
-  struct prm p = {0};
-  p_i(&p, now);
-  p_i(&p, base->lease_ms);
-  p_i(&p, max);
-  struct pgc *c = conn_get(base->be, 1, err);
-  if (!c)
-    return STORE_ERR;
-  PGresult *r = run(c, W_CLAIM_MANY, &p, err);
-  conn_put(base->be, c, 1);
-  if (!r)
-    return STORE_ERR;
-  int rows = PQntuples(r), rc = rows > 0 ? STORE_OK : STORE_NOT_FOUND;
-  for (int i = 0; i < rows && i < max; i++) {
-    struct store_claim *o = &out[i];
-    memset(o, 0, sizeof *o);
-    o->seq = col_i(r, i, 0);
-    col_copy(o->id, sizeof o->id, r, i, 1);
-    col_copy(o->process, sizeof o->process, r, i, 2);
-    o->inputs = col_dup(r, i, 3);
-    o->attempts = (int)col_i(r, i, 4);
-    o->token = o->attempts;
-    if (!o->inputs) { /* the rest of the claims stand: their leases expire, the reaper
-                       * re-queues them */
-      rc = *n > 0 ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-      break;
-    }
-    *n = i + 1;
   }
   PQclear(r);
   return rc;
@@ -1284,46 +1242,6 @@ static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const cha
   p_i(&p, token);
   int64_t n = exec_count(base->be, 1, W_FAIL, &p, 0, NULL, err);
   return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
-}
-
-/* n outcomes in one transaction: one durable commit (the cost a job's outcome is made of on a
- * loaded server) instead of n. */
-static int pg_job_outcomes(struct store *base, struct store_outcome *o, int n,
-                           struct sim_err *err)
-{
-  struct pg *pg = base->be;
-  struct pgc *c = conn_get(pg, 1, err);
-  if (!c)
-    return STORE_ERR;
-  int ok = cmd(c, "BEGIN", err) == 0;
-  for (int i = 0; ok && i < n; i++) {
-    struct prm p = {0};
-    p_i(&p, o[i].seq);
-    p_i(&p, o[i].now);
-    if (o[i].gz) {
-      p_b(&p, o[i].gz, o[i].gz_len);
-      p_i(&p, (int64_t)o[i].raw_len);
-      p_s(&p, o[i].etag);
-    } else {
-      p_s(&p, o[i].problem);
-      p_s(&p, o[i].message);
-    }
-    p_i(&p, o[i].token);
-    PGresult *r = run(c, o[i].gz ? W_SUCCEED : W_FAIL, &p, err);
-    ok = r && PQntuples(r) == 1;
-    if (ok)
-      o[i].rc = col_i(r, 0, 0) > 0 ? STORE_OK : STORE_REFUSED;
-    PQclear(r);
-  }
-  if (ok)
-    ok = cmd(c, "COMMIT", err) == 0;
-  else
-    cmd(c, "ROLLBACK", NULL);
-  conn_put(pg, c, 1);
-  if (!ok)
-    for (int i = 0; i < n; i++)
-      o[i].rc = STORE_ERR;
-  return ok ? STORE_OK : STORE_ERR;
 }
 
 static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1378,14 +1296,9 @@ static int result_read(struct pg *pg, int q, const char *id, struct store_result
                        struct sim_err *err)
 {
   memset(out, 0, sizeof *out);
-  struct prm p = {0};
-  p_s(&p, id);
-  PGresult *r = read_q(pg, q, &p, err);
-  if (!r)
-    return STORE_ERR;
-  int rc = STORE_NOT_FOUND;
-  if (PQntuples(r) == 1) {
-    rc = STORE_OK;
+  PGresult *r;
+  int rc = read_id(pg, q, id, &r, err);
+  if (rc == STORE_OK) {
     out->status = store_status_parse(PQgetvalue(r, 0, 0));
     if (!PQgetisnull(r, 0, 1)) {
       size_t n = 0;
@@ -1430,19 +1343,16 @@ static int pg_job_inputs(struct store *base, const char *id, char **process, cha
                          struct sim_err *err)
 {
   *process = *inputs = NULL;
-  struct prm p = {0};
-  p_s(&p, id);
-  PGresult *r = read_q(base->be, Q_INPUTS_GET, &p, err);
-  if (!r)
-    return STORE_ERR;
-  int rc = STORE_NOT_FOUND;
-  if (PQntuples(r) == 1) {
+  PGresult *r;
+  int rc = read_id(base->be, Q_INPUTS_GET, id, &r, err);
+  if (rc == STORE_OK) {
     *process = col_dup(r, 0, 0);
     *inputs = col_dup(r, 0, 1);
-    rc = *process && *inputs ? 0 : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+    if (!*process || !*inputs)
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
-  if (rc != 0) {
+  if (rc != STORE_OK) {
     free(*process);
     free(*inputs);
     *process = *inputs = NULL;
@@ -1471,9 +1381,7 @@ static int pg_cb_watching(struct store *base, struct store_watch *out, int max, 
                           struct sim_err *err)
 {
   *n = 0;
-  struct prm p = {0};
-  p_i(&p, max);
-  PGresult *r = read_q(base->be, W_CB_WATCHING, &p, err);
+  PGresult *r = read_int(base->be, W_CB_WATCHING, max, err);
   if (!r)
     return STORE_ERR;
   for (int i = 0; i < PQntuples(r) && *n < max; i++) {
@@ -1537,11 +1445,7 @@ static int pg_cb_due(struct store *base, int64_t now, int64_t lease_ms,
   p_i(&p, now);
   p_i(&p, max);
   p_i(&p, lease_ms);
-  struct pgc *c = conn_get(base->be, 1, err);
-  if (!c)
-    return STORE_ERR;
-  PGresult *r = run(c, W_CB_DUE, &p, err);
-  conn_put(base->be, c, 1);
+  PGresult *r = run_once(base->be, 1, W_CB_DUE, &p, err);
   if (!r)
     return STORE_ERR;
   for (int i = 0; i < PQntuples(r) && *n < max; i++) {
@@ -1606,9 +1510,7 @@ static int pg_cases_get(struct store *base, int64_t seq, json_t *parts, size_t *
                         struct sim_err *err)
 {
   *loaded = 0;
-  struct prm p = {0};
-  p_i(&p, seq);
-  PGresult *r = read_q(base->be, Q_CASES_GET, &p, err);
+  PGresult *r = read_int(base->be, Q_CASES_GET, seq, err);
   if (!r)
     return STORE_ERR;
   for (int i = 0; i < PQntuples(r); i++) {
@@ -1666,15 +1568,9 @@ static int pg_case_claim(struct store *base, int64_t now, struct store_case_clai
   memset(out, 0, sizeof *out);
   struct prm p = {0};
   p_i(&p, base->lease_ms);
-  struct pgc *c = conn_get(base->be, 1, err);
-  if (!c)
-    return STORE_ERR;
-  PGresult *r = run(c, W_CASE_CLAIM, &p, err);
-  conn_put(base->be, c, 1);
-  if (!r)
-    return STORE_ERR;
-  int rc = STORE_NOT_FOUND;
-  if (PQntuples(r) == 1) {
+  PGresult *r;
+  int rc = run_row(base->be, 1, W_CASE_CLAIM, &p, &r, err);
+  if (rc == STORE_OK) {
     out->seq = col_i(r, 0, 0);
     out->idx = (size_t)col_i(r, 0, 1);
     out->token = col_i(r, 0, 2);
@@ -1688,14 +1584,35 @@ static int pg_case_claim(struct store *base, int64_t now, struct store_case_clai
   return rc;
 }
 
+/* A case's key, seq $1, idx $2, token $3, the first parameters of every write about it. */
+static void case_key(struct prm *p, int64_t seq, size_t idx, int64_t token)
+{
+  p_i(p, seq);
+  p_i(p, (int64_t)idx);
+  p_i(p, token);
+}
+
+/* A write about the case under its key: W_CASE_BEAT with the lease $4 (an UPDATE: rows changed)
+ * or W_CASE_RELEASE (its SELECT count(*) of the rows given back). */
+static int case_write(struct pg *pg, int q, int64_t seq, size_t idx, int64_t token,
+                      int64_t lease, struct sim_err *err)
+{
+  struct prm p = {0};
+  case_key(&p, seq, idx, token);
+  if (q == W_CASE_BEAT) {
+    p_i(&p, lease);
+    return fenced(exec1(pg, 0, q, &p, err));
+  }
+  int64_t n = exec_count(pg, 0, q, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+}
+
 static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
                           const char *part, const char *problem, const char *message,
                           int64_t now, struct sim_err *err)
 {
   struct prm p = {0};
-  p_i(&p, seq);
-  p_i(&p, (int64_t)idx);
-  p_i(&p, token);
+  case_key(&p, seq, idx, token);
   if (part) {
     p_s(&p, part);
     p_i(&p, now);
@@ -1710,25 +1627,15 @@ static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
 static int pg_case_heartbeat(struct store *base, int64_t seq, size_t idx, int64_t token,
                              int64_t now, struct sim_err *err)
 {
-  (void)now;
-  struct prm p = {0};
-  p_i(&p, seq);
-  p_i(&p, (int64_t)idx);
-  p_i(&p, token);
-  p_i(&p, base->lease_ms);
-  return fenced(exec1(base->be, 0, W_CASE_BEAT, &p, err));
+  (void)now; /* the lease ends by the database's clock (W_CASE_BEAT) */
+  return case_write(base->be, W_CASE_BEAT, seq, idx, token, base->lease_ms, err);
 }
 
 static int pg_case_release(struct store *base, int64_t seq, size_t idx, int64_t token,
                            int64_t now, struct sim_err *err)
 {
   (void)now;
-  struct prm p = {0};
-  p_i(&p, seq);
-  p_i(&p, (int64_t)idx);
-  p_i(&p, token);
-  int64_t n = exec_count(base->be, 0, W_CASE_RELEASE, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+  return case_write(base->be, W_CASE_RELEASE, seq, idx, token, 0, err);
 }
 
 static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
@@ -1775,30 +1682,32 @@ static int pg_case_reap(struct store *base, int64_t now, int max_attempts, int *
   return STORE_OK;
 }
 
-static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+/* The n integers of the one row of read statement q (no parameters) into v: STORE_OK or
+ * STORE_ERR. */
+static int read_ints(struct pg *pg, int q, int64_t *v, int n)
 {
-  PGresult *r = read_q(base->be, Q_CLAIMABLE, NULL, NULL);
-  if (!r)
-    return STORE_ERR;
-  int ok = PQntuples(r) == 1;
-  if (ok) {
-    *jobs = col_i(r, 0, 0);
-    *cases = col_i(r, 0, 1);
-  }
+  PGresult *r = read_q(pg, q, NULL, NULL);
+  int ok = r && PQntuples(r) == 1;
+  for (int i = 0; ok && i < n; i++)
+    v[i] = col_i(r, 0, i);
   PQclear(r);
   return ok ? STORE_OK : STORE_ERR;
 }
 
+static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+{
+  int64_t v[2];
+  int rc = read_ints(base->be, Q_CLAIMABLE, v, 2);
+  if (rc == STORE_OK) {
+    *jobs = v[0];
+    *cases = v[1];
+  }
+  return rc;
+}
+
 static int pg_queue_units(struct store *base, int64_t *units)
 {
-  PGresult *r = read_q(base->be, Q_QUEUE_UNITS, NULL, NULL);
-  if (!r)
-    return -1;
-  int ok = PQntuples(r) == 1;
-  if (ok)
-    *units = col_i(r, 0, 0);
-  PQclear(r);
-  return ok ? 0 : -1;
+  return read_ints(base->be, Q_QUEUE_UNITS, units, 1);
 }
 
 /* ---- parameter sets */
@@ -1825,16 +1734,10 @@ static json_t *pset_from_row(const PGresult *r, int i)
 
 static int pg_pset_get(struct store *base, const char *id, json_t **out, struct sim_err *err)
 {
-  struct prm p = {0};
-  p_s(&p, id);
-  PGresult *r = read_q(base->be, Q_PSET_GET, &p, err);
-  if (!r)
-    return STORE_ERR;
-  int rc = STORE_NOT_FOUND;
-  if (PQntuples(r) == 1) {
-    *out = pset_from_row(r, 0);
-    rc = *out ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  }
+  PGresult *r;
+  int rc = read_id(base->be, Q_PSET_GET, id, &r, err);
+  if (rc == STORE_OK && !(*out = pset_from_row(r, 0)))
+    rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   PQclear(r);
   return rc;
 }
@@ -1907,50 +1810,4 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   return rc;
 }
 
-static const struct store_ops pg_ops = {
-    .close = pg_close,
-    .checkpoint = pg_checkpoint,
-    .ping = pg_ping,
-    .writable = pg_writable,
-    .schema_version = pg_schema_version,
-    .recover = pg_recover,
-    .insert_batch = pg_insert_batch,
-    .job_get = pg_job_get,
-    .job_query = pg_job_query,
-    .cb_watching = pg_cb_watching,
-    .cb_queue = pg_cb_queue,
-    .cb_due = pg_cb_due,
-    .cb_done = pg_cb_done,
-    .cb_counts = pg_cb_counts,
-    .job_claim = pg_job_claim,
-    .job_claim_many = pg_job_claim_many,
-    .job_outcomes = pg_job_outcomes,
-    .job_progress = pg_job_progress,
-    .job_succeed = pg_job_succeed,
-    .job_fail = pg_job_fail,
-    .job_requeue = pg_job_requeue,
-    .job_dismiss = pg_job_dismiss,
-    .result_get = pg_result_get,
-    .result_meta = pg_result_meta,
-    .job_inputs = pg_job_inputs,
-    .counts = pg_counts,
-    .case_put = pg_case_put,
-    .cases_get = pg_cases_get,
-    .pset_insert = pg_pset_insert,
-    .pset_get = pg_pset_get,
-    .pset_list = pg_pset_list,
-    .pset_delete = pg_pset_delete,
-    .job_heartbeat = pg_job_heartbeat,
-    .reap = pg_reap,
-    .wait_work = pg_wait_work,
-    .retain = pg_retain,
-    .cases_open = pg_cases_open,
-    .case_claim = pg_case_claim,
-    .case_finish = pg_case_finish,
-    .case_heartbeat = pg_case_heartbeat,
-    .case_release = pg_case_release,
-    .cases_state = pg_cases_state,
-    .case_reap = pg_case_reap,
-    .claimable = pg_claimable,
-    .queue_units = pg_queue_units,
-};
+static const struct store_ops pg_ops = {STORE_OPS_OF(pg)};

@@ -27,11 +27,9 @@ FOLDERS = ("core", "api", "cli", "server")
 
 # The circles left to untangle (issue 11, item 3 and 4), each as the set of files in it.
 KNOWN_CIRCLES = [
-    {"core/hsu_calib.c", "core/hsu_sens.c"},
 ]
 # The functions over MAX_LINES left to split: "file:function" -> lines today (a ceiling).
 KNOWN_LONG = {
-    "core/hsu_calib.c:hsu_calibrate": 358,  # +2 by afc71b5 (the standard errors reuse lmder's last Jacobian)
 }
 
 

@@ -3,13 +3,12 @@
  * stopping rule (core/hsu_calib.c), issue 12 item 4.
  *
  * Independent references:
- *  (c) the sensitivities dF(t_i)/dp_j of the issue's four parameters, the gas volume, the
- *      piston friction and both chamber volumes (all 28 calibratable fields with SENS_ALL) against
- *      central differences of solutions integrated at rtol 1e-10 (absolute tolerances
- *      following it, 1e-4 of the defaults), step 1e-4 of the parameter, over the analysed
- *      samples of a record with entrained air, with and without the sensitivities' error
- *      control; and the sensitivity driver without parameters against hsu_run itself (the
- *      same model, the same steps: equal to the last bit);
+ *  (c) the sensitivities dF(t_i)/dp_j (under error control) of nine representative
+ *      parameters (all 28 calibratable fields with -DSENS_ALL) against central differences of
+ *      solutions integrated at rtol 1e-10 (absolute tolerances following it, 1e-4 of the
+ *      defaults), over the analysed samples of a record with entrained air; and the
+ *      sensitivity driver without parameters against hsu_run itself (the same model, the
+ *      same steps: equal to the last bit);
  *  (a) at the calibration's answer no step of +-1 standard error in any single parameter
  *      lowers the cost (MODEL 5), with the cost computed by hsu_validate (hsu_run), not by the
  *      calibration; and the cost at the true parameters is not lower than at the answer (the
@@ -71,12 +70,14 @@ static void sens_unit(struct hsu_params *p, int valved)
     p->valves[d] = (struct hsu_valve){1, pc[d], 5e-11, 1e-4, 0.7};
 }
 
-/* (c) for the calibratable parameters (hsu_param_name) of one of the two units: all of them
- * (compiled with SENS_ALL: measured once, 56 reference runs, about 2 minutes of CPU; not a
- * test yet, because floating_piston_friction, transition_pressure and gravity, whose 100 %
- * change moves this record's force by 2 N or less, come out 50-99 % off even with error
- * control, and floating_piston_area ~100 % without it), or the issue's four, the gas volume,
- * the piston friction and the chamber volumes (this test, also in the sanitizer pass) */
+/* (c) for the calibratable parameters (hsu_param_name) of one of the two units: all 28
+ * (compiled with -DSENS_ALL: 56 reference runs, about 40 s of CPU; measured for the commit
+ * that turned the error control on, figures in core/hsu_sens.c), or a representative nine
+ * (this test, also in the sanitizer pass): the issue's four; the three that set the floating
+ * piston's ringing frequency, whose sensitivities without error control were ~130 % off
+ * (upper_chamber_volume, floating_piston_mass, floating_piston_area); the lower chamber
+ * volume (its explicit part cancels J s to 1e-3); gravity, a sensitivity of 1.6 N (5e-4 of the
+ * force), whose reference needs the larger difference step below */
 static int in_subset(const char *name)
 {
 #ifdef SENS_ALL
@@ -84,13 +85,42 @@ static int in_subset(const char *name)
   return 1;
 #else
   static const char *const sub[] = {"discharge_coefficient", "bulk_modulus", "entrained_air",
-                                    "gas_precharge_pressure", "gas_volume", "piston_friction",
-                                    "upper_chamber_volume", "lower_chamber_volume"};
+                                    "gas_precharge_pressure", "upper_chamber_volume",
+                                    "floating_piston_mass", "floating_piston_area",
+                                    "lower_chamber_volume", "gravity"};
   for (size_t i = 0; i < sizeof sub / sizeof sub[0]; i++)
     if (!strcmp(name, sub[i]))
       return 1;
   return 0;
 #endif
+}
+
+/* The reference dF/dp_j: central differences of solutions at rtol 1e-10 (absolute tolerances
+ * 1e-4 of the defaults), step h*|p_j|, into cd[n]. */
+static void central_difference(const struct hsu_params *p, const struct hsu_record *r, int par,
+                               double h, double *cd)
+{
+  static double Fp[1000], Fm[1000];
+  struct sim_control ct = {0};
+  ct.rtol = 1e-10; /* and the absolute tolerances 1e-4 of the defaults */
+  struct sim_err e;
+  struct hsu_params q = *p;
+  double *v = hsu_param_ref(&q, par), v0 = *v, dv = h * fabs(v0);
+  *v = v0 + dv;
+  CHECK(hsu_record_sens(&q, r, NULL, NULL, 0, &ct, 0, Fp, NULL, NULL, &e) == 0, "%s", e.text);
+  *v = v0 - dv;
+  CHECK(hsu_record_sens(&q, r, NULL, NULL, 0, &ct, 0, Fm, NULL, NULL, &e) == 0, "%s", e.text);
+  for (size_t i = 0; i < r->n; i++)
+    cd[i] = (Fp[i] - Fm[i]) / (2 * dv);
+}
+
+/* rms over the analysed samples [first, end) of x*v0 */
+static double rms_scaled(const double *x, size_t first, size_t end, double v0)
+{
+  double s = 0;
+  for (size_t i = first; i < end; i++)
+    s += x[i] * x[i] * v0 * v0;
+  return sqrt(s / (double)(end - first));
 }
 
 static void sens_check(int valved)
@@ -99,9 +129,8 @@ static void sens_check(int valved)
   sens_unit(&p, valved);
   static struct synth_rec R;
   /* 2 cycles (1 settle, 1 analysed) of 50 mm at 1.5 Hz, 60 samples a cycle: the test runs
-   * every parameter twice at rtol 1e-10, and the sensitivities with error control take the
-   * steps of the fastest-varying sensitivity (up to 16x the state's), so the record is as
-   * short as a record can be (two whole cycles) */
+   * every parameter twice at rtol 1e-10, so the record is as short as a record can be (two
+   * whole cycles) */
   make_record(&R, &p, 0.05, 1.5, 2, 60, 0.0, NULL);
   size_t n = R.r.n;
   int par[HSU_CALIB_MAX_FREE * 2], np = 0;
@@ -111,11 +140,11 @@ static void sens_check(int valved)
 #ifdef SENS_ALL
   CHECK(np == (valved ? 8 : 20), "%d parameters", np);
 #else
-  CHECK(np == (valved ? 0 : 8), "%d parameters", np);
+  CHECK(np == (valved ? 0 : 9), "%d parameters", np);
   if (np == 0)
     return;
 #endif
-  static double F[1000], F0[1000], Fp[1000], Fm[1000], dF[HSU_CALIB_MAX_FREE * 1000];
+  static double F[1000], F0[1000], dF[HSU_CALIB_MAX_FREE * 1000];
   struct sim_control c = {0};
   c.rtol = 1e-6; /* atol_scale 0: the absolute tolerances follow rtol (MODEL 5) */
   struct sim_err e;
@@ -134,65 +163,46 @@ static void sens_check(int valved)
 
   size_t first, end;
   CHECK(hsu_record_window(&R.r, &first, &end, &e) == 0, "%s", e.text);
-  struct sim_control ct = {0};
-  ct.rtol = 1e-10; /* and the absolute tolerances 1e-4 of the defaults */
-  /* central differences of solutions at rtol 1e-10, step 1e-4 of the parameter */
+  /* The reference: step 1e-4 of the parameter; where the force moves by less than 1e-3 of
+   * itself per 100 % change (gravity, floating_piston_friction, transition_pressure), step
+   * 1e-2: at 1e-4 the force difference (1e-8 of the force) is below the reference solutions'
+   * own error, and the reference came out 50-560 % off the sensitivities, falling as 1/h
+   * (gravity 0.48, 0.030, 0.0032 at steps 1e-4, 1e-3, 1e-2, against the sensitivities at rtol
+   * 1e-8); these parameters enter smoothly, and their difference at 1e-2 is exact to O(1e-4). */
   static double cd[HSU_CALIB_MAX_FREE * 2][1000];
   for (int j = 0; j < np; j++) {
-    struct hsu_params q = p;
-    double *v = hsu_param_ref(&q, par[j]), v0 = *v, h = 1e-4 * fabs(v0);
-    *v = v0 + h;
-    CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fp, NULL, NULL, &e) == 0, "%s",
-          e.text);
-    *v = v0 - h;
-    CHECK(hsu_record_sens(&q, &R.r, NULL, NULL, 0, &ct, 0, Fm, NULL, NULL, &e) == 0, "%s",
-          e.text);
-    for (size_t i = 0; i < n; i++)
-      cd[j][i] = (Fp[i] - Fm[i]) / (2 * h);
+    central_difference(&p, &R.r, par[j], 1e-4, cd[j]);
+    if (rms_scaled(cd[j], first, end, fabs(*hsu_param_ref(&p, par[j]))) < 1e-3 * frms)
+      central_difference(&p, &R.r, par[j], 1e-2, cd[j]);
   }
   /* The error measure: the rms over the analysed samples of (dF/dp - cd)*p, relative to the
    * larger of rms(cd*p) and a floor of 1e-4 of the rms force. The floor: a parameter whose
    * 100 % change moves the force by less than 1e-4 of itself is far below any rig's noise
-   * (0.5 % in test (b)), and there the reference itself (a force difference of 2e-4 of a
-   * sensitivity that small, from solutions accurate to ~1e-9) has no digits to compare.
-   * Limits from the measurement (printed), each with a margin of about 2: with error control
-   * every parameter within LIMIT_ON (worst: the chamber volumes, 1.3 % on the 3-cycle
-   * record; a volume adds oil mass and its pressure removes it again, terms that cancel to
-   * 1e-3). Without error control (the calibration's iterations, hsu_calib.c) the steps are
-   * the state's and nothing bounds the sensitivities' own truncation error: LIMIT_OFF for
-   * every parameter but upper_chamber_volume and floating_piston_mass (and
-   * floating_piston_area, outside the subset), whose sensitivities are then wrong by ~100 %
-   * (measured, docs/parts/rig.md "Limits": not fixed; checked with error control only, and
-   * reported here). */
-  const double LIMIT_ON = 0.03, LIMIT_OFF = 0.5;
-  for (int mode = 0; mode < 2; mode++) {
-    int flags = mode ? HSU_SENS_NO_ERRCON : 0;
-    for (int g0 = 0; g0 < np; g0 += HSU_CALIB_MAX_FREE) {
-      int ng = np - g0 < HSU_CALIB_MAX_FREE ? np - g0 : HSU_CALIB_MAX_FREE;
-      CHECK(hsu_record_sens(&p, &R.r, par + g0, NULL, (size_t)ng, &c, flags, F, dF, NULL,
-                            &e) == 0,
-            "%s", e.text);
-      for (int jj = 0; jj < ng; jj++) {
-        int j = g0 + jj;
-        const char *name = hsu_param_name(par[j]);
-        double v0 = fabs(*hsu_param_ref(&p, par[j]));
-        double e2 = 0, c2 = 0, m = (double)(end - first);
-        for (size_t i = first; i < end; i++) {
-          double d = (cd[j][i] - dF[(size_t)jj * n + i]) * v0;
-          e2 += d * d;
-          c2 += cd[j][i] * cd[j][i] * v0 * v0;
-        }
-        double ref = fmax(sqrt(c2 / m), 1e-4 * frms);
-        double rel = sqrt(e2 / m) / ref;
-        int known = mode && (!strcmp(name, "upper_chamber_volume") ||
-                             !strcmp(name, "floating_piston_mass"));
-        printf("errcon %s: %-40s rms |dF/dp|*p %9.4g N, rms error %.3g of %.4g N%s\n",
-               mode ? "off" : "on ", name, sqrt(c2 / m), rel, ref,
-               known ? " (known inaccurate without error control, not checked)" : "");
-        if (!known)
-          CHECK(rel < (mode ? LIMIT_OFF : LIMIT_ON), "errcon %s: %s: rms relative error %.3g",
-                mode ? "off" : "on", name, rel);
+   * (0.5 % in test (b)). Limit: 3 %, about twice the worst measured (upper_chamber_volume,
+   * 1.3 %; a volume adds oil mass and its pressure removes it again, terms that cancel to
+   * 1e-3). The sensitivities are under error control (the calibration's answer uses that;
+   * its steering Jacobians do not, and are not checked here: hsu_calib.c). */
+  const double LIMIT = 0.03;
+  for (int g0 = 0; g0 < np; g0 += HSU_CALIB_MAX_FREE) {
+    int ng = np - g0 < HSU_CALIB_MAX_FREE ? np - g0 : HSU_CALIB_MAX_FREE;
+    struct sim_solver_stats st;
+    CHECK(hsu_record_sens(&p, &R.r, par + g0, NULL, (size_t)ng, &c, 0, F, dF, &st, &e) == 0,
+          "%s", e.text);
+    printf("%d sensitivities: %ld steps\n", ng, st.steps);
+    for (int jj = 0; jj < ng; jj++) {
+      int j = g0 + jj;
+      const char *name = hsu_param_name(par[j]);
+      double v0 = fabs(*hsu_param_ref(&p, par[j]));
+      double e2 = 0, m = (double)(end - first);
+      for (size_t i = first; i < end; i++) {
+        double d = (cd[j][i] - dF[(size_t)jj * n + i]) * v0;
+        e2 += d * d;
       }
+      double cref = rms_scaled(cd[j], first, end, v0);
+      double ref = fmax(cref, 1e-4 * frms);
+      double rel = sqrt(e2 / m) / ref;
+      printf("  %-40s rms |dF/dp|*p %9.4g N, rms error %.3g of %.4g N\n", name, cref, rel, ref);
+      CHECK(rel < LIMIT, "%s: rms relative error %.3g", name, rel);
     }
   }
 }
