@@ -50,6 +50,15 @@
  * written at most every PROGRESS_INTERVAL anyway */
 #define SWEEP_LOOK 0.5
 #define WORKER_NICE 5
+/* Batches on PostgreSQL (each durable commit is a WAL flush and most of a small job's cost
+ * there): a worker thread claims up to CLAIM_BATCH queued jobs in one statement and writes
+ * their outcomes in one transaction, but only while the jobs it runs are short (a mean run
+ * under BATCH_RUN_MAX s; a long job is claimed alone, so idle workers elsewhere take the
+ * rest) and the queue holds more than a batch per worker thread here; a batch's first outcome
+ * waits at most OUTCOME_HOLD s for the others. */
+#define CLAIM_BATCH 8
+#define BATCH_RUN_MAX 0.005
+#define OUTCOME_HOLD 0.02
 
 struct task {
   int64_t seq;
@@ -102,6 +111,8 @@ struct srv_pool {
   struct srv_waiter *waiters;
   pthread_t wthread;
   int wthread_started, wstop;
+  _Atomic double run_mean; /* s, moving mean of single runs here (-1: none yet) */
+  int batch;             /* the store batches claims and outcomes (PostgreSQL) */
   pthread_t lthread;     /* leases: heartbeat, reaper, notifications */
   int lthread_started;
   atomic_int lstop;
@@ -184,6 +195,20 @@ static int reply_lost(int rc, struct sim_err *serr)
   return STORE_ERR;
 }
 
+/* The end of every job here: the log line, out of the registry, its waiters woken, freed. */
+static void finish_end(struct srv *s, struct task *t, const char *what, double dur,
+                       const char *errname, const struct sim_err *serr)
+{
+  if (serr->code)
+    srv_log(SRV_ERROR, "job store write failed", "{s:s, s:s}", "job", t->id, "error", serr->text);
+  srv_log(SRV_INFO, "job finished", "{s:s, s:s, s:s, s:f, s:i, s:s}", "job", t->id, "process",
+          t->process, "outcome", what, "seconds", dur, "attempts", t->attempts, "error",
+          errname);
+  registry_remove(s->pool, t);
+  srv_wait_notify(s, t->id);
+  task_free(t);
+}
+
 /* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
 static void finish(struct srv *s, struct task *t, json_t *result, const struct sim_err *err)
 {
@@ -250,26 +275,139 @@ static void finish(struct srv *s, struct task *t, json_t *result, const struct s
     free(ptext);
     json_decref(prob);
   }
+  finish_end(s, t, what, dur, result || cancel ? "" : sim_err_name(err->code), &serr);
   json_decref(result);
-  if (serr.code)
-    srv_log(SRV_ERROR, "job store write failed", "{s:s, s:s}", "job", t->id, "error", serr.text);
-  srv_log(SRV_INFO, "job finished", "{s:s, s:s, s:s, s:f, s:i, s:s}", "job", t->id, "process",
-          t->process, "outcome", what, "seconds", dur, "attempts", t->attempts, "error",
-          result || cancel ? "" : sim_err_name(err->code));
-  registry_remove(s->pool, t);
-  srv_wait_notify(s, t->id);
-  task_free(t);
+}
+
+/* The outcomes of a batch of single runs (tasks[i] ended with results[i], or errs[i] when
+ * that is NULL), written in one transaction (store_job_outcomes). A cancelled task, or every
+ * task when the transaction failed, goes through finish() on its own (its retries and the
+ * store's idempotence make a repeated write safe). Steals the results. */
+static void finish_many(struct srv *s, struct task **tasks, json_t **results,
+                        struct sim_err *errs, int n)
+{
+  struct store_outcome o[CLAIM_BATCH];
+  char *text[CLAIM_BATCH] = {0}, *ptext[CLAIM_BATCH] = {0};
+  void *gz[CLAIM_BATCH] = {0};
+  char etag[CLAIM_BATCH][17];
+  int idx[CLAIM_BATCH], k = 0;
+  int64_t now = srv_now_ms();
+  for (int i = 0; i < n; i++) {
+    struct task *t = tasks[i];
+    if (atomic_load(&t->cancel) || (!results[i] && t->problem)) {
+      finish(s, t, results[i], &errs[i]);
+      continue;
+    }
+    atomic_store(&t->ending, 1);
+    struct store_outcome *w = &o[k];
+    memset(w, 0, sizeof *w);
+    w->seq = t->seq;
+    w->token = t->attempts;
+    w->now = now;
+    if (results[i]) {
+      size_t len = 0;
+      text[k] = api_dumps(results[i]);
+      len = text[k] ? strlen(text[k]) : 0;
+      gz[k] = text[k] ? srv_gzip(text[k], len, &w->gz_len) : NULL;
+      if (!gz[k]) { /* out of memory: finish() reports it */
+        free(text[k]);
+        text[k] = NULL;
+        finish(s, t, results[i], &errs[i]);
+        continue;
+      }
+      srv_hash_hex(text[k], len, etag[k]);
+      w->gz = gz[k];
+      w->raw_len = len;
+      w->etag = etag[k];
+    } else {
+      json_t *prob = api_problem_from_err(&errs[i]);
+      ptext[k] = prob ? api_dumps(prob) : NULL;
+      json_decref(prob);
+      w->problem = ptext[k] ? ptext[k] : "{}";
+      w->message = errs[i].text;
+    }
+    idx[k++] = i;
+  }
+  struct sim_err serr = {0};
+  int rc = k ? store_job_outcomes(s->st, o, k, &serr) : STORE_OK;
+  for (int j = 0; j < k; j++) {
+    int i = idx[j];
+    struct task *t = tasks[i];
+    if (rc != STORE_OK) {
+      atomic_store(&t->ending, 0);
+      finish(s, t, results[i], &errs[i]);
+    } else {
+      double dur = srv_mono() - t->t0;
+      int ok = o[j].rc == STORE_OK, success = results[i] != NULL;
+      srv_metrics_job(s, t->process, !ok ? SRV_OUT_DISMISSED
+                                     : success ? SRV_OUT_SUCCESSFUL : SRV_OUT_FAILED, dur);
+      if (!ok)
+        srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; result "
+                "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
+      struct sim_err none = {0};
+      finish_end(s, t, !ok ? "refused" : success ? "successful" : "failed", dur,
+                 success ? "" : sim_err_name(errs[i].code), &none);
+      json_decref(results[i]);
+    }
+    free(text[j]);
+    free(gz[j]);
+    free(ptext[j]);
+  }
+}
+
+/* One run of a job that runs whole; its time goes into the pool's mean (claim_size). */
+static json_t *run_whole(struct srv *s, struct task *t, struct sim_err *err)
+{
+  struct api_control ctl = {.cancel = &t->cancel, .progress = progress_cb, .progress_ud = t,
+                            .deadline = t->deadline};
+  double t1 = srv_mono();
+  if (t1 - t->t0 > 0.001) { /* it waited in a batch: --job-timeout runs from its start */
+    t->t0 = t1;
+    t->deadline = s->cfg.job_timeout > 0 ? t1 + s->cfg.job_timeout : 0;
+    ctl.deadline = t->deadline;
+  }
+  json_t *res = api_execute(t->process, t->inputs, &ctl, err);
+  if (!res && !err->code)
+    sim_err_set(err, SIM_E_INTERNAL, NULL, "the run returned no result and no error");
+  double d = srv_mono() - t1, m = atomic_load(&s->pool->run_mean);
+  atomic_store(&s->pool->run_mean, m < 0 ? d : 0.8 * m + 0.2 * d);
+  return res;
 }
 
 static void run_single(struct srv *s, struct task *t)
 {
-  struct api_control ctl = {.cancel = &t->cancel, .progress = progress_cb, .progress_ud = t,
-                            .deadline = t->deadline};
   struct sim_err err = {0};
-  json_t *res = api_execute(t->process, t->inputs, &ctl, &err);
-  if (!res && !err.code)
-    sim_err_set(&err, SIM_E_INTERNAL, NULL, "the run returned no result and no error");
+  json_t *res = run_whole(s, t, &err);
   finish(s, t, res, &err);
+}
+
+/* Runs a batch of claimed jobs that run whole, registered already (their leases are renewed
+ * and a dismissal finds them while they wait), one after the other; the outcomes go to the
+ * store together (finish_many), at the latest OUTCOME_HOLD s after the first of them. A drain
+ * that begins meanwhile gives the jobs not yet started back at once. */
+static void run_batch(struct srv *s, struct task **tasks, int n)
+{
+  json_t *res[CLAIM_BATCH];
+  struct sim_err errs[CLAIM_BATCH];
+  int k = 0;
+  double first = 0;
+  for (int i = 0; i < n; i++) {
+    struct task *t = tasks[i];
+    memset(&errs[i], 0, sizeof errs[i]);
+    res[i] = NULL;
+    int zero = 0;
+    if (atomic_load(&s->draining))
+      atomic_compare_exchange_strong(&t->cancel, &zero, 2);
+    if (!atomic_load(&t->cancel))
+      res[i] = run_whole(s, t, &errs[i]);
+    if (first == 0)
+      first = srv_mono();
+    if (i == n - 1 || srv_mono() - first >= OUTCOME_HOLD) {
+      finish_many(s, tasks + k, res + k, errs + k, i + 1 - k);
+      k = i + 1;
+      first = 0;
+    }
+  }
 }
 
 /* ---- jobs made of cases */
@@ -578,9 +716,11 @@ static void job_start(struct srv *s, struct task *t)
   /* Pinned: no other worker looks at (and frees) it while this one still reads it below. */
   t->pinned = 1;
   pthread_mutex_unlock(&p->lock);
-  /* A dismissal between the claim and the registration found no task to cancel. */
+  /* A dismissal between the claim and the registration found no task to cancel. A job that
+   * runs whole does not ask (a read per job, ~10 % of a small job's cost on PostgreSQL): its
+   * outcome write is fenced and refused then, and its next heartbeat stops a long run. */
   struct store_job cur;
-  if (store_job_get(s->st, t->id, &cur, NULL) == STORE_OK) {
+  if (n > 0 && store_job_get(s->st, t->id, &cur, NULL) == STORE_OK) {
     if (cur.status == STORE_DISMISSED)
       atomic_store(&t->cancel, 1);
     store_job_clear(&cur);
@@ -596,24 +736,53 @@ static void job_start(struct srv *s, struct task *t)
   run_single(s, t);
 }
 
-/* Claims one new job: STORE_OK (claimed and run or registered), STORE_NOT_FOUND, STORE_ERR. */
+/* How many jobs to claim at once: 1, or on a batching store while the runs here are short,
+ * CLAIM_BATCH (the claim takes what is queued, up to that). Not the queue's share per worker:
+ * a worker node's count of queued jobs is stale between notifications (other nodes' claims
+ * are not announced), and a batch of short runs holds its jobs CLAIM_BATCH x BATCH_RUN_MAX
+ * = 40 ms at most (but a long job among short ones delays the rest of its batch: README). */
+static int claim_size(struct srv *s)
+{
+  struct srv_pool *p = s->pool;
+  double m = atomic_load(&p->run_mean);
+  return p->batch && m >= 0 && m <= BATCH_RUN_MAX ? CLAIM_BATCH : 1;
+}
+
+/* Claims new jobs (claim_size: one, or a batch in one statement): STORE_OK (claimed and run
+ * or registered), STORE_NOT_FOUND, STORE_ERR. */
 static int job_claim_one(struct srv *s)
 {
-  struct store_claim c;
+  struct srv_pool *p = s->pool;
+  struct store_claim c[CLAIM_BATCH];
   struct sim_err err = {0};
-  int rc = store_job_claim(s->st, srv_now_ms(), &c, &err);
-  if (rc == STORE_OK) {
-    atomic_fetch_sub(&s->queued, 1);
-    struct task *t = task_from_claim(s, &c);
-    if (!t && store_job_requeue(s->st, c.seq, c.token, srv_now_ms(), NULL) == STORE_OK)
-      atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
-    store_claim_clear(&c);
-    if (t)
-      job_start(s, t);
-  } else if (rc < 0) {
+  int n = 0, max = claim_size(s);
+  int rc = store_job_claim_many(s->st, srv_now_ms(), c, max, &n, &err);
+  if (rc < 0)
     srv_log(SRV_ERROR, "claim failed", "{s:s}", "error", err.text);
+  if (rc != STORE_OK)
+    return rc;
+  atomic_fetch_sub(&s->queued, n);
+  struct task *whole[CLAIM_BATCH];
+  int nw = 0;
+  for (int i = 0; i < n; i++) {
+    struct task *t = task_from_claim(s, &c[i]);
+    if (!t && store_job_requeue(s->st, c[i].seq, c[i].token, srv_now_ms(), NULL) == STORE_OK)
+      atomic_fetch_add(&s->queued, 1); /* out of memory: give the job back */
+    store_claim_clear(&c[i]);
+    if (!t)
+      continue;
+    if (n == 1 || !t->inputs || api_case_count(t->process, t->inputs) > 0) {
+      job_start(s, t); /* runs it now, or registers a job of cases, or fails it */
+      continue;
+    }
+    pthread_mutex_lock(&p->lock);
+    t->next_task = p->tasks;
+    p->tasks = t;
+    pthread_mutex_unlock(&p->lock);
+    whole[nw++] = t;
   }
-  return rc;
+  run_batch(s, whole, nw);
+  return STORE_OK;
 }
 
 /* Claims and runs one case of any running job: STORE_OK, STORE_NOT_FOUND (the hint is cleared
@@ -1128,6 +1297,9 @@ int srv_pool_start(struct srv *s, struct sim_err *err)
   s->pool = p;
   const char *fault = getenv("HSUSIM_FAULT_REPLY_LOST");
   fault_reply_lost = fault && !strcmp(fault, "1");
+  /* the fault hook tests each outcome's own retry: no batches under it */
+  p->batch = store_is_uri(s->cfg.db_path) && !fault_reply_lost;
+  atomic_store(&p->run_mean, -1.0);
   p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */
   p->threads = calloc((size_t)p->n + 1, sizeof *p->threads);
   if (!p->threads)

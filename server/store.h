@@ -305,6 +305,27 @@ int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *
                       size_t raw_len, const char *etag, int64_t now, struct sim_err *err);
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
                    const char *message, int64_t now, struct sim_err *err);
+/* Claims up to max queued jobs at once, in claim order (priority descending, then age), each
+ * as store_job_claim claims one (its own lease and token). PostgreSQL: one statement and one
+ * commit for all of them; other backends claim one by one. STORE_OK (*n >= 1 filled: clear
+ * each), STORE_NOT_FOUND (*n = 0), STORE_ERR. */
+int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
+                         struct sim_err *err);
+/* One outcome of a batch (store_job_outcomes): a success (gz set: as store_job_succeed's
+ * arguments) or a failure (gz NULL: problem, message). rc is set by the call. */
+struct store_outcome {
+  int64_t seq, token, now;
+  const void *gz;
+  size_t gz_len, raw_len;
+  const char *etag;
+  const char *problem, *message;
+  int rc; /* out: STORE_OK (stored, or stored already by this holder), STORE_REFUSED */
+};
+/* Writes n outcomes, each fenced and idempotent as store_job_succeed / store_job_fail.
+ * PostgreSQL: in one transaction, one durable commit for all. STORE_OK: every o[i].rc is
+ * STORE_OK or STORE_REFUSED; STORE_ERR: the transaction failed (nothing of it may be relied on:
+ * the caller writes each outcome again on its own, which the idempotence makes safe). */
+int store_job_outcomes(struct store *st, struct store_outcome *o, int n, struct sim_err *err);
 /* Puts a running job back in the queue without counting this start (graceful shutdown):
  * STORE_OK, STORE_REFUSED (not held under token), STORE_ERR. */
 int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,

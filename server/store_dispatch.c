@@ -228,6 +228,36 @@ int store_job_claim(struct store *st, int64_t now, struct store_claim *out, stru
   return st->ops->job_claim(st, now, out, err);
 }
 
+int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
+                         struct sim_err *err)
+{
+  *n = 0;
+  if (max < 1)
+    return STORE_NOT_FOUND;
+  if (st->ops->job_claim_many)
+    return st->ops->job_claim_many(st, now, out, max, n, err);
+  int rc = STORE_OK;
+  while (*n < max && (rc = st->ops->job_claim(st, now, &out[*n], err)) == STORE_OK)
+    (*n)++;
+  return *n > 0 ? STORE_OK : rc;
+}
+
+int store_job_outcomes(struct store *st, struct store_outcome *o, int n, struct sim_err *err)
+{
+  if (st->ops->job_outcomes)
+    return st->ops->job_outcomes(st, o, n, err);
+  int rc = STORE_OK;
+  for (int i = 0; i < n; i++) {
+    o[i].rc = o[i].gz ? st->ops->job_succeed(st, o[i].seq, o[i].token, o[i].gz, o[i].gz_len,
+                                             o[i].raw_len, o[i].etag, o[i].now, err)
+                      : st->ops->job_fail(st, o[i].seq, o[i].token, o[i].problem, o[i].message,
+                                          o[i].now, err);
+    if (o[i].rc == STORE_ERR)
+      rc = STORE_ERR;
+  }
+  return rc;
+}
+
 int store_job_progress(struct store *st, int64_t seq, int64_t token, int percent, int64_t now)
 {
   return st->ops->job_progress(st, seq, token, percent, now);

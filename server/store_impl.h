@@ -45,6 +45,10 @@ struct store_ops {
                  const char *error, int64_t now, struct sim_err *err);
   int (*cb_counts)(struct store *st, int64_t counts[3]);
   int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
+  /* optional (NULL: store_dispatch.c loops over job_claim, job_succeed, job_fail) */
+  int (*job_claim_many)(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
+                        struct sim_err *err);
+  int (*job_outcomes)(struct store *st, struct store_outcome *o, int n, struct sim_err *err);
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err);

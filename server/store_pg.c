@@ -185,6 +185,7 @@ enum {
   W_TAG_INSERT,
   W_SUB_INSERT,
   W_CLAIM,
+  W_CLAIM_MANY,
   W_PROGRESS,
   W_SUCCEED,
   W_FAIL,
@@ -278,6 +279,17 @@ static const char *const sql_text[Q_COUNT] = {
                 "$2::bigint WHERE seq = (SELECT seq FROM jobs WHERE status = 'accepted' ORDER BY "
                 "priority DESC, seq LIMIT 1 FOR UPDATE SKIP LOCKED) AND status = 'accepted' "
                 "RETURNING seq, id, process, inputs, attempts",
+    /* the same for up to $3 jobs: one statement, one commit; in claim order. The candidates
+     * in a MATERIALIZED CTE: as `seq IN (SELECT ... LIMIT $3 ...)` the planner may run the
+     * locking subquery more than once and claim more than $3 jobs (test_srv_store saw 5 of 5
+     * claimed when 3 were asked for) */
+    [W_CLAIM_MANY] = "WITH k AS MATERIALIZED (SELECT seq FROM jobs WHERE status = 'accepted' "
+                     "ORDER BY priority DESC, seq LIMIT $3 FOR UPDATE SKIP LOCKED), c AS (UPDATE "
+                     "jobs j SET status = 'running', started = $1, updated = $1, progress = 0, "
+                     "attempts = j.attempts + 1, message = 'running', leased_until = " DB_NOW_MS
+                     " + $2::bigint FROM k WHERE j.seq = k.seq AND j.status = 'accepted' "
+                     "RETURNING j.seq, j.id, j.process, j.inputs, j.attempts, j.priority) "
+                     "SELECT seq, id, process, inputs, attempts FROM c ORDER BY priority DESC, seq",
     [W_PROGRESS] = "UPDATE jobs SET progress = $2, updated = $3 WHERE seq = $1 AND status = "
                    "'running' AND attempts = $4 AND progress <> $2",
     /* outcomes, idempotent for the lease holder: 1 written now, or already stored by this
@@ -1202,6 +1214,41 @@ static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out
   return rc;
 }
 
+static int pg_job_claim_many(struct store *base, int64_t now, struct store_claim *out, int max,
+                             int *n, struct sim_err *err)
+{
+  struct prm p = {0};
+  p_i(&p, now);
+  p_i(&p, base->lease_ms);
+  p_i(&p, max);
+  struct pgc *c = conn_get(base->be, 1, err);
+  if (!c)
+    return STORE_ERR;
+  PGresult *r = run(c, W_CLAIM_MANY, &p, err);
+  conn_put(base->be, c, 1);
+  if (!r)
+    return STORE_ERR;
+  int rows = PQntuples(r), rc = rows > 0 ? STORE_OK : STORE_NOT_FOUND;
+  for (int i = 0; i < rows && i < max; i++) {
+    struct store_claim *o = &out[i];
+    memset(o, 0, sizeof *o);
+    o->seq = col_i(r, i, 0);
+    col_copy(o->id, sizeof o->id, r, i, 1);
+    col_copy(o->process, sizeof o->process, r, i, 2);
+    o->inputs = col_dup(r, i, 3);
+    o->attempts = (int)col_i(r, i, 4);
+    o->token = o->attempts;
+    if (!o->inputs) { /* the rest of the claims stand: their leases expire, the reaper
+                       * re-queues them */
+      rc = *n > 0 ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+      break;
+    }
+    *n = i + 1;
+  }
+  PQclear(r);
+  return rc;
+}
+
 static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int percent,
                            int64_t now)
 {
@@ -1242,6 +1289,46 @@ static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const cha
   p_i(&p, token);
   int64_t n = exec_count(base->be, 1, W_FAIL, &p, 0, NULL, err);
   return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+}
+
+/* n outcomes in one transaction: one durable commit (the cost a job's outcome is made of on a
+ * loaded server) instead of n. */
+static int pg_job_outcomes(struct store *base, struct store_outcome *o, int n,
+                           struct sim_err *err)
+{
+  struct pg *pg = base->be;
+  struct pgc *c = conn_get(pg, 1, err);
+  if (!c)
+    return STORE_ERR;
+  int ok = cmd(c, "BEGIN", err) == 0;
+  for (int i = 0; ok && i < n; i++) {
+    struct prm p = {0};
+    p_i(&p, o[i].seq);
+    p_i(&p, o[i].now);
+    if (o[i].gz) {
+      p_b(&p, o[i].gz, o[i].gz_len);
+      p_i(&p, (int64_t)o[i].raw_len);
+      p_s(&p, o[i].etag);
+    } else {
+      p_s(&p, o[i].problem);
+      p_s(&p, o[i].message);
+    }
+    p_i(&p, o[i].token);
+    PGresult *r = run(c, o[i].gz ? W_SUCCEED : W_FAIL, &p, err);
+    ok = r && PQntuples(r) == 1;
+    if (ok)
+      o[i].rc = col_i(r, 0, 0) > 0 ? STORE_OK : STORE_REFUSED;
+    PQclear(r);
+  }
+  if (ok)
+    ok = cmd(c, "COMMIT", err) == 0;
+  else
+    cmd(c, "ROLLBACK", NULL);
+  conn_put(pg, c, 1);
+  if (!ok)
+    for (int i = 0; i < n; i++)
+      o[i].rc = STORE_ERR;
+  return ok ? STORE_OK : STORE_ERR;
 }
 
 static int pg_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1810,4 +1897,5 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   return rc;
 }
 
-static const struct store_ops pg_ops = {STORE_OPS_OF(pg)};
+static const struct store_ops pg_ops = {STORE_OPS_OF(pg), .job_claim_many = pg_job_claim_many,
+                                        .job_outcomes = pg_job_outcomes};

@@ -85,7 +85,9 @@ def main():
         if k != "ride":
             continue
         tenths = [json.loads(b)["progress"] // 10 for _, j, b in rx.at("/progress") if j == jid]
-        check(all(a < b for a, b in zip(tenths, tenths[1:])),
+        # two replicas send, each its own claimed deliveries: two tenths queued close together
+        # may arrive in either order (seen [.., 6, 8, 7, 9]); what must hold is each tenth once
+        check(len(set(tenths)) == len(tenths),
               "in-progress callbacks of a ride: no tenth sent twice (%s)" % tenths)
     sent = [metric(a, 'hsusim_callback_attempts_total{result="ok"}') or 0 for a in api]
     print("     callbacks sent by api node 1 / 2: %d / %d" % tuple(sent))

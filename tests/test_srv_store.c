@@ -317,6 +317,66 @@ static void test_queue_units(struct store *st)
   CHECK(store_queue_units(st, &units) == 0 && units == 0, "dismissed: %lld", (long long)units);
 }
 
+/* Batches (store_job_claim_many, store_job_outcomes; one statement and one commit on
+ * PostgreSQL, one by one on SQLite): the claim order is store_job_claim's, each job its own
+ * token; each outcome of a batch is fenced on its own (a dismissed job's refused, the others
+ * stored) and a repeated batch is a no-op that succeeds. Run on an empty queue; leaves none. */
+static void test_batches(struct store *st)
+{
+  struct sim_err err = {0};
+  static const char *const ids[] = {"b-1", "b-2", "b-3", "b-4", "b-5"};
+  static const int prio[] = {1, 5, 5, 0, 0};
+  for (int i = 0; i < 5; i++)
+    CHECK(store_job_insert(st, ids[i], "hsu-sine", "{}", NULL, prio[i], 60000 + i, &err) == 0);
+  struct store_claim c[8];
+  int n = -1;
+  CHECK(store_job_claim_many(st, 60010, c, 3, &n, &err) == STORE_OK && n == 3, "3 of 5: %d", n);
+  CHECK(n == 3 && !strcmp(c[0].id, "b-2") && !strcmp(c[1].id, "b-3") && !strcmp(c[2].id, "b-1"),
+        "priority descending, then age");
+  for (int i = 0; i < n; i++)
+    CHECK(c[i].token == 1 && c[i].inputs && !strcmp(c[i].inputs, "{}"));
+  struct store_claim d[8];
+  int m = -1;
+  CHECK(store_job_claim_many(st, 60020, d, 8, &m, &err) == STORE_OK && m == 2 &&
+        !strcmp(d[0].id, "b-4") && !strcmp(d[1].id, "b-5"), "the rest: %d", m);
+  int z = -1;
+  struct store_claim e[2];
+  CHECK(store_job_claim_many(st, 60030, e, 2, &z, &err) == STORE_NOT_FOUND && z == 0);
+  int prev = -1;
+  CHECK(store_job_dismiss(st, "b-3", 60040, &prev, &err) == 0 && prev == STORE_RUNNING);
+  struct store_outcome o[5] = {
+      {.seq = c[0].seq, .token = c[0].token, .now = 60050, .gz = "z", .gz_len = 1, .raw_len = 1,
+       .etag = "e-2"},
+      {.seq = c[1].seq, .token = c[1].token, .now = 60050, .gz = "z", .gz_len = 1, .raw_len = 1,
+       .etag = "e-3"},
+      {.seq = c[2].seq, .token = c[2].token, .now = 60050, .problem = "{}", .message = "m-1"},
+      {.seq = d[0].seq, .token = d[0].token, .now = 60050, .gz = "z", .gz_len = 1, .raw_len = 1,
+       .etag = "e-4"},
+      {.seq = d[1].seq, .token = d[1].token + 1, .now = 60050, .gz = "z", .gz_len = 1,
+       .raw_len = 1, .etag = "e-5"}};
+  for (int round = 0; round < 2; round++) {
+    CHECK(store_job_outcomes(st, o, 5, &err) == STORE_OK, "round %d: %s", round, err.text);
+    CHECK(o[0].rc == STORE_OK && o[1].rc == STORE_REFUSED && o[2].rc == STORE_OK &&
+              o[3].rc == STORE_OK && o[4].rc == STORE_REFUSED,
+          "round %d: stored, refused (dismissed), stored, stored, refused (wrong token): %d %d "
+          "%d %d %d", round, o[0].rc, o[1].rc, o[2].rc, o[3].rc, o[4].rc);
+  }
+  static const int want[] = {STORE_FAILED, STORE_SUCCESSFUL, STORE_DISMISSED, STORE_SUCCESSFUL,
+                             STORE_RUNNING};
+  for (int i = 0; i < 5; i++) {
+    struct store_job j;
+    CHECK(store_job_get(st, ids[i], &j, &err) == 0 && j.status == want[i], "%s: %s", ids[i],
+          store_status_name(j.status));
+    store_job_clear(&j);
+  }
+  o[4].token = d[1].token;
+  CHECK(store_job_outcomes(st, o + 4, 1, &err) == STORE_OK && o[4].rc == STORE_OK);
+  for (int i = 0; i < 3; i++)
+    store_claim_clear(&c[i]);
+  for (int i = 0; i < 2; i++)
+    store_claim_clear(&d[i]);
+}
+
 static void test_case_claims(struct store *st)
 {
   struct sim_err err = {0};
@@ -682,6 +742,7 @@ static void test_store(const char *db)
     test_concurrent_claims(st);
     test_case_claims(st);
     test_queue_units(st);
+    test_batches(st);
     store_close(st);
   }
   if (!pg)
