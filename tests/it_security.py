@@ -252,26 +252,66 @@ def initializer(text, i):
     return out.strip()
 
 
+def expand_calls(body, fdefs):
+    """body with every call of a function-like macro of fdefs ({name: (params, text)})
+    replaced by its text, the parameters substituted by the call's arguments."""
+    out, i = "", 0
+    for m in re.finditer(r"\b(\w+)\s*\(", body):
+        if m.start() < i or m.group(1) not in fdefs:
+            continue
+        params, text = fdefs[m.group(1)]
+        args = split_args(body[m.end():])
+        end, depth, j = m.end(), 1, m.end()
+        while j < len(body) and depth:  # the call's closing parenthesis (no strings in args
+            depth += {"(": 1, ")": -1}.get(body[j], 0)  # of these macros but names)
+            j += 1
+        for name, arg in zip(params, args):
+            text = re.sub(r"\b%s\b" % re.escape(name), lambda _: arg, text)
+        out += body[i:m.start()] + text
+        i = j
+    return out + body[i:]
+
+
+def header_defs():
+    """Object-like macros of the project's headers (a file's SQL may use a literal macro of a
+    header it includes, such as api.h's API_PROBLEM_URN)."""
+    defs = {}
+    for path in sorted(glob.glob(os.path.join(SRC, "*", "*.h"))):
+        with open(path) as f:
+            text = strip_comments(f.read())
+        defs.update({m.group(1): m.group(2) for m in re.finditer(
+            r'^#define[ \t]+(\w+)[ \t]+(\S[^\n]*)$', text, re.M)})
+    return defs
+
+
 def sql_grep():
     problems, calls = [], 0
+    hdefs = header_defs()
     for path in sorted(glob.glob(os.path.join(SRC, "server", "*.c")) +
                        glob.glob(os.path.join(SRC, "api", "*.c"))):
         with open(path) as f:
             text = strip_comments(f.read())
         # object-like macros made of string literals, and (to a fixed point) of literals and
         # such macros
-        defs = {m.group(1): m.group(2) for m in re.finditer(
-            r'^#define[ \t]+(\w+)[ \t]+(\S[^\n]*)$', text, re.M)}
+        defs = dict(hdefs)
+        defs.update({m.group(1): m.group(2) for m in re.finditer(
+            r'^#define[ \t]+(\w+)[ \t]+(\S[^\n]*)$', text, re.M)})
         macros = []
         while True:
             more = [n for n, body in defs.items() if n not in macros and is_literal(body, macros)]
             if not more:
                 break
             macros += more
+        # function-like macros (a table's rows written once for several variants): expanded
+        # in table bodies with their arguments, so that each expanded row is checked as if
+        # written out; a non-literal argument makes its rows non-literal
+        fdefs = {m.group(1): ([a.strip() for a in m.group(2).split(",")], m.group(3)) for m in
+                 re.finditer(r'^#define[ \t]+(\w+)\(([^)]*)\)[ \t]*(\S[^\n]*)$', text, re.M)}
         tables = {}
         for m in re.finditer(r"static\s+const\s+char\s*\*\s*const\s+(\w+)\s*\[[^\]]*\]\s*=\s*\{(.*?)\};",
                              text, re.S):
-            body = re.sub(r"\[\s*\w+\s*\]\s*=", "", m.group(2))
+            body = expand_calls(m.group(2), fdefs)
+            body = re.sub(r'\[[^\]"]*\]\s*=', "", body)
             tables[m.group(1)] = all(is_literal(x, macros) for x in split_args(body + ")") if x)
         for m in re.finditer(r"\b(sqlite3_exec|sqlite3_prepare\w*|sqlite3_mprintf|sqlite3_vmprintf)\s*\(",
                              text):
