@@ -575,10 +575,12 @@ try {
   // ---- 6. the list is live: a job submitted behind the page's back appears and finishes there
   await page.goto(`${BASE}/#/jobs`);
   await page.waitForSelector('table[data-table="jobs"] tbody tr[data-job]');
-  // A ride of 60 s over an ISO 8608 class C road on hydro-gas units: a few seconds of work
-  // (3.8 s of CPU, measured), longer than the list's 1 s refresh while a job runs.
+  // A ride of 200 s over an ISO 8608 class C road on hydro-gas units: a few seconds of work,
+  // several times the list's 1 s refresh while a job runs. (60 s of road was 3.8 s of CPU
+  // before the compiled vector operations and the tabulated road, 1.7 s after: on the idle
+  // machine the list then first saw the job successful. 200 s: 4.3 s of CPU, measured.)
   const live = await apiSubmit('ride', { vehicle: { preset: 'bmp1', suspension: { type: 'hsu' } },
-    road: { type: 'iso8608', class: 'C', speed: 10 }, duration: 60 }, ['browser-test', 'live']);
+    road: { type: 'iso8608', class: 'C', speed: 10 }, duration: 200 }, ['browser-test', 'live']);
   await page.waitForSelector(`tr[data-job="${live}"]`, { timeout: 15000 });
   const liveSeen = [];
   let shotRunning = false;
