@@ -175,11 +175,7 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
     else
       json_array_append_new(out, r);
   }
-  if (bad) {
-    json_decref(out);
-    return NULL;
-  }
-  return out;
+  return api_built(out, bad);
 }
 
 /* A free JSON value (API_F_JSON): the JSON type and array length its schema states; the

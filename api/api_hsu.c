@@ -158,11 +158,7 @@ static json_t *summary_json(const struct hsu_summary *s)
     bad = 1;
   if (s->has_gas_hysteresis) /* MODEL 6.3, thermal gas only */
     api_set(o, "gas_hysteresis_energy", api_real(s->gas_hysteresis_energy), &bad);
-  if (bad) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
+  return api_built(o, bad);
 }
 
 /* The warnings array of one unit run (MODEL 6.1); new reference or NULL. */
@@ -189,11 +185,7 @@ static json_t *series_json(const struct hsu_series *s)
     api_set(o, "analysed_first", json_integer((json_int_t)s->analysed_first), &bad);
     api_set(o, "analysed_last", json_integer((json_int_t)s->analysed_last), &bad);
   }
-  if (bad) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
+  return api_built(o, bad);
 }
 
 /* Runs one unit under one excitation. */
@@ -268,11 +260,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
     api_set(doc, "units", hsu_units(res.summary.has_gas_hysteresis), &bad);
     api_set(doc, "conventions", hsu_conventions(), &bad);
   }
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
 cleanup:
   hsu_result_free(&res);
   free(tb);
@@ -460,65 +448,38 @@ static json_t *hsu_sweep_case(const json_t *r, size_t i, const struct api_contro
     api_set(part, "solver", api_solver_json(&res.solver), &bad);
   }
   hsu_result_free(&res);
-  if (bad) {
-    json_decref(part);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return part;
+  return api_result_built(part, bad, err);
 }
 
 static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
-  int bad = 0;
-  json_t *doc = json_object();
-  if (!doc) {
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
-    return NULL;
-  }
-  size_t failed = 0, i;
+  (void)r;
+  size_t i;
   json_t *p;
-  size_t warned = 0;
   int thermal = 0;
-  json_array_foreach(parts, i, p)
-  {
-    failed += json_object_get(p, "error") != NULL;
-    warned += json_array_size(json_object_get(p, "warnings")) > 0;
-    thermal |= json_object_get(json_object_get(p, "summary"), "gas_hysteresis_energy") != NULL;
-  }
-  api_set(doc, "cases", json_deep_copy(parts), &bad);
-  api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
-  api_set(doc, "warned_cases", json_integer((json_int_t)warned), &bad);
-  api_set(doc, "units", hsu_units(thermal), &bad);
-  api_set(doc, "conventions", hsu_conventions(), &bad);
-  if (bad) {
-    json_decref(doc);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return doc;
+  json_array_foreach(parts, i, p) thermal |=
+      json_object_get(json_object_get(p, "summary"), "gas_hysteresis_energy") != NULL;
+  return api_cases_doc("cases", parts, 1, hsu_units(thermal), hsu_conventions(), err);
+}
+
+static void sweep_csv_header(struct api_buf *b)
+{
+  api_buf_printf(b, "amplitude,frequency");
+  for (int i = 0; summary_names[i]; i++)
+    api_buf_printf(b, ",%s", summary_names[i]);
+}
+
+static void sweep_csv_row(struct api_buf *b, const json_t *c)
+{
+  api_csv_value(b, json_object_get(c, "amplitude"));
+  api_buf_printf(b, ",");
+  api_csv_value(b, json_object_get(c, "frequency"));
+  csv_summary_cells(b, json_object_get(c, "summary"));
 }
 
 static int hsu_sweep_csv(const json_t *result, struct api_buf *b)
 {
-  const json_t *cases = json_object_get(result, "cases");
-  if (!json_is_array(cases))
-    return -1;
-  api_buf_printf(b, "amplitude,frequency");
-  for (int i = 0; summary_names[i]; i++)
-    api_buf_printf(b, ",%s", summary_names[i]);
-  api_buf_printf(b, ",warnings,error\n");
-  size_t i;
-  const json_t *c;
-  json_array_foreach(cases, i, c)
-  {
-    api_csv_value(b, json_object_get(c, "amplitude"));
-    api_buf_printf(b, ",");
-    api_csv_value(b, json_object_get(c, "frequency"));
-    csv_summary_cells(b, json_object_get(c, "summary"));
-    api_csv_case_end(b, c);
-  }
-  return 0;
+  return api_cases_csv(result, "cases", sweep_csv_header, sweep_csv_row, b);
 }
 
 const struct api_process api_proc_hsu_sweep = {
@@ -721,11 +682,7 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
             &bad);
     api_set(doc, "conventions", hsu_conventions(), &bad);
   }
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
 cleanup:
   hsu_result_free(&res);
   free(tb);

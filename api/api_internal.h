@@ -264,6 +264,15 @@ json_t *api_real(double v);
 json_t *api_real_array(const double *v, size_t n);
 /* json_object_set_new that records failures in *bad. */
 void api_set(json_t *o, const char *key, json_t *v, int *bad);
+/* The end of building o with api_set: o, or NULL (o freed) when bad says a member failed. */
+json_t *api_built(json_t *o, int bad);
+/* Likewise for a process's result document: when bad, also err = out of memory. */
+json_t *api_result_built(json_t *o, int bad, struct sim_err *err);
+/* The merged document of a swept process's cases: {key: a copy of parts, "failed_cases",
+ * "warned_cases" (when warned is set), "units": units, "conventions": conventions} (both
+ * taken over); NULL with err when out of memory. */
+json_t *api_cases_doc(const char *key, const json_t *parts, int warned, json_t *units,
+                      json_t *conventions, struct sim_err *err);
 
 /* HSU unit parameters from a resolved unit object (api_convert.c). Returns 0 or -1 with err
  * (internal). */
@@ -303,6 +312,11 @@ void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
 /* The end of a case's CSV row: ",WARNING-CODES,ERROR-CODE\n" of case c (its "warnings" and
  * its problem document's "error"; empty cells where it has none). */
 void api_csv_case_end(struct api_buf *b, const json_t *c);
+/* The CSV of a result whose array `key` holds the cases (hsu-sweep's "cases", ride-compare's
+ * "results"): header(b) and ",warnings,error\n", then a row per case, row(b, case) and
+ * api_csv_case_end. -1 when the result has no such array. */
+int api_cases_csv(const json_t *result, const char *key, void (*header)(struct api_buf *b),
+                  void (*row)(struct api_buf *b, const json_t *c), struct api_buf *b);
 
 /* Spearman rank correlation of x and y (n pairs; ties get their average rank), or NaN when it
  * is undefined (n < 2, or x or y constant) or on allocation failure (api_study.c). */

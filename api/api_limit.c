@@ -322,11 +322,7 @@ static json_t *limit_case(const json_t *r, size_t i, const struct api_control *c
           &bad);
   api_set(part, "solver", api_solver_json(&u.stats), &bad);
   api_set(part, "simulated_time", api_real(u.simulated), &bad);
-  if (bad) {
-    json_decref(part);
-    part = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  part = api_result_built(part, bad, err);
 cleanup:
   json_decref(road);
   free(speeds);
@@ -428,12 +424,7 @@ static json_t *limit_merge(const json_t *r, json_t *parts, struct sim_err *err)
   api_set(doc, "solver", solver, &bad);
   api_set(doc, "units", limit_units(), &bad);
   api_set(doc, "conventions", limit_conventions(), &bad);
-  if (bad) {
-    json_decref(doc);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return doc;
+  return api_result_built(doc, bad, err);
 }
 
 /* CSV: one row per curve point: curve,rms,height,limit_speed,limited_by (the column that does

@@ -180,11 +180,7 @@ static json_t *ride_summary_json(const struct ride_summary *s)
   for (int i = 0; !bad && i < 14; i++)
     api_set(o, ride_summary_names[i], api_real(v[i]), &bad);
   api_set(o, "liftoff_count", json_integer(s->liftoff_count), &bad);
-  if (bad) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
+  return api_built(o, bad);
 }
 
 static json_t *stations_json(const struct ride_result *res)
@@ -286,11 +282,7 @@ static json_t *ride_series_json(const struct ride_series *s)
     api_set(o, "gas_temperature", a, &bad);
   }
   api_set(o, "analysis_first", json_integer((json_int_t)s->analysis_first), &bad);
-  if (bad) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
+  return api_built(o, bad);
 }
 
 /* Runs one vehicle (resolved) over the road of r. ptr: the vehicle's input pointer. */
@@ -360,12 +352,7 @@ static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, stru
     api_set(doc, "conventions", ride_conventions(), &bad);
   }
   ride_result_free(&res);
-  if (bad) {
-    json_decref(doc);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return doc;
+  return api_result_built(doc, bad, err);
 }
 
 static void summary_header(struct api_buf *b)
@@ -552,58 +539,36 @@ static json_t *compare_case(const json_t *r, size_t i, const struct api_control 
       api_set(part, "series", ride_series_json(&res.series), &bad);
   }
   ride_result_free(&res);
-  if (bad) {
-    json_decref(part);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return part;
+  return api_result_built(part, bad, err);
 }
 
 static json_t *compare_merge(const json_t *r, json_t *parts, struct sim_err *err)
 {
-  int bad = 0;
-  size_t failed = 0, i;
+  (void)r;
+  size_t i;
   json_t *p;
-  json_array_foreach(parts, i, p) failed += json_object_get(p, "error") != NULL;
-  json_t *doc = json_object();
-  if (!doc) {
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
-    return NULL;
-  }
   int thermal = 0; /* a vehicle with thermal-gas stations */
   json_array_foreach(parts, i, p) thermal |= json_object_get(json_array_get(
       json_object_get(p, "stations"), 0), "gas_hysteresis_energy") != NULL;
-  api_set(doc, "results", json_deep_copy(parts), &bad);
-  api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
-  api_set(doc, "units", ride_units(thermal), &bad);
-  api_set(doc, "conventions", ride_conventions(), &bad);
-  if (bad) {
-    json_decref(doc);
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-    return NULL;
-  }
-  return doc;
+  return api_cases_doc("results", parts, 0, ride_units(thermal), ride_conventions(), err);
+}
+
+static void compare_csv_header(struct api_buf *b)
+{
+  api_buf_printf(b, "name,");
+  summary_header(b);
+}
+
+static void compare_csv_row(struct api_buf *b, const json_t *c)
+{
+  api_csv_value(b, json_object_get(c, "name"));
+  api_buf_printf(b, ",");
+  summary_row(b, json_object_get(c, "summary"));
 }
 
 static int compare_csv(const json_t *result, struct api_buf *b)
 {
-  const json_t *rs = json_object_get(result, "results");
-  if (!json_is_array(rs))
-    return -1;
-  api_buf_printf(b, "name,");
-  summary_header(b);
-  api_buf_printf(b, ",warnings,error\n");
-  size_t i;
-  const json_t *c;
-  json_array_foreach(rs, i, c)
-  {
-    api_csv_value(b, json_object_get(c, "name"));
-    api_buf_printf(b, ",");
-    summary_row(b, json_object_get(c, "summary"));
-    api_csv_case_end(b, c);
-  }
-  return 0;
+  return api_cases_csv(result, "results", compare_csv_header, compare_csv_row, b);
 }
 
 const struct api_process api_proc_ride_compare = {
@@ -838,11 +803,7 @@ static json_t *fr_merge(const json_t *r, json_t *parts, struct sim_err *err)
                       "phases", "relative to the road at station 1, sin(omega t)"),
             &bad);
   }
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
 cleanup:
   free(fs);
   free(ex);
@@ -955,11 +916,7 @@ static json_t *modes_run(const json_t *r, const struct api_control *ctl, struct 
                     "damping", "hsu vehicles: linearised at the static state; the orifice "
                     "damping then depends on transition_pressure (MODEL 2.7)"),
           &bad);
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
 cleanup:
   free(m);
   return doc;

@@ -407,11 +407,7 @@ static json_t *metrics_json(const struct hsu_metrics *m)
   api_set(o, "cycles", json_integer(m->cycles), &bad);
   api_set(o, "t_start", api_real(m->t_start), &bad);
   api_set(o, "t_end", api_real(m->t_end), &bad);
-  if (bad) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
+  return api_built(o, bad);
 }
 
 static json_t *rig_units(void)
@@ -625,11 +621,7 @@ static json_t *hsu_validate_run(const json_t *r, const struct api_control *ctl,
     api_set(doc, "units", rig_units(), &bad);
     api_set(doc, "conventions", rig_conventions(), &bad);
   }
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
 cleanup:
   hsu_validation_free(&v);
   core_records_free(&c);
@@ -943,11 +935,7 @@ static json_t *hsu_calibrate_run(const json_t *r, const struct api_control *ctl,
     json_decref(corr);
     json_decref(fitted);
   }
-  if (bad) {
-    json_decref(doc);
-    doc = NULL;
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
-  }
+  doc = api_result_built(doc, bad, err);
   hsu_calib_result_free(&res);
 cleanup:
   core_records_free(&c);

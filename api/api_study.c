@@ -940,11 +940,7 @@ static json_t *case_outputs(const json_t *requested, const json_t *result)
       collect_leaves(result, ptr, sizeof ptr, out, &bad);
     }
   }
-  if (bad) {
-    json_decref(out);
-    return NULL;
-  }
-  return out;
+  return api_built(out, bad);
 }
 
 static size_t study_count(const json_t *r)
@@ -1142,11 +1138,7 @@ static json_t *sensitivity(const struct study *s, const json_t *cases, const jso
     }
   }
   free(x);
-  if (bad) {
-    json_decref(out);
-    return NULL;
-  }
-  return out;
+  return api_built(out, bad);
 }
 
 static json_t *study_merge(const json_t *r, json_t *parts, struct sim_err *err)

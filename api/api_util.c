@@ -110,6 +110,50 @@ void api_set(json_t *o, const char *key, json_t *v, int *bad)
     *bad = 1;
 }
 
+json_t *api_built(json_t *o, int bad)
+{
+  if (!bad)
+    return o;
+  json_decref(o);
+  return NULL;
+}
+
+json_t *api_result_built(json_t *o, int bad, struct sim_err *err)
+{
+  if (!bad)
+    return o;
+  json_decref(o);
+  sim_err_set(err, SIM_E_NOMEM, "", "out of memory building the result");
+  return NULL;
+}
+
+json_t *api_cases_doc(const char *key, const json_t *parts, int warned, json_t *units,
+                      json_t *conventions, struct sim_err *err)
+{
+  json_t *doc = json_object();
+  if (!doc) {
+    json_decref(units);
+    json_decref(conventions);
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+    return NULL;
+  }
+  size_t failed = 0, nwarned = 0, i;
+  const json_t *p;
+  json_array_foreach(parts, i, p)
+  {
+    failed += json_object_get(p, "error") != NULL;
+    nwarned += json_array_size(json_object_get(p, "warnings")) > 0;
+  }
+  int bad = 0;
+  api_set(doc, key, json_deep_copy(parts), &bad);
+  api_set(doc, "failed_cases", json_integer((json_int_t)failed), &bad);
+  if (warned)
+    api_set(doc, "warned_cases", json_integer((json_int_t)nwarned), &bad);
+  api_set(doc, "units", units, &bad);
+  api_set(doc, "conventions", conventions, &bad);
+  return api_result_built(doc, bad, err);
+}
+
 static void progress_thunk(void *ud, double fraction)
 {
   const struct api_progress_map *m = ud;
@@ -126,16 +170,14 @@ void api_hsu_control(const struct api_control *ctl, struct api_progress_map *map
   map->ctl = ctl;
   if (!ctl)
     return;
-  hc->cancel = ctl->cancel;
-  hc->deadline = ctl->deadline;
-  hc->rtol = ctl->rtol;
-  hc->atol_scale = ctl->atol_scale;
-  hc->tol_factor = ctl->tol_factor;
-  hc->integrator = ctl->integrator;
-  if (ctl->progress) {
-    hc->progress = progress_thunk;
-    hc->progress_ud = map;
-  }
+  *hc = (struct sim_control){.cancel = ctl->cancel,
+                             .deadline = ctl->deadline,
+                             .rtol = ctl->rtol,
+                             .atol_scale = ctl->atol_scale,
+                             .tol_factor = ctl->tol_factor,
+                             .integrator = ctl->integrator,
+                             .progress = ctl->progress ? progress_thunk : NULL,
+                             .progress_ud = ctl->progress ? map : NULL};
 }
 
 void api_err_prefix(struct sim_err *err, const char *prefix)

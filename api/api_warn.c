@@ -148,3 +148,21 @@ void api_csv_case_end(struct api_buf *b, const json_t *c)
     api_csv_value(b, json_object_get(e, "error"));
   api_buf_printf(b, "\n");
 }
+
+int api_cases_csv(const json_t *result, const char *key, void (*header)(struct api_buf *b),
+                  void (*row)(struct api_buf *b, const json_t *c), struct api_buf *b)
+{
+  const json_t *cases = json_object_get(result, key);
+  if (!json_is_array(cases))
+    return -1;
+  header(b);
+  api_buf_printf(b, ",warnings,error\n");
+  size_t i;
+  const json_t *c;
+  json_array_foreach(cases, i, c)
+  {
+    row(b, c);
+    api_csv_case_end(b, c);
+  }
+  return 0;
+}

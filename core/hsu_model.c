@@ -314,6 +314,23 @@ static int volume_domain(const double vol[3])
   return HSU_DOM_OK;
 }
 
+/* The state's domain before any evaluation: HSU_DOM_NONFINITE when one of y[0..nfinite-1], z,
+ * zd or (thermal) the gas temperature y[4] is not finite (or T <= 0), else the volumes' domain;
+ * vol gets the volumes. Inlined, so that a constant nfinite and thermal cost nothing. */
+static inline __attribute__((always_inline)) int state_domain(const struct hsu_params *p,
+                                                              double z, double zd,
+                                                              const double *y, int nfinite,
+                                                              int thermal, double vol[3])
+{
+  for (int i = 0; i < nfinite; i++)
+    if (!isfinite(y[i]))
+      return HSU_DOM_NONFINITE;
+  if (!isfinite(z) || !isfinite(zd) || (thermal && !(isfinite(y[4]) && y[4] > 0.0)))
+    return HSU_DOM_NONFINITE;
+  hsu_unit_volumes(p, z, y, vol);
+  return volume_domain(vol);
+}
+
 /* Gas pressure at gas volume Vg (and temperature T for the thermal gas). */
 static double gas_p(const struct hsu_params *p, double Vg, double T)
 {
@@ -331,16 +348,10 @@ static inline __attribute__((always_inline)) int eval_pressure(const struct hsu_
                          double *ydot, double *force, int *why, int thermal)
 {
   int w = HSU_DOM_OK;
-  double x = y[0], v = y[1], p1 = y[2], p2 = y[3];
+  double v = y[1], p1 = y[2], p2 = y[3];
   double Ap = p->piston_area, Ar = p->rod_area, Af = p->floating_piston_area;
   double vol[3];
-  if (!isfinite(x) || !isfinite(v) || !isfinite(p1) || !isfinite(p2) || !isfinite(z) ||
-      !isfinite(zd) || (thermal && !(isfinite(y[4]) && y[4] > 0.0))) {
-    w = HSU_DOM_NONFINITE;
-    goto bad;
-  }
-  hsu_unit_volumes(p, z, y, vol);
-  w = volume_domain(vol);
+  w = state_domain(p, z, zd, y, 4, thermal, vol);
   if (w != HSU_DOM_OK)
     goto bad;
   if (p->entrained_air > 0.0 && (!(p1 > 0.0) || !(p2 > 0.0))) {
@@ -690,13 +701,7 @@ int hsu_model_eval_mass(const struct hsu_params *p, double z, double zd, const d
   double y[4], vol[3];
   int w = HSU_DOM_OK;
   int thermal = p->gas_model == HSU_GAS_THERMAL;
-  if (!isfinite(ym[0]) || !isfinite(ym[1]) || !isfinite(z) || !isfinite(zd) ||
-      (thermal && !(isfinite(ym[4]) && ym[4] > 0.0))) {
-    w = HSU_DOM_NONFINITE;
-    goto bad;
-  }
-  hsu_unit_volumes(p, z, ym, vol);
-  w = volume_domain(vol);
+  w = state_domain(p, z, zd, ym, 2, thermal, vol);
   if (w != HSU_DOM_OK)
     goto bad;
   if (hsu_unit_from_mass(p, z, ym, y)) {
@@ -816,23 +821,17 @@ static int jac_mass_at(const struct hsu_params *p, double z, double zd, const do
   return 0;
 }
 
-static int jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
-                    double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE], double dz[4], double dzd[4],
-                    double dF[4], double *dF_dz, double *dF_dzd)
-{
-  double y[4];
-  if (hsu_unit_from_mass(p, z, ym, y))
-    return 1;
-  return jac_mass_at(p, z, zd, ym, y, J, dz, dzd, dF, dF_dz, dF_dzd);
-}
-
-int hsu_unit_jac_mass_at(const struct hsu_params *p, double z, double zd, const double ym[4],
-                         const double y[4], double J[4][4], double dF[4])
+/* The 4-state Jacobian of the polytropic unit at the mass state ym and its pressures y (J may
+ * be NULL; dz, dzd, dF, dF_dz, dF_dzd as jac_mass_at takes them); 1 for the thermal gas (5
+ * states: hsu_model_jac_mass) or outside the domain. */
+static int jac4_at(const struct hsu_params *p, double z, double zd, const double ym[4],
+                   const double y[4], double J[4][4], double dz[4], double dzd[4], double dF[4],
+                   double *dF_dz, double *dF_dzd)
 {
   double Jn[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
   if (p->gas_model == HSU_GAS_THERMAL)
-    return 1; /* 5 states: hsu_model_jac_mass */
-  if (jac_mass_at(p, z, zd, ym, y, J ? Jn : NULL, NULL, NULL, dF, NULL, NULL))
+    return 1;
+  if (jac_mass_at(p, z, zd, ym, y, J ? Jn : NULL, dz, dzd, dF, dF_dz, dF_dzd))
     return 1;
   if (J)
     for (int i = 0; i < 4; i++)
@@ -841,24 +840,27 @@ int hsu_unit_jac_mass_at(const struct hsu_params *p, double z, double zd, const 
   return 0;
 }
 
+int hsu_unit_jac_mass_at(const struct hsu_params *p, double z, double zd, const double ym[4],
+                         const double y[4], double J[4][4], double dF[4])
+{
+  return jac4_at(p, z, zd, ym, y, J, NULL, NULL, dF, NULL, NULL);
+}
+
 int hsu_model_jac_mass(const struct hsu_params *p, double z, double zd, const double *ym,
                        double J[HSU_MAX_NSTATE][HSU_MAX_NSTATE])
 {
-  return jac_mass(p, z, zd, ym, J, NULL, NULL, NULL, NULL, NULL);
+  double y[4];
+  if (hsu_unit_from_mass(p, z, ym, y))
+    return 1;
+  return jac_mass_at(p, z, zd, ym, y, J, NULL, NULL, NULL, NULL, NULL);
 }
 
 int hsu_unit_jac_mass(const struct hsu_params *p, double z, double zd, const double ym[4],
                       double J[4][4], double dz[4], double dzd[4], double dF[4], double *dF_dz,
                       double *dF_dzd)
 {
-  double Jn[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
-  if (p->gas_model == HSU_GAS_THERMAL)
-    return 1; /* 5 states: hsu_model_jac_mass */
-  if (jac_mass(p, z, zd, ym, J ? Jn : NULL, dz, dzd, dF, dF_dz, dF_dzd))
+  double y[4];
+  if (p->gas_model == HSU_GAS_THERMAL || hsu_unit_from_mass(p, z, ym, y))
     return 1;
-  if (J)
-    for (int i = 0; i < 4; i++)
-      for (int j = 0; j < 4; j++)
-        J[i][j] = Jn[i][j];
-  return 0;
+  return jac4_at(p, z, zd, ym, y, J, dz, dzd, dF, dF_dz, dF_dzd);
 }

@@ -30,37 +30,52 @@ static int cmp_double(const void *a, const void *b)
   return (x > y) - (x < y);
 }
 
-/* Appends " i" to a list text of at most HSU_RECORD_MAX_LIST entries. */
-static void list_add(char *buf, size_t cap, size_t *count, size_t i)
+/* The samples a check found at fault: the first one, how many, and a text listing at most
+ * HSU_RECORD_MAX_LIST of them ("3, 7, 12"). */
+struct sample_list {
+  char text[96];
+  size_t count, first;
+};
+
+static void list_add(struct sample_list *l, size_t i)
 {
-  if (*count < HSU_RECORD_MAX_LIST) {
-    size_t len = strlen(buf);
-    snprintf(buf + len, cap - len, "%s%zu", *count ? ", " : "", i);
+  if (!l->count)
+    l->first = i;
+  if (l->count < HSU_RECORD_MAX_LIST) {
+    size_t len = strlen(l->text);
+    snprintf(l->text + len, sizeof l->text - len, "%s%zu", l->count ? ", " : "", i);
   }
-  (*count)++;
+  l->count++;
+}
+
+/* The error for the samples of l, at /name/first: "WHAT sample(s) LIST (N in all)AFTER". */
+static int samples_error(struct sim_err *err, const char *name, const struct sample_list *l,
+                         const char *what, const char *after)
+{
+  char field[32];
+  snprintf(field, sizeof field, "/%s/%zu", name, l->first);
+  return sim_err_set(err, SIM_E_INVALID, field, "%s sample%s %s%s (%zu in all)%s", what,
+                     l->count > 1 ? "s" : "", l->text,
+                     l->count > HSU_RECORD_MAX_LIST ? ", ..." : "", l->count, after);
 }
 
 static int check_finite(const double *v, size_t n, const char *name, struct sim_err *err)
 {
-  char list[96] = "";
-  size_t count = 0, first = 0;
+  struct sample_list l = {"", 0, 0};
   for (size_t i = 0; i < n; i++)
-    if (!isfinite(v[i])) {
-      if (!count)
-        first = i;
-      list_add(list, sizeof list, &count, i);
-    }
-  if (!count)
+    if (!isfinite(v[i]))
+      list_add(&l, i);
+  if (!l.count)
     return 0;
-  char field[32];
-  snprintf(field, sizeof field, "/%s/%zu", name, first);
-  if (count == n)
+  if (l.count == n) {
+    char field[32];
+    snprintf(field, sizeof field, "/%s/%zu", name, l.first);
     return sim_err_set(err, SIM_E_INVALID, field,
                        "%s has no finite value: all %zu samples are NaN or infinite", name, n);
-  return sim_err_set(err, SIM_E_INVALID, field,
-                     "%s is not a finite number at sample%s %s%s (%zu in all)", name,
-                     count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
-                     count);
+  }
+  char what[64];
+  snprintf(what, sizeof what, "%s is not a finite number at", name);
+  return samples_error(err, name, &l, what, "");
 }
 
 /* ---- cycles */
@@ -189,23 +204,13 @@ int hsu_record_check(const struct hsu_record *r, struct sim_err *err)
 
   /* strictly increasing time */
   {
-    char list[96] = "";
-    size_t count = 0, first = 0;
+    struct sample_list l = {"", 0, 0};
     for (size_t i = 1; i < n; i++)
-      if (!(r->t[i] > r->t[i - 1])) {
-        if (!count)
-          first = i;
-        list_add(list, sizeof list, &count, i);
-      }
-    if (count) {
-      char field[32];
-      snprintf(field, sizeof field, "/t/%zu", first);
-      return sim_err_set(err, SIM_E_INVALID, field,
-                         "time is not strictly increasing at sample%s %s%s (%zu in all): sort "
-                         "the record and remove repeated times",
-                         count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
-                         count);
-    }
+      if (!(r->t[i] > r->t[i - 1]))
+        list_add(&l, i);
+    if (l.count)
+      return samples_error(err, "t", &l, "time is not strictly increasing at",
+                           ": sort the record and remove repeated times");
   }
 
   /* gaps: a step over HSU_RECORD_GAP_RATIO times the median step */
@@ -218,27 +223,21 @@ int hsu_record_check(const struct hsu_record *r, struct sim_err *err)
     qsort(dt, n - 1, sizeof *dt, cmp_double);
     double med = dt[(n - 1) / 2];
     free(dt);
-    char list[96] = "";
-    size_t count = 0, first = 0;
+    struct sample_list l = {"", 0, 0};
     double worst = 0;
     for (size_t i = 1; i < n; i++) {
       double d = r->t[i] - r->t[i - 1];
       if (d > HSU_RECORD_GAP_RATIO * med) {
-        if (!count)
-          first = i;
         if (d > worst)
           worst = d;
-        list_add(list, sizeof list, &count, i);
+        list_add(&l, i);
       }
     }
-    if (count) {
-      char field[32];
-      snprintf(field, sizeof field, "/t/%zu", first);
-      return sim_err_set(err, SIM_E_INVALID, field,
-                         "gap in the record before sample%s %s%s (%zu in all): step up to %.6g s, "
-                         "over %g times the median step %.6g s",
-                         count > 1 ? "s" : "", list, count > HSU_RECORD_MAX_LIST ? ", ..." : "",
-                         count, worst, HSU_RECORD_GAP_RATIO, med);
+    if (l.count) {
+      char after[128];
+      snprintf(after, sizeof after, ": step up to %.6g s, over %g times the median step %.6g s",
+               worst, HSU_RECORD_GAP_RATIO, med);
+      return samples_error(err, "t", &l, "gap in the record before", after);
     }
   }
 

@@ -854,40 +854,14 @@ enum MHD_Result srv_h_job(struct srv_req *r)
   return ret;
 }
 
-/* GET /jobs/{id}/inputs: the job document {"process", "inputs"} with the fully resolved
- * inputs the job stored; `hsusim run` on it reproduces the job's result byte for byte. */
-enum MHD_Result srv_h_inputs(struct srv_req *r)
-{
-  char *process = NULL, *text = NULL;
-  struct sim_err e = {0};
-  int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
-  if (rc < 0)
-    return db_problem(r, &e);
-  if (rc == STORE_NOT_FOUND)
-    return no_such_job(r, r->params[0]);
-  api_fmt(r->job_id, sizeof r->job_id, "%.39s", r->params[0]);
-  json_t *inputs = json_loads(text, 0, NULL);
-  enum MHD_Result ret;
-  if (!inputs)
-    ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the job's inputs");
-  else
-    ret = srv_reply_json(r, 200, json_pack("{s:s, s:o}", "process", process, "inputs", inputs));
-  free(process);
-  free(text);
-  return ret;
-}
-
-/* GET /jobs/{id}/cases/{index}/inputs: the job document of one case of a study (api_case_job
- * on the stored resolved inputs), what the case runs and what the same job submitted alone
- * runs. 404 no-such-job, or no-such-case for an index out of range or a job whose cases are
- * not jobs (any process but study). */
-enum MHD_Result srv_h_case_inputs(struct srv_req *r)
+/* The stored inputs of job params[0] as a job document: the whole job's when idx is NULL, else
+ * those of its case number idx (text as the path has it). */
+static enum MHD_Result reply_inputs(struct srv_req *r, const char *idx)
 {
   char *process = NULL, *text = NULL, *end = NULL;
   struct sim_err e = {0};
-  const char *idx = r->params[1];
-  unsigned long long i = strtoull(idx, &end, 10);
-  int digits = idx[0] >= '0' && idx[0] <= '9' && !*end && (idx[0] != '0' || !idx[1]);
+  unsigned long long i = idx ? strtoull(idx, &end, 10) : 0;
+  int digits = !idx || (idx[0] >= '0' && idx[0] <= '9' && !*end && (idx[0] != '0' || !idx[1]));
   int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
   if (rc < 0)
     return db_problem(r, &e);
@@ -899,6 +873,8 @@ enum MHD_Result srv_h_case_inputs(struct srv_req *r)
   enum MHD_Result ret;
   if (!inputs) {
     ret = srv_reply_problem(r, 500, "internal", "Internal error", "cannot read the job's inputs");
+  } else if (!idx) {
+    ret = srv_reply_json(r, 200, json_pack("{s:s, s:O}", "process", process, "inputs", inputs));
   } else if (!digits || !(job = api_case_job(process, inputs, (size_t)i, &e))) {
     char detail[300];
     if (!digits)
@@ -914,6 +890,22 @@ enum MHD_Result srv_h_case_inputs(struct srv_req *r)
   free(process);
   free(text);
   return ret;
+}
+
+/* GET /jobs/{id}/inputs: the job document {"process", "inputs"} with the fully resolved
+ * inputs the job stored; `hsusim run` on it reproduces the job's result byte for byte. */
+enum MHD_Result srv_h_inputs(struct srv_req *r)
+{
+  return reply_inputs(r, NULL);
+}
+
+/* GET /jobs/{id}/cases/{index}/inputs: the job document of one case of a study (api_case_job
+ * on the stored resolved inputs), what the case runs and what the same job submitted alone
+ * runs. 404 no-such-job, or no-such-case for an index out of range or a job whose cases are
+ * not jobs (any process but study). */
+enum MHD_Result srv_h_case_inputs(struct srv_req *r)
+{
+  return reply_inputs(r, r->params[1]);
 }
 
 enum MHD_Result srv_h_dismiss(struct srv_req *r)
