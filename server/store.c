@@ -84,7 +84,6 @@ enum {
   W_CASE_REQUEUE,
   Q_CASES_STATE,
   Q_CLAIMABLE,
-  Q_QUEUE_UNITS,
   /* callbacks (schema/003_callbacks.sql) */
   Q_CB_WATCHING,
   Q_CB_COUNTS,
@@ -260,13 +259,11 @@ static const char *const sql_text[Q_COUNT] = {
                       "case_claims WHERE seq = ?1 AND state = 0) FROM (SELECT 1) LEFT "
                       "JOIN (SELECT idx, state, attempts, problem, message FROM case_claims "
                       "WHERE seq = ?1 AND state IN (2, 3) ORDER BY idx LIMIT 1) b ON 1",
-    [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
-                    "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
-                    "AND j.status = 'running')",
-    /* the autoscaling metric: units of queued jobs plus queued cases of running jobs */
-    [Q_QUEUE_UNITS] = "SELECT (SELECT coalesce(sum(units), 0) FROM jobs WHERE status = "
-                      "'accepted') + (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
-                      "k.seq WHERE k.state = 0 AND j.status = 'running')",
+    /* claimable work, one snapshot: queued jobs, queued cases of running jobs, and the units
+     * of the queued jobs (store_insert.units: the autoscaling metric adds the cases to them) */
+    [Q_CLAIMABLE] = "SELECT count(*), (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
+                    "k.seq WHERE k.state = 0 AND j.status = 'running'), coalesce(sum(units), 0) "
+                    "FROM jobs WHERE status = 'accepted'",
     /* callbacks: the subscriptions still watching (at most ?1), by the jobs' age */
     [Q_CB_WATCHING] = "SELECT s.job_id, j.status, j.progress, s.last_decile, s.success_uri, "
                       "s.in_progress_uri, s.failed_uri FROM subscribers s JOIN jobs j ON "
@@ -1710,20 +1707,9 @@ static int read_ints(struct sq *st, int q, int64_t *v, int n)
   return rc;
 }
 
-static int sq_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+static int sq_claimable(struct store *base, int64_t v[3])
 {
-  int64_t v[2];
-  int rc = read_ints(base->be, Q_CLAIMABLE, v, 2);
-  if (rc == STORE_OK) {
-    *jobs = v[0];
-    *cases = v[1];
-  }
-  return rc;
-}
-
-static int sq_queue_units(struct store *base, int64_t *units)
-{
-  return read_ints(base->be, Q_QUEUE_UNITS, units, 1);
+  return read_ints(base->be, Q_CLAIMABLE, v, 3);
 }
 
 /* ---- retention */

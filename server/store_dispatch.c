@@ -433,12 +433,17 @@ int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeu
 
 int store_claimable(struct store *st, int64_t *jobs, int64_t *cases)
 {
-  *jobs = *cases = 0;
-  return st->ops->claimable(st, jobs, cases);
+  int64_t v[3] = {0, 0, 0};
+  int rc = st->ops->claimable(st, v);
+  *jobs = rc == STORE_OK ? v[0] : 0;
+  *cases = rc == STORE_OK ? v[1] : 0;
+  return rc;
 }
 
 int store_queue_units(struct store *st, int64_t *units)
 {
-  *units = 0;
-  return st->ops->queue_units(st, units);
+  int64_t v[3] = {0, 0, 0};
+  int rc = st->ops->claimable(st, v); /* the same read as store_claimable's */
+  *units = rc == STORE_OK ? v[2] + v[1] : 0;
+  return rc;
 }

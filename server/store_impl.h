@@ -95,8 +95,8 @@ struct store_ops {
                      struct store_cases_state *out, struct sim_err *err);
   int (*case_reap)(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,
                    struct sim_err *err);
-  int (*claimable)(struct store *st, int64_t *jobs, int64_t *cases);
-  int (*queue_units)(struct store *st, int64_t *units);
+  /* v: queued jobs, queued cases of running jobs, units of the queued jobs (one snapshot) */
+  int (*claimable)(struct store *st, int64_t v[3]);
 };
 
 struct store {
@@ -129,8 +129,7 @@ struct store {
   .wait_work = P##_wait_work, .retain = P##_retain, .cases_open = P##_cases_open,              \
   .case_claim = P##_case_claim, .case_finish = P##_case_finish,                                \
   .case_heartbeat = P##_case_heartbeat, .case_release = P##_case_release,                      \
-  .cases_state = P##_cases_state, .case_reap = P##_case_reap, .claimable = P##_claimable,       \
-  .queue_units = P##_queue_units
+  .cases_state = P##_cases_state, .case_reap = P##_case_reap, .claimable = P##_claimable
 
 /* What both backends share (store_common.c). A new backend state of size bytes (a struct
  * store first) with ops, be and the default lease set, zeroed otherwise; NULL if out of

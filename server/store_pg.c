@@ -217,7 +217,6 @@ enum {
   W_CASE_REAP,
   Q_CASES_STATE,
   Q_CLAIMABLE,
-  Q_QUEUE_UNITS,
   Q_COUNT
 };
 
@@ -445,13 +444,10 @@ static const char *const sql_text[Q_COUNT] = {
                       "state = 0) FROM (SELECT 1) one LEFT JOIN LATERAL (SELECT idx, state, "
                       "attempts, problem, message FROM case_claims WHERE seq = $1::bigint AND "
                       "state IN (2, 3) ORDER BY idx LIMIT 1) b ON true",
-    [Q_CLAIMABLE] = "SELECT (SELECT count(*) FROM jobs WHERE status = 'accepted'), (SELECT "
-                    "count(*) FROM case_claims k JOIN jobs j ON j.seq = k.seq WHERE k.state = 0 "
-                    "AND j.status = 'running')",
-    /* the autoscaling metric: units of queued jobs plus queued cases of running jobs */
-    [Q_QUEUE_UNITS] = "SELECT (SELECT coalesce(sum(units), 0)::bigint FROM jobs WHERE status = "
-                      "'accepted') + (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
-                      "k.seq WHERE k.state = 0 AND j.status = 'running')",
+    /* as store.c's: queued jobs, queued cases of running jobs, units of the queued jobs */
+    [Q_CLAIMABLE] = "SELECT count(*), (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
+                    "k.seq WHERE k.state = 0 AND j.status = 'running'), coalesce(sum(units), 0) "
+                    "FROM jobs WHERE status = 'accepted'",
 };
 
 /* ---- connections */
@@ -1781,20 +1777,9 @@ static int read_ints(struct pg *pg, int q, int64_t *v, int n)
   return ok ? STORE_OK : STORE_ERR;
 }
 
-static int pg_claimable(struct store *base, int64_t *jobs, int64_t *cases)
+static int pg_claimable(struct store *base, int64_t v[3])
 {
-  int64_t v[2];
-  int rc = read_ints(base->be, Q_CLAIMABLE, v, 2);
-  if (rc == STORE_OK) {
-    *jobs = v[0];
-    *cases = v[1];
-  }
-  return rc;
-}
-
-static int pg_queue_units(struct store *base, int64_t *units)
-{
-  return read_ints(base->be, Q_QUEUE_UNITS, units, 1);
+  return read_ints(base->be, Q_CLAIMABLE, v, 3);
 }
 
 /* ---- parameter sets */
