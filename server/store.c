@@ -926,10 +926,16 @@ static int take_job(struct sq *st, sqlite3_stmt *s, void *p, struct sim_err *err
   return out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
 }
 
-static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out,
+/* One claim per transaction (SQLite's commits are cheap: the single writer, no network). */
+static int sq_job_claim(struct store *base, int64_t now, struct store_claim *out, int max, int *n,
                         struct sim_err *err)
 {
-  return wclaim(base->be, W_CLAIM, now, take_job, out, sizeof *out, "claim", err);
+  int rc = STORE_OK;
+  while (*n < max &&
+         (rc = wclaim(base->be, W_CLAIM, now, take_job, &out[*n], sizeof *out, "claim", err)) ==
+             STORE_OK)
+    (*n)++;
+  return *n > 0 ? STORE_OK : rc;
 }
 
 /* A fenced write's changes as a store_rc: STORE_OK written, STORE_REFUSED refused. */

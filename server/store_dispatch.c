@@ -225,7 +225,8 @@ int store_cb_counts(struct store *st, int64_t counts[3])
 
 int store_job_claim(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err)
 {
-  return st->ops->job_claim(st, now, out, err);
+  int n = 0;
+  return store_job_claim_many(st, now, out, 1, &n, err);
 }
 
 int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
@@ -234,12 +235,8 @@ int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out,
   *n = 0;
   if (max < 1)
     return STORE_NOT_FOUND;
-  if (st->ops->job_claim_many)
-    return st->ops->job_claim_many(st, now, out, max, n, err);
-  int rc = STORE_OK;
-  while (*n < max && (rc = st->ops->job_claim(st, now, &out[*n], err)) == STORE_OK)
-    (*n)++;
-  return *n > 0 ? STORE_OK : rc;
+  memset(out, 0, (size_t)max * sizeof *out);
+  return st->ops->job_claim(st, now, out, max, n, err);
 }
 
 int store_job_outcomes(struct store *st, struct store_outcome *o, int n, struct sim_err *err)

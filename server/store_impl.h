@@ -44,10 +44,10 @@ struct store_ops {
   int (*cb_done)(struct store *st, int64_t seq, int64_t token, int outcome, int64_t next_attempt,
                  const char *error, int64_t now, struct sim_err *err);
   int (*cb_counts)(struct store *st, int64_t counts[3]);
-  int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, struct sim_err *err);
-  /* optional (NULL: store_dispatch.c loops over job_claim, job_succeed, job_fail) */
-  int (*job_claim_many)(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
-                        struct sim_err *err);
+  /* store_job_claim_many (max >= 1, *n = 0 on entry); store_job_claim is it with max 1 */
+  int (*job_claim)(struct store *st, int64_t now, struct store_claim *out, int max, int *n,
+                   struct sim_err *err);
+  /* optional (NULL: store_dispatch.c loops over job_succeed, job_fail) */
   int (*job_outcomes)(struct store *st, struct store_outcome *o, int n, struct sim_err *err);
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,

@@ -185,7 +185,6 @@ enum {
   W_TAG_INSERT,
   W_SUB_INSERT,
   W_CLAIM,
-  W_CLAIM_MANY,
   W_PROGRESS,
   W_SUCCEED,
   W_FAIL,
@@ -271,18 +270,13 @@ static const char *const sql_text[Q_COUNT] = {
     [W_TAG_INSERT] = "INSERT INTO job_tags (tag, seq) VALUES ($1, $2) ON CONFLICT DO NOTHING",
     [W_SUB_INSERT] = "INSERT INTO subscribers (job_id, success_uri, in_progress_uri, failed_uri) "
                      "VALUES ($1, $2, $3, $4)",
-    /* now $1 (the node's clock, for the record), lease ms $2; the lease ends by the database's
-     * clock (DB_NOW_MS), so a node's clock skew never shortens or stretches a lease */
-    [W_CLAIM] = "UPDATE jobs SET status = 'running', started = $1, updated = $1, progress = 0, "
-                "attempts = attempts + 1, message = 'running', leased_until = " DB_NOW_MS " + "
-                "$2::bigint WHERE seq = (SELECT seq FROM jobs WHERE status = 'accepted' ORDER BY "
-                "priority DESC, seq LIMIT 1 FOR UPDATE SKIP LOCKED) AND status = 'accepted' "
-                "RETURNING seq, id, process, inputs, attempts",
-    /* the same for up to $3 jobs: one statement, one commit; in claim order. The candidates
-     * in a MATERIALIZED CTE: as `seq IN (SELECT ... LIMIT $3 ...)` the planner may run the
-     * locking subquery more than once and claim more than $3 jobs (test_srv_store saw 5 of 5
-     * claimed when 3 were asked for) */
-    [W_CLAIM_MANY] = "WITH k AS MATERIALIZED (SELECT seq FROM jobs WHERE status = 'accepted' "
+    /* now $1 (the node's clock, for the record), lease ms $2, up to $3 jobs: one statement, one
+     * commit; in claim order. The lease ends by the database's clock (DB_NOW_MS), so a node's
+     * clock skew never shortens or stretches a lease. The candidates in a MATERIALIZED CTE: as
+     * `seq IN (SELECT ... LIMIT $3 ...)` the planner may run the locking subquery more than
+     * once and claim more than $3 jobs (test_srv_store saw 5 of 5 claimed when 3 were asked
+     * for) */
+    [W_CLAIM] = "WITH k AS MATERIALIZED (SELECT seq FROM jobs WHERE status = 'accepted' "
                      "ORDER BY priority DESC, seq LIMIT $3 FOR UPDATE SKIP LOCKED), c AS (UPDATE "
                      "jobs j SET status = 'running', started = $1, updated = $1, progress = 0, "
                      "attempts = j.attempts + 1, message = 'running', leased_until = " DB_NOW_MS
@@ -1188,40 +1182,14 @@ out:
   return rc;
 }
 
-static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out,
-                        struct sim_err *err)
-{
-  memset(out, 0, sizeof *out);
-  struct prm p = {0};
-  p_i(&p, now);
-  p_i(&p, base->lease_ms);
-  PGresult *r;
-  int rc = run_row(base->be, 1, W_CLAIM, &p, &r, err);
-  if (rc == STORE_OK) {
-    out->seq = col_i(r, 0, 0);
-    col_copy(out->id, sizeof out->id, r, 0, 1);
-    col_copy(out->process, sizeof out->process, r, 0, 2);
-    out->inputs = col_dup(r, 0, 3);
-    out->attempts = (int)col_i(r, 0, 4);
-    out->token = out->attempts;
-    rc = out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
-  }
-  PQclear(r);
-  return rc;
-}
-
-static int pg_job_claim_many(struct store *base, int64_t now, struct store_claim *out, int max,
-                             int *n, struct sim_err *err)
+static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out, int max,
+                        int *n, struct sim_err *err)
 {
   struct prm p = {0};
   p_i(&p, now);
   p_i(&p, base->lease_ms);
   p_i(&p, max);
-  struct pgc *c = conn_get(base->be, 1, err);
-  if (!c)
-    return STORE_ERR;
-  PGresult *r = run(c, W_CLAIM_MANY, &p, err);
-  conn_put(base->be, c, 1);
+  PGresult *r = run_once(base->be, 1, W_CLAIM, &p, err);
   if (!r)
     return STORE_ERR;
   int rows = PQntuples(r), rc = rows > 0 ? STORE_OK : STORE_NOT_FOUND;
@@ -1882,5 +1850,4 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   return rc;
 }
 
-static const struct store_ops pg_ops = {STORE_OPS_OF(pg), .job_claim_many = pg_job_claim_many,
-                                        .job_outcomes = pg_job_outcomes};
+static const struct store_ops pg_ops = {STORE_OPS_OF(pg), .job_outcomes = pg_job_outcomes};
