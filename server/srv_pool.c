@@ -6,9 +6,9 @@
  *      it merges the parts (api_merge_cases) and finishes the job;
  *   2. an untaken case of a running sweep (api_execute_case), so a sweep's cases spread over
  *      every idle worker;
- *   3. a new job claimed from the store (priority, then age). A splittable job
- *      (api_case_count > 0) becomes a sweep in the registry; another job runs here at once
- *      (api_execute);
+ *   3. a new job claimed from the store (priority, then age). A splittable job (more than
+ *      one case: api_case_count at submission, store_claim.units) becomes a sweep in the
+ *      registry; another job runs here at once (api_execute);
  * Every finished case of a sweep is stored (store_case_put) as it finishes; a sweep claimed
  * again after a crash or a shutdown starts with the stored cases done (store_cases_get) and
  * hands out only the others, so no finished case runs twice. The unit of resumption is the
@@ -70,6 +70,7 @@ struct task {
   double deadline;      /* CLOCK_MONOTONIC s, 0 = none */
   double t0;            /* CLOCK_MONOTONIC s at claim */
   int attempts;
+  int64_t units;        /* the claim's (store_claim.units): > 1 a job of cases, else runs whole */
   size_t ncases;        /* 0: one api_execute run; else a job of cases (the pool lock guards
                          * the fields below) */
   double *case_frac;    /* ncases: progress 0..1 of the cases running on this node */
@@ -678,6 +679,7 @@ static struct task *task_from_claim(struct srv *s, struct store_claim *c)
   memcpy(t->id, c->id, sizeof t->id);
   memcpy(t->process, c->process, sizeof t->process);
   t->attempts = c->attempts;
+  t->units = c->units;
   t->t0 = srv_mono();
   t->deadline = s->cfg.job_timeout > 0 ? t->t0 + s->cfg.job_timeout : 0;
   t->prog_last = 0;
@@ -702,7 +704,9 @@ static void job_start(struct srv *s, struct task *t)
     finish(s, t, NULL, &e);
     return;
   }
-  size_t n = api_case_count(t->process, t->inputs);
+  /* the cases as counted at submission (api_case_count, stored in jobs.units); a job of one
+   * case runs whole: api_execute is made of the same case and merge, the same bytes */
+  size_t n = t->units > 1 ? (size_t)t->units : 0;
   if (n > 0) {
     t->ncases = n;
     t->case_frac = calloc(n, sizeof *t->case_frac); /* NULL: finished cases only */
@@ -771,7 +775,7 @@ static int job_claim_one(struct srv *s)
     store_claim_clear(&c[i]);
     if (!t)
       continue;
-    if (n == 1 || !t->inputs || api_case_count(t->process, t->inputs) > 0) {
+    if (n == 1 || !t->inputs || t->units > 1) {
       job_start(s, t); /* runs it now, or registers a job of cases, or fails it */
       continue;
     }

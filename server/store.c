@@ -159,7 +159,7 @@ static const char *const sql_text[Q_COUNT] = {
                 "attempts = attempts + 1, message = 'running', leased_until = ?1 + ?2 WHERE seq = "
                 "(SELECT seq FROM jobs "
                 "WHERE status = 'accepted' ORDER BY priority DESC, seq LIMIT 1) "
-                "RETURNING seq, id, process, inputs, attempts",
+                "RETURNING seq, id, process, inputs, attempts, units",
     [W_PROGRESS] = "UPDATE jobs SET progress = ?2, updated = ?3 WHERE seq = ?1 AND status = "
                    "'running' AND attempts = ?4 AND progress <> ?2",
     [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = ?2, "
@@ -806,7 +806,7 @@ static int insert_one(struct sq *st, const struct store_insert *in, struct sim_e
   sqlite3_bind_text(s, 4, in->tags_text ? in->tags_text : "[]", -1, SQLITE_STATIC);
   sqlite3_bind_int(s, 5, in->priority);
   sqlite3_bind_int64(s, 6, in->now);
-  sqlite3_bind_int64(s, 7, in->units > 1 ? in->units : 1);
+  sqlite3_bind_int64(s, 7, in->units); /* >= 1 (store_dispatch.c) */
   int r = sqlite3_step(s);
   done(s);
   if (r != SQLITE_DONE)
@@ -923,6 +923,7 @@ static int take_job(struct sq *st, sqlite3_stmt *s, void *p, struct sim_err *err
   out->inputs = inputs_col(s, 3);
   out->attempts = sqlite3_column_int(s, 4);
   out->token = out->attempts;
+  out->units = sqlite3_column_int64(s, 5);
   return out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
 }
 

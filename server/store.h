@@ -103,6 +103,7 @@ struct store_claim {
   char *inputs;   /* resolved inputs, JSON text, malloc'd (caller frees) */
   int attempts;   /* including this start */
   int64_t token;  /* lease token: pass it to every write about this job */
+  int64_t units;  /* store_insert.units as stored: its cases (api_case_count), 1 runs whole */
 };
 
 /* Opens (creating if needed) the database at path, applies pending migrations, sets WAL.
@@ -165,7 +166,9 @@ struct store_insert {
   const json_t *tags;                /* array of strings, may be NULL */
   const char *tags_text;             /* tags as JSON text, NULL = "[]" */
   int priority;
-  int64_t units;                     /* claimable units (cases; 0 or 1: runs whole) */
+  int64_t units;                     /* claimable units: the job's cases (api_case_count),
+                                      * 0 or 1 runs whole; stored as at least 1 (the one
+                                      * clamp, store_dispatch.c's insert_ready) */
   int64_t now;                       /* ms since epoch */
   /* callbacks (subscriber of the execute request): URLs or NULL; any set = a subscription row
    * written in the job's transaction */

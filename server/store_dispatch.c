@@ -134,14 +134,24 @@ int store_recover(struct store *st, int max_attempts, int *requeued, int *failed
   return st->ops->recover(st, max_attempts, requeued, failed, err);
 }
 
+/* Readies an insert in the submitting thread, before any lock: units clamped to at least 1
+ * (a job that runs whole is one unit of work; every backend stores it as it is), then the
+ * backend's insert_prepare. */
+static void insert_ready(struct store *st, struct store_insert *in)
+{
+  if (in->units < 1)
+    in->units = 1;
+  if (st->ops->insert_prepare)
+    st->ops->insert_prepare(st, in);
+}
+
 int store_job_insert(struct store *st, const char *id, const char *process, const char *inputs,
                      const json_t *tags, int priority, int64_t now, struct sim_err *err)
 {
   char *tags_text = tags ? json_dumps(tags, JSON_COMPACT) : NULL;
   struct store_insert in = {.id = id, .process = process, .inputs = inputs, .tags = tags,
                             .tags_text = tags_text, .priority = priority, .now = now};
-  if (st->ops->insert_prepare)
-    st->ops->insert_prepare(st, &in); /* before any lock */
+  insert_ready(st, &in);
   int rc = st->ops->insert_batch(st, &in, 1, err);
   free(in.be_buf);
   free(tags_text);
@@ -150,8 +160,7 @@ int store_job_insert(struct store *st, const char *id, const char *process, cons
 
 int store_job_insert_async(struct store *st, struct store_insert *in)
 {
-  if (st->ops->insert_prepare)
-    st->ops->insert_prepare(st, in); /* here, in the caller's thread */
+  insert_ready(st, in);
   pthread_mutex_lock(&st->qlock);
   if (st->qstop || !st->qthread_started) {
     pthread_mutex_unlock(&st->qlock);

@@ -281,8 +281,9 @@ static const char *const sql_text[Q_COUNT] = {
                      "jobs j SET status = 'running', started = $1, updated = $1, progress = 0, "
                      "attempts = j.attempts + 1, message = 'running', leased_until = " DB_NOW_MS
                      " + $2::bigint FROM k WHERE j.seq = k.seq AND j.status = 'accepted' "
-                     "RETURNING j.seq, j.id, j.process, j.inputs, j.attempts, j.priority) "
-                     "SELECT seq, id, process, inputs, attempts FROM c ORDER BY priority DESC, seq",
+                     "RETURNING j.seq, j.id, j.process, j.inputs, j.attempts, j.priority, j.units) "
+                     "SELECT seq, id, process, inputs, attempts, units FROM c ORDER BY priority "
+                     "DESC, seq",
     [W_PROGRESS] = "UPDATE jobs SET progress = $2, updated = $3 WHERE seq = $1 AND status = "
                    "'running' AND attempts = $4 AND progress <> $2",
     /* outcomes, idempotent for the lease holder: 1 written now, or already stored by this
@@ -951,7 +952,7 @@ static int insert_one(struct pgc *c, const struct store_insert *in, struct sim_e
   p_s(&p, in->tags_text ? in->tags_text : "[]");
   p_i(&p, in->priority);
   p_i(&p, in->now);
-  p_i(&p, in->units > 1 ? in->units : 1);
+  p_i(&p, in->units); /* >= 1 (store_dispatch.c) */
   PGresult *r = run(c, W_JOB_INSERT, &p, err);
   if (!r)
     return -1;
@@ -1202,6 +1203,7 @@ static int pg_job_claim(struct store *base, int64_t now, struct store_claim *out
     o->inputs = col_dup(r, i, 3);
     o->attempts = (int)col_i(r, i, 4);
     o->token = o->attempts;
+    o->units = col_i(r, i, 5);
     if (!o->inputs) { /* the rest of the claims stand: their leases expire, the reaper
                        * re-queues them */
       rc = *n > 0 ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");

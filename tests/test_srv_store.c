@@ -299,7 +299,9 @@ static void test_queue_units(struct store *st)
   CHECK(store_queue_units(st, &units) == 0 && units == 18,
         "a queued 17-case study and a plain job: %lld units", (long long)units);
   struct store_claim c;
-  CHECK(store_job_claim(st, 50010, &c, &err) == STORE_OK && !strcmp(c.id, "qu-1"));
+  CHECK(store_job_claim(st, 50010, &c, &err) == STORE_OK && !strcmp(c.id, "qu-1") &&
+            c.units == 17,
+        "the claim returns the stored units (17): %lld", (long long)c.units);
   int opened = 0;
   CHECK(store_cases_open(st, c.seq, c.token, 17, 50010, &opened, &err) == STORE_OK &&
         opened == 17);
@@ -313,7 +315,12 @@ static void test_queue_units(struct store *st)
   store_claim_clear(&c);
   int prev = -1;
   CHECK(store_job_dismiss(st, "qu-1", 50030, &prev, &err) == 0 && prev == STORE_RUNNING);
-  CHECK(store_job_dismiss(st, "qu-2", 50030, &prev, &err) == 0 && prev == STORE_ACCEPTED);
+  struct store_claim c2;
+  CHECK(store_job_claim(st, 50040, &c2, &err) == STORE_OK && !strcmp(c2.id, "qu-2") &&
+            c2.units == 1,
+        "a plain job inserted with units 0 is stored as 1 unit: %lld", (long long)c2.units);
+  store_claim_clear(&c2);
+  CHECK(store_job_dismiss(st, "qu-2", 50030, &prev, &err) == 0 && prev == STORE_RUNNING);
   CHECK(store_queue_units(st, &units) == 0 && units == 0, "dismissed: %lld", (long long)units);
 }
 
