@@ -4,8 +4,21 @@
 # job (they keep no job state of their own).
 #
 #   umask 022; head -c 24 /dev/urandom | base64 | tr -d '/+=' > deploy/hsusim-db-password   # once
-#   podman-compose -f deploy/compose-pg.yaml up -d      (or: docker compose -f ... up -d)
-#   podman-compose -f deploy/compose-pg.yaml up -d --scale worker=6     # more workers
+#   podman-compose -p hsusim-pg -f deploy/compose-pg.yaml up -d --no-build  (or: docker compose -f ... up -d)
+#   podman-compose -p hsusim-pg -f deploy/compose-pg.yaml down -v          (-v: the database volume too)
+#   docker compose -f deploy/compose-pg.yaml up -d --scale worker=6        # more workers
+#
+# Debian's podman-compose 1.0.3 (tested by tests/it_container_compose_slow.py) differs from
+# docker compose in four ways: it ignores `name:` (pass -p, else the project is "deploy"); it
+# starts the nodes as soon as the database container runs (no service_healthy wait: a node
+# that cannot connect exits and its restart policy starts it again until PostgreSQL is up);
+# it has no --scale (edit deploy.replicas); `down` leaves the network (podman network rm
+# PROJECT_default). With podman's CNI backend the nodes find "postgres" by name only with
+# Debian's golang-github-containernetworking-plugin-dnsname installed.
+#
+# Variables (defaults in brackets): HSUSIM_DB_PASSWORD_FILE [./hsusim-db-password, beside this
+# file], HSUSIM_API1_PORT [8080], HSUSIM_API2_PORT [8082] (loopback ports of the api nodes),
+# HSUSIM_LEASE [30] (seconds a worker holds a job without renewing it).
 #
 # The nodes read the database URI from HSUSIM_DB and the password from the secret, which
 # the shell of each command puts in libpq's PGPASSWORD (never in the URI or the logs).
@@ -18,7 +31,7 @@ x-node: &node
   init: true
   environment:
     HSUSIM_DB: postgresql://hsusim@postgres:5432/hsusim
-    HSUSIM_LEASE: "30"
+    HSUSIM_LEASE: "${HSUSIM_LEASE:-30}"
   secrets:
     - hsusim_db_password
   read_only: true
@@ -55,13 +68,13 @@ services:
     entrypoint: ["/usr/bin/catatonit", "--", "/bin/sh", "-c",
                  "PGPASSWORD=$$(cat /run/secrets/hsusim_db_password) exec hsusimd --role api --listen 0.0.0.0:8080 --static-dir /usr/share/hsusim/web"]
     ports:
-      - "127.0.0.1:8080:8080"
+      - "127.0.0.1:${HSUSIM_API1_PORT:-8080}:8080"
   api-2:
     <<: *node
     entrypoint: ["/usr/bin/catatonit", "--", "/bin/sh", "-c",
                  "PGPASSWORD=$$(cat /run/secrets/hsusim_db_password) exec hsusimd --role api --listen 0.0.0.0:8080 --static-dir /usr/share/hsusim/web"]
     ports:
-      - "127.0.0.1:8082:8080"
+      - "127.0.0.1:${HSUSIM_API2_PORT:-8082}:8080"
   worker:
     <<: *node
     entrypoint: ["/usr/bin/catatonit", "--", "/bin/sh", "-c",
@@ -73,4 +86,4 @@ volumes:
 secrets:
   hsusim_db_password:
     # readable by the images' users (uid 10001 and postgres): mode 0644 on a private folder
-    file: ./hsusim-db-password
+    file: ${HSUSIM_DB_PASSWORD_FILE:-./hsusim-db-password}

@@ -9,7 +9,8 @@ build_pkgs="build-essential cmake pkg-config libsundials-dev libjansson-dev libs
   libcurl4-openssl-dev libpq-dev
   libjs-chart.js"
 test_pkgs="valgrind postgresql-15 python3-jsonschema python3-yaml python3-owslib clang libclang-rt-14-dev wrk
-  podman runc buildah debootstrap catatonit containernetworking-plugins iptables chromium nodejs"
+  podman runc buildah debootstrap catatonit containernetworking-plugins iptables chromium nodejs
+  podman-compose golang-github-containernetworking-plugin-dnsname"
 case "$what" in
   build) pkgs=$build_pkgs ;;
   test|all) pkgs="$build_pkgs $test_pkgs" ;;

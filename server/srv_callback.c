@@ -17,6 +17,9 @@
  * FOR UPDATE SKIP LOCKED, next_attempt moved past a lease, claim_lease_ms), its attempt
  * recorded only under that claim; a sender that dies holding claims leaves them due again after
  * the lease, so delivery stays at least once, and without faults each callback is sent once.
+ * Only a job's oldest pending delivery is claimable, so a job's callbacks arrive in the order
+ * of their events, and nothing after its final one (an in-progress one that is retrying holds
+ * the final one back until it is delivered or given up).
  *
  * Sending. The same thread POSTs due deliveries with libcurl: connect timeout
  * --callback-connect-timeout, whole-request timeout --callback-timeout, no redirect followed

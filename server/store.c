@@ -278,11 +278,13 @@ static const char *const sql_text[Q_COUNT] = {
                        "WHERE job_id = ?1 AND watching = 1 AND (?3 < 0 OR last_decile < ?3)",
     [W_CB_DELIVERY] = "INSERT INTO deliveries (job_id, kind, url, body, created, deadline, "
                       "next_attempt) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?5)",
-    /* claims: now ?1, at most ?2, lease ms ?3; the new next_attempt is the claim's token */
+    /* claims: now ?1, at most ?2, lease ms ?3; the new next_attempt is the claim's token;
+     * only a job's oldest pending delivery: one job's callbacks go out in order */
     [W_CB_DUE] = "UPDATE deliveries SET next_attempt = ?1 + ?3 WHERE seq IN (SELECT seq FROM "
-                 "deliveries WHERE state = 'pending' AND next_attempt <= ?1 ORDER BY "
-                 "next_attempt, seq LIMIT ?2) RETURNING seq, job_id, kind, url, body, attempts, "
-                 "deadline, next_attempt",
+                 "deliveries d WHERE state = 'pending' AND next_attempt <= ?1 AND NOT EXISTS "
+                 "(SELECT 1 FROM deliveries o WHERE o.job_id = d.job_id AND o.state = 'pending' "
+                 "AND o.seq < d.seq) ORDER BY next_attempt, seq LIMIT ?2) RETURNING seq, job_id, "
+                 "kind, url, body, attempts, deadline, next_attempt",
     /* seq ?1, outcome ?2, error ?3, next attempt ?4, now ?5; fenced by the token ?6 */
     [W_CB_DONE] = "UPDATE deliveries SET attempts = attempts + 1, last_error = ?3, state = CASE "
                   "?2 WHEN 0 THEN 'delivered' WHEN 1 THEN 'pending' ELSE 'failed' END, "

@@ -357,10 +357,14 @@ static const char *const sql_text[Q_COUNT] = {
                        "watching END, last_decile = CASE WHEN $3::int >= 0 THEN $3::int ELSE "
                        "last_decile END WHERE job_id = $1 AND watching = 1 AND ($3::int < 0 OR "
                        "last_decile < $3::int)",
-    /* claims: now $1, at most $2, lease ms $3; the new next_attempt is the claim's token */
+    /* claims: now $1, at most $2, lease ms $3; the new next_attempt is the claim's token;
+     * only a job's oldest pending delivery (a claimed one stays pending until its outcome is
+     * recorded), so one job's callbacks go out in order, one at a time, on any node */
     [W_CB_DUE] = "UPDATE deliveries SET next_attempt = $1::bigint + $3::bigint WHERE seq IN "
-                 "(SELECT seq FROM deliveries WHERE state = 'pending' AND next_attempt <= "
-                 "$1::bigint ORDER BY next_attempt, seq LIMIT $2 FOR UPDATE SKIP LOCKED) "
+                 "(SELECT seq FROM deliveries d WHERE state = 'pending' AND next_attempt <= "
+                 "$1::bigint AND NOT EXISTS (SELECT 1 FROM deliveries o WHERE o.job_id = "
+                 "d.job_id AND o.state = 'pending' AND o.seq < d.seq) ORDER BY next_attempt, "
+                 "seq LIMIT $2 FOR UPDATE SKIP LOCKED) "
                  "RETURNING seq, job_id, kind, url, body, attempts, deadline, next_attempt",
     /* fenced by the claim's token $6 (its lease end) */
     [W_CB_DONE] = "UPDATE deliveries SET attempts = attempts + 1, last_error = $3, "

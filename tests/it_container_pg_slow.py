@@ -17,34 +17,16 @@ secret file). Checks:
 """
 import json
 import os
-import shutil
-import subprocess
 import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from srvlib import Client, check, failures, free_port  # noqa: E402
+from srvlib import Client, Podman, check, failures, free_port  # noqa: E402
 
 BIN, SRC, WORK = (os.path.abspath(a) for a in sys.argv[1:4])
 os.makedirs(WORK, exist_ok=True)
 TAG = "hsusim-pgpod-%d" % os.getpid()
-
-
-def podman_env():
-    out = subprocess.run(["bash", "-c", "source '%s/deploy/podman-env.sh' >/dev/null && env -0"
-                          % SRC], stdout=subprocess.PIPE, check=True).stdout
-    return dict(kv.split("=", 1) for kv in out.decode().split("\0") if "=" in kv)
-
-
-ENV = podman_env()
-
-
-def podman(*args, check_rc=True):
-    p = subprocess.run(["podman"] + list(args), env=ENV, stdout=subprocess.PIPE,
-                       stderr=subprocess.STDOUT)
-    if check_rc and p.returncode != 0:
-        raise SystemExit("podman %s: %s" % (" ".join(args), p.stdout.decode()[-2000:]))
-    return p.stdout.decode()
+podman = Podman()
 
 
 def cleanup():
@@ -67,15 +49,7 @@ def node(name, role, port, pw):
 
 
 def main():
-    for tool in ("podman", "runc", "debootstrap"):
-        if not shutil.which(tool):
-            raise SystemExit("%s missing (deploy/install-deps.sh test installs it)" % tool)
-    t0 = time.time()
-    subprocess.run(["bash", os.path.join(SRC, "deploy", "build-image.sh"), SRC], env=ENV,
-                   check=True, stdout=subprocess.DEVNULL)
-    podman("build", "--format", "docker", "-f", os.path.join(SRC, "deploy", "Containerfile.postgres"),
-           "-t", "localhost/hsusim-postgres:15", os.path.join(SRC, "deploy"))
-    print("     images built in %.0f s" % (time.time() - t0))
+    podman.build_images()
     cleanup()
     pw = os.path.join(WORK, "db-password")
     with open(pw, "w") as f:
@@ -87,9 +61,8 @@ def main():
            "-e", "POSTGRES_PASSWORD_FILE=/run/secrets/pw", "-v", "%s:/run/secrets/pw:ro" % pw,
            "-v", "%s-pgdata:/var/lib/postgresql/data" % TAG, "localhost/hsusim-postgres:15")
     end = time.time() + 120
-    while time.time() < end and subprocess.run(
-            ["podman", "exec", TAG + "-pg", "pg_isready", "-h", "127.0.0.1", "-q"], env=ENV,
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode != 0:
+    while time.time() < end and "accepting connections" not in podman(
+            "exec", TAG + "-pg", "pg_isready", "-h", "127.0.0.1", check_rc=False):
         time.sleep(0.5)
     node("api", "api", 8080, pw)
     node("w1", "worker", 8081, pw)
@@ -115,30 +88,10 @@ def main():
     podman("restart", "-t", "0", TAG + "-w1")
     podman("restart", "-t", "0", TAG + "-pg")
     print("     restarted a worker container and the database container")
-    done = {}
-    end = time.time() + 600
-    while time.time() < end and len(done) < len(ids):
-        for j in ids:
-            if j in done:
-                continue
-            try:
-                st, d = api.req("GET", "/jobs/" + j)
-            except OSError:
-                continue
-            if st == 200 and json.loads(d)["status"] in ("successful", "failed", "dismissed"):
-                done[j] = json.loads(d)["status"]
-        time.sleep(0.5)
+    done = api.wait_all(ids, 600)
     ok = sum(v == "successful" for v in done.values())
     check(ok == 40, "every acknowledged job successful after the restarts (%d)" % ok)
-    same = 0
-    cache = {}
-    for j in ids:
-        st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
-        st_r, res = api.req("GET", "/jobs/%s/results" % j)
-        if doc not in cache:
-            cache[doc] = subprocess.run([os.path.join(BIN, "hsusim"), "run", "-"], input=doc,
-                                        stdout=subprocess.PIPE).stdout.rstrip(b"\n")
-        same += st_r == 200 and res.rstrip(b"\n") == cache[doc]
+    same = api.same_as_cli(ids)
     check(same == 40, "results byte-equal to the host-built `hsusim run` (%d of 40)" % same)
 
 

@@ -149,7 +149,8 @@ def check_metric(metric, series):
 
 def check_compose():
     with open(os.path.join(DEPLOY, "compose-pg.yaml")) as f:
-        c = yaml.safe_load(f)
+        # the file's variables at their defaults, as compose reads it with none of them set
+        c = yaml.safe_load(re.sub(r"\$\{\w+:-([^}]*)\}", r"\1", f.read()))
     svc = c["services"]
     check("postgres" in svc, "compose-pg: a postgres service")
     role = {}

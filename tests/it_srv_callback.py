@@ -52,13 +52,9 @@ def job_done(s, jid):
     return s.js("GET", "/jobs/" + jid)[1]["status"] in ("successful", "failed", "dismissed")
 
 
-SINE = {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 1.0}}
-STROKE = {"excitation": {"type": "sine", "amplitude": 0.2, "frequency": 1.0}}
-# a ride long enough to report progress several times: CVODE over 1,200 s of road (1.3 s on an
-# idle core); the exact discretisation, the default for this torsion-bar vehicle since 95ea396,
-# ran the former 400 s in 0.2 s, finished before a second progress callback
-RIDE = {"duration": 1200, "road": {"type": "sine", "amplitude": 0.02, "wavelength": 8, "speed": 5},
-        "solver": {"method": "cvode"}}
+SINE, STROKE = srvlib.CB_SINE, srvlib.CB_STROKE
+# a ride long enough to report progress several times: 1,200 s of road (1.3 s on an idle core)
+RIDE = srvlib.cb_ride(1200)
 
 
 def main():

@@ -27,7 +27,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import srvlib  # noqa: E402
-from srvlib import HSUSIM, HSUSIMD, WORK, Server, check  # noqa: E402
+from srvlib import HSUSIMD, WORK, Server, check  # noqa: E402
 from pglib import Postgres  # noqa: E402
 
 N = os.getpid() % 250
@@ -155,24 +155,12 @@ def main():
           "the reconnected worker in the namespace runs new jobs")
     check(a.stop() == 0, "worker A stops cleanly")
     allj = [jl] + ids + more
-    same = 0
-    cache = {}
-    for j in allj:
-        st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
-        st_r, res = api.req("GET", "/jobs/%s/results" % j)
-        if doc not in cache:
-            cache[doc] = subprocess.run([HSUSIM, "run", "-"], input=doc,
-                                        stdout=subprocess.PIPE).stdout.rstrip(b"\n")
-        same += st_r == 200 and api.status(j)["status"] == "successful" and \
-            res.rstrip(b"\n") == cache[doc]
+    same = api.same_as_cli(allj)
     check(same == len(allj), "every job successful, byte-equal to `hsusim run` (%d of %d)"
           % (same, len(allj)))
-    ok = {}
-    for x in (a, b):
-        for e in events(os.path.join(x.dir, "stderr.log"), "job finished"):
-            if e.get("outcome") == "successful":
-                ok[e["job"]] = ok.get(e["job"], 0) + 1
-    check(all(ok.get(j) == 1 for j in allj), "each job reported successful exactly once")
+    once, odd = srvlib.successful_once([line for x in (a, b) for line in open(
+        os.path.join(x.dir, "stderr.log"), errors="replace")], allj)
+    check(once, "each job reported successful exactly once (otherwise: %s)" % odd)
     check(api.stop() == 0, "api node stops cleanly")
     pg.destroy()
 

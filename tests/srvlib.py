@@ -5,8 +5,9 @@ BIN_DIR SOURCE_DIR WORK_DIR from the test's command line, starts hsusimd on an e
 (`Server`: requests, submit, wait, metrics, results, SIGKILL, SIGTERM), runs the CLI on the
 same job (`run_cli`), reads the server's SQLite file (`db_rows`), counts checks (`check`,
 `failures`), records callbacks (`Receiver`, on a `free_port`), polls (`wait_for`), holds the
-checks several tests make alike (`check_bad_inputs`, `check_dismiss_stops`, `check_resumed`)
-and kills every server it started at exit.
+checks several tests make alike (`check_bad_inputs`, `check_dismiss_stops`, `check_resumed`,
+`Client.same_as_cli`, `successful_once`), the callback tests' jobs (`CB_SINE`, `CB_STROKE`,
+`cb_ride`), podman for the container tests (`Podman`), and kills every server it started at exit.
 """
 import sqlite3
 import atexit
@@ -15,8 +16,10 @@ import http.server
 import json
 import os
 import re
+import select
 import shutil
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -144,6 +147,40 @@ class Client:
                                                                    else ""))
         return st, data.rstrip(b"\n")
 
+    def wait_all(self, ids, timeout):
+        """Polls the jobs ids until each has ended or timeout seconds have passed, riding out
+        a node or database that does not answer for a while (refused connections, 503s):
+        {id: its final status} for the jobs that ended."""
+        done = {}
+        end = time.time() + timeout
+        while time.time() < end and len(done) < len(ids):
+            for j in ids:
+                if j in done:
+                    continue
+                try:
+                    st, doc = self._js("GET", "/jobs/" + j)
+                except (OSError, ValueError):
+                    continue
+                if st == 200 and doc["status"] in ("successful", "failed", "dismissed"):
+                    done[j] = doc["status"]
+            time.sleep(0.5)
+        return done
+
+    def same_as_cli(self, ids):
+        """How many of the jobs ids are successful with results byte for byte those of
+        `hsusim run` on their stored inputs (GET /jobs/{id}/inputs): the check that a job
+        ran whole, on whichever node, and once."""
+        same, cli = 0, {}
+        for j in ids:
+            st_i, doc = self.req("GET", "/jobs/%s/inputs" % j)
+            st_r, res = self.result_bytes(j)
+            if doc not in cli:
+                cli[doc] = subprocess.run([HSUSIM, "run", "-"], input=doc,
+                                          stdout=subprocess.PIPE).stdout.rstrip(b"\n")
+            same += st_i == 200 and st_r == 200 and res == cli[doc] and \
+                (self.status(j) or {}).get("status") == "successful"
+        return same
+
     def metric(self, name):
         """The value of an unlabelled metric in /metrics (or a labelled one, name with its
         labels as the server writes them), or None."""
@@ -231,7 +268,12 @@ class Receiver:
     every POST as a Post in `got`, the value of `header` its second member (X-Hsusim-Job, the
     job a callback is about; Content-Type where a test checks the media type). Paths starting
     /redirect answer 307 to `redirect_to`, /error 500, every other 204. start=False leaves it
-    down until start() (a receiver that comes up late); stop() takes it down."""
+    down until start() (a receiver that comes up late); stop() takes it down.
+    Faults: `mode` "error" answers 503 to every POST, "drop" closes the connection without an
+    answer; `hold`, a function, is called with each Post (its `peer`: the sender's port)
+    before the answer, the sender still waiting. A Post's `acked` tells whether it was
+    answered 2xx with the sender still connected (a sender killed during a hold never saw the
+    answer: at least once allows it to be sent again)."""
 
     def __init__(self, port=None, start=True, header="X-Hsusim-Job"):
         self.port = port or free_port()
@@ -239,6 +281,8 @@ class Receiver:
         self.got = []
         self.lock = threading.Lock()
         self.redirect_to = None
+        self.mode = "ok"
+        self.hold = None
         self.srv = None
         if start:
             self.start()
@@ -251,17 +295,29 @@ class Receiver:
                 body = self.rfile.read(int(self.headers.get("Content-Length", 0)))
                 got = Post((self.path, self.headers.get(rec.header), body))
                 got.time = time.time()
+                got.peer = self.client_address[1]
+                got.acked = False
                 with rec.lock:
                     rec.got.append(got)
-                if self.path.startswith("/redirect"):
-                    self.send_response(307)
-                    self.send_header("Location", rec.redirect_to)
-                elif self.path.startswith("/error"):
-                    self.send_response(500)
-                else:
-                    self.send_response(204)
-                self.send_header("Content-Length", "0")
-                self.end_headers()
+                if rec.hold:
+                    rec.hold(got)
+                if rec.mode == "drop":
+                    self.close_connection = True
+                    return
+                code = 503 if rec.mode == "error" else 307 if self.path.startswith(
+                    "/redirect") else 500 if self.path.startswith("/error") else 204
+                try:
+                    # the sender still there: nothing to read, or not its end of stream
+                    r = select.select([self.connection], [], [], 0)[0]
+                    alive = not r or self.connection.recv(1, socket.MSG_PEEK) != b""
+                    self.send_response(code)
+                    if code == 307:
+                        self.send_header("Location", rec.redirect_to)
+                    self.send_header("Content-Length", "0")
+                    self.end_headers()
+                    got.acked = alive and code == 204
+                except OSError:
+                    self.close_connection = True
 
             def log_message(self, *a):
                 pass
@@ -390,3 +446,71 @@ def run_tests(*tests):
         t()
     print("%d failures, %.1f s" % (len(failures), time.time() - t0))
     sys.exit(1 if failures else 0)
+
+
+def successful_once(lines, ids):
+    """Whether each job of ids was logged "job finished" with outcome successful exactly once
+    in the log lines (JSON objects, one a line, of all the worker nodes together): (the
+    answer, {job: count} of those logged other than once)."""
+    n = {}
+    for line in lines:
+        if '"job finished"' not in line:
+            continue
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        if e.get("outcome") == "successful":
+            n[e["job"]] = n.get(e["job"], 0) + 1
+    odd = {j: n.get(j, 0) for j in ids if n.get(j, 0) != 1}
+    return not odd, odd
+
+
+# Callback test jobs (it_srv_callback, it_srv_pg_callbacks): a short sine that succeeds, one
+# whose stroke is exceeded (fails), and a ride of `duration` s long enough to report progress
+# several times (CVODE; the exact discretisation, the default for the torsion-bar vehicle, runs
+# 400 s of road in 0.2 s, done before a second progress callback).
+CB_SINE = {"excitation": {"type": "sine", "amplitude": 0.05, "frequency": 1.0}}
+CB_STROKE = {"excitation": {"type": "sine", "amplitude": 0.2, "frequency": 1.0}}
+
+
+def cb_ride(duration):
+    return {"duration": duration, "road": {"type": "sine", "amplitude": 0.02, "wavelength": 8,
+                                           "speed": 5}, "solver": {"method": "cvode"}}
+
+
+class Podman:
+    """podman in the project's own environment (deploy/podman-env.sh: its storage and
+    configuration, runc, explicit ulimits, the debootstrapped base image made once), for the
+    container tests. Calling it runs `podman ARGS` and returns its output (SystemExit on
+    failure unless check_rc=False)."""
+
+    def __init__(self):
+        for tool in ("podman", "runc", "debootstrap"):
+            if not shutil.which(tool):
+                raise SystemExit("%s missing (deploy/install-deps.sh test installs it)" % tool)
+        out = subprocess.run(["bash", "-c", "source '%s/deploy/podman-env.sh' >/dev/null && "
+                              "env -0" % SRC], stdout=subprocess.PIPE, check=True).stdout
+        self.env = dict(kv.split("=", 1) for kv in out.decode().split("\0") if "=" in kv)
+
+    def __call__(self, *args, check_rc=True):
+        return self.run(["podman"] + list(args), check_rc)
+
+    def run(self, cmd, check_rc=True):
+        """cmd (a podman-compose, say) in this environment: its output."""
+        p = subprocess.run(cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        if check_rc and p.returncode != 0:
+            raise SystemExit("%s: %s" % (" ".join(cmd), p.stdout.decode()[-2000:]))
+        return p.stdout.decode()
+
+    def build_images(self):
+        """localhost/hsusim:latest (deploy/build-image.sh: podman's layer cache makes a second
+        build of the same sources, by another test, a matter of seconds) and
+        localhost/hsusim-postgres:15 (deploy/Containerfile.postgres)."""
+        t0 = time.time()
+        subprocess.run(["bash", os.path.join(SRC, "deploy", "build-image.sh"), SRC],
+                       env=self.env, check=True, stdout=subprocess.DEVNULL)
+        self("build", "--format", "docker", "-f", os.path.join(SRC, "deploy",
+             "Containerfile.postgres"), "-t", "localhost/hsusim-postgres:15",
+             os.path.join(SRC, "deploy"))
+        print("     images built in %.0f s" % (time.time() - t0))
