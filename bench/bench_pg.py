@@ -2,11 +2,11 @@
 """bench_pg.py - hsusimd on PostgreSQL: throughput, claim latency, a 1,000-case sweep (issue 15).
 
 Usage: python3 bench/bench_pg.py [BIN_DIR] [--fsync-off] [--only throughput|latency|sweep]
-                                 [--study ride-modes|hsu-sine] [--profile]
+                                 [--study ride-modes|hsu-sine] [--profile] [--old OLD_BIN_DIR]
        (default build/bin; not a test: it prints figures; BENCH_PG_JOBS sets M, default 3000)
---profile loads pg_stat_statements and prints, after each throughput run, the statements that
-took the server's time (total execution ms per job, calls per job, mean ms): where the
-PostgreSQL server's share of the CPU goes.
+--profile loads pg_stat_statements and prints, after each throughput run and the first
+PostgreSQL study run, the statements that took the server's time (total execution ms per job
+or case, calls per job or case, mean ms): where the PostgreSQL server's share of the CPU goes.
 
 Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unless
 --fsync-off) and hsusimd nodes on free ports, --log-level warn.
@@ -19,8 +19,9 @@ Starts its own PostgreSQL (tests/pglib.py; fsync on, as a real deployment, unles
    (store times, ms), p50 and p99. With NOTIFY it is milliseconds; the SQLite row (api and
    worker nodes on one file, polling only) is the comparison.
 3. 1,000-case studies on one node (--role all --workers 2), PostgreSQL vs SQLite, submit to
-   `successful`, best of 3: ride-modes over the torsion bar's stiffness (~1 ms a case) and
-   hsu-sine over the amplitude (5 cycles, ~10 ms a case).
+   `successful`, best of 3 (the runs alternate between the backends, and with --old between
+   the old and the new binary): ride-modes over the torsion bar's stiffness (~1 ms a case)
+   and hsu-sine over the amplitude (5 cycles, ~10 ms a case).
 """
 import http.client
 import json
@@ -49,8 +50,8 @@ procs = []
 
 
 class Node:
-    def __init__(self, db, role, workers=1, extra=()):
-        self.p = subprocess.Popen([HSUSIMD, "--listen", "127.0.0.1:0", "--db", db, "--role", role,
+    def __init__(self, db, role, workers=1, extra=(), binary=HSUSIMD):
+        self.p = subprocess.Popen([binary, "--listen", "127.0.0.1:0", "--db", db, "--role", role,
                                    "--workers", str(workers), "--log-level", "warn",
                                    "--queue-capacity", "1000000"] + list(extra),
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
@@ -145,6 +146,29 @@ def pct(xs, q):
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
 
 
+def profile_reset(pg, db):
+    """--profile: pg_stat_statements of database db (a URI) from now on."""
+    name = db.rsplit("/", 1)[1]
+    pg.psql("CREATE EXTENSION IF NOT EXISTS pg_stat_statements", name)
+    pg.psql("SELECT pg_stat_statements_reset()", name)
+
+
+def print_statements(pg, db, per):
+    """--profile: the 10 statements of database db that took the server's time, per unit of
+    work (per jobs or cases): total execution ms, calls, mean ms."""
+    name = db.rsplit("/", 1)[1]
+    rows = pg.psql("SELECT round((total_exec_time / %d)::numeric, 3), round((calls::float8 / "
+                   "%d)::numeric, 2), round(mean_exec_time::numeric, 3), "
+                   "regexp_replace(left(query, 90), '\\s+', ' ', 'g') FROM "
+                   "pg_stat_statements s JOIN pg_database d ON d.oid = s.dbid WHERE "
+                   "d.datname = '%s' ORDER BY total_exec_time DESC LIMIT 10"
+                   % (per, per, name), name)
+    print("      server ms/unit  calls/unit  mean ms  statement")
+    for r in rows.splitlines():
+        f = r.split("|", 3)
+        print("      %14s %11s %8s  %s" % tuple(f))
+
+
 def throughput(pg):
     print("== 1. jobs/s through PostgreSQL, %d ride-modes jobs (torsion-bar BMP-1)" % M)
     for n in (1, 2, 4):
@@ -160,8 +184,7 @@ def throughput(pg):
         c0 = cpu_s(pids)
         k0 = cpu_by_kind(pg_pids(pg))
         if PROFILE:
-            pg.psql("CREATE EXTENSION IF NOT EXISTS pg_stat_statements", db.rsplit("/", 1)[1])
-            pg.psql("SELECT pg_stat_statements_reset()", db.rsplit("/", 1)[1])
+            profile_reset(pg, db)
         for w in ws:
             w.p.send_signal(signal.SIGCONT)
         while int(pg.psql("SELECT count(*) FROM jobs WHERE status = 'successful'",
@@ -181,16 +204,7 @@ def throughput(pg):
                 "%s %.2f" % (k, 1000.0 * (v - k0.get(k, 0)) / M) for k, v in
                 sorted(k1.items(), key=lambda kv: -(kv[1] - k0.get(kv[0], 0)))
                 if v - k0.get(k, 0) > 0))
-            rows = pg.psql("SELECT round((total_exec_time / %d)::numeric, 3), round((calls::float8 / "
-                           "%d)::numeric, 2), round(mean_exec_time::numeric, 3), "
-                           "regexp_replace(left(query, 90), '\\s+', ' ', 'g') FROM "
-                           "pg_stat_statements s JOIN pg_database d ON d.oid = s.dbid WHERE "
-                           "d.datname = '%s' ORDER BY total_exec_time DESC LIMIT 10"
-                           % (M, M, db.rsplit("/", 1)[1]), db.rsplit("/", 1)[1])
-            print("      server ms/job  calls/job  mean ms  statement")
-            for r in rows.splitlines():
-                f = r.split("|", 3)
-                print("      %12s %10s %8s  %s" % tuple(f))
+            print_statements(pg, db, M)
         for w in ws:
             w.stop()
         api.stop()
@@ -250,29 +264,58 @@ STUDIES = {
 }
 
 
-def sweep(db, label, kind):
+def sweep_run(db, label, kind, rep, binary):
+    """One study of kind on a fresh node (binary's hsusimd) on db: submit to successful, s."""
     study = STUDIES[kind]
-    best = None
-    for _ in range(3):
-        node = Node(db, "all", workers=2)
-        c = node.conn()
-        t0 = time.time()
-        st, body = post(c, "study", study)
-        jid = json.loads(body)["jobID"]
-        while True:
-            c.request("GET", "/jobs/" + jid)
-            d = json.loads(c.getresponse().read())
-            if d["status"] in ("successful", "failed"):
-                break
-            time.sleep(0.01)
-        dt = time.time() - t0
-        c.close()
-        node.stop()
-        if d["status"] != "successful":
-            raise SystemExit("sweep failed: %s" % d)
-        best = dt if best is None else min(best, dt)
-    print("   %-10s %.2f s (best of 3, submit to successful)" % (label, best))
-    return best
+    pgdb = db.startswith("postgresql:")
+    node = Node(db, "all", workers=2, binary=binary)
+    c = node.conn()
+    if PROFILE and pgdb and rep == 0:
+        profile_reset(PG, db)
+    pids = [node.p.pid] + (pg_pids(PG) if pgdb else [])
+    c0 = cpu_s(pids)
+    t0 = time.time()
+    st, body = post(c, "study", study)
+    jid = json.loads(body)["jobID"]
+    while True:
+        c.request("GET", "/jobs/" + jid)
+        d = json.loads(c.getresponse().read())
+        if d["status"] in ("successful", "failed"):
+            break
+        time.sleep(0.01)
+    dt = time.time() - t0
+    cpu = cpu_s(pids) - c0
+    c.close()
+    node.stop()
+    n = study["vary"][0]["count"]
+    print("      %s run %d: %.2f s, CPU %.2f ms/case (hsusimd%s)" %
+          (label, rep + 1, dt, 1000.0 * cpu / n, " + PostgreSQL" if pgdb else ""))
+    if PROFILE and pgdb and rep == 0:
+        print_statements(PG, db, n)
+    if d["status"] != "successful":
+        raise SystemExit("sweep failed: %s" % d)
+    return dt
+
+
+def sweeps(pg, work, kind):
+    """Section 3 for one kind of study: PostgreSQL and SQLite runs alternate (so a change of
+    the machine's load hits both alike), 3 of each, with --old OLD_BIN_DIR the old binary's
+    in the same rounds; best of 3 each and the PostgreSQL / SQLite ratio."""
+    bins = [("", HSUSIMD)]
+    if "--old" in sys.argv:
+        bins.insert(0, ("old ", os.path.join(os.path.abspath(sys.argv[sys.argv.index("--old") + 1]),
+                                             "hsusimd")))
+    best = {}
+    for rep in range(3):
+        for tag, binary in bins:
+            for label, db in (("PostgreSQL", pg.createdb("sweep%d%s" % (rep, tag.strip()))),
+                              ("SQLite", os.path.join(work, "sweep%d%s.db" % (rep, tag.strip())))):
+                dt = sweep_run(db, tag + label, kind, rep, binary)
+                best[tag + label] = min(best.get(tag + label, dt), dt)
+    for tag, _ in bins:
+        print("   %sPostgreSQL %.2f s, SQLite %.2f s (best of 3, submit to successful): "
+              "PostgreSQL / SQLite = %.2f" % (tag, best[tag + "PostgreSQL"], best[tag + "SQLite"],
+                                              best[tag + "PostgreSQL"] / best[tag + "SQLite"]))
 
 
 def main():
@@ -303,9 +346,7 @@ def main():
         if "--study" in sys.argv and sys.argv[sys.argv.index("--study") + 1] != kind:
             continue
         print("== 3. 1,000-case study of %s, one node --workers 2" % kind)
-        t_pg = sweep(pg.createdb("sweep_" + kind.replace("-", "_")), "PostgreSQL", kind)
-        t_sq = sweep(os.path.join(work, "sweep_%s.db" % kind), "SQLite", kind)
-        print("   PostgreSQL / SQLite = %.2f" % (t_pg / t_sq))
+        sweeps(pg, work, kind)
     pg.destroy()
 
 

@@ -75,6 +75,9 @@ struct task {
                          * the fields below) */
   double *case_frac;    /* ncases: progress 0..1 of the cases running on this node */
   size_t done;          /* cases finished, as the store said at the last look */
+  size_t local_done;    /* cases stored by this node's workers since that look */
+  double look_t;        /* CLOCK_MONOTONIC s of the last progress write of a look */
+  int dirty;            /* progress to write: look at it within PROGRESS_INTERVAL */
   int check;            /* the store is to be asked how far the job is (sweep_check) */
   int looked;           /* sweep_check has read the store once */
   int finalizing;       /* a worker is looking at (or finishing) the job */
@@ -113,6 +116,7 @@ struct srv_pool {
   pthread_t wthread;
   int wthread_started, wstop;
   _Atomic double run_mean; /* s, moving mean of single runs here (-1: none yet) */
+  _Atomic double case_mean; /* s, the same of the cases run here */
   int batch;             /* the store batches claims and outcomes (PostgreSQL) */
   pthread_t lthread;     /* leases: heartbeat, reaper, notifications */
   int lthread_started;
@@ -143,19 +147,24 @@ static void registry_remove(struct srv_pool *p, struct task *t)
   pthread_mutex_unlock(&p->lock);
 }
 
-static void write_progress(struct task *t, int percent, int force)
+/* Writes percent unless it is no news or (force 0) the last write was under PROGRESS_INTERVAL
+ * ago. Returns 1 written, 0 no news, -1 held back (too soon, or another thread is writing). */
+static int write_progress(struct task *t, int percent, int force)
 {
   /* Progress may be reported from several threads: whoever holds the lock writes, the others
    * skip (the next report carries a newer percentage anyway). */
   if (pthread_mutex_trylock(&t->prog_lock) != 0)
-    return;
+    return -1;
   double now = srv_mono();
-  if (percent > t->prog_last && (force || now - t->prog_t >= PROGRESS_INTERVAL)) {
+  int rc = percent > t->prog_last ? -1 : 0;
+  if (rc && (force || now - t->prog_t >= PROGRESS_INTERVAL)) {
     t->prog_last = percent;
     t->prog_t = now;
     store_job_progress(t->srv->st, t->seq, t->attempts, percent, srv_now_ms());
+    rc = 1;
   }
   pthread_mutex_unlock(&t->prog_lock);
+  return rc;
 }
 
 static void progress_cb(void *ud, double percent)
@@ -422,14 +431,6 @@ static struct task *task_of(struct srv_pool *p, int64_t seq)
   return NULL;
 }
 
-/* Asks the owner of job seq, when it runs here, to look at the store (caller holds the lock). */
-static void sweep_poke(struct srv_pool *p, int64_t seq)
-{
-  struct task *t = task_of(p, seq);
-  if (t && t->ncases)
-    t->check = 1;
-}
-
 /* Takes new queued cases into the hint and wakes the workers. */
 static void cases_added(struct srv *s, int n)
 {
@@ -477,6 +478,10 @@ static int sweep_check(struct srv *s, struct task *t)
     finish(s, t, NULL, &t->err);
     return 1;
   }
+  pthread_mutex_lock(&p->lock);
+  size_t before = t->local_done; /* in the store before the read below */
+  t->dirty = 0;
+  pthread_mutex_unlock(&p->lock);
   struct store_cases_state cs;
   struct sim_err e = {0};
   if (store_cases_state(s->st, t->seq, t->attempts, &cs, &e) != STORE_OK) {
@@ -501,6 +506,7 @@ static int sweep_check(struct srv *s, struct task *t)
     }
     finish(s, t, NULL, &fe);
   } else if (cs.done >= t->ncases) {
+    write_progress(t, 99, 1); /* every case shows while the parts are merged */
     sweep_merge(s, t);
   } else if (t->deadline > 0 && srv_mono() > t->deadline + SWEEP_LOOK) {
     /* past --job-timeout: the cases fail on their own deadline (run_case); this catches a
@@ -532,9 +538,16 @@ static int sweep_check(struct srv *s, struct task *t)
     for (size_t k = 0; t->case_frac && k < t->ncases; k++)
       sum += t->case_frac[k];
     t->done = cs.done;
+    t->local_done -= before < t->local_done ? before : t->local_done;
     pthread_mutex_unlock(&p->lock);
-    write_progress(t, (int)(99.0 * (sum < (double)t->ncases ? sum : (double)t->ncases) /
-                            (double)t->ncases), 0);
+    int w = write_progress(t, (int)(99.0 * (sum < (double)t->ncases ? sum : (double)t->ncases) /
+                                    (double)t->ncases), 0);
+    pthread_mutex_lock(&p->lock);
+    if (w > 0)
+      t->look_t = srv_mono(); /* cases_ended asks for the next look PROGRESS_INTERVAL later */
+    else if (w < 0)
+      t->dirty = 1;         /* the lease thread asks again within PROGRESS_INTERVAL */
+    pthread_mutex_unlock(&p->lock);
   }
   free(cs.problem);
   free(cs.message);
@@ -571,99 +584,193 @@ static void crun_unlink(struct srv_pool *p, struct crun *r)
     }
 }
 
-/* Ends a case run here in the store: its part, or its failure for the owner to report; a
- * failed write is retried as an outcome is. */
-static void case_store(struct srv *s, const struct store_case_claim *cc, json_t *res,
-                       const struct sim_err *err)
+/* What became of the write of a case's end (rc of store_case_finish or of its batch's
+ * store_case_done_many; part: a finished case's): counted, or logged. */
+static void case_written(struct srv *s, const struct store_case_claim *c, int rc, int part,
+                         const struct sim_err *serr)
 {
-  char *text = res ? api_dumps(res) : NULL, *ptext = NULL;
-  json_t *prob = NULL;
-  if (!res) {
-    prob = api_problem_from_err(err);
-    ptext = prob ? api_dumps(prob) : NULL;
-  }
-  struct sim_err serr = {0};
-  int rc = STORE_ERR;
-  if (res && !text)
-    sim_err_set(&serr, SIM_E_NOMEM, NULL, "out of memory encoding the case");
-  else
-    for (int d = 50;;) {
-      serr.code = SIM_OK;
-      rc = store_case_finish(s->st, cc->seq, cc->idx, cc->token, text, ptext ? ptext : "{}",
-                             err->text, srv_now_ms(), &serr);
-      if (rc != STORE_ERR || !retry_write(s, &d))
-        break;
-    }
-  if (rc == STORE_OK && res)
+  if (rc == STORE_OK && part)
     atomic_fetch_add(&s->cases_run, 1);
   else if (rc == STORE_REFUSED)
     srv_log(SRV_WARN, "case refused: no longer held under this claim (reaped, or the job ended); "
-            "dropped", "{s:s, s:I, s:I}", "job", cc->id, "case", (json_int_t)cc->idx, "token",
-            (json_int_t)cc->token);
+            "dropped", "{s:s, s:I, s:I}", "job", c->id, "case", (json_int_t)c->idx, "token",
+            (json_int_t)c->token);
   else if (rc == STORE_ERR)
     srv_log(SRV_WARN, "case not stored (its lease expires and it runs again)", "{s:s, s:I, s:s}",
-            "job", cc->id, "case", (json_int_t)cc->idx, "error", serr.text);
-  free(text);
+            "job", c->id, "case", (json_int_t)c->idx, "error", serr->text);
+}
+
+/* Stores a failed case's problem for its owner to report; a failed write is retried as an
+ * outcome is. */
+static void case_fail_store(struct srv *s, const struct store_case_claim *cc,
+                            const struct sim_err *err)
+{
+  json_t *prob = api_problem_from_err(err);
+  char *ptext = prob ? api_dumps(prob) : NULL;
+  struct sim_err serr = {0};
+  int rc;
+  for (int d = 50;;) {
+    serr.code = SIM_OK;
+    rc = store_case_finish(s->st, cc->seq, cc->idx, cc->token, NULL, ptext ? ptext : "{}",
+                           err->text, srv_now_ms(), &serr);
+    if (rc != STORE_ERR || !retry_write(s, &d))
+      break;
+  }
+  case_written(s, cc, rc, 0, &serr);
   free(ptext);
   json_decref(prob);
 }
 
-/* Runs a claimed case (of a job held here or elsewhere) and ends it in the store. */
-static void run_case(struct srv *s, struct store_case_claim *cc)
+/* After cases of job seq ended here (stored: how many were stored; failed: one failed or
+ * went back), tells its owner when it runs here (caller holds the pool lock): a failure, or
+ * the last case by the owner's count, makes it look at once; stored cases otherwise at most
+ * every PROGRESS_INTERVAL (the lease thread looks at a dirty owner within as long), so the
+ * progress shows each finished case within 2 x PROGRESS_INTERVAL without a store read per
+ * case. */
+static void cases_ended(struct srv_pool *p, int64_t seq, size_t stored, int failed)
+{
+  struct task *t = task_of(p, seq);
+  if (!t || !t->ncases)
+    return;
+  t->local_done += stored;
+  if (failed || t->done + t->local_done >= t->ncases ||
+      srv_mono() - t->look_t >= PROGRESS_INTERVAL)
+    t->check = 1;
+  else if (stored)
+    t->dirty = 1;
+}
+
+/* A case of a batch: its claim, its registration here, its part once run. */
+struct cslot {
+  struct crun r;
+  struct case_ctx ctx;
+  char *part;           /* the finished case's part, JSON text, until stored */
+};
+
+/* Stores the finished cases of slots w[0..n-1] in one write (store_case_done_many; a failed
+ * write is retried as an outcome is), unregisters them and tells their owners. */
+static void cases_flush(struct srv *s, struct store_case_claim *cc, struct cslot *w, int *idx,
+                        int n)
 {
   struct srv_pool *p = s->pool;
-  struct crun r = {.seq = cc->seq, .idx = cc->idx, .token = cc->token};
-  memcpy(r.id, cc->id, sizeof r.id);
-  pthread_mutex_lock(&p->lock);
-  r.next = p->cruns;
-  p->cruns = &r;
-  struct task *own = task_of(p, cc->seq);
-  if (own && atomic_load(&own->cancel))
-    atomic_store(&r.cancel, atomic_load(&own->cancel));
-  pthread_mutex_unlock(&p->lock);
-  struct case_ctx ctx = {s, &r};
-  /* --job-timeout runs from the job's start (its holder's clock; a node whose clock is off
-   * shifts the deadline of the cases it runs by as much) */
-  double deadline = 0;
-  if (s->cfg.job_timeout > 0) {
-    double left = s->cfg.job_timeout - (double)(srv_now_ms() - cc->started) / 1000.0;
-    deadline = srv_mono() + (left < s->cfg.job_timeout ? left : s->cfg.job_timeout);
-    if (deadline <= 0)
-      deadline = 1e-9; /* past already (0 would mean none) */
+  struct store_case_end e[CLAIM_BATCH];
+  for (int j = 0; j < n; j++)
+    e[j] = (struct store_case_end){.seq = cc[idx[j]].seq, .idx = cc[idx[j]].idx,
+                                   .token = cc[idx[j]].token, .part = w[idx[j]].part};
+  struct sim_err serr = {0};
+  for (int d = 50; n > 0;) {
+    serr.code = SIM_OK;
+    if (store_case_done_many(s->st, e, n, srv_now_ms(), &serr) == STORE_OK || !retry_write(s, &d))
+      break;
   }
-  struct api_control ctl = {.cancel = &r.cancel, .progress = case_progress_cb,
-                            .progress_ud = &ctx, .deadline = deadline};
-  struct sim_err err = {0};
-  json_t *inputs = json_loads(cc->inputs, JSON_REJECT_DUPLICATES, NULL), *res = NULL;
-  if (!inputs)
-    sim_err_set(&err, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
-  else
-    res = api_execute_case(cc->process, inputs, cc->idx, &ctl, &err);
-  if (inputs && !res && !err.code)
-    sim_err_set(&err, SIM_E_INTERNAL, NULL, "case %zu returned no result", cc->idx);
-  json_decref(inputs);
   pthread_mutex_lock(&p->lock);
-  crun_unlink(p, &r);
-  pthread_mutex_unlock(&p->lock);
-  int cancel = atomic_load(&r.cancel);
-  if (cancel == 2) { /* shutdown: back to the queue, for another worker */
-    if (store_case_release(s->st, cc->seq, cc->idx, cc->token, srv_now_ms(), NULL) == STORE_OK)
-      atomic_fetch_add(&s->cases_queued, 1);
-  } else if (cancel == 3) {
-    srv_log(SRV_WARN, "case lease lost: the case is dropped (another claim's now)",
-            "{s:s, s:I, s:I}", "job", cc->id, "case", (json_int_t)cc->idx, "token",
-            (json_int_t)cc->token);
-  } else if (cancel == 0) {
-    case_store(s, cc, res, &err);
+  for (int j = 0; j < n; j++) {
+    struct store_case_claim *c = &cc[idx[j]];
+    crun_unlink(p, &w[idx[j]].r);
+    case_written(s, c, e[j].rc, 1, &serr);
+    struct task *own = task_of(p, c->seq);
+    if (own && own->case_frac && c->idx < own->ncases)
+      own->case_frac[c->idx] = 0.0; /* counted among the finished cases from now on */
+    cases_ended(p, c->seq, e[j].rc == STORE_OK, e[j].rc != STORE_OK);
+    free(w[idx[j]].part);
+    w[idx[j]].part = NULL;
   }
-  json_decref(res);
-  pthread_mutex_lock(&p->lock);
-  own = task_of(p, cc->seq);
-  if (own && own->case_frac && cc->idx < own->ncases)
-    own->case_frac[cc->idx] = 0.0; /* counted among the store's finished cases from now on */
-  sweep_poke(p, cc->seq);
   pthread_cond_broadcast(&p->cond);
   pthread_mutex_unlock(&p->lock);
+}
+
+/* Runs claimed cases cc[0..n-1] (of jobs held here or elsewhere) one after the other, all
+ * registered first (their leases are renewed and a dismissal finds them while they wait), and
+ * stores the finished ones together (cases_flush), at the latest OUTCOME_HOLD s after the
+ * first of them; a failed case is stored alone at once (its owner fails the job). */
+static void run_cases(struct srv *s, struct store_case_claim *cc, int n)
+{
+  struct srv_pool *p = s->pool;
+  struct cslot w[CLAIM_BATCH];
+  int pend[CLAIM_BATCH], k = 0;
+  pthread_mutex_lock(&p->lock);
+  for (int i = 0; i < n; i++) {
+    memset(&w[i], 0, sizeof w[i]);
+    w[i].r = (struct crun){.seq = cc[i].seq, .idx = cc[i].idx, .token = cc[i].token};
+    memcpy(w[i].r.id, cc[i].id, sizeof w[i].r.id);
+    w[i].ctx = (struct case_ctx){s, &w[i].r};
+    struct task *own = task_of(p, cc[i].seq);
+    if (own && atomic_load(&own->cancel))
+      atomic_store(&w[i].r.cancel, atomic_load(&own->cancel));
+    w[i].r.next = p->cruns;
+    p->cruns = &w[i].r;
+  }
+  pthread_mutex_unlock(&p->lock);
+  json_t *inputs = NULL;
+  int64_t inputs_of = -1;
+  double first = 0;
+  for (int i = 0; i < n; i++) {
+    struct crun *r = &w[i].r;
+    struct sim_err err = {0};
+    json_t *res = NULL;
+    if (!atomic_load(&r->cancel)) {
+      if (inputs_of != cc[i].seq) { /* a batch's cases are mostly of one job: parsed once */
+        json_decref(inputs);
+        inputs = json_loads(cc[i].inputs, JSON_REJECT_DUPLICATES, NULL);
+        inputs_of = cc[i].seq;
+      }
+      /* --job-timeout runs from the job's start (its holder's clock; a node whose clock is
+       * off shifts the deadline of the cases it runs by as much) */
+      double deadline = 0;
+      if (s->cfg.job_timeout > 0) {
+        double left = s->cfg.job_timeout - (double)(srv_now_ms() - cc[i].started) / 1000.0;
+        deadline = srv_mono() + (left < s->cfg.job_timeout ? left : s->cfg.job_timeout);
+        if (deadline <= 0)
+          deadline = 1e-9; /* past already (0 would mean none) */
+      }
+      struct api_control ctl = {.cancel = &r->cancel, .progress = case_progress_cb,
+                                .progress_ud = &w[i].ctx, .deadline = deadline};
+      double t1 = srv_mono();
+      if (!inputs)
+        sim_err_set(&err, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
+      else
+        res = api_execute_case(cc[i].process, inputs, cc[i].idx, &ctl, &err);
+      if (inputs && !res && !err.code)
+        sim_err_set(&err, SIM_E_INTERNAL, NULL, "case %zu returned no result", cc[i].idx);
+      double d = srv_mono() - t1, m = atomic_load(&p->case_mean);
+      atomic_store(&p->case_mean, m < 0 ? d : 0.8 * m + 0.2 * d);
+    }
+    int cancel = atomic_load(&r->cancel);
+    if (cancel == 0 && res && !(w[i].part = api_dumps(res)))
+      sim_err_set(&err, SIM_E_NOMEM, NULL, "out of memory encoding the case");
+    json_decref(res);
+    if (w[i].part) {
+      pend[k++] = i;
+      if (first == 0)
+        first = srv_mono();
+    } else {
+      if (cancel == 2) { /* shutdown: back to the queue, for another worker */
+        if (store_case_release(s->st, cc[i].seq, cc[i].idx, cc[i].token, srv_now_ms(),
+                               NULL) == STORE_OK)
+          atomic_fetch_add(&s->cases_queued, 1);
+      } else if (cancel == 3) {
+        srv_log(SRV_WARN, "case lease lost: the case is dropped (another claim's now)",
+                "{s:s, s:I, s:I}", "job", cc[i].id, "case", (json_int_t)cc[i].idx, "token",
+                (json_int_t)cc[i].token);
+      } else if (cancel == 0) {
+        case_fail_store(s, &cc[i], &err);
+      }
+      pthread_mutex_lock(&p->lock);
+      crun_unlink(p, r);
+      struct task *own = task_of(p, cc[i].seq);
+      if (own && own->case_frac && cc[i].idx < own->ncases)
+        own->case_frac[cc[i].idx] = 0.0;
+      cases_ended(p, cc[i].seq, 0, 1);
+      pthread_cond_broadcast(&p->cond);
+      pthread_mutex_unlock(&p->lock);
+    }
+    if (k && (i == n - 1 || srv_mono() - first >= OUTCOME_HOLD)) {
+      cases_flush(s, cc, w, pend, k);
+      k = 0;
+      first = 0;
+    }
+  }
+  json_decref(inputs);
 }
 
 /* ---- the worker */
@@ -789,24 +896,35 @@ static int job_claim_one(struct srv *s)
   return STORE_OK;
 }
 
-/* Claims and runs one case of any running job: STORE_OK, STORE_NOT_FOUND (the hint is cleared
- * unless cases were added meanwhile), STORE_ERR. */
+/* How many cases to claim at once: as claim_size, from the cases run here. */
+static int case_claim_size(struct srv *s)
+{
+  struct srv_pool *p = s->pool;
+  double m = atomic_load(&p->case_mean);
+  return p->batch && m >= 0 && m <= BATCH_RUN_MAX ? CLAIM_BATCH : 1;
+}
+
+/* Claims and runs cases of running jobs (case_claim_size: one, or a batch in one statement):
+ * STORE_OK, STORE_NOT_FOUND (the hint is cleared unless cases were added meanwhile),
+ * STORE_ERR. */
 static int case_claim_one(struct srv *s)
 {
   long hint = atomic_load(&s->cases_queued);
-  struct store_case_claim cc;
+  struct store_case_claim cc[CLAIM_BATCH];
   struct sim_err err = {0};
-  int rc = store_case_claim(s->st, srv_now_ms(), &cc, &err);
+  int n = 0;
+  int rc = store_case_claim_many(s->st, srv_now_ms(), cc, case_claim_size(s), &n, &err);
   if (rc == STORE_OK) {
-    if (atomic_fetch_sub(&s->cases_queued, 1) <= 0)
+    if (atomic_fetch_sub(&s->cases_queued, n) - n < 0)
       atomic_store(&s->cases_queued, 1); /* a hint, never below 0 while a case was found */
-    run_case(s, &cc);
+    run_cases(s, cc, n);
   } else if (rc == STORE_NOT_FOUND) {
     atomic_compare_exchange_strong(&s->cases_queued, &hint, 0);
   } else {
     srv_log(SRV_ERROR, "case claim failed", "{s:s}", "error", err.text);
   }
-  store_case_claim_clear(&cc);
+  for (int i = 0; i < n; i++)
+    store_case_claim_clear(&cc[i]);
   return rc;
 }
 
@@ -1041,7 +1159,8 @@ static void *lease_main(void *arg)
   struct srv *s = arg;
   struct srv_pool *p = s->pool;
   double period = s->cfg.lease / 3.0, now = srv_mono();
-  double next_beat = now + period, next_reap = now + period, next_sweep = now + SWEEP_LOOK;
+  double next_beat = now + period, next_reap = now + period, next_sweep = now + PROGRESS_INTERVAL;
+  double next_look = now + SWEEP_LOOK;
   while (!atomic_load(&p->lstop)) {
     now = srv_mono();
     if (now >= next_beat) {
@@ -1067,17 +1186,21 @@ static void *lease_main(void *arg)
       next_reap = now + period;
     }
     if (now >= next_sweep) {
-      /* owners of jobs of cases look at the store twice a second: progress, and cases that
-       * finished on other nodes without a notification (SQLite, a lost NOTIFY) */
+      /* owners of jobs of cases look at the store twice a second (progress, and cases that
+       * finished on other nodes without a notification: SQLite, a lost NOTIFY), and every
+       * PROGRESS_INTERVAL when cases finished here since their last look (cases_ended) */
+      int all = now >= next_look;
       pthread_mutex_lock(&p->lock);
       int any = 0;
       for (struct task *t = p->tasks; t; t = t->next_task)
-        if (t->ncases)
+        if (t->ncases && (all || t->dirty))
           any = t->check = 1;
       if (any)
         pthread_cond_broadcast(&p->cond);
       pthread_mutex_unlock(&p->lock);
-      next_sweep = now + SWEEP_LOOK;
+      next_sweep = now + PROGRESS_INTERVAL;
+      if (all)
+        next_look = now + SWEEP_LOOK;
     }
     double until = next_beat < next_reap ? next_beat : next_reap;
     until = until < next_sweep ? until : next_sweep;
@@ -1304,6 +1427,7 @@ int srv_pool_start(struct srv *s, struct sim_err *err)
   /* the fault hook tests each outcome's own retry: no batches under it */
   p->batch = store_is_uri(s->cfg.db_path) && !fault_reply_lost;
   atomic_store(&p->run_mean, -1.0);
+  atomic_store(&p->case_mean, -1.0);
   p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */
   p->threads = calloc((size_t)p->n + 1, sizeof *p->threads);
   if (!p->threads)

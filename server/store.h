@@ -411,6 +411,26 @@ int store_cases_open(struct store *st, int64_t seq, int64_t job_token, size_t n,
 /* STORE_OK claimed (out filled, clear it), STORE_NOT_FOUND no queued case, STORE_ERR. */
 int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out,
                      struct sim_err *err);
+/* Claims up to max queued cases (the oldest running jobs' lowest) in one statement, into
+ * out[0..*n-1] (clear each), every one under its own lease and token as store_case_claim's
+ * (a store without the statement, SQLite, claims one): STORE_OK (*n >= 1), STORE_NOT_FOUND,
+ * STORE_ERR. */
+int store_case_claim_many(struct store *st, int64_t now, struct store_case_claim *out, int max,
+                          int *n, struct sim_err *err);
+/* One finished case of a batch (store_case_done_many): rc is set to what store_case_finish with
+ * this part would have returned. */
+struct store_case_end {
+  int64_t seq;
+  size_t idx;
+  int64_t token;
+  const char *part;   /* the case's part, JSON text */
+  int rc;
+};
+/* Stores n finished cases, each fenced by its own token as store_case_finish (one statement on
+ * PostgreSQL; one at a time on SQLite): STORE_OK (each e[i].rc set) or STORE_ERR (the write
+ * failed: every e[i].rc STORE_ERR, nothing stored on PostgreSQL; retry them). */
+int store_case_done_many(struct store *st, struct store_case_end *e, int n, int64_t now,
+                         struct sim_err *err);
 /* Ends case idx of job seq held under token: part (JSON text) set = finished (stored in
  * job_cases), NULL = failed (problem: the problem document, message: why; kept for the owner).
  * STORE_OK, STORE_REFUSED (not held under token: reaped, or the job finished or was dismissed;

@@ -404,6 +404,32 @@ int store_case_claim(struct store *st, int64_t now, struct store_case_claim *out
   return st->ops->case_claim(st, now, out, err);
 }
 
+int store_case_claim_many(struct store *st, int64_t now, struct store_case_claim *out, int max,
+                          int *n, struct sim_err *err)
+{
+  *n = 0;
+  if (max < 1)
+    return STORE_NOT_FOUND;
+  if (st->ops->case_claim_many)
+    return st->ops->case_claim_many(st, now, out, max, n, err);
+  int rc = st->ops->case_claim(st, now, out, err); /* one: no batch statement (SQLite) */
+  *n = rc == STORE_OK;
+  return rc;
+}
+
+int store_case_done_many(struct store *st, struct store_case_end *e, int n, int64_t now,
+                         struct sim_err *err)
+{
+  if (st->ops->case_done_many)
+    return st->ops->case_done_many(st, e, n, now, err);
+  int rc = STORE_OK;
+  for (int i = 0; i < n; i++)
+    if ((e[i].rc = st->ops->case_finish(st, e[i].seq, e[i].idx, e[i].token, e[i].part, NULL,
+                                        NULL, now, err)) == STORE_ERR)
+      rc = STORE_ERR;
+  return rc;
+}
+
 int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
                       const char *problem, const char *message, int64_t now, struct sim_err *err)
 {

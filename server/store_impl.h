@@ -49,6 +49,11 @@ struct store_ops {
                    struct sim_err *err);
   /* optional (NULL: store_dispatch.c loops over job_succeed, job_fail) */
   int (*job_outcomes)(struct store *st, struct store_outcome *o, int n, struct sim_err *err);
+  /* optional (NULL: store_dispatch.c loops over case_claim, case_finish) */
+  int (*case_claim_many)(struct store *st, int64_t now, struct store_case_claim *out, int max,
+                         int *n, struct sim_err *err);
+  int (*case_done_many)(struct store *st, struct store_case_end *e, int n, int64_t now,
+                        struct sim_err *err);
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err);

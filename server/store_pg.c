@@ -398,24 +398,35 @@ static const char *const sql_text[Q_COUNT] = {
                      "count(*), CASE WHEN count(*) > 0 THEN pg_notify('hsusim_jobs', '') END, "
                      "(SELECT count(*) FROM jobs WHERE seq = $1::bigint AND status = 'running' "
                      "AND attempts = $3::bigint) FROM i",
-    /* lease ms $1 (by the database's clock); the oldest job's lowest queued case */
-    [W_CASE_CLAIM] = "WITH c AS (UPDATE case_claims SET state = 1, token = token + 1, attempts "
-                     "= attempts + 1, leased_until = " DB_NOW_MS " + $1::bigint WHERE (seq, idx) "
-                     "= (SELECT k.seq, k.idx FROM case_claims k JOIN jobs j ON j.seq = k.seq "
-                     "WHERE k.state = 0 AND j.status = 'running' ORDER BY k.seq, k.idx LIMIT 1 "
-                     "FOR UPDATE OF k SKIP LOCKED) AND state = 0 RETURNING seq, idx, token) "
-                     "SELECT c.seq, c.idx, c.token, j.id, j.process, j.inputs, coalesce(j.started, "
-                     "0) FROM c JOIN jobs j ON j.seq = c.seq",
-    /* seq $1, idx $2, token $3, part $4, now $5: the row goes, the part lands, in one
-     * statement; the job row share-locked as in W_CASE_PUT */
-    [W_CASE_DONE] = "WITH d AS (DELETE FROM case_claims WHERE seq = $1::bigint AND idx = "
-                    "$2::bigint AND token = $3::bigint AND state = 1 AND EXISTS (SELECT 1 FROM "
-                    "jobs WHERE seq = $1::bigint AND status IN ('accepted', 'running') FOR "
-                    "SHARE) RETURNING seq, idx), i AS (INSERT INTO job_cases (seq, idx, part, "
-                    "finished) SELECT seq, idx, $4::text, $5::bigint FROM d ON CONFLICT (seq, "
-                    "idx) DO UPDATE SET part = EXCLUDED.part, finished = EXCLUDED.finished "
-                    "RETURNING seq) SELECT count(*), CASE WHEN count(*) > 0 THEN "
-                    "pg_notify('hsusim_jobs', '') END FROM i",
+    /* lease ms $1 (by the database's clock), at most $2 cases: the oldest running jobs'
+     * lowest queued cases (candidates locked in a MATERIALIZED CTE, as W_CLAIM_MANY) */
+    [W_CASE_CLAIM] = "WITH k AS MATERIALIZED (SELECT k.seq, k.idx FROM case_claims k JOIN jobs j "
+                     "ON j.seq = k.seq WHERE k.state = 0 AND j.status = 'running' ORDER BY k.seq, "
+                     "k.idx LIMIT $2 FOR UPDATE OF k SKIP LOCKED), c AS (UPDATE case_claims u SET "
+                     "state = 1, token = u.token + 1, attempts = u.attempts + 1, leased_until = "
+                     DB_NOW_MS " + $1::bigint FROM k WHERE u.seq = k.seq AND u.idx = k.idx AND "
+                     "u.state = 0 RETURNING u.seq, u.idx, u.token) SELECT c.seq, c.idx, c.token, "
+                     "j.id, j.process, j.inputs, coalesce(j.started, 0) FROM c JOIN jobs j ON "
+                     "j.seq = c.seq ORDER BY c.seq, c.idx",
+    /* finished cases $1 (a JSON array of {"s": seq, "i": idx, "t": token, "p": part}; the
+     * json type keeps each part's text as sent), now $2: each row goes and its part lands in
+     * one statement, fenced by its own token, the job row share-locked as in W_CASE_PUT;
+     * returns the cases stored. One NOTIFY, only when no other case of the job is open (its
+     * owner merges; a case end frees nothing claimable): two last cases ending at once may
+     * both miss it, and the owner's next look (SWEEP_LOOK) finds them. */
+    [W_CASE_DONE] = "WITH v AS (SELECT (e->>'s')::bigint AS seq, (e->>'i')::bigint AS idx, (e->>"
+                    "'t')::bigint AS token, (e->'p')::text AS part FROM json_array_elements("
+                    "$1::json) e), d AS (DELETE FROM case_claims k USING v WHERE k.seq = v.seq "
+                    "AND k.idx = v.idx AND k.token = v.token AND k.state = 1 AND EXISTS (SELECT 1 "
+                    "FROM jobs j WHERE j.seq = v.seq AND j.status IN ('accepted', 'running') FOR "
+                    "SHARE) RETURNING k.seq, k.idx, v.part), i AS (INSERT INTO job_cases (seq, "
+                    "idx, part, finished) SELECT seq, idx, part, $2::bigint FROM d ON CONFLICT "
+                    "(seq, idx) DO UPDATE SET part = EXCLUDED.part, finished = EXCLUDED.finished "
+                    "RETURNING seq, idx), n AS (SELECT pg_notify('hsusim_jobs', '') FROM (SELECT "
+                    "DISTINCT seq FROM d) s WHERE NOT EXISTS (SELECT 1 FROM case_claims o WHERE "
+                    "o.seq = s.seq AND o.state IN (0, 1) AND NOT EXISTS (SELECT 1 FROM d WHERE "
+                    "d.seq = o.seq AND d.idx = o.idx))) SELECT seq, idx, (SELECT count(*) FROM n) "
+                    "FROM i",
     [W_CASE_FAILED] = "WITH u AS (UPDATE case_claims SET state = 3, leased_until = NULL, "
                       "problem = $4::text, message = $5::text WHERE seq = $1::bigint AND idx = "
                       "$2::bigint AND token = $3::bigint AND state = 1 RETURNING seq) SELECT "
@@ -1618,27 +1629,83 @@ static int pg_cases_open(struct store *base, int64_t seq, int64_t job_token, siz
   return held ? STORE_OK : STORE_REFUSED;
 }
 
+/* Row i of a case claim (W_CASE_CLAIM) into o: 0, or -1 out of memory. */
+static int case_from_row(PGresult *r, int i, struct store_case_claim *o)
+{
+  memset(o, 0, sizeof *o);
+  o->seq = col_i(r, i, 0);
+  o->idx = (size_t)col_i(r, i, 1);
+  o->token = col_i(r, i, 2);
+  col_copy(o->id, sizeof o->id, r, i, 3);
+  col_copy(o->process, sizeof o->process, r, i, 4);
+  o->started = col_i(r, i, 6);
+  return (o->inputs = col_dup(r, i, 5)) ? 0 : -1;
+}
+
+static int pg_case_claim_many(struct store *base, int64_t now, struct store_case_claim *out,
+                              int max, int *n, struct sim_err *err)
+{
+  (void)now;
+  struct prm p = {0};
+  p_i(&p, base->lease_ms);
+  p_i(&p, max);
+  PGresult *r = run_once(base->be, 1, W_CASE_CLAIM, &p, err);
+  if (!r)
+    return STORE_ERR;
+  int rows = PQntuples(r);
+  /* out of memory: the rest stand claimed, their leases expire and the reaper re-queues */
+  while (*n < rows && *n < max && case_from_row(r, *n, &out[*n]) == 0)
+    (*n)++;
+  PQclear(r);
+  if (*n == 0 && rows > 0)
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+  return *n > 0 ? STORE_OK : STORE_NOT_FOUND;
+}
+
 static int pg_case_claim(struct store *base, int64_t now, struct store_case_claim *out,
                          struct sim_err *err)
 {
-  (void)now;
+  int n = 0;
   memset(out, 0, sizeof *out);
-  struct prm p = {0};
-  p_i(&p, base->lease_ms);
-  PGresult *r;
-  int rc = run_row(base->be, 1, W_CASE_CLAIM, &p, &r, err);
-  if (rc == STORE_OK) {
-    out->seq = col_i(r, 0, 0);
-    out->idx = (size_t)col_i(r, 0, 1);
-    out->token = col_i(r, 0, 2);
-    col_copy(out->id, sizeof out->id, r, 0, 3);
-    col_copy(out->process, sizeof out->process, r, 0, 4);
-    out->inputs = col_dup(r, 0, 5);
-    out->started = col_i(r, 0, 6);
-    rc = out->inputs ? STORE_OK : sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+  return pg_case_claim_many(base, now, out, 1, &n, err);
+}
+
+/* The finished cases e[0..n-1] in one statement (W_CASE_DONE): e[i].rc STORE_OK stored,
+ * STORE_REFUSED no longer held under its token; all STORE_ERR when the statement failed. */
+static int pg_case_done_many(struct store *base, struct store_case_end *e, int n, int64_t now,
+                             struct sim_err *err)
+{
+  size_t len = 3;
+  for (int i = 0; i < n; i++)
+    len += strlen(e[i].part) + 80;
+  char *json = malloc(len), *w = json;
+  if (!json)
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
+  *w++ = '[';
+  for (int i = 0; i < n; i++) {
+    w += sprintf(w, "%s{\"s\":%lld,\"i\":%zu,\"t\":%lld,\"p\":", i ? "," : "",
+                 (long long)e[i].seq, e[i].idx, (long long)e[i].token);
+    size_t k = strlen(e[i].part);
+    memcpy(w, e[i].part, k);
+    w += k;
+    *w++ = '}';
+    e[i].rc = STORE_REFUSED;
   }
+  *w++ = ']';
+  *w = 0;
+  struct prm p = {0};
+  p_s(&p, json);
+  p_i(&p, now);
+  PGresult *r = run_once(base->be, 0, W_CASE_DONE, &p, err);
+  free(json);
+  for (int j = 0; r && j < PQntuples(r); j++)
+    for (int i = 0; i < n; i++)
+      if (e[i].seq == col_i(r, j, 0) && (int64_t)e[i].idx == col_i(r, j, 1))
+        e[i].rc = STORE_OK;
+  for (int i = 0; !r && i < n; i++)
+    e[i].rc = STORE_ERR;
   PQclear(r);
-  return rc;
+  return r ? STORE_OK : STORE_ERR;
 }
 
 /* A case's key, seq $1, idx $2, token $3, the first parameters of every write about it. */
@@ -1668,16 +1735,15 @@ static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
                           const char *part, const char *problem, const char *message,
                           int64_t now, struct sim_err *err)
 {
+  if (part) {
+    struct store_case_end e = {.seq = seq, .idx = idx, .token = token, .part = part};
+    return pg_case_done_many(base, &e, 1, now, err) == STORE_OK ? e.rc : STORE_ERR;
+  }
   struct prm p = {0};
   case_key(&p, seq, idx, token);
-  if (part) {
-    p_s(&p, part);
-    p_i(&p, now);
-  } else {
-    p_s(&p, problem ? problem : "{}");
-    p_s(&p, message ? message : "");
-  }
-  int64_t n = exec_count(base->be, 0, part ? W_CASE_DONE : W_CASE_FAILED, &p, 0, NULL, err);
+  p_s(&p, problem ? problem : "{}");
+  p_s(&p, message ? message : "");
+  int64_t n = exec_count(base->be, 0, W_CASE_FAILED, &p, 0, NULL, err);
   return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
 }
 
@@ -1856,4 +1922,6 @@ static int pg_retain(struct store *base, int64_t before, int64_t max_bytes, stor
   return rc;
 }
 
-static const struct store_ops pg_ops = {STORE_OPS_OF(pg), .job_outcomes = pg_job_outcomes};
+static const struct store_ops pg_ops = {STORE_OPS_OF(pg), .job_outcomes = pg_job_outcomes,
+                                        .case_claim_many = pg_case_claim_many,
+                                        .case_done_many = pg_case_done_many};
