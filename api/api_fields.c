@@ -110,15 +110,24 @@ static int number_elem(const struct api_field *f, const json_t *v, const char *p
   return 0;
 }
 
+/* 1 when an array of n items (what: "values", "entries") is within f's item counts; else 0
+ * with the error at ptr. */
+static int items_ok(const struct api_field *f, size_t n, const char *what, const char *ptr,
+                    struct api_ctx *ctx)
+{
+  if (n >= f->min_items && n <= f->max_items)
+    return 1;
+  api_ctx_error(ctx, ptr, "has %zu %s; %s takes %zu to %zu", n, what, f->name, f->min_items,
+                f->max_items);
+  return 0;
+}
+
 static json_t *number_array(const struct api_field *f, const json_t *v, const char *ptr,
                             struct api_ctx *ctx)
 {
   size_t n = json_array_size(v);
-  if (n < f->min_items || n > f->max_items) {
-    api_ctx_error(ctx, ptr, "has %zu values; %s takes %zu to %zu", n, f->name, f->min_items,
-                  f->max_items);
+  if (!items_ok(f, n, "values", ptr, ctx))
     return NULL;
-  }
   json_t *out = json_array();
   if (!out)
     return NULL;
@@ -154,11 +163,8 @@ static json_t *resolve_object_array(const struct api_field *f, const json_t *v, 
     return NULL;
   }
   size_t n = json_array_size(v);
-  if (n < f->min_items || n > f->max_items) {
-    api_ctx_error(ctx, ptr, "has %zu entries; %s takes %zu to %zu", n, f->name, f->min_items,
-                  f->max_items);
+  if (!items_ok(f, n, "entries", ptr, ctx))
     return NULL;
-  }
   json_t *out = json_array();
   int bad = !out;
   for (size_t i = 0; i < n && out; i++) {
@@ -298,15 +304,24 @@ static const struct api_object *kind_object(const struct api_object *o)
   return o;
 }
 
+/* p = ptr/member; 1 when v (the member's value) is a string, else 0 with the error at p
+ * (naming: what the string names). */
+static int base_name_ok(const json_t *v, const char *member, const char *naming, char *p,
+                        size_t cap, const char *ptr, struct api_ctx *ctx)
+{
+  api_ptr_member(p, cap, ptr, member);
+  if (json_is_string(v))
+    return 1;
+  api_ctx_error(ctx, p, "must be a string naming %s, got %s", naming, api_type_name(v, 1));
+  return 0;
+}
+
 static json_t *preset_base(const struct api_object *o, const json_t *pv, const char *ptr,
                            struct api_ctx *ctx)
 {
   char p[API_PTR_MAX];
-  api_ptr_member(p, sizeof p, ptr, "preset");
-  if (!json_is_string(pv)) {
-    api_ctx_error(ctx, p, "must be a string naming a preset, got %s", api_type_name(pv, 1));
+  if (!base_name_ok(pv, "preset", "a preset", p, sizeof p, ptr, ctx))
     return NULL;
-  }
   const struct api_preset *pr = api_preset_find(o->kind, json_string_value(pv));
   if (!pr) {
     char list[300] = "";
@@ -335,12 +350,8 @@ static json_t *parameter_set_base(const struct api_object *o, const json_t *sv, 
                                   struct api_ctx *ctx)
 {
   char p[API_PTR_MAX];
-  api_ptr_member(p, sizeof p, ptr, "parameter_set");
-  if (!json_is_string(sv)) {
-    api_ctx_error(ctx, p, "must be a string naming a stored parameter set, got %s",
-                  api_type_name(sv, 1));
+  if (!base_name_ok(sv, "parameter_set", "a stored parameter set", p, sizeof p, ptr, ctx))
     return NULL;
-  }
   char q[API_CLIP_MAX];
   api_clip(q, sizeof q, json_string_value(sv));
   if (!ctx->env || !ctx->env->lookup) {

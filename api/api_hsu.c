@@ -208,6 +208,20 @@ static int run_unit(const json_t *unit, const struct hsu_excitation *x, int spc,
   return 0;
 }
 
+/* run_unit of the inputs r's unit under their excitation (hsu-sine, hsu-fit of a run). */
+static int run_inputs(const json_t *r, int spc, const struct api_control *ctl,
+                      struct hsu_result *res, struct sim_err *err)
+{
+  double *tb = NULL, *zb = NULL;
+  struct hsu_excitation x;
+  int rc = exc_to_core(json_object_get(r, "excitation"), &x, &tb, &zb, err);
+  if (rc >= 0)
+    rc = run_unit(json_object_get(r, "unit"), &x, spc, ctl, res, err);
+  free(tb);
+  free(zb);
+  return rc;
+}
+
 /* ---- hsu-sine */
 
 static void hsu_sine_check(json_t *r, const char *ptr, struct api_ctx *ctx)
@@ -235,8 +249,6 @@ API_PROCESS_INPUTS(hsu_sine_inputs, "hsu-sine", hsu_sine_fields, hsu_sine_check)
 static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   int bad = 0;
-  double *tb = NULL, *zb = NULL;
-  struct hsu_excitation x;
   struct hsu_result res = {0};
   json_t *doc = NULL;
   int spc = (int)api_int(r, "samples_per_cycle", &bad);
@@ -245,9 +257,7 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
     sim_err_set(err, SIM_E_INTERNAL, "/inputs", "inputs are not resolved");
     return NULL;
   }
-  if (exc_to_core(json_object_get(r, "excitation"), &x, &tb, &zb, err) < 0)
-    goto cleanup;
-  if (run_unit(json_object_get(r, "unit"), &x, spc, ctl, &res, err) < 0)
+  if (run_inputs(r, spc, ctl, &res, err) < 0)
     goto cleanup;
   doc = json_object();
   bad = !doc;
@@ -263,55 +273,16 @@ static json_t *hsu_sine_run(const json_t *r, const struct api_control *ctl, stru
   doc = api_result_built(doc, bad, err);
 cleanup:
   hsu_result_free(&res);
-  free(tb);
-  free(zb);
   return doc;
-}
-
-static void csv_header(struct api_buf *b, const char *const *names)
-{
-  for (int i = 0; names[i]; i++)
-    api_buf_printf(b, "%s%s", i ? "," : "", names[i]);
-  api_buf_printf(b, "\n");
-}
-
-static void csv_summary_cells(struct api_buf *b, const json_t *s)
-{
-  for (int i = 0; summary_names[i]; i++) {
-    api_buf_printf(b, ",");
-    api_csv_value(b, json_object_get(s, summary_names[i]));
-  }
 }
 
 /* Series columns t,z,velocity,force,p1,p2,pg,x, or the summary as one row. */
 static int hsu_sine_csv(const json_t *result, struct api_buf *b)
 {
   const json_t *s = json_object_get(result, "series");
-  if (s) {
-    csv_header(b, series_names);
-    size_t n = json_array_size(json_object_get(s, "t"));
-    for (size_t k = 0; k < n; k++) {
-      for (int i = 0; series_names[i]; i++) {
-        if (i)
-          api_buf_printf(b, ",");
-        api_csv_value(b, json_array_get(json_object_get(s, series_names[i]), k));
-      }
-      api_buf_printf(b, "\n");
-    }
-    return 0;
-  }
-  const json_t *sum = json_object_get(result, "summary");
-  if (!sum)
-    return -1;
-  for (int i = 0; summary_names[i]; i++)
-    api_buf_printf(b, "%s,", summary_names[i]);
-  api_buf_printf(b, "warnings\n");
-  for (int i = 0; summary_names[i]; i++) {
-    api_csv_value(b, json_object_get(sum, summary_names[i]));
-    api_buf_printf(b, ",");
-  }
-  api_warning_codes_csv(b, json_object_get(result, "warnings"));
-  api_buf_printf(b, "\n");
+  if (!s)
+    return api_csv_summary(result, summary_names, b);
+  api_csv_columns(b, s, series_names, "t");
   return 0;
 }
 
@@ -465,16 +436,14 @@ static json_t *hsu_sweep_merge(const json_t *r, json_t *parts, struct sim_err *e
 static void sweep_csv_header(struct api_buf *b)
 {
   api_buf_printf(b, "amplitude,frequency");
-  for (int i = 0; summary_names[i]; i++)
-    api_buf_printf(b, ",%s", summary_names[i]);
+  api_csv_names(b, summary_names, 1);
 }
 
 static void sweep_csv_row(struct api_buf *b, const json_t *c)
 {
-  api_csv_value(b, json_object_get(c, "amplitude"));
-  api_buf_printf(b, ",");
-  api_csv_value(b, json_object_get(c, "frequency"));
-  csv_summary_cells(b, json_object_get(c, "summary"));
+  static const char *const point[] = {"amplitude", "frequency", NULL};
+  api_csv_members(b, c, point, 0);
+  api_csv_members(b, json_object_get(c, "summary"), summary_names, 1);
 }
 
 static int hsu_sweep_csv(const json_t *result, struct api_buf *b)
@@ -596,7 +565,7 @@ API_PROCESS_INPUTS(hsu_fit_inputs, "hsu-fit", hsu_fit_fields, hsu_fit_check);
 static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struct sim_err *err)
 {
   int bad = 0;
-  double *tb = NULL, *zb = NULL, *z = NULL, *f = NULL;
+  double *z = NULL, *f = NULL;
   size_t n = 0, nf = 0;
   struct hsu_result res = {0};
   struct hsu_fit fit;
@@ -620,11 +589,8 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
       goto cleanup;
     }
   } else {
-    struct hsu_excitation x;
     int spc = (int)api_int(r, "samples_per_cycle", &bad);
-    if (exc_to_core(json_object_get(r, "excitation"), &x, &tb, &zb, err) < 0)
-      goto cleanup;
-    if (run_unit(json_object_get(r, "unit"), &x, spc, ctl, &res, err) < 0)
+    if (run_inputs(r, spc, ctl, &res, err) < 0)
       goto cleanup;
     have_run = 1;
     size_t a = res.series.analysed_first, b = res.series.analysed_last;
@@ -685,8 +651,6 @@ static json_t *hsu_fit_run(const json_t *r, const struct api_control *ctl, struc
   doc = api_result_built(doc, bad, err);
 cleanup:
   hsu_result_free(&res);
-  free(tb);
-  free(zb);
   free(z);
   free(f);
   return doc;

@@ -312,6 +312,9 @@ void api_warning_codes_csv(struct api_buf *b, const json_t *warnings);
 /* The end of a case's CSV row: ",WARNING-CODES,ERROR-CODE\n" of case c (its "warnings" and
  * its problem document's "error"; empty cells where it has none). */
 void api_csv_case_end(struct api_buf *b, const json_t *c);
+/* A single run's result without series as CSV: the header line of names and "warnings", then
+ * the members of result's "summary" and its warning codes. -1 when it has no summary. */
+int api_csv_summary(const json_t *result, const char *const *names, struct api_buf *b);
 /* The CSV of a result whose array `key` holds the cases (hsu-sweep's "cases", ride-compare's
  * "results"): header(b) and ",warnings,error\n", then a row per case, row(b, case) and
  * api_csv_case_end. -1 when the result has no such array. */
@@ -326,6 +329,17 @@ double api_spearman(const double *x, const double *y, size_t n);
  * 1..17 digits), a JSON value cell (empty for null / missing). */
 void api_csv_number(struct api_buf *b, double x);
 void api_csv_value(struct api_buf *b, const json_t *v);
+/* Cells over a NULL-terminated name list, comma-separated, with a comma before the first too
+ * when lead is set: the names themselves (a header), the members of o of those names, or the
+ * k-th elements of o's arrays of those names (a row of series columns). */
+void api_csv_names(struct api_buf *b, const char *const *names, int lead);
+void api_csv_members(struct api_buf *b, const json_t *o, const char *const *names, int lead);
+void api_csv_elements(struct api_buf *b, const json_t *o, const char *const *names, size_t k,
+                      int lead);
+/* Series columns as a table: the header line of names, then one line per element of the
+ * array o[length] (k = 0, 1, ...) with the k-th elements of o's arrays. */
+void api_csv_columns(struct api_buf *b, const json_t *o, const char *const *names,
+                     const char *length);
 
 #include "api_rig.h" /* hsu-validate, hsu-calibrate, kind rig_data (api_rig.c) */
 

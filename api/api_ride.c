@@ -355,39 +355,13 @@ static json_t *ride_run_doc(const json_t *r, const struct api_control *ctl, stru
   return api_result_built(doc, bad, err);
 }
 
-static void summary_header(struct api_buf *b)
-{
-  for (int i = 0; ride_summary_names[i]; i++)
-    api_buf_printf(b, "%s%s", i ? "," : "", ride_summary_names[i]);
-}
-
-static void summary_row(struct api_buf *b, const json_t *s)
-{
-  for (int i = 0; ride_summary_names[i]; i++) {
-    if (i)
-      api_buf_printf(b, ",");
-    api_csv_value(b, json_object_get(s, ride_summary_names[i]));
-  }
-}
-
 static int ride_csv(const json_t *result, struct api_buf *b)
 {
   const json_t *s = json_object_get(result, "series");
-  if (!s) {
-    const json_t *sum = json_object_get(result, "summary");
-    if (!sum)
-      return -1;
-    summary_header(b);
-    api_buf_printf(b, ",warnings\n");
-    summary_row(b, sum);
-    api_buf_printf(b, ",");
-    api_warning_codes_csv(b, json_object_get(result, "warnings"));
-    api_buf_printf(b, "\n");
-    return 0;
-  }
+  if (!s)
+    return api_csv_summary(result, ride_summary_names, b);
   size_t ns = json_array_size(json_object_get(s, "zw"));
-  for (int i = 0; body_series[i]; i++)
-    api_buf_printf(b, "%s%s", i ? "," : "", body_series[i]);
+  api_csv_names(b, body_series, 0);
   for (int j = 0; station_series[j]; j++)
     for (size_t i = 0; i < ns; i++)
       api_buf_printf(b, ",%s_%zu", station_series[j], i + 1);
@@ -401,11 +375,7 @@ static int ride_csv(const json_t *result, struct api_buf *b)
   api_buf_printf(b, "\n");
   size_t n = json_array_size(json_object_get(s, "t"));
   for (size_t k = 0; k < n; k++) {
-    for (int i = 0; body_series[i]; i++) {
-      if (i)
-        api_buf_printf(b, ",");
-      api_csv_value(b, json_array_get(json_object_get(s, body_series[i]), k));
-    }
+    api_csv_elements(b, s, body_series, k, 0);
     for (int j = 0; station_series[j]; j++)
       for (size_t i = 0; i < ns; i++) {
         api_buf_printf(b, ",");
@@ -556,14 +526,13 @@ static json_t *compare_merge(const json_t *r, json_t *parts, struct sim_err *err
 static void compare_csv_header(struct api_buf *b)
 {
   api_buf_printf(b, "name,");
-  summary_header(b);
+  api_csv_names(b, ride_summary_names, 0);
 }
 
 static void compare_csv_row(struct api_buf *b, const json_t *c)
 {
   api_csv_value(b, json_object_get(c, "name"));
-  api_buf_printf(b, ",");
-  summary_row(b, json_object_get(c, "summary"));
+  api_csv_members(b, json_object_get(c, "summary"), ride_summary_names, 1);
 }
 
 static int compare_csv(const json_t *result, struct api_buf *b)
@@ -817,23 +786,16 @@ static int fr_csv(const json_t *result, struct api_buf *b)
     return -1;
   const json_t *ex = json_object_get(result, "exact");
   api_buf_printf(b, "frequency");
-  for (int k = 0; fr_names[k]; k++)
-    api_buf_printf(b, ",%s", fr_names[k]);
+  api_csv_names(b, fr_names, 1);
   if (ex)
     for (int k = 0; fr_names[k]; k++)
       api_buf_printf(b, ",exact_%s", fr_names[k]);
   api_buf_printf(b, "\n");
   for (size_t i = 0; i < json_array_size(fq); i++) {
     api_csv_value(b, json_array_get(fq, i));
-    for (int k = 0; fr_names[k]; k++) {
-      api_buf_printf(b, ",");
-      api_csv_value(b, json_array_get(json_object_get(result, fr_names[k]), i));
-    }
+    api_csv_elements(b, result, fr_names, i, 1);
     if (ex)
-      for (int k = 0; fr_names[k]; k++) {
-        api_buf_printf(b, ",");
-        api_csv_value(b, json_array_get(json_object_get(ex, fr_names[k]), i));
-      }
+      api_csv_elements(b, ex, fr_names, i, 1);
     api_buf_printf(b, "\n");
   }
   return 0;

@@ -635,18 +635,7 @@ static int rig_series_csv(const json_t *result, struct api_buf *b)
     return -1;
   static const char *const cols[] = {"record", "t", "z", "velocity", "force_measured",
                                      "force_model", NULL};
-  size_t n = json_array_size(json_object_get(s, "t"));
-  for (int j = 0; cols[j]; j++)
-    api_buf_printf(b, "%s%s", j ? "," : "", cols[j]);
-  api_buf_printf(b, "\n");
-  for (size_t i = 0; i < n; i++) {
-    for (int j = 0; cols[j]; j++) {
-      if (j)
-        api_buf_printf(b, ",");
-      api_csv_value(b, json_array_get(json_object_get(s, cols[j]), i));
-    }
-    api_buf_printf(b, "\n");
-  }
+  api_csv_columns(b, s, cols, "t");
   return 0;
 }
 

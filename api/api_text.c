@@ -84,6 +84,43 @@ void api_csv_value(struct api_buf *b, const json_t *v)
   }
 }
 
+void api_csv_names(struct api_buf *b, const char *const *names, int lead)
+{
+  for (int i = 0; names[i]; i++)
+    api_buf_printf(b, "%s%s", i || lead ? "," : "", names[i]);
+}
+
+void api_csv_members(struct api_buf *b, const json_t *o, const char *const *names, int lead)
+{
+  for (int i = 0; names[i]; i++) {
+    if (i || lead)
+      api_buf_printf(b, ",");
+    api_csv_value(b, json_object_get(o, names[i]));
+  }
+}
+
+void api_csv_elements(struct api_buf *b, const json_t *o, const char *const *names, size_t k,
+                      int lead)
+{
+  for (int i = 0; names[i]; i++) {
+    if (i || lead)
+      api_buf_printf(b, ",");
+    api_csv_value(b, json_array_get(json_object_get(o, names[i]), k));
+  }
+}
+
+void api_csv_columns(struct api_buf *b, const json_t *o, const char *const *names,
+                     const char *length)
+{
+  api_csv_names(b, names, 0);
+  api_buf_printf(b, "\n");
+  size_t n = json_array_size(json_object_get(o, length));
+  for (size_t k = 0; k < n; k++) {
+    api_csv_elements(b, o, names, k, 0);
+    api_buf_printf(b, "\n");
+  }
+}
+
 /* ---- text cut at code-point boundaries */
 
 /* Length of the valid UTF-8 sequence at s (RFC 3629: no overlong forms, no surrogates, at

@@ -149,6 +149,20 @@ void api_csv_case_end(struct api_buf *b, const json_t *c)
   api_buf_printf(b, "\n");
 }
 
+int api_csv_summary(const json_t *result, const char *const *names, struct api_buf *b)
+{
+  const json_t *sum = json_object_get(result, "summary");
+  if (!sum)
+    return -1;
+  api_csv_names(b, names, 0);
+  api_buf_printf(b, ",warnings\n");
+  api_csv_members(b, sum, names, 0);
+  api_buf_printf(b, ",");
+  api_warning_codes_csv(b, json_object_get(result, "warnings"));
+  api_buf_printf(b, "\n");
+  return 0;
+}
+
 int api_cases_csv(const json_t *result, const char *key, void (*header)(struct api_buf *b),
                   void (*row)(struct api_buf *b, const json_t *c), struct api_buf *b)
 {

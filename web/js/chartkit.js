@@ -82,18 +82,7 @@ function propagate(chart) {
   }
 }
 
-export function resetZoom(chart) {
-  const orig = chart.$hsu.orig;
-  for (const id of Object.keys(chart.options.scales)) {
-    const o = chart.options.scales[id];
-    if (!orig[id]) continue;
-    if (orig[id].min === undefined) delete o.min; else o.min = orig[id].min;
-    if (orig[id].max === undefined) delete o.max; else o.max = orig[id].max;
-  }
-  const g = chart.$hsu.link && LINKS.get(chart.$hsu.link);
-  chart.update('none');
-  if (g) for (const other of g) if (other !== chart && other.$hsu) { resetZoomOnly(other); other.update('none'); }
-}
+// The chart's scales back to their original limits (no update; resetZoom also does its links).
 function resetZoomOnly(chart) {
   const orig = chart.$hsu.orig;
   for (const id of Object.keys(chart.options.scales)) {
@@ -102,6 +91,13 @@ function resetZoomOnly(chart) {
     if (orig[id].min === undefined) delete o.min; else o.min = orig[id].min;
     if (orig[id].max === undefined) delete o.max; else o.max = orig[id].max;
   }
+}
+
+export function resetZoom(chart) {
+  resetZoomOnly(chart);
+  const g = chart.$hsu.link && LINKS.get(chart.$hsu.link);
+  chart.update('none');
+  if (g) for (const other of g) if (other !== chart && other.$hsu) { resetZoomOnly(other); other.update('none'); }
 }
 
 function attachZoom(chart, canvas) {

@@ -95,14 +95,19 @@ export function timeChart(parent, name, title, t, series, units, note, opts = {}
     { name, title, x: { label: 't', unit: resultUnit(units, 'series', 't') || 's' }, y: yA, y2: y2A, zoom: 'x', link: opts.link });
 }
 
+// The result's series, or null after saying in parent that it has none (what: what they would plot).
+function seriesOrSay(parent, result, what) {
+  const s = result.series;
+  if (s && s.t) return s;
+  add(parent, el('p', { class: 'muted', text: `No series in this result (run with "series": true to plot ${what}).` }));
+  return null;
+}
+
 // ---- hsu-sine: F-z and F-v loops, time series
 export function plotSine(parent, result, view = {}) {
-  const s = result.series;
+  const s = seriesOrSay(parent, result, 'the loops');
   const u = result.units;
-  if (!s || !s.t) {
-    add(parent, el('p', { class: 'muted', text: 'No series in this result (run with "series": true to plot the loops).' }));
-    return [];
-  }
+  if (!s) return [];
   const loop = [{ label: 'force', series: s, colour: pal(0) }];
   const [a] = analysed(s);
   const note = a > 0 ? `analysed cycles (from t = ${fmt(s.t[a])} s)${view.startUp ? '; start-up grey' : ''}` : '';
@@ -220,12 +225,9 @@ export function plotFit(parent, result, inputs) {
 
 // ---- ride: body and seat time series
 export function plotRide(parent, result, view = {}) {
-  const s = result.series;
+  const s = seriesOrSay(parent, result, 'time histories');
   const u = result.units;
-  if (!s || !s.t) {
-    add(parent, el('p', { class: 'muted', text: 'No series in this result (run with "series": true to plot time histories).' }));
-    return [];
-  }
+  if (!s) return [];
   const charts = [];
   const has = (k) => Array.isArray(s[k]) && !Array.isArray(s[k][0]);
   const body = [];
