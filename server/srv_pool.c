@@ -117,7 +117,7 @@ struct srv_pool {
   int wthread_started, wstop;
   _Atomic double run_mean; /* s, moving mean of single runs here (-1: none yet) */
   _Atomic double case_mean; /* s, the same of the cases run here */
-  int batch;             /* the store batches claims and outcomes (PostgreSQL) */
+  int batch;             /* the store batches claims and outcomes (store_batches) */
   pthread_t lthread;     /* leases: heartbeat, reaper, notifications */
   int lthread_started;
   atomic_int lstop;
@@ -190,18 +190,26 @@ static int retry_write(struct srv *s, int *delay_ms)
 }
 
 /* Fault hook for the tests (environment HSUSIM_FAULT_REPLY_LOST=1, read at the pool's start):
- * the first try of every outcome write reports a lost reply (STORE_ERR) although its COMMIT
- * landed, the way a database restart or a broken link between a COMMIT and its reply does.
- * The retry must then find the outcome stored (the store's succeed and fail are idempotent for
- * the lease holder) and count the job once. */
+ * the first try of every outcome write (a batch's transaction, or a single job's statement)
+ * reports a lost reply (STORE_ERR) although its COMMIT landed, the way a database restart or a
+ * broken link between a COMMIT and its reply does. The outcomes are then written again one by
+ * one and must find themselves stored (the store's succeed and fail are idempotent for the
+ * lease holder), each job counted once. Under the hook a batching store claims batches
+ * whatever the runs' length (claim_size), so a batch's fallback is reached too. */
 static int fault_reply_lost;
+/* Fault hook (HSUSIM_FAULT_CLAIM_PAUSE_MS=n): a worker sleeps n ms between a claim and the
+ * jobs' registration, so a test can dismiss a claimed job that no task here knows of yet. */
+static long fault_claim_pause_ms;
 
-static int reply_lost(int rc, struct sim_err *serr)
+static int reply_lost(int rc, struct store_outcome *o, int n, struct sim_err *serr)
 {
   if (!fault_reply_lost || rc != STORE_OK)
     return rc;
-  srv_log(SRV_WARN, "fault hook: the outcome's commit landed, its reply is dropped", NULL);
+  srv_log(SRV_WARN, "fault hook: the outcome's commit landed, its reply is dropped", "{s:i}",
+          "jobs", n);
   sim_err_set(serr, SIM_E_INTERNAL, NULL, "database: the reply was lost (fault hook)");
+  for (int i = 0; i < n; i++)
+    o[i].rc = STORE_ERR;
   return STORE_ERR;
 }
 
@@ -219,150 +227,154 @@ static void finish_end(struct srv *s, struct task *t, const char *what, double d
   task_free(t);
 }
 
-/* Stores the outcome, wakes the job's waiters, frees the task. Steals result. */
-static void finish(struct srv *s, struct task *t, json_t *result, const struct sim_err *err)
+/* A job stopped before its outcome (t->cancel set): given back to the queue (shutdown), or
+ * nothing written (dismissed: the store says so already; lease lost: the job is another
+ * claim's). */
+static void finish_cancelled(struct srv *s, struct task *t, int cancel, double dur)
 {
-  atomic_store(&t->ending, 1);
-  int cancel = atomic_load(&t->cancel);
-  double dur = srv_mono() - t->t0;
-  int64_t now = srv_now_ms();
   struct sim_err serr = {0};
-  const char *what = "";
+  const char *what = "requeued";
   if (cancel == 2) {
-    if (store_job_requeue(s->st, t->seq, t->attempts, now, &serr) == STORE_OK)
+    if (store_job_requeue(s->st, t->seq, t->attempts, srv_now_ms(), &serr) == STORE_OK)
       atomic_fetch_add(&s->queued, 1);
-    what = "requeued";
-  } else if (cancel == 1) {
-    srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
-    what = "dismissed";
-  } else if (cancel == 3) {
-    srv_log(SRV_WARN, "lease lost: the outcome is dropped (the job is another claim's now)",
-            "{s:s, s:i}", "job", t->id, "token", t->attempts);
-    srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
-    what = "lease-lost";
-  } else if (result) {
-    char *text = api_dumps(result);
-    size_t len = text ? strlen(text) : 0, gzlen = 0;
-    void *gz = text ? srv_gzip(text, len, &gzlen) : NULL;
-    char etag[17] = "";
-    if (text)
-      srv_hash_hex(text, len, etag);
-    /* a retry after a lost reply finds its own outcome stored: STORE_OK (store.h) */
-    int rc = gz ? reply_lost(store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag,
-                                               now, &serr), &serr)
-                : STORE_ERR;
-    for (int d = 50; gz && rc < 0 && retry_write(s, &d);) {
-      serr.code = SIM_OK;
-      rc = store_job_succeed(s->st, t->seq, t->attempts, gz, gzlen, len, etag, srv_now_ms(), &serr);
-    }
-    if (!gz)
-      sim_err_set(&serr, SIM_E_NOMEM, NULL, "out of memory encoding the result");
-    srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_SUCCESSFUL : SRV_OUT_DISMISSED, dur);
-    what = rc == STORE_OK ? "successful" : rc == STORE_REFUSED ? "refused" : "store-error";
-    if (rc == STORE_REFUSED) /* fenced: dismissed, or the lease expired and the job moved on */
-      srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; result "
-              "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
-    free(text);
-    free(gz);
   } else {
-    /* a failed case's problem document, as its worker wrote it, or this error's */
-    json_t *prob = t->problem ? NULL : api_problem_from_err(err);
-    char *ptext = t->problem ? t->problem : prob ? api_dumps(prob) : NULL;
-    t->problem = NULL;
-    int rc = reply_lost(
-        store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, now, &serr),
-        &serr);
-    for (int d = 50; rc < 0 && retry_write(s, &d);) {
-      serr.code = SIM_OK;
-      rc = store_job_fail(s->st, t->seq, t->attempts, ptext ? ptext : "{}", err->text, srv_now_ms(),
-                          &serr);
-    }
-    srv_metrics_job(s, t->process, rc == STORE_OK ? SRV_OUT_FAILED : SRV_OUT_DISMISSED, dur);
-    what = rc == STORE_OK ? "failed" : rc == STORE_REFUSED ? "refused" : "store-error";
-    if (rc == STORE_REFUSED)
-      srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; error "
-              "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
-    free(ptext);
-    json_decref(prob);
+    if (cancel == 3)
+      srv_log(SRV_WARN, "lease lost: the outcome is dropped (the job is another claim's now)",
+              "{s:s, s:i}", "job", t->id, "token", t->attempts);
+    srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
+    what = cancel == 3 ? "lease-lost" : "dismissed";
   }
-  finish_end(s, t, what, dur, result || cancel ? "" : sim_err_name(err->code), &serr);
-  json_decref(result);
+  finish_end(s, t, what, dur, "", &serr);
 }
 
-/* The outcomes of a batch of single runs (tasks[i] ended with results[i], or errs[i] when
- * that is NULL), written in one transaction (store_job_outcomes). A cancelled task, or every
- * task when the transaction failed, goes through finish() on its own (its retries and the
- * store's idempotence make a repeated write safe). Steals the results. */
+/* The bytes of one outcome, owned until it is written. */
+struct outcome_bytes {
+  char *text;  /* the result's JSON text */
+  void *gz;    /* its gzip (RFC 1952) */
+  char *ptext; /* a failure's problem document */
+  char etag[17];
+};
+
+/* Encodes task t's outcome into w: a result (steals nothing: result stays the caller's) as its
+ * JSON text's gzip and hash, or a failure as its problem document (a failed case's, as its
+ * worker wrote it, or err's) and message. 0, or -1 out of memory (serr filled). */
+static int outcome_encode(struct task *t, const json_t *result, const struct sim_err *err,
+                          int64_t now, struct store_outcome *w, struct outcome_bytes *b,
+                          struct sim_err *serr)
+{
+  memset(w, 0, sizeof *w);
+  memset(b, 0, sizeof *b);
+  w->seq = t->seq;
+  w->token = t->attempts;
+  w->now = now;
+  if (result) {
+    b->text = api_dumps(result);
+    size_t len = b->text ? strlen(b->text) : 0;
+    b->gz = b->text ? srv_gzip(b->text, len, &w->gz_len) : NULL;
+    if (!b->gz)
+      return sim_err_set(serr, SIM_E_NOMEM, NULL, "out of memory encoding the result");
+    srv_hash_hex(b->text, len, b->etag);
+    w->gz = b->gz;
+    w->raw_len = len;
+    w->etag = b->etag;
+    return 0;
+  }
+  json_t *prob = t->problem ? NULL : api_problem_from_err(err);
+  b->ptext = t->problem ? t->problem : prob ? api_dumps(prob) : NULL;
+  t->problem = NULL;
+  json_decref(prob);
+  w->problem = b->ptext ? b->ptext : "{}";
+  w->message = err->text;
+  return 0;
+}
+
+static void outcome_bytes_free(struct outcome_bytes *b)
+{
+  free(b->text);
+  free(b->gz);
+  free(b->ptext);
+}
+
+/* Stores the outcomes of n jobs that ended here (tasks[i] with results[i], or errs[i] when that
+ * is NULL) in one store_job_outcomes call (one transaction on a batching store), wakes their
+ * waiters and frees the tasks; a cancelled task is given back or dropped on its own. When the
+ * write fails (STORE_ERR: the transaction, or a lost reply), each outcome not known to be
+ * written is written again on its own, backing off (retry_write) until it is written or the
+ * server drains: the store's idempotence makes a repeated write safe. Steals the results. */
 static void finish_many(struct srv *s, struct task **tasks, json_t **results,
-                        struct sim_err *errs, int n)
+                        const struct sim_err *errs, int n)
 {
   struct store_outcome o[CLAIM_BATCH];
-  char *text[CLAIM_BATCH] = {0}, *ptext[CLAIM_BATCH] = {0};
-  void *gz[CLAIM_BATCH] = {0};
-  char etag[CLAIM_BATCH][17];
+  struct outcome_bytes b[CLAIM_BATCH];
+  struct sim_err serr[CLAIM_BATCH];
   int idx[CLAIM_BATCH], k = 0;
   int64_t now = srv_now_ms();
   for (int i = 0; i < n; i++) {
     struct task *t = tasks[i];
-    if (atomic_load(&t->cancel) || (!results[i] && t->problem)) {
-      finish(s, t, results[i], &errs[i]);
+    atomic_store(&t->ending, 1);
+    int cancel = atomic_load(&t->cancel);
+    double dur = srv_mono() - t->t0;
+    memset(&serr[k], 0, sizeof serr[k]);
+    if (cancel) {
+      finish_cancelled(s, t, cancel, dur);
+    } else if (outcome_encode(t, results[i], &errs[i], now, &o[k], &b[k], &serr[k]) != 0) {
+      srv_metrics_job(s, t->process, SRV_OUT_DISMISSED, dur);
+      finish_end(s, t, "store-error", dur, "", &serr[k]);
+      outcome_bytes_free(&b[k]);
+    } else {
+      idx[k++] = i;
       continue;
     }
-    atomic_store(&t->ending, 1);
-    struct store_outcome *w = &o[k];
-    memset(w, 0, sizeof *w);
-    w->seq = t->seq;
-    w->token = t->attempts;
-    w->now = now;
-    if (results[i]) {
-      size_t len = 0;
-      text[k] = api_dumps(results[i]);
-      len = text[k] ? strlen(text[k]) : 0;
-      gz[k] = text[k] ? srv_gzip(text[k], len, &w->gz_len) : NULL;
-      if (!gz[k]) { /* out of memory: finish() reports it */
-        free(text[k]);
-        text[k] = NULL;
-        finish(s, t, results[i], &errs[i]);
-        continue;
-      }
-      srv_hash_hex(text[k], len, etag[k]);
-      w->gz = gz[k];
-      w->raw_len = len;
-      w->etag = etag[k];
-    } else {
-      json_t *prob = api_problem_from_err(&errs[i]);
-      ptext[k] = prob ? api_dumps(prob) : NULL;
-      json_decref(prob);
-      w->problem = ptext[k] ? ptext[k] : "{}";
-      w->message = errs[i].text;
-    }
-    idx[k++] = i;
+    json_decref(results[i]);
   }
-  struct sim_err serr = {0};
-  int rc = k ? store_job_outcomes(s->st, o, k, &serr) : STORE_OK;
+  if (k == 0)
+    return;
+  struct sim_err berr = {0};
+  int rc = reply_lost(store_job_outcomes(s->st, o, k, &berr), o, k, &berr);
+  if (rc == STORE_ERR && k > 1)
+    srv_log(SRV_WARN, "outcomes' transaction failed: each outcome is written again on its own",
+            "{s:i, s:s}", "jobs", k, "error", berr.text);
   for (int j = 0; j < k; j++) {
-    int i = idx[j];
-    struct task *t = tasks[i];
-    if (rc != STORE_OK) {
-      atomic_store(&t->ending, 0);
-      finish(s, t, results[i], &errs[i]);
-    } else {
-      double dur = srv_mono() - t->t0;
-      int ok = o[j].rc == STORE_OK, success = results[i] != NULL;
-      srv_metrics_job(s, t->process, !ok ? SRV_OUT_DISMISSED
-                                     : success ? SRV_OUT_SUCCESSFUL : SRV_OUT_FAILED, dur);
-      if (!ok)
-        srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; result "
-                "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
-      struct sim_err none = {0};
-      finish_end(s, t, !ok ? "refused" : success ? "successful" : "failed", dur,
-                 success ? "" : sim_err_name(errs[i].code), &none);
-      json_decref(results[i]);
+    serr[j] = o[j].rc == STORE_ERR ? berr : (struct sim_err){0};
+    for (int d = 50; o[j].rc == STORE_ERR && retry_write(s, &d);) {
+      memset(&serr[j], 0, sizeof serr[j]);
+      o[j].now = srv_now_ms();
+      store_job_outcomes(s->st, &o[j], 1, &serr[j]);
     }
-    free(text[j]);
-    free(gz[j]);
-    free(ptext[j]);
   }
+  for (int j = 0; j < k; j++) {
+    int i = idx[j], rcj = o[j].rc, success = results[i] != NULL;
+    struct task *t = tasks[i];
+    double dur = srv_mono() - t->t0;
+    srv_metrics_job(s, t->process, rcj != STORE_OK ? SRV_OUT_DISMISSED
+                                   : success        ? SRV_OUT_SUCCESSFUL
+                                                    : SRV_OUT_FAILED, dur);
+    if (rcj == STORE_REFUSED) /* fenced: dismissed, or the lease expired and the job moved on */
+      srv_log(SRV_WARN, "outcome refused: the job is no longer held under this claim; outcome "
+              "dropped", "{s:s, s:i}", "job", t->id, "token", t->attempts);
+    const char *what = rcj == STORE_OK ? (success ? "successful" : "failed")
+                       : rcj == STORE_REFUSED ? "refused" : "store-error";
+    finish_end(s, t, what, dur, success ? "" : sim_err_name(errs[i].code), &serr[j]);
+    outcome_bytes_free(&b[j]);
+    json_decref(results[i]);
+  }
+}
+
+/* Stores one job's outcome (finish_many of one), wakes its waiters, frees the task. Steals
+ * result. */
+static void finish(struct srv *s, struct task *t, json_t *result, const struct sim_err *err)
+{
+  finish_many(s, &t, &result, err, 1);
+}
+
+/* Adds a run of d s to a moving mean (-1: none yet; weight 0.2 for the new run). Every worker
+ * thread updates the pool's means: a compare-and-swap loop, so that no update is lost. */
+static void mean_add(_Atomic double *mean, double d)
+{
+  double m = atomic_load(mean), next;
+  do
+    next = m < 0 ? d : 0.8 * m + 0.2 * d;
+  while (!atomic_compare_exchange_weak(mean, &m, next));
 }
 
 /* One run of a job that runs whole; its time goes into the pool's mean (claim_size). */
@@ -379,15 +391,14 @@ static json_t *run_whole(struct srv *s, struct task *t, struct sim_err *err)
   json_t *res = api_execute(t->process, t->inputs, &ctl, err);
   if (!res && !err->code)
     sim_err_set(err, SIM_E_INTERNAL, NULL, "the run returned no result and no error");
-  double d = srv_mono() - t1, m = atomic_load(&s->pool->run_mean);
-  atomic_store(&s->pool->run_mean, m < 0 ? d : 0.8 * m + 0.2 * d);
+  mean_add(&s->pool->run_mean, srv_mono() - t1);
   return res;
 }
 
 static void run_single(struct srv *s, struct task *t)
 {
   struct sim_err err = {0};
-  json_t *res = run_whole(s, t, &err);
+  json_t *res = atomic_load(&t->cancel) ? NULL : run_whole(s, t, &err);
   finish(s, t, res, &err);
 }
 
@@ -732,8 +743,7 @@ static void run_cases(struct srv *s, struct store_case_claim *cc, int n)
         res = api_execute_case(cc[i].process, inputs, cc[i].idx, &ctl, &err);
       if (inputs && !res && !err.code)
         sim_err_set(&err, SIM_E_INTERNAL, NULL, "case %zu returned no result", cc[i].idx);
-      double d = srv_mono() - t1, m = atomic_load(&p->case_mean);
-      atomic_store(&p->case_mean, m < 0 ? d : 0.8 * m + 0.2 * d);
+      mean_add(&p->case_mean, srv_mono() - t1);
     }
     int cancel = atomic_load(&r->cancel);
     if (cancel == 0 && res && !(w[i].part = api_dumps(res)))
@@ -796,6 +806,20 @@ static struct task *task_from_claim(struct srv *s, struct store_claim *c)
   return t;
 }
 
+/* Puts a claimed job into the registry (its lease renewed from now on, a dismissal finds it),
+ * with its log line; pinned: no other worker looks at (and frees) it while the caller still
+ * reads it. Caller holds no lock. */
+static void job_register(struct srv_pool *p, struct task *t, int pinned)
+{
+  srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process", t->process,
+          "attempt", t->attempts, "cases", (json_int_t)t->ncases);
+  pthread_mutex_lock(&p->lock);
+  t->next_task = p->tasks;
+  p->tasks = t;
+  t->pinned = pinned;
+  pthread_mutex_unlock(&p->lock);
+}
+
 /* Registers a claimed job and runs it (one run) or makes it a job of cases, whose cases any
  * worker on any node then claims (the first sweep_check opens them). Caller holds no lock. */
 static void job_start(struct srv *s, struct task *t)
@@ -804,10 +828,7 @@ static void job_start(struct srv *s, struct task *t)
   if (!t->inputs) {
     struct sim_err e;
     sim_err_set(&e, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
-    pthread_mutex_lock(&p->lock);
-    t->next_task = p->tasks;
-    p->tasks = t;
-    pthread_mutex_unlock(&p->lock);
+    job_register(p, t, 0);
     finish(s, t, NULL, &e);
     return;
   }
@@ -819,19 +840,14 @@ static void job_start(struct srv *s, struct task *t)
     t->case_frac = calloc(n, sizeof *t->case_frac); /* NULL: finished cases only */
     t->check = 1;
   }
-  srv_log(SRV_DEBUG, "job started", "{s:s, s:s, s:i, s:I}", "job", t->id, "process", t->process,
-          "attempt", t->attempts, "cases", (json_int_t)n);
-  pthread_mutex_lock(&p->lock);
-  t->next_task = p->tasks;
-  p->tasks = t;
-  /* Pinned: no other worker looks at (and frees) it while this one still reads it below. */
-  t->pinned = 1;
-  pthread_mutex_unlock(&p->lock);
-  /* A dismissal between the claim and the registration found no task to cancel. A job that
-   * runs whole does not ask (a read per job, ~10 % of a small job's cost on PostgreSQL): its
-   * outcome write is fenced and refused then, and its next heartbeat stops a long run. */
+  job_register(p, t, 1);
+  /* A dismissal between the claim and the registration found no task to cancel: the job's
+   * status is read once now. Not for a job that runs whole on a batching store (PostgreSQL: a
+   * round trip per job, ~10 % of a small job's cost there): its outcome write is fenced and
+   * refused then, and its next heartbeat (within --lease/3 s) stops a long run; on SQLite the
+   * read is local (microseconds) and spares the run. */
   struct store_job cur;
-  if (n > 0 && store_job_get(s->st, t->id, &cur, NULL) == STORE_OK) {
+  if ((n > 0 || !p->batch) && store_job_get(s->st, t->id, &cur, NULL) == STORE_OK) {
     if (cur.status == STORE_DISMISSED)
       atomic_store(&t->cancel, 1);
     store_job_clear(&cur);
@@ -856,7 +872,7 @@ static int claim_size(struct srv *s)
 {
   struct srv_pool *p = s->pool;
   double m = atomic_load(&p->run_mean);
-  return p->batch && m >= 0 && m <= BATCH_RUN_MAX ? CLAIM_BATCH : 1;
+  return p->batch && (fault_reply_lost || (m >= 0 && m <= BATCH_RUN_MAX)) ? CLAIM_BATCH : 1;
 }
 
 /* Claims new jobs (claim_size: one, or a batch in one statement): STORE_OK (claimed and run
@@ -868,10 +884,12 @@ static int job_claim_one(struct srv *s)
   struct sim_err err = {0};
   int n = 0, max = claim_size(s);
   int rc = store_job_claim_many(s->st, srv_now_ms(), c, max, &n, &err);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     srv_log(SRV_ERROR, "claim failed", "{s:s}", "error", err.text);
   if (rc != STORE_OK)
     return rc;
+  if (fault_claim_pause_ms > 0) /* the fault hook: a dismissal may come before the registration */
+    usleep((useconds_t)fault_claim_pause_ms * 1000);
   atomic_fetch_sub(&s->queued, n);
   struct task *whole[CLAIM_BATCH];
   int nw = 0;
@@ -886,10 +904,7 @@ static int job_claim_one(struct srv *s)
       job_start(s, t); /* runs it now, or registers a job of cases, or fails it */
       continue;
     }
-    pthread_mutex_lock(&p->lock);
-    t->next_task = p->tasks;
-    p->tasks = t;
-    pthread_mutex_unlock(&p->lock);
+    job_register(p, t, 0);
     whole[nw++] = t;
   }
   run_batch(s, whole, nw);
@@ -1001,7 +1016,7 @@ static int busy_call(struct srv *s, int (*fn)(struct srv *))
   atomic_fetch_add(&p->busy, 1);
   pthread_mutex_unlock(&p->lock);
   int rc = fn(s);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     usleep(100000); /* store trouble: back off a little instead of spinning */
   atomic_fetch_sub(&p->busy, 1);
   pthread_mutex_lock(&p->lock);
@@ -1424,8 +1439,9 @@ int srv_pool_start(struct srv *s, struct sim_err *err)
   s->pool = p;
   const char *fault = getenv("HSUSIM_FAULT_REPLY_LOST");
   fault_reply_lost = fault && !strcmp(fault, "1");
-  /* the fault hook tests each outcome's own retry: no batches under it */
-  p->batch = store_is_uri(s->cfg.db_path) && !fault_reply_lost;
+  const char *pause = getenv("HSUSIM_FAULT_CLAIM_PAUSE_MS");
+  fault_claim_pause_ms = pause ? strtol(pause, NULL, 10) : 0;
+  p->batch = store_batches(s->st);
   atomic_store(&p->run_mean, -1.0);
   atomic_store(&p->case_mean, -1.0);
   p->n = s->cfg.role == SRV_ROLE_API ? 0 : s->cfg.workers; /* an api node runs no job */

@@ -3,7 +3,7 @@
  * the default, a file path) and PostgreSQL (a postgresql:// URI). Schema: schema/NNN_name.sql.
  *
  * Return codes (enum store_rc), the same for every backend and every store call returning int
- * (store_is_uri and store_status_parse are no store calls: a yes/no and an index):
+ * (store_is_uri, store_batches and store_status_parse are no store calls: yes/no and an index):
  *   STORE_OK        done: found, claimed, written, woken;
  *   STORE_NOT_FOUND no such row: no such job or parameter set, nothing queued to claim,
  *                   nothing announced before a wait's timeout;
@@ -63,6 +63,11 @@ enum store_rc {
 
 /* 1 if db is a PostgreSQL connection URI (postgresql:// or postgres://), 0 an SQLite path. */
 int store_is_uri(const char *db);
+/* 1 if the store writes a batch of outcomes in one transaction (store_job_outcomes; its claims
+ * of many jobs are one statement too): worth batching, as each durable commit costs a round
+ * trip and a WAL flush (PostgreSQL); 0 if it writes them one by one (SQLite). A yes/no, no
+ * store call. */
+int store_batches(struct store *st);
 
 /* Job states, as stored and as published (OGC statusCode). */
 enum store_status {

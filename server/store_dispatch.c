@@ -19,6 +19,11 @@ int store_is_uri(const char *db)
   return !strncmp(db, "postgresql://", 13) || !strncmp(db, "postgres://", 11);
 }
 
+int store_batches(struct store *st)
+{
+  return st->ops->job_outcomes != NULL; /* the ops table says so (store_impl.h) */
+}
+
 static void insert_done(struct store_insert *in)
 {
   free(in->be_buf);
@@ -250,7 +255,7 @@ int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out,
 
 int store_job_outcomes(struct store *st, struct store_outcome *o, int n, struct sim_err *err)
 {
-  if (st->ops->job_outcomes)
+  if (st->ops->job_outcomes && n > 1) /* one outcome: its own statement, no transaction */
     return st->ops->job_outcomes(st, o, n, err);
   int rc = STORE_OK;
   for (int i = 0; i < n; i++) {

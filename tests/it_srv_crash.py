@@ -10,6 +10,11 @@ Usage: it_srv_crash.py BIN_DIR SOURCE_DIR WORK_DIR
    (abandoned), and its results are that problem document.
 3. SIGTERM with a long grace lets the running job finish (one attempt, successful) and exits 0.
 4. --job-timeout: a job running past it fails with error `timeout`.
+5. A job dismissed between its claim and its start (the fault hook HSUSIM_FAULT_CLAIM_PAUSE_MS
+   holds the worker after the claim, before the job is registered, so the dismissal finds no
+   task to stop): the worker reads the job's status before running it and never runs it; the
+   job stays dismissed, with no result (SQLite; on PostgreSQL the fenced outcome write refuses
+   it instead, it_srv_pg).
 """
 import json
 import os
@@ -113,5 +118,28 @@ def job_timeout():
     check(s.stop() == 0, "exit 0")
 
 
+def dismissed_before_start():
+    os.environ["HSUSIM_FAULT_CLAIM_PAUSE_MS"] = "1500"
+    s = Server("claimdismiss", "--workers", "1", "--log-level", "info")
+    del os.environ["HSUSIM_FAULT_CLAIM_PAUSE_MS"]
+    st, d = s.submit("hsu-sine", variant(0))
+    jid = d["jobID"]
+    s.wait(jid, states=("running",), timeout=30)  # claimed; the worker sleeps in the hook
+    st, _ = s.req("DELETE", "/jobs/%s" % jid)
+    check(st == 200, "the claimed job is dismissed while its worker pauses (%d)" % st)
+    def outcomes():
+        return [e.get("outcome") for e in s.log_events("job finished") if e.get("job") == jid]
+    srvlib.wait_for(outcomes, timeout=30)
+    time.sleep(0.2)  # a second line (a bug) would follow at once
+    fin = outcomes()
+    check(fin == ["dismissed"], "its worker never runs it: outcome %s (not refused, not "
+          "successful)" % fin)
+    st, _ = s.req("GET", "/jobs/%s/results" % jid)
+    check(s.status(jid)["status"] == "dismissed" and st != 200,
+          "the job stays dismissed, no result (%d)" % st)
+    check(s.stop() == 0, "exit 0")
+
+
 if __name__ == "__main__":
-    srvlib.run_tests(crash_200, max_attempts, drain_with_grace, job_timeout)
+    srvlib.run_tests(crash_200, max_attempts, drain_with_grace, job_timeout,
+                     dismissed_before_start)

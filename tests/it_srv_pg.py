@@ -15,9 +15,11 @@ A PostgreSQL server of the test's own (tests/pglib.py). Small enough for the san
    refused (its log says so) and the job is successful once, attempts 2.
 4. PostgreSQL stopped: /readyz is 503 on both nodes, a submission is refused (503, nothing
    acknowledged); started again: /readyz 200 and new jobs run.
-5. Lost replies (fault hook HSUSIM_FAULT_REPLY_LOST=1 on a third worker): every outcome's
-   first reply is dropped after its COMMIT landed; the retried write is a no-op that succeeds,
-   so 3 successful jobs and a failed one each end once (attempts 1, one "job finished" each, no
+5. Lost replies (fault hook HSUSIM_FAULT_REPLY_LOST=1 on a third worker, which then claims in
+   batches whatever the runs' length): 4 jobs queued before it starts are claimed in one
+   batch; the first reply of every outcome transaction is dropped after its COMMIT landed, so
+   the batch's fallback writes each outcome again on its own, a no-op that succeeds: 3
+   successful jobs and a failed one each end once (attempts 1, one "job finished" each, no
    "outcome refused"), the results byte-equal to `hsusim run`.
 """
 import json
@@ -172,17 +174,20 @@ def main():
     check(st == 201 and api.wait(d["jobID"], timeout=120)["status"] == "successful",
           "a new job runs after the restart")
 
-    # a lost reply: each outcome's COMMIT lands but its first reply is reported lost (the
-    # fault hook HSUSIM_FAULT_REPLY_LOST); the retry finds the outcome stored (succeed and fail
-    # are idempotent for the lease holder) and the job ends once, counted once
+    # a lost reply: each outcome transaction's COMMIT lands but its first reply is reported
+    # lost (the fault hook HSUSIM_FAULT_REPLY_LOST); the jobs are queued before the worker
+    # starts, so its first claim takes all 4 and their outcomes go in batches (the first
+    # holds at least two: OUTCOME_HOLD runs from the first job's end); each outcome written
+    # again on its own finds itself stored (succeed and fail are idempotent for the lease
+    # holder) and the job ends once, counted once
     for x in (w1, w2):
         check(x.stop() == 0, "%s stops cleanly on SIGTERM" % os.path.basename(x.dir))
-    os.environ["HSUSIM_FAULT_REPLY_LOST"] = "1"
-    w3 = node("pgf-w3", uri, "worker")
-    del os.environ["HSUSIM_FAULT_REPLY_LOST"]
     ids = [api.submit("hsu-sine", short(i))[1]["jobID"] for i in range(3)]
     bad = api.submit("hsu-sine", {"excitation": {"type": "sine", "amplitude": 0.17,
                                                  "frequency": 1}})[1]["jobID"]
+    os.environ["HSUSIM_FAULT_REPLY_LOST"] = "1"
+    w3 = node("pgf-w3", uri, "worker")
+    del os.environ["HSUSIM_FAULT_REPLY_LOST"]
     docs = [api.wait(j, timeout=120) for j in ids + [bad]]
     check([d["status"] for d in docs] == ["successful"] * 3 + ["failed"] and
           all(d["attempts"] == 1 for d in docs) and "stroke" in docs[3]["message"],
@@ -190,10 +195,16 @@ def main():
     end = time.time() + 10  # the log line follows the store write
     while time.time() < end and len(w3.log_events("job finished")) < 4:
         time.sleep(0.05)
-    hooks = len(w3.log_events("fault hook: the outcome's commit landed, its reply is dropped"))
+    hooks = w3.log_events("fault hook: the outcome's commit landed, its reply is dropped")
+    again = w3.log_events("outcomes' transaction failed: each outcome is written again on its own")
     fin = [e.get("outcome") for e in w3.log_events("job finished")]
-    check(hooks == 4 and sorted(fin) == ["failed"] + ["successful"] * 3,
-          "each reply dropped once (%d), each job finished once as stored (%s)" % (hooks, fin))
+    check(sum(e.get("jobs", 0) for e in hooks) == 4 and again and again[0].get("jobs", 0) >= 2,
+          "one claim, outcomes in batches: every reply dropped once (%s), a batch's fallback "
+          "reached (%s)" % ([e.get("jobs") for e in hooks], [e.get("jobs") for e in again]))
+    check(sorted(fin) == ["failed"] + ["successful"] * 3 and
+          not w3.log_events("outcome refused: the job is no longer held under this claim; "
+                            "outcome dropped"),
+          "each job finished once as stored, none refused (%s)" % fin)
     same = 0
     for j in ids:
         st_i, doc = api.req("GET", "/jobs/%s/inputs" % j)
