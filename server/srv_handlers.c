@@ -793,7 +793,7 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
   struct store_job j;
   struct sim_err e = {0};
   int rc = store_job_get(s->st, r->waiter.id, &j, &e);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->waiter.id);
@@ -803,7 +803,7 @@ enum MHD_Result srv_h_execute_resumed(struct srv_req *r)
     rc = store_result_meta(s->st, j.id, &res, &e); /* bytes shared: see gzres_get */
     if (rc != STORE_OK) {
       store_job_clear(&j);
-      return rc < 0 ? db_problem(r, &e) : no_such_job(r, r->waiter.id);
+      return rc == STORE_ERR ? db_problem(r, &e) : no_such_job(r, r->waiter.id);
     }
     if (res.status == STORE_SUCCESSFUL && res.etag[0]) {
       int ok;
@@ -844,7 +844,7 @@ enum MHD_Result srv_h_job(struct srv_req *r)
   struct store_job j;
   struct sim_err e = {0};
   int rc = store_job_get(r->srv->st, r->params[0], &j, &e);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->params[0]);
@@ -863,7 +863,7 @@ static enum MHD_Result reply_inputs(struct srv_req *r, const char *idx)
   unsigned long long i = idx ? strtoull(idx, &end, 10) : 0;
   int digits = !idx || (idx[0] >= '0' && idx[0] <= '9' && !*end && (idx[0] != '0' || !idx[1]));
   int rc = store_job_inputs(r->srv->st, r->params[0], &process, &text, &e);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_job(r, r->params[0]);
@@ -915,7 +915,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
   int prev = -1;
   struct sim_err e = {0};
   int rc = store_job_dismiss(s->st, id, srv_now_ms(), &prev, &e);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_job(r, id);
@@ -931,7 +931,7 @@ enum MHD_Result srv_h_dismiss(struct srv_req *r)
   struct store_job j;
   rc = store_job_get(s->st, id, &j, &e);
   if (rc != STORE_OK)
-    return rc < 0 ? db_problem(r, &e) : no_such_job(r, id);
+    return rc == STORE_ERR ? db_problem(r, &e) : no_such_job(r, id);
   enum MHD_Result ret = srv_reply_json(r, 200, srv_status_doc(&j));
   store_job_clear(&j);
   return ret;
@@ -961,7 +961,7 @@ enum MHD_Result srv_h_results(struct srv_req *r)
   struct store_result res;
   struct sim_err e = {0};
   int rc = store_result_meta(s->st, id, &res, &e); /* bytes shared: see gzres_get */
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_job(r, id);
@@ -1037,7 +1037,10 @@ json_t *srv_pset_lookup(void *ud, const char *id, struct sim_err *err)
 {
   struct srv *s = ud;
   json_t *p = NULL;
-  int found = store_pset_get(s->st, id, &p, NULL);
+  struct sim_err dberr = {0};
+  int found = store_pset_get(s->st, id, &p, &dberr);
+  if (found == STORE_ERR)
+    srv_log(SRV_ERROR, "database error", "{s:s, s:s}", "parameter_set", id, "error", dberr.text);
   if (found != STORE_OK) {
     sim_err_set(err, found == STORE_ERR ? SIM_E_INTERNAL : SIM_E_INVALID, NULL,
                 found == STORE_ERR ? "the parameter set store is unavailable"
@@ -1104,11 +1107,9 @@ enum MHD_Result srv_h_psets(struct srv_req *r)
 {
   const char *kind = srv_query(r, "kind");
   json_t *stored = NULL;
-  if (store_pset_list(r->srv->st, &stored, NULL) != STORE_OK) {
-    struct sim_err e;
-    sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot list parameter sets");
-    return db_problem(r, &e);
-  }
+  struct sim_err e = {0};
+  if (store_pset_list(r->srv->st, &stored, &e) != STORE_OK)
+    return db_problem(r, &e); /* logs the database's message */
   json_t *list = json_array();
   size_t i;
   json_t *p;
@@ -1245,14 +1246,12 @@ static enum MHD_Result no_such_pset(struct srv_req *r, const char *id)
 enum MHD_Result srv_h_pset(struct srv_req *r)
 {
   json_t *p = NULL;
-  int found = store_pset_get(r->srv->st, r->params[0], &p, NULL);
+  struct sim_err e = {0};
+  int found = store_pset_get(r->srv->st, r->params[0], &p, &e);
   if (found == STORE_OK)
     return srv_reply_json(r, 200, pset_doc(p, 0));
-  if (found == STORE_ERR) {
-    struct sim_err e;
-    sim_err_set(&e, SIM_E_INTERNAL, NULL, "cannot read parameter set");
-    return db_problem(r, &e);
-  }
+  if (found == STORE_ERR)
+    return db_problem(r, &e); /* logs the database's message */
   json_t *pre = preset_doc(r->params[0], NULL, NULL);
   if (pre)
     return srv_reply_json(r, 200, pre);
@@ -1269,7 +1268,7 @@ enum MHD_Result srv_h_pset_delete(struct srv_req *r)
   }
   struct sim_err e = {0};
   int rc = store_pset_delete(r->srv->st, r->params[0], &e);
-  if (rc < 0)
+  if (rc == STORE_ERR)
     return db_problem(r, &e);
   if (rc == STORE_NOT_FOUND)
     return no_such_pset(r, r->params[0]);

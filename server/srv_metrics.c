@@ -194,7 +194,7 @@ char *srv_metrics_render(struct srv *s, const struct srv_gauges *g, size_t *len)
    * what worker autoscaling scales on (deploy/k8s/scale-out/worker-hpa.yaml). The same on
    * every node of one database. */
   int64_t units;
-  if (store_queue_units(s->st, &units) == 0)
+  if (store_queue_units(s->st, &units) == STORE_OK)
     bprintf(&b,
             "# HELP hsusim_queue_units Units of work waiting for a worker: queued jobs, each job "
             "made of cases (sweep, ride-limit, study, ...) counted as its cases, plus the queued "

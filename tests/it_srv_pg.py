@@ -14,7 +14,8 @@ A PostgreSQL server of the test's own (tests/pglib.py). Small enough for the san
    second worker's reaper re-queues it and runs it; the first is thawed: its late write is
    refused (its log says so) and the job is successful once, attempts 2.
 4. PostgreSQL stopped: /readyz is 503 on both nodes, a submission is refused (503, nothing
-   acknowledged); started again: /readyz 200 and new jobs run.
+   acknowledged), a parameter-set list is refused with the database's message in the log;
+   started again: /readyz 200 and new jobs run.
 5. Lost replies (fault hook HSUSIM_FAULT_REPLY_LOST=1 on a third worker, which then claims in
    batches whatever the runs' length): 4 jobs queued before it starts are claimed in one
    batch; the first reply of every outcome transaction is dropped after its COMMIT landed, so
@@ -165,6 +166,11 @@ def main():
           "/readyz 503 on both nodes while PostgreSQL is down")
     st, _ = api.submit("hsu-sine", short(1))
     check(st == 503, "a submission while PostgreSQL is down is refused (%d)" % st)
+    st, _ = api.req("GET", "/parameter-sets")
+    logged = [e.get("error", "") for e in api.log_events("database error")]
+    check(st == 503 and logged and logged[-1].startswith("database"),  # the store's text
+          "a parameter-set list is refused (%d), the database's message logged (%s)"
+          % (st, logged[-1:]))
     pg.start()
     end = time.time() + 30
     while time.time() < end and api.req("GET", "/readyz")[0] != 200:
