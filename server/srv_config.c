@@ -88,23 +88,35 @@ static int parse_double(const struct srv_option *o, struct srv_config *c, const 
   return 0;
 }
 
-/* A byte count with an optional k or M suffix (1024 and 1024^2). */
-static int parse_size(const struct srv_option *o, struct srv_config *c, const char *v,
-                      struct sim_err *err)
+/* Reads v as a whole number of bytes with an optional suffix among `suffixes` (k, M, G in
+ * either case: 1024, 1024^2, 1024^3) into *bytes; -1 when it is not one, or over max. */
+static int read_bytes(const char *v, const char *suffixes, unsigned long long max,
+                      unsigned long long *bytes)
 {
   char *end = NULL;
   errno = 0;
   unsigned long long x = strtoull(v, &end, 10);
   unsigned long long mul = 1;
-  if (end && (*end == 'k' || *end == 'K'))
-    mul = 1024, end++;
-  else if (end && (*end == 'm' || *end == 'M'))
-    mul = MiB, end++;
-  /* Limit 1 GiB: bodies are held in memory while parsed. */
-  if (errno || !end || end == v || *end || x == 0 || x > (1ULL << 30) / mul)
+  if (end && *end && end[1] == 0 && strchr(suffixes, *end)) {
+    mul = (*end == 'k' || *end == 'K') ? 1024ULL : (*end == 'm' || *end == 'M') ? MiB : 1024ULL * MiB;
+    end++;
+  }
+  if (errno || !end || end == v || *end || *v == '-' || x > max / mul)
+    return -1;
+  *bytes = x * mul;
+  return 0;
+}
+
+/* A byte count with an optional k or M suffix. Limit 1 GiB: bodies are held in memory while
+ * parsed. */
+static int parse_size(const struct srv_option *o, struct srv_config *c, const char *v,
+                      struct sim_err *err)
+{
+  unsigned long long x = 0;
+  if (read_bytes(v, "kKmM", 1ULL << 30, &x) != 0 || x == 0)
     return sim_err_set(err, SIM_E_INVALID, o->flag,
                        "%s: \"%s\" is not a size in [1, 1G] bytes (suffix k or M)", o->flag, v);
-  *AT(c, o, size_t) = (size_t)(x * mul);
+  *AT(c, o, size_t) = (size_t)x;
   return 0;
 }
 
@@ -135,19 +147,12 @@ static int parse_duration(const struct srv_option *o, struct srv_config *c, cons
 static int parse_bytes(const struct srv_option *o, struct srv_config *c, const char *v,
                        struct sim_err *err)
 {
-  char *end = NULL;
-  errno = 0;
-  unsigned long long x = strtoull(v, &end, 10);
-  unsigned long long mul = 1;
-  if (end && *end && end[1] == 0 && strchr("kKmMgG", *end)) {
-    mul = (*end == 'k' || *end == 'K') ? 1024ULL : (*end == 'm' || *end == 'M') ? MiB : 1024ULL * MiB;
-    end++;
-  }
-  if (errno || !end || end == v || *end || *v == '-' || x > (1ULL << 40) / mul)
+  unsigned long long x = 0;
+  if (read_bytes(v, "kKmMgG", 1ULL << 40, &x) != 0)
     return sim_err_set(err, SIM_E_INVALID, o->flag,
                        "%s: \"%s\" is not a size in [0, 1T] bytes (suffix k, M or G; 0 = off)",
                        o->flag, v);
-  *AT(c, o, long long) = (long long)(x * mul);
+  *AT(c, o, long long) = (long long)x;
   return 0;
 }
 

@@ -17,6 +17,7 @@
 #include "srv_openapi.h"
 
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -766,41 +767,20 @@ static char *doc_text;
 static char *html_text;
 static pthread_once_t once = PTHREAD_ONCE_INIT;
 
-/* Appends text to a growing buffer, HTML-escaped when esc. */
-struct buf {
-  char *p;
-  size_t n, cap;
-};
-
-static void put(struct buf *b, const char *s, int esc)
+/* Writes text to f, HTML-escaped when esc. */
+static void put(FILE *f, const char *s, int esc)
 {
   for (; s && *s; s++) {
-    const char *r = NULL;
-    char one[2] = {*s, 0};
     if (esc && *s == '<')
-      r = "&lt;";
+      fputs("&lt;", f);
     else if (esc && *s == '>')
-      r = "&gt;";
+      fputs("&gt;", f);
     else if (esc && *s == '&')
-      r = "&amp;";
+      fputs("&amp;", f);
     else if (esc && *s == '"')
-      r = "&quot;";
+      fputs("&quot;", f);
     else
-      r = one;
-    size_t l = strlen(r);
-    if (b->n + l + 1 > b->cap) {
-      size_t cap = b->cap ? 2 * b->cap : 8192;
-      while (cap < b->n + l + 1)
-        cap *= 2;
-      char *q = realloc(b->p, cap);
-      if (!q)
-        return;
-      b->p = q;
-      b->cap = cap;
-    }
-    memcpy(b->p + b->n, r, l);
-    b->n += l;
-    b->p[b->n] = 0;
+      fputc(*s, f);
   }
 }
 
@@ -808,15 +788,19 @@ static void put(struct buf *b, const char *s, int esc)
  * execute request the inputs with their descriptions; the full schemas are in /api. */
 static char *render_html(const json_t *doc)
 {
-  struct buf b = {0};
-  put(&b,
+  char *text = NULL;
+  size_t len = 0;
+  FILE *f = open_memstream(&text, &len); /* grows as the page is written */
+  if (!f)
+    return NULL;
+  put(f,
       "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>hsusim API"
       "</title><style>body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
       "code{background:#eee;padding:0 .2em}td,th{border-bottom:1px solid #ddd;padding:.2em .5em;"
       "text-align:left;vertical-align:top}</style></head><body>\n<h1>hsusim API</h1>\n<p>",
       0);
-  put(&b, json_string_value(json_object_get(json_object_get(doc, "info"), "description")), 1);
-  put(&b,
+  put(f, json_string_value(json_object_get(json_object_get(doc, "info"), "description")), 1);
+  put(f,
       "</p>\n<p>The machine-readable description: <a href=\"/api\">/api</a> (OpenAPI 3.0, "
       "JSON).</p>\n",
       0);
@@ -831,65 +815,65 @@ static char *render_html(const json_t *doc)
     const json_t *o;
     json_object_foreach((json_t *)item, method, o)
     {
-      put(&b, "<h2><code>", 0);
+      put(f, "<h2><code>", 0);
       for (const char *m = method; *m; m++) {
         char u[2] = {(char)(*m - 'a' + 'A'), 0};
-        put(&b, u, 0);
+        put(f, u, 0);
       }
-      put(&b, " ", 0);
-      put(&b, path, 1);
-      put(&b, "</code></h2>\n<p>", 0);
-      put(&b, json_string_value(json_object_get(o, "summary")), 1);
-      put(&b, "</p>\n", 0);
+      put(f, " ", 0);
+      put(f, path, 1);
+      put(f, "</code></h2>\n<p>", 0);
+      put(f, json_string_value(json_object_get(o, "summary")), 1);
+      put(f, "</p>\n", 0);
       const json_t *ps = json_object_get(o, "parameters");
       if (json_array_size(ps)) {
-        put(&b, "<table><tr><th>parameter</th><th>in</th><th>meaning</th></tr>\n", 0);
+        put(f, "<table><tr><th>parameter</th><th>in</th><th>meaning</th></tr>\n", 0);
         size_t i;
         const json_t *pr;
         json_array_foreach(ps, i, pr)
         {
           const char *r = json_string_value(json_object_get(pr, "$ref"));
           const json_t *def = r ? json_object_get(params, strrchr(r, '/') + 1) : pr;
-          put(&b, "<tr><td><code>", 0);
-          put(&b, json_string_value(json_object_get(def, "name")), 1);
-          put(&b, "</code></td><td>", 0);
-          put(&b, json_string_value(json_object_get(def, "in")), 1);
-          put(&b, "</td><td>", 0);
-          put(&b, json_string_value(json_object_get(def, "description")), 1);
-          put(&b, "</td></tr>\n", 0);
+          put(f, "<tr><td><code>", 0);
+          put(f, json_string_value(json_object_get(def, "name")), 1);
+          put(f, "</code></td><td>", 0);
+          put(f, json_string_value(json_object_get(def, "in")), 1);
+          put(f, "</td><td>", 0);
+          put(f, json_string_value(json_object_get(def, "description")), 1);
+          put(f, "</td></tr>\n", 0);
         }
-        put(&b, "</table>\n", 0);
+        put(f, "</table>\n", 0);
       }
       if (!strcmp(method, "post") && !strncmp(path, "/processes/", 11)) {
         char name[128];
         api_fmt(name, sizeof name, "inputs-%.*s", (int)(strlen(path) - 11 - 10), path + 11);
         const json_t *props = json_object_get(json_object_get(schemas, name), "properties");
-        put(&b, "<table><tr><th>input</th><th>meaning</th></tr>\n", 0);
+        put(f, "<table><tr><th>input</th><th>meaning</th></tr>\n", 0);
         const char *k;
         const json_t *v;
         json_object_foreach((json_t *)props, k, v)
         {
-          put(&b, "<tr><td><code>", 0);
-          put(&b, k, 1);
-          put(&b, "</code></td><td>", 0);
-          put(&b, json_string_value(json_object_get(v, "description")), 1);
-          put(&b, "</td></tr>\n", 0);
+          put(f, "<tr><td><code>", 0);
+          put(f, k, 1);
+          put(f, "</code></td><td>", 0);
+          put(f, json_string_value(json_object_get(v, "description")), 1);
+          put(f, "</td></tr>\n", 0);
         }
-        put(&b, "</table>\n", 0);
+        put(f, "</table>\n", 0);
       }
-      put(&b, "<p>Responses:", 0);
+      put(f, "<p>Responses:", 0);
       const char *code;
       const json_t *r;
       json_object_foreach(json_object_get(o, "responses"), code, r)
       {
-        put(&b, " <code>", 0);
-        put(&b, code, 1);
-        put(&b, "</code>", 0);
+        put(f, " <code>", 0);
+        put(f, code, 1);
+        put(f, "</code>", 0);
       }
-      put(&b, "</p>\n", 0);
+      put(f, "</p>\n", 0);
     }
   }
-  put(&b, "<h2>Problem types</h2>\n<table><tr><th>type</th><th>status</th></tr>\n", 0);
+  put(f, "<h2>Problem types</h2>\n<table><tr><th>type</th><th>status</th></tr>\n", 0);
   size_t i;
   const json_t *t;
   json_array_foreach(json_object_get(json_object_get(doc, "components"), "x-problem-types"), i,
@@ -897,14 +881,18 @@ static char *render_html(const json_t *doc)
   {
     char st[16];
     api_fmt(st, sizeof st, "%d", (int)json_integer_value(json_object_get(t, "status")));
-    put(&b, "<tr><td><code>", 0);
-    put(&b, json_string_value(json_object_get(t, "type")), 1);
-    put(&b, "</code></td><td>", 0);
-    put(&b, st, 0);
-    put(&b, "</td></tr>\n", 0);
+    put(f, "<tr><td><code>", 0);
+    put(f, json_string_value(json_object_get(t, "type")), 1);
+    put(f, "</code></td><td>", 0);
+    put(f, st, 0);
+    put(f, "</td></tr>\n", 0);
   }
-  put(&b, "</table>\n</body></html>\n", 0);
-  return b.p;
+  put(f, "</table>\n</body></html>\n", 0);
+  if (fclose(f) != 0) { /* out of memory: no page rather than a cut one */
+    free(text);
+    return NULL;
+  }
+  return text;
 }
 
 static void init(void)
