@@ -8,8 +8,9 @@
 # modification times normalised: a context taken straight from a checkout missed podman's COPY
 # cache here (file metadata differs between clones), which redoes the ~100 s dependency layer
 # and the compile. With the staged context a layer is rebuilt only when the content
-# of what it copies changes. Prints the image id; the build log goes to $HSUSIM_BUILD_LOG
-# (default $HSUSIM_PODMAN_DIR/tmp/build.log).
+# of what it copies changes, and podman build is skipped when the image was built from this
+# very context (a record of its sha256 beside the image store). Prints the image id; the
+# build log goes to $HSUSIM_BUILD_LOG (default $HSUSIM_PODMAN_DIR/tmp/build.log).
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 SRC=$(cd "${1:-$here/..}" && pwd)
@@ -34,6 +35,21 @@ chmod -R u=rwX,go=rX "$ctx"
 
 log=${HSUSIM_BUILD_LOG:-$HSUSIM_PODMAN_DIR/tmp/build.log}
 old_id=$(podman image inspect --format '{{.Id}}' "$TAG" 2>/dev/null || true)
+# The same context (content and names), Containerfile and base image as the build that made
+# the image TAG now has: that image is this build's result. Even with every layer cached,
+# `podman build` took 53 s here at load 20 (it checks each of its 26 steps' cache, hashing
+# every COPY's files); this check takes a second. The record is a file in the podman folder,
+# not a label: a label given to `podman build` would be part of the image and change with
+# every source change.
+base_id=$(podman image inspect --format '{{.Id}}' localhost/bookworm-base)
+sum=$( (cd "$ctx" && find . -type f -print0 | LC_ALL=C sort -z | xargs -0 sha256sum; echo "$base_id") |
+  sha256sum | cut -d' ' -f1)
+record="$HSUSIM_PODMAN_DIR/tmp/built.$(printf '%s' "$TAG" | tr -c 'A-Za-z0-9.-' _)"
+if [ -n "$old_id" ] && [ -r "$record" ] && [ "$(cat "$record")" = "$sum $old_id" ]; then
+  echo "build-image: $TAG ($old_id) was built from this context" >"$log"
+  echo "$old_id"
+  exit 0
+fi
 if ! podman build --format docker --layers --ignorefile "$ctx/deploy/containerignore" \
      -f "$ctx/deploy/Containerfile" -t "$TAG" "$ctx" >"$log" 2>&1; then
   tail -40 "$log" >&2
@@ -41,6 +57,7 @@ if ! podman build --format docker --layers --ignorefile "$ctx/deploy/containerig
   exit 1
 fi
 new_id=$(podman image inspect --format '{{.Id}}' "$TAG")
+echo "$sum $new_id" >"$record"
 # Keep the build stage's last image tagged (TAG-build) so that removing superseded images never
 # reaches into the build stage's chain. No `podman image prune`: buildah's layer cache is found
 # through the untagged intermediate images, and pruning them (tried) throws the ~1.4 GB
