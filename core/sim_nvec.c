@@ -34,15 +34,12 @@ static void v_linearsum(sunrealtype a, N_Vector x, sunrealtype b, N_Vector y, N_
   const size_t n = LEN(x);
   const double *xd = DAT(x), *yd = DAT(y);
   double *zd = DAT(z);
-  /* the order of SUNDIALS' tests: a case caught earlier takes precedence */
+  /* the order of SUNDIALS' tests: with a or b = +-1 (axpy, sum, difference, a*x +- y) it
+   * never reaches c*(x +- y), whose zero can have the other sign (a = -1, b = 1, x = y:
+   * -x + y = +0, -(x - y) = -0) */
   int general = 1;
-  if ((b == 1.0 && z == y) || (a == 1.0 && z == x) || a == 1.0 || b == 1.0 || a == -1.0 ||
-      b == -1.0)
-    general = 1; /* axpy, sum, difference, a*x +- y: all equal to a*x + b*y */
-  else if (a == b)
-    general = 0;
-  else if (a == -b)
-    general = -1;
+  if (fabs(a) != 1.0 && fabs(b) != 1.0)
+    general = a == b ? 0 : a == -b ? -1 : 1;
   if (general == 1) {
     for (size_t i = 0; i < n; i++)
       zd[i] = (a * xd[i]) + (b * yd[i]);

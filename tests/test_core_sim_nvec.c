@@ -2,7 +2,8 @@
  * test_core_sim_nvec.c - the compiled serial vector operations (core/sim_nvec.c) against
  * SUNDIALS' own (nvector_serial, the second implementation): every replaced operation on the
  * same operands gives the same bits, in every special case N_VLinearSum and N_VScale take
- * (a, b = +-1, a == b, a == -b, the result aliasing an operand), on vectors of mixed
+ * (a, b = +-1, a == b, a == -b, the result aliasing an operand, x == y: the sign of a zero
+ * difference), on vectors of mixed
  * magnitudes and signs (so that c*(x + y) and c*x + c*y round differently and a sum in another
  * order would show), at lengths 1..41 (the vectorised loops' remainders); the fused operations
  * SUNDIALS builds from them (N_VLinearCombination, N_VScaleAddMulti) give the same bits too;
@@ -72,12 +73,17 @@ int main(void)
             b = -a; /* a == -b */
           if (ib == nc - 2)
             b = a; /* a == b */
-          /* z distinct, z == y, z == x */
-          for (int alias = 0; alias < 3; alias++) {
+          /* z distinct, z == y, z == x; and y with x's values (x - y = +0: a = -1, b = 1
+           * gives -x + y = +0, c*(x - y) would give -0) */
+          for (int alias = 0; alias < 4; alias++) {
             fill(rx, fx);
             fill(ry, fy);
             fill(rz, fz);
-            N_Vector r3 = alias == 0 ? rz : alias == 1 ? ry : rx;
+            if (alias == 3) {
+              N_VScale(1.0, rx, ry);
+              N_VScale(1.0, fx, fy);
+            }
+            N_Vector r3 = alias == 0 || alias == 3 ? rz : alias == 1 ? ry : rx;
             N_Vector f3 = alias == 0 ? fz : alias == 1 ? fy : fx;
             N_VLinearSum(a, rx, b, ry, r3);
             N_VLinearSum(a, fx, b, fy, f3);
