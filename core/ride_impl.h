@@ -156,12 +156,20 @@ void ride_road_grid_free(struct ride_road_grid *g);
 /* Heights z[j] (m) at x = dx*j (m), j < N: ride_road_height's values to round-off (iso8608 by
  * the same phasors). Returns 0, or -1 if out of memory. */
 int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double *z);
-/* Tabulates a bound iso8608 road (ride_road_eval_bind) for ride_road_inputs over lead
- * positions up to x_end (m): the harmonic sum on a grid fine enough for a 10-point
- * interpolant to stay below the phasors' rounding (ride_road.c), so that each evaluation costs
- * ~70 operations a wheel instead of one product per harmonic. Other roads, an unbound eval or
- * a table over RIDE_ROAD_TAB_MAX points: nothing done. Returns 0, or -1 if out of memory. */
-int ride_road_eval_tabulate(struct ride_road_eval *e, double x_end);
+/* The tabulated sum of a bound iso8608 road (ride_road_eval_bind) for ride_road_inputs
+ * (ride_road.c): on (1), the harmonic sum on a grid fine enough for a 10-point interpolant to
+ * stay below the phasors' rounding, made in chunks as the wheels reach them, so that each
+ * evaluation costs ~70 operations a wheel instead of one product per harmonic; off (0) frees
+ * it. ride_integrate_cvode turns it on for its run: while on, ride_road_inputs updates the
+ * eval's chunks, so the eval serves one integration at a time (ride_run makes one per run).
+ * Other roads, an unbound eval: nothing done. Returns 0, or -1 if out of memory (then off). */
+int ride_road_table_use(const struct ride_road_eval *e, int on);
+/* The table's counters since the eval was bound (zero for an eval without a table). */
+struct ride_road_table_stats {
+  long chunks; /* chunks made */
+  long reads;  /* wheel evaluations read from the table */
+};
+void ride_road_table_stats(const struct ride_road_eval *e, struct ride_road_table_stats *st);
 /* The road's parameters (ride_road.c). */
 const struct ride_road *ride_road_params(const struct ride_road_eval *e);
 

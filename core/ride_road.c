@@ -36,7 +36,8 @@ struct ride_road_eval {
   /* ride_road_eval_bind: the wheels' phasor shifts for ride_road_inputs (NULL: unbound) */
   struct road_phasors *bound;
   double bpos[RIDE_MAX_STATIONS]; /* the positions bound, m */
-  /* ride_road_eval_tabulate: the unwindowed sum and its slope on a fine grid (NULL: none) */
+  /* ride_road_table_use: the unwindowed sum and its slope on a fine grid, made as the wheels
+   * reach it (allocated with bound; its grid only while on) */
   struct road_table *tab;
 };
 
@@ -44,6 +45,7 @@ struct road_table;
 
 struct road_phasors;
 static void phasors_free(struct road_phasors *p);
+static struct road_table *road_table_new(void);
 static void road_table_free(struct road_table *t);
 
 const struct ride_road *ride_road_params(const struct ride_road_eval *e)
@@ -621,14 +623,15 @@ int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double
   return 0;
 }
 
-/* Sums S[i], dS[i] of the bound wheels at lead position x (any x, no state): the lead's
- * phasors Z_k = A_k e^{i w_1 x} rho^(k-1), rho = e^{i dw x}, made four lanes at a time
- * (E_(k+4) = E_k rho^4: the same argument rounding as the direct form, plus ~3 eps per
+/* Sums S[i], dS[i] of the bound wheels i = w[0..n-1] at lead position x (any x, no state):
+ * the lead's phasors Z_k = A_k e^{i w_1 x} rho^(k-1), rho = e^{i dw x}, made four lanes at a
+ * time (E_(k+4) = E_k rho^4: the same argument rounding as the direct form, plus ~3 eps per
  * product over N/4 products), each wheel's shift C_ik applied as in phasors_sums. */
-ROAD_CLONES static void bound_sums(const struct ride_road_eval *e, double x, double *S, double *dS)
+ROAD_CLONES static void bound_sums(const struct ride_road_eval *e, double x, const int *w, int n,
+                                   double *S, double *dS)
 {
   const struct road_phasors *p = e->bound;
-  const int nh4 = p->nh4, n = p->n;
+  const int nh4 = p->nh4;
   const double c1 = cos(e->w1 * x), s1 = sin(e->w1 * x);
   const double rr = cos(e->dw * x), ri = sin(e->dw * x);
   double er[4], ei[4];
@@ -648,7 +651,7 @@ ROAD_CLONES static void bound_sums(const struct ride_road_eval *e, double x, dou
     const road_v4 ar = ld4(p->Ar + k), ai = ld4(p->Ai + k);
     const road_v4 zr = ar * Er - ai * Ei, zi = ar * Ei + ai * Er;
     for (int i = 0; i < n; i++) {
-      const double *c = p->C + (size_t)i * 4 * nh4;
+      const double *c = p->C + (size_t)w[i] * 4 * nh4;
       h[i] += zr * ld4(c + k) - zi * ld4(c + nh4 + k);
       d[i] += zr * ld4(c + 2 * nh4 + k) + zi * ld4(c + 3 * nh4 + k);
     }
@@ -657,8 +660,8 @@ ROAD_CLONES static void bound_sums(const struct ride_road_eval *e, double x, dou
     Er = t;
   }
   for (int i = 0; i < n; i++) {
-    S[i] = hsum4(h[i]);
-    dS[i] = hsum4(d[i]);
+    S[w[i]] = hsum4(h[i]);
+    dS[w[i]] = hsum4(d[i]);
   }
 }
 
@@ -674,6 +677,11 @@ int ride_road_eval_bind(struct ride_road_eval *e, const double *positions, int n
     free(p);
     return -1;
   }
+  if (!e->tab && !(e->tab = road_table_new())) {
+    phasors_free(p);
+    free(p);
+    return -1;
+  }
   phasors_free(e->bound);
   free(e->bound);
   e->bound = p;
@@ -681,88 +689,138 @@ int ride_road_eval_bind(struct ride_road_eval *e, const double *positions, int n
   return 0;
 }
 
-/* ---- the tabulated sum (ride_road_eval_tabulate)
+/* ---- the tabulated sum (ride_road_table_use)
  *
  * S(x) = Re sum_k A_k e^{i w_k x} and S'(x) (the iso8608 sum before the fade-in window, a
- * smooth function of x alone) on the grid x_q = x0 + q dx, made by the rotating phasors of
- * ride_road_sample (one wheel, no shift); every wheel at any time reads it through the
- * 10-point Lagrange interpolant of its central interval (nodes q-4 .. q+5 around x in
- * [x_q, x_q+1)), and the window, the road start and the speed are applied as before. The
- * interpolation error of a harmonic of amplitude a at w is at most
+ * smooth function of x alone) on the grid x_q = q dx, made by the rotating phasors of
+ * ride_road_sample (one wheel, no shift); a wheel at x in [x_q, x_q+1) reads it through the
+ * 10-point Lagrange interpolant of its central interval (nodes q-4 .. q+5), and the window, the
+ * road start and the speed are applied as before. The interpolation error of a harmonic of
+ * amplitude a at w is at most
  *   a (w dx)^10 max_{s in [0,1]} prod_{m=-4..5} |s - m| / 10! = 2.40e-4 a (w dx)^10,
  * and dx = RIDE_ROAD_TAB_WDX/w_N (w_N the highest harmonic) makes it 2.40e-4 * 0.09^10 =
  * 8.4e-15 a for the highest and less for every other (the slope's the same with a w), below
  * the phasors' own rounding bound (tests/test_core_ride_road.c checks both against the
- * closed form in long double). Per evaluation ~70 operations a wheel instead of the shared
- * phasors' N products a wheel: on the hsu vehicle's CVODE runs the road was ~25 % of the
- * instructions. A table longer than RIDE_ROAD_TAB_MAX points is not made (evaluations fall
- * back to the shared phasors), nor are points outside it read. */
+ * closed form in long double). Per evaluation ~70 operations a wheel instead of one product
+ * per harmonic a wheel: on the hsu vehicle's CVODE runs the road was ~25 % of the
+ * instructions with the shared phasors.
+ *
+ * The grid is made in chunks of RIDE_ROAD_TAB_CHUNK intervals as the wheels reach them, kept
+ * in RIDE_ROAD_TAB_SLOTS slots (chunk c in slot c mod SLOTS, so a chunk the wheels have left is
+ * overwritten by one ahead): memory and work follow the road driven, not the course. A node
+ * costs a rotation and a one-wheel sum, a wheel evaluation by the shared phasors a sum and a
+ * share of one rotation, so a chunk costs one to two RIDE_ROAD_TAB_CHUNK evaluations; it is
+ * made only after RIDE_ROAD_TAB_CHUNK evaluations inside it went to the phasors (the
+ * ski-rental rule: a run with few right-hand sides pays at most about three times the cheaper
+ * of the two ways, a run with many only that start per chunk).
+ * Until then, and for a wheel outside every slot, that wheel alone is evaluated by the shared
+ * phasors; the wheels the table has keep its values. */
 #define RIDE_ROAD_TAB_WDX 0.09
-#define RIDE_ROAD_TAB_MAX 4000000 /* points: 64 MB, a 20 km course at the default n_max */
+#define RIDE_ROAD_TAB_CHUNK 1024 /* intervals: 5.2 m at the default n_max */
+#define RIDE_ROAD_TAB_SLOTS 8    /* 41 m of road held: beyond any tracked vehicle's length */
+#define RIDE_ROAD_TAB_PTS (RIDE_ROAD_TAB_CHUNK + 10) /* a chunk's nodes: 4 before, 6 after */
+
+/* 1/prod_{p != m} (m - p), m = -4..5: (-1)^(5-m) / ((m + 4)! (5 - m)!) */
+static const double lagrange_den[10] = {
+    -1.0 / 362880.0, 1.0 / 40320.0, -1.0 / 10080.0, 1.0 / 4320.0, -1.0 / 2880.0,
+    1.0 / 2880.0,    -1.0 / 4320.0, 1.0 / 10080.0,  -1.0 / 40320.0, 1.0 / 362880.0};
 
 struct road_table {
-  double x0, dx, inv_dx; /* m, m, 1/m */
-  long n;                /* points */
-  double *S, *dS;        /* m, m/m */
-  double wden[10];       /* 1/prod_{p != m} (m - p), m = -4..5 */
+  int on;                      /* ride_road_table_use */
+  double dx, inv_dx;           /* m, 1/m */
+  struct road_phasors p;       /* one wheel, step dx: makes the chunks */
+  long tag[RIDE_ROAD_TAB_SLOTS];  /* the chunk a slot holds (-1: none) */
+  long pend[RIDE_ROAD_TAB_SLOTS]; /* the chunk whose phasor evaluations are counted */
+  long miss[RIDE_ROAD_TAB_SLOTS]; /* ... and their number */
+  double *S, *dS;              /* per slot RIDE_ROAD_TAB_PTS nodes, m and m/m */
+  struct ride_road_table_stats st;
 };
+
+/* The table's memory (the counters stay). */
+static void road_table_release(struct road_table *t)
+{
+  phasors_free(&t->p);
+  memset(&t->p, 0, sizeof t->p);
+  free(t->S);
+  free(t->dS);
+  t->S = t->dS = NULL;
+  t->on = 0;
+}
+
+static struct road_table *road_table_new(void)
+{
+  return calloc(1, sizeof(struct road_table));
+}
 
 static void road_table_free(struct road_table *t)
 {
   if (!t)
     return;
-  free(t->S);
-  free(t->dS);
+  road_table_release(t);
   free(t);
 }
 
-int ride_road_eval_tabulate(struct ride_road_eval *e, double x_end)
+int ride_road_table_use(const struct ride_road_eval *e, int on)
 {
-  if (e->r.type != RIDE_ROAD_ISO8608 || !e->bound || !(x_end > 0.0) || !isfinite(x_end))
-    return 0;
-  const double dx = RIDE_ROAD_TAB_WDX / e->wn[e->nh - 1];
-  const double np = ceil(x_end / dx) + 12.0; /* 6 points before x = 0, 6 past x_end */
-  if (!(np <= RIDE_ROAD_TAB_MAX))
-    return 0;
-  struct road_table *t = calloc(1, sizeof *t);
+  struct road_table *t = e->tab;
   if (!t)
-    return -1;
-  t->dx = dx;
-  t->inv_dx = 1.0 / dx;
-  t->x0 = -6.0 * dx;
-  t->n = (long)np;
-  t->S = malloc((size_t)t->n * sizeof(double));
-  t->dS = malloc((size_t)t->n * sizeof(double));
-  struct road_phasors p;
+    return 0;
+  road_table_release(t);
+  if (!on)
+    return 0;
   const double s0 = 0.0;
-  if (!t->S || !t->dS || phasors_init(&p, e->nh, e->Ar, e->Ai, e->wn, &s0, 1, dx)) {
-    road_table_free(t);
+  t->dx = RIDE_ROAD_TAB_WDX / e->wn[e->nh - 1];
+  t->inv_dx = 1.0 / t->dx;
+  const size_t n = (size_t)RIDE_ROAD_TAB_SLOTS * RIDE_ROAD_TAB_PTS;
+  t->S = malloc(n * sizeof(double));
+  t->dS = malloc(n * sizeof(double));
+  if (!t->S || !t->dS || phasors_init(&t->p, e->nh, e->Ar, e->Ai, e->wn, &s0, 1, t->dx)) {
+    road_table_release(t);
     return -1;
   }
-  for (long q = 0; q < t->n; q++) {
-    phasors_at(&p, q, t->x0 + dx * (double)q);
-    phasors_sums(&p, &t->S[q], &t->dS[q]);
-  }
-  phasors_free(&p);
-  for (int m = -4; m <= 5; m++) {
-    double d = 1.0;
-    for (int q = -4; q <= 5; q++)
-      if (q != m)
-        d *= (double)(m - q);
-    t->wden[m + 4] = 1.0 / d;
-  }
-  road_table_free(e->tab);
-  e->tab = t;
+  for (int k = 0; k < RIDE_ROAD_TAB_SLOTS; k++)
+    t->tag[k] = t->pend[k] = -1;
+  t->on = 1;
   return 0;
 }
 
-/* S and S' at x from the table; 0 if x is outside the points the stencil may read */
-static int table_sums(const struct road_table *t, double x, double *S, double *dS)
+void ride_road_table_stats(const struct ride_road_eval *e, struct ride_road_table_stats *st)
 {
-  const double u = (x - t->x0) * t->inv_dx;
-  if (!(u >= 4.0 && u < (double)(t->n - 6)))
+  static const struct ride_road_table_stats none;
+  *st = e->tab ? e->tab->st : none;
+}
+
+/* Makes chunk c (nodes q = c CHUNK - 4 .. c CHUNK + CHUNK + 5) in its slot. */
+static void table_make(struct road_table *t, long c)
+{
+  const int k = (int)(c % RIDE_ROAD_TAB_SLOTS);
+  double *S = t->S + (size_t)k * RIDE_ROAD_TAB_PTS, *dS = t->dS + (size_t)k * RIDE_ROAD_TAB_PTS;
+  const long q0 = c * RIDE_ROAD_TAB_CHUNK - 4;
+  for (int j = 0; j < RIDE_ROAD_TAB_PTS; j++) {
+    phasors_at(&t->p, q0 + j, t->dx * (double)(q0 + j));
+    phasors_sums(&t->p, &S[j], &dS[j]);
+  }
+  t->tag[k] = c;
+  t->st.chunks++;
+}
+
+/* S and S' at x >= 0 from the table: 1, or 0 if the chunk of x is not (yet) made */
+static int table_sums(struct road_table *t, double x, double *S, double *dS)
+{
+  const double u = x * t->inv_dx;
+  if (!(u < 0x1.0p52))
     return 0;
-  const long q = (long)u;
+  const long q = (long)u, c = q / RIDE_ROAD_TAB_CHUNK;
+  const int k = (int)(c % RIDE_ROAD_TAB_SLOTS);
+  if (t->tag[k] != c) {
+    if (t->pend[k] != c) {
+      t->pend[k] = c;
+      t->miss[k] = 0;
+    }
+    if (++t->miss[k] < RIDE_ROAD_TAB_CHUNK)
+      return 0;
+    table_make(t, c);
+  }
   const double s = u - (double)q;
   /* L_m(s) = prod_{p != m} (s - p) / prod_{p != m} (m - p): prefix and suffix products */
   double d[10], pre[10], L[10];
@@ -773,10 +831,12 @@ static int table_sums(const struct road_table *t, double x, double *S, double *d
     pre[m] = pre[m - 1] * d[m - 1];
   double suf = 1.0;
   for (int m = 9; m >= 0; m--) {
-    L[m] = pre[m] * suf * t->wden[m];
+    L[m] = pre[m] * suf * lagrange_den[m];
     suf *= d[m];
   }
-  const double *a = t->S + (q - 4), *b = t->dS + (q - 4);
+  /* node q - 4 is the chunk's node q - c CHUNK */
+  const size_t o = (size_t)k * RIDE_ROAD_TAB_PTS + (size_t)(q - c * RIDE_ROAD_TAB_CHUNK);
+  const double *a = t->S + o, *b = t->dS + o;
   double hs = 0.0, ds = 0.0;
   for (int m = 0; m < 10; m++) {
     hs += L[m] * a[m];
@@ -784,6 +844,7 @@ static int table_sums(const struct road_table *t, double x, double *S, double *d
   }
   *S = hs;
   *dS = ds;
+  t->st.reads++;
   return 1;
 }
 
@@ -795,16 +856,16 @@ void ride_road_inputs(const struct ride_road_eval *e, const double *positions, i
       memcmp(positions, e->bpos, sizeof(double) * (size_t)n) == 0) {
     const double xl = r->speed * t;
     double S[RIDE_MAX_STATIONS], dS[RIDE_MAX_STATIONS];
-    int all = e->tab != NULL;
-    for (int i = 0; all && i < n; i++) {
+    int miss[RIDE_MAX_STATIONS], nm = 0; /* the wheels the table does not have */
+    for (int i = 0; i < n; i++) {
       const double x = xl + (positions[i] - positions[0]);
       if (x < 0.0)
         S[i] = dS[i] = 0.0; /* off the road: iso_window gives 0 */
-      else
-        all = table_sums(e->tab, x, &S[i], &dS[i]);
+      else if (!e->tab->on || !table_sums(e->tab, x, &S[i], &dS[i]))
+        miss[nm++] = i;
     }
-    if (!all)
-      bound_sums(e, xl, S, dS);
+    if (nm > 0)
+      bound_sums(e, xl, miss, nm, S, dS);
     for (int i = 0; i < n; i++) {
       double h, s;
       iso_window(e, xl + (positions[i] - positions[0]), S[i], dS[i], &h, &s);

@@ -266,11 +266,6 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
     sim_err_prefix(err, "/vehicle");
     goto cleanup;
   }
-  /* CVODE evaluates the road at every right-hand side: tabulated (ride_road.c) */
-  if (!ride_lti_applicable(m, ctl) && ride_road_eval_tabulate(re, road->speed * opt->duration)) {
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
-    goto cleanup;
-  }
   a->m = m;
   for (int i = 0; i < m->n; i++)
     hsu_diag_reset(&a->diag[i]);

@@ -348,6 +348,11 @@ int ride_integrate_cvode(const struct ride_model *m, double rate, size_t nsample
   memset(st, 0, sizeof *st);
   if (!c)
     return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+  /* CVODE evaluates the road at every right-hand side: tabulated (ride_road.c) */
+  if (m->road && ride_road_table_use(m->road, 1)) {
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory for the road's table");
+    goto cleanup;
+  }
   if (ride_open(c, m, rate, nsamples, k_first, settle_rtol, ctl, st, err))
     goto cleanup;
   double rtol = st->rtol;
@@ -374,5 +379,7 @@ cleanup:
   (void)sim_cv_stats(&c->s, st); /* a counter CVODE cannot report is left out */
   sim_cv_close(&c->s);
   free(c);
+  if (m->road)
+    ride_road_table_use(m->road, 0);
   return ret;
 }

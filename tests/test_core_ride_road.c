@@ -174,15 +174,31 @@ static void test_iso_grid(void)
   }
   printf("iso8608 bound ride_road_inputs (t to 100 s): worst height error / sum a_k %.2e\n", worst_b);
   CHECK(worst_b <= worst_dh + drift, "bound error %.3g (direct %.3g)", worst_b, worst_dh);
-  /* the tabulated sum (ride_road_eval_tabulate, the hsu vehicle's CVODE path): the same bound
-   * at any t, heights and slopes, including the fade-in and the road start; past the table's
-   * end the shared phasors again */
-  CHECK(ride_road_eval_tabulate(e, r.speed * 60.0) == 0, "tabulate");
+  /* the tabulated sum (ride_road_table_use, CVODE's path): the same bound at any t, heights
+   * and slopes, including the fade-in and the road start, on values that come from the table
+   * (its read counter counts the wheels it gave at a checked call): every 0.2 ms for 70 s
+   * (the chunks are made as the wheels reach them), the closed form every 263rd call, then
+   * backwards in 6.9 m jumps (chunks overwritten: the phasors, then the chunk again) */
+  CHECK(ride_road_table_use(e, 1) == 0, "table on");
   double worst_th = 0.0, worst_ts = 0.0;
-  for (int q = 0; q < 1200; q++) {
-    const double t = q < 900 ? 0.0667037 * q : 60.0 + 0.0333 * (q - 900);
+  long tchecked = 0, from_table = 0, on_road = 0; /* wheel evaluations */
+  struct ride_road_table_stats ts0, ts1;
+  ride_road_table_stats(e, &ts0);
+  for (long q = 0; q < 360000; q++) {
+    const double t = q < 350000 ? 2e-4 * (double)q : 6.9e-3 * (double)(360000 - q);
     double zr[RIDE_MAX_STATIONS], dz[RIDE_MAX_STATIONS];
+    struct ride_road_table_stats before;
+    ride_road_table_stats(e, &before);
     ride_road_inputs(e, v.station_positions, n, t, zr, dz);
+    int wheels = 0;
+    for (int i = 0; i < n; i++)
+      wheels += r.speed * t + (v.station_positions[i] - v.station_positions[0]) >= 0.0;
+    on_road += wheels;
+    if (q % 263 != 0)
+      continue;
+    ride_road_table_stats(e, &ts1);
+    from_table += ts1.reads - before.reads;
+    tchecked += wheels;
     for (int i = 0; i < n; i++) {
       long double x = r.speed * (long double)t + (v.station_positions[i] - v.station_positions[0]);
       double h, s;
@@ -195,10 +211,28 @@ static void test_iso_grid(void)
       worst_ts = fmax(worst_ts, fabs(dz[i] - r.speed * s) / (r.speed * R.sumaw));
     }
   }
-  printf("iso8608 tabulated ride_road_inputs (t to 70 s, table to 600 m): worst error / sum a_k "
-         "%.2e (height), %.2e (slope)\n", worst_th, worst_ts);
+  ride_road_table_stats(e, &ts1);
+  const long reads = ts1.reads - ts0.reads, chunks = ts1.chunks - ts0.chunks;
+  printf("iso8608 tabulated ride_road_inputs (t to 70 s by 0.2 ms, then back): worst error / sum a_k "
+         "%.2e (height), %.2e (slope); checked %ld wheel evaluations, %ld from the table; all: "
+         "%ld of %ld from the table, %ld chunks made\n",
+         worst_th, worst_ts, tchecked, from_table, reads, on_road, chunks);
   CHECK(worst_th <= worst_dh + drift && worst_ts <= worst_ds + drift,
         "tabulated error %.3g %.3g (direct %.3g %.3g)", worst_th, worst_ts, worst_dh, worst_ds);
+  /* the table is read: 700 m of road in 5.2 m chunks, each made after 1024 phasor
+   * evaluations in it (each wheel is in a chunk for ~2600 calls) */
+  CHECK(from_table >= tchecked * 3 / 4 && reads >= on_road * 3 / 4 && chunks >= 135,
+        "the table is not read: %ld of %ld checked evaluations, %ld of %ld in all, %ld chunks",
+        from_table, tchecked, reads, on_road, chunks);
+  CHECK(ride_road_table_use(e, 0) == 0, "table off");
+  {
+    double zr[RIDE_MAX_STATIONS], dz[RIDE_MAX_STATIONS];
+    for (int q = 0; q < 2000; q++)
+      ride_road_inputs(e, v.station_positions, n, 20.0 + 1e-3 * q, zr, dz);
+    struct ride_road_table_stats ts2;
+    ride_road_table_stats(e, &ts2);
+    CHECK(ts2.reads == ts1.reads && ts2.chunks == ts1.chunks, "table off: %ld reads", ts2.reads - ts1.reads);
+  }
   {
     double other[6], zr[6], dz[6], z2[6], d2[6];
     for (int i = 0; i < 6; i++)
@@ -279,10 +313,55 @@ static void test_sine_grid(void)
   ride_road_eval_free(e);
 }
 
+static int no_sample(void *ud, size_t k, double t, const double *y, const double *ydot,
+                     const struct ride_rhs_out *o)
+{
+  (void)ud, (void)k, (void)t, (void)y, (void)ydot, (void)o;
+  return 0;
+}
+
+/* CVODE's runs read the table (ride_integrate_cvode turns it on, whichever way the integrator
+ * was chosen), the exact discretisation's do not (its grid has its own phasors) */
+static void test_cvode_table(void)
+{
+  struct ride_vehicle v;
+  ride_vehicle_bmp1(&v);
+  struct ride_road r;
+  ride_road_defaults(&r, RIDE_ROAD_ISO8608);
+  r.gd0 = 256e-6;
+  r.speed = 10.0;
+  struct ride_road_eval *e;
+  struct sim_err err;
+  CHECK(ride_road_eval_new(&r, &e, &err) == 0 &&
+            ride_road_eval_bind(e, v.station_positions, v.n_stations) == 0,
+        "iso: %s", err.text);
+  struct ride_model *m = malloc(sizeof *m);
+  CHECK(m && ride_model_init(m, &v, e, &err) == 0, "model: %s", err.text);
+  struct sim_solver_stats st;
+  struct ride_road_table_stats t0, t1, t2;
+  ride_road_table_stats(e, &t0);
+  CHECK(ride_integrate(m, 1000.0, 3001, 0, 0.0, NULL, no_sample, NULL, &st, &err) == 0,
+        "exact: %s", err.text);
+  ride_road_table_stats(e, &t1);
+  CHECK(t1.reads == t0.reads && t1.chunks == t0.chunks, "the exact discretisation read the table");
+  CHECK(ride_integrate_cvode(m, 1000.0, 3001, 0, 0.0, NULL, no_sample, NULL, &st, &err) == 0,
+        "cvode: %s", err.text);
+  ride_road_table_stats(e, &t2);
+  printf("CVODE over 30 m of iso8608 road: %ld right-hand sides, %ld wheel evaluations from the "
+         "table, %ld chunks made\n", st.rhs_evaluations, t2.reads - t1.reads, t2.chunks - t1.chunks);
+  /* 30 m + the wheel span past the road start: 5 to 7 chunks of 5.2 m */
+  CHECK(t2.reads - t1.reads > 3 * st.rhs_evaluations && t2.chunks - t1.chunks >= 5,
+        "CVODE did not read the table: %ld reads, %ld chunks", t2.reads - t1.reads,
+        t2.chunks - t1.chunks);
+  free(m);
+  ride_road_eval_free(e);
+}
+
 int main(void)
 {
   test_sine_grid();
   test_iso_grid();
+  test_cvode_table();
   test_other_grid();
   return check_summary("test_core_ride_road");
 }
