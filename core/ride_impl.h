@@ -59,6 +59,11 @@ struct ride_rhs_out {
   double zr[RIDE_MAX_STATIONS];       /* road, m */
 };
 
+/* The eval of road, bound to v's wheels, and v's model on it (ride_run.c; ride_run and the
+ * obstacle run of ride_limit.c). 0, or -1 (err: fields under /road or /vehicle, out of
+ * memory); *re and *m (either may be NULL) are the caller's to free in both cases. */
+int ride_model_on_road(const struct ride_vehicle *v, const struct ride_road *road,
+                       struct ride_road_eval **re, struct ride_model **m, struct sim_err *err);
 /* Validates v and fills m (road borrowed, may be NULL). Returns 0 or -1 (fields relative to
  * the vehicle). */
 int ride_model_init(struct ride_model *m, const struct ride_vehicle *v,

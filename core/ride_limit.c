@@ -234,18 +234,10 @@ int ride_limit_obstacle_run(const struct ride_vehicle *veh, double h, double x0,
     return sim_err_set(err, SIM_E_LIMIT, "/speeds",
                        "an obstacle run at %g m/s lasts %g s: %.0f samples exceed the limit of %d",
                        v, duration, ns_d, RIDE_MAX_SAMPLES);
-  if (ride_road_eval_new(&r, &re, err)) {
-    sim_err_prefix(err, "/road");
-    return -1;
-  }
-  m = malloc(sizeof *m);
-  a = calloc(1, sizeof *a);
-  if (!m || !a) {
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+  if (ride_model_on_road(veh, &r, &re, &m, err))
     goto cleanup;
-  }
-  if (ride_model_init(m, veh, re, err)) {
-    sim_err_prefix(err, "/vehicle");
+  if (!(a = calloc(1, sizeof *a))) {
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   a->m = m;

@@ -27,7 +27,7 @@
 struct ride_road_eval {
   struct ride_road r;  /* copy; profile arrays borrowed */
   int nh;              /* iso8608 harmonics */
-  double *amp;         /* a_k, m */
+  double *amp;         /* a_k, m (the block of the seven arrays) */
   double *wn;          /* 2 pi n_k, rad/m */
   double *ph;          /* phi_k, rad */
   double *Ar, *Ai;     /* a_k e^{i phi_k}, m */
@@ -182,17 +182,18 @@ int ride_road_check(const struct ride_road *r, struct sim_err *err)
   return 0;
 }
 
+/* Points *dst[i] at the i-th block of n doubles of mem (i < k; the last may run on). */
+static void carve(double *mem, size_t n, double **const dst[], int k)
+{
+  for (int i = 0; i < k; i++)
+    *dst[i] = mem + (size_t)i * n;
+}
+
 void ride_road_eval_free(struct ride_road_eval *e)
 {
   if (!e)
     return;
   free(e->amp);
-  free(e->wn);
-  free(e->ph);
-  free(e->Ar);
-  free(e->Ai);
-  free(e->Br);
-  free(e->Bi);
   phasors_free(e->bound);
   free(e->bound);
   road_table_free(e->tab);
@@ -212,17 +213,12 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
   if (r->type == RIDE_ROAD_ISO8608) {
     size_t N = (size_t)r->harmonics;
     e->nh = r->harmonics;
-    e->amp = malloc(N * sizeof(double));
-    e->wn = malloc(N * sizeof(double));
-    e->ph = malloc(N * sizeof(double));
-    e->Ar = malloc(N * sizeof(double));
-    e->Ai = malloc(N * sizeof(double));
-    e->Br = malloc(N * sizeof(double));
-    e->Bi = malloc(N * sizeof(double));
-    if (!e->amp || !e->wn || !e->ph || !e->Ar || !e->Ai || !e->Br || !e->Bi) {
+    if (!(e->amp = malloc(7 * N * sizeof(double)))) {
       ride_road_eval_free(e);
       return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     }
+    carve(e->amp, N, (double **const[]){&e->amp, &e->wn, &e->ph, &e->Ar, &e->Ai, &e->Br, &e->Bi},
+          7);
     double dn = (r->n_max - r->n_min) / (double)N;
     uint64_t state = r->seed;
     for (size_t k = 1; k <= N; k++) {
@@ -254,6 +250,15 @@ int ride_road_eval_new(const struct ride_road *r, struct ride_road_eval **out,
  * Horner chains run interleaved (the loop over harmonics outside), so that the processor
  * overlaps them; each chain's arithmetic is unchanged. Complex arithmetic is written out
  * (C's complex multiply checks for NaN/inf in a library call per product). */
+/* z <- z rho + a (complex, written out) */
+static inline void horner_step(double *zr, double *zi, double rr, double ri, double ar,
+                               double ai)
+{
+  const double t = *zr * rr - *zi * ri + ar;
+  *zi = *zr * ri + *zi * rr + ai;
+  *zr = t;
+}
+
 static void iso_heights(const struct ride_road_eval *e, const double *x, int n, double *h,
                         double *s)
 {
@@ -268,19 +273,10 @@ static void iso_heights(const struct ride_road_eval *e, const double *x, int n, 
     double p1r = 0.0, p1i = 0.0, q1r = 0.0, q1i = 0.0;
     for (int k = e->nh - 1; k >= 0; k--) {
       const double ar = e->Ar[k], ai = e->Ai[k], br = e->Br[k], bi = e->Bi[k];
-      double t;
-      t = p0r * rr0 - p0i * ri0 + ar;
-      p0i = p0r * ri0 + p0i * rr0 + ai;
-      p0r = t;
-      t = q0r * rr0 - q0i * ri0 + br;
-      q0i = q0r * ri0 + q0i * rr0 + bi;
-      q0r = t;
-      t = p1r * rr1 - p1i * ri1 + ar;
-      p1i = p1r * ri1 + p1i * rr1 + ai;
-      p1r = t;
-      t = q1r * rr1 - q1i * ri1 + br;
-      q1i = q1r * ri1 + q1i * rr1 + bi;
-      q1r = t;
+      horner_step(&p0r, &p0i, rr0, ri0, ar, ai);
+      horner_step(&q0r, &q0i, rr0, ri0, br, bi);
+      horner_step(&p1r, &p1i, rr1, ri1, ar, ai);
+      horner_step(&q1r, &q1i, rr1, ri1, br, bi);
     }
     pr[j0] = p0r;
     pim[j0] = p0i;
@@ -418,15 +414,8 @@ static int phasors_init(struct road_phasors *p, int nh, const double *Ar, const 
   p->mem = calloc((size_t)nh4 * (size_t)(7 + 4 * n), sizeof(double));
   if (!p->mem)
     return -1;
-  double *q = p->mem;
-  p->Zr = q, q += nh4;
-  p->Zi = q, q += nh4;
-  p->Rr = q, q += nh4;
-  p->Ri = q, q += nh4;
-  p->Ar = q, q += nh4;
-  p->Ai = q, q += nh4;
-  p->wk = q, q += nh4;
-  p->C = q;
+  carve(p->mem, (size_t)nh4,
+        (double **const[]){&p->Zr, &p->Zi, &p->Rr, &p->Ri, &p->Ar, &p->Ai, &p->wk, &p->C}, 8);
   for (int k = 0; k < nh; k++) {
     p->Ar[k] = Ar[k];
     p->Ai[k] = Ai[k];
@@ -534,6 +523,22 @@ static void iso_window(const struct ride_road_eval *e, double x, double S, doubl
   }
 }
 
+/* iso_window at every wheel (lead at xl): heights zr and road velocities dzr_dt (either may
+ * be NULL) from the wheels' sums */
+static void wheels_window(const struct ride_road_eval *e, const double *positions, int n,
+                          double xl, const double *S, const double *dS, double *zr,
+                          double *dzr_dt)
+{
+  for (int i = 0; i < n; i++) {
+    double h, s;
+    iso_window(e, xl + (positions[i] - positions[0]), S[i], dS[i], &h, &s);
+    if (zr)
+      zr[i] = h;
+    if (dzr_dt)
+      dzr_dt[i] = e->r.speed * s;
+  }
+}
+
 struct ride_road_grid {
   const struct ride_road_eval *e;
   const double *positions;
@@ -591,14 +596,7 @@ void ride_road_grid_inputs(struct ride_road_grid *g, long j, double *zr, double 
   phasors_at(&g->p, j, xl);
   double S[RIDE_MAX_STATIONS], dS[RIDE_MAX_STATIONS];
   phasors_sums(&g->p, S, dS);
-  for (int i = 0; i < g->n; i++) {
-    double h, s;
-    iso_window(g->e, xl + (g->positions[i] - g->positions[0]), S[i], dS[i], &h, &s);
-    if (zr)
-      zr[i] = h;
-    if (dzr_dt)
-      dzr_dt[i] = r->speed * s;
-  }
+  wheels_window(g->e, g->positions, g->n, xl, S, dS, zr, dzr_dt);
 }
 
 int ride_road_sample(const struct ride_road_eval *e, double dx, size_t N, double *z)
@@ -866,14 +864,7 @@ void ride_road_inputs(const struct ride_road_eval *e, const double *positions, i
     }
     if (nm > 0)
       bound_sums(e, xl, miss, nm, S, dS);
-    for (int i = 0; i < n; i++) {
-      double h, s;
-      iso_window(e, xl + (positions[i] - positions[0]), S[i], dS[i], &h, &s);
-      if (zr)
-        zr[i] = h;
-      if (dzr_dt)
-        dzr_dt[i] = r->speed * s;
-    }
+    wheels_window(e, positions, n, xl, S, dS, zr, dzr_dt);
     return;
   }
   if (r->type == RIDE_ROAD_ISO8608 && n <= RIDE_MAX_STATIONS) {

@@ -216,6 +216,24 @@ void ride_result_free(struct ride_result *r)
   memset(r, 0, sizeof *r);
 }
 
+int ride_model_on_road(const struct ride_vehicle *v, const struct ride_road *road,
+                       struct ride_road_eval **re, struct ride_model **m, struct sim_err *err)
+{
+  *m = NULL;
+  if (ride_road_eval_new(road, re, err)) {
+    sim_err_prefix(err, "/road");
+    return -1;
+  }
+  if (ride_road_eval_bind(*re, v->station_positions, v->n_stations) ||
+      !(*m = malloc(sizeof **m)))
+    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+  if (ride_model_init(*m, v, *re, err)) {
+    sim_err_prefix(err, "/vehicle");
+    return -1;
+  }
+  return 0;
+}
+
 int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
              const struct ride_run_options *opt, const struct sim_control *ctl,
              struct ride_result *out, struct sim_err *err)
@@ -248,22 +266,10 @@ int ride_run(const struct ride_vehicle *v, const struct ride_road *road,
                        "duration*output_rate = %.0f samples exceeds the series limit of %d "
                        "(run without series for longer runs)", ns_d, RIDE_MAX_SERIES_SAMPLES);
   size_t nsamp = (size_t)ns_d + 1;
-  if (ride_road_eval_new(road, &re, err)) {
-    sim_err_prefix(err, "/road");
-    return -1;
-  }
-  if (ride_road_eval_bind(re, v->station_positions, v->n_stations)) {
-    ride_road_eval_free(re);
-    return sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
-  }
-  m = malloc(sizeof *m);
-  a = calloc(1, sizeof *a);
-  if (!m || !a) {
-    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
+  if (ride_model_on_road(v, road, &re, &m, err))
     goto cleanup;
-  }
-  if (ride_model_init(m, v, re, err)) {
-    sim_err_prefix(err, "/vehicle");
+  if (!(a = calloc(1, sizeof *a))) {
+    sim_err_set(err, SIM_E_NOMEM, "", "out of memory");
     goto cleanup;
   }
   a->m = m;

@@ -326,10 +326,8 @@ static void test_cvode_table(void)
 {
   struct ride_vehicle v;
   ride_vehicle_bmp1(&v);
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_ISO8608);
+  struct ride_road r = t_road(RIDE_ROAD_ISO8608, 10.0);
   r.gd0 = 256e-6;
-  r.speed = 10.0;
   struct ride_road_eval *e;
   struct sim_err err;
   CHECK(ride_road_eval_new(&r, &e, &err) == 0 &&

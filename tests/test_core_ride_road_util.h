@@ -8,26 +8,31 @@
 
 #include "ride.h"
 
+/* ride_road_defaults of type, driven at speed (m/s). */
+static inline struct ride_road t_road(int type, double speed)
+{
+  struct ride_road r;
+  ride_road_defaults(&r, type);
+  r.speed = speed;
+  return r;
+}
+
 /* A sine road z = amplitude sin(2 pi x / wavelength) (m, m) driven at speed (m/s). */
 static inline struct ride_road t_sine_road(double amplitude, double wavelength, double speed)
 {
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_SINE);
+  struct ride_road r = t_road(RIDE_ROAD_SINE, speed);
   r.amplitude = amplitude;
   r.wavelength = wavelength;
-  r.speed = speed;
   return r;
 }
 
 /* A bump of height (m) and length (m) starting at x0 (m), driven at speed (m/s). */
 static inline struct ride_road t_bump_road(double height, double length, double x0, double speed)
 {
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_BUMP);
+  struct ride_road r = t_road(RIDE_ROAD_BUMP, speed);
   r.height = height;
   r.length = length;
   r.x0 = x0;
-  r.speed = speed;
   return r;
 }
 
@@ -36,12 +41,10 @@ static inline struct ride_road t_bump_road(double height, double length, double 
 static inline struct ride_road t_profile_road(const double *x, const double *z, int n,
                                               double speed)
 {
-  struct ride_road r;
-  ride_road_defaults(&r, RIDE_ROAD_PROFILE);
+  struct ride_road r = t_road(RIDE_ROAD_PROFILE, speed);
   r.x = x;
   r.z = z;
   r.n = n;
-  r.speed = speed;
   return r;
 }
 
