@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """it_srv_pg_callbacks.py - callbacks with two api replicas on one PostgreSQL (issue 15).
 
-Usage: it_srv_pg_callbacks.py BIN_DIR SOURCE_DIR WORK_DIR
+Usage: it_srv_pg_callbacks.py BIN_DIR SOURCE_DIR WORK_DIR [steady|faults ...] (default: steady;
+it_srv_pg_callbacks_faults_slow.py runs faults)
 
 A PostgreSQL server of the test's own (tests/pglib.py), two api nodes (--role api, both running
 the callback sender on the same rows), one worker node, and a receiver on loopback that records
@@ -272,4 +273,5 @@ def faults():
     print("     faults part: %.0f s" % (time.time() - t0))
 
 
-srvlib.run_parts({"steady": steady, "faults": faults}, ["steady", "faults"])
+# The faults part runs as it_srv_pg_callbacks_faults_slow.py (release pass only).
+srvlib.run_parts({"steady": steady, "faults": faults}, ["steady"])
