@@ -169,17 +169,35 @@ def print_statements(pg, db, per):
         print("      %14s %11s %8s  %s" % tuple(f))
 
 
+def binaries():
+    """[(label, hsusimd)]: this build's, after the old one's with --old OLD_BIN_DIR."""
+    bins = [("", HSUSIMD)]
+    if "--old" in sys.argv:
+        bins.insert(0, ("old ", os.path.join(os.path.abspath(sys.argv[sys.argv.index("--old") + 1]),
+                                             "hsusimd")))
+    return bins
+
+
 def throughput(pg):
     print("== 1. jobs/s through PostgreSQL, %d ride-modes jobs (torsion-bar BMP-1)" % M)
-    for n in (1, 2, 4):
-        db = pg.createdb("tp%d" % n)
-        api = Node(db, "api")
-        ws = [Node(db, "worker") for _ in range(n)]
+    for n, (tag, binary) in [(n, b) for n in (1, 2, 4) for b in binaries()]:
+        db = pg.createdb("tp%d%s" % (n, tag.strip()))
+        api = Node(db, "api", binary=binary)
+        ws = [Node(db, "worker", binary=binary) for _ in range(n)]
         for w in ws:
             w.p.send_signal(signal.SIGSTOP)
+        s0, own0 = cpu_s([api.p.pid] + pg_pids(pg)), os.times()
+        a0 = cpu_s([api.p.pid])
         t0 = time.time()
         submit_many(api, M)
         t_sub = time.time() - t0
+        own1 = os.times()
+        a1, s1 = cpu_s([api.p.pid]), cpu_s([api.p.pid] + pg_pids(pg))
+        own = own1.user + own1.system - own0.user - own0.system
+        print("      submission CPU ms/job: api node %.2f, PostgreSQL %.2f, this client (Python "
+              "http.client, 4 threads) %.2f" % (1000.0 * (a1 - a0) / M,
+                                                1000.0 * (s1 - s0 - (a1 - a0)) / M,
+                                                1000.0 * own / M))
         pids = [w.p.pid for w in ws] + pg_pids(pg)
         c0 = cpu_s(pids)
         k0 = cpu_by_kind(pg_pids(pg))
@@ -187,17 +205,22 @@ def throughput(pg):
             profile_reset(pg, db)
         for w in ws:
             w.p.send_signal(signal.SIGCONT)
-        while int(pg.psql("SELECT count(*) FROM jobs WHERE status = 'successful'",
-                          db.rsplit("/", 1)[1])) < M:
-            time.sleep(0.25)  # the count is the server's work too (~10 ms under load): seldom
+        # until no job is queued or running: one probe of the index jobs_status_seq (a count of
+        # the successful ones, every 0.25 s, took 0.2-0.6 ms of the server's CPU per job)
+        while int(pg.psql("SELECT count(*) FROM (SELECT 1 FROM jobs WHERE status IN "
+                          "('accepted', 'running') LIMIT 1) x", db.rsplit("/", 1)[1])):
+            time.sleep(0.25)
         cw = cpu_s([w.p.pid for w in ws])
-        cpu = cpu_s(pids + pg_pids(pg)) - c0  # backends that ended are missed: a lower bound
+        # backends that ended are missed: a lower bound (before 2026-12-18 the PostgreSQL
+        # processes were counted twice here, with all their CPU since they started: the CPU per
+        # job printed was 1.0-1.5 ms too high)
+        cpu = cpu_s(set(pids + pg_pids(pg))) - c0
         print("      worker processes %.2f ms/job" % (1000.0 * cw / M))
         span = float(pg.psql("SELECT max(finished) - min(started) FROM jobs", db.rsplit("/", 1)[1]))
-        print("   %d worker%s: %6.0f jobs/s (first claim to last outcome %.2f s), CPU %.2f ms/job "
+        print("   %s%d worker%s: %6.0f jobs/s (first claim to last outcome %.2f s), CPU %.2f ms/job "
               "(workers + PostgreSQL); submission %6.0f jobs/s" %
-              (n, "s" if n > 1 else " ", M / (span / 1000.0), span / 1000.0, 1000.0 * cpu / M,
-               M / t_sub))
+              (tag, n, "s" if n > 1 else " ", M / (span / 1000.0), span / 1000.0,
+               1000.0 * cpu / M, M / t_sub))
         if PROFILE:
             k1 = cpu_by_kind(pg_pids(pg))
             print("      PostgreSQL CPU ms/job by process: " + ", ".join(
@@ -301,10 +324,7 @@ def sweeps(pg, work, kind):
     """Section 3 for one kind of study: PostgreSQL and SQLite runs alternate (so a change of
     the machine's load hits both alike), 3 of each, with --old OLD_BIN_DIR the old binary's
     in the same rounds; best of 3 each and the PostgreSQL / SQLite ratio."""
-    bins = [("", HSUSIMD)]
-    if "--old" in sys.argv:
-        bins.insert(0, ("old ", os.path.join(os.path.abspath(sys.argv[sys.argv.index("--old") + 1]),
-                                             "hsusimd")))
+    bins = binaries()
     best = {}
     for rep in range(3):
         for tag, binary in bins:

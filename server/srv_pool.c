@@ -53,7 +53,7 @@
 /* Batches on PostgreSQL (each durable commit is a WAL flush and most of a small job's cost
  * there): a worker thread claims up to CLAIM_BATCH queued jobs in one statement and writes
  * their outcomes in one transaction, but only while the jobs it runs are short (a mean run
- * under BATCH_RUN_MAX s; a long job is claimed alone, so idle workers elsewhere take the
+ * under BATCH_RUN_MAX s of CPU; a long job is claimed alone, so idle workers elsewhere take the
  * rest) and the queue holds more than a batch per worker thread here; a batch's first outcome
  * waits at most OUTCOME_HOLD s for the others. */
 #define CLAIM_BATCH 8
@@ -115,8 +115,8 @@ struct srv_pool {
   struct srv_waiter *waiters;
   pthread_t wthread;
   int wthread_started, wstop;
-  _Atomic double run_mean; /* s, moving mean of single runs here (-1: none yet) */
-  _Atomic double case_mean; /* s, the same of the cases run here */
+  _Atomic double run_mean; /* CPU s, moving mean of single runs here (-1: none yet) */
+  _Atomic double case_mean; /* CPU s, the same of the cases run here */
   int batch;             /* the store batches claims and outcomes (store_batches) */
   pthread_t lthread;     /* leases: heartbeat, reaper, notifications */
   int lthread_started;
@@ -377,7 +377,18 @@ static void mean_add(_Atomic double *mean, double d)
   while (!atomic_compare_exchange_weak(mean, &m, next));
 }
 
-/* One run of a job that runs whole; its time goes into the pool's mean (claim_size). */
+/* CPU s of the calling thread. The batch decisions (claim_size, case_claim_size) weigh a run
+ * by its own computing: on a machine whose cores are all busy a 1 ms job takes 5-20 ms of wall
+ * time, and measured by that the batches of 4 worker processes switched off (1.03 claims per
+ * job in bench_pg.py at load 20) just when their round trips cost the most. */
+static double thread_cpu(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* One run of a job that runs whole; its CPU time goes into the pool's mean (claim_size). */
 static json_t *run_whole(struct srv *s, struct task *t, struct sim_err *err)
 {
   struct api_control ctl = {.cancel = &t->cancel, .progress = progress_cb, .progress_ud = t,
@@ -388,10 +399,11 @@ static json_t *run_whole(struct srv *s, struct task *t, struct sim_err *err)
     t->deadline = s->cfg.job_timeout > 0 ? t1 + s->cfg.job_timeout : 0;
     ctl.deadline = t->deadline;
   }
+  double c1 = thread_cpu();
   json_t *res = api_execute(t->process, t->inputs, &ctl, err);
   if (!res && !err->code)
     sim_err_set(err, SIM_E_INTERNAL, NULL, "the run returned no result and no error");
-  mean_add(&s->pool->run_mean, srv_mono() - t1);
+  mean_add(&s->pool->run_mean, thread_cpu() - c1);
   return res;
 }
 
@@ -736,14 +748,14 @@ static void run_cases(struct srv *s, struct store_case_claim *cc, int n)
       }
       struct api_control ctl = {.cancel = &r->cancel, .progress = case_progress_cb,
                                 .progress_ud = &w[i].ctx, .deadline = deadline};
-      double t1 = srv_mono();
+      double t1 = thread_cpu();
       if (!inputs)
         sim_err_set(&err, SIM_E_INTERNAL, NULL, "stored inputs are not valid JSON");
       else
         res = api_execute_case(cc[i].process, inputs, cc[i].idx, &ctl, &err);
       if (inputs && !res && !err.code)
         sim_err_set(&err, SIM_E_INTERNAL, NULL, "case %zu returned no result", cc[i].idx);
-      mean_add(&p->case_mean, srv_mono() - t1);
+      mean_add(&p->case_mean, thread_cpu() - t1);
     }
     int cancel = atomic_load(&r->cancel);
     if (cancel == 0 && res && !(w[i].part = api_dumps(res)))
