@@ -54,6 +54,32 @@ double hsu_gas_pressure_state(const struct hsu_params *p, const double *y);
 void hsu_oil(const struct hsu_params *p, double pr, double *beta_eff, double *dbeta_dp,
              double *G);
 
+/* A prescribed rod motion (MODEL 1.6) with its last evaluation kept, for the unit's drivers
+ * (hsu_run.c, hsu_sens.c): sine z = A sin(w t), zd = A w cos(w t), zdd = -A w^2 sin(w t), or
+ * samples (the natural cubic spline sp and its first two derivatives). One CVODE step asks for
+ * the motion at the step's end time in the RHS, the Jacobian, the error weights, the root
+ * functions (and in hsu_run the volume guard; in hsu_sens the sensitivity RHS): the cache
+ * computes it once per time with the same expressions, so the values are the same to the last
+ * bit (hsu_run: sin/cos 7.5 % -> 1.8 % of the profile on the paper's matrix). Zero-initialise,
+ * then set type and A, w or sp. */
+struct hsu_motion {
+  int type;                    /* enum hsu_excitation_type */
+  double A, w;                 /* sine: m, rad/s */
+  const struct hsu_spline *sp; /* samples */
+  int cached;                  /* 1: (ct, cz, czd, czdd) hold the motion at ct */
+  double ct, cz, czd, czdd;    /* s; m, m/s, m/s^2 */
+};
+/* z, zd (m, m/s) and, zdd not NULL, zdd (m/s^2) at t (s). */
+void hsu_motion_eval(struct hsu_motion *m, double t, double *z, double *zd, double *zdd);
+
+/* CVODE's error weights of the mass form's states x, dx/dt, m1, m2 at rod position z (m), in
+ * w[0..3]: x, dx/dt 1/(rtol*|y| + atol); masses the pressure's tolerance rtol*|p| + atol_p
+ * carried over by dm = m/beta_eff*dp, so that the step control is that of the pressure form.
+ * Outside the domain (an accepted step may end there; a root stops the run) the weights fall
+ * back on beta_eff = beta, p = 0. atol: m, m/s, Pa, Pa. */
+void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, double rtol,
+                      const double *atol, double *w);
+
 /* Steady-state metrics of MODEL 1.7 over the analysed window of a series.
  * amp: amplitude A (m) for the cycle metrics; omega: 2 pi f (rad/s); spc: samples per cycle;
  * with_cycles: 0 for a record analysed without a frequency (then only the branch extremes and

@@ -56,19 +56,9 @@ static const double two_pi = 6.283185307179586476925286766559;
 
 /* ---- prescribed rod motion */
 
-/* The motion keeps its last evaluation: one CVODE step asks for the motion at the step's end
- * time in the RHS, the error weights, the root functions and the volume guard (four sin/cos
- * pairs; about 6 % of a run's CPU time in perf on the paper's matrix), and the cache computes
- * it once with the same expressions, so that the values are the same to the last bit. */
-struct motion {
-  int type;                   /* enum hsu_excitation_type */
-  double A, w;                /* sine: m, rad/s */
-  const struct hsu_spline *sp; /* samples */
-  int cached;                 /* 1: (ct, cz, czd, czdd) hold the motion at ct */
-  double ct, cz, czd, czdd;   /* s; m, m/s, m/s^2 */
-};
-
-static void motion_eval(struct motion *m, double t, double *z, double *zd, double *zdd)
+/* The rod motion and its one-entry cache: struct hsu_motion, hsu_internal.h (shared with the
+ * sensitivity driver, hsu_sens.c). */
+void hsu_motion_eval(struct hsu_motion *m, double t, double *z, double *zd, double *zdd)
 {
   if (!m->cached || t != m->ct) {
     if (m->type == HSU_EXC_SINE) {
@@ -88,11 +78,30 @@ static void motion_eval(struct motion *m, double t, double *z, double *zd, doubl
     *zdd = m->czdd;
 }
 
+/* The error weights of the mass form's first four states (hsu_internal.h). */
+void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, double rtol,
+                      const double *atol, double *w)
+{
+  double yp[4];
+  int bad = hsu_unit_from_mass(p, z, ym, yp);
+  for (int i = 0; i < 2; i++)
+    w[i] = 1.0 / (rtol * fabs(ym[i]) + atol[i]);
+  for (int i = 2; i < 4; i++) {
+    double be = p->bulk_modulus, pr = 0.0;
+    if (!bad) {
+      hsu_oil(p, yp[i], &be, NULL, NULL);
+      pr = yp[i];
+    }
+    double tol = fabs(ym[i]) / be * (rtol * fabs(pr) + atol[i]);
+    w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (atol[i] * 1e-20);
+  }
+}
+
 /* ---- the run's user data */
 
 struct run {
   const struct hsu_params *p;
-  struct motion mo;
+  struct hsu_motion mo;
   int why;         /* last domain verdict of the RHS (enum hsu_domain) */
   double why_t;    /* its time, s */
   double vmin[3];  /* root thresholds, m^3 */
@@ -110,7 +119,7 @@ static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 {
   struct run *r = ud;
   double z, zd;
-  motion_eval(&r->mo, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   int why;
   if (hsu_model_eval_mass(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL, NULL,
                           &why)) {
@@ -127,7 +136,7 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
   struct run *r = ud;
   double z, zd, J[HSU_MAX_NSTATE][HSU_MAX_NSTATE];
   const double *yv = N_VGetArrayPointer(y);
-  motion_eval(&r->mo, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   if (hsu_model_jac_mass(r->p, z, zd, yv, J))
     return 1;
   for (int i = 0; i < r->neq; i++)
@@ -141,38 +150,25 @@ static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
   struct run *r = ud;
   const double *yv = N_VGetArrayPointer(y);
   double z, zd, vol[3];
-  motion_eval(&r->mo, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   hsu_unit_volumes(r->p, z, yv, vol);
   for (int i = 0; i < 3; i++)
     g[i] = vol[i] - r->vmin[i];
   return 0;
 }
 
-/* Error weights. x, dx/dt: 1/(rtol*|y| + atol). Masses: the tolerance the pressure would have,
- * rtol*|p| + atol_p, carried over by dm = m/be*dp, so that the step control is that of the
- * pressure form. Outside the domain (an accepted step may end there; the root stops the run)
- * the weights fall back on be = beta, p = 0. */
+/* Error weights: hsu_mass_weights (hsu_internal.h) at the time CVODE is at; the thermal gas
+ * temperature 1/(rtol*|T| + atol_T). */
 static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
 {
   struct run *r = ud;
   const double *ym = N_VGetArrayPointer(y);
   double *w = N_VGetArrayPointer(ewt);
-  double yp[4], z, zd, t = 0.0;
+  double z, zd, t = 0.0;
   if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
     return -1;
-  motion_eval(&r->mo, t, &z, &zd, NULL);
-  int bad = hsu_unit_from_mass(r->p, z, ym, yp);
-  for (int i = 0; i < 2; i++)
-    w[i] = 1.0 / (r->rtol * fabs(ym[i]) + r->atol[i]);
-  for (int i = 2; i < 4; i++) {
-    double be = r->p->bulk_modulus, pr = 0.0;
-    if (!bad) {
-      hsu_oil(r->p, yp[i], &be, NULL, NULL);
-      pr = yp[i];
-    }
-    double tol = fabs(ym[i]) / be * (r->rtol * fabs(pr) + r->atol[i]);
-    w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (r->atol[i] * 1e-20);
-  }
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
+  hsu_mass_weights(r->p, z, ym, r->rtol, r->atol, w);
   if (r->neq == 5) /* thermal gas temperature, K */
     w[4] = 1.0 / (r->rtol * fabs(ym[4]) + r->atol[4]);
   return 0;
@@ -423,7 +419,7 @@ static int record(struct run *r, struct hsu_series *S, size_t k, double t,
   const struct hsu_params *p = r->p;
   double z, zd, zdd, yd[HSU_MAX_NSTATE], F, ypr[HSU_MAX_NSTATE];
   int why;
-  motion_eval(&r->mo, t, &z, &zd, &zdd);
+  hsu_motion_eval(&r->mo, t, &z, &zd, &zdd);
   if (hsu_model_eval_mass(p, z, zd, ym, yd, &F, ypr, &why))
     return domain_error(why, t, err);
   S->t[k] = t;
@@ -448,7 +444,7 @@ static int root_error(struct run *r, const struct sim_cv *s, struct sim_err *err
     return -1;
   const double *yv = N_VGetArrayPointer(s->y);
   double zr, zdr, vol[3], rate[3];
-  motion_eval(&r->mo, r->tcur, &zr, &zdr, NULL);
+  hsu_motion_eval(&r->mo, r->tcur, &zr, &zdr, NULL);
   hsu_unit_volumes(r->p, zr, yv, vol);
   volume_rates(r->p, zdr, yv, rate);
   for (int i = 0; i < 3; i++)
@@ -473,7 +469,7 @@ static int volume_guard(struct run *r, const struct sim_cv *s, double tout, int 
 {
   const double *yv = N_VGetArrayPointer(s->y);
   double zg, zdg, vol[3], rate[3], hnext = 0.0;
-  motion_eval(&r->mo, r->tcur, &zg, &zdg, NULL);
+  hsu_motion_eval(&r->mo, r->tcur, &zg, &zdg, NULL);
   hsu_unit_volumes(r->p, zg, yv, vol);
   volume_rates(r->p, zdg, yv, rate);
   if (sim_cv_ok(s, CVodeGetCurrentStep(s->mem, &hnext), "CVodeGetCurrentStep", err))
@@ -590,7 +586,7 @@ static int run_initial(struct run *r, double *ym0, struct sim_err *err)
                                        "V0 - Af*x0"};
   const struct hsu_params *p = r->p;
   double y0[HSU_MAX_NSTATE], z0, zd0, zdd0, vol0[3];
-  motion_eval(&r->mo, r->t0, &z0, &zd0, &zdd0);
+  hsu_motion_eval(&r->mo, r->t0, &z0, &zd0, &zdd0);
   hsu_unit_initial_state(p, z0, y0); /* thermal gas: T0, pg = P0 V0/Vg(x0) */
   r->neq = hsu_unit_nstate(p);
   hsu_unit_volumes(p, z0, y0, vol0);

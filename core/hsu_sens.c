@@ -75,7 +75,7 @@
 struct sens_run {
   const struct hsu_params *p;  /* the parameters of the run */
   struct hsu_params pw;        /* scratch copy for the parameter differences */
-  const struct hsu_spline *sp; /* z(t) */
+  struct hsu_motion mo;        /* z(t): the record's spline, cached per time (hsu_internal.h) */
   size_t np;
   double *ref[HSU_CALIB_MAX_FREE]; /* the free fields inside pw */
   double h[HSU_CALIB_MAX_FREE];    /* difference steps, in the parameters' units */
@@ -90,16 +90,11 @@ struct sens_run {
   int why;          /* last domain verdict of a RHS call (enum hsu_domain) */
 };
 
-static void motion(const struct sens_run *r, double t, double *z, double *zd, double *zdd)
-{
-  hsu_spline_eval(r->sp, t, z, zd, zdd);
-}
-
 static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 {
   struct sens_run *r = ud;
   double z, zd;
-  motion(r, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   int why;
   if (hsu_model_eval_mass(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL,
                           NULL, &why)) {
@@ -114,7 +109,7 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
 {
   struct sens_run *r = ud;
   double z, zd, J[4][4];
-  motion(r, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   if (hsu_unit_jac_mass(r->p, z, zd, N_VGetArrayPointer(y), J, NULL, NULL, NULL, NULL, NULL))
     return 1;
   for (int i = 0; i < 4; i++)
@@ -196,7 +191,7 @@ static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vecto
   (void)tmp2;
   if (!(r->cache_ok && t == r->cache_t && !memcmp(ym, r->cache_y, sizeof r->cache_y))) {
     double z, zd, dFdy[4];
-    motion(r, t, &z, &zd, NULL);
+    hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
     r->cache_ok = 0;
     if (partials(r, z, zd, 0.0, ym, NULL, r->cache_J, dFdy, r->cache_b, NULL))
       return 1;
@@ -223,7 +218,7 @@ static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
 {
   struct sens_run *r = ud;
   double z, zd, vol[3];
-  motion(r, t, &z, &zd, NULL);
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
   hsu_unit_volumes(r->p, z, N_VGetArrayPointer(y), vol);
   g[0] = vol[0] - HSU_VOL_EPS * r->p->upper_chamber_volume;
   g[1] = vol[1] - HSU_VOL_EPS * r->p->lower_chamber_volume;
@@ -231,29 +226,15 @@ static int cv_root(sunrealtype t, N_Vector y, sunrealtype *g, void *ud)
   return 0;
 }
 
-/* The error weights of hsu_run.c (cv_ewt there): x, dx/dt 1/(rtol |y| + atol); masses the
- * pressure tolerance rtol |p| + atol_p carried over by dm = m/be dp. */
+/* The error weights of hsu_run.c (hsu_mass_weights) at the time CVODES is at. */
 static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
 {
   struct sens_run *r = ud;
-  const double *ym = N_VGetArrayPointer(y);
-  double *w = N_VGetArrayPointer(ewt);
-  double yp[4], z, zd, t = 0.0;
+  double z, zd, t = 0.0;
   if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
     return -1;
-  motion(r, t, &z, &zd, NULL);
-  int bad = hsu_unit_from_mass(r->p, z, ym, yp);
-  for (int i = 0; i < 2; i++)
-    w[i] = 1.0 / (r->rtol * fabs(ym[i]) + r->atol[i]);
-  for (int i = 2; i < 4; i++) {
-    double be = r->p->bulk_modulus, pr = 0.0;
-    if (!bad) {
-      hsu_oil(r->p, yp[i], &be, NULL, NULL);
-      pr = yp[i];
-    }
-    double tol = fabs(ym[i]) / be * (r->rtol * fabs(pr) + r->atol[i]);
-    w[i] = (tol > 0.0 && isfinite(tol)) ? 1.0 / tol : 1.0 / (r->atol[i] * 1e-20);
-  }
+  hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
+  hsu_mass_weights(r->p, z, N_VGetArrayPointer(y), r->rtol, r->atol, N_VGetArrayPointer(ewt));
   return 0;
 }
 
@@ -427,9 +408,10 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     sim_err_prefix(err, "/z");
     goto cleanup;
   }
-  r.sp = &sp;
+  r.mo.type = HSU_EXC_SAMPLES;
+  r.mo.sp = &sp;
   double t0 = rec->t[0], z0, zd0, zdd0, ym0[4], vol0[3], y0p[HSU_MAX_NSTATE];
-  motion(&r, t0, &z0, &zd0, &zdd0);
+  hsu_motion_eval(&r.mo, t0, &z0, &zd0, &zdd0);
   hsu_unit_initial_state(p, z0, y0p);
   hsu_unit_volumes(p, z0, y0p, vol0);
   if (!(vol0[0] > 0.0 && vol0[1] > 0.0 && vol0[2] > 0.0)) {
@@ -456,7 +438,7 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
     if (k > 0 && sens_step(&r, &s, rec->t[k], yS, err))
       goto cleanup;
     double zk, zdk, zddk, F, dFdy[4], dFdp[HSU_CALIB_MAX_FREE];
-    motion(&r, rec->t[k], &zk, &zdk, &zddk);
+    hsu_motion_eval(&r.mo, rec->t[k], &zk, &zdk, &zddk);
     const double *ym = N_VGetArrayPointer(s.y);
     if (force_and_partials(&r, zk, zdk, zddk, ym, &F, np ? dFdy : NULL, dFdp)) {
       sim_cv_error(err, SIM_E_SOLVER, rec->t[k], 0, -1,
