@@ -34,13 +34,9 @@ int main(int argc, char **argv)
   if (repeats < 1)
     repeats = 1;
   struct hsu_params truth;
-  hsu_params_paper_test_unit(&truth);
-  truth.entrained_air = 0.005;
-  truth.orifice_area = 1.8e-6;
-  truth.gas_precharge_pressure = 2.3e6;
-  truth.gas_volume = 2.2e-4;
-  truth.piston_friction = 150.0;
-  const double A[3] = {0.04, 0.06, 0.05}, fr[3] = {1.0, 1.5, 2.0};
+  struct hsu_calib_free fp[4];
+  synth_ident_problem(&truth, fp);
+  const double *A = synth_amp, *fr = synth_freq;
   const int spc = 150, cycles = 3;
   const size_t n = (size_t)(cycles * spc + 1);
   double *buf = malloc(9 * n * sizeof *buf);
@@ -67,12 +63,7 @@ int main(int argc, char **argv)
     for (size_t i = 0; i < n; i++)
       f[i] += 0.01 * (hi - lo) * sqrt(-2 * log(uniform01())) * cos(two_pi * uniform01());
   }
-  const char *names[4] = {"orifice_area", "gas_precharge_pressure", "gas_volume",
-                          "piston_friction"};
-  struct hsu_calib_free fp[4] = {{hsu_param_index(names[0]), 3e-7, 1e-5},
-                                 {hsu_param_index(names[1]), 5e5, 8e6},
-                                 {hsu_param_index(names[2]), 5e-5, 1e-3},
-                                 {hsu_param_index(names[3]), 0.0, 2000.0}};
+  const char *const *names = synth_ident_names;
   struct hsu_params start = truth;
   const double off[4] = {1.3, 0.7, 1.3, 0.7};
   for (int j = 0; j < 4; j++)

@@ -30,8 +30,7 @@
 #include "../tests/calib_synth.h"
 
 
-static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "gas_volume",
-                                      "gas_precharge_pressure"};
+static const char *const *const names4 = synth_cov_names;
 
 
 /* ---- the linear analysis (third argument "linear" or "linear-only"): where do the standard
@@ -145,17 +144,14 @@ int main(int argc, char **argv)
   int nsets = argc > 1 ? atoi(argv[1]) : 20;
   int weighting = (argc > 2 && !strcmp(argv[2], "force")) ? HSU_CALIB_WEIGHT_FORCE
                                                            : HSU_CALIB_WEIGHT_RANGE;
-  const double A[3] = {0.04, 0.06, 0.05}, fr[3] = {1.0, 1.5, 2.0};
-  const double lo[4] = {0.3, 5e8, 5e-5, 5e5}, hi[4] = {1.0, 3e9, 1e-3, 8e6};
   int inside2 = 0, total = 0, within3 = 0, sets = 0;
   double z2[4] = {0};
   static struct synth_rec R[3];
   struct hsu_params truth;
-  hsu_params_paper_test_unit(&truth);
-  truth.entrained_air = 0.003;
+  synth_cov_truth(&truth);
   for (int k = 0; k < 3; k++) { /* noise-free, once for all seeds (calib_synth.h) */
     struct sim_err e;
-    if (synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e)) {
+    if (synth_clean(&R[k], &truth, synth_amp[k], synth_freq[k], 2, 100, 1e-8, &e)) {
       fprintf(stderr, "model: %s\n", e.text);
       return 1;
     }
@@ -176,10 +172,7 @@ int main(int argc, char **argv)
     L.on = 1;
   }
   for (int seed = 1; seed <= nsets; seed++) {
-    uint64_t rng = (uint64_t)seed * 1000003u;
-    for (int k = 0; k < 3; k++)
-      synth_noise(&R[k], 0.005, &rng);
-    struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
+    synth_cov_draw(R, seed);
     if (lin_only) { /* the linear estimate alone: no fit (fit columns 0) */
       printf("seed %2d", seed);
       lin_set(&L, R, NULL, NULL);
@@ -187,16 +180,9 @@ int main(int argc, char **argv)
       continue;
     }
     struct hsu_calib_free fp[4];
-    struct hsu_params start = truth;
-    for (int j = 0; j < 4; j++) {
-      fp[j] = (struct hsu_calib_free){hsu_param_index(names4[j]), lo[j], hi[j]};
-      *hsu_param_ref(&start, fp[j].param) *= ((seed + j) % 2) ? 1.05 : 0.95;
-    }
     struct hsu_calib_result res;
     struct sim_err e;
-    struct hsu_calib_options opt = {0};
-    opt.weighting = weighting;
-    if (hsu_calibrate(&start, fp, 4, r, 3, &opt, NULL, &res, &e)) {
+    if (synth_cov_fit(&truth, R, seed, weighting, fp, &res, &e)) {
       printf("seed %d: %s\n", seed, e.text);
       continue;
     }

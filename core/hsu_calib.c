@@ -108,6 +108,7 @@ struct fit {
                                           there needs no second run */
   int jlast_ok;
   int jlast_errcon;                    /* jlast was computed with error control */
+  double *block;                       /* the memory of every double array (setup_work) */
 };
 
 static double w_to_p(const struct fit *f, size_t j, double w)
@@ -508,25 +509,11 @@ static int validate_before(struct fit *f, struct hsu_validation *v0,
   return 0;
 }
 
-/* lmder's arrays */
+/* lmder's arrays (the doubles carved from the fit's block, setup_work) */
 struct lm_work {
   double *u, *fvec, *fjac, *qtf, *wa1, *wa2, *wa3, *wa4, *diag;
-  int *ipvt;
+  int ipvt[HSU_CALIB_MAX_FREE];
 };
-
-static void lm_work_free(struct lm_work *L)
-{
-  free(L->u);
-  free(L->fvec);
-  free(L->fjac);
-  free(L->qtf);
-  free(L->wa1);
-  free(L->wa2);
-  free(L->wa3);
-  free(L->wa4);
-  free(L->diag);
-  free(L->ipvt);
-}
 
 /* The fit's scratch (longest record nmax) and lmder's arrays, the start's residuals (from the
  * `before` run v0) as the cache of lmder's first evaluation, u at the start. Returns 0 or -1. */
@@ -535,28 +522,19 @@ static int setup_work(struct fit *f, struct lm_work *L, size_t nmax,
                       struct sim_err *err)
 {
   size_t m = f->m, n = f->p;
-  f->fbuf = malloc(nmax * sizeof *f->fbuf);
-  f->dbuf = malloc(nmax * n * sizeof *f->dbuf);
-  f->w = malloc(n * sizeof *f->w);
-  f->wt = malloc(n * sizeof *f->wt);
-  f->rt = malloc(m * sizeof *f->rt);
-  f->jlast = malloc(m * n * sizeof *f->jlast);
-  f->cache_w = malloc(n * sizeof *f->cache_w);
-  f->cache_r = malloc(m * sizeof *f->cache_r);
-  L->u = malloc(n * sizeof *L->u);
-  L->diag = malloc(n * sizeof *L->diag);
-  L->qtf = malloc(n * sizeof *L->qtf);
-  L->wa1 = malloc(n * sizeof *L->wa1);
-  L->wa2 = malloc(n * sizeof *L->wa2);
-  L->wa3 = malloc(n * sizeof *L->wa3);
-  L->ipvt = malloc(n * sizeof *L->ipvt);
-  L->fvec = malloc(m * sizeof *L->fvec);
-  L->wa4 = malloc(m * sizeof *L->wa4);
-  L->fjac = malloc(m * n * sizeof *L->fjac);
-  if (!f->fbuf || !f->dbuf || !f->w || !f->wt || !f->rt || !f->jlast || !f->cache_w ||
-      !f->cache_r || !L->u || !L->diag || !L->qtf || !L->wa1 || !L->wa2 || !L->wa3 ||
-      !L->ipvt || !L->fvec || !L->wa4 || !L->fjac)
+  /* every double array of the fit and of lmder in one block, in this order and size */
+  double **arr[] = {&f->fbuf,    &f->dbuf, &f->w,   &f->wt,  &f->rt,  &f->jlast,
+                    &f->cache_w, &f->cache_r, &L->u, &L->diag, &L->qtf, &L->wa1,
+                    &L->wa2,     &L->wa3,  &L->fvec, &L->wa4, &L->fjac};
+  const size_t len[] = {nmax, nmax * n, n, n, m, m * n, n, m, n, n, n, n, n, n, m, m, m * n};
+  size_t total = 0;
+  for (size_t a = 0; a < sizeof len / sizeof len[0]; a++)
+    total += len[a];
+  f->block = malloc(total * sizeof *f->block);
+  if (!f->block)
     return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory for the calibration");
+  for (size_t a = 0, off = 0; a < sizeof len / sizeof len[0]; off += len[a], a++)
+    *arr[a] = f->block + off;
   for (size_t k = 0, off = 0; k < f->nrec; k++)
     for (size_t i = f->first[k]; i < f->end[k]; i++)
       f->cache_r[off++] = (v0->rec[k].force_model[i] - f->recs[k].force[i]) * f->weight[k];
@@ -705,14 +683,7 @@ static void fit_free(struct fit *f)
   free(f->first);
   free(f->end);
   free(f->weight);
-  free(f->fbuf);
-  free(f->dbuf);
-  free(f->cache_w);
-  free(f->cache_r);
-  free(f->jlast);
-  free(f->w);
-  free(f->wt);
-  free(f->rt);
+  free(f->block);
 }
 
 int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *free_params,
@@ -727,13 +698,8 @@ int hsu_calibrate(const struct hsu_params *start, const struct hsu_calib_free *f
     return sim_err_set(err, SIM_E_INVALID, "/records", "at least one record is needed");
   if (nfree == 0 || !free_params)
     return sim_err_set(err, SIM_E_INVALID, "/free", "at least one free parameter is needed");
-  if (nfree > HSU_CALIB_MAX_FREE)
-    return sim_err_set(err, SIM_E_LIMIT, "/free", "%zu free parameters; at most %d", nfree,
-                       HSU_CALIB_MAX_FREE);
-  if (hsu_params_check(start, err)) {
-    sim_err_prefix(err, "/unit");
+  if (hsu_calib_check_unit(start, nfree, err))
     return -1;
-  }
   struct fit f;
   memset(&f, 0, sizeof f);
   f.cur = *start;
@@ -805,6 +771,5 @@ cleanup:
   hsu_validation_free(&v0);
   hsu_validation_free(&v1);
   fit_free(&f);
-  lm_work_free(&L);
   return rc;
 }

@@ -161,6 +161,10 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
                     const double *pbar, size_t np, const struct sim_control *ctl, int flags,
                     double *force, double *dforce, struct sim_solver_stats *st,
                     struct sim_err *err);
+/* The checks hsu_calibrate and hsu_record_sens share: at most HSU_CALIB_MAX_FREE parameters
+ * (SIM_E_LIMIT, "/free") and a valid unit (hsu_params_check, field under "/unit"). Returns 0
+ * or -1 with err. */
+int hsu_calib_check_unit(const struct hsu_params *p, size_t np, struct sim_err *err);
 
 /* The analysed samples [*first, *end) of a checked record: from the start of cycle
  * settle_cycles to the end of the last whole cycle. Returns 0 or -1 with err. */

@@ -76,9 +76,10 @@ void hsu_motion_eval(struct hsu_motion *m, double t, double *z, double *zd, doub
  * w[0..3]: x, dx/dt 1/(rtol*|y| + atol); masses the pressure's tolerance rtol*|p| + atol_p
  * carried over by dm = m/beta_eff*dp, so that the step control is that of the pressure form.
  * Outside the domain (an accepted step may end there; a root stops the run) the weights fall
- * back on beta_eff = beta, p = 0. atol: m, m/s, Pa, Pa. */
-void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, double rtol,
-                      const double *atol, double *w);
+ * back on beta_eff = beta, p = 0. atol: m, m/s, Pa, Pa. ypr: the pressure form of ym when the
+ * caller has it (hsu_unit_from_mass succeeded), else NULL (recovered here). */
+void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, const double *ypr,
+                      double rtol, const double *atol, double *w);
 
 /* Steady-state metrics of MODEL 1.7 over the analysed window of a series.
  * amp: amplitude A (m) for the cycle metrics; omega: 2 pi f (rad/s); spc: samples per cycle;

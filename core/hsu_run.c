@@ -79,11 +79,15 @@ void hsu_motion_eval(struct hsu_motion *m, double t, double *z, double *zd, doub
 }
 
 /* The error weights of the mass form's first four states (hsu_internal.h). */
-void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, double rtol,
-                      const double *atol, double *w)
+void hsu_mass_weights(const struct hsu_params *p, double z, const double *ym, const double *ypr,
+                      double rtol, const double *atol, double *w)
 {
   double yp[4];
-  int bad = hsu_unit_from_mass(p, z, ym, yp);
+  int bad = 0;
+  if (ypr)
+    memcpy(yp, ypr, sizeof yp);
+  else
+    bad = hsu_unit_from_mass(p, z, ym, yp);
   for (int i = 0; i < 2; i++)
     w[i] = 1.0 / (rtol * fabs(ym[i]) + atol[i]);
   for (int i = 2; i < 4; i++) {
@@ -168,7 +172,7 @@ static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
   if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
     return -1;
   hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
-  hsu_mass_weights(r->p, z, ym, r->rtol, r->atol, w);
+  hsu_mass_weights(r->p, z, ym, NULL, r->rtol, r->atol, w);
   if (r->neq == 5) /* thermal gas temperature, K */
     w[4] = 1.0 / (r->rtol * fabs(ym[4]) + r->atol[4]);
   return 0;

@@ -27,7 +27,10 @@
  * (CVodeSetSensDQMethod) would difference the whole RHS in the direction of s_j with a step
  * of about sqrt(rtol) of the state, i.e. J s_j to only ~1e-3 relative at rtol 1e-6. The
  * staggered corrector evaluates the sensitivity RHS several times at one converged state: J
- * and the explicit derivatives are computed once per state (cached by t and ym).
+ * and the explicit derivatives are computed once per state (cached by t and ym). The rod
+ * motion is hsu_run's, with its one-entry cache (struct hsu_motion, hsu_internal.h), and the
+ * chamber pressures of the last state whose RHS succeeded are reused by the Jacobian, the
+ * sensitivity RHS and the error weights at that state (struct sens_run: pc_*).
  *
  * Tolerances and error control. The sensitivities take part in the local error test
  * (CVodeSetSensErrCon true; HSU_SENS_NO_ERRCON turns it off, for the calibration's steering
@@ -86,21 +89,50 @@ struct sens_run {
   int cache_ok;
   double cache_t, cache_y[4], cache_J[4][4], cache_b[HSU_CALIB_MAX_FREE][4];
   long partial_evals; /* evaluations of the explicit derivatives (cache misses) */
+  /* the chamber pressures (pressure form pc_y) of the last state (rod position pc_z, state
+   * pc_ym) whose RHS succeeded. The inversion p = G^-1(ln(m/V)) of entrained air is the
+   * largest single cost of the calibration (oil_g_inverse with its exp/log: about 40 % of
+   * bench_core_calib's profile), and CVODES asks for one state's pressures several times:
+   * the staggered corrector evaluates the RHS at the converged state, then the sensitivity
+   * RHS and the next step's error weights come at that same state, and the Jacobian at the
+   * predicted state after its RHS. Reused, the pressures are the same numbers, so the results
+   * are the same to the last bit. */
+  int pc_ok;
+  double pc_z, pc_ym[4], pc_y[4];
   void *mem;        /* the session's CVODE memory (the error weights ask it for the time) */
   int why;          /* last domain verdict of a RHS call (enum hsu_domain) */
 };
 
+/* The pressures of the state ym at rod position z when they are those of the last RHS, else
+ * NULL. */
+static const double *cached_pressures(const struct sens_run *r, double z, const double *ym)
+{
+  return r->pc_ok && z == r->pc_z && !memcmp(ym, r->pc_ym, sizeof r->pc_ym) ? r->pc_y : NULL;
+}
+
 static int cv_rhs(sunrealtype t, N_Vector y, N_Vector yd, void *ud)
 {
   struct sens_run *r = ud;
+  const double *ym = N_VGetArrayPointer(y);
   double z, zd;
   hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
+  const double *pc = cached_pressures(r, z, ym);
+  if (pc) { /* the same arithmetic after the inversion (hsu_model_eval_mass_at) */
+    if (hsu_model_eval_mass_at(r->p, z, zd, ym, pc, N_VGetArrayPointer(yd), NULL)) {
+      r->why = HSU_DOM_NONFINITE;
+      return 1;
+    }
+    return 0;
+  }
   int why;
-  if (hsu_model_eval_mass(r->p, z, zd, N_VGetArrayPointer(y), N_VGetArrayPointer(yd), NULL,
-                          NULL, &why)) {
+  r->pc_ok = 0;
+  if (hsu_model_eval_mass(r->p, z, zd, ym, N_VGetArrayPointer(yd), NULL, r->pc_y, &why)) {
     r->why = why;
     return 1;
   }
+  r->pc_ok = 1;
+  r->pc_z = z;
+  memcpy(r->pc_ym, ym, sizeof r->pc_ym);
   return 0;
 }
 
@@ -108,9 +140,12 @@ static int cv_jac(sunrealtype t, N_Vector y, N_Vector fy, SUNMatrix Jm, void *ud
                   N_Vector t2, N_Vector t3)
 {
   struct sens_run *r = ud;
+  const double *ym = N_VGetArrayPointer(y);
   double z, zd, J[4][4];
   hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
-  if (hsu_unit_jac_mass(r->p, z, zd, N_VGetArrayPointer(y), J, NULL, NULL, NULL, NULL, NULL))
+  const double *pc = cached_pressures(r, z, ym);
+  if (pc ? hsu_unit_jac_mass_at(r->p, z, zd, ym, pc, J, NULL)
+         : hsu_unit_jac_mass(r->p, z, zd, ym, J, NULL, NULL, NULL, NULL, NULL))
     return 1;
   for (int i = 0; i < 4; i++)
     for (int j = 0; j < 4; j++)
@@ -193,7 +228,8 @@ static int cv_sens_rhs(int ns, sunrealtype t, N_Vector y, N_Vector ydot, N_Vecto
     double z, zd, dFdy[4];
     hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
     r->cache_ok = 0;
-    if (partials(r, z, zd, 0.0, ym, NULL, r->cache_J, dFdy, r->cache_b, NULL))
+    if (partials(r, z, zd, 0.0, ym, cached_pressures(r, z, ym), r->cache_J, dFdy, r->cache_b,
+                 NULL))
       return 1;
     r->cache_ok = 1;
     r->cache_t = t;
@@ -234,7 +270,9 @@ static int cv_ewt(N_Vector y, N_Vector ewt, void *ud)
   if (CVodeGetCurrentTime(r->mem, &t) != CV_SUCCESS)
     return -1;
   hsu_motion_eval(&r->mo, t, &z, &zd, NULL);
-  hsu_mass_weights(r->p, z, N_VGetArrayPointer(y), r->rtol, r->atol, N_VGetArrayPointer(ewt));
+  const double *ym = N_VGetArrayPointer(y);
+  hsu_mass_weights(r->p, z, ym, cached_pressures(r, z, ym), r->rtol, r->atol,
+                   N_VGetArrayPointer(ewt));
   return 0;
 }
 
@@ -360,6 +398,18 @@ static int sens_step(const struct sens_run *r, struct sim_cv *s, double tout, N_
   return yS ? sim_cv_ok(s, CVodeGetSens(s->mem, &tcur, yS), "CVodeGetSens", err) : 0;
 }
 
+int hsu_calib_check_unit(const struct hsu_params *p, size_t np, struct sim_err *err)
+{
+  if (np > HSU_CALIB_MAX_FREE)
+    return sim_err_set(err, SIM_E_LIMIT, "/free", "%zu free parameters; at most %d", np,
+                       HSU_CALIB_MAX_FREE);
+  if (hsu_params_check(p, err)) {
+    sim_err_prefix(err, "/unit");
+    return -1;
+  }
+  return 0;
+}
+
 int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, const int *param,
                     const double *pbar, size_t np, const struct sim_control *ctl, int flags,
                     double *force, double *dforce, struct sim_solver_stats *st,
@@ -377,13 +427,8 @@ int hsu_record_sens(const struct hsu_params *p, const struct hsu_record *rec, co
   memset(&s, 0, sizeof s);
   if (!p || !rec || !force || (np > 0 && (!param || !dforce)))
     return sim_err_set(err, SIM_E_INTERNAL, NULL, "hsu_record_sens: missing argument");
-  if (np > HSU_CALIB_MAX_FREE)
-    return sim_err_set(err, SIM_E_LIMIT, "/free", "%zu sensitivity parameters; at most %d", np,
-                       HSU_CALIB_MAX_FREE);
-  if (hsu_params_check(p, err)) {
-    sim_err_prefix(err, "/unit");
+  if (hsu_calib_check_unit(p, np, err))
     return -1;
-  }
   /* the mass form with sensitivities is written for the 4-state (polytropic) unit */
   if (hsu_unit_nstate(p) != 4)
     return sim_err_set(err, SIM_E_INVALID, "/unit/gas_model",

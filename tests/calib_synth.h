@@ -2,7 +2,8 @@
  * calib_synth.h - synthetic rig records for the calibration's tests and benchmarks
  * (tests/test_core_calib_sens.c, tests/test_core_calib_coverage_slow.c,
  * bench/bench_core_calib_coverage.c): one random stream, one Gaussian and one record maker, so
- * that the three measure the same data sets.
+ * that the three measure the same data sets; and the calibration problems shared by a test
+ * and a benchmark (also tests/test_core_calib.c and bench/bench_core_calib.c).
  *
  * Record: rod motion z = A sin(2 pi f t) (m), `cycles` periods at `spc` samples a cycle
  * (t_i = i/(f spc), s), 1 settle cycle; force (N) from hsusim's own model (hsu_record_model)
@@ -22,6 +23,8 @@
  * evaluated sqrt(-2 ln u1) cos(2 pi u2) (GCC, left to right), so their data sets are kept.
  * synth_lin (below): the linear least-squares estimate at the truth and its exact standard
  * error, the reference of test_core_calib_coverage_slow's (2) and the benchmark's analysis.
+ * The problems (end of the file): the data, bounds and starts of the coverage and the
+ * identifiability fits, each shared by a test and a benchmark.
  * Header-only (static functions): each program includes it once.
  */
 #ifndef CALIB_SYNTH_H
@@ -229,6 +232,71 @@ static inline void synth_lin_estimate(const struct synth_lin *L, const struct sy
     if (d)
       d[a] = da;
   }
+}
+
+/* ---- the calibration problems the tests and benchmarks share */
+
+/* Three records, their rod amplitudes (m) and frequencies (Hz). */
+static const double synth_amp[3] = {0.04, 0.06, 0.05}, synth_freq[3] = {1.0, 1.5, 2.0};
+
+/* The coverage problem (test_core_calib_coverage_slow (b), bench_core_calib_coverage): the
+ * paper's unit with entrained air 0.003 (synth_cov_truth), four free parameters within these
+ * bounds, the noise-free records of synth_amp/synth_freq over 2 cycles of 100 samples. */
+static const char *const synth_cov_names[4] = {"discharge_coefficient", "bulk_modulus",
+                                               "gas_volume", "gas_precharge_pressure"};
+static const double synth_cov_lo[4] = {0.3, 5e8, 5e-5, 5e5}, synth_cov_hi[4] = {1.0, 3e9, 1e-3,
+                                                                                8e6};
+
+static inline void synth_cov_truth(struct hsu_params *truth)
+{
+  hsu_params_paper_test_unit(truth);
+  truth->entrained_air = 0.003;
+}
+
+/* Data set `seed` (1, 2, ...): the 0.5 % noise on the noise-free records R[3]. */
+static inline void synth_cov_draw(struct synth_rec R[3], int seed)
+{
+  uint64_t rng = (uint64_t)seed * 1000003u;
+  for (int k = 0; k < 3; k++)
+    synth_noise(&R[k], 0.005, &rng);
+}
+
+/* The fit of the drawn data set `seed` from a start 5 % off the truth (up and down in turn
+ * over the parameters and the seeds), with the given weighting (hsu_calib_options); fp[4]
+ * receives the free parameters. Returns hsu_calibrate's result. */
+static inline int synth_cov_fit(const struct hsu_params *truth, const struct synth_rec R[3],
+                                int seed, int weighting, struct hsu_calib_free fp[4],
+                                struct hsu_calib_result *res, struct sim_err *e)
+{
+  struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
+  struct hsu_params start = *truth;
+  for (int j = 0; j < 4; j++) {
+    fp[j] = (struct hsu_calib_free){hsu_param_index(synth_cov_names[j]), synth_cov_lo[j],
+                                    synth_cov_hi[j]};
+    *hsu_param_ref(&start, fp[j].param) *= ((seed + j) % 2) ? 1.05 : 0.95;
+  }
+  struct hsu_calib_options opt = {0};
+  opt.weighting = weighting;
+  return hsu_calibrate(&start, fp, 4, r, 3, &opt, NULL, res, e);
+}
+
+/* The identifiability problem (test_core_calib, bench_core_calib): the paper's unit with
+ * entrained air 0.005 and four changed parameters (the truth), fitted in those four within
+ * these bounds (fp[4]) to records of synth_amp/synth_freq. */
+static const char *const synth_ident_names[4] = {"orifice_area", "gas_precharge_pressure",
+                                                 "gas_volume", "piston_friction"};
+
+static inline void synth_ident_problem(struct hsu_params *truth, struct hsu_calib_free fp[4])
+{
+  hsu_params_paper_test_unit(truth);
+  truth->entrained_air = 0.005; /* a typical oil (MODEL 1.5): physical pressures */
+  truth->orifice_area = 1.8e-6;
+  truth->gas_precharge_pressure = 2.3e6;
+  truth->gas_volume = 2.2e-4;
+  truth->piston_friction = 150.0;
+  const double lo[4] = {3e-7, 5e5, 5e-5, 0.0}, hi[4] = {1e-5, 8e6, 1e-3, 2000.0};
+  for (int j = 0; j < 4; j++)
+    fp[j] = (struct hsu_calib_free){hsu_param_index(synth_ident_names[j]), lo[j], hi[j]};
 }
 
 #endif

@@ -25,6 +25,7 @@
 #include "hsu.h"
 #include "hsu_calib.h"
 
+#include "calib_synth.h"
 #include "check.h"
 
 static const double two_pi = 6.283185307179586476925286766559;
@@ -85,6 +86,7 @@ static int make_record(struct rec *out, const struct hsu_params *p, double A, do
   struct sim_err e;
   if (hsu_record_model(p, &out->r, NULL, out->f, NULL, NULL, &e)) {
     printf("model run failed: %s %s\n", e.field, e.text);
+    failures++; /* counted here: the callers only return */
     return -1;
   }
   double lo = out->f[0], hi = out->f[0];
@@ -110,10 +112,8 @@ static void test_metrics_offset(void)
   struct hsu_params p;
   synthetic_unit(&p);
   struct rec r;
-  if (make_record(&r, &p, 0.04, 1.0, 3, 160, 0.0, 0.0, 0.0, 1)) {
-    failures++;
+  if (make_record(&r, &p, 0.04, 1.0, 3, 160, 0.0, 0.0, 0.0, 1))
     return;
-  }
   /* measured = model + c: model minus measured is -c everywhere */
   const double c = 150.0;
   for (size_t i = 0; i < r.n; i++)
@@ -350,28 +350,17 @@ static void on_progress(void *ud, double fr)
 static void test_identifiability(int flip)
 {
   struct hsu_params truth;
-  synthetic_unit(&truth);
-  truth.orifice_area = 1.8e-6;
-  truth.gas_precharge_pressure = 2.3e6;
-  truth.gas_volume = 2.2e-4;
-  truth.piston_friction = 150.0;
-  const double A[3] = {0.04, 0.06, 0.05}, fr[3] = {1.0, 1.5, 2.0};
+  struct hsu_calib_free fp[4];
+  synth_ident_problem(&truth, fp);
+  const char *const *names = synth_ident_names;
   struct rec recs[3];
   struct hsu_record rr[3];
   const double noise = 0.01; /* 1 % of the force range */
   for (int k = 0; k < 3; k++) {
-    if (make_record(&recs[k], &truth, A[k], fr[k], 3, 150, 0.3 * k, 0.25, noise, 100 + k)) {
-      failures++;
+    if (make_record(&recs[k], &truth, synth_amp[k], synth_freq[k], 3, 150, 0.3 * k, 0.25, noise, 100 + k))
       return;
-    }
     rr[k] = recs[k].r;
   }
-  const char *names[4] = {"orifice_area", "gas_precharge_pressure", "gas_volume",
-                          "piston_friction"};
-  struct hsu_calib_free fp[4] = {{hsu_param_index(names[0]), 3e-7, 1e-5},
-                                 {hsu_param_index(names[1]), 5e5, 8e6},
-                                 {hsu_param_index(names[2]), 5e-5, 1e-3},
-                                 {hsu_param_index(names[3]), 0.0, 2000.0}};
   struct hsu_params start = truth;
   const double off[4] = {1.3, 0.7, 1.3, 0.7}; /* 30 % off, both ways (flip) */
   for (int j = 0; j < 4; j++)
@@ -451,10 +440,8 @@ static void test_degenerate_pair(void)
   struct hsu_params truth;
   synthetic_unit(&truth);
   struct rec r;
-  if (make_record(&r, &truth, 0.05, 1.0, 3, 120, 0.0, 0.0, 0.01, 5)) {
-    failures++;
+  if (make_record(&r, &truth, 0.05, 1.0, 3, 120, 0.0, 0.0, 0.01, 5))
     return;
-  }
   struct hsu_calib_free fp[2] = {{hsu_param_index("orifice_area"), 5e-7, 1e-5},
                                  {hsu_param_index("discharge_coefficient"), 0.2, 1.0}};
   struct hsu_params start = truth;
@@ -484,10 +471,8 @@ static void test_weighting(void)
   synthetic_unit(&truth);
   struct rec r[2];
   if (make_record(&r[0], &truth, 0.02, 0.5, 3, 100, 0.0, 0.1, 0.01, 31) ||
-      make_record(&r[1], &truth, 0.08, 2.0, 3, 100, 0.0, 0.1, 0.01, 32)) {
-    failures++;
+      make_record(&r[1], &truth, 0.08, 2.0, 3, 100, 0.0, 0.1, 0.01, 32))
     return;
-  }
   struct hsu_record rr[2] = {r[0].r, r[1].r};
   struct hsu_calib_free fp = {hsu_param_index("orifice_area"), 5e-7, 1e-5};
   struct hsu_params start = truth;
@@ -518,10 +503,8 @@ static void test_calib_errors(void)
   struct hsu_params p;
   synthetic_unit(&p);
   struct rec r;
-  if (make_record(&r, &p, 0.04, 1.0, 3, 60, 0.0, 0.0, 0.0, 9)) {
-    failures++;
+  if (make_record(&r, &p, 0.04, 1.0, 3, 60, 0.0, 0.0, 0.0, 9))
     return;
-  }
   struct hsu_calib_result res;
   struct sim_err e;
   struct hsu_calib_free bad = {hsu_param_index("orifice_area"), 3e-6, 1e-5}; /* start outside */

@@ -85,23 +85,19 @@
 #define RATIO_LO 0.65
 #define RATIO_HI 1.45
 
-static const char *const names4[4] = {"discharge_coefficient", "bulk_modulus", "gas_volume",
-                                      "gas_precharge_pressure"};
+static const char *const *const names4 = synth_cov_names;
 
 int main(void)
 {
-  const double A[3] = {0.04, 0.06, 0.05}, fr[3] = {1.0, 1.5, 2.0};
-  const double lo[4] = {0.3, 5e8, 5e-5, 5e5}, hi[4] = {1.0, 3e9, 1e-3, 8e6};
   int inside2 = 0, total = 0, within3 = 0, sets = 0;
   double zsum2 = 0;
   static struct synth_rec R[3];
   struct hsu_params truth;
-  hsu_params_paper_test_unit(&truth);
-  truth.entrained_air = 0.003;
+  synth_cov_truth(&truth);
   /* the noise-free records of the truth, once for all seeds (calib_synth.h) */
   for (int k = 0; k < 3; k++) {
     struct sim_err e;
-    CHECK(synth_clean(&R[k], &truth, A[k], fr[k], 2, 100, 1e-8, &e) == 0, "%s", e.text);
+    CHECK(synth_clean(&R[k], &truth, synth_amp[k], synth_freq[k], 2, 100, 1e-8, &e) == 0, "%s", e.text);
   }
   /* the linear reference (header, (2)): sensitivities at the truth, rtol 1e-8, error control */
   static struct synth_lin L;
@@ -114,21 +110,12 @@ int main(void)
   }
   double zlin2[4] = {0}, zfit2[4] = {0}, devmax = 0, ratio_lo = INFINITY, ratio_hi = 0;
   for (int seed = 1; seed <= 20; seed++) {
-    uint64_t rng = (uint64_t)seed * 1000003u;
-    for (int k = 0; k < 3; k++)
-      synth_noise(&R[k], 0.005, &rng);
-    struct hsu_record r[3] = {R[0].r, R[1].r, R[2].r};
+    synth_cov_draw(R, seed);
     struct hsu_calib_free fp[4];
-    struct hsu_params start = truth;
-    for (int j = 0; j < 4; j++) {
-      fp[j] = (struct hsu_calib_free){hsu_param_index(names4[j]), lo[j], hi[j]};
-      *hsu_param_ref(&start, fp[j].param) *= ((seed + j) % 2) ? 1.05 : 0.95;
-    }
     struct hsu_calib_result res;
     struct sim_err e;
-    struct hsu_calib_options opt = {0};
-    opt.weighting = HSU_CALIB_WEIGHT_RANGE; /* the noise model of the data (header) */
-    if (hsu_calibrate(&start, fp, 4, r, 3, &opt, NULL, &res, &e)) {
+    /* weighted by range: the noise model of the data (header) */
+    if (synth_cov_fit(&truth, R, seed, HSU_CALIB_WEIGHT_RANGE, fp, &res, &e)) {
       CHECK(0, "seed %d: %s", seed, e.text);
       continue;
     }
