@@ -3,7 +3,8 @@
  * stopping rule (core/hsu_calib.c), issue 12 item 4.
  *
  * Independent references:
- *  (c) the sensitivities dF(t_i)/dp_j (under error control) of nine representative
+ *  (c) the sensitivities dF(t_i)/dp_j (under error control, limit 3 %; and without, the
+ *      calibration's steering mode, limit 25 % on six of them) of nine representative
  *      parameters (all 28 calibratable fields with -DSENS_ALL) against central differences of
  *      solutions integrated at rtol 1e-10 (absolute tolerances following it, 1e-4 of the
  *      defaults), over the analysed samples of a record with entrained air; and the
@@ -123,6 +124,27 @@ static double rms_scaled(const double *x, size_t first, size_t end, double v0)
   return sqrt(s / (double)(end - first));
 }
 
+/* The steering Jacobians' mode (HSU_SENS_NO_ERRCON: the sensitivities out of CVODES's error
+ * test, BDF order <= 2, the state's steps; every iteration's Jacobian of the calibration but
+ * the answer's, hsu_calib.c) against the same reference. Measured on (c)'s record at rtol 1e-6
+ * (commit of this bound): discharge_coefficient 6.5 %, gas_precharge_pressure 7.7 %, gravity
+ * 7.8 %, lower_chamber_volume 10 %, bulk_modulus 17.7 %, entrained_air 21.3 %; the three
+ * fields that set the floating piston's ringing frequency 131-134 % (upper_chamber_volume,
+ * floating_piston_mass, floating_piston_area: the ringing term of the file header of
+ * core/hsu_sens.c; not bounded, the steering tolerates it and the answer's Jacobian is under
+ * error control). Limit 25 % on the others, 1.17 times the worst; it fails when the mode is
+ * broken (mutation tried: BDF order <= 5 without error control, as the error-controlled runs:
+ * bulk_modulus 280 %, entrained_air 239 %, the three ringing fields 1700-2200 %). */
+#define LIMIT_NO_ERRCON 0.25
+static void sens_compare(const struct hsu_params *pp, const struct hsu_record *rec,
+                         const int *par, int np, double (*cd)[1000], size_t first, size_t end,
+                         double frms, int flags, double LIMIT);
+static int steering_bounded(const char *name)
+{
+  return strcmp(name, "upper_chamber_volume") && strcmp(name, "floating_piston_mass") &&
+         strcmp(name, "floating_piston_area");
+}
+
 static void sens_check(int valved)
 {
   struct hsu_params p;
@@ -144,7 +166,7 @@ static void sens_check(int valved)
   if (np == 0)
     return;
 #endif
-  static double F[1000], F0[1000], dF[HSU_CALIB_MAX_FREE * 1000];
+  static double F[1000], F0[1000];
   struct sim_control c = {0};
   c.rtol = 1e-6; /* atol_scale 0: the absolute tolerances follow rtol (MODEL 5) */
   struct sim_err e;
@@ -180,15 +202,36 @@ static void sens_check(int valved)
    * 100 % change moves the force by less than 1e-4 of itself is far below any rig's noise
    * (0.5 % in test (b)). Limit: 3 %, about twice the worst measured (upper_chamber_volume,
    * 1.3 %; a volume adds oil mass and its pressure removes it again, terms that cancel to
-   * 1e-3). The sensitivities are under error control (the calibration's answer uses that;
-   * its steering Jacobians do not, and are not checked here: hsu_calib.c). */
-  const double LIMIT = 0.03;
+   * 1e-3). The sensitivities are under error control (the calibration's answer uses that),
+   * and then without (its steering Jacobians, hsu_calib.c: LIMIT_NO_ERRCON above; with
+   * -DSENS_ALL measured, not bounded). */
+  for (int mode = 0; mode < 2; mode++) { /* under error control; without (LIMIT_NO_ERRCON) */
+    const int flags = mode ? HSU_SENS_NO_ERRCON : 0;
+    const double LIMIT = mode ? LIMIT_NO_ERRCON : 0.03;
+    sens_compare(&p, &R.r, par, np, cd, first, end, frms, flags, LIMIT);
+  }
+}
+
+/* (c)'s comparison of one mode (hsu_record_sens flags) against the reference cd of the np
+ * parameters par over the analysed samples [first, end). */
+static void sens_compare(const struct hsu_params *pp, const struct hsu_record *rec,
+                         const int *par, int np, double (*cd)[1000], size_t first, size_t end,
+                         double frms, int flags, double LIMIT)
+{
+  static double F[1000], dF[HSU_CALIB_MAX_FREE * 1000];
+  struct sim_control c = {0};
+  c.rtol = 1e-6; /* as sens_check's */
+  struct sim_err e;
+  struct hsu_params p = *pp;
+  size_t n = rec->n;
+  int mode = flags & HSU_SENS_NO_ERRCON;
   for (int g0 = 0; g0 < np; g0 += HSU_CALIB_MAX_FREE) {
     int ng = np - g0 < HSU_CALIB_MAX_FREE ? np - g0 : HSU_CALIB_MAX_FREE;
     struct sim_solver_stats st;
-    CHECK(hsu_record_sens(&p, &R.r, par + g0, NULL, (size_t)ng, &c, 0, F, dF, &st, &e) == 0,
+    CHECK(hsu_record_sens(&p, rec, par + g0, NULL, (size_t)ng, &c, flags, F, dF, &st, &e) == 0,
           "%s", e.text);
-    printf("%d sensitivities: %ld steps\n", ng, st.steps);
+    printf("%d sensitivities%s: %ld steps\n", ng, mode ? " without error control" : "",
+           st.steps);
     for (int jj = 0; jj < ng; jj++) {
       int j = g0 + jj;
       const char *name = hsu_param_name(par[j]);
@@ -202,7 +245,9 @@ static void sens_check(int valved)
       double ref = fmax(cref, 1e-4 * frms);
       double rel = sqrt(e2 / m) / ref;
       printf("  %-40s rms |dF/dp|*p %9.4g N, rms error %.3g of %.4g N\n", name, cref, rel, ref);
-      CHECK(rel < LIMIT, "%s: rms relative error %.3g", name, rel);
+      if (!mode || (!SENS_ALL_ON && steering_bounded(name)))
+        CHECK(rel < LIMIT, "%s%s: rms relative error %.3g", name,
+              mode ? " without error control" : "", rel);
     }
   }
 }
