@@ -39,6 +39,7 @@
  * callbacks are refused and the sender is not started.
  */
 #include "srv_callback.h"
+#include "thread_stop.h"
 
 #include <curl/curl.h>
 #include <stdlib.h>
@@ -425,11 +426,7 @@ void srv_callback_stop(struct srv *s)
   if (!cb)
     return;
   atomic_store(&cb->stopping, 1);
-  pthread_mutex_lock(&cb->lock);
-  cb->stop = 1;
-  pthread_cond_signal(&cb->cond);
-  pthread_mutex_unlock(&cb->lock);
-  pthread_join(cb->thread, NULL);
+  thread_stop(&cb->lock, &cb->cond, &cb->stop, cb->thread);
   pthread_cond_destroy(&cb->cond);
   pthread_mutex_destroy(&cb->lock);
   free(cb);

@@ -34,6 +34,7 @@
  * checkpoint every second.
  */
 #include "srv.h"
+#include "thread_stop.h"
 
 #include <errno.h>
 #include <stdlib.h>
@@ -1590,13 +1591,8 @@ void srv_pool_free(struct srv *s)
     return;
   if (p->started || p->lthread_started)
     srv_pool_stop(s, 0);
-  if (p->wthread_started) {
-    pthread_mutex_lock(&p->wlock);
-    p->wstop = 1;
-    pthread_cond_signal(&p->wcond);
-    pthread_mutex_unlock(&p->wlock);
-    pthread_join(p->wthread, NULL);
-  }
+  if (p->wthread_started)
+    thread_stop(&p->wlock, &p->wcond, &p->wstop, p->wthread);
   wait_release_all(p);
   pthread_mutex_destroy(&p->lock);
   pthread_cond_destroy(&p->cond);

@@ -1136,7 +1136,6 @@ static int sq_result_meta(struct store *base, const char *id, struct store_resul
 static int sq_job_inputs(struct store *base, const char *id, char **process, char **inputs,
                          struct sim_err *err)
 {
-  *process = *inputs = NULL;
   struct conn *c;
   sqlite3_stmt *s = rbegin(base->be, &c, Q_INPUTS_GET, id, err);
   int rc = row1(s, c ? c->db : NULL, "get inputs", err);
@@ -1147,17 +1146,11 @@ static int sq_job_inputs(struct store *base, const char *id, char **process, cha
       rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   rend(base->be, c, s);
-  if (rc != STORE_OK) {
-    free(*process);
-    free(*inputs);
-    *process = *inputs = NULL;
-  }
-  return rc;
+  return rc; /* store_dispatch.c frees both on failure */
 }
 
 static int sq_counts(struct store *base, int64_t counts[STORE_NSTATUS])
 {
-  memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   struct conn *c;
   sqlite3_stmt *s = rbegin(base->be, &c, Q_COUNTS, NULL, NULL);
   int r = SQLITE_ERROR;

@@ -13,6 +13,7 @@
 #include <string.h>
 
 #include "store_impl.h"
+#include "thread_stop.h"
 
 int store_is_uri(const char *db)
 {
@@ -100,13 +101,8 @@ void store_close(struct store *st)
 {
   if (!st)
     return;
-  if (st->qthread_started) {
-    pthread_mutex_lock(&st->qlock);
-    st->qstop = 1;
-    pthread_cond_broadcast(&st->qcond);
-    pthread_mutex_unlock(&st->qlock);
-    pthread_join(st->qthread, NULL);
-  }
+  if (st->qthread_started)
+    thread_stop(&st->qlock, &st->qcond, &st->qstop, st->qthread);
   pthread_mutex_destroy(&st->qlock);
   pthread_cond_destroy(&st->qcond);
   st->ops->close(st);
@@ -312,11 +308,19 @@ int store_result_meta(struct store *st, const char *id, struct store_result *out
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
                      struct sim_err *err)
 {
-  return st->ops->job_inputs(st, id, process, inputs, err);
+  *process = *inputs = NULL;
+  int rc = st->ops->job_inputs(st, id, process, inputs, err);
+  if (rc != STORE_OK) { /* whatever the backend had read of them */
+    free(*process);
+    free(*inputs);
+    *process = *inputs = NULL;
+  }
+  return rc;
 }
 
 int store_counts(struct store *st, int64_t counts[STORE_NSTATUS])
 {
+  memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   return st->ops->counts(st, counts);
 }
 

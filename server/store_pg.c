@@ -79,36 +79,16 @@ static int is_word(char c)
   return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
 }
 
-/* A growing string. */
-struct sbuf {
-  char *p;
-  size_t n, cap;
-  int oom;
-};
-
-static void sb_add(struct sbuf *b, const char *s, size_t n)
-{
-  if (b->oom || n == 0)
-    return;
-  if (b->n + n + 1 > b->cap) {
-    size_t cap = (b->n + n + 1) * 2;
-    char *p = realloc(b->p, cap);
-    if (!p) {
-      b->oom = 1;
-      return;
-    }
-    b->p = p;
-    b->cap = cap;
-  }
-  memcpy(b->p + b->n, s, n);
-  b->n += n;
-  b->p[b->n] = 0;
-}
-
 /* The migration text sql in PostgreSQL's dialect (malloc'd), or NULL with err filled. */
 static char *pg_translate(const char *name, const char *sql, struct sim_err *err)
 {
-  struct sbuf b = {0};
+  char *out = NULL;
+  size_t out_len = 0;
+  FILE *b = open_memstream(&out, &out_len); /* the translation, growing */
+  if (!b) {
+    sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory translating %s", name);
+    return NULL;
+  }
   const char *p = sql;
   while (*p) {
     if (!strncmp(p, "CREATE TRIGGER ", 15)) {
@@ -122,21 +102,20 @@ static char *pg_translate(const char *name, const char *sql, struct sim_err *err
             !strncmp(pg_triggers[i].name, nm, (size_t)(ne - nm)))
           rep = pg_triggers[i].pg;
       if (!end || !rep) {
-        free(b.p);
+        fclose(b);
+        free(out);
         sim_err_set(err, SIM_E_INTERNAL, NULL,
                     "migration %s: trigger %.*s has no PostgreSQL form (store_pg.c pg_triggers)",
                     name, (int)(ne - nm), nm);
         return NULL;
       }
-      sb_add(&b, rep, strlen(rep));
+      fputs(rep, b);
       p = end + 5;
       continue;
     }
     if (!strncmp(p, "PRAGMA user_version=", 20)) { /* appended by schema/embed_sql.cmake */
       long v = strtol(p + 20, NULL, 10);
-      char u[80];
-      int n = snprintf(u, sizeof u, "UPDATE hsusim_schema SET version = %ld;", v);
-      sb_add(&b, u, (size_t)n);
+      fprintf(b, "UPDATE hsusim_schema SET version = %ld;", v);
       const char *semi = strchr(p, ';');
       p = semi ? semi + 1 : p + strlen(p);
       continue;
@@ -146,7 +125,7 @@ static char *pg_translate(const char *name, const char *sql, struct sim_err *err
       for (size_t i = 0; i < sizeof pg_words / sizeof pg_words[0]; i++) {
         size_t n = strlen(pg_words[i].sqlite);
         if (!strncmp(p, pg_words[i].sqlite, n) && !is_word(p[n])) {
-          sb_add(&b, pg_words[i].pg, strlen(pg_words[i].pg));
+          fputs(pg_words[i].pg, b);
           p += n;
           matched = 1;
           break;
@@ -154,14 +133,16 @@ static char *pg_translate(const char *name, const char *sql, struct sim_err *err
       }
     }
     if (!matched)
-      sb_add(&b, p++, 1);
+      fputc(*p++, b);
   }
-  if (b.oom || !b.p) {
-    free(b.p);
+  int bad = ferror(b);
+  bad |= fclose(b) != 0; /* closed either way: out is complete (or NULL) only now */
+  if (bad || !out) {
+    free(out);
     sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory translating %s", name);
     return NULL;
   }
-  return b.p;
+  return out;
 }
 
 /* ---- statements (prepared once per connection, as q<N>) */
@@ -1050,25 +1031,43 @@ static int insert_landed(struct pg *pg, const struct store_insert *in)
   return same;
 }
 
+/* A durable connection in a transaction just begun, or NULL with err filled. */
+static struct pgc *tx_begin(struct pg *pg, struct sim_err *err)
+{
+  struct pgc *c = conn_get(pg, 1, err);
+  if (c && cmd(c, "BEGIN", err) != 0) {
+    conn_put(pg, c, 1);
+    return NULL;
+  }
+  return c;
+}
+
+/* Ends tx_begin's transaction: COMMIT when ok, else ROLLBACK (when the connection still holds
+ * the transaction); c goes back to its pool. 1 committed, 0 not. */
+static int tx_end(struct pg *pg, struct pgc *c, int ok, struct sim_err *err)
+{
+  ok = ok && cmd(c, "COMMIT", err) == 0;
+  if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
+    cmd(c, "ROLLBACK", NULL);
+  conn_put(pg, c, 1);
+  return ok;
+}
+
 /* One transaction of inserts (n of them from in, linked by next): 0 committed, -1 rolled back. */
 static int pg_insert_batch(struct store *base, struct store_insert *in, int n,
                            struct sim_err *err)
 {
   struct pg *pg = base->be;
-  struct pgc *c = conn_get(pg, 1, err);
-  if (!c)
-    return STORE_ERR;
   const struct store_insert *first = in;
-  int ok = cmd(c, "BEGIN", err) == 0;
+  struct pgc *c = tx_begin(pg, err);
+  int ok = c != NULL;
   for (int k = 0; ok && in && k < n; k++, in = in->next) {
     ok = insert_one(c, in, err) == 0;
   }
   /* one notification per transaction, delivered at the commit */
   ok = ok && cmd(c, "SELECT pg_notify('hsusim_jobs', '')", err) == 0;
-  ok = ok && cmd(c, "COMMIT", err) == 0;
-  if (!ok && PQstatus(c->c) == CONNECTION_OK && PQtransactionStatus(c->c) != PQTRANS_IDLE)
-    cmd(c, "ROLLBACK", NULL);
-  conn_put(pg, c, 1);
+  if (c)
+    ok = tx_end(pg, c, ok, err);
   if (!ok && n == 1 && insert_landed(pg, first)) {
     memset(err, 0, sizeof *err);
     return STORE_OK; /* committed by an earlier try whose reply was lost */
@@ -1244,32 +1243,46 @@ static int pg_job_progress(struct store *base, int64_t seq, int64_t token, int p
 static int64_t exec_count(struct pg *pg, int durable, int q, const struct prm *p, int col,
                           int64_t *second, struct sim_err *err);
 
+/* W_SUCCEED's (o->gz set) or W_FAIL's parameters for outcome o. */
+static void outcome_prm(struct prm *p, const struct store_outcome *o)
+{
+  p_i(p, o->seq);
+  p_i(p, o->now);
+  if (o->gz) {
+    p_b(p, o->gz, o->gz_len);
+    p_i(p, (int64_t)o->raw_len);
+    p_s(p, o->etag);
+  } else {
+    p_s(p, o->problem);
+    p_s(p, o->message);
+  }
+  p_i(p, o->token);
+}
+
+/* One outcome in its own (autocommit, durable) statement. */
+static int outcome_one(struct store *base, const struct store_outcome *o, struct sim_err *err)
+{
+  struct prm p = {0};
+  outcome_prm(&p, o);
+  int64_t n = exec_count(base->be, 1, o->gz ? W_SUCCEED : W_FAIL, &p, 0, NULL, err);
+  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+}
+
 static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const void *gz,
                           size_t gz_len, size_t raw_len, const char *etag, int64_t now,
                           struct sim_err *err)
 {
-  struct prm p = {0};
-  p_i(&p, seq);
-  p_i(&p, now);
-  p_b(&p, gz, gz_len);
-  p_i(&p, (int64_t)raw_len);
-  p_s(&p, etag);
-  p_i(&p, token);
-  int64_t n = exec_count(base->be, 1, W_SUCCEED, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+  const struct store_outcome o = {.seq = seq, .token = token, .now = now, .gz = gz,
+                                  .gz_len = gz_len, .raw_len = raw_len, .etag = etag};
+  return outcome_one(base, &o, err);
 }
 
 static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
                        const char *message, int64_t now, struct sim_err *err)
 {
-  struct prm p = {0};
-  p_i(&p, seq);
-  p_i(&p, now);
-  p_s(&p, problem);
-  p_s(&p, message);
-  p_i(&p, token);
-  int64_t n = exec_count(base->be, 1, W_FAIL, &p, 0, NULL, err);
-  return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
+  const struct store_outcome o = {.seq = seq, .token = token, .now = now, .problem = problem,
+                                  .message = message};
+  return outcome_one(base, &o, err);
 }
 
 /* n outcomes in one transaction: one durable commit (the cost a job's outcome is made of on a
@@ -1278,34 +1291,19 @@ static int pg_job_outcomes(struct store *base, struct store_outcome *o, int n,
                            struct sim_err *err)
 {
   struct pg *pg = base->be;
-  struct pgc *c = conn_get(pg, 1, err);
-  if (!c)
-    return STORE_ERR;
-  int ok = cmd(c, "BEGIN", err) == 0;
+  struct pgc *c = tx_begin(pg, err);
+  int ok = c != NULL;
   for (int i = 0; ok && i < n; i++) {
     struct prm p = {0};
-    p_i(&p, o[i].seq);
-    p_i(&p, o[i].now);
-    if (o[i].gz) {
-      p_b(&p, o[i].gz, o[i].gz_len);
-      p_i(&p, (int64_t)o[i].raw_len);
-      p_s(&p, o[i].etag);
-    } else {
-      p_s(&p, o[i].problem);
-      p_s(&p, o[i].message);
-    }
-    p_i(&p, o[i].token);
+    outcome_prm(&p, &o[i]);
     PGresult *r = run(c, o[i].gz ? W_SUCCEED : W_FAIL, &p, err);
     ok = r && PQntuples(r) == 1;
     if (ok)
       o[i].rc = col_i(r, 0, 0) > 0 ? STORE_OK : STORE_REFUSED;
     PQclear(r);
   }
-  if (ok)
-    ok = cmd(c, "COMMIT", err) == 0;
-  else
-    cmd(c, "ROLLBACK", NULL);
-  conn_put(pg, c, 1);
+  if (c)
+    ok = tx_end(pg, c, ok, err);
   if (!ok)
     for (int i = 0; i < n; i++)
       o[i].rc = STORE_ERR;
@@ -1410,7 +1408,6 @@ static int pg_result_meta(struct store *base, const char *id, struct store_resul
 static int pg_job_inputs(struct store *base, const char *id, char **process, char **inputs,
                          struct sim_err *err)
 {
-  *process = *inputs = NULL;
   PGresult *r;
   int rc = read_id(base->be, Q_INPUTS_GET, id, &r, err);
   if (rc == STORE_OK) {
@@ -1420,17 +1417,11 @@ static int pg_job_inputs(struct store *base, const char *id, char **process, cha
       rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
   }
   PQclear(r);
-  if (rc != STORE_OK) {
-    free(*process);
-    free(*inputs);
-    *process = *inputs = NULL;
-  }
-  return rc;
+  return rc; /* store_dispatch.c frees both on failure */
 }
 
 static int pg_counts(struct store *base, int64_t counts[STORE_NSTATUS])
 {
-  memset(counts, 0, sizeof(int64_t) * STORE_NSTATUS);
   PGresult *r = read_q(base->be, Q_COUNTS, NULL, NULL);
   if (!r)
     return STORE_ERR;
