@@ -387,146 +387,167 @@ static void test_idempotent(void)
 
 /* ---- bad input */
 
-static const char sine_ok[] = "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
-                              "\"frequency\": 1}";
+#define SINE_OK "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1}"
+
+/* Inputs that resolution refuses: the process, the inputs, the error's pointer and a part of
+ * its message (NULL: any message). */
+static const struct {
+  const char *process, *inputs, *pointer, *sub;
+} bad_inputs[] = {
+    /* unknown field, misspelt with a suggestion */
+    {"hsu-sine",
+     "{\"unit\": {\"preset\": \"paper-test-unit\", \"orfice_area\": 1e-6}, " SINE_OK "}",
+     "/inputs/unit/orfice_area", "did you mean \"orifice_area\""},
+    {"hsu-sine", "{" SINE_OK ", \"sample_per_cycle\": 100}", "/inputs/sample_per_cycle",
+     "unknown field"},
+    /* wrong type */
+    {"hsu-sine", "{" SINE_OK ", \"series\": \"yes\"}", "/inputs/series", "true or false"},
+    {"hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": \"big\", \"frequency\": 1}}",
+     "/inputs/excitation/amplitude", "must be a number"},
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1, \"cycles\": "
+     "2.5}}",
+     "/inputs/excitation/cycles", "integer"},
+    {"hsu-sine",
+     "{\"unit\": 3, \"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1}}",
+     "/inputs/unit", "must be an object"},
+    /* out of range, with the limit */
+    {"hsu-sine",
+     "{\"unit\": {\"preset\": \"paper-test-unit\", \"piston_area\": -1e-3}, " SINE_OK "}",
+     "/inputs/unit/piston_area", "(0, 1] m^2"},
+    {"hsu-sine",
+     "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": 1e308}, " SINE_OK "}",
+     "/inputs/unit/bulk_modulus", "1e+12"},
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1e308}}",
+     "/inputs/excitation/frequency", "out of range"},
+    {"hsu-sine",
+     "{\"unit\": {\"preset\": \"paper-test-unit\", \"entrained_air\": 0.5}, " SINE_OK "}",
+     "/inputs/unit/entrained_air", "[0, 0.5)"},
+    /* geometry consistency */
+    {"hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", \"rod_area\": 2e-3}, " SINE_OK "}",
+     "/inputs/unit/rod_area", "piston_area"},
+    /* required, enum, variant type */
+    {"hsu-sine", "{}", "/inputs/excitation", "required"},
+    {"hsu-sine", "{\"excitation\": {\"amplitude\": 0.06, \"frequency\": 1}}",
+     "/inputs/excitation/type", "required"},
+    {"hsu-sine", "{\"excitation\": {\"type\": \"square\"}}", "/inputs/excitation/type",
+     "\"sine\", \"samples\""},
+    {"hsu-sine",
+     "{\"unit\": {\"orifice_area\": 1e-6}, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
+     "0.06, \"frequency\": 1}}",
+     "/inputs/unit/bulk_modulus", "required"},
+    {"hsu-sine",
+     "{\"unit\": {\"preset\": \"paper-unit\"}, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
+     "0.06, \"frequency\": 1}}",
+     "/inputs/unit/preset", "paper-test-unit"},
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"contact\": \"sticky\"}, \"road\": {\"type\": "
+     "\"flat\"}}",
+     "/inputs/vehicle/contact", "\"bilateral\", \"unilateral\""},
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1, \"cycles\": 2, "
+     "\"settle_cycles\": 2}}",
+     "/inputs/excitation/settle_cycles", "below cycles"},
+    /* parameter sets: none in the CLI; a lookup in the server */
+    {"hsu-sine", "{\"unit\": {\"parameter_set\": \"abc\"}, " SINE_OK "}",
+     "/inputs/unit/parameter_set", "abc"},
+    {"hsu-sine",
+     "{\"unit\": {\"parameter_set\": \"abc\", \"preset\": \"paper-test-unit\"}, " SINE_OK "}",
+     "/inputs/unit/parameter_set", "not both"},
+    /* samples record */
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.1, 0.3], \"z\": [0, 0.01, 0, 0]}}",
+     "/inputs/excitation/t/2", "strictly increasing"},
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.2, 0.3], \"z\": [0, 0.01, 0]}}",
+     "/inputs/excitation/z", NULL},
+    /* sample limit */
+    {"hsu-sine",
+     "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, \"frequency\": 1, \"cycles\": "
+     "10000}, \"samples_per_cycle\": 1000}",
+     "/inputs/samples_per_cycle", "limit of 1000000"},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 3000}", "/inputs/duration",
+     "limit of 2000000"},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 300, \"series\": true}",
+     "/inputs/duration", "limit of 200000"},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"output_rate\": 100}", "/inputs/output_rate",
+     "(200, 100000] Hz"},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"analysis_start\": 10}", "/inputs/analysis_start",
+     "below duration"},
+    /* vehicle */
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": [1e5, 1e5, 1e5, 1e5, "
+     "1e5]}}, \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/suspension/stiffness", "6 stations"},
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"body_mass\": -5}, \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/body_mass", "out of range"},
+    /* an object given without a base is given in full: the missing fields are named */
+    {"ride", "{\"vehicle\": {\"body_mass\": 5000}, \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/station_positions", "required"},
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"station_positions\": [1, 2, 0, -1, -2, -3]}, "
+     "\"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/station_positions/1", "decreasing"},
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"hsu\", \"unit\": "
+     "{\"preset\": \"bmp1-station-unit\", \"gas_volume\": -1}}}, \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/suspension/unit/gas_volume", "out of range"},
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"torsion_bar\", "
+     "\"stiffnes\": 1e5}}, \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicle/suspension/stiffnes", "did you mean \"stiffness\""},
+    /* roads */
+    {"ride",
+     "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 1, 2], \"z\": [0, 0, 0, 0], \"speed\": 5}}",
+     "/inputs/road/x/2", "strictly increasing"},
+    {"ride", "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 2], \"z\": [0, 0], \"speed\": 5}}",
+     "/inputs/road/z", "x has 3"},
+    {"ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"gd0\": 1e-4, \"speed\": 5}}",
+     "/inputs/road/gd0", "not both"},
+    {"ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"Z\", \"speed\": 5}}",
+     "/inputs/road/class", "\"A\""},
+    {"ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, \"frequency\": 1}}",
+     "/inputs/road/speed", "in_phase"},
+    {"ride",
+     "{\"road\": {\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": 5, \"speed\": 0}}",
+     "/inputs/road/speed", "out of range"},
+    /* processes */
+    {"ride-compare",
+     "{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, {\"name\": \"a\", \"preset\": "
+     "\"bmp1\"}], \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicles/1/name", "unique"},
+    {"ride-compare", "{\"vehicles\": [{\"preset\": \"bmp1\"}], \"road\": {\"type\": \"flat\"}}",
+     "/inputs/vehicles/0/name", "required"},
+    {"ride-frequency-response", "{}", "/inputs/speed", "in_phase"},
+    {"ride-frequency-response", "{\"speed\": 5, \"frequencies\": []}", "/inputs/frequencies",
+     "1 to 1000"},
+    {"hsu-fit",
+     "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}, \"unit\": {\"preset\": "
+     "\"paper-test-unit\"}}",
+     "/inputs/unit", "either data"},
+    {"hsu-fit", "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}}", "/inputs/data/z",
+     "degree-4"},
+    {"hsu-fit", "{}", "/inputs/excitation", "required"},
+    {"hsu-sweep", "{\"amplitudes\": [0.05, -0.01]}", "/inputs/amplitudes/1", "out of range"},
+    {"nope", "{}", "/process", "unknown process"},
+    /* solver */
+    {"hsu-sine", "{" SINE_OK ", \"solver\": {\"rtol\": 1}}", "/inputs/solver/rtol", "0.1"},
+    {"hsu-sine", "{" SINE_OK ", \"solver\": {\"rtol\": 1e-15}}", "/inputs/solver/rtol", "1e-14"},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol_scale\": 0}}",
+     "/inputs/solver/atol_scale", NULL},
+    {"ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol\": 1e-9}}",
+     "/inputs/solver/atol", "unknown field"},
+    {"ride-frequency-response", "{\"in_phase\": true, \"accuracy_check\": 1}",
+     "/inputs/accuracy_check", "true or false"},
+};
 
 static void test_errors(void)
 {
-  char buf[1000];
-  /* unknown field, misspelt with a suggestion */
-  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"orfice_area\": 1e-6}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/orfice_area", "did you mean \"orifice_area\"");
-  snprintf(buf, sizeof buf, "{%s, \"sample_per_cycle\": 100}", sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/sample_per_cycle", "unknown field");
-  /* wrong type */
-  snprintf(buf, sizeof buf, "{%s, \"series\": \"yes\"}", sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/series", "true or false");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": \"big\", "
-                           "\"frequency\": 1}}",
-               "/inputs/excitation/amplitude", "must be a number");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
-                           "\"frequency\": 1, \"cycles\": 2.5}}",
-               "/inputs/excitation/cycles", "integer");
-  expect_error("hsu-sine", "{\"unit\": 3, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
-                           "0.06, \"frequency\": 1}}",
-               "/inputs/unit", "must be an object");
-  /* out of range, with the limit */
-  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"piston_area\": -1e-3}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/piston_area", "(0, 1] m^2");
-  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": 1e308}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/bulk_modulus", "1e+12");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
-                           "\"frequency\": 1e308}}",
-               "/inputs/excitation/frequency", "out of range");
-  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"entrained_air\": 0.5}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/entrained_air", "[0, 0.5)");
-  /* geometry consistency */
-  snprintf(buf, sizeof buf, "{\"unit\": {\"preset\": \"paper-test-unit\", \"rod_area\": 2e-3}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/rod_area", "piston_area");
-  /* required, enum, variant type */
-  expect_error("hsu-sine", "{}", "/inputs/excitation", "required");
-  expect_error("hsu-sine", "{\"excitation\": {\"amplitude\": 0.06, \"frequency\": 1}}",
-               "/inputs/excitation/type", "required");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"square\"}}",
-               "/inputs/excitation/type", "\"sine\", \"samples\"");
-  expect_error("hsu-sine", "{\"unit\": {\"orifice_area\": 1e-6}, \"excitation\": {\"type\": "
-                           "\"sine\", \"amplitude\": 0.06, \"frequency\": 1}}",
-               "/inputs/unit/bulk_modulus", "required");
-  expect_error("hsu-sine", "{\"unit\": {\"preset\": \"paper-unit\"}, \"excitation\": {\"type\": "
-                           "\"sine\", \"amplitude\": 0.06, \"frequency\": 1}}",
-               "/inputs/unit/preset", "paper-test-unit");
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"contact\": \"sticky\"}, \"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/contact", "\"bilateral\", \"unilateral\"");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
-                           "\"frequency\": 1, \"cycles\": 2, \"settle_cycles\": 2}}",
-               "/inputs/excitation/settle_cycles", "below cycles");
-  /* parameter sets: none in the CLI; a lookup in the server */
-  snprintf(buf, sizeof buf, "{\"unit\": {\"parameter_set\": \"abc\"}, %s}", sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/parameter_set", "abc");
-  snprintf(buf, sizeof buf, "{\"unit\": {\"parameter_set\": \"abc\", \"preset\": "
-                            "\"paper-test-unit\"}, %s}",
-           sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/unit/parameter_set", "not both");
-  /* samples record */
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.1, 0.3], "
-                           "\"z\": [0, 0.01, 0, 0]}}",
-               "/inputs/excitation/t/2", "strictly increasing");
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"samples\", \"t\": [0, 0.1, 0.2, 0.3], "
-                           "\"z\": [0, 0.01, 0]}}",
-               "/inputs/excitation/z", NULL);
-  /* sample limit */
-  expect_error("hsu-sine", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
-                           "\"frequency\": 1, \"cycles\": 10000}, \"samples_per_cycle\": 1000}",
-               "/inputs/samples_per_cycle", "limit of 1000000");
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 3000}", "/inputs/duration",
-               "limit of 2000000");
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"duration\": 300, \"series\": true}",
-               "/inputs/duration", "limit of 200000");
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"output_rate\": 100}",
-               "/inputs/output_rate", "(200, 100000] Hz");
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"analysis_start\": 10}",
-               "/inputs/analysis_start", "below duration");
-  /* vehicle */
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": "
-                       "[1e5, 1e5, 1e5, 1e5, 1e5]}}, \"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/suspension/stiffness", "6 stations");
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"body_mass\": -5}, \"road\": "
-                       "{\"type\": \"flat\"}}",
-               "/inputs/vehicle/body_mass", "out of range");
-  /* an object given without a base is given in full: the missing fields are named */
-  expect_error("ride", "{\"vehicle\": {\"body_mass\": 5000}, \"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/station_positions", "required");
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"station_positions\": [1, 2, 0, -1, -2, -3]}, "
-                       "\"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/station_positions/1", "decreasing");
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"hsu\", "
-                       "\"unit\": {\"preset\": \"bmp1-station-unit\", \"gas_volume\": -1}}}, \"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/suspension/unit/gas_volume", "out of range");
-  expect_error("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": "
-                       "\"torsion_bar\", \"stiffnes\": 1e5}}, \"road\": {\"type\": \"flat\"}}",
-               "/inputs/vehicle/suspension/stiffnes", "did you mean \"stiffness\"");
-  /* roads */
-  expect_error("ride", "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 1, 2], \"z\": [0, 0, 0, 0], "
-                       "\"speed\": 5}}",
-               "/inputs/road/x/2", "strictly increasing");
-  expect_error("ride", "{\"road\": {\"type\": \"profile\", \"x\": [0, 1, 2], \"z\": [0, 0], "
-                       "\"speed\": 5}}",
-               "/inputs/road/z", "x has 3");
-  expect_error("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"C\", \"gd0\": 1e-4, "
-                       "\"speed\": 5}}",
-               "/inputs/road/gd0", "not both");
-  expect_error("ride", "{\"road\": {\"type\": \"iso8608\", \"class\": \"Z\", \"speed\": 5}}",
-               "/inputs/road/class", "\"A\"");
-  expect_error("ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, \"frequency\": 1}}",
-               "/inputs/road/speed", "in_phase");
-  expect_error("ride", "{\"road\": {\"type\": \"sine\", \"amplitude\": 0.01, \"wavelength\": 5, "
-                       "\"speed\": 0}}",
-               "/inputs/road/speed", "out of range");
-  /* processes */
-  expect_error("ride-compare", "{\"vehicles\": [{\"name\": \"a\", \"preset\": \"bmp1\"}, {\"name\": \"a\", "
-                               "\"preset\": \"bmp1\"}], \"road\": "
-                               "{\"type\": \"flat\"}}",
-               "/inputs/vehicles/1/name", "unique");
-  expect_error("ride-compare", "{\"vehicles\": [{\"preset\": \"bmp1\"}], \"road\": "
-                               "{\"type\": \"flat\"}}",
-               "/inputs/vehicles/0/name", "required");
-  expect_error("ride-frequency-response", "{}", "/inputs/speed", "in_phase");
-  expect_error("ride-frequency-response", "{\"speed\": 5, \"frequencies\": []}",
-               "/inputs/frequencies", "1 to 1000");
-  expect_error("hsu-fit", "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}, \"unit\": "
-               "{\"preset\": \"paper-test-unit\"}}",
-               "/inputs/unit", "either data");
-  expect_error("hsu-fit", "{\"data\": {\"z\": [0, 1, 2], \"force\": [0, 1, 2]}}",
-               "/inputs/data/z", "degree-4");
-  expect_error("hsu-fit", "{}", "/inputs/excitation", "required");
-  expect_error("hsu-sweep", "{\"amplitudes\": [0.05, -0.01]}", "/inputs/amplitudes/1",
-               "out of range");
-  expect_error("nope", "{}", "/process", "unknown process");
+  for (size_t i = 0; i < sizeof bad_inputs / sizeof bad_inputs[0]; i++)
+    expect_error(bad_inputs[i].process, bad_inputs[i].inputs, bad_inputs[i].pointer,
+                 bad_inputs[i].sub);
 
   /* every error at once */
   json_t *errors = NULL;
@@ -656,21 +677,10 @@ static void test_solver(void)
   CHECK(!json_object_get(json_object_get(d, "inputs"), "solver"),
         "ride-modes integrates nothing: no solver input");
   json_decref(d);
-  char buf[1000];
-  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1}}", sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/solver/rtol", "0.1");
-  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1e-15}}", sine_ok);
-  expect_error("hsu-sine", buf, "/inputs/solver/rtol", "1e-14");
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol_scale\": 0}}",
-               "/inputs/solver/atol_scale", NULL);
-  expect_error("ride", "{\"road\": {\"type\": \"flat\"}, \"solver\": {\"atol\": 1e-9}}",
-               "/inputs/solver/atol", "unknown field");
-  expect_error("ride-frequency-response", "{\"in_phase\": true, \"accuracy_check\": 1}",
-               "/inputs/accuracy_check", "true or false");
+  /* the refused solver inputs are rows of bad_inputs (test_errors) */
   /* resolved: given members only (absent ones stay absent: the defaults), the check false */
   json_t *errs = NULL;
-  snprintf(buf, sizeof buf, "{%s, \"solver\": {\"rtol\": 1e-9}}", sine_ok);
-  json_t *r = resolve("hsu-sine", buf, &errs);
+  json_t *r = resolve("hsu-sine", "{" SINE_OK ", \"solver\": {\"rtol\": 1e-9}}", &errs);
   CHECK(r && t_num(r, "solver/rtol") == 1e-9 && !t_get(r, "solver/atol_scale") &&
             json_is_false(t_get(r, "accuracy_check")),
         "solver resolves to the given members, accuracy_check defaults to false");
