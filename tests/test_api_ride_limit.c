@@ -207,14 +207,11 @@ static void test_split_csv(void)
   json_t *merged = api_merge_cases("ride-limit", r, parts, &err);
   char *a = whole ? api_dumps(whole) : NULL, *b = merged ? api_dumps(merged) : NULL;
   CHECK(a && b && strcmp(a, b) == 0, "split and whole runs give the same bytes");
-  size_t len = 0;
-  char *csv = whole ? api_result_to_csv("ride-limit", whole, &len) : NULL;
+  size_t lines = 0;
+  char *csv = t_csv("ride-limit", whole, &lines);
   CHECK(csv && strncmp(csv, "curve,rms,height,limit_speed,limited_by\nroughness,", 50) == 0,
         "CSV header and first row: %.80s", csv ? csv : "(none)");
-  int lines = 0;
-  for (size_t k = 0; csv && k < len; k++)
-    lines += csv[k] == '\n';
-  CHECK(lines == 3, "CSV: header + 2 rows, got %d lines", lines);
+  CHECK(lines == 3, "CSV: header + 2 rows, got %zu lines", lines);
   const json_t *s = json_object_get(whole, "solver");
   CHECK(json_integer_value(json_object_get(s, "runs")) == 4 &&
             num(s, "simulated_time") > 60.0 / 3.0,

@@ -210,13 +210,10 @@ static void test_validate_conventions(void)
     printf("validate: rms %.4g N, nrmse %.4g, r2 %.6f, energy error %.4g J\n",
            t_num(si, "metrics/rms_error"), t_num(si, "metrics/nrmse"), t_num(si, "metrics/r2"),
            t_num(si, "metrics/dissipated_energy_error"));
-    size_t len = 0;
-    char *csv = api_result_to_csv("hsu-validate", si, &len);
+    size_t lines = 0;
+    char *csv = t_csv("hsu-validate", si, &lines);
     CHECK(csv && strncmp(csv, "record,t,z,velocity,force_measured,force_model\n", 47) == 0,
           "csv header");
-    size_t lines = 0;
-    for (size_t i = 0; csv && i < len; i++)
-      lines += csv[i] == '\n';
     CHECK(lines == N_SAMPLES + 1, "csv lines %zu", lines);
     free(csv);
   }
@@ -514,6 +511,32 @@ static int has_error(const json_t *problem, const char *pointer, const char *wor
   return 0;
 }
 
+/* A record as CSV text (malloc'ed): the line header (NULL: none), then for every sample i
+ * outside [skip_from, skip_to) the line fmt of a[i], b[i], c[i] (the columns in the caller's
+ * order; a fmt with two conversions leaves c out). */
+static char *csv_text(const char *header, const char *fmt, const double *a, const double *b,
+                      const double *c, int skip_from, int skip_to)
+{
+  size_t cap = 128 * N_SAMPLES, n = 0;
+  char *s = malloc(cap);
+  n += (size_t)snprintf(s, cap, "%s", header ? header : "");
+  for (int i = 0; i < N_SAMPLES; i++)
+    if (i < skip_from || i >= skip_to)
+      n += (size_t)snprintf(s + n, cap - n, fmt, a[i], b[i], c[i]);
+  return s;
+}
+
+/* rig-import refuses text (exit status 2) with an error at pointer whose message contains
+ * words. */
+static void import_refused(const char *text, const char *pointer, const char *words,
+                           const char *what)
+{
+  json_t *doc = NULL;
+  int rc = import_text(text, NULL, &doc);
+  CHECK(rc == 2 && doc && has_error(doc, pointer, words), "%s", what);
+  json_decref(doc);
+}
+
 static void test_csv(void)
 {
   static const char *const opts[] = {"--length", "mm", "--force", "kN", "--time", "ms",
@@ -553,60 +576,31 @@ static void test_csv(void)
         "NaN rows not reported by line");
   json_decref(doc);
   /* all-NaN force */
-  {
-    size_t cap = 128 * N_SAMPLES, n = 0;
-    char *s = malloc(cap);
-    n += (size_t)snprintf(s + n, cap - n, "t,z,force\n");
-    for (int i = 0; i < N_SAMPLES; i++)
-      n += (size_t)snprintf(s + n, cap - n, "%.9g,%.9g,NaN\n", T[i], Z[i]);
-    rc = import_text(s, NULL, &doc);
-    free(s);
-    CHECK(rc == 2 && doc && has_error(doc, "/values/force/0", "no number at all"),
-          "all-NaN force");
-    json_decref(doc);
-  }
+  char *s = csv_text("t,z,force\n", "%.9g,%.9g,NaN\n", T, Z, Z, 0, 0);
+  import_refused(s, "/values/force/0", "no number at all", "all-NaN force");
+  free(s);
   /* unsorted time: the sample and its CSV line */
-  {
-    size_t cap = 128 * N_SAMPLES, n = 0;
-    char *s = malloc(cap);
-    for (int i = 0; i < N_SAMPLES; i++)
-      n += (size_t)snprintf(s + n, cap - n, "%.17g\t%.17g\t%.17g\n", i == 100 ? T[98] : T[i],
-                            Z[i], F[i]);
-    rc = import_text(s, NULL, &doc);
-    free(s);
-    CHECK(rc == 2 && doc && has_error(doc, "/values/t/100", "CSV line 101"), "unsorted time");
-    json_decref(doc);
-  }
+  double t_unsorted[N_SAMPLES];
+  memcpy(t_unsorted, T, sizeof T);
+  t_unsorted[100] = T[98];
+  s = csv_text(NULL, "%.17g\t%.17g\t%.17g\n", t_unsorted, Z, F, 0, 0);
+  import_refused(s, "/values/t/100", "CSV line 101", "unsorted time");
+  free(s);
   /* a gap (30 missing samples) */
-  {
-    size_t cap = 128 * N_SAMPLES, n = 0;
-    char *s = malloc(cap);
-    n += (size_t)snprintf(s + n, cap - n, "time,disp,load\n");
-    for (int i = 0; i < N_SAMPLES; i++)
-      if (i < 150 || i >= 180)
-        n += (size_t)snprintf(s + n, cap - n, "%.17g, %.17g, %.17g\n", T[i], Z[i], F[i]);
-    rc = import_text(s, NULL, &doc);
-    free(s);
-    CHECK(rc == 2 && doc && has_error(doc, "/values/t/150", "gap"), "gap");
-    json_decref(doc);
-  }
+  s = csv_text("time,disp,load\n", "%.17g, %.17g, %.17g\n", T, Z, F, 150, 180);
+  import_refused(s, "/values/t/150", "gap", "gap");
+  free(s);
   /* columns by position in another order, no header */
-  {
-    size_t cap = 128 * N_SAMPLES, n = 0;
-    char *s = malloc(cap);
-    for (int i = 0; i < N_SAMPLES; i++)
-      n += (size_t)snprintf(s + n, cap - n, "%.17g %.17g 0 %.17g\n", F[i], T[i], Z[i]);
-    static const char *const cols[] = {"--columns", "2,4,1", NULL};
-    rc = import_text(s, cols, &doc);
-    free(s);
-    CHECK(rc == 0 && doc && close_rel(t_num(json_object_get(doc, "values"), "force/7"), F[7], 1e-15),
-          "columns by position");
-    json_decref(doc);
-  }
-  /* a header without a force column */
-  rc = import_text("time,disp,temperature\n0,0,20\n", NULL, &doc);
-  CHECK(rc == 2 && doc && has_error(doc, "/values/columns", "no force column"), "header");
+  s = csv_text(NULL, "%.17g %.17g 0 %.17g\n", F, T, Z, 0, 0);
+  static const char *const cols[] = {"--columns", "2,4,1", NULL};
+  rc = import_text(s, cols, &doc);
+  free(s);
+  CHECK(rc == 0 && doc && close_rel(t_num(json_object_get(doc, "values"), "force/7"), F[7], 1e-15),
+        "columns by position");
   json_decref(doc);
+  /* a header without a force column */
+  import_refused("time,disp,temperature\n0,0,20\n", "/values/columns", "no force column",
+                 "header");
 }
 
 int main(void)

@@ -107,6 +107,22 @@ static void check_alone(const json_t *study_in, const json_t *result, size_t c,
   json_decref(alone_r);
 }
 
+/* The 4 cases of a 2 x 2 full factorial study (result r of study_in; the first vary entry's
+ * values a, the second's b: case c has a[c / 2] and b[c % 2]), each against the job alone whose
+ * inputs are fmt of (a[c / 2], b[c % 2]), or of (b[c % 2], a[c / 2]) when b_first. */
+static void check_factorial(const json_t *study_in, const json_t *r, const char *process,
+                            const char *fmt, const double a[2], const double b[2], int b_first)
+{
+  for (size_t c = 0; c < 4; c++) {
+    char in[600];
+    if (b_first)
+      snprintf(in, sizeof in, fmt, b[c % 2], a[c / 2]);
+    else
+      snprintf(in, sizeof in, fmt, a[c / 2], b[c % 2]);
+    check_alone(study_in, r, c, process, in);
+  }
+}
+
 static void test_bit_for_bit(void)
 {
   /* hsu-sine: 2 x 2, a range and a values list */
@@ -120,15 +136,11 @@ static void test_bit_for_bit(void)
   json_t *r = run("study", s);
   CHECK(json_array_size(json_object_get(r, "cases")) == 4, "2 x 2 cases");
   const double amp[] = {0.03, 0.06}, bulk[] = {1e9, 2e9};
-  for (size_t c = 0; c < 4; c++) {
-    char in[600];
-    snprintf(in, sizeof in,
-             "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": %.17g}, "
-             "\"excitation\": {\"type\": \"sine\", \"amplitude\": %.17g, \"frequency\": 1, "
-             "\"cycles\": 2}, \"samples_per_cycle\": 40}",
-             bulk[c % 2], amp[c / 2]);
-    check_alone(s, r, c, "hsu-sine", in);
-  }
+  check_factorial(s, r, "hsu-sine",
+                  "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": %.17g}, "
+                  "\"excitation\": {\"type\": \"sine\", \"amplitude\": %.17g, \"frequency\": "
+                  "1, \"cycles\": 2}, \"samples_per_cycle\": 40}",
+                  amp, bulk, 1);
   {
     /* default outputs: the number-or-null members of the job alone's summary, in order */
     json_t *ar = t_resolve("hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", "
@@ -168,15 +180,11 @@ static void test_bit_for_bit(void)
               "\"/stations/0/deflection_max\"]}");
   r = run("study", s);
   const double k[] = {8e4, 1.2e5}, v[] = {3, 6};
-  for (size_t c = 0; c < 4; c++) {
-    char in[600];
-    snprintf(in, sizeof in,
-             "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": %.17g}}, "
-             "\"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 1, \"speed\": "
-             "%.17g}, \"duration\": 1, \"output_rate\": 250}",
-             k[c / 2], v[c % 2]);
-    check_alone(s, r, c, "ride", in);
-  }
+  check_factorial(s, r, "ride",
+                  "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": "
+                  "%.17g}}, \"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 1, "
+                  "\"speed\": %.17g}, \"duration\": 1, \"output_rate\": 250}",
+                  k, v, 0);
   json_decref(r);
   json_decref(s);
 
@@ -472,13 +480,10 @@ static void test_failed_case_and_csv(void)
   CHECK(json_is_null(json_object_get(json_array_get(cases, 0), "error")) &&
             json_is_null(json_object_get(json_array_get(cases, 2), "error")),
         "the other cases still return");
-  size_t len = 0;
-  char *csv = api_result_to_csv("study", r, &len);
+  size_t lines = 0;
+  char *csv = t_csv("study", r, &lines);
   CHECK(csv && strncmp(csv, "index,/excitation/amplitude,/summary/compression_force_max,", 59) == 0,
         "CSV header: index, inputs, outputs");
-  size_t lines = 0;
-  for (size_t i = 0; csv && i < len; i++)
-    lines += csv[i] == '\n';
   CHECK(lines == 4, "CSV: header + one row per case, got %zu lines", lines);
   CHECK(csv && strstr(csv, ",stroke_exceeded\n"), "CSV: the failed case's error");
   free(csv);

@@ -62,4 +62,16 @@ static inline double t_num(const json_t *o, const char *path)
   return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
+/* The CSV text of process's result r (malloc'ed; NULL when r is NULL or has no CSV), its
+ * number of lines (newlines) in *lines. */
+static inline char *t_csv(const char *process, const json_t *r, size_t *lines)
+{
+  size_t len = 0;
+  char *csv = r ? api_result_to_csv(process, r, &len) : NULL;
+  *lines = 0;
+  for (size_t i = 0; csv && i < len; i++)
+    *lines += csv[i] == '\n';
+  return csv;
+}
+
 #endif
