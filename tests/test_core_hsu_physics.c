@@ -105,21 +105,12 @@ static void test_quasi_static(const struct hsu_params *p)
         "(explicit form: %.4f %%)", 100 * we, 100 * w);
 }
 
-/* Inverts q = K dp/(dp^2 + pt^2)^(1/4) for dp (monotone in dp) by bisection. */
-static double orifice_inverse(const struct hsu_params *p, double q)
+/* The orifices' quasi-steady flow q = K dp/(dp^2 + pt^2)^(1/4) (m^3/s) at the drop dp (Pa). */
+static double orifice_flow(const struct hsu_params *p, double dp)
 {
   double K = p->orifice_count * p->discharge_coefficient * p->orifice_area *
              sqrt(2.0 / p->oil_density);
-  double lo = -1e10, hi = 1e10;
-  for (int i = 0; i < 200; i++) {
-    double m = 0.5 * (lo + hi);
-    double qm = K * m / sqrt(sqrt(m * m + p->transition_pressure * p->transition_pressure));
-    if (qm < q)
-      lo = m;
-    else
-      hi = m;
-  }
-  return 0.5 * (lo + hi);
+  return K * dp / sqrt(sqrt(dp * dp + p->transition_pressure * p->transition_pressure));
 }
 
 /* Mid-stroke (last cycle's upward crossing, phase 0 exactly at sample c0) pressure drop
@@ -142,7 +133,7 @@ static void orifice_check(const struct hsu_params *p, double A, double f, double
     double dp = s->p2[k] - s->p1[k];
     double sfac = exp((s->p2[k] - s->p1[k]) / (2.0 * p->bulk_modulus)); /* G = p/beta */
     double q = (p->piston_area - p->rod_area) * s->velocity[k] / sfac;
-    double dq = orifice_inverse(p, q);
+    double dq = t_drop_for_flow(orifice_flow, p, q, -1e10, 1e10);
     *rel = fmax(*rel, fabs(dp - dq) / fabs(dq));
   }
   /* peak of dp on the compression half cycle around c0 (phase -90..90 deg), parabolic */

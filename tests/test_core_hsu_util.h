@@ -1,7 +1,8 @@
 /*
  * test_core_hsu_util.h - tiny helpers shared by the HSU core tests (their CHECKs, from
  * check.h, also print what was measured when it holds), and the Jacobian check of the unit
- * tests (test_core_hsu_unit.c, test_core_hsu_valves.c), and the count of the unit's free
+ * tests (test_core_hsu_unit.c, test_core_hsu_valves.c), the inversion of a flow law for its
+ * pressure drop (test_core_hsu_physics.c, test_core_hsu_valves.c), and the count of the unit's free
  * parameters (the X-macro of core/hsu_params.h, through the calibration's table).
  */
 #ifndef TEST_CORE_HSU_UTIL_H
@@ -49,6 +50,21 @@ static inline int t_run_sine(const struct hsu_params *p, double A, double f, int
     return -1;
   }
   return 0;
+}
+
+/* The pressure drop dp in [lo, hi] at which flow(p, dp), increasing in dp, is q: 200
+ * bisections (to the last bit of a double for any bracket). */
+static inline double t_drop_for_flow(double (*flow)(const struct hsu_params *, double),
+                                     const struct hsu_params *p, double q, double lo, double hi)
+{
+  for (int i = 0; i < 200; i++) {
+    double mid = 0.5 * (lo + hi);
+    if (flow(p, mid) < q)
+      lo = mid;
+    else
+      hi = mid;
+  }
+  return 0.5 * (lo + hi);
 }
 
 /* A unit right-hand side: pressure form (hsu_unit_rhs) or mass form (hsu_unit_rhs_mass). */

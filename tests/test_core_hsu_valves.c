@@ -118,19 +118,6 @@ static double flow(const struct hsu_params *p, double dp)
   return q;
 }
 
-static double drop_for_flow(const struct hsu_params *p, double q)
-{
-  double lo = -1e9, hi = 1e9; /* flow is increasing in dp */
-  for (int i = 0; i < 200; i++) {
-    double mid = 0.5 * (lo + hi);
-    if (flow(p, mid) < q)
-      lo = mid;
-    else
-      hi = mid;
-  }
-  return 0.5 * (lo + hi);
-}
-
 /* Worst |F - F_closed| over samples with |dz/dt| > 0.3 of its peak, relative to the peak
  * damping force, and the rebound/compression peak forces. */
 static double quasi_steady(const struct hsu_params *p, double A, double f, double *fc,
@@ -144,7 +131,7 @@ static double quasi_steady(const struct hsu_params *p, double A, double f, doubl
   double vmax = A * 2.0 * M_PI * f, worst = 0.0, dmax = 0.0;
   for (size_t k = s->analysed_first; k <= s->analysed_last; k++) {
     double zd = s->velocity[k];
-    double dp = drop_for_flow(p, (Ap - Ar) * zd);
+    double dp = t_drop_for_flow(flow, p, (Ap - Ar) * zd, -1e9, 1e9);
     dmax = fmax(dmax, fabs((Ap - Ar) * dp));
   }
   for (size_t k = s->analysed_first; k <= s->analysed_last; k++) {
@@ -152,7 +139,7 @@ static double quasi_steady(const struct hsu_params *p, double A, double f, doubl
     double zdd = -(2.0 * M_PI * f) * (2.0 * M_PI * f) * z;
     if (fabs(zd) < 0.3 * vmax)
       continue;
-    double dp = drop_for_flow(p, (Ap - Ar) * zd);
+    double dp = t_drop_for_flow(flow, p, (Ap - Ar) * zd, -1e9, 1e9);
     double x = Ar * z / Af;
     double pg = p->gas_precharge_pressure *
                 pow(p->gas_volume / (p->gas_volume - Af * x), p->polytropic_index);
