@@ -25,6 +25,7 @@
 
 #include "check.h"
 #include "test_core_ride_road_util.h"
+#include "test_core_ride_util.h"
 
 struct still {
   const struct ride_model *m;
@@ -262,40 +263,19 @@ static void test_block_solver(void)
   struct sim_err err;
   CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
   int n = m.neq;
-  double y[128], b[128], x[128];
-  ride_model_initial(&m, y);
+  double y[128];
   uint64_t st = 42;
-  for (int j = 0; j < 2 * m.ndof; j++)
-    y[j] = 1e-2 * ((double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5);
-  for (int i = 0; i < m.n; i++) {
-    y[2 * m.ndof + 4 * i + 1] = 0.05;
-    y[2 * m.ndof + 4 * i + 3] += 2e5; /* flow through the orifice */
-  }
-  double *A = calloc((size_t)n * n, sizeof *A), *Ad = malloc((size_t)n * n * sizeof *Ad);
-  ride_model_jac(&m, 0.0, y, A, n);
-  double gamma = 1e-3;
-  for (int k = 0; k < n * n; k++)
-    A[k] *= -gamma;
-  for (int k = 0; k < n; k++)
-    A[k * n + k] += 1.0;
-  memcpy(Ad, A, sizeof(double) * (size_t)n * n);
-  for (int k = 0; k < n; k++)
-    b[k] = x[k] = (double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5;
-  struct ride_block_ls *L = ride_block_ls_new(&m);
-  CHECK(ride_block_ls_setup(L, A) == 0, "block setup");
-  ride_block_ls_solve(L, A, x);
-  lapack_int ipiv[128];
-  LAPACKE_dgesv(LAPACK_COL_MAJOR, n, 1, Ad, n, ipiv, b, n);
-  double worst = 0.0, scale = 0.0;
-  for (int k = 0; k < n; k++) {
-    worst = fmax(worst, fabs(x[k] - b[k]));
-    scale = fmax(scale, fabs(b[k]));
-  }
+  t_perturbed_state(&m, &st, y);
+  for (int i = 0; i < m.n; i++)
+    y[ride_unit_offset(&m, i) + 3] += 2e5; /* flow through the orifice */
+  double *J = calloc((size_t)n * n, sizeof *J), scale;
+  ride_model_jac(&m, 0.0, y, J, n);
+  int setup_ok;
+  double worst = t_block_vs_dgesv(&m, J, 1e-3, &st, &scale, &setup_ok);
+  CHECK(setup_ok, "block setup");
   printf("block solver vs dgesv on I - gamma J (n = %d): max |diff| %.2e of %.2e\n", n, worst, scale);
   CHECK(worst < 1e-10 * scale, "block solver differs from dgesv: %g", worst);
-  ride_block_ls_free(L);
-  free(A);
-  free(Ad);
+  free(J);
 }
 
 /* The Newton matrix's pattern operations (ride_block_matrix): CVODE's linear setup, a saved
@@ -318,12 +298,8 @@ static void test_block_matrix(void)
     CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
     int n = m.neq;
     double y[128], x1[128], x2[128];
-    ride_model_initial(&m, y);
     uint64_t st = 7;
-    for (int j = 0; j < 2 * m.ndof; j++)
-      y[j] = 1e-2 * ((double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5);
-    for (int i = 0; i < m.n; i++)
-      y[ride_unit_offset(&m, i) + 1] = 0.05;
+    t_perturbed_state(&m, &st, y);
     SUNContext ctx = NULL;
     CHECK(SUNContext_Create(NULL, &ctx) == 0, "context");
     SUNMatrix A = SUNDenseMatrix(n, n, ctx), R = SUNDenseMatrix(n, n, ctx);
@@ -351,7 +327,7 @@ static void test_block_matrix(void)
            nnz, differ);
     CHECK(differ == 0, "%d nonzeros of I - gamma J differ (or lie outside the pattern)", differ);
     for (int k = 0; k < n; k++)
-      x1[k] = x2[k] = (double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5;
+      x1[k] = x2[k] = t_centred(&st);
     struct ride_block_ls *L = ride_block_ls_new(&m);
     CHECK(L && ride_block_ls_setup(L, a) == 0, "block setup (pattern)");
     ride_block_ls_solve(L, a, x1);

@@ -36,6 +36,7 @@
 
 #include "check.h"
 #include "test_core_ride_road_util.h"
+#include "test_core_ride_util.h"
 
 #define NMAX 128
 
@@ -102,9 +103,7 @@ static void test_layout_flat(void)
 static void perturbed_state(const struct ride_model *m, double *y)
 {
   uint64_t st = 7;
-  ride_model_initial(m, y);
-  for (int j = 0; j < 2 * m->ndof; j++)
-    y[j] = 1e-2 * ((double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5);
+  t_perturbed_state(m, &st, y);
   for (int i = 0; i < m->n; i++) {
     double *u = y + ride_unit_offset(m, i);
     u[0] = 0.004 * (i - 2.5);
@@ -173,31 +172,13 @@ static void test_jacobian(void)
           "(b) station %d: dT couples into dv/dt and dT/dt", i + 1);
   }
   /* (c) the block solver on I - gamma J */
-  double gamma = 1e-3, b[NMAX], x[NMAX];
-  double *A = malloc((size_t)n * n * sizeof *A), *Ad = malloc((size_t)n * n * sizeof *Ad);
-  for (int k = 0; k < n * n; k++)
-    A[k] = -gamma * J[k];
-  for (int k = 0; k < n; k++)
-    A[(size_t)k * n + k] += 1.0;
-  memcpy(Ad, A, sizeof(double) * (size_t)n * n);
   uint64_t st = 11;
-  for (int k = 0; k < n; k++)
-    b[k] = x[k] = (double)(ride_splitmix64(&st) >> 11) * 0x1.0p-53 - 0.5;
-  struct ride_block_ls *L = ride_block_ls_new(&m);
-  CHECK(L && ride_block_ls_setup(L, A) == 0, "(c) block setup");
-  ride_block_ls_solve(L, A, x);
-  lapack_int ipiv[NMAX];
-  LAPACKE_dgesv(LAPACK_COL_MAJOR, n, 1, Ad, n, ipiv, b, n);
-  double dmax = 0.0, scale = 0.0;
-  for (int k = 0; k < n; k++) {
-    dmax = fmax(dmax, fabs(x[k] - b[k]));
-    scale = fmax(scale, fabs(b[k]));
-  }
+  double scale;
+  int setup_ok;
+  double dmax = t_block_vs_dgesv(&m, J, 1e-3, &st, &scale, &setup_ok);
+  CHECK(setup_ok, "(c) block setup");
   printf("(c) block solver, 5-state blocks, vs dgesv: max |diff| %.2e of %.2e\n", dmax, scale);
   CHECK(dmax < 1e-10 * scale, "(c) block solver differs from dgesv: %g", dmax);
-  ride_block_ls_free(L);
-  free(A);
-  free(Ad);
   free(J);
   ride_road_eval_free(re);
 }
