@@ -36,18 +36,15 @@ check = srvlib.check
 define = srvlib.define
 
 
-RIDE_MAX_SAMPLES = define("core/ride.h", "RIDE_MAX_SAMPLES")
-RIDE_MAX_SERIES = define("core/ride.h", "RIDE_MAX_SERIES_SAMPLES")
-RIDE_MAX_FREQ = define("core/ride.h", "RIDE_MAX_FREQUENCIES")
-RIDE_MAX_STATIONS = define("core/ride.h", "RIDE_MAX_STATIONS")
-HSU_SAMPLES = define("api/api_internal.h", "API_MAX_HSU_SAMPLES")
-SWEEP_VALUES = define("api/api_internal.h", "API_MAX_SWEEP_VALUES")
-COMPARE_VEHICLES = define("api/api_internal.h", "API_MAX_COMPARE_VEHICLES")
+RIDE_MAX_SAMPLES, RIDE_MAX_SERIES, RIDE_MAX_FREQ, RIDE_MAX_STATIONS = define(
+    "core/ride.h", "RIDE_MAX_SAMPLES", "RIDE_MAX_SERIES_SAMPLES", "RIDE_MAX_FREQUENCIES",
+    "RIDE_MAX_STATIONS")
+HSU_SAMPLES, SWEEP_VALUES, COMPARE_VEHICLES = define(
+    "api/api_internal.h", "API_MAX_HSU_SAMPLES", "API_MAX_SWEEP_VALUES",
+    "API_MAX_COMPARE_VEHICLES")
 SWEEP_CASES = define("api/api_hsu.c", "API_MAX_SWEEP_CASES")
-MAX_DEPTH = define("server/srv_handlers.c", "MAX_JSON_DEPTH")
-MAX_TAGS = define("server/srv_handlers.c", "MAX_TAGS")
-MAX_TAG_LEN = define("server/srv_handlers.c", "MAX_TAG_LEN")
-MAX_PSET_NAME = define("server/srv_handlers.c", "MAX_PSET_NAME")
+MAX_DEPTH, MAX_TAGS, MAX_TAG_LEN, MAX_PSET_NAME = define(
+    "server/srv_handlers.c", "MAX_JSON_DEPTH", "MAX_TAGS", "MAX_TAG_LEN", "MAX_PSET_NAME")
 MAX_BODY = 64 * 1024
 
 

@@ -55,18 +55,6 @@ def cli_bytes(doc):
     return p.stdout.rstrip(b"\n")
 
 
-def log_has(srv, prefix):
-    with open(os.path.join(srv.dir, "stderr.log"), errors="replace") as f:
-        for line in f:
-            try:
-                e = json.loads(line)
-            except ValueError:
-                continue
-            if e.get("msg", "").startswith(prefix):
-                return True
-    return False
-
-
 def main():
     os.makedirs(WORK, exist_ok=True)
     pg = Postgres(WORK)
@@ -153,7 +141,8 @@ def main():
     end = time.time() + 10
     refused = False
     while time.time() < end and not refused:
-        refused = log_has(w1, "lease lost") or log_has(w1, "outcome refused")
+        refused = bool(w1.log_events("lease lost", prefix=True) or
+                       w1.log_events("outcome refused", prefix=True))
         time.sleep(0.1)
     check(d["status"] == "successful" and d["attempts"] == 2,
           "the long job successful once (attempts %d)" % d["attempts"])

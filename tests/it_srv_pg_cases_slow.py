@@ -29,18 +29,10 @@ from srvlib import HSUSIM, WORK, Server, check  # noqa: E402
 from pglib import Postgres  # noqa: E402
 
 N = 40
-STUDY = {"process": "ride",
-         "base": {"vehicle": {"preset": "bmp1"},
-                  "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 3},
-                  # 150 s of road per case: 6 s of CPU in all (0.4 s with 10 s, which on the
-                  # idle machine ended before the progress after the kill was seen twice)
-                  "duration": 150, "output_rate": 250},
-         "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
-                  {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
-                   "scale": "log"},
-                  {"pointer": "/road/speed", "range": [5, 20]}],
-         "design": {"type": "latin_hypercube", "samples": N, "seed": 7},
-         "outputs": ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms"]}
+# 150 s of road per case: 6 s of CPU in all (0.4 s with 10 s, which on the idle machine ended
+# before the progress after the kill was seen twice)
+STUDY = srvlib.ride_study(N, 7, 3, 150, ["/summary/seat_absorbed_power",
+                                         "/summary/body_acceleration_rms"])
 
 
 def node(name, uri, role):

@@ -17,7 +17,6 @@ root namespace.
 4. With B stopped, A (reconnected) runs 5 new jobs: nothing lost, nothing run twice to completion.
 """
 import atexit
-import json
 import os
 import re
 import shutil
@@ -82,19 +81,6 @@ class NsWorker:
         return rc
 
 
-def events(path, msg):
-    out = []
-    with open(path, errors="replace") as f:
-        for line in f:
-            try:
-                e = json.loads(line)
-            except ValueError:
-                continue
-            if e.get("msg", "").startswith(msg):
-                out.append(e)
-    return out
-
-
 def short(i):
     return {"excitation": {"type": "sine", "amplitude": 0.04 + 0.01 * (i % 3), "frequency": 2.0,
                            "cycles": 2, "settle_cycles": 0}, "samples_per_cycle": 40}
@@ -139,8 +125,8 @@ def main():
     refused = []
     end = time.time() + 30  # A's retries back off to 1 s; tcp_user_timeout bounds a hung call
     while time.time() < end and not refused:
-        refused = (events(os.path.join(a.dir, "stderr.log"), "outcome refused") +
-                   events(os.path.join(a.dir, "stderr.log"), "lease lost"))
+        refused = (srvlib.log_events(os.path.join(a.dir, "stderr.log"), "outcome refused") +
+                   srvlib.log_events(os.path.join(a.dir, "stderr.log"), "lease lost"))
         time.sleep(0.2)
     check(bool(refused), "the cut-off worker's late write refused and logged (%s)" %
           [e["msg"][:20] for e in refused[:2]])

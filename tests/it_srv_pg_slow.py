@@ -18,7 +18,6 @@ port). Nodes are hsusimd processes with --db postgresql://..., one worker thread
    jobs of the killed and the frozen worker ran again (attempts > 1); the frozen worker's late
    write was refused (its log: lease lost, or outcome refused) and no job was lost.
 """
-import json
 import os
 import signal
 import subprocess
@@ -66,17 +65,6 @@ def wait_busy(w, timeout=120):
             return True
         time.sleep(0.02)
     return False
-
-
-def log_events(path):
-    out = []
-    with open(path, errors="replace") as f:
-        for line in f:
-            try:
-                out.append(json.loads(line))
-            except ValueError:
-                pass
-    return out
 
 
 def main():
@@ -156,7 +144,7 @@ def main():
         x.stop()
     finished = {}
     for x in w + [w4]:
-        for e in log_events(os.path.join(x.dir, "stderr.log")):
+        for e in srvlib.log_events(os.path.join(x.dir, "stderr.log")):
             if e.get("msg") == "job finished" and e.get("outcome") == "successful":
                 finished[e["job"]] = finished.get(e["job"], 0) + 1
     once = sum(finished.get(j, 0) == 1 for j in ids)
@@ -164,7 +152,7 @@ def main():
     check(once == 300 and not twice,
           "each job reported successful exactly once across the workers' logs (%d once, %d more)"
           % (once, len(twice)))
-    w2 = log_events(os.path.join(w[1].dir, "stderr.log"))
+    w2 = srvlib.log_events(os.path.join(w[1].dir, "stderr.log"))
     refused = [e for e in w2 if e.get("msg", "").startswith(("lease lost", "outcome refused"))]
     check(len(refused) >= 1, "the frozen worker's late write refused (%s)" %
           [e.get("msg") for e in refused][:2])

@@ -39,13 +39,7 @@ def case_rows(db, seq=None):
 
 
 def spread(expect):
-    s = Server("spread", "--workers", "2")
-    st, d = s.submit("ride-limit", STUDY)
-    check(st == 201, "ride-limit submitted (201)")
-    jid = d["jobID"]
-    doc, seen = s.progress_until_done(jid, 600, 0.05)
-    check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
-    mid = sorted(set(p for p in seen if 0 < p < 100))
+    s, jid, seen, mid = srvlib.run_watched("ride-limit", STUDY, 600, 0.05)
     check(len(mid) >= 3, "progress rises through intermediate values %s" % mid)
     st, got = s.result_bytes(jid)
     check(st == 200 and got == expect, "2 workers: result bytes equal the CLI's (%d bytes)" % len(got))

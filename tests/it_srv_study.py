@@ -27,17 +27,8 @@ from srvlib import WORK, Server, check, db_rows, run_cli  # noqa: E402
 
 OUTPUTS = ["/summary/seat_absorbed_power", "/summary/body_acceleration_rms",
            "/stations/0/deflection_max"]
-STUDY = {"process": "ride",
-         "base": {"vehicle": {"preset": "bmp1"},
-                  "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": 2},
-                  "duration": 12, "output_rate": 250},
-         "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
-                  {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
-                   "scale": "log"},
-                  {"pointer": "/road/speed", "range": [5, 20]}],
-         "design": {"type": "latin_hypercube", "samples": 24, "seed": 5},
-         "outputs": OUTPUTS}
 N = 24
+STUDY = srvlib.ride_study(N, 5, 2, 12, OUTPUTS)
 # The study whose progress is watched: 100 s of road per case, 1.9 s of CPU in all in the
 # release build (measured). The job holder writes progress twice a second, and STUDY's
 # 0.34 s of CPU ended between two writes on the idle machine (seen: no intermediate value).
@@ -56,13 +47,7 @@ def case_rows(db, seq=None):
 
 
 def spread(expect, expect_csv):
-    s = Server("spread", "--workers", "2")
-    st, d = s.submit("study", LONG)
-    check(st == 201, "study submitted (201)")
-    jid = d["jobID"]
-    doc, seen = s.progress_until_done(jid, 300, 0.02)
-    check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
-    mid = sorted(set(p for p in seen if 0 < p < 100))
+    s, jid, seen, mid = srvlib.run_watched("study", LONG, 300, 0.02)
     check(all(a <= b for a, b in zip(seen, seen[1:])), "progress never goes back")
     # at least one value between 0 and 100 shows that progress counts cases (LONG, above)
     check(len(mid) >= 1, "progress passes through intermediate values %s" % mid)

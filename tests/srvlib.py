@@ -43,14 +43,19 @@ def check(cond, what):
     return cond
 
 
-def define(path, name):
-    """The number a C #define in the source file path (below SOURCE_DIR) gives name: tests
-    read their limits from the code instead of repeating them."""
+def define(path, *names):
+    """The number a C #define in the source file path (below SOURCE_DIR) gives each of names
+    (one name: that number; several: a tuple in their order): tests read their limits from
+    the code instead of repeating them."""
     with open(os.path.join(SRC, path)) as f:
-        m = re.search(r"#define\s+%s\s+\(?([0-9]+)" % name, f.read())
-    if not m:
-        raise SystemExit("%s not defined in %s" % (name, path))
-    return int(m.group(1))
+        text = f.read()
+    out = []
+    for name in names:
+        m = re.search(r"#define\s+%s\s+\(?([0-9]+)" % name, text)
+        if not m:
+            raise SystemExit("%s not defined in %s" % (name, path))
+        out.append(int(m.group(1)))
+    return out[0] if len(out) == 1 else tuple(out)
 
 
 def run_cli(process, inputs, *args):
@@ -222,10 +227,11 @@ class Server(Client):
         """The job's row number in the store (the key of its case rows)."""
         return db_rows(self.db, "SELECT seq FROM jobs WHERE id = ?", (jid,))[0][0]
 
-    def log_events(self, msg):
-        """The server's log lines (JSON objects) with this message."""
-        log = open(os.path.join(self.dir, "stderr.log")).read()
-        return [json.loads(l) for l in log.splitlines() if '"%s"' % msg in l]
+    def log_events(self, msg, prefix=False):
+        """The server's log lines (JSON objects) with this message (prefix: whose message
+        starts with msg)."""
+        ev = log_events(os.path.join(self.dir, "stderr.log"), msg)
+        return ev if prefix else [e for e in ev if e.get("msg") == msg]
 
     def kill9(self):
         self.proc.kill()
@@ -245,6 +251,21 @@ class Server(Client):
 
 # Server.metric as a function of the server, metric(s, name), for scripts that pass servers around
 metric = Client.metric
+
+
+def log_events(path, prefix=""):
+    """The JSON lines of the log file path (a server's stderr.log) whose "msg" starts with
+    prefix (every one for ""); lines that are not JSON (a sanitizer's report) are passed over."""
+    out = []
+    with open(path, errors="replace") as f:
+        for line in f:
+            try:
+                e = json.loads(line)
+            except ValueError:
+                continue
+            if isinstance(e, dict) and e.get("msg", "").startswith(prefix):
+                out.append(e)
+    return out
 
 
 def wait_for(pred, timeout=60, step=0.05):
@@ -389,6 +410,36 @@ def crash_midway(name, process, inputs, rows, count):
     jid = d["jobID"]
     seq = s.job_seq(jid)
     return s, jid, seq, kill9_after(s, lambda: rows(s.db, seq), count)
+
+
+def ride_study(samples, seed, road_seed, duration, outputs):
+    """A `study` of `ride` (the torsion-bar bmp1 over an ISO 8608 class C road at 10 m/s, seed
+    road_seed, duration s at 250 Hz): a Latin hypercube of samples cases (seed) over the
+    suspension's stiffness, its damping (log scale) and the speed; outputs, the pointers kept."""
+    return {"process": "ride",
+            "base": {"vehicle": {"preset": "bmp1"},
+                     "road": {"type": "iso8608", "class": "C", "speed": 10, "seed": road_seed},
+                     "duration": duration, "output_rate": 250},
+            "vary": [{"pointer": "/vehicle/suspension/stiffness", "range": [5e4, 2e5]},
+                     {"pointer": "/vehicle/suspension/damping", "range": [2e3, 3e4],
+                      "scale": "log"},
+                     {"pointer": "/road/speed", "range": [5, 20]}],
+            "design": {"type": "latin_hypercube", "samples": samples, "seed": seed},
+            "outputs": outputs}
+
+
+def run_watched(process, inputs, timeout, step):
+    """Runs the job (process, inputs) on a new server WORK/spread with 2 workers, polling it
+    every step seconds until it ends (at most timeout s); checks it is accepted (201) and
+    succeeds: (the server, the job id, the progress values seen in order, those strictly
+    between 0 and 100 sorted and without repeats)."""
+    s = Server("spread", "--workers", "2")
+    st, d = s.submit(process, inputs)
+    check(st == 201, "%s submitted (201)" % process)
+    jid = d["jobID"]
+    doc, seen = s.progress_until_done(jid, timeout, step)
+    check(doc["status"] == "successful", "the study succeeds on 2 workers (%s)" % doc["status"])
+    return s, jid, seen, sorted(set(p for p in seen if 0 < p < 100))
 
 
 def check_bad_inputs(s, process, cases):
