@@ -85,6 +85,47 @@ static inline void fuzz_check_errors(const json_t *errors, const char *root)
 
 /* A stored parameter set for `{"parameter_set": id}` references: "ps-unit", "ps-vehicle",
  * "ps-road", "ps-loop" (a set that refers to itself: the nesting guard must stop it). */
+/* A resolver of the api: api_inputs_resolve (name: a process) or api_parameter_set_resolve
+ * (name: a kind). */
+typedef json_t *(*fuzz_resolver)(const char *name, const json_t *doc, const struct api_env *env,
+                                 json_t **errors);
+
+/* What every successful resolution must satisfy (r: the document resolve returned for name,
+ * errors: what it returned beside it): no errors, an object without preset or parameter_set,
+ * only finite numbers, and its text (as the server stores and re-reads it) resolving again to
+ * the same document (idempotence). */
+static inline void fuzz_check_resolved(fuzz_resolver resolve, const char *name, const json_t *r,
+                                       const json_t *errors, const struct api_env *env)
+{
+  if (errors)
+    fuzz_fail("%s: resolved AND errors", name);
+  if (!json_is_object(r))
+    fuzz_fail("%s: the resolved document is not an object", name);
+  if (fuzz_has_key(r, "preset") || fuzz_has_key(r, "parameter_set"))
+    fuzz_fail("%s: the resolved document still holds a preset or parameter_set", name);
+  if (fuzz_has_nonfinite(r))
+    fuzz_fail("%s: non-finite number in the resolved document", name);
+  char *text = api_dumps(r);
+  if (!text)
+    fuzz_fail("%s: api_dumps failed", name);
+  json_t *back = json_loads(text, JSON_REJECT_DUPLICATES, NULL);
+  free(text);
+  if (!back)
+    fuzz_fail("%s: the resolved text does not parse back", name);
+  json_t *errors2 = NULL;
+  json_t *r2 = resolve(name, back, env, &errors2);
+  if (!r2) {
+    char *et = json_dumps(errors2, JSON_COMPACT);
+    fprintf(stderr, "errors: %s\n", et ? et : "?");
+    free(et);
+    fuzz_fail("%s: the resolved document does not resolve again", name);
+  }
+  if (!json_equal(r, r2))
+    fuzz_fail("%s: resolution is not idempotent", name);
+  json_decref(r2);
+  json_decref(back);
+}
+
 static inline json_t *fuzz_lookup(void *ud, const char *id, struct sim_err *err)
 {
   (void)ud;

@@ -70,34 +70,7 @@ static void resolve_one(const char *process, const json_t *inputs, const struct 
     json_decref(p);
     return;
   }
-  if (errors)
-    fuzz_fail("%s: resolved AND errors", process);
-  if (!json_is_object(r))
-    fuzz_fail("%s: resolved inputs are not an object", process);
-  if (fuzz_has_key(r, "preset") || fuzz_has_key(r, "parameter_set"))
-    fuzz_fail("%s: resolved inputs still hold a preset or parameter_set", process);
-  if (fuzz_has_nonfinite(r))
-    fuzz_fail("%s: non-finite number in resolved inputs", process);
-  char *text = api_dumps(r);
-  if (!text)
-    fuzz_fail("%s: api_dumps failed", process);
-  /* Idempotence through the stored text, as the server stores and re-reads it. */
-  json_t *back = json_loads(text, JSON_REJECT_DUPLICATES, NULL);
-  free(text);
-  if (!back)
-    fuzz_fail("%s: resolved text does not parse back", process);
-  json_t *errors2 = NULL;
-  json_t *r2 = api_inputs_resolve(process, back, env, &errors2);
-  if (!r2) {
-    char *et = json_dumps(errors2, JSON_COMPACT);
-    fprintf(stderr, "errors: %s\n", et ? et : "?");
-    free(et);
-    fuzz_fail("%s: resolved inputs do not resolve again", process);
-  }
-  if (!json_equal(r, r2))
-    fuzz_fail("%s: resolution is not idempotent", process);
-  json_decref(r2);
-  json_decref(back);
+  fuzz_check_resolved(api_inputs_resolve, process, r, errors, env);
   run_cheap(process, r);
   json_decref(r);
 }

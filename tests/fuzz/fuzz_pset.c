@@ -23,23 +23,7 @@ static void resolve_kind(const char *kind, const json_t *values, const struct ap
     json_decref(errors);
     return;
   }
-  if (errors)
-    fuzz_fail("%s: resolved AND errors", kind);
-  if (!json_is_object(r) || fuzz_has_key(r, "preset") || fuzz_has_key(r, "parameter_set"))
-    fuzz_fail("%s: resolved values are not a plain object", kind);
-  if (fuzz_has_nonfinite(r))
-    fuzz_fail("%s: non-finite number in resolved values", kind);
-  char *text = api_dumps(r);
-  if (!text)
-    fuzz_fail("%s: api_dumps failed", kind);
-  json_t *back = json_loads(text, JSON_REJECT_DUPLICATES, NULL);
-  free(text);
-  json_t *errors2 = NULL;
-  json_t *r2 = back ? api_parameter_set_resolve(kind, back, env, &errors2) : NULL;
-  if (!r2 || !json_equal(r, r2))
-    fuzz_fail("%s: resolved values do not resolve again to themselves", kind);
-  json_decref(r2);
-  json_decref(back);
+  fuzz_check_resolved(api_parameter_set_resolve, kind, r, errors, env);
   json_decref(r);
 }
 
