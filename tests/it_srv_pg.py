@@ -56,7 +56,6 @@ def cli_bytes(doc):
 
 
 def main():
-    os.makedirs(WORK, exist_ok=True)
     pg = Postgres(WORK)
     uri = pg.createdb("fast")
     api = node("pgf-api", uri, "api")

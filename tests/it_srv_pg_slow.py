@@ -68,7 +68,6 @@ def wait_busy(w, timeout=120):
 
 
 def main():
-    os.makedirs(WORK, exist_ok=True)
     pg = Postgres(WORK)
     uri = pg.createdb("e2e")
     api = node("pg-api", uri, "api")

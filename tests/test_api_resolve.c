@@ -283,8 +283,44 @@ static void test_vehicle_defaults(void)
 
 /* ---- overrides and variants */
 
+/* Overrides that merge into their base, field by field: the process, the inputs, two members
+ * of the resolved inputs with the values they must have, the check's name. */
+static const struct {
+  const char *process, *inputs, *path[2];
+  double value[2];
+  const char *what;
+} merges[] = {
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"damping\": 0}}, \"road\": "
+     "{\"type\": \"flat\"}}",
+     {"vehicle/suspension/stiffness", "vehicle/suspension/damping"},
+     {1e5, 0},
+     "nested override merges field by field"},
+    /* deep override inside a preset's nested preset */
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1-station-unit\", \"suspension\": {\"unit\": "
+     "{\"entrained_air\": 0.005}}}, \"road\": {\"type\": \"flat\"}}",
+     {"vehicle/suspension/unit/entrained_air", "vehicle/suspension/unit/gas_volume"},
+     {0.005, 3.0e-4},
+     "override a field of the station unit of a vehicle preset"},
+    /* same type given again: still a merge */
+    {"ride",
+     "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": \"torsion_bar\", "
+     "\"stiffness\": 2e5}}, \"road\": {\"type\": \"flat\"}}",
+     {"vehicle/suspension/stiffness", "vehicle/suspension/damping/0"},
+     {2e5, 1.5e4},
+     "same variant type merges (damping kept from bmp1-torsion-bar)"},
+};
+
 static void test_merging(void)
 {
+  for (size_t i = 0; i < sizeof merges / sizeof merges[0]; i++) {
+    json_t *m = resolve(merges[i].process, merges[i].inputs, NULL);
+    CHECK(m && t_num(m, merges[i].path[0]) == merges[i].value[0] &&
+              t_num(m, merges[i].path[1]) == merges[i].value[1],
+          "%s", merges[i].what);
+    json_decref(m);
+  }
   json_t *r = resolve("hsu-sine",
                       "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": 1.5e9}, "
                       "\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.06, "
@@ -293,14 +329,6 @@ static void test_merging(void)
   CHECK(r && t_num(r, "unit/bulk_modulus") == 1.5e9 && t_num(r, "unit/orifice_area") == 2.009e-6,
         "override one unit field, keep the rest");
   CHECK(r && !t_get(r, "unit/preset"), "no preset member left");
-  json_decref(r);
-
-  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"damping\": 0}}, "
-                      "\"road\": {\"type\": \"flat\"}}",
-              NULL);
-  CHECK(r && t_num(r, "vehicle/suspension/stiffness") == 1e5 &&
-            t_num(r, "vehicle/suspension/damping") == 0,
-        "nested override merges field by field");
   json_decref(r);
 
   /* API.md's example: a variant of another type replaces its base whole */
@@ -323,24 +351,6 @@ static void test_merging(void)
         "vehicle preset bmp1-station-unit = bmp1 with suspension {type: hsu}");
   json_decref(r);
   json_decref(r2);
-
-  /* deep override inside a preset's nested preset */
-  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1-station-unit\", \"suspension\": "
-                      "{\"unit\": {\"entrained_air\": 0.005}}}, \"road\": {\"type\": \"flat\"}}",
-              NULL);
-  CHECK(r && t_num(r, "vehicle/suspension/unit/entrained_air") == 0.005 &&
-            t_num(r, "vehicle/suspension/unit/gas_volume") == 3.0e-4,
-        "override a field of the station unit of a vehicle preset");
-  json_decref(r);
-
-  /* same type given again: still a merge */
-  r = resolve("ride", "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"type\": "
-                      "\"torsion_bar\", \"stiffness\": 2e5}}, \"road\": {\"type\": \"flat\"}}",
-              NULL);
-  CHECK(r && t_num(r, "vehicle/suspension/stiffness") == 2e5 &&
-            t_num(r, "vehicle/suspension/damping/0") == 1.5e4,
-        "same variant type merges (damping kept from bmp1-torsion-bar)");
-  json_decref(r);
 
   /* a road variant change replaces it whole is not applicable (no road presets); an
    * excitation change of type without base is plain */

@@ -136,19 +136,31 @@ static json_t *lookup(void *ud, const char *id, struct sim_err *err)
   return json_pack("{s:s, s:O}", "kind", "rig_data", "values", stored);
 }
 
+/* The unit the validation tests run: the paper test unit with 0.5 % entrained air (new
+ * reference). */
+static json_t *unit_doc(void)
+{
+  return json_loads("{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}", 0, NULL);
+}
+
+/* hsu-validate of the SI record with unit_doc(), with series or not. */
+static json_t *validate_si(int series, struct sim_err *e)
+{
+  return run_job("hsu-validate",
+                 json_pack("{s:o, s:o, s:b}", "unit", unit_doc(), "data", record_si(), "series",
+                           series),
+                 NULL, NULL, e);
+}
+
 static void test_validate_conventions(void)
 {
   struct sim_err e;
-  const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}";
-  json_t *si = run_job("hsu-validate",
-                       json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data",
-                                 record_si(), "series", 1),
-                       NULL, NULL, &e);
+  json_t *si = validate_si(1, &e);
   CHECK(si != NULL, "SI validate: %s %s", e.field, e.text);
   /* the paper rig's record, process-level units and sign */
   json_t *rig = run_job(
       "hsu-validate",
-      json_pack("{s:o, s:o, s:{s:s, s:s, s:s}, s:s, s:b}", "unit", json_loads(unit, 0, NULL),
+      json_pack("{s:o, s:o, s:{s:s, s:s, s:s}, s:s, s:b}", "unit", unit_doc(),
                 "data", record_rig_values(), "data_units", "length", "mm", "force", "kN",
                 "time", "ms", "velocity_sign", "rebound", "series", 1),
       NULL, NULL, &e);
@@ -159,7 +171,7 @@ static void test_validate_conventions(void)
                       json_pack("{s:s, s:s, s:s}", "length", "mm", "force", "kN", "time", "ms"));
   json_object_set_new(r2, "velocity_sign", json_string("rebound"));
   json_t *recs = run_job("hsu-validate",
-                         json_pack("{s:o, s:[o], s:b}", "unit", json_loads(unit, 0, NULL),
+                         json_pack("{s:o, s:[o], s:b}", "unit", unit_doc(),
                                    "records", r2, "series", 0),
                          NULL, NULL, &e);
   CHECK(recs != NULL, "records validate: %s %s", e.field, e.text);
@@ -180,7 +192,7 @@ static void test_validate_conventions(void)
   }
   struct api_env env = {lookup, NULL};
   json_t *fromset = run_job("hsu-validate",
-                            json_pack("{s:o, s:[{s:s}], s:b}", "unit", json_loads(unit, 0, NULL),
+                            json_pack("{s:o, s:[{s:s}], s:b}", "unit", unit_doc(),
                                       "records", "parameter_set", "rig1", "series", 0),
                             &env, NULL, &e);
   CHECK(fromset != NULL, "stored validate: %s %s", e.field, e.text);
@@ -237,17 +249,13 @@ static int has_warning(const json_t *doc, const char *words)
 static void test_warnings(void)
 {
   struct sim_err e;
-  const char *unit = "{\"preset\": \"paper-test-unit\", \"entrained_air\": 0.005}";
-  json_t *ok = run_job("hsu-validate",
-                       json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data",
-                                 record_si(), "series", 0),
-                       NULL, NULL, &e);
+  json_t *ok = validate_si(0, &e);
   CHECK(ok && json_array_size(json_object_get(ok, "warnings")) == 0, "warnings on a good record");
   json_decref(ok);
   /* the paper rig's record without velocity_sign: z and force both reversed */
   json_t *forgot = run_job(
       "hsu-validate",
-      json_pack("{s:o, s:o, s:{s:s, s:s, s:s}, s:b}", "unit", json_loads(unit, 0, NULL), "data",
+      json_pack("{s:o, s:o, s:{s:s, s:s, s:s}, s:b}", "unit", unit_doc(), "data",
                 record_rig_values(), "data_units", "length", "mm", "force", "kN", "time", "ms",
                 "series", 0),
       NULL, NULL, &e);
@@ -257,7 +265,7 @@ static void test_warnings(void)
   json_t *r = record_si();
   json_object_set_new(r, "force", arr(F, -1));
   json_t *neg = run_job("hsu-validate",
-                        json_pack("{s:o, s:o, s:b}", "unit", json_loads(unit, 0, NULL), "data", r,
+                        json_pack("{s:o, s:o, s:b}", "unit", unit_doc(), "data", r,
                                   "series", 0),
                         NULL, NULL, &e);
   CHECK(neg && has_warning(neg, "data: the measured loop encloses"),

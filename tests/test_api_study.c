@@ -135,12 +135,12 @@ static void test_bit_for_bit(void)
                       "\"count\": 2}]}");
   json_t *r = run("study", s);
   CHECK(json_array_size(json_object_get(r, "cases")) == 4, "2 x 2 cases");
-  const double amp[] = {0.03, 0.06}, bulk[] = {1e9, 2e9};
+  /* amplitudes 0.03, 0.06 (the first vary entry) by bulk moduli 1e9, 2e9 */
   check_factorial(s, r, "hsu-sine",
                   "{\"unit\": {\"preset\": \"paper-test-unit\", \"bulk_modulus\": %.17g}, "
                   "\"excitation\": {\"type\": \"sine\", \"amplitude\": %.17g, \"frequency\": "
                   "1, \"cycles\": 2}, \"samples_per_cycle\": 40}",
-                  amp, bulk, 1);
+                  (const double[]){0.03, 0.06}, (const double[]){1e9, 2e9}, 1);
   {
     /* default outputs: the number-or-null members of the job alone's summary, in order */
     json_t *ar = t_resolve("hsu-sine", "{\"unit\": {\"preset\": \"paper-test-unit\", "
@@ -179,12 +179,11 @@ static void test_bit_for_bit(void)
               "[\"/summary/seat_acceleration_peak\", \"/summary/liftoff_count\", "
               "\"/stations/0/deflection_max\"]}");
   r = run("study", s);
-  const double k[] = {8e4, 1.2e5}, v[] = {3, 6};
   check_factorial(s, r, "ride",
                   "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": "
                   "%.17g}}, \"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 1, "
                   "\"speed\": %.17g}, \"duration\": 1, \"output_rate\": 250}",
-                  k, v, 0);
+                  (const double[]){8e4, 1.2e5}, (const double[]){3, 6}, 0);
   json_decref(r);
   json_decref(s);
 

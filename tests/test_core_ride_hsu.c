@@ -162,11 +162,9 @@ static double complex linearised_bounce(const struct ride_model *m, double f)
 static void test_hsu_linearised_response(void)
 {
   struct ride_vehicle v;
-  ride_vehicle_bmp1(&v);
-  ride_suspension_bmp1_hsu(&v.suspension);
   struct ride_model m;
+  t_hsu_model(&v, &m, 0, "hsu model");
   struct sim_err err;
-  CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "hsu model: %s", err.text);
   struct ride_fr_options o;
   ride_fr_defaults(&o);
   o.in_phase = 1;
@@ -257,11 +255,8 @@ static void test_stroke(void)
 static void test_block_solver(void)
 {
   struct ride_vehicle v;
-  ride_vehicle_bmp1(&v);
-  ride_suspension_bmp1_hsu(&v.suspension);
   struct ride_model m;
-  struct sim_err err;
-  CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
+  t_hsu_model(&v, &m, 0, "model");
   int n = m.neq;
   double y[128];
   uint64_t st = 42;
@@ -287,15 +282,8 @@ static void test_block_matrix(void)
 {
   for (int thermal = 0; thermal < 2; thermal++) {
     struct ride_vehicle v;
-    ride_vehicle_bmp1(&v);
-    ride_suspension_bmp1_hsu(&v.suspension);
-    if (thermal) {
-      v.suspension.unit.gas_model = HSU_GAS_THERMAL;
-      v.suspension.unit.thermal_time_constant = 1.0;
-    }
     struct ride_model m;
-    struct sim_err err;
-    CHECK(ride_model_init(&m, &v, NULL, &err) == 0, "model: %s", err.text);
+    t_hsu_model(&v, &m, thermal, "model");
     int n = m.neq;
     double y[128], x1[128], x2[128];
     uint64_t st = 7;

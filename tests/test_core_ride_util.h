@@ -1,7 +1,7 @@
 /*
  * test_core_ride_util.h - what the vehicle tests of the Newton matrix share
- * (test_core_ride_hsu.c, test_core_ride_thermal.c): a state away from the static one, and the
- * block solver (ride_block_ls, Schur complement) against LAPACK's dense LU on I - gamma J.
+ * (test_core_ride_hsu.c, test_core_ride_thermal.c): the bmp1 vehicle on hsu units and its
+ * model, a state away from the static one, and the block solver (ride_block_ls, Schur complement) against LAPACK's dense LU on I - gamma J.
  */
 #ifndef TEST_CORE_RIDE_UTIL_H
 #define TEST_CORE_RIDE_UTIL_H
@@ -13,6 +13,24 @@
 #include <string.h>
 
 #include "ride_impl.h"
+
+#include "check.h"
+
+/* In *v the bmp1 vehicle on hsu units (ride_suspension_bmp1_hsu: the station unit at each
+ * station), thermal-gas stations with tau 1 s when thermal; in *m its model, a failure
+ * counted (what: the check's name) when it cannot be built. */
+static inline void t_hsu_model(struct ride_vehicle *v, struct ride_model *m, int thermal,
+                               const char *what)
+{
+  struct sim_err err = {0};
+  ride_vehicle_bmp1(v);
+  ride_suspension_bmp1_hsu(&v->suspension);
+  if (thermal) {
+    v->suspension.unit.gas_model = HSU_GAS_THERMAL;
+    v->suspension.unit.thermal_time_constant = 1.0;
+  }
+  CHECK(ride_model_init(m, v, NULL, &err) == 0, "%s: %s", what, err.text);
+}
 
 /* A uniform draw in [-0.5, 0.5): splitmix64's 53 high bits. */
 static inline double t_centred(uint64_t *st)
