@@ -30,9 +30,7 @@ static double uniform01(void) { return synth_uniform01(&rng); } /* splitmix64, i
 
 int main(int argc, char **argv)
 {
-  int repeats = argc > 1 ? atoi(argv[1]) : 1;
-  if (repeats < 1)
-    repeats = 1;
+  int repeats = bench_repeats(argc, argv, 1);
   struct hsu_params truth;
   struct hsu_calib_free fp[4];
   synth_ident_problem(&truth, fp);

@@ -21,9 +21,7 @@ static double cpu(void) { return clock_s(CLOCK_THREAD_CPUTIME_ID); }
 
 int main(int argc, char **argv)
 {
-  int reps = argc > 1 ? atoi(argv[1]) : 5;
-  if (reps < 1)
-    reps = 1;
+  int reps = bench_repeats(argc, argv, 5);
   struct hsu_params p;
   hsu_params_paper_test_unit(&p);
   const double amps[5] = {0.04, 0.06, 0.08, 0.10, 0.12};

@@ -98,9 +98,7 @@ static int bench_run_ctl(const char *name, const struct ride_vehicle *v, const s
 
 int main(int argc, char **argv)
 {
-  int reps = argc > 1 ? atoi(argv[1]) : 5;
-  if (reps < 1)
-    reps = 1;
+  int reps = bench_repeats(argc, argv, 5);
   only = argc > 2 ? argv[2] : NULL;
   struct ride_vehicle tb, hsu;
   ride_vehicle_bmp1(&tb);

@@ -599,20 +599,22 @@ static void test_parameter_sets(void)
   json_decref(r);
   json_decref(errs);
   json_decref(in);
-  in = t_parse("{\"unit\": {\"parameter_set\": \"a-road\"}, \"excitation\": {\"type\": \"sine\", "
-             "\"amplitude\": 0.06, \"frequency\": 1}}");
-  r = api_inputs_resolve("hsu-sine", in, &env, &errs);
-  CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "kind \"road\""),
-        "a road set is not a unit");
-  json_decref(errs);
-  json_decref(in);
-  in = t_parse("{\"unit\": {\"parameter_set\": \"gone\"}, \"excitation\": {\"type\": \"sine\", "
-             "\"amplitude\": 0.06, \"frequency\": 1}}");
-  r = api_inputs_resolve("hsu-sine", in, &env, &errs);
-  CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", "no such parameter set"),
-        "missing set named");
-  json_decref(errs);
-  json_decref(in);
+  /* refused sets: the id, a part of the error's message, the check's name */
+  static const char *const refused[][3] = {
+      {"a-road", "kind \"road\"", "a road set is not a unit"},
+      {"gone", "no such parameter set", "missing set named"},
+  };
+  for (size_t k = 0; k < sizeof refused / sizeof refused[0]; k++) {
+    char text[300];
+    snprintf(text, sizeof text, "{\"unit\": {\"parameter_set\": \"%s\"}, " SINE_OK "}",
+             refused[k][0]);
+    in = t_parse(text);
+    r = api_inputs_resolve("hsu-sine", in, &env, &errs);
+    CHECK(!r && has_error(errs, "/inputs/unit/parameter_set", refused[k][1]), "%s",
+          refused[k][2]);
+    json_decref(errs);
+    json_decref(in);
+  }
 
   /* storing sets */
   in = t_parse("{\"preset\": \"bmp1-station-unit\", \"entrained_air\": 0.005}");

@@ -42,6 +42,14 @@ static json_t *run(const char *process, const json_t *resolved)
   return d;
 }
 
+/* The result of the study whose inputs are text, its resolved inputs in *s (both new
+ * references). */
+static json_t *study(const char *text, json_t **s)
+{
+  *s = t_resolve("study", text);
+  return run("study", *s);
+}
+
 /* The value at a pointer without escapes (the test's own reader). */
 static const json_t *at(const json_t *doc, const char *ptr)
 {
@@ -126,14 +134,13 @@ static void check_factorial(const json_t *study_in, const json_t *r, const char 
 static void test_bit_for_bit(void)
 {
   /* hsu-sine: 2 x 2, a range and a values list */
-  json_t *s = t_resolve("study",
-                      "{\"process\": \"hsu-sine\", \"base\": {\"unit\": {\"preset\": "
-                      "\"paper-test-unit\"}, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
-                      "0.05, \"frequency\": 1, \"cycles\": 2}, \"samples_per_cycle\": 40}, "
-                      "\"vary\": [{\"pointer\": \"/excitation/amplitude\", \"values\": [0.03, "
-                      "0.06]}, {\"pointer\": \"/unit/bulk_modulus\", \"range\": [1e9, 2e9], "
-                      "\"count\": 2}]}");
-  json_t *r = run("study", s);
+  json_t *s, *r = study("{\"process\": \"hsu-sine\", \"base\": {\"unit\": {\"preset\": "
+                        "\"paper-test-unit\"}, \"excitation\": {\"type\": \"sine\", \"amplitude\": "
+                        "0.05, \"frequency\": 1, \"cycles\": 2}, \"samples_per_cycle\": 40}, "
+                        "\"vary\": [{\"pointer\": \"/excitation/amplitude\", \"values\": [0.03, "
+                        "0.06]}, {\"pointer\": \"/unit/bulk_modulus\", \"range\": [1e9, 2e9], "
+                        "\"count\": 2}]}",
+                        &s);
   CHECK(json_array_size(json_object_get(r, "cases")) == 4, "2 x 2 cases");
   /* amplitudes 0.03, 0.06 (the first vary entry) by bulk moduli 1e9, 2e9 */
   check_factorial(s, r, "hsu-sine",
@@ -170,15 +177,14 @@ static void test_bit_for_bit(void)
   json_decref(s);
 
   /* ride: a member base leaves to its preset (the suspension's stiffness of bmp1) */
-  s = t_resolve("study",
-              "{\"process\": \"ride\", \"base\": {\"vehicle\": {\"preset\": \"bmp1\"}, \"road\": "
-              "{\"type\": \"bump\", \"height\": 0.05, \"length\": 1, \"speed\": 5}, "
-              "\"duration\": 1, \"output_rate\": 250}, \"vary\": [{\"pointer\": "
-              "\"/vehicle/suspension/stiffness\", \"values\": [8e4, 1.2e5]}, {\"pointer\": "
-              "\"/road/speed\", \"values\": [3, 6]}], \"outputs\": "
-              "[\"/summary/seat_acceleration_peak\", \"/summary/liftoff_count\", "
-              "\"/stations/0/deflection_max\"]}");
-  r = run("study", s);
+  r = study("{\"process\": \"ride\", \"base\": {\"vehicle\": {\"preset\": \"bmp1\"}, \"road\": "
+            "{\"type\": \"bump\", \"height\": 0.05, \"length\": 1, \"speed\": 5}, "
+            "\"duration\": 1, \"output_rate\": 250}, \"vary\": [{\"pointer\": "
+            "\"/vehicle/suspension/stiffness\", \"values\": [8e4, 1.2e5]}, {\"pointer\": "
+            "\"/road/speed\", \"values\": [3, 6]}], \"outputs\": "
+            "[\"/summary/seat_acceleration_peak\", \"/summary/liftoff_count\", "
+            "\"/stations/0/deflection_max\"]}",
+            &s);
   check_factorial(s, r, "ride",
                   "{\"vehicle\": {\"preset\": \"bmp1\", \"suspension\": {\"stiffness\": "
                   "%.17g}}, \"road\": {\"type\": \"bump\", \"height\": 0.05, \"length\": 1, "
@@ -188,20 +194,19 @@ static void test_bit_for_bit(void)
   json_decref(s);
 
   /* a sample of a larger Latin hypercube: ISO 8608 road, stiffness, damping, speed */
-  s = t_resolve("study",
-              "{\"process\": \"ride\", \"base\": {\"road\": {\"type\": \"iso8608\", \"class\": "
-              "\"C\", \"speed\": 10, \"seed\": 3}, \"duration\": 2, \"output_rate\": 250}, "
-              "\"vary\": [{\"pointer\": \"/vehicle/suspension/stiffness\", \"range\": [5e4, "
-              "2e5]}, {\"pointer\": \"/vehicle/suspension/damping\", \"range\": [2e3, 2e4], "
-              "\"scale\": \"log\"}, {\"pointer\": \"/road/speed\", \"range\": [5, 15]}], "
-              "\"design\": {\"type\": \"latin_hypercube\", \"samples\": 24, \"seed\": 11, "
-              "\"jitter\": true}, \"outputs\": [\"/summary/seat_absorbed_power\", "
-              "\"/summary/body_acceleration_rms\"]}");
-  r = run("study", s);
+  r = study("{\"process\": \"ride\", \"base\": {\"road\": {\"type\": \"iso8608\", \"class\": "
+            "\"C\", \"speed\": 10, \"seed\": 3}, \"duration\": 2, \"output_rate\": 250}, "
+            "\"vary\": [{\"pointer\": \"/vehicle/suspension/stiffness\", \"range\": [5e4, "
+            "2e5]}, {\"pointer\": \"/vehicle/suspension/damping\", \"range\": [2e3, 2e4], "
+            "\"scale\": \"log\"}, {\"pointer\": \"/road/speed\", \"range\": [5, 15]}], "
+            "\"design\": {\"type\": \"latin_hypercube\", \"samples\": 24, \"seed\": 11, "
+            "\"jitter\": true}, \"outputs\": [\"/summary/seat_absorbed_power\", "
+            "\"/summary/body_acceleration_rms\"]}",
+            &s);
   const size_t sample[] = {0, 9, 23};
   for (size_t q = 0; q < 3; q++) {
-    const json_t *vals = json_object_get(json_array_get(json_object_get(r, "cases"), sample[q]),
-                                         "values");
+    const json_t *vals =
+        json_object_get(json_array_get(json_object_get(r, "cases"), sample[q]), "values");
     char in[600];
     snprintf(in, sizeof in,
              "{\"vehicle\": {\"suspension\": {\"type\": \"torsion_bar\", \"stiffness\": %.17g, "
@@ -229,8 +234,7 @@ static void test_full_factorial(void)
   snprintf(in, sizeof in,
            "{\"process\": \"ride-modes\", \"vary\": %s, \"outputs\": [\"/modes/0/frequency\"]}",
            modes_vary);
-  json_t *s = t_resolve("study", in);
-  json_t *r = run("study", s);
+  json_t *s, *r = study(in, &s);
   const json_t *cases = json_object_get(r, "cases");
   CHECK(json_array_size(cases) == 2 * 3 * 4, "2 x 3 x 4 cases, got %zu", json_array_size(cases));
   const double mb[] = {5000, 7000}, mw[] = {100, 150, 200}, k[] = {6e4, 8e4, 1.2e5, 1.4e5};
@@ -271,8 +275,7 @@ static void test_one_at_a_time(void)
            "{\"process\": \"ride-modes\", \"vary\": %s, \"design\": {\"type\": "
            "\"one_at_a_time\"}, \"outputs\": [\"/modes/0/frequency\"]}",
            modes_vary);
-  json_t *s = t_resolve("study", in);
-  json_t *r = run("study", s);
+  json_t *s, *r = study(in, &s);
   const json_t *cases = json_object_get(r, "cases");
   CHECK(json_array_size(cases) == 2 + 3 + 4, "2 + 3 + 4 cases, got %zu", json_array_size(cases));
   /* bmp1's base: body_mass 6400, wheel_mass 150 is ALSO a level: compare by block */
@@ -349,8 +352,7 @@ static json_t *lhs_run(int seed, int jitter, json_t **inputs)
            "\"samples\": 20, \"seed\": %d, \"jitter\": %s}, \"outputs\": "
            "[\"/modes/0/frequency\"]}",
            seed, jitter ? "true" : "false");
-  json_t *s = t_resolve("study", in);
-  json_t *r = run("study", s);
+  json_t *s, *r = study(in, &s);
   if (inputs)
     *inputs = s;
   else
@@ -425,12 +427,12 @@ static void test_spearman(void)
   CHECK(isnan(api_spearman(xt, yc, 4)), "constant: undefined");
 
   /* natural frequencies fall with body mass: rho = -1; the seat position moves no mode */
-  json_t *s = t_resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
-                               "\"/vehicle/body_mass\", \"range\": [4000, 9000], \"count\": 6}, "
-                               "{\"pointer\": \"/vehicle/seat_position\", \"values\": [0.5, "
-                               "1.5]}], \"outputs\": [\"/modes/0/frequency\", "
-                               "\"/modes/1/frequency\"]}");
-  json_t *r = run("study", s);
+  json_t *s, *r = study("{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
+                        "\"/vehicle/body_mass\", \"range\": [4000, 9000], \"count\": 6}, "
+                        "{\"pointer\": \"/vehicle/seat_position\", \"values\": [0.5, "
+                        "1.5]}], \"outputs\": [\"/modes/0/frequency\", "
+                        "\"/modes/1/frequency\"]}",
+                        &s);
   size_t i;
   const json_t *e;
   int n = 0;
@@ -452,9 +454,9 @@ static void test_spearman(void)
   json_decref(s);
 
   /* 3 cases: no sensitivity */
-  s = t_resolve("study", "{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
-                       "\"/vehicle/body_mass\", \"values\": [5000, 6000, 7000]}]}");
-  r = run("study", s);
+  r = study("{\"process\": \"ride-modes\", \"vary\": [{\"pointer\": "
+            "\"/vehicle/body_mass\", \"values\": [5000, 6000, 7000]}]}",
+            &s);
   CHECK(json_array_size(json_object_get(r, "sensitivity")) == 0, "3 cases: sensitivity []");
   json_decref(r);
   json_decref(s);
@@ -463,18 +465,18 @@ static void test_spearman(void)
 static void test_failed_case_and_csv(void)
 {
   /* 0.17 m empties the paper unit's lower chamber (test_api_exec's closed form) */
-  json_t *s = t_resolve("study", "{\"process\": \"hsu-sine\", \"base\": {\"excitation\": "
-                               "{\"type\": \"sine\", \"amplitude\": 0.05, \"frequency\": 1, "
-                               "\"cycles\": 2}, \"samples_per_cycle\": 40}, \"vary\": "
-                               "[{\"pointer\": \"/excitation/amplitude\", \"values\": [0.04, "
-                               "0.17, 0.06]}]}");
-  json_t *r = run("study", s);
+  json_t *s, *r = study("{\"process\": \"hsu-sine\", \"base\": {\"excitation\": "
+                        "{\"type\": \"sine\", \"amplitude\": 0.05, \"frequency\": 1, "
+                        "\"cycles\": 2}, \"samples_per_cycle\": 40}, \"vary\": "
+                        "[{\"pointer\": \"/excitation/amplitude\", \"values\": [0.04, "
+                        "0.17, 0.06]}]}",
+                        &s);
   const json_t *cases = json_object_get(r, "cases");
   const json_t *bad = json_array_get(cases, 1);
   const char *code = json_string_value(at(bad, "/error/error"));
   CHECK(code && strcmp(code, "stroke_exceeded") == 0, "case 1 failed with stroke_exceeded");
-  CHECK(json_is_null(json_object_get(json_object_get(bad, "outputs"),
-                                     "/summary/compression_force_max")),
+  CHECK(json_is_null(
+            json_object_get(json_object_get(bad, "outputs"), "/summary/compression_force_max")),
         "a failed case's outputs are null");
   CHECK(json_is_null(json_object_get(json_array_get(cases, 0), "error")) &&
             json_is_null(json_object_get(json_array_get(cases, 2), "error")),
@@ -499,11 +501,11 @@ static void test_failed_case_and_csv(void)
   json_decref(s);
 
   /* defaults for a result without summary: each sweep case's summary, nothing of solver */
-  s = t_resolve("study", "{\"process\": \"hsu-sweep\", \"base\": {\"amplitudes\": [0.05], "
-                       "\"frequencies\": [1], \"cycles\": 2, \"samples_per_cycle\": 40}, "
-                       "\"vary\": [{\"pointer\": \"/unit/orifice_area\", \"values\": [2e-6, "
-                       "3e-6]}]}");
-  r = run("study", s);
+  r = study("{\"process\": \"hsu-sweep\", \"base\": {\"amplitudes\": [0.05], "
+            "\"frequencies\": [1], \"cycles\": 2, \"samples_per_cycle\": 40}, "
+            "\"vary\": [{\"pointer\": \"/unit/orifice_area\", \"values\": [2e-6, "
+            "3e-6]}]}",
+            &s);
   const json_t *outs = json_object_get(r, "outputs");
   int has_summary = 0, has_solver = 0;
   size_t i;
