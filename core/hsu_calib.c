@@ -139,6 +139,18 @@ static int is_run_failure(int code)
          code == SIM_E_INVALID;
 }
 
+/* After a failed run of record k (error e): f->ferr, and 1 for a failure of the model at this
+ * point (is_run_failure), or -1 with f->fatal set for one that stops the fit. */
+static int run_failed(struct fit *f, const struct sim_err *e, size_t k)
+{
+  f->ferr = *e;
+  hsu_record_err(&f->ferr, k, f->nrec);
+  if (is_run_failure(e->code))
+    return 1;
+  f->fatal = 1;
+  return -1;
+}
+
 /* Residuals at w into r (m values). Returns 0, 1 if a model run failed (r untouched), -1 if
  * the fit must stop (f->fatal set). */
 static int residuals(struct fit *f, const double *w, double *r)
@@ -167,14 +179,8 @@ static int residuals(struct fit *f, const double *w, double *r)
     const struct hsu_record *rec = &f->recs[k];
     struct sim_err e;
     f->runs++;
-    if (hsu_record_model(&f->cur, rec, &f->sub, f->fbuf, NULL, NULL, &e)) {
-      f->ferr = e;
-      hsu_record_err(&f->ferr, k, f->nrec);
-      if (is_run_failure(e.code))
-        return 1;
-      f->fatal = 1;
-      return -1;
-    }
+    if (hsu_record_model(&f->cur, rec, &f->sub, f->fbuf, NULL, NULL, &e))
+      return run_failed(f, &e, k);
     for (size_t i = f->first[k]; i < f->end[k]; i++)
       r[off++] = (f->fbuf[i] - rec->force[i]) * f->weight[k];
   }
@@ -210,14 +216,8 @@ static int jacobian_p(struct fit *f, const double *w, int errcon, double *J)
     f->sens_runs++;
     if (hsu_record_sens(&f->cur, rec, f->param, pbar, f->p, &f->sub,
                         errcon ? 0 : HSU_SENS_NO_ERRCON, f->fbuf,
-                        f->dbuf, NULL, &e)) {
-      f->ferr = e;
-      hsu_record_err(&f->ferr, k, f->nrec);
-      if (is_run_failure(e.code))
-        return 1;
-      f->fatal = 1;
-      return -1;
-    }
+                        f->dbuf, NULL, &e))
+      return run_failed(f, &e, k);
     size_t nk = f->end[k] - f->first[k];
     for (size_t j = 0; j < f->p; j++)
       for (size_t i = 0; i < nk; i++)

@@ -105,14 +105,21 @@ static void synthetic_unit(struct hsu_params *p)
   p->entrained_air = 0.005; /* a typical oil (MODEL 1.5): physical pressures */
 }
 
+/* synthetic_unit into *p and a record of it (make_record's arguments) */
+static int synthetic_record(struct hsu_params *p, struct rec *r, double A, double f, int cycles,
+                            int spc, double noise_frac, uint64_t seed)
+{
+  synthetic_unit(p);
+  return make_record(r, p, A, f, cycles, spc, 0.0, 0.0, noise_frac, seed);
+}
+
 /* ---- metrics against closed forms */
 
 static void test_metrics_offset(void)
 {
   struct hsu_params p;
-  synthetic_unit(&p);
   struct rec r;
-  if (make_record(&r, &p, 0.04, 1.0, 3, 160, 0.0, 0.0, 0.0, 1))
+  if (synthetic_record(&p, &r, 0.04, 1.0, 3, 160, 0.0, 1))
     return;
   /* measured = model + c: model minus measured is -c everywhere */
   const double c = 150.0;
@@ -438,9 +445,8 @@ static void test_identifiability(int flip)
 static void test_degenerate_pair(void)
 {
   struct hsu_params truth;
-  synthetic_unit(&truth);
   struct rec r;
-  if (make_record(&r, &truth, 0.05, 1.0, 3, 120, 0.0, 0.0, 0.01, 5))
+  if (synthetic_record(&truth, &r, 0.05, 1.0, 3, 120, 0.01, 5))
     return;
   struct hsu_calib_free fp[2] = {{hsu_param_index("orifice_area"), 5e-7, 1e-5},
                                  {hsu_param_index("discharge_coefficient"), 0.2, 1.0}};
@@ -501,9 +507,8 @@ static void test_weighting(void)
 static void test_calib_errors(void)
 {
   struct hsu_params p;
-  synthetic_unit(&p);
   struct rec r;
-  if (make_record(&r, &p, 0.04, 1.0, 3, 60, 0.0, 0.0, 0.0, 9))
+  if (synthetic_record(&p, &r, 0.04, 1.0, 3, 60, 0.0, 9))
     return;
   struct hsu_calib_result res;
   struct sim_err e;
