@@ -28,6 +28,8 @@
  * srv_config.c; a new option is a row there and a member here) */
 
 #define SRV_MAX_CORS 16
+/* --workers and --threads at most (more than any machine this runs on has cores) */
+#define SRV_WORKERS_MAX 256
 #define SRV_MAX_CB_ALLOW 16 /* --callback-allow prefixes */
 
 struct srv_config {

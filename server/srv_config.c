@@ -272,8 +272,8 @@ static const char *const roles[] = {"all", "api", "worker", NULL};         /* en
 static const char *const levels[] = {"debug", "info", "warn", "error", NULL}; /* srv_log_level */
 static const char *const syncs[] = {"normal", "full", NULL};               /* sync_full 0, 1 */
 
-/* The options, in the order --help lists them. Limits: threads and workers at most 256 (more
- * than any machine this runs on has cores); timeouts at most a day or so, enough for any job
+/* The options, in the order --help lists them. Limits: threads and workers at most
+ * SRV_WORKERS_MAX (256: more than any machine this runs on has cores); timeouts at most a day or so, enough for any job
  * and small enough to catch a unit mistake (ms for s). */
 static const struct srv_option options[] = {
     {"--listen", "HOST:PORT", "HSUSIM_LISTEN", "127.0.0.1:8080", NULL,
@@ -291,9 +291,10 @@ static const struct srv_option options[] = {
      parse_word, MEMBER(role), 0, 0, roles},
     {"--workers", "N", "HSUSIM_WORKERS", NULL, "number of cores",
      "simulation worker threads (nice +5, so HTTP stays responsive)", parse_int, MEMBER(workers),
-     1, 256, NULL},
+     1, SRV_WORKERS_MAX, NULL},
     {"--threads", "N", "HSUSIM_THREADS", NULL, "number of cores",
-     "HTTP threads (libmicrohttpd epoll thread pool)", parse_int, MEMBER(threads), 1, 256, NULL},
+     "HTTP threads (libmicrohttpd epoll thread pool)", parse_int, MEMBER(threads), 1, SRV_WORKERS_MAX,
+     NULL},
     {"--queue-capacity", "N", "HSUSIM_QUEUE_CAPACITY", "10000", NULL,
      "queued jobs at most; beyond, `503` + `Retry-After`", parse_long, MEMBER(queue_capacity), 1,
      100000000, NULL},
@@ -482,7 +483,7 @@ static void set_defaults(struct srv_config *c)
   long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
   if (ncpu < 1)
     ncpu = 1;
-  c->workers = (int)(ncpu < 256 ? ncpu : 256);
+  c->workers = (int)(ncpu < SRV_WORKERS_MAX ? ncpu : SRV_WORKERS_MAX);
   c->threads = c->workers;
   if (access("/usr/share/javascript", R_OK | X_OK) == 0)
     snprintf(c->js_dir, sizeof c->js_dir, "/usr/share/javascript");

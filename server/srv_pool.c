@@ -1093,12 +1093,13 @@ static void *worker_main(void *arg)
 
 /* Renews the lease of every job this process runs; a refused renewal (STORE_REFUSED) stops the
  * job (cancel 3): its outcome would be refused anyway. */
-#define LEASE_BATCH 512
+#define LEASE_BATCH (SRV_WORKERS_MAX * CLAIM_BATCH)
 
-/* The same for the cases running here (one per worker thread at most). */
+/* The same for the cases running here (up to CLAIM_BATCH per worker thread: run_cases
+ * registers a claimed batch at once, so LEASE_BATCH covers the most a node can hold). */
 static void heartbeat_cases(struct srv *s, struct srv_pool *p, int *lost)
 {
-  int64_t seq[LEASE_BATCH], tok[LEASE_BATCH];
+  int64_t seq[LEASE_BATCH], tok[LEASE_BATCH]; /* 48 KiB on the lease thread's stack */
   size_t idx[LEASE_BATCH];
   int n = 0;
   pthread_mutex_lock(&p->lock);
@@ -1129,7 +1130,7 @@ static void heartbeat_cases(struct srv *s, struct srv_pool *p, int *lost)
 }
 static void heartbeat_all(struct srv *s, struct srv_pool *p)
 {
-  int64_t seq[LEASE_BATCH];
+  int64_t seq[LEASE_BATCH]; /* 24 KiB on the lease thread's stack */
   int tok[LEASE_BATCH], n = 0;
   pthread_mutex_lock(&p->lock);
   for (struct task *t = p->tasks; t && n < LEASE_BATCH; t = t->next_task) {

@@ -1667,8 +1667,10 @@ static int pg_case_done_many(struct store *base, struct store_case_end *e, int n
                              struct sim_err *err)
 {
   size_t len = 3;
+  /* per entry at most 22 bytes of framing (,{"s": ,"i": ,"t": ,"p": }) and three numbers of
+   * at most 20 characters each */
   for (int i = 0; i < n; i++)
-    len += strlen(e[i].part) + 80;
+    len += strlen(e[i].part) + 96;
   char *json = malloc(len), *w = json;
   if (!json)
     return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory");
