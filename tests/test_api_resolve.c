@@ -170,6 +170,19 @@ static void test_unit_defaults(void)
   json_decref(pre);
 }
 
+/* Defaults checked by one member each: the process, the inputs, the member and its value, the
+ * check's name. */
+static const struct {
+  const char *process, *inputs, *path;
+  double value;
+  const char *what;
+} one_default[] = {
+    {"ride", "{\"road\": {\"type\": \"bump\", \"height\": 0.1, \"length\": 1, \"speed\": 5}}",
+     "road/x0", 0, "bump x0 default 0"},
+    {"hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.05, \"frequency\": 1}}",
+     "unit/bulk_modulus", 1.3e9, "hsu-fit on a run: unit paper-test-unit"},
+};
+
 static void test_vehicle_defaults(void)
 {
   json_t *r = resolve("ride", "{\"road\": {\"type\": \"flat\"}}", NULL);
@@ -225,11 +238,6 @@ static void test_vehicle_defaults(void)
             t_num(r, "road/fade_in") == 5,
         "iso8608 defaults seed 0, harmonics 200, n 0.011..2.83, fade_in 5 (MODEL 2.4)");
   json_decref(r);
-  r = resolve("ride", "{\"road\": {\"type\": \"bump\", \"height\": 0.1, \"length\": 1, "
-                      "\"speed\": 5}}",
-              NULL);
-  CHECK(r && t_num(r, "road/x0") == 0, "bump x0 default 0");
-  json_decref(r);
   r = resolve("ride", "{\"road\": {\"type\": \"sine_time\", \"amplitude\": 0.01, "
                       "\"frequency\": 1, \"in_phase\": true}}",
               NULL);
@@ -274,11 +282,11 @@ static void test_vehicle_defaults(void)
   CHECK(r && t_num(r, "degree") == 4 && !t_get(r, "unit") && !t_get(r, "excitation"),
         "hsu-fit on data: degree 4, no unit");
   json_decref(r);
-  r = resolve("hsu-fit", "{\"excitation\": {\"type\": \"sine\", \"amplitude\": 0.05, "
-                         "\"frequency\": 1}}",
-              NULL);
-  CHECK(r && t_num(r, "unit/bulk_modulus") == 1.3e9, "hsu-fit on a run: unit paper-test-unit");
-  json_decref(r);
+  for (size_t i = 0; i < sizeof one_default / sizeof one_default[0]; i++) {
+    r = resolve(one_default[i].process, one_default[i].inputs, NULL);
+    CHECK(r && t_num(r, one_default[i].path) == one_default[i].value, "%s", one_default[i].what);
+    json_decref(r);
+  }
 }
 
 /* ---- overrides and variants */
