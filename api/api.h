@@ -151,6 +151,12 @@ int api_err_status(int code);
  * and where set "time","chamber","station","field"}. */
 json_t *api_problem_from_err(const struct sim_err *err);
 
+/* The same document from its code (a sim_err_name; an unknown name is "internal") and its
+ * other members (detail, time, chamber, station, field: api_problem_from_err's document without
+ * type, title, status and error), as the store keeps a failure: api_problem_from_err(err) and
+ * api_problem_of_code(its "error", its members) dump to the same bytes. */
+json_t *api_problem_of_code(const char *name, const json_t *members);
+
 /* The prefix of every problem type URI (RFC 9457 "type"): "urn:hsusim:problem:<slug>", the
  * slug an error name (sim_err_name) or one of the server's (srv_openapi.c's list). The one
  * definition: api/, the server and the store build their URIs from it. */

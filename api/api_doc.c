@@ -87,6 +87,25 @@ json_t *api_problem_from_err(const struct sim_err *err)
   return p;
 }
 
+json_t *api_problem_of_code(const char *name, const json_t *members)
+{
+  int code = SIM_E_INTERNAL;
+  for (int c = SIM_E_INVALID; c <= SIM_E_INTERNAL; c++)
+    if (name && !strcmp(sim_err_name(c), name))
+      code = c;
+  const char *detail = json_string_value(json_object_get(members, "detail"));
+  json_t *p = problem(code, detail ? detail : "");
+  static const char *const extra[] = {"time", "chamber", "station", "field"}; /* from_err's order */
+  for (size_t i = 0; p && i < sizeof extra / sizeof extra[0]; i++) {
+    json_t *v = json_object_get(members, extra[i]);
+    if (v && i == 0 && json_is_integer(v)) /* a time stored as 2.0 read back as 2 */
+      json_object_set_new(p, extra[i], json_real((double)json_integer_value(v)));
+    else if (v)
+      json_object_set(p, extra[i], v);
+  }
+  return p;
+}
+
 json_t *api_problem_invalid(json_t *errors)
 {
   if (!json_is_array(errors)) {

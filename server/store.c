@@ -6,7 +6,6 @@
  * by the writer) and a checkpoint connection used by store_checkpoint(). Statements are cached
  * per connection (prepared once with SQLITE_PREPARE_PERSISTENT, reset after each use).
  */
-#include "api.h" /* API_PROBLEM_URN */
 #include "gz.h"
 #include "store_impl.h"
 
@@ -140,10 +139,12 @@ static const char *const sql_text[Q_COUNT] = {
     JOBQ_SQL(1, JOBQ_W1),
     JOBQ_SQL(2, JOBQ_W2),
     JOBQ_SQL(3, JOBQ_W3),
-    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
-                     "process FROM jobs WHERE id = ?1",
-    [Q_RESULT_META] = "SELECT status, NULL, coalesce(result_len, 0), coalesce(etag, ''), error, "
-                      "process FROM jobs WHERE id = ?1",
+    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), "
+                     "fail_info, process, fail_code, coalesce(fail_attempts, 0), message FROM "
+                     "jobs WHERE id = ?1",
+    [Q_RESULT_META] = "SELECT status, NULL, coalesce(result_len, 0), coalesce(etag, ''), "
+                      "fail_info, process, fail_code, coalesce(fail_attempts, 0), message FROM "
+                      "jobs WHERE id = ?1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = ?1",
     [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = ?1",
@@ -163,18 +164,21 @@ static const char *const sql_text[Q_COUNT] = {
     [W_PROGRESS] = "UPDATE jobs SET progress = ?2, updated = ?3 WHERE seq = ?1 AND status = "
                    "'running' AND attempts = ?4 AND progress <> ?2",
     [W_SUCCEED] = "UPDATE jobs SET status = 'successful', progress = 100, finished = ?2, "
-                  "updated = ?2, result = ?3, result_len = ?4, etag = ?5, error = NULL, "
+                  "updated = ?2, result = ?3, result_len = ?4, etag = ?5, fail_code = NULL, "
+                  "fail_info = NULL, fail_attempts = NULL, "
                   "message = 'done' WHERE seq = ?1 AND status = 'running' AND attempts = ?6",
     [W_FAIL] =
-        "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, error = ?3, "
-        "message = ?4, result = NULL WHERE seq = ?1 AND status = 'running' AND attempts = ?5",
+        "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, fail_code = ?3, "
+        "fail_info = ?6, fail_attempts = NULL, message = ?4, result = NULL WHERE seq = ?1 AND "
+        "status = 'running' AND attempts = ?5",
     [W_REQUEUE] = "UPDATE jobs SET status = 'accepted', updated = ?2, progress = 0, "
                   "attempts = max(attempts - 1, 0), message = 'queued' "
                   "WHERE seq = ?1 AND status = 'running' AND attempts = ?3",
     [W_STATUS_GET] = "SELECT status FROM jobs WHERE id = ?1",
     [W_DISMISS] = "UPDATE jobs SET status = 'dismissed', updated = ?2, "
                   "finished = coalesce(finished, ?2), result = NULL, result_len = NULL, "
-                  "etag = NULL, error = NULL, message = 'dismissed' WHERE id = ?1",
+                  "etag = NULL, fail_code = NULL, fail_info = NULL, fail_attempts = NULL, "
+                  "message = 'dismissed' WHERE id = ?1",
     [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
                       "VALUES (?1, ?2, ?3, ?4, ?5)",
     [W_PSET_DELETE] = "DELETE FROM parameter_sets WHERE id = ?1",
@@ -192,10 +196,10 @@ static const char *const sql_text[Q_COUNT] = {
     [W_REAP] = "UPDATE jobs SET status = CASE WHEN attempts >= ?2 THEN 'failed' ELSE 'accepted' "
                "END, finished = CASE WHEN attempts >= ?2 THEN ?1 ELSE finished END, updated = ?1, "
                "progress = CASE WHEN attempts >= ?2 THEN progress ELSE 0 END, "
-               "error = CASE WHEN attempts >= ?2 THEN '{\"type\":\"" API_PROBLEM_URN "abandoned\","
-               "\"title\":\"Job abandoned\",\"status\":500,\"error\":\"abandoned\",\"detail\":"
-               "\"its worker stopped renewing the lease, ' || attempts || ' times (the maximum of "
-               "attempts)\"}' ELSE error END, message = CASE WHEN attempts >= ?2 THEN 'abandoned "
+               "fail_code = CASE WHEN attempts >= ?2 THEN 'abandoned' ELSE fail_code END, "
+               "fail_attempts = CASE WHEN attempts >= ?2 THEN attempts ELSE fail_attempts END, "
+               "fail_info = CASE WHEN attempts >= ?2 THEN NULL ELSE fail_info END, "
+               "message = CASE WHEN attempts >= ?2 THEN 'abandoned "
                "after ' || attempts || ' attempts: its worker stopped renewing the lease' ELSE "
                "'queued again: the lease of its worker expired' END WHERE status = 'running' AND "
                "leased_until < ?1 RETURNING status",
@@ -205,7 +209,8 @@ static const char *const sql_text[Q_COUNT] = {
                      "AND coalesce(finished, updated) < ?1 AND id NOT IN (SELECT job_id FROM "
                      "deliveries WHERE state = 'pending') RETURNING id",
     [W_RETAIN_SIZE] = "DELETE FROM jobs WHERE seq IN (SELECT seq FROM (SELECT seq, sum("
-                      "coalesce(length(result), 0) + coalesce(length(error), 0)) OVER (ORDER BY "
+                      "coalesce(length(result), 0) + coalesce(length(fail_code), 0) + "
+                      "coalesce(length(fail_info), 0)) OVER (ORDER BY "
                       "coalesce(finished, updated) DESC, seq DESC) AS kept FROM jobs WHERE "
                       "status IN ('successful', 'failed', 'dismissed')) WHERE kept > ?1) AND id "
                       "NOT IN (SELECT job_id FROM deliveries WHERE state = 'pending') RETURNING id",
@@ -239,8 +244,8 @@ static const char *const sql_text[Q_COUNT] = {
                    "('accepted', 'running'))",
     [W_CASE_PART] = "INSERT OR REPLACE INTO job_cases (seq, idx, part, finished) VALUES (?1, ?2, "
                     "?4, ?5)",
-    [W_CASE_FAILED] = "UPDATE case_claims SET state = 3, leased_until = NULL, problem = ?4, "
-                      "message = ?6 WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND state = 1",
+    [W_CASE_FAILED] = "UPDATE case_claims SET state = 3, leased_until = NULL, fail_info = ?4, "
+                      "fail_code = ?7, message = ?6 WHERE seq = ?1 AND idx = ?2 AND token = ?3 AND state = 1",
     [W_CASE_BEAT] = "UPDATE case_claims SET leased_until = ?5 WHERE seq = ?1 AND idx = ?2 AND "
                     "token = ?3 AND state = 1",
     [W_CASE_RELEASE] = "UPDATE case_claims SET state = 0, attempts = max(attempts - 1, 0), "
@@ -255,9 +260,10 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_CASES_STATE] = "SELECT (SELECT count(*) FROM jobs WHERE seq = ?1 AND status = 'running' "
                       "AND attempts = ?2), (SELECT count(*) FROM job_cases WHERE seq = ?1), "
                       "(SELECT count(*) FROM case_claims WHERE seq = ?1 AND state IN (0, 1)), "
-                      "b.idx, b.state, b.attempts, b.problem, b.message, (SELECT count(*) FROM "
-                      "case_claims WHERE seq = ?1 AND state = 0) FROM (SELECT 1) LEFT "
-                      "JOIN (SELECT idx, state, attempts, problem, message FROM case_claims "
+                      "b.idx, b.state, b.attempts, b.fail_info, b.message, (SELECT count(*) FROM "
+                      "case_claims WHERE seq = ?1 AND state = 0), b.fail_code FROM (SELECT 1) "
+                      "LEFT JOIN (SELECT idx, state, attempts, fail_info, message, fail_code FROM "
+                      "case_claims "
                       "WHERE seq = ?1 AND state IN (2, 3) ORDER BY idx LIMIT 1) b ON 1",
     /* claimable work, one snapshot: queued jobs, queued cases of running jobs, and the units
      * of the queued jobs (store_insert.units: the autoscaling metric adds the cases to them) */
@@ -741,15 +747,10 @@ static int sq_recover(struct store *base, int max_attempts, int *requeued, int *
   sqlite3 *db = st->writer.db;
   int ok = 1;
   sqlite3_stmt *f = NULL, *r = NULL;
-  char problem[512];
-  snprintf(problem, sizeof problem,
-           "{\"type\":\"" API_PROBLEM_URN "abandoned\",\"title\":\"Job abandoned\","
-           "\"status\":500,\"error\":\"abandoned\",\"detail\":\"the server stopped while the "
-           "job was running, %d times (the maximum of attempts)\"}",
-           max_attempts);
   if (sqlite3_prepare_v2(db,
                          "UPDATE jobs SET status = 'failed', finished = ?2, updated = ?2, "
-                         "error = ?3, message = 'abandoned after ' || attempts || ' attempts: "
+                         "fail_code = 'abandoned', fail_info = NULL, fail_attempts = ?1, "
+                         "message = 'abandoned after ' || attempts || ' attempts: "
                          "the server stopped while the job was running' "
                          "WHERE status = 'running' AND attempts >= ?1",
                          -1, &f, NULL) != SQLITE_OK ||
@@ -767,7 +768,6 @@ static int sq_recover(struct store *base, int max_attempts, int *requeued, int *
   int64_t now = (int64_t)ts.tv_sec * 1000 + ts.tv_nsec / 1000000;
   sqlite3_bind_int(f, 1, max_attempts);
   sqlite3_bind_int64(f, 2, now);
-  sqlite3_bind_text(f, 3, problem, -1, SQLITE_STATIC);
   if (sqlite3_step(f) != SQLITE_DONE) {
     db_err(err, db, "recover");
     ok = 0;
@@ -1031,11 +1031,12 @@ static int sq_job_succeed(struct store *base, int64_t seq, int64_t token, const 
                              err));
 }
 
-static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
-                       const char *message, int64_t now, struct sim_err *err)
+static int sq_job_fail(struct store *base, int64_t seq, int64_t token, const char *code,
+                       const char *info, const char *message, int64_t now, struct sim_err *err)
 {
   return fenced(wexec_landed(base->be, W_FAIL, W_FAIL_LANDED,
-                             PRM(PI(seq), PI(now), PS(problem), PS(message), PI(token)), err));
+                             PRM(PI(seq), PI(now), PS(code), PS(message), PI(token), PS(info)),
+                             err));
 }
 
 static int sq_job_requeue(struct store *base, int64_t seq, int64_t token, int64_t now,
@@ -1112,8 +1113,11 @@ static int result_read(struct sq *st, const char *id, int bytes, struct store_re
   }
   out->raw_len = (size_t)sqlite3_column_int64(s, 2);
   copy_col(out->etag, sizeof out->etag, s, 3);
-  out->problem = dup_col(s, 4);
+  out->problem = dup_col(s, 4); /* the members: store_dispatch.c builds the document */
   copy_col(out->process, sizeof out->process, s, 5);
+  copy_col(out->fail_code, sizeof out->fail_code, s, 6);
+  out->fail_attempts = sqlite3_column_int(s, 7);
+  out->fail_message = dup_col(s, 8);
 out:
   rend(st, c, s);
   if (rc < 0)
@@ -1619,12 +1623,12 @@ static int sq_case_claim(struct store *base, int64_t now, struct store_case_clai
 }
 
 static int sq_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
-                          const char *part, const char *problem, const char *message,
-                          int64_t now, struct sim_err *err)
+                          const char *part, const char *code, const char *info,
+                          const char *message, int64_t now, struct sim_err *err)
 {
   struct sq *st = base->be;
-  const struct pv *v = CASE_PRM(seq, idx, token, part ? part : problem ? problem : "{}", now,
-                                message ? message : "");
+  const struct pv *v = PRM(PI(seq), PI(idx), PI(token), PS(part ? part : info ? info : "{}"),
+                           PI(now), PS(message ? message : ""), PS(code));
   if (wbegin(st, 0, err) != 0)
     return STORE_ERR;
   int n;
@@ -1675,8 +1679,9 @@ static int sq_cases_state(struct store *base, int64_t seq, int64_t job_token,
       out->bad = sqlite3_column_int64(s, 3);
       out->abandoned = sqlite3_column_int(s, 4) == 2;
       out->attempts = sqlite3_column_int(s, 5);
-      out->problem = dup_col(s, 6);
+      out->problem = dup_col(s, 6); /* the members: store_dispatch.c builds the document */
       out->message = dup_col(s, 7);
+      copy_col(out->fail_code, sizeof out->fail_code, s, 9);
     }
   }
   rend(base->be, c, s);

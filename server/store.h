@@ -328,6 +328,7 @@ struct store_outcome {
   const char *etag;
   const char *problem, *message;
   int rc; /* out: STORE_OK (stored, or stored already by this holder), STORE_REFUSED */
+  const char *fail_code, *fail_info; /* for the backend: problem split by store_dispatch.c */
 };
 /* Writes n outcomes, each fenced and idempotent as store_job_succeed / store_job_fail.
  * PostgreSQL: in one transaction, one durable commit for all. STORE_OK: every o[i].rc is
@@ -352,6 +353,11 @@ struct store_result {
   char etag[40];
   char *problem;    /* failed: problem document JSON text */
   char process[64];
+  /* the backend's row, turned into problem by store_dispatch.c (store_fail_doc): problem then
+   * holds the members (jobs.fail_info) */
+  char fail_code[32];
+  int fail_attempts;
+  char *fail_message;
 };
 void store_result_clear(struct store_result *r);
 /* STORE_OK (out filled, clear it), STORE_NOT_FOUND, STORE_ERR. */
@@ -458,6 +464,7 @@ struct store_cases_state {
   int64_t bad;
   int abandoned, attempts;
   char *problem, *message;
+  char fail_code[32]; /* the backend's row: problem holds its members until store_dispatch.c */
 };
 int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
                       struct store_cases_state *out, struct sim_err *err);

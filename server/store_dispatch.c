@@ -251,16 +251,30 @@ int store_job_claim_many(struct store *st, int64_t now, struct store_claim *out,
 
 int store_job_outcomes(struct store *st, struct store_outcome *o, int n, struct sim_err *err)
 {
-  if (st->ops->job_outcomes && n > 1) /* one outcome: its own statement, no transaction */
-    return st->ops->job_outcomes(st, o, n, err);
   int rc = STORE_OK;
+  for (int i = 0; i < n; i++) /* each failure's code and members (store_fail_split) */
+    if (!o[i].gz && store_fail_split(o[i].problem, (char **)&o[i].fail_code,
+                                     (char **)&o[i].fail_info) != 0)
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory splitting a failure");
+  if (rc == STORE_OK && st->ops->job_outcomes && n > 1) { /* one: its own statement */
+    rc = st->ops->job_outcomes(st, o, n, err);
+  } else if (rc == STORE_OK) {
+    for (int i = 0; i < n; i++) {
+      o[i].rc = o[i].gz ? st->ops->job_succeed(st, o[i].seq, o[i].token, o[i].gz, o[i].gz_len,
+                                               o[i].raw_len, o[i].etag, o[i].now, err)
+                        : st->ops->job_fail(st, o[i].seq, o[i].token, o[i].fail_code,
+                                            o[i].fail_info, o[i].message, o[i].now, err);
+      if (o[i].rc == STORE_ERR)
+        rc = STORE_ERR;
+    }
+  } else {
+    for (int i = 0; i < n; i++)
+      o[i].rc = STORE_ERR;
+  }
   for (int i = 0; i < n; i++) {
-    o[i].rc = o[i].gz ? st->ops->job_succeed(st, o[i].seq, o[i].token, o[i].gz, o[i].gz_len,
-                                             o[i].raw_len, o[i].etag, o[i].now, err)
-                      : st->ops->job_fail(st, o[i].seq, o[i].token, o[i].problem, o[i].message,
-                                          o[i].now, err);
-    if (o[i].rc == STORE_ERR)
-      rc = STORE_ERR;
+    free((char *)o[i].fail_code);
+    free((char *)o[i].fail_info);
+    o[i].fail_code = o[i].fail_info = NULL;
   }
   return rc;
 }
@@ -279,7 +293,10 @@ int store_job_succeed(struct store *st, int64_t seq, int64_t token, const void *
 int store_job_fail(struct store *st, int64_t seq, int64_t token, const char *problem,
                    const char *message, int64_t now, struct sim_err *err)
 {
-  return st->ops->job_fail(st, seq, token, problem, message, now, err);
+  struct store_outcome o = {.seq = seq, .token = token, .now = now, .problem = problem,
+                            .message = message};
+  int rc = store_job_outcomes(st, &o, 1, err);
+  return rc == STORE_OK ? o.rc : rc;
 }
 
 int store_job_requeue(struct store *st, int64_t seq, int64_t token, int64_t now,
@@ -293,16 +310,36 @@ int store_job_dismiss(struct store *st, const char *id, int64_t now, int *prev, 
   return st->ops->job_dismiss(st, id, now, prev, err);
 }
 
+/* A read result's problem document from the row's code and members (store_fail_doc). */
+static int result_doc(int rc, struct store_result *out, struct sim_err *err)
+{
+  if (rc == STORE_OK && (out->fail_code[0] || out->problem)) {
+    char *doc = store_fail_doc(out->fail_code[0] ? out->fail_code : NULL, out->problem,
+                               out->fail_attempts, out->fail_message);
+    free(out->problem);
+    out->problem = doc;
+    if (!doc) {
+      store_result_clear(out);
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory building a problem document");
+    }
+  }
+  if (rc == STORE_OK) {
+    free(out->fail_message);
+    out->fail_message = NULL;
+  }
+  return rc;
+}
+
 int store_result_get(struct store *st, const char *id, struct store_result *out,
                      struct sim_err *err)
 {
-  return st->ops->result_get(st, id, out, err);
+  return result_doc(st->ops->result_get(st, id, out, err), out, err);
 }
 
 int store_result_meta(struct store *st, const char *id, struct store_result *out,
                       struct sim_err *err)
 {
-  return st->ops->result_meta(st, id, out, err);
+  return result_doc(st->ops->result_meta(st, id, out, err), out, err);
 }
 
 int store_job_inputs(struct store *st, const char *id, char **process, char **inputs,
@@ -434,7 +471,7 @@ int store_case_done_many(struct store *st, struct store_case_end *e, int n, int6
   int rc = STORE_OK;
   for (int i = 0; i < n; i++)
     if ((e[i].rc = st->ops->case_finish(st, e[i].seq, e[i].idx, e[i].token, e[i].part, NULL,
-                                        NULL, now, err)) == STORE_ERR)
+                                        NULL, NULL, now, err)) == STORE_ERR)
       rc = STORE_ERR;
   return rc;
 }
@@ -442,7 +479,16 @@ int store_case_done_many(struct store *st, struct store_case_end *e, int n, int6
 int store_case_finish(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
                       const char *problem, const char *message, int64_t now, struct sim_err *err)
 {
-  return st->ops->case_finish(st, seq, idx, token, part, problem, message, now, err);
+  char *code = NULL, *info = NULL;
+  if (!part && store_fail_split(problem ? problem : "{}", &code, &info) != 0) {
+    free(code);
+    free(info);
+    return sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory splitting a failure");
+  }
+  int rc = st->ops->case_finish(st, seq, idx, token, part, code, info, message, now, err);
+  free(code);
+  free(info);
+  return rc;
 }
 
 int store_case_heartbeat(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
@@ -462,7 +508,18 @@ int store_cases_state(struct store *st, int64_t seq, int64_t job_token,
 {
   memset(out, 0, sizeof *out);
   out->bad = -1;
-  return st->ops->cases_state(st, seq, job_token, out, err);
+  int rc = st->ops->cases_state(st, seq, job_token, out, err);
+  if (rc == STORE_OK && out->problem) { /* the failed case's document (store_fail_doc) */
+    char *doc = store_fail_doc(out->fail_code[0] ? out->fail_code : NULL, out->problem, 0, NULL);
+    free(out->problem);
+    out->problem = doc;
+    if (!doc) {
+      free(out->message);
+      out->message = NULL;
+      rc = sim_err_set(err, SIM_E_NOMEM, NULL, "out of memory building a problem document");
+    }
+  }
+  return rc;
 }
 
 int store_case_reap(struct store *st, int64_t now, int max_attempts, int *requeued, int *abandoned,

@@ -57,8 +57,8 @@ struct store_ops {
   int (*job_progress)(struct store *st, int64_t seq, int64_t token, int percent, int64_t now);
   int (*job_succeed)(struct store *st, int64_t seq, int64_t token, const void *gz, size_t gz_len,
                      size_t raw_len, const char *etag, int64_t now, struct sim_err *err);
-  int (*job_fail)(struct store *st, int64_t seq, int64_t token, const char *problem,
-                  const char *message, int64_t now, struct sim_err *err);
+  int (*job_fail)(struct store *st, int64_t seq, int64_t token, const char *code,
+                  const char *info, const char *message, int64_t now, struct sim_err *err);
   int (*job_requeue)(struct store *st, int64_t seq, int64_t token, int64_t now,
                      struct sim_err *err);
   int (*job_dismiss)(struct store *st, const char *id, int64_t now, int *prev, struct sim_err *err);
@@ -91,7 +91,8 @@ struct store_ops {
   int (*case_claim)(struct store *st, int64_t now, struct store_case_claim *out,
                     struct sim_err *err);
   int (*case_finish)(struct store *st, int64_t seq, size_t idx, int64_t token, const char *part,
-                     const char *problem, const char *message, int64_t now, struct sim_err *err);
+                     const char *code, const char *info, const char *message, int64_t now,
+                     struct sim_err *err);
   int (*case_heartbeat)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
                         struct sim_err *err);
   int (*case_release)(struct store *st, int64_t seq, size_t idx, int64_t token, int64_t now,
@@ -143,6 +144,17 @@ void *store_backend_new(size_t size, const struct store_ops *ops);
 /* The job list's statuses and process ids as JSON arrays of names (js[0], js[1], malloc'd;
  * every status when none is asked for): 0, or -1 out of memory (free both either way). */
 int store_filter_json(const struct store_job_filter *f, char *js[2]);
+
+/* Failures as codes (schema/008_failure_codes.sql): the store keeps a failure's code (a
+ * sim_err_name, or "abandoned" written by the reapers) and its other members, and builds the
+ * RFC 9457 document here when one is read, so every backend serves the same bytes.
+ * store_fail_split: a problem document -> *code (malloc'd; NULL for a document without "error",
+ * kept whole in *info) and *info, the members as compact JSON (malloc'd). 0, or -1 out of memory.
+ * store_fail_doc: the document (malloc'd JSON text, api_dumps) of code and info; for
+ * "abandoned" without a stored detail, attempts and the reason in message ("abandoned after N
+ * attempts: <reason>"). code NULL: info itself. */
+int store_fail_split(const char *doc, char **code, char **info);
+char *store_fail_doc(const char *code, const char *info, int attempts, const char *message);
 
 /* Backends' constructors (same contract as store_open). */
 int store_sqlite_open(struct store **out, const char *path, int sync_full, struct sim_err *err);

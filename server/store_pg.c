@@ -29,7 +29,6 @@
  * The version lives in the table hsusim_schema; concurrent openers serialise on an advisory
  * lock, so one applies the migrations and the others see them done.
  */
-#include "api.h" /* API_PROBLEM_URN */
 #include "store_impl.h"
 
 #include <libpq-fe.h>
@@ -52,6 +51,13 @@ static const struct {
     {"INTEGER", "BIGINT"},     /* SQLite integers are 64-bit (ms timestamps, seq) */
     {"BLOB", "BYTEA"},
     {"WITHOUT ROWID", ""},     /* a table layout hint PostgreSQL has no use for */
+    /* 008_failure_codes.sql: a stored problem document's code and other members (jsonb) */
+    {"json_extract(error, '$.error')", "(error::jsonb ->> 'error')"},
+    {"json_remove(error, '$.type', '$.title', '$.status', '$.error')",
+     "(error::jsonb - 'type' - 'title' - 'status' - 'error')::text"},
+    {"json_extract(problem, '$.error')", "(problem::jsonb ->> 'error')"},
+    {"json_remove(problem, '$.type', '$.title', '$.status', '$.error')",
+     "(problem::jsonb - 'type' - 'title' - 'status' - 'error')::text"},
 };
 
 /* SQLite triggers (CREATE TRIGGER name ... END;) and their PostgreSQL equivalents, by name.
@@ -219,12 +225,6 @@ enum {
  * ones). clock_timestamp(), not now(): the time of the statement, not of the transaction. */
 #define DB_NOW_MS "(extract(epoch from clock_timestamp()) * 1000)::bigint"
 
-/* The abandoned job's problem document (REAP_SET: with the job's attempts). */
-#define ABANDONED(why)                                                                         \
-  "'{\"type\":\"" API_PROBLEM_URN "abandoned\",\"title\":\"Job abandoned\",\"status\":500,"  \
-  "\"error\":\"abandoned\",\"detail\":\"" why ", ' || attempts || ' times (the maximum of "   \
-  "attempts)\"}'"
-
 static const char *const sql_text[Q_COUNT] = {
     [Q_JOB_GET] = "SELECT " JOB_COLS " FROM jobs WHERE id = $1",
     [Q_JOBQ_DESC] = "SELECT " JOB_COLS " FROM jobs WHERE " JOBQ_W
@@ -234,11 +234,13 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_JOBQ_COUNT] = "SELECT count(*) FROM jobs WHERE " JOBQ_W,
     [Q_JOBQ_OLDER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W " AND seq < $8::bigint)::int",
     [Q_JOBQ_NEWER] = "SELECT EXISTS (SELECT 1 FROM jobs WHERE " JOBQ_W " AND seq > $8::bigint)::int",
-    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), error, "
-                     "process FROM jobs WHERE id = $1",
+    [Q_RESULT_GET] = "SELECT status, result, coalesce(result_len, 0), coalesce(etag, ''), "
+                     "fail_info, process, fail_code, coalesce(fail_attempts, 0), message FROM "
+                     "jobs WHERE id = $1",
     /* Q_RESULT_GET's columns without the bytes (store_result_meta) */
     [Q_RESULT_META] = "SELECT status, NULL::bytea, coalesce(result_len, 0), coalesce(etag, ''), "
-                      "error, process FROM jobs WHERE id = $1",
+                      "fail_info, process, fail_code, coalesce(fail_attempts, 0), message FROM "
+                      "jobs WHERE id = $1",
     [Q_INPUTS_GET] = "SELECT process, inputs FROM jobs WHERE id = $1",
     [Q_COUNTS] = "SELECT status, count(*) FROM jobs GROUP BY status",
     [Q_PSET_GET] = "SELECT id, kind, name, vals, created FROM parameter_sets WHERE id = $1",
@@ -272,13 +274,15 @@ static const char *const sql_text[Q_COUNT] = {
      * COMMIT landed but whose reply was lost), else 0 (refused). The reaper's `abandoned`
      * failure keeps the token but has a message of its own, so it is not taken as landed. */
     [W_SUCCEED] = "WITH u AS (UPDATE jobs SET status = 'successful', progress = 100, finished = "
-                  "$2, updated = $2, result = $3, result_len = $4, etag = $5, error = NULL, "
+                  "$2, updated = $2, result = $3, result_len = $4, etag = $5, fail_code = NULL, "
+                  "fail_info = NULL, fail_attempts = NULL, "
                   "message = 'done', leased_until = NULL WHERE seq = $1 AND status = 'running' "
                   "AND attempts = $6 RETURNING seq) SELECT (SELECT count(*) FROM u) + (SELECT "
                   "count(*) FROM jobs WHERE seq = $1 AND status = 'successful' AND attempts = "
                   "$6 AND etag = $5)",
     [W_FAIL] = "WITH u AS (UPDATE jobs SET status = 'failed', finished = $2, updated = $2, "
-               "error = $3, message = $4, result = NULL, leased_until = NULL WHERE seq = $1 AND "
+               "fail_code = $3, fail_info = $6, fail_attempts = NULL, message = $4, result = "
+               "NULL, leased_until = NULL WHERE seq = $1 AND "
                "status = 'running' AND attempts = $5 RETURNING seq) SELECT (SELECT count(*) "
                "FROM u) + (SELECT count(*) FROM jobs WHERE seq = $1 AND status = 'failed' AND "
                "attempts = $5 AND message = $4)",
@@ -289,7 +293,8 @@ static const char *const sql_text[Q_COUNT] = {
     [W_STATUS_LOCK] = "SELECT status FROM jobs WHERE id = $1 FOR UPDATE",
     [W_DISMISS] = "UPDATE jobs SET status = 'dismissed', updated = $2, "
                   "finished = coalesce(finished, $2), result = NULL, result_len = NULL, "
-                  "etag = NULL, error = NULL, message = 'dismissed', leased_until = NULL "
+                  "etag = NULL, fail_code = NULL, fail_info = NULL, fail_attempts = NULL, "
+                  "message = 'dismissed', leased_until = NULL "
                   "WHERE id = $1",
     [W_PSET_INSERT] = "INSERT INTO parameter_sets (id, kind, name, vals, created) "
                       "VALUES ($1, $2, $3, $4, $5)",
@@ -312,7 +317,9 @@ static const char *const sql_text[Q_COUNT] = {
   "UPDATE jobs SET status = CASE WHEN attempts >= $2 THEN 'failed' ELSE 'accepted' END, "       \
   "finished = CASE WHEN attempts >= $2 THEN $1 ELSE finished END, updated = $1, "               \
   "progress = CASE WHEN attempts >= $2 THEN progress ELSE 0 END, leased_until = NULL, "         \
-  "error = CASE WHEN attempts >= $2 THEN " ABANDONED(why) " ELSE error END, "                   \
+  "fail_code = CASE WHEN attempts >= $2 THEN 'abandoned' ELSE fail_code END, "                  \
+  "fail_attempts = CASE WHEN attempts >= $2 THEN attempts ELSE fail_attempts END, "              \
+  "fail_info = CASE WHEN attempts >= $2 THEN NULL ELSE fail_info END, "                          \
   "message = CASE WHEN attempts >= $2 THEN 'abandoned after ' || attempts || ' attempts: "      \
   why "' ELSE '" requeued "' END "
 #define REAP_COUNT                                                                             \
@@ -361,7 +368,8 @@ static const char *const sql_text[Q_COUNT] = {
                      "AND coalesce(finished, updated) < $1::bigint AND id NOT IN (SELECT job_id "
                      "FROM deliveries WHERE state = 'pending') RETURNING id",
     [W_RETAIN_SIZE] = "DELETE FROM jobs WHERE seq IN (SELECT seq FROM (SELECT seq, sum("
-                      "coalesce(length(result), 0) + coalesce(length(error), 0)) OVER (ORDER BY "
+                      "coalesce(length(result), 0) + coalesce(length(fail_code), 0) + "
+                      "coalesce(length(fail_info), 0)) OVER (ORDER BY "
                       "coalesce(finished, updated) DESC, seq DESC) AS kept FROM jobs WHERE "
                       "status IN ('successful', 'failed', 'dismissed')) k WHERE kept > "
                       "$1::bigint) AND id NOT IN (SELECT job_id FROM deliveries WHERE state = "
@@ -409,7 +417,8 @@ static const char *const sql_text[Q_COUNT] = {
                     "d.seq = o.seq AND d.idx = o.idx))) SELECT seq, idx, (SELECT count(*) FROM n) "
                     "FROM i",
     [W_CASE_FAILED] = "WITH u AS (UPDATE case_claims SET state = 3, leased_until = NULL, "
-                      "problem = $4::text, message = $5::text WHERE seq = $1::bigint AND idx = "
+                      "fail_code = $4::text, fail_info = $5::text, message = $6::text WHERE seq = "
+                      "$1::bigint AND idx = "
                       "$2::bigint AND token = $3::bigint AND state = 1 RETURNING seq) SELECT "
                       "count(*), CASE WHEN count(*) > 0 THEN pg_notify('hsusim_jobs', '') END "
                       "FROM u",
@@ -430,10 +439,11 @@ static const char *const sql_text[Q_COUNT] = {
     [Q_CASES_STATE] = "SELECT (SELECT count(*) FROM jobs WHERE seq = $1::bigint AND status = "
                       "'running' AND attempts = $2::bigint), (SELECT count(*) FROM job_cases "
                       "WHERE seq = $1::bigint), (SELECT count(*) FROM case_claims WHERE seq = "
-                      "$1::bigint AND state IN (0, 1)), b.idx, b.state, b.attempts, b.problem, "
+                      "$1::bigint AND state IN (0, 1)), b.idx, b.state, b.attempts, b.fail_info, "
                       "b.message, (SELECT count(*) FROM case_claims WHERE seq = $1::bigint AND "
-                      "state = 0) FROM (SELECT 1) one LEFT JOIN LATERAL (SELECT idx, state, "
-                      "attempts, problem, message FROM case_claims WHERE seq = $1::bigint AND "
+                      "state = 0), b.fail_code FROM (SELECT 1) one LEFT JOIN LATERAL (SELECT idx, "
+                      "state, attempts, fail_info, message, fail_code FROM case_claims WHERE seq "
+                      "= $1::bigint AND "
                       "state IN (2, 3) ORDER BY idx LIMIT 1) b ON true",
     /* as store.c's: queued jobs, queued cases of running jobs, units of the queued jobs */
     [Q_CLAIMABLE] = "SELECT count(*), (SELECT count(*) FROM case_claims k JOIN jobs j ON j.seq = "
@@ -1253,10 +1263,12 @@ static void outcome_prm(struct prm *p, const struct store_outcome *o)
     p_i(p, (int64_t)o->raw_len);
     p_s(p, o->etag);
   } else {
-    p_s(p, o->problem);
+    p_s(p, o->fail_code);
     p_s(p, o->message);
   }
   p_i(p, o->token);
+  if (!o->gz)
+    p_s(p, o->fail_info); /* $6 */
 }
 
 /* One outcome in its own (autocommit, durable) statement. */
@@ -1277,11 +1289,11 @@ static int pg_job_succeed(struct store *base, int64_t seq, int64_t token, const 
   return outcome_one(base, &o, err);
 }
 
-static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *problem,
-                       const char *message, int64_t now, struct sim_err *err)
+static int pg_job_fail(struct store *base, int64_t seq, int64_t token, const char *code,
+                       const char *info, const char *message, int64_t now, struct sim_err *err)
 {
-  const struct store_outcome o = {.seq = seq, .token = token, .now = now, .problem = problem,
-                                  .message = message};
+  const struct store_outcome o = {.seq = seq, .token = token, .now = now, .fail_code = code,
+                                  .fail_info = info, .message = message};
   return outcome_one(base, &o, err);
 }
 
@@ -1384,8 +1396,11 @@ static int result_read(struct pg *pg, int q, const char *id, struct store_result
     }
     out->raw_len = (size_t)col_i(r, 0, 2);
     col_copy(out->etag, sizeof out->etag, r, 0, 3);
-    out->problem = col_dup(r, 0, 4);
+    out->problem = col_dup(r, 0, 4); /* the members: store_dispatch.c builds the document */
     col_copy(out->process, sizeof out->process, r, 0, 5);
+    col_copy(out->fail_code, sizeof out->fail_code, r, 0, 6);
+    out->fail_attempts = (int)col_i(r, 0, 7);
+    out->fail_message = col_dup(r, 0, 8);
   }
   PQclear(r);
   if (rc < 0)
@@ -1725,8 +1740,8 @@ static int case_write(struct pg *pg, int q, int64_t seq, size_t idx, int64_t tok
 }
 
 static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t token,
-                          const char *part, const char *problem, const char *message,
-                          int64_t now, struct sim_err *err)
+                          const char *part, const char *code, const char *info,
+                          const char *message, int64_t now, struct sim_err *err)
 {
   if (part) {
     struct store_case_end e = {.seq = seq, .idx = idx, .token = token, .part = part};
@@ -1734,7 +1749,8 @@ static int pg_case_finish(struct store *base, int64_t seq, size_t idx, int64_t t
   }
   struct prm p = {0};
   case_key(&p, seq, idx, token);
-  p_s(&p, problem ? problem : "{}");
+  p_s(&p, code);
+  p_s(&p, info ? info : "{}");
   p_s(&p, message ? message : "");
   int64_t n = exec_count(base->be, 0, W_CASE_FAILED, &p, 0, NULL, err);
   return n < 0 ? STORE_ERR : n > 0 ? STORE_OK : STORE_REFUSED;
@@ -1773,8 +1789,9 @@ static int pg_cases_state(struct store *base, int64_t seq, int64_t job_token,
       out->bad = col_i(r, 0, 3);
       out->abandoned = col_i(r, 0, 4) == 2;
       out->attempts = (int)col_i(r, 0, 5);
-      out->problem = col_dup(r, 0, 6);
+      out->problem = col_dup(r, 0, 6); /* the members: store_dispatch.c builds the document */
       out->message = col_dup(r, 0, 7);
+      col_copy(out->fail_code, sizeof out->fail_code, r, 0, 9);
     }
     rc = STORE_OK;
   } else {

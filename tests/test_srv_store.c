@@ -13,6 +13,7 @@
  * only leases that ended (on PostgreSQL by the database's clock, whatever `now` the node passes), the previous holder's writes are refused (fencing); concurrent
  * claimers (threads on their own connections) never take the same job twice.
  */
+#include <libpq-fe.h>
 #include <pthread.h>
 #include <sqlite3.h>
 #include <stdio.h>
@@ -20,6 +21,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "api.h"
 #include "srv.h"
 #include "store.h"
 
@@ -63,6 +65,14 @@ static int list_page(struct store *st, unsigned mask, const char *process, const
   return store_job_query(st, &f, count_cb, acc, &matched, older, &newer, &first, &last, err);
 }
 
+/* The document the reaper's SQL wrote as text before schema/008 (store.c W_REAP, store_pg.c
+ * REAP_SET), byte for byte: the store now keeps the code "abandoned" and the attempts and builds
+ * the document when it is read (store_fail_doc), which must give these bytes. */
+#define ABANDONED_LEASE_2                                                                      \
+  "{\"type\":\"urn:hsusim:problem:abandoned\",\"title\":\"Job abandoned\",\"status\":500,"       \
+  "\"error\":\"abandoned\",\"detail\":\"its worker stopped renewing the lease, 2 times (the "    \
+  "maximum of attempts)\"}"
+
 /* Leases (schema/005_leases.sql): claimed at t, lease 1 s. */
 static void test_leases(struct store *st)
 {
@@ -96,7 +106,7 @@ static void test_leases(struct store *st)
   CHECK(store_reap(st, t + 3101, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 1);
   struct store_result res;
   CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
-        res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
+        res.problem && !strcmp(res.problem, ABANDONED_LEASE_2), "%s", res.problem);
   store_result_clear(&res);
   CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t + 3200, &err) == STORE_REFUSED);
   store_set_lease(st, STORE_LEASE_DEFAULT_MS);
@@ -156,7 +166,7 @@ static void test_leases_dbclock(struct store *st)
   CHECK(store_reap(st, t1970, 2, &rq, &fl, &err) == 0 && rq == 0 && fl == 1);
   struct store_result res;
   CHECK(store_result_get(st, "lease-1", &res, &err) == 0 && res.status == STORE_FAILED &&
-        res.problem && strstr(res.problem, "\"abandoned\"") && strstr(res.problem, "lease"));
+        res.problem && !strcmp(res.problem, ABANDONED_LEASE_2), "%s", res.problem);
   store_result_clear(&res);
   CHECK(store_job_succeed(st, seq, tok2, "x", 1, 1, "e", t1970, &err) == STORE_REFUSED);
   store_set_lease(st, STORE_LEASE_DEFAULT_MS);
@@ -569,6 +579,159 @@ static void test_writable_busy(struct store *st)
   CHECK(store_writable(st) == STORE_OK);
 }
 
+/* One SQL statement on db (a SQLite path or a PostgreSQL URI) outside the store, for what the
+ * store's interface hides: the stored columns, and rows of the previous schema. The first
+ * column of the first row (malloc'd; NULL for SQL NULL, no row or an error: *ok 0). */
+static char *raw_sql(const char *db, const char *sql, int *ok)
+{
+  char *out = NULL;
+  *ok = 0;
+  if (store_is_uri(db)) {
+    PGconn *c = PQconnectdb(db);
+    PGresult *r = PQstatus(c) == CONNECTION_OK ? PQexec(c, sql) : NULL;
+    int st = r ? PQresultStatus(r) : PGRES_FATAL_ERROR;
+    *ok = st == PGRES_COMMAND_OK || st == PGRES_TUPLES_OK;
+    if (!*ok)
+      printf("raw_sql: %s: %s\n", sql, PQerrorMessage(c));
+    if (*ok && st == PGRES_TUPLES_OK && PQntuples(r) > 0 && !PQgetisnull(r, 0, 0))
+      out = strdup(PQgetvalue(r, 0, 0));
+    PQclear(r);
+    PQfinish(c);
+    return out;
+  }
+  sqlite3 *s = NULL;
+  sqlite3_stmt *q = NULL;
+  if (sqlite3_open(db, &s) == SQLITE_OK && sqlite3_prepare_v2(s, sql, -1, &q, NULL) == SQLITE_OK) {
+    int r = sqlite3_step(q);
+    *ok = r == SQLITE_ROW || r == SQLITE_DONE;
+    if (r == SQLITE_ROW && sqlite3_column_text(q, 0))
+      out = strdup((const char *)sqlite3_column_text(q, 0));
+  }
+  if (!*ok)
+    printf("raw_sql: %s: %s\n", sql, sqlite3_errmsg(s));
+  sqlite3_finalize(q);
+  sqlite3_close(s);
+  return out;
+}
+
+/* Claims job id (inserted with the highest priority, so it is the one claimed) and fails it
+ * with the problem document doc. */
+static void fail_one(struct store *st, const char *id, const char *doc)
+{
+  struct sim_err err = {0};
+  struct store_claim c;
+  CHECK(store_job_insert(st, id, "hsu-sine", "{}", NULL, 1000, 5000, &err) == 0, "%s", err.text);
+  CHECK(store_job_claim(st, 5000, &c, &err) == STORE_OK && !strcmp(c.id, id), "%s", err.text);
+  CHECK(store_job_fail(st, c.seq, c.token, doc, "it failed", 5001, &err) == STORE_OK, "%s",
+        err.text);
+  store_claim_clear(&c);
+}
+
+/* Failures stored as codes (schema/008_failure_codes.sql): a failure reads back from the
+ * columns as its code and members, and is served as the document written, byte for byte; rows
+ * of the previous schema (the document as JSON text in jobs.error) convert, on migrating, to
+ * the same served document. Independent reference: the document api_problem_from_err builds
+ * (what the store kept as text before) and the reaper's old SQL literal. */
+static void test_fail_codes(const char *db)
+{
+  struct store *st = NULL;
+  struct sim_err err = {0};
+  CHECK(store_open(&st, db, 1, &err) == 0, "%s", err.text);
+  if (!st)
+    return;
+  struct sim_err e = {0};
+  sim_err_set(&e, SIM_E_STROKE, "/inputs/unit/stroke", "the upper chamber ran out \"here\"");
+  e.time = 0.123456789012345678;
+  snprintf(e.chamber, sizeof e.chamber, "upper");
+  e.station = 3;
+  json_t *pd = api_problem_from_err(&e);
+  char *doc = api_dumps(pd);
+  json_decref(pd);
+  fail_one(st, "fc-1", doc);
+  /* the columns: the code, the members without the four the code determines, no document */
+  int ok = 0;
+  char *code = raw_sql(db, "SELECT fail_code FROM jobs WHERE id = 'fc-1'", &ok);
+  CHECK(ok && code && !strcmp(code, "stroke_exceeded"), "%s", code ? code : "NULL");
+  char *info = raw_sql(db, "SELECT fail_info FROM jobs WHERE id = 'fc-1'", &ok);
+  json_t *m = info ? json_loads(info, 0, NULL) : NULL;
+  CHECK(ok && json_object_size(m) == 5 && !json_object_get(m, "type") &&
+            !json_object_get(m, "error") && !json_object_get(m, "status") &&
+            !strcmp(json_string_value(json_object_get(m, "detail")),
+                    "/inputs/unit/stroke: the upper chamber ran out \"here\"") &&
+            json_real_value(json_object_get(m, "time")) == e.time &&
+            !strcmp(json_string_value(json_object_get(m, "chamber")), "upper") &&
+            json_integer_value(json_object_get(m, "station")) == 3 &&
+            !strcmp(json_string_value(json_object_get(m, "field")), "/inputs/unit/stroke"),
+        "%s", info ? info : "NULL");
+  json_decref(m);
+  free(code);
+  free(info);
+  char *old = raw_sql(db, "SELECT error FROM jobs WHERE id = 'fc-1'", &ok);
+  CHECK(ok && !old); /* the old column is no longer written */
+  free(old);
+  struct store_result res;
+  CHECK(store_result_get(st, "fc-1", &res, &err) == STORE_OK && res.problem &&
+        !strcmp(res.problem, doc), "%s", res.problem ? res.problem : "NULL");
+  store_result_clear(&res);
+  /* the previous schema's rows: the document as text in jobs.error (and case_claims.problem),
+   * written by the server of migration 007 (the reaper's literal for an abandoned job) */
+  fail_one(st, "fc-2", "{}");
+  fail_one(st, "fc-3", "{}");
+  struct store_claim k; /* fc-4 runs, with a failed case of schema 7 */
+  CHECK(store_job_insert(st, "fc-4", "hsu-sweep", "{}", NULL, 1000, 5000, &err) == 0);
+  CHECK(store_job_claim(st, 5000, &k, &err) == STORE_OK && !strcmp(k.id, "fc-4"));
+  int64_t seq4 = k.seq, tok4 = k.token;
+  store_claim_clear(&k);
+  store_close(st);
+  st = NULL;
+  const char *to7[] = {
+      "ALTER TABLE jobs DROP COLUMN fail_code", "ALTER TABLE jobs DROP COLUMN fail_info",
+      "ALTER TABLE jobs DROP COLUMN fail_attempts",
+      "ALTER TABLE case_claims DROP COLUMN fail_code",
+      "ALTER TABLE case_claims DROP COLUMN fail_info",
+      store_is_uri(db) ? "UPDATE hsusim_schema SET version = 7" : "PRAGMA user_version = 7"};
+  for (size_t i = 0; i < sizeof to7 / sizeof to7[0]; i++) {
+    free(raw_sql(db, to7[i], &ok));
+    CHECK(ok, "%s", to7[i]);
+  }
+  char sql[1024];
+  snprintf(sql, sizeof sql, "UPDATE jobs SET error = '%s' WHERE id = 'fc-2'", doc);
+  free(raw_sql(db, sql, &ok));
+  CHECK(ok);
+  snprintf(sql, sizeof sql, "UPDATE jobs SET error = '%s' WHERE id = 'fc-3'", ABANDONED_LEASE_2);
+  free(raw_sql(db, sql, &ok));
+  CHECK(ok);
+  snprintf(sql, sizeof sql, "INSERT INTO case_claims (seq, idx, state, token, attempts, problem, "
+           "message) VALUES (%lld, 0, 3, 1, 1, '%s', 'boom')", (long long)seq4, doc);
+  free(raw_sql(db, sql, &ok));
+  CHECK(ok);
+  CHECK(store_open(&st, db, 1, &err) == 0, "%s", err.text); /* migrates 007 -> 008 */
+  if (!st) {
+    free(doc);
+    return;
+  }
+  code = raw_sql(db, "SELECT fail_code FROM jobs WHERE id = 'fc-3'", &ok);
+  CHECK(ok && code && !strcmp(code, "abandoned"), "%s", code ? code : "NULL");
+  free(code);
+  CHECK(store_result_get(st, "fc-2", &res, &err) == STORE_OK && res.problem &&
+        !strcmp(res.problem, doc), "%s", res.problem ? res.problem : "NULL");
+  store_result_clear(&res);
+  CHECK(store_result_get(st, "fc-3", &res, &err) == STORE_OK && res.problem &&
+        !strcmp(res.problem, ABANDONED_LEASE_2), "%s", res.problem ? res.problem : "NULL");
+  store_result_clear(&res);
+  struct store_cases_state cs;
+  CHECK(store_cases_state(st, seq4, tok4, &cs, &err) == STORE_OK && cs.bad == 0 &&
+            !cs.abandoned && cs.problem && !strcmp(cs.problem, doc) && cs.message &&
+            !strcmp(cs.message, "boom"),
+        "%s", cs.problem ? cs.problem : "NULL");
+  free(cs.problem);
+  free(cs.message);
+  store_close(st);
+  free(doc);
+  if (!store_is_uri(db))
+    rm_db();
+}
+
 static void test_store(const char *db)
 {
   struct store *st = NULL;
@@ -840,9 +1003,12 @@ int main(void)
 {
   snprintf(dbpath, sizeof dbpath, "/tmp/test_srv_store_%d.db", (int)getpid());
   test_store(dbpath);
+  test_fail_codes(dbpath);
   const char *uri = getenv("HSUSIM_TEST_PG_URI");
-  if (uri && *uri)
+  if (uri && *uri) {
     test_store(uri);
+    test_fail_codes(uri);
+  }
   test_util();
   test_config();
   return check_summary("test_srv_store");
