@@ -17,6 +17,12 @@ SRC=$(cd "${1:-$here/..}" && pwd)
 TAG=${2:-localhost/hsusim:latest}
 # shellcheck source=podman-env.sh
 source "$here/podman-env.sh"
+# One build at a time per podman folder: two tests building at once (ctest -j2, a fresh clone
+# whose sources the image has not seen) raced on the tag and on the removal of the superseded
+# image, and one failed. The second now waits, then finds the first one's record and skips.
+mkdir -p "$HSUSIM_PODMAN_DIR/tmp"
+exec 9>"$HSUSIM_PODMAN_DIR/tmp/build-image.lock"
+flock 9
 
 # One context per run (runs may overlap); the layer cache is keyed on content, not on this path.
 ctx=$(mktemp -d "$HSUSIM_PODMAN_DIR/tmp/context.XXXXXX")

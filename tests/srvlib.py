@@ -11,6 +11,7 @@ checks several tests make alike (`check_bad_inputs`, `check_dismiss_stops`, `che
 """
 import sqlite3
 import atexit
+import fcntl
 import http.client
 import http.server
 import json
@@ -561,7 +562,12 @@ class Podman:
         t0 = time.time()
         subprocess.run(["bash", os.path.join(SRC, "deploy", "build-image.sh"), SRC],
                        env=self.env, check=True, stdout=subprocess.DEVNULL)
-        self("build", "--format", "docker", "-f", os.path.join(SRC, "deploy",
-             "Containerfile.postgres"), "-t", "localhost/hsusim-postgres:15",
-             os.path.join(SRC, "deploy"))
+        # the container tests run side by side (ctest -j2): one PostgreSQL image build at a
+        # time (build-image.sh takes its own lock, another file, for the hsusim image)
+        lock = os.path.join(self.env["HSUSIM_PODMAN_DIR"], "tmp", "build-postgres.lock")
+        with open(lock, "w") as f:
+            fcntl.flock(f, fcntl.LOCK_EX)
+            self("build", "--format", "docker", "-f", os.path.join(SRC, "deploy",
+                 "Containerfile.postgres"), "-t", "localhost/hsusim-postgres:15",
+                 os.path.join(SRC, "deploy"))
         print("     images built in %.0f s" % (time.time() - t0))
