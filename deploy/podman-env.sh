@@ -60,7 +60,18 @@ hsusim_debian_mirror() {
   fi
 }
 
+# The base image, made at most once at a time: every user of this file (build-image.sh, the
+# container tests, which ctest runs side by side) sources it, and on a machine without the
+# base two of them would debootstrap at once. The second waits for the lock, then finds the
+# image. (build-image.sh takes a lock of its own for the hsusim image.)
 hsusim_podman_base() {
+  (
+    flock 8
+    hsusim_podman_base_make
+  ) 8>"$HSUSIM_PODMAN_DIR/tmp/base.lock"
+}
+
+hsusim_podman_base_make() {
   if [ "${HSUSIM_PODMAN_REBUILD_BASE:-0}" != 1 ] && podman image exists localhost/bookworm-base; then
     return 0
   fi
